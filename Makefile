@@ -1,0 +1,98 @@
+# FRAME — build, test and run. `make run`, `make test` (see README.md).
+# Every target installs what is missing first (tools/install-deps.sh: apt-get
+# as root, npm for the web and lint packages), non-interactively.
+
+CC      ?= gcc
+BUILD   ?= build
+OPT     ?= -O2
+SAN     ?=
+PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka
+CFLAGS  := -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
+           -I. $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
+LDFLAGS := $(SAN)
+
+ENGINE_SRC := $(wildcard engine/*.c engine/effects/*.c)
+DB_SRC     := $(wildcard db/*.c)
+API_SRC    := $(wildcard api/*.c)
+SERVER_SRC := $(filter-out server/main.c,$(wildcard server/*.c))
+CLI_SRC    := $(wildcard cli/*.c)
+TEST_SRC   := $(wildcard tests/*/test_*.c)
+TEST_LIB   := $(wildcard tests/support/*.c)
+
+obj = $(patsubst %.c,$(BUILD)/obj/%.o,$(1))
+LIBENGINE := $(BUILD)/libengine.a
+LIBDB     := $(BUILD)/libdb.a
+LIBAPI    := $(BUILD)/libapi.a
+LIBSERVER := $(BUILD)/libserver.a
+LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
+TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
+
+.PHONY: all deps run test test-asan debug bench check check-layers lint clean backup
+.DEFAULT_GOAL := all
+
+all: deps $(BUILD)/frame-server $(BUILD)/frame
+
+deps:
+	@sh tools/install-deps.sh
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(LIBENGINE): $(call obj,$(ENGINE_SRC))
+$(LIBDB): $(call obj,$(DB_SRC))
+$(LIBAPI): $(call obj,$(API_SRC))
+$(LIBSERVER): $(call obj,$(SERVER_SRC))
+$(BUILD)/lib%.a:
+	@mkdir -p $(dir $@)
+	rm -f $@ && ar rcs $@ $^
+
+$(BUILD)/frame-server: $(call obj,server/main.c) $(LIBS)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(BUILD)/frame: $(call obj,$(CLI_SRC)) $(LIBAPI) $(LIBDB) $(LIBENGINE)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(call obj,$(TEST_LIB)) $(LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+# make test [T=name]: every test binary (or those whose name contains T),
+# then one summary line "N passed, N failed"; non-zero exit on any failure.
+test: all $(TESTS) check-layers
+	@FRAME_BUILD=$(BUILD) sh tests/run.sh $(BUILD) "$(T)"
+
+# The same suite under AddressSanitizer and UndefinedBehaviorSanitizer.
+debug:
+	$(MAKE) BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" all $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
+test-asan: debug
+	@ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 FRAME_BUILD=build/debug sh tests/run.sh build/debug "$(T)"
+
+run: all
+	@mkdir -p var
+	./$(BUILD)/frame-server $(ARGS)
+
+bench: all $(BUILD)/tests/bench/bench_engine
+	@sh tests/bench/run.sh $(BUILD)
+
+$(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+backup: all
+	./$(BUILD)/frame backup $(or $(DB),var/frame.db) $(or $(TO),var/frame-backup.db)
+
+# engine/ is pure numerics: no SQLite, HTTP, JSON or curl in it; api/ knows no HTTP.
+check-layers:
+	@! grep -nE '#include *[<"](sqlite3|microhttpd|jansson|curl/|\.\./(db|api|server))' engine/*.[ch] engine/*/*.[ch] 2>/dev/null || { echo "engine/ must stay pure numerics"; exit 1; }
+	@! grep -nE '#include *[<"](microhttpd|\.\./server)' api/*.[ch] db/*.[ch] 2>/dev/null || { echo "api/ and db/ must not know HTTP"; exit 1; }
+	@echo "layers ok"
+
+check: check-layers
+	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --suppress=missingIncludeSystem -I. engine db api server cli
+
+clean:
+	rm -rf build
+
+-include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

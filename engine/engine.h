@@ -1,0 +1,143 @@
+/*
+ * engine.h — the public face of the FRAME rotor harmonic noise engine.
+ *
+ * Pure numerics: this module includes libc, libm, GSL and FFTW only; it never
+ * touches SQLite, jansson, libmicrohttpd or files. Re-entrant, no global
+ * mutable state (the effect registry is a const table).
+ *
+ * Units: SI at this interface (metres, seconds, pascals, kg/m^3, m/s,
+ * degrees only where a field name says _deg). Inside, the engine works
+ * non-dimensionally (lengths in R, time in 1/Omega) and converts here.
+ *
+ * Frames: the hub frame of CONTRACT.md — origin at the hub, x-y plane the
+ * tip-path plane, +x aft (blade azimuth psi = 0), +y advancing side
+ * (psi = 90 deg), +z up (thrust). Blades turn counter-clockwise seen from
+ * above. The free stream flows toward +x. Observers move with the hub.
+ *
+ * Ownership: every pointer inside engine_rotor / engine_loads is borrowed by
+ * engine_workspace_alloc, which copies what it needs; the caller may free
+ * its arrays afterwards. An engine_workspace is owned by the caller and
+ * released with engine_workspace_free. An engine_result's arrays point into
+ * the workspace and live until the next engine_evaluate on that workspace or
+ * its free. One workspace per thread: evaluations on distinct workspaces are
+ * thread-safe.
+ *
+ * Errors: functions return 0 on success and a negative value on failure,
+ * writing a one-line message naming the offending field into err[n].
+ */
+#ifndef FRAME_ENGINE_H
+#define FRAME_ENGINE_H
+
+#include <stddef.h>
+
+#define ENGINE_MAX_BLADES 12
+#define ENGINE_MAX_SECTIONS 256
+#define ENGINE_MAX_OBSERVERS 4096
+#define ENGINE_MAX_SAMPLES 16384
+#define ENGINE_MAX_HARMONICS 8 /* loading harmonics n = 1..ENGINE_MAX_HARMONICS */
+
+/* Tail rotor geometry (CONTRACT.md rotor.tail_rotor). */
+typedef struct {
+    int present;
+    int blades;
+    double radius_m, chord_m, thickness_ratio, root_cutout;
+    double speed_ratio;          /* Omega_tail / Omega_main */
+    double x_m, y_m, z_m;        /* tail hub in the main hub frame */
+    double axis[3];              /* unit thrust direction in the hub frame, e.g. +y = {0,1,0} */
+} engine_tail_rotor;
+
+/* Rotor geometry. Either the uniform blade (chord, thickness_ratio, twist,
+ * root_cutout) or nsections > 0 tables over radius. */
+typedef struct {
+    int blades;
+    double radius_m;
+    double chord_m;
+    double thickness_ratio;      /* NACA 00xx t/c */
+    double twist_deg;            /* linear, root to tip (negative = washout) */
+    double root_cutout;          /* r/R where the blade starts */
+    double flat_plate_area_m2;   /* f_e, trim eq. 2.17 */
+    double cd0;                  /* profile drag coefficient, hub force eq. 2.18 */
+    int nsections;               /* 0: uniform blade */
+    const double *sec_r_m, *sec_dr_m, *sec_chord_m, *sec_twist_deg;
+    const double *sec_area_m2;   /* section cross-section area, or NULL */
+    const double *sec_thickness_ratio; /* or NULL (one of area / t/c given) */
+    engine_tail_rotor tail;
+} engine_rotor;
+
+/* Operating condition: the four governing parameters plus ambient. */
+typedef struct {
+    double mu, mach_hover, ct, lambda;
+    double density_kg_m3, sound_speed_m_s;
+    int has_alpha_tpp;
+    double alpha_tpp_deg;        /* if has_alpha_tpp; else from eq. 2.19 */
+} engine_condition;
+
+/* Prescribed steady section loads (force per unit span on the blade):
+ * normal along the thrust axis, inplane opposing the blade's motion. */
+typedef struct {
+    int n;
+    const double *r_m, *normal_n_per_m, *inplane_n_per_m;
+} engine_loads;
+
+typedef enum { ENGINE_THICKNESS_CHORDWISE = 0, ENGINE_THICKNESS_COMPACT = 1 } engine_thickness_model;
+
+typedef struct {
+    int samples;                 /* observer-time samples over one revolution (default 1024) */
+    engine_thickness_model thickness_model;
+    int spanwise;                /* 0 = engine default discretisation */
+    int chordwise;               /* 0 = engine default */
+    int wake_revolutions;        /* 0 = engine default */
+    const engine_loads *loads;   /* NULL = loading model of eq. 2.22 + effects */
+} engine_options;
+
+/* Observer in the hub frame, metres. */
+typedef struct { double x_m, y_m, z_m; } engine_observer;
+
+/* Output components (one time history each, per observer). */
+typedef enum {
+    ENGINE_COMP_THICKNESS = 0,
+    ENGINE_COMP_LOADING,         /* lower-harmonic (and prescribed) loading */
+    ENGINE_COMP_BVI,             /* loading noise of the wake-induced loads */
+    ENGINE_COMP_TAIL_ROTOR,
+    ENGINE_COMP_REFLECTION,      /* image-source contribution */
+    ENGINE_NCOMP
+} engine_component;
+
+const char *engine_component_name(int comp); /* "thickness", "loading", "bvi", "tail_rotor", "ground_reflection" */
+
+typedef struct {
+    double oaspl_db, bvispl_db, lfspl_db, peak_to_peak_pa, dba;
+} engine_metrics;
+
+typedef struct {
+    int nobs, samples;
+    double period_s, sample_rate_hz;
+    const double *pressure_pa;               /* [nobs * samples], total */
+    const double *component_pa[ENGINE_NCOMP];/* each [nobs * samples]; NULL if not computed */
+    const engine_metrics *metrics;           /* [nobs], of the total */
+} engine_result;
+
+typedef struct engine_workspace engine_workspace;
+
+engine_workspace *engine_workspace_alloc(const engine_rotor *rotor,
+                                         const engine_observer *obs, int nobs,
+                                         const engine_options *opt,
+                                         char *err, size_t n);
+void engine_workspace_free(engine_workspace *ws);
+
+/* params: the full parameter vector of the registry (effects.h), indexed by
+ * effects_param_index(); effects: one flag per registry effect (effects.h),
+ * nonzero = on. Allocates nothing. */
+int engine_evaluate(engine_workspace *ws, const engine_condition *cond,
+                    const double *params, const unsigned char *effects,
+                    engine_result *out, char *err, size_t n);
+
+/* Metrics of one revolution of a pressure signal (mean removed inside). */
+int engine_metrics_compute(const double *p, int samples, double period_s,
+                           engine_metrics *m);
+
+/* Validation of the interface objects (names the offending field). */
+int engine_rotor_validate(const engine_rotor *r, char *err, size_t n);
+int engine_condition_validate(const engine_condition *c, char *err, size_t n);
+
+#endif
