@@ -14,9 +14,20 @@
  * the calling thread's connection (opened on first use, closed when the
  * thread exits or at db_store_close); never pass it to another thread.
  * Every char * returned through an out-parameter or struct is malloc'd and
- * owned by the caller (free()); db_job_clear / db_point_clear free a struct's
- * strings. Errors: functions return 0 (or a positive id) on success and a
- * negative DB_E* code on failure, with a message in err[n] when err != NULL.
+ * owned by the caller (free()); db_model_clear / db_job_clear /
+ * db_point_clear free a struct's strings (and the checkpoint). The *_get
+ * functions overwrite *out whole, so clear what it held first;
+ * out-parameters may be NULL when not wanted. A row handed to a list
+ * callback is borrowed: its strings live until the callback returns (copy
+ * what you keep). Callbacks may read through the same connection (e.g.
+ * db_point_list inside db_model_list) but must not write through it.
+ *
+ * Errors: functions return 0 (or a positive id) on success and a negative
+ * DB_E* code on failure, with a message in err[n] when err != NULL.
+ * Optional strings may be NULL; a missing id gives DB_ENOTFOUND (also when a
+ * row refers to a missing rotor, dataset or model); malformed JSON or a
+ * missing required field gives DB_EINVAL; a lock held past the busy timeout
+ * gives DB_EBUSY.
  */
 #ifndef FRAME_DB_H
 #define FRAME_DB_H
@@ -26,17 +37,39 @@
 
 #define DB_SCHEMA_VERSION 1
 
-enum { DB_OK = 0, DB_ENOTFOUND = -1, DB_EBUSY = -2, DB_ECONFLICT = -3, DB_EIO = -4, DB_EINVAL = -5 };
+/* The status list: X(name, value, message). */
+#define DB_STATUS(X)                                         \
+    X(DB_OK, 0, "ok")                                        \
+    X(DB_ENOTFOUND, -1, "not found")                         \
+    X(DB_EBUSY, -2, "database busy")                         \
+    X(DB_ECONFLICT, -3, "conflict")                          \
+    X(DB_EIO, -4, "database error")                          \
+    X(DB_EINVAL, -5, "invalid argument")
+enum {
+#define DB_STATUS_ENUM(name, value, msg) name = value,
+    DB_STATUS(DB_STATUS_ENUM)
+#undef DB_STATUS_ENUM
+};
+const char *db_strerror(int rc); /* static text; "ok" for rc >= 0 */
 
 typedef struct db_store db_store;
 typedef struct db_conn db_conn;
 
-db_store *db_store_open(const char *path, char *err, size_t n); /* creates dirs? no: the file */
+/* Opens (creating the file, not its directory) and migrates the store; the
+ * calling thread's connection is opened on the way. */
+db_store *db_store_open(const char *path, char *err, size_t n);
 void db_store_close(db_store *s);
 const char *db_store_path(const db_store *s);
+/* How many migrations db_store_open applied (0 when the file was current). */
+int db_store_migrated(const db_store *s);
 db_conn *db_conn_get(db_store *s, char *err, size_t n);
 int db_schema_version(db_conn *c);
-/* Online backup of the whole store into a new file (VACUUM INTO). */
+/* Reads one pragma as text into out[n], for /health and the tests. Only a
+ * fixed list is accepted (journal_mode, synchronous, foreign_keys,
+ * busy_timeout, user_version, integrity_check, ...); others: DB_EINVAL. */
+int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n);
+/* Online backup of the whole store into a new file (VACUUM INTO); the file
+ * must not exist yet (DB_EIO otherwise). */
 int db_backup(db_conn *c, const char *dest_path, char *err, size_t n);
 
 /* ---- rotors ---- */
@@ -59,10 +92,21 @@ int db_dataset_list(db_conn *c, int limit, int offset,
 
 /* ---- models and their identified points ---- */
 typedef struct {
+    int64_t id, model_id;
+    double mu, mach_hover, ct, lambda;  /* governing parameters (finite) */
+    char *label, *params_json, *fit_json;
+    double distance;                    /* filled by db_point_nearest */
+} db_point_row;
+typedef struct {
     int64_t id, rotor_id, dataset_id, parent_id; /* 0 = none */
     char *name, *mode, *effects_json, *report_json, *created_at;
 } db_model_row;
+/* name, rotor_id and mode are required; created_at and id are ignored. */
 int64_t db_model_put(db_conn *c, const db_model_row *m, char *err, size_t n);
+/* A model and its points in one transaction (each point's model_id and id
+ * are ignored): either all is stored or nothing. Returns the model id. */
+int64_t db_model_put_points(db_conn *c, const db_model_row *m, const db_point_row *pts,
+                            size_t npts, char *err, size_t n);
 int db_model_get(db_conn *c, int64_t id, db_model_row *out);
 int db_model_list(db_conn *c, int limit, int offset,
                   int (*cb)(const db_model_row *row, void *ud), void *ud);
@@ -71,21 +115,22 @@ int db_model_lineage(db_conn *c, int64_t id,
                      int (*cb)(const db_model_row *row, void *ud), void *ud);
 void db_model_clear(db_model_row *m);
 
-typedef struct {
-    int64_t id, model_id;
-    double mu, mach_hover, ct, lambda;  /* governing parameters */
-    char *label, *params_json, *fit_json;
-    double distance;                    /* filled by db_point_nearest */
-} db_point_row;
 int64_t db_point_put(db_conn *c, const db_point_row *p, char *err, size_t n);
 /* All points of a model, in insertion order. */
 int db_point_list(db_conn *c, int64_t model_id,
                   int (*cb)(const db_point_row *row, void *ud), void *ud);
 /* The k points of a model nearest g[4] = (mu, mach_hover, ct, lambda) in the
- * metric sum(((g - p)/scale)^2), through the R*Tree; best first. */
+ * metric sum(((g - p)/scale)^2), through the R*Tree; best first (ties by id),
+ * distance = sqrt of that sum. scale NULL = all 1; each scale > 0. Fewer
+ * than k rows when the model has fewer points; 1 <= k <= DB_NEAREST_MAX_K.
+ * Models of up to DB_NEAREST_SCAN points are scanned instead: exact either
+ * way. An unknown model gives DB_ENOTFOUND. */
+#define DB_NEAREST_MAX_K 10000
+#define DB_NEAREST_SCAN 64
 int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double scale[4],
                      int k, int (*cb)(const db_point_row *row, void *ud), void *ud);
-/* Points with every governing parameter inside [lo[i], hi[i]] (R*Tree range). */
+/* Points with every governing parameter inside [lo[i], hi[i]] (R*Tree range),
+ * bounds included, in insertion order. */
 int db_point_range(db_conn *c, int64_t model_id, const double lo[4], const double hi[4],
                    int (*cb)(const db_point_row *row, void *ud), void *ud);
 void db_point_clear(db_point_row *p);
@@ -104,27 +149,46 @@ typedef struct {
 } db_job_row;
 /* Creates a queued job. With an idempotency key: if a job with that key
  * exists and body_hash matches, returns its id with *existing = 1; if the
- * hash differs returns DB_ECONFLICT. */
+ * hash differs returns DB_ECONFLICT. The key is UNIQUE in the table, so
+ * concurrent creators get one job. NULL or "" key = none; existing may be
+ * NULL. */
 int64_t db_job_create(db_conn *c, const char *kind, const char *request_json,
                       const char *idempotency_key, const char *body_hash,
                       int *existing, char *err, size_t n);
 /* Atomically claims the oldest queued job, or a running job whose lease has
  * expired (attempts += 1), for owner; lease for lease_s seconds. Returns the
- * job id (> 0) and fills out, 0 when there is nothing to do. */
+ * job id (> 0) and fills out (may be NULL), 0 when there is nothing to do.
+ * attempts counts claims: 1 on the first. On the way it ends expired jobs
+ * that had a cancel requested (cancelled) or DB_JOB_MAX_ATTEMPTS claims
+ * (failed), so a job that kills its worker is not retried forever.
+ * Owner names must be unique per worker (e.g. "host:pid:thread"). */
+#define DB_JOB_MAX_ATTEMPTS 5
 int64_t db_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *out);
 /* Heartbeat: extends the lease if owner still holds it; returns DB_ECONFLICT
- * if it lost the lease; sets *cancel when a cancel was requested. */
+ * if it lost the lease; sets *cancel when a cancel was requested. The owner
+ * holds the lease while the job is running under its name: a lapsed lease
+ * nobody has claimed yet may still be extended (claims are atomic, so the
+ * job still runs once). db_job_progress checks the same way; NULL
+ * progress_json / checkpoint keep the stored ones. */
 int db_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, int *cancel);
 int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress,
                     int64_t iteration, int64_t evaluations, double best_error,
                     const char *progress_json, const void *checkpoint, size_t checkpoint_len);
-/* Ends a job: state succeeded/failed/cancelled, with result/error. */
+/* Ends a job: state succeeded/failed/cancelled, with result/error; the
+ * owner must hold the lease (DB_ECONFLICT). Clears the lease, sets
+ * finished_at; succeeded sets progress 1, the others keep the last one.
+ * model_id / dataset_id 0 = leave as is. */
 int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
                   const char *result_json, const char *error, int64_t model_id);
-/* Queued jobs are cancelled at once; running ones get cancel_requested. */
+int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state,
+                      const char *result_json, const char *error, int64_t model_id,
+                      int64_t dataset_id);
+/* Queued jobs are cancelled at once; running ones get cancel_requested;
+ * finished ones give DB_ECONFLICT. */
 int db_job_cancel(db_conn *c, int64_t id);
 int db_job_get(db_conn *c, int64_t id, db_job_row *out);
-/* state NULL = all; newest first. */
+/* state NULL = all; newest first; limit <= 0 = no limit. Rows come
+ * without the checkpoint (db_job_get has it). */
 int db_job_list(db_conn *c, const char *state, int limit, int offset,
                 int (*cb)(const db_job_row *row, void *ud), void *ud);
 int db_job_count(db_conn *c, const char *state); /* count by state (NULL = all) */

@@ -1,0 +1,89 @@
+/*
+ * db_int.h — what the files of db/ share and nobody else sees: the store and
+ * connection structs, the statement cache, transactions and error mapping.
+ *
+ * Statements: db_stmt() hands out the connection's cached statement for an
+ * id (prepared on first use, SQLITE_PREPARE_PERSISTENT) and marks it busy;
+ * db_stmt_done() resets it, clears its bindings and frees it for the next
+ * user. When the cached one is already busy (a callback reading through the
+ * same connection while a list is being stepped) a private statement is
+ * prepared instead and finalized by db_stmt_done(), so a callback can never
+ * reset the statement its caller is stepping.
+ */
+#ifndef FRAME_DB_INT_H
+#define FRAME_DB_INT_H
+
+#include <pthread.h>
+#include <sqlite3.h>
+
+#include "db/db.h"
+#include "db/db_sql.h"
+
+enum {
+#define DB_STMT_ENUM(name, sql) DB_STMT_##name,
+    DB_STMTS(DB_STMT_ENUM)
+#undef DB_STMT_ENUM
+    DB_STMT_COUNT
+};
+
+struct db_conn {
+    sqlite3 *db;
+    db_store *store;
+    sqlite3_stmt *stmt[DB_STMT_COUNT];
+    unsigned char busy[DB_STMT_COUNT];
+    db_conn *next; /* in store->conns, under store->mu */
+};
+
+struct db_store {
+    char *path;
+    pthread_key_t key; /* this thread's db_conn */
+    pthread_mutex_t mu;
+    db_conn *conns;    /* every open connection, closed by db_store_close */
+    int migrated;      /* migrations applied by db_store_open */
+};
+
+/* Busy wait for a lock before giving up with DB_EBUSY, in ms. */
+#define DB_BUSY_TIMEOUT_MS 5000
+
+sqlite3_stmt *db_stmt(db_conn *c, int id, char *err, size_t n);
+void db_stmt_done(db_conn *c, int id, sqlite3_stmt *st);
+
+/* Maps an SQLite result code to DB_E* and writes the message to err. */
+int db_fail(db_conn *c, int rc, char *err, size_t n);
+void db_errf(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+/* BEGIN IMMEDIATE; db_tx_end commits when status >= 0 (returning status, or
+ * the commit's error) and rolls back otherwise (returning status). */
+int db_tx_begin(db_conn *c, char *err, size_t n);
+int64_t db_tx_end(db_conn *c, int64_t status, char *err, size_t n);
+
+/* Runs a statement with no result rows wanted; 0 or a DB_E* code. */
+int db_step_done(db_conn *c, sqlite3_stmt *st, char *err, size_t n);
+
+/* Binding and reading helpers. A NULL string binds SQL NULL; an id <= 0
+ * binds NULL (0 = none). db_col_dup copies a text column (NULL stays NULL)
+ * and sets *oom when a copy fails. db_col_text borrows it. */
+void db_bind_text(sqlite3_stmt *st, int i, const char *s);
+void db_bind_id(sqlite3_stmt *st, int i, int64_t id);
+char *db_col_dup(sqlite3_stmt *st, int col, int *oom);
+char *db_col_text(sqlite3_stmt *st, int col);
+/* db_col_dup when copy, else db_col_text: one reader fills both the owned
+ * rows of *_get and the borrowed rows of the list callbacks. */
+char *db_col(sqlite3_stmt *st, int col, int copy, int *oom);
+/* LIMIT/OFFSET as bound: limit <= 0 = no limit, offset < 0 = 0. */
+void db_bind_page(sqlite3_stmt *st, int i, int limit, int offset);
+/* Steps an INSERT, releases it and returns the new rowid or a DB_E* code. */
+int64_t db_insert_done(db_conn *c, int id, sqlite3_stmt *st, char *err, size_t n);
+
+/* Inserts inside the caller's transaction (db_models.c, db_points.c). */
+int64_t db_model_insert(db_conn *c, const db_model_row *m, char *err, size_t n);
+int64_t db_point_insert(db_conn *c, int64_t model_id, const db_point_row *p, char *err, size_t n);
+
+/* Wall-clock time as unix seconds (leases). */
+double db_now(void);
+
+/* The migrations (db_schema.c): brings c up to DB_SCHEMA_VERSION, one
+ * transaction per version; *applied counts the versions applied. */
+int db_migrate(db_conn *c, int *applied, char *err, size_t n);
+
+#endif
