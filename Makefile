@@ -7,7 +7,7 @@ BUILD   ?= build
 OPT     ?= -O2
 SAN     ?=
 PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka
-CFLAGS  := -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
+CFLAGS  := -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
 LDFLAGS := $(SAN)
@@ -54,9 +54,21 @@ $(BUILD)/frame-server: $(call obj,server/main.c) $(LIBS)
 $(BUILD)/frame: $(call obj,$(CLI_SRC)) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
+# Each test links only the modules below it, so the layering is enforced by the linker.
+$(BUILD)/tests/engine/%: $(BUILD)/obj/tests/engine/%.o $(LIBENGINE)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+$(BUILD)/tests/db/%: $(BUILD)/obj/tests/db/%.o $(LIBDB)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+# make test-engine, test-db, test-api, ...: one module's tests only.
+test-%: deps
+	$(MAKE) $(filter $(BUILD)/tests/$*/%,$(TESTS))
+	@sh tests/run.sh $(BUILD) "tests/$*/"
 
 # make test [T=name]: every test binary (or those whose name contains T),
 # then one summary line "N passed, N failed"; non-zero exit on any failure.

@@ -1,0 +1,228 @@
+/* core.c — problems, body parsing, serialisation, routing, query strings. */
+#include "api/api.h"
+
+#include <ctype.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const struct {
+    int status;
+    const char *slug, *title;
+} problems[] = {
+#define API_P_ROW(name, status, slug, title) {status, slug, title},
+    API_PROBLEMS(API_P_ROW)
+#undef API_P_ROW
+};
+
+int api_problem_status(api_problem_kind kind) { return problems[kind].status; }
+
+int api_problem(api_response *res, api_problem_kind kind, const char *field, const char *fmt, ...)
+{
+    char detail[1024];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(detail, sizeof detail, fmt, ap);
+    va_end(ap);
+    char type[128];
+    snprintf(type, sizeof type, "https://frame.example/problems/%s", problems[kind].slug);
+    if (res->json) json_decref(res->json);
+    res->status = problems[kind].status;
+    res->json = json_pack("{s:s,s:s,s:i,s:s}", "type", type, "title", problems[kind].title,
+                          "status", res->status, "detail", detail);
+    if (field && res->json) json_object_set_new(res->json, "field", json_string(field));
+    return res->status;
+}
+
+/* Nesting depth of a JSON text, outside strings; -1 when unbalanced. */
+static int json_depth(const char *s, size_t n)
+{
+    int depth = 0, max = 0, in_str = 0;
+    for (size_t i = 0; i < n; i++) {
+        char c = s[i];
+        if (in_str) {
+            if (c == '\\') i++;
+            else if (c == '"') in_str = 0;
+        } else if (c == '"') in_str = 1;
+        else if (c == '{' || c == '[') { if (++depth > max) max = depth; }
+        else if (c == '}' || c == ']') depth--;
+    }
+    return max;
+}
+
+json_t *api_parse_body(const char *buf, size_t len, api_response *res)
+{
+    if (!buf || len == 0) {
+        api_problem(res, API_P_INVALID_JSON, "body", "the request needs a JSON body");
+        return NULL;
+    }
+    if (json_depth(buf, len) > API_JSON_MAX_DEPTH) {
+        api_problem(res, API_P_INVALID_JSON, "body", "JSON nesting deeper than %d levels",
+                    API_JSON_MAX_DEPTH);
+        return NULL;
+    }
+    json_error_t e;
+    json_t *j = json_loadb(buf, len, JSON_REJECT_DUPLICATES, &e);
+    if (!j) {
+        api_problem(res, API_P_INVALID_JSON, "body", "line %d, column %d: %s", e.line, e.column,
+                    e.text);
+        return NULL;
+    }
+    return j;
+}
+
+const char *api_response_content_type(const api_response *res)
+{
+    if (res->content_type) return res->content_type;
+    return res->status >= 400 ? "application/problem+json" : "application/json";
+}
+
+char *api_response_body(const api_response *res, size_t *len)
+{
+    char *s;
+    if (res->text) {
+        s = malloc(res->text_len + 1);
+        if (!s) return NULL;
+        memcpy(s, res->text, res->text_len);
+        s[res->text_len] = 0;
+        *len = res->text_len;
+        return s;
+    }
+    if (!res->json) {
+        s = strdup("");
+        *len = 0;
+        return s;
+    }
+    s = json_dumps(res->json, JSON_COMPACT | JSON_REAL_PRECISION(10));
+    if (!s) return NULL;
+    size_t n = strlen(s);
+    char *t = realloc(s, n + 2);
+    if (!t) { free(s); return NULL; }
+    t[n] = '\n';
+    t[n + 1] = 0;
+    *len = n + 1;
+    return t;
+}
+
+void api_response_clear(api_response *res)
+{
+    if (res->json) json_decref(res->json);
+    free(res->text);
+    memset(res, 0, sizeof *res);
+}
+
+/* Matches one pattern against a path; captures the {id} segment. */
+static int pattern_match(const char *pat, const char *path, char *id, size_t idn)
+{
+    while (*pat && *path) {
+        if (strncmp(pat, "{id}", 4) == 0) {
+            const char *end = strchr(path, '/');
+            size_t n = end ? (size_t)(end - path) : strlen(path);
+            if (n == 0 || n >= idn) return 0;
+            memcpy(id, path, n);
+            id[n] = 0;
+            path += n;
+            pat += 4;
+            continue;
+        }
+        if (*pat != *path) return 0;
+        pat++;
+        path++;
+    }
+    return *pat == 0 && *path == 0;
+}
+
+const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn,
+                                 int *path_known, char *allow, size_t allown)
+{
+    *path_known = 0;
+    if (allow && allown) allow[0] = 0;
+    const api_route *hit = NULL;
+    for (int i = 0; i < api_nroutes; i++) {
+        char tmp[128];
+        if (!pattern_match(api_routes[i].pattern, path, tmp, sizeof tmp)) continue;
+        *path_known = 1;
+        if (allow && strstr(allow, api_routes[i].method) == NULL) {
+            size_t k = strlen(allow);
+            snprintf(allow + k, allown - k, "%s%s", k ? ", " : "", api_routes[i].method);
+        }
+        if (!hit && strcmp(api_routes[i].method, method) == 0) {
+            hit = &api_routes[i];
+            snprintf(id, idn, "%s", tmp[0] && strstr(hit->pattern, "{id}") ? tmp : "");
+        }
+    }
+    return hit;
+}
+
+int api_route_index(const api_route *r)
+{
+    return r ? (int)(r - api_routes) : -1;
+}
+
+int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
+{
+    char id[128] = "", allow[64];
+    int known;
+    const api_route *r = api_route_match(req0->method, req0->path, id, sizeof id, &known, allow,
+                                         sizeof allow);
+    if (!r) {
+        if (known) {
+            snprintf(res->allow, sizeof res->allow, "%s", allow);
+            return api_problem(res, API_P_METHOD, NULL, "%s is not allowed on %s (allowed: %s)",
+                               req0->method, req0->path, allow);
+        }
+        return api_problem(res, API_P_NOT_FOUND, NULL, "no resource at %s", req0->path);
+    }
+    api_request req = *req0;
+    req.id = id[0] ? id : NULL;
+    json_t *parsed = NULL;
+    int json_type = !req.content_type || strstr(req.content_type, "json") != NULL;
+    if ((r->flags & API_JSON_BODY) && !req.body && json_type) {
+        parsed = api_parse_body(req.raw_body, req.raw_len, res);
+        if (!parsed) return res->status;
+        if (!json_is_object(parsed)) {
+            json_decref(parsed);
+            return api_problem(res, API_P_INVALID_JSON, "body", "the body must be a JSON object");
+        }
+        req.body = parsed;
+    }
+    int rc = r->handler(ctx, &req, res);
+    if (parsed) json_decref(parsed);
+    return rc;
+}
+
+static int hexval(int c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    c = tolower(c);
+    return (c >= 'a' && c <= 'f') ? c - 'a' + 10 : -1;
+}
+
+int api_query_get(const char *query, const char *key, char *out, size_t n)
+{
+    if (!query || !n) return 0;
+    size_t klen = strlen(key);
+    const char *p = query;
+    while (*p) {
+        const char *amp = strchr(p, '&');
+        size_t len = amp ? (size_t)(amp - p) : strlen(p);
+        if (len > klen && strncmp(p, key, klen) == 0 && p[klen] == '=') {
+            size_t o = 0;
+            for (size_t i = klen + 1; i < len && o + 1 < n; i++) {
+                int c = (unsigned char)p[i];
+                if (c == '+') c = ' ';
+                else if (c == '%' && i + 2 < len + 1 && hexval(p[i + 1]) >= 0 && hexval(p[i + 2]) >= 0) {
+                    c = hexval(p[i + 1]) * 16 + hexval(p[i + 2]);
+                    i += 2;
+                }
+                out[o++] = (char)c;
+            }
+            out[o] = 0;
+            return 1;
+        }
+        if (!amp) break;
+        p = amp + 1;
+    }
+    return 0;
+}

@@ -1,0 +1,326 @@
+/* store.c — handlers over the stored objects: datasets, models, jobs, and
+ * the endpoints whose issues have not landed yet (501). */
+#include "api/handlers.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static json_t *parse_text(const char *s)
+{
+    if (!s) return json_null();
+    json_t *j = json_loads(s, 0, NULL);
+    return j ? j : json_string(s);
+}
+
+static int paging(const api_request *req, api_response *res, int *limit, int *offset)
+{
+    char buf[32];
+    *limit = 50;
+    *offset = 0;
+    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 1 || v > 1000)
+            return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
+        *limit = (int)v;
+    }
+    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 0 || v > 100000000)
+            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
+        *offset = (int)v;
+    }
+    return 0;
+}
+
+static long long need_id(const api_request *req, api_response *res, const char *what)
+{
+    long long id = api_parse_id(req->id);
+    if (!id) api_problem(res, API_P_NOT_FOUND, "id", "%s id must be a positive integer", what);
+    return id;
+}
+
+/* ---- datasets ---- */
+
+static int dataset_row_cb(const db_dataset_row *r, void *ud)
+{
+    json_array_append_new(ud, json_pack("{s:I,s:s,s:s?,s:I,s:i,s:i,s:s?}", "id", (json_int_t)r->id,
+                                        "name", r->name ? r->name : "", "source", r->source,
+                                        "rotor_id", (json_int_t)r->rotor_id, "conditions",
+                                        r->nconditions, "observers", r->nobservers, "created_at",
+                                        r->created_at));
+    return 0;
+}
+
+int api_datasets_list(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    int limit, offset;
+    if (paging(req, res, &limit, &offset)) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    json_t *list = json_array();
+    db_dataset_list(c, limit, offset, dataset_row_cb, list);
+    res->status = 200;
+    res->json = json_pack("{s:o,s:i,s:i}", "datasets", list, "limit", limit, "offset", offset);
+    return 200;
+}
+
+int api_datasets_get(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    long long id = need_id(req, res, "dataset");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    char *doc = NULL;
+    if (db_dataset_get(c, id, &doc) != DB_OK)
+        return api_problem(res, API_P_NOT_FOUND, "id", "no dataset %lld", id);
+    json_t *j = parse_text(doc);
+    free(doc);
+    if (json_is_object(j)) json_object_set_new(j, "id", json_integer(id));
+    res->status = 200;
+    res->json = j;
+    return 200;
+}
+
+int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "POST /datasets (validated measurement datasets)", 4);
+}
+
+/* ---- models ---- */
+
+static json_t *point_json(const db_point_row *p)
+{
+    json_t *cond = json_pack("{s:f,s:f,s:f,s:f}", "mu", p->mu, "mach_hover", p->mach_hover, "ct",
+                             p->ct, "lambda", p->lambda);
+    json_t *j = json_pack("{s:I,s:s?,s:o,s:o}", "id", (json_int_t)p->id, "label", p->label,
+                          "condition", cond, "params", parse_text(p->params_json));
+    if (p->fit_json) json_object_set_new(j, "fit", parse_text(p->fit_json));
+    return j;
+}
+
+static int point_cb(const db_point_row *p, void *ud)
+{
+    json_array_append_new(ud, point_json(p));
+    return 0;
+}
+
+static json_t *model_json(db_conn *c, const db_model_row *m, int with_points)
+{
+    json_t *j = json_pack("{s:I,s:s?,s:s?,s:o,s:s?}", "id", (json_int_t)m->id, "name", m->name,
+                          "mode", m->mode, "effects", parse_text(m->effects_json), "created_at",
+                          m->created_at);
+    json_object_set_new(j, "rotor_id", json_integer(m->rotor_id));
+    json_object_set_new(j, "parent_model_id", m->parent_id ? json_integer(m->parent_id) : json_null());
+    json_object_set_new(j, "dataset_id", m->dataset_id ? json_integer(m->dataset_id) : json_null());
+    if (m->report_json) json_object_set_new(j, "report", parse_text(m->report_json));
+    if (with_points) {
+        char *name = NULL, *rotor = NULL;
+        if (db_rotor_get(c, m->rotor_id, &name, &rotor) == DB_OK)
+            json_object_set_new(j, "rotor", parse_text(rotor));
+        free(name);
+        free(rotor);
+        json_t *pts = json_array();
+        db_point_list(c, m->id, point_cb, pts);
+        json_object_set_new(j, "points", pts);
+    }
+    return j;
+}
+
+typedef struct { db_conn *c; json_t *list; int with_points; } model_list_ud;
+
+static int model_cb(const db_model_row *m, void *ud)
+{
+    model_list_ud *u = ud;
+    json_array_append_new(u->list, model_json(u->c, m, u->with_points));
+    return 0;
+}
+
+int api_models_list(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    int limit, offset;
+    if (paging(req, res, &limit, &offset)) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    model_list_ud u = {c, json_array(), 0};
+    db_model_list(c, limit, offset, model_cb, &u);
+    res->status = 200;
+    res->json = json_pack("{s:o,s:i,s:i}", "models", u.list, "limit", limit, "offset", offset);
+    return 200;
+}
+
+int api_models_get(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    long long id = need_id(req, res, "model");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    db_model_row m = {0};
+    if (db_model_get(c, id, &m) != DB_OK)
+        return api_problem(res, API_P_NOT_FOUND, "id", "no model %lld", id);
+    res->json = model_json(c, &m, 1);
+    db_model_clear(&m);
+    res->status = 200;
+    return 200;
+}
+
+int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    long long id = need_id(req, res, "model");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    model_list_ud u = {c, json_array(), 0};
+    if (db_model_lineage(c, id, model_cb, &u) != DB_OK || json_array_size(u.list) == 0) {
+        json_decref(u.list);
+        return api_problem(res, API_P_NOT_FOUND, "id", "no model %lld", id);
+    }
+    res->status = 200;
+    res->json = json_pack("{s:I,s:o}", "model_id", (json_int_t)id, "versions", u.list);
+    return 200;
+}
+
+int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "GET /models/{id}/compare", 6);
+}
+
+int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "GET /models/{id}/diagnose", 6);
+}
+
+/* ---- jobs ---- */
+
+static json_t *job_json(const db_job_row *j)
+{
+    json_t *o = json_pack("{s:I,s:s?,s:s?,s:f,s:I,s:I,s:s?,s:s?,s:s?}", "id", (json_int_t)j->id,
+                          "kind", j->kind, "state", j->state, "progress", j->progress, "iteration",
+                          (json_int_t)j->iteration, "evaluations", (json_int_t)j->evaluations,
+                          "created_at", j->created_at, "started_at", j->started_at, "finished_at",
+                          j->finished_at);
+    if (j->iteration > 0 || j->best_error > 0) json_object_set_new(o, "best_error", json_real(j->best_error));
+    if (j->model_id) json_object_set_new(o, "model_id", json_integer(j->model_id));
+    if (j->dataset_id) json_object_set_new(o, "dataset_id", json_integer(j->dataset_id));
+    if (j->error) json_object_set_new(o, "error", json_string(j->error));
+    if (j->progress_json) json_object_set_new(o, "detail", parse_text(j->progress_json));
+    if (j->result_json) json_object_set_new(o, "result", parse_text(j->result_json));
+    json_object_set_new(o, "attempts", json_integer(j->attempts));
+    return o;
+}
+
+static int job_cb(const db_job_row *j, void *ud)
+{
+    json_array_append_new(ud, job_json(j));
+    return 0;
+}
+
+int api_jobs_list(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    int limit, offset;
+    if (paging(req, res, &limit, &offset)) return res->status;
+    char state[32];
+    const char *st = NULL;
+    if (api_query_get(req->query, "state", state, sizeof state)) {
+        static const char *ok[] = {"queued", "running", "succeeded", "failed", "cancelled"};
+        for (int i = 0; i < 5; i++)
+            if (strcmp(state, ok[i]) == 0) st = ok[i];
+        if (!st)
+            return api_problem(res, API_P_BAD_REQUEST, "state",
+                               "state must be one of queued, running, succeeded, failed, cancelled");
+    }
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    json_t *list = json_array();
+    db_job_list(c, st, limit, offset, job_cb, list);
+    res->status = 200;
+    res->json = json_pack("{s:o,s:i,s:i}", "jobs", list, "limit", limit, "offset", offset);
+    return 200;
+}
+
+int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    long long id = need_id(req, res, "job");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    db_job_row j = {0};
+    if (db_job_get(c, id, &j) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
+    res->json = job_json(&j);
+    db_job_clear(&j);
+    res->status = 200;
+    return 200;
+}
+
+int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    long long id = need_id(req, res, "job");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    int rc = db_job_cancel(c, id);
+    if (rc == DB_ENOTFOUND) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
+    if (rc == DB_ECONFLICT)
+        return api_problem(res, API_P_CONFLICT, "id", "job %lld has already finished", id);
+    if (rc != DB_OK) return api_problem(res, API_P_INTERNAL, NULL, "cannot cancel job %lld", id);
+    return api_jobs_get(ctx, req, res) == 200 ? (res->status = 202) : res->status;
+}
+
+int api_jobs_events(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "GET /jobs/{id}/events", 4);
+}
+
+/* ---- endpoints of later issues ---- */
+
+int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "POST /identify", 4);
+}
+
+int api_process(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "POST /process", 8);
+}
+
+int api_predict(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "POST /predict", 5);
+}
+
+int api_hemispheres_list(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "GET /hemispheres", 9);
+}
+
+int api_hemispheres_import(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "POST /hemispheres", 9);
+}
+
+int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    return api_not_implemented(res, "GET /hemispheres/{id}", 9);
+}

@@ -1,0 +1,144 @@
+/* system.c — /health, /ready, /metrics, /openapi.json, /effects and the
+ * small shared helpers of the handlers. */
+#include "api/handlers.h"
+#include "engine/effects.h"
+#include "engine/engine.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+int api_not_implemented(api_response *res, const char *what, int issue)
+{
+    return api_problem(res, API_P_NOT_IMPLEMENTED, NULL,
+                       "%s is not implemented yet (tracked in issue %d)", what, issue);
+}
+
+long long api_parse_id(const char *s)
+{
+    if (!s || !*s) return 0;
+    char *end;
+    errno = 0;
+    long long v = strtoll(s, &end, 10);
+    return (errno || *end || v <= 0) ? 0 : v;
+}
+
+db_conn *api_conn(api_ctx *ctx, api_response *res)
+{
+    char err[256] = "";
+    db_conn *c = ctx->store && ctx->db_ready ? db_conn_get(ctx->store, err, sizeof err) : NULL;
+    if (!c)
+        api_problem(res, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
+                    err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
+    return c;
+}
+
+static json_t *db_status(api_ctx *ctx, int *ok)
+{
+    json_t *d = json_object();
+    *ok = 0;
+    if (ctx->store) json_object_set_new(d, "path", json_string(db_store_path(ctx->store)));
+    if (ctx->store && ctx->db_ready) {
+        char err[256];
+        db_conn *c = db_conn_get(ctx->store, err, sizeof err);
+        if (c) {
+            int v = db_schema_version(c);
+            *ok = v == DB_SCHEMA_VERSION;
+            json_object_set_new(d, "schema_version", json_integer(v));
+        } else {
+            json_object_set_new(d, "error", json_string(err));
+        }
+    } else if (ctx->db_error) {
+        json_object_set_new(d, "error", json_string(ctx->db_error));
+    }
+    json_object_set_new(d, "ok", json_boolean(*ok));
+    return d;
+}
+
+int api_health(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)req;
+    int ok;
+    json_t *db = db_status(ctx, &ok);
+    int qlen = ctx->queue_length ? ctx->queue_length(ctx->host) : 0;
+    res->status = 200; /* liveness: the process answers, whatever the database says */
+    res->json = json_pack("{s:s,s:s,s:o,s:i,s:i,s:b}", "status", ok ? "ok" : "degraded", "version",
+                          FRAME_VERSION, "database", db, "workers", ctx->workers, "queue_length",
+                          qlen, "ready", ok);
+    return res->status;
+}
+
+int api_ready(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)req;
+    int ok;
+    json_t *db = db_status(ctx, &ok);
+    res->status = ok ? 200 : 503;
+    res->json = json_pack("{s:b,s:o}", "ready", ok, "database", db);
+    return res->status;
+}
+
+int api_metrics(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)req;
+    res->text = api_metrics_render(ctx, &res->text_len);
+    if (!res->text) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    res->status = 200;
+    res->content_type = "text/plain; version=0.0.4; charset=utf-8";
+    return 200;
+}
+
+int api_openapi(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)req;
+    const char *path = ctx->openapi_path ? ctx->openapi_path : "api/openapi.json";
+    json_error_t e;
+    json_t *doc = json_load_file(path, 0, &e);
+    if (!doc) return api_problem(res, API_P_INTERNAL, NULL, "cannot read %s: %s", path, e.text);
+    res->status = 200;
+    res->json = doc;
+    return 200;
+}
+
+static json_t *effect_json(int i)
+{
+    const effects_effect *e = effects_get(i);
+    json_t *params = json_array();
+    for (int k = 0; k < effects_param_count(); k++) {
+        if (effects_param_owner(k) != i) continue;
+        const effects_param *p = effects_param_get(k);
+        json_array_append_new(params, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name,
+                                                "unit", p->unit, "default", p->def, "min", p->lo,
+                                                "max", p->hi, "description", p->description,
+                                                "linear", p->linear));
+    }
+    json_t *comps = json_array();
+    char buf[256];
+    snprintf(buf, sizeof buf, "%s", e->components ? e->components : "");
+    for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save))
+        json_array_append_new(comps, json_string(t));
+    return json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description,
+                     "signature", e->signature, "components", comps, "default_on", e->default_on,
+                     "params", params);
+}
+
+int api_effects(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    (void)ctx;
+    (void)req;
+    json_t *list = json_array();
+    for (int i = 0; i < effects_count(); i++) json_array_append_new(list, effect_json(i));
+    json_t *core = json_array();
+    for (int k = 0; k < effects_param_count(); k++) {
+        if (effects_param_owner(k) != -1) continue;
+        const effects_param *p = effects_param_get(k);
+        json_array_append_new(core, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name,
+                                              "unit", p->unit, "default", p->def, "min", p->lo,
+                                              "max", p->hi, "description", p->description,
+                                              "linear", p->linear));
+    }
+    res->status = 200;
+    res->json = json_pack("{s:o,s:o}", "effects", list, "core_params", core);
+    return 200;
+}

@@ -1,0 +1,53 @@
+/* validate.h — request objects (rotor, condition, observers, params,
+ * effects, options) from JSON to engine structs, validated in one place per
+ * object. Every error fills res with a 422 problem naming the field by its
+ * JSON path and returns nonzero.
+ *
+ * Ownership: an api_rotor owns the section arrays its engine_rotor points
+ * to (api_rotor_free); api_observers owns its arrays (api_observers_free). */
+#ifndef FRAME_API_VALIDATE_H
+#define FRAME_API_VALIDATE_H
+
+#include "api/api.h"
+#include "engine/engine.h"
+
+typedef struct {
+    engine_rotor r;
+    double *sec;          /* storage of the section tables */
+    char name[128];
+} api_rotor;
+
+typedef struct {
+    int n;
+    engine_observer *xyz;
+    double *azimuth_deg, *elevation_deg, *radius_m;
+    char (*label)[64];
+} api_observers;
+
+typedef struct {
+    engine_loads l;
+    double *store;
+} api_loads;
+
+int api_rotor_parse(const json_t *j, const char *path, api_rotor *out, api_response *res);
+void api_rotor_free(api_rotor *r);
+int api_condition_parse(const json_t *j, const char *path, engine_condition *out, api_response *res);
+int api_observers_parse(const json_t *j, const char *path, api_observers *out, api_response *res);
+void api_observers_free(api_observers *o);
+/* params: starts from the registry defaults; effects likewise. */
+int api_params_parse(const json_t *j, const char *path, double *params, api_response *res);
+int api_effects_parse(const json_t *j, const char *path, unsigned char *effects, api_response *res);
+int api_loads_parse(const json_t *j, const char *path, api_loads *out, api_response *res);
+void api_loads_free(api_loads *l);
+/* A number field: required or default, finite, in [lo, hi]. */
+int api_number(const json_t *obj, const char *key, const char *path, int required, double def,
+               double lo, double hi, double *out, api_response *res);
+int api_integer(const json_t *obj, const char *key, const char *path, int required, long def,
+                long lo, long hi, long *out, api_response *res);
+/* Refuses members of obj not in the NULL-terminated list known. */
+int api_only_keys(const json_t *obj, const char *path, const char *const *known, api_response *res);
+
+json_t *api_params_json(const double *params);
+json_t *api_effects_json(const unsigned char *effects);
+
+#endif

@@ -1,0 +1,30 @@
+/* config.h — the server's settings: one table read by the command line, the
+ * environment (FRAME_<FLAG>) and /health. */
+#ifndef FRAME_SERVER_CONFIG_H
+#define FRAME_SERVER_CONFIG_H
+
+#include <stddef.h>
+
+typedef struct {
+    char host[128];
+    int port;
+    char db[512];
+    int workers;
+    char web[512];
+    char api_key[256];
+    char openapi[512];
+    int threads;            /* HTTP thread pool */
+    int compute_threads;    /* threads one hemisphere request may use */
+    int max_connections;
+    int per_ip_connections;
+    int timeout_s;          /* idle connection timeout */
+    long memory_limit;      /* per-connection memory (bytes) */
+    int seed;               /* seed an empty store with the demo models */
+    int quiet;              /* no access log */
+} server_config;
+
+/* Defaults, then environment, then argv. Returns 0, 1 for --help (usage
+ * printed into msg), or -1 with the error in msg. */
+int config_load(server_config *c, int argc, char **argv, char *msg, size_t n);
+
+#endif

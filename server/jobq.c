@@ -1,0 +1,124 @@
+/* jobq.c — fixed pool of worker threads over the jobs table. */
+#include "server/jobq.h"
+#include "api/jobs.h"
+
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+struct jobq {
+    api_ctx *api;
+    int n;
+    pthread_t *threads;
+    pthread_mutex_t mu;
+    pthread_cond_t cv;
+    volatile int stop;
+    int pending;
+};
+
+typedef struct {
+    jobq *q;
+    int index;
+} worker_arg;
+
+static void *worker(void *p)
+{
+    worker_arg *w = p;
+    jobq *q = w->q;
+    char owner[96], host[64] = "host";
+    gethostname(host, sizeof host - 1);
+    snprintf(owner, sizeof owner, "%s:%d:%d", host, (int)getpid(), w->index);
+    char err[256];
+    db_conn *c = db_conn_get(q->api->store, err, sizeof err);
+    while (!q->stop && c) {
+        db_job_row job = {0};
+        int64_t id = db_job_claim(c, owner, API_JOB_LEASE_S, &job);
+        if (id > 0) {
+            api_job_env env = {owner, &q->stop};
+            api_job_run(q->api, c, &job, &env);
+            db_job_clear(&job);
+            continue;
+        }
+        /* nothing to do: sleep until notified, or poll for expired leases */
+        pthread_mutex_lock(&q->mu);
+        if (!q->pending && !q->stop) {
+            struct timespec ts;
+            clock_gettime(CLOCK_REALTIME, &ts);
+            ts.tv_sec += 2;
+            pthread_cond_timedwait(&q->cv, &q->mu, &ts);
+        }
+        if (q->pending) q->pending--;
+        pthread_mutex_unlock(&q->mu);
+    }
+    free(w);
+    return NULL;
+}
+
+jobq *jobq_start(api_ctx *api, int workers, char *err, size_t n)
+{
+    jobq *q = calloc(1, sizeof *q);
+    if (!q || !(q->threads = calloc((size_t)workers, sizeof *q->threads))) {
+        free(q);
+        snprintf(err, n, "out of memory");
+        return NULL;
+    }
+    q->api = api;
+    pthread_mutex_init(&q->mu, NULL);
+    pthread_cond_init(&q->cv, NULL);
+    for (int i = 0; i < workers; i++) {
+        worker_arg *w = malloc(sizeof *w);
+        if (!w) break;
+        *w = (worker_arg){q, i};
+        if (pthread_create(&q->threads[q->n], NULL, worker, w) != 0) {
+            free(w);
+            break;
+        }
+        q->n++;
+    }
+    if (q->n == 0) {
+        snprintf(err, n, "cannot start worker threads");
+        free(q->threads);
+        free(q);
+        return NULL;
+    }
+    api->queue_length = jobq_length;
+    api->host = q;
+    api->job_submitted = (void (*)(void *))jobq_notify;
+    return q;
+}
+
+void jobq_notify(jobq *q)
+{
+    if (!q) return;
+    pthread_mutex_lock(&q->mu);
+    q->pending++;
+    pthread_cond_signal(&q->cv);
+    pthread_mutex_unlock(&q->mu);
+}
+
+int jobq_length(void *p)
+{
+    jobq *q = p;
+    char err[128];
+    db_conn *c = q && q->api->store ? db_conn_get(q->api->store, err, sizeof err) : NULL;
+    return c ? db_job_count(c, "queued") : 0;
+}
+
+void jobq_stop(jobq *q)
+{
+    if (!q) return;
+    pthread_mutex_lock(&q->mu);
+    q->stop = 1;
+    pthread_cond_broadcast(&q->cv);
+    pthread_mutex_unlock(&q->mu);
+    for (int i = 0; i < q->n; i++) pthread_join(q->threads[i], NULL);
+    q->api->queue_length = NULL;
+    q->api->host = NULL;
+    free(q->threads);
+    pthread_mutex_destroy(&q->mu);
+    pthread_cond_destroy(&q->cv);
+    free(q);
+}

@@ -1,0 +1,87 @@
+/* main.c — frame-server: configuration, store, HTTP, job workers, signals.
+ * SIGTERM/SIGINT: stop accepting, finish in-flight requests, checkpoint
+ * running jobs (the workers stop between iterations), exit 0. */
+#include "api/api.h"
+#include "server/config.h"
+#include "server/http.h"
+#include "server/jobq.h"
+
+#include <errno.h>
+#include <libgen.h>
+#include <pthread.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+static int mkdir_parent(const char *path)
+{
+    char tmp[512];
+    snprintf(tmp, sizeof tmp, "%s", path);
+    char *dir = dirname(tmp);
+    if (strcmp(dir, ".") == 0 || strcmp(dir, "/") == 0) return 0;
+    char p[512];
+    size_t n = 0;
+    for (const char *c = dir; *c && n + 1 < sizeof p; c++) {
+        p[n++] = *c;
+        p[n] = 0;
+        if ((*c == '/' && n > 1) || c[1] == 0)
+            if (mkdir(p, 0775) != 0 && errno != EEXIST) return -1;
+    }
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    server_config cfg;
+    char msg[4096];
+    int rc = config_load(&cfg, argc, argv, msg, sizeof msg);
+    if (rc) {
+        fprintf(rc > 0 ? stdout : stderr, "%s\n", msg);
+        return rc > 0 ? 0 : 2;
+    }
+    signal(SIGPIPE, SIG_IGN);
+    sigset_t sigs;
+    sigemptyset(&sigs);
+    sigaddset(&sigs, SIGTERM);
+    sigaddset(&sigs, SIGINT);
+    pthread_sigmask(SIG_BLOCK, &sigs, NULL); /* every thread inherits the mask; main waits */
+
+    api_ctx api = {0};
+    api.workers = cfg.workers;
+    api.compute_threads = cfg.compute_threads;
+    api.openapi_path = cfg.openapi;
+    char err[512] = "";
+    if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
+    api.store = db_store_open(cfg.db, err, sizeof err);
+    if (!api.store) {
+        fprintf(stderr, "frame-server: database %s: %s (serving without it; /ready says 503)\n", cfg.db, err);
+        api.db_error = strdup(err);
+    } else {
+        api.db_ready = 1;
+        if (cfg.seed && api_seed_demo(&api, err, sizeof err) < 0)
+            fprintf(stderr, "frame-server: seeding the demo models failed: %s\n", err);
+    }
+    jobq *q = api.store ? jobq_start(&api, cfg.workers, err, sizeof err) : NULL;
+    if (api.store && !q) fprintf(stderr, "frame-server: job workers: %s\n", err);
+    http_server *http = http_start(&cfg, &api, err, sizeof err);
+    if (!http) {
+        fprintf(stderr, "frame-server: %s\n", err);
+        jobq_stop(q);
+        db_store_close(api.store);
+        return 1;
+    }
+    printf("listening on http://%s:%d\n", cfg.host, http_port(http));
+    fflush(stdout);
+
+    int sig = 0;
+    sigwait(&sigs, &sig);
+    fprintf(stderr, "frame-server: %s, shutting down\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+    http_quiesce(http);
+    jobq_stop(q);   /* workers checkpoint and release their jobs */
+    http_stop(http); /* waits for in-flight requests */
+    db_store_close(api.store);
+    free((char *)api.db_error);
+    return 0;
+}
