@@ -109,19 +109,21 @@ static const char *mime_of(const char *path)
 static enum MHD_Result serve_static(http_server *s, struct MHD_Connection *con, conn_state *st,
                                     const char *url)
 {
+    char missing[320];
+    snprintf(missing, sizeof missing, "no resource at %s", url);
     if (!s->web_root[0] || strstr(url, "..") || strchr(url, '\\') || strstr(url, "//"))
-        return send_problem(con, st, API_P_NOT_FOUND, NULL, "no such resource", NULL);
+        return send_problem(con, st, API_P_NOT_FOUND, NULL, missing, NULL);
     char path[PATH_MAX], real[PATH_MAX];
     const char *rel = strcmp(url, "/") == 0 ? "/index.html" : url;
     if ((size_t)snprintf(path, sizeof path, "%s%s", s->web_root, rel) >= sizeof path ||
         !realpath(path, real) || strncmp(real, s->web_root, strlen(s->web_root)) != 0 ||
         (real[strlen(s->web_root)] != '/' && real[strlen(s->web_root)] != 0))
-        return send_problem(con, st, API_P_NOT_FOUND, NULL, "no such resource", NULL);
+        return send_problem(con, st, API_P_NOT_FOUND, NULL, missing, NULL);
     int fd = open(real, O_RDONLY | O_CLOEXEC);
     struct stat sb;
     if (fd < 0 || fstat(fd, &sb) != 0 || !S_ISREG(sb.st_mode)) {
         if (fd >= 0) close(fd);
-        return send_problem(con, st, API_P_NOT_FOUND, NULL, "no such resource", NULL);
+        return send_problem(con, st, API_P_NOT_FOUND, NULL, missing, NULL);
     }
     struct MHD_Response *r = MHD_create_response_from_fd((uint64_t)sb.st_size, fd);
     if (!r) {
