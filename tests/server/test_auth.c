@@ -39,7 +39,8 @@ static long status_of(const char *method, const char *path, const char *auth, ch
 {
     const char *h[] = {"Content-Type: application/json", auth, NULL};
     th_response r;
-    assert_int_equal(th_request(&srv, method, path, "{}", 2, auth ? h : h, &r), 0);
+    int body = strcmp(method, "DELETE") != 0;
+    assert_int_equal(th_request(&srv, method, path, body ? "{}" : NULL, body ? 2 : 0, h, &r), 0);
     long s = r.status;
     if (ctype) snprintf(ctype, n, "%s", r.content_type);
     th_response_free(&r);
