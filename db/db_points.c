@@ -209,7 +209,7 @@ static int cand_collect(db_conn *c, int id, sqlite3_stmt *st, const double g[4],
     if (status == DB_OK && rc != SQLITE_DONE)
         status = db_fail(c, rc, NULL, 0);
     db_stmt_done(c, id, st);
-    if (status == DB_OK)
+    if (status == DB_OK && cs->n > 1)
         qsort(cs->v, cs->n, sizeof *cs->v, cand_cmp);
     return status;
 }

@@ -25,22 +25,6 @@ typedef struct {
     db_conn *c;
 } fixture;
 
-static int setup(void **state)
-{
-    fixture *f = calloc(1, sizeof *f);
-    char err[256] = "";
-    snprintf(f->dir, sizeof f->dir, "/tmp/frame-jobs-XXXXXX");
-    if (!mkdtemp(f->dir))
-        return -1;
-    snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
-    f->s = db_store_open(f->path, err, sizeof err);
-    f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
-    *state = f;
-    if (!f->c)
-        fprintf(stderr, "open: %s\n", err);
-    return f->c ? 0 : -1;
-}
-
 static int teardown(void **state)
 {
     fixture *f = *state;
@@ -54,6 +38,26 @@ static int teardown(void **state)
     rmdir(f->dir);
     free(f);
     return 0;
+}
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    char err[256] = "";
+    snprintf(f->dir, sizeof f->dir, "/tmp/frame-jobs-XXXXXX");
+    if (!mkdtemp(f->dir)) {
+        free(f);
+        return -1;
+    }
+    snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
+    f->s = db_store_open(f->path, err, sizeof err);
+    f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
+    *state = f;
+    if (f->c)
+        return 0;
+    fprintf(stderr, "open: %s\n", err);
+    teardown(state);
+    return -1;
 }
 
 static void sleep_s(double s)

@@ -36,24 +36,6 @@ static void remove_db_files(const char *path)
     }
 }
 
-static int setup(void **state)
-{
-    fixture *f = calloc(1, sizeof *f);
-    char err[256] = "";
-    snprintf(f->dir, sizeof f->dir, "/tmp/frame-db-XXXXXX");
-    if (!mkdtemp(f->dir))
-        return -1;
-    snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
-    f->s = db_store_open(f->path, err, sizeof err);
-    if (!f->s) {
-        fprintf(stderr, "open: %s\n", err);
-        return -1;
-    }
-    f->c = db_conn_get(f->s, err, sizeof err);
-    *state = f;
-    return f->c ? 0 : -1;
-}
-
 static int teardown(void **state)
 {
     fixture *f = *state;
@@ -65,6 +47,26 @@ static int teardown(void **state)
     rmdir(f->dir);
     free(f);
     return 0;
+}
+
+static int setup(void **state)
+{
+    fixture *f = calloc(1, sizeof *f);
+    char err[256] = "";
+    snprintf(f->dir, sizeof f->dir, "/tmp/frame-db-XXXXXX");
+    if (!mkdtemp(f->dir)) {
+        free(f);
+        return -1;
+    }
+    snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
+    f->s = db_store_open(f->path, err, sizeof err);
+    f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
+    *state = f;
+    if (f->c)
+        return 0;
+    fprintf(stderr, "open: %s\n", err);
+    teardown(state);
+    return -1;
 }
 
 static const char rotor_json[] = "{\"radius_m\":2.385,\"blades\":4,\"chord_m\":0.1905,\"twist_deg\":-8.0}";
@@ -559,7 +561,7 @@ static int64_t fill_model(fixture *f, int npts, db_point_row *pts)
 static void check_nearest(db_conn *c, int64_t model, const db_point_row *pts, int npts,
                           const double g[4], const double s[4], int k)
 {
-    ref_point ref[400];
+    ref_point ref[400] = {{0, 0}};
     for (int i = 0; i < npts; i++) {
         double p[4] = {pts[i].mu, pts[i].mach_hover, pts[i].ct, pts[i].lambda}, d2 = 0;
         for (int j = 0; j < 4; j++)
