@@ -1,0 +1,347 @@
+/* bvi.c — wake-induced section loads (see bvi.h). */
+#include "engine/bvi.h"
+#include "engine/indicial.h"
+#include "engine/vortex.h"
+#include "engine/wake.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define BVI_PAD 4 /* sections padded to a multiple of the kernel's vector width */
+
+struct bvi_workspace {
+    int b, nsec, npad, nazi, revs;
+    int q;               /* azimuth steps per wake segment */
+    double near_deg;     /* own-blade near wake left out */
+    double *r, *chord;   /* [nsec] */
+    double *px;          /* [npad] section radii, padded */
+    double *cs, *sn;     /* [nazi] cos, sin of 2 pi j / nazi */
+    int maxnodes;        /* revs * nazi + 1 */
+    /* per wake-age node k (age k q dpsi) */
+    double *rv, *mxphi, *za, *zb, *zc, *zd, *rc4;
+    /* one blade's chain in the rotating frame of the loaded blade */
+    double *nx, *ny, *nz, *ng, *g4pi;
+    double *w0;          /* [nazi][npad] z velocity of the blade being computed */
+    double *lscr;        /* [npad] */
+    double *alpha, *ds;  /* [nazi] indicial scratch */
+    double *w;           /* [b][nazi][nsec] last velocity */
+    int have_w;
+};
+
+static int fail(char *err, size_t n, const char *msg, double v)
+{
+    if (err && n)
+        snprintf(err, n, "%s (got %g)", msg, v);
+    return -1;
+}
+
+void bvi_free(bvi_workspace *ws)
+{
+    if (!ws)
+        return;
+    double **arr[] = {&ws->r, &ws->chord, &ws->px, &ws->cs, &ws->sn, &ws->rv, &ws->mxphi,
+                      &ws->za, &ws->zb, &ws->zc, &ws->zd, &ws->rc4, &ws->nx, &ws->ny,
+                      &ws->nz, &ws->ng, &ws->g4pi, &ws->w0, &ws->lscr, &ws->alpha, &ws->ds,
+                      &ws->w};
+    for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++)
+        free(*arr[k]);
+    free(ws);
+}
+
+static int alloc_validate(int blades, int nsec, const double *r, const double *chord,
+                          int nazi, int wake_revs, char *err, size_t n)
+{
+    if (blades < 1 || blades > BVI_MAX_BLADES)
+        return fail(err, n, "bvi: blades must lie in [1, 12]", blades);
+    if (nsec < 1 || nsec > BVI_MAX_SECTIONS || !r || !chord)
+        return fail(err, n, "bvi: need 1..256 sections with radii and chords", nsec);
+    if (nazi < 8 || nazi > BVI_MAX_AZIMUTHS)
+        return fail(err, n, "bvi: azimuth steps must lie in [8, 8192]", nazi);
+    if (wake_revs > BVI_MAX_WAKE_REVS)
+        return fail(err, n, "bvi: wake revolutions must be <= 16", wake_revs);
+    for (int i = 0; i < nsec; i++) {
+        if (!(r[i] > 0.0 && r[i] <= 1.5))
+            return fail(err, n, "bvi: section radius must lie in (0, 1.5] R", r[i]);
+        if (!(chord[i] > 0.0 && chord[i] < 1.0))
+            return fail(err, n, "bvi: section chord must lie in (0, 1) R", chord[i]);
+    }
+    return 0;
+}
+
+bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *chord,
+                         int nazi, int wake_revs, char *err, size_t n)
+{
+    if (alloc_validate(blades, nsec, r, chord, nazi, wake_revs, err, n) != 0)
+        return NULL;
+    bvi_workspace *ws = calloc(1, sizeof *ws);
+    if (!ws) {
+        fail(err, n, "bvi: out of memory", 0.0);
+        return NULL;
+    }
+    ws->b = blades;
+    ws->nsec = nsec;
+    ws->npad = (nsec + BVI_PAD - 1) / BVI_PAD * BVI_PAD;
+    ws->nazi = nazi;
+    ws->revs = wake_revs > 0 ? wake_revs : BVI_DEFAULT_WAKE_REVS;
+    ws->maxnodes = ws->revs * nazi + 1;
+    ws->near_deg = BVI_NEAR_WAKE_DEG;
+    size_t mn = (size_t)ws->maxnodes, na = (size_t)nazi, np = (size_t)ws->npad;
+    ws->r = malloc(sizeof(double) * nsec);
+    ws->chord = malloc(sizeof(double) * nsec);
+    ws->px = malloc(sizeof(double) * np);
+    ws->cs = malloc(sizeof(double) * na);
+    ws->sn = malloc(sizeof(double) * na);
+    double **node[] = {&ws->rv, &ws->mxphi, &ws->za, &ws->zb, &ws->zc, &ws->zd, &ws->rc4,
+                       &ws->nx, &ws->ny, &ws->nz, &ws->ng, &ws->g4pi};
+    int ok = ws->r && ws->chord && ws->px && ws->cs && ws->sn;
+    for (size_t k = 0; k < sizeof node / sizeof node[0]; k++)
+        ok = (*node[k] = malloc(sizeof(double) * mn)) && ok;
+    ws->w0 = malloc(sizeof(double) * na * np);
+    ws->lscr = malloc(sizeof(double) * np);
+    ws->alpha = malloc(sizeof(double) * na);
+    ws->ds = malloc(sizeof(double) * na);
+    ws->w = malloc(sizeof(double) * (size_t)blades * na * (size_t)nsec);
+    if (!ok || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
+        bvi_free(ws);
+        fail(err, n, "bvi: out of memory", 0.0);
+        return NULL;
+    }
+    memcpy(ws->r, r, sizeof(double) * nsec);
+    memcpy(ws->chord, chord, sizeof(double) * nsec);
+    for (int i = 0; i < ws->npad; i++)
+        ws->px[i] = r[i < nsec ? i : nsec - 1];
+    for (int j = 0; j < nazi; j++) {
+        ws->cs[j] = cos(2.0 * M_PI * j / nazi);
+        ws->sn[j] = sin(2.0 * M_PI * j / nazi);
+    }
+    if (bvi_set_wake_step(ws, BVI_DEFAULT_STEP_DEG, err, n) != 0) {
+        bvi_free(ws);
+        return NULL;
+    }
+    return ws;
+}
+
+int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
+{
+    if (!ws)
+        return fail(err, n, "bvi: no workspace", 0.0);
+    if (!(step_deg > 0.0 && step_deg <= 45.0))
+        return fail(err, n, "bvi: wake step must lie in (0, 45] deg", step_deg);
+    int q = (int)lround(step_deg * ws->nazi / 360.0);
+    ws->q = q < 1 ? 1 : q;
+    return 0;
+}
+
+int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
+{
+    if (!ws)
+        return fail(err, n, "bvi: no workspace", 0.0);
+    if (!(near_deg >= 0.0 && near_deg <= 360.0))
+        return fail(err, n, "bvi: near-wake age must lie in [0, 360] deg", near_deg);
+    ws->near_deg = near_deg;
+    return 0;
+}
+
+int bvi_wake_nodes(const bvi_workspace *ws)
+{
+    return (ws->revs * ws->nazi + ws->q - 1) / ws->q + 1;
+}
+
+const double *bvi_last_velocity(const bvi_workspace *ws)
+{
+    return ws && ws->have_w ? ws->w : NULL;
+}
+
+static int input_validate(const bvi_input *in, char *err, size_t n)
+{
+    if (!in)
+        return fail(err, n, "bvi: no input", 0.0);
+    if (!(in->mach_hover > 0.0 && in->mach_hover < 1.5))
+        return fail(err, n, "bvi: mach_hover must lie in (0, 1.5)", in->mach_hover);
+    if (!(in->r0 >= 0.0 && in->r0 < 0.5))
+        return fail(err, n, "bvi: r0 must lie in [0, 0.5) R", in->r0);
+    if (!(in->Cv >= 0.0 && in->Cv < 0.1))
+        return fail(err, n, "bvi: Cv must lie in [0, 0.1)", in->Cv);
+    if (!isfinite(in->gamma0) || !isfinite(in->gamma1c) || !isfinite(in->gamma1s))
+        return fail(err, n, "bvi: gamma0, gamma1c, gamma1s must be finite", in->gamma0);
+    return 0;
+}
+
+/* Per-age tables: vortex radius, the four coefficients of eq. 2.29 in
+ * (1, cos, sin, |sin|^3) and the segment cores (mid-age, eq. 2.36). */
+static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *in)
+{
+    int nodes = bvi_wake_nodes(ws);
+    double dphi = 2.0 * M_PI * ws->q / ws->nazi;
+    double li = wm->lambda_i0, ac = in->A * wm->chi;
+    for (int k = 0; k < nodes; k++) {
+        double phi = k * dphi, rv = wake_vortex_radius(wm, phi);
+        ws->rv[k] = rv;
+        ws->mxphi[k] = wm->mux * phi;
+        ws->za[k] = (wm->muz - li * (ac * wm->mux * phi / (2.0 * rv) + in->C)) * phi;
+        ws->zb[k] = -li * ac * phi;
+        ws->zc[k] = -li * 2.0 * in->B * wm->mux * phi;
+        ws->zd[k] = li * ac * rv * rv * rv * phi;
+        if (k + 1 < nodes) {
+            double rc = vortex_core_radius(in->r0, in->Cv, (k + 0.5) * dphi, in->core_growth);
+            ws->rc4[k] = rc * rc * rc * rc;
+        }
+    }
+    return nodes;
+}
+
+/* The chain of blade m's tip vortex at time j, seen from the loaded blade at
+ * azimuth psi (cp, sp): nodes rotated by -psi so the loaded blade lies on +x.
+ * (cm, sm): rotation of blade m relative to blade 0. */
+static void chain(bvi_workspace *ws, int nodes, int j, double cm, double sm, double cp,
+                  double sp, double gnom, const bvi_input *in)
+{
+    int na = ws->nazi, q = ws->q % na, idx = j;
+    for (int k = 0; k < nodes; k++, idx -= q) {
+        idx += idx < 0 ? na : 0;                          /* idx = (j - k q) mod nazi */
+        double c0 = ws->cs[idx], s0 = ws->sn[idx];
+        double c = c0 * cm - s0 * sm, s = s0 * cm + c0 * sm; /* psi_v = psi_j + beta_m - phi_k */
+        double as = fabs(s);
+        double x = ws->rv[k] * c + ws->mxphi[k];                          /* eq. 2.30a */
+        double y = ws->rv[k] * s;                                         /* eq. 2.30b */
+        ws->nz[k] = ws->za[k] + ws->zb[k] * c + ws->zc[k] * s + ws->zd[k] * as * as * as; /* 2.29 */
+        ws->nx[k] = x * cp + y * sp;
+        ws->ny[k] = -x * sp + y * cp;
+        ws->ng[k] = gnom * (in->gamma0 + in->gamma1s * s + in->gamma1c * c); /* eq. 2.37 */
+    }
+    for (int k = 0; k + 1 < nodes; k++)
+        ws->g4pi[k] = 0.25 / M_PI * 0.5 * (ws->ng[k] + ws->ng[k + 1]);
+}
+
+/* w0[j][i]: z velocity at blade kb's sections over its revolution. */
+static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom,
+                           const bvi_input *in)
+{
+    int na = ws->nazi, np = ws->npad;
+    double dpsi_deg = 360.0 / na;
+    int k0 = (int)ceil(ws->near_deg / (ws->q * dpsi_deg) - 1e-9);
+    double bk = 2.0 * M_PI * kb / ws->b, ck = cos(bk), sk = sin(bk);
+    memset(ws->w0, 0, sizeof(double) * (size_t)na * np);
+    for (int j = 0; j < na; j++) {
+        double cp = ws->cs[j] * ck - ws->sn[j] * sk, sp = ws->sn[j] * ck + ws->cs[j] * sk;
+        double *wj = ws->w0 + (size_t)j * np;
+        for (int m = 0; m < ws->b; m++) {
+            double bm = 2.0 * M_PI * m / ws->b;
+            chain(ws, nodes, j, cos(bm), sin(bm), cp, sp, gnom, in);
+            int s0 = (m == kb) ? k0 : 0;
+            if (nodes - s0 >= 2)
+                vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0,
+                                      ws->g4pi + s0, ws->rc4 + s0, np, ws->px, wj, ws->lscr);
+        }
+    }
+}
+
+/* Lift of blade kb (azimuth psi_j + beta_k) from w0: out[j * nsec + i]. */
+static int blade_lift(bvi_workspace *ws, int kb, const bvi_input *in, double *out)
+{
+    int na = ws->nazi, np = ws->npad, ns = ws->nsec;
+    double dpsi = 2.0 * M_PI / na, bk = 2.0 * M_PI * kb / ws->b;
+    const double a0 = 2.0 * M_PI;
+    double mcap2 = BVI_MACH_CAP * BVI_MACH_CAP;
+    for (int i = 0; i < ns; i++) {
+        double r = ws->r[i], c = ws->chord[i];
+        double utp = 0.0;
+        for (int j = -1; j < na; j++) {
+            int jj = j < 0 ? na - 1 : j;
+            double ut = r + in->mu * sin(jj * dpsi + bk), au = fabs(ut);
+            double m2 = in->compressibility ? in->mach_hover * in->mach_hover * ut * ut : 0.0;
+            double beta2 = 1.0 - (m2 < mcap2 ? m2 : mcap2);
+            if (j >= 0) {
+                ws->alpha[j] = ws->w0[(size_t)j * np + i] / (au > BVI_UT_MIN ? au : BVI_UT_MIN);
+                ws->ds[j] = 2.0 / c * 0.5 * (au + utp) * dpsi * beta2; /* eq. 2.41, b_i beta^2 */
+                out[(size_t)j * ns + i] = 0.5 * ut * ut * c * a0 / sqrt(beta2); /* lift per alpha */
+            }
+            utp = au;
+        }
+        if (in->unsteady_aero &&
+            indicial_response(na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
+            return -1;
+        for (int j = 0; j < na; j++)
+            out[(size_t)j * ns + i] *= ws->alpha[j];
+    }
+    return 0;
+}
+
+static void copy_velocity(bvi_workspace *ws, int kb, int shift)
+{
+    int na = ws->nazi, ns = ws->nsec, np = ws->npad;
+    for (int j = 0; j < na; j++) {
+        const double *src = ws->w0 + (size_t)((j + shift) % na) * np;
+        memcpy(ws->w + ((size_t)kb * na + j) * ns, src, sizeof(double) * ns);
+    }
+}
+
+int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n)
+{
+    if (!ws || !dL)
+        return fail(err, n, "bvi: no workspace or output", 0.0);
+    if (input_validate(in, err, n) != 0)
+        return -1;
+    wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
+                      .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
+                      .contraction = in->wake_contraction};
+    wake_model wm;
+    if (wake_init(&wm, &wp, err, n) != 0)
+        return -1;
+    ws->have_w = 0;
+    int nodes = age_tables(ws, &wm, in);
+    double gnom = vortex_nominal_strength(in->ct, ws->b);
+    int na = ws->nazi, ns = ws->nsec;
+    size_t blade = (size_t)na * ns;
+    /* All blades and their wakes are alike: blade k at time j sees what blade 0
+     * sees at azimuth psi_j + 2 pi k / b, so with nazi a multiple of b blade 0
+     * alone is computed and the others are its shifted copies. */
+    int shared = (na % ws->b) == 0;
+    for (int kb = 0; kb < (shared ? 1 : ws->b); kb++) {
+        blade_velocity(ws, nodes, kb, gnom, in);
+        if (blade_lift(ws, kb, in, dL + kb * blade) != 0)
+            return fail(err, n, "bvi: indicial response failed", kb);
+        copy_velocity(ws, kb, 0);
+    }
+    if (shared) {
+        for (int kb = 1; kb < ws->b; kb++) {
+            int sh = kb * na / ws->b;
+            for (int j = 0; j < na; j++)
+                memcpy(dL + kb * blade + (size_t)j * ns, dL + (size_t)((j + sh) % na) * ns,
+                       sizeof(double) * ns);
+            copy_velocity(ws, kb, sh);
+        }
+    }
+    ws->have_w = 1;
+    return 0;
+}
+
+int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, double *x,
+                   double *y, double *z, double *rc, double *age, char *err, size_t n)
+{
+    if (!ws || !x || !y || !z || !rc)
+        return fail(err, n, "bvi: no workspace or output", 0.0);
+    if (input_validate(in, err, n) != 0)
+        return -1;
+    wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
+                      .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
+                      .contraction = in->wake_contraction};
+    wake_model wm;
+    if (wake_init(&wm, &wp, err, n) != 0)
+        return -1;
+    int nodes = bvi_wake_nodes(ws);
+    double dphi = 2.0 * M_PI * ws->q / ws->nazi;
+    for (int k = 0; k < ws->b; k++) {
+        for (int m = 0; m < nodes; m++) {
+            double phi = m * dphi;
+            size_t o = (size_t)k * nodes + m;
+            wake_position(&wm, psi1 + 2.0 * M_PI * k / ws->b - phi, phi, x + o, y + o, z + o);
+            rc[o] = vortex_core_radius(in->r0, in->Cv, phi, in->core_growth);
+            if (age)
+                age[o] = phi;
+        }
+    }
+    return 0;
+}
