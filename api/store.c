@@ -84,13 +84,6 @@ int api_datasets_get(api_ctx *ctx, const api_request *req, api_response *res)
     return 200;
 }
 
-int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /datasets (validated measurement datasets)", 4);
-}
-
 /* ---- models ---- */
 
 static json_t *point_json(const db_point_row *p)

@@ -1,0 +1,322 @@
+/* datasets.c — POST /datasets: a measurement dataset (CONTRACT.md), as JSON
+ * or as CSV, validated in full before it is stored.
+ *
+ * CSV (one condition per file): metadata lines "# key: value" — name,
+ * source, label, phase_reference, sample_rate_hz, rotor (JSON on one line),
+ * condition (JSON on one line) — and one line per observer
+ * "# observer: LABEL azimuth_deg=150 elevation_deg=45 radius_m=3.25 [noise_pa=1.5] [weight=1]";
+ * then a header row naming the observer columns, then one row per sample. */
+#include "api/datasets.h"
+#include "api/handlers.h"
+#include "api/validate.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const sources[] = {"wind_tunnel", "flight_test", "synthetic", "simulation", NULL};
+
+static int one_of(const char *s, const char *const *list)
+{
+    for (int i = 0; s && list[i]; i++)
+        if (strcmp(s, list[i]) == 0) return 1;
+    return 0;
+}
+
+static int string_field(const json_t *o, const char *key, const char *path, int required,
+                        size_t maxlen, const char **out, api_response *res)
+{
+    char f[160];
+    snprintf(f, sizeof f, "%s%s%s", path, *path ? "." : "", key);
+    json_t *v = json_object_get(o, key);
+    if (!v) {
+        *out = NULL;
+        return required ? api_problem(res, API_P_VALIDATION, f, "%s is required", f) : 0;
+    }
+    if (!json_is_string(v) || json_string_length(v) == 0 || json_string_length(v) > maxlen)
+        return api_problem(res, API_P_VALIDATION, f, "%s must be a string of 1..%zu characters", f, maxlen);
+    *out = json_string_value(v);
+    return 0;
+}
+
+/* One observer of a condition: position, samples consistent with the period. */
+static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum,
+                          api_response *res)
+{
+    static const char *const known[] = {"label", "azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m",
+                                        "z_m", "sample_rate_hz", "pressure_pa", "noise_pa", "weight", NULL};
+    if (!json_is_object(o)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys(o, f, known, res)) return res->status;
+    const char *label;
+    if (string_field(o, "label", f, 1, 64, &label, res)) return res->status;
+    json_t *pos = json_pack("[O]", o);
+    api_observers tmp;
+    int rc = api_observers_parse(pos, f, &tmp, res);
+    api_observers_free(&tmp);
+    json_decref(pos);
+    if (rc) {
+        /* the parser names "<f>[0].field": say "<f>.field" instead */
+        json_t *field = json_object_get(res->json, "field");
+        const char *fs = json_string_value(field);
+        char fixed[200];
+        if (fs && strstr(fs, "[0]")) {
+            const char *rest = strstr(fs, "[0]") + 3;
+            snprintf(fixed, sizeof fixed, "%s%s", f, rest);
+            json_object_set_new(res->json, "field", json_string(fixed));
+        }
+        return res->status;
+    }
+    double fs_hz, noise, w;
+    char pf[200];
+    if (api_number(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, res) ||
+        api_number(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, res) ||
+        api_number(o, "weight", f, 0, 1, 0, 1e6, &w, res))
+        return res->status;
+    snprintf(pf, sizeof pf, "%s.pressure_pa", f);
+    json_t *p = json_object_get(o, "pressure_pa");
+    if (!json_is_array(p)) return api_problem(res, API_P_VALIDATION, pf, "%s must be an array of numbers", pf);
+    size_t n = json_array_size(p);
+    if (n < DATASET_MIN_SAMPLES || n > DATASET_MAX_SAMPLES)
+        return api_problem(res, API_P_VALIDATION, pf, "%s has %zu samples; %d..%d are accepted", pf, n,
+                           DATASET_MIN_SAMPLES, DATASET_MAX_SAMPLES);
+    for (size_t k = 0; k < n; k++) {
+        json_t *v = json_array_get(p, k);
+        if (!json_is_number(v) || !isfinite(json_number_value(v)) || fabs(json_number_value(v)) > 1e6)
+            return api_problem(res, API_P_VALIDATION, pf, "%s[%zu] must be a finite pressure in pascals", pf, k);
+    }
+    double t = (double)n / fs_hz;
+    if (fabs(t - period_s) > DATASET_PERIOD_TOL * period_s)
+        return api_problem(res, API_P_VALIDATION, pf,
+                           "%s holds %zu samples at %g Hz = %.6g s, but one revolution at this condition "
+                           "lasts %.6g s (M_H a0 / R); the record must cover exactly one revolution (within %.0f %%)",
+                           pf, n, fs_hz, t, period_s, DATASET_PERIOD_TOL * 100);
+    sum->observers++;
+    sum->samples += (long)n;
+    return 0;
+}
+
+static int condition_check(const json_t *c, const char *f, const api_rotor *rotor, dataset_summary *sum,
+                           api_response *res)
+{
+    static const char *const known[] = {"label", "condition", "phase_reference", "observers", "flight", NULL};
+    if (!json_is_object(c)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys(c, f, known, res)) return res->status;
+    const char *label, *phase;
+    char sub[200];
+    if (string_field(c, "label", f, 1, 128, &label, res) ||
+        string_field(c, "phase_reference", f, 0, 32, &phase, res))
+        return res->status;
+    if (phase && strcmp(phase, "once_per_rev") && strcmp(phase, "unknown")) {
+        snprintf(sub, sizeof sub, "%s.phase_reference", f);
+        return api_problem(res, API_P_VALIDATION, sub, "%s must be \"once_per_rev\" or \"unknown\"", sub);
+    }
+    engine_condition cond;
+    snprintf(sub, sizeof sub, "%s.condition", f);
+    if (api_condition_parse(json_object_get(c, "condition"), sub, &cond, res)) return res->status;
+    double omega = cond.mach_hover * cond.sound_speed_m_s / rotor->r.radius_m;
+    double period = 2 * M_PI / omega;
+    json_t *obs = json_object_get(c, "observers");
+    snprintf(sub, sizeof sub, "%s.observers", f);
+    if (!json_is_array(obs) || json_array_size(obs) == 0 || json_array_size(obs) > DATASET_MAX_OBSERVERS)
+        return api_problem(res, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
+                           DATASET_MAX_OBSERVERS);
+    for (size_t i = 0; i < json_array_size(obs); i++) {
+        char of[200];
+        snprintf(of, sizeof of, "%s[%zu]", sub, i);
+        if (observer_check(json_array_get(obs, i), of, period, sum, res)) return res->status;
+        const char *li = json_string_value(json_object_get(json_array_get(obs, i), "label"));
+        for (size_t k = 0; k < i; k++)
+            if (!strcmp(li, json_string_value(json_object_get(json_array_get(obs, k), "label")))) {
+                snprintf(of, sizeof of, "%s[%zu].label", sub, i);
+                return api_problem(res, API_P_VALIDATION, of, "%s \"%s\" repeats observer %zu's label", of, li, k);
+            }
+    }
+    sum->conditions++;
+    return 0;
+}
+
+int api_dataset_validate(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_response *res)
+{
+    static const char *const known[] = {"name", "source", "rotor", "conditions", "description", "id", NULL};
+    memset(sum, 0, sizeof *sum);
+    memset(rotor, 0, sizeof *rotor);
+    if (!json_is_object(d)) return api_problem(res, API_P_VALIDATION, "body", "a dataset is a JSON object");
+    if (api_only_keys(d, "", known, res)) return res->status;
+    const char *name, *source;
+    if (string_field(d, "name", "", 1, 200, &name, res) || string_field(d, "source", "", 0, 32, &source, res))
+        return res->status;
+    if (source && !one_of(source, sources))
+        return api_problem(res, API_P_VALIDATION, "source",
+                           "source must be one of wind_tunnel, flight_test, synthetic, simulation");
+    if (api_rotor_parse(json_object_get(d, "rotor"), "rotor", rotor, res)) return res->status;
+    json_t *conds = json_object_get(d, "conditions");
+    if (!json_is_array(conds) || json_array_size(conds) == 0 || json_array_size(conds) > DATASET_MAX_CONDITIONS)
+        return api_problem(res, API_P_VALIDATION, "conditions", "conditions must be an array of 1..%d conditions",
+                           DATASET_MAX_CONDITIONS);
+    for (size_t i = 0; i < json_array_size(conds); i++) {
+        char f[64];
+        snprintf(f, sizeof f, "conditions[%zu]", i);
+        if (condition_check(json_array_get(conds, i), f, rotor, sum, res)) return res->status;
+        const char *li = json_string_value(json_object_get(json_array_get(conds, i), "label"));
+        for (size_t k = 0; k < i; k++)
+            if (!strcmp(li, json_string_value(json_object_get(json_array_get(conds, k), "label")))) {
+                snprintf(f, sizeof f, "conditions[%zu].label", i);
+                return api_problem(res, API_P_VALIDATION, f, "%s \"%s\" repeats condition %zu's label", f, li, k);
+            }
+    }
+    if (sum->samples > DATASET_MAX_TOTAL_SAMPLES)
+        return api_problem(res, API_P_VALIDATION, "conditions", "the dataset holds %ld samples; at most %d",
+                           sum->samples, DATASET_MAX_TOTAL_SAMPLES);
+    return 0;
+}
+
+/* ---- CSV ---- */
+
+static char *trim(char *s)
+{
+    while (*s == ' ' || *s == '\t') s++;
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == ' ' || s[n - 1] == '\r' || s[n - 1] == '\t')) s[--n] = 0;
+    return s;
+}
+
+static int csv_observer(char *v, json_t *observers, int line, api_response *res)
+{
+    char *save = NULL, *label = strtok_r(v, " \t", &save);
+    if (!label) return api_problem(res, API_P_VALIDATION, "csv", "line %d: an observer needs a label", line);
+    json_t *o = json_pack("{s:s}", "label", label);
+    for (char *kv = strtok_r(NULL, " \t", &save); kv; kv = strtok_r(NULL, " \t", &save)) {
+        char *eq = strchr(kv, '=');
+        char *end = NULL;
+        double x = eq ? strtod(eq + 1, &end) : NAN;
+        if (!eq || end == eq + 1 || *end) {
+            json_decref(o);
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d: \"%s\" is not key=number", line, kv);
+        }
+        *eq = 0;
+        json_object_set_new(o, kv, json_real(x));
+    }
+    json_object_set_new(o, "pressure_pa", json_array());
+    json_array_append_new(observers, o);
+    return 0;
+}
+
+static int csv_meta(json_t *d, json_t *cond, json_t *observers, char *line, int ln, double *fs, api_response *res)
+{
+    char *colon = strchr(line, ':');
+    if (!colon) return 0; /* a comment */
+    *colon = 0;
+    char *k = trim(line + 1), *v = trim(colon + 1);
+    if (!strcmp(k, "name") || !strcmp(k, "source")) json_object_set_new(d, k, json_string(v));
+    else if (!strcmp(k, "label") || !strcmp(k, "phase_reference")) json_object_set_new(cond, k, json_string(v));
+    else if (!strcmp(k, "rotor") || !strcmp(k, "condition")) {
+        json_error_t e;
+        json_t *j = json_loads(v, JSON_REJECT_DUPLICATES, &e);
+        if (!j) return api_problem(res, API_P_VALIDATION, "csv", "line %d: %s is not JSON: %s", ln, k, e.text);
+        json_object_set_new(!strcmp(k, "rotor") ? d : cond, k, j);
+    } else if (!strcmp(k, "sample_rate_hz")) {
+        char *end;
+        *fs = strtod(v, &end);
+        if (end == v || *end) return api_problem(res, API_P_VALIDATION, "csv", "line %d: sample_rate_hz is not a number", ln);
+    } else if (!strcmp(k, "observer")) {
+        return csv_observer(v, observers, ln, res);
+    }
+    return 0;
+}
+
+static int csv_row(char *line, json_t *observers, int ln, api_response *res)
+{
+    size_t col = 0, nobs = json_array_size(observers);
+    char *save = NULL;
+    for (char *t = strtok_r(line, ",", &save); t; t = strtok_r(NULL, ",", &save), col++) {
+        char *end;
+        t = trim(t);
+        double x = strtod(t, &end);
+        if (end == t || *end || col >= nobs)
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: %s", ln, col + 1,
+                               col >= nobs ? "more columns than observers" : "not a number");
+        json_array_append_new(json_object_get(json_array_get(observers, col), "pressure_pa"), json_real(x));
+    }
+    if (col != nobs) return api_problem(res, API_P_VALIDATION, "csv", "line %d has %zu columns, expected %zu", ln, col, nobs);
+    return 0;
+}
+
+json_t *api_dataset_from_csv(const char *text, size_t len, api_response *res)
+{
+    char *buf = malloc(len + 1);
+    if (!buf) return NULL;
+    memcpy(buf, text, len);
+    buf[len] = 0;
+    json_t *d = json_object(), *cond = json_object(), *observers = json_array();
+    double fs = 0;
+    int ln = 0, header = 0, rc = 0;
+    char *save = NULL;
+    for (char *line = strtok_r(buf, "\n", &save); line && !rc; line = strtok_r(NULL, "\n", &save)) {
+        ln++;
+        char *t = trim(line);
+        if (!*t) continue;
+        if (*t == '#') rc = csv_meta(d, cond, observers, t, ln, &fs, res);
+        else if (!header) header = 1; /* the column names: observers were declared above */
+        else rc = csv_row(t, observers, ln, res);
+    }
+    free(buf);
+    if (!rc && json_array_size(observers) == 0)
+        rc = api_problem(res, API_P_VALIDATION, "csv", "no \"# observer:\" lines: declare each column's position");
+    if (rc) {
+        json_decref(d);
+        json_decref(cond);
+        json_decref(observers);
+        return NULL;
+    }
+    size_t i;
+    json_t *o;
+    json_array_foreach(observers, i, o) json_object_set_new(o, "sample_rate_hz", json_real(fs));
+    json_object_set_new(cond, "observers", observers);
+    json_object_set_new(d, "conditions", json_pack("[o]", cond));
+    return d;
+}
+
+int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    json_t *doc = NULL;
+    int csv = req->content_type && strncmp(req->content_type, "text/csv", 8) == 0;
+    if (csv) {
+        doc = api_dataset_from_csv(req->raw_body ? req->raw_body : "", req->raw_len, res);
+        if (!doc) return res->status ? res->status : api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    } else if (req->body) {
+        doc = json_incref(req->body);
+    } else {
+        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type",
+                           "send the dataset as application/json or text/csv");
+    }
+    api_rotor rotor;
+    dataset_summary sum;
+    int rc = api_dataset_validate(doc, &rotor, &sum, res);
+    api_rotor_free(&rotor);
+    db_conn *c = rc ? NULL : api_conn(ctx, res);
+    if (!c) {
+        json_decref(doc);
+        return res->status;
+    }
+    json_object_del(doc, "id");
+    char *rotor_s = json_dumps(json_object_get(doc, "rotor"), JSON_COMPACT | JSON_REAL_PRECISION(17));
+    char *doc_s = json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    const char *name = json_string_value(json_object_get(doc, "name"));
+    const char *source = json_string_value(json_object_get(doc, "source"));
+    const char *rname = json_string_value(json_object_get(json_object_get(doc, "rotor"), "name"));
+    char err[256] = "";
+    int64_t rid = rotor_s ? db_rotor_put(c, rname ? rname : name, rotor_s, err, sizeof err) : -1;
+    int64_t id = rid > 0 && doc_s ? db_dataset_put(c, name, source ? source : "wind_tunnel", rid, doc_s,
+                                                   sum.conditions, sum.observers, err, sizeof err) : -1;
+    free(rotor_s);
+    free(doc_s);
+    json_decref(doc);
+    if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the dataset: %s", err);
+    res->status = 201;
+    snprintf(res->location, sizeof res->location, "/datasets/%lld", (long long)id);
+    res->json = json_pack("{s:I,s:I,s:i,s:i,s:I}", "id", (json_int_t)id, "rotor_id", (json_int_t)rid,
+                          "conditions", sum.conditions, "observers", sum.observers, "samples",
+                          (json_int_t)sum.samples);
+    return 201;
+}
