@@ -50,23 +50,9 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
     if (api_only_keys(o, f, known, res)) return res->status;
     const char *label;
     if (string_field(o, "label", f, 1, 64, &label, res)) return res->status;
-    json_t *pos = json_pack("[O]", o);
-    api_observers tmp;
-    int rc = api_observers_parse(pos, f, &tmp, res);
-    api_observers_free(&tmp);
-    json_decref(pos);
-    if (rc) {
-        /* the parser names "<f>[0].field": say "<f>.field" instead */
-        json_t *field = json_object_get(res->json, "field");
-        const char *fs = json_string_value(field);
-        char fixed[200];
-        if (fs && strstr(fs, "[0]")) {
-            const char *rest = strstr(fs, "[0]") + 3;
-            snprintf(fixed, sizeof fixed, "%s%s", f, rest);
-            json_object_set_new(res->json, "field", json_string(fixed));
-        }
-        return res->status;
-    }
+    engine_observer xyz;
+    double az, el, r;
+    if (api_observer_position(o, f, &xyz, &az, &el, &r, res)) return res->status;
     double fs_hz, noise, w;
     char pf[200];
     if (api_number(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, res) ||

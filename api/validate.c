@@ -245,11 +245,29 @@ int api_condition_parse(const json_t *j, const char *path, engine_condition *c, 
     return 0;
 }
 
+static int observer_position(const json_t *o, const char *f, api_observers *out, int i, api_response *res);
+
+int api_observer_position(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
+                          double *elevation_deg, double *radius_m, api_response *res)
+{
+    api_observers one = {1, xyz, azimuth_deg, elevation_deg, radius_m, NULL};
+    if (need_object(o, f, res)) return res->status;
+    return observer_position(o, f, &one, 0, res);
+}
+
 static int observer_parse(const json_t *o, const char *f, api_observers *out, int i, api_response *res)
 {
     static const char *const known[] = {"azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m",
                                         "z_m", "label", NULL};
     if (need_object(o, f, res) || api_only_keys(o, f, known, res)) return res->status;
+    if (observer_position(o, f, out, i, res)) return res->status;
+    const char *label = json_string_value(json_object_get(o, "label"));
+    snprintf(out->label[i], sizeof out->label[i], "%s", label ? label : "");
+    return 0;
+}
+
+static int observer_position(const json_t *o, const char *f, api_observers *out, int i, api_response *res)
+{
     const double d2r = M_PI / 180.0;
     if (json_object_get(o, "x_m") || json_object_get(o, "y_m") || json_object_get(o, "z_m")) {
         double x, y, z;
@@ -276,8 +294,6 @@ static int observer_parse(const json_t *o, const char *f, api_observers *out, in
         out->xyz[i] = (engine_observer){r * cos(el * d2r) * cos(az * d2r),
                                         r * cos(el * d2r) * sin(az * d2r), -r * sin(el * d2r)};
     }
-    const char *label = json_string_value(json_object_get(o, "label"));
-    snprintf(out->label[i], sizeof out->label[i], "%s", label ? label : "");
     return 0;
 }
 

@@ -34,6 +34,9 @@ void api_rotor_free(api_rotor *r);
 int api_condition_parse(const json_t *j, const char *path, engine_condition *out, api_response *res);
 int api_observers_parse(const json_t *j, const char *path, api_observers *out, api_response *res);
 void api_observers_free(api_observers *o);
+/* One observer's position (either form), without checking other members. */
+int api_observer_position(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
+                          double *elevation_deg, double *radius_m, api_response *res);
 /* params: starts from the registry defaults; effects likewise. */
 int api_params_parse(const json_t *j, const char *path, double *params, api_response *res);
 int api_effects_parse(const json_t *j, const char *path, unsigned char *effects, api_response *res);
