@@ -8,9 +8,16 @@
  * every effect's own parameters, named "effect.param".
  *
  * Ownership: every returned pointer refers to static storage.
+ *
+ * Adding an effect: write engine/effects/<name>.c defining its parameter
+ * table and (if it adds loads) a const effects_hooks, then add one line to
+ * the registry table in engine/effects.c. Parameter indices follow: the core
+ * parameters first, then each effect's parameters in registry order.
  */
 #ifndef FRAME_EFFECTS_H
 #define FRAME_EFFECTS_H
+
+#include <stddef.h>
 
 typedef struct {
     const char *name;        /* "A", "gamma0", "T1c", "tail_rotor.thrust" */
@@ -20,6 +27,41 @@ typedef struct {
     int linear;              /* 1: enters the pressure linearly (loading harmonics) */
 } effects_param;
 
+/* Number of loading harmonics n = 1..EFFECTS_HARMONICS in the core vector
+ * (T0 T1c T1s .. T5c T5s, D0 D1c D1s .. D5c D5s: 22 linear parameters). */
+#define EFFECTS_HARMONICS 5
+
+/* ---- Hooks: how an effect written as one file under engine/effects/ plugs
+ * into the engine. An effect that only switches something inside another
+ * effect's model (wake_contraction, core_growth, ...) has no hooks. */
+
+/* What a hook sees at each evaluation: the condition, non-dimensional. */
+typedef struct {
+    double mu, mach_hover, ct, lambda;
+    double alpha_tpp_rad;            /* tip-path-plane angle of attack used */
+    const double *params;            /* [effects_param_count()] */
+    const unsigned char *effects;    /* [effects_count()] switches */
+} effects_context;
+
+/* Section loads a hook adds to the blades (engine-owned buffer, zeroed
+ * before the first hook of an evaluation). */
+typedef struct {
+    int blades, nazimuth, nsections; /* blade b at azimuth psi = 2 pi i / nazimuth */
+    const double *r, *chord;         /* [nsections], in R */
+    double *dlift;                   /* [blades][nazimuth][nsections]: lift per unit span
+                                        over rho (Omega R)^2 R, positive along +z (thrust) */
+} effects_loads;
+
+typedef struct {
+    /* Per-workspace state, allocated by engine_workspace_alloc (NULL = failure). */
+    void *(*alloc)(int blades, int nsections, const double *r, const double *chord,
+                   int nazimuth, int wake_revolutions);
+    void (*free)(void *state);
+    /* Add this effect's loads; 0 on success, negative with err[n] filled. Allocation-free. */
+    int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads,
+                     char *err, size_t n);
+} effects_hooks;
+
 typedef struct {
     const char *name;        /* "thickness", "loading", "bvi", ... */
     const char *description;
@@ -27,7 +69,30 @@ typedef struct {
     const char *components;  /* comma-separated engine component names it touches */
     int default_on;          /* on in a model that does not say */
     int requires;            /* index of an effect this one needs, or -1 */
+    const effects_param *params; /* this effect's own parameters ("effect.param") */
+    int nparams;
+    const effects_hooks *hooks;  /* NULL: handled inside the engine or a switch only */
 } effects_effect;
+
+/* Built-in effects, in registry order (further effects follow them). */
+enum {
+    EFFECTS_THICKNESS = 0, EFFECTS_LOADING, EFFECTS_BVI, EFFECTS_WAKE_CONTRACTION,
+    EFFECTS_CORE_GROWTH, EFFECTS_UNSTEADY_AERO, EFFECTS_COMPRESSIBILITY,
+    EFFECTS_TAIL_ROTOR, EFFECTS_GROUND_REFLECTION, EFFECTS_NBUILTIN
+};
+
+/* Indices of the core parameters (eq. 2.42) in the full vector. */
+enum {
+    EFFECTS_P_A = 0, EFFECTS_P_B, EFFECTS_P_C, EFFECTS_P_D, EFFECTS_P_RR, EFFECTS_P_R0,
+    EFFECTS_P_CV, EFFECTS_P_GAMMA0, EFFECTS_P_GAMMA1C, EFFECTS_P_GAMMA1S,
+    EFFECTS_P_T0,                                    /* T0, then T1c T1s ... */
+    EFFECTS_P_D0 = EFFECTS_P_T0 + 1 + 2 * EFFECTS_HARMONICS, /* D0, then D1c D1s ... */
+    EFFECTS_NCORE = EFFECTS_P_D0 + 1 + 2 * EFFECTS_HARMONICS
+};
+#define EFFECTS_P_TNC(n) (EFFECTS_P_T0 + 2 * (n) - 1)
+#define EFFECTS_P_TNS(n) (EFFECTS_P_T0 + 2 * (n))
+#define EFFECTS_P_DNC(n) (EFFECTS_P_D0 + 2 * (n) - 1)
+#define EFFECTS_P_DNS(n) (EFFECTS_P_D0 + 2 * (n))
 
 int effects_count(void);
 const effects_effect *effects_get(int i);

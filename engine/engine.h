@@ -88,6 +88,7 @@ typedef struct {
     int chordwise;               /* 0 = engine default */
     int wake_revolutions;        /* 0 = engine default */
     const engine_loads *loads;   /* NULL = loading model of eq. 2.22 + effects */
+    int azimuth_steps;           /* source-time steps per revolution, 0 = engine default */
 } engine_options;
 
 /* Observer in the hub frame, metres. */
@@ -115,6 +116,7 @@ typedef struct {
     const double *pressure_pa;               /* [nobs * samples], total */
     const double *component_pa[ENGINE_NCOMP];/* each [nobs * samples]; NULL if not computed */
     const engine_metrics *metrics;           /* [nobs], of the total */
+    double alpha_tpp_deg;                    /* tip-path-plane angle used (given or eq. 2.19) */
 } engine_result;
 
 typedef struct engine_workspace engine_workspace;
@@ -132,9 +134,38 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond,
                     const double *params, const unsigned char *effects,
                     engine_result *out, char *err, size_t n);
 
-/* Metrics of one revolution of a pressure signal (mean removed inside). */
+/* Metrics of one revolution of a pressure signal (mean removed inside).
+ * Without a blade count the harmonics are counted as harmonics of 1/period_s
+ * (a one-bladed rotor); use engine_metrics_compute_blades for a b-bladed
+ * rotor (BVISPL = harmonics 6..40 of b Omega, LFSPL = 1..5). Allocates
+ * (an FFTW plan) per call: use the workspace's metrics in hot loops. */
 int engine_metrics_compute(const double *p, int samples, double period_s,
                            engine_metrics *m);
+int engine_metrics_compute_blades(const double *p, int samples, double period_s, int blades,
+                                  engine_metrics *m);
+/* Harmonic amplitudes (Pa) and phases (rad, of cos(n Omega t + phase)) of
+ * rotor harmonics 0..samples/2; amp/phase each [samples/2 + 1] (either NULL). */
+int engine_harmonics(const double *p, int samples, double *amp, double *phase);
+
+/* The unit-harmonic loading basis for identification by linear least
+ * squares: the pressure is linear in the loading harmonics,
+ *   p = p_rest + sum_j params[EFFECTS_P_T0 + j] * basis[j],  j < *nbasis,
+ * where p_rest is engine_evaluate's total with every loading harmonic set to
+ * zero (thickness, bvi with the given wake parameters, tail rotor). basis is
+ * [nbasis][nobs][samples] in Pa, mean removed, including the ground image
+ * when ground_reflection is on. Points into the workspace (valid until the
+ * next call on it); cached per condition. Allocation-free. Fails when
+ * prescribed loads replace the loading model or the basis would exceed
+ * ENGINE_BASIS_MAX_BYTES (too many observers x samples). */
+#define ENGINE_BASIS_MAX_BYTES (96u << 20)
+int engine_loading_basis(engine_workspace *ws, const engine_condition *cond,
+                         const double *params, const unsigned char *effects,
+                         const double **basis, int *nbasis, char *err, size_t n);
+
+/* Tip-path-plane angle of attack (deg) the engine uses for a condition:
+ * alpha_tpp_deg if given, else eq. 2.19 solved for alpha from lambda, mu, C_T
+ * (0 in hover). */
+double engine_alpha_tpp_deg(const engine_condition *c);
 
 /* Validation of the interface objects (names the offending field). */
 int engine_rotor_validate(const engine_rotor *r, char *err, size_t n);

@@ -1,0 +1,164 @@
+/*
+ * effects.c — the registry of physical effects and of the parameter vector.
+ *
+ * One const table (Redis command-table style). The full parameter vector is
+ * the core parameters of eq. 2.42 followed by every effect's own parameters
+ * in registry order. Bounds are wide enough for identification: they bracket
+ * the values of the seed's Tables 5.5/5.6 (Bell 206B3 and OLS models) with
+ * margin.
+ */
+#include "engine/effects.h"
+
+#include <stdio.h>
+#include <string.h>
+
+#define H EFFECTS_HARMONICS
+
+/* Core dependent parameters of eq. 2.42. */
+static const effects_param core_params[EFFECTS_NCORE] = {
+    {"A", "", "longitudinal inflow weight of the prescribed inflow, eq. 2.28", 0.85, 0.3, 1.5, 0},
+    {"B", "", "lateral inflow weight, eq. 2.28", -1.2, -3.0, 1.0, 0},
+    {"C", "", "mean inflow weight, eq. 2.28", 1.0, 0.6, 1.5, 0},
+    {"D", "", "far-wake contraction ratio, eq. 2.31a", 0.8, 0.4, 1.0, 0},
+    {"rr", "", "tip-vortex roll-up radius r_r over R, eq. 2.31a", 0.95, 0.8, 1.0, 0},
+    {"r0", "", "initial vortex core radius over R, eq. 2.36", 0.005, 1e-5, 0.05, 0},
+    {"Cv", "", "vortex core growth constant, eq. 2.36", 6.5e-5, 1e-6, 5e-4, 0},
+    {"gamma0", "", "mean vortex strength over 2 pi C_T / b, eq. 2.37", 1.0, 0.3, 2.0, 0},
+    {"gamma1c", "", "cos psi_v variation of vortex strength, eq. 2.37", 0.0, -1.0, 1.0, 0},
+    {"gamma1s", "", "sin psi_v variation of vortex strength, eq. 2.37", 0.0, -1.0, 1.0, 0},
+#define TC(n) {"T" #n "c", "", "thrust harmonic cos " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1}, \
+              {"T" #n "s", "", "thrust harmonic sin " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1}
+#define DC(n) {"D" #n "c", "", "in-plane drag harmonic cos " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1}, \
+              {"D" #n "s", "", "in-plane drag harmonic sin " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1}
+    {"T0", "", "mean thrust over the nominal thrust C_T rho A (Omega R)^2, eq. 2.22a", 1.0, 0.0, 2.0, 1},
+    TC(1), TC(2), TC(3), TC(4), TC(5),
+    {"D0", "", "mean in-plane drag (opposing blade motion) over the nominal thrust, eq. 2.22b", 0.08, -0.2, 0.4, 1},
+    DC(1), DC(2), DC(3), DC(4), DC(5),
+#undef TC
+#undef DC
+};
+_Static_assert(H == 5, "core_params lists harmonics 1..5: update it with EFFECTS_HARMONICS");
+
+static const effects_param tail_params[] = {
+    {"tail_rotor.thrust_ratio", "", "tail-rotor thrust over the main rotor's nominal thrust C_T rho A (Omega R)^2",
+     0.08, 0.0, 0.5, 1},
+    {"tail_rotor.drag_ratio", "", "tail-rotor mean in-plane blade drag over the tail-rotor thrust", 0.1, 0.0, 0.4, 0},
+    {"tail_rotor.phase_deg", "deg", "azimuth of tail blade 1 (about its thrust axis) when main blade 1 is at psi = 0",
+     0.0, 0.0, 360.0, 0},
+};
+
+static const effects_param ground_params[] = {
+    {"ground_reflection.height_m", "m", "distance of the rigid reflecting plane below the hub (plane parallel to the tip-path plane)",
+     10.0, 0.05, 1000.0, 0},
+};
+
+#define NP(a) (int)(sizeof(a) / sizeof((a)[0]))
+
+/* The registry. bvi's hooks come from engine/effects/bvi.c when the wake/BVI
+ * module is built; until then the bvi component stays zero. */
+#ifdef EFFECTS_HAVE_BVI
+extern const effects_hooks effects_bvi_hooks;
+#define BVI_HOOKS (&effects_bvi_hooks)
+#else
+#define BVI_HOOKS NULL
+#endif
+
+static const effects_effect registry[] = {
+    {"thickness", "Thickness noise: displacement of the medium by the moving blades (FW-H monopole, Farassat 1A)",
+     "a negative pulse once per blade passage, strongest in and near the tip-path plane and ahead of the rotor, "
+     "growing steeply with advancing tip Mach number; independent of thrust",
+     "thickness", 1, -1, NULL, 0, NULL},
+    {"loading", "Lower-harmonic loading noise: FW-H dipole of the steady and low-harmonic blade loads (eq. 2.22)",
+     "blade-passage harmonics 1-5 dominate; strongest below the rotor for thrust, in-plane for drag; scales with C_T",
+     "loading", 1, -1, NULL, 0, NULL},
+    {"bvi", "Blade-vortex interaction: loading noise of the loads induced by the prescribed Beddoes wake (eqs. 2.23-2.38)",
+     "impulsive spikes a few times per blade passage, harmonics 6-40; strongest below the rotor toward the advancing "
+     "side in shallow descent (small miss distance)",
+     "bvi", 1, -1, NULL, 0, BVI_HOOKS},
+    {"wake_contraction", "Contraction of the tip-vortex wake with age (Landgrebe, eq. 2.31)",
+     "shifts the phase of late blade-vortex interactions relative to early ones", "bvi", 1, EFFECTS_BVI, NULL, 0, NULL},
+    {"core_growth", "Viscous growth of the vortex core with age (Bhagwat-Leishman, eq. 2.36)",
+     "weakens and broadens late interactions: lower BVI peaks, less energy at high harmonics", "bvi", 1, EFFECTS_BVI,
+     NULL, 0, NULL},
+    {"unsteady_aero", "Indicial (Leishman-Beddoes) lag of the section lift response to induced velocity (eqs. 2.39-2.41)",
+     "reduces and delays BVI load peaks, lowering the highest harmonics", "bvi", 1, EFFECTS_BVI, NULL, 0, NULL},
+    {"compressibility", "Compressibility (Prandtl-Glauert / compressible indicial) correction of the BVI loads",
+     "raises BVI levels with advancing tip Mach number beyond the incompressible model", "bvi", 0, EFFECTS_BVI, NULL, 0,
+     NULL},
+    {"tail_rotor", "Tail rotor: thickness and steady loading noise of a second rotor (rotor.tail_rotor geometry)",
+     "tones at harmonics of the tail-rotor blade-passage frequency (not harmonics of the main rotor in general), "
+     "strongest near the tail-rotor plane",
+     "tail_rotor", 0, -1, tail_params, NP(tail_params), NULL},
+    {"ground_reflection", "Reflection of every source in a rigid plane below the hub (image source)",
+     "a delayed copy of each pulse; comb-filter interference in the spectrum; +6 dB for an observer on the plane",
+     "ground_reflection", 0, -1, ground_params, NP(ground_params), NULL},
+};
+_Static_assert(NP(registry) >= EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");
+
+int effects_count(void) { return NP(registry); }
+
+const effects_effect *effects_get(int i)
+{
+    return (i >= 0 && i < NP(registry)) ? &registry[i] : NULL;
+}
+
+int effects_find(const char *name)
+{
+    if (!name) return -1;
+    for (int i = 0; i < NP(registry); i++)
+        if (strcmp(registry[i].name, name) == 0) return i;
+    return -1;
+}
+
+int effects_param_count(void)
+{
+    int n = EFFECTS_NCORE;
+    for (int i = 0; i < NP(registry); i++) n += registry[i].nparams;
+    return n;
+}
+
+/* Locate parameter i: owner effect (-1 = core) and index within it. */
+static const effects_param *locate(int i, int *owner)
+{
+    if (i < 0) return NULL;
+    if (i < EFFECTS_NCORE) {
+        if (owner) *owner = -1;
+        return &core_params[i];
+    }
+    i -= EFFECTS_NCORE;
+    for (int e = 0; e < NP(registry); e++) {
+        if (i < registry[e].nparams) {
+            if (owner) *owner = e;
+            return &registry[e].params[i];
+        }
+        i -= registry[e].nparams;
+    }
+    return NULL;
+}
+
+const effects_param *effects_param_get(int i) { return locate(i, NULL); }
+
+int effects_param_index(const char *name)
+{
+    if (!name) return -1;
+    int n = effects_param_count();
+    for (int i = 0; i < n; i++)
+        if (strcmp(locate(i, NULL)->name, name) == 0) return i;
+    return -1;
+}
+
+int effects_param_owner(int i)
+{
+    int owner = -1;
+    return locate(i, &owner) ? owner : -1;
+}
+
+void effects_defaults(double *params, unsigned char *effects)
+{
+    if (params) {
+        int n = effects_param_count();
+        for (int i = 0; i < n; i++) params[i] = locate(i, NULL)->def;
+    }
+    if (effects)
+        for (int e = 0; e < NP(registry); e++) effects[e] = (unsigned char)registry[e].default_on;
+}

@@ -1,0 +1,918 @@
+/*
+ * engine.c — workspaces, the evaluation pipeline and validation.
+ *
+ * Non-dimensional inside: lengths in R, time in 1/Omega (blade 1 azimuth
+ * psi = t), velocities in Omega R (sound speed 1/M_H), density rho0, forces
+ * per span in rho0 (Omega R)^2 R, pressure in rho0 (Omega R)^2. Converted to
+ * SI only when the result is written.
+ *
+ * Pipeline per observer (source-time dominant, see fwh.h): for each blade
+ * strip, the compact F1A kernels on the azimuth grid give reception times
+ * and kernel values; one resampling stencil per strip maps any source-time
+ * signal of that strip onto the uniform observer grid. Blades are identical:
+ * for sources that depend on azimuth only (thickness, harmonic or prescribed
+ * loads) blade 1's signal is computed and the others are its copies shifted
+ * by N/b samples (when N % b == 0; otherwise each blade gets its own
+ * stencil). Wake-induced (bvi) loads differ per blade and are resampled per
+ * blade with the shifted stencil.
+ *
+ * Caches (keyed on the condition): thickness per observer, and the unit-
+ * harmonic loading basis when it fits ENGINE_BASIS_MAX_BYTES, so an
+ * identification that varies only dependent parameters pays for loading as a
+ * 22-term linear combination. The ground image set is cached separately
+ * (keyed also on the plane height).
+ *
+ * Discretisation defaults (chosen by tests/engine/test_thickness.c and
+ * test_fwh.c): azimuth steps 1024 per revolution (at least the number of
+ * samples), 4-point Lagrange resampling; 32 strips spanwise; 12 cosine-spaced
+ * chordwise cells. See those tests for the observed convergence.
+ */
+#include "engine/engine.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "engine/blade.h"
+#include "engine/effects.h"
+#include "engine/fwh.h"
+#include "engine/loading.h"
+#include "engine/metrics.h"
+#include "engine/tail.h"
+
+#define DEF_SAMPLES 1024
+#define DEF_AZIMUTH 1024
+#define DEF_SPANWISE 32
+#define DEF_CHORDWISE 12
+#define DEF_WAKE_REVS 4
+#define TAIL_SPANWISE 16
+#define TAIL_AZIMUTH 256
+#define MAX_CHORDWISE 64
+#define MAX_AZIMUTH 65536
+#define NB LOADING_NBASIS
+#define NH LOADING_NHALF
+
+struct engine_workspace {
+    int blades, N, np;
+    double R;
+    int chordwise;
+    blade_geometry main;
+    /* tail rotor */
+    int has_tail, tail_blades, npt;
+    engine_tail_rotor tail;
+    blade_geometry tailg;
+    double *cst, *snt;
+    /* observers: direct [3 nobs], image [3 nobs] (z set per evaluation) */
+    int nobs;
+    double *obs, *img;
+    /* azimuth grid and harmonic tables */
+    double *cs, *sn, *hc, *hs;
+    double *bf, *bd; /* unit basis functions [NH][np] and derivatives */
+    double *Nf, *Nd, *Df, *Dd, *ones, *zeros; /* [np] */
+    /* prescribed loads, SI per section */
+    int has_loads;
+    double *pl_n, *pl_d, *wn, *wd, *wb; /* [ns]; wb: basis weight per section */
+    /* kernel scratch [nk + 3] */
+    int nk;
+    double *kt, *kq, *k1n, *k2n, *k1p, *k2p, *k1r, *src, *ld;
+    int *idx;
+    double *w;
+    double *s1_th, *s1_ld, *s1_basis; /* blade-1 accumulators [N], [N], [NB N] */
+    double *sc[4];                    /* per-observer scratch [N] */
+    /* outputs */
+    double *total, *comp[ENGINE_NCOMP];
+    engine_metrics *metrics;
+    /* caches */
+    int key_ok;
+    double key[5];
+    double img_h;
+    int th_ok[2], basis_ok[2], has_basis;
+    double *th_cache[2], *basis_cache[2], *basis_out;
+    /* wake-induced loads */
+    double *dlift;
+    void **hook_state;
+    metrics_workspace *mws;
+};
+
+static int fail(char *err, size_t n, const char *msg)
+{
+    if (err && n) snprintf(err, n, "%s", msg);
+    return -1;
+}
+
+const char *engine_component_name(int comp)
+{
+    static const char *const names[ENGINE_NCOMP] = {"thickness", "loading", "bvi", "tail_rotor",
+                                                    "ground_reflection"};
+    return (comp >= 0 && comp < ENGINE_NCOMP) ? names[comp] : NULL;
+}
+
+/* ---------------------------------------------------------------- validation */
+
+#define CHECK(cond, msg) \
+    do { \
+        if (!(cond)) return fail(err, n, msg); \
+    } while (0)
+
+static int finite_pos(double x) { return isfinite(x) && x > 0.0; }
+
+static int validate_sections(const engine_rotor *r, char *err, size_t n)
+{
+    CHECK(r->nsections <= ENGINE_MAX_SECTIONS, "rotor.sections has more than 256 entries");
+    CHECK(r->sec_r_m && r->sec_dr_m && r->sec_chord_m, "rotor.sections needs r_m, dr_m and chord_m");
+    CHECK(r->sec_area_m2 || r->sec_thickness_ratio, "rotor.sections needs area_m2 or thickness_ratio");
+    for (int i = 0; i < r->nsections; i++) {
+        CHECK(finite_pos(r->sec_r_m[i]) && r->sec_r_m[i] <= 1.5 * r->radius_m,
+              "rotor.sections.r_m must be positive and within the rotor radius");
+        CHECK(finite_pos(r->sec_dr_m[i]), "rotor.sections.dr_m must be positive");
+        CHECK(finite_pos(r->sec_chord_m[i]), "rotor.sections.chord_m must be positive");
+        CHECK(!r->sec_twist_deg || isfinite(r->sec_twist_deg[i]), "rotor.sections.twist_deg must be finite");
+        if (r->sec_area_m2)
+            CHECK(isfinite(r->sec_area_m2[i]) && r->sec_area_m2[i] >= 0.0, "rotor.sections.area_m2 must be non-negative");
+        else
+            CHECK(finite_pos(r->sec_thickness_ratio[i]) && r->sec_thickness_ratio[i] < 0.5,
+                  "rotor.sections.thickness_ratio must be in (0, 0.5)");
+        if (i > 0) CHECK(r->sec_r_m[i] > r->sec_r_m[i - 1], "rotor.sections.r_m must increase");
+    }
+    return 0;
+}
+
+static int validate_tail(const engine_tail_rotor *t, char *err, size_t n)
+{
+    CHECK(t->blades >= 1 && t->blades <= ENGINE_MAX_BLADES, "rotor.tail_rotor.blades must be 1..12");
+    CHECK(finite_pos(t->radius_m), "rotor.tail_rotor.radius_m must be positive");
+    CHECK(finite_pos(t->chord_m), "rotor.tail_rotor.chord_m must be positive");
+    CHECK(finite_pos(t->thickness_ratio) && t->thickness_ratio < 0.5,
+          "rotor.tail_rotor.thickness_ratio must be in (0, 0.5)");
+    CHECK(isfinite(t->root_cutout) && t->root_cutout >= 0.0 && t->root_cutout < 1.0,
+          "rotor.tail_rotor.root_cutout must be in [0, 1)");
+    CHECK(finite_pos(t->speed_ratio) && t->speed_ratio < 50.0, "rotor.tail_rotor.speed_ratio must be in (0, 50)");
+    CHECK(isfinite(t->x_m) && isfinite(t->y_m) && isfinite(t->z_m), "rotor.tail_rotor.x_m, y_m, z_m must be finite");
+    double a = t->axis[0] * t->axis[0] + t->axis[1] * t->axis[1] + t->axis[2] * t->axis[2];
+    CHECK(isfinite(a) && a > 1e-12, "rotor.tail_rotor.axis must be a direction");
+    return 0;
+}
+
+int engine_rotor_validate(const engine_rotor *r, char *err, size_t n)
+{
+    CHECK(r, "rotor is required");
+    CHECK(r->blades >= 1 && r->blades <= ENGINE_MAX_BLADES, "rotor.blades must be 1..12");
+    CHECK(finite_pos(r->radius_m), "rotor.radius_m must be positive");
+    CHECK(isfinite(r->root_cutout) && r->root_cutout >= 0.0 && r->root_cutout < 1.0,
+          "rotor.root_cutout must be in [0, 1)");
+    CHECK(isfinite(r->flat_plate_area_m2) && r->flat_plate_area_m2 >= 0.0,
+          "rotor.flat_plate_area_m2 must be non-negative");
+    CHECK(isfinite(r->cd0) && r->cd0 >= 0.0, "rotor.cd0 must be non-negative");
+    CHECK(r->nsections >= 0, "rotor.sections must not be negative in count");
+    if (r->nsections > 0) {
+        if (validate_sections(r, err, n)) return -1;
+    } else {
+        CHECK(finite_pos(r->chord_m) && r->chord_m < r->radius_m, "rotor.chord_m must be positive and below radius_m");
+        CHECK(finite_pos(r->thickness_ratio) && r->thickness_ratio < 0.5, "rotor.thickness_ratio must be in (0, 0.5)");
+        CHECK(isfinite(r->twist_deg) && fabs(r->twist_deg) < 90.0, "rotor.twist_deg must be finite, |twist| < 90");
+    }
+    if (r->tail.present && validate_tail(&r->tail, err, n)) return -1;
+    return 0;
+}
+
+int engine_condition_validate(const engine_condition *c, char *err, size_t n)
+{
+    CHECK(c, "condition is required");
+    CHECK(isfinite(c->mu) && c->mu >= 0.0 && c->mu < 1.0, "condition.mu must be in [0, 1)");
+    CHECK(isfinite(c->mach_hover) && c->mach_hover > 0.0 && c->mach_hover < 1.0,
+          "condition.mach_hover must be in (0, 1)");
+    /* C_T = 0 is accepted: a condition whose loads are prescribed (the ANOPP2
+     * anchors) carries no thrust coefficient. */
+    CHECK(isfinite(c->ct) && c->ct >= 0.0 && c->ct < 0.05, "condition.ct must be in [0, 0.05)");
+    CHECK(isfinite(c->lambda) && fabs(c->lambda) < 0.5, "condition.lambda must be in (-0.5, 0.5)");
+    CHECK(finite_pos(c->density_kg_m3), "condition.density_kg_m3 must be positive");
+    CHECK(finite_pos(c->sound_speed_m_s), "condition.sound_speed_m_s must be positive");
+    if (c->has_alpha_tpp)
+        CHECK(isfinite(c->alpha_tpp_deg) && fabs(c->alpha_tpp_deg) <= 90.0,
+              "condition.alpha_tpp_deg must be in [-90, 90]");
+    CHECK(c->mu * c->mach_hover < 1.0, "condition.mu * mach_hover (free-stream Mach number) must be below 1");
+    CHECK(c->mach_hover * (1.0 + c->mu) < 1.0, "condition: advancing tip Mach number mach_hover (1 + mu) must be below 1");
+    return 0;
+}
+
+double engine_alpha_tpp_deg(const engine_condition *c)
+{
+    if (c->has_alpha_tpp) return c->alpha_tpp_deg;
+    if (!(c->mu > 0.0)) return 0.0;
+    /* eq. 2.19: lambda = -mu tan(alpha) + C_T / (2 sqrt(lambda^2 + mu^2)) */
+    double ti = c->ct / (2.0 * sqrt(c->lambda * c->lambda + c->mu * c->mu));
+    return atan((ti - c->lambda) / c->mu) * 180.0 / M_PI;
+}
+
+/* ---------------------------------------------------------------- allocation */
+
+static void *xcalloc(size_t n, size_t size, int *bad)
+{
+    void *p = calloc(n ? n : 1, size);
+    if (!p) *bad = 1;
+    return p;
+}
+
+static int build_main(engine_workspace *ws, const engine_rotor *r, int ns, int nc)
+{
+    const double R = r->radius_m;
+    if (r->nsections == 0)
+        return blade_build_uniform(&ws->main, ns, nc, r->root_cutout, r->chord_m / R, r->thickness_ratio,
+                                   r->twist_deg * M_PI / 180.0);
+    int m = r->nsections, bad = 0;
+    double *a = xcalloc((size_t)m * 5, sizeof *a, &bad);
+    if (bad) return -1;
+    for (int i = 0; i < m; i++) {
+        double c = r->sec_chord_m[i] / R;
+        a[i] = r->sec_r_m[i] / R;
+        a[m + i] = r->sec_dr_m[i] / R;
+        a[2 * m + i] = c;
+        a[3 * m + i] = r->sec_twist_deg ? r->sec_twist_deg[i] * M_PI / 180.0 : 0.0;
+        a[4 * m + i] = r->sec_area_m2 ? r->sec_area_m2[i] / (R * R)
+                                      : blade_naca_area(1.0) * r->sec_thickness_ratio[i] * c * c;
+    }
+    int rc = blade_build_sections(&ws->main, m, nc, a, a + m, a + 2 * m, a + 3 * m, a + 4 * m);
+    free(a);
+    return rc;
+}
+
+/* Prescribed loads onto the strips: linear interpolation in r (held constant
+ * beyond the ends), SI N/m kept until the condition fixes the scale. */
+static void map_loads(engine_workspace *ws, const engine_loads *l, double R)
+{
+    const blade_geometry *g = &ws->main;
+    for (int s = 0; s < g->ns; s++) {
+        double r = g->r[s] * R, vn, vd;
+        if (r <= l->r_m[0]) {
+            vn = l->normal_n_per_m[0];
+            vd = l->inplane_n_per_m[0];
+        } else if (r >= l->r_m[l->n - 1]) {
+            vn = l->normal_n_per_m[l->n - 1];
+            vd = l->inplane_n_per_m[l->n - 1];
+        } else {
+            int j = 0;
+            while (l->r_m[j + 1] < r) j++;
+            double f = (r - l->r_m[j]) / (l->r_m[j + 1] - l->r_m[j]);
+            vn = (1 - f) * l->normal_n_per_m[j] + f * l->normal_n_per_m[j + 1];
+            vd = (1 - f) * l->inplane_n_per_m[j] + f * l->inplane_n_per_m[j + 1];
+        }
+        ws->pl_n[s] = vn;
+        ws->pl_d[s] = vd;
+    }
+}
+
+static int validate_options(const engine_options *o, const engine_observer *obs, int nobs, char *err, size_t n)
+{
+    CHECK(nobs >= 1 && nobs <= ENGINE_MAX_OBSERVERS, "observers must number 1..4096");
+    CHECK(obs, "observers are required");
+    for (int i = 0; i < nobs; i++)
+        CHECK(isfinite(obs[i].x_m) && isfinite(obs[i].y_m) && isfinite(obs[i].z_m), "observers must be finite");
+    if (!o) return 0;
+    CHECK(o->samples == 0 || (o->samples >= 16 && o->samples <= ENGINE_MAX_SAMPLES), "samples must be 16..16384");
+    CHECK(o->spanwise >= 0 && o->spanwise <= ENGINE_MAX_SECTIONS, "options.spanwise must be 0..256");
+    CHECK(o->chordwise >= 0 && o->chordwise <= MAX_CHORDWISE, "options.chordwise must be 0..64");
+    CHECK(o->azimuth_steps == 0 || (o->azimuth_steps >= 64 && o->azimuth_steps <= MAX_AZIMUTH),
+          "options.azimuth_steps must be 64..65536");
+    CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
+    CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
+          "options.thickness_model must be compact or chordwise");
+    if (o->loads) {
+        const engine_loads *l = o->loads;
+        CHECK(l->n >= 1 && l->n <= ENGINE_MAX_SECTIONS, "loads.r_m must have 1..256 entries");
+        CHECK(l->r_m && l->normal_n_per_m && l->inplane_n_per_m, "loads needs r_m, normal_n_per_m, inplane_n_per_m");
+        for (int i = 0; i < l->n; i++) {
+            CHECK(finite_pos(l->r_m[i]), "loads.r_m must be positive");
+            CHECK(isfinite(l->normal_n_per_m[i]) && isfinite(l->inplane_n_per_m[i]), "loads must be finite");
+            if (i > 0) CHECK(l->r_m[i] > l->r_m[i - 1], "loads.r_m must increase");
+        }
+    }
+    return 0;
+}
+
+static int alloc_hooks(engine_workspace *ws, int wake_revs)
+{
+    int ne = effects_count(), bad = 0;
+    ws->hook_state = xcalloc((size_t)ne, sizeof *ws->hook_state, &bad);
+    if (bad) return -1;
+    for (int e = 0; e < ne; e++) {
+        const effects_hooks *h = effects_get(e)->hooks;
+        if (!h || !h->alloc) continue;
+        ws->hook_state[e] = h->alloc(ws->blades, ws->main.ns, ws->main.r, ws->main.chord, ws->np, wake_revs);
+        if (!ws->hook_state[e]) return -1;
+    }
+    return 0;
+}
+
+static int alloc_arrays(engine_workspace *ws)
+{
+    const int N = ws->N, np = ws->np, ns = ws->main.ns, nobs = ws->nobs;
+    int bad = 0;
+    ws->nk = np > ws->npt ? np : ws->npt;
+    size_t nk3 = (size_t)ws->nk + 3;
+    double **k[] = {&ws->kt, &ws->kq, &ws->k1n, &ws->k2n, &ws->k1p, &ws->k2p, &ws->k1r, &ws->src, &ws->ld};
+    for (size_t i = 0; i < sizeof k / sizeof k[0]; i++) *k[i] = xcalloc(nk3, sizeof(double), &bad);
+    int bmax = ws->blades > ws->tail_blades ? ws->blades : ws->tail_blades;
+    ws->idx = xcalloc((size_t)bmax * N, sizeof *ws->idx, &bad);
+    ws->w = xcalloc((size_t)bmax * 4 * N, sizeof *ws->w, &bad);
+    ws->s1_th = xcalloc((size_t)N, sizeof(double), &bad);
+    for (int k = 0; k < 4; k++) ws->sc[k] = xcalloc((size_t)N, sizeof(double), &bad);
+    ws->s1_ld = xcalloc((size_t)N, sizeof(double), &bad);
+    ws->s1_basis = xcalloc((size_t)NB * N, sizeof(double), &bad);
+    ws->cs = xcalloc((size_t)np, sizeof(double), &bad);
+    ws->sn = xcalloc((size_t)np, sizeof(double), &bad);
+    ws->hc = xcalloc((size_t)EFFECTS_HARMONICS * np, sizeof(double), &bad);
+    ws->hs = xcalloc((size_t)EFFECTS_HARMONICS * np, sizeof(double), &bad);
+    ws->bf = xcalloc((size_t)NH * np, sizeof(double), &bad);
+    ws->bd = xcalloc((size_t)NH * np, sizeof(double), &bad);
+    double **g[] = {&ws->Nf, &ws->Nd, &ws->Df, &ws->Dd, &ws->ones, &ws->zeros};
+    for (size_t i = 0; i < sizeof g / sizeof g[0]; i++) *g[i] = xcalloc((size_t)np, sizeof(double), &bad);
+    double **sec[] = {&ws->pl_n, &ws->pl_d, &ws->wn, &ws->wd, &ws->wb};
+    for (size_t i = 0; i < sizeof sec / sizeof sec[0]; i++) *sec[i] = xcalloc((size_t)ns, sizeof(double), &bad);
+    ws->obs = xcalloc((size_t)3 * nobs, sizeof(double), &bad);
+    ws->img = xcalloc((size_t)3 * nobs, sizeof(double), &bad);
+    ws->total = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    for (int c = 0; c < ENGINE_NCOMP; c++) ws->comp[c] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    ws->metrics = xcalloc((size_t)nobs, sizeof *ws->metrics, &bad);
+    for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+    if (ws->has_tail) {
+        ws->cst = xcalloc((size_t)ws->npt, sizeof(double), &bad);
+        ws->snt = xcalloc((size_t)ws->npt, sizeof(double), &bad);
+    }
+    size_t bytes = (size_t)NB * nobs * N * sizeof(double);
+    if (!ws->has_loads && 3 * bytes <= ENGINE_BASIS_MAX_BYTES) {
+        ws->has_basis = 1;
+        for (int s = 0; s < 2; s++) ws->basis_cache[s] = xcalloc((size_t)NB * nobs * N, sizeof(double), &bad);
+        ws->basis_out = xcalloc((size_t)NB * nobs * N, sizeof(double), &bad);
+    }
+    return bad ? -1 : 0;
+}
+
+static void fill_grids(engine_workspace *ws)
+{
+    for (int i = 0; i < ws->np; i++) {
+        double a = 2.0 * M_PI * i / ws->np;
+        ws->cs[i] = cos(a);
+        ws->sn[i] = sin(a);
+        ws->ones[i] = 1.0;
+    }
+    for (int i = 0; i < ws->npt; i++) {
+        double a = 2.0 * M_PI * i / ws->npt;
+        ws->cst[i] = cos(a);
+        ws->snt[i] = sin(a);
+    }
+    loading_tables(ws->np, ws->hc, ws->hs);
+    for (int j = 0; j < NH; j++)
+        loading_basis(j, ws->np, ws->hc, ws->hs, ws->bf + (size_t)j * ws->np, ws->bd + (size_t)j * ws->np);
+}
+
+engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine_observer *obs, int nobs,
+                                         const engine_options *opt, char *err, size_t n)
+{
+    if (engine_rotor_validate(rotor, err, n) || validate_options(opt, obs, nobs, err, n)) return NULL;
+    engine_options o = {0};
+    if (opt) o = *opt;
+    engine_workspace *ws = calloc(1, sizeof *ws);
+    if (!ws) {
+        fail(err, n, "out of memory");
+        return NULL;
+    }
+    ws->blades = rotor->blades;
+    ws->R = rotor->radius_m;
+    ws->N = o.samples ? o.samples : DEF_SAMPLES;
+    ws->np = o.azimuth_steps ? o.azimuth_steps : (ws->N > DEF_AZIMUTH ? ws->N : DEF_AZIMUTH);
+    ws->chordwise = o.thickness_model == ENGINE_THICKNESS_CHORDWISE;
+    ws->nobs = nobs;
+    ws->has_loads = o.loads != NULL;
+    int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
+    if (!ws->chordwise) nc = 1;
+    int bad = build_main(ws, rotor, ns, nc) != 0;
+    if (!bad && rotor->tail.present) {
+        const engine_tail_rotor *t = &rotor->tail;
+        ws->has_tail = 1;
+        ws->tail = *t;
+        ws->tail_blades = t->blades;
+        ws->npt = TAIL_AZIMUTH;
+        bad = blade_build_uniform(&ws->tailg, TAIL_SPANWISE, 1, t->root_cutout, t->chord_m / t->radius_m,
+                                  t->thickness_ratio, 0.0) != 0;
+        if (!bad) blade_scale(&ws->tailg, t->radius_m / ws->R);
+    }
+    if (bad || alloc_arrays(ws)) {
+        engine_workspace_free(ws);
+        fail(err, n, "out of memory");
+        return NULL;
+    }
+    fill_grids(ws);
+    for (int i = 0; i < nobs; i++) {
+        ws->obs[3 * i] = obs[i].x_m / ws->R;
+        ws->obs[3 * i + 1] = obs[i].y_m / ws->R;
+        ws->obs[3 * i + 2] = obs[i].z_m / ws->R;
+    }
+    if (ws->has_loads) map_loads(ws, o.loads, ws->R);
+    ws->mws = metrics_alloc(ws->N);
+    if (!ws->mws || alloc_hooks(ws, o.wake_revolutions ? o.wake_revolutions : DEF_WAKE_REVS)) {
+        engine_workspace_free(ws);
+        fail(err, n, "out of memory (metrics or effect state)");
+        return NULL;
+    }
+    return ws;
+}
+
+void engine_workspace_free(engine_workspace *ws)
+{
+    if (!ws) return;
+    if (ws->hook_state) {
+        for (int e = 0; e < effects_count(); e++) {
+            const effects_hooks *h = effects_get(e)->hooks;
+            if (h && h->free && ws->hook_state[e]) h->free(ws->hook_state[e]);
+        }
+        free(ws->hook_state);
+    }
+    metrics_free(ws->mws);
+    blade_free(&ws->main);
+    blade_free(&ws->tailg);
+    void *p[] = {ws->cst, ws->snt, ws->obs, ws->img, ws->cs, ws->sn, ws->hc, ws->hs, ws->bf, ws->bd,
+                 ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->ones, ws->zeros, ws->pl_n, ws->pl_d, ws->wn, ws->wd,
+                 ws->wb, ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r, ws->src, ws->ld,
+                 ws->idx, ws->w, ws->s1_th, ws->s1_ld, ws->s1_basis, ws->total, ws->metrics,
+                 ws->th_cache[0], ws->th_cache[1], ws->basis_cache[0], ws->basis_cache[1], ws->basis_out,
+                 ws->dlift};
+    for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
+    for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
+    for (int k = 0; k < 4; k++) free(ws->sc[k]);
+    free(ws);
+}
+
+/* ---------------------------------------------------------------- rotor pass */
+
+/* One rotor's sources for an observer pass. */
+typedef struct {
+    const blade_geometry *g;
+    int blades, np;
+    const fwh_frame *f;
+    const double *cs, *sn;
+    int chordwise;
+    const double *wn, *wd;           /* [ns] normal / drag force per span scale, or NULL */
+    const double *Nf, *Nd, *Df, *Dd; /* [np] azimuth dependence and d/dphi */
+    const double *wb;                /* [ns] unit-basis force scale, or NULL */
+    const double *dlift;             /* [blades][np][ns], or NULL */
+} rotor_pass;
+
+typedef struct {
+    double *th, *ld, *bvi, *basis; /* accumulate [N] ([NB][N] for basis); NULL = skip */
+} pass_out;
+
+static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
+{
+    return rp->f->rate == 1.0 && ws->N % rp->blades == 0;
+}
+
+/* Stencils of one element: blade 1 only (shift mode) or every blade. */
+static void element_stencils(engine_workspace *ws, const rotor_pass *rp, int shift)
+{
+    const int N = ws->N, nb = shift ? 1 : rp->blades;
+    const double period = 2.0 * M_PI / rp->f->rate;
+    for (int m = 0; m < nb; m++)
+        fwh_stencil(ws->kt, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, ws->idx + (size_t)m * N,
+                    ws->w + (size_t)m * 4 * N);
+}
+
+/* A source that depends on azimuth only: into the blade-1 accumulator
+ * (shift mode) or into acc for all blades. */
+static void apply_sym(engine_workspace *ws, const rotor_pass *rp, int shift, double *src, double *acc)
+{
+    const int N = ws->N, nb = shift ? 1 : rp->blades;
+    fwh_pad(src, rp->np);
+    for (int m = 0; m < nb; m++) fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, acc);
+}
+
+/* Blade m's own source into out. */
+static void apply_blade(engine_workspace *ws, const rotor_pass *rp, int shift, int m, double *src, double *out)
+{
+    const int N = ws->N;
+    fwh_pad(src, rp->np);
+    if (!shift) {
+        fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, out);
+        return;
+    }
+    const int off = m * (N / rp->blades);
+    for (int k = 0; k < N; k++) {
+        int kk = k + off < N ? k + off : k + off - N;
+        const double *sp = src + ws->idx[kk], *wk = ws->w + 4 * kk;
+        out[k] += wk[0] * sp[0] + wk[1] * sp[1] + wk[2] * sp[2] + wk[3] * sp[3];
+    }
+}
+
+static void fold(const engine_workspace *ws, const rotor_pass *rp, int shift, const double *s1, double *out)
+{
+    const int N = ws->N, nb = shift ? rp->blades : 1, step = N / rp->blades;
+    for (int m = 0; m < nb; m++) {
+        int off = m * step;
+        for (int k = 0; k < N; k++) out[k] += s1[k + off < N ? k + off : k + off - N];
+    }
+}
+
+/* Loading source of strip s from the loads' azimuth dependence. */
+static void load_source(const engine_workspace *ws, const rotor_pass *rp, double wn, double wd, double dr,
+                        const double *Nf, const double *Nd, const double *Df, const double *Dd, double *src)
+{
+    const double s = rp->f->rate;
+    for (int i = 0; i < rp->np; i++) {
+        double N = wn * Nf[i], Ndot = s * wn * Nd[i], D = wd * Df[i], Ddot = s * wd * Dd[i];
+        /* l = -N e3 + D e_phi (on the fluid), dl/dtau = -N' e3 + D' e_phi - s D e_r */
+        src[i] = dr * (-Ndot * ws->k1n[i] - N * ws->k2n[i] + Ddot * ws->k1p[i] - s * D * ws->k1r[i] + D * ws->k2p[i]);
+    }
+}
+
+static void bvi_source(const engine_workspace *ws, const rotor_pass *rp, int m, int s, double dr, double *src)
+{
+    const int np = rp->np, ns = rp->g->ns;
+    const double *L = rp->dlift + (size_t)m * np * ns;
+    const double k = rp->f->rate * np / (2.0 * M_PI * 12.0);
+    for (int i = 0; i < np; i++) {
+        int ip1 = (i + 1) % np, ip2 = (i + 2) % np, im1 = (i + np - 1) % np, im2 = (i + np - 2) % np;
+        double l = L[(size_t)i * ns + s];
+        double ld = k * (8.0 * (L[(size_t)ip1 * ns + s] - L[(size_t)im1 * ns + s]) -
+                         (L[(size_t)ip2 * ns + s] - L[(size_t)im2 * ns + s]));
+        src[i] = -dr * (ld * ws->k1n[i] + l * ws->k2n[i]); /* l = -dL e3 on the fluid */
+    }
+}
+
+/* All of one rotor's contributions at observer x (accumulated into o). */
+static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3],
+                           const pass_out *o)
+{
+    const blade_geometry *g = rp->g;
+    const int N = ws->N, np = rp->np, shift = shift_mode(ws, rp);
+    const int want_axis = o->ld || o->bvi || o->basis || (o->th && !rp->chordwise);
+    memset(ws->s1_th, 0, sizeof(double) * N);
+    memset(ws->s1_ld, 0, sizeof(double) * N);
+    if (o->basis) memset(ws->s1_basis, 0, sizeof(double) * NB * N);
+    fwh_kernel_out full = {ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r};
+    fwh_kernel_out thin = {ws->kt, ws->kq, NULL, NULL, NULL, NULL, NULL};
+    for (int s = 0; s < g->ns; s++) {
+        const double dr = g->dr[s];
+        if (want_axis) {
+            fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &full);
+            element_stencils(ws, rp, shift);
+            if (o->th && !rp->chordwise) {
+                const double v = g->area[s] * dr;
+                for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
+                apply_sym(ws, rp, shift, ws->src, ws->s1_th);
+            }
+            if (o->ld && rp->wn) {
+                load_source(ws, rp, rp->wn[s], rp->wd[s], dr, rp->Nf, rp->Nd, rp->Df, rp->Dd, ws->src);
+                apply_sym(ws, rp, shift, ws->src, ws->s1_ld);
+            }
+            if (o->basis)
+                for (int j = 0; j < NB; j++) {
+                    const double *f = ws->bf + (size_t)(j % NH) * np, *fd = ws->bd + (size_t)(j % NH) * np;
+                    if (j < NH)
+                        load_source(ws, rp, rp->wb[s], 0.0, dr, f, fd, ws->zeros, ws->zeros, ws->src);
+                    else
+                        load_source(ws, rp, 0.0, rp->wb[s], dr, ws->zeros, ws->zeros, f, fd, ws->src);
+                    apply_sym(ws, rp, shift, ws->src, ws->s1_basis + (size_t)j * N);
+                }
+            if (o->bvi && rp->dlift)
+                for (int m = 0; m < rp->blades; m++) {
+                    bvi_source(ws, rp, m, s, dr, ws->src);
+                    apply_blade(ws, rp, shift, m, ws->src, o->bvi);
+                }
+        }
+        if (o->th && rp->chordwise)
+            for (int c = 0; c < g->nc; c++) {
+                const int e = s * g->nc + c;
+                fwh_kernel(rp->f, med, x, g->r[s], g->cell_xi[e], g->cell_zeta[e], rp->cs, rp->sn, np, 0.0, &thin);
+                element_stencils(ws, rp, shift);
+                const double v = g->cell_vol[e];
+                for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
+                apply_sym(ws, rp, shift, ws->src, ws->s1_th);
+            }
+    }
+    if (o->th) fold(ws, rp, shift, ws->s1_th, o->th);
+    if (o->ld) fold(ws, rp, shift, ws->s1_ld, o->ld);
+    if (o->basis)
+        for (int j = 0; j < NB; j++) fold(ws, rp, shift, ws->s1_basis + (size_t)j * N, o->basis + (size_t)j * N);
+}
+
+/* ---------------------------------------------------------------- evaluation */
+
+typedef struct {
+    double mu, mh, ct, alpha, rho, a0, scale_p, scale_f;
+    fwh_medium med;
+    fwh_frame frame;
+    int on[EFFECTS_NBUILTIN];
+    const double *params;
+    int bvi_loads;
+} eval_ctx;
+
+static void setup_ctx(engine_workspace *ws, const engine_condition *c, const double *params,
+                      const unsigned char *effects, eval_ctx *x)
+{
+    x->mu = c->mu;
+    x->mh = c->mach_hover;
+    x->ct = c->ct;
+    x->alpha = engine_alpha_tpp_deg(c) * M_PI / 180.0;
+    x->rho = c->density_kg_m3;
+    x->a0 = c->sound_speed_m_s;
+    double omr = x->mh * x->a0;
+    x->scale_p = x->rho * omr * omr;
+    x->scale_f = x->rho * omr * omr * ws->R;
+    x->med.u[0] = x->mu * cos(x->alpha);
+    x->med.u[1] = 0.0;
+    x->med.u[2] = x->mu * sin(x->alpha);
+    x->med.c = 1.0 / x->mh;
+    fwh_frame f = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, 1.0};
+    x->frame = f;
+    for (int e = 0; e < EFFECTS_NBUILTIN; e++) x->on[e] = effects[e] != 0;
+    x->params = params;
+    x->bvi_loads = 0;
+}
+
+static void check_key(engine_workspace *ws, const eval_ctx *x, const engine_condition *c)
+{
+    double key[5] = {c->mu, c->mach_hover, c->ct, x->alpha, ws->has_loads ? x->scale_f : 0.0};
+    if (ws->key_ok && memcmp(key, ws->key, sizeof key) == 0) return;
+    memcpy(ws->key, key, sizeof key);
+    ws->key_ok = 1;
+    ws->th_ok[0] = ws->th_ok[1] = 0;
+    ws->basis_ok[0] = ws->basis_ok[1] = 0;
+}
+
+/* Section load scales and azimuth series for this evaluation. */
+static void setup_loads(engine_workspace *ws, const eval_ctx *x)
+{
+    const blade_geometry *g = &ws->main;
+    const double fnom = M_PI * x->ct / ws->blades; /* nominal thrust per blade, rho (Omega R)^2 R^2 */
+    for (int s = 0; s < g->ns; s++) ws->wb[s] = fnom * g->load_w[s];
+    if (ws->has_loads) {
+        for (int s = 0; s < g->ns; s++) {
+            ws->wn[s] = ws->pl_n[s] / x->scale_f;
+            ws->wd[s] = ws->pl_d[s] / x->scale_f;
+        }
+        memcpy(ws->Nf, ws->ones, sizeof(double) * ws->np);
+        memcpy(ws->Df, ws->ones, sizeof(double) * ws->np);
+        memset(ws->Nd, 0, sizeof(double) * ws->np);
+        memset(ws->Dd, 0, sizeof(double) * ws->np);
+        return;
+    }
+    memcpy(ws->wn, ws->wb, sizeof(double) * g->ns);
+    memcpy(ws->wd, ws->wb, sizeof(double) * g->ns);
+    loading_series(x->params + EFFECTS_P_T0, ws->np, ws->hc, ws->hs, ws->Nf, ws->Nd);
+    loading_series(x->params + EFFECTS_P_D0, ws->np, ws->hc, ws->hs, ws->Df, ws->Dd);
+}
+
+static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const unsigned char *effects,
+                     char *err, size_t n)
+{
+    if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
+    effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects};
+    effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift};
+    int zeroed = 0;
+    for (int e = 0; e < effects_count(); e++) {
+        const effects_hooks *h = effects_get(e)->hooks;
+        if (!h || !h->add_loads || !effects[e]) continue;
+        if (!zeroed) memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+        zeroed = 1;
+        if (h->add_loads(ws->hook_state[e], &ctx, &el, err, n)) return -1;
+    }
+    x->bvi_loads = zeroed;
+    return 0;
+}
+
+static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
+{
+    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs, ws->sn, ws->chordwise,
+                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlift : NULL};
+    return rp;
+}
+
+/* Main-rotor thickness (cached) and loading for observer set `set`
+ * (0 direct, 1 image), observer i, into th / ld / bvi (each [N], zeroed). */
+static void main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *th, double *ld,
+                          double *bvi)
+{
+    const int N = ws->N;
+    const double *pos = (set ? ws->img : ws->obs) + 3 * i;
+    rotor_pass rp = main_pass(ws, x);
+    const int use_basis = ws->has_basis && !ws->has_loads;
+    double *thc = ws->th_cache[set] + (size_t)i * N;
+    pass_out o = {NULL, NULL, NULL, NULL};
+    if (th && !ws->th_ok[set]) {
+        memset(thc, 0, sizeof(double) * N);
+        o.th = thc;
+    }
+    if (ld && !use_basis) o.ld = ld;
+    if (ld && use_basis && !ws->basis_ok[set]) {
+        o.basis = ws->basis_out; /* scratch [NB][N] */
+        memset(o.basis, 0, sizeof(double) * NB * N);
+    }
+    if (bvi) o.bvi = bvi;
+    if (o.th || o.ld || o.basis || (o.bvi && rp.dlift)) rotor_observer(ws, &rp, &x->med, pos, &o);
+    if (o.basis) {
+        double *bc = ws->basis_cache[set];
+        for (int j = 0; j < NB; j++) memcpy(bc + ((size_t)j * ws->nobs + i) * N, o.basis + (size_t)j * N, sizeof(double) * N);
+    }
+    if (th) memcpy(th, thc, sizeof(double) * N);
+}
+
+static void combine_basis(const engine_workspace *ws, const eval_ctx *x, int set, int i, double *ld)
+{
+    const int N = ws->N;
+    const double *bc = ws->basis_cache[set];
+    for (int j = 0; j < NB; j++) {
+        double p = x->params[EFFECTS_P_T0 + j];
+        if (p == 0.0) continue;
+        const double *b = bc + ((size_t)j * ws->nobs + i) * N;
+        for (int k = 0; k < N; k++) ld[k] += p * b[k];
+    }
+}
+
+static int tail_observer(engine_workspace *ws, const eval_ctx *x, const double *pos, double *out)
+{
+    const double *P = x->params;
+    const int it = effects_param_index("tail_rotor.thrust_ratio");
+    double thrust = P[it], drag = P[it + 1], phase = P[it + 2] * M_PI / 180.0;
+    fwh_frame f;
+    if (tail_frame(&ws->tail, ws->R, phase, &f)) return -1;
+    const blade_geometry *g = &ws->tailg;
+    /* tail thrust per blade in rho (Omega R)^2 R^2 of the main rotor */
+    double fb = thrust * M_PI * x->ct / ws->tail_blades;
+    double wn[TAIL_SPANWISE], wd[TAIL_SPANWISE];
+    for (int s = 0; s < g->ns; s++) {
+        wn[s] = fb * g->load_w[s];
+        wd[s] = drag * wn[s];
+    }
+    rotor_pass rp = {g, ws->tail_blades, ws->npt, &f, ws->cst, ws->snt, 0, wn, wd,
+                     ws->ones, ws->zeros, ws->ones, ws->zeros, NULL, NULL};
+    pass_out o = {out, out, NULL, NULL};
+    rotor_observer(ws, &rp, &x->med, pos, &o);
+    return 0;
+}
+
+static void remove_mean(double *p, int n, double scale)
+{
+    double m = 0.0;
+    for (int k = 0; k < n; k++) m += p[k];
+    m /= n;
+    for (int k = 0; k < n; k++) p[k] = (p[k] - m) * scale;
+}
+
+static int prepare(engine_workspace *ws, const engine_condition *cond, const double **params,
+                   const unsigned char **effects, double *pbuf, unsigned char *ebuf, eval_ctx *x, char *err,
+                   size_t n)
+{
+    if (engine_condition_validate(cond, err, n)) return -1;
+    if (!*params || !*effects) {
+        effects_defaults(pbuf, ebuf);
+        if (!*params) *params = pbuf;
+        if (!*effects) *effects = ebuf;
+    }
+    for (int i = 0; i < effects_param_count(); i++)
+        if (!isfinite((*params)[i])) {
+            snprintf(err, n, "params.%s must be finite", effects_param_get(i)->name);
+            return -1;
+        }
+    setup_ctx(ws, cond, *params, *effects, x);
+    if (x->on[EFFECTS_TAIL_ROTOR] && !ws->has_tail)
+        return fail(err, n, "effect tail_rotor needs rotor.tail_rotor geometry");
+    check_key(ws, x, cond);
+    if (x->on[EFFECTS_GROUND_REFLECTION]) {
+        double h = (*params)[effects_param_index("ground_reflection.height_m")] / ws->R;
+        if (!(h > 0.0)) return fail(err, n, "params.ground_reflection.height_m must be positive");
+        if (h != ws->img_h) {
+            ws->img_h = h;
+            ws->th_ok[1] = ws->basis_ok[1] = 0;
+            for (int i = 0; i < ws->nobs; i++) {
+                ws->img[3 * i] = ws->obs[3 * i];
+                ws->img[3 * i + 1] = ws->obs[3 * i + 1];
+                ws->img[3 * i + 2] = -2.0 * h - ws->obs[3 * i + 2];
+            }
+        }
+    }
+    setup_loads(ws, x);
+    return 0;
+}
+
+/* Every component of observer i of set (0 direct, 1 ground image). The
+ * image set's pieces all go into the ground_reflection component. */
+static int observer_components(engine_workspace *ws, const eval_ctx *x, int set, int i, int use_basis)
+{
+    const int N = ws->N;
+    const size_t o = (size_t)i * N;
+    double *th = set ? ws->sc[0] : ws->comp[ENGINE_COMP_THICKNESS] + o;
+    double *ld = set ? ws->sc[1] : ws->comp[ENGINE_COMP_LOADING] + o;
+    double *bv = set ? ws->sc[2] : ws->comp[ENGINE_COMP_BVI] + o;
+    double *tl = set ? ws->sc[3] : ws->comp[ENGINE_COMP_TAIL_ROTOR] + o;
+    if (set)
+        for (int k = 0; k < 4; k++) memset(ws->sc[k], 0, sizeof(double) * N);
+    main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL, x->on[EFFECTS_LOADING] ? ld : NULL,
+                  x->on[EFFECTS_BVI] ? bv : NULL);
+    if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
+    if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, (set ? ws->img : ws->obs) + 3 * i, tl)) return -1;
+    if (set) {
+        double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
+        for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
+    }
+    return 0;
+}
+
+#define MAXP 256
+
+int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const double *params,
+                    const unsigned char *effects, engine_result *out, char *err, size_t n)
+{
+    double pbuf[MAXP];
+    unsigned char ebuf[MAXP];
+    eval_ctx x;
+    if (!ws || !out) return fail(err, n, "workspace and result are required");
+    if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
+    if (run_hooks(ws, cond, &x, effects, err, n)) return -1;
+    const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
+    const int use_basis = ws->has_basis && !ws->has_loads;
+    for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
+    for (int set = 0; set < nsets; set++)
+        for (int i = 0; i < nobs; i++)
+            if (observer_components(ws, &x, set, i, use_basis)) return fail(err, n, "rotor.tail_rotor.axis must be a direction");
+    for (int set = 0; set < nsets; set++) {
+        if (x.on[EFFECTS_THICKNESS]) ws->th_ok[set] = 1;
+        if (x.on[EFFECTS_LOADING] && use_basis) ws->basis_ok[set] = 1;
+    }
+    /* SI, mean removed, total */
+    memset(ws->total, 0, sizeof(double) * nobs * N);
+    for (int c = 0; c < ENGINE_NCOMP; c++)
+        for (int i = 0; i < nobs; i++) {
+            double *p = ws->comp[c] + (size_t)i * N;
+            remove_mean(p, N, x.scale_p);
+            for (int k = 0; k < N; k++) ws->total[(size_t)i * N + k] += p[k];
+        }
+    double period = 2.0 * M_PI * ws->R / (x.mh * x.a0);
+    for (int i = 0; i < nobs; i++)
+        metrics_compute(ws->mws, ws->total + (size_t)i * N, period, ws->blades, &ws->metrics[i], NULL, NULL);
+    out->nobs = nobs;
+    out->samples = N;
+    out->period_s = period;
+    out->sample_rate_hz = N / period;
+    out->pressure_pa = ws->total;
+    out->metrics = ws->metrics;
+    out->alpha_tpp_deg = x.alpha * 180.0 / M_PI;
+    static const int eff_of[ENGINE_NCOMP] = {EFFECTS_THICKNESS, EFFECTS_LOADING, EFFECTS_BVI, EFFECTS_TAIL_ROTOR,
+                                             EFFECTS_GROUND_REFLECTION};
+    for (int c = 0; c < ENGINE_NCOMP; c++) out->component_pa[c] = x.on[eff_of[c]] ? ws->comp[c] : NULL;
+    return 0;
+}
+
+int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, const double *params,
+                         const unsigned char *effects, const double **basis, int *nbasis, char *err, size_t n)
+{
+    double pbuf[MAXP];
+    unsigned char ebuf[MAXP];
+    eval_ctx x;
+    if (!ws || !basis || !nbasis) return fail(err, n, "workspace, basis and nbasis are required");
+    if (ws->has_loads) return fail(err, n, "loading basis: prescribed loads replace the loading model");
+    if (!ws->has_basis) return fail(err, n, "loading basis: too many observers x samples for the basis cache");
+    if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
+    const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
+    for (int set = 0; set < nsets; set++) {
+        if (ws->basis_ok[set]) continue;
+        for (int i = 0; i < nobs; i++) main_observer(ws, &x, set, i, NULL, ws->sc[1], NULL);
+        ws->basis_ok[set] = 1;
+    }
+    double *b = ws->basis_out;
+    memcpy(b, ws->basis_cache[0], sizeof(double) * NB * nobs * N);
+    if (nsets == 2)
+        for (size_t k = 0; k < (size_t)NB * nobs * N; k++) b[k] += ws->basis_cache[1][k];
+    for (int j = 0; j < NB * nobs; j++) remove_mean(b + (size_t)j * N, N, x.scale_p);
+    *basis = b;
+    *nbasis = NB;
+    return 0;
+}
+
+/* ---------------------------------------------------------------- metrics */
+
+int engine_metrics_compute_blades(const double *p, int samples, double period_s, int blades, engine_metrics *m)
+{
+    if (!p || !m || samples < 2 || blades < 1 || !(period_s > 0.0)) return -1;
+    metrics_workspace *w = metrics_alloc(samples);
+    if (!w) return -1;
+    int rc = metrics_compute(w, p, period_s, blades, m, NULL, NULL);
+    metrics_free(w);
+    return rc;
+}
+
+int engine_metrics_compute(const double *p, int samples, double period_s, engine_metrics *m)
+{
+    return engine_metrics_compute_blades(p, samples, period_s, 1, m);
+}
+
+int engine_harmonics(const double *p, int samples, double *amp, double *phase)
+{
+    engine_metrics m;
+    if (!p || samples < 2) return -1;
+    metrics_workspace *w = metrics_alloc(samples);
+    if (!w) return -1;
+    int rc = metrics_compute(w, p, 1.0, 1, &m, amp, phase);
+    metrics_free(w);
+    return rc;
+}

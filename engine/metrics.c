@@ -1,0 +1,101 @@
+/*
+ * metrics.c — OASPL, BVISPL, LFSPL, peak-to-peak and dBA of one revolution.
+ */
+#include "engine/metrics.h"
+
+#include <fftw3.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+
+/* FFTW's planner is not re-entrant: every plan is made under this lock. */
+static pthread_mutex_t plan_lock = PTHREAD_MUTEX_INITIALIZER;
+
+struct metrics_workspace {
+    int n;
+    double *in;
+    fftw_complex *out;
+    fftw_plan plan;
+};
+
+metrics_workspace *metrics_alloc(int samples)
+{
+    if (samples < 2) return NULL;
+    metrics_workspace *w = calloc(1, sizeof *w);
+    if (!w) return NULL;
+    w->n = samples;
+    w->in = fftw_alloc_real((size_t)samples);
+    w->out = fftw_alloc_complex((size_t)samples / 2 + 1);
+    if (w->in && w->out) {
+        pthread_mutex_lock(&plan_lock);
+        w->plan = fftw_plan_dft_r2c_1d(samples, w->in, w->out, FFTW_ESTIMATE);
+        pthread_mutex_unlock(&plan_lock);
+    }
+    if (!w->plan) {
+        metrics_free(w);
+        return NULL;
+    }
+    return w;
+}
+
+void metrics_free(metrics_workspace *w)
+{
+    if (!w) return;
+    if (w->plan) {
+        pthread_mutex_lock(&plan_lock);
+        fftw_destroy_plan(w->plan);
+        pthread_mutex_unlock(&plan_lock);
+    }
+    fftw_free(w->in);
+    fftw_free(w->out);
+    free(w);
+}
+
+double metrics_a_weighting_db(double f)
+{
+    double f2 = f * f;
+    double ra = 12194.0 * 12194.0 * f2 * f2 /
+                ((f2 + 20.6 * 20.6) * sqrt((f2 + 107.7 * 107.7) * (f2 + 737.9 * 737.9)) * (f2 + 12194.0 * 12194.0));
+    return 20.0 * log10(ra) + 2.00;
+}
+
+static double level_db(double ms) { return 10.0 * log10(ms / (METRICS_PREF_PA * METRICS_PREF_PA) + 1e-300); }
+
+int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
+                    engine_metrics *m, double *amp, double *phase)
+{
+    const int n = w->n, nh = n / 2;
+    if (!(period_s > 0.0) || blades < 1) return -1;
+    double mean = 0.0, lo = p[0], hi = p[0];
+    for (int k = 0; k < n; k++) {
+        mean += p[k];
+        lo = p[k] < lo ? p[k] : lo;
+        hi = p[k] > hi ? p[k] : hi;
+    }
+    mean /= n;
+    for (int k = 0; k < n; k++) w->in[k] = p[k] - mean;
+    fftw_execute_dft_r2c(w->plan, w->in, w->out);
+    double all = 0.0, bvi = 0.0, lf = 0.0, dba = 0.0;
+    for (int h = 0; h <= nh; h++) {
+        double re = w->out[h][0], im = w->out[h][1];
+        /* mean square of harmonic h: 2 |X|^2 / N^2, the Nyquist bin |X|^2 / N^2 */
+        double a = (h == 0 || (2 * h == n)) ? sqrt(re * re + im * im) / n : 2.0 * sqrt(re * re + im * im) / n;
+        double ms = (h == 0) ? 0.0 : ((2 * h == n) ? a * a : 0.5 * a * a);
+        if (amp) amp[h] = a;
+        if (phase) phase[h] = atan2(im, re);
+        if (h == 0) continue;
+        all += ms;
+        if (h % blades == 0) {
+            int bp = h / blades;
+            if (bp >= METRICS_BVI_LO && bp <= METRICS_BVI_HI) bvi += ms;
+            if (bp >= 1 && bp <= METRICS_LF_HI) lf += ms;
+        }
+        dba += ms * pow(10.0, metrics_a_weighting_db(h / period_s) / 10.0);
+    }
+    m->oaspl_db = level_db(all);
+    m->bvispl_db = level_db(bvi);
+    m->lfspl_db = level_db(lf);
+    m->dba = level_db(dba);
+    m->peak_to_peak_pa = hi - lo;
+    return 0;
+}

@@ -1,0 +1,39 @@
+/*
+ * metrics.h — acoustic metrics of one revolution via FFTW.
+ *
+ * Harmonic n of a signal of N samples over one revolution has amplitude
+ * A_n = 2 |X_n| / N (X the DFT; the Nyquist bin counts once) and the
+ * phase of cos(n Omega t + phase_n). Levels re 20 uPa, mean removed:
+ * OASPL = all harmonics, LFSPL = blade-passage harmonics 1-5, BVISPL =
+ * blade-passage harmonics 6-40 (rotor harmonics m b), dBA = every harmonic
+ * weighted by IEC 61672 A-weighting at its frequency.
+ *
+ * Ownership: metrics_workspace owns its FFTW plan and buffers. Plans are
+ * created under a process-wide mutex (FFTW's planner is not thread-safe);
+ * metrics_compute on distinct workspaces is thread-safe.
+ */
+#ifndef FRAME_METRICS_H
+#define FRAME_METRICS_H
+
+#include "engine/engine.h"
+
+#define METRICS_PREF_PA 20e-6
+#define METRICS_BVI_LO 6
+#define METRICS_BVI_HI 40
+#define METRICS_LF_HI 5
+
+typedef struct metrics_workspace metrics_workspace;
+
+metrics_workspace *metrics_alloc(int samples);
+void metrics_free(metrics_workspace *w);
+
+/* Metrics of p[samples] (one revolution of period_s, blades per rotor).
+ * amp/phase (each [samples/2 + 1] or NULL) receive the harmonic amplitudes
+ * (Pa) and phases (rad) of rotor harmonics 0..samples/2. */
+int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
+                    engine_metrics *m, double *amp, double *phase);
+
+/* IEC 61672-1 A-weighting in dB at f_hz. */
+double metrics_a_weighting_db(double f_hz);
+
+#endif
