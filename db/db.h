@@ -183,6 +183,17 @@ int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
 int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state,
                       const char *result_json, const char *error, int64_t model_id,
                       int64_t dataset_id);
+/* Gives the lease up at once (graceful shutdown): the job stays running and
+ * the next claim, here or in another process, takes it up from its
+ * checkpoint. DB_ECONFLICT if owner does not hold it. */
+int db_job_release(db_conn *c, int64_t id, const char *owner);
+/* The end of a successful identification in one transaction: the model, its
+ * points and the job's final state (succeeded, result, model_id), so a
+ * result is never stored without its job or the reverse. Returns the model
+ * id, or DB_ECONFLICT when owner lost the lease (nothing written). */
+int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, const db_model_row *m,
+                                  const db_point_row *pts, size_t npts, const char *result_json,
+                                  char *err, size_t n);
 /* Queued jobs are cancelled at once; running ones get cancel_requested;
  * finished ones give DB_ECONFLICT. */
 int db_job_cancel(db_conn *c, int64_t id);

@@ -354,6 +354,54 @@ int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *sta
     return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_FINISH, st, id), NULL, 0);
 }
 
+int db_job_release(db_conn *c, int64_t id, const char *owner)
+{
+    if (!c || !owner_ok(owner))
+        return DB_EINVAL;
+    int rc = db_tx_begin(c, NULL, 0);
+    if (rc < 0)
+        return rc;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_RELEASE, NULL, 0);
+    if (!st)
+        return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    sqlite3_bind_int64(st, 1, id);
+    db_bind_text(st, 2, owner);
+    return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_RELEASE, st, id), NULL, 0);
+}
+
+int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, const db_model_row *m,
+                                  const db_point_row *pts, size_t npts, const char *result_json,
+                                  char *err, size_t n)
+{
+    if (!c || !owner_ok(owner) || !m || (npts && !pts))
+        return DB_EINVAL;
+    int64_t mid = db_tx_begin(c, err, n);
+    if (mid < 0)
+        return mid;
+    mid = db_model_insert(c, m, err, n);
+    for (size_t i = 0; i < npts && mid > 0; i++) {
+        int64_t rc = db_point_insert(c, mid, &pts[i], err, n);
+        if (rc < 0)
+            mid = rc;
+    }
+    if (mid > 0) {
+        sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_FINISH, err, n);
+        if (!st)
+            return db_tx_end(c, DB_EIO, err, n);
+        sqlite3_bind_int64(st, 1, id);
+        db_bind_text(st, 2, owner);
+        db_bind_text(st, 3, "succeeded");
+        db_bind_text(st, 4, result_json);
+        db_bind_text(st, 5, NULL);
+        db_bind_id(st, 6, mid);
+        db_bind_id(st, 7, m->dataset_id);
+        int rc = update_leased(c, DB_STMT_JOB_FINISH, st, id);
+        if (rc < 0)
+            mid = rc;
+    }
+    return db_tx_end(c, mid, err, n);
+}
+
 int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
                   const char *result_json, const char *error, int64_t model_id)
 {
