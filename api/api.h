@@ -32,6 +32,7 @@ typedef struct api_ctx {
     int workers;                   /* identification worker threads */
     int compute_threads;           /* threads one request may use for a hemisphere */
     const char *openapi_path;      /* api/openapi.json */
+    const char *callback_hosts;    /* comma-separated hosts callback_url may name */
     /* Optional hooks of the host process (server: job queue, metrics). */
     int (*queue_length)(void *host);
     void (*job_submitted)(void *host);
@@ -134,6 +135,9 @@ char *api_metrics_render(api_ctx *ctx, size_t *len);
 
 /* Query-string helper: value of key (URL-decoded) into out; 1 found, 0 not. */
 int api_query_get(const char *query, const char *key, char *out, size_t n);
+
+/* A job as GET /jobs/{id} shows it (new reference). */
+json_t *api_job_json(const db_job_row *j);
 
 /* Seeds an empty store with the demo models (Bell 206B3, OLS). */
 int api_seed_demo(api_ctx *ctx, char *err, size_t n);

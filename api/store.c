@@ -193,7 +193,7 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
 
 /* ---- jobs ---- */
 
-static json_t *job_json(const db_job_row *j)
+json_t *api_job_json(const db_job_row *j)
 {
     json_t *o = json_pack("{s:I,s:s?,s:s?,s:f,s:I,s:I,s:s?,s:s?,s:s?}", "id", (json_int_t)j->id,
                           "kind", j->kind, "state", j->state, "progress", j->progress, "iteration",
@@ -212,7 +212,7 @@ static json_t *job_json(const db_job_row *j)
 
 static int job_cb(const db_job_row *j, void *ud)
 {
-    json_array_append_new(ud, job_json(j));
+    json_array_append_new(ud, api_job_json(j));
     return 0;
 }
 
@@ -247,7 +247,7 @@ int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     db_job_row j = {0};
     if (db_job_get(c, id, &j) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
-    res->json = job_json(&j);
+    res->json = api_job_json(&j);
     db_job_clear(&j);
     res->status = 200;
     return 200;
@@ -267,21 +267,23 @@ int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
     return api_jobs_get(ctx, req, res) == 200 ? (res->status = 202) : res->status;
 }
 
+/* Validates the job; the server then streams its progress (server/sse.c). */
 int api_jobs_events(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /jobs/{id}/events", 4);
+    long long id = need_id(req, res, "job");
+    if (!id) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    db_job_row j = {0};
+    if (db_job_get(c, id, &j) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
+    db_job_clear(&j);
+    res->status = 200;
+    res->stream_job_events = 1;
+    res->content_type = "text/event-stream";
+    return 200;
 }
 
 /* ---- endpoints of later issues ---- */
-
-int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /identify", 4);
-}
 
 int api_process(api_ctx *ctx, const api_request *req, api_response *res)
 {

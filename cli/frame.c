@@ -10,6 +10,8 @@
  * modes print identical JSON for the same request. */
 #include "api/api.h"
 
+#include <gsl/gsl_errno.h>
+
 #include <curl/curl.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -258,6 +260,7 @@ static int run_backup(int argc, char **argv, const cli_opts *o)
 
 int main(int argc, char **argv)
 {
+    gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
     cli_opts o = {getenv("FRAME_URL"), getenv("FRAME_DB"), getenv("FRAME_API_KEY")};
     int a = 1;
     for (; a < argc && argv[a][0] == '-' && argv[a][1] == '-'; a++) {

@@ -31,6 +31,7 @@ static const setting table[] = {
     S("--web", web, "web", "directory of the browser UI served at /"),
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
     S("--openapi", openapi, "api/openapi.json", "the OpenAPI document served at /openapi.json"),
+    S("--callback-hosts", callback_hosts, "", "comma-separated hosts a job's callback_url may name (empty: none)"),
     I("--threads", threads, "0", 0, 256, "HTTP thread pool size (0 = number of cores, at least 2)"),
     I("--compute-threads", compute_threads, "0", 0, 256, "threads per hemisphere request (0 = cores)"),
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),

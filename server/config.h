@@ -13,6 +13,7 @@ typedef struct {
     char web[512];
     char api_key[256];
     char openapi[512];
+    char callback_hosts[1024]; /* hosts a job's callback_url may name */
     int threads;            /* HTTP thread pool */
     int compute_threads;    /* threads one hemisphere request may use */
     int max_connections;

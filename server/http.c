@@ -3,6 +3,7 @@
  * then the route's body limit while the body arrives, then the handler. Paths
  * no route knows are served from the web directory (GET/HEAD only). */
 #include "server/http.h"
+#include "server/sse.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -188,6 +189,15 @@ static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn
     req.query = qb.buf[0] ? qb.buf : NULL;
     api_response res = {0};
     api_dispatch(s->api, &req, &res);
+    if (res.stream_job_events && res.status == 200) {
+        struct MHD_Response *sr = sse_job_response(s->api, atoll(st->id), req.last_event_id);
+        api_response_clear(&res);
+        if (!sr) return MHD_NO;
+        st->status = 200;
+        enum MHD_Result ok = MHD_queue_response(con, MHD_HTTP_OK, sr);
+        MHD_destroy_response(sr);
+        return ok;
+    }
     enum MHD_Result r = send_response(con, st, &res);
     api_response_clear(&res);
     return r;

@@ -2,6 +2,8 @@
  * SIGTERM/SIGINT: stop accepting, finish in-flight requests, checkpoint
  * running jobs (the workers stop between iterations), exit 0. */
 #include "api/api.h"
+
+#include <gsl/gsl_errno.h>
 #include "server/config.h"
 #include "server/http.h"
 #include "server/jobq.h"
@@ -42,6 +44,7 @@ int main(int argc, char **argv)
         return rc > 0 ? 0 : 2;
     }
     signal(SIGPIPE, SIG_IGN);
+    gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
     sigset_t sigs;
     sigemptyset(&sigs);
     sigaddset(&sigs, SIGTERM);
@@ -52,6 +55,7 @@ int main(int argc, char **argv)
     api.workers = cfg.workers;
     api.compute_threads = cfg.compute_threads;
     api.openapi_path = cfg.openapi;
+    api.callback_hosts = cfg.callback_hosts;
     char err[512] = "";
     if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
     api.store = db_store_open(cfg.db, err, sizeof err);
