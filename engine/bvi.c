@@ -13,13 +13,17 @@
 
 struct bvi_workspace {
     int b, nsec, npad, nazi, revs;
-    int q;               /* azimuth steps per wake segment */
+    int q;               /* azimuth steps per wake segment (youngest wake) */
+    int coarsen;         /* step x2 in the second revolution of age, x4 beyond */
+    int nodes;           /* wake nodes per blade */
+    int *ages;           /* [maxnodes] node age in azimuth steps */
+    int *amod;           /* [maxnodes] ages mod nazi */
     double near_deg;     /* own-blade near wake left out */
     double *r, *chord;   /* [nsec] */
     double *px;          /* [npad] section radii, padded */
     double *cs, *sn;     /* [nazi] cos, sin of 2 pi j / nazi */
     int maxnodes;        /* revs * nazi + 1 */
-    /* per wake-age node k (age k q dpsi) */
+    /* per wake-age node k (age ages[k] dpsi) */
     double *rv, *mxphi, *za, *zb, *zc, *zd, *rc4;
     /* one blade's chain in the rotating frame of the loaded blade */
     double *nx, *ny, *nz, *ng, *g4pi;
@@ -47,6 +51,8 @@ void bvi_free(bvi_workspace *ws)
                       &ws->w};
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++)
         free(*arr[k]);
+    free(ws->ages);
+    free(ws->amod);
     free(ws);
 }
 
@@ -98,12 +104,15 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     int ok = ws->r && ws->chord && ws->px && ws->cs && ws->sn;
     for (size_t k = 0; k < sizeof node / sizeof node[0]; k++)
         ok = (*node[k] = malloc(sizeof(double) * mn)) && ok;
+    ws->ages = malloc(sizeof(int) * mn);
+    ws->amod = malloc(sizeof(int) * mn);
+    ws->coarsen = 1;
     ws->w0 = malloc(sizeof(double) * na * np);
     ws->lscr = malloc(sizeof(double) * np);
     ws->alpha = malloc(sizeof(double) * na);
     ws->ds = malloc(sizeof(double) * na);
     ws->w = malloc(sizeof(double) * (size_t)blades * na * (size_t)nsec);
-    if (!ok || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
+    if (!ok || !ws->ages || !ws->amod || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
         bvi_free(ws);
         fail(err, n, "bvi: out of memory", 0.0);
         return NULL;
@@ -123,6 +132,22 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     return ws;
 }
 
+/* Node ages: step q up to one revolution of age, then 2q, then 4q (when
+ * coarsening), the last node at exactly wake_revs revolutions. */
+static void make_ages(bvi_workspace *ws)
+{
+    int na = ws->nazi, end = ws->revs * na, k = 0, a = 0;
+    while (a < end && k < ws->maxnodes - 1) {
+        ws->ages[k++] = a;
+        int f = !ws->coarsen ? 1 : (a < na ? 1 : (a < 2 * na ? 2 : 4));
+        a += ws->q * f;
+    }
+    ws->ages[k++] = end;
+    ws->nodes = k;
+    for (int m = 0; m < k; m++)
+        ws->amod[m] = ws->ages[m] % na;
+}
+
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
 {
     if (!ws)
@@ -131,6 +156,16 @@ int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
         return fail(err, n, "bvi: wake step must lie in (0, 45] deg", step_deg);
     int q = (int)lround(step_deg * ws->nazi / 360.0);
     ws->q = q < 1 ? 1 : q;
+    make_ages(ws);
+    return 0;
+}
+
+int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n)
+{
+    if (!ws)
+        return fail(err, n, "bvi: no workspace", 0.0);
+    ws->coarsen = on != 0;
+    make_ages(ws);
     return 0;
 }
 
@@ -146,7 +181,7 @@ int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
 
 int bvi_wake_nodes(const bvi_workspace *ws)
 {
-    return (ws->revs * ws->nazi + ws->q - 1) / ws->q + 1;
+    return ws->nodes;
 }
 
 const double *bvi_last_velocity(const bvi_workspace *ws)
@@ -173,11 +208,11 @@ static int input_validate(const bvi_input *in, char *err, size_t n)
  * (1, cos, sin, |sin|^3) and the segment cores (mid-age, eq. 2.36). */
 static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *in)
 {
-    int nodes = bvi_wake_nodes(ws);
-    double dphi = 2.0 * M_PI * ws->q / ws->nazi;
+    int nodes = ws->nodes;
+    double dpsi = 2.0 * M_PI / ws->nazi;
     double li = wm->lambda_i0, ac = in->A * wm->chi;
     for (int k = 0; k < nodes; k++) {
-        double phi = k * dphi, rv = wake_vortex_radius(wm, phi);
+        double phi = ws->ages[k] * dpsi, rv = wake_vortex_radius(wm, phi);
         ws->rv[k] = rv;
         ws->mxphi[k] = wm->mux * phi;
         ws->za[k] = (wm->muz - li * (ac * wm->mux * phi / (2.0 * rv) + in->C)) * phi;
@@ -185,7 +220,8 @@ static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *
         ws->zc[k] = -li * 2.0 * in->B * wm->mux * phi;
         ws->zd[k] = li * ac * rv * rv * rv * phi;
         if (k + 1 < nodes) {
-            double rc = vortex_core_radius(in->r0, in->Cv, (k + 0.5) * dphi, in->core_growth);
+            double mid = 0.5 * (ws->ages[k] + ws->ages[k + 1]) * dpsi;
+            double rc = vortex_core_radius(in->r0, in->Cv, mid, in->core_growth);
             ws->rc4[k] = rc * rc * rc * rc;
         }
     }
@@ -198,9 +234,10 @@ static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *
 static void chain(bvi_workspace *ws, int nodes, int j, double cm, double sm, double cp,
                   double sp, double gnom, const bvi_input *in)
 {
-    int na = ws->nazi, q = ws->q % na, idx = j;
-    for (int k = 0; k < nodes; k++, idx -= q) {
-        idx += idx < 0 ? na : 0;                          /* idx = (j - k q) mod nazi */
+    int na = ws->nazi;
+    for (int k = 0; k < nodes; k++) {
+        int idx = j - ws->amod[k];
+        idx += idx < 0 ? na : 0;                          /* idx = (j - age_k) mod nazi */
         double c0 = ws->cs[idx], s0 = ws->sn[idx];
         double c = c0 * cm - s0 * sm, s = s0 * cm + c0 * sm; /* psi_v = psi_j + beta_m - phi_k */
         double as = fabs(s);
@@ -221,7 +258,9 @@ static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom,
 {
     int na = ws->nazi, np = ws->npad;
     double dpsi_deg = 360.0 / na;
-    int k0 = (int)ceil(ws->near_deg / (ws->q * dpsi_deg) - 1e-9);
+    int k0 = 0;
+    while (k0 < nodes && ws->ages[k0] * dpsi_deg < ws->near_deg - 1e-9)
+        k0++;
     double bk = 2.0 * M_PI * kb / ws->b, ck = cos(bk), sk = sin(bk);
     memset(ws->w0, 0, sizeof(double) * (size_t)na * np);
     for (int j = 0; j < na; j++) {
@@ -331,11 +370,11 @@ int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, do
     wake_model wm;
     if (wake_init(&wm, &wp, err, n) != 0)
         return -1;
-    int nodes = bvi_wake_nodes(ws);
-    double dphi = 2.0 * M_PI * ws->q / ws->nazi;
+    int nodes = ws->nodes;
+    double dpsi = 2.0 * M_PI / ws->nazi;
     for (int k = 0; k < ws->b; k++) {
         for (int m = 0; m < nodes; m++) {
-            double phi = m * dphi;
+            double phi = ws->ages[m] * dpsi;
             size_t o = (size_t)k * nodes + m;
             wake_position(&wm, psi1 + 2.0 * M_PI * k / ws->b - phi, phi, x + o, y + o, z + o);
             rc[o] = vortex_core_radius(in->r0, in->Cv, phi, in->core_growth);

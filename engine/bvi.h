@@ -89,6 +89,10 @@ void bvi_free(bvi_workspace *ws);
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n);
 int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n);
 
+/* Coarsening of the older wake (default on): the segment length doubles for
+ * ages in the second revolution and is four times the step beyond. */
+int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n);
+
 /* dL[blades * nazi * nsec] (layout above). */
 int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL,
                       char *err, size_t n);
@@ -97,7 +101,8 @@ int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL,
  * bvi_section_loads, same layout as dL; valid until the next call or free. */
 const double *bvi_last_velocity(const bvi_workspace *ws);
 
-/* Nodes per blade of the trailed tip vortex (wake_revs * 360 / step + 1). */
+/* Nodes per blade of the trailed tip vortex (wake_revs * 360 / step + 1
+ * without coarsening). */
 int bvi_wake_nodes(const bvi_workspace *ws);
 
 /* Tip-vortex geometry for display at the instant blade 0 is at psi1 (rad):

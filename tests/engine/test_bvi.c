@@ -69,12 +69,25 @@ static double ptp(const double *dL, int ns, int nazi)
     return best;
 }
 
+/* Node ages (in azimuth steps) as bvi.h documents them: step q for the first
+ * revolution of age, 2q in the second, 4q beyond, last node at revs. */
+static int ages_rule(int q, int nazi, int revs, int coarsen, int *ages)
+{
+    int k = 0, a = 0;
+    while (a < revs * nazi) {
+        ages[k++] = a;
+        a += q * (!coarsen ? 1 : a < nazi ? 1 : a < 2 * nazi ? 2 : 4);
+    }
+    ages[k++] = revs * nazi;
+    return k;
+}
+
 /* Independent sum at blade kb, time j, section radius r: wake nodes from
- * wake_position at ages k*step, node strengths from eq. 2.37, segment
+ * wake_position at the ages above, node strengths from eq. 2.37, segment
  * strength the mean of its nodes, core at mid-age, own-blade segments
  * younger than the near wake (30 deg) left out. */
-static double brute_w(const bvi_input *in, int blades, int nazi, int revs, double step_deg,
-                      int kb, int j, double r)
+static double brute_w(const bvi_input *in, int blades, int nazi, int revs, int q,
+                      int coarsen, int kb, int j, double r)
 {
     wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
                       .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
@@ -83,21 +96,23 @@ static double brute_w(const bvi_input *in, int blades, int nazi, int revs, doubl
     assert_int_equal(wake_init(&w, &wp, NULL, 0), 0);
     double psi = 2.0 * M_PI * j / nazi + 2.0 * M_PI * kb / blades;
     double p[3] = {r * cos(psi), r * sin(psi), 0.0};
-    double dphi = step_deg * M_PI / 180.0, near = 30.0 * M_PI / 180.0 - 1e-9;
-    int nodes = (int)ceil(revs * 2.0 * M_PI / dphi - 1e-9) + 1;
+    static int ages[4096];
+    int nodes = ages_rule(q, nazi, revs, coarsen, ages);
+    double dpsi = 2.0 * M_PI / nazi, near = 30.0 * M_PI / 180.0 - 1e-9;
     double g0 = vortex_nominal_strength(in->ct, blades), sum = 0.0;
     for (int m = 0; m < blades; m++) {
         double psib = 2.0 * M_PI * j / nazi + 2.0 * M_PI * m / blades;
         for (int k = 0; k + 1 < nodes; k++) {
-            if (m == kb && k * dphi < near)
+            double fa = ages[k] * dpsi, fb = ages[k + 1] * dpsi;
+            if (m == kb && fa < near)
                 continue;
             double a[3], b[3], v[3];
-            double pa = psib - k * dphi, pb = psib - (k + 1) * dphi;
-            wake_position(&w, pa, k * dphi, a, a + 1, a + 2);
-            wake_position(&w, pb, (k + 1) * dphi, b, b + 1, b + 2);
+            double pa = psib - fa, pb = psib - fb;
+            wake_position(&w, pa, fa, a, a + 1, a + 2);
+            wake_position(&w, pb, fb, b, b + 1, b + 2);
             double g = 0.5 * (vortex_strength(g0, in->gamma0, in->gamma1c, in->gamma1s, pa) +
                               vortex_strength(g0, in->gamma0, in->gamma1c, in->gamma1s, pb));
-            double rc = vortex_core_radius(in->r0, in->Cv, (k + 0.5) * dphi, in->core_growth);
+            double rc = vortex_core_radius(in->r0, in->Cv, 0.5 * (fa + fb), in->core_growth);
             vortex_segment_velocity(a, b, g, rc, p, v);
             sum += v[2];
         }
@@ -105,12 +120,14 @@ static double brute_w(const bvi_input *in, int blades, int nazi, int revs, doubl
     return sum;
 }
 
-static void check_brute(int blades, int nazi, const bvi_input *in)
+static void check_brute(int blades, int nazi, int coarsen, const bvi_input *in)
 {
-    const int ns = 9, revs = 2;
+    const int ns = 9, revs = 3, q = 3;
     bvi_workspace *ws = make(blades, ns, nazi, revs);
-    double step = 360.0 / nazi * 3.0;
-    assert_int_equal(bvi_set_wake_step(ws, step, NULL, 0), 0);
+    int ages[4096];
+    assert_int_equal(bvi_set_wake_step(ws, 360.0 / nazi * q, NULL, 0), 0);
+    assert_int_equal(bvi_set_wake_coarsening(ws, coarsen, NULL, 0), 0);
+    assert_int_equal(bvi_wake_nodes(ws), ages_rule(q, nazi, revs, coarsen, ages));
     double *dL = run(ws, in, blades, ns, nazi);
     const double *w = bvi_last_velocity(ws);
     assert_non_null(w);
@@ -121,7 +138,7 @@ static void check_brute(int blades, int nazi, const bvi_input *in)
         for (int a = 0; a < 5; a++)
             for (int i = 0; i < ns; i += 4) {
                 int j = js[a];
-                double want = brute_w(in, blades, nazi, revs, step, kb, j, r[i]);
+                double want = brute_w(in, blades, nazi, revs, q, coarsen, kb, j, r[i]);
                 double got = w[((size_t)kb * nazi + j) * ns + i];
                 if (!(fabs(got - want) <= 1e-11))
                     fail_msg("b %d blade %d j %d i %d: %.15g vs %.15g", blades, kb, j, i, got, want);
@@ -143,11 +160,12 @@ static void test_brute_force(void **state)
     bvi_input in = ols;
     in.gamma1s = 0.4;
     in.gamma1c = -0.05;
-    check_brute(2, 72, &in);
-    check_brute(3, 100, &in);
+    check_brute(2, 72, 1, &in);
+    check_brute(3, 100, 1, &in);
+    check_brute(2, 72, 0, &in);
     in.core_growth = 0;
     in.wake_contraction = 0;
-    check_brute(2, 60, &in);
+    check_brute(2, 60, 1, &in);
 }
 
 /* dL is linear in the vortex strength (gamma0, gamma1s superpose). */
@@ -324,7 +342,7 @@ static void test_reversed_flow(void **state)
     bvi_free(ws);
 }
 
-/* The default wake step (5 deg) against a 1 deg reference. */
+/* The default wake (5 deg, coarsened with age) against a uniform 1 deg reference. */
 static void test_step_accuracy(void **state)
 {
     (void)state;
@@ -332,6 +350,7 @@ static void test_step_accuracy(void **state)
     bvi_workspace *ws = make(2, NS, nazi, 4);
     double *d5 = run(ws, &ols, 2, NS, nazi);
     assert_int_equal(bvi_set_wake_step(ws, 1.0, NULL, 0), 0);
+    assert_int_equal(bvi_set_wake_coarsening(ws, 0, NULL, 0), 0);
     double *d1 = run(ws, &ols, 2, NS, nazi);
     double p1 = ptp(d1, NS, nazi), p5 = ptp(d5, NS, nazi), dmax = 0.0;
     for (int k = 0; k < nazi * NS; k++)
@@ -350,7 +369,7 @@ static void test_tip_vortex(void **state)
     (void)state;
     bvi_workspace *ws = make(2, NS, 360, 4);
     int nodes = bvi_wake_nodes(ws);
-    assert_int_equal(nodes, 4 * 360 / 5 + 1);
+    assert_int_equal(nodes, 72 + 36 + 2 * 18 + 1); /* 5, 10, 20 deg segments */
     double *buf = malloc(sizeof(double) * 5 * 2 * nodes);
     double *x = buf, *y = x + 2 * nodes, *z = y + 2 * nodes, *rc = z + 2 * nodes, *age = rc + 2 * nodes;
     assert_int_equal(bvi_tip_vortex(ws, &ols, 0.4, x, y, z, rc, age, NULL, 0), 0);
@@ -359,8 +378,9 @@ static void test_tip_vortex(void **state)
     wake_model w;
     assert_int_equal(wake_init(&w, &wp, NULL, 0), 0);
     for (int k = 0; k < 2; k++)
-        for (int m = 0; m < nodes; m += 17) {
-            double phi = m * 5.0 * M_PI / 180.0, px, py, pz;
+        for (int m = 0; m < nodes; m += 7) {
+            double deg = m <= 72 ? 5.0 * m : m <= 108 ? 360.0 + 10.0 * (m - 72) : 720.0 + 20.0 * (m - 108);
+            double phi = deg * M_PI / 180.0, px, py, pz;
             wake_position(&w, 0.4 + M_PI * k - phi, phi, &px, &py, &pz);
             size_t o = (size_t)k * nodes + m;
             assert_true(fabs(x[o] - px) < 1e-14 && fabs(y[o] - py) < 1e-14 && fabs(z[o] - pz) < 1e-14);
