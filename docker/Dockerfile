@@ -1,0 +1,61 @@
+# syntax=docker/dockerfile:1
+# FRAME — multi-stage image. Build from the repository root:
+#   docker build -f docker/Dockerfile -t frame .
+#   docker build -f docker/Dockerfile --build-arg RUN_TESTS=1 -t frame .   # also `make test`, as CI does
+# See docker/README.md.
+
+# ---- build: the same make targets as CI (.ci/run runs `make test`) ----------
+FROM debian:bookworm-slim AS build
+ARG RUN_TESTS=0
+# The browser tests need chromium; off unless asked for (FRAME_BROWSER_TESTS=1).
+ARG FRAME_BROWSER_TESTS=0
+ENV DEBIAN_FRONTEND=noninteractive \
+    FRAME_BROWSER_TESTS=${FRAME_BROWSER_TESTS}
+# The Debian packages of tools/install-deps.sh, plus nodejs/npm for the
+# pinned npm packages of tools/ and web/ (installed by `make` with npm ci).
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends \
+      gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3 \
+      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev \
+      curl ca-certificates nodejs npm \
+ && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+COPY . .
+# Start clean whatever the build context held (no .dockerignore is assumed).
+RUN rm -rf build var tools/node_modules web/node_modules \
+ && make all
+RUN if [ "$RUN_TESTS" = 1 ]; then make test; fi
+
+# ---- runtime: the two programs, the web UI, the OpenAPI document -------------
+FROM debian:bookworm-slim
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update \
+ && apt-get install -y --no-install-recommends \
+      libmicrohttpd12 libjansson4 libsqlite3-0 libcurl4 libgsl27 libfftw3-double3 \
+      libqhull-r8.0 ca-certificates curl \
+ && rm -rf /var/lib/apt/lists/* \
+ && groupadd --system --gid 10001 frame \
+ && useradd --system --uid 10001 --gid frame --home-dir /app --no-create-home \
+      --shell /usr/sbin/nologin frame \
+ && mkdir -p /app/api /data \
+ && chown frame:frame /data
+WORKDIR /app
+COPY --from=build /src/build/frame-server /src/build/frame /app/
+COPY --from=build /src/web /app/web
+COPY --from=build /src/api/openapi.json /app/api/openapi.json
+RUN rm -rf /app/web/node_modules \
+ && ln -s /app/frame /usr/local/bin/frame
+ENV FRAME_DB=/data/frame.db \
+    FRAME_HOST=0.0.0.0 \
+    FRAME_PORT=8080 \
+    FRAME_WEB=/app/web \
+    FRAME_OPENAPI=/app/api/openapi.json
+VOLUME /data
+EXPOSE 8080
+USER frame
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
+  CMD curl -fsS http://127.0.0.1:8080/health || exit 1
+# SIGTERM (docker stop): stop accepting, finish in-flight requests,
+# checkpoint running jobs, exit 0.
+STOPSIGNAL SIGTERM
+CMD ["/app/frame-server"]
