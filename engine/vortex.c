@@ -144,26 +144,132 @@ static void chain_avx2(int nn, const double *x, const double *y, const double *z
     CHAIN_BODY(vortex_v4, 4, VSQRT4);
 }
 
-void vortex_chain_wz_xaxis(int nn, const double *x, const double *y, const double *z,
-                           const double *g4pi, const double *rc4, int np,
-                           const double *px, double *wz, double *lscr)
+/* AVX-512: 8 doubles, and no divider at all: the inverse distances are kept
+ * (lscr holds 1/|P - node|), 1/sqrt by rsqrt14 refined by two Newton steps
+ * (relative error ~1e-16, as the exact form). */
+__attribute__((target("avx512f")))
+static inline __m512d rsqrt_nr(__m512d x)
 {
+    const __m512d half = _mm512_set1_pd(0.5), three_half = _mm512_set1_pd(1.5);
+    __m512d y = _mm512_rsqrt14_pd(x);
+    __m512d hx = _mm512_mul_pd(half, x);
+    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_half));
+    y = _mm512_mul_pd(y, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y, y), three_half));
+    return y;
+}
+
+__attribute__((target("avx512f")))
+static void chain_avx512(int nn, const double *x, const double *y, const double *z,
+                         const double *g4pi, const double *rc4, int np,
+                         const double *px, double *wz, double *lscr)
+{
+    const int nv = np - np % 8;
+    const __m512d tiny = _mm512_set1_pd(1e-300);
+    {
+        const double q0 = y[0] * y[0] + z[0] * z[0];
+        const __m512d vax = _mm512_set1_pd(x[0]), vq = _mm512_set1_pd(q0);
+        for (int i = 0; i < nv; i += 8) {
+            __m512d u = _mm512_sub_pd(_mm512_loadu_pd(px + i), vax);
+            _mm512_storeu_pd(lscr + i, rsqrt_nr(_mm512_add_pd(_mm512_fmadd_pd(u, u, vq), tiny)));
+        }
+        for (int i = nv; i < np; i++) {
+            double u = px[i] - x[0];
+            lscr[i] = 1.0 / sqrt(u * u + q0 + 1e-300);
+        }
+    }
+    for (int k = 0; k + 1 < nn; k++) {
+        const double ax = x[k], ay = y[k], az = z[k];
+        const double bx = x[k + 1], by = y[k + 1], bz = z[k + 1];
+        const double r0x = bx - ax, r0y = by - ay, r0z = bz - az;
+        const double r0sq = r0x * r0x + r0y * r0y + r0z * r0z;
+        const double qbs = by * by + bz * bz;
+        if (!(r0sq > 0.0)) {
+            for (int i = 0; i < np; i++) {
+                double u = px[i] - bx;
+                lscr[i] = 1.0 / sqrt(u * u + qbs + 1e-300);
+            }
+            continue;
+        }
+        const double ir0s = 1.0 / r0sq, gs = g4pi[k] * ir0s, rc4s = rc4[k];
+        const double cxs = ay * bz - az * by;
+        const double eas = r0y * ay + r0z * az, ebs = r0y * by + r0z * bz;
+        const __m512d vax = _mm512_set1_pd(ax), vbx = _mm512_set1_pd(bx);
+        const __m512d vay = _mm512_set1_pd(ay), vaz = _mm512_set1_pd(az);
+        const __m512d vby = _mm512_set1_pd(by), vbz = _mm512_set1_pd(bz);
+        const __m512d vr0x = _mm512_set1_pd(r0x), vea = _mm512_set1_pd(eas);
+        const __m512d veb = _mm512_set1_pd(ebs), vir0 = _mm512_set1_pd(ir0s);
+        const __m512d vg = _mm512_set1_pd(gs), vrc4 = _mm512_set1_pd(rc4s);
+        const __m512d vcx2 = _mm512_set1_pd(cxs * cxs), vqb = _mm512_set1_pd(qbs);
+        for (int i = 0; i < nv; i += 8) {
+            __m512d p = _mm512_loadu_pd(px + i), il1 = _mm512_loadu_pd(lscr + i);
+            __m512d u1 = _mm512_sub_pd(p, vax), u2 = _mm512_sub_pd(p, vbx);
+            __m512d il2 = rsqrt_nr(_mm512_add_pd(_mm512_fmadd_pd(u2, u2, vqb), tiny));
+            __m512d cy = _mm512_fmsub_pd(u1, vbz, _mm512_mul_pd(vaz, u2));
+            __m512d cz = _mm512_fmsub_pd(vay, u2, _mm512_mul_pd(u1, vby));
+            __m512d c2 = _mm512_fmadd_pd(cz, cz, _mm512_fmadd_pd(cy, cy, vcx2));
+            __m512d h2 = _mm512_mul_pd(c2, vir0);
+            __m512d d1 = _mm512_fmsub_pd(vr0x, u1, vea), d2 = _mm512_fmsub_pd(vr0x, u2, veb);
+            __m512d is = rsqrt_nr(_mm512_fmadd_pd(h2, h2, vrc4));
+            __m512d dot = _mm512_fmsub_pd(d1, il1, _mm512_mul_pd(d2, il2));
+            __m512d w = _mm512_loadu_pd(wz + i);
+            w = _mm512_fmadd_pd(_mm512_mul_pd(vg, cz), _mm512_mul_pd(dot, is), w);
+            _mm512_storeu_pd(wz + i, w);
+            _mm512_storeu_pd(lscr + i, il2);
+        }
+        for (int i = nv; i < np; i++) {
+            double u1 = px[i] - ax, u2 = px[i] - bx, il1 = lscr[i];
+            double il2 = 1.0 / sqrt(u2 * u2 + qbs + 1e-300);
+            double cy = u1 * bz - az * u2, cz = ay * u2 - u1 * by;
+            double h2 = (cxs * cxs + cy * cy + cz * cz) * ir0s;
+            double d1 = r0x * u1 - eas, d2 = r0x * u2 - ebs;
+            wz[i] += gs * cz * (d1 * il1 - d2 * il2) / sqrt(rc4s + h2 * h2);
+            lscr[i] = il2;
+        }
+    }
+}
+
+int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const double *z,
+                     const double *g4pi, const double *rc4, int np, const double *px,
+                     double *wz, double *lscr)
+{
+    if (isa == VORTEX_ISA_AUTO)
+        isa = __builtin_cpu_supports("avx512f") ? VORTEX_ISA_AVX512
+              : (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) ? VORTEX_ISA_AVX2
+                                                                                    : VORTEX_ISA_BASE;
+    if ((isa == VORTEX_ISA_AVX512 && !__builtin_cpu_supports("avx512f")) ||
+        (isa == VORTEX_ISA_AVX2 && !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))))
+        return -1;
     if (nn < 2 || np < 1)
-        return;
+        return 0;
+    if (isa == VORTEX_ISA_AVX512) {
+        chain_avx512(nn, x, y, z, g4pi, rc4, np, px, wz, lscr);
+        return 0;
+    }
     chain_node_dist(x[0], y[0], z[0], np, px, lscr);
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
+    if (isa == VORTEX_ISA_AVX2)
         chain_avx2(nn, x, y, z, g4pi, rc4, np, px, wz, lscr);
     else
         chain_sse2(nn, x, y, z, g4pi, rc4, np, px, wz, lscr);
+    return 0;
 }
 #else
+int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const double *z,
+                     const double *g4pi, const double *rc4, int np, const double *px,
+                     double *wz, double *lscr)
+{
+    if (isa != VORTEX_ISA_AUTO && isa != VORTEX_ISA_BASE)
+        return -1;
+    if (nn < 2 || np < 1)
+        return 0;
+    chain_node_dist(x[0], y[0], z[0], np, px, lscr);
+    CHAIN_BODY(double, 1, sqrt);
+    return 0;
+}
+#endif
+
 void vortex_chain_wz_xaxis(int nn, const double *x, const double *y, const double *z,
                            const double *g4pi, const double *rc4, int np,
                            const double *px, double *wz, double *lscr)
 {
-    if (nn < 2 || np < 1)
-        return;
-    chain_node_dist(x[0], y[0], z[0], np, px, lscr);
-    CHAIN_BODY(double, 1, sqrt);
+    (void)vortex_chain_isa(VORTEX_ISA_AUTO, nn, x, y, z, g4pi, rc4, np, px, wz, lscr);
 }
-#endif

@@ -121,7 +121,7 @@ static void test_finite_segment(void **state)
 static void test_chain_kernel(void **state)
 {
     (void)state;
-    enum { NN = 23, NP = 7 };
+    enum { NN = 23, NP = 19 }; /* 19 = vectors of 8, 4, 2 and a scalar tail */
     double x[NN], y[NN], z[NN], g4[NN], rc4[NN], px[NP], wz[NP] = {0}, l[NP];
     for (int k = 0; k < NN; k++) {
         double t = 0.21 * k;
@@ -132,8 +132,21 @@ static void test_chain_kernel(void **state)
         rc4[k] = pow(0.004 + 0.001 * t, 4.0);
     }
     for (int i = 0; i < NP; i++)
-        px[i] = 0.2 + 0.13 * i;
+        px[i] = 0.2 + 0.045 * i;
+    px[5] = x[3]; /* a point on the chain's projection */
     vortex_chain_wz_xaxis(NN, x, y, z, g4, rc4, NP, px, wz, l);
+    /* every instruction set the CPU has gives the same sums */
+    int nisa = 0;
+    for (int isa = VORTEX_ISA_BASE; isa <= VORTEX_ISA_AVX512; isa++) {
+        double wi[NP] = {0};
+        if (vortex_chain_isa(isa, NN, x, y, z, g4, rc4, NP, px, wi, l) != 0)
+            continue;
+        nisa++;
+        for (int i = 0; i < NP; i++)
+            near_rel(wi[i], wz[i], 1e-12);
+    }
+    assert_true(nisa >= 1);
+    print_message("chain kernel checked on %d instruction sets\n", nisa);
     for (int i = 0; i < NP; i++) {
         double sum = 0.0, p[3] = {px[i], 0.0, 0.0}, v[3];
         for (int k = 0; k + 1 < NN; k++) {
