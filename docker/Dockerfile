@@ -11,20 +11,34 @@ ARG RUN_TESTS=0
 ARG FRAME_BROWSER_TESTS=0
 ENV DEBIAN_FRONTEND=noninteractive \
     FRAME_BROWSER_TESTS=${FRAME_BROWSER_TESTS}
-# The Debian packages of tools/install-deps.sh, plus nodejs/npm for the
-# pinned npm packages of tools/ and web/ (installed by `make` with npm ci).
+# The Debian packages of tools/install-deps.sh.
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3 \
       libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev \
-      curl ca-certificates nodejs npm \
+      curl ca-certificates \
  && rm -rf /var/lib/apt/lists/*
+# Node.js for the pinned npm packages of tools/ and web/ (`make` runs npm ci):
+# @redocly/cli 2.x needs Node >= 20.19, bookworm's nodejs is 18, so take the
+# official build for bookworm (the version CI and the dev machines run).
+COPY --from=node:20-bookworm-slim /usr/local/bin/node /usr/local/bin/node
+COPY --from=node:20-bookworm-slim /usr/local/lib/node_modules /usr/local/lib/node_modules
+RUN ln -s ../lib/node_modules/npm/bin/npm-cli.js /usr/local/bin/npm \
+ && ln -s ../lib/node_modules/npm/bin/npx-cli.js /usr/local/bin/npx \
+ && node --version && npm --version
 WORKDIR /src
 COPY . .
 # Start clean whatever the build context held (no .dockerignore is assumed).
 RUN rm -rf build var tools/node_modules web/node_modules \
  && make all
 RUN if [ "$RUN_TESTS" = 1 ]; then make test; fi
+# The web UI as served: its files and its runtime npm packages (web/index.html
+# maps modules to /node_modules/...), without the devDependencies.
+RUN mkdir -p /out \
+ && cp -a web /out/web \
+ && if [ -f /out/web/package.json ]; then \
+      cd /out/web && npm prune --omit=dev --no-audit --no-fund --loglevel=error; \
+    fi
 
 # ---- runtime: the two programs, the web UI, the OpenAPI document -------------
 FROM debian:bookworm-slim
@@ -41,10 +55,9 @@ RUN apt-get update \
  && chown frame:frame /data
 WORKDIR /app
 COPY --from=build /src/build/frame-server /src/build/frame /app/
-COPY --from=build /src/web /app/web
+COPY --from=build /out/web /app/web
 COPY --from=build /src/api/openapi.json /app/api/openapi.json
-RUN rm -rf /app/web/node_modules \
- && ln -s /app/frame /usr/local/bin/frame
+RUN ln -s /app/frame /usr/local/bin/frame
 ENV FRAME_DB=/data/frame.db \
     FRAME_HOST=0.0.0.0 \
     FRAME_PORT=8080 \

@@ -52,6 +52,7 @@ grep -q 'make test' .ci/run 2>/dev/null && pass ".ci/run runs make test" || bad 
 deb=$(sed -n '/^DEB="/,/"/p' tools/install-deps.sh | sed -e 's/^DEB="//' -e 's/"$//' | tr -s ' \n' '\n\n' | grep -v '^\$')
 missing=""
 for p in $deb; do has "$build" "[[:space:]]$p([[:space:]]|\$)" || missing="$missing $p"; done
+has "$build" '^COPY --from=node:(2[0-9])[.-][^ ]* /usr/local/bin/node ' && pass "Node.js >= 20 for the npm tools (bookworm's nodejs is 18; redocly 2.x needs >= 20.19)" || bad "the build stage has no Node.js >= 20 (COPY --from=node:20-…)"
 [ -z "$missing" ] && pass "installs every package of tools/install-deps.sh ($(echo $deb | wc -w))" || bad "build stage lacks:$missing"
 
 echo "check: runtime stage"
@@ -61,7 +62,7 @@ done
 has "$final" 'apt-get install -y --no-install-recommends' && pass "runtime libraries, --no-install-recommends" || bad "runtime apt-get install without --no-install-recommends"
 has "$final" 'rm -rf /var/lib/apt/lists' && pass "apt lists removed" || bad "apt lists left in the image"
 has "$final" '^RUN .*apt-get install[^&]*-dev([[:space:]]|$)' && bad "runtime stage installs -dev packages"
-for f in 'build/frame-server' 'build/frame( |$)' '/src/web ' 'api/openapi.json'; do
+for f in 'build/frame-server' 'build/frame( |$)' '/web /app/web$' 'api/openapi.json'; do
   has "$final" "^COPY --from=.*$f" || bad "runtime does not copy $f from the build stage"
 done
 has "$final" '^COPY --from=.*build/frame-server' && pass "copies frame-server, frame, web/, api/openapi.json"
