@@ -2,6 +2,7 @@
  * processing runners arrive with issues 4 and 8; until then a job of an
  * unknown kind fails with a clear error instead of waiting forever. */
 #include "api/jobs.h"
+#include "api/identify.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -12,7 +13,7 @@ static const struct {
     const char *kind;
     job_runner run;
 } runners[] = {
-    {"identify", NULL},
+    {"identify", api_identify_run},
     {"process", NULL},
 };
 

@@ -81,6 +81,8 @@ int64_t db_dataset_put(db_conn *c, const char *name, const char *source, int64_t
                        const char *dataset_json, int nconditions, int nobservers,
                        char *err, size_t n);
 int db_dataset_get(db_conn *c, int64_t id, char **dataset_json);
+/* The rotor row a dataset refers to (> 0), or DB_ENOTFOUND. */
+int64_t db_dataset_rotor(db_conn *c, int64_t id);
 typedef struct {
     int64_t id, rotor_id;
     char *name, *source, *created_at;

@@ -253,3 +253,17 @@ int db_model_lineage(db_conn *c, int64_t id,
     int rc = model_each(c, DB_STMT_MODEL_LINEAGE, st, &rows, cb, ud);
     return rc == DB_OK && rows == 0 ? DB_ENOTFOUND : rc;
 }
+
+int64_t db_dataset_rotor(db_conn *c, int64_t id)
+{
+    if (!c)
+        return DB_EINVAL;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_DATASET_ROTOR, NULL, 0);
+    if (!st)
+        return DB_EIO;
+    sqlite3_bind_int64(st, 1, id);
+    int rc = sqlite3_step(st);
+    int64_t v = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, DB_STMT_DATASET_ROTOR, st);
+    return v;
+}

@@ -103,6 +103,7 @@
                   "finished_at = " DB_NOW ", lease_owner = NULL, lease_expires = NULL, "          \
                   "updated_at = " DB_NOW " WHERE id = ?1 AND state = 'running' "                  \
                   "AND lease_owner = ?2")                                                         \
+    X(DATASET_ROTOR, "SELECT rotor_id FROM datasets WHERE id = ?1")                               \
     X(JOB_RELEASE, "UPDATE jobs SET lease_expires = 0, updated_at = " DB_NOW                      \
                    " WHERE id = ?1 AND state = 'running' AND lease_owner = ?2")                   \
     X(JOB_STATE, "SELECT state FROM jobs WHERE id = ?1")                                          \

@@ -1,0 +1,826 @@
+/* identify_run.c — the identification job (seed Chapter 3.1-3.2).
+ *
+ * For each trial of the nonlinear ("searched") parameters the loading
+ * harmonics T., D. are not searched: the engine gives the pressure without
+ * them (p_rest) and the pressure of each unit harmonic (the basis), and the
+ * harmonics follow by linear least squares (exact for p = 2, IRLS for other
+ * p; engine/fit.h). The searched parameters come from a particle swarm
+ * (engine/pso.h, Trelea's weights, Sobol start, particle reset) whose
+ * generations are evaluated on all the job's threads, then a Nelder-Mead
+ * refinement from the best particle. mode per_condition identifies each
+ * condition of the dataset in turn; shared identifies one parameter set (and
+ * one set of loading harmonics) for all conditions.
+ *
+ * Between generations the job heartbeats its lease (a cancel request arrives
+ * that way), writes progress and a checkpoint (the swarm state and the
+ * conditions done), and stops when the server shuts down, leaving the
+ * checkpoint for the next claim. The model and the job's final state are
+ * written in one transaction. */
+#include "api/datasets.h"
+#include "api/handlers.h"
+#include "api/identify.h"
+#include "api/validate.h"
+#include "engine/effects.h"
+#include "engine/fit.h"
+#include "engine/pso.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#define ID_MAX_THREADS 64
+#define ID_CKPT_MAGIC 0x46524944u /* "FRID" */
+#define ID_DEFAULT_SAMPLES 512
+#define ID_REFINE_ITER 150
+
+typedef struct {
+    engine_condition cond;
+    char label[128];
+    int nobs, samples, unknown_phase;
+    double period_s;
+    engine_observer *xyz;
+    double *az, *el, *r, *meas, *w, *noise;
+    char (*olabel)[64];
+} id_cond;
+
+/* What one thread needs to evaluate a trial on one condition. */
+typedef struct {
+    engine_workspace *ws;
+    fit_shift_workspace *shift;
+    double *rest, *model, *target, *shifted, *norms, *shifts;
+} id_slot;
+
+typedef struct {
+    /* problem */
+    api_rotor rotor;
+    id_cond *conds;
+    int ncond, shared, blades;
+    double p;
+    unsigned char *effects;
+    double *base;              /* full parameter vector: defaults + request params */
+    int *search, nsearch;
+    double *lo, *hi;
+    int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
+    /* per thread */
+    int nthreads;
+    id_slot *slots;            /* [nthreads * ncond] */
+    double **params;           /* [nthreads] full vectors */
+    fit_linear_workspace **lin;/* [nthreads] */
+    double **basis, **target, **roww; /* [nthreads] stacked for the active set */
+    long evaluations;
+    char err[256];
+} id_problem;
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* Band-limited periodic resampling of x[n] to y[m] (direct DFT: one-off). */
+static void resample(const double *x, int n, double *y, int m)
+{
+    int h = (n < m ? n : m) / 2 - 1;
+    double a[8193], b[8193];
+    if (h > 8192) h = 8192;
+    for (int k = 0; k <= h; k++) {
+        double sa = 0, sb = 0;
+        for (int i = 0; i < n; i++) {
+            double t = 2 * M_PI * k * i / n;
+            sa += x[i] * cos(t);
+            sb += x[i] * sin(t);
+        }
+        a[k] = sa * (k ? 2.0 : 1.0) / n;
+        b[k] = sb * 2.0 / n;
+    }
+    for (int j = 0; j < m; j++) {
+        double s = 0;
+        for (int k = 0; k <= h; k++) {
+            double t = 2 * M_PI * k * j / m;
+            s += a[k] * cos(t) + b[k] * sin(t);
+        }
+        y[j] = s;
+    }
+}
+
+static void remove_mean(double *x, int n)
+{
+    double s = 0;
+    for (int i = 0; i < n; i++) s += x[i];
+    s /= n;
+    for (int i = 0; i < n; i++) x[i] -= s;
+}
+
+/* ---- loading the problem from the job's request and its dataset ---- */
+
+static int cond_load(id_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                     int samples_req, char *err, size_t n)
+{
+    api_response res = {0};
+    int rc = api_condition_parse(json_object_get(jc, "condition"), "condition", &c->cond, &res);
+    if (rc) {
+        snprintf(err, n, "dataset condition: %s", json_string_value(json_object_get(res.json, "detail")));
+        api_response_clear(&res);
+        return -1;
+    }
+    snprintf(c->label, sizeof c->label, "%s", json_string_value(json_object_get(jc, "label")));
+    const char *ph = json_string_value(json_object_get(jc, "phase_reference"));
+    c->unknown_phase = ph && strcmp(ph, "unknown") == 0;
+    json_t *obs = json_object_get(jc, "observers");
+    c->nobs = (int)json_array_size(obs);
+    c->period_s = 2 * M_PI * rotor->r.radius_m / (c->cond.mach_hover * c->cond.sound_speed_m_s);
+    int nmax = 0;
+    for (int i = 0; i < c->nobs; i++) {
+        int k = (int)json_array_size(json_object_get(json_array_get(obs, (size_t)i), "pressure_pa"));
+        if (k > nmax) nmax = k;
+    }
+    c->samples = samples_req > 0 ? samples_req : (nmax < ID_DEFAULT_SAMPLES ? nmax : ID_DEFAULT_SAMPLES);
+    if (c->samples % 2) c->samples++;
+    size_t no = (size_t)c->nobs, ns = (size_t)c->samples;
+    c->xyz = calloc(no, sizeof *c->xyz);
+    c->az = calloc(no * 6 + no * ns, sizeof(double));
+    c->olabel = calloc(no, sizeof *c->olabel);
+    if (!c->xyz || !c->az || !c->olabel) return snprintf(err, n, "out of memory"), -1;
+    c->el = c->az + no;
+    c->r = c->el + no;
+    c->w = c->r + no;
+    c->noise = c->w + no;
+    c->meas = c->noise + 2 * no;
+    for (int i = 0; i < c->nobs; i++) {
+        json_t *o = json_array_get(obs, (size_t)i);
+        if (api_observer_position(o, "observer", &c->xyz[i], &c->az[i], &c->el[i], &c->r[i], &res)) {
+            api_response_clear(&res);
+            return snprintf(err, n, "observer %d has no position", i), -1;
+        }
+        const char *lab = json_string_value(json_object_get(o, "label"));
+        snprintf(c->olabel[i], sizeof c->olabel[i], "%s", lab ? lab : "");
+        json_t *pw = json_object_get(o, "weight");
+        c->w[i] = pw ? json_number_value(pw) : 1.0;
+        json_t *wl = lab ? json_object_get(weights, lab) : NULL;
+        if (wl) c->w[i] = json_number_value(wl);
+        c->noise[i] = json_number_value(json_object_get(o, "noise_pa"));
+        json_t *pa = json_object_get(o, "pressure_pa");
+        int k = (int)json_array_size(pa);
+        double *x = malloc(sizeof(double) * (size_t)k);
+        if (!x) return snprintf(err, n, "out of memory"), -1;
+        for (int j = 0; j < k; j++) x[j] = json_number_value(json_array_get(pa, (size_t)j));
+        double *y = c->meas + (size_t)i * ns;
+        if (k == c->samples) memcpy(y, x, sizeof(double) * (size_t)k);
+        else resample(x, k, y, c->samples);
+        free(x);
+        remove_mean(y, c->samples);
+    }
+    return 0;
+}
+
+static void cond_free(id_cond *c)
+{
+    free(c->xyz);
+    free(c->az);
+    free(c->olabel);
+}
+
+/* The searched parameters: given, or every nonlinear parameter the enabled
+ * effects use (wake parameters with bvi; D with wake_contraction; Cv with
+ * core_growth; each enabled effect's own nonlinear parameters). */
+static int choose_search(id_problem *P, const json_t *search)
+{
+    int np = effects_param_count();
+    P->search = calloc((size_t)np, sizeof(int));
+    P->lo = calloc((size_t)np * 2, sizeof(double));
+    if (!P->search || !P->lo) return -1;
+    P->hi = P->lo + np;
+    int bvi = effects_find("bvi"), wc = effects_find("wake_contraction"), cg = effects_find("core_growth");
+    for (int k = 0; k < np; k++) {
+        const effects_param *d = effects_param_get(k);
+        int take;
+        if (search) {
+            take = 0;
+            size_t i;
+            json_t *v;
+            json_array_foreach(search, i, v) if (!strcmp(json_string_value(v), d->name)) take = 1;
+        } else if (k >= P->harm0 && k < P->harm0 + P->nharm) {
+            take = 0;
+        } else if (effects_param_owner(k) >= 0) {
+            take = P->effects[effects_param_owner(k)] && !d->linear;
+        } else if (k <= EFFECTS_P_GAMMA1S) {
+            take = bvi >= 0 && P->effects[bvi];
+            if (k == EFFECTS_P_D) take = take && wc >= 0 && P->effects[wc];
+            if (k == EFFECTS_P_CV) take = take && cg >= 0 && P->effects[cg];
+        } else {
+            take = 0;
+        }
+        if (take && d->hi > d->lo) {
+            P->lo[P->nsearch] = d->lo;
+            P->hi[P->nsearch] = d->hi;
+            P->search[P->nsearch++] = k;
+        }
+    }
+    return 0;
+}
+
+static int slots_alloc(id_problem *P, char *err, size_t n)
+{
+    size_t nt = (size_t)P->nthreads, nc = (size_t)P->ncond;
+    P->slots = calloc(nt * nc, sizeof *P->slots);
+    P->params = calloc(nt, sizeof *P->params);
+    P->lin = calloc(nt, sizeof *P->lin);
+    P->basis = calloc(nt * 3, sizeof *P->basis);
+    if (!P->slots || !P->params || !P->lin || !P->basis) return snprintf(err, n, "out of memory"), -1;
+    P->target = P->basis + nt;
+    P->roww = P->target + nt;
+    size_t rows = 0;
+    for (size_t c = 0; c < nc; c++) rows += (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
+    size_t rows_max = P->shared ? rows : 0;
+    for (size_t c = 0; c < nc && !P->shared; c++) {
+        size_t r = (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
+        if (r > rows_max) rows_max = r;
+    }
+    for (size_t t = 0; t < nt; t++) {
+        P->params[t] = malloc(sizeof(double) * (size_t)effects_param_count());
+        P->lin[t] = fit_linear_alloc((int)rows_max, P->nharm);
+        P->basis[t] = malloc(sizeof(double) * rows_max * (size_t)P->nharm);
+        P->target[t] = malloc(sizeof(double) * rows_max);
+        P->roww[t] = malloc(sizeof(double) * rows_max);
+        if (!P->params[t] || !P->lin[t] || !P->basis[t] || !P->target[t] || !P->roww[t])
+            return snprintf(err, n, "out of memory for the identification workspaces"), -1;
+        for (size_t c = 0; c < nc; c++) {
+            id_cond *C = &P->conds[c];
+            id_slot *s = &P->slots[t * nc + c];
+            engine_options opt = {0};
+            opt.samples = C->samples;
+            s->ws = engine_workspace_alloc(&P->rotor.r, C->xyz, C->nobs, &opt, err, n);
+            size_t m = (size_t)C->nobs * (size_t)C->samples;
+            s->rest = malloc(sizeof(double) * m * 4);
+            s->norms = malloc(sizeof(double) * (size_t)C->nobs * 2);
+            if (!s->ws || !s->rest || !s->norms) return err[0] ? -1 : (snprintf(err, n, "out of memory"), -1);
+            s->model = s->rest + m;
+            s->target = s->model + m;
+            s->shifted = s->target + m;
+            s->shifts = s->norms + C->nobs;
+            if (C->unknown_phase && !(s->shift = fit_shift_alloc(C->samples, err, n))) return -1;
+        }
+    }
+    return 0;
+}
+
+static void problem_free(id_problem *P)
+{
+    size_t nt = (size_t)P->nthreads, nc = (size_t)P->ncond;
+    for (size_t t = 0; P->slots && t < nt; t++) {
+        for (size_t c = 0; c < nc; c++) {
+            id_slot *s = &P->slots[t * nc + c];
+            engine_workspace_free(s->ws);
+            fit_shift_free(s->shift);
+            free(s->rest);
+            free(s->norms);
+        }
+        if (P->params) free(P->params[t]);
+        if (P->lin) fit_linear_free(P->lin[t]);
+        if (P->basis) {
+            free(P->basis[t]);
+            free(P->target[t]);
+            free(P->roww[t]);
+        }
+    }
+    free(P->slots);
+    free(P->params);
+    free(P->lin);
+    free(P->basis);
+    for (int c = 0; c < P->ncond; c++) cond_free(&P->conds[c]);
+    free(P->conds);
+    free(P->effects);
+    free(P->base);
+    free(P->search);
+    free(P->lo);
+    api_rotor_free(&P->rotor);
+}
+
+/* ---- one trial ---- */
+
+/* The pressure without the loading harmonics, and the basis, for one condition. */
+static int trial_prepare(id_problem *P, int t, int c, const double *params, const double **basis)
+{
+    id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
+    id_cond *C = &P->conds[c];
+    double *q = P->params[t];
+    if (q != params) memcpy(q, params, sizeof(double) * (size_t)effects_param_count());
+    for (int k = 0; k < P->nharm; k++) q[P->harm0 + k] = 0;
+    engine_result r;
+    char err[256];
+    if (engine_evaluate(s->ws, &C->cond, q, P->effects, &r, err, sizeof err)) return -1;
+    memcpy(s->rest, r.pressure_pa, sizeof(double) * (size_t)C->nobs * (size_t)C->samples);
+    int nb = 0;
+    if (engine_loading_basis(s->ws, &C->cond, q, P->effects, basis, &nb, err, sizeof err) || nb < P->nharm)
+        return -1;
+    return 0;
+}
+
+/* Error of x on the active conditions [c0, c1): harmonics solved jointly,
+ * writes the solved harmonics into coef. Thread t's workspaces only. */
+static double trial_error(id_problem *P, int t, int c0, int c1, const double *x, double *coef)
+{
+    double *q = P->params[t];
+    memcpy(q, P->base, sizeof(double) * (size_t)effects_param_count());
+    for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = x[i];
+    size_t rows = 0;
+    for (int c = c0; c < c1; c++) rows += (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
+    double *B = P->basis[t], *y = P->target[t], *w = P->roww[t];
+    for (int pass = 0; pass < 2; pass++) {
+        size_t off = 0;
+        int any_unknown = 0;
+        for (int c = c0; c < c1; c++) {
+            id_cond *C = &P->conds[c];
+            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
+            size_t m = (size_t)C->nobs * (size_t)C->samples;
+            if (pass == 0) {
+                const double *basis;
+                if (trial_prepare(P, t, c, q, &basis)) return 1e300;
+                for (int j = 0; j < P->nharm; j++)
+                    for (size_t i = 0; i < m; i++) B[(size_t)j * rows + off + i] = basis[(size_t)j * m + i];
+                for (size_t i = 0; i < m; i++) s->shifted[i] = C->meas[i];
+            }
+            any_unknown |= C->unknown_phase;
+            for (size_t i = 0; i < m; i++) y[off + i] = s->shifted[i] - s->rest[i];
+            fit_row_weights(C->w, C->nobs, C->samples, w + off);
+            off += m;
+        }
+        if (fit_linear_solve(P->lin[t], B, y, w, P->p, coef, NULL)) return 1e300;
+        /* the model of each condition with these harmonics */
+        off = 0;
+        for (int c = c0; c < c1; c++) {
+            id_cond *C = &P->conds[c];
+            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
+            size_t m = (size_t)C->nobs * (size_t)C->samples;
+            for (size_t i = 0; i < m; i++) {
+                double v = s->rest[i];
+                for (int j = 0; j < P->nharm; j++) v += coef[j] * B[(size_t)j * rows + off + i];
+                s->model[i] = v;
+            }
+            off += m;
+        }
+        if (!any_unknown || pass == 1) break;
+        /* unknown phase: align each measurement to the model, then solve again */
+        for (int c = c0; c < c1; c++) {
+            id_cond *C = &P->conds[c];
+            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
+            if (!C->unknown_phase) continue;
+            for (int o = 0; o < C->nobs; o++) {
+                size_t k = (size_t)o * (size_t)C->samples;
+                double sh = 0;
+                fit_best_shift(s->shift, C->meas + k, s->model + k, &sh, NULL, NULL);
+                s->shifts[o] = sh;
+                fit_shift_apply(s->shift, C->meas + k, sh, s->shifted + k);
+            }
+        }
+    }
+    double err = 0;
+    for (int c = c0; c < c1; c++) {
+        id_cond *C = &P->conds[c];
+        id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
+        for (int o = 0; o < C->nobs; o++) {
+            size_t k = (size_t)o * (size_t)C->samples;
+            s->norms[o] = fit_pnorm(s->model + k, s->shifted + k, C->samples, P->p);
+        }
+        err += fit_combined(s->norms, C->w, C->nobs);
+    }
+    __atomic_add_fetch(&P->evaluations, 1, __ATOMIC_RELAXED);
+    return isfinite(err) ? err : 1e300;
+}
+
+/* ---- a generation on all threads ---- */
+
+typedef struct {
+    id_problem *P;
+    int t, nt, c0, c1, dim, n;
+    const double *x;
+    double *err;
+} gen_task;
+
+static void *gen_run(void *arg)
+{
+    gen_task *g = arg;
+    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
+    for (int i = g->t; i < g->n; i += g->nt)
+        g->err[i] = trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, coef);
+    return NULL;
+}
+
+static void generation(id_problem *P, int c0, int c1, const double *x, int n, double *err)
+{
+    gen_task tasks[ID_MAX_THREADS];
+    pthread_t th[ID_MAX_THREADS];
+    int started[ID_MAX_THREADS] = {0};
+    int nt = P->nthreads;
+    for (int t = 0; t < nt; t++) {
+        tasks[t] = (gen_task){P, t, nt, c0, c1, P->nsearch, n, x, err};
+        if (t) started[t] = pthread_create(&th[t], NULL, gen_run, &tasks[t]) == 0;
+    }
+    gen_run(&tasks[0]);
+    for (int t = 1; t < nt; t++) {
+        if (started[t]) pthread_join(th[t], NULL);
+        else gen_run(&tasks[t]);
+    }
+}
+
+/* ---- checkpoint: header, finished conditions' parameter vectors, swarm ---- */
+
+typedef struct {
+    unsigned magic, version;
+    int cond_index, ndone, np, has_swarm;
+    long evaluations;
+    double elapsed_s;
+} ckpt_header;
+
+static void *ckpt_make(const id_problem *P, int cond_index, int ndone, const double *done,
+                       const pso_workspace *sw, double elapsed, size_t *len)
+{
+    int np = effects_param_count();
+    size_t ss = sw ? pso_state_size(sw) : 0;
+    *len = sizeof(ckpt_header) + sizeof(double) * (size_t)ndone * (size_t)np + ss;
+    unsigned char *b = malloc(*len);
+    if (!b) return NULL;
+    ckpt_header h = {ID_CKPT_MAGIC, 1, cond_index, ndone, np, sw != NULL, P->evaluations, elapsed};
+    memcpy(b, &h, sizeof h);
+    memcpy(b + sizeof h, done, sizeof(double) * (size_t)ndone * (size_t)np);
+    if (sw && pso_save(sw, b + sizeof h + sizeof(double) * (size_t)ndone * (size_t)np, ss)) {
+        free(b);
+        return NULL;
+    }
+    return b;
+}
+
+/* ---- the fit report of one point ---- */
+
+static json_t *point_report(id_problem *P, int c, double err)
+{
+    id_cond *C = &P->conds[c];
+    id_slot *s = &P->slots[c];
+    json_t *obs = json_array();
+    double floor2 = 0;
+    int nfloor = 0;
+    for (int o = 0; o < C->nobs; o++) {
+        size_t k = (size_t)o * (size_t)C->samples;
+        fit_report r;
+        fit_observer_report_blades(s->model + k, s->shifted + k, C->samples, C->period_s, P->blades, P->p, &r);
+        json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "label", C->olabel[o], "azimuth_deg",
+                              C->az[o], "elevation_deg", C->el[o], "pnorm_pa", r.pnorm, "d_oaspl_db", r.d_oaspl_db,
+                              "d_bvispl_db", r.d_bvispl_db, "d_lfspl_db", r.d_lfspl_db, "d_peak_to_peak_pa",
+                              r.d_peak_to_peak_pa, "d_dba", r.d_dba, "correlation", r.corr);
+        if (C->unknown_phase) json_object_set_new(j, "shift_s", json_real(s->shifts[o] * C->period_s / C->samples));
+        if (C->noise[o] > 0) {
+            json_object_set_new(j, "noise_pa", json_real(C->noise[o]));
+            floor2 += C->noise[o] * C->noise[o];
+            nfloor++;
+        }
+        json_array_append_new(obs, j);
+    }
+    json_t *rep = json_pack("{s:s,s:f,s:f,s:o}", "label", C->label, "error", err, "p", P->p, "observers", obs);
+    if (nfloor) json_object_set_new(rep, "noise_floor_pa", json_real(sqrt(floor2 / nfloor)));
+    return rep;
+}
+
+/* Re-evaluates the final parameters on thread 0 so its slots hold the model. */
+static double final_eval(id_problem *P, int c0, int c1, const double *x, double *full)
+{
+    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
+    double e = trial_error(P, 0, c0, c1, x, coef);
+    memcpy(full, P->base, sizeof(double) * (size_t)effects_param_count());
+    for (int i = 0; i < P->nsearch; i++) full[P->search[i]] = x[i];
+    for (int j = 0; j < P->nharm; j++) full[P->harm0 + j] = coef[j];
+    return e;
+}
+
+/* Evaluates the full parameter vector directly on condition c (thread 0's
+ * slot), aligning unknown-phase records, and returns its error. */
+static double report_eval(id_problem *P, int c, const double *full)
+{
+    id_cond *C = &P->conds[c];
+    id_slot *s = &P->slots[c];
+    engine_result r;
+    char err[256];
+    if (engine_evaluate(s->ws, &C->cond, full, P->effects, &r, err, sizeof err)) return NAN;
+    size_t m = (size_t)C->nobs * (size_t)C->samples;
+    memcpy(s->model, r.pressure_pa, sizeof(double) * m);
+    for (int o = 0; o < C->nobs; o++) {
+        size_t k = (size_t)o * (size_t)C->samples;
+        s->shifts[o] = 0;
+        if (C->unknown_phase) {
+            fit_best_shift(s->shift, C->meas + k, s->model + k, &s->shifts[o], NULL, NULL);
+            fit_shift_apply(s->shift, C->meas + k, s->shifts[o], s->shifted + k);
+        } else {
+            memcpy(s->shifted + k, C->meas + k, sizeof(double) * (size_t)C->samples);
+        }
+        s->norms[o] = fit_pnorm(s->model + k, s->shifted + k, C->samples, P->p);
+    }
+    return fit_combined(s->norms, C->w, C->nobs);
+}
+
+typedef struct {
+    id_problem *P;
+    int c0, c1;
+} nm_ud;
+
+static double nm_f(const double *x, void *ud)
+{
+    nm_ud *u = ud;
+    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
+    return trial_error(u->P, 0, u->c0, u->c1, x, coef);
+}
+
+/* ---- the job ---- */
+
+typedef struct {
+    int particles, iterations, stall, refine;
+    double tolerance, budget_s;
+    unsigned long seed;
+} id_swarm;
+
+static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *P, id_swarm *sw,
+                        int64_t *dataset_id, int64_t *rotor_id, char *err, size_t n)
+{
+    (void)ctx;
+    *dataset_id = json_integer_value(json_object_get(rq, "dataset_id"));
+    char *doc = NULL;
+    if (db_dataset_get(c, *dataset_id, &doc) != DB_OK) return snprintf(err, n, "dataset %lld is gone", (long long)*dataset_id), -1;
+    json_t *ds = json_loads(doc, 0, NULL);
+    free(doc);
+    if (!ds) return snprintf(err, n, "dataset %lld is unreadable", (long long)*dataset_id), -1;
+    *rotor_id = 0;
+    api_response res = {0};
+    int rc = api_rotor_parse(json_object_get(ds, "rotor"), "rotor", &P->rotor, &res);
+    api_response_clear(&res);
+    if (rc) {
+        json_decref(ds);
+        return snprintf(err, n, "the dataset's rotor is invalid"), -1;
+    }
+    P->blades = P->rotor.r.blades;
+    int np = effects_param_count();
+    P->base = calloc((size_t)np, sizeof(double));
+    P->effects = calloc((size_t)effects_count(), 1);
+    effects_defaults(P->base, P->effects);
+    api_effects_parse(json_object_get(rq, "effects"), "effects", P->effects, &res);
+    api_params_parse(json_object_get(rq, "params"), "params", P->base, &res);
+    api_response_clear(&res);
+    const char *mode = json_string_value(json_object_get(rq, "mode"));
+    P->shared = mode && !strcmp(mode, "shared");
+    json_t *p = json_object_get(rq, "p");
+    P->p = p ? json_number_value(p) : 2.0;
+    P->harm0 = EFFECTS_P_T0;
+    P->nharm = EFFECTS_NCORE - EFFECTS_P_T0;
+    int loading = effects_find("loading");
+    if (loading >= 0 && !P->effects[loading]) P->nharm = 0;
+    json_t *conds = json_object_get(ds, "conditions");
+    P->ncond = (int)json_array_size(conds);
+    P->conds = calloc((size_t)P->ncond, sizeof *P->conds);
+    long samples = json_integer_value(json_object_get(rq, "samples"));
+    for (int i = 0; i < P->ncond; i++)
+        if (cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor, json_object_get(rq, "weights"),
+                      (int)samples, err, n)) {
+            json_decref(ds);
+            return -1;
+        }
+    json_decref(ds);
+    if (choose_search(P, json_object_get(rq, "search"))) return snprintf(err, n, "out of memory"), -1;
+    if (P->nharm == 0 && P->nsearch == 0) return snprintf(err, n, "nothing to identify: no effect with free parameters is on"), -1;
+    json_t *s = json_object_get(rq, "swarm");
+    sw->particles = (int)json_integer_value(json_object_get(s, "particles"));
+    sw->iterations = json_object_get(s, "iterations") ? (int)json_integer_value(json_object_get(s, "iterations"))
+                                                      : IDENTIFY_DEFAULT_ITERATIONS;
+    sw->stall = json_object_get(s, "stall_generations") ? (int)json_integer_value(json_object_get(s, "stall_generations")) : 25;
+    sw->tolerance = json_object_get(s, "tolerance") ? json_number_value(json_object_get(s, "tolerance")) : 1e-4;
+    sw->budget_s = json_number_value(json_object_get(s, "time_budget_s"));
+    sw->refine = !json_is_false(json_object_get(s, "refine"));
+    sw->seed = (unsigned long)json_integer_value(json_object_get(rq, "seed"));
+    if (!json_object_get(rq, "seed")) sw->seed = 1;
+    if (sw->particles <= 0 && P->nsearch > 0) sw->particles = pso_default_particles(P->nsearch);
+    return 0;
+}
+
+static int threads_for_job(api_ctx *ctx, db_conn *c)
+{
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    int budget = ctx->compute_threads > 0 ? ctx->compute_threads : (int)(cores > 0 ? cores : 1);
+    int running = db_job_count(c, "running");
+    int t = budget / (running > 0 ? running : 1);
+    return t < 1 ? 1 : t > ID_MAX_THREADS ? ID_MAX_THREADS : t;
+}
+
+static int progress_write(db_conn *c, const db_job_row *job, const api_job_env *env, const id_problem *P,
+                          int ci, int gen, const id_swarm *sw, double best, double elapsed,
+                          const double *done, const pso_workspace *ps, int *cancel)
+{
+    int nsets = P->shared ? 1 : P->ncond;
+    double frac = ((double)ci + (sw->iterations ? (double)gen / sw->iterations : 1)) / nsets;
+    if (frac > 0.999) frac = 0.999;
+    double eta = frac > 0.01 ? elapsed * (1 - frac) / frac : -1;
+    json_t *pj = json_pack("{s:i,s:i,s:s,s:i,s:i,s:f,s:f,s:i}", "condition_index", ci, "conditions", nsets,
+                           "condition", P->shared ? "(all, shared)" : P->conds[ci].label, "generation", gen,
+                           "generations", sw->iterations, "best_error", best, "elapsed_s", elapsed, "threads",
+                           P->nthreads);
+    if (eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
+    char *ps_txt = json_dumps(pj, JSON_COMPACT);
+    json_decref(pj);
+    size_t len = 0;
+    void *ck = ckpt_make(P, ci, P->shared ? 0 : ci, done, ps, elapsed, &len);
+    int rc = db_job_progress(c, job->id, env->owner, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt,
+                             ck, len);
+    free(ps_txt);
+    free(ck);
+    if (rc == DB_OK) rc = db_job_heartbeat(c, job->id, env->owner, API_JOB_LEASE_S, cancel);
+    return rc;
+}
+
+/* Identifies conditions [c0, c1) jointly from an optional saved swarm. */
+static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_workspace **psp, double *best_x,
+                        double *best_e, int ci, db_conn *c, const db_job_row *job, const api_job_env *env,
+                        const double *done, double t0, double elapsed0, int *stopped, int *cancelled)
+{
+    double *err = NULL;
+    if (P->nsearch == 0) { /* only the linear harmonics: one solve */
+        double coef[2 * EFFECTS_HARMONICS + 2 + 64];
+        *best_e = trial_error(P, 0, c0, c1, best_x, coef);
+        return 0;
+    }
+    pso_workspace *ps = *psp;
+    if (!ps) {
+        pso_options o;
+        pso_options_default(&o);
+        o.max_generations = sw->iterations;
+        o.stall_generations = sw->stall;
+        o.ftol = sw->tolerance;
+        ps = pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
+        if (!ps) return -1;
+        *psp = ps;
+    }
+    err = malloc(sizeof(double) * (size_t)pso_particles(ps));
+    if (!err) return -1;
+    int rc = 0;
+    while (!pso_converged(ps)) {
+        generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
+        pso_tell(ps, err);
+        double be;
+        pso_best(ps, &be);
+        double elapsed = elapsed0 + now_s() - t0;
+        int cancel = 0;
+        if (progress_write(c, job, env, P, ci, pso_generation(ps), sw, be, elapsed, done, ps, &cancel) != DB_OK) {
+            rc = -2; /* lost the lease: another worker has the job */
+            break;
+        }
+        if (cancel) { *cancelled = 1; break; }
+        if (*env->stop) { *stopped = 1; break; }
+        if (sw->budget_s > 0 && elapsed > sw->budget_s) break;
+    }
+    free(err);
+    if (rc || *cancelled || *stopped) return rc;
+    const double *bx = pso_best(ps, best_e);
+    memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
+    if (sw->refine) {
+        nm_ud u = {P, c0, c1};
+        double fx;
+        double *x = malloc(sizeof(double) * (size_t)P->nsearch);
+        memcpy(x, best_x, sizeof(double) * (size_t)P->nsearch);
+        if (fit_refine_nelder_mead(P->nsearch, x, P->lo, P->hi, nm_f, &u, ID_REFINE_ITER, 1e-6, &fx) >= 0 && fx < *best_e) {
+            memcpy(best_x, x, sizeof(double) * (size_t)P->nsearch);
+            *best_e = fx;
+        }
+        free(x);
+    }
+    return 0;
+}
+
+static char *json_text(json_t *j)
+{
+    char *s = json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(12));
+    json_decref(j);
+    return s;
+}
+
+int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env)
+{
+    id_problem P = {0};
+    id_swarm sw = {0};
+    int64_t dataset_id = 0, rotor_id = 0;
+    char err[256] = "";
+    json_t *rq = json_loads(job->request_json ? job->request_json : "", 0, NULL);
+    int rc = rq ? load_problem(ctx, c, rq, &P, &sw, &dataset_id, &rotor_id, err, sizeof err) : -1;
+    if (!rq) snprintf(err, sizeof err, "the job's request is unreadable");
+    if (!rc) {
+        P.nthreads = threads_for_job(ctx, c);
+        rc = slots_alloc(&P, err, sizeof err);
+    }
+    if (rc) {
+        db_job_finish_ids(c, job->id, env->owner, "failed", NULL, err, 0, dataset_id);
+        json_decref(rq);
+        problem_free(&P);
+        return 0;
+    }
+    int np = effects_param_count();
+    int nsets = P.shared ? 1 : P.ncond;
+    double *done = calloc((size_t)nsets * (size_t)np, sizeof(double));
+    double *errs = calloc((size_t)nsets, sizeof(double));
+    double *x = calloc((size_t)(P.nsearch ? P.nsearch : 1), sizeof(double));
+    int start = 0;
+    double elapsed0 = 0;
+    pso_workspace *ps = NULL;
+    /* resume from the checkpoint of an earlier claim */
+    if (job->checkpoint && job->checkpoint_len >= sizeof(ckpt_header)) {
+        ckpt_header h;
+        memcpy(&h, job->checkpoint, sizeof h);
+        size_t need = sizeof h + sizeof(double) * (size_t)h.ndone * (size_t)h.np;
+        if (h.magic == ID_CKPT_MAGIC && h.np == np && h.ndone <= nsets && job->checkpoint_len >= need) {
+            memcpy(done, (const unsigned char *)job->checkpoint + sizeof h, sizeof(double) * (size_t)h.ndone * (size_t)np);
+            start = h.cond_index;
+            P.evaluations = h.evaluations;
+            elapsed0 = h.elapsed_s;
+            if (h.has_swarm)
+                ps = pso_load((const unsigned char *)job->checkpoint + need, job->checkpoint_len - need, err, sizeof err);
+        }
+    }
+    double t0 = now_s();
+    int stopped = 0, cancelled = 0;
+    for (int ci = start; ci < nsets && !rc && !stopped && !cancelled; ci++) {
+        int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;
+        for (int i = 0; i < P.nsearch; i++) x[i] = P.base[P.search[i]];
+        rc = identify_set(&P, c0, c1, &sw, &ps, x, &errs[ci], ci, c, job, env, done, t0, elapsed0, &stopped, &cancelled);
+        if (rc || stopped || cancelled) break;
+        errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);
+        pso_free(ps);
+        ps = NULL;
+        /* reports of the finished conditions are rebuilt at the end from the stored vectors */
+    }
+    if (stopped) { /* shutdown: the last checkpoint stands; let the next start take it up */
+        pso_free(ps);
+        db_job_release(c, job->id, env->owner);
+        free(done); free(errs); free(x);
+        json_decref(rq);
+        problem_free(&P);
+        return 1;
+    }
+    pso_free(ps);
+    if (cancelled) {
+        db_job_finish_ids(c, job->id, env->owner, "cancelled", NULL, "cancelled by request", 0, dataset_id);
+    } else if (rc) {
+        if (rc != -2) db_job_finish_ids(c, job->id, env->owner, "failed", NULL, P.err[0] ? P.err : "identification failed", 0, dataset_id);
+    } else {
+        /* the model: one point per condition (shared: every condition with the same parameters) */
+        json_t *reports = json_array();
+        db_point_row *pts = calloc((size_t)P.ncond, sizeof *pts);
+        double total = 0;
+        for (int k = 0; k < P.ncond; k++) {
+            const double *full = done + (size_t)(P.shared ? 0 : k) * (size_t)np;
+            double e = report_eval(&P, k, full);
+            json_t *rep = point_report(&P, k, e);
+            total += e;
+            id_cond *C = &P.conds[k];
+            pts[k] = (db_point_row){0, 0, C->cond.mu, C->cond.mach_hover, C->cond.ct, C->cond.lambda, C->label,
+                                    json_text(api_params_json(full)), json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)), 0};
+            json_array_append_new(reports, rep);
+        }
+        json_t *searched = json_array();
+        for (int i = 0; i < P.nsearch; i++) json_array_append_new(searched, json_string(effects_param_get(P.search[i])->name));
+        json_t *report = json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P.p, "evaluations",
+                                   (json_int_t)P.evaluations, "searched", searched, "threads", P.nthreads, "conditions",
+                                   reports, "particles", sw.particles);
+        db_model_row m = {0};
+        const char *nm = json_string_value(json_object_get(rq, "name"));
+        char name[256];
+        snprintf(name, sizeof name, "%s", nm ? nm : "identified model");
+        m.name = name;
+        m.mode = (char *)(P.shared ? "shared" : "per_condition");
+        m.rotor_id = 0;
+        m.dataset_id = dataset_id;
+        m.parent_id = json_integer_value(json_object_get(rq, "parent_model_id"));
+        char *eff = json_text(api_effects_json(P.effects));
+        char *rep = json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(10));
+        m.effects_json = eff;
+        m.report_json = rep;
+        m.rotor_id = db_dataset_rotor(c, dataset_id); /* the dataset's rotor row */
+        json_t *result = json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P.evaluations);
+        char *res_s = json_text(result);
+        int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, job->id, env->owner, &m, pts, (size_t)P.ncond, res_s, err, sizeof err)
+                                     : DB_ENOTFOUND;
+        if (mid < 0 && mid != DB_ECONFLICT)
+            db_job_finish_ids(c, job->id, env->owner, "failed", NULL, err[0] ? err : "cannot store the model", 0, dataset_id);
+        free(res_s);
+        free(eff);
+        free(rep);
+        json_decref(report);
+        for (int k = 0; k < P.ncond; k++) {
+            free(pts[k].params_json);
+            free(pts[k].fit_json);
+        }
+        free(pts);
+    }
+    free(done);
+    free(errs);
+    free(x);
+    json_decref(rq);
+    problem_free(&P);
+    return 0;
+}
