@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -197,6 +198,52 @@ static void test_shift_apply(void **state)
     fit_shift_free(NULL);
 }
 
+/* Workspaces allocated, used and freed on four threads at once (plan
+ * creation under the module's lock) give the single-thread answer. */
+typedef struct {
+    double shift;
+    int rc;
+} shift_job;
+
+static void *shift_thread(void *arg)
+{
+    enum { N = 512 };
+    shift_job *j = arg;
+    double model[N], meas[N];
+    for (int k = 0; k < N; k++) {
+        model[k] = bvi_signal(k * 2.0, 1024);
+        meas[k] = bvi_signal(k * 2.0 - 61.7, 1024);
+    }
+    j->rc = 0;
+    for (int r = 0; r < 20 && j->rc == 0; r++) {
+        char err[128];
+        fit_shift_workspace *ws = fit_shift_alloc(N + (r % 3), err, sizeof err);
+        fit_shift_workspace *w2 = fit_shift_alloc(N, err, sizeof err);
+        if (!ws || !w2)
+            j->rc = -1;
+        else
+            j->rc = fit_best_shift(w2, model, meas, &j->shift, NULL, NULL);
+        fit_shift_free(ws);
+        fit_shift_free(w2);
+    }
+    return NULL;
+}
+
+static void test_shift_threads(void **state)
+{
+    (void)state;
+    pthread_t t[4];
+    shift_job jobs[4];
+    for (int i = 0; i < 4; i++)
+        assert_int_equal(pthread_create(&t[i], NULL, shift_thread, &jobs[i]), 0);
+    for (int i = 0; i < 4; i++) {
+        pthread_join(t[i], NULL);
+        assert_int_equal(jobs[i].rc, 0);
+        near_abs(jobs[i].shift, 61.7 / 2.0, 1e-4); /* pulses 1.25 samples wide: nearly band-limited */
+        assert_true(jobs[i].shift == jobs[0].shift);
+    }
+}
+
 /* ------------------------------------------------------------ linear LS */
 
 enum { NOBS = 3, NS = 256, NT = NOBS * NS, M = 6 };
@@ -347,7 +394,8 @@ static void test_linear_regularization(void **state)
     assert_true(n1 < n0 && r > 1e-3);
     assert_int_equal(fit_linear_set_regularization(ws, -1), -1);
     /* rank deficient: column 5 = column 4 */
-    memcpy(basis + 5 * NT, basis + 4 * NT, NT * sizeof(double));
+    for (int i = 0; i < NT; i++)
+        basis[5 * NT + i] = basis[4 * NT + i];
     make_target(basis, COEF, y);
     for (int k = 0; k < 2; k++) {
         assert_int_equal(fit_linear_set_regularization(ws, k ? 1e-8 : 0), 0);
@@ -487,6 +535,7 @@ int main(void)
         cmocka_unit_test(test_combined),
         cmocka_unit_test(test_best_shift),
         cmocka_unit_test(test_shift_apply),
+        cmocka_unit_test(test_shift_threads),
         cmocka_unit_test(test_linear_exact),
         cmocka_unit_test(test_linear_noise),
         cmocka_unit_test(test_linear_weights),
