@@ -139,6 +139,21 @@ static void test_bad_arguments(void **state)
     assert_non_null(ws);
     assert_int_equal(pso_tell(ws, NULL), -1);
     assert_null(pso_personal_best(ws, 10, NULL));
+    /* NaN errors count as +inf: no best yet; then a finite error is taken */
+    double e[10], be;
+    for (int i = 0; i < 10; i++)
+        e[i] = NAN;
+    assert_int_equal(pso_tell(ws, e), 1);
+    pso_best(ws, &be);
+    assert_true(isinf(be));
+    assert_int_equal(pso_stall(ws), 1);
+    const double *x = pso_positions(ws);
+    double x3[2] = {x[6], x[7]};
+    e[3] = 2.385;
+    assert_int_equal(pso_tell(ws, e), 2);
+    const double *b = pso_best(ws, &be);
+    assert_true(be == 2.385 && b[0] == x3[0] && b[1] == x3[1]);
+    assert_int_equal(pso_stall(ws), 0);
     pso_free(ws);
     pso_free(NULL);
 }
