@@ -1,0 +1,206 @@
+// hemisphere.js — the Hemisphere view: POST /hemisphere (or /predict with a hemisphere grid)
+// for a model at a condition, drawn by hemiplot.js; measured observers of a dataset marked
+// (click one for its time history); a second panel for another condition or conventional
+// interpolation side by side.
+import { h, selectField, numberField, debounce, fmt } from './dom.js';
+import { post, problemBox } from './api.js';
+import { state, set, cached, loadModels, loadDatasets, METRICS } from './state.js';
+import { conditionEditor } from './condition.js';
+import { drawHemisphere } from './hemiplot.js';
+import { observersOf } from './observers.js';
+
+export function mountHemisphere(root) {
+  const ui = {};
+  const opts = { metric: 'bvispl', via: 'hemisphere', estimator: 'rbf', step: 0, azStep: 15, elStep: 15, samples: 256, radius: 0 };
+  let observers = [];
+  let compare = false, methodB = 'physics';
+  let seq = 0;
+
+  const modelSel = selectField('Model', [], { onChange: (v) => chooseModel(v) });
+  const metricSel = selectField('Metric', METRICS, { value: opts.metric, onChange: (v) => { opts.metric = v; redraw(); } });
+  const viaSel = selectField('Computed by', [['hemisphere', 'POST /hemisphere (model parameters)'], ['predict', 'POST /predict (estimated at the condition)']],
+    { value: opts.via, onChange: (v) => { opts.via = v; estSel.el.hidden = v !== 'predict'; redraw(); } });
+  const estSel = selectField('Estimator', [['rbf', 'radial basis functions'], ['linear', 'linear (no extrapolation)'], ['nearest', 'nearest point'], ['ann', 'neural network']],
+    { value: opts.estimator, onChange: (v) => { opts.estimator = v; redraw(); } });
+  estSel.el.hidden = true;
+  const stepSel = selectField('Band width', [[0, 'auto'], [1, '1 dB'], [2, '2 dB'], [3, '3 dB'], [5, '5 dB']],
+    { value: 0, id: 'hemi-band', onChange: (v) => { opts.step = +v; render(); } });
+  const azF = numberField('Azimuth step (°)', opts.azStep, { min: 1, max: 180, onChange: (v) => { opts.azStep = v; redraw(); } });
+  const elF = numberField('Elevation step (°)', opts.elStep, { min: 1, max: 90, onChange: (v) => { opts.elStep = v; redraw(); } });
+  const nF = numberField('Samples per revolution', opts.samples, { min: 16, max: 16384, step: 1, id: 'hemi-samples', onChange: (v) => { opts.samples = v; redraw(); } });
+  const rF = numberField('Radius (m)', 30, { min: 0.01, id: 'hemi-radius', onChange: (v) => { opts.radius = v; redraw(); } });
+  const dsSel = selectField('Measured observers from dataset', [['', '— none —']], { id: 'hemi-dataset', onChange: (v) => chooseDataset(v) });
+  const condSel = selectField('Dataset condition', [], { id: 'hemi-dscond', onChange: (v) => chooseCondition(+v) });
+  condSel.el.hidden = true;
+
+  const edA = conditionEditor('Condition A', state.condition, (c, kind) => { set({ condition: c }); if (kind === 'input') redrawSoon(); else redraw(); });
+  const edB = conditionEditor('Condition B', state.condition, (c, kind) => { if (kind === 'input') redrawSoon(); else redraw(); });
+  const copyBtn = h('button', { type: 'button', text: 'Copy A to B', on: { click: () => { edB.set(edA.get()); redraw(); } } });
+  const methodSel = selectField('Panel B method', [['physics', 'physics-based (as A)'], ['conventional', 'conventional interpolation (issue 5)']],
+    { id: 'hemi-methodB', onChange: (v) => { methodB = v; redraw(); } });
+  const cmpBox = h('input', { type: 'checkbox', id: 'hemi-compare' });
+  cmpBox.addEventListener('change', () => { compare = cmpBox.checked; bBox.hidden = !compare; panelB.wrap.hidden = !compare; redraw(); });
+  const bBox = h('div.card', edB.el, h('div.controls', methodSel.el, copyBtn));
+  bBox.hidden = true;
+
+  const computeBtn = h('button.primary', { type: 'button', id: 'hemi-compute', text: 'Compute', on: { click: () => redraw() } });
+  const live = h('p.note', { role: 'status', 'aria-live': 'polite', id: 'hemi-status' });
+
+  function panel(name) {
+    const caption = h('h3', name);
+    const err = h('div.errors');
+    const plot = h('div.hemi', { id: `hemi-plot-${name.at(-1).toLowerCase()}` });
+    const info = h('p.note');
+    const wrap = h('div.hemi-panel.card', caption, err, plot, info);
+    return { wrap, caption, err, plot, info, resp: null };
+  }
+  const panelA = panel('Panel A'), panelB = panel('Panel B');
+  panelB.wrap.hidden = true;
+
+  root.append(
+    h('h2', 'Acoustic hemisphere'),
+    h('p.note', 'Lambert conformal conic projection (seed §4.4, Fig. 4.13): front (φ 180°) at the top, the seam at the back (φ 0°), ' +
+      'advancing side (φ 90°) on the right, straight down (θ 90°) at the centre; rings are elevations, spokes azimuths. ' +
+      'Click an observer (or anywhere on the map) for its time history.'),
+    h('div.card',
+      h('div.controls', modelSel.el, metricSel.el, viaSel.el, estSel.el, stepSel.el, azF.el, elF.el, nF.el, rF.el),
+      h('div.controls', dsSel.el, condSel.el),
+      edA.el,
+      h('div.controls', h('label.inline', { for: 'hemi-compare' }, cmpBox, 'Side by side: a second condition or method'), computeBtn)),
+    bBox, live,
+    h('div.hemi-wrap', panelA.wrap, panelB.wrap));
+
+  const redrawSoon = debounce(() => redraw(), 600);
+
+  function request(cond, method) {
+    const base = { model_id: state.modelId, condition: { ...cond } };
+    const grid = { metric: opts.metric, azimuth_step_deg: opts.azStep, elevation_step_deg: opts.elStep, radius_m: opts.radius };
+    if (method === 'conventional') return ['/hemisphere', { ...base, ...grid, samples: opts.samples, method: 'conventional' }];
+    if (opts.via === 'predict') return ['/predict', { ...base, estimator: opts.estimator, samples: opts.samples, hemisphere: grid }];
+    return ['/hemisphere', { ...base, ...grid, samples: opts.samples }];
+  }
+
+  async function fill(pn, cond, method, my) {
+    const [path, body] = request(cond, method);
+    pn.err.replaceChildren();
+    pn.plot.classList.add('busy');
+    if (pn.abort) pn.abort.abort(); // a newer request supersedes it
+    const ctl = pn.abort = new AbortController();
+    try {
+      const resp = await post(path, body, { signal: ctl.signal });
+      if (my !== seq) return;
+      pn.resp = resp;
+      const extra = resp.extrapolated ? ' — extrapolated beyond the identified points' : '';
+      pn.info.textContent = `${path}: ${resp.elevation_deg.length} × ${resp.azimuth_deg.length} directions at r = ${fmt(resp.radius_m ?? opts.radius)} m` +
+        (resp.estimator ? `, estimator ${resp.estimator}` : '') + extra;
+      drawPanel(pn);
+    } catch (e) {
+      if (my !== seq || e.name === 'AbortError') return;
+      pn.resp = null;
+      pn.plot.replaceChildren();
+      pn.info.textContent = '';
+      pn.err.appendChild(problemBox(e, `${path}${method === 'conventional' ? ' (conventional)' : ''}`));
+    } finally {
+      pn.plot.classList.remove('busy');
+    }
+  }
+
+  function drawPanel(pn) {
+    if (!pn.resp) return;
+    const metricName = (METRICS.find((m) => m[0] === (pn.resp.metric || opts.metric)) || [0, opts.metric])[1];
+    const r = drawHemisphere(pn.plot, pn.resp, {
+      step: opts.step, observers, chosen: state.observer, title: `${metricName} on the hemisphere`,
+      unit: opts.metric === 'peak_to_peak' ? 'Pa' : opts.metric === 'dba' ? 'dB(A)' : 'dB',
+      onPick: (o) => pick(o),
+    });
+    pn.plot.dataset.thresholds = r.thresholds.join(',');
+  }
+  function render() { drawPanel(panelA); if (compare) drawPanel(panelB); }
+
+  async function redraw() {
+    if (!state.modelId) return;
+    const my = ++seq;
+    live.textContent = 'computing…';
+    panelA.caption.textContent = `A: ${edA.summary()}`;
+    const jobs = [fill(panelA, edA.get(), 'physics', my)];
+    if (compare) {
+      panelB.caption.textContent = `B: ${edB.summary()}${methodB === 'conventional' ? ' — conventional interpolation' : ''}`;
+      jobs.push(fill(panelB, edB.get(), methodB, my));
+    }
+    await Promise.all(jobs);
+    if (my === seq) live.textContent = `drawn ${new Date().toLocaleTimeString()}`;
+  }
+
+  function pick(o) {
+    const ds = state.datasetId ? { dataset_id: state.datasetId, condition_index: state.conditionIndex } : {};
+    set({ observer: { ...o, radius_m: o.radius_m || opts.radius, ...ds } });
+    location.hash = '#/timehistory';
+  }
+
+  async function chooseModel(id, keepCondition = false) {
+    set({ modelId: id ? +id || id : null });
+    if (!id) return;
+    try {
+      const m = await cached(`/models/${id}`);
+      const pt = (m.points || [])[0];
+      if (!keepCondition && pt && pt.condition) {
+        const c = { mu: pt.condition.mu, mach_hover: pt.condition.mach_hover, ct: pt.condition.ct, lambda: pt.condition.lambda };
+        edA.set(c); edB.set(c); set({ condition: edA.get() });
+      }
+      if (!opts.radius && m.rotor) { opts.radius = +(m.rotor.radius_m * 3.4).toFixed(2); rF.input.value = String(opts.radius); }
+    } catch (e) {
+      panelA.err.replaceChildren(problemBox(e, `GET /models/${id}`));
+    }
+    redraw();
+  }
+
+  async function chooseDataset(id) {
+    set({ datasetId: id || null, conditionIndex: 0 });
+    observers = [];
+    condSel.el.hidden = !id;
+    if (!id) { render(); return; }
+    try {
+      const ds = await cached(`/datasets/${id}`);
+      condSel.select.replaceChildren(...ds.conditions.map((c, k) => h('option', { value: String(k), text: c.label || `condition ${k + 1}` })));
+      chooseCondition(0, ds);
+    } catch (e) {
+      panelA.err.replaceChildren(problemBox(e, `GET /datasets/${id}`));
+    }
+  }
+
+  async function chooseCondition(k, ds) {
+    ds = ds || await cached(`/datasets/${state.datasetId}`);
+    set({ conditionIndex: k });
+    condSel.select.value = String(k);
+    observers = observersOf(ds, k);
+    const c = ds.conditions[k];
+    if (c && c.condition) { edA.set(c.condition); set({ condition: edA.get() }); }
+    if (observers.length && observers[0].radius_m) { opts.radius = +observers[0].radius_m.toFixed(3); rF.input.value = String(opts.radius); }
+    redraw();
+  }
+
+  async function init() {
+    let models = [], datasets = [];
+    try { models = await loadModels(); } catch (e) { panelA.err.replaceChildren(problemBox(e, 'GET /models')); }
+    try { datasets = await loadDatasets(); } catch (e) { panelA.err.appendChild(problemBox(e, 'GET /datasets')); }
+    modelSel.select.replaceChildren(...models.map((m) => h('option', { value: String(m.id), text: `${m.id} — ${m.name}` })));
+    dsSel.select.replaceChildren(h('option', { value: '', text: '— none —' }),
+      ...datasets.map((d) => h('option', { value: String(d.id), text: `${d.id} — ${d.name}` })));
+    if (!models.length) { live.textContent = 'no models yet: identify one first'; return; }
+    const id = state.modelId && models.some((m) => String(m.id) === String(state.modelId)) ? state.modelId : models[models.length - 1].id;
+    modelSel.select.value = String(id);
+    if (state.datasetId) { dsSel.select.value = String(state.datasetId); await chooseModel(id, true); chooseDataset(state.datasetId); }
+    else await chooseModel(id);
+  }
+
+  let started = false;
+  return {
+    show() {
+      if (!started) { started = true; init(); return; }
+      // another view may have changed the model or dataset
+      if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); chooseModel(state.modelId); }
+      else render();
+    },
+  };
+}
+
