@@ -9,7 +9,6 @@
  */
 #include "engine/effects.h"
 
-#include <stdio.h>
 #include <string.h>
 
 #define H EFFECTS_HARMONICS
@@ -54,14 +53,9 @@ static const effects_param ground_params[] = {
 
 #define NP(a) (int)(sizeof(a) / sizeof((a)[0]))
 
-/* The registry. bvi's hooks come from engine/effects/bvi.c when the wake/BVI
- * module is built; until then the bvi component stays zero. */
-#ifdef EFFECTS_HAVE_BVI
-extern const effects_hooks effects_bvi_hooks;
+/* The registry: one line per effect. */
+extern const effects_hooks effects_bvi_hooks; /* engine/effects/bvi_effect.c */
 #define BVI_HOOKS (&effects_bvi_hooks)
-#else
-#define BVI_HOOKS NULL
-#endif
 
 static const effects_effect registry[] = {
     {"thickness", "Thickness noise: displacement of the medium by the moving blades (FW-H monopole, Farassat 1A)",

@@ -382,6 +382,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->R = rotor->radius_m;
     ws->N = o.samples ? o.samples : DEF_SAMPLES;
     ws->np = o.azimuth_steps ? o.azimuth_steps : (ws->N > DEF_AZIMUTH ? ws->N : DEF_AZIMUTH);
+    ws->np = (ws->np + ws->blades - 1) / ws->blades * ws->blades; /* a multiple of b (bvi.h) */
     ws->chordwise = o.thickness_model == ENGINE_THICKNESS_CHORDWISE;
     ws->nobs = nobs;
     ws->has_loads = o.loads != NULL;
