@@ -33,6 +33,7 @@ typedef struct api_ctx {
     int compute_threads;           /* threads one request may use for a hemisphere */
     const char *openapi_path;      /* api/openapi.json */
     const char *callback_hosts;    /* comma-separated hosts callback_url may name */
+    double job_lease_s;            /* job lease; a crashed worker's job is taken up after it */
     /* Optional hooks of the host process (server: job queue, metrics). */
     int (*queue_length)(void *host);
     void (*job_submitted)(void *host);

@@ -177,7 +177,13 @@ int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
     api_request req = *req0;
     req.id = id[0] ? id : NULL;
     json_t *parsed = NULL;
-    int json_type = !req.content_type || strstr(req.content_type, "json") != NULL;
+    /* JSON routes read JSON; curl's default form type is taken as JSON too
+     * (curl -d without -H), CSV goes to the handlers that take it, and any
+     * other media type is refused with 415. */
+    const char *ct = req.content_type;
+    int json_type = !ct || strstr(ct, "json") != NULL || strncmp(ct, "application/x-www-form-urlencoded", 33) == 0;
+    if ((r->flags & API_JSON_BODY) && !req.body && !json_type && !(ct && strncmp(ct, "text/csv", 8) == 0))
+        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type", "%s takes application/json, not %s", r->pattern, ct);
     if ((r->flags & API_JSON_BODY) && !req.body && json_type) {
         parsed = api_parse_body(req.raw_body, req.raw_len, res);
         if (!parsed) return res->status;

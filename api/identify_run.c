@@ -72,6 +72,8 @@ typedef struct {
     fit_linear_workspace **lin;/* [nthreads] */
     double **basis, **target, **roww; /* [nthreads] stacked for the active set */
     long evaluations;
+    volatile int abort;        /* set by the monitor: cancel requested or shutdown */
+    volatile int cancel_seen, lease_lost;
     char err[256];
 } id_problem;
 
@@ -407,7 +409,7 @@ static void *gen_run(void *arg)
     gen_task *g = arg;
     double coef[2 * EFFECTS_HARMONICS + 2 + 64];
     for (int i = g->t; i < g->n; i += g->nt)
-        g->err[i] = trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, coef);
+        g->err[i] = g->P->abort ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, coef);
     return NULL;
 }
 
@@ -530,7 +532,7 @@ static double nm_f(const double *x, void *ud)
 {
     nm_ud *u = ud;
     double coef[2 * EFFECTS_HARMONICS + 2 + 64];
-    return trial_error(u->P, 0, u->c0, u->c1, x, coef);
+    return u->P->abort ? 1e300 : trial_error(u->P, 0, u->c0, u->c1, x, coef);
 }
 
 /* ---- the job ---- */
@@ -632,7 +634,7 @@ static int progress_write(db_conn *c, const db_job_row *job, const api_job_env *
                              ck, len);
     free(ps_txt);
     free(ck);
-    if (rc == DB_OK) rc = db_job_heartbeat(c, job->id, env->owner, API_JOB_LEASE_S, cancel);
+    if (rc == DB_OK) rc = db_job_heartbeat(c, job->id, env->owner, env->lease_s, cancel);
     return rc;
 }
 
@@ -663,6 +665,12 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
     int rc = 0;
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
+        if (P->abort) { /* the generation was cut short: the last checkpoint stands */
+            if (P->lease_lost) rc = -2;
+            else if (P->cancel_seen) *cancelled = 1;
+            else *stopped = 1;
+            break;
+        }
         pso_tell(ps, err);
         double be;
         pso_best(ps, &be);
@@ -690,8 +698,42 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
             *best_e = fx;
         }
         free(x);
+        if (P->abort) {
+            if (P->lease_lost) return -2;
+            if (P->cancel_seen) *cancelled = 1;
+            else *stopped = 1;
+        }
     }
     return 0;
+}
+
+/* Heartbeats the lease every ID_MONITOR_MS on its own connection, so that a
+ * cancel (DELETE /jobs/{id}) or a shutdown stops the job within a second
+ * however long a generation takes, and the lease never lapses mid-run. */
+#define ID_MONITOR_MS 250
+typedef struct {
+    id_problem *P;
+    api_ctx *ctx;
+    int64_t id;
+    const api_job_env *env;
+    volatile int done;
+} id_monitor;
+
+static void *monitor_run(void *arg)
+{
+    id_monitor *m = arg;
+    char err[128];
+    db_conn *c = db_conn_get(m->ctx->store, err, sizeof err);
+    while (!m->done && c) {
+        int cancel = 0;
+        int rc = db_job_heartbeat(c, m->id, m->env->owner, api_job_lease_s(m->ctx), &cancel);
+        if (rc == DB_ECONFLICT) m->P->lease_lost = 1;
+        if (cancel) m->P->cancel_seen = 1;
+        if (m->P->lease_lost || m->P->cancel_seen || *m->env->stop) m->P->abort = 1;
+        struct timespec ts = {0, ID_MONITOR_MS * 1000000L};
+        nanosleep(&ts, NULL);
+    }
+    return NULL;
 }
 
 static char *json_text(json_t *j)
@@ -744,6 +786,9 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
     }
     double t0 = now_s();
     int stopped = 0, cancelled = 0;
+    id_monitor mon = {&P, ctx, job->id, env, 0};
+    pthread_t mon_th;
+    int mon_on = pthread_create(&mon_th, NULL, monitor_run, &mon) == 0;
     for (int ci = start; ci < nsets && !rc && !stopped && !cancelled; ci++) {
         int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;
         for (int i = 0; i < P.nsearch; i++) x[i] = P.base[P.search[i]];
@@ -754,6 +799,8 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
         ps = NULL;
         /* reports of the finished conditions are rebuilt at the end from the stored vectors */
     }
+    mon.done = 1;
+    if (mon_on) pthread_join(mon_th, NULL);
     if (stopped) { /* shutdown: the last checkpoint stands; let the next start take it up */
         pso_free(ps);
         db_job_release(c, job->id, env->owner);

@@ -27,3 +27,8 @@ int api_job_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_e
     db_job_finish(c, job->id, env->owner, "failed", NULL, msg, 0);
     return 0;
 }
+
+double api_job_lease_s(const api_ctx *ctx)
+{
+    return ctx && ctx->job_lease_s > 0 ? ctx->job_lease_s : API_JOB_LEASE_S;
+}

@@ -75,6 +75,7 @@ int api_ready(api_ctx *ctx, const api_request *req, api_response *res)
     int ok;
     json_t *db = db_status(ctx, &ok);
     res->status = ok ? 200 : 503;
+    res->content_type = "application/json"; /* a readiness report, also when 503 */
     res->json = json_pack("{s:b,s:o}", "ready", ok, "database", db);
     return res->status;
 }

@@ -37,6 +37,7 @@ static const setting table[] = {
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),
     I("--per-ip-connections", per_ip_connections, "64", 1, 65535, "concurrent connections per client address"),
     I("--timeout", timeout_s, "60", 1, 86400, "idle connection timeout, seconds"),
+    I("--job-lease", job_lease_s, "30", 1, 3600, "seconds a crashed worker's job stays leased before another takes it up"),
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),
     B("--seed", seed, "1", "seed an empty store with the demo models (0 or 1)"),
     B("--quiet", quiet, "0", "no access log (0 or 1)"),

@@ -19,6 +19,7 @@ typedef struct {
     int max_connections;
     int per_ip_connections;
     int timeout_s;          /* idle connection timeout */
+    int job_lease_s;        /* lease of a claimed job */
     long memory_limit;      /* per-connection memory (bytes) */
     int seed;               /* seed an empty store with the demo models */
     int quiet;              /* no access log */

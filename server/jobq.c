@@ -35,9 +35,9 @@ static void *worker(void *p)
     db_conn *c = db_conn_get(q->api->store, err, sizeof err);
     while (!q->stop && c) {
         db_job_row job = {0};
-        int64_t id = db_job_claim(c, owner, API_JOB_LEASE_S, &job);
+        int64_t id = db_job_claim(c, owner, api_job_lease_s(q->api), &job);
         if (id > 0) {
-            api_job_env env = {owner, &q->stop};
+            api_job_env env = {owner, &q->stop, api_job_lease_s(q->api)};
             api_job_run(q->api, c, &job, &env);
             db_job_clear(&job);
             continue;

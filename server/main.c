@@ -56,6 +56,7 @@ int main(int argc, char **argv)
     api.compute_threads = cfg.compute_threads;
     api.openapi_path = cfg.openapi;
     api.callback_hosts = cfg.callback_hosts;
+    api.job_lease_s = cfg.job_lease_s;
     char err[512] = "";
     if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
     api.store = db_store_open(cfg.db, err, sizeof err);

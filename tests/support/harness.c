@@ -16,12 +16,8 @@ const char *th_build(void)
     return b && *b ? b : "build";
 }
 
-int th_server_start(th_server *s, const char *const *extra)
+static int spawn(th_server *s, const char *const *extra)
 {
-    memset(s, 0, sizeof *s);
-    snprintf(s->dir, sizeof s->dir, "/tmp/frame-test-XXXXXX");
-    if (!mkdtemp(s->dir)) return -1;
-    snprintf(s->db, sizeof s->db, "%s/frame.db", s->dir);
     int out[2];
     if (pipe(out)) return -1;
     char bin[256];
@@ -50,6 +46,25 @@ int th_server_start(th_server *s, const char *const *extra)
     }
     snprintf(s->base, sizeof s->base, "http://127.0.0.1:%d", s->port);
     return 0;
+}
+
+int th_server_start(th_server *s, const char *const *extra)
+{
+    memset(s, 0, sizeof *s);
+    snprintf(s->dir, sizeof s->dir, "/tmp/frame-test-XXXXXX");
+    if (!mkdtemp(s->dir)) return -1;
+    snprintf(s->db, sizeof s->db, "%s/frame.db", s->dir);
+    return spawn(s, extra);
+}
+
+int th_server_kill9_restart(th_server *s, const char *const *extra)
+{
+    if (s->pid > 0) {
+        kill(s->pid, SIGKILL);
+        waitpid(s->pid, NULL, 0);
+        s->pid = 0;
+    }
+    return spawn(s, extra);
 }
 
 int th_server_stop(th_server *s)

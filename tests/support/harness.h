@@ -26,6 +26,8 @@ typedef struct {
 /* Starts build/frame-server --port 0 with a temporary database; extra
  * arguments (NULL-terminated) are appended. 0 on success. */
 int th_server_start(th_server *s, const char *const *extra);
+/* kill -9 the server, then start it again on the same database. */
+int th_server_kill9_restart(th_server *s, const char *const *extra);
 /* SIGTERM and wait; returns the exit status (or -1). */
 int th_server_stop(th_server *s);
 /* One request; headers NULL-terminated "Name: value" strings. */

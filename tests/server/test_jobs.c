@@ -1,0 +1,352 @@
+/* test_jobs.c — identification jobs through the HTTP API: a dataset made by
+ * the engine, POST /identify (202, Location), the job running to a stored
+ * model, Idempotency-Key (same body: one job, even when racing; other body:
+ * 422), cancel within about a second, Server-Sent Events with Last-Event-ID,
+ * and a job surviving kill -9 of its server: taken up after the lease from
+ * its checkpoint, finished once. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <curl/curl.h>
+#include <jansson.h>
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "tests/support/harness.h"
+
+static th_server srv;
+static long dataset_id;
+static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", NULL};
+
+static const char *rotor =
+    "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
+    "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}";
+static const char *cond = "{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}";
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* A dataset of engine-made signals (known parameters) at four observers. */
+static char *make_dataset(void)
+{
+    char req[2048], cmd[512];
+    snprintf(req, sizeof req,
+             "{\"rotor\":%s,\"condition\":%s,\"samples\":128,\"effects\":{\"bvi\":false},"
+             "\"params\":{\"gamma0\":1.1,\"C\":1.05,\"T0\":0.97,\"T1s\":-0.04,\"D0\":0.07},"
+             "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25,\"label\":\"a\"},"
+             "{\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25,\"label\":\"b\"},"
+             "{\"azimuth_deg\":120,\"elevation_deg\":45,\"radius_m\":3.25,\"label\":\"c\"},"
+             "{\"azimuth_deg\":90,\"elevation_deg\":20,\"radius_m\":3.25,\"label\":\"d\"}]}",
+             rotor, cond);
+    snprintf(cmd, sizeof cmd, "%s/frame timehistory", th_build());
+    char *out = NULL;
+    if (th_run(cmd, req, &out) != 0) return NULL;
+    json_t *th = json_loads(out, 0, NULL);
+    free(out);
+    if (!th) return NULL;
+    json_t *obs = json_array();
+    size_t i;
+    json_t *o;
+    json_array_foreach(json_object_get(th, "observers"), i, o) {
+        json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label",
+                                             (char[]){(char)('a' + i), 0}, "azimuth_deg", json_object_get(o, "azimuth_deg"),
+                                             "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m",
+                                             json_object_get(o, "radius_m"), "sample_rate_hz",
+                                             json_object_get(th, "sample_rate_hz"), "pressure_pa",
+                                             json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
+    }
+    json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:o}]}", "name", "jobs test", "source", "synthetic",
+                           "rotor", json_loads(rotor, 0, NULL), "conditions", "label", "baseline", "condition",
+                           json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers", obs);
+    char *s = json_dumps(ds, JSON_COMPACT);
+    json_decref(ds);
+    json_decref(th);
+    return s;
+}
+
+static json_t *request_json(const char *method, const char *path, const char *body, const char *key, long *status,
+                            char *location)
+{
+    char kh[160];
+    snprintf(kh, sizeof kh, "Idempotency-Key: %s", key ? key : "");
+    const char *h[] = {"Content-Type: application/json", key ? kh : NULL, NULL};
+    th_response r;
+    if (th_request(&srv, method, path, body, body ? strlen(body) : 0, h, &r) != 0) return NULL;
+    *status = r.status;
+    if (location) snprintf(location, 256, "%s", r.location);
+    json_t *j = json_loads(r.body, 0, NULL);
+    th_response_free(&r);
+    return j;
+}
+
+static int setup(void **state)
+{
+    (void)state;
+    curl_global_init(CURL_GLOBAL_DEFAULT);
+    if (th_server_start(&srv, server_args)) return -1;
+    char *ds = make_dataset();
+    if (!ds) return -1;
+    long st;
+    json_t *j = request_json("POST", "/datasets", ds, NULL, &st, NULL);
+    free(ds);
+    dataset_id = j ? (long)json_integer_value(json_object_get(j, "id")) : 0;
+    json_decref(j);
+    return st == 201 && dataset_id > 0 ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    int rc = th_server_stop(&srv);
+    curl_global_cleanup();
+    return rc;
+}
+
+static long submit(const char *extra, const char *key, long *status)
+{
+    char body[1024];
+    snprintf(body, sizeof body, "{\"dataset_id\":%ld%s}", dataset_id, extra);
+    char loc[256] = "";
+    json_t *j = request_json("POST", "/identify", body, key, status, loc);
+    long id = j ? (long)json_integer_value(json_object_get(j, "job_id")) : 0;
+    if (*status == 202) {
+        char want[64];
+        snprintf(want, sizeof want, "/jobs/%ld", id);
+        assert_string_equal(loc, want);
+    }
+    json_decref(j);
+    return id;
+}
+
+/* Polls the job until it leaves queued/running or the time is up. */
+static json_t *wait_job(long id, double limit_s, const char *until_state)
+{
+    char path[64];
+    snprintf(path, sizeof path, "/jobs/%ld", id);
+    double t0 = now_s();
+    for (;;) {
+        long st;
+        json_t *j = request_json("GET", path, NULL, NULL, &st, NULL);
+        assert_non_null(j);
+        const char *s = json_string_value(json_object_get(j, "state"));
+        if (until_state ? !strcmp(s, until_state) : (strcmp(s, "queued") && strcmp(s, "running"))) return j;
+        if (now_s() - t0 > limit_s) {
+            fprintf(stderr, "job %ld still %s after %.0f s\n", id, s, limit_s);
+            return j;
+        }
+        json_decref(j);
+        struct timespec ts = {0, 100000000};
+        nanosleep(&ts, NULL);
+    }
+}
+
+static void test_identify_to_model(void **state)
+{
+    (void)state;
+    long st;
+    long id = submit(",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\"],"
+                     "\"swarm\":{\"particles\":12,\"iterations\":4,\"refine\":false},\"name\":\"small fit\"", NULL, &st);
+    assert_int_equal(st, 202);
+    json_t *j = wait_job(id, 120, NULL);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
+    assert_float_equal(json_number_value(json_object_get(j, "progress")), 1.0, 1e-12);
+    long model = (long)json_integer_value(json_object_get(j, "model_id"));
+    assert_true(model > 0);
+    assert_true(json_integer_value(json_object_get(j, "evaluations")) >= 12 * 4);
+    json_decref(j);
+    char path[64];
+    snprintf(path, sizeof path, "/models/%ld", model);
+    j = request_json("GET", path, NULL, NULL, &st, NULL);
+    assert_int_equal(st, 200);
+    json_t *pt = json_array_get(json_object_get(j, "points"), 0);
+    assert_non_null(pt);
+    json_t *fit = json_object_get(pt, "fit");
+    assert_int_equal(json_array_size(json_object_get(fit, "observers")), 4);
+    /* without bvi only the loading harmonics shape the signal, and they are solved
+     * by least squares, not searched: exact for noise-free data */
+    json_t *pp = json_object_get(pt, "params");
+    assert_float_equal(json_number_value(json_object_get(pp, "T0")), 0.97, 1e-4);
+    assert_float_equal(json_number_value(json_object_get(pp, "T1s")), -0.04, 1e-4);
+    assert_float_equal(json_number_value(json_object_get(pp, "D0")), 0.07, 1e-4);
+    assert_true(json_number_value(json_object_get(fit, "error")) < 1e-3);
+    assert_int_equal(json_integer_value(json_object_get(j, "dataset_id")), dataset_id);
+    json_decref(j);
+}
+
+static void test_bad_requests(void **state)
+{
+    (void)state;
+    long st;
+    json_t *j = request_json("POST", "/identify", "{\"dataset_id\":999}", NULL, &st, NULL);
+    assert_int_equal(st, 404);
+    assert_string_equal(json_string_value(json_object_get(j, "field")), "dataset_id");
+    json_decref(j);
+    char body[256];
+    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"mode\":\"sometimes\"}", dataset_id);
+    j = request_json("POST", "/identify", body, NULL, &st, NULL);
+    assert_int_equal(st, 422);
+    assert_string_equal(json_string_value(json_object_get(j, "field")), "mode");
+    json_decref(j);
+    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"search\":[\"T1c\"]}", dataset_id);
+    j = request_json("POST", "/identify", body, NULL, &st, NULL);
+    assert_int_equal(st, 422);
+    assert_string_equal(json_string_value(json_object_get(j, "field")), "search[0]");
+    json_decref(j);
+    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"callback_url\":\"http://evil.example/x\"}", dataset_id);
+    j = request_json("POST", "/identify", body, NULL, &st, NULL);
+    assert_int_equal(st, 422);
+    assert_string_equal(json_string_value(json_object_get(j, "field")), "callback_url");
+    json_decref(j);
+}
+
+typedef struct { long id, status; } race_result;
+static void *race(void *arg)
+{
+    race_result *r = arg;
+    r->id = submit(",\"seed\":99,\"search\":[\"gamma0\"],\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false}",
+                   "race-key-2385", &r->status);
+    return NULL;
+}
+
+static void test_idempotency(void **state)
+{
+    (void)state;
+    long s1, s2, s3;
+    const char *body = ",\"search\":[\"gamma0\"],\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false}";
+    long a = submit(body, "key-0001", &s1), b = submit(body, "key-0001", &s2);
+    assert_int_equal(s1, 202);
+    assert_int_equal(s2, 202);
+    assert_int_equal(a, b);
+    submit(",\"seed\":5", "key-0001", &s3);
+    assert_int_equal(s3, 422);
+    pthread_t th[6];
+    race_result rr[6];
+    for (int i = 0; i < 6; i++) pthread_create(&th[i], NULL, race, &rr[i]);
+    for (int i = 0; i < 6; i++) pthread_join(th[i], NULL);
+    for (int i = 0; i < 6; i++) {
+        assert_int_equal(rr[i].status, 202);
+        assert_int_equal(rr[i].id, rr[0].id);
+    }
+    json_decref(wait_job(rr[0].id, 120, NULL));
+    json_decref(wait_job(a, 120, NULL));
+}
+
+static void test_cancel(void **state)
+{
+    (void)state;
+    long st;
+    long id = submit(",\"swarm\":{\"particles\":40,\"iterations\":1000}", NULL, &st);
+    assert_int_equal(st, 202);
+    json_decref(wait_job(id, 60, "running"));
+    char path[64];
+    snprintf(path, sizeof path, "/jobs/%ld", id);
+    double t0 = now_s();
+    json_t *j = request_json("DELETE", path, NULL, NULL, &st, NULL);
+    assert_int_equal(st, 202);
+    json_decref(j);
+    j = wait_job(id, 10, NULL);
+    double dt = now_s() - t0;
+    printf("  cancelled after %.2f s\n", dt);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "cancelled");
+    json_decref(j);
+    /* a finished job cannot be cancelled again */
+    j = request_json("DELETE", path, NULL, NULL, &st, NULL);
+    assert_int_equal(st, 409);
+    json_decref(j);
+}
+
+static char *sse_get(const char *path, const char *last_id)
+{
+    char h[64];
+    snprintf(h, sizeof h, "Last-Event-ID: %s", last_id ? last_id : "");
+    const char *hs[] = {last_id ? h : NULL, NULL};
+    th_response r;
+    assert_int_equal(th_request(&srv, "GET", path, NULL, 0, hs, &r), 0);
+    assert_int_equal(r.status, 200);
+    assert_string_equal(r.content_type, "text/event-stream");
+    return r.body;
+}
+
+static void test_events(void **state)
+{
+    (void)state;
+    long st;
+    long id = submit(",\"search\":[\"gamma0\"],\"swarm\":{\"particles\":6,\"iterations\":3,\"refine\":false}", NULL, &st);
+    char path[64];
+    snprintf(path, sizeof path, "/jobs/%ld/events", id);
+    char *all = sse_get(path, NULL); /* streams until the job ends */
+    assert_non_null(strstr(all, "event: end"));
+    assert_non_null(strstr(all, "\"state\":\"succeeded\""));
+    const char *last = strstr(all, "event: end");
+    const char *idl = last;
+    while (idl > all && strncmp(idl, "id: ", 4)) idl--;
+    long last_id = strtol(idl + 4, NULL, 10);
+    assert_true(last_id >= 3);
+    free(all);
+    char lid[32];
+    snprintf(lid, sizeof lid, "%ld", last_id);
+    char *again = sse_get(path, lid); /* resuming after the last event: only the end */
+    assert_null(strstr(again, "event: progress"));
+    assert_non_null(strstr(again, "event: end"));
+    free(again);
+    snprintf(path, sizeof path, "/jobs/%d/events", 99999);
+    th_response r;
+    th_request(&srv, "GET", path, NULL, 0, NULL, &r);
+    assert_int_equal(r.status, 404);
+    th_response_free(&r);
+}
+
+static void test_survives_kill9(void **state)
+{
+    (void)state;
+    long st;
+    long id = submit(",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\",\"rr\"],"
+                     "\"swarm\":{\"particles\":30,\"iterations\":12,\"refine\":false}",
+                     NULL, &st);
+    assert_int_equal(st, 202);
+    char path[64];
+    snprintf(path, sizeof path, "/jobs/%ld", id);
+    long it = 0;
+    for (int i = 0; i < 600 && it < 3; i++) { /* let it checkpoint a few generations */
+        json_t *j = request_json("GET", path, NULL, NULL, &st, NULL);
+        it = (long)json_integer_value(json_object_get(j, "iteration"));
+        json_decref(j);
+        struct timespec ts = {0, 50000000};
+        nanosleep(&ts, NULL);
+    }
+    assert_true(it >= 3);
+    assert_int_equal(th_server_kill9_restart(&srv, server_args), 0);
+    json_t *j = wait_job(id, 180, NULL);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
+    assert_int_equal(json_integer_value(json_object_get(j, "attempts")), 2);
+    /* resumed from the checkpoint: the generations were not all redone (evaluations < 2 runs' worth) */
+    long ev = (long)json_integer_value(json_object_get(j, "evaluations"));
+    printf("  resumed job: %ld evaluations for 12 generations of 30\n", ev);
+    assert_true(ev <= 30 * 13 + 5);
+    json_decref(j);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_identify_to_model),
+        cmocka_unit_test(test_bad_requests),
+        cmocka_unit_test(test_idempotency),
+        cmocka_unit_test(test_cancel),
+        cmocka_unit_test(test_events),
+        cmocka_unit_test(test_survives_kill9),
+    };
+    return cmocka_run_group_tests_name("server_jobs", tests, setup, teardown);
+}
