@@ -54,7 +54,8 @@ export const ROTOR = { name: 'OLS 1/7 scale', blades: 2, radius_m: 0.957, chord_
 export function datasetInput() {
   const mk = (o, k) => {
     const pos = o.x_m !== undefined ? { x_m: o.x_m, y_m: o.y_m, z_m: o.z_m } : { azimuth_deg: o.azimuth_deg, elevation_deg: o.elevation_deg, radius_m: 3.25 };
-    return { label: o.label, ...pos, sample_rate_hz: N * 4.0, pressure_pa: wave(o.azimuth_deg ?? 135, o.elevation_deg ?? 45, 1, k * 0.1).map((v) => +v.toFixed(4)), noise_pa: 0.2 };
+    // one revolution exactly: T = 2π R / (M_H a0)
+    return { label: o.label, ...pos, sample_rate_hz: +(N * 0.62 * 340.3 / (2 * Math.PI * ROTOR.radius_m)).toFixed(6), pressure_pa: wave(o.azimuth_deg ?? 135, o.elevation_deg ?? 45, 1, k * 0.1).map((v) => +v.toFixed(4)), noise_pa: 0.2 };
   };
   return {
     name: 'UI test: synthetic OLS', source: 'simulation', rotor: ROTOR,

@@ -1,5 +1,172 @@
-import { h } from './dom.js';
+// diagnose.js — Diagnose and fix: where the model fails against a dataset
+// (GET /models/{id}/compare), which missing effects explain the residual
+// (GET /models/{id}/diagnose), "add this effect and re-identify" (POST /identify with
+// parent_model_id and the effect switched on), and the lineage with its error falling
+// version by version (GET /models/{id}/history).
+import { h, selectField, table, fmt } from './dom.js';
+import { get, post, problemBox } from './api.js';
+import { state, set, cached, loadModels, loadDatasets, uncache } from './state.js';
+import { lineChart } from './charts.js';
+import { jobPanel, numOrStr } from './identify.js';
+import { effectTags } from './models.js';
+
+const METRIC_KEYS = [['bvispl_db', 'BVISPL'], ['oaspl_db', 'OASPL'], ['lfspl_db', 'LFSPL'], ['dba', 'dBA'], ['peak_to_peak_pa', 'peak-to-peak']];
+
 export function mountDiagnose(root) {
-  root.append(h('h2', 'diagnose'));
-  return { show() {} };
+  const modelSel = selectField('Model', [], { id: 'dx-model' });
+  const dsSel = selectField('Dataset', [], { id: 'dx-dataset' });
+  const runBtn = h('button.primary', { type: 'button', id: 'dx-run', text: 'Compare and diagnose' });
+  const status = h('p.note', { role: 'status', 'aria-live': 'polite' });
+  const compareBox = h('div#dx-compare'), candBox = h('div#dx-candidates'), histBox = h('div#dx-history');
+  const trendBox = h('div'), trendChart = h('div.chart#dx-trend'), obsChart = h('div.chart#dx-observer');
+  const job = jobPanel('dx-job');
+  root.append(h('h2', 'Diagnose and fix'),
+    h('p.note', 'Compare a model with a dataset, rank the physical effects it lacks by how much of the residual their signatures explain, ' +
+      'add one and re-identify; the history shows the error version by version.'),
+    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn)), status,
+    h('div.card', h('h3', 'Where the model fails'), compareBox, trendBox, trendChart, obsChart),
+    h('div.card', h('h3', 'Candidate effects, best first'), candBox, job.el),
+    h('div.card', h('h3', 'Model history'), histBox));
+  modelSel.select.addEventListener('change', () => set({ modelId: numOrStr(modelSel.select.value) }));
+  dsSel.select.addEventListener('change', () => set({ datasetId: numOrStr(dsSel.select.value) }));
+  runBtn.addEventListener('click', () => run());
+
+  async function run() {
+    const mid = modelSel.select.value, did = dsSel.select.value;
+    if (!mid) return;
+    status.textContent = 'asking the service…';
+    const q = `?dataset=${encodeURIComponent(did)}`;
+    const tasks = [history(mid)];
+    if (did) tasks.push(compare(mid, q), diagnose(mid, q));
+    else { compareBox.replaceChildren(h('p.note', 'Choose a dataset to compare against.')); candBox.replaceChildren(); }
+    await Promise.all(tasks);
+    status.textContent = `model ${mid}${did ? ` against dataset ${did}` : ''}: done`;
+  }
+
+  async function compare(mid, q) {
+    trendBox.replaceChildren(); trendChart.replaceChildren(); obsChart.replaceChildren();
+    let c;
+    try { c = await get(`/models/${mid}/compare${q}`); } catch (e) { compareBox.replaceChildren(problemBox(e, 'GET /models/{id}/compare')); return; }
+    const conds = c.conditions || [];
+    compareBox.replaceChildren(
+      h('p', { id: 'dx-error' }, `Overall error ${fmt(c.error)} Pa (p = ${fmt(c.p)}) over ${conds.length} conditions.`),
+      table(['condition', 'μ', 'λ', 'error (Pa)', 'extrapolated', 'observers'], conds.map((k) => [k.label || '', k.condition?.mu, k.condition?.lambda, k.error,
+        k.extrapolated ? 'yes' : 'no', (k.observers || []).length]), { numeric: [1, 2, 3, 5], caption: 'errors by condition' }),
+      (c.failures || []).length ? h('div', h('h3', 'Failures, worst first'), h('ol#dx-failures', (c.failures || []).slice(0, 12).map((f) =>
+        h('li', `${f.condition} / ${f.observer}: ${f.what}`)))) : h('p.note', 'No failures reported.'));
+    // trends: a metric measured against modelled across the conditions, for one observer
+    const labels = [...new Set(conds.flatMap((k) => (k.observers || []).map((o) => o.label)))];
+    if (!labels.length) return;
+    const obsSel = selectField('Observer', labels.map((l) => [l, l]), { id: 'dx-trend-observer' });
+    const metSel = selectField('Metric', METRIC_KEYS, { id: 'dx-trend-metric' });
+    const condSel = selectField('Condition (time history)', conds.map((k, i) => [i, k.label || `condition ${i + 1}`]), { id: 'dx-th-cond' });
+    const drawTrend = () => {
+      const lab = obsSel.select.value, m = metSel.select.value;
+      const x = [], meas = [], mod = [];
+      conds.forEach((k, i) => {
+        const o = (k.observers || []).find((v) => v.label === lab);
+        x.push(i + 1); meas.push(o && o.measured ? o.measured[m] ?? null : null); mod.push(o && o.modelled ? o.modelled[m] ?? null : null);
+      });
+      lineChart(trendChart, { title: `${METRIC_KEYS.find((v) => v[0] === m)[1]} trend at ${lab}: measured against modelled`, x, xLabel: 'condition #',
+        yLabel: m.endsWith('_pa') ? 'Pa' : 'dB', height: 220, series: [{ label: 'measured', values: meas, points: true }, { label: 'modelled', values: mod, points: true }] });
+      const k = conds[+condSel.select.value] || conds[0];
+      const o = (k.observers || []).find((v) => v.label === lab);
+      if (o && o.time_s) lineChart(obsChart, { title: `${k.label || ''} / ${lab}: measured, modelled, residual`, x: o.time_s, xLabel: 't (s)', yLabel: 'p (Pa)', height: 220,
+        series: [{ label: 'measured', values: o.measured_pa }, { label: 'modelled', values: o.modelled_pa }, { label: 'residual', values: o.residual_pa }] });
+      else obsChart.replaceChildren(h('p.note', `${lab} was not measured at this condition.`));
+    };
+    for (const sel of [obsSel, metSel, condSel]) sel.select.addEventListener('change', drawTrend);
+    trendBox.replaceChildren(h('div.controls', obsSel.el, metSel.el, condSel.el));
+    drawTrend();
+  }
+
+  async function diagnose(mid, q) {
+    let d;
+    try { d = await get(`/models/${mid}/diagnose${q}`); } catch (e) { candBox.replaceChildren(problemBox(e, 'GET /models/{id}/diagnose')); return; }
+    const cands = d.candidates || [];
+    const list = h('ol#dx-candidate-list');
+    for (const c of cands) {
+      const ev = c.evidence || {};
+      const share = Math.max(0, Math.min(1, c.explained_share || 0));
+      list.appendChild(h('li.candidate', { dataset: { effect: c.effect } },
+        h('strong', c.effect), ' — explains ', h('span.bar', { style: `width:${(share * 8).toFixed(2)}rem`, 'aria-hidden': 'true' }), ` ${Math.round(share * 100)} % of the residual; `,
+        `expected error reduction ${Math.round((c.expected_error_reduction || 0) * 100)} %`,
+        c.confirmed_error !== undefined ? `; confirmed error ${fmt(c.confirmed_error)} Pa` : '',
+        ev.summary ? h('div.note', ev.summary) : null,
+        ev.observers && ev.observers.length ? h('div.note', `observers: ${ev.observers.join(', ')}`) : null,
+        ev.harmonics && ev.harmonics.length ? h('div.note', `harmonics: ${ev.harmonics.join(', ')}`) : null,
+        h('button', { type: 'button', class: 'add-effect', text: `Add ${c.effect} and re-identify`, on: { click: () => fix(mid, c.effect) } })));
+    }
+    const u = d.unexplained || {};
+    candBox.replaceChildren(cands.length ? list : h('p.note', 'No missing effect explains the residual.'),
+      h('p.note', `Unexplained: ${u.share !== undefined ? Math.round(u.share * 100) + ' %' : '—'}` +
+        (u.noise_share !== undefined ? ` (measurement noise ${Math.round(u.noise_share * 100)} %)` : '') + (u.summary ? ` — ${u.summary}` : '')));
+  }
+
+  async function fix(mid, effect) {
+    let model;
+    try { model = await cached(`/models/${mid}`); } catch (e) { candBox.appendChild(problemBox(e, `GET /models/${mid}`)); return; }
+    const effects = { ...(model.effects || {}), [effect]: true };
+    const body = { dataset_id: numOrStr(dsSel.select.value), parent_model_id: model.id, mode: model.mode || 'per_condition', effects };
+    for (const b of candBox.querySelectorAll('button.add-effect')) b.disabled = true;
+    try {
+      const acc = await post('/identify', body);
+      job.start(acc.job_id, {
+        onEnd: async (j) => {
+          for (const b of candBox.querySelectorAll('button.add-effect')) b.disabled = false;
+          if (j && j.state === 'succeeded' && j.model_id) {
+            uncache('/models'); await loadModels(true); await fillModels();
+            set({ modelId: j.model_id });
+            modelSel.select.value = String(j.model_id);
+            run();
+          }
+        },
+      });
+    } catch (e) {
+      for (const b of candBox.querySelectorAll('button.add-effect')) b.disabled = false;
+      candBox.appendChild(problemBox(e, 'POST /identify'));
+    }
+  }
+
+  async function history(mid) {
+    let hs;
+    try { hs = await get(`/models/${mid}/history`); } catch (e) { histBox.replaceChildren(problemBox(e, 'GET /models/{id}/history')); return; }
+    const vs = (hs.versions || []).map((v, i) => ({ version: v.version ?? i + 1, id: v.model_id ?? v.id, effects: v.effects || {},
+      error: v.error ?? v.report?.error ?? null, created: v.created_at, mode: v.mode }));
+    const rows = vs.map((v, i) => {
+      const prev = vs[i - 1];
+      const added = prev ? Object.keys(v.effects).filter((k) => v.effects[k] && !prev.effects[k]) : [];
+      return h('tr', h('td.num', String(v.version)), h('td', String(v.id)), h('td', added.length ? `+ ${added.join(', ')}` : (i ? '' : 'root')),
+        h('td', effectTags(v.effects)), h('td.num', fmt(v.error)));
+    });
+    const chart = h('div.chart#dx-history-chart');
+    histBox.replaceChildren(table(['version', 'model', 'change', 'effects', 'error (Pa)'], rows, { caption: 'model history' }), chart);
+    if (vs.some((v) => Number.isFinite(v.error))) {
+      lineChart(chart, { title: 'Error version by version', x: vs.map((v) => v.version), xLabel: 'version', yLabel: 'error (Pa)', height: 200,
+        series: [{ label: 'fit error', values: vs.map((v) => (Number.isFinite(v.error) ? v.error : null)), points: true }] });
+    } else chart.replaceChildren(h('p.note', 'No fit errors recorded for these versions (seeded models carry none).'));
+  }
+
+  async function fillModels() {
+    const ms = await loadModels();
+    modelSel.select.replaceChildren(...ms.map((m) => h('option', { value: String(m.id), text: `${m.id} — ${m.name}` })));
+    if (state.modelId) modelSel.select.value = String(state.modelId);
+  }
+  async function init() {
+    try { await fillModels(); } catch (e) { status.replaceChildren(problemBox(e, 'GET /models')); }
+    try {
+      const ds = await loadDatasets(true);
+      dsSel.select.replaceChildren(h('option', { value: '', text: '— none —' }), ...ds.map((d) => h('option', { value: String(d.id), text: `${d.id} — ${d.name}` })));
+      if (state.datasetId) dsSel.select.value = String(state.datasetId);
+      else if (ds.length) dsSel.select.value = String(ds[0].id);
+    } catch (e) { status.replaceChildren(problemBox(e, 'GET /datasets')); }
+    run();
+  }
+  let started = false;
+  return {
+    show() {
+      if (!started) { started = true; init(); return; }
+      if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); run(); }
+    },
+  };
 }

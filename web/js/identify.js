@@ -1,5 +1,141 @@
-import { h } from './dom.js';
-export function mountIdentify(root) {
-  root.append(h('h2', 'identify'));
-  return { show() {} };
+// identify.js — the Identify view: start a particle-swarm identification from a dataset with
+// chosen effects (POST /identify), follow it live (SSE, polling as fallback): a progress bar,
+// an aria-live status and the best error falling; cancel (DELETE /jobs/{id}); the job list.
+import { h, selectField, numberField, table, fmt, nextId } from './dom.js';
+import { post, get, problemBox } from './api.js';
+import { state, set, loadDatasets, loadEffects, loadModels, uncache } from './state.js';
+import { followJob } from './jobs.js';
+import { lineChart } from './charts.js';
+
+/** A live job display (progress bar, status, best-error chart, cancel); reused by Diagnose. */
+export function jobPanel(prefix) {
+  const bar = h('progress', { id: `${prefix}-progress`, max: '1', value: '0', 'aria-label': 'job progress' });
+  const statusEl = h('p', { id: `${prefix}-status`, role: 'status', 'aria-live': 'polite' });
+  const cancel = h('button', { type: 'button', id: `${prefix}-cancel`, text: 'Cancel job', disabled: true });
+  const chart = h('div.chart', { id: `${prefix}-chart` });
+  const errs = h('div.errors');
+  const el = h('div.card.job', { hidden: true }, h('div.progress-row', bar, cancel), statusEl, errs, chart);
+  let follower = null;
+  const xs = [], ys = [];
+  let lastDraw = 0;
+  function draw(force) {
+    if (!xs.length) return;
+    const now = Date.now();
+    if (!force && now - lastDraw < 400) return;
+    lastDraw = now;
+    lineChart(chart, { title: 'Best error as the swarm runs', x: xs.slice(), xLabel: 'model evaluations', yLabel: 'best error (Pa)', height: 200,
+      series: [{ label: 'best error', values: ys.slice(), points: xs.length < 60 }] });
+  }
+  return {
+    el,
+    start(jobId, { onEnd } = {}) {
+      if (follower) follower.stop();
+      xs.length = 0; ys.length = 0; chart.replaceChildren(); errs.replaceChildren();
+      el.hidden = false; bar.value = 0; cancel.disabled = false;
+      statusEl.textContent = `job ${jobId}: queued`;
+      el.dataset.job = String(jobId);
+      let seen = -1;
+      follower = followJob(jobId, {
+        onUpdate(job) {
+          bar.value = Math.max(0, Math.min(1, job.progress || 0));
+          const be = job.best_error;
+          statusEl.textContent = `job ${jobId}: ${job.state} — ${Math.round((job.progress || 0) * 100)} %, ` +
+            `iteration ${job.iteration ?? 0}, ${job.evaluations ?? 0} evaluations, best error ${be === null || be === undefined ? '—' : fmt(be) + ' Pa'}` +
+            (job.detail && job.detail.condition ? ` (condition ${job.detail.condition})` : '') +
+            (job.model_id ? `; model ${job.model_id}` : '') + (job.error ? `; ${job.error}` : '');
+          el.dataset.state = job.state;
+          if (Number.isFinite(be) && (job.evaluations ?? xs.length) !== seen) {
+            seen = job.evaluations ?? xs.length;
+            xs.push(job.evaluations ?? xs.length); ys.push(be);
+            draw(false);
+          }
+        },
+        onEnd(job) {
+          cancel.disabled = true;
+          draw(true);
+          if (job) bar.value = job.state === 'succeeded' ? 1 : bar.value;
+          onEnd && onEnd(job);
+        },
+        onProblem(e) { errs.replaceChildren(problemBox(e, `job ${jobId}`)); },
+      });
+      cancel.onclick = async () => {
+        cancel.disabled = true;
+        try { await follower.cancel(); } catch (e) { errs.replaceChildren(problemBox(e, `DELETE /jobs/${jobId}`)); cancel.disabled = false; }
+      };
+    },
+  };
 }
+
+export function mountIdentify(root) {
+  const errs = h('div.errors');
+  const dsSel = selectField('Dataset', [], { id: 'id-dataset' });
+  const modeSel = selectField('Mode', [['per_condition', 'per condition (one point per condition)'], ['shared', 'shared (one parameter set for all conditions)']], { id: 'id-mode' });
+  const parentSel = selectField('Refines model (parent)', [['', '— none —']], { id: 'id-parent' });
+  const pF = numberField('p of the error norm', 2, { id: 'id-p', min: 1, max: 64 });
+  const partF = numberField('Particles', 40, { id: 'id-particles', min: 4, max: 10000, step: 1 });
+  const iterF = numberField('Generations', 60, { id: 'id-iterations', min: 1, max: 100000, step: 1 });
+  const seedF = numberField('Seed', 42, { id: 'id-seed', min: 0, step: 1 });
+  const effectsBox = h('fieldset#id-effects', h('legend', 'Physical effects in the model'));
+  const startBtn = h('button.primary', { type: 'button', id: 'id-start', text: 'Start identification' });
+  const job = jobPanel('id-job');
+  const jobsBox = h('div#id-jobs');
+  const jobsBtn = h('button', { type: 'button', text: 'Refresh jobs', on: { click: () => listJobs() } });
+  root.append(h('h2', 'Identify a model'),
+    h('p.note', 'Particle-swarm identification of the dependent parameters against a measurement dataset. Progress streams live from the server.'),
+    h('div.card', h('div.controls', dsSel.el, modeSel.el, parentSel.el, pF.el, partF.el, iterF.el, seedF.el), effectsBox, h('div.controls', startBtn)),
+    errs, job.el, h('h3', 'Jobs'), jobsBox, h('div.controls', jobsBtn));
+
+  startBtn.addEventListener('click', async () => {
+    errs.replaceChildren();
+    const effects = {};
+    for (const cb of effectsBox.querySelectorAll('input[type=checkbox]')) effects[cb.value] = cb.checked;
+    const body = { dataset_id: numOrStr(dsSel.select.value), mode: modeSel.select.value, effects, p: +pF.input.value,
+      swarm: { particles: +partF.input.value, iterations: +iterF.input.value }, seed: +seedF.input.value };
+    if (parentSel.select.value) body.parent_model_id = numOrStr(parentSel.select.value);
+    if (!dsSel.select.value) { errs.appendChild(problemBox(new Error('choose a dataset first'), 'Identify')); return; }
+    startBtn.disabled = true;
+    try {
+      const acc = await post('/identify', body);
+      job.start(acc.job_id, { onEnd: (j) => { listJobs(); if (j && j.model_id) { uncache('/models'); loadModels(true); set({ modelId: j.model_id }); } } });
+      listJobs();
+    } catch (e) {
+      errs.appendChild(problemBox(e, 'POST /identify'));
+    } finally { startBtn.disabled = false; }
+  });
+
+  async function listJobs() {
+    try {
+      const jobs = (await get('/jobs?limit=20')).jobs || [];
+      jobsBox.replaceChildren(jobs.length ? table(['job', 'kind', 'state', 'progress', 'best error (Pa)', 'model', ''], jobs.map((j) => h('tr',
+        h('td', String(j.id)), h('td', j.kind || ''), h('td', j.state), h('td.num', `${Math.round((j.progress || 0) * 100)} %`), h('td.num', fmt(j.best_error)),
+        h('td', j.model_id ? String(j.model_id) : ''),
+        h('td', ['queued', 'running'].includes(j.state) ? h('button', { type: 'button', text: 'Follow', 'aria-label': `follow job ${j.id}`, on: { click: () => job.start(j.id) } }) : ''))),
+      { caption: 'jobs' }) : h('p.note', 'No jobs yet.'));
+    } catch (e) { jobsBox.replaceChildren(problemBox(e, 'GET /jobs')); }
+  }
+
+  async function init() {
+    try {
+      const ds = await loadDatasets(true);
+      dsSel.select.replaceChildren(...(ds.length ? ds.map((d) => h('option', { value: String(d.id), text: `${d.id} — ${d.name}` })) : [h('option', { value: '', text: '— no datasets —' })]));
+      if (state.datasetId) dsSel.select.value = String(state.datasetId);
+    } catch (e) { errs.appendChild(problemBox(e, 'GET /datasets')); }
+    try {
+      const ms = await loadModels();
+      parentSel.select.replaceChildren(h('option', { value: '', text: '— none —' }), ...ms.map((m) => h('option', { value: String(m.id), text: `${m.id} — ${m.name}` })));
+    } catch { /* shown elsewhere */ }
+    try {
+      const effects = await loadEffects();
+      effectsBox.replaceChildren(h('legend', 'Physical effects in the model'), ...effects.map((e) => {
+        const id = nextId('eff'), did = nextId('effd');
+        return h('div', h('label.inline', { for: id }, h('input', { type: 'checkbox', id, value: e.name, checked: !!e.default_on, 'aria-describedby': did }), ` ${e.name}`),
+          h('span.note', { id: did }, ` — ${e.description}`));
+      }));
+    } catch (e) { errs.appendChild(problemBox(e, 'GET /effects')); }
+    listJobs();
+  }
+  let started = false;
+  return { show() { if (!started) { started = true; init(); } else listJobs(); } };
+}
+
+export const numOrStr = (v) => (/^\d+$/.test(String(v)) ? +v : v);
