@@ -1,6 +1,7 @@
 /* jobq.c — fixed pool of worker threads over the jobs table. */
 #include "server/jobq.h"
 #include "api/jobs.h"
+#include "server/callback.h"
 
 #include <pthread.h>
 #include <stdio.h>
@@ -38,7 +39,7 @@ static void *worker(void *p)
         int64_t id = db_job_claim(c, owner, api_job_lease_s(q->api), &job);
         if (id > 0) {
             api_job_env env = {owner, &q->stop, api_job_lease_s(q->api)};
-            api_job_run(q->api, c, &job, &env);
+            if (api_job_run(q->api, c, &job, &env) == 0) callback_deliver(q->api, c, id, &q->stop);
             db_job_clear(&job);
             continue;
         }

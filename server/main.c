@@ -8,6 +8,7 @@
 #include "server/http.h"
 #include "server/jobq.h"
 
+#include <curl/curl.h>
 #include <errno.h>
 #include <libgen.h>
 #include <pthread.h>
@@ -45,6 +46,7 @@ int main(int argc, char **argv)
     }
     signal(SIGPIPE, SIG_IGN);
     gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
+    curl_global_init(CURL_GLOBAL_DEFAULT); /* before any thread: job callbacks */
     sigset_t sigs;
     sigemptyset(&sigs);
     sigaddset(&sigs, SIGTERM);
@@ -88,5 +90,6 @@ int main(int argc, char **argv)
     http_stop(http); /* waits for in-flight requests */
     db_store_close(api.store);
     free((char *)api.db_error);
+    curl_global_cleanup();
     return 0;
 }

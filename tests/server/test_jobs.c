@@ -22,9 +22,41 @@
 
 #include "tests/support/harness.h"
 
+#include <microhttpd.h>
+
+/* ---- a receiver for job callbacks ---- */
+static pthread_mutex_t hook_mu = PTHREAD_MUTEX_INITIALIZER;
+static char hook_body[65536];
+static int hook_calls;
+
+static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *url, const char *method,
+                            const char *version, const char *data, size_t *size, void **ptr)
+{
+    (void)cls; (void)url; (void)version;
+    static int marker;
+    if (*ptr == NULL) { *ptr = &marker; return MHD_YES; }
+    if (*size) {
+        pthread_mutex_lock(&hook_mu);
+        size_t n = strlen(hook_body);
+        if (n + *size < sizeof hook_body) { memcpy(hook_body + n, data, *size); hook_body[n + *size] = 0; }
+        pthread_mutex_unlock(&hook_mu);
+        *size = 0;
+        return MHD_YES;
+    }
+    if (strcmp(method, "POST") == 0) {
+        pthread_mutex_lock(&hook_mu);
+        hook_calls++;
+        pthread_mutex_unlock(&hook_mu);
+    }
+    struct MHD_Response *r = MHD_create_response_from_buffer(2, (void *)"ok", MHD_RESPMEM_PERSISTENT);
+    enum MHD_Result ret = MHD_queue_response(con, 200, r);
+    MHD_destroy_response(r);
+    return ret;
+}
+
 static th_server srv;
 static long dataset_id;
-static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", NULL};
+static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", "--callback-hosts", "127.0.0.1", NULL};
 
 static const char *rotor =
     "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
@@ -338,6 +370,36 @@ static void test_survives_kill9(void **state)
     json_decref(j);
 }
 
+static void test_callback(void **state)
+{
+    (void)state;
+    struct MHD_Daemon *d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD, 0, NULL, NULL, hook, NULL, MHD_OPTION_END);
+    assert_non_null(d);
+    int port = MHD_get_daemon_info(d, MHD_DAEMON_INFO_BIND_PORT)->port;
+    char extra[256];
+    snprintf(extra, sizeof extra, ",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"callback_url\":\"http://127.0.0.1:%d/hook\"", port);
+    long st;
+    long id = submit(extra, NULL, &st);
+    assert_int_equal(st, 202);
+    json_decref(wait_job(id, 60, NULL));
+    int calls = 0;
+    for (int i = 0; i < 100 && !calls; i++) {
+        pthread_mutex_lock(&hook_mu);
+        calls = hook_calls;
+        pthread_mutex_unlock(&hook_mu);
+        struct timespec ts = {0, 100000000};
+        nanosleep(&ts, NULL);
+    }
+    MHD_stop_daemon(d);
+    assert_int_equal(calls, 1);
+    json_t *j = json_loads(hook_body, 0, NULL);
+    assert_non_null(j);
+    assert_int_equal(json_integer_value(json_object_get(j, "id")), id);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
+    json_decref(j);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -346,6 +408,7 @@ int main(void)
         cmocka_unit_test(test_idempotency),
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_events),
+        cmocka_unit_test(test_callback),
         cmocka_unit_test(test_survives_kill9),
     };
     return cmocka_run_group_tests_name("server_jobs", tests, setup, teardown);
