@@ -160,7 +160,7 @@ int ricker_passages(const double *u, int n, double t0_s, double fs_hz, const ric
         snprintf(err, errn, "ricker: out of memory or FFT failure");
         return -1;
     }
-    int edge = (int)ceil(3.0 * o.sigma * ricker_scale(o.passage_hz * o.lo, o.sigma) * fs_hz);
+    int edge = (int)ceil(6.0 * o.sigma * ricker_scale(o.passage_hz * o.lo, o.sigma) * fs_hz);
     double last = peak_in(s, n, edge, edge + (int)(1.3 * tb)), period = tb;
     int m = 0;
     while (last >= 0 && last < n - edge && m < max) {

@@ -86,15 +86,17 @@ static inline double sim_main_waveform(const sim_params *s, double psi, double a
     double az = az_deg * d, el = el_deg * d;
     double bp = psi * s->blades; /* blade passages */
     double p = 0.0;
+    double ce = cos(el); /* azimuthal variation fades toward the pole: single-valued on the sphere */
     for (int m = 1; m <= 5; m++) {
-        double a = (3.0 / m) * (0.55 + 0.45 * sin(el + 0.3)) * (1.0 + 0.2 * cos(az));
-        p += a * cos(2 * M_PI * m * bp + 0.4 * m + 0.05 * sin(el) + 0.03 * cos(az));
+        double a = (3.0 / m) * (0.55 + 0.45 * sin(el + 0.3)) * (1.0 + 0.2 * cos(az) * ce);
+        p += a * cos(2 * M_PI * m * bp + 0.4 * m + 0.05 * sin(el) + 0.03 * cos(az) * ce);
     }
     double x = bp - floor(bp);
     double fwd = exp(-pow((az_deg - 150.0) / 70.0, 2)) + exp(-pow((az_deg - 150.0 + 360.0) / 70.0, 2));
+    fwd = fwd * ce + 0.5 * (1 - ce);
     double below = sin(el + 0.2) > 0 ? sin(el + 0.2) : 0.0;
     double b1 = 12.0 * (0.25 + 0.75 * fwd) * (0.3 + 0.7 * below);
-    double b2 = 5.0 * (0.5 + 0.5 * cos(az - 4.4)) * (0.4 + 0.6 * sin(el > 0 ? el : 0));
+    double b2 = 5.0 * (0.5 + 0.5 * cos(az - 4.4) * ce) * (0.4 + 0.6 * sin(el > 0 ? el : 0));
     for (int k = -1; k <= 1; k++) {
         p += b1 * sim_dgauss(x - 0.31 + k, 0.012);
         p += b2 * sim_dgauss(x - 0.62 + k, 0.018);
