@@ -3,6 +3,8 @@
  */
 #include "engine/blade.h"
 
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_integration.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,21 +58,95 @@ static void load_weights(blade_geometry *g)
     for (int s = 0; s < g->ns; s++) g->load_w[s] = sum > 0.0 ? g->r[s] / sum : 0.0;
 }
 
-/* Chordwise cells of section s: volumes sum to the section area times dr. */
-static void chord_cells(blade_geometry *g, int s)
+/* Gauss quadrature on [0, 1] with the NACA 00xx thickness as weight
+ * function: nodes x[k], weights w[k] (sum w = blade_naca_area(1)). The
+ * measure is polynomial in u = sqrt(x), so a 64-point Gauss-Legendre rule in
+ * u represents it exactly; the Stieltjes procedure gives the three-term
+ * recurrence, the Jacobi matrix's eigen-decomposition (Golub-Welsch) the
+ * rule. A point source at each node carrying the weight's share of the
+ * section volume integrates the chordwise distribution of monopoles exactly
+ * for a smooth (chord-compact per node) field; see test_thickness.c. */
+int blade_naca_gauss(int nc, double *x, double *w)
+{
+    enum { NQ = 64, MAXN = 64 };
+    if (nc < 1 || nc > MAXN) return -1;
+    gsl_integration_glfixed_table *t = gsl_integration_glfixed_table_alloc(NQ);
+    if (!t) return -1;
+    double xq[NQ], wq[NQ], p0[NQ], p1[NQ], alpha[MAXN], beta[MAXN];
+    for (int i = 0; i < NQ; i++) {
+        double u, wu;
+        gsl_integration_glfixed_point(0.0, 1.0, (size_t)i, &u, &wu, t);
+        xq[i] = u * u;
+        wq[i] = wu * 2.0 * u * blade_naca_thickness(u * u);
+        p0[i] = 0.0;
+        p1[i] = 1.0;
+    }
+    gsl_integration_glfixed_table_free(t);
+    double norm_prev = 1.0, mu0 = 0.0;
+    for (int k = 0; k < nc; k++) {
+        double nrm = 0.0, xn = 0.0;
+        for (int i = 0; i < NQ; i++) {
+            nrm += wq[i] * p1[i] * p1[i];
+            xn += wq[i] * xq[i] * p1[i] * p1[i];
+        }
+        if (k == 0) mu0 = nrm;
+        alpha[k] = xn / nrm;
+        beta[k] = k ? nrm / norm_prev : 0.0;
+        norm_prev = nrm;
+        for (int i = 0; i < NQ; i++) {
+            double pn = (xq[i] - alpha[k]) * p1[i] - (k ? beta[k] : 0.0) * p0[i];
+            p0[i] = p1[i];
+            p1[i] = pn;
+        }
+    }
+    gsl_matrix *J = gsl_matrix_calloc((size_t)nc, (size_t)nc), *V = gsl_matrix_alloc((size_t)nc, (size_t)nc);
+    gsl_vector *ev = gsl_vector_alloc((size_t)nc);
+    gsl_eigen_symmv_workspace *e = gsl_eigen_symmv_alloc((size_t)nc);
+    int rc = -1;
+    if (J && V && ev && e) {
+        for (int k = 0; k < nc; k++) {
+            gsl_matrix_set(J, (size_t)k, (size_t)k, alpha[k]);
+            if (k + 1 < nc) {
+                gsl_matrix_set(J, (size_t)k, (size_t)k + 1, sqrt(beta[k + 1]));
+                gsl_matrix_set(J, (size_t)k + 1, (size_t)k, sqrt(beta[k + 1]));
+            }
+        }
+        rc = gsl_eigen_symmv(J, ev, V, e) ? -1 : 0;
+        gsl_eigen_symmv_sort(ev, V, GSL_EIGEN_SORT_VAL_ASC);
+        for (int k = 0; rc == 0 && k < nc; k++) {
+            double v0 = gsl_matrix_get(V, 0, (size_t)k);
+            x[k] = gsl_vector_get(ev, (size_t)k);
+            w[k] = mu0 * v0 * v0;
+        }
+    }
+    gsl_eigen_symmv_free(e);
+    gsl_vector_free(ev);
+    gsl_matrix_free(V);
+    gsl_matrix_free(J);
+    return rc;
+}
+
+/* Chordwise sources of section s at the thickness-weighted Gauss nodes:
+ * volumes sum to the section area times dr. */
+static void chord_cells(blade_geometry *g, int s, const double *xg, const double *wg)
 {
     const int nc = g->nc;
     const double c = g->chord[s], total = blade_naca_area(1.0);
     const double cp = cos(g->pitch[s]), sp = sin(g->pitch[s]);
     for (int k = 0; k < nc; k++) {
-        double xa = 0.5 * (1.0 - cos(M_PI * k / nc)), xb = 0.5 * (1.0 - cos(M_PI * (k + 1) / nc));
-        double a = blade_naca_area(xb) - blade_naca_area(xa);
-        double xc = (blade_naca_moment(xb) - blade_naca_moment(xa)) / a;
-        double xi = c * (0.25 - xc); /* from the quarter chord, + toward the leading edge */
+        double xi = c * (0.25 - xg[k]); /* from the quarter chord, + toward the leading edge */
         g->cell_xi[s * nc + k] = xi * cp;
         g->cell_zeta[s * nc + k] = xi * sp;
-        g->cell_vol[s * nc + k] = g->area[s] * g->dr[s] * a / total;
+        g->cell_vol[s * nc + k] = g->area[s] * g->dr[s] * wg[k] / total;
     }
+}
+
+static int all_cells(blade_geometry *g)
+{
+    double xg[64], wg[64];
+    if (blade_naca_gauss(g->nc, xg, wg)) return -1;
+    for (int s = 0; s < g->ns; s++) chord_cells(g, s, xg, wg);
+    return 0;
 }
 
 int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc,
@@ -79,18 +155,26 @@ int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, 
     if (alloc_arrays(g, ns, nc)) return -1;
     g->root = rc;
     g->tip = 1.0;
+    gsl_integration_glfixed_table *t = gsl_integration_glfixed_table_alloc((size_t)ns);
+    if (!t) {
+        blade_free(g);
+        return -1;
+    }
     for (int s = 0; s < ns; s++) {
-        double s0 = (double)s / ns, s1 = (double)(s + 1) / ns;
-        double ra = rc + (1.0 - rc) * 0.5 * (s0 + sin(0.5 * M_PI * s0));
-        double rb = rc + (1.0 - rc) * 0.5 * (s1 + sin(0.5 * M_PI * s1));
-        g->r[s] = 0.5 * (ra + rb);
-        g->dr[s] = rb - ra;
+        double r, w;
+        gsl_integration_glfixed_point(rc, 1.0, (size_t)s, &r, &w, t);
+        g->r[s] = r;
+        g->dr[s] = w; /* quadrature weight: the strip's width */
         g->chord[s] = c;
         g->pitch[s] = twist_per_r * (g->r[s] - 0.75);
         g->area[s] = blade_naca_area(1.0) * tc * c * c;
     }
+    gsl_integration_glfixed_table_free(t);
     load_weights(g);
-    for (int s = 0; s < ns; s++) chord_cells(g, s);
+    if (all_cells(g)) {
+        blade_free(g);
+        return -1;
+    }
     return 0;
 }
 
@@ -108,7 +192,10 @@ int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, con
         g->area[s] = area[s];
     }
     load_weights(g);
-    for (int s = 0; s < ns; s++) chord_cells(g, s);
+    if (all_cells(g)) {
+        blade_free(g);
+        return -1;
+    }
     return 0;
 }
 

@@ -3,13 +3,13 @@
  * the rotor the blade belongs to... or of the main rotor for a tail rotor:
  * the caller scales).
  *
- * Spanwise: strips (midpoint rule) on [root_cutout, 1] with edges
- *   r_e(s) = rc + (1 - rc) (s/2 + sin(pi s / 2) / 2),  s = k / ns,
- * i.e. half-uniform, half-sine clustering toward the tip where thickness and
- * loading noise come from. Chordwise (thickness, chordwise model): cells on a
- * full-cosine grid x = (1 - cos(pi k / nc)) / 2 over the NACA 00xx thickness
- * distribution, each integrated exactly (volume) and placed at its centroid.
- * The blade reference axis (span line, loads, compact sources) is the quarter
+ * Spanwise (uniform blade): Gauss-Legendre nodes on [root_cutout, 1], the
+ * weights acting as strip widths dr (spectral convergence for the smooth
+ * thickness and lower-harmonic loading integrands; tests/engine/
+ * test_thickness.c). Chordwise (thickness, chordwise model): Gauss nodes for
+ * the NACA 00xx thickness as weight function (blade_naca_gauss), one point
+ * source per node carrying its weight's share of the section volume. The
+ * blade reference axis (span line, loads, compact sources) is the quarter
  * chord; chord offsets xi are positive toward the leading edge (direction of
  * motion) and the section is pitched by its twist angle (leading edge up).
  *
@@ -31,6 +31,9 @@ double blade_naca_thickness(double x);
 /* Integral of blade_naca_thickness over [0, x] and its first moment. */
 double blade_naca_area(double x);
 double blade_naca_moment(double x);
+
+/* Gauss rule with the NACA thickness as weight on [0, 1]: nc nodes (<= 64). */
+int blade_naca_gauss(int nc, double *x, double *w);
 
 /* Uniform blade: chord c, thickness ratio tc, linear twist (rad per unit
  * r, zero pitch at r = 0.75), root cut-out rc, tip 1 (all in the blade's

@@ -43,10 +43,12 @@
 
 #define DEF_SAMPLES 1024
 #define DEF_AZIMUTH 1024
-#define DEF_SPANWISE 32
-#define DEF_CHORDWISE 12
+#define DEF_SPANWISE 20   /* load strips (Gauss-Legendre): lower-harmonic and bvi loads */
+#define DEF_TH_SPANWISE 10 /* chordwise-thickness strips (Gauss-Legendre) */
+#define DEF_CHORDWISE 3    /* thickness-weighted Gauss nodes per strip */
+#define DEF_TH_AZIMUTH 256 /* source steps and observer samples of chordwise thickness */
 #define DEF_WAKE_REVS 4
-#define TAIL_SPANWISE 16
+#define TAIL_SPANWISE 8
 #define TAIL_AZIMUTH 256
 #define MAX_CHORDWISE 64
 #define MAX_AZIMUTH 65536
@@ -57,7 +59,10 @@ struct engine_workspace {
     int blades, N, np;
     double R;
     int chordwise;
-    blade_geometry main;
+    blade_geometry main, thg;         /* load strips; chordwise-thickness sources */
+    int npth, Nth;                    /* coarse thickness grid (source, observer) */
+    double *csth, *snth, *thc;        /* [npth], [npth], [Nth] */
+    metrics_upsampler *up;            /* Nth -> N, NULL when Nth == N */
     /* tail rotor */
     int has_tail, tail_blades, npt;
     engine_tail_rotor tail;
@@ -214,11 +219,11 @@ static void *xcalloc(size_t n, size_t size, int *bad)
     return p;
 }
 
-static int build_main(engine_workspace *ws, const engine_rotor *r, int ns, int nc)
+static int build_blade(blade_geometry *gout, const engine_rotor *r, int ns, int nc)
 {
     const double R = r->radius_m;
     if (r->nsections == 0)
-        return blade_build_uniform(&ws->main, ns, nc, r->root_cutout, r->chord_m / R, r->thickness_ratio,
+        return blade_build_uniform(gout, ns, nc, r->root_cutout, r->chord_m / R, r->thickness_ratio,
                                    r->twist_deg * M_PI / 180.0);
     int m = r->nsections, bad = 0;
     double *a = xcalloc((size_t)m * 5, sizeof *a, &bad);
@@ -232,7 +237,7 @@ static int build_main(engine_workspace *ws, const engine_rotor *r, int ns, int n
         a[4 * m + i] = r->sec_area_m2 ? r->sec_area_m2[i] / (R * R)
                                       : blade_naca_area(1.0) * r->sec_thickness_ratio[i] * c * c;
     }
-    int rc = blade_build_sections(&ws->main, m, nc, a, a + m, a + 2 * m, a + 3 * m, a + 4 * m);
+    int rc = blade_build_sections(gout, m, nc, a, a + m, a + 2 * m, a + 3 * m, a + 4 * m);
     free(a);
     return rc;
 }
@@ -274,6 +279,8 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->chordwise >= 0 && o->chordwise <= MAX_CHORDWISE, "options.chordwise must be 0..64");
     CHECK(o->azimuth_steps == 0 || (o->azimuth_steps >= 64 && o->azimuth_steps <= MAX_AZIMUTH),
           "options.azimuth_steps must be 64..65536");
+    CHECK(o->thickness_steps == 0 || (o->thickness_steps >= 64 && o->thickness_steps <= MAX_AZIMUTH),
+          "options.thickness_steps must be 64..65536");
     CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
@@ -309,6 +316,7 @@ static int alloc_arrays(engine_workspace *ws)
     const int N = ws->N, np = ws->np, ns = ws->main.ns, nobs = ws->nobs;
     int bad = 0;
     ws->nk = np > ws->npt ? np : ws->npt;
+    ws->nk = ws->nk > ws->npth ? ws->nk : ws->npth;
     size_t nk3 = (size_t)ws->nk + 3;
     double **k[] = {&ws->kt, &ws->kq, &ws->k1n, &ws->k2n, &ws->k1p, &ws->k2p, &ws->k1r, &ws->src, &ws->ld};
     for (size_t i = 0; i < sizeof k / sizeof k[0]; i++) *k[i] = xcalloc(nk3, sizeof(double), &bad);
@@ -336,6 +344,11 @@ static int alloc_arrays(engine_workspace *ws)
     ws->metrics = xcalloc((size_t)nobs, sizeof *ws->metrics, &bad);
     for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+    if (ws->chordwise) {
+        ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
+        ws->snth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
+        ws->thc = xcalloc((size_t)ws->Nth, sizeof(double), &bad);
+    }
     if (ws->has_tail) {
         ws->cst = xcalloc((size_t)ws->npt, sizeof(double), &bad);
         ws->snt = xcalloc((size_t)ws->npt, sizeof(double), &bad);
@@ -356,6 +369,10 @@ static void fill_grids(engine_workspace *ws)
         ws->cs[i] = cos(a);
         ws->sn[i] = sin(a);
         ws->ones[i] = 1.0;
+    }
+    for (int i = 0; ws->chordwise && i < ws->npth; i++) {
+        ws->csth[i] = cos(2.0 * M_PI * i / ws->npth);
+        ws->snth[i] = sin(2.0 * M_PI * i / ws->npth);
     }
     for (int i = 0; i < ws->npt; i++) {
         double a = 2.0 * M_PI * i / ws->npt;
@@ -388,7 +405,12 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->has_loads = o.loads != NULL;
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
-    int bad = build_main(ws, rotor, ns, nc) != 0;
+    int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
+    if (!bad && ws->chordwise)
+        bad = build_blade(&ws->thg, rotor, o.spanwise ? o.spanwise : DEF_TH_SPANWISE, nc) != 0;
+    int nth = o.thickness_steps ? o.thickness_steps : DEF_TH_AZIMUTH;
+    ws->npth = nth;
+    ws->Nth = nth > ws->N ? ws->N : nth;
     if (!bad && rotor->tail.present) {
         const engine_tail_rotor *t = &rotor->tail;
         ws->has_tail = 1;
@@ -412,7 +434,8 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     }
     if (ws->has_loads) map_loads(ws, o.loads, ws->R);
     ws->mws = metrics_alloc(ws->N);
-    if (!ws->mws || alloc_hooks(ws, o.wake_revolutions ? o.wake_revolutions : DEF_WAKE_REVS)) {
+    if (ws->chordwise && ws->Nth < ws->N) ws->up = metrics_upsampler_alloc(ws->Nth, ws->N);
+    if (!ws->mws || (ws->chordwise && ws->Nth < ws->N && !ws->up) || alloc_hooks(ws, o.wake_revolutions ? o.wake_revolutions : DEF_WAKE_REVS)) {
         engine_workspace_free(ws);
         fail(err, n, "out of memory (metrics or effect state)");
         return NULL;
@@ -431,7 +454,12 @@ void engine_workspace_free(engine_workspace *ws)
         free(ws->hook_state);
     }
     metrics_free(ws->mws);
+    metrics_upsampler_free(ws->up);
     blade_free(&ws->main);
+    blade_free(&ws->thg);
+    free(ws->csth);
+    free(ws->snth);
+    free(ws->thc);
     blade_free(&ws->tailg);
     void *p[] = {ws->cst, ws->snt, ws->obs, ws->img, ws->cs, ws->sn, ws->hc, ws->hs, ws->bf, ws->bd,
                  ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->ones, ws->zeros, ws->pl_n, ws->pl_d, ws->wn, ws->wd,
@@ -458,6 +486,7 @@ typedef struct {
     const double *Nf, *Nd, *Df, *Dd; /* [np] azimuth dependence and d/dphi */
     const double *wb;                /* [ns] unit-basis force scale, or NULL */
     const double *dlift;             /* [blades][np][ns], or NULL */
+    int nq;                          /* observer samples per revolution of the output */
 } rotor_pass;
 
 typedef struct {
@@ -466,13 +495,14 @@ typedef struct {
 
 static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
 {
-    return rp->f->rate == 1.0 && ws->N % rp->blades == 0;
+    (void)ws;
+    return rp->f->rate == 1.0 && rp->nq % rp->blades == 0;
 }
 
 /* Stencils of one element: blade 1 only (shift mode) or every blade. */
 static void element_stencils(engine_workspace *ws, const rotor_pass *rp, int shift)
 {
-    const int N = ws->N, nb = shift ? 1 : rp->blades;
+    const int N = rp->nq, nb = shift ? 1 : rp->blades;
     const double period = 2.0 * M_PI / rp->f->rate;
     for (int m = 0; m < nb; m++)
         fwh_stencil(ws->kt, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, ws->idx + (size_t)m * N,
@@ -483,7 +513,7 @@ static void element_stencils(engine_workspace *ws, const rotor_pass *rp, int shi
  * (shift mode) or into acc for all blades. */
 static void apply_sym(engine_workspace *ws, const rotor_pass *rp, int shift, double *src, double *acc)
 {
-    const int N = ws->N, nb = shift ? 1 : rp->blades;
+    const int N = rp->nq, nb = shift ? 1 : rp->blades;
     fwh_pad(src, rp->np);
     for (int m = 0; m < nb; m++) fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, acc);
 }
@@ -491,7 +521,7 @@ static void apply_sym(engine_workspace *ws, const rotor_pass *rp, int shift, dou
 /* Blade m's own source into out. */
 static void apply_blade(engine_workspace *ws, const rotor_pass *rp, int shift, int m, double *src, double *out)
 {
-    const int N = ws->N;
+    const int N = rp->nq;
     fwh_pad(src, rp->np);
     if (!shift) {
         fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, out);
@@ -507,7 +537,8 @@ static void apply_blade(engine_workspace *ws, const rotor_pass *rp, int shift, i
 
 static void fold(const engine_workspace *ws, const rotor_pass *rp, int shift, const double *s1, double *out)
 {
-    const int N = ws->N, nb = shift ? rp->blades : 1, step = N / rp->blades;
+    (void)ws;
+    const int N = rp->nq, nb = shift ? rp->blades : 1, step = N / rp->blades;
     for (int m = 0; m < nb; m++) {
         int off = m * step;
         for (int k = 0; k < N; k++) out[k] += s1[k + off < N ? k + off : k + off - N];
@@ -545,7 +576,7 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                            const pass_out *o)
 {
     const blade_geometry *g = rp->g;
-    const int N = ws->N, np = rp->np, shift = shift_mode(ws, rp);
+    const int N = rp->nq, np = rp->np, shift = shift_mode(ws, rp);
     const int want_axis = o->ld || o->bvi || o->basis || (o->th && !rp->chordwise);
     memset(ws->s1_th, 0, sizeof(double) * N);
     memset(ws->s1_ld, 0, sizeof(double) * N);
@@ -684,9 +715,22 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
 
 static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
 {
-    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs, ws->sn, ws->chordwise,
-                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlift : NULL};
+    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs, ws->sn, 0,
+                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlift : NULL, ws->N};
     return rp;
+}
+
+/* Chordwise-resolved thickness at pos on the coarse grid, resampled to N
+ * samples by its Fourier series (the thickness signal is band-limited well
+ * inside Nth / 2 harmonics: test_thickness.c). */
+static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const double *pos, double *out)
+{
+    rotor_pass rp = {&ws->thg, ws->blades, ws->npth, &x->frame, ws->csth, ws->snth, 1,
+                     NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, ws->Nth};
+    pass_out o = {ws->up ? ws->thc : out, NULL, NULL, NULL};
+    if (ws->up) memset(ws->thc, 0, sizeof(double) * ws->Nth);
+    rotor_observer(ws, &rp, &x->med, pos, &o);
+    if (ws->up) metrics_upsample(ws->up, ws->thc, out);
 }
 
 /* Main-rotor thickness (cached) and loading for observer set `set`
@@ -702,7 +746,10 @@ static void main_observer(engine_workspace *ws, const eval_ctx *x, int set, int 
     pass_out o = {NULL, NULL, NULL, NULL};
     if (th && !ws->th_ok[set]) {
         memset(thc, 0, sizeof(double) * N);
-        o.th = thc;
+        if (ws->chordwise)
+            thickness_chordwise(ws, x, pos, thc);
+        else
+            o.th = thc;
     }
     if (ld && !use_basis) o.ld = ld;
     if (ld && use_basis && !ws->basis_ok[set]) {
@@ -746,7 +793,7 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, const double *
         wd[s] = drag * wn[s];
     }
     rotor_pass rp = {g, ws->tail_blades, ws->npt, &f, ws->cst, ws->snt, 0, wn, wd,
-                     ws->ones, ws->zeros, ws->ones, ws->zeros, NULL, NULL};
+                     ws->ones, ws->zeros, ws->ones, ws->zeros, NULL, NULL, ws->N};
     pass_out o = {out, out, NULL, NULL};
     rotor_observer(ws, &rp, &x->med, pos, &o);
     return 0;

@@ -89,6 +89,8 @@ typedef struct {
     int wake_revolutions;        /* 0 = engine default */
     const engine_loads *loads;   /* NULL = loading model of eq. 2.22 + effects */
     int azimuth_steps;           /* source-time steps per revolution, 0 = engine default */
+    int thickness_steps;         /* chordwise thickness: source steps and observer samples per
+                                    revolution, resampled to `samples` by Fourier series (0 = 256) */
 } engine_options;
 
 /* Observer in the hub frame, metres. */

@@ -7,6 +7,7 @@
 #include <math.h>
 #include <pthread.h>
 #include <stdlib.h>
+#include <string.h>
 
 /* FFTW's planner is not re-entrant: every plan is made under this lock. */
 static pthread_mutex_t plan_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -98,4 +99,61 @@ int metrics_compute(metrics_workspace *w, const double *p, double period_s, int 
     m->dba = level_db(dba);
     m->peak_to_peak_pa = hi - lo;
     return 0;
+}
+
+struct metrics_upsampler {
+    int nlo, nhi;
+    double *in, *out;
+    fftw_complex *X;
+    fftw_plan fwd, inv;
+};
+
+metrics_upsampler *metrics_upsampler_alloc(int nlo, int nhi)
+{
+    if (nlo < 2 || nhi < nlo) return NULL;
+    metrics_upsampler *u = calloc(1, sizeof *u);
+    if (!u) return NULL;
+    u->nlo = nlo;
+    u->nhi = nhi;
+    u->in = fftw_alloc_real((size_t)nlo);
+    u->out = fftw_alloc_real((size_t)nhi);
+    u->X = fftw_alloc_complex((size_t)nhi / 2 + 1);
+    if (u->in && u->out && u->X) {
+        pthread_mutex_lock(&plan_lock);
+        u->fwd = fftw_plan_dft_r2c_1d(nlo, u->in, u->X, FFTW_ESTIMATE);
+        u->inv = fftw_plan_dft_c2r_1d(nhi, u->X, u->out, FFTW_ESTIMATE);
+        pthread_mutex_unlock(&plan_lock);
+    }
+    if (!u->fwd || !u->inv) {
+        metrics_upsampler_free(u);
+        return NULL;
+    }
+    return u;
+}
+
+void metrics_upsampler_free(metrics_upsampler *u)
+{
+    if (!u) return;
+    pthread_mutex_lock(&plan_lock);
+    if (u->fwd) fftw_destroy_plan(u->fwd);
+    if (u->inv) fftw_destroy_plan(u->inv);
+    pthread_mutex_unlock(&plan_lock);
+    fftw_free(u->in);
+    fftw_free(u->out);
+    fftw_free(u->X);
+    free(u);
+}
+
+void metrics_upsample(metrics_upsampler *u, const double *lo, double *hi)
+{
+    const int nl = u->nlo, nh = u->nhi;
+    memcpy(u->in, lo, sizeof(double) * nl);
+    fftw_execute(u->fwd);
+    for (int h = nl / 2 + 1; h <= nh / 2; h++) u->X[h][0] = u->X[h][1] = 0.0;
+    if (nl % 2 == 0 && nh > nl) {
+        u->X[nl / 2][0] *= 0.5; /* the Nyquist line splits between +- nl/2 */
+        u->X[nl / 2][1] = 0.0;
+    }
+    fftw_execute(u->inv);
+    for (int k = 0; k < nh; k++) hi[k] = u->out[k] / nl;
 }

@@ -36,4 +36,12 @@ int metrics_compute(metrics_workspace *w, const double *p, double period_s, int 
 /* IEC 61672-1 A-weighting in dB at f_hz. */
 double metrics_a_weighting_db(double f_hz);
 
+
+/* Band-limited (Fourier) resampling of one period from nlo to nhi >= nlo
+ * samples; plans made under the same lock. hi may not alias lo. */
+typedef struct metrics_upsampler metrics_upsampler;
+metrics_upsampler *metrics_upsampler_alloc(int nlo, int nhi);
+void metrics_upsampler_free(metrics_upsampler *u);
+void metrics_upsample(metrics_upsampler *u, const double *lo, double *hi);
+
 #endif
