@@ -1,0 +1,212 @@
+/* test_process.c — POST /process validation and the job runner end to end on
+ * a store: a synthetic flyover (tests/engine/flyover_sim.h) as a CONTRACT.md
+ * request, run as a job, giving a flight_test dataset that the dataset
+ * validator (the one POST /datasets and /identify use) accepts. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "api/datasets.h"
+#include "api/process.h"
+#include "tests/engine/flyover_sim.h"
+
+static api_ctx ctx;
+static char dir[64];
+
+static int setup(void **state)
+{
+    (void)state;
+    snprintf(dir, sizeof dir, "/tmp/frame-process-XXXXXX");
+    if (!mkdtemp(dir))
+        return -1;
+    char path[128], err[256];
+    snprintf(path, sizeof path, "%s/frame.db", dir);
+    ctx.store = db_store_open(path, err, sizeof err);
+    ctx.db_ready = ctx.store != NULL;
+    return ctx.store ? 0 : -1;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    db_store_close(ctx.store);
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    return system(cmd) == 0 ? 0 : -1;
+}
+
+static json_t *array_of(const double *x, int n)
+{
+    json_t *a = json_array();
+    for (int i = 0; i < n; i++)
+        json_array_append_new(a, json_real(x[i]));
+    return a;
+}
+
+/* A 206B-like pass: 40 m/s at 120 m over two microphones, 5 kHz. */
+static json_t *flyover_request(void)
+{
+    sim_params s = sim_default();
+    s.x_start = -330;
+    s.x_end = 330;
+    s.fs = 5000;
+    double T = (s.x_end - s.x_start) / s.speed;
+    int nt = (int)(T * 4) + 1;
+    double *t = malloc(sizeof(double) * (size_t)nt * 4), *x = t + nt, *y = x + nt, *z = y + nt;
+    for (int i = 0; i < nt; i++) {
+        double p[3];
+        t[i] = 0.25 * i;
+        sim_source(&s, t[i], p);
+        x[i] = p[0];
+        y[i] = p[1];
+        z[i] = p[2];
+    }
+    json_t *req = json_pack(
+        "{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
+        "s:{s:o,s:o,s:o,s:o},s:{s:f,s:f},s:{s:f},s:[]}",
+        "name", "206B run A", "rotor", "name", "206B", "blades", 2, "radius_m", 5.08, "chord_m", 0.33,
+        "thickness_ratio", 0.12, "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008,
+        "blades", 2, "ambient", "sound_speed_m_s", s.a0, "density_kg_m3", 1.225, "main_rotor_hz", s.f_main,
+        "tail_rotor_hz", s.f_main * s.tail_ratio, "hemisphere_radius_m", s.rref, "bin_deg", 5, "tracking",
+        "time_s", array_of(t, nt), "x_m", array_of(x, nt), "y_m", array_of(y, nt), "z_m", array_of(z, nt),
+        "attitude", "tpp_pitch_deg", s.pitch_deg, "tpp_roll_deg", 0.0, "flight", "mass_kg", 1300.0,
+        "microphones");
+    free(t);
+    const double mics[2][3] = {{0, 0, 1.2}, {10, -100, 1.2}};
+    double t0 = 1.5;
+    int n = (int)((T - 1.0 - t0) * s.fs);
+    double *p = malloc(sizeof(double) * (size_t)n);
+    for (int m = 0; m < 2; m++) {
+        sim_record(&s, mics[m], t0, n, (uint64_t)m + 1, p);
+        json_array_append_new(json_object_get(req, "microphones"),
+                              json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:o}", "label", m ? "m2" : "m1", "x_m",
+                                        mics[m][0], "y_m", mics[m][1], "z_m", mics[m][2], "sample_rate_hz",
+                                        s.fs, "start_time_s", t0, "pressure_pa", array_of(p, n)));
+    }
+    free(p);
+    return req;
+}
+
+static json_t *request;
+
+static void expect_field(json_t *body, const char *field)
+{
+    api_response res = {0};
+    int st = api_process_validate(body, &res);
+    const char *f = json_string_value(json_object_get(res.json, "field"));
+    if (st != 422 || !f || strcmp(f, field))
+        fail_msg("want 422 on %s, got %d on %s (%s)", field, st, f ? f : "-",
+                 json_string_value(json_object_get(res.json, "detail")));
+    api_response_clear(&res);
+}
+
+static void test_validate(void **state)
+{
+    (void)state;
+    if (!request)
+        request = flyover_request();
+    api_response res = {0};
+    assert_int_equal(api_process_validate(request, &res), 0);
+    api_response_clear(&res);
+    json_t *b = json_deep_copy(request);
+    json_object_del(b, "tracking");
+    expect_field(b, "tracking");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_array_set_new(json_object_get(json_object_get(b, "tracking"), "time_s"), 3, json_real(0.1));
+    expect_field(b, "tracking.time_s");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_object_set_new(json_array_get(json_object_get(b, "microphones"), 1), "wav_base64", json_string("UklGRg=="));
+    expect_field(b, "microphones[1].wav_base64");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_object_del(b, "flight");
+    expect_field(b, "flight.mass_kg");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_object_set_new(json_object_get(b, "ambient"), "sound_speed_m_s", json_real(-3));
+    expect_field(b, "ambient.sound_speed_m_s");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_object_set_new(b, "samples", json_integer(1000));
+    expect_field(b, "samples");
+    json_decref(b);
+    b = json_deep_copy(request);
+    json_array_set_new(json_object_get(json_array_get(json_object_get(b, "microphones"), 0), "pressure_pa"), 7,
+                       json_string("x"));
+    expect_field(b, "microphones[0].pressure_pa");
+    json_decref(b);
+}
+
+static void test_run_job(void **state)
+{
+    (void)state;
+    if (!request)
+        request = flyover_request();
+    char err[256];
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    assert_non_null(c);
+    char *body = json_dumps(request, JSON_COMPACT);
+    int64_t id = db_job_create(c, "process", body, NULL, NULL, NULL, err, sizeof err);
+    free(body);
+    assert_true(id > 0);
+    db_job_row row = {0};
+    assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
+    volatile int stop = 0;
+    api_job_env env = {"test:1:0", &stop, 60};
+    assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
+    db_job_clear(&row);
+    assert_int_equal(db_job_get(c, id, &row), 0);
+    if (strcmp(row.state, "succeeded"))
+        fail_msg("job %s: %s", row.state, row.error ? row.error : "");
+    json_t *res = json_loads(row.result_json, 0, NULL);
+    int64_t did = json_integer_value(json_object_get(res, "dataset_id"));
+    assert_true(did > 0);
+    assert_int_equal(row.dataset_id, did);
+    int nobs = (int)json_integer_value(json_object_get(res, "observers"));
+    printf("   dataset %lld: %d virtual observers, mean period %.5f s, attitude %s\n", (long long)did, nobs,
+           json_real_value(json_object_get(res, "mean_period_s")),
+           json_string_value(json_object_get(res, "attitude")));
+    assert_true(nobs >= 10);
+    assert_int_equal(json_array_size(json_object_get(res, "quality")), (size_t)nobs);
+    char *ds = NULL;
+    assert_int_equal(db_dataset_get(c, did, &ds), 0);
+    json_t *doc = json_loads(ds, 0, NULL);
+    free(ds);
+    assert_string_equal(json_string_value(json_object_get(doc, "source")), "flight_test");
+    api_rotor rot;
+    dataset_summary sum;
+    api_response vr = {0};
+    assert_int_equal(api_dataset_validate(doc, &rot, &sum, &vr), 0);
+    api_rotor_free(&rot);
+    assert_int_equal(sum.observers, nobs);
+    json_t *o0 = json_array_get(json_object_get(json_array_get(json_object_get(doc, "conditions"), 0), "observers"), 0);
+    assert_int_equal(json_array_size(json_object_get(o0, "pressure_pa")), 1024);
+    assert_true(json_real_value(json_object_get(o0, "noise_pa")) > 0);
+    json_t *cond = json_object_get(json_array_get(json_object_get(doc, "conditions"), 0), "condition");
+    double mh = json_real_value(json_object_get(cond, "mach_hover"));
+    assert_true(fabs(mh - 2 * M_PI * 6.53 * 5.08 / 340.3) < 0.01 * mh);
+    json_decref(doc);
+    json_decref(res);
+    db_job_clear(&row);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_validate),
+        cmocka_unit_test(test_run_job),
+    };
+    int rc = cmocka_run_group_tests(tests, setup, teardown);
+    json_decref(request);
+    return rc;
+}
