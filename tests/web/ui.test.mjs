@@ -290,6 +290,205 @@ await step('click an observer: its time history, components, residual and spectr
   await page.close();
 });
 
+// ---------------------------------------------------------------- 4. models and datasets
+await step('models and datasets: lists, details and the coverage scatter matrix', async () => {
+  const page = await openPage();
+  const used = {};
+  const dsid = await withDataset(page, used);
+  await page.goto(`${BASE}/#/models`);
+  await page.waitForSelector('#models-list tbody tr');
+  assert.equal(await page.locator('#models-list tbody tr').count(), models.length, 'one row per model');
+  await page.locator(`#datasets-list button[aria-label="show dataset ${dsid}"]`).click();
+  await page.waitForSelector('#dataset-detail tbody tr');
+  assert.equal(await page.locator('#dataset-detail tbody tr').count(), 2, 'the dataset\'s conditions');
+  let points = 0;
+  for (const m of models) points += ((await api('GET', `/models/${m.id}`)).data?.points || []).length;
+  await page.waitForFunction((n) => document.querySelectorAll('#param-space circle.pt').length === n && document.querySelectorAll('#param-space rect.ds').length === 12, points * 6);
+  assert.equal(await page.locator('#param-space path.current').count(), 6, 'current condition in each of the 6 projections');
+  await shot(page, 'models');
+  assertClean(page, 'models');
+  await page.close();
+});
+
+// ---------------------------------------------------------------- 5. identify
+await step('identify: a job from the dataset streams its progress, then is cancelled', async () => {
+  const page = await openPage();
+  const used = {};
+  const dsid = await withDataset(page, used);
+  await page.goto(`${BASE}/#/identify`);
+  await page.waitForSelector('#id-effects input[type=checkbox]');
+  await page.selectOption('#id-dataset', dsid);
+  await page.fill('#id-particles', '8');
+  await page.fill('#id-iterations', '400');
+  const answer = page.waitForResponse((r) => r.url().endsWith('/identify') && r.request().method() === 'POST');
+  await page.click('#id-start');
+  const res = await answer;
+  if (res.status() === 501) {
+    await page.waitForSelector('#view-identify .problem');
+    console.log('        POST /identify answers 501: shown as a problem');
+    assertClean(page, 'identify (501)');
+    return page.close();
+  }
+  assert.equal(res.status(), 202, `POST /identify: ${res.status()} ${await res.text()}`);
+  const sent = res.request().postDataJSON();
+  assert.equal(String(sent.dataset_id), dsid);
+  assert.equal(sent.swarm.particles, 8);
+  await page.waitForFunction(() => document.querySelector('#id-job-progress').value > 0 || /running/.test(document.querySelector('#id-job-status').textContent), null, { timeout: 20000 });
+  await page.waitForSelector('#id-job-chart .uplot', { timeout: 20000 });
+  const live = await page.locator('#id-job-status').getAttribute('aria-live');
+  assert.equal(live, 'polite');
+  await shot(page, 'identify-running');
+  await page.click('#id-job-cancel');
+  await page.waitForFunction(() => ['cancelled', 'succeeded', 'failed'].includes(document.querySelector('.job').dataset.state), null, { timeout: 20000 });
+  const state = await page.locator('.job').getAttribute('data-state');
+  assert.equal(state, 'cancelled', 'the job was cancelled');
+  console.log(`        job ${sent && (await res.json()).job_id} ${state}: ${await page.locator('#id-job-status').innerText()}`);
+  assertClean(page, 'identify');
+  await page.close();
+});
+
+function sse(events) {
+  return events.map((e, k) => `id: ${k + 1}\nevent: ${e.event}\ndata: ${JSON.stringify(e.data)}\n\n`).join('');
+}
+function jobEvents(id, n, modelId) {
+  const ev = [];
+  for (let k = 1; k <= n; k++) ev.push({ event: 'progress', data: { id, kind: 'identify', state: 'running', progress: k / (n + 1), iteration: k, evaluations: 40 * k, best_error: +(9 / k).toFixed(3), created_at: '2026-01-01T00:00:00Z' } });
+  ev.push({ event: 'end', data: { id, kind: 'identify', state: 'succeeded', progress: 1, iteration: n, evaluations: 40 * n, best_error: +(9 / n).toFixed(3), model_id: modelId, created_at: '2026-01-01T00:00:00Z' } });
+  return sse(ev);
+}
+
+await step('identify: the progress bar and the falling best error follow the event stream (fixture stream)', async () => {
+  const page = await openPage();
+  await withDataset(page, {});
+  await page.route('**/identify', (r) => r.fulfill({ status: 202, contentType: 'application/json', headers: { Location: '/jobs/9001' }, body: JSON.stringify({ job_id: 9001, location: '/jobs/9001' }) }));
+  await page.route('**/jobs/9001/events', (r) => r.fulfill({ status: 200, contentType: 'text/event-stream', body: jobEvents(9001, 6, models[0].id) }));
+  await page.goto(`${BASE}/#/identify`);
+  await page.waitForSelector('#id-effects input[type=checkbox]');
+  await page.click('#id-start');
+  await page.waitForFunction(() => document.querySelector('.job').dataset.state === 'succeeded');
+  assert.equal(await page.locator('#id-job-progress').evaluate((e) => e.value), 1);
+  assert.match(await page.locator('#id-job-status').innerText(), /succeeded.*best error 1\.5 Pa.*model/);
+  await page.waitForSelector('#id-job-chart .uplot');
+  assert.equal(await page.locator('#id-job-cancel').isDisabled(), true, 'nothing to cancel once it ended');
+  await shot(page, 'identify-stream');
+  assertClean(page, 'identify (stream)');
+  await page.close();
+});
+
+// ---------------------------------------------------------------- 6. diagnose and fix
+function comparison(mid, dsid) {
+  const obs = (label, k) => {
+    const t = [...Array(64).keys()].map((i) => i / 64 * 0.0285);
+    const meas = t.map((_, i) => 3 * Math.sin(2 * Math.PI * 2 * i / 64) + (i % 32 === 10 ? 6 : 0));
+    const mod = t.map((_, i) => 3 * Math.sin(2 * Math.PI * 2 * i / 64));
+    return { label, azimuth_deg: 150, elevation_deg: 45, radius_m: 3.25, time_s: t, measured_pa: meas, modelled_pa: mod, residual_pa: meas.map((v, i) => v - mod[i]),
+      error: 1.1 + k, measured: { oaspl_db: 104 + k, bvispl_db: 99 + 2 * k, lfspl_db: 101, peak_to_peak_pa: 12, dba: 95 },
+      modelled: { oaspl_db: 103, bvispl_db: 97 + k, lfspl_db: 101, peak_to_peak_pa: 9, dba: 94 }, delta: { bvispl_db: -2 - k } };
+  };
+  return { model_id: mid, dataset_id: dsid, p: 2, error: 1.84, conditions: ['baseline', 'steeper', 'steepest'].map((label, k) => ({ label,
+    condition: { mu: 0.164, mach_hover: 0.62, ct: 0.0054, lambda: 0.0135 - 0.004 * k }, error: 1.2 + k, extrapolated: false, observers: [obs('mic4', k), obs('mic6', k)] })),
+    failures: [{ condition: 'steepest', observer: 'mic4', what: 'bvispl_db 4.0 dB low', metric: 'bvispl_db', delta: -4 }] };
+}
+const DIAGNOSIS = { candidates: [
+  { effect: 'tail_rotor', explained_share: 0.62, expected_error_reduction: 0.48, confirmed_error: 0.95, evidence: { summary: 'tones at tail-rotor blade-passage harmonics', observers: ['mic4'], harmonics: [13, 26] } },
+  { effect: 'compressibility', explained_share: 0.21, expected_error_reduction: 0.12, evidence: { summary: 'BVI peaks low on the advancing side' } },
+  { effect: 'ground_reflection', explained_share: 0.05, expected_error_reduction: 0.02, evidence: {} }],
+  unexplained: { share: 0.12, noise_share: 0.08, summary: 'mostly measurement noise' } };
+
+await step('diagnose and fix: summary, trends, ranked candidates, "add this effect and re-identify" (fixtures)', async () => {
+  const page = await openPage();
+  const dsid = await withDataset(page, {});
+  const mid = models[0].id;
+  const identifyBodies = [];
+  await page.route(/\/models\/\d+\/compare\?/, (r) => r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(comparison(mid, dsid)) }));
+  await page.route(/\/models\/\d+\/diagnose\?/, (r) => r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(DIAGNOSIS) }));
+  await page.route(/\/models\/\d+\/history$/, (r) => r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify({ model_id: mid, versions: [
+    { model_id: 1, version: 1, effects: { thickness: true, tail_rotor: false }, error: 2.4, created_at: '2026-01-01T00:00:00Z' },
+    { model_id: 5, version: 2, parent_model_id: 1, effects: { thickness: true, tail_rotor: true }, error: 1.1, created_at: '2026-01-02T00:00:00Z' }] }) }));
+  await page.route('**/identify', (r) => { identifyBodies.push(r.request().postDataJSON()); return r.fulfill({ status: 202, contentType: 'application/json', body: JSON.stringify({ job_id: 9002, location: '/jobs/9002' }) }); });
+  await page.route('**/jobs/9002/events', (r) => r.fulfill({ status: 200, contentType: 'text/event-stream', body: jobEvents(9002, 4, mid) }));
+  await page.goto(`${BASE}/#/diagnose`);
+  await page.waitForSelector('#dx-model option', { state: 'attached' });
+  await page.selectOption('#dx-model', String(mid));
+  await page.selectOption('#dx-dataset', dsid);
+  await page.click('#dx-run');
+  await page.waitForSelector('#dx-candidate-list li');
+  const order = await page.locator('#dx-candidate-list li').evaluateAll((els) => els.map((e) => e.dataset.effect));
+  assert.deepEqual(order, ['tail_rotor', 'compressibility', 'ground_reflection'], 'ranked as the server ranks them');
+  assert.match(await page.locator('#dx-error').innerText(), /1\.84 Pa/);
+  assert.equal(await page.locator('#dx-failures li').count(), 1);
+  await page.waitForSelector('#dx-trend .uplot');
+  await page.waitForSelector('#dx-observer .uplot');
+  await page.waitForSelector('#dx-history-chart .uplot');
+  assert.equal(await page.locator('#dx-history-table tbody tr').count(), 2);
+  assert.match(await page.locator('#dx-history-table tbody tr').nth(1).innerText(), /\+ tail_rotor/);
+  await shot(page, 'diagnose');
+  await page.locator('#dx-candidate-list li[data-effect=tail_rotor] button.add-effect').press('Enter');
+  await page.waitForFunction(() => document.querySelector('#dx-job-status') && /succeeded/.test(document.querySelector('#dx-job-status').textContent));
+  assert.equal(identifyBodies.length, 1);
+  const b = identifyBodies[0];
+  const model = (await api('GET', `/models/${mid}`)).data;
+  assert.equal(String(b.parent_model_id), String(mid), 'parent_model_id');
+  assert.equal(String(b.dataset_id), dsid, 'dataset_id');
+  assert.equal(b.effects.tail_rotor, true, 'the added effect is on');
+  for (const [k, v] of Object.entries(model.effects)) if (k !== 'tail_rotor') assert.equal(b.effects[k], v, `${k} kept`);
+  await shot(page, 'diagnose-fixed');
+  assertClean(page, 'diagnose');
+  await page.close();
+});
+
+await step('diagnose-and-fix loop end to end on a dataset with a hidden effect (server)', async () => {
+  const mid = models[0].id;
+  const probe = [];
+  const ds = datasetId || '1';
+  for (const p of [`/models/${mid}/compare?dataset=${ds}`, `/models/${mid}/diagnose?dataset=${ds}`]) {
+    const r = await api('GET', p);
+    probe.push([p, r.status]);
+  }
+  const idf = await api('POST', '/identify', {});
+  probe.push(['/identify', idf.status]);
+  const missing = probe.filter(([, st]) => st === 501);
+  if (missing.length) return { skip: `endpoint 501 (${missing.map(([p]) => p.split('?')[0].replace(/\/models\/\d+/, '/models/{id}')).join(', ')})` };
+  // a dataset made by the engine with ground reflection on: the hidden effect
+  const hidden = 'ground_reflection';
+  const effects = Object.fromEntries(((await api('GET', '/effects')).data.effects || []).map((e) => [e.name, !!e.default_on]));
+  const cond = { mu: 0.164, mach_hover: 0.62, ct: 0.0054, lambda: 0.0135 };
+  const where = [[150, 45], [120, 30], [90, 20], [180, 10], [210, 40], [60, 50]].map(([a, e], k) => ({ label: `m${k + 1}`, azimuth_deg: a, elevation_deg: e, radius_m: 3.25 }));
+  const th = await api('POST', '/timehistory', { rotor: fx.ROTOR, condition: cond, effects: { ...effects, [hidden]: true }, observers: where, samples: 256 });
+  assert.equal(th.status, 200, `POST /timehistory ${th.status} ${th.data?.detail}`);
+  const made = await api('POST', '/datasets', { name: `UI e2e: hidden ${hidden}`, source: 'simulation', rotor: fx.ROTOR, conditions: [{ label: 'baseline', condition: cond,
+    phase_reference: 'once_per_rev', observers: th.data.observers.map((o, k) => ({ ...where[k], sample_rate_hz: th.data.sample_rate_hz, pressure_pa: o.pressure_pa })) }] });
+  assert.equal(made.status, 201, `POST /datasets ${made.status} ${made.data?.detail}`);
+  const e2eDs = String(made.data.id);
+  const first = await api('POST', '/identify', { dataset_id: +e2eDs, effects: { ...effects, [hidden]: false }, swarm: { particles: 12, iterations: 15 }, seed: 1 });
+  assert.equal(first.status, 202);
+  let job;
+  for (let t = Date.now(); Date.now() - t < 60000;) {
+    job = (await api('GET', `/jobs/${first.data.job_id}`)).data;
+    if (['succeeded', 'failed', 'cancelled'].includes(job.state)) break;
+    await new Promise((r) => setTimeout(r, 300));
+  }
+  assert.equal(job.state, 'succeeded', `baseline identification ${job.state} ${job.error || ''}`);
+  const page = await openPage();
+  await page.goto(`${BASE}/#/diagnose`);
+  await page.waitForSelector(`#dx-model option[value="${job.model_id}"]`, { state: 'attached' });
+  await page.selectOption('#dx-model', String(job.model_id));
+  await page.selectOption('#dx-dataset', e2eDs);
+  await page.click('#dx-run');
+  await page.waitForSelector('#dx-candidate-list li', { timeout: 60000 });
+  const top = await page.locator('#dx-candidate-list li').evaluateAll((els) => els.slice(0, 3).map((e) => e.dataset.effect));
+  assert.ok(top.includes(hidden), `the hidden effect among the top candidates: ${top}`);
+  await page.locator(`#dx-candidate-list li[data-effect=${hidden}] button.add-effect`).click();
+  await page.waitForFunction(() => document.querySelector('.job') && ['succeeded', 'failed', 'cancelled'].includes(document.querySelector('.job').dataset.state), null, { timeout: 90000 });
+  assert.equal(await page.locator('#dx-job-progress').evaluate((e) => e.closest('.job').dataset.state), 'succeeded');
+  await page.waitForFunction(() => document.querySelectorAll('#dx-history-table tbody tr').length >= 2, null, { timeout: 30000 });
+  const errs = await page.locator('#dx-history-table tbody tr td:last-child').allInnerTexts();
+  assert.ok(+errs.at(-1) < +errs.at(-2), `error falls version by version: ${errs}`);
+  await shot(page, 'diagnose-e2e');
+  assertClean(page, 'diagnose e2e');
+  await page.close();
+});
+
 // ---------------------------------------------------------------- summary
 await context.close();
 rmSync(userDir, { recursive: true, force: true });

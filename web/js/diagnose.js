@@ -140,7 +140,9 @@ export function mountDiagnose(root) {
         h('td', effectTags(v.effects)), h('td.num', fmt(v.error)));
     });
     const chart = h('div.chart#dx-history-chart');
-    histBox.replaceChildren(table(['version', 'model', 'change', 'effects', 'error (Pa)'], rows, { caption: 'model history' }), chart);
+    const tb = table(['version', 'model', 'change', 'effects', 'error (Pa)'], rows, { caption: 'model history' });
+    tb.id = 'dx-history-table';
+    histBox.replaceChildren(tb, chart);
     if (vs.some((v) => Number.isFinite(v.error))) {
       lineChart(chart, { title: 'Error version by version', x: vs.map((v) => v.version), xLabel: 'version', yLabel: 'error (Pa)', height: 200,
         series: [{ label: 'fit error', values: vs.map((v) => (Number.isFinite(v.error) ? v.error : null)), points: true }] });

@@ -97,17 +97,25 @@ export function mountModels(root) {
       return [lo - pad, hi + pad];
     });
     const cell = 150, gap = 26, n = axes.length - 1;
-    const W = n * (cell + gap) + 50, H = n * (cell + gap) + 30;
+    const W = n * (cell + gap) + 70, H = n * (cell + gap) + 30;
     const svg = s('svg', { viewBox: `0 0 ${W} ${H}`, width: W, height: H, role: 'img',
       'aria-label': `scatter matrix of ${P.length} identified points and ${D.length} dataset conditions over μ, M_H, C_T and λ` });
     for (let i = 1; i < axes.length; i++) for (let j = 0; j < i; j++) {
-      const x0 = 50 + j * (cell + gap), y0 = 6 + (i - 1) * (cell + gap);
+      const x0 = 70 + j * (cell + gap), y0 = 6 + (i - 1) * (cell + gap);
       const sx = (v) => x0 + (v - ext[j][0]) / (ext[j][1] - ext[j][0]) * cell;
       const sy = (v) => y0 + cell - (v - ext[i][0]) / (ext[i][1] - ext[i][0]) * cell;
       const g = s('g', { class: 'pair' });
       g.appendChild(s('rect', { x: x0, y: y0, width: cell, height: cell, fill: '#fbfbfa', stroke: '#bbb' }));
-      if (i === axes.length - 1) g.appendChild(s('text', { x: x0 + cell / 2, y: y0 + cell + 14, 'text-anchor': 'middle', text: axes[j].short }));
-      if (j === 0) g.appendChild(s('text', { x: x0 - 8, y: y0 + cell / 2, 'text-anchor': 'end', text: axes[i].short }));
+      if (i === axes.length - 1) {
+        g.appendChild(s('text', { x: x0 + cell / 2, y: y0 + cell + 14, 'text-anchor': 'middle', text: axes[j].short }));
+        g.appendChild(s('text', { x: x0, y: y0 + cell + 14, 'text-anchor': 'start', text: fmt(ext[j][0], 3) }));
+        g.appendChild(s('text', { x: x0 + cell, y: y0 + cell + 14, 'text-anchor': 'end', text: fmt(ext[j][1], 3) }));
+      }
+      if (j === 0) {
+        g.appendChild(s('text', { x: x0 - 8, y: y0 + cell / 2, 'text-anchor': 'end', text: axes[i].short }));
+        g.appendChild(s('text', { x: x0 - 3, y: y0 + cell, 'text-anchor': 'end', text: fmt(ext[i][0], 3) }));
+        g.appendChild(s('text', { x: x0 - 3, y: y0 + 9, 'text-anchor': 'end', text: fmt(ext[i][1], 3) }));
+      }
       for (const p of P) g.appendChild(s('circle', { cx: sx(p.c[axes[j].key]).toFixed(1), cy: sy(p.c[axes[i].key]).toFixed(1), r: p.own ? 4 : 3,
         fill: p.own ? PALETTE[1] : '#aaa', class: p.own ? 'pt own' : 'pt' }, s('title', { text: p.label })));
       for (const d of D) g.appendChild(s('rect', { x: (sx(d.c[axes[j].key]) - 4).toFixed(1), y: (sy(d.c[axes[i].key]) - 4).toFixed(1), width: 8, height: 8,
