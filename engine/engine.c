@@ -95,7 +95,7 @@ struct engine_workspace {
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
     /* wake-induced loads */
-    double *dlift;
+    double *dlift, *dlt; /* hooks' loads; transposed with derivative */
     void **hook_state;
     metrics_workspace *mws;
 };
@@ -344,6 +344,7 @@ static int alloc_arrays(engine_workspace *ws)
     ws->metrics = xcalloc((size_t)nobs, sizeof *ws->metrics, &bad);
     for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+    ws->dlt = xcalloc((size_t)ws->blades * np * ns * 2, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
         ws->snth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -466,7 +467,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->wb, ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r, ws->src, ws->ld,
                  ws->idx, ws->w, ws->s1_th, ws->s1_ld, ws->s1_basis, ws->total, ws->metrics,
                  ws->th_cache[0], ws->th_cache[1], ws->basis_cache[0], ws->basis_cache[1], ws->basis_out,
-                 ws->dlift};
+                 ws->dlift, ws->dlt};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
@@ -485,7 +486,7 @@ typedef struct {
     const double *wn, *wd;           /* [ns] normal / drag force per span scale, or NULL */
     const double *Nf, *Nd, *Df, *Dd; /* [np] azimuth dependence and d/dphi */
     const double *wb;                /* [ns] unit-basis force scale, or NULL */
-    const double *dlift;             /* [blades][np][ns], or NULL */
+    const double *dlift;             /* [blades][ns]{dL[np], dL/dphi[np]} (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
 } rotor_pass;
 
@@ -557,18 +558,33 @@ static void load_source(const engine_workspace *ws, const rotor_pass *rp, double
     }
 }
 
+/* Wake-induced loads of blade m, strip s: l = -dL e3 on the fluid. dlt holds
+ * [blades][ns][np] pairs (dL, d dL/dphi) prepared once per evaluation. */
 static void bvi_source(const engine_workspace *ws, const rotor_pass *rp, int m, int s, double dr, double *src)
 {
-    const int np = rp->np, ns = rp->g->ns;
-    const double *L = rp->dlift + (size_t)m * np * ns;
-    const double k = rp->f->rate * np / (2.0 * M_PI * 12.0);
-    for (int i = 0; i < np; i++) {
-        int ip1 = (i + 1) % np, ip2 = (i + 2) % np, im1 = (i + np - 1) % np, im2 = (i + np - 2) % np;
-        double l = L[(size_t)i * ns + s];
-        double ld = k * (8.0 * (L[(size_t)ip1 * ns + s] - L[(size_t)im1 * ns + s]) -
-                         (L[(size_t)ip2 * ns + s] - L[(size_t)im2 * ns + s]));
-        src[i] = -dr * (ld * ws->k1n[i] + l * ws->k2n[i]); /* l = -dL e3 on the fluid */
-    }
+    const int np = rp->np;
+    const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 2 * np, *Ld = L + np;
+    const double rate = rp->f->rate;
+    for (int i = 0; i < np; i++) src[i] = -dr * (rate * Ld[i] * ws->k1n[i] + L[i] * ws->k2n[i]);
+}
+
+/* Transpose the hooks' dlift [blades][np][ns] into [blades][ns]{dL[np], dL'[np]}
+ * with a 4th-order periodic central difference in azimuth. */
+static void prepare_dlift(engine_workspace *ws)
+{
+    const int np = ws->np, ns = ws->main.ns;
+    const double k = np / (2.0 * M_PI * 12.0);
+    for (int m = 0; m < ws->blades; m++)
+        for (int s = 0; s < ns; s++) {
+            double *L = ws->dlt + ((size_t)m * ns + s) * 2 * np, *Ld = L + np;
+            const double *src = ws->dlift + (size_t)m * np * ns + s;
+            for (int i = 0; i < np; i++) L[i] = src[(size_t)i * ns];
+            for (int i = 0; i < np; i++) {
+                int ip1 = i + 1 < np ? i + 1 : i + 1 - np, ip2 = i + 2 < np ? i + 2 : i + 2 - np;
+                int im1 = i >= 1 ? i - 1 : i - 1 + np, im2 = i >= 2 ? i - 2 : i - 2 + np;
+                Ld[i] = k * (8.0 * (L[ip1] - L[im1]) - (L[ip2] - L[im2]));
+            }
+        }
 }
 
 /* All of one rotor's contributions at observer x (accumulated into o). */
@@ -710,13 +726,14 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
         if (h->add_loads(ws->hook_state[e], &ctx, &el, err, n)) return -1;
     }
     x->bvi_loads = zeroed;
+    if (zeroed) prepare_dlift(ws);
     return 0;
 }
 
 static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
 {
     rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs, ws->sn, 0,
-                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlift : NULL, ws->N};
+                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlt : NULL, ws->N};
     return rp;
 }
 
