@@ -569,7 +569,6 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     ctx c;
     int rc = ctx_init(&c, p, n, t0_s, fs_hz, starts, nstarts, &o);
     double *path = calloc((size_t)nstarts * 6, sizeof(double));
-    double *level = path + nstarts, *msd = level + nstarts, *u3 = msd + nstarts;
     out->bins = calloc(AVERAGE_MAX_BINS, sizeof(average_bin));
     if (rc || !path || !out->bins) {
         snprintf(err, errn, "average: out of memory or GSL failure");
@@ -579,6 +578,7 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
         out->bins = NULL;
         return -1;
     }
+    double *level = path + nstarts, *msd = level + nstarts, *u3 = msd + nstarts;
     revolution_geometry(&c, az_deg, el_deg, path, u3, level);
     average_moving_std(level + 1, c.nrev - 2, o.moving_half, msd + 1);
     out->nbins = make_bins(&c, path, u3, level, msd, out);

@@ -216,6 +216,55 @@ static void test_separation(void **state)
     free(st);
 }
 
+/* Fig. 4.11/4.12: a phase error changing from one revolution to the next
+ * (the compact-source error of eq. 4.4 for a BVI away from the hub) smears
+ * the plain average; re-phasing by cross-correlation keeps the pulses. */
+static void test_rephasing(void **state)
+{
+    (void)state;
+    sim_params s = sim_default();
+    s.tail_amp_pa = 0;
+    const double T = 20.0, fs = 10000.0;
+    vsig v = {.fs = fs, .n = (int)(T * fs)};
+    v.p = malloc(sizeof(double) * (size_t)v.n);
+    v.az = malloc(sizeof(double) * (size_t)v.n);
+    v.el = malloc(sizeof(double) * (size_t)v.n);
+    uint64_t st = 99, js = 4242;
+    double jit[200];
+    for (int k = 0; k < 200; k++)
+        jit[k] = 0.004 * sim_gauss(&js); /* revolutions: ~1.4 deg of azimuth rms */
+    for (int k = 0; k < v.n; k++) {
+        double tau = k / fs, psi = sim_psi(&s, tau);
+        v.az[k] = 150.0;
+        v.el[k] = 30 + 20 * tau / T;
+        v.p[k] = sim_main_waveform(&s, psi + jit[(int)floor(psi) % 200], v.az[k], v.el[k]) + 0.5 * sim_gauss(&st);
+    }
+    int nst;
+    double *starts = starts_from_ricker(&v, &s, &nst);
+    average_options o = {.bin_deg = 20.0};
+    average_result r1, r0;
+    char err[160];
+    assert_int_equal(average_run(v.p, v.n, 0, fs, v.az, v.el, starts, nst, &o, &r1, err, sizeof err), 0);
+    o.no_rephase = 1;
+    assert_int_equal(average_run(v.p, v.n, 0, fs, v.az, v.el, starts, nst, &o, &r0, err, sizeof err), 0);
+    assert_int_equal(r1.nbins, 1);
+    int N = r1.bins[0].samples;
+    double *w = malloc(sizeof(double) * (size_t)N);
+    emitted(&s, r1.bins[0].azimuth_deg, r1.bins[0].elevation_deg, N, w);
+    double d1 = bvispl(r1.bins[0].main_pa, N, s.blades) - bvispl(w, N, s.blades);
+    double d0 = bvispl(r0.bins[0].main_pa, N, s.blades) - bvispl(w, N, s.blades);
+    double c1 = best_correlation(w, r1.bins[0].main_pa, N), c0 = best_correlation(w, r0.bins[0].main_pa, N);
+    printf("   %d revolutions with phase jitter: re-phased corr %.4f dBVISPL %+.2f dB; plain corr %.4f dBVISPL %+.2f dB\n",
+           r1.bins[0].nrevs, c1, d1, c0, d0);
+    assert_true(fabs(d1) < 1.0 && c1 > 0.95);
+    assert_true(d0 < d1 - 1.0);
+    free(w);
+    free(starts);
+    average_result_free(&r1);
+    average_result_free(&r0);
+    vsig_free(&v);
+}
+
 static void test_errors(void **state)
 {
     (void)state;
@@ -237,6 +286,7 @@ int main(void)
         cmocka_unit_test(test_moving_std),
         cmocka_unit_test(test_xcorr_shift),
         cmocka_unit_test(test_separation),
+        cmocka_unit_test(test_rephasing),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
