@@ -82,8 +82,8 @@ int metrics_compute(metrics_workspace *w, const double *p, double period_s, int 
         /* mean square of harmonic h: 2 |X|^2 / N^2, the Nyquist bin |X|^2 / N^2 */
         double a = (h == 0 || (2 * h == n)) ? sqrt(re * re + im * im) / n : 2.0 * sqrt(re * re + im * im) / n;
         double ms = (h == 0) ? 0.0 : ((2 * h == n) ? a * a : 0.5 * a * a);
-        if (amp) amp[h] = a;
-        if (phase) phase[h] = atan2(im, re);
+        if (amp) amp[h] = h ? a : fabs(mean);
+        if (phase) phase[h] = h ? atan2(im, re) : (mean < 0.0 ? M_PI : 0.0);
         if (h == 0) continue;
         all += ms;
         if (h % blades == 0) {

@@ -29,7 +29,8 @@ void metrics_free(metrics_workspace *w);
 
 /* Metrics of p[samples] (one revolution of period_s, blades per rotor).
  * amp/phase (each [samples/2 + 1] or NULL) receive the harmonic amplitudes
- * (Pa) and phases (rad) of rotor harmonics 0..samples/2. */
+ * (Pa) and phases (rad) of rotor harmonics 0..samples/2 (harmonic 0: the
+ * mean, as |mean| and phase 0 or pi). */
 int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
                     engine_metrics *m, double *amp, double *phase);
 
