@@ -291,31 +291,3 @@ int api_process(api_ctx *ctx, const api_request *req, api_response *res)
     (void)req;
     return api_not_implemented(res, "POST /process", 8);
 }
-
-int api_predict(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /predict", 5);
-}
-
-int api_hemispheres_list(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /hemispheres", 9);
-}
-
-int api_hemispheres_import(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /hemispheres", 9);
-}
-
-int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /hemispheres/{id}", 9);
-}
