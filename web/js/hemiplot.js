@@ -58,7 +58,7 @@ export function drawHemisphere(container, resp, opts = {}) {
   const grid = paddedGrid(resp);
   const elMin = Math.min(...grid.el);
   const elMax = Math.max(...grid.el);
-  const p = makeProjection(W - 90, H, { elMin });
+  const p = makeProjection(W - 90, H, { elMin, margin: 46 });
   const thr = bandThresholds(grid.min, grid.max, step);
   const st = thr.length > 1 ? thr[1] - thr[0] : (step || 1);
   const color = scaleSequential(interpolateViridis).domain([thr[0], thr[thr.length - 1] + st]);
@@ -113,6 +113,7 @@ export function drawHemisphere(container, resp, opts = {}) {
     lab.appendChild(s('text', { x: x.toFixed(1), y: y.toFixed(1), 'text-anchor': 'middle', text: name }));
   }
   for (const e of ringEls.concat([90])) {
+    if (e <= elMin + 1e-9) continue; // the outer ring: its azimuth labels say where it is
     const q = project(p, 180, e);
     lab.appendChild(s('text', { x: (q[0] + 3).toFixed(1), y: (q[1] - 2).toFixed(1), class: 'ring-label', text: `${e}°` }));
   }

@@ -34,12 +34,15 @@ export function mountHemisphere(root) {
   condSel.el.hidden = true;
 
   const edA = conditionEditor('Condition A', state.condition, (c, kind) => { set({ condition: c }); if (kind === 'input') redrawSoon(); else redraw(); });
-  const edB = conditionEditor('Condition B', state.condition, (c, kind) => { if (kind === 'input') redrawSoon(); else redraw(); });
+  const edB = conditionEditor('Condition B', state.condition, (c, kind) => { bTouched = true; if (kind === 'input') redrawSoon(); else redraw(); });
   const copyBtn = h('button', { type: 'button', text: 'Copy A to B', on: { click: () => { edB.set(edA.get()); redraw(); } } });
   const methodSel = selectField('Panel B method', [['physics', 'physics-based (as A)'], ['conventional', 'conventional interpolation (issue 5)']],
     { id: 'hemi-methodB', onChange: (v) => { methodB = v; redraw(); } });
   const cmpBox = h('input', { type: 'checkbox', id: 'hemi-compare' });
-  cmpBox.addEventListener('change', () => { compare = cmpBox.checked; bBox.hidden = !compare; panelB.wrap.hidden = !compare; redraw(); });
+  let bTouched = false;
+  cmpBox.addEventListener('change', () => { compare = cmpBox.checked;
+    if (compare && !bTouched) edB.set(edA.get()); // B starts from condition A
+    bBox.hidden = !compare; panelB.wrap.hidden = !compare; redraw(); });
   const bBox = h('div.card', edB.el, h('div.controls', methodSel.el, copyBtn));
   bBox.hidden = true;
 
