@@ -40,7 +40,7 @@ _Static_assert(H == 5, "core_params lists harmonics 1..5: update it with EFFECTS
 
 static const effects_param tail_params[] = {
     {"tail_rotor.thrust_ratio", "", "tail-rotor thrust over the main rotor's nominal thrust C_T rho A (Omega R)^2",
-     0.08, 0.0, 0.5, 1},
+     0.08, 0.0, 0.5, 0},
     {"tail_rotor.drag_ratio", "", "tail-rotor mean in-plane blade drag over the tail-rotor thrust", 0.1, 0.0, 0.4, 0},
     {"tail_rotor.phase_deg", "deg", "azimuth of tail blade 1 (about its thrust axis) when main blade 1 is at psi = 0",
      0.0, 0.0, 360.0, 0},
