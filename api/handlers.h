@@ -14,6 +14,10 @@ H(api_models_history)
 H(api_hemispheres_list) H(api_hemispheres_import) H(api_hemispheres_get)
 #undef H
 
+/* Stores req's body as a queued job of kind (Idempotency-Key honoured) and
+ * answers 202 with the job id and Location. */
+int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char *kind, api_response *res);
+
 /* Answers 501 naming the issue that brings the endpoint. */
 int api_not_implemented(api_response *res, const char *what, int issue);
 /* Parses a positive integer id; 0 on failure. */

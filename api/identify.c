@@ -106,6 +106,27 @@ static int check_pareto(const json_t *p, api_response *res)
     return api_integer(p, "points", "pareto", 0, 11, 2, 101, &n, res) ? res->status : 0;
 }
 
+int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char *kind, api_response *res)
+{
+    char *canon = json_dumps(req->body, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
+    char hash[17];
+    body_hash(canon ? canon : "", hash);
+    int existing = 0;
+    char err[256] = "";
+    int64_t id = canon ? db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err)
+                       : DB_EIO;
+    free(canon);
+    if (id == DB_ECONFLICT)
+        return api_problem(res, API_P_VALIDATION, "Idempotency-Key",
+                           "this Idempotency-Key was used with a different request body");
+    if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the job: %s", err);
+    if (!existing && ctx->job_submitted) ctx->job_submitted(ctx->host);
+    res->status = 202;
+    snprintf(res->location, sizeof res->location, "/jobs/%lld", (long long)id);
+    res->json = json_pack("{s:I,s:s,s:b}", "job_id", (json_int_t)id, "location", res->location, "existing", existing);
+    return 202;
+}
+
 int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
 {
     static const char *const known[] = {"dataset_id", "mode", "effects", "weights", "p", "swarm", "seed",
@@ -159,21 +180,5 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
         db_model_clear(&m);
         if (!found) return api_problem(res, API_P_NOT_FOUND, "parent_model_id", "no model %ld", parent);
     }
-    char *canon = json_dumps(b, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
-    char hash[17];
-    body_hash(canon ? canon : "", hash);
-    int existing = 0;
-    char err[256] = "";
-    int64_t id = canon ? db_job_create(c, "identify", canon, req->idempotency_key, hash, &existing, err, sizeof err)
-                       : DB_EIO;
-    free(canon);
-    if (id == DB_ECONFLICT)
-        return api_problem(res, API_P_VALIDATION, "Idempotency-Key",
-                           "this Idempotency-Key was used with a different request body");
-    if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the job: %s", err);
-    if (!existing && ctx->job_submitted) ctx->job_submitted(ctx->host);
-    res->status = 202;
-    snprintf(res->location, sizeof res->location, "/jobs/%lld", (long long)id);
-    res->json = json_pack("{s:I,s:s,s:b}", "job_id", (json_int_t)id, "location", res->location, "existing", existing);
-    return 202;
+    return api_job_submit(ctx, c, req, "identify", res);
 }

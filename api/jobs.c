@@ -3,6 +3,7 @@
  * unknown kind fails with a clear error instead of waiting forever. */
 #include "api/jobs.h"
 #include "api/identify.h"
+#include "api/process.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -14,7 +15,7 @@ static const struct {
     job_runner run;
 } runners[] = {
     {"identify", api_identify_run},
-    {"process", NULL},
+    {"process", api_process_run},
 };
 
 int api_job_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env)

@@ -1,6 +1,7 @@
 /* store.c — handlers over the stored objects: datasets, models, jobs, and
  * the endpoints whose issues have not landed yet (501). */
 #include "api/handlers.h"
+#include "api/process.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -287,7 +288,7 @@ int api_jobs_events(api_ctx *ctx, const api_request *req, api_response *res)
 
 int api_process(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /process", 8);
+    if (api_process_validate(req->body, res)) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    return c ? api_job_submit(ctx, c, req, "process", res) : res->status;
 }
