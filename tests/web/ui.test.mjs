@@ -104,6 +104,28 @@ console.log(`FRAME UI browser tests against ${BASE}`);
 const health = await api('GET', '/health');
 const models = (await api('GET', '/models')).data?.models || [];
 
+// ---------------------------------------------------------------- 0. the projection, in node
+await step('projection: front at the top, advancing side right, straight down at the centre, seam at the back', async () => {
+  const pr = await import('../../web/js/projection.js');
+  const hp = await import('../../web/js/hemiplot.js').catch(() => null); // needs a DOM only to draw
+  const p = pr.makeProjection(500, 500);
+  const [cx, cy] = pr.project(p, 0, 90);
+  const at = (a, e, right) => pr.project(p, a, e, right);
+  const front = at(180, 0), adv = at(90, 0), retr = at(270, 0), back0 = at(0, 0), back360 = at(360, 0, true);
+  assert.ok(Math.abs(front[0] - cx) < 1e-6 && front[1] < cy, 'φ 180 straight above the centre');
+  assert.ok(adv[0] > cx + 100 && retr[0] < cx - 100, 'φ 90 right, φ 270 left');
+  assert.ok(back0[1] > cy && back360[1] > cy && back0[0] > back360[0] + 10, 'the seam at the bottom, its two edges apart');
+  assert.ok(at(180, 45)[1] > front[1] && at(180, 45)[1] < cy, 'elevation rings nest toward the centre');
+  for (const [a, e] of [[12, 3], [123, 40], [250, 77], [359, 10]]) {
+    const d = pr.invert(p, at(a, e));
+    assert.ok(Math.abs(d.azimuth_deg - a) < 1e-6 && Math.abs(d.elevation_deg - e) < 1e-6, `invert (${a}, ${e})`);
+  }
+  if (hp) {
+    assert.deepEqual(hp.bandThresholds(71.2, 98.7, 2), [70, 72, 74, 76, 78, 80, 82, 84, 86, 88, 90, 92, 94, 96, 98]);
+    assert.deepEqual(hp.bandThresholds(70, 80, 5), [70, 75], 'no band that only touches the maximum');
+  }
+});
+
 // ---------------------------------------------------------------- 1. every view, real server
 const VIEWS = ['models', 'hemisphere', 'timehistory', 'identify', 'diagnose'];
 await step('every view loads from the server without console errors', async () => {

@@ -110,7 +110,8 @@ export function drawHemisphere(container, resp, opts = {}) {
     const dx = q[0] - c0[0], dy = q[1] - c0[1], r = Math.hypot(dx, dy) || 1;
     const x = q[0] + dx / r * 14, y = q[1] + dy / r * 14 + 4;
     const name = a === 180 ? '180° front' : a === 90 ? '90° adv.' : a === 270 ? 'retr. 270°' : `${a}°`;
-    lab.appendChild(s('text', { x: x.toFixed(1), y: y.toFixed(1), 'text-anchor': 'middle', text: name }));
+    const anchor = dx / r > 0.5 ? 'start' : dx / r < -0.5 ? 'end' : 'middle';
+    lab.appendChild(s('text', { x: (x + (anchor === 'start' ? -6 : anchor === 'end' ? 6 : 0)).toFixed(1), y: y.toFixed(1), 'text-anchor': anchor, text: name }));
   }
   for (const e of ringEls.concat([90])) {
     if (e <= elMin + 1e-9) continue; // the outer ring: its azimuth labels say where it is
