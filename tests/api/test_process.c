@@ -16,6 +16,7 @@
 
 #include "api/datasets.h"
 #include "api/process.h"
+#include "api/identify.h"
 #include "tests/engine/flyover_sim.h"
 
 static api_ctx ctx;
@@ -197,6 +198,21 @@ static void test_run_job(void **state)
     assert_true(fabs(mh - 2 * M_PI * 6.53 * 5.08 / 340.3) < 0.01 * mh);
     json_decref(doc);
     json_decref(res);
+    db_job_clear(&row);
+
+    /* the processed dataset goes straight into identification */
+    char idreq[256];
+    snprintf(idreq, sizeof idreq, "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"samples\":256}", (long long)did);
+    int64_t jid = db_job_create(c, "identify", idreq, NULL, NULL, NULL, err, sizeof err);
+    assert_true(jid > 0);
+    assert_true(db_job_claim(c, "test:1:0", 60, &row) == jid);
+    assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);
+    db_job_clear(&row);
+    assert_int_equal(db_job_get(c, jid, &row), 0);
+    if (strcmp(row.state, "succeeded")) fail_msg("identify job %s: %s", row.state, row.error ? row.error : "");
+    assert_true(row.model_id > 0);
+    printf("   identified model %lld from the processed dataset\n", (long long)row.model_id);
     db_job_clear(&row);
 }
 
