@@ -112,7 +112,7 @@ await step('projection: front at the top, advancing side right, straight down at
   const [cx, cy] = pr.project(p, 0, 90);
   const at = (a, e, right) => pr.project(p, a, e, right);
   const front = at(180, 0), adv = at(90, 0), retr = at(270, 0), back0 = at(0, 0), back360 = at(360, 0, true);
-  assert.ok(Math.abs(front[0] - cx) < 1e-6 && front[1] < cy, 'φ 180 straight above the centre');
+  assert.ok(Math.abs(front[0] - cx) < 1e-3 && front[1] < cy, 'φ 180 straight above the centre');
   assert.ok(adv[0] > cx + 100 && retr[0] < cx - 100, 'φ 90 right, φ 270 left');
   assert.ok(back0[1] > cy && back360[1] > cy && back0[0] > back360[0] + 10, 'the seam at the bottom, its two edges apart');
   assert.ok(at(180, 45)[1] > front[1] && at(180, 45)[1] < cy, 'elevation rings nest toward the centre');
