@@ -37,7 +37,7 @@ typedef struct {
     int found;
     long long id;
     double distance;
-    char *params_json;
+    char *params_json, *fit_json;
 } nearest_ud;
 
 static int nearest_cb(const db_point_row *p, void *u)
@@ -48,6 +48,7 @@ static int nearest_cb(const db_point_row *p, void *u)
     ud->id = p->id;
     ud->distance = p->distance;
     ud->params_json = p->params_json ? strdup(p->params_json) : NULL;
+    ud->fit_json = p->fit_json ? strdup(p->fit_json) : NULL;
     return 1;
 }
 
@@ -76,7 +77,25 @@ int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, a
 
 /* The model's identified point nearest the condition (governing parameters
  * scaled by typical spans); the estimators of /predict do better. */
-static int nearest_point(api_ctx *ctx, compute_inputs *in, api_response *res)
+/* The front entry of an identified point's Pareto front nearest t (seed
+ * §3.1.2: the observer weighting chosen at query time), or NULL. */
+static json_t *pareto_pick(const char *fit_json, double t)
+{
+    json_t *fit = fit_json ? json_loads(fit_json, 0, NULL) : NULL;
+    json_t *front = json_object_get(json_object_get(fit, "pareto"), "front"), *best = NULL;
+    double bd = 1e300;
+    size_t i;
+    json_t *e;
+    json_array_foreach(front, i, e) {
+        double d = fabs(json_number_value(json_object_get(e, "t")) - t);
+        if (d < bd) { bd = d; best = e; }
+    }
+    if (best) json_incref(best);
+    json_decref(fit);
+    return best;
+}
+
+static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, api_response *res)
 {
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
@@ -86,7 +105,28 @@ static int nearest_point(api_ctx *ctx, compute_inputs *in, api_response *res)
     if (db_point_nearest(c, in->model_id, g, scale, 1, nearest_cb, &ud) != DB_OK || !ud.found)
         return api_problem(res, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
     json_t *params = ud.params_json ? json_loads(ud.params_json, 0, NULL) : NULL;
+    json_t *pt = json_object_get(body, "pareto_t");
+    json_t *pick = NULL;
+    if (pt) {
+        if (!json_is_number(pt) || json_number_value(pt) < 0 || json_number_value(pt) > 1) {
+            free(ud.params_json);
+            free(ud.fit_json);
+            json_decref(params);
+            return api_problem(res, API_P_VALIDATION, "pareto_t", "pareto_t must be a number in [0, 1]");
+        }
+        pick = pareto_pick(ud.fit_json, json_number_value(pt));
+        if (!pick) {
+            free(ud.params_json);
+            free(ud.fit_json);
+            json_decref(params);
+            return api_problem(res, API_P_VALIDATION, "pareto_t",
+                               "the model's point %lld has no Pareto front (identify with \"pareto\")", (long long)ud.id);
+        }
+        json_decref(params);
+        params = json_incref(json_object_get(pick, "params"));
+    }
     free(ud.params_json);
+    free(ud.fit_json);
     in->point_id = ud.id;
     in->point_distance = ud.distance;
     int rc = api_params_parse(params, "model.points.params", in->params, res);
@@ -94,7 +134,11 @@ static int nearest_point(api_ctx *ctx, compute_inputs *in, api_response *res)
     if (!rc) {
         in->source = json_pack("{s:s,s:I,s:f}", "estimator", "nearest", "point_id", (json_int_t)ud.id,
                                "point_distance", ud.distance);
+        if (pick) json_object_set_new(in->source, "pareto", json_pack("{s:O,s:O,s:O}", "t", json_object_get(pick, "t"),
+                                                                      "error_a", json_object_get(pick, "error_a"),
+                                                                      "error_b", json_object_get(pick, "error_b")));
     }
+    json_decref(pick);
     return rc ? res->status : 0;
 }
 
@@ -149,7 +193,7 @@ int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, a
             return api_problem(res, API_P_VALIDATION, "rotor", "give either model_id or rotor, not both");
         if (!json_is_integer(mid) || json_integer_value(mid) <= 0)
             return api_problem(res, API_P_VALIDATION, "model_id", "model_id must be a positive integer");
-        if (compute_inputs_model(ctx, json_integer_value(mid), in, res) || nearest_point(ctx, in, res))
+        if (compute_inputs_model(ctx, json_integer_value(mid), in, res) || nearest_point(ctx, body, in, res))
             return res->status;
     } else if (api_rotor_parse(json_object_get(body, "rotor"), "rotor", &in->rotor, res)) {
         return res->status;

@@ -73,6 +73,10 @@ typedef struct {
     double **basis, **target, **roww; /* [nthreads] stacked for the active set */
     long evaluations;
     volatile int abort;        /* set by the monitor: cancel requested or shutdown */
+    /* Pareto front between two observer groups (seed §3.1.2) */
+    int pareto_points;
+    unsigned char **group;     /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
+    json_t **front;            /* [nsets]: the front of each identified set */
     volatile int cancel_seen, lease_lost;
     char err[256];
 } id_problem;
@@ -294,6 +298,8 @@ static void problem_free(id_problem *P)
     free(P->params);
     free(P->lin);
     free(P->basis);
+    for (int c = 0; P->group && c < P->ncond; c++) free(P->group[c]);
+    free(P->group);
     for (int c = 0; c < P->ncond; c++) cond_free(&P->conds[c]);
     free(P->conds);
     free(P->effects);
@@ -535,6 +541,116 @@ static double nm_f(const double *x, void *ud)
     return u->P->abort ? 1e300 : trial_error(u->P, 0, u->c0, u->c1, x, coef);
 }
 
+/* ---- Pareto front between two observer groups (seed §3.1.2) ----
+ * For t = 0 .. 1 the group weights become t (group a) and 1 - t (group b)
+ * (observers in neither keep theirs), and a Nelder-Mead search warm-started
+ * from the best solution minimises that weighted error; each solution is
+ * scored by the two groups' errors under the original weights, and the
+ * dominated ones are dropped. The identified point stays the run's own
+ * weighting; a query may ask for another trade-off (pareto_t). */
+static void group_errors(id_problem *P, int c0, int c1, const double *full, const double *w0, double *ea, double *eb)
+{
+    *ea = *eb = 0;
+    size_t off = 0;
+    for (int c = c0; c < c1; c++) {
+        id_cond *C = &P->conds[c];
+        report_eval(P, c, full);
+        for (int o = 0; o < C->nobs; o++) {
+            double e = P->slots[c].norms[o] * w0[off + (size_t)o];
+            if (P->group[c][o] == 1) *ea += e;
+            else if (P->group[c][o] == 2) *eb += e;
+        }
+        off += (size_t)C->nobs;
+    }
+}
+
+static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
+{
+    size_t nw = 0;
+    for (int c = c0; c < c1; c++) nw += (size_t)P->conds[c].nobs;
+    double *w0 = malloc(sizeof(double) * nw), *x = malloc(sizeof(double) * (size_t)(P->nsearch + 1));
+    double *full = malloc(sizeof(double) * (size_t)effects_param_count());
+    json_t *pts = json_array();
+    size_t off = 0;
+    for (int c = c0; c < c1; c++) {
+        memcpy(w0 + off, P->conds[c].w, sizeof(double) * (size_t)P->conds[c].nobs);
+        off += (size_t)P->conds[c].nobs;
+    }
+    int n = P->pareto_points;
+    for (int k = 0; k < n && !P->abort; k++) {
+        double t = (double)k / (n - 1);
+        off = 0;
+        for (int c = c0; c < c1; c++) {
+            id_cond *C = &P->conds[c];
+            for (int o = 0; o < C->nobs; o++) {
+                int g = P->group[c][o];
+                C->w[o] = g == 1 ? t : g == 2 ? 1 - t : w0[off + (size_t)o];
+            }
+            off += (size_t)C->nobs;
+        }
+        memcpy(x, best_x, sizeof(double) * (size_t)P->nsearch);
+        double fx;
+        if (P->nsearch) {
+            nm_ud u = {P, c0, c1};
+            fit_refine_nelder_mead(P->nsearch, x, P->lo, P->hi, nm_f, &u, ID_REFINE_ITER / 2, 1e-5, &fx);
+        }
+        double ea, eb;
+        final_eval(P, c0, c1, x, full); /* solves the harmonics under the t weights */
+        off = 0;
+        for (int c = c0; c < c1; c++) { /* score under the original weights */
+            memcpy(P->conds[c].w, w0 + off, sizeof(double) * (size_t)P->conds[c].nobs);
+            off += (size_t)P->conds[c].nobs;
+        }
+        group_errors(P, c0, c1, full, w0, &ea, &eb);
+        json_array_append_new(pts, json_pack("{s:f,s:f,s:f,s:o}", "t", t, "error_a", ea, "error_b", eb, "params",
+                                             api_params_json(full)));
+    }
+    off = 0;
+    for (int c = c0; c < c1; c++) {
+        memcpy(P->conds[c].w, w0 + off, sizeof(double) * (size_t)P->conds[c].nobs);
+        off += (size_t)P->conds[c].nobs;
+    }
+    /* keep the non-dominated points */
+    json_t *front = json_array();
+    for (size_t i = 0; i < json_array_size(pts); i++) {
+        json_t *pi = json_array_get(pts, i);
+        double ai = json_real_value(json_object_get(pi, "error_a")), bi = json_real_value(json_object_get(pi, "error_b"));
+        int dominated = 0;
+        for (size_t j = 0; j < json_array_size(pts) && !dominated; j++) {
+            json_t *pj = json_array_get(pts, j);
+            double aj = json_real_value(json_object_get(pj, "error_a")), bj = json_real_value(json_object_get(pj, "error_b"));
+            dominated = j != i && aj <= ai && bj <= bi && (aj < ai || bj < bi);
+        }
+        if (!dominated) json_array_append(front, pi);
+    }
+    json_decref(pts);
+    free(w0);
+    free(x);
+    free(full);
+    return front;
+}
+
+static int pareto_groups(id_problem *P, const json_t *pareto)
+{
+    P->pareto_points = json_object_get(pareto, "points") ? (int)json_integer_value(json_object_get(pareto, "points")) : 11;
+    P->group = calloc((size_t)P->ncond, sizeof *P->group);
+    if (!P->group) return -1;
+    for (int c = 0; c < P->ncond; c++) {
+        P->group[c] = calloc((size_t)P->conds[c].nobs, 1);
+        if (!P->group[c]) return -1;
+        for (int o = 0; o < P->conds[c].nobs; o++) {
+            const char *names[2] = {"group_a", "group_b"};
+            for (int g = 0; g < 2; g++) {
+                size_t i;
+                json_t *v;
+                json_array_foreach(json_object_get(pareto, names[g]), i, v)
+                    if (json_string_value(v) && !strcmp(json_string_value(v), P->conds[c].olabel[o])) P->group[c][o] = (unsigned char)(g + 1);
+            }
+        }
+    }
+    return 0;
+}
+
 /* ---- the job ---- */
 
 typedef struct {
@@ -589,6 +705,8 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
         }
     json_decref(ds);
     if (choose_search(P, json_object_get(rq, "search"))) return snprintf(err, n, "out of memory"), -1;
+    if (json_object_get(rq, "pareto") && pareto_groups(P, json_object_get(rq, "pareto")))
+        return snprintf(err, n, "out of memory"), -1;
     if (P->nharm == 0 && P->nsearch == 0) return snprintf(err, n, "nothing to identify: no effect with free parameters is on"), -1;
     json_t *s = json_object_get(rq, "swarm");
     sw->particles = (int)json_integer_value(json_object_get(s, "particles"));
@@ -795,6 +913,10 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
         rc = identify_set(&P, c0, c1, &sw, &ps, x, &errs[ci], ci, c, job, env, done, t0, elapsed0, &stopped, &cancelled);
         if (rc || stopped || cancelled) break;
         errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);
+        if (P.group) {
+            if (!P.front) P.front = calloc((size_t)nsets, sizeof *P.front);
+            if (P.front) P.front[ci] = pareto_front(&P, c0, c1, x);
+        }
         pso_free(ps);
         ps = NULL;
         /* reports of the finished conditions are rebuilt at the end from the stored vectors */
@@ -823,6 +945,11 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
             const double *full = done + (size_t)(P.shared ? 0 : k) * (size_t)np;
             double e = report_eval(&P, k, full);
             json_t *rep = point_report(&P, k, e);
+            if (P.front && P.front[P.shared ? 0 : k])
+                json_object_set_new(rep, "pareto", json_pack("{s:O,s:O,s:O}", "group_a",
+                                                         json_object_get(json_object_get(rq, "pareto"), "group_a"), "group_b",
+                                                         json_object_get(json_object_get(rq, "pareto"), "group_b"), "front",
+                                                         P.front[P.shared ? 0 : k]));
             total += e;
             id_cond *C = &P.conds[k];
             pts[k] = (db_point_row){0, 0, C->cond.mu, C->cond.mach_hover, C->cond.ct, C->cond.lambda, C->label,
@@ -864,6 +991,8 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
         }
         free(pts);
     }
+    for (int k = 0; P.front && k < nsets; k++) json_decref(P.front[k]);
+    free(P.front);
     free(done);
     free(errs);
     free(x);

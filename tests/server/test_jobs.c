@@ -55,7 +55,7 @@ static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *u
 }
 
 static th_server srv;
-static long dataset_id;
+static long dataset_id, dataset_bvi_id;
 static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", "--callback-hosts", "127.0.0.1", NULL};
 
 static const char *rotor =
@@ -71,17 +71,17 @@ static double now_s(void)
 }
 
 /* A dataset of engine-made signals (known parameters) at four observers. */
-static char *make_dataset(void)
+static char *make_dataset(int bvi)
 {
     char req[2048], cmd[512];
     snprintf(req, sizeof req,
-             "{\"rotor\":%s,\"condition\":%s,\"samples\":128,\"effects\":{\"bvi\":false},"
+             "{\"rotor\":%s,\"condition\":%s,\"samples\":128,\"effects\":{\"bvi\":%s},"
              "\"params\":{\"gamma0\":1.1,\"C\":1.05,\"T0\":0.97,\"T1s\":-0.04,\"D0\":0.07},"
              "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25,\"label\":\"a\"},"
              "{\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25,\"label\":\"b\"},"
              "{\"azimuth_deg\":120,\"elevation_deg\":45,\"radius_m\":3.25,\"label\":\"c\"},"
              "{\"azimuth_deg\":90,\"elevation_deg\":20,\"radius_m\":3.25,\"label\":\"d\"}]}",
-             rotor, cond);
+             rotor, cond, bvi ? "true" : "false");
     snprintf(cmd, sizeof cmd, "%s/frame timehistory", th_build());
     char *out = NULL;
     if (th_run(cmd, req, &out) != 0) return NULL;
@@ -128,14 +128,19 @@ static int setup(void **state)
     (void)state;
     curl_global_init(CURL_GLOBAL_DEFAULT);
     if (th_server_start(&srv, server_args)) return -1;
-    char *ds = make_dataset();
-    if (!ds) return -1;
-    long st;
-    json_t *j = request_json("POST", "/datasets", ds, NULL, &st, NULL);
-    free(ds);
-    dataset_id = j ? (long)json_integer_value(json_object_get(j, "id")) : 0;
-    json_decref(j);
-    return st == 201 && dataset_id > 0 ? 0 : -1;
+    long ids[2], st = 0;
+    for (int k = 0; k < 2; k++) {
+        char *ds = make_dataset(k);
+        if (!ds) return -1;
+        json_t *j = request_json("POST", "/datasets", ds, NULL, &st, NULL);
+        free(ds);
+        ids[k] = j ? (long)json_integer_value(json_object_get(j, "id")) : 0;
+        json_decref(j);
+        if (st != 201 || ids[k] <= 0) return -1;
+    }
+    dataset_id = ids[0];
+    dataset_bvi_id = ids[1];
+    return 0;
 }
 
 static int teardown(void **state)
@@ -400,6 +405,54 @@ static void test_callback(void **state)
     json_decref(j);
 }
 
+/* A model without bvi fitted to data with BVI cannot match every observer:
+ * the Pareto front between two observer groups trades one group's error for
+ * the other's, and a query picks a point of it with pareto_t. */
+static void test_pareto(void **state)
+{
+    (void)state;
+    char body[512];
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},"
+             "\"pareto\":{\"group_a\":[\"a\",\"d\"],\"group_b\":[\"b\",\"c\"],\"points\":5}}", dataset_bvi_id);
+    long st;
+    json_t *j = request_json("POST", "/identify", body, NULL, &st, NULL);
+    assert_int_equal(st, 202);
+    long id = (long)json_integer_value(json_object_get(j, "job_id"));
+    json_decref(j);
+    j = wait_job(id, 120, NULL);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
+    long model = (long)json_integer_value(json_object_get(j, "model_id"));
+    json_decref(j);
+    char path[64];
+    snprintf(path, sizeof path, "/models/%ld", model);
+    j = request_json("GET", path, NULL, NULL, &st, NULL);
+    json_t *front = json_object_get(json_object_get(json_object_get(json_array_get(json_object_get(j, "points"), 0), "fit"), "pareto"), "front");
+    size_t n = json_array_size(front);
+    printf("  Pareto front: %zu non-dominated points of 5\n", n);
+    assert_true(n >= 2);
+    for (size_t i = 1; i < n; i++) { /* more weight on group a (larger t): group a's error does not grow */
+        json_t *p0 = json_array_get(front, i - 1), *p1 = json_array_get(front, i);
+        assert_true(json_number_value(json_object_get(p1, "t")) > json_number_value(json_object_get(p0, "t")));
+        assert_true(json_number_value(json_object_get(p1, "error_a")) <= json_number_value(json_object_get(p0, "error_a")) + 1e-9);
+        assert_true(json_number_value(json_object_get(p1, "error_b")) >= json_number_value(json_object_get(p0, "error_b")) - 1e-9);
+    }
+    json_decref(j);
+    /* the trade-off picked at query time */
+    double pp[2];
+    for (int k = 0; k < 2; k++) {
+        snprintf(body, sizeof body, "{\"model_id\":%ld,\"condition\":%s,\"pareto_t\":%d,\"samples\":64,"
+                 "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25}]}", model, cond, k);
+        j = request_json("POST", "/timehistory", body, NULL, &st, NULL);
+        assert_int_equal(st, 200);
+        assert_non_null(json_object_get(j, "pareto"));
+        pp[k] = json_number_value(json_object_get(json_object_get(json_array_get(json_object_get(j, "observers"), 0), "metrics"), "oaspl_db"));
+        json_decref(j);
+    }
+    assert_true(fabs(pp[0] - pp[1]) > 1e-6);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -409,6 +462,7 @@ int main(void)
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_events),
         cmocka_unit_test(test_callback),
+        cmocka_unit_test(test_pareto),
         cmocka_unit_test(test_survives_kill9),
     };
     return cmocka_run_group_tests_name("server_jobs", tests, setup, teardown);
