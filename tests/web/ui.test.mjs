@@ -496,6 +496,8 @@ await step('diagnose-and-fix loop end to end on a dataset with a hidden effect (
   await page.waitForSelector(`#dx-model option[value="${job.model_id}"]`, { state: 'attached' });
   await page.selectOption('#dx-model', String(job.model_id));
   await page.selectOption('#dx-dataset', e2eDs);
+  await page.fill('#dx-particles', '12');
+  await page.fill('#dx-iterations', '15');
   await page.click('#dx-run');
   await page.waitForSelector('#dx-candidate-list li', { timeout: 60000 });
   const top = await page.locator('#dx-candidate-list li').evaluateAll((els) => els.slice(0, 3).map((e) => e.dataset.effect));

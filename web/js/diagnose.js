@@ -3,7 +3,7 @@
 // (GET /models/{id}/diagnose), "add this effect and re-identify" (POST /identify with
 // parent_model_id and the effect switched on), and the lineage with its error falling
 // version by version (GET /models/{id}/history).
-import { h, selectField, table, fmt } from './dom.js';
+import { h, selectField, numberField, table, fmt } from './dom.js';
 import { get, post, problemBox } from './api.js';
 import { state, set, cached, loadModels, loadDatasets, uncache } from './state.js';
 import { lineChart } from './charts.js';
@@ -16,6 +16,8 @@ export function mountDiagnose(root) {
   const modelSel = selectField('Model', [], { id: 'dx-model' });
   const dsSel = selectField('Dataset', [], { id: 'dx-dataset' });
   const runBtn = h('button.primary', { type: 'button', id: 'dx-run', text: 'Compare and diagnose' });
+  const partF = numberField('Re-identify: particles (blank = server default)', '', { id: 'dx-particles', min: 4, max: 10000, step: 1 });
+  const iterF = numberField('generations', '', { id: 'dx-iterations', min: 1, max: 100000, step: 1 });
   const status = h('p.note', { role: 'status', 'aria-live': 'polite' });
   const compareBox = h('div#dx-compare'), candBox = h('div#dx-candidates'), histBox = h('div#dx-history');
   const trendBox = h('div'), trendChart = h('div.chart#dx-trend'), obsChart = h('div.chart#dx-observer');
@@ -23,7 +25,7 @@ export function mountDiagnose(root) {
   root.append(h('h2', 'Diagnose and fix'),
     h('p.note', 'Compare a model with a dataset, rank the physical effects it lacks by how much of the residual their signatures explain, ' +
       'add one and re-identify; the history shows the error version by version.'),
-    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn)), status,
+    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn), h('div.controls', partF.el, iterF.el)), status,
     h('div.card', h('h3', 'Where the model fails'), compareBox, trendBox, trendChart, obsChart),
     h('div.card', h('h3', 'Candidate effects, best first'), candBox, job.el),
     h('div.card', h('h3', 'Model history'), histBox));
@@ -108,6 +110,10 @@ export function mountDiagnose(root) {
     try { model = await cached(`/models/${mid}`); } catch (e) { candBox.appendChild(problemBox(e, `GET /models/${mid}`)); return; }
     const effects = { ...(model.effects || {}), [effect]: true };
     const body = { dataset_id: numOrStr(dsSel.select.value), parent_model_id: model.id, mode: model.mode || 'per_condition', effects };
+    const swarm = {};
+    if (partF.input.value) swarm.particles = +partF.input.value;
+    if (iterF.input.value) swarm.iterations = +iterF.input.value;
+    if (Object.keys(swarm).length) body.swarm = swarm;
     for (const b of candBox.querySelectorAll('button.add-effect')) b.disabled = true;
     try {
       const acc = await post('/identify', body);
