@@ -36,6 +36,12 @@ all: deps $(BUILD)/frame-server $(BUILD)/frame
 deps:
 	@sh tools/install-deps.sh
 
+# The numerical core is built for speed: -O3 (vectorisation) and no errno
+# from libm, so loops over sqrt/exp vectorise; ISA-specific kernels use
+# runtime dispatch (target_clones / __builtin_cpu_supports), never -march.
+ENGINE_OPT ?= -O3 -fno-math-errno
+$(BUILD)/obj/engine/%.o: OPT := $(if $(filter -O0 -O1,$(OPT)),$(OPT),$(ENGINE_OPT))
+
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
 	$(CC) $(CFLAGS) -c $< -o $@

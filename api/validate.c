@@ -230,7 +230,7 @@ int api_condition_parse(const json_t *j, const char *path, engine_condition *c, 
     if (need_object(j, path, res) || api_only_keys(j, path, known, res)) return res->status;
     if (api_number(j, "mu", path, 1, 0, 0, 0.999, &c->mu, res) ||
         api_number(j, "mach_hover", path, 1, 0, 1e-3, 0.999, &c->mach_hover, res) ||
-        api_number(j, "ct", path, 1, 0, 1e-6, 0.05, &c->ct, res) ||
+        api_number(j, "ct", path, 1, 0, 0, 0.05, &c->ct, res) || /* 0: prescribed loads only */
         api_number(j, "lambda", path, 1, 0, -0.5, 0.5, &c->lambda, res) ||
         api_number(j, "density_kg_m3", path, 0, 1.225, 0.01, 5, &c->density_kg_m3, res) ||
         api_number(j, "sound_speed_m_s", path, 0, 340.294, 100, 600, &c->sound_speed_m_s, res))
