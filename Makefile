@@ -7,8 +7,9 @@ BUILD   ?= build
 OPT     ?= -O2
 SAN     ?=
 PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka
-CFLAGS  := -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $(OPT) -g -pthread -MMD -MP $(SAN) \
-           -I. $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $(OPT) -g -pthread -MMD -MP $(SAN) \
+           -I. $(PKG_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
 LDFLAGS := $(SAN)
 
@@ -40,7 +41,9 @@ deps:
 # from libm, so loops over sqrt/exp vectorise; ISA-specific kernels use
 # runtime dispatch (target_clones / __builtin_cpu_supports), never -march.
 ENGINE_OPT ?= -O3 -fno-math-errno
-$(BUILD)/obj/engine/%.o: OPT := $(if $(filter -O0 -O1,$(OPT)),$(OPT),$(ENGINE_OPT))
+ifeq ($(filter -O0 -O1,$(OPT)),)
+$(BUILD)/obj/engine/%.o: OPT = $(ENGINE_OPT)
+endif
 
 $(BUILD)/obj/%.o: %.c
 	@mkdir -p $(dir $@)
