@@ -162,6 +162,34 @@ int api_models_get(api_ctx *ctx, const api_request *req, api_response *res)
     return 200;
 }
 
+/* One version of a lineage: its effects, overall error and per-observer
+ * errors of each identified point, so the fall of the error is visible. */
+static int history_cb(const db_model_row *m, void *ud)
+{
+    model_list_ud *u = ud;
+    json_t *v = model_json(u->c, m, 0);
+    json_t *rep = json_object_get(v, "report");
+    json_t *err = json_object_get(rep, "error");
+    json_object_set_new(v, "error", err ? json_incref(err) : json_null());
+    json_t *pts = json_array();
+    db_point_list(u->c, m->id, point_cb, pts);
+    json_t *per = json_array();
+    size_t i;
+    json_t *p;
+    json_array_foreach(pts, i, p) {
+        json_t *fit = json_object_get(p, "fit");
+        json_t *e = json_pack("{s:O,s:O}", "label", json_object_get(p, "label") ? json_object_get(p, "label") : json_null(),
+                              "condition", json_object_get(p, "condition"));
+        if (json_object_get(fit, "error")) json_object_set(e, "error", json_object_get(fit, "error"));
+        if (json_object_get(fit, "observers")) json_object_set(e, "observers", json_object_get(fit, "observers"));
+        json_array_append_new(per, e);
+    }
+    json_decref(pts);
+    json_object_set_new(v, "points", per);
+    json_array_append_new(u->list, v);
+    return 0;
+}
+
 int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
 {
     long long id = need_id(req, res, "model");
@@ -169,7 +197,7 @@ int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     model_list_ud u = {c, json_array(), 0};
-    if (db_model_lineage(c, id, model_cb, &u) != DB_OK || json_array_size(u.list) == 0) {
+    if (db_model_lineage(c, id, history_cb, &u) != DB_OK || json_array_size(u.list) == 0) {
         json_decref(u.list);
         return api_problem(res, API_P_NOT_FOUND, "id", "no model %lld", id);
     }

@@ -32,7 +32,7 @@ static const setting table[] = {
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
     S("--openapi", openapi, "api/openapi.json", "the OpenAPI document served at /openapi.json"),
     S("--callback-hosts", callback_hosts, "", "comma-separated hosts a job's callback_url may name (empty: none)"),
-    I("--threads", threads, "0", 0, 256, "HTTP thread pool size (0 = number of cores, at least 2)"),
+    I("--threads", threads, "0", 0, 256, "HTTP thread pool size (0 = 4 per core, at least 8: a long hemisphere holds its thread)"),
     I("--compute-threads", compute_threads, "0", 0, 256, "threads per hemisphere request (0 = cores)"),
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),
     I("--per-ip-connections", per_ip_connections, "64", 1, 65535, "concurrent connections per client address"),
@@ -120,7 +120,7 @@ int config_load(server_config *c, int argc, char **argv, char *msg, size_t n)
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     if (cores < 1) cores = 1;
     if (!c->workers) c->workers = (int)cores;
-    if (!c->threads) c->threads = cores < 2 ? 2 : (int)cores;
+    if (!c->threads) c->threads = cores * 4 < 8 ? 8 : (int)cores * 4;
     if (!c->compute_threads) c->compute_threads = (int)cores;
     return 0;
 }
