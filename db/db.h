@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define DB_SCHEMA_VERSION 1
+#define DB_SCHEMA_VERSION 2
 
 /* The status list: X(name, value, message). */
 #define DB_STATUS(X)                                         \
@@ -206,5 +206,26 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset,
                 int (*cb)(const db_job_row *row, void *ud), void *ud);
 int db_job_count(db_conn *c, const char *state); /* count by state (NULL = all) */
 void db_job_clear(db_job_row *j);
+
+/* ---- measured hemispheres (imported AAM netCDF spheres, NORAH2 .hem) ----
+ * format is "aam-netcdf" or "norah2-hem"; meta_json and levels_json are
+ * required JSON text (levels: the ART grid and its band levels, as
+ * api/interchange.h documents); condition_json is optional. has_condition
+ * says whether mu, mach_hover, ct, lambda (the governing parameters) are
+ * known; only then are they stored (NULL columns otherwise). */
+typedef struct {
+    int64_t id;
+    char *name, *format, *condition_json, *meta_json, *levels_json, *created_at;
+    int has_condition;
+    double mu, mach_hover, ct, lambda;
+    double radius_m;
+    int nphi, ntheta, nfreq;
+} db_hemisphere_row;
+int64_t db_hemisphere_put(db_conn *c, const db_hemisphere_row *h, char *err, size_t n);
+int db_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out);
+/* Newest first; rows come without levels_json (NULL). */
+int db_hemisphere_list(db_conn *c, int limit, int offset,
+                       int (*cb)(const db_hemisphere_row *row, void *ud), void *ud);
+void db_hemisphere_clear(db_hemisphere_row *h);
 
 #endif

@@ -96,6 +96,26 @@ static const char *const migrations[] = {
     "  updated_at TEXT NOT NULL DEFAULT (" NOW "));"
     "CREATE INDEX jobs_state ON jobs(state, id);"
     "PRAGMA user_version = 1;",
+    /* 2: measured hemispheres imported from AAM netCDF spheres and NORAH2
+     * .hem files (issue 9): governing parameters when known (all four or
+     * none), the file's metadata and its ART-grid band levels as JSON. */
+    "CREATE TABLE hemispheres ("
+    "  id INTEGER PRIMARY KEY,"
+    "  name TEXT NOT NULL,"
+    "  format TEXT NOT NULL CHECK (format IN ('aam-netcdf', 'norah2-hem')),"
+    "  mu REAL, mach_hover REAL, ct REAL, lambda REAL,"
+    "  radius_m REAL NOT NULL CHECK (radius_m > 0),"
+    "  nphi INTEGER NOT NULL CHECK (nphi > 0),"
+    "  ntheta INTEGER NOT NULL CHECK (ntheta > 0),"
+    "  nfreq INTEGER NOT NULL CHECK (nfreq > 0),"
+    "  condition_json TEXT CHECK (condition_json IS NULL OR json_valid(condition_json)),"
+    "  meta_json TEXT NOT NULL CHECK (json_valid(meta_json)),"
+    "  levels_json TEXT NOT NULL CHECK (json_valid(levels_json)),"
+    "  created_at TEXT NOT NULL DEFAULT (" NOW "),"
+    "  CHECK ((mu IS NULL) = (mach_hover IS NULL) AND (mu IS NULL) = (ct IS NULL)"
+    "         AND (mu IS NULL) = (lambda IS NULL)));"
+    "CREATE INDEX hemispheres_condition ON hemispheres(mu, mach_hover, ct, lambda);"
+    "PRAGMA user_version = 2;",
 };
 
 _Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION,

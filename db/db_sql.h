@@ -22,6 +22,10 @@
 #define DB_JOB_COLS DB_JOB_COLS_A "checkpoint" DB_JOB_COLS_B
 #define DB_JOB_COLS_LIST DB_JOB_COLS_A "NULL" DB_JOB_COLS_B
 
+/* The hemisphere columns in db_hemispheres.c's hemi_read() order (levels_json last). */
+#define DB_HEMI_COLS "id, name, format, mu, mach_hover, ct, lambda, radius_m, nphi, ntheta, nfreq, " \
+                     "condition_json, meta_json, created_at"
+
 /* The R*Tree box test shared by the nearest and range queries: ?2..?9 are
  * lo/hi of mu, mach_hover, ct, lambda. Stored boxes are float32, rounded
  * outwards, so the box may admit a few points just outside; callers filter
@@ -116,6 +120,12 @@
     X(JOB_LIST_STATE, "SELECT " DB_JOB_COLS_LIST " FROM jobs WHERE state = ?3 "                   \
                       "ORDER BY id DESC LIMIT ?1 OFFSET ?2")                                      \
     X(JOB_COUNT_ALL, "SELECT count(*) FROM jobs")                                                 \
-    X(JOB_COUNT_STATE, "SELECT count(*) FROM jobs WHERE state = ?1")
+    X(JOB_COUNT_STATE, "SELECT count(*) FROM jobs WHERE state = ?1")                            \
+    X(HEMI_PUT, "INSERT INTO hemispheres(name, format, mu, mach_hover, ct, lambda, radius_m, "    \
+                "nphi, ntheta, nfreq, condition_json, meta_json, levels_json) VALUES (?1, ?2, ?3, " \
+                "?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13)")                                    \
+    X(HEMI_GET, "SELECT " DB_HEMI_COLS ", levels_json FROM hemispheres WHERE id = ?1")            \
+    X(HEMI_LIST, "SELECT " DB_HEMI_COLS ", NULL FROM hemispheres ORDER BY id DESC "               \
+                 "LIMIT ?1 OFFSET ?2")
 
 #endif
