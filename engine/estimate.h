@@ -1,0 +1,138 @@
+/*
+ * estimate.h — estimators of the dependent parameters from the governing
+ * parameters (seed §3.3): nearest neighbour, N-dimensional linear
+ * interpolation on a Delaunay triangulation (qhull), multiquadric radial
+ * basis functions (eq. 3.6) with a linear polynomial tail, and a Bayesian-
+ * regularised neural network (two tanh hidden layers, Levenberg-Marquardt,
+ * MacKay's evidence framework, §3.3.3).
+ *
+ * Every estimator maps x in R^dim (dim <= ESTIMATE_MAX_DIM) to y in R^nout,
+ * component-wise (each output is its own scalar function of x).
+ *
+ * Geometry common to all methods (estimate_fit):
+ *   1. Inputs are normalised per dimension to [-1, 1] by the points' range
+ *      (a dimension with zero spread keeps scale 1: it only centres).
+ *   2. The normalised points' affine hull is found by SVD of the centred
+ *      points: its dimension d is the number of singular values above
+ *      ESTIMATE_RANK_TOL times the largest. A one-parameter sweep is a line
+ *      (d = 1), n coincident points d = 0. Every method works on the d
+ *      coordinates of the projection onto that subspace; a query's distance
+ *      off the subspace makes it "extrapolated" (the data say nothing about
+ *      that direction: every method is constant along it).
+ *   3. The convex hull of the projected points: d = 1 an interval, d >= 2 a
+ *      Delaunay triangulation (qhull "d Qt Qbb" + Qz/Qx), n = d + 1 the
+ *      simplex itself. A query outside it is "extrapolated".
+ *
+ * Methods:
+ *   NEAREST  the point nearest in normalised (full, unprojected) coordinates.
+ *   LINEAR   barycentric interpolation on the simplex containing the query;
+ *            outside the hull, linear extrapolation on the simplex whose
+ *            smallest barycentric coordinate is largest (the nearest facet's
+ *            simplex). d = 1: piecewise linear along the line, end segments
+ *            extended. Exact on affine functions, inside and outside.
+ *   RBF      f(z) = sum_i nu_i sqrt(1 + (eps r_i)^2) + c0 + c . z, with
+ *            sum nu_i = 0 and sum nu_i z_i = 0 (the tail makes the system
+ *            uniquely solvable for multiquadrics and makes extrapolation
+ *            tend to a linear trend). eps chosen per model (shared by the
+ *            outputs) by minimising Rippa's closed-form leave-one-out error
+ *            e_k = a_k / (A^-1)_kk over a log grid ESTIMATE_RBF_EPS_MIN..MAX
+ *            (in normalised units), summed over outputs each divided by its
+ *            variance. Exact at the data sites.
+ *   NEURAL   per output, a d-h1-h2-1 network (tanh, tanh, linear), outputs
+ *            scaled to [-1, 1]; minimises beta E_D + alpha E_W (E_D = 1/2 sum
+ *            of squared errors, E_W = 1/2 sum of squared weights) by
+ *            Levenberg-Marquardt with the Gauss-Newton Hessian
+ *            A = beta J^T J + alpha I; after every accepted step MacKay's
+ *            re-estimation gamma = sum beta l_i / (beta l_i + alpha) over the
+ *            eigenvalues l_i of J^T J, alpha = gamma / (2 E_W),
+ *            beta = (N - gamma) / (2 E_D). Restarts from deterministic
+ *            initial weights (seed + restart); the restart with the largest
+ *            log evidence is kept. When N < W the LM step is solved in the
+ *            N x N form (Woodbury).
+ *
+ * Leave-one-out (every method): with opt.loo set, estimate_fit stores the
+ * error (estimate - value) at each point when the model is fitted without
+ * it: for RBF by Rippa's closed form at the chosen eps; otherwise (and for
+ * RBF where the closed form is undefined, n < d + 2) by refitting the whole
+ * pipeline (normalisation, subspace, method) without the point, up to 400
+ * points (NaN beyond):
+ * estimate_loo() gives them [n][nout], estimate_loo_rms() per output. A
+ * point whose removal leaves nothing to fit from (n = 1) gets NaN.
+ *
+ * Ownership: estimate_fit copies x and y; the returned model is owned by the
+ * caller (estimate_free). Pointers returned by the accessors live as long as
+ * the model. A model is read-only after fit: estimate_eval on one model from
+ * several threads is safe. No globals; qhull runs in a local qhT.
+ *
+ * Errors: NULL / negative return with a one-line message in err[n] (err may
+ * be NULL). GSL return codes are checked (the caller turns GSL's abort
+ * handler off).
+ */
+#ifndef FRAME_ESTIMATE_H
+#define FRAME_ESTIMATE_H
+
+#include <stddef.h>
+
+#define ESTIMATE_MAX_DIM 8
+#define ESTIMATE_MAX_POINTS 2000       /* RBF is O(n^3); linear keeps every simplex */
+#define ESTIMATE_MAX_OUTPUTS 4096
+#define ESTIMATE_RANK_TOL 1e-6         /* affine-hull rank: sigma_k > tol * sigma_max */
+#define ESTIMATE_MERGE_TOL 1e-9        /* coincident points (normalised distance) are merged */
+#define ESTIMATE_HULL_TOL 1e-9         /* barycentric / off-subspace tolerance (normalised units) */
+#define ESTIMATE_RBF_EPS_MIN 0.02
+#define ESTIMATE_RBF_EPS_MAX 20.0
+#define ESTIMATE_RBF_EPS_GRID 41
+
+typedef enum {
+    ESTIMATE_NEAREST = 0,
+    ESTIMATE_LINEAR,
+    ESTIMATE_RBF,
+    ESTIMATE_NEURAL,
+    ESTIMATE_NMETHODS
+} estimate_method;
+
+const char *estimate_method_name(estimate_method m); /* "nearest", "linear", "rbf", "neural" */
+int estimate_method_find(const char *name);          /* method or -1 */
+
+typedef struct {
+    int loo;              /* 1: compute leave-one-out errors at fit time */
+    double rbf_eps;       /* > 0: fixed shape factor (normalised units); 0: by Rippa LOO */
+    int nn_hidden1, nn_hidden2; /* 0: 8 and 8 */
+    int nn_restarts;      /* 0: 3 */
+    int nn_epochs;        /* 0: 300 LM iterations per restart */
+    unsigned long nn_seed;/* deterministic initial weights */
+} estimate_options;
+
+void estimate_options_default(estimate_options *o);
+
+typedef struct estimate_model estimate_model;
+
+/* x [n][dim], y [n][nout] row-major. opt NULL = defaults (no LOO). */
+estimate_model *estimate_fit(estimate_method m, const double *x, const double *y, int n, int dim, int nout,
+                             const estimate_options *opt, char *err, size_t errn);
+void estimate_free(estimate_model *m);
+
+/* y[nout] at xq[dim]; *extrapolated (may be NULL) = 1 outside the convex hull
+ * of the points (or off their affine subspace). */
+int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err,
+                  size_t errn);
+
+/* Whether xq lies in the convex hull of the model's points (1) or not (0). */
+int estimate_inside(const estimate_model *m, const double *xq);
+
+/* Points after merging coincident ones (values averaged), and the merged
+ * index of input point i (LOO rows are per merged point). */
+int estimate_npoints(const estimate_model *m);
+int estimate_point_index(const estimate_model *m, int i);
+int estimate_nout(const estimate_model *m);
+int estimate_subspace_dim(const estimate_model *m);   /* d, the affine-hull dimension */
+estimate_method estimate_get_method(const estimate_model *m);
+double estimate_rbf_shape(const estimate_model *m);   /* eps used (RBF), else 0 */
+/* The NN's effective number of parameters gamma and alpha, beta of output k (NaN if not NN or constant). */
+int estimate_nn_hyper(const estimate_model *m, int k, double *gamma, double *alpha, double *beta);
+/* [n][nout] leave-one-out errors (estimate minus value), or NULL without opt.loo. */
+const double *estimate_loo(const estimate_model *m);
+/* Root-mean-square of the LOO errors of output k over the points (NaN if none). */
+double estimate_loo_rms(const estimate_model *m, int k);
+
+#endif
