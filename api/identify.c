@@ -131,7 +131,7 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
 {
     static const char *const known[] = {"dataset_id", "mode", "effects", "weights", "p", "swarm", "seed",
                                         "parent_model_id", "name", "callback_url", "params", "search",
-                                        "pareto", "conditions", NULL};
+                                        "pareto", "samples", NULL};
     const json_t *b = req->body;
     if (api_only_keys(b, "", known, res)) return res->status;
     long dataset_id, parent = 0, seed;
@@ -141,6 +141,8 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
         api_integer(b, "seed", "", 0, 1, 0, 1L << 62, &seed, res) ||
         api_number(b, "p", "", 0, 2, 1, 64, &p, res))
         return res->status;
+    long samples;
+    if (api_integer(b, "samples", "", 0, 0, 16, 16384, &samples, res)) return res->status;
     const char *mode = json_string_value(json_object_get(b, "mode"));
     if (json_object_get(b, "mode") && (!mode || (strcmp(mode, "per_condition") && strcmp(mode, "shared"))))
         return api_problem(res, API_P_VALIDATION, "mode", "mode must be \"per_condition\" or \"shared\"");
