@@ -19,6 +19,7 @@
 #include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
+#include "api/identify_core.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/fit.h"
@@ -34,18 +35,9 @@
 
 #define ID_MAX_THREADS 64
 #define ID_CKPT_MAGIC 0x46524944u /* "FRID" */
-#define ID_DEFAULT_SAMPLES 512
 #define ID_REFINE_ITER 150
 
-typedef struct {
-    engine_condition cond;
-    char label[128];
-    int nobs, samples, unknown_phase;
-    double period_s;
-    engine_observer *xyz;
-    double *az, *el, *r, *meas, *w, *noise;
-    char (*olabel)[64];
-} id_cond;
+typedef identify_cond id_cond; /* api/identify_core.h */
 
 /* What one thread needs to evaluate a trial on one condition. */
 typedef struct {
@@ -86,109 +78,6 @@ static double now_s(void)
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* Band-limited periodic resampling of x[n] to y[m] (direct DFT: one-off). */
-static void resample(const double *x, int n, double *y, int m)
-{
-    int h = (n < m ? n : m) / 2 - 1;
-    double a[8193], b[8193];
-    if (h > 8192) h = 8192;
-    for (int k = 0; k <= h; k++) {
-        double sa = 0, sb = 0;
-        for (int i = 0; i < n; i++) {
-            double t = 2 * M_PI * k * i / n;
-            sa += x[i] * cos(t);
-            sb += x[i] * sin(t);
-        }
-        a[k] = sa * (k ? 2.0 : 1.0) / n;
-        b[k] = sb * 2.0 / n;
-    }
-    for (int j = 0; j < m; j++) {
-        double s = 0;
-        for (int k = 0; k <= h; k++) {
-            double t = 2 * M_PI * k * j / m;
-            s += a[k] * cos(t) + b[k] * sin(t);
-        }
-        y[j] = s;
-    }
-}
-
-static void remove_mean(double *x, int n)
-{
-    double s = 0;
-    for (int i = 0; i < n; i++) s += x[i];
-    s /= n;
-    for (int i = 0; i < n; i++) x[i] -= s;
-}
-
-/* ---- loading the problem from the job's request and its dataset ---- */
-
-static int cond_load(id_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
-                     int samples_req, char *err, size_t n)
-{
-    api_response res = {0};
-    int rc = api_condition_parse(json_object_get(jc, "condition"), "condition", &c->cond, &res);
-    if (rc) {
-        snprintf(err, n, "dataset condition: %s", json_string_value(json_object_get(res.json, "detail")));
-        api_response_clear(&res);
-        return -1;
-    }
-    snprintf(c->label, sizeof c->label, "%s", json_string_value(json_object_get(jc, "label")));
-    const char *ph = json_string_value(json_object_get(jc, "phase_reference"));
-    c->unknown_phase = ph && strcmp(ph, "unknown") == 0;
-    json_t *obs = json_object_get(jc, "observers");
-    c->nobs = (int)json_array_size(obs);
-    c->period_s = 2 * M_PI * rotor->r.radius_m / (c->cond.mach_hover * c->cond.sound_speed_m_s);
-    int nmax = 0;
-    for (int i = 0; i < c->nobs; i++) {
-        int k = (int)json_array_size(json_object_get(json_array_get(obs, (size_t)i), "pressure_pa"));
-        if (k > nmax) nmax = k;
-    }
-    c->samples = samples_req > 0 ? samples_req : (nmax < ID_DEFAULT_SAMPLES ? nmax : ID_DEFAULT_SAMPLES);
-    if (c->samples % 2) c->samples++;
-    size_t no = (size_t)c->nobs, ns = (size_t)c->samples;
-    c->xyz = calloc(no, sizeof *c->xyz);
-    c->az = calloc(no * 6 + no * ns, sizeof(double));
-    c->olabel = calloc(no, sizeof *c->olabel);
-    if (!c->xyz || !c->az || !c->olabel) return snprintf(err, n, "out of memory"), -1;
-    c->el = c->az + no;
-    c->r = c->el + no;
-    c->w = c->r + no;
-    c->noise = c->w + no;
-    c->meas = c->noise + 2 * no;
-    for (int i = 0; i < c->nobs; i++) {
-        json_t *o = json_array_get(obs, (size_t)i);
-        if (api_observer_position(o, "observer", &c->xyz[i], &c->az[i], &c->el[i], &c->r[i], &res)) {
-            api_response_clear(&res);
-            return snprintf(err, n, "observer %d has no position", i), -1;
-        }
-        const char *lab = json_string_value(json_object_get(o, "label"));
-        snprintf(c->olabel[i], sizeof c->olabel[i], "%s", lab ? lab : "");
-        json_t *pw = json_object_get(o, "weight");
-        c->w[i] = pw ? json_number_value(pw) : 1.0;
-        json_t *wl = lab ? json_object_get(weights, lab) : NULL;
-        if (wl) c->w[i] = json_number_value(wl);
-        c->noise[i] = json_number_value(json_object_get(o, "noise_pa"));
-        json_t *pa = json_object_get(o, "pressure_pa");
-        int k = (int)json_array_size(pa);
-        double *x = malloc(sizeof(double) * (size_t)k);
-        if (!x) return snprintf(err, n, "out of memory"), -1;
-        for (int j = 0; j < k; j++) x[j] = json_number_value(json_array_get(pa, (size_t)j));
-        double *y = c->meas + (size_t)i * ns;
-        if (k == c->samples) memcpy(y, x, sizeof(double) * (size_t)k);
-        else resample(x, k, y, c->samples);
-        free(x);
-        remove_mean(y, c->samples);
-    }
-    return 0;
-}
-
-static void cond_free(id_cond *c)
-{
-    free(c->xyz);
-    free(c->az);
-    free(c->olabel);
 }
 
 /* The searched parameters: given, or every nonlinear parameter the enabled
@@ -300,7 +189,7 @@ static void problem_free(id_problem *P)
     free(P->basis);
     for (int c = 0; P->group && c < P->ncond; c++) free(P->group[c]);
     free(P->group);
-    for (int c = 0; c < P->ncond; c++) cond_free(&P->conds[c]);
+    for (int c = 0; c < P->ncond; c++) identify_cond_free(&P->conds[c]);
     free(P->conds);
     free(P->effects);
     free(P->base);
@@ -698,7 +587,7 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     P->conds = calloc((size_t)P->ncond, sizeof *P->conds);
     long samples = json_integer_value(json_object_get(rq, "samples"));
     for (int i = 0; i < P->ncond; i++)
-        if (cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor, json_object_get(rq, "weights"),
+        if (identify_cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor, json_object_get(rq, "weights"),
                       (int)samples, err, n)) {
             json_decref(ds);
             return -1;

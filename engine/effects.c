@@ -89,25 +89,40 @@ static const effects_effect registry[] = {
 };
 _Static_assert(NP(registry) >= EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");
 
-int effects_count(void) { return NP(registry); }
+/* Effects registered at start-up through effects_register (effects.h), after
+ * the table; written before any thread starts, read-only afterwards. */
+static const effects_effect *registered[EFFECTS_MAX_REGISTERED];
+static int nregistered;
+
+int effects_register(const effects_effect *e)
+{
+    if (!e || !e->name || effects_find(e->name) >= 0 || nregistered >= EFFECTS_MAX_REGISTERED ||
+        e->nparams < 0 || (e->nparams > 0 && !e->params))
+        return -1;
+    registered[nregistered++] = e;
+    return NP(registry) + nregistered - 1;
+}
+
+int effects_count(void) { return NP(registry) + nregistered; }
 
 const effects_effect *effects_get(int i)
 {
-    return (i >= 0 && i < NP(registry)) ? &registry[i] : NULL;
+    if (i >= 0 && i < NP(registry)) return &registry[i];
+    return (i >= NP(registry) && i < effects_count()) ? registered[i - NP(registry)] : NULL;
 }
 
 int effects_find(const char *name)
 {
     if (!name) return -1;
-    for (int i = 0; i < NP(registry); i++)
-        if (strcmp(registry[i].name, name) == 0) return i;
+    for (int i = 0; i < effects_count(); i++)
+        if (strcmp(effects_get(i)->name, name) == 0) return i;
     return -1;
 }
 
 int effects_param_count(void)
 {
     int n = EFFECTS_NCORE;
-    for (int i = 0; i < NP(registry); i++) n += registry[i].nparams;
+    for (int i = 0; i < effects_count(); i++) n += effects_get(i)->nparams;
     return n;
 }
 
@@ -120,12 +135,13 @@ static const effects_param *locate(int i, int *owner)
         return &core_params[i];
     }
     i -= EFFECTS_NCORE;
-    for (int e = 0; e < NP(registry); e++) {
-        if (i < registry[e].nparams) {
+    for (int e = 0; e < effects_count(); e++) {
+        const effects_effect *d = effects_get(e);
+        if (i < d->nparams) {
             if (owner) *owner = e;
-            return &registry[e].params[i];
+            return &d->params[i];
         }
-        i -= registry[e].nparams;
+        i -= d->nparams;
     }
     return NULL;
 }
@@ -154,5 +170,5 @@ void effects_defaults(double *params, unsigned char *effects)
         for (int i = 0; i < n; i++) params[i] = locate(i, NULL)->def;
     }
     if (effects)
-        for (int e = 0; e < NP(registry); e++) effects[e] = (unsigned char)registry[e].default_on;
+        for (int e = 0; e < effects_count(); e++) effects[e] = (unsigned char)effects_get(e)->default_on;
 }

@@ -13,6 +13,10 @@
  * table and (if it adds loads) a const effects_hooks, then add one line to
  * the registry table in engine/effects.c. Parameter indices follow: the core
  * parameters first, then each effect's parameters in registry order.
+ * Alternatively a program (a test, a plug-in build) may hand a descriptor of
+ * its own to effects_register() once at start-up, before any workspace,
+ * parameter vector or thread exists: it joins the registry after the table
+ * (README.md, "Adding a physical effect").
  */
 #ifndef FRAME_EFFECTS_H
 #define FRAME_EFFECTS_H
@@ -93,6 +97,15 @@ enum {
 #define EFFECTS_P_TNS(n) (EFFECTS_P_T0 + 2 * (n))
 #define EFFECTS_P_DNC(n) (EFFECTS_P_D0 + 2 * (n) - 1)
 #define EFFECTS_P_DNS(n) (EFFECTS_P_D0 + 2 * (n))
+
+/* Registers an effect defined outside the table (static storage, owned by
+ * the caller for the life of the process). Call only at start-up, before any
+ * thread reads the registry and before any parameter vector is sized: the
+ * parameter count grows by e->nparams. Returns the new effect's index, or -1
+ * (NULL, duplicate name, bad parameter table, or EFFECTS_MAX_REGISTERED
+ * reached). */
+#define EFFECTS_MAX_REGISTERED 8
+int effects_register(const effects_effect *e);
 
 int effects_count(void);
 const effects_effect *effects_get(int i);

@@ -1,0 +1,79 @@
+/* identify_core.h — the pieces of identification that diagnostics reuse:
+ * a dataset condition loaded into engine terms (observers, measured
+ * revolutions resampled to the fit's sample count, weights, noise), and a
+ * solver that evaluates a parameter vector on a set of conditions with the
+ * loading harmonics solved by linear least squares (engine/fit.h), as the
+ * identification job's trial does, and can re-fit the nonlinear parameters
+ * by a short warm-started Nelder-Mead (the confirmation re-fit of
+ * GET /models/{id}/diagnose).
+ *
+ * Ownership: identify_cond owns its arrays (identify_cond_free). An
+ * identify_solver borrows the rotor and the conditions (they must outlive
+ * it) and owns its engine workspaces and buffers (identify_solver_free).
+ * Single-threaded: one solver per thread. */
+#ifndef FRAME_API_IDENTIFY_CORE_H
+#define FRAME_API_IDENTIFY_CORE_H
+
+#include "api/validate.h"
+#include "engine/fit.h"
+
+#define IDENTIFY_DEFAULT_SAMPLES 512
+
+typedef struct {
+    engine_condition cond;
+    char label[128];
+    int nobs, samples, unknown_phase;
+    double period_s;
+    engine_observer *xyz;
+    double *az, *el, *r, *meas, *w, *noise; /* meas [nobs * samples], mean removed */
+    char (*olabel)[64];
+} identify_cond;
+
+/* One dataset condition (CONTRACT.md) at samples_req samples per revolution
+ * (0: the records' length, at most IDENTIFY_DEFAULT_SAMPLES); weights maps
+ * observer labels to weights (may be NULL). */
+int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                       int samples_req, char *err, size_t n);
+void identify_cond_free(identify_cond *c);
+
+typedef struct {
+    const api_rotor *rotor;
+    identify_cond *conds;      /* borrowed [ncond] */
+    int ncond;
+    double p;                  /* error norm (eq. 3.1) */
+    int harm0, nharm;          /* loading harmonics solved: params[harm0 .. harm0 + nharm) */
+    size_t rows;               /* sum of nobs * samples */
+    engine_workspace **ws;     /* [ncond] */
+    fit_shift_workspace **shift; /* [ncond], NULL where the phase is known */
+    fit_linear_workspace *lin;
+    double *basis;             /* [nharm][rows] column-major, last solve */
+    double *rest;              /* [rows] pressure without the loading harmonics, last solve */
+    double *model;             /* [rows] the model of the last evaluation */
+    double *meas;              /* [rows] the measurement (aligned for unknown phase) */
+    double *roww, *target, *norms; /* scratch; norms [sum nobs] per observer of the last call */
+    double *q;                 /* [effects_param_count()] scratch parameter vector */
+    long evaluations;
+} identify_solver;
+
+/* A solver for conditions conds[0 .. ncond), nharm = 0 when the loading
+ * effect is off. NULL with err filled on failure. */
+identify_solver *identify_solver_alloc(const api_rotor *rotor, identify_cond *conds, int ncond, double p,
+                                       const unsigned char *effects, char *err, size_t n);
+void identify_solver_free(identify_solver *s);
+
+/* The combined error sum_c sum_o w_o ||model - meas||_p of params on every
+ * condition (the same error the identification job reports). solve = 1:
+ * the loading harmonics are solved first (written into solved, which may be
+ * NULL; solved may equal params); 0: params are used as given. Unknown-phase
+ * records are aligned to the model (align = 1) or kept as last aligned.
+ * s->model holds the model afterwards. NAN on an engine failure. */
+double identify_solver_error(identify_solver *s, const double *params, const unsigned char *effects, int solve,
+                             int align, double *solved);
+
+/* Warm-started Nelder-Mead over params[idx[0..nidx)] in [lo, hi] (harmonics
+ * solved at each trial), at most max_iter iterations; params (in/out)
+ * receives the best vector with its harmonics; returns its error. */
+double identify_solver_refit(identify_solver *s, double *params, const unsigned char *effects, const int *idx,
+                             int nidx, const double *lo, const double *hi, int max_iter);
+
+#endif
