@@ -13,6 +13,7 @@
 #include "engine/fwh.h"
 
 #include <math.h>
+#include <stddef.h>
 
 static inline double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
@@ -39,18 +40,21 @@ double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
     return tau;
 }
 
-/* The kernel loop is written over plain arrays so that it vectorises; the
- * clones let the loader pick AVX2/FMA where the CPU has it. */
+/* The kernel loop is written over plain arrays, branch-free (one body
+ * specialised for the thickness-only and the full outputs), so that it
+ * vectorises; the clones let the loader pick AVX-512 or AVX2/FMA where the
+ * CPU has it (runtime dispatch, never -march). */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__)
-#define FWH_CLONES __attribute__((target_clones("avx2", "default")))
+#define FWH_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
 #else
 #define FWH_CLONES
 #endif
 
-FWH_CLONES
-void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
-                double zeta, const double *cs, const double *sn, int n, double tau0,
-                const fwh_kernel_out *out)
+static inline __attribute__((always_inline)) void
+kernel_body(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+            const double *restrict cs, const double *restrict sn, int n, double tau0, double *restrict ot,
+            double *restrict oq, double *restrict o1n, double *restrict o2n, double *restrict o1p,
+            double *restrict o2p, double *restrict o1r, const int dip)
 {
     const double c = m->c, ic = 1.0 / c, s = f->rate, s2 = s * s;
     const double ux = m->u[0], uy = m->u[1], uz = m->u[2];
@@ -59,54 +63,53 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
     /* observer relative to the hub, and the constant part e3 zeta */
     double xr[3];
     for (int k = 0; k < 3; k++) xr[k] = x[k] - f->h[k] - f->e3[k] * zeta;
-    const double *e1 = f->e1, *e2 = f->e2, *e3 = f->e3;
-    double *ot = out->t, *oq = out->q, *o1n = out->k1n, *o2n = out->k2n, *o1p = out->k1p, *o2p = out->k2p,
-           *o1r = out->k1r;
+    const double e10 = f->e1[0], e11 = f->e1[1], e12 = f->e1[2];
+    const double e20 = f->e2[0], e21 = f->e2[1], e22 = f->e2[2];
+    const double e30 = f->e3[0], e31 = f->e3[1], e32 = f->e3[2];
+    const double xr0 = xr[0], xr1 = xr[1], xr2 = xr[2];
     for (int i = 0; i < n; i++) {
         const double co = cs[i], si = sn[i];
         /* in-plane position P = rho e_r + xi e_phi, e_r = (co, si), e_phi = (-si, co) */
         const double p1 = rho * co - xi * si, p2 = rho * si + xi * co;
-        double Y[3], V[3], A[3], J[3];
-        for (int k = 0; k < 3; k++) {
-            double yk = p1 * e1[k] + p2 * e2[k];     /* position rel. hub, in plane */
-            double vk = s * (-p2 * e1[k] + p1 * e2[k]); /* e3 x P times rate */
-            Y[k] = yk;
-            A[k] = -s2 * yk;
-            J[k] = -s2 * vk;
-            V[k] = vk - m->u[k];                     /* velocity relative to the medium */
-        }
-        double d0 = xr[0] - Y[0], d1 = xr[1] - Y[1], d2 = xr[2] - Y[2];
+        const double Y0 = p1 * e10 + p2 * e20, Y1 = p1 * e11 + p2 * e21, Y2 = p1 * e12 + p2 * e22;
+        const double v0 = s * (-p2 * e10 + p1 * e20), v1 = s * (-p2 * e11 + p1 * e21),
+                     v2 = s * (-p2 * e12 + p1 * e22); /* e3 x P times rate */
+        const double A0 = -s2 * Y0, A1 = -s2 * Y1, A2 = -s2 * Y2;
+        const double J0 = -s2 * v0, J1 = -s2 * v1, J2 = -s2 * v2;
+        const double V0 = v0 - ux, V1 = v1 - uy, V2 = v2 - uz; /* velocity relative to the medium */
+        double d0 = xr0 - Y0, d1 = xr1 - Y1, d2 = xr2 - Y2;
         double du = d0 * ux + d1 * uy + d2 * uz, dd = d0 * d0 + d1 * d1 + d2 * d2;
         double g = (sqrt(du * du + a2 * dd) - du) * ia2;
         double R0 = d0 - ux * g, R1 = d1 - uy * g, R2 = d2 - uz * g;
         double r = c * g, ir = 1.0 / r;
         double h0 = R0 * ir, h1 = R1 * ir, h2 = R2 * ir; /* unit radiation vector */
-        double Vr = V[0] * h0 + V[1] * h1 + V[2] * h2;
-        double VV = V[0] * V[0] + V[1] * V[1] + V[2] * V[2];
-        double Ar = A[0] * h0 + A[1] * h1 + A[2] * h2;
-        double Jr = J[0] * h0 + J[1] * h1 + J[2] * h2;
-        double VA = V[0] * A[0] + V[1] * A[1] + V[2] * A[2];
+        double Vr = V0 * h0 + V1 * h1 + V2 * h2;
+        double VV = V0 * V0 + V1 * V1 + V2 * V2;
+        double Ar = A0 * h0 + A1 * h1 + A2 * h2;
         double Mr = Vr * ic, omr = 1.0 - Mr, iomr = 1.0 / omr;
-        double D = r * omr, iD = 1.0 / D;
-        double rd = -Vr;                                   /* dr/dtau */
-        double Dd = rd + (VV - r * Ar) * ic;               /* dD/dtau */
-        double rdd = -Ar + (VV - Vr * Vr) * ir;            /* d2r/dtau2 */
-        double Ddd = rdd + (3.0 * VA - r * Jr) * ic;       /* d2D/dtau2 */
-        double iD3 = iD * iD * iD;
-        if (ot) ot[i] = tau0 + i * dphi + g;
-        if (oq) oq[i] = k4pi * r * iD * (-(rd * Dd + r * Ddd) * iD3 + 3.0 * r * Dd * Dd * iD3 * iD);
-        if (o1n) {
+        ot[i] = tau0 + i * dphi + g;
+        if (!dip) {
+            double Jr = J0 * h0 + J1 * h1 + J2 * h2;
+            double VA = V0 * A0 + V1 * A1 + V2 * A2;
+            double D = r * omr, iD = 1.0 / D;
+            double rd = -Vr;                             /* dr/dtau */
+            double Dd = rd + (VV - r * Ar) * ic;         /* dD/dtau */
+            double rdd = -Ar + (VV - Vr * Vr) * ir;      /* d2r/dtau2 */
+            double Ddd = rdd + (3.0 * VA - r * Jr) * ic; /* d2D/dtau2 */
+            double iD3 = iD * iD * iD;
+            oq[i] = k4pi * r * iD * (-(rd * Dd + r * Ddd) * iD3 + 3.0 * r * Dd * Dd * iD3 * iD);
+        } else {
             double M2 = VV * ic * ic;
             double c1 = k4pi * ic * ir * iomr * iomr;                 /* K1 = c1 r^ */
             double c2 = k4pi * ir * ir * iomr * iomr;                 /* (r^ - M) term */
             double c3 = k4pi * (r * Ar * ic + c * (Mr - M2)) * ic * ir * ir * iomr * iomr * iomr; /* r^ term */
-            double hn = h0 * e3[0] + h1 * e3[1] + h2 * e3[2];
-            double Mn = (V[0] * e3[0] + V[1] * e3[1] + V[2] * e3[2]) * ic;
+            double hn = h0 * e30 + h1 * e31 + h2 * e32;
+            double Mn = (V0 * e30 + V1 * e31 + V2 * e32) * ic;
             /* e_phi, e_r in the hub frame */
-            double ep0 = -si * e1[0] + co * e2[0], ep1 = -si * e1[1] + co * e2[1], ep2 = -si * e1[2] + co * e2[2];
-            double er0 = co * e1[0] + si * e2[0], er1 = co * e1[1] + si * e2[1], er2 = co * e1[2] + si * e2[2];
+            double ep0 = -si * e10 + co * e20, ep1 = -si * e11 + co * e21, ep2 = -si * e12 + co * e22;
+            double er0 = co * e10 + si * e20, er1 = co * e11 + si * e21, er2 = co * e12 + si * e22;
             double hp = h0 * ep0 + h1 * ep1 + h2 * ep2, hr = h0 * er0 + h1 * er1 + h2 * er2;
-            double Mp = (V[0] * ep0 + V[1] * ep1 + V[2] * ep2) * ic;
+            double Mp = (V0 * ep0 + V1 * ep1 + V2 * ep2) * ic;
             o1n[i] = c1 * hn;
             o2n[i] = c2 * (hn - Mn) + c3 * hn;
             o1p[i] = c1 * hp;
@@ -116,25 +119,68 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
     }
 }
 
-/* 4-point Lagrange weights at q on nodes x0..x3. */
-static inline void lagrange4(double q, double x0, double x1, double x2, double x3, double *w)
+FWH_CLONES
+static void kernel_thin(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
+                        double zeta, const double *cs, const double *sn, int n, double tau0, double *ot,
+                        double *oq)
 {
-    double a = q - x0, b = q - x1, cc = q - x2, d = q - x3;
-    w[0] = b * cc * d / ((x0 - x1) * (x0 - x2) * (x0 - x3));
-    w[1] = a * cc * d / ((x1 - x0) * (x1 - x2) * (x1 - x3));
-    w[2] = a * b * d / ((x2 - x0) * (x2 - x1) * (x2 - x3));
-    w[3] = a * b * cc / ((x3 - x0) * (x3 - x1) * (x3 - x2));
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, oq, NULL, NULL, NULL, NULL, NULL, 0);
 }
 
-/* Periodically extended node j (any integer). */
-static inline double text(const double *t, int n, double period, int j)
+FWH_CLONES
+static void kernel_dipole(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
+                          double zeta, const double *cs, const double *sn, int n, double tau0, double *ot,
+                          double *o1n, double *o2n, double *o1p, double *o2p, double *o1r)
 {
-    int wrap = 0;
-    while (j < 0) { j += n; wrap--; }
-    while (j >= n) { j -= n; wrap++; }
-    return t[j] + wrap * period;
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, NULL, o1n, o2n, o1p, o2p, o1r, 1);
 }
 
+/* Chunks of at most FWH_CHUNK samples when the caller does not want some
+ * outputs (written to a stack scratch instead). */
+#define FWH_CHUNK 256
+
+void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
+                double zeta, const double *cs, const double *sn, int n, double tau0,
+                const fwh_kernel_out *out)
+{
+    const int thick = out->q != NULL || !out->k1n, dip = out->k1n != NULL;
+    if (out->t && (!thick || out->q) && (!dip || (out->k2n && out->k1p && out->k2p && out->k1r))) {
+        if (thick) kernel_thin(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out->t, out->q);
+        if (dip)
+            kernel_dipole(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out->t, out->k1n, out->k2n, out->k1p,
+                          out->k2p, out->k1r);
+        return;
+    }
+    /* some outputs not wanted: chunks through scratch (same values) */
+    const double dphi = 2.0 * M_PI / n / f->rate;
+    double sc[7][FWH_CHUNK];
+    for (int i0 = 0; i0 < n; i0 += FWH_CHUNK) {
+        const int nc = n - i0 < FWH_CHUNK ? n - i0 : FWH_CHUNK;
+        double *o[7] = {out->t, out->q, out->k1n, out->k2n, out->k1p, out->k2p, out->k1r};
+        double *p[7];
+        for (int k = 0; k < 7; k++) p[k] = o[k] ? o[k] + i0 : sc[k];
+        /* the body's time origin: sample i0 of the full grid */
+        double t0 = tau0 + i0 * dphi;
+        /* the kernels use cs/sn of the chunk; the reception time grid step
+         * is 2 pi / n / rate of the full grid, so pass n through a shifted
+         * origin and correct the step below */
+        if (thick) kernel_thin(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[1]);
+        if (dip)
+            kernel_dipole(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[2], p[3], p[4], p[5],
+                          p[6]);
+        if (o[0]) {
+            const double dchunk = 2.0 * M_PI / nc / f->rate;
+            for (int i = 0; i < nc; i++) p[0][i] += t0 + i * (dphi - dchunk);
+        }
+    }
+}
+
+/* Two passes: the interval of every query (a merge, scalar), then the
+ * 4-point Lagrange weights (branch-free, one division per query, so the
+ * loop vectorises). The node products D_a = prod_{b != a} (x_a - x_b) are
+ * of order h^3 (h the node spacing), their product h^12 stays far from
+ * underflow for any grid the engine allows. */
+FWH_CLONES
 void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
                  double *w)
 {
@@ -157,9 +203,25 @@ void fwh_stencil(const double *t, int n, double period, double q0, double dq, in
             while (j + 1 < n && t[j + 1] <= q) j++;
         }
         prev = q;
-        lagrange4(q, text(t, n, period, j - 1), t[j], text(t, n, period, j + 1),
-                  text(t, n, period, j + 2), &w[4 * k]);
-        idx[k] = j == 0 ? n - 1 : j - 1;
+        idx[k] = j;
+        w[4 * k] = q;
+    }
+    for (int k = 0; k < nq; k++) {
+        const int jj = idx[k];
+        const double q = w[4 * k];
+        const int b0 = jj < 1, b2 = jj + 1 >= n, b3 = jj + 2 >= n; /* wrapped nodes */
+        const int i0 = jj - 1 + b0 * n, i2 = jj + 1 - b2 * n, i3 = jj + 2 - b3 * n;
+        const double x0 = t[i0] - b0 * period, x1 = t[jj];
+        const double x2 = t[i2] + b2 * period, x3 = t[i3] + b3 * period;
+        const double a = q - x0, b = q - x1, cc = q - x2, d = q - x3;
+        const double d01 = x0 - x1, d02 = x0 - x2, d03 = x0 - x3, d12 = x1 - x2, d13 = x1 - x3, d23 = x2 - x3;
+        const double D0 = d01 * d02 * d03, D1 = -d01 * d12 * d13, D2 = d02 * d12 * d23, D3 = -d03 * d13 * d23;
+        const double D01 = D0 * D1, D23 = D2 * D3, inv = 1.0 / (D01 * D23);
+        w[4 * k] = b * cc * d * (D1 * D23) * inv;
+        w[4 * k + 1] = a * cc * d * (D0 * D23) * inv;
+        w[4 * k + 2] = a * b * d * (D01 * D3) * inv;
+        w[4 * k + 3] = a * b * cc * (D01 * D2) * inv;
+        idx[k] = i0;
     }
 }
 
