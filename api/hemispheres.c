@@ -1,24 +1,304 @@
-/* hemispheres.c — measured hemispheres imported from AAM netCDF or NORAH2
- * .hem files (issue 9). */
+/* hemispheres.c — measured hemispheres imported from AAM netCDF spheres or
+ * NORAH2 .hem tables (issue 9).
+ *
+ * POST /hemispheres   body: the file, Content-Type application/x-netcdf (or
+ *                     application/netcdf; application/octet-stream with the
+ *                     CDF signature) or text/plain (.hem); query: name, and
+ *                     the governing parameters mu, mach_hover, ct, lambda
+ *                     (all four or none; a FRAME-written file carries them)
+ *                     → 201 {id, ...} with Location.
+ * GET /hemispheres    list, newest first (limit, offset).
+ * GET /hemispheres/{id}  levels on the file's ART grid and its metadata;
+ *                     ?grid=frame resamples the band sum (OASPL) onto
+ *                     FRAME's azimuth x elevation grid (radius_m,
+ *                     azimuth_step_deg, elevation_step_deg, elevation_min_deg,
+ *                     elevation_max_deg as /hemisphere), lossless, in the
+ *                     /hemisphere JSON shape, for side-by-side views. */
 #include "api/handlers.h"
+#include "api/interchange.h"
 
-int api_hemispheres_list(api_ctx *ctx, const api_request *req, api_response *res)
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static int paging(const api_request *req, api_response *res, int *limit, int *offset)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /hemispheres", 9);
+    char buf[32], *end;
+    *limit = 50, *offset = 0;
+    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 1 || v > 1000) return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
+        *limit = (int)v;
+    }
+    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 0 || v > 100000000)
+            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
+        *offset = (int)v;
+    }
+    return 0;
+}
+
+/* A query number: 0 absent, 1 present and valid, -1 invalid (problem set). */
+static int query_number(const api_request *req, const char *key, double lo, double hi, double *v, api_response *res)
+{
+    char buf[64], *end;
+    if (!api_query_get(req->query, key, buf, sizeof buf)) return 0;
+    errno = 0;
+    *v = strtod(buf, &end);
+    if (end == buf || *end || errno || !isfinite(*v) || *v < lo || *v > hi)
+        return api_problem(res, API_P_VALIDATION, key, "%s must be a number in %g..%g", key, lo, hi), -1;
+    return 1;
+}
+
+/* mu, mach_hover, ct, lambda from the query (all or none), else from a
+ * FRAME-written file's metadata. */
+static int import_condition(const api_request *req, const interchange_sphere *s, db_hemisphere_row *h,
+                            json_t **cond, api_response *res)
+{
+    static const char *const key[4] = {"mu", "mach_hover", "ct", "lambda"};
+    static const double lo[4] = {0, 0.01, 1e-5, -0.5}, hi[4] = {1.5, 1.5, 0.1, 0.5};
+    double g[4];
+    int got = 0;
+    for (int i = 0; i < 4; i++) {
+        int r = query_number(req, key[i], lo[i], hi[i], &g[i], res);
+        if (r < 0) return res->status;
+        got += r;
+    }
+    if (got && got < 4)
+        return api_problem(res, API_P_VALIDATION, "mu", "give all four governing parameters (mu, mach_hover, ct, lambda) or none");
+    json_t *fm = json_object_get(json_object_get(s->meta, "attributes"), "frame_metadata");
+    if (!fm) fm = json_object_get(s->meta, "frame_metadata");
+    json_t *fc = json_object_get(fm, "condition");
+    if (got == 4) {
+        *cond = json_pack("{s:f,s:f,s:f,s:f,s:s}", "mu", g[0], "mach_hover", g[1], "ct", g[2], "lambda", g[3], "source",
+                          "query");
+    } else if (json_is_object(fc)) {
+        for (int i = 0; i < 4; i++) g[i] = json_number_value(json_object_get(fc, key[i]));
+        *cond = json_deep_copy(fc);
+        json_object_set_new(*cond, "source", json_string("file (FRAME metadata)"));
+        got = 4;
+    }
+    if (got == 4) {
+        h->has_condition = 1;
+        h->mu = g[0], h->mach_hover = g[1], h->ct = g[2], h->lambda = g[3];
+    }
+    return 0;
+}
+
+static int import_read(const api_request *req, interchange_sphere *s, api_response *res)
+{
+    const char *ct = req->content_type ? req->content_type : "";
+    const char *b = req->raw_body;
+    size_t n = req->raw_len;
+    int cdf = b && n >= 4 && memcmp(b, "CDF", 3) == 0;
+    int nc = strncmp(ct, "application/x-netcdf", 20) == 0 || strncmp(ct, "application/netcdf", 18) == 0 ||
+             (strncmp(ct, "application/octet-stream", 24) == 0 && cdf);
+    int text = strncmp(ct, "text/plain", 10) == 0;
+    if (!nc && !text)
+        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type",
+                           "send an AAM sphere as application/x-netcdf or a NORAH2 .hem as text/plain, not %s",
+                           ct[0] ? ct : "no content type");
+    if (!b || !n) return api_problem(res, API_P_VALIDATION, "body", "the body is empty: send the file itself");
+    char err[256] = "";
+    int rc = nc ? interchange_read_aam(b, n, s, err, sizeof err) : interchange_read_hem(b, n, s, err, sizeof err);
+    if (rc) return api_problem(res, API_P_VALIDATION, "body", "not a usable %s file: %s", nc ? "AAM netCDF" : "NORAH2 .hem", err);
+    return 0;
+}
+
+static int count_missing(const interchange_sphere *s)
+{
+    int m = 0;
+    for (size_t c = 0; c < (size_t)s->nphi * s->ntheta * s->nfreq; c++) m += isnan(s->level_db[c]);
+    return m;
+}
+
+static void default_name(const interchange_sphere *s, char *out, size_t n)
+{
+    const char *t = json_string_value(json_object_get(json_object_get(s->meta, "attributes"), "title"));
+    snprintf(out, n, "%s", t && t[0] ? t : strcmp(s->format, "norah2-hem") == 0 ? "NORAH2 hemisphere" : "AAM sphere");
+}
+
+static int import_store(api_ctx *ctx, const api_request *req, interchange_sphere *s, api_response *res)
+{
+    char name[201];
+    if (!api_query_get(req->query, "name", name, sizeof name)) default_name(s, name, sizeof name);
+    if (!name[0]) return api_problem(res, API_P_VALIDATION, "name", "name must not be empty");
+    db_hemisphere_row h = {0};
+    json_t *cond = NULL;
+    if (import_condition(req, s, &h, &cond, res)) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) {
+        json_decref(cond);
+        return res->status;
+    }
+    double t, rh, p;
+    int absorbed = interchange_absorption(s, &t, &rh, &p);
+    json_object_set_new(s->meta, "levels_include_absorption",
+                        absorbed ? json_pack("{s:f,s:f,s:f,s:f}", "to_radius_m", s->radius_m, "temperature_k", t,
+                                             "relative_humidity_pct", rh, "pressure_pa", p)
+                                 : json_false());
+    json_object_set_new(s->meta, "cells", json_string("measured or as the file says; -999 / NOVALUE cells are "
+                                                      "missing (null in levels_db)"));
+    json_t *lv = interchange_levels_json(s);
+    char *lv_s = json_dumps(lv, JSON_COMPACT | JSON_REAL_PRECISION(10));
+    char *meta_s = json_dumps(s->meta, JSON_COMPACT | JSON_REAL_PRECISION(12));
+    char *cond_s = cond ? json_dumps(cond, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL;
+    json_decref(lv);
+    h.name = name, h.format = (char *)s->format, h.meta_json = meta_s, h.levels_json = lv_s,
+    h.condition_json = cond_s, h.radius_m = s->radius_m, h.nphi = s->nphi, h.ntheta = s->ntheta, h.nfreq = s->nfreq;
+    char err[256] = "";
+    int64_t id = lv_s && meta_s ? db_hemisphere_put(c, &h, err, sizeof err) : DB_EIO;
+    free(lv_s), free(meta_s), free(cond_s);
+    if (id <= 0) {
+        json_decref(cond);
+        return api_problem(res, API_P_INTERNAL, NULL, "cannot store the hemisphere: %s", err);
+    }
+    res->status = 201;
+    snprintf(res->location, sizeof res->location, "/hemispheres/%lld", (long long)id);
+    res->json = json_pack("{s:I,s:s,s:s,s:f,s:i,s:i,s:i,s:i,s:o}", "id", (json_int_t)id, "name", name, "format",
+                          s->format, "radius_m", s->radius_m, "phi", s->nphi, "theta", s->ntheta, "frequencies",
+                          s->nfreq, "missing_cells", count_missing(s), "condition", cond ? cond : json_null());
+    return 201;
 }
 
 int api_hemispheres_import(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /hemispheres", 9);
+    interchange_sphere s = {0};
+    if (import_read(req, &s, res)) return res->status;
+    import_store(ctx, req, &s, res);
+    interchange_sphere_free(&s);
+    return res->status;
+}
+
+static json_t *parse_or_null(const char *s)
+{
+    json_t *j = s ? json_loads(s, 0, NULL) : NULL;
+    return j ? j : json_null();
+}
+
+static int row_cb(const db_hemisphere_row *r, void *ud)
+{
+    json_array_append_new(ud, json_pack("{s:I,s:s,s:s,s:f,s:i,s:i,s:i,s:o,s:s?}", "id", (json_int_t)r->id, "name",
+                                        r->name ? r->name : "", "format", r->format ? r->format : "", "radius_m",
+                                        r->radius_m, "phi", r->nphi, "theta", r->ntheta, "frequencies", r->nfreq,
+                                        "condition", parse_or_null(r->condition_json), "created_at", r->created_at));
+    return 0;
+}
+
+int api_hemispheres_list(api_ctx *ctx, const api_request *req, api_response *res)
+{
+    int limit, offset;
+    if (paging(req, res, &limit, &offset)) return res->status;
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    json_t *list = json_array();
+    if (db_hemisphere_list(c, limit, offset, row_cb, list) != DB_OK) {
+        json_decref(list);
+        return api_problem(res, API_P_INTERNAL, NULL, "cannot list the hemispheres");
+    }
+    res->json = json_pack("{s:o,s:i,s:i}", "hemispheres", list, "limit", limit, "offset", offset);
+    return res->status = 200;
+}
+
+/* FRAME's azimuth and elevation of every ART cell, and the band sum. */
+static void add_frame_angles(json_t *out, const json_t *lv)
+{
+    json_t *phi = json_object_get(lv, "phi_deg"), *theta = json_object_get(lv, "theta_deg");
+    json_t *levels = json_object_get(lv, "levels_db");
+    json_t *az = json_array(), *el = json_array(), *sum = json_array();
+    for (size_t i = 0; i < json_array_size(phi); i++) {
+        json_t *ra = json_array(), *re = json_array(), *rs = json_array();
+        for (size_t j = 0; j < json_array_size(theta); j++) {
+            double a, e, l[1100];
+            interchange_frame_from_art(json_number_value(json_array_get(theta, j)),
+                                       json_number_value(json_array_get(phi, i)), &a, &e);
+            json_array_append_new(ra, json_real(round(a * 1e6) / 1e6));
+            json_array_append_new(re, json_real(round(e * 1e6) / 1e6));
+            json_t *cell = json_array_get(json_array_get(levels, i), j);
+            int nf = (int)json_array_size(cell) < 1100 ? (int)json_array_size(cell) : 1100;
+            for (int k = 0; k < nf; k++) {
+                json_t *v = json_array_get(cell, (size_t)k);
+                l[k] = json_is_number(v) ? json_number_value(v) : NAN;
+            }
+            double s = bands_sum_db(l, nf);
+            json_array_append_new(rs, isfinite(s) ? json_real(round(s * 1e4) / 1e4) : json_null());
+        }
+        json_array_append_new(az, ra), json_array_append_new(el, re), json_array_append_new(sum, rs);
+    }
+    json_object_set_new(out, "frame_azimuth_deg", az);
+    json_object_set_new(out, "frame_elevation_deg", el);
+    json_object_set_new(out, "band_sum_db", sum);
+}
+
+static int get_frame_grid(api_ctx *ctx, const api_request *req, long long id, double radius_m, api_response *res)
+{
+    static const char *const keys[] = {"radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
+                                       "elevation_max_deg"};
+    json_t *q = json_object();
+    for (int i = 0; i < 5; i++) {
+        double v;
+        int r = query_number(req, keys[i], -1e5, 1e5, &v, res);
+        if (r < 0) return json_decref(q), res->status;
+        if (r) json_object_set_new(q, keys[i], json_real(v));
+    }
+    compute_grid_spec spec;
+    int rc = compute_grid_parse(q, radius_m, &spec, res);
+    json_decref(q);
+    if (rc) return res->status;
+    interchange_band_grid g;
+    if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) return res->status;
+    json_t *az = json_array(), *el = json_array(), *rows = json_array();
+    for (int j = 0; j < g.naz; j++) json_array_append_new(az, json_real(g.az[j]));
+    for (int i = 0; i < g.nel; i++) {
+        json_array_append_new(el, json_real(g.el[i]));
+        json_t *row = json_array();
+        for (int j = 0; j < g.naz; j++) {
+            double v = g.oaspl_db[(size_t)i * g.naz + j];
+            json_array_append_new(row, isfinite(v) ? json_real(v) : json_null());
+        }
+        json_array_append_new(rows, row);
+    }
+    res->json = json_pack("{s:I,s:o,s:o,s:o,s:s,s:f,s:s}", "id", (json_int_t)id, "azimuth_deg", az, "elevation_deg",
+                          el, "levels_db", rows, "metric", "oaspl", "radius_m", g.radius_m, "note",
+                          "band sum of the stored levels, any absorption they include removed, moved by spherical "
+                          "spreading; null where the file has no value");
+    interchange_band_grid_free(&g);
+    return res->status = 200;
 }
 
 int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /hemispheres/{id}", 9);
+    long long id = api_parse_id(req->id);
+    if (!id) return api_problem(res, API_P_NOT_FOUND, "id", "hemisphere id must be a positive integer");
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    db_hemisphere_row h;
+    if (db_hemisphere_get(c, id, &h) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no hemisphere %lld", id);
+    char grid[16];
+    if (api_query_get(req->query, "grid", grid, sizeof grid) && strcmp(grid, "art")) {
+        double r = h.radius_m;
+        db_hemisphere_clear(&h);
+        if (strcmp(grid, "frame"))
+            return api_problem(res, API_P_BAD_REQUEST, "grid", "grid must be art (the file's) or frame");
+        return get_frame_grid(ctx, req, id, r, res);
+    }
+    json_t *lv = parse_or_null(h.levels_json);
+    json_t *out = json_pack("{s:I,s:s,s:s,s:f,s:o,s:o,s:s?}", "id", (json_int_t)h.id, "name", h.name, "format",
+                            h.format, "radius_m", h.radius_m, "condition", parse_or_null(h.condition_json),
+                            "metadata", parse_or_null(h.meta_json), "created_at", h.created_at);
+    db_hemisphere_clear(&h);
+    if (json_is_object(lv)) {
+        add_frame_angles(out, lv);
+        json_object_del(lv, "radius_m");
+        json_object_update(out, lv);
+    }
+    json_decref(lv);
+    json_object_set_new(out, "angles", json_string("ART: theta_deg from the nose (0) to the tail (180), phi_deg "
+                                                   "lateral from straight down, positive to starboard; levels_db"
+                                                   "[phi][theta][frequency], null = no value"));
+    res->json = out;
+    return res->status = 200;
 }
