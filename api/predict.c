@@ -1,11 +1,528 @@
-/* predict.c — POST /predict: estimate the dependent parameters at an
- * unmeasured condition and predict (issue 5). */
+/* predict.c — POST /predict: estimate the dependent parameters of a stored
+ * model at an unmeasured condition and predict its noise (issue 5; seed
+ * §3.3-3.4, §5.2-5.3, Appendix B).
+ *
+ * Request: {model_id, condition | flight, observers[] | hemisphere grid
+ * (radius_m, azimuth_step_deg, elevation_step_deg, elevation_min_deg,
+ * elevation_max_deg, metric, format), estimator?, samples?, effects?,
+ * options?, isolate?, reference?}.
+ *
+ * flight -> condition: ISO 2533 atmosphere at altitude_m with isa_offset_k
+ * (density, sound speed), then trim (eqs. 2.16-2.19) with the model's rotor
+ * (radius, solidity b c / (pi R), f_e, cd0), mass, airspeed (true airspeed
+ * airspeed_m_s, or indicated_airspeed_m_s taken as equivalent airspeed:
+ * V = V_e sqrt(rho0 / rho)), flight path, accel_m_s2 (Q-SAM) and bank_deg
+ * (load factor 1 / cos(bank)).
+ *
+ * Banked flight: observer directions (and the hemisphere grid) are in the
+ * flight frame — the hub frame of CONTRACT.md before the roll, x aft along
+ * the flight path, z up — and the rotor is rolled by bank_deg about the
+ * flight axis (positive = right, i.e. advancing side, down). The engine is
+ * evaluated at the hub-frame positions (x, y cos b - z sin b, y sin b +
+ * z cos b); responses keep the flight-frame angles and report bank_deg.
+ *
+ * Estimation: the model's identified points (db_point_list: governing
+ * parameters mu, mach_hover, ct, lambda -> params_json) feed the estimator
+ * (engine/estimate.h), every registry parameter component-wise (constant ones
+ * stay constant). estimator "auto" (default): rbf with 3 or more distinct
+ * points, linear with 2, nearest with 1. Estimates are clamped to the
+ * registry's bounds (listed in "clamped"). Leave-one-out errors of every
+ * parameter that varies across the points are reported ("loo").
+ *
+ * isolate (Appendix B): with reference {flight | condition}, the condition
+ * used is the reference's, except the named governing parameter, which takes
+ * the requested flight's (or condition's) value; the ambient density and
+ * sound speed stay the reference's, and alpha_TPP follows from eq. 2.19.
+ * So one call per parameter shows the noise change from that parameter
+ * alone. */
 #include "api/compute.h"
 #include "api/handlers.h"
+#include "engine/atmosphere.h"
+#include "engine/effects.h"
+#include "engine/estimate.h"
+#include "engine/trim.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PREDICT_MAX_POINTS ESTIMATE_MAX_POINTS
+
+static const char *const governing_names[4] = {"mu", "mach_hover", "ct", "lambda"};
+
+/* ---- flight -> condition ---- */
+
+typedef struct {
+    double airspeed_m_s, flight_path_deg, mass_kg, rotor_rpm, altitude_m, isa_offset_k, accel_m_s2, bank_deg;
+    int indicated;
+    double indicated_m_s;
+    atmosphere_state atm;
+    trim_result trim;
+} predict_flight;
+
+static double rotor_solidity(const engine_rotor *r)
+{
+    double chord = r->chord_m;
+    if (r->nsections > 0) { /* span-weighted mean chord */
+        double s = 0, w = 0;
+        for (int i = 0; i < r->nsections; i++) s += r->sec_chord_m[i] * r->sec_dr_m[i], w += r->sec_dr_m[i];
+        chord = w > 0 ? s / w : 0;
+    }
+    return r->blades * chord / (M_PI * r->radius_m);
+}
+
+static int flight_parse(const json_t *j, const char *path, const engine_rotor *rotor, predict_flight *f,
+                        engine_condition *c, api_response *res)
+{
+    static const char *const known[] = {"airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",
+                                        "rotor_rpm", "altitude_m", "isa_offset_k", "accel_m_s2", "bank_deg", NULL};
+    memset(f, 0, sizeof *f);
+    if (!json_is_object(j)) return api_problem(res, API_P_VALIDATION, path, "%s must be an object", path);
+    if (api_only_keys(j, path, known, res)) return res->status;
+    int has_tas = json_object_get(j, "airspeed_m_s") != NULL, has_ias = json_object_get(j, "indicated_airspeed_m_s") != NULL;
+    char f_as[96];
+    snprintf(f_as, sizeof f_as, "%s.airspeed_m_s", path);
+    if (has_tas == has_ias)
+        return api_problem(res, API_P_VALIDATION, f_as, "%s.flight needs exactly one of airspeed_m_s (true) and "
+                           "indicated_airspeed_m_s", path);
+    if ((has_tas && api_number(j, "airspeed_m_s", path, 1, 0, 0, 150, &f->airspeed_m_s, res)) ||
+        (has_ias && api_number(j, "indicated_airspeed_m_s", path, 1, 0, 0, 150, &f->indicated_m_s, res)) ||
+        api_number(j, "flight_path_deg", path, 0, 0, -60, 60, &f->flight_path_deg, res) ||
+        api_number(j, "mass_kg", path, 1, 0, 1e-3, 2e5, &f->mass_kg, res) ||
+        api_number(j, "rotor_rpm", path, 1, 0, 1, 1e5, &f->rotor_rpm, res) ||
+        api_number(j, "altitude_m", path, 0, 0, ATMOSPHERE_BOTTOM_M, ATMOSPHERE_TOP_M, &f->altitude_m, res) ||
+        api_number(j, "isa_offset_k", path, 0, 0, -80, 80, &f->isa_offset_k, res) ||
+        api_number(j, "accel_m_s2", path, 0, 0, -20, 20, &f->accel_m_s2, res) ||
+        api_number(j, "bank_deg", path, 0, 0, -75, 75, &f->bank_deg, res))
+        return res->status;
+    f->indicated = has_ias;
+    char err[256] = "", fld[96];
+    snprintf(fld, sizeof fld, "%s.altitude_m", path);
+    if (atmosphere_isa(f->altitude_m, f->isa_offset_k, &f->atm, err, sizeof err))
+        return api_problem(res, API_P_VALIDATION, fld, "%s", err);
+    if (has_ias) f->airspeed_m_s = f->indicated_m_s * sqrt(1.225 / f->atm.density_kg_m3); /* EAS -> TAS */
+    trim_flight tf = {f->airspeed_m_s, f->flight_path_deg * M_PI / 180, f->mass_kg, f->rotor_rpm,
+                      f->atm.density_kg_m3, f->atm.sound_speed_m_s, rotor->radius_m,
+                      rotor->flat_plate_area_m2, rotor_solidity(rotor), rotor->cd0,
+                      f->accel_m_s2, f->bank_deg * M_PI / 180};
+    if (trim_from_flight(&tf, &f->trim, err, sizeof err))
+        return api_problem(res, API_P_VALIDATION, path, "%s: no trim: %s", path, err);
+    memset(c, 0, sizeof *c);
+    c->mu = f->trim.mu, c->mach_hover = f->trim.mach_hover, c->ct = f->trim.ct, c->lambda = f->trim.lambda;
+    c->density_kg_m3 = f->atm.density_kg_m3, c->sound_speed_m_s = f->atm.sound_speed_m_s;
+    c->has_alpha_tpp = 1;
+    c->alpha_tpp_deg = f->trim.alpha_tpp * 180 / M_PI;
+    if (engine_condition_validate(c, err, sizeof err))
+        return api_problem(res, API_P_VALIDATION, path, "%s gives a condition out of range: %s", path, err);
+    return 0;
+}
+
+static json_t *flight_json(const predict_flight *f)
+{
+    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", f->airspeed_m_s, "flight_path_deg",
+                          f->flight_path_deg, "mass_kg", f->mass_kg, "rotor_rpm", f->rotor_rpm, "altitude_m",
+                          f->altitude_m, "isa_offset_k", f->isa_offset_k, "accel_m_s2", f->accel_m_s2, "bank_deg",
+                          f->bank_deg);
+    if (f->indicated) json_object_set_new(j, "indicated_airspeed_m_s", json_real(f->indicated_m_s));
+    json_object_set_new(j, "atmosphere", json_pack("{s:f,s:f,s:f,s:f}", "temperature_k", f->atm.temperature_k,
+                                                   "pressure_pa", f->atm.pressure_pa, "density_kg_m3",
+                                                   f->atm.density_kg_m3, "sound_speed_m_s", f->atm.sound_speed_m_s));
+    json_object_set_new(j, "trim", json_pack("{s:f,s:f,s:f,s:f,s:f}", "alpha_tpp_deg", f->trim.alpha_tpp * 180 / M_PI,
+                                             "load_factor", f->trim.load_factor, "drag_to_weight",
+                                             f->trim.drag_to_weight, "hub_force_to_weight", f->trim.hub_force_to_weight,
+                                             "tip_speed_m_s", f->trim.tip_speed_m_s));
+    return j;
+}
+
+/* condition or flight member of obj (path "" at the top, "reference" inside). */
+static int condition_or_flight(const json_t *obj, const char *prefix, const engine_rotor *rotor, engine_condition *c,
+                               predict_flight *f, int *is_flight, api_response *res)
+{
+    json_t *jc = json_object_get(obj, "condition"), *jf = json_object_get(obj, "flight");
+    char pc[64], pf[64];
+    snprintf(pc, sizeof pc, "%s%scondition", prefix, *prefix ? "." : "");
+    snprintf(pf, sizeof pf, "%s%sflight", prefix, *prefix ? "." : "");
+    if ((jc != NULL) == (jf != NULL))
+        return api_problem(res, API_P_VALIDATION, jc ? pf : pc, "give exactly one of %s and %s", pc, pf);
+    *is_flight = jf != NULL;
+    if (jc) return api_condition_parse(jc, pc, c, res);
+    return flight_parse(jf, pf, rotor, f, c, res);
+}
+
+/* ---- the model's points ---- */
+
+typedef struct {
+    int n, cap, np;
+    double *x, *y;
+    long long *id;
+    char (*label)[64];
+    int failed;
+} point_set;
+
+static int point_cb(const db_point_row *p, void *u)
+{
+    point_set *s = u;
+    if (s->n >= PREDICT_MAX_POINTS) return 1;
+    if (s->n == s->cap) {
+        int cap = s->cap ? 2 * s->cap : 16;
+        double *x = realloc(s->x, sizeof(double) * 4 * (size_t)cap);
+        if (x) s->x = x;
+        double *y = realloc(s->y, sizeof(double) * (size_t)s->np * (size_t)cap);
+        if (y) s->y = y;
+        long long *id = realloc(s->id, sizeof(long long) * (size_t)cap);
+        if (id) s->id = id;
+        char(*l)[64] = realloc(s->label, sizeof *s->label * (size_t)cap);
+        if (l) s->label = l;
+        if (!x || !y || !id || !l) return s->failed = 1;
+        s->cap = cap;
+    }
+    double *x = s->x + 4 * (size_t)s->n, *y = s->y + (size_t)s->np * (size_t)s->n;
+    x[0] = p->mu, x[1] = p->mach_hover, x[2] = p->ct, x[3] = p->lambda;
+    effects_defaults(y, NULL);
+    json_t *pj = p->params_json ? json_loads(p->params_json, 0, NULL) : NULL;
+    api_response r = {0};
+    if (api_params_parse(pj, "params", y, &r)) s->failed = 1;
+    api_response_clear(&r);
+    json_decref(pj);
+    s->id[s->n] = p->id;
+    snprintf(s->label[s->n], sizeof s->label[s->n], "%s", p->label ? p->label : "");
+    s->n++;
+    return s->failed;
+}
+
+static void point_set_free(point_set *s)
+{
+    free(s->x), free(s->y), free(s->id), free(s->label);
+}
+
+/* ---- estimation ---- */
+
+static json_t *loo_json(const estimate_model *em, const point_set *ps, const double *spread)
+{
+    const double *loo = estimate_loo(em);
+    json_t *rms = json_object(), *per = json_array();
+    int np = ps->np;
+    for (int k = 0; k < np; k++) {
+        double v = estimate_loo_rms(em, k);
+        if (spread[k] > 0 && isfinite(v)) json_object_set_new(rms, effects_param_get(k)->name, json_real(v));
+    }
+    for (int i = 0; loo && i < ps->n; i++) {
+        int mi = estimate_point_index(em, i);
+        json_t *e = json_object();
+        for (int k = 0; k < np; k++) {
+            double v = mi >= 0 ? loo[(size_t)mi * np + k] : NAN;
+            if (spread[k] > 0 && isfinite(v)) json_object_set_new(e, effects_param_get(k)->name, json_real(v));
+        }
+        json_t *o = json_pack("{s:I,s:o}", "point_id", (json_int_t)ps->id[i], "errors", e);
+        if (ps->label[i][0]) json_object_set_new(o, "label", json_string(ps->label[i]));
+        json_array_append_new(per, o);
+    }
+    const char *how = estimate_get_method(em) == ESTIMATE_RBF ? "closed form (Rippa) at the chosen shape factor"
+                                                              : "refit without each point";
+    return json_pack("{s:s,s:s,s:o,s:o}", "space", "parameters", "method", how, "rms", rms, "points", per);
+}
+
+/* Fits the estimator to the model's points and sets in->params at in->cond;
+ * adds estimator, extrapolated, loo, ... to *src. */
+static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimator, json_t *src, api_response *res)
+{
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    int np = effects_param_count();
+    point_set ps = {0};
+    ps.np = np;
+    if (db_point_list(c, in->model_id, point_cb, &ps) != DB_OK || ps.failed) {
+        point_set_free(&ps);
+        return api_problem(res, API_P_INTERNAL, "model_id", "the points of model %lld could not be read", in->model_id);
+    }
+    if (ps.n == 0) {
+        point_set_free(&ps);
+        return api_problem(res, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
+    }
+    /* distinct points decide "auto" */
+    estimate_model *probe = estimate_fit(ESTIMATE_NEAREST, ps.x, ps.y, ps.n, 4, np, NULL, NULL, 0);
+    int distinct = probe ? estimate_npoints(probe) : ps.n;
+    estimate_free(probe);
+    int method = ESTIMATE_RBF;
+    if (!estimator || strcmp(estimator, "auto") == 0)
+        method = distinct >= 3 ? ESTIMATE_RBF : distinct == 2 ? ESTIMATE_LINEAR : ESTIMATE_NEAREST;
+    else
+        method = estimate_method_find(estimator);
+    estimate_options opt;
+    estimate_options_default(&opt);
+    opt.loo = 1;
+    char err[256] = "";
+    estimate_model *em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, np, &opt, err, sizeof err);
+    if (!em) {
+        point_set_free(&ps);
+        return api_problem(res, API_P_VALIDATION, "estimator", "the %s estimator failed on model %lld: %s",
+                           estimate_method_name((estimate_method)method), in->model_id, err);
+    }
+    double g[4] = {in->cond.mu, in->cond.mach_hover, in->cond.ct, in->cond.lambda};
+    int extrapolated = 0;
+    int rc = estimate_eval(em, g, in->params, &extrapolated, err, sizeof err);
+    if (rc) {
+        estimate_free(em);
+        point_set_free(&ps);
+        return api_problem(res, API_P_VALIDATION, "condition", "estimation failed: %s", err);
+    }
+    double *spread = calloc((size_t)np, sizeof(double));
+    json_t *clamped = json_array();
+    for (int k = 0; k < np && spread; k++) {
+        double lo = INFINITY, hi = -INFINITY;
+        for (int i = 0; i < ps.n; i++) lo = fmin(lo, ps.y[(size_t)i * np + k]), hi = fmax(hi, ps.y[(size_t)i * np + k]);
+        spread[k] = hi - lo;
+        const effects_param *p = effects_param_get(k);
+        if (in->params[k] < p->lo || in->params[k] > p->hi) {
+            in->params[k] = in->params[k] < p->lo ? p->lo : p->hi;
+            json_array_append_new(clamped, json_string(p->name));
+        }
+    }
+    json_t *pts = json_array();
+    for (int i = 0; i < ps.n; i++) {
+        json_t *o = json_pack("{s:I,s:f,s:f,s:f,s:f}", "point_id", (json_int_t)ps.id[i], "mu", ps.x[4 * i],
+                              "mach_hover", ps.x[4 * i + 1], "ct", ps.x[4 * i + 2], "lambda", ps.x[4 * i + 3]);
+        if (ps.label[i][0]) json_object_set_new(o, "label", json_string(ps.label[i]));
+        json_array_append_new(pts, o);
+    }
+    json_object_set_new(src, "estimator", json_string(estimate_method_name((estimate_method)method)));
+    json_object_set_new(src, "extrapolated", json_boolean(extrapolated));
+    json_object_set_new(src, "points", pts);
+    json_object_set_new(src, "subspace_dim", json_integer(estimate_subspace_dim(em)));
+    if (method == ESTIMATE_RBF) json_object_set_new(src, "rbf_shape_factor", json_real(estimate_rbf_shape(em)));
+    json_object_set_new(src, "clamped", clamped);
+    if (spread) json_object_set_new(src, "loo", loo_json(em, &ps, spread));
+    free(spread);
+    estimate_free(em);
+    point_set_free(&ps);
+    return 0;
+}
+
+/* ---- banked hemisphere grids ---- */
+
+typedef struct {
+    const compute_inputs *in;
+    const engine_observer *obs;
+    compute_grid *g;
+    int first, count, failed;
+    char err[256];
+} bank_task;
+
+static void *bank_run(void *arg)
+{
+    bank_task *t = arg;
+    enum { CHUNK = 64 };
+    int samples = t->in->opt.samples;
+    double *amp = t->g->amp_pa ? malloc(sizeof(double) * (size_t)(samples / 2 + 1)) : NULL;
+    for (int s = 0; s < t->count && !t->failed; s += CHUNK) {
+        int n = t->count - s < CHUNK ? t->count - s : CHUNK;
+        engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + t->first + s, n, &t->in->opt,
+                                                      t->err, sizeof t->err);
+        engine_result r;
+        if (!ws || engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, t->err, sizeof t->err)) {
+            t->failed = 1;
+        } else {
+            for (int i = 0; i < n; i++) {
+                size_t d = (size_t)(t->first + s + i);
+                t->g->metrics[d] = r.metrics[i];
+                if (amp && engine_harmonics(r.pressure_pa + (size_t)i * samples, samples, amp, NULL) == 0)
+                    memcpy(t->g->amp_pa + d * (size_t)t->g->nharm, amp, sizeof(double) * (size_t)t->g->nharm);
+            }
+            t->g->period_s = r.period_s;
+            api_metrics_evaluations(1);
+        }
+        engine_workspace_free(ws);
+    }
+    free(amp);
+    return NULL;
+}
+
+static void bank_rotate(double bank_rad, engine_observer *o)
+{
+    double y = o->y_m, z = o->z_m, cb = cos(bank_rad), sb = sin(bank_rad);
+    o->y_m = y * cb - z * sb;
+    o->z_m = y * sb + z * cb;
+}
+
+/* compute_grid_eval with the directions in the flight frame of a rotor
+ * rolled by bank_rad (same layout, so compute_grid_respond/free apply). */
+static int grid_eval_banked(api_ctx *ctx, const compute_inputs *in, const compute_grid_spec *sp, double bank_rad,
+                            compute_grid *g, api_response *res)
+{
+    memset(g, 0, sizeof *g);
+    g->naz = (int)floor(360.0 / sp->az_step_deg + 1e-9);
+    g->nel = (int)floor((sp->el_max_deg - sp->el_min_deg) / sp->el_step_deg + 1e-9) + 1;
+    g->radius_m = sp->radius_m;
+    g->blades = in->rotor.r.blades;
+    int n = g->naz * g->nel;
+    g->nharm = sp->want_harmonics ? in->opt.samples / 2 + 1 : 0;
+    g->az = malloc(sizeof(double) * (size_t)(g->naz + g->nel));
+    g->metrics = calloc((size_t)n, sizeof *g->metrics);
+    g->amp_pa = g->nharm ? calloc((size_t)n * (size_t)g->nharm, sizeof(double)) : NULL;
+    engine_observer *obs = malloc(sizeof *obs * (size_t)n);
+    if (!g->az || !g->metrics || !obs || (g->nharm && !g->amp_pa)) {
+        free(obs);
+        compute_grid_free(g);
+        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    }
+    g->el = g->az + g->naz;
+    const double d2r = M_PI / 180;
+    for (int j = 0; j < g->naz; j++) g->az[j] = j * sp->az_step_deg;
+    for (int i = 0; i < g->nel; i++) g->el[i] = sp->el_min_deg + i * sp->el_step_deg;
+    for (int i = 0; i < g->nel; i++)
+        for (int j = 0; j < g->naz; j++) {
+            engine_observer *o = &obs[i * g->naz + j];
+            *o = (engine_observer){sp->radius_m * cos(g->el[i] * d2r) * cos(g->az[j] * d2r),
+                                   sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r),
+                                   -sp->radius_m * sin(g->el[i] * d2r)};
+            bank_rotate(bank_rad, o);
+        }
+    int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
+    nt = nt > 64 ? 64 : nt > n ? n : nt;
+    bank_task tasks[64];
+    pthread_t th[64];
+    int started[64] = {0};
+    for (int t = 0; t < nt; t++) {
+        tasks[t] = (bank_task){in, obs, g, n * t / nt, n * (t + 1) / nt - n * t / nt, 0, ""};
+        started[t] = t > 0 && pthread_create(&th[t], NULL, bank_run, &tasks[t]) == 0;
+    }
+    bank_run(&tasks[0]);
+    for (int t = 1; t < nt; t++) {
+        if (started[t]) pthread_join(th[t], NULL);
+        else bank_run(&tasks[t]);
+    }
+    free(obs);
+    for (int t = 0; t < nt; t++)
+        if (tasks[t].failed) {
+            api_problem(res, API_P_VALIDATION, NULL, "the engine refused the request: %s", tasks[t].err);
+            compute_grid_free(g);
+            return res->status;
+        }
+    return 0;
+}
+
+/* ---- the handler ---- */
+
+static const char *const grid_keys[] = {"radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
+                                        "elevation_max_deg", "metric", "format", NULL};
+
+static int has_grid_keys(const json_t *b)
+{
+    for (int i = 0; grid_keys[i]; i++)
+        if (json_object_get(b, grid_keys[i])) return 1;
+    return 0;
+}
+
+static int parse_request(api_ctx *ctx, const json_t *b, compute_inputs *in, json_t *src, double *bank_deg,
+                         api_response *res)
+{
+    static const char *const known[] = {"model_id", "condition", "flight", "observers", "radius_m",
+                                        "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
+                                        "elevation_max_deg", "metric", "format", "estimator", "samples", "effects",
+                                        "options", "isolate", "reference", "params", NULL};
+    if (!json_is_object(b)) return api_problem(res, API_P_VALIDATION, NULL, "the request body must be a JSON object");
+    if (api_only_keys(b, "", known, res)) return res->status;
+    json_t *mid = json_object_get(b, "model_id");
+    if (!json_is_integer(mid) || json_integer_value(mid) <= 0)
+        return api_problem(res, API_P_VALIDATION, "model_id", "model_id (a positive integer) is required");
+    json_t *est = json_object_get(b, "estimator");
+    const char *estimator = json_string_value(est);
+    if (est && (!estimator || (strcmp(estimator, "auto") && estimate_method_find(estimator) < 0)))
+        return api_problem(res, API_P_VALIDATION, "estimator",
+                           "estimator must be one of auto, nearest, linear, rbf, neural");
+    json_t *obs = json_object_get(b, "observers");
+    if (obs && has_grid_keys(b))
+        return api_problem(res, API_P_VALIDATION, "observers", "give observers or a hemisphere grid, not both");
+    if (compute_inputs_init(in, res) || compute_inputs_model(ctx, json_integer_value(mid), in, res))
+        return res->status;
+    engine_condition cond, ref;
+    predict_flight fl, rf;
+    int is_flight = 0, ref_flight = 0;
+    if (condition_or_flight(b, "", &in->rotor.r, &cond, &fl, &is_flight, res)) return res->status;
+    *bank_deg = is_flight ? fl.bank_deg : 0;
+    json_t *iso = json_object_get(b, "isolate"), *rj = json_object_get(b, "reference");
+    if (iso || rj) {
+        const char *name = json_string_value(iso);
+        int which = -1;
+        for (int k = 0; name && k < 4; k++)
+            if (strcmp(name, governing_names[k]) == 0) which = k;
+        if (which < 0)
+            return api_problem(res, API_P_VALIDATION, "isolate", "isolate must be one of mu, mach_hover, ct, lambda "
+                               "(and comes with a reference)");
+        if (!json_is_object(rj))
+            return api_problem(res, API_P_VALIDATION, "reference", "isolate needs a reference {flight | condition}");
+        static const char *const rknown[] = {"condition", "flight", NULL};
+        if (api_only_keys(rj, "reference", rknown, res) ||
+            condition_or_flight(rj, "reference", &in->rotor.r, &ref, &rf, &ref_flight, res))
+            return res->status;
+        json_t *rs = json_pack("{s:o}", "condition", compute_condition_json(&ref));
+        if (ref_flight) json_object_set_new(rs, "flight", flight_json(&rf));
+        json_object_set_new(src, "reference", rs);
+        json_object_set_new(src, "target_condition", compute_condition_json(&cond));
+        json_object_set_new(src, "isolate", json_string(governing_names[which]));
+        double *gv[4] = {&ref.mu, &ref.mach_hover, &ref.ct, &ref.lambda};
+        const double tv[4] = {cond.mu, cond.mach_hover, cond.ct, cond.lambda};
+        *gv[which] = tv[which];
+        ref.has_alpha_tpp = 0; /* eq. 2.19 from the mixed governing parameters */
+        char err[256];
+        if (engine_condition_validate(&ref, err, sizeof err))
+            return api_problem(res, API_P_VALIDATION, "isolate", "the isolated condition is invalid: %s", err);
+        cond = ref;
+        *bank_deg = ref_flight ? rf.bank_deg : 0;
+    }
+    if (is_flight) json_object_set_new(src, "flight", flight_json(&fl));
+    json_object_set_new(src, "bank_deg", json_real(*bank_deg));
+    in->cond = cond;
+    if (json_object_get(b, "params"))
+        return api_problem(res, API_P_VALIDATION, "params", "/predict estimates params; use /timehistory to give them");
+    if (compute_inputs_overrides(b, in, res)) return res->status;
+    return estimate_params(ctx, in, estimator, src, res);
+}
 
 int api_predict(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "POST /predict", 5);
+    const json_t *b = req->body;
+    compute_inputs in;
+    memset(&in, 0, sizeof in);
+    json_t *src = json_object();
+    double bank_deg = 0;
+    int rc = parse_request(ctx, b, &in, src, &bank_deg, res);
+    if (!rc) {
+        json_decref(in.source);
+        in.source = json_incref(src); /* merged into the response by compute_*_respond */
+    }
+    const double bank = bank_deg * M_PI / 180;
+    if (!rc && json_object_get(b, "observers")) {
+        api_observers obs = {0};
+        if (!api_observers_parse(json_object_get(b, "observers"), "observers", &obs, res)) {
+            for (int i = 0; i < obs.n; i++) bank_rotate(bank, &obs.xyz[i]);
+            compute_observers_respond(&in, &obs, res);
+        }
+        api_observers_free(&obs);
+    } else if (!rc) {
+        compute_grid_spec spec;
+        compute_grid g = {0};
+        const char *metric = json_string_value(json_object_get(b, "metric"));
+        json_t *fj = json_object_get(b, "format");
+        const char *format = json_string_value(fj);
+        if (!json_object_get(b, "samples")) in.opt.samples = 512;
+        if (json_object_get(b, "metric") && (!metric || (strcmp(metric, "oaspl") && strcmp(metric, "bvispl") &&
+                                                         strcmp(metric, "lfspl") && strcmp(metric, "dba") &&
+                                                         strcmp(metric, "peak_to_peak"))))
+            rc = api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
+        else if (fj && (!format || (strcmp(format, "json") && strcmp(format, "csv") && !api_interchange_known(format))))
+            rc = api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf or norah2-hem");
+        if (!rc) rc = compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
+        if (!rc) {
+            spec.want_harmonics = compute_format_needs_harmonics(format);
+            rc = bank != 0 ? grid_eval_banked(ctx, &in, &spec, bank, &g, res) : compute_grid_eval(ctx, &in, &spec, &g, res);
+        }
+        if (!rc) compute_grid_respond(&in, &g, b, res);
+        compute_grid_free(&g);
+    }
+    json_decref(src);
+    compute_inputs_free(&in);
+    return res->status;
 }
