@@ -6,7 +6,7 @@ CC      ?= gcc
 BUILD   ?= build
 OPT     ?= -O2
 SAN     ?=
-PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka
+PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka netcdf
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(PKG_CFLAGS)
@@ -29,10 +29,15 @@ LIBSERVER := $(BUILD)/libserver.a
 LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 
-.PHONY: all deps run test test-asan debug bench check check-layers lint clean backup
+.PHONY: all deps run test test-asan debug bench check check-layers lint clean backup programs tests
 .DEFAULT_GOAL := all
 
-all: deps $(BUILD)/frame-server $(BUILD)/frame
+# The public targets install what is missing first, then build in a fresh
+# make, so that pkg-config sees the packages just installed.
+all: deps
+	@$(MAKE) --no-print-directory programs
+programs: $(BUILD)/frame-server $(BUILD)/frame
+tests: programs $(TESTS)
 
 deps:
 	@sh tools/install-deps.sh
@@ -76,17 +81,19 @@ $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 
 # make test-engine, test-db, test-api, ...: one module's tests only.
 test-%: deps
-	$(MAKE) $(filter $(BUILD)/tests/$*/%,$(TESTS))
+	@$(MAKE) --no-print-directory $(filter $(BUILD)/tests/$*/%,$(TESTS))
 	@sh tests/run.sh $(BUILD) "tests/$*/"
 
 # make test [T=name]: every test binary (or those whose name contains T),
 # then one summary line "N passed, N failed"; non-zero exit on any failure.
-test: all $(TESTS) check-layers
+test: deps check-layers
+	@$(MAKE) --no-print-directory tests
 	@FRAME_BUILD=$(BUILD) sh tests/run.sh $(BUILD) "$(T)"
 
 # The same suite under AddressSanitizer and UndefinedBehaviorSanitizer.
 debug:
-	$(MAKE) BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" all $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
+	@sh tools/install-deps.sh
+	@$(MAKE) --no-print-directory BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" programs $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
 test-asan: debug
 	@ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 FRAME_BUILD=build/debug sh tests/run.sh build/debug "$(T)"
 
@@ -94,7 +101,8 @@ run: all
 	@mkdir -p var
 	./$(BUILD)/frame-server $(ARGS)
 
-bench: all $(BUILD)/tests/bench/bench_engine
+bench: all
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_engine
 	@sh tests/bench/run.sh $(BUILD)
 
 $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS)
