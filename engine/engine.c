@@ -54,6 +54,8 @@
 #define MAX_AZIMUTH 65536
 #define NB LOADING_NBASIS
 #define NH LOADING_NHALF
+#define GEO_NK 4                   /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
+#define GEO_MAX_BYTES (64u << 20)  /* budget of the condition-level geometry cache */
 
 struct engine_workspace {
     int blades, N, np;
@@ -94,6 +96,20 @@ struct engine_workspace {
     double img_h;
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
+    int key_evals;                    /* evaluations at the current key (the basis is built from the 2nd) */
+    /* condition-level geometry of the load strips per observer set, observer
+     * and strip (the retarded-time solution as stencil weights and the dipole
+     * kernels): for a fixed condition only the loads change between
+     * evaluations, so the bvi (and direct loading) pressure is these fixed
+     * linear maps applied to the loads. Only when it fits GEO_MAX_BYTES. */
+    int has_geo, geo_ok[2];
+    int *geo_idx[2];                  /* [nobs][ns][N] */
+    double *geo_w[2];                 /* [nobs][ns][4 N] */
+    double *geo_k[2];                 /* [nobs][ns][GEO_NK][np] */
+    /* tail rotor noise per set, keyed on the condition and its parameters */
+    int tail_ok[2];
+    double tail_key[2][3];
+    double *tail_cache[2];            /* [nobs][N] */
     /* wake-induced loads */
     double *dlift, *dlt; /* hooks' loads; transposed with derivative */
     void **hook_state;
@@ -354,6 +370,17 @@ static int alloc_arrays(engine_workspace *ws)
         ws->cst = xcalloc((size_t)ws->npt, sizeof(double), &bad);
         ws->snt = xcalloc((size_t)ws->npt, sizeof(double), &bad);
     }
+    if (ws->has_tail)
+        for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    size_t geo = (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
+    if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
+        ws->has_geo = 1;
+        for (int s = 0; s < 2; s++) {
+            ws->geo_idx[s] = xcalloc((size_t)nobs * ns * N, sizeof(int), &bad);
+            ws->geo_w[s] = xcalloc((size_t)nobs * ns * 4 * N, sizeof(double), &bad);
+            ws->geo_k[s] = xcalloc((size_t)nobs * ns * GEO_NK * np, sizeof(double), &bad);
+        }
+    }
     size_t bytes = (size_t)NB * nobs * N * sizeof(double);
     if (!ws->has_loads && 3 * bytes <= ENGINE_BASIS_MAX_BYTES) {
         ws->has_basis = 1;
@@ -467,7 +494,8 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->wb, ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r, ws->src, ws->ld,
                  ws->idx, ws->w, ws->s1_th, ws->s1_ld, ws->s1_basis, ws->total, ws->metrics,
                  ws->th_cache[0], ws->th_cache[1], ws->basis_cache[0], ws->basis_cache[1], ws->basis_out,
-                 ws->dlift, ws->dlt};
+                 ws->dlift, ws->dlt, ws->geo_idx[0], ws->geo_idx[1], ws->geo_w[0], ws->geo_w[1],
+                 ws->geo_k[0], ws->geo_k[1], ws->tail_cache[0], ws->tail_cache[1]};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
@@ -490,8 +518,18 @@ typedef struct {
     int nq;                          /* observer samples per revolution of the output */
 } rotor_pass;
 
+/* The condition-level geometry of one observer's load strips (see
+ * struct engine_workspace: geo_*): NULL = compute the kernels here. */
+typedef struct {
+    int *idx;      /* [ns][N] blade-1 stencil */
+    double *w;     /* [ns][4 N] */
+    double *k;     /* [ns][GEO_NK][np]: k1n, k2n, k1p, k2p - rate k1r */
+    int ready;     /* 1: read it; 0: fill it */
+} geo_view;
+
 typedef struct {
     double *th, *ld, *bvi, *basis; /* accumulate [N] ([NB][N] for basis); NULL = skip */
+    geo_view geo;                  /* main rotor only; geo.idx NULL = none */
 } pass_out;
 
 static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
@@ -500,40 +538,39 @@ static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
     return rp->f->rate == 1.0 && rp->nq % rp->blades == 0;
 }
 
-/* Stencils of one element: blade 1 only (shift mode) or every blade. */
-static void element_stencils(engine_workspace *ws, const rotor_pass *rp, int shift)
+/* Stencils of one element (times t): blade 1 only (shift mode) or every blade. */
+static void element_stencils(const rotor_pass *rp, int shift, const double *t, int *idx, double *w)
 {
     const int N = rp->nq, nb = shift ? 1 : rp->blades;
     const double period = 2.0 * M_PI / rp->f->rate;
     for (int m = 0; m < nb; m++)
-        fwh_stencil(ws->kt, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, ws->idx + (size_t)m * N,
-                    ws->w + (size_t)m * 4 * N);
+        fwh_stencil(t, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, idx + (size_t)m * N,
+                    w + (size_t)m * 4 * N);
 }
 
 /* A source that depends on azimuth only: into the blade-1 accumulator
  * (shift mode) or into acc for all blades. */
-static void apply_sym(engine_workspace *ws, const rotor_pass *rp, int shift, double *src, double *acc)
+static void apply_sym(const rotor_pass *rp, int shift, const int *idx, const double *w, double *src, double *acc)
 {
     const int N = rp->nq, nb = shift ? 1 : rp->blades;
     fwh_pad(src, rp->np);
-    for (int m = 0; m < nb; m++) fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, acc);
+    for (int m = 0; m < nb; m++) fwh_apply(idx + (size_t)m * N, w + (size_t)m * 4 * N, N, src, acc);
 }
 
 /* Blade m's own source into out. */
-static void apply_blade(engine_workspace *ws, const rotor_pass *rp, int shift, int m, double *src, double *out)
+static void apply_blade(const rotor_pass *rp, int shift, int m, const int *idx, const double *w, double *src,
+                        double *out)
 {
     const int N = rp->nq;
     fwh_pad(src, rp->np);
     if (!shift) {
-        fwh_apply(ws->idx + (size_t)m * N, ws->w + (size_t)m * 4 * N, N, src, out);
+        fwh_apply(idx + (size_t)m * N, w + (size_t)m * 4 * N, N, src, out);
         return;
     }
+    /* blade m at output sample k uses blade 1's stencil at k + off */
     const int off = m * (N / rp->blades);
-    for (int k = 0; k < N; k++) {
-        int kk = k + off < N ? k + off : k + off - N;
-        const double *sp = src + ws->idx[kk], *wk = ws->w + 4 * kk;
-        out[k] += wk[0] * sp[0] + wk[1] * sp[1] + wk[2] * sp[2] + wk[3] * sp[3];
-    }
+    fwh_apply(idx + off, w + 4 * (size_t)off, N - off, src, out);
+    if (off) fwh_apply(idx, w, off, src, out + (N - off));
 }
 
 static void fold(const engine_workspace *ws, const rotor_pass *rp, int shift, const double *s1, double *out)
@@ -542,30 +579,34 @@ static void fold(const engine_workspace *ws, const rotor_pass *rp, int shift, co
     const int N = rp->nq, nb = shift ? rp->blades : 1, step = N / rp->blades;
     for (int m = 0; m < nb; m++) {
         int off = m * step;
-        for (int k = 0; k < N; k++) out[k] += s1[k + off < N ? k + off : k + off - N];
+        for (int k = 0; k < N - off; k++) out[k] += s1[k + off];
+        for (int k = N - off; k < N; k++) out[k] += s1[k + off - N];
     }
 }
 
-/* Loading source of strip s from the loads' azimuth dependence. */
-static void load_source(const engine_workspace *ws, const rotor_pass *rp, double wn, double wd, double dr,
-                        const double *Nf, const double *Nd, const double *Df, const double *Dd, double *src)
+/* Loading source of strip s from the loads' azimuth dependence; kernels k
+ * = {k1n, k2n, k1p, k2p - rate k1r}. */
+static void load_source(const rotor_pass *rp, double wn, double wd, double dr, const double *Nf,
+                        const double *Nd, const double *Df, const double *Dd, const double *const *k, double *src)
 {
     const double s = rp->f->rate;
+    const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
     for (int i = 0; i < rp->np; i++) {
         double N = wn * Nf[i], Ndot = s * wn * Nd[i], D = wd * Df[i], Ddot = s * wd * Dd[i];
         /* l = -N e3 + D e_phi (on the fluid), dl/dtau = -N' e3 + D' e_phi - s D e_r */
-        src[i] = dr * (-Ndot * ws->k1n[i] - N * ws->k2n[i] + Ddot * ws->k1p[i] - s * D * ws->k1r[i] + D * ws->k2p[i]);
+        src[i] = dr * (-Ndot * k1n[i] - N * k2n[i] + Ddot * k1p[i] + D * k2q[i]);
     }
 }
 
 /* Wake-induced loads of blade m, strip s: l = -dL e3 on the fluid. dlt holds
  * [blades][ns][np] pairs (dL, d dL/dphi) prepared once per evaluation. */
-static void bvi_source(const engine_workspace *ws, const rotor_pass *rp, int m, int s, double dr, double *src)
+static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *k1n, const double *k2n,
+                       double *src)
 {
     const int np = rp->np;
     const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 2 * np, *Ld = L + np;
-    const double rate = rp->f->rate;
-    for (int i = 0; i < np; i++) src[i] = -dr * (rate * Ld[i] * ws->k1n[i] + L[i] * ws->k2n[i]);
+    const double a = -dr * rp->f->rate, b = -dr;
+    for (int i = 0; i < np; i++) src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i];
 }
 
 /* Transpose the hooks' dlift [blades][np][ns] into [blades][ns]{dL[np], dL'[np]}
@@ -579,11 +620,11 @@ static void prepare_dlift(engine_workspace *ws)
             double *L = ws->dlt + ((size_t)m * ns + s) * 2 * np, *Ld = L + np;
             const double *src = ws->dlift + (size_t)m * np * ns + s;
             for (int i = 0; i < np; i++) L[i] = src[(size_t)i * ns];
-            for (int i = 0; i < np; i++) {
-                int ip1 = i + 1 < np ? i + 1 : i + 1 - np, ip2 = i + 2 < np ? i + 2 : i + 2 - np;
-                int im1 = i >= 1 ? i - 1 : i - 1 + np, im2 = i >= 2 ? i - 2 : i - 2 + np;
-                Ld[i] = k * (8.0 * (L[ip1] - L[im1]) - (L[ip2] - L[im2]));
-            }
+            Ld[0] = k * (8.0 * (L[1] - L[np - 1]) - (L[2] - L[np - 2]));
+            Ld[1] = k * (8.0 * (L[2] - L[0]) - (L[3] - L[np - 1]));
+            for (int i = 2; i < np - 2; i++) Ld[i] = k * (8.0 * (L[i + 1] - L[i - 1]) - (L[i + 2] - L[i - 2]));
+            Ld[np - 2] = k * (8.0 * (L[np - 1] - L[np - 3]) - (L[0] - L[np - 4]));
+            Ld[np - 1] = k * (8.0 * (L[0] - L[np - 2]) - (L[1] - L[np - 3]));
         }
 }
 
@@ -594,48 +635,65 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
     const blade_geometry *g = rp->g;
     const int N = rp->nq, np = rp->np, shift = shift_mode(ws, rp);
     const int want_axis = o->ld || o->bvi || o->basis || (o->th && !rp->chordwise);
+    const int compact_th = o->th && !rp->chordwise;
+    const int use_geo = o->geo.idx != NULL && shift;
     memset(ws->s1_th, 0, sizeof(double) * N);
     memset(ws->s1_ld, 0, sizeof(double) * N);
     if (o->basis) memset(ws->s1_basis, 0, sizeof(double) * NB * N);
-    fwh_kernel_out full = {ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r};
     fwh_kernel_out thin = {ws->kt, ws->kq, NULL, NULL, NULL, NULL, NULL};
     for (int s = 0; s < g->ns; s++) {
         const double dr = g->dr[s];
         if (want_axis) {
-            fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &full);
-            element_stencils(ws, rp, shift);
-            if (o->th && !rp->chordwise) {
+            const int *idx = ws->idx;
+            const double *w = ws->w;
+            double *kk[GEO_NK] = {ws->k1n, ws->k2n, ws->k1p, ws->k2p};
+            if (use_geo) {
+                idx = o->geo.idx + (size_t)s * N;
+                w = o->geo.w + (size_t)s * 4 * N;
+                for (int j = 0; j < GEO_NK; j++) kk[j] = o->geo.k + ((size_t)s * GEO_NK + j) * np;
+            }
+            if (!use_geo || !o->geo.ready) {
+                fwh_kernel_out full = {ws->kt, compact_th ? ws->kq : NULL, kk[0], kk[1], kk[2], kk[3], ws->k1r};
+                fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &full);
+                const double rate = rp->f->rate;
+                for (int i = 0; i < np; i++) kk[3][i] -= rate * ws->k1r[i];
+                element_stencils(rp, shift, ws->kt, (int *)idx, (double *)w);
+            } else if (compact_th) {
+                fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &thin);
+            }
+            const double *const *kc = (const double *const *)kk;
+            if (compact_th) {
                 const double v = g->area[s] * dr;
                 for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
-                apply_sym(ws, rp, shift, ws->src, ws->s1_th);
+                apply_sym(rp, shift, idx, w, ws->src, ws->s1_th);
             }
             if (o->ld && rp->wn) {
-                load_source(ws, rp, rp->wn[s], rp->wd[s], dr, rp->Nf, rp->Nd, rp->Df, rp->Dd, ws->src);
-                apply_sym(ws, rp, shift, ws->src, ws->s1_ld);
+                load_source(rp, rp->wn[s], rp->wd[s], dr, rp->Nf, rp->Nd, rp->Df, rp->Dd, kc, ws->src);
+                apply_sym(rp, shift, idx, w, ws->src, ws->s1_ld);
             }
             if (o->basis)
                 for (int j = 0; j < NB; j++) {
                     const double *f = ws->bf + (size_t)(j % NH) * np, *fd = ws->bd + (size_t)(j % NH) * np;
                     if (j < NH)
-                        load_source(ws, rp, rp->wb[s], 0.0, dr, f, fd, ws->zeros, ws->zeros, ws->src);
+                        load_source(rp, rp->wb[s], 0.0, dr, f, fd, ws->zeros, ws->zeros, kc, ws->src);
                     else
-                        load_source(ws, rp, 0.0, rp->wb[s], dr, ws->zeros, ws->zeros, f, fd, ws->src);
-                    apply_sym(ws, rp, shift, ws->src, ws->s1_basis + (size_t)j * N);
+                        load_source(rp, 0.0, rp->wb[s], dr, ws->zeros, ws->zeros, f, fd, kc, ws->src);
+                    apply_sym(rp, shift, idx, w, ws->src, ws->s1_basis + (size_t)j * N);
                 }
             if (o->bvi && rp->dlift)
                 for (int m = 0; m < rp->blades; m++) {
-                    bvi_source(ws, rp, m, s, dr, ws->src);
-                    apply_blade(ws, rp, shift, m, ws->src, o->bvi);
+                    bvi_source(rp, m, s, dr, kk[0], kk[1], ws->src);
+                    apply_blade(rp, shift, m, idx, w, ws->src, o->bvi);
                 }
         }
         if (o->th && rp->chordwise)
             for (int c = 0; c < g->nc; c++) {
                 const int e = s * g->nc + c;
                 fwh_kernel(rp->f, med, x, g->r[s], g->cell_xi[e], g->cell_zeta[e], rp->cs, rp->sn, np, 0.0, &thin);
-                element_stencils(ws, rp, shift);
+                element_stencils(rp, shift, ws->kt, ws->idx, ws->w);
                 const double v = g->cell_vol[e];
                 for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
-                apply_sym(ws, rp, shift, ws->src, ws->s1_th);
+                apply_sym(rp, shift, ws->idx, ws->w, ws->src, ws->s1_th);
             }
     }
     if (o->th) fold(ws, rp, shift, ws->s1_th, o->th);
@@ -684,8 +742,11 @@ static void check_key(engine_workspace *ws, const eval_ctx *x, const engine_cond
     if (ws->key_ok && memcmp(key, ws->key, sizeof key) == 0) return;
     memcpy(ws->key, key, sizeof key);
     ws->key_ok = 1;
+    ws->key_evals = 0;
     ws->th_ok[0] = ws->th_ok[1] = 0;
     ws->basis_ok[0] = ws->basis_ok[1] = 0;
+    ws->geo_ok[0] = ws->geo_ok[1] = 0;
+    ws->tail_ok[0] = ws->tail_ok[1] = 0;
 }
 
 /* Section load scales and azimuth series for this evaluation. */
@@ -744,7 +805,7 @@ static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const d
 {
     rotor_pass rp = {&ws->thg, ws->blades, ws->npth, &x->frame, ws->csth, ws->snth, 1,
                      NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, ws->Nth};
-    pass_out o = {ws->up ? ws->thc : out, NULL, NULL, NULL};
+    pass_out o = {ws->up ? ws->thc : out, NULL, NULL, NULL, {NULL, NULL, NULL, 0}};
     if (ws->up) memset(ws->thc, 0, sizeof(double) * ws->Nth);
     rotor_observer(ws, &rp, &x->med, pos, &o);
     if (ws->up) metrics_upsample(ws->up, ws->thc, out);
@@ -752,15 +813,21 @@ static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const d
 
 /* Main-rotor thickness (cached) and loading for observer set `set`
  * (0 direct, 1 image), observer i, into th / ld / bvi (each [N], zeroed). */
-static void main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *th, double *ld,
-                          double *bvi)
+static int main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *th, double *ld,
+                         double *bvi, int use_basis)
 {
     const int N = ws->N;
     const double *pos = (set ? ws->img : ws->obs) + 3 * i;
     rotor_pass rp = main_pass(ws, x);
-    const int use_basis = ws->has_basis && !ws->has_loads;
     double *thc = ws->th_cache[set] + (size_t)i * N;
-    pass_out o = {NULL, NULL, NULL, NULL};
+    pass_out o = {NULL, NULL, NULL, NULL, {NULL, NULL, NULL, 0}};
+    if (ws->has_geo) {
+        const size_t per = (size_t)ws->main.ns;
+        o.geo.idx = ws->geo_idx[set] + (size_t)i * per * N;
+        o.geo.w = ws->geo_w[set] + (size_t)i * per * 4 * N;
+        o.geo.k = ws->geo_k[set] + (size_t)i * per * GEO_NK * ws->np;
+        o.geo.ready = ws->geo_ok[set];
+    }
     if (th && !ws->th_ok[set]) {
         memset(thc, 0, sizeof(double) * N);
         if (ws->chordwise)
@@ -774,12 +841,14 @@ static void main_observer(engine_workspace *ws, const eval_ctx *x, int set, int 
         memset(o.basis, 0, sizeof(double) * NB * N);
     }
     if (bvi) o.bvi = bvi;
-    if (o.th || o.ld || o.basis || (o.bvi && rp.dlift)) rotor_observer(ws, &rp, &x->med, pos, &o);
+    const int axis = o.ld || o.basis || (o.bvi && rp.dlift) || (o.th && !ws->chordwise);
+    if (o.th || axis) rotor_observer(ws, &rp, &x->med, pos, &o);
     if (o.basis) {
         double *bc = ws->basis_cache[set];
         for (int j = 0; j < NB; j++) memcpy(bc + ((size_t)j * ws->nobs + i) * N, o.basis + (size_t)j * N, sizeof(double) * N);
     }
     if (th) memcpy(th, thc, sizeof(double) * N);
+    return axis && ws->has_geo; /* the geometry of (set, i) is filled */
 }
 
 static void combine_basis(const engine_workspace *ws, const eval_ctx *x, int set, int i, double *ld)
@@ -794,11 +863,20 @@ static void combine_basis(const engine_workspace *ws, const eval_ctx *x, int set
     }
 }
 
-static int tail_observer(engine_workspace *ws, const eval_ctx *x, const double *pos, double *out)
+/* Tail rotor noise of observer i of set into out (accumulated), cached per
+ * set on the condition and the tail's own parameters. */
+static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *out)
 {
     const double *P = x->params;
     const int it = effects_param_index("tail_rotor.thrust_ratio");
+    const double *pos = (set ? ws->img : ws->obs) + 3 * i;
     double thrust = P[it], drag = P[it + 1], phase = P[it + 2] * M_PI / 180.0;
+    double *tc = ws->tail_cache[set] + (size_t)i * ws->N;
+    if (ws->tail_ok[set]) {
+        for (int k = 0; k < ws->N; k++) out[k] += tc[k];
+        return 0;
+    }
+    memset(tc, 0, sizeof(double) * ws->N);
     fwh_frame f;
     if (tail_frame(&ws->tail, ws->R, phase, &f)) return -1;
     const blade_geometry *g = &ws->tailg;
@@ -811,9 +889,16 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, const double *
     }
     rotor_pass rp = {g, ws->tail_blades, ws->npt, &f, ws->cst, ws->snt, 0, wn, wd,
                      ws->ones, ws->zeros, ws->ones, ws->zeros, NULL, NULL, ws->N};
-    pass_out o = {out, out, NULL, NULL};
+    pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
     rotor_observer(ws, &rp, &x->med, pos, &o);
+    for (int k = 0; k < ws->N; k++) out[k] += tc[k];
     return 0;
+}
+
+static int tail_key_same(const engine_workspace *ws, const eval_ctx *x, int set)
+{
+    const int it = effects_param_index("tail_rotor.thrust_ratio");
+    return ws->tail_ok[set] && memcmp(ws->tail_key[set], x->params + it, sizeof ws->tail_key[set]) == 0;
 }
 
 static void remove_mean(double *p, int n, double scale)
@@ -848,7 +933,7 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
         if (!(h > 0.0)) return fail(err, n, "params.ground_reflection.height_m must be positive");
         if (h != ws->img_h) {
             ws->img_h = h;
-            ws->th_ok[1] = ws->basis_ok[1] = 0;
+            ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
             for (int i = 0; i < ws->nobs; i++) {
                 ws->img[3 * i] = ws->obs[3 * i];
                 ws->img[3 * i + 1] = ws->obs[3 * i + 1];
@@ -862,7 +947,8 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
 
 /* Every component of observer i of set (0 direct, 1 ground image). The
  * image set's pieces all go into the ground_reflection component. */
-static int observer_components(engine_workspace *ws, const eval_ctx *x, int set, int i, int use_basis)
+static int observer_components(engine_workspace *ws, const eval_ctx *x, int set, int i, int use_basis,
+                               int *geo_filled)
 {
     const int N = ws->N;
     const size_t o = (size_t)i * N;
@@ -872,10 +958,10 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     double *tl = set ? ws->sc[3] : ws->comp[ENGINE_COMP_TAIL_ROTOR] + o;
     if (set)
         for (int k = 0; k < 4; k++) memset(ws->sc[k], 0, sizeof(double) * N);
-    main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL, x->on[EFFECTS_LOADING] ? ld : NULL,
-                  x->on[EFFECTS_BVI] ? bv : NULL);
+    *geo_filled = main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL,
+                                x->on[EFFECTS_LOADING] ? ld : NULL, x->on[EFFECTS_BVI] ? bv : NULL, use_basis);
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
-    if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, (set ? ws->img : ws->obs) + 3 * i, tl)) return -1;
+    if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return -1;
     if (set) {
         double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
         for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
@@ -895,15 +981,29 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
     if (run_hooks(ws, cond, &x, effects, err, n)) return -1;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
-    const int use_basis = ws->has_basis && !ws->has_loads;
     for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
-    for (int set = 0; set < nsets; set++)
-        for (int i = 0; i < nobs; i++)
-            if (observer_components(ws, &x, set, i, use_basis)) return fail(err, n, "rotor.tail_rotor.axis must be a direction");
     for (int set = 0; set < nsets; set++) {
+        /* Loading through the unit-harmonic basis once it is cached, or from
+         * the second evaluation at a condition on (a single evaluation, e.g.
+         * a hemisphere chunk, radiates its one load set directly). */
+        const int use_basis = ws->has_basis && !ws->has_loads && (ws->basis_ok[set] || ws->key_evals >= 1);
+        if (x.on[EFFECTS_TAIL_ROTOR] && !tail_key_same(ws, &x, set)) ws->tail_ok[set] = 0;
+        int filled = 1;
+        for (int i = 0; i < nobs; i++) {
+            int f = 0;
+            if (observer_components(ws, &x, set, i, use_basis, &f))
+                return fail(err, n, "rotor.tail_rotor.axis must be a direction");
+            filled &= f;
+        }
         if (x.on[EFFECTS_THICKNESS]) ws->th_ok[set] = 1;
         if (x.on[EFFECTS_LOADING] && use_basis) ws->basis_ok[set] = 1;
+        if (ws->has_geo && filled) ws->geo_ok[set] = 1;
+        if (x.on[EFFECTS_TAIL_ROTOR]) {
+            memcpy(ws->tail_key[set], x.params + effects_param_index("tail_rotor.thrust_ratio"), sizeof ws->tail_key[set]);
+            ws->tail_ok[set] = 1;
+        }
     }
+    ws->key_evals++;
     /* SI, mean removed, total */
     memset(ws->total, 0, sizeof(double) * nobs * N);
     for (int c = 0; c < ENGINE_NCOMP; c++)
@@ -941,8 +1041,10 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     for (int set = 0; set < nsets; set++) {
         if (ws->basis_ok[set]) continue;
-        for (int i = 0; i < nobs; i++) main_observer(ws, &x, set, i, NULL, ws->sc[1], NULL);
+        int filled = 1;
+        for (int i = 0; i < nobs; i++) filled &= main_observer(ws, &x, set, i, NULL, ws->sc[1], NULL, 1);
         ws->basis_ok[set] = 1;
+        if (ws->has_geo && filled) ws->geo_ok[set] = 1;
     }
     double *b = ws->basis_out;
     memcpy(b, ws->basis_cache[0], sizeof(double) * NB * nobs * N);
