@@ -78,9 +78,11 @@ int interchange_absorption(const interchange_sphere *s, double *t_k, double *rh_
  * conventional, issue 5) ----
  * level_db[(i * naz + j) * BANDS_N + k] at el[i], az[j], band k (centres
  * freq[k]), lossless (any absorption the file includes removed) and moved
- * to spec->radius_m by spherical spreading; NAN where the file has no value
- * (outside its grid, or a missing corner of the interpolation). oaspl_db
- * the band sum, NAN when a band is missing. */
+ * to spec->radius_m by spherical spreading; bilinear in energy over the
+ * measured corners (a cell with no value in any band drops out, weights
+ * renormalised); a missing band of a measured cell is no energy
+ * (-INFINITY); every band NAN where no corner was measured (or outside the
+ * file's grid). oaspl_db: the band sum, NAN likewise. */
 typedef struct {
     int naz, nel, nband;
     double *az, *el, *freq;

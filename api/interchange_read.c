@@ -562,28 +562,43 @@ static int file_band(const interchange_sphere *s, int k)
     return -1;
 }
 
-/* One FRAME direction's lossless band levels at spec radius: energy
- * interpolation over the corners that hold a value (NAN if any is missing). */
+/* Whether ART cell c has any value (else: not measured, drops out). */
+static int cell_measured(const interchange_sphere *s, size_t c)
+{
+    for (int f = 0; f < s->nfreq; f++)
+        if (!isnan(s->level_db[c * (size_t)s->nfreq + (size_t)f])) return 1;
+    return 0;
+}
+
+/* One FRAME direction's lossless band levels at the spec radius: energy
+ * interpolation over the corners that were measured (weights renormalised,
+ * as a blend drops an unmeasured cell); in a measured cell a missing band
+ * is no energy (-inf), as readers of these files take it. NAN for every
+ * band when no corner was measured; -INFINITY for a band with no energy. */
 static void grid_direction(const interchange_sphere *s, double az, double el, const double *alpha, int absorbed,
                            double radius_m, double *l)
 {
-    double th, ph, w[4];
+    double th, ph, w[4], wsum = 0;
     size_t idx[4];
     interchange_art_from_frame(az, el, &th, &ph);
     int ok = art_weights(s, th, ph, idx, w) == 0;
+    for (int c = 0; ok && c < 4; c++) {
+        if (w[c] > 0 && !cell_measured(s, idx[c])) w[c] = 0;
+        wsum += w[c];
+    }
     for (int k = 0; k < BANDS_N; k++) {
         int f = file_band(s, k);
         double e = 0;
-        int miss = !ok || f < 0;
-        for (int c = 0; !miss && c < 4; c++) {
-            double v = s->level_db[idx[c] * (size_t)s->nfreq + (size_t)f];
-            if (w[c] == 0) continue;
-            if (isnan(v)) miss = 1;
-            else e += w[c] * pow(10.0, v / 10.0);
+        if (!ok || !(wsum > 1e-9)) {
+            l[k] = NAN;
+            continue;
         }
-        l[k] = miss || !(e > 0) ? NAN
-                                : 10 * log10(e) + (absorbed ? alpha[k] * s->radius_m : 0) +
-                                      20 * log10(s->radius_m / radius_m);
+        for (int c = 0; f >= 0 && c < 4; c++) {
+            double v = s->level_db[idx[c] * (size_t)s->nfreq + (size_t)f];
+            if (w[c] > 0 && !isnan(v)) e += w[c] / wsum * pow(10.0, v / 10.0);
+        }
+        l[k] = e > 0 ? 10 * log10(e) + (absorbed ? alpha[k] * s->radius_m : 0) + 20 * log10(s->radius_m / radius_m)
+                     : -INFINITY;
     }
 }
 
@@ -616,9 +631,7 @@ int interchange_band_grid_from_sphere(const interchange_sphere *s, const compute
             size_t d = (size_t)i * g->naz + j;
             double *l = g->level_db + d * BANDS_N;
             grid_direction(s, g->az[j], g->el[i], alpha, absorbed, spec->radius_m, l);
-            int any_nan = 0;
-            for (int k = 0; k < BANDS_N; k++) any_nan |= isnan(l[k]);
-            g->oaspl_db[d] = any_nan ? NAN : bands_sum_db(l, BANDS_N);
+            g->oaspl_db[d] = isnan(l[0]) ? NAN : bands_sum_db(l, BANDS_N);
         }
     return 0;
 }
