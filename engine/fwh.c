@@ -180,35 +180,14 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
  * loop vectorises). The node products D_a = prod_{b != a} (x_a - x_b) are
  * of order h^3 (h the node spacing), their product h^12 stays far from
  * underflow for any grid the engine allows. */
-FWH_CLONES
-void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
-                 double *w)
+/* Pass 2 of fwh_stencil: the weights of nb queries qb in the intervals jb. */
+FWH_CLONES __attribute__((optimize("vect-cost-model=unlimited")))
+static void stencil_weights(const double *restrict t, int n, double period, int nb, const int *restrict jb,
+                        const double *restrict qb, int *restrict io, double *restrict wo)
 {
-    const double tend = t[0] + period;
-    int j = -1;
-    double prev = 0.0;
-    for (int k = 0; k < nq; k++) {
-        double q = q0 + k * dq - t[0];
-        q = t[0] + (q - period * floor(q / period)); /* into [t0, t0 + period) */
-        if (q >= tend) q -= period;
-        if (j < 0 || q < prev) {
-            /* binary search for the interval t[j] <= q < t[j+1] */
-            int lo = 0, hi = n; /* t[n] = tend */
-            while (hi - lo > 1) {
-                int mid = (lo + hi) / 2;
-                if (t[mid] <= q) lo = mid; else hi = mid;
-            }
-            j = lo;
-        } else {
-            while (j + 1 < n && t[j + 1] <= q) j++;
-        }
-        prev = q;
-        idx[k] = j;
-        w[4 * k] = q;
-    }
-    for (int k = 0; k < nq; k++) {
-        const int jj = idx[k];
-        const double q = w[4 * k];
+    for (int kb = 0; kb < nb; kb++) {
+        const int jj = jb[kb];
+        const double q = qb[kb];
         const int b0 = jj < 1, b2 = jj + 1 >= n, b3 = jj + 2 >= n; /* wrapped nodes */
         const int i0 = jj - 1 + b0 * n, i2 = jj + 1 - b2 * n, i3 = jj + 2 - b3 * n;
         const double x0 = t[i0] - b0 * period, x1 = t[jj];
@@ -217,11 +196,47 @@ void fwh_stencil(const double *t, int n, double period, double q0, double dq, in
         const double d01 = x0 - x1, d02 = x0 - x2, d03 = x0 - x3, d12 = x1 - x2, d13 = x1 - x3, d23 = x2 - x3;
         const double D0 = d01 * d02 * d03, D1 = -d01 * d12 * d13, D2 = d02 * d12 * d23, D3 = -d03 * d13 * d23;
         const double D01 = D0 * D1, D23 = D2 * D3, inv = 1.0 / (D01 * D23);
-        w[4 * k] = b * cc * d * (D1 * D23) * inv;
-        w[4 * k + 1] = a * cc * d * (D0 * D23) * inv;
-        w[4 * k + 2] = a * b * d * (D01 * D3) * inv;
-        w[4 * k + 3] = a * b * cc * (D01 * D2) * inv;
-        idx[k] = i0;
+        wo[4 * kb] = b * cc * d * (D1 * D23) * inv;
+        wo[4 * kb + 1] = a * cc * d * (D0 * D23) * inv;
+        wo[4 * kb + 2] = a * b * d * (D01 * D3) * inv;
+        wo[4 * kb + 3] = a * b * cc * (D01 * D2) * inv;
+        io[kb] = i0;
+    }
+}
+
+#define FWH_SBLOCK 256
+
+FWH_CLONES
+void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
+                 double *w)
+{
+    const double tend = t[0] + period, t0 = t[0], iper = 1.0 / period;
+    int j = -1;
+    double prev = 0.0;
+    double qb[FWH_SBLOCK];
+    int jb[FWH_SBLOCK];
+    for (int k0 = 0; k0 < nq; k0 += FWH_SBLOCK) {
+        const int nb = nq - k0 < FWH_SBLOCK ? nq - k0 : FWH_SBLOCK;
+        for (int kb = 0; kb < nb; kb++) {
+            double q = q0 + (k0 + kb) * dq - t0;
+            q = t0 + (q - period * floor(q * iper)); /* into [t0, t0 + period) */
+            if (q >= tend) q -= period;
+            if (j < 0 || q < prev) {
+                /* binary search for the interval t[j] <= q < t[j+1] */
+                int lo = 0, hi = n; /* t[n] = tend */
+                while (hi - lo > 1) {
+                    int mid = (lo + hi) / 2;
+                    if (t[mid] <= q) lo = mid; else hi = mid;
+                }
+                j = lo;
+            } else {
+                while (j + 1 < n && t[j + 1] <= q) j++;
+            }
+            prev = q;
+            jb[kb] = j;
+            qb[kb] = q;
+        }
+        stencil_weights(t, n, period, nb, jb, qb, idx + k0, w + 4 * (size_t)k0);
     }
 }
 
