@@ -381,7 +381,7 @@ static int grid_eval_banked(api_ctx *ctx, const compute_inputs *in, const comput
         }
     int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
     nt = nt > 64 ? 64 : nt > n ? n : nt;
-    bank_task tasks[64];
+    bank_task tasks[64] = {{0}};
     pthread_t th[64];
     int started[64] = {0};
     for (int t = 0; t < nt; t++) {

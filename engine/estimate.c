@@ -217,12 +217,13 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
         facetT *facet;
         vertexT *vertex, **vertexp;
         int count = 0;
-        FORALLfacets if (!facet->upperdelaunay) count++;
+        /* FORALLfacets, spelled out */
+        for (facet = qh->facet_list; facet && facet->next; facet = facet->next)
+            if (!facet->upperdelaunay) count++;
         m->simp = malloc(sizeof(int) * (size_t)(count ? count : 1) * (size_t)(d + 1));
         if (!m->simp) rc = fail(err, errn, "out of memory");
         m->nsimp = 0;
-        FORALLfacets
-        {
+        for (facet = qh->facet_list; facet && facet->next; facet = facet->next) {
             if (rc || facet->upperdelaunay) continue;
             int k = 0, ok = 1, *s = m->simp + (size_t)m->nsimp * (size_t)(d + 1);
             FOREACHvertex_(facet->vertices)
