@@ -125,7 +125,6 @@ void identify_solver_free(identify_solver *s)
     free(s->shift);
     fit_linear_free(s->lin);
     free(s->basis);
-    free(s->rest);
     free(s->norms);
     free(s->q);
     free(s);

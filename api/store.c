@@ -206,20 +206,6 @@ int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
     return 200;
 }
 
-int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /models/{id}/compare", 6);
-}
-
-int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)ctx;
-    (void)req;
-    return api_not_implemented(res, "GET /models/{id}/diagnose", 6);
-}
-
 /* ---- jobs ---- */
 
 json_t *api_job_json(const db_job_row *j)
