@@ -6,13 +6,13 @@
 #include "engine/fit.h"
 
 #include "engine/engine.h"
+#include "engine/fftw_lock.h"
 
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_multifit.h>
 #include <gsl/gsl_multimin.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -49,8 +49,8 @@ double fit_combined(const double *norms, const double *w, int nobs)
 /* ------------------------------------------------------------ phase shift */
 
 /* FFTW's planner is not thread-safe: every plan creation and destruction in
- * this module holds this lock. Execution on distinct plans/arrays needs none. */
-static pthread_mutex_t fit_plan_lock = PTHREAD_MUTEX_INITIALIZER;
+ * this module holds the engine's one planner lock (fftw_lock.h). Execution on
+ * distinct plans/arrays needs none. */
 
 struct fit_shift_workspace {
     int n, nh;             /* samples, n/2 + 1 complex bins */
@@ -63,12 +63,12 @@ void fit_shift_free(fit_shift_workspace *ws)
 {
     if (!ws)
         return;
-    pthread_mutex_lock(&fit_plan_lock);
+    engine_fftw_lock();
     if (ws->r2c)
         fftw_destroy_plan(ws->r2c);
     if (ws->c2r)
         fftw_destroy_plan(ws->c2r);
-    pthread_mutex_unlock(&fit_plan_lock);
+    engine_fftw_unlock();
     fftw_free(ws->buf);
     fftw_free(ws->A);
     fftw_free(ws->B);
@@ -93,10 +93,10 @@ fit_shift_workspace *fit_shift_alloc(int n, char *err, size_t errn)
     ws->C = fftw_malloc(cb);
     ws->S = fftw_malloc(cb);
     if (ws->buf && ws->A && ws->B && ws->C && ws->S) {
-        pthread_mutex_lock(&fit_plan_lock);
+        engine_fftw_lock();
         ws->r2c = fftw_plan_dft_r2c_1d(n, ws->buf, ws->A, FFTW_ESTIMATE);
         ws->c2r = fftw_plan_dft_c2r_1d(n, ws->S, ws->buf, FFTW_ESTIMATE);
-        pthread_mutex_unlock(&fit_plan_lock);
+        engine_fftw_unlock();
     }
     if (!ws->r2c || !ws->c2r) {
         fit_shift_free(ws);

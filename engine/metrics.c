@@ -2,15 +2,15 @@
  * metrics.c — OASPL, BVISPL, LFSPL, peak-to-peak and dBA of one revolution.
  */
 #include "engine/metrics.h"
+#include "engine/fftw_lock.h"
 
 #include <fftw3.h>
 #include <math.h>
-#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* FFTW's planner is not re-entrant: every plan is made under this lock. */
-static pthread_mutex_t plan_lock = PTHREAD_MUTEX_INITIALIZER;
+/* FFTW's planner is not re-entrant: every plan is made and destroyed under
+ * the engine's one planner lock (fftw_lock.h, shared with fit.c). */
 
 struct metrics_workspace {
     int n;
@@ -28,9 +28,9 @@ metrics_workspace *metrics_alloc(int samples)
     w->in = fftw_alloc_real((size_t)samples);
     w->out = fftw_alloc_complex((size_t)samples / 2 + 1);
     if (w->in && w->out) {
-        pthread_mutex_lock(&plan_lock);
+        engine_fftw_lock();
         w->plan = fftw_plan_dft_r2c_1d(samples, w->in, w->out, FFTW_ESTIMATE);
-        pthread_mutex_unlock(&plan_lock);
+        engine_fftw_unlock();
     }
     if (!w->plan) {
         metrics_free(w);
@@ -43,9 +43,9 @@ void metrics_free(metrics_workspace *w)
 {
     if (!w) return;
     if (w->plan) {
-        pthread_mutex_lock(&plan_lock);
+        engine_fftw_lock();
         fftw_destroy_plan(w->plan);
-        pthread_mutex_unlock(&plan_lock);
+        engine_fftw_unlock();
     }
     fftw_free(w->in);
     fftw_free(w->out);
@@ -119,10 +119,10 @@ metrics_upsampler *metrics_upsampler_alloc(int nlo, int nhi)
     u->out = fftw_alloc_real((size_t)nhi);
     u->X = fftw_alloc_complex((size_t)nhi / 2 + 1);
     if (u->in && u->out && u->X) {
-        pthread_mutex_lock(&plan_lock);
+        engine_fftw_lock();
         u->fwd = fftw_plan_dft_r2c_1d(nlo, u->in, u->X, FFTW_ESTIMATE);
         u->inv = fftw_plan_dft_c2r_1d(nhi, u->X, u->out, FFTW_ESTIMATE);
-        pthread_mutex_unlock(&plan_lock);
+        engine_fftw_unlock();
     }
     if (!u->fwd || !u->inv) {
         metrics_upsampler_free(u);
@@ -134,10 +134,10 @@ metrics_upsampler *metrics_upsampler_alloc(int nlo, int nhi)
 void metrics_upsampler_free(metrics_upsampler *u)
 {
     if (!u) return;
-    pthread_mutex_lock(&plan_lock);
+    engine_fftw_lock();
     if (u->fwd) fftw_destroy_plan(u->fwd);
     if (u->inv) fftw_destroy_plan(u->inv);
-    pthread_mutex_unlock(&plan_lock);
+    engine_fftw_unlock();
     fftw_free(u->in);
     fftw_free(u->out);
     fftw_free(u->X);

@@ -9,7 +9,8 @@
  * weighted by IEC 61672 A-weighting at its frequency.
  *
  * Ownership: metrics_workspace owns its FFTW plan and buffers. Plans are
- * created under a process-wide mutex (FFTW's planner is not thread-safe);
+ * created under the engine's one planner lock (fftw_lock.h; FFTW's planner
+ * is not thread-safe);
  * metrics_compute on distinct workspaces is thread-safe.
  */
 #ifndef FRAME_METRICS_H
