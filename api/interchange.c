@@ -399,8 +399,7 @@ static int aam_attributes(int nc, const xopt *o, const json_t *meta)
     if (!e) e = put_text(nc, "azimuth_reference", "track");
     const char *key;
     json_t *v;
-    json_object_foreach(json_object_get(meta, "labels"), key, v)
-    {
+    json_object_foreach(json_object_get(meta, "labels"), key, v) {
         char name[64];
         snprintf(name, sizeof name, "frame_%s", key);
         if (!e) e = put_text(nc, name, json_string_value(v));
@@ -585,7 +584,9 @@ static int csv_write(const compute_grid *g, const double *e, const xopt *o, cons
     if (!m) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
     const char *key;
     json_t *v;
-    json_object_foreach(json_object_get(meta, "labels"), key, v) fprintf(m, "# %s: %s\n", key, json_string_value(v));
+    json_object_foreach(json_object_get(meta, "labels"), key, v) {
+        fprintf(m, "# %s: %s\n", key, json_string_value(v));
+    }
     fprintf(m, "# empty band cell: no energy (or below -100 dB); band_sum_db: the energy sum of the bands\n");
     fprintf(m, "azimuth_deg,elevation_deg,art_theta_deg,art_phi_deg,radius_m,band_sum_db");
     for (int k = 0; k < BANDS_N; k++) fprintf(m, ",L_%g_hz_db", bands_nominal_hz(k));
