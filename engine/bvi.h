@@ -44,6 +44,8 @@
 
 #include <stddef.h>
 
+#include "engine/effects.h"
+
 #define BVI_MAX_BLADES 12
 #define BVI_MAX_SECTIONS 256
 #define BVI_MAX_AZIMUTHS 8192
@@ -112,5 +114,12 @@ int bvi_wake_nodes(const bvi_workspace *ws);
 int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1,
                    double *x, double *y, double *z, double *rc, double *age,
                    char *err, size_t n);
+
+/* The bvi effect's hooks (engine/effects/bvi_effect.c): its per-workspace
+ * state's BVI workspace, and the bvi_input of an evaluation context
+ * (effects.h; wake parameters from the core vector, sub-effect switches from
+ * the flags). */
+bvi_workspace *bvi_effect_workspace(void *hook_state);
+void bvi_effect_input(const effects_context *ctx, bvi_input *in);
 
 #endif

@@ -35,6 +35,7 @@
 #include <string.h>
 
 #include "engine/blade.h"
+#include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/fwh.h"
 #include "engine/loading.h"
@@ -110,6 +111,11 @@ struct engine_workspace {
     int tail_ok[2];
     double tail_key[2][3];
     double *tail_cache[2];            /* [nobs][N] */
+    /* accessors: section loads of the last evaluation, tip-vortex scratch */
+    int loads_ok;
+    double *cn_m2;                    /* [np][ns] blade 1, C_n M^2 */
+    int vtx_nodes;                    /* wake nodes per blade */
+    double *vtx;                      /* [5][blades * vtx_nodes] */
     /* wake-induced loads */
     double *dlift, *dlt; /* hooks' loads; transposed with derivative */
     void **hook_state;
@@ -361,6 +367,7 @@ static int alloc_arrays(engine_workspace *ws)
     for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
     ws->dlt = xcalloc((size_t)ws->blades * np * ns * 2, sizeof(double), &bad);
+    ws->cn_m2 = xcalloc((size_t)np * ns, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
         ws->snth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -468,6 +475,16 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         fail(err, n, "out of memory (metrics or effect state)");
         return NULL;
     }
+    bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
+    if (bw) {
+        ws->vtx_nodes = bvi_wake_nodes(bw);
+        ws->vtx = calloc((size_t)5 * ws->blades * ws->vtx_nodes, sizeof(double));
+        if (!ws->vtx) {
+            engine_workspace_free(ws);
+            fail(err, n, "out of memory (tip vortex)");
+            return NULL;
+        }
+    }
     return ws;
 }
 
@@ -495,7 +512,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->idx, ws->w, ws->s1_th, ws->s1_ld, ws->s1_basis, ws->total, ws->metrics,
                  ws->th_cache[0], ws->th_cache[1], ws->basis_cache[0], ws->basis_cache[1], ws->basis_out,
                  ws->dlift, ws->dlt, ws->geo_idx[0], ws->geo_idx[1], ws->geo_w[0], ws->geo_w[1],
-                 ws->geo_k[0], ws->geo_k[1], ws->tail_cache[0], ws->tail_cache[1]};
+                 ws->geo_k[0], ws->geo_k[1], ws->tail_cache[0], ws->tail_cache[1], ws->cn_m2, ws->vtx};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
@@ -971,6 +988,22 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
 
 #define MAXP 256
 
+/* Blade 1's total normal load as C_n M^2 = 2 M_H^2 l / c (l the force per
+ * span in rho (Omega R)^2 R, c the chord in R) on the source azimuth grid. */
+static void section_loads(engine_workspace *ws, const eval_ctx *x)
+{
+    const int np = ws->np, ns = ws->main.ns;
+    const double k = 2.0 * x->mh * x->mh;
+    const int ld = x->on[EFFECTS_LOADING];
+    for (int i = 0; i < np; i++)
+        for (int s = 0; s < ns; s++) {
+            double l = ld ? ws->wn[s] * ws->Nf[i] : 0.0;
+            if (x->bvi_loads) l += ws->dlift[(size_t)i * ns + s]; /* blade 0 at its azimuth i */
+            ws->cn_m2[(size_t)i * ns + s] = k * l / ws->main.chord[s];
+        }
+    ws->loads_ok = 1;
+}
+
 int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const double *params,
                     const unsigned char *effects, engine_result *out, char *err, size_t n)
 {
@@ -1004,6 +1037,7 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
         }
     }
     ws->key_evals++;
+    section_loads(ws, &x);
     /* SI, mean removed, total */
     memset(ws->total, 0, sizeof(double) * nobs * N);
     for (int c = 0; c < ENGINE_NCOMP; c++)
@@ -1082,4 +1116,63 @@ int engine_harmonics(const double *p, int samples, double *amp, double *phase)
     int rc = metrics_compute(w, p, 1.0, 1, &m, amp, phase);
     metrics_free(w);
     return rc;
+}
+
+/* ---------------------------------------------------------------- accessors */
+
+int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,
+                         const double **cn_m2, char *err, size_t n)
+{
+    if (!ws || !nsec || !nazi || !r_over_R || !cn_m2) return fail(err, n, "section loads: missing argument");
+    if (!ws->loads_ok) return fail(err, n, "section loads: no evaluation on this workspace yet");
+    *nsec = ws->main.ns;
+    *nazi = ws->np;
+    *r_over_R = ws->main.r;
+    *cn_m2 = ws->cn_m2;
+    return 0;
+}
+
+int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const double *params,
+                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m,
+                      double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n)
+{
+    double pbuf[MAXP];
+    unsigned char ebuf[MAXP];
+    if (!ws || !cond || !npoints) return fail(err, n, "tip vortex: workspace, condition and npoints are required");
+    bvi_workspace *bw = bvi_effect_workspace(ws->hook_state ? ws->hook_state[EFFECTS_BVI] : NULL);
+    if (!bw || !ws->vtx) return fail(err, n, "tip vortex: the workspace has no wake model");
+    if (blade < 0 || blade >= ws->blades) return fail(err, n, "tip vortex: blade must be 0..blades-1");
+    if (max_points < 0 || (max_points > 0 && (!x_m || !y_m || !z_m || !core_m || !age_deg)))
+        return fail(err, n, "tip vortex: output arrays are required for max_points > 0");
+    if (engine_condition_validate(cond, err, n)) return -1;
+    if (!params || !effects) {
+        effects_defaults(pbuf, ebuf);
+        if (!params) params = pbuf;
+        if (!effects) effects = ebuf;
+    }
+    for (int i = 0; i < effects_param_count(); i++)
+        if (!isfinite(params[i])) {
+            snprintf(err, n, "params.%s must be finite", effects_param_get(i)->name);
+            return -1;
+        }
+    const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
+    *npoints = nodes;
+    if (max_points == 0) return 0;
+    effects_context ctx = {cond->mu, cond->mach_hover, cond->ct, cond->lambda,
+                           engine_alpha_tpp_deg(cond) * M_PI / 180.0, params, effects};
+    bvi_input in;
+    bvi_effect_input(&ctx, &in);
+    double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;
+    if (bvi_tip_vortex(bw, &in, 0.0, vx, vy, vz, vr, va, err, n)) return -1;
+    const int m = max_points < nodes ? max_points : nodes;
+    const double R = ws->R;
+    for (int k = 0; k < m; k++) {
+        size_t o = (size_t)blade * nodes + k;
+        x_m[k] = vx[o] * R;
+        y_m[k] = vy[o] * R;
+        z_m[k] = vz[o] * R;
+        core_m[k] = vr[o] * R;
+        age_deg[k] = va[o] * 180.0 / M_PI;
+    }
+    return 0;
 }

@@ -164,6 +164,32 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond,
                          const double *params, const unsigned char *effects,
                          const double **basis, int *nbasis, char *err, size_t n);
 
+/* Section loads of the last engine_evaluate on ws (for `include` on
+ * /timehistory): blade 1's total normal load (lower-harmonic or prescribed
+ * loading when `loading` is on, plus the wake-induced bvi lift when `bvi` is
+ * on), as C_n M^2 = N' / (1/2 rho a0^2 c) (N' the normal force per unit span
+ * along the thrust axis, c the local chord: comparable with measured
+ * airloads), at the load strips r_over_R[nsec] (increasing) and the blade
+ * azimuths psi_j = 360 j / nazi deg, j < nazi: cn_m2[j * nsec + i]. The
+ * arrays point into the workspace and live until the next engine_evaluate
+ * or free. Fails before the first successful evaluation. Allocation-free. */
+int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,
+                         const double **cn_m2 /* [nazi][nsec] blade 1, total normal load incl. BVI as C_n M^2 */,
+                         char *err, size_t n);
+
+/* Tip-vortex geometry of the prescribed wake (bvi.h, wake.h) for a
+ * condition and parameters, at the instant blade 1 is at psi = 0: the vortex
+ * trailed by blade `blade` (0-based: 0 = blade 1) from its tip (wake age 0,
+ * at radius rr R) to the wake's full age, in the hub frame, metres: x_m,
+ * y_m, z_m, its core radius core_m (m) and wake age age_deg (deg) at
+ * *npoints nodes, youngest first. *npoints is the number of nodes of the
+ * wake; at most max_points are written (the youngest); with max_points = 0
+ * the arrays may be NULL and only *npoints is set. Needs C_T > 0.
+ * Allocation-free; effects may be NULL (defaults). */
+int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const double *params,
+                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m,
+                      double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n);
+
 /* Tip-path-plane angle of attack (deg) the engine uses for a condition:
  * alpha_tpp_deg if given, else eq. 2.19 solved for alpha from lambda, mu, C_T
  * (0 in hover). */

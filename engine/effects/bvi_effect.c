@@ -49,16 +49,28 @@ static void bvi_state_free(void *p)
     free(s);
 }
 
+void bvi_effect_input(const effects_context *c, bvi_input *in)
+{
+    const double *q = c->params;
+    const unsigned char *on = c->effects;
+    bvi_input v = {c->mu, c->mach_hover, c->ct, c->lambda, c->alpha_tpp_rad,
+                   q[EFFECTS_P_A], q[EFFECTS_P_B], q[EFFECTS_P_C], q[EFFECTS_P_D], q[EFFECTS_P_RR],
+                   q[EFFECTS_P_R0], q[EFFECTS_P_CV], q[EFFECTS_P_GAMMA0], q[EFFECTS_P_GAMMA1C],
+                   q[EFFECTS_P_GAMMA1S], on[EFFECTS_WAKE_CONTRACTION] != 0, on[EFFECTS_CORE_GROWTH] != 0,
+                   on[EFFECTS_UNSTEADY_AERO] != 0, on[EFFECTS_COMPRESSIBILITY] != 0};
+    *in = v;
+}
+
+bvi_workspace *bvi_effect_workspace(void *state)
+{
+    return state ? ((bvi_state *)state)->bvi : NULL;
+}
+
 static int bvi_add_loads(void *p, const effects_context *c, effects_loads *l, char *err, size_t n)
 {
     bvi_state *s = p;
-    const double *q = c->params;
-    const unsigned char *on = c->effects;
-    bvi_input in = {c->mu, c->mach_hover, c->ct, c->lambda, c->alpha_tpp_rad,
-                    q[EFFECTS_P_A], q[EFFECTS_P_B], q[EFFECTS_P_C], q[EFFECTS_P_D], q[EFFECTS_P_RR],
-                    q[EFFECTS_P_R0], q[EFFECTS_P_CV], q[EFFECTS_P_GAMMA0], q[EFFECTS_P_GAMMA1C],
-                    q[EFFECTS_P_GAMMA1S], on[EFFECTS_WAKE_CONTRACTION] != 0, on[EFFECTS_CORE_GROWTH] != 0,
-                    on[EFFECTS_UNSTEADY_AERO] != 0, on[EFFECTS_COMPRESSIBILITY] != 0};
+    bvi_input in;
+    bvi_effect_input(c, &in);
     if (bvi_section_loads(s->bvi, &in, s->dL, err, n)) return -1;
     const int nz = s->nazi, ns = s->nsec, step = nz / s->blades;
     for (int k = 0; k < s->blades; k++)
