@@ -617,12 +617,35 @@ static void import_refusals(void **state)
     free(aam_file);
 }
 
+/* The grid /hemisphere should evaluate for a format (for the lead's hook). */
+static void grid_spec_hook(void **state)
+{
+    (void)state;
+    api_response res = {0};
+    compute_grid_spec sp = {9.57, 5, 5, 0, 90, 0};
+    json_t *b = json_pack("{s:s}", "format", "aam-netcdf");
+    assert_int_equal(api_interchange_grid_spec("aam-netcdf", b, &sp, &res), 0);
+    assert_true(fabs(sp.radius_m - 30.48) < 1e-12 && sp.el_min_deg == 0 && sp.el_max_deg == 90 && sp.want_harmonics);
+    json_decref(b);
+    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0};
+    b = json_pack("{s:f,s:{s:b}}", "radius_m", 12.0, "interchange", "upper_hemisphere", 1);
+    sp.radius_m = 12.0;
+    assert_int_equal(api_interchange_grid_spec("norah2-hem", b, &sp, &res), 0);
+    assert_true(sp.radius_m == 12.0 && sp.el_min_deg == -90);
+    json_decref(b);
+    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0};
+    assert_int_equal(api_interchange_grid_spec("json", NULL, &sp, &res), 0);
+    assert_true(sp.radius_m == 9.57 && !sp.want_harmonics);
+    assert_true(api_interchange_known("aam-netcdf") && api_interchange_known("norah2-hem") &&
+                api_interchange_known("bands-csv") && !api_interchange_known("csv") && !api_interchange_known(NULL));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(angles),          cmocka_unit_test(aam_layout),      cmocka_unit_test(aam_round_trip),
         cmocka_unit_test(hem_round_trip_and_agreement), cmocka_unit_test(oaspl_agreement),
-        cmocka_unit_test(upper_hemisphere), cmocka_unit_test(import_refusals),
+        cmocka_unit_test(upper_hemisphere), cmocka_unit_test(import_refusals), cmocka_unit_test(grid_spec_hook),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
