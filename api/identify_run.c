@@ -55,7 +55,8 @@ typedef struct {
     unsigned char *effects;
     double *base;              /* full parameter vector: defaults + request params */
     int *search, nsearch;
-    double *lo, *hi;
+    double *lo, *hi;           /* search-space bounds (log10 for logscale parameters) */
+    unsigned char *logscale;   /* [nsearch]: searched as log10 (positive, spanning decades: r0, Cv) */
     int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
     /* per thread */
     int nthreads;
@@ -88,7 +89,8 @@ static int choose_search(id_problem *P, const json_t *search)
     int np = effects_param_count();
     P->search = calloc((size_t)np, sizeof(int));
     P->lo = calloc((size_t)np * 2, sizeof(double));
-    if (!P->search || !P->lo) return -1;
+    P->logscale = calloc((size_t)np, 1);
+    if (!P->search || !P->lo || !P->logscale) return -1;
     P->hi = P->lo + np;
     int bvi = effects_find("bvi"), wc = effects_find("wake_contraction"), cg = effects_find("core_growth");
     for (int k = 0; k < np; k++) {
@@ -111,8 +113,12 @@ static int choose_search(id_problem *P, const json_t *search)
             take = 0;
         }
         if (take && d->hi > d->lo) {
-            P->lo[P->nsearch] = d->lo;
-            P->hi[P->nsearch] = d->hi;
+            /* a positive parameter spanning more than two decades is searched as
+             * its logarithm, so the swarm spreads over its decades evenly */
+            int lg = d->lo > 0 && d->hi / d->lo > 100;
+            P->logscale[P->nsearch] = (unsigned char)lg;
+            P->lo[P->nsearch] = lg ? log10(d->lo) : d->lo;
+            P->hi[P->nsearch] = lg ? log10(d->hi) : d->hi;
             P->search[P->nsearch++] = k;
         }
     }
@@ -195,7 +201,21 @@ static void problem_free(id_problem *P)
     free(P->base);
     free(P->search);
     free(P->lo);
+    free(P->logscale);
     api_rotor_free(&P->rotor);
+}
+
+/* Search coordinate i of x as the parameter's value, and back. */
+static double to_param(const id_problem *P, int i, double x)
+{
+    return P->logscale[i] ? pow(10, x) : x;
+}
+
+static double to_search(const id_problem *P, int i, double v)
+{
+    if (!P->logscale[i]) return v;
+    double lo = pow(10, P->lo[i]), hi = pow(10, P->hi[i]);
+    return log10(v < lo ? lo : v > hi ? hi : v);
 }
 
 /* ---- one trial ---- */
@@ -224,7 +244,7 @@ static double trial_error(id_problem *P, int t, int c0, int c1, const double *x,
 {
     double *q = P->params[t];
     memcpy(q, P->base, sizeof(double) * (size_t)effects_param_count());
-    for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = x[i];
+    for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = to_param(P, i, x[i]);
     size_t rows = 0;
     for (int c = c0; c < c1; c++) rows += (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
     double *B = P->basis[t], *y = P->target[t], *w = P->roww[t];
@@ -388,7 +408,7 @@ static double final_eval(id_problem *P, int c0, int c1, const double *x, double 
     double coef[2 * EFFECTS_HARMONICS + 2 + 64];
     double e = trial_error(P, 0, c0, c1, x, coef);
     memcpy(full, P->base, sizeof(double) * (size_t)effects_param_count());
-    for (int i = 0; i < P->nsearch; i++) full[P->search[i]] = x[i];
+    for (int i = 0; i < P->nsearch; i++) full[P->search[i]] = to_param(P, i, x[i]);
     for (int j = 0; j < P->nharm; j++) full[P->harm0 + j] = coef[j];
     return e;
 }
@@ -798,7 +818,7 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
     int mon_on = pthread_create(&mon_th, NULL, monitor_run, &mon) == 0;
     for (int ci = start; ci < nsets && !rc && !stopped && !cancelled; ci++) {
         int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;
-        for (int i = 0; i < P.nsearch; i++) x[i] = P.base[P.search[i]];
+        for (int i = 0; i < P.nsearch; i++) x[i] = to_search(&P, i, P.base[P.search[i]]);
         rc = identify_set(&P, c0, c1, &sw, &ps, x, &errs[ci], ci, c, job, env, done, t0, elapsed0, &stopped, &cancelled);
         if (rc || stopped || cancelled) break;
         errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);

@@ -175,7 +175,9 @@ static void identify_and_check(int unknown_phase)
     size_t i;
     json_t *o;
     int bad = 0;
+    double floor_sum = 0; /* the truth's own error: the sum of the noise RMS values */
     json_array_foreach(json_object_get(fit, "observers"), i, o) {
+        floor_sum += json_number_value(json_object_get(o, "noise_pa"));
         double db = json_number_value(json_object_get(o, "d_bvispl_db")), da = json_number_value(json_object_get(o, "d_oaspl_db"));
         printf("    %s (%3.0f, %2.0f): dBVISPL %+.2f dB, dOASPL %+.2f dB, correlation %.4f\n",
                json_string_value(json_object_get(o, "label")), json_number_value(json_object_get(o, "azimuth_deg")),
@@ -190,9 +192,9 @@ static void identify_and_check(int unknown_phase)
                truth[k].tol < 0 ? "  (not held: weakly identifiable here)" : ok ? "" : "  <-- outside tolerance");
         bad += !ok;
     }
-    double e = json_number_value(json_object_get(fit, "error")), nf = json_number_value(json_object_get(fit, "noise_floor_pa"));
-    printf("    error %.3f Pa (sum of 9 RMS residuals), noise floor %.3f Pa per observer\n", e, nf);
-    assert_true(e < 1.2 * NOBS * nf); /* at the noise floor */
+    double e = json_number_value(json_object_get(fit, "error"));
+    printf("    error %.3f Pa (sum of the 9 RMS residuals); the noise alone: %.3f Pa\n", e, floor_sum);
+    assert_true(e < 1.05 * floor_sum); /* at the noise floor */
     api_response_clear(&res);
     assert_int_equal(bad, 0);
 }
