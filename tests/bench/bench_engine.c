@@ -7,11 +7,19 @@
  * (azimuth 120/150/180, elevation 0/30/45 below), 1024 samples, every effect
  * on (a notional tail rotor is added so tail_rotor has geometry).
  *
- * Reports (median of runs): a cold evaluation (new condition: thickness and
- * the loading basis are computed), a warm one (same condition, new
- * dependent parameters: what an identification pays per evaluation), each
- * stage alone, and the wall time of a 5 x 5 deg BVISPL hemisphere (1368
- * observers, one workspace per thread, all cores).
+ * Reports (median of runs; single-core figures as thread CPU time, which
+ * other load on the machine does not inflate, with the wall time beside):
+ * a cold evaluation (new condition: geometry, thickness, tail rotor
+ * computed), the loading basis at that condition, a warm evaluation (same
+ * condition, new dependent parameters A..gamma1s and loading harmonics: what
+ * an identification pays per trial), one identification trial as
+ * api/identify_run.c makes it (evaluate with the loading harmonics zeroed,
+ * then the cached basis), each stage alone, the wake-induced loads alone
+ * (bvi_section_loads), and the wall time of a 5 x 5 deg BVISPL hemisphere
+ * down to 90 deg below the plane (1368 directions) as api/compute.c runs it
+ * (each thread a contiguous slice, one workspace and one evaluation per
+ * chunk of 64 directions), on all cores and on one.
+ * Timings are reported only, never asserted.
  */
 #include <math.h>
 #include <pthread.h>
@@ -21,6 +29,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
 
@@ -28,6 +37,13 @@ static double now(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static double cpu_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
@@ -65,50 +81,90 @@ static engine_observer dir_obs(double r, double az_deg, double el_deg)
     return (engine_observer){r * cos(el) * cos(az), r * cos(el) * sin(az), -r * sin(el)};
 }
 
-/* Time one evaluation with the given switches; cold = fresh condition. */
-static double time_eval(engine_workspace *ws, const double *p, const unsigned char *fx, int cold, int *serial)
+typedef struct {
+    double cpu, wall;
+} tm;
+
+static void die(const char *what, const char *err)
+{
+    fprintf(stderr, "%s: %s\n", what, err);
+    exit(1);
+}
+
+/* One evaluation; cold = a fresh condition (mu nudged). */
+static tm time_eval(engine_workspace *ws, const double *p, const unsigned char *fx, int cold, int *serial)
 {
     engine_condition c = cond0;
     if (cold) c.mu += 1e-9 * ++*serial;
     engine_result res;
     char err[256];
-    double t0 = now();
-    if (engine_evaluate(ws, &c, p, fx, &res, err, sizeof err)) {
-        fprintf(stderr, "evaluate: %s\n", err);
-        exit(1);
+    double w0 = now(), c0 = cpu_now();
+    if (engine_evaluate(ws, &c, p, fx, &res, err, sizeof err)) die("evaluate", err);
+    return (tm){cpu_now() - c0, now() - w0};
+}
+
+static tm med(tm *v, int n)
+{
+    double a[64], b[64];
+    for (int k = 0; k < n; k++) {
+        a[k] = v[k].cpu;
+        b[k] = v[k].wall;
     }
-    return now() - t0;
+    return (tm){median(a, n), median(b, n)};
+}
+
+/* New dependent parameters for trial k (same condition). */
+static void trial_params(double *p, const double *p0, int k)
+{
+    memcpy(p, p0, sizeof(double) * (size_t)effects_param_count());
+    double f = 0.001 * (k + 1);
+    p[EFFECTS_P_A] += f;
+    p[EFFECTS_P_B] -= f;
+    p[EFFECTS_P_C] += 0.5 * f;
+    p[EFFECTS_P_D] -= 0.5 * f;
+    p[EFFECTS_P_RR] -= 0.1 * f;
+    p[EFFECTS_P_R0] += 0.01 * f;
+    p[EFFECTS_P_CV] += 1e-3 * f;
+    p[EFFECTS_P_GAMMA0] += f;
+    p[EFFECTS_P_GAMMA1C] += f;
+    p[EFFECTS_P_GAMMA1S] -= f;
+    p[EFFECTS_P_TNS(1)] += 10 * f;
+    p[EFFECTS_P_TNC(2)] -= 5 * f;
+    p[EFFECTS_P_DNC(1)] += 2 * f;
 }
 
 typedef struct {
     const engine_observer *obs;
-    int n;
+    int first, n;
     double *levels;
     const double *p;
     const unsigned char *fx;
+    double cpu;
 } hemi_job;
 
+/* As api/compute.c hemi_run: one workspace and one evaluation per chunk of 64. */
 static void *hemi_worker(void *arg)
 {
+    enum { CHUNK = 64 };
     hemi_job *j = arg;
     engine_rotor r = ols();
     char err[256];
-    engine_workspace *ws = engine_workspace_alloc(&r, j->obs, j->n, NULL, err, sizeof err);
-    if (!ws) {
-        fprintf(stderr, "alloc: %s\n", err);
-        exit(1);
+    double c0 = cpu_now();
+    for (int s = 0; s < j->n; s += CHUNK) {
+        int n = j->n - s < CHUNK ? j->n - s : CHUNK;
+        engine_workspace *ws = engine_workspace_alloc(&r, j->obs + j->first + s, n, NULL, err, sizeof err);
+        if (!ws) die("alloc", err);
+        engine_result res;
+        if (engine_evaluate(ws, &cond0, j->p, j->fx, &res, err, sizeof err)) die("evaluate", err);
+        for (int i = 0; i < n; i++) j->levels[j->first + s + i] = res.metrics[i].bvispl_db;
+        engine_workspace_free(ws);
     }
-    engine_result res;
-    if (engine_evaluate(ws, &cond0, j->p, j->fx, &res, err, sizeof err)) {
-        fprintf(stderr, "evaluate: %s\n", err);
-        exit(1);
-    }
-    for (int i = 0; i < j->n; i++) j->levels[i] = res.metrics[i].bvispl_db;
-    engine_workspace_free(ws);
+    j->cpu = cpu_now() - c0;
     return NULL;
 }
 
-static double hemisphere(int threads, const double *p, const unsigned char *fx, double *lmin, double *lmax)
+static double hemisphere(int threads, const double *p, const unsigned char *fx, double *lmin, double *lmax,
+                         double *cpu)
 {
     enum { NAZ = 72, NEL = 19, NOBS = NAZ * NEL };
     static engine_observer obs[NOBS];
@@ -118,14 +174,16 @@ static double hemisphere(int threads, const double *p, const unsigned char *fx, 
     pthread_t th[64];
     hemi_job jobs[64];
     double t0 = now();
-    int per = (NOBS + threads - 1) / threads;
     for (int k = 0; k < threads; k++) {
-        int lo = k * per, hi = lo + per > NOBS ? NOBS : lo + per;
-        jobs[k] = (hemi_job){obs + lo, hi - lo, lev + lo, p, fx};
-        pthread_create(&th[k], NULL, hemi_worker, &jobs[k]);
+        int lo = NOBS * k / threads, hi = NOBS * (k + 1) / threads;
+        jobs[k] = (hemi_job){obs, lo, hi - lo, lev, p, fx, 0.0};
+        if (k) pthread_create(&th[k], NULL, hemi_worker, &jobs[k]);
     }
-    for (int k = 0; k < threads; k++) pthread_join(th[k], NULL);
+    hemi_worker(&jobs[0]);
+    for (int k = 1; k < threads; k++) pthread_join(th[k], NULL);
     double t = now() - t0;
+    *cpu = 0.0;
+    for (int k = 0; k < threads; k++) *cpu += jobs[k].cpu;
     *lmin = 1e9;
     *lmax = -1e9;
     for (int i = 0; i < NOBS; i++) {
@@ -135,64 +193,169 @@ static double hemisphere(int threads, const double *p, const unsigned char *fx, 
     return t;
 }
 
+static void machine(char *buf, size_t n)
+{
+    snprintf(buf, n, "unknown CPU");
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    if (!f) return;
+    char line[512];
+    while (fgets(line, sizeof line, f))
+        if (!strncmp(line, "model name", 10)) {
+            char *c = strchr(line, ':');
+            if (c) {
+                c += 1 + (c[1] == ' ');
+                c[strcspn(c, "\n")] = 0;
+                snprintf(buf, n, "%s", c);
+            }
+            break;
+        }
+    fclose(f);
+}
+
+static void line(const char *name, tm t, const char *note)
+{
+    printf("  %-44s %8.2f ms cpu  (%7.2f ms wall)%s\n", name, 1e3 * t.cpu, 1e3 * t.wall, note ? note : "");
+}
+
 int main(int argc, char **argv)
 {
     int runs = argc > 1 ? atoi(argv[1]) : 7;
     if (runs < 1) runs = 1;
+    if (runs > 64) runs = 64;
     engine_rotor r = ols();
     engine_observer obs[9];
     const double az[3] = {120, 150, 180}, el[3] = {0, 30, 45};
     for (int i = 0; i < 9; i++) obs[i] = dir_obs(3.25, az[i % 3], el[i / 3]);
-    char err[256];
+    char err[256], cpu[256];
     engine_workspace *ws = engine_workspace_alloc(&r, obs, 9, NULL, err, sizeof err);
-    if (!ws) {
-        fprintf(stderr, "alloc: %s\n", err);
-        return 1;
-    }
+    if (!ws) die("alloc", err);
     int np = effects_param_count(), ne = effects_count(), serial = 0;
-    double *p = calloc((size_t)np, sizeof *p), t[64];
+    double *p0 = calloc((size_t)np, sizeof *p0), *p = calloc((size_t)np, sizeof *p);
     unsigned char *fx = calloc((size_t)ne, 1), *one = calloc((size_t)ne, 1);
-    effects_defaults(p, fx);
+    effects_defaults(p0, fx);
     for (int e = 0; e < ne; e++) fx[e] = 1;
-    printf("FRAME engine benchmark: OLS baseline, 9 observers, 1024 samples, all effects on, %d runs\n", runs);
-    for (int k = 0; k < runs; k++) t[k] = time_eval(ws, p, fx, 1, &serial);
-    double cold = median(t, runs);
-    time_eval(ws, p, fx, 0, &serial); /* fill the caches of cond0 */
+    memcpy(p, p0, sizeof(double) * (size_t)np);
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    double load[3] = {0, 0, 0};
+    if (getloadavg(load, 3) < 0) load[0] = -1;
+    machine(cpu, sizeof cpu);
+    printf("FRAME engine benchmark: OLS baseline, 9 observers, 1024 samples, all effects on, median of %d runs\n", runs);
+    printf("  machine: %s, %ld cores online, load average %.2f at start\n", cpu, ncpu, load[0]);
+    tm t[64];
+    /* cold: a new condition each run, then its loading basis */
+    tm tb[64];
     for (int k = 0; k < runs; k++) {
-        p[EFFECTS_P_TNS(1)] = 0.01 * k; /* new dependent parameters, same condition */
-        p[EFFECTS_P_A] = 0.85 + 0.001 * k;
+        t[k] = time_eval(ws, p, fx, 1, &serial);
+        engine_condition c = cond0;
+        c.mu += 1e-9 * serial;
+        const double *basis;
+        int nb;
+        double w0 = now(), c0 = cpu_now();
+        if (engine_loading_basis(ws, &c, p, fx, &basis, &nb, err, sizeof err)) die("basis", err);
+        tb[k] = (tm){cpu_now() - c0, now() - w0};
+    }
+    tm cold = med(t, runs), basis = med(tb, runs);
+    /* warm: same condition, new dependent parameters each run */
+    time_eval(ws, p, fx, 0, &serial);
+    time_eval(ws, p, fx, 0, &serial); /* the caches of cond0: geometry, basis, thickness, tail */
+    for (int k = 0; k < runs; k++) {
+        trial_params(p, p0, k);
         t[k] = time_eval(ws, p, fx, 0, &serial);
     }
-    double warm = median(t, runs);
-    printf("  full evaluation, cold (new condition)   %8.2f ms\n", 1e3 * cold);
-    printf("  full evaluation, warm (new parameters)  %8.2f ms   -> %.0f evaluations/s on one core\n", 1e3 * warm,
-           1.0 / warm);
+    tm warm = med(t, runs);
+    /* an identification trial: evaluate with the loading harmonics zeroed, then the cached basis */
+    for (int k = 0; k < runs; k++) {
+        trial_params(p, p0, k);
+        for (int j = EFFECTS_P_T0; j < EFFECTS_NCORE; j++) p[j] = 0.0;
+        double w0 = now(), c0 = cpu_now();
+        engine_result res;
+        const double *b;
+        int nb;
+        if (engine_evaluate(ws, &cond0, p, fx, &res, err, sizeof err) ||
+            engine_loading_basis(ws, &cond0, p, fx, &b, &nb, err, sizeof err))
+            die("identification trial", err);
+        t[k] = (tm){cpu_now() - c0, now() - w0};
+    }
+    tm ident = med(t, runs);
+    /* warm with new tail-rotor parameters (its cache misses) */
+    const int it = effects_param_index("tail_rotor.thrust_ratio");
+    for (int k = 0; k < runs; k++) {
+        trial_params(p, p0, k);
+        p[it] += 0.001 * (k + 1);
+        t[k] = time_eval(ws, p, fx, 0, &serial);
+    }
+    tm warm_tail = med(t, runs);
+    char note[128];
+    line("full evaluation, cold (new condition)", cold, NULL);
+    line("loading basis at a new condition (once)", basis, NULL);
+    snprintf(note, sizeof note, "   -> %.0f evaluations/s on one core", 1.0 / warm.cpu);
+    line("full evaluation, warm (new parameters)", warm, note);
+    snprintf(note, sizeof note, "   -> %.0f trials/s on one core", 1.0 / ident.cpu);
+    line("identification trial (evaluate + basis)", ident, note);
+    line("warm, new tail-rotor parameters too", warm_tail, NULL);
     static const struct { const char *name; int effect; } stages[] = {
-        {"thickness (chordwise)", EFFECTS_THICKNESS}, {"loading (cold: 22-term basis)", EFFECTS_LOADING},
-        {"bvi", EFFECTS_BVI}, {"tail_rotor", EFFECTS_TAIL_ROTOR}};
+        {"thickness (chordwise)", EFFECTS_THICKNESS}, {"loading", EFFECTS_LOADING},
+        {"bvi (wake loads + radiation)", EFFECTS_BVI}, {"tail_rotor", EFFECTS_TAIL_ROTOR}};
     for (size_t s = 0; s < sizeof stages / sizeof stages[0]; s++) {
         memset(one, 0, (size_t)ne);
         one[stages[s].effect] = 1;
+        if (stages[s].effect == EFFECTS_BVI)
+            one[EFFECTS_WAKE_CONTRACTION] = one[EFFECTS_CORE_GROWTH] = one[EFFECTS_UNSTEADY_AERO] =
+                one[EFFECTS_COMPRESSIBILITY] = 1;
+        memcpy(p, p0, sizeof(double) * (size_t)np);
         for (int k = 0; k < runs; k++) t[k] = time_eval(ws, p, one, 1, &serial);
-        double c = median(t, runs);
+        tm c = med(t, runs);
         time_eval(ws, p, one, 0, &serial);
-        for (int k = 0; k < runs; k++) t[k] = time_eval(ws, p, one, 0, &serial);
-        printf("  stage %-32s cold %8.2f ms  warm %8.2f ms\n", stages[s].name, 1e3 * c, 1e3 * median(t, runs));
+        time_eval(ws, p, one, 0, &serial);
+        for (int k = 0; k < runs; k++) {
+            trial_params(p, p0, k);
+            t[k] = time_eval(ws, p, one, 0, &serial);
+        }
+        tm w = med(t, runs);
+        printf("  stage %-38s cold %7.2f ms  warm %7.2f ms cpu\n", stages[s].name, 1e3 * c.cpu, 1e3 * w.cpu);
     }
     memset(one, 0, (size_t)ne);
     one[EFFECTS_THICKNESS] = one[EFFECTS_LOADING] = one[EFFECTS_GROUND_REFLECTION] = 1;
+    memcpy(p, p0, sizeof(double) * (size_t)np);
     for (int k = 0; k < runs; k++) t[k] = time_eval(ws, p, one, 1, &serial);
-    printf("  stage %-32s cold %8.2f ms (thickness + loading + their images)\n", "ground_reflection", 1e3 * median(t, runs));
+    printf("  stage %-38s cold %7.2f ms cpu (thickness + loading + their images)\n", "ground_reflection",
+           1e3 * med(t, runs).cpu);
+    /* the wake-induced loads alone, at the engine's discretisation */
+    {
+        int nsec, nazi;
+        const double *rs, *cn;
+        if (engine_section_loads(ws, &nsec, &nazi, &rs, &cn, err, sizeof err)) die("section loads", err);
+        double chord[256];
+        for (int i = 0; i < nsec; i++) chord[i] = r.chord_m / r.radius_m;
+        bvi_workspace *bw = bvi_alloc(r.blades, nsec, rs, chord, nazi, 0, err, sizeof err);
+        double *dL = malloc(sizeof(double) * (size_t)r.blades * nazi * nsec);
+        if (!bw || !dL) die("bvi", err);
+        double alpha = engine_alpha_tpp_deg(&cond0) * M_PI / 180.0;
+        for (int k = 0; k < runs; k++) {
+            trial_params(p, p0, k);
+            bvi_input in = {cond0.mu, cond0.mach_hover, cond0.ct, cond0.lambda, alpha, p[EFFECTS_P_A], p[EFFECTS_P_B],
+                            p[EFFECTS_P_C], p[EFFECTS_P_D], p[EFFECTS_P_RR], p[EFFECTS_P_R0], p[EFFECTS_P_CV],
+                            p[EFFECTS_P_GAMMA0], p[EFFECTS_P_GAMMA1C], p[EFFECTS_P_GAMMA1S], 1, 1, 1, 1};
+            double w0 = now(), c0 = cpu_now();
+            if (bvi_section_loads(bw, &in, dL, err, sizeof err)) die("bvi loads", err);
+            t[k] = (tm){cpu_now() - c0, now() - w0};
+        }
+        printf("  of which wake-induced loads (%d strips x %d azimuths x %d wake nodes x %d blades) %6.2f ms cpu\n",
+               nsec, nazi, bvi_wake_nodes(bw), r.blades, 1e3 * med(t, runs).cpu);
+        bvi_free(bw);
+        free(dL);
+    }
     engine_workspace_free(ws);
-    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     int threads = ncpu > 0 && ncpu < 64 ? (int)ncpu : 1;
-    double lmin, lmax, th[5];
+    double lmin, lmax, th[5], tc[5], hc;
     int hr = runs < 3 ? runs : 3;
-    for (int k = 0; k < hr; k++) th[k] = hemisphere(threads, p, fx, &lmin, &lmax);
-    printf("  BVISPL hemisphere 5x5 deg (72 x 19 = 1368 observers at 3.25 m), %d threads: %.3f s "
-           "(BVISPL %.1f..%.1f dB)\n", threads, median(th, hr), lmin, lmax);
-    th[0] = hemisphere(1, p, fx, &lmin, &lmax);
-    printf("  same hemisphere on 1 thread: %.3f s\n", th[0]);
+    for (int k = 0; k < hr; k++) th[k] = hemisphere(threads, p0, fx, &lmin, &lmax, &tc[k]);
+    printf("  BVISPL hemisphere 5x5 deg to 90 deg below (72 x 19 = 1368 directions at 3.25 m, chunks of 64),\n"
+           "    %d threads: %.3f s wall, %.3f s cpu in all (BVISPL %.1f..%.1f dB)\n",
+           threads, median(th, hr), median(tc, hr), lmin, lmax);
+    th[0] = hemisphere(1, p0, fx, &lmin, &lmax, &hc);
+    printf("    1 thread: %.3f s wall, %.3f s cpu\n", th[0], hc);
+    free(p0);
     free(p);
     free(fx);
     free(one);
