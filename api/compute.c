@@ -4,6 +4,7 @@
  * nearest the condition — the estimators of issue 5 replace the latter). */
 #include "api/compute.h"
 #include "api/handlers.h"
+#include "api/interchange.h"
 #include "engine/effects.h"
 
 #include <math.h>
@@ -377,7 +378,7 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
     if (nt > 64) nt = 64;
     if (nt > n) nt = n;
-    hemi_task tasks[64];
+    hemi_task tasks[64] = {{0}};
     pthread_t th[64];
     int started[64] = {0};
     for (int t = 0; t < nt; t++) {
@@ -471,13 +472,17 @@ static int check_metric_format(const json_t *b, api_response *res)
     for (int i = 0; metric && i < 5; i++) ok |= strcmp(metric, metric_names[i]) == 0;
     if (!ok) return api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
     if (f && (!format || (strcmp(format, "json") && strcmp(format, "csv") && !api_interchange_known(format))))
-        return api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf or norah2-hem");
+        return api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf, norah2-hem or bands-csv");
     return 0;
 }
 
 int api_hemisphere(api_ctx *ctx, const api_request *req, api_response *res)
 {
     const json_t *b = req->body;
+    const char *method = json_string_value(json_object_get(b, "method"));
+    if (json_object_get(b, "method") && (!method || (strcmp(method, "physics") && strcmp(method, "conventional"))))
+        return api_problem(res, API_P_VALIDATION, "method", "method must be \"physics\" (the model) or \"conventional\"");
+    if (method && !strcmp(method, "conventional")) return api_hemisphere_conventional(ctx, b, res);
     compute_inputs in;
     compute_grid_spec spec;
     compute_grid g = {0};
@@ -485,8 +490,10 @@ int api_hemisphere(api_ctx *ctx, const api_request *req, api_response *res)
     if (!rc && !json_object_get(b, "samples")) in.opt.samples = 512;
     if (!rc) rc = check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
     if (!rc) {
-        spec.want_harmonics = compute_format_needs_harmonics(json_string_value(json_object_get(b, "format")));
-        rc = compute_grid_eval(ctx, &in, &spec, &g, res);
+        const char *fmt = json_string_value(json_object_get(b, "format"));
+        spec.want_harmonics = compute_format_needs_harmonics(fmt);
+        if (spec.want_harmonics) rc = api_interchange_grid_spec(fmt, b, &spec, res);
+        if (!rc) rc = compute_grid_eval(ctx, &in, &spec, &g, res);
     }
     if (!rc) compute_grid_respond(&in, &g, b, res);
     compute_grid_free(&g);

@@ -68,6 +68,9 @@ int api_interchange_known(const char *format);
 int api_interchange_write(const char *format, const compute_inputs *in, const compute_grid *g,
                           const json_t *body, api_response *res);
 
+/* POST /hemisphere with method "conventional" (api/conventional.c). */
+int api_hemisphere_conventional(api_ctx *ctx, const json_t *body, api_response *res);
+
 json_t *compute_condition_json(const engine_condition *c);
 json_t *compute_metrics_json(const engine_metrics *m);
 

@@ -140,7 +140,7 @@ const api_route *api_route_match(const char *method, const char *path, char *id,
     if (allow && allown) allow[0] = 0;
     const api_route *hit = NULL;
     for (int i = 0; i < api_nroutes; i++) {
-        char tmp[128];
+        char tmp[128] = "";
         if (!pattern_match(api_routes[i].pattern, path, tmp, sizeof tmp)) continue;
         *path_known = 1;
         if (allow && strstr(allow, api_routes[i].method) == NULL) {
