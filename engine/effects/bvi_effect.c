@@ -14,12 +14,42 @@
 
 #include "engine/bvi.h"
 #include "engine/effects.h"
+#include "engine/metrics.h"
+
+/* The wake-induced loads are computed at nazimuth / BVI_COARSEN steps (when
+ * that leaves at least BVI_MIN_STEPS) and resampled to the engine's grid by
+ * their Fourier series: the chain's geometry is the same at the coarse
+ * steps (at the default 1024 -> 512 the wake ages are the same angles), the loads are
+ * band-limited well inside 256 harmonics. Measured on the OLS baseline
+ * (tests/engine/test_engine.c, 288 directions 10..70 deg below the plane,
+ * mu 0.164 and 0.25): 512 vs 1024 steps changes the bvi pressure by at most
+ * 0.3 % / 0.9 % of its peak-to-peak, the peak-to-peak by 0.08 % / 0.22 %,
+ * BVISPL by 0.002 dB; 256 steps would cost 7-10 % (not used). */
+#define BVI_COARSEN 2
+#define BVI_MIN_STEPS 512
 
 typedef struct {
     bvi_workspace *bvi;
     int blades, nazi, nsec;
+    int nb;     /* azimuth steps of the wake-induced loads (nazi / coarsening) */
     double *dL; /* [blades * nazi * nsec], bvi.h layout */
+    double *dLc; /* [blades * nb * nsec] at nb steps, or NULL (nb == nazi) */
+    metrics_upsampler *up; /* nb -> nazi */
+    double *lo, *hi;       /* [nb], [nazi] */
 } bvi_state;
+
+static void bvi_state_free(void *p)
+{
+    bvi_state *s = p;
+    if (!s) return;
+    bvi_free(s->bvi);
+    free(s->dL);
+    free(s->dLc);
+    metrics_upsampler_free(s->up);
+    free(s->lo);
+    free(s->hi);
+    free(s);
+}
 
 static void *bvi_state_alloc(int blades, int nsec, const double *r, const double *chord, int nazi, int revs)
 {
@@ -29,25 +59,25 @@ static void *bvi_state_alloc(int blades, int nsec, const double *r, const double
     s->blades = blades;
     s->nazi = nazi;
     s->nsec = nsec;
-    s->bvi = bvi_alloc(blades, nsec, r, chord, nazi, revs, NULL, 0);
+    int f = BVI_COARSEN;
+    s->nb = (nazi / f >= BVI_MIN_STEPS && nazi % (f * blades) == 0) ? nazi / f : nazi;
+    s->bvi = bvi_alloc(blades, nsec, r, chord, s->nb, revs, NULL, 0);
     s->dL = calloc((size_t)blades * nazi * nsec, sizeof *s->dL);
-    if (!s->bvi || !s->dL) {
-        bvi_free(s->bvi);
-        free(s->dL);
-        free(s);
+    int bad = !s->bvi || !s->dL;
+    if (!bad && s->nb < nazi) {
+        s->dLc = calloc((size_t)blades * s->nb * nsec, sizeof *s->dLc);
+        s->up = metrics_upsampler_alloc(s->nb, nazi);
+        s->lo = calloc((size_t)s->nb, sizeof *s->lo);
+        s->hi = calloc((size_t)nazi, sizeof *s->hi);
+        bad = !s->dLc || !s->up || !s->lo || !s->hi;
+    }
+    if (bad) {
+        bvi_state_free(s);
         return NULL;
     }
     return s;
 }
 
-static void bvi_state_free(void *p)
-{
-    bvi_state *s = p;
-    if (!s) return;
-    bvi_free(s->bvi);
-    free(s->dL);
-    free(s);
-}
 
 void bvi_effect_input(const effects_context *c, bvi_input *in)
 {
@@ -71,7 +101,21 @@ static int bvi_add_loads(void *p, const effects_context *c, effects_loads *l, ch
     bvi_state *s = p;
     bvi_input in;
     bvi_effect_input(c, &in);
-    if (bvi_section_loads(s->bvi, &in, s->dL, err, n)) return -1;
+    if (s->nb == s->nazi) {
+        if (bvi_section_loads(s->bvi, &in, s->dL, err, n)) return -1;
+    } else {
+        /* the loads at nb steps, band-limited resampling to nazi */
+        if (bvi_section_loads(s->bvi, &in, s->dLc, err, n)) return -1;
+        const int nb = s->nb, na = s->nazi, ns = s->nsec;
+        for (int k = 0; k < s->blades; k++)
+            for (int i = 0; i < ns; i++) {
+                const double *src = s->dLc + (size_t)k * nb * ns + i;
+                for (int j = 0; j < nb; j++) s->lo[j] = src[(size_t)j * ns];
+                metrics_upsample(s->up, s->lo, s->hi);
+                double *dst = s->dL + (size_t)k * na * ns + i;
+                for (int j = 0; j < na; j++) dst[(size_t)j * ns] = s->hi[j];
+            }
+    }
     const int nz = s->nazi, ns = s->nsec, step = nz / s->blades;
     for (int k = 0; k < s->blades; k++)
         for (int i = 0; i < nz; i++) {

@@ -8,6 +8,9 @@
  * - engine_section_loads: the steady loading's C_n M^2 integrates to the
  *   thrust C_T rho A (Omega R)^2; the bvi part is linear in gamma0 (the
  *   wake-induced chain is linear in the vortex strength).
+ * - The wake-induced loads' azimuth resolution (bvi_effect.c computes them
+ *   at half the engine's steps and resamples): the bvi component at the
+ *   default 1024 steps (512 for the wake loads) against 2048 (1024).
  * - engine_tip_vortex: the vortex starts at the blade tip at age 0, at
  *   radius rr R, in the rotor plane, with core radius r0 R; ages increase.
  */
@@ -200,6 +203,52 @@ static void section_loads_thrust(void **state)
     free(fx);
 }
 
+/* bvi component: default azimuth steps (wake loads at 512) vs twice as many. */
+static void bvi_resolution(void **state)
+{
+    (void)state;
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *fx = calloc((size_t)ne, 1);
+    effects_defaults(p, fx);
+    memset(fx, 0, (size_t)ne);
+    fx[EFFECTS_BVI] = fx[EFFECTS_WAKE_CONTRACTION] = fx[EFFECTS_CORE_GROWTH] = fx[EFFECTS_UNSTEADY_AERO] =
+        fx[EFFECTS_COMPRESSIBILITY] = 1;
+    engine_rotor r = ols();
+    engine_observer obs[NOBS] = {dir(3.25, 150, 45), dir(3.25, 120, 0), dir(3.25, 180, 30), dir(5.0, 60, 20)};
+    char err[256];
+    engine_result res[2];
+    engine_workspace *ws[2];
+    const int steps[2] = {0, 2048};
+    for (int k = 0; k < 2; k++) {
+        engine_options o = {0};
+        o.samples = 1024;
+        o.azimuth_steps = steps[k];
+        ws[k] = engine_workspace_alloc(&r, obs, NOBS, &o, err, sizeof err);
+        assert_non_null(ws[k]);
+        assert_int_equal(engine_evaluate(ws[k], &base, p, fx, &res[k], err, sizeof err), 0);
+    }
+    double worst = 0.0, wdb = 0.0;
+    for (int i = 0; i < NOBS; i++) {
+        const double *a = res[0].component_pa[ENGINE_COMP_BVI] + (size_t)i * 1024;
+        const double *b = res[1].component_pa[ENGINE_COMP_BVI] + (size_t)i * 1024;
+        double lo = a[0], hi = a[0], d = 0.0;
+        for (int k = 0; k < 1024; k++) {
+            lo = fmin(lo, b[k]);
+            hi = fmax(hi, b[k]);
+            d = fmax(d, fabs(a[k] - b[k]));
+        }
+        worst = fmax(worst, d / (hi - lo));
+        wdb = fmax(wdb, fabs(res[0].metrics[i].bvispl_db - res[1].metrics[i].bvispl_db));
+    }
+    printf("   bvi at 1024 steps (wake loads 512) vs 2048 (1024): max |dp| / p2p %.4f, BVISPL %.4f dB\n", worst, wdb);
+    assert_true(worst < 0.02);
+    assert_true(wdb < 0.05);
+    for (int k = 0; k < 2; k++) engine_workspace_free(ws[k]);
+    free(p);
+    free(fx);
+}
+
 static void tip_vortex_geometry(void **state)
 {
     (void)state;
@@ -254,6 +303,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(caches_equal_fresh),
         cmocka_unit_test(section_loads_thrust),
+        cmocka_unit_test(bvi_resolution),
         cmocka_unit_test(tip_vortex_geometry),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
