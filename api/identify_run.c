@@ -35,7 +35,7 @@
 
 #define ID_MAX_THREADS 64
 #define ID_CKPT_MAGIC 0x46524944u /* "FRID" */
-#define ID_REFINE_ITER 150
+#define ID_REFINE_ITER 600
 
 typedef identify_cond id_cond; /* api/identify_core.h */
 
@@ -238,6 +238,19 @@ static int trial_prepare(id_problem *P, int t, int c, const double *params, cons
     return 0;
 }
 
+/* Unknown phase: each record delayed to best match the slot's model
+ * (circular cross-correlation), into s->shifted; delays in s->shifts. */
+static void align_records(const id_cond *C, id_slot *s)
+{
+    for (int o = 0; o < C->nobs; o++) {
+        size_t k = (size_t)o * (size_t)C->samples;
+        double sh = 0;
+        fit_best_shift(s->shift, C->meas + k, s->model + k, &sh, NULL, NULL);
+        s->shifts[o] = sh;
+        fit_shift_apply(s->shift, C->meas + k, sh, s->shifted + k);
+    }
+}
+
 /* Error of x on the active conditions [c0, c1): harmonics solved jointly,
  * writes the solved harmonics into coef. Thread t's workspaces only. */
 static double trial_error(id_problem *P, int t, int c0, int c1, const double *x, double *coef)
@@ -260,7 +273,19 @@ static double trial_error(id_problem *P, int t, int c0, int c1, const double *x,
                 if (trial_prepare(P, t, c, q, &basis)) return 1e300;
                 for (int j = 0; j < P->nharm; j++)
                     for (size_t i = 0; i < m; i++) B[(size_t)j * rows + off + i] = basis[(size_t)j * m + i];
-                for (size_t i = 0; i < m; i++) s->shifted[i] = C->meas[i];
+                if (C->unknown_phase) {
+                    /* unknown phase: align each record first to the model with the
+                     * nominal harmonics (T0 = 1, ...), so the least squares does not
+                     * fit harmonics to misaligned records (which cancels the signal) */
+                    for (size_t i = 0; i < m; i++) {
+                        double v = s->rest[i];
+                        for (int j = 0; j < P->nharm; j++) v += P->base[P->harm0 + j] * basis[(size_t)j * m + i];
+                        s->model[i] = v;
+                    }
+                    align_records(C, s);
+                } else {
+                    for (size_t i = 0; i < m; i++) s->shifted[i] = C->meas[i];
+                }
             }
             any_unknown |= C->unknown_phase;
             for (size_t i = 0; i < m; i++) y[off + i] = s->shifted[i] - s->rest[i];
@@ -282,18 +307,10 @@ static double trial_error(id_problem *P, int t, int c0, int c1, const double *x,
             off += m;
         }
         if (!any_unknown || pass == 1) break;
-        /* unknown phase: align each measurement to the model, then solve again */
+        /* unknown phase: align each measurement to the solved model, then solve again */
         for (int c = c0; c < c1; c++) {
             id_cond *C = &P->conds[c];
-            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
-            if (!C->unknown_phase) continue;
-            for (int o = 0; o < C->nobs; o++) {
-                size_t k = (size_t)o * (size_t)C->samples;
-                double sh = 0;
-                fit_best_shift(s->shift, C->meas + k, s->model + k, &sh, NULL, NULL);
-                s->shifts[o] = sh;
-                fit_shift_apply(s->shift, C->meas + k, sh, s->shifted + k);
-            }
+            if (C->unknown_phase) align_records(C, &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c]);
         }
     }
     double err = 0;
@@ -424,15 +441,11 @@ static double report_eval(id_problem *P, int c, const double *full)
     if (engine_evaluate(s->ws, &C->cond, full, P->effects, &r, err, sizeof err)) return NAN;
     size_t m = (size_t)C->nobs * (size_t)C->samples;
     memcpy(s->model, r.pressure_pa, sizeof(double) * m);
+    if (C->unknown_phase) align_records(C, s);
+    else memcpy(s->shifted, C->meas, sizeof(double) * m);
     for (int o = 0; o < C->nobs; o++) {
         size_t k = (size_t)o * (size_t)C->samples;
-        s->shifts[o] = 0;
-        if (C->unknown_phase) {
-            fit_best_shift(s->shift, C->meas + k, s->model + k, &s->shifts[o], NULL, NULL);
-            fit_shift_apply(s->shift, C->meas + k, s->shifts[o], s->shifted + k);
-        } else {
-            memcpy(s->shifted + k, C->meas + k, sizeof(double) * (size_t)C->samples);
-        }
+        if (!C->unknown_phase) s->shifts[o] = 0;
         s->norms[o] = fit_pnorm(s->model + k, s->shifted + k, C->samples, P->p);
     }
     return fit_combined(s->norms, C->w, C->nobs);
