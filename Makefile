@@ -102,8 +102,10 @@ run: all
 	./$(BUILD)/frame-server $(ARGS)
 
 bench: all
-	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_engine
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_engine $(BUILD)/tests/bench/bench_predict
 	@sh tests/bench/run.sh $(BUILD)
+	@echo "== the seed's estimation claim (section 5.2) at 5x5 deg, 512 samples"
+	@$(BUILD)/tests/bench/bench_predict
 
 $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(LIBS)
 	@mkdir -p $(dir $@)
