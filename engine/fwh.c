@@ -210,16 +210,23 @@ FWH_CLONES
 void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
                  double *w)
 {
-    const double tend = t[0] + period, t0 = t[0], iper = 1.0 / period;
+    const double tend = t[0] + period, t0 = t[0];
     int j = -1;
     double prev = 0.0;
     double qb[FWH_SBLOCK];
     int jb[FWH_SBLOCK];
+    /* the queries increase: their period count m is found once and stepped */
+    double m = floor((q0 - t0) / period);
     for (int k0 = 0; k0 < nq; k0 += FWH_SBLOCK) {
         const int nb = nq - k0 < FWH_SBLOCK ? nq - k0 : FWH_SBLOCK;
         for (int kb = 0; kb < nb; kb++) {
-            double q = q0 + (k0 + kb) * dq - t0;
-            q = t0 + (q - period * floor(q * iper)); /* into [t0, t0 + period) */
+            const double u = q0 + (k0 + kb) * dq - t0;
+            double q = u - period * m;
+            while (q >= period) { /* into [t0, t0 + period) */
+                m += 1.0;
+                q = u - period * m;
+            }
+            q += t0;
             if (q >= tend) q -= period;
             if (j < 0 || q < prev) {
                 /* binary search for the interval t[j] <= q < t[j+1] */
