@@ -10,7 +10,7 @@ H(api_datasets_list) H(api_datasets_create) H(api_datasets_get)
 H(api_identify) H(api_process)
 H(api_jobs_list) H(api_jobs_get) H(api_jobs_cancel) H(api_jobs_events)
 H(api_models_list) H(api_models_get) H(api_models_compare) H(api_models_diagnose)
-H(api_models_history)
+H(api_models_history) H(api_models_combine)
 H(api_hemispheres_list) H(api_hemispheres_import) H(api_hemispheres_get)
 #undef H
 

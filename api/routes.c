@@ -27,6 +27,7 @@ const api_route api_routes[] = {
     {"DELETE", "/jobs/{id}",              api_jobs_cancel,      API_WRITES,               0,        "cancel a job"},
     {"GET",    "/jobs/{id}/events",       api_jobs_events,      API_STREAM,               0,        "job progress as Server-Sent Events"},
     {"GET",    "/models",                 api_models_list,      0,                        0,        "list models"},
+    {"POST",   "/models/combine",         api_models_combine,   API_WRITES | API_JSON_BODY, 64 * KiB, "combined wind-tunnel and flight-test model (bias factors)"},
     {"GET",    "/models/{id}",            api_models_get,       0,                        0,        "one model"},
     {"GET",    "/models/{id}/compare",    api_models_compare,   0,                        0,        "model against a dataset"},
     {"GET",    "/models/{id}/diagnose",   api_models_diagnose,  0,                        0,        "rank missing physical effects"},
