@@ -177,7 +177,92 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_respons
         if (api_loads_parse(json_object_get(body, "loads"), "loads", &in->loads, res)) return res->status;
         in->opt.loads = &in->loads.l;
     }
+    json_t *inc = json_object_get(body, "include");
+    if (inc) {
+        static const char *const names[] = {"section_loads", "tip_vortex", "harmonics"};
+        if (!json_is_array(inc)) return api_problem(res, API_P_VALIDATION, "include", "include must be an array of names");
+        size_t i;
+        json_t *v;
+        json_array_foreach(inc, i, v) {
+            int k = -1;
+            for (int j = 0; j < 3; j++)
+                if (json_is_string(v) && !strcmp(json_string_value(v), names[j])) k = j;
+            if (k < 0) {
+                char f[32];
+                snprintf(f, sizeof f, "include[%zu]", i);
+                return api_problem(res, API_P_VALIDATION, f, "%s must be section_loads, tip_vortex or harmonics", f);
+            }
+            in->include |= 1u << k;
+        }
+    }
     return 0;
+}
+
+static json_t *array_json(const double *x, int n);
+
+/* The spectrum of one revolution at the rotor harmonics 1 .. samples/2. */
+static json_t *harmonics_json(const double *p, int samples, double period_s)
+{
+    int h = samples / 2;
+    double *amp = malloc(sizeof(double) * (size_t)(h + 1) * 2), *ph = amp ? amp + h + 1 : NULL;
+    if (!amp || engine_harmonics(p, samples, amp, ph)) {
+        free(amp);
+        return json_null();
+    }
+    json_t *n = json_array(), *f = json_array(), *a = json_array(), *d = json_array(), *l = json_array();
+    for (int k = 1; k <= h; k++) {
+        json_array_append_new(n, json_integer(k));
+        json_array_append_new(f, json_real(k / period_s));
+        json_array_append_new(a, json_real(amp[k]));
+        json_array_append_new(d, json_real(ph[k] * 180 / M_PI));
+        json_array_append_new(l, json_real(amp[k] > 0 ? 20 * log10(amp[k] / M_SQRT2 / 20e-6) : -1000));
+    }
+    free(amp);
+    return json_pack("{s:o,s:o,s:o,s:o,s:o}", "harmonic", n, "frequency_hz", f, "amplitude_pa", a, "phase_deg", d,
+                     "level_db", l);
+}
+
+static json_t *section_loads_json(engine_workspace *ws, const compute_inputs *in)
+{
+    int nsec, nazi;
+    const double *r, *cn;
+    char err[256];
+    if (engine_section_loads(ws, &nsec, &nazi, &r, &cn, err, sizeof err)) return json_pack("{s:s}", "error", err);
+    json_t *rr = json_array(), *rm = json_array(), *az = json_array(), *rows = json_array();
+    for (int i = 0; i < nsec; i++) {
+        json_array_append_new(rr, json_real(r[i]));
+        json_array_append_new(rm, json_real(r[i] * in->rotor.r.radius_m));
+    }
+    for (int j = 0; j < nazi; j++) {
+        json_array_append_new(az, json_real(360.0 * j / nazi));
+        json_array_append_new(rows, array_json(cn + (size_t)j * nsec, nsec));
+    }
+    return json_pack("{s:o,s:o,s:o,s:o}", "r_m", rm, "r_over_R", rr, "azimuth_deg", az, "cn_m2", rows);
+}
+
+static json_t *tip_vortex_json(engine_workspace *ws, const compute_inputs *in)
+{
+    json_t *trails = json_array();
+    char err[256];
+    for (int b = 0; b < in->rotor.r.blades; b++) {
+        int n = 0;
+        if (engine_tip_vortex(ws, &in->cond, in->params, in->effects, b, 0, NULL, NULL, NULL, NULL, NULL, &n, err,
+                              sizeof err) || n <= 0)
+            return json_pack("{s:s}", "error", err);
+        double *buf = malloc(sizeof(double) * 5 * (size_t)n);
+        if (!buf) break;
+        double *x = buf, *y = x + n, *z = y + n, *c = z + n, *age = c + n;
+        int got = 0;
+        if (!engine_tip_vortex(ws, &in->cond, in->params, in->effects, b, n, x, y, z, c, age, &got, err, sizeof err)) {
+            if (got > n) got = n;
+            json_array_append_new(trails, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o}", "blade", b + 1, "wake_age_deg",
+                                                    array_json(age, got), "x_m", array_json(x, got), "y_m",
+                                                    array_json(y, got), "z_m", array_json(z, got), "core_m",
+                                                    array_json(c, got)));
+        }
+        free(buf);
+    }
+    return json_pack("{s:o}", "trails", trails);
 }
 
 int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, api_response *res)
@@ -260,6 +345,8 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
                                     array_json(r.component_pa[c] + (size_t)i * r.samples, r.samples));
         json_object_set_new(o, "components", comps);
         json_object_set_new(o, "metrics", compute_metrics_json(&r.metrics[i]));
+        if (in->include & COMPUTE_INCLUDE_HARMONICS)
+            json_object_set_new(o, "harmonics", harmonics_json(r.pressure_pa + (size_t)i * r.samples, r.samples, r.period_s));
         json_array_append_new(list, o);
     }
     json_decref(time);
@@ -267,6 +354,8 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
     res->json = json_pack("{s:f,s:f,s:i,s:f,s:o}", "sample_rate_hz", r.sample_rate_hz, "period_s", r.period_s,
                           "samples", r.samples, "alpha_tpp_deg", r.alpha_tpp_deg, "observers", list);
     add_source(res->json, in);
+    if (in->include & COMPUTE_INCLUDE_SECTION_LOADS) json_object_set_new(res->json, "section_loads", section_loads_json(ws, in));
+    if (in->include & COMPUTE_INCLUDE_TIP_VORTEX) json_object_set_new(res->json, "tip_vortex", tip_vortex_json(ws, in));
     engine_workspace_free(ws);
     return res->status;
 }

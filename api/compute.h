@@ -19,7 +19,10 @@ typedef struct {
     long long model_id, point_id;
     double point_distance;
     json_t *source;             /* extra members merged into responses (estimator, ...), owned */
+    unsigned include;           /* COMPUTE_INCLUDE_* of the request's `include` */
 } compute_inputs;
+
+enum { COMPUTE_INCLUDE_SECTION_LOADS = 1u, COMPUTE_INCLUDE_TIP_VORTEX = 2u, COMPUTE_INCLUDE_HARMONICS = 4u };
 
 /* Registry defaults for params and effects. */
 int compute_inputs_init(compute_inputs *in, api_response *res);
