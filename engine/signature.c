@@ -142,3 +142,48 @@ int signature_project(const double *Z, int nz, const double *D, int nd, size_t r
     free(q);
     return 0;
 }
+
+int signature_orthonormalise(double *Q, int n, size_t rows)
+{
+    int k = 0;
+    for (int j = 0; j < n; j++) {
+        double *v = Q + (size_t)j * rows, *dst = Q + (size_t)k * rows;
+        double n0 = sqrt(dot(v, v, rows));
+        if (!(n0 > 0)) continue;
+        orthogonalise(v, Q, k, rows);
+        double n1 = sqrt(dot(v, v, rows));
+        if (!(n1 > 1e-9 * n0)) continue;
+        for (size_t i = 0; i < rows; i++) dst[i] = v[i] / n1;
+        k++;
+    }
+    return k;
+}
+
+void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r,
+                       double *scratch, double *explained, double *proj, int *rank, double *coef)
+{
+    int kd = 0;
+    double e = 0.0;
+    if (proj) memset(proj, 0, sizeof(double) * rows);
+    for (int j = 0; j < nd && j < SIGNATURE_MAX_DIRS; j++) {
+        const double *v = D + (size_t)j * rows;
+        double *w = scratch + (size_t)kd * rows;
+        double n0 = sqrt(dot(v, v, rows));
+        if (coef) coef[j] = 0.0;
+        if (!(n0 > 0)) continue;
+        memcpy(w, v, sizeof(double) * rows);
+        orthogonalise(w, Q, k, rows);
+        orthogonalise(w, scratch, kd, rows);
+        double n1 = sqrt(dot(w, w, rows));
+        if (!(n1 > 1e-9 * n0)) continue;
+        for (size_t i = 0; i < rows; i++) w[i] /= n1;
+        double c = dot(w, r, rows);
+        if (coef) coef[j] = c;
+        e += c * c;
+        if (proj)
+            for (size_t i = 0; i < rows; i++) proj[i] += c * w[i];
+        kd++;
+    }
+    if (explained) *explained = e;
+    if (rank) *rank = kd;
+}

@@ -37,7 +37,9 @@ int signature_band_of(int n, int blades);
 void signature_bands(const double *amp, int nh, int blades, double *e);
 
 /* Harmonic amplitudes amp[0..samples/2] of p[samples] by a direct DFT
- * (O(samples^2), allocation-free, thread-safe). */
+ * (O(samples^2), allocation-free, thread-safe), scaled so that amp[n]^2 / 2
+ * is harmonic n's mean square for every n >= 1, the Nyquist bin included
+ * (so the bands sum to the variance exactly). */
 void signature_harmonics(const double *p, int samples, double *amp);
 
 /* Direction classes of an observer (CONTRACT.md angles): the plane
@@ -66,5 +68,19 @@ int signature_fit_line(const double *x, const double *y, int n, signature_line *
  * 0 on success, -1 on allocation failure. */
 int signature_project(const double *Z, int nz, const double *D, int nd, size_t rows, const double *r,
                       double *explained, double *proj, int *rank);
+
+/* The same in two steps, for many direction sets against one nuisance:
+ * signature_orthonormalise turns the n columns of Q (column-major, [rows]
+ * each) into an orthonormal basis of their span in place, dropping
+ * vanishing columns, and returns its rank k (the first k columns);
+ * signature_explain projects D (nd <= SIGNATURE_MAX_DIRS columns, not
+ * modified) off Q[0..k), then r onto what remains: explained energy,
+ * proj (may be NULL), rank (may be NULL) and coef (may be NULL, [nd]): r's
+ * component along each orthogonalised direction in turn (coef[0] > 0: r
+ * leans the way D's first column points). scratch: [(nd) * rows]. */
+#define SIGNATURE_MAX_DIRS 16
+int signature_orthonormalise(double *Q, int n, size_t rows);
+void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r,
+                       double *scratch, double *explained, double *proj, int *rank, double *coef);
 
 #endif
