@@ -453,14 +453,97 @@ static double report_eval(id_problem *P, int c, const double *full)
 
 typedef struct {
     id_problem *P;
-    int c0, c1;
+    int c0, c1, t; /* t: the thread whose workspaces the refinement uses */
 } nm_ud;
 
 static double nm_f(const double *x, void *ud)
 {
     nm_ud *u = ud;
     double coef[2 * EFFECTS_HARMONICS + 2 + 64];
-    return u->P->abort ? 1e300 : trial_error(u->P, 0, u->c0, u->c1, x, coef);
+    return u->P->abort ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, coef);
+}
+
+/* ---- local refinement from several swarm minima, in parallel ----
+ * The wake's objective has several basins (seed §3.2.1, Fig. 3.5): the
+ * swarm's global best may sit in a slightly worse one than another
+ * particle's personal best. Nelder-Mead runs from the ID_REFINE_STARTS best
+ * distinct personal bests (distinct: more than 5 % of the range apart in
+ * some coordinate), one per thread at a time, and the best result wins. */
+#define ID_REFINE_STARTS 4
+
+typedef struct {
+    id_problem *P;
+    int c0, c1, t;
+    double *x, fx;
+} refine_task;
+
+static void *refine_run(void *arg)
+{
+    refine_task *r = arg;
+    nm_ud u = {r->P, r->c0, r->c1, r->t};
+    r->fx = 1e300;
+    if (fit_refine_nelder_mead(r->P->nsearch, r->x, r->P->lo, r->P->hi, nm_f, &u, ID_REFINE_ITER, 1e-6, &r->fx) < 0)
+        r->fx = 1e300;
+    return NULL;
+}
+
+static int distinct(const id_problem *P, const double *a, const double *b)
+{
+    for (int i = 0; i < P->nsearch; i++)
+        if (fabs(a[i] - b[i]) > 0.05 * (P->hi[i] - P->lo[i])) return 1;
+    return 0;
+}
+
+static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, int c1, double *best_x, double *best_e)
+{
+    int n = pso_particles(ps), d = P->nsearch, ns = 0;
+    double *starts = malloc(sizeof(double) * (size_t)d * ID_REFINE_STARTS);
+    int *order = malloc(sizeof(int) * (size_t)n);
+    double *err = malloc(sizeof(double) * (size_t)n);
+    if (!starts || !order || !err) {
+        free(starts); free(order); free(err);
+        return;
+    }
+    memcpy(starts, best_x, sizeof(double) * (size_t)d);
+    ns = 1;
+    for (int i = 0; i < n; i++) {
+        pso_personal_best(ps, i, &err[i]);
+        order[i] = i;
+    }
+    for (int i = 1; i < n; i++) /* insertion sort by personal-best error */
+        for (int j = i; j > 0 && err[order[j]] < err[order[j - 1]]; j--) {
+            int t = order[j];
+            order[j] = order[j - 1];
+            order[j - 1] = t;
+        }
+    for (int k = 0; k < n && ns < ID_REFINE_STARTS; k++) {
+        const double *x = pso_personal_best(ps, order[k], NULL);
+        int ok = 1;
+        for (int j = 0; j < ns && ok; j++) ok = distinct(P, x, starts + (size_t)j * d);
+        if (ok) memcpy(starts + (size_t)ns++ * d, x, sizeof(double) * (size_t)d);
+    }
+    for (int s0 = 0; s0 < ns && !P->abort; s0 += P->nthreads) {
+        refine_task tasks[ID_MAX_THREADS];
+        pthread_t th[ID_MAX_THREADS];
+        int m = ns - s0 < P->nthreads ? ns - s0 : P->nthreads, started[ID_MAX_THREADS] = {0};
+        for (int t = 0; t < m; t++) {
+            tasks[t] = (refine_task){P, c0, c1, t, starts + (size_t)(s0 + t) * d, 1e300};
+            if (t) started[t] = pthread_create(&th[t], NULL, refine_run, &tasks[t]) == 0;
+        }
+        refine_run(&tasks[0]);
+        for (int t = 1; t < m; t++) {
+            if (started[t]) pthread_join(th[t], NULL);
+            else refine_run(&tasks[t]);
+        }
+        for (int t = 0; t < m; t++)
+            if (tasks[t].fx < *best_e) {
+                *best_e = tasks[t].fx;
+                memcpy(best_x, tasks[t].x, sizeof(double) * (size_t)d);
+            }
+    }
+    free(starts);
+    free(order);
+    free(err);
 }
 
 /* ---- Pareto front between two observer groups (seed §3.1.2) ----
@@ -513,7 +596,7 @@ static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
         memcpy(x, best_x, sizeof(double) * (size_t)P->nsearch);
         double fx;
         if (P->nsearch) {
-            nm_ud u = {P, c0, c1};
+            nm_ud u = {P, c0, c1, 0};
             fit_refine_nelder_mead(P->nsearch, x, P->lo, P->hi, nm_f, &u, ID_REFINE_ITER / 2, 1e-5, &fx);
         }
         double ea, eb;
@@ -729,15 +812,7 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
     const double *bx = pso_best(ps, best_e);
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
     if (sw->refine) {
-        nm_ud u = {P, c0, c1};
-        double fx;
-        double *x = malloc(sizeof(double) * (size_t)P->nsearch);
-        memcpy(x, best_x, sizeof(double) * (size_t)P->nsearch);
-        if (fit_refine_nelder_mead(P->nsearch, x, P->lo, P->hi, nm_f, &u, ID_REFINE_ITER, 1e-6, &fx) >= 0 && fx < *best_e) {
-            memcpy(best_x, x, sizeof(double) * (size_t)P->nsearch);
-            *best_e = fx;
-        }
-        free(x);
+        refine_multistart(P, ps, c0, c1, best_x, best_e);
         if (P->abort) {
             if (P->lease_lost) return -2;
             if (P->cancel_seen) *cancelled = 1;

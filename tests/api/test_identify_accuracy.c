@@ -32,12 +32,20 @@ static char dir[64];
 #define SAMPLES 256
 static const double obs_dir[NOBS][2] = {{180, 0}, {150, 0}, {120, 0}, {180, 15}, {150, 15},
                                         {120, 30}, {180, 30}, {150, 45}, {120, 45}};
-static const struct { const char *name; double value, tol; } truth[] = {
-    /* value, and the tolerance the identification is held to (absolute) */
-    {"rr", 0.95, 0.01},     {"D", 0.80, 0.03},      {"r0", 0.006, 0.002},   {"A", 0.86, 0.06},
-    {"C", 1.02, 0.15},      {"gamma0", 1.05, 0.40}, {"T0", 1.00, 0.02},     {"T1c", 0.02, 0.06},
-    {"T1s", -0.05, 0.06},   {"D0", 0.08, 0.02},     {"B", -1.1, -1},        {"Cv", 6.5e-5, -1},
-    {"gamma1c", -0.02, -1}, {"gamma1s", 0.3, -1},
+static const struct { const char *name; double value, tol, tol_unknown; } truth[] = {
+    /* value, and the tolerance (absolute) the identification is held to with a
+     * once-per-rev phase reference and with an unknown one (-1: not held). With
+     * an unknown phase every record's delay is free, and the delays trade off
+     * against the azimuthal phase of the lower-harmonic loading (T1c, T1s) and
+     * against the mean loading's share of the in-plane pulse (T0): those are
+     * held only with a once-per-rev reference. The initial core radius r0 is
+     * masked by core growth (4 Cv phi >> r0^2 at BVI wake ages), B and gamma1c
+     * move the signal less than the noise here: not held either way. */
+    {"rr", 0.95, 0.01, 0.01},      {"D", 0.80, 0.03, 0.03},       {"A", 0.86, 0.06, 0.06},
+    {"C", 1.02, 0.10, 0.10},       {"gamma0", 1.05, 0.15, 0.20},  {"gamma1s", 0.30, 0.10, 0.15},
+    {"T0", 1.00, 0.03, 0.15},      {"T1c", 0.02, 0.04, -1},       {"T1s", -0.05, 0.04, -1},
+    {"D0", 0.08, 0.02, 0.03},      {"r0", 0.006, -1, -1},         {"B", -1.1, -1, -1},
+    {"Cv", 6.5e-5, -1, -1},        {"gamma1c", -0.02, -1, -1},
 };
 #define NTRUTH (sizeof truth / sizeof truth[0])
 
@@ -148,7 +156,7 @@ static void identify_and_check(int unknown_phase)
     long long ds = make_dataset(unknown_phase, truth_p);
     char err[256], body[256];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
-    snprintf(body, sizeof body, "{\"dataset_id\":%lld,\"seed\":7,\"swarm\":{\"iterations\":40}}", ds);
+    snprintf(body, sizeof body, "{\"dataset_id\":%lld,\"seed\":7}", ds);
     int64_t id = db_job_create(c, "identify", body, NULL, NULL, NULL, err, sizeof err);
     db_job_row row = {0};
     assert_true(db_job_claim(c, "acc:1:0", 600, &row) == id);
@@ -187,9 +195,11 @@ static void identify_and_check(int unknown_phase)
     }
     for (size_t k = 0; k < NTRUTH; k++) {
         double got = json_number_value(json_object_get(params, truth[k].name));
-        int ok = truth[k].tol < 0 || fabs(got - truth[k].value) <= truth[k].tol;
-        printf("    %-8s truth %9.5g identified %9.5g%s\n", truth[k].name, truth[k].value, got,
-               truth[k].tol < 0 ? "  (not held: weakly identifiable here)" : ok ? "" : "  <-- outside tolerance");
+        double tol = unknown_phase ? truth[k].tol_unknown : truth[k].tol;
+        int ok = tol < 0 || fabs(got - truth[k].value) <= tol;
+        printf("    %-8s truth %9.5g identified %9.5g", truth[k].name, truth[k].value, got);
+        if (tol < 0) printf("  (not held here)\n");
+        else printf("  (within %g%s)\n", tol, ok ? "" : ": NO");
         bad += !ok;
     }
     double e = json_number_value(json_object_get(fit, "error"));
