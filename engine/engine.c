@@ -16,16 +16,34 @@
  * stencil). Wake-induced (bvi) loads differ per blade and are resampled per
  * blade with the shifted stencil.
  *
- * Caches (keyed on the condition): thickness per observer, and the unit-
- * harmonic loading basis when it fits ENGINE_BASIS_MAX_BYTES, so an
- * identification that varies only dependent parameters pays for loading as a
- * 22-term linear combination. The ground image set is cached separately
- * (keyed also on the plane height).
+ * Caches (keyed on the condition; an identification varies only the
+ * dependent parameters at a fixed condition, so these make its evaluations
+ * cheap):
+ *   - thickness per observer (and its ground image);
+ *   - the condition-level geometry of the load strips (geo_*): for each
+ *     observer set, observer and strip, the retarded-time solution as the
+ *     resampling stencil and the F1A dipole kernels. For a fixed condition
+ *     the blade kinematics and observers are fixed, so the wake-induced (bvi)
+ *     pressure is a fixed linear map from the section loads and their
+ *     azimuth derivatives: the warm path applies it without solving the
+ *     retarded-time equation or evaluating kernels. Kept when it fits
+ *     GEO_MAX_BYTES (identification workspaces; a 64-direction hemisphere
+ *     chunk does not need it: one evaluation);
+ *   - the unit-harmonic loading basis when it fits ENGINE_BASIS_MAX_BYTES,
+ *     built by engine_loading_basis or at the second evaluation at a
+ *     condition (a single evaluation radiates its one load set directly), so
+ *     loading costs a 22-term linear combination;
+ *   - the tail rotor's noise, keyed also on its own parameters.
+ * The ground image set is invalidated separately (keyed also on the plane
+ * height).
  *
- * Discretisation defaults (chosen by tests/engine/test_thickness.c and
- * test_fwh.c): azimuth steps 1024 per revolution (at least the number of
- * samples), 4-point Lagrange resampling; 32 strips spanwise; 12 cosine-spaced
- * chordwise cells. See those tests for the observed convergence.
+ * Discretisation defaults (chosen by tests/engine/test_thickness.c,
+ * test_fwh.c and test_engine.c): azimuth steps 1024 per revolution (at least
+ * the number of samples), 4-point Lagrange resampling; 20 Gauss-Legendre load
+ * strips; chordwise thickness on 10 strips x 3 thickness-weighted Gauss nodes
+ * over 256 source steps, resampled by Fourier series; the wake-induced loads
+ * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c).
+ * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
 

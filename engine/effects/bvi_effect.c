@@ -25,7 +25,9 @@
  * mu 0.164 and 0.25): 512 vs 1024 steps changes the bvi pressure by at most
  * 0.3 % / 0.9 % of its peak-to-peak, the peak-to-peak by 0.08 % / 0.22 %,
  * BVISPL by 0.002 dB; 256 steps would cost 7-10 % (not used). */
+#ifndef BVI_COARSEN
 #define BVI_COARSEN 2
+#endif
 #define BVI_MIN_STEPS 512
 
 typedef struct {
