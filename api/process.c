@@ -19,6 +19,7 @@
  * (revolutions averaged, eq. 4.5 moving standard deviation, spread, level,
  * tail-rotor level, residual spectrum). */
 #include "api/process.h"
+#include "api/wav.h"
 #include "api/datasets.h"
 #include "api/validate.h"
 #include "engine/process.h"
@@ -162,7 +163,7 @@ static int parse_tracking(const json_t *t, preq *q, api_response *res)
 static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total, api_response *res)
 {
     static const char *const known[] = {"label", "x_m", "y_m", "z_m", "sample_rate_hz", "start_time_s",
-                                        "pressure_pa", "wav_base64", NULL};
+                                        "pressure_pa", "wav_base64", "wav_channel", "wav_pa_per_unit", NULL};
     if (!json_is_object(m))
         return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys(m, f, known, res))
@@ -173,21 +174,50 @@ static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total,
     if (!json_is_string(l) || json_string_length(l) == 0 || json_string_length(l) > 48)
         return api_problem(res, API_P_VALIDATION, lf, "%s must be a string of 1..48 characters", lf);
     snprintf(out->label, sizeof out->label, "%s", json_string_value(l));
+    int wav = json_object_get(m, "wav_base64") != NULL;
     if (api_number(m, "x_m", f, 1, 0, -1e6, 1e6, &out->pos[0], res) ||
         api_number(m, "y_m", f, 1, 0, -1e6, 1e6, &out->pos[1], res) ||
         api_number(m, "z_m", f, 0, 0, -1e4, 1e4, &out->pos[2], res) ||
-        api_number(m, "sample_rate_hz", f, 1, 0, 500, 1e6, &out->fs, res) ||
+        api_number(m, "sample_rate_hz", f, !wav, 0, 500, 1e6, &out->fs, res) ||
         api_number(m, "start_time_s", f, 0, 0, -1e6, 1e6, &out->t0, res))
         return res->status;
-    if (json_object_get(m, "wav_base64")) {
-        char wf[200];
-        snprintf(wf, sizeof wf, "%s.wav_base64", f);
-        return api_problem(res, API_P_VALIDATION, wf,
-                           "%s: WAV uploads are not supported by this build; send pressure_pa", wf);
-    }
     long n = 0;
-    if (num_array(m, "pressure_pa", f, -1, PROCESS_MAX_MIC_SAMPLES, &out->p, &n, res))
+    if (wav) {
+        /* a WAV file (base64): libsndfile's normalised samples times
+         * wav_pa_per_unit (default 1: the file holds pascals, as a float WAV
+         * of a calibrated recording does); its own sample rate */
+        char wf[200], err[256];
+        snprintf(wf, sizeof wf, "%s.wav_base64", f);
+        const json_t *w = json_object_get(m, "wav_base64");
+        if (json_object_get(m, "pressure_pa"))
+            return api_problem(res, API_P_VALIDATION, wf, "%s: give pressure_pa or wav_base64, not both", wf);
+        if (!json_is_string(w) || json_string_length(w) < 8)
+            return api_problem(res, API_P_VALIDATION, wf, "%s must be the WAV file in base64", wf);
+        double scale, fs_file;
+        long ch;
+        if (api_number(m, "wav_pa_per_unit", f, 0, 1.0, 1e-9, 1e9, &scale, res) ||
+            api_integer(m, "wav_channel", f, 0, 0, 0, 255, &ch, res))
+            return res->status;
+        size_t cap = json_string_length(w) * 3 / 4 + 4;
+        unsigned char *bytes = malloc(cap);
+        if (!bytes) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        long nb = wav_base64_decode(json_string_value(w), json_string_length(w), bytes, cap);
+        int channels = 0;
+        int rc = nb <= 0 ? -1 : wav_read(bytes, (size_t)nb, (int)ch, scale, &out->p, &n, &fs_file, &channels, err, sizeof err);
+        free(bytes);
+        if (nb <= 0) return api_problem(res, API_P_VALIDATION, wf, "%s is not valid base64", wf);
+        if (rc) return api_problem(res, API_P_VALIDATION, wf, "%s: %s", wf, err);
+        if (n > PROCESS_MAX_MIC_SAMPLES)
+            return api_problem(res, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n, (long)PROCESS_MAX_MIC_SAMPLES);
+        if (json_object_get(m, "sample_rate_hz") && fabs(out->fs - fs_file) > 1e-6 * fs_file) {
+            char sf[200];
+            snprintf(sf, sizeof sf, "%s.sample_rate_hz", f);
+            return api_problem(res, API_P_VALIDATION, sf, "%s = %g but the WAV file says %g Hz", sf, out->fs, fs_file);
+        }
+        out->fs = fs_file;
+    } else if (num_array(m, "pressure_pa", f, -1, PROCESS_MAX_MIC_SAMPLES, &out->p, &n, res)) {
         return res->status;
+    }
     out->n = (int)n;
     *total += n;
     if (*total > PROCESS_MAX_TOTAL_SAMPLES)

@@ -15,7 +15,7 @@ ENV DEBIAN_FRONTEND=noninteractive \
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3 \
-      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin \
+      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin libsndfile1-dev \
       curl ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 # Node.js for the pinned npm packages of tools/ and web/ (`make` runs npm ci):
@@ -46,7 +46,7 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libmicrohttpd12 libjansson4 libsqlite3-0 libcurl4 libgsl27 libfftw3-double3 \
-      libqhull-r8.0 libnetcdf19 ca-certificates curl \
+      libqhull-r8.0 libnetcdf19 libsndfile1 ca-certificates curl \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 frame \
  && useradd --system --uid 10001 --gid frame --home-dir /app --no-create-home \
