@@ -227,5 +227,7 @@ int main(void)
         cmocka_unit_test(test_once_per_rev),
         cmocka_unit_test(test_unknown_phase),
     };
+    /* make bench runs the once-per-rev case alone, several times, for its timing */
+    if (getenv("FRAME_IDENTIFY_BENCH")) cmocka_set_test_filter("test_once_per_rev");
     return cmocka_run_group_tests_name("identify_accuracy", tests, setup, teardown);
 }
