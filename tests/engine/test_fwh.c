@@ -124,6 +124,37 @@ static void kernels_vs_formulation1(void **state)
     assert_true(worst_l / scale_l < 1e-5);
 }
 
+/* Partial outputs (some arrays NULL, e.g. no reception times) give the same
+ * values as the full call, with a moving medium and a tilted fast frame. */
+static void kernel_partial_outputs(void **state)
+{
+    (void)state;
+    enum { n = 700 };
+    static double cs[n], sn[n], o[7][n], p[7][n];
+    for (int i = 0; i < n; i++) {
+        cs[i] = cos(2 * M_PI * i / n);
+        sn[i] = sin(2 * M_PI * i / n);
+    }
+    const double a = 0.3;
+    fwh_frame f = {{0.4, 0.1, -0.2}, {cos(a), 0, -sin(a)}, {0, 1, 0}, {sin(a), 0, cos(a)}, 3.7};
+    fwh_medium m = {{0.15, 0.0, 0.02}, 1.0 / 0.6};
+    const double x[3] = {2.1, -1.3, -0.9};
+    fwh_kernel_out full = {o[0], o[1], o[2], o[3], o[4], o[5], o[6]};
+    fwh_kernel(&f, &m, x, 0.21, 0.01, 0.003, cs, sn, n, 0.25, &full);
+    const fwh_kernel_out parts[3] = {{NULL, p[1], NULL, NULL, NULL, NULL, NULL},
+                                     {NULL, NULL, p[2], p[3], p[4], p[5], p[6]},
+                                     {p[0], NULL, p[2], NULL, p[4], NULL, p[6]}};
+    for (int c = 0; c < 3; c++) {
+        for (int k = 0; k < 7; k++) memset(p[k], 0, sizeof p[k]);
+        fwh_kernel(&f, &m, x, 0.21, 0.01, 0.003, cs, sn, n, 0.25, &parts[c]);
+        double *const want[7] = {parts[c].t, parts[c].q, parts[c].k1n, parts[c].k2n, parts[c].k1p, parts[c].k2p,
+                                 parts[c].k1r};
+        for (int k = 0; k < 7; k++)
+            if (want[k])
+                for (int i = 0; i < n; i++) assert_true(fabs(p[k][i] - o[k][i]) <= 1e-12 * (1.0 + fabs(o[k][i])));
+    }
+}
+
 static double fsig(double u) { return sin(u) + 0.3 * cos(3 * u + 0.4) + 0.1 * sin(7 * u); }
 
 /* Non-uniform periodic nodes t_i = phi_i + 0.3 sin(phi_i) + 5 (monotone). */
@@ -168,6 +199,7 @@ int main(void)
         cmocka_unit_test(retarded_time_a10),
         cmocka_unit_test(wind_tunnel_delay),
         cmocka_unit_test(kernels_vs_formulation1),
+        cmocka_unit_test(kernel_partial_outputs),
         cmocka_unit_test(resampling_order),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
