@@ -459,55 +459,86 @@ await step('diagnose and fix: summary, trends, ranked candidates, "add this effe
   await page.close();
 });
 
-await step('diagnose-and-fix loop end to end on a dataset with a hidden effect (server)', async () => {
-  const mid = models[0].id;
-  const probe = [];
-  const ds = datasetId || '1';
-  for (const p of [`/models/${mid}/compare?dataset=${ds}`, `/models/${mid}/diagnose?dataset=${ds}`]) {
-    const r = await api('GET', p);
-    probe.push([p, r.status]);
+// The loop of tests/server/test_diagnose_loop.c, driven through the browser: a dataset the
+// engine makes with unsteady_aero on (its default) and gamma0 = 1.1, plus 0.05 Pa of noise, at
+// 4 observers and 256 samples; a baseline identified without unsteady_aero (gamma0 searched,
+// 12 particles × 10 generations); then compare, diagnose and "add unsteady_aero and
+// re-identify" in the page, and the history chart with the error falling.
+const HIDDEN = 'unsteady_aero';
+function gaussian(seed) {
+  let x = seed >>> 0;
+  const u = () => { x = (Math.imul(x, 1664525) + 1013904223) >>> 0; return (x + 1) / 4294967297; };
+  return () => Math.sqrt(-2 * Math.log(u())) * Math.cos(2 * Math.PI * u());
+}
+async function waitJob(id, ms = 60000) {
+  let job;
+  for (const t = Date.now(); Date.now() - t < ms;) {
+    job = (await api('GET', `/jobs/${id}`)).data;
+    if (['succeeded', 'failed', 'cancelled'].includes(job.state)) return job;
+    await new Promise((r) => setTimeout(r, 200));
   }
-  const idf = await api('POST', '/identify', {});
-  probe.push(['/identify', idf.status]);
-  const missing = probe.filter(([, st]) => st === 501);
-  if (missing.length) return { skip: `endpoint 501 (${missing.map(([p]) => p.split('?')[0].replace(/\/models\/\d+/, '/models/{id}')).join(', ')})` };
-  // a dataset made by the engine with ground reflection on: the hidden effect
-  const hidden = 'ground_reflection';
-  const effects = Object.fromEntries(((await api('GET', '/effects')).data.effects || []).map((e) => [e.name, !!e.default_on]));
+  return job;
+}
+
+await step('diagnose-and-fix loop end to end on a dataset with a hidden effect (server)', async () => {
+  const rotor = { ...fx.ROTOR };
   const cond = { mu: 0.164, mach_hover: 0.62, ct: 0.0054, lambda: 0.0135 };
-  const where = [[150, 45], [120, 30], [90, 20], [180, 10], [210, 40], [60, 50]].map(([a, e], k) => ({ label: `m${k + 1}`, azimuth_deg: a, elevation_deg: e, radius_m: 3.25 }));
-  const th = await api('POST', '/timehistory', { rotor: fx.ROTOR, condition: cond, effects: { ...effects, [hidden]: true }, observers: where, samples: 256 });
+  const where = [[180, 0], [120, 35], [240, 35], [20, 30]].map(([a, e]) => ({ azimuth_deg: a, elevation_deg: e, radius_m: 3.25 }));
+  const th = await api('POST', '/timehistory', { rotor, condition: cond, samples: 256, params: { gamma0: 1.1 }, observers: where });
   assert.equal(th.status, 200, `POST /timehistory ${th.status} ${th.data?.detail}`);
-  const made = await api('POST', '/datasets', { name: `UI e2e: hidden ${hidden}`, source: 'simulation', rotor: fx.ROTOR, conditions: [{ label: 'baseline', condition: cond,
-    phase_reference: 'once_per_rev', observers: th.data.observers.map((o, k) => ({ ...where[k], sample_rate_hz: th.data.sample_rate_hz, pressure_pa: o.pressure_pa })) }] });
+  const g = gaussian(7);
+  const made = await api('POST', '/datasets', { name: `UI e2e: hidden ${HIDDEN}`, source: 'simulation', rotor, conditions: [{ label: 'baseline', condition: cond,
+    phase_reference: 'once_per_rev', observers: th.data.observers.map((o, k) => ({ label: `m${k + 1}`, ...where[k], sample_rate_hz: th.data.sample_rate_hz,
+      pressure_pa: o.pressure_pa.map((v) => +(v + 0.05 * g()).toFixed(6)), noise_pa: 0.05 })) }] });
   assert.equal(made.status, 201, `POST /datasets ${made.status} ${made.data?.detail}`);
   const e2eDs = String(made.data.id);
-  const first = await api('POST', '/identify', { dataset_id: +e2eDs, effects: { ...effects, [hidden]: false }, swarm: { particles: 12, iterations: 15 }, seed: 1 });
-  assert.equal(first.status, 202);
-  let job;
-  for (let t = Date.now(); Date.now() - t < 60000;) {
-    job = (await api('GET', `/jobs/${first.data.job_id}`)).data;
-    if (['succeeded', 'failed', 'cancelled'].includes(job.state)) break;
-    await new Promise((r) => setTimeout(r, 300));
-  }
+  const first = await api('POST', '/identify', { dataset_id: +e2eDs, name: `baseline without ${HIDDEN}`, effects: { [HIDDEN]: false }, search: ['gamma0'],
+    swarm: { particles: 12, iterations: 10, stall_generations: 5 }, seed: 1 });
+  assert.equal(first.status, 202, `POST /identify ${first.status} ${first.data?.detail}`);
+  const job = await waitJob(first.data.job_id);
   assert.equal(job.state, 'succeeded', `baseline identification ${job.state} ${job.error || ''}`);
+
   const page = await openPage();
+  const identifyBodies = [];
+  page.on('request', (r) => { if (r.url().endsWith('/identify') && r.method() === 'POST') identifyBodies.push(r.postDataJSON()); });
   await page.goto(`${BASE}/#/diagnose`);
   await page.waitForSelector(`#dx-model option[value="${job.model_id}"]`, { state: 'attached' });
+  await page.waitForSelector(`#dx-dataset option[value="${e2eDs}"]`, { state: 'attached' });
   await page.selectOption('#dx-model', String(job.model_id));
   await page.selectOption('#dx-dataset', e2eDs);
-  await page.fill('#dx-particles', '12');
-  await page.fill('#dx-iterations', '15');
   await page.click('#dx-run');
+  // compare: where it fails — the residual sits in the BVI band
+  await page.waitForSelector('#dx-bands li[data-band=bvi]', { timeout: 30000 });
+  const bvi = +(await page.locator('#dx-bands li[data-band=bvi]').innerText()).match(/(\d+) %/)[1];
+  assert.ok(bvi > 50, `the residual mostly in the BVI band (${bvi} %)`);
+  await page.waitForSelector('#dx-trend .uplot');
+  await page.waitForSelector('#dx-observer .uplot');
+  // diagnose: the hidden effect first, with its evidence
   await page.waitForSelector('#dx-candidate-list li', { timeout: 60000 });
-  const top = await page.locator('#dx-candidate-list li').evaluateAll((els) => els.slice(0, 3).map((e) => e.dataset.effect));
-  assert.ok(top.includes(hidden), `the hidden effect among the top candidates: ${top}`);
-  await page.locator(`#dx-candidate-list li[data-effect=${hidden}] button.add-effect`).click();
-  await page.waitForFunction(() => document.querySelector('.job') && ['succeeded', 'failed', 'cancelled'].includes(document.querySelector('.job').dataset.state), null, { timeout: 90000 });
-  assert.equal(await page.locator('#dx-job-progress').evaluate((e) => e.closest('.job').dataset.state), 'succeeded');
-  await page.waitForFunction(() => document.querySelectorAll('#dx-history-table tbody tr').length >= 2, null, { timeout: 30000 });
-  const errs = await page.locator('#dx-history-table tbody tr td:last-child').allInnerTexts();
-  assert.ok(+errs.at(-1) < +errs.at(-2), `error falls version by version: ${errs}`);
+  const order = await page.locator('#dx-candidate-list li').evaluateAll((els) => els.map((e) => e.dataset.effect));
+  assert.equal(order[0], HIDDEN, `the hidden effect ranked first: ${order}`);
+  assert.match(await page.locator(`#dx-candidate-list li[data-effect=${HIDDEN}]`).innerText(), /explains \d+ % of the residual.*bvi band/s);
+  const errBefore = +(await page.locator('#dx-error').innerText()).match(/error ([\d.e+-]+) Pa/)[1];
+  await shot(page, 'diagnose-e2e-candidates');
+  await page.locator(`#dx-candidate-list li[data-effect=${HIDDEN}] button.add-effect`).click();
+  await page.waitForFunction(() => document.querySelector('#dx-job-status') && /succeeded|failed|cancelled/.test(document.querySelector('#dx-job-status').textContent), null, { timeout: 60000 });
+  assert.match(await page.locator('#dx-job-status').innerText(), /succeeded/);
+  assert.equal(identifyBodies.length, 1);
+  const b = identifyBodies[0];
+  assert.equal(String(b.parent_model_id), String(job.model_id), 'parent_model_id');
+  assert.equal(String(b.dataset_id), e2eDs, 'dataset_id');
+  assert.equal(b.effects[HIDDEN], true, 'the effect is added');
+  assert.deepEqual(b.search, ['gamma0'], 'searched: the parent\'s, plus the new effect\'s own (none)');
+  assert.ok(b.swarm && b.swarm.particles <= 16, 'a small swarm');
+  // the history of the new model: two versions, the error falling below half, near the noise
+  await page.waitForFunction(() => document.querySelectorAll('#dx-history-table tbody tr').length === 2, null, { timeout: 30000 });
+  await page.waitForSelector('#dx-history-chart .uplot');
+  const errs = (await page.locator('#dx-history-table tbody tr td:last-child').allInnerTexts()).map(Number);
+  console.log(`        history: error ${errs.join(' → ')} Pa (compare said ${errBefore} Pa before)`);
+  assert.ok(Math.abs(errs[0] - errBefore) < 1e-3 * (1 + errBefore), 'version 1 is the baseline');
+  assert.ok(errs[1] < 0.5 * errs[0], `error falls version by version: ${errs}`);
+  assert.match(await page.locator('#dx-history-table tbody tr').nth(1).innerText(), new RegExp(`\\+ ${HIDDEN}`));
+  await page.waitForSelector('#dx-candidate-list li, #dx-candidates p.note', { timeout: 30000 });
   await shot(page, 'diagnose-e2e');
   assertClean(page, 'diagnose e2e');
   await page.close();

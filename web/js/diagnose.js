@@ -5,7 +5,7 @@
 // version by version (GET /models/{id}/history).
 import { h, selectField, numberField, table, fmt } from './dom.js';
 import { get, post, problemBox } from './api.js';
-import { state, set, cached, loadModels, loadDatasets, uncache } from './state.js';
+import { state, set, cached, loadModels, loadDatasets, loadEffects, uncache } from './state.js';
 import { lineChart } from './charts.js';
 import { jobPanel, numOrStr } from './identify.js';
 import { effectTags } from './models.js';
@@ -16,8 +16,11 @@ export function mountDiagnose(root) {
   const modelSel = selectField('Model', [], { id: 'dx-model' });
   const dsSel = selectField('Dataset', [], { id: 'dx-dataset' });
   const runBtn = h('button.primary', { type: 'button', id: 'dx-run', text: 'Compare and diagnose' });
-  const partF = numberField('Re-identify: particles (blank = server default)', '', { id: 'dx-particles', min: 4, max: 10000, step: 1 });
-  const iterF = numberField('generations', '', { id: 'dx-iterations', min: 1, max: 100000, step: 1 });
+  // the re-fit starts from the parent and the diagnosis' suggested parameters and searches only
+  // the parent's searched parameters plus the new effect's own: a small swarm suffices
+  const partF = numberField('Re-identify: particles (blank = server default)', 12, { id: 'dx-particles', min: 4, max: 10000, step: 1 });
+  const iterF = numberField('generations', 10, { id: 'dx-iterations', min: 1, max: 100000, step: 1 });
+  const stallF = numberField('stop after generations without progress', 5, { id: 'dx-stall', min: 1, max: 100000, step: 1 });
   const status = h('p.note', { role: 'status', 'aria-live': 'polite' });
   const compareBox = h('div#dx-compare'), candBox = h('div#dx-candidates'), histBox = h('div#dx-history');
   const trendBox = h('div'), trendChart = h('div.chart#dx-trend'), obsChart = h('div.chart#dx-observer');
@@ -25,7 +28,7 @@ export function mountDiagnose(root) {
   root.append(h('h2', 'Diagnose and fix'),
     h('p.note', 'Compare a model with a dataset, rank the physical effects it lacks by how much of the residual their signatures explain, ' +
       'add one and re-identify; the history shows the error version by version.'),
-    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn), h('div.controls', partF.el, iterF.el)), status,
+    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn), h('div.controls', partF.el, iterF.el, stallF.el)), status,
     h('div.card', h('h3', 'Where the model fails'), compareBox, trendBox, trendChart, obsChart),
     h('div.card', h('h3', 'Candidate effects, best first'), candBox, job.el),
     h('div.card', h('h3', 'Model history'), histBox));
@@ -50,12 +53,23 @@ export function mountDiagnose(root) {
     let c;
     try { c = await get(`/models/${mid}/compare${q}`); } catch (e) { compareBox.replaceChildren(problemBox(e, 'GET /models/{id}/compare')); return; }
     const conds = c.conditions || [];
+    const sm = c.summary || {};
+    const bands = Object.entries(sm.bands || {});
     compareBox.replaceChildren(
-      h('p', { id: 'dx-error' }, `Overall error ${fmt(c.error)} Pa (p = ${fmt(c.p)}) over ${conds.length} conditions.`),
+      h('p', { id: 'dx-error' }, `Overall error ${fmt(c.error)} Pa (p = ${fmt(c.p)}) over ${conds.length} condition${conds.length === 1 ? '' : 's'}` +
+        (Number.isFinite(c.noise_floor) ? `; noise floor ${fmt(c.noise_floor)} Pa.` : '.')),
+      sm.text ? h('p#dx-summary', sm.text) : null,
+      bands.length ? h('div#dx-bands', h('h3', 'Residual energy by band'), h('ul.bands', bands.map(([b, v]) => {
+        const share = Math.max(0, Math.min(1, v.share || 0));
+        return h('li', { dataset: { band: b } }, h('span.band-name', b.replace(/_/g, ' ')), h('span.bar', { style: `width:${(share * 8).toFixed(2)}rem`, 'aria-hidden': 'true' }),
+          ` ${Math.round(share * 100)} %`);
+      }))) : null,
+      (sm.worst_observers || []).length ? h('p.note#dx-worst', 'Worst observers: ' + sm.worst_observers.slice(0, 6).map((w) =>
+        `${w.observer} (φ ${fmt(w.azimuth_deg)}°, θ ${fmt(w.elevation_deg)}°) ${fmt(w.pnorm_pa)} Pa`).join('; ')) : null,
       table(['condition', 'μ', 'λ', 'error (Pa)', 'extrapolated', 'observers'], conds.map((k) => [k.label || '', k.condition?.mu, k.condition?.lambda, k.error,
         k.extrapolated ? 'yes' : 'no', (k.observers || []).length]), { numeric: [1, 2, 3, 5], caption: 'errors by condition' }),
       (c.failures || []).length ? h('div', h('h3', 'Failures, worst first'), h('ol#dx-failures', (c.failures || []).slice(0, 12).map((f) =>
-        h('li', `${f.condition} / ${f.observer}: ${f.what}`)))) : h('p.note', 'No failures reported.'));
+        h('li', `${f.condition} / ${f.observer}: ${f.what || f.summary || f.metric || ''}`)))) : h('p.note', 'No failures beyond the noise reported per observer and metric.'));
     // trends: a metric measured against modelled across the conditions, for one observer
     const labels = [...new Set(conds.flatMap((k) => (k.observers || []).map((o) => o.label)))];
     if (!labels.length) return;
@@ -97,7 +111,10 @@ export function mountDiagnose(root) {
         ev.summary ? h('div.note', ev.summary) : null,
         ev.observers && ev.observers.length ? h('div.note', `observers: ${ev.observers.join(', ')}`) : null,
         ev.harmonics && ev.harmonics.length ? h('div.note', `harmonics: ${ev.harmonics.join(', ')}`) : null,
-        h('button', { type: 'button', class: 'add-effect', text: `Add ${c.effect} and re-identify`, on: { click: () => fix(mid, c.effect) } })));
+        ev.suggested_params && Object.keys(ev.suggested_params).length ? h('div.note', 'suggested start: ' +
+          Object.entries(ev.suggested_params).map(([k, v]) => `${k} = ${fmt(v)}`).join(', ')) : null,
+        c.applicable === false ? h('div.note', 'not applicable to this rotor') :
+          h('button', { type: 'button', class: 'add-effect', text: `Add ${c.effect} and re-identify`, on: { click: () => fix(mid, c) } })));
     }
     const u = d.unexplained || {};
     candBox.replaceChildren(cands.length ? list : h('p.note', 'No missing effect explains the residual.'),
@@ -105,15 +122,18 @@ export function mountDiagnose(root) {
         (u.noise_share !== undefined ? ` (measurement noise ${Math.round(u.noise_share * 100)} %)` : '') + (u.summary ? ` — ${u.summary}` : '')));
   }
 
-  async function fix(mid, effect) {
-    let model;
+  async function fix(mid, cand) {
+    const effect = cand.effect;
+    let model, catalogue = [];
     try { model = await cached(`/models/${mid}`); } catch (e) { candBox.appendChild(problemBox(e, `GET /models/${mid}`)); return; }
-    const effects = { ...(model.effects || {}), [effect]: true };
-    const body = { dataset_id: numOrStr(dsSel.select.value), parent_model_id: model.id, mode: model.mode || 'per_condition', effects };
+    try { catalogue = await loadEffects(); } catch { catalogue = []; }
+    const body = fixRequest(model, cand, catalogue, numOrStr(dsSel.select.value));
     const swarm = {};
     if (partF.input.value) swarm.particles = +partF.input.value;
     if (iterF.input.value) swarm.iterations = +iterF.input.value;
+    if (stallF.input.value) swarm.stall_generations = +stallF.input.value;
     if (Object.keys(swarm).length) body.swarm = swarm;
+    status.textContent = `re-identifying with ${effect}…`;
     for (const b of candBox.querySelectorAll('button.add-effect')) b.disabled = true;
     try {
       const acc = await post('/identify', body);
@@ -137,12 +157,15 @@ export function mountDiagnose(root) {
   async function history(mid) {
     let hs;
     try { hs = await get(`/models/${mid}/history`); } catch (e) { histBox.replaceChildren(problemBox(e, 'GET /models/{id}/history')); return; }
-    const vs = (hs.versions || []).map((v, i) => ({ version: v.version ?? i + 1, id: v.model_id ?? v.id, effects: v.effects || {},
-      error: v.error ?? v.report?.error ?? null, created: v.created_at, mode: v.mode }));
+    // the lineage comes this model first, then its parent, …; shown oldest first
+    let raw = (hs.versions || []).slice();
+    if (raw.every((v) => Number.isFinite(v.version))) raw.sort((a, b) => a.version - b.version); else raw.reverse();
+    const vs = raw.map((v, i) => ({ version: v.version ?? i + 1, id: v.id ?? v.model_id, effects: v.effects || {},
+      error: v.error ?? v.report?.error ?? null, created: v.created_at, mode: v.mode, name: v.name }));
     const rows = vs.map((v, i) => {
       const prev = vs[i - 1];
       const added = prev ? Object.keys(v.effects).filter((k) => v.effects[k] && !prev.effects[k]) : [];
-      return h('tr', h('td.num', String(v.version)), h('td', String(v.id)), h('td', added.length ? `+ ${added.join(', ')}` : (i ? '' : 'root')),
+      return h('tr', h('td.num', String(v.version)), h('td', `${v.id}${v.name ? ' — ' + v.name : ''}`), h('td', added.length ? `+ ${added.join(', ')}` : (i ? '' : 'root')),
         h('td', effectTags(v.effects)), h('td.num', fmt(v.error)));
     });
     const chart = h('div.chart#dx-history-chart');
@@ -177,4 +200,32 @@ export function mountDiagnose(root) {
       if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); run(); }
     },
   };
+}
+
+// loading harmonics enter linearly: solved, never searched or started
+const LINEAR = /^[TD]\d+[cs]?$/;
+
+/** POST /identify body that adds `cand.effect` to `model` and re-fits it on the dataset: the
+ * model's effects plus the new one; as start values the parent's fixed (non-searched)
+ * parameters and the diagnosis' `evidence.suggested_params`; searched: the parent's searched
+ * parameters plus the new effect's own (from GET /effects). */
+export function fixRequest(model, cand, catalogue, datasetId) {
+  const effect = cand.effect;
+  const body = { dataset_id: datasetId, parent_model_id: model.id, mode: model.mode || 'per_condition',
+    effects: { ...(model.effects || {}), [effect]: true }, name: `${model.name || 'model ' + model.id} + ${effect}` };
+  const searched = Array.isArray(model.report?.searched) ? model.report.searched : null;
+  const params = {};
+  const pt = (model.points || [])[0];
+  if (pt && pt.params && searched) {
+    for (const [k, v] of Object.entries(pt.params)) if (!LINEAR.test(k) && !searched.includes(k) && Number.isFinite(v)) params[k] = v;
+  }
+  Object.assign(params, (cand.evidence && cand.evidence.suggested_params) || {});
+  if (Object.keys(params).length) body.params = params;
+  const def = (catalogue || []).find((e) => e.name === effect);
+  const own = ((def && def.params) || []).map((p) => p.name).filter((n) => !LINEAR.test(n));
+  if (searched) {
+    const search = [...new Set([...searched, ...own])];
+    if (search.length) body.search = search;
+  }
+  return body;
 }
