@@ -3,8 +3,8 @@
 // elevation rings, azimuth spokes, a dB legend and the measured observers.
 import { contours } from 'd3-contour';
 import { tickStep } from 'd3-array';
-import { scaleSequential } from 'd3-scale';
-import { interpolateViridis } from 'd3-scale-chromatic';
+import { scaleSequential, scaleDiverging } from 'd3-scale';
+import { interpolateViridis, interpolatePuOr } from 'd3-scale-chromatic';
 import { makeProjection, project, invert, outline, pathOf } from './projection.js';
 import { s, fmt } from './dom.js';
 
@@ -54,14 +54,23 @@ function axisAt(axis, g) {
 }
 
 export function drawHemisphere(container, resp, opts = {}) {
-  const { step = 0, observers = [], chosen = null, onPick, title = '', unit = 'dB' } = opts;
+  // range: [min, max] shared by several panels (one colour scale for all); diverging: a
+  // difference about 0 (PuOr: purple below 0, orange above, white at 0; the 0 line dashed)
+  const { step = 0, observers = [], chosen = null, onPick, title = '', unit = 'dB', range = null, diverging = false } = opts;
   const grid = paddedGrid(resp);
   const elMin = Math.min(...grid.el);
   const elMax = Math.max(...grid.el);
   const p = makeProjection(W - 90, H, { elMin, margin: 46 });
-  const thr = bandThresholds(grid.min, grid.max, step);
+  let lo = grid.min, hi = grid.max;
+  if (range && Number.isFinite(range[0]) && Number.isFinite(range[1])) { lo = Math.min(lo, range[0]); hi = Math.max(hi, range[1]); }
+  if (diverging && Number.isFinite(lo)) { const a = Math.max(Math.abs(lo), Math.abs(hi), 1e-6); lo = -a; hi = a; }
+  const thr = bandThresholds(lo, hi, step);
   const st = thr.length > 1 ? thr[1] - thr[0] : (step || 1);
-  const color = scaleSequential(interpolateViridis).domain([thr[0], thr[thr.length - 1] + st]);
+  const color = diverging
+    ? scaleDiverging(interpolatePuOr).domain([thr[0], 0, thr[thr.length - 1] + st])
+    : scaleSequential(interpolateViridis).domain([thr[0], thr[thr.length - 1] + st]);
+  let missing = 0;
+  for (let i = 0; i < grid.m; i++) for (let j = 0; j < grid.n - (grid.az.length > resp.azimuth_deg.length ? 1 : 0); j++) if (!Number.isFinite(grid.values[i * grid.n + j])) missing++;
 
   const svg = s('svg', { viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-label': title || 'hemisphere', class: 'hemi-svg' });
   svg.appendChild(s('title', { text: title }));
@@ -85,6 +94,14 @@ export function drawHemisphere(container, resp, opts = {}) {
     }, s('title', { text: `≥ ${fmt(c.value)} ${unit}` })));
   }
   g.appendChild(bands);
+  if (diverging) {
+    const zero = contours().size([grid.n, grid.m]).contour(Array.from(grid.values), 0);
+    let d = '';
+    for (const poly of zero.coordinates) for (const ring of poly) {
+      d += pathOf(p, ring.map(([gx, gy]) => [axisAt(grid.az, gx), axisAt(grid.el, gy), gx >= grid.n - 0.5]), true);
+    }
+    if (d) g.appendChild(s('path', { d, class: 'zero-line', 'aria-hidden': 'true' }));
+  }
 
   // graticule: elevation rings and azimuth spokes
   const gr = s('g', { class: 'graticule', 'aria-hidden': 'true' });
@@ -128,6 +145,11 @@ export function drawHemisphere(container, resp, opts = {}) {
     lg.appendChild(s('rect', { x: 0, y: k * hBox, width: 18, height: hBox, fill: color(t + st / 2), stroke: '#fff', class: 'swatch', 'data-threshold': String(t) }));
     lg.appendChild(s('text', { x: 24, y: k * hBox + hBox - 2, text: `≥ ${fmt(t)}` }));
   });
+  if (missing) {
+    const y = thr.length * hBox + 8;
+    lg.appendChild(s('rect', { x: 0, y, width: 18, height: 14, class: 'empty swatch-missing', stroke: '#999' }));
+    lg.appendChild(s('text', { x: 24, y: y + 12, text: 'no value' }));
+  }
   svg.appendChild(lg);
 
   // observers
@@ -164,6 +186,7 @@ export function drawHemisphere(container, resp, opts = {}) {
   svg.dataset.bands = String(thr.length);
   svg.dataset.min = String(grid.min);
   svg.dataset.max = String(grid.max);
-  return { thresholds: thr, projection: p, min: grid.min, max: grid.max };
+  svg.dataset.missing = String(missing);
+  return { thresholds: thr, projection: p, min: grid.min, max: grid.max, missing };
 }
 

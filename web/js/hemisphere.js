@@ -8,21 +8,41 @@ import { state, set, cached, loadModels, loadDatasets, METRICS } from './state.j
 import { conditionEditor } from './condition.js';
 import { drawHemisphere } from './hemiplot.js';
 import { observersOf } from './observers.js';
+import { flightEditor, usedConditionText } from './flight.js';
+import { mountMeasured } from './measured.js';
 
 export function mountHemisphere(root) {
   const ui = {};
-  const opts = { metric: 'bvispl', via: 'hemisphere', estimator: 'rbf', step: 0, azStep: 15, elStep: 15, samples: 256, radius: 0 };
+  const opts = { metric: 'bvispl', via: 'hemisphere', estimator: 'auto', step: 0, azStep: 15, elStep: 15, samples: 256, radius: 0, input: 'condition', convParam: 'lambda' };
   let observers = [];
   let compare = false, methodB = 'physics';
   let seq = 0;
 
   const modelSel = selectField('Model', [], { onChange: (v) => chooseModel(v) });
   const metricSel = selectField('Metric', METRICS, { value: opts.metric, onChange: (v) => { opts.metric = v; redraw(); } });
-  const viaSel = selectField('Computed by', [['hemisphere', 'POST /hemisphere (model parameters)'], ['predict', 'POST /predict (estimated at the condition)']],
-    { value: opts.via, onChange: (v) => { opts.via = v; estSel.el.hidden = v !== 'predict'; redraw(); } });
-  const estSel = selectField('Estimator', [['rbf', 'radial basis functions'], ['linear', 'linear (no extrapolation)'], ['nearest', 'nearest point'], ['ann', 'neural network']],
-    { value: opts.estimator, onChange: (v) => { opts.estimator = v; redraw(); } });
+  const viaSel = selectField('Computed by', [['hemisphere', 'POST /hemisphere (nearest identified point)'], ['predict', 'POST /predict (estimated at the condition)']],
+    { value: opts.via, id: 'hemi-via', onChange: (v) => { opts.via = v; syncInput(); redraw(); } });
+  const estSel = selectField('Estimator', [['auto', 'auto (rbf, linear or nearest by the points)'], ['rbf', 'radial basis functions'], ['linear', 'linear (Delaunay)'],
+    ['nearest', 'nearest point'], ['neural', 'neural network']],
+    { value: opts.estimator, id: 'hemi-estimator', onChange: (v) => { opts.estimator = v; redraw(); } });
   estSel.el.hidden = true;
+  // input mode: the four governing parameters, or a dimensional flight trimmed by POST /predict
+  const inputRow = h('fieldset.radio-row#hemi-input', h('legend', 'Input'),
+    ...[['condition', 'condition (μ, M_H, C_T, λ)'], ['flight', 'flight (airspeed, path, mass, rpm, atmosphere)']].map(([v, t]) => {
+      const r = h('input', { type: 'radio', name: 'hemi-input', id: `hemi-input-${v}`, value: v, checked: v === opts.input });
+      r.addEventListener('change', () => { if (r.checked) { opts.input = v; syncInput(); redraw(); } });
+      return h('label', { for: `hemi-input-${v}` }, r, t);
+    }));
+  const flightEd = flightEditor('Flight', (kind) => { if (kind === 'input') redrawSoon(); else redraw(); });
+  flightEd.el.hidden = true;
+  const used = h('p.note.used#hemi-used', { role: 'status', 'aria-live': 'polite' });
+  function syncInput() {
+    const flight = opts.input === 'flight';
+    edA.el.hidden = flight;
+    flightEd.el.hidden = !flight;
+    viaSel.select.disabled = flight; // a flight is trimmed by /predict only
+    estSel.el.hidden = !(flight || opts.via === 'predict');
+  }
   const stepSel = selectField('Band width', [[0, 'auto'], [1, '1 dB'], [2, '2 dB'], [3, '3 dB'], [5, '5 dB']],
     { value: 0, id: 'hemi-band', onChange: (v) => { opts.step = +v; render(); } });
   const azF = numberField('Azimuth step (°)', opts.azStep, { min: 1, max: 180, onChange: (v) => { opts.azStep = v; redraw(); } });
@@ -36,14 +56,20 @@ export function mountHemisphere(root) {
   const edA = conditionEditor('Condition A', state.condition, (c, kind) => { set({ condition: c }); if (kind === 'input') redrawSoon(); else redraw(); });
   const edB = conditionEditor('Condition B', state.condition, (c, kind) => { bTouched = true; if (kind === 'input') redrawSoon(); else redraw(); });
   const copyBtn = h('button', { type: 'button', text: 'Copy A to B', on: { click: () => { edB.set(edA.get()); redraw(); } } });
-  const methodSel = selectField('Panel B method', [['physics', 'physics-based (as A)'], ['conventional', 'conventional interpolation (issue 5)']],
-    { id: 'hemi-methodB', onChange: (v) => { methodB = v; redraw(); } });
+  const methodSel = selectField('Panel B method', [['physics', 'physics-based (as A)'], ['conventional', 'conventional interpolation of measured hemispheres']],
+    { id: 'hemi-methodB', onChange: (v) => { methodB = v; convParam.el.hidden = v !== 'conventional'; convNote.hidden = v !== 'conventional'; redraw(); } });
+  const convParam = selectField('Interpolated in', [['lambda', 'λ'], ['mu', 'μ'], ['ct', 'C_T'], ['mach_hover', 'M_H']],
+    { id: 'hemi-conv-param', value: opts.convParam, onChange: (v) => { opts.convParam = v; redraw(); } });
+  convParam.el.hidden = true;
+  const convNote = h('p.note', 'Conventional interpolation (RNM-style, energy basis) between the measured hemispheres ticked in the list below (at least two, ' +
+    'imported with their governing parameters); OASPL or dBA only.');
+  convNote.hidden = true;
   const cmpBox = h('input', { type: 'checkbox', id: 'hemi-compare' });
   let bTouched = false;
   cmpBox.addEventListener('change', () => { compare = cmpBox.checked;
     if (compare && !bTouched) edB.set(edA.get()); // B starts from condition A
     bBox.hidden = !compare; panelB.wrap.hidden = !compare; redraw(); });
-  const bBox = h('div.card', edB.el, h('div.controls', methodSel.el, copyBtn));
+  const bBox = h('div.card', edB.el, h('div.controls', methodSel.el, convParam.el, copyBtn), convNote);
   bBox.hidden = true;
 
   const computeBtn = h('button.primary', { type: 'button', id: 'hemi-compute', text: 'Compute', on: { click: () => redraw() } });
@@ -68,23 +94,35 @@ export function mountHemisphere(root) {
     h('div.card',
       h('div.controls', modelSel.el, metricSel.el, viaSel.el, estSel.el, stepSel.el, azF.el, elF.el, nF.el, rF.el),
       h('div.controls', dsSel.el, condSel.el),
-      edA.el,
+      inputRow, edA.el, flightEd.el,
       h('div.controls', h('label.inline', { for: 'hemi-compare' }, cmpBox, 'Side by side: a second condition or method'), computeBtn)),
-    bBox, live,
+    bBox, live, used,
     h('div.hemi-wrap', panelA.wrap, panelB.wrap));
+  const measured = mountMeasured(root, {
+    grid: () => ({ azimuth_step_deg: opts.azStep, elevation_step_deg: opts.elStep, samples: opts.samples, step: opts.step }),
+    modelId: () => state.modelId,
+    condition: () => edA.get(),
+    onSelection: () => { if (compare && methodB === 'conventional') redraw(); },
+  });
 
   const redrawSoon = debounce(() => redraw(), 600);
 
-  function request(cond, method) {
+  function request(cond, method, flight) {
     const base = { model_id: state.modelId, condition: { ...cond } };
     const grid = { metric: opts.metric, azimuth_step_deg: opts.azStep, elevation_step_deg: opts.elStep, radius_m: opts.radius };
-    if (method === 'conventional') return ['/hemisphere', { ...base, ...grid, samples: opts.samples, method: 'conventional' }];
-    if (opts.via === 'predict') return ['/predict', { ...base, estimator: opts.estimator, samples: opts.samples, hemisphere: grid }];
+    if (method === 'conventional') {
+      // measured spheres hold band levels: their sum (oaspl) or its A-weighting (dba)
+      const metric = opts.metric === 'dba' ? 'dba' : 'oaspl';
+      return ['/hemisphere', { method: 'conventional', hemispheres: measured.selected(), parameter: opts.convParam, condition: { ...cond },
+        ...grid, metric }];
+    }
+    if (flight) return ['/predict', { model_id: state.modelId, flight, estimator: opts.estimator, samples: opts.samples, ...grid }];
+    if (opts.via === 'predict') return ['/predict', { ...base, estimator: opts.estimator, samples: opts.samples, ...grid }];
     return ['/hemisphere', { ...base, ...grid, samples: opts.samples }];
   }
 
-  async function fill(pn, cond, method, my) {
-    const [path, body] = request(cond, method);
+  async function fill(pn, cond, method, my, flight) {
+    const [path, body] = request(cond, method, flight);
     pn.err.replaceChildren();
     pn.plot.classList.add('busy');
     if (pn.abort) pn.abort.abort(); // a newer request supersedes it
@@ -94,8 +132,10 @@ export function mountHemisphere(root) {
       if (my !== seq) return;
       pn.resp = resp;
       const extra = resp.extrapolated ? ' — extrapolated beyond the identified points' : '';
-      pn.info.textContent = `${path}: ${resp.elevation_deg.length} × ${resp.azimuth_deg.length} directions at r = ${fmt(resp.radius_m ?? opts.radius)} m` +
+      pn.info.textContent = `${path}${method === 'conventional' ? ` (conventional, hemispheres ${body.hemispheres.join(', ')}, ${resp.metric || body.metric})` : ''}: ` +
+        `${resp.elevation_deg.length} × ${resp.azimuth_deg.length} directions at r = ${fmt(resp.radius_m ?? opts.radius)} m` +
         (resp.estimator ? `, estimator ${resp.estimator}` : '') + extra;
+      if (pn === panelA) showUsed(resp, !!flight);
       drawPanel(pn);
     } catch (e) {
       if (my !== seq || e.name === 'AbortError') return;
@@ -103,6 +143,7 @@ export function mountHemisphere(root) {
       pn.plot.replaceChildren();
       pn.info.textContent = '';
       pn.err.appendChild(problemBox(e, `${path}${method === 'conventional' ? ' (conventional)' : ''}`));
+      if (pn === panelA) used.textContent = '';
     } finally {
       pn.plot.classList.remove('busy');
     }
@@ -110,10 +151,11 @@ export function mountHemisphere(root) {
 
   function drawPanel(pn) {
     if (!pn.resp) return;
-    const metricName = (METRICS.find((m) => m[0] === (pn.resp.metric || opts.metric)) || [0, opts.metric])[1];
+    const metric = pn.resp.metric || opts.metric;
+    const metricName = (METRICS.find((m) => m[0] === metric) || [0, metric])[1];
     const r = drawHemisphere(pn.plot, pn.resp, {
       step: opts.step, observers, chosen: state.observer, title: `${metricName} on the hemisphere`,
-      unit: opts.metric === 'peak_to_peak' ? 'Pa' : opts.metric === 'dba' ? 'dB(A)' : 'dB',
+      unit: metric === 'peak_to_peak' ? 'Pa' : metric === 'dba' ? 'dB(A)' : 'dB',
       onPick: (o) => pick(o),
     });
     pn.plot.dataset.thresholds = r.thresholds.join(',');
@@ -124,14 +166,30 @@ export function mountHemisphere(root) {
     if (!state.modelId) return;
     const my = ++seq;
     live.textContent = 'computing…';
-    panelA.caption.textContent = `A: ${edA.summary()}`;
-    const jobs = [fill(panelA, edA.get(), 'physics', my)];
+    const flight = opts.input === 'flight' ? flightEd.get() : null;
+    panelA.caption.textContent = flight ? `A: flight ${flightEd.summary()}` : `A: ${edA.summary()}`;
+    const jobs = [fill(panelA, edA.get(), 'physics', my, flight)];
     if (compare) {
       panelB.caption.textContent = `B: ${edB.summary()}${methodB === 'conventional' ? ' — conventional interpolation' : ''}`;
       jobs.push(fill(panelB, edB.get(), methodB, my));
     }
     await Promise.all(jobs);
     if (my === seq) live.textContent = `drawn ${new Date().toLocaleTimeString()}`;
+  }
+
+  /** The condition the server used (trimmed from the flight, or as given) and whether the
+   * model extrapolates there. */
+  function showUsed(resp, fromFlight) {
+    if (!resp.condition) { used.textContent = ''; return; }
+    used.replaceChildren(...usedConditionText(resp, fromFlight));
+    used.classList.toggle('extrapolated', !!resp.extrapolated);
+    used.dataset.extrapolated = resp.extrapolated === undefined ? '' : String(!!resp.extrapolated);
+    if (fromFlight) {
+      // the trimmed condition becomes condition A (and the starting point of B)
+      const c = resp.condition;
+      edA.set({ mu: c.mu, mach_hover: c.mach_hover, ct: c.ct, lambda: c.lambda });
+      set({ condition: edA.get() });
+    }
   }
 
   function pick(o) {
@@ -151,6 +209,7 @@ export function mountHemisphere(root) {
         edA.set(c); edB.set(c); set({ condition: edA.get() });
       }
       if (!opts.radius && m.rotor) { opts.radius = +(m.rotor.radius_m * 3.4).toFixed(2); rF.input.value = String(opts.radius); }
+      if (m.rotor) flightEd.rotor(m.rotor);
     } catch (e) {
       panelA.err.replaceChildren(problemBox(e, `GET /models/${id}`));
     }
@@ -199,7 +258,7 @@ export function mountHemisphere(root) {
   let started = false;
   return {
     show() {
-      if (!started) { started = true; init(); return; }
+      if (!started) { started = true; init(); measured.refresh(); return; }
       // another view may have changed the model or dataset
       if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); chooseModel(state.modelId); }
       else render();
