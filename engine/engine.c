@@ -116,6 +116,8 @@ struct engine_workspace {
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
     int key_evals;                    /* evaluations at the current key (the basis is built from the 2nd) */
+    int bout_ok, bout_nsets;          /* basis_out holds the combined, mean-removed SI basis */
+    double bout_scale;
     /* condition-level geometry of the load strips per observer set, observer
      * and strip (the retarded-time solution as stencil weights and the dipole
      * kernels): for a fixed condition only the loads change between
@@ -782,6 +784,7 @@ static void check_key(engine_workspace *ws, const eval_ctx *x, const engine_cond
     ws->basis_ok[0] = ws->basis_ok[1] = 0;
     ws->geo_ok[0] = ws->geo_ok[1] = 0;
     ws->tail_ok[0] = ws->tail_ok[1] = 0;
+    ws->bout_ok = 0;
 }
 
 /* Section load scales and azimuth series for this evaluation. */
@@ -873,6 +876,7 @@ static int main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     if (ld && !use_basis) o.ld = ld;
     if (ld && use_basis && !ws->basis_ok[set]) {
         o.basis = ws->basis_out; /* scratch [NB][N] */
+        ws->bout_ok = 0;
         memset(o.basis, 0, sizeof(double) * NB * N);
     }
     if (bvi) o.bvi = bvi;
@@ -969,6 +973,7 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
         if (h != ws->img_h) {
             ws->img_h = h;
             ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
+            ws->bout_ok = 0;
             for (int i = 0; i < ws->nobs; i++) {
                 ws->img[3 * i] = ws->obs[3 * i];
                 ws->img[3 * i + 1] = ws->obs[3 * i + 1];
@@ -1091,6 +1096,11 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
     if (!ws->has_basis) return fail(err, n, "loading basis: too many observers x samples for the basis cache");
     if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
+    if (ws->bout_ok && ws->bout_nsets == nsets && ws->bout_scale == x.scale_p) {
+        *basis = ws->basis_out; /* unchanged since the last call (same condition and image) */
+        *nbasis = NB;
+        return 0;
+    }
     for (int set = 0; set < nsets; set++) {
         if (ws->basis_ok[set]) continue;
         int filled = 1;
@@ -1103,6 +1113,9 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
     if (nsets == 2)
         for (size_t k = 0; k < (size_t)NB * nobs * N; k++) b[k] += ws->basis_cache[1][k];
     for (int j = 0; j < NB * nobs; j++) remove_mean(b + (size_t)j * N, N, x.scale_p);
+    ws->bout_ok = 1;
+    ws->bout_nsets = nsets;
+    ws->bout_scale = x.scale_p;
     *basis = b;
     *nbasis = NB;
     return 0;

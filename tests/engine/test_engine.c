@@ -119,6 +119,45 @@ static void caches_equal_fresh(void **state)
 
 /* Steady loading: sum over blades, strips and the azimuth mean of
  * C_n M^2 (1/2 rho a0^2 c) dr = C_T rho pi R^2 (Omega R)^2 T0. */
+/* engine_loading_basis: repeated calls return the same basis, also across
+ * evaluations that switch the ground image on and off in between. */
+static void basis_repeat(void **state)
+{
+    (void)state;
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *fx = calloc((size_t)ne, 1), *fg = calloc((size_t)ne, 1);
+    effects_defaults(p, fx);
+    memcpy(fg, fx, (size_t)ne);
+    fg[EFFECTS_GROUND_REFLECTION] = 1;
+    char err[256];
+    engine_workspace *ws = make_ws(), *ref = make_ws();
+    const double *b0, *b1, *b2;
+    int nb;
+    engine_result res;
+    assert_int_equal(engine_loading_basis(ref, &base, p, fx, &b0, &nb, err, sizeof err), 0);
+    assert_int_equal(engine_evaluate(ws, &base, p, fx, &res, err, sizeof err), 0);
+    assert_int_equal(engine_loading_basis(ws, &base, p, fx, &b1, &nb, err, sizeof err), 0);
+    const size_t m = (size_t)nb * NOBS * NS;
+    double *keep = malloc(sizeof(double) * m);
+    memcpy(keep, b1, sizeof(double) * m);
+    for (int k = 0; k < 3; k++) assert_int_equal(engine_evaluate(ws, &base, p, k == 1 ? fg : fx, &res, err, sizeof err), 0);
+    assert_int_equal(engine_loading_basis(ws, &base, p, fx, &b2, &nb, err, sizeof err), 0);
+    double d = 0.0, big = 0.0;
+    for (size_t k = 0; k < m; k++) {
+        d = fmax(d, fabs(b2[k] - keep[k]));
+        d = fmax(d, fabs(b2[k] - b0[k]));
+        big = fmax(big, fabs(keep[k]));
+    }
+    assert_true(big > 0.0 && d <= 1e-12 * big);
+    free(keep);
+    engine_workspace_free(ws);
+    engine_workspace_free(ref);
+    free(p);
+    free(fx);
+    free(fg);
+}
+
 static void section_loads_thrust(void **state)
 {
     (void)state;
@@ -302,6 +341,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(caches_equal_fresh),
+        cmocka_unit_test(basis_repeat),
         cmocka_unit_test(section_loads_thrust),
         cmocka_unit_test(bvi_resolution),
         cmocka_unit_test(tip_vortex_geometry),
