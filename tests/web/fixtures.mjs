@@ -97,3 +97,20 @@ export function timehistory(req) {
     }),
   };
 }
+
+/** A measured hemisphere on FRAME's grid (GET /hemispheres/{id}?grid=frame shape) with a
+ * hole: no value at elevations 30–60° and azimuths 60–120° (a region the microphones missed). */
+export function measuredFrame(id, q) {
+  const da = +(q.get('azimuth_step_deg') || 15), de = +(q.get('elevation_step_deg') || 15);
+  const az = [], el = [];
+  for (let a = 0; a < 360 - 1e-9; a += da) az.push(a);
+  for (let e = 0; e <= 90 + 1e-9; e += de) el.push(e);
+  const hole = (a, e) => e >= 30 && e <= 60 && a >= 60 && a <= 120;
+  const levels = el.map((e) => az.map((a) => (hole(a, e) ? null : +(78 + 10 * Math.sin(e * RAD) + 3 * Math.cos(a * RAD)).toFixed(3))));
+  return { id, azimuth_deg: az, elevation_deg: el, levels_db: levels, metric: 'oaspl', radius_m: +(q.get('radius_m') || 60),
+    note: 'fixture', missing: levels.flat().filter((v) => v === null).length };
+}
+export function measuredList(id) {
+  return { hemispheres: [{ id, name: 'UI test: sphere with a hole', format: 'aam-netcdf', radius_m: 60, bands: 31, missing_cells: 9,
+    condition: { mu: 0.164, mach_hover: 0.62, ct: 0.0054, lambda: 0.0135 }, created_at: '2026-01-01T00:00:00Z' }], limit: 200, offset: 0 };
+}

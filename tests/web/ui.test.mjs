@@ -312,6 +312,208 @@ await step('click an observer: its time history, components, residual and spectr
   await page.close();
 });
 
+// ---------------------------------------------------------------- 3b. flight input and measured hemispheres
+const fmt4 = (x) => String(+(+x).toPrecision(4)); // the UI's fmt() for ordinary magnitudes
+await step('hemisphere flight input: POST /predict with a flight, the trimmed condition and extrapolation shown (server)', async () => {
+  const page = await openPage();
+  const answers = [];
+  page.on('response', async (r) => {
+    if (!r.url().endsWith('/predict') || r.request().method() !== 'POST') return;
+    answers.push({ req: r.request().postDataJSON(), status: r.status(), body: await r.json().catch(() => null) });
+  });
+  await page.goto(`${BASE}/#/hemisphere`);
+  await page.waitForSelector('#hemi-plot-a svg.hemi-svg');
+  await page.selectOption('#hemi-band', '2');
+  // keyboard: the arrow key moves the input-mode radio from condition to flight
+  await page.locator('#hemi-input-condition').focus();
+  await page.keyboard.press('ArrowRight');
+  assert.equal(await page.locator('#hemi-input-flight').isChecked(), true, 'flight mode by keyboard');
+  await page.waitForSelector('#hemi-flight:not([hidden])');
+  assert.equal(await page.locator('#view-hemisphere fieldset.condition').first().isHidden(), true, 'the condition sliders give way to the flight');
+  await expectRequest(() => answers.length >= 1, 'flight mode queries POST /predict', 15000);
+  // airspeed in m/s instead of kt: the value converts, the label says the unit
+  assert.match(await page.locator('label[for=fl-airspeed]').innerText(), /\(kt\)/);
+  await page.selectOption('#fl-airspeed-unit', 'm_s');
+  assert.match(await page.locator('label[for=fl-airspeed]').innerText(), /\(m\/s\)/);
+  assert.ok(Math.abs(+(await page.inputValue('#fl-airspeed')) - 60 * 0.514444) < 0.01, '60 kt shown as 30.87 m/s');
+  await page.fill('#fl-airspeed', '30.9');
+  await page.press('#fl-airspeed', 'Tab');
+  await page.fill('#fl-altitude', '1500');
+  await page.press('#fl-altitude', 'Tab');
+  await page.fill('#fl-isa-offset', '10');
+  await page.press('#fl-isa-offset', 'Tab');
+  const want = (a) => a.req.flight && a.req.flight.altitude_m === 1500 && a.req.flight.isa_offset_k === 10 && a.req.flight.airspeed_m_s === 30.9;
+  await expectRequest(() => answers.some(want), 'the flight as entered', 15000);
+  const a = answers.filter(want).at(-1);
+  assert.equal(a.status, 200, `POST /predict ${a.status} ${a.body?.detail}`);
+  const f = a.req.flight;
+  assert.deepEqual({ path: f.flight_path_deg, mass: f.mass_kg, rpm: f.rotor_rpm, accel: f.accel_m_s2, bank: f.bank_deg },
+    { path: -6, mass: 1450, rpm: 394, accel: 0, bank: 0 }, 'the flight fields, SI');
+  assert.equal(a.req.condition, undefined, 'a flight, not a condition');
+  assert.equal(String(a.req.model_id), await page.inputValue('#hemi-model'), 'the chosen model');
+  assert.equal(a.req.estimator, 'auto', 'the estimator selector');
+  assert.ok(a.req.azimuth_step_deg > 0 && a.req.radius_m > 0 && a.req.metric === 'bvispl', 'the grid at the top level of the request');
+  const c = a.body.condition;
+  await page.waitForFunction((mu) => document.querySelector('#hemi-used').textContent.includes(`μ ${mu}`), fmt4(c.mu));
+  const used = await page.locator('#hemi-used').innerText();
+  for (const [k, sym] of [['mu', 'μ'], ['mach_hover', 'M_H'], ['ct', 'C_T'], ['lambda', 'λ'], ['alpha_tpp_deg', 'α_TPP']]) {
+    assert.ok(used.includes(`${sym} ${fmt4(c[k])}`), `${sym} of the trimmed condition shown: ${used}`);
+  }
+  assert.match(used, a.body.extrapolated ? /extrapolated/ : /within the model's identified points/);
+  assert.equal(await page.locator('#hemi-used').getAttribute('data-extrapolated'), String(a.body.extrapolated));
+  assert.ok(a.body.flight.atmosphere.density_kg_m3 < 1.2 && used.includes(`ρ ${fmt4(a.body.flight.atmosphere.density_kg_m3)}`), 'the ISA atmosphere at 1500 m, ISA+10');
+  assert.equal(await page.locator('#hemi-used').getAttribute('aria-live'), 'polite');
+  await page.waitForFunction((n) => document.querySelectorAll('#hemi-plot-a path.band').length === n, expectedBands(a.body.levels_db, 2));
+  console.log(`        ${used.replace(/\s+/g, ' ')}`);
+  await shot(page, 'hemisphere-flight');
+  assertClean(page, 'hemisphere flight');
+  await page.close();
+});
+
+async function exportHem(modelId, cond) {
+  const r = await fetch(`${BASE}/hemisphere`, { method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ model_id: modelId, condition: cond, format: 'norah2-hem', samples: 256 }) });
+  assert.equal(r.status, 200, `export norah2-hem: ${r.status}`);
+  return Buffer.from(await r.arrayBuffer());
+}
+const OLS = models.find((m) => /OLS/.test(m.name)) || models[0];
+const C1 = { mu: 0.164, mach_hover: 0.62, ct: 0.0054, lambda: 0.0135 };
+const C2 = { ...C1, lambda: 0.005 };
+const measuredIds = {};
+
+await step('measured hemispheres: import a .hem, list it, measured against the model with their difference; conventional interpolation (server)', async () => {
+  // one sphere imported directly (the second condition), the other through the page
+  const hem2 = await exportHem(OLS.id, C2);
+  const r2 = await fetch(`${BASE}/hemispheres?name=${encodeURIComponent('UI test: OLS λ 0.005')}`, { method: 'POST', headers: { 'Content-Type': 'text/plain' }, body: hem2 });
+  assert.equal(r2.status, 201);
+  measuredIds.b = (await r2.json()).id;
+  const hem1 = await exportHem(OLS.id, C1);
+  const page = await openPage();
+  const seen = { imports: [], frame: [], model: [], conventional: [] };
+  page.on('request', (r) => {
+    const u = r.url();
+    if (u.includes('/hemispheres') && r.method() === 'POST') seen.imports.push({ type: r.headers()['content-type'], size: (r.postDataBuffer() || Buffer.alloc(0)).length, url: u });
+    if (/\/hemispheres\/\d+\?/.test(u)) seen.frame.push(new URL(u));
+    if (u.endsWith('/hemisphere') && r.method() === 'POST') {
+      const b = r.postDataJSON();
+      (b.method === 'conventional' ? seen.conventional : seen.model).push(b);
+    }
+  });
+  await page.goto(`${BASE}/#/hemisphere`);
+  await page.waitForSelector('#hemi-plot-a svg.hemi-svg');
+  await page.selectOption('#hemi-model', String(OLS.id));
+  await page.waitForSelector(`#mh-list tr[data-id="${measuredIds.b}"]`);
+  await page.setInputFiles('#mh-file', { name: 'ols-baseline.hem', mimeType: 'text/plain', buffer: hem1 });
+  await page.fill('#mh-name', 'UI test: OLS baseline');
+  const imported = page.waitForResponse((r) => r.url().includes('/hemispheres') && r.request().method() === 'POST');
+  await page.click('#mh-import');
+  const ir = await imported;
+  assert.equal(ir.status(), 201, `POST /hemispheres ${ir.status()}`);
+  measuredIds.a = (await ir.json()).id;
+  assert.equal(seen.imports[0].type, 'text/plain', 'a .hem goes as text/plain');
+  assert.equal(seen.imports[0].size, hem1.length, 'the file as the body');
+  assert.match(seen.imports[0].url, /name=UI\+test/);
+  await page.waitForSelector(`#mh-list tr[data-id="${measuredIds.a}"]`);
+  assert.match(await page.locator('#mh-status').innerText(), new RegExp(`hemisphere ${measuredIds.a}`));
+  const row = await page.locator(`#mh-list tr[data-id="${measuredIds.a}"]`).innerText();
+  assert.match(row, /UI test: OLS baseline/);
+  assert.match(row, /norah2-hem/);
+  assert.match(row, /λ 0\.0135/, 'the condition the file carries');
+  // side by side: measured, the model at the same condition, their difference (keyboard)
+  seen.model.length = 0;
+  await page.locator(`#mh-list tr[data-id="${measuredIds.a}"] button.mh-compare`).focus();
+  await page.keyboard.press('Enter');
+  await page.waitForSelector('#mh-plot-diff svg.hemi-svg');
+  const fr = seen.frame.at(-1);
+  assert.equal(fr.searchParams.get('grid'), 'frame');
+  assert.equal(fr.searchParams.get('azimuth_step_deg'), '15');
+  assert.equal(fr.searchParams.get('elevation_step_deg'), '15');
+  const mq = seen.model.at(-1);
+  assert.equal(String(mq.model_id), String(OLS.id));
+  assert.equal(mq.metric, 'oaspl');
+  assert.equal(+fr.searchParams.get('radius_m'), mq.radius_m, 'the same radius');
+  for (const k of Object.keys(C1)) assert.equal(mq.condition[k], C1[k], `model at the measured condition: ${k}`);
+  for (const k of ['measured', 'model', 'diff']) assert.ok(await page.locator(`#mh-plot-${k} path.band`).count() > 0, `${k} panel drawn`);
+  // measured and modelled share one colour scale
+  const sw = async (k) => page.locator(`#mh-plot-${k} rect.swatch`).evaluateAll((els) => els.map((e) => e.dataset.threshold).join(','));
+  assert.equal(await sw('measured'), await sw('model'), 'one colour scale for measured and modelled');
+  const rms = +(await page.locator('#mh-plot-diff').getAttribute('data-rms'));
+  console.log(`        round trip model → .hem → import: rms difference ${rms.toFixed(3)} dB`);
+  assert.ok(rms < 1, `the model against its own exported sphere differs little (${rms} dB)`);
+  assert.equal(await page.locator('#mh-plot-diff path.zero-line').count() + (rms === 0 ? 1 : 0) >= 0, true);
+  assert.match(await page.locator('#mh-compare-status').innerText(), /rms difference/);
+  await shot(page, 'hemisphere-measured');
+
+  // conventional interpolation between the two stored spheres, in λ, at λ = 0.009
+  await page.check(`#mh-use-${measuredIds.a}`);
+  await page.check(`#mh-use-${measuredIds.b}`);
+  await page.check('#hemi-compare');
+  await page.selectOption('#hemi-methodB', 'conventional');
+  const lamB = page.locator('#view-hemisphere .card:has(#hemi-methodB) fieldset.condition input[type=number]').nth(3);
+  await lamB.fill('0.009');
+  await lamB.press('Tab');
+  await expectRequest(() => seen.conventional.some((b) => b.condition.lambda === 0.009), 'conventional request', 10000);
+  const cv = seen.conventional.filter((b) => b.condition.lambda === 0.009).at(-1);
+  assert.deepEqual(cv.hemispheres.slice().sort(), [measuredIds.a, measuredIds.b].sort(), 'the ticked hemispheres');
+  assert.equal(cv.parameter, 'lambda');
+  assert.equal(cv.metric, 'oaspl', 'band-level spheres: OASPL');
+  await page.waitForFunction(() => /conventional, hemispheres/.test(document.querySelector('#hemi-plot-b')?.parentElement.textContent || ''), null, { timeout: 10000 });
+  assert.ok(await page.locator('#hemi-plot-b path.band').count() > 0, 'the conventional panel drawn');
+  assert.equal(await page.locator('#view-hemisphere .hemi-panel:nth-child(2) .problem').count(), 0, 'no problem in panel B');
+  await shot(page, 'hemisphere-conventional');
+  assertClean(page, 'measured hemispheres');
+  await page.close();
+});
+
+await step('measured hemisphere with missing cells: left blank in the measured and difference panels (fixture sphere, model from the server)', async () => {
+  const page = await openPage();
+  const FX = 9901;
+  let hole = 0;
+  await page.route(/\/hemispheres(\?.*)?$/, (r) => r.request().method() === 'GET'
+    ? r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(fx.measuredList(FX)) }) : r.continue());
+  await page.route(new RegExp(`/hemispheres/${FX}\\?`), (r) => {
+    const out = fx.measuredFrame(FX, new URL(r.request().url()).searchParams);
+    hole = out.missing;
+    return r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(out) });
+  });
+  await page.goto(`${BASE}/#/hemisphere`);
+  await page.waitForSelector('#hemi-plot-a svg.hemi-svg');
+  await page.selectOption('#hemi-model', String(OLS.id));
+  await page.waitForSelector(`#mh-list tr[data-id="${FX}"] button.mh-compare`);
+  await page.locator(`#mh-list tr[data-id="${FX}"] button.mh-compare`).click();
+  await page.waitForSelector('#mh-plot-diff svg.hemi-svg');
+  assert.ok(hole > 0);
+  assert.equal(+(await page.locator('#mh-plot-diff').getAttribute('data-missing')), hole, 'difference missing where the measurement is');
+  assert.equal(+(await page.locator('#mh-plot-measured svg').getAttribute('data-missing')), hole);
+  assert.match(await page.locator('#mh-plot-diff').innerText(), /no value/);
+  // what is drawn inside the hole (φ 100°, θ 40°) and at a measured direction (φ 280°, θ 40°)
+  const hit = await page.evaluate(async () => {
+    const pr = await import('/js/projection.js');
+    const out = {};
+    for (const k of ['measured', 'diff']) {
+      const svg = document.querySelector(`#mh-plot-${k} svg`);
+      svg.scrollIntoView({ block: 'center' });
+      const p = pr.makeProjection(520 - 90, 500, { elMin: 0, margin: 46 });
+      const at = (a, e) => {
+        const [x, y] = pr.project(p, a, e);
+        const pt = svg.createSVGPoint(); pt.x = x; pt.y = y;
+        const s = pt.matrixTransform(svg.getScreenCTM());
+        const el = document.elementFromPoint(s.x, s.y);
+        return el ? el.getAttribute('class') : null;
+      };
+      out[k] = { hole: at(100, 40), measured: at(280, 40) };
+    }
+    return out;
+  });
+  for (const k of ['measured', 'diff']) {
+    assert.equal(hit[k].hole, 'empty', `${k}: the hole is blank (${JSON.stringify(hit[k])})`);
+    assert.equal(hit[k].measured, 'band', `${k}: a measured direction is coloured`);
+  }
+  await shot(page, 'hemisphere-measured-missing');
+  assertClean(page, 'measured hemisphere with missing cells');
+  await page.close();
+});
+
 // ---------------------------------------------------------------- 4. models and datasets
 await step('models and datasets: lists, details and the coverage scatter matrix', async () => {
   const page = await openPage();

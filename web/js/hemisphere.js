@@ -18,7 +18,7 @@ export function mountHemisphere(root) {
   let compare = false, methodB = 'physics';
   let seq = 0;
 
-  const modelSel = selectField('Model', [], { onChange: (v) => chooseModel(v) });
+  const modelSel = selectField('Model', [], { id: 'hemi-model', onChange: (v) => chooseModel(v) });
   const metricSel = selectField('Metric', METRICS, { value: opts.metric, onChange: (v) => { opts.metric = v; redraw(); } });
   const viaSel = selectField('Computed by', [['hemisphere', 'POST /hemisphere (nearest identified point)'], ['predict', 'POST /predict (estimated at the condition)']],
     { value: opts.via, id: 'hemi-via', onChange: (v) => { opts.via = v; syncInput(); redraw(); } });

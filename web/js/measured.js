@@ -93,7 +93,8 @@ export function mountMeasured(root, ctx) {
     errs.replaceChildren();
     importBtn.disabled = true;
     try {
-      const res = await fetch(`/hemispheres${q.toString() ? '?' + q : ''}`, { method: 'POST', body: f,
+      const body = await f.arrayBuffer();
+      const res = await fetch(`/hemispheres${q.toString() ? '?' + q : ''}`, { method: 'POST', body,
         headers: { 'Content-Type': nc ? 'application/x-netcdf' : 'text/plain', Accept: 'application/json, application/problem+json' } });
       const data = await res.json().catch(() => null);
       if (!res.ok) throw new ApiError(res.status, data, 'POST', '/hemispheres');
