@@ -185,7 +185,7 @@ int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const doubl
  * *npoints nodes, youngest first. *npoints is the number of nodes of the
  * wake; at most max_points are written (the youngest); with max_points = 0
  * the arrays may be NULL and only *npoints is set. Needs C_T > 0.
- * Allocation-free; effects may be NULL (defaults). */
+ * Allocation-free; params and effects may be NULL (defaults). */
 int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const double *params,
                       const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m,
                       double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n);

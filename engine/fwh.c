@@ -158,7 +158,7 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
         const int nc = n - i0 < FWH_CHUNK ? n - i0 : FWH_CHUNK;
         double *o[7] = {out->t, out->q, out->k1n, out->k2n, out->k1p, out->k2p, out->k1r};
         double *p[7];
-        for (int k = 0; k < 7; k++) p[k] = o[k] ? o[k] + i0 : sc[k];
+        for (int k = 0; k < 7; k++) p[k] = o[k] ? o[k] + i0 : &sc[k][0];
         /* the body's time origin: sample i0 of the full grid */
         double t0 = tau0 + i0 * dphi;
         /* the kernels use cs/sn of the chunk; the reception time grid step
