@@ -55,7 +55,7 @@ export function problemBox(err, what) {
   const req = err instanceof ApiError && err.method ? `${err.method} ${err.path.split('?')[0]}` : '';
   s.textContent = `${what || req || 'Request'}: ${status ? status + ' ' : ''}${err.title || (status ? '' : 'error')}`;
   div.appendChild(s);
-  div.appendChild(document.createTextNode(err.detail || err.message || String(err)));
+  div.appendChild(document.createTextNode(' ' + (err.detail || err.message || String(err))));
   if (status === 501) {
     const n = document.createElement('div');
     n.className = 'note';

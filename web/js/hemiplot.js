@@ -76,9 +76,13 @@ export function drawHemisphere(container, resp, opts = {}) {
   svg.appendChild(s('title', { text: title }));
   const clipId = 'clip-' + Math.random().toString(36).slice(2, 9);
   const outlineD = pathOf(p, outline(elMin), true);
-  svg.appendChild(s('defs', {}, s('clipPath', { id: clipId }, s('path', { d: outlineD }))));
+  // directions without a value show the background: light grey, hatched (legible in grey)
+  const hatchId = clipId.replace('clip', 'hatch');
+  svg.appendChild(s('defs', {}, s('clipPath', { id: clipId }, s('path', { d: outlineD })),
+    s('pattern', { id: hatchId, width: 6, height: 6, patternUnits: 'userSpaceOnUse', patternTransform: 'rotate(45)' },
+      s('rect', { width: 6, height: 6, fill: '#eee' }), s('line', { x1: 0, y1: 0, x2: 0, y2: 6, stroke: '#9a9a9a', 'stroke-width': 1.2 }))));
   const g = s('g', { 'clip-path': `url(#${clipId})` });
-  g.appendChild(s('path', { d: outlineD, class: 'empty' }));
+  g.appendChild(s('path', { d: outlineD, class: 'empty', fill: `url(#${hatchId})` }));
 
   // filled contours: one path per threshold, value ≥ threshold
   const cs = contours().size([grid.n, grid.m]).thresholds(thr)(Array.from(grid.values));
@@ -147,7 +151,7 @@ export function drawHemisphere(container, resp, opts = {}) {
   });
   if (missing) {
     const y = thr.length * hBox + 8;
-    lg.appendChild(s('rect', { x: 0, y, width: 18, height: 14, class: 'empty swatch-missing', stroke: '#999' }));
+    lg.appendChild(s('rect', { x: 0, y, width: 18, height: 14, class: 'swatch-missing', fill: `url(#${hatchId})`, stroke: '#999' }));
     lg.appendChild(s('text', { x: 24, y: y + 12, text: 'no value' }));
   }
   svg.appendChild(lg);
