@@ -236,7 +236,8 @@ static void test_jobs_and_later_endpoints(void **state)
     json_decref(j);
     th_response_free(&r);
     assert_problem("GET", "/jobs/5", NULL, 0, NULL, 404, "id");
-    assert_problem("GET", "/models/1/diagnose?dataset=1", NULL, 0, NULL, 501, NULL);
+    assert_problem("GET", "/models/1/diagnose?dataset=999", NULL, 0, NULL, 404, "dataset");
+    assert_problem("GET", "/models/1/compare", NULL, 0, NULL, 400, "dataset");
 }
 
 /* The CLI offline (in-process, same database) and through --url print the same bytes. */
