@@ -1,13 +1,17 @@
 #!/bin/sh
 # Runs every test binary under BUILD/tests (cmocka groups) and every
 # tests/*/test_*.sh script (one test each), or those whose path contains the
-# filter; prints each group's output and ends with "N passed, N failed".
+# filter (and none of the space-separated words of FRAME_SKIP); prints each
+# group's output and ends with "N passed, N failed".
 BUILD=${1:-build}; FILTER=${2:-}
 pass=0; fail=0; failed_groups=""
 out=$(mktemp); trap 'rm -f "$out"' EXIT
 export FRAME_BUILD="$BUILD" CMOCKA_MESSAGE_OUTPUT=STDOUT
 for t in $(find "$BUILD/tests" -type f -perm -u+x -name 'test_*' 2>/dev/null | sort) $(ls tests/*/test_*.sh 2>/dev/null); do
   case "$t" in *"$FILTER"*) ;; *) continue ;; esac
+  skip=0
+  for x in ${FRAME_SKIP:-}; do case "$t" in *"$x"*) skip=1 ;; esac; done
+  [ $skip = 1 ] && { echo "== $t (skipped: FRAME_SKIP)"; continue; }
   echo "== $t"
   start=$(date +%s)
   case "$t" in
