@@ -140,6 +140,10 @@ int api_query_get(const char *query, const char *key, char *out, size_t n);
 /* A job as GET /jobs/{id} shows it (new reference). */
 json_t *api_job_json(const db_job_row *j);
 
+/* Whether url's host is one of the comma-separated hosts of allow (job
+ * callbacks). A URL with user info (user@host) never matches. */
+int api_host_allowed(const char *url, const char *allow);
+
 /* Seeds an empty store with the demo models (Bell 206B3, OLS). */
 int api_seed_demo(api_ctx *ctx, char *err, size_t n);
 

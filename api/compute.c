@@ -459,11 +459,14 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     const double d2r = M_PI / 180;
     for (int j = 0; j < g->naz; j++) g->az[j] = j * sp->az_step_deg;
     for (int i = 0; i < g->nel; i++) g->el[i] = sp->el_min_deg + i * sp->el_step_deg;
+    const double cb = cos(sp->bank_rad), sb = sin(sp->bank_rad);
     for (int i = 0; i < g->nel; i++)
-        for (int j = 0; j < g->naz; j++)
-            obs[i * g->naz + j] = (engine_observer){sp->radius_m * cos(g->el[i] * d2r) * cos(g->az[j] * d2r),
-                                                    sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r),
-                                                    -sp->radius_m * sin(g->el[i] * d2r)};
+        for (int j = 0; j < g->naz; j++) {
+            double x = sp->radius_m * cos(g->el[i] * d2r) * cos(g->az[j] * d2r),
+                   y = sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r), z = -sp->radius_m * sin(g->el[i] * d2r);
+            /* a level-frame direction seen from the banked hub frame */
+            obs[i * g->naz + j] = (engine_observer){x, y * cb - z * sb, y * sb + z * cb};
+        }
     int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
     if (nt > 64) nt = 64;
     if (nt > n) nt = n;
@@ -553,7 +556,7 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
 }
 
 /* Validates metric and format before the (long) evaluation. */
-static int check_metric_format(const json_t *b, api_response *res)
+int compute_check_metric_format(const json_t *b, api_response *res)
 {
     json_t *m = json_object_get(b, "metric"), *f = json_object_get(b, "format");
     const char *metric = json_string_value(m), *format = json_string_value(f);
@@ -577,7 +580,7 @@ int api_hemisphere(api_ctx *ctx, const api_request *req, api_response *res)
     compute_grid g = {0};
     int rc = compute_inputs_parse(ctx, b, &in, res);
     if (!rc && !json_object_get(b, "samples")) in.opt.samples = 512;
-    if (!rc) rc = check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
+    if (!rc) rc = compute_check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
     if (!rc) {
         const char *fmt = json_string_value(json_object_get(b, "format"));
         spec.want_harmonics = compute_format_needs_harmonics(fmt);

@@ -43,6 +43,8 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
 typedef struct {
     double radius_m, az_step_deg, el_step_deg, el_min_deg, el_max_deg;
     int want_harmonics;        /* keep each direction's harmonic amplitudes */
+    double bank_rad;           /* directions given in the level flight frame of a rotor rolled by this
+                                  angle about the flight axis (x), advancing side down positive; 0 = none */
 } compute_grid_spec;
 
 typedef struct {
@@ -61,6 +63,8 @@ void compute_grid_free(compute_grid *g);
 /* metric (oaspl, bvispl, lfspl, dba, peak_to_peak) and format (json, csv, or
  * an interchange format) of body → res. */
 int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const json_t *body, api_response *res);
+/* Validates body's metric and format (before a long evaluation). */
+int compute_check_metric_format(const json_t *body, api_response *res);
 /* Whether format needs harmonic amplitudes (the interchange formats). */
 int compute_format_needs_harmonics(const char *format);
 

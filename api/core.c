@@ -232,3 +232,16 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
     }
     return 0;
 }
+
+int api_host_allowed(const char *url, const char *allow)
+{
+    const char *p = url ? strstr(url, "://") : NULL;
+    if (!p || !allow || !*allow) return 0;
+    p += 3;
+    size_t n = strcspn(p, ":/?#@");
+    char list[1024];
+    snprintf(list, sizeof list, "%s", allow);
+    for (char *save = NULL, *t = strtok_r(list, ", ", &save); t; t = strtok_r(NULL, ", ", &save))
+        if (strlen(t) == n && strncmp(t, p, n) == 0) return 1;
+    return 0;
+}

@@ -22,19 +22,6 @@ static void body_hash(const char *s, char out[17])
     snprintf(out, 17, "%016llx", h);
 }
 
-static int host_allowed(const char *url, const char *allow)
-{
-    const char *p = strstr(url, "://");
-    if (!p || !allow || !*allow) return 0;
-    p += 3;
-    size_t n = strcspn(p, ":/?#");
-    char list[1024];
-    snprintf(list, sizeof list, "%s", allow);
-    for (char *save = NULL, *t = strtok_r(list, ", ", &save); t; t = strtok_r(NULL, ", ", &save))
-        if (strlen(t) == n && strncmp(t, p, n) == 0) return 1;
-    return 0;
-}
-
 static int check_swarm(const json_t *s, api_response *res)
 {
     static const char *const known[] = {"particles", "iterations", "tolerance", "time_budget_s", "refine",
@@ -166,7 +153,7 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
     if (json_object_get(b, "callback_url")) {
         if (!cb || (strncmp(cb, "http://", 7) && strncmp(cb, "https://", 8)))
             return api_problem(res, API_P_VALIDATION, "callback_url", "callback_url must be an http(s) URL");
-        if (!host_allowed(cb, ctx->callback_hosts))
+        if (!api_host_allowed(cb, ctx->callback_hosts))
             return api_problem(res, API_P_VALIDATION, "callback_url",
                                "callback_url's host is not in the server's allow-list (--callback-hosts)");
     }

@@ -36,6 +36,7 @@
  * So one call per parameter shows the noise change from that parameter
  * alone. */
 #include "api/compute.h"
+#include "api/interchange.h"
 #include "api/handlers.h"
 #include "engine/atmosphere.h"
 #include "engine/effects.h"
@@ -300,107 +301,13 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     return 0;
 }
 
-/* ---- banked hemisphere grids ---- */
-
-typedef struct {
-    const compute_inputs *in;
-    const engine_observer *obs;
-    compute_grid *g;
-    int first, count, failed;
-    char err[256];
-} bank_task;
-
-static void *bank_run(void *arg)
-{
-    bank_task *t = arg;
-    enum { CHUNK = 64 };
-    int samples = t->in->opt.samples;
-    double *amp = t->g->amp_pa ? malloc(sizeof(double) * (size_t)(samples / 2 + 1)) : NULL;
-    for (int s = 0; s < t->count && !t->failed; s += CHUNK) {
-        int n = t->count - s < CHUNK ? t->count - s : CHUNK;
-        engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + t->first + s, n, &t->in->opt,
-                                                      t->err, sizeof t->err);
-        engine_result r;
-        if (!ws || engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, t->err, sizeof t->err)) {
-            t->failed = 1;
-        } else {
-            for (int i = 0; i < n; i++) {
-                size_t d = (size_t)(t->first + s + i);
-                t->g->metrics[d] = r.metrics[i];
-                if (amp && engine_harmonics(r.pressure_pa + (size_t)i * samples, samples, amp, NULL) == 0)
-                    memcpy(t->g->amp_pa + d * (size_t)t->g->nharm, amp, sizeof(double) * (size_t)t->g->nharm);
-            }
-            t->g->period_s = r.period_s;
-            api_metrics_evaluations(1);
-        }
-        engine_workspace_free(ws);
-    }
-    free(amp);
-    return NULL;
-}
-
+/* A level-frame observer seen from the hub frame of a rotor rolled by
+ * bank_rad about the flight axis (as compute_grid_eval does for grids). */
 static void bank_rotate(double bank_rad, engine_observer *o)
 {
     double y = o->y_m, z = o->z_m, cb = cos(bank_rad), sb = sin(bank_rad);
     o->y_m = y * cb - z * sb;
     o->z_m = y * sb + z * cb;
-}
-
-/* compute_grid_eval with the directions in the flight frame of a rotor
- * rolled by bank_rad (same layout, so compute_grid_respond/free apply). */
-static int grid_eval_banked(api_ctx *ctx, const compute_inputs *in, const compute_grid_spec *sp, double bank_rad,
-                            compute_grid *g, api_response *res)
-{
-    memset(g, 0, sizeof *g);
-    g->naz = (int)floor(360.0 / sp->az_step_deg + 1e-9);
-    g->nel = (int)floor((sp->el_max_deg - sp->el_min_deg) / sp->el_step_deg + 1e-9) + 1;
-    g->radius_m = sp->radius_m;
-    g->blades = in->rotor.r.blades;
-    int n = g->naz * g->nel;
-    g->nharm = sp->want_harmonics ? in->opt.samples / 2 + 1 : 0;
-    g->az = malloc(sizeof(double) * (size_t)(g->naz + g->nel));
-    g->metrics = calloc((size_t)n, sizeof *g->metrics);
-    g->amp_pa = g->nharm ? calloc((size_t)n * (size_t)g->nharm, sizeof(double)) : NULL;
-    engine_observer *obs = malloc(sizeof *obs * (size_t)n);
-    if (!g->az || !g->metrics || !obs || (g->nharm && !g->amp_pa)) {
-        free(obs);
-        compute_grid_free(g);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    }
-    g->el = g->az + g->naz;
-    const double d2r = M_PI / 180;
-    for (int j = 0; j < g->naz; j++) g->az[j] = j * sp->az_step_deg;
-    for (int i = 0; i < g->nel; i++) g->el[i] = sp->el_min_deg + i * sp->el_step_deg;
-    for (int i = 0; i < g->nel; i++)
-        for (int j = 0; j < g->naz; j++) {
-            engine_observer *o = &obs[i * g->naz + j];
-            *o = (engine_observer){sp->radius_m * cos(g->el[i] * d2r) * cos(g->az[j] * d2r),
-                                   sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r),
-                                   -sp->radius_m * sin(g->el[i] * d2r)};
-            bank_rotate(bank_rad, o);
-        }
-    int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
-    nt = nt > 64 ? 64 : nt > n ? n : nt;
-    bank_task tasks[64] = {{0}};
-    pthread_t th[64];
-    int started[64] = {0};
-    for (int t = 0; t < nt; t++) {
-        tasks[t] = (bank_task){in, obs, g, n * t / nt, n * (t + 1) / nt - n * t / nt, 0, ""};
-        started[t] = t > 0 && pthread_create(&th[t], NULL, bank_run, &tasks[t]) == 0;
-    }
-    bank_run(&tasks[0]);
-    for (int t = 1; t < nt; t++) {
-        if (started[t]) pthread_join(th[t], NULL);
-        else bank_run(&tasks[t]);
-    }
-    free(obs);
-    for (int t = 0; t < nt; t++)
-        if (tasks[t].failed) {
-            api_problem(res, API_P_VALIDATION, NULL, "the engine refused the request: %s", tasks[t].err);
-            compute_grid_free(g);
-            return res->status;
-        }
-    return 0;
 }
 
 /* ---- the handler ---- */
@@ -504,21 +411,15 @@ int api_predict(api_ctx *ctx, const api_request *req, api_response *res)
     } else if (!rc) {
         compute_grid_spec spec;
         compute_grid g = {0};
-        const char *metric = json_string_value(json_object_get(b, "metric"));
-        json_t *fj = json_object_get(b, "format");
-        const char *format = json_string_value(fj);
+        const char *format = json_string_value(json_object_get(b, "format"));
         if (!json_object_get(b, "samples")) in.opt.samples = 512;
-        if (json_object_get(b, "metric") && (!metric || (strcmp(metric, "oaspl") && strcmp(metric, "bvispl") &&
-                                                         strcmp(metric, "lfspl") && strcmp(metric, "dba") &&
-                                                         strcmp(metric, "peak_to_peak"))))
-            rc = api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
-        else if (fj && (!format || (strcmp(format, "json") && strcmp(format, "csv") && !api_interchange_known(format))))
-            rc = api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf or norah2-hem");
-        if (!rc) rc = compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
+        rc = compute_check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
         if (!rc) {
             spec.want_harmonics = compute_format_needs_harmonics(format);
-            rc = bank != 0 ? grid_eval_banked(ctx, &in, &spec, bank, &g, res) : compute_grid_eval(ctx, &in, &spec, &g, res);
+            if (spec.want_harmonics) rc = api_interchange_grid_spec(format, b, &spec, res);
+            spec.bank_rad = bank;
         }
+        if (!rc) rc = compute_grid_eval(ctx, &in, &spec, &g, res);
         if (!rc) compute_grid_respond(&in, &g, b, res);
         compute_grid_free(&g);
     }

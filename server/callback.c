@@ -7,19 +7,6 @@
 #include <string.h>
 #include <time.h>
 
-static int host_allowed(const char *url, const char *allow)
-{
-    const char *p = strstr(url, "://");
-    if (!p || !allow || !*allow) return 0;
-    p += 3;
-    size_t n = strcspn(p, ":/?#@");
-    char list[1024];
-    snprintf(list, sizeof list, "%s", allow);
-    for (char *save = NULL, *t = strtok_r(list, ", ", &save); t; t = strtok_r(NULL, ", ", &save))
-        if (strlen(t) == n && strncmp(t, p, n) == 0) return 1;
-    return 0;
-}
-
 static size_t discard(char *p, size_t sz, size_t n, void *ud)
 {
     (void)p;
@@ -55,7 +42,7 @@ long callback_deliver(api_ctx *api, db_conn *c, int64_t id, volatile int *stop)
     json_t *rq = j.request_json ? json_loads(j.request_json, 0, NULL) : NULL;
     const char *url = json_string_value(json_object_get(rq, "callback_url"));
     long status = 0;
-    if (url && !host_allowed(url, api->callback_hosts)) {
+    if (url && !api_host_allowed(url, api->callback_hosts)) {
         fprintf(stderr, "frame-server: job %lld: callback host not allowed: %s\n", (long long)id, url);
         status = -1;
     } else if (url) {
