@@ -238,7 +238,9 @@ int api_host_allowed(const char *url, const char *allow)
     const char *p = url ? strstr(url, "://") : NULL;
     if (!p || !allow || !*allow) return 0;
     p += 3;
-    size_t n = strcspn(p, ":/?#@");
+    size_t auth = strcspn(p, "/?#");
+    if (memchr(p, '@', auth)) return 0; /* user@host: refuse rather than guess which part is the host */
+    size_t n = strcspn(p, ":/?#");
     char list[1024];
     snprintf(list, sizeof list, "%s", allow);
     for (char *save = NULL, *t = strtok_r(list, ", ", &save); t; t = strtok_r(NULL, ", ", &save))

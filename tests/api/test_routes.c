@@ -133,6 +133,19 @@ static void test_query(void **state)
     assert_int_equal(api_query_get(NULL, "limit", v, sizeof v), 0);
 }
 
+static void test_callback_hosts(void **state)
+{
+    (void)state;
+    const char *allow = "hooks.example.org, 127.0.0.1";
+    assert_true(api_host_allowed("https://hooks.example.org/frame/done", allow));
+    assert_true(api_host_allowed("http://127.0.0.1:9000/x", allow));
+    assert_false(api_host_allowed("http://evil.example/x", allow));
+    assert_false(api_host_allowed("http://127.0.0.1@evil.example/x", allow));
+    assert_false(api_host_allowed("http://hooks.example.org.evil.example/", allow));
+    assert_false(api_host_allowed("http://127.0.0.1/x", ""));
+    assert_false(api_host_allowed("not a url", allow));
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -141,6 +154,7 @@ int main(void)
         cmocka_unit_test(test_writes_need_auth_in_doc),
         cmocka_unit_test(test_matching),
         cmocka_unit_test(test_query),
+        cmocka_unit_test(test_callback_hosts),
     };
     return cmocka_run_group_tests_name("api_routes", tests, setup, teardown);
 }
