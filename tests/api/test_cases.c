@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -26,25 +27,13 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-cases-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
-    ctx.compute_threads = 2;
-    ctx.workers = 1;
-    ctx.openapi_path = "api/openapi.json";
-    return ctx.store && api_seed_demo(&ctx, err, sizeof err) >= 0 ? 0 : -1;
+    return ts_store_open(&ctx, dir, 1);
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 /* Follows "a.b[2].c" into j. */

@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -24,22 +25,13 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-comb-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
-    return ctx.store && api_seed_demo(&ctx, err, sizeof err) == 2 ? 0 : -1;
+    return ts_store_open(&ctx, dir, 1);
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 static int post(const char *path, const char *body, api_response *res)

@@ -16,6 +16,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -40,12 +41,7 @@ static int dispatch(const char *method, const char *path, const char *ctype, con
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-conv-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
+    if (ts_store_open(&ctx, dir, 0)) return -1;
     ctx.compute_threads = 2;
     for (int k = 0; k < 2 && ctx.store; k++) {
         char body[1024];
@@ -77,10 +73,7 @@ static int setup(void **state)
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 static json_t *conventional(double lambda, int *status)

@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 #include "api/identify.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
@@ -52,24 +53,13 @@ static const struct { const char *name; double value, tol, tol_unknown; } truth[
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-idacc-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
-    long cores = sysconf(_SC_NPROCESSORS_ONLN);
-    ctx.compute_threads = cores > 0 ? (int)cores : 1;
-    return ctx.store ? 0 : -1;
+    return ts_store_open(&ctx, dir, 0);
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 /* Deterministic standard normal (xorshift + Box-Muller). */

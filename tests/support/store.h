@@ -1,0 +1,14 @@
+/* store.h — a temporary store for the api tests: a fresh SQLite file in a
+ * new folder under /tmp, opened into an api_ctx (optionally seeded with the
+ * demo models), and removed afterwards. */
+#ifndef FRAME_TEST_STORE_H
+#define FRAME_TEST_STORE_H
+
+#include "api/api.h"
+
+/* 0 on success; dir (at least 64 bytes) receives the folder. */
+int ts_store_open(api_ctx *ctx, char *dir, int seed_demo);
+/* Closes the store and removes the folder; 0 on success. */
+int ts_store_close(api_ctx *ctx, const char *dir);
+
+#endif
