@@ -22,6 +22,7 @@
 #include "api/wav.h"
 #include "api/datasets.h"
 #include "api/validate.h"
+#include "engine/engine.h"
 #include "engine/process.h"
 #include "engine/trim.h"
 
@@ -37,7 +38,7 @@ typedef struct {
     double *p;
 } preq_mic;
 
-typedef struct {
+typedef struct preq {
     const char *name;
     const json_t *rotor_j, *condition_j;
     api_rotor rotor;
@@ -53,10 +54,14 @@ typedef struct {
     double mass;
     int nmics;
     preq_mic *mics;
+    struct preq *repeats;       /* further runs of the same condition ("repeats"), tracking and mics only */
+    int nrepeats;
 } preq;
 
 static void preq_free(preq *q)
 {
+    for (int k = 0; k < q->nrepeats && q->repeats; k++) preq_free(&q->repeats[k]);
+    free(q->repeats);
     free(q->tt);
     free(q->th);
     free(q->tp);
@@ -311,12 +316,64 @@ static int parse_attitude_flight(const json_t *b, preq *q, api_response *res)
     return 0;
 }
 
+/* Repeated runs of the same condition (seed §4.5, Figs. 5.16-5.18): each
+ * {tracking, microphones, attitude?} is processed like the main run; the
+ * standard deviation between the runs' averaged waveforms per direction goes
+ * into the dataset's noise_pa. The scalars and the rotor are the main run's
+ * (the repeats hold no rotor of their own: api_rotor_free is not called on
+ * them). */
+#define PROCESS_MAX_REPEATS 16
+static int parse_repeats(const json_t *a, preq *q, api_response *res)
+{
+    static const char *const known[] = {"tracking", "microphones", "attitude", NULL};
+    if (!a) return 0;
+    if (!json_is_array(a) || json_array_size(a) > PROCESS_MAX_REPEATS)
+        return api_problem(res, API_P_VALIDATION, "repeats", "repeats must be an array of at most %d runs", PROCESS_MAX_REPEATS);
+    q->nrepeats = (int)json_array_size(a);
+    q->repeats = calloc((size_t)q->nrepeats + 1, sizeof *q->repeats);
+    if (!q->repeats) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    for (int k = 0; k < q->nrepeats; k++) {
+        const json_t *r = json_array_get(a, (size_t)k);
+        char f[32];
+        snprintf(f, sizeof f, "repeats[%d]", k);
+        if (!json_is_object(r)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
+        if (api_only_keys(r, f, known, res)) return res->status;
+        preq *p = &q->repeats[k];
+        *p = *q; /* the scalars */
+        memset(&p->rotor, 0, sizeof p->rotor);
+        p->repeats = NULL;
+        p->nrepeats = 0;
+        p->tt = p->th = p->tp = p->tr = NULL;
+        p->mics = NULL;
+        p->nmics = 0;
+        json_t *att = json_object_get(r, "attitude");
+        if (att) {
+            double pitch, roll;
+            if (api_number(att, "tpp_pitch_deg", f, 1, 0, -45, 45, &pitch, res) ||
+                api_number(att, "tpp_roll_deg", f, 0, 0, -45, 45, &roll, res))
+                return res->status;
+            p->has_attitude = 1, p->pitch = pitch, p->roll = roll;
+        }
+        api_response sub = {0};
+        if (parse_tracking(json_object_get(r, "tracking"), p, &sub) || parse_mics(json_object_get(r, "microphones"), p, &sub)) {
+            const char *fld = json_string_value(json_object_get(sub.json, "field"));
+            const char *det = json_string_value(json_object_get(sub.json, "detail"));
+            char ff[256];
+            snprintf(ff, sizeof ff, "%s.%s", f, fld ? fld : "");
+            api_problem(res, API_P_VALIDATION, ff, "%s: %s", f, det ? det : "invalid");
+            api_response_clear(&sub);
+            return res->status;
+        }
+    }
+    return 0;
+}
+
 static int parse_request(const json_t *b, preq *q, api_response *res)
 {
     static const char *const known[] = {"name", "rotor", "blades", "ambient", "main_rotor_hz",
                                         "tail_rotor_hz", "hemisphere_radius_m", "bin_deg", "samples",
                                         "tracking", "attitude", "microphones", "flight", "condition",
-                                        "description", NULL};
+                                        "description", "repeats", NULL};
     memset(q, 0, sizeof *q);
     if (!json_is_object(b))
         return api_problem(res, API_P_VALIDATION, "body", "a /process request is a JSON object");
@@ -333,7 +390,7 @@ static int parse_request(const json_t *b, preq *q, api_response *res)
         parse_tracking(json_object_get(b, "tracking"), q, res) ||
         parse_mics(json_object_get(b, "microphones"), q, res))
         return res->status;
-    return 0;
+    return parse_repeats(json_object_get(b, "repeats"), q, res);
 }
 
 int api_process_validate(const json_t *body, api_response *res)
@@ -478,6 +535,66 @@ static void make_observers(const preq *q, const process_result *r, double period
     }
 }
 
+/* Between repeated runs: for each direction of the main run, the nearest
+ * observer of every repeat within half a bin, re-phased to the main run's
+ * waveform by cross-correlation, and the standard deviation across the runs
+ * sample by sample, as an RMS over the revolution (Pa) — and of the BVI
+ * level (dB, Fig. 5.17). noise_pa becomes the larger of the within-run and
+ * the between-run values. */
+static void between_runs(const preq *q, const process_result *r, const process_result *rep, int nrep, json_t *obs,
+                         json_t *qual)
+{
+    int N = q->samples;
+    double *stack = malloc(sizeof(double) * (size_t)N * (size_t)(nrep + 1)), *work = malloc(sizeof(double) * 4 * (size_t)N);
+    double *sd = malloc(sizeof(double) * (size_t)N), *lv = malloc(sizeof(double) * (size_t)(nrep + 1));
+    for (int i = 0; stack && work && sd && lv && i < r->nobs; i++) {
+        const average_bin *b = &r->obs[i].bin;
+        int runs = 1;
+        memcpy(stack, b->main_pa, sizeof(double) * (size_t)N);
+        for (int k = 0; k < nrep; k++) {
+            int best = -1;
+            double bd = 1e300;
+            for (int j = 0; j < rep[k].nobs; j++) {
+                const average_bin *c = &rep[k].obs[j].bin;
+                double daz = fabs(fmod(c->azimuth_deg - b->azimuth_deg + 540, 360) - 180), del = fabs(c->elevation_deg - b->elevation_deg);
+                if (daz <= 0.5 * q->bin_deg && del <= 0.5 * q->bin_deg && daz + del < bd) bd = daz + del, best = j;
+            }
+            if (best < 0 || rep[k].obs[best].bin.samples != N) continue;
+            double *y = stack + (size_t)runs * N;
+            memcpy(y, rep[k].obs[best].bin.main_pa, sizeof(double) * (size_t)N);
+            double lag = average_xcorr_lag(stack, y, N, N / 8, work);
+            average_circular_shift(y, N, lag, work);
+            runs++;
+        }
+        json_t *qo = json_array_get(qual, (size_t)i), *o = json_array_get(obs, (size_t)i);
+        json_object_set_new(qo, "runs", json_integer(runs));
+        if (runs < 2) continue;
+        double ms = 0;
+        for (int t = 0; t < N; t++) {
+            for (int k = 0; k < runs; k++) lv[k] = stack[(size_t)k * N + t];
+            average_between_runs(lv, runs, 1, &sd[t]);
+            ms += sd[t] * sd[t] / N;
+        }
+        double between = sqrt(ms), bv[PROCESS_MAX_REPEATS + 1], bstd;
+        for (int k = 0; k < runs; k++) {
+            engine_metrics m;
+            engine_metrics_compute_blades(stack + (size_t)k * N, N, b->period_s, q->blades, &m);
+            bv[k] = m.bvispl_db;
+        }
+        average_between_runs(bv, runs, 1, &bstd);
+        json_object_set_new(qo, "between_runs_pa", json_real(between));
+        json_object_set_new(qo, "bvispl_between_runs_db", json_real(bstd));
+        if (between > b->noise_pa) {
+            json_object_set_new(o, "noise_pa", json_real(between));
+            json_object_set_new(qo, "noise_pa", json_real(between));
+        }
+    }
+    free(stack);
+    free(work);
+    free(sd);
+    free(lv);
+}
+
 static json_t *mic_report(const preq *q, const process_result *r)
 {
     json_t *a = json_array();
@@ -592,6 +709,21 @@ int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_j
         json_t *cond = make_condition(&q, period, err, sizeof err);
         json_t *obs = json_array(), *qual = json_array();
         make_observers(&q, &r, period, obs, qual);
+        /* repeated runs of the condition: processed alike, compared per direction */
+        process_result *rep = q.nrepeats ? calloc((size_t)q.nrepeats, sizeof *rep) : NULL;
+        int nrep = 0;
+        for (int k = 0; rep && k < q.nrepeats; k++) {
+            preq *p = &q.repeats[k];
+            if (!p->has_attitude && q.has_attitude) p->has_attitude = 1, p->pitch = q.pitch, p->roll = q.roll;
+            track *rt = track_alloc(p->ntrack, p->tt, p->tx, p->ty, p->tz, p->th, p->tp, p->tr, p->clock_offset, err, sizeof err);
+            if (rt && run_chain(p, rt, &st, &rep[nrep], err, sizeof err) == 0) nrep++;
+            else process_result_free(&rep[nrep]);
+            track_free(rt);
+        }
+        if (nrep) between_runs(&q, &r, rep, nrep, obs, qual);
+        for (int k = 0; k < nrep; k++) process_result_free(&rep[k]);
+        free(rep);
+        err[0] = 0;
         int64_t id = cond ? store_dataset(c, &q, cond, obs, err, sizeof err) : -1;
         if (id > 0) {
             json_t *res = json_pack("{s:I,s:i,s:O,s:s,s:f,s:f,s:o,s:o}", "dataset_id", (json_int_t)id, "observers",

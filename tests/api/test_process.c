@@ -53,7 +53,7 @@ static json_t *array_of(const double *x, int n)
 }
 
 /* A 206B-like pass: 40 m/s at 120 m over two microphones, 5 kHz. */
-static json_t *flyover_request(void)
+static json_t *flyover_request_seeded(uint64_t seed_offset)
 {
     sim_params s = sim_default();
     s.x_start = -330;
@@ -86,7 +86,7 @@ static json_t *flyover_request(void)
     int n = (int)((T - 1.0 - t0) * s.fs);
     double *p = malloc(sizeof(double) * (size_t)n);
     for (int m = 0; m < 2; m++) {
-        sim_record(&s, mics[m], t0, n, (uint64_t)m + 1, p);
+        sim_record(&s, mics[m], t0, n, (uint64_t)m + 1 + seed_offset, p);
         json_array_append_new(json_object_get(req, "microphones"),
                               json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:o}", "label", m ? "m2" : "m1", "x_m",
                                         mics[m][0], "y_m", mics[m][1], "z_m", mics[m][2], "sample_rate_hz",
@@ -95,6 +95,8 @@ static json_t *flyover_request(void)
     free(p);
     return req;
 }
+
+static json_t *flyover_request(void) { return flyover_request_seeded(0); }
 
 static json_t *request;
 
@@ -216,11 +218,59 @@ static void test_run_job(void **state)
     db_job_clear(&row);
 }
 
+/* Repeated runs of one condition (Figs. 5.16-5.18): the same pass flown again
+ * (another noise realisation); each direction's between-run standard
+ * deviation is reported, and noise_pa is at least it. */
+static void test_repeats(void **state)
+{
+    (void)state;
+    json_t *req = flyover_request_seeded(0), *again = flyover_request_seeded(100);
+    json_object_set_new(req, "repeats", json_pack("[{s:O,s:O}]", "tracking", json_object_get(again, "tracking"),
+                                                  "microphones", json_object_get(again, "microphones")));
+    json_decref(again);
+    api_response vr = {0};
+    assert_int_equal(api_process_validate(req, &vr), 0);
+    char err[256];
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    char *body = json_dumps(req, JSON_COMPACT);
+    json_decref(req);
+    int64_t id = db_job_create(c, "process", body, NULL, NULL, NULL, err, sizeof err);
+    free(body);
+    db_job_row row = {0};
+    assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
+    volatile int stop = 0;
+    api_job_env env = {"test:1:0", &stop, 60};
+    assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
+    db_job_clear(&row);
+    assert_int_equal(db_job_get(c, id, &row), 0);
+    assert_string_equal(row.state, "succeeded");
+    json_t *res = json_loads(row.result_json, 0, NULL);
+    size_t i;
+    json_t *q;
+    int matched = 0;
+    double worst = 0;
+    json_array_foreach(json_object_get(res, "quality"), i, q) {
+        if (json_integer_value(json_object_get(q, "runs")) < 2) continue;
+        matched++;
+        double b = json_number_value(json_object_get(q, "between_runs_pa")), nz = json_number_value(json_object_get(q, "noise_pa"));
+        assert_true(b > 0);
+        assert_true(nz >= b - 1e-12);
+        worst = fmax(worst, json_number_value(json_object_get(q, "bvispl_between_runs_db")));
+    }
+    printf("   %d of %zu directions matched in both runs; largest BVISPL spread between runs %.2f dB\n", matched,
+           json_array_size(json_object_get(res, "quality")), worst);
+    assert_true(matched >= 10);
+    assert_true(worst < 1.0); /* the same pass with another noise realisation: small spread */
+    json_decref(res);
+    db_job_clear(&row);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_validate),
         cmocka_unit_test(test_run_job),
+        cmocka_unit_test(test_repeats),
     };
     int rc = cmocka_run_group_tests(tests, setup, teardown);
     json_decref(request);
