@@ -320,31 +320,39 @@ int main(int argc, char **argv)
     for (int k = 0; k < runs; k++) t[k] = time_eval(ws, p, one, 1, &serial);
     printf("  stage %-38s cold %7.2f ms cpu (thickness + loading + their images)\n", "ground_reflection",
            1e3 * med(t, runs).cpu);
-    /* the wake-induced loads alone, at the engine's discretisation */
+    /* the wake-induced loads alone, at the bvi effect's discretisation (half
+     * the engine's azimuth steps, engine/effects/bvi_effect.c) and at full */
+#ifndef BENCH_BASELINE
     {
         int nsec, nazi;
         const double *rs, *cn;
         if (engine_section_loads(ws, &nsec, &nazi, &rs, &cn, err, sizeof err)) die("section loads", err);
         double chord[256];
         for (int i = 0; i < nsec; i++) chord[i] = r.chord_m / r.radius_m;
-        bvi_workspace *bw = bvi_alloc(r.blades, nsec, rs, chord, nazi, 0, err, sizeof err);
-        double *dL = malloc(sizeof(double) * (size_t)r.blades * nazi * nsec);
-        if (!bw || !dL) die("bvi", err);
         double alpha = engine_alpha_tpp_deg(&cond0) * M_PI / 180.0;
-        for (int k = 0; k < runs; k++) {
-            trial_params(p, p0, k);
-            bvi_input in = {cond0.mu, cond0.mach_hover, cond0.ct, cond0.lambda, alpha, p[EFFECTS_P_A], p[EFFECTS_P_B],
-                            p[EFFECTS_P_C], p[EFFECTS_P_D], p[EFFECTS_P_RR], p[EFFECTS_P_R0], p[EFFECTS_P_CV],
-                            p[EFFECTS_P_GAMMA0], p[EFFECTS_P_GAMMA1C], p[EFFECTS_P_GAMMA1S], 1, 1, 1, 1};
-            double w0 = now(), c0 = cpu_now();
-            if (bvi_section_loads(bw, &in, dL, err, sizeof err)) die("bvi loads", err);
-            t[k] = (tm){cpu_now() - c0, now() - w0};
+        for (int half = 1; half >= 0; half--) {
+            int na = half ? nazi / 2 : nazi;
+            bvi_workspace *bw = bvi_alloc(r.blades, nsec, rs, chord, na, 0, err, sizeof err);
+            double *dL = malloc(sizeof(double) * (size_t)r.blades * na * nsec);
+            if (!bw || !dL) die("bvi", err);
+            for (int k = 0; k < runs; k++) {
+                trial_params(p, p0, k);
+                bvi_input in = {cond0.mu, cond0.mach_hover, cond0.ct, cond0.lambda, alpha, p[EFFECTS_P_A],
+                                p[EFFECTS_P_B], p[EFFECTS_P_C], p[EFFECTS_P_D], p[EFFECTS_P_RR], p[EFFECTS_P_R0],
+                                p[EFFECTS_P_CV], p[EFFECTS_P_GAMMA0], p[EFFECTS_P_GAMMA1C], p[EFFECTS_P_GAMMA1S],
+                                1, 1, 1, 1};
+                double w0 = now(), c0 = cpu_now();
+                if (bvi_section_loads(bw, &in, dL, err, sizeof err)) die("bvi loads", err);
+                t[k] = (tm){cpu_now() - c0, now() - w0};
+            }
+            printf("  %s wake-induced loads, %d strips x %d azimuths x %d nodes x %d blades: %6.2f ms cpu\n",
+                   half ? "of which" : "for reference, full-resolution", nsec, na, bvi_wake_nodes(bw), r.blades,
+                   1e3 * med(t, runs).cpu);
+            bvi_free(bw);
+            free(dL);
         }
-        printf("  of which wake-induced loads (%d strips x %d azimuths x %d wake nodes x %d blades) %6.2f ms cpu\n",
-               nsec, nazi, bvi_wake_nodes(bw), r.blades, 1e3 * med(t, runs).cpu);
-        bvi_free(bw);
-        free(dL);
     }
+#endif
     engine_workspace_free(ws);
     int threads = ncpu > 0 && ncpu < 64 ? (int)ncpu : 1;
     double lmin, lmax, th[5], tc[5], hc;
