@@ -469,7 +469,7 @@ static double nm_f(const double *x, void *ud)
  * particle's personal best. Nelder-Mead runs from the ID_REFINE_STARTS best
  * distinct personal bests (distinct: more than 5 % of the range apart in
  * some coordinate), one per thread at a time, and the best result wins. */
-#define ID_REFINE_STARTS 4
+#define ID_REFINE_STARTS 6
 
 typedef struct {
     id_problem *P;
