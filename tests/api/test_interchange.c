@@ -480,7 +480,7 @@ static void oaspl_agreement(void **state)
     assert_true(worst_aam < 0.1);
     /* the stored sphere (with absorption) back on FRAME's grid, absorption removed */
     long long id = import(aam_file, aam_len, "application/x-netcdf", "name=grid", 201);
-    compute_grid_spec spec = {30.48, 10, 10, 0, 90, 0};
+    compute_grid_spec spec = {30.48, 10, 10, 0, 90, 0, 0};
     interchange_band_grid g;
     assert_int_equal(api_hemisphere_band_grid(&ctx, id, &spec, &g, &res), 0);
     /* exact where a FRAME direction is an ART cell (the meridians az 0/180
@@ -622,18 +622,18 @@ static void grid_spec_hook(void **state)
 {
     (void)state;
     api_response res = {0};
-    compute_grid_spec sp = {9.57, 5, 5, 0, 90, 0};
+    compute_grid_spec sp = {9.57, 5, 5, 0, 90, 0, 0};
     json_t *b = json_pack("{s:s}", "format", "aam-netcdf");
     assert_int_equal(api_interchange_grid_spec("aam-netcdf", b, &sp, &res), 0);
     assert_true(fabs(sp.radius_m - 30.48) < 1e-12 && sp.el_min_deg == 0 && sp.el_max_deg == 90 && sp.want_harmonics);
     json_decref(b);
-    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0};
+    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0, 0};
     b = json_pack("{s:f,s:{s:b}}", "radius_m", 12.0, "interchange", "upper_hemisphere", 1);
     sp.radius_m = 12.0;
     assert_int_equal(api_interchange_grid_spec("norah2-hem", b, &sp, &res), 0);
     assert_true(sp.radius_m == 12.0 && sp.el_min_deg == -90);
     json_decref(b);
-    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0};
+    sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0, 0};
     assert_int_equal(api_interchange_grid_spec("json", NULL, &sp, &res), 0);
     assert_true(sp.radius_m == 9.57 && !sp.want_harmonics);
     assert_true(api_interchange_known("aam-netcdf") && api_interchange_known("norah2-hem") &&
