@@ -243,6 +243,21 @@ double identify_solver_error(identify_solver *s, const double *params, const uns
         for (int j = 0; j < s->nharm; j++) q[s->harm0 + j] = 0;
     if (evaluate_all(s, q, effects, solve)) return NAN;
     s->evaluations++;
+    if (solve && align) {
+        /* unknown phase: align the records first to the model with the given
+         * harmonics (params'), so the first solve does not fit harmonics to
+         * misaligned records (the identification job does the same) */
+        for (size_t i = 0; i < s->rows; i++) {
+            double v = s->rest[i];
+            for (int j = 0; j < s->nharm; j++) v += params[s->harm0 + j] * s->basis[(size_t)j * s->rows + i];
+            s->model[i] = v;
+        }
+        size_t off = 0;
+        for (int c = 0; c < s->ncond; c++) {
+            align_condition(s, c, off);
+            off += (size_t)s->conds[c].nobs * (size_t)s->conds[c].samples;
+        }
+    }
     if (solve && solve_harmonics(s, q)) return NAN;
     if (align) {
         size_t off = 0;
