@@ -225,6 +225,73 @@ static json_t *loo_json(const estimate_model *em, const point_set *ps, const dou
     return json_pack("{s:s,s:s,s:o,s:o}", "space", "parameters", "method", how, "rms", rms, "points", per);
 }
 
+/* Leave-one-out errors in dB at the observers: for every identified point
+ * (at most PREDICT_LOO_DB_POINTS), the model with the parameters the
+ * estimator gives there without that point against the model with the
+ * point's own, at 24 directions (azimuth 0..330 every 30 deg, 15 and 45 deg
+ * below the plane) at 10 R, with the request's ambient; BVISPL and OASPL. */
+#define PREDICT_LOO_DB_POINTS 16
+static json_t *loo_db_json(const estimate_model *em, const point_set *ps, const compute_inputs *in)
+{
+    const double *loo = estimate_loo(em);
+    if (!loo) return NULL;
+    enum { NOBS = 24, SAMPLES = 256 };
+    engine_observer obs[NOBS];
+    double r = 10 * in->rotor.r.radius_m;
+    for (int k = 0; k < NOBS; k++) {
+        double az = (k % 12) * 30 * M_PI / 180, el = (k < 12 ? 15 : 45) * M_PI / 180;
+        obs[k] = (engine_observer){r * cos(el) * cos(az), r * cos(el) * sin(az), -r * sin(el)};
+    }
+    engine_options opt = in->opt;
+    opt.samples = SAMPLES;
+    opt.loads = NULL;
+    char err[256];
+    engine_workspace *ws = engine_workspace_alloc(&in->rotor.r, obs, NOBS, &opt, err, sizeof err);
+    int np = ps->np;
+    double *q = malloc(sizeof(double) * (size_t)np);
+    engine_metrics own[NOBS];
+    json_t *pts = json_array();
+    double sb = 0, so = 0;
+    int n = 0;
+    for (int i = 0; ws && q && i < ps->n && i < PREDICT_LOO_DB_POINTS; i++) {
+        int mi = estimate_point_index(em, i);
+        if (mi < 0) continue;
+        engine_condition c = in->cond;
+        c.mu = ps->x[4 * i], c.mach_hover = ps->x[4 * i + 1], c.ct = ps->x[4 * i + 2], c.lambda = ps->x[4 * i + 3];
+        c.has_alpha_tpp = 0;
+        engine_result rr;
+        const double *y = ps->y + (size_t)i * np;
+        if (engine_evaluate(ws, &c, y, in->effects, &rr, err, sizeof err)) continue;
+        memcpy(own, rr.metrics, sizeof own);
+        int ok = 1;
+        for (int k = 0; k < np; k++) {
+            double v = y[k] + loo[(size_t)mi * np + k];
+            const effects_param *d = effects_param_get(k);
+            q[k] = !isfinite(v) ? (ok = 0, y[k]) : v < d->lo ? d->lo : v > d->hi ? d->hi : v;
+        }
+        if (!ok || engine_evaluate(ws, &c, q, in->effects, &rr, err, sizeof err)) continue;
+        double mb = 0, mo = 0;
+        for (int k = 0; k < NOBS; k++) {
+            double db = rr.metrics[k].bvispl_db - own[k].bvispl_db, da = rr.metrics[k].oaspl_db - own[k].oaspl_db;
+            mb = fmax(mb, fabs(db)), mo = fmax(mo, fabs(da));
+            sb += db * db, so += da * da;
+        }
+        n += NOBS;
+        json_t *o = json_pack("{s:I,s:f,s:f}", "point_id", (json_int_t)ps->id[i], "bvispl_max_db", mb, "oaspl_max_db", mo);
+        if (ps->label[i][0]) json_object_set_new(o, "label", json_string(ps->label[i]));
+        json_array_append_new(pts, o);
+    }
+    engine_workspace_free(ws);
+    free(q);
+    if (!n) {
+        json_decref(pts);
+        return NULL;
+    }
+    return json_pack("{s:s,s:f,s:f,s:o}", "observers",
+                     "24 directions: azimuth 0..330 every 30 deg, 15 and 45 deg below the plane, at 10 R",
+                     "bvispl_rms_db", sqrt(sb / n), "oaspl_rms_db", sqrt(so / n), "points", pts);
+}
+
 /* Fits the estimator to the model's points and sets in->params at in->cond;
  * adds estimator, extrapolated, loo, ... to *src. */
 static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimator, json_t *src, api_response *res)
@@ -294,7 +361,11 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     json_object_set_new(src, "subspace_dim", json_integer(estimate_subspace_dim(em)));
     if (method == ESTIMATE_RBF) json_object_set_new(src, "rbf_shape_factor", json_real(estimate_rbf_shape(em)));
     json_object_set_new(src, "clamped", clamped);
-    if (spread) json_object_set_new(src, "loo", loo_json(em, &ps, spread));
+    if (spread) {
+        json_t *lj = loo_json(em, &ps, spread), *ldb = loo_db_json(em, &ps, in);
+        if (ldb) json_object_set_new(lj, "db", ldb);
+        json_object_set_new(src, "loo", lj);
+    }
     free(spread);
     estimate_free(em);
     point_set_free(&ps);
