@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/claim.h"
 #include "engine/conventional.h"
 
 /* the test's cmocka assertions, as plain ones */
@@ -140,19 +141,14 @@ static void condition_of(const db_point_row *p, char *out, size_t n)
 
 #define GRID "\"azimuth_step_deg\":5,\"elevation_step_deg\":5,\"samples\":512,\"metric\":\"bvispl\",\"radius_m\":30"
 
-typedef struct {
-    int nel, naz;
-    double lv[19 * 72];
-} hemi;
+typedef claim_hemi hemi;
+typedef claim_errs errs;
+#define compare claim_compare
+#define share_better claim_share_better
 
 static void hemi_of(const api_response *res, hemi *h)
 {
-    json_t *rows = json_object_get(res->json, "levels_db");
-    h->nel = (int)json_array_size(rows);
-    h->naz = (int)json_array_size(json_array_get(rows, 0));
-    assert_true(h->nel * h->naz <= 19 * 72);
-    for (int i = 0; i < h->nel; i++)
-        for (int j = 0; j < h->naz; j++) h->lv[i * h->naz + j] = json_number_value(json_array_get(json_array_get(rows, (size_t)i), (size_t)j));
+    assert_int_equal(claim_hemi_of(res, h), 0);
 }
 
 /* Truth: the demo model at its own point (nearest = the point itself). */
@@ -180,42 +176,6 @@ static void predict_hemi(long long model, const db_point_row *p, const char *est
     api_response_clear(&res);
 }
 
-typedef struct {
-    double hot, region_rms, region_max;
-    int nregion;
-    const double *err_at; /* not owned */
-} errs;
-
-/* Share of the region where a's error is below b's. */
-static double share_better(const hemi *truth, const double *a, const double *b)
-{
-    int n = truth->nel * truth->naz, hot = 0, c = 0, better = 0;
-    for (int i = 1; i < n; i++)
-        if (truth->lv[i] > truth->lv[hot]) hot = i;
-    for (int i = 0; i < n; i++)
-        if (truth->lv[i] >= truth->lv[hot] - 10) {
-            c++;
-            better += fabs(a[i] - truth->lv[i]) <= fabs(b[i] - truth->lv[i]);
-        }
-    return (double)better / c;
-}
-
-/* Errors of est against truth: at truth's hot spot, and over the region
- * within 10 dB of truth's maximum. */
-static errs compare(const hemi *truth, const double *est)
-{
-    int n = truth->nel * truth->naz, hot = 0;
-    for (int i = 1; i < n; i++)
-        if (truth->lv[i] > truth->lv[hot]) hot = i;
-    errs e = {fabs(est[hot] - truth->lv[hot]), 0, 0, 0, est};
-    for (int i = 0; i < n; i++)
-        if (truth->lv[i] >= truth->lv[hot] - 10) {
-            double d = fabs(est[i] - truth->lv[i]);
-            e.region_rms += d * d, e.region_max = fmax(e.region_max, d), e.nregion++;
-        }
-    e.region_rms = sqrt(e.region_rms / e.nregion);
-    return e;
-}
 
 static void seed_claim(void)
 {
