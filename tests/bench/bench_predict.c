@@ -75,59 +75,21 @@ static json_t *jparse(const char *s)
 /* The demo Bell 206B3 model (first seeded) and its -7.5 deg point. */
 static long long bell_id(void) { return 1; }
 
-typedef struct {
-    int n;
-    db_point_row p[8];
-} pts;
-
-static int copy_cb(const db_point_row *r, void *u)
-{
-    pts *s = u;
-    if (s->n < 8) {
-        s->p[s->n] = *r;
-        s->p[s->n].label = r->label ? strdup(r->label) : NULL;
-        s->p[s->n].params_json = r->params_json ? strdup(r->params_json) : NULL;
-        s->p[s->n].fit_json = r->fit_json ? strdup(r->fit_json) : NULL;
-        s->n++;
-    }
-    return 0;
-}
-
-static void pts_clear(pts *s)
-{
-    for (int i = 0; i < s->n; i++) db_point_clear(&s->p[i]);
-    s->n = 0;
-}
+typedef claim_points pts;
+#define pts_clear claim_points_clear
 
 /* The demo model's points, in seeding order: -3, -6, -7.5, -9 deg. */
 static void bell_points(pts *s)
 {
-    char err[256];
-    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
-    assert_non_null(c);
-    memset(s, 0, sizeof *s);
-    assert_int_equal(db_point_list(c, bell_id(), copy_cb, s), DB_OK);
+    assert_int_equal(claim_points_of(ctx.store, bell_id(), s), 0);
     assert_int_equal(s->n, 4);
 }
 
 /* A new model with the Bell rotor and the chosen points of the demo model. */
 static long long model_with(const int *which, int k)
 {
-    char err[256];
-    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
-    db_model_row m = {0};
-    assert_int_equal(db_model_get(c, bell_id(), &m), DB_OK);
-    pts all;
-    bell_points(&all);
-    db_point_row sel[4];
-    for (int i = 0; i < k; i++) sel[i] = all.p[which[i]];
-    db_model_row nm = m;
-    nm.id = 0;
-    nm.name = (char *)"Bell 206B3 subset (test)";
-    long long id = db_model_put_points(c, &nm, sel, (size_t)k, err, sizeof err);
+    long long id = claim_model_with(ctx.store, bell_id(), which, k);
     assert_true(id > 0);
-    db_model_clear(&m);
-    pts_clear(&all);
     return id;
 }
 

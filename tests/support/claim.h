@@ -22,6 +22,19 @@ typedef struct {
     const double *err_at; /* not owned */
 } claim_errs;
 
+/* The identified points of a model, copied (owned; claim_points_clear). */
+typedef struct {
+    int n;
+    db_point_row p[8];
+} claim_points;
+
+/* Model model_id's points in insertion order (at most 8); 0 or -1. */
+int claim_points_of(db_store *store, long long model_id, claim_points *s);
+void claim_points_clear(claim_points *s);
+/* A new model with model_id's rotor and effects and the points which[0..k)
+ * of it; the new id, or -1. */
+long long claim_model_with(db_store *store, long long model_id, const int *which, int k);
+
 /* levels_db of res into h; -1 when the grid exceeds CLAIM_MAX_DIRECTIONS. */
 int claim_hemi_of(const api_response *res, claim_hemi *h);
 claim_errs claim_compare(const claim_hemi *truth, const double *est);
