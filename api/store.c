@@ -43,6 +43,21 @@ static long long need_id(const api_request *req, api_response *res, const char *
     return id;
 }
 
+/* The {id} of the path and the store, or NULL with the problem in res. */
+static db_conn *id_and_conn(api_ctx *ctx, const api_request *req, api_response *res, const char *what, long long *id)
+{
+    *id = need_id(req, res, what);
+    return *id ? api_conn(ctx, res) : NULL;
+}
+
+/* A page of a list: {key: list, limit, offset}. */
+static int list_response(api_response *res, const char *key, json_t *list, int limit, int offset)
+{
+    res->status = 200;
+    res->json = json_pack("{s:o,s:i,s:i}", key, list, "limit", limit, "offset", offset);
+    return 200;
+}
+
 /* ---- datasets ---- */
 
 static int dataset_row_cb(const db_dataset_row *r, void *ud)
@@ -63,16 +78,13 @@ int api_datasets_list(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     json_t *list = json_array();
     db_dataset_list(c, limit, offset, dataset_row_cb, list);
-    res->status = 200;
-    res->json = json_pack("{s:o,s:i,s:i}", "datasets", list, "limit", limit, "offset", offset);
-    return 200;
+    return list_response(res, "datasets", list, limit, offset);
 }
 
 int api_datasets_get(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "dataset");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "dataset", &id);
     if (!c) return res->status;
     char *doc = NULL;
     if (db_dataset_get(c, id, &doc) != DB_OK)
@@ -142,16 +154,13 @@ int api_models_list(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     model_list_ud u = {c, json_array(), 0};
     db_model_list(c, limit, offset, model_cb, &u);
-    res->status = 200;
-    res->json = json_pack("{s:o,s:i,s:i}", "models", u.list, "limit", limit, "offset", offset);
-    return 200;
+    return list_response(res, "models", u.list, limit, offset);
 }
 
 int api_models_get(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "model");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "model", &id);
     if (!c) return res->status;
     db_model_row m = {0};
     if (db_model_get(c, id, &m) != DB_OK)
@@ -192,9 +201,8 @@ static int history_cb(const db_model_row *m, void *ud)
 
 int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "model");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "model", &id);
     if (!c) return res->status;
     model_list_ud u = {c, json_array(), 0};
     if (db_model_lineage(c, id, history_cb, &u) != DB_OK || json_array_size(u.list) == 0) {
@@ -249,16 +257,13 @@ int api_jobs_list(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     json_t *list = json_array();
     db_job_list(c, st, limit, offset, job_cb, list);
-    res->status = 200;
-    res->json = json_pack("{s:o,s:i,s:i}", "jobs", list, "limit", limit, "offset", offset);
-    return 200;
+    return list_response(res, "jobs", list, limit, offset);
 }
 
 int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "job");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "job", &id);
     if (!c) return res->status;
     db_job_row j = {0};
     if (db_job_get(c, id, &j) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
@@ -270,9 +275,8 @@ int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
 
 int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "job");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "job", &id);
     if (!c) return res->status;
     int rc = db_job_cancel(c, id);
     if (rc == DB_ENOTFOUND) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
@@ -285,9 +289,8 @@ int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
 /* Validates the job; the server then streams its progress (server/sse.c). */
 int api_jobs_events(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    long long id = need_id(req, res, "job");
-    if (!id) return res->status;
-    db_conn *c = api_conn(ctx, res);
+    long long id;
+    db_conn *c = id_and_conn(ctx, req, res, "job", &id);
     if (!c) return res->status;
     db_job_row j = {0};
     if (db_job_get(c, id, &j) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
