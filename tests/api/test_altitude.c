@@ -26,6 +26,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -34,24 +35,15 @@ static int setup(void **state)
 {
     (void)state;
     gsl_set_error_handler_off();
-    snprintf(dir, sizeof dir, "/tmp/frame-altitude-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
+    if (ts_store_open(&ctx, dir, 1)) return -1;
     ctx.compute_threads = 2;
-    ctx.workers = 1;
-    return ctx.store && api_seed_demo(&ctx, err, sizeof err) >= 0 ? 0 : -1;
+    return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 static const double alt_m[3] = {0.0, 2286.0, 4572.0};

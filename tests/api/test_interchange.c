@@ -30,6 +30,7 @@
 #include <unistd.h>
 
 #include "api/interchange.h"
+#include "tests/support/store.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -37,23 +38,15 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-interchange-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
+    if (ts_store_open(&ctx, dir, 0)) return -1;
     ctx.compute_threads = 4;
-    return ctx.store ? 0 : -1;
+    return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 /* OLS 1/7 scale in forward flight; a 10 deg grid at 30.48 m (the AAM radius,

@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "tests/support/store.h"
 #include "tests/support/claim.h"
 #include "engine/conventional.h"
 
@@ -29,25 +30,15 @@ static int setup(void **state)
 {
     (void)state;
     gsl_set_error_handler_off();
-    snprintf(dir, sizeof dir, "/tmp/frame-predict-XXXXXX");
-    if (!mkdtemp(dir)) return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
+    if (ts_store_open(&ctx, dir, 1)) return -1;
     ctx.compute_threads = 2;
-    ctx.workers = 1;
-    ctx.openapi_path = "api/openapi.json";
-    return ctx.store && api_seed_demo(&ctx, err, sizeof err) >= 0 ? 0 : -1;
+    return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 /* POST /predict (or another path) with a JSON body; returns the status. */

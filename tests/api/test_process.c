@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "api/datasets.h"
+#include "tests/support/store.h"
 #include "api/process.h"
 #include "api/identify.h"
 #include "tests/engine/flyover_sim.h"
@@ -25,23 +26,14 @@ static char dir[64];
 static int setup(void **state)
 {
     (void)state;
-    snprintf(dir, sizeof dir, "/tmp/frame-process-XXXXXX");
-    if (!mkdtemp(dir))
-        return -1;
-    char path[128], err[256];
-    snprintf(path, sizeof path, "%s/frame.db", dir);
-    ctx.store = db_store_open(path, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
-    return ctx.store ? 0 : -1;
+    if (ts_store_open(&ctx, dir, 0)) return -1;
+    return 0;
 }
 
 static int teardown(void **state)
 {
     (void)state;
-    db_store_close(ctx.store);
-    char cmd[128];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    return system(cmd) == 0 ? 0 : -1;
+    return ts_store_close(&ctx, dir);
 }
 
 static json_t *array_of(const double *x, int n)
