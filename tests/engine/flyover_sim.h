@@ -27,6 +27,8 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
+#include <string.h>
+#include <gsl/gsl_fft_real.h>
 
 typedef struct {
     double a0, speed, altitude, x_start, x_end;  /* m/s, m/s, m, m, m (flight along +x east) */
@@ -168,6 +170,45 @@ static inline void sim_record(const sim_params *s, const double mic[3], double t
         double src = sim_main_waveform(s, psi, az, el) + sim_tail_waveform(s, psi);
         p[i] = src * s->rref / r + s->noise_pa * sim_gauss(&st);
     }
+}
+
+/* ---- what the tests measure on a recovered revolution (independent of the
+ * engine's metrics) ---- */
+
+/* Max over circular lags of the Pearson correlation of a and b (one revolution each). */
+static inline double sim_best_correlation(const double *a, const double *b, int N)
+{
+    double ma = 0, mb = 0, sa = 0, sb = 0, best = -1;
+    for (int j = 0; j < N; j++) {
+        ma += a[j] / N;
+        mb += b[j] / N;
+    }
+    for (int j = 0; j < N; j++) {
+        sa += (a[j] - ma) * (a[j] - ma);
+        sb += (b[j] - mb) * (b[j] - mb);
+    }
+    for (int l = 0; l < N; l++) {
+        double s = 0;
+        for (int j = 0; j < N; j++)
+            s += (a[j] - ma) * (b[(j + l) % N] - mb);
+        best = fmax(best, s / sqrt(sa * sb));
+    }
+    return best;
+}
+
+/* BVISPL: blade-passage harmonics 6-40 (rotor harmonics 6b..40b) of one
+ * revolution of N samples (a power of two), dB re 20 uPa, by GSL's FFT. */
+static inline double sim_bvispl(const double *p, int N, int blades)
+{
+    double *x = malloc(sizeof(double) * (size_t)N), e = 0;
+    memcpy(x, p, sizeof(double) * (size_t)N);
+    gsl_fft_real_radix2_transform(x, 1, (size_t)N);
+    for (int m = 6; m <= 40 && m * blades < N / 2; m++) {
+        double a = 2 * hypot(x[m * blades], x[N - m * blades]) / N; /* amplitude */
+        e += a * a / 2;
+    }
+    free(x);
+    return 10 * log10(e / (20e-6 * 20e-6));
 }
 
 #endif

@@ -16,44 +16,7 @@
 #include "engine/ricker.h"
 #include "tests/engine/flyover_sim.h"
 
-/* Max over circular lags of the Pearson correlation of a and b (one revolution each). */
-static double best_correlation(const double *a, const double *b, int N)
-{
-    double ma = 0, mb = 0, sa = 0, sb = 0, best = -1;
-    for (int j = 0; j < N; j++) {
-        ma += a[j] / N;
-        mb += b[j] / N;
-    }
-    for (int j = 0; j < N; j++) {
-        sa += (a[j] - ma) * (a[j] - ma);
-        sb += (b[j] - mb) * (b[j] - mb);
-    }
-    for (int l = 0; l < N; l++) {
-        double s = 0;
-        for (int j = 0; j < N; j++)
-            s += (a[j] - ma) * (b[(j + l) % N] - mb);
-        best = fmax(best, s / sqrt(sa * sb));
-    }
-    return best;
-}
 
-/* BVISPL: blade-passage harmonics 6-40 (rotor harmonics 6b..40b) of one
- * revolution of N samples, dB re 20 uPa (CONTRACT.md metrics). */
-static double bvispl(const double *p, int N, int blades)
-{
-    double *x = malloc(sizeof(double) * (size_t)N), e = 0;
-    memcpy(x, p, sizeof(double) * (size_t)N);
-    gsl_fft_real_radix2_transform(x, 1, (size_t)N);
-    for (int m = 6; m <= 40; m++) {
-        int k = m * blades;
-        if (k >= N / 2)
-            break;
-        double a = 2 * hypot(x[k], x[N - k]) / N; /* amplitude */
-        e += a * a / 2;
-    }
-    free(x);
-    return 10 * log10(e / (20e-6 * 20e-6));
-}
 
 static void test_moving_std(void **state)
 {
@@ -181,8 +144,8 @@ static void test_separation(void **state)
     for (int i = 0; i < r.nbins; i++) {
         average_bin *b = &r.bins[i], *b0 = &r0.bins[i];
         emitted(&s, b->azimuth_deg, b->elevation_deg, N, w);
-        double c = best_correlation(w, b->main_pa, N);
-        double d = bvispl(b->main_pa, N, s.blades) - bvispl(w, N, s.blades);
+        double c = sim_best_correlation(w, b->main_pa, N);
+        double d = sim_bvispl(b->main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
         double e = 0;
         for (int j = 0; j < N; j++)
             e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
@@ -251,9 +214,9 @@ static void test_rephasing(void **state)
     int N = r1.bins[0].samples;
     double *w = malloc(sizeof(double) * (size_t)N);
     emitted(&s, r1.bins[0].azimuth_deg, r1.bins[0].elevation_deg, N, w);
-    double d1 = bvispl(r1.bins[0].main_pa, N, s.blades) - bvispl(w, N, s.blades);
-    double d0 = bvispl(r0.bins[0].main_pa, N, s.blades) - bvispl(w, N, s.blades);
-    double c1 = best_correlation(w, r1.bins[0].main_pa, N), c0 = best_correlation(w, r0.bins[0].main_pa, N);
+    double d1 = sim_bvispl(r1.bins[0].main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
+    double d0 = sim_bvispl(r0.bins[0].main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
+    double c1 = sim_best_correlation(w, r1.bins[0].main_pa, N), c0 = sim_best_correlation(w, r0.bins[0].main_pa, N);
     printf("   %d revolutions with phase jitter: re-phased corr %.4f dBVISPL %+.2f dB; plain corr %.4f dBVISPL %+.2f dB\n",
            r1.bins[0].nrevs, c1, d1, c0, d0);
     assert_true(fabs(d1) < 1.0 && c1 > 0.95);

@@ -71,39 +71,7 @@ static process_options options(const sim_params *s)
     return o;
 }
 
-static double best_correlation(const double *a, const double *b, int N)
-{
-    double ma = 0, mb = 0, sa = 0, sb = 0, best = -1;
-    for (int j = 0; j < N; j++) {
-        ma += a[j] / N;
-        mb += b[j] / N;
-    }
-    for (int j = 0; j < N; j++) {
-        sa += (a[j] - ma) * (a[j] - ma);
-        sb += (b[j] - mb) * (b[j] - mb);
-    }
-    for (int l = 0; l < N; l++) {
-        double s = 0;
-        for (int j = 0; j < N; j++)
-            s += (a[j] - ma) * (b[(j + l) % N] - mb);
-        best = fmax(best, s / sqrt(sa * sb));
-    }
-    return best;
-}
 
-/* BVISPL (blade-passage harmonics 6-40), dB re 20 uPa, by FFT. */
-static double bvispl(const double *p, int N, int blades)
-{
-    double *x = malloc(sizeof(double) * (size_t)N), e = 0;
-    memcpy(x, p, sizeof(double) * (size_t)N);
-    gsl_fft_real_radix2_transform(x, 1, (size_t)N);
-    for (int m = 6; m <= 40 && m * blades < N / 2; m++) {
-        double a = 2 * hypot(x[m * blades], x[N - m * blades]) / N;
-        e += a * a / 2;
-    }
-    free(x);
-    return 10 * log10(e / (20e-6 * 20e-6));
-}
 
 static int count_progress(void *ud, double f)
 {
@@ -161,8 +129,8 @@ static void test_flyover(void **state)
         average_bin *b = &r.obs[i].bin, *b0 = &r0.obs[i].bin;
         for (int j = 0; j < N; j++)
             w[j] = sim_main_waveform(&s, (double)j / N, b->azimuth_deg, b->elevation_deg);
-        double c = best_correlation(w, b->main_pa, N);
-        double d = bvispl(b->main_pa, N, s.blades) - bvispl(w, N, s.blades), e = 0;
+        double c = sim_best_correlation(w, b->main_pa, N);
+        double d = sim_bvispl(b->main_pa, N, s.blades) - sim_bvispl(w, N, s.blades), e = 0;
         for (int j = 0; j < N; j++)
             e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
         if (getenv("PROCESS_VERBOSE") || c < 0.95 || fabs(d) > 1)
