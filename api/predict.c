@@ -29,6 +29,15 @@
  * registry's bounds (listed in "clamped"). Leave-one-out errors of every
  * parameter that varies across the points are reported ("loo").
  *
+ * extrapolation "auto" (default) | "trend" | "hold": outside the convex hull
+ * of the points (engine/estimate.h) a parameter either follows the
+ * estimator's trend or is held at its value on the hull's boundary; auto
+ * decides per parameter by extrapolating to each hull vertex from the other
+ * points, and holds when there is nothing to test a trend on (two points).
+ * The response's "extrapolation" lists the mode, which varying parameters
+ * were held and which followed the trend, and auto's errors at the
+ * vertices.
+ *
  * isolate (Appendix B): with reference {flight | condition}, the condition
  * used is the reference's, except the named governing parameter, which takes
  * the requested flight's (or condition's) value; the ambient density and
@@ -294,7 +303,33 @@ static json_t *loo_db_json(const estimate_model *em, const point_set *ps, const 
 
 /* Fits the estimator to the model's points and sets in->params at in->cond;
  * adds estimator, extrapolated, loo, ... to *src. */
-static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimator, json_t *src, api_response *res)
+/* The response's "extrapolation" object (parameters that vary only). */
+static json_t *extrap_json(const estimate_model *em, int mode, const double *spread, int np)
+{
+    json_t *held = json_array(), *trend = json_array(), *errs = json_object();
+    int nv = 0;
+    for (int k = 0; k < np; k++) {
+        if (!(spread[k] > 0)) continue;
+        const char *name = effects_param_get(k)->name;
+        json_array_append_new(estimate_extrap_hold(em, k) ? held : trend, json_string(name));
+        double et, eh;
+        nv = estimate_extrap_errors(em, k, &et, &eh);
+        if (nv && isfinite(et) && isfinite(eh))
+            json_object_set_new(errs, name, json_pack("{s:f,s:f}", "trend_rms", et, "hold_rms", eh));
+    }
+    json_t *o = json_pack("{s:s,s:o,s:o}", "mode", estimate_extrap_name((estimate_extrap)mode), "held", held, "trend",
+                          trend);
+    if (mode == ESTIMATE_EXTRAP_AUTO) {
+        json_object_set_new(o, "validated_vertices", json_integer(nv));
+        json_object_set_new(o, "vertex_errors", errs);
+    } else {
+        json_decref(errs);
+    }
+    return o;
+}
+
+static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimator, int extrap, json_t *src,
+                           api_response *res)
 {
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
@@ -321,6 +356,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     estimate_options opt;
     estimate_options_default(&opt);
     opt.loo = 1;
+    opt.extrap = extrap;
     char err[256] = "";
     estimate_model *em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, np, &opt, err, sizeof err);
     if (!em) {
@@ -361,6 +397,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     json_object_set_new(src, "subspace_dim", json_integer(estimate_subspace_dim(em)));
     if (method == ESTIMATE_RBF) json_object_set_new(src, "rbf_shape_factor", json_real(estimate_rbf_shape(em)));
     json_object_set_new(src, "clamped", clamped);
+    if (spread) json_object_set_new(src, "extrapolation", extrap_json(em, extrap, spread, np));
     if (spread) {
         json_t *lj = loo_json(em, &ps, spread), *ldb = loo_db_json(em, &ps, in);
         if (ldb) json_object_set_new(lj, "db", ldb);
@@ -399,7 +436,7 @@ static int parse_request(api_ctx *ctx, const json_t *b, compute_inputs *in, json
     static const char *const known[] = {"model_id", "condition", "flight", "observers", "radius_m",
                                         "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
                                         "elevation_max_deg", "metric", "format", "estimator", "samples", "effects",
-                                        "options", "isolate", "reference", "params", NULL};
+                                        "options", "isolate", "reference", "params", "extrapolation", NULL};
     if (!json_is_object(b)) return api_problem(res, API_P_VALIDATION, NULL, "the request body must be a JSON object");
     if (api_only_keys(b, "", known, res)) return res->status;
     json_t *mid = json_object_get(b, "model_id");
@@ -410,6 +447,10 @@ static int parse_request(api_ctx *ctx, const json_t *b, compute_inputs *in, json
     if (est && (!estimator || (strcmp(estimator, "auto") && estimate_method_find(estimator) < 0)))
         return api_problem(res, API_P_VALIDATION, "estimator",
                            "estimator must be one of auto, nearest, linear, rbf, neural");
+    json_t *xj = json_object_get(b, "extrapolation");
+    int extrap = xj ? estimate_extrap_find(json_string_value(xj)) : ESTIMATE_EXTRAP_AUTO;
+    if (extrap < 0)
+        return api_problem(res, API_P_VALIDATION, "extrapolation", "extrapolation must be one of auto, trend, hold");
     json_t *obs = json_object_get(b, "observers");
     if (obs && has_grid_keys(b))
         return api_problem(res, API_P_VALIDATION, "observers", "give observers or a hemisphere grid, not both");
@@ -456,7 +497,7 @@ static int parse_request(api_ctx *ctx, const json_t *b, compute_inputs *in, json
     if (json_object_get(b, "params"))
         return api_problem(res, API_P_VALIDATION, "params", "/predict estimates params; use /timehistory to give them");
     if (compute_inputs_overrides(b, in, res)) return res->status;
-    return estimate_params(ctx, in, estimator, src, res);
+    return estimate_params(ctx, in, estimator, extrap, src, res);
 }
 
 int api_predict(api_ctx *ctx, const api_request *req, api_response *res)

@@ -45,6 +45,9 @@ struct estimate_model {
     nn_net *nets;              /* [nout] (w NULL: constant output) */
     double *ylo, *yhalf;       /* [nout] output scaling to [-1, 1] */
     double *loo;               /* [n][nout] or NULL */
+    unsigned char *hold;       /* [nout]: held outside the hull */
+    double *ext_trend, *ext_hold; /* [nout] AUTO's RMS errors at the left-out vertices, or NULL */
+    int n_validated;           /* vertices AUTO was tested on */
     int n_input;               /* points given (before merging) */
     int *merged;               /* [n_input]: merged index of each input point */
 };
@@ -72,6 +75,20 @@ int estimate_method_find(const char *name)
 {
     for (int i = 0; name && i < ESTIMATE_NMETHODS; i++)
         if (strcmp(name, method_names[i]) == 0) return i;
+    return -1;
+}
+
+static const char *const extrap_names[ESTIMATE_NEXTRAP] = {"trend", "hold", "auto"};
+
+const char *estimate_extrap_name(estimate_extrap e)
+{
+    return e >= 0 && e < ESTIMATE_NEXTRAP ? extrap_names[e] : "unknown";
+}
+
+int estimate_extrap_find(const char *name)
+{
+    for (int i = 0; name && i < ESTIMATE_NEXTRAP; i++)
+        if (strcmp(name, extrap_names[i]) == 0) return i;
     return -1;
 }
 
@@ -103,6 +120,9 @@ void estimate_free(estimate_model *m)
     free(m->yhalf);
     free(m->loo);
     free(m->merged);
+    free(m->hold);
+    free(m->ext_trend);
+    free(m->ext_hold);
     free(m);
 }
 
@@ -874,21 +894,70 @@ static int eval_z(const estimate_model *m, const double *z, double *y)
     return 0;
 }
 
-int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err, size_t errn)
+/* The point of the hull where the ray from the centroid (z = 0: the
+ * subspace coordinates are centred) to z leaves it; z itself if inside. */
+static void hull_boundary(const estimate_model *m, const double *z, double *zb)
+{
+    int d = m->d;
+    if (d == 1) {
+        zb[0] = z[0] < m->zmin ? m->zmin : z[0] > m->zmax ? m->zmax : z[0];
+        return;
+    }
+    memcpy(zb, z, sizeof(double) * (size_t)d);
+    if (inside_z(m, z, 0)) return;
+    double lo = 0, hi = 1, t[ESTIMATE_MAX_DIM];
+    for (int it = 0; it < 60 && hi - lo > 1e-13; it++) {
+        double mid = 0.5 * (lo + hi);
+        for (int k = 0; k < d; k++) t[k] = mid * z[k];
+        if (inside_z(m, t, 0)) lo = mid;
+        else hi = mid;
+    }
+    for (int k = 0; k < d; k++) zb[k] = lo * z[k];
+}
+
+/* y at xq; outside the hull, outputs o with hold[o] set take their value at
+ * the hull boundary (hold NULL: every output follows the trend). */
+static int eval_mode(const estimate_model *m, const double *xq, double *y, int *extrapolated,
+                     const unsigned char *hold, char *err, size_t errn)
 {
     double z[ESTIMATE_MAX_DIM];
     for (int j = 0; j < m->dim; j++)
         if (!isfinite(xq[j])) return fail(err, errn, "query coordinate %d is not finite", j);
     double off = project(m, xq, z);
-    if (extrapolated) *extrapolated = !inside_z(m, z, off);
+    int out = !inside_z(m, z, off);
+    if (extrapolated) *extrapolated = out;
     if (eval_z(m, z, y)) return fail(err, errn, "unknown estimator");
+    if (out && hold && m->d > 0 && m->method != ESTIMATE_NEAREST) {
+        double zb[ESTIMATE_MAX_DIM], yb[ESTIMATE_MAX_OUTPUTS];
+        hull_boundary(m, z, zb);
+        eval_z(m, zb, yb);
+        for (int o = 0; o < m->nout; o++)
+            if (hold[o]) y[o] = yb[o];
+    }
     for (int o = 0; o < m->nout; o++)
         if (!isfinite(y[o])) return fail(err, errn, "the estimate of output %d is not finite", o);
     return 0;
 }
 
+int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err, size_t errn)
+{
+    return eval_mode(m, xq, y, extrapolated, m->hold, err, errn);
+}
+
 static estimate_model *fit_one(estimate_method method, const double *x, const double *y, int n, int dim, int nout,
                                const estimate_options *opt, char *err, size_t errn);
+
+/* The points without point k into xs, ys. */
+static void without_point(const estimate_model *m, int k, double *xs, double *ys)
+{
+    int dim = m->dim, nout = m->nout;
+    for (int i = 0; i < m->n; i++) {
+        if (i == k) continue;
+        int r = i < k ? i : i - 1;
+        memcpy(xs + (size_t)r * dim, m->x + (size_t)i * dim, sizeof(double) * (size_t)dim);
+        memcpy(ys + (size_t)r * nout, m->y + (size_t)i * nout, sizeof(double) * (size_t)nout);
+    }
+}
 
 /* Leave-one-out by refitting without each point (where the closed form is not there). */
 static int loo_refits(estimate_model *m, char *err, size_t errn)
@@ -903,22 +972,72 @@ static int loo_refits(estimate_model *m, char *err, size_t errn)
     }
     estimate_options o = m->opt;
     o.loo = 0;
+    o.extrap = ESTIMATE_EXTRAP_TREND; /* extrapolated with this model's hold choice, not a new one */
     for (int k = 0; k < n; k++) {
         double *row = m->loo + (size_t)k * nout;
         for (int c = 0; c < nout; c++) row[c] = NAN;
         if (n < 2 || n > LOO_MAX_BRUTE) continue;
-        for (int i = 0; i < n; i++) {
-            if (i == k) continue;
-            int r = i < k ? i : i - 1;
-            memcpy(xs + (size_t)r * dim, m->x + (size_t)i * dim, sizeof(double) * (size_t)dim);
-            memcpy(ys + (size_t)r * nout, m->y + (size_t)i * nout, sizeof(double) * (size_t)nout);
-        }
+        without_point(m, k, xs, ys);
         estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, NULL, 0);
-        if (sub && estimate_eval(sub, m->x + (size_t)k * dim, est, NULL, NULL, 0) == 0)
+        if (sub && eval_mode(sub, m->x + (size_t)k * dim, est, NULL, m->hold, NULL, 0) == 0)
             for (int c = 0; c < nout; c++) row[c] = est[c] - m->y[(size_t)k * nout + c];
         estimate_free(sub);
     }
     free(xs), free(ys), free(est);
+    return 0;
+}
+
+/* AUTO (estimate.h): leave out each hull vertex, extrapolate to it from the
+ * rest by trend and by hold, and hold the outputs whose hold error is the
+ * smaller (or equal). HOLD holds every output, TREND none. */
+static int extrap_choose(estimate_model *m, char *err, size_t errn)
+{
+    int n = m->n, dim = m->dim, nout = m->nout, mode = m->opt.extrap;
+    if (mode < 0 || mode >= ESTIMATE_NEXTRAP) return fail(err, errn, "unknown extrapolation mode %d", mode);
+    m->hold = malloc((size_t)nout);
+    if (!m->hold) return fail(err, errn, "out of memory");
+    memset(m->hold, mode != ESTIMATE_EXTRAP_TREND, (size_t)nout);
+    if (mode != ESTIMATE_EXTRAP_AUTO || m->d == 0 || n < 3 || m->method == ESTIMATE_NEAREST) return 0;
+    double *xs = malloc(sizeof(double) * (size_t)n * dim), *ys = malloc(sizeof(double) * (size_t)n * nout);
+    double *yt = malloc(sizeof(double) * (size_t)nout), *yh = malloc(sizeof(double) * (size_t)nout);
+    unsigned char *all = malloc((size_t)nout);
+    m->ext_trend = calloc((size_t)nout, sizeof(double));
+    m->ext_hold = calloc((size_t)nout, sizeof(double));
+    if (!xs || !ys || !yt || !yh || !all || !m->ext_trend || !m->ext_hold) {
+        free(xs), free(ys), free(yt), free(yh), free(all);
+        return fail(err, errn, "out of memory");
+    }
+    memset(all, 1, (size_t)nout);
+    estimate_options o = m->opt;
+    o.loo = 0;
+    o.extrap = ESTIMATE_EXTRAP_TREND;
+    for (int k = 0; k < n && m->n_validated < ESTIMATE_EXTRAP_MAX_VALIDATE; k++) {
+        const double *xk = m->x + (size_t)k * dim, *yk = m->y + (size_t)k * nout;
+        without_point(m, k, xs, ys);
+        estimate_model *geo = fit_one(ESTIMATE_NEAREST, xs, ys, n - 1, dim, nout, &o, NULL, 0);
+        int vertex = geo && !estimate_inside(geo, xk);
+        estimate_free(geo);
+        if (!vertex) continue;
+        estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, NULL, 0);
+        if (sub && eval_mode(sub, xk, yt, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, yh, NULL, all, NULL, 0) == 0) {
+            for (int c = 0; c < nout; c++) {
+                m->ext_trend[c] += (yt[c] - yk[c]) * (yt[c] - yk[c]);
+                m->ext_hold[c] += (yh[c] - yk[c]) * (yh[c] - yk[c]);
+            }
+            m->n_validated++;
+        }
+        estimate_free(sub);
+    }
+    for (int c = 0; c < nout; c++) {
+        if (m->n_validated) {
+            m->ext_trend[c] = sqrt(m->ext_trend[c] / m->n_validated);
+            m->ext_hold[c] = sqrt(m->ext_hold[c] / m->n_validated);
+            m->hold[c] = m->ext_hold[c] <= m->ext_trend[c];
+        } else {
+            m->ext_trend[c] = m->ext_hold[c] = NAN;
+        }
+    }
+    free(xs), free(ys), free(yt), free(yh), free(all);
     return 0;
 }
 
@@ -955,6 +1074,7 @@ static estimate_model *fit_one(estimate_method method, const double *x, const do
     if (!rc) rc = set_hull(m, err, errn);
     if (!rc && m->d > 0 && method == ESTIMATE_RBF) rc = fit_rbf(m, err, errn);
     if (!rc && m->d > 0 && method == ESTIMATE_NEURAL) rc = fit_nn(m, err, errn);
+    if (!rc) rc = extrap_choose(m, err, errn);
     if (!rc && m->opt.loo && !m->loo) rc = loo_refits(m, err, errn);
     if (rc) {
         estimate_free(m);
@@ -986,6 +1106,19 @@ int estimate_nn_hyper(const estimate_model *m, int k, double *gamma, double *alp
     if (alpha) *alpha = ok ? m->nets[k].alpha : NAN;
     if (beta) *beta = ok ? m->nets[k].beta : NAN;
     return ok ? 0 : -1;
+}
+
+int estimate_extrap_hold(const estimate_model *m, int k)
+{
+    return k >= 0 && k < m->nout && m->hold ? m->hold[k] : 0;
+}
+
+int estimate_extrap_errors(const estimate_model *m, int k, double *trend_rms, double *hold_rms)
+{
+    int ok = k >= 0 && k < m->nout && m->ext_trend;
+    if (trend_rms) *trend_rms = ok ? m->ext_trend[k] : NAN;
+    if (hold_rms) *hold_rms = ok ? m->ext_hold[k] : NAN;
+    return ok ? m->n_validated : 0;
 }
 
 double estimate_loo_rms(const estimate_model *m, int k)

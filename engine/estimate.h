@@ -50,6 +50,23 @@
  *            log evidence is kept. When N < W the LM step is solved in the
  *            N x N form (Woodbury).
  *
+ * Outside the hull (every method but NEAREST), opt.extrap chooses:
+ *   TREND    the method's own continuation (LINEAR's extended simplex, the
+ *            RBF's linear tail, the network's tanh): the trend the points
+ *            show, carried on.
+ *   HOLD     each output takes the method's value at the hull's boundary:
+ *            d = 1 the nearer end of the interval, d >= 2 the point where the
+ *            ray from the points' centroid to the query leaves the hull
+ *            (bisection). The governing parameters still change the
+ *            physics; only the dependent parameters stop drifting.
+ *   AUTO     per output, whichever of the two predicts the hull's own
+ *            vertices better when each is left out and extrapolated to from
+ *            the rest (squared error summed over up to
+ *            ESTIMATE_EXTRAP_MAX_VALIDATE vertices; a tie, or fewer than 3
+ *            points, where no trend can be tested, holds). The choice and
+ *            both errors are reported (estimate_extrap_hold,
+ *            estimate_extrap_errors).
+ *
  * Leave-one-out (every method): with opt.loo set, estimate_fit stores the
  * error (estimate - value) at each point when the model is fitted without
  * it: for RBF by Rippa's closed form at the chosen eps; otherwise (and for
@@ -82,6 +99,7 @@
 #define ESTIMATE_RBF_EPS_MIN 0.02
 #define ESTIMATE_RBF_EPS_MAX 20.0
 #define ESTIMATE_RBF_EPS_GRID 41
+#define ESTIMATE_EXTRAP_MAX_VALIDATE 32 /* hull vertices left out to choose AUTO's extrapolation */
 
 typedef enum {
     ESTIMATE_NEAREST = 0,
@@ -91,11 +109,21 @@ typedef enum {
     ESTIMATE_NMETHODS
 } estimate_method;
 
+typedef enum {
+    ESTIMATE_EXTRAP_TREND = 0, /* the method's own continuation (the default of estimate_options_default) */
+    ESTIMATE_EXTRAP_HOLD,
+    ESTIMATE_EXTRAP_AUTO,
+    ESTIMATE_NEXTRAP
+} estimate_extrap;
+
 const char *estimate_method_name(estimate_method m); /* "nearest", "linear", "rbf", "neural" */
+const char *estimate_extrap_name(estimate_extrap e); /* "trend", "hold", "auto" */
+int estimate_extrap_find(const char *name);          /* mode or -1 */
 int estimate_method_find(const char *name);          /* method or -1 */
 
 typedef struct {
     int loo;              /* 1: compute leave-one-out errors at fit time */
+    int extrap;           /* estimate_extrap outside the hull (0 = TREND) */
     double rbf_eps;       /* > 0: fixed shape factor (normalised units); 0: by Rippa LOO */
     int nn_hidden1, nn_hidden2; /* 0: 8 and 8 */
     int nn_restarts;      /* 0: 3 */
@@ -132,6 +160,12 @@ double estimate_rbf_shape(const estimate_model *m);   /* eps used (RBF), else 0 
 int estimate_nn_hyper(const estimate_model *m, int k, double *gamma, double *alpha, double *beta);
 /* [n][nout] leave-one-out errors (estimate minus value), or NULL without opt.loo. */
 const double *estimate_loo(const estimate_model *m);
+/* 1 if output k is held outside the hull (HOLD, or AUTO's choice), 0 if it
+ * follows the trend. */
+int estimate_extrap_hold(const estimate_model *m, int k);
+/* AUTO: the number of hull vertices the choice was tested on, and output k's
+ * RMS error at them extrapolated by trend and by hold (NaN without a test). */
+int estimate_extrap_errors(const estimate_model *m, int k, double *trend_rms, double *hold_rms);
 /* Root-mean-square of the LOO errors of output k over the points (NaN if none). */
 double estimate_loo_rms(const estimate_model *m, int k);
 

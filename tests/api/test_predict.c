@@ -21,7 +21,6 @@
 #include "api/api.h"
 #include "tests/support/store.h"
 #include "tests/support/claim.h"
-#include "engine/conventional.h"
 
 static api_ctx ctx;
 static char dir[64];
@@ -91,14 +90,6 @@ static void bell_points(pts *s)
     assert_int_equal(s->n, 4);
 }
 
-/* A new model with the Bell rotor and the chosen points of the demo model. */
-static long long model_with(const int *which, int k)
-{
-    long long id = claim_model_with(ctx.store, bell_id(), which, k);
-    assert_true(id > 0);
-    return id;
-}
-
 static void test_validation(void **state)
 {
     (void)state;
@@ -124,6 +115,10 @@ static void test_validation(void **state)
     expect_problem(b, 422, "flight.wind");
     snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"estimator\":\"kriging\"}", cond, obs);
     expect_problem(b, 422, "estimator");
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"extrapolation\":\"quadratic\"}", cond, obs);
+    expect_problem(b, 422, "extrapolation");
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"extrapolation\":3}", cond, obs);
+    expect_problem(b, 422, "extrapolation");
     snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"isolate\":\"ct\"}", cond, obs);
     expect_problem(b, 422, "reference");
     snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"isolate\":\"thrust\",\"reference\":{%s}}", cond, obs, cond);
@@ -280,118 +275,34 @@ static void test_banked(void **state)
 
 /* ---- the seed's claim (§5.2) ---- */
 
-#define GRID "\"azimuth_step_deg\":15,\"elevation_step_deg\":15,\"samples\":256,\"metric\":\"bvispl\",\"radius_m\":30"
-
-typedef claim_hemi hemi;
-typedef claim_errs errs;
-#define compare claim_compare
-#define share_better claim_share_better
-
-static void hemi_of(const api_response *res, hemi *h)
-{
-    assert_int_equal(claim_hemi_of(res, h), 0);
-}
-
-/* Truth: the demo model at its own point (nearest = the point itself). */
-static void truth_hemi(const db_point_row *p, hemi *h)
-{
-    char cond[256], b[1024];
-    condition_of(p, cond, sizeof cond);
-    snprintf(b, sizeof b, "{\"model_id\":1,\"condition\":%s," GRID "}", cond);
-    api_response res;
-    assert_int_equal(post("/hemisphere", jparse(b), &res), 200);
-    assert_true(json_number_value(json_object_get(res.json, "point_distance")) < 1e-9);
-    hemi_of(&res, h);
-    api_response_clear(&res);
-}
-
-static void predict_hemi(long long model, const db_point_row *p, const char *estimator, hemi *h, int *extrap)
-{
-    char cond[256], b[1024];
-    condition_of(p, cond, sizeof cond);
-    snprintf(b, sizeof b, "{\"model_id\":%lld,\"condition\":%s,\"estimator\":\"%s\"," GRID "}", model, cond, estimator);
-    api_response res;
-    assert_int_equal(post("/predict", jparse(b), &res), 200);
-    *extrap = json_is_true(json_object_get(res.json, "extrapolated"));
-    hemi_of(&res, h);
-    api_response_clear(&res);
-}
-
-
+/* 15 x 15 deg grid, 256 samples (bench_predict: 5 deg, 512). */
 static void test_seed_claim(void **state)
 {
     (void)state;
-    pts p;
-    bell_points(&p);
-    const double gam[4] = {-3.0, -6.0, -7.5, -9.0};
-    hemi truth[4];
-    for (int k = 0; k < 4; k++) truth_hemi(&p.p[k], &truth[k]);
-    int n = truth[0].nel * truth[0].naz;
-    int hot = 0;
-    for (int i = 1; i < n; i++)
-        if (truth[2].lv[i] > truth[2].lv[hot]) hot = i;
-    printf("  truth -7.5 deg hot spot: %.1f dB BVISPL at azimuth %d, elevation %d deg\n", truth[2].lv[hot],
-           15 * (hot % truth[0].naz), 15 * (hot / truth[0].naz));
-
-    /* interpolation to -7.5 from -3, -6, -9 */
-    const int from3[3] = {0, 1, 3};
-    long long m3 = model_with(from3, 3);
-    double s3[3] = {gam[0], gam[1], gam[3]}, lv3[3 * 7 * 24], conv[7 * 24];
-    for (int k = 0; k < 3; k++) memcpy(lv3 + k * n, truth[from3[k]].lv, sizeof(double) * (size_t)n);
-    int ex;
-    assert_int_equal(conventional_interpolate(s3, lv3, 3, n, -7.5, conv, &ex, NULL, 0), 0);
-    assert_int_equal(ex, 0);
-    errs ec = compare(&truth[2], conv);
-    hemi est, est_l;
-    predict_hemi(m3, &p.p[2], "linear", &est_l, &ex);
-    assert_int_equal(ex, 0);
-    errs el = compare(&truth[2], est_l.lv);
-    double share_i = share_better(&truth[2], est_l.lv, conv);
-    predict_hemi(m3, &p.p[2], "rbf", &est, &ex);
-    errs er = compare(&truth[2], est.lv);
-
-    /* extrapolation to -3 from -6, -9 */
-    const int from2[2] = {1, 3};
-    long long m2 = model_with(from2, 2);
-    double s2[2] = {gam[1], gam[3]}, lv2[2 * 7 * 24], conv2[7 * 24];
-    for (int k = 0; k < 2; k++) memcpy(lv2 + k * n, truth[from2[k]].lv, sizeof(double) * (size_t)n);
-    assert_int_equal(conventional_interpolate(s2, lv2, 2, n, -3.0, conv2, &ex, NULL, 0), 0);
-    assert_int_equal(ex, 1);
-    errs xc = compare(&truth[0], conv2);
-    hemi est_x;
-    predict_hemi(m2, &p.p[0], "linear", &est_x, &ex);
-    assert_int_equal(ex, 1);
-    errs xl = compare(&truth[0], est_x.lv);
-    double share_x = share_better(&truth[0], est_x.lv, conv2);
-    predict_hemi(m2, &p.p[0], "auto", &est, &ex);
-    errs xa = compare(&truth[0], est.lv);
-
-    printf("  BVISPL errors (dB), 15x15 deg grid, region = within 10 dB of the truth's maximum:\n");
-    printf("  case                              hot spot  region RMS  region max  (n)\n");
-    printf("  -7.5 from -3,-6,-9  physics linear  %6.2f     %6.2f     %6.2f  %d\n", el.hot, el.region_rms, el.region_max, el.nregion);
-    printf("  -7.5 from -3,-6,-9  physics rbf     %6.2f     %6.2f     %6.2f\n", er.hot, er.region_rms, er.region_max);
-    printf("  -7.5 from -3,-6,-9  conventional    %6.2f     %6.2f     %6.2f\n", ec.hot, ec.region_rms, ec.region_max);
-    printf("  -3 from -6,-9       physics linear  %6.2f     %6.2f     %6.2f  %d\n", xl.hot, xl.region_rms, xl.region_max, xl.nregion);
-    printf("  -3 from -6,-9       physics auto    %6.2f     %6.2f     %6.2f\n", xa.hot, xa.region_rms, xa.region_max);
-    printf("  -3 from -6,-9       conventional    %6.2f     %6.2f     %6.2f\n", xc.hot, xc.region_rms, xc.region_max);
-    printf("  physics-based (linear) error <= conventional in %.0f %% of the region (interpolation), %.0f %% "
-           "(extrapolation)\n", 100 * share_i, 100 * share_x);
+    claim_result r;
+    assert_int_equal(claim_seed_run(&ctx, 15, 256, &r), 0);
+    assert_int_equal(r.interp_extrapolated, 0);
+    assert_int_equal(r.conv_interp_extrapolated, 0);
+    assert_int_equal(r.extrap_extrapolated, 1);
+    assert_int_equal(r.conv_extrap_extrapolated, 1);
     /* interpolation: the seed's 1.5 dB at the hot spot, and better than the
      * conventional interpolation at the hot spot, in RMS and in the worst
      * direction of the region */
-    assert_true(el.hot < 1.5);
-    assert_true(er.hot < 1.5);
-    assert_true(el.hot < ec.hot && el.region_rms < ec.region_rms && el.region_max < ec.region_max);
-    assert_true(share_i > 0.75);
-    /* extrapolation: better than conventional everywhere that counts; the
-     * hot-spot error on this engine is 2.1 dB (the seed reports ~1 dB):
-     * held below 2.5 dB here, see the issue report */
-    assert_true(xl.hot < xc.hot && xl.region_rms < xc.region_rms && xl.region_max < xc.region_max);
-    assert_true(xl.hot < 2.5);
-    assert_true(share_x > 0.75);
-    assert_true(xa.hot <= xl.hot + 1e-9 && xa.hot >= xl.hot - 1e-9); /* auto with 2 points is linear */
-    (void)er;
-    pts_clear(&p);
+    const claim_errs *el = &r.interp_linear, *er = &r.interp_rbf, *ec = &r.interp_conv;
+    assert_true(el->hot < 1.5 && er->hot < 1.5);
+    assert_true(el->hot < ec->hot && el->region_rms < ec->region_rms && el->region_max < ec->region_max);
+    assert_true(r.share_interp > 0.75);
+    /* extrapolation with the default (auto: two points give no trend to
+     * test, the parameters are held at the nearer end while the physics
+     * follows lambda): the seed's 1.5 dB, and better than conventional */
+    const claim_errs *xa = &r.extrap_auto, *xc = &r.extrap_conv;
+    assert_true(xa->hot < 1.5);
+    assert_true(xa->hot < xc->hot && xa->region_rms < xc->region_rms && xa->region_max < xc->region_max);
+    assert_true(r.share_extrap > 0.75);
+    /* carrying the two-point trend on overshoots (Table 5.5's gamma1s falls
+     * 0.408 -> 0.001 between -6 and -7.5 deg): reported, and still better
+     * than conventional at the hot spot */
+    assert_true(r.extrap_trend.hot < xc->hot);
 }
 
 int main(void)

@@ -2,7 +2,9 @@
  * exactness at the data sites, affine reproduction (also on a line and
  * outside the hull), the convex-hull flag, recovery of a smooth 4-D function
  * from 30 scattered points, Rippa's closed-form LOO against refits, and the
- * Bayesian-regularised network on clean and noisy 1-D samples. */
+ * Bayesian-regularised network on clean and noisy 1-D samples, and the
+ * extrapolation modes outside the hull (trend, hold, and auto's choice by
+ * extrapolating to left-out hull vertices). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -474,6 +476,102 @@ static void test_nn_deterministic(void **state)
     estimate_free(m2);
 }
 
+/* Outside the hull: TREND continues, HOLD takes the boundary value (the ray
+ * from the centroid), AUTO keeps an affine output's trend (its left-out
+ * vertices are reproduced exactly) and holds a step-like one (a sigmoid:
+ * continuing its steep middle overshoots both ends). */
+static void test_extrapolation_modes(void **state)
+{
+    (void)state;
+    char err[256];
+    /* 1-D, 4 points: output 0 affine, output 1 a sigmoid */
+    double x[4], y[8];
+    for (int i = 0; i < 4; i++) {
+        x[i] = i;
+        y[2 * i] = 2 - 0.5 * i;
+        y[2 * i + 1] = tanh(3 * (i - 1.5));
+    }
+    const double xq = 4.0, sig_true = tanh(3 * 2.5);
+    for (int m = ESTIMATE_LINEAR; m <= ESTIMATE_RBF; m++) {
+        estimate_options o;
+        estimate_options_default(&o);
+        double yt[2], yh[2], ya[2];
+        int ex;
+        o.extrap = ESTIMATE_EXTRAP_TREND;
+        estimate_model *t = estimate_fit((estimate_method)m, x, y, 4, 1, 2, &o, err, sizeof err);
+        o.extrap = ESTIMATE_EXTRAP_HOLD;
+        estimate_model *h = estimate_fit((estimate_method)m, x, y, 4, 1, 2, &o, err, sizeof err);
+        o.extrap = ESTIMATE_EXTRAP_AUTO;
+        estimate_model *a = estimate_fit((estimate_method)m, x, y, 4, 1, 2, &o, err, sizeof err);
+        assert_non_null(t), assert_non_null(h), assert_non_null(a);
+        assert_int_equal(estimate_eval(t, &xq, yt, &ex, err, sizeof err), 0);
+        assert_int_equal(ex, 1);
+        assert_int_equal(estimate_eval(h, &xq, yh, &ex, err, sizeof err), 0);
+        assert_int_equal(estimate_eval(a, &xq, ya, &ex, err, sizeof err), 0);
+        double et, eh;
+        int nv = estimate_extrap_errors(a, 1, &et, &eh);
+        printf("  %s: affine trend %.4f hold %.4f auto %.4f (true %.4f); sigmoid trend %.4f hold %.4f auto %.4f "
+               "(true %.4f); vertices %d, sigmoid rms trend %.3f hold %.3f\n", estimate_method_name((estimate_method)m),
+               yt[0], yh[0], ya[0], 2 - 0.5 * xq, yt[1], yh[1], ya[1], sig_true, nv, et, eh);
+        assert_true(fabs(yt[0] - (2 - 0.5 * xq)) < 1e-6);  /* trend: affine carried on */
+        assert_true(fabs(yh[0] - (2 - 0.5 * 3)) < 1e-9);   /* hold: the end of the interval */
+        assert_true(fabs(yh[1] - y[7]) < 1e-9);
+        assert_int_equal(nv, 2);                            /* the two ends of the line */
+        assert_int_equal(estimate_extrap_hold(a, 0), 0);
+        assert_int_equal(estimate_extrap_hold(a, 1), 1);
+        assert_true(fabs(ya[0] - yt[0]) < 1e-12 && fabs(ya[1] - yh[1]) < 1e-12);
+        assert_true(eh < 0.2 * et);                         /* why: the vertices' errors */
+        assert_true(fabs(ya[1] - sig_true) < 0.05 && fabs(ya[1] - sig_true) < fabs(yt[1] - sig_true));
+        /* inside the hull the modes agree */
+        const double xi = 1.7;
+        assert_int_equal(estimate_eval(t, &xi, yt, &ex, err, sizeof err), 0);
+        assert_int_equal(ex, 0);
+        assert_int_equal(estimate_eval(a, &xi, ya, &ex, err, sizeof err), 0);
+        assert_true(fabs(yt[0] - ya[0]) < 1e-15 && fabs(yt[1] - ya[1]) < 1e-15);
+        estimate_free(t), estimate_free(h), estimate_free(a);
+    }
+    /* two points: nothing to test a trend on, AUTO holds */
+    {
+        double x2[2] = {0, 1}, y2[2] = {0, 1}, q = 2, v;
+        estimate_options o;
+        estimate_options_default(&o);
+        o.extrap = ESTIMATE_EXTRAP_AUTO;
+        estimate_model *a = estimate_fit(ESTIMATE_LINEAR, x2, y2, 2, 1, 1, &o, err, sizeof err);
+        assert_non_null(a);
+        assert_int_equal(estimate_extrap_errors(a, 0, NULL, NULL), 0);
+        assert_int_equal(estimate_extrap_hold(a, 0), 1);
+        assert_int_equal(estimate_eval(a, &q, &v, NULL, err, sizeof err), 0);
+        assert_true(fabs(v - 1) < 1e-12);
+        estimate_free(a);
+    }
+    /* 2-D, the unit square's corners and centre, f = 2 x + 3 y: HOLD at
+     * (0.5, 3) is f at (0.5, 1) where the ray from the centroid leaves the
+     * square, and at (2, 2) f at the corner (1, 1); AUTO keeps the trend */
+    {
+        double xs[10] = {0, 0, 1, 0, 0, 1, 1, 1, 0.5, 0.5}, ys[5];
+        for (int i = 0; i < 5; i++) ys[i] = 2 * xs[2 * i] + 3 * xs[2 * i + 1];
+        estimate_options o;
+        estimate_options_default(&o);
+        o.extrap = ESTIMATE_EXTRAP_HOLD;
+        estimate_model *h = estimate_fit(ESTIMATE_LINEAR, xs, ys, 5, 2, 1, &o, err, sizeof err);
+        o.extrap = ESTIMATE_EXTRAP_AUTO;
+        estimate_model *a = estimate_fit(ESTIMATE_LINEAR, xs, ys, 5, 2, 1, &o, err, sizeof err);
+        assert_non_null(h), assert_non_null(a);
+        double q1[2] = {0.5, 3}, q2[2] = {2, 2}, v;
+        int ex;
+        assert_int_equal(estimate_eval(h, q1, &v, &ex, err, sizeof err), 0);
+        assert_int_equal(ex, 1);
+        assert_true(fabs(v - (1 + 3)) < 1e-7); /* the hull test's tolerance, ESTIMATE_HULL_TOL */
+        assert_int_equal(estimate_eval(h, q2, &v, &ex, err, sizeof err), 0);
+        assert_true(fabs(v - 5) < 1e-7);
+        assert_int_equal(estimate_extrap_errors(a, 0, NULL, NULL), 4); /* the corners, not the centre */
+        assert_int_equal(estimate_extrap_hold(a, 0), 0);
+        assert_int_equal(estimate_eval(a, q2, &v, &ex, err, sizeof err), 0);
+        assert_true(fabs(v - 10) < 1e-9);
+        estimate_free(h), estimate_free(a);
+    }
+}
+
 int main(void)
 {
     gsl_set_error_handler_off();
@@ -483,6 +581,7 @@ int main(void)
         cmocka_unit_test(test_recover_smooth_4d),   cmocka_unit_test(test_rippa_loo),
         cmocka_unit_test(test_small_and_degenerate), cmocka_unit_test(test_nn_smooth_1d),
         cmocka_unit_test(test_nn_noisy_1d),         cmocka_unit_test(test_nn_deterministic),
+        cmocka_unit_test(test_extrapolation_modes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,9 @@
 /* claim.c — see claim.h. */
 #include "tests/support/claim.h"
+#include "engine/conventional.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -96,4 +98,133 @@ claim_errs claim_compare(const claim_hemi *truth, const double *est)
         }
     e.region_rms = e.nregion ? sqrt(e.region_rms / e.nregion) : 0;
     return e;
+}
+
+/* ---- the §5.2 run ---- */
+
+typedef struct {
+    api_ctx *ctx;
+    char grid[160];
+} claim_run;
+
+static int post_json(api_ctx *ctx, const char *path, const char *body, api_response *res)
+{
+    json_error_t e;
+    memset(res, 0, sizeof *res);
+    json_t *j = json_loads(body, 0, &e);
+    if (!j) return -1;
+    api_request req = {0};
+    req.method = "POST";
+    req.path = path;
+    req.body = j;
+    req.content_type = "application/json";
+    int st = api_dispatch(ctx, &req, res);
+    json_decref(j);
+    return st ? st : res->status;
+}
+
+static void condition_of(const db_point_row *p, char *out, size_t n)
+{
+    snprintf(out, n, "{\"mu\":%.10g,\"mach_hover\":%.10g,\"ct\":%.10g,\"lambda\":%.10g}", p->mu, p->mach_hover, p->ct,
+             p->lambda);
+}
+
+/* path's BVISPL hemisphere for body into h; *extrap (may be NULL) the flag. */
+static int hemi_post(const claim_run *cr, const char *path, const char *body, claim_hemi *h, int *extrap)
+{
+    api_response res;
+    int st = post_json(cr->ctx, path, body, &res);
+    int rc = st == 200 ? claim_hemi_of(&res, h) : -1;
+    if (st != 200) {
+        char *d = res.json ? json_dumps(res.json, 0) : NULL;
+        fprintf(stderr, "claim: %s -> %d %s\n", path, st, d ? d : "");
+        free(d);
+    }
+    if (extrap) *extrap = json_is_true(json_object_get(res.json, "extrapolated"));
+    api_response_clear(&res);
+    return rc;
+}
+
+static int truth_of(const claim_run *cr, const db_point_row *p, claim_hemi *h)
+{
+    char cond[256], b[1024];
+    condition_of(p, cond, sizeof cond);
+    snprintf(b, sizeof b, "{\"model_id\":1,\"condition\":%s,%s}", cond, cr->grid);
+    return hemi_post(cr, "/hemisphere", b, h, NULL);
+}
+
+static int predict_of(const claim_run *cr, long long model, const db_point_row *p, const char *estimator,
+                      const char *extrapolation, claim_hemi *h, int *extrap)
+{
+    char cond[256], b[1024];
+    condition_of(p, cond, sizeof cond);
+    snprintf(b, sizeof b, "{\"model_id\":%lld,\"condition\":%s,\"estimator\":\"%s\",\"extrapolation\":\"%s\",%s}",
+             model, cond, estimator, extrapolation, cr->grid);
+    return hemi_post(cr, "/predict", b, h, extrap);
+}
+
+static void row(const char *name, const claim_errs *e)
+{
+    printf("  %-44s %6.2f     %6.2f     %6.2f  %d\n", name, e->hot, e->region_rms, e->region_max, e->nregion);
+}
+
+int claim_seed_run(api_ctx *ctx, int step_deg, int samples, claim_result *r)
+{
+    claim_run cr = {ctx, ""};
+    snprintf(cr.grid, sizeof cr.grid, "\"azimuth_step_deg\":%d,\"elevation_step_deg\":%d,\"samples\":%d,"
+             "\"metric\":\"bvispl\",\"radius_m\":30", step_deg, step_deg, samples);
+    memset(r, 0, sizeof *r);
+    claim_points p;
+    if (claim_points_of(ctx->store, 1, &p) || p.n != 4) return fprintf(stderr, "claim: no demo points\n"), -1;
+    const double gam[4] = {-3.0, -6.0, -7.5, -9.0};
+    static claim_hemi truth[4], est;
+    static double lv[3 * CLAIM_MAX_DIRECTIONS], conv[CLAIM_MAX_DIRECTIONS];
+    int rc = 0;
+    for (int k = 0; k < 4 && !rc; k++) rc = truth_of(&cr, &p.p[k], &truth[k]);
+    int n = truth[0].nel * truth[0].naz, hot = 0;
+    for (int i = 1; i < n; i++)
+        if (truth[2].lv[i] > truth[2].lv[hot]) hot = i;
+    r->truth_hot_db = truth[2].lv[hot];
+    r->hot_az_deg = step_deg * (hot % truth[0].naz), r->hot_el_deg = step_deg * (hot / truth[0].naz);
+
+    /* interpolation to -7.5 from -3, -6, -9 */
+    const int from3[3] = {0, 1, 3}, from2[2] = {1, 3};
+    long long m3 = rc ? -1 : claim_model_with(ctx->store, 1, from3, 3);
+    double s3[3] = {gam[0], gam[1], gam[3]}, s2[2] = {gam[1], gam[3]};
+    if (m3 < 0) rc = -1;
+    for (int k = 0; k < 3 && !rc; k++) memcpy(lv + k * n, truth[from3[k]].lv, sizeof(double) * (size_t)n);
+    if (!rc) rc = conventional_interpolate(s3, lv, 3, n, -7.5, conv, &r->conv_interp_extrapolated, NULL, 0);
+    if (!rc) r->interp_conv = claim_compare(&truth[2], conv);
+    if (!rc) rc = predict_of(&cr, m3, &p.p[2], "linear", "auto", &est, &r->interp_extrapolated);
+    if (!rc) r->interp_linear = claim_compare(&truth[2], est.lv), r->share_interp = claim_share_better(&truth[2], est.lv, conv);
+    if (!rc) rc = predict_of(&cr, m3, &p.p[2], "rbf", "auto", &est, NULL);
+    if (!rc) r->interp_rbf = claim_compare(&truth[2], est.lv);
+
+    /* extrapolation to -3 from -6, -9 */
+    long long m2 = rc ? -1 : claim_model_with(ctx->store, 1, from2, 2);
+    if (m2 < 0) rc = -1;
+    for (int k = 0; k < 2 && !rc; k++) memcpy(lv + k * n, truth[from2[k]].lv, sizeof(double) * (size_t)n);
+    if (!rc) rc = conventional_interpolate(s2, lv, 2, n, -3.0, conv, &r->conv_extrap_extrapolated, NULL, 0);
+    if (!rc) r->extrap_conv = claim_compare(&truth[0], conv);
+    if (!rc) rc = predict_of(&cr, m2, &p.p[0], "linear", "auto", &est, &r->extrap_extrapolated);
+    if (!rc) r->extrap_auto = claim_compare(&truth[0], est.lv), r->share_extrap = claim_share_better(&truth[0], est.lv, conv);
+    if (!rc) rc = predict_of(&cr, m2, &p.p[0], "linear", "trend", &est, NULL);
+    if (!rc) r->extrap_trend = claim_compare(&truth[0], est.lv);
+    claim_points_clear(&p);
+    if (rc) return fprintf(stderr, "claim: the comparison did not run\n"), -1;
+
+    printf("  truth -7.5 deg hot spot: %.1f dB BVISPL at azimuth %d, elevation %d deg\n", r->truth_hot_db,
+           r->hot_az_deg, r->hot_el_deg);
+    printf("  BVISPL errors (dB), %dx%d deg grid, %d samples, region = within 10 dB of the truth's maximum:\n",
+           step_deg, step_deg, samples);
+    printf("  case                                         hot spot  region RMS  region max  (n)\n");
+    row("-7.5 from -3,-6,-9  physics linear", &r->interp_linear);
+    row("-7.5 from -3,-6,-9  physics rbf", &r->interp_rbf);
+    row("-7.5 from -3,-6,-9  conventional", &r->interp_conv);
+    row("-3 from -6,-9  physics linear, auto (held)", &r->extrap_auto);
+    row("-3 from -6,-9  physics linear, trend", &r->extrap_trend);
+    row("-3 from -6,-9  conventional", &r->extrap_conv);
+    printf("  physics-based error <= conventional in %.0f %% of the region (interpolation), %.0f %% "
+           "(extrapolation)\n", 100 * r->share_interp, 100 * r->share_extrap);
+    return 0;
 }
