@@ -11,9 +11,17 @@
  *
  * Not in the seed, and chosen here (documented in README): two blades (both
  * rotors are two-bladed, §5), linear twist -10 deg, root cut-out 0.2 R, and
- * for the 206B3 an equivalent flat-plate area f_e = 0.93 m^2 (10 ft^2,
- * typical of the type) with the hub force lumped into it (cd0 = 0, as the
- * seed allows at low speed, §2.2.3.1). The loading harmonics are not
+ * for the 206B3 an equivalent flat-plate area f_e = 3.16 m^2 with the hub
+ * force lumped into it (cd0 = 0), as the seed advises at low speed
+ * (§2.2.3.1): the airframe's 0.93 m^2 (10 ft^2, typical of the type) plus
+ * the hub force of eq. 2.18 at 60 kt (mu = 0.15, C_T = 0.0033) with the
+ * textbook cd0 = 0.008, H/W = 0.0935, as an area 2 A C_T H/W / mu^2 =
+ * 2.23 m^2. Lumped, D/W stays constant at constant indicated airspeed, so
+ * alpha_TPP does not change with altitude, as Appendix B assumes; and the
+ * -7.5 deg descent has its wake below the rotor (lambda = +0.011), as
+ * Appendix B states. (With the airframe's f_e alone the -7.5 deg wake is
+ * above the disk, lambda = -0.003, and the altitude study comes out the
+ * other way.) The loading harmonics are not
  * published: the points carry the registry defaults (T0 = 1, ...). */
 #include "api/api.h"
 #include "api/validate.h"
@@ -51,7 +59,7 @@ typedef struct {
 } demo;
 
 static const demo demos[] = {
-    {"Bell 206B3 flight test (seed Table 5.5)", "Bell 206B3 main rotor", 16.7 * FT, 1.10 * FT, 0.113, 0.93,
+    {"Bell 206B3 flight test (seed Table 5.5)", "Bell 206B3 main rotor", 16.7 * FT, 1.10 * FT, 0.113, 3.16,
      bell_params, "seed Tables 5.3-5.5"},
     {"OLS 1/7 scale ANN (seed Table 5.6)", "OLS 1/7 scale", 3.14 * FT, 0.341 * FT, 0.0971, 0.0, ols_params,
      "seed Tables 5.1, 5.6"},

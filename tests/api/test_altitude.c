@@ -11,7 +11,9 @@
  * raises BVI (Figs. B.1-B.2), lambda up with the wake below the rotor lowers
  * it (B.5-B.6), M_H up raises the noise (B.7-B.8); the advance ratio changes
  * levels and directivity (B.3-B.4, no sign given: reported). All together
- * BVI levels increase with altitude (Figs. 5.33-5.34). */
+ * BVI levels increase with altitude (Figs. 5.33-5.34). The lambda anchor
+ * needs the -7.5 deg wake below the rotor, as Appendix B says it is: the
+ * demo's lumped drag area (api/seed.c) puts it there (lambda = +0.011). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -64,7 +66,7 @@ static void flight_of(double h, char *out, size_t n)
 
 typedef struct {
     double g[4];          /* mu, mach_hover, ct, lambda used */
-    double max_db, adv_db, ret_db;
+    double max_db, adv_db, ret_db, hot_az_deg, hot_el_deg;
     int extrapolated, n;
     double lv[7 * 24];
 } outcome;
@@ -102,13 +104,18 @@ static void run(const char *body_fmt, double h, const char *isolate, outcome *o)
     for (int k = 0; k < 4; k++) o->g[k] = json_number_value(json_object_get(c, names[k]));
     o->extrapolated = json_is_true(json_object_get(res.json, "extrapolated"));
     json_t *rows = json_object_get(res.json, "levels_db"), *az = json_object_get(res.json, "azimuth_deg");
+    json_t *el = json_object_get(res.json, "elevation_deg");
     double mx = -INFINITY, ea = 0, er = 0;
     int na = 0, nr = 0;
     for (size_t i = 0; i < json_array_size(rows); i++)
         for (size_t j = 0; j < json_array_size(az); j++) {
             double l = json_number_value(json_array_get(json_array_get(rows, i), j));
             double a = json_number_value(json_array_get(az, j));
-            mx = fmax(mx, l);
+            if (l > mx) {
+                mx = l;
+                o->hot_az_deg = json_number_value(json_array_get(az, j));
+                o->hot_el_deg = json_number_value(json_array_get(el, i));
+            }
             if (o->n < 7 * 24) o->lv[o->n++] = l;
             if (a > 0 && a < 180) ea += pow(10, l / 10), na++;
             if (a > 180 && a < 360) er += pow(10, l / 10), nr++;
@@ -126,11 +133,11 @@ static void test_altitude(void **state)
     (void)state;
     outcome all[3];
     for (int a = 0; a < 3; a++) run("{\"model_id\":1,\"flight\":%s," GRID "}", alt_m[a], NULL, &all[a]);
- printf("  altitude   mu      M_H     C_T      lambda    max BVISPL  adv-side  ret-side (dB, energy means)\n");
+    printf("  altitude   mu      M_H     C_T      lambda    max BVISPL (az, el)  adv-side  ret-side (dB, energy means)\n");
     for (int a = 0; a < 3; a++)
-        printf("  %5.0f ft  %.4f  %.4f  %.5f  %.5f   %6.2f     %6.2f    %6.2f%s\n", alt_m[a] / 0.3048, all[a].g[0],
-               all[a].g[1], all[a].g[2], all[a].g[3], all[a].max_db, all[a].adv_db, all[a].ret_db,
-               all[a].extrapolated ? "  (extrapolated)" : "");
+        printf("  %5.0f ft  %.4f  %.4f  %.5f  %.5f   %6.2f (%3.0f, %2.0f)    %6.2f    %6.2f%s\n", alt_m[a] / 0.3048,
+               all[a].g[0], all[a].g[1], all[a].g[2], all[a].g[3], all[a].max_db, all[a].hot_az_deg, all[a].hot_el_deg,
+               all[a].adv_db, all[a].ret_db, all[a].extrapolated ? "  (extrapolated)" : "");
     /* Figure 5.32: mu, M_H and C_T grow with altitude; so does the induced
      * inflow C_T / (2 sqrt(lambda^2 + mu^2)), and with it |lambda| */
     for (int a = 1; a < 3; a++) {
@@ -141,15 +148,21 @@ static void test_altitude(void **state)
         assert_true(fabs(all[a].g[3]) > fabs(all[a - 1].g[3]));
     }
 
-    /* the ambient change is not negligible: directions change by more than
-     * 1.5 dB (the flight-test repeatability of §5.2) between sea level and
-     * 15000 ft although every dimensional flight parameter is the same.
-     * The seed's rise of the maximum (Figs. 5.33-5.34) is not reproduced on
-     * this model: see the report (the isolated effects below are). */
-    double dmax = 0;
-    for (int i = 0; i < all[0].n; i++) dmax = fmax(dmax, fabs(all[2].lv[i] - all[0].lv[i]));
-    printf("  largest change of BVISPL over the hemisphere, sea level -> 15000 ft: %.2f dB\n", dmax);
+    /* Figs. 5.33-5.34: BVI levels increase with altitude, although every
+     * dimensional flight parameter is the same; and the change is not an
+     * offset (directions change by more than the 1.5 dB flight-test
+     * repeatability of §5.2, and by different amounts). The seed's shift of
+     * the hot spot from the retreating towards the advancing side is
+     * reported, not asserted (printed above). */
+    for (int a = 1; a < 3; a++) assert_true(all[a].max_db > all[a - 1].max_db);
+    double dmax = 0, dmin = INFINITY;
+    for (int i = 0; i < all[0].n; i++) {
+        double d = all[2].lv[i] - all[0].lv[i];
+        dmax = fmax(dmax, fabs(d)), dmin = fmin(dmin, fabs(d));
+    }
+    printf("  BVISPL change over the hemisphere, sea level -> 15000 ft: %.2f to %.2f dB (abs)\n", dmin, dmax);
     assert_true(dmax > 1.5);
+    assert_true(dmax - dmin > 1.5);
 
     /* Appendix B: each governing parameter alone, at the 7500 and 15000 ft values */
     const char *iso[4] = {"mu", "mach_hover", "ct", "lambda"};
