@@ -365,6 +365,16 @@ await step('hemisphere flight input: POST /predict with a flight, the trimmed co
   assert.equal(await page.locator('#hemi-used').getAttribute('aria-live'), 'polite');
   await page.waitForFunction((n) => document.querySelectorAll('#hemi-plot-a path.band').length === n, expectedBands(a.body.levels_db, 2));
   console.log(`        ${used.replace(/\s+/g, ' ')}`);
+  // beyond the points: the extrapolation selector goes into the request, the answer's mode into the caption
+  assert.equal(a.req.extrapolation, 'auto', 'the extrapolation selector, default auto');
+  await page.selectOption('#hemi-extrapolation', 'trend');
+  await expectRequest(() => answers.some((x) => x.req.extrapolation === 'trend' && x.status === 200), 'extrapolation trend sent', 15000);
+  const t = answers.filter((x) => x.req.extrapolation === 'trend').at(-1);
+  assert.equal(t.body.extrapolation.mode, 'trend');
+  assert.deepEqual(t.body.extrapolation.held, [], 'trend holds nothing');
+  if (t.body.extrapolated) {
+    await page.waitForFunction(() => /\(trend: every parameter follows the trend\)/.test(document.querySelector('#view-hemisphere').textContent), null, { timeout: 10000 });
+  }
   await shot(page, 'hemisphere-flight');
   assertClean(page, 'hemisphere flight');
   await page.close();

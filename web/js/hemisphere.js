@@ -13,7 +13,7 @@ import { mountMeasured } from './measured.js';
 
 export function mountHemisphere(root) {
   const ui = {};
-  const opts = { metric: 'bvispl', via: 'hemisphere', estimator: 'auto', step: 0, azStep: 15, elStep: 15, samples: 256, radius: 0, input: 'condition', convParam: 'lambda' };
+  const opts = { metric: 'bvispl', via: 'hemisphere', estimator: 'auto', extrapolation: 'auto', step: 0, azStep: 15, elStep: 15, samples: 256, radius: 0, input: 'condition', convParam: 'lambda' };
   let observers = [];
   let compare = false, methodB = 'physics';
   let seq = 0;
@@ -26,6 +26,10 @@ export function mountHemisphere(root) {
     ['nearest', 'nearest point'], ['neural', 'neural network']],
     { value: opts.estimator, id: 'hemi-estimator', onChange: (v) => { opts.estimator = v; redraw(); } });
   estSel.el.hidden = true;
+  const extSel = selectField('Beyond the points', [['auto', 'auto (per parameter, tested on the hull\'s vertices)'], ['hold', 'hold the parameters at the nearest boundary'],
+    ['trend', 'carry the estimator\'s trend on']],
+    { value: opts.extrapolation, id: 'hemi-extrapolation', onChange: (v) => { opts.extrapolation = v; redraw(); } });
+  extSel.el.hidden = true;
   // input mode: the four governing parameters, or a dimensional flight trimmed by POST /predict
   const inputRow = h('fieldset.radio-row#hemi-input', h('legend', 'Input'),
     ...[['condition', 'condition (μ, M_H, C_T, λ)'], ['flight', 'flight (airspeed, path, mass, rpm, atmosphere)']].map(([v, t]) => {
@@ -42,6 +46,7 @@ export function mountHemisphere(root) {
     flightEd.el.hidden = !flight;
     viaSel.select.disabled = flight; // a flight is trimmed by /predict only
     estSel.el.hidden = !(flight || opts.via === 'predict');
+    extSel.el.hidden = estSel.el.hidden;
   }
   const stepSel = selectField('Band width', [[0, 'auto'], [1, '1 dB'], [2, '2 dB'], [3, '3 dB'], [5, '5 dB']],
     { value: 0, id: 'hemi-band', onChange: (v) => { opts.step = +v; render(); } });
@@ -92,7 +97,7 @@ export function mountHemisphere(root) {
       'advancing side (φ 90°) on the right, straight down (θ 90°) at the centre; rings are elevations, spokes azimuths. ' +
       'Click an observer (or anywhere on the map) for its time history.'),
     h('div.card',
-      h('div.controls', modelSel.el, metricSel.el, viaSel.el, estSel.el, stepSel.el, azF.el, elF.el, nF.el, rF.el),
+      h('div.controls', modelSel.el, metricSel.el, viaSel.el, estSel.el, extSel.el, stepSel.el, azF.el, elF.el, nF.el, rF.el),
       h('div.controls', dsSel.el, condSel.el),
       inputRow, edA.el, flightEd.el,
       h('div.controls', h('label.inline', { for: 'hemi-compare' }, cmpBox, 'Side by side: a second condition or method'), computeBtn)),
@@ -116,8 +121,9 @@ export function mountHemisphere(root) {
       return ['/hemisphere', { method: 'conventional', hemispheres: measured.selected(), parameter: opts.convParam, condition: { ...cond },
         ...grid, metric }];
     }
-    if (flight) return ['/predict', { model_id: state.modelId, flight, estimator: opts.estimator, samples: opts.samples, ...grid }];
-    if (opts.via === 'predict') return ['/predict', { ...base, estimator: opts.estimator, samples: opts.samples, ...grid }];
+    const est = { estimator: opts.estimator, extrapolation: opts.extrapolation, samples: opts.samples };
+    if (flight) return ['/predict', { model_id: state.modelId, flight, ...est, ...grid }];
+    if (opts.via === 'predict') return ['/predict', { ...base, ...est, ...grid }];
     return ['/hemisphere', { ...base, ...grid, samples: opts.samples }];
   }
 
@@ -131,7 +137,9 @@ export function mountHemisphere(root) {
       const resp = await post(path, body, { signal: ctl.signal });
       if (my !== seq) return;
       pn.resp = resp;
-      const extra = resp.extrapolated ? ' — extrapolated beyond the identified points' : '';
+      const held = resp.extrapolated && resp.extrapolation ? resp.extrapolation.held : [];
+      const extra = resp.extrapolated ? ' — extrapolated beyond the identified points' +
+        (resp.extrapolation ? ` (${resp.extrapolation.mode}: ${held.length ? `held ${held.join(', ')}` : 'every parameter follows the trend'})` : '') : '';
       pn.info.textContent = `${path}${method === 'conventional' ? ` (conventional, hemispheres ${body.hemispheres.join(', ')}, ${resp.metric || body.metric})` : ''}: ` +
         `${resp.elevation_deg.length} × ${resp.azimuth_deg.length} directions at r = ${fmt(resp.radius_m ?? opts.radius)} m` +
         (resp.estimator ? `, estimator ${resp.estimator}` : '') + extra;
