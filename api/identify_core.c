@@ -127,6 +127,8 @@ void identify_solver_free(identify_solver *s)
     free(s->basis);
     free(s->norms);
     free(s->q);
+    free(s->off);
+    free(s->obs_off);
     free(s);
 }
 
@@ -150,10 +152,12 @@ identify_solver *identify_solver_alloc(const api_rotor *rotor, identify_cond *co
     s->ws = calloc((size_t)ncond, sizeof *s->ws);
     s->shift = calloc((size_t)ncond, sizeof *s->shift);
     s->basis = malloc(sizeof(double) * s->rows * (size_t)(s->nharm + 5));
-    s->norms = malloc(sizeof(double) * (nobs + 1));
+    s->norms = calloc(2 * nobs + 1, sizeof(double));
     s->q = malloc(sizeof(double) * (size_t)effects_param_count());
+    s->off = malloc(sizeof(size_t) * (size_t)(ncond + 1));
+    s->obs_off = malloc(sizeof(int) * (size_t)(ncond + 1));
     if (s->nharm) s->lin = fit_linear_alloc((int)s->rows, s->nharm);
-    if (!s->ws || !s->shift || !s->basis || !s->norms || !s->q || (s->nharm && !s->lin)) {
+    if (!s->ws || !s->shift || !s->basis || !s->norms || !s->q || !s->off || !s->obs_off || (s->nharm && !s->lin)) {
         identify_solver_free(s);
         return snprintf(err, n, "out of memory for the solver"), NULL;
     }
@@ -162,10 +166,14 @@ identify_solver *identify_solver_alloc(const api_rotor *rotor, identify_cond *co
     s->meas = s->model + s->rows;
     s->roww = s->meas + s->rows;
     s->target = s->roww + s->rows;
-
+    s->shifts = s->norms + nobs;
 
     size_t off = 0;
+    int ko = 0;
     for (int c = 0; c < ncond; c++) {
+        s->off[c] = off;
+        s->obs_off[c] = ko;
+        ko += conds[c].nobs;
         identify_cond *C = &conds[c];
         engine_options opt = {0};
         opt.samples = C->samples;
@@ -176,7 +184,6 @@ identify_solver *identify_solver_alloc(const api_rotor *rotor, identify_cond *co
         }
         size_t m = (size_t)C->nobs * (size_t)C->samples;
         memcpy(s->meas + off, C->meas, sizeof(double) * m);
-        fit_row_weights(C->w, C->nobs, C->samples, s->roww + off);
         off += m;
     }
     return s;
@@ -192,6 +199,7 @@ static void align_condition(identify_solver *s, int c, size_t off)
         double sh = 0;
         fit_best_shift(s->shift[c], C->meas + k, s->model + off + k, &sh, NULL, NULL);
         fit_shift_apply(s->shift[c], C->meas + k, sh, s->meas + off + k);
+        s->shifts[s->obs_off[c] + o] = sh;
     }
 }
 
@@ -239,6 +247,8 @@ double identify_solver_error(identify_solver *s, const double *params, const uns
     double *q = s->q;
     memcpy(q, params, sizeof(double) * (size_t)effects_param_count());
     solve = solve && s->nharm > 0;
+    for (int c = 0; c < s->ncond; c++) /* the weights as they are now */
+        fit_row_weights(s->conds[c].w, s->conds[c].nobs, s->conds[c].samples, s->roww + s->off[c]);
     if (solve)
         for (int j = 0; j < s->nharm; j++) q[s->harm0 + j] = 0;
     if (evaluate_all(s, q, effects, solve)) return NAN;

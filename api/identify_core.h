@@ -1,9 +1,11 @@
-/* identify_core.h — the pieces of identification that diagnostics reuse:
+/* identify_core.h — the pieces of identification shared by the job
+ * (api/identify_run.c: one solver per thread and set of conditions) and
+ * diagnostics (api/diagnose.c):
  * a dataset condition loaded into engine terms (observers, measured
  * revolutions resampled to the fit's sample count, weights, noise), and a
  * solver that evaluates a parameter vector on a set of conditions with the
- * loading harmonics solved by linear least squares (engine/fit.h), as the
- * identification job's trial does, and can re-fit the nonlinear parameters
+ * loading harmonics solved by linear least squares (engine/fit.h) — the
+ * identification job's trial — and can re-fit the nonlinear parameters
  * by a short warm-started Nelder-Mead (the confirmation re-fit of
  * GET /models/{id}/diagnose).
  *
@@ -51,6 +53,9 @@ typedef struct {
     double *model;             /* [rows] the model of the last evaluation */
     double *meas;              /* [rows] the measurement (aligned for unknown phase) */
     double *roww, *target, *norms; /* scratch; norms [sum nobs] per observer of the last call */
+    double *shifts;            /* [sum nobs] delays of the last alignment, samples (0: known phase) */
+    size_t *off;               /* [ncond] first row of each condition */
+    int *obs_off;              /* [ncond] first observer of each condition in norms, shifts */
     double *q;                 /* [effects_param_count()] scratch parameter vector */
     long evaluations;
 } identify_solver;
@@ -66,7 +71,11 @@ void identify_solver_free(identify_solver *s);
  * the loading harmonics are solved first (written into solved, which may be
  * NULL; solved may equal params); 0: params are used as given. Unknown-phase
  * records are aligned to the model (align = 1) or kept as last aligned.
- * s->model holds the model afterwards. NAN on an engine failure. */
+ * The observer weights are read from the conditions at each call (a caller
+ * may change them between calls, as the Pareto front does). s->model,
+ * s->meas (aligned), s->norms and s->shifts hold the call's model,
+ * measurement, per-observer norms and delays afterwards. NAN on an engine
+ * failure. */
 double identify_solver_error(identify_solver *s, const double *params, const unsigned char *effects, int solve,
                              int align, double *solved);
 

@@ -39,13 +39,6 @@
 
 typedef identify_cond id_cond; /* api/identify_core.h */
 
-/* What one thread needs to evaluate a trial on one condition. */
-typedef struct {
-    engine_workspace *ws;
-    fit_shift_workspace *shift;
-    double *rest, *model, *target, *shifted, *norms, *shifts;
-} id_slot;
-
 typedef struct {
     /* problem */
     api_rotor rotor;
@@ -58,12 +51,11 @@ typedef struct {
     double *lo, *hi;           /* search-space bounds (log10 for logscale parameters) */
     unsigned char *logscale;   /* [nsearch]: searched as log10 (positive, spanning decades: r0, Cv) */
     int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
-    /* per thread */
-    int nthreads;
-    id_slot *slots;            /* [nthreads * ncond] */
+    /* per thread: one solver (api/identify_core.h) per set of conditions
+     * identified together (per_condition: each condition; shared: all) */
+    int nthreads, nsets;
+    identify_solver **solv;    /* [nthreads * nsets] */
     double **params;           /* [nthreads] full vectors */
-    fit_linear_workspace **lin;/* [nthreads] */
-    double **basis, **target, **roww; /* [nthreads] stacked for the active set */
     long evaluations;
     volatile int abort;        /* set by the monitor: cancel requested or shutdown */
     /* Pareto front between two observer groups (seed §3.1.2) */
@@ -125,74 +117,41 @@ static int choose_search(id_problem *P, const json_t *search)
     return 0;
 }
 
-static int slots_alloc(id_problem *P, char *err, size_t n)
+static int solvers_alloc(id_problem *P, char *err, size_t n)
 {
-    size_t nt = (size_t)P->nthreads, nc = (size_t)P->ncond;
-    P->slots = calloc(nt * nc, sizeof *P->slots);
+    size_t nt = (size_t)P->nthreads;
+    P->nsets = P->shared ? 1 : P->ncond;
+    P->solv = calloc(nt * (size_t)P->nsets, sizeof *P->solv);
     P->params = calloc(nt, sizeof *P->params);
-    P->lin = calloc(nt, sizeof *P->lin);
-    P->basis = calloc(nt * 3, sizeof *P->basis);
-    if (!P->slots || !P->params || !P->lin || !P->basis) return snprintf(err, n, "out of memory"), -1;
-    P->target = P->basis + nt;
-    P->roww = P->target + nt;
-    size_t rows = 0;
-    for (size_t c = 0; c < nc; c++) rows += (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
-    size_t rows_max = P->shared ? rows : 0;
-    for (size_t c = 0; c < nc && !P->shared; c++) {
-        size_t r = (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
-        if (r > rows_max) rows_max = r;
-    }
+    if (!P->solv || !P->params) return snprintf(err, n, "out of memory"), -1;
     for (size_t t = 0; t < nt; t++) {
         P->params[t] = malloc(sizeof(double) * (size_t)effects_param_count());
-        P->lin[t] = fit_linear_alloc((int)rows_max, P->nharm);
-        P->basis[t] = malloc(sizeof(double) * rows_max * (size_t)P->nharm);
-        P->target[t] = malloc(sizeof(double) * rows_max);
-        P->roww[t] = malloc(sizeof(double) * rows_max);
-        if (!P->params[t] || !P->lin[t] || !P->basis[t] || !P->target[t] || !P->roww[t])
-            return snprintf(err, n, "out of memory for the identification workspaces"), -1;
-        for (size_t c = 0; c < nc; c++) {
-            id_cond *C = &P->conds[c];
-            id_slot *s = &P->slots[t * nc + c];
-            engine_options opt = {0};
-            opt.samples = C->samples;
-            s->ws = engine_workspace_alloc(&P->rotor.r, C->xyz, C->nobs, &opt, err, n);
-            size_t m = (size_t)C->nobs * (size_t)C->samples;
-            s->rest = malloc(sizeof(double) * m * 4);
-            s->norms = malloc(sizeof(double) * (size_t)C->nobs * 2);
-            if (!s->ws || !s->rest || !s->norms) return err[0] ? -1 : (snprintf(err, n, "out of memory"), -1);
-            s->model = s->rest + m;
-            s->target = s->model + m;
-            s->shifted = s->target + m;
-            s->shifts = s->norms + C->nobs;
-            if (C->unknown_phase && !(s->shift = fit_shift_alloc(C->samples, err, n))) return -1;
+        if (!P->params[t]) return snprintf(err, n, "out of memory for the identification workspaces"), -1;
+        for (int k = 0; k < P->nsets; k++) {
+            int c0 = P->shared ? 0 : k, nc = P->shared ? P->ncond : 1;
+            identify_solver *sv = identify_solver_alloc(&P->rotor, P->conds + c0, nc, P->p, P->effects, err, n);
+            if (!sv) return -1;
+            P->solv[t * (size_t)P->nsets + (size_t)k] = sv;
         }
     }
     return 0;
 }
 
+/* Thread t's solver for the set that starts at condition c0, and the set of condition c. */
+static identify_solver *solver_of(const id_problem *P, int t, int c0)
+{
+    return P->solv[(size_t)t * (size_t)P->nsets + (size_t)(P->shared ? 0 : c0)];
+}
+
 static void problem_free(id_problem *P)
 {
-    size_t nt = (size_t)P->nthreads, nc = (size_t)P->ncond;
-    for (size_t t = 0; P->slots && t < nt; t++) {
-        for (size_t c = 0; c < nc; c++) {
-            id_slot *s = &P->slots[t * nc + c];
-            engine_workspace_free(s->ws);
-            fit_shift_free(s->shift);
-            free(s->rest);
-            free(s->norms);
-        }
+    size_t nt = (size_t)P->nthreads;
+    for (size_t t = 0; t < nt; t++) {
+        for (int k = 0; P->solv && k < P->nsets; k++) identify_solver_free(P->solv[t * (size_t)P->nsets + (size_t)k]);
         if (P->params) free(P->params[t]);
-        if (P->lin) fit_linear_free(P->lin[t]);
-        if (P->basis) {
-            free(P->basis[t]);
-            free(P->target[t]);
-            free(P->roww[t]);
-        }
     }
-    free(P->slots);
+    free(P->solv);
     free(P->params);
-    free(P->lin);
-    free(P->basis);
     for (int c = 0; P->group && c < P->ncond; c++) free(P->group[c]);
     free(P->group);
     for (int c = 0; c < P->ncond; c++) identify_cond_free(&P->conds[c]);
@@ -220,111 +179,20 @@ static double to_search(const id_problem *P, int i, double v)
 
 /* ---- one trial ---- */
 
-/* The pressure without the loading harmonics, and the basis, for one condition. */
-static int trial_prepare(id_problem *P, int t, int c, const double *params, const double **basis)
+/* Error of x on the active conditions [c0, c1) (one set): the full vector
+ * from the base and the searched coordinates, the harmonics solved jointly
+ * by thread t's solver (unknown-phase records aligned to the nominal model
+ * first, then to the solved one); the solved vector into full (may be NULL).
+ * Thread t's workspaces only. */
+static double trial_error(id_problem *P, int t, int c0, int c1, const double *x, double *full)
 {
-    id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
-    id_cond *C = &P->conds[c];
-    double *q = P->params[t];
-    if (q != params) memcpy(q, params, sizeof(double) * (size_t)effects_param_count());
-    for (int k = 0; k < P->nharm; k++) q[P->harm0 + k] = 0;
-    engine_result r;
-    char err[256];
-    if (engine_evaluate(s->ws, &C->cond, q, P->effects, &r, err, sizeof err)) return -1;
-    memcpy(s->rest, r.pressure_pa, sizeof(double) * (size_t)C->nobs * (size_t)C->samples);
-    int nb = 0;
-    if (engine_loading_basis(s->ws, &C->cond, q, P->effects, basis, &nb, err, sizeof err) || nb < P->nharm)
-        return -1;
-    return 0;
-}
-
-/* Unknown phase: each record delayed to best match the slot's model
- * (circular cross-correlation), into s->shifted; delays in s->shifts. */
-static void align_records(const id_cond *C, id_slot *s)
-{
-    for (int o = 0; o < C->nobs; o++) {
-        size_t k = (size_t)o * (size_t)C->samples;
-        double sh = 0;
-        fit_best_shift(s->shift, C->meas + k, s->model + k, &sh, NULL, NULL);
-        s->shifts[o] = sh;
-        fit_shift_apply(s->shift, C->meas + k, sh, s->shifted + k);
-    }
-}
-
-/* Error of x on the active conditions [c0, c1): harmonics solved jointly,
- * writes the solved harmonics into coef. Thread t's workspaces only. */
-static double trial_error(id_problem *P, int t, int c0, int c1, const double *x, double *coef)
-{
+    (void)c1;
     double *q = P->params[t];
     memcpy(q, P->base, sizeof(double) * (size_t)effects_param_count());
     for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = to_param(P, i, x[i]);
-    size_t rows = 0;
-    for (int c = c0; c < c1; c++) rows += (size_t)P->conds[c].nobs * (size_t)P->conds[c].samples;
-    double *B = P->basis[t], *y = P->target[t], *w = P->roww[t];
-    for (int pass = 0; pass < 2; pass++) {
-        size_t off = 0;
-        int any_unknown = 0;
-        for (int c = c0; c < c1; c++) {
-            id_cond *C = &P->conds[c];
-            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
-            size_t m = (size_t)C->nobs * (size_t)C->samples;
-            if (pass == 0) {
-                const double *basis;
-                if (trial_prepare(P, t, c, q, &basis)) return 1e300;
-                for (int j = 0; j < P->nharm; j++)
-                    for (size_t i = 0; i < m; i++) B[(size_t)j * rows + off + i] = basis[(size_t)j * m + i];
-                if (C->unknown_phase) {
-                    /* unknown phase: align each record first to the model with the
-                     * nominal harmonics (T0 = 1, ...), so the least squares does not
-                     * fit harmonics to misaligned records (which cancels the signal) */
-                    for (size_t i = 0; i < m; i++) {
-                        double v = s->rest[i];
-                        for (int j = 0; j < P->nharm; j++) v += P->base[P->harm0 + j] * basis[(size_t)j * m + i];
-                        s->model[i] = v;
-                    }
-                    align_records(C, s);
-                } else {
-                    for (size_t i = 0; i < m; i++) s->shifted[i] = C->meas[i];
-                }
-            }
-            any_unknown |= C->unknown_phase;
-            for (size_t i = 0; i < m; i++) y[off + i] = s->shifted[i] - s->rest[i];
-            fit_row_weights(C->w, C->nobs, C->samples, w + off);
-            off += m;
-        }
-        if (fit_linear_solve(P->lin[t], B, y, w, P->p, coef, NULL)) return 1e300;
-        /* the model of each condition with these harmonics */
-        off = 0;
-        for (int c = c0; c < c1; c++) {
-            id_cond *C = &P->conds[c];
-            id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
-            size_t m = (size_t)C->nobs * (size_t)C->samples;
-            for (size_t i = 0; i < m; i++) {
-                double v = s->rest[i];
-                for (int j = 0; j < P->nharm; j++) v += coef[j] * B[(size_t)j * rows + off + i];
-                s->model[i] = v;
-            }
-            off += m;
-        }
-        if (!any_unknown || pass == 1) break;
-        /* unknown phase: align each measurement to the solved model, then solve again */
-        for (int c = c0; c < c1; c++) {
-            id_cond *C = &P->conds[c];
-            if (C->unknown_phase) align_records(C, &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c]);
-        }
-    }
-    double err = 0;
-    for (int c = c0; c < c1; c++) {
-        id_cond *C = &P->conds[c];
-        id_slot *s = &P->slots[(size_t)t * (size_t)P->ncond + (size_t)c];
-        for (int o = 0; o < C->nobs; o++) {
-            size_t k = (size_t)o * (size_t)C->samples;
-            s->norms[o] = fit_pnorm(s->model + k, s->shifted + k, C->samples, P->p);
-        }
-        err += fit_combined(s->norms, C->w, C->nobs);
-    }
+    double e = identify_solver_error(solver_of(P, t, c0), q, P->effects, 1, 1, full);
     __atomic_add_fetch(&P->evaluations, 1, __ATOMIC_RELAXED);
-    return isfinite(err) ? err : 1e300;
+    return isfinite(e) ? e : 1e300;
 }
 
 /* ---- a generation on all threads ---- */
@@ -339,9 +207,8 @@ typedef struct {
 static void *gen_run(void *arg)
 {
     gen_task *g = arg;
-    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
     for (int i = g->t; i < g->n; i += g->nt)
-        g->err[i] = g->P->abort ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, coef);
+        g->err[i] = g->P->abort ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, NULL);
     return NULL;
 }
 
@@ -391,22 +258,26 @@ static void *ckpt_make(const id_problem *P, int cond_index, int ndone, const dou
 
 /* ---- the fit report of one point ---- */
 
+/* From thread 0's solver after report_eval of condition c's set. */
 static json_t *point_report(id_problem *P, int c, double err)
 {
     id_cond *C = &P->conds[c];
-    id_slot *s = &P->slots[c];
+    const identify_solver *sv = solver_of(P, 0, c);
+    int ci = P->shared ? c : 0;
+    const double *model = sv->model + sv->off[ci], *meas = sv->meas + sv->off[ci];
+    const double *shifts = sv->shifts + sv->obs_off[ci];
     json_t *obs = json_array();
     double floor2 = 0;
     int nfloor = 0;
     for (int o = 0; o < C->nobs; o++) {
         size_t k = (size_t)o * (size_t)C->samples;
         fit_report r;
-        fit_observer_report_blades(s->model + k, s->shifted + k, C->samples, C->period_s, P->blades, P->p, &r);
+        fit_observer_report_blades(model + k, meas + k, C->samples, C->period_s, P->blades, P->p, &r);
         json_t *j = json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "label", C->olabel[o], "azimuth_deg",
                               C->az[o], "elevation_deg", C->el[o], "pnorm_pa", r.pnorm, "d_oaspl_db", r.d_oaspl_db,
                               "d_bvispl_db", r.d_bvispl_db, "d_lfspl_db", r.d_lfspl_db, "d_peak_to_peak_pa",
                               r.d_peak_to_peak_pa, "d_dba", r.d_dba, "correlation", r.corr);
-        if (C->unknown_phase) json_object_set_new(j, "shift_s", json_real(s->shifts[o] * C->period_s / C->samples));
+        if (C->unknown_phase) json_object_set_new(j, "shift_s", json_real(shifts[o] * C->period_s / C->samples));
         if (C->noise[o] > 0) {
             json_object_set_new(j, "noise_pa", json_real(C->noise[o]));
             floor2 += C->noise[o] * C->noise[o];
@@ -419,36 +290,21 @@ static json_t *point_report(id_problem *P, int c, double err)
     return rep;
 }
 
-/* Re-evaluates the final parameters on thread 0 so its slots hold the model. */
+/* The final parameters of the set [c0, c1) with their harmonics into full. */
 static double final_eval(id_problem *P, int c0, int c1, const double *x, double *full)
 {
-    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
-    double e = trial_error(P, 0, c0, c1, x, coef);
-    memcpy(full, P->base, sizeof(double) * (size_t)effects_param_count());
-    for (int i = 0; i < P->nsearch; i++) full[P->search[i]] = to_param(P, i, x[i]);
-    for (int j = 0; j < P->nharm; j++) full[P->harm0 + j] = coef[j];
-    return e;
+    return trial_error(P, 0, c0, c1, x, full);
 }
 
-/* Evaluates the full parameter vector directly on condition c (thread 0's
- * slot), aligning unknown-phase records, and returns its error. */
+/* The full parameter vector evaluated as it is on condition c's set
+ * (thread 0's solver), unknown-phase records aligned; returns condition c's
+ * error, and the solver holds the set's model, aligned records and norms. */
 static double report_eval(id_problem *P, int c, const double *full)
 {
-    id_cond *C = &P->conds[c];
-    id_slot *s = &P->slots[c];
-    engine_result r;
-    char err[256];
-    if (engine_evaluate(s->ws, &C->cond, full, P->effects, &r, err, sizeof err)) return NAN;
-    size_t m = (size_t)C->nobs * (size_t)C->samples;
-    memcpy(s->model, r.pressure_pa, sizeof(double) * m);
-    if (C->unknown_phase) align_records(C, s);
-    else memcpy(s->shifted, C->meas, sizeof(double) * m);
-    for (int o = 0; o < C->nobs; o++) {
-        size_t k = (size_t)o * (size_t)C->samples;
-        if (!C->unknown_phase) s->shifts[o] = 0;
-        s->norms[o] = fit_pnorm(s->model + k, s->shifted + k, C->samples, P->p);
-    }
-    return fit_combined(s->norms, C->w, C->nobs);
+    identify_solver *sv = solver_of(P, 0, c);
+    if (!isfinite(identify_solver_error(sv, full, P->effects, 0, 1, NULL))) return NAN;
+    int ci = P->shared ? c : 0;
+    return fit_combined(sv->norms + sv->obs_off[ci], P->conds[c].w, P->conds[c].nobs);
 }
 
 typedef struct {
@@ -459,8 +315,7 @@ typedef struct {
 static double nm_f(const double *x, void *ud)
 {
     nm_ud *u = ud;
-    double coef[2 * EFFECTS_HARMONICS + 2 + 64];
-    return u->P->abort ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, coef);
+    return u->P->abort ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, NULL);
 }
 
 /* ---- local refinement from several swarm minima, in parallel ----
@@ -557,11 +412,13 @@ static void group_errors(id_problem *P, int c0, int c1, const double *full, cons
 {
     *ea = *eb = 0;
     size_t off = 0;
+    report_eval(P, c0, full); /* the whole set at once */
+    const identify_solver *sv = solver_of(P, 0, c0);
     for (int c = c0; c < c1; c++) {
         id_cond *C = &P->conds[c];
-        report_eval(P, c, full);
+        const double *norms = sv->norms + sv->obs_off[P->shared ? c : 0];
         for (int o = 0; o < C->nobs; o++) {
-            double e = P->slots[c].norms[o] * w0[off + (size_t)o];
+            double e = norms[o] * w0[off + (size_t)o];
             if (P->group[c][o] == 1) *ea += e;
             else if (P->group[c][o] == 2) *eb += e;
         }
@@ -768,8 +625,7 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
 {
     double *err = NULL;
     if (P->nsearch == 0) { /* only the linear harmonics: one solve */
-        double coef[2 * EFFECTS_HARMONICS + 2 + 64];
-        *best_e = trial_error(P, 0, c0, c1, best_x, coef);
+        *best_e = trial_error(P, 0, c0, c1, best_x, NULL);
         return 0;
     }
     pso_workspace *ps = *psp;
@@ -869,7 +725,7 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
     if (!rq) snprintf(err, sizeof err, "the job's request is unreadable");
     if (!rc) {
         P.nthreads = threads_for_job(ctx, c);
-        rc = slots_alloc(&P, err, sizeof err);
+        rc = solvers_alloc(&P, err, sizeof err);
     }
     if (rc) {
         db_job_finish_ids(c, job->id, env->owner, "failed", NULL, err, 0, dataset_id);
