@@ -11,6 +11,7 @@
  * factors applied, the target's rotor, parent = the base; its report lists
  * the factors, their residuals and the target it was tuned to. */
 #include "api/handlers.h"
+#include "api/points.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/estimate.h"
@@ -20,57 +21,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define COMBINE_MAX_POINTS 2000
-
-typedef struct {
-    int n, cap, np;
-    double *g;      /* [n][4] governing parameters */
-    double *p;      /* [n][np] full parameter vectors */
-    char (*label)[64];
-} point_set;
-
-static int points_cb(const db_point_row *r, void *ud)
+static int load_points(db_conn *c, long long model, api_point_set *s, const char *field, api_response *res)
 {
-    point_set *s = ud;
-    if (s->n >= COMBINE_MAX_POINTS) return 1;
-    if (s->n == s->cap) {
-        int cap = s->cap ? 2 * s->cap : 16;
-        double *g = realloc(s->g, sizeof(double) * 4 * (size_t)cap), *p = NULL;
-        if (g) s->g = g;
-        p = g ? realloc(s->p, sizeof(double) * (size_t)s->np * (size_t)cap) : NULL;
-        if (p) s->p = p;
-        char (*l)[64] = p ? realloc(s->label, sizeof *s->label * (size_t)cap) : NULL;
-        if (!l) return 1;
-        s->label = l;
-        s->cap = cap;
-    }
-    double *g = s->g + 4 * (size_t)s->n, *p = s->p + (size_t)s->np * (size_t)s->n;
-    g[0] = r->mu, g[1] = r->mach_hover, g[2] = r->ct, g[3] = r->lambda;
-    effects_defaults(p, NULL);
-    json_t *pj = r->params_json ? json_loads(r->params_json, 0, NULL) : NULL;
-    api_response tmp = {0};
-    api_params_parse(pj, "params", p, &tmp);
-    api_response_clear(&tmp);
-    json_decref(pj);
-    snprintf(s->label[s->n], sizeof s->label[0], "%s", r->label ? r->label : "");
-    s->n++;
-    return 0;
-}
-
-static void set_free(point_set *s)
-{
-    free(s->g);
-    free(s->p);
-    free(s->label);
-}
-
-static int load_points(db_conn *c, long long model, point_set *s, const char *field, api_response *res)
-{
-    s->np = effects_param_count();
     db_model_row m = {0};
     if (db_model_get(c, model, &m) != DB_OK) return api_problem(res, API_P_NOT_FOUND, field, "no model %lld", model);
     db_model_clear(&m);
-    db_point_list(c, model, points_cb, s);
+    if (api_point_set_load(c, model, s))
+        return api_problem(res, API_P_INTERNAL, field, "the points of model %lld could not be read", model);
     if (s->n == 0) return api_problem(res, API_P_VALIDATION, field, "model %lld has no identified points", model);
     return 0;
 }
@@ -101,13 +58,13 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         return api_problem(res, API_P_VALIDATION, "estimator", "estimator must be nearest, linear or rbf");
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
-    point_set B = {0}, T = {0};
+    api_point_set B = {0}, T = {0};
     int rc = load_points(c, base, &B, "base_model_id", res) || load_points(c, target, &T, "target_model_id", res);
     estimate_model *em = NULL;
     char err[256] = "";
     if (!rc) {
         /* normalise each governing parameter's scale: the estimator does; nearest uses raw distances */
-        em = estimate_fit((estimate_method)method, B.g, B.p, B.n, 4, B.np, NULL, err, sizeof err);
+        em = estimate_fit((estimate_method)method, B.x, B.y, B.n, 4, B.np, NULL, err, sizeof err);
         if (!em) rc = api_problem(res, API_P_VALIDATION, "estimator", "cannot fit the base model's points: %s", err);
     }
     json_t *factors = json_object(), *fits = json_array();
@@ -118,11 +75,11 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     int extrapolated_any = 0;
     for (int k = 0; !rc && k < T.n; k++) {
         int ex = 0;
-        if (estimate_eval(em, T.g + 4 * (size_t)k, be + (size_t)B.np * (size_t)k, &ex, err, sizeof err))
+        if (estimate_eval(em, T.x + 4 * (size_t)k, be + (size_t)B.np * (size_t)k, &ex, err, sizeof err))
             rc = api_problem(res, API_P_VALIDATION, "estimator", "cannot estimate at the target's point %d: %s", k, err);
         extrapolated_any |= ex;
         for (int j = 0; !rc && j < np; j++) {
-            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.p[(size_t)T.np * (size_t)k + (size_t)idx[j]];
+            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
             bt[j] += bv * tv;
             bb[j] += bv * bv;
         }
@@ -137,7 +94,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         f[j] = bt[j] / bb[j];
         double ss = 0, st = 0;
         for (int k = 0; k < T.n; k++) {
-            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.p[(size_t)T.np * (size_t)k + (size_t)idx[j]];
+            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
             ss += (f[j] * bv - tv) * (f[j] * bv - tv);
             st += tv * tv;
         }
@@ -153,12 +110,12 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         db_model_get(c, target, &mt);
         db_point_row *pts = calloc((size_t)B.n, sizeof *pts);
         for (int k = 0; pts && k < B.n; k++) {
-            double *p = B.p + (size_t)B.np * (size_t)k;
+            double *p = B.y + (size_t)B.np * (size_t)k;
             for (int j = 0; j < np; j++) p[idx[j]] *= f[j];
             json_t *pj = api_params_json(p);
             json_t *fit = json_pack("{s:s,s:I,s:I}", "source", "combined", "base_model_id", (json_int_t)base,
                                     "target_model_id", (json_int_t)target);
-            pts[k] = (db_point_row){0, 0, B.g[4 * k], B.g[4 * k + 1], B.g[4 * k + 2], B.g[4 * k + 3], B.label[k],
+            pts[k] = (db_point_row){0, 0, B.x[4 * k], B.x[4 * k + 1], B.x[4 * k + 2], B.x[4 * k + 3], B.label[k],
                                     json_dumps(pj, JSON_COMPACT | JSON_REAL_PRECISION(12)),
                                     json_dumps(fit, JSON_COMPACT), 0};
             json_decref(pj);
@@ -203,7 +160,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     free(bt);
     free(be);
     estimate_free(em);
-    set_free(&B);
-    set_free(&T);
+    api_point_set_free(&B);
+    api_point_set_free(&T);
     return res->status;
 }

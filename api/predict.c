@@ -46,6 +46,7 @@
  * alone. */
 #include "api/compute.h"
 #include "api/interchange.h"
+#include "api/points.h"
 #include "api/handlers.h"
 #include "engine/atmosphere.h"
 #include "engine/effects.h"
@@ -58,7 +59,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PREDICT_MAX_POINTS ESTIMATE_MAX_POINTS
 
 static const char *const governing_names[4] = {"mu", "mach_hover", "ct", "lambda"};
 
@@ -161,55 +161,9 @@ static int condition_or_flight(const json_t *obj, const char *prefix, const engi
     return flight_parse(jf, pf, rotor, f, c, res);
 }
 
-/* ---- the model's points ---- */
-
-typedef struct {
-    int n, cap, np;
-    double *x, *y;
-    long long *id;
-    char (*label)[64];
-    int failed;
-} point_set;
-
-static int point_cb(const db_point_row *p, void *u)
-{
-    point_set *s = u;
-    if (s->n >= PREDICT_MAX_POINTS) return 1;
-    if (s->n == s->cap) {
-        int cap = s->cap ? 2 * s->cap : 16;
-        double *x = realloc(s->x, sizeof(double) * 4 * (size_t)cap);
-        if (x) s->x = x;
-        double *y = realloc(s->y, sizeof(double) * (size_t)s->np * (size_t)cap);
-        if (y) s->y = y;
-        long long *id = realloc(s->id, sizeof(long long) * (size_t)cap);
-        if (id) s->id = id;
-        char(*l)[64] = realloc(s->label, sizeof *s->label * (size_t)cap);
-        if (l) s->label = l;
-        if (!x || !y || !id || !l) return s->failed = 1;
-        s->cap = cap;
-    }
-    double *x = s->x + 4 * (size_t)s->n, *y = s->y + (size_t)s->np * (size_t)s->n;
-    x[0] = p->mu, x[1] = p->mach_hover, x[2] = p->ct, x[3] = p->lambda;
-    effects_defaults(y, NULL);
-    json_t *pj = p->params_json ? json_loads(p->params_json, 0, NULL) : NULL;
-    api_response r = {0};
-    if (api_params_parse(pj, "params", y, &r)) s->failed = 1;
-    api_response_clear(&r);
-    json_decref(pj);
-    s->id[s->n] = p->id;
-    snprintf(s->label[s->n], sizeof s->label[s->n], "%s", p->label ? p->label : "");
-    s->n++;
-    return s->failed;
-}
-
-static void point_set_free(point_set *s)
-{
-    free(s->x), free(s->y), free(s->id), free(s->label);
-}
-
 /* ---- estimation ---- */
 
-static json_t *loo_json(const estimate_model *em, const point_set *ps, const double *spread)
+static json_t *loo_json(const estimate_model *em, const api_point_set *ps, const double *spread)
 {
     const double *loo = estimate_loo(em);
     json_t *rms = json_object(), *per = json_array();
@@ -240,7 +194,7 @@ static json_t *loo_json(const estimate_model *em, const point_set *ps, const dou
  * point's own, at 24 directions (azimuth 0..330 every 30 deg, 15 and 45 deg
  * below the plane) at 10 R, with the request's ambient; BVISPL and OASPL. */
 #define PREDICT_LOO_DB_POINTS 16
-static json_t *loo_db_json(const estimate_model *em, const point_set *ps, const compute_inputs *in)
+static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, const compute_inputs *in)
 {
     const double *loo = estimate_loo(em);
     if (!loo) return NULL;
@@ -334,14 +288,11 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     int np = effects_param_count();
-    point_set ps = {0};
-    ps.np = np;
-    if (db_point_list(c, in->model_id, point_cb, &ps) != DB_OK || ps.failed) {
-        point_set_free(&ps);
+    api_point_set ps;
+    if (api_point_set_load(c, in->model_id, &ps))
         return api_problem(res, API_P_INTERNAL, "model_id", "the points of model %lld could not be read", in->model_id);
-    }
     if (ps.n == 0) {
-        point_set_free(&ps);
+        api_point_set_free(&ps);
         return api_problem(res, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
     }
     /* distinct points decide "auto" */
@@ -360,7 +311,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     char err[256] = "";
     estimate_model *em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, np, &opt, err, sizeof err);
     if (!em) {
-        point_set_free(&ps);
+        api_point_set_free(&ps);
         return api_problem(res, API_P_VALIDATION, "estimator", "the %s estimator failed on model %lld: %s",
                            estimate_method_name((estimate_method)method), in->model_id, err);
     }
@@ -369,7 +320,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     int rc = estimate_eval(em, g, in->params, &extrapolated, err, sizeof err);
     if (rc) {
         estimate_free(em);
-        point_set_free(&ps);
+        api_point_set_free(&ps);
         return api_problem(res, API_P_VALIDATION, "condition", "estimation failed: %s", err);
     }
     double *spread = calloc((size_t)np, sizeof(double));
@@ -405,7 +356,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     }
     free(spread);
     estimate_free(em);
-    point_set_free(&ps);
+    api_point_set_free(&ps);
     return 0;
 }
 
