@@ -328,17 +328,23 @@ static void copy_velocity(bvi_workspace *ws, int kb, int shift)
     }
 }
 
-int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n)
+/* The input checked and its prescribed wake (eqs. 2.28-2.31). */
+static int wake_of(const bvi_input *in, wake_model *wm, char *err, size_t n)
 {
-    if (!ws || !dL)
-        return fail(err, n, "bvi: no workspace or output", 0.0);
     if (input_validate(in, err, n) != 0)
         return -1;
     wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
                       .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
                       .contraction = in->wake_contraction};
+    return wake_init(wm, &wp, err, n);
+}
+
+int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n)
+{
+    if (!ws || !dL)
+        return fail(err, n, "bvi: no workspace or output", 0.0);
     wake_model wm;
-    if (wake_init(&wm, &wp, err, n) != 0)
+    if (wake_of(in, &wm, err, n) != 0)
         return -1;
     ws->have_w = 0;
     int nodes = age_tables(ws, &wm, in);
@@ -373,13 +379,8 @@ int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, do
 {
     if (!ws || !x || !y || !z || !rc)
         return fail(err, n, "bvi: no workspace or output", 0.0);
-    if (input_validate(in, err, n) != 0)
-        return -1;
-    wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
-                      .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
-                      .contraction = in->wake_contraction};
     wake_model wm;
-    if (wake_init(&wm, &wp, err, n) != 0)
+    if (wake_of(in, &wm, err, n) != 0)
         return -1;
     int nodes = ws->nodes;
     double dpsi = 2.0 * M_PI / ws->nazi;
