@@ -173,10 +173,11 @@ static void test_altitude(void **state)
             run("{\"model_id\":1,\"flight\":%s,\"isolate\":\"%s\",\"reference\":{\"flight\":%s}," GRID "}", alt_m[a],
                 iso[k], &one[k][a]);
     }
-    printf("  isolated      max BVISPL: sea level  7500 ft  15000 ft   (change at 15000 ft)\n");
+    printf("  isolated      max BVISPL: sea level  7500 ft  15000 ft   (change at 15000 ft; its direction az, el)\n");
     for (int k = 0; k < 4; k++)
-        printf("  %-10s              %6.2f   %6.2f   %6.2f    %+5.2f dB\n", iso[k], one[k][0].max_db, one[k][1].max_db,
-               one[k][2].max_db, one[k][2].max_db - one[k][0].max_db);
+        printf("  %-10s              %6.2f   %6.2f   %6.2f    %+5.2f dB (%3.0f, %2.0f)\n", iso[k], one[k][0].max_db,
+               one[k][1].max_db, one[k][2].max_db, one[k][2].max_db - one[k][0].max_db, one[k][2].hot_az_deg,
+               one[k][2].hot_el_deg);
     for (int k = 0; k < 4; k++)
         for (int a = 1; a < 3; a++) /* only the named parameter moved */
             for (int j = 0; j < 4; j++)
