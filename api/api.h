@@ -18,6 +18,7 @@
 
 #include <jansson.h>
 #include <stddef.h>
+#include <stdio.h>
 #include "db/db.h"
 
 #define FRAME_VERSION "0.1.0"
@@ -115,6 +116,9 @@ typedef enum {
 int api_problem(api_response *res, api_problem_kind kind, const char *field, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 int api_problem_status(api_problem_kind kind);
+/* Closes m, an open_memstream(buf, len), into res as a text body of
+ * content_type (res owns *buf then): 200, or 500 when the stream failed. */
+int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, api_response *res);
 
 /* Parses a request body: JSON with duplicate keys refused and depth bounded.
  * On failure fills res with a 400 problem naming the position and returns NULL. */

@@ -505,22 +505,22 @@ static double metric_of(const engine_metrics *m, int k)
     }
 }
 
-static char *hemi_csv(const compute_grid *g, int mk, size_t *len)
+/* The grid of metric mk as CSV: a header row of azimuths, a row per elevation. */
+static int hemi_csv(const compute_grid *g, int mk, api_response *res)
 {
-    size_t cap = (size_t)(g->naz + 1) * (size_t)(g->nel + 1) * 16 + 64, n = 0;
-    char *s = malloc(cap);
-    if (!s) return NULL;
-    n += (size_t)snprintf(s + n, cap - n, "elevation_deg");
-    for (int j = 0; j < g->naz; j++) n += (size_t)snprintf(s + n, cap - n, ",%g", g->az[j]);
-    n += (size_t)snprintf(s + n, cap - n, "\n");
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *m = open_memstream(&buf, &len);
+    if (!m) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    fputs("elevation_deg", m);
+    for (int j = 0; j < g->naz; j++) fprintf(m, ",%g", g->az[j]);
+    fputc('\n', m);
     for (int i = 0; i < g->nel; i++) {
-        n += (size_t)snprintf(s + n, cap - n, "%g", g->el[i]);
-        for (int j = 0; j < g->naz; j++)
-            n += (size_t)snprintf(s + n, cap - n, ",%.3f", metric_of(&g->metrics[(size_t)i * g->naz + j], mk));
-        n += (size_t)snprintf(s + n, cap - n, "\n");
+        fprintf(m, "%g", g->el[i]);
+        for (int j = 0; j < g->naz; j++) fprintf(m, ",%.3f", metric_of(&g->metrics[(size_t)i * g->naz + j], mk));
+        fputc('\n', m);
     }
-    *len = n;
-    return s;
+    return api_text_finish(m, &buf, &len, "text/csv; charset=utf-8", res);
 }
 
 int compute_format_needs_harmonics(const char *format)
@@ -537,11 +537,7 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
         if (strcmp(metric, metric_names[i]) == 0) mk = i;
     if (mk < 0) return api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
     if (compute_format_needs_harmonics(format)) return api_interchange_write(format, in, g, b, res);
-    if (format && strcmp(format, "csv") == 0) {
-        res->text = hemi_csv(g, mk, &res->text_len);
-        res->content_type = "text/csv; charset=utf-8";
-        return res->status = res->text ? 200 : api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    }
+    if (format && strcmp(format, "csv") == 0) return hemi_csv(g, mk, res);
     json_t *rows = json_array();
     for (int i = 0; i < g->nel; i++) {
         json_t *row = json_array();

@@ -18,6 +18,19 @@ static const struct {
 
 int api_problem_status(api_problem_kind kind) { return problems[kind].status; }
 
+int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, api_response *res)
+{
+    if (fclose(m) != 0 || !*buf) {
+        free(*buf);
+        *buf = NULL;
+        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    }
+    res->text = *buf;
+    res->text_len = *len;
+    res->content_type = content_type;
+    return res->status = 200;
+}
+
 int api_problem(api_response *res, api_problem_kind kind, const char *field, const char *fmt, ...)
 {
     char detail[1024];

@@ -564,14 +564,7 @@ static int hem_write(const interchange_sphere *s, const xopt *o, const derived *
     char *js = json_dumps(meta, JSON_COMPACT | JSON_REAL_PRECISION(10));
     fprintf(m, "FRAMEMETA %s\n", js ? js : "{}");
     free(js);
-    if (fclose(m) != 0 || !buf) {
-        free(buf);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    }
-    res->text = buf;
-    res->text_len = len;
-    res->content_type = "text/plain; charset=utf-8";
-    return res->status = 200;
+    return api_text_finish(m, &buf, &len, "text/plain; charset=utf-8", res);
 }
 
 /* ---- bands CSV: the evaluated grid itself ---- */
@@ -606,14 +599,7 @@ static int csv_write(const compute_grid *g, const double *e, const xopt *o, cons
             }
             fputc('\n', m);
         }
-    if (fclose(m) != 0 || !buf) {
-        free(buf);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    }
-    res->text = buf;
-    res->text_len = len;
-    res->content_type = "text/csv; charset=utf-8";
-    return res->status = 200;
+    return api_text_finish(m, &buf, &len, "text/csv; charset=utf-8", res);
 }
 
 /* ---- the hooks of /hemisphere and /predict ---- */
