@@ -102,6 +102,24 @@ void db_stmt_done(db_conn *c, int id, sqlite3_stmt *st)
     c->busy[id] = 0;
 }
 
+int db_get_row(db_conn *c, int id, int64_t key, void *out, db_row_read_fn read, void (*clear)(void *out))
+{
+    sqlite3_stmt *st = db_stmt(c, id, NULL, 0);
+    if (!st)
+        return DB_EIO;
+    sqlite3_bind_int64(st, 1, key);
+    int rc = sqlite3_step(st), oom = 0;
+    if (rc == SQLITE_ROW)
+        read(st, out, 1, &oom);
+    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, id, st);
+    if (oom) {
+        clear(out);
+        status = DB_EIO;
+    }
+    return status;
+}
+
 int db_step_done(db_conn *c, sqlite3_stmt *st, char *err, size_t n)
 {
     int rc = sqlite3_step(st);

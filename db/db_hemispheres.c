@@ -79,22 +79,14 @@ void db_hemisphere_clear(db_hemisphere_row *h)
     memset(h, 0, sizeof *h);
 }
 
+static void hemi_read_row(sqlite3_stmt *st, void *out, int copy, int *oom) { hemi_read(st, out, copy, oom); }
+static void hemi_clear_row(void *out) { db_hemisphere_clear(out); }
+
 int db_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out)
 {
     if (out) memset(out, 0, sizeof *out);
     if (!c || !out) return DB_EINVAL;
-    sqlite3_stmt *st = db_stmt(c, DB_STMT_HEMI_GET, NULL, 0);
-    if (!st) return DB_EIO;
-    sqlite3_bind_int64(st, 1, id);
-    int rc = sqlite3_step(st), oom = 0;
-    if (rc == SQLITE_ROW) hemi_read(st, out, 1, &oom);
-    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
-    db_stmt_done(c, DB_STMT_HEMI_GET, st);
-    if (oom) {
-        db_hemisphere_clear(out);
-        status = DB_EIO;
-    }
-    return status;
+    return db_get_row(c, DB_STMT_HEMI_GET, id, out, hemi_read_row, hemi_clear_row);
 }
 
 int db_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud),

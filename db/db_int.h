@@ -48,6 +48,13 @@ struct db_store {
 sqlite3_stmt *db_stmt(db_conn *c, int id, char *err, size_t n);
 void db_stmt_done(db_conn *c, int id, sqlite3_stmt *st);
 
+/* One row by id: statement id with key bound as ?1, stepped once; on a row
+ * read(st, out, 1, &oom) fills out (copying). DB_OK, DB_ENOTFOUND, an
+ * SQLite failure, or DB_EIO when a copy ran out of memory (out cleared
+ * by clear then). out is zeroed first by the caller. */
+typedef void (*db_row_read_fn)(sqlite3_stmt *st, void *out, int copy, int *oom);
+int db_get_row(db_conn *c, int id, int64_t key, void *out, db_row_read_fn read, void (*clear)(void *out));
+
 /* Maps an SQLite result code to DB_E* and writes the message to err. */
 int db_fail(db_conn *c, int rc, char *err, size_t n);
 void db_errf(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));

@@ -94,25 +94,15 @@ void db_job_clear(db_job_row *j)
     memset(j, 0, sizeof *j);
 }
 
+static void job_read_row(sqlite3_stmt *st, void *out, int copy, int *oom) { job_read(st, out, copy, oom); }
+static void job_clear_row(void *out) { db_job_clear(out); }
+
 int db_job_get(db_conn *c, int64_t id, db_job_row *out)
 {
     if (!c || !out)
         return DB_EINVAL;
     memset(out, 0, sizeof *out);
-    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_GET, NULL, 0);
-    if (!st)
-        return DB_EIO;
-    sqlite3_bind_int64(st, 1, id);
-    int rc = sqlite3_step(st), oom = 0;
-    if (rc == SQLITE_ROW)
-        job_read(st, out, 1, &oom);
-    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
-    db_stmt_done(c, DB_STMT_JOB_GET, st);
-    if (oom) {
-        db_job_clear(out);
-        status = DB_EIO;
-    }
-    return status;
+    return db_get_row(c, DB_STMT_JOB_GET, id, out, job_read_row, job_clear_row);
 }
 
 /* ---- creation ---- */

@@ -189,25 +189,15 @@ int64_t db_model_put_points(db_conn *c, const db_model_row *m, const db_point_ro
     return db_tx_end(c, id, err, n);
 }
 
+static void model_read_row(sqlite3_stmt *st, void *out, int copy, int *oom) { model_read(st, out, copy, oom); }
+static void model_clear_row(void *out) { db_model_clear(out); }
+
 int db_model_get(db_conn *c, int64_t id, db_model_row *out)
 {
     if (!c || !out)
         return DB_EINVAL;
     memset(out, 0, sizeof *out);
-    sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_GET, NULL, 0);
-    if (!st)
-        return DB_EIO;
-    sqlite3_bind_int64(st, 1, id);
-    int rc = sqlite3_step(st), oom = 0;
-    if (rc == SQLITE_ROW)
-        model_read(st, out, 1, &oom);
-    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
-    db_stmt_done(c, DB_STMT_MODEL_GET, st);
-    if (oom) {
-        db_model_clear(out);
-        status = DB_EIO;
-    }
-    return status;
+    return db_get_row(c, DB_STMT_MODEL_GET, id, out, model_read_row, model_clear_row);
 }
 
 /* Steps a bound model query, calling cb per row; *rows counts them. */
