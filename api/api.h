@@ -116,6 +116,8 @@ typedef enum {
 int api_problem(api_response *res, api_problem_kind kind, const char *field, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 int api_problem_status(api_problem_kind kind);
+/* Seconds on the monotonic clock (for durations). */
+double api_now_s(void);
 /* Closes m, an open_memstream(buf, len), into res as a text body of
  * content_type (res owns *buf then): 200, or 500 when the stream failed. */
 int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, api_response *res);

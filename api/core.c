@@ -5,6 +5,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
 #include <string.h>
 
 static const struct {
@@ -17,6 +18,13 @@ static const struct {
 };
 
 int api_problem_status(api_problem_kind kind) { return problems[kind].status; }
+
+double api_now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, api_response *res)
 {

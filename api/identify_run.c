@@ -66,13 +66,6 @@ typedef struct {
     char err[256];
 } id_problem;
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* The searched parameters: given, or every nonlinear parameter the enabled
  * effects use (wake parameters with bvi; D with wake_contraction; Cv with
  * core_growth; each enabled effect's own nonlinear parameters). */
@@ -653,7 +646,7 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
         pso_tell(ps, err);
         double be;
         pso_best(ps, &be);
-        double elapsed = elapsed0 + now_s() - t0;
+        double elapsed = elapsed0 + api_now_s() - t0;
         int cancel = 0;
         if (progress_write(c, job, env, P, ci, pso_generation(ps), sw, be, elapsed, done, ps, &cancel) != DB_OK) {
             rc = -2; /* lost the lease: another worker has the job */
@@ -755,7 +748,7 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
                 ps = pso_load((const unsigned char *)job->checkpoint + need, job->checkpoint_len - need, err, sizeof err);
         }
     }
-    double t0 = now_s();
+    double t0 = api_now_s();
     int stopped = 0, cancelled = 0;
     id_monitor mon = {&P, ctx, job->id, env, 0};
     pthread_t mon_th;

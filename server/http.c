@@ -37,13 +37,6 @@ typedef struct {
     char path[256];
 } conn_state;
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static enum MHD_Result send_response(struct MHD_Connection *con, conn_state *st, api_response *res)
 {
     size_t len = 0;
@@ -213,7 +206,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
     if (!st) { /* headers have arrived: route, authorise, check the declared length */
         st = calloc(1, sizeof *st);
         if (!st) return MHD_NO;
-        st->t0 = now_s();
+        st->t0 = api_now_s();
         snprintf(st->method, sizeof st->method, "%s", method);
         snprintf(st->path, sizeof st->path, "%s", url);
         *con_cls = st;
@@ -294,7 +287,7 @@ static void on_completed(void *cls, struct MHD_Connection *con_unused, void **co
     http_server *s = cls;
     conn_state *st = *con_cls;
     if (!st) return;
-    double dt = now_s() - st->t0;
+    double dt = api_now_s() - st->t0;
     api_metrics_request(api_route_index(st->route), st->status, dt);
     if (!s->cfg->quiet) {
         fprintf(stderr, "%s %s %d %.1f ms%s\n", st->method, st->path, st->status, dt * 1e3,
