@@ -959,76 +959,69 @@ static void without_point(const estimate_model *m, int k, double *xs, double *ys
     }
 }
 
-/* Leave-one-out by refitting without each point (where the closed form is not there). */
-static int loo_refits(estimate_model *m, char *err, size_t errn)
-{
-    int n = m->n, dim = m->dim, nout = m->nout;
-    m->loo = malloc(sizeof(double) * (size_t)n * (size_t)nout);
-    double *xs = malloc(sizeof(double) * (size_t)n * (size_t)dim), *ys = malloc(sizeof(double) * (size_t)n * (size_t)nout);
-    double *est = malloc(sizeof(double) * (size_t)nout);
-    if (!m->loo || !xs || !ys || !est) {
-        free(xs), free(ys), free(est);
-        return fail(err, errn, "out of memory");
-    }
-    estimate_options o = m->opt;
-    o.loo = 0;
-    o.extrap = ESTIMATE_EXTRAP_TREND; /* extrapolated with this model's hold choice, not a new one */
-    for (int k = 0; k < n; k++) {
-        double *row = m->loo + (size_t)k * nout;
-        for (int c = 0; c < nout; c++) row[c] = NAN;
-        if (n < 2 || n > LOO_MAX_BRUTE) continue;
-        without_point(m, k, xs, ys);
-        estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, NULL, 0);
-        if (sub && eval_mode(sub, m->x + (size_t)k * dim, est, NULL, m->hold, NULL, 0) == 0)
-            for (int c = 0; c < nout; c++) row[c] = est[c] - m->y[(size_t)k * nout + c];
-        estimate_free(sub);
-    }
-    free(xs), free(ys), free(est);
-    return 0;
-}
-
-/* AUTO (estimate.h): leave out each hull vertex, extrapolate to it from the
- * rest by trend and by hold, and hold the outputs whose hold error is the
- * smaller (or equal). HOLD holds every output, TREND none. */
-static int extrap_choose(estimate_model *m, char *err, size_t errn)
+/* The refits without each point, once for both uses:
+ *  - the extrapolation choice (estimate.h): HOLD holds every output, TREND
+ *    none; AUTO leaves out each hull vertex (up to
+ *    ESTIMATE_EXTRAP_MAX_VALIDATE), extrapolates to it from the rest by
+ *    trend and by hold, and holds the outputs whose hold error is the
+ *    smaller (or equal);
+ *  - leave-one-out by refitting (opt.loo, where the RBF closed form has not
+ *    filled m->loo), each point estimated as this model would: trend or
+ *    hold per output by the choice above. */
+static int refit_pass(estimate_model *m, char *err, size_t errn)
 {
     int n = m->n, dim = m->dim, nout = m->nout, mode = m->opt.extrap;
     if (mode < 0 || mode >= ESTIMATE_NEXTRAP) return fail(err, errn, "unknown extrapolation mode %d", mode);
     m->hold = malloc((size_t)nout);
     if (!m->hold) return fail(err, errn, "out of memory");
     memset(m->hold, mode != ESTIMATE_EXTRAP_TREND, (size_t)nout);
-    if (mode != ESTIMATE_EXTRAP_AUTO || m->d == 0 || n < 3 || m->method == ESTIMATE_NEAREST) return 0;
+    int want_ext = mode == ESTIMATE_EXTRAP_AUTO && m->d > 0 && n >= 3 && m->method != ESTIMATE_NEAREST;
+    int want_loo = m->opt.loo && !m->loo;
+    if (!want_ext && !want_loo) return 0;
+    int brute = want_loo && n >= 2 && n <= LOO_MAX_BRUTE;
+    size_t rows = brute ? (size_t)n : 1;
     double *xs = malloc(sizeof(double) * (size_t)n * dim), *ys = malloc(sizeof(double) * (size_t)n * nout);
-    double *yt = malloc(sizeof(double) * (size_t)nout), *yh = malloc(sizeof(double) * (size_t)nout);
-    unsigned char *all = malloc((size_t)nout);
-    m->ext_trend = calloc((size_t)nout, sizeof(double));
-    m->ext_hold = calloc((size_t)nout, sizeof(double));
-    if (!xs || !ys || !yt || !yh || !all || !m->ext_trend || !m->ext_hold) {
-        free(xs), free(ys), free(yt), free(yh), free(all);
+    double *yt = malloc(sizeof(double) * rows * nout), *yh = malloc(sizeof(double) * rows * nout);
+    unsigned char *all = malloc((size_t)nout), *got = calloc(rows, 1);
+    if (want_loo) m->loo = malloc(sizeof(double) * (size_t)n * (size_t)nout);
+    if (want_ext) {
+        m->ext_trend = calloc((size_t)nout, sizeof(double));
+        m->ext_hold = calloc((size_t)nout, sizeof(double));
+    }
+    if (!xs || !ys || !yt || !yh || !all || !got || (want_loo && !m->loo) ||
+        (want_ext && (!m->ext_trend || !m->ext_hold))) {
+        free(xs), free(ys), free(yt), free(yh), free(all), free(got);
         return fail(err, errn, "out of memory");
     }
     memset(all, 1, (size_t)nout);
     estimate_options o = m->opt;
     o.loo = 0;
     o.extrap = ESTIMATE_EXTRAP_TREND;
-    for (int k = 0; k < n && m->n_validated < ESTIMATE_EXTRAP_MAX_VALIDATE; k++) {
+    for (int k = 0; k < n; k++) {
         const double *xk = m->x + (size_t)k * dim, *yk = m->y + (size_t)k * nout;
+        int test = want_ext && m->n_validated < ESTIMATE_EXTRAP_MAX_VALIDATE;
+        if (!brute && !test) continue;
         without_point(m, k, xs, ys);
-        estimate_model *geo = fit_one(ESTIMATE_NEAREST, xs, ys, n - 1, dim, nout, &o, NULL, 0);
-        int vertex = geo && !estimate_inside(geo, xk);
-        estimate_free(geo);
-        if (!vertex) continue;
+        if (!brute) { /* a vertex only: the geometry first, the method's fit if it is one */
+            estimate_model *geo = fit_one(ESTIMATE_NEAREST, xs, ys, n - 1, dim, nout, &o, NULL, 0);
+            int vertex = geo && !estimate_inside(geo, xk);
+            estimate_free(geo);
+            if (!vertex) continue;
+        }
         estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, NULL, 0);
-        if (sub && eval_mode(sub, xk, yt, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, yh, NULL, all, NULL, 0) == 0) {
+        double *t = yt + (brute ? (size_t)k * nout : 0), *h = yh + (brute ? (size_t)k * nout : 0);
+        int ok = sub && eval_mode(sub, xk, t, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, h, NULL, all, NULL, 0) == 0;
+        if (ok && brute) got[k] = 1;
+        if (ok && test && !estimate_inside(sub, xk)) {
             for (int c = 0; c < nout; c++) {
-                m->ext_trend[c] += (yt[c] - yk[c]) * (yt[c] - yk[c]);
-                m->ext_hold[c] += (yh[c] - yk[c]) * (yh[c] - yk[c]);
+                m->ext_trend[c] += (t[c] - yk[c]) * (t[c] - yk[c]);
+                m->ext_hold[c] += (h[c] - yk[c]) * (h[c] - yk[c]);
             }
             m->n_validated++;
         }
         estimate_free(sub);
     }
-    for (int c = 0; c < nout; c++) {
+    for (int c = 0; want_ext && c < nout; c++) {
         if (m->n_validated) {
             m->ext_trend[c] = sqrt(m->ext_trend[c] / m->n_validated);
             m->ext_hold[c] = sqrt(m->ext_hold[c] / m->n_validated);
@@ -1037,7 +1030,12 @@ static int extrap_choose(estimate_model *m, char *err, size_t errn)
             m->ext_trend[c] = m->ext_hold[c] = NAN;
         }
     }
-    free(xs), free(ys), free(yt), free(yh), free(all);
+    for (int k = 0; want_loo && k < n; k++)
+        for (int c = 0; c < nout; c++) {
+            size_t i = (size_t)k * nout + c;
+            m->loo[i] = brute && got[k] ? (m->hold[c] ? yh[i] : yt[i]) - m->y[i] : NAN;
+        }
+    free(xs), free(ys), free(yt), free(yh), free(all), free(got);
     return 0;
 }
 
@@ -1074,8 +1072,7 @@ static estimate_model *fit_one(estimate_method method, const double *x, const do
     if (!rc) rc = set_hull(m, err, errn);
     if (!rc && m->d > 0 && method == ESTIMATE_RBF) rc = fit_rbf(m, err, errn);
     if (!rc && m->d > 0 && method == ESTIMATE_NEURAL) rc = fit_nn(m, err, errn);
-    if (!rc) rc = extrap_choose(m, err, errn);
-    if (!rc && m->opt.loo && !m->loo) rc = loo_refits(m, err, errn);
+    if (!rc) rc = refit_pass(m, err, errn);
     if (rc) {
         estimate_free(m);
         return NULL;
