@@ -290,14 +290,18 @@ static double final_eval(id_problem *P, int c0, int c1, const double *x, double 
 }
 
 /* The full parameter vector evaluated as it is on condition c's set
- * (thread 0's solver), unknown-phase records aligned; returns condition c's
- * error, and the solver holds the set's model, aligned records and norms. */
-static double report_eval(id_problem *P, int c, const double *full)
+ * (thread 0's solver), unknown-phase records aligned: the solver then holds
+ * the set's model, aligned records and norms. 0, or -1 on an engine failure. */
+static int report_eval(id_problem *P, int c, const double *full)
 {
-    identify_solver *sv = solver_of(P, 0, c);
-    if (!isfinite(identify_solver_error(sv, full, P->effects, 0, 1, NULL))) return NAN;
-    int ci = P->shared ? c : 0;
-    return fit_combined(sv->norms + sv->obs_off[ci], P->conds[c].w, P->conds[c].nobs);
+    return isfinite(identify_solver_error(solver_of(P, 0, c), full, P->effects, 0, 1, NULL)) ? 0 : -1;
+}
+
+/* Condition c's error from the last report_eval of its set. */
+static double cond_error(const id_problem *P, int c)
+{
+    const identify_solver *sv = solver_of(P, 0, c);
+    return fit_combined(sv->norms + sv->obs_off[P->shared ? c : 0], P->conds[c].w, P->conds[c].nobs);
 }
 
 typedef struct {
@@ -787,9 +791,11 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
         json_t *reports = json_array();
         db_point_row *pts = calloc((size_t)P.ncond, sizeof *pts);
         double total = 0;
+        int evaluated = 0;
         for (int k = 0; k < P.ncond; k++) {
             const double *full = done + (size_t)(P.shared ? 0 : k) * (size_t)np;
-            double e = report_eval(&P, k, full);
+            if (!P.shared || k == 0) evaluated = report_eval(&P, k, full) == 0; /* shared: one set, once */
+            double e = evaluated ? cond_error(&P, k) : NAN;
             json_t *rep = point_report(&P, k, e);
             if (P.front && P.front[P.shared ? 0 : k])
                 json_object_set_new(rep, "pareto", json_pack("{s:O,s:O,s:O}", "group_a",

@@ -70,8 +70,9 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* A dataset of engine-made signals (known parameters) at four observers. */
-static char *make_dataset(int bvi)
+/* One dataset condition of engine-made signals (known parameters) at four
+ * observers, at condition c (a JSON object text). */
+static json_t *make_condition(const char *c, int bvi, const char *label)
 {
     char req[2048], cmd[512];
     snprintf(req, sizeof req,
@@ -81,7 +82,7 @@ static char *make_dataset(int bvi)
              "{\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25,\"label\":\"b\"},"
              "{\"azimuth_deg\":120,\"elevation_deg\":45,\"radius_m\":3.25,\"label\":\"c\"},"
              "{\"azimuth_deg\":90,\"elevation_deg\":20,\"radius_m\":3.25,\"label\":\"d\"}]}",
-             rotor, cond, bvi ? "true" : "false");
+             rotor, c, bvi ? "true" : "false");
     snprintf(cmd, sizeof cmd, "%s/frame timehistory", th_build());
     char *out = NULL;
     if (th_run(cmd, req, &out) != 0) return NULL;
@@ -99,14 +100,34 @@ static char *make_dataset(int bvi)
                                              json_object_get(th, "sample_rate_hz"), "pressure_pa",
                                              json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
     }
-    json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:o}]}", "name", "jobs test", "source", "synthetic",
-                           "rotor", json_loads(rotor, 0, NULL), "conditions", "label", "baseline", "condition",
-                           json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers", obs);
+    json_t *jc = json_pack("{s:s,s:o,s:s,s:o}", "label", label, "condition", json_loads(c, 0, NULL),
+                           "phase_reference", "once_per_rev", "observers", obs);
+    json_decref(th);
+    return jc;
+}
+
+/* A dataset of the conditions conds[0 .. n), as text. */
+static char *make_dataset_of(const char *const *conds, int n, int bvi)
+{
+    json_t *cs = json_array();
+    for (int k = 0; k < n; k++) {
+        char label[32];
+        snprintf(label, sizeof label, k ? "condition %d" : "baseline", k);
+        json_t *jc = make_condition(conds[k], bvi, label);
+        if (!jc) {
+            json_decref(cs);
+            return NULL;
+        }
+        json_array_append_new(cs, jc);
+    }
+    json_t *ds = json_pack("{s:s,s:s,s:o,s:o}", "name", "jobs test", "source", "synthetic", "rotor",
+                           json_loads(rotor, 0, NULL), "conditions", cs);
     char *s = json_dumps(ds, JSON_COMPACT);
     json_decref(ds);
-    json_decref(th);
     return s;
 }
+
+static char *make_dataset(int bvi) { return make_dataset_of(&cond, 1, bvi); }
 
 static json_t *request_json(const char *method, const char *path, const char *body, const char *key, long *status,
                             char *location)
@@ -219,6 +240,58 @@ static void test_identify_to_model(void **state)
     assert_float_equal(json_number_value(json_object_get(pp, "D0")), 0.07, 1e-4);
     assert_true(json_number_value(json_object_get(fit, "error")) < 1e-3);
     assert_int_equal(json_integer_value(json_object_get(j, "dataset_id")), dataset_id);
+    json_decref(j);
+}
+
+/* mode shared: one parameter set for two conditions (one least-squares solve
+ * over both): the model has a point per condition with the same parameters,
+ * the known harmonics recovered exactly (the joint solve stacks both
+ * conditions' rows) and each condition's own fit reported. */
+static void test_shared_mode(void **state)
+{
+    (void)state;
+    const char *conds[2] = {cond, "{\"mu\":0.19,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}"};
+    char *ds = make_dataset_of(conds, 2, 0);
+    assert_non_null(ds);
+    long st;
+    json_t *j = request_json("POST", "/datasets", ds, NULL, &st, NULL);
+    free(ds);
+    assert_int_equal(st, 201);
+    long two = (long)json_integer_value(json_object_get(j, "id"));
+    json_decref(j);
+    char body[512];
+    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"mode\":\"shared\",\"effects\":{\"bvi\":false},"
+             "\"search\":[\"gamma0\"],\"swarm\":{\"particles\":8,\"iterations\":2,\"refine\":false}}", two);
+    j = request_json("POST", "/identify", body, NULL, &st, NULL);
+    assert_int_equal(st, 202);
+    long id = (long)json_integer_value(json_object_get(j, "job_id"));
+    json_decref(j);
+    j = wait_job(id, 120, NULL);
+    assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
+    long model = (long)json_integer_value(json_object_get(j, "model_id"));
+    json_decref(j);
+    char path[64];
+    snprintf(path, sizeof path, "/models/%ld", model);
+    j = request_json("GET", path, NULL, NULL, &st, NULL);
+    assert_int_equal(st, 200);
+    assert_string_equal(json_string_value(json_object_get(j, "mode")), "shared");
+    json_t *pts = json_object_get(j, "points");
+    assert_int_equal(json_array_size(pts), 2);
+    const char *names[3] = {"T0", "T1s", "D0"};
+    const double truth[3] = {0.97, -0.04, 0.07};
+    for (size_t k = 0; k < 2; k++) {
+        json_t *pt = json_array_get(pts, k), *pp = json_object_get(pt, "params"), *fit = json_object_get(pt, "fit");
+        for (int i = 0; i < 3; i++) {
+            double v = json_number_value(json_object_get(pp, names[i]));
+            assert_float_equal(v, truth[i], 1e-4);
+            double v0 = json_number_value(json_object_get(json_object_get(json_array_get(pts, 0), "params"), names[i]));
+            assert_true(v == v0); /* one set for both */
+        }
+        assert_int_equal(json_array_size(json_object_get(fit, "observers")), 4);
+        double e = json_number_value(json_object_get(fit, "error"));
+        assert_true(e >= 0 && e < 1e-3);
+    }
+    assert_float_equal(json_number_value(json_object_get(json_object_get(json_array_get(pts, 1), "condition"), "mu")), 0.19, 1e-12);
     json_decref(j);
 }
 
@@ -457,6 +530,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_identify_to_model),
+        cmocka_unit_test(test_shared_mode),
         cmocka_unit_test(test_bad_requests),
         cmocka_unit_test(test_idempotency),
         cmocka_unit_test(test_cancel),
