@@ -72,7 +72,9 @@
  * it: for RBF by Rippa's closed form at the chosen eps; otherwise (and for
  * RBF where the closed form is undefined, n < d + 2) by refitting the whole
  * pipeline (normalisation, subspace, method) without the point, up to 400
- * points (NaN beyond):
+ * points (NaN beyond), a point outside the others' hull extrapolated to as
+ * opt.extrap decides for each output (the closed form is the RBF's trend);
+ * the same refits serve AUTO's vertex test:
  * estimate_loo() gives them [n][nout], estimate_loo_rms() per output. A
  * point whose removal leaves nothing to fit from (n = 1) gets NaN.
  *
