@@ -13,9 +13,9 @@ CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
 LDFLAGS := $(SAN)
 
-ENGINE_SRC := $(wildcard engine/*.c engine/effects/*.c)
+ENGINE_SRC := $(wildcard engine/*.c engine/*/*.c)
 DB_SRC     := $(wildcard db/*.c)
-API_SRC    := $(wildcard api/*.c)
+API_SRC    := $(wildcard api/*.c api/*/*.c)
 SERVER_SRC := $(filter-out server/main.c,$(wildcard server/*.c))
 CLI_SRC    := $(wildcard cli/*.c)
 TEST_SRC   := $(wildcard tests/*/test_*.c)
@@ -29,7 +29,7 @@ LIBSERVER := $(BUILD)/libserver.a
 LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 
-.PHONY: all deps run test test-asan debug bench check check-layers lint clean backup programs tests
+.PHONY: all deps run test test-asan debug bench check check-layers check-objects lint clean backup programs tests
 .DEFAULT_GOAL := all
 
 # The public targets install what is missing first, then build in a fresh
@@ -65,7 +65,7 @@ $(BUILD)/lib%.a:
 $(BUILD)/frame-server: $(call obj,server/main.c) $(LIBS)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
-$(BUILD)/frame: $(call obj,$(CLI_SRC)) $(LIBAPI) $(LIBDB) $(LIBENGINE)
+$(BUILD)/frame: $(call obj,$(CLI_SRC) server/pool.c) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 # Each test links only the modules below it, so the layering is enforced by the linker.
@@ -120,14 +120,21 @@ $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(call obj,$(TEST_LIB)) $(L
 backup: all
 	./$(BUILD)/frame backup $(or $(DB),var/frame.db) $(or $(TO),var/frame-backup.db)
 
-# engine/ is pure numerics: no SQLite, HTTP, JSON or curl in it; api/ knows no HTTP.
+# The layering, checked twice: the includes as they are written, and the
+# symbols the compiled objects really use (tools/layers.sh: forbidden module
+# references and cycles between files).
+LAYER_SRC = $(1) -name '*.[ch]'
 check-layers:
-	@! grep -nE '#include *[<"](sqlite3|microhttpd|jansson|curl/|\.\./(db|api|server))' engine/*.[ch] engine/*/*.[ch] 2>/dev/null || { echo "engine/ must stay pure numerics"; exit 1; }
-	@! grep -nE '#include *[<"](microhttpd|\.\./server)' api/*.[ch] db/*.[ch] 2>/dev/null || { echo "api/ and db/ must not know HTTP"; exit 1; }
-	@echo "layers ok"
+	@! grep -nE '#include *[<"](sqlite3|microhttpd|jansson|curl/|netcdf|sndfile|(db|api|server|cli)/)' $$(find engine $(call LAYER_SRC)) || { echo "engine/ must stay pure numerics (libc, libm, GSL, FFTW, qhull)"; exit 1; }
+	@! grep -nE '#include *[<"](microhttpd|jansson|curl/|(engine|api|server|cli)/)' $$(find db $(call LAYER_SRC)) || { echo "db/ owns SQL and nothing else"; exit 1; }
+	@! grep -nE '#include *[<"](microhttpd|(server|cli)/)' $$(find api $(call LAYER_SRC)) || { echo "api/ must not know HTTP or the server"; exit 1; }
+	@! grep -nE '#include *"(engine|db)/' $$(find server $(call LAYER_SRC)) || { echo "server/ reaches the engine and the store through api/"; exit 1; }
+	@echo "layers ok (includes)"
+check-objects: programs
+	@sh tools/layers.sh $(BUILD)
 
-check: check-layers
-	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --suppress=missingIncludeSystem -I. engine db api server cli
+check: check-layers check-objects
+	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --inline-suppr --suppress=missingIncludeSystem -I. engine db api server cli
 
 clean:
 	rm -rf build

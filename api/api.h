@@ -35,6 +35,14 @@ typedef struct api_ctx {
     const char *openapi_path;      /* api/openapi.json */
     const char *callback_hosts;    /* comma-separated hosts callback_url may name */
     double job_lease_s;            /* job lease; a crashed worker's job is taken up after it */
+    /* The host's compute pool (server/pool.h), shared by requests and jobs:
+     * parallel(pool, n, nslots, fn, arg) runs fn(arg, i, slot) for i < n on
+     * at most nslots participants (the caller among them); pool_slots is
+     * the most participants one batch may have. NULL: api_parallel runs
+     * the batch in the caller. */
+    int (*parallel)(void *pool, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg);
+    void *pool;
+    int pool_slots;
     /* Optional hooks of the host process (server: job queue, metrics). */
     int (*queue_length)(void *host);
     void (*job_submitted)(void *host);
@@ -116,6 +124,15 @@ typedef enum {
 int api_problem(api_response *res, api_problem_kind kind, const char *field, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 int api_problem_status(api_problem_kind kind);
+/* Maps an engine status (engine.h) to a problem: ENGINE_ENOMEM is 503
+ * ("out of memory"), every other failure 422 ("the engine refused the
+ * request: msg"). */
+int api_engine_problem(api_response *res, int status, const char *field, const char *msg);
+/* Runs fn(arg, i, slot) for i < n on the host's compute pool (api_ctx.parallel)
+ * with at most nslots participants, or in the caller when there is none. */
+void api_parallel(const api_ctx *ctx, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg);
+/* Participants a batch of n tasks gets: min(n, ctx->pool_slots), at least 1. */
+int api_parallel_slots(const api_ctx *ctx, int n);
 /* Seconds on the monotonic clock (for durations). */
 double api_now_s(void);
 /* Closes m, an open_memstream(buf, len), into res as a text body of

@@ -14,7 +14,7 @@
 #include "api/points.h"
 #include "api/validate.h"
 #include "engine/effects.h"
-#include "engine/estimate.h"
+#include "engine/estim/estimate.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -4,11 +4,11 @@
  * nearest the condition — the estimators of issue 5 replace the latter). */
 #include "api/compute.h"
 #include "api/handlers.h"
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 #include "engine/effects.h"
 
 #include <math.h>
-#include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -374,44 +374,51 @@ int api_timehistory(api_ctx *ctx, const api_request *req, api_response *res)
 
 /* ---- hemisphere grids ---- */
 
+enum { HEMI_CHUNK = 64 }; /* directions per workspace */
+
 typedef struct {
     const compute_inputs *in;
     const engine_observer *obs;
     compute_grid *g;
-    int first, count;
-    int failed;
-    char err[256];
+    int n;                      /* directions */
+    double *amp;                /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
+    atomic_int failed;          /* the first failing chunk + 1, or 0 */
+    char err[256];              /* its message */
+    engine_status status;       /* and its engine status */
 } hemi_task;
 
-/* Evaluates the directions [first, first + count) in chunks on one workspace each. */
-static void *hemi_run(void *arg)
+/* Evaluates chunk k of the directions on a workspace of its own (a task of the compute pool). */
+static void hemi_chunk(void *arg, int k, int slot)
 {
     hemi_task *t = arg;
-    enum { CHUNK = 64 };
     compute_grid *g = t->g;
+    if (atomic_load(&t->failed)) return;
+    int first = k * HEMI_CHUNK, n = t->n - first < HEMI_CHUNK ? t->n - first : HEMI_CHUNK;
     int samples = t->in->opt.samples;
-    double *amp = g->amp_pa ? malloc(sizeof(double) * (size_t)(samples / 2 + 1)) : NULL;
-    for (int s = 0; s < t->count && !t->failed; s += CHUNK) {
-        int n = t->count - s < CHUNK ? t->count - s : CHUNK;
-        engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + t->first + s, n, &t->in->opt,
-                                                      t->err, sizeof t->err);
-        engine_result r;
-        if (!ws || engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, t->err, sizeof t->err)) {
-            t->failed = 1;
-        } else {
-            for (int i = 0; i < n; i++) {
-                size_t d = (size_t)(t->first + s + i);
-                g->metrics[d] = r.metrics[i];
-                if (amp && engine_harmonics(r.pressure_pa + (size_t)i * (size_t)samples, samples, amp, NULL) == 0)
-                    memcpy(g->amp_pa + d * (size_t)g->nharm, amp, sizeof(double) * (size_t)g->nharm);
-            }
-            g->period_s = r.period_s;
-            api_metrics_evaluations(1);
+    double *amp = t->amp ? t->amp + (size_t)slot * (size_t)(samples / 2 + 1) : NULL;
+    char err[256] = "";
+    engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + first, n, &t->in->opt, err, sizeof err);
+    engine_result r;
+    int rc = ws ? engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err)
+                : ENGINE_ENOMEM;
+    if (!ws && !err[0]) snprintf(err, sizeof err, "out of memory");
+    if (rc) {
+        int none = 0;
+        if (atomic_compare_exchange_strong(&t->failed, &none, k + 1)) {
+            snprintf(t->err, sizeof t->err, "%s", err);
+            t->status = ws ? (engine_status)rc : ENGINE_ENOMEM;
         }
-        engine_workspace_free(ws);
+    } else {
+        for (int i = 0; i < n; i++) {
+            size_t d = (size_t)(first + i);
+            g->metrics[d] = r.metrics[i];
+            if (amp && engine_harmonics(r.pressure_pa + (size_t)i * (size_t)samples, samples, amp, NULL) == 0)
+                memcpy(g->amp_pa + d * (size_t)g->nharm, amp, sizeof(double) * (size_t)g->nharm);
+        }
+        g->period_s = r.period_s;
+        api_metrics_evaluations(1);
     }
-    free(amp);
-    return NULL;
+    engine_workspace_free(ws);
 }
 
 int compute_grid_parse(const json_t *b, double default_radius_m, compute_grid_spec *g, api_response *res)
@@ -467,28 +474,23 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
             /* a level-frame direction seen from the banked hub frame */
             obs[i * g->naz + j] = (engine_observer){x, y * cb - z * sb, y * sb + z * cb};
         }
-    int nt = ctx->compute_threads > 0 ? ctx->compute_threads : 1;
-    if (nt > 64) nt = 64;
-    if (nt > n) nt = n;
-    hemi_task tasks[64] = {{0}};
-    pthread_t th[64];
-    int started[64] = {0};
-    for (int t = 0; t < nt; t++) {
-        tasks[t] = (hemi_task){in, obs, g, n * t / nt, n * (t + 1) / nt - n * t / nt, 0, ""};
-        started[t] = t > 0 && pthread_create(&th[t], NULL, hemi_run, &tasks[t]) == 0;
+    int nchunks = (n + HEMI_CHUNK - 1) / HEMI_CHUNK;
+    int nslots = api_parallel_slots(ctx, nchunks);
+    hemi_task t = {.in = in, .obs = obs, .g = g, .n = n};
+    atomic_init(&t.failed, 0);
+    if (g->amp_pa && !(t.amp = malloc(sizeof(double) * (size_t)(in->opt.samples / 2 + 1) * (size_t)nslots))) {
+        free(obs);
+        compute_grid_free(g);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory for the hemisphere");
     }
-    hemi_run(&tasks[0]);
-    for (int t = 1; t < nt; t++) {
-        if (started[t]) pthread_join(th[t], NULL);
-        else hemi_run(&tasks[t]);
-    }
+    api_parallel(ctx, nchunks, nslots, hemi_chunk, &t);
+    free(t.amp);
     free(obs);
-    for (int t = 0; t < nt; t++)
-        if (tasks[t].failed) {
-            api_problem(res, API_P_VALIDATION, NULL, "the engine refused the request: %s", tasks[t].err);
-            compute_grid_free(g);
-            return res->status;
-        }
+    if (atomic_load(&t.failed)) {
+        api_engine_problem(res, t.status, NULL, t.err);
+        compute_grid_free(g);
+        return res->status;
+    }
     return 0;
 }
 

@@ -8,9 +8,9 @@
  * (bvispl, lfspl) need the model. */
 #include "api/compute.h"
 #include "api/handlers.h"
-#include "api/interchange.h"
-#include "engine/conventional.h"
-#include "engine/metrics.h"
+#include "api/formats/interchange.h"
+#include "engine/estim/conventional.h"
+#include "engine/signal/metrics.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,5 +1,6 @@
 /* core.c — problems, body parsing, serialisation, routing, query strings. */
 #include "api/api.h"
+#include "engine/engine.h"
 
 #include <ctype.h>
 #include <stdarg.h>
@@ -18,6 +19,24 @@ static const struct {
 };
 
 int api_problem_status(api_problem_kind kind) { return problems[kind].status; }
+
+int api_engine_problem(api_response *res, int status, const char *field, const char *msg)
+{
+    if (status == ENGINE_ENOMEM) return api_problem(res, API_P_UNAVAILABLE, field, "out of memory: %s", msg && msg[0] ? msg : "try again later");
+    return api_problem(res, API_P_VALIDATION, field, "the engine refused the request: %s", msg ? msg : "");
+}
+
+void api_parallel(const api_ctx *ctx, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg)
+{
+    if (ctx && ctx->parallel && ctx->pool && nslots > 1 && n > 1 && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0) return;
+    for (int i = 0; i < n; i++) fn(arg, i, 0);
+}
+
+int api_parallel_slots(const api_ctx *ctx, int n)
+{
+    int s = ctx && ctx->parallel && ctx->pool_slots > 1 ? ctx->pool_slots : 1;
+    return n < s ? (n > 1 ? n : 1) : s;
+}
 
 double api_now_s(void)
 {

@@ -7,7 +7,7 @@
 #include "api/handlers.h"
 #include "api/identify_core.h"
 #include "engine/effects.h"
-#include "engine/signature.h"
+#include "engine/signal/signature.h"
 
 #include <math.h>
 #include <stdio.h>

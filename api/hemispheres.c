@@ -15,7 +15,7 @@
  *                     elevation_max_deg as /hemisphere), lossless, in the
  *                     /hemisphere JSON shape, for side-by-side views. */
 #include "api/handlers.h"
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 
 #include <errno.h>
 #include <math.h>

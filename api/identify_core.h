@@ -17,7 +17,7 @@
 #define FRAME_API_IDENTIFY_CORE_H
 
 #include "api/validate.h"
-#include "engine/fit.h"
+#include "engine/ident/fit.h"
 
 #define IDENTIFY_DEFAULT_SAMPLES 512
 

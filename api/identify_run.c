@@ -22,8 +22,8 @@
 #include "api/identify_core.h"
 #include "api/validate.h"
 #include "engine/effects.h"
-#include "engine/fit.h"
-#include "engine/pso.h"
+#include "engine/ident/fit.h"
+#include "engine/ident/pso.h"
 
 #include <math.h>
 #include <pthread.h>

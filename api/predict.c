@@ -45,12 +45,12 @@
  * So one call per parameter shows the noise change from that parameter
  * alone. */
 #include "api/compute.h"
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 #include "api/points.h"
 #include "api/handlers.h"
 #include "engine/atmosphere.h"
 #include "engine/effects.h"
-#include "engine/estimate.h"
+#include "engine/estim/estimate.h"
 #include "engine/trim.h"
 
 #include <math.h>

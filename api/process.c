@@ -19,11 +19,11 @@
  * (revolutions averaged, eq. 4.5 moving standard deviation, spread, level,
  * tail-rotor level, residual spectrum). */
 #include "api/process.h"
-#include "api/wav.h"
+#include "api/formats/wav.h"
 #include "api/datasets.h"
 #include "api/validate.h"
 #include "engine/engine.h"
-#include "engine/process.h"
+#include "engine/flight/process.h"
 #include "engine/trim.h"
 
 #include <math.h>

@@ -9,6 +9,7 @@
  * (api_dispatch), and prints the same bytes (api_response_body), so the two
  * modes print identical JSON for the same request. */
 #include "api/api.h"
+#include "server/pool.h"
 
 #include <gsl/gsl_errno.h>
 
@@ -125,6 +126,10 @@ static int run_offline(const cli_opts *o, cli_request *r)
     ctx.workers = 0;
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     ctx.compute_threads = cores > 0 ? (int)cores : 1;
+    pool *compute = pool_create(ctx.compute_threads - 1, err, sizeof err); /* NULL: serial */
+    ctx.parallel = pool_parallel;
+    ctx.pool = compute;
+    ctx.pool_slots = ctx.compute_threads;
     ctx.openapi_path = "api/openapi.json";
     api_request req = {0};
     char *q = strchr(r->path, '?');
@@ -144,6 +149,7 @@ static int run_offline(const cli_opts *o, cli_request *r)
     int status = res.status;
     api_response_clear(&res);
     db_store_close(ctx.store);
+    pool_free(compute);
     return status >= 400 ? 1 : 0;
 }
 

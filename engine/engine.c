@@ -57,7 +57,7 @@
 #include "engine/effects.h"
 #include "engine/fwh.h"
 #include "engine/loading.h"
-#include "engine/metrics.h"
+#include "engine/signal/metrics.h"
 #include "engine/tail.h"
 
 #define DEF_SAMPLES 1024
@@ -146,6 +146,17 @@ static int fail(char *err, size_t n, const char *msg)
 {
     if (err && n) snprintf(err, n, "%s", msg);
     return -1;
+}
+
+const char *engine_status_text(int status)
+{
+    switch (status) {
+#define ENGINE_S_TEXT(name, code, text) \
+    case code: return text;
+        ENGINE_STATUSES(ENGINE_S_TEXT)
+#undef ENGINE_S_TEXT
+    }
+    return "unknown status";
 }
 
 const char *engine_component_name(int comp)

@@ -22,13 +22,33 @@
  * its free. One workspace per thread: evaluations on distinct workspaces are
  * thread-safe.
  *
- * Errors: functions return 0 on success and a negative value on failure,
- * writing a one-line message naming the offending field into err[n].
+ * Errors: functions return ENGINE_OK (0) on success and a negative
+ * engine_status on failure, writing a one-line message naming the offending
+ * field into err[n]. Callers map the status once (api/: ENGINE_ENOMEM is
+ * 503, the others 422).
  */
 #ifndef FRAME_ENGINE_H
 #define FRAME_ENGINE_H
 
 #include <stddef.h>
+
+/* Status codes of the engine, as GSL's: 0 success, negative failure. */
+#define ENGINE_STATUSES(X)                                                        \
+    X(OK, 0, "success")                                                           \
+    X(EINVAL, -1, "invalid input")               /* a field out of range, ... */ \
+    X(ENOMEM, -2, "out of memory")                                                \
+    X(ELIMIT, -3, "a size limit is exceeded")    /* too many observers x samples */ \
+    X(ENOCONV, -4, "no convergence")             /* an iteration did not converge */ \
+    X(ESTATE, -5, "called in the wrong state")   /* e.g. loads before an evaluation */
+
+typedef enum {
+#define ENGINE_S_ENUM(name, code, text) ENGINE_##name = code,
+    ENGINE_STATUSES(ENGINE_S_ENUM)
+#undef ENGINE_S_ENUM
+} engine_status;
+
+/* "out of memory", ...; "unknown status" for other values. */
+const char *engine_status_text(int status);
 
 #define ENGINE_MAX_BLADES 12
 #define ENGINE_MAX_SECTIONS 256

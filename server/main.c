@@ -7,6 +7,7 @@
 #include "server/config.h"
 #include "server/http.h"
 #include "server/jobq.h"
+#include "server/pool.h"
 
 #include <curl/curl.h>
 #include <errno.h>
@@ -60,6 +61,16 @@ int main(int argc, char **argv)
     api.callback_hosts = cfg.callback_hosts;
     api.job_lease_s = cfg.job_lease_s;
     char err[512] = "";
+    /* one compute pool for hemisphere requests and identification jobs: its
+     * threads and the calling thread make compute_threads participants */
+    pool *compute = pool_create(cfg.compute_threads - 1, err, sizeof err);
+    if (!compute) {
+        fprintf(stderr, "frame-server: %s\n", err);
+        return 1;
+    }
+    api.parallel = pool_parallel;
+    api.pool = compute;
+    api.pool_slots = cfg.compute_threads;
     if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
     api.store = db_store_open(cfg.db, err, sizeof err);
     if (!api.store) {
@@ -89,6 +100,7 @@ int main(int argc, char **argv)
     jobq_stop(q);   /* workers checkpoint and release their jobs */
     http_stop(http); /* waits for in-flight requests */
     db_store_close(api.store);
+    pool_free(compute);
     free((char *)api.db_error);
     curl_global_cleanup();
     return 0;

@@ -14,7 +14,7 @@
 
 #include "engine/bvi.h"
 #include "engine/effects.h"
-#include "engine/metrics.h"
+#include "engine/signal/metrics.h"
 
 /* The wake-induced loads are computed at nazimuth / BVI_COARSEN steps (when
  * that leaves at least BVI_MIN_STEPS) and resampled to the engine's grid by

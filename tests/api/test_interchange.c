@@ -29,7 +29,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 #include "tests/support/store.h"
 
 static api_ctx ctx;

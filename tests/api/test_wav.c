@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "api/wav.h"
+#include "api/formats/wav.h"
 
 static void put32(unsigned char *p, uint32_t v) { p[0] = v & 255; p[1] = (v >> 8) & 255; p[2] = (v >> 16) & 255; p[3] = v >> 24; }
 static void put16(unsigned char *p, uint16_t v) { p[0] = v & 255; p[1] = v >> 8; }

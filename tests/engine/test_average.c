@@ -12,8 +12,8 @@
 
 #include <gsl/gsl_fft_real.h>
 
-#include "engine/average.h"
-#include "engine/ricker.h"
+#include "engine/flight/average.h"
+#include "engine/flight/ricker.h"
 #include "tests/engine/flyover_sim.h"
 
 

@@ -16,9 +16,9 @@
 #include <math.h>
 #include <stdio.h>
 
-#include "engine/bands.h"
+#include "engine/signal/bands.h"
 #include "engine/engine.h"
-#include "engine/metrics.h"
+#include "engine/signal/metrics.h"
 
 static void edges_tile(void **state)
 {

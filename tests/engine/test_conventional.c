@@ -8,7 +8,7 @@
 
 #include <math.h>
 
-#include "engine/conventional.h"
+#include "engine/estim/conventional.h"
 
 /* Midway between 80 dB and 90 dB on an energy basis: 10 log10((1e8 + 1e9)/2). */
 static void test_energy_midpoint(void **state)

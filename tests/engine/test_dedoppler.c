@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/dedoppler.h"
+#include "engine/flight/dedoppler.h"
 
 /* Appendix A, Table A.1/A.2, in SI: U = 170 ft/s, a0 = 1100 ft/s, R = 30 ft,
  * fs = 20 kHz; the ground observer at x1 = 1000 ft, x3 = 492 ft from the

@@ -16,7 +16,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
-#include "engine/estimate.h"
+#include "engine/estim/estimate.h"
 
 /* Halton sequence in base b (scattered, deterministic). */
 static double halton(int i, int b)

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/fit.h"
+#include "engine/ident/fit.h"
 
 static void near_abs_at(double got, double want, double tol, int line)
 {

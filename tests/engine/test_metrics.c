@@ -14,7 +14,7 @@
 #include <stdio.h>
 
 #include "engine/engine.h"
-#include "engine/metrics.h"
+#include "engine/signal/metrics.h"
 
 #define N 1024
 

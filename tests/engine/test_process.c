@@ -14,7 +14,7 @@
 
 #include <gsl/gsl_fft_real.h>
 
-#include "engine/process.h"
+#include "engine/flight/process.h"
 #include "tests/engine/flyover_sim.h"
 
 #define NMIC 3

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/pso.h"
+#include "engine/ident/pso.h"
 
 typedef double (*objective)(const double *x, int d);
 

@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "engine/ricker.h"
+#include "engine/flight/ricker.h"
 #include "tests/engine/flyover_sim.h"
 
 /* Eq. 4.3 integrates to zero and has unit-free shape: xi(0) = 1/(sigma^3 sqrt(2 pi)),

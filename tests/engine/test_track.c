@@ -7,7 +7,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "engine/track.h"
+#include "engine/flight/track.h"
 
 static void near_abs(double got, double want, double tol)
 {

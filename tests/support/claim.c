@@ -1,6 +1,6 @@
 /* claim.c — see claim.h. */
 #include "tests/support/claim.h"
-#include "engine/conventional.h"
+#include "engine/estim/conventional.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,5 +1,5 @@
 /* fftw_lock.c — the engine's one FFTW planner lock (see fftw_lock.h). */
-#include "engine/fftw_lock.h"
+#include "engine/signal/fftw_lock.h"
 
 #include <pthread.h>
 

@@ -1,5 +1,5 @@
 /* process.c — the whole Chapter 4 chain over all microphones (see process.h). */
-#include "engine/process.h"
+#include "engine/flight/process.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,8 +1,8 @@
 /*
  * metrics.c — OASPL, BVISPL, LFSPL, peak-to-peak and dBA of one revolution.
  */
-#include "engine/metrics.h"
-#include "engine/fftw_lock.h"
+#include "engine/signal/metrics.h"
+#include "engine/signal/fftw_lock.h"
 
 #include <fftw3.h>
 #include <math.h>

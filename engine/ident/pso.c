@@ -1,7 +1,7 @@
 /*
  * pso.c — particle swarm optimiser (seed §3.2.2, eq. 3.3). See pso.h.
  */
-#include "engine/pso.h"
+#include "engine/ident/pso.h"
 
 #include <gsl/gsl_qrng.h>
 #include <math.h>

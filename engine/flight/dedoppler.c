@@ -1,5 +1,5 @@
 /* dedoppler.c — time-domain de-Dopplerization (see dedoppler.h). */
-#include "engine/dedoppler.h"
+#include "engine/flight/dedoppler.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_spline.h>

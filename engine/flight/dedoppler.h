@@ -46,7 +46,7 @@
 
 #include <stddef.h>
 
-#include "engine/track.h"
+#include "engine/flight/track.h"
 
 #define DEDOPPLER_MAX_SAMPLES 50000000
 

@@ -1,6 +1,6 @@
 /* bands.c — one-third-octave bands (IEC 61260-1, base 10) and ISO 9613-1
  * atmospheric absorption. */
-#include "engine/bands.h"
+#include "engine/signal/bands.h"
 
 #include <math.h>
 #include <stddef.h>

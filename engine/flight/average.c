@@ -1,6 +1,6 @@
 /* average.c — periodic ensemble averaging per angular bin, re-phasing,
  * main/tail separation, residual spectrum, quality (see average.h). */
-#include "engine/average.h"
+#include "engine/flight/average.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_fft_halfcomplex.h>

@@ -1,5 +1,5 @@
 /* ricker.c — Ricker-wavelet blade-passage detection (see ricker.h). */
-#include "engine/ricker.h"
+#include "engine/flight/ricker.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_fft_halfcomplex.h>

@@ -1,6 +1,6 @@
 /* estimate.c — nearest, Delaunay-linear, multiquadric RBF and Bayesian-
  * regularised neural-network estimators (seed §3.3). See estimate.h. */
-#include "engine/estimate.h"
+#include "engine/estim/estimate.h"
 
 #include <gsl/gsl_blas.h>
 #include <gsl/gsl_eigen.h>

@@ -1,5 +1,5 @@
 /* wav.c — see wav.h. */
-#include "api/wav.h"
+#include "api/formats/wav.h"
 
 #include <sndfile.h>
 #include <stdio.h>

@@ -1,6 +1,6 @@
 /* conventional.c — RNM-style energy interpolation of hemisphere levels
  * (seed §5.2). See conventional.h. */
-#include "engine/conventional.h"
+#include "engine/estim/conventional.h"
 
 #include <math.h>
 #include <stdarg.h>

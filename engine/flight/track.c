@@ -1,5 +1,5 @@
 /* track.c — tracking spline (see track.h). */
-#include "engine/track.h"
+#include "engine/flight/track.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_spline.h>

@@ -27,7 +27,7 @@
  * -180..180 so that the model's upper hemisphere travels too),
  * phi_step_deg, theta_step_deg (AAM: 10, 5), title.
  */
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 #include "engine/effects.h"
 
 #include <math.h>

@@ -3,7 +3,7 @@
  * and a stored sphere resampled onto FRAME's grid (for method:
  * conventional). Every reader refuses a file whole, with the reason:
  * nothing half-read is stored. */
-#include "api/interchange.h"
+#include "api/formats/interchange.h"
 #include "api/handlers.h"
 
 #include <ctype.h>

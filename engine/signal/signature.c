@@ -1,5 +1,5 @@
 /* signature.c — bands, directions, lines and projections (signature.h). */
-#include "engine/signature.h"
+#include "engine/signal/signature.h"
 
 #include <math.h>
 #include <stdlib.h>

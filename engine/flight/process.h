@@ -18,10 +18,10 @@
 
 #include <stddef.h>
 
-#include "engine/average.h"
-#include "engine/dedoppler.h"
-#include "engine/ricker.h"
-#include "engine/track.h"
+#include "engine/flight/average.h"
+#include "engine/flight/dedoppler.h"
+#include "engine/flight/ricker.h"
+#include "engine/flight/track.h"
 
 #define PROCESS_MAX_MICS 256
 

@@ -3,10 +3,10 @@
  * squares for the loading harmonics, reports, Nelder-Mead refinement.
  * See fit.h.
  */
-#include "engine/fit.h"
+#include "engine/ident/fit.h"
 
 #include "engine/engine.h"
-#include "engine/fftw_lock.h"
+#include "engine/signal/fftw_lock.h"
 
 #include <fftw3.h>
 #include <gsl/gsl_errno.h>

@@ -34,7 +34,7 @@
 #define FRAME_API_INTERCHANGE_H
 
 #include "api/compute.h"
-#include "engine/bands.h"
+#include "engine/signal/bands.h"
 
 #define INTERCHANGE_MISSING (-999.0)   /* the formats' "no value" */
 #define INTERCHANGE_AAM_RADIUS_M 30.48 /* 100 ft */
