@@ -66,6 +66,10 @@ typedef struct {
     char err[256];
 } id_problem;
 
+/* Whether the job must stop now (cancel, shutdown or a lost lease): the
+ * numerics below ask only this. */
+static int id_aborted(const id_problem *P) { return P->abort; }
+
 /* The searched parameters: given, or every nonlinear parameter the enabled
  * effects use (wake parameters with bvi; D with wake_contraction; Cv with
  * core_growth; each enabled effect's own nonlinear parameters). */
@@ -201,7 +205,7 @@ static void *gen_run(void *arg)
 {
     gen_task *g = arg;
     for (int i = g->t; i < g->n; i += g->nt)
-        g->err[i] = g->P->abort ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, NULL);
+        g->err[i] = id_aborted(g->P) ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, NULL);
     return NULL;
 }
 
@@ -312,7 +316,7 @@ typedef struct {
 static double nm_f(const double *x, void *ud)
 {
     nm_ud *u = ud;
-    return u->P->abort ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, NULL);
+    return id_aborted(u->P) ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, NULL);
 }
 
 /* ---- local refinement from several swarm minima, in parallel ----
@@ -374,7 +378,7 @@ static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, in
         for (int j = 0; j < ns && ok; j++) ok = distinct(P, x, starts + (size_t)j * d);
         if (ok) memcpy(starts + (size_t)ns++ * d, x, sizeof(double) * (size_t)d);
     }
-    for (int s0 = 0; s0 < ns && !P->abort; s0 += P->nthreads) {
+    for (int s0 = 0; s0 < ns && !id_aborted(P); s0 += P->nthreads) {
         refine_task tasks[ID_MAX_THREADS];
         pthread_t th[ID_MAX_THREADS];
         int m = ns - s0 < P->nthreads ? ns - s0 : P->nthreads, started[ID_MAX_THREADS] = {0};
@@ -436,7 +440,7 @@ static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
         off += (size_t)P->conds[c].nobs;
     }
     int n = P->pareto_points;
-    for (int k = 0; k < n && !P->abort; k++) {
+    for (int k = 0; k < n && !id_aborted(P); k++) {
         double t = (double)k / (n - 1);
         off = 0;
         for (int c = c0; c < c1; c++) {
@@ -641,7 +645,7 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
     int rc = 0;
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
-        if (P->abort) { /* the generation was cut short: the last checkpoint stands */
+        if (id_aborted(P)) { /* the generation was cut short: the last checkpoint stands */
             if (P->lease_lost) rc = -2;
             else if (P->cancel_seen) *cancelled = 1;
             else *stopped = 1;
@@ -666,7 +670,7 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
     if (sw->refine) {
         refine_multistart(P, ps, c0, c1, best_x, best_e);
-        if (P->abort) {
+        if (id_aborted(P)) {
             if (P->lease_lost) return -2;
             if (P->cancel_seen) *cancelled = 1;
             else *stopped = 1;

@@ -48,6 +48,7 @@
 #include "engine/engine.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -157,6 +158,17 @@ const char *engine_status_text(int status)
 #undef ENGINE_S_TEXT
     }
     return "unknown status";
+}
+
+int engine_error(char *err, size_t n, int status, const char *fmt, ...)
+{
+    if (err && n) {
+        va_list ap;
+        va_start(ap, fmt);
+        vsnprintf(err, n, fmt, ap);
+        va_end(ap);
+    }
+    return status;
 }
 
 const char *engine_component_name(int comp)

@@ -49,6 +49,9 @@ typedef enum {
 
 /* "out of memory", ...; "unknown status" for other values. */
 const char *engine_status_text(int status);
+/* Writes the printf-style message into err[n] (when err) and returns status:
+ * the one error helper of the engine's modules. */
+int engine_error(char *err, size_t n, int status, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
 
 #define ENGINE_MAX_BLADES 12
 #define ENGINE_MAX_SECTIONS 256
