@@ -156,3 +156,16 @@ int db_migrate(db_conn *c, int *applied, char *err, size_t n)
     }
     return DB_OK;
 }
+
+int db_schema_version(db_conn *c)
+{
+    if (!c)
+        return DB_EINVAL;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_USER_VERSION, NULL, 0);
+    if (!st)
+        return DB_EIO;
+    int rc = sqlite3_step(st);
+    int v = rc == SQLITE_ROW ? sqlite3_column_int(st, 0) : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, DB_STMT_USER_VERSION, st);
+    return v;
+}
