@@ -29,7 +29,7 @@ LIBSERVER := $(BUILD)/libserver.a
 LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 
-.PHONY: all deps run test test-asan debug bench check check-layers check-objects lint clean backup programs tests
+.PHONY: all deps run test test-asan debug bench check check-layers check-objects check-cppcheck check-format format lint clean backup programs tests
 .DEFAULT_GOAL := all
 
 # The public targets install what is missing first, then build in a fresh
@@ -86,8 +86,9 @@ test-%: deps
 
 # make test [T=name]: every test binary (or those whose name contains T),
 # then one summary line "N passed, N failed"; non-zero exit on any failure.
-test: deps check-layers
+test: deps
 	@$(MAKE) --no-print-directory tests
+	@$(MAKE) --no-print-directory check
 	@FRAME_BUILD=$(BUILD) sh tests/run.sh $(BUILD) "$(T)"
 
 # The same suite under AddressSanitizer and UndefinedBehaviorSanitizer.
@@ -133,8 +134,18 @@ check-layers:
 check-objects: programs
 	@sh tools/layers.sh $(BUILD)
 
-check: check-layers check-objects
-	cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --inline-suppr --suppress=missingIncludeSystem -I. engine db api server cli
+# make check: the layering, cppcheck and the formatter, all part of make test.
+check: check-layers check-objects check-cppcheck check-format
+check-cppcheck:
+	@cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --inline-suppr \
+	  --suppress=missingIncludeSystem $(CPPCHECK_FLAGS) -I. engine db api server cli && echo "cppcheck ok"
+
+# One formatter (clang-format, .clang-format) over every C file of the tree.
+FORMAT_SRC = $(shell find engine db api server cli tests -name '*.[ch]' -not -path '*/node_modules/*')
+format:
+	@clang-format -i $(FORMAT_SRC)
+check-format:
+	@clang-format --dry-run --Werror $(FORMAT_SRC) && echo "format ok"
 
 clean:
 	rm -rf build
