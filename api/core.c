@@ -3,6 +3,7 @@
 #include "engine/engine.h"
 
 #include <ctype.h>
+#include <curl/curl.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -275,15 +276,29 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
 
 int api_host_allowed(const char *url, const char *allow)
 {
-    const char *p = url ? strstr(url, "://") : NULL;
-    if (!p || !allow || !*allow) return 0;
-    p += 3;
-    size_t auth = strcspn(p, "/?#");
-    if (memchr(p, '@', auth)) return 0; /* user@host: refuse rather than guess which part is the host */
-    size_t n = strcspn(p, ":/?#");
-    char list[1024];
-    snprintf(list, sizeof list, "%s", allow);
-    for (char *save = NULL, *t = strtok_r(list, ", ", &save); t; t = strtok_r(NULL, ", ", &save))
-        if (strlen(t) == n && strncmp(t, p, n) == 0) return 1;
-    return 0;
+    if (!url || !allow || !*allow) return 0;
+    /* libcurl's URL parser, the one that delivers the callback: the host
+     * compared is the host curl will connect to */
+    CURLU *u = curl_url();
+    char *host = NULL, *user = NULL, *password = NULL;
+    int ok = 0;
+    if (u && curl_url_set(u, CURLUPART_URL, url, 0) == CURLUE_OK &&
+        curl_url_get(u, CURLUPART_HOST, &host, 0) == CURLUE_OK && host) {
+        /* user@host: refuse rather than trust that every reader takes the same part for the host */
+        int userinfo = curl_url_get(u, CURLUPART_USER, &user, 0) == CURLUE_OK ||
+                       curl_url_get(u, CURLUPART_PASSWORD, &password, 0) == CURLUE_OK;
+        size_t hn = strlen(host);
+        int bracketed = hn > 2 && host[0] == '[' && host[hn - 1] == ']'; /* IPv6: [::1] or ::1 in the list */
+        char list[1024];
+        snprintf(list, sizeof list, "%s", allow);
+        for (char *save = NULL, *t = strtok_r(list, ", ", &save); t && !userinfo && !ok;
+             t = strtok_r(NULL, ", ", &save))
+            ok = curl_strequal(t, host) ||
+                 (bracketed && strlen(t) == hn - 2 && curl_strnequal(t, host + 1, hn - 2));
+    }
+    curl_free(host);
+    curl_free(user);
+    curl_free(password);
+    curl_url_cleanup(u);
+    return ok;
 }

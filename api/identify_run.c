@@ -11,11 +11,11 @@
  * condition of the dataset in turn; shared identifies one parameter set (and
  * one set of loading harmonics) for all conditions.
  *
- * Between generations the job heartbeats its lease (a cancel request arrives
- * that way), writes progress and a checkpoint (the swarm state and the
- * conditions done), and stops when the server shuts down, leaving the
- * checkpoint for the next claim. The model and the job's final state are
- * written in one transaction. */
+ * Between generations the job writes progress and a checkpoint (the swarm
+ * state and the conditions done); the lease, a cancel and a shutdown are
+ * api_job_run's (jobs.c), asked through id_aborted, and a stopped job leaves
+ * the checkpoint for the next claim. The model and the job's final state are
+ * written in one transaction; every other end is returned to api_job_run. */
 #include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
@@ -57,18 +57,17 @@ typedef struct {
     identify_solver **solv;    /* [nthreads * nsets] */
     double **params;           /* [nthreads] full vectors */
     long evaluations;
-    volatile int abort;        /* set by the monitor: cancel requested or shutdown */
+    api_job_env *env;          /* the job's (set by api_identify_run): id_aborted asks it */
     /* Pareto front between two observer groups (seed §3.1.2) */
     int pareto_points;
     unsigned char **group;     /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
     json_t **front;            /* [nsets]: the front of each identified set */
-    volatile int cancel_seen, lease_lost;
     char err[256];
 } id_problem;
 
 /* Whether the job must stop now (cancel, shutdown or a lost lease): the
  * numerics below ask only this. */
-static int id_aborted(const id_problem *P) { return P->abort; }
+static int id_aborted(const id_problem *P) { return P->env && api_job_should_stop(P->env); }
 
 /* The searched parameters: given, or every nonlinear parameter the enabled
  * effects use (wake parameters with bvi; D with wake_contraction; Cv with
@@ -594,10 +593,26 @@ static int threads_for_job(api_ctx *ctx, db_conn *c)
     return t < 1 ? 1 : t > ID_MAX_THREADS ? ID_MAX_THREADS : t;
 }
 
-static int progress_write(db_conn *c, const db_job_row *job, const api_job_env *env, const id_problem *P,
-                          int ci, int gen, const id_swarm *sw, double best, double elapsed,
-                          const double *done, const pso_workspace *ps, int *cancel)
+/* One claim of the job as identify_set sees it: the job and its env, the
+ * connection for progress writes, the swarm options, the finished sets'
+ * vectors (checkpointed with the swarm), and the clocks. */
+typedef struct {
+    id_problem *P;
+    const id_swarm *sw;
+    db_conn *c;
+    const db_job_row *job;
+    api_job_env *env;
+    const double *done; /* [nsets][np]: the parameter vectors of the sets identified */
+    double t0;          /* api_now_s() when this claim started */
+    double elapsed0;    /* seconds spent by earlier claims (from the checkpoint) */
+} id_run;
+
+/* Progress and checkpoint after generation gen of set ci (the lease is the
+ * monitor's, jobs.c). DB_OK, or the store's refusal (the lease is gone). */
+static int progress_write(const id_run *R, int ci, int gen, double best, double elapsed, const pso_workspace *ps)
 {
+    const id_problem *P = R->P;
+    const id_swarm *sw = R->sw;
     int nsets = P->shared ? 1 : P->ncond;
     double frac = ((double)ci + (sw->iterations ? (double)gen / sw->iterations : 1)) / nsets;
     if (frac > 0.999) frac = 0.999;
@@ -606,28 +621,31 @@ static int progress_write(db_conn *c, const db_job_row *job, const api_job_env *
                            "condition", P->shared ? "(all, shared)" : P->conds[ci].label, "generation", gen,
                            "generations", sw->iterations, "best_error", best, "elapsed_s", elapsed, "threads",
                            P->nthreads);
-    if (eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
-    char *ps_txt = json_dumps(pj, JSON_COMPACT);
+    if (pj && eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
+    char *ps_txt = pj ? json_dumps(pj, JSON_COMPACT) : NULL;
     json_decref(pj);
     size_t len = 0;
-    void *ck = ckpt_make(P, ci, P->shared ? 0 : ci, done, ps, elapsed, &len);
-    int rc = db_job_progress(c, job->id, env->owner, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt,
-                             ck, len);
+    void *ck = ckpt_make(P, ci, P->shared ? 0 : ci, R->done, ps, elapsed, &len);
+    /* without its checkpoint (out of memory) the write keeps the last one */
+    int rc = api_job_progress(R->c, R->job, R->env, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt,
+                              ck, ck ? len : 0);
     free(ps_txt);
     free(ck);
-    if (rc == DB_OK) rc = db_job_heartbeat(c, job->id, env->owner, env->lease_s, cancel);
     return rc;
 }
 
-/* Identifies conditions [c0, c1) jointly from an optional saved swarm. */
-static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_workspace **psp, double *best_x,
-                        double *best_e, int ci, db_conn *c, const db_job_row *job, const api_job_env *env,
-                        const double *done, double t0, double elapsed0, int *stopped, int *cancelled)
+/* Identifies conditions [c0, c1) (set ci) jointly, from the saved swarm
+ * *psp if there is one: API_JOB_DONE with best_x / best_e, API_JOB_FAILED
+ * with P->err, or the outcome api_job_should_stop asked for (the last
+ * checkpoint stands). */
+static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso_workspace **psp, double *best_x,
+                                    double *best_e)
 {
-    double *err = NULL;
+    id_problem *P = R->P;
+    const id_swarm *sw = R->sw;
     if (P->nsearch == 0) { /* only the linear harmonics: one solve */
         *best_e = trial_error(P, 0, c0, c1, best_x, NULL);
-        return 0;
+        return API_JOB_DONE;
     }
     pso_workspace *ps = *psp;
     if (!ps) {
@@ -637,77 +655,32 @@ static int identify_set(id_problem *P, int c0, int c1, const id_swarm *sw, pso_w
         o.stall_generations = sw->stall;
         o.ftol = sw->tolerance;
         ps = pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
-        if (!ps) return -1;
+        if (!ps) return API_JOB_FAILED;
         *psp = ps;
     }
-    err = malloc(sizeof(double) * (size_t)pso_particles(ps));
-    if (!err) return -1;
-    int rc = 0;
+    double *err = malloc(sizeof(double) * (size_t)pso_particles(ps));
+    if (!err) return snprintf(P->err, sizeof P->err, "out of memory for the swarm's errors"), API_JOB_FAILED;
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
-        if (id_aborted(P)) { /* the generation was cut short: the last checkpoint stands */
-            if (P->lease_lost) rc = -2;
-            else if (P->cancel_seen) *cancelled = 1;
-            else *stopped = 1;
-            break;
-        }
+        if (id_aborted(P)) break; /* the generation was cut short: the last checkpoint stands */
         pso_tell(ps, err);
         double be;
         pso_best(ps, &be);
-        double elapsed = elapsed0 + api_now_s() - t0;
-        int cancel = 0;
-        if (progress_write(c, job, env, P, ci, pso_generation(ps), sw, be, elapsed, done, ps, &cancel) != DB_OK) {
-            rc = -2; /* lost the lease: another worker has the job */
-            break;
-        }
-        if (cancel) { *cancelled = 1; break; }
-        if (*env->stop) { *stopped = 1; break; }
+        double elapsed = R->elapsed0 + api_now_s() - R->t0;
+        progress_write(R, ci, pso_generation(ps), be, elapsed, ps); /* a refusal sets env->lost */
+        if (api_job_should_stop(R->env)) break; /* after the checkpoint: a resume redoes no generation */
         if (sw->budget_s > 0 && elapsed > sw->budget_s) break;
     }
     free(err);
-    if (rc || *cancelled || *stopped) return rc;
+    if (api_job_should_stop(R->env)) return api_job_stop_outcome(R->env);
     const double *bx = pso_best(ps, best_e);
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
     if (sw->refine) {
         refine_multistart(P, ps, c0, c1, best_x, best_e);
-        if (id_aborted(P)) {
-            if (P->lease_lost) return -2;
-            if (P->cancel_seen) *cancelled = 1;
-            else *stopped = 1;
-        }
+        if (id_aborted(P)) return api_job_stop_outcome(R->env);
     }
-    return 0;
+    return API_JOB_DONE;
 }
-
-/* Heartbeats the lease every ID_MONITOR_MS on its own connection, so that a
- * cancel (DELETE /jobs/{id}) or a shutdown stops the job within a second
- * however long a generation takes, and the lease never lapses mid-run. */
-#define ID_MONITOR_MS 250
-typedef struct {
-    id_problem *P;
-    api_ctx *ctx;
-    int64_t id;
-    const api_job_env *env;
-    volatile int done;
-} id_monitor;
-
-static void *monitor_run(void *arg)
-{
-    id_monitor *m = arg;
-    char err[128];
-    db_conn *c = db_conn_get(m->ctx->store, err, sizeof err);
-    while (!m->done && c) {
-        int cancel = 0;
-        int rc = db_job_heartbeat(c, m->id, m->env->owner, api_job_lease_s(m->ctx), &cancel);
-        if (rc == DB_ECONFLICT) m->P->lease_lost = 1;
-        if (cancel) m->P->cancel_seen = 1;
-        if (m->P->lease_lost || m->P->cancel_seen || *m->env->stop) m->P->abort = 1;
-        struct timespec ts = {0, ID_MONITOR_MS * 1000000L};
-        nanosleep(&ts, NULL);
-    }
-    return NULL;
-}
-
 static char *json_text(json_t *j)
 {
     char *s = json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(12));
@@ -715,57 +688,140 @@ static char *json_text(json_t *j)
     return s;
 }
 
-int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env)
+/* Reads the checkpoint of an earlier claim into done, *start, the
+ * evaluations, *elapsed0 and the swarm *ps (none if it had none). */
+static void ckpt_resume(const db_job_row *job, id_problem *P, int nsets, double *done, int *start, double *elapsed0,
+                        pso_workspace **ps)
+{
+    int np = effects_param_count();
+    if (!job->checkpoint || job->checkpoint_len < sizeof(ckpt_header)) return;
+    ckpt_header h;
+    memcpy(&h, job->checkpoint, sizeof h);
+    if (h.magic != ID_CKPT_MAGIC || h.np != np || h.ndone < 0 || h.ndone > nsets) return;
+    size_t need = sizeof h + sizeof(double) * (size_t)h.ndone * (size_t)np;
+    if (job->checkpoint_len < need) return;
+    memcpy(done, (const unsigned char *)job->checkpoint + sizeof h, sizeof(double) * (size_t)h.ndone * (size_t)np);
+    *start = h.cond_index;
+    P->evaluations = h.evaluations;
+    *elapsed0 = h.elapsed_s;
+    if (h.has_swarm) {
+        char err[256];
+        *ps = pso_load((const unsigned char *)job->checkpoint + need, job->checkpoint_len - need, err, sizeof err);
+    }
+}
+
+/* The model of the identified sets (done) with the job's end, in one
+ * transaction: API_JOB_DONE, API_JOB_LOST, or API_JOB_FAILED. */
+static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_row *job, id_problem *P,
+                                   const id_swarm *sw, const json_t *rq, const double *done, int64_t dataset_id)
+{
+    int np = effects_param_count();
+    /* the model: one point per condition (shared: every condition with the same parameters) */
+    json_t *reports = json_array();
+    db_point_row *pts = calloc((size_t)P->ncond, sizeof *pts);
+    if (!reports || !pts) {
+        json_decref(reports);
+        free(pts);
+        return api_job_fail(env, "out of memory for the model's points");
+    }
+    double total = 0;
+    int evaluated = 0, oom = 0;
+    const json_t *pareto = json_object_get(rq, "pareto");
+    for (int k = 0; k < P->ncond; k++) {
+        const double *full = done + (size_t)(P->shared ? 0 : k) * (size_t)np;
+        if (!P->shared || k == 0) evaluated = report_eval(P, k, full) == 0; /* shared: one set, once */
+        double e = evaluated ? cond_error(P, k) : NAN;
+        json_t *rep = point_report(P, k, e);
+        if (rep && P->front && P->front[P->shared ? 0 : k])
+            json_object_set_new(rep, "pareto", json_pack("{s:O,s:O,s:O}", "group_a", json_object_get(pareto, "group_a"),
+                                                         "group_b", json_object_get(pareto, "group_b"), "front",
+                                                         P->front[P->shared ? 0 : k]));
+        total += e;
+        id_cond *C = &P->conds[k];
+        pts[k] = (db_point_row){0, 0, C->cond.mu, C->cond.mach_hover, C->cond.ct, C->cond.lambda, C->label,
+                                json_text(api_params_json(full)),
+                                rep ? json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL, 0};
+        oom |= !rep || !pts[k].params_json || !pts[k].fit_json;
+        json_array_append_new(reports, rep);
+    }
+    json_t *searched = json_array();
+    for (int i = 0; i < P->nsearch; i++) json_array_append_new(searched, json_string(effects_param_get(P->search[i])->name));
+    json_t *report = json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P->p, "evaluations",
+                               (json_int_t)P->evaluations, "searched", searched, "threads", P->nthreads, "conditions",
+                               reports, "particles", sw->particles);
+    db_model_row m = {0};
+    const char *nm = json_string_value(json_object_get(rq, "name"));
+    char name[256];
+    snprintf(name, sizeof name, "%s", nm ? nm : "identified model");
+    m.name = name;
+    m.mode = (char *)(P->shared ? "shared" : "per_condition");
+    m.dataset_id = dataset_id;
+    m.parent_id = json_integer_value(json_object_get(rq, "parent_model_id"));
+    char *eff = json_text(api_effects_json(P->effects));
+    char *rep = report ? json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL;
+    m.effects_json = eff;
+    m.report_json = rep;
+    m.rotor_id = db_dataset_rotor(c, dataset_id); /* the dataset's rotor row */
+    char *res_s = json_text(json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P->evaluations));
+    char err[256] = "";
+    api_job_outcome out = API_JOB_DONE;
+    if (oom || !eff || !rep || !res_s) {
+        out = api_job_fail(env, "out of memory for the model");
+    } else {
+        int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, job->id, env->owner, &m, pts, (size_t)P->ncond,
+                                                                 res_s, err, sizeof err)
+                                     : DB_ENOTFOUND;
+        if (mid == DB_ECONFLICT) out = API_JOB_LOST;
+        else if (mid < 0) out = api_job_fail(env, "%s", err[0] ? err : "cannot store the model");
+    }
+    free(res_s);
+    free(eff);
+    free(rep);
+    json_decref(report);
+    for (int k = 0; k < P->ncond; k++) {
+        free(pts[k].params_json);
+        free(pts[k].fit_json);
+    }
+    free(pts);
+    return out;
+}
+
+api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env)
 {
     id_problem P = {0};
+    P.env = env; /* id_aborted asks it from here on */
     id_swarm sw = {0};
     int64_t dataset_id = 0, rotor_id = 0;
     char err[256] = "";
     json_t *rq = json_loads(job->request_json ? job->request_json : "", 0, NULL);
     int rc = rq ? load_problem(ctx, c, rq, &P, &sw, &dataset_id, &rotor_id, err, sizeof err) : -1;
     if (!rq) snprintf(err, sizeof err, "the job's request is unreadable");
+    env->dataset_id = dataset_id; /* linked also when the job fails */
     if (!rc) {
         P.nthreads = threads_for_job(ctx, c);
         rc = solvers_alloc(&P, err, sizeof err);
     }
-    if (rc) {
-        db_job_finish_ids(c, job->id, env->owner, "failed", NULL, err, 0, dataset_id);
-        json_decref(rq);
-        problem_free(&P);
-        return 0;
-    }
     int np = effects_param_count();
     int nsets = P.shared ? 1 : P.ncond;
-    double *done = calloc((size_t)nsets * (size_t)np, sizeof(double));
-    double *errs = calloc((size_t)nsets, sizeof(double));
-    double *x = calloc((size_t)(P.nsearch ? P.nsearch : 1), sizeof(double));
+    double *done = NULL, *errs = NULL, *x = NULL;
+    if (!rc) {
+        done = calloc((size_t)nsets * (size_t)np, sizeof(double));
+        errs = calloc((size_t)nsets, sizeof(double));
+        x = calloc((size_t)(P.nsearch ? P.nsearch : 1), sizeof(double));
+        if (!done || !errs || !x) rc = -1, snprintf(err, sizeof err, "out of memory for the identification");
+    }
+    api_job_outcome out = rc ? api_job_fail(env, "%s", err[0] ? err : "identification failed") : API_JOB_DONE;
     int start = 0;
     double elapsed0 = 0;
     pso_workspace *ps = NULL;
-    /* resume from the checkpoint of an earlier claim */
-    if (job->checkpoint && job->checkpoint_len >= sizeof(ckpt_header)) {
-        ckpt_header h;
-        memcpy(&h, job->checkpoint, sizeof h);
-        size_t need = sizeof h + sizeof(double) * (size_t)h.ndone * (size_t)h.np;
-        if (h.magic == ID_CKPT_MAGIC && h.np == np && h.ndone <= nsets && job->checkpoint_len >= need) {
-            memcpy(done, (const unsigned char *)job->checkpoint + sizeof h, sizeof(double) * (size_t)h.ndone * (size_t)np);
-            start = h.cond_index;
-            P.evaluations = h.evaluations;
-            elapsed0 = h.elapsed_s;
-            if (h.has_swarm)
-                ps = pso_load((const unsigned char *)job->checkpoint + need, job->checkpoint_len - need, err, sizeof err);
-        }
-    }
-    double t0 = api_now_s();
-    int stopped = 0, cancelled = 0;
-    id_monitor mon = {&P, ctx, job->id, env, 0};
-    pthread_t mon_th;
-    int mon_on = pthread_create(&mon_th, NULL, monitor_run, &mon) == 0;
-    for (int ci = start; ci < nsets && !rc && !stopped && !cancelled; ci++) {
+    if (out == API_JOB_DONE) ckpt_resume(job, &P, nsets, done, &start, &elapsed0, &ps);
+    id_run R = {&P, &sw, c, job, env, done, api_now_s(), elapsed0};
+    for (int ci = start; ci < nsets && out == API_JOB_DONE; ci++) {
         int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;
         for (int i = 0; i < P.nsearch; i++) x[i] = to_search(&P, i, P.base[P.search[i]]);
-        rc = identify_set(&P, c0, c1, &sw, &ps, x, &errs[ci], ci, c, job, env, done, t0, elapsed0, &stopped, &cancelled);
-        if (rc || stopped || cancelled) break;
+        out = identify_set(&R, ci, c0, c1, &ps, x, &errs[ci]);
+        if (out == API_JOB_FAILED) api_job_fail(env, "%s", P.err[0] ? P.err : "identification failed");
+        if (out != API_JOB_DONE) break;
         errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);
         if (P.group) {
             if (!P.front) P.front = calloc((size_t)nsets, sizeof *P.front);
@@ -773,80 +829,12 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
         }
         pso_free(ps);
         ps = NULL;
+        /* a front cut short would be stored as if whole: stop instead */
+        if (id_aborted(&P)) out = api_job_stop_outcome(env);
         /* reports of the finished conditions are rebuilt at the end from the stored vectors */
     }
-    mon.done = 1;
-    if (mon_on) pthread_join(mon_th, NULL);
-    if (stopped) { /* shutdown: the last checkpoint stands; let the next start take it up */
-        pso_free(ps);
-        db_job_release(c, job->id, env->owner);
-        free(done); free(errs); free(x);
-        json_decref(rq);
-        problem_free(&P);
-        return 1;
-    }
     pso_free(ps);
-    if (cancelled) {
-        db_job_finish_ids(c, job->id, env->owner, "cancelled", NULL, "cancelled by request", 0, dataset_id);
-    } else if (rc) {
-        if (rc != -2) db_job_finish_ids(c, job->id, env->owner, "failed", NULL, P.err[0] ? P.err : "identification failed", 0, dataset_id);
-    } else {
-        /* the model: one point per condition (shared: every condition with the same parameters) */
-        json_t *reports = json_array();
-        db_point_row *pts = calloc((size_t)P.ncond, sizeof *pts);
-        double total = 0;
-        int evaluated = 0;
-        for (int k = 0; k < P.ncond; k++) {
-            const double *full = done + (size_t)(P.shared ? 0 : k) * (size_t)np;
-            if (!P.shared || k == 0) evaluated = report_eval(&P, k, full) == 0; /* shared: one set, once */
-            double e = evaluated ? cond_error(&P, k) : NAN;
-            json_t *rep = point_report(&P, k, e);
-            if (P.front && P.front[P.shared ? 0 : k])
-                json_object_set_new(rep, "pareto", json_pack("{s:O,s:O,s:O}", "group_a",
-                                                         json_object_get(json_object_get(rq, "pareto"), "group_a"), "group_b",
-                                                         json_object_get(json_object_get(rq, "pareto"), "group_b"), "front",
-                                                         P.front[P.shared ? 0 : k]));
-            total += e;
-            id_cond *C = &P.conds[k];
-            pts[k] = (db_point_row){0, 0, C->cond.mu, C->cond.mach_hover, C->cond.ct, C->cond.lambda, C->label,
-                                    json_text(api_params_json(full)), json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)), 0};
-            json_array_append_new(reports, rep);
-        }
-        json_t *searched = json_array();
-        for (int i = 0; i < P.nsearch; i++) json_array_append_new(searched, json_string(effects_param_get(P.search[i])->name));
-        json_t *report = json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P.p, "evaluations",
-                                   (json_int_t)P.evaluations, "searched", searched, "threads", P.nthreads, "conditions",
-                                   reports, "particles", sw.particles);
-        db_model_row m = {0};
-        const char *nm = json_string_value(json_object_get(rq, "name"));
-        char name[256];
-        snprintf(name, sizeof name, "%s", nm ? nm : "identified model");
-        m.name = name;
-        m.mode = (char *)(P.shared ? "shared" : "per_condition");
-        m.rotor_id = 0;
-        m.dataset_id = dataset_id;
-        m.parent_id = json_integer_value(json_object_get(rq, "parent_model_id"));
-        char *eff = json_text(api_effects_json(P.effects));
-        char *rep = json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(10));
-        m.effects_json = eff;
-        m.report_json = rep;
-        m.rotor_id = db_dataset_rotor(c, dataset_id); /* the dataset's rotor row */
-        json_t *result = json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P.evaluations);
-        char *res_s = json_text(result);
-        int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, job->id, env->owner, &m, pts, (size_t)P.ncond, res_s, err, sizeof err)
-                                     : DB_ENOTFOUND;
-        if (mid < 0 && mid != DB_ECONFLICT)
-            db_job_finish_ids(c, job->id, env->owner, "failed", NULL, err[0] ? err : "cannot store the model", 0, dataset_id);
-        free(res_s);
-        free(eff);
-        free(rep);
-        json_decref(report);
-        for (int k = 0; k < P.ncond; k++) {
-            free(pts[k].params_json);
-            free(pts[k].fit_json);
-        }
-        free(pts);
-    }
+    if (out == API_JOB_DONE) out = store_model(env, c, job, &P, &sw, rq, done, dataset_id);
     for (int k = 0; P.front && k < nsets; k++) json_decref(P.front[k]);
     free(P.front);
     free(done);
@@ -854,5 +842,5 @@ int api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_
     free(x);
     json_decref(rq);
     problem_free(&P);
-    return 0;
+    return out;
 }

@@ -1,35 +1,179 @@
-/* jobs.c — dispatch of claimed jobs by kind. The identification and
- * processing runners arrive with issues 4 and 8; until then a job of an
- * unknown kind fails with a clear error instead of waiting forever. */
+/* jobs.c — the life of a claimed job (see jobs.h): the monitor that keeps
+ * the lease and notices a cancel, the dispatch by kind, the outcome written
+ * once; and the views of a job the host's queue and observers need. */
 #include "api/jobs.h"
 #include "api/identify.h"
 #include "api/process.h"
 
+#include <pthread.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
-
-typedef int (*job_runner)(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env);
+#include <time.h>
 
 static const struct {
     const char *kind;
-    job_runner run;
+    api_job_runner run;
 } runners[] = {
     {"identify", api_identify_run},
     {"process", api_process_run},
 };
 
-int api_job_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env)
+/* ---- the monitor: a heartbeat every API_JOB_MONITOR_MS on its own connection ---- */
+
+typedef struct {
+    api_ctx *ctx;
+    int64_t id;
+    api_job_env *env;
+    atomic_int done;
+    pthread_mutex_t mu; /* with cv: api_job_run wakes the monitor to stop it at once */
+    pthread_cond_t cv;
+} job_monitor;
+
+static void *monitor_run(void *arg)
 {
-    for (size_t i = 0; i < sizeof runners / sizeof runners[0]; i++)
-        if (job->kind && strcmp(job->kind, runners[i].kind) == 0 && runners[i].run)
-            return runners[i].run(ctx, c, job, env);
-    char msg[160];
-    snprintf(msg, sizeof msg, "no runner for jobs of kind \"%s\" in this version", job->kind ? job->kind : "");
-    db_job_finish(c, job->id, env->owner, "failed", NULL, msg, 0);
+    job_monitor *m = arg;
+    char err[128];
+    db_conn *c = db_conn_get(m->ctx->store, err, sizeof err); /* this thread's own */
+    while (!atomic_load(&m->done)) {
+        if (c) {
+            int cancel = 0;
+            int rc = db_job_heartbeat(c, m->id, m->env->owner, api_job_lease_s(m->ctx), &cancel);
+            if (rc == DB_ECONFLICT) atomic_store(&m->env->lost, 1);
+            if (cancel) atomic_store(&m->env->cancel, 1);
+        }
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        ts.tv_nsec += API_JOB_MONITOR_MS * 1000000L;
+        ts.tv_sec += ts.tv_nsec / 1000000000L;
+        ts.tv_nsec %= 1000000000L;
+        pthread_mutex_lock(&m->mu);
+        int w = 0; /* 0: woken (perhaps spuriously) before the deadline */
+        while (!atomic_load(&m->done) && w == 0) w = pthread_cond_timedwait(&m->cv, &m->mu, &ts);
+        pthread_mutex_unlock(&m->mu);
+    }
+    return NULL;
+}
+
+static void monitor_stop(job_monitor *m, pthread_t th)
+{
+    pthread_mutex_lock(&m->mu);
+    atomic_store(&m->done, 1);
+    pthread_cond_signal(&m->cv);
+    pthread_mutex_unlock(&m->mu);
+    pthread_join(th, NULL);
+}
+
+/* ---- the outcome ---- */
+
+void api_job_finish(db_conn *c, const db_job_row *job, const api_job_env *env, api_job_outcome outcome)
+{
+    switch (outcome) {
+    case API_JOB_FAILED:
+        db_job_finish_ids(c, job->id, env->owner, "failed", NULL, env->message[0] ? env->message : "the job failed", 0,
+                          env->dataset_id);
+        break;
+    case API_JOB_CANCELLED:
+        db_job_finish_ids(c, job->id, env->owner, "cancelled", NULL, "cancelled by request", 0, env->dataset_id);
+        break;
+    case API_JOB_STOPPED: /* the last checkpoint stands; the next claim takes the job up */
+        db_job_release(c, job->id, env->owner);
+        break;
+    case API_JOB_DONE: /* the runner stored its result with the job's end */
+    case API_JOB_LOST: /* someone else's job now */
+        break;
+    }
+}
+
+int api_job_outcome_final(api_job_outcome outcome)
+{
+    return outcome == API_JOB_DONE || outcome == API_JOB_FAILED || outcome == API_JOB_CANCELLED;
+}
+
+static api_job_outcome unknown_kind(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env)
+{
+    (void)ctx;
+    (void)c;
+    return api_job_fail(env, "no runner for jobs of kind \"%s\" in this version", job->kind ? job->kind : "");
+}
+
+api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env,
+                                 api_job_runner run)
+{
+    atomic_store(&env->cancel, 0);
+    atomic_store(&env->lost, 0);
+    env->message[0] = 0;
+    env->dataset_id = 0;
+    if (!(env->lease_s > 0)) env->lease_s = api_job_lease_s(ctx);
+    job_monitor m = {.ctx = ctx, .id = job->id, .env = env};
+    atomic_init(&m.done, 0);
+    pthread_mutex_init(&m.mu, NULL);
+    pthread_cond_init(&m.cv, NULL);
+    pthread_t th;
+    /* without a monitor thread the runner's progress writes heartbeat instead */
+    env->monitored = ctx->store && pthread_create(&th, NULL, monitor_run, &m) == 0;
+    api_job_outcome o = (run ? run : unknown_kind)(ctx, c, job, env);
+    if (env->monitored) monitor_stop(&m, th); /* before the outcome: no heartbeat after a release */
+    env->monitored = 0;
+    pthread_mutex_destroy(&m.mu);
+    pthread_cond_destroy(&m.cv);
+    api_job_finish(c, job, env, o);
+    return o;
+}
+
+api_job_outcome api_job_run(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env)
+{
+    api_job_runner run = NULL;
+    for (size_t i = 0; i < sizeof runners / sizeof runners[0] && !run; i++)
+        if (job->kind && strcmp(job->kind, runners[i].kind) == 0) run = runners[i].run;
+    return api_job_run_with(ctx, c, job, env, run);
+}
+
+/* ---- the queue's and the observers' views ---- */
+
+int api_job_claim(api_ctx *ctx, db_conn *c, const char *owner, db_job_row *job)
+{
+    int64_t id = db_job_claim(c, owner, api_job_lease_s(ctx), job);
+    return id > 0 ? 1 : id == 0 ? 0 : (int)id;
+}
+
+void api_job_row_clear(db_job_row *job) { db_job_clear(job); }
+
+int api_job_count(api_ctx *ctx, const char *state)
+{
+    char err[128];
+    db_conn *c = ctx && ctx->store ? db_conn_get(ctx->store, err, sizeof err) : NULL;
+    int n = c ? db_job_count(c, state) : 0;
+    return n > 0 ? n : 0;
+}
+
+int api_job_view_get(api_ctx *ctx, int64_t id, api_job_view *v)
+{
+    memset(v, 0, sizeof *v);
+    char err[128];
+    db_conn *c = ctx && ctx->store ? db_conn_get(ctx->store, err, sizeof err) : NULL;
+    db_job_row j = {0};
+    if (!c || db_job_get(c, id, &j) != DB_OK) return -1;
+    snprintf(v->state, sizeof v->state, "%s", j.state ? j.state : "");
+    v->iteration = j.iteration;
+    v->final = strcmp(v->state, "queued") && strcmp(v->state, "running");
+    v->json = api_job_json(&j);
+    json_t *rq = j.request_json ? json_loads(j.request_json, 0, NULL) : NULL;
+    const char *url = json_string_value(json_object_get(rq, "callback_url"));
+    v->callback_url = url ? strdup(url) : NULL;
+    int oom = !v->json || (url && !v->callback_url);
+    json_decref(rq);
+    db_job_clear(&j);
+    if (oom) {
+        api_job_view_clear(v);
+        return -1;
+    }
     return 0;
 }
 
-double api_job_lease_s(const api_ctx *ctx)
+void api_job_view_clear(api_job_view *v)
 {
-    return ctx && ctx->job_lease_s > 0 ? ctx->job_lease_s : API_JOB_LEASE_S;
+    json_decref(v->json);
+    free(v->callback_url);
+    memset(v, 0, sizeof *v);
 }

@@ -406,23 +406,16 @@ int api_process_validate(const json_t *body, api_response *res)
 typedef struct {
     db_conn *c;
     const db_job_row *job;
-    const api_job_env *env;
-    int cancel, stopped, lost;
+    api_job_env *env;
 } run_state;
 
+/* The engine's progress callback: the fraction into the job's row; nonzero
+ * (stop) when api_job_should_stop says so (shutdown, cancel, lost lease). */
 static int on_progress(void *ud, double frac)
 {
     run_state *s = ud;
-    int rc = db_job_progress(s->c, s->job->id, s->env->owner, 0.95 * frac, (int64_t)(frac * 1000), 0, 0,
-                             NULL, NULL, 0);
-    if (rc == DB_OK)
-        rc = db_job_heartbeat(s->c, s->job->id, s->env->owner, s->env->lease_s > 0 ? s->env->lease_s : API_JOB_LEASE_S,
-                              &s->cancel);
-    if (rc != DB_OK)
-        s->lost = 1;
-    if (s->env->stop && *s->env->stop)
-        s->stopped = 1;
-    return s->cancel || s->stopped || s->lost;
+    api_job_progress(s->c, s->job, s->env, 0.95 * frac, (int64_t)(frac * 1000), 0, 0, NULL, NULL, 0);
+    return api_job_should_stop(s->env);
 }
 
 /* Mean track speed and flight-path angle over the run. */
@@ -641,12 +634,6 @@ static int64_t store_dataset(db_conn *c, const preq *q, json_t *cond, json_t *ob
     return id;
 }
 
-static int finish_failed(db_conn *c, const db_job_row *job, const api_job_env *env, const char *msg)
-{
-    db_job_finish_ids(c, job->id, env->owner, "failed", NULL, msg, 0, 0);
-    return 0;
-}
-
 static int run_chain(const preq *q, track *tr, run_state *st, process_result *r, char *err, size_t errn)
 {
     dedoppler_mic *mics = calloc((size_t)q->nmics, sizeof *mics);
@@ -666,7 +653,7 @@ static int run_chain(const preq *q, track *tr, run_state *st, process_result *r,
     return rc;
 }
 
-int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env)
+api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env)
 {
     (void)ctx;
     api_response vr = {0};
@@ -676,12 +663,12 @@ int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_j
     char err[300] = "";
     if (!body || parse_request(body, &q, &vr)) {
         const char *d = vr.json ? json_string_value(json_object_get(vr.json, "detail")) : NULL;
-        snprintf(err, sizeof err, "invalid request: %s", d ? d : body ? "?" : "not JSON");
+        api_job_fail(env, "invalid request: %s", d ? d : body ? "?" : "not JSON");
         if (body)
             preq_free(&q);
         api_response_clear(&vr);
         json_decref(body);
-        return finish_failed(c, job, env, err);
+        return API_JOB_FAILED;
     }
     const char *att = q.has_attitude ? "given" : q.tp ? "tracked" : "level (assumed)";
     if (!q.has_attitude && !q.tp && derive_pitch(&q, &q.pitch)) {
@@ -690,20 +677,15 @@ int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_j
         att = q.condition_j ? "condition alpha_tpp_deg" : "trim";
     }
     track *tr = track_alloc(q.ntrack, q.tt, q.tx, q.ty, q.tz, q.th, q.tp, q.tr, q.clock_offset, err, sizeof err);
-    run_state st = {c, job, env, 0, 0, 0};
+    run_state st = {c, job, env};
     process_result r = {0};
     int rc = tr ? run_chain(&q, tr, &st, &r, err, sizeof err) : -1;
     track_free(tr);
-    int ret = 0;
-    if (rc == 1 && st.stopped && !st.cancel) {
-        db_job_release(c, job->id, env->owner);
-        ret = 1;
-    } else if (rc == 1 && st.cancel) {
-        db_job_finish_ids(c, job->id, env->owner, "cancelled", NULL, "cancelled by request", 0, 0);
-    } else if (rc == 1) {
-        ret = 0; /* lease lost: another worker owns the job now */
+    api_job_outcome out = API_JOB_DONE;
+    if (rc == 1) { /* the progress callback said stop */
+        out = api_job_stop_outcome(env);
     } else if (rc != 0 || r.nobs == 0) {
-        finish_failed(c, job, env, rc ? err : "no virtual observer had enough rotor revolutions (min 2 per bin)");
+        out = api_job_fail(env, "%s", rc ? err : "no virtual observer had enough rotor revolutions (min 2 per bin)");
     } else {
         double period = mean_period(&r, 1.0 / q.f_main), pitch = q.has_attitude ? q.pitch : 0.0;
         json_t *cond = make_condition(&q, period, err, sizeof err);
@@ -711,31 +693,41 @@ int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_j
         make_observers(&q, &r, period, obs, qual);
         /* repeated runs of the condition: processed alike, compared per direction */
         process_result *rep = q.nrepeats ? calloc((size_t)q.nrepeats, sizeof *rep) : NULL;
-        int nrep = 0;
-        for (int k = 0; rep && k < q.nrepeats; k++) {
+        int nrep = 0, cut = 0;
+        for (int k = 0; rep && k < q.nrepeats && !cut; k++) {
             preq *p = &q.repeats[k];
             if (!p->has_attitude && q.has_attitude) p->has_attitude = 1, p->pitch = q.pitch, p->roll = q.roll;
             track *rt = track_alloc(p->ntrack, p->tt, p->tx, p->ty, p->tz, p->th, p->tp, p->tr, p->clock_offset, err, sizeof err);
-            if (rt && run_chain(p, rt, &st, &rep[nrep], err, sizeof err) == 0) nrep++;
+            int rrc = rt ? run_chain(p, rt, &st, &rep[nrep], err, sizeof err) : -1;
+            if (rrc == 0) nrep++;
             else process_result_free(&rep[nrep]);
+            cut = rrc == 1;
             track_free(rt);
         }
         if (nrep) between_runs(&q, &r, rep, nrep, obs, qual);
         for (int k = 0; k < nrep; k++) process_result_free(&rep[k]);
         free(rep);
         err[0] = 0;
-        int64_t id = cond ? store_dataset(c, &q, cond, obs, err, sizeof err) : -1;
-        if (id > 0) {
+        /* a repeat cut short by a stop would change the result: store nothing then */
+        int64_t id = cut ? 0 : cond ? store_dataset(c, &q, cond, obs, err, sizeof err) : -1;
+        if (id == 0) {
+            json_decref(qual);
+            out = api_job_stop_outcome(env);
+        } else if (id > 0) {
             json_t *res = json_pack("{s:I,s:i,s:O,s:s,s:f,s:f,s:o,s:o}", "dataset_id", (json_int_t)id, "observers",
                                     r.nobs, "condition", cond, "attitude", att, "tpp_pitch_deg", pitch,
                                     "mean_period_s", period, "microphones", mic_report(&q, &r), "quality", qual);
             char *rs = json_dumps(res, JSON_COMPACT | JSON_REAL_PRECISION(10));
-            db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, id);
+            int frc = rs ? db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, id) : DB_EINVAL;
+            env->dataset_id = id;
+            if (frc == DB_ECONFLICT) out = API_JOB_LOST;
+            else if (frc != DB_OK) out = api_job_fail(env, "cannot mark the job succeeded: %s",
+                                                      rs ? db_strerror(frc) : "out of memory");
             free(rs);
             json_decref(res);
         } else {
             json_decref(qual);
-            finish_failed(c, job, env, err[0] ? err : "cannot store the dataset");
+            out = api_job_fail(env, "%s", err[0] ? err : "cannot store the dataset");
         }
         json_decref(cond);
         json_decref(obs);
@@ -743,5 +735,5 @@ int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_j
     process_result_free(&r);
     preq_free(&q);
     json_decref(body);
-    return ret;
+    return out;
 }

@@ -4,8 +4,9 @@
  * "flight_test" measurement dataset of virtual inflight observers
  * (engine/process.h: seed Chapter 4, Appendix A).
  *
- * Ownership: both borrow their arguments. The runner writes the dataset
- * and ends the job in the store itself. */
+ * Ownership: both borrow their arguments. The runner stores the dataset
+ * and marks the job succeeded; any other end it returns to api_job_run
+ * (jobs.h), which writes it. */
 #ifndef FRAME_API_PROCESS_H
 #define FRAME_API_PROCESS_H
 
@@ -20,9 +21,9 @@
  * filled (422 naming the field by its JSON path). */
 int api_process_validate(const json_t *body, api_response *res);
 
-/* Runs a claimed "process" job: 0 when it ended (succeeded / failed /
- * cancelled, stored), 1 when *env->stop asked it to give the job back
- * (it restarts from the beginning on the next claim: no checkpoint). */
-int api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, const api_job_env *env);
+/* The runner of "process" jobs (api_job_runner): API_JOB_DONE with the
+ * dataset stored, or how it ended. A stopped job restarts from the
+ * beginning on the next claim (no checkpoint). */
+api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env);
 
 #endif

@@ -9,6 +9,7 @@
  * (api_dispatch), and prints the same bytes (api_response_body), so the two
  * modes print identical JSON for the same request. */
 #include "api/api.h"
+#include "api/host.h"
 #include "server/pool.h"
 
 #include <gsl/gsl_errno.h>
@@ -120,8 +121,7 @@ static int run_offline(const cli_opts *o, cli_request *r)
     struct stat sb;
     /* only an existing store, or the default location when its folder exists */
     const char *db = o->db ? o->db : "var/frame.db";
-    if (o->db || stat("var", &sb) == 0) ctx.store = db_store_open(db, err, sizeof err);
-    ctx.db_ready = ctx.store != NULL;
+    if (o->db || stat("var", &sb) == 0) api_store_open(&ctx, db, err, sizeof err);
     ctx.db_error = ctx.store ? NULL : (err[0] ? err : "no store (use --db PATH)");
     ctx.workers = 0;
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -148,7 +148,7 @@ static int run_offline(const cli_opts *o, cli_request *r)
     free(out);
     int status = res.status;
     api_response_clear(&res);
-    db_store_close(ctx.store);
+    api_store_close(&ctx);
     pool_free(compute);
     return status >= 400 ? 1 : 0;
 }
@@ -255,12 +255,11 @@ static int run_backup(int argc, char **argv, const cli_opts *o)
         return 2;
     }
     char err[512];
-    db_store *s = db_store_open(src, err, sizeof err);
-    db_conn *c = s ? db_conn_get(s, err, sizeof err) : NULL;
-    int rc = c ? db_backup(c, dst, err, sizeof err) : -1;
+    api_ctx ctx = {0};
+    int rc = api_store_open(&ctx, src, err, sizeof err) ? -1 : api_backup(&ctx, dst, err, sizeof err);
     if (rc) fprintf(stderr, "frame backup: %s\n", err);
     else printf("backed up %s to %s\n", src, dst);
-    db_store_close(s);
+    api_store_close(&ctx);
     return rc ? 1 : 0;
 }
 

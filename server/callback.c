@@ -1,5 +1,6 @@
 /* callback.c — see callback.h. */
 #include "server/callback.h"
+#include "api/jobs.h"
 
 #include <curl/curl.h>
 #include <stdio.h>
@@ -35,26 +36,23 @@ static long post_once(const char *url, const char *body)
     return status;
 }
 
-long callback_deliver(api_ctx *api, db_conn *c, int64_t id, volatile int *stop)
+long callback_deliver(api_ctx *api, int64_t id, atomic_int *stop)
 {
-    db_job_row j = {0};
-    if (db_job_get(c, id, &j) != DB_OK) return 0;
-    json_t *rq = j.request_json ? json_loads(j.request_json, 0, NULL) : NULL;
-    const char *url = json_string_value(json_object_get(rq, "callback_url"));
+    api_job_view j;
+    if (api_job_view_get(api, id, &j)) return 0;
+    const char *url = j.callback_url;
     long status = 0;
     if (url && !api_host_allowed(url, api->callback_hosts)) {
         fprintf(stderr, "frame-server: job %lld: callback host not allowed: %s\n", (long long)id, url);
         status = -1;
     } else if (url) {
-        json_t *o = api_job_json(&j);
-        char *body = json_dumps(o, JSON_COMPACT);
-        json_decref(o);
+        char *body = json_dumps(j.json, JSON_COMPACT);
         double wait_s = 0.5;
         for (int t = 0; t < CALLBACK_TRIES && body; t++) {
             status = post_once(url, body);
             if (status >= 200 && status < 300) break;
             if (status >= 400 && status < 500 && status != 408 && status != 429) break; /* the receiver refuses */
-            for (double w = 0; w < wait_s && !(stop && *stop); w += 0.1) {
+            for (double w = 0; w < wait_s && !(stop && atomic_load(stop)); w += 0.1) {
                 struct timespec ts = {0, 100000000};
                 nanosleep(&ts, NULL);
             }
@@ -64,7 +62,6 @@ long callback_deliver(api_ctx *api, db_conn *c, int64_t id, volatile int *stop)
             fprintf(stderr, "frame-server: job %lld: callback %s failed (last status %ld)\n", (long long)id, url, status);
         free(body);
     }
-    json_decref(rq);
-    db_job_clear(&j);
+    api_job_view_clear(&j);
     return status;
 }

@@ -4,6 +4,7 @@
 #ifndef FRAME_SERVER_CALLBACK_H
 #define FRAME_SERVER_CALLBACK_H
 
+#include <stdatomic.h>
 #include "api/api.h"
 
 #define CALLBACK_TRIES 4
@@ -13,6 +14,6 @@
  * the HTTP status of the last try, 0 when there was nothing to send, -1 on
  * failure after every retry (or a host outside the allow-list). stop, when
  * set, cuts the back-off short (shutdown). */
-long callback_deliver(api_ctx *api, db_conn *c, int64_t id, volatile int *stop);
+long callback_deliver(api_ctx *api, int64_t id, atomic_int *stop);
 
 #endif

@@ -1,9 +1,13 @@
-/* jobq.c — fixed pool of worker threads over the jobs table. */
+/* jobq.c — fixed pool of worker threads over the jobs table. A worker
+ * claims a job, runs it through api_job_run (which owns the job's life:
+ * monitor, runner, outcome) and delivers the callback of a job that ended. */
 #include "server/jobq.h"
+#include "api/host.h"
 #include "api/jobs.h"
 #include "server/callback.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,7 +20,7 @@ struct jobq {
     pthread_t *threads;
     pthread_mutex_t mu;
     pthread_cond_t cv;
-    volatile int stop;
+    atomic_int stop; /* read by the running jobs (api_job_env.stop) */
     int pending;
 };
 
@@ -33,19 +37,19 @@ static void *worker(void *p)
     gethostname(host, sizeof host - 1);
     snprintf(owner, sizeof owner, "%s:%d:%d", host, (int)getpid(), w->index);
     char err[256];
-    db_conn *c = db_conn_get(q->api->store, err, sizeof err);
-    while (!q->stop && c) {
+    db_conn *c = api_conn(q->api, err, sizeof err);
+    while (!atomic_load(&q->stop) && c) {
         db_job_row job = {0};
-        int64_t id = db_job_claim(c, owner, api_job_lease_s(q->api), &job);
-        if (id > 0) {
-            api_job_env env = {owner, &q->stop, api_job_lease_s(q->api)};
-            if (api_job_run(q->api, c, &job, &env) == 0) callback_deliver(q->api, c, id, &q->stop);
-            db_job_clear(&job);
+        if (api_job_claim(q->api, c, owner, &job) > 0) {
+            api_job_env env = {.owner = owner, .stop = &q->stop, .lease_s = api_job_lease_s(q->api)};
+            if (api_job_outcome_final(api_job_run(q->api, c, &job, &env)))
+                callback_deliver(q->api, job.id, &q->stop);
+            api_job_row_clear(&job);
             continue;
         }
         /* nothing to do: sleep until notified, or poll for expired leases */
         pthread_mutex_lock(&q->mu);
-        if (!q->pending && !q->stop) {
+        if (!q->pending && !atomic_load(&q->stop)) {
             struct timespec ts;
             clock_gettime(CLOCK_REALTIME, &ts);
             ts.tv_sec += 2;
@@ -103,16 +107,14 @@ void jobq_notify(jobq *q)
 int jobq_length(void *p)
 {
     jobq *q = p;
-    char err[128];
-    db_conn *c = q && q->api->store ? db_conn_get(q->api->store, err, sizeof err) : NULL;
-    return c ? db_job_count(c, "queued") : 0;
+    return q ? api_job_count(q->api, "queued") : 0;
 }
 
 void jobq_stop(jobq *q)
 {
     if (!q) return;
     pthread_mutex_lock(&q->mu);
-    q->stop = 1;
+    atomic_store(&q->stop, 1);
     pthread_cond_broadcast(&q->cv);
     pthread_mutex_unlock(&q->mu);
     for (int i = 0; i < q->n; i++) pthread_join(q->threads[i], NULL);

@@ -2,6 +2,7 @@
  * SIGTERM/SIGINT: stop accepting, finish in-flight requests, checkpoint
  * running jobs (the workers stop between iterations), exit 0. */
 #include "api/api.h"
+#include "api/host.h"
 
 #include <gsl/gsl_errno.h>
 #include "server/config.h"
@@ -72,12 +73,10 @@ int main(int argc, char **argv)
     api.pool = compute;
     api.pool_slots = cfg.compute_threads;
     if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
-    api.store = db_store_open(cfg.db, err, sizeof err);
-    if (!api.store) {
+    if (api_store_open(&api, cfg.db, err, sizeof err)) {
         fprintf(stderr, "frame-server: database %s: %s (serving without it; /ready says 503)\n", cfg.db, err);
         api.db_error = strdup(err);
     } else {
-        api.db_ready = 1;
         if (cfg.seed && api_seed_demo(&api, err, sizeof err) < 0)
             fprintf(stderr, "frame-server: seeding the demo models failed: %s\n", err);
     }
@@ -87,7 +86,7 @@ int main(int argc, char **argv)
     if (!http) {
         fprintf(stderr, "frame-server: %s\n", err);
         jobq_stop(q);
-        db_store_close(api.store);
+        api_store_close(&api);
         return 1;
     }
     printf("listening on http://%s:%d\n", cfg.host, http_port(http));
@@ -99,7 +98,7 @@ int main(int argc, char **argv)
     http_quiesce(http);
     jobq_stop(q);   /* workers checkpoint and release their jobs */
     http_stop(http); /* waits for in-flight requests */
-    db_store_close(api.store);
+    api_store_close(&api);
     pool_free(compute);
     free((char *)api.db_error);
     curl_global_cleanup();

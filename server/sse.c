@@ -4,6 +4,7 @@
  * the HTTP threads simple at the cost of holding one pool thread per poll
  * interval; the UI opens one stream at a time. */
 #include "server/sse.h"
+#include "api/jobs.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -34,20 +35,16 @@ static void set_pending(sse_state *s, char *text)
 /* Builds the next event, or NULL when nothing changed. */
 static char *next_event(sse_state *s)
 {
-    char err[128];
-    db_conn *c = db_conn_get(s->api->store, err, sizeof err);
-    db_job_row j = {0};
-    if (!c || db_job_get(c, s->id, &j) != DB_OK) {
+    api_job_view j;
+    if (api_job_view_get(s->api, s->id, &j)) {
         s->done = 1;
         return strdup("event: error\ndata: {\"detail\":\"the job is gone\"}\n\n");
     }
-    int final = strcmp(j.state, "queued") && strcmp(j.state, "running");
+    int final = j.final;
     int changed = !s->sent_any || j.iteration > s->last_iteration || strcmp(j.state, s->last_state);
     char *ev = NULL;
     if (changed && (j.iteration > s->last_iteration || final || !s->sent_any)) {
-        json_t *o = api_job_json(&j);
-        char *data = json_dumps(o, JSON_COMPACT);
-        json_decref(o);
+        char *data = json_dumps(j.json, JSON_COMPACT);
         size_t n = (data ? strlen(data) : 0) + 96;
         ev = malloc(n);
         if (ev) snprintf(ev, n, "id: %lld\nevent: %s\ndata: %s\n\n", (long long)j.iteration,
@@ -58,7 +55,7 @@ static char *next_event(sse_state *s)
         snprintf(s->last_state, sizeof s->last_state, "%s", j.state);
         if (final) s->done = 1;
     }
-    db_job_clear(&j);
+    api_job_view_clear(&j);
     return ev;
 }
 

@@ -170,7 +170,7 @@ static long identify(long dataset, const scenario *s, const char *effects, const
     db_job_row row = {0};
     int64_t jid = db_job_claim(c, "test:1:0", 60, &row);
     assert_true(jid > 0);
-    volatile int stop = 0;
+    atomic_int stop = 0;
     api_job_env env = {"test:1:0", &stop, 60};
     assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
@@ -332,7 +332,7 @@ static loop_result run_loop(const scenario *s, long ds)
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
     db_job_row row = {0};
     int64_t jid = db_job_claim(c, "test:1:0", 60, &row);
-    volatile int stop = 0;
+    atomic_int stop = 0;
     api_job_env env = {"test:1:0", &stop, 60};
     assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);

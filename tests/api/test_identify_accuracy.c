@@ -150,7 +150,7 @@ static void identify_and_check(int unknown_phase)
     int64_t id = db_job_create(c, "identify", body, NULL, NULL, NULL, err, sizeof err);
     db_job_row row = {0};
     assert_true(db_job_claim(c, "acc:1:0", 600, &row) == id);
-    volatile int stop = 0;
+    atomic_int stop = 0;
     api_job_env env = {"acc:1:0", &stop, 600};
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);

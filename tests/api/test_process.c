@@ -156,7 +156,7 @@ static void test_run_job(void **state)
     assert_true(id > 0);
     db_job_row row = {0};
     assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
-    volatile int stop = 0;
+    atomic_int stop = 0;
     api_job_env env = {"test:1:0", &stop, 60};
     assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
@@ -230,7 +230,7 @@ static void test_repeats(void **state)
     free(body);
     db_job_row row = {0};
     assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
-    volatile int stop = 0;
+    atomic_int stop = 0;
     api_job_env env = {"test:1:0", &stop, 60};
     assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
