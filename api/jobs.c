@@ -66,15 +66,23 @@ static void monitor_stop(job_monitor *m, pthread_t th)
 
 /* ---- the outcome ---- */
 
+/* Ends the job linked to env->dataset_id, or without the link when the
+ * store refuses it (the dataset is gone: the job must end all the same). */
+static void finish_linked(db_conn *c, const db_job_row *job, const api_job_env *env, const char *state,
+                          const char *error)
+{
+    int rc = db_job_finish_ids(c, job->id, env->owner, state, NULL, error, 0, env->dataset_id);
+    if (rc == DB_ENOTFOUND && env->dataset_id) db_job_finish_ids(c, job->id, env->owner, state, NULL, error, 0, 0);
+}
+
 void api_job_finish(db_conn *c, const db_job_row *job, const api_job_env *env, api_job_outcome outcome)
 {
     switch (outcome) {
     case API_JOB_FAILED:
-        db_job_finish_ids(c, job->id, env->owner, "failed", NULL, env->message[0] ? env->message : "the job failed", 0,
-                          env->dataset_id);
+        finish_linked(c, job, env, "failed", env->message[0] ? env->message : "the job failed");
         break;
     case API_JOB_CANCELLED:
-        db_job_finish_ids(c, job->id, env->owner, "cancelled", NULL, "cancelled by request", 0, env->dataset_id);
+        finish_linked(c, job, env, "cancelled", "cancelled by request");
         break;
     case API_JOB_STOPPED: /* the last checkpoint stands; the next claim takes the job up */
         db_job_release(c, job->id, env->owner);
