@@ -19,11 +19,11 @@ void api_store_close(api_ctx *ctx)
 
 int api_backup(api_ctx *ctx, const char *dest_path, char *err, size_t n)
 {
-    db_conn *c = api_conn(ctx, err, n);
+    db_conn *c = api_host_conn(ctx, err, n);
     return c && db_backup(c, dest_path, err, n) == DB_OK ? 0 : -1;
 }
 
-db_conn *api_conn(api_ctx *ctx, char *err, size_t n)
+db_conn *api_host_conn(api_ctx *ctx, char *err, size_t n)
 {
     if (!ctx || !ctx->store) {
         if (err && n) snprintf(err, n, "no store");

@@ -3,7 +3,7 @@
  *
  * Ownership: api_store_open fills ctx->store (and db_ready); api_store_close
  * releases it after every thread has stopped using it. A connection from
- * api_conn belongs to the calling thread (db.h); never pass it on. */
+ * api_host_conn belongs to the calling thread (db.h); never pass it on. */
 #ifndef FRAME_API_HOST_H
 #define FRAME_API_HOST_H
 
@@ -18,6 +18,6 @@ void api_store_close(api_ctx *ctx);
  * yet: 0, or -1 with err. */
 int api_backup(api_ctx *ctx, const char *dest_path, char *err, size_t n);
 /* The calling thread's connection to ctx's store, or NULL with err. */
-db_conn *api_conn(api_ctx *ctx, char *err, size_t n);
+db_conn *api_host_conn(api_ctx *ctx, char *err, size_t n);
 
 #endif

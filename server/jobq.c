@@ -37,7 +37,7 @@ static void *worker(void *p)
     gethostname(host, sizeof host - 1);
     snprintf(owner, sizeof owner, "%s:%d:%d", host, (int)getpid(), w->index);
     char err[256];
-    db_conn *c = api_conn(q->api, err, sizeof err);
+    db_conn *c = api_host_conn(q->api, err, sizeof err);
     while (!atomic_load(&q->stop) && c) {
         db_job_row job = {0};
         if (api_job_claim(q->api, c, owner, &job) > 0) {

@@ -171,7 +171,7 @@ static long identify(long dataset, const scenario *s, const char *effects, const
     int64_t jid = db_job_claim(c, "test:1:0", 60, &row);
     assert_true(jid > 0);
     atomic_int stop = 0;
-    api_job_env env = {"test:1:0", &stop, 60};
+    api_job_env env = {.owner = "test:1:0", .stop = &stop, .lease_s = 60};
     assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, jid, &row), 0);
@@ -333,7 +333,7 @@ static loop_result run_loop(const scenario *s, long ds)
     db_job_row row = {0};
     int64_t jid = db_job_claim(c, "test:1:0", 60, &row);
     atomic_int stop = 0;
-    api_job_env env = {"test:1:0", &stop, 60};
+    api_job_env env = {.owner = "test:1:0", .stop = &stop, .lease_s = 60};
     assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, jid, &row), 0);

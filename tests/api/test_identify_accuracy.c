@@ -151,7 +151,7 @@ static void identify_and_check(int unknown_phase)
     db_job_row row = {0};
     assert_true(db_job_claim(c, "acc:1:0", 600, &row) == id);
     atomic_int stop = 0;
-    api_job_env env = {"acc:1:0", &stop, 600};
+    api_job_env env = {.owner = "acc:1:0", .stop = &stop, .lease_s = 600};
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     assert_int_equal(api_identify_run(&ctx, c, &row, &env), 0);

@@ -157,7 +157,7 @@ static void test_run_job(void **state)
     db_job_row row = {0};
     assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
     atomic_int stop = 0;
-    api_job_env env = {"test:1:0", &stop, 60};
+    api_job_env env = {.owner = "test:1:0", .stop = &stop, .lease_s = 60};
     assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, id, &row), 0);
@@ -231,7 +231,7 @@ static void test_repeats(void **state)
     db_job_row row = {0};
     assert_true(db_job_claim(c, "test:1:0", 60, &row) == id);
     atomic_int stop = 0;
-    api_job_env env = {"test:1:0", &stop, 60};
+    api_job_env env = {.owner = "test:1:0", .stop = &stop, .lease_s = 60};
     assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, id, &row), 0);
