@@ -4,13 +4,15 @@
  * the checkpoint kept, nothing at all for a lost lease), a job of an unknown
  * kind fails with a message, and the monitor turns a cancel request or a
  * lease taken by another worker into env->cancel / env->lost within a
- * second. */
+ * second; a real identification stopped as at shutdown leaves its
+ * checkpoint and is resumed from it without redoing its generations. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -320,6 +322,136 @@ static void test_identify_dataset_gone(void **state)
     db_job_clear(&row);
 }
 
+/* ---- a real identification stopped as at shutdown, then resumed ---- */
+
+static json_t *post(const char *path, const char *body)
+{
+    api_request rq = {.method = "POST", .path = path, .raw_body = body, .raw_len = strlen(body),
+                      .content_type = "application/json"};
+    api_response res = {0};
+    api_dispatch(&ctx, &rq, &res);
+    if (res.status >= 300) fail_msg("%s: %d %s", path, res.status, json_dumps(res.json, 0));
+    json_t *j = json_incref(res.json);
+    api_response_clear(&res);
+    return j;
+}
+
+/* A dataset of engine-made signals at four observers. */
+static int64_t synthetic_dataset(void)
+{
+    const char *rotor = "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
+                        "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}";
+    const char *cond = "{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}";
+    char req[2048];
+    snprintf(req, sizeof req,
+             "{\"rotor\":%s,\"condition\":%s,\"samples\":128,\"effects\":{\"bvi\":false},"
+             "\"params\":{\"gamma0\":1.1,\"C\":1.05,\"T0\":0.97,\"T1s\":-0.04,\"D0\":0.07},"
+             "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25},"
+             "{\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25},"
+             "{\"azimuth_deg\":120,\"elevation_deg\":45,\"radius_m\":3.25},"
+             "{\"azimuth_deg\":90,\"elevation_deg\":20,\"radius_m\":3.25}]}",
+             rotor, cond);
+    json_t *th = post("/timehistory", req);
+    json_t *obs = json_array();
+    size_t i;
+    json_t *o;
+    json_array_foreach(json_object_get(th, "observers"), i, o)
+        json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label", (char[]){(char)('a' + i), 0},
+                                             "azimuth_deg", json_object_get(o, "azimuth_deg"), "elevation_deg",
+                                             json_object_get(o, "elevation_deg"), "radius_m",
+                                             json_object_get(o, "radius_m"), "sample_rate_hz",
+                                             json_object_get(th, "sample_rate_hz"), "pressure_pa",
+                                             json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
+    json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:o}]}", "name", "job life", "source", "synthetic", "rotor",
+                           json_loads(rotor, 0, NULL), "conditions", "label", "baseline", "condition",
+                           json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers", obs);
+    json_decref(th);
+    char *text = json_dumps(ds, JSON_COMPACT);
+    json_decref(ds);
+    json_t *r = post("/datasets", text);
+    free(text);
+    int64_t id = json_integer_value(json_object_get(r, "id"));
+    json_decref(r);
+    assert_true(id > 0);
+    return id;
+}
+
+typedef struct {
+    db_job_row *row;
+    api_job_env *env;
+    api_job_outcome out;
+} job_thread;
+
+static void *job_main(void *arg)
+{
+    job_thread *t = arg;
+    char err[128];
+    t->out = api_job_run(&ctx, db_conn_get(ctx.store, err, sizeof err), t->row, t->env);
+    return NULL;
+}
+
+#define SWARM_PARTICLES 12
+#define SWARM_GENERATIONS 16
+
+static void test_identify_stop_resume(void **state)
+{
+    (void)state;
+    int64_t ds = synthetic_dataset();
+    char body[512], err[256];
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\",\"rr\"],"
+             "\"swarm\":{\"particles\":%d,\"iterations\":%d,\"stall_generations\":%d,\"tolerance\":0,"
+             "\"refine\":false},\"samples\":128}",
+             (long long)ds, SWARM_PARTICLES, SWARM_GENERATIONS, SWARM_GENERATIONS);
+    db_conn *c = conn();
+    int64_t id = db_job_create(c, "identify", body, NULL, NULL, NULL, err, sizeof err);
+    db_job_row row = {0};
+    assert_int_equal(api_job_claim(&ctx, c, OWNER, &row), 1);
+    assert_true(row.id == id);
+    atomic_int stop = 0;
+    api_job_env env = {.owner = OWNER, .stop = &stop, .lease_s = 60};
+    job_thread t = {&row, &env, API_JOB_DONE};
+    pthread_t th;
+    assert_int_equal(pthread_create(&th, NULL, job_main, &t), 0);
+    db_job_row now = {0};
+    for (int k = 0; k < 2000; k++) { /* a few generations checkpointed, then shut down */
+        db_job_clear(&now);
+        assert_int_equal(db_job_get(c, id, &now), DB_OK);
+        if (now.iteration >= 3 || strcmp(now.state, "running")) break;
+        sleep_ms(5);
+    }
+    atomic_store(&stop, 1);
+    pthread_join(th, NULL);
+    db_job_clear(&now);
+    db_job_clear(&row);
+    assert_int_equal(t.out, API_JOB_STOPPED);
+    reread(id, &now);
+    assert_string_equal(now.state, "running");
+    assert_true(now.lease_expires == 0); /* released */
+    assert_null(now.error);
+    assert_true(now.iteration >= 3 && now.iteration < SWARM_GENERATIONS);
+    assert_true(now.checkpoint_len > 0);
+    long first = (long)now.evaluations;
+    printf("   stopped after generation %lld, %ld evaluations\n", (long long)now.iteration, first);
+    db_job_clear(&now);
+    /* the next claim (attempt 2) resumes from the checkpoint and finishes */
+    assert_int_equal(api_job_claim(&ctx, c, "test:1:1", &row), 1);
+    assert_true(row.id == id && row.attempts == 2 && row.checkpoint_len > 0);
+    atomic_store(&stop, 0);
+    api_job_env env2 = {.owner = "test:1:1", .stop = &stop, .lease_s = 60};
+    assert_int_equal(api_job_run(&ctx, c, &row, &env2), API_JOB_DONE);
+    reread(id, &row);
+    if (strcmp(row.state, "succeeded")) fail_msg("job %s: %s", row.state, row.error ? row.error : "");
+    assert_true(row.model_id > 0);
+    /* one run's worth of evaluations (no generation redone): the swarm's
+     * generations, plus the final solve; a second run would double it */
+    printf("   resumed: %lld evaluations in all for %d generations of %d\n", (long long)row.evaluations,
+           SWARM_GENERATIONS, SWARM_PARTICLES);
+    assert_true(row.evaluations > first);
+    assert_true(row.evaluations <= SWARM_PARTICLES * (SWARM_GENERATIONS + 1) + 5);
+    db_job_clear(&row);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -332,6 +464,7 @@ int main(void)
         cmocka_unit_test(test_monitor_lost),
         cmocka_unit_test(test_progress_without_monitor),
         cmocka_unit_test(test_identify_dataset_gone),
+        cmocka_unit_test(test_identify_stop_resume),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
