@@ -6,6 +6,7 @@
 #include "api/diagnose.h"
 #include "api/handlers.h"
 #include "api/identify_core.h"
+#include "engine/ident/screen.h"
 #include "engine/effects.h"
 #include "engine/signal/signature.h"
 
@@ -156,7 +157,7 @@ static int load_model(db_conn *c, dx_problem *P, api_response *res)
     db_model_clear(&m);
     P->effects = calloc((size_t)effects_count(), 1);
     int rc = 0;
-    if (!P->effects) rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!P->effects) rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     else if (!rotor) rc = api_problem(res, API_P_INTERNAL, "id", "model %lld has no readable rotor", P->model_id);
     else {
         effects_defaults(NULL, P->effects);
@@ -225,7 +226,7 @@ static int load_dataset(db_conn *c, dx_problem *P, api_response *res)
     P->distance = calloc((size_t)P->ncond, sizeof(double));
     if (!P->conds || !P->params || !P->point || !P->distance) {
         json_decref(ds);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     char err[256] = "";
     for (int k = 0; k < P->ncond; k++) {
@@ -250,7 +251,7 @@ static int evaluate_model(dx_problem *P, api_response *res)
     P->rows = 0;
     for (int c = 0; c < P->ncond; c++) P->rows += cond_rows(&P->conds[c]);
     P->meas = malloc(sizeof(double) * P->rows * 2);
-    if (!P->solv || !P->meas) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!P->solv || !P->meas) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     P->model = P->meas + P->rows;
     size_t off = 0;
     for (int s = 0; s < P->nsets; s++) {
@@ -728,424 +729,47 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
 
 /* ---- diagnose ----
  *
- * Screening, per set of conditions sharing one parameter vector (one set in
- * a shared model, one per condition otherwise):
- *   r      the residual with the loading harmonics re-solved at the model's
- *          nonlinear parameters (so r is orthogonal to them);
- *   Z      the nuisance directions: the loading-harmonic basis and the
- *          derivative of the model with respect to each searched parameter
- *          (they would re-adjust in a re-fit, so what they can absorb is
- *          not credited to the candidate);
- *   D      the candidate's directions: the change of the model when the
- *          effect is switched on, at DIAGNOSE_TRIALS settings of its own
- *          parameters (defaults, then a Halton sequence over their bounds,
- *          logarithmic for bounds spanning two decades) keeping the trial
- *          that explains most with r leaning its way, plus the derivatives
- *          with respect to its parameters there;
- *   explained = ||P r||^2 with P the projection onto (I - P_Z) D.
- * Over all sets: explained_share = explained / ||r||^2, the score
- * explained / sigma^2 (chi-squared with dof = the directions kept when the
- * effect is absent and the noise white with the dataset's noise_pa), and
- * expected_error_reduction = 1 - sqrt(1 - explained_share). */
+ * The screening and its confirmation are engine/ident/screen.h's; this file
+ * hands it the model as callbacks on the identification solver (one set of
+ * conditions sharing a parameter vector: one set in a shared model, one per
+ * condition otherwise) and reports its candidates. */
 
-typedef struct {
-    int effect, applicable, nidx;
-    char why[160];
-    int idx[SIGNATURE_MAX_DIRS];
-    double lo[SIGNATURE_MAX_DIRS], hi[SIGNATURE_MAX_DIRS];
-    int logscale[SIGNATURE_MAX_DIRS];
-    double *best;            /* [nsets][nidx] best trial values */
-    double *amplitude;       /* [nsets] fitted scale of the switched-on change (1 = as predicted) */
-    double explained, dof, score, share, above_noise, reduction;
-    double *proj;            /* [rows] the part of the residual it explains */
-    double confirmed;        /* NAN: not confirmed */
-    double *confirmed_params;/* [nidx] of the first set, after the confirmation */
-    int significant;
-} dx_cand;
-
-typedef struct {
-    double *r, *q0, *m0;     /* residual [rows_s], parameters, model */
-    double *Q;               /* orthonormal nuisance [nq][rows_s] */
-    int nq;
-    double base_error;
-} dx_set;
-
-static double halton(int i, int base)
+static double dx_eval(void *ctx, int s, const double *params, const unsigned char *effects, int solve,
+                      double *solved, screen_view *v)
 {
-    double f = 1, x = 0;
-    for (; i > 0; i /= base) {
-        f /= base;
-        x += f * (i % base);
-    }
-    return x;
+    identify_solver *sv = ((dx_problem *)ctx)->solv[s];
+    double e = identify_solver_error(sv, params, effects, solve, 0, solved);
+    if (v) *v = (screen_view){.model = sv->model, .meas = sv->meas, .basis = sv->basis, .nbasis = sv->nharm};
+    return e;
 }
 
-static double trial_value(const dx_cand *k, int j, double u)
+static double dx_refit(void *ctx, int s, double *params, const unsigned char *effects, const int *idx, int n,
+                       const double *lo, const double *hi, int iters)
 {
-    if (k->logscale[j]) return k->lo[j] * pow(k->hi[j] / k->lo[j], u);
-    return k->lo[j] + (k->hi[j] - k->lo[j]) * u;
+    return identify_solver_refit(((dx_problem *)ctx)->solv[s], params, effects, idx, n, lo, hi, iters);
 }
 
-static void cand_init(const dx_problem *P, dx_cand *k, int e)
-{
-    const effects_effect *d = effects_get(e);
-    k->effect = e;
-    k->applicable = 1;
-    k->confirmed = NAN;
-    if (d->requires >= 0 && !P->effects[d->requires]) {
-        k->applicable = 0;
-        snprintf(k->why, sizeof k->why, "needs %s, which the model does not include", effects_get(d->requires)->name);
-    }
-    if (e == EFFECTS_TAIL_ROTOR && !P->rotor.r.tail.present) {
-        k->applicable = 0;
-        snprintf(k->why, sizeof k->why, "the rotor has no tail_rotor geometry");
-    }
-    int base = EFFECTS_NCORE;
-    for (int i = 0; i < e; i++) base += effects_get(i)->nparams;
-    for (int j = 0; j < d->nparams && k->nidx < SIGNATURE_MAX_DIRS - 1; j++) {
-        const effects_param *p = &d->params[j];
-        if (!(p->hi > p->lo)) continue;
-        k->idx[k->nidx] = base + j;
-        k->lo[k->nidx] = p->lo;
-        k->hi[k->nidx] = p->hi;
-        k->logscale[k->nidx] = p->lo > 0 && p->hi / p->lo >= 100;
-        k->nidx++;
-    }
-}
-
-/* Baseline residual and nuisance of set s. */
-static int set_prepare(dx_problem *P, int s, dx_set *S)
-{
-    identify_solver *sv = P->solv[s];
-    int np = effects_param_count();
-    size_t rows = sv->rows;
-    S->q0 = malloc(sizeof(double) * (size_t)np);
-    S->r = malloc(sizeof(double) * rows * 2);
-    S->Q = malloc(sizeof(double) * rows * (size_t)(sv->nharm + P->nsearch + 1));
-    if (!S->q0 || !S->r || !S->Q) return -1;
-    S->m0 = S->r + rows;
-    memcpy(S->q0, P->params + (size_t)set_c0(P, s) * (size_t)np, sizeof(double) * (size_t)np);
-    S->base_error = identify_solver_error(sv, S->q0, P->effects, 1, 0, S->q0);
-    if (!isfinite(S->base_error)) return -1;
-    memcpy(S->m0, sv->model, sizeof(double) * rows);
-    for (size_t i = 0; i < rows; i++) S->r[i] = sv->meas[i] - sv->model[i];
-    memcpy(S->Q, sv->basis, sizeof(double) * rows * (size_t)sv->nharm);
-    int n = sv->nharm;
-    double *q = malloc(sizeof(double) * (size_t)np);
-    if (!q) return -1;
-    for (int j = 0; j < P->nsearch; j++) {
-        const effects_param *d = effects_param_get(P->search[j]);
-        double h = 1e-3 * (d->hi - d->lo);
-        memcpy(q, S->q0, sizeof(double) * (size_t)np);
-        if (q[P->search[j]] + h > d->hi) h = -h;
-        q[P->search[j]] += h;
-        if (!isfinite(identify_solver_error(sv, q, P->effects, 0, 0, NULL))) continue;
-        double *col = S->Q + (size_t)n * rows;
-        for (size_t i = 0; i < rows; i++) col[i] = (sv->model[i] - S->m0[i]) / h;
-        n++;
-    }
-    free(q);
-    S->nq = signature_orthonormalise(S->Q, n, rows);
-    return 0;
-}
-
-/* The model's change when candidate k is on with its parameters at x. */
-static int cand_change(dx_problem *P, int s, const dx_set *S, const dx_cand *k, const double *x, double *q,
-                       unsigned char *on, double *d)
-{
-    identify_solver *sv = P->solv[s];
-    memcpy(q, S->q0, sizeof(double) * (size_t)effects_param_count());
-    for (int j = 0; j < k->nidx; j++) q[k->idx[j]] = x[j];
-    if (!isfinite(identify_solver_error(sv, q, on, 0, 0, NULL))) return -1;
-    for (size_t i = 0; i < sv->rows; i++) d[i] = sv->model[i] - S->m0[i];
-    return 0;
-}
-
-/* Keeps rotor harmonics 1 .. 5 b (blade-passage harmonics 1-5) of every
- * observer's record in x[rows of set s] (out may equal in). */
-static void lowpass(const dx_problem *P, int s, const double *in, double *out)
-{
-    size_t off = 0;
-    for (int c = set_c0(P, s); c < set_c1(P, s); c++) {
-        const identify_cond *C = &P->conds[c];
-        int N = C->samples, L = 5 * P->blades < N / 2 ? 5 * P->blades : N / 2 - 1;
-        for (int o = 0; o < C->nobs; o++, off += (size_t)N) {
-            double a[64] = {0}, b[64] = {0};
-            for (int n = 1; n <= L && n < 64; n++)
-                for (int i = 0; i < N; i++) {
-                    double t = 2 * M_PI * (double)(((long)n * i) % N) / N;
-                    a[n] += in[off + (size_t)i] * cos(t);
-                    b[n] += in[off + (size_t)i] * sin(t);
-                }
-            for (int i = 0; i < N; i++) {
-                double v = 0;
-                for (int n = 1; n <= L && n < 64; n++) {
-                    double t = 2 * M_PI * (double)(((long)n * i) % N) / N;
-                    v += 2.0 / N * (a[n] * cos(t) + b[n] * sin(t));
-                }
-                out[off + (size_t)i] = v;
-            }
-        }
-    }
-}
-
-typedef struct {
-    dx_problem *P;
-    int s;
-    const dx_set *S;
-    const dx_cand *k;
-    double *q, *D, *scratch, *rL, *dL;
-    unsigned char *on;
-} dx_trial;
-
-/* Energy of the residual explained by the switched-on change at x alone
- * (full band; -1 when the residual leans the other way) and, for the
- * coarse search, in blade-passage harmonics 1-5 (which decorrelate slowly
- * with delays and phases). */
-static double trial_score(dx_trial *T, const double *x, double *low)
-{
-    size_t rows = T->P->solv[T->s]->rows;
-    double ex, c;
-    if (low) *low = -1;
-    if (cand_change(T->P, T->s, T->S, T->k, x, T->q, T->on, T->D)) return -1;
-    signature_explain(T->S->Q, T->S->nq, T->D, 1, rows, T->S->r, T->scratch, &ex, NULL, NULL, &c);
-    if (low) { /* scratch holds the unit direction (I - P_Z) d / |.| */
-        lowpass(T->P, T->s, T->scratch, T->dL);
-        double dr = 0, dd = 0;
-        for (size_t i = 0; i < rows; i++) dr += T->dL[i] * T->rL[i], dd += T->dL[i] * T->dL[i];
-        *low = dr > 0 && dd > 0 ? dr * dr / dd : -1;
-    }
-    return c > 0 ? ex : -1;
-}
-
-static double unit_of(const dx_cand *k, int j, double x)
-{
-    return k->logscale[j] ? log(x / k->lo[j]) / log(k->hi[j] / k->lo[j]) : (x - k->lo[j]) / (k->hi[j] - k->lo[j]);
-}
-
-static void cand_screen_set(dx_problem *P, int s, const dx_set *S, dx_cand *k, size_t off, double *D,
-                            double *scratch)
-{
-    identify_solver *sv = P->solv[s];
-    size_t rows = sv->rows;
-    int np = effects_param_count();
-    double *q = malloc(sizeof(double) * (size_t)np), *rL = malloc(sizeof(double) * rows * 2);
-    unsigned char *on = malloc((size_t)effects_count());
-    memcpy(on, P->effects, (size_t)effects_count());
-    on[k->effect] = 1;
-    dx_trial T = {P, s, S, k, q, D, scratch, rL, rL + rows, on};
-    lowpass(P, s, S->r, rL);
-    double x[SIGNATURE_MAX_DIRS], bx[SIGNATURE_MAX_DIRS], best = -1, bkey = -1;
-    static const int primes[SIGNATURE_MAX_DIRS] = {2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47, 53};
-    int ntrial = k->nidx == 0 ? 1 : k->nidx == 1 ? DIAGNOSE_TRIALS_1D : DIAGNOSE_TRIALS;
-    /* coarse: defaults, then a Halton sequence over the bounds */
-    for (int t = 0; t < ntrial; t++) {
-        for (int j = 0; j < k->nidx; j++)
-            x[j] = t == 0 ? effects_param_get(k->idx[j])->def : trial_value(k, j, halton(t, primes[j]));
-        double low, full = trial_score(&T, x, k->nidx ? &low : NULL);
-        double key = k->nidx ? fmax(full, low) : full;
-        if (key > bkey) {
-            bkey = key;
-            best = full;
-            memcpy(bx, x, sizeof x);
-        }
-    }
-    /* fine: each parameter on a grid of DIAGNOSE_FINE points within one
-     * coarse spacing, then golden-section around the best of them */
-    for (int j = 0; bkey >= 0 && j < k->nidx; j++) {
-        double w = 1.0 / pow((double)ntrial, 1.0 / k->nidx), ub = unit_of(k, j, bx[j]);
-        memcpy(x, bx, sizeof x);
-        for (int f = 0; f <= DIAGNOSE_FINE; f++) {
-            double u = ub - w + 2 * w * f / DIAGNOSE_FINE;
-            if (u < 0 || u > 1) continue;
-            x[j] = trial_value(k, j, u);
-            double e = trial_score(&T, x, NULL);
-            if (e > best) best = e, bx[j] = x[j];
-        }
-        ub = unit_of(k, j, bx[j]);
-        double a = fmax(0, ub - 2 * w / DIAGNOSE_FINE), b = fmin(1, ub + 2 * w / DIAGNOSE_FINE), g = 0.5 * (sqrt(5.0) - 1);
-        for (int it = 0; it < DIAGNOSE_GOLDEN; it++) {
-            double u1 = b - g * (b - a), u2 = a + g * (b - a);
-            memcpy(x, bx, sizeof x);
-            x[j] = trial_value(k, j, u1);
-            double e1 = trial_score(&T, x, NULL), x1 = x[j];
-            x[j] = trial_value(k, j, u2);
-            double e2 = trial_score(&T, x, NULL), x2 = x[j];
-            if (e1 > best) best = e1, bx[j] = x1;
-            if (e2 > best) best = e2, bx[j] = x2;
-            if (e1 >= e2) b = u2;
-            else a = u1;
-        }
-    }
-    free(rL);
-    if (best < 0) { /* nothing leans the candidate's way */
-        for (int j = 0; j < k->nidx; j++) bx[j] = effects_param_get(k->idx[j])->def;
-    }
-    memcpy(k->best + (size_t)s * (size_t)(k->nidx ? k->nidx : 1), bx, sizeof(double) * (size_t)k->nidx);
-    int nd = 0;
-    if (best >= 0 && !cand_change(P, s, S, k, bx, q, on, D)) nd = 1;
-    for (int j = 0; nd && j < k->nidx; j++) { /* derivatives at the best trial */
-        double xx[SIGNATURE_MAX_DIRS];
-        memcpy(xx, bx, sizeof xx);
-        double h = k->logscale[j] ? xx[j] * 0.02 : 0.01 * (k->hi[j] - k->lo[j]);
-        if (xx[j] + h > k->hi[j]) h = -h;
-        xx[j] += h;
-        double *col = D + (size_t)nd * rows;
-        if (cand_change(P, s, S, k, xx, q, on, col)) continue;
-        for (size_t i = 0; i < rows; i++) col[i] = (col[i] - D[i]) / h;
-        nd++;
-    }
-    double ex = 0, coef[SIGNATURE_MAX_DIRS] = {0}, dd = 0;
-    int rank = 0;
-    if (nd) {
-        signature_explain(S->Q, S->nq, D, nd, rows, S->r, scratch, &ex, k->proj + off, &rank, coef);
-        for (size_t i = 0; i < rows; i++) dd += scratch[i] * D[i]; /* |d~| along the unit direction */
-    }
-    k->amplitude[s] = dd > 0 ? coef[0] / dd : 0;
-    k->explained += ex;
-    k->dof += rank;
-    free(q);
-    free(on);
-}
-
-/* Solves the n x n system A c = b (A symmetric positive semi-definite) by
- * Gaussian elimination with partial pivoting; 0, or -1 when singular. */
-static int small_solve(double *A, double *b, int n)
-{
-    for (int i = 0; i < n; i++) {
-        int piv = i;
-        for (int r = i + 1; r < n; r++)
-            if (fabs(A[r * n + i]) > fabs(A[piv * n + i])) piv = r;
-        if (!(fabs(A[piv * n + i]) > 1e-300)) return -1;
-        for (int c = 0; c < n; c++) {
-            double t = A[i * n + c];
-            A[i * n + c] = A[piv * n + c];
-            A[piv * n + c] = t;
-        }
-        double t = b[i];
-        b[i] = b[piv];
-        b[piv] = t;
-        for (int r = i + 1; r < n; r++) {
-            double f = A[r * n + i] / A[i * n + i];
-            for (int c = i; c < n; c++) A[r * n + c] -= f * A[i * n + c];
-            b[r] -= f * b[i];
-        }
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        for (int c = i + 1; c < n; c++) b[i] -= A[i * n + c] * b[c];
-        b[i] /= A[i * n + i];
-    }
-    return 0;
-}
-
-/* Linearised warm start of the candidate's parameters bx (in/out): with the
- * switched-on change d(x) and its derivatives, nuisance projected out, the
- * least-squares fit r ~ c0 d + sum_j c_j dd/dx_j moves x by c_j / c0 (a
- * Gauss-Newton step on x with the amplitude free); kept while the error
- * with the harmonics solved falls. */
-static void gauss_newton(dx_problem *P, int s, const dx_set *S, const dx_cand *k, double *bx,
-                         const unsigned char *on, double *D, double *scratch)
-{
-    identify_solver *sv = P->solv[s];
-    size_t rows = sv->rows;
-    int np = effects_param_count();
-    if (!k->nidx) return;
-    double *q = malloc(sizeof(double) * (size_t)np);
-    memcpy(q, S->q0, sizeof(double) * (size_t)np);
-    for (int j = 0; j < k->nidx; j++) q[k->idx[j]] = bx[j];
-    double ebest = identify_solver_error(sv, q, on, 1, 0, NULL);
-    for (int it = 0; it < DIAGNOSE_GN_STEPS; it++) {
-        if (cand_change(P, s, S, k, bx, q, (unsigned char *)on, D)) break;
-        for (int j = 0; j < k->nidx; j++) {
-            double xx[SIGNATURE_MAX_DIRS];
-            memcpy(xx, bx, sizeof(double) * (size_t)k->nidx);
-            double h = k->logscale[j] ? xx[j] * 0.02 : 0.01 * (k->hi[j] - k->lo[j]);
-            if (xx[j] + h > k->hi[j]) h = -h;
-            xx[j] += h;
-            double *col = D + (size_t)(j + 1) * rows;
-            if (cand_change(P, s, S, k, xx, q, (unsigned char *)on, col)) memset(col, 0, sizeof(double) * rows);
-            for (size_t i = 0; i < rows; i++) col[i] = (col[i] - D[i]) / h;
-        }
-        /* Gauss-Newton on x: (r - d(x)) ~ sum_j delta_j dd/dx_j, every column
-         * and the target projected off the nuisance (scratch: the projected
-         * derivatives, then the target) */
-        for (int j = 0; j <= k->nidx; j++) {
-            double *w = scratch + (size_t)j * rows;
-            if (j < k->nidx) memcpy(w, D + (size_t)(j + 1) * rows, sizeof(double) * rows);
-            else
-                for (size_t i = 0; i < rows; i++) w[i] = S->r[i] - D[i];
-            for (int m = 0; m < S->nq; m++) {
-                const double *qm = S->Q + (size_t)m * rows;
-                double c = 0;
-                for (size_t i = 0; i < rows; i++) c += qm[i] * w[i];
-                for (size_t i = 0; i < rows; i++) w[i] -= c * qm[i];
-            }
-        }
-        int nj = k->nidx;
-        const double *t = scratch + (size_t)nj * rows;
-        double A[SIGNATURE_MAX_DIRS * SIGNATURE_MAX_DIRS], b[SIGNATURE_MAX_DIRS] = {0}, diag = 0;
-        for (int a = 0; a < nj; a++) {
-            for (int c = 0; c < nj; c++) {
-                double v = 0;
-                for (size_t i = 0; i < rows; i++) v += scratch[(size_t)a * rows + i] * scratch[(size_t)c * rows + i];
-                A[a * nj + c] = v;
-            }
-            double v = 0;
-            for (size_t i = 0; i < rows; i++) v += scratch[(size_t)a * rows + i] * t[i];
-            b[a] = v;
-            diag = fmax(diag, A[a * nj + a]);
-        }
-        for (int a = 0; a < nj; a++) A[a * nj + a] += 1e-9 * diag; /* keeps a flat direction from blowing up */
-        if (small_solve(A, b, nj)) break;
-        double xn[SIGNATURE_MAX_DIRS];
-        for (int j = 0; j < k->nidx; j++) xn[j] = fmin(k->hi[j], fmax(k->lo[j], bx[j] + b[j]));
-        for (int j = 0; j < k->nidx; j++) q[k->idx[j]] = xn[j];
-        double e = identify_solver_error(sv, q, on, 1, 0, NULL);
-        if (!(e < ebest)) break;
-        ebest = e;
-        memcpy(bx, xn, sizeof(double) * (size_t)k->nidx);
-    }
-    free(q);
-}
-
-/* Confirmation: a short warm-started Nelder-Mead with the effect on over
- * the model's searched parameters and the candidate's, each within a box
- * around its start (a local re-fit, not a new search). */
-static void cand_confirm(dx_problem *P, dx_set *S, dx_cand *k, int iters, double *D, double *scratch)
+/* The screening problem of P: sets[nsets] and their record layout lay[2 ncond]
+ * (allocated here, freed by the caller). */
+static int dx_screen_problem(dx_problem *P, screen_problem *S, screen_set **sets, int **lay)
 {
     int np = effects_param_count();
-    unsigned char *on = malloc((size_t)effects_count());
-    double *q = malloc(sizeof(double) * (size_t)np);
-    memcpy(on, P->effects, (size_t)effects_count());
-    on[k->effect] = 1;
-    double total = 0;
+    *sets = calloc((size_t)P->nsets, sizeof **sets);
+    *lay = malloc(sizeof(int) * 2 * (size_t)P->ncond);
+    if (!*sets || !*lay) return -1;
+    int *nobs = *lay, *samples = *lay + P->ncond;
+    for (int c = 0; c < P->ncond; c++) nobs[c] = P->conds[c].nobs, samples[c] = P->conds[c].samples;
     for (int s = 0; s < P->nsets; s++) {
-        int idx[256 + SIGNATURE_MAX_DIRS], n = 0;
-        double lo[256 + SIGNATURE_MAX_DIRS], hi[256 + SIGNATURE_MAX_DIRS];
-        double *bx = k->best + (size_t)s * (size_t)k->nidx;
-        gauss_newton(P, s, &S[s], k, bx, on, D, scratch);
-        memcpy(q, S[s].q0, sizeof(double) * (size_t)np);
-        for (int j = 0; j < k->nidx; j++) q[k->idx[j]] = bx[j];
-        for (int j = 0; j < P->nsearch + k->nidx; j++) {
-            int pi = j < P->nsearch ? P->search[j] : k->idx[j - P->nsearch];
-            const effects_param *d = effects_param_get(pi);
-            int own = j >= P->nsearch, lg = own && k->logscale[j - P->nsearch];
-            double x = q[pi], w = (own ? 0.05 : 1.0) * (d->hi - d->lo);
-            idx[n] = pi;
-            lo[n] = fmax(d->lo, lg ? x / 1.15 : x - w);
-            hi[n] = fmin(d->hi, lg ? x * 1.15 : x + w);
-            if (hi[n] > lo[n]) n++;
-        }
-        total += identify_solver_refit(P->solv[s], q, on, idx, n, lo, hi, iters);
-        (void)0;
-        if (s == 0)
-            for (int j = 0; j < k->nidx; j++) k->confirmed_params[j] = q[k->idx[j]];
+        int c0 = set_c0(P, s);
+        (*sets)[s] = (screen_set){.rows = P->solv[s]->rows, .ncond = set_c1(P, s) - c0, .nobs = nobs + c0,
+                                  .samples = samples + c0, .params = P->params + (size_t)c0 * (size_t)np};
     }
-    k->confirmed = total;
-    free(on);
-    free(q);
+    *S = (screen_problem){.nsets = P->nsets, .sets = *sets, .blades = P->blades, .effects = P->effects,
+                          .has_tail = P->rotor.r.tail.present, .search = P->search, .nsearch = P->nsearch,
+                          .noise2 = P->noise2, .has_noise = P->has_noise,
+                          .model = {.ctx = P, .eval = dx_eval, .refit = dx_refit}};
+    return 0;
 }
-
 /* Top harmonics (rotor harmonic numbers) of x's energy summed over every observer. */
 static json_t *top_harmonics(const dx_problem *P, const double *x, int ntop)
 {
@@ -1252,7 +876,7 @@ static json_t *where_json(const dx_problem *P, const double *x, char *text, size
     return j;
 }
 
-static json_t *cand_json(const dx_problem *P, const dx_cand *k, const char *drift_words)
+static json_t *cand_json(const dx_problem *P, const screen_candidate *k, const char *drift_words)
 {
     const effects_effect *d = effects_get(k->effect);
     json_t *j = json_pack("{s:s}", "effect", d->name);
@@ -1292,13 +916,6 @@ static json_t *cand_json(const dx_problem *P, const dx_cand *k, const char *drif
     json_object_set_new(ev, "summary", json_string(text));
     json_object_set_new(j, "evidence", ev);
     return j;
-}
-
-static int cand_order(const void *a, const void *b)
-{
-    const dx_cand *x = a, *y = b;
-    if (x->applicable != y->applicable) return y->applicable - x->applicable;
-    return (x->explained < y->explained) - (x->explained > y->explained);
 }
 
 static const char *band_hint(int band)
@@ -1348,76 +965,42 @@ static json_t *unexplained_json(const dx_problem *P, const double *u, double eu,
 int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
 {
     dx_problem P = {0};
+    screen_options opt;
+    screen_options_default(&opt);
     long nconfirm, iters;
-    if (query_long(req, "confirm", DIAGNOSE_CONFIRM, 0, 5, &nconfirm, res) ||
-        query_long(req, "confirm_iterations", DIAGNOSE_CONFIRM_ITER, 0, 2000, &iters, res))
+    if (query_long(req, "confirm", SCREEN_CONFIRM, 0, 5, &nconfirm, res) ||
+        query_long(req, "confirm_iterations", SCREEN_CONFIRM_ITER, 0, 2000, &iters, res))
         return res->status;
+    opt.confirm = (int)nconfirm;
+    opt.confirm_iterations = (int)iters;
     if (problem_load(ctx, req, &P, res)) {
         problem_free(&P);
         return res->status;
     }
-    int ne = effects_count(), nk = 0;
-    dx_set *S = calloc((size_t)P.nsets, sizeof *S);
-    dx_cand *K = calloc((size_t)ne, sizeof *K);
-    size_t maxrows = 0;
-    for (int s = 0; s < P.nsets; s++) maxrows = P.solv[s]->rows > maxrows ? P.solv[s]->rows : maxrows;
-    double *D = malloc(sizeof(double) * maxrows * SIGNATURE_MAX_DIRS);
-    double *scratch = malloc(sizeof(double) * maxrows * SIGNATURE_MAX_DIRS);
-    int rc = !S || !K || !D || !scratch;
-    for (int s = 0; s < P.nsets && !rc; s++) rc = set_prepare(&P, s, &S[s]);
-    double er = 0, enoise = 0, sigma2 = P.has_noise ? P.noise2 / (double)P.rows : 0;
-    int nq = 0;
-    for (int s = 0; s < P.nsets && !rc; s++) {
-        er += energy(S[s].r, P.solv[s]->rows);
-        nq += S[s].nq;
-    }
-    enoise = P.noise2 * fmax(0, 1 - (double)nq / (double)P.rows);
-    for (int e = 0; e < ne && !rc; e++) {
-        if (P.effects[e]) continue;
-        dx_cand *k = &K[nk++];
-        cand_init(&P, k, e);
-        k->best = calloc((size_t)P.nsets * (size_t)(k->nidx + 1), sizeof(double));
-        k->amplitude = calloc((size_t)P.nsets, sizeof(double));
-        k->proj = calloc(P.rows, sizeof(double));
-        k->confirmed_params = calloc((size_t)k->nidx + 1, sizeof(double));
-        if (!k->applicable) continue;
-        size_t off = 0;
-        for (int s = 0; s < P.nsets; s++) {
-            cand_screen_set(&P, s, &S[s], k, off, D, scratch);
-            off += P.solv[s]->rows;
-        }
-        k->share = er > 0 ? k->explained / er : 0;
-        k->reduction = 1 - sqrt(fmax(0, 1 - k->share));
-        k->score = sigma2 > 0 ? k->explained / sigma2 : NAN;
-        double chance = k->dof * sigma2, excess = er - enoise;
-        k->above_noise = excess > 0 ? fmax(0, k->explained - chance) / excess : 0;
-        k->significant = (sigma2 > 0 ? k->score > k->dof + DIAGNOSE_SIGNIFICANCE * sqrt(2 * fmax(1, k->dof)) : 1) &&
-                         k->above_noise >= DIAGNOSE_MIN_SHARE && k->share >= DIAGNOSE_MIN_SHARE / 2;
-    }
+    screen_problem SP;
+    screen_set *sets = NULL;
+    int *lay = NULL;
+    screen_result R = {0};
+    char err[256] = "";
+    int rc = dx_screen_problem(&P, &SP, &sets, &lay) ? ENGINE_ENOMEM : screen_run(&SP, &opt, &R, err, sizeof err);
+    double *u = rc ? NULL : malloc(sizeof(double) * P.rows);
+    if (!rc && !u) rc = ENGINE_ENOMEM;
+    free(sets);
+    free(lay);
     if (rc) {
+        screen_result_free(&R);
         problem_free(&P);
-        free(S);
-        free(K);
-        free(D);
-        free(scratch);
-        return api_problem(res, API_P_INTERNAL, NULL, "diagnosis failed: the engine cannot evaluate the model here");
+        if (rc == ENGINE_ENOMEM) return api_engine_problem(res, rc, NULL, "out of memory");
+        return api_problem(res, API_P_INTERNAL, NULL, "diagnosis failed: %s", err);
     }
-    qsort(K, (size_t)nk, sizeof *K, cand_order);
-    for (int i = 0; i < nk && i < nconfirm; i++)
-        if (K[i].applicable && K[i].share > 0.01 && iters > 0) cand_confirm(&P, S, &K[i], (int)iters, D, scratch);
+    const screen_candidate *K = R.cand;
+    int nk = R.ncand;
     char drift_words[256];
     json_t *drift = drift_json(&P, drift_words, sizeof drift_words);
     json_t *cands = json_array();
-    double base_error = 0;
-    for (int s = 0; s < P.nsets; s++) base_error += S[s].base_error;
     for (int i = 0; i < nk; i++) json_array_append_new(cands, cand_json(&P, &K[i], drift_words));
     /* what the leading candidate leaves (all of it when none is significant) */
-    double *u = malloc(sizeof(double) * P.rows);
-    size_t off = 0;
-    for (int s = 0; s < P.nsets; s++) {
-        memcpy(u + off, S[s].r, sizeof(double) * P.solv[s]->rows);
-        off += P.solv[s]->rows;
-    }
+    memcpy(u, R.resid, sizeof(double) * P.rows);
     int any = nk > 0 && K[0].applicable && K[0].significant;
     if (any)
         for (size_t i = 0; i < P.rows; i++) u[i] -= K[0].proj[i];
@@ -1425,9 +1008,11 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
     for (int c = 0; c < P.ncond; c++)
         for (int o = 0; o < P.conds[c].nobs; o++) noise_floor += P.conds[c].w[o] * fmax(0, P.conds[c].noise[o]);
     res->json = json_pack("{s:I,s:I,s:s,s:o,s:o,s:o,s:o,s:o,s:o}", "model_id", (json_int_t)P.model_id, "dataset_id",
-                          (json_int_t)P.dataset_id, "mode", P.mode, "error", num(base_error), "noise_floor",
-                          num(noise_floor), "residual_energy_pa2", num(er), "candidates", cands, "unexplained",
-                          unexplained_json(&P, u, energy(u, P.rows), er, enoise, any), "parameter_drift", drift);
+                          (json_int_t)P.dataset_id, "mode", P.mode, "error", num(R.base_error), "noise_floor",
+                          num(noise_floor), "residual_energy_pa2", num(R.residual_energy), "candidates", cands,
+                          "unexplained", unexplained_json(&P, u, energy(u, P.rows), R.residual_energy,
+                                                          R.noise_energy, any),
+                          "parameter_drift", drift);
     json_object_set_new(res->json, "method",
                         json_string("screening: the residual with the loading harmonics re-solved is projected on "
                                     "each missing effect's signal directions (switched on at trial values of its "
@@ -1436,21 +1021,7 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
                                     "noise variance (chi-squared with dof directions if the effect is absent); "
                                     "confirmation: a short warm-started Nelder-Mead re-fit with the effect on"));
     free(u);
-    for (int i = 0; i < nk; i++) {
-        free(K[i].best);
-        free(K[i].amplitude);
-        free(K[i].proj);
-        free(K[i].confirmed_params);
-    }
-    for (int s = 0; s < P.nsets; s++) {
-        free(S[s].q0);
-        free(S[s].r);
-        free(S[s].Q);
-    }
-    free(S);
-    free(K);
-    free(D);
-    free(scratch);
+    screen_result_free(&R);
     problem_free(&P);
     res->status = 200;
     return 200;

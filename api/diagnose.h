@@ -31,14 +31,9 @@
 
 #include "api/api.h"
 
-#define DIAGNOSE_TRIALS 24           /* trial settings of an effect's parameters in the screening */
-#define DIAGNOSE_TRIALS_1D 96        /* ... of an effect with one parameter (log-spaced when it spans decades) */
-#define DIAGNOSE_FINE 24             /* fine grid per parameter within one coarse spacing */
-#define DIAGNOSE_GOLDEN 10           /* golden-section steps per parameter around the best trial */
-#define DIAGNOSE_GN_STEPS 4          /* linearised (Gauss-Newton) steps before a confirmation */
-#define DIAGNOSE_CONFIRM 2           /* candidates re-fitted by default */
-#define DIAGNOSE_CONFIRM_ITER 120    /* Nelder-Mead iterations of a confirmation, default */
-#define DIAGNOSE_SIGNIFICANCE 6.0    /* score above dof + this x sqrt(2 dof): beyond the noise floor */
-#define DIAGNOSE_MIN_SHARE 0.05      /* ... and at least this share of the residual above the noise */
+/* The screening's numerics and their defaults (trials, fine grid,
+ * golden-section and Gauss-Newton steps, significance; confirm and
+ * confirm_iterations default to SCREEN_CONFIRM and SCREEN_CONFIRM_ITER)
+ * are engine/ident/screen.h's. */
 
 #endif
