@@ -48,7 +48,16 @@ typedef struct {
     double *meas, *model;        /* [rows] stacked over sets (aligned measurement, model) */
     double noise2;               /* sum over rows of the noise variance (0: unknown) */
     int has_noise;
+    int *oom;                    /* the handler's flag, set by a report builder whose allocation failed
+                                    (the handler then answers 503, not a partial document) */
 } dx_problem;
+
+/* Marks P's report as failed for lack of memory; returns 1. */
+static int out_of_memory(const dx_problem *P)
+{
+    if (P->oom) *P->oom = 1;
+    return 1;
+}
 
 static int set_c0(const dx_problem *P, int s) { return P->shared ? 0 : s; }
 static int set_c1(const dx_problem *P, int s) { return P->shared ? P->ncond : s + 1; }
@@ -450,6 +459,13 @@ static json_t *observer_json(const dx_problem *P, int c, int o, const double *me
     const identify_cond *C = &P->conds[c];
     int N = C->samples;
     double *res = malloc(sizeof(double) * (size_t)N), *t = malloc(sizeof(double) * (size_t)N);
+    if (!res || !t) {
+        free(res);
+        free(t);
+        memset(out, 0, sizeof *out);
+        out_of_memory(P);
+        return json_object();
+    }
     for (int i = 0; i < N; i++) {
         res[i] = meas[i] - model[i];
         t[i] = C->period_s * i / N;
@@ -521,6 +537,12 @@ static json_t *trends_json(const dx_problem *P, const dx_obs *ob)
     int n = P->ncond;
     double *x = malloc(sizeof(double) * (size_t)n * 3), *ym = x + n, *yd = ym + n;
     size_t *base = calloc((size_t)n, sizeof(size_t));
+    if (!x || !base) {
+        free(x);
+        free(base);
+        out_of_memory(P);
+        return list;
+    }
     for (int c = 1; c < n; c++) base[c] = base[c - 1] + (size_t)P->conds[c - 1].nobs;
     for (int g = 0; g < 5; g++) {
         if (!varies(P, g)) continue;
@@ -574,6 +596,10 @@ static json_t *drift_json(const dx_problem *P, char *words, size_t nw)
     if (P->shared || P->ncond < 3) return list;
     int n = P->ncond, np = effects_param_count();
     double *x = malloc(sizeof(double) * (size_t)n * 2), *y = x + n;
+    if (!x) {
+        out_of_memory(P);
+        return list;
+    }
     for (int si = 0; si < P->nsearch; si++) {
         int k = P->search[si];
         for (int c = 0; c < n; c++) y[c] = P->params[(size_t)c * (size_t)np + (size_t)k];
@@ -628,7 +654,8 @@ static int rank_desc(const void *a, const void *b)
 
 int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    dx_problem P = {0};
+    int oom = 0;
+    dx_problem P = {.oom = &oom};
     if (problem_load(ctx, req, &P, res)) {
         problem_free(&P);
         return res->status;
@@ -638,6 +665,15 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
     dx_obs *ob = calloc(nobs, sizeof *ob);
     double *be = calloc(nobs * SIGNATURE_NBANDS, sizeof(double)), *resid = malloc(sizeof(double) * P.rows);
     dx_rank *rk = calloc(nobs, sizeof *rk), *fl = calloc(nobs, sizeof *fl);
+    if (!ob || !be || !resid || !rk || !fl) {
+        free(ob);
+        free(be);
+        free(resid);
+        free(rk);
+        free(fl);
+        problem_free(&P);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
     double etot[SIGNATURE_NBANDS], total = 0, noise_floor = 0;
     for (size_t i = 0; i < P.rows; i++) resid[i] = P.meas[i] - P.model[i];
     band_energy(&P, resid, be, etot);
@@ -723,6 +759,7 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
     free(rk);
     free(fl);
     problem_free(&P);
+    if (oom || !res->json) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     res->status = 200;
     return 200;
 }
@@ -776,6 +813,10 @@ static json_t *top_harmonics(const dx_problem *P, const double *x, int ntop)
     int H = 0;
     for (int c = 0; c < P->ncond; c++) H = P->conds[c].samples / 2 > H ? P->conds[c].samples / 2 : H;
     double *e = calloc((size_t)H + 1, sizeof(double)), amp[4097];
+    if (!e) {
+        out_of_memory(P);
+        return json_array();
+    }
     size_t off = 0;
     for (int c = 0; c < P->ncond; c++) {
         const identify_cond *C = &P->conds[c];
@@ -805,6 +846,11 @@ static json_t *top_observers(const dx_problem *P, const double *x, int ntop, cha
     size_t nobs = 0, off = 0, k = 0;
     for (int c = 0; c < P->ncond; c++) nobs += (size_t)P->conds[c].nobs;
     dx_rank *rk = calloc(nobs, sizeof *rk);
+    if (!rk) {
+        if (words) words[0] = 0;
+        out_of_memory(P);
+        return json_array();
+    }
     for (int c = 0; c < P->ncond; c++) {
         const identify_cond *C = &P->conds[c];
         for (int o = 0; o < C->nobs; o++, k++)
@@ -838,6 +884,10 @@ static json_t *energy_trend(const dx_problem *P, const double *x, char *words, s
     if (words) words[0] = 0;
     if (P->ncond < 3) return json_null();
     double *e = calloc((size_t)P->ncond * 2, sizeof(double)), *g = e + P->ncond;
+    if (!e) {
+        out_of_memory(P);
+        return json_null();
+    }
     size_t off = 0;
     for (int c = 0; c < P->ncond; c++) {
         e[c] = sqrt(energy(x + off, cond_rows(&P->conds[c])) / (double)cond_rows(&P->conds[c]));
@@ -964,7 +1014,8 @@ static json_t *unexplained_json(const dx_problem *P, const double *u, double eu,
 
 int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    dx_problem P = {0};
+    int oom = 0;
+    dx_problem P = {.oom = &oom};
     screen_options opt;
     screen_options_default(&opt);
     long nconfirm, iters;
@@ -1023,6 +1074,7 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
     free(u);
     screen_result_free(&R);
     problem_free(&P);
+    if (oom || !res->json) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     res->status = 200;
     return 200;
 }

@@ -16,6 +16,21 @@
 #include "engine/engine.h"
 #include "engine/ident/screen.h"
 
+/* An injected failing allocator (as SQLite's tests): when armed, the
+ * fail_at-th allocation from then on returns NULL. Not under AddressSanitizer,
+ * which owns malloc itself. */
+#ifndef __SANITIZE_ADDRESS__
+#define FAILING_ALLOC 1
+extern void *__libc_malloc(size_t n);
+extern void *__libc_calloc(size_t n, size_t size);
+extern void *__libc_realloc(void *p, size_t n);
+static long fail_at = -1, nalloc;
+static int alloc_fails(void) { return fail_at >= 0 && nalloc++ == fail_at; }
+void *malloc(size_t n) { return alloc_fails() ? NULL : __libc_malloc(n); }
+void *calloc(size_t n, size_t size) { return alloc_fails() ? NULL : __libc_calloc(n, size); }
+void *realloc(void *p, size_t n) { return alloc_fails() ? NULL : __libc_realloc(p, n); }
+#endif
+
 /* ---------------------------------------------------------------- Halton */
 
 /* Radical inverses: base 2 1/2 1/4 3/4 1/8 5/8 3/8 7/8; base 3 1/3 2/3 1/9
@@ -275,9 +290,14 @@ typedef struct {
     double rr;                 /* ||r||^2 with the harmonics removed, computed here */
 } synth_run;
 
-static void run_synth(double amp, double pos, double sigma, synth_run *out)
+static synth m;
+static double params[512];
+static unsigned char on[64];
+static const int nobs[1] = {SOBS}, samples[1] = {SN};
+static screen_set set;
+
+static screen_problem synth_problem(double amp, double pos, double sigma, synth_run *out)
 {
-    static synth m;
     memset(&m, 0, sizeof m);
     for (int o = 0; o < SOBS; o++)
         for (int i = 0; i < SN; i++) {
@@ -295,16 +315,18 @@ static void run_synth(double amp, double pos, double sigma, synth_run *out)
         out->rr += r * r;
     }
     int np = effects_param_count(), ne = effects_count();
-    static double params[512];
-    static unsigned char on[64];
     assert_true(np <= 512 && ne <= 64);
     effects_defaults(params, on);
     memset(on, 0, (size_t)ne); /* every effect is a candidate; only the pulse changes this model */
-    const int nobs[1] = {SOBS}, samples[1] = {SN};
-    const screen_set set = {.rows = SROWS, .ncond = 1, .nobs = nobs, .samples = samples, .params = params};
-    screen_problem P = {.nsets = 1, .sets = &set, .blades = 2, .effects = on, .has_tail = 0,
-                        .noise2 = SROWS * sigma * sigma, .has_noise = sigma > 0,
-                        .model = {.ctx = &m, .eval = synth_eval, .refit = NULL}};
+    set = (screen_set){.rows = SROWS, .ncond = 1, .nobs = nobs, .samples = samples, .params = params};
+    return (screen_problem){.nsets = 1, .sets = &set, .blades = 2, .effects = on, .has_tail = 0,
+                            .noise2 = SROWS * sigma * sigma, .has_noise = sigma > 0,
+                            .model = {.ctx = &m, .eval = synth_eval, .refit = NULL}};
+}
+
+static void run_synth(double amp, double pos, double sigma, synth_run *out)
+{
+    screen_problem P = synth_problem(amp, pos, sigma, out);
     char err[128] = "";
     assert_int_equal(screen_run(&P, NULL, &out->R, err, sizeof err), ENGINE_OK);
     out->k = NULL;
@@ -363,15 +385,47 @@ static void test_screen_refuses(void **state)
     screen_problem P = {0};
     assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_EINVAL);
     assert_true(err[0]);
-    static double params[512];
-    static unsigned char on[64];
-    const int nobs[1] = {2}, samples[1] = {16};
-    const screen_set set = {.rows = 31, .ncond = 1, .nobs = nobs, .samples = samples, .params = params};
-    static synth m;
-    P = (screen_problem){.nsets = 1, .sets = &set, .blades = 2, .effects = on,
+    const int nobs2[1] = {2}, samples2[1] = {16};
+    const screen_set bad = {.rows = 31, .ncond = 1, .nobs = nobs2, .samples = samples2, .params = params};
+    P = (screen_problem){.nsets = 1, .sets = &bad, .blades = 2, .effects = on,
                          .model = {.ctx = &m, .eval = synth_eval}};
     assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_EINVAL); /* rows != 2 x 16 */
     screen_result_free(&R);
+}
+
+/* Every allocation of a screening, failed in turn: ENGINE_ENOMEM each time
+ * (never a crash, never a result with missing parts), and the run after
+ * succeeds as before. */
+static void test_screen_out_of_memory(void **state)
+{
+    (void)state;
+#ifdef FAILING_ALLOC
+    synth_run s;
+    screen_problem P = synth_problem(1.0, 0.41, 0.01, &s);
+    screen_result R;
+    char err[128];
+    fail_at = 1L << 40, nalloc = 0; /* count */
+    assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_OK);
+    long total = nalloc;
+    fail_at = -1;
+    double explained = R.cand[0].explained;
+    screen_result_free(&R);
+    assert_true(total > 10);
+    for (long i = 0; i < total; i++) {
+        fail_at = i, nalloc = 0;
+        int rc = screen_run(&P, NULL, &R, err, sizeof err);
+        fail_at = -1;
+        if (rc != ENGINE_ENOMEM) fail_msg("allocation %ld of %ld failed: status %d (%s)", i, total, rc, err);
+        assert_null(R.cand);
+        assert_null(R.resid);
+        screen_result_free(&R);
+    }
+    assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_OK);
+    assert_true(R.cand[0].explained == explained);
+    screen_result_free(&R);
+#else
+    skip();
+#endif
 }
 
 int main(void)
@@ -383,6 +437,7 @@ int main(void)
         cmocka_unit_test(test_halton),       cmocka_unit_test(test_spd_solve),
         cmocka_unit_test(test_golden),       cmocka_unit_test(test_gauss_newton),
         cmocka_unit_test(test_screen_score), cmocka_unit_test(test_screen_refuses),
+        cmocka_unit_test(test_screen_out_of_memory),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
