@@ -1,13 +1,14 @@
 /* diagnose.c — GET /models/{id}/compare and GET /models/{id}/diagnose
  * (api/diagnose.h; issue 6). The model's identified parameters are
  * evaluated on the dataset's conditions by the identification solver
- * (api/identify_core.h), the residual located by engine/signature.h, and
- * the catalogued effects the model lacks screened and confirmed. */
+ * (api/identify_core.h), the residual located by engine/signal/signature.h,
+ * and the catalogued effects the model lacks screened and confirmed by
+ * engine/ident/screen.h. */
 #include "api/diagnose.h"
 #include "api/handlers.h"
 #include "api/identify_core.h"
-#include "engine/ident/screen.h"
 #include "engine/effects.h"
+#include "engine/ident/screen.h"
 #include "engine/signal/signature.h"
 
 #include <math.h>
@@ -41,7 +42,7 @@ typedef struct {
     double *distance;            /* [ncond] scaled distance to it (0: identified there) */
     dx_point *points;
     int npoints;
-    int search[256], nsearch;    /* the model's searched (nonlinear) parameters */
+    int search[SCREEN_MAX_SEARCH], nsearch;    /* the model's searched (nonlinear) parameters */
     int nsets;                   /* shared: 1 set of all conditions; else one per condition */
     identify_solver **solv;      /* [nsets] */
     size_t rows;                 /* all conditions' samples */
@@ -118,11 +119,11 @@ static void model_search(dx_problem *P, const json_t *report)
     size_t i;
     json_array_foreach(list, i, v) {
         int k = effects_param_index(json_string_value(v));
-        if (k >= 0 && P->nsearch < 256) P->search[P->nsearch++] = k;
+        if (k >= 0 && P->nsearch < SCREEN_MAX_SEARCH) P->search[P->nsearch++] = k;
     }
     if (list) return;
     int bvi = effects_find("bvi"), wc = effects_find("wake_contraction"), cg = effects_find("core_growth");
-    for (int k = 0; k < effects_param_count() && P->nsearch < 256; k++) {
+    for (int k = 0; k < effects_param_count() && P->nsearch < SCREEN_MAX_SEARCH; k++) {
         const effects_param *d = effects_param_get(k);
         int owner = effects_param_owner(k), take = 0;
         if (d->linear) take = 0;

@@ -57,7 +57,8 @@ static void test_halton(void **state)
     assert_int_equal(screen_halton(N, D, v), ENGINE_OK);
     for (int i = 0; i < N * D; i++) assert_true(v[i] >= 0 && v[i] < 1);
     for (int j = 0; j < D; j++)
-        for (int t = 1; t < primes[j] && t <= N; t++) assert_true(fabs(v[(t - 1) * D + j] - (double)t / primes[j]) < 1e-15);
+        for (int t = 1; t < primes[j] && t <= N; t++)
+            assert_true(fabs(v[(t - 1) * D + j] - (double)t / primes[j]) < 1e-15);
     free(v);
     assert_int_equal(screen_halton(3, 0, u), ENGINE_EINVAL);
     assert_int_equal(screen_halton(-1, 2, u), ENGINE_EINVAL);
