@@ -808,6 +808,7 @@ static int dx_screen_problem(dx_problem *P, screen_problem *S, screen_set **sets
                           .model = {.ctx = P, .eval = dx_eval, .refit = dx_refit}};
     return 0;
 }
+
 /* Top harmonics (rotor harmonic numbers) of x's energy summed over every observer. */
 static json_t *top_harmonics(const dx_problem *P, const double *x, int ntop)
 {
