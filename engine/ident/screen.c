@@ -358,10 +358,13 @@ static double trial_score(screen_ws *W, int s, const screen_candidate *k, const 
     size_t rows = W->P->sets[s].rows;
     const sset *S = &W->S[s];
     double ex, c;
+    int rank = 0;
     if (low) *low = -1;
     if (cand_change(W, s, k, x, W->D)) return -1;
-    signature_explain(S->Q, S->nq, W->D, 1, rows, S->r, W->scratch, &ex, NULL, NULL, &c);
-    if (low) { /* scratch holds the unit direction (I - P_Z) d / |.| */
+    signature_explain(S->Q, S->nq, W->D, 1, rows, S->r, W->scratch, &ex, NULL, &rank, &c);
+    /* scratch holds the unit direction (I - P_Z) d / |.| when there is one
+     * (rank 1); a vanishing direction leaves scratch as it was */
+    if (low && rank > 0) {
         lowpass(W, s, W->scratch, W->dL);
         double dr = 0, dd = 0;
         for (size_t i = 0; i < rows; i++) dr += W->dL[i] * W->rL[i], dd += W->dL[i] * W->dL[i];

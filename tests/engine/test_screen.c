@@ -8,6 +8,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 #include <gsl/gsl_errno.h>
+#include <errno.h>
+#include <malloc.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,18 +19,50 @@
 #include "engine/ident/screen.h"
 
 /* An injected failing allocator (as SQLite's tests): when armed, the
- * fail_at-th allocation from then on returns NULL. Not under AddressSanitizer,
- * which owns malloc itself. */
+ * fail_at-th allocation from then on returns NULL; live counts the bytes in
+ * use, so a failure path that leaks shows. Not under AddressSanitizer, which
+ * owns malloc itself. */
 #ifndef __SANITIZE_ADDRESS__
 #define FAILING_ALLOC 1
 extern void *__libc_malloc(size_t n);
 extern void *__libc_calloc(size_t n, size_t size);
 extern void *__libc_realloc(void *p, size_t n);
+extern void *__libc_memalign(size_t align, size_t n);
+extern void __libc_free(void *p);
 static long fail_at = -1, nalloc;
+static long long live;
 static int alloc_fails(void) { return fail_at >= 0 && nalloc++ == fail_at; }
-void *malloc(size_t n) { return alloc_fails() ? NULL : __libc_malloc(n); }
-void *calloc(size_t n, size_t size) { return alloc_fails() ? NULL : __libc_calloc(n, size); }
-void *realloc(void *p, size_t n) { return alloc_fails() ? NULL : __libc_realloc(p, n); }
+static void *counted(void *p)
+{
+    if (p) live += (long long)malloc_usable_size(p);
+    return p;
+}
+void *malloc(size_t n) { return alloc_fails() ? NULL : counted(__libc_malloc(n)); }
+void *calloc(size_t n, size_t size) { return alloc_fails() ? NULL : counted(__libc_calloc(n, size)); }
+void *realloc(void *p, size_t n)
+{
+    if (alloc_fails()) return NULL;
+    if (p) live -= (long long)malloc_usable_size(p);
+    void *q = __libc_realloc(p, n);
+    if (!q && p && n) live += (long long)malloc_usable_size(p); /* p is kept */
+    return n ? counted(q) : q;
+}
+/* FFTW allocates through these and aborts when its planner's allocations
+ * fail (alloc.c: "assertion failed"), so they are counted, never failed */
+void *memalign(size_t align, size_t n) { return counted(__libc_memalign(align, n)); }
+void *aligned_alloc(size_t align, size_t n) { return memalign(align, n); }
+int posix_memalign(void **out, size_t align, size_t n)
+{
+    void *p = memalign(align, n);
+    if (!p) return ENOMEM;
+    *out = p;
+    return 0;
+}
+void free(void *p)
+{
+    if (p) live -= (long long)malloc_usable_size(p);
+    __libc_free(p);
+}
 #endif
 
 /* ---------------------------------------------------------------- Halton */
@@ -411,7 +445,12 @@ static void test_screen_out_of_memory(void **state)
     fail_at = -1;
     double explained = R.cand[0].explained;
     screen_result_free(&R);
+    if (total == 0) skip(); /* the allocator is not ours (valgrind replaces it) */
     assert_true(total > 10);
+    /* the bytes in use after all the failed runs are those before: nothing
+     * leaked on the way out (counted over the loop, as FFTW's planner may
+     * move a cached block from one run to the next) */
+    long long live0 = live;
     for (long i = 0; i < total; i++) {
         fail_at = i, nalloc = 0;
         int rc = screen_run(&P, NULL, &R, err, sizeof err);
@@ -421,6 +460,7 @@ static void test_screen_out_of_memory(void **state)
         assert_null(R.resid);
         screen_result_free(&R);
     }
+    if (live != live0) fail_msg("%lld bytes leaked by the failed runs", live - live0);
     assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_OK);
     assert_true(R.cand[0].explained == explained);
     screen_result_free(&R);
