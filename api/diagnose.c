@@ -536,7 +536,7 @@ static json_t *trends_json(const dx_problem *P, const dx_obs *ob)
 {
     json_t *list = json_array();
     int n = P->ncond;
-    double *x = malloc(sizeof(double) * (size_t)n * 3), *ym = x + n, *yd = ym + n;
+    double *x = malloc(sizeof(double) * (size_t)n * 3);
     size_t *base = calloc((size_t)n, sizeof(size_t));
     if (!x || !base) {
         free(x);
@@ -544,6 +544,7 @@ static json_t *trends_json(const dx_problem *P, const dx_obs *ob)
         out_of_memory(P);
         return list;
     }
+    double *ym = x + n, *yd = ym + n;
     for (int c = 1; c < n; c++) base[c] = base[c - 1] + (size_t)P->conds[c - 1].nobs;
     for (int g = 0; g < 5; g++) {
         if (!varies(P, g)) continue;
@@ -596,11 +597,12 @@ static json_t *drift_json(const dx_problem *P, char *words, size_t nw)
     if (words) words[0] = 0;
     if (P->shared || P->ncond < 3) return list;
     int n = P->ncond, np = effects_param_count();
-    double *x = malloc(sizeof(double) * (size_t)n * 2), *y = x + n;
+    double *x = malloc(sizeof(double) * (size_t)n * 2);
     if (!x) {
         out_of_memory(P);
         return list;
     }
+    double *y = x + n;
     for (int si = 0; si < P->nsearch; si++) {
         int k = P->search[si];
         for (int c = 0; c < n; c++) y[c] = P->params[(size_t)c * (size_t)np + (size_t)k];
@@ -885,11 +887,12 @@ static json_t *energy_trend(const dx_problem *P, const double *x, char *words, s
 {
     if (words) words[0] = 0;
     if (P->ncond < 3) return json_null();
-    double *e = calloc((size_t)P->ncond * 2, sizeof(double)), *g = e + P->ncond;
+    double *e = calloc((size_t)P->ncond * 2, sizeof(double));
     if (!e) {
         out_of_memory(P);
         return json_null();
     }
+    double *g = e + P->ncond;
     size_t off = 0;
     for (int c = 0; c < P->ncond; c++) {
         e[c] = sqrt(energy(x + off, cond_rows(&P->conds[c])) / (double)cond_rows(&P->conds[c]));
