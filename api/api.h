@@ -155,7 +155,10 @@ int api_dispatch(api_ctx *ctx, const api_request *req, api_response *res);
 /* ---- metrics (Prometheus text) ---- */
 void api_metrics_request(int route_index, int status, double seconds);
 void api_metrics_evaluations(long n);
+/* The Prometheus text, counters labelled by the route table (routes.c). */
 char *api_metrics_render(api_ctx *ctx, size_t *len);
+/* The same labelled by routes[nroutes] (api_metrics_render passes api_routes). */
+char *api_metrics_text(api_ctx *ctx, const api_route *routes, int nroutes, size_t *len);
 
 /* Query-string helper: value of key (URL-decoded) into out; 1 found, 0 not. */
 int api_query_get(const char *query, const char *key, char *out, size_t n);

@@ -1,4 +1,5 @@
-/* core.c — problems, body parsing, serialisation, routing, query strings. */
+/* core.c — problems, body parsing, serialisation, query strings, the compute pool hooks.
+ * It needs no handler: matching and dispatch live with the route table (routes.c). */
 #include "api/api.h"
 #include "engine/engine.h"
 
@@ -150,92 +151,6 @@ void api_response_clear(api_response *res)
     if (res->json) json_decref(res->json);
     free(res->text);
     memset(res, 0, sizeof *res);
-}
-
-/* Matches one pattern against a path; captures the {id} segment. */
-static int pattern_match(const char *pat, const char *path, char *id, size_t idn)
-{
-    while (*pat && *path) {
-        if (strncmp(pat, "{id}", 4) == 0) {
-            const char *end = strchr(path, '/');
-            size_t n = end ? (size_t)(end - path) : strlen(path);
-            if (n == 0 || n >= idn) return 0;
-            memcpy(id, path, n);
-            id[n] = 0;
-            path += n;
-            pat += 4;
-            continue;
-        }
-        if (*pat != *path) return 0;
-        pat++;
-        path++;
-    }
-    return *pat == 0 && *path == 0;
-}
-
-const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn,
-                                 int *path_known, char *allow, size_t allown)
-{
-    *path_known = 0;
-    if (allow && allown) allow[0] = 0;
-    const api_route *hit = NULL;
-    for (int i = 0; i < api_nroutes; i++) {
-        char tmp[128] = "";
-        if (!pattern_match(api_routes[i].pattern, path, tmp, sizeof tmp)) continue;
-        *path_known = 1;
-        if (allow && strstr(allow, api_routes[i].method) == NULL) {
-            size_t k = strlen(allow);
-            snprintf(allow + k, allown - k, "%s%s", k ? ", " : "", api_routes[i].method);
-        }
-        if (!hit && strcmp(api_routes[i].method, method) == 0) {
-            hit = &api_routes[i];
-            snprintf(id, idn, "%s", tmp[0] && strstr(hit->pattern, "{id}") ? tmp : "");
-        }
-    }
-    return hit;
-}
-
-int api_route_index(const api_route *r)
-{
-    return r ? (int)(r - api_routes) : -1;
-}
-
-int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
-{
-    char id[128] = "", allow[64];
-    int known;
-    const api_route *r = api_route_match(req0->method, req0->path, id, sizeof id, &known, allow,
-                                         sizeof allow);
-    if (!r) {
-        if (known) {
-            snprintf(res->allow, sizeof res->allow, "%s", allow);
-            return api_problem(res, API_P_METHOD, NULL, "%s is not allowed on %s (allowed: %s)",
-                               req0->method, req0->path, allow);
-        }
-        return api_problem(res, API_P_NOT_FOUND, NULL, "no resource at %s", req0->path);
-    }
-    api_request req = *req0;
-    req.id = id[0] ? id : NULL;
-    json_t *parsed = NULL;
-    /* JSON routes read JSON; curl's default form type is taken as JSON too
-     * (curl -d without -H), CSV goes to the handlers that take it, and any
-     * other media type is refused with 415. */
-    const char *ct = req.content_type;
-    int json_type = !ct || strstr(ct, "json") != NULL || strncmp(ct, "application/x-www-form-urlencoded", 33) == 0;
-    if ((r->flags & API_JSON_BODY) && !req.body && !json_type && !(ct && strncmp(ct, "text/csv", 8) == 0))
-        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type", "%s takes application/json, not %s", r->pattern, ct);
-    if ((r->flags & API_JSON_BODY) && !req.body && json_type) {
-        parsed = api_parse_body(req.raw_body, req.raw_len, res);
-        if (!parsed) return res->status;
-        if (!json_is_object(parsed)) {
-            json_decref(parsed);
-            return api_problem(res, API_P_INVALID_JSON, "body", "the body must be a JSON object");
-        }
-        req.body = parsed;
-    }
-    int rc = r->handler(ctx, &req, res);
-    if (parsed) json_decref(parsed);
-    return rc;
 }
 
 static int hexval(int c)

@@ -4,7 +4,7 @@
 #include "api/api.h"
 
 #define H(name) int name(api_ctx *ctx, const api_request *req, api_response *res);
-H(api_health) H(api_ready) H(api_metrics) H(api_openapi) H(api_effects)
+H(api_health) H(api_ready) H(api_openapi) H(api_effects)
 H(api_timehistory) H(api_hemisphere) H(api_predict)
 H(api_datasets_list) H(api_datasets_create) H(api_datasets_get)
 H(api_identify) H(api_process)

@@ -59,14 +59,14 @@ static void put(sbuf *b, const char *fmt, ...)
     }
 }
 
-static const char *route_label(int r, char *tmp, size_t n)
+static const char *route_label(const api_route *routes, int nroutes, int r, char *tmp, size_t n)
 {
-    if (r == MAX_ROUTES - 1 || r >= api_nroutes) return "unmatched";
-    snprintf(tmp, n, "%s %s", api_routes[r].method, api_routes[r].pattern);
+    if (r == MAX_ROUTES - 1 || r >= nroutes) return "unmatched";
+    snprintf(tmp, n, "%s %s", routes[r].method, routes[r].pattern);
     return tmp;
 }
 
-char *api_metrics_render(api_ctx *ctx, size_t *len)
+char *api_metrics_text(api_ctx *ctx, const api_route *routes, int nroutes, size_t *len)
 {
     sbuf b = {0};
     char tmp[160];
@@ -77,7 +77,7 @@ char *api_metrics_render(api_ctx *ctx, size_t *len)
             long v = __atomic_load_n(&req_count[r][s], __ATOMIC_RELAXED);
             if (!v) continue;
             put(&b, "frame_requests_total{route=\"%s\",status=\"%s%d\"} %ld\n",
-                route_label(r, tmp, sizeof tmp), s == NSTATUS ? "other-" : "",
+                route_label(routes, nroutes, r, tmp, sizeof tmp), s == NSTATUS ? "other-" : "",
                 s == NSTATUS ? 0 : statuses[s], v);
         }
     put(&b, "# HELP frame_request_duration_seconds Request latency by route.\n"
@@ -86,7 +86,7 @@ char *api_metrics_render(api_ctx *ctx, size_t *len)
         long total = 0;
         for (int k = 0; k <= NBUCKET; k++) total += __atomic_load_n(&lat_bucket[r][k], __ATOMIC_RELAXED);
         if (!total) continue;
-        const char *lab = route_label(r, tmp, sizeof tmp);
+        const char *lab = route_label(routes, nroutes, r, tmp, sizeof tmp);
         long cum = 0;
         for (int k = 0; k < NBUCKET; k++) {
             cum += __atomic_load_n(&lat_bucket[r][k], __ATOMIC_RELAXED);

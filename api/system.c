@@ -1,4 +1,4 @@
-/* system.c — /health, /ready, /metrics, /openapi.json, /effects and the
+/* system.c — /health, /ready, /openapi.json, /effects and the
  * small shared helpers of the handlers. */
 #include "api/handlers.h"
 #include "engine/effects.h"
@@ -78,16 +78,6 @@ int api_ready(api_ctx *ctx, const api_request *req, api_response *res)
     res->content_type = "application/json"; /* a readiness report, also when 503 */
     res->json = json_pack("{s:b,s:o}", "ready", ok, "database", db);
     return res->status;
-}
-
-int api_metrics(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)req;
-    res->text = api_metrics_render(ctx, &res->text_len);
-    if (!res->text) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    res->status = 200;
-    res->content_type = "text/plain; version=0.0.4; charset=utf-8";
-    return 200;
 }
 
 int api_openapi(api_ctx *ctx, const api_request *req, api_response *res)

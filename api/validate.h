@@ -1,7 +1,10 @@
 /* validate.h — request objects (rotor, condition, observers, params,
  * effects, options) from JSON to engine structs, validated in one place per
- * object. Every error fills res with a 422 problem naming the field by its
- * JSON path and returns nonzero.
+ * object. Every error fills an api_invalid (the offending field by its JSON
+ * path and the detail) and returns its nonzero status; the handler turns it
+ * into the problem document (api_invalid_problem). The functions without
+ * _v do the same into an api_response, for callers that build the problem
+ * at once.
  *
  * Ownership: an api_rotor owns the section arrays its engine_rotor points
  * to (api_rotor_free); api_observers owns its arrays (api_observers_free). */
@@ -29,6 +32,37 @@ typedef struct {
     double *store;
 } api_loads;
 
+/* Why a request is refused: kind (API_P_VALIDATION for a bad field,
+ * API_P_UNAVAILABLE out of memory, API_P_NOT_FOUND a missing stored object,
+ * ...), its HTTP status (nonzero once set), the field ("" for none) and the
+ * detail, exactly as the problem document shows them. */
+typedef struct {
+    api_problem_kind kind;
+    int status;
+    char field[160];
+    char detail[1024];
+} api_invalid;
+
+/* Fills e; returns e->status. */
+int api_invalid_set(api_invalid *e, api_problem_kind kind, const char *field, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+/* The problem document of e into res; returns its status. */
+int api_invalid_problem(api_response *res, const api_invalid *e);
+
+int api_rotor_parse_v(const json_t *j, const char *path, api_rotor *out, api_invalid *e);
+int api_condition_parse_v(const json_t *j, const char *path, engine_condition *out, api_invalid *e);
+int api_observers_parse_v(const json_t *j, const char *path, api_observers *out, api_invalid *e);
+int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
+                            double *elevation_deg, double *radius_m, api_invalid *e);
+int api_params_parse_v(const json_t *j, const char *path, double *params, api_invalid *e);
+int api_effects_parse_v(const json_t *j, const char *path, unsigned char *effects, api_invalid *e);
+int api_loads_parse_v(const json_t *j, const char *path, api_loads *out, api_invalid *e);
+int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def, double lo,
+                 double hi, double *out, api_invalid *e);
+int api_integer_v(const json_t *obj, const char *key, const char *path, int required, long def, long lo, long hi,
+                  long *out, api_invalid *e);
+int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e);
+
 int api_rotor_parse(const json_t *j, const char *path, api_rotor *out, api_response *res);
 void api_rotor_free(api_rotor *r);
 int api_condition_parse(const json_t *j, const char *path, engine_condition *out, api_response *res);
@@ -51,6 +85,7 @@ int api_integer(const json_t *obj, const char *key, const char *path, int requir
 int api_only_keys(const json_t *obj, const char *path, const char *const *known, api_response *res);
 
 json_t *api_params_json(const double *params);
+json_t *api_condition_json(const engine_condition *c);
 json_t *api_effects_json(const unsigned char *effects);
 
 #endif
