@@ -1,11 +1,13 @@
-/* compute.c — POST /timehistory and POST /hemisphere: the engine behind JSON.
+/* compute.c — the engine behind JSON, shared by /timehistory, /hemisphere
+ * and /predict (their handlers: timehistory.c, hemisphere.c, predict.c).
  * Inputs come either explicitly (rotor, condition, params, effects) or from a
  * stored model (model_id: its rotor and effects, and the identified point
  * nearest the condition — the estimators of issue 5 replace the latter). */
 #include "api/compute.h"
 #include "api/handlers.h"
-#include "api/formats/interchange.h"
+#include "api/metric.h"
 #include "engine/effects.h"
+#include "engine/signal/units.h"
 
 #include <math.h>
 #include <stdatomic.h>
@@ -23,12 +25,12 @@ void compute_inputs_free(compute_inputs *in)
     memset(in, 0, sizeof *in);
 }
 
-int compute_inputs_init(compute_inputs *in, api_response *res)
+int compute_inputs_init(compute_inputs *in, api_invalid *e)
 {
     memset(in, 0, sizeof *in);
     in->params = calloc((size_t)effects_param_count(), sizeof(double));
     in->effects = calloc((size_t)effects_count(), 1);
-    if (!in->params || !in->effects) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!in->params || !in->effects) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     effects_defaults(in->params, in->effects);
     in->opt.samples = 1024;
     return 0;
@@ -53,14 +55,14 @@ static int nearest_cb(const db_point_row *p, void *u)
     return 1;
 }
 
-int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, api_response *res)
+int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, api_invalid *e)
 {
     in->model_id = model_id;
-    db_conn *c = api_conn(ctx, res);
-    if (!c) return res->status;
+    db_conn *c = api_conn_v(ctx, e);
+    if (!c) return e->status;
     db_model_row m = {0};
     if (db_model_get(c, model_id, &m) != DB_OK)
-        return api_problem(res, API_P_NOT_FOUND, "model_id", "no model %lld", model_id);
+        return api_invalid_set(e, API_P_NOT_FOUND, "model_id", "no model %lld", model_id);
     char *rname = NULL, *rjson = NULL;
     int rc = db_rotor_get(c, m.rotor_id, &rname, &rjson);
     json_t *rotor = rc == DB_OK ? json_loads(rjson, 0, NULL) : NULL;
@@ -68,12 +70,12 @@ int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, a
     free(rname);
     free(rjson);
     db_model_clear(&m);
-    rc = rotor ? api_rotor_parse(rotor, "model.rotor", &in->rotor, res) :
-                 api_problem(res, API_P_INTERNAL, "model_id", "model %lld has no readable rotor", model_id);
-    if (!rc) rc = api_effects_parse(effects, "model.effects", in->effects, res);
+    rc = rotor ? api_rotor_parse_v(rotor, "model.rotor", &in->rotor, e) :
+                 api_invalid_set(e, API_P_INTERNAL, "model_id", "model %lld has no readable rotor", model_id);
+    if (!rc) rc = api_effects_parse_v(effects, "model.effects", in->effects, e);
     json_decref(rotor);
     json_decref(effects);
-    return rc ? res->status : 0;
+    return rc ? e->status : 0;
 }
 
 /* The model's identified point nearest the condition (governing parameters
@@ -96,15 +98,15 @@ static json_t *pareto_pick(const char *fit_json, double t)
     return best;
 }
 
-static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, api_response *res)
+static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, api_invalid *e)
 {
-    db_conn *c = api_conn(ctx, res);
-    if (!c) return res->status;
+    db_conn *c = api_conn_v(ctx, e);
+    if (!c) return e->status;
     const double g[4] = {in->cond.mu, in->cond.mach_hover, in->cond.ct, in->cond.lambda};
     const double scale[4] = {0.1, 0.1, 0.002, 0.01};
     nearest_ud ud = {0};
     if (db_point_nearest(c, in->model_id, g, scale, 1, nearest_cb, &ud) != DB_OK || !ud.found)
-        return api_problem(res, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
+        return api_invalid_set(e, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
     json_t *params = ud.params_json ? json_loads(ud.params_json, 0, NULL) : NULL;
     json_t *pt = json_object_get(body, "pareto_t");
     json_t *pick = NULL;
@@ -113,14 +115,14 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
             free(ud.params_json);
             free(ud.fit_json);
             json_decref(params);
-            return api_problem(res, API_P_VALIDATION, "pareto_t", "pareto_t must be a number in [0, 1]");
+            return api_invalid_set(e, API_P_VALIDATION, "pareto_t", "pareto_t must be a number in [0, 1]");
         }
         pick = pareto_pick(ud.fit_json, json_number_value(pt));
         if (!pick) {
             free(ud.params_json);
             free(ud.fit_json);
             json_decref(params);
-            return api_problem(res, API_P_VALIDATION, "pareto_t",
+            return api_invalid_set(e, API_P_VALIDATION, "pareto_t",
                                "the model's point %lld has no Pareto front (identify with \"pareto\")", (long long)ud.id);
         }
         json_decref(params);
@@ -130,7 +132,7 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     free(ud.fit_json);
     in->point_id = ud.id;
     in->point_distance = ud.distance;
-    int rc = api_params_parse(params, "model.points.params", in->params, res);
+    int rc = api_params_parse_v(params, "model.points.params", in->params, e);
     json_decref(params);
     if (!rc) {
         in->source = json_pack("{s:s,s:I,s:f}", "estimator", "nearest", "point_id", (json_int_t)ud.id,
@@ -140,47 +142,47 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
                                                                       "error_b", json_object_get(pick, "error_b")));
     }
     json_decref(pick);
-    return rc ? res->status : 0;
+    return rc ? e->status : 0;
 }
 
-int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_response *res)
+int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid *e)
 {
-    if (api_params_parse(json_object_get(body, "params"), "params", in->params, res) ||
-        api_effects_parse(json_object_get(body, "effects"), "effects", in->effects, res))
-        return res->status;
+    if (api_params_parse_v(json_object_get(body, "params"), "params", in->params, e) ||
+        api_effects_parse_v(json_object_get(body, "effects"), "effects", in->effects, e))
+        return e->status;
     long samples;
-    if (api_integer(body, "samples", "", 0, in->opt.samples ? in->opt.samples : 1024, 16, ENGINE_MAX_SAMPLES,
-                    &samples, res))
-        return res->status;
+    if (api_integer_v(body, "samples", "", 0, in->opt.samples ? in->opt.samples : 1024, 16, ENGINE_MAX_SAMPLES,
+                    &samples, e))
+        return e->status;
     in->opt.samples = (int)samples;
     json_t *o = json_object_get(body, "options");
     if (o) {
         static const char *const known[] = {"thickness_model", "spanwise", "chordwise", "wake_revolutions", NULL};
-        if (!json_is_object(o)) return api_problem(res, API_P_VALIDATION, "options", "options must be an object");
-        if (api_only_keys(o, "options", known, res)) return res->status;
+        if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
+        if (api_only_keys_v(o, "options", known, e)) return e->status;
         const char *tm = json_string_value(json_object_get(o, "thickness_model"));
         if (json_object_get(o, "thickness_model")) {
             if (tm && strcmp(tm, "compact") == 0) in->opt.thickness_model = ENGINE_THICKNESS_COMPACT;
             else if (tm && strcmp(tm, "chordwise") == 0) in->opt.thickness_model = ENGINE_THICKNESS_CHORDWISE;
-            else return api_problem(res, API_P_VALIDATION, "options.thickness_model",
+            else return api_invalid_set(e, API_P_VALIDATION, "options.thickness_model",
                                     "options.thickness_model must be \"compact\" or \"chordwise\"");
         }
         long v;
-        if (api_integer(o, "spanwise", "options", 0, 0, 0, ENGINE_MAX_SECTIONS, &v, res)) return res->status;
+        if (api_integer_v(o, "spanwise", "options", 0, 0, 0, ENGINE_MAX_SECTIONS, &v, e)) return e->status;
         in->opt.spanwise = (int)v;
-        if (api_integer(o, "chordwise", "options", 0, 0, 0, 256, &v, res)) return res->status;
+        if (api_integer_v(o, "chordwise", "options", 0, 0, 0, 256, &v, e)) return e->status;
         in->opt.chordwise = (int)v;
-        if (api_integer(o, "wake_revolutions", "options", 0, 0, 0, 16, &v, res)) return res->status;
+        if (api_integer_v(o, "wake_revolutions", "options", 0, 0, 0, 16, &v, e)) return e->status;
         in->opt.wake_revolutions = (int)v;
     }
     if (json_object_get(body, "loads")) {
-        if (api_loads_parse(json_object_get(body, "loads"), "loads", &in->loads, res)) return res->status;
+        if (api_loads_parse_v(json_object_get(body, "loads"), "loads", &in->loads, e)) return e->status;
         in->opt.loads = &in->loads.l;
     }
     json_t *inc = json_object_get(body, "include");
     if (inc) {
         static const char *const names[] = {"section_loads", "tip_vortex", "harmonics"};
-        if (!json_is_array(inc)) return api_problem(res, API_P_VALIDATION, "include", "include must be an array of names");
+        if (!json_is_array(inc)) return api_invalid_set(e, API_P_VALIDATION, "include", "include must be an array of names");
         size_t i;
         json_t *v;
         json_array_foreach(inc, i, v) {
@@ -190,7 +192,7 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_respons
             if (k < 0) {
                 char f[32];
                 snprintf(f, sizeof f, "include[%zu]", i);
-                return api_problem(res, API_P_VALIDATION, f, "%s must be section_loads, tip_vortex or harmonics", f);
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s must be section_loads, tip_vortex or harmonics", f);
             }
             in->include |= 1u << k;
         }
@@ -205,9 +207,9 @@ static json_t *harmonics_json(const double *p, int samples, double period_s)
 {
     int h = samples / 2;
     double *amp = malloc(sizeof(double) * (size_t)(h + 1) * 2), *ph = amp ? amp + h + 1 : NULL;
-    if (!amp || engine_harmonics(p, samples, amp, ph)) {
+    if (!amp || engine_harmonics(p, samples, amp, ph)) { /* an allocation failed */
         free(amp);
-        return json_null();
+        return NULL;
     }
     json_t *n = json_array(), *f = json_array(), *a = json_array(), *d = json_array(), *l = json_array();
     for (int k = 1; k <= h; k++) {
@@ -215,7 +217,7 @@ static json_t *harmonics_json(const double *p, int samples, double period_s)
         json_array_append_new(f, json_real(k / period_s));
         json_array_append_new(a, json_real(amp[k]));
         json_array_append_new(d, json_real(ph[k] * 180 / M_PI));
-        json_array_append_new(l, json_real(amp[k] > 0 ? 20 * log10(amp[k] / M_SQRT2 / 20e-6) : -1000));
+        json_array_append_new(l, json_real(amp[k] > 0 ? 20 * log10(amp[k] / M_SQRT2 / UNITS_PREF_PA) : -1000));
     }
     free(amp);
     return json_pack("{s:o,s:o,s:o,s:o,s:o}", "harmonic", n, "frequency_hz", f, "amplitude_pa", a, "phase_deg", d,
@@ -250,7 +252,10 @@ static json_t *tip_vortex_json(engine_workspace *ws, const compute_inputs *in)
                               sizeof err) || n <= 0)
             return json_pack("{s:s}", "error", err);
         double *buf = malloc(sizeof(double) * 5 * (size_t)n);
-        if (!buf) break;
+        if (!buf) {
+            json_decref(trails);
+            return NULL;
+        }
         double *x = buf, *y = x + n, *z = y + n, *c = z + n, *age = c + n;
         int got = 0;
         if (!engine_tip_vortex(ws, &in->cond, in->params, in->effects, b, n, x, y, z, c, age, &got, err, sizeof err)) {
@@ -265,33 +270,29 @@ static json_t *tip_vortex_json(engine_workspace *ws, const compute_inputs *in)
     return json_pack("{s:o}", "trails", trails);
 }
 
-int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, api_response *res)
+int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, api_invalid *e)
 {
-    if (compute_inputs_init(in, res)) return res->status;
+    if (compute_inputs_init(in, e)) return e->status;
     if (json_object_get(body, "flight"))
-        return api_problem(res, API_P_VALIDATION, "flight",
+        return api_invalid_set(e, API_P_VALIDATION, "flight",
                            "a dimensional flight is turned into a condition by POST /predict; give a condition here");
-    if (api_condition_parse(json_object_get(body, "condition"), "condition", &in->cond, res))
-        return res->status;
+    if (api_condition_parse_v(json_object_get(body, "condition"), "condition", &in->cond, e))
+        return e->status;
     if (json_object_get(body, "model_id")) {
         json_t *mid = json_object_get(body, "model_id");
         if (json_object_get(body, "rotor"))
-            return api_problem(res, API_P_VALIDATION, "rotor", "give either model_id or rotor, not both");
+            return api_invalid_set(e, API_P_VALIDATION, "rotor", "give either model_id or rotor, not both");
         if (!json_is_integer(mid) || json_integer_value(mid) <= 0)
-            return api_problem(res, API_P_VALIDATION, "model_id", "model_id must be a positive integer");
-        if (compute_inputs_model(ctx, json_integer_value(mid), in, res) || nearest_point(ctx, body, in, res))
-            return res->status;
-    } else if (api_rotor_parse(json_object_get(body, "rotor"), "rotor", &in->rotor, res)) {
-        return res->status;
+            return api_invalid_set(e, API_P_VALIDATION, "model_id", "model_id must be a positive integer");
+        if (compute_inputs_model(ctx, json_integer_value(mid), in, e) || nearest_point(ctx, body, in, e))
+            return e->status;
+    } else if (api_rotor_parse_v(json_object_get(body, "rotor"), "rotor", &in->rotor, e)) {
+        return e->status;
     }
-    return compute_inputs_overrides(body, in, res); /* explicit params/effects override the model's */
+    return compute_inputs_overrides(body, in, e); /* explicit params/effects override the model's */
 }
 
-json_t *compute_metrics_json(const engine_metrics *m)
-{
-    return json_pack("{s:f,s:f,s:f,s:f,s:f}", "oaspl_db", m->oaspl_db, "bvispl_db", m->bvispl_db,
-                     "lfspl_db", m->lfspl_db, "peak_to_peak_pa", m->peak_to_peak_pa, "dba", m->dba);
-}
+json_t *compute_metrics_json(const engine_metrics *m) { return api_metrics_json(m); }
 
 static json_t *array_json(const double *x, int n)
 {
@@ -300,14 +301,7 @@ static json_t *array_json(const double *x, int n)
     return a;
 }
 
-json_t *compute_condition_json(const engine_condition *c)
-{
-    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f}", "mu", c->mu, "mach_hover", c->mach_hover, "ct",
-                          c->ct, "lambda", c->lambda, "density_kg_m3", c->density_kg_m3,
-                          "sound_speed_m_s", c->sound_speed_m_s);
-    if (c->has_alpha_tpp) json_object_set_new(j, "alpha_tpp_deg", json_real(c->alpha_tpp_deg));
-    return j;
-}
+json_t *compute_condition_json(const engine_condition *c) { return api_condition_json(c); }
 
 static void add_source(json_t *out, const compute_inputs *in)
 {
@@ -323,8 +317,10 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
     char err[256] = "";
     engine_workspace *ws = engine_workspace_alloc(&in->rotor.r, obs->xyz, obs->n, &in->opt, err, sizeof err);
     engine_result r;
-    if (!ws || engine_evaluate(ws, &in->cond, in->params, in->effects, &r, err, sizeof err)) {
-        api_problem(res, API_P_VALIDATION, NULL, "the engine refused the request: %s", err);
+    int rc = ws ? engine_evaluate(ws, &in->cond, in->params, in->effects, &r, err, sizeof err)
+                : err[0] ? ENGINE_EINVAL : ENGINE_ENOMEM;
+    if (rc) {
+        api_engine_problem(res, rc, NULL, err);
         engine_workspace_free(ws);
         return res->status;
     }
@@ -345,30 +341,35 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
                                     array_json(r.component_pa[c] + (size_t)i * r.samples, r.samples));
         json_object_set_new(o, "components", comps);
         json_object_set_new(o, "metrics", compute_metrics_json(&r.metrics[i]));
-        if (in->include & COMPUTE_INCLUDE_HARMONICS)
-            json_object_set_new(o, "harmonics", harmonics_json(r.pressure_pa + (size_t)i * r.samples, r.samples, r.period_s));
+        if (in->include & COMPUTE_INCLUDE_HARMONICS) {
+            json_t *h = harmonics_json(r.pressure_pa + (size_t)i * r.samples, r.samples, r.period_s);
+            if (!h) {
+                json_decref(o), json_decref(list), json_decref(time);
+                engine_workspace_free(ws);
+                return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory for the harmonics");
+            }
+            json_object_set_new(o, "harmonics", h);
+        }
         json_array_append_new(list, o);
     }
     json_decref(time);
     res->status = 200;
     res->json = json_pack("{s:f,s:f,s:i,s:f,s:o}", "sample_rate_hz", r.sample_rate_hz, "period_s", r.period_s,
                           "samples", r.samples, "alpha_tpp_deg", r.alpha_tpp_deg, "observers", list);
+    if (!res->json) {
+        engine_workspace_free(ws);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
     add_source(res->json, in);
-    if (in->include & COMPUTE_INCLUDE_SECTION_LOADS) json_object_set_new(res->json, "section_loads", section_loads_json(ws, in));
-    if (in->include & COMPUTE_INCLUDE_TIP_VORTEX) json_object_set_new(res->json, "tip_vortex", tip_vortex_json(ws, in));
+    json_t *sl = in->include & COMPUTE_INCLUDE_SECTION_LOADS ? section_loads_json(ws, in) : NULL;
+    json_t *tv = in->include & COMPUTE_INCLUDE_TIP_VORTEX ? tip_vortex_json(ws, in) : NULL;
     engine_workspace_free(ws);
-    return res->status;
-}
-
-int api_timehistory(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    compute_inputs in;
-    api_observers obs = {0};
-    int rc = compute_inputs_parse(ctx, req->body, &in, res);
-    if (!rc) rc = api_observers_parse(json_object_get(req->body, "observers"), "observers", &obs, res);
-    if (!rc) compute_observers_respond(&in, &obs, res);
-    compute_inputs_free(&in);
-    api_observers_free(&obs);
+    if (((in->include & COMPUTE_INCLUDE_SECTION_LOADS) && !sl) || ((in->include & COMPUTE_INCLUDE_TIP_VORTEX) && !tv)) {
+        json_decref(sl), json_decref(tv);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
+    if (sl) json_object_set_new(res->json, "section_loads", sl);
+    if (tv) json_object_set_new(res->json, "tip_vortex", tv);
     return res->status;
 }
 
@@ -402,37 +403,51 @@ static void hemi_chunk(void *arg, int k, int slot)
     int rc = ws ? engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err)
                 : ENGINE_ENOMEM;
     if (!ws && !err[0]) snprintf(err, sizeof err, "out of memory");
+    engine_status status = ws ? (engine_status)rc : ENGINE_ENOMEM;
+    for (int i = 0; !rc && i < n; i++) {
+        size_t d = (size_t)(first + i);
+        g->metrics[d] = r.metrics[i];
+        if (!amp) continue;
+        /* its only failure with a valid signal is an allocation: a direction without harmonics is no answer */
+        if (engine_harmonics(r.pressure_pa + (size_t)i * (size_t)samples, samples, amp, NULL)) {
+            rc = ENGINE_ENOMEM, status = ENGINE_ENOMEM;
+            snprintf(err, sizeof err, "out of memory for the harmonics");
+            break;
+        }
+        memcpy(g->amp_pa + d * (size_t)g->nharm, amp, sizeof(double) * (size_t)g->nharm);
+    }
     if (rc) {
         int none = 0;
         if (atomic_compare_exchange_strong(&t->failed, &none, k + 1)) {
             snprintf(t->err, sizeof t->err, "%s", err);
-            t->status = ws ? (engine_status)rc : ENGINE_ENOMEM;
+            t->status = status;
         }
     } else {
-        for (int i = 0; i < n; i++) {
-            size_t d = (size_t)(first + i);
-            g->metrics[d] = r.metrics[i];
-            if (amp && engine_harmonics(r.pressure_pa + (size_t)i * (size_t)samples, samples, amp, NULL) == 0)
-                memcpy(g->amp_pa + d * (size_t)g->nharm, amp, sizeof(double) * (size_t)g->nharm);
-        }
         g->period_s = r.period_s;
         api_metrics_evaluations(1);
     }
     engine_workspace_free(ws);
 }
 
-int compute_grid_parse(const json_t *b, double default_radius_m, compute_grid_spec *g, api_response *res)
+int compute_grid_parse_v(const json_t *b, double default_radius_m, compute_grid_spec *g, api_invalid *e)
 {
     memset(g, 0, sizeof *g);
-    if (api_number(b, "radius_m", "", 0, default_radius_m, 1e-3, 1e5, &g->radius_m, res) ||
-        api_number(b, "azimuth_step_deg", "", 0, 5, 0.5, 90, &g->az_step_deg, res) ||
-        api_number(b, "elevation_step_deg", "", 0, 5, 0.5, 90, &g->el_step_deg, res) ||
-        api_number(b, "elevation_min_deg", "", 0, 0, -90, 90, &g->el_min_deg, res) ||
-        api_number(b, "elevation_max_deg", "", 0, 90, -90, 90, &g->el_max_deg, res))
-        return res->status;
+    if (api_number_v(b, "radius_m", "", 0, default_radius_m, 1e-3, 1e5, &g->radius_m, e) ||
+        api_number_v(b, "azimuth_step_deg", "", 0, 5, 0.5, 90, &g->az_step_deg, e) ||
+        api_number_v(b, "elevation_step_deg", "", 0, 5, 0.5, 90, &g->el_step_deg, e) ||
+        api_number_v(b, "elevation_min_deg", "", 0, 0, -90, 90, &g->el_min_deg, e) ||
+        api_number_v(b, "elevation_max_deg", "", 0, 90, -90, 90, &g->el_max_deg, e))
+        return e->status;
     if (g->el_max_deg < g->el_min_deg)
-        return api_problem(res, API_P_VALIDATION, "elevation_max_deg", "elevation_max_deg must not be below elevation_min_deg");
+        return api_invalid_set(e, API_P_VALIDATION, "elevation_max_deg",
+                               "elevation_max_deg must not be below elevation_min_deg");
     return 0;
+}
+
+int compute_grid_parse(const json_t *b, double default_radius_m, compute_grid_spec *g, api_response *res)
+{
+    api_invalid e;
+    return compute_grid_parse_v(b, default_radius_m, g, &e) ? api_invalid_problem(res, &e) : 0;
 }
 
 void compute_grid_free(compute_grid *g)
@@ -460,7 +475,7 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     if (!g->az || !g->metrics || !obs || (g->nharm && !g->amp_pa)) {
         free(obs);
         compute_grid_free(g);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     g->el = g->az + g->naz;
     const double d2r = M_PI / 180;
@@ -494,99 +509,66 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     return 0;
 }
 
-static const char *const metric_names[] = {"oaspl", "bvispl", "lfspl", "dba", "peak_to_peak"};
-
-static double metric_of(const engine_metrics *m, int k)
-{
-    switch (k) {
-    case 0: return m->oaspl_db;
-    case 1: return m->bvispl_db;
-    case 2: return m->lfspl_db;
-    case 3: return m->dba;
-    default: return m->peak_to_peak_pa;
-    }
-}
-
 /* The grid of metric mk as CSV: a header row of azimuths, a row per elevation. */
 static int hemi_csv(const compute_grid *g, int mk, api_response *res)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *m = open_memstream(&buf, &len);
-    if (!m) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!m) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     fputs("elevation_deg", m);
     for (int j = 0; j < g->naz; j++) fprintf(m, ",%g", g->az[j]);
     fputc('\n', m);
     for (int i = 0; i < g->nel; i++) {
         fprintf(m, "%g", g->el[i]);
-        for (int j = 0; j < g->naz; j++) fprintf(m, ",%.3f", metric_of(&g->metrics[(size_t)i * g->naz + j], mk));
+        for (int j = 0; j < g->naz; j++) fprintf(m, ",%.3f", api_metric_value(&g->metrics[(size_t)i * g->naz + j], mk));
         fputc('\n', m);
     }
     return api_text_finish(m, &buf, &len, "text/csv; charset=utf-8", res);
 }
 
-int compute_format_needs_harmonics(const char *format)
+/* The grid in an interchange file (api/formats). */
+static int grid_file(const compute_inputs *in, const compute_grid *g, const fmt_options *o, api_response *res)
 {
-    return format && strcmp(format, "json") && strcmp(format, "csv");
-}
-
-int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const json_t *b, api_response *res)
-{
-    const char *metric = json_string_value(json_object_get(b, "metric"));
-    const char *format = json_string_value(json_object_get(b, "format"));
-    int mk = metric ? -1 : 1;
-    for (int i = 0; metric && i < 5; i++)
-        if (strcmp(metric, metric_names[i]) == 0) mk = i;
-    if (mk < 0) return api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
-    if (compute_format_needs_harmonics(format)) return api_interchange_write(format, in, g, b, res);
-    if (format && strcmp(format, "csv") == 0) return hemi_csv(g, mk, res);
-    json_t *rows = json_array();
-    for (int i = 0; i < g->nel; i++) {
-        json_t *row = json_array();
-        for (int j = 0; j < g->naz; j++) json_array_append_new(row, json_real(metric_of(&g->metrics[(size_t)i * g->naz + j], mk)));
-        json_array_append_new(rows, row);
-    }
-    res->json = json_pack("{s:o,s:o,s:o,s:s,s:f,s:i}", "azimuth_deg", array_json(g->az, g->naz), "elevation_deg",
-                          array_json(g->el, g->nel), "levels_db", rows, "metric", metric_names[mk], "radius_m",
-                          g->radius_m, "samples", in->opt.samples);
-    add_source(res->json, in);
+    int gr = effects_find("ground_reflection");
+    fmt_source src = {.cond = in->cond,
+                      .condition = api_condition_json(&in->cond),
+                      .rotor_name = in->rotor.name,
+                      .blades = in->rotor.r.blades,
+                      .rotor_radius_m = in->rotor.r.radius_m,
+                      .samples = in->opt.samples,
+                      .ground_reflection = gr >= 0 && in->effects[gr],
+                      .model_id = in->model_id,
+                      .version = FRAME_VERSION};
+    if (!src.condition) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    fmt_output out;
+    char err[512] = "";
+    int rc = fmt_write(o, &src, g, &out, err, sizeof err);
+    json_decref((json_t *)src.condition);
+    if (rc == ENGINE_ENOMEM) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (rc) return api_problem(res, API_P_INTERNAL, NULL, "%s", err);
+    res->text = out.buf;
+    res->text_len = out.len;
+    res->content_type = out.content_type;
     return res->status = 200;
 }
 
-/* Validates metric and format before the (long) evaluation. */
-int compute_check_metric_format(const json_t *b, api_response *res)
+int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const compute_grid_output *o,
+                         api_response *res)
 {
-    json_t *m = json_object_get(b, "metric"), *f = json_object_get(b, "format");
-    const char *metric = json_string_value(m), *format = json_string_value(f);
-    int ok = !m;
-    for (int i = 0; metric && i < 5; i++) ok |= strcmp(metric, metric_names[i]) == 0;
-    if (!ok) return api_problem(res, API_P_VALIDATION, "metric", "metric must be one of oaspl, bvispl, lfspl, dba, peak_to_peak");
-    if (f && (!format || (strcmp(format, "json") && strcmp(format, "csv") && !api_interchange_known(format))))
-        return api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf, norah2-hem or bands-csv");
-    return 0;
-}
-
-int api_hemisphere(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    const json_t *b = req->body;
-    const char *method = json_string_value(json_object_get(b, "method"));
-    if (json_object_get(b, "method") && (!method || (strcmp(method, "physics") && strcmp(method, "conventional"))))
-        return api_problem(res, API_P_VALIDATION, "method", "method must be \"physics\" (the model) or \"conventional\"");
-    if (method && !strcmp(method, "conventional")) return api_hemisphere_conventional(ctx, b, res);
-    compute_inputs in;
-    compute_grid_spec spec;
-    compute_grid g = {0};
-    int rc = compute_inputs_parse(ctx, b, &in, res);
-    if (!rc && !json_object_get(b, "samples")) in.opt.samples = 512;
-    if (!rc) rc = compute_check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
-    if (!rc) {
-        const char *fmt = json_string_value(json_object_get(b, "format"));
-        spec.want_harmonics = compute_format_needs_harmonics(fmt);
-        if (spec.want_harmonics) rc = api_interchange_grid_spec(fmt, b, &spec, res);
-        if (!rc) rc = compute_grid_eval(ctx, &in, &spec, &g, res);
+    if (o->format == COMPUTE_FORMAT_FILE) return grid_file(in, g, &o->file, res);
+    if (o->format == COMPUTE_FORMAT_CSV) return hemi_csv(g, o->metric, res);
+    json_t *rows = json_array();
+    for (int i = 0; rows && i < g->nel; i++) {
+        json_t *row = json_array();
+        for (int j = 0; j < g->naz; j++)
+            json_array_append_new(row, json_real(api_metric_value(&g->metrics[(size_t)i * g->naz + j], o->metric)));
+        json_array_append_new(rows, row);
     }
-    if (!rc) compute_grid_respond(&in, &g, b, res);
-    compute_grid_free(&g);
-    compute_inputs_free(&in);
-    return res->status;
+    res->json = json_pack("{s:o,s:o,s:o,s:s,s:f,s:i}", "azimuth_deg", array_json(g->az, g->naz), "elevation_deg",
+                          array_json(g->el, g->nel), "levels_db", rows, "metric", api_metric_table[o->metric].name,
+                          "radius_m", g->radius_m, "samples", in->opt.samples);
+    if (!res->json) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    add_source(res->json, in);
+    return res->status = 200;
 }

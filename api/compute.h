@@ -1,5 +1,7 @@
-/* compute.h — the engine behind JSON, shared by /timehistory, /hemisphere,
- * /predict and the interchange formats.
+/* compute.h — the engine behind JSON, shared by /timehistory, /hemisphere
+ * and /predict (api/timehistory.c, api/hemisphere.c, api/predict.c): the
+ * inputs of an evaluation, the grid, and the response documents. It needs
+ * no handler.
  *
  * Ownership: compute_inputs owns its rotor tables, loads, params and
  * effects (compute_inputs_free); compute_grid owns its arrays
@@ -8,6 +10,7 @@
 #define FRAME_API_COMPUTE_H
 
 #include "api/validate.h"
+#include "api/formats/interchange.h"
 
 typedef struct {
     api_rotor rotor;
@@ -25,14 +28,14 @@ typedef struct {
 enum { COMPUTE_INCLUDE_SECTION_LOADS = 1u, COMPUTE_INCLUDE_TIP_VORTEX = 2u, COMPUTE_INCLUDE_HARMONICS = 4u };
 
 /* Registry defaults for params and effects. */
-int compute_inputs_init(compute_inputs *in, api_response *res);
+int compute_inputs_init(compute_inputs *in, api_invalid *e);
 /* rotor (or model_id: its rotor and effects, and the point nearest the
  * condition), condition, params, effects, samples, options, loads. */
-int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, api_response *res);
+int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, api_invalid *e);
 /* The rotor and effects of a stored model (no parameters). */
-int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, api_response *res);
+int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, api_invalid *e);
 /* samples, options, loads, params, effects members of body over in. */
-int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_response *res);
+int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid *e);
 void compute_inputs_free(compute_inputs *in);
 
 /* ---- observers (/timehistory) ---- */
@@ -40,44 +43,35 @@ void compute_inputs_free(compute_inputs *in);
 int compute_observers_respond(const compute_inputs *in, const api_observers *obs, api_response *res);
 
 /* ---- hemisphere grids ---- */
-typedef struct {
-    double radius_m, az_step_deg, el_step_deg, el_min_deg, el_max_deg;
-    int want_harmonics;        /* keep each direction's harmonic amplitudes */
-    double bank_rad;           /* directions given in the level flight frame of a rotor rolled by this
-                                  angle about the flight axis (x), advancing side down positive; 0 = none */
-} compute_grid_spec;
-
-typedef struct {
-    int naz, nel, nharm, blades;
-    double *az, *el;           /* [naz], [nel] degrees (CONTRACT.md angles) */
-    double radius_m, period_s;
-    engine_metrics *metrics;   /* [nel * naz], direction (i, j) at i * naz + j */
-    double *amp_pa;            /* [nel * naz * nharm]: rotor harmonics 0..nharm-1, Pa amplitude; or NULL */
-} compute_grid;
+/* The grid types are the interchange writer's (api/formats/interchange.h). */
+typedef fmt_grid_spec compute_grid_spec;
+typedef fmt_grid compute_grid;
 
 /* radius_m, azimuth_step_deg, elevation_step_deg, elevation_min_deg, elevation_max_deg. */
+int compute_grid_parse_v(const json_t *body, double default_radius_m, compute_grid_spec *g, api_invalid *e);
 int compute_grid_parse(const json_t *body, double default_radius_m, compute_grid_spec *g, api_response *res);
 int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid_spec *spec, compute_grid *out,
                       api_response *res);
 void compute_grid_free(compute_grid *g);
-/* metric (oaspl, bvispl, lfspl, dba, peak_to_peak) and format (json, csv, or
- * an interchange format) of body → res. */
-int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const json_t *body, api_response *res);
-/* Validates body's metric and format (before a long evaluation). */
-int compute_check_metric_format(const json_t *body, api_response *res);
-/* Whether format needs harmonic amplitudes (the interchange formats). */
-int compute_format_needs_harmonics(const char *format);
 
-/* ---- interchange formats (api/interchange.c) ---- */
-/* 1 if format is an interchange format this build writes. */
-int api_interchange_known(const char *format);
-/* Writes the grid in format into res (text or binary body, content type). */
-int api_interchange_write(const char *format, const compute_inputs *in, const compute_grid *g,
-                          const json_t *body, api_response *res);
+/* What a grid request answers with: metric and format (validated), the
+ * grid, and the interchange file's options when format names one. */
+typedef enum { COMPUTE_FORMAT_JSON, COMPUTE_FORMAT_CSV, COMPUTE_FORMAT_FILE } compute_format;
+typedef struct {
+    int metric;                /* api_metric_id; bvispl by default */
+    compute_format format;
+    compute_grid_spec grid;
+    fmt_options file;          /* format COMPUTE_FORMAT_FILE */
+} compute_grid_output;
+
+/* The hemisphere (or grid) document of out into res. */
+int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const compute_grid_output *out,
+                         api_response *res);
 
 /* POST /hemisphere with method "conventional" (api/conventional.c). */
 int api_hemisphere_conventional(api_ctx *ctx, const json_t *body, api_response *res);
 
+/* compute_condition_json is api_condition_json (validate.h); compute_metrics_json api_metrics_json (metric.h). */
 json_t *compute_condition_json(const engine_condition *c);
 json_t *compute_metrics_json(const engine_metrics *m);
 

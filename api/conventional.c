@@ -8,7 +8,7 @@
  * (bvispl, lfspl) need the model. */
 #include "api/compute.h"
 #include "api/handlers.h"
-#include "api/formats/interchange.h"
+#include "api/hemispheres.h"
 #include "engine/estim/conventional.h"
 #include "engine/signal/metrics.h"
 
@@ -19,7 +19,7 @@
 
 #define CONV_MAX 64
 
-static double dba_of(const interchange_band_grid *g, size_t d)
+static double dba_of(const fmt_band_grid *g, size_t d)
 {
     double e = 0;
     int any = 0;
@@ -96,7 +96,7 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
         }
         s[k] = gov_of(&h, param);
         db_hemisphere_clear(&h);
-        interchange_band_grid g = {0};
+        fmt_band_grid g = {0};
         if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) { rc = res->status; break; }
         if (!levels) {
             naz = g.naz;
@@ -104,14 +104,14 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
             ndir = naz * nel;
             levels = malloc(sizeof(double) * (size_t)ndir * (size_t)(m + 1));
             az = malloc(sizeof(double) * (size_t)(naz + nel));
-            if (!levels || !az) { interchange_band_grid_free(&g); rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory"); break; }
+            if (!levels || !az) { fmt_band_grid_free(&g); rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory"); break; }
             el = az + naz;
             memcpy(az, g.az, sizeof(double) * (size_t)naz);
             memcpy(el, g.el, sizeof(double) * (size_t)nel);
         }
         for (int d = 0; d < ndir; d++)
             levels[(size_t)k * (size_t)ndir + (size_t)d] = !strcmp(metric, "dba") ? dba_of(&g, (size_t)d) : g.oaspl_db[d];
-        interchange_band_grid_free(&g);
+        fmt_band_grid_free(&g);
     }
     if (!rc) {
         double *out = levels + (size_t)m * (size_t)ndir;

@@ -2,6 +2,7 @@
 #ifndef FRAME_API_HANDLERS_H
 #define FRAME_API_HANDLERS_H
 #include "api/api.h"
+#include "api/validate.h"
 
 #define H(name) int name(api_ctx *ctx, const api_request *req, api_response *res);
 H(api_health) H(api_ready) H(api_openapi) H(api_effects)
@@ -24,5 +25,9 @@ int api_not_implemented(api_response *res, const char *what, int issue);
 long long api_parse_id(const char *s);
 /* Requires the store; fills a 503 problem and returns NULL otherwise. */
 db_conn *api_conn(api_ctx *ctx, api_response *res);
+/* The same into an api_invalid. */
+db_conn *api_conn_v(api_ctx *ctx, api_invalid *e);
+/* limit (1..1000, default 50) and offset (>= 0) of a list's query; 0 or a 400 problem. */
+int api_paging(const api_request *req, api_response *res, int *limit, int *offset);
 
 #endif

@@ -14,32 +14,14 @@
  *                     azimuth_step_deg, elevation_step_deg, elevation_min_deg,
  *                     elevation_max_deg as /hemisphere), lossless, in the
  *                     /hemisphere JSON shape, for side-by-side views. */
-#include "api/handlers.h"
-#include "api/formats/interchange.h"
+#include "api/hemispheres.h"
+#include "api/compute.h"
 
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static int paging(const api_request *req, api_response *res, int *limit, int *offset)
-{
-    char buf[32], *end;
-    *limit = 50, *offset = 0;
-    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
-        long v = strtol(buf, &end, 10);
-        if (*end || v < 1 || v > 1000) return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
-        *limit = (int)v;
-    }
-    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
-        long v = strtol(buf, &end, 10);
-        if (*end || v < 0 || v > 100000000)
-            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
-        *offset = (int)v;
-    }
-    return 0;
-}
 
 /* A query number: 0 absent, 1 present and valid, -1 invalid (problem set). */
 static int query_number(const api_request *req, const char *key, double lo, double hi, double *v, api_response *res)
@@ -55,7 +37,7 @@ static int query_number(const api_request *req, const char *key, double lo, doub
 
 /* mu, mach_hover, ct, lambda from the query (all or none), else from a
  * FRAME-written file's metadata. */
-static int import_condition(const api_request *req, const interchange_sphere *s, db_hemisphere_row *h,
+static int import_condition(const api_request *req, const fmt_sphere *s, db_hemisphere_row *h,
                             json_t **cond, api_response *res)
 {
     static const char *const key[4] = {"mu", "mach_hover", "ct", "lambda"};
@@ -88,7 +70,7 @@ static int import_condition(const api_request *req, const interchange_sphere *s,
     return 0;
 }
 
-static int import_read(const api_request *req, interchange_sphere *s, api_response *res)
+static int import_read(const api_request *req, fmt_sphere *s, api_response *res)
 {
     const char *ct = req->content_type ? req->content_type : "";
     const char *b = req->raw_body;
@@ -103,25 +85,25 @@ static int import_read(const api_request *req, interchange_sphere *s, api_respon
                            ct[0] ? ct : "no content type");
     if (!b || !n) return api_problem(res, API_P_VALIDATION, "body", "the body is empty: send the file itself");
     char err[256] = "";
-    int rc = nc ? interchange_read_aam(b, n, s, err, sizeof err) : interchange_read_hem(b, n, s, err, sizeof err);
+    int rc = nc ? fmt_read_aam(b, n, s, err, sizeof err) : fmt_read_hem(b, n, s, err, sizeof err);
     if (rc) return api_problem(res, API_P_VALIDATION, "body", "not a usable %s file: %s", nc ? "AAM netCDF" : "NORAH2 .hem", err);
     return 0;
 }
 
-static int count_missing(const interchange_sphere *s)
+static int count_missing(const fmt_sphere *s)
 {
     int m = 0;
     for (size_t c = 0; c < (size_t)s->nphi * s->ntheta * s->nfreq; c++) m += isnan(s->level_db[c]);
     return m;
 }
 
-static void default_name(const interchange_sphere *s, char *out, size_t n)
+static void default_name(const fmt_sphere *s, char *out, size_t n)
 {
     const char *t = json_string_value(json_object_get(json_object_get(s->meta, "attributes"), "title"));
     snprintf(out, n, "%s", t && t[0] ? t : strcmp(s->format, "norah2-hem") == 0 ? "NORAH2 hemisphere" : "AAM sphere");
 }
 
-static int import_store(api_ctx *ctx, const api_request *req, interchange_sphere *s, api_response *res)
+static int import_store(api_ctx *ctx, const api_request *req, fmt_sphere *s, api_response *res)
 {
     char name[201];
     if (!api_query_get(req->query, "name", name, sizeof name)) default_name(s, name, sizeof name);
@@ -135,14 +117,14 @@ static int import_store(api_ctx *ctx, const api_request *req, interchange_sphere
         return res->status;
     }
     double t, rh, p;
-    int absorbed = interchange_absorption(s, &t, &rh, &p);
+    int absorbed = fmt_absorption(s, &t, &rh, &p);
     json_object_set_new(s->meta, "levels_include_absorption",
                         absorbed ? json_pack("{s:f,s:f,s:f,s:f}", "to_radius_m", s->radius_m, "temperature_k", t,
                                              "relative_humidity_pct", rh, "pressure_pa", p)
                                  : json_false());
     json_object_set_new(s->meta, "cells", json_string("measured or as the file says; -999 / NOVALUE cells are "
                                                       "missing (null in levels_db)"));
-    json_t *lv = interchange_levels_json(s);
+    json_t *lv = fmt_levels_json(s);
     char *lv_s = json_dumps(lv, JSON_COMPACT | JSON_REAL_PRECISION(10));
     char *meta_s = json_dumps(s->meta, JSON_COMPACT | JSON_REAL_PRECISION(12));
     char *cond_s = cond ? json_dumps(cond, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL;
@@ -166,10 +148,10 @@ static int import_store(api_ctx *ctx, const api_request *req, interchange_sphere
 
 int api_hemispheres_import(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    interchange_sphere s = {0};
+    fmt_sphere s = {0};
     if (import_read(req, &s, res)) return res->status;
     import_store(ctx, req, &s, res);
-    interchange_sphere_free(&s);
+    fmt_sphere_free(&s);
     return res->status;
 }
 
@@ -191,7 +173,7 @@ static int row_cb(const db_hemisphere_row *r, void *ud)
 int api_hemispheres_list(api_ctx *ctx, const api_request *req, api_response *res)
 {
     int limit, offset;
-    if (paging(req, res, &limit, &offset)) return res->status;
+    if (api_paging(req, res, &limit, &offset)) return res->status;
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     json_t *list = json_array();
@@ -213,7 +195,7 @@ static void add_frame_angles(json_t *out, const json_t *lv)
         json_t *ra = json_array(), *re = json_array(), *rs = json_array();
         for (size_t j = 0; j < json_array_size(theta); j++) {
             double a, e, l[1100];
-            interchange_frame_from_art(json_number_value(json_array_get(theta, j)),
+            fmt_frame_from_art(json_number_value(json_array_get(theta, j)),
                                        json_number_value(json_array_get(phi, i)), &a, &e);
             json_array_append_new(ra, json_real(round(a * 1e6) / 1e6));
             json_array_append_new(re, json_real(round(e * 1e6) / 1e6));
@@ -248,7 +230,7 @@ static int get_frame_grid(api_ctx *ctx, const api_request *req, long long id, do
     int rc = compute_grid_parse(q, radius_m, &spec, res);
     json_decref(q);
     if (rc) return res->status;
-    interchange_band_grid g;
+    fmt_band_grid g;
     if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) return res->status;
     json_t *az = json_array(), *el = json_array(), *rows = json_array();
     for (int j = 0; j < g.naz; j++) json_array_append_new(az, json_real(g.az[j]));
@@ -265,7 +247,7 @@ static int get_frame_grid(api_ctx *ctx, const api_request *req, long long id, do
                           el, "levels_db", rows, "metric", "oaspl", "radius_m", g.radius_m, "note",
                           "band sum of the stored levels, any absorption they include removed, moved by spherical "
                           "spreading; null where the file has no value");
-    interchange_band_grid_free(&g);
+    fmt_band_grid_free(&g);
     return res->status = 200;
 }
 
@@ -301,4 +283,31 @@ int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
                                                    "[phi][theta][frequency], null = no value"));
     res->json = out;
     return res->status = 200;
+}
+
+/* The store I/O of method conventional and ?grid=frame: the codec resamples,
+ * this reads the stored sphere. */
+int api_hemisphere_band_grid(api_ctx *ctx, long long id, const fmt_grid_spec *spec, fmt_band_grid *out,
+                             api_response *res)
+{
+    memset(out, 0, sizeof *out);
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return res->status;
+    db_hemisphere_row h;
+    if (db_hemisphere_get(c, id, &h) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "hemisphere_id", "no hemisphere %lld", id);
+    fmt_sphere s = {0};
+    char err[256] = "";
+    json_t *lv = json_loads(h.levels_json, 0, NULL);
+    s.meta = json_loads(h.meta_json, 0, NULL);
+    s.format = strcmp(h.format, "norah2-hem") == 0 ? "norah2-hem" : "aam-netcdf";
+    db_hemisphere_clear(&h);
+    int rc = fmt_levels_parse(lv, &s, err, sizeof err);
+    json_decref(lv);
+    if (rc) {
+        json_decref(s.meta);
+        return api_problem(res, API_P_INTERNAL, "hemisphere_id", "hemisphere %lld: %s", id, err);
+    }
+    rc = fmt_band_grid_from_sphere(&s, spec, out);
+    fmt_sphere_free(&s);
+    return rc ? api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory") : 0;
 }

@@ -44,92 +44,19 @@
  * sound speed stay the reference's, and alpha_TPP follows from eq. 2.19.
  * So one call per parameter shows the noise change from that parameter
  * alone. */
-#include "api/compute.h"
-#include "api/formats/interchange.h"
+#include "api/request.h"
 #include "api/points.h"
 #include "api/handlers.h"
-#include "engine/atmosphere.h"
 #include "engine/effects.h"
 #include "engine/estim/estimate.h"
-#include "engine/trim.h"
 
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 
-static const char *const governing_names[4] = {"mu", "mach_hover", "ct", "lambda"};
-
-/* ---- flight -> condition ---- */
-
-typedef struct {
-    double airspeed_m_s, flight_path_deg, mass_kg, rotor_rpm, altitude_m, isa_offset_k, accel_m_s2, bank_deg;
-    int indicated;
-    double indicated_m_s;
-    atmosphere_state atm;
-    trim_result trim;
-} predict_flight;
-
-static double rotor_solidity(const engine_rotor *r)
-{
-    double chord = r->chord_m;
-    if (r->nsections > 0) { /* span-weighted mean chord */
-        double s = 0, w = 0;
-        for (int i = 0; i < r->nsections; i++) s += r->sec_chord_m[i] * r->sec_dr_m[i], w += r->sec_dr_m[i];
-        chord = w > 0 ? s / w : 0;
-    }
-    return r->blades * chord / (M_PI * r->radius_m);
-}
-
-static int flight_parse(const json_t *j, const char *path, const engine_rotor *rotor, predict_flight *f,
-                        engine_condition *c, api_response *res)
-{
-    static const char *const known[] = {"airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",
-                                        "rotor_rpm", "altitude_m", "isa_offset_k", "accel_m_s2", "bank_deg", NULL};
-    memset(f, 0, sizeof *f);
-    if (!json_is_object(j)) return api_problem(res, API_P_VALIDATION, path, "%s must be an object", path);
-    if (api_only_keys(j, path, known, res)) return res->status;
-    int has_tas = json_object_get(j, "airspeed_m_s") != NULL, has_ias = json_object_get(j, "indicated_airspeed_m_s") != NULL;
-    char f_as[96];
-    snprintf(f_as, sizeof f_as, "%s.airspeed_m_s", path);
-    if (has_tas == has_ias)
-        return api_problem(res, API_P_VALIDATION, f_as, "%s.flight needs exactly one of airspeed_m_s (true) and "
-                           "indicated_airspeed_m_s", path);
-    if ((has_tas && api_number(j, "airspeed_m_s", path, 1, 0, 0, 150, &f->airspeed_m_s, res)) ||
-        (has_ias && api_number(j, "indicated_airspeed_m_s", path, 1, 0, 0, 150, &f->indicated_m_s, res)) ||
-        api_number(j, "flight_path_deg", path, 0, 0, -60, 60, &f->flight_path_deg, res) ||
-        api_number(j, "mass_kg", path, 1, 0, 1e-3, 2e5, &f->mass_kg, res) ||
-        api_number(j, "rotor_rpm", path, 1, 0, 1, 1e5, &f->rotor_rpm, res) ||
-        api_number(j, "altitude_m", path, 0, 0, ATMOSPHERE_BOTTOM_M, ATMOSPHERE_TOP_M, &f->altitude_m, res) ||
-        api_number(j, "isa_offset_k", path, 0, 0, -80, 80, &f->isa_offset_k, res) ||
-        api_number(j, "accel_m_s2", path, 0, 0, -20, 20, &f->accel_m_s2, res) ||
-        api_number(j, "bank_deg", path, 0, 0, -75, 75, &f->bank_deg, res))
-        return res->status;
-    f->indicated = has_ias;
-    char err[256] = "", fld[96];
-    snprintf(fld, sizeof fld, "%s.altitude_m", path);
-    if (atmosphere_isa(f->altitude_m, f->isa_offset_k, &f->atm, err, sizeof err))
-        return api_problem(res, API_P_VALIDATION, fld, "%s", err);
-    if (has_ias) f->airspeed_m_s = f->indicated_m_s * sqrt(1.225 / f->atm.density_kg_m3); /* EAS -> TAS */
-    trim_flight tf = {f->airspeed_m_s, f->flight_path_deg * M_PI / 180, f->mass_kg, f->rotor_rpm,
-                      f->atm.density_kg_m3, f->atm.sound_speed_m_s, rotor->radius_m,
-                      rotor->flat_plate_area_m2, rotor_solidity(rotor), rotor->cd0,
-                      f->accel_m_s2, f->bank_deg * M_PI / 180};
-    if (trim_from_flight(&tf, &f->trim, err, sizeof err))
-        return api_problem(res, API_P_VALIDATION, path, "%s: no trim: %s", path, err);
-    memset(c, 0, sizeof *c);
-    c->mu = f->trim.mu, c->mach_hover = f->trim.mach_hover, c->ct = f->trim.ct, c->lambda = f->trim.lambda;
-    c->density_kg_m3 = f->atm.density_kg_m3, c->sound_speed_m_s = f->atm.sound_speed_m_s;
-    c->has_alpha_tpp = 1;
-    c->alpha_tpp_deg = f->trim.alpha_tpp * 180 / M_PI;
-    if (engine_condition_validate(c, err, sizeof err))
-        return api_problem(res, API_P_VALIDATION, path, "%s gives a condition out of range: %s", path, err);
-    return 0;
-}
-
-static json_t *flight_json(const predict_flight *f)
+static json_t *flight_json(const api_flight *f)
 {
     json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", f->airspeed_m_s, "flight_path_deg",
                           f->flight_path_deg, "mass_kg", f->mass_kg, "rotor_rpm", f->rotor_rpm, "altitude_m",
@@ -144,21 +71,6 @@ static json_t *flight_json(const predict_flight *f)
                                              f->trim.drag_to_weight, "hub_force_to_weight", f->trim.hub_force_to_weight,
                                              "tip_speed_m_s", f->trim.tip_speed_m_s));
     return j;
-}
-
-/* condition or flight member of obj (path "" at the top, "reference" inside). */
-static int condition_or_flight(const json_t *obj, const char *prefix, const engine_rotor *rotor, engine_condition *c,
-                               predict_flight *f, int *is_flight, api_response *res)
-{
-    json_t *jc = json_object_get(obj, "condition"), *jf = json_object_get(obj, "flight");
-    char pc[64], pf[64];
-    snprintf(pc, sizeof pc, "%s%scondition", prefix, *prefix ? "." : "");
-    snprintf(pf, sizeof pf, "%s%sflight", prefix, *prefix ? "." : "");
-    if ((jc != NULL) == (jf != NULL))
-        return api_problem(res, API_P_VALIDATION, jc ? pf : pc, "give exactly one of %s and %s", pc, pf);
-    *is_flight = jf != NULL;
-    if (jc) return api_condition_parse(jc, pc, c, res);
-    return flight_parse(jf, pf, rotor, f, c, res);
 }
 
 /* ---- estimation ---- */
@@ -282,7 +194,7 @@ static json_t *extrap_json(const estimate_model *em, int mode, const double *spr
     return o;
 }
 
-static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimator, int extrap, json_t *src,
+static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int extrap, json_t *src,
                            api_response *res)
 {
     db_conn *c = api_conn(ctx, res);
@@ -299,11 +211,9 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     estimate_model *probe = estimate_fit(ESTIMATE_NEAREST, ps.x, ps.y, ps.n, 4, np, NULL, NULL, 0);
     int distinct = probe ? estimate_npoints(probe) : ps.n;
     estimate_free(probe);
-    int method = ESTIMATE_RBF;
-    if (!estimator || strcmp(estimator, "auto") == 0)
+    int method = estimator;
+    if (estimator < 0) /* auto */
         method = distinct >= 3 ? ESTIMATE_RBF : distinct == 2 ? ESTIMATE_LINEAR : ESTIMATE_NEAREST;
-    else
-        method = estimate_method_find(estimator);
     estimate_options opt;
     estimate_options_default(&opt);
     opt.loo = 1;
@@ -325,7 +235,14 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     }
     double *spread = calloc((size_t)np, sizeof(double));
     json_t *clamped = json_array();
-    for (int k = 0; k < np && spread; k++) {
+    if (!spread || !clamped) {
+        free(spread);
+        json_decref(clamped);
+        estimate_free(em);
+        api_point_set_free(&ps);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
+    for (int k = 0; k < np; k++) {
         double lo = INFINITY, hi = -INFINITY;
         for (int i = 0; i < ps.n; i++) lo = fmin(lo, ps.y[(size_t)i * np + k]), hi = fmax(hi, ps.y[(size_t)i * np + k]);
         spread[k] = hi - lo;
@@ -348,8 +265,8 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     json_object_set_new(src, "subspace_dim", json_integer(estimate_subspace_dim(em)));
     if (method == ESTIMATE_RBF) json_object_set_new(src, "rbf_shape_factor", json_real(estimate_rbf_shape(em)));
     json_object_set_new(src, "clamped", clamped);
-    if (spread) json_object_set_new(src, "extrapolation", extrap_json(em, extrap, spread, np));
-    if (spread) {
+    json_object_set_new(src, "extrapolation", extrap_json(em, extrap, spread, np));
+    {
         json_t *lj = loo_json(em, &ps, spread), *ldb = loo_db_json(em, &ps, in);
         if (ldb) json_object_set_new(lj, "db", ldb);
         json_object_set_new(src, "loo", lj);
@@ -360,133 +277,49 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, const char *estimat
     return 0;
 }
 
-/* A level-frame observer seen from the hub frame of a rotor rolled by
- * bank_rad about the flight axis (as compute_grid_eval does for grids). */
-static void bank_rotate(double bank_rad, engine_observer *o)
-{
-    double y = o->y_m, z = o->z_m, cb = cos(bank_rad), sb = sin(bank_rad);
-    o->y_m = y * cb - z * sb;
-    o->z_m = y * sb + z * cb;
-}
-
 /* ---- the handler ---- */
 
-static const char *const grid_keys[] = {"radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
-                                        "elevation_max_deg", "metric", "format", NULL};
-
-static int has_grid_keys(const json_t *b)
+/* What the response says about the condition used (merged into it). */
+static json_t *condition_source(const api_predict_request *rq)
 {
-    for (int i = 0; grid_keys[i]; i++)
-        if (json_object_get(b, grid_keys[i])) return 1;
-    return 0;
-}
-
-static int parse_request(api_ctx *ctx, const json_t *b, compute_inputs *in, json_t *src, double *bank_deg,
-                         api_response *res)
-{
-    static const char *const known[] = {"model_id", "condition", "flight", "observers", "radius_m",
-                                        "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
-                                        "elevation_max_deg", "metric", "format", "estimator", "samples", "effects",
-                                        "options", "isolate", "reference", "params", "extrapolation", NULL};
-    if (!json_is_object(b)) return api_problem(res, API_P_VALIDATION, NULL, "the request body must be a JSON object");
-    if (api_only_keys(b, "", known, res)) return res->status;
-    json_t *mid = json_object_get(b, "model_id");
-    if (!json_is_integer(mid) || json_integer_value(mid) <= 0)
-        return api_problem(res, API_P_VALIDATION, "model_id", "model_id (a positive integer) is required");
-    json_t *est = json_object_get(b, "estimator");
-    const char *estimator = json_string_value(est);
-    if (est && (!estimator || (strcmp(estimator, "auto") && estimate_method_find(estimator) < 0)))
-        return api_problem(res, API_P_VALIDATION, "estimator",
-                           "estimator must be one of auto, nearest, linear, rbf, neural");
-    json_t *xj = json_object_get(b, "extrapolation");
-    int extrap = xj ? estimate_extrap_find(json_string_value(xj)) : ESTIMATE_EXTRAP_AUTO;
-    if (extrap < 0)
-        return api_problem(res, API_P_VALIDATION, "extrapolation", "extrapolation must be one of auto, trend, hold");
-    json_t *obs = json_object_get(b, "observers");
-    if (obs && has_grid_keys(b))
-        return api_problem(res, API_P_VALIDATION, "observers", "give observers or a hemisphere grid, not both");
-    if (compute_inputs_init(in, res) || compute_inputs_model(ctx, json_integer_value(mid), in, res))
-        return res->status;
-    engine_condition cond, ref;
-    predict_flight fl, rf;
-    int is_flight = 0, ref_flight = 0;
-    if (condition_or_flight(b, "", &in->rotor.r, &cond, &fl, &is_flight, res)) return res->status;
-    *bank_deg = is_flight ? fl.bank_deg : 0;
-    json_t *iso = json_object_get(b, "isolate"), *rj = json_object_get(b, "reference");
-    if (iso || rj) {
-        const char *name = json_string_value(iso);
-        int which = -1;
-        for (int k = 0; name && k < 4; k++)
-            if (strcmp(name, governing_names[k]) == 0) which = k;
-        if (which < 0)
-            return api_problem(res, API_P_VALIDATION, "isolate", "isolate must be one of mu, mach_hover, ct, lambda "
-                               "(and comes with a reference)");
-        if (!json_is_object(rj))
-            return api_problem(res, API_P_VALIDATION, "reference", "isolate needs a reference {flight | condition}");
-        static const char *const rknown[] = {"condition", "flight", NULL};
-        if (api_only_keys(rj, "reference", rknown, res) ||
-            condition_or_flight(rj, "reference", &in->rotor.r, &ref, &rf, &ref_flight, res))
-            return res->status;
-        json_t *rs = json_pack("{s:o}", "condition", compute_condition_json(&ref));
-        if (ref_flight) json_object_set_new(rs, "flight", flight_json(&rf));
+    json_t *src = json_object();
+    if (!src) return NULL;
+    if (rq->isolate >= 0) {
+        json_t *rs = json_pack("{s:o}", "condition", api_condition_json(&rq->reference.cond));
+        if (rs && rq->reference.is_flight) json_object_set_new(rs, "flight", flight_json(&rq->reference.flight));
         json_object_set_new(src, "reference", rs);
-        json_object_set_new(src, "target_condition", compute_condition_json(&cond));
-        json_object_set_new(src, "isolate", json_string(governing_names[which]));
-        double *gv[4] = {&ref.mu, &ref.mach_hover, &ref.ct, &ref.lambda};
-        const double tv[4] = {cond.mu, cond.mach_hover, cond.ct, cond.lambda};
-        *gv[which] = tv[which];
-        ref.has_alpha_tpp = 0; /* eq. 2.19 from the mixed governing parameters */
-        char err[256];
-        if (engine_condition_validate(&ref, err, sizeof err))
-            return api_problem(res, API_P_VALIDATION, "isolate", "the isolated condition is invalid: %s", err);
-        cond = ref;
-        *bank_deg = ref_flight ? rf.bank_deg : 0;
+        json_object_set_new(src, "target_condition", api_condition_json(&rq->target.cond));
+        json_object_set_new(src, "isolate", json_string(api_governing_names[rq->isolate]));
     }
-    if (is_flight) json_object_set_new(src, "flight", flight_json(&fl));
-    json_object_set_new(src, "bank_deg", json_real(*bank_deg));
-    in->cond = cond;
-    if (json_object_get(b, "params"))
-        return api_problem(res, API_P_VALIDATION, "params", "/predict estimates params; use /timehistory to give them");
-    if (compute_inputs_overrides(b, in, res)) return res->status;
-    return estimate_params(ctx, in, estimator, extrap, src, res);
+    if (rq->target.is_flight) json_object_set_new(src, "flight", flight_json(&rq->target.flight));
+    json_object_set_new(src, "bank_deg", json_real(rq->bank_deg));
+    return src;
 }
 
 int api_predict(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    const json_t *b = req->body;
-    compute_inputs in;
-    memset(&in, 0, sizeof in);
-    json_t *src = json_object();
-    double bank_deg = 0;
-    int rc = parse_request(ctx, b, &in, src, &bank_deg, res);
-    if (!rc) {
-        json_decref(in.source);
-        in.source = json_incref(src); /* merged into the response by compute_*_respond */
+    api_predict_request rq;
+    api_invalid e;
+    if (api_predict_parse(ctx, req->body, &rq, &e)) {
+        api_invalid_problem(res, &e);
+        api_predict_request_free(&rq);
+        return res->status;
     }
-    const double bank = bank_deg * M_PI / 180;
-    if (!rc && json_object_get(b, "observers")) {
-        api_observers obs = {0};
-        if (!api_observers_parse(json_object_get(b, "observers"), "observers", &obs, res)) {
-            for (int i = 0; i < obs.n; i++) bank_rotate(bank, &obs.xyz[i]);
-            compute_observers_respond(&in, &obs, res);
+    json_t *src = condition_source(&rq);
+    int rc = src ? estimate_params(ctx, &rq.in, rq.estimator, rq.extrap, src, res)
+                 : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (!rc) {
+        json_decref(rq.in.source);
+        rq.in.source = json_incref(src); /* merged into the response by compute_*_respond */
+        if (rq.has_observers) {
+            compute_observers_respond(&rq.in, &rq.obs, res);
+        } else {
+            compute_grid g = {0};
+            if (!compute_grid_eval(ctx, &rq.in, &rq.out.grid, &g, res)) compute_grid_respond(&rq.in, &g, &rq.out, res);
+            compute_grid_free(&g);
         }
-        api_observers_free(&obs);
-    } else if (!rc) {
-        compute_grid_spec spec;
-        compute_grid g = {0};
-        const char *format = json_string_value(json_object_get(b, "format"));
-        if (!json_object_get(b, "samples")) in.opt.samples = 512;
-        rc = compute_check_metric_format(b, res) || compute_grid_parse(b, 10 * in.rotor.r.radius_m, &spec, res);
-        if (!rc) {
-            spec.want_harmonics = compute_format_needs_harmonics(format);
-            if (spec.want_harmonics) rc = api_interchange_grid_spec(format, b, &spec, res);
-            spec.bank_rad = bank;
-        }
-        if (!rc) rc = compute_grid_eval(ctx, &in, &spec, &g, res);
-        if (!rc) compute_grid_respond(&in, &g, b, res);
-        compute_grid_free(&g);
     }
     json_decref(src);
-    compute_inputs_free(&in);
+    api_predict_request_free(&rq);
     return res->status;
 }

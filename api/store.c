@@ -14,28 +14,6 @@ static json_t *parse_text(const char *s)
     return j ? j : json_string(s);
 }
 
-static int paging(const api_request *req, api_response *res, int *limit, int *offset)
-{
-    char buf[32];
-    *limit = 50;
-    *offset = 0;
-    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
-        char *end;
-        long v = strtol(buf, &end, 10);
-        if (*end || v < 1 || v > 1000)
-            return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
-        *limit = (int)v;
-    }
-    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
-        char *end;
-        long v = strtol(buf, &end, 10);
-        if (*end || v < 0 || v > 100000000)
-            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
-        *offset = (int)v;
-    }
-    return 0;
-}
-
 static long long need_id(const api_request *req, api_response *res, const char *what)
 {
     long long id = api_parse_id(req->id);
@@ -73,7 +51,7 @@ static int dataset_row_cb(const db_dataset_row *r, void *ud)
 int api_datasets_list(api_ctx *ctx, const api_request *req, api_response *res)
 {
     int limit, offset;
-    if (paging(req, res, &limit, &offset)) return res->status;
+    if (api_paging(req, res, &limit, &offset)) return res->status;
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     json_t *list = json_array();
@@ -149,7 +127,7 @@ static int model_cb(const db_model_row *m, void *ud)
 int api_models_list(api_ctx *ctx, const api_request *req, api_response *res)
 {
     int limit, offset;
-    if (paging(req, res, &limit, &offset)) return res->status;
+    if (api_paging(req, res, &limit, &offset)) return res->status;
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     model_list_ud u = {c, json_array(), 0};
@@ -242,7 +220,7 @@ static int job_cb(const db_job_row *j, void *ud)
 int api_jobs_list(api_ctx *ctx, const api_request *req, api_response *res)
 {
     int limit, offset;
-    if (paging(req, res, &limit, &offset)) return res->status;
+    if (api_paging(req, res, &limit, &offset)) return res->status;
     char state[32];
     const char *st = NULL;
     if (api_query_get(req->query, "state", state, sizeof state)) {

@@ -24,14 +24,44 @@ long long api_parse_id(const char *s)
     return (errno || *end || v <= 0) ? 0 : v;
 }
 
-db_conn *api_conn(api_ctx *ctx, api_response *res)
+db_conn *api_conn_v(api_ctx *ctx, api_invalid *e)
 {
     char err[256] = "";
     db_conn *c = ctx->store && ctx->db_ready ? db_conn_get(ctx->store, err, sizeof err) : NULL;
     if (!c)
-        api_problem(res, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
-                    err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
+        api_invalid_set(e, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
+                        err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
     return c;
+}
+
+db_conn *api_conn(api_ctx *ctx, api_response *res)
+{
+    api_invalid e;
+    db_conn *c = api_conn_v(ctx, &e);
+    if (!c) api_invalid_problem(res, &e);
+    return c;
+}
+
+int api_paging(const api_request *req, api_response *res, int *limit, int *offset)
+{
+    char buf[32];
+    *limit = 50;
+    *offset = 0;
+    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 1 || v > 1000)
+            return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
+        *limit = (int)v;
+    }
+    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 0 || v > 100000000)
+            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
+        *offset = (int)v;
+    }
+    return 0;
 }
 
 static json_t *db_status(api_ctx *ctx, int *ok)

@@ -5,7 +5,7 @@
  * spreadsheets). The angle mapping is derived in api/interchange.h.
  *
  * From harmonics to the files: each evaluated direction's rotor harmonics
- * (compute_grid.amp_pa) give band energies (engine/bands.h); an ART
+ * (fmt_grid.amp_pa) give band energies (engine/bands.h); an ART
  * direction takes the bilinear interpolation, in energy, of the four
  * evaluated directions around it (exact where it is one of them), and a
  * direction outside the evaluated elevations has no value (-999). The level
@@ -28,7 +28,7 @@
  * phi_step_deg, theta_step_deg (AAM: 10, 5), title.
  */
 #include "api/formats/interchange.h"
-#include "engine/effects.h"
+#include "engine/signal/units.h"
 
 #include <math.h>
 #include <netcdf.h>
@@ -41,133 +41,48 @@
 #define KT_M_S 0.514444444444444   /* 1 kt = 1852 m / 3600 s */
 #define LB_KG 0.45359237
 #define FT_M 0.3048
-#define G0 9.80665
-#define R_AIR 287.05               /* J/(kg K), dry air */
 
-void interchange_art_from_frame(double az_deg, double el_deg, double *theta_deg, double *phi_deg)
+/* ---- formats ---- */
+
+fmt_kind fmt_find(const char *f)
 {
-    double ce = cos(el_deg * D2R), se = sin(el_deg * D2R), ca = cos(az_deg * D2R), sa = sin(az_deg * D2R);
-    double fwd = -ce * ca, stb = ce * sa, down = se;
-    double c = fwd > 1 ? 1 : fwd < -1 ? -1 : fwd;
-    *theta_deg = acos(c) / D2R;
-    /* on the nose-tail axis PHI is undefined: 0 */
-    *phi_deg = (fabs(stb) < 1e-12 && fabs(down) < 1e-12) ? 0.0 : atan2(stb, down) / D2R;
-}
-
-void interchange_frame_from_art(double theta_deg, double phi_deg, double *az_deg, double *el_deg)
-{
-    double st = sin(theta_deg * D2R), ct = cos(theta_deg * D2R);
-    double x = -ct, y = st * sin(phi_deg * D2R), down = st * cos(phi_deg * D2R);
-    double s = down > 1 ? 1 : down < -1 ? -1 : down;
-    *el_deg = asin(s) / D2R;
-    double a = (fabs(x) < 1e-12 && fabs(y) < 1e-12) ? 0.0 : atan2(y, x) / D2R;
-    *az_deg = a < 0 ? a + 360.0 : a;
-}
-
-/* ---- request options ---- */
-
-enum { FMT_AAM = 1, FMT_HEM, FMT_CSV };
-
-typedef struct {
-    int fmt;
-    double radius_m;                 /* the file's radius */
-    int absorption;                  /* levels include alpha R */
-    double t_k, rh_pct, p_pa;
-    double flight_path_deg;
-    int fpa_known;
-    double weight_kg;
-    const char *weight_source;
-    int upper;
-    double phi_step, theta_step;
-    char title[200];
-} xopt;
-
-static int format_id(const char *f)
-{
-    if (!f) return 0;
+    if (!f) return FMT_NONE;
     if (strcmp(f, "aam-netcdf") == 0) return FMT_AAM;
     if (strcmp(f, "norah2-hem") == 0) return FMT_HEM;
-    if (strcmp(f, "bands-csv") == 0) return FMT_CSV;
-    return 0;
+    if (strcmp(f, "bands-csv") == 0) return FMT_BANDS_CSV;
+    return FMT_NONE;
 }
 
-int api_interchange_known(const char *format) { return format_id(format) != 0; }
+int fmt_known(const char *format) { return fmt_find(format) != FMT_NONE; }
 
-static int opt_bool(const json_t *o, const char *key, int def, int *out, api_response *res)
+double fmt_default_radius(fmt_kind kind, double evaluated_radius_m)
 {
-    json_t *v = json_object_get(o, key);
-    *out = def;
-    if (!v) return 0;
-    if (!json_is_boolean(v)) return api_problem(res, API_P_VALIDATION, key, "interchange.%s must be true or false", key);
-    *out = json_is_true(v);
-    return 0;
+    return kind == FMT_AAM ? FMT_AAM_RADIUS_M : kind == FMT_HEM ? FMT_HEM_POLDIST_M : evaluated_radius_m;
 }
 
-static double ideal_weight_kg(const compute_inputs *in)
+/* A stream of open_memstream closed into out: 0, or ENGINE_ENOMEM. */
+static int stream_finish(FILE *m, char **buf, size_t *len, const char *content_type, fmt_output *out)
 {
-    double omega_r = in->cond.mach_hover * in->cond.sound_speed_m_s, r = in->rotor.r.radius_m;
-    return in->cond.ct * in->cond.density_kg_m3 * M_PI * r * r * omega_r * omega_r / G0;
-}
-
-static int parse_opts(int fmt, const compute_inputs *in, const compute_grid *g, const json_t *body, xopt *o,
-                      api_response *res)
-{
-    static const char *const known[] = {"radius_m", "absorption", "temperature_k", "relative_humidity_pct",
-                                        "pressure_pa", "flight_path_deg", "weight_kg", "upper_hemisphere",
-                                        "phi_step_deg", "theta_step_deg", "title", NULL};
-    json_t *x = json_object_get(body, "interchange"), *flight = json_object_get(body, "flight");
-    memset(o, 0, sizeof *o);
-    o->fmt = fmt;
-    if (x && !json_is_object(x)) return api_problem(res, API_P_VALIDATION, "interchange", "interchange must be an object");
-    if (x && api_only_keys(x, "interchange", known, res)) return res->status;
-    double rdef = fmt == FMT_AAM ? INTERCHANGE_AAM_RADIUS_M : fmt == FMT_HEM ? INTERCHANGE_HEM_POLDIST_M : g->radius_m;
-    double fpa_def = 0, w_def = 0;
-    o->fpa_known = json_is_number(json_object_get(flight, "flight_path_deg")) ||
-                   json_is_number(json_object_get(x, "flight_path_deg"));
-    if (json_is_number(json_object_get(flight, "flight_path_deg")))
-        fpa_def = json_number_value(json_object_get(flight, "flight_path_deg"));
-    o->weight_source = "thrust: C_T rho pi R^2 (Omega R)^2 / g (level, unaccelerated flight)";
-    w_def = ideal_weight_kg(in);
-    if (json_is_number(json_object_get(flight, "mass_kg"))) {
-        w_def = json_number_value(json_object_get(flight, "mass_kg"));
-        o->weight_source = "flight.mass_kg";
+    if (fclose(m) != 0 || !*buf) {
+        free(*buf);
+        *buf = NULL;
+        return ENGINE_ENOMEM;
     }
-    if (json_object_get(x, "weight_kg")) o->weight_source = "interchange.weight_kg";
-    if (api_number(x, "radius_m", "interchange", 0, rdef, 0.1, 1e5, &o->radius_m, res) ||
-        opt_bool(x, "absorption", fmt != FMT_CSV, &o->absorption, res) ||
-        api_number(x, "temperature_k", "interchange", 0, INTERCHANGE_T_K, 200, 350, &o->t_k, res) ||
-        api_number(x, "relative_humidity_pct", "interchange", 0, INTERCHANGE_RH_PCT, 0, 100, &o->rh_pct, res) ||
-        api_number(x, "pressure_pa", "interchange", 0, INTERCHANGE_P_PA, 3e4, 1.1e5, &o->p_pa, res) ||
-        api_number(x, "flight_path_deg", "interchange", 0, fpa_def, -90, 90, &o->flight_path_deg, res) ||
-        api_number(x, "weight_kg", "interchange", 0, w_def, 0, 1e6, &o->weight_kg, res) ||
-        opt_bool(x, "upper_hemisphere", 0, &o->upper, res) ||
-        api_number(x, "phi_step_deg", "interchange", 0, 10, 1, 90, &o->phi_step, res) ||
-        api_number(x, "theta_step_deg", "interchange", 0, 5, 1, 90, &o->theta_step, res))
-        return res->status;
-    if (fmt == FMT_HEM && !o->absorption)
-        return api_problem(res, API_P_VALIDATION, "interchange.absorption",
-                           "norah2-hem levels include the absorption to POLDIST (FREEFIELD 2); it cannot be left out");
-    if (fmt == FMT_HEM && o->upper)
-        return api_problem(res, API_P_VALIDATION, "interchange.upper_hemisphere",
-                           "norah2-hem holds the lower hemisphere only (PHIOBSAC -90..90)");
-    if (fmod(90.0, o->phi_step) > 1e-9 || fmod(180.0, o->theta_step) > 1e-9)
-        return api_problem(res, API_P_VALIDATION, "interchange.phi_step_deg",
-                           "phi_step_deg must divide 90 and theta_step_deg 180");
-    json_t *t = json_object_get(x, "title");
-    if (t && !json_is_string(t)) return api_problem(res, API_P_VALIDATION, "interchange.title", "title must be a string");
-    snprintf(o->title, sizeof o->title, "%s", t ? json_string_value(t) : "FRAME model hemisphere");
-    return 0;
+    out->buf = *buf;
+    out->len = *len;
+    out->content_type = content_type;
+    return ENGINE_OK;
 }
 
 /* ---- evaluated grid -> band energies -> ART levels ---- */
 
 /* Band energies (Pa^2) of every evaluated direction, [nel * naz * BANDS_N]. */
-static double *grid_band_energy(const compute_inputs *in, const compute_grid *g, double *outside_max)
+static double *grid_band_energy(int samples, const fmt_grid *g, double *outside_max)
 {
     size_t nd = (size_t)g->nel * (size_t)g->naz;
     double *e = malloc(sizeof(double) * nd * BANDS_N);
     if (!e) return NULL;
-    int nyq = in->opt.samples % 2 == 0 && g->nharm == in->opt.samples / 2 + 1;
+    int nyq = samples % 2 == 0 && g->nharm == samples / 2 + 1;
     *outside_max = 0;
     for (size_t d = 0; d < nd; d++) {
         double out = 0, all = 0;
@@ -182,7 +97,7 @@ static double *grid_band_energy(const compute_inputs *in, const compute_grid *g,
 
 /* The four evaluated directions around (az, el) and their bilinear weights;
  * -1 when el is outside the evaluated elevations. */
-static int frame_weights(const compute_grid *g, double az, double el, size_t idx[4], double w[4])
+static int frame_weights(const fmt_grid *g, double az, double el, size_t idx[4], double w[4])
 {
     double e0 = g->el[0], e1 = g->el[g->nel - 1];
     if (el < e0 - 1e-6 || el > e1 + 1e-6) return -1;
@@ -227,7 +142,7 @@ typedef struct {
 } fill_stats;
 
 /* The level of band energy e at the evaluated radius, at the file's radius. */
-static double file_level(double e, int k, const compute_grid *g, const xopt *o)
+static double file_level(double e, int k, const fmt_grid *g, const fmt_options *o)
 {
     if (!(e > 0)) return NAN;
     double alpha = o->absorption ? bands_absorption_db_m(bands_center_hz(k), o->t_k, o->rh_pct, o->p_pa) : 0;
@@ -236,14 +151,14 @@ static double file_level(double e, int k, const compute_grid *g, const xopt *o)
 }
 
 /* Fills s (its grid set) from the evaluated grid's band energies e. */
-static void fill_sphere(interchange_sphere *s, const compute_grid *g, const double *e, const xopt *o, fill_stats *st)
+static void fill_sphere(fmt_sphere *s, const fmt_grid *g, const double *e, const fmt_options *o, fill_stats *st)
 {
     for (int i = 0; i < s->nphi; i++)
         for (int j = 0; j < s->ntheta; j++) {
             double az, el, w[4];
             size_t idx[4];
             double *l = s->level_db + ((size_t)i * s->ntheta + j) * BANDS_N;
-            interchange_frame_from_art(s->theta[j], s->phi[i], &az, &el);
+            fmt_frame_from_art(s->theta[j], s->phi[i], &az, &el);
             int ok = frame_weights(g, az, el, idx, w) == 0;
             st->not_evaluated += !ok;
             for (int k = 0; k < BANDS_N; k++) {
@@ -256,14 +171,14 @@ static void fill_sphere(interchange_sphere *s, const compute_grid *g, const doub
         }
 }
 
-static int sphere_alloc(interchange_sphere *s, int nphi, int ntheta)
+static int sphere_alloc(fmt_sphere *s, int nphi, int ntheta)
 {
     memset(s, 0, sizeof *s);
     s->nphi = nphi, s->ntheta = ntheta, s->nfreq = BANDS_N;
     s->phi = malloc(sizeof(double) * (size_t)(nphi + ntheta + BANDS_N));
     s->level_db = malloc(sizeof(double) * (size_t)nphi * (size_t)ntheta * BANDS_N);
     if (!s->phi || !s->level_db) {
-        interchange_sphere_free(s);
+        fmt_sphere_free(s);
         return -1;
     }
     s->theta = s->phi + nphi;
@@ -279,18 +194,17 @@ typedef struct {
     int ground_in_levels;
 } derived;
 
-static void derive(const compute_inputs *in, derived *d)
+static void derive(const fmt_source *in, derived *d)
 {
     d->omega_r = in->cond.mach_hover * in->cond.sound_speed_m_s;
     d->alpha_tpp_deg = engine_alpha_tpp_deg(&in->cond);
     d->speed_kt = in->cond.mu * d->omega_r / cos(d->alpha_tpp_deg * D2R) / KT_M_S;
-    d->t_model_k = in->cond.sound_speed_m_s * in->cond.sound_speed_m_s / (1.4 * R_AIR);
-    d->p_model_pa = in->cond.density_kg_m3 * R_AIR * d->t_model_k;
-    int gr = effects_find("ground_reflection");
-    d->ground_in_levels = gr >= 0 && in->effects[gr];
+    d->t_model_k = in->cond.sound_speed_m_s * in->cond.sound_speed_m_s / (UNITS_GAMMA_AIR * UNITS_R_AIR);
+    d->p_model_pa = in->cond.density_kg_m3 * UNITS_R_AIR * d->t_model_k;
+    d->ground_in_levels = in->ground_reflection;
 }
 
-static json_t *labels_json(const compute_inputs *in, const compute_grid *g, const xopt *o, const derived *d,
+static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_options *o, const derived *d,
                            const fill_stats *st)
 {
     char abs_s[320], rad_s[200], cells_s[320];
@@ -308,7 +222,9 @@ static json_t *labels_json(const compute_inputs *in, const compute_grid *g, cons
              "-100 dB", st->no_energy + st->not_evaluated * BANDS_N, st->cells, st->not_evaluated * BANDS_N,
              st->not_evaluated, g->el[0], g->el[g->nel - 1]);
     json_t *j = json_object();
-    json_object_set_new(j, "source", json_string("FRAME " FRAME_VERSION " rotor noise model prediction"));
+    char source[96];
+    snprintf(source, sizeof source, "FRAME %s rotor noise model prediction", in->version ? in->version : "");
+    json_object_set_new(j, "source", json_string(source));
     json_object_set_new(j, "cells", json_string(cells_s));
     json_object_set_new(j, "radius", json_string(rad_s));
     json_object_set_new(j, "absorption", json_string(abs_s));
@@ -345,19 +261,20 @@ static json_t *labels_json(const compute_inputs *in, const compute_grid *g, cons
 }
 
 /* The FRAME metadata every format carries (condition, options, labels). */
-static json_t *meta_json(const compute_inputs *in, const compute_grid *g, const xopt *o, const derived *d,
+static json_t *meta_json(const fmt_source *in, const fmt_grid *g, const fmt_options *o, const derived *d,
                          const fill_stats *st)
 {
     json_t *m = json_pack("{s:o,s:f,s:f,s:b,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:s,s:s,s:s,s:i}",
-                          "condition", compute_condition_json(&in->cond), "radius_m", o->radius_m,
+                          "condition", json_deep_copy(in->condition), "radius_m", o->radius_m,
                           "evaluated_radius_m", g->radius_m, "absorption", o->absorption, "temperature_k", o->t_k,
                           "relative_humidity_pct", o->rh_pct, "pressure_pa", o->p_pa, "speed_kt", d->speed_kt,
                           "flight_path_deg", o->flight_path_deg, "weight_kg", o->weight_kg, "alpha_tpp_deg",
                           d->alpha_tpp_deg, "tip_speed_m_s", d->omega_r, "period_s", g->period_s,
                           "speed_reference", "air", "azimuth_reference", "track", "doppler", "none", "samples",
-                          in->opt.samples);
-    json_object_set_new(m, "rotor", json_pack("{s:s,s:i,s:f}", "name", in->rotor.name, "blades", in->rotor.r.blades,
-                                              "radius_m", in->rotor.r.radius_m));
+                          in->samples);
+    if (!m) return NULL;
+    json_object_set_new(m, "rotor", json_pack("{s:s,s:i,s:f}", "name", in->rotor_name, "blades", in->blades,
+                                              "radius_m", in->rotor_radius_m));
     if (in->model_id) json_object_set_new(m, "model_id", json_integer(in->model_id));
     json_object_set_new(m, "labels", labels_json(in, g, o, d, st));
     return m;
@@ -393,7 +310,7 @@ static int put_text(int nc, const char *name, const char *text)
 
 /* Global attributes: title, azimuth_reference, then FRAME's labels as
  * frame_<name> and the whole metadata as frame_metadata (JSON). */
-static int aam_attributes(int nc, const xopt *o, const json_t *meta)
+static int aam_attributes(int nc, const fmt_options *o, const json_t *meta)
 {
     int e = put_text(nc, "title", o->title);
     if (!e) e = put_text(nc, "azimuth_reference", "track");
@@ -410,11 +327,9 @@ static int aam_attributes(int nc, const xopt *o, const json_t *meta)
     return e;
 }
 
-static int aam_write(const interchange_sphere *s, const xopt *o, const derived *d, const json_t *meta,
-                     api_response *res)
+static int aam_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta,
+                     fmt_output *out, char *err, size_t errn)
 {
-    char err[256] = "";
-    size_t errn = sizeof err;
     const aam_scalar head[] = {
         {"BB", "", 1}, {"NB", "", 0}, {"PT", "", 0}, {"DOPPLER_SHIFT_REMOVED", "", 1},
         {"EMPTY_WEIGHT", "POUNDS", o->weight_kg / LB_KG}, {"FUEL_WEIGHT", "POUNDS", 0}, {"LOAD_WEIGHT", "POUNDS", 0},
@@ -431,7 +346,7 @@ static int aam_write(const interchange_sphere *s, const xopt *o, const derived *
     size_t ncell = (size_t)s->nphi * s->ntheta * s->nfreq;
     float *f = malloc(sizeof(float) * (ncell + (size_t)s->nphi + (size_t)s->ntheta + (size_t)s->nfreq));
     NC_memio mem = {0};
-    if (!f) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!f) return ENGINE_ENOMEM;
     NCX(nc_create_mem("frame-sphere.nc", NC_CLOBBER, 1 << 16, &nc)); /* format 0: NETCDF3 classic */
     for (int i = 0; i < NH; i++) NCX(nc_def_dim(nc, head[i].name, 1, &dh[i]));
     NCX(nc_def_dim(nc, "XYZ", 3, &dxyz));
@@ -469,7 +384,7 @@ static int aam_write(const interchange_sphere *s, const xopt *o, const derived *
     }
     float xyz[3] = {0, 0, 0}, mt = (float)tail[0].value;
     NCX(nc_put_var_float(nc, vxyz, xyz));
-    for (size_t c = 0; c < ncell; c++) f[c] = isnan(s->level_db[c]) ? (float)INTERCHANGE_MISSING : (float)s->level_db[c];
+    for (size_t c = 0; c < ncell; c++) f[c] = isnan(s->level_db[c]) ? (float)FMT_MISSING : (float)s->level_db[c];
     float *fa = f + ncell;
     for (int i = 0; i < s->nphi; i++) fa[i] = (float)s->phi[i];
     for (int j = 0; j < s->ntheta; j++) fa[s->nphi + j] = (float)s->theta[j];
@@ -483,23 +398,26 @@ static int aam_write(const interchange_sphere *s, const xopt *o, const derived *
     int e = nc_close_memio(nc, &mem);
     nc = -1;
     if (e != NC_NOERR) {
-        snprintf(err, sizeof err, "netCDF: %s (closing)", nc_strerror(e));
+        snprintf(err, errn, "netCDF: %s (closing)", nc_strerror(e));
         goto fail;
     }
     free(f);
-    res->text = mem.memory;
-    res->text_len = mem.size;
-    res->content_type = "application/x-netcdf";
-    return res->status = 200;
+    out->buf = mem.memory;
+    out->len = mem.size;
+    out->content_type = "application/x-netcdf";
+    return ENGINE_OK;
 fail:
     if (nc >= 0) nc_abort(nc);
     free(f);
-    return api_problem(res, API_P_INTERNAL, NULL, "cannot write the AAM sphere: %s", err);
+    char why[256];
+    snprintf(why, sizeof why, "%s", err);
+    snprintf(err, errn, "cannot write the AAM sphere: %s", why);
+    return ENGINE_EINVAL;
 }
 
 /* ---- NORAH2 .hem ---- */
 
-static void hem_constants(FILE *m, const xopt *o, const derived *d)
+static void hem_constants(FILE *m, const fmt_options *o, const derived *d)
 {
     const struct {
         const char *name;
@@ -511,7 +429,7 @@ static void hem_constants(FILE *m, const xopt *o, const derived *d)
         {"TAMB", o->t_k, "%.2f"},
         {"RELHUM", o->rh_pct, "%.1f"},
         {"PAMB", o->p_pa, "%.0f"},
-        {"NOVALUE", INTERCHANGE_MISSING, "%.0f"},
+        {"NOVALUE", FMT_MISSING, "%.0f"},
         {"ACSPEED", d->speed_kt, "%.2f"},
         {"GAMM", o->flight_path_deg, "%.2f"},
         {"Tm", d->t_model_k - 273.15, "%.2f"},
@@ -534,13 +452,13 @@ static void hem_constants(FILE *m, const xopt *o, const derived *d)
 /* Header constants, the axes, then one block per PHIOBSAC of rows "THETA
  * L(10 Hz) ... L(10 kHz)" at 0.1 dB, as the shipped tables; FRAME's
  * metadata (labels, condition) on a final FRAMEMETA line. */
-static int hem_write(const interchange_sphere *s, const xopt *o, const derived *d, const json_t *meta,
-                     api_response *res)
+static int hem_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta,
+                     fmt_output *out)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *m = open_memstream(&buf, &len);
-    if (!m) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!m) return ENGINE_ENOMEM;
     hem_constants(m, o, d);
     fprintf(m, "THETAOBSAC %d\n", s->ntheta);
     for (int j = 0; j < s->ntheta; j++) fprintf(m, "%s%g", j ? " " : "", s->theta[j]);
@@ -555,7 +473,7 @@ static int hem_write(const interchange_sphere *s, const xopt *o, const derived *
             fprintf(m, "%g", s->theta[j]);
             const double *l = s->level_db + ((size_t)i * s->ntheta + j) * s->nfreq;
             for (int k = 0; k < s->nfreq; k++) {
-                if (isnan(l[k])) fprintf(m, " %.0f", INTERCHANGE_MISSING);
+                if (isnan(l[k])) fprintf(m, " %.0f", FMT_MISSING);
                 else fprintf(m, " %.1f", l[k]);
             }
             fputc('\n', m);
@@ -564,17 +482,17 @@ static int hem_write(const interchange_sphere *s, const xopt *o, const derived *
     char *js = json_dumps(meta, JSON_COMPACT | JSON_REAL_PRECISION(10));
     fprintf(m, "FRAMEMETA %s\n", js ? js : "{}");
     free(js);
-    return api_text_finish(m, &buf, &len, "text/plain; charset=utf-8", res);
+    return stream_finish(m, &buf, &len, "text/plain; charset=utf-8", out);
 }
 
 /* ---- bands CSV: the evaluated grid itself ---- */
 
-static int csv_write(const compute_grid *g, const double *e, const xopt *o, const json_t *meta, api_response *res)
+static int csv_write(const fmt_grid *g, const double *e, const fmt_options *o, const json_t *meta, fmt_output *out)
 {
     char *buf = NULL;
     size_t len = 0;
     FILE *m = open_memstream(&buf, &len);
-    if (!m) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!m) return ENGINE_ENOMEM;
     const char *key;
     json_t *v;
     json_object_foreach(json_object_get(meta, "labels"), key, v) {
@@ -588,7 +506,7 @@ static int csv_write(const compute_grid *g, const double *e, const xopt *o, cons
         for (int j = 0; j < g->naz; j++) {
             size_t d = (size_t)i * g->naz + j;
             double th, ph, l[BANDS_N];
-            interchange_art_from_frame(g->az[j], g->el[i], &th, &ph);
+            fmt_art_from_frame(g->az[j], g->el[i], &th, &ph);
             for (int k = 0; k < BANDS_N; k++) l[k] = file_level(e[d * BANDS_N + k], k, g, o);
             double sum = bands_sum_db(l, BANDS_N);
             fprintf(m, "%g,%g,%.4f,%.4f,%g,", g->az[j], g->el[i], th, ph, o->radius_m);
@@ -599,69 +517,51 @@ static int csv_write(const compute_grid *g, const double *e, const xopt *o, cons
             }
             fputc('\n', m);
         }
-    return api_text_finish(m, &buf, &len, "text/csv; charset=utf-8", res);
+    return stream_finish(m, &buf, &len, "text/csv; charset=utf-8", out);
 }
 
 /* ---- the hooks of /hemisphere and /predict ---- */
 
-static int art_grid(interchange_sphere *s, const xopt *o)
+static int art_grid(fmt_sphere *s, const fmt_options *o)
 {
-    double pmax = o->upper ? 180 : 90, pstep = o->fmt == FMT_HEM ? 10 : o->phi_step;
-    double tstep = o->fmt == FMT_HEM ? 10 : o->theta_step;
+    double pmax = o->upper ? 180 : 90, pstep = o->kind == FMT_HEM ? 10 : o->phi_step;
+    double tstep = o->kind == FMT_HEM ? 10 : o->theta_step;
     int nphi = (int)lround(2 * pmax / pstep) + 1, nth = (int)lround(180 / tstep) + 1;
     if (sphere_alloc(s, nphi, nth)) return -1;
     for (int i = 0; i < nphi; i++) s->phi[i] = -pmax + i * pstep;
     for (int j = 0; j < nth; j++) s->theta[j] = j * tstep;
     s->radius_m = o->radius_m;
-    s->format = o->fmt == FMT_AAM ? "aam-netcdf" : "norah2-hem";
+    s->format = o->kind == FMT_AAM ? "aam-netcdf" : "norah2-hem";
     return 0;
 }
 
-int api_interchange_write(const char *format, const compute_inputs *in, const compute_grid *g, const json_t *body,
-                          api_response *res)
+int fmt_write(const fmt_options *o, const fmt_source *in, const fmt_grid *g, fmt_output *out, char *err, size_t n)
 {
-    int fmt = format_id(format);
-    if (!fmt) return api_problem(res, API_P_VALIDATION, "format", "format must be json, csv, aam-netcdf, norah2-hem or bands-csv");
+    memset(out, 0, sizeof *out);
+    if (err && n) err[0] = 0;
+    if (o->kind == FMT_NONE) return snprintf(err, n, "not an interchange format"), ENGINE_EINVAL;
     if (!g->amp_pa || g->nharm < 2 || !(g->period_s > 0) || g->nel < 1 || g->naz < 1)
-        return api_problem(res, API_P_INTERNAL, "format", "the %s writer needs the grid's harmonic amplitudes", format);
-    xopt o;
-    if (parse_opts(fmt, in, g, body, &o, res)) return res->status;
+        return snprintf(err, n, "the %s writer needs the grid's harmonic amplitudes",
+                        o->kind == FMT_AAM ? "aam-netcdf" : o->kind == FMT_HEM ? "norah2-hem" : "bands-csv"),
+               ENGINE_EINVAL;
     derived d;
     derive(in, &d);
     fill_stats st = {0};
-    double *e = grid_band_energy(in, g, &st.outside_share);
-    if (!e) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    interchange_sphere s = {0};
-    if (fmt != FMT_CSV && art_grid(&s, &o)) {
+    double *e = grid_band_energy(in->samples, g, &st.outside_share);
+    if (!e) return ENGINE_ENOMEM;
+    fmt_sphere s = {0};
+    if (o->kind != FMT_BANDS_CSV && art_grid(&s, o)) {
         free(e);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return ENGINE_ENOMEM;
     }
-    if (fmt != FMT_CSV) fill_sphere(&s, g, e, &o, &st);
-    json_t *meta = meta_json(in, g, &o, &d, &st);
-    int rc = fmt == FMT_AAM ? aam_write(&s, &o, &d, meta, res)
-           : fmt == FMT_HEM ? hem_write(&s, &o, &d, meta, res)
-                            : csv_write(g, e, &o, meta, res);
+    if (o->kind != FMT_BANDS_CSV) fill_sphere(&s, g, e, o, &st);
+    json_t *meta = meta_json(in, g, o, &d, &st);
+    int rc = !meta                ? ENGINE_ENOMEM
+           : o->kind == FMT_AAM ? aam_write(&s, o, &d, meta, out, err, n)
+           : o->kind == FMT_HEM ? hem_write(&s, o, &d, meta, out)
+                                : csv_write(g, e, o, meta, out);
     json_decref(meta);
-    interchange_sphere_free(&s);
+    fmt_sphere_free(&s);
     free(e);
     return rc;
-}
-
-int api_interchange_grid_spec(const char *format, const json_t *body, compute_grid_spec *spec, api_response *res)
-{
-    int fmt = format_id(format);
-    if (!fmt) return 0;
-    json_t *x = json_object_get(body, "interchange");
-    int upper = json_is_true(json_object_get(x, "upper_hemisphere"));
-    if (!json_object_get(body, "radius_m")) {
-        double r = fmt == FMT_AAM ? INTERCHANGE_AAM_RADIUS_M : fmt == FMT_HEM ? INTERCHANGE_HEM_POLDIST_M : spec->radius_m;
-        if (json_is_number(json_object_get(x, "radius_m"))) r = json_number_value(json_object_get(x, "radius_m"));
-        spec->radius_m = r;
-    }
-    if (!json_object_get(body, "elevation_min_deg")) spec->el_min_deg = upper ? -90 : 0;
-    if (!json_object_get(body, "elevation_max_deg")) spec->el_max_deg = 90;
-    if (spec->el_max_deg < spec->el_min_deg)
-        return api_problem(res, API_P_VALIDATION, "elevation_min_deg", "elevation_min_deg must not exceed elevation_max_deg");
-    spec->want_harmonics = 1;
-    return 0;
 }

@@ -3,6 +3,9 @@
  * source spheres, NORAH2 / ECAC Doc 32 .hem tables and a band CSV, written
  * from a model hemisphere (api/interchange.c) and read back for import
  * (api/interchange_read.c). The layouts follow ../shared/anchors/formats.md.
+ * The codecs know the engine's types and jansson only: no store, no request
+ * (the handlers parse the request into fmt_options and hand over buffers),
+ * no problem documents (errors are a status and a message). Prefix fmt_.
  *
  * Angles. FRAME's hub frame is +x aft, +y advancing side, +z up; an observer
  * at azimuth phi (0 aft, 90 advancing, 180 ahead) and elevation theta
@@ -27,26 +30,29 @@
  * its rim; |PHI| > 90 (up to 180, straight up) is the upper one. "Down" is
  * the tip-path-plane normal, not gravity (the files say so).
  *
- * Ownership: interchange_sphere owns its arrays and meta
- * (interchange_sphere_free); interchange_band_grid likewise.
+ * Ownership: fmt_sphere owns its arrays and meta
+ * (fmt_sphere_free); fmt_band_grid likewise.
  */
 #ifndef FRAME_API_INTERCHANGE_H
 #define FRAME_API_INTERCHANGE_H
 
-#include "api/compute.h"
+#include <jansson.h>
+#include <stddef.h>
+#include "engine/engine.h"
 #include "engine/signal/bands.h"
 
-#define INTERCHANGE_MISSING (-999.0)   /* the formats' "no value" */
-#define INTERCHANGE_AAM_RADIUS_M 30.48 /* 100 ft */
-#define INTERCHANGE_HEM_POLDIST_M 60.0
+#define FMT_MISSING (-999.0)   /* the formats' "no value" */
+#define FMT_AAM_RADIUS_M 30.48 /* 100 ft */
+#define FMT_HEM_POLDIST_M 60.0
 /* ICAO reference atmosphere of the NORAH2 tables, used by default. */
-#define INTERCHANGE_T_K 298.15
-#define INTERCHANGE_RH_PCT 70.0
-#define INTERCHANGE_P_PA 101325.0
-#define INTERCHANGE_MAX_CELLS (1 << 22) /* phi x theta x frequency a file may hold */
+#define FMT_T_K 298.15
+#define FMT_RH_PCT 70.0
+#define FMT_P_PA 101325.0
+#define FMT_MAX_CELLS (1 << 22) /* phi x theta x frequency a file may hold */
 
-void interchange_art_from_frame(double az_deg, double el_deg, double *theta_deg, double *phi_deg);
-void interchange_frame_from_art(double theta_deg, double phi_deg, double *az_deg, double *el_deg);
+/* ---- the ART sphere (api/formats/sphere.c) ---- */
+void fmt_art_from_frame(double az_deg, double el_deg, double *theta_deg, double *phi_deg);
+void fmt_frame_from_art(double theta_deg, double phi_deg, double *az_deg, double *el_deg);
 
 /* A sphere on an ART grid: level_db[(i * ntheta + j) * nfreq + k] at
  * phi[i], theta[j], freq[k] (degrees, Hz), the file's levels at radius_m,
@@ -59,23 +65,41 @@ typedef struct {
     double radius_m;
     json_t *meta;
     const char *format;            /* "aam-netcdf" or "norah2-hem" (static) */
-} interchange_sphere;
+} fmt_sphere;
 
-void interchange_sphere_free(interchange_sphere *s);
-/* Readers: 0, or -1 with the reason in err[n] (the file is refused whole). */
-int interchange_read_aam(const void *buf, size_t len, interchange_sphere *s, char *err, size_t n);
-int interchange_read_hem(const char *buf, size_t len, interchange_sphere *s, char *err, size_t n);
+void fmt_sphere_free(fmt_sphere *s);
+
+/* ---- readers (api/formats/interchange_read.c) ---- */
+/* 0, or -1 with the reason in err[n] (the file is refused whole). */
+int fmt_read_aam(const void *buf, size_t len, fmt_sphere *s, char *err, size_t n);
+int fmt_read_hem(const char *buf, size_t len, fmt_sphere *s, char *err, size_t n);
 /* {"phi_deg", "theta_deg", "frequency_hz", "levels_db"[phi][theta][freq]
  * (null = no value)} and back. */
-json_t *interchange_levels_json(const interchange_sphere *s);
-int interchange_levels_parse(const json_t *j, interchange_sphere *s, char *err, size_t n);
+json_t *fmt_levels_json(const fmt_sphere *s);
+int fmt_levels_parse(const json_t *j, fmt_sphere *s, char *err, size_t n);
 /* Whether the file's levels include absorption from the centre to radius_m,
  * in which atmosphere (the file's, or the ICAO reference when it does not
  * say); 0 when they do not. */
-int interchange_absorption(const interchange_sphere *s, double *t_k, double *rh_pct, double *p_pa);
+int fmt_absorption(const fmt_sphere *s, double *t_k, double *rh_pct, double *p_pa);
 
-/* ---- a stored measured hemisphere on FRAME's grid (for method:
- * conventional, issue 5) ----
+/* ---- FRAME's azimuth x elevation grid ---- */
+typedef struct {
+    double radius_m, az_step_deg, el_step_deg, el_min_deg, el_max_deg;
+    int want_harmonics;        /* keep each direction's harmonic amplitudes */
+    double bank_rad;           /* directions given in the level flight frame of a rotor rolled by this
+                                  angle about the flight axis (x), advancing side down positive; 0 = none */
+} fmt_grid_spec;
+
+/* A model hemisphere as evaluated (api/compute.c fills it). */
+typedef struct {
+    int naz, nel, nharm, blades;
+    double *az, *el;           /* [naz], [nel] degrees (CONTRACT.md angles) */
+    double radius_m, period_s;
+    engine_metrics *metrics;   /* [nel * naz], direction (i, j) at i * naz + j */
+    double *amp_pa;            /* [nel * naz * nharm]: rotor harmonics 0..nharm-1, Pa amplitude; or NULL */
+} fmt_grid;
+
+/* ---- a measured sphere on FRAME's grid (for method: conventional) ----
  * level_db[(i * naz + j) * BANDS_N + k] at el[i], az[j], band k (centres
  * freq[k]), lossless (any absorption the file includes removed) and moved
  * to spec->radius_m by spherical spreading; bilinear in energy over the
@@ -88,20 +112,59 @@ typedef struct {
     double *az, *el, *freq;
     double *level_db, *oaspl_db;
     double radius_m;
-} interchange_band_grid;
+} fmt_band_grid;
 
-int api_hemisphere_band_grid(api_ctx *ctx, long long id, const compute_grid_spec *spec,
-                             interchange_band_grid *out, api_response *res);
-/* The same from a sphere in memory. 0 or -1 (out of memory). */
-int interchange_band_grid_from_sphere(const interchange_sphere *s, const compute_grid_spec *spec,
-                                      interchange_band_grid *out);
-void interchange_band_grid_free(interchange_band_grid *g);
+/* 0 or -1 (out of memory). */
+int fmt_band_grid_from_sphere(const fmt_sphere *s, const fmt_grid_spec *spec, fmt_band_grid *out);
+void fmt_band_grid_free(fmt_band_grid *g);
 
-/* The grid /hemisphere should evaluate for an interchange format: the
- * format's radius (unless the body gives radius_m) and the whole lower
- * hemisphere 0..90 (or -90..90 with interchange.upper_hemisphere), unless
- * the body gives elevation_min_deg / elevation_max_deg. For api_hemisphere
- * to call after compute_grid_parse. 0 or a 422 problem. */
-int api_interchange_grid_spec(const char *format, const json_t *body, compute_grid_spec *spec, api_response *res);
+/* ---- the writer (api/formats/interchange.c) ---- */
+typedef enum { FMT_NONE, FMT_AAM, FMT_HEM, FMT_BANDS_CSV } fmt_kind;
+
+/* The interchange format named name ("aam-netcdf", "norah2-hem",
+ * "bands-csv"), or FMT_NONE. */
+fmt_kind fmt_find(const char *name);
+/* 1 if format is an interchange format this build writes. */
+int fmt_known(const char *format);
+/* The default radius of kind's files (the evaluated radius for bands-csv). */
+double fmt_default_radius(fmt_kind kind, double evaluated_radius_m);
+
+/* The request's "interchange" options, parsed and defaulted by the handler. */
+typedef struct {
+    fmt_kind kind;
+    double radius_m;                 /* the file's radius */
+    int absorption;                  /* levels include alpha R */
+    double t_k, rh_pct, p_pa;        /* atmosphere of the absorption */
+    double flight_path_deg;
+    int fpa_known;                   /* the request gave a flight path angle */
+    double weight_kg;
+    const char *weight_source;       /* what weight_kg is (static text) */
+    int upper;                       /* AAM: the upper hemisphere too */
+    double phi_step, theta_step;
+    char title[200];
+} fmt_options;
+
+/* What the files say about the source besides the levels. */
+typedef struct {
+    engine_condition cond;
+    const json_t *condition;         /* cond as the responses show it */
+    const char *rotor_name;
+    int blades;
+    double rotor_radius_m;
+    int samples;
+    int ground_reflection;           /* the levels include the ground reflection */
+    long long model_id;              /* 0: none */
+    const char *version;             /* FRAME's, for the files' source label */
+} fmt_source;
+
+typedef struct {
+    char *buf;                       /* malloc'd */
+    size_t len;
+    const char *content_type;        /* static */
+} fmt_output;
+
+/* Writes the grid (which must carry harmonic amplitudes) in o->kind.
+ * ENGINE_OK, ENGINE_ENOMEM, or ENGINE_EINVAL with the reason in err[n]. */
+int fmt_write(const fmt_options *o, const fmt_source *src, const fmt_grid *g, fmt_output *out, char *err, size_t n);
 
 #endif

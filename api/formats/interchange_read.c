@@ -4,7 +4,6 @@
  * conventional). Every reader refuses a file whole, with the reason:
  * nothing half-read is stored. */
 #include "api/formats/interchange.h"
-#include "api/handlers.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -15,19 +14,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-void interchange_sphere_free(interchange_sphere *s)
+static int sphere_grid(fmt_sphere *s, int nphi, int ntheta, int nfreq, char *err, size_t n)
 {
-    free(s->phi);
-    free(s->level_db);
-    json_decref(s->meta);
-    memset(s, 0, sizeof *s);
-}
-
-static int sphere_grid(interchange_sphere *s, int nphi, int ntheta, int nfreq, char *err, size_t n)
-{
-    if (nphi < 1 || ntheta < 1 || nfreq < 1 || (double)nphi * ntheta * nfreq > INTERCHANGE_MAX_CELLS)
+    if (nphi < 1 || ntheta < 1 || nfreq < 1 || (double)nphi * ntheta * nfreq > FMT_MAX_CELLS)
         return snprintf(err, n, "grid %d x %d x %d is empty or larger than %d cells", nphi, ntheta, nfreq,
-                        INTERCHANGE_MAX_CELLS), -1;
+                        FMT_MAX_CELLS), -1;
     s->nphi = nphi, s->ntheta = ntheta, s->nfreq = nfreq;
     s->phi = malloc(sizeof(double) * (size_t)(nphi + ntheta + nfreq));
     s->level_db = malloc(sizeof(double) * (size_t)nphi * (size_t)ntheta * (size_t)nfreq);
@@ -39,7 +30,7 @@ static int sphere_grid(interchange_sphere *s, int nphi, int ntheta, int nfreq, c
 }
 
 /* Axes strictly increasing and in range; levels finite and plausible. */
-static int check_axes(const interchange_sphere *s, char *err, size_t n)
+static int check_axes(const fmt_sphere *s, char *err, size_t n)
 {
     for (int i = 0; i < s->nphi; i++)
         if (!(s->phi[i] >= -180 && s->phi[i] <= 180) || (i && !(s->phi[i] > s->phi[i - 1])))
@@ -57,7 +48,7 @@ static int check_axes(const interchange_sphere *s, char *err, size_t n)
 /* Readers' missing convention (formats.md): NaN, <= -998 and > 1e34. */
 static double level_or_nan(double v) { return (isnan(v) || v <= -998 || v > 1e34) ? NAN : v; }
 
-static int check_levels(const interchange_sphere *s, char *err, size_t n)
+static int check_levels(const fmt_sphere *s, char *err, size_t n)
 {
     size_t nc = (size_t)s->nphi * s->ntheta * s->nfreq, have = 0;
     for (size_t c = 0; c < nc; c++) {
@@ -155,7 +146,7 @@ static int aam_check_order(int nc, char *err, size_t n)
     return 0;
 }
 
-static int aam_amplitude(int nc, interchange_sphere *s, char *err, size_t n)
+static int aam_amplitude(int nc, fmt_sphere *s, char *err, size_t n)
 {
     int v, nd, dims[3], want[3];
     if (nc_inq_varid(nc, "AMPLITUDE", &v) || nc_inq_varndims(nc, v, &nd) || nd != 3 ||
@@ -176,7 +167,7 @@ static int aam_amplitude(int nc, interchange_sphere *s, char *err, size_t n)
     return 0;
 }
 
-int interchange_read_aam(const void *buf, size_t len, interchange_sphere *s, char *err, size_t n)
+int fmt_read_aam(const void *buf, size_t len, fmt_sphere *s, char *err, size_t n)
 {
     memset(s, 0, sizeof *s);
     s->format = "aam-netcdf";
@@ -210,7 +201,7 @@ int interchange_read_aam(const void *buf, size_t len, interchange_sphere *s, cha
 fail:
     if (nc >= 0) nc_close(nc);
     free(phi), free(theta), free(freq), free(copy);
-    interchange_sphere_free(s);
+    fmt_sphere_free(s);
     return -1;
 }
 
@@ -321,7 +312,7 @@ static int hem_const(const json_t *consts, const char *name, double lo, double h
 }
 
 /* Blocks "PHIOBSAC = p" then rows "THETA L1 ... Lnfreq"; every cell once. */
-static int hem_blocks(hem_cursor *c, interchange_sphere *s, double novalue, json_t *meta, char *err, size_t n)
+static int hem_blocks(hem_cursor *c, fmt_sphere *s, double novalue, json_t *meta, char *err, size_t n)
 {
     char *line = c->buf;
     double v[HEM_AXIS_MAX + 2];
@@ -381,7 +372,7 @@ fail:
     return -1;
 }
 
-int interchange_read_hem(const char *buf, size_t len, interchange_sphere *s, char *err, size_t n)
+int fmt_read_hem(const char *buf, size_t len, fmt_sphere *s, char *err, size_t n)
 {
     memset(s, 0, sizeof *s);
     s->format = "norah2-hem";
@@ -396,7 +387,7 @@ int interchange_read_hem(const char *buf, size_t len, interchange_sphere *s, cha
     }
     json_t *consts = json_object();
     s->meta = json_pack("{s:o}", "constants", consts);
-    double poldist, ff, t, rh, p, novalue = INTERCHANGE_MISSING;
+    double poldist, ff, t, rh, p, novalue = FMT_MISSING;
     if (hem_header(&c, consts, ax, l, err, n) || hem_const(consts, "POLDIST", 1, 1e4, &poldist, err, n) ||
         hem_const(consts, "FREEFIELD", 0, 2, &ff, err, n) || hem_const(consts, "TAMB", 200, 350, &t, err, n) ||
         hem_const(consts, "RELHUM", 0, 100, &rh, err, n) || hem_const(consts, "PAMB", 3e4, 1.1e5, &p, err, n))
@@ -422,13 +413,13 @@ int interchange_read_hem(const char *buf, size_t len, interchange_sphere *s, cha
     return 0;
 fail:
     free(ax), free(c.buf);
-    interchange_sphere_free(s);
+    fmt_sphere_free(s);
     return -1;
 }
 
-int interchange_absorption(const interchange_sphere *s, double *t_k, double *rh_pct, double *p_pa)
+int fmt_absorption(const fmt_sphere *s, double *t_k, double *rh_pct, double *p_pa)
 {
-    *t_k = INTERCHANGE_T_K, *rh_pct = INTERCHANGE_RH_PCT, *p_pa = INTERCHANGE_P_PA;
+    *t_k = FMT_T_K, *rh_pct = FMT_RH_PCT, *p_pa = FMT_P_PA;
     if (strcmp(s->format, "norah2-hem") == 0) {
         json_t *c = json_object_get(s->meta, "constants");
         *t_k = json_real_value(json_object_get(c, "TAMB"));
@@ -458,7 +449,7 @@ static json_t *axis_json(const double *x, int n)
     return a;
 }
 
-json_t *interchange_levels_json(const interchange_sphere *s)
+json_t *fmt_levels_json(const fmt_sphere *s)
 {
     json_t *lv = json_array();
     for (int i = 0; i < s->nphi; i++) {
@@ -488,7 +479,7 @@ static int axis_parse(const json_t *a, double *out, int n)
     return 0;
 }
 
-int interchange_levels_parse(const json_t *j, interchange_sphere *s, char *err, size_t n)
+int fmt_levels_parse(const json_t *j, fmt_sphere *s, char *err, size_t n)
 {
     json_t *lv = json_object_get(j, "levels_db");
     int np = (int)json_array_size(json_object_get(j, "phi_deg")), nt = (int)json_array_size(json_object_get(j, "theta_deg"));
@@ -517,13 +508,13 @@ int interchange_levels_parse(const json_t *j, interchange_sphere *s, char *err, 
     return 0;
 bad:
     if (!err[0]) snprintf(err, n, "stored levels are malformed");
-    interchange_sphere_free(s);
+    fmt_sphere_free(s);
     return -1;
 }
 
 /* ---- a stored sphere on FRAME's grid ---- */
 
-void interchange_band_grid_free(interchange_band_grid *g)
+void fmt_band_grid_free(fmt_band_grid *g)
 {
     free(g->az);
     free(g->level_db);
@@ -531,7 +522,7 @@ void interchange_band_grid_free(interchange_band_grid *g)
 }
 
 /* Bilinear weights of (theta, phi) on the sphere's ART grid; -1 outside. */
-static int art_weights(const interchange_sphere *s, double th, double ph, size_t idx[4], double w[4])
+static int art_weights(const fmt_sphere *s, double th, double ph, size_t idx[4], double w[4])
 {
     int ia = -1, ja = -1;
     if (ph < s->phi[0] - 1e-6 || ph > s->phi[s->nphi - 1] + 1e-6) return -1;
@@ -555,7 +546,7 @@ static int art_weights(const interchange_sphere *s, double th, double ph, size_t
 }
 
 /* The band of the file nearest band centre k (within 6 %), or -1. */
-static int file_band(const interchange_sphere *s, int k)
+static int file_band(const fmt_sphere *s, int k)
 {
     for (int f = 0; f < s->nfreq; f++)
         if (fabs(s->freq[f] / bands_nominal_hz(k) - 1) < 0.06) return f;
@@ -563,7 +554,7 @@ static int file_band(const interchange_sphere *s, int k)
 }
 
 /* Whether ART cell c has any value (else: not measured, drops out). */
-static int cell_measured(const interchange_sphere *s, size_t c)
+static int cell_measured(const fmt_sphere *s, size_t c)
 {
     for (int f = 0; f < s->nfreq; f++)
         if (!isnan(s->level_db[c * (size_t)s->nfreq + (size_t)f])) return 1;
@@ -575,12 +566,12 @@ static int cell_measured(const interchange_sphere *s, size_t c)
  * as a blend drops an unmeasured cell); in a measured cell a missing band
  * is no energy (-inf), as readers of these files take it. NAN for every
  * band when no corner was measured; -INFINITY for a band with no energy. */
-static void grid_direction(const interchange_sphere *s, double az, double el, const double *alpha, int absorbed,
+static void grid_direction(const fmt_sphere *s, double az, double el, const double *alpha, int absorbed,
                            double radius_m, double *l)
 {
     double th, ph, w[4], wsum = 0;
     size_t idx[4];
-    interchange_art_from_frame(az, el, &th, &ph);
+    fmt_art_from_frame(az, el, &th, &ph);
     int ok = art_weights(s, th, ph, idx, w) == 0;
     for (int c = 0; ok && c < 4; c++) {
         if (w[c] > 0 && !cell_measured(s, idx[c])) w[c] = 0;
@@ -602,8 +593,8 @@ static void grid_direction(const interchange_sphere *s, double az, double el, co
     }
 }
 
-int interchange_band_grid_from_sphere(const interchange_sphere *s, const compute_grid_spec *spec,
-                                      interchange_band_grid *g)
+int fmt_band_grid_from_sphere(const fmt_sphere *s, const fmt_grid_spec *spec,
+                                      fmt_band_grid *g)
 {
     memset(g, 0, sizeof *g);
     g->naz = (int)floor(360.0 / spec->az_step_deg + 1e-9);
@@ -614,14 +605,14 @@ int interchange_band_grid_from_sphere(const interchange_sphere *s, const compute
     g->az = malloc(sizeof(double) * (size_t)(g->naz + g->nel + BANDS_N));
     g->level_db = malloc(sizeof(double) * nd * (BANDS_N + 1));
     if (!g->az || !g->level_db) {
-        interchange_band_grid_free(g);
+        fmt_band_grid_free(g);
         return -1;
     }
     g->el = g->az + g->naz, g->freq = g->el + g->nel, g->oaspl_db = g->level_db + nd * BANDS_N;
     for (int j = 0; j < g->naz; j++) g->az[j] = j * spec->az_step_deg;
     for (int i = 0; i < g->nel; i++) g->el[i] = spec->el_min_deg + i * spec->el_step_deg;
     double t, rh, p, alpha[BANDS_N];
-    int absorbed = interchange_absorption(s, &t, &rh, &p);
+    int absorbed = fmt_absorption(s, &t, &rh, &p);
     for (int k = 0; k < BANDS_N; k++) {
         g->freq[k] = bands_nominal_hz(k);
         alpha[k] = bands_absorption_db_m(bands_center_hz(k), t, rh, p);
@@ -634,29 +625,4 @@ int interchange_band_grid_from_sphere(const interchange_sphere *s, const compute
             g->oaspl_db[d] = isnan(l[0]) ? NAN : bands_sum_db(l, BANDS_N);
         }
     return 0;
-}
-
-int api_hemisphere_band_grid(api_ctx *ctx, long long id, const compute_grid_spec *spec, interchange_band_grid *out,
-                             api_response *res)
-{
-    memset(out, 0, sizeof *out);
-    db_conn *c = api_conn(ctx, res);
-    if (!c) return res->status;
-    db_hemisphere_row h;
-    if (db_hemisphere_get(c, id, &h) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "hemisphere_id", "no hemisphere %lld", id);
-    interchange_sphere s = {0};
-    char err[256] = "";
-    json_t *lv = json_loads(h.levels_json, 0, NULL);
-    s.meta = json_loads(h.meta_json, 0, NULL);
-    s.format = strcmp(h.format, "norah2-hem") == 0 ? "norah2-hem" : "aam-netcdf";
-    db_hemisphere_clear(&h);
-    int rc = interchange_levels_parse(lv, &s, err, sizeof err);
-    json_decref(lv);
-    if (rc) {
-        json_decref(s.meta);
-        return api_problem(res, API_P_INTERNAL, "hemisphere_id", "hemisphere %lld: %s", id, err);
-    }
-    rc = interchange_band_grid_from_sphere(&s, spec, out);
-    interchange_sphere_free(&s);
-    return rc ? api_problem(res, API_P_INTERNAL, NULL, "out of memory") : 0;
 }

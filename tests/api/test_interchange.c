@@ -30,6 +30,8 @@
 #include <unistd.h>
 
 #include "api/formats/interchange.h"
+#include "api/hemispheres.h"
+#include "api/request.h"
 #include "tests/support/store.h"
 
 static api_ctx ctx;
@@ -86,29 +88,29 @@ static void angles(void **state)
 {
     (void)state;
     double th, ph, az, el;
-    interchange_art_from_frame(180, 0, &th, &ph); /* the nose */
+    fmt_art_from_frame(180, 0, &th, &ph); /* the nose */
     assert_true(fabs(th) < 1e-9);
-    interchange_art_from_frame(37, 90, &th, &ph); /* straight down, any azimuth */
+    fmt_art_from_frame(37, 90, &th, &ph); /* straight down, any azimuth */
     assert_true(fabs(th - 90) < 1e-6 && fabs(ph) < 1e-6);
-    interchange_art_from_frame(90, 0, &th, &ph); /* advancing side in the plane = starboard */
+    fmt_art_from_frame(90, 0, &th, &ph); /* advancing side in the plane = starboard */
     assert_true(fabs(th - 90) < 1e-9 && fabs(ph - 90) < 1e-9);
-    interchange_art_from_frame(270, 0, &th, &ph); /* retreating side = port */
+    fmt_art_from_frame(270, 0, &th, &ph); /* retreating side = port */
     assert_true(fabs(th - 90) < 1e-9 && fabs(ph + 90) < 1e-9);
-    interchange_art_from_frame(0, 0, &th, &ph); /* aft = the tail */
+    fmt_art_from_frame(0, 0, &th, &ph); /* aft = the tail */
     assert_true(fabs(th - 180) < 1e-9);
-    interchange_art_from_frame(0, -90, &th, &ph); /* straight up */
+    fmt_art_from_frame(0, -90, &th, &ph); /* straight up */
     assert_true(fabs(th - 90) < 1e-6 && fabs(fabs(ph) - 180) < 1e-6);
-    interchange_frame_from_art(0, 0, &az, &el);
+    fmt_frame_from_art(0, 0, &az, &el);
     assert_true(fabs(az - 180) < 1e-9 && fabs(el) < 1e-9);
-    interchange_frame_from_art(90, 0, &az, &el);
+    fmt_frame_from_art(90, 0, &az, &el);
     assert_true(fabs(el - 90) < 1e-9);
-    interchange_frame_from_art(90, 90, &az, &el);
+    fmt_frame_from_art(90, 90, &az, &el);
     assert_true(fabs(az - 90) < 1e-9 && fabs(el) < 1e-9);
     /* round trip; the unit vectors agree component by component */
     for (double a = 0; a < 360; a += 17.5)
         for (double e = -85; e <= 85; e += 12.5) {
-            interchange_art_from_frame(a, e, &th, &ph);
-            interchange_frame_from_art(th, ph, &az, &el);
+            fmt_art_from_frame(a, e, &th, &ph);
+            fmt_frame_from_art(th, ph, &az, &el);
             double da = fmod(fabs(az - a), 360);
             assert_true(fabs(el - e) < 1e-9 && fmin(da, 360 - da) < 1e-9);
             double d2r = M_PI / 180;
@@ -458,7 +460,7 @@ static void oaspl_agreement(void **state)
     for (int i = 0; i < 19; i++)
         for (int t = 0; t < 37; t++) {
             double az, el, l[31];
-            interchange_frame_from_art(5.0 * t, -90 + 10.0 * i, &az, &el);
+            fmt_frame_from_art(5.0 * t, -90 + 10.0 * i, &az, &el);
             double ja = fmod(az, 10), ie = fmod(el, 10);
             if (fmin(ja, 10 - ja) > 1e-6 || fmin(ie, 10 - ie) > 1e-6) continue;
             for (int k = 0; k < 31; k++) l[k] = amp[(i * 37 + t) * 31 + k] <= -998 ? NAN : amp[(i * 37 + t) * 31 + k];
@@ -474,7 +476,7 @@ static void oaspl_agreement(void **state)
     /* the stored sphere (with absorption) back on FRAME's grid, absorption removed */
     long long id = import(aam_file, aam_len, "application/x-netcdf", "name=grid", 201);
     compute_grid_spec spec = {30.48, 10, 10, 0, 90, 0, 0};
-    interchange_band_grid g;
+    fmt_band_grid g;
     assert_int_equal(api_hemisphere_band_grid(&ctx, id, &spec, &g, &res), 0);
     /* exact where a FRAME direction is an ART cell (the meridians az 0/180
      * and 90/270, and straight down); elsewhere two interpolations apart */
@@ -498,7 +500,7 @@ static void oaspl_agreement(void **state)
     assert_true(worst_grid < 0.1);
     assert_true(worst_interp < 1.5);
     assert_true(have >= 40);
-    interchange_band_grid_free(&g);
+    fmt_band_grid_free(&g);
     json_t *fg = get_json("/hemispheres/1", "grid=frame&azimuth_step_deg=30&elevation_step_deg=30");
     assert_int_equal(json_array_size(json_object_get(fg, "azimuth_deg")), 12);
     json_decref(fg);
@@ -517,9 +519,9 @@ static void upper_hemisphere(void **state)
     api_response res;
     call("POST", "/hemisphere", NULL, b, NULL, 0, NULL, &res);
     assert_int_equal(res.status, 200);
-    interchange_sphere s;
+    fmt_sphere s;
     char err[256] = "";
-    assert_int_equal(interchange_read_aam(res.text, res.text_len, &s, err, sizeof err), 0);
+    assert_int_equal(fmt_read_aam(res.text, res.text_len, &s, err, sizeof err), 0);
     assert_int_equal(s.nphi, 37);
     assert_true(fabs(s.phi[0] + 180) < 1e-9 && fabs(s.phi[36] - 180) < 1e-9);
     int missing_dirs = 0;
@@ -530,17 +532,17 @@ static void upper_hemisphere(void **state)
             missing_dirs += all;
         }
     assert_int_equal(missing_dirs, 0);
-    interchange_sphere_free(&s);
+    fmt_sphere_free(&s);
     api_response_clear(&res);
     /* without it, cells outside the evaluated elevations are -999 */
     b = hemi_body("norah2-hem", NULL);
     json_object_set_new(b, "elevation_max_deg", json_real(40));
     call("POST", "/hemisphere", NULL, b, NULL, 0, NULL, &res);
     assert_int_equal(res.status, 200);
-    assert_int_equal(interchange_read_hem(res.text, res.text_len, &s, err, sizeof err), 0);
+    assert_int_equal(fmt_read_hem(res.text, res.text_len, &s, err, sizeof err), 0);
     /* straight down (PHI 0, THETA 90) is elevation 90: not evaluated */
     for (int k = 0; k < 31; k++) assert_true(isnan(s.level_db[((size_t)9 * 19 + 9) * 31 + k]));
-    interchange_sphere_free(&s);
+    fmt_sphere_free(&s);
     api_response_clear(&res);
     /* option errors name the field */
     call("POST", "/hemisphere", NULL, hemi_body("norah2-hem", json_pack("{s:b}", "absorption", 0)), NULL, 0, NULL, &res);
@@ -614,23 +616,23 @@ static void import_refusals(void **state)
 static void grid_spec_hook(void **state)
 {
     (void)state;
-    api_response res = {0};
+    api_invalid e;
     compute_grid_spec sp = {9.57, 5, 5, 0, 90, 0, 0};
     json_t *b = json_pack("{s:s}", "format", "aam-netcdf");
-    assert_int_equal(api_interchange_grid_spec("aam-netcdf", b, &sp, &res), 0);
+    assert_int_equal(api_grid_spec_for_format("aam-netcdf", b, &sp, &e), 0);
     assert_true(fabs(sp.radius_m - 30.48) < 1e-12 && sp.el_min_deg == 0 && sp.el_max_deg == 90 && sp.want_harmonics);
     json_decref(b);
     sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0, 0};
     b = json_pack("{s:f,s:{s:b}}", "radius_m", 12.0, "interchange", "upper_hemisphere", 1);
     sp.radius_m = 12.0;
-    assert_int_equal(api_interchange_grid_spec("norah2-hem", b, &sp, &res), 0);
+    assert_int_equal(api_grid_spec_for_format("norah2-hem", b, &sp, &e), 0);
     assert_true(sp.radius_m == 12.0 && sp.el_min_deg == -90);
     json_decref(b);
     sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0, 0};
-    assert_int_equal(api_interchange_grid_spec("json", NULL, &sp, &res), 0);
+    assert_int_equal(api_grid_spec_for_format("json", NULL, &sp, &e), 0);
     assert_true(sp.radius_m == 9.57 && !sp.want_harmonics);
-    assert_true(api_interchange_known("aam-netcdf") && api_interchange_known("norah2-hem") &&
-                api_interchange_known("bands-csv") && !api_interchange_known("csv") && !api_interchange_known(NULL));
+    assert_true(fmt_known("aam-netcdf") && fmt_known("norah2-hem") &&
+                fmt_known("bands-csv") && !fmt_known("csv") && !fmt_known(NULL));
 }
 
 int main(void)
