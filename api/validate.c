@@ -12,6 +12,9 @@ int api_invalid_set(api_invalid *e, api_problem_kind kind, const char *field, co
 {
     va_list ap;
     va_start(ap, fmt);
+    /* e is written, never read, here: callers pass an unset api_invalid (cppcheck's whole-program check
+     * takes the write for a read) */
+    // cppcheck-suppress ctuuninitvar
     vsnprintf(e->detail, sizeof e->detail, fmt, ap);
     va_end(ap);
     snprintf(e->field, sizeof e->field, "%s", field ? field : "");
@@ -265,8 +268,11 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c
 static int observer_position(const json_t *o, const char *f, api_observers *out, int i, api_invalid *e);
 
 int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
-                          double *elevation_deg, double *radius_m, api_invalid *e)
+                            double *elevation_deg, double *radius_m, api_invalid *e)
 {
+    /* the outputs are only stored here (written by observer_position); cppcheck's whole-program check takes
+     * storing a pointer to an unset variable for reading it */
+    // cppcheck-suppress ctuuninitvar
     api_observers one = {1, xyz, azimuth_deg, elevation_deg, radius_m, NULL};
     if (need_object(o, f, e)) return e->status;
     return observer_position(o, f, &one, 0, e);

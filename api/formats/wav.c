@@ -6,7 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-long wav_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap)
+long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap)
 {
     unsigned acc = 0;
     int bits = 0;
@@ -64,7 +64,7 @@ static sf_count_t vio_write(const void *ptr, sf_count_t count, void *u)
     return 0;
 }
 
-int wav_read(const unsigned char *bytes, size_t len, int channel, double scale, double **samples, long *n,
+int fmt_wav_read(const unsigned char *bytes, size_t len, int channel, double scale, double **samples, long *n,
              double *sample_rate_hz, int *channels, char *err, size_t errn)
 {
     SF_VIRTUAL_IO vio = {vio_len, vio_seek, vio_read, vio_write, vio_tell};

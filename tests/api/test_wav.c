@@ -72,14 +72,14 @@ static void roundtrip(int fmt, double tol)
     size_t len = make_wav(wav, fmt, 4800, x, N);
     char *text = b64(wav, len);
     unsigned char back[sizeof wav];
-    long nb = wav_base64_decode(text, strlen(text), back, sizeof back);
+    long nb = fmt_base64_decode(text, strlen(text), back, sizeof back);
     assert_int_equal(nb, (long)len);
     assert_memory_equal(back, wav, len);
     double *y = NULL, fs = 0;
     long n = 0;
     int ch = 0;
     char err[256];
-    assert_int_equal(wav_read(back, (size_t)nb, 0, 2.385, &y, &n, &fs, &ch, err, sizeof err), 0);
+    assert_int_equal(fmt_wav_read(back, (size_t)nb, 0, 2.385, &y, &n, &fs, &ch, err, sizeof err), 0);
     assert_int_equal(n, N);
     assert_int_equal(ch, 1);
     assert_float_equal(fs, 4800, 0);
@@ -104,13 +104,13 @@ static void test_refusals(void **state)
 {
     (void)state;
     unsigned char out[64];
-    assert_int_equal(wav_base64_decode("not*base64", 10, out, sizeof out), -1);
+    assert_int_equal(fmt_base64_decode("not*base64", 10, out, sizeof out), -1);
     const char junk[] = "this is not a sound file at all, just text padding it out";
     double *y = NULL, fs;
     long n;
     int ch;
     char err[256];
-    assert_int_equal(wav_read((const unsigned char *)junk, sizeof junk, 0, 1, &y, &n, &fs, &ch, err, sizeof err), -1);
+    assert_int_equal(fmt_wav_read((const unsigned char *)junk, sizeof junk, 0, 1, &y, &n, &fs, &ch, err, sizeof err), -1);
     assert_non_null(strstr(err, "sound file"));
 }
 
