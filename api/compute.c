@@ -37,7 +37,7 @@ int compute_inputs_init(compute_inputs *in, api_invalid *e)
 }
 
 typedef struct {
-    int found;
+    int found, oom;
     long long id;
     double distance;
     char *params_json, *fit_json;
@@ -52,6 +52,7 @@ static int nearest_cb(const db_point_row *p, void *u)
     ud->distance = p->distance;
     ud->params_json = p->params_json ? strdup(p->params_json) : NULL;
     ud->fit_json = p->fit_json ? strdup(p->fit_json) : NULL;
+    ud->oom = (p->params_json && !ud->params_json) || (p->fit_json && !ud->fit_json);
     return 1;
 }
 
@@ -107,6 +108,11 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     nearest_ud ud = {0};
     if (db_point_nearest(c, in->model_id, g, scale, 1, nearest_cb, &ud) != DB_OK || !ud.found)
         return api_invalid_set(e, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
+    if (ud.oom) {
+        free(ud.params_json);
+        free(ud.fit_json);
+        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
     json_t *params = ud.params_json ? json_loads(ud.params_json, 0, NULL) : NULL;
     json_t *pt = json_object_get(body, "pareto_t");
     json_t *pick = NULL;

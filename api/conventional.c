@@ -104,7 +104,7 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
             ndir = naz * nel;
             levels = malloc(sizeof(double) * (size_t)ndir * (size_t)(m + 1));
             az = malloc(sizeof(double) * (size_t)(naz + nel));
-            if (!levels || !az) { fmt_band_grid_free(&g); rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory"); break; }
+            if (!levels || !az) { fmt_band_grid_free(&g); rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory"); break; }
             el = az + naz;
             memcpy(az, g.az, sizeof(double) * (size_t)naz);
             memcpy(el, g.el, sizeof(double) * (size_t)nel);

@@ -51,7 +51,7 @@ int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, 
     if (fclose(m) != 0 || !*buf) {
         free(*buf);
         *buf = NULL;
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     res->text = *buf;
     res->text_len = *len;

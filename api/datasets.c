@@ -231,10 +231,15 @@ static int csv_row(char *line, json_t *observers, int ln, api_response *res)
 json_t *api_dataset_from_csv(const char *text, size_t len, api_response *res)
 {
     char *buf = malloc(len + 1);
-    if (!buf) return NULL;
+    json_t *d = json_object(), *cond = json_object(), *observers = json_array();
+    if (!buf || !d || !cond || !observers) {
+        free(buf);
+        json_decref(d), json_decref(cond), json_decref(observers);
+        api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        return NULL;
+    }
     memcpy(buf, text, len);
     buf[len] = 0;
-    json_t *d = json_object(), *cond = json_object(), *observers = json_array();
     double fs = 0;
     int ln = 0, header = 0, rc = 0;
     char *save = NULL;
@@ -269,7 +274,7 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     int csv = req->content_type && strncmp(req->content_type, "text/csv", 8) == 0;
     if (csv) {
         doc = api_dataset_from_csv(req->raw_body ? req->raw_body : "", req->raw_len, res);
-        if (!doc) return res->status ? res->status : api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        if (!doc) return res->status ? res->status : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     } else if (req->body) {
         doc = json_incref(req->body);
     } else {

@@ -106,7 +106,7 @@ static json_t *loo_json(const estimate_model *em, const api_point_set *ps, const
  * point's own, at 24 directions (azimuth 0..330 every 30 deg, 15 and 45 deg
  * below the plane) at 10 R, with the request's ambient; BVISPL and OASPL. */
 #define PREDICT_LOO_DB_POINTS 16
-static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, const compute_inputs *in)
+static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, const compute_inputs *in, int *oom)
 {
     const double *loo = estimate_loo(em);
     if (!loo) return NULL;
@@ -120,12 +120,19 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
     engine_options opt = in->opt;
     opt.samples = SAMPLES;
     opt.loads = NULL;
-    char err[256];
+    char err[256] = "";
     engine_workspace *ws = engine_workspace_alloc(&in->rotor.r, obs, NOBS, &opt, err, sizeof err);
     int np = ps->np;
     double *q = malloc(sizeof(double) * (size_t)np);
     engine_metrics own[NOBS];
     json_t *pts = json_array();
+    if (!q || !pts || (!ws && !err[0])) { /* out of memory (a refused workspace just has no "db") */
+        engine_workspace_free(ws);
+        free(q);
+        json_decref(pts);
+        *oom = 1;
+        return NULL;
+    }
     double sb = 0, so = 0;
     int n = 0;
     for (int i = 0; ws && q && i < ps->n && i < PREDICT_LOO_DB_POINTS; i++) {
@@ -267,9 +274,16 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int 
     json_object_set_new(src, "clamped", clamped);
     json_object_set_new(src, "extrapolation", extrap_json(em, extrap, spread, np));
     {
-        json_t *lj = loo_json(em, &ps, spread), *ldb = loo_db_json(em, &ps, in);
+        int oom = 0;
+        json_t *lj = loo_json(em, &ps, spread), *ldb = loo_db_json(em, &ps, in, &oom);
         if (ldb) json_object_set_new(lj, "db", ldb);
         json_object_set_new(src, "loo", lj);
+        if (oom || !lj) {
+            free(spread);
+            estimate_free(em);
+            api_point_set_free(&ps);
+            return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        }
     }
     free(spread);
     estimate_free(em);

@@ -129,6 +129,10 @@ int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
     }
     int rc = r->handler(ctx, &req, res);
     if (parsed) json_decref(parsed);
+    /* a success without its document: jansson could not build it (out of memory) */
+    if (res->status >= 200 && res->status < 300 && res->status != 204 && !res->json && !res->text &&
+        !res->stream_job_events)
+        rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     return rc;
 }
 

@@ -108,6 +108,11 @@ static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
         double lambda, alpha;
         if (descent_condition(d, descent_deg[k], &lambda, &alpha, err, n)) { rc = -1; break; }
         double *p = malloc(sizeof(double) * (size_t)np);
+        if (!p) {
+            snprintf(err, n, "out of memory");
+            rc = -1;
+            break;
+        }
         memcpy(p, defaults, sizeof(double) * (size_t)np);
         for (int i = 0; i < 10; i++) {
             int idx = effects_param_index(wake_names[i]);
@@ -123,6 +128,14 @@ static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
                                 json_dumps(fit, JSON_COMPACT | JSON_REAL_PRECISION(10)), 0};
         json_decref(pj);
         json_decref(fit);
+        if (!pts[k].params_json || !pts[k].fit_json) {
+            snprintf(err, n, "out of memory");
+            rc = -1;
+        }
+    }
+    if (!rc && !effects_s) {
+        snprintf(err, n, "out of memory");
+        rc = -1;
     }
     if (!rc) {
         db_model_row m = {0};
