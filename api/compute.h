@@ -68,8 +68,6 @@ typedef struct {
 int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const compute_grid_output *out,
                          api_response *res);
 
-/* POST /hemisphere with method "conventional" (api/conventional.c). */
-int api_hemisphere_conventional(api_ctx *ctx, const json_t *body, api_response *res);
 
 /* compute_condition_json is api_condition_json (validate.h); compute_metrics_json api_metrics_json (metric.h). */
 json_t *compute_condition_json(const engine_condition *c);

@@ -6,7 +6,8 @@
  * makes. Measured spheres hold 1/3-octave band levels, so the metrics are
  * the band sum (oaspl) and its A-weighted sum (dba); the harmonic metrics
  * (bvispl, lfspl) need the model. */
-#include "api/compute.h"
+#include "api/request.h"
+#include "api/metric.h"
 #include "api/handlers.h"
 #include "api/hemispheres.h"
 #include "engine/estim/conventional.h"
@@ -16,8 +17,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-#define CONV_MAX 64
 
 static double dba_of(const fmt_band_grid *g, size_t d)
 {
@@ -31,11 +30,6 @@ static double dba_of(const fmt_band_grid *g, size_t d)
         any = 1;
     }
     return any ? 10 * log10(e) : -INFINITY;
-}
-
-static double gov_of(const db_hemisphere_row *h, const char *p)
-{
-    return !strcmp(p, "mu") ? h->mu : !strcmp(p, "mach_hover") ? h->mach_hover : !strcmp(p, "ct") ? h->ct : h->lambda;
 }
 
 static json_t *levels_json(const double *lv, int nel, int naz)
@@ -52,38 +46,23 @@ static json_t *levels_json(const double *lv, int nel, int naz)
     return rows;
 }
 
-int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res)
+int api_hemisphere_conventional(api_ctx *ctx, const api_conventional_request *rq, api_response *res)
 {
-    json_t *ids = json_object_get(b, "hemispheres");
-    if (!json_is_array(ids) || json_array_size(ids) < 2 || json_array_size(ids) > CONV_MAX)
-        return api_problem(res, API_P_VALIDATION, "hemispheres",
-                           "method conventional needs hemispheres: the ids of 2..%d stored measured hemispheres", CONV_MAX);
-    const char *param = json_string_value(json_object_get(b, "parameter"));
-    if (!param) param = "lambda";
-    if (strcmp(param, "lambda") && strcmp(param, "mu") && strcmp(param, "ct") && strcmp(param, "mach_hover"))
-        return api_problem(res, API_P_VALIDATION, "parameter", "parameter must be one of lambda, mu, ct, mach_hover");
-    const char *metric = json_string_value(json_object_get(b, "metric"));
-    if (!metric) metric = "oaspl";
-    if (strcmp(metric, "oaspl") && strcmp(metric, "dba"))
-        return api_problem(res, API_P_VALIDATION, "metric",
-                           "measured hemispheres hold 1/3-octave bands: method conventional gives oaspl or dba "
-                           "(bvispl and lfspl need the model's harmonics)");
-    engine_condition cond;
-    if (api_condition_parse(json_object_get(b, "condition"), "condition", &cond, res)) return res->status;
-    double sq = !strcmp(param, "mu") ? cond.mu : !strcmp(param, "mach_hover") ? cond.mach_hover
-                : !strcmp(param, "ct") ? cond.ct : cond.lambda;
-    compute_grid_spec spec;
-    if (compute_grid_parse(b, 30.48, &spec, res)) return res->status;
+    const char *param = api_governing_names[rq->parameter];
+    const char *metric = api_metric_table[rq->metric].name;
+    const engine_condition *q = &rq->cond;
+    const double gq[API_GOVERNING_COUNT] = {q->mu, q->mach_hover, q->ct, q->lambda};
+    double sq = gq[rq->parameter];
+    const compute_grid_spec spec = rq->grid;
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
-    int m = (int)json_array_size(ids), ndir = 0, naz = 0, nel = 0;
-    double s[CONV_MAX], *levels = NULL, *az = NULL, *el = NULL;
+    int m = rq->n, ndir = 0, naz = 0, nel = 0;
+    double s[API_CONVENTIONAL_MAX], *levels = NULL, *az = NULL, *el = NULL;
     int rc = 0;
     for (int k = 0; k < m && !rc; k++) {
         char f[32];
         snprintf(f, sizeof f, "hemispheres[%d]", k);
-        json_t *v = json_array_get(ids, (size_t)k);
-        long long id = json_is_integer(v) ? json_integer_value(v) : 0;
+        long long id = rq->id[k];
         db_hemisphere_row h = {0};
         if (id <= 0 || db_hemisphere_get(c, id, &h) != DB_OK) {
             rc = api_problem(res, API_P_NOT_FOUND, f, "%s: no stored hemisphere %lld", f, id);
@@ -94,7 +73,8 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
             rc = api_problem(res, API_P_VALIDATION, f, "%s: hemisphere %lld has no governing parameters (import it with mu, mach_hover, ct, lambda)", f, id);
             break;
         }
-        s[k] = gov_of(&h, param);
+        const double gh[API_GOVERNING_COUNT] = {h.mu, h.mach_hover, h.ct, h.lambda};
+        s[k] = gh[rq->parameter];
         db_hemisphere_clear(&h);
         fmt_band_grid g = {0};
         if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) { rc = res->status; break; }
@@ -110,7 +90,7 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
             memcpy(el, g.el, sizeof(double) * (size_t)nel);
         }
         for (int d = 0; d < ndir; d++)
-            levels[(size_t)k * (size_t)ndir + (size_t)d] = !strcmp(metric, "dba") ? dba_of(&g, (size_t)d) : g.oaspl_db[d];
+            levels[(size_t)k * (size_t)ndir + (size_t)d] = rq->metric == API_METRIC_DBA ? dba_of(&g, (size_t)d) : g.oaspl_db[d];
         fmt_band_grid_free(&g);
     }
     if (!rc) {
@@ -120,10 +100,11 @@ int api_hemisphere_conventional(api_ctx *ctx, const json_t *b, api_response *res
         if (conventional_interpolate(s, levels, m, ndir, sq, out, &extrap, err, sizeof err)) {
             rc = api_problem(res, API_P_VALIDATION, "hemispheres", "%s", err);
         } else {
-            json_t *axs = json_array(), *els = json_array();
+            json_t *axs = json_array(), *els = json_array(), *ids = json_array();
+            for (int k = 0; k < m; k++) json_array_append_new(ids, json_integer(rq->id[k]));
             for (int j = 0; j < naz; j++) json_array_append_new(axs, json_real(az[j]));
             for (int i = 0; i < nel; i++) json_array_append_new(els, json_real(el[i]));
-            res->json = json_pack("{s:o,s:o,s:o,s:s,s:f,s:s,s:O,s:s,s:f,s:b}", "azimuth_deg", axs, "elevation_deg", els,
+            res->json = json_pack("{s:o,s:o,s:o,s:s,s:f,s:s,s:o,s:s,s:f,s:b}", "azimuth_deg", axs, "elevation_deg", els,
                                   "levels_db", levels_json(out, nel, naz), "metric", metric, "radius_m", spec.radius_m,
                                   "method", "conventional", "hemispheres", ids, "parameter", param, "value", sq,
                                   "extrapolated", extrap);

@@ -145,6 +145,34 @@ void api_timehistory_request_free(api_timehistory_request *rq)
 
 /* ---- POST /hemisphere ---- */
 
+static int conventional_parse(const json_t *b, api_conventional_request *rq, api_invalid *e)
+{
+    json_t *ids = json_object_get(b, "hemispheres");
+    if (!json_is_array(ids) || json_array_size(ids) < 2 || json_array_size(ids) > API_CONVENTIONAL_MAX)
+        return api_invalid_set(e, API_P_VALIDATION, "hemispheres",
+                               "method conventional needs hemispheres: the ids of 2..%d stored measured hemispheres",
+                               API_CONVENTIONAL_MAX);
+    rq->n = (int)json_array_size(ids);
+    for (int k = 0; k < rq->n; k++) {
+        json_t *v = json_array_get(ids, (size_t)k);
+        rq->id[k] = json_is_integer(v) ? json_integer_value(v) : 0;
+    }
+    const char *param = json_string_value(json_object_get(b, "parameter"));
+    rq->parameter = param ? -1 : API_GOVERNING_LAMBDA;
+    for (int k = 0; param && k < API_GOVERNING_COUNT; k++)
+        if (!strcmp(param, api_governing_names[k])) rq->parameter = k;
+    if (rq->parameter < 0)
+        return api_invalid_set(e, API_P_VALIDATION, "parameter", "parameter must be one of lambda, mu, ct, mach_hover");
+    const char *metric = json_string_value(json_object_get(b, "metric"));
+    rq->metric = !metric || !strcmp(metric, "oaspl") ? API_METRIC_OASPL : !strcmp(metric, "dba") ? API_METRIC_DBA : -1;
+    if (rq->metric < 0)
+        return api_invalid_set(e, API_P_VALIDATION, "metric",
+                               "measured hemispheres hold 1/3-octave bands: method conventional gives oaspl or dba "
+                               "(bvispl and lfspl need the model's harmonics)");
+    if (api_condition_parse_v(json_object_get(b, "condition"), "condition", &rq->cond, e)) return e->status;
+    return compute_grid_parse_v(b, FMT_AAM_RADIUS_M, &rq->grid, e);
+}
+
 int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *rq, api_invalid *e)
 {
     memset(rq, 0, sizeof *rq);
@@ -154,7 +182,7 @@ int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *
                                "method must be \"physics\" (the model) or \"conventional\"");
     if (method && !strcmp(method, "conventional")) {
         rq->conventional = 1;
-        return 0;
+        return conventional_parse(b, &rq->conv, e);
     }
     if (compute_inputs_parse(ctx, b, &rq->in, e)) return e->status;
     if (!json_object_get(b, "samples")) rq->in.opt.samples = 512;

@@ -49,13 +49,32 @@ int api_timehistory_parse(api_ctx *ctx, const json_t *body, api_timehistory_requ
 void api_timehistory_request_free(api_timehistory_request *rq);
 
 /* ---- POST /hemisphere ---- */
+
+enum { API_GOVERNING_MU, API_GOVERNING_MACH_HOVER, API_GOVERNING_CT, API_GOVERNING_LAMBDA, API_GOVERNING_COUNT };
+extern const char *const api_governing_names[API_GOVERNING_COUNT];
+
+/* method "conventional": the levels interpolated between stored measured
+ * hemispheres (api/conventional.c). */
+#define API_CONVENTIONAL_MAX 64
 typedef struct {
-    int conventional;          /* method "conventional": api_hemisphere_conventional takes the body */
+    int n;                                 /* 2..API_CONVENTIONAL_MAX */
+    long long id[API_CONVENTIONAL_MAX];    /* 0 where the entry is no integer (refused when read) */
+    int parameter;                         /* API_GOVERNING_*, lambda by default */
+    int metric;                            /* API_METRIC_OASPL (default) or API_METRIC_DBA */
+    engine_condition cond;
+    compute_grid_spec grid;                /* radius 30.48 m by default */
+} api_conventional_request;
+
+typedef struct {
+    int conventional;          /* method "conventional" */
+    api_conventional_request conv;
     compute_inputs in;         /* method "physics" (default) */
     compute_grid_output out;
 } api_hemisphere_request;
 
 int api_hemisphere_parse(api_ctx *ctx, const json_t *body, api_hemisphere_request *rq, api_invalid *e);
+/* POST /hemisphere with method "conventional" (api/conventional.c). */
+int api_hemisphere_conventional(api_ctx *ctx, const api_conventional_request *rq, api_response *res);
 void api_hemisphere_request_free(api_hemisphere_request *rq);
 
 /* ---- POST /predict ---- */
@@ -75,9 +94,6 @@ typedef struct {
     int is_flight;
     api_flight flight;         /* is_flight */
 } api_operating_point;
-
-enum { API_GOVERNING_MU, API_GOVERNING_MACH_HOVER, API_GOVERNING_CT, API_GOVERNING_LAMBDA, API_GOVERNING_COUNT };
-extern const char *const api_governing_names[API_GOVERNING_COUNT];
 
 typedef struct {
     long long model_id;

@@ -240,14 +240,30 @@ static void hemisphere_parse(void **state)
     api_hemisphere_request_free(&rq);
     json_decref(b);
 
-    b = jparse("{\"method\":\"conventional\"}");
+    b = jparse("{\"method\":\"conventional\",\"hemispheres\":[3,4.5,7],\"parameter\":\"mu\",\"metric\":\"dba\","
+               COND ",\"azimuth_step_deg\":10}");
     assert_int_equal(api_hemisphere_parse(&ctx, b, &rq, &e), 0);
     assert_true(rq.conventional);
+    assert_int_equal(rq.conv.n, 3);
+    assert_int_equal(rq.conv.id[0], 3);
+    assert_int_equal(rq.conv.id[1], 0); /* no integer: refused when read, as hemispheres[1] */
+    assert_int_equal(rq.conv.id[2], 7);
+    assert_int_equal(rq.conv.parameter, API_GOVERNING_MU);
+    assert_int_equal(rq.conv.metric, API_METRIC_DBA);
+    near(rq.conv.cond.lambda, 0.0135, 0);
+    near(rq.conv.grid.radius_m, 30.48, 0);
+    near(rq.conv.grid.az_step_deg, 10, 0);
     api_hemisphere_request_free(&rq);
     json_decref(b);
 
     static const refusal cases[] = {
         {"{\"method\":\"guess\"}", 422, "method", "method must be \"physics\" (the model) or \"conventional\""},
+        {"{\"method\":\"conventional\"}", 422, "hemispheres", "method conventional needs hemispheres"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"parameter\":\"rpm\"}", 422, "parameter",
+         "parameter must be one of lambda, mu, ct, mach_hover"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"metric\":\"bvispl\"}", 422, "metric",
+         "method conventional gives oaspl or dba"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,2]}", 422, "condition", "condition is required"},
         {"{" ROTOR "," COND ",\"flight\":{}}", 422, "flight", "a dimensional flight is turned into a condition"},
         {"{" ROTOR "," COND ",\"model_id\":1}", 422, "rotor", "give either model_id or rotor, not both"},
         {"{" ROTOR "," COND ",\"format\":\"norah2-hem\",\"interchange\":{\"absorption\":false}}", 422,
