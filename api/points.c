@@ -27,16 +27,15 @@ static int point_cb(const db_point_row *p, void *u)
         if (id) s->id = id;
         char(*l)[64] = realloc(s->label, sizeof *s->label * (size_t)cap);
         if (l) s->label = l;
-        if (!x || !y || !id || !l) return ud->failed = 1;
+        if (!x || !y || !id || !l) return ud->failed = 2; /* out of memory */
         s->cap = cap;
     }
     double *x = s->x + 4 * (size_t)s->n, *y = s->y + (size_t)s->np * (size_t)s->n;
     x[0] = p->mu, x[1] = p->mach_hover, x[2] = p->ct, x[3] = p->lambda;
     effects_defaults(y, NULL);
     json_t *pj = p->params_json ? json_loads(p->params_json, 0, NULL) : NULL;
-    api_response r = {0};
-    if (api_params_parse(pj, "params", y, &r)) ud->failed = 1;
-    api_response_clear(&r);
+    api_invalid e;
+    if (api_params_parse_v(pj, "params", y, &e)) ud->failed = e.kind == API_P_UNAVAILABLE ? 2 : 1;
     json_decref(pj);
     s->id[s->n] = p->id;
     snprintf(s->label[s->n], sizeof s->label[s->n], "%s", p->label ? p->label : "");
@@ -51,7 +50,7 @@ int api_point_set_load(db_conn *c, long long model_id, api_point_set *s)
     load_ud ud = {s, 0};
     if (db_point_list(c, model_id, point_cb, &ud) != DB_OK || ud.failed) {
         api_point_set_free(s);
-        return -1;
+        return ud.failed == 2 ? -2 : -1;
     }
     return 0;
 }

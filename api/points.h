@@ -20,8 +20,8 @@ typedef struct {
 } api_point_set;
 
 /* Model model_id's points into s (zeroed first), at most API_POINTS_MAX:
- * 0, or -1 when the store cannot be read, memory runs out or a point's
- * parameters do not parse (the set is freed). */
+ * 0, -2 (ENGINE_ENOMEM) when memory runs out, or -1 when the store cannot
+ * be read or a point's parameters do not parse (the set is freed). */
 int api_point_set_load(db_conn *c, long long model_id, api_point_set *s);
 void api_point_set_free(api_point_set *s);
 

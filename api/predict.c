@@ -208,7 +208,9 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int 
     if (!c) return res->status;
     int np = effects_param_count();
     api_point_set ps;
-    if (api_point_set_load(c, in->model_id, &ps))
+    int lrc = api_point_set_load(c, in->model_id, &ps);
+    if (lrc == ENGINE_ENOMEM) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (lrc)
         return api_problem(res, API_P_INTERNAL, "model_id", "the points of model %lld could not be read", in->model_id);
     if (ps.n == 0) {
         api_point_set_free(&ps);

@@ -72,7 +72,8 @@ int api_file_options_parse(fmt_kind kind, const json_t *body, const json_t *flig
         return e->status;
     if (kind == FMT_HEM && !o->absorption)
         return api_invalid_set(e, API_P_VALIDATION, "interchange.absorption",
-                               "norah2-hem levels include the absorption to POLDIST (FREEFIELD 2); it cannot be left out");
+                               "norah2-hem levels include the absorption to POLDIST (FREEFIELD 2); "
+                               "it cannot be left out");
     if (kind == FMT_HEM && o->upper)
         return api_invalid_set(e, API_P_VALIDATION, "interchange.upper_hemisphere",
                                "norah2-hem holds the lower hemisphere only (PHIOBSAC -90..90)");
@@ -346,7 +347,8 @@ int api_predict_parse(api_ctx *ctx, const json_t *b, api_predict_request *rq, ap
     if ((json_object_get(b, "isolate") || json_object_get(b, "reference")) && isolate_parse(b, rq, e))
         return e->status;
     if (json_object_get(b, "params"))
-        return api_invalid_set(e, API_P_VALIDATION, "params", "/predict estimates params; use /timehistory to give them");
+        return api_invalid_set(e, API_P_VALIDATION, "params",
+                               "/predict estimates params; use /timehistory to give them");
     if (compute_inputs_overrides(b, &rq->in, e)) return e->status;
     if (obs) {
         rq->has_observers = 1;

@@ -2,7 +2,7 @@
  * (issue 9): "aam-netcdf" (AAM/RNM source sphere, NETCDF3 classic, through
  * libnetcdf), "norah2-hem" (NORAH2 / ECAC Doc 32 text table) and
  * "bands-csv" (the evaluated grid's one-third-octave levels, for
- * spreadsheets). The angle mapping is derived in api/interchange.h.
+ * spreadsheets). The angle mapping is derived in api/formats/interchange.h.
  *
  * From harmonics to the files: each evaluated direction's rotor harmonics
  * (fmt_grid.amp_pa) give band energies (engine/bands.h); an ART
@@ -18,7 +18,8 @@
  * false} leaves it out. Bands with no energy, or below -100 dB, are -999 as
  * in the shipped spheres, and the metadata count both kinds of empty cells.
  *
- * Request options, all optional, in "interchange": radius_m (the file's
+ * Request options (parsed by api/request.c into fmt_options), all optional,
+ * in "interchange": radius_m (the file's
  * radius: 30.48 m AAM, 60 m NORAH2, the evaluated radius for bands-csv),
  * absorption, temperature_k, relative_humidity_pct, pressure_pa (ICAO
  * 298.15 K, 70 %, 101325 Pa), flight_path_deg (else flight.flight_path_deg,

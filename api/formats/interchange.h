@@ -1,8 +1,8 @@
 /*
  * interchange.h — hemisphere interchange formats (issue 9): AAM/RNM netCDF
  * source spheres, NORAH2 / ECAC Doc 32 .hem tables and a band CSV, written
- * from a model hemisphere (api/interchange.c) and read back for import
- * (api/interchange_read.c). The layouts follow ../shared/anchors/formats.md.
+ * from a model hemisphere (api/formats/interchange.c) and read back for import
+ * (api/formats/interchange_read.c). The layouts follow ../shared/anchors/formats.md.
  * The codecs know the engine's types and jansson only: no store, no request
  * (the handlers parse the request into fmt_options and hand over buffers),
  * no problem documents (errors are a status and a message). Prefix fmt_.
