@@ -1,4 +1,4 @@
-/* system.c — /health, /ready, /metrics, /openapi.json, /effects and the
+/* system.c — /health, /ready, /openapi.json, /effects and the
  * small shared helpers of the handlers. */
 #include "api/handlers.h"
 #include "engine/effects.h"
@@ -24,14 +24,44 @@ long long api_parse_id(const char *s)
     return (errno || *end || v <= 0) ? 0 : v;
 }
 
-db_conn *api_conn(api_ctx *ctx, api_response *res)
+db_conn *api_conn_v(api_ctx *ctx, api_invalid *e)
 {
     char err[256] = "";
     db_conn *c = ctx->store && ctx->db_ready ? db_conn_get(ctx->store, err, sizeof err) : NULL;
     if (!c)
-        api_problem(res, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
-                    err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
+        api_invalid_set(e, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
+                        err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
     return c;
+}
+
+db_conn *api_conn(api_ctx *ctx, api_response *res)
+{
+    api_invalid e;
+    db_conn *c = api_conn_v(ctx, &e);
+    if (!c) api_invalid_problem(res, &e);
+    return c;
+}
+
+int api_paging(const api_request *req, api_response *res, int *limit, int *offset)
+{
+    char buf[32];
+    *limit = 50;
+    *offset = 0;
+    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 1 || v > 1000)
+            return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
+        *limit = (int)v;
+    }
+    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
+        char *end;
+        long v = strtol(buf, &end, 10);
+        if (*end || v < 0 || v > 100000000)
+            return api_problem(res, API_P_BAD_REQUEST, "offset", "offset must be a non-negative integer");
+        *offset = (int)v;
+    }
+    return 0;
 }
 
 static json_t *db_status(api_ctx *ctx, int *ok)
@@ -78,16 +108,6 @@ int api_ready(api_ctx *ctx, const api_request *req, api_response *res)
     res->content_type = "application/json"; /* a readiness report, also when 503 */
     res->json = json_pack("{s:b,s:o}", "ready", ok, "database", db);
     return res->status;
-}
-
-int api_metrics(api_ctx *ctx, const api_request *req, api_response *res)
-{
-    (void)req;
-    res->text = api_metrics_render(ctx, &res->text_len);
-    if (!res->text) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
-    res->status = 200;
-    res->content_type = "text/plain; version=0.0.4; charset=utf-8";
-    return 200;
 }
 
 int api_openapi(api_ctx *ctx, const api_request *req, api_response *res)
