@@ -8,8 +8,9 @@
  * at a given (pressure) altitude is the standard one, the temperature is
  * shifted by dT, and the density and speed of sound follow from the gas law.
  *
- * Constants (ISO 2533:1975, Table 1): g0 = 9.80665 m/s^2,
- * R = 287.05287 J/(kg K), gamma = 1.4, T0 = 288.15 K, p0 = 101325 Pa,
+ * Constants (ISO 2533:1975, Table 1): g0 = 9.80665 m/s^2, R = 287.05287
+ * J/(kg K), gamma = 1.4 (UNITS_G0, UNITS_R_AIR, UNITS_GAMMA_AIR of
+ * engine/signal/units.h), T0 = 288.15 K, p0 = 101325 Pa,
  * lapse rate 0.0065 K/m up to 11 000 m, isothermal 216.65 K to 20 000 m.
  * Valid from -2000 m to 20 000 m.
  *
@@ -21,9 +22,6 @@
 
 #include <stddef.h>
 
-#define ATMOSPHERE_G0 9.80665
-#define ATMOSPHERE_R 287.05287
-#define ATMOSPHERE_GAMMA 1.4
 #define ATMOSPHERE_T0 288.15
 #define ATMOSPHERE_P0 101325.0
 #define ATMOSPHERE_LAPSE 0.0065

@@ -2,6 +2,7 @@
  * blade.c — blade discretisation (see blade.h for the choices).
  */
 #include "engine/blade.h"
+#include "engine/engine.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_integration.h>
@@ -36,7 +37,7 @@ static int alloc_arrays(blade_geometry *g, int ns, int nc)
     g->ns = ns;
     g->nc = nc;
     double *a = calloc((size_t)ns * 6 + (size_t)ns * nc * 3, sizeof *a);
-    if (!a) return -1;
+    if (!a) return ENGINE_ENOMEM;
     g->r = a;
     g->dr = a + ns;
     g->chord = a + 2 * ns;
@@ -69,9 +70,9 @@ static void load_weights(blade_geometry *g)
 int blade_naca_gauss(int nc, double *x, double *w)
 {
     enum { NQ = 64, MAXN = 64 };
-    if (nc < 1 || nc > MAXN) return -1;
+    if (nc < 1 || nc > MAXN) return ENGINE_EINVAL;
     gsl_integration_glfixed_table *t = gsl_integration_glfixed_table_alloc(NQ);
-    if (!t) return -1;
+    if (!t) return ENGINE_ENOMEM;
     double xq[NQ], wq[NQ], p0[NQ], p1[NQ], alpha[MAXN], beta[MAXN];
     for (int i = 0; i < NQ; i++) {
         double u, wu;
@@ -102,7 +103,7 @@ int blade_naca_gauss(int nc, double *x, double *w)
     gsl_matrix *J = gsl_matrix_calloc((size_t)nc, (size_t)nc), *V = gsl_matrix_alloc((size_t)nc, (size_t)nc);
     gsl_vector *ev = gsl_vector_alloc((size_t)nc);
     gsl_eigen_symmv_workspace *e = gsl_eigen_symmv_alloc((size_t)nc);
-    int rc = -1;
+    int rc = ENGINE_ENOMEM;
     if (J && V && ev && e) {
         for (int k = 0; k < nc; k++) {
             gsl_matrix_set(J, (size_t)k, (size_t)k, alpha[k]);
@@ -111,7 +112,7 @@ int blade_naca_gauss(int nc, double *x, double *w)
                 gsl_matrix_set(J, (size_t)k + 1, (size_t)k, sqrt(beta[k + 1]));
             }
         }
-        rc = gsl_eigen_symmv(J, ev, V, e) ? -1 : 0;
+        rc = gsl_eigen_symmv(J, ev, V, e) ? ENGINE_ENOCONV : ENGINE_OK;
         gsl_eigen_symmv_sort(ev, V, GSL_EIGEN_SORT_VAL_ASC);
         for (int k = 0; rc == 0 && k < nc; k++) {
             double v0 = gsl_matrix_get(V, 0, (size_t)k);
@@ -144,7 +145,8 @@ static void chord_cells(blade_geometry *g, int s, const double *xg, const double
 static int all_cells(blade_geometry *g)
 {
     double xg[64], wg[64];
-    if (blade_naca_gauss(g->nc, xg, wg)) return -1;
+    int rc = blade_naca_gauss(g->nc, xg, wg);
+    if (rc) return rc;
     for (int s = 0; s < g->ns; s++) chord_cells(g, s, xg, wg);
     return 0;
 }
@@ -152,13 +154,14 @@ static int all_cells(blade_geometry *g)
 int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc,
                         double twist_per_r)
 {
-    if (alloc_arrays(g, ns, nc)) return -1;
+    int st = alloc_arrays(g, ns, nc);
+    if (st) return st;
     g->root = rc;
     g->tip = 1.0;
     gsl_integration_glfixed_table *t = gsl_integration_glfixed_table_alloc((size_t)ns);
     if (!t) {
         blade_free(g);
-        return -1;
+        return ENGINE_ENOMEM;
     }
     for (int s = 0; s < ns; s++) {
         double r, w;
@@ -171,9 +174,9 @@ int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, 
     }
     gsl_integration_glfixed_table_free(t);
     load_weights(g);
-    if (all_cells(g)) {
+    if ((st = all_cells(g)) != 0) {
         blade_free(g);
-        return -1;
+        return st;
     }
     return 0;
 }
@@ -181,7 +184,8 @@ int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, 
 int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, const double *dr,
                          const double *chord, const double *pitch, const double *area)
 {
-    if (alloc_arrays(g, ns, nc)) return -1;
+    int rc = alloc_arrays(g, ns, nc);
+    if (rc) return rc;
     g->root = r[0] - 0.5 * dr[0];
     g->tip = r[ns - 1] + 0.5 * dr[ns - 1];
     for (int s = 0; s < ns; s++) {
@@ -192,9 +196,9 @@ int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, con
         g->area[s] = area[s];
     }
     load_weights(g);
-    if (all_cells(g)) {
+    if ((rc = all_cells(g)) != 0) {
         blade_free(g);
-        return -1;
+        return rc;
     }
     return 0;
 }

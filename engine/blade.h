@@ -32,12 +32,14 @@ double blade_naca_thickness(double x);
 double blade_naca_area(double x);
 double blade_naca_moment(double x);
 
-/* Gauss rule with the NACA thickness as weight on [0, 1]: nc nodes (<= 64). */
+/* Gauss rule with the NACA thickness as weight on [0, 1]: nc nodes (<= 64).
+ * Every int function here returns an engine_status (engine.h): ENGINE_EINVAL
+ * for nc out of range, ENGINE_ENOMEM, ENGINE_ENOCONV (the eigen solver). */
 int blade_naca_gauss(int nc, double *x, double *w);
 
 /* Uniform blade: chord c, thickness ratio tc, linear twist (rad per unit
  * r, zero pitch at r = 0.75), root cut-out rc, tip 1 (all in the blade's
- * units). Returns 0 or -1 (allocation). */
+ * units). Returns ENGINE_OK or ENGINE_ENOMEM (g left empty). */
 int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc,
                         double twist_per_r);
 /* Sections given: r, dr, chord, pitch (rad), area per section; nc cells. */

@@ -1,5 +1,6 @@
 /* bvi.c — wake-induced section loads (see bvi.h). */
 #include "engine/bvi.h"
+#include "engine/engine.h"
 #include "engine/indicial.h"
 #include "engine/vortex.h"
 #include "engine/wake.h"
@@ -44,13 +45,6 @@ struct bvi_workspace {
     int have_w;
 };
 
-static int fail(char *err, size_t n, const char *msg, double v)
-{
-    if (err && n)
-        snprintf(err, n, "%s (got %g)", msg, v);
-    return -1;
-}
-
 void bvi_free(bvi_workspace *ws)
 {
     if (!ws)
@@ -70,18 +64,19 @@ static int alloc_validate(int blades, int nsec, const double *r, const double *c
                           int nazi, int wake_revs, char *err, size_t n)
 {
     if (blades < 1 || blades > BVI_MAX_BLADES)
-        return fail(err, n, "bvi: blades must lie in [1, 12]", blades);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: blades must lie in [1, 12] (got %g)", (double)blades);
     if (nsec < 1 || nsec > BVI_MAX_SECTIONS || !r || !chord)
-        return fail(err, n, "bvi: need 1..256 sections with radii and chords", nsec);
+        return engine_error(err, n, ENGINE_EINVAL,
+            "bvi: need 1..256 sections with radii and chords (got %g)", (double)nsec);
     if (nazi < 8 || nazi > BVI_MAX_AZIMUTHS)
-        return fail(err, n, "bvi: azimuth steps must lie in [8, 8192]", nazi);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: azimuth steps must lie in [8, 8192] (got %g)", (double)nazi);
     if (wake_revs > BVI_MAX_WAKE_REVS)
-        return fail(err, n, "bvi: wake revolutions must be <= 16", wake_revs);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: wake revolutions must be <= 16 (got %g)", (double)wake_revs);
     for (int i = 0; i < nsec; i++) {
         if (!(r[i] > 0.0 && r[i] <= 1.5))
-            return fail(err, n, "bvi: section radius must lie in (0, 1.5] R", r[i]);
+            return engine_error(err, n, ENGINE_EINVAL, "bvi: section radius must lie in (0, 1.5] R (got %g)", r[i]);
         if (!(chord[i] > 0.0 && chord[i] < 1.0))
-            return fail(err, n, "bvi: section chord must lie in (0, 1) R", chord[i]);
+            return engine_error(err, n, ENGINE_EINVAL, "bvi: section chord must lie in (0, 1) R (got %g)", chord[i]);
     }
     return 0;
 }
@@ -93,7 +88,7 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
         return NULL;
     bvi_workspace *ws = calloc(1, sizeof *ws);
     if (!ws) {
-        fail(err, n, "bvi: out of memory", 0.0);
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi workspace)");
         return NULL;
     }
     ws->b = blades;
@@ -125,7 +120,7 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     ws->w = malloc(sizeof(double) * (size_t)blades * na * (size_t)nsec);
     if (!ok || !ws->ages || !ws->amod || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
         bvi_free(ws);
-        fail(err, n, "bvi: out of memory", 0.0);
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi workspace)");
         return NULL;
     }
     memcpy(ws->r, r, sizeof(double) * nsec);
@@ -162,9 +157,9 @@ static void make_ages(bvi_workspace *ws)
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
 {
     if (!ws)
-        return fail(err, n, "bvi: no workspace", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     if (!(step_deg > 0.0 && step_deg <= 45.0))
-        return fail(err, n, "bvi: wake step must lie in (0, 45] deg", step_deg);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: wake step must lie in (0, 45] deg (got %g)", step_deg);
     int q = (int)lround(step_deg * ws->nazi / 360.0);
     ws->q = q < 1 ? 1 : q;
     make_ages(ws);
@@ -174,7 +169,7 @@ int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
 int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n)
 {
     if (!ws)
-        return fail(err, n, "bvi: no workspace", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     ws->coarsen = on != 0;
     make_ages(ws);
     return 0;
@@ -183,9 +178,9 @@ int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n)
 int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
 {
     if (!ws)
-        return fail(err, n, "bvi: no workspace", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     if (!(near_deg >= 0.0 && near_deg <= 360.0))
-        return fail(err, n, "bvi: near-wake age must lie in [0, 360] deg", near_deg);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: near-wake age must lie in [0, 360] deg (got %g)", near_deg);
     ws->near_deg = near_deg;
     return 0;
 }
@@ -203,15 +198,15 @@ const double *bvi_last_velocity(const bvi_workspace *ws)
 static int input_validate(const bvi_input *in, char *err, size_t n)
 {
     if (!in)
-        return fail(err, n, "bvi: no input", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no input (got %g)", 0.0);
     if (!(in->mach_hover > 0.0 && in->mach_hover < 1.5))
-        return fail(err, n, "bvi: mach_hover must lie in (0, 1.5)", in->mach_hover);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: mach_hover must lie in (0, 1.5) (got %g)", in->mach_hover);
     if (!(in->r0 >= 0.0 && in->r0 < 0.5))
-        return fail(err, n, "bvi: r0 must lie in [0, 0.5) R", in->r0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: r0 must lie in [0, 0.5) R (got %g)", in->r0);
     if (!(in->Cv >= 0.0 && in->Cv < 0.1))
-        return fail(err, n, "bvi: Cv must lie in [0, 0.1)", in->Cv);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: Cv must lie in [0, 0.1) (got %g)", (double)(in->Cv));
     if (!isfinite(in->gamma0) || !isfinite(in->gamma1c) || !isfinite(in->gamma1s))
-        return fail(err, n, "bvi: gamma0, gamma1c, gamma1s must be finite", in->gamma0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: gamma0, gamma1c, gamma1s must be finite (got %g)", in->gamma0);
     return 0;
 }
 
@@ -312,7 +307,7 @@ static int blade_lift(bvi_workspace *ws, int kb, const bvi_input *in, double *ou
         }
         if (in->unsteady_aero &&
             indicial_response(na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
-            return -1;
+            return ENGINE_EINVAL;
         for (int j = 0; j < na; j++)
             out[(size_t)j * ns + i] *= ws->alpha[j];
     }
@@ -331,8 +326,9 @@ static void copy_velocity(bvi_workspace *ws, int kb, int shift)
 /* The input checked and its prescribed wake (eqs. 2.28-2.31). */
 static int wake_of(const bvi_input *in, wake_model *wm, char *err, size_t n)
 {
-    if (input_validate(in, err, n) != 0)
-        return -1;
+    int rc = input_validate(in, err, n);
+    if (rc)
+        return rc;
     wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
                       .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
                       .contraction = in->wake_contraction};
@@ -342,10 +338,11 @@ static int wake_of(const bvi_input *in, wake_model *wm, char *err, size_t n)
 int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n)
 {
     if (!ws || !dL)
-        return fail(err, n, "bvi: no workspace or output", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace or output (got %g)", 0.0);
     wake_model wm;
-    if (wake_of(in, &wm, err, n) != 0)
-        return -1;
+    int rc = wake_of(in, &wm, err, n);
+    if (rc)
+        return rc;
     ws->have_w = 0;
     int nodes = age_tables(ws, &wm, in);
     double gnom = vortex_nominal_strength(in->ct, ws->b);
@@ -358,7 +355,7 @@ int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *
     for (int kb = 0; kb < (shared ? 1 : ws->b); kb++) {
         blade_velocity(ws, nodes, kb, gnom, in);
         if (blade_lift(ws, kb, in, dL + kb * blade) != 0)
-            return fail(err, n, "bvi: indicial response failed", kb);
+            return engine_error(err, n, ENGINE_EINVAL, "bvi: indicial response failed (got %g)", (double)kb);
         copy_velocity(ws, kb, 0);
     }
     if (shared) {
@@ -378,10 +375,11 @@ int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, do
                    double *y, double *z, double *rc, double *age, char *err, size_t n)
 {
     if (!ws || !x || !y || !z || !rc)
-        return fail(err, n, "bvi: no workspace or output", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace or output (got %g)", 0.0);
     wake_model wm;
-    if (wake_of(in, &wm, err, n) != 0)
-        return -1;
+    int st = wake_of(in, &wm, err, n);
+    if (st)
+        return st;
     int nodes = ws->nodes;
     double dpsi = 2.0 * M_PI / ws->nazi;
     for (int k = 0; k < ws->b; k++) {

@@ -9,7 +9,11 @@
  */
 #include "engine/effects.h"
 
+#include <pthread.h>
+#include <stdatomic.h>
 #include <string.h>
+
+#include "engine/engine.h"
 
 #define H EFFECTS_HARMONICS
 
@@ -87,23 +91,67 @@ static const effects_effect registry[] = {
      "a delayed copy of each pulse; comb-filter interference in the spectrum; +6 dB for an observer on the plane",
      "ground_reflection", 0, -1, ground_params, NP(ground_params), NULL},
 };
-_Static_assert(NP(registry) >= EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");
 
-/* Effects registered at start-up through effects_register (effects.h), after
- * the table; written before any thread starts, read-only afterwards. */
+_Static_assert(NP(registry) == EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");
+/* The EFFECTS_P_* constants of the built-in effects' parameters (effects.h):
+ * tail_rotor's then ground_reflection's follow the core, nothing between. */
+_Static_assert(EFFECTS_TAIL_ROTOR + 1 == EFFECTS_GROUND_REFLECTION && EFFECTS_GROUND_REFLECTION + 1 == EFFECTS_NBUILTIN,
+               "tail_rotor and ground_reflection are the last built-in effects");
+_Static_assert(NP(tail_params) == 3 && EFFECTS_P_TAIL_THRUST + 3 == EFFECTS_P_GROUND_HEIGHT &&
+                   NP(ground_params) == 1 && EFFECTS_P_GROUND_HEIGHT + 1 == EFFECTS_NBUILTIN_PARAMS,
+               "EFFECTS_P_TAIL_* / EFFECTS_P_GROUND_HEIGHT must match the parameter tables");
+_Static_assert(EFFECTS_NBUILTIN_PARAMS <= EFFECTS_MAX_PARAMS, "EFFECTS_MAX_PARAMS");
+
+/* Effects registered through effects_register (effects.h), after the table.
+ * Writers hold reg_lock; an entry is stored before the count that publishes
+ * it (release), readers load the count (acquire): lock-free reads of a
+ * consistent prefix. live counts the engine workspaces (under reg_lock):
+ * registration is refused while any exists, so a workspace's view of the
+ * registry (its hook states, the parameter count it reads) never changes. */
 static const effects_effect *registered[EFFECTS_MAX_REGISTERED];
-static int nregistered;
+static atomic_int nregistered;
+static pthread_mutex_t reg_lock = PTHREAD_MUTEX_INITIALIZER;
+static long live;
+
+void effects_workspace_acquire(void)
+{
+    pthread_mutex_lock(&reg_lock);
+    live++;
+    pthread_mutex_unlock(&reg_lock);
+}
+
+void effects_workspace_release(void)
+{
+    pthread_mutex_lock(&reg_lock);
+    live--;
+    pthread_mutex_unlock(&reg_lock);
+}
+
+static int nreg(void) { return atomic_load_explicit(&nregistered, memory_order_acquire); }
 
 int effects_register(const effects_effect *e)
 {
-    if (!e || !e->name || effects_find(e->name) >= 0 || nregistered >= EFFECTS_MAX_REGISTERED ||
-        e->nparams < 0 || (e->nparams > 0 && !e->params))
-        return -1;
-    registered[nregistered++] = e;
-    return NP(registry) + nregistered - 1;
+    if (!e || !e->name || !e->name[0] || e->nparams < 0 || (e->nparams > 0 && !e->params)) return ENGINE_EINVAL;
+    for (int i = 0; i < e->nparams; i++)
+        if (!e->params[i].name) return ENGINE_EINVAL;
+    pthread_mutex_lock(&reg_lock);
+    int rc, k = nreg();
+    if (live > 0)
+        rc = ENGINE_ESTATE;
+    else if (effects_find(e->name) >= 0 || e->requires >= NP(registry) + k || e->requires < -1)
+        rc = ENGINE_EINVAL;
+    else if (k >= EFFECTS_MAX_REGISTERED || effects_param_count() + e->nparams > EFFECTS_MAX_PARAMS)
+        rc = ENGINE_ELIMIT;
+    else {
+        registered[k] = e;
+        atomic_store_explicit(&nregistered, k + 1, memory_order_release);
+        rc = NP(registry) + k;
+    }
+    pthread_mutex_unlock(&reg_lock);
+    return rc;
 }
 
-int effects_count(void) { return NP(registry) + nregistered; }
+int effects_count(void) { return NP(registry) + nreg(); }
 
 const effects_effect *effects_get(int i)
 {
@@ -155,6 +203,14 @@ int effects_param_index(const char *name)
     for (int i = 0; i < n; i++)
         if (strcmp(locate(i, NULL)->name, name) == 0) return i;
     return -1;
+}
+
+int effects_param_first(int e)
+{
+    if (e < 0 || e >= effects_count()) return -1;
+    int k = EFFECTS_NCORE;
+    for (int i = 0; i < e; i++) k += effects_get(i)->nparams;
+    return k;
 }
 
 int effects_param_owner(int i)

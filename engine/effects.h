@@ -2,7 +2,8 @@
  * effects.h — the one registry of physical effects and their parameters.
  *
  * Read by /effects, identification, diagnostics and the engine itself. The
- * registry is a const table: no state, thread-safe. The full parameter vector
+ * built-in effects are a const table; effects_register() (below) appends in a
+ * setup phase only. Reading is thread-safe. The full parameter vector
  * of a model is the concatenation of the core dependent parameters of eq. 2.42
  * (A B C D rr r0 Cv gamma0 gamma1c gamma1s T0 T1c T1s ... D0 D1c D1s ...) and
  * every effect's own parameters, named "effect.param".
@@ -12,11 +13,16 @@
  * Adding an effect: write engine/effects/<name>.c defining its parameter
  * table and (if it adds loads) a const effects_hooks, then add one line to
  * the registry table in engine/effects.c. Parameter indices follow: the core
- * parameters first, then each effect's parameters in registry order.
+ * parameters first, then each effect's parameters in registry order; the
+ * built-in ones are the compile-time constants EFFECTS_P_* below (checked
+ * against the table by effects.c), so the engine never looks a name up.
  * Alternatively a program (a test, a plug-in build) may hand a descriptor of
- * its own to effects_register() once at start-up, before any workspace,
- * parameter vector or thread exists: it joins the registry after the table
- * (README.md, "Adding a physical effect").
+ * its own to effects_register() in a setup phase: while no engine workspace
+ * exists (refused with ENGINE_ESTATE otherwise) and before any parameter
+ * vector it will pass is sized; it joins the registry after the table
+ * (README.md, "Adding a physical effect"). Registration takes a lock and
+ * publishes the new entry atomically, so concurrent readers see the registry
+ * before or after it, never half of it.
  */
 #ifndef FRAME_EFFECTS_H
 #define FRAME_EFFECTS_H
@@ -45,6 +51,8 @@ typedef struct {
     double alpha_tpp_rad;            /* tip-path-plane angle of attack used */
     const double *params;            /* [effects_param_count()] */
     const unsigned char *effects;    /* [effects_count()] switches */
+    int param0;                      /* index of the hook's effect's first parameter in params
+                                        (effects_param_first), set per hook */
 } effects_context;
 
 /* Section loads a hook adds to the blades (engine-owned buffer, zeroed
@@ -57,9 +65,11 @@ typedef struct {
 } effects_loads;
 
 typedef struct {
-    /* Per-workspace state, allocated by engine_workspace_alloc (NULL = failure). */
-    void *(*alloc)(int blades, int nsections, const double *r, const double *chord,
-                   int nazimuth, int wake_revolutions);
+    /* Per-workspace state, allocated by engine_workspace_alloc into *state:
+     * an engine_status; on failure err[n] filled (an allocation failure's
+     * message starts with "out of memory", engine.h). */
+    int (*alloc)(void **state, int blades, int nsections, const double *r, const double *chord,
+                 int nazimuth, int wake_revolutions, char *err, size_t n);
     void (*free)(void *state);
     /* Add this effect's loads; 0 on success, negative with err[n] filled. Allocation-free. */
     int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads,
@@ -93,19 +103,40 @@ enum {
     EFFECTS_P_D0 = EFFECTS_P_T0 + 1 + 2 * EFFECTS_HARMONICS, /* D0, then D1c D1s ... */
     EFFECTS_NCORE = EFFECTS_P_D0 + 1 + 2 * EFFECTS_HARMONICS
 };
+/* Indices of the built-in effects' own parameters: they follow the core
+ * parameters (tail_rotor and ground_reflection are the only built-in effects
+ * with parameters, the last two of the table). Registered effects' parameters
+ * follow from EFFECTS_NBUILTIN_PARAMS. */
+enum {
+    EFFECTS_P_TAIL_THRUST = EFFECTS_NCORE, /* tail_rotor.thrust_ratio */
+    EFFECTS_P_TAIL_DRAG,                   /* tail_rotor.drag_ratio */
+    EFFECTS_P_TAIL_PHASE,                  /* tail_rotor.phase_deg */
+    EFFECTS_P_GROUND_HEIGHT,               /* ground_reflection.height_m */
+    EFFECTS_NBUILTIN_PARAMS
+};
+/* Size limit of the full parameter vector (built-in and registered). */
+#define EFFECTS_MAX_PARAMS 256
 #define EFFECTS_P_TNC(n) (EFFECTS_P_T0 + 2 * (n) - 1)
 #define EFFECTS_P_TNS(n) (EFFECTS_P_T0 + 2 * (n))
 #define EFFECTS_P_DNC(n) (EFFECTS_P_D0 + 2 * (n) - 1)
 #define EFFECTS_P_DNS(n) (EFFECTS_P_D0 + 2 * (n))
 
 /* Registers an effect defined outside the table (static storage, owned by
- * the caller for the life of the process). Call only at start-up, before any
- * thread reads the registry and before any parameter vector is sized: the
- * parameter count grows by e->nparams. Returns the new effect's index, or -1
- * (NULL, duplicate name, bad parameter table, or EFFECTS_MAX_REGISTERED
- * reached). */
+ * the caller for the life of the process). Only in a setup phase: while no
+ * engine workspace exists, and before any parameter vector the caller will
+ * pass is sized (the parameter count grows by e->nparams). Returns the new
+ * effect's index (>= 0), or a negative engine_status (engine.h):
+ * ENGINE_EINVAL (NULL, no name, duplicate name, bad parameter table or
+ * `requires`), ENGINE_ELIMIT (EFFECTS_MAX_REGISTERED effects or
+ * EFFECTS_MAX_PARAMS parameters reached), ENGINE_ESTATE (a workspace exists).
+ * Thread-safe. */
 #define EFFECTS_MAX_REGISTERED 8
 int effects_register(const effects_effect *e);
+
+/* Engine-internal: engine_workspace_alloc / _free count the live workspaces
+ * (effects_register refuses while there are any). */
+void effects_workspace_acquire(void);
+void effects_workspace_release(void);
 
 int effects_count(void);
 const effects_effect *effects_get(int i);
@@ -116,6 +147,8 @@ const effects_param *effects_param_get(int i);
 int effects_param_index(const char *name);     /* index or -1 */
 /* The effect that owns parameter i (-1 for the core parameters of eq. 2.42). */
 int effects_param_owner(int i);
+/* Index of effect e's first parameter in the full vector, or -1 (e invalid). */
+int effects_param_first(int e);
 
 /* Fill params[effects_param_count()] with defaults, effects[effects_count()]
  * with the default switches. */

@@ -78,6 +78,8 @@
 #define GEO_MAX_BYTES (64u << 20)  /* budget of the condition-level geometry cache */
 
 struct engine_workspace {
+    int acquired;                     /* counted by effects_workspace_acquire */
+    int neffects, nparams;            /* the registry's counts at allocation (fixed while it lives) */
     int blades, N, np;
     double R;
     int chordwise;
@@ -143,12 +145,6 @@ struct engine_workspace {
     metrics_workspace *mws;
 };
 
-static int fail(char *err, size_t n, const char *msg)
-{
-    if (err && n) snprintf(err, n, "%s", msg);
-    return -1;
-}
-
 const char *engine_status_text(int status)
 {
     switch (status) {
@@ -171,6 +167,11 @@ int engine_error(char *err, size_t n, int status, const char *fmt, ...)
     return status;
 }
 
+int engine_error_is_enomem(const char *err)
+{
+    return err && strncmp(err, ENGINE_ENOMEM_TEXT, sizeof ENGINE_ENOMEM_TEXT - 1) == 0;
+}
+
 const char *engine_component_name(int comp)
 {
     static const char *const names[ENGINE_NCOMP] = {"thickness", "loading", "bvi", "tail_rotor",
@@ -182,7 +183,7 @@ const char *engine_component_name(int comp)
 
 #define CHECK(cond, msg) \
     do { \
-        if (!(cond)) return fail(err, n, msg); \
+        if (!(cond)) return engine_error(err, n, ENGINE_EINVAL, "%s", msg); \
     } while (0)
 
 static int finite_pos(double x) { return isfinite(x) && x > 0.0; }
@@ -236,13 +237,13 @@ int engine_rotor_validate(const engine_rotor *r, char *err, size_t n)
     CHECK(isfinite(r->cd0) && r->cd0 >= 0.0, "rotor.cd0 must be non-negative");
     CHECK(r->nsections >= 0, "rotor.sections must not be negative in count");
     if (r->nsections > 0) {
-        if (validate_sections(r, err, n)) return -1;
+        if (validate_sections(r, err, n)) return ENGINE_EINVAL;
     } else {
         CHECK(finite_pos(r->chord_m) && r->chord_m < r->radius_m, "rotor.chord_m must be positive and below radius_m");
         CHECK(finite_pos(r->thickness_ratio) && r->thickness_ratio < 0.5, "rotor.thickness_ratio must be in (0, 0.5)");
         CHECK(isfinite(r->twist_deg) && fabs(r->twist_deg) < 90.0, "rotor.twist_deg must be finite, |twist| < 90");
     }
-    if (r->tail.present && validate_tail(&r->tail, err, n)) return -1;
+    if (r->tail.present && validate_tail(&r->tail, err, n)) return ENGINE_EINVAL;
     return 0;
 }
 
@@ -292,7 +293,7 @@ static int build_blade(blade_geometry *gout, const engine_rotor *r, int ns, int 
                                    r->twist_deg * M_PI / 180.0);
     int m = r->nsections, bad = 0;
     double *a = xcalloc((size_t)m * 5, sizeof *a, &bad);
-    if (bad) return -1;
+    if (bad) return ENGINE_ENOMEM;
     for (int i = 0; i < m; i++) {
         double c = r->sec_chord_m[i] / R;
         a[i] = r->sec_r_m[i] / R;
@@ -362,16 +363,17 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     return 0;
 }
 
-static int alloc_hooks(engine_workspace *ws, int wake_revs)
+static int alloc_hooks(engine_workspace *ws, int wake_revs, char *err, size_t n)
 {
-    int ne = effects_count(), bad = 0;
-    ws->hook_state = xcalloc((size_t)ne, sizeof *ws->hook_state, &bad);
-    if (bad) return -1;
-    for (int e = 0; e < ne; e++) {
+    int bad = 0;
+    ws->hook_state = xcalloc((size_t)ws->neffects, sizeof *ws->hook_state, &bad);
+    if (bad) return engine_error(err, n, ENGINE_ENOMEM, "out of memory (metrics or effect state)");
+    for (int e = 0; e < ws->neffects; e++) {
         const effects_hooks *h = effects_get(e)->hooks;
         if (!h || !h->alloc) continue;
-        ws->hook_state[e] = h->alloc(ws->blades, ws->main.ns, ws->main.r, ws->main.chord, ws->np, wake_revs);
-        if (!ws->hook_state[e]) return -1;
+        int rc = h->alloc(&ws->hook_state[e], ws->blades, ws->main.ns, ws->main.r, ws->main.chord, ws->np, wake_revs,
+                          err, n);
+        if (rc) return rc;
     }
     return 0;
 }
@@ -437,7 +439,7 @@ static int alloc_arrays(engine_workspace *ws)
         for (int s = 0; s < 2; s++) ws->basis_cache[s] = xcalloc((size_t)NB * nobs * N, sizeof(double), &bad);
         ws->basis_out = xcalloc((size_t)NB * nobs * N, sizeof(double), &bad);
     }
-    return bad ? -1 : 0;
+    return bad ? ENGINE_ENOMEM : 0;
 }
 
 static void fill_grids(engine_workspace *ws)
@@ -470,9 +472,14 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     if (opt) o = *opt;
     engine_workspace *ws = calloc(1, sizeof *ws);
     if (!ws) {
-        fail(err, n, "out of memory");
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory");
         return NULL;
     }
+    /* From here no effect can be registered until the free: the counts stay. */
+    effects_workspace_acquire();
+    ws->acquired = 1;
+    ws->neffects = effects_count();
+    ws->nparams = effects_param_count();
     ws->blades = rotor->blades;
     ws->R = rotor->radius_m;
     ws->N = o.samples ? o.samples : DEF_SAMPLES;
@@ -501,7 +508,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     }
     if (bad || alloc_arrays(ws)) {
         engine_workspace_free(ws);
-        fail(err, n, "out of memory");
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory");
         return NULL;
     }
     fill_grids(ws);
@@ -513,9 +520,13 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     if (ws->has_loads) map_loads(ws, o.loads, ws->R);
     ws->mws = metrics_alloc(ws->N);
     if (ws->chordwise && ws->Nth < ws->N) ws->up = metrics_upsampler_alloc(ws->Nth, ws->N);
-    if (!ws->mws || (ws->chordwise && ws->Nth < ws->N && !ws->up) || alloc_hooks(ws, o.wake_revolutions ? o.wake_revolutions : DEF_WAKE_REVS)) {
+    if (!ws->mws || (ws->chordwise && ws->Nth < ws->N && !ws->up)) {
         engine_workspace_free(ws);
-        fail(err, n, "out of memory (metrics or effect state)");
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (metrics or effect state)");
+        return NULL;
+    }
+    if (alloc_hooks(ws, o.wake_revolutions ? o.wake_revolutions : DEF_WAKE_REVS, err, n)) {
+        engine_workspace_free(ws); /* the hook's message */
         return NULL;
     }
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
@@ -524,7 +535,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         ws->vtx = calloc((size_t)5 * ws->blades * ws->vtx_nodes, sizeof(double));
         if (!ws->vtx) {
             engine_workspace_free(ws);
-            fail(err, n, "out of memory (tip vortex)");
+            engine_error(err, n, ENGINE_ENOMEM, "out of memory (tip vortex)");
             return NULL;
         }
     }
@@ -535,7 +546,7 @@ void engine_workspace_free(engine_workspace *ws)
 {
     if (!ws) return;
     if (ws->hook_state) {
-        for (int e = 0; e < effects_count(); e++) {
+        for (int e = 0; e < ws->neffects; e++) {
             const effects_hooks *h = effects_get(e)->hooks;
             if (h && h->free && ws->hook_state[e]) h->free(ws->hook_state[e]);
         }
@@ -559,6 +570,7 @@ void engine_workspace_free(engine_workspace *ws)
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
+    if (ws->acquired) effects_workspace_release();
     free(ws);
 }
 
@@ -837,15 +849,17 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
                      char *err, size_t n)
 {
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
-    effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects};
+    effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
     effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift};
     int zeroed = 0;
-    for (int e = 0; e < effects_count(); e++) {
+    for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
         const effects_hooks *h = effects_get(e)->hooks;
         if (!h || !h->add_loads || !effects[e]) continue;
         if (!zeroed) memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
         zeroed = 1;
-        if (h->add_loads(ws->hook_state[e], &ctx, &el, err, n)) return -1;
+        ctx.param0 = p0;
+        int rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
+        if (rc) return rc;
     }
     x->bvi_loads = zeroed;
     if (zeroed) prepare_dlift(ws);
@@ -930,9 +944,8 @@ static void combine_basis(const engine_workspace *ws, const eval_ctx *x, int set
 static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *out)
 {
     const double *P = x->params;
-    const int it = effects_param_index("tail_rotor.thrust_ratio");
     const double *pos = (set ? ws->img : ws->obs) + 3 * i;
-    double thrust = P[it], drag = P[it + 1], phase = P[it + 2] * M_PI / 180.0;
+    double thrust = P[EFFECTS_P_TAIL_THRUST], drag = P[EFFECTS_P_TAIL_DRAG], phase = P[EFFECTS_P_TAIL_PHASE] * M_PI / 180.0;
     double *tc = ws->tail_cache[set] + (size_t)i * ws->N;
     if (ws->tail_ok[set]) {
         for (int k = 0; k < ws->N; k++) out[k] += tc[k];
@@ -940,7 +953,7 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     }
     memset(tc, 0, sizeof(double) * ws->N);
     fwh_frame f;
-    if (tail_frame(&ws->tail, ws->R, phase, &f)) return -1;
+    if (tail_frame(&ws->tail, ws->R, phase, &f)) return ENGINE_EINVAL;
     const blade_geometry *g = &ws->tailg;
     /* tail thrust per blade in rho (Omega R)^2 R^2 of the main rotor */
     double fb = thrust * M_PI * x->ct / ws->tail_blades;
@@ -959,8 +972,11 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
 
 static int tail_key_same(const engine_workspace *ws, const eval_ctx *x, int set)
 {
-    const int it = effects_param_index("tail_rotor.thrust_ratio");
-    return ws->tail_ok[set] && memcmp(ws->tail_key[set], x->params + it, sizeof ws->tail_key[set]) == 0;
+    _Static_assert(sizeof ws->tail_key[set] == 3 * sizeof(double) && EFFECTS_P_TAIL_DRAG == EFFECTS_P_TAIL_THRUST + 1 &&
+                       EFFECTS_P_TAIL_PHASE == EFFECTS_P_TAIL_THRUST + 2,
+                   "the tail key is the tail's three parameters");
+    return ws->tail_ok[set] &&
+           memcmp(ws->tail_key[set], x->params + EFFECTS_P_TAIL_THRUST, sizeof ws->tail_key[set]) == 0;
 }
 
 static void remove_mean(double *p, int n, double scale)
@@ -975,24 +991,22 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
                    const unsigned char **effects, double *pbuf, unsigned char *ebuf, eval_ctx *x, char *err,
                    size_t n)
 {
-    if (engine_condition_validate(cond, err, n)) return -1;
+    if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;
     if (!*params || !*effects) {
         effects_defaults(pbuf, ebuf);
         if (!*params) *params = pbuf;
         if (!*effects) *effects = ebuf;
     }
-    for (int i = 0; i < effects_param_count(); i++)
-        if (!isfinite((*params)[i])) {
-            snprintf(err, n, "params.%s must be finite", effects_param_get(i)->name);
-            return -1;
-        }
+    for (int i = 0; i < ws->nparams; i++)
+        if (!isfinite((*params)[i]))
+            return engine_error(err, n, ENGINE_EINVAL, "params.%s must be finite", effects_param_get(i)->name);
     setup_ctx(ws, cond, *params, *effects, x);
     if (x->on[EFFECTS_TAIL_ROTOR] && !ws->has_tail)
-        return fail(err, n, "effect tail_rotor needs rotor.tail_rotor geometry");
+        return engine_error(err, n, ENGINE_EINVAL, "effect tail_rotor needs rotor.tail_rotor geometry");
     check_key(ws, x, cond);
     if (x->on[EFFECTS_GROUND_REFLECTION]) {
-        double h = (*params)[effects_param_index("ground_reflection.height_m")] / ws->R;
-        if (!(h > 0.0)) return fail(err, n, "params.ground_reflection.height_m must be positive");
+        double h = (*params)[EFFECTS_P_GROUND_HEIGHT] / ws->R;
+        if (!(h > 0.0)) return engine_error(err, n, ENGINE_EINVAL, "params.ground_reflection.height_m must be positive");
         if (h != ws->img_h) {
             ws->img_h = h;
             ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
@@ -1024,7 +1038,7 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     *geo_filled = main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL,
                                 x->on[EFFECTS_LOADING] ? ld : NULL, x->on[EFFECTS_BVI] ? bv : NULL, use_basis);
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
-    if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return -1;
+    if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return ENGINE_EINVAL;
     if (set) {
         double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
         for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
@@ -1032,7 +1046,7 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     return 0;
 }
 
-#define MAXP 256
+#define MAXP EFFECTS_MAX_PARAMS
 
 /* Blade 1's total normal load as C_n M^2 = 2 M_H^2 l / c (l the force per
  * span in rho (Omega R)^2 R, c the chord in R) on the source azimuth grid. */
@@ -1056,9 +1070,10 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
     eval_ctx x;
-    if (!ws || !out) return fail(err, n, "workspace and result are required");
-    if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
-    if (run_hooks(ws, cond, &x, effects, err, n)) return -1;
+    if (!ws || !out) return engine_error(err, n, ENGINE_EINVAL, "workspace and result are required");
+    int rc = prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n);
+    if (!rc) rc = run_hooks(ws, cond, &x, effects, err, n);
+    if (rc) return rc;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
     for (int set = 0; set < nsets; set++) {
@@ -1071,14 +1086,14 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
         for (int i = 0; i < nobs; i++) {
             int f = 0;
             if (observer_components(ws, &x, set, i, use_basis, &f))
-                return fail(err, n, "rotor.tail_rotor.axis must be a direction");
+                return engine_error(err, n, ENGINE_EINVAL, "rotor.tail_rotor.axis must be a direction");
             filled &= f;
         }
         if (x.on[EFFECTS_THICKNESS]) ws->th_ok[set] = 1;
         if (x.on[EFFECTS_LOADING] && use_basis) ws->basis_ok[set] = 1;
         if (ws->has_geo && filled) ws->geo_ok[set] = 1;
         if (x.on[EFFECTS_TAIL_ROTOR]) {
-            memcpy(ws->tail_key[set], x.params + effects_param_index("tail_rotor.thrust_ratio"), sizeof ws->tail_key[set]);
+            memcpy(ws->tail_key[set], x.params + EFFECTS_P_TAIL_THRUST, sizeof ws->tail_key[set]);
             ws->tail_ok[set] = 1;
         }
     }
@@ -1114,10 +1129,13 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
     eval_ctx x;
-    if (!ws || !basis || !nbasis) return fail(err, n, "workspace, basis and nbasis are required");
-    if (ws->has_loads) return fail(err, n, "loading basis: prescribed loads replace the loading model");
-    if (!ws->has_basis) return fail(err, n, "loading basis: too many observers x samples for the basis cache");
-    if (prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n)) return -1;
+    if (!ws || !basis || !nbasis) return engine_error(err, n, ENGINE_EINVAL, "workspace, basis and nbasis are required");
+    if (ws->has_loads)
+        return engine_error(err, n, ENGINE_ESTATE, "loading basis: prescribed loads replace the loading model");
+    if (!ws->has_basis)
+        return engine_error(err, n, ENGINE_ELIMIT, "loading basis: too many observers x samples for the basis cache");
+    int rc = prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n);
+    if (rc) return rc;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     if (ws->bout_ok && ws->bout_nsets == nsets && ws->bout_scale == x.scale_p) {
         *basis = ws->basis_out; /* unchanged since the last call (same condition and image) */
@@ -1148,9 +1166,9 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
 
 int engine_metrics_compute_blades(const double *p, int samples, double period_s, int blades, engine_metrics *m)
 {
-    if (!p || !m || samples < 2 || blades < 1 || !(period_s > 0.0)) return -1;
+    if (!p || !m || samples < 2 || blades < 1 || !(period_s > 0.0)) return ENGINE_EINVAL;
     metrics_workspace *w = metrics_alloc(samples);
-    if (!w) return -1;
+    if (!w) return ENGINE_ENOMEM;
     int rc = metrics_compute(w, p, period_s, blades, m, NULL, NULL);
     metrics_free(w);
     return rc;
@@ -1164,9 +1182,9 @@ int engine_metrics_compute(const double *p, int samples, double period_s, engine
 int engine_harmonics(const double *p, int samples, double *amp, double *phase)
 {
     engine_metrics m;
-    if (!p || samples < 2) return -1;
+    if (!p || samples < 2) return ENGINE_EINVAL;
     metrics_workspace *w = metrics_alloc(samples);
-    if (!w) return -1;
+    if (!w) return ENGINE_ENOMEM;
     int rc = metrics_compute(w, p, 1.0, 1, &m, amp, phase);
     metrics_free(w);
     return rc;
@@ -1177,8 +1195,9 @@ int engine_harmonics(const double *p, int samples, double *amp, double *phase)
 int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,
                          const double **cn_m2, char *err, size_t n)
 {
-    if (!ws || !nsec || !nazi || !r_over_R || !cn_m2) return fail(err, n, "section loads: missing argument");
-    if (!ws->loads_ok) return fail(err, n, "section loads: no evaluation on this workspace yet");
+    if (!ws || !nsec || !nazi || !r_over_R || !cn_m2)
+        return engine_error(err, n, ENGINE_EINVAL, "section loads: missing argument");
+    if (!ws->loads_ok) return engine_error(err, n, ENGINE_ESTATE, "section loads: no evaluation on this workspace yet");
     *nsec = ws->main.ns;
     *nazi = ws->np;
     *r_over_R = ws->main.r;
@@ -1192,32 +1211,32 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
 {
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
-    if (!ws || !cond || !npoints) return fail(err, n, "tip vortex: workspace, condition and npoints are required");
+    if (!ws || !cond || !npoints)
+        return engine_error(err, n, ENGINE_EINVAL, "tip vortex: workspace, condition and npoints are required");
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state ? ws->hook_state[EFFECTS_BVI] : NULL);
-    if (!bw || !ws->vtx) return fail(err, n, "tip vortex: the workspace has no wake model");
-    if (blade < 0 || blade >= ws->blades) return fail(err, n, "tip vortex: blade must be 0..blades-1");
+    if (!bw || !ws->vtx) return engine_error(err, n, ENGINE_ESTATE, "tip vortex: the workspace has no wake model");
+    if (blade < 0 || blade >= ws->blades) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: blade must be 0..blades-1");
     if (max_points < 0 || (max_points > 0 && (!x_m || !y_m || !z_m || !core_m || !age_deg)))
-        return fail(err, n, "tip vortex: output arrays are required for max_points > 0");
-    if (engine_condition_validate(cond, err, n)) return -1;
+        return engine_error(err, n, ENGINE_EINVAL, "tip vortex: output arrays are required for max_points > 0");
+    if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;
     if (!params || !effects) {
         effects_defaults(pbuf, ebuf);
         if (!params) params = pbuf;
         if (!effects) effects = ebuf;
     }
-    for (int i = 0; i < effects_param_count(); i++)
-        if (!isfinite(params[i])) {
-            snprintf(err, n, "params.%s must be finite", effects_param_get(i)->name);
-            return -1;
-        }
+    for (int i = 0; i < ws->nparams; i++)
+        if (!isfinite(params[i]))
+            return engine_error(err, n, ENGINE_EINVAL, "params.%s must be finite", effects_param_get(i)->name);
     const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
     *npoints = nodes;
     if (max_points == 0) return 0;
     effects_context ctx = {cond->mu, cond->mach_hover, cond->ct, cond->lambda,
-                           engine_alpha_tpp_deg(cond) * M_PI / 180.0, params, effects};
+                           engine_alpha_tpp_deg(cond) * M_PI / 180.0, params, effects, 0};
     bvi_input in;
     bvi_effect_input(&ctx, &in);
     double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;
-    if (bvi_tip_vortex(bw, &in, 0.0, vx, vy, vz, vr, va, err, n)) return -1;
+    int rc = bvi_tip_vortex(bw, &in, 0.0, vx, vy, vz, vr, va, err, n);
+    if (rc) return rc;
     const int m = max_points < nodes ? max_points : nodes;
     const double R = ws->R;
     for (int k = 0; k < m; k++) {

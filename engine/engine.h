@@ -2,8 +2,12 @@
  * engine.h — the public face of the FRAME rotor harmonic noise engine.
  *
  * Pure numerics: this module includes libc, libm, GSL and FFTW only; it never
- * touches SQLite, jansson, libmicrohttpd or files. Re-entrant, no global
- * mutable state (the effect registry is a const table).
+ * touches SQLite, jansson, libmicrohttpd or files. Re-entrant. The one piece
+ * of global state is the effect registry (effects.h): the built-in effects are
+ * a const table; a program may append effects with effects_register() only
+ * while no workspace exists (a setup phase; refused with ENGINE_ESTATE
+ * otherwise, under a lock), so a workspace's view of the registry never
+ * changes during its life.
  *
  * Units: SI at this interface (metres, seconds, pascals, kg/m^3, m/s,
  * degrees only where a field name says _deg). Inside, the engine works
@@ -25,7 +29,12 @@
  * Errors: functions return ENGINE_OK (0) on success and a negative
  * engine_status on failure, writing a one-line message naming the offending
  * field into err[n]. Callers map the status once (api/: ENGINE_ENOMEM is
- * 503, the others 422).
+ * 503, the others 422). Bad input is ENGINE_EINVAL (-1, the value every
+ * module returned before the codes). A function that returns a pointer
+ * (engine_workspace_alloc, estimate_fit, bvi_alloc, ...) returns NULL on
+ * failure with the message; the message of an allocation failure, and only
+ * that, begins with ENGINE_ENOMEM_TEXT ("out of memory"):
+ * engine_error_is_enomem(err) tells it (so err must be given, n >= 14).
  */
 #ifndef FRAME_ENGINE_H
 #define FRAME_ENGINE_H
@@ -52,6 +61,10 @@ const char *engine_status_text(int status);
 /* Writes the printf-style message into err[n] (when err) and returns status:
  * the one error helper of the engine's modules. */
 int engine_error(char *err, size_t n, int status, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+/* The first words of every allocation-failure message (see Errors above). */
+#define ENGINE_ENOMEM_TEXT "out of memory"
+/* 1 when err (written by a failing engine function) reports an allocation failure. */
+int engine_error_is_enomem(const char *err);
 
 #define ENGINE_MAX_BLADES 12
 #define ENGINE_MAX_SECTIONS 256
@@ -146,6 +159,9 @@ typedef struct {
 
 typedef struct engine_workspace engine_workspace;
 
+/* NULL on failure: invalid rotor, observers or options (message names the
+ * field), or out of memory (engine_error_is_enomem(err)). Counts as a live
+ * workspace for effects_register until engine_workspace_free. */
 engine_workspace *engine_workspace_alloc(const engine_rotor *rotor,
                                          const engine_observer *obs, int nobs,
                                          const engine_options *opt,
@@ -153,8 +169,9 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor,
 void engine_workspace_free(engine_workspace *ws);
 
 /* params: the full parameter vector of the registry (effects.h), indexed by
- * effects_param_index(); effects: one flag per registry effect (effects.h),
- * nonzero = on. Allocates nothing. */
+ * the EFFECTS_P_* constants or effects_param_index(); effects: one flag per
+ * registry effect (effects.h), nonzero = on; either NULL = defaults. Allocates
+ * nothing. ENGINE_EINVAL for a bad condition, parameter or effect set. */
 int engine_evaluate(engine_workspace *ws, const engine_condition *cond,
                     const double *params, const unsigned char *effects,
                     engine_result *out, char *err, size_t n);
@@ -181,7 +198,7 @@ int engine_harmonics(const double *p, int samples, double *amp, double *phase);
  * when ground_reflection is on. Points into the workspace (valid until the
  * next call on it); cached per condition. Allocation-free. Fails when
  * prescribed loads replace the loading model or the basis would exceed
- * ENGINE_BASIS_MAX_BYTES (too many observers x samples). */
+ * ENGINE_BASIS_MAX_BYTES (too many observers x samples: ENGINE_ELIMIT). */
 #define ENGINE_BASIS_MAX_BYTES (96u << 20)
 int engine_loading_basis(engine_workspace *ws, const engine_condition *cond,
                          const double *params, const unsigned char *effects,
@@ -195,7 +212,8 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond,
  * airloads), at the load strips r_over_R[nsec] (increasing) and the blade
  * azimuths psi_j = 360 j / nazi deg, j < nazi: cn_m2[j * nsec + i]. The
  * arrays point into the workspace and live until the next engine_evaluate
- * or free. Fails before the first successful evaluation. Allocation-free. */
+ * or free. Fails with ENGINE_ESTATE before the first successful evaluation.
+ * Allocation-free. */
 int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,
                          const double **cn_m2 /* [nazi][nsec] blade 1, total normal load incl. BVI as C_n M^2 */,
                          char *err, size_t n);

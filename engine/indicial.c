@@ -1,5 +1,6 @@
 /* indicial.c — Leishman-Beddoes indicial response (see indicial.h). */
 #include "engine/indicial.h"
+#include "engine/engine.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -35,11 +36,11 @@ int indicial_response(int n, const double *alpha, int stride, const double *ds,
                       double beta2, int periodic, double *alpha_e)
 {
     if (n < 1 || stride < 1 || !alpha || !ds || !alpha_e || !(beta2 > 0.0 && beta2 <= 1.0))
-        return -1;
+        return ENGINE_EINVAL;
     double stot = 0.0;
     for (int j = 0; j < n; j++) {
         if (!(ds[j] >= 0.0) || !isfinite(ds[j]))
-            return -1;
+            return ENGINE_EINVAL;
         if (j > 0 || periodic)
             stot += ds[j];
     }

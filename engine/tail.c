@@ -15,7 +15,7 @@ static void cross(const double *a, const double *b, double *c)
 static int unit(double *a)
 {
     double n = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    if (!(n > 1e-12) || !isfinite(n)) return -1;
+    if (!(n > 1e-12) || !isfinite(n)) return ENGINE_EINVAL;
     for (int k = 0; k < 3; k++) a[k] /= n;
     return 0;
 }
@@ -23,10 +23,10 @@ static int unit(double *a)
 int tail_frame(const engine_tail_rotor *t, double R, double phase, fwh_frame *f)
 {
     double e3[3] = {t->axis[0], t->axis[1], t->axis[2]}, e1[3], e2[3];
-    if (unit(e3)) return -1;
+    if (unit(e3)) return ENGINE_EINVAL;
     const double z[3] = {0, 0, 1}, x[3] = {1, 0, 0};
     cross(fabs(e3[2]) < 0.9 ? z : x, e3, e1);
-    if (unit(e1)) return -1;
+    if (unit(e1)) return ENGINE_EINVAL;
     cross(e3, e1, e2);
     double c = cos(phase), s = sin(phase);
     for (int k = 0; k < 3; k++) {

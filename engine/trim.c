@@ -1,15 +1,9 @@
 /* trim.c — longitudinal trim and momentum inflow (see trim.h). */
 #include "engine/trim.h"
+#include "engine/engine.h"
 
 #include <math.h>
 #include <stdio.h>
-
-static int fail(char *err, size_t n, const char *msg, double v)
-{
-    if (err && n)
-        snprintf(err, n, "%s (got %g)", msg, v);
-    return -1;
-}
 
 /* f(lambda) = lambda + v - C_T / (2 sqrt(lambda^2 + mu^2)) and f'. */
 static double inflow_f(double l, double mu, double v, double ct, double *df)
@@ -52,14 +46,14 @@ int trim_momentum_inflow(double mu, double v, double ct, double guess,
                          double *lambda, char *err, size_t n)
 {
     if (!(mu >= 0.0 && mu < 10.0))
-        return fail(err, n, "mu must lie in [0, 10)", mu);
+        return engine_error(err, n, ENGINE_EINVAL, "mu must lie in [0, 10) (got %g)", mu);
     if (!(ct > 0.0 && ct < 1.0))
-        return fail(err, n, "ct must lie in (0, 1)", ct);
+        return engine_error(err, n, ENGINE_EINVAL, "ct must lie in (0, 1) (got %g)", ct);
     if (!isfinite(v) || fabs(v) > 100.0)
-        return fail(err, n, "inflow: free-stream normal component out of range", v);
+        return engine_error(err, n, ENGINE_EINVAL, "inflow: free-stream normal component out of range (got %g)", v);
     double a, b;
     if (inflow_bracket(mu, v, ct, &a, &b) != 0)
-        return fail(err, n, "inflow: no root bracketed", v);
+        return engine_error(err, n, ENGINE_ENOCONV, "inflow: no root bracketed (got %g)", v);
     double x = (isfinite(guess) && guess > a && guess < b) ? guess : 0.5 * (a + b);
     for (int it = 0; it < 200; it++) {
         double df, f = inflow_f(x, mu, v, ct, &df);
@@ -84,7 +78,7 @@ int trim_inflow_ratio(double mu, double ct, double alpha_tpp, double guess,
                       double *lambda, char *err, size_t n)
 {
     if (!(fabs(alpha_tpp) < 1.5))
-        return fail(err, n, "alpha_tpp must lie in (-1.5, 1.5) rad", alpha_tpp);
+        return engine_error(err, n, ENGINE_EINVAL, "alpha_tpp must lie in (-1.5, 1.5) rad (got %g)", alpha_tpp);
     return trim_momentum_inflow(mu, mu * tan(alpha_tpp), ct, guess, lambda, err, n);
 }
 
@@ -92,9 +86,10 @@ int trim_alpha_from_inflow(double lambda, double mu, double ct, double *alpha_tp
                            char *err, size_t n)
 {
     if (!(mu >= 0.0) || !(ct > 0.0) || !isfinite(lambda))
-        return fail(err, n, "alpha from inflow: need mu >= 0, ct > 0, finite lambda", lambda);
+        return engine_error(err, n, ENGINE_EINVAL,
+            "alpha from inflow: need mu >= 0, ct > 0, finite lambda (got %g)", lambda);
     if (lambda == 0.0 && mu == 0.0)
-        return fail(err, n, "alpha from inflow: lambda = 0 in hover", lambda);
+        return engine_error(err, n, ENGINE_EINVAL, "alpha from inflow: lambda = 0 in hover (got %g)", lambda);
     double li = ct / (2.0 * sqrt(lambda * lambda + mu * mu)); /* induced part */
     if (mu == 0.0) {
         double r = li - lambda;
@@ -138,32 +133,35 @@ double trim_qsam_flight_path(double gamma, double ax_over_g)
 static int flight_validate(const trim_flight *f, char *err, size_t n)
 {
     if (!(f->airspeed_m_s >= 0.0 && f->airspeed_m_s < 200.0))
-        return fail(err, n, "airspeed_m_s must lie in [0, 200)", f->airspeed_m_s);
+        return engine_error(err, n, ENGINE_EINVAL, "airspeed_m_s must lie in [0, 200) (got %g)", f->airspeed_m_s);
     if (!(fabs(f->flight_path_rad) < 1.0))
-        return fail(err, n, "flight_path_deg must lie within +-57 deg", f->flight_path_rad);
+        return engine_error(err, n, ENGINE_EINVAL,
+            "flight_path_deg must lie within +-57 deg (got %g)", f->flight_path_rad);
     if (!(f->mass_kg > 0.0))
-        return fail(err, n, "mass_kg must be > 0", f->mass_kg);
+        return engine_error(err, n, ENGINE_EINVAL, "mass_kg must be > 0 (got %g)", f->mass_kg);
     if (!(f->rotor_rpm > 0.0))
-        return fail(err, n, "rotor_rpm must be > 0", f->rotor_rpm);
+        return engine_error(err, n, ENGINE_EINVAL, "rotor_rpm must be > 0 (got %g)", f->rotor_rpm);
     if (!(f->density_kg_m3 > 0.0) || !(f->sound_speed_m_s > 0.0))
-        return fail(err, n, "density and sound speed must be > 0", f->density_kg_m3);
+        return engine_error(err, n, ENGINE_EINVAL, "density and sound speed must be > 0 (got %g)", f->density_kg_m3);
     if (!(f->radius_m > 0.0))
-        return fail(err, n, "radius_m must be > 0", f->radius_m);
+        return engine_error(err, n, ENGINE_EINVAL, "radius_m must be > 0 (got %g)", f->radius_m);
     if (!(f->flat_plate_area_m2 >= 0.0) || !(f->cd0 >= 0.0) || !(f->solidity >= 0.0))
-        return fail(err, n, "flat_plate_area_m2, cd0 and solidity must be >= 0", f->cd0);
+        return engine_error(err, n, ENGINE_EINVAL,
+            "flat_plate_area_m2, cd0 and solidity must be >= 0 (got %g)", f->cd0);
     if (!(fabs(f->bank_rad) < 1.4))
-        return fail(err, n, "bank_deg must lie within +-80 deg", f->bank_rad);
-    if (!isfinite(f->accel_m_s2) || fabs(f->accel_m_s2) > 3.0 * TRIM_G0)
-        return fail(err, n, "accel_m_s2 must lie within +-3 g", f->accel_m_s2);
+        return engine_error(err, n, ENGINE_EINVAL, "bank_deg must lie within +-80 deg (got %g)", f->bank_rad);
+    if (!isfinite(f->accel_m_s2) || fabs(f->accel_m_s2) > 3.0 * UNITS_G0)
+        return engine_error(err, n, ENGINE_EINVAL, "accel_m_s2 must lie within +-3 g (got %g)", f->accel_m_s2);
     return 0;
 }
 
 int trim_from_flight(const trim_flight *f, trim_result *out, char *err, size_t n)
 {
     if (!f || !out)
-        return fail(err, n, "trim: no flight or output", 0.0);
-    if (flight_validate(f, err, n) != 0)
-        return -1;
+        return engine_error(err, n, ENGINE_EINVAL, "trim: no flight or output (got %g)", 0.0);
+    int rc = flight_validate(f, err, n);
+    if (rc)
+        return rc;
     double area = M_PI * f->radius_m * f->radius_m;
     double vt = f->rotor_rpm * 2.0 * M_PI / 60.0 * f->radius_m;  /* Omega R */
     double nf = 1.0 / cos(f->bank_rad);                          /* load factor */
@@ -171,15 +169,16 @@ int trim_from_flight(const trim_flight *f, trim_result *out, char *err, size_t n
     out->load_factor = nf;
     out->mu = f->airspeed_m_s / vt;                              /* eq. 2.8 */
     out->mach_hover = vt / f->sound_speed_m_s;                   /* eq. 2.6 */
-    out->ct = nf * f->mass_kg * TRIM_G0 / (f->density_kg_m3 * area * vt * vt); /* eq. 2.21 */
+    out->ct = nf * f->mass_kg * UNITS_G0 / (f->density_kg_m3 * area * vt * vt); /* eq. 2.21 */
     if (!(out->ct < 1.0))
-        return fail(err, n, "trim: thrust coefficient out of range", out->ct);
+        return engine_error(err, n, ENGINE_EINVAL, "trim: thrust coefficient out of range (got %g)", out->ct);
     out->drag_to_weight = trim_drag_to_weight(out->mu, out->ct, f->flat_plate_area_m2 / area);
     out->hub_force_to_weight = trim_hub_force_to_weight(out->mu, out->ct, f->solidity, f->cd0);
     out->alpha_tpp = trim_alpha_tpp(out->mu, out->ct, f->flat_plate_area_m2 / area,
                                     f->solidity, f->cd0, f->flight_path_rad,
-                                    f->accel_m_s2 / TRIM_G0, nf);
+                                    f->accel_m_s2 / UNITS_G0, nf);
     if (!(fabs(out->alpha_tpp) < 1.5))
-        return fail(err, n, "trim: tip-path-plane angle out of range (rad)", out->alpha_tpp);
+        return engine_error(err, n, ENGINE_EINVAL,
+            "trim: tip-path-plane angle out of range (rad) (got %g)", out->alpha_tpp);
     return trim_inflow_ratio(out->mu, out->ct, out->alpha_tpp, NAN, &out->lambda, err, n);
 }

@@ -30,8 +30,10 @@
 
 #include <stddef.h>
 
+#include "engine/signal/units.h"
+
 #define TRIM_HUB_FORCE_MU_FADE 0.05
-#define TRIM_G0 9.80665
+#define TRIM_G0 UNITS_G0 /* alias kept for api/process.c and tests/engine/test_trim.c */
 
 /* Solve lambda = -v + C_T / (2 sqrt(lambda^2 + mu^2)) for lambda (v = mu
  * tan alpha gives eq. 2.19; mu >= 0, C_T > 0, any v). Bracketing +

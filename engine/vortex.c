@@ -1,5 +1,6 @@
 /* vortex.c — Vatistas core, core growth, strength, Biot-Savart (see vortex.h). */
 #include "engine/vortex.h"
+#include "engine/engine.h"
 
 #include <math.h>
 #include <string.h>
@@ -238,7 +239,7 @@ int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const do
                                                                                     : VORTEX_ISA_BASE;
     if ((isa == VORTEX_ISA_AVX512 && !__builtin_cpu_supports("avx512f")) ||
         (isa == VORTEX_ISA_AVX2 && !(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))))
-        return -1;
+        return ENGINE_EINVAL;
     if (nn < 2 || np < 1)
         return 0;
     if (isa == VORTEX_ISA_AVX512) {
@@ -258,7 +259,7 @@ int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const do
                      double *wz, double *lscr)
 {
     if (isa != VORTEX_ISA_AUTO && isa != VORTEX_ISA_BASE)
-        return -1;
+        return ENGINE_EINVAL;
     if (nn < 2 || np < 1)
         return 0;
     chain_node_dist(x[0], y[0], z[0], np, px, lscr);

@@ -58,7 +58,7 @@ void vortex_chain_wz_xaxis(int nn, const double *x, const double *y, const doubl
 
 
 /* The same kernel on a chosen instruction set (for tests and benchmarks):
- * VORTEX_ISA_AUTO picks the best the CPU has. Returns -1 if the CPU lacks it. */
+ * VORTEX_ISA_AUTO picks the best the CPU has. Returns ENGINE_EINVAL (-1) if the CPU lacks it. */
 enum { VORTEX_ISA_AUTO = 0, VORTEX_ISA_BASE = 1, VORTEX_ISA_AVX2 = 2, VORTEX_ISA_AVX512 = 3 };
 int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const double *z,
                      const double *g4pi, const double *rc4, int np, const double *px,

@@ -1,16 +1,10 @@
 /* wake.c — Beddoes prescribed wake (see wake.h). */
 #include "engine/wake.h"
+#include "engine/engine.h"
 #include "engine/trim.h"
 
 #include <math.h>
 #include <stdio.h>
-
-static int fail(char *err, size_t n, const char *msg, double v)
-{
-    if (err && n)
-        snprintf(err, n, "%s (got %g)", msg, v);
-    return -1;
-}
 
 /* Eq. 2.25 is eq. 2.19 in the total down-flow l = lambda_i0 - mu_z:
  * l = -mu_z + C_T / (2 sqrt(l^2 + mu_x^2)). */
@@ -18,8 +12,9 @@ int wake_mean_induced_inflow(double mux, double muz, double ct, double *lambda_i
                              char *err, size_t n)
 {
     double l;
-    if (trim_momentum_inflow(fabs(mux), muz, ct, NAN, &l, err, n) != 0)
-        return -1;
+    int rc = trim_momentum_inflow(fabs(mux), muz, ct, NAN, &l, err, n);
+    if (rc)
+        return rc;
     *lambda_i0 = l + muz;
     return 0;
 }
@@ -32,24 +27,25 @@ double wake_skew_angle(double mux, double muz, double lambda_i0)
 int wake_init(wake_model *w, const wake_params *p, char *err, size_t n)
 {
     if (!w || !p)
-        return fail(err, n, "wake: no model or parameters", 0.0);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: no model or parameters (got %g)", 0.0);
     if (!(p->mu >= 0.0 && p->mu < 1.0))
-        return fail(err, n, "wake: mu must lie in [0, 1)", p->mu);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: mu must lie in [0, 1) (got %g)", p->mu);
     if (!(p->ct > 0.0 && p->ct < 0.1))
-        return fail(err, n, "wake: ct must lie in (0, 0.1)", p->ct);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: ct must lie in (0, 0.1) (got %g)", p->ct);
     if (!(fabs(p->alpha_tpp) < 0.8))
-        return fail(err, n, "wake: alpha_tpp must lie within +-0.8 rad", p->alpha_tpp);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: alpha_tpp must lie within +-0.8 rad (got %g)", p->alpha_tpp);
     if (!isfinite(p->A) || !isfinite(p->B) || !isfinite(p->C))
-        return fail(err, n, "wake: A, B, C must be finite", p->A);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: A, B, C must be finite (got %g)", (double)(p->A));
     if (!(p->rr > 0.0 && p->rr <= 1.5))
-        return fail(err, n, "wake: rr must lie in (0, 1.5]", p->rr);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: rr must lie in (0, 1.5] (got %g)", p->rr);
     if (!(p->D > 0.0 && p->D <= 2.0))
-        return fail(err, n, "wake: D must lie in (0, 2]", p->D);
+        return engine_error(err, n, ENGINE_EINVAL, "wake: D must lie in (0, 2] (got %g)", (double)(p->D));
     w->p = *p;
     w->mux = p->mu * cos(p->alpha_tpp);
     w->muz = p->mu * sin(p->alpha_tpp);
-    if (wake_mean_induced_inflow(w->mux, w->muz, p->ct, &w->lambda_i0, err, n) != 0)
-        return -1;
+    int rc = wake_mean_induced_inflow(w->mux, w->muz, p->ct, &w->lambda_i0, err, n);
+    if (rc)
+        return rc;
     w->chi = wake_skew_angle(w->mux, w->muz, w->lambda_i0);
     w->lambda1 = 0.145 + 27.0 * p->ct; /* eq. 2.31b */
     return 0;

@@ -14,6 +14,7 @@
 
 #include "engine/bvi.h"
 #include "engine/effects.h"
+#include "engine/engine.h"
 #include "engine/signal/metrics.h"
 
 /* The wake-induced loads are computed at nazimuth / BVI_COARSEN steps (when
@@ -53,19 +54,25 @@ static void bvi_state_free(void *p)
     free(s);
 }
 
-static void *bvi_state_alloc(int blades, int nsec, const double *r, const double *chord, int nazi, int revs)
+static int bvi_state_alloc(void **state, int blades, int nsec, const double *r, const double *chord, int nazi,
+                           int revs, char *err, size_t n)
 {
-    if (nazi % blades) return NULL;
+    *state = NULL;
+    if (nazi % blades) return engine_error(err, n, ENGINE_EINVAL, "bvi: azimuth steps must be a multiple of the blades");
     bvi_state *s = calloc(1, sizeof *s);
-    if (!s) return NULL;
+    if (!s) return engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi state)");
     s->blades = blades;
     s->nazi = nazi;
     s->nsec = nsec;
     int f = BVI_COARSEN;
     s->nb = (nazi / f >= BVI_MIN_STEPS && nazi % (f * blades) == 0) ? nazi / f : nazi;
-    s->bvi = bvi_alloc(blades, nsec, r, chord, s->nb, revs, NULL, 0);
+    s->bvi = bvi_alloc(blades, nsec, r, chord, s->nb, revs, err, n);
+    if (!s->bvi) {
+        bvi_state_free(s); /* bvi_alloc's message: invalid, or "out of memory" */
+        return engine_error_is_enomem(err) ? ENGINE_ENOMEM : ENGINE_EINVAL;
+    }
     s->dL = calloc((size_t)blades * nazi * nsec, sizeof *s->dL);
-    int bad = !s->bvi || !s->dL;
+    int bad = !s->dL;
     if (!bad && s->nb < nazi) {
         s->dLc = calloc((size_t)blades * s->nb * nsec, sizeof *s->dLc);
         s->up = metrics_upsampler_alloc(s->nb, nazi);
@@ -75,9 +82,10 @@ static void *bvi_state_alloc(int blades, int nsec, const double *r, const double
     }
     if (bad) {
         bvi_state_free(s);
-        return NULL;
+        return engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi state)");
     }
-    return s;
+    *state = s;
+    return ENGINE_OK;
 }
 
 
@@ -104,10 +112,12 @@ static int bvi_add_loads(void *p, const effects_context *c, effects_loads *l, ch
     bvi_input in;
     bvi_effect_input(c, &in);
     if (s->nb == s->nazi) {
-        if (bvi_section_loads(s->bvi, &in, s->dL, err, n)) return -1;
+        int rc = bvi_section_loads(s->bvi, &in, s->dL, err, n);
+        if (rc) return rc;
     } else {
         /* the loads at nb steps, band-limited resampling to nazi */
-        if (bvi_section_loads(s->bvi, &in, s->dLc, err, n)) return -1;
+        int rc = bvi_section_loads(s->bvi, &in, s->dLc, err, n);
+        if (rc) return rc;
         const int nb = s->nb, na = s->nazi, ns = s->nsec;
         for (int k = 0; k < s->blades; k++)
             for (int i = 0; i < ns; i++) {

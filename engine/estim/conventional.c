@@ -1,18 +1,13 @@
 /* conventional.c — RNM-style energy interpolation of hemisphere levels
  * (seed §5.2). See conventional.h. */
 #include "engine/estim/conventional.h"
+#include "engine/engine.h"
 
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static int fail(char *err, size_t n, const char *msg)
-{
-    if (err && n) snprintf(err, n, "%s", msg);
-    return -1;
-}
 
 static int cmp_idx(const void *a, const void *b, void *ud)
 {
@@ -24,18 +19,18 @@ static int cmp_idx(const void *a, const void *b, void *ud)
 int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q,
                              double *out_db, int *extrapolated, char *err, size_t n)
 {
-    if (m < 1 || m > CONVENTIONAL_MAX_CONDITIONS) return fail(err, n, "need 1 to 256 measured conditions");
-    if (ndir < 1) return fail(err, n, "need at least one direction");
-    if (!isfinite(s_q)) return fail(err, n, "the target parameter is not finite");
+    if (m < 1 || m > CONVENTIONAL_MAX_CONDITIONS) return engine_error(err, n, m < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to 256 measured conditions");
+    if (ndir < 1) return engine_error(err, n, ENGINE_EINVAL, "need at least one direction");
+    if (!isfinite(s_q)) return engine_error(err, n, ENGINE_EINVAL, "the target parameter is not finite");
     for (int k = 0; k < m; k++)
-        if (!isfinite(s[k])) return fail(err, n, "a measured condition's parameter is not finite");
+        if (!isfinite(s[k])) return engine_error(err, n, ENGINE_EINVAL, "a measured condition's parameter is not finite");
     for (size_t i = 0; i < (size_t)m * ndir; i++)
-        if (!isfinite(levels_db[i])) return fail(err, n, "a measured level is not finite");
+        if (!isfinite(levels_db[i])) return engine_error(err, n, ENGINE_EINVAL, "a measured level is not finite");
     int *ord = malloc(sizeof(int) * (size_t)m);
     double *us = malloc(sizeof(double) * (size_t)m), *e = malloc(sizeof(double) * (size_t)m * ndir);
     if (!ord || !us || !e) {
         free(ord), free(us), free(e);
-        return fail(err, n, "out of memory");
+        return engine_error(err, n, ENGINE_ENOMEM, "out of memory");
     }
     for (int k = 0; k < m; k++) ord[k] = k;
     qsort_r(ord, (size_t)m, sizeof(int), cmp_idx, (void *)s);

@@ -1,6 +1,8 @@
 /* estimate.c — nearest, Delaunay-linear, multiquadric RBF and Bayesian-
  * regularised neural-network estimators (seed §3.3). See estimate.h. */
 #include "engine/estim/estimate.h"
+#include "engine/engine.h"
+#include "engine/rng.h"
 
 #include <gsl/gsl_blas.h>
 #include <gsl/gsl_eigen.h>
@@ -51,18 +53,6 @@ struct estimate_model {
     int n_input;               /* points given (before merging) */
     int *merged;               /* [n_input]: merged index of each input point */
 };
-
-static int fail(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int fail(char *err, size_t n, const char *fmt, ...)
-{
-    if (err && n) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, n, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
 
 static const char *const method_names[ESTIMATE_NMETHODS] = {"nearest", "linear", "rbf", "neural"};
 
@@ -188,7 +178,7 @@ static int set_subspace(estimate_model *m, char *err, size_t errn)
     m->z = calloc((size_t)m->n * (size_t)(dim > 0 ? dim : 1), sizeof(double));
     if (!a || !v || !s || !m->z) {
         gsl_matrix_free(a), gsl_matrix_free(v), gsl_vector_free(s);
-        return fail(err, errn, "out of memory");
+        return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     }
     double u[ESTIMATE_MAX_DIM];
     memset(m->mean, 0, sizeof m->mean);
@@ -212,7 +202,7 @@ static int set_subspace(estimate_model *m, char *err, size_t errn)
         for (int i = 0; i < m->n; i++) project(m, m->x + (size_t)i * dim, m->z + (size_t)i * m->d);
     }
     gsl_matrix_free(a), gsl_matrix_free(v), gsl_vector_free(s);
-    return rc == GSL_SUCCESS ? 0 : fail(err, errn, "SVD of the points failed: %s", gsl_strerror(rc));
+    return rc == GSL_SUCCESS ? 0 : engine_error(err, errn, ENGINE_ENOCONV, "SVD of the points failed: %s", gsl_strerror(rc));
 }
 
 /* Delaunay simplices of the subspace coordinates by qhull (d >= 2, n >= d + 2). */
@@ -220,7 +210,7 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
 {
     int d = m->d, n = m->n;
     coordT *pts = malloc(sizeof(coordT) * (size_t)n * (size_t)d);
-    if (!pts) return fail(err, errn, "out of memory");
+    if (!pts) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     for (size_t i = 0; i < (size_t)n * (size_t)d; i++) pts[i] = m->z[i];
     char cmd[64], ebuf[512] = "";
     snprintf(cmd, sizeof cmd, "qhull d Qt Qbb %s", d <= 3 ? "Qz" : "Qx");
@@ -232,7 +222,7 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
     int rc = 0;
     if (code) {
         if (ef) fflush(ef);
-        rc = fail(err, errn, "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
+        rc = engine_error(err, errn, code == qh_ERRmem ? ENGINE_ENOMEM : ENGINE_EINVAL, "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
     } else {
         facetT *facet;
         vertexT *vertex, **vertexp;
@@ -241,7 +231,7 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
         for (facet = qh->facet_list; facet && facet->next; facet = facet->next)
             if (!facet->upperdelaunay) count++;
         m->simp = malloc(sizeof(int) * (size_t)(count ? count : 1) * (size_t)(d + 1));
-        if (!m->simp) rc = fail(err, errn, "out of memory");
+        if (!m->simp) rc = engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
         m->nsimp = 0;
         for (facet = qh->facet_list; facet && facet->next; facet = facet->next) {
             if (rc || facet->upperdelaunay) continue;
@@ -272,7 +262,7 @@ static int simplex_inverses(estimate_model *m, char *err, size_t errn)
     gsl_permutation *p = gsl_permutation_alloc((size_t)d);
     if (!m->sinv || !t || !inv || !p) {
         gsl_matrix_free(t), gsl_matrix_free(inv), gsl_permutation_free(p);
-        return fail(err, errn, "out of memory");
+        return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     }
     int kept = 0;
     for (int s = 0; s < m->nsimp; s++) {
@@ -299,7 +289,7 @@ static int simplex_inverses(estimate_model *m, char *err, size_t errn)
     }
     m->nsimp = kept;
     gsl_matrix_free(t), gsl_matrix_free(inv), gsl_permutation_free(p);
-    return kept ? 0 : fail(err, errn, "the triangulation of the points has no simplex of positive volume");
+    return kept ? 0 : engine_error(err, errn, ENGINE_EINVAL, "the triangulation of the points has no simplex of positive volume");
 }
 
 /* Merges coincident points (normalised distance below ESTIMATE_MERGE_TOL):
@@ -311,7 +301,7 @@ static int merge_points(estimate_model *m, char *err, size_t errn)
     int *count = calloc((size_t)n, sizeof(int));
     if (!m->merged || !count) {
         free(count);
-        return fail(err, errn, "out of memory");
+        return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     }
     double ui[ESTIMATE_MAX_DIM], uj[ESTIMATE_MAX_DIM];
     for (int i = 0; i < n; i++) {
@@ -352,7 +342,7 @@ static int set_hull(estimate_model *m, char *err, size_t errn)
     if (d == 0) return 0;
     if (d == 1) {
         m->order = malloc(sizeof(int) * (size_t)m->n);
-        if (!m->order) return fail(err, errn, "out of memory");
+        if (!m->order) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
         for (int i = 0; i < m->n; i++) m->order[i] = i;
         qsort_r(m->order, (size_t)m->n, sizeof(int), cmp_z, m->z);
         m->zmin = m->z[m->order[0]];
@@ -361,11 +351,12 @@ static int set_hull(estimate_model *m, char *err, size_t errn)
     }
     if (m->n == d + 1) { /* one simplex: qhull needs d + 2 points */
         m->simp = malloc(sizeof(int) * (size_t)(d + 1));
-        if (!m->simp) return fail(err, errn, "out of memory");
+        if (!m->simp) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
         for (int i = 0; i <= d; i++) m->simp[i] = i;
         m->nsimp = 1;
-    } else if (delaunay(m, err, errn)) {
-        return -1;
+    } else {
+        int rc = delaunay(m, err, errn);
+        if (rc) return rc;
     }
     return simplex_inverses(m, err, errn);
 }
@@ -545,7 +536,7 @@ static int fit_rbf(estimate_model *m, char *err, size_t errn)
     m->rbf = calloc((size_t)nout * (size_t)na, sizeof(double));
     int rc = 0;
     if (!a || !inv || !p || !var || !m->rbf) {
-        rc = fail(err, errn, "out of memory");
+        rc = engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
         goto done;
     }
     for (int o = 0; o < nout; o++) {
@@ -579,7 +570,7 @@ static int fit_rbf(estimate_model *m, char *err, size_t errn)
     }
     m->eps = best_eps;
     if (!(rbf_inverse(m, m->eps, a, inv, p) < INFINITY)) {
-        rc = fail(err, errn, "the RBF system is singular at shape factor %g", m->eps);
+        rc = engine_error(err, errn, ENGINE_EINVAL, "the RBF system is singular at shape factor %g", m->eps);
         goto done;
     }
     for (int o = 0; o < nout; o++)
@@ -603,14 +594,8 @@ done:
 
 /* ---- neural network ---- */
 
-static uint64_t rng_next(uint64_t *s) /* splitmix64 */
-{
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
-static double rng_uniform(uint64_t *s) { return (rng_next(s) >> 11) * (1.0 / 9007199254740992.0) * 2 - 1; }
+/* Initial weights: a splitmix64 stream per (seed, restart, output), uniform in [-1, 1) (engine/rng.h). */
+static double nn_uniform(uint64_t *s) { return rng_uniform(rng_splitmix64(s), -1.0, 1.0); }
 
 typedef struct {
     int d, h1, h2, nw, n;
@@ -795,7 +780,7 @@ static int fit_nn(estimate_model *m, char *err, size_t errn)
 {
     int n = m->n, d = m->d, nout = m->nout;
     int h1 = m->opt.nn_hidden1 > 0 ? m->opt.nn_hidden1 : 8, h2 = m->opt.nn_hidden2 > 0 ? m->opt.nn_hidden2 : 8;
-    if (h1 > 64 || h2 > 64) return fail(err, errn, "hidden layers are limited to 64 neurons");
+    if (h1 > 64 || h2 > 64) return engine_error(err, errn, ENGINE_ELIMIT, "hidden layers are limited to 64 neurons");
     int nw = h1 * (d + 1) + h2 * (h1 + 1) + h2 + 1, big = n < nw, gm = big ? n : nw;
     int restarts = m->opt.nn_restarts > 0 ? m->opt.nn_restarts : 3;
     int epochs = m->opt.nn_epochs > 0 ? m->opt.nn_epochs : 300;
@@ -816,7 +801,7 @@ static int fit_nn(estimate_model *m, char *err, size_t errn)
     int rc = 0;
     if (!t || !wbest || !k.jac || !k.e || !k.g || !k.dw || !k.wt || !k.h || !k.u || !k.eig || !k.ew || !m->nets ||
         !m->ylo || !m->yhalf) {
-        rc = fail(err, errn, "out of memory");
+        rc = engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
         goto done;
     }
     k.t = t;
@@ -835,7 +820,7 @@ static int fit_nn(estimate_model *m, char *err, size_t errn)
         for (int i = 0; i < n; i++) t[i] = (m->y[(size_t)i * nout + o] - m->ylo[o]) / m->yhalf[o];
         net->w = malloc(sizeof(double) * (size_t)nw);
         if (!net->w) {
-            rc = fail(err, errn, "out of memory");
+            rc = engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
             break;
         }
         double best = -INFINITY;
@@ -843,8 +828,8 @@ static int fit_nn(estimate_model *m, char *err, size_t errn)
             uint64_t s = (uint64_t)m->opt.nn_seed * 1000003u + (uint64_t)r * 7919u + (uint64_t)o;
             double *w = net->w;
             /* fan-in scaled uniform initial weights (Nguyen-Widrow-like) */
-            for (int i = 0; i < h1 * (d + 1); i++) w[i] = rng_uniform(&s) * 1.5 / sqrt(d + 1.0);
-            for (int i = h1 * (d + 1); i < nw; i++) w[i] = rng_uniform(&s) / sqrt(h1 + 1.0);
+            for (int i = 0; i < h1 * (d + 1); i++) w[i] = nn_uniform(&s) * 1.5 / sqrt(d + 1.0);
+            for (int i = h1 * (d + 1); i < nw; i++) w[i] = nn_uniform(&s) / sqrt(h1 + 1.0);
             double a, b, g;
             double ev = nn_train(&k, w, epochs, &a, &b, &g);
             if (ev > best || r == 0) {
@@ -922,11 +907,11 @@ static int eval_mode(const estimate_model *m, const double *xq, double *y, int *
 {
     double z[ESTIMATE_MAX_DIM];
     for (int j = 0; j < m->dim; j++)
-        if (!isfinite(xq[j])) return fail(err, errn, "query coordinate %d is not finite", j);
+        if (!isfinite(xq[j])) return engine_error(err, errn, ENGINE_EINVAL, "query coordinate %d is not finite", j);
     double off = project(m, xq, z);
     int out = !inside_z(m, z, off);
     if (extrapolated) *extrapolated = out;
-    if (eval_z(m, z, y)) return fail(err, errn, "unknown estimator");
+    if (eval_z(m, z, y)) return engine_error(err, errn, ENGINE_EINVAL, "unknown estimator");
     if (out && hold && m->d > 0 && m->method != ESTIMATE_NEAREST) {
         double zb[ESTIMATE_MAX_DIM], yb[ESTIMATE_MAX_OUTPUTS];
         hull_boundary(m, z, zb);
@@ -935,7 +920,7 @@ static int eval_mode(const estimate_model *m, const double *xq, double *y, int *
             if (hold[o]) y[o] = yb[o];
     }
     for (int o = 0; o < m->nout; o++)
-        if (!isfinite(y[o])) return fail(err, errn, "the estimate of output %d is not finite", o);
+        if (!isfinite(y[o])) return engine_error(err, errn, ENGINE_EINVAL, "the estimate of output %d is not finite", o);
     return 0;
 }
 
@@ -971,9 +956,9 @@ static void without_point(const estimate_model *m, int k, double *xs, double *ys
 static int refit_pass(estimate_model *m, char *err, size_t errn)
 {
     int n = m->n, dim = m->dim, nout = m->nout, mode = m->opt.extrap;
-    if (mode < 0 || mode >= ESTIMATE_NEXTRAP) return fail(err, errn, "unknown extrapolation mode %d", mode);
+    if (mode < 0 || mode >= ESTIMATE_NEXTRAP) return engine_error(err, errn, ENGINE_EINVAL, "unknown extrapolation mode %d", mode);
     m->hold = malloc((size_t)nout);
-    if (!m->hold) return fail(err, errn, "out of memory");
+    if (!m->hold) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     memset(m->hold, mode != ESTIMATE_EXTRAP_TREND, (size_t)nout);
     int want_ext = mode == ESTIMATE_EXTRAP_AUTO && m->d > 0 && n >= 3 && m->method != ESTIMATE_NEAREST;
     int want_loo = m->opt.loo && !m->loo;
@@ -991,9 +976,10 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
     if (!xs || !ys || !yt || !yh || !all || !got || (want_loo && !m->loo) ||
         (want_ext && (!m->ext_trend || !m->ext_hold))) {
         free(xs), free(ys), free(yt), free(yh), free(all), free(got);
-        return fail(err, errn, "out of memory");
+        return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     }
     memset(all, 1, (size_t)nout);
+    int rc = 0;
     estimate_options o = m->opt;
     o.loo = 0;
     o.extrap = ESTIMATE_EXTRAP_TREND;
@@ -1002,13 +988,25 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
         int test = want_ext && m->n_validated < ESTIMATE_EXTRAP_MAX_VALIDATE;
         if (!brute && !test) continue;
         without_point(m, k, xs, ys);
+        /* A refit may fail on its subset (degenerate, singular): that point is
+         * skipped. Out of memory fails the whole fit (never a model with
+         * errors silently missing). */
+        char serr[64] = "";
         if (!brute) { /* a vertex only: the geometry first, the method's fit if it is one */
-            estimate_model *geo = fit_one(ESTIMATE_NEAREST, xs, ys, n - 1, dim, nout, &o, NULL, 0);
+            estimate_model *geo = fit_one(ESTIMATE_NEAREST, xs, ys, n - 1, dim, nout, &o, serr, sizeof serr);
             int vertex = geo && !estimate_inside(geo, xk);
             estimate_free(geo);
+            if (!geo && engine_error_is_enomem(serr)) {
+                rc = ENGINE_ENOMEM;
+                break;
+            }
             if (!vertex) continue;
         }
-        estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, NULL, 0);
+        estimate_model *sub = fit_one(m->method, xs, ys, n - 1, dim, nout, &o, serr, sizeof serr);
+        if (!sub && engine_error_is_enomem(serr)) {
+            rc = ENGINE_ENOMEM;
+            break;
+        }
         double *t = yt + (brute ? (size_t)k * nout : 0), *h = yh + (brute ? (size_t)k * nout : 0);
         int ok = sub && eval_mode(sub, xk, t, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, h, NULL, all, NULL, 0) == 0;
         if (ok && brute) got[k] = 1;
@@ -1036,22 +1034,22 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
             m->loo[i] = brute && got[k] ? (m->hold[c] ? yh[i] : yt[i]) - m->y[i] : NAN;
         }
     free(xs), free(ys), free(yt), free(yh), free(all), free(got);
-    return 0;
+    return rc ? engine_error(err, errn, rc, "out of memory") : 0;
 }
 
 static estimate_model *fit_one(estimate_method method, const double *x, const double *y, int n, int dim, int nout,
                                const estimate_options *opt, char *err, size_t errn)
 {
-    if (method < 0 || method >= ESTIMATE_NMETHODS) return fail(err, errn, "unknown estimator"), NULL;
-    if (n < 1 || n > ESTIMATE_MAX_POINTS) return fail(err, errn, "need 1 to %d points, got %d", ESTIMATE_MAX_POINTS, n), NULL;
-    if (dim < 1 || dim > ESTIMATE_MAX_DIM) return fail(err, errn, "dimension must be 1 to %d", ESTIMATE_MAX_DIM), NULL;
-    if (nout < 1 || nout > ESTIMATE_MAX_OUTPUTS) return fail(err, errn, "need 1 to %d outputs", ESTIMATE_MAX_OUTPUTS), NULL;
+    if (method < 0 || method >= ESTIMATE_NMETHODS) return engine_error(err, errn, ENGINE_EINVAL, "unknown estimator"), NULL;
+    if (n < 1 || n > ESTIMATE_MAX_POINTS) return engine_error(err, errn, n < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to %d points, got %d", ESTIMATE_MAX_POINTS, n), NULL;
+    if (dim < 1 || dim > ESTIMATE_MAX_DIM) return engine_error(err, errn, ENGINE_EINVAL, "dimension must be 1 to %d", ESTIMATE_MAX_DIM), NULL;
+    if (nout < 1 || nout > ESTIMATE_MAX_OUTPUTS) return engine_error(err, errn, ENGINE_EINVAL, "need 1 to %d outputs", ESTIMATE_MAX_OUTPUTS), NULL;
     for (size_t i = 0; i < (size_t)n * dim; i++)
-        if (!isfinite(x[i])) return fail(err, errn, "point %zu has a non-finite coordinate", i / (size_t)dim), NULL;
+        if (!isfinite(x[i])) return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite coordinate", i / (size_t)dim), NULL;
     for (size_t i = 0; i < (size_t)n * nout; i++)
-        if (!isfinite(y[i])) return fail(err, errn, "point %zu has a non-finite value", i / (size_t)nout), NULL;
+        if (!isfinite(y[i])) return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite value", i / (size_t)nout), NULL;
     estimate_model *m = calloc(1, sizeof *m);
-    if (!m) return fail(err, errn, "out of memory"), NULL;
+    if (!m) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory"), NULL;
     m->method = method, m->n = n, m->dim = dim, m->nout = nout;
     if (opt) m->opt = *opt;
     else estimate_options_default(&m->opt);
@@ -1060,7 +1058,7 @@ static estimate_model *fit_one(estimate_method method, const double *x, const do
     m->ymean = calloc((size_t)nout, sizeof(double));
     if (!m->x || !m->y || !m->ymean) {
         estimate_free(m);
-        return fail(err, errn, "out of memory"), NULL;
+        return engine_error(err, errn, ENGINE_ENOMEM, "out of memory"), NULL;
     }
     memcpy(m->x, x, sizeof(double) * (size_t)n * dim);
     memcpy(m->y, y, sizeof(double) * (size_t)n * nout);

@@ -1,6 +1,7 @@
 /* average.c — periodic ensemble averaging per angular bin, re-phasing,
  * main/tail separation, residual spectrum, quality (see average.h). */
 #include "engine/flight/average.h"
+#include "engine/signal/units.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_fft_halfcomplex.h>
@@ -11,7 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PREF_PA 20e-6
 #define DEG (M_PI / 180.0)
 
 /* ---- small kernels ---------------------------------------------------- */
@@ -477,7 +477,7 @@ static int revolution_geometry(ctx *c, const double *az, const double *el, doubl
             s2 += v * v;
         }
         double ms = fmax(s2 / N - (s / N) * (s / N), 1e-30);
-        level[k] = 10 * log10(ms / (PREF_PA * PREF_PA));
+        level[k] = 10 * log10(ms / (UNITS_PREF_PA * UNITS_PREF_PA));
     }
     return 0;
 }

@@ -2,6 +2,7 @@
  * pso.c — particle swarm optimiser (seed §3.2.2, eq. 3.3). See pso.h.
  */
 #include "engine/ident/pso.h"
+#include "engine/rng.h"
 
 #include <gsl/gsl_qrng.h>
 #include <math.h>
@@ -23,32 +24,12 @@ struct pso_workspace {
     double *lo, *hi, *gb, *x, *v, *pb, *pberr;
 };
 
-/* ---- private PRNG: splitmix64 seeding, xoshiro256** (Blackman & Vigna) ---- */
+/* ---- PRNG: xoshiro256** seeded by splitmix64 (engine/rng.h) ---- */
 
-static uint64_t splitmix64(uint64_t *s)
-{
-    uint64_t z = (*s += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-}
-
-static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-static uint64_t rng_next(uint64_t s[4])
-{
-    uint64_t r = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = rotl(s[3], 45);
-    return r;
-}
+static uint64_t rng_next(uint64_t s[4]) { return rng_xoshiro256ss(s); }
 
 /* Uniform in [0, 1), 53 bits. */
-static double rng_uniform(uint64_t s[4]) { return (double)(rng_next(s) >> 11) * 0x1.0p-53; }
+static double rng_unit(uint64_t s[4]) { return rng_uniform(rng_xoshiro256ss(s), 0.0, 1.0); }
 
 /* ---- options and sizes ---- */
 
@@ -136,7 +117,7 @@ static int initial_points(pso_workspace *ws, double *u, char *err, size_t n)
     double rot[PSO_MAX_DIM];
     for (int k = 0; k < d; k++) {
         mask[k] = rng_next(ws->rng) >> 32;
-        rot[k] = rng_uniform(ws->rng);
+        rot[k] = rng_unit(ws->rng);
     }
     for (int i = 0; i < ws->np; i++) {
         double *p = u + (size_t)i * d;
@@ -170,7 +151,7 @@ static int init_swarm(pso_workspace *ws, char *err, size_t n)
         for (int k = 0; k < d; k++) {
             double r = ws->hi[k] - ws->lo[k];
             x[k] = fmin(ws->lo[k] + x[k] * r, ws->hi[k]);
-            v[k] = (rng_uniform(ws->rng) - 0.5) * ws->opt.vmax_frac * r;
+            v[k] = (rng_unit(ws->rng) - 0.5) * ws->opt.vmax_frac * r;
         }
         ws->pberr[i] = INFINITY;
     }
@@ -207,7 +188,7 @@ pso_workspace *pso_alloc(int dim, int particles, const double *lo, const double 
     ws->opt = o;
     uint64_t s = (uint64_t)seed;
     for (int k = 0; k < 4; k++)
-        ws->rng[k] = splitmix64(&s);
+        ws->rng[k] = rng_splitmix64(&s);
     memcpy(ws->lo, lo, (size_t)dim * sizeof *lo);
     memcpy(ws->hi, hi, (size_t)dim * sizeof *hi);
     if (init_swarm(ws, err, n) != 0) {
@@ -266,7 +247,7 @@ static void move_particle(pso_workspace *ws, int i)
     double speed2 = 0;
     for (int k = 0; k < d; k++) {
         double r = ws->hi[k] - ws->lo[k], vmax = o->vmax_frac * r;
-        double r1 = rng_uniform(ws->rng), r2 = rng_uniform(ws->rng);
+        double r1 = rng_unit(ws->rng), r2 = rng_unit(ws->rng);
         double vk = o->inertia * v[k] + o->c1 * r1 * (pb[k] - x[k]) + o->c2 * r2 * (ws->gb[k] - x[k]);
         vk = fmax(-vmax, fmin(vmax, vk));
         x[k] += vk;
@@ -276,7 +257,7 @@ static void move_particle(pso_workspace *ws, int i)
     }
     if (sqrt(speed2 / d) < o->reset_speed) { /* §3.2.2 particle reset */
         for (int k = 0; k < d; k++) {
-            x[k] = fmin(ws->lo[k] + rng_uniform(ws->rng) * (ws->hi[k] - ws->lo[k]), ws->hi[k]);
+            x[k] = fmin(ws->lo[k] + rng_unit(ws->rng) * (ws->hi[k] - ws->lo[k]), ws->hi[k]);
             v[k] = 0;
         }
         ws->resets++;

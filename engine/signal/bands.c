@@ -1,6 +1,7 @@
 /* bands.c — one-third-octave bands (IEC 61260-1, base 10) and ISO 9613-1
  * atmospheric absorption. */
 #include "engine/signal/bands.h"
+#include "engine/signal/units.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -57,7 +58,7 @@ int bands_from_harmonics(const double *amp_pa, int nharm, double f1_hz, int last
 
 double bands_level_db(double ms_pa2)
 {
-    return ms_pa2 > 0 ? 10.0 * log10(ms_pa2 / (BANDS_PREF_PA * BANDS_PREF_PA)) : -INFINITY;
+    return ms_pa2 > 0 ? 10.0 * log10(ms_pa2 / (UNITS_PREF_PA * UNITS_PREF_PA)) : -INFINITY;
 }
 
 double bands_sum_db(const double *level_db, int n)

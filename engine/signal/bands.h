@@ -23,7 +23,6 @@
 #define FRAME_BANDS_H
 
 #define BANDS_N 31
-#define BANDS_PREF_PA 20e-6      /* reference pressure of every level */
 #define BANDS_FLOOR_DB (-100.0)  /* levels below it are "no energy" in the formats */
 
 /* Nominal (preferred) midband frequency of band k, Hz (10 ... 10000). */

@@ -3,6 +3,7 @@
  */
 #include "engine/signal/metrics.h"
 #include "engine/signal/fftw_lock.h"
+#include "engine/signal/units.h"
 
 #include <fftw3.h>
 #include <math.h>
@@ -60,7 +61,7 @@ double metrics_a_weighting_db(double f)
     return 20.0 * log10(ra) + 2.00;
 }
 
-static double level_db(double ms) { return 10.0 * log10(ms / (METRICS_PREF_PA * METRICS_PREF_PA) + 1e-300); }
+static double level_db(double ms) { return 10.0 * log10(ms / (UNITS_PREF_PA * UNITS_PREF_PA) + 1e-300); }
 
 int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
                     engine_metrics *m, double *amp, double *phase)

@@ -18,7 +18,6 @@
 
 #include "engine/engine.h"
 
-#define METRICS_PREF_PA 20e-6
 #define METRICS_BVI_LO 6
 #define METRICS_BVI_HI 40
 #define METRICS_LF_HI 5
