@@ -1,6 +1,7 @@
 /* average.c — periodic ensemble averaging per angular bin, re-phasing,
  * main/tail separation, residual spectrum, quality (see average.h). */
 #include "engine/flight/average.h"
+#include "engine/engine.h"
 #include "engine/signal/units.h"
 
 #include <gsl/gsl_errno.h>
@@ -407,13 +408,11 @@ static int fill_options(const average_options *in, average_options *o, char *err
         o->moving_half = 3;
     if (!is_pow2(o->samples) || o->samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->tail_samples) ||
         o->tail_samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->spectrum_len)) {
-        snprintf(err, errn, "samples: must be a power of two up to %d", AVERAGE_MAX_SAMPLES);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "samples: must be a power of two up to %d", AVERAGE_MAX_SAMPLES);
     }
     if (!(o->bin_deg > 0 && o->bin_deg <= 90) || o->min_revs < 1 || !(o->tail_ratio >= 0) ||
         !(o->max_lag > 0 && o->max_lag < 0.5) || o->moving_half < 1) {
-        snprintf(err, errn, "bin_deg: must be in (0, 90]; tail ratio >= 0");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "bin_deg: must be in (0, 90]; tail ratio >= 0");
     }
     return 0;
 }
@@ -486,17 +485,14 @@ static int check_run_args(const double *p, int n, double fs, const double *az, c
                           const double *starts, int nstarts, char *err, size_t errn)
 {
     if (!p || !az || !el || !starts || n < 16 || !(fs > 0)) {
-        snprintf(err, errn, "average: need a signal, its directions and a sample rate");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "average: need a signal, its directions and a sample rate");
     }
     if (nstarts < 5) {
-        snprintf(err, errn, "average: need at least 4 revolutions, got %d", nstarts - 1);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "average: need at least 4 revolutions, got %d", nstarts - 1);
     }
     for (int i = 1; i < nstarts; i++)
         if (!(starts[i] > starts[i - 1])) {
-            snprintf(err, errn, "average: revolution starts must increase (at %d)", i);
-            return -1;
+            return engine_error(err, errn, ENGINE_EINVAL, "average: revolution starts must increase (at %d)", i);
         }
     return 0;
 }
@@ -565,18 +561,17 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     average_options o;
     if (fill_options(opt, &o, err, errn) ||
         check_run_args(p, n, fs_hz, az_deg, el_deg, starts, nstarts, err, errn))
-        return -1;
+        return ENGINE_EINVAL;
     ctx c;
     int rc = ctx_init(&c, p, n, t0_s, fs_hz, starts, nstarts, &o);
     double *path = calloc((size_t)nstarts * 6, sizeof(double));
     out->bins = calloc(AVERAGE_MAX_BINS, sizeof(average_bin));
     if (rc || !path || !out->bins) {
-        snprintf(err, errn, "average: out of memory or GSL failure");
         ctx_free(&c);
         free(path);
         free(out->bins);
         out->bins = NULL;
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "average: out of memory or GSL failure");
     }
     double *level = path + nstarts, *msd = level + nstarts, *u3 = msd + nstarts;
     revolution_geometry(&c, az_deg, el_deg, path, u3, level);
@@ -594,9 +589,8 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     ctx_free(&c);
     free(path);
     if (rc) {
-        snprintf(err, errn, "average: out of memory or FFT failure");
         average_result_free(out);
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "average: out of memory or FFT failure");
     }
     return 0;
 }

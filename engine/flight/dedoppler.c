@@ -1,5 +1,6 @@
 /* dedoppler.c — time-domain de-Dopplerization (see dedoppler.h). */
 #include "engine/flight/dedoppler.h"
+#include "engine/engine.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_spline.h>
@@ -113,20 +114,16 @@ static int check_args(const track *tr, const dedoppler_mic *mic, const dedoppler
                       char *err, size_t errn)
 {
     if (!tr || !mic || !opt) {
-        snprintf(err, errn, "dedoppler: missing argument");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "dedoppler: missing argument");
     }
     if (!(mic->sample_rate_hz > 0) || !isfinite(mic->sample_rate_hz) || !isfinite(mic->start_time_s)) {
-        snprintf(err, errn, "sample_rate_hz: must be positive and finite");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "sample_rate_hz: must be positive and finite");
     }
     if (mic->n < 4 || mic->n > DEDOPPLER_MAX_SAMPLES || !mic->pressure_pa) {
-        snprintf(err, errn, "pressure_pa: need 4 to %d samples", DEDOPPLER_MAX_SAMPLES);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "pressure_pa: need 4 to %d samples", DEDOPPLER_MAX_SAMPLES);
     }
     if (!(opt->sound_speed_m_s > 0) || !(opt->radius_m > 0) || !(opt->out_rate_hz >= 0)) {
-        snprintf(err, errn, "dedoppler: sound speed and radius must be positive");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "dedoppler: sound speed and radius must be positive");
     }
     return 0;
 }
@@ -252,19 +249,18 @@ int dedoppler_run(const track *tr, const dedoppler_mic *mic, const dedoppler_opt
 {
     *out = (dedoppler_signal){0};
     if (check_args(tr, mic, opt, err, errn))
-        return -1;
+        return ENGINE_EINVAL;
     double *tau = malloc(sizeof(double) * (size_t)mic->n * 2);
     if (!tau) {
-        snprintf(err, errn, "dedoppler: out of memory");
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "dedoppler: out of memory");
     }
     double *pv = tau + mic->n;
     int m = emission_samples(tr, mic, opt, tau, pv);
-    int rc = -1;
+    int rc = ENGINE_EINVAL;
     if (m < 4)
-        snprintf(err, errn, "dedoppler: the recording does not overlap the track (%d samples)", m);
+        engine_error(err, errn, rc, "dedoppler: the recording does not overlap the track (%d samples)", m);
     else if ((rc = resample(tr, mic, opt, tau, pv, m, out)) != 0)
-        snprintf(err, errn, "dedoppler: resampling failed (GSL or memory)");
+        rc = engine_error(err, errn, ENGINE_ENOMEM, "dedoppler: resampling failed (GSL or memory)");
     free(tau);
     return rc;
 }

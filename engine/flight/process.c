@@ -1,5 +1,6 @@
 /* process.c — the whole Chapter 4 chain over all microphones (see process.h). */
 #include "engine/flight/process.h"
+#include "engine/engine.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -9,20 +10,16 @@
 static int check_options(const process_options *o, int nmics, char *err, size_t errn)
 {
     if (nmics < 1 || nmics > PROCESS_MAX_MICS) {
-        snprintf(err, errn, "microphones: need 1 to %d", PROCESS_MAX_MICS);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "microphones: need 1 to %d", PROCESS_MAX_MICS);
     }
     if (o->blades < 1 || o->blades > 12) {
-        snprintf(err, errn, "blades: must be 1 to 12");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "blades: must be 1 to 12");
     }
     if (!(o->main_rotor_hz > 0) || !(o->tail_rotor_hz >= 0)) {
-        snprintf(err, errn, "main_rotor_hz: must be positive (tail_rotor_hz >= 0)");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "main_rotor_hz: must be positive (tail_rotor_hz >= 0)");
     }
     if (!(o->sound_speed_m_s > 0) || !(o->radius_m > 0)) {
-        snprintf(err, errn, "sound_speed_m_s and hemisphere_radius_m must be positive");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "sound_speed_m_s and hemisphere_radius_m must be positive");
     }
     return 0;
 }
@@ -68,10 +65,9 @@ static int one_mic(const track *tr, const dedoppler_mic *mic, const process_opti
                               .heading_deg = o->heading_deg};
     dedoppler_signal s;
     char e2[200] = "out of memory";
-    if (dedoppler_run(tr, mic, &dopt, &s, e2, sizeof e2)) {
-        snprintf(err, errn, "microphones[%d]: %s", idx, e2);
-        return -1;
-    }
+    int rc = dedoppler_run(tr, mic, &dopt, &s, e2, sizeof e2);
+    if (rc)
+        return engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
     process_mic_result *mr = &out->mics[idx];
     mr->elevation_min_deg = 90;
     mr->elevation_max_deg = -90;
@@ -83,9 +79,9 @@ static int one_mic(const track *tr, const dedoppler_mic *mic, const process_opti
     int maxp = (int)(s.n / s.fs_hz * ro.passage_hz * 1.3) + 8, np = 0;
     double *pass = malloc(sizeof(double) * (size_t)maxp);
     mr->starts_s = malloc(sizeof(double) * (size_t)maxp);
-    int rc = (pass && mr->starts_s) ? 0 : -1;
-    if (rc == 0 && ricker_passages(s.pressure_pa, s.n, s.t0_s, s.fs_hz, &ro, pass, maxp, &np, e2, sizeof e2))
-        rc = -1;
+    rc = (pass && mr->starts_s) ? 0 : ENGINE_ENOMEM; /* e2 says "out of memory" */
+    if (rc == 0)
+        rc = ricker_passages(s.pressure_pa, s.n, s.t0_s, s.fs_hz, &ro, pass, maxp, &np, e2, sizeof e2);
     if (rc == 0) {
         int sm = o->smooth_passages == 0 ? 4 * o->blades : o->smooth_passages < 0 ? 0 : o->smooth_passages;
         mr->nstarts = ricker_revolutions(pass, np, o->blades, sm, mr->starts_s, maxp);
@@ -94,17 +90,17 @@ static int one_mic(const track *tr, const dedoppler_mic *mic, const process_opti
     average_options ao = {.samples = o->samples, .bin_deg = o->bin_deg, .min_revs = o->min_revs,
                           .tail_ratio = o->tail_rotor_hz > 0 ? o->tail_rotor_hz / o->main_rotor_hz : 0};
     average_result ar = {0};
-    if (rc == 0 && average_run(s.pressure_pa, s.n, s.t0_s, s.fs_hz, s.azimuth_deg, s.elevation_deg,
-                               mr->starts_s, mr->nstarts, &ao, &ar, e2, sizeof e2))
-        rc = -1;
+    if (rc == 0)
+        rc = average_run(s.pressure_pa, s.n, s.t0_s, s.fs_hz, s.azimuth_deg, s.elevation_deg, mr->starts_s,
+                         mr->nstarts, &ao, &ar, e2, sizeof e2);
     mr->first_bin = out->nobs;
     if (rc == 0 && append_bins(out, &ar, idx)) {
         snprintf(e2, sizeof e2, "out of memory");
-        rc = -1;
+        rc = ENGINE_ENOMEM;
     }
     mr->nbins = out->nobs - mr->first_bin;
     if (rc)
-        snprintf(err, errn, "microphones[%d]: %s", idx, e2);
+        engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
     average_result_free(&ar);
     free(pass);
     dedoppler_signal_free(&s);
@@ -117,17 +113,17 @@ int process_run(const track *tr, const dedoppler_mic *mics, int nmics,
 {
     *out = (process_result){0};
     if (!tr || !mics || !opt || check_options(opt, nmics, err, errn))
-        return -1;
+        return ENGINE_EINVAL;
     out->mics = calloc((size_t)nmics, sizeof *out->mics);
     if (!out->mics) {
-        snprintf(err, errn, "process: out of memory");
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "process: out of memory");
     }
     out->nmics = nmics;
     for (int i = 0; i < nmics; i++) {
-        if (one_mic(tr, &mics[i], opt, i, out, err, errn)) {
+        int rc = one_mic(tr, &mics[i], opt, i, out, err, errn);
+        if (rc) {
             process_result_free(out);
-            return -1;
+            return rc;
         }
         if (progress && progress(ud, (i + 1.0) / nmics)) {
             process_result_free(out);

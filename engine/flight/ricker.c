@@ -1,5 +1,6 @@
 /* ricker.c — Ricker-wavelet blade-passage detection (see ricker.h). */
 #include "engine/flight/ricker.h"
+#include "engine/engine.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_fft_halfcomplex.h>
@@ -68,20 +69,18 @@ int ricker_transform(const double *u, int n, double fs_hz, double a_s, double si
                      char *err, size_t errn)
 {
     if (n < 4 || n > RICKER_MAX_SAMPLES || !(fs_hz > 0) || !(a_s > 0) || !(sigma > 0)) {
-        snprintf(err, errn, "ricker: bad transform arguments");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "ricker: bad transform arguments");
     }
     size_t nfft = fft_size(n, fs_hz, a_s, sigma);
     double *spec = malloc(sizeof(double) * nfft * 2);
     if (!spec) {
-        snprintf(err, errn, "ricker: out of memory");
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "ricker: out of memory");
     }
     int rc = forward(u, n, nfft, spec) || one_scale(spec, nfft, fs_hz, a_s, sigma, spec + nfft, out, n);
     free(spec);
     if (rc)
-        snprintf(err, errn, "ricker: FFT failed");
-    return rc ? -1 : 0;
+        return engine_error(err, errn, ENGINE_ENOMEM, "ricker: FFT failed"); /* GSL's workspaces */
+    return 0;
 }
 
 /* s[k]: signed U at the scale of largest power at k (Fig. 4.6). */
@@ -146,19 +145,16 @@ int ricker_passages(const double *u, int n, double t0_s, double fs_hz, const ric
     ricker_options o;
     *count = 0;
     if (!opt || fill_defaults(opt, &o) || n < 4 || n > RICKER_MAX_SAMPLES || !(fs_hz > 0)) {
-        snprintf(err, errn, "ricker: bad arguments (passage_hz, band, samples)");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "ricker: bad arguments (passage_hz, band, samples)");
     }
     double tb = fs_hz / o.passage_hz; /* nominal blade period, samples */
     if (n < 4 * tb) {
-        snprintf(err, errn, "ricker: the signal is shorter than 4 blade passages");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "ricker: the signal is shorter than 4 blade passages");
     }
     double *s = malloc(sizeof(double) * (size_t)n);
     if (!s || best_scale_signal(u, n, fs_hz, &o, s)) {
         free(s);
-        snprintf(err, errn, "ricker: out of memory or FFT failure");
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "ricker: out of memory or FFT failure");
     }
     int edge = (int)ceil(6.0 * o.sigma * ricker_scale(o.passage_hz * o.lo, o.sigma) * fs_hz);
     double last = peak_in(s, n, edge, edge + (int)(1.3 * tb)), period = tb;

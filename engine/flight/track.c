@@ -1,5 +1,6 @@
 /* track.c — tracking spline (see track.h). */
 #include "engine/flight/track.h"
+#include "engine/engine.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_spline.h>
@@ -32,21 +33,17 @@ static int check_inputs(int n, const double *t, const double *x, const double *y
                         const double *z, char *err, size_t errn)
 {
     if (n < 2 || n > TRACK_MAX_POINTS) {
-        snprintf(err, errn, "tracking: need 2 to %d points, got %d", TRACK_MAX_POINTS, n);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "tracking: need 2 to %d points, got %d", TRACK_MAX_POINTS, n);
     }
     if (!t || !x || !y || !z) {
-        snprintf(err, errn, "tracking: time_s, x_m, y_m and z_m are required");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "tracking: time_s, x_m, y_m and z_m are required");
     }
     for (int i = 0; i < n; i++) {
         if (!isfinite(t[i]) || !isfinite(x[i]) || !isfinite(y[i]) || !isfinite(z[i])) {
-            snprintf(err, errn, "tracking: point %d is not finite", i);
-            return -1;
+            return engine_error(err, errn, ENGINE_EINVAL, "tracking: point %d is not finite", i);
         }
         if (i > 0 && !(t[i] > t[i - 1])) {
-            snprintf(err, errn, "tracking.time_s[%d]: times must increase strictly", i);
-            return -1;
+            return engine_error(err, errn, ENGINE_EINVAL, "tracking.time_s[%d]: times must increase strictly", i);
         }
     }
     return 0;
@@ -73,7 +70,7 @@ track *track_alloc(int n, const double *t_s, const double *x_m, const double *y_
     if (check_inputs(n, t_s, x_m, y_m, z_m, err, errn))
         return NULL;
     if ((pitch_deg == NULL) != (roll_deg == NULL)) {
-        snprintf(err, errn, "tracking: pitch_deg and roll_deg go together");
+        engine_error(err, errn, ENGINE_EINVAL, "tracking: pitch_deg and roll_deg go together");
         return NULL;
     }
     track *tr = calloc(1, sizeof *tr);
@@ -81,7 +78,7 @@ track *track_alloc(int n, const double *t_s, const double *x_m, const double *y_
     if (!tr || !tt) {
         free(tr);
         free(tt);
-        snprintf(err, errn, "tracking: out of memory");
+        engine_error(err, errn, ENGINE_ENOMEM, "out of memory (tracking)");
         return NULL;
     }
     double *tmp = tt + n;
@@ -104,11 +101,14 @@ track *track_alloc(int n, const double *t_s, const double *x_m, const double *y_
             if (!isfinite(chan[c][i]))
                 ok = 0;
         if (ok && !(tr->ch[c] = spline_make(n, tt, src)))
-            ok = 0;
+            ok = -1; /* GSL's spline or accelerator allocation */
     }
     free(tt);
-    if (!ok) {
-        snprintf(err, errn, "tracking: heading/attitude not finite or spline failed");
+    if (ok <= 0) {
+        if (ok < 0)
+            engine_error(err, errn, ENGINE_ENOMEM, "out of memory (tracking spline)");
+        else
+            engine_error(err, errn, ENGINE_EINVAL, "tracking: heading/attitude not finite or spline failed");
         track_free(tr);
         return NULL;
     }
