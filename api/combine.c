@@ -14,6 +14,7 @@
 #include "api/points.h"
 #include "api/validate.h"
 #include "engine/effects.h"
+#include "engine/engine.h"
 #include "engine/estim/estimate.h"
 
 #include <math.h>
@@ -65,13 +66,17 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     if (!rc) {
         /* normalise each governing parameter's scale: the estimator does; nearest uses raw distances */
         em = estimate_fit((estimate_method)method, B.x, B.y, B.n, 4, B.np, NULL, err, sizeof err);
-        if (!em) rc = api_problem(res, API_P_VALIDATION, "estimator", "cannot fit the base model's points: %s", err);
+        if (!em && engine_error_is_enomem(err))
+            rc = api_engine_problem(res, ENGINE_ENOMEM, "estimator", err);
+        else if (!em)
+            rc = api_problem(res, API_P_VALIDATION, "estimator", "cannot fit the base model's points: %s", err);
     }
     json_t *factors = json_object(), *fits = json_array();
-    double *bt = calloc((size_t)np * 2, sizeof(double)), *bb = bt + np, *be = NULL;
-    if (!rc && !bt) rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    double *bt = calloc((size_t)np * 2, sizeof(double)), *bb = NULL, *be = NULL;
+    if (!rc && (!bt || !factors || !fits)) rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (!rc) bb = bt + np; /* after the check: no arithmetic on a NULL pointer */
     if (!rc) be = malloc(sizeof(double) * (size_t)B.np * (size_t)T.n);
-    if (!rc && !be) rc = api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!rc && !be) rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     int extrapolated_any = 0;
     for (int k = 0; !rc && k < T.n; k++) {
         int ex = 0;
@@ -98,9 +103,10 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
             ss += (f[j] * bv - tv) * (f[j] * bv - tv);
             st += tv * tv;
         }
-        json_object_set_new(factors, name, json_real(f[j]));
-        json_array_append_new(fits, json_pack("{s:s,s:f,s:f,s:f}", "param", name, "factor", f[j], "inverse",
-                                              1 / f[j], "relative_rms_residual", st > 0 ? sqrt(ss / st) : 0.0));
+        if (json_object_set_new(factors, name, json_real(f[j])) ||
+            json_array_append_new(fits, json_pack("{s:s,s:f,s:f,s:f}", "param", name, "factor", f[j], "inverse",
+                                                  1 / f[j], "relative_rms_residual", st > 0 ? sqrt(ss / st) : 0.0)))
+            rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     int64_t mid = 0;
     if (!rc) {
@@ -109,6 +115,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         db_model_get(c, base, &mb);
         db_model_get(c, target, &mt);
         db_point_row *pts = calloc((size_t)B.n, sizeof *pts);
+        int oom = !pts;
         for (int k = 0; pts && k < B.n; k++) {
             double *p = B.y + (size_t)B.np * (size_t)k;
             for (int j = 0; j < np; j++) p[idx[j]] *= f[j];
@@ -118,6 +125,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
             pts[k] = (db_point_row){0, 0, B.x[4 * k], B.x[4 * k + 1], B.x[4 * k + 2], B.x[4 * k + 3], B.label[k],
                                     json_dumps(pj, JSON_COMPACT | JSON_REAL_PRECISION(12)),
                                     json_dumps(fit, JSON_COMPACT), 0};
+            oom |= !pts[k].params_json || !pts[k].fit_json;
             json_decref(pj);
             json_decref(fit);
         }
@@ -127,6 +135,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
                                    "target_extrapolated", extrapolated_any, "target_points", T.n);
         char *rep = json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(12));
         json_decref(report);
+        oom |= !rep;
         const char *nm = json_string_value(json_object_get(b, "name"));
         char name[256];
         snprintf(name, sizeof name, "%s", nm ? nm : "combined model");
@@ -138,7 +147,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         m.dataset_id = mt.dataset_id;
         m.effects_json = mb.effects_json;
         m.report_json = rep;
-        mid = pts ? db_model_put_points(c, &m, pts, (size_t)B.n, err, sizeof err) : -1;
+        mid = oom ? -1 : db_model_put_points(c, &m, pts, (size_t)B.n, err, sizeof err);
         for (int k = 0; pts && k < B.n; k++) {
             free(pts[k].params_json);
             free(pts[k].fit_json);
@@ -147,13 +156,21 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         free(rep);
         db_model_clear(&mb);
         db_model_clear(&mt);
-        if (mid <= 0) rc = api_problem(res, API_P_INTERNAL, NULL, "cannot store the combined model: %s", err);
+        if (oom)
+            rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        else if (mid <= 0)
+            rc = api_problem(res, API_P_INTERNAL, NULL, "cannot store the combined model: %s", err);
     }
     if (!rc) {
         res->status = 201;
         snprintf(res->location, sizeof res->location, "/models/%lld", (long long)mid);
         res->json = json_pack("{s:I,s:O,s:O,s:b}", "model_id", (json_int_t)mid, "factors", factors, "fits", fits,
                               "target_extrapolated", extrapolated_any);
+        /* the model is stored; only its answer could not be built */
+        if (!res->json) {
+            res->location[0] = '\0';
+            api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory (model %lld was stored)", (long long)mid);
+        }
     }
     json_decref(factors);
     json_decref(fits);
