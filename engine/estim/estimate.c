@@ -581,7 +581,9 @@ static int fit_rbf(estimate_model *m, char *err, size_t errn)
         }
     if (m->opt.loo) { /* closed form at the chosen eps where defined */
         m->loo = malloc(sizeof(double) * (size_t)n * (size_t)nout);
-        if (m->loo && !isfinite(rbf_rippa(m, inv, var, m->loo))) {
+        if (!m->loo) /* not the refits instead: their errors differ from the closed form's */
+            rc = engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
+        else if (!isfinite(rbf_rippa(m, inv, var, m->loo))) {
             free(m->loo);
             m->loo = NULL; /* estimate_fit falls back to refits */
         }
