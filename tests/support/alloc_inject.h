@@ -49,26 +49,26 @@ static void *ai_stack[32];
 static int ai_depth;
 
 /* Fail the k-th allocation from now (k >= 1); k = 0 disarms. */
-static void ai_arm(long k)
+static inline void ai_arm(long k)
 {
     atomic_store(&ai_count, 0);
     atomic_store(&ai_hit, 0);
     atomic_store(&ai_at, k);
 }
 
-static void ai_disarm(void) { atomic_store(&ai_at, 0); }
-static int ai_fired(void) { return atomic_load(&ai_hit) != 0; }
-static long ai_allocations(void) { return atomic_load(&ai_count); }
-static long ai_live(void) { return atomic_load(&ai_nlive); }
+static inline void ai_disarm(void) { atomic_store(&ai_at, 0); }
+static inline int ai_fired(void) { return atomic_load(&ai_hit) != 0; }
+static inline long ai_allocations(void) { return atomic_load(&ai_count); }
+static inline long ai_live(void) { return atomic_load(&ai_nlive); }
 
-static void ai_print_site(FILE *f)
+static inline void ai_print_site(FILE *f)
 {
     fflush(f);
     if (ai_depth > 1) backtrace_symbols_fd(ai_stack + 1, ai_depth - 1, fileno(f));
 }
 
 /* 1: this allocation is the one to fail. */
-static int ai_fail_now(void)
+static inline int ai_fail_now(void)
 {
     long at = atomic_load(&ai_at);
     if (at <= 0) return 0;
@@ -118,7 +118,7 @@ void __wrap_free(void *p)
 
 /* backtrace() loads libgcc on its first call (allocating): do it before any
  * arming. */
-static void ai_init(void)
+static inline void ai_init(void)
 {
     void *b[2];
     (void)backtrace(b, 2);
