@@ -332,7 +332,7 @@ static int residual_spectrum(ctx *c, average_bin *b)
     b->df_hz = c->fs / L;
     b->residual_psd = calloc((size_t)b->nfreq, sizeof(double));
     double *res = malloc(sizeof(double) * (size_t)len), *seg = malloc(sizeof(double) * (size_t)L);
-    int rc = (b->residual_psd && res && seg) ? 0 : -1;
+    int rc = (b->residual_psd && res && seg) ? 0 : ENGINE_ENOMEM;
     for (int i = 0; i < len && rc == 0; i++) {
         double t = c->t0 + (i0 + i) / c->fs, phi = phase_at_t(c, t);
         res[i] = c->p[i0 + i] - main_periodic(b, phi) - tail_periodic(b, c->o.tail_ratio, phi);
@@ -370,7 +370,7 @@ static int bin_alloc(average_bin *b, int N, int Nt, int K, int tail)
     b->main_pa = calloc((size_t)N, sizeof(double));
     b->lag_samples = calloc((size_t)K, sizeof(double));
     b->tail_pa = tail ? calloc((size_t)Nt, sizeof(double)) : NULL;
-    return (b->main_pa && b->lag_samples && (!tail || b->tail_pa)) ? 0 : -1;
+    return (b->main_pa && b->lag_samples && (!tail || b->tail_pa)) ? 0 : ENGINE_ENOMEM;
 }
 
 /* Main (plain average: the tail is not yet known and would steer the
@@ -386,7 +386,7 @@ static int process_bin(ctx *c, average_bin *b)
     c->o.no_rephase = !rephase;
     for (int it = 0; it < 2 && tp && rc == 0; it++)
         rc = tail_average(c, b) || main_average(c, b);
-    return rc ? -1 : residual_spectrum(c, b);
+    return rc ? ENGINE_EINVAL : residual_spectrum(c, b); /* the data: no tail revolution, a bad shift */
 }
 
 static int fill_options(const average_options *in, average_options *o, char *err, size_t errn)
@@ -581,16 +581,17 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     for (int i = 0; i < out->nbins; i++)
         maxK = out->bins[i].nrevs > maxK ? out->bins[i].nrevs : maxK;
     c.X = malloc(sizeof(double) * (size_t)maxK * (size_t)o.samples + 1);
-    rc = c.X ? 0 : -1;
+    rc = c.X ? 0 : ENGINE_ENOMEM;
     for (int i = 0; i < out->nbins && rc == 0; i++) {
         average_bin *b = &out->bins[i];
-        rc = bin_alloc(b, o.samples, o.tail_samples, b->nrevs, o.tail_ratio > 0) || process_bin(&c, b);
+        rc = bin_alloc(b, o.samples, o.tail_samples, b->nrevs, o.tail_ratio > 0);
+        if (!rc) rc = process_bin(&c, b);
     }
     ctx_free(&c);
     free(path);
     if (rc) {
         average_result_free(out);
-        return engine_error(err, errn, ENGINE_ENOMEM, "average: out of memory or FFT failure");
+        return engine_error(err, errn, rc, "average: out of memory or FFT failure");
     }
     return 0;
 }
