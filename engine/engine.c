@@ -98,7 +98,7 @@ struct engine_workspace {
     /* azimuth grid and harmonic tables */
     double *cs, *sn, *hc, *hs;
     double *bf, *bd; /* unit basis functions [NH][np] and derivatives */
-    double *Nf, *Nd, *Df, *Dd, *ones, *zeros; /* [np] */
+    double *Nf, *Nd, *Df, *Dd, *ones, *zeros; /* [np]; ones, zeros [nk] (every rotor pass) */
     /* prescribed loads, SI per section */
     int has_loads;
     double *pl_n, *pl_d, *wn, *wd, *wb; /* [ns]; wb: basis weight per section */
@@ -400,8 +400,11 @@ static int alloc_arrays(engine_workspace *ws)
     ws->hs = xcalloc((size_t)EFFECTS_HARMONICS * np, sizeof(double), &bad);
     ws->bf = xcalloc((size_t)NH * np, sizeof(double), &bad);
     ws->bd = xcalloc((size_t)NH * np, sizeof(double), &bad);
-    double **g[] = {&ws->Nf, &ws->Nd, &ws->Df, &ws->Dd, &ws->ones, &ws->zeros};
+    double **g[] = {&ws->Nf, &ws->Nd, &ws->Df, &ws->Dd};
     for (size_t i = 0; i < sizeof g / sizeof g[0]; i++) *g[i] = xcalloc((size_t)np, sizeof(double), &bad);
+    /* ones / zeros serve every rotor pass: the tail's npt steps may exceed np */
+    ws->ones = xcalloc((size_t)ws->nk, sizeof(double), &bad);
+    ws->zeros = xcalloc((size_t)ws->nk, sizeof(double), &bad);
     double **sec[] = {&ws->pl_n, &ws->pl_d, &ws->wn, &ws->wd, &ws->wb};
     for (size_t i = 0; i < sizeof sec / sizeof sec[0]; i++) *sec[i] = xcalloc((size_t)ns, sizeof(double), &bad);
     ws->obs = xcalloc((size_t)3 * nobs, sizeof(double), &bad);
@@ -448,8 +451,8 @@ static void fill_grids(engine_workspace *ws)
         double a = 2.0 * M_PI * i / ws->np;
         ws->cs[i] = cos(a);
         ws->sn[i] = sin(a);
-        ws->ones[i] = 1.0;
     }
+    for (int i = 0; i < ws->nk; i++) ws->ones[i] = 1.0;
     for (int i = 0; ws->chordwise && i < ws->npth; i++) {
         ws->csth[i] = cos(2.0 * M_PI * i / ws->npth);
         ws->snth[i] = sin(2.0 * M_PI * i / ws->npth);
