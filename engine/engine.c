@@ -48,7 +48,6 @@
 #include "engine/engine.h"
 
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -144,33 +143,6 @@ struct engine_workspace {
     void **hook_state;
     metrics_workspace *mws;
 };
-
-const char *engine_status_text(int status)
-{
-    switch (status) {
-#define ENGINE_S_TEXT(name, code, text) \
-    case code: return text;
-        ENGINE_STATUSES(ENGINE_S_TEXT)
-#undef ENGINE_S_TEXT
-    }
-    return "unknown status";
-}
-
-int engine_error(char *err, size_t n, int status, const char *fmt, ...)
-{
-    if (err && n) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, n, fmt, ap);
-        va_end(ap);
-    }
-    return status;
-}
-
-int engine_error_is_enomem(const char *err)
-{
-    return err && strncmp(err, ENGINE_ENOMEM_TEXT, sizeof ENGINE_ENOMEM_TEXT - 1) == 0;
-}
 
 const char *engine_component_name(int comp)
 {
