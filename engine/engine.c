@@ -920,7 +920,8 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
 {
     const double *P = x->params;
     const double *pos = (set ? ws->img : ws->obs) + 3 * i;
-    double thrust = P[EFFECTS_P_TAIL_THRUST], drag = P[EFFECTS_P_TAIL_DRAG], phase = P[EFFECTS_P_TAIL_PHASE] * M_PI / 180.0;
+    double thrust = P[EFFECTS_P_TAIL_THRUST], drag = P[EFFECTS_P_TAIL_DRAG];
+    double phase = P[EFFECTS_P_TAIL_PHASE] * M_PI / 180.0;
     double *tc = ws->tail_cache[set] + (size_t)i * ws->N;
     if (ws->tail_ok[set]) {
         for (int k = 0; k < ws->N; k++) out[k] += tc[k];
@@ -981,7 +982,8 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
     check_key(ws, x, cond);
     if (x->on[EFFECTS_GROUND_REFLECTION]) {
         double h = (*params)[EFFECTS_P_GROUND_HEIGHT] / ws->R;
-        if (!(h > 0.0)) return engine_error(err, n, ENGINE_EINVAL, "params.ground_reflection.height_m must be positive");
+        if (!(h > 0.0))
+            return engine_error(err, n, ENGINE_EINVAL, "params.ground_reflection.height_m must be positive");
         if (h != ws->img_h) {
             ws->img_h = h;
             ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
@@ -1104,7 +1106,8 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
     eval_ctx x;
-    if (!ws || !basis || !nbasis) return engine_error(err, n, ENGINE_EINVAL, "workspace, basis and nbasis are required");
+    if (!ws || !basis || !nbasis)
+        return engine_error(err, n, ENGINE_EINVAL, "workspace, basis and nbasis are required");
     if (ws->has_loads)
         return engine_error(err, n, ENGINE_ESTATE, "loading basis: prescribed loads replace the loading model");
     if (!ws->has_basis)
@@ -1190,7 +1193,8 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: workspace, condition and npoints are required");
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state ? ws->hook_state[EFFECTS_BVI] : NULL);
     if (!bw || !ws->vtx) return engine_error(err, n, ENGINE_ESTATE, "tip vortex: the workspace has no wake model");
-    if (blade < 0 || blade >= ws->blades) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: blade must be 0..blades-1");
+    if (blade < 0 || blade >= ws->blades)
+        return engine_error(err, n, ENGINE_EINVAL, "tip vortex: blade must be 0..blades-1");
     if (max_points < 0 || (max_points > 0 && (!x_m || !y_m || !z_m || !core_m || !age_deg)))
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: output arrays are required for max_points > 0");
     if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;

@@ -58,7 +58,8 @@ static int bvi_state_alloc(void **state, int blades, int nsec, const double *r, 
                            int revs, char *err, size_t n)
 {
     *state = NULL;
-    if (nazi % blades) return engine_error(err, n, ENGINE_EINVAL, "bvi: azimuth steps must be a multiple of the blades");
+    if (nazi % blades)
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: azimuth steps must be a multiple of the blades");
     bvi_state *s = calloc(1, sizeof *s);
     if (!s) return engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi state)");
     s->blades = blades;

@@ -19,11 +19,13 @@ static int cmp_idx(const void *a, const void *b, void *ud)
 int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q,
                              double *out_db, int *extrapolated, char *err, size_t n)
 {
-    if (m < 1 || m > CONVENTIONAL_MAX_CONDITIONS) return engine_error(err, n, m < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to 256 measured conditions");
+    if (m < 1 || m > CONVENTIONAL_MAX_CONDITIONS)
+        return engine_error(err, n, m < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to 256 measured conditions");
     if (ndir < 1) return engine_error(err, n, ENGINE_EINVAL, "need at least one direction");
     if (!isfinite(s_q)) return engine_error(err, n, ENGINE_EINVAL, "the target parameter is not finite");
     for (int k = 0; k < m; k++)
-        if (!isfinite(s[k])) return engine_error(err, n, ENGINE_EINVAL, "a measured condition's parameter is not finite");
+        if (!isfinite(s[k]))
+            return engine_error(err, n, ENGINE_EINVAL, "a measured condition's parameter is not finite");
     for (size_t i = 0; i < (size_t)m * ndir; i++)
         if (!isfinite(levels_db[i])) return engine_error(err, n, ENGINE_EINVAL, "a measured level is not finite");
     int *ord = malloc(sizeof(int) * (size_t)m);

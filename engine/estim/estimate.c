@@ -202,7 +202,8 @@ static int set_subspace(estimate_model *m, char *err, size_t errn)
         for (int i = 0; i < m->n; i++) project(m, m->x + (size_t)i * dim, m->z + (size_t)i * m->d);
     }
     gsl_matrix_free(a), gsl_matrix_free(v), gsl_vector_free(s);
-    return rc == GSL_SUCCESS ? 0 : engine_error(err, errn, ENGINE_ENOCONV, "SVD of the points failed: %s", gsl_strerror(rc));
+    return rc == GSL_SUCCESS ? 0 : engine_error(err, errn, ENGINE_ENOCONV,
+        "SVD of the points failed: %s", gsl_strerror(rc));
 }
 
 /* Delaunay simplices of the subspace coordinates by qhull (d >= 2, n >= d + 2). */
@@ -222,7 +223,8 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
     int rc = 0;
     if (code) {
         if (ef) fflush(ef);
-        rc = engine_error(err, errn, code == qh_ERRmem ? ENGINE_ENOMEM : ENGINE_EINVAL, "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
+        rc = engine_error(err, errn, code == qh_ERRmem ? ENGINE_ENOMEM : ENGINE_EINVAL,
+            "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
     } else {
         facetT *facet;
         vertexT *vertex, **vertexp;
@@ -289,7 +291,8 @@ static int simplex_inverses(estimate_model *m, char *err, size_t errn)
     }
     m->nsimp = kept;
     gsl_matrix_free(t), gsl_matrix_free(inv), gsl_permutation_free(p);
-    return kept ? 0 : engine_error(err, errn, ENGINE_EINVAL, "the triangulation of the points has no simplex of positive volume");
+    return kept ? 0 : engine_error(err, errn, ENGINE_EINVAL,
+        "the triangulation of the points has no simplex of positive volume");
 }
 
 /* Merges coincident points (normalised distance below ESTIMATE_MERGE_TOL):
@@ -922,7 +925,8 @@ static int eval_mode(const estimate_model *m, const double *xq, double *y, int *
             if (hold[o]) y[o] = yb[o];
     }
     for (int o = 0; o < m->nout; o++)
-        if (!isfinite(y[o])) return engine_error(err, errn, ENGINE_EINVAL, "the estimate of output %d is not finite", o);
+        if (!isfinite(y[o]))
+            return engine_error(err, errn, ENGINE_EINVAL, "the estimate of output %d is not finite", o);
     return 0;
 }
 
@@ -958,7 +962,8 @@ static void without_point(const estimate_model *m, int k, double *xs, double *ys
 static int refit_pass(estimate_model *m, char *err, size_t errn)
 {
     int n = m->n, dim = m->dim, nout = m->nout, mode = m->opt.extrap;
-    if (mode < 0 || mode >= ESTIMATE_NEXTRAP) return engine_error(err, errn, ENGINE_EINVAL, "unknown extrapolation mode %d", mode);
+    if (mode < 0 || mode >= ESTIMATE_NEXTRAP)
+        return engine_error(err, errn, ENGINE_EINVAL, "unknown extrapolation mode %d", mode);
     m->hold = malloc((size_t)nout);
     if (!m->hold) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     memset(m->hold, mode != ESTIMATE_EXTRAP_TREND, (size_t)nout);
@@ -1042,14 +1047,22 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
 static estimate_model *fit_one(estimate_method method, const double *x, const double *y, int n, int dim, int nout,
                                const estimate_options *opt, char *err, size_t errn)
 {
-    if (method < 0 || method >= ESTIMATE_NMETHODS) return engine_error(err, errn, ENGINE_EINVAL, "unknown estimator"), NULL;
-    if (n < 1 || n > ESTIMATE_MAX_POINTS) return engine_error(err, errn, n < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to %d points, got %d", ESTIMATE_MAX_POINTS, n), NULL;
-    if (dim < 1 || dim > ESTIMATE_MAX_DIM) return engine_error(err, errn, ENGINE_EINVAL, "dimension must be 1 to %d", ESTIMATE_MAX_DIM), NULL;
-    if (nout < 1 || nout > ESTIMATE_MAX_OUTPUTS) return engine_error(err, errn, ENGINE_EINVAL, "need 1 to %d outputs", ESTIMATE_MAX_OUTPUTS), NULL;
+    if (method < 0 || method >= ESTIMATE_NMETHODS)
+        return engine_error(err, errn, ENGINE_EINVAL, "unknown estimator"), NULL;
+    if (n < 1 || n > ESTIMATE_MAX_POINTS)
+        return engine_error(err, errn, n < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT,
+            "need 1 to %d points, got %d", ESTIMATE_MAX_POINTS, n), NULL;
+    if (dim < 1 || dim > ESTIMATE_MAX_DIM)
+        return engine_error(err, errn, ENGINE_EINVAL, "dimension must be 1 to %d", ESTIMATE_MAX_DIM), NULL;
+    if (nout < 1 || nout > ESTIMATE_MAX_OUTPUTS)
+        return engine_error(err, errn, ENGINE_EINVAL, "need 1 to %d outputs", ESTIMATE_MAX_OUTPUTS), NULL;
     for (size_t i = 0; i < (size_t)n * dim; i++)
-        if (!isfinite(x[i])) return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite coordinate", i / (size_t)dim), NULL;
+        if (!isfinite(x[i]))
+            return engine_error(err, errn, ENGINE_EINVAL,
+                "point %zu has a non-finite coordinate", i / (size_t)dim), NULL;
     for (size_t i = 0; i < (size_t)n * nout; i++)
-        if (!isfinite(y[i])) return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite value", i / (size_t)nout), NULL;
+        if (!isfinite(y[i]))
+            return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite value", i / (size_t)nout), NULL;
     estimate_model *m = calloc(1, sizeof *m);
     if (!m) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory"), NULL;
     m->method = method, m->n = n, m->dim = dim, m->nout = nout;

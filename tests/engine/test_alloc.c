@@ -156,8 +156,9 @@ static void workspace_evaluate(void **state)
         }
         if (rc == ENGINE_OK) {
             /* an injected failure must not change a figure */
+            size_t nb = sizeof(double) * (size_t)ref.nbasis * NOBS * NS;
             if (memcmp(got.p1, ref.p1, sizeof ref.p1) || memcmp(got.p2, ref.p2, sizeof ref.p2) ||
-                got.nbasis != ref.nbasis || memcmp(got.basis, ref.basis, sizeof(double) * (size_t)ref.nbasis * NOBS * NS)) {
+                got.nbasis != ref.nbasis || memcmp(got.basis, ref.basis, nb)) {
                 ai_print_site(stdout);
                 fail_msg("k = %ld: success with figures that differ from the reference", k);
             }
