@@ -137,13 +137,17 @@ void estimate_options_default(estimate_options *o);
 
 typedef struct estimate_model estimate_model;
 
-/* x [n][dim], y [n][nout] row-major. opt NULL = defaults (no LOO). */
+/* x [n][dim], y [n][nout] row-major. opt NULL = defaults (no LOO). NULL on
+ * failure with err[errn] filled: an allocation failure anywhere in the fit
+ * (the refits for LOO and the extrapolation choice included) fails it with a
+ * message starting with "out of memory" (engine_error_is_enomem, engine.h). */
 estimate_model *estimate_fit(estimate_method m, const double *x, const double *y, int n, int dim, int nout,
                              const estimate_options *opt, char *err, size_t errn);
 void estimate_free(estimate_model *m);
 
 /* y[nout] at xq[dim]; *extrapolated (may be NULL) = 1 outside the convex hull
- * of the points (or off their affine subspace). */
+ * of the points (or off their affine subspace). ENGINE_EINVAL (engine.h) for a
+ * non-finite query or estimate. Allocation-free. */
 int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err,
                   size_t errn);
 
