@@ -8,9 +8,11 @@
  * injected, followed by the serialisation of the answer (json_dumps, as the
  * server does). Each failing run must answer 503 (or 500) with a problem
  * document, or 200 with the very document of the run without injection
- * (the failure was absorbed), or fail only in the serialisation (the server
- * answers 500): never 200 with missing data, never another status, never a
- * crash. Leaks are LeakSanitizer's (`make test-asan`).
+ * (the failure was absorbed), or fail only in the serialisation
+ * (api_response_body NULL: the server must then answer 500 — server/http.c
+ * sends the status with an empty body today): never 200 with missing data,
+ * never another status, never a crash. Leaks are LeakSanitizer's
+ * (`make test-asan`).
  *
  * The runs that misbehave are listed by allocation site (the first frame of
  * the failing allocation inside this program: addr2line -f -i -e
