@@ -1,6 +1,8 @@
 /* average.c — periodic ensemble averaging per angular bin, re-phasing,
  * main/tail separation, residual spectrum, quality (see average.h). */
 #include "engine/flight/average.h"
+#include "engine/engine.h"
+#include "engine/signal/units.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_fft_halfcomplex.h>
@@ -11,7 +13,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PREF_PA 20e-6
 #define DEG (M_PI / 180.0)
 
 /* ---- small kernels ---------------------------------------------------- */
@@ -331,7 +332,7 @@ static int residual_spectrum(ctx *c, average_bin *b)
     b->df_hz = c->fs / L;
     b->residual_psd = calloc((size_t)b->nfreq, sizeof(double));
     double *res = malloc(sizeof(double) * (size_t)len), *seg = malloc(sizeof(double) * (size_t)L);
-    int rc = (b->residual_psd && res && seg) ? 0 : -1;
+    int rc = (b->residual_psd && res && seg) ? 0 : ENGINE_ENOMEM;
     for (int i = 0; i < len && rc == 0; i++) {
         double t = c->t0 + (i0 + i) / c->fs, phi = phase_at_t(c, t);
         res[i] = c->p[i0 + i] - main_periodic(b, phi) - tail_periodic(b, c->o.tail_ratio, phi);
@@ -369,7 +370,7 @@ static int bin_alloc(average_bin *b, int N, int Nt, int K, int tail)
     b->main_pa = calloc((size_t)N, sizeof(double));
     b->lag_samples = calloc((size_t)K, sizeof(double));
     b->tail_pa = tail ? calloc((size_t)Nt, sizeof(double)) : NULL;
-    return (b->main_pa && b->lag_samples && (!tail || b->tail_pa)) ? 0 : -1;
+    return (b->main_pa && b->lag_samples && (!tail || b->tail_pa)) ? 0 : ENGINE_ENOMEM;
 }
 
 /* Main (plain average: the tail is not yet known and would steer the
@@ -385,7 +386,7 @@ static int process_bin(ctx *c, average_bin *b)
     c->o.no_rephase = !rephase;
     for (int it = 0; it < 2 && tp && rc == 0; it++)
         rc = tail_average(c, b) || main_average(c, b);
-    return rc ? -1 : residual_spectrum(c, b);
+    return rc ? ENGINE_EINVAL : residual_spectrum(c, b); /* the data: no tail revolution, a bad shift */
 }
 
 static int fill_options(const average_options *in, average_options *o, char *err, size_t errn)
@@ -407,13 +408,11 @@ static int fill_options(const average_options *in, average_options *o, char *err
         o->moving_half = 3;
     if (!is_pow2(o->samples) || o->samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->tail_samples) ||
         o->tail_samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->spectrum_len)) {
-        snprintf(err, errn, "samples: must be a power of two up to %d", AVERAGE_MAX_SAMPLES);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "samples: must be a power of two up to %d", AVERAGE_MAX_SAMPLES);
     }
     if (!(o->bin_deg > 0 && o->bin_deg <= 90) || o->min_revs < 1 || !(o->tail_ratio >= 0) ||
         !(o->max_lag > 0 && o->max_lag < 0.5) || o->moving_half < 1) {
-        snprintf(err, errn, "bin_deg: must be in (0, 90]; tail ratio >= 0");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "bin_deg: must be in (0, 90]; tail ratio >= 0");
     }
     return 0;
 }
@@ -477,7 +476,7 @@ static int revolution_geometry(ctx *c, const double *az, const double *el, doubl
             s2 += v * v;
         }
         double ms = fmax(s2 / N - (s / N) * (s / N), 1e-30);
-        level[k] = 10 * log10(ms / (PREF_PA * PREF_PA));
+        level[k] = 10 * log10(ms / (UNITS_PREF_PA * UNITS_PREF_PA));
     }
     return 0;
 }
@@ -486,17 +485,14 @@ static int check_run_args(const double *p, int n, double fs, const double *az, c
                           const double *starts, int nstarts, char *err, size_t errn)
 {
     if (!p || !az || !el || !starts || n < 16 || !(fs > 0)) {
-        snprintf(err, errn, "average: need a signal, its directions and a sample rate");
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "average: need a signal, its directions and a sample rate");
     }
     if (nstarts < 5) {
-        snprintf(err, errn, "average: need at least 4 revolutions, got %d", nstarts - 1);
-        return -1;
+        return engine_error(err, errn, ENGINE_EINVAL, "average: need at least 4 revolutions, got %d", nstarts - 1);
     }
     for (int i = 1; i < nstarts; i++)
         if (!(starts[i] > starts[i - 1])) {
-            snprintf(err, errn, "average: revolution starts must increase (at %d)", i);
-            return -1;
+            return engine_error(err, errn, ENGINE_EINVAL, "average: revolution starts must increase (at %d)", i);
         }
     return 0;
 }
@@ -565,18 +561,17 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     average_options o;
     if (fill_options(opt, &o, err, errn) ||
         check_run_args(p, n, fs_hz, az_deg, el_deg, starts, nstarts, err, errn))
-        return -1;
+        return ENGINE_EINVAL;
     ctx c;
     int rc = ctx_init(&c, p, n, t0_s, fs_hz, starts, nstarts, &o);
     double *path = calloc((size_t)nstarts * 6, sizeof(double));
     out->bins = calloc(AVERAGE_MAX_BINS, sizeof(average_bin));
     if (rc || !path || !out->bins) {
-        snprintf(err, errn, "average: out of memory or GSL failure");
         ctx_free(&c);
         free(path);
         free(out->bins);
         out->bins = NULL;
-        return -1;
+        return engine_error(err, errn, ENGINE_ENOMEM, "average: out of memory or GSL failure");
     }
     double *level = path + nstarts, *msd = level + nstarts, *u3 = msd + nstarts;
     revolution_geometry(&c, az_deg, el_deg, path, u3, level);
@@ -586,17 +581,17 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     for (int i = 0; i < out->nbins; i++)
         maxK = out->bins[i].nrevs > maxK ? out->bins[i].nrevs : maxK;
     c.X = malloc(sizeof(double) * (size_t)maxK * (size_t)o.samples + 1);
-    rc = c.X ? 0 : -1;
+    rc = c.X ? 0 : ENGINE_ENOMEM;
     for (int i = 0; i < out->nbins && rc == 0; i++) {
         average_bin *b = &out->bins[i];
-        rc = bin_alloc(b, o.samples, o.tail_samples, b->nrevs, o.tail_ratio > 0) || process_bin(&c, b);
+        rc = bin_alloc(b, o.samples, o.tail_samples, b->nrevs, o.tail_ratio > 0);
+        if (!rc) rc = process_bin(&c, b);
     }
     ctx_free(&c);
     free(path);
     if (rc) {
-        snprintf(err, errn, "average: out of memory or FFT failure");
         average_result_free(out);
-        return -1;
+        return engine_error(err, errn, rc, "average: out of memory or FFT failure");
     }
     return 0;
 }
