@@ -139,6 +139,15 @@ double api_now_s(void);
  * content_type (res owns *buf then): 200, or 500 when the stream failed. */
 int api_text_finish(FILE *m, char **buf, size_t *len, const char *content_type, api_response *res);
 
+/* Installs the api's jansson allocator (malloc/free that note a failure on
+ * the calling thread). Hosts call it once before any thread uses jansson;
+ * api_dispatch calls it too (pthread_once). */
+void api_init(void);
+/* Whether a jansson allocation failed on this thread since the last call
+ * (and resets the note): api_dispatch answers 503 instead of a document
+ * that lacks what could not be allocated. */
+int api_json_oom_take(void);
+
 /* Parses a request body: JSON with duplicate keys refused and depth bounded.
  * On failure fills res with a 400 problem naming the position and returns NULL. */
 json_t *api_parse_body(const char *buf, size_t len, api_response *res);

@@ -4,6 +4,7 @@
 #include "engine/engine.h"
 
 #include <ctype.h>
+#include <pthread.h>
 #include <curl/curl.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -24,7 +25,10 @@ int api_problem_status(api_problem_kind kind) { return problems[kind].status; }
 
 int api_engine_problem(api_response *res, int status, const char *field, const char *msg)
 {
-    if (status == ENGINE_ENOMEM) return api_problem(res, API_P_UNAVAILABLE, field, "out of memory: %s", msg && msg[0] ? msg : "try again later");
+    if (status == ENGINE_ENOMEM)
+        return msg && engine_error_is_enomem(msg) ? api_problem(res, API_P_UNAVAILABLE, field, "%s", msg)
+                                                  : api_problem(res, API_P_UNAVAILABLE, field, "out of memory%s%s",
+                                                                msg && msg[0] ? ": " : "", msg ? msg : "");
     return api_problem(res, API_P_VALIDATION, field, "the engine refused the request: %s", msg ? msg : "");
 }
 
@@ -38,6 +42,27 @@ int api_parallel_slots(const api_ctx *ctx, int n)
 {
     int s = ctx && ctx->parallel && ctx->pool_slots > 1 ? ctx->pool_slots : 1;
     return n < s ? (n > 1 ? n : 1) : s;
+}
+
+/* jansson's allocations: failures are noted per thread (api_json_oom_take). */
+static _Thread_local int json_oom;
+static void *json_alloc(size_t n)
+{
+    void *p = malloc(n);
+    if (!p) json_oom = 1;
+    return p;
+}
+static void json_release(void *p) { free(p); }
+static void json_install(void) { json_set_alloc_funcs(json_alloc, json_release); }
+static pthread_once_t json_once = PTHREAD_ONCE_INIT;
+
+void api_init(void) { pthread_once(&json_once, json_install); }
+
+int api_json_oom_take(void)
+{
+    int r = json_oom;
+    json_oom = 0;
+    return r;
 }
 
 double api_now_s(void)

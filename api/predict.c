@@ -126,7 +126,7 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
     double *q = malloc(sizeof(double) * (size_t)np);
     engine_metrics own[NOBS];
     json_t *pts = json_array();
-    if (!q || !pts || (!ws && !err[0])) { /* out of memory (a refused workspace just has no "db") */
+    if (!q || !pts || (!ws && (!err[0] || engine_error_is_enomem(err)))) { /* out of memory (a refused workspace just has no "db") */
         engine_workspace_free(ws);
         free(q);
         json_decref(pts);

@@ -96,6 +96,7 @@ int api_route_index(const api_route *r)
 
 int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
 {
+    api_init();
     char id[128] = "", allow[64];
     int known;
     const api_route *r = api_route_match(req0->method, req0->path, id, sizeof id, &known, allow,
@@ -127,12 +128,19 @@ int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
         }
         req.body = parsed;
     }
+    api_json_oom_take(); /* what failed before the handler (a parse answered above) is not its */
     int rc = r->handler(ctx, &req, res);
     if (parsed) json_decref(parsed);
-    /* a success without its document: jansson could not build it (out of memory) */
-    if (res->status >= 200 && res->status < 300 && res->status != 204 && !res->json && !res->text &&
-        !res->stream_job_events)
-        rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    /* A success built while jansson ran out of memory lacks what failed to be
+     * built (json_real, json_array_append_new ... returned NULL or -1 and the
+     * document is silently shorter): never answer it. Nor a success without
+     * its document. */
+    int oom = api_json_oom_take();
+    if (res->status < 400 && (oom || (res->status >= 200 && res->status != 204 && !res->json && !res->text &&
+                                      !res->stream_job_events))) {
+        api_response_clear(res);
+        rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory while building the response");
+    }
     return rc;
 }
 

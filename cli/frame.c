@@ -278,6 +278,7 @@ int main(int argc, char **argv)
     }
     if (a >= argc) { usage(stderr); return 2; }
     if (!strcmp(argv[a], "backup")) return run_backup(argc - a, argv + a, &o);
+    api_init();
     curl_global_init(CURL_GLOBAL_DEFAULT);
     int rc;
     if (!strcmp(argv[a], "wait")) {

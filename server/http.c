@@ -41,9 +41,16 @@ static enum MHD_Result send_response(struct MHD_Connection *con, conn_state *st,
 {
     size_t len = 0;
     char *body = api_response_body(res, &len);
-    if (!body) {
-        body = strdup("");
-        len = 0;
+    if (!body) { /* the document could not be serialised (out of memory): a fixed 500, allocating nothing */
+        static const char oom[] = "{\"type\":\"https://frame.example/problems/internal\",\"title\":\"Internal error\","
+                                  "\"status\":500,\"detail\":\"out of memory while sending the response\"}";
+        struct MHD_Response *r = MHD_create_response_from_buffer(sizeof oom - 1, (void *)oom, MHD_RESPMEM_PERSISTENT);
+        if (!r) return MHD_NO;
+        MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "application/problem+json");
+        st->status = 500;
+        enum MHD_Result ret = MHD_queue_response(con, 500, r);
+        MHD_destroy_response(r);
+        return ret;
     }
     struct MHD_Response *r = MHD_create_response_from_buffer(len, body, MHD_RESPMEM_MUST_FREE);
     if (!r) {

@@ -48,6 +48,7 @@ int main(int argc, char **argv)
     }
     signal(SIGPIPE, SIG_IGN);
     gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
+    api_init();                            /* jansson allocator, before any thread */
     curl_global_init(CURL_GLOBAL_DEFAULT); /* before any thread: job callbacks */
     sigset_t sigs;
     sigemptyset(&sigs);

@@ -1,8 +1,8 @@
 /*
  * test_alloc.c — allocation-failure tests of the api, as SQLite tests them
  * (tests/support/alloc_inject.h; linked with --wrap=malloc,... by the
- * Makefile, and jansson's allocations routed through the same counter with
- * json_set_alloc_funcs): api_dispatch of POST /timehistory (every effect),
+ * Makefile; jansson's allocations go through the api's allocator, api_init,
+ * and so through the same counter): api_dispatch of POST /timehistory (every effect),
  * POST /hemisphere (30 deg steps) and GET /effects with the k-th allocation
  * failing, k = 1, 2, ... until a request completes with no failure
  * injected, followed by the serialisation of the answer (json_dumps, as the
@@ -38,8 +38,6 @@
 static api_ctx ctx;
 static char dir[64];
 
-static void *j_malloc(size_t n) { return __wrap_malloc(n); }
-static void j_free(void *p) { __wrap_free(p); }
 
 static int setup(void **state)
 {
@@ -215,7 +213,7 @@ static void effects(void **state)
 int main(void)
 {
     ai_init();
-    json_set_alloc_funcs(j_malloc, j_free); /* before any JSON value exists */
+    api_init(); /* the api's jansson allocator, as the hosts install it: malloc (wrapped) noting failures */
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(effects),
         cmocka_unit_test(timehistory),
