@@ -18,6 +18,7 @@
 
 #include "api/validate.h"
 #include "engine/ident/fit.h"
+#include "engine/ident/solver.h"
 
 #define IDENTIFY_DEFAULT_SAMPLES 512
 
@@ -33,32 +34,28 @@ typedef struct {
 
 /* One dataset condition (CONTRACT.md) at samples_req samples per revolution
  * (0: the records' length, at most IDENTIFY_DEFAULT_SAMPLES); weights maps
- * observer labels to weights (may be NULL). */
+ * observer labels to weights (may be NULL). Records of another length are
+ * resampled band-limited (engine/signal/resample.h). On failure returns
+ * nonzero (an engine status: ENGINE_ENOMEM when out of memory) with the
+ * offending field of the condition document ("condition.mu",
+ * "observers[2]", ...; may be NULL) and a message written into field[fn] and
+ * msg[mn]: the caller makes the problem or the job's error from them. The
+ * condition must be freed (identify_cond_free) either way. */
+int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                       int samples_req, char *field, size_t fn, char *msg, size_t mn);
+/* identify_cond_read with the field and message joined into err[n]
+ * ("dataset condition: ..."). */
 int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
                        int samples_req, char *err, size_t n);
 void identify_cond_free(identify_cond *c);
 
-typedef struct {
-    const api_rotor *rotor;
-    identify_cond *conds;      /* borrowed [ncond] */
-    int ncond;
-    double p;                  /* error norm (eq. 3.1) */
-    int harm0, nharm;          /* loading harmonics solved: params[harm0 .. harm0 + nharm) */
-    size_t rows;               /* sum of nobs * samples */
-    engine_workspace **ws;     /* [ncond] */
-    fit_shift_workspace **shift; /* [ncond], NULL where the phase is known */
-    fit_linear_workspace *lin;
-    double *basis;             /* [nharm][rows] column-major, last solve */
-    double *rest;              /* [rows] pressure without the loading harmonics, last solve */
-    double *model;             /* [rows] the model of the last evaluation */
-    double *meas;              /* [rows] the measurement (aligned for unknown phase) */
-    double *roww, *target, *norms; /* scratch; norms [sum nobs] per observer of the last call */
-    double *shifts;            /* [sum nobs] delays of the last alignment, samples (0: known phase) */
-    size_t *off;               /* [ncond] first row of each condition */
-    int *obs_off;              /* [ncond] first observer of each condition in norms, shifts */
-    double *q;                 /* [effects_param_count()] scratch parameter vector */
-    long evaluations;
-} identify_solver;
+/* The solver is the engine's (engine/ident/solver.h); its fields (rows,
+ * model, meas, basis, norms, shifts, off, obs_off, nharm) describe the last
+ * evaluation. */
+typedef ident_solver identify_solver;
+
+/* Condition c in the engine solver's terms (pointers into c). */
+ident_condition identify_cond_engine(const identify_cond *c);
 
 /* A solver for conditions conds[0 .. ncond), nharm = 0 when the loading
  * effect is off. NULL with err filled on failure. */

@@ -5,9 +5,10 @@
  * them (p_rest) and the pressure of each unit harmonic (the basis), and the
  * harmonics follow by linear least squares (exact for p = 2, IRLS for other
  * p; engine/fit.h). The searched parameters come from a particle swarm
- * (engine/pso.h, Trelea's weights, Sobol start, particle reset) whose
- * generations are evaluated on all the job's threads, then a Nelder-Mead
- * refinement from the best particle. mode per_condition identifies each
+ * (engine/ident/pso.h, Trelea's weights, Sobol start, particle reset) whose
+ * generations are evaluated on the process's compute pool (api_parallel,
+ * one solver per pool slot), then Nelder-Mead refinements from the swarm's
+ * distinct minima (engine/ident/search.h). mode per_condition identifies each
  * condition of the dataset in turn; shared identifies one parameter set (and
  * one set of loading harmonics) for all conditions.
  *
@@ -24,6 +25,7 @@
 #include "engine/effects.h"
 #include "engine/ident/fit.h"
 #include "engine/ident/pso.h"
+#include "engine/ident/search.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -53,7 +55,8 @@ typedef struct {
     int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
     /* per thread: one solver (api/identify_core.h) per set of conditions
      * identified together (per_condition: each condition; shared: all) */
-    int nthreads, nsets;
+    int nthreads, nsets;       /* nthreads: the compute pool's slots this job uses */
+    const api_ctx *ctx;        /* the compute pool (api_parallel) */
     identify_solver **solv;    /* [nthreads * nsets] */
     double **params;           /* [nthreads] full vectors */
     long evaluations;
@@ -192,38 +195,27 @@ static double trial_error(id_problem *P, int t, int c0, int c1, const double *x,
     return isfinite(e) ? e : 1e300;
 }
 
-/* ---- a generation on all threads ---- */
+/* ---- a generation on the compute pool ---- */
 
 typedef struct {
     id_problem *P;
-    int t, nt, c0, c1, dim, n;
+    int c0, c1;
     const double *x;
     double *err;
 } gen_task;
 
-static void *gen_run(void *arg)
+/* Particle i on pool slot `slot` (its solvers and parameter vector). */
+static void gen_one(void *arg, int i, int slot)
 {
-    gen_task *g = arg;
-    for (int i = g->t; i < g->n; i += g->nt)
-        g->err[i] = id_aborted(g->P) ? 1e300 : trial_error(g->P, g->t, g->c0, g->c1, g->x + (size_t)i * (size_t)g->dim, NULL);
-    return NULL;
+    const gen_task *g = arg;
+    g->err[i] = id_aborted(g->P) ? 1e300
+                                 : trial_error(g->P, slot, g->c0, g->c1, g->x + (size_t)i * (size_t)g->P->nsearch, NULL);
 }
 
 static void generation(id_problem *P, int c0, int c1, const double *x, int n, double *err)
 {
-    gen_task tasks[ID_MAX_THREADS];
-    pthread_t th[ID_MAX_THREADS];
-    int started[ID_MAX_THREADS] = {0};
-    int nt = P->nthreads;
-    for (int t = 0; t < nt; t++) {
-        tasks[t] = (gen_task){P, t, nt, c0, c1, P->nsearch, n, x, err};
-        if (t) started[t] = pthread_create(&th[t], NULL, gen_run, &tasks[t]) == 0;
-    }
-    gen_run(&tasks[0]);
-    for (int t = 1; t < nt; t++) {
-        if (started[t]) pthread_join(th[t], NULL);
-        else gen_run(&tasks[t]);
-    }
+    gen_task g = {P, c0, c1, x, err};
+    api_parallel(P->ctx, n, P->nthreads, gen_one, &g);
 }
 
 /* ---- checkpoint: header, finished conditions' parameter vectors, swarm ---- */
@@ -319,87 +311,47 @@ static double nm_f(const double *x, void *ud)
     return id_aborted(u->P) ? 1e300 : trial_error(u->P, u->t, u->c0, u->c1, x, NULL);
 }
 
-/* ---- local refinement from several swarm minima, in parallel ----
+/* ---- local refinement from several swarm minima, on the pool ----
  * The wake's objective has several basins (seed §3.2.1, Fig. 3.5): the
  * swarm's global best may sit in a slightly worse one than another
  * particle's personal best. Nelder-Mead runs from the ID_REFINE_STARTS best
- * distinct personal bests (distinct: more than 5 % of the range apart in
- * some coordinate), one per thread at a time, and the best result wins. */
+ * distinct personal bests (distinct: more than ID_REFINE_SEP of the range
+ * apart in some coordinate; engine/ident/search.h), one per pool slot at a
+ * time, and the best result wins. */
 #define ID_REFINE_STARTS 6
+#define ID_REFINE_SEP 0.05
 
 typedef struct {
     id_problem *P;
-    int c0, c1, t;
-    double *x, fx;
+    search_multistart *ms;
+    int c0, c1;
 } refine_task;
 
-static void *refine_run(void *arg)
+static void refine_one(void *arg, int i, int slot)
 {
-    refine_task *r = arg;
-    nm_ud u = {r->P, r->c0, r->c1, r->t};
-    r->fx = 1e300;
-    if (fit_refine_nelder_mead(r->P->nsearch, r->x, r->P->lo, r->P->hi, nm_f, &u, ID_REFINE_ITER, 1e-6, &r->fx) < 0)
-        r->fx = 1e300;
-    return NULL;
-}
-
-static int distinct(const id_problem *P, const double *a, const double *b)
-{
-    for (int i = 0; i < P->nsearch; i++)
-        if (fabs(a[i] - b[i]) > 0.05 * (P->hi[i] - P->lo[i])) return 1;
-    return 0;
+    const refine_task *r = arg;
+    if (id_aborted(r->P)) return; /* the start keeps 1e300 */
+    nm_ud u = {r->P, r->c0, r->c1, slot};
+    search_multistart_run(r->ms, i, nm_f, &u, ID_REFINE_ITER, 1e-6);
 }
 
 static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, int c1, double *best_x, double *best_e)
 {
-    int n = pso_particles(ps), d = P->nsearch, ns = 0;
-    double *starts = malloc(sizeof(double) * (size_t)d * ID_REFINE_STARTS);
-    int *order = malloc(sizeof(int) * (size_t)n);
-    double *err = malloc(sizeof(double) * (size_t)n);
-    if (!starts || !order || !err) {
-        free(starts); free(order); free(err);
-        return;
-    }
-    memcpy(starts, best_x, sizeof(double) * (size_t)d);
-    ns = 1;
+    int n = pso_particles(ps);
+    char err[128];
+    search_multistart *ms = search_multistart_alloc(P->nsearch, P->lo, P->hi, n, ID_REFINE_STARTS, ID_REFINE_SEP,
+                                                    err, sizeof err);
+    if (!ms) return; /* out of memory: the swarm's best stands */
     for (int i = 0; i < n; i++) {
-        pso_personal_best(ps, i, &err[i]);
-        order[i] = i;
+        double e;
+        const double *x = pso_personal_best(ps, i, &e);
+        search_multistart_offer(ms, x, e);
     }
-    for (int i = 1; i < n; i++) /* insertion sort by personal-best error */
-        for (int j = i; j > 0 && err[order[j]] < err[order[j - 1]]; j--) {
-            int t = order[j];
-            order[j] = order[j - 1];
-            order[j - 1] = t;
-        }
-    for (int k = 0; k < n && ns < ID_REFINE_STARTS; k++) {
-        const double *x = pso_personal_best(ps, order[k], NULL);
-        int ok = 1;
-        for (int j = 0; j < ns && ok; j++) ok = distinct(P, x, starts + (size_t)j * d);
-        if (ok) memcpy(starts + (size_t)ns++ * d, x, sizeof(double) * (size_t)d);
-    }
-    for (int s0 = 0; s0 < ns && !id_aborted(P); s0 += P->nthreads) {
-        refine_task tasks[ID_MAX_THREADS];
-        pthread_t th[ID_MAX_THREADS];
-        int m = ns - s0 < P->nthreads ? ns - s0 : P->nthreads, started[ID_MAX_THREADS] = {0};
-        for (int t = 0; t < m; t++) {
-            tasks[t] = (refine_task){P, c0, c1, t, starts + (size_t)(s0 + t) * d, 1e300};
-            if (t) started[t] = pthread_create(&th[t], NULL, refine_run, &tasks[t]) == 0;
-        }
-        refine_run(&tasks[0]);
-        for (int t = 1; t < m; t++) {
-            if (started[t]) pthread_join(th[t], NULL);
-            else refine_run(&tasks[t]);
-        }
-        for (int t = 0; t < m; t++)
-            if (tasks[t].fx < *best_e) {
-                *best_e = tasks[t].fx;
-                memcpy(best_x, tasks[t].x, sizeof(double) * (size_t)d);
-            }
-    }
-    free(starts);
-    free(order);
-    free(err);
+    int ns = search_multistart_set(ms, best_x);
+    refine_task r = {P, ms, c0, c1};
+    api_parallel(P->ctx, ns, P->nthreads, refine_one, &r);
+    search_multistart_best(ms, best_x, best_e);
+    search_multistart_free(ms);
 }
 
 /* ---- Pareto front between two observer groups (seed §3.1.2) ----
@@ -409,87 +361,68 @@ static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, in
  * scored by the two groups' errors under the original weights, and the
  * dominated ones are dropped. The identified point stays the run's own
  * weighting; a query may ask for another trade-off (pareto_t). */
-static void group_errors(id_problem *P, int c0, int c1, const double *full, const double *w0, double *ea, double *eb)
-{
-    *ea = *eb = 0;
-    size_t off = 0;
-    report_eval(P, c0, full); /* the whole set at once */
-    const identify_solver *sv = solver_of(P, 0, c0);
-    for (int c = c0; c < c1; c++) {
-        id_cond *C = &P->conds[c];
-        const double *norms = sv->norms + sv->obs_off[P->shared ? c : 0];
-        for (int o = 0; o < C->nobs; o++) {
-            double e = norms[o] * w0[off + (size_t)o];
-            if (P->group[c][o] == 1) *ea += e;
-            else if (P->group[c][o] == 2) *eb += e;
-        }
-        off += (size_t)C->nobs;
-    }
-}
-
 static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
 {
     size_t nw = 0;
     for (int c = c0; c < c1; c++) nw += (size_t)P->conds[c].nobs;
+    char err[128];
+    search_pareto *sp = search_pareto_alloc(P->pareto_points, P->nsearch, P->lo, P->hi, err, sizeof err);
     double *w0 = malloc(sizeof(double) * nw), *x = malloc(sizeof(double) * (size_t)(P->nsearch + 1));
     double *full = malloc(sizeof(double) * (size_t)effects_param_count());
-    json_t *pts = json_array();
-    size_t off = 0;
+    unsigned char *group = malloc(nw + 1), *keep = malloc((size_t)P->pareto_points);
+    json_t *pts = json_array(), *front = NULL;
+    if (!sp || !w0 || !x || !full || !group || !keep || !pts) goto done;
+    size_t off = 0; /* the set's observers in the solver's order: w0 and group flat */
     for (int c = c0; c < c1; c++) {
         memcpy(w0 + off, P->conds[c].w, sizeof(double) * (size_t)P->conds[c].nobs);
+        memcpy(group + off, P->group[c], (size_t)P->conds[c].nobs);
         off += (size_t)P->conds[c].nobs;
     }
-    int n = P->pareto_points;
+    const identify_solver *sv = solver_of(P, 0, c0);
+    int n = search_pareto_points(sp);
     for (int k = 0; k < n && !id_aborted(P); k++) {
-        double t = (double)k / (n - 1);
+        double t = search_pareto_t(sp, k);
         off = 0;
         for (int c = c0; c < c1; c++) {
-            id_cond *C = &P->conds[c];
-            for (int o = 0; o < C->nobs; o++) {
-                int g = P->group[c][o];
-                C->w[o] = g == 1 ? t : g == 2 ? 1 - t : w0[off + (size_t)o];
-            }
-            off += (size_t)C->nobs;
+            search_pareto_weights(t, P->group[c], w0 + off, (size_t)P->conds[c].nobs, P->conds[c].w);
+            off += (size_t)P->conds[c].nobs;
         }
         memcpy(x, best_x, sizeof(double) * (size_t)P->nsearch);
-        double fx;
-        if (P->nsearch) {
-            nm_ud u = {P, c0, c1, 0};
-            fit_refine_nelder_mead(P->nsearch, x, P->lo, P->hi, nm_f, &u, ID_REFINE_ITER / 2, 1e-5, &fx);
-        }
-        double ea, eb;
+        nm_ud u = {P, c0, c1, 0};
+        search_pareto_minimise(sp, k, x, nm_f, &u, ID_REFINE_ITER / 2, 1e-5);
         final_eval(P, c0, c1, x, full); /* solves the harmonics under the t weights */
         off = 0;
         for (int c = c0; c < c1; c++) { /* score under the original weights */
             memcpy(P->conds[c].w, w0 + off, sizeof(double) * (size_t)P->conds[c].nobs);
             off += (size_t)P->conds[c].nobs;
         }
-        group_errors(P, c0, c1, full, w0, &ea, &eb);
+        double ea, eb;
+        report_eval(P, c0, full); /* the whole set at once */
+        search_pareto_group_errors(sv->norms, w0, group, nw, &ea, &eb);
+        search_pareto_tell(sp, k, ea, eb);
         json_array_append_new(pts, json_pack("{s:f,s:f,s:f,s:o}", "t", t, "error_a", ea, "error_b", eb, "params",
                                              api_params_json(full)));
     }
-    off = 0;
-    for (int c = c0; c < c1; c++) {
-        memcpy(P->conds[c].w, w0 + off, sizeof(double) * (size_t)P->conds[c].nobs);
-        off += (size_t)P->conds[c].nobs;
-    }
     /* keep the non-dominated points */
-    json_t *front = json_array();
-    for (size_t i = 0; i < json_array_size(pts); i++) {
-        json_t *pi = json_array_get(pts, i);
-        double ai = json_real_value(json_object_get(pi, "error_a")), bi = json_real_value(json_object_get(pi, "error_b"));
-        int dominated = 0;
-        for (size_t j = 0; j < json_array_size(pts) && !dominated; j++) {
-            json_t *pj = json_array_get(pts, j);
-            double aj = json_real_value(json_object_get(pj, "error_a")), bj = json_real_value(json_object_get(pj, "error_b"));
-            dominated = j != i && aj <= ai && bj <= bi && (aj < ai || bj < bi);
+    search_pareto_front(sp, keep);
+    front = json_array();
+    for (size_t i = 0; front && i < json_array_size(pts); i++)
+        if (keep[i]) json_array_append(front, json_array_get(pts, i));
+done:
+    if (w0) { /* the run's own weights back whatever happened */
+        off = 0;
+        for (int c = c0; c < c1; c++) {
+            memcpy(P->conds[c].w, w0 + off, sizeof(double) * (size_t)P->conds[c].nobs);
+            off += (size_t)P->conds[c].nobs;
         }
-        if (!dominated) json_array_append(front, pi);
     }
     json_decref(pts);
+    search_pareto_free(sp);
     free(w0);
     free(x);
     free(full);
+    free(group);
+    free(keep);
     return front;
 }
 
@@ -525,7 +458,7 @@ typedef struct {
 static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *P, id_swarm *sw,
                         int64_t *dataset_id, int64_t *rotor_id, char *err, size_t n)
 {
-    (void)ctx;
+    P->ctx = ctx;
     *dataset_id = json_integer_value(json_object_get(rq, "dataset_id"));
     char *doc = NULL;
     if (db_dataset_get(c, *dataset_id, &doc) != DB_OK) return snprintf(err, n, "dataset %lld is gone", (long long)*dataset_id), -1;
