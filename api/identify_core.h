@@ -1,13 +1,14 @@
 /* identify_core.h — the pieces of identification shared by the job
- * (api/identify_run.c: one solver per thread and set of conditions) and
+ * (api/identify_run.c: one solver per pool slot and set of conditions) and
  * diagnostics (api/diagnose.c):
- * a dataset condition loaded into engine terms (observers, measured
- * revolutions resampled to the fit's sample count, weights, noise), and a
- * solver that evaluates a parameter vector on a set of conditions with the
- * loading harmonics solved by linear least squares (engine/fit.h) — the
- * identification job's trial — and can re-fit the nonlinear parameters
- * by a short warm-started Nelder-Mead (the confirmation re-fit of
- * GET /models/{id}/diagnose).
+ * a dataset condition read from its JSON into engine terms (observers,
+ * measured revolutions resampled to the fit's sample count by
+ * engine/signal/resample.h, weights, noise), and thin wrappers over the
+ * engine's solver (engine/ident/solver.h), which evaluates a parameter
+ * vector on a set of conditions with the loading harmonics solved by
+ * linear least squares — the identification job's trial — and can re-fit
+ * the nonlinear parameters by a short warm-started Nelder-Mead (the
+ * confirmation re-fit of GET /models/{id}/diagnose).
  *
  * Ownership: identify_cond owns its arrays (identify_cond_free). An
  * identify_solver borrows the rotor and the conditions (they must outlive
