@@ -55,8 +55,8 @@ typedef struct {
     int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
     /* per thread: one solver (api/identify_core.h) per set of conditions
      * identified together (per_condition: each condition; shared: all) */
-    int nthreads, nsets;       /* nthreads: the compute pool's slots this job uses */
-    const api_ctx *ctx;        /* the compute pool (api_parallel) */
+    int nthreads, nsets;
+    const api_ctx *ctx;        /* the compute pool (api_parallel); nthreads: the slots this job uses */
     identify_solver **solv;    /* [nthreads * nsets] */
     double **params;           /* [nthreads] full vectors */
     long evaluations;
@@ -208,8 +208,8 @@ typedef struct {
 static void gen_one(void *arg, int i, int slot)
 {
     const gen_task *g = arg;
-    g->err[i] = id_aborted(g->P) ? 1e300
-                                 : trial_error(g->P, slot, g->c0, g->c1, g->x + (size_t)i * (size_t)g->P->nsearch, NULL);
+    const double *xi = g->x + (size_t)i * (size_t)g->P->nsearch;
+    g->err[i] = id_aborted(g->P) ? 1e300 : trial_error(g->P, slot, g->c0, g->c1, xi, NULL);
 }
 
 static void generation(id_problem *P, int c0, int c1, const double *x, int n, double *err)

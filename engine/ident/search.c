@@ -240,7 +240,8 @@ int search_pareto_front(const search_pareto *sp, unsigned char *keep)
         double ai = sp->ea[i], bi = sp->eb[i];
         int dominated = 0;
         for (int j = 0; j < sp->points && !dominated; j++)
-            dominated = j != i && sp->told[j] && sp->ea[j] <= ai && sp->eb[j] <= bi && (sp->ea[j] < ai || sp->eb[j] < bi);
+            dominated = j != i && sp->told[j] && sp->ea[j] <= ai && sp->eb[j] <= bi &&
+                        (sp->ea[j] < ai || sp->eb[j] < bi);
         keep[i] = (unsigned char)!dominated;
         m += keep[i];
     }

@@ -25,8 +25,10 @@
 #include "api/identify.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "server/pool.h"
 
 static api_ctx ctx;
+static pool *compute; /* the job's generations run on a compute pool, as in the server */
 static char dir[64];
 
 #define NOBS 9
@@ -53,12 +55,20 @@ static const struct { const char *name; double value, tol, tol_unknown; } truth[
 static int setup(void **state)
 {
     (void)state;
-    return ts_store_open(&ctx, dir, 0);
+    int rc = ts_store_open(&ctx, dir, 0);
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    char err[128];
+    compute = pool_create(cores > 1 ? (int)cores - 1 : 0, err, sizeof err); /* NULL: serial */
+    ctx.parallel = pool_parallel;
+    ctx.pool = compute;
+    ctx.pool_slots = cores > 0 ? (int)cores : 1;
+    return rc;
 }
 
 static int teardown(void **state)
 {
     (void)state;
+    pool_free(compute);
     return ts_store_close(&ctx, dir);
 }
 

@@ -108,7 +108,10 @@ typedef struct {
     const double *a, *b;
 } two_quadratics;
 
-static double sq(const double *x, const double *c) { return (x[0] - c[0]) * (x[0] - c[0]) + (x[1] - c[1]) * (x[1] - c[1]); }
+static double sq(const double *x, const double *c)
+{
+    return (x[0] - c[0]) * (x[0] - c[0]) + (x[1] - c[1]) * (x[1] - c[1]);
+}
 
 static double weighted(const double *x, void *ud)
 {
