@@ -8,7 +8,7 @@ OPT     ?= -O2
 SAN     ?=
 PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka netcdf sndfile
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -Wno-format-truncation $(OPT) -g -pthread -MMD -MP $(SAN) \
+CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(PKG_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
 LDFLAGS := $(SAN)

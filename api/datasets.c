@@ -59,7 +59,7 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
         api_number(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, res) ||
         api_number(o, "weight", f, 0, 1, 0, 1e6, &w, res))
         return res->status;
-    snprintf(pf, sizeof pf, "%s.pressure_pa", f);
+    api_path(pf, sizeof pf, "%s.pressure_pa", f);
     json_t *p = json_object_get(o, "pressure_pa");
     if (!json_is_array(p)) return api_problem(res, API_P_VALIDATION, pf, "%s must be an array of numbers", pf);
     size_t n = json_array_size(p);
@@ -109,12 +109,12 @@ static int condition_check(const json_t *c, const char *f, const api_rotor *roto
                            DATASET_MAX_OBSERVERS);
     for (size_t i = 0; i < json_array_size(obs); i++) {
         char of[200];
-        snprintf(of, sizeof of, "%s[%zu]", sub, i);
+        api_path(of, sizeof of, "%s[%zu]", sub, i);
         if (observer_check(json_array_get(obs, i), of, period, sum, res)) return res->status;
         const char *li = json_string_value(json_object_get(json_array_get(obs, i), "label"));
         for (size_t k = 0; k < i; k++)
             if (!strcmp(li, json_string_value(json_object_get(json_array_get(obs, k), "label")))) {
-                snprintf(of, sizeof of, "%s[%zu].label", sub, i);
+                api_path(of, sizeof of, "%s[%zu].label", sub, i);
                 return api_problem(res, API_P_VALIDATION, of, "%s \"%s\" repeats observer %zu's label", of, li, k);
             }
     }

@@ -27,10 +27,20 @@ int api_invalid_problem(api_response *res, const api_invalid *e)
     return api_problem(res, e->kind, e->field[0] ? e->field : NULL, "%s", e->detail);
 }
 
+const char *api_path(char *out, size_t n, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    int k = vsnprintf(out, n, fmt, ap);
+    va_end(ap);
+    if (k >= 0 && (size_t)k >= n && n > 4) memcpy(out + n - 4, "...", 4); /* never a silently shorter name */
+    return out;
+}
+
 static void join(char *out, size_t n, const char *path, const char *key)
 {
-    if (path && *path) snprintf(out, n, "%s.%s", path, key);
-    else snprintf(out, n, "%s", key);
+    if (path && *path) api_path(out, n, "%s.%s", path, key);
+    else api_path(out, n, "%s", key);
 }
 
 int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e)

@@ -151,11 +151,11 @@ static void test_cases(void **state)
     int n = 0, failed = 0;
     char names[256][128];
     while ((de = readdir(d)) && n < 256)
-        if (strstr(de->d_name, ".json")) snprintf(names[n++], sizeof names[0], "%s", de->d_name);
+        if (strstr(de->d_name, ".json") && strlen(de->d_name) < sizeof names[0]) strcpy(names[n++], de->d_name);
     closedir(d);
     for (int i = 0; i < n; i++) {
-        char file[300];
-        snprintf(file, sizeof file, "tests/api/cases/%s", names[i]);
+        char file[160];
+        if (snprintf(file, sizeof file, "tests/api/cases/%s", names[i]) >= (int)sizeof file) continue;
         int ok = run_case(file);
         printf("  %s %s\n", ok ? "ok  " : "FAIL", names[i]);
         failed += !ok;

@@ -62,7 +62,7 @@ static long make_dataset(void)
         json_t *v;
         json_array_foreach(json_object_get(o, "pressure_pa"), k, v)
             json_array_append_new(p, json_real(json_number_value(v) + 0.05 * noise(&seed)));
-        char lab[8];
+        char lab[24];
         snprintf(lab, sizeof lab, "m%zu", i + 1);
         json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:o,s:f}", "label", lab, "azimuth_deg",
                                              json_object_get(o, "azimuth_deg"), "elevation_deg",
