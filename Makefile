@@ -142,7 +142,7 @@ check-objects: programs
 check: check-layers check-objects check-cppcheck check-format
 check-cppcheck:
 	@cppcheck --quiet --error-exitcode=1 --std=c11 --enable=warning,portability --inline-suppr \
-	  --suppress=missingIncludeSystem $(CPPCHECK_FLAGS) -I. engine db api server cli && echo "cppcheck ok"
+	  --suppress=missingIncludeSystem --library=tools/cppcheck/jansson.cfg $(CPPCHECK_FLAGS) -I. engine db api server cli && echo "cppcheck ok"
 
 # One formatter (clang-format, .clang-format) over every C file of the tree.
 FORMAT_SRC = $(shell find engine db api server cli tests -name '*.[ch]' -not -path '*/node_modules/*')

@@ -53,13 +53,17 @@ typedef struct {
     const char *method;            /* "GET", "POST", "DELETE", ... */
     const char *path;              /* "/models/12/compare" */
     const char *id;                /* the {id} segment of the pattern, or NULL */
-    const char *query;             /* raw query string without '?', or NULL */
+    const char *query;             /* raw query string without '?', or NULL (the CLI) */
     json_t *body;                  /* parsed JSON body, or NULL */
     const char *raw_body;          /* the body as received (CSV uploads), or NULL */
     size_t raw_len;
     const char *content_type;      /* of the body, or NULL */
     const char *idempotency_key;   /* Idempotency-Key header, or NULL */
     const char *last_event_id;     /* Last-Event-ID header, or NULL */
+    /* instead of query, the host's parsed arguments (the server:
+     * libmicrohttpd's): the decoded value of key, or NULL */
+    const char *(*arg)(const void *arg_src, const char *key);
+    const void *arg_src;
 } api_request;
 
 typedef struct {
@@ -171,6 +175,9 @@ char *api_metrics_text(api_ctx *ctx, const api_route *routes, int nroutes, size_
 
 /* Query-string helper: value of key (URL-decoded) into out; 1 found, 0 not. */
 int api_query_get(const char *query, const char *key, char *out, size_t n);
+/* A query argument of the request: from the host's parsed arguments
+ * (req->arg) when it has them, else from the raw query string; 1 found, 0 not. */
+int api_arg(const api_request *req, const char *key, char *out, size_t n);
 
 /* A job as GET /jobs/{id} shows it (new reference). */
 json_t *api_job_json(const db_job_row *j);

@@ -214,6 +214,16 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
     return 0;
 }
 
+int api_arg(const api_request *req, const char *key, char *out, size_t n)
+{
+    if (!req || !n) return 0;
+    if (!req->arg) return api_query_get(req->query, key, out, n);
+    const char *v = req->arg(req->arg_src, key);
+    if (!v) return 0;
+    snprintf(out, n, "%s", v);
+    return 1;
+}
+
 int api_host_allowed(const char *url, const char *allow)
 {
     if (!url || !allow || !*allow) return 0;

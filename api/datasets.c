@@ -25,55 +25,55 @@ static int one_of(const char *s, const char *const *list)
 }
 
 static int string_field(const json_t *o, const char *key, const char *path, int required,
-                        size_t maxlen, const char **out, api_response *res)
+                        size_t maxlen, const char **out, api_invalid *e)
 {
     char f[160];
     snprintf(f, sizeof f, "%s%s%s", path, *path ? "." : "", key);
     json_t *v = json_object_get(o, key);
     if (!v) {
         *out = NULL;
-        return required ? api_problem(res, API_P_VALIDATION, f, "%s is required", f) : 0;
+        return required ? api_invalid_set(e, API_P_VALIDATION, f, "%s is required", f) : 0;
     }
     if (!json_is_string(v) || json_string_length(v) == 0 || json_string_length(v) > maxlen)
-        return api_problem(res, API_P_VALIDATION, f, "%s must be a string of 1..%zu characters", f, maxlen);
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a string of 1..%zu characters", f, maxlen);
     *out = json_string_value(v);
     return 0;
 }
 
 /* One observer of a condition: position, samples consistent with the period. */
 static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum,
-                          api_response *res)
+                          api_invalid *e)
 {
     static const char *const known[] = {"label", "azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m",
                                         "z_m", "sample_rate_hz", "pressure_pa", "noise_pa", "weight", NULL};
-    if (!json_is_object(o)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
-    if (api_only_keys(o, f, known, res)) return res->status;
+    if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(o, f, known, e)) return e->status;
     const char *label;
-    if (string_field(o, "label", f, 1, 64, &label, res)) return res->status;
+    if (string_field(o, "label", f, 1, 64, &label, e)) return e->status;
     engine_observer xyz;
     double az, el, r;
-    if (api_observer_position(o, f, &xyz, &az, &el, &r, res)) return res->status;
+    if (api_observer_position_v(o, f, &xyz, &az, &el, &r, e)) return e->status;
     double fs_hz, noise, w;
     char pf[200];
-    if (api_number(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, res) ||
-        api_number(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, res) ||
-        api_number(o, "weight", f, 0, 1, 0, 1e6, &w, res))
-        return res->status;
+    if (api_number_v(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, e) ||
+        api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) ||
+        api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
+        return e->status;
     api_path(pf, sizeof pf, "%s.pressure_pa", f);
     json_t *p = json_object_get(o, "pressure_pa");
-    if (!json_is_array(p)) return api_problem(res, API_P_VALIDATION, pf, "%s must be an array of numbers", pf);
+    if (!json_is_array(p)) return api_invalid_set(e, API_P_VALIDATION, pf, "%s must be an array of numbers", pf);
     size_t n = json_array_size(p);
     if (n < DATASET_MIN_SAMPLES || n > DATASET_MAX_SAMPLES)
-        return api_problem(res, API_P_VALIDATION, pf, "%s has %zu samples; %d..%d are accepted", pf, n,
+        return api_invalid_set(e, API_P_VALIDATION, pf, "%s has %zu samples; %d..%d are accepted", pf, n,
                            DATASET_MIN_SAMPLES, DATASET_MAX_SAMPLES);
     for (size_t k = 0; k < n; k++) {
         json_t *v = json_array_get(p, k);
         if (!json_is_number(v) || !isfinite(json_number_value(v)) || fabs(json_number_value(v)) > 1e6)
-            return api_problem(res, API_P_VALIDATION, pf, "%s[%zu] must be a finite pressure in pascals", pf, k);
+            return api_invalid_set(e, API_P_VALIDATION, pf, "%s[%zu] must be a finite pressure in pascals", pf, k);
     }
     double t = (double)n / fs_hz;
     if (fabs(t - period_s) > DATASET_PERIOD_TOL * period_s)
-        return api_problem(res, API_P_VALIDATION, pf,
+        return api_invalid_set(e, API_P_VALIDATION, pf,
                            "%s holds %zu samples at %g Hz = %.6g s, but one revolution at this condition "
                            "lasts %.6g s (M_H a0 / R); the record must cover exactly one revolution (within %.0f %%)",
                            pf, n, fs_hz, t, period_s, DATASET_PERIOD_TOL * 100);
@@ -83,81 +83,87 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
 }
 
 static int condition_check(const json_t *c, const char *f, const api_rotor *rotor, dataset_summary *sum,
-                           api_response *res)
+                           api_invalid *e)
 {
     static const char *const known[] = {"label", "condition", "phase_reference", "observers", "flight", NULL};
-    if (!json_is_object(c)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
-    if (api_only_keys(c, f, known, res)) return res->status;
+    if (!json_is_object(c)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(c, f, known, e)) return e->status;
     const char *label, *phase;
     char sub[200];
-    if (string_field(c, "label", f, 1, 128, &label, res) ||
-        string_field(c, "phase_reference", f, 0, 32, &phase, res))
-        return res->status;
+    if (string_field(c, "label", f, 1, 128, &label, e) ||
+        string_field(c, "phase_reference", f, 0, 32, &phase, e))
+        return e->status;
     if (phase && strcmp(phase, "once_per_rev") && strcmp(phase, "unknown")) {
         snprintf(sub, sizeof sub, "%s.phase_reference", f);
-        return api_problem(res, API_P_VALIDATION, sub, "%s must be \"once_per_rev\" or \"unknown\"", sub);
+        return api_invalid_set(e, API_P_VALIDATION, sub, "%s must be \"once_per_rev\" or \"unknown\"", sub);
     }
     engine_condition cond;
     snprintf(sub, sizeof sub, "%s.condition", f);
-    if (api_condition_parse(json_object_get(c, "condition"), sub, &cond, res)) return res->status;
+    if (api_condition_parse_v(json_object_get(c, "condition"), sub, &cond, e)) return e->status;
     double omega = cond.mach_hover * cond.sound_speed_m_s / rotor->r.radius_m;
     double period = 2 * M_PI / omega;
     json_t *obs = json_object_get(c, "observers");
     snprintf(sub, sizeof sub, "%s.observers", f);
     if (!json_is_array(obs) || json_array_size(obs) == 0 || json_array_size(obs) > DATASET_MAX_OBSERVERS)
-        return api_problem(res, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
+        return api_invalid_set(e, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
                            DATASET_MAX_OBSERVERS);
     for (size_t i = 0; i < json_array_size(obs); i++) {
         char of[200];
         api_path(of, sizeof of, "%s[%zu]", sub, i);
-        if (observer_check(json_array_get(obs, i), of, period, sum, res)) return res->status;
+        if (observer_check(json_array_get(obs, i), of, period, sum, e)) return e->status;
         const char *li = json_string_value(json_object_get(json_array_get(obs, i), "label"));
         for (size_t k = 0; k < i; k++)
             if (!strcmp(li, json_string_value(json_object_get(json_array_get(obs, k), "label")))) {
                 api_path(of, sizeof of, "%s[%zu].label", sub, i);
-                return api_problem(res, API_P_VALIDATION, of, "%s \"%s\" repeats observer %zu's label", of, li, k);
+                return api_invalid_set(e, API_P_VALIDATION, of, "%s \"%s\" repeats observer %zu's label", of, li, k);
             }
     }
     sum->conditions++;
     return 0;
 }
 
-int api_dataset_validate(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_response *res)
+int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_invalid *e)
 {
     static const char *const known[] = {"name", "source", "rotor", "conditions", "description", "id", NULL};
     memset(sum, 0, sizeof *sum);
     memset(rotor, 0, sizeof *rotor);
-    if (!json_is_object(d)) return api_problem(res, API_P_VALIDATION, "body", "a dataset is a JSON object");
-    if (api_only_keys(d, "", known, res)) return res->status;
+    if (!json_is_object(d)) return api_invalid_set(e, API_P_VALIDATION, "body", "a dataset is a JSON object");
+    if (api_only_keys_v(d, "", known, e)) return e->status;
     const char *name, *source;
-    if (string_field(d, "name", "", 1, 200, &name, res) || string_field(d, "source", "", 0, 32, &source, res))
-        return res->status;
+    if (string_field(d, "name", "", 1, 200, &name, e) || string_field(d, "source", "", 0, 32, &source, e))
+        return e->status;
     if (source && !one_of(source, sources))
-        return api_problem(res, API_P_VALIDATION, "source",
+        return api_invalid_set(e, API_P_VALIDATION, "source",
                            "source must be one of wind_tunnel, flight_test, synthetic, simulation");
-    if (api_rotor_parse(json_object_get(d, "rotor"), "rotor", rotor, res)) return res->status;
+    if (api_rotor_parse_v(json_object_get(d, "rotor"), "rotor", rotor, e)) return e->status;
     json_t *conds = json_object_get(d, "conditions");
     if (!json_is_array(conds) || json_array_size(conds) == 0 || json_array_size(conds) > DATASET_MAX_CONDITIONS)
-        return api_problem(res, API_P_VALIDATION, "conditions", "conditions must be an array of 1..%d conditions",
+        return api_invalid_set(e, API_P_VALIDATION, "conditions", "conditions must be an array of 1..%d conditions",
                            DATASET_MAX_CONDITIONS);
     for (size_t i = 0; i < json_array_size(conds); i++) {
         char f[64];
         snprintf(f, sizeof f, "conditions[%zu]", i);
-        if (condition_check(json_array_get(conds, i), f, rotor, sum, res)) return res->status;
+        if (condition_check(json_array_get(conds, i), f, rotor, sum, e)) return e->status;
         const char *li = json_string_value(json_object_get(json_array_get(conds, i), "label"));
         for (size_t k = 0; k < i; k++)
             if (!strcmp(li, json_string_value(json_object_get(json_array_get(conds, k), "label")))) {
                 snprintf(f, sizeof f, "conditions[%zu].label", i);
-                return api_problem(res, API_P_VALIDATION, f, "%s \"%s\" repeats condition %zu's label", f, li, k);
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s \"%s\" repeats condition %zu's label", f, li, k);
             }
     }
     if (sum->samples > DATASET_MAX_TOTAL_SAMPLES)
-        return api_problem(res, API_P_VALIDATION, "conditions", "the dataset holds %ld samples; at most %d",
+        return api_invalid_set(e, API_P_VALIDATION, "conditions", "the dataset holds %ld samples; at most %d",
                            sum->samples, DATASET_MAX_TOTAL_SAMPLES);
     return 0;
 }
 
 /* ---- CSV ---- */
+
+int api_dataset_validate(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_response *res)
+{
+    api_invalid e = {0};
+    return api_dataset_validate_v(d, rotor, sum, &e) ? api_invalid_problem(res, &e) : 0;
+}
 
 static char *trim(char *s)
 {

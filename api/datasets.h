@@ -20,6 +20,8 @@ typedef struct {
 /* Validates a dataset document in full; fills rotor (free with api_rotor_free
  * whatever the result) and the summary. */
 int api_dataset_validate(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_response *res);
+/* The same, the refusal into e (no problem document). */
+int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *sum, api_invalid *e);
 /* The CSV form (see datasets.c) as the JSON document; NULL with a problem. */
 json_t *api_dataset_from_csv(const char *text, size_t len, api_response *res);
 

@@ -6,6 +6,7 @@
  * engine/ident/screen.h. */
 #include "api/diagnose.h"
 #include "api/handlers.h"
+#include "api/metric.h"
 #include "api/identify_core.h"
 #include "engine/effects.h"
 #include "engine/ident/screen.h"
@@ -142,7 +143,7 @@ static int query_long(const api_request *req, const char *key, long def, long lo
 {
     char buf[32];
     *out = def;
-    if (!api_query_get(req->query, key, buf, sizeof buf)) return 0;
+    if (!api_arg(req, key, buf, sizeof buf)) return 0;
     char *end;
     long v = strtol(buf, &end, 10);
     if (*end || end == buf || v < lo || v > hi)
@@ -291,7 +292,7 @@ static int problem_load(api_ctx *ctx, const api_request *req, dx_problem *P, api
     P->model_id = api_parse_id(req->id);
     if (!P->model_id) return api_problem(res, API_P_NOT_FOUND, "id", "model id must be a positive integer");
     char buf[32];
-    if (!api_query_get(req->query, "dataset", buf, sizeof buf))
+    if (!api_arg(req, "dataset", buf, sizeof buf))
         return api_problem(res, API_P_BAD_REQUEST, "dataset", "the query must name a dataset: ?dataset=ID");
     P->dataset_id = api_parse_id(buf);
     if (!P->dataset_id) return api_problem(res, API_P_BAD_REQUEST, "dataset", "dataset must be a positive integer id");
@@ -441,13 +442,9 @@ static json_t *array_json(const double *x, int n)
     return a;
 }
 
-static const char *const metric_names[5] = {"oaspl_db", "bvispl_db", "lfspl_db", "peak_to_peak_pa", "dba"};
-
-static double metric_of(const engine_metrics *m, int k)
-{
-    const double v[5] = {m->oaspl_db, m->bvispl_db, m->lfspl_db, m->peak_to_peak_pa, m->dba};
-    return v[k];
-}
+/* the metrics by response key, in api/metric.h's order */
+#define metric_of api_metric_value
+#define metric_name(k) (api_metric_table[k].key)
 
 typedef struct {
     engine_metrics meas, model;
@@ -484,8 +481,8 @@ static json_t *observer_json(const dx_problem *P, int c, int o, const double *me
     for (int d = 0; d < SIGNATURE_NDIRS; d++)
         if (in[d]) json_array_append_new(dirs, json_string(signature_direction_name(d)));
     json_t *delta = json_object();
-    for (int k = 0; k < 5; k++)
-        json_object_set_new(delta, metric_names[k], num(metric_of(&out->model, k) - metric_of(&out->meas, k)));
+    for (int k = 0; k < API_METRIC_COUNT; k++)
+        json_object_set_new(delta, metric_name(k), num(metric_of(&out->model, k) - metric_of(&out->meas, k)));
     json_t *j = json_pack("{s:s,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o,s:o}", "label", C->olabel[o],
                           "azimuth_deg", num(C->az[o]), "elevation_deg", num(C->el[o]), "radius_m", num(C->r[o]),
                           "directions", dirs, "error", num(r.pnorm), "pnorm_pa", num(r.pnorm), "correlation",
@@ -548,7 +545,7 @@ static json_t *trends_json(const dx_problem *P, const dx_obs *ob)
     for (int c = 1; c < n; c++) base[c] = base[c - 1] + (size_t)P->conds[c - 1].nobs;
     for (int g = 0; g < 5; g++) {
         if (!varies(P, g)) continue;
-        for (int k = 0; k < 5; k++) {
+        for (int k = 0; k < API_METRIC_COUNT; k++) {
             /* observers by the labels of the first condition, then the mean */
             for (int o = -1; o < P->conds[0].nobs; o++) {
                 int m = 0;
@@ -571,7 +568,7 @@ static json_t *trends_json(const dx_problem *P, const dx_obs *ob)
                 }
                 signature_line lm, ld;
                 if (m < 2 || signature_fit_line(x, ym, m, &lm) || signature_fit_line(x, yd, m, &ld)) continue;
-                json_t *t = json_pack("{s:s,s:s,s:s,s:i,s:o,s:o,s:o,s:o}", "metric", metric_names[k], "parameter",
+                json_t *t = json_pack("{s:s,s:s,s:s,s:i,s:o,s:o,s:o,s:o}", "metric", metric_name(k), "parameter",
                                       gov_names[g], "observer", o < 0 ? "(mean)" : P->conds[0].olabel[o], "conditions",
                                       m, "measured", line_json(&lm), "modelled", line_json(&ld), "slope_mismatch",
                                       num(ld.slope - lm.slope), "intercept_mismatch", num(ld.intercept - lm.intercept));
@@ -694,7 +691,7 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
             rk[k] = (dx_rank){c, o, ob[k].pnorm};
             int wm = -1;
             double wd = 0;
-            for (int q = 0; q < 5; q++) {
+            for (int q = 0; q < API_METRIC_COUNT; q++) {
                 if (q == 3) continue; /* levels only */
                 double d = metric_of(&ob[k].model, q) - metric_of(&ob[k].meas, q);
                 if (isfinite(d) && fabs(d) > fabs(wd)) wd = d, wm = q;
@@ -729,9 +726,9 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
         kk += (size_t)o;
         d = metric_of(&ob[kk].model, q) - metric_of(&ob[kk].meas, q);
         char what[96];
-        snprintf(what, sizeof what, "%s %.1f dB %s", metric_names[q], fabs(d), d < 0 ? "low" : "high");
+        snprintf(what, sizeof what, "%s %.1f dB %s", metric_name(q), fabs(d), d < 0 ? "low" : "high");
         json_array_append_new(failures, json_pack("{s:s,s:s,s:s,s:s,s:o}", "condition", C->label, "observer",
-                                                  C->olabel[o], "what", what, "metric", metric_names[q], "delta",
+                                                  C->olabel[o], "what", what, "metric", metric_name(q), "delta",
                                                   num(d)));
     }
     char dwords[256], drift_words[256];

@@ -27,7 +27,7 @@
 static int query_number(const api_request *req, const char *key, double lo, double hi, double *v, api_response *res)
 {
     char buf[64], *end;
-    if (!api_query_get(req->query, key, buf, sizeof buf)) return 0;
+    if (!api_arg(req, key, buf, sizeof buf)) return 0;
     errno = 0;
     *v = strtod(buf, &end);
     if (end == buf || *end || errno || !isfinite(*v) || *v < lo || *v > hi)
@@ -106,7 +106,7 @@ static void default_name(const fmt_sphere *s, char *out, size_t n)
 static int import_store(api_ctx *ctx, const api_request *req, fmt_sphere *s, api_response *res)
 {
     char name[201];
-    if (!api_query_get(req->query, "name", name, sizeof name)) default_name(s, name, sizeof name);
+    if (!api_arg(req, "name", name, sizeof name)) default_name(s, name, sizeof name);
     if (!name[0]) return api_problem(res, API_P_VALIDATION, "name", "name must not be empty");
     db_hemisphere_row h = {0};
     json_t *cond = NULL;
@@ -260,7 +260,7 @@ int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
     db_hemisphere_row h;
     if (db_hemisphere_get(c, id, &h) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no hemisphere %lld", id);
     char grid[16];
-    if (api_query_get(req->query, "grid", grid, sizeof grid) && strcmp(grid, "art")) {
+    if (api_arg(req, "grid", grid, sizeof grid) && strcmp(grid, "art")) {
         double r = h.radius_m;
         db_hemisphere_clear(&h);
         if (strcmp(grid, "frame"))

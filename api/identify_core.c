@@ -2,6 +2,7 @@
  * harmonics-solved evaluation shared by identification and diagnostics
  * (identify_core.h). */
 #include "api/identify_core.h"
+#include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/signal/resample.h"
 
@@ -36,49 +37,14 @@ static int cond_fail(int status, char *field, size_t fn, const char *f, char *ms
     return status;
 }
 
-/* The flight condition of a stored dataset condition: the members and
- * ranges of api_condition_parse (the dataset was validated by it when it
- * was stored), then the engine's own check; a field and a message, no
- * problem document. */
+/* The flight condition of a stored dataset condition, by the validator of
+ * the requests (api_condition_parse_v): a field and a message, no problem
+ * document. */
 static int condition_read(const json_t *j, engine_condition *c, char *field, size_t fn, char *msg, size_t mn)
 {
-    static const struct {
-        const char *key;
-        int required;
-        double def, lo, hi;
-    } num[] = {
-        {"mu", 1, 0, 0, 0.999},          {"mach_hover", 1, 0, 1e-3, 0.999},
-        {"ct", 1, 0, 0, 0.05},           {"lambda", 1, 0, -0.5, 0.5},
-        {"density_kg_m3", 0, 1.225, 0.01, 5}, {"sound_speed_m_s", 0, 340.294, 100, 600},
-        {"alpha_tpp_deg", 0, 0, -90, 90},
-    };
-    double *dst[] = {&c->mu, &c->mach_hover, &c->ct, &c->lambda, &c->density_kg_m3, &c->sound_speed_m_s,
-                     &c->alpha_tpp_deg};
-    memset(c, 0, sizeof *c);
-    if (!json_is_object(j))
-        return cond_fail(ENGINE_EINVAL, field, fn, "condition", msg, mn, "condition must be an object");
-    for (size_t k = 0; k < sizeof num / sizeof num[0]; k++) {
-        char f[64];
-        snprintf(f, sizeof f, "condition.%s", num[k].key);
-        json_t *v = json_object_get(j, num[k].key);
-        if (!v || json_is_null(v)) {
-            if (num[k].required) return cond_fail(ENGINE_EINVAL, field, fn, f, msg, mn, "%s is required", f);
-            *dst[k] = num[k].def;
-            continue;
-        }
-        if (!json_is_number(v)) return cond_fail(ENGINE_EINVAL, field, fn, f, msg, mn, "%s must be a number", f);
-        double x = json_number_value(v);
-        if (!isfinite(x)) return cond_fail(ENGINE_EINVAL, field, fn, f, msg, mn, "%s must be finite", f);
-        if (x < num[k].lo || x > num[k].hi)
-            return cond_fail(ENGINE_EINVAL, field, fn, f, msg, mn, "%s = %g is outside [%g, %g]", f, x, num[k].lo,
-                             num[k].hi);
-        *dst[k] = x;
-        if (dst[k] == &c->alpha_tpp_deg) c->has_alpha_tpp = 1;
-    }
-    char err[256];
-    if (engine_condition_validate(c, err, sizeof err))
-        return cond_fail(ENGINE_EINVAL, field, fn, "condition", msg, mn, "%s", err);
-    return 0;
+    api_invalid e = {0};
+    if (!api_condition_parse_v(j, "condition", c, &e)) return 0;
+    return cond_fail(ENGINE_EINVAL, field, fn, e.field, msg, mn, "%s", e.detail);
 }
 
 int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,

@@ -74,25 +74,25 @@ static void preq_free(preq *q)
 
 /* A numeric array field of exactly n (n < 0: any 1..max) finite values. */
 static int num_array(const json_t *o, const char *key, const char *path, long n, long max,
-                     double **out, long *len, api_response *res)
+                     double **out, long *len, api_invalid *e)
 {
     char f[200];
     snprintf(f, sizeof f, "%s.%s", path, key);
     const json_t *a = json_object_get(o, key);
     if (!json_is_array(a))
-        return api_problem(res, API_P_VALIDATION, f, "%s must be an array of numbers", f);
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of numbers", f);
     long m = (long)json_array_size(a);
     if ((n >= 0 && m != n) || m < 1 || m > max)
-        return api_problem(res, API_P_VALIDATION, f, "%s has %ld values; %s are required", f, m,
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s has %ld values; %s are required", f, m,
                            n >= 0 ? "as many as tracking.time_s" : "1 to the limit");
     double *v = malloc(sizeof(double) * (size_t)m);
     if (!v)
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     for (long i = 0; i < m; i++) {
         const json_t *x = json_array_get(a, (size_t)i);
         if (!json_is_number(x) || !isfinite(json_number_value(x))) {
             free(v);
-            return api_problem(res, API_P_VALIDATION, f, "%s[%ld] must be a finite number", f, i);
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s[%ld] must be a finite number", f, i);
         }
         v[i] = json_number_value(x);
     }
@@ -102,23 +102,23 @@ static int num_array(const json_t *o, const char *key, const char *path, long n,
     return 0;
 }
 
-static int parse_tracking(const json_t *t, preq *q, api_response *res)
+static int parse_tracking(const json_t *t, preq *q, api_invalid *e)
 {
     static const char *const known[] = {"time_s", "x_m", "y_m", "z_m", "heading_deg", "pitch_deg",
                                         "roll_deg", "clock_offset_s", NULL};
     if (!json_is_object(t))
-        return api_problem(res, API_P_VALIDATION, "tracking", "tracking is required (an object of arrays)");
-    if (api_only_keys(t, "tracking", known, res))
-        return res->status;
+        return api_invalid_set(e, API_P_VALIDATION, "tracking", "tracking is required (an object of arrays)");
+    if (api_only_keys_v(t, "tracking", known, e))
+        return e->status;
     double *tmp[4] = {0};
     long n = 0;
-    if (num_array(t, "time_s", "tracking", -1, PROCESS_MAX_TRACK_POINTS, &tmp[0], &n, res))
-        return res->status;
+    if (num_array(t, "time_s", "tracking", -1, PROCESS_MAX_TRACK_POINTS, &tmp[0], &n, e))
+        return e->status;
     q->ntrack = (int)n;
     q->tt = malloc(sizeof(double) * (size_t)n * 4);
     if (!q->tt) {
         free(tmp[0]);
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     memcpy(q->tt, tmp[0], sizeof(double) * (size_t)n);
     free(tmp[0]);
@@ -129,63 +129,63 @@ static int parse_tracking(const json_t *t, preq *q, api_response *res)
     double *dst[3] = {q->tx, q->ty, q->tz};
     for (int k = 0; k < 3; k++) {
         double *v;
-        if (num_array(t, keys[k], "tracking", n, n, &v, NULL, res))
-            return res->status;
+        if (num_array(t, keys[k], "tracking", n, n, &v, NULL, e))
+            return e->status;
         memcpy(dst[k], v, sizeof(double) * (size_t)n);
         free(v);
     }
     if (n < 2)
-        return api_problem(res, API_P_VALIDATION, "tracking.time_s", "tracking needs at least 2 points");
+        return api_invalid_set(e, API_P_VALIDATION, "tracking.time_s", "tracking needs at least 2 points");
     for (long i = 1; i < n; i++)
         if (!(q->tt[i] > q->tt[i - 1]))
-            return api_problem(res, API_P_VALIDATION, "tracking.time_s",
+            return api_invalid_set(e, API_P_VALIDATION, "tracking.time_s",
                                "tracking.time_s[%ld] must be later than the point before", i);
-    if (json_object_get(t, "heading_deg") && num_array(t, "heading_deg", "tracking", n, n, &q->th, NULL, res))
-        return res->status;
+    if (json_object_get(t, "heading_deg") && num_array(t, "heading_deg", "tracking", n, n, &q->th, NULL, e))
+        return e->status;
     int hp = json_object_get(t, "pitch_deg") != NULL, hr = json_object_get(t, "roll_deg") != NULL;
     if (hp != hr)
-        return api_problem(res, API_P_VALIDATION, hp ? "tracking.roll_deg" : "tracking.pitch_deg",
+        return api_invalid_set(e, API_P_VALIDATION, hp ? "tracking.roll_deg" : "tracking.pitch_deg",
                            "tracking.pitch_deg and tracking.roll_deg go together");
     if (hp) {
         double *r = NULL;
-        if (num_array(t, "pitch_deg", "tracking", n, n, &q->tp, NULL, res) ||
-            num_array(t, "roll_deg", "tracking", n, n, &r, NULL, res))
-            return res->status;
+        if (num_array(t, "pitch_deg", "tracking", n, n, &q->tp, NULL, e) ||
+            num_array(t, "roll_deg", "tracking", n, n, &r, NULL, e))
+            return e->status;
         q->tr = r; /* freed with tp: see below */
         double *both = realloc(q->tp, sizeof(double) * (size_t)n * 2);
         if (!both) {
             free(r);
-            return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+            return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
         }
         memcpy(both + n, r, sizeof(double) * (size_t)n);
         free(r);
         q->tp = both;
         q->tr = both + n;
     }
-    return api_number(t, "clock_offset_s", "tracking", 0, 0, -1e6, 1e6, &q->clock_offset, res);
+    return api_number_v(t, "clock_offset_s", "tracking", 0, 0, -1e6, 1e6, &q->clock_offset, e);
 }
 
-static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total, api_response *res)
+static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total, api_invalid *e)
 {
     static const char *const known[] = {"label", "x_m", "y_m", "z_m", "sample_rate_hz", "start_time_s",
                                         "pressure_pa", "wav_base64", "wav_channel", "wav_pa_per_unit", NULL};
     if (!json_is_object(m))
-        return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
-    if (api_only_keys(m, f, known, res))
-        return res->status;
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(m, f, known, e))
+        return e->status;
     const json_t *l = json_object_get(m, "label");
     char lf[200];
     snprintf(lf, sizeof lf, "%s.label", f);
     if (!json_is_string(l) || json_string_length(l) == 0 || json_string_length(l) > 48)
-        return api_problem(res, API_P_VALIDATION, lf, "%s must be a string of 1..48 characters", lf);
+        return api_invalid_set(e, API_P_VALIDATION, lf, "%s must be a string of 1..48 characters", lf);
     snprintf(out->label, sizeof out->label, "%s", json_string_value(l));
     int wav = json_object_get(m, "wav_base64") != NULL;
-    if (api_number(m, "x_m", f, 1, 0, -1e6, 1e6, &out->pos[0], res) ||
-        api_number(m, "y_m", f, 1, 0, -1e6, 1e6, &out->pos[1], res) ||
-        api_number(m, "z_m", f, 0, 0, -1e4, 1e4, &out->pos[2], res) ||
-        api_number(m, "sample_rate_hz", f, !wav, 0, 500, 1e6, &out->fs, res) ||
-        api_number(m, "start_time_s", f, 0, 0, -1e6, 1e6, &out->t0, res))
-        return res->status;
+    if (api_number_v(m, "x_m", f, 1, 0, -1e6, 1e6, &out->pos[0], e) ||
+        api_number_v(m, "y_m", f, 1, 0, -1e6, 1e6, &out->pos[1], e) ||
+        api_number_v(m, "z_m", f, 0, 0, -1e4, 1e4, &out->pos[2], e) ||
+        api_number_v(m, "sample_rate_hz", f, !wav, 0, 500, 1e6, &out->fs, e) ||
+        api_number_v(m, "start_time_s", f, 0, 0, -1e6, 1e6, &out->t0, e))
+        return e->status;
     long n = 0;
     if (wav) {
         /* a WAV file (base64): libsndfile's normalised samples times
@@ -195,122 +195,122 @@ static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total,
         snprintf(wf, sizeof wf, "%s.wav_base64", f);
         const json_t *w = json_object_get(m, "wav_base64");
         if (json_object_get(m, "pressure_pa"))
-            return api_problem(res, API_P_VALIDATION, wf, "%s: give pressure_pa or wav_base64, not both", wf);
+            return api_invalid_set(e, API_P_VALIDATION, wf, "%s: give pressure_pa or wav_base64, not both", wf);
         if (!json_is_string(w) || json_string_length(w) < 8)
-            return api_problem(res, API_P_VALIDATION, wf, "%s must be the WAV file in base64", wf);
+            return api_invalid_set(e, API_P_VALIDATION, wf, "%s must be the WAV file in base64", wf);
         double scale, fs_file;
         long ch;
-        if (api_number(m, "wav_pa_per_unit", f, 0, 1.0, 1e-9, 1e9, &scale, res) ||
-            api_integer(m, "wav_channel", f, 0, 0, 0, 255, &ch, res))
-            return res->status;
+        if (api_number_v(m, "wav_pa_per_unit", f, 0, 1.0, 1e-9, 1e9, &scale, e) ||
+            api_integer_v(m, "wav_channel", f, 0, 0, 0, 255, &ch, e))
+            return e->status;
         size_t cap = json_string_length(w) * 3 / 4 + 4;
         unsigned char *bytes = malloc(cap);
-        if (!bytes) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        if (!bytes) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
         long nb = wav_base64_decode(json_string_value(w), json_string_length(w), bytes, cap);
         int channels = 0;
         int rc = nb <= 0 ? -1 : wav_read(bytes, (size_t)nb, (int)ch, scale, &out->p, &n, &fs_file, &channels, err, sizeof err);
         free(bytes);
-        if (nb <= 0) return api_problem(res, API_P_VALIDATION, wf, "%s is not valid base64", wf);
-        if (rc) return api_problem(res, API_P_VALIDATION, wf, "%s: %s", wf, err);
+        if (nb <= 0) return api_invalid_set(e, API_P_VALIDATION, wf, "%s is not valid base64", wf);
+        if (rc) return api_invalid_set(e, API_P_VALIDATION, wf, "%s: %s", wf, err);
         if (n > PROCESS_MAX_MIC_SAMPLES)
-            return api_problem(res, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n, (long)PROCESS_MAX_MIC_SAMPLES);
+            return api_invalid_set(e, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n, (long)PROCESS_MAX_MIC_SAMPLES);
         if (json_object_get(m, "sample_rate_hz") && fabs(out->fs - fs_file) > 1e-6 * fs_file) {
             char sf[200];
             snprintf(sf, sizeof sf, "%s.sample_rate_hz", f);
-            return api_problem(res, API_P_VALIDATION, sf, "%s = %g but the WAV file says %g Hz", sf, out->fs, fs_file);
+            return api_invalid_set(e, API_P_VALIDATION, sf, "%s = %g but the WAV file says %g Hz", sf, out->fs, fs_file);
         }
         out->fs = fs_file;
-    } else if (num_array(m, "pressure_pa", f, -1, PROCESS_MAX_MIC_SAMPLES, &out->p, &n, res)) {
-        return res->status;
+    } else if (num_array(m, "pressure_pa", f, -1, PROCESS_MAX_MIC_SAMPLES, &out->p, &n, e)) {
+        return e->status;
     }
     out->n = (int)n;
     *total += n;
     if (*total > PROCESS_MAX_TOTAL_SAMPLES)
-        return api_problem(res, API_P_VALIDATION, "microphones", "more than %ld samples in all",
+        return api_invalid_set(e, API_P_VALIDATION, "microphones", "more than %ld samples in all",
                            PROCESS_MAX_TOTAL_SAMPLES);
     return 0;
 }
 
-static int parse_mics(const json_t *a, preq *q, api_response *res)
+static int parse_mics(const json_t *a, preq *q, api_invalid *e)
 {
     if (!json_is_array(a) || json_array_size(a) == 0 || json_array_size(a) > PROCESS_MAX_MICS)
-        return api_problem(res, API_P_VALIDATION, "microphones", "microphones must be an array of 1..%d",
+        return api_invalid_set(e, API_P_VALIDATION, "microphones", "microphones must be an array of 1..%d",
                            PROCESS_MAX_MICS);
     q->nmics = (int)json_array_size(a);
     q->mics = calloc((size_t)q->nmics, sizeof *q->mics);
     if (!q->mics)
-        return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     long total = 0;
     for (int i = 0; i < q->nmics; i++) {
         char f[64];
         snprintf(f, sizeof f, "microphones[%d]", i);
-        if (parse_mic(json_array_get(a, (size_t)i), f, &q->mics[i], &total, res))
-            return res->status;
+        if (parse_mic(json_array_get(a, (size_t)i), f, &q->mics[i], &total, e))
+            return e->status;
         for (int k = 0; k < i; k++)
             if (!strcmp(q->mics[k].label, q->mics[i].label)) {
                 snprintf(f, sizeof f, "microphones[%d].label", i);
-                return api_problem(res, API_P_VALIDATION, f, "%s repeats microphone %d's label", f, k);
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s repeats microphone %d's label", f, k);
             }
     }
     return 0;
 }
 
-static int parse_scalars(const json_t *b, preq *q, api_response *res)
+static int parse_scalars(const json_t *b, preq *q, api_invalid *e)
 {
     const json_t *amb = json_object_get(b, "ambient");
     static const char *const amb_known[] = {"sound_speed_m_s", "density_kg_m3", NULL};
     if (!json_is_object(amb))
-        return api_problem(res, API_P_VALIDATION, "ambient", "ambient is required: {sound_speed_m_s, density_kg_m3}");
+        return api_invalid_set(e, API_P_VALIDATION, "ambient", "ambient is required: {sound_speed_m_s, density_kg_m3}");
     long blades = q->rotor.r.blades, samples;
-    if (api_only_keys(amb, "ambient", amb_known, res) ||
-        api_number(amb, "sound_speed_m_s", "ambient", 1, 0, 200, 500, &q->a0, res) ||
-        api_number(amb, "density_kg_m3", "ambient", 0, 1.225, 0.1, 3, &q->rho, res) ||
-        api_integer(b, "blades", "", 0, blades, 1, 12, &blades, res) ||
-        api_number(b, "main_rotor_hz", "", 1, 0, 0.5, 200, &q->f_main, res) ||
-        api_number(b, "tail_rotor_hz", "", 0, 0, 0, 2000, &q->f_tail, res) ||
-        api_number(b, "hemisphere_radius_m", "", 0, 30, 0.5, 1e4, &q->radius, res) ||
-        api_number(b, "bin_deg", "", 0, 5, 0.5, 45, &q->bin_deg, res) ||
-        api_integer(b, "samples", "", 0, 1024, 64, 8192, &samples, res))
-        return res->status;
+    if (api_only_keys_v(amb, "ambient", amb_known, e) ||
+        api_number_v(amb, "sound_speed_m_s", "ambient", 1, 0, 200, 500, &q->a0, e) ||
+        api_number_v(amb, "density_kg_m3", "ambient", 0, 1.225, 0.1, 3, &q->rho, e) ||
+        api_integer_v(b, "blades", "", 0, blades, 1, 12, &blades, e) ||
+        api_number_v(b, "main_rotor_hz", "", 1, 0, 0.5, 200, &q->f_main, e) ||
+        api_number_v(b, "tail_rotor_hz", "", 0, 0, 0, 2000, &q->f_tail, e) ||
+        api_number_v(b, "hemisphere_radius_m", "", 0, 30, 0.5, 1e4, &q->radius, e) ||
+        api_number_v(b, "bin_deg", "", 0, 5, 0.5, 45, &q->bin_deg, e) ||
+        api_integer_v(b, "samples", "", 0, 1024, 64, 8192, &samples, e))
+        return e->status;
     if (samples & (samples - 1))
-        return api_problem(res, API_P_VALIDATION, "samples", "samples must be a power of two (64..8192)");
+        return api_invalid_set(e, API_P_VALIDATION, "samples", "samples must be a power of two (64..8192)");
     if (q->f_tail > 0 && q->f_tail < 1.5 * q->f_main)
-        return api_problem(res, API_P_VALIDATION, "tail_rotor_hz",
+        return api_invalid_set(e, API_P_VALIDATION, "tail_rotor_hz",
                            "tail_rotor_hz must be 0 (none) or well above main_rotor_hz");
     q->blades = (int)blades;
     q->samples = (int)samples;
     return 0;
 }
 
-static int parse_attitude_flight(const json_t *b, preq *q, api_response *res)
+static int parse_attitude_flight(const json_t *b, preq *q, api_invalid *e)
 {
     const json_t *att = json_object_get(b, "attitude");
     static const char *const att_known[] = {"tpp_pitch_deg", "tpp_roll_deg", NULL};
     if (att) {
-        if (!json_is_object(att) || api_only_keys(att, "attitude", att_known, res) ||
-            api_number(att, "tpp_pitch_deg", "attitude", 1, 0, -45, 45, &q->pitch, res) ||
-            api_number(att, "tpp_roll_deg", "attitude", 0, 0, -60, 60, &q->roll, res))
-            return res->status ? res->status
-                               : api_problem(res, API_P_VALIDATION, "attitude", "attitude must be an object");
+        if (!json_is_object(att) || api_only_keys_v(att, "attitude", att_known, e) ||
+            api_number_v(att, "tpp_pitch_deg", "attitude", 1, 0, -45, 45, &q->pitch, e) ||
+            api_number_v(att, "tpp_roll_deg", "attitude", 0, 0, -60, 60, &q->roll, e))
+            return e->status ? e->status
+                               : api_invalid_set(e, API_P_VALIDATION, "attitude", "attitude must be an object");
         q->has_attitude = 1;
     }
     const json_t *fl = json_object_get(b, "flight");
     if (fl) {
         if (!json_is_object(fl))
-            return api_problem(res, API_P_VALIDATION, "flight", "flight must be an object");
+            return api_invalid_set(e, API_P_VALIDATION, "flight", "flight must be an object");
         if (json_object_get(fl, "mass_kg")) {
-            if (api_number(fl, "mass_kg", "flight", 1, 0, 1, 1e6, &q->mass, res))
-                return res->status;
+            if (api_number_v(fl, "mass_kg", "flight", 1, 0, 1, 1e6, &q->mass, e))
+                return e->status;
             q->has_mass = 1;
         }
     }
     q->condition_j = json_object_get(b, "condition");
     if (q->condition_j) {
         engine_condition ec;
-        if (api_condition_parse(q->condition_j, "condition", &ec, res))
-            return res->status;
+        if (api_condition_parse_v(q->condition_j, "condition", &ec, e))
+            return e->status;
     } else if (!q->has_mass) {
-        return api_problem(res, API_P_VALIDATION, "flight.mass_kg",
+        return api_invalid_set(e, API_P_VALIDATION, "flight.mass_kg",
                            "give condition (the governing parameters) or flight.mass_kg to derive C_T");
     }
     return 0;
@@ -323,21 +323,21 @@ static int parse_attitude_flight(const json_t *b, preq *q, api_response *res)
  * (the repeats hold no rotor of their own: api_rotor_free is not called on
  * them). */
 #define PROCESS_MAX_REPEATS 16
-static int parse_repeats(const json_t *a, preq *q, api_response *res)
+static int parse_repeats(const json_t *a, preq *q, api_invalid *e)
 {
     static const char *const known[] = {"tracking", "microphones", "attitude", NULL};
     if (!a) return 0;
     if (!json_is_array(a) || json_array_size(a) > PROCESS_MAX_REPEATS)
-        return api_problem(res, API_P_VALIDATION, "repeats", "repeats must be an array of at most %d runs", PROCESS_MAX_REPEATS);
+        return api_invalid_set(e, API_P_VALIDATION, "repeats", "repeats must be an array of at most %d runs", PROCESS_MAX_REPEATS);
     q->nrepeats = (int)json_array_size(a);
     q->repeats = calloc((size_t)q->nrepeats + 1, sizeof *q->repeats);
-    if (!q->repeats) return api_problem(res, API_P_INTERNAL, NULL, "out of memory");
+    if (!q->repeats) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     for (int k = 0; k < q->nrepeats; k++) {
         const json_t *r = json_array_get(a, (size_t)k);
         char f[32];
         snprintf(f, sizeof f, "repeats[%d]", k);
-        if (!json_is_object(r)) return api_problem(res, API_P_VALIDATION, f, "%s must be an object", f);
-        if (api_only_keys(r, f, known, res)) return res->status;
+        if (!json_is_object(r)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+        if (api_only_keys_v(r, f, known, e)) return e->status;
         preq *p = &q->repeats[k];
         *p = *q; /* the scalars */
         memset(&p->rotor, 0, sizeof p->rotor);
@@ -349,26 +349,26 @@ static int parse_repeats(const json_t *a, preq *q, api_response *res)
         json_t *att = json_object_get(r, "attitude");
         if (att) {
             double pitch, roll;
-            if (api_number(att, "tpp_pitch_deg", f, 1, 0, -45, 45, &pitch, res) ||
-                api_number(att, "tpp_roll_deg", f, 0, 0, -45, 45, &roll, res))
-                return res->status;
+            if (api_number_v(att, "tpp_pitch_deg", f, 1, 0, -45, 45, &pitch, e) ||
+                api_number_v(att, "tpp_roll_deg", f, 0, 0, -45, 45, &roll, e))
+                return e->status;
             p->has_attitude = 1, p->pitch = pitch, p->roll = roll;
         }
-        api_response sub = {0};
+        api_invalid sub = {0};
         if (parse_tracking(json_object_get(r, "tracking"), p, &sub) || parse_mics(json_object_get(r, "microphones"), p, &sub)) {
-            const char *fld = json_string_value(json_object_get(sub.json, "field"));
-            const char *det = json_string_value(json_object_get(sub.json, "detail"));
+            if (sub.kind != API_P_VALIDATION) { /* out of memory: as it is */
+                *e = sub;
+                return e->status;
+            }
             char ff[256];
-            snprintf(ff, sizeof ff, "%s.%s", f, fld ? fld : "");
-            api_problem(res, API_P_VALIDATION, ff, "%s: %s", f, det ? det : "invalid");
-            api_response_clear(&sub);
-            return res->status;
+            api_path(ff, sizeof ff, "%s.%s", f, sub.field);
+            return api_invalid_set(e, API_P_VALIDATION, ff, "%s: %s", f, sub.detail);
         }
     }
     return 0;
 }
 
-static int parse_request(const json_t *b, preq *q, api_response *res)
+static int parse_request(const json_t *b, preq *q, api_invalid *e)
 {
     static const char *const known[] = {"name", "rotor", "blades", "ambient", "main_rotor_hz",
                                         "tail_rotor_hz", "hemisphere_radius_m", "bin_deg", "samples",
@@ -376,29 +376,30 @@ static int parse_request(const json_t *b, preq *q, api_response *res)
                                         "description", "repeats", NULL};
     memset(q, 0, sizeof *q);
     if (!json_is_object(b))
-        return api_problem(res, API_P_VALIDATION, "body", "a /process request is a JSON object");
-    if (api_only_keys(b, "", known, res))
-        return res->status;
+        return api_invalid_set(e, API_P_VALIDATION, "body", "a /process request is a JSON object");
+    if (api_only_keys_v(b, "", known, e))
+        return e->status;
     const json_t *nm = json_object_get(b, "name");
     if (!json_is_string(nm) || json_string_length(nm) == 0 || json_string_length(nm) > 200)
-        return api_problem(res, API_P_VALIDATION, "name", "name must be a string of 1..200 characters");
+        return api_invalid_set(e, API_P_VALIDATION, "name", "name must be a string of 1..200 characters");
     q->name = json_string_value(nm);
     q->rotor_j = json_object_get(b, "rotor");
-    if (api_rotor_parse(q->rotor_j, "rotor", &q->rotor, res))
-        return res->status;
-    if (parse_scalars(b, q, res) || parse_attitude_flight(b, q, res) ||
-        parse_tracking(json_object_get(b, "tracking"), q, res) ||
-        parse_mics(json_object_get(b, "microphones"), q, res))
-        return res->status;
-    return parse_repeats(json_object_get(b, "repeats"), q, res);
+    if (api_rotor_parse_v(q->rotor_j, "rotor", &q->rotor, e))
+        return e->status;
+    if (parse_scalars(b, q, e) || parse_attitude_flight(b, q, e) ||
+        parse_tracking(json_object_get(b, "tracking"), q, e) ||
+        parse_mics(json_object_get(b, "microphones"), q, e))
+        return e->status;
+    return parse_repeats(json_object_get(b, "repeats"), q, e);
 }
 
 int api_process_validate(const json_t *body, api_response *res)
 {
     preq q;
-    int rc = parse_request(body, &q, res);
+    api_invalid e = {0};
+    int rc = parse_request(body, &q, &e);
     preq_free(&q);
-    return rc;
+    return rc ? api_invalid_problem(res, &e) : 0;
 }
 
 /* ---- the runner ---------------------------------------------------------- */
@@ -612,13 +613,12 @@ static int64_t store_dataset(db_conn *c, const preq *q, json_t *cond, json_t *ob
         snprintf(err, errn, "out of memory");
         return -1;
     }
-    api_response vr = {0};
+    api_invalid vr = {0};
     api_rotor rot;
     dataset_summary sum;
     int64_t id = -1;
-    if (api_dataset_validate(doc, &rot, &sum, &vr)) {
-        const char *d = json_string_value(json_object_get(vr.json, "detail"));
-        snprintf(err, errn, "the processed dataset is not valid: %s", d ? d : "?");
+    if (api_dataset_validate_v(doc, &rot, &sum, &vr)) {
+        snprintf(err, errn, "the processed dataset is not valid: %.240s", vr.detail);
     } else {
         char *rs = json_dumps(q->rotor_j, JSON_COMPACT | JSON_REAL_PRECISION(17));
         char *ds = json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17));
@@ -629,7 +629,6 @@ static int64_t store_dataset(db_conn *c, const preq *q, json_t *cond, json_t *ob
         free(ds);
     }
     api_rotor_free(&rot);
-    api_response_clear(&vr);
     json_decref(doc);
     return id;
 }
@@ -656,17 +655,15 @@ static int run_chain(const preq *q, track *tr, run_state *st, process_result *r,
 api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env)
 {
     (void)ctx;
-    api_response vr = {0};
+    api_invalid vr = {0};
     json_error_t je;
     json_t *body = job->request_json ? json_loads(job->request_json, 0, &je) : NULL;
     preq q;
     char err[300] = "";
     if (!body || parse_request(body, &q, &vr)) {
-        const char *d = vr.json ? json_string_value(json_object_get(vr.json, "detail")) : NULL;
-        api_job_fail(env, "invalid request: %s", d ? d : body ? "?" : "not JSON");
+        api_job_fail(env, "invalid request: %s", body ? vr.detail : "not JSON");
         if (body)
             preq_free(&q);
-        api_response_clear(&vr);
         json_decref(body);
         return API_JOB_FAILED;
     }

@@ -223,7 +223,7 @@ int api_jobs_list(api_ctx *ctx, const api_request *req, api_response *res)
     if (api_paging(req, res, &limit, &offset)) return res->status;
     char state[32];
     const char *st = NULL;
-    if (api_query_get(req->query, "state", state, sizeof state)) {
+    if (api_arg(req, "state", state, sizeof state)) {
         static const char *ok[] = {"queued", "running", "succeeded", "failed", "cancelled"};
         for (int i = 0; i < 5; i++)
             if (strcmp(state, ok[i]) == 0) st = ok[i];

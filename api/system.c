@@ -47,14 +47,14 @@ int api_paging(const api_request *req, api_response *res, int *limit, int *offse
     char buf[32];
     *limit = 50;
     *offset = 0;
-    if (api_query_get(req->query, "limit", buf, sizeof buf)) {
+    if (api_arg(req, "limit", buf, sizeof buf)) {
         char *end;
         long v = strtol(buf, &end, 10);
         if (*end || v < 1 || v > 1000)
             return api_problem(res, API_P_BAD_REQUEST, "limit", "limit must be an integer in 1..1000");
         *limit = (int)v;
     }
-    if (api_query_get(req->query, "offset", buf, sizeof buf)) {
+    if (api_arg(req, "offset", buf, sizeof buf)) {
         char *end;
         long v = strtol(buf, &end, 10);
         if (*end || v < 0 || v > 100000000)

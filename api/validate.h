@@ -43,10 +43,10 @@ typedef struct {
     char detail[1024];
 } api_invalid;
 
-/* Fills e; returns e->status. */
 /* A JSON path ("observers[2].pressure_pa") into out[n], printf-style; a path
  * that does not fit ends in "..." instead of being cut silently. Returns out. */
 const char *api_path(char *out, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* Fills e; returns e->status. */
 int api_invalid_set(api_invalid *e, api_problem_kind kind, const char *field, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
 /* The problem document of e into res; returns its status. */

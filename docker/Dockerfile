@@ -15,7 +15,7 @@ ENV DEBIAN_FRONTEND=noninteractive \
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3 \
-      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin libsndfile1-dev \
+      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin libsndfile1-dev cppcheck clang-format \
       curl ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 # Node.js for the pinned npm packages of tools/ and web/ (`make` runs npm ci):

@@ -139,36 +139,10 @@ static enum MHD_Result serve_static(http_server *s, struct MHD_Connection *con, 
     return ret;
 }
 
-typedef struct {
-    char buf[4096];
-    size_t n;
-} query_buf;
-
-static void query_put(query_buf *q, const char *v)
+/* A query argument as libmicrohttpd parsed it (decoded), for api_arg. */
+static const char *query_arg(const void *con, const char *key)
 {
-    static const char hex[] = "0123456789ABCDEF";
-    for (; v && *v && q->n + 4 < sizeof q->buf; v++) {
-        unsigned char c = (unsigned char)*v;
-        if (c == '&' || c == '=' || c == '%' || c == '+' || c < 0x21 || c > 0x7e) {
-            q->buf[q->n++] = '%';
-            q->buf[q->n++] = hex[c >> 4];
-            q->buf[q->n++] = hex[c & 15];
-        } else {
-            q->buf[q->n++] = (char)c;
-        }
-    }
-    q->buf[q->n] = 0;
-}
-
-static enum MHD_Result query_add(void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
-{
-    (void)kind;
-    query_buf *q = cls;
-    if (q->n && q->n + 1 < sizeof q->buf) q->buf[q->n++] = '&';
-    query_put(q, key);
-    if (q->n + 1 < sizeof q->buf) q->buf[q->n++] = '=';
-    query_put(q, value);
-    return MHD_YES;
+    return MHD_lookup_connection_value((struct MHD_Connection *)con, MHD_GET_ARGUMENT_KIND, key);
 }
 
 static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn_state *st,
@@ -183,10 +157,8 @@ static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn
     req.content_type = MHD_lookup_connection_value(con, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_TYPE);
     req.idempotency_key = MHD_lookup_connection_value(con, MHD_HEADER_KIND, "Idempotency-Key");
     req.last_event_id = MHD_lookup_connection_value(con, MHD_HEADER_KIND, "Last-Event-ID");
-    /* the query string, rebuilt (percent-encoded) from MHD's parsed arguments */
-    query_buf qb = {{0}, 0};
-    MHD_get_connection_values(con, MHD_GET_ARGUMENT_KIND, query_add, &qb);
-    req.query = qb.buf[0] ? qb.buf : NULL;
+    req.arg = query_arg; /* the query as libmicrohttpd parsed it */
+    req.arg_src = con;
     api_response res = {0};
     api_dispatch(s->api, &req, &res);
     if (res.stream_job_events && res.status == 200) {

@@ -52,7 +52,7 @@ static json_t *call(const char *method, const char *path, json_t *body, long *st
     snprintf(p, sizeof p, "%s", path);
     q = strchr(p, '?');
     if (q) *q++ = 0;
-    api_request req = {method, p, NULL, q, body, NULL, 0, "application/json", NULL, NULL};
+    api_request req = {.method = method, .path = p, .query = q, .body = body, .content_type = "application/json"};
     api_response res = {0};
     api_dispatch(&ctx, &req, &res);
     *status = res.status;

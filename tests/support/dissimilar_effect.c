@@ -26,8 +26,7 @@ static int dissimilar_add_loads(void *state, const effects_context *c, effects_l
     (void)state;
     (void)err;
     (void)n;
-    int k = effects_param_index("dissimilar_blade.thrust_offset");
-    double eps = k >= 0 ? c->params[k] : 0.0, scale = eps * 2.0 * M_PI * c->ct / l->blades;
+    double eps = c->params[c->param0], scale = eps * 2.0 * M_PI * c->ct / l->blades;
     for (int i = 0; i < l->nazimuth; i++) /* blade 0: its own azimuth grid */
         for (int m = 0; m < l->nsections; m++) l->dlift[(size_t)i * l->nsections + m] += scale * l->r[m];
     return 0;
