@@ -414,10 +414,11 @@ static void hemi_chunk(void *arg, int k, int slot)
         size_t d = (size_t)(first + i);
         g->metrics[d] = r.metrics[i];
         if (!amp) continue;
-        /* its only failure with a valid signal is an allocation: a direction without harmonics is no answer */
-        if (engine_harmonics(r.pressure_pa + (size_t)i * (size_t)samples, samples, amp, NULL)) {
-            rc = ENGINE_ENOMEM, status = ENGINE_ENOMEM;
-            snprintf(err, sizeof err, "out of memory for the harmonics");
+        /* on the workspace's own transform: allocation-free; a direction without harmonics is no answer */
+        int hs = engine_workspace_harmonics(ws, r.pressure_pa + (size_t)i * (size_t)samples, amp, NULL);
+        if (hs) {
+            rc = hs, status = (engine_status)hs;
+            snprintf(err, sizeof err, "the harmonics of direction %zu: %s", d, engine_status_text(hs));
             break;
         }
         memcpy(g->amp_pa + d * (size_t)g->nharm, amp, sizeof(double) * (size_t)g->nharm);

@@ -22,6 +22,7 @@
 #include "api/formats/wav.h"
 #include "api/datasets.h"
 #include "api/validate.h"
+#include "engine/signal/units.h"
 #include "engine/engine.h"
 #include "engine/flight/process.h"
 #include "engine/trim.h"
@@ -501,7 +502,7 @@ static double rms_db(const double *x, int n)
         m += x[i] / n;
     for (int i = 0; i < n; i++)
         s += (x[i] - m) * (x[i] - m) / n;
-    return 10 * log10(fmax(s, 1e-30) / (20e-6 * 20e-6));
+    return 10 * log10(fmax(s, 1e-30) / (UNITS_PREF_PA * UNITS_PREF_PA));
 }
 
 /* observers of the dataset and their quality for the result */

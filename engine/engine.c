@@ -1168,6 +1168,13 @@ int engine_harmonics(const double *p, int samples, double *amp, double *phase)
     return rc;
 }
 
+int engine_workspace_harmonics(engine_workspace *ws, const double *p, double *amp, double *phase)
+{
+    engine_metrics m;
+    if (!ws || !ws->mws || !p) return ENGINE_EINVAL;
+    return metrics_compute(ws->mws, p, 1.0, 1, &m, amp, phase);
+}
+
 /* ---------------------------------------------------------------- accessors */
 
 int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,

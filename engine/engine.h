@@ -188,6 +188,9 @@ int engine_metrics_compute_blades(const double *p, int samples, double period_s,
 /* Harmonic amplitudes (Pa) and phases (rad, of cos(n Omega t + phase)) of
  * rotor harmonics 0..samples/2; amp/phase each [samples/2 + 1] (either NULL). */
 int engine_harmonics(const double *p, int samples, double *amp, double *phase);
+/* The same on the workspace's own transform (p has the workspace's samples,
+ * e.g. a row of its last result): allocation-free, for loops over directions. */
+int engine_workspace_harmonics(engine_workspace *ws, const double *p, double *amp, double *phase);
 
 /* The unit-harmonic loading basis for identification by linear least
  * squares: the pressure is linear in the loading harmonics,

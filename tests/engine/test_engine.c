@@ -337,6 +337,36 @@ static void tip_vortex_geometry(void **state)
     free(fx);
 }
 
+/* The workspace's harmonics: a cosine of amplitude a at harmonic k (phase
+ * phi) is found at k with a and phi and nowhere else, and a real result row
+ * gives what the allocating engine_harmonics gives. */
+static void workspace_harmonics(void **state)
+{
+    (void)state;
+    engine_workspace *ws = make_ws();
+    assert_non_null(ws);
+    double p[NS], amp[NS / 2 + 1], ph[NS / 2 + 1], amp2[NS / 2 + 1];
+    for (int i = 0; i < NS; i++) p[i] = 0.7 + 2.5 * cos(2 * M_PI * 7 * i / NS + 0.3);
+    assert_int_equal(engine_workspace_harmonics(ws, p, amp, ph), 0);
+    assert_true(fabs(amp[7] - 2.5) < 1e-12);
+    assert_true(fabs(ph[7] - 0.3) < 1e-12);
+    for (int k = 1; k <= NS / 2; k++)
+        if (k != 7) assert_true(amp[k] < 1e-12);
+    engine_result r;
+    char err[256];
+    double *params = calloc((size_t)effects_param_count(), sizeof(double));
+    unsigned char *eff = calloc((size_t)effects_count(), 1);
+    effects_defaults(params, eff);
+    assert_int_equal(engine_evaluate(ws, &base, params, eff, &r, err, sizeof err), 0);
+    assert_int_equal(engine_workspace_harmonics(ws, r.pressure_pa + NS, amp, NULL), 0);
+    assert_int_equal(engine_harmonics(r.pressure_pa + NS, NS, amp2, NULL), 0);
+    for (int k = 0; k <= NS / 2; k++) assert_true(fabs(amp[k] - amp2[k]) <= 1e-12 * (1 + amp2[k]));
+    assert_int_equal(engine_workspace_harmonics(NULL, p, amp, NULL), ENGINE_EINVAL);
+    free(params);
+    free(eff);
+    engine_workspace_free(ws);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -345,6 +375,7 @@ int main(void)
         cmocka_unit_test(section_loads_thrust),
         cmocka_unit_test(bvi_resolution),
         cmocka_unit_test(tip_vortex_geometry),
+        cmocka_unit_test(workspace_harmonics),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
