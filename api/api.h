@@ -21,20 +21,20 @@
 #include <stdio.h>
 #include "db/db.h"
 
-#define FRAME_VERSION "0.1.0"
-#define API_MAX_BODY (64u << 20)   /* hard cap on any request body: 64 MiB */
-#define API_JSON_MAX_DEPTH 32      /* deeper JSON documents are refused */
+#define FRAME_VERSION      "0.1.0"
+#define API_MAX_BODY       (64u << 20) /* hard cap on any request body: 64 MiB */
+#define API_JSON_MAX_DEPTH 32          /* deeper JSON documents are refused */
 
 /* The service state that handlers read. Filled by the server or the CLI. */
 typedef struct api_ctx {
-    db_store *store;               /* may be NULL if the database failed to open */
-    int db_ready;                  /* opened and migrated */
-    const char *db_error;          /* why not, if not */
-    int workers;                   /* identification worker threads */
-    int compute_threads;           /* threads one request may use for a hemisphere */
-    const char *openapi_path;      /* api/openapi.json */
-    const char *callback_hosts;    /* comma-separated hosts callback_url may name */
-    double job_lease_s;            /* job lease; a crashed worker's job is taken up after it */
+    db_store *store;            /* may be NULL if the database failed to open */
+    int db_ready;               /* opened and migrated */
+    const char *db_error;       /* why not, if not */
+    int workers;                /* identification worker threads */
+    int compute_threads;        /* threads one request may use for a hemisphere */
+    const char *openapi_path;   /* api/openapi.json */
+    const char *callback_hosts; /* comma-separated hosts callback_url may name */
+    double job_lease_s;         /* job lease; a crashed worker's job is taken up after it */
     /* The host's compute pool (server/pool.h), shared by requests and jobs:
      * parallel(pool, n, nslots, fn, arg) runs fn(arg, i, slot) for i < n on
      * at most nslots participants (the caller among them); pool_slots is
@@ -50,16 +50,16 @@ typedef struct api_ctx {
 } api_ctx;
 
 typedef struct {
-    const char *method;            /* "GET", "POST", "DELETE", ... */
-    const char *path;              /* "/models/12/compare" */
-    const char *id;                /* the {id} segment of the pattern, or NULL */
-    const char *query;             /* raw query string without '?', or NULL (the CLI) */
-    json_t *body;                  /* parsed JSON body, or NULL */
-    const char *raw_body;          /* the body as received (CSV uploads), or NULL */
+    const char *method;   /* "GET", "POST", "DELETE", ... */
+    const char *path;     /* "/models/12/compare" */
+    const char *id;       /* the {id} segment of the pattern, or NULL */
+    const char *query;    /* raw query string without '?', or NULL (the CLI) */
+    json_t *body;         /* parsed JSON body, or NULL */
+    const char *raw_body; /* the body as received (CSV uploads), or NULL */
     size_t raw_len;
-    const char *content_type;      /* of the body, or NULL */
-    const char *idempotency_key;   /* Idempotency-Key header, or NULL */
-    const char *last_event_id;     /* Last-Event-ID header, or NULL */
+    const char *content_type;    /* of the body, or NULL */
+    const char *idempotency_key; /* Idempotency-Key header, or NULL */
+    const char *last_event_id;   /* Last-Event-ID header, or NULL */
     /* instead of query, the host's parsed arguments (the server:
      * libmicrohttpd's): the decoded value of key, or NULL */
     const char *(*arg)(const void *arg_src, const char *key);
@@ -68,13 +68,13 @@ typedef struct {
 
 typedef struct {
     int status;
-    json_t *json;                  /* response document (application/json or problem+json) */
-    char *text;                    /* or a text body (CSV, Prometheus) ... */
+    json_t *json; /* response document (application/json or problem+json) */
+    char *text;   /* or a text body (CSV, Prometheus) ... */
     size_t text_len;
-    const char *content_type;      /* NULL: application/json, or problem+json when status >= 400 */
-    char location[160];            /* Location header, when set */
-    char allow[64];                /* Allow header (405) */
-    int stream_job_events;         /* server streams GET /jobs/{id}/events itself */
+    const char *content_type; /* NULL: application/json, or problem+json when status >= 400 */
+    char location[160];       /* Location header, when set */
+    char allow[64];           /* Allow header (405) */
+    int stream_job_events;    /* server streams GET /jobs/{id}/events itself */
 } api_response;
 
 typedef int (*api_handler)(api_ctx *ctx, const api_request *req, api_response *res);
@@ -83,10 +83,10 @@ enum { API_WRITES = 1u, API_JSON_BODY = 2u, API_STREAM = 4u };
 
 typedef struct {
     const char *method;
-    const char *pattern;           /* "/jobs/{id}" — at most one {id} segment */
+    const char *pattern; /* "/jobs/{id}" — at most one {id} segment */
     api_handler handler;
-    unsigned flags;                /* API_WRITES: needs the API key when one is set */
-    size_t body_limit;             /* bytes; 0 = no body accepted */
+    unsigned flags;    /* API_WRITES: needs the API key when one is set */
+    size_t body_limit; /* bytes; 0 = no body accepted */
     const char *summary;
 } api_route;
 
@@ -96,31 +96,31 @@ extern const int api_nroutes;
 /* Finds the route for method and path. Returns it, or NULL with
  * *path_known = 1 (wrong method; allow[] lists the methods) or 0 (404).
  * id[] receives the {id} segment. */
-const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn,
-                                 int *path_known, char *allow, size_t allown);
+const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn, int *path_known,
+                                 char *allow, size_t allown);
 /* The route index (for metrics), or -1. */
 int api_route_index(const api_route *r);
 
 /* ---- problems (RFC 9457) ---- */
-#define API_PROBLEMS(X)                                                              \
-    X(BAD_REQUEST, 400, "bad-request", "The request is not valid")                    \
-    X(INVALID_JSON, 400, "invalid-json", "The request body is not valid JSON")        \
-    X(VALIDATION, 422, "validation", "A field of the request is invalid")             \
-    X(UNAUTHORIZED, 401, "unauthorized", "An API key is required for this request")   \
-    X(NOT_FOUND, 404, "not-found", "No such resource")                                \
-    X(METHOD, 405, "method-not-allowed", "Method not allowed on this resource")        \
-    X(TOO_LARGE, 413, "too-large", "The request body is too large")                   \
-    X(MEDIA_TYPE, 415, "unsupported-media-type", "Unsupported content type")          \
-    X(CONFLICT, 409, "conflict", "The request conflicts with the resource's state")    \
-    X(UNAVAILABLE, 503, "unavailable", "The service is not ready")                    \
-    X(NOT_IMPLEMENTED, 501, "not-implemented", "Not implemented yet")                 \
+#define API_PROBLEMS(X)                                                             \
+    X(BAD_REQUEST, 400, "bad-request", "The request is not valid")                  \
+    X(INVALID_JSON, 400, "invalid-json", "The request body is not valid JSON")      \
+    X(VALIDATION, 422, "validation", "A field of the request is invalid")           \
+    X(UNAUTHORIZED, 401, "unauthorized", "An API key is required for this request") \
+    X(NOT_FOUND, 404, "not-found", "No such resource")                              \
+    X(METHOD, 405, "method-not-allowed", "Method not allowed on this resource")     \
+    X(TOO_LARGE, 413, "too-large", "The request body is too large")                 \
+    X(MEDIA_TYPE, 415, "unsupported-media-type", "Unsupported content type")        \
+    X(CONFLICT, 409, "conflict", "The request conflicts with the resource's state") \
+    X(UNAVAILABLE, 503, "unavailable", "The service is not ready")                  \
+    X(NOT_IMPLEMENTED, 501, "not-implemented", "Not implemented yet")               \
     X(INTERNAL, 500, "internal", "Internal error")
 
 typedef enum {
 #define API_P_ENUM(name, status, slug, title) API_P_##name,
     API_PROBLEMS(API_P_ENUM)
 #undef API_P_ENUM
-    API_P_COUNT
+        API_P_COUNT
 } api_problem_kind;
 
 /* Sets res to a problem document; field (may be NULL) names the offending

@@ -44,7 +44,8 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         return res->status;
     json_t *pl = json_object_get(b, "params");
     if (!json_is_array(pl) || json_array_size(pl) == 0 || json_array_size(pl) > 64)
-        return api_problem(res, API_P_VALIDATION, "params", "params must name 1..64 dependent parameters to bias (e.g. [\"r0\", \"D\"])");
+        return api_problem(res, API_P_VALIDATION, "params",
+                           "params must name 1..64 dependent parameters to bias (e.g. [\"r0\", \"D\"])");
     int idx[64], np = (int)json_array_size(pl);
     for (int k = 0; k < np; k++) {
         char f[32];
@@ -81,10 +82,12 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     for (int k = 0; !rc && k < T.n; k++) {
         int ex = 0;
         if (estimate_eval(em, T.x + 4 * (size_t)k, be + (size_t)B.np * (size_t)k, &ex, err, sizeof err))
-            rc = api_problem(res, API_P_VALIDATION, "estimator", "cannot estimate at the target's point %d: %s", k, err);
+            rc =
+                api_problem(res, API_P_VALIDATION, "estimator", "cannot estimate at the target's point %d: %s", k, err);
         extrapolated_any |= ex;
         for (int j = 0; !rc && j < np; j++) {
-            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
+            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]],
+                   tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
             bt[j] += bv * tv;
             bb[j] += bv * bv;
         }
@@ -93,13 +96,15 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     for (int j = 0; !rc && j < np; j++) {
         const char *name = effects_param_get(idx[j])->name;
         if (!(bb[j] > 0)) {
-            rc = api_problem(res, API_P_VALIDATION, "params", "the base model's %s is zero at the target's conditions: no factor", name);
+            rc = api_problem(res, API_P_VALIDATION, "params",
+                             "the base model's %s is zero at the target's conditions: no factor", name);
             break;
         }
         f[j] = bt[j] / bb[j];
         double ss = 0, st = 0;
         for (int k = 0; k < T.n; k++) {
-            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]], tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
+            double bv = be[(size_t)B.np * (size_t)k + (size_t)idx[j]],
+                   tv = T.y[(size_t)T.np * (size_t)k + (size_t)idx[j]];
             ss += (f[j] * bv - tv) * (f[j] * bv - tv);
             st += tv * tv;
         }
@@ -122,16 +127,23 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
             json_t *pj = api_params_json(p);
             json_t *fit = json_pack("{s:s,s:I,s:I}", "source", "combined", "base_model_id", (json_int_t)base,
                                     "target_model_id", (json_int_t)target);
-            pts[k] = (db_point_row){0, 0, B.x[4 * k], B.x[4 * k + 1], B.x[4 * k + 2], B.x[4 * k + 3], B.label[k],
+            pts[k] = (db_point_row){0,
+                                    0,
+                                    B.x[4 * k],
+                                    B.x[4 * k + 1],
+                                    B.x[4 * k + 2],
+                                    B.x[4 * k + 3],
+                                    B.label[k],
                                     json_dumps(pj, JSON_COMPACT | JSON_REAL_PRECISION(12)),
-                                    json_dumps(fit, JSON_COMPACT), 0};
+                                    json_dumps(fit, JSON_COMPACT),
+                                    0};
             oom |= !pts[k].params_json || !pts[k].fit_json;
             json_decref(pj);
             json_decref(fit);
         }
-        json_t *report = json_pack("{s:s,s:I,s:I,s:O,s:O,s:s,s:b,s:i}", "kind", "combined (seed 5.3.1)", "base_model_id",
-                                   (json_int_t)base, "target_model_id", (json_int_t)target, "factors", factors, "fits",
-                                   fits, "estimator", estimate_method_name((estimate_method)method),
+        json_t *report = json_pack("{s:s,s:I,s:I,s:O,s:O,s:s,s:b,s:i}", "kind", "combined (seed 5.3.1)",
+                                   "base_model_id", (json_int_t)base, "target_model_id", (json_int_t)target, "factors",
+                                   factors, "fits", fits, "estimator", estimate_method_name((estimate_method)method),
                                    "target_extrapolated", extrapolated_any, "target_points", T.n);
         char *rep = json_dumps(report, JSON_COMPACT | JSON_REAL_PRECISION(12));
         json_decref(report);

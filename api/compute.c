@@ -71,8 +71,8 @@ int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, a
     free(rname);
     free(rjson);
     db_model_clear(&m);
-    rc = rotor ? api_rotor_parse_v(rotor, "model.rotor", &in->rotor, e) :
-                 api_invalid_set(e, API_P_INTERNAL, "model_id", "model %lld has no readable rotor", model_id);
+    rc = rotor ? api_rotor_parse_v(rotor, "model.rotor", &in->rotor, e)
+               : api_invalid_set(e, API_P_INTERNAL, "model_id", "model %lld has no readable rotor", model_id);
     if (!rc) rc = api_effects_parse_v(effects, "model.effects", in->effects, e);
     json_decref(rotor);
     json_decref(effects);
@@ -90,9 +90,13 @@ static json_t *pareto_pick(const char *fit_json, double t)
     double bd = 1e300;
     size_t i;
     json_t *e;
-    json_array_foreach(front, i, e) {
+    json_array_foreach(front, i, e)
+    {
         double d = fabs(json_number_value(json_object_get(e, "t")) - t);
-        if (d < bd) { bd = d; best = e; }
+        if (d < bd) {
+            bd = d;
+            best = e;
+        }
     }
     if (best) json_incref(best);
     json_decref(fit);
@@ -129,7 +133,8 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
             free(ud.fit_json);
             json_decref(params);
             return api_invalid_set(e, API_P_VALIDATION, "pareto_t",
-                               "the model's point %lld has no Pareto front (identify with \"pareto\")", (long long)ud.id);
+                                   "the model's point %lld has no Pareto front (identify with \"pareto\")",
+                                   (long long)ud.id);
         }
         json_decref(params);
         params = json_incref(json_object_get(pick, "params"));
@@ -141,11 +146,13 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     int rc = api_params_parse_v(params, "model.points.params", in->params, e);
     json_decref(params);
     if (!rc) {
-        in->source = json_pack("{s:s,s:I,s:f}", "estimator", "nearest", "point_id", (json_int_t)ud.id,
-                               "point_distance", ud.distance);
-        if (pick) json_object_set_new(in->source, "pareto", json_pack("{s:O,s:O,s:O}", "t", json_object_get(pick, "t"),
-                                                                      "error_a", json_object_get(pick, "error_a"),
-                                                                      "error_b", json_object_get(pick, "error_b")));
+        in->source = json_pack("{s:s,s:I,s:f}", "estimator", "nearest", "point_id", (json_int_t)ud.id, "point_distance",
+                               ud.distance);
+        if (pick)
+            json_object_set_new(in->source, "pareto",
+                                json_pack("{s:O,s:O,s:O}", "t", json_object_get(pick, "t"), "error_a",
+                                          json_object_get(pick, "error_a"), "error_b",
+                                          json_object_get(pick, "error_b")));
     }
     json_decref(pick);
     return rc ? e->status : 0;
@@ -158,7 +165,7 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
         return e->status;
     long samples;
     if (api_integer_v(body, "samples", "", 0, in->opt.samples ? in->opt.samples : 1024, 16, ENGINE_MAX_SAMPLES,
-                    &samples, e))
+                      &samples, e))
         return e->status;
     in->opt.samples = (int)samples;
     json_t *o = json_object_get(body, "options");
@@ -168,10 +175,13 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
         if (api_only_keys_v(o, "options", known, e)) return e->status;
         const char *tm = json_string_value(json_object_get(o, "thickness_model"));
         if (json_object_get(o, "thickness_model")) {
-            if (tm && strcmp(tm, "compact") == 0) in->opt.thickness_model = ENGINE_THICKNESS_COMPACT;
-            else if (tm && strcmp(tm, "chordwise") == 0) in->opt.thickness_model = ENGINE_THICKNESS_CHORDWISE;
-            else return api_invalid_set(e, API_P_VALIDATION, "options.thickness_model",
-                                    "options.thickness_model must be \"compact\" or \"chordwise\"");
+            if (tm && strcmp(tm, "compact") == 0)
+                in->opt.thickness_model = ENGINE_THICKNESS_COMPACT;
+            else if (tm && strcmp(tm, "chordwise") == 0)
+                in->opt.thickness_model = ENGINE_THICKNESS_CHORDWISE;
+            else
+                return api_invalid_set(e, API_P_VALIDATION, "options.thickness_model",
+                                       "options.thickness_model must be \"compact\" or \"chordwise\"");
         }
         long v;
         if (api_integer_v(o, "spanwise", "options", 0, 0, 0, ENGINE_MAX_SECTIONS, &v, e)) return e->status;
@@ -188,10 +198,12 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
     json_t *inc = json_object_get(body, "include");
     if (inc) {
         static const char *const names[] = {"section_loads", "tip_vortex", "harmonics"};
-        if (!json_is_array(inc)) return api_invalid_set(e, API_P_VALIDATION, "include", "include must be an array of names");
+        if (!json_is_array(inc))
+            return api_invalid_set(e, API_P_VALIDATION, "include", "include must be an array of names");
         size_t i;
         json_t *v;
-        json_array_foreach(inc, i, v) {
+        json_array_foreach(inc, i, v)
+        {
             int k = -1;
             for (int j = 0; j < 3; j++)
                 if (json_is_string(v) && !strcmp(json_string_value(v), names[j])) k = j;
@@ -255,7 +267,8 @@ static json_t *tip_vortex_json(engine_workspace *ws, const compute_inputs *in)
     for (int b = 0; b < in->rotor.r.blades; b++) {
         int n = 0;
         if (engine_tip_vortex(ws, &in->cond, in->params, in->effects, b, 0, NULL, NULL, NULL, NULL, NULL, &n, err,
-                              sizeof err) || n <= 0)
+                              sizeof err) ||
+            n <= 0)
             return json_pack("{s:s}", "error", err);
         double *buf = malloc(sizeof(double) * 5 * (size_t)n);
         if (!buf) {
@@ -266,10 +279,10 @@ static json_t *tip_vortex_json(engine_workspace *ws, const compute_inputs *in)
         int got = 0;
         if (!engine_tip_vortex(ws, &in->cond, in->params, in->effects, b, n, x, y, z, c, age, &got, err, sizeof err)) {
             if (got > n) got = n;
-            json_array_append_new(trails, json_pack("{s:i,s:o,s:o,s:o,s:o,s:o}", "blade", b + 1, "wake_age_deg",
-                                                    array_json(age, got), "x_m", array_json(x, got), "y_m",
-                                                    array_json(y, got), "z_m", array_json(z, got), "core_m",
-                                                    array_json(c, got)));
+            json_array_append_new(trails,
+                                  json_pack("{s:i,s:o,s:o,s:o,s:o,s:o}", "blade", b + 1, "wake_age_deg",
+                                            array_json(age, got), "x_m", array_json(x, got), "y_m", array_json(y, got),
+                                            "z_m", array_json(z, got), "core_m", array_json(c, got)));
         }
         free(buf);
     }
@@ -280,10 +293,10 @@ int compute_inputs_parse(api_ctx *ctx, const json_t *body, compute_inputs *in, a
 {
     if (compute_inputs_init(in, e)) return e->status;
     if (json_object_get(body, "flight"))
-        return api_invalid_set(e, API_P_VALIDATION, "flight",
-                           "a dimensional flight is turned into a condition by POST /predict; give a condition here");
-    if (api_condition_parse_v(json_object_get(body, "condition"), "condition", &in->cond, e))
-        return e->status;
+        return api_invalid_set(
+            e, API_P_VALIDATION, "flight",
+            "a dimensional flight is turned into a condition by POST /predict; give a condition here");
+    if (api_condition_parse_v(json_object_get(body, "condition"), "condition", &in->cond, e)) return e->status;
     if (json_object_get(body, "model_id")) {
         json_t *mid = json_object_get(body, "model_id");
         if (json_object_get(body, "rotor"))
@@ -324,7 +337,8 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
     engine_workspace *ws = engine_workspace_alloc(&in->rotor.r, obs->xyz, obs->n, &in->opt, err, sizeof err);
     engine_result r;
     int rc = ws ? engine_evaluate(ws, &in->cond, in->params, in->effects, &r, err, sizeof err)
-                : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM : ENGINE_EINVAL;
+             : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM
+                                                      : ENGINE_EINVAL;
     if (rc) {
         api_engine_problem(res, rc, NULL, err);
         engine_workspace_free(ws);
@@ -387,11 +401,11 @@ typedef struct {
     const compute_inputs *in;
     const engine_observer *obs;
     compute_grid *g;
-    int n;                      /* directions */
-    double *amp;                /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
-    atomic_int failed;          /* the first failing chunk + 1, or 0 */
-    char err[256];              /* its message */
-    engine_status status;       /* and its engine status */
+    int n;                /* directions */
+    double *amp;          /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
+    atomic_int failed;    /* the first failing chunk + 1, or 0 */
+    char err[256];        /* its message */
+    engine_status status; /* and its engine status */
 } hemi_task;
 
 /* Evaluates chunk k of the directions on a workspace of its own (a task of the compute pool). */
@@ -407,7 +421,8 @@ static void hemi_chunk(void *arg, int k, int slot)
     engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + first, n, &t->in->opt, err, sizeof err);
     engine_result r;
     int rc = ws ? engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err)
-                : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM : ENGINE_EINVAL;
+             : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM
+                                                      : ENGINE_EINVAL;
     if (!ws && !err[0]) snprintf(err, sizeof err, "out of memory");
     engine_status status = (engine_status)rc;
     for (int i = 0; !rc && i < n; i++) {
@@ -492,7 +507,8 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     for (int i = 0; i < g->nel; i++)
         for (int j = 0; j < g->naz; j++) {
             double x = sp->radius_m * cos(g->el[i] * d2r) * cos(g->az[j] * d2r),
-                   y = sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r), z = -sp->radius_m * sin(g->el[i] * d2r);
+                   y = sp->radius_m * cos(g->el[i] * d2r) * sin(g->az[j] * d2r),
+                   z = -sp->radius_m * sin(g->el[i] * d2r);
             /* a level-frame direction seen from the banked hub frame */
             obs[i * g->naz + j] = (engine_observer){x, y * cb - z * sb, y * sb + z * cb};
         }

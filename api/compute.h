@@ -15,14 +15,14 @@
 typedef struct {
     api_rotor rotor;
     engine_condition cond;
-    double *params;             /* [effects_param_count()] */
-    unsigned char *effects;     /* [effects_count()] */
+    double *params;         /* [effects_param_count()] */
+    unsigned char *effects; /* [effects_count()] */
     engine_options opt;
     api_loads loads;
     long long model_id, point_id;
     double point_distance;
-    json_t *source;             /* extra members merged into responses (estimator, ...), owned */
-    unsigned include;           /* COMPUTE_INCLUDE_* of the request's `include` */
+    json_t *source;   /* extra members merged into responses (estimator, ...), owned */
+    unsigned include; /* COMPUTE_INCLUDE_* of the request's `include` */
 } compute_inputs;
 
 enum { COMPUTE_INCLUDE_SECTION_LOADS = 1u, COMPUTE_INCLUDE_TIP_VORTEX = 2u, COMPUTE_INCLUDE_HARMONICS = 4u };
@@ -58,16 +58,15 @@ void compute_grid_free(compute_grid *g);
  * grid, and the interchange file's options when format names one. */
 typedef enum { COMPUTE_FORMAT_JSON, COMPUTE_FORMAT_CSV, COMPUTE_FORMAT_FILE } compute_format;
 typedef struct {
-    int metric;                /* api_metric_id; bvispl by default */
+    int metric; /* api_metric_id; bvispl by default */
     compute_format format;
     compute_grid_spec grid;
-    fmt_options file;          /* format COMPUTE_FORMAT_FILE */
+    fmt_options file; /* format COMPUTE_FORMAT_FILE */
 } compute_grid_output;
 
 /* The hemisphere (or grid) document of out into res. */
 int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const compute_grid_output *out,
                          api_response *res);
-
 
 /* compute_condition_json is api_condition_json (validate.h); compute_metrics_json api_metrics_json (metric.h). */
 json_t *compute_condition_json(const engine_condition *c);

@@ -70,27 +70,37 @@ int api_hemisphere_conventional(api_ctx *ctx, const api_conventional_request *rq
         }
         if (!h.has_condition) {
             db_hemisphere_clear(&h);
-            rc = api_problem(res, API_P_VALIDATION, f, "%s: hemisphere %lld has no governing parameters (import it with mu, mach_hover, ct, lambda)", f, id);
+            rc = api_problem(
+                res, API_P_VALIDATION, f,
+                "%s: hemisphere %lld has no governing parameters (import it with mu, mach_hover, ct, lambda)", f, id);
             break;
         }
         const double gh[API_GOVERNING_COUNT] = {h.mu, h.mach_hover, h.ct, h.lambda};
         s[k] = gh[rq->parameter];
         db_hemisphere_clear(&h);
         fmt_band_grid g = {0};
-        if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) { rc = res->status; break; }
+        if (api_hemisphere_band_grid(ctx, id, &spec, &g, res)) {
+            rc = res->status;
+            break;
+        }
         if (!levels) {
             naz = g.naz;
             nel = g.nel;
             ndir = naz * nel;
             levels = malloc(sizeof(double) * (size_t)ndir * (size_t)(m + 1));
             az = malloc(sizeof(double) * (size_t)(naz + nel));
-            if (!levels || !az) { fmt_band_grid_free(&g); rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory"); break; }
+            if (!levels || !az) {
+                fmt_band_grid_free(&g);
+                rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+                break;
+            }
             el = az + naz;
             memcpy(az, g.az, sizeof(double) * (size_t)naz);
             memcpy(el, g.el, sizeof(double) * (size_t)nel);
         }
         for (int d = 0; d < ndir; d++)
-            levels[(size_t)k * (size_t)ndir + (size_t)d] = rq->metric == API_METRIC_DBA ? dba_of(&g, (size_t)d) : g.oaspl_db[d];
+            levels[(size_t)k * (size_t)ndir + (size_t)d] =
+                rq->metric == API_METRIC_DBA ? dba_of(&g, (size_t)d) : g.oaspl_db[d];
         fmt_band_grid_free(&g);
     }
     if (!rc) {

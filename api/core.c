@@ -34,7 +34,8 @@ int api_engine_problem(api_response *res, int status, const char *field, const c
 
 void api_parallel(const api_ctx *ctx, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg)
 {
-    if (ctx && ctx->parallel && ctx->pool && nslots > 1 && n > 1 && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0) return;
+    if (ctx && ctx->parallel && ctx->pool && nslots > 1 && n > 1 && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0)
+        return;
     for (int i = 0; i < n; i++) fn(arg, i, 0);
 }
 
@@ -96,8 +97,8 @@ int api_problem(api_response *res, api_problem_kind kind, const char *field, con
     snprintf(type, sizeof type, "https://frame.example/problems/%s", problems[kind].slug);
     if (res->json) json_decref(res->json);
     res->status = problems[kind].status;
-    res->json = json_pack("{s:s,s:s,s:i,s:s}", "type", type, "title", problems[kind].title,
-                          "status", res->status, "detail", detail);
+    res->json = json_pack("{s:s,s:s,s:i,s:s}", "type", type, "title", problems[kind].title, "status", res->status,
+                          "detail", detail);
     if (field && res->json) json_object_set_new(res->json, "field", json_string(field));
     return res->status;
 }
@@ -109,11 +110,16 @@ static int json_depth(const char *s, size_t n)
     for (size_t i = 0; i < n; i++) {
         char c = s[i];
         if (in_str) {
-            if (c == '\\') i++;
-            else if (c == '"') in_str = 0;
-        } else if (c == '"') in_str = 1;
-        else if (c == '{' || c == '[') { if (++depth > max) max = depth; }
-        else if (c == '}' || c == ']') depth--;
+            if (c == '\\')
+                i++;
+            else if (c == '"')
+                in_str = 0;
+        } else if (c == '"')
+            in_str = 1;
+        else if (c == '{' || c == '[') {
+            if (++depth > max) max = depth;
+        } else if (c == '}' || c == ']')
+            depth--;
     }
     return max;
 }
@@ -125,15 +131,13 @@ json_t *api_parse_body(const char *buf, size_t len, api_response *res)
         return NULL;
     }
     if (json_depth(buf, len) > API_JSON_MAX_DEPTH) {
-        api_problem(res, API_P_INVALID_JSON, "body", "JSON nesting deeper than %d levels",
-                    API_JSON_MAX_DEPTH);
+        api_problem(res, API_P_INVALID_JSON, "body", "JSON nesting deeper than %d levels", API_JSON_MAX_DEPTH);
         return NULL;
     }
     json_error_t e;
     json_t *j = json_loadb(buf, len, JSON_REJECT_DUPLICATES, &e);
     if (!j) {
-        api_problem(res, API_P_INVALID_JSON, "body", "line %d, column %d: %s", e.line, e.column,
-                    e.text);
+        api_problem(res, API_P_INVALID_JSON, "body", "line %d, column %d: %s", e.line, e.column, e.text);
         return NULL;
     }
     return j;
@@ -165,7 +169,10 @@ char *api_response_body(const api_response *res, size_t *len)
     if (!s) return NULL;
     size_t n = strlen(s);
     char *t = realloc(s, n + 2);
-    if (!t) { free(s); return NULL; }
+    if (!t) {
+        free(s);
+        return NULL;
+    }
     t[n] = '\n';
     t[n + 1] = 0;
     *len = n + 1;
@@ -198,7 +205,8 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
             size_t o = 0;
             for (size_t i = klen + 1; i < len && o + 1 < n; i++) {
                 int c = (unsigned char)p[i];
-                if (c == '+') c = ' ';
+                if (c == '+')
+                    c = ' ';
                 else if (c == '%' && i + 2 < len + 1 && hexval(p[i + 1]) >= 0 && hexval(p[i + 2]) >= 0) {
                     c = hexval(p[i + 1]) * 16 + hexval(p[i + 2]);
                     i += 2;
@@ -243,8 +251,7 @@ int api_host_allowed(const char *url, const char *allow)
         snprintf(list, sizeof list, "%s", allow);
         for (char *save = NULL, *t = strtok_r(list, ", ", &save); t && !userinfo && !ok;
              t = strtok_r(NULL, ", ", &save))
-            ok = curl_strequal(t, host) ||
-                 (bracketed && strlen(t) == hn - 2 && curl_strnequal(t, host + 1, hn - 2));
+            ok = curl_strequal(t, host) || (bracketed && strlen(t) == hn - 2 && curl_strnequal(t, host + 1, hn - 2));
     }
     curl_free(host);
     curl_free(user);

@@ -24,8 +24,8 @@ static int one_of(const char *s, const char *const *list)
     return 0;
 }
 
-static int string_field(const json_t *o, const char *key, const char *path, int required,
-                        size_t maxlen, const char **out, api_invalid *e)
+static int string_field(const json_t *o, const char *key, const char *path, int required, size_t maxlen,
+                        const char **out, api_invalid *e)
 {
     char f[160];
     snprintf(f, sizeof f, "%s%s%s", path, *path ? "." : "", key);
@@ -41,11 +41,10 @@ static int string_field(const json_t *o, const char *key, const char *path, int 
 }
 
 /* One observer of a condition: position, samples consistent with the period. */
-static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum,
-                          api_invalid *e)
+static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum, api_invalid *e)
 {
-    static const char *const known[] = {"label", "azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m",
-                                        "z_m", "sample_rate_hz", "pressure_pa", "noise_pa", "weight", NULL};
+    static const char *const known[] = {"label", "azimuth_deg",    "elevation_deg", "radius_m", "x_m",    "y_m",
+                                        "z_m",   "sample_rate_hz", "pressure_pa",   "noise_pa", "weight", NULL};
     if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys_v(o, f, known, e)) return e->status;
     const char *label;
@@ -56,8 +55,7 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
     double fs_hz, noise, w;
     char pf[200];
     if (api_number_v(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, e) ||
-        api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) ||
-        api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
+        api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) || api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
         return e->status;
     api_path(pf, sizeof pf, "%s.pressure_pa", f);
     json_t *p = json_object_get(o, "pressure_pa");
@@ -65,7 +63,7 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
     size_t n = json_array_size(p);
     if (n < DATASET_MIN_SAMPLES || n > DATASET_MAX_SAMPLES)
         return api_invalid_set(e, API_P_VALIDATION, pf, "%s has %zu samples; %d..%d are accepted", pf, n,
-                           DATASET_MIN_SAMPLES, DATASET_MAX_SAMPLES);
+                               DATASET_MIN_SAMPLES, DATASET_MAX_SAMPLES);
     for (size_t k = 0; k < n; k++) {
         json_t *v = json_array_get(p, k);
         if (!json_is_number(v) || !isfinite(json_number_value(v)) || fabs(json_number_value(v)) > 1e6)
@@ -73,25 +71,24 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
     }
     double t = (double)n / fs_hz;
     if (fabs(t - period_s) > DATASET_PERIOD_TOL * period_s)
-        return api_invalid_set(e, API_P_VALIDATION, pf,
-                           "%s holds %zu samples at %g Hz = %.6g s, but one revolution at this condition "
-                           "lasts %.6g s (M_H a0 / R); the record must cover exactly one revolution (within %.0f %%)",
-                           pf, n, fs_hz, t, period_s, DATASET_PERIOD_TOL * 100);
+        return api_invalid_set(
+            e, API_P_VALIDATION, pf,
+            "%s holds %zu samples at %g Hz = %.6g s, but one revolution at this condition "
+            "lasts %.6g s (M_H a0 / R); the record must cover exactly one revolution (within %.0f %%)",
+            pf, n, fs_hz, t, period_s, DATASET_PERIOD_TOL * 100);
     sum->observers++;
     sum->samples += (long)n;
     return 0;
 }
 
-static int condition_check(const json_t *c, const char *f, const api_rotor *rotor, dataset_summary *sum,
-                           api_invalid *e)
+static int condition_check(const json_t *c, const char *f, const api_rotor *rotor, dataset_summary *sum, api_invalid *e)
 {
     static const char *const known[] = {"label", "condition", "phase_reference", "observers", "flight", NULL};
     if (!json_is_object(c)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys_v(c, f, known, e)) return e->status;
     const char *label, *phase;
     char sub[200];
-    if (string_field(c, "label", f, 1, 128, &label, e) ||
-        string_field(c, "phase_reference", f, 0, 32, &phase, e))
+    if (string_field(c, "label", f, 1, 128, &label, e) || string_field(c, "phase_reference", f, 0, 32, &phase, e))
         return e->status;
     if (phase && strcmp(phase, "once_per_rev") && strcmp(phase, "unknown")) {
         snprintf(sub, sizeof sub, "%s.phase_reference", f);
@@ -106,7 +103,7 @@ static int condition_check(const json_t *c, const char *f, const api_rotor *roto
     snprintf(sub, sizeof sub, "%s.observers", f);
     if (!json_is_array(obs) || json_array_size(obs) == 0 || json_array_size(obs) > DATASET_MAX_OBSERVERS)
         return api_invalid_set(e, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
-                           DATASET_MAX_OBSERVERS);
+                               DATASET_MAX_OBSERVERS);
     for (size_t i = 0; i < json_array_size(obs); i++) {
         char of[200];
         api_path(of, sizeof of, "%s[%zu]", sub, i);
@@ -134,12 +131,12 @@ int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *s
         return e->status;
     if (source && !one_of(source, sources))
         return api_invalid_set(e, API_P_VALIDATION, "source",
-                           "source must be one of wind_tunnel, flight_test, synthetic, simulation");
+                               "source must be one of wind_tunnel, flight_test, synthetic, simulation");
     if (api_rotor_parse_v(json_object_get(d, "rotor"), "rotor", rotor, e)) return e->status;
     json_t *conds = json_object_get(d, "conditions");
     if (!json_is_array(conds) || json_array_size(conds) == 0 || json_array_size(conds) > DATASET_MAX_CONDITIONS)
         return api_invalid_set(e, API_P_VALIDATION, "conditions", "conditions must be an array of 1..%d conditions",
-                           DATASET_MAX_CONDITIONS);
+                               DATASET_MAX_CONDITIONS);
     for (size_t i = 0; i < json_array_size(conds); i++) {
         char f[64];
         snprintf(f, sizeof f, "conditions[%zu]", i);
@@ -153,7 +150,7 @@ int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *s
     }
     if (sum->samples > DATASET_MAX_TOTAL_SAMPLES)
         return api_invalid_set(e, API_P_VALIDATION, "conditions", "the dataset holds %ld samples; at most %d",
-                           sum->samples, DATASET_MAX_TOTAL_SAMPLES);
+                               sum->samples, DATASET_MAX_TOTAL_SAMPLES);
     return 0;
 }
 
@@ -200,8 +197,10 @@ static int csv_meta(json_t *d, json_t *cond, json_t *observers, char *line, int 
     if (!colon) return 0; /* a comment */
     *colon = 0;
     char *k = trim(line + 1), *v = trim(colon + 1);
-    if (!strcmp(k, "name") || !strcmp(k, "source")) json_object_set_new(d, k, json_string(v));
-    else if (!strcmp(k, "label") || !strcmp(k, "phase_reference")) json_object_set_new(cond, k, json_string(v));
+    if (!strcmp(k, "name") || !strcmp(k, "source"))
+        json_object_set_new(d, k, json_string(v));
+    else if (!strcmp(k, "label") || !strcmp(k, "phase_reference"))
+        json_object_set_new(cond, k, json_string(v));
     else if (!strcmp(k, "rotor") || !strcmp(k, "condition")) {
         json_error_t e;
         json_t *j = json_loads(v, JSON_REJECT_DUPLICATES, &e);
@@ -210,7 +209,8 @@ static int csv_meta(json_t *d, json_t *cond, json_t *observers, char *line, int 
     } else if (!strcmp(k, "sample_rate_hz")) {
         char *end;
         *fs = strtod(v, &end);
-        if (end == v || *end) return api_problem(res, API_P_VALIDATION, "csv", "line %d: sample_rate_hz is not a number", ln);
+        if (end == v || *end)
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d: sample_rate_hz is not a number", ln);
     } else if (!strcmp(k, "observer")) {
         return csv_observer(v, observers, ln, res);
     }
@@ -230,7 +230,8 @@ static int csv_row(char *line, json_t *observers, int ln, api_response *res)
                                col >= nobs ? "more columns than observers" : "not a number");
         json_array_append_new(json_object_get(json_array_get(observers, col), "pressure_pa"), json_real(x));
     }
-    if (col != nobs) return api_problem(res, API_P_VALIDATION, "csv", "line %d has %zu columns, expected %zu", ln, col, nobs);
+    if (col != nobs)
+        return api_problem(res, API_P_VALIDATION, "csv", "line %d has %zu columns, expected %zu", ln, col, nobs);
     return 0;
 }
 
@@ -253,9 +254,12 @@ json_t *api_dataset_from_csv(const char *text, size_t len, api_response *res)
         ln++;
         char *t = trim(line);
         if (!*t) continue;
-        if (*t == '#') rc = csv_meta(d, cond, observers, t, ln, &fs, res);
-        else if (!header) header = 1; /* the column names: observers were declared above */
-        else rc = csv_row(t, observers, ln, res);
+        if (*t == '#')
+            rc = csv_meta(d, cond, observers, t, ln, &fs, res);
+        else if (!header)
+            header = 1; /* the column names: observers were declared above */
+        else
+            rc = csv_row(t, observers, ln, res);
     }
     free(buf);
     if (!rc && json_array_size(observers) == 0)
@@ -284,8 +288,7 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     } else if (req->body) {
         doc = json_incref(req->body);
     } else {
-        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type",
-                           "send the dataset as application/json or text/csv");
+        return api_problem(res, API_P_MEDIA_TYPE, "Content-Type", "send the dataset as application/json or text/csv");
     }
     api_rotor rotor;
     dataset_summary sum;
@@ -304,16 +307,16 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     const char *rname = json_string_value(json_object_get(json_object_get(doc, "rotor"), "name"));
     char err[256] = "";
     int64_t rid = rotor_s ? db_rotor_put(c, rname ? rname : name, rotor_s, err, sizeof err) : -1;
-    int64_t id = rid > 0 && doc_s ? db_dataset_put(c, name, source ? source : "wind_tunnel", rid, doc_s,
-                                                   sum.conditions, sum.observers, err, sizeof err) : -1;
+    int64_t id = rid > 0 && doc_s ? db_dataset_put(c, name, source ? source : "wind_tunnel", rid, doc_s, sum.conditions,
+                                                   sum.observers, err, sizeof err)
+                                  : -1;
     free(rotor_s);
     free(doc_s);
     json_decref(doc);
     if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the dataset: %s", err);
     res->status = 201;
     snprintf(res->location, sizeof res->location, "/datasets/%lld", (long long)id);
-    res->json = json_pack("{s:I,s:I,s:i,s:i,s:I}", "id", (json_int_t)id, "rotor_id", (json_int_t)rid,
-                          "conditions", sum.conditions, "observers", sum.observers, "samples",
-                          (json_int_t)sum.samples);
+    res->json = json_pack("{s:I,s:I,s:i,s:i,s:I}", "id", (json_int_t)id, "rotor_id", (json_int_t)rid, "conditions",
+                          sum.conditions, "observers", sum.observers, "samples", (json_int_t)sum.samples);
     return 201;
 }

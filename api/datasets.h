@@ -5,12 +5,12 @@
 
 #include "api/validate.h"
 
-#define DATASET_MIN_SAMPLES 16
-#define DATASET_MAX_SAMPLES 16384
-#define DATASET_MAX_OBSERVERS 512
-#define DATASET_MAX_CONDITIONS 256
+#define DATASET_MIN_SAMPLES       16
+#define DATASET_MAX_SAMPLES       16384
+#define DATASET_MAX_OBSERVERS     512
+#define DATASET_MAX_CONDITIONS    256
 #define DATASET_MAX_TOTAL_SAMPLES 8000000
-#define DATASET_PERIOD_TOL 0.02 /* record length vs one revolution */
+#define DATASET_PERIOD_TOL        0.02 /* record length vs one revolution */
 
 typedef struct {
     int conditions, observers;

@@ -38,19 +38,19 @@ typedef struct {
     double p;
     identify_cond *conds;
     int ncond;
-    double *params;              /* [ncond][np]: the model's vector at each condition */
-    int *point;                  /* [ncond] index of the point used */
-    double *distance;            /* [ncond] scaled distance to it (0: identified there) */
+    double *params;   /* [ncond][np]: the model's vector at each condition */
+    int *point;       /* [ncond] index of the point used */
+    double *distance; /* [ncond] scaled distance to it (0: identified there) */
     dx_point *points;
     int npoints;
-    int search[SCREEN_MAX_SEARCH], nsearch;    /* the model's searched (nonlinear) parameters */
-    int nsets;                   /* shared: 1 set of all conditions; else one per condition */
-    identify_solver **solv;      /* [nsets] */
-    size_t rows;                 /* all conditions' samples */
-    double *meas, *model;        /* [rows] stacked over sets (aligned measurement, model) */
-    double noise2;               /* sum over rows of the noise variance (0: unknown) */
+    int search[SCREEN_MAX_SEARCH], nsearch; /* the model's searched (nonlinear) parameters */
+    int nsets;                              /* shared: 1 set of all conditions; else one per condition */
+    identify_solver **solv;                 /* [nsets] */
+    size_t rows;                            /* all conditions' samples */
+    double *meas, *model;                   /* [rows] stacked over sets (aligned measurement, model) */
+    double noise2;                          /* sum over rows of the noise variance (0: unknown) */
     int has_noise;
-    int *oom;                    /* the handler's flag, set by a report builder whose allocation failed
+    int *oom; /* the handler's flag, set by a report builder whose allocation failed
                                     (the handler then answers 503, not a partial document) */
 } dx_problem;
 
@@ -118,7 +118,8 @@ static void model_search(dx_problem *P, const json_t *report)
 {
     json_t *list = json_object_get(report, "searched"), *v;
     size_t i;
-    json_array_foreach(list, i, v) {
+    json_array_foreach(list, i, v)
+    {
         int k = effects_param_index(json_string_value(v));
         if (k >= 0 && P->nsearch < SCREEN_MAX_SEARCH) P->search[P->nsearch++] = k;
     }
@@ -127,8 +128,10 @@ static void model_search(dx_problem *P, const json_t *report)
     for (int k = 0; k < effects_param_count() && P->nsearch < SCREEN_MAX_SEARCH; k++) {
         const effects_param *d = effects_param_get(k);
         int owner = effects_param_owner(k), take = 0;
-        if (d->linear) take = 0;
-        else if (owner >= 0) take = P->effects[owner];
+        if (d->linear)
+            take = 0;
+        else if (owner >= 0)
+            take = P->effects[owner];
         else if (k <= EFFECTS_P_GAMMA1S) {
             take = P->effects[bvi];
             if (k == EFFECTS_P_D) take = take && P->effects[wc];
@@ -138,8 +141,7 @@ static void model_search(dx_problem *P, const json_t *report)
     }
 }
 
-static int query_long(const api_request *req, const char *key, long def, long lo, long hi, long *out,
-                      api_response *res)
+static int query_long(const api_request *req, const char *key, long def, long lo, long hi, long *out, api_response *res)
 {
     char buf[32];
     *out = def;
@@ -168,8 +170,10 @@ static int load_model(db_conn *c, dx_problem *P, api_response *res)
     db_model_clear(&m);
     P->effects = calloc((size_t)effects_count(), 1);
     int rc = 0;
-    if (!P->effects) rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
-    else if (!rotor) rc = api_problem(res, API_P_INTERNAL, "id", "model %lld has no readable rotor", P->model_id);
+    if (!P->effects)
+        rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    else if (!rotor)
+        rc = api_problem(res, API_P_INTERNAL, "id", "model %lld has no readable rotor", P->model_id);
     else {
         effects_defaults(NULL, P->effects);
         rc = api_rotor_parse(rotor, "model.rotor", &P->rotor, res) ||
@@ -204,8 +208,10 @@ static void match_point(dx_problem *P, int c)
         double d = 0;
         for (int i = 0; i < 4; i++) d += pow((g[i] - P->points[k].g[i]) / scale[i], 2);
         d = sqrt(d);
-        if (d < 1e-9 && strcmp(P->points[k].label, C->label) == 0) d = 0;
-        else if (d < 1e-9) d = 1e-12; /* same condition, another label: still identified there */
+        if (d < 1e-9 && strcmp(P->points[k].label, C->label) == 0)
+            d = 0;
+        else if (d < 1e-9)
+            d = 1e-12; /* same condition, another label: still identified there */
         if (d < best) {
             best = d;
             bk = k;
@@ -270,9 +276,10 @@ static int evaluate_model(dx_problem *P, api_response *res)
         int c0 = set_c0(P, s), c1 = set_c1(P, s);
         P->solv[s] = identify_solver_alloc(&P->rotor, P->conds + c0, c1 - c0, P->p, P->effects, err, sizeof err);
         if (!P->solv[s]) return api_problem(res, API_P_VALIDATION, "dataset", "cannot evaluate the model: %s", err);
-        double e = identify_solver_error(P->solv[s], P->params + (size_t)c0 * (size_t)effects_param_count(),
-                                         P->effects, 0, 1, NULL);
-        if (!isfinite(e)) return api_problem(res, API_P_VALIDATION, "dataset", "the engine cannot evaluate the model here");
+        double e = identify_solver_error(P->solv[s], P->params + (size_t)c0 * (size_t)effects_param_count(), P->effects,
+                                         0, 1, NULL);
+        if (!isfinite(e))
+            return api_problem(res, API_P_VALIDATION, "dataset", "the engine cannot evaluate the model here");
         memcpy(P->meas + off, P->solv[s]->meas, sizeof(double) * P->solv[s]->rows);
         memcpy(P->model + off, P->solv[s]->model, sizeof(double) * P->solv[s]->rows);
         off += P->solv[s]->rows;
@@ -410,13 +417,16 @@ static json_t *directions_json(const dx_problem *P, const double *x, char *words
         for (int i = 0; i < 3 && groups[g][i] >= 0; i++) {
             int d = groups[g][i];
             if (!cnt[d]) continue;
-            if (best < 0 || e[d] > e[best]) second = best, best = d;
-            else if (second < 0 || e[d] > e[second]) second = d;
+            if (best < 0 || e[d] > e[best])
+                second = best, best = d;
+            else if (second < 0 || e[d] > e[second])
+                second = d;
         }
         if (best < 0 || second < 0) continue; /* the dataset does not contrast this axis */
         double ratio = e[second] > 0 ? e[best] / e[second] : INFINITY;
-        json_object_set_new(worst, axes[g], json_pack("{s:s,s:o,s:s}", "worst", signature_direction_name(best),
-                                                      "ratio", num(ratio), "against", signature_direction_name(second)));
+        json_object_set_new(worst, axes[g],
+                            json_pack("{s:s,s:o,s:s}", "worst", signature_direction_name(best), "ratio", num(ratio),
+                                      "against", signature_direction_name(second)));
         if (words && ratio > 1.5) {
             size_t len = strlen(words);
             snprintf(words + len, nw - len, "%s%s (%.1fx %s)", len ? ", " : "", signature_direction_name(best),
@@ -431,8 +441,8 @@ static json_t *directions_json(const dx_problem *P, const double *x, char *words
 
 static json_t *metrics_json(const engine_metrics *m)
 {
-    return json_pack("{s:o,s:o,s:o,s:o,s:o}", "oaspl_db", num(m->oaspl_db), "bvispl_db", num(m->bvispl_db),
-                     "lfspl_db", num(m->lfspl_db), "peak_to_peak_pa", num(m->peak_to_peak_pa), "dba", num(m->dba));
+    return json_pack("{s:o,s:o,s:o,s:o,s:o}", "oaspl_db", num(m->oaspl_db), "bvispl_db", num(m->bvispl_db), "lfspl_db",
+                     num(m->lfspl_db), "peak_to_peak_pa", num(m->peak_to_peak_pa), "dba", num(m->dba));
 }
 
 static json_t *array_json(const double *x, int n)
@@ -443,7 +453,7 @@ static json_t *array_json(const double *x, int n)
 }
 
 /* the metrics by response key, in api/metric.h's order */
-#define metric_of api_metric_value
+#define metric_of      api_metric_value
 #define metric_name(k) (api_metric_table[k].key)
 
 typedef struct {
@@ -487,8 +497,8 @@ static json_t *observer_json(const dx_problem *P, int c, int o, const double *me
                           "azimuth_deg", num(C->az[o]), "elevation_deg", num(C->el[o]), "radius_m", num(C->r[o]),
                           "directions", dirs, "error", num(r.pnorm), "pnorm_pa", num(r.pnorm), "correlation",
                           num(r.corr), "measured", metrics_json(&out->meas), "modelled", metrics_json(&out->model),
-                          "delta", delta, "residual_bands", bands_json(be), "time_s", array_json(t, N),
-                          "measured_pa", array_json(meas, N), "modelled_pa", array_json(model, N));
+                          "delta", delta, "residual_bands", bands_json(be), "time_s", array_json(t, N), "measured_pa",
+                          array_json(meas, N), "modelled_pa", array_json(model, N));
     json_object_set_new(j, "residual_pa", array_json(res, N));
     if (C->noise[o] > 0) json_object_set_new(j, "noise_pa", json_real(C->noise[o]));
     free(res);
@@ -618,9 +628,9 @@ static json_t *drift_json(const dx_problem *P, char *words, size_t nw)
                 }
                 signature_line s;
                 if (!signature_fit_line(x, y, n, &s)) {
-                    json_array_append_new(shapes, json_pack("{s:s,s:s,s:o,s:o}", "shape", "1/sqrt(1-M_AT^2)",
-                                                            "points_to", "compressibility", "r2", num(s.r2), "slope",
-                                                            num(s.slope)));
+                    json_array_append_new(shapes,
+                                          json_pack("{s:s,s:s,s:o,s:o}", "shape", "1/sqrt(1-M_AT^2)", "points_to",
+                                                    "compressibility", "r2", num(s.r2), "slope", num(s.slope)));
                     if (words && s.slope > 0 && s.r2 > 0.8)
                         snprintf(words, nw, "gamma0 rises like 1/sqrt(1-M_AT^2) across the sweep (r2 %.2f)", s.r2);
                 }
@@ -630,8 +640,8 @@ static json_t *drift_json(const dx_problem *P, char *words, size_t nw)
                 signature_line s;
                 if (!signature_fit_line(x, y, n, &s))
                     json_array_append_new(shapes, json_pack("{s:s,s:s,s:o,s:o}", "shape", "1/C_T", "points_to",
-                                                            "a vortex strength that does not scale with thrust",
-                                                            "r2", num(s.r2), "slope", num(s.slope)));
+                                                            "a vortex strength that does not scale with thrust", "r2",
+                                                            num(s.r2), "slope", num(s.slope)));
             }
             json_object_set_new(d, "candidate_shapes", shapes);
             json_array_append_new(list, d);
@@ -685,7 +695,8 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
         double ce = 0, nf = 0;
         for (int o = 0; o < C->nobs; o++, k++) {
             size_t i = off + (size_t)o * (size_t)C->samples;
-            json_array_append_new(obs, observer_json(&P, c, o, P.meas + i, P.model + i, be + k * SIGNATURE_NBANDS, &ob[k]));
+            json_array_append_new(obs,
+                                  observer_json(&P, c, o, P.meas + i, P.model + i, be + k * SIGNATURE_NBANDS, &ob[k]));
             ce += C->w[o] * ob[k].pnorm;
             nf += C->w[o] * (C->noise[o] > 0 ? C->noise[o] : 0);
             rk[k] = (dx_rank){c, o, ob[k].pnorm};
@@ -727,20 +738,22 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
         d = metric_of(&ob[kk].model, q) - metric_of(&ob[kk].meas, q);
         char what[96];
         snprintf(what, sizeof what, "%s %.1f dB %s", metric_name(q), fabs(d), d < 0 ? "low" : "high");
-        json_array_append_new(failures, json_pack("{s:s,s:s,s:s,s:s,s:o}", "condition", C->label, "observer",
-                                                  C->olabel[o], "what", what, "metric", metric_name(q), "delta",
-                                                  num(d)));
+        json_array_append_new(failures,
+                              json_pack("{s:s,s:s,s:s,s:s,s:o}", "condition", C->label, "observer", C->olabel[o],
+                                        "what", what, "metric", metric_name(q), "delta", num(d)));
     }
     char dwords[256], drift_words[256];
     double share;
     int wb = worst_band(etot, &share);
-    json_t *summary = json_pack("{s:o,s:o,s:o,s:[{s:s,s:o}],s:o,s:o}", "worst_observers", worst, "directions",
-                                directions_json(&P, resid, dwords, sizeof dwords), "bands", bands_json(etot),
-                                "worst_bands", "band", signature_band_name(wb), "share", num(share), "trends",
-                                trends_json(&P, ob), "parameter_drift", drift_json(&P, drift_words, sizeof drift_words));
+    json_t *summary =
+        json_pack("{s:o,s:o,s:o,s:[{s:s,s:o}],s:o,s:o}", "worst_observers", worst, "directions",
+                  directions_json(&P, resid, dwords, sizeof dwords), "bands", bands_json(etot), "worst_bands", "band",
+                  signature_band_name(wb), "share", num(share), "trends", trends_json(&P, ob), "parameter_drift",
+                  drift_json(&P, drift_words, sizeof drift_words));
     char text[768];
     snprintf(text, sizeof text, "error %.4g Pa%s; the residual sits in the %s band (%.0f %% of its energy)%s%s%s%s",
-             total, noise_floor > 0 ? (total > 1.5 * noise_floor ? " (above the noise floor)" : " (at the noise floor)") : "",
+             total,
+             noise_floor > 0 ? (total > 1.5 * noise_floor ? " (above the noise floor)" : " (at the noise floor)") : "",
              signature_band_name(wb), 100 * share, dwords[0] ? ", strongest " : "", dwords, drift_words[0] ? "; " : "",
              drift_words);
     json_object_set_new(summary, "text", json_string(text));
@@ -771,8 +784,8 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
  * conditions sharing a parameter vector: one set in a shared model, one per
  * condition otherwise) and reports its candidates. */
 
-static double dx_eval(void *ctx, int s, const double *params, const unsigned char *effects, int solve,
-                      double *solved, screen_view *v)
+static double dx_eval(void *ctx, int s, const double *params, const unsigned char *effects, int solve, double *solved,
+                      screen_view *v)
 {
     identify_solver *sv = ((dx_problem *)ctx)->solv[s];
     double e = identify_solver_error(sv, params, effects, solve, 0, solved);
@@ -798,12 +811,21 @@ static int dx_screen_problem(dx_problem *P, screen_problem *S, screen_set **sets
     for (int c = 0; c < P->ncond; c++) nobs[c] = P->conds[c].nobs, samples[c] = P->conds[c].samples;
     for (int s = 0; s < P->nsets; s++) {
         int c0 = set_c0(P, s);
-        (*sets)[s] = (screen_set){.rows = P->solv[s]->rows, .ncond = set_c1(P, s) - c0, .nobs = nobs + c0,
-                                  .samples = samples + c0, .params = P->params + (size_t)c0 * (size_t)np};
+        (*sets)[s] = (screen_set){.rows = P->solv[s]->rows,
+                                  .ncond = set_c1(P, s) - c0,
+                                  .nobs = nobs + c0,
+                                  .samples = samples + c0,
+                                  .params = P->params + (size_t)c0 * (size_t)np};
     }
-    *S = (screen_problem){.nsets = P->nsets, .sets = *sets, .blades = P->blades, .effects = P->effects,
-                          .has_tail = P->rotor.r.tail.present, .search = P->search, .nsearch = P->nsearch,
-                          .noise2 = P->noise2, .has_noise = P->has_noise,
+    *S = (screen_problem){.nsets = P->nsets,
+                          .sets = *sets,
+                          .blades = P->blades,
+                          .effects = P->effects,
+                          .has_tail = P->rotor.r.tail.present,
+                          .search = P->search,
+                          .nsearch = P->nsearch,
+                          .noise2 = P->noise2,
+                          .has_noise = P->has_noise,
                           .model = {.ctx = P, .eval = dx_eval, .refit = dx_refit}};
     return 0;
 }
@@ -919,10 +941,10 @@ static json_t *where_json(const dx_problem *P, const double *x, char *text, size
     band_energy(P, x, NULL, eb);
     int wb = worst_band(eb, &share);
     char dw[256], ow[256], tw[128];
-    json_t *j = json_pack("{s:o,s:s,s:o,s:o,s:o,s:o}", "bands", bands_json(eb), "band", signature_band_name(wb),
-                          "directions", directions_json(P, x, dw, sizeof dw), "observers",
-                          top_observers(P, x, 3, ow, sizeof ow), "harmonics", top_harmonics(P, x, 6), "trend",
-                          energy_trend(P, x, tw, sizeof tw));
+    json_t *j =
+        json_pack("{s:o,s:s,s:o,s:o,s:o,s:o}", "bands", bands_json(eb), "band", signature_band_name(wb), "directions",
+                  directions_json(P, x, dw, sizeof dw), "observers", top_observers(P, x, 3, ow, sizeof ow), "harmonics",
+                  top_harmonics(P, x, 6), "trend", energy_trend(P, x, tw, sizeof tw));
     snprintf(text, nt, "in the %s band (%.0f %% of its energy)%s%s, at %s%s%s", signature_band_name(wb), 100 * share,
              dw[0] ? ", strongest " : "", dw, ow, tw[0] ? "; it " : "", tw);
     return j;
@@ -959,10 +981,12 @@ static json_t *cand_json(const dx_problem *P, const screen_candidate *k, const c
     const char *dw = k->effect == EFFECTS_COMPRESSIBILITY && drift_words[0] ? drift_words : "";
     if (dw[0]) json_object_set_new(ev, "drift", json_string(dw));
     if (k->explained > 0)
-        snprintf(text, sizeof text, "explains %.0f %% of the residual energy (score %.3g for %d directions%s); "
+        snprintf(text, sizeof text,
+                 "explains %.0f %% of the residual energy (score %.3g for %d directions%s); "
                  "the part it explains sits %s%s%s. Signature: %s: %s",
-                 100 * k->share, k->score, (int)k->dof, k->significant ? ", beyond the noise floor" : ", within the noise",
-                 where, dw[0] ? "; " : "", dw, d->name, d->signature);
+                 100 * k->share, k->score, (int)k->dof,
+                 k->significant ? ", beyond the noise floor" : ", within the noise", where, dw[0] ? "; " : "", dw,
+                 d->name, d->signature);
     else
         snprintf(text, sizeof text, "its signature (%s) does not appear in the residual", d->signature);
     json_object_set_new(ev, "summary", json_string(text));
@@ -981,8 +1005,7 @@ static const char *band_hint(int band)
                "carry (in-plane forces, interaction with the fuselage)";
     case SIGNATURE_BVI:
         return "blade-passage harmonics 6-40: a wake geometry or vortex strength the prescribed wake does not capture";
-    default:
-        return "above blade-passage harmonic 40: impulsive sources (delocalised shocks) or broadband noise";
+    default: return "above blade-passage harmonic 40: impulsive sources (delocalised shocks) or broadband noise";
     }
 }
 
@@ -1002,10 +1025,13 @@ static json_t *unexplained_json(const dx_problem *P, const double *u, double eu,
     int wb = worst_band(eb, &share);
     int beyond = enoise > 0 ? above > 0.5 * enoise : 1;
     if (!beyond)
-        snprintf(text, sizeof text, "%sthe residual left is at the noise floor (%.3g Pa^2 against %.3g expected "
-                 "from noise_pa)", any_significant ? "" : "no catalogued effect is missing: ", eu, enoise);
+        snprintf(text, sizeof text,
+                 "%sthe residual left is at the noise floor (%.3g Pa^2 against %.3g expected "
+                 "from noise_pa)",
+                 any_significant ? "" : "no catalogued effect is missing: ", eu, enoise);
     else
-        snprintf(text, sizeof text, "%s%.0f %% of the residual energy is above the noise floor and unexplained; it "
+        snprintf(text, sizeof text,
+                 "%s%.0f %% of the residual energy is above the noise floor and unexplained; it "
                  "sits %s. Look for: %s",
                  any_significant ? "" : "no catalogued effect explains the residual beyond the noise floor. ",
                  er > 0 ? 100 * fmax(0, above) / er : 0, where, band_hint(wb));
@@ -1060,12 +1086,11 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
     double noise_floor = 0;
     for (int c = 0; c < P.ncond; c++)
         for (int o = 0; o < P.conds[c].nobs; o++) noise_floor += P.conds[c].w[o] * fmax(0, P.conds[c].noise[o]);
-    res->json = json_pack("{s:I,s:I,s:s,s:o,s:o,s:o,s:o,s:o,s:o}", "model_id", (json_int_t)P.model_id, "dataset_id",
-                          (json_int_t)P.dataset_id, "mode", P.mode, "error", num(R.base_error), "noise_floor",
-                          num(noise_floor), "residual_energy_pa2", num(R.residual_energy), "candidates", cands,
-                          "unexplained", unexplained_json(&P, u, energy(u, P.rows), R.residual_energy,
-                                                          R.noise_energy, any),
-                          "parameter_drift", drift);
+    res->json = json_pack(
+        "{s:I,s:I,s:s,s:o,s:o,s:o,s:o,s:o,s:o}", "model_id", (json_int_t)P.model_id, "dataset_id",
+        (json_int_t)P.dataset_id, "mode", P.mode, "error", num(R.base_error), "noise_floor", num(noise_floor),
+        "residual_energy_pa2", num(R.residual_energy), "candidates", cands, "unexplained",
+        unexplained_json(&P, u, energy(u, P.rows), R.residual_energy, R.noise_energy, any), "parameter_drift", drift);
     json_object_set_new(res->json, "method",
                         json_string("screening: the residual with the loading harmonics re-solved is projected on "
                                     "each missing effect's signal directions (switched on at trial values of its "

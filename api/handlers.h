@@ -4,15 +4,32 @@
 #include "api/api.h"
 #include "api/validate.h"
 
-#define H(name) int name(api_ctx *ctx, const api_request *req, api_response *res);
-H(api_health) H(api_ready) H(api_openapi) H(api_effects)
-H(api_timehistory) H(api_hemisphere) H(api_predict)
-H(api_datasets_list) H(api_datasets_create) H(api_datasets_get)
-H(api_identify) H(api_process)
-H(api_jobs_list) H(api_jobs_get) H(api_jobs_cancel) H(api_jobs_events)
-H(api_models_list) H(api_models_get) H(api_models_compare) H(api_models_diagnose)
-H(api_models_history) H(api_models_combine)
-H(api_hemispheres_list) H(api_hemispheres_import) H(api_hemispheres_get)
+#define H(name) int name(api_ctx *ctx, const api_request *req, api_response *res)
+H(api_health);
+H(api_ready);
+H(api_openapi);
+H(api_effects);
+H(api_timehistory);
+H(api_hemisphere);
+H(api_predict);
+H(api_datasets_list);
+H(api_datasets_create);
+H(api_datasets_get);
+H(api_identify);
+H(api_process);
+H(api_jobs_list);
+H(api_jobs_get);
+H(api_jobs_cancel);
+H(api_jobs_events);
+H(api_models_list);
+H(api_models_get);
+H(api_models_compare);
+H(api_models_diagnose);
+H(api_models_history);
+H(api_models_combine);
+H(api_hemispheres_list);
+H(api_hemispheres_import);
+H(api_hemispheres_get);
 #undef H
 
 /* Stores req's body as a queued job of kind (Idempotency-Key honoured) and

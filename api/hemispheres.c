@@ -37,8 +37,8 @@ static int query_number(const api_request *req, const char *key, double lo, doub
 
 /* mu, mach_hover, ct, lambda from the query (all or none), else from a
  * FRAME-written file's metadata. */
-static int import_condition(const api_request *req, const fmt_sphere *s, db_hemisphere_row *h,
-                            json_t **cond, api_response *res)
+static int import_condition(const api_request *req, const fmt_sphere *s, db_hemisphere_row *h, json_t **cond,
+                            api_response *res)
 {
     static const char *const key[4] = {"mu", "mach_hover", "ct", "lambda"};
     static const double lo[4] = {0, 0.01, 1e-5, -0.5}, hi[4] = {1.5, 1.5, 0.1, 0.5};
@@ -50,7 +50,8 @@ static int import_condition(const api_request *req, const fmt_sphere *s, db_hemi
         got += r;
     }
     if (got && got < 4)
-        return api_problem(res, API_P_VALIDATION, "mu", "give all four governing parameters (mu, mach_hover, ct, lambda) or none");
+        return api_problem(res, API_P_VALIDATION, "mu",
+                           "give all four governing parameters (mu, mach_hover, ct, lambda) or none");
     json_t *fm = json_object_get(json_object_get(s->meta, "attributes"), "frame_metadata");
     if (!fm) fm = json_object_get(s->meta, "frame_metadata");
     json_t *fc = json_object_get(fm, "condition");
@@ -86,7 +87,9 @@ static int import_read(const api_request *req, fmt_sphere *s, api_response *res)
     if (!b || !n) return api_problem(res, API_P_VALIDATION, "body", "the body is empty: send the file itself");
     char err[256] = "";
     int rc = nc ? fmt_read_aam(b, n, s, err, sizeof err) : fmt_read_hem(b, n, s, err, sizeof err);
-    if (rc) return api_problem(res, API_P_VALIDATION, "body", "not a usable %s file: %s", nc ? "AAM netCDF" : "NORAH2 .hem", err);
+    if (rc)
+        return api_problem(res, API_P_VALIDATION, "body", "not a usable %s file: %s", nc ? "AAM netCDF" : "NORAH2 .hem",
+                           err);
     return 0;
 }
 
@@ -122,15 +125,16 @@ static int import_store(api_ctx *ctx, const api_request *req, fmt_sphere *s, api
                         absorbed ? json_pack("{s:f,s:f,s:f,s:f}", "to_radius_m", s->radius_m, "temperature_k", t,
                                              "relative_humidity_pct", rh, "pressure_pa", p)
                                  : json_false());
-    json_object_set_new(s->meta, "cells", json_string("measured or as the file says; -999 / NOVALUE cells are "
-                                                      "missing (null in levels_db)"));
+    json_object_set_new(s->meta, "cells",
+                        json_string("measured or as the file says; -999 / NOVALUE cells are "
+                                    "missing (null in levels_db)"));
     json_t *lv = fmt_levels_json(s);
     char *lv_s = json_dumps(lv, JSON_COMPACT | JSON_REAL_PRECISION(10));
     char *meta_s = json_dumps(s->meta, JSON_COMPACT | JSON_REAL_PRECISION(12));
     char *cond_s = cond ? json_dumps(cond, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL;
     json_decref(lv);
-    h.name = name, h.format = (char *)s->format, h.meta_json = meta_s, h.levels_json = lv_s,
-    h.condition_json = cond_s, h.radius_m = s->radius_m, h.nphi = s->nphi, h.ntheta = s->ntheta, h.nfreq = s->nfreq;
+    h.name = name, h.format = (char *)s->format, h.meta_json = meta_s, h.levels_json = lv_s, h.condition_json = cond_s,
+    h.radius_m = s->radius_m, h.nphi = s->nphi, h.ntheta = s->ntheta, h.nfreq = s->nfreq;
     char err[256] = "";
     int64_t id = lv_s && meta_s ? db_hemisphere_put(c, &h, err, sizeof err) : DB_EIO;
     free(lv_s), free(meta_s), free(cond_s);
@@ -195,8 +199,8 @@ static void add_frame_angles(json_t *out, const json_t *lv)
         json_t *ra = json_array(), *re = json_array(), *rs = json_array();
         for (size_t j = 0; j < json_array_size(theta); j++) {
             double a, e, l[1100];
-            fmt_frame_from_art(json_number_value(json_array_get(theta, j)),
-                                       json_number_value(json_array_get(phi, i)), &a, &e);
+            fmt_frame_from_art(json_number_value(json_array_get(theta, j)), json_number_value(json_array_get(phi, i)),
+                               &a, &e);
             json_array_append_new(ra, json_real(round(a * 1e6) / 1e6));
             json_array_append_new(re, json_real(round(e * 1e6) / 1e6));
             json_t *cell = json_array_get(json_array_get(levels, i), j);
@@ -243,8 +247,8 @@ static int get_frame_grid(api_ctx *ctx, const api_request *req, long long id, do
         }
         json_array_append_new(rows, row);
     }
-    res->json = json_pack("{s:I,s:o,s:o,s:o,s:s,s:f,s:s}", "id", (json_int_t)id, "azimuth_deg", az, "elevation_deg",
-                          el, "levels_db", rows, "metric", "oaspl", "radius_m", g.radius_m, "note",
+    res->json = json_pack("{s:I,s:o,s:o,s:o,s:s,s:f,s:s}", "id", (json_int_t)id, "azimuth_deg", az, "elevation_deg", el,
+                          "levels_db", rows, "metric", "oaspl", "radius_m", g.radius_m, "note",
                           "band sum of the stored levels, any absorption they include removed, moved by spherical "
                           "spreading; null where the file has no value");
     fmt_band_grid_free(&g);
@@ -269,8 +273,8 @@ int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
     }
     json_t *lv = parse_or_null(h.levels_json);
     json_t *out = json_pack("{s:I,s:s,s:s,s:f,s:o,s:o,s:s?}", "id", (json_int_t)h.id, "name", h.name, "format",
-                            h.format, "radius_m", h.radius_m, "condition", parse_or_null(h.condition_json),
-                            "metadata", parse_or_null(h.meta_json), "created_at", h.created_at);
+                            h.format, "radius_m", h.radius_m, "condition", parse_or_null(h.condition_json), "metadata",
+                            parse_or_null(h.meta_json), "created_at", h.created_at);
     db_hemisphere_clear(&h);
     if (json_is_object(lv)) {
         add_frame_angles(out, lv);
@@ -278,9 +282,10 @@ int api_hemispheres_get(api_ctx *ctx, const api_request *req, api_response *res)
         json_object_update(out, lv);
     }
     json_decref(lv);
-    json_object_set_new(out, "angles", json_string("ART: theta_deg from the nose (0) to the tail (180), phi_deg "
-                                                   "lateral from straight down, positive to starboard; levels_db"
-                                                   "[phi][theta][frequency], null = no value"));
+    json_object_set_new(out, "angles",
+                        json_string("ART: theta_deg from the nose (0) to the tail (180), phi_deg "
+                                    "lateral from straight down, positive to starboard; levels_db"
+                                    "[phi][theta][frequency], null = no value"));
     res->json = out;
     return res->status = 200;
 }
@@ -294,7 +299,8 @@ int api_hemisphere_band_grid(api_ctx *ctx, long long id, const fmt_grid_spec *sp
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
     db_hemisphere_row h;
-    if (db_hemisphere_get(c, id, &h) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "hemisphere_id", "no hemisphere %lld", id);
+    if (db_hemisphere_get(c, id, &h) != DB_OK)
+        return api_problem(res, API_P_NOT_FOUND, "hemisphere_id", "no hemisphere %lld", id);
     fmt_sphere s = {0};
     char err[256] = "";
     json_t *lv = json_loads(h.levels_json, 0, NULL);

@@ -24,8 +24,8 @@ static void body_hash(const char *s, char out[17])
 
 static int check_swarm(const json_t *s, api_response *res)
 {
-    static const char *const known[] = {"particles", "iterations", "tolerance", "time_budget_s", "refine",
-                                        "stall_generations", NULL};
+    static const char *const known[] = {"particles", "iterations",        "tolerance", "time_budget_s",
+                                        "refine",    "stall_generations", NULL};
     if (!s) return 0;
     if (!json_is_object(s)) return api_problem(res, API_P_VALIDATION, "swarm", "swarm must be an object");
     if (api_only_keys(s, "swarm", known, res)) return res->status;
@@ -38,17 +38,20 @@ static int check_swarm(const json_t *s, api_response *res)
         api_number(s, "time_budget_s", "swarm", 0, 0, 0, 30 * 86400, &d, res))
         return res->status;
     json_t *r = json_object_get(s, "refine");
-    if (r && !json_is_boolean(r)) return api_problem(res, API_P_VALIDATION, "swarm.refine", "swarm.refine must be true or false");
+    if (r && !json_is_boolean(r))
+        return api_problem(res, API_P_VALIDATION, "swarm.refine", "swarm.refine must be true or false");
     return 0;
 }
 
 static int check_weights(const json_t *w, api_response *res)
 {
     if (!w) return 0;
-    if (!json_is_object(w)) return api_problem(res, API_P_VALIDATION, "weights", "weights must be an object of observer label: weight");
+    if (!json_is_object(w))
+        return api_problem(res, API_P_VALIDATION, "weights", "weights must be an object of observer label: weight");
     const char *k;
     json_t *v;
-    json_object_foreach((json_t *)w, k, v) {
+    json_object_foreach((json_t *)w, k, v)
+    {
         char f[160];
         snprintf(f, sizeof f, "weights.%s", k);
         if (!json_is_number(v) || !isfinite(json_number_value(v)) || json_number_value(v) < 0)
@@ -60,10 +63,12 @@ static int check_weights(const json_t *w, api_response *res)
 static int check_search(const json_t *s, api_response *res)
 {
     if (!s) return 0;
-    if (!json_is_array(s)) return api_problem(res, API_P_VALIDATION, "search", "search must be an array of parameter names");
+    if (!json_is_array(s))
+        return api_problem(res, API_P_VALIDATION, "search", "search must be an array of parameter names");
     size_t i;
     json_t *v;
-    json_array_foreach(s, i, v) {
+    json_array_foreach(s, i, v)
+    {
         char f[64];
         snprintf(f, sizeof f, "search[%zu]", i);
         int k = json_is_string(v) ? effects_param_index(json_string_value(v)) : -1;
@@ -100,8 +105,7 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
     body_hash(canon ? canon : "", hash);
     int existing = 0;
     char err[256] = "";
-    int64_t id = canon ? db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err)
-                       : DB_EIO;
+    int64_t id = canon ? db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err) : DB_EIO;
     free(canon);
     if (id == DB_ECONFLICT)
         return api_problem(res, API_P_VALIDATION, "Idempotency-Key",
@@ -116,17 +120,16 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
 
 int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    static const char *const known[] = {"dataset_id", "mode", "effects", "weights", "p", "swarm", "seed",
-                                        "parent_model_id", "name", "callback_url", "params", "search",
-                                        "pareto", "samples", NULL};
+    static const char *const known[] = {"dataset_id", "mode",   "effects",         "weights", "p",
+                                        "swarm",      "seed",   "parent_model_id", "name",    "callback_url",
+                                        "params",     "search", "pareto",          "samples", NULL};
     const json_t *b = req->body;
     if (api_only_keys(b, "", known, res)) return res->status;
     long dataset_id, parent = 0, seed;
     double p;
     if (api_integer(b, "dataset_id", "", 1, 0, 1, 1L << 62, &dataset_id, res) ||
         api_integer(b, "parent_model_id", "", 0, 0, 1, 1L << 62, &parent, res) ||
-        api_integer(b, "seed", "", 0, 1, 0, 1L << 62, &seed, res) ||
-        api_number(b, "p", "", 0, 2, 1, 64, &p, res))
+        api_integer(b, "seed", "", 0, 1, 0, 1L << 62, &seed, res) || api_number(b, "p", "", 0, 2, 1, 64, &p, res))
         return res->status;
     long samples;
     if (api_integer(b, "samples", "", 0, 0, 16, 16384, &samples, res)) return res->status;

@@ -132,8 +132,10 @@ int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *roto
     char field[64] = "", msg[256] = "";
     int rc = identify_cond_read(c, jc, rotor, weights, samples_req, field, sizeof field, msg, sizeof msg);
     if (rc) {
-        if (!strncmp(field, "condition", 9)) snprintf(err, n, "dataset condition: %s", msg);
-        else snprintf(err, n, "%s", msg);
+        if (!strncmp(field, "condition", 9))
+            snprintf(err, n, "dataset condition: %s", msg);
+        else
+            snprintf(err, n, "%s", msg);
     }
     return rc ? -1 : 0;
 }
@@ -171,8 +173,8 @@ double identify_solver_error(identify_solver *s, const double *params, const uns
     return ident_solver_error(s, params, effects, solve, align, solved);
 }
 
-double identify_solver_refit(identify_solver *s, double *params, const unsigned char *effects, const int *idx,
-                             int nidx, const double *lo, const double *hi, int max_iter)
+double identify_solver_refit(identify_solver *s, double *params, const unsigned char *effects, const int *idx, int nidx,
+                             const double *lo, const double *hi, int max_iter)
 {
     return ident_solver_refit(s, params, effects, idx, nidx, lo, hi, max_iter);
 }

@@ -80,7 +80,7 @@ double identify_solver_error(identify_solver *s, const double *params, const uns
 /* Warm-started Nelder-Mead over params[idx[0..nidx)] in [lo, hi] (harmonics
  * solved at each trial), at most max_iter iterations; params (in/out)
  * receives the best vector with its harmonics; returns its error. */
-double identify_solver_refit(identify_solver *s, double *params, const unsigned char *effects, const int *idx,
-                             int nidx, const double *lo, const double *hi, int max_iter);
+double identify_solver_refit(identify_solver *s, double *params, const unsigned char *effects, const int *idx, int nidx,
+                             const double *lo, const double *hi, int max_iter);
 
 #endif

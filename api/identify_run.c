@@ -36,7 +36,7 @@
 #include <unistd.h>
 
 #define ID_MAX_THREADS 64
-#define ID_CKPT_MAGIC 0x46524944u /* "FRID" */
+#define ID_CKPT_MAGIC  0x46524944u /* "FRID" */
 #define ID_REFINE_ITER 600
 
 typedef identify_cond id_cond; /* api/identify_core.h */
@@ -48,23 +48,23 @@ typedef struct {
     int ncond, shared, blades;
     double p;
     unsigned char *effects;
-    double *base;              /* full parameter vector: defaults + request params */
+    double *base; /* full parameter vector: defaults + request params */
     int *search, nsearch;
-    double *lo, *hi;           /* search-space bounds (log10 for logscale parameters) */
-    unsigned char *logscale;   /* [nsearch]: searched as log10 (positive, spanning decades: r0, Cv) */
-    int nharm, harm0;          /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
+    double *lo, *hi;         /* search-space bounds (log10 for logscale parameters) */
+    unsigned char *logscale; /* [nsearch]: searched as log10 (positive, spanning decades: r0, Cv) */
+    int nharm, harm0;        /* linear harmonics solved: params[harm0 .. harm0 + nharm) */
     /* per thread: one solver (api/identify_core.h) per set of conditions
      * identified together (per_condition: each condition; shared: all) */
     int nthreads, nsets;
-    const api_ctx *ctx;        /* the compute pool (api_parallel); nthreads: the slots this job uses */
-    identify_solver **solv;    /* [nthreads * nsets] */
-    double **params;           /* [nthreads] full vectors */
+    const api_ctx *ctx;     /* the compute pool (api_parallel); nthreads: the slots this job uses */
+    identify_solver **solv; /* [nthreads * nsets] */
+    double **params;        /* [nthreads] full vectors */
     long evaluations;
-    api_job_env *env;          /* the job's (set by api_identify_run): id_aborted asks it */
+    api_job_env *env; /* the job's (set by api_identify_run): id_aborted asks it */
     /* Pareto front between two observer groups (seed §3.1.2) */
     int pareto_points;
-    unsigned char **group;     /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
-    json_t **front;            /* [nsets]: the front of each identified set */
+    unsigned char **group; /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
+    json_t **front;        /* [nsets]: the front of each identified set */
     char err[256];
 } id_problem;
 
@@ -164,10 +164,7 @@ static void problem_free(id_problem *P)
 }
 
 /* Search coordinate i of x as the parameter's value, and back. */
-static double to_param(const id_problem *P, int i, double x)
-{
-    return P->logscale[i] ? pow(10, x) : x;
-}
+static double to_param(const id_problem *P, int i, double x) { return P->logscale[i] ? pow(10, x) : x; }
 
 static double to_search(const id_problem *P, int i, double v)
 {
@@ -226,8 +223,8 @@ typedef struct {
     double elapsed_s;
 } ckpt_header;
 
-static void *ckpt_make(const id_problem *P, int cond_index, int ndone, const double *done,
-                       const pso_workspace *sw, double elapsed, size_t *len)
+static void *ckpt_make(const id_problem *P, int cond_index, int ndone, const double *done, const pso_workspace *sw,
+                       double elapsed, size_t *len)
 {
     int np = effects_param_count();
     size_t ss = sw ? pso_state_size(sw) : 0;
@@ -318,7 +315,7 @@ static double nm_f(const double *x, void *ud)
  * apart in some coordinate; engine/ident/search.h), one per pool slot at a
  * time, and the best result wins. */
 #define ID_REFINE_STARTS 6
-#define ID_REFINE_SEP 0.05
+#define ID_REFINE_SEP    0.05
 
 typedef struct {
     id_problem *P;
@@ -338,8 +335,8 @@ static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, in
 {
     int n = pso_particles(ps);
     char err[128];
-    search_multistart *ms = search_multistart_alloc(P->nsearch, P->lo, P->hi, n, ID_REFINE_STARTS, ID_REFINE_SEP,
-                                                    err, sizeof err);
+    search_multistart *ms =
+        search_multistart_alloc(P->nsearch, P->lo, P->hi, n, ID_REFINE_STARTS, ID_REFINE_SEP, err, sizeof err);
     if (!ms) return; /* out of memory: the swarm's best stands */
     for (int i = 0; i < n; i++) {
         double e;
@@ -399,8 +396,8 @@ static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
         report_eval(P, c0, full); /* the whole set at once */
         search_pareto_group_errors(sv->norms, w0, group, nw, &ea, &eb);
         search_pareto_tell(sp, k, ea, eb);
-        json_array_append_new(pts, json_pack("{s:f,s:f,s:f,s:o}", "t", t, "error_a", ea, "error_b", eb, "params",
-                                             api_params_json(full)));
+        json_array_append_new(
+            pts, json_pack("{s:f,s:f,s:f,s:o}", "t", t, "error_a", ea, "error_b", eb, "params", api_params_json(full)));
     }
     /* keep the non-dominated points */
     search_pareto_front(sp, keep);
@@ -427,7 +424,8 @@ done:
 
 static int pareto_groups(id_problem *P, const json_t *pareto)
 {
-    P->pareto_points = json_object_get(pareto, "points") ? (int)json_integer_value(json_object_get(pareto, "points")) : 11;
+    P->pareto_points =
+        json_object_get(pareto, "points") ? (int)json_integer_value(json_object_get(pareto, "points")) : 11;
     P->group = calloc((size_t)P->ncond, sizeof *P->group);
     if (!P->group) return -1;
     for (int c = 0; c < P->ncond; c++) {
@@ -438,8 +436,9 @@ static int pareto_groups(id_problem *P, const json_t *pareto)
             for (int g = 0; g < 2; g++) {
                 size_t i;
                 json_t *v;
-                json_array_foreach(json_object_get(pareto, names[g]), i, v)
-                    if (json_string_value(v) && !strcmp(json_string_value(v), P->conds[c].olabel[o])) P->group[c][o] = (unsigned char)(g + 1);
+                json_array_foreach(json_object_get(pareto, names[g]), i,
+                                   v) if (json_string_value(v) && !strcmp(json_string_value(v), P->conds[c].olabel[o]))
+                    P->group[c][o] = (unsigned char)(g + 1);
             }
         }
     }
@@ -454,13 +453,14 @@ typedef struct {
     unsigned long seed;
 } id_swarm;
 
-static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *P, id_swarm *sw,
-                        int64_t *dataset_id, int64_t *rotor_id, char *err, size_t n)
+static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *P, id_swarm *sw, int64_t *dataset_id,
+                        int64_t *rotor_id, char *err, size_t n)
 {
     P->ctx = ctx;
     *dataset_id = json_integer_value(json_object_get(rq, "dataset_id"));
     char *doc = NULL;
-    if (db_dataset_get(c, *dataset_id, &doc) != DB_OK) return snprintf(err, n, "dataset %lld is gone", (long long)*dataset_id), -1;
+    if (db_dataset_get(c, *dataset_id, &doc) != DB_OK)
+        return snprintf(err, n, "dataset %lld is gone", (long long)*dataset_id), -1;
     json_t *ds = json_loads(doc, 0, NULL);
     free(doc);
     if (!ds) return snprintf(err, n, "dataset %lld is unreadable", (long long)*dataset_id), -1;
@@ -493,8 +493,8 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     P->conds = calloc((size_t)P->ncond, sizeof *P->conds);
     long samples = json_integer_value(json_object_get(rq, "samples"));
     for (int i = 0; i < P->ncond; i++)
-        if (identify_cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor, json_object_get(rq, "weights"),
-                      (int)samples, err, n)) {
+        if (identify_cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor,
+                               json_object_get(rq, "weights"), (int)samples, err, n)) {
             json_decref(ds);
             return -1;
         }
@@ -502,12 +502,14 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     if (choose_search(P, json_object_get(rq, "search"))) return snprintf(err, n, "out of memory"), -1;
     if (json_object_get(rq, "pareto") && pareto_groups(P, json_object_get(rq, "pareto")))
         return snprintf(err, n, "out of memory"), -1;
-    if (P->nharm == 0 && P->nsearch == 0) return snprintf(err, n, "nothing to identify: no effect with free parameters is on"), -1;
+    if (P->nharm == 0 && P->nsearch == 0)
+        return snprintf(err, n, "nothing to identify: no effect with free parameters is on"), -1;
     json_t *s = json_object_get(rq, "swarm");
     sw->particles = (int)json_integer_value(json_object_get(s, "particles"));
     sw->iterations = json_object_get(s, "iterations") ? (int)json_integer_value(json_object_get(s, "iterations"))
                                                       : IDENTIFY_DEFAULT_ITERATIONS;
-    sw->stall = json_object_get(s, "stall_generations") ? (int)json_integer_value(json_object_get(s, "stall_generations")) : 25;
+    sw->stall =
+        json_object_get(s, "stall_generations") ? (int)json_integer_value(json_object_get(s, "stall_generations")) : 25;
     sw->tolerance = json_object_get(s, "tolerance") ? json_number_value(json_object_get(s, "tolerance")) : 1e-4;
     sw->budget_s = json_number_value(json_object_get(s, "time_budget_s"));
     sw->refine = !json_is_false(json_object_get(s, "refine"));
@@ -550,18 +552,17 @@ static int progress_write(const id_run *R, int ci, int gen, double best, double 
     double frac = ((double)ci + (sw->iterations ? (double)gen / sw->iterations : 1)) / nsets;
     if (frac > 0.999) frac = 0.999;
     double eta = frac > 0.01 ? elapsed * (1 - frac) / frac : -1;
-    json_t *pj = json_pack("{s:i,s:i,s:s,s:i,s:i,s:f,s:f,s:i}", "condition_index", ci, "conditions", nsets,
-                           "condition", P->shared ? "(all, shared)" : P->conds[ci].label, "generation", gen,
-                           "generations", sw->iterations, "best_error", best, "elapsed_s", elapsed, "threads",
-                           P->nthreads);
+    json_t *pj = json_pack("{s:i,s:i,s:s,s:i,s:i,s:f,s:f,s:i}", "condition_index", ci, "conditions", nsets, "condition",
+                           P->shared ? "(all, shared)" : P->conds[ci].label, "generation", gen, "generations",
+                           sw->iterations, "best_error", best, "elapsed_s", elapsed, "threads", P->nthreads);
     if (pj && eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
     char *ps_txt = pj ? json_dumps(pj, JSON_COMPACT) : NULL;
     json_decref(pj);
     size_t len = 0;
     void *ck = ckpt_make(P, ci, P->shared ? 0 : ci, R->done, ps, elapsed, &len);
     /* without its checkpoint (out of memory) the write keeps the last one */
-    int rc = api_job_progress(R->c, R->job, R->env, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt,
-                              ck, ck ? len : 0);
+    int rc = api_job_progress(R->c, R->job, R->env, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt, ck,
+                              ck ? len : 0);
     free(ps_txt);
     free(ck);
     return rc;
@@ -587,7 +588,8 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         o.max_generations = sw->iterations;
         o.stall_generations = sw->stall;
         o.ftol = sw->tolerance;
-        ps = pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
+        ps =
+            pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
         if (!ps) return API_JOB_FAILED;
         *psp = ps;
     }
@@ -666,22 +668,30 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
         double e = evaluated ? cond_error(P, k) : NAN;
         json_t *rep = point_report(P, k, e);
         if (rep && P->front && P->front[P->shared ? 0 : k])
-            json_object_set_new(rep, "pareto", json_pack("{s:O,s:O,s:O}", "group_a", json_object_get(pareto, "group_a"),
-                                                         "group_b", json_object_get(pareto, "group_b"), "front",
-                                                         P->front[P->shared ? 0 : k]));
+            json_object_set_new(rep, "pareto",
+                                json_pack("{s:O,s:O,s:O}", "group_a", json_object_get(pareto, "group_a"), "group_b",
+                                          json_object_get(pareto, "group_b"), "front", P->front[P->shared ? 0 : k]));
         total += e;
         id_cond *C = &P->conds[k];
-        pts[k] = (db_point_row){0, 0, C->cond.mu, C->cond.mach_hover, C->cond.ct, C->cond.lambda, C->label,
+        pts[k] = (db_point_row){0,
+                                0,
+                                C->cond.mu,
+                                C->cond.mach_hover,
+                                C->cond.ct,
+                                C->cond.lambda,
+                                C->label,
                                 json_text(api_params_json(full)),
-                                rep ? json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL, 0};
+                                rep ? json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL,
+                                0};
         oom |= !rep || !pts[k].params_json || !pts[k].fit_json;
         json_array_append_new(reports, rep);
     }
     json_t *searched = json_array();
-    for (int i = 0; i < P->nsearch; i++) json_array_append_new(searched, json_string(effects_param_get(P->search[i])->name));
-    json_t *report = json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P->p, "evaluations",
-                               (json_int_t)P->evaluations, "searched", searched, "threads", P->nthreads, "conditions",
-                               reports, "particles", sw->particles);
+    for (int i = 0; i < P->nsearch; i++)
+        json_array_append_new(searched, json_string(effects_param_get(P->search[i])->name));
+    json_t *report =
+        json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P->p, "evaluations", (json_int_t)P->evaluations,
+                  "searched", searched, "threads", P->nthreads, "conditions", reports, "particles", sw->particles);
     db_model_row m = {0};
     const char *nm = json_string_value(json_object_get(rq, "name"));
     char name[256];
@@ -704,8 +714,10 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
         int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, job->id, env->owner, &m, pts, (size_t)P->ncond,
                                                                  res_s, err, sizeof err)
                                      : DB_ENOTFOUND;
-        if (mid == DB_ECONFLICT) out = API_JOB_LOST;
-        else if (mid < 0) out = api_job_fail(env, "%s", err[0] ? err : "cannot store the model");
+        if (mid == DB_ECONFLICT)
+            out = API_JOB_LOST;
+        else if (mid < 0)
+            out = api_job_fail(env, "%s", err[0] ? err : "cannot store the model");
     }
     free(res_s);
     free(eff);

@@ -7,10 +7,7 @@
 #include <stdarg.h>
 #include <stdio.h>
 
-double api_job_lease_s(const api_ctx *ctx)
-{
-    return ctx && ctx->job_lease_s > 0 ? ctx->job_lease_s : API_JOB_LEASE_S;
-}
+double api_job_lease_s(const api_ctx *ctx) { return ctx && ctx->job_lease_s > 0 ? ctx->job_lease_s : API_JOB_LEASE_S; }
 
 int api_job_should_stop(const api_job_env *env)
 {

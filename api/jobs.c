@@ -78,18 +78,13 @@ static void finish_linked(db_conn *c, const db_job_row *job, const api_job_env *
 void api_job_finish(db_conn *c, const db_job_row *job, const api_job_env *env, api_job_outcome outcome)
 {
     switch (outcome) {
-    case API_JOB_FAILED:
-        finish_linked(c, job, env, "failed", env->message[0] ? env->message : "the job failed");
-        break;
-    case API_JOB_CANCELLED:
-        finish_linked(c, job, env, "cancelled", "cancelled by request");
-        break;
+    case API_JOB_FAILED: finish_linked(c, job, env, "failed", env->message[0] ? env->message : "the job failed"); break;
+    case API_JOB_CANCELLED: finish_linked(c, job, env, "cancelled", "cancelled by request"); break;
     case API_JOB_STOPPED: /* the last checkpoint stands; the next claim takes the job up */
         db_job_release(c, job->id, env->owner);
         break;
     case API_JOB_DONE: /* the runner stored its result with the job's end */
-    case API_JOB_LOST: /* someone else's job now */
-        break;
+    case API_JOB_LOST: /* someone else's job now */ break;
     }
 }
 
@@ -105,8 +100,7 @@ static api_job_outcome unknown_kind(api_ctx *ctx, db_conn *c, const db_job_row *
     return api_job_fail(env, "no runner for jobs of kind \"%s\" in this version", job->kind ? job->kind : "");
 }
 
-api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env,
-                                 api_job_runner run)
+api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env, api_job_runner run)
 {
     atomic_store(&env->cancel, 0);
     atomic_store(&env->lost, 0);

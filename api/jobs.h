@@ -21,7 +21,7 @@
 #include <stdatomic.h>
 #include "api/api.h"
 
-#define API_JOB_LEASE_S 30.0
+#define API_JOB_LEASE_S    30.0
 #define API_JOB_MONITOR_MS 250 /* heartbeat period: a cancel stops a job within a second */
 
 typedef enum {
@@ -33,15 +33,15 @@ typedef enum {
 } api_job_outcome;
 
 typedef struct {
-    const char *owner;       /* lease owner, "host:pid:worker" */
-    atomic_int *stop;        /* set by the host at shutdown (may be NULL) */
-    double lease_s;          /* lease length the worker claimed with */
+    const char *owner; /* lease owner, "host:pid:worker" */
+    atomic_int *stop;  /* set by the host at shutdown (may be NULL) */
+    double lease_s;    /* lease length the worker claimed with */
     /* set by the job's monitor while the runner works (api_job_run) */
-    atomic_int cancel;       /* DELETE /jobs/{id} was seen */
-    atomic_int lost;         /* the lease is someone else's now */
+    atomic_int cancel; /* DELETE /jobs/{id} was seen */
+    atomic_int lost;   /* the lease is someone else's now */
     /* filled by the runner */
-    char message[512];       /* API_JOB_FAILED: why, one line */
-    int64_t dataset_id;      /* a dataset the job concerns, linked also when it fails, or 0 */
+    char message[512];  /* API_JOB_FAILED: why, one line */
+    int64_t dataset_id; /* a dataset the job concerns, linked also when it fails, or 0 */
     /* set by api_job_run while its monitor heartbeats the lease; a runner
      * called without it (tests) heartbeats in api_job_progress instead */
     int monitored;
@@ -77,8 +77,7 @@ void api_job_finish(db_conn *c, const db_job_row *job, const api_job_env *env, a
 
 /* api_job_run with a given runner instead of the one of the job's kind
  * (NULL: the job fails as one of an unknown kind); the tests' entry. */
-api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env,
-                                 api_job_runner run);
+api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env, api_job_runner run);
 /* Whether the outcome leaves the job in a final state in the store (done,
  * failed, cancelled): the host then delivers its callback. */
 int api_job_outcome_final(api_job_outcome outcome);

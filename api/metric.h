@@ -19,9 +19,9 @@ typedef enum {
 } api_metric_id;
 
 typedef struct {
-    const char *name;   /* request name: "oaspl" */
-    const char *key;    /* response key: "oaspl_db" */
-    size_t offset;      /* of the double in engine_metrics */
+    const char *name; /* request name: "oaspl" */
+    const char *key;  /* response key: "oaspl_db" */
+    size_t offset;    /* of the double in engine_metrics */
 } api_metric_def;
 
 extern const api_metric_def api_metric_table[API_METRIC_COUNT];

@@ -8,8 +8,7 @@
 #include <string.h>
 
 #define MAX_ROUTES 64
-static const int statuses[] = {200, 201, 202, 204, 304, 400, 401, 404, 405, 409,
-                               413, 415, 422, 500, 501, 503};
+static const int statuses[] = {200, 201, 202, 204, 304, 400, 401, 404, 405, 409, 413, 415, 422, 500, 501, 503};
 #define NSTATUS ((int)(sizeof statuses / sizeof statuses[0]))
 static const double buckets[] = {0.001, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10};
 #define NBUCKET ((int)(sizeof buckets / sizeof buckets[0]))
@@ -37,7 +36,10 @@ void api_metrics_request(int route, int status, double seconds)
 
 void api_metrics_evaluations(long n) { __atomic_add_fetch(&evaluations, n, __ATOMIC_RELAXED); }
 
-typedef struct { char *buf; size_t len, cap; } sbuf;
+typedef struct {
+    char *buf;
+    size_t len, cap;
+} sbuf;
 
 static void put(sbuf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 static void put(sbuf *b, const char *fmt, ...)
@@ -49,7 +51,10 @@ static void put(sbuf *b, const char *fmt, ...)
         int n = vsnprintf(b->buf ? b->buf + b->len : NULL, b->buf ? room : 0, fmt, ap);
         va_end(ap);
         if (n < 0) return;
-        if (b->buf && (size_t)n < room) { b->len += (size_t)n; return; }
+        if (b->buf && (size_t)n < room) {
+            b->len += (size_t)n;
+            return;
+        }
         size_t cap = b->cap ? b->cap * 2 : 8192;
         while (cap < b->len + (size_t)n + 1) cap *= 2;
         char *nb = realloc(b->buf, cap);
@@ -90,26 +95,30 @@ char *api_metrics_text(api_ctx *ctx, const api_route *routes, int nroutes, size_
         long cum = 0;
         for (int k = 0; k < NBUCKET; k++) {
             cum += __atomic_load_n(&lat_bucket[r][k], __ATOMIC_RELAXED);
-            put(&b, "frame_request_duration_seconds_bucket{route=\"%s\",le=\"%g\"} %ld\n", lab,
-                buckets[k], cum);
+            put(&b, "frame_request_duration_seconds_bucket{route=\"%s\",le=\"%g\"} %ld\n", lab, buckets[k], cum);
         }
         put(&b, "frame_request_duration_seconds_bucket{route=\"%s\",le=\"+Inf\"} %ld\n", lab, total);
         put(&b, "frame_request_duration_seconds_sum{route=\"%s\"} %.6f\n", lab,
             (double)__atomic_load_n(&lat_sum_us[r], __ATOMIC_RELAXED) * 1e-6);
         put(&b, "frame_request_duration_seconds_count{route=\"%s\"} %ld\n", lab, total);
     }
-    put(&b, "# HELP frame_queue_length Jobs waiting for a worker.\n# TYPE frame_queue_length gauge\n"
-            "frame_queue_length %d\n", ctx->queue_length ? ctx->queue_length(ctx->host) : 0);
+    put(&b,
+        "# HELP frame_queue_length Jobs waiting for a worker.\n# TYPE frame_queue_length gauge\n"
+        "frame_queue_length %d\n",
+        ctx->queue_length ? ctx->queue_length(ctx->host) : 0);
     put(&b, "# HELP frame_jobs Jobs by state.\n# TYPE frame_jobs gauge\n");
     static const char *states[] = {"queued", "running", "succeeded", "failed", "cancelled"};
     char err[128];
     db_conn *c = ctx->store && ctx->db_ready ? db_conn_get(ctx->store, err, sizeof err) : NULL;
-    for (int i = 0; i < 5; i++)
-        put(&b, "frame_jobs{state=\"%s\"} %d\n", states[i], c ? db_job_count(c, states[i]) : 0);
-    put(&b, "# HELP frame_evaluations_total Engine evaluations.\n# TYPE frame_evaluations_total counter\n"
-            "frame_evaluations_total %ld\n", __atomic_load_n(&evaluations, __ATOMIC_RELAXED));
-    put(&b, "# HELP frame_workers Identification worker threads.\n# TYPE frame_workers gauge\n"
-            "frame_workers %d\n", ctx->workers);
+    for (int i = 0; i < 5; i++) put(&b, "frame_jobs{state=\"%s\"} %d\n", states[i], c ? db_job_count(c, states[i]) : 0);
+    put(&b,
+        "# HELP frame_evaluations_total Engine evaluations.\n# TYPE frame_evaluations_total counter\n"
+        "frame_evaluations_total %ld\n",
+        __atomic_load_n(&evaluations, __ATOMIC_RELAXED));
+    put(&b,
+        "# HELP frame_workers Identification worker threads.\n# TYPE frame_workers gauge\n"
+        "frame_workers %d\n",
+        ctx->workers);
     *len = b.len;
     return b.buf;
 }

@@ -55,21 +55,22 @@
 #include <stdlib.h>
 #include <string.h>
 
-
 static json_t *flight_json(const api_flight *f)
 {
-    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", f->airspeed_m_s, "flight_path_deg",
-                          f->flight_path_deg, "mass_kg", f->mass_kg, "rotor_rpm", f->rotor_rpm, "altitude_m",
-                          f->altitude_m, "isa_offset_k", f->isa_offset_k, "accel_m_s2", f->accel_m_s2, "bank_deg",
-                          f->bank_deg);
+    json_t *j =
+        json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", f->airspeed_m_s, "flight_path_deg",
+                  f->flight_path_deg, "mass_kg", f->mass_kg, "rotor_rpm", f->rotor_rpm, "altitude_m", f->altitude_m,
+                  "isa_offset_k", f->isa_offset_k, "accel_m_s2", f->accel_m_s2, "bank_deg", f->bank_deg);
     if (f->indicated) json_object_set_new(j, "indicated_airspeed_m_s", json_real(f->indicated_m_s));
-    json_object_set_new(j, "atmosphere", json_pack("{s:f,s:f,s:f,s:f}", "temperature_k", f->atm.temperature_k,
-                                                   "pressure_pa", f->atm.pressure_pa, "density_kg_m3",
-                                                   f->atm.density_kg_m3, "sound_speed_m_s", f->atm.sound_speed_m_s));
-    json_object_set_new(j, "trim", json_pack("{s:f,s:f,s:f,s:f,s:f}", "alpha_tpp_deg", f->trim.alpha_tpp * 180 / M_PI,
-                                             "load_factor", f->trim.load_factor, "drag_to_weight",
-                                             f->trim.drag_to_weight, "hub_force_to_weight", f->trim.hub_force_to_weight,
-                                             "tip_speed_m_s", f->trim.tip_speed_m_s));
+    json_object_set_new(j, "atmosphere",
+                        json_pack("{s:f,s:f,s:f,s:f}", "temperature_k", f->atm.temperature_k, "pressure_pa",
+                                  f->atm.pressure_pa, "density_kg_m3", f->atm.density_kg_m3, "sound_speed_m_s",
+                                  f->atm.sound_speed_m_s));
+    json_object_set_new(j, "trim",
+                        json_pack("{s:f,s:f,s:f,s:f,s:f}", "alpha_tpp_deg", f->trim.alpha_tpp * 180 / M_PI,
+                                  "load_factor", f->trim.load_factor, "drag_to_weight", f->trim.drag_to_weight,
+                                  "hub_force_to_weight", f->trim.hub_force_to_weight, "tip_speed_m_s",
+                                  f->trim.tip_speed_m_s));
     return j;
 }
 
@@ -126,7 +127,8 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
     double *q = malloc(sizeof(double) * (size_t)np);
     engine_metrics own[NOBS];
     json_t *pts = json_array();
-    if (!q || !pts || (!ws && (!err[0] || engine_error_is_enomem(err)))) { /* out of memory (a refused workspace just has no "db") */
+    if (!q || !pts ||
+        (!ws && (!err[0] || engine_error_is_enomem(err)))) { /* out of memory (a refused workspace just has no "db") */
         engine_workspace_free(ws);
         free(q);
         json_decref(pts);
@@ -159,7 +161,8 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
             sb += db * db, so += da * da;
         }
         n += NOBS;
-        json_t *o = json_pack("{s:I,s:f,s:f}", "point_id", (json_int_t)ps->id[i], "bvispl_max_db", mb, "oaspl_max_db", mo);
+        json_t *o =
+            json_pack("{s:I,s:f,s:f}", "point_id", (json_int_t)ps->id[i], "bvispl_max_db", mb, "oaspl_max_db", mo);
         if (ps->label[i][0]) json_object_set_new(o, "label", json_string(ps->label[i]));
         json_array_append_new(pts, o);
     }
@@ -190,8 +193,8 @@ static json_t *extrap_json(const estimate_model *em, int mode, const double *spr
         if (nv && isfinite(et) && isfinite(eh))
             json_object_set_new(errs, name, json_pack("{s:f,s:f}", "trend_rms", et, "hold_rms", eh));
     }
-    json_t *o = json_pack("{s:s,s:o,s:o}", "mode", estimate_extrap_name((estimate_extrap)mode), "held", held, "trend",
-                          trend);
+    json_t *o =
+        json_pack("{s:s,s:o,s:o}", "mode", estimate_extrap_name((estimate_extrap)mode), "held", held, "trend", trend);
     if (mode == ESTIMATE_EXTRAP_AUTO) {
         json_object_set_new(o, "validated_vertices", json_integer(nv));
         json_object_set_new(o, "vertex_errors", errs);
@@ -201,8 +204,7 @@ static json_t *extrap_json(const estimate_model *em, int mode, const double *spr
     return o;
 }
 
-static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int extrap, json_t *src,
-                           api_response *res)
+static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int extrap, json_t *src, api_response *res)
 {
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;

@@ -55,7 +55,7 @@ typedef struct preq {
     double mass;
     int nmics;
     preq_mic *mics;
-    struct preq *repeats;       /* further runs of the same condition ("repeats"), tracking and mics only */
+    struct preq *repeats; /* further runs of the same condition ("repeats"), tracking and mics only */
     int nrepeats;
 } preq;
 
@@ -66,29 +66,26 @@ static void preq_free(preq *q)
     free(q->tt);
     free(q->th);
     free(q->tp);
-    for (int i = 0; i < q->nmics && q->mics; i++)
-        free(q->mics[i].p);
+    for (int i = 0; i < q->nmics && q->mics; i++) free(q->mics[i].p);
     free(q->mics);
     api_rotor_free(&q->rotor);
     memset(q, 0, sizeof *q);
 }
 
 /* A numeric array field of exactly n (n < 0: any 1..max) finite values. */
-static int num_array(const json_t *o, const char *key, const char *path, long n, long max,
-                     double **out, long *len, api_invalid *e)
+static int num_array(const json_t *o, const char *key, const char *path, long n, long max, double **out, long *len,
+                     api_invalid *e)
 {
     char f[200];
     snprintf(f, sizeof f, "%s.%s", path, key);
     const json_t *a = json_object_get(o, key);
-    if (!json_is_array(a))
-        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of numbers", f);
+    if (!json_is_array(a)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of numbers", f);
     long m = (long)json_array_size(a);
     if ((n >= 0 && m != n) || m < 1 || m > max)
         return api_invalid_set(e, API_P_VALIDATION, f, "%s has %ld values; %s are required", f, m,
-                           n >= 0 ? "as many as tracking.time_s" : "1 to the limit");
+                               n >= 0 ? "as many as tracking.time_s" : "1 to the limit");
     double *v = malloc(sizeof(double) * (size_t)m);
-    if (!v)
-        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (!v) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     for (long i = 0; i < m; i++) {
         const json_t *x = json_array_get(a, (size_t)i);
         if (!json_is_number(x) || !isfinite(json_number_value(x))) {
@@ -98,23 +95,20 @@ static int num_array(const json_t *o, const char *key, const char *path, long n,
         v[i] = json_number_value(x);
     }
     *out = v;
-    if (len)
-        *len = m;
+    if (len) *len = m;
     return 0;
 }
 
 static int parse_tracking(const json_t *t, preq *q, api_invalid *e)
 {
-    static const char *const known[] = {"time_s", "x_m", "y_m", "z_m", "heading_deg", "pitch_deg",
-                                        "roll_deg", "clock_offset_s", NULL};
+    static const char *const known[] = {"time_s",         "x_m", "y_m", "z_m", "heading_deg", "pitch_deg", "roll_deg",
+                                        "clock_offset_s", NULL};
     if (!json_is_object(t))
         return api_invalid_set(e, API_P_VALIDATION, "tracking", "tracking is required (an object of arrays)");
-    if (api_only_keys_v(t, "tracking", known, e))
-        return e->status;
+    if (api_only_keys_v(t, "tracking", known, e)) return e->status;
     double *tmp[4] = {0};
     long n = 0;
-    if (num_array(t, "time_s", "tracking", -1, PROCESS_MAX_TRACK_POINTS, &tmp[0], &n, e))
-        return e->status;
+    if (num_array(t, "time_s", "tracking", -1, PROCESS_MAX_TRACK_POINTS, &tmp[0], &n, e)) return e->status;
     q->ntrack = (int)n;
     q->tt = malloc(sizeof(double) * (size_t)n * 4);
     if (!q->tt) {
@@ -130,23 +124,21 @@ static int parse_tracking(const json_t *t, preq *q, api_invalid *e)
     double *dst[3] = {q->tx, q->ty, q->tz};
     for (int k = 0; k < 3; k++) {
         double *v;
-        if (num_array(t, keys[k], "tracking", n, n, &v, NULL, e))
-            return e->status;
+        if (num_array(t, keys[k], "tracking", n, n, &v, NULL, e)) return e->status;
         memcpy(dst[k], v, sizeof(double) * (size_t)n);
         free(v);
     }
-    if (n < 2)
-        return api_invalid_set(e, API_P_VALIDATION, "tracking.time_s", "tracking needs at least 2 points");
+    if (n < 2) return api_invalid_set(e, API_P_VALIDATION, "tracking.time_s", "tracking needs at least 2 points");
     for (long i = 1; i < n; i++)
         if (!(q->tt[i] > q->tt[i - 1]))
             return api_invalid_set(e, API_P_VALIDATION, "tracking.time_s",
-                               "tracking.time_s[%ld] must be later than the point before", i);
+                                   "tracking.time_s[%ld] must be later than the point before", i);
     if (json_object_get(t, "heading_deg") && num_array(t, "heading_deg", "tracking", n, n, &q->th, NULL, e))
         return e->status;
     int hp = json_object_get(t, "pitch_deg") != NULL, hr = json_object_get(t, "roll_deg") != NULL;
     if (hp != hr)
         return api_invalid_set(e, API_P_VALIDATION, hp ? "tracking.roll_deg" : "tracking.pitch_deg",
-                           "tracking.pitch_deg and tracking.roll_deg go together");
+                               "tracking.pitch_deg and tracking.roll_deg go together");
     if (hp) {
         double *r = NULL;
         if (num_array(t, "pitch_deg", "tracking", n, n, &q->tp, NULL, e) ||
@@ -168,12 +160,19 @@ static int parse_tracking(const json_t *t, preq *q, api_invalid *e)
 
 static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total, api_invalid *e)
 {
-    static const char *const known[] = {"label", "x_m", "y_m", "z_m", "sample_rate_hz", "start_time_s",
-                                        "pressure_pa", "wav_base64", "wav_channel", "wav_pa_per_unit", NULL};
-    if (!json_is_object(m))
-        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
-    if (api_only_keys_v(m, f, known, e))
-        return e->status;
+    static const char *const known[] = {"label",
+                                        "x_m",
+                                        "y_m",
+                                        "z_m",
+                                        "sample_rate_hz",
+                                        "start_time_s",
+                                        "pressure_pa",
+                                        "wav_base64",
+                                        "wav_channel",
+                                        "wav_pa_per_unit",
+                                        NULL};
+    if (!json_is_object(m)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(m, f, known, e)) return e->status;
     const json_t *l = json_object_get(m, "label");
     char lf[200];
     snprintf(lf, sizeof lf, "%s.label", f);
@@ -209,16 +208,20 @@ static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total,
         if (!bytes) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
         long nb = wav_base64_decode(json_string_value(w), json_string_length(w), bytes, cap);
         int channels = 0;
-        int rc = nb <= 0 ? -1 : wav_read(bytes, (size_t)nb, (int)ch, scale, &out->p, &n, &fs_file, &channels, err, sizeof err);
+        int rc = nb <= 0
+                     ? -1
+                     : wav_read(bytes, (size_t)nb, (int)ch, scale, &out->p, &n, &fs_file, &channels, err, sizeof err);
         free(bytes);
         if (nb <= 0) return api_invalid_set(e, API_P_VALIDATION, wf, "%s is not valid base64", wf);
         if (rc) return api_invalid_set(e, API_P_VALIDATION, wf, "%s: %s", wf, err);
         if (n > PROCESS_MAX_MIC_SAMPLES)
-            return api_invalid_set(e, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n, (long)PROCESS_MAX_MIC_SAMPLES);
+            return api_invalid_set(e, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n,
+                                   (long)PROCESS_MAX_MIC_SAMPLES);
         if (json_object_get(m, "sample_rate_hz") && fabs(out->fs - fs_file) > 1e-6 * fs_file) {
             char sf[200];
             snprintf(sf, sizeof sf, "%s.sample_rate_hz", f);
-            return api_invalid_set(e, API_P_VALIDATION, sf, "%s = %g but the WAV file says %g Hz", sf, out->fs, fs_file);
+            return api_invalid_set(e, API_P_VALIDATION, sf, "%s = %g but the WAV file says %g Hz", sf, out->fs,
+                                   fs_file);
         }
         out->fs = fs_file;
     } else if (num_array(m, "pressure_pa", f, -1, PROCESS_MAX_MIC_SAMPLES, &out->p, &n, e)) {
@@ -228,7 +231,7 @@ static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total,
     *total += n;
     if (*total > PROCESS_MAX_TOTAL_SAMPLES)
         return api_invalid_set(e, API_P_VALIDATION, "microphones", "more than %ld samples in all",
-                           PROCESS_MAX_TOTAL_SAMPLES);
+                               PROCESS_MAX_TOTAL_SAMPLES);
     return 0;
 }
 
@@ -236,17 +239,15 @@ static int parse_mics(const json_t *a, preq *q, api_invalid *e)
 {
     if (!json_is_array(a) || json_array_size(a) == 0 || json_array_size(a) > PROCESS_MAX_MICS)
         return api_invalid_set(e, API_P_VALIDATION, "microphones", "microphones must be an array of 1..%d",
-                           PROCESS_MAX_MICS);
+                               PROCESS_MAX_MICS);
     q->nmics = (int)json_array_size(a);
     q->mics = calloc((size_t)q->nmics, sizeof *q->mics);
-    if (!q->mics)
-        return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (!q->mics) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
     long total = 0;
     for (int i = 0; i < q->nmics; i++) {
         char f[64];
         snprintf(f, sizeof f, "microphones[%d]", i);
-        if (parse_mic(json_array_get(a, (size_t)i), f, &q->mics[i], &total, e))
-            return e->status;
+        if (parse_mic(json_array_get(a, (size_t)i), f, &q->mics[i], &total, e)) return e->status;
         for (int k = 0; k < i; k++)
             if (!strcmp(q->mics[k].label, q->mics[i].label)) {
                 snprintf(f, sizeof f, "microphones[%d].label", i);
@@ -277,7 +278,7 @@ static int parse_scalars(const json_t *b, preq *q, api_invalid *e)
         return api_invalid_set(e, API_P_VALIDATION, "samples", "samples must be a power of two (64..8192)");
     if (q->f_tail > 0 && q->f_tail < 1.5 * q->f_main)
         return api_invalid_set(e, API_P_VALIDATION, "tail_rotor_hz",
-                           "tail_rotor_hz must be 0 (none) or well above main_rotor_hz");
+                               "tail_rotor_hz must be 0 (none) or well above main_rotor_hz");
     q->blades = (int)blades;
     q->samples = (int)samples;
     return 0;
@@ -292,27 +293,24 @@ static int parse_attitude_flight(const json_t *b, preq *q, api_invalid *e)
             api_number_v(att, "tpp_pitch_deg", "attitude", 1, 0, -45, 45, &q->pitch, e) ||
             api_number_v(att, "tpp_roll_deg", "attitude", 0, 0, -60, 60, &q->roll, e))
             return e->status ? e->status
-                               : api_invalid_set(e, API_P_VALIDATION, "attitude", "attitude must be an object");
+                             : api_invalid_set(e, API_P_VALIDATION, "attitude", "attitude must be an object");
         q->has_attitude = 1;
     }
     const json_t *fl = json_object_get(b, "flight");
     if (fl) {
-        if (!json_is_object(fl))
-            return api_invalid_set(e, API_P_VALIDATION, "flight", "flight must be an object");
+        if (!json_is_object(fl)) return api_invalid_set(e, API_P_VALIDATION, "flight", "flight must be an object");
         if (json_object_get(fl, "mass_kg")) {
-            if (api_number_v(fl, "mass_kg", "flight", 1, 0, 1, 1e6, &q->mass, e))
-                return e->status;
+            if (api_number_v(fl, "mass_kg", "flight", 1, 0, 1, 1e6, &q->mass, e)) return e->status;
             q->has_mass = 1;
         }
     }
     q->condition_j = json_object_get(b, "condition");
     if (q->condition_j) {
         engine_condition ec;
-        if (api_condition_parse_v(q->condition_j, "condition", &ec, e))
-            return e->status;
+        if (api_condition_parse_v(q->condition_j, "condition", &ec, e)) return e->status;
     } else if (!q->has_mass) {
         return api_invalid_set(e, API_P_VALIDATION, "flight.mass_kg",
-                           "give condition (the governing parameters) or flight.mass_kg to derive C_T");
+                               "give condition (the governing parameters) or flight.mass_kg to derive C_T");
     }
     return 0;
 }
@@ -329,7 +327,8 @@ static int parse_repeats(const json_t *a, preq *q, api_invalid *e)
     static const char *const known[] = {"tracking", "microphones", "attitude", NULL};
     if (!a) return 0;
     if (!json_is_array(a) || json_array_size(a) > PROCESS_MAX_REPEATS)
-        return api_invalid_set(e, API_P_VALIDATION, "repeats", "repeats must be an array of at most %d runs", PROCESS_MAX_REPEATS);
+        return api_invalid_set(e, API_P_VALIDATION, "repeats", "repeats must be an array of at most %d runs",
+                               PROCESS_MAX_REPEATS);
     q->nrepeats = (int)json_array_size(a);
     q->repeats = calloc((size_t)q->nrepeats + 1, sizeof *q->repeats);
     if (!q->repeats) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
@@ -356,7 +355,8 @@ static int parse_repeats(const json_t *a, preq *q, api_invalid *e)
             p->has_attitude = 1, p->pitch = pitch, p->roll = roll;
         }
         api_invalid sub = {0};
-        if (parse_tracking(json_object_get(r, "tracking"), p, &sub) || parse_mics(json_object_get(r, "microphones"), p, &sub)) {
+        if (parse_tracking(json_object_get(r, "tracking"), p, &sub) ||
+            parse_mics(json_object_get(r, "microphones"), p, &sub)) {
             if (sub.kind != API_P_VALIDATION) { /* out of memory: as it is */
                 *e = sub;
                 return e->status;
@@ -371,25 +371,21 @@ static int parse_repeats(const json_t *a, preq *q, api_invalid *e)
 
 static int parse_request(const json_t *b, preq *q, api_invalid *e)
 {
-    static const char *const known[] = {"name", "rotor", "blades", "ambient", "main_rotor_hz",
-                                        "tail_rotor_hz", "hemisphere_radius_m", "bin_deg", "samples",
-                                        "tracking", "attitude", "microphones", "flight", "condition",
-                                        "description", "repeats", NULL};
+    static const char *const known[] = {
+        "name",        "rotor",   "blades",   "ambient",  "main_rotor_hz", "tail_rotor_hz", "hemisphere_radius_m",
+        "bin_deg",     "samples", "tracking", "attitude", "microphones",   "flight",        "condition",
+        "description", "repeats", NULL};
     memset(q, 0, sizeof *q);
-    if (!json_is_object(b))
-        return api_invalid_set(e, API_P_VALIDATION, "body", "a /process request is a JSON object");
-    if (api_only_keys_v(b, "", known, e))
-        return e->status;
+    if (!json_is_object(b)) return api_invalid_set(e, API_P_VALIDATION, "body", "a /process request is a JSON object");
+    if (api_only_keys_v(b, "", known, e)) return e->status;
     const json_t *nm = json_object_get(b, "name");
     if (!json_is_string(nm) || json_string_length(nm) == 0 || json_string_length(nm) > 200)
         return api_invalid_set(e, API_P_VALIDATION, "name", "name must be a string of 1..200 characters");
     q->name = json_string_value(nm);
     q->rotor_j = json_object_get(b, "rotor");
-    if (api_rotor_parse_v(q->rotor_j, "rotor", &q->rotor, e))
-        return e->status;
+    if (api_rotor_parse_v(q->rotor_j, "rotor", &q->rotor, e)) return e->status;
     if (parse_scalars(b, q, e) || parse_attitude_flight(b, q, e) ||
-        parse_tracking(json_object_get(b, "tracking"), q, e) ||
-        parse_mics(json_object_get(b, "microphones"), q, e))
+        parse_tracking(json_object_get(b, "tracking"), q, e) || parse_mics(json_object_get(b, "microphones"), q, e))
         return e->status;
     return parse_repeats(json_object_get(b, "repeats"), q, e);
 }
@@ -434,8 +430,7 @@ static void track_speed(const preq *q, double *v, double *gamma)
 /* The governing condition of the run (see the top of the file). */
 static json_t *make_condition(const preq *q, double period_s, char *err, size_t errn)
 {
-    if (q->condition_j)
-        return json_deep_copy(q->condition_j);
+    if (q->condition_j) return json_deep_copy(q->condition_j);
     double R = q->rotor.r.radius_m, omega = 2 * M_PI / period_s, vt = omega * R;
     double v, gamma;
     track_speed(q, &v, &gamma);
@@ -443,11 +438,9 @@ static json_t *make_condition(const preq *q, double period_s, char *err, size_t 
     double pitch = q->has_attitude ? q->pitch : q->tp ? q->tp[q->ntrack / 2] : 0.0;
     double alpha = pitch * M_PI / 180 - gamma;
     double mu = v / vt * cos(alpha), lambda;
-    if (trim_inflow_ratio(mu, ct, alpha, NAN, &lambda, err, errn))
-        return NULL;
-    return json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "mu", mu, "mach_hover", vt / q->a0, "ct", ct, "lambda",
-                     lambda, "density_kg_m3", q->rho, "sound_speed_m_s", q->a0, "alpha_tpp_deg",
-                     alpha * 180 / M_PI);
+    if (trim_inflow_ratio(mu, ct, alpha, NAN, &lambda, err, errn)) return NULL;
+    return json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "mu", mu, "mach_hover", vt / q->a0, "ct", ct, "lambda", lambda,
+                     "density_kg_m3", q->rho, "sound_speed_m_s", q->a0, "alpha_tpp_deg", alpha * 180 / M_PI);
 }
 
 /* Tip-path-plane pitch when neither attitude nor tracked pitch is given:
@@ -462,15 +455,13 @@ static int derive_pitch(const preq *q, double *pitch_deg)
         *pitch_deg = json_number_value(a) + gamma * 180 / M_PI;
         return 1;
     }
-    if (!q->has_mass)
-        return 0;
+    if (!q->has_mass) return 0;
     double R = q->rotor.r.radius_m, vt = 2 * M_PI * q->f_main * R;
     double ct = q->mass * TRIM_G0 / (q->rho * M_PI * R * R * vt * vt);
     double sol = q->rotor.r.blades * q->rotor.r.chord_m / (M_PI * R);
-    double alpha = trim_alpha_tpp(v / vt, ct, q->rotor.r.flat_plate_area_m2 / (M_PI * R * R), sol,
-                                  q->rotor.r.cd0, gamma, 0, 1);
-    if (!isfinite(alpha))
-        return 0;
+    double alpha =
+        trim_alpha_tpp(v / vt, ct, q->rotor.r.flat_plate_area_m2 / (M_PI * R * R), sol, q->rotor.r.cd0, gamma, 0, 1);
+    if (!isfinite(alpha)) return 0;
     *pitch_deg = (alpha + gamma) * 180 / M_PI;
     return 1;
 }
@@ -490,18 +481,15 @@ static double mean_period(const process_result *r, double nominal)
 static json_t *double_array(const double *x, int n)
 {
     json_t *a = json_array();
-    for (int i = 0; i < n && a; i++)
-        json_array_append_new(a, json_real(x[i]));
+    for (int i = 0; i < n && a; i++) json_array_append_new(a, json_real(x[i]));
     return a;
 }
 
 static double rms_db(const double *x, int n)
 {
     double m = 0, s = 0;
-    for (int i = 0; i < n; i++)
-        m += x[i] / n;
-    for (int i = 0; i < n; i++)
-        s += (x[i] - m) * (x[i] - m) / n;
+    for (int i = 0; i < n; i++) m += x[i] / n;
+    for (int i = 0; i < n; i++) s += (x[i] - m) * (x[i] - m) / n;
     return 10 * log10(fmax(s, 1e-30) / (UNITS_PREF_PA * UNITS_PREF_PA));
 }
 
@@ -514,18 +502,18 @@ static void make_observers(const preq *q, const process_result *r, double period
         char label[80];
         snprintf(label, sizeof label, "%s_b%02d", m->label, i - r->mics[r->obs[i].mic].first_bin);
         json_array_append_new(obs, json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:f}", "label", label, "azimuth_deg",
-                                             b->azimuth_deg, "elevation_deg", b->elevation_deg, "radius_m",
-                                             q->radius, "sample_rate_hz", b->samples / period, "pressure_pa",
+                                             b->azimuth_deg, "elevation_deg", b->elevation_deg, "radius_m", q->radius,
+                                             "sample_rate_hz", b->samples / period, "pressure_pa",
                                              double_array(b->main_pa, b->samples), "noise_pa", b->noise_pa));
-        json_t *qo = json_pack("{s:s,s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f}", "label", label, "microphone", m->label,
-                               "revolutions", b->nrevs, "period_s", b->period_s, "noise_pa", b->noise_pa,
-                               "spread_pa", b->spread_pa, "moving_std_db", b->moving_std_db, "level_db",
-                               b->level_db, "path_deg", b->path_deg);
-        if (b->tail_pa)
-            json_object_set_new(qo, "tail_rotor_level_db", json_real(rms_db(b->tail_pa, b->tail_samples)));
+        json_t *qo =
+            json_pack("{s:s,s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f}", "label", label, "microphone", m->label, "revolutions",
+                      b->nrevs, "period_s", b->period_s, "noise_pa", b->noise_pa, "spread_pa", b->spread_pa,
+                      "moving_std_db", b->moving_std_db, "level_db", b->level_db, "path_deg", b->path_deg);
+        if (b->tail_pa) json_object_set_new(qo, "tail_rotor_level_db", json_real(rms_db(b->tail_pa, b->tail_samples)));
         if (b->residual_psd)
-            json_object_set_new(qo, "residual", json_pack("{s:f,s:o}", "df_hz", b->df_hz, "psd_pa2_hz",
-                                                          double_array(b->residual_psd, b->nfreq)));
+            json_object_set_new(
+                qo, "residual",
+                json_pack("{s:f,s:o}", "df_hz", b->df_hz, "psd_pa2_hz", double_array(b->residual_psd, b->nfreq)));
         json_array_append_new(qual, qo);
     }
 }
@@ -540,7 +528,8 @@ static void between_runs(const preq *q, const process_result *r, const process_r
                          json_t *qual)
 {
     int N = q->samples;
-    double *stack = malloc(sizeof(double) * (size_t)N * (size_t)(nrep + 1)), *work = malloc(sizeof(double) * 4 * (size_t)N);
+    double *stack = malloc(sizeof(double) * (size_t)N * (size_t)(nrep + 1)),
+           *work = malloc(sizeof(double) * 4 * (size_t)N);
     double *sd = malloc(sizeof(double) * (size_t)N), *lv = malloc(sizeof(double) * (size_t)(nrep + 1));
     for (int i = 0; stack && work && sd && lv && i < r->nobs; i++) {
         const average_bin *b = &r->obs[i].bin;
@@ -551,7 +540,8 @@ static void between_runs(const preq *q, const process_result *r, const process_r
             double bd = 1e300;
             for (int j = 0; j < rep[k].nobs; j++) {
                 const average_bin *c = &rep[k].obs[j].bin;
-                double daz = fabs(fmod(c->azimuth_deg - b->azimuth_deg + 540, 360) - 180), del = fabs(c->elevation_deg - b->elevation_deg);
+                double daz = fabs(fmod(c->azimuth_deg - b->azimuth_deg + 540, 360) - 180),
+                       del = fabs(c->elevation_deg - b->elevation_deg);
                 if (daz <= 0.5 * q->bin_deg && del <= 0.5 * q->bin_deg && daz + del < bd) bd = daz + del, best = j;
             }
             if (best < 0 || rep[k].obs[best].bin.samples != N) continue;
@@ -595,11 +585,11 @@ static json_t *mic_report(const preq *q, const process_result *r)
     json_t *a = json_array();
     for (int m = 0; m < r->nmics; m++) {
         const process_mic_result *mr = &r->mics[m];
-        json_array_append_new(a, json_pack("{s:s,s:i,s:f,s:f,s:i,s:f,s:f}", "label", q->mics[m].label,
-                                           "revolutions", mr->nstarts > 0 ? mr->nstarts - 1 : 0,
-                                           "mean_period_s", mr->mean_period_s, "period_std_s", mr->period_std_s,
-                                           "observers", mr->nbins, "elevation_min_deg", mr->elevation_min_deg,
-                                           "elevation_max_deg", mr->elevation_max_deg));
+        json_array_append_new(a,
+                              json_pack("{s:s,s:i,s:f,s:f,s:i,s:f,s:f}", "label", q->mics[m].label, "revolutions",
+                                        mr->nstarts > 0 ? mr->nstarts - 1 : 0, "mean_period_s", mr->mean_period_s,
+                                        "period_std_s", mr->period_std_s, "observers", mr->nbins, "elevation_min_deg",
+                                        mr->elevation_min_deg, "elevation_max_deg", mr->elevation_max_deg));
     }
     return a;
 }
@@ -607,9 +597,9 @@ static json_t *mic_report(const preq *q, const process_result *r)
 /* Builds, validates and stores the dataset; returns its id or -1 with err. */
 static int64_t store_dataset(db_conn *c, const preq *q, json_t *cond, json_t *obs, char *err, size_t errn)
 {
-    json_t *doc = json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:O}]}", "name", q->name, "source", "flight_test",
-                            "rotor", q->rotor_j, "conditions", "label", q->name, "condition", cond,
-                            "phase_reference", "unknown", "observers", obs);
+    json_t *doc =
+        json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:O}]}", "name", q->name, "source", "flight_test", "rotor", q->rotor_j,
+                  "conditions", "label", q->name, "condition", cond, "phase_reference", "unknown", "observers", obs);
     if (!doc) {
         snprintf(err, errn, "out of memory");
         return -1;
@@ -624,8 +614,9 @@ static int64_t store_dataset(db_conn *c, const preq *q, json_t *cond, json_t *ob
         char *rs = json_dumps(q->rotor_j, JSON_COMPACT | JSON_REAL_PRECISION(17));
         char *ds = json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17));
         int64_t rid = rs ? db_rotor_put(c, q->rotor.name[0] ? q->rotor.name : q->name, rs, err, errn) : -1;
-        id = rid > 0 && ds ? db_dataset_put(c, q->name, "flight_test", rid, ds, sum.conditions, sum.observers, err, errn)
-                           : -1;
+        id = rid > 0 && ds
+                 ? db_dataset_put(c, q->name, "flight_test", rid, ds, sum.conditions, sum.observers, err, errn)
+                 : -1;
         free(rs);
         free(ds);
     }
@@ -642,12 +633,22 @@ static int run_chain(const preq *q, track *tr, run_state *st, process_result *r,
         return -1;
     }
     for (int i = 0; i < q->nmics; i++)
-        mics[i] = (dedoppler_mic){{q->mics[i].pos[0], q->mics[i].pos[1], q->mics[i].pos[2]}, q->mics[i].fs,
-                                  q->mics[i].t0, q->mics[i].n, q->mics[i].p};
-    process_options o = {.blades = q->blades, .main_rotor_hz = q->f_main, .tail_rotor_hz = q->f_tail,
-                         .sound_speed_m_s = q->a0, .radius_m = q->radius, .bin_deg = q->bin_deg,
-                         .samples = q->samples, .has_attitude = q->has_attitude,
-                         .tpp_pitch_deg = q->pitch, .tpp_roll_deg = q->roll, .min_revs = 2};
+        mics[i] = (dedoppler_mic){{q->mics[i].pos[0], q->mics[i].pos[1], q->mics[i].pos[2]},
+                                  q->mics[i].fs,
+                                  q->mics[i].t0,
+                                  q->mics[i].n,
+                                  q->mics[i].p};
+    process_options o = {.blades = q->blades,
+                         .main_rotor_hz = q->f_main,
+                         .tail_rotor_hz = q->f_tail,
+                         .sound_speed_m_s = q->a0,
+                         .radius_m = q->radius,
+                         .bin_deg = q->bin_deg,
+                         .samples = q->samples,
+                         .has_attitude = q->has_attitude,
+                         .tpp_pitch_deg = q->pitch,
+                         .tpp_roll_deg = q->roll,
+                         .min_revs = 2};
     int rc = process_run(tr, mics, q->nmics, &o, r, on_progress, st, err, errn);
     free(mics);
     return rc;
@@ -663,8 +664,7 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
     char err[300] = "";
     if (!body || parse_request(body, &q, &vr)) {
         api_job_fail(env, "invalid request: %s", body ? vr.detail : "not JSON");
-        if (body)
-            preq_free(&q);
+        if (body) preq_free(&q);
         json_decref(body);
         return API_JOB_FAILED;
     }
@@ -695,10 +695,13 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
         for (int k = 0; rep && k < q.nrepeats && !cut; k++) {
             preq *p = &q.repeats[k];
             if (!p->has_attitude && q.has_attitude) p->has_attitude = 1, p->pitch = q.pitch, p->roll = q.roll;
-            track *rt = track_alloc(p->ntrack, p->tt, p->tx, p->ty, p->tz, p->th, p->tp, p->tr, p->clock_offset, err, sizeof err);
+            track *rt = track_alloc(p->ntrack, p->tt, p->tx, p->ty, p->tz, p->th, p->tp, p->tr, p->clock_offset, err,
+                                    sizeof err);
             int rrc = rt ? run_chain(p, rt, &st, &rep[nrep], err, sizeof err) : -1;
-            if (rrc == 0) nrep++;
-            else process_result_free(&rep[nrep]);
+            if (rrc == 0)
+                nrep++;
+            else
+                process_result_free(&rep[nrep]);
             cut = rrc == 1;
             track_free(rt);
         }
@@ -713,14 +716,15 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
             out = api_job_stop_outcome(env);
         } else if (id > 0) {
             json_t *res = json_pack("{s:I,s:i,s:O,s:s,s:f,s:f,s:o,s:o}", "dataset_id", (json_int_t)id, "observers",
-                                    r.nobs, "condition", cond, "attitude", att, "tpp_pitch_deg", pitch,
-                                    "mean_period_s", period, "microphones", mic_report(&q, &r), "quality", qual);
+                                    r.nobs, "condition", cond, "attitude", att, "tpp_pitch_deg", pitch, "mean_period_s",
+                                    period, "microphones", mic_report(&q, &r), "quality", qual);
             char *rs = json_dumps(res, JSON_COMPACT | JSON_REAL_PRECISION(10));
             int frc = rs ? db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, id) : DB_EINVAL;
             env->dataset_id = id;
-            if (frc == DB_ECONFLICT) out = API_JOB_LOST;
-            else if (frc != DB_OK) out = api_job_fail(env, "cannot mark the job succeeded: %s",
-                                                      rs ? db_strerror(frc) : "out of memory");
+            if (frc == DB_ECONFLICT)
+                out = API_JOB_LOST;
+            else if (frc != DB_OK)
+                out = api_job_fail(env, "cannot mark the job succeeded: %s", rs ? db_strerror(frc) : "out of memory");
             free(rs);
             json_decref(res);
         } else {

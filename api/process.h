@@ -13,8 +13,8 @@
 #include "api/api.h"
 #include "api/jobs.h"
 
-#define PROCESS_MAX_TRACK_POINTS 200000
-#define PROCESS_MAX_MIC_SAMPLES 20000000L   /* per microphone */
+#define PROCESS_MAX_TRACK_POINTS  200000
+#define PROCESS_MAX_MIC_SAMPLES   20000000L /* per microphone */
 #define PROCESS_MAX_TOTAL_SAMPLES 60000000L /* all microphones */
 
 /* Validates a /process body in full; 0, or the problem's status with res

@@ -37,9 +37,9 @@ static double ideal_weight_kg(const compute_inputs *in)
 int api_file_options_parse(fmt_kind kind, const json_t *body, const json_t *flight, const compute_inputs *in,
                            double evaluated_radius_m, fmt_options *o, api_invalid *e)
 {
-    static const char *const known[] = {"radius_m", "absorption", "temperature_k", "relative_humidity_pct",
-                                        "pressure_pa", "flight_path_deg", "weight_kg", "upper_hemisphere",
-                                        "phi_step_deg", "theta_step_deg", "title", NULL};
+    static const char *const known[] = {"radius_m",     "absorption",      "temperature_k", "relative_humidity_pct",
+                                        "pressure_pa",  "flight_path_deg", "weight_kg",     "upper_hemisphere",
+                                        "phi_step_deg", "theta_step_deg",  "title",         NULL};
     json_t *x = json_object_get(body, "interchange");
     memset(o, 0, sizeof *o);
     o->kind = kind;
@@ -120,8 +120,9 @@ int api_grid_output_parse(const json_t *b, const json_t *flight, const compute_i
     if (f && (!format || (strcmp(format, "json") && strcmp(format, "csv") && kind == FMT_NONE)))
         return api_invalid_set(e, API_P_VALIDATION, "format",
                                "format must be json, csv, aam-netcdf, norah2-hem or bands-csv");
-    out->format = kind != FMT_NONE ? COMPUTE_FORMAT_FILE
-                : format && !strcmp(format, "csv") ? COMPUTE_FORMAT_CSV : COMPUTE_FORMAT_JSON;
+    out->format = kind != FMT_NONE                   ? COMPUTE_FORMAT_FILE
+                  : format && !strcmp(format, "csv") ? COMPUTE_FORMAT_CSV
+                                                     : COMPUTE_FORMAT_JSON;
     if (compute_grid_parse_v(b, default_radius_m, &out->grid, e)) return e->status;
     if (kind == FMT_NONE) return 0;
     out->grid.want_harmonics = 1;
@@ -187,8 +188,7 @@ int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *
     }
     if (compute_inputs_parse(ctx, b, &rq->in, e)) return e->status;
     if (!json_object_get(b, "samples")) rq->in.opt.samples = 512;
-    return api_grid_output_parse(b, json_object_get(b, "flight"), &rq->in, 10 * rq->in.rotor.r.radius_m, &rq->out,
-                                 e);
+    return api_grid_output_parse(b, json_object_get(b, "flight"), &rq->in, 10 * rq->in.rotor.r.radius_m, &rq->out, e);
 }
 
 void api_hemisphere_request_free(api_hemisphere_request *rq) { compute_inputs_free(&rq->in); }
@@ -209,8 +209,9 @@ static double rotor_solidity(const engine_rotor *r)
 static int flight_parse(const json_t *j, const char *path, const engine_rotor *rotor, api_flight *f,
                         engine_condition *c, api_invalid *e)
 {
-    static const char *const known[] = {"airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",
-                                        "rotor_rpm", "altitude_m", "isa_offset_k", "accel_m_s2", "bank_deg", NULL};
+    static const char *const known[] = {
+        "airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",  "rotor_rpm",
+        "altitude_m",   "isa_offset_k",           "accel_m_s2",      "bank_deg", NULL};
     memset(f, 0, sizeof *f);
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
     if (api_only_keys_v(j, path, known, e)) return e->status;
@@ -237,10 +238,18 @@ static int flight_parse(const json_t *j, const char *path, const engine_rotor *r
     if (atmosphere_isa(f->altitude_m, f->isa_offset_k, &f->atm, err, sizeof err))
         return api_invalid_set(e, API_P_VALIDATION, fld, "%s", err);
     if (has_ias) f->airspeed_m_s = f->indicated_m_s * sqrt(1.225 / f->atm.density_kg_m3); /* EAS -> TAS */
-    trim_flight tf = {f->airspeed_m_s, f->flight_path_deg * M_PI / 180, f->mass_kg, f->rotor_rpm,
-                      f->atm.density_kg_m3, f->atm.sound_speed_m_s, rotor->radius_m,
-                      rotor->flat_plate_area_m2, rotor_solidity(rotor), rotor->cd0,
-                      f->accel_m_s2, f->bank_deg * M_PI / 180};
+    trim_flight tf = {f->airspeed_m_s,
+                      f->flight_path_deg * M_PI / 180,
+                      f->mass_kg,
+                      f->rotor_rpm,
+                      f->atm.density_kg_m3,
+                      f->atm.sound_speed_m_s,
+                      rotor->radius_m,
+                      rotor->flat_plate_area_m2,
+                      rotor_solidity(rotor),
+                      rotor->cd0,
+                      f->accel_m_s2,
+                      f->bank_deg * M_PI / 180};
     if (trim_from_flight(&tf, &f->trim, err, sizeof err))
         return api_invalid_set(e, API_P_VALIDATION, path, "%s: no trim: %s", path, err);
     memset(c, 0, sizeof *c);
@@ -270,8 +279,9 @@ static int operating_point_parse(const json_t *obj, const char *prefix, const en
 
 /* ---- POST /predict ---- */
 
-static const char *const grid_keys[] = {"radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
-                                        "elevation_max_deg", "metric", "format", NULL};
+static const char *const grid_keys[] = {
+    "radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg", "elevation_max_deg", "metric", "format",
+    NULL};
 
 static int has_grid_keys(const json_t *b)
 {
@@ -313,15 +323,30 @@ static int isolate_parse(const json_t *b, api_predict_request *rq, api_invalid *
 
 int api_predict_parse(api_ctx *ctx, const json_t *b, api_predict_request *rq, api_invalid *e)
 {
-    static const char *const known[] = {"model_id", "condition", "flight", "observers", "radius_m",
-                                        "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg",
-                                        "elevation_max_deg", "metric", "format", "estimator", "samples", "effects",
-                                        "options", "isolate", "reference", "params", "extrapolation", NULL};
+    static const char *const known[] = {"model_id",
+                                        "condition",
+                                        "flight",
+                                        "observers",
+                                        "radius_m",
+                                        "azimuth_step_deg",
+                                        "elevation_step_deg",
+                                        "elevation_min_deg",
+                                        "elevation_max_deg",
+                                        "metric",
+                                        "format",
+                                        "estimator",
+                                        "samples",
+                                        "effects",
+                                        "options",
+                                        "isolate",
+                                        "reference",
+                                        "params",
+                                        "extrapolation",
+                                        NULL};
     memset(rq, 0, sizeof *rq);
     rq->isolate = -1;
     rq->estimator = -1;
-    if (!json_is_object(b))
-        return api_invalid_set(e, API_P_VALIDATION, NULL, "the request body must be a JSON object");
+    if (!json_is_object(b)) return api_invalid_set(e, API_P_VALIDATION, NULL, "the request body must be a JSON object");
     if (api_only_keys_v(b, "", known, e)) return e->status;
     json_t *mid = json_object_get(b, "model_id");
     if (!json_is_integer(mid) || json_integer_value(mid) <= 0)
@@ -344,8 +369,7 @@ int api_predict_parse(api_ctx *ctx, const json_t *b, api_predict_request *rq, ap
     if (operating_point_parse(b, "", &rq->in.rotor.r, &rq->target, e)) return e->status;
     rq->in.cond = rq->target.cond;
     rq->bank_deg = rq->target.is_flight ? rq->target.flight.bank_deg : 0;
-    if ((json_object_get(b, "isolate") || json_object_get(b, "reference")) && isolate_parse(b, rq, e))
-        return e->status;
+    if ((json_object_get(b, "isolate") || json_object_get(b, "reference")) && isolate_parse(b, rq, e)) return e->status;
     if (json_object_get(b, "params"))
         return api_invalid_set(e, API_P_VALIDATION, "params",
                                "/predict estimates params; use /timehistory to give them");

@@ -57,18 +57,18 @@ extern const char *const api_governing_names[API_GOVERNING_COUNT];
  * hemispheres (api/conventional.c). */
 #define API_CONVENTIONAL_MAX 64
 typedef struct {
-    int n;                                 /* 2..API_CONVENTIONAL_MAX */
-    long long id[API_CONVENTIONAL_MAX];    /* 0 where the entry is no integer (refused when read) */
-    int parameter;                         /* API_GOVERNING_*, lambda by default */
-    int metric;                            /* API_METRIC_OASPL (default) or API_METRIC_DBA */
+    int n;                              /* 2..API_CONVENTIONAL_MAX */
+    long long id[API_CONVENTIONAL_MAX]; /* 0 where the entry is no integer (refused when read) */
+    int parameter;                      /* API_GOVERNING_*, lambda by default */
+    int metric;                         /* API_METRIC_OASPL (default) or API_METRIC_DBA */
     engine_condition cond;
-    compute_grid_spec grid;                /* radius 30.48 m by default */
+    compute_grid_spec grid; /* radius 30.48 m by default */
 } api_conventional_request;
 
 typedef struct {
-    int conventional;          /* method "conventional" */
+    int conventional; /* method "conventional" */
     api_conventional_request conv;
-    compute_inputs in;         /* method "physics" (default) */
+    compute_inputs in; /* method "physics" (default) */
     compute_grid_output out;
 } api_hemisphere_request;
 
@@ -82,7 +82,7 @@ void api_hemisphere_request_free(api_hemisphere_request *rq);
 /* A dimensional flight and the condition it trims to. */
 typedef struct {
     double airspeed_m_s, flight_path_deg, mass_kg, rotor_rpm, altitude_m, isa_offset_k, accel_m_s2, bank_deg;
-    int indicated;             /* the airspeed was given as indicated_airspeed_m_s */
+    int indicated; /* the airspeed was given as indicated_airspeed_m_s */
     double indicated_m_s;
     atmosphere_state atm;
     trim_result trim;
@@ -92,23 +92,23 @@ typedef struct {
 typedef struct {
     engine_condition cond;
     int is_flight;
-    api_flight flight;         /* is_flight */
+    api_flight flight; /* is_flight */
 } api_operating_point;
 
 typedef struct {
     long long model_id;
-    int estimator;             /* estimate_method, or -1: auto (chosen by the number of distinct points) */
-    int extrap;                /* estimate_extrap */
-    api_operating_point target;   /* condition | flight */
-    int isolate;               /* API_GOVERNING_*, or -1 */
-    api_operating_point reference;/* with isolate */
-    double bank_deg;           /* of the flight whose condition is used; 0 for a condition */
-    compute_inputs in;         /* the model's rotor and effects, the condition used (the target's, or the
+    int estimator;                 /* estimate_method, or -1: auto (chosen by the number of distinct points) */
+    int extrap;                    /* estimate_extrap */
+    api_operating_point target;    /* condition | flight */
+    int isolate;                   /* API_GOVERNING_*, or -1 */
+    api_operating_point reference; /* with isolate */
+    double bank_deg;               /* of the flight whose condition is used; 0 for a condition */
+    compute_inputs in;             /* the model's rotor and effects, the condition used (the target's, or the
                                   reference's with the isolated parameter), samples, options, effects;
                                   params: the estimation's (api/predict.c) */
     int has_observers;
-    api_observers obs;         /* has_observers */
-    compute_grid_output out;   /* otherwise */
+    api_observers obs;       /* has_observers */
+    compute_grid_output out; /* otherwise */
 } api_predict_request;
 
 int api_predict_parse(api_ctx *ctx, const json_t *body, api_predict_request *rq, api_invalid *e);

@@ -17,32 +17,33 @@ static int metrics_handler(api_ctx *ctx, const api_request *req, api_response *r
 
 const api_route api_routes[] = {
     /* method  pattern                    handler               flags                     body      summary */
-    {"GET",    "/health",                 api_health,           0,                        0,        "liveness, version, database, workers, queue"},
-    {"GET",    "/ready",                  api_ready,            0,                        0,        "readiness: database open and migrated"},
-    {"GET",    "/metrics",                metrics_handler,      0,                        0,        "Prometheus metrics"},
-    {"GET",    "/openapi.json",           api_openapi,          0,                        0,        "this service's OpenAPI 3.1 document"},
-    {"GET",    "/effects",                api_effects,          0,                        0,        "catalogue of physical effects"},
-    {"POST",   "/timehistory",            api_timehistory,      API_JSON_BODY,            4 * MiB,  "pressure time histories at observers"},
-    {"POST",   "/hemisphere",             api_hemisphere,       API_JSON_BODY,            1 * MiB,  "a metric over the source hemisphere"},
-    {"POST",   "/predict",                api_predict,          API_JSON_BODY,            1 * MiB,  "estimate parameters and predict at a condition"},
-    {"GET",    "/datasets",               api_datasets_list,    0,                        0,        "list measurement datasets"},
-    {"POST",   "/datasets",               api_datasets_create,  API_WRITES | API_JSON_BODY, 48 * MiB, "store a measurement dataset"},
-    {"GET",    "/datasets/{id}",          api_datasets_get,     0,                        0,        "one dataset"},
-    {"POST",   "/identify",               api_identify,         API_WRITES | API_JSON_BODY, 64 * KiB, "start an identification job"},
-    {"POST",   "/process",                api_process,          API_WRITES | API_JSON_BODY, 64 * MiB, "start a flight-test processing job"},
-    {"GET",    "/jobs",                   api_jobs_list,        0,                        0,        "list jobs"},
-    {"GET",    "/jobs/{id}",              api_jobs_get,         0,                        0,        "one job"},
-    {"DELETE", "/jobs/{id}",              api_jobs_cancel,      API_WRITES,               0,        "cancel a job"},
-    {"GET",    "/jobs/{id}/events",       api_jobs_events,      API_STREAM,               0,        "job progress as Server-Sent Events"},
-    {"GET",    "/models",                 api_models_list,      0,                        0,        "list models"},
-    {"POST",   "/models/combine",         api_models_combine,   API_WRITES | API_JSON_BODY, 64 * KiB, "combined wind-tunnel and flight-test model (bias factors)"},
-    {"GET",    "/models/{id}",            api_models_get,       0,                        0,        "one model"},
-    {"GET",    "/models/{id}/compare",    api_models_compare,   0,                        0,        "model against a dataset"},
-    {"GET",    "/models/{id}/diagnose",   api_models_diagnose,  0,                        0,        "rank missing physical effects"},
-    {"GET",    "/models/{id}/history",    api_models_history,   0,                        0,        "the model's lineage"},
-    {"GET",    "/hemispheres",            api_hemispheres_list, 0,                        0,        "list measured hemispheres"},
-    {"POST",   "/hemispheres",            api_hemispheres_import, API_WRITES,             32 * MiB, "import a measured hemisphere"},
-    {"GET",    "/hemispheres/{id}",       api_hemispheres_get,  0,                        0,        "one measured hemisphere"},
+    {"GET", "/health", api_health, 0, 0, "liveness, version, database, workers, queue"},
+    {"GET", "/ready", api_ready, 0, 0, "readiness: database open and migrated"},
+    {"GET", "/metrics", metrics_handler, 0, 0, "Prometheus metrics"},
+    {"GET", "/openapi.json", api_openapi, 0, 0, "this service's OpenAPI 3.1 document"},
+    {"GET", "/effects", api_effects, 0, 0, "catalogue of physical effects"},
+    {"POST", "/timehistory", api_timehistory, API_JSON_BODY, 4 * MiB, "pressure time histories at observers"},
+    {"POST", "/hemisphere", api_hemisphere, API_JSON_BODY, 1 * MiB, "a metric over the source hemisphere"},
+    {"POST", "/predict", api_predict, API_JSON_BODY, 1 * MiB, "estimate parameters and predict at a condition"},
+    {"GET", "/datasets", api_datasets_list, 0, 0, "list measurement datasets"},
+    {"POST", "/datasets", api_datasets_create, API_WRITES | API_JSON_BODY, 48 * MiB, "store a measurement dataset"},
+    {"GET", "/datasets/{id}", api_datasets_get, 0, 0, "one dataset"},
+    {"POST", "/identify", api_identify, API_WRITES | API_JSON_BODY, 64 * KiB, "start an identification job"},
+    {"POST", "/process", api_process, API_WRITES | API_JSON_BODY, 64 * MiB, "start a flight-test processing job"},
+    {"GET", "/jobs", api_jobs_list, 0, 0, "list jobs"},
+    {"GET", "/jobs/{id}", api_jobs_get, 0, 0, "one job"},
+    {"DELETE", "/jobs/{id}", api_jobs_cancel, API_WRITES, 0, "cancel a job"},
+    {"GET", "/jobs/{id}/events", api_jobs_events, API_STREAM, 0, "job progress as Server-Sent Events"},
+    {"GET", "/models", api_models_list, 0, 0, "list models"},
+    {"POST", "/models/combine", api_models_combine, API_WRITES | API_JSON_BODY, 64 * KiB,
+     "combined wind-tunnel and flight-test model (bias factors)"},
+    {"GET", "/models/{id}", api_models_get, 0, 0, "one model"},
+    {"GET", "/models/{id}/compare", api_models_compare, 0, 0, "model against a dataset"},
+    {"GET", "/models/{id}/diagnose", api_models_diagnose, 0, 0, "rank missing physical effects"},
+    {"GET", "/models/{id}/history", api_models_history, 0, 0, "the model's lineage"},
+    {"GET", "/hemispheres", api_hemispheres_list, 0, 0, "list measured hemispheres"},
+    {"POST", "/hemispheres", api_hemispheres_import, API_WRITES, 32 * MiB, "import a measured hemisphere"},
+    {"GET", "/hemispheres/{id}", api_hemispheres_get, 0, 0, "one measured hemisphere"},
 };
 const int api_nroutes = (int)(sizeof api_routes / sizeof api_routes[0]);
 
@@ -67,8 +68,8 @@ static int pattern_match(const char *pat, const char *path, char *id, size_t idn
     return *pat == 0 && *path == 0;
 }
 
-const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn,
-                                 int *path_known, char *allow, size_t allown)
+const api_route *api_route_match(const char *method, const char *path, char *id, size_t idn, int *path_known,
+                                 char *allow, size_t allown)
 {
     *path_known = 0;
     if (allow && allown) allow[0] = 0;
@@ -89,23 +90,19 @@ const api_route *api_route_match(const char *method, const char *path, char *id,
     return hit;
 }
 
-int api_route_index(const api_route *r)
-{
-    return r ? (int)(r - api_routes) : -1;
-}
+int api_route_index(const api_route *r) { return r ? (int)(r - api_routes) : -1; }
 
 int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
 {
     api_init();
     char id[128] = "", allow[64];
     int known;
-    const api_route *r = api_route_match(req0->method, req0->path, id, sizeof id, &known, allow,
-                                         sizeof allow);
+    const api_route *r = api_route_match(req0->method, req0->path, id, sizeof id, &known, allow, sizeof allow);
     if (!r) {
         if (known) {
             snprintf(res->allow, sizeof res->allow, "%s", allow);
-            return api_problem(res, API_P_METHOD, NULL, "%s is not allowed on %s (allowed: %s)",
-                               req0->method, req0->path, allow);
+            return api_problem(res, API_P_METHOD, NULL, "%s is not allowed on %s (allowed: %s)", req0->method,
+                               req0->path, allow);
         }
         return api_problem(res, API_P_NOT_FOUND, NULL, "no resource at %s", req0->path);
     }
@@ -136,8 +133,8 @@ int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
      * document is silently shorter): never answer it. Nor a success without
      * its document. */
     int oom = api_json_oom_take();
-    if (res->status < 400 && (oom || (res->status >= 200 && res->status != 204 && !res->json && !res->text &&
-                                      !res->stream_job_events))) {
+    if (res->status < 400 &&
+        (oom || (res->status >= 200 && res->status != 204 && !res->json && !res->text && !res->stream_job_events))) {
         api_response_clear(res);
         rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory while building the response");
     }

@@ -39,17 +39,17 @@ static const double descent_deg[4] = {-3.0, -6.0, -7.5, -9.0};
 static const char *const wake_names[10] = {"A", "B", "C", "D", "rr", "r0", "Cv", "gamma0", "gamma1c", "gamma1s"};
 
 /* Table 5.5: Bell 206B3, columns -3, -6, -7.5, -9 degrees. */
-static const double bell_params[10][4] = {
-    {0.873, 0.860, 0.835, 0.811},     {-1.153, -1.237, -1.255, -1.128}, {1.012, 1.021, 1.009, 1.017},
-    {0.748, 0.715, 0.728, 0.679},     {0.986, 0.967, 0.942, 0.957},     {2.64e-4, 1.98e-4, 1.32e-4, 1.30e-4},
-    {8.38e-5, 6.98e-5, 6.34e-5, 7.11e-5}, {1.001, 1.018, 1.003, 1.019}, {-0.050, -0.018, -0.006, -0.031},
-    {0.519, 0.408, 0.001, 0.000}};
+static const double bell_params[10][4] = {{0.873, 0.860, 0.835, 0.811},         {-1.153, -1.237, -1.255, -1.128},
+                                          {1.012, 1.021, 1.009, 1.017},         {0.748, 0.715, 0.728, 0.679},
+                                          {0.986, 0.967, 0.942, 0.957},         {2.64e-4, 1.98e-4, 1.32e-4, 1.30e-4},
+                                          {8.38e-5, 6.98e-5, 6.34e-5, 7.11e-5}, {1.001, 1.018, 1.003, 1.019},
+                                          {-0.050, -0.018, -0.006, -0.031},     {0.519, 0.408, 0.001, 0.000}};
 /* Table 5.6: OLS ANN model at the same conditions. */
-static const double ols_params[10][4] = {
-    {0.847, 0.842, 0.838, 0.835},     {-1.213, -1.244, -1.250, -1.255}, {1.020, 1.010, 1.000, 1.009},
-    {0.849, 0.835, 0.838, 0.728},     {0.971, 0.956, 0.947, 0.942},     {8.00e-3, 6.63e-3, 5.50e-3, 4.59e-3},
-    {6.34e-5, 6.13e-5, 6.30e-5, 6.34e-5}, {1.020, 1.004, 1.003, 1.003}, {-0.030, -0.011, -0.005, -0.006},
-    {0.522, 0.341, 0.016, 0.001}};
+static const double ols_params[10][4] = {{0.847, 0.842, 0.838, 0.835},         {-1.213, -1.244, -1.250, -1.255},
+                                         {1.020, 1.010, 1.000, 1.009},         {0.849, 0.835, 0.838, 0.728},
+                                         {0.971, 0.956, 0.947, 0.942},         {8.00e-3, 6.63e-3, 5.50e-3, 4.59e-3},
+                                         {6.34e-5, 6.13e-5, 6.30e-5, 6.34e-5}, {1.020, 1.004, 1.003, 1.003},
+                                         {-0.030, -0.011, -0.005, -0.006},     {0.522, 0.341, 0.016, 0.001}};
 
 typedef struct {
     const char *model_name, *rotor_name;
@@ -59,8 +59,8 @@ typedef struct {
 } demo;
 
 static const demo demos[] = {
-    {"Bell 206B3 flight test (seed Table 5.5)", "Bell 206B3 main rotor", 16.7 * FT, 1.10 * FT, 0.113, 3.16,
-     bell_params, "seed Tables 5.3-5.5"},
+    {"Bell 206B3 flight test (seed Table 5.5)", "Bell 206B3 main rotor", 16.7 * FT, 1.10 * FT, 0.113, 3.16, bell_params,
+     "seed Tables 5.3-5.5"},
     {"OLS 1/7 scale ANN (seed Table 5.6)", "OLS 1/7 scale", 3.14 * FT, 0.341 * FT, 0.0971, 0.0, ols_params,
      "seed Tables 5.1, 5.6"},
 };
@@ -78,9 +78,9 @@ static int descent_condition(const demo *d, double gamma_deg, double *lambda, do
 
 static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
 {
-    json_t *rotor = json_pack("{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "name", d->rotor_name, "blades", 2,
-                              "radius_m", d->radius_m, "chord_m", d->chord_m, "thickness_ratio", d->tc,
-                              "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", d->fe_m2, "cd0", 0.0);
+    json_t *rotor = json_pack("{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "name", d->rotor_name, "blades", 2, "radius_m",
+                              d->radius_m, "chord_m", d->chord_m, "thickness_ratio", d->tc, "twist_deg", -10.0,
+                              "root_cutout", 0.2, "flat_plate_area_m2", d->fe_m2, "cd0", 0.0);
     char *rotor_s = json_dumps(rotor, JSON_COMPACT | JSON_REAL_PRECISION(10));
     json_decref(rotor);
     int64_t rid = db_rotor_put(c, d->rotor_name, rotor_s, err, n);
@@ -106,7 +106,10 @@ static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
     memset(pts, 0, sizeof pts);
     for (int k = 0; k < 4 && !rc; k++) {
         double lambda, alpha;
-        if (descent_condition(d, descent_deg[k], &lambda, &alpha, err, n)) { rc = -1; break; }
+        if (descent_condition(d, descent_deg[k], &lambda, &alpha, err, n)) {
+            rc = -1;
+            break;
+        }
         double *p = malloc(sizeof(double) * (size_t)np);
         if (!p) {
             snprintf(err, n, "out of memory");
@@ -123,9 +126,16 @@ static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
         snprintf(labels[k], sizeof labels[k], "%.1f deg descent", descent_deg[k]);
         json_t *fit = json_pack("{s:s,s:f,s:f}", "source", d->source, "flight_path_deg", descent_deg[k],
                                 "alpha_tpp_deg", alpha * 180 / M_PI);
-        pts[k] = (db_point_row){0, 0, 0.15, 0.626, 0.0033, lambda, labels[k],
+        pts[k] = (db_point_row){0,
+                                0,
+                                0.15,
+                                0.626,
+                                0.0033,
+                                lambda,
+                                labels[k],
                                 json_dumps(pj, JSON_COMPACT | JSON_REAL_PRECISION(10)),
-                                json_dumps(fit, JSON_COMPACT | JSON_REAL_PRECISION(10)), 0};
+                                json_dumps(fit, JSON_COMPACT | JSON_REAL_PRECISION(10)),
+                                0};
         json_decref(pj);
         json_decref(fit);
         if (!pts[k].params_json || !pts[k].fit_json) {
@@ -143,7 +153,8 @@ static int seed_one(db_conn *c, const demo *d, char *err, size_t n)
         m.name = (char *)d->model_name;
         m.mode = (char *)"per_condition";
         m.effects_json = effects_s;
-        m.report_json = (char *)"{\"seeded\":true,\"note\":\"dependent parameters as published in the seed; loading harmonics at the registry defaults\"}";
+        m.report_json = (char *)"{\"seeded\":true,\"note\":\"dependent parameters as published in the seed; loading "
+                                "harmonics at the registry defaults\"}";
         rc = db_model_put_points(c, &m, pts, 4, err, n) > 0 ? 0 : -1;
     }
     for (int k = 0; k < 4; k++) {

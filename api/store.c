@@ -40,11 +40,10 @@ static int list_response(api_response *res, const char *key, json_t *list, int l
 
 static int dataset_row_cb(const db_dataset_row *r, void *ud)
 {
-    json_array_append_new(ud, json_pack("{s:I,s:s,s:s?,s:I,s:i,s:i,s:s?}", "id", (json_int_t)r->id,
-                                        "name", r->name ? r->name : "", "source", r->source,
-                                        "rotor_id", (json_int_t)r->rotor_id, "conditions",
-                                        r->nconditions, "observers", r->nobservers, "created_at",
-                                        r->created_at));
+    json_array_append_new(ud, json_pack("{s:I,s:s,s:s?,s:I,s:i,s:i,s:s?}", "id", (json_int_t)r->id, "name",
+                                        r->name ? r->name : "", "source", r->source, "rotor_id",
+                                        (json_int_t)r->rotor_id, "conditions", r->nconditions, "observers",
+                                        r->nobservers, "created_at", r->created_at));
     return 0;
 }
 
@@ -65,8 +64,7 @@ int api_datasets_get(api_ctx *ctx, const api_request *req, api_response *res)
     db_conn *c = id_and_conn(ctx, req, res, "dataset", &id);
     if (!c) return res->status;
     char *doc = NULL;
-    if (db_dataset_get(c, id, &doc) != DB_OK)
-        return api_problem(res, API_P_NOT_FOUND, "id", "no dataset %lld", id);
+    if (db_dataset_get(c, id, &doc) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no dataset %lld", id);
     json_t *j = parse_text(doc);
     free(doc);
     if (json_is_object(j)) json_object_set_new(j, "id", json_integer(id));
@@ -79,10 +77,10 @@ int api_datasets_get(api_ctx *ctx, const api_request *req, api_response *res)
 
 static json_t *point_json(const db_point_row *p)
 {
-    json_t *cond = json_pack("{s:f,s:f,s:f,s:f}", "mu", p->mu, "mach_hover", p->mach_hover, "ct",
-                             p->ct, "lambda", p->lambda);
-    json_t *j = json_pack("{s:I,s:s?,s:o,s:o}", "id", (json_int_t)p->id, "label", p->label,
-                          "condition", cond, "params", parse_text(p->params_json));
+    json_t *cond =
+        json_pack("{s:f,s:f,s:f,s:f}", "mu", p->mu, "mach_hover", p->mach_hover, "ct", p->ct, "lambda", p->lambda);
+    json_t *j = json_pack("{s:I,s:s?,s:o,s:o}", "id", (json_int_t)p->id, "label", p->label, "condition", cond, "params",
+                          parse_text(p->params_json));
     if (p->fit_json) json_object_set_new(j, "fit", parse_text(p->fit_json));
     return j;
 }
@@ -95,17 +93,15 @@ static int point_cb(const db_point_row *p, void *ud)
 
 static json_t *model_json(db_conn *c, const db_model_row *m, int with_points)
 {
-    json_t *j = json_pack("{s:I,s:s?,s:s?,s:o,s:s?}", "id", (json_int_t)m->id, "name", m->name,
-                          "mode", m->mode, "effects", parse_text(m->effects_json), "created_at",
-                          m->created_at);
+    json_t *j = json_pack("{s:I,s:s?,s:s?,s:o,s:s?}", "id", (json_int_t)m->id, "name", m->name, "mode", m->mode,
+                          "effects", parse_text(m->effects_json), "created_at", m->created_at);
     json_object_set_new(j, "rotor_id", json_integer(m->rotor_id));
     json_object_set_new(j, "parent_model_id", m->parent_id ? json_integer(m->parent_id) : json_null());
     json_object_set_new(j, "dataset_id", m->dataset_id ? json_integer(m->dataset_id) : json_null());
     if (m->report_json) json_object_set_new(j, "report", parse_text(m->report_json));
     if (with_points) {
         char *name = NULL, *rotor = NULL;
-        if (db_rotor_get(c, m->rotor_id, &name, &rotor) == DB_OK)
-            json_object_set_new(j, "rotor", parse_text(rotor));
+        if (db_rotor_get(c, m->rotor_id, &name, &rotor) == DB_OK) json_object_set_new(j, "rotor", parse_text(rotor));
         free(name);
         free(rotor);
         json_t *pts = json_array();
@@ -115,7 +111,11 @@ static json_t *model_json(db_conn *c, const db_model_row *m, int with_points)
     return j;
 }
 
-typedef struct { db_conn *c; json_t *list; int with_points; } model_list_ud;
+typedef struct {
+    db_conn *c;
+    json_t *list;
+    int with_points;
+} model_list_ud;
 
 static int model_cb(const db_model_row *m, void *ud)
 {
@@ -141,8 +141,7 @@ int api_models_get(api_ctx *ctx, const api_request *req, api_response *res)
     db_conn *c = id_and_conn(ctx, req, res, "model", &id);
     if (!c) return res->status;
     db_model_row m = {0};
-    if (db_model_get(c, id, &m) != DB_OK)
-        return api_problem(res, API_P_NOT_FOUND, "id", "no model %lld", id);
+    if (db_model_get(c, id, &m) != DB_OK) return api_problem(res, API_P_NOT_FOUND, "id", "no model %lld", id);
     res->json = model_json(c, &m, 1);
     db_model_clear(&m);
     res->status = 200;
@@ -163,10 +162,12 @@ static int history_cb(const db_model_row *m, void *ud)
     json_t *per = json_array();
     size_t i;
     json_t *p;
-    json_array_foreach(pts, i, p) {
+    json_array_foreach(pts, i, p)
+    {
         json_t *fit = json_object_get(p, "fit");
-        json_t *e = json_pack("{s:O,s:O}", "label", json_object_get(p, "label") ? json_object_get(p, "label") : json_null(),
-                              "condition", json_object_get(p, "condition"));
+        json_t *e =
+            json_pack("{s:O,s:O}", "label", json_object_get(p, "label") ? json_object_get(p, "label") : json_null(),
+                      "condition", json_object_get(p, "condition"));
         if (json_object_get(fit, "error")) json_object_set(e, "error", json_object_get(fit, "error"));
         if (json_object_get(fit, "observers")) json_object_set(e, "observers", json_object_get(fit, "observers"));
         json_array_append_new(per, e);
@@ -196,11 +197,10 @@ int api_models_history(api_ctx *ctx, const api_request *req, api_response *res)
 
 json_t *api_job_json(const db_job_row *j)
 {
-    json_t *o = json_pack("{s:I,s:s?,s:s?,s:f,s:I,s:I,s:s?,s:s?,s:s?}", "id", (json_int_t)j->id,
-                          "kind", j->kind, "state", j->state, "progress", j->progress, "iteration",
-                          (json_int_t)j->iteration, "evaluations", (json_int_t)j->evaluations,
-                          "created_at", j->created_at, "started_at", j->started_at, "finished_at",
-                          j->finished_at);
+    json_t *o = json_pack("{s:I,s:s?,s:s?,s:f,s:I,s:I,s:s?,s:s?,s:s?}", "id", (json_int_t)j->id, "kind", j->kind,
+                          "state", j->state, "progress", j->progress, "iteration", (json_int_t)j->iteration,
+                          "evaluations", (json_int_t)j->evaluations, "created_at", j->created_at, "started_at",
+                          j->started_at, "finished_at", j->finished_at);
     if (j->iteration > 0 || j->best_error > 0) json_object_set_new(o, "best_error", json_real(j->best_error));
     if (j->model_id) json_object_set_new(o, "model_id", json_integer(j->model_id));
     if (j->dataset_id) json_object_set_new(o, "dataset_id", json_integer(j->dataset_id));
@@ -258,8 +258,7 @@ int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     int rc = db_job_cancel(c, id);
     if (rc == DB_ENOTFOUND) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
-    if (rc == DB_ECONFLICT)
-        return api_problem(res, API_P_CONFLICT, "id", "job %lld has already finished", id);
+    if (rc == DB_ECONFLICT) return api_problem(res, API_P_CONFLICT, "id", "job %lld has already finished", id);
     if (rc != DB_OK) return api_problem(res, API_P_INTERNAL, NULL, "cannot cancel job %lld", id);
     return api_jobs_get(ctx, req, res) == 200 ? (res->status = 202) : res->status;
 }

@@ -11,8 +11,8 @@
 
 int api_not_implemented(api_response *res, const char *what, int issue)
 {
-    return api_problem(res, API_P_NOT_IMPLEMENTED, NULL,
-                       "%s is not implemented yet (tracked in issue %d)", what, issue);
+    return api_problem(res, API_P_NOT_IMPLEMENTED, NULL, "%s is not implemented yet (tracked in issue %d)", what,
+                       issue);
 }
 
 long long api_parse_id(const char *s)
@@ -30,7 +30,10 @@ db_conn *api_conn_v(api_ctx *ctx, api_invalid *e)
     db_conn *c = ctx->store && ctx->db_ready ? db_conn_get(ctx->store, err, sizeof err) : NULL;
     if (!c)
         api_invalid_set(e, API_P_UNAVAILABLE, NULL, "the database is not available%s%s",
-                        err[0] || ctx->db_error ? ": " : "", err[0] ? err : ctx->db_error ? ctx->db_error : "");
+                        err[0] || ctx->db_error ? ": " : "",
+                        err[0]          ? err
+                        : ctx->db_error ? ctx->db_error
+                                        : "");
     return c;
 }
 
@@ -93,9 +96,8 @@ int api_health(api_ctx *ctx, const api_request *req, api_response *res)
     json_t *db = db_status(ctx, &ok);
     int qlen = ctx->queue_length ? ctx->queue_length(ctx->host) : 0;
     res->status = 200; /* liveness: the process answers, whatever the database says */
-    res->json = json_pack("{s:s,s:s,s:o,s:i,s:i,s:b}", "status", ok ? "ok" : "degraded", "version",
-                          FRAME_VERSION, "database", db, "workers", ctx->workers, "queue_length",
-                          qlen, "ready", ok);
+    res->json = json_pack("{s:s,s:s,s:o,s:i,s:i,s:b}", "status", ok ? "ok" : "degraded", "version", FRAME_VERSION,
+                          "database", db, "workers", ctx->workers, "queue_length", qlen, "ready", ok);
     return res->status;
 }
 
@@ -129,19 +131,17 @@ static json_t *effect_json(int i)
     for (int k = 0; k < effects_param_count(); k++) {
         if (effects_param_owner(k) != i) continue;
         const effects_param *p = effects_param_get(k);
-        json_array_append_new(params, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name,
-                                                "unit", p->unit, "default", p->def, "min", p->lo,
-                                                "max", p->hi, "description", p->description,
-                                                "linear", p->linear));
+        json_array_append_new(params, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit,
+                                                "default", p->def, "min", p->lo, "max", p->hi, "description",
+                                                p->description, "linear", p->linear));
     }
     json_t *comps = json_array();
     char buf[256];
     snprintf(buf, sizeof buf, "%s", e->components ? e->components : "");
     for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save))
         json_array_append_new(comps, json_string(t));
-    return json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description,
-                     "signature", e->signature, "components", comps, "default_on", e->default_on,
-                     "params", params);
+    return json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description, "signature",
+                     e->signature, "components", comps, "default_on", e->default_on, "params", params);
 }
 
 int api_effects(api_ctx *ctx, const api_request *req, api_response *res)
@@ -154,10 +154,9 @@ int api_effects(api_ctx *ctx, const api_request *req, api_response *res)
     for (int k = 0; k < effects_param_count(); k++) {
         if (effects_param_owner(k) != -1) continue;
         const effects_param *p = effects_param_get(k);
-        json_array_append_new(core, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name,
-                                              "unit", p->unit, "default", p->def, "min", p->lo,
-                                              "max", p->hi, "description", p->description,
-                                              "linear", p->linear));
+        json_array_append_new(core, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit,
+                                              "default", p->def, "min", p->lo, "max", p->hi, "description",
+                                              p->description, "linear", p->linear));
     }
     res->status = 200;
     res->json = json_pack("{s:o,s:o}", "effects", list, "core_params", core);

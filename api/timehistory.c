@@ -9,8 +9,10 @@ int api_timehistory(api_ctx *ctx, const api_request *req, api_response *res)
 {
     api_timehistory_request rq;
     api_invalid e;
-    if (api_timehistory_parse(ctx, req->body, &rq, &e)) api_invalid_problem(res, &e);
-    else compute_observers_respond(&rq.in, &rq.obs, res);
+    if (api_timehistory_parse(ctx, req->body, &rq, &e))
+        api_invalid_problem(res, &e);
+    else
+        compute_observers_respond(&rq.in, &rq.obs, res);
     api_timehistory_request_free(&rq);
     return res->status;
 }

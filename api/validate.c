@@ -39,15 +39,18 @@ const char *api_path(char *out, size_t n, const char *fmt, ...)
 
 static void join(char *out, size_t n, const char *path, const char *key)
 {
-    if (path && *path) api_path(out, n, "%s.%s", path, key);
-    else api_path(out, n, "%s", key);
+    if (path && *path)
+        api_path(out, n, "%s.%s", path, key);
+    else
+        api_path(out, n, "%s", key);
 }
 
 int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e)
 {
     const char *key;
     json_t *v;
-    json_object_foreach((json_t *)obj, key, v) {
+    json_object_foreach((json_t *)obj, key, v)
+    {
         int ok = 0;
         for (int i = 0; known[i]; i++)
             if (strcmp(known[i], key) == 0) ok = 1;
@@ -60,8 +63,8 @@ int api_only_keys_v(const json_t *obj, const char *path, const char *const *know
     return 0;
 }
 
-int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def,
-               double lo, double hi, double *out, api_invalid *e)
+int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def, double lo, double hi,
+                 double *out, api_invalid *e)
 {
     char f[160];
     join(f, sizeof f, path, key);
@@ -74,14 +77,13 @@ int api_number_v(const json_t *obj, const char *key, const char *path, int requi
     if (!json_is_number(v)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a number", f);
     double x = json_number_value(v);
     if (!isfinite(x)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be finite", f);
-    if (x < lo || x > hi)
-        return api_invalid_set(e, API_P_VALIDATION, f, "%s = %g is outside [%g, %g]", f, x, lo, hi);
+    if (x < lo || x > hi) return api_invalid_set(e, API_P_VALIDATION, f, "%s = %g is outside [%g, %g]", f, x, lo, hi);
     *out = x;
     return 0;
 }
 
-int api_integer_v(const json_t *obj, const char *key, const char *path, int required, long def,
-                long lo, long hi, long *out, api_invalid *e)
+int api_integer_v(const json_t *obj, const char *key, const char *path, int required, long def, long lo, long hi,
+                  long *out, api_invalid *e)
 {
     char f[160];
     join(f, sizeof f, path, key);
@@ -107,23 +109,20 @@ static int need_object(const json_t *j, const char *path, api_invalid *e)
 }
 
 /* A numeric array of exactly n (or, with n < 0, 1..max) finite entries. */
-static int number_array(const json_t *obj, const char *key, const char *path, int n, int max,
-                        double *out, int *count, api_invalid *e)
+static int number_array(const json_t *obj, const char *key, const char *path, int n, int max, double *out, int *count,
+                        api_invalid *e)
 {
     char f[160];
     join(f, sizeof f, path, key);
     json_t *a = json_object_get(obj, key);
     if (!json_is_array(a)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of numbers", f);
     int len = (int)json_array_size(a);
-    if (n >= 0 && len != n)
-        return api_invalid_set(e, API_P_VALIDATION, f, "%s has %d entries, expected %d", f, len, n);
-    if (len < 1 || len > max)
-        return api_invalid_set(e, API_P_VALIDATION, f, "%s must have 1..%d entries", f, max);
+    if (n >= 0 && len != n) return api_invalid_set(e, API_P_VALIDATION, f, "%s has %d entries, expected %d", f, len, n);
+    if (len < 1 || len > max) return api_invalid_set(e, API_P_VALIDATION, f, "%s must have 1..%d entries", f, max);
     for (int i = 0; i < len; i++) {
         json_t *v = json_array_get(a, (size_t)i);
         double x = json_is_number(v) ? json_number_value(v) : NAN;
-        if (!isfinite(x))
-            return api_invalid_set(e, API_P_VALIDATION, f, "%s[%d] must be a finite number", f, i);
+        if (!isfinite(x)) return api_invalid_set(e, API_P_VALIDATION, f, "%s[%d] must be a finite number", f, i);
         if (out) out[i] = x;
     }
     if (count) *count = len;
@@ -132,8 +131,9 @@ static int number_array(const json_t *obj, const char *key, const char *path, in
 
 static int tail_parse(const json_t *j, const char *path, engine_tail_rotor *t, api_invalid *e)
 {
-    static const char *const known[] = {"blades", "radius_m", "chord_m", "thickness_ratio",
-                                        "root_cutout", "speed_ratio", "x_m", "y_m", "z_m", "axis", NULL};
+    static const char *const known[] = {"blades",      "radius_m",    "chord_m", "thickness_ratio",
+                                        "root_cutout", "speed_ratio", "x_m",     "y_m",
+                                        "z_m",         "axis",        NULL};
     if (need_object(j, path, e) || api_only_keys_v(j, path, known, e)) return e->status;
     long b;
     if (api_integer_v(j, "blades", path, 1, 0, 1, ENGINE_MAX_BLADES, &b, e) ||
@@ -149,9 +149,11 @@ static int tail_parse(const json_t *j, const char *path, engine_tail_rotor *t, a
     t->blades = (int)b;
     const char *axis = json_string_value(json_object_get(j, "axis"));
     if (!axis) axis = "+y";
-    static const struct { const char *name; double v[3]; } axes[] = {
-        {"+x", {1, 0, 0}}, {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}},
-        {"-y", {0, -1, 0}}, {"+z", {0, 0, 1}}, {"-z", {0, 0, -1}}};
+    static const struct {
+        const char *name;
+        double v[3];
+    } axes[] = {{"+x", {1, 0, 0}},  {"-x", {-1, 0, 0}}, {"+y", {0, 1, 0}},
+                {"-y", {0, -1, 0}}, {"+z", {0, 0, 1}},  {"-z", {0, 0, -1}}};
     for (size_t i = 0; i < sizeof axes / sizeof axes[0]; i++)
         if (strcmp(axes[i].name, axis) == 0) {
             memcpy(t->axis, axes[i].v, sizeof t->axis);
@@ -165,8 +167,7 @@ static int tail_parse(const json_t *j, const char *path, engine_tail_rotor *t, a
 
 static int sections_parse(const json_t *j, const char *path, api_rotor *out, api_invalid *e)
 {
-    static const char *const known[] = {"r_m", "dr_m", "chord_m", "twist_deg", "area_m2",
-                                        "thickness_ratio", NULL};
+    static const char *const known[] = {"r_m", "dr_m", "chord_m", "twist_deg", "area_m2", "thickness_ratio", NULL};
     if (need_object(j, path, e) || api_only_keys_v(j, path, known, e)) return e->status;
     int n;
     if (number_array(j, "r_m", path, -1, ENGINE_MAX_SECTIONS, NULL, &n, e)) return e->status;
@@ -175,10 +176,8 @@ static int sections_parse(const json_t *j, const char *path, api_rotor *out, api
     double *r = out->sec, *dr = r + n, *c = dr + n, *tw = c + n, *area = tw + n, *tc = area + n;
     int has_area = json_object_get(j, "area_m2") != NULL;
     int has_tc = json_object_get(j, "thickness_ratio") != NULL;
-    if (number_array(j, "r_m", path, n, n, r, NULL, e) ||
-        number_array(j, "dr_m", path, n, n, dr, NULL, e) ||
-        number_array(j, "chord_m", path, n, n, c, NULL, e) ||
-        number_array(j, "twist_deg", path, n, n, tw, NULL, e) ||
+    if (number_array(j, "r_m", path, n, n, r, NULL, e) || number_array(j, "dr_m", path, n, n, dr, NULL, e) ||
+        number_array(j, "chord_m", path, n, n, c, NULL, e) || number_array(j, "twist_deg", path, n, n, tw, NULL, e) ||
         (has_area && number_array(j, "area_m2", path, n, n, area, NULL, e)) ||
         (has_tc && number_array(j, "thickness_ratio", path, n, n, tc, NULL, e)))
         return e->status;
@@ -191,11 +190,14 @@ static int sections_parse(const json_t *j, const char *path, api_rotor *out, api
         char f[160];
         if (r[i] <= 0 || r[i] > out->r.radius_m * 1.0001 || (i && r[i] <= r[i - 1])) {
             join(f, sizeof f, path, "r_m");
-            return api_invalid_set(e, API_P_VALIDATION, f,
-                               "%s[%d] must increase and lie in (0, radius_m]", f, i);
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s[%d] must increase and lie in (0, radius_m]", f, i);
         }
         if (dr[i] <= 0 || c[i] <= 0 || (has_area && area[i] < 0) || (has_tc && (tc[i] < 0 || tc[i] > 0.5))) {
-            join(f, sizeof f, path, dr[i] <= 0 ? "dr_m" : c[i] <= 0 ? "chord_m" : has_area && area[i] < 0 ? "area_m2" : "thickness_ratio");
+            join(f, sizeof f, path,
+                 dr[i] <= 0                ? "dr_m"
+                 : c[i] <= 0               ? "chord_m"
+                 : has_area && area[i] < 0 ? "area_m2"
+                                           : "thickness_ratio");
             return api_invalid_set(e, API_P_VALIDATION, f, "%s[%d] is out of range (must be positive)", f, i);
         }
     }
@@ -211,9 +213,9 @@ static int sections_parse(const json_t *j, const char *path, api_rotor *out, api
 
 int api_rotor_parse_v(const json_t *j, const char *path, api_rotor *out, api_invalid *e)
 {
-    static const char *const known[] = {"name", "blades", "radius_m", "chord_m", "thickness_ratio",
-                                        "twist_deg", "root_cutout", "flat_plate_area_m2", "cd0",
-                                        "sections", "tail_rotor", NULL};
+    static const char *const known[] = {"name",       "blades",      "radius_m",           "chord_m", "thickness_ratio",
+                                        "twist_deg",  "root_cutout", "flat_plate_area_m2", "cd0",     "sections",
+                                        "tail_rotor", NULL};
     memset(out, 0, sizeof *out);
     if (need_object(j, path, e) || api_only_keys_v(j, path, known, e)) return e->status;
     int has_sections = json_object_get(j, "sections") != NULL;
@@ -241,8 +243,7 @@ int api_rotor_parse_v(const json_t *j, const char *path, api_rotor *out, api_inv
         if (tail_parse(json_object_get(j, "tail_rotor"), sub, &r->tail, e)) return e->status;
     }
     char err[256];
-    if (engine_rotor_validate(r, err, sizeof err))
-        return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
+    if (engine_rotor_validate(r, err, sizeof err)) return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
     return 0;
 }
 
@@ -254,8 +255,8 @@ void api_rotor_free(api_rotor *r)
 
 int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c, api_invalid *e)
 {
-    static const char *const known[] = {"mu", "mach_hover", "ct", "lambda", "density_kg_m3",
-                                        "sound_speed_m_s", "alpha_tpp_deg", NULL};
+    static const char *const known[] = {
+        "mu", "mach_hover", "ct", "lambda", "density_kg_m3", "sound_speed_m_s", "alpha_tpp_deg", NULL};
     memset(c, 0, sizeof *c);
     if (need_object(j, path, e) || api_only_keys_v(j, path, known, e)) return e->status;
     if (api_number_v(j, "mu", path, 1, 0, 0, 0.999, &c->mu, e) ||
@@ -270,8 +271,7 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c
         c->has_alpha_tpp = 1;
     }
     char err[256];
-    if (engine_condition_validate(c, err, sizeof err))
-        return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
+    if (engine_condition_validate(c, err, sizeof err)) return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
     return 0;
 }
 
@@ -290,8 +290,7 @@ int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz
 
 static int observer_parse(const json_t *o, const char *f, api_observers *out, int i, api_invalid *e)
 {
-    static const char *const known[] = {"azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m",
-                                        "z_m", "label", NULL};
+    static const char *const known[] = {"azimuth_deg", "elevation_deg", "radius_m", "x_m", "y_m", "z_m", "label", NULL};
     if (need_object(o, f, e) || api_only_keys_v(o, f, known, e)) return e->status;
     if (observer_position(o, f, out, i, e)) return e->status;
     const char *label = json_string_value(json_object_get(o, "label"));
@@ -304,8 +303,7 @@ static int observer_position(const json_t *o, const char *f, api_observers *out,
     const double d2r = M_PI / 180.0;
     if (json_object_get(o, "x_m") || json_object_get(o, "y_m") || json_object_get(o, "z_m")) {
         double x, y, z;
-        if (api_number_v(o, "x_m", f, 1, 0, -1e5, 1e5, &x, e) ||
-            api_number_v(o, "y_m", f, 1, 0, -1e5, 1e5, &y, e) ||
+        if (api_number_v(o, "x_m", f, 1, 0, -1e5, 1e5, &x, e) || api_number_v(o, "y_m", f, 1, 0, -1e5, 1e5, &y, e) ||
             api_number_v(o, "z_m", f, 1, 0, -1e5, 1e5, &z, e))
             return e->status;
         double r = sqrt(x * x + y * y + z * z);
@@ -324,8 +322,8 @@ static int observer_position(const json_t *o, const char *f, api_observers *out,
         out->azimuth_deg[i] = az;
         out->elevation_deg[i] = el;
         out->radius_m[i] = r;
-        out->xyz[i] = (engine_observer){r * cos(el * d2r) * cos(az * d2r),
-                                        r * cos(el * d2r) * sin(az * d2r), -r * sin(el * d2r)};
+        out->xyz[i] =
+            (engine_observer){r * cos(el * d2r) * cos(az * d2r), r * cos(el * d2r) * sin(az * d2r), -r * sin(el * d2r)};
     }
     return 0;
 }
@@ -338,7 +336,7 @@ int api_observers_parse_v(const json_t *j, const char *path, api_observers *out,
     size_t n = json_array_size(j);
     if (n > ENGINE_MAX_OBSERVERS)
         return api_invalid_set(e, API_P_VALIDATION, path, "%s has %zu entries; at most %d", path, n,
-                           ENGINE_MAX_OBSERVERS);
+                               ENGINE_MAX_OBSERVERS);
     out->n = (int)n;
     out->xyz = calloc(n, sizeof *out->xyz);
     out->azimuth_deg = calloc(n * 3, sizeof(double));
@@ -369,11 +367,13 @@ int api_params_parse_v(const json_t *j, const char *path, double *params, api_in
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
     const char *key;
     json_t *v;
-    json_object_foreach((json_t *)j, key, v) {
+    json_object_foreach((json_t *)j, key, v)
+    {
         char f[160];
         join(f, sizeof f, path, key);
         int k = effects_param_index(key);
-        if (k < 0) return api_invalid_set(e, API_P_VALIDATION, f, "%s is not a parameter of any effect (see GET /effects)", f);
+        if (k < 0)
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s is not a parameter of any effect (see GET /effects)", f);
         if (!json_is_number(v) || !isfinite(json_number_value(v)))
             return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a finite number", f);
         params[k] = json_number_value(v);
@@ -387,7 +387,8 @@ int api_effects_parse_v(const json_t *j, const char *path, unsigned char *effect
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object of booleans", path);
     const char *key;
     json_t *v;
-    json_object_foreach((json_t *)j, key, v) {
+    json_object_foreach((json_t *)j, key, v)
+    {
         char f[160];
         join(f, sizeof f, path, key);
         int k = effects_find(key);
@@ -432,18 +433,17 @@ json_t *api_params_json(const double *params)
 json_t *api_effects_json(const unsigned char *effects)
 {
     json_t *o = json_object();
-    for (int k = 0; k < effects_count(); k++)
-        json_object_set_new(o, effects_get(k)->name, json_boolean(effects[k]));
+    for (int k = 0; k < effects_count(); k++) json_object_set_new(o, effects_get(k)->name, json_boolean(effects[k]));
     return o;
 }
 
 /* ---- the same answering a problem document (for the callers that have no
  * request struct yet) ---- */
 
-#define API_V_WRAP(call)                                                       \
-    do {                                                                       \
-        api_invalid e_;                                                        \
-        return (call) ? api_invalid_problem(res, &e_) : 0;                     \
+#define API_V_WRAP(call)                                   \
+    do {                                                   \
+        api_invalid e_;                                    \
+        return (call) ? api_invalid_problem(res, &e_) : 0; \
     } while (0)
 
 int api_only_keys(const json_t *obj, const char *path, const char *const *known, api_response *res)
@@ -501,9 +501,8 @@ int api_loads_parse(const json_t *j, const char *path, api_loads *out, api_respo
 
 json_t *api_condition_json(const engine_condition *c)
 {
-    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f}", "mu", c->mu, "mach_hover", c->mach_hover, "ct",
-                          c->ct, "lambda", c->lambda, "density_kg_m3", c->density_kg_m3,
-                          "sound_speed_m_s", c->sound_speed_m_s);
+    json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f}", "mu", c->mu, "mach_hover", c->mach_hover, "ct", c->ct, "lambda",
+                          c->lambda, "density_kg_m3", c->density_kg_m3, "sound_speed_m_s", c->sound_speed_m_s);
     if (j && c->has_alpha_tpp) json_object_set_new(j, "alpha_tpp_deg", json_real(c->alpha_tpp_deg));
     return j;
 }

@@ -16,7 +16,7 @@
 
 typedef struct {
     engine_rotor r;
-    double *sec;          /* storage of the section tables */
+    double *sec; /* storage of the section tables */
     char name[128];
 } api_rotor;
 
@@ -60,8 +60,8 @@ int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz
 int api_params_parse_v(const json_t *j, const char *path, double *params, api_invalid *e);
 int api_effects_parse_v(const json_t *j, const char *path, unsigned char *effects, api_invalid *e);
 int api_loads_parse_v(const json_t *j, const char *path, api_loads *out, api_invalid *e);
-int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def, double lo,
-                 double hi, double *out, api_invalid *e);
+int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def, double lo, double hi,
+                 double *out, api_invalid *e);
 int api_integer_v(const json_t *obj, const char *key, const char *path, int required, long def, long lo, long hi,
                   long *out, api_invalid *e);
 int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e);
@@ -80,10 +80,10 @@ int api_effects_parse(const json_t *j, const char *path, unsigned char *effects,
 int api_loads_parse(const json_t *j, const char *path, api_loads *out, api_response *res);
 void api_loads_free(api_loads *l);
 /* A number field: required or default, finite, in [lo, hi]. */
-int api_number(const json_t *obj, const char *key, const char *path, int required, double def,
-               double lo, double hi, double *out, api_response *res);
-int api_integer(const json_t *obj, const char *key, const char *path, int required, long def,
-                long lo, long hi, long *out, api_response *res);
+int api_number(const json_t *obj, const char *key, const char *path, int required, double def, double lo, double hi,
+               double *out, api_response *res);
+int api_integer(const json_t *obj, const char *key, const char *path, int required, long def, long lo, long hi,
+                long *out, api_response *res);
 /* Refuses members of obj not in the NULL-terminated list known. */
 int api_only_keys(const json_t *obj, const char *path, const char *const *known, api_response *res);
 

@@ -53,9 +53,15 @@ static char *read_all(FILE *f, size_t *len)
     if (!b) return NULL;
     for (;;) {
         if (n + 4096 > cap) {
-            if (cap > API_MAX_BODY) { free(b); return NULL; }
+            if (cap > API_MAX_BODY) {
+                free(b);
+                return NULL;
+            }
             char *nb = realloc(b, cap *= 2);
-            if (!nb) { free(b); return NULL; }
+            if (!nb) {
+                free(b);
+                return NULL;
+            }
             b = nb;
         }
         size_t k = fread(b + n, 1, cap - n - 1, f);
@@ -95,7 +101,8 @@ static int build_request(int argc, char **argv, cli_request *r)
             return 0;
         }
     snprintf(r->method, sizeof r->method, "GET");
-    if (!strcmp(ep, "openapi")) snprintf(r->path, sizeof r->path, "/openapi.json");
+    if (!strcmp(ep, "openapi"))
+        snprintf(r->path, sizeof r->path, "/openapi.json");
     else if (!strcmp(ep, "cancel") && a1) {
         snprintf(r->method, sizeof r->method, "DELETE");
         snprintf(r->path, sizeof r->path, "/jobs/%s", a1);
@@ -104,13 +111,16 @@ static int build_request(int argc, char **argv, cli_request *r)
     else if (!strcmp(ep, "history") && a1)
         snprintf(r->path, sizeof r->path, "/models/%s/history", a1);
     else if (!strcmp(ep, "datasets") || !strcmp(ep, "hemispheres")) {
-        if (a1) snprintf(r->path, sizeof r->path, "/%s/%s", ep, a1);
+        if (a1)
+            snprintf(r->path, sizeof r->path, "/%s/%s", ep, a1);
         else {
             snprintf(r->path, sizeof r->path, "/%s", ep);
             if (stdin_body(r) && r->len > 0) snprintf(r->method, sizeof r->method, "POST");
         }
-    } else if (a1) snprintf(r->path, sizeof r->path, "/%s/%s", ep, a1);
-    else snprintf(r->path, sizeof r->path, "/%s", ep);
+    } else if (a1)
+        snprintf(r->path, sizeof r->path, "/%s/%s", ep, a1);
+    else
+        snprintf(r->path, sizeof r->path, "/%s", ep);
     return 0;
 }
 
@@ -153,7 +163,10 @@ static int run_offline(const cli_opts *o, cli_request *r)
     return status >= 400 ? 1 : 0;
 }
 
-typedef struct { char *buf; size_t len; } membuf;
+typedef struct {
+    char *buf;
+    size_t len;
+} membuf;
 
 static size_t on_data(char *p, size_t sz, size_t n, void *ud)
 {
@@ -169,8 +182,8 @@ static size_t on_data(char *p, size_t sz, size_t n, void *ud)
 }
 
 /* One HTTP exchange; returns the status (or -1) and the body in *out. */
-static long http_call(const cli_opts *o, const char *method, const char *path, const char *body,
-                      size_t len, membuf *out)
+static long http_call(const cli_opts *o, const char *method, const char *path, const char *body, size_t len,
+                      membuf *out)
 {
     CURL *c = curl_easy_init();
     if (!c) return -1;
@@ -194,8 +207,10 @@ static long http_call(const cli_opts *o, const char *method, const char *path, c
     }
     long status = -1;
     CURLcode rc = curl_easy_perform(c);
-    if (rc == CURLE_OK) curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
-    else fprintf(stderr, "frame: %s: %s\n", url, curl_easy_strerror(rc));
+    if (rc == CURLE_OK)
+        curl_easy_getinfo(c, CURLINFO_RESPONSE_CODE, &status);
+    else
+        fprintf(stderr, "frame: %s: %s\n", url, curl_easy_strerror(rc));
     curl_slist_free_all(h);
     curl_easy_cleanup(c);
     return status;
@@ -228,8 +243,8 @@ static int run_wait(const cli_opts *o, const char *job)
         const char *state = json_string_value(json_object_get(j, "state"));
         double p = json_number_value(json_object_get(j, "progress"));
         int w = (int)(p * 40 + 0.5);
-        fprintf(stderr, "\r[%.*s%*s] %3.0f%% %-9s best %.4g", w, "########################################",
-                40 - w, "", p * 100, state ? state : "?", json_number_value(json_object_get(j, "best_error")));
+        fprintf(stderr, "\r[%.*s%*s] %3.0f%% %-9s best %.4g", w, "########################################", 40 - w, "",
+                p * 100, state ? state : "?", json_number_value(json_object_get(j, "best_error")));
         int done = state && strcmp(state, "queued") && strcmp(state, "running");
         if (done) {
             fputc('\n', stderr);
@@ -257,8 +272,10 @@ static int run_backup(int argc, char **argv, const cli_opts *o)
     char err[512];
     api_ctx ctx = {0};
     int rc = api_store_open(&ctx, src, err, sizeof err) ? -1 : api_backup(&ctx, dst, err, sizeof err);
-    if (rc) fprintf(stderr, "frame backup: %s\n", err);
-    else printf("backed up %s to %s\n", src, dst);
+    if (rc)
+        fprintf(stderr, "frame backup: %s\n", err);
+    else
+        printf("backed up %s to %s\n", src, dst);
     api_store_close(&ctx);
     return rc ? 1 : 0;
 }
@@ -269,14 +286,30 @@ int main(int argc, char **argv)
     cli_opts o = {getenv("FRAME_URL"), getenv("FRAME_DB"), getenv("FRAME_API_KEY")};
     int a = 1;
     for (; a < argc && argv[a][0] == '-' && argv[a][1] == '-'; a++) {
-        if (!strcmp(argv[a], "--help")) { usage(stdout); return 0; }
-        if (a + 1 >= argc) { usage(stderr); return 2; }
-        if (!strcmp(argv[a], "--url")) o.url = argv[++a];
-        else if (!strcmp(argv[a], "--db")) o.db = argv[++a];
-        else if (!strcmp(argv[a], "--api-key")) o.api_key = argv[++a];
-        else { fprintf(stderr, "frame: unknown option %s\n", argv[a]); usage(stderr); return 2; }
+        if (!strcmp(argv[a], "--help")) {
+            usage(stdout);
+            return 0;
+        }
+        if (a + 1 >= argc) {
+            usage(stderr);
+            return 2;
+        }
+        if (!strcmp(argv[a], "--url"))
+            o.url = argv[++a];
+        else if (!strcmp(argv[a], "--db"))
+            o.db = argv[++a];
+        else if (!strcmp(argv[a], "--api-key"))
+            o.api_key = argv[++a];
+        else {
+            fprintf(stderr, "frame: unknown option %s\n", argv[a]);
+            usage(stderr);
+            return 2;
+        }
     }
-    if (a >= argc) { usage(stderr); return 2; }
+    if (a >= argc) {
+        usage(stderr);
+        return 2;
+    }
     if (!strcmp(argv[a], "backup")) return run_backup(argc - a, argv + a, &o);
     api_init();
     curl_global_init(CURL_GLOBAL_DEFAULT);
@@ -289,7 +322,10 @@ int main(int argc, char **argv)
         rc = run_wait(&o, argv[a + 1]);
     } else {
         cli_request r = {0};
-        if (build_request(argc - a, argv + a, &r)) { usage(stderr); return 2; }
+        if (build_request(argc - a, argv + a, &r)) {
+            usage(stderr);
+            return 2;
+        }
         rc = o.url ? run_remote(&o, &r) : run_offline(&o, &r);
         free(r.body);
     }

@@ -16,8 +16,7 @@
 
 static void conn_close(db_conn *c)
 {
-    for (int i = 0; i < DB_STMT_COUNT; i++)
-        sqlite3_finalize(c->stmt[i]);
+    for (int i = 0; i < DB_STMT_COUNT; i++) sqlite3_finalize(c->stmt[i]);
     sqlite3_close_v2(c->db);
     free(c);
 }
@@ -31,14 +30,11 @@ static int conn_setup(db_conn *c, char *err, size_t n)
     sqlite3_busy_timeout(c->db, DB_BUSY_TIMEOUT_MS);
     char mode[16] = "";
     int rc = db_conn_pragma(c, "journal_mode=WAL", mode, sizeof mode);
-    if (rc < 0)
-        return db_errf(err, n, "journal_mode: %s", sqlite3_errmsg(c->db)), rc;
-    if (strcmp(mode, "wal") != 0)
-        return db_errf(err, n, "journal_mode is %s, WAL needed", mode), DB_EIO;
+    if (rc < 0) return db_errf(err, n, "journal_mode: %s", sqlite3_errmsg(c->db)), rc;
+    if (strcmp(mode, "wal") != 0) return db_errf(err, n, "journal_mode is %s, WAL needed", mode), DB_EIO;
     for (size_t i = 0; i < sizeof pragmas / sizeof *pragmas; i++) {
         rc = sqlite3_exec(c->db, pragmas[i], NULL, NULL, NULL);
-        if (rc != SQLITE_OK)
-            return db_fail(c, rc, err, n);
+        if (rc != SQLITE_OK) return db_fail(c, rc, err, n);
     }
     return DB_OK;
 }
@@ -46,8 +42,7 @@ static int conn_setup(db_conn *c, char *err, size_t n)
 static db_conn *conn_open(db_store *s, char *err, size_t n)
 {
     db_conn *c = calloc(1, sizeof *c);
-    if (!c)
-        return db_errf(err, n, "out of memory"), NULL;
+    if (!c) return db_errf(err, n, "out of memory"), NULL;
     c->store = s;
     int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
     int rc = sqlite3_open_v2(s->path, &c->db, flags, NULL);
@@ -71,21 +66,17 @@ static void conn_release(void *p)
     pthread_mutex_lock(&s->mu);
     for (pp = &s->conns; *pp && *pp != c; pp = &(*pp)->next)
         ;
-    if (*pp)
-        *pp = c->next;
+    if (*pp) *pp = c->next;
     pthread_mutex_unlock(&s->mu);
     conn_close(c);
 }
 
 db_conn *db_conn_get(db_store *s, char *err, size_t n)
 {
-    if (!s)
-        return db_errf(err, n, "no store"), NULL;
+    if (!s) return db_errf(err, n, "no store"), NULL;
     db_conn *c = pthread_getspecific(s->key);
-    if (c)
-        return c;
-    if (!(c = conn_open(s, err, n)))
-        return NULL;
+    if (c) return c;
+    if (!(c = conn_open(s, err, n))) return NULL;
     if (pthread_setspecific(s->key, c) != 0) {
         conn_close(c);
         return db_errf(err, n, "pthread_setspecific failed"), NULL;
@@ -101,8 +92,7 @@ db_conn *db_conn_get(db_store *s, char *err, size_t n)
 
 db_store *db_store_open(const char *path, char *err, size_t n)
 {
-    if (!path || !*path)
-        return db_errf(err, n, "no database path"), NULL;
+    if (!path || !*path) return db_errf(err, n, "no database path"), NULL;
     db_store *s = calloc(1, sizeof *s);
     if (!s || !(s->path = strdup(path))) {
         free(s);
@@ -124,8 +114,7 @@ db_store *db_store_open(const char *path, char *err, size_t n)
 
 void db_store_close(db_store *s)
 {
-    if (!s)
-        return;
+    if (!s) return;
     pthread_setspecific(s->key, NULL);
     pthread_key_delete(s->key); /* no destructor runs for it from here on */
     pthread_mutex_lock(&s->mu);
@@ -140,35 +129,26 @@ void db_store_close(db_store *s)
     free(s);
 }
 
-const char *db_store_path(const db_store *s)
-{
-    return s ? s->path : NULL;
-}
+const char *db_store_path(const db_store *s) { return s ? s->path : NULL; }
 
-int db_store_migrated(const db_store *s)
-{
-    return s ? s->migrated : 0;
-}
+int db_store_migrated(const db_store *s) { return s ? s->migrated : 0; }
 
 /* Pragmas cannot take bound values, so only these fixed texts are run. */
 int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n)
 {
     static const char *const allowed[] = {
-        "journal_mode", "journal_mode=WAL", "synchronous", "foreign_keys", "busy_timeout",
-        "user_version", "integrity_check", "foreign_key_check", "compile_options",
+        "journal_mode", "journal_mode=WAL", "synchronous",       "foreign_keys",    "busy_timeout",
+        "user_version", "integrity_check",  "foreign_key_check", "compile_options",
     };
     static const char *const sql[] = {
-        "PRAGMA journal_mode", "PRAGMA journal_mode=WAL", "PRAGMA synchronous", "PRAGMA foreign_keys",
-        "PRAGMA busy_timeout", "PRAGMA user_version", "PRAGMA integrity_check",
-        "PRAGMA foreign_key_check", "PRAGMA compile_options",
+        "PRAGMA journal_mode",    "PRAGMA journal_mode=WAL",  "PRAGMA synchronous",
+        "PRAGMA foreign_keys",    "PRAGMA busy_timeout",      "PRAGMA user_version",
+        "PRAGMA integrity_check", "PRAGMA foreign_key_check", "PRAGMA compile_options",
     };
     size_t i = 0, count = sizeof allowed / sizeof *allowed;
-    if (!c || !name || !out || n == 0)
-        return DB_EINVAL;
-    while (i < count && strcmp(allowed[i], name) != 0)
-        i++;
-    if (i == count)
-        return DB_EINVAL;
+    if (!c || !name || !out || n == 0) return DB_EINVAL;
+    while (i < count && strcmp(allowed[i], name) != 0) i++;
+    if (i == count) return DB_EINVAL;
     sqlite3_stmt *st = NULL;
     int rc = sqlite3_prepare_v2(c->db, sql[i], -1, &st, NULL);
     out[0] = '\0';
@@ -183,11 +163,9 @@ int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n)
 
 int db_backup(db_conn *c, const char *dest_path, char *err, size_t n)
 {
-    if (!c || !dest_path || !*dest_path)
-        return db_errf(err, n, "no backup path"), DB_EINVAL;
+    if (!c || !dest_path || !*dest_path) return db_errf(err, n, "no backup path"), DB_EINVAL;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_BACKUP, err, n);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     db_bind_text(st, 1, dest_path);
     int rc = db_step_done(c, st, err, n);
     db_stmt_done(c, DB_STMT_BACKUP, st);

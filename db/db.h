@@ -38,12 +38,12 @@
 #define DB_SCHEMA_VERSION 2
 
 /* The status list: X(name, value, message). */
-#define DB_STATUS(X)                                         \
-    X(DB_OK, 0, "ok")                                        \
-    X(DB_ENOTFOUND, -1, "not found")                         \
-    X(DB_EBUSY, -2, "database busy")                         \
-    X(DB_ECONFLICT, -3, "conflict")                          \
-    X(DB_EIO, -4, "database error")                          \
+#define DB_STATUS(X)                 \
+    X(DB_OK, 0, "ok")                \
+    X(DB_ENOTFOUND, -1, "not found") \
+    X(DB_EBUSY, -2, "database busy") \
+    X(DB_ECONFLICT, -3, "conflict")  \
+    X(DB_EIO, -4, "database error")  \
     X(DB_EINVAL, -5, "invalid argument")
 enum {
 #define DB_STATUS_ENUM(name, value, msg) name = value,
@@ -77,9 +77,8 @@ int64_t db_rotor_put(db_conn *c, const char *name, const char *rotor_json, char 
 int db_rotor_get(db_conn *c, int64_t id, char **name, char **rotor_json);
 
 /* ---- datasets ---- */
-int64_t db_dataset_put(db_conn *c, const char *name, const char *source, int64_t rotor_id,
-                       const char *dataset_json, int nconditions, int nobservers,
-                       char *err, size_t n);
+int64_t db_dataset_put(db_conn *c, const char *name, const char *source, int64_t rotor_id, const char *dataset_json,
+                       int nconditions, int nobservers, char *err, size_t n);
 int db_dataset_get(db_conn *c, int64_t id, char **dataset_json);
 /* The rotor row a dataset refers to (> 0), or DB_ENOTFOUND. */
 int64_t db_dataset_rotor(db_conn *c, int64_t id);
@@ -89,15 +88,14 @@ typedef struct {
     int nconditions, nobservers;
 } db_dataset_row;
 /* Calls cb for each dataset, newest first; cb returns nonzero to stop. */
-int db_dataset_list(db_conn *c, int limit, int offset,
-                    int (*cb)(const db_dataset_row *row, void *ud), void *ud);
+int db_dataset_list(db_conn *c, int limit, int offset, int (*cb)(const db_dataset_row *row, void *ud), void *ud);
 
 /* ---- models and their identified points ---- */
 typedef struct {
     int64_t id, model_id;
-    double mu, mach_hover, ct, lambda;  /* governing parameters (finite) */
+    double mu, mach_hover, ct, lambda; /* governing parameters (finite) */
     char *label, *params_json, *fit_json;
-    double distance;                    /* filled by db_point_nearest */
+    double distance; /* filled by db_point_nearest */
 } db_point_row;
 typedef struct {
     int64_t id, rotor_id, dataset_id, parent_id; /* 0 = none */
@@ -107,20 +105,17 @@ typedef struct {
 int64_t db_model_put(db_conn *c, const db_model_row *m, char *err, size_t n);
 /* A model and its points in one transaction (each point's model_id and id
  * are ignored): either all is stored or nothing. Returns the model id. */
-int64_t db_model_put_points(db_conn *c, const db_model_row *m, const db_point_row *pts,
-                            size_t npts, char *err, size_t n);
+int64_t db_model_put_points(db_conn *c, const db_model_row *m, const db_point_row *pts, size_t npts, char *err,
+                            size_t n);
 int db_model_get(db_conn *c, int64_t id, db_model_row *out);
-int db_model_list(db_conn *c, int limit, int offset,
-                  int (*cb)(const db_model_row *row, void *ud), void *ud);
+int db_model_list(db_conn *c, int limit, int offset, int (*cb)(const db_model_row *row, void *ud), void *ud);
 /* Lineage, from the model itself back to its root (cb in that order). */
-int db_model_lineage(db_conn *c, int64_t id,
-                     int (*cb)(const db_model_row *row, void *ud), void *ud);
+int db_model_lineage(db_conn *c, int64_t id, int (*cb)(const db_model_row *row, void *ud), void *ud);
 void db_model_clear(db_model_row *m);
 
 int64_t db_point_put(db_conn *c, const db_point_row *p, char *err, size_t n);
 /* All points of a model, in insertion order. */
-int db_point_list(db_conn *c, int64_t model_id,
-                  int (*cb)(const db_point_row *row, void *ud), void *ud);
+int db_point_list(db_conn *c, int64_t model_id, int (*cb)(const db_point_row *row, void *ud), void *ud);
 /* The k points of a model nearest g[4] = (mu, mach_hover, ct, lambda) in the
  * metric sum(((g - p)/scale)^2), through the R*Tree; best first (ties by id),
  * distance = sqrt of that sum. scale NULL = all 1; each scale > 0. Fewer
@@ -128,9 +123,9 @@ int db_point_list(db_conn *c, int64_t model_id,
  * Models of up to DB_NEAREST_SCAN points are scanned instead: exact either
  * way. An unknown model gives DB_ENOTFOUND. */
 #define DB_NEAREST_MAX_K 10000
-#define DB_NEAREST_SCAN 64
-int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double scale[4],
-                     int k, int (*cb)(const db_point_row *row, void *ud), void *ud);
+#define DB_NEAREST_SCAN  64
+int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double scale[4], int k,
+                     int (*cb)(const db_point_row *row, void *ud), void *ud);
 /* Points with every governing parameter inside [lo[i], hi[i]] (R*Tree range),
  * bounds included, in insertion order. */
 int db_point_range(db_conn *c, int64_t model_id, const double lo[4], const double hi[4],
@@ -140,13 +135,14 @@ void db_point_clear(db_point_row *p);
 /* ---- jobs ---- */
 typedef struct {
     int64_t id;
-    char *kind;            /* "identify", "process" */
-    char *state;           /* queued | running | succeeded | failed | cancelled */
+    char *kind;  /* "identify", "process" */
+    char *state; /* queued | running | succeeded | failed | cancelled */
     char *request_json, *progress_json, *result_json, *error, *idempotency_key;
     char *created_at, *started_at, *finished_at, *lease_owner;
     double progress, best_error, lease_expires; /* lease as unix seconds */
     int64_t iteration, evaluations, model_id, dataset_id, attempts;
-    void *checkpoint; size_t checkpoint_len; /* opaque blob */
+    void *checkpoint;
+    size_t checkpoint_len; /* opaque blob */
     int cancel_requested;
 } db_job_row;
 /* Creates a queued job. With an idempotency key: if a job with that key
@@ -154,9 +150,8 @@ typedef struct {
  * hash differs returns DB_ECONFLICT. The key is UNIQUE in the table, so
  * concurrent creators get one job. NULL or "" key = none; existing may be
  * NULL. */
-int64_t db_job_create(db_conn *c, const char *kind, const char *request_json,
-                      const char *idempotency_key, const char *body_hash,
-                      int *existing, char *err, size_t n);
+int64_t db_job_create(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
+                      const char *body_hash, int *existing, char *err, size_t n);
 /* Atomically claims the oldest queued job, or a running job whose lease has
  * expired (attempts += 1), for owner; lease for lease_s seconds. Returns the
  * job id (> 0) and fills out (may be NULL), 0 when there is nothing to do.
@@ -173,18 +168,16 @@ int64_t db_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *
  * job still runs once). db_job_progress checks the same way; NULL
  * progress_json / checkpoint keep the stored ones. */
 int db_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, int *cancel);
-int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress,
-                    int64_t iteration, int64_t evaluations, double best_error,
-                    const char *progress_json, const void *checkpoint, size_t checkpoint_len);
+int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, int64_t iteration, int64_t evaluations,
+                    double best_error, const char *progress_json, const void *checkpoint, size_t checkpoint_len);
 /* Ends a job: state succeeded/failed/cancelled, with result/error; the
  * owner must hold the lease (DB_ECONFLICT). Clears the lease, sets
  * finished_at; succeeded sets progress 1, the others keep the last one.
  * model_id / dataset_id 0 = leave as is. */
-int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
-                  const char *result_json, const char *error, int64_t model_id);
-int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state,
-                      const char *result_json, const char *error, int64_t model_id,
-                      int64_t dataset_id);
+int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
+                  const char *error, int64_t model_id);
+int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
+                      const char *error, int64_t model_id, int64_t dataset_id);
 /* Gives the lease up at once (graceful shutdown): the job stays running and
  * the next claim, here or in another process, takes it up from its
  * checkpoint. DB_ECONFLICT if owner does not hold it. */
@@ -194,16 +187,15 @@ int db_job_release(db_conn *c, int64_t id, const char *owner);
  * result is never stored without its job or the reverse. Returns the model
  * id, or DB_ECONFLICT when owner lost the lease (nothing written). */
 int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, const db_model_row *m,
-                                  const db_point_row *pts, size_t npts, const char *result_json,
-                                  char *err, size_t n);
+                                  const db_point_row *pts, size_t npts, const char *result_json, char *err, size_t n);
 /* Queued jobs are cancelled at once; running ones get cancel_requested;
  * finished ones give DB_ECONFLICT. */
 int db_job_cancel(db_conn *c, int64_t id);
 int db_job_get(db_conn *c, int64_t id, db_job_row *out);
 /* state NULL = all; newest first; limit <= 0 = no limit. Rows come
  * without the checkpoint (db_job_get has it). */
-int db_job_list(db_conn *c, const char *state, int limit, int offset,
-                int (*cb)(const db_job_row *row, void *ud), void *ud);
+int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),
+                void *ud);
 int db_job_count(db_conn *c, const char *state); /* count by state (NULL = all) */
 void db_job_clear(db_job_row *j);
 
@@ -224,8 +216,7 @@ typedef struct {
 int64_t db_hemisphere_put(db_conn *c, const db_hemisphere_row *h, char *err, size_t n);
 int db_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out);
 /* Newest first; rows come without levels_json (NULL). */
-int db_hemisphere_list(db_conn *c, int limit, int offset,
-                       int (*cb)(const db_hemisphere_row *row, void *ud), void *ud);
+int db_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud), void *ud);
 void db_hemisphere_clear(db_hemisphere_row *h);
 
 #endif

@@ -12,8 +12,10 @@
 
 static void bind_real_or_null(sqlite3_stmt *st, int i, int known, double v)
 {
-    if (known) sqlite3_bind_double(st, i, v);
-    else sqlite3_bind_null(st, i);
+    if (known)
+        sqlite3_bind_double(st, i, v);
+    else
+        sqlite3_bind_null(st, i);
 }
 
 int64_t db_hemisphere_put(db_conn *c, const db_hemisphere_row *h, char *err, size_t n)
@@ -89,8 +91,7 @@ int db_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out)
     return db_get_row(c, DB_STMT_HEMI_GET, id, out, hemi_read_row, hemi_clear_row);
 }
 
-int db_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud),
-                       void *ud)
+int db_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_HEMI_LIST, NULL, 0);

@@ -23,7 +23,7 @@ enum {
 #define DB_STMT_ENUM(name, sql) DB_STMT_##name,
     DB_STMTS(DB_STMT_ENUM)
 #undef DB_STMT_ENUM
-    DB_STMT_COUNT
+        DB_STMT_COUNT
 };
 
 struct db_conn {
@@ -38,8 +38,8 @@ struct db_store {
     char *path;
     pthread_key_t key; /* this thread's db_conn */
     pthread_mutex_t mu;
-    db_conn *conns;    /* every open connection, closed by db_store_close */
-    int migrated;      /* migrations applied by db_store_open */
+    db_conn *conns; /* every open connection, closed by db_store_close */
+    int migrated;   /* migrations applied by db_store_open */
 };
 
 /* Busy wait for a lock before giving up with DB_EBUSY, in ms. */

@@ -20,18 +20,13 @@ static const char *const job_states[] = {"queued", "running", "succeeded", "fail
 /* 1 when s names a state; with finished_only, one of the last three. */
 static int state_ok(const char *s, int finished_only)
 {
-    if (!s)
-        return 0;
+    if (!s) return 0;
     for (size_t i = finished_only ? 2 : 0; i < sizeof job_states / sizeof *job_states; i++)
-        if (strcmp(s, job_states[i]) == 0)
-            return 1;
+        if (strcmp(s, job_states[i]) == 0) return 1;
     return 0;
 }
 
-static int owner_ok(const char *owner)
-{
-    return owner && *owner;
-}
+static int owner_ok(const char *owner) { return owner && *owner; }
 
 /* ---- rows ---- */
 
@@ -40,11 +35,9 @@ static void *blob_dup(sqlite3_stmt *st, int col, size_t *len, int *oom)
     const void *b = sqlite3_column_blob(st, col);
     int n = sqlite3_column_bytes(st, col);
     *len = 0;
-    if (!b || n <= 0)
-        return NULL;
+    if (!b || n <= 0) return NULL;
     void *d = malloc((size_t)n);
-    if (!d)
-        return *oom = 1, NULL;
+    if (!d) return *oom = 1, NULL;
     memcpy(d, b, (size_t)n);
     *len = (size_t)n;
     return d;
@@ -84,12 +77,11 @@ static void job_read(sqlite3_stmt *st, db_job_row *j, int copy, int *oom)
 
 void db_job_clear(db_job_row *j)
 {
-    if (!j)
-        return;
-    char *s[] = {j->kind, j->state, j->request_json, j->progress_json, j->result_json, j->error,
-                 j->idempotency_key, j->created_at, j->started_at, j->finished_at, j->lease_owner};
-    for (size_t i = 0; i < sizeof s / sizeof *s; i++)
-        free(s[i]);
+    if (!j) return;
+    char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
+                 j->result_json, j->error,       j->idempotency_key, j->created_at,
+                 j->started_at,  j->finished_at, j->lease_owner};
+    for (size_t i = 0; i < sizeof s / sizeof *s; i++) free(s[i]);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
 }
@@ -99,25 +91,20 @@ static void job_clear_row(void *out) { db_job_clear(out); }
 
 int db_job_get(db_conn *c, int64_t id, db_job_row *out)
 {
-    if (!c || !out)
-        return DB_EINVAL;
+    if (!c || !out) return DB_EINVAL;
     memset(out, 0, sizeof *out);
     return db_get_row(c, DB_STMT_JOB_GET, id, out, job_read_row, job_clear_row);
 }
 
 /* ---- creation ---- */
 
-static int same_hash(const char *a, const char *b)
-{
-    return (!a && !b) || (a && b && strcmp(a, b) == 0);
-}
+static int same_hash(const char *a, const char *b) { return (!a && !b) || (a && b && strcmp(a, b) == 0); }
 
 /* The job already holding key: its id if body_hash matches, else DB_ECONFLICT. */
 static int64_t job_by_key(db_conn *c, const char *key, const char *body_hash, char *err, size_t n)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_BY_KEY, err, n);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     db_bind_text(st, 1, key);
     int rc = sqlite3_step(st);
     int64_t id;
@@ -138,8 +125,7 @@ static int64_t job_insert(db_conn *c, const char *kind, const char *request_json
                           const char *body_hash, int *existing, char *err, size_t n)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_INSERT, err, n);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     db_bind_text(st, 1, kind);
     db_bind_text(st, 2, request_json);
     db_bind_text(st, 3, key);
@@ -147,29 +133,23 @@ static int64_t job_insert(db_conn *c, const char *kind, const char *request_json
     int rc = sqlite3_step(st);
     int64_t id = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : db_fail(c, rc, err, n);
     db_stmt_done(c, DB_STMT_JOB_INSERT, st);
-    if (id != 0)
-        return id;
+    if (id != 0) return id;
     *existing = 1;
     return job_by_key(c, key, body_hash, err, n);
 }
 
-int64_t db_job_create(db_conn *c, const char *kind, const char *request_json,
-                      const char *idempotency_key, const char *body_hash,
-                      int *existing, char *err, size_t n)
+int64_t db_job_create(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
+                      const char *body_hash, int *existing, char *err, size_t n)
 {
     int dummy;
-    if (!existing)
-        existing = &dummy;
+    if (!existing) existing = &dummy;
     *existing = 0;
-    if (!c || !kind || !*kind)
-        return db_errf(err, n, "job: kind is required"), DB_EINVAL;
+    if (!c || !kind || !*kind) return db_errf(err, n, "job: kind is required"), DB_EINVAL;
     const char *key = idempotency_key && *idempotency_key ? idempotency_key : NULL;
     int64_t id = db_tx_begin(c, err, n);
-    if (id < 0)
-        return id;
+    if (id < 0) return id;
     id = job_insert(c, kind, request_json, key, body_hash, existing, err, n);
-    if (id < 0)
-        *existing = 0;
+    if (id < 0) *existing = 0;
     return db_tx_end(c, id, err, n);
 }
 
@@ -187,8 +167,7 @@ static int update_done(db_conn *c, int id, sqlite3_stmt *st)
 static int lease_lost(db_conn *c, int64_t id)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_STATE, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
     int rc = sqlite3_step(st);
     int status = rc == SQLITE_ROW ? DB_ECONFLICT : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
@@ -200,12 +179,10 @@ static int lease_lost(db_conn *c, int64_t id)
 static int reap_expired(db_conn *c, double now)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_REAP_CANCELLED, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_double(st, 1, now);
     int rc = update_done(c, DB_STMT_JOB_REAP_CANCELLED, st);
-    if (rc < 0 || !(st = db_stmt(c, DB_STMT_JOB_REAP_EXHAUSTED, NULL, 0)))
-        return rc < 0 ? rc : DB_EIO;
+    if (rc < 0 || !(st = db_stmt(c, DB_STMT_JOB_REAP_EXHAUSTED, NULL, 0))) return rc < 0 ? rc : DB_EIO;
     sqlite3_bind_double(st, 1, now);
     sqlite3_bind_int(st, 2, DB_JOB_MAX_ATTEMPTS);
     return update_done(c, DB_STMT_JOB_REAP_EXHAUSTED, st);
@@ -215,8 +192,7 @@ static int reap_expired(db_conn *c, double now)
 static int64_t job_next(db_conn *c, double now)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_NEXT, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_double(st, 1, now);
     int rc = sqlite3_step(st);
     int64_t id = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : rc == SQLITE_DONE ? 0 : db_fail(c, rc, NULL, 0);
@@ -227,8 +203,7 @@ static int64_t job_next(db_conn *c, double now)
 static int job_take(db_conn *c, int64_t id, const char *owner, double expires)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_TAKE, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
     db_bind_text(st, 2, owner);
     sqlite3_bind_double(st, 3, expires);
@@ -237,51 +212,38 @@ static int job_take(db_conn *c, int64_t id, const char *owner, double expires)
 
 int64_t db_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *out)
 {
-    if (out)
-        memset(out, 0, sizeof *out);
-    if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0)
-        return DB_EINVAL;
+    if (out) memset(out, 0, sizeof *out);
+    if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0) return DB_EINVAL;
     double now = db_now();
     int64_t id = db_tx_begin(c, NULL, 0);
-    if (id < 0)
-        return id;
-    if ((id = reap_expired(c, now)) == DB_OK)
-        id = job_next(c, now);
+    if (id < 0) return id;
+    if ((id = reap_expired(c, now)) == DB_OK) id = job_next(c, now);
     if (id > 0) {
         int rc = job_take(c, id, owner, now + lease_s);
-        if (rc == DB_OK && out)
-            rc = db_job_get(c, id, out);
-        if (rc < 0)
-            id = rc;
+        if (rc == DB_OK && out) rc = db_job_get(c, id, out);
+        if (rc < 0) id = rc;
     }
     id = db_tx_end(c, id, NULL, 0);
-    if (id <= 0 && out)
-        db_job_clear(out);
+    if (id <= 0 && out) db_job_clear(out);
     return id;
 }
 
 int db_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, int *cancel)
 {
-    if (cancel)
-        *cancel = 0;
-    if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0)
-        return DB_EINVAL;
+    if (cancel) *cancel = 0;
+    if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0) return DB_EINVAL;
     int rc = db_tx_begin(c, NULL, 0);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_HEARTBEAT, NULL, 0);
-    if (!st)
-        return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
     sqlite3_bind_int64(st, 1, id);
     db_bind_text(st, 2, owner);
     sqlite3_bind_double(st, 3, db_now() + lease_s);
     int step = sqlite3_step(st);
-    if (step == SQLITE_ROW && cancel)
-        *cancel = sqlite3_column_int(st, 0) != 0;
+    if (step == SQLITE_ROW && cancel) *cancel = sqlite3_column_int(st, 0) != 0;
     rc = step == SQLITE_ROW ? DB_OK : step == SQLITE_DONE ? 1 : db_fail(c, step, NULL, 0);
     db_stmt_done(c, DB_STMT_JOB_HEARTBEAT, st);
-    if (rc == 1)
-        rc = lease_lost(c, id);
+    if (rc == 1) rc = lease_lost(c, id);
     return (int)db_tx_end(c, rc, NULL, 0);
 }
 
@@ -291,23 +253,18 @@ static int update_leased(db_conn *c, int stmt, sqlite3_stmt *st, int64_t id)
     int rc = db_step_done(c, st, NULL, 0);
     int changed = sqlite3_changes(c->db);
     db_stmt_done(c, stmt, st);
-    if (rc == DB_OK && changed == 0)
-        rc = lease_lost(c, id);
+    if (rc == DB_OK && changed == 0) rc = lease_lost(c, id);
     return rc;
 }
 
-int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress,
-                    int64_t iteration, int64_t evaluations, double best_error,
-                    const char *progress_json, const void *checkpoint, size_t checkpoint_len)
+int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, int64_t iteration, int64_t evaluations,
+                    double best_error, const char *progress_json, const void *checkpoint, size_t checkpoint_len)
 {
-    if (!c || !owner_ok(owner) || (checkpoint_len && !checkpoint) || checkpoint_len > INT32_MAX)
-        return DB_EINVAL;
+    if (!c || !owner_ok(owner) || (checkpoint_len && !checkpoint) || checkpoint_len > INT32_MAX) return DB_EINVAL;
     int rc = db_tx_begin(c, NULL, 0);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_PROGRESS, NULL, 0);
-    if (!st)
-        return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
     sqlite3_bind_int64(st, 1, id);
     db_bind_text(st, 2, owner);
     sqlite3_bind_double(st, 3, isfinite(progress) ? progress : 0); /* NaN would bind NULL */
@@ -322,18 +279,14 @@ int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress,
     return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_PROGRESS, st, id), NULL, 0);
 }
 
-int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state,
-                      const char *result_json, const char *error, int64_t model_id,
-                      int64_t dataset_id)
+int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
+                      const char *error, int64_t model_id, int64_t dataset_id)
 {
-    if (!c || !owner_ok(owner) || !state_ok(state, 1))
-        return DB_EINVAL;
+    if (!c || !owner_ok(owner) || !state_ok(state, 1)) return DB_EINVAL;
     int rc = db_tx_begin(c, NULL, 0);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_FINISH, NULL, 0);
-    if (!st)
-        return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
     sqlite3_bind_int64(st, 1, id);
     db_bind_text(st, 2, owner);
     db_bind_text(st, 3, state);
@@ -346,38 +299,30 @@ int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *sta
 
 int db_job_release(db_conn *c, int64_t id, const char *owner)
 {
-    if (!c || !owner_ok(owner))
-        return DB_EINVAL;
+    if (!c || !owner_ok(owner)) return DB_EINVAL;
     int rc = db_tx_begin(c, NULL, 0);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_RELEASE, NULL, 0);
-    if (!st)
-        return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
     sqlite3_bind_int64(st, 1, id);
     db_bind_text(st, 2, owner);
     return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_RELEASE, st, id), NULL, 0);
 }
 
 int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, const db_model_row *m,
-                                  const db_point_row *pts, size_t npts, const char *result_json,
-                                  char *err, size_t n)
+                                  const db_point_row *pts, size_t npts, const char *result_json, char *err, size_t n)
 {
-    if (!c || !owner_ok(owner) || !m || (npts && !pts))
-        return DB_EINVAL;
+    if (!c || !owner_ok(owner) || !m || (npts && !pts)) return DB_EINVAL;
     int64_t mid = db_tx_begin(c, err, n);
-    if (mid < 0)
-        return mid;
+    if (mid < 0) return mid;
     mid = db_model_insert(c, m, err, n);
     for (size_t i = 0; i < npts && mid > 0; i++) {
         int64_t rc = db_point_insert(c, mid, &pts[i], err, n);
-        if (rc < 0)
-            mid = rc;
+        if (rc < 0) mid = rc;
     }
     if (mid > 0) {
         sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_FINISH, err, n);
-        if (!st)
-            return db_tx_end(c, DB_EIO, err, n);
+        if (!st) return db_tx_end(c, DB_EIO, err, n);
         sqlite3_bind_int64(st, 1, id);
         db_bind_text(st, 2, owner);
         db_bind_text(st, 3, "succeeded");
@@ -386,14 +331,13 @@ int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, con
         db_bind_id(st, 6, mid);
         db_bind_id(st, 7, m->dataset_id);
         int rc = update_leased(c, DB_STMT_JOB_FINISH, st, id);
-        if (rc < 0)
-            mid = rc;
+        if (rc < 0) mid = rc;
     }
     return db_tx_end(c, mid, err, n);
 }
 
-int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
-                  const char *result_json, const char *error, int64_t model_id)
+int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
+                  const char *error, int64_t model_id)
 {
     return db_job_finish_ids(c, id, owner, state, result_json, error, model_id, 0);
 }
@@ -403,8 +347,7 @@ int db_job_finish(db_conn *c, int64_t id, const char *owner, const char *state,
 static int job_cancel_in_tx(db_conn *c, int64_t id)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_STATE, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
     int rc = sqlite3_step(st), which = -1;
     const char *state = rc == SQLITE_ROW ? db_col_text(st, 0) : NULL;
@@ -414,42 +357,34 @@ static int job_cancel_in_tx(db_conn *c, int64_t id)
         which = DB_STMT_JOB_CANCEL_RUNNING;
     int status = rc == SQLITE_ROW ? DB_ECONFLICT : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, DB_STMT_JOB_STATE, st);
-    if (which < 0)
-        return status;
-    if (!(st = db_stmt(c, which, NULL, 0)))
-        return DB_EIO;
+    if (which < 0) return status;
+    if (!(st = db_stmt(c, which, NULL, 0))) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
     return update_done(c, which, st);
 }
 
 int db_job_cancel(db_conn *c, int64_t id)
 {
-    if (!c)
-        return DB_EINVAL;
+    if (!c) return DB_EINVAL;
     int rc = db_tx_begin(c, NULL, 0);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     return (int)db_tx_end(c, job_cancel_in_tx(c, id), NULL, 0);
 }
 
-int db_job_list(db_conn *c, const char *state, int limit, int offset,
-                int (*cb)(const db_job_row *row, void *ud), void *ud)
+int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),
+                void *ud)
 {
-    if (!c || !cb || (state && !state_ok(state, 0)))
-        return DB_EINVAL;
+    if (!c || !cb || (state && !state_ok(state, 0))) return DB_EINVAL;
     int which = state ? DB_STMT_JOB_LIST_STATE : DB_STMT_JOB_LIST_ALL;
     sqlite3_stmt *st = db_stmt(c, which, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     db_bind_page(st, 1, limit, offset);
-    if (state)
-        db_bind_text(st, 3, state);
+    if (state) db_bind_text(st, 3, state);
     int rc, oom = 0;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         db_job_row j;
         job_read(st, &j, 0, &oom);
-        if (cb(&j, ud))
-            break;
+        if (cb(&j, ud)) break;
     }
     int status = rc == SQLITE_ROW || rc == SQLITE_DONE ? DB_OK : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, which, st);
@@ -458,14 +393,11 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset,
 
 int db_job_count(db_conn *c, const char *state)
 {
-    if (!c || (state && !state_ok(state, 0)))
-        return DB_EINVAL;
+    if (!c || (state && !state_ok(state, 0))) return DB_EINVAL;
     int which = state ? DB_STMT_JOB_COUNT_STATE : DB_STMT_JOB_COUNT_ALL;
     sqlite3_stmt *st = db_stmt(c, which, NULL, 0);
-    if (!st)
-        return DB_EIO;
-    if (state)
-        db_bind_text(st, 1, state);
+    if (!st) return DB_EIO;
+    if (state) db_bind_text(st, 1, state);
     int rc = sqlite3_step(st);
     int count = rc == SQLITE_ROW ? sqlite3_column_int(st, 0) : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, which, st);

@@ -51,8 +51,7 @@ static void point_read(sqlite3_stmt *st, db_point_row *p, int copy, int *oom)
 
 void db_point_clear(db_point_row *p)
 {
-    if (!p)
-        return;
+    if (!p) return;
     free(p->label);
     free(p->params_json);
     free(p->fit_json);
@@ -61,13 +60,11 @@ void db_point_clear(db_point_row *p)
 
 int64_t db_point_insert(db_conn *c, int64_t model_id, const db_point_row *p, char *err, size_t n)
 {
-    if (!p || model_id <= 0)
-        return db_errf(err, n, "point: model_id is required"), DB_EINVAL;
+    if (!p || model_id <= 0) return db_errf(err, n, "point: model_id is required"), DB_EINVAL;
     if (!isfinite(p->mu) || !isfinite(p->mach_hover) || !isfinite(p->ct) || !isfinite(p->lambda))
         return db_errf(err, n, "point: mu, mach_hover, ct and lambda must be finite"), DB_EINVAL;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_PUT, err, n);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     db_bind_text(st, 2, p->label);
     sqlite3_bind_double(st, 3, p->mu);
@@ -81,19 +78,16 @@ int64_t db_point_insert(db_conn *c, int64_t model_id, const db_point_row *p, cha
 
 int64_t db_point_put(db_conn *c, const db_point_row *p, char *err, size_t n)
 {
-    if (!c || !p)
-        return db_errf(err, n, "point: no point"), DB_EINVAL;
+    if (!c || !p) return db_errf(err, n, "point: no point"), DB_EINVAL;
     int64_t id = db_tx_begin(c, err, n);
-    if (id < 0)
-        return id;
+    if (id < 0) return id;
     return db_tx_end(c, db_point_insert(c, p->model_id, p, err, n), err, n);
 }
 
 static int model_exists(db_conn *c, int64_t model_id)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_EXISTS, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     int rc = sqlite3_step(st);
     int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
@@ -102,32 +96,26 @@ static int model_exists(db_conn *c, int64_t model_id)
 }
 
 /* Steps a bound point query (DB_POINT_COLS), calling cb per row. */
-static int point_each(db_conn *c, int id, sqlite3_stmt *st,
-                      int (*cb)(const db_point_row *row, void *ud), void *ud)
+static int point_each(db_conn *c, int id, sqlite3_stmt *st, int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
     int rc, oom = 0;
     while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
         db_point_row p;
         point_read(st, &p, 0, &oom);
-        if (cb(&p, ud))
-            break;
+        if (cb(&p, ud)) break;
     }
     int status = rc == SQLITE_ROW || rc == SQLITE_DONE ? DB_OK : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, id, st);
     return status;
 }
 
-int db_point_list(db_conn *c, int64_t model_id,
-                  int (*cb)(const db_point_row *row, void *ud), void *ud)
+int db_point_list(db_conn *c, int64_t model_id, int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
-    if (!c || !cb)
-        return DB_EINVAL;
+    if (!c || !cb) return DB_EINVAL;
     int rc = model_exists(c, model_id);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_LIST, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     return point_each(c, DB_STMT_POINT_LIST, st, cb, ud);
 }
@@ -144,17 +132,13 @@ static void bind_box(sqlite3_stmt *st, const double lo[4], const double hi[4])
 int db_point_range(db_conn *c, int64_t model_id, const double lo[4], const double hi[4],
                    int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
-    if (!c || !lo || !hi || !cb)
-        return DB_EINVAL;
+    if (!c || !lo || !hi || !cb) return DB_EINVAL;
     for (int i = 0; i < 4; i++)
-        if (isnan(lo[i]) || isnan(hi[i]))
-            return DB_EINVAL;
+        if (isnan(lo[i]) || isnan(hi[i])) return DB_EINVAL;
     int rc = model_exists(c, model_id);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_RANGE, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     bind_box(st, lo, hi);
     return point_each(c, DB_STMT_POINT_RANGE, st, cb, ud);
@@ -175,8 +159,7 @@ static double dist2(const double g[4], const double s[4], const double p[4])
 static int cand_cmp(const void *a, const void *b)
 {
     const cand *x = a, *y = b;
-    if (x->d2 != y->d2)
-        return x->d2 < y->d2 ? -1 : 1;
+    if (x->d2 != y->d2) return x->d2 < y->d2 ? -1 : 1;
     return (x->id > y->id) - (x->id < y->id);
 }
 
@@ -185,8 +168,7 @@ static int cand_push(cand_set *cs, int64_t id, double d2)
     if (cs->n == cs->cap) {
         size_t cap = cs->cap ? 2 * cs->cap : 64;
         cand *v = realloc(cs->v, cap * sizeof *v);
-        if (!v)
-            return DB_EIO;
+        if (!v) return DB_EIO;
         cs->v = v;
         cs->cap = cap;
     }
@@ -195,37 +177,31 @@ static int cand_push(cand_set *cs, int64_t id, double d2)
 }
 
 /* Collects (id, d2) of the rows of a bound query: id, mu, mach_hover, ct, lambda. */
-static int cand_collect(db_conn *c, int id, sqlite3_stmt *st, const double g[4],
-                        const double s[4], cand_set *cs)
+static int cand_collect(db_conn *c, int id, sqlite3_stmt *st, const double g[4], const double s[4], cand_set *cs)
 {
     int rc = SQLITE_DONE, status = DB_OK;
     cs->n = 0;
     while (status == DB_OK && (rc = sqlite3_step(st)) == SQLITE_ROW) {
         double p[4];
-        for (int i = 0; i < 4; i++)
-            p[i] = sqlite3_column_double(st, 1 + i);
+        for (int i = 0; i < 4; i++) p[i] = sqlite3_column_double(st, 1 + i);
         status = cand_push(cs, sqlite3_column_int64(st, 0), dist2(g, s, p));
     }
-    if (status == DB_OK && rc != SQLITE_DONE)
-        status = db_fail(c, rc, NULL, 0);
+    if (status == DB_OK && rc != SQLITE_DONE) status = db_fail(c, rc, NULL, 0);
     db_stmt_done(c, id, st);
-    if (status == DB_OK && cs->n > 1)
-        qsort(cs->v, cs->n, sizeof *cs->v, cand_cmp);
+    if (status == DB_OK && cs->n > 1) qsort(cs->v, cs->n, sizeof *cs->v, cand_cmp);
     return status;
 }
 
 static int cand_all(db_conn *c, int64_t model_id, const double g[4], const double s[4], cand_set *cs)
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_COORDS, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     return cand_collect(c, DB_STMT_POINT_COORDS, st, g, s, cs);
 }
 
 /* The model's points in the box of half-width r (scaled) around g. */
-static int cand_box(db_conn *c, int64_t model_id, const double g[4], const double s[4], double r,
-                    cand_set *cs)
+static int cand_box(db_conn *c, int64_t model_id, const double g[4], const double s[4], double r, cand_set *cs)
 {
     double lo[4], hi[4];
     for (int i = 0; i < 4; i++) {
@@ -233,8 +209,7 @@ static int cand_box(db_conn *c, int64_t model_id, const double g[4], const doubl
         hi[i] = g[i] + r * s[i];
     }
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_BOX, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     bind_box(st, lo, hi);
     return cand_collect(c, DB_STMT_POINT_BOX, st, g, s, cs);
@@ -244,8 +219,7 @@ static int cand_box(db_conn *c, int64_t model_id, const double g[4], const doubl
 static int64_t point_stats(db_conn *c, int64_t model_id, double ext[8])
 {
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_STATS, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
     int rc = sqlite3_step(st);
     int64_t count = rc == SQLITE_ROW ? sqlite3_column_int64(st, 0) : db_fail(c, rc, NULL, 0);
@@ -270,34 +244,29 @@ static double first_radius(const double g[4], const double s[4], const double ex
 }
 
 /* Grows the box until it holds >= k points, then makes the answer exact. */
-static int cand_tree(db_conn *c, int64_t model_id, const double g[4], const double s[4], int k,
-                     int64_t count, const double ext[8], cand_set *cs)
+static int cand_tree(db_conn *c, int64_t model_id, const double g[4], const double s[4], int k, int64_t count,
+                     const double ext[8], cand_set *cs)
 {
     double r = first_radius(g, s, ext, k, count);
     int rc = DB_OK;
     for (int step = 0; step < 200; step++, r *= 2) {
-        if ((rc = cand_box(c, model_id, g, s, r, cs)) < 0 || cs->n >= (size_t)k)
-            break;
+        if ((rc = cand_box(c, model_id, g, s, r, cs)) < 0 || cs->n >= (size_t)k) break;
     }
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     if (cs->n < (size_t)k) /* cannot happen short of a damaged tree: be exact anyway */
         return cand_all(c, model_id, g, s, cs);
     double dk = sqrt(cs->v[k - 1].d2);
-    if (dk <= r)
-        return DB_OK;
+    if (dk <= r) return DB_OK;
     return cand_box(c, model_id, g, s, dk * (1 + 1e-9) + DBL_MIN, cs);
 }
 
 /* Reads the full rows of the best k candidates and hands them to cb. */
-static int cand_emit(db_conn *c, const cand_set *cs, int k,
-                     int (*cb)(const db_point_row *row, void *ud), void *ud)
+static int cand_emit(db_conn *c, const cand_set *cs, int k, int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
     int status = DB_OK;
     for (size_t i = 0; i < cs->n && i < (size_t)k && status == DB_OK; i++) {
         sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_GET, NULL, 0);
-        if (!st)
-            return DB_EIO;
+        if (!st) return DB_EIO;
         sqlite3_bind_int64(st, 1, cs->v[i].id);
         int rc = sqlite3_step(st), oom = 0, stop = 0;
         if (rc == SQLITE_ROW) {
@@ -309,43 +278,36 @@ static int cand_emit(db_conn *c, const cand_set *cs, int k,
             status = rc == SQLITE_DONE ? DB_EIO : db_fail(c, rc, NULL, 0);
         }
         db_stmt_done(c, DB_STMT_POINT_GET, st);
-        if (stop)
-            break;
+        if (stop) break;
     }
     return status;
 }
 
 static int nearest_args_ok(const double g[4], const double s[4], int k)
 {
-    if (!g || k < 1 || k > DB_NEAREST_MAX_K)
-        return 0;
+    if (!g || k < 1 || k > DB_NEAREST_MAX_K) return 0;
     for (int i = 0; i < 4; i++)
-        if (!isfinite(g[i]) || !isfinite(s[i]) || !(s[i] > 0))
-            return 0;
+        if (!isfinite(g[i]) || !isfinite(s[i]) || !(s[i] > 0)) return 0;
     return 1;
 }
 
-int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double scale[4],
-                     int k, int (*cb)(const db_point_row *row, void *ud), void *ud)
+int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double scale[4], int k,
+                     int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
     static const double ones[4] = {1, 1, 1, 1};
     const double *s = scale ? scale : ones;
-    if (!c || !cb || !nearest_args_ok(g, s, k))
-        return DB_EINVAL;
+    if (!c || !cb || !nearest_args_ok(g, s, k)) return DB_EINVAL;
     int rc = model_exists(c, model_id);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     double ext[8];
     int64_t count = point_stats(c, model_id, ext);
-    if (count <= 0)
-        return (int)count;
+    if (count <= 0) return (int)count;
     cand_set cs = {0};
     if (count <= DB_NEAREST_SCAN || count <= k)
         rc = cand_all(c, model_id, g, s, &cs);
     else
         rc = cand_tree(c, model_id, g, s, k, count, ext, &cs);
-    if (rc == DB_OK)
-        rc = cand_emit(c, &cs, k, cb, ud);
+    if (rc == DB_OK) rc = cand_emit(c, &cs, k, cb, ud);
     free(cs.v);
     return rc;
 }

@@ -118,17 +118,14 @@ static const char *const migrations[] = {
     "PRAGMA user_version = 2;",
 };
 
-_Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION,
-               "one migration per schema version");
+_Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION, "one migration per schema version");
 
 static int apply(db_conn *c, int version, int *applied, char *err, size_t n)
 {
     int rc = db_tx_begin(c, err, n);
-    if (rc < 0)
-        return rc;
+    if (rc < 0) return rc;
     int now = db_schema_version(c); /* another process may have been first */
-    if (now < 0)
-        return (int)db_tx_end(c, now, err, n);
+    if (now < 0) return (int)db_tx_end(c, now, err, n);
     if (now < version) {
         rc = sqlite3_exec(c->db, migrations[version - 1], NULL, NULL, NULL);
         if (rc != SQLITE_OK) {
@@ -144,26 +141,21 @@ int db_migrate(db_conn *c, int *applied, char *err, size_t n)
 {
     *applied = 0;
     int v = db_schema_version(c);
-    if (v < 0)
-        return db_errf(err, n, "cannot read the schema version"), v;
+    if (v < 0) return db_errf(err, n, "cannot read the schema version"), v;
     if (v > DB_SCHEMA_VERSION)
-        return db_errf(err, n, "schema version %d is newer than this program's %d", v, DB_SCHEMA_VERSION),
-               DB_EINVAL;
+        return db_errf(err, n, "schema version %d is newer than this program's %d", v, DB_SCHEMA_VERSION), DB_EINVAL;
     for (int next = v + 1; next <= DB_SCHEMA_VERSION; next++) {
         int rc = apply(c, next, applied, err, n);
-        if (rc < 0)
-            return rc;
+        if (rc < 0) return rc;
     }
     return DB_OK;
 }
 
 int db_schema_version(db_conn *c)
 {
-    if (!c)
-        return DB_EINVAL;
+    if (!c) return DB_EINVAL;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_USER_VERSION, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     int rc = sqlite3_step(st);
     int v = rc == SQLITE_ROW ? sqlite3_column_int(st, 0) : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, DB_STMT_USER_VERSION, st);

@@ -24,7 +24,8 @@ static const char *const stmt_sql[DB_STMT_COUNT] = {
 const char *db_strerror(int rc)
 {
     switch (rc) {
-#define DB_STATUS_MSG(name, value, msg) case name: return msg;
+#define DB_STATUS_MSG(name, value, msg) \
+    case name: return msg;
         DB_STATUS(DB_STATUS_MSG)
 #undef DB_STATUS_MSG
     }
@@ -33,8 +34,7 @@ const char *db_strerror(int rc)
 
 void db_errf(char *err, size_t n, const char *fmt, ...)
 {
-    if (!err || n == 0)
-        return;
+    if (!err || n == 0) return;
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(err, n, fmt, ap);
@@ -44,27 +44,32 @@ void db_errf(char *err, size_t n, const char *fmt, ...)
 static int db_code(int rc)
 {
     switch (rc & 0xff) {
-    case SQLITE_OK: case SQLITE_ROW: case SQLITE_DONE: return DB_OK;
-    case SQLITE_BUSY: case SQLITE_LOCKED: return DB_EBUSY;
+    case SQLITE_OK:
+    case SQLITE_ROW:
+    case SQLITE_DONE: return DB_OK;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED: return DB_EBUSY;
     case SQLITE_NOTFOUND: return DB_ENOTFOUND;
-    case SQLITE_MISUSE: case SQLITE_RANGE: case SQLITE_TOOBIG: case SQLITE_MISMATCH: return DB_EINVAL;
+    case SQLITE_MISUSE:
+    case SQLITE_RANGE:
+    case SQLITE_TOOBIG:
+    case SQLITE_MISMATCH: return DB_EINVAL;
     case SQLITE_CONSTRAINT: break;
     default: return DB_EIO;
     }
     switch (rc) {
     case SQLITE_CONSTRAINT_FOREIGNKEY: return DB_ENOTFOUND; /* a referenced row is missing */
-    case SQLITE_CONSTRAINT_UNIQUE: case SQLITE_CONSTRAINT_PRIMARYKEY: return DB_ECONFLICT;
-    default: return DB_EINVAL;                              /* CHECK, NOT NULL */
+    case SQLITE_CONSTRAINT_UNIQUE:
+    case SQLITE_CONSTRAINT_PRIMARYKEY: return DB_ECONFLICT;
+    default: return DB_EINVAL; /* CHECK, NOT NULL */
     }
 }
 
 int db_fail(db_conn *c, int rc, char *err, size_t n)
 {
     int code = db_code(rc);
-    if (code == DB_OK)
-        return DB_OK;
-    db_errf(err, n, "%s (%s)", c && c->db ? sqlite3_errmsg(c->db) : sqlite3_errstr(rc),
-            db_strerror(code));
+    if (code == DB_OK) return DB_OK;
+    db_errf(err, n, "%s (%s)", c && c->db ? sqlite3_errmsg(c->db) : sqlite3_errstr(rc), db_strerror(code));
     return code;
 }
 
@@ -93,8 +98,7 @@ sqlite3_stmt *db_stmt(db_conn *c, int id, char *err, size_t n)
 
 void db_stmt_done(db_conn *c, int id, sqlite3_stmt *st)
 {
-    if (!st)
-        return;
+    if (!st) return;
     if (st != c->stmt[id]) {
         sqlite3_finalize(st);
         return;
@@ -107,12 +111,10 @@ void db_stmt_done(db_conn *c, int id, sqlite3_stmt *st)
 int db_get_row(db_conn *c, int id, int64_t key, void *out, db_row_read_fn read, void (*clear)(void *out))
 {
     sqlite3_stmt *st = db_stmt(c, id, NULL, 0);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, key);
     int rc = sqlite3_step(st), oom = 0;
-    if (rc == SQLITE_ROW)
-        read(st, out, 1, &oom);
+    if (rc == SQLITE_ROW) read(st, out, 1, &oom);
     int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
     db_stmt_done(c, id, st);
     if (oom) {
@@ -131,28 +133,22 @@ int db_step_done(db_conn *c, sqlite3_stmt *st, char *err, size_t n)
 static int run_stmt(db_conn *c, int id, char *err, size_t n)
 {
     sqlite3_stmt *st = db_stmt(c, id, err, n);
-    if (!st)
-        return DB_EIO;
+    if (!st) return DB_EIO;
     int rc = db_step_done(c, st, err, n);
     db_stmt_done(c, id, st);
     return rc;
 }
 
-int db_tx_begin(db_conn *c, char *err, size_t n)
-{
-    return run_stmt(c, DB_STMT_BEGIN, err, n);
-}
+int db_tx_begin(db_conn *c, char *err, size_t n) { return run_stmt(c, DB_STMT_BEGIN, err, n); }
 
 int64_t db_tx_end(db_conn *c, int64_t status, char *err, size_t n)
 {
     if (status >= 0) {
         int rc = run_stmt(c, DB_STMT_COMMIT, err, n);
-        if (rc == DB_OK)
-            return status;
+        if (rc == DB_OK) return status;
         status = rc;
     }
-    if (!sqlite3_get_autocommit(c->db))
-        run_stmt(c, DB_STMT_ROLLBACK, NULL, 0);
+    if (!sqlite3_get_autocommit(c->db)) run_stmt(c, DB_STMT_ROLLBACK, NULL, 0);
     return status;
 }
 
@@ -174,19 +170,14 @@ void db_bind_id(sqlite3_stmt *st, int i, int64_t id)
         sqlite3_bind_null(st, i);
 }
 
-char *db_col_text(sqlite3_stmt *st, int col)
-{
-    return (char *)sqlite3_column_text(st, col);
-}
+char *db_col_text(sqlite3_stmt *st, int col) { return (char *)sqlite3_column_text(st, col); }
 
 char *db_col_dup(sqlite3_stmt *st, int col, int *oom)
 {
     const char *s = (const char *)sqlite3_column_text(st, col);
-    if (!s)
-        return NULL;
+    if (!s) return NULL;
     char *d = strdup(s);
-    if (!d)
-        *oom = 1;
+    if (!d) *oom = 1;
     return d;
 }
 

@@ -28,8 +28,7 @@ static void standard(double h, double *t, double *p)
 
 int atmosphere_isa(double h_m, double dt_k, atmosphere_state *out, char *err, size_t n)
 {
-    if (!out)
-        return engine_error(err, n, ENGINE_EINVAL, "atmosphere: no output (got %g)", 0.0);
+    if (!out) return engine_error(err, n, ENGINE_EINVAL, "atmosphere: no output (got %g)", 0.0);
     if (!(h_m >= ATMOSPHERE_BOTTOM_M && h_m <= ATMOSPHERE_TOP_M))
         return engine_error(err, n, ENGINE_EINVAL, "altitude_m must lie in [-2000, 20000] m (got %g)", h_m);
     if (!(dt_k > -100.0 && dt_k < 100.0))

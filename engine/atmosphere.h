@@ -22,12 +22,12 @@
 
 #include <stddef.h>
 
-#define ATMOSPHERE_T0 288.15
-#define ATMOSPHERE_P0 101325.0
-#define ATMOSPHERE_LAPSE 0.0065
-#define ATMOSPHERE_TROPOPAUSE_M 11000.0
-#define ATMOSPHERE_TOP_M 20000.0
-#define ATMOSPHERE_BOTTOM_M (-2000.0)
+#define ATMOSPHERE_T0             288.15
+#define ATMOSPHERE_P0             101325.0
+#define ATMOSPHERE_LAPSE          0.0065
+#define ATMOSPHERE_TROPOPAUSE_M   11000.0
+#define ATMOSPHERE_TOP_M          20000.0
+#define ATMOSPHERE_BOTTOM_M       (-2000.0)
 #define ATMOSPHERE_EARTH_RADIUS_M 6356766.0
 
 typedef struct {

@@ -151,8 +151,7 @@ static int all_cells(blade_geometry *g)
     return 0;
 }
 
-int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc,
-                        double twist_per_r)
+int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc, double twist_per_r)
 {
     int st = alloc_arrays(g, ns, nc);
     if (st) return st;
@@ -181,8 +180,8 @@ int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, 
     return 0;
 }
 
-int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, const double *dr,
-                         const double *chord, const double *pitch, const double *area)
+int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, const double *dr, const double *chord,
+                         const double *pitch, const double *area)
 {
     int rc = alloc_arrays(g, ns, nc);
     if (rc) return rc;

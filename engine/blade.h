@@ -20,9 +20,9 @@
 
 typedef struct {
     int ns, nc;
-    double root, tip;           /* span limits */
-    double *r, *dr, *chord, *pitch, *area; /* [ns]: radius, width, chord, pitch (rad), section area */
-    double *load_w;             /* [ns]: triangular loading weight, sum load_w dr = 1 */
+    double root, tip;                       /* span limits */
+    double *r, *dr, *chord, *pitch, *area;  /* [ns]: radius, width, chord, pitch (rad), section area */
+    double *load_w;                         /* [ns]: triangular loading weight, sum load_w dr = 1 */
     double *cell_xi, *cell_zeta, *cell_vol; /* [ns * nc]: chord offset along e_phi, along e3, volume */
 } blade_geometry;
 
@@ -40,11 +40,10 @@ int blade_naca_gauss(int nc, double *x, double *w);
 /* Uniform blade: chord c, thickness ratio tc, linear twist (rad per unit
  * r, zero pitch at r = 0.75), root cut-out rc, tip 1 (all in the blade's
  * units). Returns ENGINE_OK or ENGINE_ENOMEM (g left empty). */
-int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc,
-                        double twist_per_r);
+int blade_build_uniform(blade_geometry *g, int ns, int nc, double rc, double c, double tc, double twist_per_r);
 /* Sections given: r, dr, chord, pitch (rad), area per section; nc cells. */
-int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, const double *dr,
-                         const double *chord, const double *pitch, const double *area);
+int blade_build_sections(blade_geometry *g, int ns, int nc, const double *r, const double *dr, const double *chord,
+                         const double *pitch, const double *area);
 /* Scale all lengths by k (e.g. tail rotor in main-rotor R). */
 void blade_scale(blade_geometry *g, double k);
 void blade_free(blade_geometry *g);

@@ -24,50 +24,47 @@ static int bvi_pad(void)
 
 struct bvi_workspace {
     int b, nsec, npad, nazi, revs;
-    int q;               /* azimuth steps per wake segment (youngest wake) */
-    int coarsen;         /* step x2 in the second revolution of age, x4 beyond */
-    int nodes;           /* wake nodes per blade */
-    int *ages;           /* [maxnodes] node age in azimuth steps */
-    int *amod;           /* [maxnodes] ages mod nazi */
-    double near_deg;     /* own-blade near wake left out */
-    double *r, *chord;   /* [nsec] */
-    double *px;          /* [npad] section radii, padded */
-    double *cs, *sn;     /* [nazi] cos, sin of 2 pi j / nazi */
-    int maxnodes;        /* revs * nazi + 1 */
+    int q;             /* azimuth steps per wake segment (youngest wake) */
+    int coarsen;       /* step x2 in the second revolution of age, x4 beyond */
+    int nodes;         /* wake nodes per blade */
+    int *ages;         /* [maxnodes] node age in azimuth steps */
+    int *amod;         /* [maxnodes] ages mod nazi */
+    double near_deg;   /* own-blade near wake left out */
+    double *r, *chord; /* [nsec] */
+    double *px;        /* [npad] section radii, padded */
+    double *cs, *sn;   /* [nazi] cos, sin of 2 pi j / nazi */
+    int maxnodes;      /* revs * nazi + 1 */
     /* per wake-age node k (age ages[k] dpsi) */
     double *rv, *mxphi, *za, *zb, *zc, *zd, *rc4;
     /* one blade's chain in the rotating frame of the loaded blade */
     double *nx, *ny, *nz, *ng, *g4pi;
-    double *w0;          /* [nazi][npad] z velocity of the blade being computed */
-    double *lscr;        /* [npad] */
-    double *alpha, *ds;  /* [nazi] indicial scratch */
-    double *w;           /* [b][nazi][nsec] last velocity */
+    double *w0;         /* [nazi][npad] z velocity of the blade being computed */
+    double *lscr;       /* [npad] */
+    double *alpha, *ds; /* [nazi] indicial scratch */
+    double *w;          /* [b][nazi][nsec] last velocity */
     int have_w;
 };
 
 void bvi_free(bvi_workspace *ws)
 {
-    if (!ws)
-        return;
-    double **arr[] = {&ws->r, &ws->chord, &ws->px, &ws->cs, &ws->sn, &ws->rv, &ws->mxphi,
-                      &ws->za, &ws->zb, &ws->zc, &ws->zd, &ws->rc4, &ws->nx, &ws->ny,
-                      &ws->nz, &ws->ng, &ws->g4pi, &ws->w0, &ws->lscr, &ws->alpha, &ws->ds,
-                      &ws->w};
-    for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++)
-        free(*arr[k]);
+    if (!ws) return;
+    double **arr[] = {&ws->r,    &ws->chord, &ws->px,   &ws->cs,    &ws->sn, &ws->rv, &ws->mxphi, &ws->za,
+                      &ws->zb,   &ws->zc,    &ws->zd,   &ws->rc4,   &ws->nx, &ws->ny, &ws->nz,    &ws->ng,
+                      &ws->g4pi, &ws->w0,    &ws->lscr, &ws->alpha, &ws->ds, &ws->w};
+    for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++) free(*arr[k]);
     free(ws->ages);
     free(ws->amod);
     free(ws);
 }
 
-static int alloc_validate(int blades, int nsec, const double *r, const double *chord,
-                          int nazi, int wake_revs, char *err, size_t n)
+static int alloc_validate(int blades, int nsec, const double *r, const double *chord, int nazi, int wake_revs,
+                          char *err, size_t n)
 {
     if (blades < 1 || blades > BVI_MAX_BLADES)
         return engine_error(err, n, ENGINE_EINVAL, "bvi: blades must lie in [1, 12] (got %g)", (double)blades);
     if (nsec < 1 || nsec > BVI_MAX_SECTIONS || !r || !chord)
-        return engine_error(err, n, ENGINE_EINVAL,
-            "bvi: need 1..256 sections with radii and chords (got %g)", (double)nsec);
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: need 1..256 sections with radii and chords (got %g)",
+                            (double)nsec);
     if (nazi < 8 || nazi > BVI_MAX_AZIMUTHS)
         return engine_error(err, n, ENGINE_EINVAL, "bvi: azimuth steps must lie in [8, 8192] (got %g)", (double)nazi);
     if (wake_revs > BVI_MAX_WAKE_REVS)
@@ -81,11 +78,10 @@ static int alloc_validate(int blades, int nsec, const double *r, const double *c
     return 0;
 }
 
-bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *chord,
-                         int nazi, int wake_revs, char *err, size_t n)
+bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *chord, int nazi, int wake_revs, char *err,
+                         size_t n)
 {
-    if (alloc_validate(blades, nsec, r, chord, nazi, wake_revs, err, n) != 0)
-        return NULL;
+    if (alloc_validate(blades, nsec, r, chord, nazi, wake_revs, err, n) != 0) return NULL;
     bvi_workspace *ws = calloc(1, sizeof *ws);
     if (!ws) {
         engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi workspace)");
@@ -105,11 +101,10 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     ws->px = malloc(sizeof(double) * np);
     ws->cs = malloc(sizeof(double) * na);
     ws->sn = malloc(sizeof(double) * na);
-    double **node[] = {&ws->rv, &ws->mxphi, &ws->za, &ws->zb, &ws->zc, &ws->zd, &ws->rc4,
-                       &ws->nx, &ws->ny, &ws->nz, &ws->ng, &ws->g4pi};
+    double **node[] = {&ws->rv,  &ws->mxphi, &ws->za, &ws->zb, &ws->zc, &ws->zd,
+                       &ws->rc4, &ws->nx,    &ws->ny, &ws->nz, &ws->ng, &ws->g4pi};
     int ok = ws->r && ws->chord && ws->px && ws->cs && ws->sn;
-    for (size_t k = 0; k < sizeof node / sizeof node[0]; k++)
-        ok = (*node[k] = malloc(sizeof(double) * mn)) && ok;
+    for (size_t k = 0; k < sizeof node / sizeof node[0]; k++) ok = (*node[k] = malloc(sizeof(double) * mn)) && ok;
     ws->ages = malloc(sizeof(int) * mn);
     ws->amod = malloc(sizeof(int) * mn);
     ws->coarsen = 1;
@@ -125,8 +120,7 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     }
     memcpy(ws->r, r, sizeof(double) * nsec);
     memcpy(ws->chord, chord, sizeof(double) * nsec);
-    for (int i = 0; i < ws->npad; i++)
-        ws->px[i] = r[i < nsec ? i : nsec - 1];
+    for (int i = 0; i < ws->npad; i++) ws->px[i] = r[i < nsec ? i : nsec - 1];
     for (int j = 0; j < nazi; j++) {
         ws->cs[j] = cos(2.0 * M_PI * j / nazi);
         ws->sn[j] = sin(2.0 * M_PI * j / nazi);
@@ -150,14 +144,12 @@ static void make_ages(bvi_workspace *ws)
     }
     ws->ages[k++] = end;
     ws->nodes = k;
-    for (int m = 0; m < k; m++)
-        ws->amod[m] = ws->ages[m] % na;
+    for (int m = 0; m < k; m++) ws->amod[m] = ws->ages[m] % na;
 }
 
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
 {
-    if (!ws)
-        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     if (!(step_deg > 0.0 && step_deg <= 45.0))
         return engine_error(err, n, ENGINE_EINVAL, "bvi: wake step must lie in (0, 45] deg (got %g)", step_deg);
     int q = (int)lround(step_deg * ws->nazi / 360.0);
@@ -168,8 +160,7 @@ int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n)
 
 int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n)
 {
-    if (!ws)
-        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     ws->coarsen = on != 0;
     make_ages(ws);
     return 0;
@@ -177,28 +168,20 @@ int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n)
 
 int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
 {
-    if (!ws)
-        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
     if (!(near_deg >= 0.0 && near_deg <= 360.0))
         return engine_error(err, n, ENGINE_EINVAL, "bvi: near-wake age must lie in [0, 360] deg (got %g)", near_deg);
     ws->near_deg = near_deg;
     return 0;
 }
 
-int bvi_wake_nodes(const bvi_workspace *ws)
-{
-    return ws->nodes;
-}
+int bvi_wake_nodes(const bvi_workspace *ws) { return ws->nodes; }
 
-const double *bvi_last_velocity(const bvi_workspace *ws)
-{
-    return ws && ws->have_w ? ws->w : NULL;
-}
+const double *bvi_last_velocity(const bvi_workspace *ws) { return ws && ws->have_w ? ws->w : NULL; }
 
 static int input_validate(const bvi_input *in, char *err, size_t n)
 {
-    if (!in)
-        return engine_error(err, n, ENGINE_EINVAL, "bvi: no input (got %g)", 0.0);
+    if (!in) return engine_error(err, n, ENGINE_EINVAL, "bvi: no input (got %g)", 0.0);
     if (!(in->mach_hover > 0.0 && in->mach_hover < 1.5))
         return engine_error(err, n, ENGINE_EINVAL, "bvi: mach_hover must lie in (0, 1.5) (got %g)", in->mach_hover);
     if (!(in->r0 >= 0.0 && in->r0 < 0.5))
@@ -237,36 +220,33 @@ static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *
 /* The chain of blade m's tip vortex at time j, seen from the loaded blade at
  * azimuth psi (cp, sp): nodes rotated by -psi so the loaded blade lies on +x.
  * (cm, sm): rotation of blade m relative to blade 0. */
-static void chain(bvi_workspace *ws, int nodes, int j, double cm, double sm, double cp,
-                  double sp, double gnom, const bvi_input *in)
+static void chain(bvi_workspace *ws, int nodes, int j, double cm, double sm, double cp, double sp, double gnom,
+                  const bvi_input *in)
 {
     int na = ws->nazi;
     for (int k = 0; k < nodes; k++) {
         int idx = j - ws->amod[k];
-        idx += idx < 0 ? na : 0;                          /* idx = (j - age_k) mod nazi */
+        idx += idx < 0 ? na : 0; /* idx = (j - age_k) mod nazi */
         double c0 = ws->cs[idx], s0 = ws->sn[idx];
         double c = c0 * cm - s0 * sm, s = s0 * cm + c0 * sm; /* psi_v = psi_j + beta_m - phi_k */
         double as = fabs(s);
-        double x = ws->rv[k] * c + ws->mxphi[k];                          /* eq. 2.30a */
-        double y = ws->rv[k] * s;                                         /* eq. 2.30b */
+        double x = ws->rv[k] * c + ws->mxphi[k];                                          /* eq. 2.30a */
+        double y = ws->rv[k] * s;                                                         /* eq. 2.30b */
         ws->nz[k] = ws->za[k] + ws->zb[k] * c + ws->zc[k] * s + ws->zd[k] * as * as * as; /* 2.29 */
         ws->nx[k] = x * cp + y * sp;
         ws->ny[k] = -x * sp + y * cp;
         ws->ng[k] = gnom * (in->gamma0 + in->gamma1s * s + in->gamma1c * c); /* eq. 2.37 */
     }
-    for (int k = 0; k + 1 < nodes; k++)
-        ws->g4pi[k] = 0.25 / M_PI * 0.5 * (ws->ng[k] + ws->ng[k + 1]);
+    for (int k = 0; k + 1 < nodes; k++) ws->g4pi[k] = 0.25 / M_PI * 0.5 * (ws->ng[k] + ws->ng[k + 1]);
 }
 
 /* w0[j][i]: z velocity at blade kb's sections over its revolution. */
-static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom,
-                           const bvi_input *in)
+static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom, const bvi_input *in)
 {
     int na = ws->nazi, np = ws->npad;
     double dpsi_deg = 360.0 / na;
     int k0 = 0;
-    while (k0 < nodes && ws->ages[k0] * dpsi_deg < ws->near_deg - 1e-9)
-        k0++;
+    while (k0 < nodes && ws->ages[k0] * dpsi_deg < ws->near_deg - 1e-9) k0++;
     double bk = 2.0 * M_PI * kb / ws->b, ck = cos(bk), sk = sin(bk);
     memset(ws->w0, 0, sizeof(double) * (size_t)na * np);
     for (int j = 0; j < na; j++) {
@@ -277,8 +257,8 @@ static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom,
             chain(ws, nodes, j, cos(bm), sin(bm), cp, sp, gnom, in);
             int s0 = (m == kb) ? k0 : 0;
             if (nodes - s0 >= 2)
-                vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0,
-                                      ws->g4pi + s0, ws->rc4 + s0, np, ws->px, wj, ws->lscr);
+                vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0, ws->g4pi + s0, ws->rc4 + s0,
+                                      np, ws->px, wj, ws->lscr);
         }
     }
 }
@@ -300,16 +280,14 @@ static int blade_lift(bvi_workspace *ws, int kb, const bvi_input *in, double *ou
             double beta2 = 1.0 - (m2 < mcap2 ? m2 : mcap2);
             if (j >= 0) {
                 ws->alpha[j] = ws->w0[(size_t)j * np + i] / (au > BVI_UT_MIN ? au : BVI_UT_MIN);
-                ws->ds[j] = 2.0 / c * 0.5 * (au + utp) * dpsi * beta2; /* eq. 2.41, b_i beta^2 */
+                ws->ds[j] = 2.0 / c * 0.5 * (au + utp) * dpsi * beta2;          /* eq. 2.41, b_i beta^2 */
                 out[(size_t)j * ns + i] = 0.5 * ut * ut * c * a0 / sqrt(beta2); /* lift per alpha */
             }
             utp = au;
         }
-        if (in->unsteady_aero &&
-            indicial_response(na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
+        if (in->unsteady_aero && indicial_response(na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
             return ENGINE_EINVAL;
-        for (int j = 0; j < na; j++)
-            out[(size_t)j * ns + i] *= ws->alpha[j];
+        for (int j = 0; j < na; j++) out[(size_t)j * ns + i] *= ws->alpha[j];
     }
     return 0;
 }
@@ -327,22 +305,25 @@ static void copy_velocity(bvi_workspace *ws, int kb, int shift)
 static int wake_of(const bvi_input *in, wake_model *wm, char *err, size_t n)
 {
     int rc = input_validate(in, err, n);
-    if (rc)
-        return rc;
-    wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
-                      .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
+    if (rc) return rc;
+    wake_params wp = {.mu = in->mu,
+                      .ct = in->ct,
+                      .alpha_tpp = in->alpha_tpp,
+                      .A = in->A,
+                      .B = in->B,
+                      .C = in->C,
+                      .D = in->D,
+                      .rr = in->rr,
                       .contraction = in->wake_contraction};
     return wake_init(wm, &wp, err, n);
 }
 
 int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n)
 {
-    if (!ws || !dL)
-        return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace or output (got %g)", 0.0);
+    if (!ws || !dL) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace or output (got %g)", 0.0);
     wake_model wm;
     int rc = wake_of(in, &wm, err, n);
-    if (rc)
-        return rc;
+    if (rc) return rc;
     ws->have_w = 0;
     int nodes = age_tables(ws, &wm, in);
     double gnom = vortex_nominal_strength(in->ct, ws->b);
@@ -362,8 +343,7 @@ int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *
         for (int kb = 1; kb < ws->b; kb++) {
             int sh = kb * na / ws->b;
             for (int j = 0; j < na; j++)
-                memcpy(dL + kb * blade + (size_t)j * ns, dL + (size_t)((j + sh) % na) * ns,
-                       sizeof(double) * ns);
+                memcpy(dL + kb * blade + (size_t)j * ns, dL + (size_t)((j + sh) % na) * ns, sizeof(double) * ns);
             copy_velocity(ws, kb, sh);
         }
     }
@@ -371,15 +351,14 @@ int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *
     return 0;
 }
 
-int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, double *x,
-                   double *y, double *z, double *rc, double *age, char *err, size_t n)
+int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, double *x, double *y, double *z,
+                   double *rc, double *age, char *err, size_t n)
 {
     if (!ws || !x || !y || !z || !rc)
         return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace or output (got %g)", 0.0);
     wake_model wm;
     int st = wake_of(in, &wm, err, n);
-    if (st)
-        return st;
+    if (st) return st;
     int nodes = ws->nodes;
     double dpsi = 2.0 * M_PI / ws->nazi;
     for (int k = 0; k < ws->b; k++) {
@@ -388,8 +367,7 @@ int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, do
             size_t o = (size_t)k * nodes + m;
             wake_position(&wm, psi1 + 2.0 * M_PI * k / ws->b - phi, phi, x + o, y + o, z + o);
             rc[o] = vortex_core_radius(in->r0, in->Cv, phi, in->core_growth);
-            if (age)
-                age[o] = phi;
+            if (age) age[o] = phi;
         }
     }
     return 0;

@@ -46,33 +46,33 @@
 
 #include "engine/effects.h"
 
-#define BVI_MAX_BLADES 12
-#define BVI_MAX_SECTIONS 256
-#define BVI_MAX_AZIMUTHS 8192
-#define BVI_MAX_WAKE_REVS 16
+#define BVI_MAX_BLADES        12
+#define BVI_MAX_SECTIONS      256
+#define BVI_MAX_AZIMUTHS      8192
+#define BVI_MAX_WAKE_REVS     16
 #define BVI_DEFAULT_WAKE_REVS 4
-#define BVI_DEFAULT_STEP_DEG 5.0   /* wake segment length in wake age */
-#define BVI_NEAR_WAKE_DEG 30.0     /* own-blade near wake left out */
-#define BVI_UT_MIN 0.02            /* floor of |U_T| in dalpha = w/U_T */
-#define BVI_MACH_CAP 0.95          /* Prandtl-Glauert Mach number cap */
+#define BVI_DEFAULT_STEP_DEG  5.0  /* wake segment length in wake age */
+#define BVI_NEAR_WAKE_DEG     30.0 /* own-blade near wake left out */
+#define BVI_UT_MIN            0.02 /* floor of |U_T| in dalpha = w/U_T */
+#define BVI_MACH_CAP          0.95 /* Prandtl-Glauert Mach number cap */
 
 typedef struct {
-    double mu;          /* advance ratio */
-    double mach_hover;  /* M_H = Omega R / a0 (compressibility only) */
-    double ct;          /* thrust coefficient (vortex strength, inflow) */
-    double lambda;      /* mean inflow ratio, + down (informative: the wake uses
+    double mu;                       /* advance ratio */
+    double mach_hover;               /* M_H = Omega R / a0 (compressibility only) */
+    double ct;                       /* thrust coefficient (vortex strength, inflow) */
+    double lambda;                   /* mean inflow ratio, + down (informative: the wake uses
                            lambda_i0 of eq. 2.25 from mu, alpha_tpp, ct) */
-    double alpha_tpp;   /* tip-path-plane angle of attack, rad, + nose up (aft tilt) */
-    double A, B, C;     /* inflow distribution, eq. 2.28 */
-    double D;           /* wake contraction, eq. 2.31 */
-    double rr;          /* tip-vortex roll-up radius, in R */
-    double r0;          /* initial core radius, in R */
-    double Cv;          /* core growth constant, eq. 2.36 (phi in rad) */
+    double alpha_tpp;                /* tip-path-plane angle of attack, rad, + nose up (aft tilt) */
+    double A, B, C;                  /* inflow distribution, eq. 2.28 */
+    double D;                        /* wake contraction, eq. 2.31 */
+    double rr;                       /* tip-vortex roll-up radius, in R */
+    double r0;                       /* initial core radius, in R */
+    double Cv;                       /* core growth constant, eq. 2.36 (phi in rad) */
     double gamma0, gamma1c, gamma1s; /* vortex strength harmonics, eq. 2.37 */
-    int wake_contraction; /* 0: r_v = rr */
-    int core_growth;      /* 0: r_c = r0 */
-    int unsteady_aero;    /* 0: quasi-steady */
-    int compressibility;  /* 0: incompressible lift slope 2 pi */
+    int wake_contraction;            /* 0: r_v = rr */
+    int core_growth;                 /* 0: r_c = r0 */
+    int unsteady_aero;               /* 0: quasi-steady */
+    int compressibility;             /* 0: incompressible lift slope 2 pi */
 } bvi_input;
 
 typedef struct bvi_workspace bvi_workspace;
@@ -81,8 +81,8 @@ typedef struct bvi_workspace bvi_workspace;
  * with chords chord[] (in R, > 0); nazi azimuth steps per revolution
  * (8..BVI_MAX_AZIMUTHS); wake_revs revolutions of trailed wake (<= 0: the
  * default BVI_DEFAULT_WAKE_REVS). nazi a multiple of blades is fastest. */
-bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *chord,
-                         int nazi, int wake_revs, char *err, size_t n);
+bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *chord, int nazi, int wake_revs, char *err,
+                         size_t n);
 void bvi_free(bvi_workspace *ws);
 
 /* Wake segment length in degrees of wake age (rounded to a whole number of
@@ -96,8 +96,7 @@ int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n);
 int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n);
 
 /* dL[blades * nazi * nsec] (layout above). */
-int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL,
-                      char *err, size_t n);
+int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *err, size_t n);
 
 /* The wake-induced z velocity (Omega R, + up) of the last successful
  * bvi_section_loads, same layout as dL; valid until the next call or free. */
@@ -111,9 +110,8 @@ int bvi_wake_nodes(const bvi_workspace *ws);
  * for blade k and node m (wake age age[m], rad), position in the hub frame
  * (in R) x/y/z[k * nodes + m] and core radius rc[k * nodes + m] (in R);
  * age may be NULL. Arrays hold blades * bvi_wake_nodes(ws) values. */
-int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1,
-                   double *x, double *y, double *z, double *rc, double *age,
-                   char *err, size_t n);
+int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, double *x, double *y, double *z,
+                   double *rc, double *age, char *err, size_t n);
 
 /* The bvi effect's hooks (engine/effects/bvi_effect.c): its per-workspace
  * state's BVI workspace, and the bvi_input of an evaluation context

@@ -29,14 +29,28 @@ static const effects_param core_params[EFFECTS_NCORE] = {
     {"gamma0", "", "mean vortex strength over 2 pi C_T / b, eq. 2.37", 1.0, 0.3, 2.0, 0},
     {"gamma1c", "", "cos psi_v variation of vortex strength, eq. 2.37", 0.0, -1.0, 1.0, 0},
     {"gamma1s", "", "sin psi_v variation of vortex strength, eq. 2.37", 0.0, -1.0, 1.0, 0},
-#define TC(n) {"T" #n "c", "", "thrust harmonic cos " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1}, \
-              {"T" #n "s", "", "thrust harmonic sin " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1}
-#define DC(n) {"D" #n "c", "", "in-plane drag harmonic cos " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1}, \
-              {"D" #n "s", "", "in-plane drag harmonic sin " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1}
+#define TC(n)                                                                                              \
+    {"T" #n "c", "", "thrust harmonic cos " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1},  \
+    {                                                                                                      \
+        "T" #n "s", "", "thrust harmonic sin " #n " psi over nominal thrust, eq. 2.22a", 0.0, -0.5, 0.5, 1 \
+    }
+#define DC(n)                                                                                                     \
+    {"D" #n "c", "", "in-plane drag harmonic cos " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1},  \
+    {                                                                                                             \
+        "D" #n "s", "", "in-plane drag harmonic sin " #n " psi over nominal thrust, eq. 2.22b", 0.0, -0.2, 0.2, 1 \
+    }
     {"T0", "", "mean thrust over the nominal thrust C_T rho A (Omega R)^2, eq. 2.22a", 1.0, 0.0, 2.0, 1},
-    TC(1), TC(2), TC(3), TC(4), TC(5),
+    TC(1),
+    TC(2),
+    TC(3),
+    TC(4),
+    TC(5),
     {"D0", "", "mean in-plane drag (opposing blade motion) over the nominal thrust, eq. 2.22b", 0.08, -0.2, 0.4, 1},
-    DC(1), DC(2), DC(3), DC(4), DC(5),
+    DC(1),
+    DC(2),
+    DC(3),
+    DC(4),
+    DC(5),
 #undef TC
 #undef DC
 };
@@ -51,8 +65,9 @@ static const effects_param tail_params[] = {
 };
 
 static const effects_param ground_params[] = {
-    {"ground_reflection.height_m", "m", "distance of the rigid reflecting plane below the hub (plane parallel to the tip-path plane)",
-     10.0, 0.05, 1000.0, 0},
+    {"ground_reflection.height_m", "m",
+     "distance of the rigid reflecting plane below the hub (plane parallel to the tip-path plane)", 10.0, 0.05, 1000.0,
+     0},
 };
 
 #define NP(a) (int)(sizeof(a) / sizeof((a)[0]))
@@ -69,7 +84,8 @@ static const effects_effect registry[] = {
     {"loading", "Lower-harmonic loading noise: FW-H dipole of the steady and low-harmonic blade loads (eq. 2.22)",
      "blade-passage harmonics 1-5 dominate; strongest below the rotor for thrust, in-plane for drag; scales with C_T",
      "loading", 1, -1, NULL, 0, NULL},
-    {"bvi", "Blade-vortex interaction: loading noise of the loads induced by the prescribed Beddoes wake (eqs. 2.23-2.38)",
+    {"bvi",
+     "Blade-vortex interaction: loading noise of the loads induced by the prescribed Beddoes wake (eqs. 2.23-2.38)",
      "impulsive spikes a few times per blade passage, harmonics 6-40; strongest below the rotor toward the advancing "
      "side in shallow descent (small miss distance)",
      "bvi", 1, -1, NULL, 0, BVI_HOOKS},
@@ -78,7 +94,8 @@ static const effects_effect registry[] = {
     {"core_growth", "Viscous growth of the vortex core with age (Bhagwat-Leishman, eq. 2.36)",
      "weakens and broadens late interactions: lower BVI peaks, less energy at high harmonics", "bvi", 1, EFFECTS_BVI,
      NULL, 0, NULL},
-    {"unsteady_aero", "Indicial (Leishman-Beddoes) lag of the section lift response to induced velocity (eqs. 2.39-2.41)",
+    {"unsteady_aero",
+     "Indicial (Leishman-Beddoes) lag of the section lift response to induced velocity (eqs. 2.39-2.41)",
      "reduces and delays BVI load peaks, lowering the highest harmonics", "bvi", 1, EFFECTS_BVI, NULL, 0, NULL},
     {"compressibility", "Compressibility (Prandtl-Glauert / compressible indicial) correction of the BVI loads",
      "raises BVI levels with advancing tip Mach number beyond the incompressible model", "bvi", 0, EFFECTS_BVI, NULL, 0,
@@ -97,8 +114,8 @@ _Static_assert(NP(registry) == EFFECTS_NBUILTIN, "registry order must match the 
  * tail_rotor's then ground_reflection's follow the core, nothing between. */
 _Static_assert(EFFECTS_TAIL_ROTOR + 1 == EFFECTS_GROUND_REFLECTION && EFFECTS_GROUND_REFLECTION + 1 == EFFECTS_NBUILTIN,
                "tail_rotor and ground_reflection are the last built-in effects");
-_Static_assert(NP(tail_params) == 3 && EFFECTS_P_TAIL_THRUST + 3 == EFFECTS_P_GROUND_HEIGHT &&
-                   NP(ground_params) == 1 && EFFECTS_P_GROUND_HEIGHT + 1 == EFFECTS_NBUILTIN_PARAMS,
+_Static_assert(NP(tail_params) == 3 && EFFECTS_P_TAIL_THRUST + 3 == EFFECTS_P_GROUND_HEIGHT && NP(ground_params) == 1 &&
+                   EFFECTS_P_GROUND_HEIGHT + 1 == EFFECTS_NBUILTIN_PARAMS,
                "EFFECTS_P_TAIL_* / EFFECTS_P_GROUND_HEIGHT must match the parameter tables");
 _Static_assert(EFFECTS_NBUILTIN_PARAMS <= EFFECTS_MAX_PARAMS, "EFFECTS_MAX_PARAMS");
 

@@ -30,11 +30,11 @@
 #include <stddef.h>
 
 typedef struct {
-    const char *name;        /* "A", "gamma0", "T1c", "tail_rotor.thrust" */
-    const char *unit;        /* "" for non-dimensional, else SI unit */
+    const char *name; /* "A", "gamma0", "T1c", "tail_rotor.thrust" */
+    const char *unit; /* "" for non-dimensional, else SI unit */
     const char *description;
-    double def, lo, hi;      /* default and identification bounds */
-    int linear;              /* 1: enters the pressure linearly (loading harmonics) */
+    double def, lo, hi; /* default and identification bounds */
+    int linear;         /* 1: enters the pressure linearly (loading harmonics) */
 } effects_param;
 
 /* Number of loading harmonics n = 1..EFFECTS_HARMONICS in the core vector
@@ -48,10 +48,10 @@ typedef struct {
 /* What a hook sees at each evaluation: the condition, non-dimensional. */
 typedef struct {
     double mu, mach_hover, ct, lambda;
-    double alpha_tpp_rad;            /* tip-path-plane angle of attack used */
-    const double *params;            /* [effects_param_count()] */
-    const unsigned char *effects;    /* [effects_count()] switches */
-    int param0;                      /* index of the hook's effect's first parameter in params
+    double alpha_tpp_rad;         /* tip-path-plane angle of attack used */
+    const double *params;         /* [effects_param_count()] */
+    const unsigned char *effects; /* [effects_count()] switches */
+    int param0;                   /* index of the hook's effect's first parameter in params
                                         (effects_param_first), set per hook */
 } effects_context;
 
@@ -68,38 +68,52 @@ typedef struct {
     /* Per-workspace state, allocated by engine_workspace_alloc into *state:
      * an engine_status; on failure err[n] filled (an allocation failure's
      * message starts with "out of memory", engine.h). */
-    int (*alloc)(void **state, int blades, int nsections, const double *r, const double *chord,
-                 int nazimuth, int wake_revolutions, char *err, size_t n);
+    int (*alloc)(void **state, int blades, int nsections, const double *r, const double *chord, int nazimuth,
+                 int wake_revolutions, char *err, size_t n);
     void (*free)(void *state);
     /* Add this effect's loads; 0 on success, negative with err[n] filled. Allocation-free. */
-    int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads,
-                     char *err, size_t n);
+    int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads, char *err, size_t n);
 } effects_hooks;
 
 typedef struct {
-    const char *name;        /* "thickness", "loading", "bvi", ... */
+    const char *name; /* "thickness", "loading", "bvi", ... */
     const char *description;
-    const char *signature;   /* the signature it leaves in data, in words */
-    const char *components;  /* comma-separated engine component names it touches */
-    int default_on;          /* on in a model that does not say */
-    int requires;            /* index of an effect this one needs, or -1 */
+    const char *signature;       /* the signature it leaves in data, in words */
+    const char *components;      /* comma-separated engine component names it touches */
+    int default_on;              /* on in a model that does not say */
+    int requires;                /* index of an effect this one needs, or -1 */
     const effects_param *params; /* this effect's own parameters ("effect.param") */
     int nparams;
-    const effects_hooks *hooks;  /* NULL: handled inside the engine or a switch only */
+    const effects_hooks *hooks; /* NULL: handled inside the engine or a switch only */
 } effects_effect;
 
 /* Built-in effects, in registry order (further effects follow them). */
 enum {
-    EFFECTS_THICKNESS = 0, EFFECTS_LOADING, EFFECTS_BVI, EFFECTS_WAKE_CONTRACTION,
-    EFFECTS_CORE_GROWTH, EFFECTS_UNSTEADY_AERO, EFFECTS_COMPRESSIBILITY,
-    EFFECTS_TAIL_ROTOR, EFFECTS_GROUND_REFLECTION, EFFECTS_NBUILTIN
+    EFFECTS_THICKNESS = 0,
+    EFFECTS_LOADING,
+    EFFECTS_BVI,
+    EFFECTS_WAKE_CONTRACTION,
+    EFFECTS_CORE_GROWTH,
+    EFFECTS_UNSTEADY_AERO,
+    EFFECTS_COMPRESSIBILITY,
+    EFFECTS_TAIL_ROTOR,
+    EFFECTS_GROUND_REFLECTION,
+    EFFECTS_NBUILTIN
 };
 
 /* Indices of the core parameters (eq. 2.42) in the full vector. */
 enum {
-    EFFECTS_P_A = 0, EFFECTS_P_B, EFFECTS_P_C, EFFECTS_P_D, EFFECTS_P_RR, EFFECTS_P_R0,
-    EFFECTS_P_CV, EFFECTS_P_GAMMA0, EFFECTS_P_GAMMA1C, EFFECTS_P_GAMMA1S,
-    EFFECTS_P_T0,                                    /* T0, then T1c T1s ... */
+    EFFECTS_P_A = 0,
+    EFFECTS_P_B,
+    EFFECTS_P_C,
+    EFFECTS_P_D,
+    EFFECTS_P_RR,
+    EFFECTS_P_R0,
+    EFFECTS_P_CV,
+    EFFECTS_P_GAMMA0,
+    EFFECTS_P_GAMMA1C,
+    EFFECTS_P_GAMMA1S,
+    EFFECTS_P_T0,                                            /* T0, then T1c T1s ... */
     EFFECTS_P_D0 = EFFECTS_P_T0 + 1 + 2 * EFFECTS_HARMONICS, /* D0, then D1c D1s ... */
     EFFECTS_NCORE = EFFECTS_P_D0 + 1 + 2 * EFFECTS_HARMONICS
 };
@@ -116,10 +130,10 @@ enum {
 };
 /* Size limit of the full parameter vector (built-in and registered). */
 #define EFFECTS_MAX_PARAMS 256
-#define EFFECTS_P_TNC(n) (EFFECTS_P_T0 + 2 * (n) - 1)
-#define EFFECTS_P_TNS(n) (EFFECTS_P_T0 + 2 * (n))
-#define EFFECTS_P_DNC(n) (EFFECTS_P_D0 + 2 * (n) - 1)
-#define EFFECTS_P_DNS(n) (EFFECTS_P_D0 + 2 * (n))
+#define EFFECTS_P_TNC(n)   (EFFECTS_P_T0 + 2 * (n)-1)
+#define EFFECTS_P_TNS(n)   (EFFECTS_P_T0 + 2 * (n))
+#define EFFECTS_P_DNC(n)   (EFFECTS_P_D0 + 2 * (n)-1)
+#define EFFECTS_P_DNS(n)   (EFFECTS_P_D0 + 2 * (n))
 
 /* Registers an effect defined outside the table (static storage, owned by
  * the caller for the life of the process). Only in a setup phase: while no
@@ -140,11 +154,11 @@ void effects_workspace_release(void);
 
 int effects_count(void);
 const effects_effect *effects_get(int i);
-int effects_find(const char *name);            /* index or -1 */
+int effects_find(const char *name); /* index or -1 */
 
 int effects_param_count(void);
 const effects_param *effects_param_get(int i);
-int effects_param_index(const char *name);     /* index or -1 */
+int effects_param_index(const char *name); /* index or -1 */
 /* The effect that owns parameter i (-1 for the core parameters of eq. 2.42). */
 int effects_param_owner(int i);
 /* Index of effect e's first parameter in the full vector, or -1 (e invalid). */

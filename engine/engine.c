@@ -60,32 +60,32 @@
 #include "engine/signal/metrics.h"
 #include "engine/tail.h"
 
-#define DEF_SAMPLES 1024
-#define DEF_AZIMUTH 1024
-#define DEF_SPANWISE 20   /* load strips (Gauss-Legendre): lower-harmonic and bvi loads */
-#define DEF_TH_SPANWISE 10 /* chordwise-thickness strips (Gauss-Legendre) */
-#define DEF_CHORDWISE 3    /* thickness-weighted Gauss nodes per strip */
-#define DEF_TH_AZIMUTH 256 /* source steps and observer samples of chordwise thickness */
-#define DEF_WAKE_REVS 4
-#define TAIL_SPANWISE 8
-#define TAIL_AZIMUTH 256
-#define MAX_CHORDWISE 64
-#define MAX_AZIMUTH 65536
-#define NB LOADING_NBASIS
-#define NH LOADING_NHALF
-#define GEO_NK 4                   /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
-#define GEO_MAX_BYTES (64u << 20)  /* budget of the condition-level geometry cache */
+#define DEF_SAMPLES     1024
+#define DEF_AZIMUTH     1024
+#define DEF_SPANWISE    20  /* load strips (Gauss-Legendre): lower-harmonic and bvi loads */
+#define DEF_TH_SPANWISE 10  /* chordwise-thickness strips (Gauss-Legendre) */
+#define DEF_CHORDWISE   3   /* thickness-weighted Gauss nodes per strip */
+#define DEF_TH_AZIMUTH  256 /* source steps and observer samples of chordwise thickness */
+#define DEF_WAKE_REVS   4
+#define TAIL_SPANWISE   8
+#define TAIL_AZIMUTH    256
+#define MAX_CHORDWISE   64
+#define MAX_AZIMUTH     65536
+#define NB              LOADING_NBASIS
+#define NH              LOADING_NHALF
+#define GEO_NK          4           /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
+#define GEO_MAX_BYTES   (64u << 20) /* budget of the condition-level geometry cache */
 
 struct engine_workspace {
-    int acquired;                     /* counted by effects_workspace_acquire */
-    int neffects, nparams;            /* the registry's counts at allocation (fixed while it lives) */
+    int acquired;          /* counted by effects_workspace_acquire */
+    int neffects, nparams; /* the registry's counts at allocation (fixed while it lives) */
     int blades, N, np;
     double R;
     int chordwise;
-    blade_geometry main, thg;         /* load strips; chordwise-thickness sources */
-    int npth, Nth;                    /* coarse thickness grid (source, observer) */
-    double *csth, *snth, *thc;        /* [npth], [npth], [Nth] */
-    metrics_upsampler *up;            /* Nth -> N, NULL when Nth == N */
+    blade_geometry main, thg;  /* load strips; chordwise-thickness sources */
+    int npth, Nth;             /* coarse thickness grid (source, observer) */
+    double *csth, *snth, *thc; /* [npth], [npth], [Nth] */
+    metrics_upsampler *up;     /* Nth -> N, NULL when Nth == N */
     /* tail rotor */
     int has_tail, tail_blades, npt;
     engine_tail_rotor tail;
@@ -96,7 +96,7 @@ struct engine_workspace {
     double *obs, *img;
     /* azimuth grid and harmonic tables */
     double *cs, *sn, *hc, *hs;
-    double *bf, *bd; /* unit basis functions [NH][np] and derivatives */
+    double *bf, *bd;                          /* unit basis functions [NH][np] and derivatives */
     double *Nf, *Nd, *Df, *Dd, *ones, *zeros; /* [np]; ones, zeros [nk] (every rotor pass) */
     /* prescribed loads, SI per section */
     int has_loads;
@@ -117,8 +117,8 @@ struct engine_workspace {
     double img_h;
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
-    int key_evals;                    /* evaluations at the current key (the basis is built from the 2nd) */
-    int bout_ok, bout_nsets;          /* basis_out holds the combined, mean-removed SI basis */
+    int key_evals;           /* evaluations at the current key (the basis is built from the 2nd) */
+    int bout_ok, bout_nsets; /* basis_out holds the combined, mean-removed SI basis */
     double bout_scale;
     /* condition-level geometry of the load strips per observer set, observer
      * and strip (the retarded-time solution as stencil weights and the dipole
@@ -126,18 +126,18 @@ struct engine_workspace {
      * evaluations, so the bvi (and direct loading) pressure is these fixed
      * linear maps applied to the loads. Only when it fits GEO_MAX_BYTES. */
     int has_geo, geo_ok[2];
-    int *geo_idx[2];                  /* [nobs][ns][N] */
-    double *geo_w[2];                 /* [nobs][ns][4 N] */
-    double *geo_k[2];                 /* [nobs][ns][GEO_NK][np] */
+    int *geo_idx[2];  /* [nobs][ns][N] */
+    double *geo_w[2]; /* [nobs][ns][4 N] */
+    double *geo_k[2]; /* [nobs][ns][GEO_NK][np] */
     /* tail rotor noise per set, keyed on the condition and its parameters */
     int tail_ok[2];
     double tail_key[2][3];
-    double *tail_cache[2];            /* [nobs][N] */
+    double *tail_cache[2]; /* [nobs][N] */
     /* accessors: section loads of the last evaluation, tip-vortex scratch */
     int loads_ok;
-    double *cn_m2;                    /* [np][ns] blade 1, C_n M^2 */
-    int vtx_nodes;                    /* wake nodes per blade */
-    double *vtx;                      /* [5][blades * vtx_nodes] */
+    double *cn_m2; /* [np][ns] blade 1, C_n M^2 */
+    int vtx_nodes; /* wake nodes per blade */
+    double *vtx;   /* [5][blades * vtx_nodes] */
     /* wake-induced loads */
     double *dlift, *dlt; /* hooks' loads; transposed with derivative */
     void **hook_state;
@@ -146,15 +146,14 @@ struct engine_workspace {
 
 const char *engine_component_name(int comp)
 {
-    static const char *const names[ENGINE_NCOMP] = {"thickness", "loading", "bvi", "tail_rotor",
-                                                    "ground_reflection"};
+    static const char *const names[ENGINE_NCOMP] = {"thickness", "loading", "bvi", "tail_rotor", "ground_reflection"};
     return (comp >= 0 && comp < ENGINE_NCOMP) ? names[comp] : NULL;
 }
 
 /* ---------------------------------------------------------------- validation */
 
-#define CHECK(cond, msg) \
-    do { \
+#define CHECK(cond, msg)                                                    \
+    do {                                                                    \
         if (!(cond)) return engine_error(err, n, ENGINE_EINVAL, "%s", msg); \
     } while (0)
 
@@ -172,7 +171,8 @@ static int validate_sections(const engine_rotor *r, char *err, size_t n)
         CHECK(finite_pos(r->sec_chord_m[i]), "rotor.sections.chord_m must be positive");
         CHECK(!r->sec_twist_deg || isfinite(r->sec_twist_deg[i]), "rotor.sections.twist_deg must be finite");
         if (r->sec_area_m2)
-            CHECK(isfinite(r->sec_area_m2[i]) && r->sec_area_m2[i] >= 0.0, "rotor.sections.area_m2 must be non-negative");
+            CHECK(isfinite(r->sec_area_m2[i]) && r->sec_area_m2[i] >= 0.0,
+                  "rotor.sections.area_m2 must be non-negative");
         else
             CHECK(finite_pos(r->sec_thickness_ratio[i]) && r->sec_thickness_ratio[i] < 0.5,
                   "rotor.sections.thickness_ratio must be in (0, 0.5)");
@@ -235,7 +235,8 @@ int engine_condition_validate(const engine_condition *c, char *err, size_t n)
         CHECK(isfinite(c->alpha_tpp_deg) && fabs(c->alpha_tpp_deg) <= 90.0,
               "condition.alpha_tpp_deg must be in [-90, 90]");
     CHECK(c->mu * c->mach_hover < 1.0, "condition.mu * mach_hover (free-stream Mach number) must be below 1");
-    CHECK(c->mach_hover * (1.0 + c->mu) < 1.0, "condition: advancing tip Mach number mach_hover (1 + mu) must be below 1");
+    CHECK(c->mach_hover * (1.0 + c->mu) < 1.0,
+          "condition: advancing tip Mach number mach_hover (1 + mu) must be below 1");
     return 0;
 }
 
@@ -272,8 +273,8 @@ static int build_blade(blade_geometry *gout, const engine_rotor *r, int ns, int 
         a[m + i] = r->sec_dr_m[i] / R;
         a[2 * m + i] = c;
         a[3 * m + i] = r->sec_twist_deg ? r->sec_twist_deg[i] * M_PI / 180.0 : 0.0;
-        a[4 * m + i] = r->sec_area_m2 ? r->sec_area_m2[i] / (R * R)
-                                      : blade_naca_area(1.0) * r->sec_thickness_ratio[i] * c * c;
+        a[4 * m + i] =
+            r->sec_area_m2 ? r->sec_area_m2[i] / (R * R) : blade_naca_area(1.0) * r->sec_thickness_ratio[i] * c * c;
     }
     int rc = blade_build_sections(gout, m, nc, a, a + m, a + 2 * m, a + 3 * m, a + 4 * m);
     free(a);
@@ -399,7 +400,8 @@ static int alloc_arrays(engine_workspace *ws)
     }
     if (ws->has_tail)
         for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
-    size_t geo = (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
+    size_t geo =
+        (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
     if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
         ws->has_geo = 1;
         for (int s = 0; s < 2; s++) {
@@ -466,8 +468,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
     int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
-    if (!bad && ws->chordwise)
-        bad = build_blade(&ws->thg, rotor, o.spanwise ? o.spanwise : DEF_TH_SPANWISE, nc) != 0;
+    if (!bad && ws->chordwise) bad = build_blade(&ws->thg, rotor, o.spanwise ? o.spanwise : DEF_TH_SPANWISE, nc) != 0;
     int nth = o.thickness_steps ? o.thickness_steps : DEF_TH_AZIMUTH;
     ws->npth = nth;
     ws->Nth = nth > ws->N ? ws->N : nth;
@@ -535,13 +536,60 @@ void engine_workspace_free(engine_workspace *ws)
     free(ws->snth);
     free(ws->thc);
     blade_free(&ws->tailg);
-    void *p[] = {ws->cst, ws->snt, ws->obs, ws->img, ws->cs, ws->sn, ws->hc, ws->hs, ws->bf, ws->bd,
-                 ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->ones, ws->zeros, ws->pl_n, ws->pl_d, ws->wn, ws->wd,
-                 ws->wb, ws->kt, ws->kq, ws->k1n, ws->k2n, ws->k1p, ws->k2p, ws->k1r, ws->src, ws->ld,
-                 ws->idx, ws->w, ws->s1_th, ws->s1_ld, ws->s1_basis, ws->total, ws->metrics,
-                 ws->th_cache[0], ws->th_cache[1], ws->basis_cache[0], ws->basis_cache[1], ws->basis_out,
-                 ws->dlift, ws->dlt, ws->geo_idx[0], ws->geo_idx[1], ws->geo_w[0], ws->geo_w[1],
-                 ws->geo_k[0], ws->geo_k[1], ws->tail_cache[0], ws->tail_cache[1], ws->cn_m2, ws->vtx};
+    void *p[] = {ws->cst,
+                 ws->snt,
+                 ws->obs,
+                 ws->img,
+                 ws->cs,
+                 ws->sn,
+                 ws->hc,
+                 ws->hs,
+                 ws->bf,
+                 ws->bd,
+                 ws->Nf,
+                 ws->Nd,
+                 ws->Df,
+                 ws->Dd,
+                 ws->ones,
+                 ws->zeros,
+                 ws->pl_n,
+                 ws->pl_d,
+                 ws->wn,
+                 ws->wd,
+                 ws->wb,
+                 ws->kt,
+                 ws->kq,
+                 ws->k1n,
+                 ws->k2n,
+                 ws->k1p,
+                 ws->k2p,
+                 ws->k1r,
+                 ws->src,
+                 ws->ld,
+                 ws->idx,
+                 ws->w,
+                 ws->s1_th,
+                 ws->s1_ld,
+                 ws->s1_basis,
+                 ws->total,
+                 ws->metrics,
+                 ws->th_cache[0],
+                 ws->th_cache[1],
+                 ws->basis_cache[0],
+                 ws->basis_cache[1],
+                 ws->basis_out,
+                 ws->dlift,
+                 ws->dlt,
+                 ws->geo_idx[0],
+                 ws->geo_idx[1],
+                 ws->geo_w[0],
+                 ws->geo_w[1],
+                 ws->geo_k[0],
+                 ws->geo_k[1],
+                 ws->tail_cache[0],
+                 ws->tail_cache[1],
+                 ws->cn_m2,
+                 ws->vtx};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
@@ -568,10 +616,10 @@ typedef struct {
 /* The condition-level geometry of one observer's load strips (see
  * struct engine_workspace: geo_*): NULL = compute the kernels here. */
 typedef struct {
-    int *idx;      /* [ns][N] blade-1 stencil */
-    double *w;     /* [ns][4 N] */
-    double *k;     /* [ns][GEO_NK][np]: k1n, k2n, k1p, k2p - rate k1r */
-    int ready;     /* 1: read it; 0: fill it */
+    int *idx;  /* [ns][N] blade-1 stencil */
+    double *w; /* [ns][4 N] */
+    double *k; /* [ns][GEO_NK][np]: k1n, k2n, k1p, k2p - rate k1r */
+    int ready; /* 1: read it; 0: fill it */
 } geo_view;
 
 typedef struct {
@@ -633,8 +681,8 @@ static void fold(const engine_workspace *ws, const rotor_pass *rp, int shift, co
 
 /* Loading source of strip s from the loads' azimuth dependence; kernels k
  * = {k1n, k2n, k1p, k2p - rate k1r}. */
-static void load_source(const rotor_pass *rp, double wn, double wd, double dr, const double *Nf,
-                        const double *Nd, const double *Df, const double *Dd, const double *const *k, double *src)
+static void load_source(const rotor_pass *rp, double wn, double wd, double dr, const double *Nf, const double *Nd,
+                        const double *Df, const double *Dd, const double *const *k, double *src)
 {
     const double s = rp->f->rate;
     const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
@@ -647,8 +695,7 @@ static void load_source(const rotor_pass *rp, double wn, double wd, double dr, c
 
 /* Wake-induced loads of blade m, strip s: l = -dL e3 on the fluid. dlt holds
  * [blades][ns][np] pairs (dL, d dL/dphi) prepared once per evaluation. */
-static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *k1n, const double *k2n,
-                       double *src)
+static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *k1n, const double *k2n, double *src)
 {
     const int np = rp->np;
     const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 2 * np, *Ld = L + np;
@@ -843,8 +890,10 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
 
 static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
 {
-    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs, ws->sn, 0,
-                     ws->wn, ws->wd, ws->Nf, ws->Nd, ws->Df, ws->Dd, ws->wb, x->bvi_loads ? ws->dlt : NULL, ws->N};
+    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs,
+                     ws->sn,    0,          ws->wn, ws->wd,    ws->Nf,
+                     ws->Nd,    ws->Df,     ws->Dd, ws->wb,    x->bvi_loads ? ws->dlt : NULL,
+                     ws->N};
     return rp;
 }
 
@@ -853,8 +902,8 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
  * inside Nth / 2 harmonics: test_thickness.c). */
 static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const double *pos, double *out)
 {
-    rotor_pass rp = {&ws->thg, ws->blades, ws->npth, &x->frame, ws->csth, ws->snth, 1,
-                     NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, ws->Nth};
+    rotor_pass rp = {&ws->thg, ws->blades, ws->npth, &x->frame, ws->csth, ws->snth, 1,    NULL,
+                     NULL,     NULL,       NULL,     NULL,      NULL,     NULL,     NULL, ws->Nth};
     pass_out o = {ws->up ? ws->thc : out, NULL, NULL, NULL, {NULL, NULL, NULL, 0}};
     if (ws->up) memset(ws->thc, 0, sizeof(double) * ws->Nth);
     rotor_observer(ws, &rp, &x->med, pos, &o);
@@ -863,8 +912,8 @@ static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const d
 
 /* Main-rotor thickness (cached) and loading for observer set `set`
  * (0 direct, 1 image), observer i, into th / ld / bvi (each [N], zeroed). */
-static int main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *th, double *ld,
-                         double *bvi, int use_basis)
+static int main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *th, double *ld, double *bvi,
+                         int use_basis)
 {
     const int N = ws->N;
     const double *pos = (set ? ws->img : ws->obs) + 3 * i;
@@ -896,7 +945,8 @@ static int main_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     if (o.th || axis) rotor_observer(ws, &rp, &x->med, pos, &o);
     if (o.basis) {
         double *bc = ws->basis_cache[set];
-        for (int j = 0; j < NB; j++) memcpy(bc + ((size_t)j * ws->nobs + i) * N, o.basis + (size_t)j * N, sizeof(double) * N);
+        for (int j = 0; j < NB; j++)
+            memcpy(bc + ((size_t)j * ws->nobs + i) * N, o.basis + (size_t)j * N, sizeof(double) * N);
     }
     if (th) memcpy(th, thc, sizeof(double) * N);
     return axis && ws->has_geo; /* the geometry of (set, i) is filled */
@@ -938,8 +988,8 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
         wn[s] = fb * g->load_w[s];
         wd[s] = drag * wn[s];
     }
-    rotor_pass rp = {g, ws->tail_blades, ws->npt, &f, ws->cst, ws->snt, 0, wn, wd,
-                     ws->ones, ws->zeros, ws->ones, ws->zeros, NULL, NULL, ws->N};
+    rotor_pass rp = {g,  ws->tail_blades, ws->npt,   &f,       ws->cst,   ws->snt, 0,    wn,
+                     wd, ws->ones,        ws->zeros, ws->ones, ws->zeros, NULL,    NULL, ws->N};
     pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
     rotor_observer(ws, &rp, &x->med, pos, &o);
     for (int k = 0; k < ws->N; k++) out[k] += tc[k];
@@ -964,8 +1014,7 @@ static void remove_mean(double *p, int n, double scale)
 }
 
 static int prepare(engine_workspace *ws, const engine_condition *cond, const double **params,
-                   const unsigned char **effects, double *pbuf, unsigned char *ebuf, eval_ctx *x, char *err,
-                   size_t n)
+                   const unsigned char **effects, double *pbuf, unsigned char *ebuf, eval_ctx *x, char *err, size_t n)
 {
     if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;
     if (!*params || !*effects) {
@@ -1001,8 +1050,7 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
 
 /* Every component of observer i of set (0 direct, 1 ground image). The
  * image set's pieces all go into the ground_reflection component. */
-static int observer_components(engine_workspace *ws, const eval_ctx *x, int set, int i, int use_basis,
-                               int *geo_filled)
+static int observer_components(engine_workspace *ws, const eval_ctx *x, int set, int i, int use_basis, int *geo_filled)
 {
     const int N = ws->N;
     const size_t o = (size_t)i * N;
@@ -1012,8 +1060,8 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     double *tl = set ? ws->sc[3] : ws->comp[ENGINE_COMP_TAIL_ROTOR] + o;
     if (set)
         for (int k = 0; k < 4; k++) memset(ws->sc[k], 0, sizeof(double) * N);
-    *geo_filled = main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL,
-                                x->on[EFFECTS_LOADING] ? ld : NULL, x->on[EFFECTS_BVI] ? bv : NULL, use_basis);
+    *geo_filled = main_observer(ws, x, set, i, x->on[EFFECTS_THICKNESS] ? th : NULL, x->on[EFFECTS_LOADING] ? ld : NULL,
+                                x->on[EFFECTS_BVI] ? bv : NULL, use_basis);
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
     if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return ENGINE_EINVAL;
     if (set) {
@@ -1177,8 +1225,8 @@ int engine_workspace_harmonics(engine_workspace *ws, const double *p, double *am
 
 /* ---------------------------------------------------------------- accessors */
 
-int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R,
-                         const double **cn_m2, char *err, size_t n)
+int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const double **r_over_R, const double **cn_m2,
+                         char *err, size_t n)
 {
     if (!ws || !nsec || !nazi || !r_over_R || !cn_m2)
         return engine_error(err, n, ENGINE_EINVAL, "section loads: missing argument");
@@ -1191,8 +1239,8 @@ int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const doubl
 }
 
 int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const double *params,
-                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m,
-                      double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n)
+                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m, double *z_m,
+                      double *core_m, double *age_deg, int *npoints, char *err, size_t n)
 {
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
@@ -1216,8 +1264,9 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
     const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
     *npoints = nodes;
     if (max_points == 0) return 0;
-    effects_context ctx = {cond->mu, cond->mach_hover, cond->ct, cond->lambda,
-                           engine_alpha_tpp_deg(cond) * M_PI / 180.0, params, effects, 0};
+    effects_context ctx = {
+        cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
+        params,   effects,          0};
     bvi_input in;
     bvi_effect_input(&ctx, &in);
     double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;

@@ -42,13 +42,13 @@
 #include <stddef.h>
 
 /* Status codes of the engine, as GSL's: 0 success, negative failure. */
-#define ENGINE_STATUSES(X)                                                        \
-    X(OK, 0, "success")                                                           \
-    X(EINVAL, -1, "invalid input")               /* a field out of range, ... */ \
-    X(ENOMEM, -2, "out of memory")                                                \
-    X(ELIMIT, -3, "a size limit is exceeded")    /* too many observers x samples */ \
-    X(ENOCONV, -4, "no convergence")             /* an iteration did not converge */ \
-    X(ESTATE, -5, "called in the wrong state")   /* e.g. loads before an evaluation */
+#define ENGINE_STATUSES(X)                                                         \
+    X(OK, 0, "success")                                                            \
+    X(EINVAL, -1, "invalid input") /* a field out of range, ... */                 \
+    X(ENOMEM, -2, "out of memory")                                                 \
+    X(ELIMIT, -3, "a size limit is exceeded")  /* too many observers x samples */  \
+    X(ENOCONV, -4, "no convergence")           /* an iteration did not converge */ \
+    X(ESTATE, -5, "called in the wrong state") /* e.g. loads before an evaluation */
 
 typedef enum {
 #define ENGINE_S_ENUM(name, code, text) ENGINE_##name = code,
@@ -66,10 +66,10 @@ int engine_error(char *err, size_t n, int status, const char *fmt, ...) __attrib
 /* 1 when err (written by a failing engine function) reports an allocation failure. */
 int engine_error_is_enomem(const char *err);
 
-#define ENGINE_MAX_BLADES 12
-#define ENGINE_MAX_SECTIONS 256
+#define ENGINE_MAX_BLADES    12
+#define ENGINE_MAX_SECTIONS  256
 #define ENGINE_MAX_OBSERVERS 4096
-#define ENGINE_MAX_SAMPLES 16384
+#define ENGINE_MAX_SAMPLES   16384
 #define ENGINE_MAX_HARMONICS 8 /* loading harmonics n = 1..ENGINE_MAX_HARMONICS */
 
 /* Tail rotor geometry (CONTRACT.md rotor.tail_rotor). */
@@ -77,9 +77,9 @@ typedef struct {
     int present;
     int blades;
     double radius_m, chord_m, thickness_ratio, root_cutout;
-    double speed_ratio;          /* Omega_tail / Omega_main */
-    double x_m, y_m, z_m;        /* tail hub in the main hub frame */
-    double axis[3];              /* unit thrust direction in the hub frame, e.g. +y = {0,1,0} */
+    double speed_ratio;   /* Omega_tail / Omega_main */
+    double x_m, y_m, z_m; /* tail hub in the main hub frame */
+    double axis[3];       /* unit thrust direction in the hub frame, e.g. +y = {0,1,0} */
 } engine_tail_rotor;
 
 /* Rotor geometry. Either the uniform blade (chord, thickness_ratio, twist,
@@ -88,14 +88,14 @@ typedef struct {
     int blades;
     double radius_m;
     double chord_m;
-    double thickness_ratio;      /* NACA 00xx t/c */
-    double twist_deg;            /* linear, root to tip (negative = washout) */
-    double root_cutout;          /* r/R where the blade starts */
-    double flat_plate_area_m2;   /* f_e, trim eq. 2.17 */
-    double cd0;                  /* profile drag coefficient, hub force eq. 2.18 */
-    int nsections;               /* 0: uniform blade */
+    double thickness_ratio;    /* NACA 00xx t/c */
+    double twist_deg;          /* linear, root to tip (negative = washout) */
+    double root_cutout;        /* r/R where the blade starts */
+    double flat_plate_area_m2; /* f_e, trim eq. 2.17 */
+    double cd0;                /* profile drag coefficient, hub force eq. 2.18 */
+    int nsections;             /* 0: uniform blade */
     const double *sec_r_m, *sec_dr_m, *sec_chord_m, *sec_twist_deg;
-    const double *sec_area_m2;   /* section cross-section area, or NULL */
+    const double *sec_area_m2;         /* section cross-section area, or NULL */
     const double *sec_thickness_ratio; /* or NULL (one of area / t/c given) */
     engine_tail_rotor tail;
 } engine_rotor;
@@ -105,7 +105,7 @@ typedef struct {
     double mu, mach_hover, ct, lambda;
     double density_kg_m3, sound_speed_m_s;
     int has_alpha_tpp;
-    double alpha_tpp_deg;        /* if has_alpha_tpp; else from eq. 2.19 */
+    double alpha_tpp_deg; /* if has_alpha_tpp; else from eq. 2.19 */
 } engine_condition;
 
 /* Prescribed steady section loads (force per unit span on the blade):
@@ -118,27 +118,29 @@ typedef struct {
 typedef enum { ENGINE_THICKNESS_CHORDWISE = 0, ENGINE_THICKNESS_COMPACT = 1 } engine_thickness_model;
 
 typedef struct {
-    int samples;                 /* observer-time samples over one revolution (default 1024) */
+    int samples; /* observer-time samples over one revolution (default 1024) */
     engine_thickness_model thickness_model;
-    int spanwise;                /* 0 = engine default discretisation */
-    int chordwise;               /* 0 = engine default */
-    int wake_revolutions;        /* 0 = engine default */
-    const engine_loads *loads;   /* NULL = loading model of eq. 2.22 + effects */
-    int azimuth_steps;           /* source-time steps per revolution, 0 = engine default */
-    int thickness_steps;         /* chordwise thickness: source steps and observer samples per
+    int spanwise;              /* 0 = engine default discretisation */
+    int chordwise;             /* 0 = engine default */
+    int wake_revolutions;      /* 0 = engine default */
+    const engine_loads *loads; /* NULL = loading model of eq. 2.22 + effects */
+    int azimuth_steps;         /* source-time steps per revolution, 0 = engine default */
+    int thickness_steps;       /* chordwise thickness: source steps and observer samples per
                                     revolution, resampled to `samples` by Fourier series (0 = 256) */
 } engine_options;
 
 /* Observer in the hub frame, metres. */
-typedef struct { double x_m, y_m, z_m; } engine_observer;
+typedef struct {
+    double x_m, y_m, z_m;
+} engine_observer;
 
 /* Output components (one time history each, per observer). */
 typedef enum {
     ENGINE_COMP_THICKNESS = 0,
-    ENGINE_COMP_LOADING,         /* lower-harmonic (and prescribed) loading */
-    ENGINE_COMP_BVI,             /* loading noise of the wake-induced loads */
+    ENGINE_COMP_LOADING, /* lower-harmonic (and prescribed) loading */
+    ENGINE_COMP_BVI,     /* loading noise of the wake-induced loads */
     ENGINE_COMP_TAIL_ROTOR,
-    ENGINE_COMP_REFLECTION,      /* image-source contribution */
+    ENGINE_COMP_REFLECTION, /* image-source contribution */
     ENGINE_NCOMP
 } engine_component;
 
@@ -151,10 +153,10 @@ typedef struct {
 typedef struct {
     int nobs, samples;
     double period_s, sample_rate_hz;
-    const double *pressure_pa;               /* [nobs * samples], total */
-    const double *component_pa[ENGINE_NCOMP];/* each [nobs * samples]; NULL if not computed */
-    const engine_metrics *metrics;           /* [nobs], of the total */
-    double alpha_tpp_deg;                    /* tip-path-plane angle used (given or eq. 2.19) */
+    const double *pressure_pa;                /* [nobs * samples], total */
+    const double *component_pa[ENGINE_NCOMP]; /* each [nobs * samples]; NULL if not computed */
+    const engine_metrics *metrics;            /* [nobs], of the total */
+    double alpha_tpp_deg;                     /* tip-path-plane angle used (given or eq. 2.19) */
 } engine_result;
 
 typedef struct engine_workspace engine_workspace;
@@ -162,29 +164,24 @@ typedef struct engine_workspace engine_workspace;
 /* NULL on failure: invalid rotor, observers or options (message names the
  * field), or out of memory (engine_error_is_enomem(err)). Counts as a live
  * workspace for effects_register until engine_workspace_free. */
-engine_workspace *engine_workspace_alloc(const engine_rotor *rotor,
-                                         const engine_observer *obs, int nobs,
-                                         const engine_options *opt,
-                                         char *err, size_t n);
+engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine_observer *obs, int nobs,
+                                         const engine_options *opt, char *err, size_t n);
 void engine_workspace_free(engine_workspace *ws);
 
 /* params: the full parameter vector of the registry (effects.h), indexed by
  * the EFFECTS_P_* constants or effects_param_index(); effects: one flag per
  * registry effect (effects.h), nonzero = on; either NULL = defaults. Allocates
  * nothing. ENGINE_EINVAL for a bad condition, parameter or effect set. */
-int engine_evaluate(engine_workspace *ws, const engine_condition *cond,
-                    const double *params, const unsigned char *effects,
-                    engine_result *out, char *err, size_t n);
+int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const double *params,
+                    const unsigned char *effects, engine_result *out, char *err, size_t n);
 
 /* Metrics of one revolution of a pressure signal (mean removed inside).
  * Without a blade count the harmonics are counted as harmonics of 1/period_s
  * (a one-bladed rotor); use engine_metrics_compute_blades for a b-bladed
  * rotor (BVISPL = harmonics 6..40 of b Omega, LFSPL = 1..5). Allocates
  * (an FFTW plan) per call: use the workspace's metrics in hot loops. */
-int engine_metrics_compute(const double *p, int samples, double period_s,
-                           engine_metrics *m);
-int engine_metrics_compute_blades(const double *p, int samples, double period_s, int blades,
-                                  engine_metrics *m);
+int engine_metrics_compute(const double *p, int samples, double period_s, engine_metrics *m);
+int engine_metrics_compute_blades(const double *p, int samples, double period_s, int blades, engine_metrics *m);
 /* Harmonic amplitudes (Pa) and phases (rad, of cos(n Omega t + phase)) of
  * rotor harmonics 0..samples/2; amp/phase each [samples/2 + 1] (either NULL). */
 int engine_harmonics(const double *p, int samples, double *amp, double *phase);
@@ -203,9 +200,8 @@ int engine_workspace_harmonics(engine_workspace *ws, const double *p, double *am
  * prescribed loads replace the loading model or the basis would exceed
  * ENGINE_BASIS_MAX_BYTES (too many observers x samples: ENGINE_ELIMIT). */
 #define ENGINE_BASIS_MAX_BYTES (96u << 20)
-int engine_loading_basis(engine_workspace *ws, const engine_condition *cond,
-                         const double *params, const unsigned char *effects,
-                         const double **basis, int *nbasis, char *err, size_t n);
+int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, const double *params,
+                         const unsigned char *effects, const double **basis, int *nbasis, char *err, size_t n);
 
 /* Section loads of the last engine_evaluate on ws (for `include` on
  * /timehistory): blade 1's total normal load (lower-harmonic or prescribed
@@ -231,8 +227,8 @@ int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const doubl
  * the arrays may be NULL and only *npoints is set. Needs C_T > 0.
  * Allocation-free; params and effects may be NULL (defaults). */
 int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const double *params,
-                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m,
-                      double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n);
+                      const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m, double *z_m,
+                      double *core_m, double *age_deg, int *npoints, char *err, size_t n);
 
 /* Tip-path-plane angle of attack (deg) the engine uses for a condition:
  * alpha_tpp_deg if given, else eq. 2.19 solved for alpha from lambda, mu, C_T

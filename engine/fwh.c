@@ -23,8 +23,8 @@ double fwh_delay(const double d[3], const double u[3], double c)
     return (sqrt(du * du + a * dd) - du) / a;
 }
 
-double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
-                                const double y0[3], const double v[3], double c)
+double fwh_emission_time_linear(double t, const double x0[3], const double w[3], const double y0[3], const double v[3],
+                                double c)
 {
     double tau = t;
     for (int it = 0; it < 60; it++) {
@@ -50,11 +50,13 @@ double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
 #define FWH_CLONES
 #endif
 
-static inline __attribute__((always_inline)) void
-kernel_body(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
-            const double *restrict cs, const double *restrict sn, int n, double tau0, double *restrict ot,
-            double *restrict oq, double *restrict o1n, double *restrict o2n, double *restrict o1p,
-            double *restrict o2p, double *restrict o1r, const int dip)
+static inline __attribute__((always_inline)) void kernel_body(const fwh_frame *f, const fwh_medium *m,
+                                                              const double x[3], double rho, double xi, double zeta,
+                                                              const double *restrict cs, const double *restrict sn,
+                                                              int n, double tau0, double *restrict ot,
+                                                              double *restrict oq, double *restrict o1n,
+                                                              double *restrict o2n, double *restrict o1p,
+                                                              double *restrict o2p, double *restrict o1r, const int dip)
 {
     const double c = m->c, ic = 1.0 / c, s = f->rate, s2 = s * s;
     const double ux = m->u[0], uy = m->u[1], uz = m->u[2];
@@ -100,8 +102,8 @@ kernel_body(const fwh_frame *f, const fwh_medium *m, const double x[3], double r
             oq[i] = k4pi * r * iD * (-(rd * Dd + r * Ddd) * iD3 + 3.0 * r * Dd * Dd * iD3 * iD);
         } else {
             double M2 = VV * ic * ic;
-            double c1 = k4pi * ic * ir * iomr * iomr;                 /* K1 = c1 r^ */
-            double c2 = k4pi * ir * ir * iomr * iomr;                 /* (r^ - M) term */
+            double c1 = k4pi * ic * ir * iomr * iomr;                                             /* K1 = c1 r^ */
+            double c2 = k4pi * ir * ir * iomr * iomr;                                             /* (r^ - M) term */
             double c3 = k4pi * (r * Ar * ic + c * (Mr - M2)) * ic * ir * ir * iomr * iomr * iomr; /* r^ term */
             double hn = h0 * e30 + h1 * e31 + h2 * e32;
             double Mn = (V0 * e30 + V1 * e31 + V2 * e32) * ic;
@@ -120,17 +122,16 @@ kernel_body(const fwh_frame *f, const fwh_medium *m, const double x[3], double r
 }
 
 FWH_CLONES
-static void kernel_thin(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
-                        double zeta, const double *cs, const double *sn, int n, double tau0, double *ot,
-                        double *oq)
+static void kernel_thin(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+                        const double *cs, const double *sn, int n, double tau0, double *ot, double *oq)
 {
     kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, oq, NULL, NULL, NULL, NULL, NULL, 0);
 }
 
 FWH_CLONES
 static void kernel_dipole(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
-                          double zeta, const double *cs, const double *sn, int n, double tau0, double *ot,
-                          double *o1n, double *o2n, double *o1p, double *o2p, double *o1r)
+                          double zeta, const double *cs, const double *sn, int n, double tau0, double *ot, double *o1n,
+                          double *o2n, double *o1p, double *o2p, double *o1r)
 {
     kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, NULL, o1n, o2n, o1p, o2p, o1r, 1);
 }
@@ -139,16 +140,15 @@ static void kernel_dipole(const fwh_frame *f, const fwh_medium *m, const double 
  * outputs (written to a stack scratch instead). */
 #define FWH_CHUNK 256
 
-void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
-                double zeta, const double *cs, const double *sn, int n, double tau0,
-                const fwh_kernel_out *out)
+void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+                const double *cs, const double *sn, int n, double tau0, const fwh_kernel_out *out)
 {
     const int thick = out->q != NULL || !out->k1n, dip = out->k1n != NULL;
     if (out->t && (!thick || out->q) && (!dip || (out->k2n && out->k1p && out->k2p && out->k1r))) {
         if (thick) kernel_thin(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out->t, out->q);
         if (dip)
-            kernel_dipole(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out->t, out->k1n, out->k2n, out->k1p,
-                          out->k2p, out->k1r);
+            kernel_dipole(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out->t, out->k1n, out->k2n, out->k1p, out->k2p,
+                          out->k1r);
         return;
     }
     /* some outputs not wanted: chunks through scratch (same values) */
@@ -165,9 +165,7 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
          * is 2 pi / n / rate of the full grid, so pass n through a shifted
          * origin and correct the step below */
         if (thick) kernel_thin(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[1]);
-        if (dip)
-            kernel_dipole(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[2], p[3], p[4], p[5],
-                          p[6]);
+        if (dip) kernel_dipole(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[2], p[3], p[4], p[5], p[6]);
         if (o[0]) {
             const double dchunk = 2.0 * M_PI / nc / f->rate;
             for (int i = 0; i < nc; i++) p[0][i] += t0 + i * (dphi - dchunk);
@@ -181,9 +179,9 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
  * of order h^3 (h the node spacing), their product h^12 stays far from
  * underflow for any grid the engine allows. */
 /* Pass 2 of fwh_stencil: the weights of nb queries qb in the intervals jb. */
-FWH_CLONES __attribute__((optimize("vect-cost-model=unlimited")))
-static void stencil_weights(const double *restrict t, int n, double period, int nb, const int *restrict jb,
-                        const double *restrict qb, int *restrict io, double *restrict wo)
+FWH_CLONES __attribute__((optimize("vect-cost-model=unlimited"))) static void stencil_weights(
+    const double *restrict t, int n, double period, int nb, const int *restrict jb, const double *restrict qb,
+    int *restrict io, double *restrict wo)
 {
     for (int kb = 0; kb < nb; kb++) {
         const int jj = jb[kb];
@@ -207,8 +205,7 @@ static void stencil_weights(const double *restrict t, int n, double period, int 
 #define FWH_SBLOCK 256
 
 FWH_CLONES
-void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
-                 double *w)
+void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx, double *w)
 {
     const double tend = t[0] + period, t0 = t[0];
     int j = -1;
@@ -233,7 +230,10 @@ void fwh_stencil(const double *t, int n, double period, double q0, double dq, in
                 int lo = 0, hi = n; /* t[n] = tend */
                 while (hi - lo > 1) {
                     int mid = (lo + hi) / 2;
-                    if (t[mid] <= q) lo = mid; else hi = mid;
+                    if (t[mid] <= q)
+                        lo = mid;
+                    else
+                        hi = mid;
                 }
                 j = lo;
             } else {

@@ -54,16 +54,15 @@ double fwh_delay(const double d[3], const double u[3], double c);
  * = x0 + w t, from a source y(tau) = y0 + v tau, both in a medium at rest:
  * Newton on t - tau - |x(t) - y(tau)|/c = 0 from tau = t (any trajectory
  * would do; this one is used to check the closed forms). Returns tau. */
-double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
-                                const double y0[3], const double v[3], double c);
+double fwh_emission_time_linear(double t, const double x0[3], const double w[3], const double y0[3], const double v[3],
+                                double c);
 
 /* Evaluate the kernels for a point fixed in the rotating frame at blade
  * coordinates (rho along e_r, xi along e_phi, zeta along e3) over n source
  * azimuths phi_i = 2 pi i / n (cs[i] = cos phi_i, sn[i] = sin phi_i),
  * source times tau_i = tau0 + phi_i / rate, observer at x. */
-void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
-                double zeta, const double *cs, const double *sn, int n, double tau0,
-                const fwh_kernel_out *out);
+void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+                const double *cs, const double *sn, int n, double tau0, const fwh_kernel_out *out);
 
 /* Resampling stencil. t[0..n-1] increasing reception times of a signal
  * periodic in source time with t[i + n] = t[i] + period. For the queries
@@ -71,8 +70,7 @@ void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], doub
  *   s(q_k) = sum_a w[4k+a] s[idx[k] + a]
  * on the source array padded by s[n + a] = s[a], a < 3 (4-point Lagrange on
  * the non-uniform points). */
-void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx,
-                 double *w);
+void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx, double *w);
 
 /* out[k] += sum_a w[4k+a] s[idx[k]+a] for k < nq (s padded as above). */
 void fwh_apply(const int *idx, const double *w, int nq, const double *s, double *out);

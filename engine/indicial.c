@@ -12,8 +12,8 @@ double indicial_wagner(double s)
 
 /* One pass of eqs. 2.40 from the lag states (x, y) before sample j0 = 0;
  * writes alpha_e if out != NULL, returns the final states. */
-static void pass(int n, const double *alpha, int stride, const double *ds, double b1,
-                 double b2, int periodic, double *x, double *y, double *out)
+static void pass(int n, const double *alpha, int stride, const double *ds, double b1, double b2, int periodic,
+                 double *x, double *y, double *out)
 {
     double px = *x, py = *y;
     double prev = periodic ? alpha[(n - 1) * stride] : alpha[0];
@@ -22,27 +22,23 @@ static void pass(int n, const double *alpha, int stride, const double *ds, doubl
         double da = a - prev;
         double step = (j == 0 && !periodic) ? 0.0 : ds[j];
         double h1 = exp(-0.5 * b1 * step), h2 = exp(-0.5 * b2 * step);
-        px = px * h1 * h1 + INDICIAL_A1 * da * h1;  /* eq. 2.40a */
-        py = py * h2 * h2 + INDICIAL_A2 * da * h2;  /* eq. 2.40b */
+        px = px * h1 * h1 + INDICIAL_A1 * da * h1; /* eq. 2.40a */
+        py = py * h2 * h2 + INDICIAL_A2 * da * h2; /* eq. 2.40b */
         prev = a;
-        if (out)
-            out[j * stride] = a - px - py;          /* eq. 2.39 */
+        if (out) out[j * stride] = a - px - py; /* eq. 2.39 */
     }
     *x = px;
     *y = py;
 }
 
-int indicial_response(int n, const double *alpha, int stride, const double *ds,
-                      double beta2, int periodic, double *alpha_e)
+int indicial_response(int n, const double *alpha, int stride, const double *ds, double beta2, int periodic,
+                      double *alpha_e)
 {
-    if (n < 1 || stride < 1 || !alpha || !ds || !alpha_e || !(beta2 > 0.0 && beta2 <= 1.0))
-        return ENGINE_EINVAL;
+    if (n < 1 || stride < 1 || !alpha || !ds || !alpha_e || !(beta2 > 0.0 && beta2 <= 1.0)) return ENGINE_EINVAL;
     double stot = 0.0;
     for (int j = 0; j < n; j++) {
-        if (!(ds[j] >= 0.0) || !isfinite(ds[j]))
-            return ENGINE_EINVAL;
-        if (j > 0 || periodic)
-            stot += ds[j];
+        if (!(ds[j] >= 0.0) || !isfinite(ds[j])) return ENGINE_EINVAL;
+        if (j > 0 || periodic) stot += ds[j];
     }
     double b1 = INDICIAL_B1 * beta2, b2 = INDICIAL_B2 * beta2;
     double x = 0.0, y = 0.0;

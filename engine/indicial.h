@@ -39,7 +39,7 @@ double indicial_wagner(double s);
  * sample n-1 to 0; otherwise ds[0] is unused and the section starts in the
  * steady state at alpha[0]). Writes alpha_e[j * stride] (may alias alpha).
  * Returns 0, or ENGINE_EINVAL (-1) on bad arguments (n < 1, negative or non-finite ds). */
-int indicial_response(int n, const double *alpha, int stride, const double *ds,
-                      double beta2, int periodic, double *alpha_e);
+int indicial_response(int n, const double *alpha, int stride, const double *ds, double beta2, int periodic,
+                      double *alpha_e);
 
 #endif

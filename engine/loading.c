@@ -15,8 +15,7 @@ void loading_tables(int n, double *cn, double *sn)
         }
 }
 
-void loading_series(const double *c, int n, const double *cn, const double *sn, double *f,
-                    double *fd)
+void loading_series(const double *c, int n, const double *cn, const double *sn, double *f, double *fd)
 {
     for (int i = 0; i < n; i++) {
         f[i] = c[0];

@@ -18,7 +18,7 @@
 
 #include "engine/effects.h"
 
-#define LOADING_NHALF (1 + 2 * EFFECTS_HARMONICS)
+#define LOADING_NHALF  (1 + 2 * EFFECTS_HARMONICS)
 #define LOADING_NBASIS (2 * LOADING_NHALF)
 
 /* Harmonic tables for the grid phi_i = 2 pi i / n: cn[(h-1) n + i] = cos h phi_i,
@@ -27,8 +27,7 @@ void loading_tables(int n, double *cn, double *sn);
 
 /* Fourier series of coefficients c[0..LOADING_NHALF-1] (c0, c1c, c1s, ...) and
  * its derivative in psi, on the grid. */
-void loading_series(const double *c, int n, const double *cn, const double *sn, double *f,
-                    double *fd);
+void loading_series(const double *c, int n, const double *cn, const double *sn, double *f, double *fd);
 
 /* Unit basis function j (0..LOADING_NHALF-1) and its derivative on the grid. */
 void loading_basis(int j, int n, const double *cn, const double *sn, double *f, double *fd);

@@ -33,33 +33,30 @@
 #include "engine/signal/units.h"
 
 #define TRIM_HUB_FORCE_MU_FADE 0.05
-#define TRIM_G0 UNITS_G0 /* alias kept for api/process.c and tests/engine/test_trim.c */
+#define TRIM_G0                UNITS_G0 /* alias kept for api/process.c and tests/engine/test_trim.c */
 
 /* Solve lambda = -v + C_T / (2 sqrt(lambda^2 + mu^2)) for lambda (v = mu
  * tan alpha gives eq. 2.19; mu >= 0, C_T > 0, any v). Bracketing +
  * safeguarded Newton; guess may be anything (NaN: none). In descent where
  * momentum theory has several roots, the largest one is returned (the
  * normal working state); in hover (mu = 0, v = 0) lambda = sqrt(C_T/2). */
-int trim_momentum_inflow(double mu, double v, double ct, double guess,
-                         double *lambda, char *err, size_t n);
+int trim_momentum_inflow(double mu, double v, double ct, double guess, double *lambda, char *err, size_t n);
 
 /* Eq. 2.19 for lambda given mu, C_T and alpha_TPP (rad). */
-int trim_inflow_ratio(double mu, double ct, double alpha_tpp, double guess,
-                      double *lambda, char *err, size_t n);
+int trim_inflow_ratio(double mu, double ct, double alpha_tpp, double guess, double *lambda, char *err, size_t n);
 
 /* Inverse of eq. 2.19: tan(alpha) = (C_T / (2 sqrt(lambda^2 + mu^2)) - lambda) / mu.
  * In hover (mu = 0) alpha is irrelevant: 0 if lambda is the hover inflow
  * (to 1e-9), else +-pi/2 (axial descent / climb). */
-int trim_alpha_from_inflow(double lambda, double mu, double ct, double *alpha_tpp,
-                           char *err, size_t n);
+int trim_alpha_from_inflow(double lambda, double mu, double ct, double *alpha_tpp, char *err, size_t n);
 
 /* Eq. 2.17 and 2.18 (with the low-speed fade above); fe_over_a = f_e / (pi R^2). */
 double trim_drag_to_weight(double mu, double ct, double fe_over_a);
 double trim_hub_force_to_weight(double mu, double ct, double solidity, double cd0);
 
 /* Eq. 2.16 with load factor n (1 in straight flight); angles in rad. */
-double trim_alpha_tpp(double mu, double ct, double fe_over_a, double solidity,
-                      double cd0, double gamma, double ax_over_g, double load_factor);
+double trim_alpha_tpp(double mu, double ct, double fe_over_a, double solidity, double cd0, double gamma,
+                      double ax_over_g, double load_factor);
 
 /* Q-SAM: the flight path of the steady flight acoustically equivalent to
  * flight path gamma with longitudinal acceleration a_x (rad). */

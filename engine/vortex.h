@@ -29,7 +29,7 @@
 #ifndef FRAME_VORTEX_H
 #define FRAME_VORTEX_H
 
-#define VORTEX_RC_MIN 1e-6   /* floor of the core radius, in R */
+#define VORTEX_RC_MIN 1e-6 /* floor of the core radius, in R */
 
 /* Eq. 2.34: tangential velocity at distance r of a vortex of strength gamma,
  * core radius rc, Vatistas exponent n (n = 1 Scully, 2 Bagai-Leishman,
@@ -45,23 +45,20 @@ double vortex_strength(double gamma_nominal, double g0, double g1c, double g1s, 
 
 /* Velocity v[3] induced at p by the segment a->b of strength gamma and core
  * radius rc (n = 2 core, see above). */
-void vortex_segment_velocity(const double a[3], const double b[3], double gamma,
-                             double rc, const double p[3], double v[3]);
+void vortex_segment_velocity(const double a[3], const double b[3], double gamma, double rc, const double p[3],
+                             double v[3]);
 
 /* The hot kernel of bvi.c. A chain of nn nodes (x, y, z)[k] forms nn - 1
  * segments k -> k+1 with g4pi[k] = Gamma_k / (4 pi) and rc4[k] = rc_k^4.
  * The np points lie on the x axis at (px[i], 0, 0) (the blade turned onto
  * +x). Adds the z velocity to wz[i]. lscr[np] is scratch. */
-void vortex_chain_wz_xaxis(int nn, const double *x, const double *y, const double *z,
-                           const double *g4pi, const double *rc4, int np,
-                           const double *px, double *wz, double *lscr);
-
+void vortex_chain_wz_xaxis(int nn, const double *x, const double *y, const double *z, const double *g4pi,
+                           const double *rc4, int np, const double *px, double *wz, double *lscr);
 
 /* The same kernel on a chosen instruction set (for tests and benchmarks):
  * VORTEX_ISA_AUTO picks the best the CPU has. Returns ENGINE_EINVAL (-1) if the CPU lacks it. */
 enum { VORTEX_ISA_AUTO = 0, VORTEX_ISA_BASE = 1, VORTEX_ISA_AVX2 = 2, VORTEX_ISA_AVX512 = 3 };
-int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const double *z,
-                     const double *g4pi, const double *rc4, int np, const double *px,
-                     double *wz, double *lscr);
+int vortex_chain_isa(int isa, int nn, const double *x, const double *y, const double *z, const double *g4pi,
+                     const double *rc4, int np, const double *px, double *wz, double *lscr);
 
 #endif

@@ -38,26 +38,25 @@
 #include <stddef.h>
 
 typedef struct {
-    double mu, ct, alpha_tpp;   /* governing condition (alpha in rad) */
-    double A, B, C;             /* eq. 2.28 */
-    double D, rr;               /* eq. 2.31 */
-    int contraction;            /* 0: r_v = rr */
+    double mu, ct, alpha_tpp; /* governing condition (alpha in rad) */
+    double A, B, C;           /* eq. 2.28 */
+    double D, rr;             /* eq. 2.31 */
+    int contraction;          /* 0: r_v = rr */
 } wake_params;
 
 typedef struct {
     wake_params p;
-    double mux, muz;            /* mu cos a (aft), mu sin a (up) */
-    double lambda_i0;           /* eq. 2.25, + down */
-    double chi;                 /* eq. 2.26, rad */
-    double lambda1;             /* eq. 2.31b */
+    double mux, muz;  /* mu cos a (aft), mu sin a (up) */
+    double lambda_i0; /* eq. 2.25, + down */
+    double chi;       /* eq. 2.26, rad */
+    double lambda1;   /* eq. 2.31b */
 } wake_model;
 
 /* Validate p and solve eqs. 2.25, 2.26, 2.31b. */
 int wake_init(wake_model *w, const wake_params *p, char *err, size_t n);
 
 /* Eq. 2.25 alone (+ down) and eq. 2.26. */
-int wake_mean_induced_inflow(double mux, double muz, double ct, double *lambda_i0,
-                             char *err, size_t n);
+int wake_mean_induced_inflow(double mux, double muz, double ct, double *lambda_i0, char *err, size_t n);
 double wake_skew_angle(double mux, double muz, double lambda_i0);
 
 /* Eq. 2.31a: vortex radius at age phi (rr if contraction is off). */
@@ -68,11 +67,9 @@ double wake_vortex_radius(const wake_model *w, double phi);
 double wake_inflow(const wake_model *w, double x, double y, double rv);
 
 /* Position (hub frame, in R) of the element trailed at psi_v, age phi. */
-void wake_position(const wake_model *w, double psi_v, double phi, double *x,
-                   double *y, double *z);
+void wake_position(const wake_model *w, double psi_v, double phi, double *x, double *y, double *z);
 
 /* The same from precomputed cos/sin psi_v and r_v (the hot path of bvi.c). */
-void wake_position_cs(const wake_model *w, double c, double s, double phi, double rv,
-                      double *x, double *y, double *z);
+void wake_position_cs(const wake_model *w, double c, double s, double phi, double rv, double *x, double *y, double *z);
 
 #endif

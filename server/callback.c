@@ -59,7 +59,8 @@ long callback_deliver(api_ctx *api, int64_t id, atomic_int *stop)
             wait_s *= 2;
         }
         if (status < 200 || status >= 300)
-            fprintf(stderr, "frame-server: job %lld: callback %s failed (last status %ld)\n", (long long)id, url, status);
+            fprintf(stderr, "frame-server: job %lld: callback %s failed (last status %ld)\n", (long long)id, url,
+                    status);
         free(body);
     }
     api_job_view_clear(&j);

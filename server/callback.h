@@ -7,7 +7,7 @@
 #include <stdatomic.h>
 #include "api/api.h"
 
-#define CALLBACK_TRIES 4
+#define CALLBACK_TRIES     4
 #define CALLBACK_TIMEOUT_S 10L
 
 /* Sends job id's final state if its request named a callback_url. Returns

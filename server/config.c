@@ -10,7 +10,7 @@
 typedef enum { T_STR, T_INT, T_LONG, T_BOOL } ctype;
 
 typedef struct {
-    const char *flag;       /* "--port"; env is FRAME_PORT */
+    const char *flag; /* "--port"; env is FRAME_PORT */
     ctype type;
     size_t off, size;
     const char *def;
@@ -18,10 +18,22 @@ typedef struct {
     const char *help;
 } setting;
 
-#define S(f, field, def, help) {f, T_STR, offsetof(server_config, field), sizeof(((server_config *)0)->field), def, 0, 0, help}
-#define I(f, field, def, lo, hi, help) {f, T_INT, offsetof(server_config, field), 0, def, lo, hi, help}
-#define L(f, field, def, lo, hi, help) {f, T_LONG, offsetof(server_config, field), 0, def, lo, hi, help}
-#define B(f, field, def, help) {f, T_BOOL, offsetof(server_config, field), 0, def, 0, 1, help}
+#define S(f, field, def, help)                                                                         \
+    {                                                                                                  \
+        f, T_STR, offsetof(server_config, field), sizeof(((server_config *)0)->field), def, 0, 0, help \
+    }
+#define I(f, field, def, lo, hi, help)                                 \
+    {                                                                  \
+        f, T_INT, offsetof(server_config, field), 0, def, lo, hi, help \
+    }
+#define L(f, field, def, lo, hi, help)                                  \
+    {                                                                   \
+        f, T_LONG, offsetof(server_config, field), 0, def, lo, hi, help \
+    }
+#define B(f, field, def, help)                                        \
+    {                                                                 \
+        f, T_BOOL, offsetof(server_config, field), 0, def, 0, 1, help \
+    }
 
 static const setting table[] = {
     S("--host", host, "127.0.0.1", "address to listen on"),
@@ -32,12 +44,14 @@ static const setting table[] = {
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
     S("--openapi", openapi, "api/openapi.json", "the OpenAPI document served at /openapi.json"),
     S("--callback-hosts", callback_hosts, "", "comma-separated hosts a job's callback_url may name (empty: none)"),
-    I("--threads", threads, "0", 0, 256, "HTTP thread pool size (0 = 4 per core, at least 8: a long hemisphere holds its thread)"),
+    I("--threads", threads, "0", 0, 256,
+      "HTTP thread pool size (0 = 4 per core, at least 8: a long hemisphere holds its thread)"),
     I("--compute-threads", compute_threads, "0", 0, 256, "threads per hemisphere request (0 = cores)"),
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),
     I("--per-ip-connections", per_ip_connections, "64", 1, 65535, "concurrent connections per client address"),
     I("--timeout", timeout_s, "60", 1, 86400, "idle connection timeout, seconds"),
-    I("--job-lease", job_lease_s, "30", 1, 3600, "seconds a crashed worker's job stays leased before another takes it up"),
+    I("--job-lease", job_lease_s, "30", 1, 3600,
+      "seconds a crashed worker's job stays leased before another takes it up"),
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),
     B("--seed", seed, "1", "seed an empty store with the demo models (0 or 1)"),
     B("--quiet", quiet, "0", "no access log (0 or 1)"),
@@ -62,8 +76,10 @@ static int set(server_config *c, const setting *s, const char *v, char *msg, siz
         snprintf(msg, n, "%s: expected an integer in %ld..%ld, got \"%s\"", s->flag, s->lo, s->hi, v);
         return -1;
     }
-    if (s->type == T_LONG) *(long *)p = x;
-    else *(int *)p = (int)x;
+    if (s->type == T_LONG)
+        *(long *)p = x;
+    else
+        *(int *)p = (int)x;
     return 0;
 }
 
@@ -76,8 +92,8 @@ static void usage(char *msg, size_t n)
         for (const char *f = table[i].flag + 2; *f && e + 1 < sizeof env; f++)
             env[e++] = *f == '-' ? '_' : (char)(*f >= 'a' && *f <= 'z' ? *f - 32 : *f);
         env[e] = 0;
-        k += (size_t)snprintf(msg + k, n - k, "  %-22s %s (env %s, default \"%s\")\n", table[i].flag,
-                              table[i].help, env, table[i].def);
+        k += (size_t)snprintf(msg + k, n - k, "  %-22s %s (env %s, default \"%s\")\n", table[i].flag, table[i].help,
+                              env, table[i].def);
     }
 }
 
@@ -109,8 +125,10 @@ int config_load(server_config *c, int argc, char **argv, char *msg, size_t n)
             snprintf(msg, n, "unknown option %s (try --help)", arg);
             return -1;
         }
-        if (eq) val = eq + 1;
-        else if (a + 1 < argc) val = argv[++a];
+        if (eq)
+            val = eq + 1;
+        else if (a + 1 < argc)
+            val = argv[++a];
         else {
             snprintf(msg, n, "%s needs a value", arg);
             return -1;

@@ -14,15 +14,15 @@ typedef struct {
     char api_key[256];
     char openapi[512];
     char callback_hosts[1024]; /* hosts a job's callback_url may name */
-    int threads;            /* HTTP thread pool */
-    int compute_threads;    /* threads one hemisphere request may use */
+    int threads;               /* HTTP thread pool */
+    int compute_threads;       /* threads one hemisphere request may use */
     int max_connections;
     int per_ip_connections;
-    int timeout_s;          /* idle connection timeout */
-    int job_lease_s;        /* lease of a claimed job */
-    long memory_limit;      /* per-connection memory (bytes) */
-    int seed;               /* seed an empty store with the demo models */
-    int quiet;              /* no access log */
+    int timeout_s;     /* idle connection timeout */
+    int job_lease_s;   /* lease of a claimed job */
+    long memory_limit; /* per-connection memory (bytes) */
+    int seed;          /* seed an empty store with the demo models */
+    int quiet;         /* no access log */
 } server_config;
 
 /* Defaults, then environment, then argv. Returns 0, 1 for --help (usage

@@ -68,8 +68,8 @@ static enum MHD_Result send_response(struct MHD_Connection *con, conn_state *st,
     return ret;
 }
 
-static enum MHD_Result send_problem(struct MHD_Connection *con, conn_state *st, api_problem_kind k,
-                                    const char *field, const char *detail, const char *allow)
+static enum MHD_Result send_problem(struct MHD_Connection *con, conn_state *st, api_problem_kind k, const char *field,
+                                    const char *detail, const char *allow)
 {
     api_response res = {0};
     api_problem(&res, k, field, "%s", detail);
@@ -94,12 +94,20 @@ static int authorized(const server_config *cfg, struct MHD_Connection *con)
 
 static const char *mime_of(const char *path)
 {
-    static const struct { const char *ext, *type; } types[] = {
-        {".html", "text/html; charset=utf-8"}, {".js", "text/javascript; charset=utf-8"},
-        {".mjs", "text/javascript; charset=utf-8"}, {".css", "text/css; charset=utf-8"},
-        {".json", "application/json"}, {".svg", "image/svg+xml"}, {".png", "image/png"},
-        {".ico", "image/x-icon"}, {".txt", "text/plain; charset=utf-8"}, {".map", "application/json"},
-        {".woff2", "font/woff2"}, {".wasm", "application/wasm"}};
+    static const struct {
+        const char *ext, *type;
+    } types[] = {{".html", "text/html; charset=utf-8"},
+                 {".js", "text/javascript; charset=utf-8"},
+                 {".mjs", "text/javascript; charset=utf-8"},
+                 {".css", "text/css; charset=utf-8"},
+                 {".json", "application/json"},
+                 {".svg", "image/svg+xml"},
+                 {".png", "image/png"},
+                 {".ico", "image/x-icon"},
+                 {".txt", "text/plain; charset=utf-8"},
+                 {".map", "application/json"},
+                 {".woff2", "font/woff2"},
+                 {".wasm", "application/wasm"}};
     const char *dot = strrchr(path, '.');
     for (size_t i = 0; dot && i < sizeof types / sizeof types[0]; i++)
         if (strcmp(dot, types[i].ext) == 0) return types[i].type;
@@ -107,8 +115,7 @@ static const char *mime_of(const char *path)
 }
 
 /* Serves a file below the web root; refuses any path that leaves it. */
-static enum MHD_Result serve_static(http_server *s, struct MHD_Connection *con, conn_state *st,
-                                    const char *url)
+static enum MHD_Result serve_static(http_server *s, struct MHD_Connection *con, conn_state *st, const char *url)
 {
     char missing[320];
     snprintf(missing, sizeof missing, "no resource at %s", url);
@@ -116,8 +123,8 @@ static enum MHD_Result serve_static(http_server *s, struct MHD_Connection *con, 
         return send_problem(con, st, API_P_NOT_FOUND, NULL, missing, NULL);
     char path[PATH_MAX], real[PATH_MAX];
     const char *rel = strcmp(url, "/") == 0 ? "/index.html" : url;
-    if ((size_t)snprintf(path, sizeof path, "%s%s", s->web_root, rel) >= sizeof path ||
-        !realpath(path, real) || strncmp(real, s->web_root, strlen(s->web_root)) != 0 ||
+    if ((size_t)snprintf(path, sizeof path, "%s%s", s->web_root, rel) >= sizeof path || !realpath(path, real) ||
+        strncmp(real, s->web_root, strlen(s->web_root)) != 0 ||
         (real[strlen(s->web_root)] != '/' && real[strlen(s->web_root)] != 0))
         return send_problem(con, st, API_P_NOT_FOUND, NULL, missing, NULL);
     int fd = open(real, O_RDONLY | O_CLOEXEC);
@@ -145,8 +152,8 @@ static const char *query_arg(const void *con, const char *key)
     return MHD_lookup_connection_value((struct MHD_Connection *)con, MHD_GET_ARGUMENT_KIND, key);
 }
 
-static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn_state *st,
-                                const char *url, const char *method)
+static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn_state *st, const char *url,
+                                const char *method)
 {
     api_request req = {0};
     req.method = method;
@@ -175,9 +182,8 @@ static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn
     return r;
 }
 
-static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const char *url,
-                                  const char *method, const char *version, const char *upload,
-                                  size_t *upload_size, void **con_cls)
+static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const char *url, const char *method,
+                                  const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
     (void)version;
     http_server *s = cls;
@@ -217,8 +223,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
             unsigned long long n = strtoull(cl, &end, 10);
             if (!errno && *end == 0 && n > st->route->body_limit && n > 0) {
                 char d[160];
-                snprintf(d, sizeof d, "the body is %llu bytes; %s %s takes at most %zu", n, method,
-                         st->route->pattern, st->route->body_limit);
+                snprintf(d, sizeof d, "the body is %llu bytes; %s %s takes at most %zu", n, method, st->route->pattern,
+                         st->route->body_limit);
                 return send_problem(con, st, API_P_TOO_LARGE, "body", d, NULL);
             }
         }
@@ -297,15 +303,12 @@ http_server *http_start(const server_config *cfg, api_ctx *api, char *err, size_
     }
     unsigned flags = MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_ERROR_LOG | MHD_USE_ITC;
     flags |= MHD_is_feature_supported(MHD_FEATURE_EPOLL) == MHD_YES ? MHD_USE_EPOLL : MHD_USE_POLL;
-    s->d = MHD_start_daemon(flags, (uint16_t)cfg->port, NULL, NULL, on_request, s,
-                            MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
-                            MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads,
+    s->d = MHD_start_daemon(flags, (uint16_t)cfg->port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR,
+                            (struct sockaddr *)&addr, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads,
                             MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->max_connections,
                             MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)cfg->per_ip_connections,
-                            MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->timeout_s,
-                            MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)cfg->memory_limit,
-                            MHD_OPTION_NOTIFY_COMPLETED, on_completed, s,
-                            MHD_OPTION_END);
+                            MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)cfg->timeout_s, MHD_OPTION_CONNECTION_MEMORY_LIMIT,
+                            (size_t)cfg->memory_limit, MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_END);
     if (!s->d) {
         snprintf(err, n, "cannot listen on %s:%d: %s", cfg->host, cfg->port, strerror(errno));
         free(s);

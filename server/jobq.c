@@ -42,8 +42,7 @@ static void *worker(void *p)
         db_job_row job = {0};
         if (api_job_claim(q->api, c, owner, &job) > 0) {
             api_job_env env = {.owner = owner, .stop = &q->stop, .lease_s = api_job_lease_s(q->api)};
-            if (api_job_outcome_final(api_job_run(q->api, c, &job, &env)))
-                callback_deliver(q->api, job.id, &q->stop);
+            if (api_job_outcome_final(api_job_run(q->api, c, &job, &env))) callback_deliver(q->api, job.id, &q->stop);
             api_job_row_clear(&job);
             continue;
         }

@@ -11,8 +11,8 @@
 typedef struct jobq jobq;
 
 jobq *jobq_start(api_ctx *api, int workers, char *err, size_t n);
-void jobq_notify(jobq *q);     /* a job was submitted: wake a worker */
-int jobq_length(void *q);      /* queued jobs (api_ctx.queue_length hook) */
-void jobq_stop(jobq *q);       /* asks running jobs to checkpoint and stop; joins */
+void jobq_notify(jobq *q); /* a job was submitted: wake a worker */
+int jobq_length(void *q);  /* queued jobs (api_ctx.queue_length hook) */
+void jobq_stop(jobq *q);   /* asks running jobs to checkpoint and stop; joins */
 
 #endif

@@ -47,7 +47,7 @@ int main(int argc, char **argv)
         return rc > 0 ? 0 : 2;
     }
     signal(SIGPIPE, SIG_IGN);
-    gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
+    gsl_set_error_handler_off();           /* the engine checks GSL's return codes itself */
     api_init();                            /* jansson allocator, before any thread */
     curl_global_init(CURL_GLOBAL_DEFAULT); /* before any thread: job callbacks */
     sigset_t sigs;
@@ -73,7 +73,8 @@ int main(int argc, char **argv)
     api.parallel = pool_parallel;
     api.pool = compute;
     api.pool_slots = cfg.compute_threads;
-    if (mkdir_parent(cfg.db) != 0) fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
+    if (mkdir_parent(cfg.db) != 0)
+        fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
     if (api_store_open(&api, cfg.db, err, sizeof err)) {
         fprintf(stderr, "frame-server: database %s: %s (serving without it; /ready says 503)\n", cfg.db, err);
         api.db_error = strdup(err);
@@ -97,7 +98,7 @@ int main(int argc, char **argv)
     sigwait(&sigs, &sig);
     fprintf(stderr, "frame-server: %s, shutting down\n", sig == SIGTERM ? "SIGTERM" : "SIGINT");
     http_quiesce(http);
-    jobq_stop(q);   /* workers checkpoint and release their jobs */
+    jobq_stop(q);    /* workers checkpoint and release their jobs */
     http_stop(http); /* waits for in-flight requests */
     api_store_close(&api);
     pool_free(compute);

@@ -7,14 +7,14 @@
 #include <stdlib.h>
 
 typedef struct batch {
-    struct batch *next_batch;      /* the pool's list of batches with work left */
+    struct batch *next_batch; /* the pool's list of batches with work left */
     pool_task fn;
     void *arg;
     int n, nslots;
-    atomic_int next;               /* next task index to claim */
-    int slots;                     /* participants that joined (under the pool mutex) */
-    int active;                    /* participants still working (under the mutex) */
-    int finished;                  /* tasks done (under the mutex) */
+    atomic_int next; /* next task index to claim */
+    int slots;       /* participants that joined (under the pool mutex) */
+    int active;      /* participants still working (under the mutex) */
+    int finished;    /* tasks done (under the mutex) */
     pthread_cond_t done;
 } batch;
 

@@ -11,7 +11,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SSE_POLL_MS 150
+#define SSE_POLL_MS         150
 #define SSE_KEEPALIVE_POLLS 100 /* 15 s */
 
 typedef struct {
@@ -47,8 +47,9 @@ static char *next_event(sse_state *s)
         char *data = json_dumps(j.json, JSON_COMPACT);
         size_t n = (data ? strlen(data) : 0) + 96;
         ev = malloc(n);
-        if (ev) snprintf(ev, n, "id: %lld\nevent: %s\ndata: %s\n\n", (long long)j.iteration,
-                         final ? "end" : "progress", data ? data : "{}");
+        if (ev)
+            snprintf(ev, n, "id: %lld\nevent: %s\ndata: %s\n\n", (long long)j.iteration, final ? "end" : "progress",
+                     data ? data : "{}");
         free(data);
         s->sent_any = 1;
         if (j.iteration > s->last_iteration) s->last_iteration = j.iteration;

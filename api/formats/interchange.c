@@ -38,10 +38,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define D2R (M_PI / 180.0)
-#define KT_M_S 0.514444444444444   /* 1 kt = 1852 m / 3600 s */
-#define LB_KG 0.45359237
-#define FT_M 0.3048
+#define D2R    (M_PI / 180.0)
+#define KT_M_S 0.514444444444444 /* 1 kt = 1852 m / 3600 s */
+#define LB_KG  0.45359237
+#define FT_M   0.3048
 
 /* ---- formats ---- */
 
@@ -87,8 +87,7 @@ static double *grid_band_energy(int samples, const fmt_grid *g, double *outside_
     *outside_max = 0;
     for (size_t d = 0; d < nd; d++) {
         double out = 0, all = 0;
-        bands_from_harmonics(g->amp_pa + d * (size_t)g->nharm, g->nharm, 1.0 / g->period_s, nyq, e + d * BANDS_N,
-                             &out);
+        bands_from_harmonics(g->amp_pa + d * (size_t)g->nharm, g->nharm, 1.0 / g->period_s, nyq, e + d * BANDS_N, &out);
         for (int k = 0; k < BANDS_N; k++) all += e[d * BANDS_N + k];
         double share = all + out > 0 ? out / (all + out) : 0;
         if (share > *outside_max) *outside_max = share;
@@ -136,8 +135,8 @@ static int frame_weights(const fmt_grid *g, double az, double el, size_t idx[4],
 }
 
 typedef struct {
-    int not_evaluated;   /* directions outside the evaluated elevations */
-    int no_energy;       /* band cells with no energy or below the floor */
+    int not_evaluated; /* directions outside the evaluated elevations */
+    int no_energy;     /* band cells with no energy or below the floor */
     int cells;
     double outside_share;
 } fill_stats;
@@ -212,7 +211,8 @@ static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_op
     if (o->absorption)
         snprintf(abs_s, sizeof abs_s,
                  "included: ISO 9613-1 absorption from the hub to %.2f m at the exact band centres, in %.2f K, "
-                 "%.1f %% RH, %.0f Pa", o->radius_m, o->t_k, o->rh_pct, o->p_pa);
+                 "%.1f %% RH, %.0f Pa",
+                 o->radius_m, o->t_k, o->rh_pct, o->p_pa);
     else
         snprintf(abs_s, sizeof abs_s, "none: lossless free-field levels");
     snprintf(rad_s, sizeof rad_s, "levels evaluated by the model at %.3f m%s, given at %.3f m", g->radius_m,
@@ -220,8 +220,9 @@ static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_op
     snprintf(cells_s, sizeof cells_s,
              "every value is modelled by FRAME, none measured; -999: %d of %d band cells, of which %d in %d "
              "directions outside the evaluated elevations %g..%g deg and the rest bands with no energy or below "
-             "-100 dB", st->no_energy + st->not_evaluated * BANDS_N, st->cells, st->not_evaluated * BANDS_N,
-             st->not_evaluated, g->el[0], g->el[g->nel - 1]);
+             "-100 dB",
+             st->no_energy + st->not_evaluated * BANDS_N, st->cells, st->not_evaluated * BANDS_N, st->not_evaluated,
+             g->el[0], g->el[g->nel - 1]);
     json_t *j = json_object();
     char source[96];
     snprintf(source, sizeof source, "FRAME %s rotor noise model prediction", in->version ? in->version : "");
@@ -229,33 +230,42 @@ static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_op
     json_object_set_new(j, "cells", json_string(cells_s));
     json_object_set_new(j, "radius", json_string(rad_s));
     json_object_set_new(j, "absorption", json_string(abs_s));
-    json_object_set_new(j, "levels", json_string("unweighted one-third-octave band levels (IEC 61260-1 base 10, 31 "
-                                                 "bands 10 Hz - 10 kHz) re 20 uPa of the rotor harmonics; each "
-                                                 "harmonic's energy in the band containing it (lo <= f < hi)"));
-    json_object_set_new(j, "frame", json_string("ART angles in the hub frame: forward = -x (into the free stream), "
-                                                "starboard = +y (advancing side, counter-clockwise rotor), down = -z "
-                                                "(tip-path-plane normal, not gravity)"));
-    json_object_set_new(j, "azimuth_reference", json_string("track: forward is the flight direction through the air "
-                                                            "(heading and track alike in still air, no sideslip)"));
-    json_object_set_new(j, "speed_reference", json_string("air: true airspeed mu Omega R / cos alpha_tpp; equals the "
-                                                          "ground speed in still air (the model has no wind)"));
-    json_object_set_new(j, "doppler", json_string("none: observers move with the hub, so frequencies are the "
-                                                  "emitted (source-frame) ones; DOPPLER_SHIFT_REMOVED = 1"));
-    json_object_set_new(j, "ground", json_string(d->ground_in_levels ? "ground_reflection effect on: the levels "
-                                                                       "include a reflecting plane below the hub"
-                                                                     : "free field (no ground reflection)"));
+    json_object_set_new(j, "levels",
+                        json_string("unweighted one-third-octave band levels (IEC 61260-1 base 10, 31 "
+                                    "bands 10 Hz - 10 kHz) re 20 uPa of the rotor harmonics; each "
+                                    "harmonic's energy in the band containing it (lo <= f < hi)"));
+    json_object_set_new(j, "frame",
+                        json_string("ART angles in the hub frame: forward = -x (into the free stream), "
+                                    "starboard = +y (advancing side, counter-clockwise rotor), down = -z "
+                                    "(tip-path-plane normal, not gravity)"));
+    json_object_set_new(j, "azimuth_reference",
+                        json_string("track: forward is the flight direction through the air "
+                                    "(heading and track alike in still air, no sideslip)"));
+    json_object_set_new(j, "speed_reference",
+                        json_string("air: true airspeed mu Omega R / cos alpha_tpp; equals the "
+                                    "ground speed in still air (the model has no wind)"));
+    json_object_set_new(j, "doppler",
+                        json_string("none: observers move with the hub, so frequencies are the "
+                                    "emitted (source-frame) ones; DOPPLER_SHIFT_REMOVED = 1"));
+    json_object_set_new(j, "ground",
+                        json_string(d->ground_in_levels ? "ground_reflection effect on: the levels "
+                                                          "include a reflecting plane below the hub"
+                                                        : "free field (no ground reflection)"));
     char atm[200];
     snprintf(atm, sizeof atm, "model: density %.4f kg/m3, sound speed %.2f m/s (T %.2f K, p %.0f Pa for dry air)",
              in->cond.density_kg_m3, in->cond.sound_speed_m_s, d->t_model_k, d->p_model_pa);
     json_object_set_new(j, "atmosphere", json_string(atm));
-    json_object_set_new(j, "flight_path_angle", json_string(o->fpa_known ? "given in the request (deg, negative in "
-                                                                           "descent)"
-                                                                         : "unknown to the model: 0 written"));
+    json_object_set_new(j, "flight_path_angle",
+                        json_string(o->fpa_known ? "given in the request (deg, negative in "
+                                                   "descent)"
+                                                 : "unknown to the model: 0 written"));
     json_object_set_new(j, "weight", json_string(o->weight_source));
     if (st->outside_share > 1e-6) {
         char out[160];
-        snprintf(out, sizeof out, "up to %.3g %% of a direction's energy lies outside 8.9 Hz - 11.2 kHz and is in "
-                 "no band", 100 * st->outside_share);
+        snprintf(out, sizeof out,
+                 "up to %.3g %% of a direction's energy lies outside 8.9 Hz - 11.2 kHz and is in "
+                 "no band",
+                 100 * st->outside_share);
         json_object_set_new(j, "outside_bands", json_string(out));
     }
     return j;
@@ -265,17 +275,17 @@ static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_op
 static json_t *meta_json(const fmt_source *in, const fmt_grid *g, const fmt_options *o, const derived *d,
                          const fill_stats *st)
 {
-    json_t *m = json_pack("{s:o,s:f,s:f,s:b,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:s,s:s,s:s,s:i}",
-                          "condition", json_deep_copy(in->condition), "radius_m", o->radius_m,
-                          "evaluated_radius_m", g->radius_m, "absorption", o->absorption, "temperature_k", o->t_k,
-                          "relative_humidity_pct", o->rh_pct, "pressure_pa", o->p_pa, "speed_kt", d->speed_kt,
-                          "flight_path_deg", o->flight_path_deg, "weight_kg", o->weight_kg, "alpha_tpp_deg",
-                          d->alpha_tpp_deg, "tip_speed_m_s", d->omega_r, "period_s", g->period_s,
-                          "speed_reference", "air", "azimuth_reference", "track", "doppler", "none", "samples",
-                          in->samples);
+    json_t *m =
+        json_pack("{s:o,s:f,s:f,s:b,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:s,s:s,s:s,s:i}", "condition",
+                  json_deep_copy(in->condition), "radius_m", o->radius_m, "evaluated_radius_m", g->radius_m,
+                  "absorption", o->absorption, "temperature_k", o->t_k, "relative_humidity_pct", o->rh_pct,
+                  "pressure_pa", o->p_pa, "speed_kt", d->speed_kt, "flight_path_deg", o->flight_path_deg, "weight_kg",
+                  o->weight_kg, "alpha_tpp_deg", d->alpha_tpp_deg, "tip_speed_m_s", d->omega_r, "period_s", g->period_s,
+                  "speed_reference", "air", "azimuth_reference", "track", "doppler", "none", "samples", in->samples);
     if (!m) return NULL;
-    json_object_set_new(m, "rotor", json_pack("{s:s,s:i,s:f}", "name", in->rotor_name, "blades", in->blades,
-                                              "radius_m", in->rotor_radius_m));
+    json_object_set_new(
+        m, "rotor",
+        json_pack("{s:s,s:i,s:f}", "name", in->rotor_name, "blades", in->blades, "radius_m", in->rotor_radius_m));
     if (in->model_id) json_object_set_new(m, "model_id", json_integer(in->model_id));
     json_object_set_new(m, "labels", labels_json(in, g, o, d, st));
     return m;
@@ -288,13 +298,13 @@ typedef struct {
     double value;
 } aam_scalar;
 
-#define NCX(call)                                                              \
-    do {                                                                       \
-        int e_ = (call);                                                       \
-        if (e_ != NC_NOERR) {                                                  \
-            snprintf(err, errn, "netCDF: %s (%s)", nc_strerror(e_), #call);    \
-            goto fail;                                                         \
-        }                                                                      \
+#define NCX(call)                                                           \
+    do {                                                                    \
+        int e_ = (call);                                                    \
+        if (e_ != NC_NOERR) {                                               \
+            snprintf(err, errn, "netCDF: %s (%s)", nc_strerror(e_), #call); \
+            goto fail;                                                      \
+        }                                                                   \
     } while (0)
 
 static int put_unit(int nc, int var, const char *unit, int pad)
@@ -317,7 +327,8 @@ static int aam_attributes(int nc, const fmt_options *o, const json_t *meta)
     if (!e) e = put_text(nc, "azimuth_reference", "track");
     const char *key;
     json_t *v;
-    json_object_foreach(json_object_get(meta, "labels"), key, v) {
+    json_object_foreach(json_object_get(meta, "labels"), key, v)
+    {
         char name[64];
         snprintf(name, sizeof name, "frame_%s", key);
         if (!e) e = put_text(nc, name, json_string_value(v));
@@ -328,18 +339,25 @@ static int aam_attributes(int nc, const fmt_options *o, const json_t *meta)
     return e;
 }
 
-static int aam_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta,
-                     fmt_output *out, char *err, size_t errn)
+static int aam_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta, fmt_output *out,
+                     char *err, size_t errn)
 {
     const aam_scalar head[] = {
-        {"BB", "", 1}, {"NB", "", 0}, {"PT", "", 0}, {"DOPPLER_SHIFT_REMOVED", "", 1},
-        {"EMPTY_WEIGHT", "POUNDS", o->weight_kg / LB_KG}, {"FUEL_WEIGHT", "POUNDS", 0}, {"LOAD_WEIGHT", "POUNDS", 0},
-        {"RADIUS", "FEET", o->radius_m / FT_M}, {"FLIGHT_PATH_ANGLE", "DEGREE", o->flight_path_deg},
-        {"PYLON_ANGLE", "DEGREE", 90}, {"SPEED", "KNOTS", d->speed_kt},
+        {"BB", "", 1},
+        {"NB", "", 0},
+        {"PT", "", 0},
+        {"DOPPLER_SHIFT_REMOVED", "", 1},
+        {"EMPTY_WEIGHT", "POUNDS", o->weight_kg / LB_KG},
+        {"FUEL_WEIGHT", "POUNDS", 0},
+        {"LOAD_WEIGHT", "POUNDS", 0},
+        {"RADIUS", "FEET", o->radius_m / FT_M},
+        {"FLIGHT_PATH_ANGLE", "DEGREE", o->flight_path_deg},
+        {"PYLON_ANGLE", "DEGREE", 90},
+        {"SPEED", "KNOTS", d->speed_kt},
     };
     const aam_scalar tail[] = {{"MASTTILT", "DEGREE", 0}};
-    const aam_scalar extra[] = {{"AIR_DENSITY", "KG/M^3", json_real_value(json_object_get(json_object_get(meta,
-                                                          "condition"), "density_kg_m3"))},
+    const aam_scalar extra[] = {{"AIR_DENSITY", "KG/M^3",
+                                 json_real_value(json_object_get(json_object_get(meta, "condition"), "density_kg_m3"))},
                                 {"AIRSPEED", "KNOTS", d->speed_kt},
                                 {"GROSS_WEIGHT", "POUNDS", o->weight_kg / LB_KG}};
     enum { NH = sizeof head / sizeof *head, NX = sizeof extra / sizeof *extra };
@@ -453,8 +471,7 @@ static void hem_constants(FILE *m, const fmt_options *o, const derived *d)
 /* Header constants, the axes, then one block per PHIOBSAC of rows "THETA
  * L(10 Hz) ... L(10 kHz)" at 0.1 dB, as the shipped tables; FRAME's
  * metadata (labels, condition) on a final FRAMEMETA line. */
-static int hem_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta,
-                     fmt_output *out)
+static int hem_write(const fmt_sphere *s, const fmt_options *o, const derived *d, const json_t *meta, fmt_output *out)
 {
     char *buf = NULL;
     size_t len = 0;
@@ -474,8 +491,10 @@ static int hem_write(const fmt_sphere *s, const fmt_options *o, const derived *d
             fprintf(m, "%g", s->theta[j]);
             const double *l = s->level_db + ((size_t)i * s->ntheta + j) * s->nfreq;
             for (int k = 0; k < s->nfreq; k++) {
-                if (isnan(l[k])) fprintf(m, " %.0f", FMT_MISSING);
-                else fprintf(m, " %.1f", l[k]);
+                if (isnan(l[k]))
+                    fprintf(m, " %.0f", FMT_MISSING);
+                else
+                    fprintf(m, " %.1f", l[k]);
             }
             fputc('\n', m);
         }
@@ -496,7 +515,8 @@ static int csv_write(const fmt_grid *g, const double *e, const fmt_options *o, c
     if (!m) return ENGINE_ENOMEM;
     const char *key;
     json_t *v;
-    json_object_foreach(json_object_get(meta, "labels"), key, v) {
+    json_object_foreach(json_object_get(meta, "labels"), key, v)
+    {
         fprintf(m, "# %s: %s\n", key, json_string_value(v));
     }
     fprintf(m, "# empty band cell: no energy (or below -100 dB); band_sum_db: the energy sum of the bands\n");
@@ -513,8 +533,10 @@ static int csv_write(const fmt_grid *g, const double *e, const fmt_options *o, c
             fprintf(m, "%g,%g,%.4f,%.4f,%g,", g->az[j], g->el[i], th, ph, o->radius_m);
             if (isfinite(sum)) fprintf(m, "%.3f", sum);
             for (int k = 0; k < BANDS_N; k++) {
-                if (isnan(l[k])) fputc(',', m);
-                else fprintf(m, ",%.3f", l[k]);
+                if (isnan(l[k]))
+                    fputc(',', m);
+                else
+                    fprintf(m, ",%.3f", l[k]);
             }
             fputc('\n', m);
         }
@@ -543,7 +565,9 @@ int fmt_write(const fmt_options *o, const fmt_source *in, const fmt_grid *g, fmt
     if (o->kind == FMT_NONE) return snprintf(err, n, "not an interchange format"), ENGINE_EINVAL;
     if (!g->amp_pa || g->nharm < 2 || !(g->period_s > 0) || g->nel < 1 || g->naz < 1)
         return snprintf(err, n, "the %s writer needs the grid's harmonic amplitudes",
-                        o->kind == FMT_AAM ? "aam-netcdf" : o->kind == FMT_HEM ? "norah2-hem" : "bands-csv"),
+                        o->kind == FMT_AAM   ? "aam-netcdf"
+                        : o->kind == FMT_HEM ? "norah2-hem"
+                                             : "bands-csv"),
                ENGINE_EINVAL;
     derived d;
     derive(in, &d);
@@ -558,9 +582,9 @@ int fmt_write(const fmt_options *o, const fmt_source *in, const fmt_grid *g, fmt
     if (o->kind != FMT_BANDS_CSV) fill_sphere(&s, g, e, o, &st);
     json_t *meta = meta_json(in, g, o, &d, &st);
     int rc = !meta                ? ENGINE_ENOMEM
-           : o->kind == FMT_AAM ? aam_write(&s, o, &d, meta, out, err, n)
-           : o->kind == FMT_HEM ? hem_write(&s, o, &d, meta, out)
-                                : csv_write(g, e, o, meta, out);
+             : o->kind == FMT_AAM ? aam_write(&s, o, &d, meta, out, err, n)
+             : o->kind == FMT_HEM ? hem_write(&s, o, &d, meta, out)
+                                  : csv_write(g, e, o, meta, out);
     json_decref(meta);
     fmt_sphere_free(&s);
     free(e);

@@ -41,14 +41,14 @@
 #include "engine/engine.h"
 #include "engine/signal/bands.h"
 
-#define FMT_MISSING (-999.0)   /* the formats' "no value" */
-#define FMT_AAM_RADIUS_M 30.48 /* 100 ft */
+#define FMT_MISSING       (-999.0) /* the formats' "no value" */
+#define FMT_AAM_RADIUS_M  30.48    /* 100 ft */
 #define FMT_HEM_POLDIST_M 60.0
 /* ICAO reference atmosphere of the NORAH2 tables, used by default. */
-#define FMT_T_K 298.15
-#define FMT_RH_PCT 70.0
-#define FMT_P_PA 101325.0
-#define FMT_MAX_CELLS (1 << 22) /* phi x theta x frequency a file may hold */
+#define FMT_T_K           298.15
+#define FMT_RH_PCT        70.0
+#define FMT_P_PA          101325.0
+#define FMT_MAX_CELLS     (1 << 22) /* phi x theta x frequency a file may hold */
 
 /* ---- the ART sphere (api/formats/sphere.c) ---- */
 void fmt_art_from_frame(double az_deg, double el_deg, double *theta_deg, double *phi_deg);
@@ -64,7 +64,7 @@ typedef struct {
     double *level_db;
     double radius_m;
     json_t *meta;
-    const char *format;            /* "aam-netcdf" or "norah2-hem" (static) */
+    const char *format; /* "aam-netcdf" or "norah2-hem" (static) */
 } fmt_sphere;
 
 void fmt_sphere_free(fmt_sphere *s);
@@ -85,18 +85,18 @@ int fmt_absorption(const fmt_sphere *s, double *t_k, double *rh_pct, double *p_p
 /* ---- FRAME's azimuth x elevation grid ---- */
 typedef struct {
     double radius_m, az_step_deg, el_step_deg, el_min_deg, el_max_deg;
-    int want_harmonics;        /* keep each direction's harmonic amplitudes */
-    double bank_rad;           /* directions given in the level flight frame of a rotor rolled by this
+    int want_harmonics; /* keep each direction's harmonic amplitudes */
+    double bank_rad;    /* directions given in the level flight frame of a rotor rolled by this
                                   angle about the flight axis (x), advancing side down positive; 0 = none */
 } fmt_grid_spec;
 
 /* A model hemisphere as evaluated (api/compute.c fills it). */
 typedef struct {
     int naz, nel, nharm, blades;
-    double *az, *el;           /* [naz], [nel] degrees (CONTRACT.md angles) */
+    double *az, *el; /* [naz], [nel] degrees (CONTRACT.md angles) */
     double radius_m, period_s;
-    engine_metrics *metrics;   /* [nel * naz], direction (i, j) at i * naz + j */
-    double *amp_pa;            /* [nel * naz * nharm]: rotor harmonics 0..nharm-1, Pa amplitude; or NULL */
+    engine_metrics *metrics; /* [nel * naz], direction (i, j) at i * naz + j */
+    double *amp_pa;          /* [nel * naz * nharm]: rotor harmonics 0..nharm-1, Pa amplitude; or NULL */
 } fmt_grid;
 
 /* ---- a measured sphere on FRAME's grid (for method: conventional) ----
@@ -132,14 +132,14 @@ double fmt_default_radius(fmt_kind kind, double evaluated_radius_m);
 /* The request's "interchange" options, parsed and defaulted by the handler. */
 typedef struct {
     fmt_kind kind;
-    double radius_m;                 /* the file's radius */
-    int absorption;                  /* levels include alpha R */
-    double t_k, rh_pct, p_pa;        /* atmosphere of the absorption */
+    double radius_m;          /* the file's radius */
+    int absorption;           /* levels include alpha R */
+    double t_k, rh_pct, p_pa; /* atmosphere of the absorption */
     double flight_path_deg;
-    int fpa_known;                   /* the request gave a flight path angle */
+    int fpa_known; /* the request gave a flight path angle */
     double weight_kg;
-    const char *weight_source;       /* what weight_kg is (static text) */
-    int upper;                       /* AAM: the upper hemisphere too */
+    const char *weight_source; /* what weight_kg is (static text) */
+    int upper;                 /* AAM: the upper hemisphere too */
     double phi_step, theta_step;
     char title[200];
 } fmt_options;
@@ -147,20 +147,20 @@ typedef struct {
 /* What the files say about the source besides the levels. */
 typedef struct {
     engine_condition cond;
-    const json_t *condition;         /* cond as the responses show it */
+    const json_t *condition; /* cond as the responses show it */
     const char *rotor_name;
     int blades;
     double rotor_radius_m;
     int samples;
-    int ground_reflection;           /* the levels include the ground reflection */
-    long long model_id;              /* 0: none */
-    const char *version;             /* FRAME's, for the files' source label */
+    int ground_reflection; /* the levels include the ground reflection */
+    long long model_id;    /* 0: none */
+    const char *version;   /* FRAME's, for the files' source label */
 } fmt_source;
 
 typedef struct {
-    char *buf;                       /* malloc'd */
+    char *buf; /* malloc'd */
     size_t len;
-    const char *content_type;        /* static */
+    const char *content_type; /* static */
 } fmt_output;
 
 /* Writes the grid (which must carry harmonic amplitudes) in o->kind.

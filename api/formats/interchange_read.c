@@ -18,7 +18,8 @@ static int sphere_grid(fmt_sphere *s, int nphi, int ntheta, int nfreq, char *err
 {
     if (nphi < 1 || ntheta < 1 || nfreq < 1 || (double)nphi * ntheta * nfreq > FMT_MAX_CELLS)
         return snprintf(err, n, "grid %d x %d x %d is empty or larger than %d cells", nphi, ntheta, nfreq,
-                        FMT_MAX_CELLS), -1;
+                        FMT_MAX_CELLS),
+               -1;
     s->nphi = nphi, s->ntheta = ntheta, s->nfreq = nfreq;
     s->phi = malloc(sizeof(double) * (size_t)(nphi + ntheta + nfreq));
     s->level_db = malloc(sizeof(double) * (size_t)nphi * (size_t)ntheta * (size_t)nfreq);
@@ -64,18 +65,31 @@ static int check_levels(const fmt_sphere *s, char *err, size_t n)
 
 /* ---- AAM netCDF ---- */
 
-static const char *const aam_order[] = {"BB", "NB", "PT", "DOPPLER_SHIFT_REMOVED", "EMPTY_WEIGHT", "FUEL_WEIGHT",
-                                        "LOAD_WEIGHT", "RADIUS", "FLIGHT_PATH_ANGLE", "PYLON_ANGLE", "SPEED", "XYZ",
-                                        "PHI", "THETA", "FREQUENCY", "AMPLITUDE"};
+static const char *const aam_order[] = {"BB",
+                                        "NB",
+                                        "PT",
+                                        "DOPPLER_SHIFT_REMOVED",
+                                        "EMPTY_WEIGHT",
+                                        "FUEL_WEIGHT",
+                                        "LOAD_WEIGHT",
+                                        "RADIUS",
+                                        "FLIGHT_PATH_ANGLE",
+                                        "PYLON_ANGLE",
+                                        "SPEED",
+                                        "XYZ",
+                                        "PHI",
+                                        "THETA",
+                                        "FREQUENCY",
+                                        "AMPLITUDE"};
 enum { AAM_NORDER = sizeof aam_order / sizeof *aam_order };
 
-#define NCR(call, what)                                                        \
-    do {                                                                       \
-        int e_ = (call);                                                       \
-        if (e_ != NC_NOERR) {                                                  \
-            snprintf(err, n, "%s: %s", what, nc_strerror(e_));                 \
-            goto fail;                                                         \
-        }                                                                      \
+#define NCR(call, what)                                        \
+    do {                                                       \
+        int e_ = (call);                                       \
+        if (e_ != NC_NOERR) {                                  \
+            snprintf(err, n, "%s: %s", what, nc_strerror(e_)); \
+            goto fail;                                         \
+        }                                                      \
     } while (0)
 
 static int aam_axis(int nc, const char *name, int *len, double **out, char *err, size_t n)
@@ -140,8 +154,9 @@ static int aam_check_order(int nc, char *err, size_t n)
     for (int v = 0, k = 0; k < AAM_NORDER; v++, k++) {
         char name[NC_MAX_NAME + 1] = "";
         if (v >= nvars || nc_inq_varname(nc, v, name) || strcmp(name, aam_order[k]))
-            return snprintf(err, n, "variable %d is %s, where the AAM layout has %s", v + 1, v < nvars ? name : "missing",
-                            aam_order[k]), -1;
+            return snprintf(err, n, "variable %d is %s, where the AAM layout has %s", v + 1,
+                            v < nvars ? name : "missing", aam_order[k]),
+                   -1;
     }
     return 0;
 }
@@ -149,8 +164,7 @@ static int aam_check_order(int nc, char *err, size_t n)
 static int aam_amplitude(int nc, fmt_sphere *s, char *err, size_t n)
 {
     int v, nd, dims[3], want[3];
-    if (nc_inq_varid(nc, "AMPLITUDE", &v) || nc_inq_varndims(nc, v, &nd) || nd != 3 ||
-        nc_inq_vardimid(nc, v, dims))
+    if (nc_inq_varid(nc, "AMPLITUDE", &v) || nc_inq_varndims(nc, v, &nd) || nd != 3 || nc_inq_vardimid(nc, v, dims))
         return snprintf(err, n, "AMPLITUDE must be (PHI, THETA, FREQUENCY)"), -1;
     int pv, tv, fv;
     nc_inq_varid(nc, "PHI", &pv);
@@ -213,7 +227,7 @@ fail:
 typedef struct {
     const char *p, *end;
     int line;
-    char *buf;                 /* [HEM_LINE_MAX]: the current line */
+    char *buf; /* [HEM_LINE_MAX]: the current line */
 } hem_cursor;
 
 /* The next line into out[n] (without the newline); 0 at the end. Longer
@@ -298,7 +312,12 @@ static int hem_header(hem_cursor *c, json_t *consts, double (*ax)[HEM_AXIS_MAX],
                 json_object_set_new(consts, name, json_real(v));
         }
     }
-    if (have != 7) return snprintf(err, n, "the header lacks %s", !(have & 1) ? "THETAOBSAC" : !(have & 2) ? "PHIOBSAC" : "NFREQ"), -1;
+    if (have != 7)
+        return snprintf(err, n, "the header lacks %s",
+                        !(have & 1)   ? "THETAOBSAC"
+                        : !(have & 2) ? "PHIOBSAC"
+                                      : "NFREQ"),
+               -1;
     return 0;
 }
 
@@ -482,7 +501,8 @@ static int axis_parse(const json_t *a, double *out, int n)
 int fmt_levels_parse(const json_t *j, fmt_sphere *s, char *err, size_t n)
 {
     json_t *lv = json_object_get(j, "levels_db");
-    int np = (int)json_array_size(json_object_get(j, "phi_deg")), nt = (int)json_array_size(json_object_get(j, "theta_deg"));
+    int np = (int)json_array_size(json_object_get(j, "phi_deg")),
+        nt = (int)json_array_size(json_object_get(j, "theta_deg"));
     int nf = (int)json_array_size(json_object_get(j, "frequency_hz"));
     json_t *meta = s->meta;
     const char *fmt = s->format;
@@ -533,10 +553,14 @@ static int art_weights(const fmt_sphere *s, double th, double ph, size_t idx[4],
         if (th <= s->theta[j + 1] + 1e-9) ja = j;
     double fp = 0, ft = 0;
     int ib = ia, jb = ja;
-    if (ia < 0) ia = ib = 0; /* a single PHI */
-    else fp = (ph - s->phi[ia]) / (s->phi[ia + 1] - s->phi[ia]), ib = ia + 1;
-    if (ja < 0) ja = jb = 0;
-    else ft = (th - s->theta[ja]) / (s->theta[ja + 1] - s->theta[ja]), jb = ja + 1;
+    if (ia < 0)
+        ia = ib = 0; /* a single PHI */
+    else
+        fp = (ph - s->phi[ia]) / (s->phi[ia + 1] - s->phi[ia]), ib = ia + 1;
+    if (ja < 0)
+        ja = jb = 0;
+    else
+        ft = (th - s->theta[ja]) / (s->theta[ja + 1] - s->theta[ja]), jb = ja + 1;
     fp = fp < 0 ? 0 : fp > 1 ? 1 : fp;
     ft = ft < 0 ? 0 : ft > 1 ? 1 : ft;
     size_t nt = (size_t)s->ntheta;
@@ -593,8 +617,7 @@ static void grid_direction(const fmt_sphere *s, double az, double el, const doub
     }
 }
 
-int fmt_band_grid_from_sphere(const fmt_sphere *s, const fmt_grid_spec *spec,
-                                      fmt_band_grid *g)
+int fmt_band_grid_from_sphere(const fmt_sphere *s, const fmt_grid_spec *spec, fmt_band_grid *g)
 {
     memset(g, 0, sizeof *g);
     g->naz = (int)floor(360.0 / spec->az_step_deg + 1e-9);

@@ -13,13 +13,20 @@ long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t ca
     size_t n = 0;
     for (size_t i = 0; i < len; i++) {
         int c = (unsigned char)in[i], v;
-        if (c >= 'A' && c <= 'Z') v = c - 'A';
-        else if (c >= 'a' && c <= 'z') v = c - 'a' + 26;
-        else if (c >= '0' && c <= '9') v = c - '0' + 52;
-        else if (c == '+' || c == '-') v = 62;
-        else if (c == '/' || c == '_') v = 63;
-        else if (c == '=' || c == ' ' || c == '\n' || c == '\r' || c == '\t') continue;
-        else return -1;
+        if (c >= 'A' && c <= 'Z')
+            v = c - 'A';
+        else if (c >= 'a' && c <= 'z')
+            v = c - 'a' + 26;
+        else if (c >= '0' && c <= '9')
+            v = c - '0' + 52;
+        else if (c == '+' || c == '-')
+            v = 62;
+        else if (c == '/' || c == '_')
+            v = 63;
+        else if (c == '=' || c == ' ' || c == '\n' || c == '\r' || c == '\t')
+            continue;
+        else
+            return -1;
         acc = (acc << 6) | (unsigned)v;
         bits += 6;
         if (bits >= 8) {
@@ -65,7 +72,7 @@ static sf_count_t vio_write(const void *ptr, sf_count_t count, void *u)
 }
 
 int fmt_wav_read(const unsigned char *bytes, size_t len, int channel, double scale, double **samples, long *n,
-             double *sample_rate_hz, int *channels, char *err, size_t errn)
+                 double *sample_rate_hz, int *channels, char *err, size_t errn)
 {
     SF_VIRTUAL_IO vio = {vio_len, vio_seek, vio_read, vio_write, vio_tell};
     membuf m = {bytes, (sf_count_t)len, 0};
@@ -77,8 +84,10 @@ int fmt_wav_read(const unsigned char *bytes, size_t len, int channel, double sca
     }
     *channels = info.channels;
     if (channel < 0 || channel >= info.channels || info.frames <= 0 || info.frames > 100000000) {
-        if (channel < 0 || channel >= info.channels) snprintf(err, errn, "the file has %d channel(s)", info.channels);
-        else snprintf(err, errn, "the file holds %lld frames", (long long)info.frames);
+        if (channel < 0 || channel >= info.channels)
+            snprintf(err, errn, "the file has %d channel(s)", info.channels);
+        else
+            snprintf(err, errn, "the file holds %lld frames", (long long)info.frames);
         sf_close(f);
         return -1;
     }

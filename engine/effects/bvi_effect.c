@@ -34,9 +34,9 @@
 typedef struct {
     bvi_workspace *bvi;
     int blades, nazi, nsec;
-    int nb;     /* azimuth steps of the wake-induced loads (nazi / coarsening) */
-    double *dL; /* [blades * nazi * nsec], bvi.h layout */
-    double *dLc; /* [blades * nb * nsec] at nb steps, or NULL (nb == nazi) */
+    int nb;                /* azimuth steps of the wake-induced loads (nazi / coarsening) */
+    double *dL;            /* [blades * nazi * nsec], bvi.h layout */
+    double *dLc;           /* [blades * nb * nsec] at nb steps, or NULL (nb == nazi) */
     metrics_upsampler *up; /* nb -> nazi */
     double *lo, *hi;       /* [nb], [nazi] */
 } bvi_state;
@@ -54,8 +54,8 @@ static void bvi_state_free(void *p)
     free(s);
 }
 
-static int bvi_state_alloc(void **state, int blades, int nsec, const double *r, const double *chord, int nazi,
-                           int revs, char *err, size_t n)
+static int bvi_state_alloc(void **state, int blades, int nsec, const double *r, const double *chord, int nazi, int revs,
+                           char *err, size_t n)
 {
     *state = NULL;
     if (nazi % blades)
@@ -89,23 +89,33 @@ static int bvi_state_alloc(void **state, int blades, int nsec, const double *r, 
     return ENGINE_OK;
 }
 
-
 void bvi_effect_input(const effects_context *c, bvi_input *in)
 {
     const double *q = c->params;
     const unsigned char *on = c->effects;
-    bvi_input v = {c->mu, c->mach_hover, c->ct, c->lambda, c->alpha_tpp_rad,
-                   q[EFFECTS_P_A], q[EFFECTS_P_B], q[EFFECTS_P_C], q[EFFECTS_P_D], q[EFFECTS_P_RR],
-                   q[EFFECTS_P_R0], q[EFFECTS_P_CV], q[EFFECTS_P_GAMMA0], q[EFFECTS_P_GAMMA1C],
-                   q[EFFECTS_P_GAMMA1S], on[EFFECTS_WAKE_CONTRACTION] != 0, on[EFFECTS_CORE_GROWTH] != 0,
-                   on[EFFECTS_UNSTEADY_AERO] != 0, on[EFFECTS_COMPRESSIBILITY] != 0};
+    bvi_input v = {c->mu,
+                   c->mach_hover,
+                   c->ct,
+                   c->lambda,
+                   c->alpha_tpp_rad,
+                   q[EFFECTS_P_A],
+                   q[EFFECTS_P_B],
+                   q[EFFECTS_P_C],
+                   q[EFFECTS_P_D],
+                   q[EFFECTS_P_RR],
+                   q[EFFECTS_P_R0],
+                   q[EFFECTS_P_CV],
+                   q[EFFECTS_P_GAMMA0],
+                   q[EFFECTS_P_GAMMA1C],
+                   q[EFFECTS_P_GAMMA1S],
+                   on[EFFECTS_WAKE_CONTRACTION] != 0,
+                   on[EFFECTS_CORE_GROWTH] != 0,
+                   on[EFFECTS_UNSTEADY_AERO] != 0,
+                   on[EFFECTS_COMPRESSIBILITY] != 0};
     *in = v;
 }
 
-bvi_workspace *bvi_effect_workspace(void *state)
-{
-    return state ? ((bvi_state *)state)->bvi : NULL;
-}
+bvi_workspace *bvi_effect_workspace(void *state) { return state ? ((bvi_state *)state)->bvi : NULL; }
 
 static int bvi_add_loads(void *p, const effects_context *c, effects_loads *l, char *err, size_t n)
 {

@@ -16,8 +16,8 @@ static int cmp_idx(const void *a, const void *b, void *ud)
     return x < y ? -1 : x > y;
 }
 
-int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q,
-                             double *out_db, int *extrapolated, char *err, size_t n)
+int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q, double *out_db,
+                             int *extrapolated, char *err, size_t n)
 {
     if (m < 1 || m > CONVENTIONAL_MAX_CONDITIONS)
         return engine_error(err, n, m < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to 256 measured conditions");

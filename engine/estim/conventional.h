@@ -20,12 +20,12 @@
 
 #include <stddef.h>
 
-#define CONVENTIONAL_FLOOR 1e-3 /* -30 dB below the quieter end condition */
+#define CONVENTIONAL_FLOOR          1e-3 /* -30 dB below the quieter end condition */
 #define CONVENTIONAL_MAX_CONDITIONS 256
 
 /* levels_db [m][ndir]: condition k at s[k]. out_db [ndir] at s_q;
  * *extrapolated (may be NULL) = 1 when s_q is outside [min s, max s]. */
-int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q,
-                             double *out_db, int *extrapolated, char *err, size_t n);
+int conventional_interpolate(const double *s, const double *levels_db, int m, int ndir, double s_q, double *out_db,
+                             int *extrapolated, char *err, size_t n);
 
 #endif

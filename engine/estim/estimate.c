@@ -20,7 +20,7 @@
 
 typedef struct {
     int h1, h2, nw;
-    double *w;                 /* [nw]: W1 [h1][d+1], W2 [h2][h1+1], W3 [h2+1] */
+    double *w; /* [nw]: W1 [h1][d+1], W2 [h2][h1+1], W3 [h2+1] */
     double gamma, alpha, beta;
 } nn_net;
 
@@ -28,30 +28,30 @@ struct estimate_model {
     estimate_method method;
     int n, dim, nout, d;
     estimate_options opt;
-    double *x, *y;             /* [n][dim], [n][nout] copies */
+    double *x, *y; /* [n][dim], [n][nout] copies */
     double center[ESTIMATE_MAX_DIM], scale[ESTIMATE_MAX_DIM];
-    double mean[ESTIMATE_MAX_DIM];             /* of the normalised points */
+    double mean[ESTIMATE_MAX_DIM];                     /* of the normalised points */
     double basis[ESTIMATE_MAX_DIM * ESTIMATE_MAX_DIM]; /* d orthonormal rows of dim */
-    double *z;                 /* [n][d] subspace coordinates */
-    double *ymean;             /* [nout] */
+    double *z;                                         /* [n][d] subspace coordinates */
+    double *ymean;                                     /* [nout] */
     /* hull: d = 1 interval, d >= 2 simplices */
     double zmin, zmax;
     int nsimp;
-    int *simp;                 /* [nsimp][d + 1] point indices */
-    double *sinv;              /* [nsimp][d][d] inverse edge matrices */
-    int *order;                /* d = 1: point indices sorted by z */
+    int *simp;    /* [nsimp][d + 1] point indices */
+    double *sinv; /* [nsimp][d][d] inverse edge matrices */
+    int *order;   /* d = 1: point indices sorted by z */
     /* rbf */
     double eps;
-    double *rbf;               /* [nout][n + d + 1] */
+    double *rbf; /* [nout][n + d + 1] */
     /* neural */
-    nn_net *nets;              /* [nout] (w NULL: constant output) */
-    double *ylo, *yhalf;       /* [nout] output scaling to [-1, 1] */
-    double *loo;               /* [n][nout] or NULL */
-    unsigned char *hold;       /* [nout]: held outside the hull */
+    nn_net *nets;                 /* [nout] (w NULL: constant output) */
+    double *ylo, *yhalf;          /* [nout] output scaling to [-1, 1] */
+    double *loo;                  /* [n][nout] or NULL */
+    unsigned char *hold;          /* [nout]: held outside the hull */
     double *ext_trend, *ext_hold; /* [nout] AUTO's RMS errors at the left-out vertices, or NULL */
-    int n_validated;           /* vertices AUTO was tested on */
-    int n_input;               /* points given (before merging) */
-    int *merged;               /* [n_input]: merged index of each input point */
+    int n_validated;              /* vertices AUTO was tested on */
+    int n_input;                  /* points given (before merging) */
+    int *merged;                  /* [n_input]: merged index of each input point */
 };
 
 static const char *const method_names[ESTIMATE_NMETHODS] = {"nearest", "linear", "rbf", "neural"};
@@ -202,8 +202,9 @@ static int set_subspace(estimate_model *m, char *err, size_t errn)
         for (int i = 0; i < m->n; i++) project(m, m->x + (size_t)i * dim, m->z + (size_t)i * m->d);
     }
     gsl_matrix_free(a), gsl_matrix_free(v), gsl_vector_free(s);
-    return rc == GSL_SUCCESS ? 0 : engine_error(err, errn, ENGINE_ENOCONV,
-        "SVD of the points failed: %s", gsl_strerror(rc));
+    return rc == GSL_SUCCESS
+               ? 0
+               : engine_error(err, errn, ENGINE_ENOCONV, "SVD of the points failed: %s", gsl_strerror(rc));
 }
 
 /* Delaunay simplices of the subspace coordinates by qhull (d >= 2, n >= d + 2). */
@@ -224,7 +225,7 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
     if (code) {
         if (ef) fflush(ef);
         rc = engine_error(err, errn, code == qh_ERRmem ? ENGINE_ENOMEM : ENGINE_EINVAL,
-            "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
+                          "qhull Delaunay triangulation failed (code %d): %.200s", code, ebuf);
     } else {
         facetT *facet;
         vertexT *vertex, **vertexp;
@@ -241,8 +242,10 @@ static int delaunay(estimate_model *m, char *err, size_t errn)
             FOREACHvertex_(facet->vertices)
             {
                 int id = qh_pointid(qh, vertex->point);
-                if (k > d || id < 0 || id >= n) ok = 0;
-                else s[k++] = id;
+                if (k > d || id < 0 || id >= n)
+                    ok = 0;
+                else
+                    s[k++] = id;
             }
             if (ok && k == d + 1) m->nsimp++;
         }
@@ -286,13 +289,15 @@ static int simplex_inverses(estimate_model *m, char *err, size_t errn)
         if (!(det > 1e-10 * edges) || gsl_linalg_LU_invert(t, p, inv) != GSL_SUCCESS) continue;
         memmove(m->simp + (size_t)kept * (size_t)(d + 1), v, sizeof(int) * (size_t)(d + 1));
         for (int r = 0; r < d; r++)
-            for (int c = 0; c < d; c++) m->sinv[(size_t)kept * d * d + r * d + c] = gsl_matrix_get(inv, (size_t)r, (size_t)c);
+            for (int c = 0; c < d; c++)
+                m->sinv[(size_t)kept * d * d + r * d + c] = gsl_matrix_get(inv, (size_t)r, (size_t)c);
         kept++;
     }
     m->nsimp = kept;
     gsl_matrix_free(t), gsl_matrix_free(inv), gsl_permutation_free(p);
-    return kept ? 0 : engine_error(err, errn, ENGINE_EINVAL,
-        "the triangulation of the points has no simplex of positive volume");
+    return kept ? 0
+                : engine_error(err, errn, ENGINE_EINVAL,
+                               "the triangulation of the points has no simplex of positive volume");
 }
 
 /* Merges coincident points (normalised distance below ESTIMATE_MERGE_TOL):
@@ -443,8 +448,7 @@ static void eval_linear(const estimate_model *m, const double *z, double *y)
         while (k < n - 2 && z[0] > m->z[m->order[k + 1]]) k++;
         int a = m->order[k], b = m->order[k + 1];
         double t = (z[0] - m->z[a]) / (m->z[b] - m->z[a]);
-        for (int o = 0; o < nout; o++)
-            y[o] = (1 - t) * m->y[(size_t)a * nout + o] + t * m->y[(size_t)b * nout + o];
+        for (int o = 0; o < nout; o++) y[o] = (1 - t) * m->y[(size_t)a * nout + o] + t * m->y[(size_t)b * nout + o];
         return;
     }
     double bary[ESTIMATE_MAX_DIM + 1];
@@ -481,7 +485,8 @@ static double rbf_inverse(const estimate_model *m, double eps, gsl_matrix *a, gs
     gsl_matrix_set_zero(a);
     for (int i = 0; i < n; i++) {
         const double *zi = m->z + (size_t)i * d;
-        for (int j = 0; j < n; j++) gsl_matrix_set(a, (size_t)i, (size_t)j, mq(eps, dist2(zi, m->z + (size_t)j * d, d)));
+        for (int j = 0; j < n; j++)
+            gsl_matrix_set(a, (size_t)i, (size_t)j, mq(eps, dist2(zi, m->z + (size_t)j * d, d)));
         gsl_matrix_set(a, (size_t)i, (size_t)n, 1.0);
         gsl_matrix_set(a, (size_t)n, (size_t)i, 1.0);
         for (int k = 0; k < d; k++) {
@@ -604,10 +609,10 @@ static double nn_uniform(uint64_t *s) { return rng_uniform(rng_splitmix64(s), -1
 
 typedef struct {
     int d, h1, h2, nw, n;
-    const double *z, *t;       /* inputs [n][d], targets [n] */
+    const double *z, *t;                         /* inputs [n][d], targets [n] */
     double *jac, *e, *g, *dw, *wt, *h, *u, *eig; /* work */
     gsl_eigen_symm_workspace *ew;
-    int big;                   /* 1: n < nw, work in the n x n form */
+    int big; /* 1: n < nw, work in the n x n form */
 } nn_work;
 
 /* Output and gradient row (d out / d w) of one input. */
@@ -733,8 +738,8 @@ static double nn_mackay(nn_work *k, const double *w, double ed, double *alpha, d
     }
     logdet += (k->nw - m) * log(a); /* the zero eigenvalues of J^T J */
     double ew = sumsq_half(w, k->nw);
-    double logev = -b * ed - a * ew - 0.5 * logdet + 0.5 * k->nw * log(a) + 0.5 * k->n * log(b) -
-                   0.5 * k->n * log(2 * M_PI);
+    double logev =
+        -b * ed - a * ew - 0.5 * logdet + 0.5 * k->nw * log(a) + 0.5 * k->n * log(b) - 0.5 * k->n * log(2 * M_PI);
     *gamma = gm;
     if (update) {
         double na = gm / (2 * ew > 1e-300 ? 2 * ew : 1e-300);
@@ -846,8 +851,7 @@ static int fit_nn(estimate_model *m, char *err, size_t errn)
         memcpy(net->w, wbest, sizeof(double) * (size_t)nw);
     }
 done:
-    free(t), free(wbest), free(k.jac), free(k.e), free(k.g), free(k.dw), free(k.wt), free(k.h), free(k.u),
-        free(k.eig);
+    free(t), free(wbest), free(k.jac), free(k.e), free(k.g), free(k.dw), free(k.wt), free(k.h), free(k.u), free(k.eig);
     if (k.ew) gsl_eigen_symm_free(k.ew);
     return rc;
 }
@@ -860,8 +864,8 @@ static void eval_nn(const estimate_model *m, const double *z, double *y)
             y[o] = m->ylo[o];
             continue;
         }
-        nn_work k = {m->d, net->h1, net->h2, net->nw, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL,
-                     NULL, 0};
+        nn_work k = {m->d, net->h1, net->h2, net->nw, 0,    NULL, NULL, NULL, NULL,
+                     NULL, NULL,    NULL,    NULL,    NULL, NULL, NULL, 0};
         y[o] = m->ylo[o] + m->yhalf[o] * nn_forward(&k, net->w, z, NULL);
     }
 }
@@ -899,16 +903,18 @@ static void hull_boundary(const estimate_model *m, const double *z, double *zb)
     for (int it = 0; it < 60 && hi - lo > 1e-13; it++) {
         double mid = 0.5 * (lo + hi);
         for (int k = 0; k < d; k++) t[k] = mid * z[k];
-        if (inside_z(m, t, 0)) lo = mid;
-        else hi = mid;
+        if (inside_z(m, t, 0))
+            lo = mid;
+        else
+            hi = mid;
     }
     for (int k = 0; k < d; k++) zb[k] = lo * z[k];
 }
 
 /* y at xq; outside the hull, outputs o with hold[o] set take their value at
  * the hull boundary (hold NULL: every output follows the trend). */
-static int eval_mode(const estimate_model *m, const double *xq, double *y, int *extrapolated,
-                     const unsigned char *hold, char *err, size_t errn)
+static int eval_mode(const estimate_model *m, const double *xq, double *y, int *extrapolated, const unsigned char *hold,
+                     char *err, size_t errn)
 {
     double z[ESTIMATE_MAX_DIM];
     for (int j = 0; j < m->dim; j++)
@@ -1015,7 +1021,8 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
             break;
         }
         double *t = yt + (brute ? (size_t)k * nout : 0), *h = yh + (brute ? (size_t)k * nout : 0);
-        int ok = sub && eval_mode(sub, xk, t, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, h, NULL, all, NULL, 0) == 0;
+        int ok =
+            sub && eval_mode(sub, xk, t, NULL, NULL, NULL, 0) == 0 && eval_mode(sub, xk, h, NULL, all, NULL, 0) == 0;
         if (ok && brute) got[k] = 1;
         if (ok && test && !estimate_inside(sub, xk)) {
             for (int c = 0; c < nout; c++) {
@@ -1050,24 +1057,27 @@ static estimate_model *fit_one(estimate_method method, const double *x, const do
     if (method < 0 || method >= ESTIMATE_NMETHODS)
         return engine_error(err, errn, ENGINE_EINVAL, "unknown estimator"), NULL;
     if (n < 1 || n > ESTIMATE_MAX_POINTS)
-        return engine_error(err, errn, n < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT,
-            "need 1 to %d points, got %d", ESTIMATE_MAX_POINTS, n), NULL;
+        return engine_error(err, errn, n < 1 ? ENGINE_EINVAL : ENGINE_ELIMIT, "need 1 to %d points, got %d",
+                            ESTIMATE_MAX_POINTS, n),
+               NULL;
     if (dim < 1 || dim > ESTIMATE_MAX_DIM)
         return engine_error(err, errn, ENGINE_EINVAL, "dimension must be 1 to %d", ESTIMATE_MAX_DIM), NULL;
     if (nout < 1 || nout > ESTIMATE_MAX_OUTPUTS)
         return engine_error(err, errn, ENGINE_EINVAL, "need 1 to %d outputs", ESTIMATE_MAX_OUTPUTS), NULL;
     for (size_t i = 0; i < (size_t)n * dim; i++)
         if (!isfinite(x[i]))
-            return engine_error(err, errn, ENGINE_EINVAL,
-                "point %zu has a non-finite coordinate", i / (size_t)dim), NULL;
+            return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite coordinate", i / (size_t)dim),
+                   NULL;
     for (size_t i = 0; i < (size_t)n * nout; i++)
         if (!isfinite(y[i]))
             return engine_error(err, errn, ENGINE_EINVAL, "point %zu has a non-finite value", i / (size_t)nout), NULL;
     estimate_model *m = calloc(1, sizeof *m);
     if (!m) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory"), NULL;
     m->method = method, m->n = n, m->dim = dim, m->nout = nout;
-    if (opt) m->opt = *opt;
-    else estimate_options_default(&m->opt);
+    if (opt)
+        m->opt = *opt;
+    else
+        estimate_options_default(&m->opt);
     m->x = malloc(sizeof(double) * (size_t)n * dim);
     m->y = malloc(sizeof(double) * (size_t)n * nout);
     m->ymean = calloc((size_t)nout, sizeof(double));
@@ -1118,10 +1128,7 @@ int estimate_nn_hyper(const estimate_model *m, int k, double *gamma, double *alp
     return ok ? 0 : -1;
 }
 
-int estimate_extrap_hold(const estimate_model *m, int k)
-{
-    return k >= 0 && k < m->nout && m->hold ? m->hold[k] : 0;
-}
+int estimate_extrap_hold(const estimate_model *m, int k) { return k >= 0 && k < m->nout && m->hold ? m->hold[k] : 0; }
 
 int estimate_extrap_errors(const estimate_model *m, int k, double *trend_rms, double *hold_rms)
 {

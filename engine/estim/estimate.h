@@ -92,15 +92,15 @@
 
 #include <stddef.h>
 
-#define ESTIMATE_MAX_DIM 8
-#define ESTIMATE_MAX_POINTS 2000       /* RBF is O(n^3); linear keeps every simplex */
-#define ESTIMATE_MAX_OUTPUTS 4096
-#define ESTIMATE_RANK_TOL 1e-6         /* affine-hull rank: sigma_k > tol * sigma_max */
-#define ESTIMATE_MERGE_TOL 1e-9        /* coincident points (normalised distance) are merged */
-#define ESTIMATE_HULL_TOL 1e-9         /* barycentric / off-subspace tolerance (normalised units) */
-#define ESTIMATE_RBF_EPS_MIN 0.02
-#define ESTIMATE_RBF_EPS_MAX 20.0
-#define ESTIMATE_RBF_EPS_GRID 41
+#define ESTIMATE_MAX_DIM             8
+#define ESTIMATE_MAX_POINTS          2000 /* RBF is O(n^3); linear keeps every simplex */
+#define ESTIMATE_MAX_OUTPUTS         4096
+#define ESTIMATE_RANK_TOL            1e-6 /* affine-hull rank: sigma_k > tol * sigma_max */
+#define ESTIMATE_MERGE_TOL           1e-9 /* coincident points (normalised distance) are merged */
+#define ESTIMATE_HULL_TOL            1e-9 /* barycentric / off-subspace tolerance (normalised units) */
+#define ESTIMATE_RBF_EPS_MIN         0.02
+#define ESTIMATE_RBF_EPS_MAX         20.0
+#define ESTIMATE_RBF_EPS_GRID        41
 #define ESTIMATE_EXTRAP_MAX_VALIDATE 32 /* hull vertices left out to choose AUTO's extrapolation */
 
 typedef enum {
@@ -124,13 +124,13 @@ int estimate_extrap_find(const char *name);          /* mode or -1 */
 int estimate_method_find(const char *name);          /* method or -1 */
 
 typedef struct {
-    int loo;              /* 1: compute leave-one-out errors at fit time */
-    int extrap;           /* estimate_extrap outside the hull (0 = TREND) */
-    double rbf_eps;       /* > 0: fixed shape factor (normalised units); 0: by Rippa LOO */
+    int loo;                    /* 1: compute leave-one-out errors at fit time */
+    int extrap;                 /* estimate_extrap outside the hull (0 = TREND) */
+    double rbf_eps;             /* > 0: fixed shape factor (normalised units); 0: by Rippa LOO */
     int nn_hidden1, nn_hidden2; /* 0: 8 and 8 */
-    int nn_restarts;      /* 0: 3 */
-    int nn_epochs;        /* 0: 300 LM iterations per restart */
-    unsigned long nn_seed;/* deterministic initial weights */
+    int nn_restarts;            /* 0: 3 */
+    int nn_epochs;              /* 0: 300 LM iterations per restart */
+    unsigned long nn_seed;      /* deterministic initial weights */
 } estimate_options;
 
 void estimate_options_default(estimate_options *o);
@@ -148,8 +148,7 @@ void estimate_free(estimate_model *m);
 /* y[nout] at xq[dim]; *extrapolated (may be NULL) = 1 outside the convex hull
  * of the points (or off their affine subspace). ENGINE_EINVAL (engine.h) for a
  * non-finite query or estimate. Allocation-free. */
-int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err,
-                  size_t errn);
+int estimate_eval(const estimate_model *m, const double *xq, double *y, int *extrapolated, char *err, size_t errn);
 
 /* Whether xq lies in the convex hull of the model's points (1) or not (0). */
 int estimate_inside(const estimate_model *m, const double *xq);
@@ -159,9 +158,9 @@ int estimate_inside(const estimate_model *m, const double *xq);
 int estimate_npoints(const estimate_model *m);
 int estimate_point_index(const estimate_model *m, int i);
 int estimate_nout(const estimate_model *m);
-int estimate_subspace_dim(const estimate_model *m);   /* d, the affine-hull dimension */
+int estimate_subspace_dim(const estimate_model *m); /* d, the affine-hull dimension */
 estimate_method estimate_get_method(const estimate_model *m);
-double estimate_rbf_shape(const estimate_model *m);   /* eps used (RBF), else 0 */
+double estimate_rbf_shape(const estimate_model *m); /* eps used (RBF), else 0 */
 /* The NN's effective number of parameters gamma and alpha, beta of output k (NaN if not NN or constant). */
 int estimate_nn_hyper(const estimate_model *m, int k, double *gamma, double *alpha, double *beta);
 /* [n][nout] leave-one-out errors (estimate minus value), or NULL without opt.loo. */

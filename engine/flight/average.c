@@ -22,8 +22,7 @@ static int is_pow2(int n) { return n >= 2 && (n & (n - 1)) == 0; }
 static size_t pow2_at_least(size_t n)
 {
     size_t m = 1;
-    while (m < n)
-        m <<= 1;
+    while (m < n) m <<= 1;
     return m;
 }
 
@@ -39,14 +38,11 @@ static void lagrange4(double u, double w[4])
 /* y[n] at fractional index x: cubic inside, linear in the end intervals. */
 static double interp_at(const double *y, int n, double x)
 {
-    if (x <= 0)
-        return y[0];
-    if (x >= n - 1)
-        return y[n - 1];
+    if (x <= 0) return y[0];
+    if (x >= n - 1) return y[n - 1];
     int i = (int)floor(x);
     double u = x - i;
-    if (i < 1 || i > n - 3)
-        return y[i] + u * (y[i + 1] - y[i]);
+    if (i < 1 || i > n - 3) return y[i] + u * (y[i + 1] - y[i]);
     double w[4];
     lagrange4(u, w);
     return w[0] * y[i - 1] + w[1] * y[i] + w[2] * y[i + 1] + w[3] * y[i + 2];
@@ -70,8 +66,7 @@ void average_moving_std(const double *x, int n, int half, double *sigma)
         double s = 0;
         int cnt = 0;
         for (int m = k - half; m <= k + half; m++) {
-            if (m < 0 || m >= n)
-                continue;
+            if (m < 0 || m >= n) continue;
             double mean = 0; /* central moving average at m */
             int c = 0;
             for (int q = m - half; q <= m + half; q++)
@@ -92,8 +87,7 @@ double average_xcorr_lag(const double *a, const double *b, int N, int max_lag, d
     double *A = work, *B = work + N, *C = work + 2 * N;
     memcpy(A, a, sizeof(double) * (size_t)N);
     memcpy(B, b, sizeof(double) * (size_t)N);
-    if (gsl_fft_real_radix2_transform(A, 1, (size_t)N) || gsl_fft_real_radix2_transform(B, 1, (size_t)N))
-        return 0.0;
+    if (gsl_fft_real_radix2_transform(A, 1, (size_t)N) || gsl_fft_real_radix2_transform(B, 1, (size_t)N)) return 0.0;
     /* c[l] = sum_j a[j] b[j + l]  <->  conj(A) B */
     C[0] = A[0] * B[0];
     C[N / 2] = A[N / 2] * B[N / 2];
@@ -102,14 +96,11 @@ double average_xcorr_lag(const double *a, const double *b, int N, int max_lag, d
         C[k] = ar * br + ai * bi;
         C[N - k] = ar * bi - ai * br;
     }
-    if (gsl_fft_halfcomplex_radix2_inverse(C, 1, (size_t)N))
-        return 0.0;
-    if (max_lag > N / 2 - 1)
-        max_lag = N / 2 - 1;
+    if (gsl_fft_halfcomplex_radix2_inverse(C, 1, (size_t)N)) return 0.0;
+    if (max_lag > N / 2 - 1) max_lag = N / 2 - 1;
     int best = 0;
     for (int l = -max_lag; l <= max_lag; l++)
-        if (C[(l + N) % N] > C[(best + N) % N])
-            best = l;
+        if (C[(l + N) % N] > C[(best + N) % N]) best = l;
     double y0 = C[(best - 1 + N) % N], y1 = C[(best + N) % N], y2 = C[(best + 1 + N) % N];
     double den = y0 - 2 * y1 + y2, d = den < 0 ? 0.5 * (y0 - y2) / den : 0.0;
     return best + (fabs(d) <= 1.0 ? d : 0.0);
@@ -118,8 +109,7 @@ double average_xcorr_lag(const double *a, const double *b, int N, int max_lag, d
 int average_circular_shift(double *b, int N, double lag, double *work)
 {
     (void)work;
-    if (gsl_fft_real_radix2_transform(b, 1, (size_t)N))
-        return -1;
+    if (gsl_fft_real_radix2_transform(b, 1, (size_t)N)) return -1;
     for (int k = 1; k < N / 2; k++) { /* B_k e^{+i 2 pi k lag / N} */
         double ph = 2 * M_PI * k * lag / N, c = cos(ph), s = sin(ph);
         double re = b[k], im = b[N - k];
@@ -137,8 +127,7 @@ void average_between_runs(const double *values, int runs, int n, double *std)
         int c = 0;
         for (int r = 0; r < runs; r++) {
             double v = values[r * n + i];
-            if (isnan(v))
-                continue;
+            if (isnan(v)) continue;
             s += v;
             s2 += v * v;
             c++;
@@ -150,26 +139,25 @@ void average_between_runs(const double *values, int runs, int n, double *std)
 /* ---- the run ------------------------------------------------------------ */
 
 typedef struct {
-    const double *p;      /* original signal */
-    double *lp;           /* low-passed copy */
+    const double *p; /* original signal */
+    double *lp;      /* low-passed copy */
     int n;
     double t0, fs;
     gsl_spline *t_of_phi; /* revolution phase (revs) -> time */
     gsl_spline *phi_of_t;
     gsl_interp_accel *acc1, *acc2;
-    int nrev;             /* revolutions: phase 0 .. nrev */
+    int nrev; /* revolutions: phase 0 .. nrev */
     average_options o;
-    double *X;            /* [K * N] revolutions of the current bin */
-    double *work;         /* [3 * max(N, Nt)] */
-    double *tmp;          /* [max(N, Nt)] */
+    double *X;    /* [K * N] revolutions of the current bin */
+    double *work; /* [3 * max(N, Nt)] */
+    double *tmp;  /* [max(N, Nt)] */
 } ctx;
 
 static double t_at_phase(ctx *c, double phi)
 {
     double t;
     phi = fmin(fmax(phi, 0.0), (double)c->nrev);
-    if (gsl_spline_eval_e(c->t_of_phi, phi, c->acc1, &t) != GSL_SUCCESS)
-        return c->t0;
+    if (gsl_spline_eval_e(c->t_of_phi, phi, c->acc1, &t) != GSL_SUCCESS) return c->t0;
     return t;
 }
 
@@ -178,8 +166,7 @@ static double phase_at_t(ctx *c, double t)
     double phi;
     const double *x = c->phi_of_t->x;
     t = fmin(fmax(t, x[0]), x[c->nrev]);
-    if (gsl_spline_eval_e(c->phi_of_t, t, c->acc2, &phi) != GSL_SUCCESS)
-        return 0.0;
+    if (gsl_spline_eval_e(c->phi_of_t, t, c->acc2, &phi) != GSL_SUCCESS) return 0.0;
     return phi;
 }
 
@@ -189,15 +176,12 @@ static double lp_at(ctx *c, double t) { return interp_at(c->lp, c->n, (t - c->t0
 static int lowpass(const double *p, int n, double fs, double f1, double f2, double *out)
 {
     memcpy(out, p, sizeof(double) * (size_t)n);
-    if (f1 >= fs / 2)
-        return 0;
+    if (f1 >= fs / 2) return 0;
     size_t nf = pow2_at_least((size_t)n);
     double *b = malloc(sizeof(double) * nf);
-    if (!b)
-        return -1;
+    if (!b) return -1;
     double mean = 0;
-    for (int i = 0; i < n; i++)
-        mean += p[i] / n;
+    for (int i = 0; i < n; i++) mean += p[i] / n;
     for (size_t i = 0; i < nf; i++) /* pad with the mean: smaller edge steps */
         b[i] = i < (size_t)n ? p[i] - mean : 0.0;
     int rc = gsl_fft_real_radix2_transform(b, 1, nf) ? -1 : 0;
@@ -208,13 +192,10 @@ static int lowpass(const double *p, int n, double fs, double f1, double f2, doub
         else if (f > f1)
             g = 0.5 * (1 + cos(M_PI * (f - f1) / (f2 - f1)));
         b[k] *= g;
-        if (k < nf / 2)
-            b[nf - k] *= g;
+        if (k < nf / 2) b[nf - k] *= g;
     }
-    if (rc == 0 && gsl_fft_halfcomplex_radix2_inverse(b, 1, nf))
-        rc = -1;
-    for (int i = 0; i < n && rc == 0; i++)
-        out[i] = b[i] + mean;
+    if (rc == 0 && gsl_fft_halfcomplex_radix2_inverse(b, 1, nf)) rc = -1;
+    for (int i = 0; i < n && rc == 0; i++) out[i] = b[i] + mean;
     free(b);
     return rc;
 }
@@ -230,8 +211,7 @@ static void dir_of_unit(const double u[3], double *az, double *el)
 {
     double r = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
     *az = atan2(u[1], u[0]) / DEG;
-    if (*az < 0)
-        *az += 360.0;
+    if (*az < 0) *az += 360.0;
     *el = r > 0 ? asin(fmax(-1.0, fmin(1.0, -u[2] / r))) / DEG : 0.0;
 }
 
@@ -239,18 +219,15 @@ static void dir_of_unit(const double u[3], double *az, double *el)
 static double main_periodic(const average_bin *b, double phi)
 {
     int k = (int)floor(phi) - b->first_rev;
-    if (k < 0)
-        k = 0;
-    if (k >= b->nrevs)
-        k = b->nrevs - 1;
+    if (k < 0) k = 0;
+    if (k >= b->nrevs) k = b->nrevs - 1;
     double lag = b->lag_samples[k];
     return interp_circ(b->main_pa, b->samples, (phi - floor(phi)) * b->samples - lag);
 }
 
 static double tail_periodic(const average_bin *b, double ratio, double phi)
 {
-    if (!b->tail_pa)
-        return 0.0;
+    if (!b->tail_pa) return 0.0;
     double pt = ratio * phi;
     return interp_circ(b->tail_pa, b->tail_samples, (pt - floor(pt)) * b->tail_samples);
 }
@@ -269,11 +246,9 @@ static int main_average(ctx *c, average_bin *b)
     for (int k = 0; k < K; k++) {
         double *x = c->X + (size_t)k * N;
         b->lag_samples[k] = 0.0;
-        if (c->o.no_rephase || k == ref)
-            continue;
+        if (c->o.no_rephase || k == ref) continue;
         b->lag_samples[k] = average_xcorr_lag(c->X + (size_t)ref * N, x, N, maxlag, c->work);
-        if (average_circular_shift(x, N, b->lag_samples[k], c->work))
-            return -1;
+        if (average_circular_shift(x, N, b->lag_samples[k], c->work)) return -1;
     }
     double var = 0;
     for (int j = 0; j < N; j++) {
@@ -305,10 +280,8 @@ static int tail_average(ctx *c, average_bin *b)
             double phi = (m + (double)j / Nt) / r;
             acc[j] += lp_at(c, t_at_phase(c, phi)) - main_periodic(b, phi);
         }
-    if (cnt == 0)
-        return -1;
-    for (int j = 0; j < Nt; j++)
-        b->tail_pa[j] = acc[j] / cnt;
+    if (cnt == 0) return -1;
+    for (int j = 0; j < Nt; j++) b->tail_pa[j] = acc[j] / cnt;
     b->tail_nrevs = cnt;
     b->tail_period_s = b->period_s / r;
     return 0;
@@ -319,15 +292,11 @@ static int residual_spectrum(ctx *c, average_bin *b)
 {
     double ta = t_at_phase(c, b->first_rev), tb = t_at_phase(c, b->first_rev + b->nrevs);
     int i0 = (int)ceil((ta - c->t0) * c->fs), i1 = (int)floor((tb - c->t0) * c->fs);
-    if (i0 < 0)
-        i0 = 0;
-    if (i1 > c->n - 1)
-        i1 = c->n - 1;
+    if (i0 < 0) i0 = 0;
+    if (i1 > c->n - 1) i1 = c->n - 1;
     int len = i1 - i0 + 1, L = c->o.spectrum_len;
-    while (L > len && L > 64)
-        L /= 2;
-    if (len < L)
-        return -1;
+    while (L > len && L > 64) L /= 2;
+    if (len < L) return -1;
     b->nfreq = L / 2 + 1;
     b->df_hz = c->fs / L;
     b->residual_psd = calloc((size_t)b->nfreq, sizeof(double));
@@ -344,8 +313,7 @@ static int residual_spectrum(ctx *c, average_bin *b)
     }
     int nseg = 0;
     for (int s0 = 0; s0 + L <= len && rc == 0; s0 += L / 2, nseg++) {
-        for (int j = 0; j < L; j++)
-            seg[j] = res[s0 + j] * (0.5 - 0.5 * cos(2 * M_PI * j / L));
+        for (int j = 0; j < L; j++) seg[j] = res[s0 + j] * (0.5 - 0.5 * cos(2 * M_PI * j / L));
         if (gsl_fft_real_radix2_transform(seg, 1, (size_t)L)) {
             rc = -1;
             break;
@@ -356,8 +324,7 @@ static int residual_spectrum(ctx *c, average_bin *b)
             b->residual_psd[k] += one * (re * re + im * im) / (c->fs * wss);
         }
     }
-    for (int k = 0; k < b->nfreq && nseg > 0; k++)
-        b->residual_psd[k] /= nseg;
+    for (int k = 0; k < b->nfreq && nseg > 0; k++) b->residual_psd[k] /= nseg;
     free(res);
     free(seg);
     return rc;
@@ -384,28 +351,20 @@ static int process_bin(ctx *c, average_bin *b)
     int rc = main_average(c, b);
     b->tail_pa = tp;
     c->o.no_rephase = !rephase;
-    for (int it = 0; it < 2 && tp && rc == 0; it++)
-        rc = tail_average(c, b) || main_average(c, b);
+    for (int it = 0; it < 2 && tp && rc == 0; it++) rc = tail_average(c, b) || main_average(c, b);
     return rc ? ENGINE_EINVAL : residual_spectrum(c, b); /* the data: no tail revolution, a bad shift */
 }
 
 static int fill_options(const average_options *in, average_options *o, char *err, size_t errn)
 {
     *o = in ? *in : (average_options){0};
-    if (o->samples == 0)
-        o->samples = 1024;
-    if (o->tail_samples == 0)
-        o->tail_samples = 256;
-    if (o->bin_deg == 0)
-        o->bin_deg = 5.0;
-    if (o->min_revs == 0)
-        o->min_revs = 2;
-    if (o->max_lag == 0)
-        o->max_lag = 0.03;
-    if (o->spectrum_len == 0)
-        o->spectrum_len = 2048;
-    if (o->moving_half == 0)
-        o->moving_half = 3;
+    if (o->samples == 0) o->samples = 1024;
+    if (o->tail_samples == 0) o->tail_samples = 256;
+    if (o->bin_deg == 0) o->bin_deg = 5.0;
+    if (o->min_revs == 0) o->min_revs = 2;
+    if (o->max_lag == 0) o->max_lag = 0.03;
+    if (o->spectrum_len == 0) o->spectrum_len = 2048;
+    if (o->moving_half == 0) o->moving_half = 3;
     if (!is_pow2(o->samples) || o->samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->tail_samples) ||
         o->tail_samples > AVERAGE_MAX_SAMPLES || !is_pow2(o->spectrum_len)) {
         return engine_error(err, errn, ENGINE_EINVAL, "samples: must be a power of two up to %d", AVERAGE_MAX_SAMPLES);
@@ -420,10 +379,8 @@ static int fill_options(const average_options *in, average_options *o, char *err
 static int make_splines(ctx *c, const double *starts, int nstarts)
 {
     double *k = malloc(sizeof(double) * (size_t)nstarts);
-    if (!k)
-        return -1;
-    for (int i = 0; i < nstarts; i++)
-        k[i] = i;
+    if (!k) return -1;
+    for (int i = 0; i < nstarts; i++) k[i] = i;
     c->t_of_phi = gsl_spline_alloc(gsl_interp_cspline, (size_t)nstarts);
     c->phi_of_t = gsl_spline_alloc(gsl_interp_cspline, (size_t)nstarts);
     c->acc1 = gsl_interp_accel_alloc();
@@ -440,14 +397,10 @@ static int make_splines(ctx *c, const double *starts, int nstarts)
 
 static void ctx_free(ctx *c)
 {
-    if (c->t_of_phi)
-        gsl_spline_free(c->t_of_phi);
-    if (c->phi_of_t)
-        gsl_spline_free(c->phi_of_t);
-    if (c->acc1)
-        gsl_interp_accel_free(c->acc1);
-    if (c->acc2)
-        gsl_interp_accel_free(c->acc2);
+    if (c->t_of_phi) gsl_spline_free(c->t_of_phi);
+    if (c->phi_of_t) gsl_spline_free(c->phi_of_t);
+    if (c->acc1) gsl_interp_accel_free(c->acc1);
+    if (c->acc2) gsl_interp_accel_free(c->acc2);
     free(c->lp);
     free(c->X);
     free(c->work);
@@ -456,8 +409,7 @@ static void ctx_free(ctx *c)
 
 /* Per revolution (inner ones, 1 .. nrev-2): direction at its middle,
  * cumulative path angle, level in dB. */
-static int revolution_geometry(ctx *c, const double *az, const double *el, double *path,
-                               double *u3, double *level)
+static int revolution_geometry(ctx *c, const double *az, const double *el, double *path, double *u3, double *level)
 {
     int N = c->o.samples;
     double prev[3] = {0};
@@ -466,8 +418,9 @@ static int revolution_geometry(ctx *c, const double *az, const double *el, doubl
         int i = (int)fmin(fmax(floor(x + 0.5), 0), c->n - 1);
         double *u = u3 + 3 * k;
         unit_dir(az[i], el[i], u);
-        path[k] = k == 1 ? 0.0
-                         : path[k - 1] + acos(fmax(-1.0, fmin(1.0, u[0] * prev[0] + u[1] * prev[1] + u[2] * prev[2]))) / DEG;
+        path[k] =
+            k == 1 ? 0.0
+                   : path[k - 1] + acos(fmax(-1.0, fmin(1.0, u[0] * prev[0] + u[1] * prev[1] + u[2] * prev[2]))) / DEG;
         memcpy(prev, u, sizeof prev);
         double s = 0, s2 = 0;
         for (int j = 0; j < N; j++) {
@@ -481,8 +434,8 @@ static int revolution_geometry(ctx *c, const double *az, const double *el, doubl
     return 0;
 }
 
-static int check_run_args(const double *p, int n, double fs, const double *az, const double *el,
-                          const double *starts, int nstarts, char *err, size_t errn)
+static int check_run_args(const double *p, int n, double fs, const double *az, const double *el, const double *starts,
+                          int nstarts, char *err, size_t errn)
 {
     if (!p || !az || !el || !starts || n < 16 || !(fs > 0)) {
         return engine_error(err, errn, ENGINE_EINVAL, "average: need a signal, its directions and a sample rate");
@@ -498,14 +451,13 @@ static int check_run_args(const double *p, int n, double fs, const double *az, c
 }
 
 /* Groups the inner revolutions into bins; returns the bin count. */
-static int make_bins(ctx *c, const double *path, const double *u3, const double *level,
-                     const double *msd, average_result *out)
+static int make_bins(ctx *c, const double *path, const double *u3, const double *level, const double *msd,
+                     average_result *out)
 {
     int nb = 0, k = 1;
     while (k <= c->nrev - 2 && nb < AVERAGE_MAX_BINS) {
         int idx = (int)floor(path[k] / c->o.bin_deg), k1 = k;
-        while (k1 + 1 <= c->nrev - 2 && (int)floor(path[k1 + 1] / c->o.bin_deg) == idx)
-            k1++;
+        while (k1 + 1 <= c->nrev - 2 && (int)floor(path[k1 + 1] / c->o.bin_deg) == idx) k1++;
         int K = k1 - k + 1;
         if (K >= c->o.min_revs) {
             average_bin *b = &out->bins[nb++];
@@ -515,8 +467,7 @@ static int make_bins(ctx *c, const double *path, const double *u3, const double 
             b->path_deg = idx * c->o.bin_deg;
             double u[3] = {0}, lv = 0, sd = 0;
             for (int q = k; q <= k1; q++) {
-                for (int d = 0; d < 3; d++)
-                    u[d] += u3[3 * q + d];
+                for (int d = 0; d < 3; d++) u[d] += u3[3 * q + d];
                 lv += level[q] / K;
                 sd += msd[q] / K;
             }
@@ -530,8 +481,8 @@ static int make_bins(ctx *c, const double *path, const double *u3, const double 
     return nb;
 }
 
-static int ctx_init(ctx *c, const double *p, int n, double t0, double fs, const double *starts,
-                    int nstarts, const average_options *o)
+static int ctx_init(ctx *c, const double *p, int n, double t0, double fs, const double *starts, int nstarts,
+                    const average_options *o)
 {
     memset(c, 0, sizeof *c);
     c->p = p;
@@ -543,24 +494,21 @@ static int ctx_init(ctx *c, const double *p, int n, double t0, double fs, const 
     c->lp = malloc(sizeof(double) * (size_t)n);
     c->work = malloc(sizeof(double) * 3 * (size_t)M);
     c->tmp = malloc(sizeof(double) * (size_t)M);
-    if (!c->lp || !c->work || !c->tmp || make_splines(c, starts, nstarts))
-        return -1;
+    if (!c->lp || !c->work || !c->tmp || make_splines(c, starts, nstarts)) return -1;
     /* anti-alias for the resampling to `samples` per revolution (and the tail's) */
     double frev = (nstarts - 1) / (starts[nstarts - 1] - starts[0]);
     double nyq = 0.5 * o->samples * frev * 0.98; /* slowest revolution ~ 2 % slower */
-    if (o->tail_ratio > 0)
-        nyq = fmin(nyq, 0.5 * o->tail_samples * frev * o->tail_ratio * 0.98);
+    if (o->tail_ratio > 0) nyq = fmin(nyq, 0.5 * o->tail_samples * frev * o->tail_ratio * 0.98);
     return lowpass(p, n, fs, 0.7 * nyq, 0.9 * nyq, c->lp);
 }
 
-int average_run(const double *p, int n, double t0_s, double fs_hz, const double *az_deg,
-                const double *el_deg, const double *starts, int nstarts,
-                const average_options *opt, average_result *out, char *err, size_t errn)
+int average_run(const double *p, int n, double t0_s, double fs_hz, const double *az_deg, const double *el_deg,
+                const double *starts, int nstarts, const average_options *opt, average_result *out, char *err,
+                size_t errn)
 {
     *out = (average_result){0};
     average_options o;
-    if (fill_options(opt, &o, err, errn) ||
-        check_run_args(p, n, fs_hz, az_deg, el_deg, starts, nstarts, err, errn))
+    if (fill_options(opt, &o, err, errn) || check_run_args(p, n, fs_hz, az_deg, el_deg, starts, nstarts, err, errn))
         return ENGINE_EINVAL;
     ctx c;
     int rc = ctx_init(&c, p, n, t0_s, fs_hz, starts, nstarts, &o);
@@ -578,8 +526,7 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
     average_moving_std(level + 1, c.nrev - 2, o.moving_half, msd + 1);
     out->nbins = make_bins(&c, path, u3, level, msd, out);
     int maxK = 0;
-    for (int i = 0; i < out->nbins; i++)
-        maxK = out->bins[i].nrevs > maxK ? out->bins[i].nrevs : maxK;
+    for (int i = 0; i < out->nbins; i++) maxK = out->bins[i].nrevs > maxK ? out->bins[i].nrevs : maxK;
     c.X = malloc(sizeof(double) * (size_t)maxK * (size_t)o.samples + 1);
     rc = c.X ? 0 : ENGINE_ENOMEM;
     for (int i = 0; i < out->nbins && rc == 0; i++) {
@@ -599,8 +546,7 @@ int average_run(const double *p, int n, double t0_s, double fs_hz, const double 
 void average_result_free(average_result *r)
 {
     if (!r || !r->bins) {
-        if (r)
-            *r = (average_result){0};
+        if (r) *r = (average_result){0};
         return;
     }
     for (int i = 0; i < r->nbins; i++) {

@@ -41,37 +41,37 @@
 
 #include <stddef.h>
 
-#define AVERAGE_MAX_SAMPLES 8192   /* per revolution */
-#define AVERAGE_MAX_BINS 4096
+#define AVERAGE_MAX_SAMPLES 8192 /* per revolution */
+#define AVERAGE_MAX_BINS    4096
 
 typedef struct {
-    int samples;          /* per main revolution, power of two (0: 1024) */
-    int tail_samples;     /* per tail revolution, power of two (0: 256) */
-    double bin_deg;       /* angular bin along the path (0: 5) */
-    int min_revs;         /* fewer revolutions: no bin (0: 2) */
-    double tail_ratio;    /* f_tail / f_main; 0: no tail rotor */
-    double max_lag;       /* re-phasing search, fraction of a revolution (0: 0.03) */
-    int no_rephase;       /* 1: plain ensemble average */
-    int spectrum_len;     /* Welch segment, power of two (0: 2048) */
-    int moving_half;      /* N of eq. 4.5, in revolutions (0: 3) */
+    int samples;       /* per main revolution, power of two (0: 1024) */
+    int tail_samples;  /* per tail revolution, power of two (0: 256) */
+    double bin_deg;    /* angular bin along the path (0: 5) */
+    int min_revs;      /* fewer revolutions: no bin (0: 2) */
+    double tail_ratio; /* f_tail / f_main; 0: no tail rotor */
+    double max_lag;    /* re-phasing search, fraction of a revolution (0: 0.03) */
+    int no_rephase;    /* 1: plain ensemble average */
+    int spectrum_len;  /* Welch segment, power of two (0: 2048) */
+    int moving_half;   /* N of eq. 4.5, in revolutions (0: 3) */
 } average_options;
 
 typedef struct {
     double azimuth_deg, elevation_deg; /* mean direction of the bin's revolutions */
     double path_deg;                   /* start of the bin along the path */
     int first_rev, nrevs;
-    double period_s;                   /* mean main-rotor period */
+    double period_s; /* mean main-rotor period */
     int samples;
-    double *main_pa;                   /* [samples], one main revolution */
+    double *main_pa; /* [samples], one main revolution */
     int tail_samples, tail_nrevs;
     double tail_period_s;
-    double *tail_pa;                   /* [tail_samples], one tail revolution (NULL: no tail) */
+    double *tail_pa; /* [tail_samples], one tail revolution (NULL: no tail) */
     double spread_pa, noise_pa;
-    double moving_std_db, level_db;    /* eq. 4.5 along the path; mean revolution level */
-    double *lag_samples;               /* [nrevs] re-phasing shift of each revolution */
+    double moving_std_db, level_db; /* eq. 4.5 along the path; mean revolution level */
+    double *lag_samples;            /* [nrevs] re-phasing shift of each revolution */
     int nfreq;
     double df_hz;
-    double *residual_psd;              /* [nfreq], Pa^2/Hz at k df_hz */
+    double *residual_psd; /* [nfreq], Pa^2/Hz at k df_hz */
 } average_bin;
 
 typedef struct {
@@ -81,9 +81,9 @@ typedef struct {
 
 /* p[n] at fs from emission time t0_s; az/el[n] per sample (degrees);
  * starts[nstarts] revolution boundaries (s, same clock). */
-int average_run(const double *p, int n, double t0_s, double fs_hz, const double *az_deg,
-                const double *el_deg, const double *starts, int nstarts,
-                const average_options *opt, average_result *out, char *err, size_t errn);
+int average_run(const double *p, int n, double t0_s, double fs_hz, const double *az_deg, const double *el_deg,
+                const double *starts, int nstarts, const average_options *opt, average_result *out, char *err,
+                size_t errn);
 void average_result_free(average_result *r);
 
 /* Eq. 4.5: sigma_k = sqrt(1/(2N) sum_{n=k-N}^{k+N} (x_n - xbar_n)^2), xbar_n the

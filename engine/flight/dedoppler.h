@@ -51,51 +51,51 @@
 #define DEDOPPLER_MAX_SAMPLES 50000000
 
 typedef struct {
-    double pos_m[3];          /* microphone, ground frame */
+    double pos_m[3]; /* microphone, ground frame */
     double sample_rate_hz;
-    double start_time_s;      /* recording clock of sample 0 */
+    double start_time_s; /* recording clock of sample 0 */
     int n;
     const double *pressure_pa;
 } dedoppler_mic;
 
 typedef struct {
     double sound_speed_m_s;
-    double radius_m;          /* hemisphere (reference) radius R_ref */
-    double out_rate_hz;       /* 0: sample_rate * (1 + M_max) */
-    int has_attitude;         /* constant tip-path-plane attitude (else the track's, else level) */
+    double radius_m;    /* hemisphere (reference) radius R_ref */
+    double out_rate_hz; /* 0: sample_rate * (1 + M_max) */
+    int has_attitude;   /* constant tip-path-plane attitude (else the track's, else level) */
     double tpp_pitch_deg, tpp_roll_deg;
-    int has_heading;          /* constant heading (else the track's, else the track direction) */
+    int has_heading; /* constant heading (else the track's, else the track direction) */
     double heading_deg;
 } dedoppler_options;
 
 typedef struct {
     int n;
-    double t0_s, fs_hz;       /* emission time of sample 0, uniform rate */
-    double *pressure_pa;      /* virtual observer at R_ref */
+    double t0_s, fs_hz;                  /* emission time of sample 0, uniform rate */
+    double *pressure_pa;                 /* virtual observer at R_ref */
     double *azimuth_deg, *elevation_deg; /* hub-frame direction hub -> mic at tau_k */
-    double *distance_m;       /* |x_mic - x_s(tau_k)| */
-    double *mach_r;           /* source Mach number toward the mic, M_r(tau_k) */
+    double *distance_m;                  /* |x_mic - x_s(tau_k)| */
+    double *mach_r;                      /* source Mach number toward the mic, M_r(tau_k) */
 } dedoppler_signal;
 
 /* Emission time for reception time t at mic_pos: eq. 4.1 by Newton from
  * guess (NAN: the straight-line closed form at the track state of t).
  * Returns 0, or -1 when the emission falls outside the track. dist_m and
  * mach_r (either may be NULL) receive r(tau) and M_r(tau). */
-int dedoppler_emission_time(const track *tr, const double mic_pos[3], double t_s, double a0,
-                            double guess, double *tau_s, double *dist_m, double *mach_r);
+int dedoppler_emission_time(const track *tr, const double mic_pos[3], double t_s, double a0, double guess,
+                            double *tau_s, double *dist_m, double *mach_r);
 
 /* Eq. A.10 generalised: emission time of t for a source moving on the
  * straight line x0 + v (tau - t0) (subsonic root). -1 if supersonic. */
-int dedoppler_straight_line(const double x0[3], const double v[3], double t0_s,
-                            const double mic_pos[3], double t_s, double a0, double *tau_s);
+int dedoppler_straight_line(const double x0[3], const double v[3], double t0_s, const double mic_pos[3], double t_s,
+                            double a0, double *tau_s);
 
 /* Hub-frame direction of the unit vector d (ground frame) for heading,
  * pitch and roll in degrees. */
-void dedoppler_direction(const double d[3], double heading_deg, double pitch_deg,
-                         double roll_deg, double *azimuth_deg, double *elevation_deg);
+void dedoppler_direction(const double d[3], double heading_deg, double pitch_deg, double roll_deg, double *azimuth_deg,
+                         double *elevation_deg);
 
-int dedoppler_run(const track *tr, const dedoppler_mic *mic, const dedoppler_options *opt,
-                  dedoppler_signal *out, char *err, size_t errn);
+int dedoppler_run(const track *tr, const dedoppler_mic *mic, const dedoppler_options *opt, dedoppler_signal *out,
+                  char *err, size_t errn);
 void dedoppler_signal_free(dedoppler_signal *s);
 
 #endif

@@ -12,9 +12,7 @@ static int check_options(const process_options *o, int nmics, char *err, size_t 
     if (nmics < 1 || nmics > PROCESS_MAX_MICS) {
         return engine_error(err, errn, ENGINE_EINVAL, "microphones: need 1 to %d", PROCESS_MAX_MICS);
     }
-    if (o->blades < 1 || o->blades > 12) {
-        return engine_error(err, errn, ENGINE_EINVAL, "blades: must be 1 to 12");
-    }
+    if (o->blades < 1 || o->blades > 12) { return engine_error(err, errn, ENGINE_EINVAL, "blades: must be 1 to 12"); }
     if (!(o->main_rotor_hz > 0) || !(o->tail_rotor_hz >= 0)) {
         return engine_error(err, errn, ENGINE_EINVAL, "main_rotor_hz: must be positive (tail_rotor_hz >= 0)");
     }
@@ -40,11 +38,9 @@ static void period_stats(const double *st, int n, double *mean, double *sd)
 /* Appends the bins of ar to out (moves their arrays). */
 static int append_bins(process_result *out, average_result *ar, int mic)
 {
-    if (ar->nbins == 0)
-        return 0;
+    if (ar->nbins == 0) return 0;
     process_observer *o = realloc(out->obs, sizeof *o * (size_t)(out->nobs + ar->nbins));
-    if (!o)
-        return -1;
+    if (!o) return -1;
     out->obs = o;
     for (int i = 0; i < ar->nbins; i++) {
         o[out->nobs + i].mic = mic;
@@ -56,18 +52,20 @@ static int append_bins(process_result *out, average_result *ar, int mic)
     return 0;
 }
 
-static int one_mic(const track *tr, const dedoppler_mic *mic, const process_options *o, int idx,
-                   process_result *out, char *err, size_t errn)
+static int one_mic(const track *tr, const dedoppler_mic *mic, const process_options *o, int idx, process_result *out,
+                   char *err, size_t errn)
 {
-    dedoppler_options dopt = {.sound_speed_m_s = o->sound_speed_m_s, .radius_m = o->radius_m,
-                              .has_attitude = o->has_attitude, .tpp_pitch_deg = o->tpp_pitch_deg,
-                              .tpp_roll_deg = o->tpp_roll_deg, .has_heading = o->has_heading,
+    dedoppler_options dopt = {.sound_speed_m_s = o->sound_speed_m_s,
+                              .radius_m = o->radius_m,
+                              .has_attitude = o->has_attitude,
+                              .tpp_pitch_deg = o->tpp_pitch_deg,
+                              .tpp_roll_deg = o->tpp_roll_deg,
+                              .has_heading = o->has_heading,
                               .heading_deg = o->heading_deg};
     dedoppler_signal s;
     char e2[200] = "out of memory";
     int rc = dedoppler_run(tr, mic, &dopt, &s, e2, sizeof e2);
-    if (rc)
-        return engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
+    if (rc) return engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
     process_mic_result *mr = &out->mics[idx];
     mr->elevation_min_deg = 90;
     mr->elevation_max_deg = -90;
@@ -80,44 +78,40 @@ static int one_mic(const track *tr, const dedoppler_mic *mic, const process_opti
     double *pass = malloc(sizeof(double) * (size_t)maxp);
     mr->starts_s = malloc(sizeof(double) * (size_t)maxp);
     rc = (pass && mr->starts_s) ? 0 : ENGINE_ENOMEM; /* e2 says "out of memory" */
-    if (rc == 0)
-        rc = ricker_passages(s.pressure_pa, s.n, s.t0_s, s.fs_hz, &ro, pass, maxp, &np, e2, sizeof e2);
+    if (rc == 0) rc = ricker_passages(s.pressure_pa, s.n, s.t0_s, s.fs_hz, &ro, pass, maxp, &np, e2, sizeof e2);
     if (rc == 0) {
         int sm = o->smooth_passages == 0 ? 4 * o->blades : o->smooth_passages < 0 ? 0 : o->smooth_passages;
         mr->nstarts = ricker_revolutions(pass, np, o->blades, sm, mr->starts_s, maxp);
         period_stats(mr->starts_s, mr->nstarts, &mr->mean_period_s, &mr->period_std_s);
     }
-    average_options ao = {.samples = o->samples, .bin_deg = o->bin_deg, .min_revs = o->min_revs,
+    average_options ao = {.samples = o->samples,
+                          .bin_deg = o->bin_deg,
+                          .min_revs = o->min_revs,
                           .tail_ratio = o->tail_rotor_hz > 0 ? o->tail_rotor_hz / o->main_rotor_hz : 0};
     average_result ar = {0};
     if (rc == 0)
-        rc = average_run(s.pressure_pa, s.n, s.t0_s, s.fs_hz, s.azimuth_deg, s.elevation_deg, mr->starts_s,
-                         mr->nstarts, &ao, &ar, e2, sizeof e2);
+        rc = average_run(s.pressure_pa, s.n, s.t0_s, s.fs_hz, s.azimuth_deg, s.elevation_deg, mr->starts_s, mr->nstarts,
+                         &ao, &ar, e2, sizeof e2);
     mr->first_bin = out->nobs;
     if (rc == 0 && append_bins(out, &ar, idx)) {
         snprintf(e2, sizeof e2, "out of memory");
         rc = ENGINE_ENOMEM;
     }
     mr->nbins = out->nobs - mr->first_bin;
-    if (rc)
-        engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
+    if (rc) engine_error(err, errn, rc, "microphones[%d]: %s", idx, e2);
     average_result_free(&ar);
     free(pass);
     dedoppler_signal_free(&s);
     return rc;
 }
 
-int process_run(const track *tr, const dedoppler_mic *mics, int nmics,
-                const process_options *opt, process_result *out,
+int process_run(const track *tr, const dedoppler_mic *mics, int nmics, const process_options *opt, process_result *out,
                 int (*progress)(void *ud, double fraction), void *ud, char *err, size_t errn)
 {
     *out = (process_result){0};
-    if (!tr || !mics || !opt || check_options(opt, nmics, err, errn))
-        return ENGINE_EINVAL;
+    if (!tr || !mics || !opt || check_options(opt, nmics, err, errn)) return ENGINE_EINVAL;
     out->mics = calloc((size_t)nmics, sizeof *out->mics);
-    if (!out->mics) {
-        return engine_error(err, errn, ENGINE_ENOMEM, "process: out of memory");
-    }
+    if (!out->mics) { return engine_error(err, errn, ENGINE_ENOMEM, "process: out of memory"); }
     out->nmics = nmics;
     for (int i = 0; i < nmics; i++) {
         int rc = one_mic(tr, &mics[i], opt, i, out, err, errn);
@@ -135,8 +129,7 @@ int process_run(const track *tr, const dedoppler_mic *mics, int nmics,
 
 void process_result_free(process_result *r)
 {
-    if (!r)
-        return;
+    if (!r) return;
     for (int i = 0; i < r->nobs; i++) {
         average_bin *b = &r->obs[i].bin;
         free(b->main_pa);
@@ -145,8 +138,7 @@ void process_result_free(process_result *r)
         free(b->residual_psd);
     }
     free(r->obs);
-    for (int i = 0; i < r->nmics; i++)
-        free(r->mics[i].starts_s);
+    for (int i = 0; i < r->nmics; i++) free(r->mics[i].starts_s);
     free(r->mics);
     *r = (process_result){0};
 }

@@ -27,31 +27,31 @@
 
 typedef struct {
     int blades;
-    double main_rotor_hz;       /* nominal */
-    double tail_rotor_hz;       /* nominal; 0: no tail-rotor separation */
+    double main_rotor_hz; /* nominal */
+    double tail_rotor_hz; /* nominal; 0: no tail-rotor separation */
     double sound_speed_m_s;
-    double radius_m;            /* hemisphere radius */
-    double bin_deg;             /* 0: 5 */
-    int samples;                /* per revolution, 0: 1024 */
+    double radius_m; /* hemisphere radius */
+    double bin_deg;  /* 0: 5 */
+    int samples;     /* per revolution, 0: 1024 */
     int has_attitude;
     double tpp_pitch_deg, tpp_roll_deg;
     int has_heading;
     double heading_deg;
-    int smooth_passages;        /* ricker_revolutions fit half-width; 0: 4 b; <0: none */
-    int min_revs;               /* 0: 2 */
+    int smooth_passages; /* ricker_revolutions fit half-width; 0: 4 b; <0: none */
+    int min_revs;        /* 0: 2 */
 } process_options;
 
 typedef struct {
-    int nstarts;                /* revolution boundaries found */
-    double *starts_s;           /* [nstarts], emission time */
+    int nstarts;      /* revolution boundaries found */
+    double *starts_s; /* [nstarts], emission time */
     double mean_period_s, period_std_s;
-    int first_bin, nbins;       /* this microphone's observers in process_result.obs */
+    int first_bin, nbins; /* this microphone's observers in process_result.obs */
     double elevation_min_deg, elevation_max_deg;
 } process_mic_result;
 
 typedef struct {
-    int mic;                    /* index of the microphone */
-    average_bin bin;            /* owned */
+    int mic;         /* index of the microphone */
+    average_bin bin; /* owned */
 } process_observer;
 
 typedef struct {
@@ -61,8 +61,7 @@ typedef struct {
     process_observer *obs;
 } process_result;
 
-int process_run(const track *tr, const dedoppler_mic *mics, int nmics,
-                const process_options *opt, process_result *out,
+int process_run(const track *tr, const dedoppler_mic *mics, int nmics, const process_options *opt, process_result *out,
                 int (*progress)(void *ud, double fraction), void *ud, char *err, size_t errn);
 void process_result_free(process_result *r);
 

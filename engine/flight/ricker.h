@@ -29,13 +29,13 @@
 #include <stddef.h>
 
 #define RICKER_MAX_SAMPLES (1 << 25)
-#define RICKER_MAX_SCALES 64
+#define RICKER_MAX_SCALES  64
 
 typedef struct {
-    double passage_hz;  /* nominal blade-passage frequency b * f_rotor */
-    double lo, hi;      /* band as fractions of it; 0: 0.9 and 1.1 */
-    int scales;         /* scales across the band; 0: 11 */
-    double sigma;       /* wavelet shape; 0: 1 */
+    double passage_hz; /* nominal blade-passage frequency b * f_rotor */
+    double lo, hi;     /* band as fractions of it; 0: 0.9 and 1.1 */
+    int scales;        /* scales across the band; 0: 11 */
+    double sigma;      /* wavelet shape; 0: 1 */
 } ricker_options;
 
 /* Scale a (s) whose Ricker wavelet peaks at f_hz. */
@@ -45,13 +45,13 @@ double ricker_scale(double f_hz, double sigma);
 double ricker_wavelet(double x, double sigma);
 
 /* U(a, t_k) of u[n] sampled at fs, for one scale a (s), into out[n]. */
-int ricker_transform(const double *u, int n, double fs_hz, double a_s, double sigma, double *out,
-                     char *err, size_t errn);
+int ricker_transform(const double *u, int n, double fs_hz, double a_s, double sigma, double *out, char *err,
+                     size_t errn);
 
 /* Blade-passage times (s, on the clock where sample 0 is at t0_s) into
  * times[max]; *count receives how many. */
-int ricker_passages(const double *u, int n, double t0_s, double fs_hz, const ricker_options *opt,
-                    double *times, int max, int *count, char *err, size_t errn);
+int ricker_passages(const double *u, int n, double t0_s, double fs_hz, const ricker_options *opt, double *times,
+                    int max, int *count, char *err, size_t errn);
 
 /* Revolution start times from passages: every blades-th passage, starting
  * with the first, after a local quadratic least-squares fit of passage time
@@ -61,7 +61,6 @@ int ricker_passages(const double *u, int n, double t0_s, double fs_hz, const ric
  * removes jitter without following the noise. The first and last start rest
  * on a one-sided fit and are the least certain. Returns the number of starts
  * (revolutions + 1 boundaries). */
-int ricker_revolutions(const double *passages, int np, int blades, int smooth, double *starts,
-                       int max);
+int ricker_revolutions(const double *passages, int np, int blades, int smooth, double *starts, int max);
 
 #endif

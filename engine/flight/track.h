@@ -33,19 +33,19 @@
 typedef struct track track;
 
 typedef struct {
-    double pos_m[3];     /* hub position, ground frame */
-    double vel_m_s[3];   /* hub velocity, ground frame */
-    int has_heading;     /* heading_deg from tracking (else 0) */
-    double heading_deg;  /* compass, 0 north, 90 east */
-    int has_attitude;    /* pitch_deg/roll_deg from tracking (else 0) */
+    double pos_m[3];            /* hub position, ground frame */
+    double vel_m_s[3];          /* hub velocity, ground frame */
+    int has_heading;            /* heading_deg from tracking (else 0) */
+    double heading_deg;         /* compass, 0 north, 90 east */
+    int has_attitude;           /* pitch_deg/roll_deg from tracking (else 0) */
     double pitch_deg, roll_deg; /* tip-path plane vs horizontal, nose down < 0, right down > 0 */
 } track_point;
 
 /* n points at strictly increasing t_s. heading_deg, pitch_deg, roll_deg
  * may each be NULL (pitch and roll only together). */
-track *track_alloc(int n, const double *t_s, const double *x_m, const double *y_m,
-                   const double *z_m, const double *heading_deg, const double *pitch_deg,
-                   const double *roll_deg, double clock_offset_s, char *err, size_t errn);
+track *track_alloc(int n, const double *t_s, const double *x_m, const double *y_m, const double *z_m,
+                   const double *heading_deg, const double *pitch_deg, const double *roll_deg, double clock_offset_s,
+                   char *err, size_t errn);
 void track_free(track *tr);
 
 /* Recording-clock span covered by the track. */

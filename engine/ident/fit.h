@@ -57,8 +57,8 @@ void fit_shift_free(fit_shift_workspace *ws);
  * corr (may be NULL) receives Pearson's correlation coefficient between the
  * measurement and the model delayed by s. shifted (may be NULL) [n]
  * receives that delayed model (fit_shift_apply). */
-int fit_best_shift(fit_shift_workspace *ws, const double *model, const double *meas,
-                   double *shift, double *corr, double *shifted);
+int fit_best_shift(fit_shift_workspace *ws, const double *model, const double *meas, double *shift, double *corr,
+                   double *shifted);
 
 /* out[k] = in(k - s): circular delay by s samples (any real s), by the FFT
  * phase ramp exp(-2 pi i j s / n) (band-limited interpolation; the Nyquist
@@ -97,8 +97,8 @@ typedef struct fit_linear_workspace fit_linear_workspace;
 fit_linear_workspace *fit_linear_alloc(int N, int m);
 void fit_linear_free(fit_linear_workspace *ws);
 int fit_linear_set_regularization(fit_linear_workspace *ws, double reg); /* reg >= 0 */
-int fit_linear_solve(fit_linear_workspace *ws, const double *basis, const double *target,
-                     const double *row_weights, double p, double *coef, double *residual_norm);
+int fit_linear_solve(fit_linear_workspace *ws, const double *basis, const double *target, const double *row_weights,
+                     double p, double *coef, double *residual_norm);
 /* IRLS iterations (SVD solves) of the last fit_linear_solve. */
 int fit_linear_iterations(const fit_linear_workspace *ws);
 
@@ -107,19 +107,18 @@ void fit_row_weights(const double *obs_w, int nobs, int samples, double *row_w);
 
 /* ---- per-observer report (model - measured) ---- */
 typedef struct {
-    double pnorm;                  /* eq. 3.1 as fit_pnorm, Pa */
+    double pnorm; /* eq. 3.1 as fit_pnorm, Pa */
     double d_oaspl_db, d_bvispl_db, d_lfspl_db, d_dba;
     double d_peak_to_peak_pa;
-    double corr;                   /* Pearson correlation coefficient (no shift) */
+    double corr; /* Pearson correlation coefficient (no shift) */
 } fit_report;
 
 /* Metrics by engine_metrics_compute_blades (harmonics of the blade passage
  * for `blades`; fit_observer_report counts rotor harmonics, blades = 1).
  * A level difference is NaN where a level is -inf (a silent band). */
-int fit_observer_report(const double *model, const double *meas, int n, double period_s,
-                        double p, fit_report *rep);
-int fit_observer_report_blades(const double *model, const double *meas, int n, double period_s,
-                               int blades, double p, fit_report *rep);
+int fit_observer_report(const double *model, const double *meas, int n, double period_s, double p, fit_report *rep);
+int fit_observer_report_blades(const double *model, const double *meas, int n, double period_s, int blades, double p,
+                               fit_report *rep);
 
 /* ---- bounded local refinement (GSL nmsimplex2) ----
  * Minimises f over the box [lo, hi] from x (in/out, clamped into the box
@@ -135,11 +134,10 @@ int fit_observer_report_blades(const double *model, const double *meas, int n, d
  * x and fx = f(x). Returns 0 when converged, 1 when max_iter was reached, a
  * negative value on bad input or failure. Allocates the GSL minimiser per
  * call (not for hot loops). dim <= FIT_NM_MAX_DIM. */
-#define FIT_NM_STEP 0.1
-#define FIT_NM_STALL 50
+#define FIT_NM_STEP    0.1
+#define FIT_NM_STALL   50
 #define FIT_NM_MAX_DIM 256
 int fit_refine_nelder_mead(int dim, double *x, const double *lo, const double *hi,
-                           double (*f)(const double *x, void *ud), void *ud, int max_iter,
-                           double tol, double *fx);
+                           double (*f)(const double *x, void *ud), void *ud, int max_iter, double tol, double *fx);
 
 #endif

@@ -14,7 +14,7 @@
 struct pso_workspace {
     int dim, np;
     pso_options opt;
-    uint64_t rng[4];     /* xoshiro256** state */
+    uint64_t rng[4]; /* xoshiro256** state */
     int gen, stall;
     long evals, resets;
     double gbest_err;
@@ -59,14 +59,12 @@ static int options_check(const pso_options *o, char *err, size_t n)
         return snprintf(err, n, "pso: inertia must be in [0, 1)"), -1;
     if (!(isfinite(o->c1) && o->c1 >= 0 && isfinite(o->c2) && o->c2 >= 0))
         return snprintf(err, n, "pso: c1 and c2 must be finite and >= 0"), -1;
-    if (!(isfinite(o->vmax_frac) && o->vmax_frac > 0))
-        return snprintf(err, n, "pso: vmax_frac must be > 0"), -1;
+    if (!(isfinite(o->vmax_frac) && o->vmax_frac > 0)) return snprintf(err, n, "pso: vmax_frac must be > 0"), -1;
     if (!(isfinite(o->reset_speed) && o->reset_speed >= 0))
         return snprintf(err, n, "pso: reset_speed must be >= 0"), -1;
     if (!(o->ftol >= 0 && o->ftol_abs >= 0 && o->stall_generations >= 0 && o->max_generations >= 0))
         return snprintf(err, n, "pso: tolerances and generation counts must be >= 0"), -1;
-    if (isnan(o->target_error))
-        return snprintf(err, n, "pso: target_error is NaN"), -1;
+    if (isnan(o->target_error)) return snprintf(err, n, "pso: target_error is NaN"), -1;
     return 0;
 }
 
@@ -74,8 +72,7 @@ static pso_workspace *ws_new(int dim, int np, char *err, size_t n)
 {
     pso_workspace *ws = calloc(1, sizeof *ws);
     size_t nd = (size_t)dim, nb = 3 * nd + 3 * (size_t)np * nd + (size_t)np;
-    if (ws)
-        ws->block = malloc(nb * sizeof(double));
+    if (ws) ws->block = malloc(nb * sizeof(double));
     if (!ws || !ws->block) {
         free(ws);
         snprintf(err, n, "pso: out of memory");
@@ -96,8 +93,7 @@ static pso_workspace *ws_new(int dim, int np, char *err, size_t n)
 
 void pso_free(pso_workspace *ws)
 {
-    if (!ws)
-        return;
+    if (!ws) return;
     free(ws->block);
     free(ws);
 }
@@ -111,8 +107,7 @@ static int initial_points(pso_workspace *ws, double *u, char *err, size_t n)
 {
     int d = ws->dim, sob = d <= 40;
     gsl_qrng *q = gsl_qrng_alloc(sob ? gsl_qrng_sobol : gsl_qrng_halton, (unsigned)d);
-    if (!q)
-        return snprintf(err, n, "pso: cannot allocate the quasi-random generator"), -1;
+    if (!q) return snprintf(err, n, "pso: cannot allocate the quasi-random generator"), -1;
     uint64_t mask[PSO_MAX_DIM];
     double rot[PSO_MAX_DIM];
     for (int k = 0; k < d; k++) {
@@ -144,8 +139,7 @@ static int initial_points(pso_workspace *ws, double *u, char *err, size_t n)
 static int init_swarm(pso_workspace *ws, char *err, size_t n)
 {
     int d = ws->dim;
-    if (initial_points(ws, ws->x, err, n) != 0)
-        return -1;
+    if (initial_points(ws, ws->x, err, n) != 0) return -1;
     for (int i = 0; i < ws->np; i++) {
         double *x = ws->x + (size_t)i * d, *v = ws->v + (size_t)i * d;
         for (int k = 0; k < d; k++) {
@@ -161,34 +155,27 @@ static int init_swarm(pso_workspace *ws, char *err, size_t n)
     return 0;
 }
 
-pso_workspace *pso_alloc(int dim, int particles, const double *lo, const double *hi,
-                         unsigned long seed, const pso_options *opt, char *err, size_t n)
+pso_workspace *pso_alloc(int dim, int particles, const double *lo, const double *hi, unsigned long seed,
+                         const pso_options *opt, char *err, size_t n)
 {
     pso_options o;
     if (opt)
         o = *opt;
     else
         pso_options_default(&o);
-    if (dim < 1 || dim > PSO_MAX_DIM)
-        return snprintf(err, n, "pso: dim must be in 1..%d", PSO_MAX_DIM), NULL;
-    if (particles <= 0)
-        particles = pso_default_particles(dim);
-    if (particles > PSO_MAX_PARTICLES)
-        return snprintf(err, n, "pso: particles must be <= %d", PSO_MAX_PARTICLES), NULL;
-    if (!lo || !hi)
-        return snprintf(err, n, "pso: bounds missing"), NULL;
+    if (dim < 1 || dim > PSO_MAX_DIM) return snprintf(err, n, "pso: dim must be in 1..%d", PSO_MAX_DIM), NULL;
+    if (particles <= 0) particles = pso_default_particles(dim);
+    if (particles > PSO_MAX_PARTICLES) return snprintf(err, n, "pso: particles must be <= %d", PSO_MAX_PARTICLES), NULL;
+    if (!lo || !hi) return snprintf(err, n, "pso: bounds missing"), NULL;
     for (int k = 0; k < dim; k++)
         if (!(isfinite(lo[k]) && isfinite(hi[k]) && lo[k] < hi[k] && isfinite(hi[k] - lo[k])))
             return snprintf(err, n, "pso: bounds of dimension %d must be finite with lo < hi", k), NULL;
-    if (options_check(&o, err, n) != 0)
-        return NULL;
+    if (options_check(&o, err, n) != 0) return NULL;
     pso_workspace *ws = ws_new(dim, particles, err, n);
-    if (!ws)
-        return NULL;
+    if (!ws) return NULL;
     ws->opt = o;
     uint64_t s = (uint64_t)seed;
-    for (int k = 0; k < 4; k++)
-        ws->rng[k] = rng_splitmix64(&s);
+    for (int k = 0; k < 4; k++) ws->rng[k] = rng_splitmix64(&s);
     memcpy(ws->lo, lo, (size_t)dim * sizeof *lo);
     memcpy(ws->hi, hi, (size_t)dim * sizeof *hi);
     if (init_swarm(ws, err, n) != 0) {
@@ -266,11 +253,9 @@ static void move_particle(pso_workspace *ws, int i)
 
 int pso_tell(pso_workspace *ws, const double *errors)
 {
-    if (!ws || !errors)
-        return -1;
+    if (!ws || !errors) return -1;
     update_bests(ws, errors);
-    for (int i = 0; i < ws->np; i++)
-        move_particle(ws, i);
+    for (int i = 0; i < ws->np; i++) move_particle(ws, i);
     ws->evals += ws->np;
     return ++ws->gen;
 }
@@ -281,32 +266,24 @@ const double *pso_positions(const pso_workspace *ws) { return ws ? ws->x : NULL;
 
 const double *pso_best(const pso_workspace *ws, double *best_error)
 {
-    if (!ws)
-        return NULL;
-    if (best_error)
-        *best_error = ws->gbest_err;
+    if (!ws) return NULL;
+    if (best_error) *best_error = ws->gbest_err;
     return ws->gb;
 }
 
 const double *pso_personal_best(const pso_workspace *ws, int i, double *error)
 {
-    if (!ws || i < 0 || i >= ws->np)
-        return NULL;
-    if (error)
-        *error = ws->pberr[i];
+    if (!ws || i < 0 || i >= ws->np) return NULL;
+    if (error) *error = ws->pberr[i];
     return ws->pb + (size_t)i * ws->dim;
 }
 
 int pso_converged(const pso_workspace *ws)
 {
-    if (!ws)
-        return -1;
-    if (ws->gen > 0 && ws->gbest_err <= ws->opt.target_error)
-        return PSO_TARGET_REACHED;
-    if (ws->opt.max_generations > 0 && ws->gen >= ws->opt.max_generations)
-        return PSO_MAX_GENERATIONS;
-    if (ws->opt.stall_generations > 0 && ws->stall >= ws->opt.stall_generations)
-        return PSO_STALLED;
+    if (!ws) return -1;
+    if (ws->gen > 0 && ws->gbest_err <= ws->opt.target_error) return PSO_TARGET_REACHED;
+    if (ws->opt.max_generations > 0 && ws->gen >= ws->opt.max_generations) return PSO_MAX_GENERATIONS;
+    if (ws->opt.stall_generations > 0 && ws->stall >= ws->opt.stall_generations) return PSO_STALLED;
     return PSO_RUNNING;
 }
 
@@ -323,11 +300,11 @@ int pso_stall(const pso_workspace *ws) { return ws ? ws->stall : -1; }
  * u64 rng[4], f64 gbest_err, inertia, c1, c2, vmax_frac, reset_speed, ftol,
  * ftol_abs, target_error, f64 block[nblock], u64 FNV-1a of everything before. */
 
-#define PSO_MAGIC "FRAMEPSO"
+#define PSO_MAGIC   "FRAMEPSO"
 #define PSO_VERSION 1u
-#define PSO_NINT 6
-#define PSO_NREAL 9
-#define PSO_HEADER (8 + 4 + 4 * PSO_NINT + 8 * 2 + 8 * 4 + 8 * PSO_NREAL)
+#define PSO_NINT    6
+#define PSO_NREAL   9
+#define PSO_HEADER  (8 + 4 + 4 * PSO_NINT + 8 * 2 + 8 * 4 + 8 * PSO_NREAL)
 
 static size_t state_size(int dim, int np)
 {
@@ -339,8 +316,7 @@ size_t pso_state_size(const pso_workspace *ws) { return ws ? state_size(ws->dim,
 static uint64_t fnv1a(const unsigned char *p, size_t n)
 {
     uint64_t h = 0xcbf29ce484222325ULL;
-    for (size_t i = 0; i < n; i++)
-        h = (h ^ p[i]) * 0x100000001b3ULL;
+    for (size_t i = 0; i < n; i++) h = (h ^ p[i]) * 0x100000001b3ULL;
     return h;
 }
 
@@ -358,14 +334,13 @@ static const unsigned char *get(const unsigned char *p, void *dst, size_t n)
 
 int pso_save(const pso_workspace *ws, void *buf, size_t n)
 {
-    if (!ws || !buf || n < pso_state_size(ws))
-        return -1;
+    if (!ws || !buf || n < pso_state_size(ws)) return -1;
     const pso_options *o = &ws->opt;
     uint32_t ver = PSO_VERSION;
     int32_t iv[PSO_NINT] = {ws->dim, ws->np, ws->gen, ws->stall, o->stall_generations, o->max_generations};
     int64_t lv[2] = {ws->evals, ws->resets};
-    double rv[PSO_NREAL] = {ws->gbest_err, o->inertia, o->c1, o->c2, o->vmax_frac,
-                            o->reset_speed, o->ftol, o->ftol_abs, o->target_error};
+    double rv[PSO_NREAL] = {ws->gbest_err,  o->inertia, o->c1,       o->c2,          o->vmax_frac,
+                            o->reset_speed, o->ftol,    o->ftol_abs, o->target_error};
     unsigned char *p = buf;
     p = put(p, PSO_MAGIC, 8);
     p = put(p, &ver, 4);
@@ -382,11 +357,9 @@ int pso_save(const pso_workspace *ws, void *buf, size_t n)
 static int load_header(const unsigned char *b, size_t n, int32_t *iv, char *err, size_t errn)
 {
     uint32_t ver;
-    if (n < PSO_HEADER + 8 || memcmp(b, PSO_MAGIC, 8) != 0)
-        return snprintf(err, errn, "pso: not a PSO checkpoint"), -1;
+    if (n < PSO_HEADER + 8 || memcmp(b, PSO_MAGIC, 8) != 0) return snprintf(err, errn, "pso: not a PSO checkpoint"), -1;
     memcpy(&ver, b + 8, 4);
-    if (ver != PSO_VERSION)
-        return snprintf(err, errn, "pso: checkpoint version %u, expected %u", ver, PSO_VERSION), -1;
+    if (ver != PSO_VERSION) return snprintf(err, errn, "pso: checkpoint version %u, expected %u", ver, PSO_VERSION), -1;
     memcpy(iv, b + 12, 4 * PSO_NINT);
     if (iv[0] < 1 || iv[0] > PSO_MAX_DIM || iv[1] < 1 || iv[1] > PSO_MAX_PARTICLES)
         return snprintf(err, errn, "pso: checkpoint has a bad size"), -1;
@@ -394,8 +367,7 @@ static int load_header(const unsigned char *b, size_t n, int32_t *iv, char *err,
         return snprintf(err, errn, "pso: checkpoint is %zu bytes, expected %zu", n, state_size(iv[0], iv[1])), -1;
     uint64_t h;
     memcpy(&h, b + n - 8, 8);
-    if (h != fnv1a(b, n - 8))
-        return snprintf(err, errn, "pso: checkpoint checksum mismatch"), -1;
+    if (h != fnv1a(b, n - 8)) return snprintf(err, errn, "pso: checkpoint checksum mismatch"), -1;
     return 0;
 }
 
@@ -405,8 +377,7 @@ pso_workspace *pso_load(const void *buf, size_t n, char *err, size_t errn)
     if (!buf || load_header(buf, n, iv, err, errn) != 0)
         return buf ? NULL : (snprintf(err, errn, "pso: no checkpoint"), NULL);
     pso_workspace *ws = ws_new(iv[0], iv[1], err, errn);
-    if (!ws)
-        return NULL;
+    if (!ws) return NULL;
     int64_t lv[2];
     double rv[PSO_NREAL];
     const unsigned char *p = (const unsigned char *)buf + 12 + 4 * PSO_NINT;

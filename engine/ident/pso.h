@@ -55,8 +55,8 @@
 
 #include <stddef.h>
 
-#define PSO_MAX_DIM 1000
-#define PSO_MAX_PARTICLES 100000
+#define PSO_MAX_DIM               1000
+#define PSO_MAX_PARTICLES         100000
 #define PSO_MIN_DEFAULT_PARTICLES 200 /* the seed's 200 particles (§3.2.2) */
 
 typedef struct {
@@ -90,8 +90,8 @@ int pso_default_particles(int dim);
 
 /* lo, hi: [dim], finite, lo < hi. particles <= 0 selects pso_default_particles.
  * opt NULL selects the defaults. */
-pso_workspace *pso_alloc(int dim, int particles, const double *lo, const double *hi,
-                         unsigned long seed, const pso_options *opt, char *err, size_t n);
+pso_workspace *pso_alloc(int dim, int particles, const double *lo, const double *hi, unsigned long seed,
+                         const pso_options *opt, char *err, size_t n);
 void pso_free(pso_workspace *ws);
 
 /* [particles x dim] row-major: the points to evaluate now. */
@@ -112,10 +112,10 @@ int pso_converged(const pso_workspace *ws);
 
 int pso_dim(const pso_workspace *ws);
 int pso_particles(const pso_workspace *ws);
-int pso_generation(const pso_workspace *ws);  /* pso_tell calls so far */
-long pso_evaluations(const pso_workspace *ws);/* errors told so far */
-long pso_resets(const pso_workspace *ws);     /* particle resets so far */
-int pso_stall(const pso_workspace *ws);       /* generations since last progress */
+int pso_generation(const pso_workspace *ws);   /* pso_tell calls so far */
+long pso_evaluations(const pso_workspace *ws); /* errors told so far */
+long pso_resets(const pso_workspace *ws);      /* particle resets so far */
+int pso_stall(const pso_workspace *ws);        /* generations since last progress */
 
 /* Checkpoint: pso_state_size bytes; pso_save returns 0 or negative if n is too
  * small. pso_load resumes the exact sequence the saved workspace would have. */

@@ -31,8 +31,7 @@ void screen_options_default(screen_options *o)
 
 int screen_halton(int n, int dim, double *u)
 {
-    if (n < 0 || dim < 1 || (unsigned)dim > gsl_qrng_halton->max_dimension || (n && !u))
-        return ENGINE_EINVAL;
+    if (n < 0 || dim < 1 || (unsigned)dim > gsl_qrng_halton->max_dimension || (n && !u)) return ENGINE_EINVAL;
     if (n == 0) return ENGINE_OK;
     gsl_qrng *q = gsl_qrng_alloc(gsl_qrng_halton, (unsigned)dim);
     if (!q) return ENGINE_ENOMEM;
@@ -70,8 +69,10 @@ int screen_golden_max(double (*f)(void *ctx, double u), void *ctx, double a, dou
         double e1 = f(ctx, u1), e2 = f(ctx, u2);
         if (e1 > *fbest) *fbest = e1, *ubest = u1, improved = 1;
         if (e2 > *fbest) *fbest = e2, *ubest = u2, improved = 1;
-        if (e1 >= e2) b = u2;
-        else a = u1;
+        if (e1 >= e2)
+            b = u2;
+        else
+            a = u1;
     }
     return improved;
 }
@@ -113,7 +114,8 @@ int screen_gauss_newton(const screen_gn_problem *g, double *x, int steps, double
          * then the target) */
         for (int j = 0; j <= n; j++) {
             double *w = scratch + (size_t)j * rows;
-            if (j < n) memcpy(w, D + (size_t)(j + 1) * rows, sizeof(double) * rows);
+            if (j < n)
+                memcpy(w, D + (size_t)(j + 1) * rows, sizeof(double) * rows);
             else
                 for (size_t i = 0; i < rows; i++) w[i] = g->r[i] - D[i];
             project_off(g->Q, g->nq, rows, w);
@@ -148,9 +150,9 @@ int screen_gauss_newton(const screen_gn_problem *g, double *x, int steps, double
 /* ---- the screening ---- */
 
 typedef struct {
-    double *r, *m0;          /* residual and model at the start [rows] each (one block) */
-    double *q0;              /* the model's parameters, harmonics re-solved */
-    double *Q;               /* orthonormal nuisance [nq][rows] */
+    double *r, *m0; /* residual and model at the start [rows] each (one block) */
+    double *q0;     /* the model's parameters, harmonics re-solved */
+    double *Q;      /* orthonormal nuisance [nq][rows] */
     int nq;
     double base_error;
 } sset;
@@ -335,8 +337,10 @@ static void lowpass(const screen_ws *W, int s, const double *in, double *out)
         L = L < 63 ? L : 63;
         filter_workspace *f = filter_for(W, N);
         for (int o = 0; o < set->nobs[c]; o++, off += (size_t)N) {
-            if (f && L >= 1) filter_lowpass(f, in + off, out + off, L);
-            else memset(out + off, 0, sizeof(double) * (size_t)N);
+            if (f && L >= 1)
+                filter_lowpass(f, in + off, out + off, L);
+            else
+                memset(out + off, 0, sizeof(double) * (size_t)N);
         }
     }
 }
@@ -345,8 +349,8 @@ typedef struct {
     screen_ws *W;
     int s, j;
     const screen_candidate *k;
-    double *x;               /* the trial point (coordinate j varies in a line search) */
-    const double *bx;        /* the best point so far */
+    double *x;        /* the trial point (coordinate j varies in a line search) */
+    const double *bx; /* the best point so far */
 } trial_ctx;
 
 /* Energy of the residual explained by the switched-on change at x alone
@@ -491,10 +495,21 @@ static void cand_confirm(screen_ws *W, screen_candidate *k)
         double lo[SCREEN_MAX_SEARCH + SIGNATURE_MAX_DIRS], hi[SCREEN_MAX_SEARCH + SIGNATURE_MAX_DIRS];
         double *bx = k->best + (size_t)s * (size_t)k->nidx;
         gn_ctx g = {W, s, k};
-        screen_gn_problem gp = {.n = k->nidx, .lo = k->lo, .hi = k->hi, .logscale = k->logscale, .rel_step = 0.02,
-                                .abs_step = 0.01, .Q = W->S[s].Q, .nq = W->S[s].nq, .r = W->S[s].r,
-                                .rows = P->sets[s].rows, .change = gn_change, .error = gn_error, .ctx = &g,
-                                .D = W->D, .scratch = W->scratch};
+        screen_gn_problem gp = {.n = k->nidx,
+                                .lo = k->lo,
+                                .hi = k->hi,
+                                .logscale = k->logscale,
+                                .rel_step = 0.02,
+                                .abs_step = 0.01,
+                                .Q = W->S[s].Q,
+                                .nq = W->S[s].nq,
+                                .r = W->S[s].r,
+                                .rows = P->sets[s].rows,
+                                .change = gn_change,
+                                .error = gn_error,
+                                .ctx = &g,
+                                .D = W->D,
+                                .scratch = W->scratch};
         screen_gauss_newton(&gp, bx, W->o->gn_steps, NULL);
         memcpy(q, W->S[s].q0, sizeof(double) * (size_t)np);
         for (int j = 0; j < k->nidx; j++) q[k->idx[j]] = bx[j];

@@ -44,21 +44,21 @@
 #include <stddef.h>
 
 /* Defaults of screen_options. */
-#define SCREEN_TRIALS 24         /* trial settings of an effect's parameters in the screening */
-#define SCREEN_TRIALS_1D 96      /* ... of an effect with one parameter (log-spaced when it spans decades) */
-#define SCREEN_FINE 24           /* fine grid per parameter within one coarse spacing */
-#define SCREEN_GOLDEN 10         /* golden-section steps per parameter around the best trial */
-#define SCREEN_GN_STEPS 4        /* linearised (Gauss-Newton) steps before a confirmation */
-#define SCREEN_CONFIRM 2         /* candidates re-fitted */
-#define SCREEN_CONFIRM_ITER 120  /* iterations of a confirmation re-fit */
-#define SCREEN_SIGNIFICANCE 6.0  /* score above dof + this x sqrt(2 dof): beyond the noise floor */
-#define SCREEN_MIN_SHARE 0.05    /* ... and at least this share of the residual above the noise */
+#define SCREEN_TRIALS        24   /* trial settings of an effect's parameters in the screening */
+#define SCREEN_TRIALS_1D     96   /* ... of an effect with one parameter (log-spaced when it spans decades) */
+#define SCREEN_FINE          24   /* fine grid per parameter within one coarse spacing */
+#define SCREEN_GOLDEN        10   /* golden-section steps per parameter around the best trial */
+#define SCREEN_GN_STEPS      4    /* linearised (Gauss-Newton) steps before a confirmation */
+#define SCREEN_CONFIRM       2    /* candidates re-fitted */
+#define SCREEN_CONFIRM_ITER  120  /* iterations of a confirmation re-fit */
+#define SCREEN_SIGNIFICANCE  6.0  /* score above dof + this x sqrt(2 dof): beyond the noise floor */
+#define SCREEN_MIN_SHARE     0.05 /* ... and at least this share of the residual above the noise */
 #define SCREEN_CONFIRM_SHARE 0.01 /* a candidate explaining less is not confirmed */
-#define SCREEN_LOW_BP 5          /* blade-passage harmonics 1..this in the coarse search's second key */
+#define SCREEN_LOW_BP        5    /* blade-passage harmonics 1..this in the coarse search's second key */
 
 /* An effect's own parameters screened (those with a range), at most. */
 #define SCREEN_MAX_PARAMS (SIGNATURE_MAX_DIRS - 1)
-#define SCREEN_MAX_SEARCH 256    /* the model's searched parameters, at most */
+#define SCREEN_MAX_SEARCH 256 /* the model's searched parameters, at most */
 
 typedef struct {
     int trials, trials_1d, fine, golden, gn_steps;
@@ -74,9 +74,9 @@ void screen_options_default(screen_options *o);
 /* What an evaluation leaves: pointers into the caller's buffers, valid
  * until its next evaluation of the same set. */
 typedef struct {
-    const double *model;   /* [rows] the model */
-    const double *meas;    /* [rows] the measurement (as aligned to the model) */
-    const double *basis;   /* [nbasis][rows] column-major: loading-harmonic basis of the last solve */
+    const double *model; /* [rows] the model */
+    const double *meas;  /* [rows] the measurement (as aligned to the model) */
+    const double *basis; /* [nbasis][rows] column-major: loading-harmonic basis of the last solve */
     int nbasis;
 } screen_view;
 
@@ -86,8 +86,8 @@ typedef struct {
      * the loading harmonics are solved first (written into solved, which may
      * be NULL or equal params); 0: params as given. Fills *view (may be
      * NULL). Returns the error the model minimises; NAN on failure. */
-    double (*eval)(void *ctx, int set, const double *params, const unsigned char *effects, int solve,
-                   double *solved, screen_view *view);
+    double (*eval)(void *ctx, int set, const double *params, const unsigned char *effects, int solve, double *solved,
+                   screen_view *view);
     /* The confirmation re-fit of params[idx[0..n)] within [lo, hi], warm
      * started at params (in/out), at most iters iterations; its error. May
      * be NULL (no re-fit: the error after the Gauss-Newton steps counts). */
@@ -98,7 +98,7 @@ typedef struct {
 /* One set: its records (ncond groups of nobs[c] records of samples[c]
  * samples, in row order) and the model's vector on it. */
 typedef struct {
-    size_t rows;               /* sum over c of nobs[c] * samples[c] */
+    size_t rows; /* sum over c of nobs[c] * samples[c] */
     int ncond;
     const int *nobs, *samples; /* [ncond] */
     const double *params;      /* [effects_param_count()] */
@@ -106,14 +106,14 @@ typedef struct {
 
 typedef struct {
     int nsets;
-    const screen_set *sets;    /* [nsets] */
-    int blades;                /* main-rotor blades (blade-passage harmonic k = rotor harmonic k b) */
+    const screen_set *sets;       /* [nsets] */
+    int blades;                   /* main-rotor blades (blade-passage harmonic k = rotor harmonic k b) */
     const unsigned char *effects; /* [effects_count()] the model's switches: candidates are those off */
-    int has_tail;              /* the rotor has tail-rotor geometry (else tail_rotor is not applicable) */
-    const int *search;         /* [nsearch] the model's searched (nonlinear) parameters */
+    int has_tail;                 /* the rotor has tail-rotor geometry (else tail_rotor is not applicable) */
+    const int *search;            /* [nsearch] the model's searched (nonlinear) parameters */
     int nsearch;
-    double noise2;             /* sum over all rows of the noise variance */
-    int has_noise;             /* 0: the noise is unknown (no score) */
+    double noise2; /* sum over all rows of the noise variance */
+    int has_noise; /* 0: the noise is unknown (no score) */
     screen_model model;
 } screen_problem;
 
@@ -121,27 +121,27 @@ typedef struct {
 
 typedef struct {
     int effect, applicable, nidx;
-    char why[160];             /* why it is not applicable */
-    int idx[SIGNATURE_MAX_DIRS];       /* its screened parameters (indices into the vector) */
+    char why[160];               /* why it is not applicable */
+    int idx[SIGNATURE_MAX_DIRS]; /* its screened parameters (indices into the vector) */
     double lo[SIGNATURE_MAX_DIRS], hi[SIGNATURE_MAX_DIRS];
     int logscale[SIGNATURE_MAX_DIRS];
-    double *best;              /* [nsets][nidx] best trial values */
-    double *amplitude;         /* [nsets] fitted scale of the switched-on change (1 = as predicted) */
+    double *best;      /* [nsets][nidx] best trial values */
+    double *amplitude; /* [nsets] fitted scale of the switched-on change (1 = as predicted) */
     double explained, dof, score, share, above_noise, reduction;
-    double *proj;              /* [rows] the part of the residual it explains, stacked over sets */
-    double confirmed;          /* NAN: not confirmed; else the re-fit's error summed over sets */
-    double *confirmed_params;  /* [nidx] of the first set, after the confirmation */
+    double *proj;             /* [rows] the part of the residual it explains, stacked over sets */
+    double confirmed;         /* NAN: not confirmed; else the re-fit's error summed over sets */
+    double *confirmed_params; /* [nidx] of the first set, after the confirmation */
     int significant;
 } screen_candidate;
 
 typedef struct {
     int ncand;
-    screen_candidate *cand;    /* applicable first, then by explained energy, descending */
+    screen_candidate *cand; /* applicable first, then by explained energy, descending */
     size_t rows;
-    double *resid;             /* [rows] r stacked over sets */
-    double residual_energy;    /* ||r||^2 */
-    double noise_energy;       /* the noise's expected share of it (nuisance directions removed) */
-    double base_error;         /* the model's error with the harmonics re-solved, summed over sets */
+    double *resid;          /* [rows] r stacked over sets */
+    double residual_energy; /* ||r||^2 */
+    double noise_energy;    /* the noise's expected share of it (nuisance directions removed) */
+    double base_error;      /* the model's error with the harmonics re-solved, summed over sets */
 } screen_result;
 
 /* Screens every effect the model lacks and confirms the leading ones
@@ -181,19 +181,19 @@ int screen_golden_max(double (*f)(void *ctx, double u), void *ctx, double a, dou
  * error(x) falls; at most steps steps. */
 typedef struct {
     int n;
-    const double *lo, *hi;     /* [n] */
-    const int *logscale;       /* [n] (may be NULL: all linear) */
+    const double *lo, *hi; /* [n] */
+    const int *logscale;   /* [n] (may be NULL: all linear) */
     double rel_step, abs_step;
-    const double *Q;           /* [nq][rows] */
+    const double *Q; /* [nq][rows] */
     int nq;
-    const double *r;           /* [rows] */
+    const double *r; /* [rows] */
     size_t rows;
     /* d(x) into d[rows]; 0, or negative when it cannot be evaluated */
     int (*change)(void *ctx, const double *x, double *d);
     /* the error the steps must decrease; NAN on failure */
     double (*error)(void *ctx, const double *x);
     void *ctx;
-    double *D, *scratch;       /* workspaces [(n + 1) * rows] each */
+    double *D, *scratch; /* workspaces [(n + 1) * rows] each */
 } screen_gn_problem;
 
 /* Returns the steps kept (>= 0); x (in/out) the last kept point, *err_out

@@ -21,8 +21,8 @@ struct search_multistart {
     double *starts, *fx; /* [max_starts * dim], [max_starts] */
 };
 
-search_multistart *search_multistart_alloc(int dim, const double *lo, const double *hi, int max_cand,
-                                           int max_starts, double sep, char *err, size_t n)
+search_multistart *search_multistart_alloc(int dim, const double *lo, const double *hi, int max_cand, int max_starts,
+                                           double sep, char *err, size_t n)
 {
     if (dim < 1 || dim > FIT_NM_MAX_DIM || !lo || !hi || max_cand < 0 || max_starts < 1 || !(sep >= 0)) {
         engine_error(err, n, ENGINE_EINVAL, "multistart: bad dimensions or bounds");
@@ -126,8 +126,8 @@ int search_multistart_run(search_multistart *ms, int i, search_fn f, void *ud, i
 {
     if (!ms || !f || i < 0 || i >= ms->nstarts) return ENGINE_EINVAL;
     double fx = 1e300;
-    int rc = fit_refine_nelder_mead(ms->dim, ms->starts + (size_t)i * (size_t)ms->dim, ms->lo, ms->hi, f, ud,
-                                    max_iter, tol, &fx);
+    int rc = fit_refine_nelder_mead(ms->dim, ms->starts + (size_t)i * (size_t)ms->dim, ms->lo, ms->hi, f, ud, max_iter,
+                                    tol, &fx);
     ms->fx[i] = rc < 0 ? 1e300 : fx;
     return rc < 0 ? ENGINE_EINVAL : ENGINE_OK;
 }
@@ -154,9 +154,9 @@ int search_multistart_best(const search_multistart *ms, double *x, double *fx)
 
 struct search_pareto {
     int points, dim;
-    double *lo, *hi;          /* [dim] each */
-    double *ea, *eb;          /* [points] each */
-    unsigned char *told;      /* [points] */
+    double *lo, *hi;     /* [dim] each */
+    double *ea, *eb;     /* [points] each */
+    unsigned char *told; /* [points] */
 };
 
 search_pareto *search_pareto_alloc(int points, int dim, const double *lo, const double *hi, char *err, size_t n)
@@ -202,14 +202,16 @@ void search_pareto_weights(double t, const unsigned char *group, const double *w
     for (size_t i = 0; i < n; i++) w[i] = group[i] == 1 ? t : group[i] == 2 ? 1 - t : w0[i];
 }
 
-void search_pareto_group_errors(const double *norms, const double *w0, const unsigned char *group, size_t n,
-                                double *ea, double *eb)
+void search_pareto_group_errors(const double *norms, const double *w0, const unsigned char *group, size_t n, double *ea,
+                                double *eb)
 {
     *ea = *eb = 0;
     for (size_t i = 0; i < n; i++) {
         double e = norms[i] * w0[i];
-        if (group[i] == 1) *ea += e;
-        else if (group[i] == 2) *eb += e;
+        if (group[i] == 1)
+            *ea += e;
+        else if (group[i] == 2)
+            *eb += e;
     }
 }
 
@@ -240,8 +242,8 @@ int search_pareto_front(const search_pareto *sp, unsigned char *keep)
         double ai = sp->ea[i], bi = sp->eb[i];
         int dominated = 0;
         for (int j = 0; j < sp->points && !dominated; j++)
-            dominated = j != i && sp->told[j] && sp->ea[j] <= ai && sp->eb[j] <= bi &&
-                        (sp->ea[j] < ai || sp->eb[j] < bi);
+            dominated =
+                j != i && sp->told[j] && sp->ea[j] <= ai && sp->eb[j] <= bi && (sp->ea[j] < ai || sp->eb[j] < bi);
         keep[i] = (unsigned char)!dominated;
         m += keep[i];
     }

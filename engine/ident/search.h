@@ -49,8 +49,8 @@ typedef struct search_multistart search_multistart;
 
 /* dim >= 1 coordinates in [lo, hi]; at most max_cand candidates, at most
  * max_starts starts (>= 1); sep: the distinctness fraction of each range. */
-search_multistart *search_multistart_alloc(int dim, const double *lo, const double *hi, int max_cand,
-                                           int max_starts, double sep, char *err, size_t n);
+search_multistart *search_multistart_alloc(int dim, const double *lo, const double *hi, int max_cand, int max_starts,
+                                           double sep, char *err, size_t n);
 void search_multistart_free(search_multistart *ms);
 /* Drops the candidates and starts (a new search on the same box). */
 void search_multistart_reset(search_multistart *ms);
@@ -84,8 +84,8 @@ double search_pareto_t(const search_pareto *sp, int k);
 /* w[i] = t for group[i] == 1, 1 - t for group[i] == 2, w0[i] otherwise. */
 void search_pareto_weights(double t, const unsigned char *group, const double *w0, size_t n, double *w);
 /* *ea = sum over group 1 of w0[i] norm[i], *eb likewise over group 2 (eq. 3.2 restricted to a group). */
-void search_pareto_group_errors(const double *norms, const double *w0, const unsigned char *group, size_t n,
-                                double *ea, double *eb);
+void search_pareto_group_errors(const double *norms, const double *w0, const unsigned char *group, size_t n, double *ea,
+                                double *eb);
 /* Point k's minimiser into x[dim] (in: the warm start) of the caller's f
  * (which weighs by t_k); at most max_iter iterations, simplex size tol.
  * Returns fit_refine_nelder_mead's code (dim 0: 0, x unchanged). */

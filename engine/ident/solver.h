@@ -33,17 +33,17 @@
 /* One measured condition in engine terms. */
 typedef struct {
     const engine_condition *cond;
-    int nobs, samples;           /* samples per revolution, as the engine computes them */
-    int unknown_phase;           /* 1: records are aligned to the model (phase_reference "unknown") */
-    const engine_observer *xyz;  /* [nobs] */
-    const double *meas;          /* [nobs * samples], one revolution each, mean removed */
-    const double *w;             /* [nobs] observer weights of eq. 3.2, read at every evaluation */
+    int nobs, samples;          /* samples per revolution, as the engine computes them */
+    int unknown_phase;          /* 1: records are aligned to the model (phase_reference "unknown") */
+    const engine_observer *xyz; /* [nobs] */
+    const double *meas;         /* [nobs * samples], one revolution each, mean removed */
+    const double *w;            /* [nobs] observer weights of eq. 3.2, read at every evaluation */
 } ident_condition;
 
 /* Public so that callers can read the last evaluation; write none of it. */
 typedef struct {
     const engine_rotor *rotor;
-    ident_condition *conds;      /* owned copy of the descriptors [ncond] */
+    ident_condition *conds; /* owned copy of the descriptors [ncond] */
     int ncond;
     double p;                    /* error norm (eq. 3.1) */
     int harm0, nharm;            /* loading harmonics solved: params[harm0 .. harm0 + nharm) */
@@ -51,17 +51,17 @@ typedef struct {
     engine_workspace **ws;       /* [ncond] */
     fit_shift_workspace **shift; /* [ncond], NULL where the phase is known */
     fit_linear_workspace *lin;
-    double *basis;               /* [nharm][rows] column-major, last solve */
-    double *rest;                /* [rows] pressure without the loading harmonics, last solve */
-    double *model;               /* [rows] the model of the last evaluation */
-    double *meas;                /* [rows] the measurement (aligned for unknown phase) */
-    double *roww, *target;       /* scratch [rows] */
-    double *norms;               /* [sum nobs] per-observer norms of the last evaluation */
-    double *shifts;              /* [sum nobs] delays of the last alignment, samples (0: known phase) */
-    size_t *off;                 /* [ncond] first row of each condition */
-    int *obs_off;                /* [ncond] first observer of each condition in norms, shifts */
-    double *q;                   /* [effects_param_count()] scratch parameter vector */
-    long evaluations;            /* engine evaluations (one per ident_solver_error) */
+    double *basis;         /* [nharm][rows] column-major, last solve */
+    double *rest;          /* [rows] pressure without the loading harmonics, last solve */
+    double *model;         /* [rows] the model of the last evaluation */
+    double *meas;          /* [rows] the measurement (aligned for unknown phase) */
+    double *roww, *target; /* scratch [rows] */
+    double *norms;         /* [sum nobs] per-observer norms of the last evaluation */
+    double *shifts;        /* [sum nobs] delays of the last alignment, samples (0: known phase) */
+    size_t *off;           /* [ncond] first row of each condition */
+    int *obs_off;          /* [ncond] first observer of each condition in norms, shifts */
+    double *q;             /* [effects_param_count()] scratch parameter vector */
+    long evaluations;      /* engine evaluations (one per ident_solver_error) */
 } ident_solver;
 
 /* A solver for conds[0 .. ncond); the harmonics are solved only when the

@@ -33,8 +33,10 @@ int bands_index(double f_hz)
     for (int step = 0; step < 2; step++) {
         double lo, hi;
         bands_edges(k, &lo, &hi);
-        if (f_hz < lo) k--;
-        else if (f_hz >= hi) k++;
+        if (f_hz < lo)
+            k--;
+        else if (f_hz >= hi)
+            k++;
     }
     return k >= 0 && k < BANDS_N ? k : -1;
 }
@@ -49,8 +51,10 @@ int bands_from_harmonics(const double *amp_pa, int nharm, double f1_hz, int last
         double a = amp_pa[n];
         double ms = (last_is_nyquist && n == nharm - 1) ? a * a : 0.5 * a * a;
         int k = bands_index(n * f1_hz);
-        if (k >= 0) ms_pa2[k] += ms;
-        else out += ms;
+        if (k >= 0)
+            ms_pa2[k] += ms;
+        else
+            out += ms;
     }
     if (outside_pa2) *outside_pa2 = out;
     return 0;
@@ -81,9 +85,8 @@ double bands_absorption_db_m(double f, double t_k, double rh_pct, double p_pa)
     double fro = pa * (24.0 + 4.04e4 * h * (0.02 + h) / (0.391 + h));
     double frn = pa / sqrt(tr) * (9.0 + 280.0 * h * exp(-4.170 * (pow(tr, -1.0 / 3.0) - 1.0)));
     /* eq. (5): classical + rotational term, then the two vibrational relaxations */
-    double a = 1.84e-11 / pa * sqrt(tr) +
-               pow(tr, -2.5) * (0.01275 * exp(-2239.1 / t_k) / (fro + f * f / fro) +
-                                0.1068 * exp(-3352.0 / t_k) / (frn + f * f / frn));
+    double a = 1.84e-11 / pa * sqrt(tr) + pow(tr, -2.5) * (0.01275 * exp(-2239.1 / t_k) / (fro + f * f / fro) +
+                                                           0.1068 * exp(-3352.0 / t_k) / (frn + f * f / frn));
     return 8.686 * f * f * a;
 }
 

@@ -22,8 +22,8 @@
 #ifndef FRAME_BANDS_H
 #define FRAME_BANDS_H
 
-#define BANDS_N 31
-#define BANDS_FLOOR_DB (-100.0)  /* levels below it are "no energy" in the formats */
+#define BANDS_N        31
+#define BANDS_FLOOR_DB (-100.0) /* levels below it are "no energy" in the formats */
 
 /* Nominal (preferred) midband frequency of band k, Hz (10 ... 10000). */
 double bands_nominal_hz(int k);

@@ -9,8 +9,8 @@
 
 struct filter_workspace {
     int n;
-    double *buf;          /* [n] the record, then the filtered record times n */
-    fftw_complex *spec;   /* [n / 2 + 1] */
+    double *buf;        /* [n] the record, then the filtered record times n */
+    fftw_complex *spec; /* [n / 2 + 1] */
     fftw_plan fwd, inv;
 };
 

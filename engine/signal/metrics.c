@@ -63,8 +63,8 @@ double metrics_a_weighting_db(double f)
 
 static double level_db(double ms) { return 10.0 * log10(ms / (UNITS_PREF_PA * UNITS_PREF_PA) + 1e-300); }
 
-int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
-                    engine_metrics *m, double *amp, double *phase)
+int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades, engine_metrics *m, double *amp,
+                    double *phase)
 {
     const int n = w->n, nh = n / 2;
     if (!(period_s > 0.0) || blades < 1) return -1;

@@ -20,7 +20,7 @@
 
 #define METRICS_BVI_LO 6
 #define METRICS_BVI_HI 40
-#define METRICS_LF_HI 5
+#define METRICS_LF_HI  5
 
 typedef struct metrics_workspace metrics_workspace;
 
@@ -31,12 +31,11 @@ void metrics_free(metrics_workspace *w);
  * amp/phase (each [samples/2 + 1] or NULL) receive the harmonic amplitudes
  * (Pa) and phases (rad) of rotor harmonics 0..samples/2 (harmonic 0: the
  * mean, as |mean| and phase 0 or pi). */
-int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades,
-                    engine_metrics *m, double *amp, double *phase);
+int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades, engine_metrics *m, double *amp,
+                    double *phase);
 
 /* IEC 61672-1 A-weighting in dB at f_hz. */
 double metrics_a_weighting_db(double f_hz);
-
 
 /* Band-limited (Fourier) resampling of one period from nlo to nhi >= nlo
  * samples; plans made under the same lock. hi may not alias lo. */

@@ -13,7 +13,7 @@
 struct resample_workspace {
     int n, m, h;
     double *in, *out;
-    fftw_complex *X;   /* [max(n, m)/2 + 1]: the forward spectrum, then the truncated one */
+    fftw_complex *X; /* [max(n, m)/2 + 1]: the forward spectrum, then the truncated one */
     fftw_plan fwd, inv;
 };
 

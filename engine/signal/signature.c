@@ -46,8 +46,8 @@ void signature_harmonics(const double *p, int samples, double *amp)
 
 const char *signature_direction_name(int d)
 {
-    static const char *const names[SIGNATURE_NDIRS] = {"in_plane", "below", "above", "advancing", "retreating",
-                                                       "ahead", "aft"};
+    static const char *const names[SIGNATURE_NDIRS] = {"in_plane",   "below", "above", "advancing",
+                                                       "retreating", "ahead", "aft"};
     return d >= 0 && d < SIGNATURE_NDIRS ? names[d] : "?";
 }
 
@@ -119,8 +119,8 @@ static void append(double *q, int *k, const double *v, size_t rows)
     (*k)++;
 }
 
-int signature_project(const double *Z, int nz, const double *D, int nd, size_t rows, const double *r,
-                      double *explained, double *proj, int *rank)
+int signature_project(const double *Z, int nz, const double *D, int nd, size_t rows, const double *r, double *explained,
+                      double *proj, int *rank)
 {
     double *q = malloc(sizeof(double) * rows * (size_t)(nz + nd + 1));
     if (!q) return -1;
@@ -159,8 +159,8 @@ int signature_orthonormalise(double *Q, int n, size_t rows)
     return k;
 }
 
-void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r,
-                       double *scratch, double *explained, double *proj, int *rank, double *coef)
+void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r, double *scratch,
+                       double *explained, double *proj, int *rank, double *coef)
 {
     int kd = 0;
     double e = 0.0;

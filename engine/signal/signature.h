@@ -47,8 +47,16 @@ void signature_harmonics(const double *p, int samples, double *amp);
  * side (advancing: 30 < azimuth < 150, retreating: 210 < azimuth < 330) and
  * fore-aft (ahead: 120 < azimuth < 240, aft: azimuth < 60 or > 300). */
 #define SIGNATURE_PLANE_DEG 15.0
-enum { SIGNATURE_IN_PLANE = 0, SIGNATURE_BELOW, SIGNATURE_ABOVE, SIGNATURE_ADVANCING, SIGNATURE_RETREATING,
-       SIGNATURE_AHEAD, SIGNATURE_AFT, SIGNATURE_NDIRS };
+enum {
+    SIGNATURE_IN_PLANE = 0,
+    SIGNATURE_BELOW,
+    SIGNATURE_ABOVE,
+    SIGNATURE_ADVANCING,
+    SIGNATURE_RETREATING,
+    SIGNATURE_AHEAD,
+    SIGNATURE_AFT,
+    SIGNATURE_NDIRS
+};
 const char *signature_direction_name(int d); /* "in_plane", "below", ... */
 /* in[d] = 1 when the observer belongs to class d. */
 void signature_directions(double azimuth_deg, double elevation_deg, int *in);
@@ -56,7 +64,9 @@ void signature_directions(double azimuth_deg, double elevation_deg, int *in);
 /* Least-squares line y = slope x + intercept over n >= 2 points; r2 the
  * coefficient of determination (1 when y is constant and fitted exactly).
  * Returns -1 when x does not vary. */
-typedef struct { double slope, intercept, r2; } signature_line;
+typedef struct {
+    double slope, intercept, r2;
+} signature_line;
 int signature_fit_line(const double *x, const double *y, int n, signature_line *out);
 
 /* Projection of r[rows] onto the directions D (nd columns, column-major,
@@ -66,8 +76,8 @@ int signature_fit_line(const double *x, const double *y, int n, signature_line *
  * norm after orthogonalisation) are dropped; *rank (may be NULL) receives
  * the number of directions kept. Modified Gram-Schmidt, twice.
  * 0 on success, -1 on allocation failure. */
-int signature_project(const double *Z, int nz, const double *D, int nd, size_t rows, const double *r,
-                      double *explained, double *proj, int *rank);
+int signature_project(const double *Z, int nz, const double *D, int nd, size_t rows, const double *r, double *explained,
+                      double *proj, int *rank);
 
 /* The same in two steps, for many direction sets against one nuisance:
  * signature_orthonormalise turns the n columns of Q (column-major, [rows]
@@ -80,7 +90,7 @@ int signature_project(const double *Z, int nz, const double *D, int nd, size_t r
  * leans the way D's first column points). scratch: [(nd) * rows]. */
 #define SIGNATURE_MAX_DIRS 16
 int signature_orthonormalise(double *Q, int n, size_t rows);
-void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r,
-                       double *scratch, double *explained, double *proj, int *rank, double *coef);
+void signature_explain(const double *Q, int k, const double *D, int nd, size_t rows, const double *r, double *scratch,
+                       double *explained, double *proj, int *rank, double *coef);
 
 #endif

@@ -38,7 +38,6 @@
 static api_ctx ctx;
 static char dir[64];
 
-
 static int setup(void **state)
 {
     (void)state;
@@ -54,14 +53,14 @@ static int teardown(void **state)
     return ts_store_close(&ctx, dir);
 }
 
-#define ROTOR                                                                                                    \
-    "{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"          \
-    "\"twist_deg\":-10,\"root_cutout\":0.2,\"tail_rotor\":{\"blades\":2,\"radius_m\":0.18,\"chord_m\":0.03,"   \
-    "\"thickness_ratio\":0.12,\"root_cutout\":0.2,\"speed_ratio\":5.5,\"x_m\":1.15,\"y_m\":0.0,\"z_m\":0.05,"   \
+#define ROTOR                                                                                                 \
+    "{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"        \
+    "\"twist_deg\":-10,\"root_cutout\":0.2,\"tail_rotor\":{\"blades\":2,\"radius_m\":0.18,\"chord_m\":0.03,"  \
+    "\"thickness_ratio\":0.12,\"root_cutout\":0.2,\"speed_ratio\":5.5,\"x_m\":1.15,\"y_m\":0.0,\"z_m\":0.05," \
     "\"axis\":\"+y\"}}"
 #define COND "{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}"
-#define SMALL                                                                                                    \
-    "\"samples\":64,\"options\":{\"thickness_model\":\"compact\",\"spanwise\":6,\"wake_revolutions\":1},"     \
+#define SMALL                                                                                             \
+    "\"samples\":64,\"options\":{\"thickness_model\":\"compact\",\"spanwise\":6,\"wake_revolutions\":1}," \
     "\"effects\":{\"tail_rotor\":true,\"ground_reflection\":true},\"params\":{\"ground_reflection.height_m\":2.3}"
 
 static const char *const timehistory_body =
@@ -160,8 +159,10 @@ static void alloc_case(const char *method, const char *path, const char *body)
         }
         const char *why = NULL;
         if (o.status == 503 || o.status == 500) {
-            if (o.doc && !o.problem_ok) why = "an error status without its problem document";
-            else reported++;
+            if (o.doc && !o.problem_ok)
+                why = "an error status without its problem document";
+            else
+                reported++;
         } else if (o.status == 200 || o.status == 201) {
             if (!o.doc || !json_equal(o.doc, ref.doc))
                 why = "success with a document that differs from the reference (missing data)";
@@ -185,7 +186,8 @@ static void alloc_case(const char *method, const char *path, const char *body)
     }
     json_decref(ref.doc);
     printf("   %s %-12s %5ld injection points: %ld answered 503/500, %ld absorbed, %ld failed in serialising, "
-           "%ld wrong\n", method, path, points, reported, absorbed, serial, bad);
+           "%ld wrong\n",
+           method, path, points, reported, absorbed, serial, bad);
     if (bad) printf("   the wrong runs by allocation site (addr2line -f -i -e build/tests/api/test_alloc SITE):\n");
     print_sites();
     assert_true(points > 10);

@@ -60,12 +60,14 @@ static void flight_of(double h, char *out, size_t n)
     const double R = 16.7 * 0.3048, a0 = 340.294, rho0 = 1.225, g0 = 9.80665;
     double tip = 0.626 * a0, rpm = tip / R * 60 / (2 * M_PI);
     double mass = 0.0033 * rho0 * M_PI * R * R * tip * tip / g0, v = 0.15 * tip;
-    snprintf(out, n, "{\"indicated_airspeed_m_s\":%.6f,\"flight_path_deg\":-7.5,\"mass_kg\":%.6f,"
-                     "\"rotor_rpm\":%.6f,\"altitude_m\":%g}", v, mass, rpm, h);
+    snprintf(out, n,
+             "{\"indicated_airspeed_m_s\":%.6f,\"flight_path_deg\":-7.5,\"mass_kg\":%.6f,"
+             "\"rotor_rpm\":%.6f,\"altitude_m\":%g}",
+             v, mass, rpm, h);
 }
 
 typedef struct {
-    double g[4];          /* mu, mach_hover, ct, lambda used */
+    double g[4]; /* mu, mach_hover, ct, lambda used */
     double max_db, adv_db, ret_db, hot_az_deg, hot_el_deg;
     int extrapolated, n;
     double lv[7 * 24];
@@ -133,7 +135,8 @@ static void test_altitude(void **state)
     (void)state;
     outcome all[3];
     for (int a = 0; a < 3; a++) run("{\"model_id\":1,\"flight\":%s," GRID "}", alt_m[a], NULL, &all[a]);
-    printf("  altitude   mu      M_H     C_T      lambda    max BVISPL (az, el)  adv-side  ret-side (dB, energy means)\n");
+    printf(
+        "  altitude   mu      M_H     C_T      lambda    max BVISPL (az, el)  adv-side  ret-side (dB, energy means)\n");
     for (int a = 0; a < 3; a++)
         printf("  %5.0f ft  %.4f  %.4f  %.5f  %.5f   %6.2f (%3.0f, %2.0f)    %6.2f    %6.2f%s\n", alt_m[a] / 0.3048,
                all[a].g[0], all[a].g[1], all[a].g[2], all[a].g[3], all[a].max_db, all[a].hot_az_deg, all[a].hot_el_deg,
@@ -180,8 +183,7 @@ static void test_altitude(void **state)
                one[k][2].hot_el_deg);
     for (int k = 0; k < 4; k++)
         for (int a = 1; a < 3; a++) /* only the named parameter moved */
-            for (int j = 0; j < 4; j++)
-                assert_true(fabs(one[k][a].g[j] - (j == k ? all[a].g[j] : all[0].g[j])) < 1e-9);
+            for (int j = 0; j < 4; j++) assert_true(fabs(one[k][a].g[j] - (j == k ? all[a].g[j] : all[0].g[j])) < 1e-9);
     /* signs the seed gives */
     for (int a = 1; a < 3; a++) {
         assert_true(one[2][a].max_db > one[2][a - 1].max_db); /* C_T up: BVI up (B.1, B.2) */

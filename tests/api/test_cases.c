@@ -106,8 +106,10 @@ static int run_case(const char *file)
     req.path = path;
     req.query = q;
     char *body = NULL;
-    if (json_object_get(rq, "body")) body = json_dumps(json_object_get(rq, "body"), JSON_COMPACT);
-    else if (json_object_get(rq, "body_text")) body = strdup(json_string_value(json_object_get(rq, "body_text")));
+    if (json_object_get(rq, "body"))
+        body = json_dumps(json_object_get(rq, "body"), JSON_COMPACT);
+    else if (json_object_get(rq, "body_text"))
+        body = strdup(json_string_value(json_object_get(rq, "body_text")));
     req.raw_body = body;
     req.raw_len = body ? strlen(body) : 0;
     req.content_type = json_string_value(json_object_get(rq, "content_type"));
@@ -131,7 +133,8 @@ static int run_case(const char *file)
     if (field && !check_value(json_object_get(res.json, "field"), field, file)) ok = 0;
     const char *k;
     json_t *v;
-    json_object_foreach(json_object_get(ex, "json"), k, v) {
+    json_object_foreach(json_object_get(ex, "json"), k, v)
+    {
         char where[600];
         snprintf(where, sizeof where, "%s: %s", file, k);
         if (!check_value(lookup(res.json, k), v, where)) ok = 0;

@@ -36,8 +36,8 @@ static int teardown(void **state)
 
 static int post(const char *path, const char *body, api_response *res)
 {
-    api_request req = {.method = "POST", .path = path, .raw_body = body, .raw_len = strlen(body),
-                       .content_type = "application/json"};
+    api_request req = {
+        .method = "POST", .path = path, .raw_body = body, .raw_len = strlen(body), .content_type = "application/json"};
     memset(res, 0, sizeof *res);
     return api_dispatch(&ctx, &req, res);
 }
@@ -56,11 +56,13 @@ static void test_bias_factors(void **state)
         d2 += ols_D[k] * ols_D[k];
     }
     api_response r;
-    post("/models/combine", "{\"base_model_id\":2,\"target_model_id\":1,\"params\":[\"r0\",\"D\"],\"name\":\"Bell 206B3 from OLS\"}", &r);
+    post("/models/combine",
+         "{\"base_model_id\":2,\"target_model_id\":1,\"params\":[\"r0\",\"D\"],\"name\":\"Bell 206B3 from OLS\"}", &r);
     assert_int_equal(r.status, 201);
     json_t *f = json_object_get(r.json, "factors");
     double fr0 = json_number_value(json_object_get(f, "r0")), fD = json_number_value(json_object_get(f, "D"));
-    printf("  core size factor %.5f (1/%.1f; the seed: 1/31), contraction factor %.4f (the seed: 0.82 over its ANN model)\n",
+    printf("  core size factor %.5f (1/%.1f; the seed: 1/31), contraction factor %.4f (the seed: 0.82 over its ANN "
+           "model)\n",
            fr0, 1 / fr0, fD);
     assert_float_equal(fr0, n1 / d1, 1e-9);
     assert_float_equal(fD, n2 / d2, 1e-9);
@@ -74,7 +76,8 @@ static void test_bias_factors(void **state)
     api_dispatch(&ctx, &g, &r);
     assert_int_equal(r.status, 200);
     assert_int_equal(json_integer_value(json_object_get(r.json, "parent_model_id")), 2);
-    assert_float_equal(json_number_value(json_object_get(json_object_get(r.json, "rotor"), "radius_m")), 16.7 * 0.3048, 1e-9);
+    assert_float_equal(json_number_value(json_object_get(json_object_get(r.json, "rotor"), "radius_m")), 16.7 * 0.3048,
+                       1e-9);
     json_t *p0 = json_object_get(json_array_get(json_object_get(r.json, "points"), 0), "params");
     assert_float_equal(json_number_value(json_object_get(p0, "r0")), ols_r0[0] * fr0, 1e-12);
     assert_float_equal(json_number_value(json_object_get(p0, "A")), 0.847, 1e-12); /* unbiased parameters unchanged */

@@ -23,8 +23,9 @@ static char dir[64];
 static long long hemi[2];
 static const double lam[2] = {0.008, 0.020};
 
-static const char *rotor = "{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"
-                           "\"twist_deg\":-10,\"root_cutout\":0.2}";
+static const char *rotor =
+    "{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"
+    "\"twist_deg\":-10,\"root_cutout\":0.2}";
 
 static int dispatch(const char *method, const char *path, const char *ctype, const char *body, size_t len,
                     api_response *res)
@@ -33,7 +34,8 @@ static int dispatch(const char *method, const char *path, const char *ctype, con
     snprintf(p, sizeof p, "%s", path);
     char *q = strchr(p, '?');
     if (q) *q++ = 0;
-    api_request req = {.method = method, .path = p, .query = q, .raw_body = body, .raw_len = len, .content_type = ctype};
+    api_request req = {
+        .method = method, .path = p, .query = q, .raw_body = body, .raw_len = len, .content_type = ctype};
     memset(res, 0, sizeof *res);
     return api_dispatch(&ctx, &req, res);
 }
@@ -47,7 +49,8 @@ static int setup(void **state)
         char body[1024];
         snprintf(body, sizeof body,
                  "{\"rotor\":%s,\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":%g},"
-                 "\"samples\":128,\"format\":\"aam-netcdf\"}", rotor, lam[k]);
+                 "\"samples\":128,\"format\":\"aam-netcdf\"}",
+                 rotor, lam[k]);
         api_response r;
         dispatch("POST", "/hemisphere", "application/json", body, strlen(body), &r);
         if (r.status != 200 || !r.text) {
@@ -82,7 +85,8 @@ static json_t *conventional(double lambda, int *status)
     snprintf(body, sizeof body,
              "{\"method\":\"conventional\",\"hemispheres\":[%lld,%lld],\"parameter\":\"lambda\",\"metric\":\"oaspl\","
              "\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":%g},\"radius_m\":30.48,"
-             "\"azimuth_step_deg\":30,\"elevation_step_deg\":30}", hemi[0], hemi[1], lambda);
+             "\"azimuth_step_deg\":30,\"elevation_step_deg\":30}",
+             hemi[0], hemi[1], lambda);
     api_response r;
     dispatch("POST", "/hemisphere", "application/json", body, strlen(body), &r);
     *status = r.status;
@@ -95,11 +99,13 @@ static void test_energy_basis(void **state)
 {
     (void)state;
     int st;
-    json_t *a = conventional(lam[0], &st), *b = conventional(lam[1], &st), *mid = conventional(0.5 * (lam[0] + lam[1]), &st);
+    json_t *a = conventional(lam[0], &st), *b = conventional(lam[1], &st),
+           *mid = conventional(0.5 * (lam[0] + lam[1]), &st);
     assert_int_equal(st, 200);
     assert_string_equal(json_string_value(json_object_get(mid, "method")), "conventional");
     assert_false(json_is_true(json_object_get(mid, "extrapolated")));
-    json_t *la = json_object_get(a, "levels_db"), *lb = json_object_get(b, "levels_db"), *lm = json_object_get(mid, "levels_db");
+    json_t *la = json_object_get(a, "levels_db"), *lb = json_object_get(b, "levels_db"),
+           *lm = json_object_get(mid, "levels_db");
     int checked = 0, differ = 0;
     for (size_t i = 0; i < json_array_size(lm); i++)
         for (size_t j = 0; j < json_array_size(json_array_get(lm, i)); j++) {
@@ -112,7 +118,8 @@ static void test_energy_basis(void **state)
             differ += fabs(json_number_value(va) - json_number_value(vb)) > 0.5;
             checked++;
         }
-    printf("  %d directions checked, %d differ by more than 0.5 dB between the two measured conditions\n", checked, differ);
+    printf("  %d directions checked, %d differ by more than 0.5 dB between the two measured conditions\n", checked,
+           differ);
     assert_true(checked >= 20);
     assert_true(differ >= 5); /* the two conditions are distinct: the test means something */
     json_decref(a);
@@ -129,10 +136,18 @@ static void test_refusals(void **state)
 {
     (void)state;
     const char *cases[][2] = {
-        {"{\"method\":\"conventional\",\"hemispheres\":[1],\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}", "hemispheres"},
-        {"{\"method\":\"conventional\",\"hemispheres\":[1,999],\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}", "hemispheres[1]"},
-        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"metric\":\"bvispl\",\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}", "metric"},
-        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"parameter\":\"speed\",\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}", "parameter"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1],\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0.005,"
+         "\"lambda\":0.01}}",
+         "hemispheres"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,999],\"condition\":{\"mu\":0.1,\"mach_hover\":0.6,\"ct\":0."
+         "005,\"lambda\":0.01}}",
+         "hemispheres[1]"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"metric\":\"bvispl\",\"condition\":{\"mu\":0.1,\"mach_"
+         "hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}",
+         "metric"},
+        {"{\"method\":\"conventional\",\"hemispheres\":[1,2],\"parameter\":\"speed\",\"condition\":{\"mu\":0.1,\"mach_"
+         "hover\":0.6,\"ct\":0.005,\"lambda\":0.01}}",
+         "parameter"},
         {"{\"method\":\"guess\"}", "method"},
     };
     for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {

@@ -63,10 +63,12 @@ static json_t *call(const char *method, const char *path, json_t *body, long *st
 
 /* ---- scenarios ---- */
 
-#define OLS_ROTOR "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039," \
-                  "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2"
-#define TAIL_BLOCK ",\"tail_rotor\":{\"blades\":2,\"radius_m\":0.18,\"chord_m\":0.03,\"thickness_ratio\":0.12," \
-                   "\"root_cutout\":0.2,\"speed_ratio\":5.5,\"x_m\":1.15,\"y_m\":0.0,\"z_m\":0.05,\"axis\":\"+y\"}"
+#define OLS_ROTOR                                                                     \
+    "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039," \
+    "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2"
+#define TAIL_BLOCK                                                                               \
+    ",\"tail_rotor\":{\"blades\":2,\"radius_m\":0.18,\"chord_m\":0.03,\"thickness_ratio\":0.12," \
+    "\"root_cutout\":0.2,\"speed_ratio\":5.5,\"x_m\":1.15,\"y_m\":0.0,\"z_m\":0.05,\"axis\":\"+y\"}"
 
 /* observers at 3.25 m: in-plane ahead, advancing, retreating; below
  * advancing, below retreating, below aft */
@@ -75,15 +77,15 @@ static const char *const OLAB[6] = {"ahead0", "adv5", "ret5", "adv35", "ret35", 
 
 typedef struct {
     const char *name;
-    const char *rotor;          /* JSON */
+    const char *rotor; /* JSON */
     int ncond;
-    double cond[6][4];          /* mu, mach_hover, ct, lambda */
-    const char *truth_effects;  /* JSON object over the defaults */
+    double cond[6][4];         /* mu, mach_hover, ct, lambda */
+    const char *truth_effects; /* JSON object over the defaults */
     const char *truth_params;
-    const char *fit_effects;    /* the model's effects (the hidden one off) */
-    const char *hidden;         /* the effect to find (NULL: none in the catalogue) */
-    const char *search;         /* JSON array: searched parameters of the baseline fit */
-    const char *search_with;    /* ... and of the re-identification with the effect */
+    const char *fit_effects; /* the model's effects (the hidden one off) */
+    const char *hidden;      /* the effect to find (NULL: none in the catalogue) */
+    const char *search;      /* JSON array: searched parameters of the baseline fit */
+    const char *search_with; /* ... and of the re-identification with the effect */
     const char *mode;
     double noise_pa;
     int samples;
@@ -102,10 +104,7 @@ static double gauss(void)
     return sqrt(-2 * log(u[0])) * cos(2 * M_PI * u[1]);
 }
 
-static json_t *merged(const char *a)
-{
-    return a ? json_loads(a, 0, NULL) : json_object();
-}
+static json_t *merged(const char *a) { return a ? json_loads(a, 0, NULL) : json_object(); }
 
 /* The dataset: engine signals with the truth's effects, plus noise. */
 static long make_dataset(const scenario *s)
@@ -119,8 +118,8 @@ static long make_dataset(const scenario *s)
             json_array_append_new(obs, json_pack("{s:s,s:f,s:f,s:f}", "label", OLAB[o], "azimuth_deg", OBS[o][0],
                                                  "elevation_deg", OBS[o][1], "radius_m", 3.25));
         json_t *rq = json_pack("{s:o,s:O,s:o,s:o,s:o,s:i}", "rotor", json_loads(s->rotor, 0, NULL), "condition", cond,
-                               "effects", merged(s->truth_effects), "params", merged(s->truth_params), "observers",
-                               obs, "samples", s->samples);
+                               "effects", merged(s->truth_effects), "params", merged(s->truth_params), "observers", obs,
+                               "samples", s->samples);
         long st;
         json_t *th = call("POST", "/timehistory", rq, &st);
         json_decref(rq);
@@ -214,9 +213,19 @@ static void print_compare(const scenario *s, const json_t *cmp)
 static void test_compare_shapes(void **state)
 {
     (void)state;
-    scenario s = {"compare shapes", OLS_ROTOR "}", 2, {{0.164, 0.62, 0.0054, 0.0135}, {0.164, 0.62, 0.0054, 0.0095}},
-                  NULL, "{\"gamma0\":1.1}", "{\"unsteady_aero\":false}", "unsteady_aero", "[\"gamma0\"]", NULL,
-                  "per_condition", 0.05, 128};
+    scenario s = {"compare shapes",
+                  OLS_ROTOR "}",
+                  2,
+                  {{0.164, 0.62, 0.0054, 0.0135}, {0.164, 0.62, 0.0054, 0.0095}},
+                  NULL,
+                  "{\"gamma0\":1.1}",
+                  "{\"unsteady_aero\":false}",
+                  "unsteady_aero",
+                  "[\"gamma0\"]",
+                  NULL,
+                  "per_condition",
+                  0.05,
+                  128};
     long ds = make_dataset(&s);
     long mid = identify(ds, &s, s.fit_effects, s.search, 0);
     json_t *cmp = get("/models/%ld/compare?dataset=%ld", mid, ds);
@@ -277,13 +286,15 @@ static void print_diagnosis(const char *name, const json_t *dx)
     for (size_t i = 0; i < json_array_size(c) && i < 3; i++) {
         json_t *k = json_array_get(c, i);
         printf("    %zu. %-18s share %.3f  score %.4g  reduction %.3f  confirmed %s%.4g\n", i + 1,
-               json_string_value(json_object_get(k, "effect")), json_number_value(json_object_get(k, "explained_share")),
-               json_number_value(json_object_get(k, "score")),
+               json_string_value(json_object_get(k, "effect")),
+               json_number_value(json_object_get(k, "explained_share")), json_number_value(json_object_get(k, "score")),
                json_number_value(json_object_get(k, "expected_error_reduction")),
-               json_object_get(k, "confirmed_error") ? "" : "-", json_number_value(json_object_get(k, "confirmed_error")));
+               json_object_get(k, "confirmed_error") ? "" : "-",
+               json_number_value(json_object_get(k, "confirmed_error")));
     }
     if (json_array_size(c))
-        printf("    evidence: %s\n", json_string_value(json_object_get(json_object_get(json_array_get(c, 0), "evidence"), "summary")));
+        printf("    evidence: %s\n",
+               json_string_value(json_object_get(json_object_get(json_array_get(c, 0), "evidence"), "summary")));
     printf("    unexplained: %s\n", json_string_value(json_object_get(json_object_get(dx, "unexplained"), "summary")));
 }
 
@@ -370,17 +381,29 @@ static void assert_found_and_fixed(const scenario *s, const loop_result *L)
     if (!(L->top_share > 2.5 * L->second_share))
         fail_msg("%s: top share %.3f not well clear of the second %.3f", s->name, L->top_share, L->second_share);
     if (!(L->e2 <= 0.5 * L->e1)) fail_msg("%s: error %.4g -> %.4g: not halved", s->name, L->e1, L->e2);
-    if (!(L->e2 <= 1.5 * L->floor)) fail_msg("%s: error %.4g above 1.5 x the noise floor %.4g", s->name, L->e2, L->floor);
+    if (!(L->e2 <= 1.5 * L->floor))
+        fail_msg("%s: error %.4g above 1.5 x the noise floor %.4g", s->name, L->e2, L->floor);
 }
 
 static void test_hidden_compressibility(void **state)
 {
     (void)state;
-    scenario s = {"compressibility", OLS_ROTOR "}", 4,
-                  {{0.164, 0.55, 0.0054, 0.0135}, {0.164, 0.60, 0.0054, 0.0135}, {0.164, 0.65, 0.0054, 0.0135},
+    scenario s = {"compressibility",
+                  OLS_ROTOR "}",
+                  4,
+                  {{0.164, 0.55, 0.0054, 0.0135},
+                   {0.164, 0.60, 0.0054, 0.0135},
+                   {0.164, 0.65, 0.0054, 0.0135},
                    {0.164, 0.70, 0.0054, 0.0135}},
-                  "{\"compressibility\":true}", "{\"gamma0\":1.1}", "{}", "compressibility", "[\"gamma0\"]",
-                  "[\"gamma0\"]", "shared", 0.05, 256};
+                  "{\"compressibility\":true}",
+                  "{\"gamma0\":1.1}",
+                  "{}",
+                  "compressibility",
+                  "[\"gamma0\"]",
+                  "[\"gamma0\"]",
+                  "shared",
+                  0.05,
+                  256};
     loop_result L = run_loop(&s, 0);
     const json_t *bands = json_object_get(json_object_get(L.cmp, "summary"), "bands");
     assert_true(share_of(bands, "bvi") > 0.5);
@@ -392,9 +415,19 @@ static void test_hidden_compressibility(void **state)
 static void test_hidden_tail_rotor(void **state)
 {
     (void)state;
-    scenario s = {"tail_rotor", OLS_ROTOR TAIL_BLOCK "}", 1, {{0.164, 0.62, 0.0054, 0.0135}},
-                  "{\"tail_rotor\":true}", "{\"gamma0\":1.1,\"tail_rotor.thrust_ratio\":0.12,\"tail_rotor.phase_deg\":40}",
-                  "{}", "tail_rotor", "[\"gamma0\"]", "[\"gamma0\",\"tail_rotor.thrust_ratio\"]", "per_condition", 0.05, 256};
+    scenario s = {"tail_rotor",
+                  OLS_ROTOR TAIL_BLOCK "}",
+                  1,
+                  {{0.164, 0.62, 0.0054, 0.0135}},
+                  "{\"tail_rotor\":true}",
+                  "{\"gamma0\":1.1,\"tail_rotor.thrust_ratio\":0.12,\"tail_rotor.phase_deg\":40}",
+                  "{}",
+                  "tail_rotor",
+                  "[\"gamma0\"]",
+                  "[\"gamma0\",\"tail_rotor.thrust_ratio\"]",
+                  "per_condition",
+                  0.05,
+                  256};
     loop_result L = run_loop(&s, 0);
     const json_t *bands = json_object_get(json_object_get(L.cmp, "summary"), "bands");
     assert_true(share_of(bands, "non_blade_passage") > 0.4);
@@ -411,9 +444,19 @@ static void test_hidden_tail_rotor(void **state)
 static void test_hidden_unsteady_aero(void **state)
 {
     (void)state;
-    scenario s = {"unsteady_aero", OLS_ROTOR "}", 1, {{0.164, 0.62, 0.0054, 0.0135}}, "{\"unsteady_aero\":true}",
-                  "{\"gamma0\":1.1}", "{\"unsteady_aero\":false}", "unsteady_aero", "[\"gamma0\"]", "[\"gamma0\"]",
-                  "per_condition", 0.05, 256};
+    scenario s = {"unsteady_aero",
+                  OLS_ROTOR "}",
+                  1,
+                  {{0.164, 0.62, 0.0054, 0.0135}},
+                  "{\"unsteady_aero\":true}",
+                  "{\"gamma0\":1.1}",
+                  "{\"unsteady_aero\":false}",
+                  "unsteady_aero",
+                  "[\"gamma0\"]",
+                  "[\"gamma0\"]",
+                  "per_condition",
+                  0.05,
+                  256};
     loop_result L = run_loop(&s, 0);
     const json_t *bands = json_object_get(json_object_get(L.cmp, "summary"), "bands");
     assert_true(share_of(bands, "bvi") + share_of(bands, "high") > 0.5);
@@ -425,9 +468,19 @@ static void test_hidden_unsteady_aero(void **state)
 static void test_hidden_ground_reflection(void **state)
 {
     (void)state;
-    scenario s = {"ground_reflection", OLS_ROTOR "}", 1, {{0.164, 0.62, 0.0054, 0.0135}},
-                  "{\"ground_reflection\":true}", "{\"gamma0\":1.1,\"ground_reflection.height_m\":6.0}", "{}",
-                  "ground_reflection", "[\"gamma0\"]", "[\"gamma0\"]", "per_condition", 0.05, 256};
+    scenario s = {"ground_reflection",
+                  OLS_ROTOR "}",
+                  1,
+                  {{0.164, 0.62, 0.0054, 0.0135}},
+                  "{\"ground_reflection\":true}",
+                  "{\"gamma0\":1.1,\"ground_reflection.height_m\":6.0}",
+                  "{}",
+                  "ground_reflection",
+                  "[\"gamma0\"]",
+                  "[\"gamma0\"]",
+                  "per_condition",
+                  0.05,
+                  256};
     loop_result L = run_loop(&s, 0);
     assert_string_equal(worst_dir(L.cmp, "plane"), "below");
     assert_found_and_fixed(&s, &L);
@@ -443,14 +496,25 @@ static void test_hidden_ground_reflection(void **state)
 static void test_unexplained_then_new_effect(void **state)
 {
     (void)state;
-    scenario s = {"dissimilar blade", OLS_ROTOR "}", 1, {{0.164, 0.62, 0.0054, 0.0135}}, NULL, "{\"gamma0\":1.1}",
-                  "{}", NULL, "[\"gamma0\"]", "[\"gamma0\"]", "per_condition", 0.05, 256};
+    scenario s = {"dissimilar blade",
+                  OLS_ROTOR "}",
+                  1,
+                  {{0.164, 0.62, 0.0054, 0.0135}},
+                  NULL,
+                  "{\"gamma0\":1.1}",
+                  "{}",
+                  NULL,
+                  "[\"gamma0\"]",
+                  "[\"gamma0\"]",
+                  "per_condition",
+                  0.05,
+                  256};
     /* the extra thrust of blade 1 alone: 0.2 T / b on a one-bladed rotor is T0 = 0.1 of its nominal thrust */
     long st;
     json_t *obs = json_array();
     for (int o = 0; o < 6; o++)
-        json_array_append_new(obs, json_pack("{s:f,s:f,s:f}", "azimuth_deg", OBS[o][0], "elevation_deg", OBS[o][1],
-                                             "radius_m", 3.25));
+        json_array_append_new(
+            obs, json_pack("{s:f,s:f,s:f}", "azimuth_deg", OBS[o][0], "elevation_deg", OBS[o][1], "radius_m", 3.25));
     json_t *rq = json_pack("{s:o,s:{s:f,s:f,s:f,s:f},s:{s:b,s:b,s:b},s:{s:f,s:f},s:o,s:i}", "rotor",
                            json_loads(OLS_ROTOR ",\"blades\":1}", 0, NULL), "condition", "mu", 0.164, "mach_hover",
                            0.62, "ct", 0.0054, "lambda", 0.0135, "effects", "thickness", 0, "bvi", 0, "loading", 1,
@@ -467,8 +531,8 @@ static void test_unexplained_then_new_effect(void **state)
         json_t *p = json_object_get(json_array_get(dobs, (size_t)o), "pressure_pa");
         json_t *x = json_object_get(json_array_get(json_object_get(extra, "observers"), (size_t)o), "pressure_pa");
         for (size_t i = 0; i < json_array_size(p); i++)
-            json_array_set_new(p, i, json_real(json_number_value(json_array_get(p, i)) +
-                                               json_number_value(json_array_get(x, i))));
+            json_array_set_new(
+                p, i, json_real(json_number_value(json_array_get(p, i)) + json_number_value(json_array_get(x, i))));
     }
     json_t *r = call("POST", "/datasets", d, &st);
     assert_int_equal(st, 201);
@@ -508,12 +572,9 @@ static void test_unexplained_then_new_effect(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_compare_shapes),
-        cmocka_unit_test(test_hidden_compressibility),
-        cmocka_unit_test(test_hidden_tail_rotor),
-        cmocka_unit_test(test_hidden_unsteady_aero),
-        cmocka_unit_test(test_hidden_ground_reflection),
-        cmocka_unit_test(test_unexplained_then_new_effect),
+        cmocka_unit_test(test_compare_shapes),           cmocka_unit_test(test_hidden_compressibility),
+        cmocka_unit_test(test_hidden_tail_rotor),        cmocka_unit_test(test_hidden_unsteady_aero),
+        cmocka_unit_test(test_hidden_ground_reflection), cmocka_unit_test(test_unexplained_then_new_effect),
     };
     if (getenv("TEST_FILTER")) cmocka_set_test_filter(getenv("TEST_FILTER"));
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -31,11 +31,14 @@ static api_ctx ctx;
 static pool *compute; /* the job's generations run on a compute pool, as in the server */
 static char dir[64];
 
-#define NOBS 9
+#define NOBS    9
 #define SAMPLES 256
-static const double obs_dir[NOBS][2] = {{180, 0}, {150, 0}, {120, 0}, {180, 15}, {150, 15},
+static const double obs_dir[NOBS][2] = {{180, 0},  {150, 0},  {120, 0},  {180, 15}, {150, 15},
                                         {120, 30}, {180, 30}, {150, 45}, {120, 45}};
-static const struct { const char *name; double value, tol, tol_unknown; } truth[] = {
+static const struct {
+    const char *name;
+    double value, tol, tol_unknown;
+} truth[] = {
     /* value, and the tolerance (absolute) the identification is held to with a
      * once-per-rev phase reference and with an unknown one (-1: not held). With
      * an unknown phase every record's delay is free, and the delays trade off
@@ -44,11 +47,10 @@ static const struct { const char *name; double value, tol, tol_unknown; } truth[
      * held only with a once-per-rev reference. The initial core radius r0 is
      * masked by core growth (4 Cv phi >> r0^2 at BVI wake ages), B and gamma1c
      * move the signal less than the noise here: not held either way. */
-    {"rr", 0.95, 0.01, 0.01},      {"D", 0.80, 0.03, 0.03},       {"A", 0.86, 0.06, 0.06},
-    {"C", 1.02, 0.10, 0.10},       {"gamma0", 1.05, 0.15, 0.20},  {"gamma1s", 0.30, 0.10, 0.15},
-    {"T0", 1.00, 0.03, 0.15},      {"T1c", 0.02, 0.04, -1},       {"T1s", -0.05, 0.04, -1},
-    {"D0", 0.08, 0.02, 0.03},      {"r0", 0.006, -1, -1},         {"B", -1.1, -1, -1},
-    {"Cv", 6.5e-5, -1, -1},        {"gamma1c", -0.02, -1, -1},
+    {"rr", 0.95, 0.01, 0.01},     {"D", 0.80, 0.03, 0.03},       {"A", 0.86, 0.06, 0.06},  {"C", 1.02, 0.10, 0.10},
+    {"gamma0", 1.05, 0.15, 0.20}, {"gamma1s", 0.30, 0.10, 0.15}, {"T0", 1.00, 0.03, 0.15}, {"T1c", 0.02, 0.04, -1},
+    {"T1s", -0.05, 0.04, -1},     {"D0", 0.08, 0.02, 0.03},      {"r0", 0.006, -1, -1},    {"B", -1.1, -1, -1},
+    {"Cv", 6.5e-5, -1, -1},       {"gamma1c", -0.02, -1, -1},
 };
 #define NTRUTH (sizeof truth / sizeof truth[0])
 
@@ -95,10 +97,18 @@ static void rotate(double *x, int n, int by)
 
 static long long make_dataset(int unknown_phase, double *truth_p)
 {
-    engine_rotor rotor = {.blades = 2, .radius_m = 0.957, .chord_m = 0.1039, .thickness_ratio = 0.0971,
-                          .twist_deg = -10, .root_cutout = 0.2};
-    engine_condition cond = {.mu = 0.164, .mach_hover = 0.620, .ct = 0.0054, .lambda = 0.0135,
-                             .density_kg_m3 = 1.225, .sound_speed_m_s = 340.294};
+    engine_rotor rotor = {.blades = 2,
+                          .radius_m = 0.957,
+                          .chord_m = 0.1039,
+                          .thickness_ratio = 0.0971,
+                          .twist_deg = -10,
+                          .root_cutout = 0.2};
+    engine_condition cond = {.mu = 0.164,
+                             .mach_hover = 0.620,
+                             .ct = 0.0054,
+                             .lambda = 0.0135,
+                             .density_kg_m3 = 1.225,
+                             .sound_speed_m_s = 340.294};
     engine_observer obs[NOBS];
     for (int i = 0; i < NOBS; i++) {
         double az = obs_dir[i][0] * M_PI / 180, el = obs_dir[i][1] * M_PI / 180, r = 3.25;
@@ -131,15 +141,18 @@ static long long make_dataset(int unknown_phase, double *truth_p)
                                               "sample_rate_hz", r.sample_rate_hz, "pressure_pa", a, "noise_pa", sigma));
     }
     engine_workspace_free(ws);
-    json_t *ds = json_pack("{s:s,s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:[{s:s,s:{s:f,s:f,s:f,s:f},s:s,s:o}]}", "name",
-                           "OLS baseline, synthetic truth", "source", "synthetic", "rotor", "name", "OLS 1/7", "blades", 2,
-                           "radius_m", 0.957, "chord_m", 0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0,
-                           "root_cutout", 0.2, "conditions", "label", "baseline", "condition", "mu", 0.164, "mach_hover",
-                           0.620, "ct", 0.0054, "lambda", 0.0135, "phase_reference",
-                           unknown_phase ? "unknown" : "once_per_rev", "observers", jobs);
+    json_t *ds =
+        json_pack("{s:s,s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:[{s:s,s:{s:f,s:f,s:f,s:f},s:s,s:o}]}", "name",
+                  "OLS baseline, synthetic truth", "source", "synthetic", "rotor", "name", "OLS 1/7", "blades", 2,
+                  "radius_m", 0.957, "chord_m", 0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout",
+                  0.2, "conditions", "label", "baseline", "condition", "mu", 0.164, "mach_hover", 0.620, "ct", 0.0054,
+                  "lambda", 0.0135, "phase_reference", unknown_phase ? "unknown" : "once_per_rev", "observers", jobs);
     char *body = json_dumps(ds, JSON_COMPACT | JSON_REAL_PRECISION(17));
     json_decref(ds);
-    api_request req = {.method = "POST", .path = "/datasets", .raw_body = body, .raw_len = strlen(body),
+    api_request req = {.method = "POST",
+                       .path = "/datasets",
+                       .raw_body = body,
+                       .raw_len = strlen(body),
                        .content_type = "application/json"};
     api_response res = {0};
     api_dispatch(&ctx, &req, &res);
@@ -184,9 +197,11 @@ static void identify_and_check(int unknown_phase)
     json_t *o;
     int bad = 0;
     double floor_sum = 0; /* the truth's own error: the sum of the noise RMS values */
-    json_array_foreach(json_object_get(fit, "observers"), i, o) {
+    json_array_foreach(json_object_get(fit, "observers"), i, o)
+    {
         floor_sum += json_number_value(json_object_get(o, "noise_pa"));
-        double db = json_number_value(json_object_get(o, "d_bvispl_db")), da = json_number_value(json_object_get(o, "d_oaspl_db"));
+        double db = json_number_value(json_object_get(o, "d_bvispl_db")),
+               da = json_number_value(json_object_get(o, "d_oaspl_db"));
         printf("    %s (%3.0f, %2.0f): dBVISPL %+.2f dB, dOASPL %+.2f dB, correlation %.4f\n",
                json_string_value(json_object_get(o, "label")), json_number_value(json_object_get(o, "azimuth_deg")),
                json_number_value(json_object_get(o, "elevation_deg")), db, da,
@@ -198,8 +213,10 @@ static void identify_and_check(int unknown_phase)
         double tol = unknown_phase ? truth[k].tol_unknown : truth[k].tol;
         int ok = tol < 0 || fabs(got - truth[k].value) <= tol;
         printf("    %-8s truth %9.5g identified %9.5g", truth[k].name, truth[k].value, got);
-        if (tol < 0) printf("  (not held here)\n");
-        else printf("  (within %g%s)\n", tol, ok ? "" : ": NO");
+        if (tol < 0)
+            printf("  (not held here)\n");
+        else
+            printf("  (within %g%s)\n", tol, ok ? "" : ": NO");
         bad += !ok;
     }
     double e = json_number_value(json_object_get(fit, "error"));

@@ -55,12 +55,11 @@ static int teardown(void **state)
  * so that no spreading enters), 256 samples (harmonics to 4.5 kHz). */
 static json_t *hemi_body(const char *format, json_t *interchange)
 {
-    json_t *b = json_pack("{s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:{s:f,s:f,s:f,s:f,s:f,s:f},s:f,s:f,s:f,s:i}",
-                          "rotor", "name", "OLS 1/7 scale", "blades", 2, "radius_m", 0.957, "chord_m", 0.1039,
-                          "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout", 0.2, "condition", "mu",
-                          0.164, "mach_hover", 0.62, "ct", 0.0054, "lambda", 0.0135, "density_kg_m3", 1.225,
-                          "sound_speed_m_s", 340.3, "radius_m", 30.48, "azimuth_step_deg", 10.0,
-                          "elevation_step_deg", 10.0, "samples", 256);
+    json_t *b = json_pack("{s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:{s:f,s:f,s:f,s:f,s:f,s:f},s:f,s:f,s:f,s:i}", "rotor",
+                          "name", "OLS 1/7 scale", "blades", 2, "radius_m", 0.957, "chord_m", 0.1039, "thickness_ratio",
+                          0.0971, "twist_deg", -10.0, "root_cutout", 0.2, "condition", "mu", 0.164, "mach_hover", 0.62,
+                          "ct", 0.0054, "lambda", 0.0135, "density_kg_m3", 1.225, "sound_speed_m_s", 340.3, "radius_m",
+                          30.48, "azimuth_step_deg", 10.0, "elevation_step_deg", 10.0, "samples", 256);
     if (format) json_object_set_new(b, "format", json_string(format));
     if (interchange) json_object_set_new(b, "interchange", interchange);
     return b;
@@ -180,26 +179,46 @@ static void aam_layout(void **state)
     snprintf(cmd, sizeof cmd, "ncdump -h '%s'", path);
     char *h = run(cmd);
     static const char *const want[] = {
-        "float BB(BB) ;", "BB:unit = \"                    \" ;",
-        "float NB(NB) ;", "NB:unit = \"                    \" ;",
-        "float PT(PT) ;", "PT:unit = \"                    \" ;",
-        "float DOPPLER_SHIFT_REMOVED(DOPPLER_SHIFT_REMOVED) ;", "DOPPLER_SHIFT_REMOVED:unit = \"                    \" ;",
-        "float EMPTY_WEIGHT(EMPTY_WEIGHT) ;", "EMPTY_WEIGHT:unit = \"POUNDS              \" ;",
-        "float FUEL_WEIGHT(FUEL_WEIGHT) ;", "FUEL_WEIGHT:unit = \"POUNDS              \" ;",
-        "float LOAD_WEIGHT(LOAD_WEIGHT) ;", "LOAD_WEIGHT:unit = \"POUNDS              \" ;",
-        "float RADIUS(RADIUS) ;", "RADIUS:unit = \"FEET                \" ;",
-        "float FLIGHT_PATH_ANGLE(FLIGHT_PATH_ANGLE) ;", "FLIGHT_PATH_ANGLE:unit = \"DEGREE              \" ;",
-        "float PYLON_ANGLE(PYLON_ANGLE) ;", "PYLON_ANGLE:unit = \"DEGREE              \" ;",
-        "float SPEED(SPEED) ;", "SPEED:unit = \"KNOTS               \" ;",
-        "float XYZ(XYZ) ;", "XYZ:unit = \"FEET\" ;",
-        "float PHI(PHI) ;", "PHI:unit = \"DEGREE\" ;",
-        "float THETA(THETA) ;", "THETA:unit = \"DEGREE\" ;",
-        "float FREQUENCY(FREQUENCY) ;", "FREQUENCY:unit = \"HERTZ\" ;",
-        "float AMPLITUDE(PHI, THETA, FREQUENCY) ;", "AMPLITUDE:unit = \"DECIBEL\" ;",
-        "float MASTTILT(MASTTILT) ;", "MASTTILT:unit = \"DEGREE              \" ;",
-        "double AIR_DENSITY(AIR_DENSITY) ;", "AIR_DENSITY:unit = \"KG/M^3              \" ;",
-        "double AIRSPEED(AIRSPEED) ;", "AIRSPEED:unit = \"KNOTS               \" ;",
-        "double GROSS_WEIGHT(GROSS_WEIGHT) ;", "GROSS_WEIGHT:unit = \"POUNDS              \" ;",
+        "float BB(BB) ;",
+        "BB:unit = \"                    \" ;",
+        "float NB(NB) ;",
+        "NB:unit = \"                    \" ;",
+        "float PT(PT) ;",
+        "PT:unit = \"                    \" ;",
+        "float DOPPLER_SHIFT_REMOVED(DOPPLER_SHIFT_REMOVED) ;",
+        "DOPPLER_SHIFT_REMOVED:unit = \"                    \" ;",
+        "float EMPTY_WEIGHT(EMPTY_WEIGHT) ;",
+        "EMPTY_WEIGHT:unit = \"POUNDS              \" ;",
+        "float FUEL_WEIGHT(FUEL_WEIGHT) ;",
+        "FUEL_WEIGHT:unit = \"POUNDS              \" ;",
+        "float LOAD_WEIGHT(LOAD_WEIGHT) ;",
+        "LOAD_WEIGHT:unit = \"POUNDS              \" ;",
+        "float RADIUS(RADIUS) ;",
+        "RADIUS:unit = \"FEET                \" ;",
+        "float FLIGHT_PATH_ANGLE(FLIGHT_PATH_ANGLE) ;",
+        "FLIGHT_PATH_ANGLE:unit = \"DEGREE              \" ;",
+        "float PYLON_ANGLE(PYLON_ANGLE) ;",
+        "PYLON_ANGLE:unit = \"DEGREE              \" ;",
+        "float SPEED(SPEED) ;",
+        "SPEED:unit = \"KNOTS               \" ;",
+        "float XYZ(XYZ) ;",
+        "XYZ:unit = \"FEET\" ;",
+        "float PHI(PHI) ;",
+        "PHI:unit = \"DEGREE\" ;",
+        "float THETA(THETA) ;",
+        "THETA:unit = \"DEGREE\" ;",
+        "float FREQUENCY(FREQUENCY) ;",
+        "FREQUENCY:unit = \"HERTZ\" ;",
+        "float AMPLITUDE(PHI, THETA, FREQUENCY) ;",
+        "AMPLITUDE:unit = \"DECIBEL\" ;",
+        "float MASTTILT(MASTTILT) ;",
+        "MASTTILT:unit = \"DEGREE              \" ;",
+        "double AIR_DENSITY(AIR_DENSITY) ;",
+        "AIR_DENSITY:unit = \"KG/M^3              \" ;",
+        "double AIRSPEED(AIRSPEED) ;",
+        "AIRSPEED:unit = \"KNOTS               \" ;",
+        "double GROSS_WEIGHT(GROSS_WEIGHT) ;",
+        "GROSS_WEIGHT:unit = \"POUNDS              \" ;",
     };
     const char *vars = strstr(h, "variables:"), *glob = strstr(h, "// global attributes:");
     assert_non_null(vars);
@@ -212,7 +231,8 @@ static void aam_layout(void **state)
         size_t l = (size_t)(e - p);
         if (l) {
             assert_true(k < sizeof want / sizeof *want);
-            if (strlen(want[k]) != l || strncmp(p, want[k], l)) printf("line %zu: %.*s, want %s\n", k, (int)l, p, want[k]);
+            if (strlen(want[k]) != l || strncmp(p, want[k], l))
+                printf("line %zu: %.*s, want %s\n", k, (int)l, p, want[k]);
             assert_true(strlen(want[k]) == l && strncmp(p, want[k], l) == 0);
             k++;
         }
@@ -221,9 +241,21 @@ static void aam_layout(void **state)
     assert_int_equal(k, sizeof want / sizeof *want);
     /* dimensions: the scalars' singletons in the variables' order, then the grid */
     const char *d = strstr(h, "dimensions:");
-    const char *dims[] = {"BB = 1", "NB = 1", "PT = 1", "DOPPLER_SHIFT_REMOVED = 1", "EMPTY_WEIGHT = 1",
-                          "FUEL_WEIGHT = 1", "LOAD_WEIGHT = 1", "RADIUS = 1", "FLIGHT_PATH_ANGLE = 1",
-                          "PYLON_ANGLE = 1", "SPEED = 1", "XYZ = 3", "PHI = 19", "THETA = 37", "FREQUENCY = 31",
+    const char *dims[] = {"BB = 1",
+                          "NB = 1",
+                          "PT = 1",
+                          "DOPPLER_SHIFT_REMOVED = 1",
+                          "EMPTY_WEIGHT = 1",
+                          "FUEL_WEIGHT = 1",
+                          "LOAD_WEIGHT = 1",
+                          "RADIUS = 1",
+                          "FLIGHT_PATH_ANGLE = 1",
+                          "PYLON_ANGLE = 1",
+                          "SPEED = 1",
+                          "XYZ = 3",
+                          "PHI = 19",
+                          "THETA = 37",
+                          "FREQUENCY = 31",
                           "MASTTILT = 1"};
     for (size_t i = 0; i < sizeof dims / sizeof *dims; i++) {
         const char *q = strstr(d, dims[i]);
@@ -404,8 +436,8 @@ static void hem_round_trip_and_agreement(void **state)
                 if (a > -998) worst_aam = fmax(worst_aam, fabs(a - b));
             }
         }
-    printf(".hem round trip: worst |dL| %.2e dB vs the text, %.3f dB vs the AAM sphere (0.1 dB rounding)\n",
-           worst_text, worst_aam);
+    printf(".hem round trip: worst |dL| %.2e dB vs the text, %.3f dB vs the AAM sphere (0.1 dB rounding)\n", worst_text,
+           worst_aam);
     assert_true(worst_text < 1e-6);
     assert_true(worst_aam <= 0.05 + 1e-4);
     json_t *consts = json_object_get(json_object_get(j, "metadata"), "constants");
@@ -439,7 +471,8 @@ static void oaspl_agreement(void **state)
     while (*p) {
         double az, el, th, ph, r, sum;
         assert_int_equal(sscanf(p, "%lf,%lf,%lf,%lf,%lf,%lf", &az, &el, &th, &ph, &r, &sum), 6);
-        double o = json_number_value(json_array_get(json_array_get(nb, (size_t)lround(el / 10)), (size_t)lround(az / 10)));
+        double o =
+            json_number_value(json_array_get(json_array_get(nb, (size_t)lround(el / 10)), (size_t)lround(az / 10)));
         worst = fmax(worst, fabs(sum - o));
         rows++;
         p = strchr(p, '\n') + 1;
@@ -464,8 +497,8 @@ static void oaspl_agreement(void **state)
             double ja = fmod(az, 10), ie = fmod(el, 10);
             if (fmin(ja, 10 - ja) > 1e-6 || fmin(ie, 10 - ie) > 1e-6) continue;
             for (int k = 0; k < 31; k++) l[k] = amp[(i * 37 + t) * 31 + k] <= -998 ? NAN : amp[(i * 37 + t) * 31 + k];
-            double o = json_number_value(json_array_get(json_array_get(nb, (size_t)lround(el / 10)),
-                                                        (size_t)lround(az / 10) % 36));
+            double o = json_number_value(
+                json_array_get(json_array_get(nb, (size_t)lround(el / 10)), (size_t)lround(az / 10) % 36));
             worst_aam = fmax(worst_aam, fabs(bands_sum_db(l, 31) - o));
             nodes++;
         }
@@ -495,8 +528,8 @@ static void oaspl_agreement(void **state)
             }
         }
     printf("stored sphere back on FRAME's grid (absorption removed): %d directions on ART cells, worst |band sum - "
-           "OASPL| %.4f dB; %d others (interpolated twice) %.3f dB\n", have, worst_grid, g.nel * g.naz - have,
-           worst_interp);
+           "OASPL| %.4f dB; %d others (interpolated twice) %.3f dB\n",
+           have, worst_grid, g.nel * g.naz - have, worst_interp);
     assert_true(worst_grid < 0.1);
     assert_true(worst_interp < 1.5);
     assert_true(have >= 40);
@@ -545,7 +578,8 @@ static void upper_hemisphere(void **state)
     fmt_sphere_free(&s);
     api_response_clear(&res);
     /* option errors name the field */
-    call("POST", "/hemisphere", NULL, hemi_body("norah2-hem", json_pack("{s:b}", "absorption", 0)), NULL, 0, NULL, &res);
+    call("POST", "/hemisphere", NULL, hemi_body("norah2-hem", json_pack("{s:b}", "absorption", 0)), NULL, 0, NULL,
+         &res);
     assert_int_equal(res.status, 422);
     api_response_clear(&res);
     call("POST", "/hemisphere", NULL, hemi_body("aam-netcdf", json_pack("{s:f}", "colour", 1.0)), NULL, 0, NULL, &res);
@@ -559,7 +593,8 @@ static void import_refusals(void **state)
     static const char good[] = "POLDIST 60\nFREEFIELD 2\nTAMB 298.1\nRELHUM 70\nPAMB 101325\nNOVALUE -999\n"
                                "ACSPEED 80\nGAMM -6\nTHETAOBSAC 2\n0 90\nPHIOBSAC 2\n-90 0\nNFREQ 2\n1000 2000\n"
                                "PHIOBSAC = -90\n0 70.1 65.2\n90 71.0 -999\nPHIOBSAC = 0\n0 72.5 66.0\n90 80.3 75.5\n";
-    long long id = import(good, sizeof good - 1, "text/plain", "name=tiny&mu=0.1&mach_hover=0.6&ct=0.005&lambda=0.01", 201);
+    long long id =
+        import(good, sizeof good - 1, "text/plain", "name=tiny&mu=0.1&mach_hover=0.6&ct=0.005&lambda=0.01", 201);
     char path[64];
     snprintf(path, sizeof path, "/hemispheres/%lld", id);
     json_t *j = get_json(path, NULL);
@@ -570,21 +605,21 @@ static void import_refusals(void **state)
     import(good, sizeof good - 1, "application/json", NULL, 415);
     import(good, sizeof good - 1, "image/png", NULL, 415);
     import("", 0, "text/plain", NULL, 422);
-    import(good, sizeof good - 1, "text/plain", "mu=0.1&ct=0.005", 422);       /* half a condition */
+    import(good, sizeof good - 1, "text/plain", "mu=0.1&ct=0.005", 422); /* half a condition */
     import(good, sizeof good - 1, "text/plain", "mu=abc&mach_hover=0.6&ct=0.005&lambda=0.01", 422);
-    import(good, 120, "text/plain", NULL, 422);                               /* truncated */
+    import(good, 120, "text/plain", NULL, 422); /* truncated */
     char bad[sizeof good];
     memcpy(bad, good, sizeof good);
     memcpy(strstr(bad, "FREEFIELD 2"), "FREEFIELD 1", 11);
     import(bad, sizeof good - 1, "text/plain", NULL, 422);
     memcpy(bad, good, sizeof good);
-    memcpy(strstr(bad, "TAMB 298.1"), "TAMB   25.", 10);                       /* degrees C */
+    memcpy(strstr(bad, "TAMB 298.1"), "TAMB   25.", 10); /* degrees C */
     import(bad, sizeof good - 1, "text/plain", NULL, 422);
     memcpy(bad, good, sizeof good);
     memcpy(strstr(bad, "80.3"), "8x.3", 4);
     import(bad, sizeof good - 1, "text/plain", NULL, 422);
     memcpy(bad, good, sizeof good);
-    memcpy(strstr(bad, "\n90 80.3"), "\n00 80.3", 8);                          /* THETA 0 twice */
+    memcpy(strstr(bad, "\n90 80.3"), "\n00 80.3", 8); /* THETA 0 twice */
     import(bad, sizeof good - 1, "text/plain", NULL, 422);
     import("PHIOBSEC 13\n", 12, "text/plain", NULL, 422);
     import("CDF\001garbage", 11, "application/x-netcdf", NULL, 422);
@@ -631,16 +666,17 @@ static void grid_spec_hook(void **state)
     sp = (compute_grid_spec){9.57, 5, 5, 0, 90, 0, 0};
     assert_int_equal(api_grid_spec_for_format("json", NULL, &sp, &e), 0);
     assert_true(sp.radius_m == 9.57 && !sp.want_harmonics);
-    assert_true(fmt_known("aam-netcdf") && fmt_known("norah2-hem") &&
-                fmt_known("bands-csv") && !fmt_known("csv") && !fmt_known(NULL));
+    assert_true(fmt_known("aam-netcdf") && fmt_known("norah2-hem") && fmt_known("bands-csv") && !fmt_known("csv") &&
+                !fmt_known(NULL));
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(angles),          cmocka_unit_test(aam_layout),      cmocka_unit_test(aam_round_trip),
-        cmocka_unit_test(hem_round_trip_and_agreement), cmocka_unit_test(oaspl_agreement),
-        cmocka_unit_test(upper_hemisphere), cmocka_unit_test(import_refusals), cmocka_unit_test(grid_spec_hook),
+        cmocka_unit_test(angles),          cmocka_unit_test(aam_layout),
+        cmocka_unit_test(aam_round_trip),  cmocka_unit_test(hem_round_trip_and_agreement),
+        cmocka_unit_test(oaspl_agreement), cmocka_unit_test(upper_hemisphere),
+        cmocka_unit_test(import_refusals), cmocka_unit_test(grid_spec_hook),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -326,8 +326,8 @@ static void test_identify_dataset_gone(void **state)
 
 static json_t *post(const char *path, const char *body)
 {
-    api_request rq = {.method = "POST", .path = path, .raw_body = body, .raw_len = strlen(body),
-                      .content_type = "application/json"};
+    api_request rq = {
+        .method = "POST", .path = path, .raw_body = body, .raw_len = strlen(body), .content_type = "application/json"};
     api_response res = {0};
     api_dispatch(&ctx, &rq, &res);
     if (res.status >= 300) fail_msg("%s: %d %s", path, res.status, json_dumps(res.json, 0));
@@ -355,13 +355,12 @@ static int64_t synthetic_dataset(void)
     json_t *obs = json_array();
     size_t i;
     json_t *o;
-    json_array_foreach(json_object_get(th, "observers"), i, o)
-        json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label", (char[]){(char)('a' + i), 0},
-                                             "azimuth_deg", json_object_get(o, "azimuth_deg"), "elevation_deg",
-                                             json_object_get(o, "elevation_deg"), "radius_m",
-                                             json_object_get(o, "radius_m"), "sample_rate_hz",
-                                             json_object_get(th, "sample_rate_hz"), "pressure_pa",
-                                             json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
+    json_array_foreach(json_object_get(th, "observers"), i, o) json_array_append_new(
+        obs,
+        json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label", (char[]){(char)('a' + i), 0}, "azimuth_deg",
+                  json_object_get(o, "azimuth_deg"), "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m",
+                  json_object_get(o, "radius_m"), "sample_rate_hz", json_object_get(th, "sample_rate_hz"),
+                  "pressure_pa", json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
     json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:o}]}", "name", "job life", "source", "synthetic", "rotor",
                            json_loads(rotor, 0, NULL), "conditions", "label", "baseline", "condition",
                            json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers", obs);
@@ -390,7 +389,7 @@ static void *job_main(void *arg)
     return NULL;
 }
 
-#define SWARM_PARTICLES 12
+#define SWARM_PARTICLES   12
 #define SWARM_GENERATIONS 16
 
 static void test_identify_stop_resume(void **state)

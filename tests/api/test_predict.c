@@ -105,13 +105,18 @@ static void test_validation(void **state)
     expect_problem(b, 422, "flight");
     snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"mass_kg\":1450,\"rotor_rpm\":394},%s}", obs);
     expect_problem(b, 422, "flight.airspeed_m_s");
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":-5,\"rotor_rpm\":394},%s}", obs);
+    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":-5,\"rotor_rpm\":394},%s}",
+             obs);
     expect_problem(b, 422, "flight.mass_kg");
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,"
-                          "\"altitude_m\":30000},%s}", obs);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,"
+             "\"altitude_m\":30000},%s}",
+             obs);
     expect_problem(b, 422, "flight.altitude_m");
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,"
-                          "\"wind\":3},%s}", obs);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,"
+             "\"wind\":3},%s}",
+             obs);
     expect_problem(b, 422, "flight.wind");
     snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"estimator\":\"kriging\"}", cond, obs);
     expect_problem(b, 422, "estimator");
@@ -146,8 +151,10 @@ static void test_flight_to_condition(void **state)
 {
     (void)state;
     char b[1024];
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":%s,\"samples\":256,\"observers\":[{\"azimuth_deg\":150,"
-                          "\"elevation_deg\":30,\"radius_m\":30},{\"x_m\":-20,\"y_m\":10,\"z_m\":-15}]}", bell_flight);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"flight\":%s,\"samples\":256,\"observers\":[{\"azimuth_deg\":150,"
+             "\"elevation_deg\":30,\"radius_m\":30},{\"x_m\":-20,\"y_m\":10,\"z_m\":-15}]}",
+             bell_flight);
     api_response res;
     int st = post("/predict", jparse(b), &res);
     if (st != 200) {
@@ -169,7 +176,8 @@ static void test_flight_to_condition(void **state)
     assert_true(fabs(lam - p.p[1].lambda) < 0.002);
     json_t *fl = json_object_get(res.json, "flight");
     assert_non_null(json_object_get(fl, "atmosphere"));
-    assert_true(fabs(json_number_value(json_object_get(json_object_get(fl, "atmosphere"), "temperature_k")) - 280.15) < 1e-6);
+    assert_true(fabs(json_number_value(json_object_get(json_object_get(fl, "atmosphere"), "temperature_k")) - 280.15) <
+                1e-6);
     assert_string_equal(json_string_value(json_object_get(res.json, "estimator")), "rbf"); /* auto, 4 points */
     assert_true(json_is_boolean(json_object_get(res.json, "extrapolated")));
     json_t *loo = json_object_get(res.json, "loo");
@@ -179,7 +187,8 @@ static void test_flight_to_condition(void **state)
     json_t *obs = json_object_get(res.json, "observers");
     assert_int_equal(json_array_size(obs), 2);
     assert_int_equal(json_array_size(json_object_get(json_array_get(obs, 0), "pressure_pa")), 256);
-    assert_true(json_number_value(json_object_get(json_object_get(json_array_get(obs, 0), "metrics"), "bvispl_db")) > 40);
+    assert_true(json_number_value(json_object_get(json_object_get(json_array_get(obs, 0), "metrics"), "bvispl_db")) >
+                40);
     pts_clear(&p);
     api_response_clear(&res);
 }
@@ -200,8 +209,10 @@ static void test_exact_at_points(void **state)
     for (int m = 0; m < 4; m++) {
         char cond[256], b[1024];
         condition_of(&p.p[2], cond, sizeof cond);
-        snprintf(b, sizeof b, "{\"model_id\":1,\"condition\":%s,\"estimator\":\"%s\",\"samples\":64,"
-                              "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}", cond, methods[m]);
+        snprintf(b, sizeof b,
+                 "{\"model_id\":1,\"condition\":%s,\"estimator\":\"%s\",\"samples\":64,"
+                 "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
+                 cond, methods[m]);
         api_response res;
         assert_int_equal(post("/predict", jparse(b), &res), 200);
         assert_string_equal(json_string_value(json_object_get(res.json, "estimator")), methods[m]);
@@ -212,7 +223,8 @@ static void test_exact_at_points(void **state)
         /* the network is a regression, not an interpolant: with 4 points the
          * evidence keeps it smooth (checked for running and reporting only) */
         for (int k = 0; k < 10 && m != 3; k++) {
-            double w = json_number_value(json_object_get(want, names[k])), g = json_number_value(json_object_get(got, names[k]));
+            double w = json_number_value(json_object_get(want, names[k])),
+                   g = json_number_value(json_object_get(got, names[k]));
             double lo = INFINITY, hi = -INFINITY; /* the parameter's range over the points */
             for (int i = 0; i < p.n; i++) {
                 json_t *pi = json_loads(p.p[i].params_json, 0, NULL);
@@ -230,8 +242,9 @@ static void test_exact_at_points(void **state)
     }
     /* off the identified line (another C_T): extrapolated */
     char b[1024];
-    snprintf(b, sizeof b, "{\"model_id\":1,\"condition\":{\"mu\":0.15,\"mach_hover\":0.626,\"ct\":0.0045,\"lambda\":%g},"
-                          "\"samples\":64,\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"condition\":{\"mu\":0.15,\"mach_hover\":0.626,\"ct\":0.0045,\"lambda\":%g},"
+             "\"samples\":64,\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
              p.p[2].lambda);
     api_response res;
     assert_int_equal(post("/predict", jparse(b), &res), 200);
@@ -248,14 +261,17 @@ static void test_banked(void **state)
     (void)state;
     const double bank = 30.0;
     char b[1536];
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"flight_path_deg\":-6,\"mass_kg\":1450,"
-                          "\"rotor_rpm\":394,\"bank_deg\":%g},\"samples\":128,\"observers\":[{\"azimuth_deg\":90,"
-                          "\"elevation_deg\":20,\"radius_m\":40}]}", bank);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"flight_path_deg\":-6,\"mass_kg\":1450,"
+             "\"rotor_rpm\":394,\"bank_deg\":%g},\"samples\":128,\"observers\":[{\"azimuth_deg\":90,"
+             "\"elevation_deg\":20,\"radius_m\":40}]}",
+             bank);
     api_response res, lvl, th;
     assert_int_equal(post("/predict", jparse(b), &res), 200);
-    snprintf(b, sizeof b, "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"flight_path_deg\":-6,\"mass_kg\":1450,"
-                          "\"rotor_rpm\":394},\"samples\":128,\"observers\":[{\"azimuth_deg\":90,\"elevation_deg\":20,"
-                          "\"radius_m\":40}]}");
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"flight\":{\"airspeed_m_s\":30.87,\"flight_path_deg\":-6,\"mass_kg\":1450,"
+             "\"rotor_rpm\":394},\"samples\":128,\"observers\":[{\"azimuth_deg\":90,\"elevation_deg\":20,"
+             "\"radius_m\":40}]}");
     assert_int_equal(post("/predict", jparse(b), &lvl), 200);
     double ct_b = json_number_value(json_object_get(json_object_get(res.json, "condition"), "ct"));
     double ct_l = json_number_value(json_object_get(json_object_get(lvl.json, "condition"), "ct"));
@@ -265,16 +281,20 @@ static void test_banked(void **state)
     const double d2r = M_PI / 180, r = 40, el = 20 * d2r, az = 90 * d2r, bb = bank * d2r;
     double x = r * cos(el) * cos(az), y = r * cos(el) * sin(az), z = -r * sin(el);
     double yh = y * cos(bb) - z * sin(bb), zh = y * sin(bb) + z * cos(bb);
-    json_t *req = json_pack("{s:O,s:O,s:O,s:i,s:[{s:f,s:f,s:f}]}", "rotor", json_object_get(res.json, "rotor") ?
-                            json_object_get(res.json, "rotor") : json_null(), "condition",
-                            json_object_get(res.json, "condition"), "params", json_object_get(res.json, "params"),
-                            "samples", 128, "observers", "x_m", x, "y_m", yh, "z_m", zh);
+    json_t *req =
+        json_pack("{s:O,s:O,s:O,s:i,s:[{s:f,s:f,s:f}]}", "rotor",
+                  json_object_get(res.json, "rotor") ? json_object_get(res.json, "rotor") : json_null(), "condition",
+                  json_object_get(res.json, "condition"), "params", json_object_get(res.json, "params"), "samples", 128,
+                  "observers", "x_m", x, "y_m", yh, "z_m", zh);
     json_object_del(req, "rotor");
     json_object_set_new(req, "model_id", json_integer(1));
     assert_int_equal(post("/timehistory", req, &th), 200);
-    double lb = json_number_value(json_object_get(json_object_get(json_array_get(json_object_get(res.json, "observers"), 0), "metrics"), "oaspl_db"));
-    double lt = json_number_value(json_object_get(json_object_get(json_array_get(json_object_get(th.json, "observers"), 0), "metrics"), "oaspl_db"));
-    printf("  bank 30 deg: C_T x %.4f; OASPL at flight-frame (90, 20) %.2f dB = hub-frame %.2f dB\n", ct_b / ct_l, lb, lt);
+    double lb = json_number_value(json_object_get(
+        json_object_get(json_array_get(json_object_get(res.json, "observers"), 0), "metrics"), "oaspl_db"));
+    double lt = json_number_value(json_object_get(
+        json_object_get(json_array_get(json_object_get(th.json, "observers"), 0), "metrics"), "oaspl_db"));
+    printf("  bank 30 deg: C_T x %.4f; OASPL at flight-frame (90, 20) %.2f dB = hub-frame %.2f dB\n", ct_b / ct_l, lb,
+           lt);
     assert_true(fabs(lb - lt) < 1e-6);
     api_response_clear(&res);
     api_response_clear(&lvl);
@@ -319,7 +339,7 @@ static void test_seed_claim(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flight_to_condition),
+        cmocka_unit_test(test_validation),      cmocka_unit_test(test_flight_to_condition),
         cmocka_unit_test(test_exact_at_points), cmocka_unit_test(test_banked),
         cmocka_unit_test(test_seed_claim),
     };

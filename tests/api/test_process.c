@@ -39,8 +39,7 @@ static int teardown(void **state)
 static json_t *array_of(const double *x, int n)
 {
     json_t *a = json_array();
-    for (int i = 0; i < n; i++)
-        json_array_append_new(a, json_real(x[i]));
+    for (int i = 0; i < n; i++) json_array_append_new(a, json_real(x[i]));
     return a;
 }
 
@@ -62,16 +61,15 @@ static json_t *flyover_request_seeded(uint64_t seed_offset)
         y[i] = p[1];
         z[i] = p[2];
     }
-    json_t *req = json_pack(
-        "{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
-        "s:{s:o,s:o,s:o,s:o},s:{s:f,s:f},s:{s:f},s:[]}",
-        "name", "206B run A", "rotor", "name", "206B", "blades", 2, "radius_m", 5.08, "chord_m", 0.33,
-        "thickness_ratio", 0.12, "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008,
-        "blades", 2, "ambient", "sound_speed_m_s", s.a0, "density_kg_m3", 1.225, "main_rotor_hz", s.f_main,
-        "tail_rotor_hz", s.f_main * s.tail_ratio, "hemisphere_radius_m", s.rref, "bin_deg", 5, "tracking",
-        "time_s", array_of(t, nt), "x_m", array_of(x, nt), "y_m", array_of(y, nt), "z_m", array_of(z, nt),
-        "attitude", "tpp_pitch_deg", s.pitch_deg, "tpp_roll_deg", 0.0, "flight", "mass_kg", 1300.0,
-        "microphones");
+    json_t *req = json_pack("{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
+                            "s:{s:o,s:o,s:o,s:o},s:{s:f,s:f},s:{s:f},s:[]}",
+                            "name", "206B run A", "rotor", "name", "206B", "blades", 2, "radius_m", 5.08, "chord_m",
+                            0.33, "thickness_ratio", 0.12, "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2",
+                            1.1, "cd0", 0.008, "blades", 2, "ambient", "sound_speed_m_s", s.a0, "density_kg_m3", 1.225,
+                            "main_rotor_hz", s.f_main, "tail_rotor_hz", s.f_main * s.tail_ratio, "hemisphere_radius_m",
+                            s.rref, "bin_deg", 5, "tracking", "time_s", array_of(t, nt), "x_m", array_of(x, nt), "y_m",
+                            array_of(y, nt), "z_m", array_of(z, nt), "attitude", "tpp_pitch_deg", s.pitch_deg,
+                            "tpp_roll_deg", 0.0, "flight", "mass_kg", 1300.0, "microphones");
     free(t);
     const double mics[2][3] = {{0, 0, 1.2}, {10, -100, 1.2}};
     double t0 = 1.5;
@@ -80,9 +78,9 @@ static json_t *flyover_request_seeded(uint64_t seed_offset)
     for (int m = 0; m < 2; m++) {
         sim_record(&s, mics[m], t0, n, (uint64_t)m + 1 + seed_offset, p);
         json_array_append_new(json_object_get(req, "microphones"),
-                              json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:o}", "label", m ? "m2" : "m1", "x_m",
-                                        mics[m][0], "y_m", mics[m][1], "z_m", mics[m][2], "sample_rate_hz",
-                                        s.fs, "start_time_s", t0, "pressure_pa", array_of(p, n)));
+                              json_pack("{s:s,s:f,s:f,s:f,s:f,s:f,s:o}", "label", m ? "m2" : "m1", "x_m", mics[m][0],
+                                        "y_m", mics[m][1], "z_m", mics[m][2], "sample_rate_hz", s.fs, "start_time_s",
+                                        t0, "pressure_pa", array_of(p, n)));
     }
     free(p);
     return req;
@@ -106,8 +104,7 @@ static void expect_field(json_t *body, const char *field)
 static void test_validate(void **state)
 {
     (void)state;
-    if (!request)
-        request = flyover_request();
+    if (!request) request = flyover_request();
     api_response res = {0};
     assert_int_equal(api_process_validate(request, &res), 0);
     api_response_clear(&res);
@@ -145,8 +142,7 @@ static void test_validate(void **state)
 static void test_run_job(void **state)
 {
     (void)state;
-    if (!request)
-        request = flyover_request();
+    if (!request) request = flyover_request();
     char err[256];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
     assert_non_null(c);
@@ -161,16 +157,14 @@ static void test_run_job(void **state)
     assert_int_equal(api_process_run(&ctx, c, &row, &env), 0);
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, id, &row), 0);
-    if (strcmp(row.state, "succeeded"))
-        fail_msg("job %s: %s", row.state, row.error ? row.error : "");
+    if (strcmp(row.state, "succeeded")) fail_msg("job %s: %s", row.state, row.error ? row.error : "");
     json_t *res = json_loads(row.result_json, 0, NULL);
     int64_t did = json_integer_value(json_object_get(res, "dataset_id"));
     assert_true(did > 0);
     assert_int_equal(row.dataset_id, did);
     int nobs = (int)json_integer_value(json_object_get(res, "observers"));
     printf("   dataset %lld: %d virtual observers, mean period %.5f s, attitude %s\n", (long long)did, nobs,
-           json_real_value(json_object_get(res, "mean_period_s")),
-           json_string_value(json_object_get(res, "attitude")));
+           json_real_value(json_object_get(res, "mean_period_s")), json_string_value(json_object_get(res, "attitude")));
     assert_true(nobs >= 10);
     assert_int_equal(json_array_size(json_object_get(res, "quality")), (size_t)nobs);
     char *ds = NULL;
@@ -196,8 +190,10 @@ static void test_run_job(void **state)
 
     /* the processed dataset goes straight into identification */
     char idreq[256];
-    snprintf(idreq, sizeof idreq, "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
-             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"samples\":256}", (long long)did);
+    snprintf(idreq, sizeof idreq,
+             "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"samples\":256}",
+             (long long)did);
     int64_t jid = db_job_create(c, "identify", idreq, NULL, NULL, NULL, err, sizeof err);
     assert_true(jid > 0);
     assert_true(db_job_claim(c, "test:1:0", 60, &row) == jid);
@@ -217,8 +213,9 @@ static void test_repeats(void **state)
 {
     (void)state;
     json_t *req = flyover_request_seeded(0), *again = flyover_request_seeded(100);
-    json_object_set_new(req, "repeats", json_pack("[{s:O,s:O}]", "tracking", json_object_get(again, "tracking"),
-                                                  "microphones", json_object_get(again, "microphones")));
+    json_object_set_new(req, "repeats",
+                        json_pack("[{s:O,s:O}]", "tracking", json_object_get(again, "tracking"), "microphones",
+                                  json_object_get(again, "microphones")));
     json_decref(again);
     api_response vr = {0};
     assert_int_equal(api_process_validate(req, &vr), 0);
@@ -241,10 +238,12 @@ static void test_repeats(void **state)
     json_t *q;
     int matched = 0;
     double worst = 0;
-    json_array_foreach(json_object_get(res, "quality"), i, q) {
+    json_array_foreach(json_object_get(res, "quality"), i, q)
+    {
         if (json_integer_value(json_object_get(q, "runs")) < 2) continue;
         matched++;
-        double b = json_number_value(json_object_get(q, "between_runs_pa")), nz = json_number_value(json_object_get(q, "noise_pa"));
+        double b = json_number_value(json_object_get(q, "between_runs_pa")),
+               nz = json_number_value(json_object_get(q, "noise_pa"));
         assert_true(b > 0);
         assert_true(nz >= b - 1e-12);
         worst = fmax(worst, json_number_value(json_object_get(q, "bvispl_between_runs_db")));

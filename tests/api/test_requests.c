@@ -45,12 +45,13 @@ static json_t *jparse(const char *s)
     return j;
 }
 
-#define ROTOR                                                                                                  \
-    "\"rotor\":{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"                \
+#define ROTOR                                                                                   \
+    "\"rotor\":{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039," \
     "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}"
 #define COND "\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}"
-#define FLIGHT "\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,\"flight_path_deg\":-6,"   \
-               "\"altitude_m\":500,\"bank_deg\":20}"
+#define FLIGHT                                                                                      \
+    "\"flight\":{\"airspeed_m_s\":30.87,\"mass_kg\":1450,\"rotor_rpm\":394,\"flight_path_deg\":-6," \
+    "\"altitude_m\":500,\"bank_deg\":20}"
 
 static void near(double a, double b, double tol) { assert_true(fabs(a - b) <= tol); }
 
@@ -240,8 +241,8 @@ static void hemisphere_parse(void **state)
     api_hemisphere_request_free(&rq);
     json_decref(b);
 
-    b = jparse("{\"method\":\"conventional\",\"hemispheres\":[3,4.5,7],\"parameter\":\"mu\",\"metric\":\"dba\","
-               COND ",\"azimuth_step_deg\":10}");
+    b = jparse("{\"method\":\"conventional\",\"hemispheres\":[3,4.5,7],\"parameter\":\"mu\",\"metric\":\"dba\"," COND
+               ",\"azimuth_step_deg\":10}");
     assert_int_equal(api_hemisphere_parse(&ctx, b, &rq, &e), 0);
     assert_true(rq.conventional);
     assert_int_equal(rq.conv.n, 3);
@@ -272,8 +273,8 @@ static void hemisphere_parse(void **state)
          "interchange.absorption must be true or false"},
         {"{" ROTOR "," COND ",\"format\":\"aam-netcdf\",\"interchange\":{\"phi_step_deg\":7}}", 422,
          "interchange.phi_step_deg", "must divide 90"},
-        {"{" ROTOR "," COND ",\"format\":\"aam-netcdf\",\"interchange\":{\"colour\":1}}", 422,
-         "interchange.colour", "unknown field interchange.colour"},
+        {"{" ROTOR "," COND ",\"format\":\"aam-netcdf\",\"interchange\":{\"colour\":1}}", 422, "interchange.colour",
+         "unknown field interchange.colour"},
     };
     for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         b = jparse(cases[i].body);
@@ -346,8 +347,8 @@ static void metric_table(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(predict_full),   cmocka_unit_test(predict_observers_and_defaults),
-        cmocka_unit_test(predict_refusals), cmocka_unit_test(hemisphere_parse),
+        cmocka_unit_test(predict_full),      cmocka_unit_test(predict_observers_and_defaults),
+        cmocka_unit_test(predict_refusals),  cmocka_unit_test(hemisphere_parse),
         cmocka_unit_test(timehistory_parse), cmocka_unit_test(metric_table),
     };
     return cmocka_run_group_tests_name("api_requests", tests, setup, teardown);

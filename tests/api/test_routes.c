@@ -59,10 +59,12 @@ static void test_every_documented_operation_routed(void **state)
     const char *path;
     json_t *item;
     int ops = 0;
-    json_object_foreach(json_object_get(doc, "paths"), path, item) {
+    json_object_foreach(json_object_get(doc, "paths"), path, item)
+    {
         const char *m;
         json_t *op;
-        json_object_foreach(item, m, op) {
+        json_object_foreach(item, m, op)
+        {
             static const char *verbs[] = {"get", "post", "put", "delete", "patch", "head", "options"};
             int verb = 0;
             for (size_t k = 0; k < sizeof verbs / sizeof verbs[0]; k++)

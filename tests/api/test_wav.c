@@ -15,8 +15,18 @@
 
 #include "api/formats/wav.h"
 
-static void put32(unsigned char *p, uint32_t v) { p[0] = v & 255; p[1] = (v >> 8) & 255; p[2] = (v >> 16) & 255; p[3] = v >> 24; }
-static void put16(unsigned char *p, uint16_t v) { p[0] = v & 255; p[1] = v >> 8; }
+static void put32(unsigned char *p, uint32_t v)
+{
+    p[0] = v & 255;
+    p[1] = (v >> 8) & 255;
+    p[2] = (v >> 16) & 255;
+    p[3] = v >> 24;
+}
+static void put16(unsigned char *p, uint16_t v)
+{
+    p[0] = v & 255;
+    p[1] = v >> 8;
+}
 
 /* A mono WAV: format 3 (IEEE float, 32 bit) or 1 (PCM, 16 bit). */
 static size_t make_wav(unsigned char *b, int fmt, int rate, const double *x, int n)
@@ -67,7 +77,8 @@ static void roundtrip(int fmt, double tol)
 {
     enum { N = 480 };
     double x[N];
-    for (int i = 0; i < N; i++) x[i] = 0.6 * sin(2 * M_PI * 50.0 * i / 4800.0) + 0.2 * cos(2 * M_PI * 730.0 * i / 4800.0);
+    for (int i = 0; i < N; i++)
+        x[i] = 0.6 * sin(2 * M_PI * 50.0 * i / 4800.0) + 0.2 * cos(2 * M_PI * 730.0 * i / 4800.0);
     unsigned char wav[44 + 4 * N];
     size_t len = make_wav(wav, fmt, 4800, x, N);
     char *text = b64(wav, len);
@@ -110,7 +121,8 @@ static void test_refusals(void **state)
     long n;
     int ch;
     char err[256];
-    assert_int_equal(fmt_wav_read((const unsigned char *)junk, sizeof junk, 0, 1, &y, &n, &fs, &ch, err, sizeof err), -1);
+    assert_int_equal(fmt_wav_read((const unsigned char *)junk, sizeof junk, 0, 1, &y, &n, &fs, &ch, err, sizeof err),
+                     -1);
     assert_non_null(strstr(err, "sound file"));
 }
 

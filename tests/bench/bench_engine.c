@@ -163,8 +163,7 @@ static void *hemi_worker(void *arg)
     return NULL;
 }
 
-static double hemisphere(int threads, const double *p, const unsigned char *fx, double *lmin, double *lmax,
-                         double *cpu)
+static double hemisphere(int threads, const double *p, const unsigned char *fx, double *lmin, double *lmax, double *cpu)
 {
     enum { NAZ = 72, NEL = 19, NOBS = NAZ * NEL };
     static engine_observer obs[NOBS];
@@ -239,7 +238,8 @@ int main(int argc, char **argv)
     double load[3] = {0, 0, 0};
     if (getloadavg(load, 3) < 0) load[0] = -1;
     machine(cpu, sizeof cpu);
-    printf("FRAME engine benchmark: OLS baseline, 9 observers, 1024 samples, all effects on, median of %d runs\n", runs);
+    printf("FRAME engine benchmark: OLS baseline, 9 observers, 1024 samples, all effects on, median of %d runs\n",
+           runs);
     printf("  machine: %s, %ld cores online, load average %.2f at start\n", cpu, ncpu, load[0]);
     tm t[64];
     /* cold: a new condition each run, then its loading basis */
@@ -293,9 +293,13 @@ int main(int argc, char **argv)
     snprintf(note, sizeof note, "   -> %.0f trials/s on one core", 1.0 / ident.cpu);
     line("identification trial (evaluate + basis)", ident, note);
     line("warm, new tail-rotor parameters too", warm_tail, NULL);
-    static const struct { const char *name; int effect; } stages[] = {
-        {"thickness (chordwise)", EFFECTS_THICKNESS}, {"loading", EFFECTS_LOADING},
-        {"bvi (wake loads + radiation)", EFFECTS_BVI}, {"tail_rotor", EFFECTS_TAIL_ROTOR}};
+    static const struct {
+        const char *name;
+        int effect;
+    } stages[] = {{"thickness (chordwise)", EFFECTS_THICKNESS},
+                  {"loading", EFFECTS_LOADING},
+                  {"bvi (wake loads + radiation)", EFFECTS_BVI},
+                  {"tail_rotor", EFFECTS_TAIL_ROTOR}};
     for (size_t s = 0; s < sizeof stages / sizeof stages[0]; s++) {
         memset(one, 0, (size_t)ne);
         one[stages[s].effect] = 1;
@@ -337,10 +341,25 @@ int main(int argc, char **argv)
             if (!bw || !dL) die("bvi", err);
             for (int k = 0; k < runs; k++) {
                 trial_params(p, p0, k);
-                bvi_input in = {cond0.mu, cond0.mach_hover, cond0.ct, cond0.lambda, alpha, p[EFFECTS_P_A],
-                                p[EFFECTS_P_B], p[EFFECTS_P_C], p[EFFECTS_P_D], p[EFFECTS_P_RR], p[EFFECTS_P_R0],
-                                p[EFFECTS_P_CV], p[EFFECTS_P_GAMMA0], p[EFFECTS_P_GAMMA1C], p[EFFECTS_P_GAMMA1S],
-                                1, 1, 1, 1};
+                bvi_input in = {cond0.mu,
+                                cond0.mach_hover,
+                                cond0.ct,
+                                cond0.lambda,
+                                alpha,
+                                p[EFFECTS_P_A],
+                                p[EFFECTS_P_B],
+                                p[EFFECTS_P_C],
+                                p[EFFECTS_P_D],
+                                p[EFFECTS_P_RR],
+                                p[EFFECTS_P_R0],
+                                p[EFFECTS_P_CV],
+                                p[EFFECTS_P_GAMMA0],
+                                p[EFFECTS_P_GAMMA1C],
+                                p[EFFECTS_P_GAMMA1S],
+                                1,
+                                1,
+                                1,
+                                1};
                 double w0 = now(), c0 = cpu_now();
                 if (bvi_section_loads(bw, &in, dL, err, sizeof err)) die("bvi loads", err);
                 t[k] = (tm){cpu_now() - c0, now() - w0};

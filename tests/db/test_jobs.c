@@ -53,8 +53,7 @@ static int setup(void **state)
     f->s = db_store_open(f->path, err, sizeof err);
     f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
     *state = f;
-    if (f->c)
-        return 0;
+    if (f->c) return 0;
     fprintf(stderr, "open: %s\n", err);
     teardown(state);
     return -1;
@@ -72,8 +71,7 @@ static int64_t create(db_conn *c, const char *key, const char *hash, int *existi
 {
     char err[256] = "";
     int64_t id = db_job_create(c, "identify", request, key, hash, existing, err, sizeof err);
-    if (id <= 0)
-        fprintf(stderr, "create: %s\n", err);
+    if (id <= 0) fprintf(stderr, "create: %s\n", err);
     return id;
 }
 
@@ -115,8 +113,9 @@ static void test_lifecycle(void **state)
     db_job_clear(&j);
 
     const unsigned char ckpt[] = {0x46, 0x52, 0x00, 0x4d, 0xff, 0x01};
-    assert_int_equal(db_job_progress(f->c, id, "host-a:101:1", 0.375, 12, 576, 2.25e-3,
-                                     "{\"generation\":12}", ckpt, sizeof ckpt), DB_OK);
+    assert_int_equal(
+        db_job_progress(f->c, id, "host-a:101:1", 0.375, 12, 576, 2.25e-3, "{\"generation\":12}", ckpt, sizeof ckpt),
+        DB_OK);
     assert_int_equal(db_job_heartbeat(f->c, id, "host-a:101:1", 30, &cancel), DB_OK);
     assert_int_equal(cancel, 0);
     /* NULL progress_json and checkpoint keep the stored ones. */
@@ -345,10 +344,8 @@ static void test_idempotency_race(void **state)
         racer r[2] = {{.s = f->s, .go = &go, .key = key}, {.s = f->s, .go = &go, .key = key}};
         pthread_t t[2];
         pthread_barrier_init(&go, NULL, 2);
-        for (int i = 0; i < 2; i++)
-            assert_int_equal(pthread_create(&t[i], NULL, create_racer, &r[i]), 0);
-        for (int i = 0; i < 2; i++)
-            pthread_join(t[i], NULL);
+        for (int i = 0; i < 2; i++) assert_int_equal(pthread_create(&t[i], NULL, create_racer, &r[i]), 0);
+        for (int i = 0; i < 2; i++) pthread_join(t[i], NULL);
         pthread_barrier_destroy(&go);
         assert_non_null(r[0].conn);
         assert_ptr_not_equal(r[0].conn, r[1].conn);
@@ -373,8 +370,7 @@ static void *claim_racer(void *arg)
     db_conn *c = db_conn_get(w->s, NULL, 0);
     pthread_barrier_wait(w->go);
     int64_t id;
-    while ((id = db_job_claim(c, w->owner, 30, NULL)) > 0)
-        w->ids[w->n++] = id;
+    while ((id = db_job_claim(c, w->owner, 30, NULL)) > 0) w->ids[w->n++] = id;
     assert_int_equal(id, 0);
     return NULL;
 }
@@ -383,8 +379,7 @@ static void test_concurrent_claimers_never_share_a_job(void **state)
 {
     fixture *f = *state;
     enum { JOBS = 60, WORKERS = 3 };
-    for (int i = 0; i < JOBS; i++)
-        assert_true(create(f->c, NULL, NULL, NULL) > 0);
+    for (int i = 0; i < JOBS; i++) assert_true(create(f->c, NULL, NULL, NULL) > 0);
     pthread_barrier_t go;
     pthread_barrier_init(&go, NULL, WORKERS);
     claimer w[WORKERS];
@@ -394,8 +389,7 @@ static void test_concurrent_claimers_never_share_a_job(void **state)
         snprintf(w[i].owner, sizeof w[i].owner, "w%d", i);
         assert_int_equal(pthread_create(&t[i], NULL, claim_racer, &w[i]), 0);
     }
-    for (int i = 0; i < WORKERS; i++)
-        pthread_join(t[i], NULL);
+    for (int i = 0; i < WORKERS; i++) pthread_join(t[i], NULL);
     pthread_barrier_destroy(&go);
     int seen[JOBS + 1] = {0}, total = 0;
     for (int i = 0; i < WORKERS; i++)
@@ -428,8 +422,7 @@ static void test_list_and_count(void **state)
 {
     fixture *f = *state;
     int64_t id[5];
-    for (int i = 0; i < 5; i++)
-        id[i] = create(f->c, NULL, NULL, NULL);
+    for (int i = 0; i < 5; i++) id[i] = create(f->c, NULL, NULL, NULL);
     assert_int_equal(db_job_claim(f->c, "w", 30, NULL), id[0]);
     assert_int_equal(db_job_progress(f->c, id[0], "w", 0.1, 1, 1, 1, NULL, "blob", 4), DB_OK);
     assert_int_equal(db_job_cancel(f->c, id[3]), DB_OK);
@@ -443,8 +436,7 @@ static void test_list_and_count(void **state)
     job_ids got = {0};
     assert_int_equal(db_job_list(f->c, NULL, 0, 0, collect_job, &got), DB_OK);
     assert_int_equal(got.n, 5);
-    for (int i = 0; i < 5; i++)
-        assert_int_equal(got.ids[i], id[4 - i]); /* newest first */
+    for (int i = 0; i < 5; i++) assert_int_equal(got.ids[i], id[4 - i]); /* newest first */
     got = (job_ids){0};
     assert_int_equal(db_job_list(f->c, "queued", 2, 1, collect_job, &got), DB_OK);
     assert_int_equal(got.n, 2);

@@ -62,8 +62,7 @@ static int setup(void **state)
     f->s = db_store_open(f->path, err, sizeof err);
     f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
     *state = f;
-    if (f->c)
-        return 0;
+    if (f->c) return 0;
     fprintf(stderr, "open: %s\n", err);
     teardown(state);
     return -1;
@@ -81,12 +80,16 @@ static int64_t put_rotor(db_conn *c)
 
 static int64_t put_model(db_conn *c, int64_t rotor, int64_t dataset, int64_t parent, const char *name)
 {
-    db_model_row m = {.name = (char *)name, .rotor_id = rotor, .dataset_id = dataset, .parent_id = parent,
-                      .mode = "bvi", .effects_json = "[\"bvi\",\"thickness\"]", .report_json = "{\"rms_db\":1.73}"};
+    db_model_row m = {.name = (char *)name,
+                      .rotor_id = rotor,
+                      .dataset_id = dataset,
+                      .parent_id = parent,
+                      .mode = "bvi",
+                      .effects_json = "[\"bvi\",\"thickness\"]",
+                      .report_json = "{\"rms_db\":1.73}"};
     char err[256] = "";
     int64_t id = db_model_put(c, &m, err, sizeof err);
-    if (id <= 0)
-        fprintf(stderr, "model_put: %s\n", err);
+    if (id <= 0) fprintf(stderr, "model_put: %s\n", err);
     assert_true(id > 0);
     return id;
 }
@@ -367,8 +370,7 @@ static void test_model_list_and_lineage(void **state)
     assert_int_equal(db_model_list(f->c, 0, 0, collect_model, &got), DB_OK);
     assert_int_equal(got.n, 5);
     int64_t want[] = {sibling, grand, child, other, root};
-    for (int i = 0; i < 5; i++)
-        assert_int_equal(got.ids[i], want[i]);
+    for (int i = 0; i < 5; i++) assert_int_equal(got.ids[i], want[i]);
     got = (collected){0};
     assert_int_equal(db_model_list(f->c, 2, 3, collect_model, &got), DB_OK);
     assert_int_equal(got.n, 2);
@@ -377,10 +379,7 @@ static void test_model_list_and_lineage(void **state)
 
 /* ---- points ---- */
 
-static double urand(double lo, double hi)
-{
-    return lo + (hi - lo) * ((double)rand() / RAND_MAX);
-}
+static double urand(double lo, double hi) { return lo + (hi - lo) * ((double)rand() / RAND_MAX); }
 
 /* Governing parameters of a plausible flight envelope. */
 static const double plo[4] = {0.0, 0.55, 0.0040, -0.020};
@@ -389,9 +388,13 @@ static const double phi[4] = {0.35, 0.70, 0.0090, 0.060};
 static db_point_row random_point(int64_t model, int i, char *label, size_t n)
 {
     snprintf(label, n, "cond-%03d", i);
-    return (db_point_row){.model_id = model, .label = label, .mu = urand(plo[0], phi[0]),
-                          .mach_hover = urand(plo[1], phi[1]), .ct = urand(plo[2], phi[2]),
-                          .lambda = urand(plo[3], phi[3]), .params_json = "{\"gamma\":1.25}",
+    return (db_point_row){.model_id = model,
+                          .label = label,
+                          .mu = urand(plo[0], phi[0]),
+                          .mach_hover = urand(plo[1], phi[1]),
+                          .ct = urand(plo[2], phi[2]),
+                          .lambda = urand(plo[3], phi[3]),
+                          .params_json = "{\"gamma\":1.25}",
                           .fit_json = "{\"r2\":0.97}"};
 }
 
@@ -460,8 +463,7 @@ static void test_model_put_points_is_atomic(void **state)
     int64_t rotor = put_rotor(f->c);
     db_model_row m = {.name = "batch", .rotor_id = rotor, .mode = "broadband"};
     db_point_row pts[3];
-    for (int i = 0; i < 3; i++)
-        pts[i] = random_point(0, i, label, sizeof label);
+    for (int i = 0; i < 3; i++) pts[i] = random_point(0, i, label, sizeof label);
     int64_t id = db_model_put_points(f->c, &m, pts, 3, err, sizeof err);
     assert_true(id > 0);
     point_set *got = calloc(1, sizeof *got);
@@ -531,8 +533,7 @@ typedef struct {
 static int ref_cmp(const void *a, const void *b)
 {
     const ref_point *x = a, *y = b;
-    if (x->d != y->d)
-        return x->d < y->d ? -1 : 1;
+    if (x->d != y->d) return x->d < y->d ? -1 : 1;
     return (x->id > y->id) - (x->id < y->id);
 }
 
@@ -545,8 +546,7 @@ static int64_t fill_model(fixture *f, int npts, db_point_row *pts)
     int64_t model = put_model(f->c, rotor, 0, 0, "cloud");
     db_model_row m = {.name = "more decoys", .rotor_id = rotor, .mode = "bvi"};
     db_point_row *d = calloc(100, sizeof *d);
-    for (int i = 0; i < 100; i++)
-        d[i] = random_point(decoy, i, label, sizeof label);
+    for (int i = 0; i < 100; i++) d[i] = random_point(decoy, i, label, sizeof label);
     assert_true(db_model_put_points(f->c, &m, d, 100, NULL, 0) > 0);
     free(d);
     for (int i = 0; i < npts; i++) {
@@ -558,14 +558,13 @@ static int64_t fill_model(fixture *f, int npts, db_point_row *pts)
     return model;
 }
 
-static void check_nearest(db_conn *c, int64_t model, const db_point_row *pts, int npts,
-                          const double g[4], const double s[4], int k)
+static void check_nearest(db_conn *c, int64_t model, const db_point_row *pts, int npts, const double g[4],
+                          const double s[4], int k)
 {
     ref_point ref[400] = {{0, 0}};
     for (int i = 0; i < npts; i++) {
         double p[4] = {pts[i].mu, pts[i].mach_hover, pts[i].ct, pts[i].lambda}, d2 = 0;
-        for (int j = 0; j < 4; j++)
-            d2 += pow((g[j] - p[j]) / (s ? s[j] : 1), 2);
+        for (int j = 0; j < 4; j++) d2 += pow((g[j] - p[j]) / (s ? s[j] : 1), 2);
         ref[i] = (ref_point){pts[i].id, sqrt(d2)};
     }
     qsort(ref, (size_t)npts, sizeof *ref, ref_cmp);
@@ -624,8 +623,7 @@ static void test_nearest_small_model_and_bad_input(void **state)
     const double neg[4] = {0.05, -0.02, 0.0008, 0.012}, zero[4] = {0.05, 0, 0.0008, 0.012};
     const double nang[4] = {NAN, 0.62, 0.0065, 0.01};
     assert_int_equal(db_point_nearest(f->c, model, g, scale, 0, collect_point, got), DB_EINVAL);
-    assert_int_equal(db_point_nearest(f->c, model, g, scale, DB_NEAREST_MAX_K + 1, collect_point, got),
-                     DB_EINVAL);
+    assert_int_equal(db_point_nearest(f->c, model, g, scale, DB_NEAREST_MAX_K + 1, collect_point, got), DB_EINVAL);
     assert_int_equal(db_point_nearest(f->c, model, g, neg, 3, collect_point, got), DB_EINVAL);
     assert_int_equal(db_point_nearest(f->c, model, g, zero, 3, collect_point, got), DB_EINVAL);
     assert_int_equal(db_point_nearest(f->c, model, nang, scale, 3, collect_point, got), DB_EINVAL);
@@ -669,17 +667,14 @@ static void test_range_against_brute_force(void **state)
         for (int i = 0; i < NPTS; i++) {
             double p[4] = {pts[i].mu, pts[i].mach_hover, pts[i].ct, pts[i].lambda};
             int in = 1;
-            for (int j = 0; j < 4; j++)
-                in = in && p[j] >= lo[j] && p[j] <= hi[j];
-            if (!in)
-                continue;
+            for (int j = 0; j < 4; j++) in = in && p[j] >= lo[j] && p[j] <= hi[j];
+            if (!in) continue;
             assert_true(want < got->n);
             assert_int_equal(got->rows[want].id, pts[i].id); /* insertion order */
             want++;
         }
         assert_int_equal(got->n, want);
-        if (q == 1)
-            assert_int_equal(want, 1);
+        if (q == 1) assert_int_equal(want, 1);
     }
     double lo[4] = {0.3, 0, 0, 0}, hi[4] = {0.1, 1, 1, 1};
     got->n = 0;

@@ -31,24 +31,37 @@
 #include <gsl/gsl_fft_real.h>
 
 typedef struct {
-    double a0, speed, altitude, x_start, x_end;  /* m/s, m/s, m, m, m (flight along +x east) */
-    double pitch_deg;                            /* tip-path plane, nose down < 0 */
+    double a0, speed, altitude, x_start, x_end; /* m/s, m/s, m, m, m (flight along +x east) */
+    double pitch_deg;                           /* tip-path plane, nose down < 0 */
     double f_main, wander, wander_period_s, wander_phase;
     int blades;
-    double tail_ratio, tail_amp_pa;              /* f_tail / f_main; tail tone amplitude at R_ref */
+    double tail_ratio, tail_amp_pa; /* f_tail / f_main; tail tone amplitude at R_ref */
     int tail_blades;
-    double rref, fs, noise_pa;                   /* R_ref; mic sample rate; noise rms at the mic */
-    double main_scale;                           /* multiplies W (1) */
+    double rref, fs, noise_pa; /* R_ref; mic sample rate; noise rms at the mic */
+    double main_scale;         /* multiplies W (1) */
     uint64_t seed;
 } sim_params;
 
 static inline sim_params sim_default(void)
 {
-    sim_params s = {.a0 = 340.3, .speed = 40.0, .altitude = 120.0, .x_start = -650.0,
-                    .x_end = 650.0, .pitch_deg = -4.0, .f_main = 6.53, .wander = 0.01,
-                    .wander_period_s = 9.0, .wander_phase = 0.7, .blades = 2,
-                    .tail_ratio = 6.6156, .tail_amp_pa = 3.0, .tail_blades = 2,
-                    .rref = 30.0, .fs = 10000.0, .noise_pa = 0.05, .main_scale = 1.0,
+    sim_params s = {.a0 = 340.3,
+                    .speed = 40.0,
+                    .altitude = 120.0,
+                    .x_start = -650.0,
+                    .x_end = 650.0,
+                    .pitch_deg = -4.0,
+                    .f_main = 6.53,
+                    .wander = 0.01,
+                    .wander_period_s = 9.0,
+                    .wander_phase = 0.7,
+                    .blades = 2,
+                    .tail_ratio = 6.6156,
+                    .tail_amp_pa = 3.0,
+                    .tail_blades = 2,
+                    .rref = 30.0,
+                    .fs = 10000.0,
+                    .noise_pa = 0.05,
+                    .main_scale = 1.0,
                     .seed = 0x9e3779b97f4a7c15ULL};
     return s;
 }
@@ -72,8 +85,7 @@ static inline double sim_true_period(const sim_params *s, double tau0)
     for (int i = 0; i < 50; i++) {
         double d = (sim_psi(s, t) - target) / sim_rotor_hz(s, t);
         t -= d;
-        if (fabs(d) < 1e-13)
-            break;
+        if (fabs(d) < 1e-13) break;
     }
     return t - tau0;
 }
@@ -129,8 +141,7 @@ static inline void sim_direction(const sim_params *s, const double d[3], double 
     double hx = -(d[0] * f1[0] + d[2] * f1[2]), hy = d[1] * rt[1], hz = d[0] * u1[0] + d[2] * u1[2];
     double r = sqrt(hx * hx + hy * hy + hz * hz);
     *az = atan2(hy, hx) * 180.0 / M_PI;
-    if (*az < 0)
-        *az += 360.0;
+    if (*az < 0) *az += 360.0;
     *el = asin(-hz / r) * 180.0 / M_PI;
 }
 
@@ -156,8 +167,8 @@ static inline double sim_gauss(uint64_t *st)
 
 /* Recording of one microphone from reception time t0 for n samples
  * (recording clock = source clock). noise_seed decorrelates microphones. */
-static inline void sim_record(const sim_params *s, const double mic[3], double t0, int n,
-                              uint64_t noise_seed, double *p)
+static inline void sim_record(const sim_params *s, const double mic[3], double t0, int n, uint64_t noise_seed,
+                              double *p)
 {
     uint64_t st = s->seed ^ (noise_seed * 0x2545F4914F6CDD1DULL) ^ 0x1234567ULL;
     for (int i = 0; i < n; i++) {
@@ -189,8 +200,7 @@ static inline double sim_best_correlation(const double *a, const double *b, int 
     }
     for (int l = 0; l < N; l++) {
         double s = 0;
-        for (int j = 0; j < N; j++)
-            s += (a[j] - ma) * (b[(j + l) % N] - mb);
+        for (int j = 0; j < N; j++) s += (a[j] - ma) * (b[(j + l) % N] - mb);
         best = fmax(best, s / sqrt(sa * sb));
     }
     return best;

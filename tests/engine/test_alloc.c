@@ -327,9 +327,16 @@ static void conventional(void **state)
 static void trim_allocates_nothing(void **state)
 {
     (void)state;
-    trim_flight f = {.airspeed_m_s = 30.0, .flight_path_rad = -0.1, .mass_kg = 1450, .rotor_rpm = 394,
-                     .density_kg_m3 = 1.225, .sound_speed_m_s = 340.3, .radius_m = 5.08,
-                     .flat_plate_area_m2 = 1.0, .solidity = 0.048, .cd0 = 0.008};
+    trim_flight f = {.airspeed_m_s = 30.0,
+                     .flight_path_rad = -0.1,
+                     .mass_kg = 1450,
+                     .rotor_rpm = 394,
+                     .density_kg_m3 = 1.225,
+                     .sound_speed_m_s = 340.3,
+                     .radius_m = 5.08,
+                     .flat_plate_area_m2 = 1.0,
+                     .solidity = 0.048,
+                     .cd0 = 0.008};
     trim_result r;
     char err[128];
     ai_arm(1);
@@ -378,9 +385,12 @@ int main(void)
     ai_init();
     gsl_set_error_handler_off();
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(workspace_evaluate),     cmocka_unit_test(estimate_linear),
-        cmocka_unit_test(estimate_rbf),           cmocka_unit_test(estimate_neural),
-        cmocka_unit_test(conventional),           cmocka_unit_test(trim_allocates_nothing),
+        cmocka_unit_test(workspace_evaluate),
+        cmocka_unit_test(estimate_linear),
+        cmocka_unit_test(estimate_rbf),
+        cmocka_unit_test(estimate_neural),
+        cmocka_unit_test(conventional),
+        cmocka_unit_test(trim_allocates_nothing),
         cmocka_unit_test(registry_constants_and_guard),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

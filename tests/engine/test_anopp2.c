@@ -46,9 +46,11 @@ static int read_case(const char *file, anopp2_case *c)
     snprintf(path, sizeof path, "%s/anopp2/%s.txt", data_dir(), file);
     FILE *f = fopen(path, "r");
     if (!f) return -1;
-    int ok = fscanf(f, " case %127s rpm %lf rotor %d %lf condition %lf %lf %lf %lf %lf observer %lf %lf %lf sections %d",
-                    c->name, &c->rpm, &c->blades, &c->R, &c->mu, &c->mh, &c->alpha, &c->rho, &c->c0, &c->az, &c->el,
-                    &c->robs, &c->ns) == 13 && c->ns <= MAXS;
+    int ok =
+        fscanf(f, " case %127s rpm %lf rotor %d %lf condition %lf %lf %lf %lf %lf observer %lf %lf %lf sections %d",
+               c->name, &c->rpm, &c->blades, &c->R, &c->mu, &c->mh, &c->alpha, &c->rho, &c->c0, &c->az, &c->el,
+               &c->robs, &c->ns) == 13 &&
+        c->ns <= MAXS;
     for (int i = 0; ok && i < c->ns; i++)
         ok = fscanf(f, "%lf %lf %lf %lf %lf %lf %lf", &c->r[i], &c->dr[i], &c->chord[i], &c->twist[i], &c->area[i],
                     &c->fn[i], &c->fc[i]) == 7;
@@ -123,9 +125,17 @@ static double best_shift_error(const double *p, int n, const anopp2_case *c, con
     double f1 = shifted_error(&F, c, ref, period, x1), f2 = shifted_error(&F, c, ref, period, x2);
     for (int it = 0; it < 40; it++) {
         if (f1 < f2) {
-            b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = shifted_error(&F, c, ref, period, x1);
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = shifted_error(&F, c, ref, period, x1);
         } else {
-            a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = shifted_error(&F, c, ref, period, x2);
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = shifted_error(&F, c, ref, period, x2);
         }
     }
     return fmin(best, fmin(f1, f2));
@@ -180,7 +190,12 @@ static void check(const char *file)
     assert_true(eld < 0.005);
 }
 
-#define CASE(fn, file) static void fn(void **state) { (void)state; check(file); }
+#define CASE(fn, file)           \
+    static void fn(void **state) \
+    {                            \
+        (void)state;             \
+        check(file);             \
+    }
 CASE(omega02, "anopp2_const_vel_omega02")
 CASE(omega02_45, "anopp2_const_vel_omega02_theta-45")
 CASE(omega04, "anopp2_const_vel_omega04")
@@ -195,9 +210,9 @@ CASE(omega10_45, "anopp2_const_vel_omega10_theta-45")
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(omega02), cmocka_unit_test(omega02_45), cmocka_unit_test(omega04),
-        cmocka_unit_test(omega04_45), cmocka_unit_test(omega06), cmocka_unit_test(omega06_45),
-        cmocka_unit_test(omega08), cmocka_unit_test(omega08_45), cmocka_unit_test(omega10),
+        cmocka_unit_test(omega02),    cmocka_unit_test(omega02_45), cmocka_unit_test(omega04),
+        cmocka_unit_test(omega04_45), cmocka_unit_test(omega06),    cmocka_unit_test(omega06_45),
+        cmocka_unit_test(omega08),    cmocka_unit_test(omega08_45), cmocka_unit_test(omega10),
         cmocka_unit_test(omega10_45),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -11,8 +11,7 @@
 
 static void near_rel(double got, double want, double rel)
 {
-    if (fabs(got - want) > rel * fabs(want))
-        fail_msg("got %.9g, want %.9g (rel tol %g)", got, want, rel);
+    if (fabs(got - want) > rel * fabs(want)) fail_msg("got %.9g, want %.9g (rel tol %g)", got, want, rel);
 }
 
 /* Sea level, ISO 2533 Table 1: 288.15 K, 101325 Pa, 1.2250 kg/m^3, 340.29 m/s. */
@@ -45,13 +44,13 @@ static void test_approach_altitudes(void **state)
     near_rel(s.pressure_pa, 76712.6, 2e-6);
     near_rel(s.density_kg_m3, 0.977866, 2e-6);
     near_rel(s.sound_speed_m_s, 331.404, 2e-6);
-    near_rel(s.pressure_pa, 76700.0, 1e-3);   /* ICAO table, 767.0 hPa */
+    near_rel(s.pressure_pa, 76700.0, 1e-3); /* ICAO table, 767.0 hPa */
     assert_int_equal(atmosphere_isa(4572.0, 0.0, &s, NULL, 0), 0);
     near_rel(s.temperature_k, 258.432, 1e-9);
     near_rel(s.pressure_pa, 57181.9, 2e-6);
     near_rel(s.density_kg_m3, 0.770816, 2e-6);
     near_rel(s.sound_speed_m_s, 322.269, 2e-6);
-    near_rel(s.pressure_pa, 57200.0, 1e-3);   /* ICAO table, 572.0 hPa */
+    near_rel(s.pressure_pa, 57200.0, 1e-3); /* ICAO table, 572.0 hPa */
 }
 
 /* US Standard Atmosphere 1976 (= ISO 2533 below 32 km), geopotential table:
@@ -113,10 +112,8 @@ static void test_errors(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_sea_level),
-        cmocka_unit_test(test_approach_altitudes),
-        cmocka_unit_test(test_tables),
-        cmocka_unit_test(test_offset),
+        cmocka_unit_test(test_sea_level), cmocka_unit_test(test_approach_altitudes),
+        cmocka_unit_test(test_tables),    cmocka_unit_test(test_offset),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

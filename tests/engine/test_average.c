@@ -16,8 +16,6 @@
 #include "engine/flight/ricker.h"
 #include "tests/engine/flyover_sim.h"
 
-
-
 static void test_moving_std(void **state)
 {
     (void)state;
@@ -27,8 +25,7 @@ static void test_moving_std(void **state)
     double acc = 0;
     for (int n = 2; n <= 6; n++) {
         double m = 0;
-        for (int q = n - 2; q <= n + 2; q++)
-            m += x[q] / 5;
+        for (int q = n - 2; q <= n + 2; q++) m += x[q] / 5;
         acc += (x[n] - m) * (x[n] - m);
     }
     assert_true(fabs(s[4] - sqrt(acc / 4)) < 1e-12);
@@ -55,8 +52,7 @@ static void test_xcorr_shift(void **state)
     assert_true(fabs(got + lag) < 0.05);
     assert_int_equal(average_circular_shift(b, N, got, w), 0);
     double e = 0;
-    for (int j = 0; j < N; j++)
-        e = fmax(e, fabs(b[j] - a[j]));
+    for (int j = 0; j < N; j++) e = fmax(e, fabs(b[j] - a[j]));
     assert_true(e < 0.02);
 }
 
@@ -81,8 +77,7 @@ static vsig make_virtual(const sim_params *s, double T, double noise_pa)
         double tau = k / v.fs, psi = sim_psi(s, tau);
         v.el[k] = 5 + 80 * tau / T;
         v.az[k] = 170 - 150 * tau / T;
-        v.p[k] = sim_main_waveform(s, psi, v.az[k], v.el[k]) + sim_tail_waveform(s, psi) +
-                 noise_pa * sim_gauss(&st);
+        v.p[k] = sim_main_waveform(s, psi, v.az[k], v.el[k]) + sim_tail_waveform(s, psi) + noise_pa * sim_gauss(&st);
     }
     return v;
 }
@@ -109,8 +104,7 @@ static double *starts_from_ricker(const vsig *v, const sim_params *s, int *nst)
 /* Emitted waveform over one revolution at a direction. */
 static void emitted(const sim_params *s, double az, double el, int N, double *w)
 {
-    for (int j = 0; j < N; j++)
-        w[j] = sim_main_waveform(s, (double)j / N, az, el);
+    for (int j = 0; j < N; j++) w[j] = sim_main_waveform(s, (double)j / N, az, el);
 }
 
 /* The averaged waveform per bin matches the emitted one (correlation >= 0.95,
@@ -126,16 +120,14 @@ static void test_separation(void **state)
     average_options o = {.tail_ratio = s.tail_ratio, .bin_deg = 10.0};
     average_result r;
     char err[160];
-    if (average_run(v.p, v.n, 0.0, v.fs, v.az, v.el, st, nst, &o, &r, err, sizeof err))
-        fail_msg("%s", err);
+    if (average_run(v.p, v.n, 0.0, v.fs, v.az, v.el, st, nst, &o, &r, err, sizeof err)) fail_msg("%s", err);
     /* the same signal without the tail rotor, same noise: the difference of the
      * main-rotor averages is the tail's leakage */
     sim_params s0 = s;
     s0.tail_amp_pa = 0.0;
     vsig v0 = make_virtual(&s0, T, 1.0);
     average_result r0;
-    if (average_run(v0.p, v0.n, 0.0, v0.fs, v0.az, v0.el, st, nst, &o, &r0, err, sizeof err))
-        fail_msg("%s", err);
+    if (average_run(v0.p, v0.n, 0.0, v0.fs, v0.az, v0.el, st, nst, &o, &r0, err, sizeof err)) fail_msg("%s", err);
     assert_true(r.nbins >= 6);
     assert_int_equal(r.nbins, r0.nbins);
     int N = r.bins[0].samples;
@@ -147,9 +139,9 @@ static void test_separation(void **state)
         double c = sim_best_correlation(w, b->main_pa, N);
         double d = sim_bvispl(b->main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
         double e = 0;
-        for (int j = 0; j < N; j++)
-            e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
-        printf("   bin %2d az %6.1f el %5.1f revs %3d: corr %.4f dBVISPL %+.3f dB leak %.2f %% noise %.3f Pa msd %.2f dB\n",
+        for (int j = 0; j < N; j++) e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
+        printf("   bin %2d az %6.1f el %5.1f revs %3d: corr %.4f dBVISPL %+.3f dB leak %.2f %% noise %.3f Pa msd %.2f "
+               "dB\n",
                i, b->azimuth_deg, b->elevation_deg, b->nrevs, c, d, 100 * e / tail_power, b->noise_pa,
                b->moving_std_db);
         cmin = fmin(cmin, c);
@@ -166,8 +158,7 @@ static void test_separation(void **state)
     average_bin *b = &r.bins[r.nbins / 2];
     double psd = 0;
     int cnt = 0;
-    for (int k = b->nfreq / 4; k < b->nfreq * 3 / 4; k++, cnt++)
-        psd += b->residual_psd[k];
+    for (int k = b->nfreq / 4; k < b->nfreq * 3 / 4; k++, cnt++) psd += b->residual_psd[k];
     psd /= cnt;
     printf("   residual PSD %.3g Pa^2/Hz (white noise: %.3g)\n", psd, 2.0 / v.fs);
     assert_true(fabs(psd / (2.0 / v.fs) - 1) < 0.2);
@@ -194,8 +185,7 @@ static void test_rephasing(void **state)
     v.el = malloc(sizeof(double) * (size_t)v.n);
     uint64_t st = 99, js = 4242;
     double jit[200];
-    for (int k = 0; k < 200; k++)
-        jit[k] = 0.004 * sim_gauss(&js); /* revolutions: ~1.4 deg of azimuth rms */
+    for (int k = 0; k < 200; k++) jit[k] = 0.004 * sim_gauss(&js); /* revolutions: ~1.4 deg of azimuth rms */
     for (int k = 0; k < v.n; k++) {
         double tau = k / fs, psi = sim_psi(&s, tau);
         v.az[k] = 150.0;
@@ -217,8 +207,9 @@ static void test_rephasing(void **state)
     double d1 = sim_bvispl(r1.bins[0].main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
     double d0 = sim_bvispl(r0.bins[0].main_pa, N, s.blades) - sim_bvispl(w, N, s.blades);
     double c1 = sim_best_correlation(w, r1.bins[0].main_pa, N), c0 = sim_best_correlation(w, r0.bins[0].main_pa, N);
-    printf("   %d revolutions with phase jitter: re-phased corr %.4f dBVISPL %+.2f dB; plain corr %.4f dBVISPL %+.2f dB\n",
-           r1.bins[0].nrevs, c1, d1, c0, d0);
+    printf(
+        "   %d revolutions with phase jitter: re-phased corr %.4f dBVISPL %+.2f dB; plain corr %.4f dBVISPL %+.2f dB\n",
+        r1.bins[0].nrevs, c1, d1, c0, d0);
     assert_true(fabs(d1) < 1.0 && c1 > 0.95);
     assert_true(d0 < d1 - 1.0);
     free(w);
@@ -246,11 +237,8 @@ static void test_errors(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_moving_std),
-        cmocka_unit_test(test_xcorr_shift),
-        cmocka_unit_test(test_separation),
-        cmocka_unit_test(test_rephasing),
-        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_moving_std), cmocka_unit_test(test_xcorr_shift), cmocka_unit_test(test_separation),
+        cmocka_unit_test(test_rephasing),  cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -28,10 +28,10 @@ static void edges_tile(void **state)
         bands_edges(k, &lo, &hi);
         assert_true(fabs(bands_center_hz(k) / bands_nominal_hz(k) - 1) < 0.013); /* preferred vs exact */
         assert_true(fabs(sqrt(lo * hi) / bands_center_hz(k) - 1) < 1e-12);       /* geometric centre */
-        assert_true(fabs(hi / lo - pow(10.0, 0.1)) < 1e-12);                    /* one tenth decade */
-        assert_int_equal(bands_index(lo), k);                                   /* lower edge in */
+        assert_true(fabs(hi / lo - pow(10.0, 0.1)) < 1e-12);                     /* one tenth decade */
+        assert_int_equal(bands_index(lo), k);                                    /* lower edge in */
         assert_int_equal(bands_index(nextafter(hi, 0)), k);
-        assert_int_equal(bands_index(hi), k + 1 < BANDS_N ? k + 1 : -1);        /* upper edge out */
+        assert_int_equal(bands_index(hi), k + 1 < BANDS_N ? k + 1 : -1); /* upper edge out */
         assert_int_equal(bands_index(bands_center_hz(k)), k);
         assert_int_equal(bands_index(bands_nominal_hz(k)), k);
     }
@@ -51,8 +51,10 @@ static void pure_tone_band(void **state)
     amp[11] = 2.385; /* harmonic 11 of 40 Hz */
     assert_int_equal(bands_from_harmonics(amp, 12, 40.0, 0, ms, &out), 0);
     for (int k = 0; k < BANDS_N; k++) {
-        if (k == 16) assert_true(fabs(ms[k] - 2.385 * 2.385 / 2) < 1e-15);
-        else assert_true(ms[k] == 0);
+        if (k == 16)
+            assert_true(fabs(ms[k] - 2.385 * 2.385 / 2) < 1e-15);
+        else
+            assert_true(ms[k] == 0);
     }
     assert_true(out == 0);
     assert_true(fabs(bands_level_db(ms[16]) - 20 * log10(2.385 / sqrt(2) / 20e-6)) < 1e-12);
@@ -103,12 +105,12 @@ static void absorption_table(void **state)
     (void)state;
     static const struct {
         double t_c, rh;
-        int band;          /* index: 7 = 50 Hz, 11 = 125, 13 = 200, 20 = 1 k, 26 = 4 k, 29 = 8 k */
+        int band; /* index: 7 = 50 Hz, 11 = 125, 13 = 200, 20 = 1 k, 26 = 4 k, 29 = 8 k */
         double db_km;
     } tab[] = {
-        {20, 70, 20, 4.98}, {20, 10, 20, 14.1}, {20, 100, 20, 5.42}, {20, 70, 11, 0.339}, {20, 70, 13, 0.776},
-        {20, 10, 26, 109},  {20, 100, 26, 19.4}, {20, 10, 7, 0.270}, {10, 70, 20, 3.66}, {10, 70, 26, 32.8},
-        {30, 70, 20, 7.41}, {30, 70, 26, 23.1},  {0, 70, 20, 4.64},  {-20, 10, 20, 1.65}, {-20, 70, 20, 11.5},
+        {20, 70, 20, 4.98}, {20, 10, 20, 14.1},  {20, 100, 20, 5.42}, {20, 70, 11, 0.339}, {20, 70, 13, 0.776},
+        {20, 10, 26, 109},  {20, 100, 26, 19.4}, {20, 10, 7, 0.270},  {10, 70, 20, 3.66},  {10, 70, 26, 32.8},
+        {30, 70, 20, 7.41}, {30, 70, 26, 23.1},  {0, 70, 20, 4.64},   {-20, 10, 20, 1.65}, {-20, 70, 20, 11.5},
         {15, 70, 26, 26.4}, {50, 70, 29, 80.3},  {-10, 10, 29, 14.2},
     };
     double worst = 0;
@@ -117,8 +119,8 @@ static void absorption_table(void **state)
         double rel = fabs(a / tab[i].db_km - 1);
         worst = rel > worst ? rel : worst;
         if (rel > 0.005)
-            printf("%g C %g %% %g Hz: %.4g dB/km, table %.4g\n", tab[i].t_c, tab[i].rh,
-                   bands_nominal_hz(tab[i].band), a, tab[i].db_km);
+            printf("%g C %g %% %g Hz: %.4g dB/km, table %.4g\n", tab[i].t_c, tab[i].rh, bands_nominal_hz(tab[i].band),
+                   a, tab[i].db_km);
         assert_true(rel < 0.005);
     }
     printf("ISO 9613-1 Table 1: %zu entries, worst relative difference %.2f %%\n", sizeof tab / sizeof *tab,

@@ -18,11 +18,21 @@
 enum { NS = 24, NSMAX = 64 };
 
 /* OLS baseline (Table 5.2; dependent parameters of the order of Table 5.6). */
-static const bvi_input ols = {.mu = 0.164, .mach_hover = 0.620, .ct = 0.0054, .lambda = 0.0135,
+static const bvi_input ols = {.mu = 0.164,
+                              .mach_hover = 0.620,
+                              .ct = 0.0054,
+                              .lambda = 0.0135,
                               .alpha_tpp = 0.0177293472616732, /* eq. 2.19 inverse */
-                              .A = 0.85, .B = -1.2, .C = 1.0, .D = 0.8, .rr = 0.95,
-                              .r0 = 0.005, .Cv = 6.5e-5, .gamma0 = 1.0,
-                              .wake_contraction = 1, .core_growth = 1};
+                              .A = 0.85,
+                              .B = -1.2,
+                              .C = 1.0,
+                              .D = 0.8,
+                              .rr = 0.95,
+                              .r0 = 0.005,
+                              .Cv = 6.5e-5,
+                              .gamma0 = 1.0,
+                              .wake_contraction = 1,
+                              .core_growth = 1};
 
 static void sections(int ns, double *r, double *c)
 {
@@ -38,8 +48,7 @@ static bvi_workspace *make(int blades, int ns, int nazi, int revs)
     char err[160] = "";
     sections(ns, r, c);
     bvi_workspace *ws = bvi_alloc(blades, ns, r, c, nazi, revs, err, sizeof err);
-    if (!ws)
-        fail_msg("bvi_alloc: %s", err);
+    if (!ws) fail_msg("bvi_alloc: %s", err);
     return ws;
 }
 
@@ -48,8 +57,7 @@ static double *run(bvi_workspace *ws, const bvi_input *in, int blades, int ns, i
     double *dL = malloc(sizeof(double) * (size_t)blades * nazi * ns);
     char err[160] = "";
     assert_non_null(dL);
-    if (bvi_section_loads(ws, in, dL, err, sizeof err) != 0)
-        fail_msg("bvi_section_loads: %s", err);
+    if (bvi_section_loads(ws, in, dL, err, sizeof err) != 0) fail_msg("bvi_section_loads: %s", err);
     return dL;
 }
 
@@ -86,11 +94,16 @@ static int ages_rule(int q, int nazi, int revs, int coarsen, int *ages)
  * wake_position at the ages above, node strengths from eq. 2.37, segment
  * strength the mean of its nodes, core at mid-age, own-blade segments
  * younger than the near wake (30 deg) left out. */
-static double brute_w(const bvi_input *in, int blades, int nazi, int revs, int q,
-                      int coarsen, int kb, int j, double r)
+static double brute_w(const bvi_input *in, int blades, int nazi, int revs, int q, int coarsen, int kb, int j, double r)
 {
-    wake_params wp = {.mu = in->mu, .ct = in->ct, .alpha_tpp = in->alpha_tpp, .A = in->A,
-                      .B = in->B, .C = in->C, .D = in->D, .rr = in->rr,
+    wake_params wp = {.mu = in->mu,
+                      .ct = in->ct,
+                      .alpha_tpp = in->alpha_tpp,
+                      .A = in->A,
+                      .B = in->B,
+                      .C = in->C,
+                      .D = in->D,
+                      .rr = in->rr,
                       .contraction = in->wake_contraction};
     wake_model w;
     assert_int_equal(wake_init(&w, &wp, NULL, 0), 0);
@@ -104,8 +117,7 @@ static double brute_w(const bvi_input *in, int blades, int nazi, int revs, int q
         double psib = 2.0 * M_PI * j / nazi + 2.0 * M_PI * m / blades;
         for (int k = 0; k + 1 < nodes; k++) {
             double fa = ages[k] * dpsi, fb = ages[k + 1] * dpsi;
-            if (m == kb && fa < near)
-                continue;
+            if (m == kb && fa < near) continue;
             double a[3], b[3], v[3];
             double pa = psib - fa, pb = psib - fb;
             wake_position(&w, pa, fa, a, a + 1, a + 2);
@@ -210,12 +222,10 @@ static void test_hover_symmetry(void **state)
         in.compressibility = u;
         double *d = run(ws, &in, 2, NS, nazi);
         double mag = 0.0;
-        for (int i = 0; i < NS; i++)
-            mag = fabs(d[i]) > mag ? fabs(d[i]) : mag;
+        for (int i = 0; i < NS; i++) mag = fabs(d[i]) > mag ? fabs(d[i]) : mag;
         assert_true(mag > 1e-3); /* the wake's downwash is there */
         for (int k = 0; k < 2 * nazi; k++)
-            for (int i = 0; i < NS; i++)
-                assert_true(fabs(d[(size_t)k * NS + i] - d[i]) <= 1e-12 * mag);
+            for (int i = 0; i < NS; i++) assert_true(fabs(d[(size_t)k * NS + i] - d[i]) <= 1e-12 * mag);
         /* and it is a downwash (negative lift) inside the wake */
         assert_true(d[NS / 2] < 0.0);
         free(d);
@@ -269,8 +279,7 @@ static void test_compressibility(void **state)
     double *d0 = run(ws, &in, 2, NS, nazi);
     in.mach_hover = 0.5;
     double *d1 = run(ws, &in, 2, NS, nazi);
-    for (int k = 0; k < 2 * nazi * NS; k++)
-        assert_true(d0[k] == d1[k]);
+    for (int k = 0; k < 2 * nazi * NS; k++) assert_true(d0[k] == d1[k]);
     double p0 = ptp(d0, NS, nazi), prev = 1.0;
     const double mh[] = {0.45, 0.55, 0.62, 0.70};
     in.compressibility = 1;
@@ -309,8 +318,8 @@ static void test_unsteady(void **state)
             }
         free(d);
     }
-    print_message("peak %.5f at %.1f deg (quasi-steady), %.5f at %.1f deg (indicial)\n",
-                  peak[0], at[0] * 0.5, peak[1], at[1] * 0.5);
+    print_message("peak %.5f at %.1f deg (quasi-steady), %.5f at %.1f deg (indicial)\n", peak[0], at[0] * 0.5, peak[1],
+                  at[1] * 0.5);
     assert_true(peak[1] < 0.8 * peak[0]);
     assert_true(at[1] > at[0]);
     assert_true(at[1] - at[0] <= 10); /* a lag of a few degrees, not a different event */
@@ -334,8 +343,7 @@ static void test_reversed_flow(void **state)
         in.unsteady_aero = u;
         in.compressibility = u;
         assert_int_equal(bvi_section_loads(ws, &in, dL, NULL, 0), 0);
-        for (int k = 0; k < 2 * nazi * ns; k++)
-            assert_true(isfinite(dL[k]) && fabs(dL[k]) < 0.1);
+        for (int k = 0; k < 2 * nazi * ns; k++) assert_true(isfinite(dL[k]) && fabs(dL[k]) < 0.1);
         /* r = 0.45 at psi = 270 deg: U_T = 0, so no lift */
         assert_true(fabs(dL[270 * ns + 3]) < 1e-3 * ptp(dL, ns, nazi) + 1e-12);
     }
@@ -353,10 +361,8 @@ static void test_step_accuracy(void **state)
     assert_int_equal(bvi_set_wake_coarsening(ws, 0, NULL, 0), 0);
     double *d1 = run(ws, &ols, 2, NS, nazi);
     double p1 = ptp(d1, NS, nazi), p5 = ptp(d5, NS, nazi), dmax = 0.0;
-    for (int k = 0; k < nazi * NS; k++)
-        dmax = fabs(d5[k] - d1[k]) > dmax ? fabs(d5[k] - d1[k]) : dmax;
-    print_message("ptp 5 deg %.5f, 1 deg %.5f; max difference %.2f%% of ptp\n", p5, p1,
-                  100.0 * dmax / p1);
+    for (int k = 0; k < nazi * NS; k++) dmax = fabs(d5[k] - d1[k]) > dmax ? fabs(d5[k] - d1[k]) : dmax;
+    print_message("ptp 5 deg %.5f, 1 deg %.5f; max difference %.2f%% of ptp\n", p5, p1, 100.0 * dmax / p1);
     assert_true(fabs(p5 - p1) < 0.02 * p1);
     assert_true(dmax < 0.05 * p1);
     free(d5), free(d1);
@@ -373,8 +379,15 @@ static void test_tip_vortex(void **state)
     double *buf = malloc(sizeof(double) * 5 * 2 * nodes);
     double *x = buf, *y = x + 2 * nodes, *z = y + 2 * nodes, *rc = z + 2 * nodes, *age = rc + 2 * nodes;
     assert_int_equal(bvi_tip_vortex(ws, &ols, 0.4, x, y, z, rc, age, NULL, 0), 0);
-    wake_params wp = {.mu = ols.mu, .ct = ols.ct, .alpha_tpp = ols.alpha_tpp, .A = ols.A,
-                      .B = ols.B, .C = ols.C, .D = ols.D, .rr = ols.rr, .contraction = 1};
+    wake_params wp = {.mu = ols.mu,
+                      .ct = ols.ct,
+                      .alpha_tpp = ols.alpha_tpp,
+                      .A = ols.A,
+                      .B = ols.B,
+                      .C = ols.C,
+                      .D = ols.D,
+                      .rr = ols.rr,
+                      .contraction = 1};
     wake_model w;
     assert_int_equal(wake_init(&w, &wp, NULL, 0), 0);
     for (int k = 0; k < 2; k++)
@@ -435,16 +448,11 @@ static void test_errors(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_brute_force),
-        cmocka_unit_test(test_linear),
-        cmocka_unit_test(test_hover_symmetry),
-        cmocka_unit_test(test_miss_distance),
-        cmocka_unit_test(test_compressibility),
-        cmocka_unit_test(test_unsteady),
-        cmocka_unit_test(test_reversed_flow),
-        cmocka_unit_test(test_step_accuracy),
-        cmocka_unit_test(test_tip_vortex),
-        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_brute_force),     cmocka_unit_test(test_linear),
+        cmocka_unit_test(test_hover_symmetry),  cmocka_unit_test(test_miss_distance),
+        cmocka_unit_test(test_compressibility), cmocka_unit_test(test_unsteady),
+        cmocka_unit_test(test_reversed_flow),   cmocka_unit_test(test_step_accuracy),
+        cmocka_unit_test(test_tip_vortex),      cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -15,13 +15,13 @@
  * fs = 20 kHz; the ground observer at x1 = 1000 ft, x3 = 492 ft from the
  * source's line of flight (the source flies east at 492 ft, the observer on
  * the ground). */
-#define FT 0.3048
-#define U_S (170.0 * FT)
-#define A0 (1100.0 * FT)
-#define RREF (30.0 * FT)
-#define X1G (1000.0 * FT)
-#define X3G (492.0 * FT)
-#define FS 20000.0
+#define FT    0.3048
+#define U_S   (170.0 * FT)
+#define A0    (1100.0 * FT)
+#define RREF  (30.0 * FT)
+#define X1G   (1000.0 * FT)
+#define X3G   (492.0 * FT)
+#define FS    20000.0
 #define T_END 12.0 /* the source flies x = 0 .. 2040 ft */
 
 static const double MIC[3] = {X1G, 0.0, 0.0};
@@ -76,8 +76,7 @@ static int crossings(const double *p, int n, double t0, double fs, double level,
 {
     int m = 0;
     for (int i = 1; i < n && m < max; i++)
-        if (p[i - 1] < level && p[i] >= level)
-            tc[m++] = t0 + (i - 1 + (level - p[i - 1]) / (p[i] - p[i - 1])) / fs;
+        if (p[i - 1] < level && p[i] >= level) tc[m++] = t0 + (i - 1 + (level - p[i - 1]) / (p[i] - p[i - 1])) / fs;
     return m;
 }
 
@@ -127,8 +126,7 @@ static void check_ground_frequency(double f)
         fmin_ = fmin(fmin_, got);
         fmax_ = fmax(fmax_, got);
     }
-    printf("   %g Hz ground: %.2f .. %.2f Hz, max error vs f/(1 - M cos theta) %.3g %%\n", f, fmin_,
-           fmax_, 100 * emax);
+    printf("   %g Hz ground: %.2f .. %.2f Hz, max error vs f/(1 - M cos theta) %.3g %%\n", f, fmin_, fmax_, 100 * emax);
     assert_true(fmax_ > f * 1.1 && fmin_ < f * 0.92); /* the Doppler sweep is there */
     assert_true(emax < 5e-4);
     free(tc);
@@ -152,8 +150,7 @@ static void run_virtual(source_fn q, double f, dedoppler_signal *out)
     dedoppler_options opt = {.sound_speed_m_s = A0, .radius_m = RREF};
     char err[160];
     int rc = dedoppler_run(tr, &mic, &opt, out, err, sizeof err);
-    if (rc)
-        fail_msg("%s", err);
+    if (rc) fail_msg("%s", err);
     free(p);
     track_free(tr);
 }
@@ -169,12 +166,9 @@ static void check_virtual_tone(double f)
     double *tc = malloc(sizeof(double) * (size_t)maxc);
     int m = crossings(s.pressure_pa, s.n, s.t0_s, s.fs_hz, 0.0, tc, maxc);
     double emax = 0, amax = 0;
-    for (int i = 1; i < m; i++)
-        emax = fmax(emax, fabs(1.0 / (tc[i] - tc[i - 1]) / f - 1));
-    for (int k = 0; k < s.n; k++)
-        amax = fmax(amax, fabs(s.pressure_pa[k]));
-    printf("   %g Hz virtual: %d cycles, max frequency error %.3g %%, amplitude %.6f\n", f, m - 1,
-           100 * emax, amax);
+    for (int i = 1; i < m; i++) emax = fmax(emax, fabs(1.0 / (tc[i] - tc[i - 1]) / f - 1));
+    for (int k = 0; k < s.n; k++) amax = fmax(amax, fabs(s.pressure_pa[k]));
+    printf("   %g Hz virtual: %d cycles, max frequency error %.3g %%, amplitude %.6f\n", f, m - 1, 100 * emax, amax);
     assert_true(m > f * 9);
     assert_true(emax < 5e-3);
     assert_true(fabs(amax - 1.0) < 1e-3);
@@ -228,8 +222,8 @@ static void test_square_pulse(void **state)
         wlast = dn[md - 1] - up[md - 2];
     }
     double w0 = 0.1 / f;
-    printf("   square pulse ground: width %.4f ms approaching, %.4f ms receding (source %.4f ms)\n",
-           1e3 * wfirst, 1e3 * wlast, 1e3 * w0);
+    printf("   square pulse ground: width %.4f ms approaching, %.4f ms receding (source %.4f ms)\n", 1e3 * wfirst,
+           1e3 * wlast, 1e3 * w0);
     assert_true(wfirst < 0.9 * w0 && wlast > 1.1 * w0);
     free(neg);
     free(p);
@@ -237,18 +231,14 @@ static void test_square_pulse(void **state)
     dedoppler_signal s;
     run_virtual(src_square, f, &s);
     double *ng = malloc(sizeof(double) * (size_t)s.n);
-    for (int k = 0; k < s.n; k++)
-        ng[k] = -s.pressure_pa[k];
+    for (int k = 0; k < s.n; k++) ng[k] = -s.pressure_pa[k];
     mu = crossings(s.pressure_pa, s.n, s.t0_s, s.fs_hz, 0.5, up, 400);
     md = crossings(ng, s.n, s.t0_s, s.fs_hz, -0.5, dn, 400);
     int off = dn[0] < up[0] ? 1 : 0;
     double ew = 0, ep = 0;
-    for (int i = 0; i + off < md && i < mu; i++)
-        ew = fmax(ew, fabs((dn[i + off] - up[i]) / w0 - 1));
-    for (int i = 1; i < mu; i++)
-        ep = fmax(ep, fabs((up[i] - up[i - 1]) * f - 1));
-    printf("   square pulse virtual: %d pulses, width error %.3g %%, period error %.3g %%\n", mu,
-           100 * ew, 100 * ep);
+    for (int i = 0; i + off < md && i < mu; i++) ew = fmax(ew, fabs((dn[i + off] - up[i]) / w0 - 1));
+    for (int i = 1; i < mu; i++) ep = fmax(ep, fabs((up[i] - up[i - 1]) * f - 1));
+    printf("   square pulse virtual: %d pulses, width error %.3g %%, period error %.3g %%\n", mu, 100 * ew, 100 * ep);
     assert_true(mu > 140);
     assert_true(ew < 0.01 && ep < 0.005);
     free(ng);
@@ -310,9 +300,9 @@ static void test_errors(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_emission_time),   cmocka_unit_test(test_ground_frequency),
-        cmocka_unit_test(test_virtual_tone),    cmocka_unit_test(test_square_pulse),
-        cmocka_unit_test(test_direction),       cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_emission_time), cmocka_unit_test(test_ground_frequency),
+        cmocka_unit_test(test_virtual_tone),  cmocka_unit_test(test_square_pulse),
+        cmocka_unit_test(test_direction),     cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

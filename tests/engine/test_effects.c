@@ -38,8 +38,8 @@ static engine_observer dir(double r, double az, double el)
 static void registry(void **state)
 {
     (void)state;
-    const char *names[] = {"thickness", "loading", "bvi", "wake_contraction", "core_growth", "unsteady_aero",
-                           "compressibility", "tail_rotor", "ground_reflection"};
+    const char *names[] = {"thickness",     "loading",         "bvi",        "wake_contraction", "core_growth",
+                           "unsteady_aero", "compressibility", "tail_rotor", "ground_reflection"};
     for (int i = 0; i < 9; i++) {
         int k = effects_find(names[i]);
         assert_true(k >= 0);
@@ -198,7 +198,8 @@ static void tail_rotor_harmonics(void **state)
     engine_harmonics(off, 1024, a_off, NULL);
     engine_harmonics(res.pressure_pa, 1024, a_on, NULL);
     printf("   tail rotor: %.6f of its energy at multiples of 12/rev; harmonic 24 %.3g -> %.3g Pa, "
-           "harmonics 12k %.3g -> %.3g Pa^2\n", on / all, a_off[24], a_on[24], e_off, e_on);
+           "harmonics 12k %.3g -> %.3g Pa^2\n",
+           on / all, a_off[24], a_on[24], e_off, e_on);
     assert_true(on / all > 0.999);
     assert_true(a_on[24] > 2.0 * a_off[24]);
     assert_true(e_on > e_off);
@@ -279,9 +280,12 @@ static void bvi_component(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(registry),          cmocka_unit_test(validation),
-        cmocka_unit_test(loading_basis_linear), cmocka_unit_test(tail_rotor_harmonics),
-        cmocka_unit_test(ground_reflection_on_plane), cmocka_unit_test(bvi_component),
+        cmocka_unit_test(registry),
+        cmocka_unit_test(validation),
+        cmocka_unit_test(loading_basis_linear),
+        cmocka_unit_test(tail_rotor_harmonics),
+        cmocka_unit_test(ground_reflection_on_plane),
+        cmocka_unit_test(bvi_component),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -108,7 +108,8 @@ static void caches_equal_fresh(void **state)
         double d = max_rel_diff(&rw, &rc);
         worst = fmax(worst, d);
         assert_true(d < 1e-9);
-        for (int c = 0; c < ENGINE_NCOMP; c++) assert_true((rw.component_pa[c] == NULL) == (rc.component_pa[c] == NULL));
+        for (int c = 0; c < ENGINE_NCOMP; c++)
+            assert_true((rw.component_pa[c] == NULL) == (rc.component_pa[c] == NULL));
         engine_workspace_free(cold);
     }
     printf("   warm (cached geometry, basis, tail) vs fresh workspace: max |dp| / p2p %.2e\n", worst);
@@ -141,7 +142,8 @@ static void basis_repeat(void **state)
     const size_t m = (size_t)nb * NOBS * NS;
     double *keep = malloc(sizeof(double) * m);
     memcpy(keep, b1, sizeof(double) * m);
-    for (int k = 0; k < 3; k++) assert_int_equal(engine_evaluate(ws, &base, p, k == 1 ? fg : fx, &res, err, sizeof err), 0);
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(engine_evaluate(ws, &base, p, k == 1 ? fg : fx, &res, err, sizeof err), 0);
     assert_int_equal(engine_loading_basis(ws, &base, p, fx, &b2, &nb, err, sizeof err), 0);
     double d = 0.0, big = 0.0;
     for (size_t k = 0; k < m; k++) {
@@ -299,7 +301,8 @@ static void tip_vortex_geometry(void **state)
     char err[256];
     engine_workspace *ws = make_ws();
     int npts = -1;
-    assert_int_equal(engine_tip_vortex(ws, &base, p, fx, 0, 0, NULL, NULL, NULL, NULL, NULL, &npts, err, sizeof err), 0);
+    assert_int_equal(engine_tip_vortex(ws, &base, p, fx, 0, 0, NULL, NULL, NULL, NULL, NULL, &npts, err, sizeof err),
+                     0);
     assert_true(npts > 10);
     double *a = malloc(sizeof(double) * 5 * (size_t)npts), *x = a, *y = a + npts, *z = y + npts, *rc = z + npts,
            *age = rc + npts;
@@ -320,8 +323,9 @@ static void tip_vortex_geometry(void **state)
         }
         /* the wake convects aft (+x) and below the disk at large age */
         assert_true(x[npts - 1] > x[0] && z[npts - 1] < 0.0);
-        printf("   blade %d tip vortex: %d nodes, start (%.4f, %.4f, %.4f) m, end age %.0f deg at (%.3f, %.3f, %.3f) m\n",
-               b + 1, npts, x[0], y[0], z[0], age[npts - 1], x[npts - 1], y[npts - 1], z[npts - 1]);
+        printf(
+            "   blade %d tip vortex: %d nodes, start (%.4f, %.4f, %.4f) m, end age %.0f deg at (%.3f, %.3f, %.3f) m\n",
+            b + 1, npts, x[0], y[0], z[0], age[npts - 1], x[npts - 1], y[npts - 1], z[npts - 1]);
     }
     int got = 0;
     assert_int_equal(engine_tip_vortex(ws, &base, p, fx, 0, 3, x, y, z, rc, age, &got, err, sizeof err), 0);
@@ -370,12 +374,9 @@ static void workspace_harmonics(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(caches_equal_fresh),
-        cmocka_unit_test(basis_repeat),
-        cmocka_unit_test(section_loads_thrust),
-        cmocka_unit_test(bvi_resolution),
-        cmocka_unit_test(tip_vortex_geometry),
-        cmocka_unit_test(workspace_harmonics),
+        cmocka_unit_test(caches_equal_fresh),   cmocka_unit_test(basis_repeat),
+        cmocka_unit_test(section_loads_thrust), cmocka_unit_test(bvi_resolution),
+        cmocka_unit_test(tip_vortex_geometry),  cmocka_unit_test(workspace_harmonics),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -40,10 +40,7 @@ static double smooth4(const double *x)
     for (int j = 0; j < 4; j++) u[j] = (x[j] - lo4[j]) / span4[j];
     return sin(1.3 * u[0] + 0.4) + 0.6 * u[1] * u[1] - 0.5 * u[2] * u[3] + 0.3 * exp(-u[3]) + 1.7;
 }
-static double affine4(const double *x)
-{
-    return 2.385 + 11.2 * x[0] - 3.1 * x[1] + 410.0 * x[2] + 27.5 * x[3];
-}
+static double affine4(const double *x) { return 2.385 + 11.2 * x[0] - 3.1 * x[1] + 410.0 * x[2] + 27.5 * x[3]; }
 
 static void sample4(int n, int offset, double *x)
 {
@@ -511,16 +508,17 @@ static void test_extrapolation_modes(void **state)
         double et, eh;
         int nv = estimate_extrap_errors(a, 1, &et, &eh);
         printf("  %s: affine trend %.4f hold %.4f auto %.4f (true %.4f); sigmoid trend %.4f hold %.4f auto %.4f "
-               "(true %.4f); vertices %d, sigmoid rms trend %.3f hold %.3f\n", estimate_method_name((estimate_method)m),
-               yt[0], yh[0], ya[0], 2 - 0.5 * xq, yt[1], yh[1], ya[1], sig_true, nv, et, eh);
-        assert_true(fabs(yt[0] - (2 - 0.5 * xq)) < 1e-6);  /* trend: affine carried on */
-        assert_true(fabs(yh[0] - (2 - 0.5 * 3)) < 1e-9);   /* hold: the end of the interval */
+               "(true %.4f); vertices %d, sigmoid rms trend %.3f hold %.3f\n",
+               estimate_method_name((estimate_method)m), yt[0], yh[0], ya[0], 2 - 0.5 * xq, yt[1], yh[1], ya[1],
+               sig_true, nv, et, eh);
+        assert_true(fabs(yt[0] - (2 - 0.5 * xq)) < 1e-6); /* trend: affine carried on */
+        assert_true(fabs(yh[0] - (2 - 0.5 * 3)) < 1e-9);  /* hold: the end of the interval */
         assert_true(fabs(yh[1] - y[7]) < 1e-9);
-        assert_int_equal(nv, 2);                            /* the two ends of the line */
+        assert_int_equal(nv, 2); /* the two ends of the line */
         assert_int_equal(estimate_extrap_hold(a, 0), 0);
         assert_int_equal(estimate_extrap_hold(a, 1), 1);
         assert_true(fabs(ya[0] - yt[0]) < 1e-12 && fabs(ya[1] - yh[1]) < 1e-12);
-        assert_true(eh < 0.2 * et);                         /* why: the vertices' errors */
+        assert_true(eh < 0.2 * et); /* why: the vertices' errors */
         assert_true(fabs(ya[1] - sig_true) < 0.05 && fabs(ya[1] - sig_true) < fabs(yt[1] - sig_true));
         /* inside the hull the modes agree */
         const double xi = 1.7;
@@ -576,11 +574,11 @@ int main(void)
 {
     gsl_set_error_handler_off();
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_exact_at_sites),      cmocka_unit_test(test_affine_4d),
-        cmocka_unit_test(test_line_sweep),          cmocka_unit_test(test_hull_flag),
-        cmocka_unit_test(test_recover_smooth_4d),   cmocka_unit_test(test_rippa_loo),
+        cmocka_unit_test(test_exact_at_sites),       cmocka_unit_test(test_affine_4d),
+        cmocka_unit_test(test_line_sweep),           cmocka_unit_test(test_hull_flag),
+        cmocka_unit_test(test_recover_smooth_4d),    cmocka_unit_test(test_rippa_loo),
         cmocka_unit_test(test_small_and_degenerate), cmocka_unit_test(test_nn_smooth_1d),
-        cmocka_unit_test(test_nn_noisy_1d),         cmocka_unit_test(test_nn_deterministic),
+        cmocka_unit_test(test_nn_noisy_1d),          cmocka_unit_test(test_nn_deterministic),
         cmocka_unit_test(test_extrapolation_modes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

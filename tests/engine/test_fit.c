@@ -14,8 +14,7 @@
 
 static void near_abs_at(double got, double want, double tol, int line)
 {
-    if (!(fabs(got - want) <= tol))
-        fail_msg("line %d: got %.15g, want %.15g (tol %g)", line, got, want, tol);
+    if (!(fabs(got - want) <= tol)) fail_msg("line %d: got %.15g, want %.15g (tol %g)", line, got, want, tol);
 }
 #define near_abs(got, want, tol) near_abs_at((got), (want), (tol), __LINE__)
 
@@ -61,7 +60,8 @@ static void test_pnorm(void **state)
     }
     /* no overflow/underflow at extreme amplitudes and p */
     const double big[3] = {1e200, -3e200, 2e200}, zero[3] = {0, 0, 0};
-    near_abs(fit_pnorm(big, zero, 3, 50) / 1e200, 3.0 * pow((pow(1.0 / 3, 50) + 1 + pow(2.0 / 3, 50)) / 3, 0.02), 1e-12);
+    near_abs(fit_pnorm(big, zero, 3, 50) / 1e200, 3.0 * pow((pow(1.0 / 3, 50) + 1 + pow(2.0 / 3, 50)) / 3, 0.02),
+             1e-12);
     const double tiny[2] = {1e-200, 1e-200};
     near_abs(fit_pnorm(tiny, zero, 2, 80) / 1e-200, 1.0, 1e-12);
     assert_true(fit_pnorm(meas, meas, 4, 2) == 0);
@@ -121,14 +121,13 @@ static void test_best_shift(void **state)
     fit_shift_workspace *ws = fit_shift_alloc(N, err, sizeof err);
     assert_non_null(ws);
     static double model[N], meas[N], clean[N], shifted[N];
-    for (int k = 0; k < N; k++)
-        model[k] = bvi_signal(k, N);
+    for (int k = 0; k < N; k++) model[k] = bvi_signal(k, N);
     const double shifts[] = {37.0, -123.37, 250.61, 0.0, -0.45, 511.0};
     uint64_t seed = 2385;
     for (size_t c = 0; c < sizeof shifts / sizeof shifts[0]; c++) {
         for (int k = 0; k < N; k++) {
             clean[k] = bvi_signal(k - shifts[c], N); /* analytic delay */
-            meas[k] = clean[k] + 0.2 * gauss(&seed);  /* noise: 5 % of the 4 Pa pulse */
+            meas[k] = clean[k] + 0.2 * gauss(&seed); /* noise: 5 % of the 4 Pa pulse */
         }
         double s, corr;
         assert_int_equal(fit_best_shift(ws, model, meas, &s, &corr, shifted), 0);
@@ -152,8 +151,7 @@ static void test_best_shift(void **state)
         assert_true(e < 0.05);
     }
     /* noiseless: essentially exact */
-    for (int k = 0; k < N; k++)
-        meas[k] = bvi_signal(k + 77.25, N);
+    for (int k = 0; k < N; k++) meas[k] = bvi_signal(k + 77.25, N);
     double s;
     assert_int_equal(fit_best_shift(ws, model, meas, &s, NULL, NULL), 0);
     near_abs(s, -77.25, 1e-6);
@@ -168,29 +166,23 @@ static void test_shift_apply(void **state)
     fit_shift_workspace *ws = fit_shift_alloc(N, err, sizeof err);
     assert_non_null(ws);
     static double x[N], y[N], z[N];
-    for (int k = 0; k < N; k++)
-        x[k] = bvi_signal(k * 1024.0 / N, 1024) + 0.1 * k / N;
+    for (int k = 0; k < N; k++) x[k] = bvi_signal(k * 1024.0 / N, 1024) + 0.1 * k / N;
     /* integer delay = circular rotation */
     assert_int_equal(fit_shift_apply(ws, x, 7, y), 0);
-    for (int k = 0; k < N; k++)
-        near_abs(y[k], x[(k - 7 + N) % N], 1e-11);
+    for (int k = 0; k < N; k++) near_abs(y[k], x[(k - 7 + N) % N], 1e-11);
     /* s and -s cancel (a signal without Nyquist content); in place */
     for (int k = 0; k < N; k++) {
         x[k] = 0;
-        for (int h = 1; h <= 100; h++)
-            x[k] += cos(2 * M_PI * h * k / N + 0.1 * h * h) / h;
+        for (int h = 1; h <= 100; h++) x[k] += cos(2 * M_PI * h * k / N + 0.1 * h * h) / h;
     }
     memcpy(z, x, sizeof z);
     assert_int_equal(fit_shift_apply(ws, z, 3.3, z), 0);
     assert_int_equal(fit_shift_apply(ws, z, -3.3, z), 0);
-    for (int k = 0; k < N; k++)
-        near_abs(z[k], x[k], 1e-11);
+    for (int k = 0; k < N; k++) near_abs(z[k], x[k], 1e-11);
     /* a pure tone is delayed exactly */
-    for (int k = 0; k < N; k++)
-        x[k] = cos(2 * M_PI * 5 * k / N + 0.4);
+    for (int k = 0; k < N; k++) x[k] = cos(2 * M_PI * 5 * k / N + 0.4);
     assert_int_equal(fit_shift_apply(ws, x, 2.75, y), 0);
-    for (int k = 0; k < N; k++)
-        near_abs(y[k], cos(2 * M_PI * 5 * (k - 2.75) / N + 0.4), 1e-12);
+    for (int k = 0; k < N; k++) near_abs(y[k], cos(2 * M_PI * 5 * (k - 2.75) / N + 0.4), 1e-12);
     assert_int_equal(fit_shift_apply(ws, x, NAN, y), -1);
     fit_shift_free(ws);
     assert_null(fit_shift_alloc(3, err, sizeof err));
@@ -234,8 +226,7 @@ static void test_shift_threads(void **state)
     (void)state;
     pthread_t t[4];
     shift_job jobs[4];
-    for (int i = 0; i < 4; i++)
-        assert_int_equal(pthread_create(&t[i], NULL, shift_thread, &jobs[i]), 0);
+    for (int i = 0; i < 4; i++) assert_int_equal(pthread_create(&t[i], NULL, shift_thread, &jobs[i]), 0);
     for (int i = 0; i < 4; i++) {
         pthread_join(t[i], NULL);
         assert_int_equal(jobs[i].rc, 0);
@@ -266,16 +257,14 @@ static void make_target(const double *basis, const double *c, double *y)
 {
     for (int i = 0; i < NT; i++) {
         y[i] = 0;
-        for (int j = 0; j < M; j++)
-            y[i] += basis[(size_t)j * NT + i] * c[j];
+        for (int j = 0; j < M; j++) y[i] += basis[(size_t)j * NT + i] * c[j];
     }
 }
 
 static double max_err(const double *c, const double *want)
 {
     double e = 0;
-    for (int j = 0; j < M; j++)
-        e = fmax(e, fabs(c[j] - want[j]));
+    for (int j = 0; j < M; j++) e = fmax(e, fabs(c[j] - want[j]));
     return e;
 }
 
@@ -310,12 +299,10 @@ static void test_linear_noise(void **state)
     make_basis(basis);
     make_target(basis, COEF, y);
     double rms = 0;
-    for (int i = 0; i < NT; i++)
-        rms += y[i] * y[i];
+    for (int i = 0; i < NT; i++) rms += y[i] * y[i];
     rms = sqrt(rms / NT);
     uint64_t s = 7;
-    for (int i = 0; i < NT; i++)
-        y[i] += 0.01 * rms * gauss(&s);
+    for (int i = 0; i < NT; i++) y[i] += 0.01 * rms * gauss(&s);
     fit_linear_workspace *ws = fit_linear_alloc(NT, M);
     double c[M], r;
     assert_int_equal(fit_linear_solve(ws, basis, y, NULL, 2, c, &r), 0);
@@ -332,8 +319,7 @@ static void test_linear_weights(void **state)
     static double basis[M * NT], y[NT], rw[NT];
     make_basis(basis);
     make_target(basis, COEF, y);
-    for (int i = 0; i < NS; i++)
-        y[NS + i] += 3.0 * cos(2 * M_PI * 2 * i / NS + 1.1);
+    for (int i = 0; i < NS; i++) y[NS + i] += 3.0 * cos(2 * M_PI * 2 * i / NS + 1.1);
     fit_linear_workspace *ws = fit_linear_alloc(NT, M);
     const double w[NOBS] = {1.0, 0.0, 2.5};
     fit_row_weights(w, NOBS, NS, rw);
@@ -357,20 +343,17 @@ static void test_linear_irls_outliers(void **state)
     make_basis(basis);
     make_target(basis, COEF, y);
     const int at[8] = {3, 97, 200, 301, 402, 555, 640, 760};
-    for (int k = 0; k < 8; k++)
-        y[at[k]] += (k % 2 ? -40.0 : 40.0) * (1 + 0.1 * k);
+    for (int k = 0; k < 8; k++) y[at[k]] += (k % 2 ? -40.0 : 40.0) * (1 + 0.1 * k);
     fit_linear_workspace *ws = fit_linear_alloc(NT, M);
     double c1[M], c2[M], r1, r2;
     assert_int_equal(fit_linear_solve(ws, basis, y, NULL, 2, c2, &r2), 0);
     assert_int_equal(fit_linear_solve(ws, basis, y, NULL, 1, c1, &r1), 0);
     assert_true(fit_linear_iterations(ws) > 2 && fit_linear_iterations(ws) <= FIT_IRLS_MAX_ITER);
     double e1 = max_err(c1, COEF), e2 = max_err(c2, COEF);
-    if (!(e1 < 1e-4 && e1 < 0.1 * e2))
-        fail_msg("p = 1 error %.3g, p = 2 error %.3g", e1, e2);
+    if (!(e1 < 1e-4 && e1 < 0.1 * e2)) fail_msg("p = 1 error %.3g, p = 2 error %.3g", e1, e2);
     /* r1 is the mean absolute residual: the outliers' sum / 768 */
     double sum = 0;
-    for (int k = 0; k < 8; k++)
-        sum += 40.0 * (1 + 0.1 * k);
+    for (int k = 0; k < 8; k++) sum += 40.0 * (1 + 0.1 * k);
     near_abs(r1, sum / NT, 1e-3);
     fit_linear_free(ws);
 }
@@ -394,8 +377,7 @@ static void test_linear_regularization(void **state)
     assert_true(n1 < n0 && r > 1e-3);
     assert_int_equal(fit_linear_set_regularization(ws, -1), -1);
     /* rank deficient: column 5 = column 4 */
-    for (int i = 0; i < NT; i++)
-        basis[5 * NT + i] = basis[4 * NT + i];
+    for (int i = 0; i < NT; i++) basis[5 * NT + i] = basis[4 * NT + i];
     make_target(basis, COEF, y);
     for (int k = 0; k < 2; k++) {
         assert_int_equal(fit_linear_set_regularization(ws, k ? 1e-8 : 0), 0);
@@ -468,8 +450,7 @@ static void test_report_scaled(void **state)
     near_abs(rep.d_oaspl_db, 0, 1e-12);
     near_abs(rep.pnorm, 0, 0);
     /* inverted: correlation -1 */
-    for (int k = 0; k < N; k++)
-        model[k] = -meas[k];
+    for (int k = 0; k < N; k++) model[k] = -meas[k];
     assert_int_equal(fit_observer_report(model, meas, N, period, 2, &rep), 0);
     near_abs(rep.corr, -1.0, 1e-12);
     near_abs(rep.d_oaspl_db, 0, 1e-9);
@@ -489,11 +470,9 @@ static double quad(const double *x, void *ud)
 {
     quad_ud *q = ud;
     q->calls++;
-    if (x[0] < -4.9)
-        return NAN;
+    if (x[0] < -4.9) return NAN;
     double s = 0;
-    for (int k = 0; k < 4; k++)
-        s += (k + 1) * (x[k] - q->a[k]) * (x[k] - q->a[k]);
+    for (int k = 0; k < 4; k++) s += (k + 1) * (x[k] - q->a[k]) * (x[k] - q->a[k]);
     return s + 0.5;
 }
 
@@ -504,15 +483,13 @@ static void test_nelder_mead(void **state)
     quad_ud q = {0, {1.234, -0.567, 0.8, 2.5}};
     double x[4] = {-4, 2, 0.3, 0}, fx;
     assert_int_equal(fit_refine_nelder_mead(4, x, lo, hi, quad, &q, 5000, 1e-9, &fx), 0);
-    for (int k = 0; k < 4; k++)
-        near_abs(x[k], q.a[k], 1e-5);
+    for (int k = 0; k < 4; k++) near_abs(x[k], q.a[k], 1e-5);
     near_abs(fx, 0.5, 1e-9);
     /* minimum outside the box in dims 1 and 2: lands on the walls, inside */
     quad_ud q2 = {0, {1.234, 3.0, 0.05, 2.5}};
     double y[4] = {9, 9, 9, 9}; /* start outside: clamped */
     assert_int_equal(fit_refine_nelder_mead(4, y, lo, hi, quad, &q2, 5000, 1e-9, &fx), 0);
-    for (int k = 0; k < 4; k++)
-        assert_true(y[k] >= lo[k] && y[k] <= hi[k]);
+    for (int k = 0; k < 4; k++) assert_true(y[k] >= lo[k] && y[k] <= hi[k]);
     near_abs(y[0], 1.234, 1e-5);
     near_abs(y[1], 2.385, 1e-6);
     near_abs(y[2], 0.2, 1e-6);

@@ -118,8 +118,8 @@ static void kernels_vs_formulation1(void **state)
         scale_q = fmax(scale_q, fabs(pq));
         scale_l = fmax(scale_l, fabs(pl));
     }
-    printf("   thickness kernel vs d2/dt2: rel. error %.2e; loading kernel vs F1: rel. error %.2e\n",
-           worst_q / scale_q, worst_l / scale_l);
+    printf("   thickness kernel vs d2/dt2: rel. error %.2e; loading kernel vs F1: rel. error %.2e\n", worst_q / scale_q,
+           worst_l / scale_l);
     assert_true(worst_q / scale_q < 1e-4);
     assert_true(worst_l / scale_l < 1e-5);
 }
@@ -147,8 +147,8 @@ static void kernel_partial_outputs(void **state)
     for (int c = 0; c < 3; c++) {
         for (int k = 0; k < 7; k++) memset(p[k], 0, sizeof p[k]);
         fwh_kernel(&f, &m, x, 0.21, 0.01, 0.003, cs, sn, n, 0.25, &parts[c]);
-        double *const want[7] = {parts[c].t, parts[c].q, parts[c].k1n, parts[c].k2n, parts[c].k1p, parts[c].k2p,
-                                 parts[c].k1r};
+        double *const want[7] = {parts[c].t,   parts[c].q,   parts[c].k1n, parts[c].k2n,
+                                 parts[c].k1p, parts[c].k2p, parts[c].k1r};
         for (int k = 0; k < 7; k++)
             if (want[k])
                 for (int i = 0; i < n; i++) assert_true(fabs(p[k][i] - o[k][i]) <= 1e-12 * (1.0 + fabs(o[k][i])));
@@ -196,10 +196,8 @@ static void resampling_order(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(retarded_time_a10),
-        cmocka_unit_test(wind_tunnel_delay),
-        cmocka_unit_test(kernels_vs_formulation1),
-        cmocka_unit_test(kernel_partial_outputs),
+        cmocka_unit_test(retarded_time_a10),       cmocka_unit_test(wind_tunnel_delay),
+        cmocka_unit_test(kernels_vs_formulation1), cmocka_unit_test(kernel_partial_outputs),
         cmocka_unit_test(resampling_order),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

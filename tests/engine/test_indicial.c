@@ -39,8 +39,7 @@ static double step_error(double ds)
     }
     assert_int_equal(indicial_response(N, a, 1, d, 1.0, 0, ae), 0);
     double err = 0.0;
-    for (int j = 0; j < j0; j++)
-        assert_true(ae[j] == 0.0);
+    for (int j = 0; j < j0; j++) assert_true(ae[j] == 0.0);
     for (int j = j0; j < N; j++) {
         double s = (j - j0) * ds;
         double e = fabs(ae[j] - wagner(s));
@@ -102,16 +101,13 @@ static void test_periodic(void **state)
         double complex h = 1.0 - A1 * ik / (B1 + ik) - A2 * ik / (B2 + ik);
         for (int j = 0; j < N; j += 37) {
             double want = creal(h * cexp(ik * j * ds));
-            if (!(fabs(ae[j] - want) < 3e-4 + 0.5 * ds * k * 0.11))
-                fail_msg("k %g j %d: %g vs %g", k, j, ae[j], want);
+            if (!(fabs(ae[j] - want) < 3e-4 + 0.5 * ds * k * 0.11)) fail_msg("k %g j %d: %g vs %g", k, j, ae[j], want);
         }
         /* strided, in place */
         static double b[2 * N];
-        for (int j = 0; j < N; j++)
-            b[2 * j] = a[j];
+        for (int j = 0; j < N; j++) b[2 * j] = a[j];
         assert_int_equal(indicial_response(N, b, 2, d, 1.0, 1, b), 0);
-        for (int j = 0; j < N; j++)
-            assert_true(fabs(b[2 * j] - ae[j]) < 1e-15);
+        for (int j = 0; j < N; j++) assert_true(fabs(b[2 * j] - ae[j]) < 1e-15);
     }
 }
 
@@ -129,8 +125,7 @@ static void test_compressible_scaling(void **state)
     }
     assert_int_equal(indicial_response(N, a, 1, d1, 0.64, 1, e1), 0);
     assert_int_equal(indicial_response(N, a, 1, d2, 1.0, 1, e2), 0);
-    for (int j = 0; j < N; j++)
-        assert_true(fabs(e1[j] - e2[j]) < 1e-14);
+    for (int j = 0; j < N; j++) assert_true(fabs(e1[j] - e2[j]) < 1e-14);
 }
 
 static void test_errors(void **state)
@@ -144,8 +139,7 @@ static void test_errors(void **state)
     /* zero reduced-time steps: frozen states, no blow-up */
     double z[4] = {0, 0, 0, 0}, al[4] = {0.1, 0.2, 0.3, 0.4};
     assert_int_equal(indicial_response(4, al, 1, z, 1.0, 1, e), 0);
-    for (int j = 0; j < 4; j++)
-        assert_true(isfinite(e[j]));
+    for (int j = 0; j < 4; j++) assert_true(isfinite(e[j]));
 }
 
 int main(void)

@@ -58,20 +58,22 @@ static void flyover_make(flyover *f, const sim_params *s)
 static void flyover_free(flyover *f)
 {
     track_free(f->tr);
-    for (int m = 0; m < NMIC; m++)
-        free(f->rec[m]);
+    for (int m = 0; m < NMIC; m++) free(f->rec[m]);
 }
 
 static process_options options(const sim_params *s)
 {
-    process_options o = {.blades = s->blades, .main_rotor_hz = s->f_main,
-                         .tail_rotor_hz = s->f_main * s->tail_ratio, .sound_speed_m_s = s->a0,
-                         .radius_m = s->rref, .bin_deg = 5.0, .has_attitude = 1,
-                         .tpp_pitch_deg = s->pitch_deg, .min_revs = 3};
+    process_options o = {.blades = s->blades,
+                         .main_rotor_hz = s->f_main,
+                         .tail_rotor_hz = s->f_main * s->tail_ratio,
+                         .sound_speed_m_s = s->a0,
+                         .radius_m = s->rref,
+                         .bin_deg = 5.0,
+                         .has_attitude = 1,
+                         .tpp_pitch_deg = s->pitch_deg,
+                         .min_revs = 3};
     return o;
 }
-
-
 
 static int count_progress(void *ud, double f)
 {
@@ -100,11 +102,9 @@ static void test_flyover(void **state)
     process_result r, r0;
     char err[200];
     int calls = 0;
-    if (process_run(f.tr, f.mic, NMIC, &o, &r, count_progress, &calls, err, sizeof err))
-        fail_msg("%s", err);
+    if (process_run(f.tr, f.mic, NMIC, &o, &r, count_progress, &calls, err, sizeof err)) fail_msg("%s", err);
     assert_int_equal(calls, NMIC);
-    if (process_run(f0.tr, f0.mic, NMIC, &o, &r0, NULL, NULL, err, sizeof err))
-        fail_msg("%s", err);
+    if (process_run(f0.tr, f0.mic, NMIC, &o, &r0, NULL, NULL, err, sizeof err)) fail_msg("%s", err);
 
     /* periods against the simulator's rotor phase (inner revolutions) */
     double pmax = 0, prms = 0;
@@ -114,7 +114,8 @@ static void test_flyover(void **state)
             double *st = r.mics[m].starts_s;
             double e = (st[k + 1] - st[k]) / sim_true_period(&s, st[k]) - 1;
             pmax = fmax(pmax, fabs(e));
-            if (getenv("PDEBUG") && fabs(e) > 6e-4) printf("mic %d rev %d/%d t %.3f err %.4f %%\n", m, k, r.mics[m].nstarts, st[k], 100 * e);
+            if (getenv("PDEBUG") && fabs(e) > 6e-4)
+                printf("mic %d rev %d/%d t %.3f err %.4f %%\n", m, k, r.mics[m].nstarts, st[k], 100 * e);
             prms += e * e;
             pc++;
         }
@@ -127,16 +128,13 @@ static void test_flyover(void **state)
     assert_int_equal(r.nobs, r0.nobs);
     for (int i = 0; i < r.nobs; i++) {
         average_bin *b = &r.obs[i].bin, *b0 = &r0.obs[i].bin;
-        for (int j = 0; j < N; j++)
-            w[j] = sim_main_waveform(&s, (double)j / N, b->azimuth_deg, b->elevation_deg);
+        for (int j = 0; j < N; j++) w[j] = sim_main_waveform(&s, (double)j / N, b->azimuth_deg, b->elevation_deg);
         double c = sim_best_correlation(w, b->main_pa, N);
         double d = sim_bvispl(b->main_pa, N, s.blades) - sim_bvispl(w, N, s.blades), e = 0;
-        for (int j = 0; j < N; j++)
-            e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
+        for (int j = 0; j < N; j++) e += (b->main_pa[j] - b0->main_pa[j]) * (b->main_pa[j] - b0->main_pa[j]) / N;
         if (getenv("PROCESS_VERBOSE") || c < 0.95 || fabs(d) > 1)
             printf("   mic %d az %6.1f el %5.1f revs %3d: corr %.4f dBVISPL %+.3f leak %.3f %% noise %.3f Pa\n",
-                   r.obs[i].mic, b->azimuth_deg, b->elevation_deg, b->nrevs, c, d, 100 * e / tail_power,
-                   b->noise_pa);
+                   r.obs[i].mic, b->azimuth_deg, b->elevation_deg, b->nrevs, c, d, 100 * e / tail_power, b->noise_pa);
         cmin = fmin(cmin, c);
         dmax = fmax(dmax, fabs(d));
         lmax = fmax(lmax, e / tail_power);

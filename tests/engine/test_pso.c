@@ -15,8 +15,7 @@ typedef double (*objective)(const double *x, int d);
 static double rosenbrock(const double *x, int d)
 {
     double s = 0;
-    for (int k = 0; k + 1 < d; k++)
-        s += 100 * pow(x[k + 1] - x[k] * x[k], 2) + pow(1 - x[k], 2);
+    for (int k = 0; k + 1 < d; k++) s += 100 * pow(x[k + 1] - x[k] * x[k], 2) + pow(1 - x[k], 2);
     return s;
 }
 
@@ -24,16 +23,14 @@ static double rosenbrock(const double *x, int d)
 static double sphere(const double *x, int d)
 {
     double s = 0;
-    for (int k = 0; k < d; k++)
-        s += pow(x[k] - (0.3719 + 0.1 * k), 2);
+    for (int k = 0; k < d; k++) s += pow(x[k] - (0.3719 + 0.1 * k), 2);
     return s;
 }
 
 static double rastrigin(const double *x, int d)
 {
     double s = 10.0 * d;
-    for (int k = 0; k < d; k++)
-        s += x[k] * x[k] - 10 * cos(2 * M_PI * x[k]);
+    for (int k = 0; k < d; k++) s += x[k] * x[k] - 10 * cos(2 * M_PI * x[k]);
     return s;
 }
 
@@ -41,8 +38,7 @@ static double rastrigin(const double *x, int d)
 static double slope(const double *x, int d)
 {
     double s = 0;
-    for (int k = 0; k < d; k++)
-        s += (k + 1) * x[k];
+    for (int k = 0; k < d; k++) s += (k + 1) * x[k];
     return s;
 }
 
@@ -50,8 +46,7 @@ static void eval(const pso_workspace *ws, objective f, double *e)
 {
     const double *x = pso_positions(ws);
     int d = pso_dim(ws), np = pso_particles(ws);
-    for (int i = 0; i < np; i++)
-        e[i] = f(x + (size_t)i * d, d);
+    for (int i = 0; i < np; i++) e[i] = f(x + (size_t)i * d, d);
 }
 
 /* Run until converged or gens generations; returns the generation count. */
@@ -78,8 +73,7 @@ static pso_workspace *make(int dim, int np, double lo, double hi, unsigned long 
         h[k] = hi;
     }
     pso_workspace *ws = pso_alloc(dim, np, l, h, seed, o, err, sizeof err);
-    if (!ws)
-        fail_msg("pso_alloc: %s", err);
+    if (!ws) fail_msg("pso_alloc: %s", err);
     return ws;
 }
 
@@ -88,11 +82,9 @@ static void expect_min(pso_workspace *ws, objective f, int gens, double ftol, co
     int g = run(ws, f, gens);
     double e;
     const double *b = pso_best(ws, &e);
-    if (!(e <= ftol))
-        fail_msg("best error %.3g after %d generations, want <= %g", e, g, ftol);
+    if (!(e <= ftol)) fail_msg("best error %.3g after %d generations, want <= %g", e, g, ftol);
     for (int k = 0; k < pso_dim(ws); k++)
-        if (!(fabs(b[k] - xstar[k]) <= xtol))
-            fail_msg("x[%d] = %.9g, want %.9g +- %g", k, b[k], xstar[k], xtol);
+        if (!(fabs(b[k] - xstar[k]) <= xtol)) fail_msg("x[%d] = %.9g, want %.9g +- %g", k, b[k], xstar[k], xtol);
     assert_true(fabs(f(b, pso_dim(ws)) - e) <= 1e-15 * (1 + e)); /* best point has the best error */
 }
 
@@ -141,8 +133,7 @@ static void test_bad_arguments(void **state)
     assert_null(pso_personal_best(ws, 10, NULL));
     /* NaN errors count as +inf: no best yet; then a finite error is taken */
     double e[10], be;
-    for (int i = 0; i < 10; i++)
-        e[i] = NAN;
+    for (int i = 0; i < 10; i++) e[i] = NAN;
     assert_int_equal(pso_tell(ws, e), 1);
     pso_best(ws, &be);
     assert_true(isinf(be));
@@ -190,8 +181,7 @@ static void test_sphere10(void **state)
 {
     (void)state;
     double xs[10];
-    for (int k = 0; k < 10; k++)
-        xs[k] = 0.3719 + 0.1 * k;
+    for (int k = 0; k < 10; k++) xs[k] = 0.3719 + 0.1 * k;
     pso_options o;
     pso_options_default(&o);
     o.stall_generations = 0;
@@ -298,8 +288,7 @@ static void test_checkpoint(void **state)
     assert_int_equal(pso_save(a, buf, n), 0);
     char err[128];
     pso_workspace *b = pso_load(buf, n, err, sizeof err);
-    if (!b)
-        fail_msg("pso_load: %s", err);
+    if (!b) fail_msg("pso_load: %s", err);
     assert_int_equal(pso_generation(b), 37);
     assert_int_equal(pso_evaluations(b), pso_evaluations(a));
     assert_int_equal(pso_resets(b), pso_resets(a));
@@ -343,15 +332,14 @@ static void test_bounds(void **state)
         for (int i = 0; i < 25; i++)
             for (int k = 0; k < 3; k++)
                 if (!(x[i * 3 + k] >= lo[k] && x[i * 3 + k] <= hi[k]))
-                    fail_msg("generation %d particle %d x[%d] = %.17g outside [%g, %g]", g, i, k,
-                             x[i * 3 + k], lo[k], hi[k]);
+                    fail_msg("generation %d particle %d x[%d] = %.17g outside [%g, %g]", g, i, k, x[i * 3 + k], lo[k],
+                             hi[k]);
         eval(ws, slope, e);
         pso_tell(ws, e);
     }
     double be;
     const double *b = pso_best(ws, &be);
-    for (int k = 0; k < 3; k++)
-        assert_true(fabs(b[k] - lo[k]) <= 1e-3 * (hi[k] - lo[k]));
+    for (int k = 0; k < 3; k++) assert_true(fabs(b[k] - lo[k]) <= 1e-3 * (hi[k] - lo[k]));
     pso_free(ws);
 }
 
@@ -372,8 +360,7 @@ static void test_reset(void **state)
     for (int g = 0; g < 2000 && fired < 0; g++) {
         long before = pso_resets(ws);
         pso_tell(ws, &e);
-        if (pso_resets(ws) > before)
-            fired = g;
+        if (pso_resets(ws) > before) fired = g;
     }
     assert_true(fired > 0);
     const double *pb = pso_personal_best(ws, 0, &pe);
@@ -382,15 +369,13 @@ static void test_reset(void **state)
     const double *x = pso_positions(ws);
     assert_true(hypot(x[0] - p0[0], x[1] - p0[1]) > 1e-3);
     /* and it keeps firing */
-    for (int g = 0; g < 2000; g++)
-        pso_tell(ws, &e);
+    for (int g = 0; g < 2000; g++) pso_tell(ws, &e);
     assert_true(pso_resets(ws) >= 2);
     pso_free(ws);
 
     o.reset_speed = 0;
     ws = make(2, 1, -1, 1, 11, &o);
-    for (int g = 0; g < 2000; g++)
-        pso_tell(ws, &e);
+    for (int g = 0; g < 2000; g++) pso_tell(ws, &e);
     assert_int_equal(pso_resets(ws), 0);
     pso_free(ws);
 }
@@ -431,16 +416,13 @@ static void test_high_dim(void **state)
     pso_workspace *ws = make(50, 0, -5.12, 5.12, 4, NULL);
     assert_int_equal(pso_particles(ws), 500);
     const double *x = pso_positions(ws);
-    for (int i = 0; i < 500 * 50; i++)
-        assert_true(x[i] >= -5.12 && x[i] <= 5.12);
-    for (int i = 1; i < 500; i++)
-        assert_false(memcmp(x, x + i * 50, 50 * sizeof(double)) == 0);
+    for (int i = 0; i < 500 * 50; i++) assert_true(x[i] >= -5.12 && x[i] <= 5.12);
+    for (int i = 1; i < 500; i++) assert_false(memcmp(x, x + i * 50, 50 * sizeof(double)) == 0);
     double *e = malloc(500 * sizeof *e);
     assert_non_null(e);
     eval(ws, sphere, e);
     double e0 = e[0];
-    for (int i = 1; i < 500; i++)
-        e0 = fmin(e0, e[i]);
+    for (int i = 1; i < 500; i++) e0 = fmin(e0, e[i]);
     run(ws, sphere, 200);
     double eb;
     pso_best(ws, &eb);
@@ -452,12 +434,10 @@ static void test_high_dim(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_defaults),     cmocka_unit_test(test_bad_arguments),
-        cmocka_unit_test(test_rosenbrock2),  cmocka_unit_test(test_rosenbrock4),
-        cmocka_unit_test(test_sphere10),     cmocka_unit_test(test_rastrigin4),
-        cmocka_unit_test(test_converged),    cmocka_unit_test(test_determinism),
-        cmocka_unit_test(test_checkpoint),   cmocka_unit_test(test_bounds),
-        cmocka_unit_test(test_reset),        cmocka_unit_test(test_sobol_spread),
+        cmocka_unit_test(test_defaults),    cmocka_unit_test(test_bad_arguments), cmocka_unit_test(test_rosenbrock2),
+        cmocka_unit_test(test_rosenbrock4), cmocka_unit_test(test_sphere10),      cmocka_unit_test(test_rastrigin4),
+        cmocka_unit_test(test_converged),   cmocka_unit_test(test_determinism),   cmocka_unit_test(test_checkpoint),
+        cmocka_unit_test(test_bounds),      cmocka_unit_test(test_reset),         cmocka_unit_test(test_sobol_spread),
         cmocka_unit_test(test_high_dim),
     };
     return cmocka_run_group_tests_name("pso", tests, NULL, NULL);

@@ -172,11 +172,8 @@ static void reuse(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(analytic_points),
-        cmocka_unit_test(round_trip),
-        cmocka_unit_test(band_edges),
-        cmocka_unit_test(definition),
-        cmocka_unit_test(reuse),
+        cmocka_unit_test(analytic_points), cmocka_unit_test(round_trip), cmocka_unit_test(band_edges),
+        cmocka_unit_test(definition),      cmocka_unit_test(reuse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

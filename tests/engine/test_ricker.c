@@ -21,8 +21,7 @@ static void test_transform_vs_direct(void **state)
     assert_true(fabs(ricker_wavelet(0, sigma) - 1 / sqrt(2 * M_PI)) < 1e-15);
     assert_true(fabs(ricker_wavelet(1.0, 1.0)) < 1e-15);
     double integral = 0;
-    for (double x = -12; x <= 12; x += 1e-3)
-        integral += ricker_wavelet(x, 1.3) * 1e-3;
+    for (double x = -12; x <= 12; x += 1e-3) integral += ricker_wavelet(x, 1.3) * 1e-3;
     assert_true(fabs(integral) < 1e-9);
     enum { N = 3000 };
     double u[N], U[N];
@@ -34,8 +33,7 @@ static void test_transform_vs_direct(void **state)
     double emax = 0, umax = 0;
     for (int k = 800; k < 2200; k += 37) { /* direct eq. 4.2 */
         double s = 0;
-        for (int j = 0; j < N; j++)
-            s += u[j] / sqrt(a) * ricker_wavelet((k - j) / fs / a, sigma) / fs;
+        for (int j = 0; j < N; j++) s += u[j] / sqrt(a) * ricker_wavelet((k - j) / fs / a, sigma) / fs;
         emax = fmax(emax, fabs(s - U[k]));
         umax = fmax(umax, fabs(s));
     }
@@ -51,15 +49,13 @@ static void test_scale_peak(void **state)
     enum { N = 8192 };
     const double fs = 4000.0, f = 13.06;
     double *u = malloc(sizeof(double) * N), *U = malloc(sizeof(double) * N);
-    for (int k = 0; k < N; k++)
-        u[k] = cos(2 * M_PI * f * k / fs);
+    for (int k = 0; k < N; k++) u[k] = cos(2 * M_PI * f * k / fs);
     double best = 0, fbest = 0;
     char err[128];
     for (double fa = 0.8 * f; fa <= 1.2 * f; fa += 0.01 * f) {
         assert_int_equal(ricker_transform(u, N, fs, ricker_scale(fa, 1.0), 1.0, U, err, sizeof err), 0);
         double m = 0;
-        for (int k = N / 4; k < 3 * N / 4; k++)
-            m = fmax(m, fabs(U[k]));
+        for (int k = N / 4; k < 3 * N / 4; k++) m = fmax(m, fabs(U[k]));
         m /= sqrt(ricker_scale(fa, 1.0)); /* remove the a^1/2 of eq. 4.2 */
         if (m > best) {
             best = m;
@@ -105,8 +101,8 @@ static void test_periods(void **state)
     erms = sqrt(erms / cnt);
     double expect = 0; /* revolutions in the record */
     expect = sim_psi(&s, T) - sim_psi(&s, 0);
-    printf("   %d passages, %d revolutions (true %.1f); period error (inner) max %.4f %%, rms %.4f %%\n", np,
-           nr - 1, expect, 100 * emax, 100 * erms);
+    printf("   %d passages, %d revolutions (true %.1f); period error (inner) max %.4f %%, rms %.4f %%\n", np, nr - 1,
+           expect, 100 * emax, 100 * erms);
     assert_true(nr - 1 >= (int)expect - 2);
     assert_true(emax < 1e-3);
     free(u);

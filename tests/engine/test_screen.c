@@ -106,8 +106,8 @@ static void test_spd_solve(void **state)
     (void)state;
     /* A = L L^T with a known lower-triangular L, x known, b = A x */
     enum { N = 5 };
-    const double L[N][N] = {{2, 0, 0, 0, 0}, {-1, 3, 0, 0, 0}, {0.5, 0.25, 1.5, 0, 0}, {1, -2, 0.5, 4, 0},
-                            {0.1, 0.2, -0.3, 0.4, 0.5}};
+    const double L[N][N] = {
+        {2, 0, 0, 0, 0}, {-1, 3, 0, 0, 0}, {0.5, 0.25, 1.5, 0, 0}, {1, -2, 0.5, 4, 0}, {0.1, 0.2, -0.3, 0.4, 0.5}};
     const double x[N] = {1, -2, 3, 0.5, -0.25};
     double A[N * N], b[N] = {0};
     for (int i = 0; i < N; i++)
@@ -220,8 +220,17 @@ static void test_gauss_newton(void **state)
     const double lo[2] = {0.1, 0.1}, hi[2] = {5, 5}, xs[2] = {2, 1.3};
     gn_data g;
     gn_setup(&g, 0);
-    screen_gn_problem p = {.n = 2, .lo = lo, .hi = hi, .rel_step = 0.02, .abs_step = 1e-9, .r = g.r,
-                           .rows = GN_ROWS, .change = decay, .error = decay_error, .ctx = &g, .D = D,
+    screen_gn_problem p = {.n = 2,
+                           .lo = lo,
+                           .hi = hi,
+                           .rel_step = 0.02,
+                           .abs_step = 1e-9,
+                           .r = g.r,
+                           .rows = GN_ROWS,
+                           .change = decay,
+                           .error = decay_error,
+                           .ctx = &g,
+                           .D = D,
                            .scratch = scratch};
     /* one step at a time from (2.2, 1.15): the distance to x* squares
      * (quadratic convergence of Gauss-Newton on a zero-residual problem)
@@ -354,8 +363,13 @@ static screen_problem synth_problem(double amp, double pos, double sigma, synth_
     effects_defaults(params, on);
     memset(on, 0, (size_t)ne); /* every effect is a candidate; only the pulse changes this model */
     set = (screen_set){.rows = SROWS, .ncond = 1, .nobs = nobs, .samples = samples, .params = params};
-    return (screen_problem){.nsets = 1, .sets = &set, .blades = 2, .effects = on, .has_tail = 0,
-                            .noise2 = SROWS * sigma * sigma, .has_noise = sigma > 0,
+    return (screen_problem){.nsets = 1,
+                            .sets = &set,
+                            .blades = 2,
+                            .effects = on,
+                            .has_tail = 0,
+                            .noise2 = SROWS * sigma * sigma,
+                            .has_noise = sigma > 0,
                             .model = {.ctx = &m, .eval = synth_eval, .refit = NULL}};
 }
 
@@ -422,8 +436,8 @@ static void test_screen_refuses(void **state)
     assert_true(err[0]);
     const int nobs2[1] = {2}, samples2[1] = {16};
     const screen_set bad = {.rows = 31, .ncond = 1, .nobs = nobs2, .samples = samples2, .params = params};
-    P = (screen_problem){.nsets = 1, .sets = &bad, .blades = 2, .effects = on,
-                         .model = {.ctx = &m, .eval = synth_eval}};
+    P = (screen_problem){
+        .nsets = 1, .sets = &bad, .blades = 2, .effects = on, .model = {.ctx = &m, .eval = synth_eval}};
     assert_int_equal(screen_run(&P, NULL, &R, err, sizeof err), ENGINE_EINVAL); /* rows != 2 x 16 */
     screen_result_free(&R);
 }
@@ -475,9 +489,12 @@ int main(void)
     pulse_e = effects_register(&pulse_effect);
     if (pulse_e < 0) return 1;
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_halton),       cmocka_unit_test(test_spd_solve),
-        cmocka_unit_test(test_golden),       cmocka_unit_test(test_gauss_newton),
-        cmocka_unit_test(test_screen_score), cmocka_unit_test(test_screen_refuses),
+        cmocka_unit_test(test_halton),
+        cmocka_unit_test(test_spd_solve),
+        cmocka_unit_test(test_golden),
+        cmocka_unit_test(test_gauss_newton),
+        cmocka_unit_test(test_screen_score),
+        cmocka_unit_test(test_screen_refuses),
         cmocka_unit_test(test_screen_out_of_memory),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

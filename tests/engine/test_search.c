@@ -191,7 +191,7 @@ static void pareto_groups(void **state)
     double ea, eb;
     search_pareto_group_errors(norms, w0, g, 5, &ea, &eb);
     assert_true(ea == 0.5 * 1 + 0.25 * 4); /* 1.5 */
-    assert_true(eb == 1.0 * 2 + 2.0 * 5); /* 12 */
+    assert_true(eb == 1.0 * 2 + 2.0 * 5);  /* 12 */
 }
 
 int main(void)

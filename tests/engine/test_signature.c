@@ -19,13 +19,13 @@ static void bands_of_harmonics(void **state)
     (void)state;
     assert_int_equal(signature_band_of(1, 2), SIGNATURE_OTHER);
     assert_int_equal(signature_band_of(2, 2), SIGNATURE_LOWER);
-    assert_int_equal(signature_band_of(10, 2), SIGNATURE_LOWER);  /* k = 5 */
-    assert_int_equal(signature_band_of(12, 2), SIGNATURE_BVI);    /* k = 6 */
-    assert_int_equal(signature_band_of(80, 2), SIGNATURE_BVI);    /* k = 40 */
-    assert_int_equal(signature_band_of(82, 2), SIGNATURE_HIGH);   /* k = 41 */
+    assert_int_equal(signature_band_of(10, 2), SIGNATURE_LOWER); /* k = 5 */
+    assert_int_equal(signature_band_of(12, 2), SIGNATURE_BVI);   /* k = 6 */
+    assert_int_equal(signature_band_of(80, 2), SIGNATURE_BVI);   /* k = 40 */
+    assert_int_equal(signature_band_of(82, 2), SIGNATURE_HIGH);  /* k = 41 */
     assert_int_equal(signature_band_of(81, 2), SIGNATURE_OTHER);
-    assert_int_equal(signature_band_of(20, 4), SIGNATURE_LOWER);  /* k = 5 */
-    assert_int_equal(signature_band_of(7, 0), SIGNATURE_BVI);     /* b < 1 counts as 1 */
+    assert_int_equal(signature_band_of(20, 4), SIGNATURE_LOWER); /* k = 5 */
+    assert_int_equal(signature_band_of(7, 0), SIGNATURE_BVI);    /* b < 1 counts as 1 */
     assert_string_equal(signature_band_name(SIGNATURE_LOWER), "lower_harmonics");
     assert_string_equal(signature_band_name(SIGNATURE_OTHER), "non_blade_passage");
     assert_string_equal(signature_band_name(SIGNATURE_NBANDS), "?");
@@ -83,9 +83,9 @@ static void directions(void **state)
         double az, el;
         int want[SIGNATURE_NDIRS]; /* in_plane below above advancing retreating ahead aft */
     } cases[] = {
-        {90, 0, {1, 0, 0, 1, 0, 0, 0}},   {-90, 30, {0, 1, 0, 0, 1, 0, 0}}, {180, -20, {0, 0, 1, 0, 0, 1, 0}},
+        {90, 0, {1, 0, 0, 1, 0, 0, 0}},   {-90, 30, {0, 1, 0, 0, 1, 0, 0}},  {180, -20, {0, 0, 1, 0, 0, 1, 0}},
         {0, 15, {1, 0, 0, 0, 0, 0, 1}},   {765, -15, {1, 0, 0, 1, 0, 0, 1}}, /* 765 = 45 */
-        {130, 16, {0, 1, 0, 1, 0, 1, 0}}, {310, 0, {1, 0, 0, 0, 1, 0, 1}},  {150, 0, {1, 0, 0, 0, 0, 1, 0}},
+        {130, 16, {0, 1, 0, 1, 0, 1, 0}}, {310, 0, {1, 0, 0, 0, 1, 0, 1}},   {150, 0, {1, 0, 0, 0, 0, 1, 0}},
     };
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         signature_directions(cases[c].az, cases[c].el, in);
@@ -188,10 +188,8 @@ static void projections(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(bands_of_harmonics),
-        cmocka_unit_test(harmonics_and_bands),
-        cmocka_unit_test(directions),
-        cmocka_unit_test(lines),
+        cmocka_unit_test(bands_of_harmonics), cmocka_unit_test(harmonics_and_bands),
+        cmocka_unit_test(directions),         cmocka_unit_test(lines),
         cmocka_unit_test(projections),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

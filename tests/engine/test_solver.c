@@ -18,7 +18,7 @@
 #include "engine/ident/solver.h"
 
 #define NOBS 12
-#define NS 128
+#define NS   128
 
 static engine_rotor rotor(void)
 {

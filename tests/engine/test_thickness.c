@@ -180,8 +180,8 @@ static void compact_limit(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(convergence),        cmocka_unit_test(linear_in_thickness_ratio),
-        cmocka_unit_test(steep_in_mach),      cmocka_unit_test(hover_axisymmetric),
+        cmocka_unit_test(convergence),   cmocka_unit_test(linear_in_thickness_ratio),
+        cmocka_unit_test(steep_in_mach), cmocka_unit_test(hover_axisymmetric),
         cmocka_unit_test(compact_limit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -11,8 +11,7 @@
 
 static void near_abs(double got, double want, double tol)
 {
-    if (!(fabs(got - want) <= tol))
-        fail_msg("got %.12g, want %.12g (abs tol %g)", got, want, tol);
+    if (!(fabs(got - want) <= tol)) fail_msg("got %.12g, want %.12g (abs tol %g)", got, want, tol);
 }
 
 /* Straight, constant-speed flight: the natural cubic spline is exact. */
@@ -74,8 +73,7 @@ static void test_turn_accuracy(void **state)
         evmax = fmax(evmax, hypot(v[0] + V * sin(w * tt), v[1] - V * cos(w * tt)));
     }
     /* bound: (5/384) h^4 max|x''''| = 5/384 * 0.0625 * R w^4 ~ 1.1e-5 m */
-    if (emax > 2e-5 || evmax > 2e-4)
-        fail_msg("turn: position error %.3g m, velocity error %.3g m/s", emax, evmax);
+    if (emax > 2e-5 || evmax > 2e-4) fail_msg("turn: position error %.3g m, velocity error %.3g m/s", emax, evmax);
     track_free(tr);
 }
 

@@ -23,16 +23,18 @@
 #include "engine/engine.h"
 #include "engine/trim.h"
 
-static const engine_rotor ols = {.blades = 2, .radius_m = 0.957, .chord_m = 0.1039, .thickness_ratio = 0.0971,
-                                 .twist_deg = -10, .root_cutout = 0.2};
+static const engine_rotor ols = {
+    .blades = 2, .radius_m = 0.957, .chord_m = 0.1039, .thickness_ratio = 0.0971, .twist_deg = -10, .root_cutout = 0.2};
 
 static engine_condition cond_of(double mu, double mh, double ct, double lambda)
 {
-    return (engine_condition){.mu = mu, .mach_hover = mh, .ct = ct, .lambda = lambda, .density_kg_m3 = 1.225,
-                              .sound_speed_m_s = 340.294};
+    return (engine_condition){
+        .mu = mu, .mach_hover = mh, .ct = ct, .lambda = lambda, .density_kg_m3 = 1.225, .sound_speed_m_s = 340.294};
 }
 
-typedef struct { double level, az, el; } hot_spot;
+typedef struct {
+    double level, az, el;
+} hot_spot;
 
 /* BVISPL over a 15° x 15° hemisphere (0..75° below) at 30 ft: the maximum and
  * the energy-weighted direction of the region within 3 dB of it. */
@@ -90,10 +92,11 @@ static void test_hot_spot_with_advance_ratio(void **state)
     for (int k = 0; k < 4; k++) {
         engine_condition c = cond_of(mu[k], 0.620, 0.0054, 0.0135);
         h[k] = hemisphere_hot_spot(&c, NULL);
-        printf("  mu %.3f: BVISPL hot spot %.1f dB at azimuth %.0f (90 = advancing side), elevation %.0f below the plane\n",
+        printf("  mu %.3f: BVISPL hot spot %.1f dB at azimuth %.0f (90 = advancing side), elevation %.0f below the "
+               "plane\n",
                mu[k], h[k].level, h[k].az, h[k].el);
     }
-    assert_true(h[2].level > h[0].level + 3); /* grows */
+    assert_true(h[2].level > h[0].level + 3);                  /* grows */
     assert_true(fabs(h[3].az - 90) < fabs(h[0].az - 90) - 30); /* turns toward the advancing side */
 }
 
@@ -101,7 +104,8 @@ static void test_hot_spot_with_advance_ratio(void **state)
  * fixed λ (the governing parameter) and fixed dependent parameters. */
 static double pp_loading_bvi(double ct, const double *params, const unsigned char *effects)
 {
-    engine_observer o = {-3.25 * cos(M_PI / 4) * cos(M_PI / 6), 3.25 * cos(M_PI / 4) * sin(M_PI / 6), -3.25 * sin(M_PI / 4)};
+    engine_observer o = {-3.25 * cos(M_PI / 4) * cos(M_PI / 6), 3.25 * cos(M_PI / 4) * sin(M_PI / 6),
+                         -3.25 * sin(M_PI / 4)};
     engine_options opt = {.samples = 512};
     char err[256];
     engine_workspace *ws = engine_workspace_alloc(&ols, &o, 1, &opt, err, sizeof err);
@@ -160,13 +164,14 @@ static void test_peak_to_peak_linear_in_thrust(void **state)
     e[EFFECTS_WAKE_CONTRACTION] = 0;
     for (int k = 0; k < 5; k++) y[k] = pp_loading_bvi(ct[k], p, e);
     double r2 = line_fit(ct, y, 5, &slope, &icpt);
-    printf("  thrust-independent geometry: %.1f .. %.1f Pa, intercept %.3f Pa (%.2f %% of C_T 0.0054), R^2 %.6f\n", y[0],
-           y[4], icpt, 100 * icpt / y[1], r2);
+    printf("  thrust-independent geometry: %.1f .. %.1f Pa, intercept %.3f Pa (%.2f %% of C_T 0.0054), R^2 %.6f\n",
+           y[0], y[4], icpt, 100 * icpt / y[1], r2);
     assert_true(r2 > 0.9995);
     assert_true(fabs(icpt) < 0.02 * y[1]);
     for (int k = 0; k < 5; k++) y[k] = pp_loading_bvi(ct[k], NULL, NULL);
     r2 = line_fit(ct, y, 5, &slope, &icpt);
-    printf("  full wake model (A, B, contraction scale with lambda_i0): %.1f .. %.1f Pa, intercept %.1f Pa (%.0f %%), R^2 %.4f\n",
+    printf("  full wake model (A, B, contraction scale with lambda_i0): %.1f .. %.1f Pa, intercept %.1f Pa (%.0f %%), "
+           "R^2 %.4f\n",
            y[0], y[4], icpt, 100 * icpt / y[1], r2);
     assert_true(r2 > 0.95); /* still close to a line over the seed's range */
 }

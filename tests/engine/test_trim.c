@@ -11,8 +11,7 @@
 
 static void near_abs(double got, double want, double tol)
 {
-    if (!(fabs(got - want) <= tol))
-        fail_msg("got %.12g, want %.12g (tol %g)", got, want, tol);
+    if (!(fabs(got - want) <= tol)) fail_msg("got %.12g, want %.12g (tol %g)", got, want, tol);
 }
 
 /* Hover: lambda = sqrt(C_T / 2) = sqrt(0.0027) = 0.0519615242 (momentum theory). */
@@ -72,10 +71,8 @@ static void test_hover_continuity(void **state)
         double mu = 0.0025 * k, l;
         assert_int_equal(trim_inflow_ratio(mu, 0.0054, 0.02, NAN, &l, NULL, 0), 0);
         near_abs(l, -mu * tan(0.02) + 0.0054 / (2.0 * sqrt(l * l + mu * mu)), 1e-15);
-        if (k == 0)
-            near_abs(l, sqrt(0.0027), 1e-14);
-        if (k >= 2)
-            assert_true(fabs(l - 2.0 * prev + prev2) < 2e-4); /* no jump */
+        if (k == 0) near_abs(l, sqrt(0.0027), 1e-14);
+        if (k >= 2) assert_true(fabs(l - 2.0 * prev + prev2) < 2e-4); /* no jump */
         prev2 = prev;
         prev = l;
     }
@@ -96,10 +93,18 @@ static void test_hover_continuity(void **state)
 static void test_flight(void **state)
 {
     (void)state;
-    trim_flight f = {.airspeed_m_s = 30.9, .flight_path_rad = -6.0 * M_PI / 180.0,
-                     .mass_kg = 1450.0, .rotor_rpm = 394.0, .density_kg_m3 = 1.225,
-                     .sound_speed_m_s = 340.3, .radius_m = 5.08, .flat_plate_area_m2 = 0.87,
-                     .solidity = 0.048, .cd0 = 0.0, .accel_m_s2 = 0.0, .bank_rad = 0.0};
+    trim_flight f = {.airspeed_m_s = 30.9,
+                     .flight_path_rad = -6.0 * M_PI / 180.0,
+                     .mass_kg = 1450.0,
+                     .rotor_rpm = 394.0,
+                     .density_kg_m3 = 1.225,
+                     .sound_speed_m_s = 340.3,
+                     .radius_m = 5.08,
+                     .flat_plate_area_m2 = 0.87,
+                     .solidity = 0.048,
+                     .cd0 = 0.0,
+                     .accel_m_s2 = 0.0,
+                     .bank_rad = 0.0};
     trim_result r;
     assert_int_equal(trim_from_flight(&f, &r, NULL, 0), 0);
     near_abs(r.mu, 0.1474245895581228, 1e-13);
@@ -123,10 +128,17 @@ static void test_flight(void **state)
 static void test_qsam(void **state)
 {
     (void)state;
-    trim_flight f = {.airspeed_m_s = 30.9, .flight_path_rad = -0.1047, .mass_kg = 1450.0,
-                     .rotor_rpm = 394.0, .density_kg_m3 = 1.225, .sound_speed_m_s = 340.3,
-                     .radius_m = 5.08, .flat_plate_area_m2 = 0.87, .solidity = 0.048,
-                     .cd0 = 0.008, .accel_m_s2 = 0.05 * TRIM_G0};
+    trim_flight f = {.airspeed_m_s = 30.9,
+                     .flight_path_rad = -0.1047,
+                     .mass_kg = 1450.0,
+                     .rotor_rpm = 394.0,
+                     .density_kg_m3 = 1.225,
+                     .sound_speed_m_s = 340.3,
+                     .radius_m = 5.08,
+                     .flat_plate_area_m2 = 0.87,
+                     .solidity = 0.048,
+                     .cd0 = 0.008,
+                     .accel_m_s2 = 0.05 * TRIM_G0};
     trim_result a, b;
     assert_int_equal(trim_from_flight(&f, &a, NULL, 0), 0);
     f.flight_path_rad = trim_qsam_flight_path(-0.1047, 0.05);
@@ -148,16 +160,15 @@ static void test_qsam(void **state)
 static void test_hub_force(void **state)
 {
     (void)state;
-    near_abs(trim_hub_force_to_weight(0.164, 0.0054, 0.06911681750155874, 0.008),
-             0.08770106227389295, 1e-13);
+    near_abs(trim_hub_force_to_weight(0.164, 0.0054, 0.06911681750155874, 0.008), 0.08770106227389295, 1e-13);
     assert_true(trim_hub_force_to_weight(0.164, 0.0054, 0.069, 0.0) == 0.0);
     assert_true(trim_hub_force_to_weight(0.0, 0.0054, 0.069, 0.008) == 0.0);
     double below = trim_hub_force_to_weight(0.05 - 1e-12, 0.0054, 0.069, 0.008);
     double above = trim_hub_force_to_weight(0.05 + 1e-12, 0.0054, 0.069, 0.008);
     near_abs(below, above, 1e-9);
     /* the hub force tilts the disk forward by H/W */
-    near_abs(trim_alpha_tpp(0.164, 0.0054, 0.0, 0.06911681750155874, 0.008, 0.0, 0.0, 1.0),
-             -0.08770106227389295, 1e-13);
+    near_abs(trim_alpha_tpp(0.164, 0.0054, 0.0, 0.06911681750155874, 0.008, 0.0, 0.0, 1.0), -0.08770106227389295,
+             1e-13);
 }
 
 static void test_errors(void **state)
@@ -176,8 +187,12 @@ static void test_errors(void **state)
     near_abs(a, 0.0, 0.0);
     assert_int_equal(trim_alpha_from_inflow(0.01, 0.0, 0.0054, &a, NULL, 0), 0);
     near_abs(a, M_PI_2, 0.0);
-    trim_flight f = {.airspeed_m_s = 30.0, .mass_kg = -1.0, .rotor_rpm = 394.0,
-                     .density_kg_m3 = 1.2, .sound_speed_m_s = 340.0, .radius_m = 5.0};
+    trim_flight f = {.airspeed_m_s = 30.0,
+                     .mass_kg = -1.0,
+                     .rotor_rpm = 394.0,
+                     .density_kg_m3 = 1.2,
+                     .sound_speed_m_s = 340.0,
+                     .radius_m = 5.0};
     trim_result r;
     assert_true(trim_from_flight(&f, &r, err, sizeof err) < 0);
     assert_non_null(strstr(err, "mass_kg"));
@@ -192,21 +207,16 @@ static void test_descent_branch(void **state)
     assert_int_equal(trim_momentum_inflow(0.02, 0.2, 0.006, NAN, &l, NULL, 0), 0);
     near_abs(l + 0.2 - 0.006 / (2.0 * sqrt(l * l + 0.0004)), 0.0, 1e-14);
     /* no larger root: f > 0 on a fine grid above l */
-    for (double x = l + 1e-6; x < 1.0; x += 1e-3)
-        assert_true(x + 0.2 - 0.006 / (2.0 * sqrt(x * x + 0.0004)) > 0.0);
+    for (double x = l + 1e-6; x < 1.0; x += 1e-3) assert_true(x + 0.2 - 0.006 / (2.0 * sqrt(x * x + 0.0004)) > 0.0);
 }
 
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_hover),
-        cmocka_unit_test(test_ols_inverse),
-        cmocka_unit_test(test_bad_starts),
-        cmocka_unit_test(test_hover_continuity),
-        cmocka_unit_test(test_flight),
-        cmocka_unit_test(test_qsam),
-        cmocka_unit_test(test_hub_force),
-        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_hover),          cmocka_unit_test(test_ols_inverse),
+        cmocka_unit_test(test_bad_starts),     cmocka_unit_test(test_hover_continuity),
+        cmocka_unit_test(test_flight),         cmocka_unit_test(test_qsam),
+        cmocka_unit_test(test_hub_force),      cmocka_unit_test(test_errors),
         cmocka_unit_test(test_descent_branch),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -10,8 +10,7 @@
 
 static void near_rel(double got, double want, double rel)
 {
-    if (!(fabs(got - want) <= rel * fabs(want)))
-        fail_msg("got %.12g, want %.12g (rel tol %g)", got, want, rel);
+    if (!(fabs(got - want) <= rel * fabs(want))) fail_msg("got %.12g, want %.12g (rel tol %g)", got, want, rel);
 }
 
 /* n = 1 is the Scully vortex v = Gamma r / (2 pi (rc^2 + r^2)). */
@@ -80,8 +79,7 @@ static void test_long_segment(void **state)
         double want = vortex_vatistas(g, h, rc, 2.0); /* x-directed vortex: +z at +y */
         near_rel(v[2], want, 1e-5);
         assert_true(fabs(v[0]) < 1e-15 && fabs(v[1]) < 1e-12 * fabs(want));
-        if (h > 10.0 * rc)
-            near_rel(v[2], g / (2.0 * M_PI * h), 2e-4);
+        if (h > 10.0 * rc) near_rel(v[2], g / (2.0 * M_PI * h), 2e-4);
     }
 }
 
@@ -96,8 +94,7 @@ static void test_finite_segment(void **state)
     vortex_segment_velocity(a, b, g, rc, p, v);
     double e[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
     double L = sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-    for (int i = 0; i < 3; i++)
-        e[i] /= L;
+    for (int i = 0; i < 3; i++) e[i] /= L;
     double ap[3] = {p[0] - a[0], p[1] - a[1], p[2] - a[2]};
     double t = ap[0] * e[0] + ap[1] * e[1] + ap[2] * e[2];
     double foot[3] = {a[0] + t * e[0], a[1] + t * e[1], a[2] + t * e[2]};
@@ -105,10 +102,8 @@ static void test_finite_segment(void **state)
     double h = sqrt(hv[0] * hv[0] + hv[1] * hv[1] + hv[2] * hv[2]);
     double c1 = t / sqrt(t * t + h * h), c2 = (t - L) / sqrt((t - L) * (t - L) + h * h);
     double mag = g / (4.0 * M_PI * h) * (c1 - c2);
-    double dir[3] = {e[1] * hv[2] - e[2] * hv[1], e[2] * hv[0] - e[0] * hv[2],
-                     e[0] * hv[1] - e[1] * hv[0]};
-    for (int i = 0; i < 3; i++)
-        near_rel(v[i], mag * dir[i] / h, 1e-9);
+    double dir[3] = {e[1] * hv[2] - e[2] * hv[1], e[2] * hv[0] - e[0] * hv[2], e[0] * hv[1] - e[1] * hv[0]};
+    for (int i = 0; i < 3; i++) near_rel(v[i], mag * dir[i] / h, 1e-9);
     /* semi-infinite: half the 2-D value at the end's perpendicular plane */
     const double a2[3] = {0.0, 0.0, 0.0}, b2[3] = {1e5, 0.0, 0.0}, p2[3] = {0.0, 0.25, 0.0};
     vortex_segment_velocity(a2, b2, g, rc, p2, v);
@@ -131,19 +126,16 @@ static void test_chain_kernel(void **state)
         g4[k] = (0.017 + 0.002 * sin(t)) / (4.0 * M_PI);
         rc4[k] = pow(0.004 + 0.001 * t, 4.0);
     }
-    for (int i = 0; i < NP; i++)
-        px[i] = 0.2 + 0.045 * i;
+    for (int i = 0; i < NP; i++) px[i] = 0.2 + 0.045 * i;
     px[5] = x[3]; /* a point on the chain's projection */
     vortex_chain_wz_xaxis(NN, x, y, z, g4, rc4, NP, px, wz, l);
     /* every instruction set the CPU has gives the same sums */
     int nisa = 0;
     for (int isa = VORTEX_ISA_BASE; isa <= VORTEX_ISA_AVX512; isa++) {
         double wi[NP] = {0};
-        if (vortex_chain_isa(isa, NN, x, y, z, g4, rc4, NP, px, wi, l) != 0)
-            continue;
+        if (vortex_chain_isa(isa, NN, x, y, z, g4, rc4, NP, px, wi, l) != 0) continue;
         nisa++;
-        for (int i = 0; i < NP; i++)
-            near_rel(wi[i], wz[i], 1e-12);
+        for (int i = 0; i < NP; i++) near_rel(wi[i], wz[i], 1e-12);
     }
     assert_true(nisa >= 1);
     print_message("chain kernel checked on %d instruction sets\n", nisa);
@@ -174,12 +166,8 @@ static void test_chain_kernel(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_scully),
-        cmocka_unit_test(test_rankine),
-        cmocka_unit_test(test_core_growth),
-        cmocka_unit_test(test_strength),
-        cmocka_unit_test(test_long_segment),
-        cmocka_unit_test(test_finite_segment),
+        cmocka_unit_test(test_scully),       cmocka_unit_test(test_rankine),      cmocka_unit_test(test_core_growth),
+        cmocka_unit_test(test_strength),     cmocka_unit_test(test_long_segment), cmocka_unit_test(test_finite_segment),
         cmocka_unit_test(test_chain_kernel),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

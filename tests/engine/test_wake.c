@@ -11,13 +11,18 @@
 
 static void near_abs(double got, double want, double tol)
 {
-    if (!(fabs(got - want) <= tol))
-        fail_msg("got %.12g, want %.12g (tol %g)", got, want, tol);
+    if (!(fabs(got - want) <= tol)) fail_msg("got %.12g, want %.12g (tol %g)", got, want, tol);
 }
 
 /* OLS baseline: mu 0.164, C_T 0.0054, alpha from eq. 2.19 with lambda = 0.0135. */
-static const wake_params ols = {.mu = 0.164, .ct = 0.0054, .alpha_tpp = 0.0177293472616732,
-                                .A = 0.85, .B = -1.2, .C = 1.0, .D = 0.8, .rr = 0.95,
+static const wake_params ols = {.mu = 0.164,
+                                .ct = 0.0054,
+                                .alpha_tpp = 0.0177293472616732,
+                                .A = 0.85,
+                                .B = -1.2,
+                                .C = 1.0,
+                                .D = 0.8,
+                                .rr = 0.95,
                                 .contraction = 1};
 
 /* Eq. 2.25 by bisection, written out here: g(L) = L - C_T/(2 sqrt((L-muz)^2+mux^2)). */
@@ -73,8 +78,10 @@ static void test_positions(void **state)
             double xs = rv * cos(psi) + w.mux * phi;
             double ys = rv * sin(psi);
             double cube = pow(fabs(rv * sin(psi)), 3.0);
-            double zs = w.muz * phi - w.lambda_i0 * (0.85 * w.chi * (cos(psi) + w.mux * phi / (2.0 * rv) - cube) +
-                                                     2.0 * -1.2 * w.mux * sin(psi) + 1.0) * phi;
+            double zs = w.muz * phi - w.lambda_i0 *
+                                          (0.85 * w.chi * (cos(psi) + w.mux * phi / (2.0 * rv) - cube) +
+                                           2.0 * -1.2 * w.mux * sin(psi) + 1.0) *
+                                          phi;
             double x, y, z;
             wake_position(&w, psi, phi, &x, &y, &z);
             near_abs(x, xs, 1e-14);
@@ -181,12 +188,9 @@ static void test_errors(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_inflow_skew),
-        cmocka_unit_test(test_positions),
-        cmocka_unit_test(test_integral_form),
-        cmocka_unit_test(test_hover_symmetry),
-        cmocka_unit_test(test_descent_raises_wake),
-        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_inflow_skew),         cmocka_unit_test(test_positions),
+        cmocka_unit_test(test_integral_form),       cmocka_unit_test(test_hover_symmetry),
+        cmocka_unit_test(test_descent_raises_wake), cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

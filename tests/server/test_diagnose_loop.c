@@ -46,8 +46,10 @@ static long make_dataset(void)
         "{\"rotor\":{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"
         "\"twist_deg\":-10,\"root_cutout\":0.2},\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,"
         "\"lambda\":0.0135},\"samples\":256,\"params\":{\"gamma0\":1.1},\"observers\":["
-        "{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25},{\"azimuth_deg\":120,\"elevation_deg\":35,\"radius_m\":3.25},"
-        "{\"azimuth_deg\":240,\"elevation_deg\":35,\"radius_m\":3.25},{\"azimuth_deg\":20,\"elevation_deg\":30,\"radius_m\":3.25}]}";
+        "{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25},{\"azimuth_deg\":120,\"elevation_deg\":35,"
+        "\"radius_m\":3.25},"
+        "{\"azimuth_deg\":240,\"elevation_deg\":35,\"radius_m\":3.25},{\"azimuth_deg\":20,\"elevation_deg\":30,"
+        "\"radius_m\":3.25}]}";
     long st;
     json_t *th = req("POST", "/timehistory", th_rq, &st);
     assert_int_equal(st, 200);
@@ -56,7 +58,8 @@ static long make_dataset(void)
     unsigned seed = 7;
     size_t i;
     json_t *o;
-    json_array_foreach(json_object_get(th, "observers"), i, o) {
+    json_array_foreach(json_object_get(th, "observers"), i, o)
+    {
         json_t *p = json_array();
         size_t k;
         json_t *v;
@@ -64,15 +67,16 @@ static long make_dataset(void)
             json_array_append_new(p, json_real(json_number_value(v) + 0.05 * noise(&seed)));
         char lab[24];
         snprintf(lab, sizeof lab, "m%zu", i + 1);
-        json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:o,s:f}", "label", lab, "azimuth_deg",
-                                             json_object_get(o, "azimuth_deg"), "elevation_deg",
-                                             json_object_get(o, "elevation_deg"), "radius_m", json_object_get(o, "radius_m"),
-                                             "sample_rate_hz", json_object_get(th, "sample_rate_hz"), "pressure_pa", p,
-                                             "noise_pa", 0.05));
+        json_array_append_new(
+            obs,
+            json_pack("{s:s,s:O,s:O,s:O,s:O,s:o,s:f}", "label", lab, "azimuth_deg", json_object_get(o, "azimuth_deg"),
+                      "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m", json_object_get(o, "radius_m"),
+                      "sample_rate_hz", json_object_get(th, "sample_rate_hz"), "pressure_pa", p, "noise_pa", 0.05));
     }
-    json_t *ds = json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:o}]}", "name", "hidden unsteady_aero", "source", "simulation",
-                           "rotor", json_object_get(in, "rotor"), "conditions", "label", "baseline", "condition",
-                           json_object_get(in, "condition"), "phase_reference", "once_per_rev", "observers", obs);
+    json_t *ds =
+        json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:o}]}", "name", "hidden unsteady_aero", "source", "simulation",
+                  "rotor", json_object_get(in, "rotor"), "conditions", "label", "baseline", "condition",
+                  json_object_get(in, "condition"), "phase_reference", "once_per_rev", "observers", obs);
     char *s = json_dumps(ds, JSON_COMPACT);
     json_t *r = req("POST", "/datasets", s, &st);
     assert_int_equal(st, 201);
@@ -116,8 +120,10 @@ static void test_loop(void **state)
     (void)state;
     long ds = make_dataset(), st;
     char body[1024], path[128];
-    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"effects\":{\"unsteady_aero\":false},\"search\":[\"gamma0\"],"
-             "\"swarm\":{\"particles\":12,\"iterations\":10,\"stall_generations\":5},\"name\":\"baseline\"}", ds);
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"effects\":{\"unsteady_aero\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":12,\"iterations\":10,\"stall_generations\":5},\"name\":\"baseline\"}",
+             ds);
     long m1 = identify(body);
     snprintf(path, sizeof path, "/models/%ld/compare?dataset=%ld", m1, ds);
     json_t *cmp = req("GET", path, NULL, &st);
@@ -135,9 +141,11 @@ static void test_loop(void **state)
     printf("  diagnose: unsteady_aero %.3f, second %.3f; confirmed %.4g\n", s1, s2,
            json_number_value(json_object_get(json_array_get(c, 0), "confirmed_error")));
     assert_true(s1 > 2.5 * s2);
-    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"parent_model_id\":%ld,\"effects\":{\"unsteady_aero\":true},"
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"parent_model_id\":%ld,\"effects\":{\"unsteady_aero\":true},"
              "\"search\":[\"gamma0\"],\"swarm\":{\"particles\":12,\"iterations\":10,\"stall_generations\":5},"
-             "\"name\":\"with unsteady_aero\"}", ds, m1);
+             "\"name\":\"with unsteady_aero\"}",
+             ds, m1);
     long m2 = identify(body);
     snprintf(path, sizeof path, "/models/%ld/history", m2);
     json_t *h = req("GET", path, NULL, &st);

@@ -248,7 +248,7 @@ static void test_cli_modes_agree(void **state)
                      "\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135},\"samples\":64,"
                      "\"observers\":[{\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25}]}";
     const char *bad = "{\"rotor\":{\"blades\":2,\"radius_m\":-1}}";
-    const char *reqs[][2] = {{"models 1", ""}, {"effects", ""}, {"jobs", ""}, {"GET /no/such", ""},
+    const char *reqs[][2] = {{"models 1", ""},    {"effects", ""},      {"jobs", ""},     {"GET /no/such", ""},
                              {"timehistory", th}, {"timehistory", bad}, {"history 2", ""}};
     for (size_t i = 0; i < sizeof reqs / sizeof reqs[0]; i++) {
         char cmd1[1024], cmd2[1024];

@@ -32,13 +32,21 @@ static int hook_calls;
 static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *url, const char *method,
                             const char *version, const char *data, size_t *size, void **ptr)
 {
-    (void)cls; (void)url; (void)version;
+    (void)cls;
+    (void)url;
+    (void)version;
     static int marker;
-    if (*ptr == NULL) { *ptr = &marker; return MHD_YES; }
+    if (*ptr == NULL) {
+        *ptr = &marker;
+        return MHD_YES;
+    }
     if (*size) {
         pthread_mutex_lock(&hook_mu);
         size_t n = strlen(hook_body);
-        if (n + *size < sizeof hook_body) { memcpy(hook_body + n, data, *size); hook_body[n + *size] = 0; }
+        if (n + *size < sizeof hook_body) {
+            memcpy(hook_body + n, data, *size);
+            hook_body[n + *size] = 0;
+        }
         pthread_mutex_unlock(&hook_mu);
         *size = 0;
         return MHD_YES;
@@ -58,9 +66,8 @@ static th_server srv;
 static long dataset_id, dataset_bvi_id;
 static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", "--callback-hosts", "127.0.0.1", NULL};
 
-static const char *rotor =
-    "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
-    "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}";
+static const char *rotor = "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
+                           "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}";
 static const char *cond = "{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135}";
 
 static double now_s(void)
@@ -92,16 +99,17 @@ static json_t *make_condition(const char *c, int bvi, const char *label)
     json_t *obs = json_array();
     size_t i;
     json_t *o;
-    json_array_foreach(json_object_get(th, "observers"), i, o) {
-        json_array_append_new(obs, json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label",
-                                             (char[]){(char)('a' + i), 0}, "azimuth_deg", json_object_get(o, "azimuth_deg"),
-                                             "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m",
-                                             json_object_get(o, "radius_m"), "sample_rate_hz",
-                                             json_object_get(th, "sample_rate_hz"), "pressure_pa",
-                                             json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
+    json_array_foreach(json_object_get(th, "observers"), i, o)
+    {
+        json_array_append_new(obs,
+                              json_pack("{s:s,s:O,s:O,s:O,s:O,s:O,s:f}", "label", (char[]){(char)('a' + i), 0},
+                                        "azimuth_deg", json_object_get(o, "azimuth_deg"), "elevation_deg",
+                                        json_object_get(o, "elevation_deg"), "radius_m", json_object_get(o, "radius_m"),
+                                        "sample_rate_hz", json_object_get(th, "sample_rate_hz"), "pressure_pa",
+                                        json_object_get(o, "pressure_pa"), "noise_pa", 0.01));
     }
-    json_t *jc = json_pack("{s:s,s:o,s:s,s:o}", "label", label, "condition", json_loads(c, 0, NULL),
-                           "phase_reference", "once_per_rev", "observers", obs);
+    json_t *jc = json_pack("{s:s,s:o,s:s,s:o}", "label", label, "condition", json_loads(c, 0, NULL), "phase_reference",
+                           "once_per_rev", "observers", obs);
     json_decref(th);
     return jc;
 }
@@ -215,7 +223,8 @@ static void test_identify_to_model(void **state)
     (void)state;
     long st;
     long id = submit(",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\"],"
-                     "\"swarm\":{\"particles\":12,\"iterations\":4,\"refine\":false},\"name\":\"small fit\"", NULL, &st);
+                     "\"swarm\":{\"particles\":12,\"iterations\":4,\"refine\":false},\"name\":\"small fit\"",
+                     NULL, &st);
     assert_int_equal(st, 202);
     json_t *j = wait_job(id, 120, NULL);
     assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
@@ -260,8 +269,10 @@ static void test_shared_mode(void **state)
     long two = (long)json_integer_value(json_object_get(j, "id"));
     json_decref(j);
     char body[512];
-    snprintf(body, sizeof body, "{\"dataset_id\":%ld,\"mode\":\"shared\",\"effects\":{\"bvi\":false},"
-             "\"search\":[\"gamma0\"],\"swarm\":{\"particles\":8,\"iterations\":2,\"refine\":false}}", two);
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"mode\":\"shared\",\"effects\":{\"bvi\":false},"
+             "\"search\":[\"gamma0\"],\"swarm\":{\"particles\":8,\"iterations\":2,\"refine\":false}}",
+             two);
     j = request_json("POST", "/identify", body, NULL, &st, NULL);
     assert_int_equal(st, 202);
     long id = (long)json_integer_value(json_object_get(j, "job_id"));
@@ -291,7 +302,8 @@ static void test_shared_mode(void **state)
         double e = json_number_value(json_object_get(fit, "error"));
         assert_true(e >= 0 && e < 1e-3);
     }
-    assert_float_equal(json_number_value(json_object_get(json_object_get(json_array_get(pts, 1), "condition"), "mu")), 0.19, 1e-12);
+    assert_float_equal(json_number_value(json_object_get(json_object_get(json_array_get(pts, 1), "condition"), "mu")),
+                       0.19, 1e-12);
     json_decref(j);
 }
 
@@ -321,7 +333,9 @@ static void test_bad_requests(void **state)
     json_decref(j);
 }
 
-typedef struct { long id, status; } race_result;
+typedef struct {
+    long id, status;
+} race_result;
 static void *race(void *arg)
 {
     race_result *r = arg;
@@ -393,7 +407,8 @@ static void test_events(void **state)
 {
     (void)state;
     long st;
-    long id = submit(",\"search\":[\"gamma0\"],\"swarm\":{\"particles\":6,\"iterations\":3,\"refine\":false}", NULL, &st);
+    long id =
+        submit(",\"search\":[\"gamma0\"],\"swarm\":{\"particles\":6,\"iterations\":3,\"refine\":false}", NULL, &st);
     char path[64];
     snprintf(path, sizeof path, "/jobs/%ld/events", id);
     char *all = sse_get(path, NULL); /* streams until the job ends */
@@ -455,8 +470,11 @@ static void test_callback(void **state)
     assert_non_null(d);
     int port = MHD_get_daemon_info(d, MHD_DAEMON_INFO_BIND_PORT)->port;
     char extra[256];
-    snprintf(extra, sizeof extra, ",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
-             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"callback_url\":\"http://127.0.0.1:%d/hook\"", port);
+    snprintf(
+        extra, sizeof extra,
+        ",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
+        "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},\"callback_url\":\"http://127.0.0.1:%d/hook\"",
+        port);
     long st;
     long id = submit(extra, NULL, &st);
     assert_int_equal(st, 202);
@@ -488,7 +506,8 @@ static void test_pareto(void **state)
     snprintf(body, sizeof body,
              "{\"dataset_id\":%ld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"
              "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},"
-             "\"pareto\":{\"group_a\":[\"a\",\"d\"],\"group_b\":[\"b\",\"c\"],\"points\":5}}", dataset_bvi_id);
+             "\"pareto\":{\"group_a\":[\"a\",\"d\"],\"group_b\":[\"b\",\"c\"],\"points\":5}}",
+             dataset_bvi_id);
     long st;
     json_t *j = request_json("POST", "/identify", body, NULL, &st, NULL);
     assert_int_equal(st, 202);
@@ -501,26 +520,32 @@ static void test_pareto(void **state)
     char path[64];
     snprintf(path, sizeof path, "/models/%ld", model);
     j = request_json("GET", path, NULL, NULL, &st, NULL);
-    json_t *front = json_object_get(json_object_get(json_object_get(json_array_get(json_object_get(j, "points"), 0), "fit"), "pareto"), "front");
+    json_t *front = json_object_get(
+        json_object_get(json_object_get(json_array_get(json_object_get(j, "points"), 0), "fit"), "pareto"), "front");
     size_t n = json_array_size(front);
     printf("  Pareto front: %zu non-dominated points of 5\n", n);
     assert_true(n >= 2);
     for (size_t i = 1; i < n; i++) { /* more weight on group a (larger t): group a's error does not grow */
         json_t *p0 = json_array_get(front, i - 1), *p1 = json_array_get(front, i);
         assert_true(json_number_value(json_object_get(p1, "t")) > json_number_value(json_object_get(p0, "t")));
-        assert_true(json_number_value(json_object_get(p1, "error_a")) <= json_number_value(json_object_get(p0, "error_a")) + 1e-9);
-        assert_true(json_number_value(json_object_get(p1, "error_b")) >= json_number_value(json_object_get(p0, "error_b")) - 1e-9);
+        assert_true(json_number_value(json_object_get(p1, "error_a")) <=
+                    json_number_value(json_object_get(p0, "error_a")) + 1e-9);
+        assert_true(json_number_value(json_object_get(p1, "error_b")) >=
+                    json_number_value(json_object_get(p0, "error_b")) - 1e-9);
     }
     json_decref(j);
     /* the trade-off picked at query time */
     double pp[2];
     for (int k = 0; k < 2; k++) {
-        snprintf(body, sizeof body, "{\"model_id\":%ld,\"condition\":%s,\"pareto_t\":%d,\"samples\":64,"
-                 "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25}]}", model, cond, k);
+        snprintf(body, sizeof body,
+                 "{\"model_id\":%ld,\"condition\":%s,\"pareto_t\":%d,\"samples\":64,"
+                 "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25}]}",
+                 model, cond, k);
         j = request_json("POST", "/timehistory", body, NULL, &st, NULL);
         assert_int_equal(st, 200);
         assert_non_null(json_object_get(j, "pareto"));
-        pp[k] = json_number_value(json_object_get(json_object_get(json_array_get(json_object_get(j, "observers"), 0), "metrics"), "oaspl_db"));
+        pp[k] = json_number_value(json_object_get(
+            json_object_get(json_array_get(json_object_get(j, "observers"), 0), "metrics"), "oaspl_db"));
         json_decref(j);
     }
     assert_true(fabs(pp[0] - pp[1]) > 1e-6);

@@ -14,7 +14,7 @@
 
 #include "server/pool.h"
 
-#define N 20000
+#define N     20000
 #define SLOTS 3
 
 typedef struct {

@@ -171,8 +171,10 @@ static void row(const char *name, const claim_errs *e)
 int claim_seed_run(api_ctx *ctx, int step_deg, int samples, claim_result *r)
 {
     claim_run cr = {ctx, ""};
-    snprintf(cr.grid, sizeof cr.grid, "\"azimuth_step_deg\":%d,\"elevation_step_deg\":%d,\"samples\":%d,"
-             "\"metric\":\"bvispl\",\"radius_m\":30", step_deg, step_deg, samples);
+    snprintf(cr.grid, sizeof cr.grid,
+             "\"azimuth_step_deg\":%d,\"elevation_step_deg\":%d,\"samples\":%d,"
+             "\"metric\":\"bvispl\",\"radius_m\":30",
+             step_deg, step_deg, samples);
     memset(r, 0, sizeof *r);
     claim_points p;
     if (claim_points_of(ctx->store, 1, &p) || p.n != 4) return fprintf(stderr, "claim: no demo points\n"), -1;
@@ -196,7 +198,9 @@ int claim_seed_run(api_ctx *ctx, int step_deg, int samples, claim_result *r)
     if (!rc) rc = conventional_interpolate(s3, lv, 3, n, -7.5, conv, &r->conv_interp_extrapolated, NULL, 0);
     if (!rc) r->interp_conv = claim_compare(&truth[2], conv);
     if (!rc) rc = predict_of(&cr, m3, &p.p[2], "linear", "auto", &est, &r->interp_extrapolated);
-    if (!rc) r->interp_linear = claim_compare(&truth[2], est.lv), r->share_interp = claim_share_better(&truth[2], est.lv, conv);
+    if (!rc)
+        r->interp_linear = claim_compare(&truth[2], est.lv),
+        r->share_interp = claim_share_better(&truth[2], est.lv, conv);
     if (!rc) rc = predict_of(&cr, m3, &p.p[2], "rbf", "auto", &est, NULL);
     if (!rc) r->interp_rbf = claim_compare(&truth[2], est.lv);
 
@@ -207,7 +211,9 @@ int claim_seed_run(api_ctx *ctx, int step_deg, int samples, claim_result *r)
     if (!rc) rc = conventional_interpolate(s2, lv, 2, n, -3.0, conv, &r->conv_extrap_extrapolated, NULL, 0);
     if (!rc) r->extrap_conv = claim_compare(&truth[0], conv);
     if (!rc) rc = predict_of(&cr, m2, &p.p[0], "linear", "auto", &est, &r->extrap_extrapolated);
-    if (!rc) r->extrap_auto = claim_compare(&truth[0], est.lv), r->share_extrap = claim_share_better(&truth[0], est.lv, conv);
+    if (!rc)
+        r->extrap_auto = claim_compare(&truth[0], est.lv),
+        r->share_extrap = claim_share_better(&truth[0], est.lv, conv);
     if (!rc) rc = predict_of(&cr, m2, &p.p[0], "linear", "trend", &est, NULL);
     if (!rc) r->extrap_trend = claim_compare(&truth[0], est.lv);
     claim_points_clear(&p);
@@ -225,6 +231,7 @@ int claim_seed_run(api_ctx *ctx, int step_deg, int samples, claim_result *r)
     row("-3 from -6,-9  physics linear, trend", &r->extrap_trend);
     row("-3 from -6,-9  conventional", &r->extrap_conv);
     printf("  physics-based error <= conventional in %.0f %% of the region (interpolation), %.0f %% "
-           "(extrapolation)\n", 100 * r->share_interp, 100 * r->share_extrap);
+           "(extrapolation)\n",
+           100 * r->share_interp, 100 * r->share_extrap);
     return 0;
 }

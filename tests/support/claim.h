@@ -42,11 +42,11 @@ long long claim_model_with(db_store *store, long long model_id, const int *which
 typedef struct {
     double truth_hot_db;
     int hot_az_deg, hot_el_deg;
-    claim_errs interp_linear, interp_rbf, interp_conv;   /* -7.5 from -3, -6, -9 */
-    claim_errs extrap_auto, extrap_trend, extrap_conv;   /* -3 from -6, -9 (linear estimator) */
-    int interp_extrapolated, extrap_extrapolated;        /* /predict's flag (0, 1 expected) */
+    claim_errs interp_linear, interp_rbf, interp_conv; /* -7.5 from -3, -6, -9 */
+    claim_errs extrap_auto, extrap_trend, extrap_conv; /* -3 from -6, -9 (linear estimator) */
+    int interp_extrapolated, extrap_extrapolated;      /* /predict's flag (0, 1 expected) */
     int conv_interp_extrapolated, conv_extrap_extrapolated;
-    double share_interp, share_extrap;  /* region share where physics (linear; auto) <= conventional */
+    double share_interp, share_extrap; /* region share where physics (linear; auto) <= conventional */
 } claim_result;
 
 /* Runs the comparison on a step_deg grid with samples per revolution and

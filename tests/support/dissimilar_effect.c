@@ -17,8 +17,8 @@
 #include <stddef.h>
 
 static const effects_param dissimilar_params[] = {
-    {"dissimilar_blade.thrust_offset", "", "extra mean thrust of blade 1 over the nominal thrust per blade",
-     0.0, -0.3, 0.3, 0},
+    {"dissimilar_blade.thrust_offset", "", "extra mean thrust of blade 1 over the nominal thrust per blade", 0.0, -0.3,
+     0.3, 0},
 };
 
 static int dissimilar_add_loads(void *state, const effects_context *c, effects_loads *l, char *err, size_t n)
@@ -39,4 +39,9 @@ const effects_effect dissimilar_blade_effect = {
     "Blade-to-blade dissimilarity: blade 1 carries more mean thrust than the others (out of track, pitch-link offset)",
     "tones at every rotor harmonic, also those that are not multiples of the blade count (1/rev, 3/rev, ... for two "
     "blades), strongest below the rotor; scales with C_T",
-    "bvi", 0, EFFECTS_BVI, dissimilar_params, 1, &dissimilar_hooks};
+    "bvi",
+    0,
+    EFFECTS_BVI,
+    dissimilar_params,
+    1,
+    &dissimilar_hooks};

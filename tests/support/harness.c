@@ -109,10 +109,13 @@ static size_t on_header(char *p, size_t sz, size_t n, void *ud)
 {
     th_response *r = ud;
     size_t k = sz * n;
-    struct { const char *name; char *dst; size_t cap; } hs[] = {
-        {"content-type:", r->content_type, sizeof r->content_type},
-        {"location:", r->location, sizeof r->location},
-        {"allow:", r->allow, sizeof r->allow}};
+    struct {
+        const char *name;
+        char *dst;
+        size_t cap;
+    } hs[] = {{"content-type:", r->content_type, sizeof r->content_type},
+              {"location:", r->location, sizeof r->location},
+              {"allow:", r->allow, sizeof r->allow}};
     for (size_t i = 0; i < 3; i++) {
         size_t l = strlen(hs[i].name);
         if (k > l && strncasecmp(p, hs[i].name, l) == 0) {
@@ -126,8 +129,8 @@ static size_t on_header(char *p, size_t sz, size_t n, void *ud)
     return k;
 }
 
-int th_request(const th_server *s, const char *method, const char *path, const char *body,
-               size_t len, const char *const *headers, th_response *r)
+int th_request(const th_server *s, const char *method, const char *path, const char *body, size_t len,
+               const char *const *headers, th_response *r)
 {
     memset(r, 0, sizeof *r);
     CURL *c = curl_easy_init();

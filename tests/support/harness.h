@@ -9,8 +9,8 @@
 typedef struct {
     pid_t pid;
     int port;
-    char base[64];        /* http://127.0.0.1:PORT */
-    char dir[256];        /* temporary folder with the database */
+    char base[64]; /* http://127.0.0.1:PORT */
+    char dir[256]; /* temporary folder with the database */
     char db[300];
 } th_server;
 
@@ -31,8 +31,8 @@ int th_server_kill9_restart(th_server *s, const char *const *extra);
 /* SIGTERM and wait; returns the exit status (or -1). */
 int th_server_stop(th_server *s);
 /* One request; headers NULL-terminated "Name: value" strings. */
-int th_request(const th_server *s, const char *method, const char *path, const char *body,
-               size_t len, const char *const *headers, th_response *r);
+int th_request(const th_server *s, const char *method, const char *path, const char *body, size_t len,
+               const char *const *headers, th_response *r);
 void th_response_free(th_response *r);
 /* The build folder (FRAME_BUILD or "build"). */
 const char *th_build(void);
