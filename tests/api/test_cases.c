@@ -21,20 +21,7 @@
 #include "api/api.h"
 #include "tests/support/store.h"
 
-static api_ctx ctx;
-static char dir[64];
-
-static int setup(void **state)
-{
-    (void)state;
-    return ts_store_open(&ctx, dir, 1);
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    return ts_store_close(&ctx, dir);
-}
+TS_STORE_FIXTURE(1)
 
 /* Follows "a.b[2].c" into j. */
 static json_t *lookup(json_t *j, const char *path)

@@ -19,20 +19,7 @@
 #include "api/api.h"
 #include "tests/support/store.h"
 
-static api_ctx ctx;
-static char dir[64];
-
-static int setup(void **state)
-{
-    (void)state;
-    return ts_store_open(&ctx, dir, 1);
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    return ts_store_close(&ctx, dir);
-}
+TS_STORE_FIXTURE(1)
 
 static int post(const char *path, const char *body, api_response *res)
 {

@@ -22,20 +22,7 @@
 #include "engine/estim/estimate.h"
 #include "tests/support/store.h"
 
-static api_ctx ctx;
-static char dir[64];
-
-static int setup(void **state)
-{
-    (void)state;
-    return ts_store_open(&ctx, dir, 1);
-}
-
-static int teardown(void **state)
-{
-    (void)state;
-    return ts_store_close(&ctx, dir);
-}
+TS_STORE_FIXTURE(1)
 
 static json_t *jparse(const char *s)
 {

@@ -13,16 +13,11 @@
 
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "tests/support/ols_rotor.h"
 
 static engine_rotor ols(void)
 {
-    engine_rotor r = {0};
-    r.blades = 2;
-    r.radius_m = 0.957;
-    r.chord_m = 0.1039;
-    r.thickness_ratio = 0.0971;
-    r.twist_deg = -10.0;
-    r.root_cutout = 0.2;
+    engine_rotor r = ols_blade();
     return r;
 }
 

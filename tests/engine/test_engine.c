@@ -26,16 +26,11 @@
 
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "tests/support/ols_rotor.h"
 
 static engine_rotor ols(void)
 {
-    engine_rotor r = {0};
-    r.blades = 2;
-    r.radius_m = 0.957;
-    r.chord_m = 0.1039;
-    r.thickness_ratio = 0.0971;
-    r.twist_deg = -10.0;
-    r.root_cutout = 0.2;
+    engine_rotor r = ols_blade();
     r.cd0 = 0.008;
     r.tail = (engine_tail_rotor){1, 2, 0.18, 0.03, 0.12, 0.2, 5.2, 1.15, 0.0, 0.05, {0.0, 1.0, 0.0}};
     return r;

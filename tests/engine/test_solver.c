@@ -15,6 +15,7 @@
 
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "tests/support/ols_rotor.h"
 #include "engine/ident/solver.h"
 
 #define NOBS 12
@@ -22,13 +23,7 @@
 
 static engine_rotor rotor(void)
 {
-    engine_rotor r = {0};
-    r.blades = 2;
-    r.radius_m = 0.957;
-    r.chord_m = 0.1039;
-    r.thickness_ratio = 0.0971;
-    r.twist_deg = -10.0;
-    r.root_cutout = 0.2;
+    engine_rotor r = ols_blade();
     r.cd0 = 0.008;
     return r;
 }

@@ -11,4 +11,21 @@ int ts_store_open(api_ctx *ctx, char *dir, int seed_demo);
 /* Closes the store and removes the folder; 0 on success. */
 int ts_store_close(api_ctx *ctx, const char *dir);
 
+/* The group fixture of a test file with one store: static ctx and dir, and
+ * setup / teardown for cmocka_run_group_tests (seeded with the demo models
+ * when seed_demo). */
+#define TS_STORE_FIXTURE(seed_demo)                 \
+    static api_ctx ctx;                             \
+    static char dir[64];                            \
+    static int setup(void **state)                  \
+    {                                               \
+        (void)state;                                \
+        return ts_store_open(&ctx, dir, seed_demo); \
+    }                                               \
+    static int teardown(void **state)               \
+    {                                               \
+        (void)state;                                \
+        return ts_store_close(&ctx, dir);           \
+    }
+
 #endif
