@@ -62,8 +62,11 @@ int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, a
     db_conn *c = api_conn_v(ctx, e);
     if (!c) return e->status;
     db_model_row m = {0};
-    if (db_model_get(c, model_id, &m) != DB_OK)
-        return api_invalid_set(e, API_P_NOT_FOUND, "model_id", "no model %lld", model_id);
+    int got = db_model_get(c, model_id, &m);
+    if (got == DB_ENOTFOUND) return api_invalid_set(e, API_P_NOT_FOUND, "model_id", "no model %lld", model_id);
+    if (got != DB_OK)
+        return api_invalid_set(e, API_P_UNAVAILABLE, "model_id", "model %lld cannot be read now: %s", model_id,
+                               db_strerror(got));
     char *rname = NULL, *rjson = NULL;
     int rc = db_rotor_get(c, m.rotor_id, &rname, &rjson);
     json_t *rotor = rc == DB_OK ? json_loads(rjson, 0, NULL) : NULL;

@@ -233,6 +233,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int 
     estimate_model *em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, np, &opt, err, sizeof err);
     if (!em) {
         api_point_set_free(&ps);
+        if (engine_error_is_enomem(err)) return api_engine_problem(res, ENGINE_ENOMEM, "estimator", err);
         return api_problem(res, API_P_VALIDATION, "estimator", "the %s estimator failed on model %lld: %s",
                            estimate_method_name((estimate_method)method), in->model_id, err);
     }

@@ -132,9 +132,10 @@ int api_dispatch(api_ctx *ctx, const api_request *req0, api_response *res)
      * built (json_real, json_array_append_new ... returned NULL or -1 and the
      * document is silently shorter): never answer it. Nor a success without
      * its document. */
-    int oom = api_json_oom_take();
-    if (res->status < 400 &&
-        (oom || (res->status >= 200 && res->status != 204 && !res->json && !res->text && !res->stream_job_events))) {
+    int oom = api_json_oom_take(); /* a refusal built on a failed allocation (a stored document that did not
+                                      parse for lack of memory) is no refusal either */
+    if ((oom && res->status < 500) || (res->status >= 200 && res->status < 300 && res->status != 204 && !res->json &&
+                                       !res->text && !res->stream_job_events)) {
         api_response_clear(res);
         rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory while building the response");
     }

@@ -42,8 +42,8 @@ static int setup(void **state)
 {
     (void)state;
     gsl_set_error_handler_off();
-    if (ts_store_open(&ctx, dir, 0)) return -1;
-    ctx.compute_threads = 1; /* no pool: the chunks run in order, the count is reproducible */
+    if (ts_store_open(&ctx, dir, 1)) return -1; /* with the demo models, for /predict */
+    ctx.compute_threads = 1;                    /* no pool: the chunks run in order, the count is reproducible */
     return 0;
 }
 
@@ -67,6 +67,11 @@ static const char *const timehistory_body =
     "{\"rotor\":" ROTOR ",\"condition\":" COND "," SMALL ",\"observers\":["
     "{\"label\":\"a\",\"azimuth_deg\":150,\"elevation_deg\":30,\"radius_m\":3.25},"
     "{\"azimuth_deg\":60,\"elevation_deg\":10,\"radius_m\":4}]}";
+/* the demo Bell model's four points (seeded): the linear estimator with its
+ * leave-one-out errors in dB, then one observer */
+static const char *const predict_body =
+    "{\"model_id\":1,\"estimator\":\"linear\",\"condition\":{\"mu\":0.15,\"mach_hover\":0.626,\"ct\":0.0033,"
+    "\"lambda\":0.013},\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}],\"samples\":64}";
 static const char *const hemisphere_body =
     "{\"rotor\":" ROTOR ",\"condition\":" COND "," SMALL ",\"azimuth_step_deg\":30,\"elevation_step_deg\":30}";
 
@@ -141,20 +146,26 @@ static void run(const char *method, const char *path, const char *body, long k, 
     json_decref(b);
 }
 
-static void alloc_case(const char *method, const char *path, const char *body)
+/* Every injection point (stride 1), or every stride-th one for a case whose
+ * runs are long; FRAME_ALLOC_STRIDE=1 in the environment makes every case
+ * exhaustive (about 4 min for /predict on 2 cores). */
+static void alloc_case(const char *method, const char *path, const char *body, long stride)
 {
+    const char *env = getenv("FRAME_ALLOC_STRIDE");
+    if (env && atol(env) >= 1) stride = atol(env);
     outcome ref;
     run(method, path, body, 0, &ref);
     if (ref.status != 200 || !ref.doc || !ref.serialised) fail_msg("%s %s: reference run %d", method, path, ref.status);
     long points = 0, reported = 0, absorbed = 0, serial = 0, bad = 0;
-    for (long k = 1; k < 1000000; k++) {
+    long tried = 0;
+    for (long k = 1; k < 1000000; k += stride, tried++) {
         outcome o;
         run(method, path, body, k, &o);
         if (!ai_fired()) {
             assert_int_equal(o.status, 200);
             assert_true(o.serialised && json_equal(o.doc, ref.doc));
             json_decref(o.doc);
-            points = k - 1;
+            points = ai_allocations(); /* the run with nothing left to fail counted them all */
             break;
         }
         const char *why = NULL;
@@ -185,9 +196,9 @@ static void alloc_case(const char *method, const char *path, const char *body)
         json_decref(o.doc);
     }
     json_decref(ref.doc);
-    printf("   %s %-12s %5ld injection points: %ld answered 503/500, %ld absorbed, %ld failed in serialising, "
-           "%ld wrong\n",
-           method, path, points, reported, absorbed, serial, bad);
+    printf("   %s %-12s %5ld injection points, %ld tried (every %ld.): %ld answered 503/500, %ld absorbed, "
+           "%ld failed in serialising, %ld wrong\n",
+           method, path, points, tried, stride, reported, absorbed, serial, bad);
     if (bad) printf("   the wrong runs by allocation site (addr2line -f -i -e build/tests/api/test_alloc SITE):\n");
     print_sites();
     assert_true(points > 10);
@@ -197,19 +208,25 @@ static void alloc_case(const char *method, const char *path, const char *body)
 static void timehistory(void **state)
 {
     (void)state;
-    alloc_case("POST", "/timehistory", timehistory_body);
+    alloc_case("POST", "/timehistory", timehistory_body, 1);
 }
 
 static void hemisphere(void **state)
 {
     (void)state;
-    alloc_case("POST", "/hemisphere", hemisphere_body);
+    alloc_case("POST", "/hemisphere", hemisphere_body, 1);
+}
+
+static void predict(void **state)
+{
+    (void)state;
+    alloc_case("POST", "/predict", predict_body, 5); /* 1763 points: every 5th in make test */
 }
 
 static void effects(void **state)
 {
     (void)state;
-    alloc_case("GET", "/effects", NULL);
+    alloc_case("GET", "/effects", NULL, 1);
 }
 
 int main(void)
@@ -220,6 +237,7 @@ int main(void)
         cmocka_unit_test(effects),
         cmocka_unit_test(timehistory),
         cmocka_unit_test(hemisphere),
+        cmocka_unit_test(predict),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
