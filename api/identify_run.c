@@ -525,7 +525,8 @@ static int threads_for_job(api_ctx *ctx, db_conn *c)
     int budget = ctx->compute_threads > 0 ? ctx->compute_threads : (int)(cores > 0 ? cores : 1);
     int running = db_job_count(c, "running");
     int t = budget / (running > 0 ? running : 1);
-    return t < 1 ? 1 : t > ID_MAX_THREADS ? ID_MAX_THREADS : t;
+    t = t < 1 ? 1 : t > ID_MAX_THREADS ? ID_MAX_THREADS : t;
+    return api_parallel_slots(ctx, t); /* no more participants than the compute pool gives a batch */
 }
 
 /* One claim of the job as identify_set sees it: the job and its env, the

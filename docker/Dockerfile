@@ -11,13 +11,11 @@ ARG RUN_TESTS=0
 ARG FRAME_BROWSER_TESTS=0
 ENV DEBIAN_FRONTEND=noninteractive \
     FRAME_BROWSER_TESTS=${FRAME_BROWSER_TESTS}
-# The Debian packages of tools/install-deps.sh.
+# The Debian packages of tools/install-deps.sh: its one list, tools/packages.deb.
+COPY tools/packages.deb /tmp/packages.deb
 RUN apt-get update \
- && apt-get install -y --no-install-recommends \
-      gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3 \
-      libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin libsndfile1-dev cppcheck clang-format \
-      curl ca-certificates \
- && rm -rf /var/lib/apt/lists/*
+ && apt-get install -y --no-install-recommends $(sed -n '/^[a-z0-9]/p' /tmp/packages.deb) \
+ && rm -rf /var/lib/apt/lists/* /tmp/packages.deb
 # Node.js for the pinned npm packages of tools/ and web/ (`make` runs npm ci):
 # @redocly/cli 2.x needs Node >= 20.19, bookworm's nodejs is 18, so take the
 # official build for bookworm (the version CI and the dev machines run).

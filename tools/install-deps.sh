@@ -3,9 +3,7 @@
 # with apt-get (as root), then npm packages pinned by the lock files of web/
 # and tools/. Quiet when everything is present.
 set -eu
-DEB="gcc make pkg-config libmicrohttpd-dev libjansson-dev libsqlite3-dev sqlite3
-libcurl4-openssl-dev libgsl-dev libfftw3-dev libcmocka-dev libqhull-dev libnetcdf-dev netcdf-bin libsndfile1-dev curl ca-certificates
-cppcheck clang-format"
+DEB=$(sed -n '/^[a-z0-9]/p' "$(dirname "$0")/packages.deb" | tr -s ' \n' '  ')
 [ -n "${FRAME_EXTRA_DEB:-}" ] && DEB="$DEB $FRAME_EXTRA_DEB"
 command -v npm >/dev/null 2>&1 || DEB="$DEB nodejs npm"
 if [ "${FRAME_BROWSER_TESTS:-1}" = 1 ] && [ -f web/package.json ]; then

@@ -49,9 +49,11 @@ echo "check: the build stage builds as CI does (.ci/run: make test)"
 has "$build" '^RUN .*make all' && pass "make all" || bad "no 'make all' in the build stage"
 has "$build" '^RUN .*make test' && pass "make test (RUN_TESTS=1)" || bad "no 'make test' in the build stage"
 grep -q 'make test' .ci/run 2>/dev/null && pass ".ci/run runs make test" || bad ".ci/run does not run make test"
-deb=$(sed -n '/^DEB="/,/"/p' tools/install-deps.sh | sed -e 's/^DEB="//' -e 's/"$//' | tr -s ' \n' '\n\n' | grep -v '^\$')
+deb=$(sed -n '/^[a-z0-9]/p' tools/packages.deb | tr -s ' \n' '\n\n' | grep .)
 missing=""
-for p in $deb; do has "$build" "[[:space:]]$p([[:space:]]|\$)" || missing="$missing $p"; done
+# the build stage installs tools/packages.deb itself, the list install-deps.sh reads
+{ has "$build" '^COPY tools/packages.deb ' && has "$build" "apt-get install .*packages.deb" &&
+  grep -q 'packages.deb' tools/install-deps.sh; } || missing=" (not from tools/packages.deb)"
 has "$build" '^COPY --from=node:(2[0-9])[.-][^ ]* /usr/local/bin/node ' && pass "Node.js >= 20 for the npm tools (bookworm's nodejs is 18; redocly 2.x needs >= 20.19)" || bad "the build stage has no Node.js >= 20 (COPY --from=node:20-…)"
 [ -z "$missing" ] && pass "installs every package of tools/install-deps.sh ($(echo $deb | wc -w))" || bad "build stage lacks:$missing"
 
