@@ -75,7 +75,7 @@ $(BUILD)/tests/engine/%: $(BUILD)/obj/tests/engine/%.o $(LIBENGINE)
 # The allocation-failure tests (tests/support/alloc_inject.h) see every
 # allocation of the statically linked code through the linker's --wrap.
 ALLOC_WRAP := -Wl,--wrap=malloc,--wrap=calloc,--wrap=realloc,--wrap=strdup,--wrap=free
-$(BUILD)/tests/engine/test_alloc $(BUILD)/tests/api/test_alloc: LDFLAGS += $(ALLOC_WRAP)
+$(BUILD)/tests/engine/test_alloc $(BUILD)/tests/engine/test_measure $(BUILD)/tests/api/test_alloc: LDFLAGS += $(ALLOC_WRAP)
 $(BUILD)/tests/db/%: $(BUILD)/obj/tests/db/%.o $(LIBDB)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)

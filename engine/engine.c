@@ -1242,16 +1242,28 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
                       const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m, double *z_m,
                       double *core_m, double *age_deg, int *npoints, char *err, size_t n)
 {
+    return engine_tip_vortex_at(ws, cond, params, effects, 0.0, blade, max_points, x_m, y_m, z_m, core_m, age_deg,
+                                npoints, err, n);
+}
+
+int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, const double *params,
+                         const unsigned char *effects, double psi_ref_deg, int blade, int max_points, double *x_m,
+                         double *y_m, double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n)
+{
     double pbuf[MAXP];
     unsigned char ebuf[MAXP];
-    if (!ws || !cond || !npoints)
-        return engine_error(err, n, ENGINE_EINVAL, "tip vortex: workspace, condition and npoints are required");
+    if (!ws || !npoints) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: workspace and npoints are required");
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state ? ws->hook_state[EFFECTS_BVI] : NULL);
     if (!bw || !ws->vtx) return engine_error(err, n, ENGINE_ESTATE, "tip vortex: the workspace has no wake model");
     if (blade < 0 || blade >= ws->blades)
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: blade must be 0..blades-1");
     if (max_points < 0 || (max_points > 0 && (!x_m || !y_m || !z_m || !core_m || !age_deg)))
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: output arrays are required for max_points > 0");
+    const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
+    *npoints = nodes; /* the wake's shape: known without a condition */
+    if (max_points == 0) return 0;
+    if (!cond) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: a condition is required");
+    if (!isfinite(psi_ref_deg)) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: psi_ref_deg must be finite");
     if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;
     if (!params || !effects) {
         effects_defaults(pbuf, ebuf);
@@ -1261,16 +1273,13 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
     for (int i = 0; i < ws->nparams; i++)
         if (!isfinite(params[i]))
             return engine_error(err, n, ENGINE_EINVAL, "params.%s must be finite", effects_param_get(i)->name);
-    const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
-    *npoints = nodes;
-    if (max_points == 0) return 0;
     effects_context ctx = {
         cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
         params,   effects,          0};
     bvi_input in;
     bvi_effect_input(&ctx, &in);
     double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;
-    int rc = bvi_tip_vortex(bw, &in, 0.0, vx, vy, vz, vr, va, err, n);
+    int rc = bvi_tip_vortex(bw, &in, psi_ref_deg * M_PI / 180.0, vx, vy, vz, vr, va, err, n);
     if (rc) return rc;
     const int m = max_points < nodes ? max_points : nodes;
     const double R = ws->R;

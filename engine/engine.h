@@ -230,6 +230,22 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
                       const unsigned char *effects, int blade, int max_points, double *x_m, double *y_m, double *z_m,
                       double *core_m, double *age_deg, int *npoints, char *err, size_t n);
 
+/* The same at the instant blade 1 is at psi = psi_ref_deg (blade k, 0-based,
+ * at psi_ref + 360 k / blades): the node of age phi of blade k's vortex was
+ * trailed at psi_v = psi_ref + 360 k / b - phi and sits where the prescribed
+ * wake puts an element of that psi_v and age (wake.h). In forward flight
+ * this is NOT the psi = 0 picture rotated by psi_ref (the free stream and
+ * the skewed inflow fix the wake's shape in the hub frame); the picture is
+ * periodic in psi_ref with period 360 / b deg (blade k at psi_ref + 360 / b
+ * is blade k + 1 at psi_ref). In hover it is the psi = 0 picture rotated by
+ * psi_ref. engine_tip_vortex is this at psi_ref_deg = 0. With max_points = 0
+ * only *npoints is set (after the blade is checked) and cond may be NULL:
+ * the shape of the wake (blades, nodes) is known without a condition.
+ * Allocation-free. */
+int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, const double *params,
+                         const unsigned char *effects, double psi_ref_deg, int blade, int max_points, double *x_m,
+                         double *y_m, double *z_m, double *core_m, double *age_deg, int *npoints, char *err, size_t n);
+
 /* Tip-path-plane angle of attack (deg) the engine uses for a condition:
  * alpha_tpp_deg if given, else eq. 2.19 solved for alpha from lambda, mu, C_T
  * (0 in hover). */
