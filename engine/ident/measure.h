@@ -131,7 +131,8 @@ typedef struct {
 } measure_levels_result;
 
 /* r: the last engine_evaluate on ews (its metrics; its pressure rows for the
- * bands). Allocation-free. */
+ * bands, whose harmonics use ews's transform: r must come from ews). ews may
+ * be NULL when no band is measured. Allocation-free. */
 int measure_levels_residual(measure_workspace *w, engine_workspace *ews, const engine_result *r,
                             const measure_levels *lv, measure_levels_result *out, char *err, size_t n);
 
