@@ -1259,12 +1259,12 @@ int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, con
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: blade must be 0..blades-1");
     if (max_points < 0 || (max_points > 0 && (!x_m || !y_m || !z_m || !core_m || !age_deg)))
         return engine_error(err, n, ENGINE_EINVAL, "tip vortex: output arrays are required for max_points > 0");
+    if (!cond && max_points > 0) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: a condition is required");
+    if (!isfinite(psi_ref_deg)) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: psi_ref_deg must be finite");
+    if (cond && engine_condition_validate(cond, err, n)) return ENGINE_EINVAL; /* a given condition is checked */
     const int nodes = ws->vtx_nodes, tot = ws->blades * nodes;
     *npoints = nodes; /* the wake's shape: known without a condition */
     if (max_points == 0) return 0;
-    if (!cond) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: a condition is required");
-    if (!isfinite(psi_ref_deg)) return engine_error(err, n, ENGINE_EINVAL, "tip vortex: psi_ref_deg must be finite");
-    if (engine_condition_validate(cond, err, n)) return ENGINE_EINVAL;
     if (!params || !effects) {
         effects_defaults(pbuf, ebuf);
         if (!params) params = pbuf;

@@ -239,8 +239,8 @@ int engine_tip_vortex(engine_workspace *ws, const engine_condition *cond, const 
  * periodic in psi_ref with period 360 / b deg (blade k at psi_ref + 360 / b
  * is blade k + 1 at psi_ref). In hover it is the psi = 0 picture rotated by
  * psi_ref. engine_tip_vortex is this at psi_ref_deg = 0. With max_points = 0
- * only *npoints is set (after the blade is checked) and cond may be NULL:
- * the shape of the wake (blades, nodes) is known without a condition.
+ * only *npoints is set (after the blade and a given condition are checked)
+ * and cond may be NULL: the wake's shape (blades, nodes) needs no condition.
  * Allocation-free. */
 int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, const double *params,
                          const unsigned char *effects, double psi_ref_deg, int blade, int max_points, double *x_m,

@@ -429,6 +429,24 @@ static void vortex_residuals(void **state)
                          0);
         for (int m = 0; m < w0.nodes; m++)
             assert_true(q[m] == w0.x[2 * w0.nodes + m] && q[2 * w0.nodes + m] == w0.z[2 * w0.nodes + m]);
+        /* the shape without a condition; a non-finite psi_ref refused; 360 deg is 0 */
+        int nn = 0;
+        assert_int_equal(
+            engine_tip_vortex_at(ews, NULL, NULL, NULL, 0.0, 3, 0, NULL, NULL, NULL, NULL, NULL, &nn, err, sizeof err),
+            0);
+        assert_int_equal(nn, w0.nodes);
+        assert_int_equal(
+            engine_tip_vortex_at(ews, NULL, NULL, NULL, 0.0, 4, 0, NULL, NULL, NULL, NULL, NULL, &nn, err, sizeof err),
+            ENGINE_EINVAL);
+        assert_int_equal(engine_tip_vortex_at(ews, &base, p, fx, NAN, 0, w0.nodes, q, q + w0.nodes, q + 2 * w0.nodes,
+                                              q + 3 * w0.nodes, q + 4 * w0.nodes, &got, err, sizeof err),
+                         ENGINE_EINVAL);
+        assert_int_equal(engine_tip_vortex_at(ews, &base, p, fx, 360.0, 1, w0.nodes, q, q + w0.nodes, q + 2 * w0.nodes,
+                                              q + 3 * w0.nodes, q + 4 * w0.nodes, &got, err, sizeof err),
+                         0);
+        for (int m = 0; m < w0.nodes; m++)
+            assert_true(fabs(q[m] - w0.x[w0.nodes + m]) < 1e-12 && fabs(q[w0.nodes + m] - w0.y[w0.nodes + m]) < 1e-12 &&
+                        fabs(q[2 * w0.nodes + m] - w0.z[w0.nodes + m]) < 1e-12);
         free(q);
     }
     /* on a node: distance 0, that blade, that age */
