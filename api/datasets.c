@@ -8,6 +8,7 @@
  * then a header row naming the observer columns, then one row per sample. */
 #include "api/datasets.h"
 #include "api/handlers.h"
+#include "api/hemispheres.h"
 #include "api/validate.h"
 
 #include <math.h>
@@ -40,23 +41,66 @@ static int string_field(const json_t *o, const char *key, const char *path, int 
     return 0;
 }
 
-/* One observer of a condition: position, samples consistent with the period. */
-static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum, api_invalid *e)
+/* A level in dB: a number in the sane range. */
+static int level_ok(const json_t *v)
 {
-    static const char *const known[] = {"label", "azimuth_deg",    "elevation_deg", "radius_m", "x_m",    "y_m",
-                                        "z_m",   "sample_rate_hz", "pressure_pa",   "noise_pa", "weight", NULL};
-    if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
-    if (api_only_keys_v(o, f, known, e)) return e->status;
-    const char *label;
-    if (string_field(o, "label", f, 1, 64, &label, e)) return e->status;
-    engine_observer xyz;
-    double az, el, r;
-    if (api_observer_position_v(o, f, &xyz, &az, &el, &r, e)) return e->status;
-    double fs_hz, noise, w;
+    double x = json_number_value(v);
+    return json_is_number(v) && isfinite(x) && x >= DATASET_LEVEL_MIN_DB && x <= DATASET_LEVEL_MAX_DB;
+}
+
+/* An observer's levels: at least one metric, bands_db of exactly 31 bands. */
+static int levels_check(const json_t *l, const char *f, api_invalid *e)
+{
+    static const char *const known[] = {"bvispl_db", "oaspl_db", "lfspl_db", "dba", "bands_db", "sigma_db", NULL};
+    static const char *const metric[] = {"bvispl_db", "oaspl_db", "lfspl_db", "dba", NULL};
+    if (!json_is_object(l)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(l, f, known, e)) return e->status;
+    int have = 0;
+    double x;
+    for (int i = 0; metric[i]; i++) {
+        if (!json_object_get(l, metric[i])) continue;
+        if (api_number_v(l, metric[i], f, 1, 0, DATASET_LEVEL_MIN_DB, DATASET_LEVEL_MAX_DB, &x, e)) return e->status;
+        have = 1;
+    }
+    json_t *b = json_object_get(l, "bands_db");
+    char bf[200];
+    api_path(bf, sizeof bf, "%s.bands_db", f);
+    if (b) {
+        if (!json_is_array(b))
+            return api_invalid_set(e, API_P_VALIDATION, bf,
+                                   "%s must be an array of %d levels (null where not measured)", bf, DATASET_BANDS);
+        if (json_array_size(b) != DATASET_BANDS)
+            return api_invalid_set(e, API_P_VALIDATION, bf, "%s has %zu values; %d are required", bf,
+                                   json_array_size(b), DATASET_BANDS);
+        int any = 0;
+        for (size_t k = 0; k < DATASET_BANDS; k++) {
+            json_t *v = json_array_get(b, k);
+            if (json_is_null(v)) continue;
+            if (!level_ok(v))
+                return api_invalid_set(e, API_P_VALIDATION, bf, "%s[%zu] must be a level in [%g, %g] dB or null", bf, k,
+                                       DATASET_LEVEL_MIN_DB, DATASET_LEVEL_MAX_DB);
+            any = 1;
+        }
+        if (!any) return api_invalid_set(e, API_P_VALIDATION, bf, "%s has no value: every band is null", bf);
+        have = 1;
+    }
+    if (!have)
+        return api_invalid_set(e, API_P_VALIDATION, f,
+                               "%s has no metric: give at least one of bvispl_db, oaspl_db, lfspl_db, dba, bands_db",
+                               f);
+    if (api_number_v(l, "sigma_db", f, 0, 1, 0, 100, &x, e)) return e->status;
+    if (!(x > 0)) {
+        api_path(bf, sizeof bf, "%s.sigma_db", f);
+        return api_invalid_set(e, API_P_VALIDATION, bf, "%s must be above 0 dB", bf);
+    }
+    return 0;
+}
+
+/* A time history: samples consistent with the period. */
+static int pressure_check(const json_t *o, const char *f, double fs_hz, double period_s, dataset_summary *sum,
+                          api_invalid *e)
+{
     char pf[200];
-    if (api_number_v(o, "sample_rate_hz", f, 1, 0, 100, 1e7, &fs_hz, e) ||
-        api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) || api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
-        return e->status;
     api_path(pf, sizeof pf, "%s.pressure_pa", f);
     json_t *p = json_object_get(o, "pressure_pa");
     if (!json_is_array(p)) return api_invalid_set(e, API_P_VALIDATION, pf, "%s must be an array of numbers", pf);
@@ -76,14 +120,137 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
             "%s holds %zu samples at %g Hz = %.6g s, but one revolution at this condition "
             "lasts %.6g s (M_H a0 / R); the record must cover exactly one revolution (within %.0f %%)",
             pf, n, fs_hz, t, period_s, DATASET_PERIOD_TOL * 100);
-    sum->observers++;
     sum->samples += (long)n;
+    return 0;
+}
+
+/* One observer of a condition: position, and a time history (pressure_pa)
+ * or levels or both; the sample rate and the one-revolution rule concern
+ * the time history only. */
+static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum, api_invalid *e)
+{
+    static const char *const known[] = {"label", "azimuth_deg",    "elevation_deg", "radius_m", "x_m",    "y_m",
+                                        "z_m",   "sample_rate_hz", "pressure_pa",   "noise_pa", "weight", "levels",
+                                        NULL};
+    if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(o, f, known, e)) return e->status;
+    const char *label;
+    if (string_field(o, "label", f, 1, 64, &label, e)) return e->status;
+    engine_observer xyz;
+    double az, el, r;
+    if (api_observer_position_v(o, f, &xyz, &az, &el, &r, e)) return e->status;
+    double fs_hz, noise, w;
+    json_t *lv = json_object_get(o, "levels");
+    int th = json_object_get(o, "pressure_pa") || !lv;
+    if (api_number_v(o, "sample_rate_hz", f, th, 0, 100, 1e7, &fs_hz, e) ||
+        api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) || api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
+        return e->status;
+    if (th && pressure_check(o, f, fs_hz, period_s, sum, e)) return e->status;
+    if (lv) {
+        char lf[200];
+        api_path(lf, sizeof lf, "%s.levels", f);
+        if (levels_check(lv, lf, e)) return e->status;
+        sum->level_observers++;
+    }
+    sum->observers++;
+    return 0;
+}
+
+/* An array member of o of the same length as azimuth_deg, finite numbers of at most lim. */
+static int load_array(const json_t *o, const char *key, const char *f, size_t n, int required, api_invalid *e)
+{
+    char af[200];
+    api_path(af, sizeof af, "%s.%s", f, key);
+    json_t *a = json_object_get(o, key);
+    if (!a) return required ? api_invalid_set(e, API_P_VALIDATION, af, "%s is required", af) : 0;
+    if (!json_is_array(a)) return api_invalid_set(e, API_P_VALIDATION, af, "%s must be an array of numbers", af);
+    if (json_array_size(a) != n)
+        return api_invalid_set(e, API_P_VALIDATION, af, "%s has %zu values; azimuth_deg has %zu", af,
+                               json_array_size(a), n);
+    for (size_t k = 0; k < n; k++) {
+        json_t *v = json_array_get(a, k);
+        if (!json_is_number(v) || !isfinite(json_number_value(v)) || fabs(json_number_value(v)) > 100)
+            return api_invalid_set(e, API_P_VALIDATION, af, "%s[%zu] must be a finite coefficient (|value| <= 100)", af,
+                                   k);
+    }
+    return 0;
+}
+
+/* section_loads: blade 1's C_n M^2 (and C_m M^2) against azimuth at one radial station. */
+static int section_loads_check(const json_t *s, const char *f, dataset_summary *sum, api_invalid *e)
+{
+    static const char *const known[] = {"r_over_R",    "azimuth_deg", "cn_m2", "cm_m2",
+                                        "sigma_cn_m2", "sigma_cm_m2", NULL};
+    if (!json_is_object(s)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+    if (api_only_keys_v(s, f, known, e)) return e->status;
+    char af[200];
+    double x;
+    if (api_number_v(s, "r_over_R", f, 1, 0, 0, 1, &x, e)) return e->status;
+    if (!(x > 0)) {
+        api_path(af, sizeof af, "%s.r_over_R", f);
+        return api_invalid_set(e, API_P_VALIDATION, af, "%s must be in (0, 1]", af);
+    }
+    static const char *const sig[] = {"sigma_cn_m2", "sigma_cm_m2"};
+    for (int i = 0; i < 2; i++) {
+        if (api_number_v(s, sig[i], f, 0, 1, 0, 100, &x, e)) return e->status;
+        api_path(af, sizeof af, "%s.%s", f, sig[i]);
+        if (!(x > 0)) return api_invalid_set(e, API_P_VALIDATION, af, "%s must be above 0", af);
+    }
+    api_path(af, sizeof af, "%s.azimuth_deg", f);
+    json_t *a = json_object_get(s, "azimuth_deg");
+    size_t n = json_array_size(a);
+    if (!json_is_array(a) || n < DATASET_MIN_LOAD_SAMPLES || n > DATASET_MAX_SAMPLES)
+        return api_invalid_set(e, API_P_VALIDATION, af, "%s must be an array of %d..%d azimuths in degrees", af,
+                               DATASET_MIN_LOAD_SAMPLES, DATASET_MAX_SAMPLES);
+    for (size_t k = 0; k < n; k++) {
+        json_t *v = json_array_get(a, k);
+        double p = json_number_value(v);
+        if (!json_is_number(v) || !isfinite(p) || p < 0 || p >= 360)
+            return api_invalid_set(e, API_P_VALIDATION, af, "%s[%zu] must be an azimuth in [0, 360) degrees", af, k);
+        if (k && !(p > json_number_value(json_array_get(a, k - 1))))
+            return api_invalid_set(e, API_P_VALIDATION, af, "%s[%zu] is not above the previous one", af, k);
+    }
+    if (load_array(s, "cn_m2", f, n, 1, e) || load_array(s, "cm_m2", f, n, 0, e)) return e->status;
+    sum->section_load_samples += (long)n;
+    return 0;
+}
+
+/* vortices[]: measured tip-vortex centres in the hub frame. */
+static int vortices_check(const json_t *v, const char *f, dataset_summary *sum, api_invalid *e)
+{
+    static const char *const known[] = {"psi_ref_deg", "x_m", "y_m", "z_m", "core_radius_m", "side", "label", NULL};
+    if (!json_is_array(v) || json_array_size(v) == 0 || json_array_size(v) > DATASET_MAX_VORTICES)
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of 1..%d vortices", f,
+                               DATASET_MAX_VORTICES);
+    for (size_t i = 0; i < json_array_size(v); i++) {
+        const json_t *o = json_array_get(v, i);
+        char vf[200];
+        api_path(vf, sizeof vf, "%s[%zu]", f, i);
+        if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, vf, "%s must be an object", vf);
+        if (api_only_keys_v(o, vf, known, e)) return e->status;
+        double x;
+        const char *side, *label;
+        if (api_number_v(o, "psi_ref_deg", vf, 1, 0, -360, 720, &x, e) ||
+            api_number_v(o, "x_m", vf, 1, 0, -1e4, 1e4, &x, e) || api_number_v(o, "y_m", vf, 1, 0, -1e4, 1e4, &x, e) ||
+            api_number_v(o, "z_m", vf, 1, 0, -1e4, 1e4, &x, e) ||
+            api_number_v(o, "core_radius_m", vf, 0, 1, 0, 1e3, &x, e) || string_field(o, "side", vf, 0, 16, &side, e) ||
+            string_field(o, "label", vf, 0, 128, &label, e))
+            return e->status;
+        char sf[220];
+        api_path(sf, sizeof sf, "%s.core_radius_m", vf);
+        if (!(x > 0)) return api_invalid_set(e, API_P_VALIDATION, sf, "%s must be above 0", sf);
+        api_path(sf, sizeof sf, "%s.side", vf);
+        if (side && strcmp(side, "advancing") && strcmp(side, "retreating"))
+            return api_invalid_set(e, API_P_VALIDATION, sf, "%s must be \"advancing\" or \"retreating\"", sf);
+    }
+    sum->vortices += (int)json_array_size(v);
     return 0;
 }
 
 static int condition_check(const json_t *c, const char *f, const api_rotor *rotor, dataset_summary *sum, api_invalid *e)
 {
-    static const char *const known[] = {"label", "condition", "phase_reference", "observers", "flight", NULL};
+    static const char *const known[] = {"label",         "condition", "phase_reference", "observers",
+                                        "section_loads", "vortices",  "flight",          NULL};
     if (!json_is_object(c)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys_v(c, f, known, e)) return e->status;
     const char *label, *phase;
@@ -100,10 +267,18 @@ static int condition_check(const json_t *c, const char *f, const api_rotor *roto
     double omega = cond.mach_hover * cond.sound_speed_m_s / rotor->r.radius_m;
     double period = 2 * M_PI / omega;
     json_t *obs = json_object_get(c, "observers");
+    json_t *loads = json_object_get(c, "section_loads"), *vort = json_object_get(c, "vortices");
     snprintf(sub, sizeof sub, "%s.observers", f);
-    if (!json_is_array(obs) || json_array_size(obs) == 0 || json_array_size(obs) > DATASET_MAX_OBSERVERS)
+    size_t nth = 0, nobs = json_array_size(obs);
+    for (size_t i = 0; i < nobs; i++) nth += json_object_get(json_array_get(obs, i), "pressure_pa") != NULL;
+    /* observers may be left out when the condition has section loads or vortices */
+    if ((obs || (!loads && !vort)) &&
+        (!json_is_array(obs) || nobs == 0 || (nobs > DATASET_MAX_OBSERVERS && nth > DATASET_MAX_OBSERVERS)))
         return api_invalid_set(e, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
                                DATASET_MAX_OBSERVERS);
+    if (nobs > DATASET_MAX_LEVEL_OBSERVERS)
+        return api_invalid_set(e, API_P_VALIDATION, sub, "%s has %zu observers; at most %d (%d with pressure_pa)", sub,
+                               nobs, DATASET_MAX_LEVEL_OBSERVERS, DATASET_MAX_OBSERVERS);
     for (size_t i = 0; i < json_array_size(obs); i++) {
         char of[200];
         api_path(of, sizeof of, "%s[%zu]", sub, i);
@@ -115,6 +290,10 @@ static int condition_check(const json_t *c, const char *f, const api_rotor *roto
                 return api_invalid_set(e, API_P_VALIDATION, of, "%s \"%s\" repeats observer %zu's label", of, li, k);
             }
     }
+    snprintf(sub, sizeof sub, "%s.section_loads", f);
+    if (loads && section_loads_check(loads, sub, sum, e)) return e->status;
+    snprintf(sub, sizeof sub, "%s.vortices", f);
+    if (vort && vortices_check(vort, sub, sum, e)) return e->status;
     sum->conditions++;
     return 0;
 }
@@ -126,12 +305,19 @@ int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *s
     memset(rotor, 0, sizeof *rotor);
     if (!json_is_object(d)) return api_invalid_set(e, API_P_VALIDATION, "body", "a dataset is a JSON object");
     if (api_only_keys_v(d, "", known, e)) return e->status;
-    const char *name, *source;
-    if (string_field(d, "name", "", 1, 200, &name, e) || string_field(d, "source", "", 0, 32, &source, e))
+    const char *name, *source = NULL;
+    const json_t *so = json_object_get(d, "source");
+    if (string_field(d, "name", "", 1, 200, &name, e) ||
+        (!json_is_object(so) && string_field(d, "source", "", 0, 32, &source, e)))
         return e->status;
     if (source && !one_of(source, sources))
         return api_invalid_set(e, API_P_VALIDATION, "source",
                                "source must be one of wind_tunnel, flight_test, synthetic, simulation");
+    /* a source object is the provenance (free members); its kind, if any, is one of the sources */
+    if (json_is_object(so) && json_object_get(so, "kind") &&
+        !one_of(json_string_value(json_object_get(so, "kind")), sources))
+        return api_invalid_set(e, API_P_VALIDATION, "source.kind",
+                               "source.kind must be one of wind_tunnel, flight_test, synthetic, simulation");
     if (api_rotor_parse_v(json_object_get(d, "rotor"), "rotor", rotor, e)) return e->status;
     json_t *conds = json_object_get(d, "conditions");
     if (!json_is_array(conds) || json_array_size(conds) == 0 || json_array_size(conds) > DATASET_MAX_CONDITIONS)
@@ -152,6 +338,59 @@ int api_dataset_validate_v(const json_t *d, api_rotor *rotor, dataset_summary *s
         return api_invalid_set(e, API_P_VALIDATION, "conditions", "the dataset holds %ld samples; at most %d",
                                sum->samples, DATASET_MAX_TOTAL_SAMPLES);
     return 0;
+}
+
+void api_dataset_count(const json_t *d, dataset_summary *sum)
+{
+    memset(sum, 0, sizeof *sum);
+    size_t i, k;
+    json_t *c, *o;
+    json_array_foreach(json_object_get(d, "conditions"), i, c)
+    {
+        sum->conditions++;
+        json_array_foreach(json_object_get(c, "observers"), k, o)
+        {
+            sum->observers++;
+            sum->samples += (long)json_array_size(json_object_get(o, "pressure_pa"));
+            sum->level_observers += json_object_get(o, "levels") != NULL;
+        }
+        sum->section_load_samples +=
+            (long)json_array_size(json_object_get(json_object_get(c, "section_loads"), "azimuth_deg"));
+        sum->vortices += (int)json_array_size(json_object_get(c, "vortices"));
+    }
+}
+
+void api_dataset_summary_set(json_t *o, const dataset_summary *sum)
+{
+    json_object_set_new(o, "level_observers", json_integer(sum->level_observers));
+    json_object_set_new(o, "section_load_samples", json_integer((json_int_t)sum->section_load_samples));
+    json_object_set_new(o, "vortices", json_integer(sum->vortices));
+}
+
+int api_dataset_cond_no_time_history(const json_t *jc, char *msg, size_t n)
+{
+    size_t i;
+    json_t *o;
+    int levels = 0;
+    json_array_foreach(json_object_get(jc, "observers"), i, o)
+    {
+        if (json_object_get(o, "pressure_pa")) return 0;
+        levels |= json_object_get(o, "levels") != NULL;
+    }
+    const char *kind[3];
+    int nk = 0;
+    if (levels) kind[nk++] = "levels";
+    if (json_object_get(jc, "section_loads")) kind[nk++] = "section loads";
+    if (json_object_get(jc, "vortices")) kind[nk++] = "vortices";
+    char what[64] = "no measurement";
+    if (nk == 1) snprintf(what, sizeof what, "%s", kind[0]);
+    if (nk == 2) snprintf(what, sizeof what, "%s and %s", kind[0], kind[1]);
+    if (nk == 3) snprintf(what, sizeof what, "%s, %s and %s", kind[0], kind[1], kind[2]);
+    const char *label = json_string_value(json_object_get(jc, "label"));
+    snprintf(msg, n,
+             "condition %s has %s but no pressure time histories; identification from these arrives with issue 14",
+             label ? label : "?", what);
+    return 1;
 }
 
 /* ---- CSV ---- */
@@ -285,6 +524,8 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     if (csv) {
         doc = api_dataset_from_csv(req->raw_body ? req->raw_body : "", req->raw_len, res);
         if (!doc) return res->status ? res->status : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    } else if (json_object_get(req->body, "hemisphere_id")) {
+        if (!(doc = api_dataset_from_hemisphere(ctx, req->body, res))) return res->status;
     } else if (req->body) {
         doc = json_incref(req->body);
     } else {
@@ -303,13 +544,16 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     char *rotor_s = json_dumps(json_object_get(doc, "rotor"), JSON_COMPACT | JSON_REAL_PRECISION(17));
     char *doc_s = json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17));
     const char *name = json_string_value(json_object_get(doc, "name"));
-    const char *source = json_string_value(json_object_get(doc, "source"));
+    const json_t *so = json_object_get(doc, "source");
+    /* a source object is stored whole in the document; the row keeps its kind */
+    const char *source = json_is_object(so) ? json_string_value(json_object_get(so, "kind")) : json_string_value(so);
     const char *rname = json_string_value(json_object_get(json_object_get(doc, "rotor"), "name"));
     char err[256] = "";
     int64_t rid = rotor_s ? db_rotor_put(c, rname ? rname : name, rotor_s, err, sizeof err) : -1;
-    int64_t id = rid > 0 && doc_s ? db_dataset_put(c, name, source ? source : "wind_tunnel", rid, doc_s, sum.conditions,
-                                                   sum.observers, err, sizeof err)
-                                  : -1;
+    if (!source && !json_is_object(so)) source = "wind_tunnel";
+    int64_t id = rid > 0 && doc_s
+                     ? db_dataset_put(c, name, source, rid, doc_s, sum.conditions, sum.observers, err, sizeof err)
+                     : -1;
     free(rotor_s);
     free(doc_s);
     json_decref(doc);
@@ -318,5 +562,7 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
     snprintf(res->location, sizeof res->location, "/datasets/%lld", (long long)id);
     res->json = json_pack("{s:I,s:I,s:i,s:i,s:I}", "id", (json_int_t)id, "rotor_id", (json_int_t)rid, "conditions",
                           sum.conditions, "observers", sum.observers, "samples", (json_int_t)sum.samples);
+    if (!res->json) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    api_dataset_summary_set(res->json, &sum);
     return 201;
 }

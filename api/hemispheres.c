@@ -317,3 +317,184 @@ int api_hemisphere_band_grid(api_ctx *ctx, long long id, const fmt_grid_spec *sp
     fmt_sphere_free(&s);
     return rc ? api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory") : 0;
 }
+
+/* ---- a stored hemisphere as a levels dataset (POST /datasets) ---- */
+
+/* For each of the 31 bands of bands_db, the file's frequency index (within
+ * 6 % of the nominal centre, as fmt_band_grid_from_sphere takes it) or -1;
+ * 0, or -1 when a frequency of the file is no one-third-octave band of
+ * bands_db or two fall in the same band (narrowband levels are no band
+ * levels: they would have to be summed, not read). */
+static int sphere_bands(const fmt_sphere *s, int *band_f)
+{
+    for (int k = 0; k < BANDS_N; k++) band_f[k] = -1;
+    for (int f = 0; f < s->nfreq; f++) {
+        int hit = -1;
+        for (int k = 0; k < BANDS_N && hit < 0; k++)
+            if (fabs(s->freq[f] / bands_nominal_hz(k) - 1) < 0.06) hit = k;
+        if (hit < 0 || band_f[hit] >= 0) return -1;
+        band_f[hit] = f;
+    }
+    return 0;
+}
+
+/* The observers of sphere s: one per ART cell with a value, its levels as
+ * bands_db at the file's radius (null where the file has none). */
+static json_t *sphere_observers(const fmt_sphere *s, const int *band_f)
+{
+    json_t *obs = json_array();
+    for (int i = 0; obs && i < s->nphi; i++)
+        for (int j = 0; j < s->ntheta; j++) {
+            const double *l = s->level_db + ((size_t)i * s->ntheta + j) * s->nfreq;
+            json_t *b = json_array();
+            int any = 0;
+            for (int k = 0; b && k < BANDS_N; k++) {
+                double v = band_f[k] >= 0 ? l[band_f[k]] : NAN;
+                any |= !isnan(v);
+                json_array_append_new(b, isnan(v) ? json_null() : json_real(v));
+            }
+            if (!any) { /* not measured: skipped, never invented */
+                json_decref(b);
+                continue;
+            }
+            double az, el;
+            char label[64];
+            fmt_frame_from_art(s->theta[j], s->phi[i], &az, &el);
+            snprintf(label, sizeof label, "phi%g_theta%g", s->phi[i], s->theta[j]);
+            json_t *o =
+                json_pack("{s:s,s:f,s:f,s:f,s:{s:o}}", "label", label, "azimuth_deg", round(az * 1e6) / 1e6,
+                          "elevation_deg", round(el * 1e6) / 1e6, "radius_m", s->radius_m, "levels", "bands_db", b);
+            if (!o || json_array_append_new(obs, o)) {
+                json_decref(obs);
+                return NULL;
+            }
+        }
+    return obs;
+}
+
+/* The stored sphere id into s; 0 or a problem. */
+static int sphere_load(db_conn *c, long long id, fmt_sphere *s, db_hemisphere_row *h, api_response *res)
+{
+    if (db_hemisphere_get(c, id, h) != DB_OK)
+        return api_problem(res, API_P_NOT_FOUND, "hemisphere_id", "no hemisphere %lld", id);
+    char err[256] = "";
+    json_t *lv = json_loads(h->levels_json, 0, NULL);
+    s->meta = json_loads(h->meta_json, 0, NULL);
+    s->format = strcmp(h->format, "norah2-hem") == 0 ? "norah2-hem" : "aam-netcdf";
+    int rc = fmt_levels_parse(lv, s, err, sizeof err);
+    json_decref(lv);
+    if (rc) return api_problem(res, API_P_INTERNAL, "hemisphere_id", "hemisphere %lld: %s", id, err);
+    s->radius_m = h->radius_m;
+    return 0;
+}
+
+/* The request's rotor, else the one the hemisphere carries if it is complete. */
+static json_t *sphere_rotor(const json_t *body, const fmt_sphere *s, long long id, api_response *res)
+{
+    json_t *r = json_object_get(body, "rotor");
+    if (!r) {
+        json_t *fm = json_object_get(json_object_get(s->meta, "attributes"), "frame_metadata");
+        if (!fm) fm = json_object_get(s->meta, "frame_metadata");
+        api_rotor rot = {0};
+        api_invalid e = {0};
+        r = json_object_get(fm, "rotor");
+        int ok = r && !api_rotor_parse_v(r, "rotor", &rot, &e);
+        api_rotor_free(&rot);
+        if (!ok) {
+            api_problem(res, API_P_VALIDATION, "rotor", "rotor is required: hemisphere %lld carries no complete rotor",
+                        id);
+            return NULL;
+        }
+    }
+    return json_deep_copy(r);
+}
+
+/* The request's condition, else the hemisphere's (without its note on where it came from). */
+static json_t *sphere_condition(const json_t *body, const db_hemisphere_row *h, long long id, api_response *res)
+{
+    json_t *c = json_object_get(body, "condition");
+    if (c) return json_deep_copy(c);
+    json_t *hc = h->condition_json ? json_loads(h->condition_json, 0, NULL) : NULL;
+    if (!json_is_object(hc)) {
+        json_decref(hc);
+        api_problem(res, API_P_VALIDATION, "condition", "condition is required: hemisphere %lld carries none", id);
+        return NULL;
+    }
+    json_object_del(hc, "source");
+    return hc;
+}
+
+json_t *api_dataset_from_hemisphere(api_ctx *ctx, const json_t *body, api_response *res)
+{
+    static const char *const known[] = {"hemisphere_id", "condition", "rotor",       "name",
+                                        "label",         "source",    "description", NULL};
+    long id;
+    if (api_only_keys(body, "", known, res) || api_integer(body, "hemisphere_id", "", 1, 0, 1, 1L << 62, &id, res))
+        return NULL;
+    api_rotor rot = {0};
+    engine_condition cond;
+    /* the request's own members named as the request names them */
+    if (json_object_get(body, "rotor")) {
+        int rc = api_rotor_parse(json_object_get(body, "rotor"), "rotor", &rot, res);
+        api_rotor_free(&rot);
+        if (rc) return NULL;
+    }
+    if (json_object_get(body, "condition") &&
+        api_condition_parse(json_object_get(body, "condition"), "condition", &cond, res))
+        return NULL;
+    const json_t *js = json_object_get(body, "source");
+    if (js && !json_is_string(js)) {
+        api_problem(res, API_P_VALIDATION, "source",
+                    "source must be one of wind_tunnel, flight_test, synthetic, simulation (the hemisphere is the "
+                    "provenance)");
+        return NULL;
+    }
+    db_conn *c = api_conn(ctx, res);
+    if (!c) return NULL;
+    fmt_sphere s = {0};
+    db_hemisphere_row h = {0};
+    json_t *doc = NULL, *obs = NULL, *rotor = NULL, *condition = NULL;
+    int band_f[BANDS_N];
+    if (sphere_load(c, id, &s, &h, res)) goto done;
+    if (sphere_bands(&s, band_f)) {
+        api_problem(res, API_P_VALIDATION, "hemisphere_id",
+                    "hemisphere %ld holds levels at frequencies that are not one-third-octave bands (10 Hz - 10 kHz, "
+                    "one level per band): only band levels make a levels dataset",
+                    id);
+        goto done;
+    }
+    if (!(rotor = sphere_rotor(body, &s, id, res)) || !(condition = sphere_condition(body, &h, id, res))) goto done;
+    obs = sphere_observers(&s, band_f);
+    if (!obs) {
+        api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        goto done;
+    }
+    if (json_array_size(obs) == 0) {
+        api_problem(res, API_P_VALIDATION, "hemisphere_id", "hemisphere %ld has no cell with a value", id);
+        goto done;
+    }
+    const char *label = json_string_value(json_object_get(body, "label"));
+    const char *name = json_string_value(json_object_get(body, "name"));
+    char deflabel[64];
+    snprintf(deflabel, sizeof deflabel, "hemisphere %ld", id);
+    double t, rh, p;
+    int absorbed = fmt_absorption(&s, &t, &rh, &p);
+    json_t *src = json_pack("{s:I,s:s,s:s,s:f,s:b,s:s}", "hemisphere_id", (json_int_t)id, "hemisphere", h.name,
+                            "format", s.format, "radius_m", s.radius_m, "levels_include_absorption", absorbed, "levels",
+                            "bands_db: the file's one-third-octave levels at radius_m as stored; cells "
+                            "without a value skipped");
+    if (src && js) json_object_set(src, "kind", (json_t *)js);
+    doc = json_pack("{s:s,s:o,s:o,s:[{s:s,s:o,s:o}]}", "name", name ? name : h.name, "source", src, "rotor", rotor,
+                    "conditions", "label", label ? label : deflabel, "condition", condition, "observers", obs);
+    rotor = condition = obs = NULL; /* the pack took them, or freed them on failure */
+    if (doc && json_object_get(body, "description"))
+        json_object_set(doc, "description", json_object_get(body, "description"));
+    if (!doc) api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+done:
+    json_decref(obs);
+    json_decref(rotor);
+    json_decref(condition);
+    db_hemisphere_clear(&h);
+    fmt_sphere_free(&s);
+    return doc;
+}

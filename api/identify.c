@@ -1,6 +1,7 @@
 /* identify.c — POST /identify: validate, store the job, answer 202. The
  * work itself runs in a worker (api/identify_run.c). Idempotency-Key: the
  * same key with the same body returns the same job; with another body 422. */
+#include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
 #include "api/validate.h"
@@ -165,7 +166,18 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
     char *doc = NULL;
     if (db_dataset_get(c, dataset_id, &doc) != DB_OK)
         return api_problem(res, API_P_NOT_FOUND, "dataset_id", "no dataset %ld", dataset_id);
+    json_t *ds = json_loads(doc, 0, NULL);
     free(doc);
+    size_t i;
+    json_t *jc;
+    char msg[256];
+    json_array_foreach(json_object_get(ds, "conditions"), i,
+                       jc) if (api_dataset_cond_no_time_history(jc, msg, sizeof msg))
+    {
+        json_decref(ds);
+        return api_problem(res, API_P_VALIDATION, "dataset_id", "dataset %ld %s", dataset_id, msg);
+    }
+    json_decref(ds);
     if (parent) {
         db_model_row m = {0};
         int found = db_model_get(c, parent, &m) == DB_OK;

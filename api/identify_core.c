@@ -2,6 +2,7 @@
  * harmonics-solved evaluation shared by identification and diagnostics
  * (identify_core.h). */
 #include "api/identify_core.h"
+#include "api/datasets.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/signal/resample.h"
@@ -47,6 +48,9 @@ static int condition_read(const json_t *j, engine_condition *c, char *field, siz
     return cond_fail(ENGINE_EINVAL, field, fn, e.field, msg, mn, "%s", e.detail);
 }
 
+static int identify_cond_observers(identify_cond *c, const json_t *obs, const api_rotor *rotor, const json_t *weights,
+                                   int samples_req, char *field, size_t fn, char *msg, size_t mn);
+
 int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
                        int samples_req, char *field, size_t fn, char *msg, size_t mn)
 {
@@ -55,7 +59,29 @@ int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *roto
     snprintf(c->label, sizeof c->label, "%s", json_string_value(json_object_get(jc, "label")));
     const char *ph = json_string_value(json_object_get(jc, "phase_reference"));
     c->unknown_phase = ph && strcmp(ph, "unknown") == 0;
+    if (api_dataset_cond_no_time_history(jc, msg, mn))
+        return cond_fail(ENGINE_EINVAL, field, fn, "observers", NULL, 0, "-");
+    /* the time histories only: observers with levels alone are skipped (issue 14 uses them) */
     json_t *obs = json_object_get(jc, "observers");
+    json_t *th = json_array();
+    if (!th) return cond_fail(ENGINE_ENOMEM, field, fn, NULL, msg, mn, "out of memory");
+    size_t oi;
+    json_t *oj;
+    json_array_foreach(obs, oi, oj) if (json_object_get(oj, "pressure_pa") && json_array_append(th, oj))
+    {
+        json_decref(th);
+        return cond_fail(ENGINE_ENOMEM, field, fn, NULL, msg, mn, "out of memory");
+    }
+    rc = identify_cond_observers(c, th, rotor, weights, samples_req, field, fn, msg, mn);
+    json_decref(th);
+    return rc;
+}
+
+/* The observers of identify_cond_read (those with time histories) into c. */
+static int identify_cond_observers(identify_cond *c, const json_t *obs, const api_rotor *rotor, const json_t *weights,
+                                   int samples_req, char *field, size_t fn, char *msg, size_t mn)
+{
+    int rc;
     c->nobs = (int)json_array_size(obs);
     c->period_s = 2 * M_PI * rotor->r.radius_m / (c->cond.mach_hover * c->cond.sound_speed_m_s);
     int nmax = 0;

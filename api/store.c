@@ -1,5 +1,6 @@
 /* store.c — handlers over the stored objects: datasets, models, jobs, and
  * the endpoints whose issues have not landed yet (501). */
+#include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/process.h"
 
@@ -55,6 +56,21 @@ int api_datasets_list(api_ctx *ctx, const api_request *req, api_response *res)
     if (!c) return res->status;
     json_t *list = json_array();
     db_dataset_list(c, limit, offset, dataset_row_cb, list);
+    /* what each holds beyond the row's counts, from its document (read after the listing statement) */
+    size_t i;
+    json_t *row;
+    json_array_foreach(list, i, row)
+    {
+        char *doc = NULL;
+        if (db_dataset_get(c, json_integer_value(json_object_get(row, "id")), &doc) != DB_OK) continue;
+        json_t *d = json_loads(doc, 0, NULL);
+        free(doc);
+        dataset_summary sum;
+        api_dataset_count(d, &sum);
+        json_decref(d);
+        json_object_set_new(row, "samples", json_integer((json_int_t)sum.samples));
+        api_dataset_summary_set(row, &sum);
+    }
     return list_response(res, "datasets", list, limit, offset);
 }
 
