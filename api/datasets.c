@@ -272,8 +272,7 @@ static int condition_check(const json_t *c, const char *f, const api_rotor *roto
     size_t nth = 0, nobs = json_array_size(obs);
     for (size_t i = 0; i < nobs; i++) nth += json_object_get(json_array_get(obs, i), "pressure_pa") != NULL;
     /* observers may be left out when the condition has section loads or vortices */
-    if ((obs || (!loads && !vort)) &&
-        (!json_is_array(obs) || nobs == 0 || (nobs > DATASET_MAX_OBSERVERS && nth > DATASET_MAX_OBSERVERS)))
+    if ((obs || (!loads && !vort)) && (!json_is_array(obs) || nobs == 0 || nth > DATASET_MAX_OBSERVERS))
         return api_invalid_set(e, API_P_VALIDATION, sub, "%s must be an array of 1..%d observers", sub,
                                DATASET_MAX_OBSERVERS);
     if (nobs > DATASET_MAX_LEVEL_OBSERVERS)

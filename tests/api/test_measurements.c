@@ -307,6 +307,21 @@ static void condition_and_source(void **state)
     post_dataset(d, 422, "conditions[0].observers", "conditions[0].observers must be an array of 1..512 observers");
     d = hart(), json_object_set_new(cond0(d), "observers", json_array());
     post_dataset(d, 422, "conditions[0].observers", "conditions[0].observers must be an array of 1..512 observers");
+    /* more than 512 observers when they hold levels only (a measured sphere has hundreds of cells) */
+    d = hart();
+    json_t *ob = json_object_get(cond0(d), "observers");
+    for (int i = 0; i < 400; i++) {
+        json_t *o = json_deep_copy(json_array_get(ob, (size_t)i % 221));
+        char label[32];
+        snprintf(label, sizeof label, "copy%d", i);
+        json_object_set_new(o, "label", json_string(label));
+        json_array_append_new(ob, o);
+    }
+    api_response res;
+    call("POST", "/datasets", NULL, d, NULL, 0, NULL, &res);
+    assert_int_equal(res.status, 201);
+    assert_int_equal(json_integer_value(json_object_get(res.json, "level_observers")), 621);
+    api_response_clear(&res);
     /* a source object is the provenance, stored whole; its kind is the row's source */
     d = hart();
     json_object_set_new(d, "source",
