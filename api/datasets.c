@@ -1,5 +1,9 @@
 /* datasets.c — POST /datasets: a measurement dataset (CONTRACT.md), as JSON
- * or as CSV, validated in full before it is stored.
+ * or as CSV, validated in full before it is stored. A condition holds any
+ * mix of observers with a time history (pressure_pa) and/or levels,
+ * section_loads and vortices (CONTRACT.md, "Measurements beyond time
+ * histories"); {"hemisphere_id", ...} makes a levels dataset of a stored
+ * hemisphere (api/hemispheres.c). The summary counts each kind.
  *
  * CSV (one condition per file): metadata lines "# key: value" — name,
  * source, label, phase_reference, sample_rate_hz, rotor (JSON on one line),
