@@ -442,6 +442,14 @@ json_t *api_dataset_from_hemisphere(api_ctx *ctx, const json_t *body, api_respon
     if (json_object_get(body, "condition") &&
         api_condition_parse(json_object_get(body, "condition"), "condition", &cond, res))
         return NULL;
+    static const char *const text[] = {"name", "label"};
+    for (int i = 0; i < 2; i++) {
+        const json_t *t = json_object_get(body, text[i]);
+        if (t && (!json_is_string(t) || json_string_length(t) == 0 || json_string_length(t) > 128)) {
+            api_problem(res, API_P_VALIDATION, text[i], "%s must be a string of 1..128 characters", text[i]);
+            return NULL;
+        }
+    }
     const json_t *js = json_object_get(body, "source");
     if (js && !json_is_string(js)) {
         api_problem(res, API_P_VALIDATION, "source",

@@ -470,6 +470,8 @@ static void hemisphere_dataset(void **state)
     post_dataset(
         json_pack("{s:I,s:o,s:{s:f}}", "hemisphere_id", (json_int_t)hid, "rotor", ols_rotor(), "condition", "mu", 0.1),
         422, "condition.mach_hover", "condition.mach_hover is required");
+    post_dataset(json_pack("{s:I,s:o,s:i}", "hemisphere_id", (json_int_t)hid, "rotor", ols_rotor(), "label", 7), 422,
+                 "label", "label must be a string of 1..128 characters");
     post_dataset(json_pack("{s:I,s:o,s:i}", "hemisphere_id", (json_int_t)hid, "rotor", ols_rotor(), "observers", 1),
                  422, "observers", "unknown field observers");
     /* a tiny file without a condition: the request must give one */
