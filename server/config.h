@@ -15,7 +15,7 @@ typedef struct {
     char openapi[512];
     char callback_hosts[1024]; /* hosts a job's callback_url may name */
     int threads;               /* HTTP thread pool */
-    int compute_threads;       /* threads one hemisphere request may use */
+    int compute_threads;       /* participants of the one compute pool (server/pool.h) */
     int max_connections;
     int per_ip_connections;
     int timeout_s;     /* idle connection timeout */
