@@ -258,6 +258,15 @@ static void test_repeats(void **state)
 
 int main(void)
 {
+    /* FRAME_EXAMPLE_OUT=examples/flyover.json writes the request of these tests (the README's /process
+     * example) and exits */
+    const char *example = getenv("FRAME_EXAMPLE_OUT");
+    if (example) {
+        json_t *req = flyover_request();
+        int rc = json_dump_file(req, example, JSON_COMPACT | JSON_REAL_PRECISION(7));
+        json_decref(req);
+        return rc ? 1 : 0;
+    }
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_validate),
         cmocka_unit_test(test_run_job),
