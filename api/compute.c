@@ -339,9 +339,8 @@ int compute_observers_respond(const compute_inputs *in, const api_observers *obs
     char err[256] = "";
     engine_workspace *ws = engine_workspace_alloc(&in->rotor.r, obs->xyz, obs->n, &in->opt, err, sizeof err);
     engine_result r;
-    int rc = ws ? engine_evaluate(ws, &in->cond, in->params, in->effects, &r, err, sizeof err)
-             : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM
-                                                      : ENGINE_EINVAL;
+    int rc =
+        ws ? engine_evaluate(ws, &in->cond, in->params, in->effects, &r, err, sizeof err) : engine_null_status(err);
     if (rc) {
         api_engine_problem(res, rc, NULL, err);
         engine_workspace_free(ws);
@@ -424,8 +423,7 @@ static void hemi_chunk(void *arg, int k, int slot)
     engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + first, n, &t->in->opt, err, sizeof err);
     engine_result r;
     int rc = ws ? engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err)
-             : !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM
-                                                      : ENGINE_EINVAL;
+                : engine_null_status(err);
     if (!ws && !err[0]) snprintf(err, sizeof err, "out of memory");
     engine_status status = (engine_status)rc;
     for (int i = 0; !rc && i < n; i++) {

@@ -128,7 +128,7 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
     engine_metrics own[NOBS];
     json_t *pts = json_array();
     if (!q || !pts ||
-        (!ws && (!err[0] || engine_error_is_enomem(err)))) { /* out of memory (a refused workspace just has no "db") */
+        (!ws && engine_null_status(err) == ENGINE_ENOMEM)) { /* out of memory (a refused workspace just has no "db") */
         engine_workspace_free(ws);
         free(q);
         json_decref(pts);
@@ -233,7 +233,7 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int 
     estimate_model *em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, np, &opt, err, sizeof err);
     if (!em) {
         api_point_set_free(&ps);
-        if (engine_error_is_enomem(err)) return api_engine_problem(res, ENGINE_ENOMEM, "estimator", err);
+        if (engine_null_status(err) == ENGINE_ENOMEM) return api_engine_problem(res, ENGINE_ENOMEM, "estimator", err);
         return api_problem(res, API_P_VALIDATION, "estimator", "the %s estimator failed on model %lld: %s",
                            estimate_method_name((estimate_method)method), in->model_id, err);
     }

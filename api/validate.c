@@ -473,11 +473,6 @@ int api_condition_parse(const json_t *j, const char *path, engine_condition *out
     API_V_WRAP(api_condition_parse_v(j, path, out, &e_));
 }
 
-int api_observers_parse(const json_t *j, const char *path, api_observers *out, api_response *res)
-{
-    API_V_WRAP(api_observers_parse_v(j, path, out, &e_));
-}
-
 int api_observer_position(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
                           double *elevation_deg, double *radius_m, api_response *res)
 {
@@ -492,11 +487,6 @@ int api_params_parse(const json_t *j, const char *path, double *params, api_resp
 int api_effects_parse(const json_t *j, const char *path, unsigned char *effects, api_response *res)
 {
     API_V_WRAP(api_effects_parse_v(j, path, effects, &e_));
-}
-
-int api_loads_parse(const json_t *j, const char *path, api_loads *out, api_response *res)
-{
-    API_V_WRAP(api_loads_parse_v(j, path, out, &e_));
 }
 
 json_t *api_condition_json(const engine_condition *c)

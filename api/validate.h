@@ -69,7 +69,6 @@ int api_only_keys_v(const json_t *obj, const char *path, const char *const *know
 int api_rotor_parse(const json_t *j, const char *path, api_rotor *out, api_response *res);
 void api_rotor_free(api_rotor *r);
 int api_condition_parse(const json_t *j, const char *path, engine_condition *out, api_response *res);
-int api_observers_parse(const json_t *j, const char *path, api_observers *out, api_response *res);
 void api_observers_free(api_observers *o);
 /* One observer's position (either form), without checking other members. */
 int api_observer_position(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
@@ -77,7 +76,6 @@ int api_observer_position(const json_t *o, const char *f, engine_observer *xyz, 
 /* params: starts from the registry defaults; effects likewise. */
 int api_params_parse(const json_t *j, const char *path, double *params, api_response *res);
 int api_effects_parse(const json_t *j, const char *path, unsigned char *effects, api_response *res);
-int api_loads_parse(const json_t *j, const char *path, api_loads *out, api_response *res);
 void api_loads_free(api_loads *l);
 /* A number field: required or default, finite, in [lo, hi]. */
 int api_number(const json_t *obj, const char *key, const char *path, int required, double def, double lo, double hi,

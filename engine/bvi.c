@@ -301,20 +301,25 @@ static void copy_velocity(bvi_workspace *ws, int kb, int shift)
     }
 }
 
+wake_params bvi_wake_params(const bvi_input *in)
+{
+    return (wake_params){.mu = in->mu,
+                         .ct = in->ct,
+                         .alpha_tpp = in->alpha_tpp,
+                         .A = in->A,
+                         .B = in->B,
+                         .C = in->C,
+                         .D = in->D,
+                         .rr = in->rr,
+                         .contraction = in->wake_contraction};
+}
+
 /* The input checked and its prescribed wake (eqs. 2.28-2.31). */
 static int wake_of(const bvi_input *in, wake_model *wm, char *err, size_t n)
 {
     int rc = input_validate(in, err, n);
     if (rc) return rc;
-    wake_params wp = {.mu = in->mu,
-                      .ct = in->ct,
-                      .alpha_tpp = in->alpha_tpp,
-                      .A = in->A,
-                      .B = in->B,
-                      .C = in->C,
-                      .D = in->D,
-                      .rr = in->rr,
-                      .contraction = in->wake_contraction};
+    wake_params wp = bvi_wake_params(in);
     return wake_init(wm, &wp, err, n);
 }
 

@@ -45,6 +45,7 @@
 #include <stddef.h>
 
 #include "engine/effects.h"
+#include "engine/wake.h"
 
 #define BVI_MAX_BLADES        12
 #define BVI_MAX_SECTIONS      256
@@ -74,6 +75,10 @@ typedef struct {
     int unsteady_aero;               /* 0: quasi-steady */
     int compressibility;             /* 0: incompressible lift slope 2 pi */
 } bvi_input;
+
+/* The prescribed wake's parameters (wake.h) of an input: its advance ratio,
+ * thrust, tip-path-plane angle, A B C D, rr and the contraction switch. */
+wake_params bvi_wake_params(const bvi_input *in);
 
 typedef struct bvi_workspace bvi_workspace;
 

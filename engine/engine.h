@@ -65,6 +65,10 @@ int engine_error(char *err, size_t n, int status, const char *fmt, ...) __attrib
 #define ENGINE_ENOMEM_TEXT "out of memory"
 /* 1 when err (written by a failing engine function) reports an allocation failure. */
 int engine_error_is_enomem(const char *err);
+/* The status of a NULL returned by an allocating engine function (a
+ * workspace, an estimator) with its message err: ENGINE_ENOMEM for an
+ * allocation failure (or no message at all), ENGINE_EINVAL for a refusal. */
+int engine_null_status(const char *err);
 
 #define ENGINE_MAX_BLADES    12
 #define ENGINE_MAX_SECTIONS  256

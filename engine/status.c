@@ -33,3 +33,8 @@ int engine_error_is_enomem(const char *err)
 {
     return err && strncmp(err, ENGINE_ENOMEM_TEXT, sizeof ENGINE_ENOMEM_TEXT - 1) == 0;
 }
+
+int engine_null_status(const char *err)
+{
+    return !err || !err[0] || engine_error_is_enomem(err) ? ENGINE_ENOMEM : ENGINE_EINVAL;
+}

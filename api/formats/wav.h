@@ -16,15 +16,4 @@ long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t ca
 int fmt_wav_read(const unsigned char *bytes, size_t len, int channel, double scale, double **samples, long *n,
                  double *sample_rate_hz, int *channels, char *err, size_t errn);
 
-/* The former names (api/process.c still calls them). */
-static inline long wav_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap)
-{
-    return fmt_base64_decode(in, len, out, cap);
-}
-static inline int wav_read(const unsigned char *bytes, size_t len, int channel, double scale, double **samples, long *n,
-                           double *sample_rate_hz, int *channels, char *err, size_t errn)
-{
-    return fmt_wav_read(bytes, len, channel, scale, samples, n, sample_rate_hz, channels, err, errn);
-}
-
 #endif

@@ -22,7 +22,6 @@
  * Timings are reported only, never asserted.
  */
 #include <math.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,6 +31,7 @@
 #include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "server/pool.h"
 #include "tests/support/ols_rotor.h"
 
 static double now(void)
@@ -128,36 +128,35 @@ static void trial_params(double *p, const double *p0, int k)
     p[EFFECTS_P_DNC(1)] += 2 * f;
 }
 
+enum { HEMI_CHUNK = 64, HEMI_MAX_SLOTS = 64 };
+
 typedef struct {
     const engine_observer *obs;
-    int first, n;
+    int n;
     double *levels;
     const double *p;
     const unsigned char *fx;
-    double cpu;
+    double cpu[HEMI_MAX_SLOTS]; /* per participant */
 } hemi_job;
 
-/* As api/compute.c hemi_run: one workspace and one evaluation per chunk of 64. */
-static void *hemi_worker(void *arg)
+/* As api/compute.c hemi_chunk: one workspace and one evaluation per chunk of 64 (a task of the pool). */
+static void hemi_chunk(void *arg, int k, int slot)
 {
-    enum { CHUNK = 64 };
     hemi_job *j = arg;
     engine_rotor r = ols();
     char err[256];
     double c0 = cpu_now();
-    for (int s = 0; s < j->n; s += CHUNK) {
-        int n = j->n - s < CHUNK ? j->n - s : CHUNK;
-        engine_workspace *ws = engine_workspace_alloc(&r, j->obs + j->first + s, n, NULL, err, sizeof err);
-        if (!ws) die("alloc", err);
-        engine_result res;
-        if (engine_evaluate(ws, &cond0, j->p, j->fx, &res, err, sizeof err)) die("evaluate", err);
-        for (int i = 0; i < n; i++) j->levels[j->first + s + i] = res.metrics[i].bvispl_db;
-        engine_workspace_free(ws);
-    }
-    j->cpu = cpu_now() - c0;
-    return NULL;
+    int first = k * HEMI_CHUNK, n = j->n - first < HEMI_CHUNK ? j->n - first : HEMI_CHUNK;
+    engine_workspace *ws = engine_workspace_alloc(&r, j->obs + first, n, NULL, err, sizeof err);
+    if (!ws) die("alloc", err);
+    engine_result res;
+    if (engine_evaluate(ws, &cond0, j->p, j->fx, &res, err, sizeof err)) die("evaluate", err);
+    for (int i = 0; i < n; i++) j->levels[first + i] = res.metrics[i].bvispl_db;
+    engine_workspace_free(ws);
+    j->cpu[slot] += cpu_now() - c0;
 }
 
+/* On the service's compute pool (server/pool.h), as /hemisphere runs: threads - 1 pool threads and the caller. */
 static double hemisphere(int threads, const double *p, const unsigned char *fx, double *lmin, double *lmax, double *cpu)
 {
     enum { NAZ = 72, NEL = 19, NOBS = NAZ * NEL };
@@ -165,19 +164,18 @@ static double hemisphere(int threads, const double *p, const unsigned char *fx, 
     static double lev[NOBS];
     for (int e = 0; e < NEL; e++)
         for (int a = 0; a < NAZ; a++) obs[e * NAZ + a] = dir_obs(3.25, 5.0 * a, 5.0 * e);
-    pthread_t th[64];
-    hemi_job jobs[64];
+    if (threads > HEMI_MAX_SLOTS) threads = HEMI_MAX_SLOTS;
+    char err[128];
+    pool *pl = pool_create(threads - 1, err, sizeof err);
+    if (!pl) die("pool", err);
+    static hemi_job job;
+    job = (hemi_job){.obs = obs, .n = NOBS, .levels = lev, .p = p, .fx = fx};
     double t0 = now();
-    for (int k = 0; k < threads; k++) {
-        int lo = NOBS * k / threads, hi = NOBS * (k + 1) / threads;
-        jobs[k] = (hemi_job){obs, lo, hi - lo, lev, p, fx, 0.0};
-        if (k) pthread_create(&th[k], NULL, hemi_worker, &jobs[k]);
-    }
-    hemi_worker(&jobs[0]);
-    for (int k = 1; k < threads; k++) pthread_join(th[k], NULL);
+    pool_run(pl, (NOBS + HEMI_CHUNK - 1) / HEMI_CHUNK, threads, hemi_chunk, &job);
     double t = now() - t0;
+    pool_free(pl);
     *cpu = 0.0;
-    for (int k = 0; k < threads; k++) *cpu += jobs[k].cpu;
+    for (int k = 0; k < threads; k++) *cpu += job.cpu[k];
     *lmin = 1e9;
     *lmax = -1e9;
     for (int i = 0; i < NOBS; i++) {

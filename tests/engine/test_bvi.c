@@ -96,15 +96,7 @@ static int ages_rule(int q, int nazi, int revs, int coarsen, int *ages)
  * younger than the near wake (30 deg) left out. */
 static double brute_w(const bvi_input *in, int blades, int nazi, int revs, int q, int coarsen, int kb, int j, double r)
 {
-    wake_params wp = {.mu = in->mu,
-                      .ct = in->ct,
-                      .alpha_tpp = in->alpha_tpp,
-                      .A = in->A,
-                      .B = in->B,
-                      .C = in->C,
-                      .D = in->D,
-                      .rr = in->rr,
-                      .contraction = in->wake_contraction};
+    wake_params wp = bvi_wake_params(in);
     wake_model w;
     assert_int_equal(wake_init(&w, &wp, NULL, 0), 0);
     double psi = 2.0 * M_PI * j / nazi + 2.0 * M_PI * kb / blades;
