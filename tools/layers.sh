@@ -21,6 +21,7 @@ objs=$(find "$BUILD/obj/engine" "$BUILD/obj/db" "$BUILD/obj/api" "$BUILD/obj/ser
 for o in $objs; do
   f=${o#"$BUILD"/obj/}
   f=${f%.o}
+  [ -f "$f.c" ] || continue # an object left behind by a source that moved or went
   nm -P --defined-only "$o" | awk -v f="$f" '$2 ~ /^[TDBRVWGS]$/ { print $1, f }' >>"$tmp/def"
   nm -P -u "$o" | awk -v f="$f" '{ print f, $1 }' >>"$tmp/use"
 done
