@@ -452,6 +452,64 @@ static void hemi_chunk(void *arg, int k, int slot)
     engine_workspace_free(ws);
 }
 
+/* ---- the budget of one request ---- */
+
+void compute_grid_size(const compute_grid_spec *sp, int *naz, int *nel)
+{
+    *naz = (int)floor(360.0 / sp->az_step_deg + 1e-9);
+    *nel = (int)floor((sp->el_max_deg - sp->el_min_deg) / sp->el_step_deg + 1e-9) + 1;
+}
+
+static double mib(double bytes) { return bytes / (1024.0 * 1024.0); }
+
+int compute_budget_observers(const compute_inputs *in, long nobs, const char *field, api_invalid *e)
+{
+    double samples = in->opt.samples;
+    double work = (double)nobs * samples;
+    /* per observer: the total and every component, in the engine and in the answer; the harmonics' five arrays */
+    double numbers = (double)nobs * samples * (1 + ENGINE_NCOMP) +
+                     (in->include & COMPUTE_INCLUDE_HARMONICS ? (double)nobs * (samples / 2) * 5 : 0);
+    double bytes = numbers * (COMPUTE_JSON_NUMBER_BYTES + 8.0);
+    if (work > (double)COMPUTE_WORK_BUDGET)
+        return api_invalid_set(e, API_P_VALIDATION, field,
+                               "%ld %s x %d samples = %.0f observer-samples of work; a request may ask at most %ld "
+                               "(fewer observers or samples)",
+                               nobs, field, in->opt.samples, work, COMPUTE_WORK_BUDGET);
+    if (bytes > (double)COMPUTE_MEMORY_BUDGET)
+        return api_invalid_set(e, API_P_VALIDATION, field,
+                               "%ld %s x %d samples need about %.0f MiB for the time histories; a request may hold at "
+                               "most %.0f MiB (fewer observers or samples)",
+                               nobs, field, in->opt.samples, mib(bytes), mib((double)COMPUTE_MEMORY_BUDGET));
+    return 0;
+}
+
+int compute_budget_grid(const compute_inputs *in, const compute_grid_spec *g, int file, api_invalid *e)
+{
+    int naz, nel;
+    compute_grid_size(g, &naz, &nel);
+    double n = (double)naz * nel, samples = in->opt.samples;
+    double work = n * samples;
+    /* metrics, direction and level of each direction; a file keeps every harmonic of every direction */
+    double bytes = n * (sizeof(engine_metrics) + sizeof(engine_observer) + COMPUTE_JSON_NUMBER_BYTES) +
+                   (file ? n * (samples / 2 + 1) * sizeof(double) : 0);
+    if (work <= (double)COMPUTE_WORK_BUDGET && bytes <= (double)COMPUTE_MEMORY_BUDGET) return 0;
+    /* the field to change: samples when 512 (the grid default) would do, else the finer step */
+    int at512 = n * 512 <= (double)COMPUTE_WORK_BUDGET;
+    const char *field = samples > 512 && at512 ? "samples"
+                        : g->az_step_deg <= g->el_step_deg ? "azimuth_step_deg"
+                                                           : "elevation_step_deg";
+    if (work > (double)COMPUTE_WORK_BUDGET)
+        return api_invalid_set(e, API_P_VALIDATION, field,
+                               "%d azimuths x %d elevations = %.0f directions x %d samples = %.0f observer-samples of "
+                               "work; a request may ask at most %ld (a coarser grid, a smaller elevation range or "
+                               "fewer samples)",
+                               naz, nel, n, in->opt.samples, work, COMPUTE_WORK_BUDGET);
+    return api_invalid_set(e, API_P_VALIDATION, field,
+                           "%.0f directions x %d samples need about %.0f MiB; a request may hold at most %.0f MiB "
+                           "(a coarser grid or fewer samples)",
+                           n, in->opt.samples, mib(bytes), mib((double)COMPUTE_MEMORY_BUDGET));
+}
+
 int compute_grid_parse_v(const json_t *b, double default_radius_m, compute_grid_spec *g, api_invalid *e)
 {
     memset(g, 0, sizeof *g);
@@ -485,8 +543,10 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
                       api_response *res)
 {
     memset(g, 0, sizeof *g);
-    g->naz = (int)floor(360.0 / sp->az_step_deg + 1e-9);
-    g->nel = (int)floor((sp->el_max_deg - sp->el_min_deg) / sp->el_step_deg + 1e-9) + 1;
+    api_invalid e;
+    /* every caller checked the budget when parsing; this guards the allocations below all the same */
+    if (compute_budget_grid(in, sp, sp->want_harmonics, &e)) return api_invalid_problem(res, &e);
+    compute_grid_size(sp, &g->naz, &g->nel);
     g->radius_m = sp->radius_m;
     g->blades = in->rotor.r.blades;
     int n = g->naz * g->nel;
@@ -533,13 +593,31 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
     return 0;
 }
 
-/* The grid of metric mk as CSV: a header row of azimuths, a row per elevation. */
-static int hemi_csv(const compute_grid *g, int mk, api_response *res)
+/* The grid of metric mk as CSV: a comment block saying what the numbers are
+ * (metric, unit, radius and why, condition), a header row of azimuths, a
+ * row per elevation. */
+static int hemi_csv(const compute_inputs *in, const compute_grid *g, const compute_grid_output *o, api_response *res)
 {
-    char *buf = NULL;
+    int mk = o->metric;
+    char *buf = NULL, *cond = NULL;
     size_t len = 0;
-    FILE *m = open_memstream(&buf, &len);
-    if (!m) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    json_t *cj = compute_condition_json(&in->cond);
+    cond = cj ? json_dumps(cj, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL;
+    json_decref(cj);
+    FILE *m = cond ? open_memstream(&buf, &len) : NULL;
+    if (!m) {
+        free(cond);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
+    const char *unit = mk == API_METRIC_PEAK_TO_PEAK ? "Pa"
+                       : mk == API_METRIC_DBA        ? "dB(A) re 20 \xc2\xb5Pa"
+                                                     : "dB re 20 \xc2\xb5Pa";
+    fprintf(m, "# FRAME %s hemisphere: metric %s in %s\n", FRAME_VERSION, api_metric_table[mk].name, unit);
+    fprintf(m, "# radius_m: %g (%s)\n", g->radius_m, o->radius_source ? o->radius_source : "radius_m");
+    fprintf(m, "# condition: %s\n", cond);
+    fprintf(m, "# samples: %d per revolution; rows: elevation_deg (positive below the rotor), columns: azimuth_deg\n",
+            in->opt.samples);
+    free(cond);
     fputs("elevation_deg", m);
     for (int j = 0; j < g->naz; j++) fprintf(m, ",%g", g->az[j]);
     fputc('\n', m);
@@ -581,7 +659,7 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
                          api_response *res)
 {
     if (o->format == COMPUTE_FORMAT_FILE) return grid_file(in, g, &o->file, res);
-    if (o->format == COMPUTE_FORMAT_CSV) return hemi_csv(g, o->metric, res);
+    if (o->format == COMPUTE_FORMAT_CSV) return hemi_csv(in, g, o, res);
     json_t *rows = json_array();
     for (int i = 0; rows && i < g->nel; i++) {
         json_t *row = json_array();
@@ -593,6 +671,7 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
                           array_json(g->el, g->nel), "levels_db", rows, "metric", api_metric_table[o->metric].name,
                           "radius_m", g->radius_m, "samples", in->opt.samples);
     if (!res->json) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    if (o->radius_source) json_object_set_new(res->json, "radius_source", json_string(o->radius_source));
     add_source(res->json, in);
     return res->status = 200;
 }

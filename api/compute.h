@@ -61,12 +61,38 @@ typedef struct {
     int metric; /* api_metric_id; bvispl by default */
     compute_format format;
     compute_grid_spec grid;
-    fmt_options file; /* format COMPUTE_FORMAT_FILE */
+    fmt_options file;          /* format COMPUTE_FORMAT_FILE */
+    const char *radius_source; /* why grid.radius_m is what it is (static text): the answer says it */
 } compute_grid_output;
 
 /* The hemisphere (or grid) document of out into res. */
 int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const compute_grid_output *out,
                          api_response *res);
+
+/* ---- the budget of one request ----
+ * A synchronous request may ask for at most COMPUTE_WORK_BUDGET evaluated
+ * observer-samples (observers or grid directions x samples per revolution:
+ * about 1 us each on one core, so the budget is some 15 s) and an answer
+ * of at most COMPUTE_MEMORY_BUDGET bytes (estimated before anything is
+ * allocated: the engine's time histories, jansson's nodes and the text).
+ * Larger requests are refused with 422 naming the field to reduce and
+ * stating the asked amount and the limit (api/openapi.json states both). */
+#define COMPUTE_WORK_BUDGET   16777216L   /* observer-samples */
+#define COMPUTE_MEMORY_BUDGET (512L << 20) /* bytes */
+/* Bytes per number of a JSON answer: the double, its jansson node and array
+ * slot, its text and the copy of the text the host sends. */
+#define COMPUTE_JSON_NUMBER_BYTES 96.0
+
+/* Directions of a grid (azimuths x elevations), as compute_grid_eval lays them out. */
+void compute_grid_size(const compute_grid_spec *g, int *naz, int *nel);
+/* The work and memory of time histories at nobs observers with in's
+ * samples (and include): 0, or 422 naming field (e.g. "observers"). This
+ * is the check /timehistory and /predict's observers use. */
+int compute_budget_observers(const compute_inputs *in, long nobs, const char *field, api_invalid *e);
+/* The same for the grid g with in's samples (file: an interchange format,
+ * which keeps every direction's harmonics): 0, or 422 naming the grid
+ * field or samples. The check /hemisphere and /predict's grid use. */
+int compute_budget_grid(const compute_inputs *in, const compute_grid_spec *g, int file, api_invalid *e);
 
 /* compute_condition_json is api_condition_json (validate.h); compute_metrics_json api_metrics_json (metric.h). */
 json_t *compute_condition_json(const engine_condition *c);

@@ -462,14 +462,21 @@ static int csv_meta(json_t *d, json_t *cond, json_t *observers, char *line, int 
 static int csv_row(char *line, json_t *observers, int ln, api_response *res)
 {
     size_t col = 0, nobs = json_array_size(observers);
-    char *save = NULL;
-    for (char *t = strtok_r(line, ",", &save); t; t = strtok_r(NULL, ",", &save), col++) {
+    /* every comma separates two fields (strtok_r took ",," for one and shifted the columns) */
+    for (char *t = line, *next; t; t = next, col++) {
+        char *comma = strchr(t, ',');
+        next = comma ? comma + 1 : NULL;
+        if (comma) *comma = 0;
         char *end;
         t = trim(t);
+        if (col >= nobs)
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: more columns than observers (%zu)",
+                               ln, col + 1, nobs);
+        if (!*t) return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: empty field", ln, col + 1);
         double x = strtod(t, &end);
-        if (end == t || *end || col >= nobs)
-            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: %s", ln, col + 1,
-                               col >= nobs ? "more columns than observers" : "not a number");
+        if (end == t || *end || !isfinite(x))
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: \"%s\" is not a number", ln,
+                               col + 1, t);
         json_array_append_new(json_object_get(json_array_get(observers, col), "pressure_pa"), json_real(x));
     }
     if (col != nobs)
@@ -491,8 +498,18 @@ json_t *api_dataset_from_csv(const char *text, size_t len, api_response *res)
     buf[len] = 0;
     double fs = 0;
     int ln = 0, header = 0, rc = 0;
-    char *save = NULL;
-    for (char *line = strtok_r(buf, "\n", &save); line && !rc; line = strtok_r(NULL, "\n", &save)) {
+    /* text: UTF-8 without NUL (names and labels become JSON strings; a NUL would cut the text short) */
+    for (size_t i = 0, start = 0, l = 1; i <= len && !rc; i++)
+        if (i == len || buf[i] == '\n') {
+            if (!api_utf8_valid(buf + start, i - start))
+                rc = api_problem(res, API_P_VALIDATION, "csv", "line %zu is not valid UTF-8 text (or holds a NUL)", l);
+            start = i + 1, l++;
+        }
+    /* line by line, blank lines counted (strtok_r skipped them and the line numbers of errors were wrong) */
+    for (char *line = buf, *next; line && !rc; line = next) {
+        char *nl = strchr(line, '\n');
+        next = nl ? nl + 1 : NULL;
+        if (nl) *nl = 0;
         ln++;
         char *t = trim(line);
         if (!*t) continue;

@@ -108,9 +108,13 @@ static void default_name(const fmt_sphere *s, char *out, size_t n)
 
 static int import_store(api_ctx *ctx, const api_request *req, fmt_sphere *s, api_response *res)
 {
-    char name[201];
+    char name[1024];
     if (!api_arg(req, "name", name, sizeof name)) default_name(s, name, sizeof name);
     if (!name[0]) return api_problem(res, API_P_VALIDATION, "name", "name must not be empty");
+    /* jansson refuses invalid UTF-8: the answer and every list holding the name would lose it */
+    if (!api_utf8_valid(name, strlen(name)))
+        return api_problem(res, API_P_VALIDATION, "name", "name is not valid UTF-8 text");
+    if (strlen(name) > 200) return api_problem(res, API_P_VALIDATION, "name", "name has more than 200 bytes");
     db_hemisphere_row h = {0};
     json_t *cond = NULL;
     if (import_condition(req, s, &h, &cond, res)) return res->status;

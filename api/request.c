@@ -59,6 +59,12 @@ int api_file_options_parse(fmt_kind kind, const json_t *body, const json_t *flig
         o->weight_source = "flight.mass_kg";
     }
     if (json_object_get(x, "weight_kg")) o->weight_source = "interchange.weight_kg";
+    /* each format's own default radius, kept, and said in the file (issue 19) */
+    o->radius_source = json_object_get(x, "radius_m") ? "interchange.radius_m"
+                       : kind == FMT_AAM ? "the AAM sphere's standard radius 30.48 m (100 ft): interchange.radius_m "
+                                           "not given"
+                       : kind == FMT_HEM ? "NORAH2's POLDIST 60 m: interchange.radius_m not given"
+                                         : "bands-csv keeps the evaluated radius: interchange.radius_m not given";
     if (api_number_v(x, "radius_m", "interchange", 0, rdef, 0.1, 1e5, &o->radius_m, e) ||
         opt_bool(x, "absorption", kind != FMT_BANDS_CSV, &o->absorption, e) ||
         api_number_v(x, "temperature_k", "interchange", 0, FMT_T_K, 200, 350, &o->t_k, e) ||
@@ -124,7 +130,15 @@ int api_grid_output_parse(const json_t *b, const json_t *flight, const compute_i
                   : format && !strcmp(format, "csv") ? COMPUTE_FORMAT_CSV
                                                      : COMPUTE_FORMAT_JSON;
     if (compute_grid_parse_v(b, default_radius_m, &out->grid, e)) return e->status;
+    int given = json_object_get(b, "radius_m") != NULL;
+    out->radius_source = given ? "radius_m of the request" : "the default, 10 rotor radii: radius_m not given";
     if (kind == FMT_NONE) return 0;
+    if (!given)
+        out->radius_source = json_is_number(json_object_get(json_object_get(b, "interchange"), "radius_m"))
+                                 ? "interchange.radius_m: radius_m not given"
+                             : kind == FMT_AAM ? "the AAM sphere's standard radius 30.48 m (100 ft): radius_m not given"
+                             : kind == FMT_HEM ? "NORAH2's POLDIST 60 m: radius_m not given"
+                                               : "the default, 10 rotor radii: radius_m not given";
     out->grid.want_harmonics = 1;
     if (api_grid_spec_for_format(format, b, &out->grid, e)) return e->status;
     return api_file_options_parse(kind, b, flight, in, out->grid.radius_m, &out->file, e);
@@ -132,11 +146,18 @@ int api_grid_output_parse(const json_t *b, const json_t *flight, const compute_i
 
 /* ---- POST /timehistory ---- */
 
+/* The members compute_inputs_parse reads (flight: refused with a pointer to /predict). */
+#define COMPUTE_INPUT_KEYS \
+    "rotor", "model_id", "condition", "flight", "params", "effects", "samples", "options", "loads", "include", "pareto_t"
+static const char *const timehistory_keys[] = {COMPUTE_INPUT_KEYS, "observers", NULL};
+
 int api_timehistory_parse(api_ctx *ctx, const json_t *body, api_timehistory_request *rq, api_invalid *e)
 {
     memset(rq, 0, sizeof *rq);
-    if (compute_inputs_parse(ctx, body, &rq->in, e)) return e->status;
-    return api_observers_parse_v(json_object_get(body, "observers"), "observers", &rq->obs, e);
+    if (api_only_keys_v(body, "", timehistory_keys, e) || compute_inputs_parse(ctx, body, &rq->in, e) ||
+        api_observers_parse_v(json_object_get(body, "observers"), "observers", &rq->obs, e))
+        return e->status;
+    return compute_budget_observers(&rq->in, rq->obs.n, "observers", e);
 }
 
 void api_timehistory_request_free(api_timehistory_request *rq)
@@ -175,6 +196,12 @@ static int conventional_parse(const json_t *b, api_conventional_request *rq, api
     return compute_grid_parse_v(b, FMT_AAM_RADIUS_M, &rq->grid, e);
 }
 
+#define GRID_KEYS "radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg", "elevation_max_deg"
+static const char *const hemisphere_keys[] = {COMPUTE_INPUT_KEYS, GRID_KEYS, "method", "metric", "format",
+                                              "interchange", NULL};
+static const char *const conventional_keys[] = {"method", "hemispheres", "parameter", "metric", "condition",
+                                                GRID_KEYS, NULL};
+
 int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *rq, api_invalid *e)
 {
     memset(rq, 0, sizeof *rq);
@@ -184,11 +211,14 @@ int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *
                                "method must be \"physics\" (the model) or \"conventional\"");
     if (method && !strcmp(method, "conventional")) {
         rq->conventional = 1;
+        if (api_only_keys_v(b, "", conventional_keys, e)) return e->status;
         return conventional_parse(b, &rq->conv, e);
     }
-    if (compute_inputs_parse(ctx, b, &rq->in, e)) return e->status;
+    if (api_only_keys_v(b, "", hemisphere_keys, e) || compute_inputs_parse(ctx, b, &rq->in, e)) return e->status;
     if (!json_object_get(b, "samples")) rq->in.opt.samples = 512;
-    return api_grid_output_parse(b, json_object_get(b, "flight"), &rq->in, 10 * rq->in.rotor.r.radius_m, &rq->out, e);
+    if (api_grid_output_parse(b, json_object_get(b, "flight"), &rq->in, 10 * rq->in.rotor.r.radius_m, &rq->out, e))
+        return e->status;
+    return compute_budget_grid(&rq->in, &rq->out.grid, rq->out.grid.want_harmonics, e);
 }
 
 void api_hemisphere_request_free(api_hemisphere_request *rq) { compute_inputs_free(&rq->in); }
@@ -376,7 +406,9 @@ int api_predict_parse(api_ctx *ctx, const json_t *b, api_predict_request *rq, ap
     if (compute_inputs_overrides(b, &rq->in, e)) return e->status;
     if (obs) {
         rq->has_observers = 1;
-        if (api_observers_parse_v(obs, "observers", &rq->obs, e)) return e->status;
+        if (api_observers_parse_v(obs, "observers", &rq->obs, e) ||
+            compute_budget_observers(&rq->in, rq->obs.n, "observers", e))
+            return e->status;
         const double bank = rq->bank_deg * M_PI / 180, cb = cos(bank), sb = sin(bank);
         for (int i = 0; i < rq->obs.n; i++) { /* a level-frame observer seen from the banked hub frame */
             engine_observer *o = &rq->obs.xyz[i];
@@ -390,7 +422,7 @@ int api_predict_parse(api_ctx *ctx, const json_t *b, api_predict_request *rq, ap
     if (api_grid_output_parse(b, json_object_get(b, "flight"), &rq->in, 10 * rq->in.rotor.r.radius_m, &rq->out, e))
         return e->status;
     rq->out.grid.bank_rad = rq->bank_deg * M_PI / 180;
-    return 0;
+    return compute_budget_grid(&rq->in, &rq->out.grid, rq->out.grid.want_harmonics, e);
 }
 
 void api_predict_request_free(api_predict_request *rq)

@@ -5,6 +5,7 @@
 #include "engine/engine.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,11 +18,14 @@ int api_not_implemented(api_response *res, const char *what, int issue)
 
 long long api_parse_id(const char *s)
 {
+    /* digits only: strtoll would take "+1", " 1" (from %201) and "1\0..." for 1 */
     if (!s || !*s) return 0;
-    char *end;
-    errno = 0;
-    long long v = strtoll(s, &end, 10);
-    return (errno || *end || v <= 0) ? 0 : v;
+    long long v = 0;
+    for (const char *p = s; *p; p++) {
+        if (*p < '0' || *p > '9' || v > (LLONG_MAX - (*p - '0')) / 10) return 0;
+        v = v * 10 + (*p - '0');
+    }
+    return v;
 }
 
 db_conn *api_conn_v(api_ctx *ctx, api_invalid *e)

@@ -376,8 +376,45 @@ int api_params_parse_v(const json_t *j, const char *path, double *params, api_in
             return api_invalid_set(e, API_P_VALIDATION, f, "%s is not a parameter of any effect (see GET /effects)", f);
         if (!json_is_number(v) || !isfinite(json_number_value(v)))
             return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a finite number", f);
-        params[k] = json_number_value(v);
+        /* the bounds GET /effects publishes: outside them the engine's models are not valid (gamma0 1e308
+         * overflowed the wake into an empty answer) */
+        const effects_param *p = effects_param_get(k);
+        double x = json_number_value(v);
+        if (x < p->lo || x > p->hi)
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s is %g; it must lie in [%g, %g] (the bounds of GET /effects)",
+                                   f, x, p->lo, p->hi);
+        params[k] = x;
     }
+    return 0;
+}
+
+int api_utf8_valid(const char *s, size_t n)
+{
+    const unsigned char *u = (const unsigned char *)s;
+    for (size_t i = 0; i < n;) {
+        unsigned c = u[i];
+        if (c == 0) return 0; /* a NUL cuts every C string that holds the text */
+        if (c < 0x80) {
+            i++;
+            continue;
+        }
+        size_t len = c >= 0xC2 && c <= 0xDF ? 2 : c >= 0xE0 && c <= 0xEF ? 3 : c >= 0xF0 && c <= 0xF4 ? 4 : 0;
+        if (!len || i + len > n) return 0;
+        for (size_t k = 1; k < len; k++)
+            if ((u[i + k] & 0xC0) != 0x80) return 0;
+        /* RFC 3629: no overlong forms, no surrogates, nothing above U+10FFFF */
+        if ((c == 0xE0 && u[i + 1] < 0xA0) || (c == 0xED && u[i + 1] > 0x9F) || (c == 0xF0 && u[i + 1] < 0x90) ||
+            (c == 0xF4 && u[i + 1] > 0x8F))
+            return 0;
+        i += len;
+    }
+    return 1;
+}
+
+int api_text_v(const char *s, const char *field, api_invalid *e)
+{
+    if (s && !api_utf8_valid(s, strlen(s)))
+        return api_invalid_set(e, API_P_VALIDATION, field, "%s is not valid UTF-8 text", field);
     return 0;
 }
 

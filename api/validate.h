@@ -66,6 +66,14 @@ int api_integer_v(const json_t *obj, const char *key, const char *path, int requ
                   long *out, api_invalid *e);
 int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e);
 
+/* 1 when s[0..n) is UTF-8 (RFC 3629: shortest forms, no surrogates, at most
+ * U+10FFFF) without a NUL. Every user string that reaches a JSON document
+ * is checked (jansson refuses invalid UTF-8: json_string answers NULL and
+ * the document loses the member). */
+int api_utf8_valid(const char *s, size_t n);
+/* 0, or a 422 naming field when s (may be NULL) is no valid UTF-8 text. */
+int api_text_v(const char *s, const char *field, api_invalid *e);
+
 int api_rotor_parse(const json_t *j, const char *path, api_rotor *out, api_response *res);
 void api_rotor_free(api_rotor *r);
 int api_condition_parse(const json_t *j, const char *path, engine_condition *out, api_response *res);

@@ -207,7 +207,7 @@ static void derive(const fmt_source *in, derived *d)
 static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_options *o, const derived *d,
                            const fill_stats *st)
 {
-    char abs_s[320], rad_s[200], cells_s[320];
+    char abs_s[320], rad_s[480], cells_s[320];
     if (o->absorption)
         snprintf(abs_s, sizeof abs_s,
                  "included: ISO 9613-1 absorption from the hub to %.2f m at the exact band centres, in %.2f K, "
@@ -215,8 +215,9 @@ static json_t *labels_json(const fmt_source *in, const fmt_grid *g, const fmt_op
                  o->radius_m, o->t_k, o->rh_pct, o->p_pa);
     else
         snprintf(abs_s, sizeof abs_s, "none: lossless free-field levels");
-    snprintf(rad_s, sizeof rad_s, "levels evaluated by the model at %.3f m%s, given at %.3f m", g->radius_m,
-             fabs(g->radius_m - o->radius_m) > 1e-9 ? " and moved by spherical spreading" : "", o->radius_m);
+    snprintf(rad_s, sizeof rad_s, "levels evaluated by the model at %.3f m%s, given at %.3f m%s%s%s", g->radius_m,
+             fabs(g->radius_m - o->radius_m) > 1e-9 ? " and moved by spherical spreading" : "", o->radius_m,
+             o->radius_source ? " (" : "", o->radius_source ? o->radius_source : "", o->radius_source ? ")" : "");
     snprintf(cells_s, sizeof cells_s,
              "every value is modelled by FRAME, none measured; -999: %d of %d band cells, of which %d in %d "
              "directions outside the evaluated elevations %g..%g deg and the rest bands with no energy or below "

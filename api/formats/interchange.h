@@ -142,6 +142,7 @@ typedef struct {
     int upper;                 /* AAM: the upper hemisphere too */
     double phi_step, theta_step;
     char title[200];
+    const char *radius_source; /* why radius_m is what it is (static text), or NULL */
 } fmt_options;
 
 /* What the files say about the source besides the levels. */

@@ -6,36 +6,64 @@
 #include <stdlib.h>
 #include <string.h>
 
-long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap)
+static int b64_value(int c)
+{
+    if (c >= 'A' && c <= 'Z') return c - 'A';
+    if (c >= 'a' && c <= 'z') return c - 'a' + 26;
+    if (c >= '0' && c <= '9') return c - '0' + 52;
+    if (c == '+') return 62;
+    if (c == '/') return 63;
+    return -1;
+}
+
+static long b64_fail(char *err, size_t errn, const char *fmt, size_t at)
+{
+    if (err && errn) snprintf(err, errn, fmt, at);
+    return -1;
+}
+
+long fmt_base64_decode_msg(const char *in, size_t len, unsigned char *out, size_t cap, char *err, size_t errn)
 {
     unsigned acc = 0;
     int bits = 0;
-    size_t n = 0;
+    size_t n = 0, digits = 0, pad = 0, last = 0;
     for (size_t i = 0; i < len; i++) {
-        int c = (unsigned char)in[i], v;
-        if (c >= 'A' && c <= 'Z')
-            v = c - 'A';
-        else if (c >= 'a' && c <= 'z')
-            v = c - 'a' + 26;
-        else if (c >= '0' && c <= '9')
-            v = c - '0' + 52;
-        else if (c == '+' || c == '-')
-            v = 62;
-        else if (c == '/' || c == '_')
-            v = 63;
-        else if (c == '=' || c == ' ' || c == '\n' || c == '\r' || c == '\t')
+        int c = (unsigned char)in[i];
+        if (c == ' ' || c == '\n' || c == '\r' || c == '\t') continue; /* line breaks of MIME-wrapped text */
+        if (c == '=') {
+            pad++;
             continue;
-        else
-            return -1;
+        }
+        int v = b64_value(c);
+        if (v < 0)
+            return b64_fail(err, errn,
+                            c == '-' || c == '_' ? "character %zu is of the URL-safe alphabet; use the standard one "
+                                                   "(RFC 4648 section 4: + and /)"
+                                                 : "character %zu is not in the base64 alphabet (RFC 4648 section 4)",
+                            i);
+        if (pad) return b64_fail(err, errn, "character %zu follows padding: = may only end the text", i);
+        digits++;
+        last = i;
         acc = (acc << 6) | (unsigned)v;
         bits += 6;
         if (bits >= 8) {
             bits -= 8;
-            if (n >= cap) return -1;
+            if (n >= cap) return b64_fail(err, errn, "the decoded data exceed %zu bytes", cap);
             out[n++] = (unsigned char)(acc >> bits);
+            acc &= (1u << bits) - 1;
         }
     }
+    size_t rem = digits % 4;
+    if (rem == 1) return b64_fail(err, errn, "the text ends in a lone character (position %zu)", last);
+    if (pad && (pad > 2 || (digits + pad) % 4))
+        return b64_fail(err, errn, "%zu padding characters do not complete the last group of four", pad);
+    if (acc) return b64_fail(err, errn, "the last character (position %zu) has bits set beyond the data", last);
     return (long)n;
+}
+
+long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap)
+{
+    return fmt_base64_decode_msg(in, len, out, cap, NULL, 0);
 }
 
 typedef struct {

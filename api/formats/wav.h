@@ -6,8 +6,15 @@
 
 #include <stddef.h>
 
-/* Decodes base64 text (RFC 4648, padding optional, whitespace ignored).
- * Returns the byte count, or -1 on a character outside the alphabet. */
+/* Decodes base64 text strictly (RFC 4648 section 4): the standard alphabet
+ * only (A-Z a-z 0-9 + /; the URL-safe - and _ are refused), = only at the
+ * end, completing the last group of four (the padding may be left out:
+ * an unpadded last group of 2 or 3 characters is taken), no lone last
+ * character, no bits set beyond the data (the canonical encoding, section
+ * 3.5). Spaces, tabs, CR and LF are ignored anywhere (MIME line breaks).
+ * Returns the byte count, or -1 with the reason and the position in err. */
+long fmt_base64_decode_msg(const char *in, size_t len, unsigned char *out, size_t cap, char *err, size_t errn);
+/* The same without the message. */
 long fmt_base64_decode(const char *in, size_t len, unsigned char *out, size_t cap);
 
 /* Reads channel `channel` (0-based) of the WAV bytes as doubles (libsndfile's
