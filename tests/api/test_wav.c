@@ -126,12 +126,66 @@ static void test_refusals(void **state)
     assert_non_null(strstr(err, "sound file"));
 }
 
+/* RFC 4648 section 10's test vectors, padded and (as wav.h allows) unpadded. */
+static void test_base64_vectors(void **state)
+{
+    (void)state;
+    static const char *const enc[] = {"", "Zg==", "Zm8=", "Zm9v", "Zm9vYg==", "Zm9vYmE=", "Zm9vYmFy"};
+    static const char *const unpadded[] = {"", "Zg", "Zm8", "Zm9v", "Zm9vYg", "Zm9vYmE", "Zm9vYmFy"};
+    static const char *const dec[] = {"", "f", "fo", "foo", "foob", "fooba", "foobar"};
+    unsigned char out[16];
+    for (int i = 0; i < 7; i++) {
+        long n = fmt_base64_decode(enc[i], strlen(enc[i]), out, sizeof out);
+        assert_int_equal(n, (long)strlen(dec[i]));
+        assert_memory_equal(out, dec[i], (size_t)n);
+        n = fmt_base64_decode(unpadded[i], strlen(unpadded[i]), out, sizeof out);
+        assert_int_equal(n, (long)strlen(dec[i]));
+        assert_memory_equal(out, dec[i], (size_t)n);
+    }
+    /* MIME line breaks and spaces are ignored */
+    assert_int_equal(fmt_base64_decode("Zm9v\r\nYmFy\n", 11, out, sizeof out), 6);
+    assert_memory_equal(out, "foobar", 6);
+}
+
+/* Issue 19: mixed alphabets and = anywhere were accepted. */
+static void test_base64_strict(void **state)
+{
+    (void)state;
+    unsigned char out[16];
+    char err[160];
+    static const struct {
+        const char *text, *why;
+    } bad[] = {
+        {"Zm9v-mFy", "URL-safe"},        /* the URL-safe alphabet (was taken for +) */
+        {"Zm9v_mFy", "URL-safe"},        /* likewise for / */
+        {"Zm=9vYmFy", "follows padding"}, /* = inside the text */
+        {"=Zm9v", "follows padding"},
+        {"Zg==Zg==", "follows padding"}, /* two padded groups concatenated */
+        {"Zg=", "padding"},              /* padding that does not complete the group */
+        {"Zg===", "padding"},
+        {"Zm9vY", "lone character"},     /* 5 characters: one too many */
+        {"Zh==", "bits set"},            /* not the canonical encoding of "f" */
+        {"Zm9=", "bits set"},
+        {"Zm9v*", "alphabet"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        err[0] = 0;
+        long n = fmt_base64_decode_msg(bad[i].text, strlen(bad[i].text), out, sizeof out, err, sizeof err);
+        if (n != -1 || !strstr(err, bad[i].why))
+            fail_msg("\"%s\": %ld, \"%s\" (expected -1 and \"%s\")", bad[i].text, n, err, bad[i].why);
+    }
+    /* too small an output buffer is an error, never a cut */
+    assert_int_equal(fmt_base64_decode("Zm9vYmFy", 8, out, 3), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_float_wav),
         cmocka_unit_test(test_pcm16_wav),
         cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_base64_vectors),
+        cmocka_unit_test(test_base64_strict),
     };
     return cmocka_run_group_tests_name("api_wav", tests, NULL, NULL);
 }
