@@ -460,31 +460,43 @@ void compute_grid_size(const compute_grid_spec *sp, int *naz, int *nel)
     *nel = (int)floor((sp->el_max_deg - sp->el_min_deg) / sp->el_step_deg + 1e-9) + 1;
 }
 
+static _Atomic long work_budget = COMPUTE_WORK_BUDGET, memory_budget = COMPUTE_MEMORY_BUDGET;
+
+void compute_budget_set(long work, long bytes)
+{
+    if (work > 0) atomic_store(&work_budget, work);
+    if (bytes > 0) atomic_store(&memory_budget, bytes);
+}
+
+long compute_work_budget(void) { return atomic_load(&work_budget); }
+
 static double mib(double bytes) { return bytes / (1024.0 * 1024.0); }
 
 int compute_budget_observers(const compute_inputs *in, long nobs, const char *field, api_invalid *e)
 {
+    long wb = atomic_load(&work_budget), mb = atomic_load(&memory_budget);
     double samples = in->opt.samples;
     double work = (double)nobs * samples;
     /* per observer: the total and every component, in the engine and in the answer; the harmonics' five arrays */
     double numbers = (double)nobs * samples * (1 + ENGINE_NCOMP) +
                      (in->include & COMPUTE_INCLUDE_HARMONICS ? (double)nobs * (samples / 2) * 5 : 0);
     double bytes = numbers * (COMPUTE_JSON_NUMBER_BYTES + 8.0);
-    if (work > (double)COMPUTE_WORK_BUDGET)
+    if (work > (double)wb)
         return api_invalid_set(e, API_P_VALIDATION, field,
                                "%ld %s x %d samples = %.0f observer-samples of work; a request may ask at most %ld "
                                "(fewer observers or samples)",
-                               nobs, field, in->opt.samples, work, COMPUTE_WORK_BUDGET);
-    if (bytes > (double)COMPUTE_MEMORY_BUDGET)
+                               nobs, field, in->opt.samples, work, wb);
+    if (bytes > (double)mb)
         return api_invalid_set(e, API_P_VALIDATION, field,
                                "%ld %s x %d samples need about %.0f MiB for the time histories; a request may hold at "
                                "most %.0f MiB (fewer observers or samples)",
-                               nobs, field, in->opt.samples, mib(bytes), mib((double)COMPUTE_MEMORY_BUDGET));
+                               nobs, field, in->opt.samples, mib(bytes), mib((double)mb));
     return 0;
 }
 
 int compute_budget_grid(const compute_inputs *in, const compute_grid_spec *g, int file, api_invalid *e)
 {
+    long wb = atomic_load(&work_budget), mb = atomic_load(&memory_budget);
     int naz, nel;
     compute_grid_size(g, &naz, &nel);
     double n = (double)naz * nel, samples = in->opt.samples;
@@ -492,22 +504,22 @@ int compute_budget_grid(const compute_inputs *in, const compute_grid_spec *g, in
     /* metrics, direction and level of each direction; a file keeps every harmonic of every direction */
     double bytes = n * (sizeof(engine_metrics) + sizeof(engine_observer) + COMPUTE_JSON_NUMBER_BYTES) +
                    (file ? n * (samples / 2 + 1) * sizeof(double) : 0);
-    if (work <= (double)COMPUTE_WORK_BUDGET && bytes <= (double)COMPUTE_MEMORY_BUDGET) return 0;
+    if (work <= (double)wb && bytes <= (double)mb) return 0;
     /* the field to change: samples when 512 (the grid default) would do, else the finer step */
-    int at512 = n * 512 <= (double)COMPUTE_WORK_BUDGET;
+    int at512 = n * 512 <= (double)wb;
     const char *field = samples > 512 && at512 ? "samples"
                         : g->az_step_deg <= g->el_step_deg ? "azimuth_step_deg"
                                                            : "elevation_step_deg";
-    if (work > (double)COMPUTE_WORK_BUDGET)
+    if (work > (double)wb)
         return api_invalid_set(e, API_P_VALIDATION, field,
                                "%d azimuths x %d elevations = %.0f directions x %d samples = %.0f observer-samples of "
                                "work; a request may ask at most %ld (a coarser grid, a smaller elevation range or "
                                "fewer samples)",
-                               naz, nel, n, in->opt.samples, work, COMPUTE_WORK_BUDGET);
+                               naz, nel, n, in->opt.samples, work, wb);
     return api_invalid_set(e, API_P_VALIDATION, field,
                            "%.0f directions x %d samples need about %.0f MiB; a request may hold at most %.0f MiB "
                            "(a coarser grid or fewer samples)",
-                           n, in->opt.samples, mib(bytes), mib((double)COMPUTE_MEMORY_BUDGET));
+                           n, in->opt.samples, mib(bytes), mib((double)mb));
 }
 
 int compute_grid_parse_v(const json_t *b, double default_radius_m, compute_grid_spec *g, api_invalid *e)

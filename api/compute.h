@@ -83,6 +83,12 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
  * slot, its text and the copy of the text the host sends. */
 #define COMPUTE_JSON_NUMBER_BYTES 96.0
 
+/* The budget in force (COMPUTE_WORK_BUDGET and COMPUTE_MEMORY_BUDGET unless
+ * set): a test may lower it for the whole process (the fuzzer does, to keep
+ * each request short); 0 keeps a value. Not for the service. */
+void compute_budget_set(long work, long bytes);
+long compute_work_budget(void);
+
 /* Directions of a grid (azimuths x elevations), as compute_grid_eval lays them out. */
 void compute_grid_size(const compute_grid_spec *g, int *naz, int *nel);
 /* The work and memory of time histories at nobs observers with in's

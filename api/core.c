@@ -1,6 +1,7 @@
 /* core.c — problems, body parsing, serialisation, query strings, the compute pool hooks.
  * It needs no handler: matching and dispatch live with the route table (routes.c). */
 #include "api/api.h"
+#include "api/validate.h"
 #include "engine/engine.h"
 
 #include <ctype.h>
@@ -93,13 +94,19 @@ int api_problem(api_response *res, api_problem_kind kind, const char *field, con
     va_start(ap, fmt);
     vsnprintf(detail, sizeof detail, fmt, ap);
     va_end(ap);
+    api_utf8_sanitize(detail); /* it may quote the request's bytes (a path): jansson takes UTF-8 only */
     char type[128];
     snprintf(type, sizeof type, "https://frame.example/problems/%s", problems[kind].slug);
     if (res->json) json_decref(res->json);
     res->status = problems[kind].status;
     res->json = json_pack("{s:s,s:s,s:i,s:s}", "type", type, "title", problems[kind].title, "status", res->status,
                           "detail", detail);
-    if (field && res->json) json_object_set_new(res->json, "field", json_string(field));
+    if (field && res->json) {
+        char f[256];
+        snprintf(f, sizeof f, "%s", field);
+        api_utf8_sanitize(f);
+        json_object_set_new(res->json, "field", json_string(f));
+    }
     return res->status;
 }
 

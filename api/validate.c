@@ -411,6 +411,21 @@ int api_utf8_valid(const char *s, size_t n)
     return 1;
 }
 
+void api_utf8_sanitize(char *s)
+{
+    size_t n = strlen(s);
+    for (size_t i = 0; i < n;) {
+        size_t k = 1; /* the longest valid sequence at i, or 1 byte to replace */
+        for (size_t len = 4; len >= 1; len--)
+            if (i + len <= n && api_utf8_valid(s + i, len)) {
+                k = len;
+                break;
+            }
+        if (k == 1 && !api_utf8_valid(s + i, 1)) s[i] = '?';
+        i += k;
+    }
+}
+
 int api_text_v(const char *s, const char *field, api_invalid *e)
 {
     if (s && !api_utf8_valid(s, strlen(s)))

@@ -71,6 +71,9 @@ int api_only_keys_v(const json_t *obj, const char *path, const char *const *know
  * is checked (jansson refuses invalid UTF-8: json_string answers NULL and
  * the document loses the member). */
 int api_utf8_valid(const char *s, size_t n);
+/* Replaces in place every byte of s that is no part of a valid UTF-8
+ * sequence by '?' (a problem's detail quoting the request stays a document). */
+void api_utf8_sanitize(char *s);
 /* 0, or a 422 naming field when s (may be NULL) is no valid UTF-8 text. */
 int api_text_v(const char *s, const char *field, api_invalid *e);
 
