@@ -29,7 +29,7 @@ LIBSERVER := $(BUILD)/libserver.a
 LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 
-.PHONY: all deps run test test-asan debug bench check check-layers check-objects check-cppcheck check-format format lint clean backup programs tests
+.PHONY: all deps run test test-asan debug bench fuzz check check-layers check-objects check-cppcheck check-format format lint clean backup programs tests
 .DEFAULT_GOAL := all
 
 # The public targets install what is missing first, then build in a fresh
@@ -104,6 +104,16 @@ debug:
 SKIP ?= test_identify_accuracy
 test-asan: debug
 	@ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 FRAME_SKIP="$(SKIP)" FRAME_BUILD=build/debug sh tests/run.sh build/debug "$(T)"
+
+# make fuzz: a long run of the request fuzzer (tests/fuzz/test_fuzz.c; the
+# suite runs 3000 iterations of it), FUZZ_ITERATIONS requests from FUZZ_SEED,
+# under ASan and UBSan (SAN= for the plain build's speed).
+FUZZ_ITERATIONS ?= 200000
+FUZZ_SEED ?= 19
+FUZZ_BUILD ?= build/debug
+fuzz: deps
+	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD) OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" $(FUZZ_BUILD)/tests/fuzz/test_fuzz
+	@ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 FUZZ_SECONDS=0 FUZZ_ITERATIONS=$(FUZZ_ITERATIONS) FUZZ_SEED=$(FUZZ_SEED) CMOCKA_MESSAGE_OUTPUT=STDOUT $(FUZZ_BUILD)/tests/fuzz/test_fuzz
 
 run: all
 	@mkdir -p var

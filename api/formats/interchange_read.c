@@ -4,6 +4,7 @@
  * conventional). Every reader refuses a file whole, with the reason:
  * nothing half-read is stored. */
 #include "api/formats/interchange.h"
+#include "api/validate.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -135,6 +136,7 @@ static json_t *aam_meta(int nc)
         char *s = malloc(l + 1);
         if (s && nc_get_att_text(nc, NC_GLOBAL, name, s) == NC_NOERR) {
             s[l] = 0;
+            api_utf8_sanitize(s); /* a Latin-1 title would be lost: jansson takes UTF-8 only */
             json_t *j = strcmp(name, "frame_metadata") == 0 ? json_loads(s, 0, NULL) : NULL;
             json_object_set_new(atts, name, j ? j : json_string(s));
         }
@@ -306,6 +308,7 @@ static int hem_header(hem_cursor *c, json_t *consts, double (*ax)[HEM_AXIS_MAX],
             while (isspace((unsigned char)*p)) p++;
             while (p[k] && !isspace((unsigned char)p[k]) && k < sizeof name - 1) name[k] = p[k], k++;
             name[k] = 0;
+            api_utf8_sanitize(name); /* a key jansson refuses would drop the constant */
             char *end;
             double v = strtod(p + k, &end);
             if (k && isalpha((unsigned char)name[0]) && end != p + k && isfinite(v))
