@@ -507,7 +507,7 @@ int compute_budget_grid(const compute_inputs *in, const compute_grid_spec *g, in
     if (work <= (double)wb && bytes <= (double)mb) return 0;
     /* the field to change: samples when 512 (the grid default) would do, else the finer step */
     int at512 = n * 512 <= (double)wb;
-    const char *field = samples > 512 && at512 ? "samples"
+    const char *field = samples > 512 && at512             ? "samples"
                         : g->az_step_deg <= g->el_step_deg ? "azimuth_step_deg"
                                                            : "elevation_step_deg";
     if (work > (double)wb)

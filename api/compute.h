@@ -77,8 +77,8 @@ int compute_grid_respond(const compute_inputs *in, const compute_grid *g, const 
  * allocated: the engine's time histories, jansson's nodes and the text).
  * Larger requests are refused with 422 naming the field to reduce and
  * stating the asked amount and the limit (api/openapi.json states both). */
-#define COMPUTE_WORK_BUDGET   16777216L   /* observer-samples */
-#define COMPUTE_MEMORY_BUDGET (512L << 20) /* bytes */
+#define COMPUTE_WORK_BUDGET       16777216L    /* observer-samples */
+#define COMPUTE_MEMORY_BUDGET     (512L << 20) /* bytes */
 /* Bytes per number of a JSON answer: the double, its jansson node and array
  * slot, its text and the copy of the text the host sends. */
 #define COMPUTE_JSON_NUMBER_BYTES 96.0

@@ -475,8 +475,8 @@ static int csv_row(char *line, json_t *observers, int ln, api_response *res)
         if (!*t) return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: empty field", ln, col + 1);
         double x = strtod(t, &end);
         if (end == t || *end || !isfinite(x))
-            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: \"%s\" is not a number", ln,
-                               col + 1, t);
+            return api_problem(res, API_P_VALIDATION, "csv", "line %d, column %zu: \"%s\" is not a number", ln, col + 1,
+                               t);
         json_array_append_new(json_object_get(json_array_get(observers, col), "pressure_pa"), json_real(x));
     }
     if (col != nobs)

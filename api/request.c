@@ -147,8 +147,9 @@ int api_grid_output_parse(const json_t *b, const json_t *flight, const compute_i
 /* ---- POST /timehistory ---- */
 
 /* The members compute_inputs_parse reads (flight: refused with a pointer to /predict). */
-#define COMPUTE_INPUT_KEYS \
-    "rotor", "model_id", "condition", "flight", "params", "effects", "samples", "options", "loads", "include", "pareto_t"
+#define COMPUTE_INPUT_KEYS                                                                                     \
+    "rotor", "model_id", "condition", "flight", "params", "effects", "samples", "options", "loads", "include", \
+        "pareto_t"
 static const char *const timehistory_keys[] = {COMPUTE_INPUT_KEYS, "observers", NULL};
 
 int api_timehistory_parse(api_ctx *ctx, const json_t *body, api_timehistory_request *rq, api_invalid *e)
@@ -197,10 +198,10 @@ static int conventional_parse(const json_t *b, api_conventional_request *rq, api
 }
 
 #define GRID_KEYS "radius_m", "azimuth_step_deg", "elevation_step_deg", "elevation_min_deg", "elevation_max_deg"
-static const char *const hemisphere_keys[] = {COMPUTE_INPUT_KEYS, GRID_KEYS, "method", "metric", "format",
-                                              "interchange", NULL};
-static const char *const conventional_keys[] = {"method", "hemispheres", "parameter", "metric", "condition",
-                                                GRID_KEYS, NULL};
+static const char *const hemisphere_keys[] = {COMPUTE_INPUT_KEYS, GRID_KEYS,     "method", "metric",
+                                              "format",           "interchange", NULL};
+static const char *const conventional_keys[] = {"method",    "hemispheres", "parameter", "metric",
+                                                "condition", GRID_KEYS,     NULL};
 
 int api_hemisphere_parse(api_ctx *ctx, const json_t *b, api_hemisphere_request *rq, api_invalid *e)
 {

@@ -381,8 +381,9 @@ int api_params_parse_v(const json_t *j, const char *path, double *params, api_in
         const effects_param *p = effects_param_get(k);
         double x = json_number_value(v);
         if (x < p->lo || x > p->hi)
-            return api_invalid_set(e, API_P_VALIDATION, f, "%s is %g; it must lie in [%g, %g] (the bounds of GET /effects)",
-                                   f, x, p->lo, p->hi);
+            return api_invalid_set(e, API_P_VALIDATION, f,
+                                   "%s is %g; it must lie in [%g, %g] (the bounds of GET /effects)", f, x, p->lo,
+                                   p->hi);
         params[k] = x;
     }
     return 0;

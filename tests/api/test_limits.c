@@ -217,8 +217,10 @@ static void test_params_bounds(void **state)
     r = post("/identify", "{\"dataset_id\":1,\"params\":{\"gamma0\":1e308}}");
     refused(&r, "params.gamma0", b, NULL);
     /* the bounds themselves are accepted */
-    snprintf(b, sizeof b, "{" ROTOR "," COND ",\"samples\":64,\"params\":{\"gamma0\":%.17g},\"azimuth_step_deg\":90,"
-             "\"elevation_step_deg\":90}", hi);
+    snprintf(b, sizeof b,
+             "{" ROTOR "," COND ",\"samples\":64,\"params\":{\"gamma0\":%.17g},\"azimuth_step_deg\":90,"
+             "\"elevation_step_deg\":90}",
+             hi);
     r = post("/hemisphere", b);
     assert_int_equal(r.status, 200);
     api_response_clear(&r);
@@ -245,9 +247,17 @@ static void test_strict_ids(void **state)
     assert_int_equal(r.status, 200);
     api_response_clear(&r);
     /* "+1", " 1" (%201 decoded), "1 ", "0x1", an overflow, a negative number */
-    const char *bad[] = {"/models/+1", "/models/ 1",       "/models/1 ",          "/models/0x1",
-                         "/models/-1", "/datasets/+1",     "/jobs/ 1",            "/hemispheres/+1",
-                         "/models/0",  "/models/1e0",      "/models/99999999999999999999",
+    const char *bad[] = {"/models/+1",
+                         "/models/ 1",
+                         "/models/1 ",
+                         "/models/0x1",
+                         "/models/-1",
+                         "/datasets/+1",
+                         "/jobs/ 1",
+                         "/hemispheres/+1",
+                         "/models/0",
+                         "/models/1e0",
+                         "/models/99999999999999999999",
                          "/models/+1/history"};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         r = call("GET", bad[i], NULL, NULL, 0, NULL);
@@ -406,9 +416,9 @@ static void test_hemisphere_metadata(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_budget_refusals), cmocka_unit_test(test_within_budget),
-        cmocka_unit_test(test_params_bounds),   cmocka_unit_test(test_unknown_fields),
-        cmocka_unit_test(test_strict_ids),      cmocka_unit_test(test_utf8_names),
+        cmocka_unit_test(test_budget_refusals),      cmocka_unit_test(test_within_budget),
+        cmocka_unit_test(test_params_bounds),        cmocka_unit_test(test_unknown_fields),
+        cmocka_unit_test(test_strict_ids),           cmocka_unit_test(test_utf8_names),
         cmocka_unit_test(test_csv_fields_and_lines), cmocka_unit_test(test_hemisphere_metadata),
     };
     return cmocka_run_group_tests_name("api_limits", tests, setup, teardown);

@@ -156,15 +156,15 @@ static void test_base64_strict(void **state)
     static const struct {
         const char *text, *why;
     } bad[] = {
-        {"Zm9v-mFy", "URL-safe"},        /* the URL-safe alphabet (was taken for +) */
-        {"Zm9v_mFy", "URL-safe"},        /* likewise for / */
+        {"Zm9v-mFy", "URL-safe"},         /* the URL-safe alphabet (was taken for +) */
+        {"Zm9v_mFy", "URL-safe"},         /* likewise for / */
         {"Zm=9vYmFy", "follows padding"}, /* = inside the text */
         {"=Zm9v", "follows padding"},
         {"Zg==Zg==", "follows padding"}, /* two padded groups concatenated */
         {"Zg=", "padding"},              /* padding that does not complete the group */
         {"Zg===", "padding"},
-        {"Zm9vY", "lone character"},     /* 5 characters: one too many */
-        {"Zh==", "bits set"},            /* not the canonical encoding of "f" */
+        {"Zm9vY", "lone character"}, /* 5 characters: one too many */
+        {"Zh==", "bits set"},        /* not the canonical encoding of "f" */
         {"Zm9=", "bits set"},
         {"Zm9v*", "alphabet"},
     };
@@ -181,11 +181,8 @@ static void test_base64_strict(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_float_wav),
-        cmocka_unit_test(test_pcm16_wav),
-        cmocka_unit_test(test_refusals),
-        cmocka_unit_test(test_base64_vectors),
-        cmocka_unit_test(test_base64_strict),
+        cmocka_unit_test(test_float_wav),      cmocka_unit_test(test_pcm16_wav),     cmocka_unit_test(test_refusals),
+        cmocka_unit_test(test_base64_vectors), cmocka_unit_test(test_base64_strict),
     };
     return cmocka_run_group_tests_name("api_wav", tests, NULL, NULL);
 }

@@ -79,7 +79,8 @@ static void load_cases(const char *dir)
         json_error_t err;
         json_t *c = json_load_file(path, 0, &err);
         json_t *r = json_object_get(c, "request");
-        const char *m = json_string_value(json_object_get(r, "method")), *p = json_string_value(json_object_get(r, "path"));
+        const char *m = json_string_value(json_object_get(r, "method")),
+                   *p = json_string_value(json_object_get(r, "path"));
         if (!m || !p) {
             json_decref(c);
             continue;
@@ -120,14 +121,17 @@ static void builtin_seeds(void)
         const char *m, *p, *body, *ct;
     } b[] = {
         {"POST", "/hemisphere",
-         "{" ROTOR "," COND ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"aam-netcdf\","
+         "{" ROTOR "," COND
+         ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"aam-netcdf\","
          "\"interchange\":{\"upper_hemisphere\":true,\"absorption\":false}}",
          NULL},
         {"POST", "/hemisphere",
-         "{" ROTOR "," COND ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"norah2-hem\"}",
+         "{" ROTOR "," COND
+         ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"norah2-hem\"}",
          NULL},
         {"POST", "/hemisphere",
-         "{" ROTOR "," COND ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"bands-csv\","
+         "{" ROTOR "," COND
+         ",\"samples\":64,\"azimuth_step_deg\":45,\"elevation_step_deg\":45,\"format\":\"bands-csv\","
          "\"params\":{\"gamma0\":1.2,\"T1c\":0.1},\"effects\":{\"ground_reflection\":true}}",
          NULL},
         {"POST", "/hemisphere",
@@ -168,8 +172,12 @@ static void builtin_seeds(void)
     if (res.status == 200 && res.text) {
         add_seed("POST", "/hemispheres?name=fuzz&mu=0.1&mach_hover=0.6&ct=0.005&lambda=0.01", res.text, res.text_len,
                  "text/plain", 4);
-        api_request im = {.method = "POST", .path = "/hemispheres", .query = "name=one", .raw_body = res.text,
-                          .raw_len = res.text_len, .content_type = "text/plain"};
+        api_request im = {.method = "POST",
+                          .path = "/hemispheres",
+                          .query = "name=one",
+                          .raw_body = res.text,
+                          .raw_len = res.text_len,
+                          .content_type = "text/plain"};
         api_response r2 = {0};
         api_dispatch(&ctx, &im, &r2); /* so that /hemispheres/1 exists */
         api_response_clear(&r2);
@@ -188,37 +196,142 @@ static uint64_t rnd(void)
 static size_t below(size_t n) { return n ? (size_t)(rnd() % n) : 0; }
 
 static const char *const tokens[] = {
-    "1e308", "-1e308", "1e-320", "-0", "0", "-1", "2", "16384", "16385", "4097", "1e9", "9223372036854775807",
-    "99999999999999999999", "0.5", "NaN", "Infinity", "null", "true", "false", "\"\"", "[]", "{}", "[[[[[[[[", "]]]]",
-    "\"\\u0000\"", "\"\\ud800\"", "\"\xff\xfe\"", "\"\xc0\xaf\"", "\"x\"", ",", ":", "\"", "\\", "{\"a\":1}",
-    "\"sampels\"", "\"azimuth_step\"", "\"format\":\"csv\"", "\"format\":\"aam-netcdf\"", "\"method\":\"conventional\"",
-    "\"model_id\":1", "\"model_id\":99", "\"samples\":16", "\"samples\":16384", "\"azimuth_step_deg\":0.5",
-    "\"params\":{\"gamma0\":1e308}", "\"include\":[\"tip_vortex\"]", "\"hemisphere_id\":1", "1,,2", "\n\n", "#",
+    "1e308",
+    "-1e308",
+    "1e-320",
+    "-0",
+    "0",
+    "-1",
+    "2",
+    "16384",
+    "16385",
+    "4097",
+    "1e9",
+    "9223372036854775807",
+    "99999999999999999999",
+    "0.5",
+    "NaN",
+    "Infinity",
+    "null",
+    "true",
+    "false",
+    "\"\"",
+    "[]",
+    "{}",
+    "[[[[[[[[",
+    "]]]]",
+    "\"\\u0000\"",
+    "\"\\ud800\"",
+    "\"\xff\xfe\"",
+    "\"\xc0\xaf\"",
+    "\"x\"",
+    ",",
+    ":",
+    "\"",
+    "\\",
+    "{\"a\":1}",
+    "\"sampels\"",
+    "\"azimuth_step\"",
+    "\"format\":\"csv\"",
+    "\"format\":\"aam-netcdf\"",
+    "\"method\":\"conventional\"",
+    "\"model_id\":1",
+    "\"model_id\":99",
+    "\"samples\":16",
+    "\"samples\":16384",
+    "\"azimuth_step_deg\":0.5",
+    "\"params\":{\"gamma0\":1e308}",
+    "\"include\":[\"tip_vortex\"]",
+    "\"hemisphere_id\":1",
+    "1,,2",
+    "\n\n",
+    "#",
 };
 static const char *const json_values[] = {
-    "1e308", "-1e308", "0", "-1", "0.5", "1", "2", "90", "-90", "360", "720", "16", "16384", "4096", "1e-9", "1e9",
-    "9223372036854775807", "null", "true", "false", "\"\"", "\"x\"", "[]", "{}", "[1,2,3]", "[{}]", "\"csv\"",
-    "\"aam-netcdf\"", "\"norah2-hem\"", "\"bands-csv\"", "\"oaspl\"", "\"dba\"", "\"peak_to_peak\"", "\"conventional\"",
-    "\"physics\"", "\"\\u00e9\\u4e2d\"", "[0.0001]", "{\"mu\":0.1}",
+    "1e308",
+    "-1e308",
+    "0",
+    "-1",
+    "0.5",
+    "1",
+    "2",
+    "90",
+    "-90",
+    "360",
+    "720",
+    "16",
+    "16384",
+    "4096",
+    "1e-9",
+    "1e9",
+    "9223372036854775807",
+    "null",
+    "true",
+    "false",
+    "\"\"",
+    "\"x\"",
+    "[]",
+    "{}",
+    "[1,2,3]",
+    "[{}]",
+    "\"csv\"",
+    "\"aam-netcdf\"",
+    "\"norah2-hem\"",
+    "\"bands-csv\"",
+    "\"oaspl\"",
+    "\"dba\"",
+    "\"peak_to_peak\"",
+    "\"conventional\"",
+    "\"physics\"",
+    "\"\\u00e9\\u4e2d\"",
+    "[0.0001]",
+    "{\"mu\":0.1}",
 };
-static const char *const keys[] = {"sampels",  "azimuth_step", "samples",   "params",      "effects",    "options",
-                                   "include",  "observers",    "model_id",  "rotor",       "condition",  "flight",
-                                   "metric",   "format",       "radius_m",  "interchange", "method",     "name",
-                                   "label",    "hemispheres",  "pareto_t",  "loads",       "isolate",    "reference",
-                                   "estimator", "dataset_id",  "callback_url", "swarm",    "weights",    "mode",
-                                   "\xff",     "",             "gamma0",    "T0",          "upper_hemisphere"};
-static const char *const ids[] = {"1",  "2",   "3",    "0",   "-1", "+1", " 1",  "1 ", "0x1", "1e0",
-                                  "01", "1.0", "9999", "99999999999999999999", "%00", "\xff", "1/2", "", "a"};
-static const char *const queries[] = {"limit=1",          "limit=0",          "limit=-1",         "limit=99999999999",
-                                      "offset=-5",        "state=queued",     "state=%FF",        "name=%FF%FE",
-                                      "name=ok",          "name=%00x",        "name=",            "grid=frame",
-                                      "grid=art",         "grid=x",           "radius_m=1e308",   "radius_m=-1",
-                                      "dataset=1",        "dataset=%2B1",     "mu=0.1",           "ct=NaN",
-                                      "azimuth_step_deg=0.001", "elevation_step_deg=90", "&&&", "=", "%", "%%41",
+static const char *const keys[] = {
+    "sampels",   "azimuth_step", "samples",   "params",    "effects",    "options",      "include",
+    "observers", "model_id",     "rotor",     "condition", "flight",     "metric",       "format",
+    "radius_m",  "interchange",  "method",    "name",      "label",      "hemispheres",  "pareto_t",
+    "loads",     "isolate",      "reference", "estimator", "dataset_id", "callback_url", "swarm",
+    "weights",   "mode",         "\xff",      "",          "gamma0",     "T0",           "upper_hemisphere"};
+static const char *const ids[] = {"1",   "2",    "3",   "0",  "-1",  "+1",   " 1",
+                                  "1 ",  "0x1",  "1e0", "01", "1.0", "9999", "99999999999999999999",
+                                  "%00", "\xff", "1/2", "",   "a"};
+static const char *const queries[] = {"limit=1",
+                                      "limit=0",
+                                      "limit=-1",
+                                      "limit=99999999999",
+                                      "offset=-5",
+                                      "state=queued",
+                                      "state=%FF",
+                                      "name=%FF%FE",
+                                      "name=ok",
+                                      "name=%00x",
+                                      "name=",
+                                      "grid=frame",
+                                      "grid=art",
+                                      "grid=x",
+                                      "radius_m=1e308",
+                                      "radius_m=-1",
+                                      "dataset=1",
+                                      "dataset=%2B1",
+                                      "mu=0.1",
+                                      "ct=NaN",
+                                      "azimuth_step_deg=0.001",
+                                      "elevation_step_deg=90",
+                                      "&&&",
+                                      "=",
+                                      "%",
+                                      "%%41",
                                       "mu=0.1&mach_hover=0.6&ct=0.005&lambda=0.01"};
 static const char *const methods[] = {"GET", "POST", "DELETE", "PUT", "PATCH", "HEAD", "OPTIONS", "get"};
-static const char *const ctypes[] = {NULL, "application/json", "text/csv", "text/plain", "application/octet-stream",
-                                     "application/x-www-form-urlencoded", "application/json; charset=latin1", ""};
+static const char *const ctypes[] = {NULL,
+                                     "application/json",
+                                     "text/csv",
+                                     "text/plain",
+                                     "application/octet-stream",
+                                     "application/x-www-form-urlencoded",
+                                     "application/json; charset=latin1",
+                                     ""};
 
 /* ---- mutations ---- */
 
@@ -353,9 +466,7 @@ static void mutate_json(request *r)
             case 0:
                 if (victim) json_object_del(node, victim);
                 break;
-            case 1:
-                json_object_set_new(node, keys[below(sizeof keys / sizeof keys[0])], random_value());
-                break;
+            case 1: json_object_set_new(node, keys[below(sizeof keys / sizeof keys[0])], random_value()); break;
             default:
                 if (victim) json_object_set_new(node, victim, random_value());
             }
@@ -372,8 +483,7 @@ static void mutate_json(request *r)
                 for (size_t m = below(64); n && m > 0 && json_array_size(node) < 5000; m--)
                     json_array_append_new(node, json_deep_copy(json_array_get(node, below(n))));
                 break;
-            default:
-                json_array_append_new(node, random_value());
+            default: json_array_append_new(node, random_value());
             }
         }
     }
@@ -536,7 +646,8 @@ static void test_fuzz_dispatch(void **state)
     free(r.body);
     printf("  %ld requests in %.1f s (seed %ld): %ld 2xx, %ld 4xx, %ld 5xx; %ld malformed answers\n", it,
            api_now_s() - t0, env_long("FUZZ_SEED", 19), counts[2], counts[4], counts[5], bad);
-    for (int i = 0; i < nseeds; i++) free(seeds[i].path), free(seeds[i].query), free(seeds[i].body), free(seeds[i].ctype);
+    for (int i = 0; i < nseeds; i++)
+        free(seeds[i].path), free(seeds[i].query), free(seeds[i].body), free(seeds[i].ctype);
     assert_int_equal(bad, 0);
 }
 
