@@ -1,7 +1,7 @@
 /* core.c — problems, body parsing, serialisation, query strings, the compute pool hooks.
  * It needs no handler: matching and dispatch live with the route table (routes.c). */
 #include "api/api.h"
-#include "api/validate.h"
+#include "api/utf8.h"
 #include "engine/engine.h"
 
 #include <ctype.h>

@@ -12,6 +12,7 @@
 #define FRAME_API_VALIDATE_H
 
 #include "api/api.h"
+#include "api/utf8.h"
 #include "engine/engine.h"
 
 typedef struct {
@@ -66,14 +67,6 @@ int api_integer_v(const json_t *obj, const char *key, const char *path, int requ
                   long *out, api_invalid *e);
 int api_only_keys_v(const json_t *obj, const char *path, const char *const *known, api_invalid *e);
 
-/* 1 when s[0..n) is UTF-8 (RFC 3629: shortest forms, no surrogates, at most
- * U+10FFFF) without a NUL. Every user string that reaches a JSON document
- * is checked (jansson refuses invalid UTF-8: json_string answers NULL and
- * the document loses the member). */
-int api_utf8_valid(const char *s, size_t n);
-/* Replaces in place every byte of s that is no part of a valid UTF-8
- * sequence by '?' (a problem's detail quoting the request stays a document). */
-void api_utf8_sanitize(char *s);
 /* 0, or a 422 naming field when s (may be NULL) is no valid UTF-8 text. */
 int api_text_v(const char *s, const char *field, api_invalid *e);
 

@@ -4,7 +4,7 @@
  * conventional). Every reader refuses a file whole, with the reason:
  * nothing half-read is stored. */
 #include "api/formats/interchange.h"
-#include "api/validate.h"
+#include "api/utf8.h"
 
 #include <ctype.h>
 #include <errno.h>
