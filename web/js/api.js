@@ -70,3 +70,49 @@ export function showProblem(el, err, what) {
   el.replaceChildren();
   if (err) el.appendChild(problemBox(err, what));
 }
+
+/** The newest of a view's requests: next() aborts the one before and hands out a token whose
+ * current() is true only while no newer request was started, so a late answer to an older
+ * request can never overwrite the view of a newer one (issue 19). */
+export function latest() {
+  let ctl = null, n = 0;
+  return {
+    next() {
+      if (ctl) ctl.abort();
+      ctl = new AbortController();
+      const my = ++n;
+      return { signal: ctl.signal, current: () => my === n };
+    },
+    /** Invalidate the outstanding request without starting another. */
+    cancel() { if (ctl) ctl.abort(); ctl = null; n++; },
+  };
+}
+export const isAbort = (e) => e && (e.name === 'AbortError' || e.code === 20);
+
+/** Fetch `path` and hand the answer to the browser as a file named `filename`; the server's
+ * problem (its `detail`) is thrown as an ApiError. */
+export async function download(method, path, body, filename) {
+  const init = { method, headers: { Accept: '*/*' } };
+  if (body !== undefined) { init.headers['Content-Type'] = 'application/json'; init.body = JSON.stringify(body); }
+  let res;
+  try { res = await fetch(path, init); } catch (e) {
+    throw new ApiError(0, { title: 'Network error', detail: `the service is unreachable (${e.message})` }, method, path);
+  }
+  if (!res.ok) {
+    let data = null;
+    try { data = await res.json(); } catch { data = null; }
+    throw new ApiError(res.status, data, method, path);
+  }
+  saveBlob(await res.blob(), filename);
+}
+
+/** Offer a Blob (or text) as a download. */
+export function saveBlob(blob, filename, type = 'application/octet-stream') {
+  const b = blob instanceof Blob ? blob : new Blob([blob], { type });
+  const url = URL.createObjectURL(b);
+  const a = document.createElement('a');
+  a.href = url; a.download = filename; a.hidden = true;
+  document.body.appendChild(a);
+  a.click();
+  setTimeout(() => { URL.revokeObjectURL(url); a.remove(); }, 1000);
+}

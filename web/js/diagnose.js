@@ -3,70 +3,159 @@
 // (GET /models/{id}/diagnose), "add this effect and re-identify" (POST /identify with
 // parent_model_id and the effect switched on), and the lineage with its error falling
 // version by version (GET /models/{id}/history).
+// Nothing runs on opening the view (a diagnosis is seconds of server time): the user picks the
+// pair and clicks. Every request carries a token (api.js latest()): a late answer to an older
+// pair is dropped, never drawn under a newer selection.
 import { h, selectField, numberField, table, fmt } from './dom.js';
-import { get, post, problemBox } from './api.js';
-import { state, set, cached, loadModels, loadDatasets, loadEffects, uncache } from './state.js';
+import { get, post, problemBox, latest, isAbort } from './api.js';
+import { state, set, cached, loadModels, loadDatasets, loadEffects, uncache, modelDatasets, datasetRotorName, knownRotorName } from './state.js';
 import { lineChart } from './charts.js';
 import { jobPanel, numOrStr } from './identify.js';
 import { effectTags } from './models.js';
 
 const METRIC_KEYS = [['bvispl_db', 'BVISPL'], ['oaspl_db', 'OASPL'], ['lfspl_db', 'LFSPL'], ['dba', 'dBA'], ['peak_to_peak_pa', 'peak-to-peak']];
 
+/** Per-microphone RMS figures of a comparison: each record's residual RMS over the revolution
+ * (√ mean r²), then the RMS of those over the records; the same for the records' noise_pa. */
+export function perMicrophone(c) {
+  const recs = [];
+  for (const k of c.conditions || []) for (const o of k.observers || []) {
+    const r = o.residual_pa;
+    if (!Array.isArray(r) || !r.length) continue;
+    recs.push({ label: `${k.label ? k.label + ' / ' : ''}${o.label || ''}`, rms: Math.sqrt(r.reduce((s, v) => s + v * v, 0) / r.length),
+      noise: Number.isFinite(o.noise_pa) ? o.noise_pa : null });
+  }
+  if (!recs.length) return null;
+  const rms = Math.sqrt(recs.reduce((s, x) => s + x.rms * x.rms, 0) / recs.length);
+  const worst = recs.reduce((a, b) => (b.rms > a.rms ? b : a));
+  const nz = recs.filter((x) => x.noise !== null);
+  const noise = nz.length ? Math.sqrt(nz.reduce((s, x) => s + x.noise * x.noise, 0) / nz.length) : null;
+  return { n: recs.length, rms, worst, noise };
+}
+
 export function mountDiagnose(root) {
   const modelSel = selectField('Model', [], { id: 'dx-model' });
   const dsSel = selectField('Dataset', [], { id: 'dx-dataset' });
   const runBtn = h('button.primary', { type: 'button', id: 'dx-run', text: 'Compare and diagnose' });
+  const rotorNote = h('p.note#dx-rotor-note', { role: 'status', 'aria-live': 'polite' });
   // the re-fit starts from the parent and the diagnosis' suggested parameters and searches only
   // the parent's searched parameters plus the new effect's own: a small swarm suffices
   const partF = numberField('Re-identify: particles (blank = server default)', 12, { id: 'dx-particles', min: 4, max: 10000, step: 1 });
   const iterF = numberField('generations', 10, { id: 'dx-iterations', min: 1, max: 100000, step: 1 });
   const stallF = numberField('stop after generations without progress', 5, { id: 'dx-stall', min: 1, max: 100000, step: 1 });
-  const status = h('p.note', { role: 'status', 'aria-live': 'polite' });
+  const status = h('p.note#dx-status', { role: 'status', 'aria-live': 'polite' });
   const compareBox = h('div#dx-compare'), candBox = h('div#dx-candidates'), histBox = h('div#dx-history');
   const trendBox = h('div'), trendChart = h('div.chart#dx-trend'), obsChart = h('div.chart#dx-observer');
   const job = jobPanel('dx-job');
   root.append(h('h2', 'Diagnose and fix'),
     h('p.note', 'Compare a model with a dataset, rank the physical effects it lacks by how much of the residual their signatures explain, ' +
-      'add one and re-identify; the history shows the error version by version.'),
-    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn), h('div.controls', partF.el, iterF.el, stallF.el)), status,
+      'add one and re-identify; the history shows the error version by version. Choose the pair, then click "Compare and diagnose".'),
+    h('div.card', h('div.controls', modelSel.el, dsSel.el, runBtn), rotorNote, h('div.controls', partF.el, iterF.el, stallF.el)), status,
     h('div.card', h('h3', 'Where the model fails'), compareBox, trendBox, trendChart, obsChart),
     h('div.card', h('h3', 'Candidate effects, best first'), candBox, job.el),
     h('div.card', h('h3', 'Model history'), histBox));
-  modelSel.select.addEventListener('change', () => set({ modelId: numOrStr(modelSel.select.value) }));
-  dsSel.select.addEventListener('change', () => set({ datasetId: numOrStr(dsSel.select.value) }));
-  runBtn.addEventListener('click', () => run());
+  const req = latest();
+  let datasets = [];
+  let userEpoch = 0; // bumped by the user's own choice of dataset or click: a pre-selection in flight then yields
+  modelSel.select.addEventListener('change', () => { set({ modelId: numOrStr(modelSel.select.value) }); pickDatasetFor(modelSel.select.value); });
+  dsSel.select.addEventListener('change', () => { userEpoch++; set({ datasetId: numOrStr(dsSel.select.value) || null }); pairChanged(); });
+  runBtn.addEventListener('click', () => { userEpoch++; run(); });
+
+  /** The selection changed: what is shown belongs to another pair, so it goes (and any answer
+   * still on its way is ignored). */
+  function pairChanged() {
+    req.cancel();
+    const mid = modelSel.select.value, did = dsSel.select.value;
+    for (const b of [compareBox, candBox, histBox, trendBox, trendChart, obsChart]) b.replaceChildren();
+    compareBox.appendChild(h('p.note', mid && did ? `Model ${mid} against dataset ${did}: click "Compare and diagnose".` : 'Choose a model and a dataset.'));
+    status.textContent = '';
+    checkRotors();
+  }
+
+  /** Says whether the model and the dataset are of the same rotor. */
+  async function checkRotors() {
+    const mid = modelSel.select.value, did = dsSel.select.value;
+    rotorNote.textContent = '';
+    rotorNote.classList.remove('warning');
+    if (!mid || !did) return;
+    let m, d;
+    try { m = await cached(`/models/${mid}`); } catch { return; }
+    const ds = datasets.find((x) => String(x.id) === String(did));
+    if (!ds) return;
+    const dname = await datasetRotorName(ds);
+    if (modelSel.select.value !== mid || dsSel.select.value !== did) return;
+    const mname = m.rotor?.name;
+    const same = String(m.rotor_id) === String(ds.rotor_id) || (mname && dname && mname === dname);
+    rotorNote.textContent = `Model rotor: ${mname || '—'}; dataset rotor: ${dname || '—'}` +
+      (same ? '.' : ' — different rotors: the model cannot explain this dataset; the service refuses or labels such a comparison.');
+    rotorNote.classList.toggle('warning', !same);
+    rotorNote.dataset.same = String(!!same);
+    return d;
+  }
+
+  /** Pre-select a dataset the model was identified from (its record names it), else none. */
+  async function pickDatasetFor(mid) {
+    const epoch = userEpoch;
+    let m = null;
+    try { m = mid ? await cached(`/models/${mid}`) : null; } catch { m = null; }
+    if (modelSel.select.value !== String(mid) || epoch !== userEpoch) return;
+    const own = modelDatasets(m).filter((id) => datasets.some((d) => String(d.id) === id));
+    if (own.length) { dsSel.select.value = own[0]; set({ datasetId: numOrStr(own[0]) }); }
+    else if (!datasets.some((d) => String(d.id) === String(dsSel.select.value))) dsSel.select.value = '';
+    pairChanged();
+    if (m && !own.length) {
+      rotorNote.textContent = '';
+      compareBox.replaceChildren(h('p.note', `Model ${mid} names no dataset it was identified from (seeded models have none): choose a dataset of its rotor (${m.rotor?.name || '—'}).`));
+      checkRotors();
+    }
+  }
 
   async function run() {
     const mid = modelSel.select.value, did = dsSel.select.value;
     if (!mid) return;
-    status.textContent = 'asking the service…';
+    const tok = req.next();
+    status.textContent = `model ${mid}${did ? ` against dataset ${did}` : ''}: asking the service…`;
+    for (const b of [compareBox, candBox, histBox, trendBox, trendChart, obsChart]) b.replaceChildren();
+    compareBox.appendChild(h('p.note.busy', 'comparing'));
     const q = `?dataset=${encodeURIComponent(did)}`;
-    const tasks = [history(mid)];
-    if (did) tasks.push(compare(mid, q), diagnose(mid, q));
+    const tasks = [history(mid, tok)];
+    if (did) { candBox.appendChild(h('p.note.busy', 'diagnosing')); tasks.push(compare(mid, q, tok), diagnose(mid, q, tok)); }
     else { compareBox.replaceChildren(h('p.note', 'Choose a dataset to compare against.')); candBox.replaceChildren(); }
     await Promise.all(tasks);
-    status.textContent = `model ${mid}${did ? ` against dataset ${did}` : ''}: done`;
+    if (tok.current()) status.textContent = `model ${mid}${did ? ` against dataset ${did}` : ''}: done`;
   }
 
-  async function compare(mid, q) {
-    trendBox.replaceChildren(); trendChart.replaceChildren(); obsChart.replaceChildren();
+  async function compare(mid, q, tok) {
     let c;
-    try { c = await get(`/models/${mid}/compare${q}`); } catch (e) { compareBox.replaceChildren(problemBox(e, 'GET /models/{id}/compare')); return; }
+    try { c = await get(`/models/${mid}/compare${q}`, { signal: tok.signal }); } catch (e) {
+      if (isAbort(e) || !tok.current()) return;
+      compareBox.replaceChildren(problemBox(e, 'GET /models/{id}/compare')); return;
+    }
+    if (!tok.current()) return;
+    trendBox.replaceChildren(); trendChart.replaceChildren(); obsChart.replaceChildren();
     const conds = c.conditions || [];
     const sm = c.summary || {};
     const bands = Object.entries(sm.bands || {});
+    const pm = perMicrophone(c);
+    const p = Number.isFinite(c.p) ? c.p : 2;
     compareBox.replaceChildren(
-      h('p', { id: 'dx-error' }, `Overall error ${fmt(c.error)} Pa (p = ${fmt(c.p)}) over ${conds.length} condition${conds.length === 1 ? '' : 's'}` +
-        (Number.isFinite(c.noise_floor) ? `; noise floor ${fmt(c.noise_floor)} Pa.` : '.')),
+      pm ? h('p.headline#dx-rms', h('strong', `Residual per microphone: RMS ${fmt(pm.rms)} Pa`),
+        ` — each record's RMS over the revolution, then the RMS over the ${pm.n} microphone record${pm.n === 1 ? '' : 's'} ` +
+        `(largest ${fmt(pm.worst.rms)} Pa at ${pm.worst.label})` +
+        (pm.noise !== null ? `; measurement noise per microphone: RMS ${fmt(pm.noise)} Pa.` : '.')) : null,
+      h('p', { id: 'dx-error' }, `Fit error ${fmt(c.error)} Pa (p = ${fmt(p)}): the sum over ${conds.length} condition${conds.length === 1 ? '' : 's'} ` +
+        `of each condition's ${fmt(p)}-norm over its microphones, so it grows with the number of microphones` +
+        (Number.isFinite(c.noise_floor) ? `; the noise floor on that scale is ${fmt(c.noise_floor)} Pa.` : '.')),
+      c.rotor_mismatch || c.warning ? h('p.warning', String(c.warning || 'the model and the dataset are of different rotors')) : null,
       sm.text ? h('p#dx-summary', sm.text) : null,
       bands.length ? h('div#dx-bands', h('h3', 'Residual energy by band'), h('ul.bands', bands.map(([b, v]) => {
         const share = Math.max(0, Math.min(1, v.share || 0));
         return h('li', { dataset: { band: b } }, h('span.band-name', b.replace(/_/g, ' ')), h('span.bar', { style: `width:${(share * 8).toFixed(2)}rem`, 'aria-hidden': 'true' }),
           ` ${Math.round(share * 100)} %`);
       }))) : null,
-      (sm.worst_observers || []).length ? h('p.note#dx-worst', 'Worst observers: ' + sm.worst_observers.slice(0, 6).map((w) =>
+      (sm.worst_observers || []).length ? h('p.note#dx-worst', 'Worst observers (p-norm of the residual): ' + sm.worst_observers.slice(0, 6).map((w) =>
         `${w.observer} (φ ${fmt(w.azimuth_deg)}°, θ ${fmt(w.elevation_deg)}°) ${fmt(w.pnorm_pa)} Pa`).join('; ')) : null,
-      table(['condition', 'μ', 'λ', 'error (Pa)', 'extrapolated', 'observers'], conds.map((k) => [k.label || '', k.condition?.mu, k.condition?.lambda, k.error,
+      table(['condition', 'μ', 'λ', 'error (Pa, p-norm over microphones)', 'extrapolated', 'observers'], conds.map((k) => [k.label || '', k.condition?.mu, k.condition?.lambda, k.error,
         k.extrapolated ? 'yes' : 'no', (k.observers || []).length]), { numeric: [1, 2, 3, 5], caption: 'errors by condition' }),
       (c.failures || []).length ? h('div', h('h3', 'Failures, worst first'), h('ol#dx-failures', (c.failures || []).slice(0, 12).map((f) =>
         h('li', `${f.condition} / ${f.observer}: ${f.what || f.summary || f.metric || ''}`)))) : h('p.note', 'No failures beyond the noise reported per observer and metric.'));
@@ -83,11 +172,11 @@ export function mountDiagnose(root) {
         const o = (k.observers || []).find((v) => v.label === lab);
         x.push(i + 1); meas.push(o && o.measured ? o.measured[m] ?? null : null); mod.push(o && o.modelled ? o.modelled[m] ?? null : null);
       });
-      lineChart(trendChart, { title: `${METRIC_KEYS.find((v) => v[0] === m)[1]} trend at ${lab}: measured against modelled`, x, xLabel: 'condition #',
-        yLabel: m.endsWith('_pa') ? 'Pa' : 'dB', height: 220, series: [{ label: 'measured', values: meas, points: true }, { label: 'modelled', values: mod, points: true }] });
+      lineChart(trendChart, { title: `${METRIC_KEYS.find((v) => v[0] === m)[1]} trend at ${lab}: measured against modelled`, x, xLabel: 'condition #', integerX: true,
+        yLabel: m.endsWith('_pa') ? 'Pa' : 'dB re 20 µPa', height: 220, series: [{ label: 'measured', values: meas, points: true }, { label: 'modelled', values: mod, points: true }] });
       const k = conds[+condSel.select.value] || conds[0];
       const o = (k.observers || []).find((v) => v.label === lab);
-      if (o && o.time_s) lineChart(obsChart, { title: `${k.label || ''} / ${lab}: measured, modelled, residual`, x: o.time_s, xLabel: 't (s)', yLabel: 'p (Pa)', height: 220,
+      if (o && o.time_s) lineChart(obsChart, { title: `${k.label || ''} / ${lab}: measured, modelled, residual`, x: o.time_s.map((t) => t * 1000), xLabel: 't (ms)', yLabel: 'p (Pa)', height: 220,
         series: [{ label: 'measured', values: o.measured_pa }, { label: 'modelled', values: o.modelled_pa }, { label: 'residual', values: o.residual_pa }] });
       else obsChart.replaceChildren(h('p.note', `${lab} was not measured at this condition.`));
     };
@@ -96,9 +185,13 @@ export function mountDiagnose(root) {
     drawTrend();
   }
 
-  async function diagnose(mid, q) {
+  async function diagnose(mid, q, tok) {
     let d;
-    try { d = await get(`/models/${mid}/diagnose${q}`); } catch (e) { candBox.replaceChildren(problemBox(e, 'GET /models/{id}/diagnose')); return; }
+    try { d = await get(`/models/${mid}/diagnose${q}`, { signal: tok.signal }); } catch (e) {
+      if (isAbort(e) || !tok.current()) return;
+      candBox.replaceChildren(problemBox(e, 'GET /models/{id}/diagnose')); return;
+    }
+    if (!tok.current()) return;
     const cands = d.candidates || [];
     const list = h('ol#dx-candidate-list');
     for (const c of cands) {
@@ -154,9 +247,13 @@ export function mountDiagnose(root) {
     }
   }
 
-  async function history(mid) {
+  async function history(mid, tok) {
     let hs;
-    try { hs = await get(`/models/${mid}/history`); } catch (e) { histBox.replaceChildren(problemBox(e, 'GET /models/{id}/history')); return; }
+    try { hs = await get(`/models/${mid}/history`, { signal: tok.signal }); } catch (e) {
+      if (isAbort(e) || !tok.current()) return;
+      histBox.replaceChildren(problemBox(e, 'GET /models/{id}/history')); return;
+    }
+    if (!tok.current()) return;
     // the lineage comes this model first, then its parent, …; shown oldest first
     let raw = (hs.versions || []).slice();
     if (raw.every((v) => Number.isFinite(v.version))) raw.sort((a, b) => a.version - b.version); else raw.reverse();
@@ -173,7 +270,7 @@ export function mountDiagnose(root) {
     tb.id = 'dx-history-table';
     histBox.replaceChildren(tb, chart);
     if (vs.some((v) => Number.isFinite(v.error))) {
-      lineChart(chart, { title: 'Error version by version', x: vs.map((v) => v.version), xLabel: 'version', yLabel: 'error (Pa)', height: 200,
+      lineChart(chart, { title: 'Error version by version', x: vs.map((v) => v.version), xLabel: 'version', yLabel: 'error (Pa)', height: 200, integerX: true,
         series: [{ label: 'fit error', values: vs.map((v) => (Number.isFinite(v.error) ? v.error : null)), points: true }] });
     } else chart.replaceChildren(h('p.note', 'No fit errors recorded for these versions (seeded models carry none).'));
   }
@@ -183,21 +280,26 @@ export function mountDiagnose(root) {
     modelSel.select.replaceChildren(...ms.map((m) => h('option', { value: String(m.id), text: `${m.id} — ${m.name}` })));
     if (state.modelId) modelSel.select.value = String(state.modelId);
   }
+  async function fillDatasets() {
+    datasets = await loadDatasets(true);
+    dsSel.select.replaceChildren(h('option', { value: '', text: '— none —' }), ...datasets.map((d) =>
+      h('option', { value: String(d.id), text: `${d.id} — ${d.name}${knownRotorName(d.rotor_id) ? ` (${knownRotorName(d.rotor_id)})` : ''}` })));
+    // the rotor names, as they become known
+    for (const d of datasets) datasetRotorName(d).then((n) => {
+      const o = dsSel.select.querySelector(`option[value="${d.id}"]`);
+      if (o && n) o.textContent = `${d.id} — ${d.name} (${n})`;
+    });
+  }
   async function init() {
     try { await fillModels(); } catch (e) { status.replaceChildren(problemBox(e, 'GET /models')); }
-    try {
-      const ds = await loadDatasets(true);
-      dsSel.select.replaceChildren(h('option', { value: '', text: '— none —' }), ...ds.map((d) => h('option', { value: String(d.id), text: `${d.id} — ${d.name}` })));
-      if (state.datasetId) dsSel.select.value = String(state.datasetId);
-      else if (ds.length) dsSel.select.value = String(ds[0].id);
-    } catch (e) { status.replaceChildren(problemBox(e, 'GET /datasets')); }
-    run();
+    try { await fillDatasets(); } catch (e) { status.replaceChildren(problemBox(e, 'GET /datasets')); }
+    await pickDatasetFor(modelSel.select.value);
   }
   let started = false;
   return {
     show() {
       if (!started) { started = true; init(); return; }
-      if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); run(); }
+      if (state.modelId && modelSel.select.value !== String(state.modelId)) { modelSel.select.value = String(state.modelId); pickDatasetFor(modelSel.select.value); }
     },
   };
 }

@@ -56,7 +56,8 @@ function axisAt(axis, g) {
 export function drawHemisphere(container, resp, opts = {}) {
   // range: [min, max] shared by several panels (one colour scale for all); diverging: a
   // difference about 0 (PuOr: purple below 0, orange above, white at 0; the 0 line dashed)
-  const { step = 0, observers = [], chosen = null, onPick, title = '', unit = 'dB', range = null, diverging = false } = opts;
+  // legend: the lines above the swatches (metric, unit and reference, radius); unit alone if not given
+  const { step = 0, observers = [], chosen = null, onPick, title = '', unit = 'dB', range = null, diverging = false, legend = null } = opts;
   const grid = paddedGrid(resp);
   const elMin = Math.min(...grid.el);
   const elMax = Math.max(...grid.el);
@@ -130,9 +131,13 @@ export function drawHemisphere(container, resp, opts = {}) {
     const q = project(p, a, elMin, a >= 360);
     const dx = q[0] - c0[0], dy = q[1] - c0[1], r = Math.hypot(dx, dy) || 1;
     const x = q[0] + dx / r * 14, y = q[1] + dy / r * 14 + 4;
-    const name = a === 180 ? '180° front' : a === 90 ? '90° adv.' : a === 270 ? 'retr. 270°' : `${a}°`;
+    // the sides' names go on a second line: beside the map there is room for about 40 px
+    const name = a === 180 ? ['180° front'] : a === 90 ? ['90°', 'adv.'] : a === 270 ? ['270°', 'retr.'] : [`${a}°`];
     const anchor = dx / r > 0.5 ? 'start' : dx / r < -0.5 ? 'end' : 'middle';
-    lab.appendChild(s('text', { x: (x + (anchor === 'start' ? -6 : anchor === 'end' ? 6 : 0)).toFixed(1), y: y.toFixed(1), 'text-anchor': anchor, text: name }));
+    const tx = (x + (anchor === 'start' ? -6 : anchor === 'end' ? 6 : 0)).toFixed(1);
+    const t = s('text', { x: tx, y: (y - (name.length - 1) * 6).toFixed(1), 'text-anchor': anchor });
+    name.forEach((line, k) => t.appendChild(s('tspan', { x: tx, dy: k ? '1.1em' : null, text: line })));
+    lab.appendChild(t);
   }
   for (const e of ringEls.concat([90])) {
     if (e <= elMin + 1e-9) continue; // the outer ring: its azimuth labels say where it is
@@ -142,9 +147,11 @@ export function drawHemisphere(container, resp, opts = {}) {
   svg.appendChild(lab);
 
   // legend
-  const lg = s('g', { class: 'legend', transform: `translate(${W - 80},30)` });
-  const hBox = Math.min(26, (H - 80) / Math.max(thr.length, 1));
-  lg.appendChild(s('text', { x: 0, y: -10, text: unit }));
+  const head = (legend && legend.length ? legend : [unit]).slice(0, 4);
+  const top = 16 + head.length * 13;
+  const lg = s('g', { class: 'legend', transform: `translate(${W - 82},${top})` });
+  const hBox = Math.min(26, (H - top - 30) / Math.max(thr.length, 1));
+  head.forEach((line, k) => lg.appendChild(s('text', { x: 0, y: -8 - (head.length - 1 - k) * 13, class: k ? 'legend-head' : 'legend-head legend-metric', text: line })));
   thr.slice().reverse().forEach((t, k) => {
     lg.appendChild(s('rect', { x: 0, y: k * hBox, width: 18, height: hBox, fill: color(t + st / 2), stroke: '#fff', class: 'swatch', 'data-threshold': String(t) }));
     lg.appendChild(s('text', { x: 24, y: k * hBox + hBox - 2, text: `≥ ${fmt(t)}` }));

@@ -3,7 +3,7 @@
 // (click one for its time history); a second panel for another condition or conventional
 // interpolation side by side.
 import { h, selectField, numberField, debounce, fmt } from './dom.js';
-import { post, problemBox } from './api.js';
+import { post, problemBox, latest, isAbort, download } from './api.js';
 import { state, set, cached, loadModels, loadDatasets, METRICS } from './state.js';
 import { conditionEditor } from './condition.js';
 import { drawHemisphere } from './hemiplot.js';
@@ -17,9 +17,22 @@ export function mountHemisphere(root) {
   let observers = [];
   let compare = false, methodB = 'physics';
   let seq = 0;
+  let model = null;   // the chosen model's record (its rotor: radius, name)
+  let dataset = null; // the chosen dataset's record
+  const modelReq = latest(), datasetReq = latest();
 
   const modelSel = selectField('Model', [], { id: 'hemi-model', onChange: (v) => chooseModel(v) });
-  const metricSel = selectField('Metric', METRICS, { value: opts.metric, onChange: (v) => { opts.metric = v; redraw(); } });
+  const metricSel = selectField('Metric', METRICS, { value: opts.metric, id: 'hemi-metric', onChange: (v) => { opts.metric = v; shareMetric(); redraw(); } });
+  const shareNote = h('p.note#hemi-share', { role: 'status', 'aria-live': 'polite' });
+  /** Side by side, both panels show one metric: conventional interpolation knows band sums only
+   * (OASPL, or dBA), so with it panel A shows the same. */
+  function shareMetric() {
+    if (compare && methodB === 'conventional' && !['oaspl', 'dba'].includes(opts.metric)) {
+      opts.metric = 'oaspl';
+      metricSel.select.value = 'oaspl';
+      shareNote.textContent = 'Conventional interpolation maps band sums only: both panels show OASPL.';
+    } else shareNote.textContent = '';
+  }
   const viaSel = selectField('Computed by', [['hemisphere', 'POST /hemisphere (nearest identified point)'], ['predict', 'POST /predict (estimated at the condition)']],
     { value: opts.via, id: 'hemi-via', onChange: (v) => { opts.via = v; syncInput(); redraw(); } });
   const estSel = selectField('Estimator', [['auto', 'auto (rbf, linear or nearest by the points)'], ['rbf', 'radial basis functions'], ['linear', 'linear (Delaunay)'],
@@ -62,7 +75,7 @@ export function mountHemisphere(root) {
   const edB = conditionEditor('Condition B', state.condition, (c, kind) => { bTouched = true; if (kind === 'input') redrawSoon(); else redraw(); });
   const copyBtn = h('button', { type: 'button', text: 'Copy A to B', on: { click: () => { edB.set(edA.get()); redraw(); } } });
   const methodSel = selectField('Panel B method', [['physics', 'physics-based (as A)'], ['conventional', 'conventional interpolation of measured hemispheres']],
-    { id: 'hemi-methodB', onChange: (v) => { methodB = v; convParam.el.hidden = v !== 'conventional'; convNote.hidden = v !== 'conventional'; redraw(); } });
+    { id: 'hemi-methodB', onChange: (v) => { methodB = v; convParam.el.hidden = v !== 'conventional'; convNote.hidden = v !== 'conventional'; shareMetric(); redraw(); } });
   const convParam = selectField('Interpolated in', [['lambda', 'λ'], ['mu', 'μ'], ['ct', 'C_T'], ['mach_hover', 'M_H']],
     { id: 'hemi-conv-param', value: opts.convParam, onChange: (v) => { opts.convParam = v; redraw(); } });
   convParam.el.hidden = true;
@@ -73,7 +86,7 @@ export function mountHemisphere(root) {
   let bTouched = false;
   cmpBox.addEventListener('change', () => { compare = cmpBox.checked;
     if (compare && !bTouched) edB.set(edA.get()); // B starts from condition A
-    bBox.hidden = !compare; panelB.wrap.hidden = !compare; redraw(); });
+    bBox.hidden = !compare; panelB.wrap.hidden = !compare; shareMetric(); redraw(); });
   const bBox = h('div.card', edB.el, h('div.controls', methodSel.el, convParam.el, copyBtn), convNote);
   bBox.hidden = true;
 
@@ -81,12 +94,33 @@ export function mountHemisphere(root) {
   const live = h('p.note', { role: 'status', 'aria-live': 'polite', id: 'hemi-status' });
 
   function panel(name) {
+    const key = name.at(-1).toLowerCase();
     const caption = h('h3', name);
     const err = h('div.errors');
-    const plot = h('div.hemi', { id: `hemi-plot-${name.at(-1).toLowerCase()}` });
+    const warn = h('div.warning', { id: `hemi-warn-${key}`, role: 'status', hidden: true });
+    const plot = h('div.hemi', { id: `hemi-plot-${key}` });
     const info = h('p.note');
-    const wrap = h('div.hemi-panel.card', caption, err, plot, info);
-    return { wrap, caption, err, plot, info, resp: null };
+    const dlErr = h('div.errors');
+    const dl = h('div.controls.downloads', { id: `hemi-download-${key}` });
+    const wrap = h('div.hemi-panel.card', caption, err, warn, plot, info, dl, dlErr);
+    const pn = { key, wrap, caption, err, warn, plot, info, dl, dlErr, resp: null, req: null, seq: -1, net: latest() };
+    return pn;
+  }
+  const FORMATS = [['json', 'JSON', 'json'], ['csv', 'CSV', 'csv'], ['aam-netcdf', 'AAM netCDF', 'nc'], ['norah2-hem', 'NORAH2 .hem', 'hem'], ['bands-csv', '1/3-octave bands CSV', 'csv']];
+  /** Buttons that fetch what the panel shows again, in a file format of the service. */
+  function downloads(pn) {
+    const [path, body] = pn.req || [];
+    if (!path) { pn.dl.replaceChildren(); return; }
+    const allowed = path === '/predict' ? ['json', 'csv'] : body.method === 'conventional' ? ['json', 'csv'] : FORMATS.map((f) => f[0]);
+    pn.dl.replaceChildren(h('span.note', 'Download: '), ...FORMATS.filter((f) => allowed.includes(f[0])).map(([fm, label, ext]) => h('button', {
+      type: 'button', class: 'download', dataset: { format: fm }, text: label, 'aria-label': `download panel ${pn.key.toUpperCase()} as ${label}`,
+      on: { click: async (ev) => {
+        const b = ev.currentTarget;
+        b.disabled = true; pn.dlErr.replaceChildren();
+        const name = `frame-hemisphere-${body.model_id ? 'model' + body.model_id : 'conventional'}-${body.metric}-r${fmt(body.radius_m)}m${fm === 'bands-csv' ? '-bands' : ''}.${ext}`;
+        try { await download('POST', path, { ...body, format: fm }, name); } catch (e) { pn.dlErr.replaceChildren(problemBox(e, `${path} (${fm})`)); }
+        finally { b.disabled = false; }
+      } } })));
   }
   const panelA = panel('Panel A'), panelB = panel('Panel B');
   panelB.wrap.hidden = true;
@@ -101,7 +135,7 @@ export function mountHemisphere(root) {
       h('div.controls', dsSel.el, condSel.el),
       inputRow, edA.el, flightEd.el,
       h('div.controls', h('label.inline', { for: 'hemi-compare' }, cmpBox, 'Side by side: a second condition or method'), computeBtn)),
-    bBox, live, used,
+    bBox, shareNote, live, used, h('p.note#hemi-dsnote', { role: 'status', 'aria-live': 'polite' }),
     h('div.hemi-wrap', panelA.wrap, panelB.wrap));
   const measured = mountMeasured(root, {
     grid: () => ({ azimuth_step_deg: opts.azStep, elevation_step_deg: opts.elStep, samples: opts.samples, step: opts.step }),
@@ -131,12 +165,11 @@ export function mountHemisphere(root) {
     const [path, body] = request(cond, method, flight);
     pn.err.replaceChildren();
     pn.plot.classList.add('busy');
-    if (pn.abort) pn.abort.abort(); // a newer request supersedes it
-    const ctl = pn.abort = new AbortController();
+    const tok = pn.net.next(); // a newer request supersedes (and aborts) this panel's older one
     try {
-      const resp = await post(path, body, { signal: ctl.signal });
-      if (my !== seq) return;
-      pn.resp = resp;
+      const resp = await post(path, body, { signal: tok.signal });
+      if (my !== seq || !tok.current()) return;
+      pn.resp = resp; pn.req = [path, body]; pn.seq = my;
       const held = resp.extrapolated && resp.extrapolation ? resp.extrapolation.held : [];
       const extra = resp.extrapolated ? ' — extrapolated beyond the identified points' +
         (resp.extrapolation ? ` (${resp.extrapolation.mode}: ${held.length ? `held ${held.join(', ')}` : 'every parameter follows the trend'})` : '') : '';
@@ -144,31 +177,76 @@ export function mountHemisphere(root) {
         `${resp.elevation_deg.length} × ${resp.azimuth_deg.length} directions at r = ${fmt(resp.radius_m ?? opts.radius)} m` +
         (resp.estimator ? `, estimator ${resp.estimator}` : '') + extra;
       if (pn === panelA) showUsed(resp, !!flight);
-      drawPanel(pn);
+      warnings(pn);
+      downloads(pn);
+      render();
     } catch (e) {
-      if (my !== seq || e.name === 'AbortError') return;
-      pn.resp = null;
+      if (my !== seq || isAbort(e) || !tok.current()) return;
+      pn.resp = null; pn.req = null;
       pn.plot.replaceChildren();
       pn.info.textContent = '';
+      pn.warn.hidden = true;
+      pn.dl.replaceChildren();
       pn.err.appendChild(problemBox(e, `${path}${method === 'conventional' ? ' (conventional)' : ''}`));
       if (pn === panelA) used.textContent = '';
     } finally {
-      pn.plot.classList.remove('busy');
+      if (tok.current()) pn.plot.classList.remove('busy');
     }
   }
 
-  function drawPanel(pn) {
+  /** Levels a rotor cannot make at that distance, or an observer inside the rotor: said
+   * beside the map, not left for the user to notice. */
+  function warnings(pn) {
+    const r = pn.resp;
+    const out = [];
+    const R = model && model.rotor && model.rotor.radius_m;
+    const radius = r.radius_m ?? opts.radius;
+    if (R && Number.isFinite(radius) && radius < 1.05 * R) {
+      out.push(`The sphere radius ${fmt(radius)} m is ${fmt(radius / R, 2)} R, inside about one rotor radius (R = ${fmt(R)} m): the observers are in the rotor's near field, ` +
+        'where these levels mean little; use a radius of several R.');
+    }
+    const metric = r.metric || opts.metric;
+    if (metric !== 'peak_to_peak') {
+      const v = r.levels_db.flat().filter((x) => x !== null && Number.isFinite(+x));
+      const max = v.length ? Math.max(...v) : NaN;
+      if (max >= 150) out.push(`Levels up to ${fmt(max)} dB re 20 µPa are implausible for rotor noise at r = ${fmt(radius)} m` +
+        (R ? ` (${fmt(radius / R, 2)} R)` : '') + ': check the radius and the condition.');
+    }
+    pn.warn.replaceChildren(...out.map((t) => h('p', h('strong', 'Warning: '), t)));
+    pn.warn.hidden = !out.length;
+  }
+
+  const metricName = (m) => (METRICS.find((x) => x[0] === m) || [0, m])[1].split(' (')[0];
+  const unitOf = (m) => (m === 'peak_to_peak' ? 'Pa' : m === 'dba' ? 'dB(A) re 20 µPa' : 'dB re 20 µPa');
+
+  /** Both panels (side by side) on one colour scale: the range over both. */
+  function drawPanel(pn, range) {
     if (!pn.resp) return;
     const metric = pn.resp.metric || opts.metric;
-    const metricName = (METRICS.find((m) => m[0] === metric) || [0, metric])[1];
+    const radius = pn.resp.radius_m ?? opts.radius;
     const r = drawHemisphere(pn.plot, pn.resp, {
-      step: opts.step, observers, chosen: state.observer, title: `${metricName} on the hemisphere`,
-      unit: metric === 'peak_to_peak' ? 'Pa' : metric === 'dba' ? 'dB(A)' : 'dB',
-      onPick: (o) => pick(o),
+      step: opts.step, observers, chosen: state.observer, title: `${metricName(metric)} on the hemisphere at r = ${fmt(radius)} m`,
+      unit: unitOf(metric), legend: [metricName(metric), ...unitOf(metric).replace('dB(A) re', 'dB(A)|re').split('|'), `r = ${fmt(radius)} m`],
+      range, onPick: (o) => pick(o),
     });
     pn.plot.dataset.thresholds = r.thresholds.join(',');
+    pn.plot.dataset.metric = metric;
   }
-  function render() { drawPanel(panelA); if (compare) drawPanel(panelB); }
+  function render() {
+    const both = compare && panelA.resp && panelB.resp && panelA.seq === panelB.seq;
+    let range = null;
+    if (both) {
+      const v = [panelA.resp, panelB.resp].flatMap((r) => r.levels_db.flat()).filter((x) => x !== null && Number.isFinite(+x)).map(Number);
+      range = [Math.min(...v), Math.max(...v)];
+      const mA = panelA.resp.metric || opts.metric, mB = panelB.resp.metric || opts.metric;
+      shareNote.textContent = (mA === mB ? `Panels A and B: ${metricName(mA)} at r = ${fmt(panelA.resp.radius_m)} m` + 
+        (panelA.resp.radius_m !== panelB.resp.radius_m ? ` and ${fmt(panelB.resp.radius_m)} m` : '') + `, one colour scale (${fmt(range[0], 3)}–${fmt(range[1], 3)} ${unitOf(mA)}).`
+        : `Panel A shows ${metricName(mA)}, panel B ${metricName(mB)}: not comparable.`) +
+        (methodB === 'conventional' && !['oaspl', 'dba'].includes(opts.metric) ? '' : '');
+    } else if (!compare) shareNote.textContent = '';
+    drawPanel(panelA, range);
+    if (compare) drawPanel(panelB, range);
+  }
 
   async function redraw() {
     if (!state.modelId) return;
@@ -206,46 +284,99 @@ export function mountHemisphere(root) {
     location.hash = '#/timehistory';
   }
 
+  const dsNote = () => document.getElementById('hemi-dsnote') || { textContent: '' };
+  /** One rotor: the same stored rotor, or the same name and radius (a dataset stores its own
+   * copy of the rotor it was measured on). */
+  function sameRotor(m, ds) {
+    if (!m || !ds) return true;
+    if (m.rotor_id !== undefined && String(m.rotor_id) === String(ds.rotor_id)) return true;
+    const a = m.rotor || {}, b = ds.rotor || {};
+    return !!a.name && a.name === b.name && Math.abs((a.radius_m || 0) - (b.radius_m || 0)) <= 1e-3 * Math.max(a.radius_m || 0, b.radius_m || 0);
+  }
+  const defaultRadius = (m) => +(m.rotor.radius_m * 3.4).toFixed(2);
+  function setRadius(r) { opts.radius = r; rF.input.value = String(r); }
+
   async function chooseModel(id, keepCondition = false) {
+    const tok = modelReq.next(); // a slower answer for a model chosen before must not win
     set({ modelId: id ? +id || id : null });
     if (!id) return;
-    try {
-      const m = await cached(`/models/${id}`);
-      const pt = (m.points || [])[0];
-      if (!keepCondition && pt && pt.condition) {
-        const c = { mu: pt.condition.mu, mach_hover: pt.condition.mach_hover, ct: pt.condition.ct, lambda: pt.condition.lambda };
-        edA.set(c); edB.set(c); set({ condition: edA.get() });
-      }
-      if (!opts.radius && m.rotor) { opts.radius = +(m.rotor.radius_m * 3.4).toFixed(2); rF.input.value = String(opts.radius); }
-      if (m.rotor) flightEd.rotor(m.rotor);
-    } catch (e) {
+    let m;
+    try { m = await cached(`/models/${id}`); } catch (e) {
+      if (!tok.current()) return;
       panelA.err.replaceChildren(problemBox(e, `GET /models/${id}`));
+      return;
     }
+    if (!tok.current()) return;
+    model = m;
+    const pt = (m.points || [])[0];
+    if (!keepCondition && pt && pt.condition) {
+      const c = { mu: pt.condition.mu, mach_hover: pt.condition.mach_hover, ct: pt.condition.ct, lambda: pt.condition.lambda };
+      edA.set(c); edB.set(c); set({ condition: edA.get() });
+    }
+    if (m.rotor) flightEd.rotor(m.rotor);
+    // the microphones of a dataset belong to its rotor: with a model of another rotor they go
+    if (dataset && !sameRotor(m, dataset)) {
+      dsNote().textContent = `Dataset ${dataset.id} was measured on ${dataset.rotor?.name || 'another rotor'}, not on model ${m.id}'s ${m.rotor?.name || 'rotor'}: ` +
+        'its microphones are no longer shown.';
+      datasetReq.cancel();
+      dataset = null; observers = [];
+      dsSel.select.value = ''; condSel.el.hidden = true;
+      set({ datasetId: null, conditionIndex: 0 });
+    }
+    // the radius: the dataset's microphones', else one for this model's rotor (never the last model's)
+    if (dataset && observers.length && observers[0].radius_m) setRadius(+observers[0].radius_m.toFixed(3));
+    else if (m.rotor && m.rotor.radius_m) setRadius(defaultRadius(m));
     redraw();
   }
 
   async function chooseDataset(id) {
+    const tok = datasetReq.next();
     set({ datasetId: id || null, conditionIndex: 0 });
-    observers = [];
+    observers = []; dataset = null;
+    dsNote().textContent = '';
     condSel.el.hidden = !id;
-    if (!id) { render(); return; }
-    try {
-      const ds = await cached(`/datasets/${id}`);
-      condSel.select.replaceChildren(...ds.conditions.map((c, k) => h('option', { value: String(k), text: c.label || `condition ${k + 1}` })));
-      chooseCondition(0, ds);
-    } catch (e) {
-      panelA.err.replaceChildren(problemBox(e, `GET /datasets/${id}`));
+    if (!id) { if (model) setRadius(defaultRadius(model)); render(); return; }
+    let ds;
+    try { ds = await cached(`/datasets/${id}`); } catch (e) {
+      if (tok.current()) panelA.err.replaceChildren(problemBox(e, `GET /datasets/${id}`));
+      return;
     }
+    if (!tok.current()) return;
+    dataset = ds;
+    condSel.select.replaceChildren(...ds.conditions.map((c, k) => h('option', { value: String(k), text: c.label || `condition ${k + 1}` })));
+    if (model && !sameRotor(model, ds)) {
+      // a model of the dataset's rotor: one identified from it, else the newest of that rotor
+      const ms = await loadModels();
+      let found = ms.find((m) => String(m.dataset_id) === String(ds.id));
+      if (!found) {
+        for (const m of ms) {
+          let full = null;
+          try { full = await cached(`/models/${m.id}`); } catch { full = null; }
+          if (full && sameRotor(full, ds)) { found = m; break; }
+        }
+      }
+      if (!tok.current()) return;
+      if (found) {
+        dsNote().textContent = `Dataset ${ds.id} was measured on ${ds.rotor?.name || 'its rotor'}: model ${found.id} of that rotor chosen (model ${model.id} is of ${model.rotor?.name || 'another rotor'}).`;
+        modelSel.select.value = String(found.id);
+        await chooseModel(found.id, true);
+        if (!tok.current()) return;
+      } else {
+        dsNote().textContent = `No model of dataset ${ds.id}'s rotor (${ds.rotor?.name || '—'}): its microphones are marked, but the levels are model ${model.id}'s (${model.rotor?.name || 'another rotor'}).`;
+      }
+    }
+    chooseCondition(0, ds);
   }
 
-  async function chooseCondition(k, ds) {
-    ds = ds || await cached(`/datasets/${state.datasetId}`);
+  function chooseCondition(k, ds) {
+    ds = ds || dataset;
+    if (!ds) return;
     set({ conditionIndex: k });
     condSel.select.value = String(k);
     observers = observersOf(ds, k);
     const c = ds.conditions[k];
     if (c && c.condition) { edA.set(c.condition); set({ condition: edA.get() }); }
-    if (observers.length && observers[0].radius_m) { opts.radius = +observers[0].radius_m.toFixed(3); rF.input.value = String(opts.radius); }
+    if (observers.length && observers[0].radius_m) setRadius(+observers[0].radius_m.toFixed(3));
     redraw();
   }
 

@@ -2,7 +2,7 @@
 // chosen effects (POST /identify), follow it live (SSE, polling as fallback): a progress bar,
 // an aria-live status and the best error falling; cancel (DELETE /jobs/{id}); the job list.
 import { h, selectField, numberField, table, fmt, nextId } from './dom.js';
-import { post, get, problemBox } from './api.js';
+import { post, get, problemBox, latest, isAbort } from './api.js';
 import { state, set, loadDatasets, loadEffects, loadModels, uncache } from './state.js';
 import { followJob } from './jobs.js';
 import { lineChart } from './charts.js';
@@ -17,13 +17,13 @@ export function jobPanel(prefix) {
   const el = h('div.card.job', { hidden: true }, h('div.progress-row', bar, cancel), statusEl, errs, chart);
   let follower = null;
   const xs = [], ys = [];
-  let lastDraw = 0;
+  let lastDraw = 0, unit = 'Pa';
   function draw(force) {
     if (!xs.length) return;
     const now = Date.now();
     if (!force && now - lastDraw < 400) return;
     lastDraw = now;
-    lineChart(chart, { title: 'Best error as the swarm runs', x: xs.slice(), xLabel: 'model evaluations', yLabel: 'best error (Pa)', height: 200,
+    lineChart(chart, { title: 'Best error as the job runs (the last point: the result)', x: xs.slice(), xLabel: 'model evaluations', yLabel: `best error (${unit})`, height: 200, integerX: true,
       series: [{ label: 'best error', values: ys.slice(), points: xs.length < 60 }] });
   }
   return {
@@ -38,20 +38,29 @@ export function jobPanel(prefix) {
       follower = followJob(jobId, {
         onUpdate(job) {
           bar.value = Math.max(0, Math.min(1, job.progress || 0));
-          const be = job.best_error;
-          statusEl.textContent = `job ${jobId}: ${job.state} — ${Math.round((job.progress || 0) * 100)} %, ` +
-            `iteration ${job.iteration ?? 0}, ${job.evaluations ?? 0} evaluations, best error ${be === null || be === undefined ? '—' : fmt(be) + ' Pa'}` +
-            (job.detail && job.detail.condition ? ` (condition ${job.detail.condition})` : '') +
-            (job.model_id ? `; model ${job.model_id}` : '') + (job.error ? `; ${job.error}` : '');
+          statusEl.textContent = jobText(job, jobId);
           el.dataset.state = job.state;
-          if (Number.isFinite(be) && (job.evaluations ?? xs.length) !== seen) {
-            seen = job.evaluations ?? xs.length;
-            xs.push(job.evaluations ?? xs.length); ys.push(be);
+          unit = jobFigures(job).unit;
+          el.dataset.phase = jobPhase(job) || '';
+          const f = jobFigures(job);
+          if (Number.isFinite(f.error) && (f.evaluations ?? xs.length) !== seen) {
+            seen = f.evaluations ?? xs.length;
+            xs.push(f.evaluations ?? xs.length); ys.push(f.error);
             draw(false);
           }
         },
-        onEnd(job) {
+        async onEnd(job) {
           cancel.disabled = true;
+          // the final figures are the result's: a stream's last event may carry only the
+          // swarm's counters, so a finished job without its result is read once more
+          if (job && job.state === 'succeeded' && !job.result) {
+            try { const full = await get(`/jobs/${jobId}`); if (full && full.state === 'succeeded') job = full; } catch { /* keep the event's */ }
+          }
+          if (job) {
+            statusEl.textContent = jobText(job, jobId);
+            const f = jobFigures(job);
+            if (f.final && Number.isFinite(f.error)) { xs.push(f.evaluations ?? xs.length); ys.push(f.error); }
+          }
           draw(true);
           if (job) bar.value = job.state === 'succeeded' ? 1 : bar.value;
           onEnd && onEnd(job);
@@ -64,6 +73,37 @@ export function jobPanel(prefix) {
       };
     },
   };
+}
+
+/** The phase a job reports (swarm, refinement, reports, …), where it reports one. */
+export const jobPhase = (job) => job.phase ?? job.detail?.phase ?? null;
+
+/** The figures to show for a job: once it succeeded, its result's (the final error and every
+ * evaluation of every phase), not the last progress event's (the swarm's); the unit as the job
+ * gives it, Pa by default (the API's p-norm errors are in Pa). */
+export function jobFigures(job) {
+  const r = job.result || {};
+  const unit = job.error_unit ?? job.best_error_unit ?? job.detail?.error_unit ?? r.error_unit ?? 'Pa';
+  if (job.state === 'succeeded' && Number.isFinite(r.error)) {
+    return { final: true, error: r.error, evaluations: Number.isFinite(r.evaluations) ? r.evaluations : job.evaluations, unit };
+  }
+  return { final: false, error: job.best_error, evaluations: job.evaluations, unit };
+}
+
+export function jobText(job, jobId) {
+  const f = jobFigures(job);
+  const phase = jobPhase(job);
+  const d = job.detail || {};
+  const err = f.error === null || f.error === undefined ? '—' : `${fmt(f.error)} ${f.unit}`;
+  const running = job.state === 'running';
+  return `job ${jobId ?? job.id}: ${job.state}` + (phase && !f.final ? ` — phase ${phase}` : '') +
+    ` — ${Math.round((job.progress || 0) * 100)} %, ` +
+    (f.final ? `final error ${err} (the result's), ${f.evaluations ?? 0} evaluations in all`
+      : `iteration ${job.iteration ?? 0}, ${job.evaluations ?? 0} evaluations, best error ${err}`) +
+    (running && d.condition ? ` (condition ${d.condition})` : (!running && d.condition && !f.final ? ` (condition ${d.condition})` : '')) +
+    (running && Number.isFinite(d.eta_s) ? `, about ${fmt(d.eta_s, 2)} s to go` : '') +
+    (job.model_id ? `; model ${job.model_id}` : '') + (job.dataset_id && job.kind === 'process' ? `; dataset ${job.dataset_id}` : '') +
+    (job.error ? `; ${job.error}` : '');
 }
 
 export function mountIdentify(root) {
@@ -103,15 +143,19 @@ export function mountIdentify(root) {
     } finally { startBtn.disabled = false; }
   });
 
+  const jobsReq = latest();
   async function listJobs() {
+    const tok = jobsReq.next();
     try {
-      const jobs = (await get('/jobs?limit=20')).jobs || [];
-      jobsBox.replaceChildren(jobs.length ? table(['job', 'kind', 'state', 'progress', 'best error (Pa)', 'model', ''], jobs.map((j) => h('tr',
-        h('td', String(j.id)), h('td', j.kind || ''), h('td', j.state), h('td.num', `${Math.round((j.progress || 0) * 100)} %`), h('td.num', fmt(j.best_error)),
+      const jobs = (await get('/jobs?limit=20', { signal: tok.signal })).jobs || [];
+      if (!tok.current()) return;
+      jobsBox.replaceChildren(jobs.length ? table(['job', 'kind', 'state', 'progress', 'error (final, else best so far)', 'model', ''], jobs.map((j) => { const f = jobFigures(j); return h('tr',
+        h('td', String(j.id)), h('td', j.kind || ''), h('td', j.state + (jobPhase(j) && j.state === 'running' ? ` (${jobPhase(j)})` : '')), h('td.num', `${Math.round((j.progress || 0) * 100)} %`),
+        h('td.num', Number.isFinite(f.error) ? `${fmt(f.error)} ${f.unit}${f.final ? '' : ' (best)'}` : '—'),
         h('td', j.model_id ? String(j.model_id) : ''),
-        h('td', ['queued', 'running'].includes(j.state) ? h('button', { type: 'button', text: 'Follow', 'aria-label': `follow job ${j.id}`, on: { click: () => job.start(j.id) } }) : ''))),
+        h('td', ['queued', 'running'].includes(j.state) ? h('button', { type: 'button', text: 'Follow', 'aria-label': `follow job ${j.id}`, on: { click: () => job.start(j.id) } }) : '')); }),
       { caption: 'jobs' }) : h('p.note', 'No jobs yet.'));
-    } catch (e) { jobsBox.replaceChildren(problemBox(e, 'GET /jobs')); }
+    } catch (e) { if (!isAbort(e) && tok.current()) jobsBox.replaceChildren(problemBox(e, 'GET /jobs')); }
   }
 
   async function init() {

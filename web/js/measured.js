@@ -129,10 +129,11 @@ export function mountMeasured(root, ctx) {
     const all = [meas, model].flatMap((r) => r.levels_db.flat()).filter((v) => v !== null && Number.isFinite(+v));
     const range = [Math.min(...all), Math.max(...all)];
     const step = g.step || 0;
-    drawHemisphere(panels.measured.plot, meas, { step, range, title: `measured OASPL, hemisphere ${x.id}` });
-    drawHemisphere(panels.model.plot, model, { step, range, title: `model ${ctx.modelId()} OASPL at the same condition` });
+    const lg = (r) => ['OASPL', 'dB re 20 µPa', `r = ${fmt(r)} m`];
+    drawHemisphere(panels.measured.plot, meas, { step, range, title: `measured OASPL, hemisphere ${x.id}`, legend: lg(meas.radius_m) });
+    drawHemisphere(panels.model.plot, model, { step, range, title: `model ${ctx.modelId()} OASPL at the same condition`, legend: lg(model.radius_m) });
     const d = difference(model, meas);
-    drawHemisphere(panels.diff.plot, d, { step: 0, diverging: true, title: 'modelled − measured OASPL' });
+    drawHemisphere(panels.diff.plot, d, { step: 0, diverging: true, title: 'modelled − measured OASPL', legend: ['Δ OASPL, dB', 'model − meas.', `r = ${fmt(meas.radius_m)} m`] });
     panels.measured.caption.textContent = `Measured: ${x.name || 'hemisphere ' + x.id}`;
     panels.model.caption.textContent = `Model ${ctx.modelId()} at ${condText(cond)}`;
     panels.measured.info.textContent = `${meas.elevation_deg.length} × ${meas.azimuth_deg.length} directions at r = ${fmt(meas.radius_m)} m` +

@@ -23,9 +23,30 @@ export const subscribe = (fn) => { listeners.add(fn); return () => listeners.del
 const cache = new Map();
 /** GET with a per-path cache (datasets and models are immutable once made). */
 export async function cached(path) {
-  if (!cache.has(path)) cache.set(path, get(path).catch((e) => { cache.delete(path); throw e; }));
+  if (!cache.has(path)) {
+    cache.set(path, get(path).then((v) => { if (v && v.rotor && v.rotor_id !== undefined) noteRotor(v.rotor_id, v.rotor); return v; })
+      .catch((e) => { cache.delete(path); throw e; }));
+  }
   return cache.get(path);
 }
+/** rotor_id → the rotor's name, learnt from model and dataset records as they are read. */
+const rotorNames = new Map();
+export function noteRotor(id, rotor) { if (id !== undefined && id !== null && rotor && rotor.name) rotorNames.set(String(id), rotor.name); }
+export const knownRotorName = (id) => rotorNames.get(String(id));
+/** The name of a dataset summary's rotor: the summary's own, one already learnt, else read
+ * from the dataset's record (once per rotor). */
+export async function datasetRotorName(d) {
+  if (d.rotor_name) return d.rotor_name;
+  if (knownRotorName(d.rotor_id)) return knownRotorName(d.rotor_id);
+  try { const full = await cached(`/datasets/${d.id}`); noteRotor(d.rotor_id, full.rotor); return full.rotor?.name || null; } catch { return null; }
+}
+/** Datasets a model names as the ones it was identified from. */
+export function modelDatasets(m) {
+  const r = (m && m.report) || {};
+  const ids = [m?.dataset_id, ...(m?.dataset_ids || []), r.dataset_id, ...(r.dataset_ids || []), ...((r.datasets || []).map((x) => (typeof x === 'object' ? x.id : x)))];
+  return [...new Set(ids.filter((x) => x !== null && x !== undefined).map(String))];
+}
+
 export function uncache(prefix) { for (const k of [...cache.keys()]) if (k.startsWith(prefix)) cache.delete(k); }
 
 export async function loadModels(force) {
@@ -37,7 +58,11 @@ export async function loadDatasets(force) {
   return state.datasets;
 }
 export async function loadEffects() {
-  if (!state.effects) state.effects = (await get('/effects')).effects || [];
+  if (!state.effects) {
+    const cat = await get('/effects');
+    state.effectsCore = cat.core_params || [];
+    state.effects = cat.effects || [];
+  }
   return state.effects;
 }
 
