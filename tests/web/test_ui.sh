@@ -1,7 +1,8 @@
 #!/bin/sh
 # Browser tests of the UI (issue 7): starts frame-server on a free port with a fresh
 # database, drives Debian's chromium headless with playwright-core (web/node_modules) through
-# tests/web/ui.test.mjs, saves screenshots in tests/artifacts/, stops the server.
+# tests/web/ui.test.mjs and then tests/web/ui19.test.mjs (the defects of issue 19), saves
+# screenshots in tests/artifacts/, stops the server.
 # Run from the repository root (tests/run.sh does); FRAME_BUILD names the build folder.
 set -u
 BUILD=${FRAME_BUILD:-build}
@@ -49,5 +50,8 @@ fi
 mkdir -p tests/artifacts
 FRAME_CHROMIUM="$CHROMIUM" timeout 170 node tests/web/ui.test.mjs "$url"
 rc=$?
+FRAME_CHROMIUM="$CHROMIUM" timeout 240 node tests/web/ui19.test.mjs "$url"
+rc19=$?
+[ $rc = 0 ] && rc=$rc19
 [ $rc = 0 ] || { echo "server stderr:"; tail -20 "$tmp/server.err"; }
 exit $rc

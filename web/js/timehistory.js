@@ -61,7 +61,7 @@ export function mountTimeHistory(root) {
     h('div.card',
       h('div.controls', modelSel.el, h('div.field', h('label', { for: 'th-label' }, 'Observer label'), labelF), azF.el, elF.el, rF.el, nF.el, axisSel.el),
       ed.el, h('div.controls', go)),
-    status, errs, heading, usedEl, h('div.controls', dlCsv, dlJson), dlErr, cPressure, cResidual, h('div.grid2', cSpectrum, metricsBox));
+    status, errs, heading, usedEl, h('div.controls', dlCsv, dlJson), dlErr, cPressure, cResidual, cSpectrum, metricsBox);
 
   let last = null; // { resp, measured, meta } of the view as drawn
   const req = latest();
