@@ -138,7 +138,7 @@ export function mountDiagnose(root) {
     const bands = Object.entries(sm.bands || {});
     const pm = perMicrophone(c);
     const p = Number.isFinite(c.p) ? c.p : 2;
-    compareBox.replaceChildren(
+    compareBox.replaceChildren(...[
       pm ? h('p.headline#dx-rms', h('strong', `Residual per microphone: RMS ${fmt(pm.rms)} Pa`),
         ` — each record's RMS over the revolution, then the RMS over the ${pm.n} microphone record${pm.n === 1 ? '' : 's'} ` +
         `(largest ${fmt(pm.worst.rms)} Pa at ${pm.worst.label})` +
@@ -158,7 +158,7 @@ export function mountDiagnose(root) {
       table(['condition', 'μ', 'λ', 'error (Pa, p-norm over microphones)', 'extrapolated', 'observers'], conds.map((k) => [k.label || '', k.condition?.mu, k.condition?.lambda, k.error,
         k.extrapolated ? 'yes' : 'no', (k.observers || []).length]), { numeric: [1, 2, 3, 5], caption: 'errors by condition' }),
       (c.failures || []).length ? h('div', h('h3', 'Failures, worst first'), h('ol#dx-failures', (c.failures || []).slice(0, 12).map((f) =>
-        h('li', `${f.condition} / ${f.observer}: ${f.what || f.summary || f.metric || ''}`)))) : h('p.note', 'No failures beyond the noise reported per observer and metric.'));
+        h('li', `${f.condition} / ${f.observer}: ${f.what || f.summary || f.metric || ''}`)))) : h('p.note', 'No failures beyond the noise reported per observer and metric.')].filter(Boolean));
     // trends: a metric measured against modelled across the conditions, for one observer
     const labels = [...new Set(conds.flatMap((k) => (k.observers || []).map((o) => o.label)))];
     if (!labels.length) return;
