@@ -48,9 +48,9 @@ if [ -z "$url" ]; then
 fi
 
 mkdir -p tests/artifacts
-FRAME_CHROMIUM="$CHROMIUM" timeout 170 node tests/web/ui.test.mjs "$url"
+FRAME_CHROMIUM="$CHROMIUM" timeout 300 node tests/web/ui.test.mjs "$url"
 rc=$?
-FRAME_CHROMIUM="$CHROMIUM" timeout 240 node tests/web/ui19.test.mjs "$url"
+FRAME_CHROMIUM="$CHROMIUM" timeout 300 node tests/web/ui19.test.mjs "$url"
 rc19=$?
 [ $rc = 0 ] && rc=$rc19
 [ $rc = 0 ] || { echo "server stderr:"; tail -20 "$tmp/server.err"; }

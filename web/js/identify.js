@@ -96,6 +96,12 @@ export function jobText(job, jobId) {
   const d = job.detail || {};
   const err = f.error === null || f.error === undefined ? '—' : `${fmt(f.error)} ${f.unit}`;
   const running = job.state === 'running';
+  if (job.kind === 'process') {
+    // processing has no optimiser figures: its phase, progress and the dataset it makes
+    return `job ${jobId ?? job.id}: ${job.state}` + (phase ? ` — phase ${phase}` : '') + ` — ${Math.round((job.progress || 0) * 100)} %` +
+      (running && Number.isFinite(d.eta_s) ? `, about ${fmt(d.eta_s, 2)} s to go` : '') +
+      (job.dataset_id ? `; dataset ${job.dataset_id}` : '') + (job.error ? `; ${job.error}` : '');
+  }
   return `job ${jobId ?? job.id}: ${job.state}` + (phase && !f.final ? ` — phase ${phase}` : '') +
     ` — ${Math.round((job.progress || 0) * 100)} %, ` +
     (f.final ? `final error ${err} (the result's), ${f.evaluations ?? 0} evaluations in all`

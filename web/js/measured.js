@@ -5,7 +5,7 @@
 // same condition, with their difference (modelled − measured, diverging scale, missing cells
 // blank). The ticked hemispheres feed panel B's conventional interpolation.
 import { h, fmt, table } from './dom.js';
-import { get, post, problemBox, ApiError } from './api.js';
+import { get, post, problemBox, ApiError, download } from './api.js';
 import { drawHemisphere } from './hemiplot.js';
 
 /** modelled − measured on the measured grid, matched by angle; null where either is missing. */
@@ -75,8 +75,13 @@ export function mountMeasured(root, ctx) {
       cb.addEventListener('change', () => { if (cb.checked) selected.add(id); else selected.delete(id); ctx.onSelection && ctx.onSelection(); });
       const btn = h('button', { type: 'button', class: 'mh-compare', 'aria-label': `compare hemisphere ${id} with the model`, text: 'Compare with the model',
         on: { click: () => compare(x) } });
+      const dl = h('button', { type: 'button', class: 'mh-download', 'aria-label': `download hemisphere ${id} (${x.name}) as JSON`, text: 'Download JSON',
+        on: { click: async () => {
+          errs.replaceChildren();
+          try { await download('GET', `/hemispheres/${id}`, undefined, `frame-measured-hemisphere-${id}.json`); } catch (e) { errs.replaceChildren(problemBox(e, `GET /hemispheres/${id}`)); }
+        } } });
       return h('tr', { dataset: { id } }, h('td', cb), h('td.num', id), h('td', x.name || ''), h('td', x.format || ''), h('td.num', fmt(x.radius_m)),
-        h('td.num', fmt(x.bands ?? x.frequencies)), h('td', condText(x.condition)), h('td', btn));
+        h('td.num', fmt(x.bands ?? x.frequencies)), h('td', condText(x.condition)), h('td', btn, ' ', dl));
     });
     const t = table(['use', 'id', 'name', 'format', 'radius (m)', 'bands', 'condition', ''], rows, { caption: 'imported hemispheres', numeric: [1, 4, 5] });
     listBox.replaceChildren(t);
