@@ -192,6 +192,48 @@ await step('issue 19.1: "Diagnose this model" pre-selects the dataset the model 
   await page.close();
 });
 
+await step('issue 19.1: in the models and time-history views too, a late answer never overwrites a newer one', async () => {
+  const page = await openPage();
+  // models: the OLS model's record answers late; the 206B's is asked for after it
+  await page.route(new RegExp(`/models/${OLS.id}$`), async (r) => { await sleep(1500); await r.continue().catch(() => {}); });
+  await page.goto(`${BASE}/#/models`);
+  await page.waitForSelector(`#models-list button[aria-label="show model ${OLS.id}"]`);
+  await page.locator(`#models-list button[aria-label="show model ${OLS.id}"]`).click();
+  await sleep(150);
+  await page.locator(`#models-list button[aria-label="show model ${B206.id}"]`).click();
+  await page.waitForSelector(`#model-detail h3:has-text("Model ${B206.id}:")`);
+  await sleep(2000);
+  assert.match(await page.locator('#model-detail h3').first().innerText(), new RegExp(`^Model ${B206.id}:`), 'the model asked for last');
+  // time histories: φ 10° answers late, φ 200° asked for after it
+  const answers = {};
+  await page.route('**/timehistory', async (r) => {
+    const az = r.request().postDataJSON().observers[0].azimuth_deg;
+    if (az === 10) await sleep(1500);
+    const res = await r.fetch().catch(() => null);
+    if (!res) return;
+    answers[az] = await res.json();
+    await r.fulfill({ response: res }).catch(() => {});
+  });
+  await page.goto(`${BASE}/#/timehistory`);
+  await page.waitForSelector(`#th-model option[value="${B206.id}"]`, { state: 'attached' });
+  await page.fill('#th-samples', '128');
+  await page.fill('#th-az', '10');
+  await page.click('#th-compute');
+  await sleep(150);
+  await page.fill('#th-az', '200');
+  await page.click('#th-compute');
+  await page.waitForSelector('#th-pressure .uplot');
+  await sleep(2000);
+  assert.ok(answers[200], 'φ 200° answered');
+  assert.match(await page.locator('#th-used').innerText(), /observer φ 200°/, 'the observer asked for last');
+  const drawn = await page.evaluate(() => { const u = document.querySelector('#th-pressure').uplot; return u.series.map((x, i) => [x.label, u.data[i]]); });
+  const modelled = drawn.find(([l]) => l === 'modelled')[1];
+  assert.deepEqual(modelled, answers[200].observers[0].pressure_pa, 'φ 200°\'s pressure drawn');
+  await shot(page, 'timehistory-stale');
+  assertClean(page, 'stale in models and time histories');
+  await page.close();
+});
+
 // ---------------------------------------------------------------- item 2: hemisphere
 async function hemiPage(shift = () => 0) {
   const page = await openPage();
