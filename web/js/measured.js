@@ -5,7 +5,7 @@
 // same condition, with their difference (modelled − measured, diverging scale, missing cells
 // blank). The ticked hemispheres feed panel B's conventional interpolation.
 import { h, fmt, table } from './dom.js';
-import { get, post, problemBox, ApiError } from './api.js';
+import { get, post, problemBox, ApiError, download } from './api.js';
 import { drawHemisphere } from './hemiplot.js';
 
 /** modelled − measured on the measured grid, matched by angle; null where either is missing. */
@@ -75,8 +75,13 @@ export function mountMeasured(root, ctx) {
       cb.addEventListener('change', () => { if (cb.checked) selected.add(id); else selected.delete(id); ctx.onSelection && ctx.onSelection(); });
       const btn = h('button', { type: 'button', class: 'mh-compare', 'aria-label': `compare hemisphere ${id} with the model`, text: 'Compare with the model',
         on: { click: () => compare(x) } });
+      const dl = h('button', { type: 'button', class: 'mh-download', 'aria-label': `download hemisphere ${id} (${x.name}) as JSON`, text: 'Download JSON',
+        on: { click: async () => {
+          errs.replaceChildren();
+          try { await download('GET', `/hemispheres/${id}`, undefined, `frame-measured-hemisphere-${id}.json`); } catch (e) { errs.replaceChildren(problemBox(e, `GET /hemispheres/${id}`)); }
+        } } });
       return h('tr', { dataset: { id } }, h('td', cb), h('td.num', id), h('td', x.name || ''), h('td', x.format || ''), h('td.num', fmt(x.radius_m)),
-        h('td.num', fmt(x.bands ?? x.frequencies)), h('td', condText(x.condition)), h('td', btn));
+        h('td.num', fmt(x.bands ?? x.frequencies)), h('td', condText(x.condition)), h('td', btn, ' ', dl));
     });
     const t = table(['use', 'id', 'name', 'format', 'radius (m)', 'bands', 'condition', ''], rows, { caption: 'imported hemispheres', numeric: [1, 4, 5] });
     listBox.replaceChildren(t);
@@ -129,10 +134,11 @@ export function mountMeasured(root, ctx) {
     const all = [meas, model].flatMap((r) => r.levels_db.flat()).filter((v) => v !== null && Number.isFinite(+v));
     const range = [Math.min(...all), Math.max(...all)];
     const step = g.step || 0;
-    drawHemisphere(panels.measured.plot, meas, { step, range, title: `measured OASPL, hemisphere ${x.id}` });
-    drawHemisphere(panels.model.plot, model, { step, range, title: `model ${ctx.modelId()} OASPL at the same condition` });
+    const lg = (r) => ['OASPL', 'dB re 20 µPa', `r = ${fmt(r)} m`];
+    drawHemisphere(panels.measured.plot, meas, { step, range, title: `measured OASPL, hemisphere ${x.id}`, legend: lg(meas.radius_m) });
+    drawHemisphere(panels.model.plot, model, { step, range, title: `model ${ctx.modelId()} OASPL at the same condition`, legend: lg(model.radius_m) });
     const d = difference(model, meas);
-    drawHemisphere(panels.diff.plot, d, { step: 0, diverging: true, title: 'modelled − measured OASPL' });
+    drawHemisphere(panels.diff.plot, d, { step: 0, diverging: true, title: 'modelled − measured OASPL', legend: ['Δ OASPL, dB', 'model − meas.', `r = ${fmt(meas.radius_m)} m`] });
     panels.measured.caption.textContent = `Measured: ${x.name || 'hemisphere ' + x.id}`;
     panels.model.caption.textContent = `Model ${ctx.modelId()} at ${condText(cond)}`;
     panels.measured.info.textContent = `${meas.elevation_deg.length} × ${meas.azimuth_deg.length} directions at r = ${fmt(meas.radius_m)} m` +
