@@ -24,6 +24,7 @@
 #define FRAME_VERSION      "0.1.0"
 #define API_MAX_BODY       (64u << 20) /* hard cap on any request body: 64 MiB */
 #define API_JSON_MAX_DEPTH 32          /* deeper JSON documents are refused */
+#define API_QUERY_VALUE_MAX 200        /* longest query value a route takes (bytes); the server answers 414 beyond */
 
 /* The service state that handlers read. Filled by the server or the CLI. */
 typedef struct api_ctx {
@@ -110,6 +111,7 @@ int api_route_index(const api_route *r);
     X(NOT_FOUND, 404, "not-found", "No such resource")                              \
     X(METHOD, 405, "method-not-allowed", "Method not allowed on this resource")     \
     X(TOO_LARGE, 413, "too-large", "The request body is too large")                 \
+    X(URI_TOO_LONG, 414, "uri-too-long", "A query argument is too long")            \
     X(MEDIA_TYPE, 415, "unsupported-media-type", "Unsupported content type")        \
     X(CONFLICT, 409, "conflict", "The request conflicts with the resource's state") \
     X(UNAVAILABLE, 503, "unavailable", "The service is not ready")                  \
@@ -173,7 +175,9 @@ char *api_metrics_render(api_ctx *ctx, size_t *len);
 /* The same labelled by routes[nroutes] (api_metrics_render passes api_routes). */
 char *api_metrics_text(api_ctx *ctx, const api_route *routes, int nroutes, size_t *len);
 
-/* Query-string helper: value of key (URL-decoded) into out; 1 found, 0 not. */
+/* Query-string helper: value of key (URL-decoded) into out; 1 found, 0 not.
+ * A value that does not fit out is never truncated: out is then "" (which
+ * every route refuses as invalid). */
 int api_query_get(const char *query, const char *key, char *out, size_t n);
 /* A query argument of the request: from the host's parsed arguments
  * (req->arg) when it has them, else from the raw query string; 1 found, 0 not. */

@@ -34,7 +34,9 @@ int api_engine_problem(api_response *res, int status, const char *field, const c
 
 void api_parallel(const api_ctx *ctx, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg)
 {
-    if (ctx && ctx->parallel && ctx->pool && nslots > 1 && n > 1 && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0)
+    /* the host's pool also for one slot or one task: it is where a cancelled
+     * request (client gone, shutdown) stops handing out work */
+    if (ctx && ctx->parallel && ctx->pool && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0)
         return;
     for (int i = 0; i < n; i++) fn(arg, i, 0);
 }
@@ -202,8 +204,8 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
         const char *amp = strchr(p, '&');
         size_t len = amp ? (size_t)(amp - p) : strlen(p);
         if (len > klen && strncmp(p, key, klen) == 0 && p[klen] == '=') {
-            size_t o = 0;
-            for (size_t i = klen + 1; i < len && o + 1 < n; i++) {
+            size_t o = 0, i;
+            for (i = klen + 1; i < len && o + 1 < n; i++) {
                 int c = (unsigned char)p[i];
                 if (c == '+')
                     c = ' ';
@@ -214,6 +216,7 @@ int api_query_get(const char *query, const char *key, char *out, size_t n)
                 out[o++] = (char)c;
             }
             out[o] = 0;
+            if (i < len) out[0] = 0; /* did not fit: never a truncated value */
             return 1;
         }
         if (!amp) break;
@@ -228,7 +231,11 @@ int api_arg(const api_request *req, const char *key, char *out, size_t n)
     if (!req->arg) return api_query_get(req->query, key, out, n);
     const char *v = req->arg(req->arg_src, key);
     if (!v) return 0;
-    snprintf(out, n, "%s", v);
+    if (strlen(v) >= n) { /* does not fit: never a truncated value */
+        out[0] = 0;
+        return 1;
+    }
+    memcpy(out, v, strlen(v) + 1);
     return 1;
 }
 

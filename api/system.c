@@ -71,7 +71,10 @@ static json_t *db_status(api_ctx *ctx, int *ok)
 {
     json_t *d = json_object();
     *ok = 0;
-    if (ctx->store) json_object_set_new(d, "path", json_string(db_store_path(ctx->store)));
+    if (ctx->store) { /* the file name only: /health is public, the server's folders are not */
+        const char *path = db_store_path(ctx->store), *slash = path ? strrchr(path, '/') : NULL;
+        json_object_set_new(d, "path", json_string(slash ? slash + 1 : path ? path : ""));
+    }
     if (ctx->store && ctx->db_ready) {
         char err[256];
         db_conn *c = db_conn_get(ctx->store, err, sizeof err);

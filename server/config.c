@@ -51,6 +51,13 @@ static const setting table[] = {
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),
     I("--per-ip-connections", per_ip_connections, "64", 1, 65535, "concurrent connections per client address"),
     I("--timeout", timeout_s, "60", 1, 86400, "idle connection timeout, seconds"),
+    I("--header-timeout", header_timeout_s, "10", 1, 86400,
+      "seconds a new connection may take to send its request head (also: idle ones are closed early when "
+      "connections run short)"),
+    I("--shutdown-grace", shutdown_grace_s, "10", 0, 3600,
+      "on SIGTERM, seconds in-flight requests may still compute before they are cancelled (503)"),
+    L("--upload-budget", upload_budget, "134217728", 65536, 1L << 40,
+      "bytes of request bodies held at once across connections (beyond: 503 with Retry-After)"),
     I("--job-lease", job_lease_s, "30", 1, 3600,
       "seconds a crashed worker's job stays leased before another takes it up"),
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),

@@ -18,7 +18,10 @@ typedef struct {
     int compute_threads;       /* participants of the one compute pool (server/pool.h) */
     int max_connections;
     int per_ip_connections;
-    int timeout_s;     /* idle connection timeout */
+    int timeout_s;        /* idle connection timeout */
+    int header_timeout_s; /* a connection that sent no request head is closed after it */
+    int shutdown_grace_s; /* SIGTERM: in-flight requests may run this long, then their compute is cancelled */
+    long upload_budget;   /* bytes of request bodies held at once, across connections */
     int job_lease_s;   /* lease of a claimed job */
     long memory_limit; /* per-connection memory (bytes) */
     int seed;          /* seed an empty store with the demo models */

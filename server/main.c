@@ -91,7 +91,10 @@ int main(int argc, char **argv)
         api_store_close(&api);
         return 1;
     }
-    printf("listening on http://%s:%d\n", cfg.host, http_port(http));
+    if (strchr(cfg.host, ':'))
+        printf("listening on http://[%s]:%d\n", cfg.host, http_port(http)); /* an IPv6 address in a URL */
+    else
+        printf("listening on http://%s:%d\n", cfg.host, http_port(http));
     fflush(stdout);
 
     int sig = 0;

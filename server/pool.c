@@ -14,9 +14,35 @@ typedef struct batch {
     atomic_int next; /* next task index to claim */
     int slots;       /* participants that joined (under the pool mutex) */
     int active;      /* participants still working (under the mutex) */
-    int finished;    /* tasks done (under the mutex) */
+    int finished;    /* tasks done or skipped (under the mutex) */
+    atomic_int cut;  /* tasks were skipped: a cancel flag was raised */
+    const atomic_int *cancel[2]; /* the starting thread's cancel flags (pool_set_cancel) */
     pthread_cond_t done;
 } batch;
+
+/* The calling thread's cancel flags; a pool thread takes a batch's while it
+ * works on it, so batches its tasks start inherit them. */
+static _Thread_local const atomic_int *tl_cancel[2];
+static _Thread_local int tl_cut;
+
+void pool_set_cancel(const atomic_int *request, const atomic_int *global)
+{
+    tl_cancel[0] = request;
+    tl_cancel[1] = global;
+}
+
+int pool_cancelled_take(void)
+{
+    int c = tl_cut;
+    tl_cut = 0;
+    return c;
+}
+
+static int cancelled(const atomic_int *const c[2])
+{
+    return (c[0] && atomic_load_explicit(c[0], memory_order_relaxed)) ||
+           (c[1] && atomic_load_explicit(c[1], memory_order_relaxed));
+}
 
 struct pool {
     pthread_mutex_t mu;
@@ -26,14 +52,19 @@ struct pool {
     pthread_t *threads;
 };
 
-/* Runs tasks of b until none is left; returns how many it ran. */
+/* Runs tasks of b until none is left; returns how many it ran or skipped.
+ * Once a cancel flag is up the remaining indices are claimed and skipped, so
+ * a cancelled batch ends after the tasks already running. */
 static int drain(batch *b, int slot)
 {
     int ran = 0;
     for (;;) {
         int i = atomic_fetch_add_explicit(&b->next, 1, memory_order_relaxed);
         if (i >= b->n) break;
-        b->fn(b->arg, i, slot);
+        if (cancelled(b->cancel))
+            atomic_store_explicit(&b->cut, 1, memory_order_relaxed);
+        else
+            b->fn(b->arg, i, slot);
         ran++;
     }
     return ran;
@@ -72,7 +103,10 @@ static void *worker(void *arg)
         int slot = b->slots++;
         b->active++;
         pthread_mutex_unlock(&p->mu);
+        tl_cancel[0] = b->cancel[0];
+        tl_cancel[1] = b->cancel[1];
         int ran = drain(b, slot);
+        tl_cancel[0] = tl_cancel[1] = NULL;
         pthread_mutex_lock(&p->mu);
         leave(p, b, ran);
     }
@@ -123,11 +157,24 @@ int pool_run(pool *p, int n, int nslots, pool_task fn, void *arg)
     if (n < 0 || nslots < 1 || !fn) return -1;
     if (n == 0) return 0;
     if (!p || p->nthreads == 0 || nslots == 1 || n == 1) {
-        for (int i = 0; i < n; i++) fn(arg, i, 0);
+        for (int i = 0; i < n; i++) {
+            if (cancelled(tl_cancel)) {
+                tl_cut = 1;
+                break;
+            }
+            fn(arg, i, 0);
+        }
         return 0;
     }
-    batch b = {.fn = fn, .arg = arg, .n = n, .nslots = nslots, .slots = 1, .active = 1};
+    batch b = {.fn = fn,
+               .arg = arg,
+               .n = n,
+               .nslots = nslots,
+               .slots = 1,
+               .active = 1,
+               .cancel = {tl_cancel[0], tl_cancel[1]}};
     atomic_init(&b.next, 0);
+    atomic_init(&b.cut, 0);
     pthread_cond_init(&b.done, NULL);
     pthread_mutex_lock(&p->mu);
     b.next_batch = NULL;
@@ -145,6 +192,7 @@ int pool_run(pool *p, int n, int nslots, pool_task fn, void *arg)
     unlink_batch(p, &b); /* already unlinked when its last index was claimed; harmless */
     pthread_mutex_unlock(&p->mu);
     pthread_cond_destroy(&b.done);
+    if (atomic_load_explicit(&b.cut, memory_order_relaxed)) tl_cut = 1;
     return 0;
 }
 

@@ -15,6 +15,7 @@
 #ifndef FRAME_SERVER_POOL_H
 #define FRAME_SERVER_POOL_H
 
+#include <stdatomic.h>
 #include <stddef.h>
 
 typedef struct pool pool;
@@ -29,6 +30,15 @@ int pool_threads(const pool *p);
 /* Runs fn for i in [0, n); returns when every task has run and every
  * participant has left the batch. nslots >= 1. 0, or -1 for bad arguments. */
 int pool_run(pool *p, int n, int nslots, pool_task fn, void *arg);
+/* Cancellation (an HTTP request whose client left, or shutdown): the
+ * calling thread's flags, either may be NULL. Batches this thread starts
+ * from now on stop handing out tasks once either flag is nonzero (the tasks
+ * already running finish; the rest are skipped), and so do batches those
+ * tasks start. The flags must outlive the batches. */
+void pool_set_cancel(const atomic_int *request, const atomic_int *global);
+/* Whether a batch this thread started skipped tasks since the last call
+ * (then its result is incomplete); resets the note. */
+int pool_cancelled_take(void);
 /* The api_ctx.parallel hook (p is the pool). */
 int pool_parallel(void *p, int n, int nslots, pool_task fn, void *arg);
 

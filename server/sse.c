@@ -1,20 +1,20 @@
 /* sse.c — see sse.h. The content reader runs in the connection's MHD
- * thread: it polls the job row (SSE_POLL_MS) and, when nothing changed for a
- * while, sends a comment line as keep-alive. Polling inside the reader keeps
- * the HTTP threads simple at the cost of holding one pool thread per poll
- * interval; the UI opens one stream at a time. */
+ * thread and never waits: it sends what changed, a keep-alive comment after
+ * SSE_KEEPALIVE_POLLS quiet polls, or suspends the connection until the
+ * hub's next tick resumes it. */
 #include "server/sse.h"
 #include "api/jobs.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#define SSE_POLL_MS         150
-#define SSE_KEEPALIVE_POLLS 100 /* 15 s */
+#define SSE_KEEPALIVE_POLLS 100 /* 15 s of 150 ms polls */
 
-typedef struct {
+typedef struct sse_state {
+    sse_hub *hub;
+    struct MHD_Connection *con;
     api_ctx *api;
     long long id;
     long long last_iteration; /* last event id sent */
@@ -22,7 +22,78 @@ typedef struct {
     int sent_any, done, idle;
     char *pending; /* bytes not yet handed to MHD */
     size_t pending_len, pending_off;
+    /* under the hub's mutex: */
+    int suspended;
+    double due; /* resume at */
+    struct sse_state *prev, *next;
 } sse_state;
+
+struct sse_hub {
+    pthread_mutex_t mu;
+    sse_state *head; /* suspended streams */
+    int streams, shutdown;
+};
+
+sse_hub *sse_hub_create(void)
+{
+    sse_hub *h = calloc(1, sizeof *h);
+    if (h) pthread_mutex_init(&h->mu, NULL);
+    return h;
+}
+
+static void unlink_locked(sse_hub *h, sse_state *s)
+{
+    if (s->prev)
+        s->prev->next = s->next;
+    else if (h->head == s)
+        h->head = s->next;
+    if (s->next) s->next->prev = s->prev;
+    s->prev = s->next = NULL;
+}
+
+/* Resumes every suspended stream due by now (all of them when now < 0). */
+static void resume_due(sse_hub *h, double now)
+{
+    pthread_mutex_lock(&h->mu);
+    for (sse_state *s = h->head, *nx; s; s = nx) {
+        nx = s->next;
+        if (now >= 0 && s->due > now) continue;
+        unlink_locked(h, s);
+        s->suspended = 0;
+        MHD_resume_connection(s->con);
+    }
+    pthread_mutex_unlock(&h->mu);
+}
+
+void sse_hub_tick(sse_hub *h, double now)
+{
+    if (h) resume_due(h, now);
+}
+
+void sse_hub_shutdown(sse_hub *h)
+{
+    if (!h) return;
+    pthread_mutex_lock(&h->mu);
+    h->shutdown = 1;
+    pthread_mutex_unlock(&h->mu);
+    resume_due(h, -1);
+}
+
+int sse_hub_streams(sse_hub *h)
+{
+    if (!h) return 0;
+    pthread_mutex_lock(&h->mu);
+    int n = h->streams;
+    pthread_mutex_unlock(&h->mu);
+    return n;
+}
+
+void sse_hub_free(sse_hub *h)
+{
+    if (!h) return;
+    pthread_mutex_destroy(&h->mu);
+    free(h);
+}
 
 static void set_pending(sse_state *s, char *text)
 {
@@ -64,21 +135,33 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 {
     (void)pos;
     sse_state *s = cls;
-    while (s->pending_off >= s->pending_len) {
+    if (s->pending_off >= s->pending_len) {
         if (s->done) return MHD_CONTENT_READER_END_OF_STREAM;
         char *ev = next_event(s);
         if (ev) {
             set_pending(s, ev);
             s->idle = 0;
-            break;
-        }
-        if (++s->idle >= SSE_KEEPALIVE_POLLS) {
+        } else if (++s->idle >= SSE_KEEPALIVE_POLLS) {
             s->idle = 0;
             set_pending(s, strdup(": keep-alive\n\n"));
-            break;
         }
-        struct timespec ts = {0, SSE_POLL_MS * 1000000L};
-        nanosleep(&ts, NULL);
+        if (s->pending_off >= s->pending_len) { /* nothing to say: wait off-thread for the next poll */
+            sse_hub *h = s->hub;
+            pthread_mutex_lock(&h->mu);
+            if (h->shutdown) {
+                pthread_mutex_unlock(&h->mu);
+                return MHD_CONTENT_READER_END_OF_STREAM;
+            }
+            s->due = api_now_s() + SSE_POLL_S;
+            s->suspended = 1;
+            s->prev = NULL;
+            s->next = h->head;
+            if (h->head) h->head->prev = s;
+            h->head = s;
+            MHD_suspend_connection(s->con);
+            pthread_mutex_unlock(&h->mu);
+            return 0; /* legal with a suspended connection: read again once resumed */
+        }
     }
     size_t n = s->pending_len - s->pending_off;
     if (n > max) n = max;
@@ -90,14 +173,23 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
 static void sse_free(void *cls)
 {
     sse_state *s = cls;
+    sse_hub *h = s->hub;
+    pthread_mutex_lock(&h->mu);
+    if (s->suspended) unlink_locked(h, s); /* not expected: MHD frees the response after the request ends */
+    h->streams--;
+    pthread_mutex_unlock(&h->mu);
     free(s->pending);
     free(s);
 }
 
-struct MHD_Response *sse_job_response(api_ctx *api, long long job_id, const char *last_event_id)
+struct MHD_Response *sse_job_response(sse_hub *h, api_ctx *api, struct MHD_Connection *con, long long job_id,
+                                      const char *last_event_id)
 {
+    if (!h) return NULL;
     sse_state *s = calloc(1, sizeof *s);
     if (!s) return NULL;
+    s->hub = h;
+    s->con = con;
     s->api = api;
     s->id = job_id;
     s->last_iteration = -1;
@@ -109,9 +201,12 @@ struct MHD_Response *sse_job_response(api_ctx *api, long long job_id, const char
             s->sent_any = 1; /* resume: only what is newer (or the end) */
         }
     }
+    pthread_mutex_lock(&h->mu);
+    h->streams++;
+    pthread_mutex_unlock(&h->mu);
     struct MHD_Response *r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 4096, sse_read, s, sse_free);
     if (!r) {
-        free(s);
+        sse_free(s);
         return NULL;
     }
     MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "text/event-stream");
