@@ -54,7 +54,7 @@ static const setting table[] = {
     I("--header-timeout", header_timeout_s, "10", 1, 86400,
       "seconds a new connection may take to send its request head (also: idle ones are closed early when "
       "connections run short)"),
-    I("--shutdown-grace", shutdown_grace_s, "10", 0, 3600,
+    I("--shutdown-grace", shutdown_grace_s, "5", 0, 3600,
       "on SIGTERM, seconds in-flight requests may still compute before they are cancelled (503)"),
     L("--upload-budget", upload_budget, "134217728", 65536, 1L << 40,
       "bytes of request bodies held at once across connections (beyond: 503 with Retry-After)"),

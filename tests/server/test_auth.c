@@ -59,6 +59,11 @@ static void test_writes_need_key(void **state)
     assert_int_equal(status_of("DELETE", "/jobs/1", NULL, NULL, 0), 401);
     /* with the key the request reaches its handler */
     assert_int_not_equal(status_of("POST", "/identify", "Authorization: Bearer s3cret-2385", NULL, 0), 401);
+    /* the scheme name is case-insensitive (RFC 9110 11.1), the token is not */
+    assert_int_not_equal(status_of("POST", "/identify", "Authorization: bearer s3cret-2385", NULL, 0), 401);
+    assert_int_not_equal(status_of("POST", "/identify", "Authorization: BEARER  s3cret-2385", NULL, 0), 401);
+    assert_int_equal(status_of("POST", "/identify", "Authorization: bearer S3CRET-2385", NULL, 0), 401);
+    assert_int_equal(status_of("POST", "/identify", "Authorization: Bearers3cret-2385", NULL, 0), 401);
     assert_int_equal(status_of("DELETE", "/jobs/1", "Authorization: Bearer s3cret-2385", NULL, 0), 404);
 }
 

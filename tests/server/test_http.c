@@ -72,6 +72,11 @@ static void test_health(void **state)
     assert_true(json_is_true(json_object_get(json_object_get(j, "database"), "ok")));
     assert_true(json_integer_value(json_object_get(j, "workers")) >= 1);
     assert_int_equal(json_integer_value(json_object_get(j, "queue_length")), 0);
+    /* /health is public: it names the store's file, not the server's folders (issue 19) */
+    const char *dbpath = json_string_value(json_object_get(json_object_get(j, "database"), "path"));
+    assert_non_null(dbpath);
+    assert_string_equal(dbpath, "frame.db");
+    assert_null(strchr(dbpath, '/'));
     json_decref(j);
     th_response_free(&r);
     j = get_json("GET", "/ready", NULL, 200, &r);
@@ -151,6 +156,27 @@ static void test_too_large(void **state)
     const char *hc[] = {"Content-Type: application/json", "Transfer-Encoding: chunked", NULL};
     assert_problem("POST", "/hemisphere", big, n, hc, 413, "body");
     free(big);
+}
+
+/* A query value longer than any route takes is refused (414), never
+ * truncated and read as a shorter one (issue 19); one that fits is read whole. */
+static void test_query_too_long(void **state)
+{
+    (void)state;
+    char path[512];
+    int n = snprintf(path, sizeof path, "/hemispheres?name=");
+    memset(path + n, 'a', 300);
+    path[n + 300] = 0;
+    assert_problem("GET", path, NULL, 0, NULL, 414, "query");
+    /* a limit of 40 digits: as a whole out of range (400), where a 31-digit prefix would be too */
+    char lim[128];
+    n = snprintf(lim, sizeof lim, "/models?limit=");
+    memset(lim + n, '1', 40);
+    lim[n + 40] = 0;
+    assert_problem("GET", lim, NULL, 0, NULL, 400, "limit");
+    /* and a space-padded number stays invalid instead of being cut to "5" */
+    assert_problem("GET", "/models?limit=5%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20"
+                   "%20%20%20%20%20%20%20%20%20x", NULL, 0, NULL, 400, "limit");
 }
 
 static void test_static_files(void **state)
@@ -274,6 +300,7 @@ int main(void)
         cmocka_unit_test(test_bad_json),
         cmocka_unit_test(test_validation_names_field),
         cmocka_unit_test(test_too_large),
+        cmocka_unit_test(test_query_too_long),
         cmocka_unit_test(test_static_files),
         cmocka_unit_test(test_metrics_and_openapi),
         cmocka_unit_test(test_seeded_models),

@@ -234,6 +234,7 @@ static void test_event_streams_leave_threads_free(void **state)
         fds[i] = tcp_connect(NULL, s.port);
         assert_true(fds[i] >= 0);
         assert_int_equal(send_all(fds[i], get, strlen(get)), 0);
+        sleep_s(0.03); /* one at a time, so they spread over the HTTP threads */
     }
     sleep_s(0.5);
     double worst = 0;
@@ -286,8 +287,8 @@ static void test_client_leaving_cancels_compute(void **state)
     sleep_s(3.0);
     double after = cpu_seconds(s.pid) - c0;
     printf("    CPU while computing: %.2f s in 1 s; after the client left: %.2f s in 3 s\n", busy, after);
-    assert_true(busy > 0.05);  /* it did compute (else the test proves nothing) */
-    assert_true(after < 0.5);  /* and stopped: a running hemisphere burns about 3 s of CPU per 3 s per core */
+    assert_true(busy > 0.05); /* it did compute (else the test proves nothing) */
+    assert_true(after < 0.1); /* and stopped: an idle server uses next to nothing, a computing one a core or two */
     double t = health_latency(&s);
     assert_true(t < 1.0);
     int code;
