@@ -177,10 +177,11 @@ static int post_hemisphere(const th_server *s, int step_deg, int samples)
     return fd;
 }
 
-/* A long hemisphere: 2 deg steps over the whole lower hemisphere at 2048
- * samples, tens of seconds of work on two cores. */
-#define LONG_STEP    2
-#define LONG_SAMPLES 2048
+/* A long hemisphere: 1 deg steps over the whole lower hemisphere (32851
+ * directions) at 256 samples, tens of seconds of work on two cores, in
+ * short tasks (64 directions each), so a cancel shows at once. */
+#define LONG_STEP    1
+#define LONG_SAMPLES 256
 
 static char *read_file(const char *path, size_t *len)
 {
@@ -282,7 +283,7 @@ static void test_client_leaving_cancels_compute(void **state)
     sleep_s(1.0);
     double busy = cpu_seconds(s.pid) - busy0; /* the computation is running */
     close(fd);
-    sleep_s(1.0);
+    sleep_s(1.5); /* the tasks running when it left finish */
     double c0 = cpu_seconds(s.pid);
     sleep_s(3.0);
     double after = cpu_seconds(s.pid) - c0;
