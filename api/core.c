@@ -36,8 +36,7 @@ void api_parallel(const api_ctx *ctx, int n, int nslots, void (*fn)(void *arg, i
 {
     /* the host's pool also for one slot or one task: it is where a cancelled
      * request (client gone, shutdown) stops handing out work */
-    if (ctx && ctx->parallel && ctx->pool && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0)
-        return;
+    if (ctx && ctx->parallel && ctx->pool && ctx->parallel(ctx->pool, n, nslots, fn, arg) == 0) return;
     for (int i = 0; i < n; i++) fn(arg, i, 0);
 }
 

@@ -22,10 +22,10 @@ typedef struct {
     int header_timeout_s; /* a connection that sent no request head is closed after it */
     int shutdown_grace_s; /* SIGTERM: in-flight requests may run this long, then their compute is cancelled */
     long upload_budget;   /* bytes of request bodies held at once, across connections */
-    int job_lease_s;   /* lease of a claimed job */
-    long memory_limit; /* per-connection memory (bytes) */
-    int seed;          /* seed an empty store with the demo models */
-    int quiet;         /* no access log */
+    int job_lease_s;      /* lease of a claimed job */
+    long memory_limit;    /* per-connection memory (bytes) */
+    int seed;             /* seed an empty store with the demo models */
+    int quiet;            /* no access log */
 } server_config;
 
 /* Defaults, then environment, then argv. Returns 0, 1 for --help (usage

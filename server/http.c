@@ -40,11 +40,11 @@ typedef struct conn_rec {
     int fd;
     struct sockaddr_storage addr;
     socklen_t addr_len;
-    double t_open, t_last; /* opened; last request ended */
-    int requests;          /* request heads received so far */
-    int busy;              /* a request is in progress */
+    double t_open, t_last;          /* opened; last request ended */
+    int requests;                   /* request heads received so far */
+    int busy;                       /* a request is in progress */
     struct conn_state *dispatching; /* its handler is running: watch for the client leaving */
-    int closing;           /* the monitor shut the socket down */
+    int closing;                    /* the monitor shut the socket down */
     struct conn_rec *prev, *next;
 } conn_rec;
 
@@ -60,9 +60,9 @@ struct http_server {
     pthread_t monitor;
     int monitor_started;
     atomic_int monitor_stop;
-    atomic_int draining;     /* shutdown began: answer with Connection: close */
-    atomic_int stop_compute; /* the shutdown grace ran out: cancel every request's compute */
-    atomic_int inflight;     /* requests begun and not yet completed (their response not yet sent) */
+    atomic_int draining;       /* shutdown began: answer with Connection: close */
+    atomic_int stop_compute;   /* the shutdown grace ran out: cancel every request's compute */
+    atomic_int inflight;       /* requests begun and not yet completed (their response not yet sent) */
     atomic_ullong upload_used; /* bytes reserved by request bodies being received */
     double t_shutdown;
 };
@@ -204,7 +204,6 @@ static const char *query_arg(const void *con, const char *key)
     return MHD_lookup_connection_value((struct MHD_Connection *)con, MHD_GET_ARGUMENT_KIND, key);
 }
 
-
 /* The longest decoded query value (MHD_KeyValueIterator). */
 static enum MHD_Result longest_arg(void *cls, enum MHD_ValueKind kind, const char *key, const char *value)
 {
@@ -294,13 +293,12 @@ static int same_ip_locked(const http_server *s, const conn_rec *rec)
     int n = 0;
     for (const conn_rec *c = s->conns; c; c = c->next) {
         if (c->addr.ss_family != rec->addr.ss_family) continue;
-        if (c->addr.ss_family == AF_INET &&
-            ((const struct sockaddr_in *)&c->addr)->sin_addr.s_addr ==
-                ((const struct sockaddr_in *)&rec->addr)->sin_addr.s_addr)
+        if (c->addr.ss_family == AF_INET && ((const struct sockaddr_in *)&c->addr)->sin_addr.s_addr ==
+                                                ((const struct sockaddr_in *)&rec->addr)->sin_addr.s_addr)
             n++;
-        else if (c->addr.ss_family == AF_INET6 && memcmp(&((const struct sockaddr_in6 *)&c->addr)->sin6_addr,
-                                                         &((const struct sockaddr_in6 *)&rec->addr)->sin6_addr,
-                                                         sizeof(struct in6_addr)) == 0)
+        else if (c->addr.ss_family == AF_INET6 &&
+                 memcmp(&((const struct sockaddr_in6 *)&c->addr)->sin6_addr,
+                        &((const struct sockaddr_in6 *)&rec->addr)->sin6_addr, sizeof(struct in6_addr)) == 0)
             n++;
     }
     return n;
@@ -445,7 +443,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
     }
     if (st->over_budget) {
         char d[200];
-        snprintf(d, sizeof d, "the server is receiving %ld bytes of request bodies already and takes no more now; retry",
+        snprintf(d, sizeof d,
+                 "the server is receiving %ld bytes of request bodies already and takes no more now; retry",
                  s->cfg->upload_budget);
         st->note = " (upload budget spent)";
         return send_problem(con, st, API_P_UNAVAILABLE, "body", d, NULL);
@@ -500,8 +499,8 @@ static void on_connection(void *cls, struct MHD_Connection *con, void **socket_c
         r->fd = fi ? fi->connect_fd : -1;
         const union MHD_ConnectionInfo *ai = MHD_get_connection_info(con, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
         if (ai && ai->client_addr) {
-            socklen_t len = ai->client_addr->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6)
-                                                                    : sizeof(struct sockaddr_in);
+            socklen_t len =
+                ai->client_addr->sa_family == AF_INET6 ? sizeof(struct sockaddr_in6) : sizeof(struct sockaddr_in);
             memcpy(&r->addr, ai->client_addr, len);
             r->addr_len = len;
         }
@@ -630,14 +629,14 @@ http_server *http_start(const server_config *cfg, api_ctx *api, char *err, size_
     if (hard_ip > cfg->max_connections) hard_ip = cfg->max_connections;
     if (hard_ip < cfg->per_ip_connections) hard_ip = cfg->per_ip_connections;
     /* until a request head arrives a connection has --header-timeout; then --timeout */
-    unsigned first_timeout = (unsigned)(cfg->header_timeout_s < cfg->timeout_s ? cfg->header_timeout_s : cfg->timeout_s);
-    s->d = MHD_start_daemon(flags, (uint16_t)cfg->port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR,
-                            (struct sockaddr *)&addr, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads,
-                            MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->max_connections,
-                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)hard_ip, MHD_OPTION_CONNECTION_TIMEOUT,
-                            first_timeout, MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)cfg->memory_limit,
-                            MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_NOTIFY_CONNECTION, on_connection,
-                            s, MHD_OPTION_END);
+    unsigned first_timeout =
+        (unsigned)(cfg->header_timeout_s < cfg->timeout_s ? cfg->header_timeout_s : cfg->timeout_s);
+    s->d = MHD_start_daemon(
+        flags, (uint16_t)cfg->port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
+        MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads, MHD_OPTION_CONNECTION_LIMIT,
+        (unsigned)cfg->max_connections, MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)hard_ip,
+        MHD_OPTION_CONNECTION_TIMEOUT, first_timeout, MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)cfg->memory_limit,
+        MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_NOTIFY_CONNECTION, on_connection, s, MHD_OPTION_END);
     if (!s->d) {
         snprintf(err, n, "cannot listen on %s port %d: %s", cfg->host, cfg->port, strerror(errno));
         sse_hub_free(s->sse);

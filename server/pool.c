@@ -11,11 +11,11 @@ typedef struct batch {
     pool_task fn;
     void *arg;
     int n, nslots;
-    atomic_int next; /* next task index to claim */
-    int slots;       /* participants that joined (under the pool mutex) */
-    int active;      /* participants still working (under the mutex) */
-    int finished;    /* tasks done or skipped (under the mutex) */
-    atomic_int cut;  /* tasks were skipped: a cancel flag was raised */
+    atomic_int next;             /* next task index to claim */
+    int slots;                   /* participants that joined (under the pool mutex) */
+    int active;                  /* participants still working (under the mutex) */
+    int finished;                /* tasks done or skipped (under the mutex) */
+    atomic_int cut;              /* tasks were skipped: a cancel flag was raised */
     const atomic_int *cancel[2]; /* the starting thread's cancel flags (pool_set_cancel) */
     pthread_cond_t done;
 } batch;

@@ -175,8 +175,10 @@ static void test_query_too_long(void **state)
     lim[n + 40] = 0;
     assert_problem("GET", lim, NULL, 0, NULL, 400, "limit");
     /* and a space-padded number stays invalid instead of being cut to "5" */
-    assert_problem("GET", "/models?limit=5%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20"
-                   "%20%20%20%20%20%20%20%20%20x", NULL, 0, NULL, 400, "limit");
+    assert_problem("GET",
+                   "/models?limit=5%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20%20"
+                   "%20%20%20%20%20%20%20%20%20x",
+                   NULL, 0, NULL, 400, "limit");
 }
 
 static void test_static_files(void **state)
@@ -295,16 +297,11 @@ static void test_cli_modes_agree(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_health),
-        cmocka_unit_test(test_not_found_and_method),
-        cmocka_unit_test(test_bad_json),
-        cmocka_unit_test(test_validation_names_field),
-        cmocka_unit_test(test_too_large),
-        cmocka_unit_test(test_query_too_long),
-        cmocka_unit_test(test_static_files),
-        cmocka_unit_test(test_metrics_and_openapi),
-        cmocka_unit_test(test_seeded_models),
-        cmocka_unit_test(test_jobs_and_later_endpoints),
+        cmocka_unit_test(test_health),          cmocka_unit_test(test_not_found_and_method),
+        cmocka_unit_test(test_bad_json),        cmocka_unit_test(test_validation_names_field),
+        cmocka_unit_test(test_too_large),       cmocka_unit_test(test_query_too_long),
+        cmocka_unit_test(test_static_files),    cmocka_unit_test(test_metrics_and_openapi),
+        cmocka_unit_test(test_seeded_models),   cmocka_unit_test(test_jobs_and_later_endpoints),
         cmocka_unit_test(test_cli_modes_agree),
     };
     return cmocka_run_group_tests_name("server_http", tests, setup, teardown);

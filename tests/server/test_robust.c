@@ -244,8 +244,8 @@ static void test_event_streams_leave_threads_free(void **state)
         if (dt > worst) worst = dt;
         sleep_s(0.2);
     }
-    printf("    /health: %.1f ms without streams, worst of 3 with %d streams of a queued job: %.1f ms\n",
-           before * 1e3, NSTREAMS, worst * 1e3);
+    printf("    /health: %.1f ms without streams, worst of 3 with %d streams of a queued job: %.1f ms\n", before * 1e3,
+           NSTREAMS, worst * 1e3);
     assert_true(worst < 1.0);
     /* and the streams stream: every one got its first event (the job queued) */
     for (int i = 0; i < NSTREAMS; i++) {
