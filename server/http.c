@@ -73,6 +73,7 @@ typedef struct conn_state {
     char *body;
     size_t len, cap;
     size_t reserved; /* of the upload budget */
+    size_t declared; /* Content-Length + 1, when the client declared it */
     int too_large, over_budget;
     int status;
     double t0;
@@ -250,6 +251,11 @@ static enum MHD_Result dispatch(http_server *s, struct MHD_Connection *con, conn
     pthread_mutex_lock(&s->mu);
     if (st->rec) st->rec->dispatching = NULL;
     pthread_mutex_unlock(&s->mu);
+    free(st->body); /* handled: its memory and budget go back before the answer is sent */
+    st->body = NULL;
+    st->len = st->cap = 0;
+    if (st->reserved) atomic_fetch_sub(&s->upload_used, (unsigned long long)st->reserved);
+    st->reserved = 0;
     if (cut) { /* the answer lacks work that was skipped: never send it */
         api_response_clear(&res);
         if (atomic_load(&st->cancel)) {
@@ -395,7 +401,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
                 return send_problem(con, st, API_P_TOO_LARGE, "body", d, NULL);
             }
             /* the declared body is reserved up front, so a request the budget cannot take is refused now */
-            if (!errno && *end == 0 && n > 0 && reserve_upload(s, st, (size_t)n + 1)) {
+            if (!errno && *end == 0 && n > 0) st->declared = (size_t)n + 1;
+            if (st->declared && reserve_upload(s, st, st->declared)) {
                 char d[200];
                 snprintf(d, sizeof d,
                          "the server is receiving %ld bytes of request bodies already and takes no more now; retry",
@@ -421,6 +428,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
                 size_t cap = st->cap ? st->cap : 4096;
                 while (cap < st->len + *upload_size + 1) cap *= 2;
                 if (cap > limit + 1) cap = limit + 1;
+                if (st->declared && cap > st->declared) cap = st->declared; /* what was reserved is enough */
                 if (cap > st->reserved && reserve_upload(s, st, cap - st->reserved)) {
                     st->over_budget = 1; /* refused when the body is in; nothing more is kept */
                     free(st->body);
