@@ -36,7 +36,7 @@ typedef struct {
     }
 
 static const setting table[] = {
-    S("--host", host, "127.0.0.1", "address to listen on"),
+    S("--host", host, "127.0.0.1", "address to listen on: IPv4, or IPv6 (:: takes IPv6 and IPv4 clients)"),
     I("--port", port, "8080", 0, 65535, "TCP port (0 = pick a free one and print it)"),
     S("--db", db, "var/frame.db", "SQLite store"),
     I("--workers", workers, "0", 0, 256, "identification worker threads (0 = number of cores)"),

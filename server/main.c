@@ -1,6 +1,8 @@
 /* main.c — frame-server: configuration, store, HTTP, job workers, signals.
- * SIGTERM/SIGINT: stop accepting, finish in-flight requests, checkpoint
- * running jobs (the workers stop between iterations), exit 0. */
+ * SIGTERM/SIGINT: stop accepting, finish in-flight requests and deliver
+ * their answers (computations still running after --shutdown-grace are
+ * cancelled and answered 503), checkpoint running jobs (the workers stop
+ * between iterations), exit 0. */
 #include "api/api.h"
 #include "api/host.h"
 
