@@ -36,7 +36,7 @@ typedef struct {
     }
 
 static const setting table[] = {
-    S("--host", host, "127.0.0.1", "address to listen on"),
+    S("--host", host, "127.0.0.1", "address to listen on: IPv4, or IPv6 (:: takes IPv6 and IPv4 clients)"),
     I("--port", port, "8080", 0, 65535, "TCP port (0 = pick a free one and print it)"),
     S("--db", db, "var/frame.db", "SQLite store"),
     I("--workers", workers, "0", 0, 256, "identification worker threads (0 = number of cores)"),
@@ -51,6 +51,13 @@ static const setting table[] = {
     I("--max-connections", max_connections, "256", 1, 65535, "concurrent connections"),
     I("--per-ip-connections", per_ip_connections, "64", 1, 65535, "concurrent connections per client address"),
     I("--timeout", timeout_s, "60", 1, 86400, "idle connection timeout, seconds"),
+    I("--header-timeout", header_timeout_s, "10", 1, 86400,
+      "seconds a new connection may take to send its request head (also: idle ones are closed early when "
+      "connections run short)"),
+    I("--shutdown-grace", shutdown_grace_s, "5", 0, 3600,
+      "on SIGTERM, seconds in-flight requests may still compute before they are cancelled (503)"),
+    L("--upload-budget", upload_budget, "134217728", 65536, 1L << 40,
+      "bytes of request bodies held at once across connections (beyond: 503 with Retry-After)"),
     I("--job-lease", job_lease_s, "30", 1, 3600,
       "seconds a crashed worker's job stays leased before another takes it up"),
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),

@@ -1,6 +1,8 @@
 /* main.c — frame-server: configuration, store, HTTP, job workers, signals.
- * SIGTERM/SIGINT: stop accepting, finish in-flight requests, checkpoint
- * running jobs (the workers stop between iterations), exit 0. */
+ * SIGTERM/SIGINT: stop accepting, finish in-flight requests and deliver
+ * their answers (computations still running after --shutdown-grace are
+ * cancelled and answered 503), checkpoint running jobs (the workers stop
+ * between iterations), exit 0. */
 #include "api/api.h"
 #include "api/host.h"
 
@@ -91,7 +93,10 @@ int main(int argc, char **argv)
         api_store_close(&api);
         return 1;
     }
-    printf("listening on http://%s:%d\n", cfg.host, http_port(http));
+    if (strchr(cfg.host, ':'))
+        printf("listening on http://[%s]:%d\n", cfg.host, http_port(http)); /* an IPv6 address in a URL */
+    else
+        printf("listening on http://%s:%d\n", cfg.host, http_port(http));
     fflush(stdout);
 
     int sig = 0;
