@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define DB_SCHEMA_VERSION 2
+#define DB_SCHEMA_VERSION 3
 
 /* The status list: X(name, value, message). */
 #define DB_STATUS(X)                 \
@@ -112,6 +112,23 @@ int db_model_list(db_conn *c, int limit, int offset, int (*cb)(const db_model_ro
 /* Lineage, from the model itself back to its root (cb in that order). */
 int db_model_lineage(db_conn *c, int64_t id, int (*cb)(const db_model_row *row, void *ud), void *ud);
 void db_model_clear(db_model_row *m);
+/* The version of a model's points (raised by every insert, update or delete
+ * of one of them) and its created_at (malloc'd; may be NULL when not wanted):
+ * with the store and the id, what names a fit of the points. */
+int db_model_version(db_conn *c, int64_t id, int64_t *version, char **created_at);
+
+/* ---- fits of the estimators (POST /predict) ----
+ * One fit_json per (model, estimator, extrapolation), valid for one version
+ * of the model's points (a change of the points drops the model's fits).
+ * db_fit_get: DB_ENOTFOUND when there is none for that version. db_fit_put
+ * replaces the stored one; DB_ECONFLICT (nothing written) when the model is
+ * gone or its points are no longer at version. */
+int db_fit_get(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+               char **fit_json);
+int db_fit_put(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+               const char *fit_json, char *err, size_t n);
+/* Drops every stored fit of a model (they are computed again when asked). */
+int db_fit_delete(db_conn *c, int64_t model_id);
 
 int64_t db_point_put(db_conn *c, const db_point_row *p, char *err, size_t n);
 /* All points of a model, in insertion order. */

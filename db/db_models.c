@@ -225,3 +225,75 @@ int64_t db_dataset_rotor(db_conn *c, int64_t id)
     db_stmt_done(c, DB_STMT_DATASET_ROTOR, st);
     return v;
 }
+
+int db_model_version(db_conn *c, int64_t id, int64_t *version, char **created_at)
+{
+    if (version) *version = 0;
+    if (created_at) *created_at = NULL;
+    if (!c) return DB_EINVAL;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_VERSION, NULL, 0);
+    if (!st) return DB_EIO;
+    sqlite3_bind_int64(st, 1, id);
+    int rc = sqlite3_step(st), oom = 0;
+    if (rc == SQLITE_ROW) {
+        if (version) *version = sqlite3_column_int64(st, 0);
+        if (created_at) *created_at = db_col_dup(st, 1, &oom);
+    }
+    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, DB_STMT_MODEL_VERSION, st);
+    return oom ? DB_EIO : status;
+}
+
+/* ---- fits of the estimators ---- */
+
+int db_fit_get(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+               char **fit_json)
+{
+    if (fit_json) *fit_json = NULL;
+    if (!c || !estimator || !extrapolation) return DB_EINVAL;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_GET, NULL, 0);
+    if (!st) return DB_EIO;
+    sqlite3_bind_int64(st, 1, model_id);
+    db_bind_text(st, 2, estimator);
+    db_bind_text(st, 3, extrapolation);
+    sqlite3_bind_int64(st, 4, version);
+    int rc = sqlite3_step(st), oom = 0;
+    if (rc == SQLITE_ROW && fit_json) *fit_json = db_col_dup(st, 0, &oom);
+    int status = rc == SQLITE_ROW ? DB_OK : rc == SQLITE_DONE ? DB_ENOTFOUND : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, DB_STMT_FIT_GET, st);
+    return oom ? DB_EIO : status;
+}
+
+int db_fit_put(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+               const char *fit_json, char *err, size_t n)
+{
+    if (!c || !estimator || !extrapolation || !fit_json)
+        return db_errf(err, n, "fit: estimator, extrapolation and fit_json are required"), DB_EINVAL;
+    int64_t rc = db_tx_begin(c, err, n);
+    if (rc < 0) return (int)rc;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_PUT, err, n);
+    if (!st) return (int)db_tx_end(c, DB_EIO, err, n);
+    sqlite3_bind_int64(st, 1, model_id);
+    db_bind_text(st, 2, estimator);
+    db_bind_text(st, 3, extrapolation);
+    sqlite3_bind_int64(st, 4, version);
+    db_bind_text(st, 5, fit_json);
+    int s = db_step_done(c, st, err, n);
+    db_stmt_done(c, DB_STMT_FIT_PUT, st);
+    if (s == DB_OK && sqlite3_changes(c->db) == 0) {
+        db_errf(err, n, "model %lld is not at version %lld", (long long)model_id, (long long)version);
+        s = DB_ECONFLICT;
+    }
+    return (int)db_tx_end(c, s, err, n);
+}
+
+int db_fit_delete(db_conn *c, int64_t model_id)
+{
+    if (!c) return DB_EINVAL;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_DELETE, NULL, 0);
+    if (!st) return DB_EIO;
+    sqlite3_bind_int64(st, 1, model_id);
+    int rc = db_step_done(c, st, NULL, 0);
+    db_stmt_done(c, DB_STMT_FIT_DELETE, st);
+    return rc;
+}

@@ -116,6 +116,32 @@ static const char *const migrations[] = {
     "         AND (mu IS NULL) = (lambda IS NULL)));"
     "CREATE INDEX hemispheres_condition ON hemispheres(mu, mach_hover, ct, lambda);"
     "PRAGMA user_version = 2;",
+    /* 3: the fits of /predict's estimators (issue 17). models.version counts
+     * the changes of a model's points (every insert, update or delete of one
+     * raises it, in the same transaction), and a stored fit belongs to one
+     * version: the triggers drop a model's fits when its points change. */
+    "ALTER TABLE models ADD COLUMN version INTEGER NOT NULL DEFAULT 1;"
+    "CREATE TABLE model_fits ("
+    "  model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,"
+    "  estimator TEXT NOT NULL,"
+    "  extrapolation TEXT NOT NULL,"
+    "  version INTEGER NOT NULL,"
+    "  fit_json TEXT NOT NULL CHECK (json_valid(fit_json)),"
+    "  created_at TEXT NOT NULL DEFAULT (" NOW "),"
+    "  PRIMARY KEY (model_id, estimator, extrapolation));"
+    "CREATE TRIGGER model_points_version_ai AFTER INSERT ON model_points BEGIN"
+    "  UPDATE models SET version = version + 1 WHERE id = new.model_id;"
+    "  DELETE FROM model_fits WHERE model_id = new.model_id;"
+    " END;"
+    "CREATE TRIGGER model_points_version_ad AFTER DELETE ON model_points BEGIN"
+    "  UPDATE models SET version = version + 1 WHERE id = old.model_id;"
+    "  DELETE FROM model_fits WHERE model_id = old.model_id;"
+    " END;"
+    "CREATE TRIGGER model_points_version_au AFTER UPDATE ON model_points BEGIN"
+    "  UPDATE models SET version = version + 1 WHERE id IN (old.model_id, new.model_id);"
+    "  DELETE FROM model_fits WHERE model_id IN (old.model_id, new.model_id);"
+    " END;"
+    "PRAGMA user_version = 3;",
 };
 
 _Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION, "one migration per schema version");

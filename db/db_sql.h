@@ -78,6 +78,13 @@
                    "AND p.mu BETWEEN ?2 AND ?3 AND p.mach_hover BETWEEN ?4 AND ?5 "                        \
                    "AND p.ct BETWEEN ?6 AND ?7 AND p.lambda BETWEEN ?8 AND ?9 ORDER BY p.id")              \
     X(MODEL_EXISTS, "SELECT 1 FROM models WHERE id = ?1")                                                  \
+    X(MODEL_VERSION, "SELECT version, created_at FROM models WHERE id = ?1")                               \
+    X(FIT_GET, "SELECT fit_json FROM model_fits WHERE model_id = ?1 AND estimator = ?2 "                   \
+               "AND extrapolation = ?3 AND version = ?4")                                                  \
+    X(FIT_DELETE, "DELETE FROM model_fits WHERE model_id = ?1")                                            \
+    /* Only for the version the model still has: a fit of older points is never stored. */               \
+    X(FIT_PUT, "INSERT OR REPLACE INTO model_fits(model_id, estimator, extrapolation, version, fit_json) " \
+               "SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM models WHERE id = ?1 AND version = ?4)")  \
     X(JOB_INSERT, "INSERT INTO jobs(kind, state, request_json, idempotency_key, body_hash) "               \
                   "VALUES (?1, 'queued', ?2, ?3, ?4) "                                                     \
                   "ON CONFLICT(idempotency_key) DO NOTHING RETURNING id")                                  \

@@ -973,7 +973,11 @@ static int refit_pass(estimate_model *m, char *err, size_t errn)
     m->hold = malloc((size_t)nout);
     if (!m->hold) return engine_error(err, errn, ENGINE_ENOMEM, "out of memory");
     memset(m->hold, mode != ESTIMATE_EXTRAP_TREND, (size_t)nout);
-    int want_ext = mode == ESTIMATE_EXTRAP_AUTO && m->d > 0 && n >= 3 && m->method != ESTIMATE_NEAREST;
+    const unsigned char *given = m->opt.hold;
+    m->opt.hold = NULL; /* the caller's memory: never kept, never passed to the refits */
+    if (given)
+        for (int c = 0; c < nout; c++) m->hold[c] = given[c] != 0;
+    int want_ext = !given && mode == ESTIMATE_EXTRAP_AUTO && m->d > 0 && n >= 3 && m->method != ESTIMATE_NEAREST;
     int want_loo = m->opt.loo && !m->loo;
     if (!want_ext && !want_loo) return 0;
     int brute = want_loo && n >= 2 && n <= LOO_MAX_BRUTE;

@@ -131,6 +131,13 @@ typedef struct {
     int nn_restarts;            /* 0: 3 */
     int nn_epochs;              /* 0: 300 LM iterations per restart */
     unsigned long nn_seed;      /* deterministic initial weights */
+    /* [nout] or NULL: the outputs held outside the hull, as an earlier fit of
+     * the same points chose them (estimate_extrap_hold). Given, AUTO's vertex
+     * refits are skipped (the fit/evaluate split: a stored fit is rebuilt
+     * with rbf_eps, hold and loo = 0 and evaluates bit for bit as the
+     * original; estimate_extrap_errors then reports nothing). Read during
+     * estimate_fit only. */
+    const unsigned char *hold;
 } estimate_options;
 
 void estimate_options_default(estimate_options *o);

@@ -32,6 +32,7 @@
 #include <string.h>
 
 #include "api/api.h"
+#include "api/predict.h"
 #include "tests/support/alloc_inject.h"
 #include "tests/support/store.h"
 
@@ -132,6 +133,8 @@ static void run(const char *method, const char *path, const char *body, long k, 
     req.content_type = body ? "application/json" : NULL;
     api_response res;
     memset(&res, 0, sizeof res);
+    /* every /predict run fits again (its fits are kept per model version) */
+    if (strcmp(path, "/predict") == 0) assert_int_equal(api_predict_forget(&ctx, 1), 0);
     ai_arm(k);
     int st = api_dispatch(&ctx, &req, &res);
     size_t len;

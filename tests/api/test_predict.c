@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "api/predict.h"
 #include "tests/support/store.h"
 #include "tests/support/claim.h"
 
@@ -301,6 +302,153 @@ static void test_banked(void **state)
     api_response_clear(&th);
 }
 
+/* ---- the fit, once per model version (issue 17) ---- */
+
+static char *dump_member(const json_t *o, const char *key)
+{
+    return json_dumps(json_object_get(o, key), JSON_COMPACT | JSON_ENCODE_ANY);
+}
+
+static char *dump_pressure(const json_t *res)
+{
+    return dump_member(json_array_get(json_object_get(res, "observers"), 0), "pressure_pa");
+}
+
+/* The answer of /predict for model id at point pt's condition with estimator est. */
+static void predict_at(long long id, const db_point_row *pt, const char *est, api_response *res)
+{
+    char cond[256], b[1024];
+    condition_of(pt, cond, sizeof cond);
+    snprintf(b, sizeof b,
+             "{\"model_id\":%lld,\"condition\":%s,\"estimator\":\"%s\",\"samples\":64,"
+             "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
+             id, cond, est);
+    assert_int_equal(post("/predict", jparse(b), res), 200);
+}
+
+/* The whole answer, and its params and pressures, byte for byte. */
+static void assert_same_answer(const api_response *a, const api_response *b)
+{
+    char *pa = dump_member(a->json, "params"), *pb = dump_member(b->json, "params");
+    char *ta = dump_pressure(a->json), *tb = dump_pressure(b->json);
+    char *wa = json_dumps(a->json, JSON_COMPACT), *wb = json_dumps(b->json, JSON_COMPACT);
+    assert_non_null(pa), assert_non_null(ta), assert_non_null(wa);
+    assert_string_equal(pa, pb);
+    assert_string_equal(ta, tb);
+    assert_string_equal(wa, wb);
+    free(pa), free(pb), free(ta), free(tb), free(wa), free(wb);
+}
+
+/* A fit is computed once per (model version, estimator, extrapolation): the
+ * second request at a new condition computes none, and its answer is the
+ * one an independent fit gives (estimator "rbf" and "auto" fit the same RBF
+ * on these points, under two keys); after the memory is cleared the fit
+ * comes from the store, rebuilt without its refits, with the same bytes. */
+static void test_fit_cached(void **state)
+{
+    (void)state;
+    pts p;
+    bell_points(&p);
+    const int which[] = {0, 1, 3}; /* -3, -6, -9 deg */
+    long long id = claim_model_with(ctx.store, bell_id(), which, 3);
+    assert_true(id > 0);
+    long long f0 = api_predict_fits(), l0 = api_predict_store_loads();
+    api_response cold, other, warm, stored;
+    predict_at(id, &p.p[2], "rbf", &cold); /* -7.5 deg: inside, not a point */
+    assert_int_equal(api_predict_fits(), f0 + 1);
+    predict_at(id, &p.p[2], "auto", &other); /* another key: computed again */
+    assert_int_equal(api_predict_fits(), f0 + 2);
+    predict_at(id, &p.p[2], "rbf", &warm);
+    assert_int_equal(api_predict_fits(), f0 + 2); /* from memory */
+    assert_same_answer(&cold, &warm);
+    assert_same_answer(&cold, &other);
+    api_predict_cache_clear();
+    predict_at(id, &p.p[2], "rbf", &stored);
+    assert_int_equal(api_predict_fits(), f0 + 2);
+    assert_int_equal(api_predict_store_loads(), l0 + 1); /* from the store */
+    assert_same_answer(&cold, &stored);
+    api_response_clear(&cold), api_response_clear(&other), api_response_clear(&warm), api_response_clear(&stored);
+    /* a new condition from the cached fit: no fit either */
+    api_response again;
+    predict_at(id, &p.p[0], "rbf", &again);
+    assert_int_equal(api_predict_fits(), f0 + 2);
+    api_response_clear(&again);
+    pts_clear(&p);
+}
+
+/* A change of the model's points (a new version) makes a new fit: the -7.5
+ * deg point added to the -3, -6, -9 deg model is then reproduced at its own
+ * condition (the RBF interpolates its points), which the cached fit of three
+ * points does not. */
+static void test_fit_follows_the_model(void **state)
+{
+    (void)state;
+    pts p;
+    bell_points(&p);
+    const int which[] = {0, 1, 3};
+    long long id = claim_model_with(ctx.store, bell_id(), which, 3);
+    assert_true(id > 0);
+    api_response before, after;
+    predict_at(id, &p.p[2], "rbf", &before);
+    assert_int_equal(json_array_size(json_object_get(before.json, "points")), 3);
+    long long f0 = api_predict_fits();
+    char err[256] = "";
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    assert_non_null(c);
+    db_point_row add = p.p[2];
+    add.id = 0;
+    add.model_id = id;
+    assert_true(db_point_put(c, &add, err, sizeof err) > 0);
+    predict_at(id, &p.p[2], "rbf", &after);
+    assert_int_equal(api_predict_fits(), f0 + 1);
+    assert_int_equal(json_array_size(json_object_get(after.json, "points")), 4);
+    json_t *want = json_loads(p.p[2].params_json, 0, NULL);
+    const char *names[] = {"gamma1s", "A", "B"};
+    int differs = 0;
+    for (int k = 0; k < 3; k++) {
+        double w = json_number_value(json_object_get(want, names[k]));
+        double g1 = json_number_value(json_object_get(json_object_get(after.json, "params"), names[k]));
+        double g0 = json_number_value(json_object_get(json_object_get(before.json, "params"), names[k]));
+        assert_true(fabs(g1 - w) <= 1e-6 * (fabs(w) + 1));
+        differs |= fabs(g0 - w) > 1e-3 * (fabs(w) + 1);
+    }
+    assert_true(differs); /* the three-point fit did not know the point */
+    json_decref(want);
+    api_response_clear(&before), api_response_clear(&after);
+    pts_clear(&p);
+}
+
+/* What the engine would refuse is refused before the estimation: bad
+ * observers, options out of the engine's range, an effect the rotor cannot
+ * have (no estimation counted for any of them; before issue 17 the last two
+ * were found after the estimation and its dB report). */
+static void test_refused_before_estimation(void **state)
+{
+    (void)state;
+    const char *cond = "\"condition\":{\"mu\":0.15,\"mach_hover\":0.626,\"ct\":0.0033,\"lambda\":0.0041}";
+    const char *obs = "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":50}]";
+    char b[1024];
+    long long e0 = api_predict_estimations();
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,\"estimator\":\"linear\",\"observers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}]}",
+             cond);
+    expect_problem(b, 422, "observers[0]");
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,\"estimator\":\"linear\",\"observers\":[]}", cond);
+    expect_problem(b, 422, "observers");
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"estimator\":\"linear\",\"effects\":{\"tail_rotor\":true}}", cond,
+             obs);
+    expect_problem(b, 422, "effects.tail_rotor");
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"estimator\":\"linear\",\"options\":{\"chordwise\":100}}", cond, obs);
+    expect_problem(b, 422, NULL);
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,\"estimator\":\"linear\",\"options\":{\"chordwise\":100}}", cond);
+    expect_problem(b, 422, NULL); /* the same for a grid */
+    assert_int_equal(api_predict_estimations(), e0);
+    snprintf(b, sizeof b, "{\"model_id\":1,%s,%s,\"estimator\":\"linear\",\"samples\":32}", cond, obs);
+    api_response res;
+    assert_int_equal(post("/predict", jparse(b), &res), 200);
+    assert_int_equal(api_predict_estimations(), e0 + 1);
+    api_response_clear(&res);
+}
+
 /* ---- the seed's claim (§5.2) ---- */
 
 /* 15 x 15 deg grid, 256 samples (bench_predict: 5 deg, 512). */
@@ -341,7 +489,8 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_validation),      cmocka_unit_test(test_flight_to_condition),
         cmocka_unit_test(test_exact_at_points), cmocka_unit_test(test_banked),
-        cmocka_unit_test(test_seed_claim),
+        cmocka_unit_test(test_fit_cached),      cmocka_unit_test(test_fit_follows_the_model),
+        cmocka_unit_test(test_refused_before_estimation), cmocka_unit_test(test_seed_claim),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

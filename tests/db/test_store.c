@@ -1,7 +1,8 @@
 /*
  * test_store.c — the store: schema and migrations, connection settings and
  * threads, rotors/datasets/models/points round trips, lineage, the R*Tree
- * nearest-neighbour and range queries against brute force, backup.
+ * nearest-neighbour and range queries against brute force, backup, the
+ * stored fits of the estimators and the version of a model's points.
  * Each test works in its own mkdtemp directory under /tmp, removed at the end.
  */
 #include <setjmp.h>
@@ -728,6 +729,58 @@ static void test_backup_has_the_same_rows(void **state)
     db_store_close(b);
 }
 
+/* The fits of /predict (migration 3): a model's version counts the changes of
+ * its points, a fit is stored for one version and found only at it, a put
+ * for a version the points have left is refused, and a change of the points
+ * drops the stored fits (CHECK json_valid refuses malformed text). */
+static void test_fits_follow_the_version_of_the_points(void **state)
+{
+    fixture *f = *state;
+    char err[256] = "", label[32], *created = NULL, *got = NULL;
+    int64_t rotor = put_rotor(f->c), model = put_model(f->c, rotor, 0, 0, "fits"), v0 = 0, v1 = 0, v2 = 0;
+    assert_int_equal(db_model_version(f->c, model, &v0, &created), DB_OK);
+    assert_non_null(created);
+    free(created);
+    assert_int_equal(db_model_version(f->c, model + 100, &v1, NULL), DB_ENOTFOUND);
+    db_point_row p = random_point(model, 0, label, sizeof label);
+    assert_true(db_point_put(f->c, &p, err, sizeof err) > 0);
+    assert_int_equal(db_model_version(f->c, model, &v1, NULL), DB_OK);
+    assert_true(v1 > v0); /* a new point is a new version */
+
+    assert_int_equal(db_fit_get(f->c, model, v1, "auto", "auto", &got), DB_ENOTFOUND);
+    assert_null(got);
+    assert_int_equal(db_fit_put(f->c, model, v1, "auto", "auto", "{\"eps\":0.5}", err, sizeof err), DB_OK);
+    assert_int_equal(db_fit_put(f->c, model, v1, "rbf", "hold", "{\"eps\":0.25}", err, sizeof err), DB_OK);
+    assert_int_equal(db_fit_put(f->c, model, v1, "auto", "auto", "not json", err, sizeof err) < 0, 1);
+    assert_int_equal(db_fit_get(f->c, model, v1, "auto", "auto", &got), DB_OK);
+    assert_string_equal(got, "{\"eps\":0.5}");
+    free(got);
+    assert_int_equal(db_fit_get(f->c, model, v0, "auto", "auto", &got), DB_ENOTFOUND); /* another version */
+    assert_int_equal(db_fit_put(f->c, model, v0, "auto", "auto", "{}", err, sizeof err), DB_ECONFLICT);
+    assert_int_equal(db_fit_put(f->c, model + 100, 1, "auto", "auto", "{}", err, sizeof err), DB_ECONFLICT);
+
+    /* one more point: a new version, and the fits of the old one are gone */
+    p = random_point(model, 1, label, sizeof label);
+    assert_true(db_point_put(f->c, &p, err, sizeof err) > 0);
+    assert_int_equal(db_model_version(f->c, model, &v2, NULL), DB_OK);
+    assert_true(v2 > v1);
+    assert_int_equal(db_fit_get(f->c, model, v1, "rbf", "hold", &got), DB_ENOTFOUND);
+    sqlite3 *db = NULL;
+    assert_int_equal(sqlite3_open(f->path, &db), SQLITE_OK);
+    sqlite3_stmt *st = NULL;
+    assert_int_equal(sqlite3_prepare_v2(db, "SELECT count(*) FROM model_fits", -1, &st, NULL), SQLITE_OK);
+    assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+    assert_int_equal(sqlite3_column_int(st, 0), 0);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    /* another model's points leave this one's version alone */
+    int64_t other = put_model(f->c, rotor, 0, 0, "other"), v3 = 0;
+    p = random_point(other, 2, label, sizeof label);
+    assert_true(db_point_put(f->c, &p, err, sizeof err) > 0);
+    assert_int_equal(db_model_version(f->c, model, &v3, NULL), DB_OK);
+    assert_true(v3 == v2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -746,6 +799,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_nearest_small_model_and_bad_input, setup, teardown),
         cmocka_unit_test_setup_teardown(test_range_against_brute_force, setup, teardown),
         cmocka_unit_test_setup_teardown(test_backup_has_the_same_rows, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_fits_follow_the_version_of_the_points, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
