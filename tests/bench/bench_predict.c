@@ -4,7 +4,15 @@
  * hemisphere from -6 and -9 deg, against the conventional energy
  * interpolation of the hemispheres (engine/conventional.h). tests/api/
  * test_predict.c asserts the same at 15 x 15 deg; this prints the table.
- * Usage: build/tests/bench/bench_predict */
+ *
+ * First the speed of a planner's /predict (issue 17): one observer, 32
+ * samples, the demo Bell 206B3 (4 points, auto = rbf), each request at a
+ * condition not asked before: the cold first request (the fit: estimator,
+ * leave-one-out refits, the dB report's engine evaluations), the warm ones
+ * (median of PREDICT_RUNS, the fit from memory), and the first request after
+ * the memory is cleared (the fit rebuilt from the store), and requests that
+ * each fit again, as every request did before. Target: warm <= 20 ms.
+ * Usage: build/tests/bench/bench_predict [speed]   ("speed": that part only) */
 #include <assert.h>
 #include <gsl/gsl_errno.h>
 #include <math.h>
@@ -15,6 +23,7 @@
 #include <unistd.h>
 
 #include "api/api.h"
+#include "api/predict.h"
 #include "tests/support/claim.h"
 
 static api_ctx ctx;
@@ -43,12 +52,82 @@ static int teardown(void)
     return system(cmd) == 0 ? 0 : -1;
 }
 
-int main(void)
+static double now_s(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+/* One single-observer /predict at lambda; its wall time in ms (negative on failure). */
+static double predict_ms(double lambda)
+{
+    char b[512];
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"condition\":{\"mu\":0.15,\"mach_hover\":0.626,\"ct\":0.0033,\"lambda\":%.9f},"
+             "\"samples\":32,\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
+             lambda);
+    json_t *body = json_loads(b, 0, NULL);
+    api_request req = {.method = "POST", .path = "/predict", .body = body, .content_type = "application/json"};
+    api_response res;
+    memset(&res, 0, sizeof res);
+    double t0 = now_s();
+    int st = api_dispatch(&ctx, &req, &res);
+    size_t len;
+    char *text = api_response_body(&res, &len); /* serialised, as the server sends it */
+    double ms = 1e3 * (now_s() - t0);
+    st = st ? st : res.status;
+    free(text);
+    api_response_clear(&res);
+    json_decref(body);
+    return st == 200 ? ms : -1;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+#define PREDICT_RUNS 21
+static int predict_speed(void)
+{
+    double lam = 0.004, warm[PREDICT_RUNS];
+    long f0 = api_predict_fits();
+    double cold = predict_ms(lam);
+    for (int i = 0; i < PREDICT_RUNS; i++) warm[i] = predict_ms(lam += 1e-4);
+    long fits = api_predict_fits() - f0;
+    api_predict_cache_clear();
+    long l0 = api_predict_store_loads();
+    double stored = predict_ms(lam += 1e-4);
+    long loads = api_predict_store_loads() - l0;
+    /* as before issue 17: every request fits (and reports) again */
+    double refit[5];
+    for (int i = 0; i < 5; i++) {
+        api_predict_forget(&ctx, 1);
+        refit[i] = predict_ms(lam += 1e-4);
+    }
+    qsort(warm, PREDICT_RUNS, sizeof *warm, cmp_double);
+    qsort(refit, 5, sizeof *refit, cmp_double);
+    if (cold < 0 || warm[0] < 0 || stored < 0 || refit[0] < 0) return -1;
+    printf("== /predict, one observer, 32 samples, a new condition each request (demo Bell 206B3, rbf)\n");
+    printf("  cold (fit and its reports computed)  %8.2f ms\n", cold);
+    printf("  warm (fit from memory)               %8.2f ms median of %d (min %.2f, max %.2f); target <= 20 ms\n",
+           warm[PREDICT_RUNS / 2], PREDICT_RUNS, warm[0], warm[PREDICT_RUNS - 1]);
+    printf("  first after a restart (fit from the store) %8.2f ms\n", stored);
+    printf("  fits computed %ld, rebuilt from the store %ld\n", fits, loads);
+    printf("  every request fitting again (the code before issue 17) %8.2f ms median of 5\n", refit[2]);
+    return 0;
+}
+
+int main(int argc, char **argv)
 {
     if (setup()) {
         fprintf(stderr, "bench_predict: no store\n");
         return 1;
     }
+    if (predict_speed()) return 1;
+    if (argc > 1 && strcmp(argv[1], "speed") == 0) return teardown() ? 1 : 0;
     struct timespec t0, t1;
     clock_gettime(CLOCK_MONOTONIC, &t0);
     claim_result r;
