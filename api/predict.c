@@ -180,10 +180,11 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
         json_decref(pts);
         return NULL;
     }
-    return json_pack("{s:s,s:f,s:f,s:o}", "observers",
-                     "24 directions: azimuth 0..330 every 30 deg, 15 and 45 deg below the plane, at 10 R; ISA sea level, "
-                     "the model's effects",
-                     "bvispl_rms_db", sqrt(sb / n), "oaspl_rms_db", sqrt(so / n), "points", pts);
+    return json_pack(
+        "{s:s,s:f,s:f,s:o}", "observers",
+        "24 directions: azimuth 0..330 every 30 deg, 15 and 45 deg below the plane, at 10 R; ISA sea level, "
+        "the model's effects",
+        "bvispl_rms_db", sqrt(sb / n), "oaspl_rms_db", sqrt(so / n), "points", pts);
 }
 
 /* The response's "extrapolation" object (parameters that vary only). */
@@ -228,7 +229,7 @@ static json_t *extrap_json(const estimate_model *em, int mode, const double *spr
  * is never found again; the memory entries of older versions are dropped on
  * the next lookup of the model. */
 
-#define PREDICT_CACHE_MAX 16
+#define PREDICT_CACHE_MAX  16
 #define PREDICT_FIT_FORMAT 1 /* of the stored fit_json */
 
 typedef struct {
@@ -390,7 +391,8 @@ static json_t *fit_report(api_ctx *ctx, const predict_fit *f, const api_point_se
     }
     for (int k = 0; k < np; k++) {
         double lo = INFINITY, hi = -INFINITY;
-        for (int i = 0; i < ps->n; i++) lo = fmin(lo, ps->y[(size_t)i * np + k]), hi = fmax(hi, ps->y[(size_t)i * np + k]);
+        for (int i = 0; i < ps->n; i++)
+            lo = fmin(lo, ps->y[(size_t)i * np + k]), hi = fmax(hi, ps->y[(size_t)i * np + k]);
         spread[k] = hi - lo;
     }
     for (int i = 0; i < ps->n; i++) {
@@ -416,8 +418,10 @@ static json_t *fit_report(api_ctx *ctx, const predict_fit *f, const api_point_se
             ref.cond.density_kg_m3 = isa.density_kg_m3;
             ref.cond.sound_speed_m_s = isa.sound_speed_m_s;
             json_t *ldb = loo_db_json(f->em, ps, &ref, oom);
-            if (ldb && lj) json_object_set_new(lj, "db", ldb);
-            else json_decref(ldb);
+            if (ldb && lj)
+                json_object_set_new(lj, "db", ldb);
+            else
+                json_decref(ldb);
         }
     }
     compute_inputs_free(&ref);
@@ -454,8 +458,7 @@ static int fit_from_store(predict_fit *f, const char *text, const api_point_set 
     int method = estimate_method_find(json_string_value(json_object_get(j, "method")));
     if (!j || json_integer_value(json_object_get(j, "format")) != PREDICT_FIT_FORMAT || method < 0 ||
         json_integer_value(json_object_get(j, "np")) != f->np || json_array_size(hold) != (size_t)f->np ||
-        !json_is_object(report) ||
-        json_array_size(json_object_get(report, "points")) != (size_t)ps->n) {
+        !json_is_object(report) || json_array_size(json_object_get(report, "points")) != (size_t)ps->n) {
         json_decref(j);
         return 0;
     }
@@ -514,8 +517,7 @@ static predict_fit *fit_get(api_ctx *ctx, const compute_inputs *in, int estimato
     if (lrc) {
         fit_free(k);
         if (lrc == ENGINE_ENOMEM) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory"), NULL;
-        return api_problem(res, API_P_INTERNAL, "model_id", "the points of model %lld could not be read",
-                           in->model_id),
+        return api_problem(res, API_P_INTERNAL, "model_id", "the points of model %lld could not be read", in->model_id),
                NULL;
     }
     if (ps.n == 0) {
@@ -580,8 +582,8 @@ static predict_fit *fit_get(api_ctx *ctx, const compute_inputs *in, int estimato
     /* A store that cannot keep it (busy, read-only, a newer version) only
      * costs the next process the fit again. */
     if (text)
-        db_fit_put(c, in->model_id, k->version, estimator_key(estimator),
-                   estimate_extrap_name((estimate_extrap)extrap), text, NULL, 0);
+        db_fit_put(c, in->model_id, k->version, estimator_key(estimator), estimate_extrap_name((estimate_extrap)extrap),
+                   text, NULL, 0);
     free(text);
     return cache_put(k);
 }

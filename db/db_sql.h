@@ -82,9 +82,10 @@
     X(FIT_GET, "SELECT fit_json FROM model_fits WHERE model_id = ?1 AND estimator = ?2 "                   \
                "AND extrapolation = ?3 AND version = ?4")                                                  \
     X(FIT_DELETE, "DELETE FROM model_fits WHERE model_id = ?1")                                            \
-    /* Only for the version the model still has: a fit of older points is never stored. */               \
-    X(FIT_PUT, "INSERT OR REPLACE INTO model_fits(model_id, estimator, extrapolation, version, fit_json) " \
-               "SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS (SELECT 1 FROM models WHERE id = ?1 AND version = ?4)")  \
+    /* Only for the version the model still has: an older fit is never stored. */                          \
+    X(FIT_PUT, "INSERT OR REPLACE INTO model_fits(model_id, estimator, extrapolation, version, "           \
+               "fit_json) SELECT ?1, ?2, ?3, ?4, ?5 WHERE EXISTS "                                         \
+               "(SELECT 1 FROM models WHERE id = ?1 AND version = ?4)")                                    \
     X(JOB_INSERT, "INSERT INTO jobs(kind, state, request_json, idempotency_key, body_hash) "               \
                   "VALUES (?1, 'queued', ?2, ?3, ?4) "                                                     \
                   "ON CONFLICT(idempotency_key) DO NOTHING RETURNING id")                                  \

@@ -429,8 +429,8 @@ static void test_refused_before_estimation(void **state)
     const char *obs = "\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":50}]";
     char b[1024];
     long long e0 = api_predict_estimations();
-    snprintf(b, sizeof b, "{\"model_id\":1,%s,\"estimator\":\"linear\",\"observers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}]}",
-             cond);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,%s,\"estimator\":\"linear\",\"observers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}]}", cond);
     expect_problem(b, 422, "observers[0]");
     snprintf(b, sizeof b, "{\"model_id\":1,%s,\"estimator\":\"linear\",\"observers\":[]}", cond);
     expect_problem(b, 422, "observers");
@@ -487,10 +487,14 @@ static void test_seed_claim(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_validation),      cmocka_unit_test(test_flight_to_condition),
-        cmocka_unit_test(test_exact_at_points), cmocka_unit_test(test_banked),
-        cmocka_unit_test(test_fit_cached),      cmocka_unit_test(test_fit_follows_the_model),
-        cmocka_unit_test(test_refused_before_estimation), cmocka_unit_test(test_seed_claim),
+        cmocka_unit_test(test_validation),
+        cmocka_unit_test(test_flight_to_condition),
+        cmocka_unit_test(test_exact_at_points),
+        cmocka_unit_test(test_banked),
+        cmocka_unit_test(test_fit_cached),
+        cmocka_unit_test(test_fit_follows_the_model),
+        cmocka_unit_test(test_refused_before_estimation),
+        cmocka_unit_test(test_seed_claim),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
