@@ -59,8 +59,10 @@ static double now_s(void)
     return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
-/* One single-observer /predict at lambda; its wall time in ms (negative on failure). */
-static double predict_ms(double lambda)
+/* One single-observer request (/predict, or /timehistory with the model's
+ * nearest point: the same evaluation without estimation) at lambda; its
+ * wall time in ms (negative on failure). */
+static double request_ms(const char *path, double lambda)
 {
     char b[512];
     snprintf(b, sizeof b,
@@ -68,7 +70,7 @@ static double predict_ms(double lambda)
              "\"samples\":32,\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":30,\"radius_m\":30}]}",
              lambda);
     json_t *body = json_loads(b, 0, NULL);
-    api_request req = {.method = "POST", .path = "/predict", .body = body, .content_type = "application/json"};
+    api_request req = {.method = "POST", .path = path, .body = body, .content_type = "application/json"};
     api_response res;
     memset(&res, 0, sizeof res);
     double t0 = now_s();
@@ -82,6 +84,8 @@ static double predict_ms(double lambda)
     json_decref(body);
     return st == 200 ? ms : -1;
 }
+
+static double predict_ms(double lambda) { return request_ms("/predict", lambda); }
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -107,9 +111,12 @@ static int predict_speed(void)
         api_predict_forget(&ctx, 1);
         refit[i] = predict_ms(lam += 1e-4);
     }
+    double th[PREDICT_RUNS];
+    for (int i = 0; i < PREDICT_RUNS; i++) th[i] = request_ms("/timehistory", lam += 1e-4);
     qsort(warm, PREDICT_RUNS, sizeof *warm, cmp_double);
     qsort(refit, 5, sizeof *refit, cmp_double);
-    if (cold < 0 || warm[0] < 0 || stored < 0 || refit[0] < 0) return -1;
+    qsort(th, PREDICT_RUNS, sizeof *th, cmp_double);
+    if (cold < 0 || warm[0] < 0 || stored < 0 || refit[0] < 0 || th[0] < 0) return -1;
     printf("== /predict, one observer, 32 samples, a new condition each request (demo Bell 206B3, rbf)\n");
     printf("  cold (fit and its reports computed)  %8.2f ms\n", cold);
     printf("  warm (fit from memory)               %8.2f ms median of %d (min %.2f, max %.2f); target <= 20 ms\n",
@@ -117,6 +124,13 @@ static int predict_speed(void)
     printf("  first after a restart (fit from the store) %8.2f ms\n", stored);
     printf("  fits computed %ld, rebuilt from the store %ld\n", fits, loads);
     printf("  every request fitting again (the code before issue 17) %8.2f ms median of 5\n", refit[2]);
+    printf("  the same evaluation by /timehistory (no estimation: the floor) %8.2f ms median of %d\n",
+           th[PREDICT_RUNS / 2], PREDICT_RUNS);
+    FILE *la = fopen("/proc/loadavg", "r");
+    double load = 0;
+    if (la && fscanf(la, "%lf", &load) == 1)
+        printf("  load average %.1f on %ld cores\n", load, sysconf(_SC_NPROCESSORS_ONLN));
+    if (la) fclose(la);
     return 0;
 }
 
