@@ -223,7 +223,7 @@ static void hemisphere(void **state)
 static void predict(void **state)
 {
     (void)state;
-    alloc_case("POST", "/predict", predict_body, 5); /* 1763 points: every 5th in make test */
+    alloc_case("POST", "/predict", predict_body, 5); /* 2469 points (the fit each time): every 5th in make test */
 }
 
 static void effects(void **state)
