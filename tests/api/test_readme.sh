@@ -18,8 +18,9 @@
 #  - the offline and the --url `build/frame timehistory` print the same bytes.
 # Commands that follow a job (events, wait) are bounded (curl --max-time 20,
 # timeout 150 s); the walk-through's identification is the README's quick one
-# (8 generations, no refinement), so the whole runs in about a minute.
-# Needs curl and jq.
+# (8 generations, no refinement), so the whole takes one to two minutes.
+# The make commands of the first block are not run (make test is what runs
+# this). Needs curl and jq.
 set -u
 . "$(dirname "$0")/../support/server.sh"
 fs_need curl jq awk
