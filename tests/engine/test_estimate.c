@@ -4,7 +4,8 @@
  * from 30 scattered points, Rippa's closed-form LOO against refits, and the
  * Bayesian-regularised network on clean and noisy 1-D samples, and the
  * extrapolation modes outside the hull (trend, hold, and auto's choice by
- * extrapolating to left-out hull vertices). */
+ * extrapolating to left-out hull vertices), and a fit rebuilt from what a
+ * first one chose (shape factor, held outputs) evaluating bit for bit as it. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -570,6 +571,53 @@ static void test_extrapolation_modes(void **state)
     }
 }
 
+/* The fit/evaluate split (issue 17): a fit rebuilt on the same points with
+ * the first fit's shape factor and extrapolation choice (opt.rbf_eps,
+ * opt.hold) and no LOO evaluates bit for bit as the first, inside and
+ * outside the hull, for every method, without AUTO's vertex refits (no
+ * vertex errors reported). The sigmoid output is the one AUTO holds, so a
+ * rebuild that ignored hold would differ outside. */
+static void test_rebuilt_fit_is_the_same(void **state)
+{
+    (void)state;
+    char err[256];
+    double x[4], y[8]; /* test_extrapolation_modes' points: linear and rbf hold output 1 only */
+    for (int i = 0; i < 4; i++) {
+        x[i] = i;
+        y[2 * i] = 2 - 0.5 * i;
+        y[2 * i + 1] = tanh(3 * (i - 1.5));
+    }
+    for (int m = ESTIMATE_NEAREST; m < ESTIMATE_NMETHODS; m++) {
+        estimate_options o;
+        estimate_options_default(&o);
+        o.extrap = ESTIMATE_EXTRAP_AUTO;
+        o.loo = 1;
+        o.nn_epochs = 60;
+        estimate_model *a = estimate_fit((estimate_method)m, x, y, 4, 1, 2, &o, err, sizeof err);
+        assert_non_null(a);
+        unsigned char hold[2] = {(unsigned char)estimate_extrap_hold(a, 0), (unsigned char)estimate_extrap_hold(a, 1)};
+        estimate_options r = o;
+        r.loo = 0;
+        r.rbf_eps = estimate_rbf_shape(a);
+        r.hold = hold;
+        estimate_model *b = estimate_fit((estimate_method)m, x, y, 4, 1, 2, &r, err, sizeof err);
+        assert_non_null(b);
+        assert_null(estimate_loo(b));
+        assert_int_equal(estimate_extrap_errors(b, 1, NULL, NULL), 0);
+        for (int k = 0; k < 2; k++) assert_int_equal(estimate_extrap_hold(b, k), hold[k]);
+        if (m == ESTIMATE_LINEAR || m == ESTIMATE_RBF) assert_true(hold[0] == 0 && hold[1] == 1);
+        for (double q = -3; q <= 6; q += 0.23) {
+            double ya[2], yb[2];
+            int ea, eb;
+            assert_int_equal(estimate_eval(a, &q, ya, &ea, err, sizeof err), 0);
+            assert_int_equal(estimate_eval(b, &q, yb, &eb, err, sizeof err), 0);
+            assert_int_equal(ea, eb);
+            assert_memory_equal(ya, yb, sizeof ya);
+        }
+        estimate_free(a), estimate_free(b);
+    }
+}
+
 int main(void)
 {
     gsl_set_error_handler_off();
@@ -579,7 +627,7 @@ int main(void)
         cmocka_unit_test(test_recover_smooth_4d),    cmocka_unit_test(test_rippa_loo),
         cmocka_unit_test(test_small_and_degenerate), cmocka_unit_test(test_nn_smooth_1d),
         cmocka_unit_test(test_nn_noisy_1d),          cmocka_unit_test(test_nn_deterministic),
-        cmocka_unit_test(test_extrapolation_modes),
+        cmocka_unit_test(test_extrapolation_modes),  cmocka_unit_test(test_rebuilt_fit_is_the_same),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
