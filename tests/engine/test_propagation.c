@@ -137,7 +137,7 @@ static void ground(void **state)
     assert_true(fabs(propagation_ground_factor(1.0, 100, 100, lo, hi, 340) - 4) < 1e-12);
     double gi = propagation_ground_factor(1.0, 100, 110, lo, hi, 340);
     printf("hard ground, 1 kHz band, 10 m path difference: %+.2f dB\n", 10 * log10(gi));
-    assert_true(fabs(10 * log10(gi) - 3.01) < 0.1);
+    assert_true(fabs(10 * log10(gi) - 10 * log10(1 + (100.0 / 110) * (100.0 / 110))) < 0.1); /* incoherent sum */
 }
 
 static void doppler(void **state)
