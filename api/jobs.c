@@ -4,6 +4,7 @@
 #include "api/jobs.h"
 #include "api/identify.h"
 #include "api/process.h"
+#include "api/footprint.h"
 
 #include <pthread.h>
 #include <stdio.h>
@@ -17,6 +18,7 @@ static const struct {
 } runners[] = {
     {"identify", api_identify_run},
     {"process", api_process_run},
+    {"footprint", api_footprint_run},
 };
 
 /* ---- the monitor: a heartbeat every API_JOB_MONITOR_MS on its own connection ---- */

@@ -6,6 +6,7 @@
  * before any handler runs; tests/api/test_routes.c checks it against
  * api/openapi.json both ways. */
 #include "api/handlers.h"
+#include "api/footprint.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -44,6 +45,7 @@ const api_route api_routes[] = {
     {"GET", "/hemispheres", api_hemispheres_list, 0, 0, "list measured hemispheres"},
     {"POST", "/hemispheres", api_hemispheres_import, API_WRITES, 32 * MiB, "import a measured hemisphere"},
     {"GET", "/hemispheres/{id}", api_hemispheres_get, 0, 0, "one measured hemisphere"},
+    {"POST", "/footprint", api_footprint, API_JSON_BODY, 16 * MiB, "ground noise along a flight path (job when large)"},
 };
 const int api_nroutes = (int)(sizeof api_routes / sizeof api_routes[0]);
 

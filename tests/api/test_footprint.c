@@ -1,0 +1,317 @@
+/*
+ * test_footprint.c — POST /footprint through api_dispatch on a temporary
+ * store seeded with the demo models (issue 17):
+ *  - validation names the field;
+ *  - a steady level flyover costs one source evaluation, whatever the number
+ *    of emission times; the receiver under the track is louder than one
+ *    500 m to the side; SEL exceeds LAmax (an event longer than 1 s) and
+ *    LASmax does not exceed LAmax; the LA(t) history peaks after the closest
+ *    approach by the travel time;
+ *  - hard ground adds +6.02 dB to the free field at a receiver on the
+ *    ground (direct and image paths equal: coherent doubling), a soft one less;
+ *  - LA at the closest point in free field without absorption equals
+ *    /predict's dBA straight below at that distance;
+ *  - grid arrays are ny x nx; contour areas shrink as the level rises and sum
+ *    to the grid's area at a level below every value;
+ *  - an alternative equal to the base has zero differences; one 150 m higher
+ *    is quieter under the track;
+ *  - ?format=csv gives the grid as CSV; a large request becomes a job (202).
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include <gsl/gsl_errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api/api.h"
+#include "tests/support/store.h"
+
+static api_ctx ctx;
+static char dir[64];
+
+static int setup(void **state)
+{
+    (void)state;
+    gsl_set_error_handler_off();
+    if (ts_store_open(&ctx, dir, 1)) return -1;
+    ctx.compute_threads = 2;
+    return 0;
+}
+
+static int teardown(void **state)
+{
+    (void)state;
+    return ts_store_close(&ctx, dir);
+}
+
+static int post_q(const char *body, const char *query, api_response *res)
+{
+    memset(res, 0, sizeof *res);
+    json_error_t e;
+    json_t *b = json_loads(body, 0, &e);
+    if (!b) fprintf(stderr, "bad test JSON: %s\n%s\n", e.text, body);
+    assert_non_null(b);
+    api_request req = {.method = "POST", .path = "/footprint", .body = b, .content_type = "application/json",
+                       .query = query};
+    int st = api_dispatch(&ctx, &req, res);
+    json_decref(b);
+    return st ? st : res->status;
+}
+
+static void expect_problem(const char *body, int status, const char *field)
+{
+    api_response res;
+    int st = post_q(body, NULL, &res);
+    const char *f = json_string_value(json_object_get(res.json, "field"));
+    if (st != status || (field && (!f || strcmp(f, field)))) {
+        char *d = res.json ? json_dumps(res.json, 0) : NULL;
+        fprintf(stderr, "  %s -> %d %s (want %d %s)\n", body, st, d ? d : "", status, field ? field : "");
+        free(d);
+    }
+    assert_int_equal(st, status);
+    if (field) assert_string_equal(f, field);
+    api_response_clear(&res);
+}
+
+/* A level pass along x at height h from -L to +L at 30.9 m/s (Bell 206B3, 1450 kg, 394 rpm). */
+static void level_pass(char *buf, size_t n, double h, double half_len)
+{
+    double v = 30.9, t = 2 * half_len / v;
+    snprintf(buf, n,
+             "{\"time_s\":[0,%g],\"x_m\":[%g,%g],\"y_m\":[0,0],\"z_m\":[%g,%g],\"airspeed_m_s\":30.9,"
+             "\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394}",
+             t, -half_len, half_len, h, h);
+}
+
+static void test_validation(void **state)
+{
+    (void)state;
+    char tr[512], b[2048];
+    level_pass(tr, sizeof tr, 150, 300);
+    expect_problem("{}", 422, "model_id");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"receivers\":[{\"x_m\":0,\"y_m\":0}]}");
+    expect_problem(b, 422, "trajectory");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s}", tr);
+    expect_problem(b, 422, "receivers");
+    expect_problem("{\"model_id\":1,\"trajectory\":{\"time_s\":[0,1],\"x_m\":[0,1],\"y_m\":[0,0],\"z_m\":[100,100],"
+                   "\"airspeed_m_s\":30,\"mass_kg\":1450},\"receivers\":[{\"x_m\":0,\"y_m\":0}]}",
+                   422, "trajectory.rotor_rpm");
+    expect_problem("{\"model_id\":1,\"trajectory\":{\"time_s\":[0,0],\"x_m\":[0,1],\"y_m\":[0,0],\"z_m\":[100,100],"
+                   "\"airspeed_m_s\":30,\"mass_kg\":1450,\"rotor_rpm\":394},\"receivers\":[{\"x_m\":0,\"y_m\":0}]}",
+                   422, "trajectory.time_s");
+    expect_problem("{\"model_id\":1,\"trajectory\":{\"time_s\":[0,1],\"x_m\":[0,1,2],\"y_m\":[0,0],\"z_m\":[100,100],"
+                   "\"airspeed_m_s\":30,\"mass_kg\":1450,\"rotor_rpm\":394},\"receivers\":[{\"x_m\":0,\"y_m\":0}]}",
+                   422, "trajectory.x_m");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0}]}", tr);
+    expect_problem(b, 422, "receivers[0].y_m");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"metrics\":[\"x\"]}",
+             tr);
+    expect_problem(b, 422, "metrics[0]");
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":0,\"x_max_m\":-1,\"y_min_m\":0,\"y_max_m\":1,"
+             "\"step_m\":1}}",
+             tr);
+    expect_problem(b, 422, "grid.x_max_m");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"ground\":{\"type\":\"ice\"}}",
+             tr);
+    expect_problem(b, 422, "ground.type");
+    snprintf(b, sizeof b, "{\"model_id\":999,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}]}", tr);
+    expect_problem(b, 404, "model_id");
+}
+
+static double metric(const json_t *rec, const char *m) { return json_number_value(json_object_get(rec, m)); }
+
+static json_t *run(const char *body)
+{
+    api_response res;
+    int st = post_q(body, NULL, &res);
+    if (st != 200) {
+        char *d = res.json ? json_dumps(res.json, 0) : NULL;
+        fprintf(stderr, "-> %d %s\n", st, d ? d : "");
+        free(d);
+    }
+    assert_int_equal(st, 200);
+    json_t *doc = json_incref(res.json);
+    api_response_clear(&res);
+    return doc;
+}
+
+static void test_flyover(void **state)
+{
+    (void)state;
+    char tr[512], tr2[512], b[4096];
+    level_pass(tr, sizeof tr, 150, 600);
+    level_pass(tr2, sizeof tr2, 300, 600);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"ground\":{\"type\":\"hard\"},"
+             "\"receivers\":[{\"label\":\"under\",\"x_m\":0,\"y_m\":0},{\"label\":\"side\",\"x_m\":0,\"y_m\":500}],"
+             "\"grid\":{\"x_min_m\":-300,\"x_max_m\":300,\"y_min_m\":-300,\"y_max_m\":300,\"step_m\":150},"
+             "\"metrics\":[\"sel_dba\",\"lamax_dba\",\"lasmax_dba\",\"epnl_db\",\"time_above_s\"],"
+             "\"thresholds_dba\":[60],\"contours\":{\"levels_db\":[0,45,50,55]},"
+             "\"alternatives\":[{\"name\":\"same\",\"trajectory\":%s},{\"name\":\"higher\",\"trajectory\":%s}],"
+             "\"options\":{\"emission_step_s\":1.0}}",
+             tr, tr, tr2);
+    json_t *doc = run(b);
+    json_t *rc = json_object_get(doc, "receivers");
+    assert_int_equal(json_array_size(rc), 2);
+    json_t *u = json_array_get(rc, 0), *s = json_array_get(rc, 1);
+    double sel = metric(u, "sel_dba"), lmax = metric(u, "lamax_dba"), las = metric(u, "lasmax_dba");
+    double epnl = metric(u, "epnl_db");
+    printf("under the track: SEL %.1f dBA, LAmax %.1f, LASmax %.1f, EPNL %.1f EPNdB, 60 dBA for %.1f s; "
+           "500 m aside: SEL %.1f dBA; %lld source evaluation(s) for %lld emission times\n",
+           sel, lmax, las, epnl, json_number_value(json_object_get(json_object_get(u, "time_above_s"), "60")),
+           metric(s, "sel_dba"), (long long)json_integer_value(json_object_get(doc, "source_evaluations")),
+           (long long)json_integer_value(json_object_get(doc, "emission_times")));
+    /* one for the base (and the identical alternative), one for the alternative 150 m higher (its own ISA density) */
+    assert_int_equal(json_integer_value(json_object_get(doc, "source_evaluations")), 2);
+    assert_true(isfinite(sel) && isfinite(lmax) && isfinite(epnl));
+    assert_true(sel > lmax && las <= lmax + 0.01 && las > lmax - 6);
+    assert_true(metric(s, "sel_dba") < sel - 3);
+    /* the history peaks about when sound from the closest point arrives (x = 0 at 19.4 s, + 150/c) */
+    json_t *h = json_object_get(u, "history");
+    json_t *ht = json_object_get(h, "time_s"), *hl = json_object_get(h, "la_dba");
+    size_t km = 0;
+    for (size_t k = 0; k < json_array_size(hl); k++)
+        if (json_number_value(json_array_get(hl, k)) > json_number_value(json_array_get(hl, km))) km = k;
+    double tpk = json_number_value(json_array_get(ht, km)), tcpa = 600 / 30.9 + 150 / 340.3;
+    printf("LA(t) peak at %.2f s (closest approach heard at %.2f s)\n", tpk, tcpa);
+    assert_true(fabs(tpk - tcpa) < 4);
+    /* grid */
+    json_t *g = json_object_get(doc, "grid");
+    assert_int_equal(json_array_size(json_object_get(g, "x_m")), 5);
+    json_t *gs = json_object_get(g, "sel_dba");
+    assert_int_equal(json_array_size(gs), 5);
+    assert_int_equal(json_array_size(json_array_get(gs, 0)), 5);
+    /* contours: areas shrink with the level; below every value the area is the grid's */
+    json_t *f = json_object_get(json_object_get(doc, "contours"), "features");
+    assert_int_equal(json_array_size(f), 4);
+    double a0 = json_number_value(json_object_get(json_object_get(json_array_get(f, 0), "properties"), "area_m2"));
+    assert_true(fabs(a0 - 600.0 * 600.0) < 1e-6);
+    for (size_t k = 1; k < 4; k++) {
+        double ak = json_number_value(json_object_get(json_object_get(json_array_get(f, k), "properties"), "area_m2"));
+        double ap = json_number_value(json_object_get(json_object_get(json_array_get(f, k - 1), "properties"), "area_m2"));
+        printf("contour %.0f dBA: %.0f m^2\n",
+               json_number_value(json_object_get(json_object_get(json_array_get(f, k), "properties"), "level_db")), ak);
+        assert_true(ak <= ap);
+    }
+    /* alternatives */
+    json_t *al = json_object_get(doc, "alternatives");
+    assert_int_equal(json_array_size(al), 2);
+    json_t *d0 = json_array_get(json_object_get(json_array_get(al, 0), "delta_receivers"), 0);
+    assert_true(fabs(metric(d0, "sel_dba")) < 1e-12 && fabs(metric(d0, "lamax_dba")) < 1e-12);
+    json_t *d1 = json_array_get(json_object_get(json_array_get(al, 1), "delta_receivers"), 0);
+    printf("150 m higher: SEL %+.1f dB, LAmax %+.1f dB under the track\n", metric(d1, "sel_dba"),
+           metric(d1, "lamax_dba"));
+    assert_true(metric(d1, "sel_dba") < -1 && metric(d1, "lamax_dba") < -3);
+    json_decref(doc);
+}
+
+static void test_ground(void **state)
+{
+    (void)state;
+    char tr[512], b[2048];
+    level_pass(tr, sizeof tr, 150, 600);
+    double sel[3];
+    const char *kind[3] = {"none", "hard", "soft"};
+    for (int k = 0; k < 3; k++) {
+        snprintf(b, sizeof b,
+                 "{\"model_id\":1,\"trajectory\":%s,\"ground\":{\"type\":\"%s\"},\"receivers\":[{\"x_m\":0,\"y_m\":0,"
+                 "\"z_m\":0}],\"options\":{\"emission_step_s\":1.0,\"history\":false}}",
+                 tr, kind[k]);
+        json_t *doc = run(b);
+        sel[k] = metric(json_array_get(json_object_get(doc, "receivers"), 0), "sel_dba");
+        json_decref(doc);
+    }
+    printf("ground: hard %+.2f dB, soft %+.2f dB over free field\n", sel[1] - sel[0], sel[2] - sel[0]);
+    assert_true(fabs(sel[1] - sel[0] - 20 * log10(2.0)) < 0.01); /* on the ground: coherent doubling, +6.02 dB */
+    assert_true(sel[2] < sel[1]);
+}
+
+/* LA at the closest point of a pass in free field without absorption equals /predict's dBA straight below at that
+ * distance (the same flight, the tip-path plane held level so that the direction is exactly the grid's nadir) */
+static double la_overhead(int radius)
+{
+    char b[2048];
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,20],\"x_m\":[-310,310],\"y_m\":[0,0],\"z_m\":[150,150],"
+             "\"airspeed_m_s\":31,\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394,\"pitch_deg\":0,"
+             "\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
+             "\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],\"options\":{\"samples\":1024,\"emission_step_s\":0.5,%s}}", radius ? "\"source_radius_m\":150" : "\"history\":true");
+    json_t *doc = run(b);
+    /* emission 20 (tau = 10 s) is overhead: x = 0 */
+    json_t *hl = json_object_get(json_object_get(json_array_get(json_object_get(doc, "receivers"), 0), "history"), "la_dba");
+    double lamax = json_number_value(json_array_get(hl, 20));
+    json_decref(doc);
+    return lamax;
+}
+
+static void test_consistency(void **state)
+{
+    (void)state;
+    double lamax = la_overhead(1), ldef = la_overhead(0);
+    api_response res;
+    memset(&res, 0, sizeof res);
+    /* the flight at the pass's altitude (150 m: its ISA density, as the footprint's condition has it) */
+    json_t *pb = json_pack("{s:i,s:{s:f,s:f,s:f,s:f,s:f},s:[{s:f,s:f,s:f}],s:i}", "model_id", 1, "flight", "airspeed_m_s",
+                           31.0, "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 150.0,
+                           "observers",
+                           "azimuth_deg", 0.0, "elevation_deg", 90.0, "radius_m", 150.0, "samples", 1024);
+    api_request req = {.method = "POST", .path = "/predict", .body = pb, .content_type = "application/json"};
+    assert_int_equal(api_dispatch(&ctx, &req, &res), 200);
+    double dba = json_number_value(
+        json_object_get(json_object_get(json_array_get(json_object_get(res.json, "observers"), 0), "metrics"), "dba"));
+    api_response_clear(&res);
+    json_decref(pb);
+    printf("LA at the closest point %.2f dBA (source evaluated at 150 m), %.2f (at the default 60 m, spread to 150 m); "
+           "/predict dBA 150 m straight below %.2f\n",
+           lamax, ldef, dba);
+    /* the same field: only the harmonics outside the band range (8.9 Hz .. 11.2 kHz) and the Nyquist bin differ */
+    assert_true(fabs(lamax - dba) < 0.1);
+    /* spreading from the source radius: the near field of a 5 m rotor at 60 m is small */
+    assert_true(fabs(ldef - dba) < 0.5);
+}
+
+static void test_formats_and_job(void **state)
+{
+    (void)state;
+    char tr[512], b[2048];
+    level_pass(tr, sizeof tr, 150, 300);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":-100,\"x_max_m\":100,\"y_min_m\":0,\"y_max_m\":100,"
+             "\"step_m\":100},\"options\":{\"emission_step_s\":2.0}}",
+             tr);
+    api_response res;
+    assert_int_equal(post_q(b, "format=csv", &res), 200);
+    assert_non_null(res.text);
+    assert_true(strncmp(res.text, "y_m,x_m,sel_dba,lamax_dba\n", 26) == 0);
+    int lines = 0;
+    for (const char *p = res.text; *p; p++) lines += *p == '\n';
+    assert_int_equal(lines, 1 + 6);
+    api_response_clear(&res);
+    /* large: 41 x 41 receivers x 40 emission times */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":-1000,\"x_max_m\":1000,\"y_min_m\":-1000,"
+             "\"y_max_m\":1000,\"step_m\":50}}",
+             tr);
+    assert_int_equal(post_q(b, NULL, &res), 202);
+    assert_non_null(json_object_get(res.json, "job_id"));
+    api_response_clear(&res);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_validation),
+        cmocka_unit_test(test_flyover),
+        cmocka_unit_test(test_ground),
+        cmocka_unit_test(test_consistency),
+        cmocka_unit_test(test_formats_and_job),
+    };
+    return cmocka_run_group_tests(tests, setup, teardown);
+}
