@@ -114,6 +114,8 @@ bench: all
 	@sh tests/bench/run.sh $(BUILD)
 	@echo "== the seed's estimation claim (section 5.2) at 5x5 deg, 512 samples"
 	@$(BUILD)/tests/bench/bench_predict
+	@echo "== /footprint (issue 17) on 2 cores"
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_footprint && $(BUILD)/tests/bench/bench_footprint
 	@$(MAKE) --no-print-directory $(BUILD)/tests/api/test_identify_accuracy
 	@echo "== baseline identification (issue 4), $$(nproc) cores: $$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 	@sh tests/bench/bench_identify.sh $(BUILD)

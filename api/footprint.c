@@ -21,7 +21,7 @@
  * Physics per trajectory: emission times every emission_step_s on the track spline (engine/flight/track,
  * as /process); the flight quantities linearly interpolated there; each point's flight rounded to the
  * condition key (airspeed 0.5 m/s, flight path 0.25 deg, mass 5 kg, rpm 0.5, bank 1 deg, accel 0.1 m/s^2,
- * altitude 50 m) — a steady path is one key; per distinct key the condition and the estimated params come
+ * altitude 100 m: ~1 % in ISA density) — a steady path is one key; per distinct key the condition and the estimated params come
  * from /predict itself (api_predict in-process, the same flight -> trim -> estimator path), and the
  * model's source is evaluated ONCE on a hub-frame direction grid (azimuth every azimuth_step_deg,
  * elevation -30..90 deg every elevation_step_deg, radius source_radius_m (max(60 m, 10 R): NORAH2's POLDIST), compute_grid_eval as
@@ -690,7 +690,7 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
                          0.5 * round(2 * interp(t->t, t->q[Q_RPM], t->n, tau)),
                          round(bank),
                          t->q[Q_ACCEL] ? 0.1 * round(10 * interp(t->t, t->q[Q_ACCEL], t->n, tau)) : 0,
-                         50 * round((r->elev_m + e->pos_m[2]) / 50)};
+                         100 * round((r->elev_m + e->pos_m[2]) / 100)};
         for (int q = 0; q < 7; q++) key[q] += 0.0; /* -0.0 -> +0.0: keys compare bytewise */
         int si = -1;
         for (int q = 0; q < srcs->n && si < 0; q++)
@@ -1014,9 +1014,13 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         rc = hemi_source(ctx, r, k, &hsrc->v[hsrc->n], res);
         if (!rc) hsrc->n++;
     }
+    double t_src = 0, t_prop = 0;
     for (int k = 0; !rc && k <= r->nalt; k++) {
+        double ta = api_now_s();
         rc = build_path(ctx, r, tj[k], !primary_model, primary_model ? srcs : hsrc, &paths[k], res);
+        double tb = api_now_s();
         if (!rc) rc = run_receivers(ctx, r, &paths[k], primary_model ? srcs : hsrc, &results[k], res);
+        t_src += tb - ta, t_prop += api_now_s() - tb;
     }
     if (!rc && primary_model && r->nhemi) {
         rc = build_path(ctx, r, &r->traj, 1, hsrc, &hpath, res);
@@ -1077,6 +1081,8 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
             json_object_set_new(doc, "hemispheres", hb);
         }
         json_object_set_new(doc, "compute_s", json_real(api_now_s() - t0));
+        json_object_set_new(doc, "sources_s", json_real(t_src));
+        json_object_set_new(doc, "propagation_s", json_real(t_prop));
         *out = doc;
     }
     for (int k = 0; k <= r->nalt; k++) free(paths[k].e), free(results[k].val), free(results[k].hist);

@@ -257,9 +257,9 @@ static void test_consistency(void **state)
     double lamax = la_overhead(1), ldef = la_overhead(0);
     api_response res;
     memset(&res, 0, sizeof res);
-    /* the flight at the pass's altitude (150 m: its ISA density, as the footprint's condition has it) */
+    /* the flight at the pass's altitude bin (150 m rounds to 200 m: the ISA density the footprint's condition has) */
     json_t *pb = json_pack("{s:i,s:{s:f,s:f,s:f,s:f,s:f},s:[{s:f,s:f,s:f}],s:i}", "model_id", 1, "flight", "airspeed_m_s",
-                           31.0, "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 150.0,
+                           31.0, "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 200.0,
                            "observers",
                            "azimuth_deg", 0.0, "elevation_deg", 90.0, "radius_m", 150.0, "samples", 1024);
     api_request req = {.method = "POST", .path = "/predict", .body = pb, .content_type = "application/json"};
