@@ -65,8 +65,9 @@
 #define FP_MAX_ALT   8
 
 enum { Q_AIRSPEED, Q_FPA, Q_MASS, Q_RPM, Q_BANK, Q_HEADING, Q_PITCH, Q_ROLL, Q_ACCEL, Q_HEMI, Q_N };
-static const char *const q_names[Q_N] = {"airspeed_m_s", "flight_path_deg", "mass_kg", "rotor_rpm", "bank_deg",
-                                         "heading_deg", "pitch_deg", "roll_deg", "accel_m_s2", "hemisphere_index"};
+static const char *const q_names[Q_N] = {"airspeed_m_s", "flight_path_deg", "mass_kg",   "rotor_rpm",
+                                         "bank_deg",     "heading_deg",     "pitch_deg", "roll_deg",
+                                         "accel_m_s2",   "hemisphere_index"};
 
 enum { M_SEL, M_LAMAX, M_LASMAX, M_EPNL, M_TA, M_NBASE = M_TA };
 static const char *const m_names[] = {"sel_dba", "lamax_dba", "lasmax_dba", "epnl_db", "time_above_s"};
@@ -168,9 +169,9 @@ static int quantity(const json_t *o, const char *key, const char *path, int n, d
 
 static int traj_parse(const json_t *j, const char *path, int need_flight, fp_traj *t, api_invalid *e)
 {
-    static const char *const known[] = {"time_s",     "x_m",       "y_m",      "z_m",        "airspeed_m_s",
-                                        "flight_path_deg", "mass_kg", "rotor_rpm", "bank_deg", "heading_deg",
-                                        "pitch_deg",  "roll_deg",  "accel_m_s2", "hemisphere_index", NULL};
+    static const char *const known[] = {
+        "time_s",   "x_m",         "y_m",       "z_m",      "airspeed_m_s", "flight_path_deg",  "mass_kg", "rotor_rpm",
+        "bank_deg", "heading_deg", "pitch_deg", "roll_deg", "accel_m_s2",   "hemisphere_index", NULL};
     static const double lo[Q_N] = {0, -60, 1e-3, 1, -75, -1e5, -45, -75, -20, 0};
     static const double hi[Q_N] = {150, 60, 2e5, 1e5, 75, 1e5, 45, 75, 20, FP_MAX_HEMI - 1};
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
@@ -183,8 +184,7 @@ static int traj_parse(const json_t *j, const char *path, int need_flight, fp_tra
     t->x = t->t + n, t->y = t->x + n, t->z = t->y + n;
     if (num_array(j, "time_s", path, n, -1e7, 1e7, t->t, NULL, e) ||
         num_array(j, "x_m", path, n, -1e6, 1e6, t->x, NULL, e) ||
-        num_array(j, "y_m", path, n, -1e6, 1e6, t->y, NULL, e) ||
-        num_array(j, "z_m", path, n, 0.5, 2e4, t->z, NULL, e))
+        num_array(j, "y_m", path, n, -1e6, 1e6, t->y, NULL, e) || num_array(j, "z_m", path, n, 0.5, 2e4, t->z, NULL, e))
         return e->status;
     for (int i = 1; i < n; i++)
         if (!(t->t[i] > t->t[i - 1])) {
@@ -254,9 +254,9 @@ static int parse_receivers(const json_t *a, fp_req *r, int extra, api_invalid *e
 
 static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
 {
-    static const char *const known[] = {"model_id",  "hemispheres",    "trajectory", "ambient",  "ground",
-                                        "receivers", "grid",           "metrics",    "thresholds_dba", "contours",
-                                        "alternatives", "options", NULL};
+    static const char *const known[] = {"model_id",     "hemispheres", "trajectory", "ambient",        "ground",
+                                        "receivers",    "grid",        "metrics",    "thresholds_dba", "contours",
+                                        "alternatives", "options",     NULL};
     memset(r, 0, sizeof *r);
     if (!json_is_object(b)) return api_invalid_set(e, API_P_VALIDATION, NULL, "the request body must be a JSON object");
     if (api_only_keys_v(b, "", known, e)) return e->status;
@@ -286,8 +286,8 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     if (traj_parse(json_object_get(b, "trajectory"), "trajectory", r->model_id != 0, &r->traj, e)) return e->status;
     /* ambient */
     const json_t *am = json_object_get(b, "ambient");
-    static const char *const aknown[] = {"temperature_k", "pressure_pa", "relative_humidity_pct", "elevation_m",
-                                         "absorption", NULL};
+    static const char *const aknown[] = {"temperature_k", "pressure_pa", "relative_humidity_pct",
+                                         "elevation_m",   "absorption",  NULL};
     if (am && (!json_is_object(am) || api_only_keys_v(am, "ambient", aknown, e)))
         return e->status ? e->status : api_invalid_set(e, API_P_VALIDATION, "ambient", "ambient must be an object");
     if (api_number_v(am, "temperature_k", "ambient", 0, ATMOSPHERE_T0, 200, 350, &r->t_k, e) ||
@@ -384,7 +384,8 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     if (ct) {
         static const char *const cknown[] = {"metric", "levels_db", NULL};
         if (!json_is_object(ct) || api_only_keys_v(ct, "contours", cknown, e))
-            return e->status ? e->status : api_invalid_set(e, API_P_VALIDATION, "contours", "contours must be an object");
+            return e->status ? e->status
+                             : api_invalid_set(e, API_P_VALIDATION, "contours", "contours must be an object");
         if (!g) return api_invalid_set(e, API_P_VALIDATION, "contours", "contours need a grid");
         const json_t *cm = json_object_get(ct, "metric");
         if (cm) {
@@ -413,7 +414,7 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     /* options */
     const json_t *op = json_object_get(b, "options");
     static const char *const oknown[] = {"emission_step_s", "azimuth_step_deg", "elevation_step_deg", "samples",
-                                         "estimator", "history", "source_radius_m", NULL};
+                                         "estimator",       "history",          "source_radius_m",    NULL};
     if (op && (!json_is_object(op) || api_only_keys_v(op, "options", oknown, e)))
         return e->status ? e->status : api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
     long samples;
@@ -475,7 +476,10 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     return 0;
 }
 
-static long emission_count(const fp_traj *t, double step) { return (long)floor((t->t[t->n - 1] - t->t[0]) / step + 1e-9) + 1; }
+static long emission_count(const fp_traj *t, double step)
+{
+    return (long)floor((t->t[t->n - 1] - t->t[0]) / step + 1e-9) + 1;
+}
 
 /* ---- sources ---- */
 
@@ -549,11 +553,15 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
         const char *d = json_string_value(json_object_get(pres.json, "detail"));
         const char *f = json_string_value(json_object_get(pres.json, "field"));
         int st2 = pres.status;
-        api_problem(res, st2 == 503 ? API_P_UNAVAILABLE : st2 == 404 ? API_P_NOT_FOUND : API_P_VALIDATION,
-                    st2 == 404 ? "model_id" : "trajectory",
-                    "the flight at airspeed %g m/s, flight path %g deg, mass %g kg, rpm %g, bank %g deg, altitude %g m: "
-                    "%s%s%s",
-                    key[0], key[1], key[2], key[3], key[4], key[6], f ? f : "", f ? ": " : "", d ? d : "no condition");
+        api_problem(
+            res,
+            st2 == 503   ? API_P_UNAVAILABLE
+            : st2 == 404 ? API_P_NOT_FOUND
+                         : API_P_VALIDATION,
+            st2 == 404 ? "model_id" : "trajectory",
+            "the flight at airspeed %g m/s, flight path %g deg, mass %g kg, rpm %g, bank %g deg, altitude %g m: "
+            "%s%s%s",
+            key[0], key[1], key[2], key[3], key[4], key[6], f ? f : "", f ? ": " : "", d ? d : "no condition");
         api_response_clear(&pres);
         json_decref(flight);
         return res->status;
@@ -570,8 +578,13 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
         return api_invalid_problem(res, &e);
     }
     in.opt.samples = r->samples;
-    compute_grid_spec sp = {.radius_m = source_radius(r, &in), .az_step_deg = r->az_step, .el_step_deg = r->el_step,
-                            .el_min_deg = -30, .el_max_deg = 90, .want_harmonics = 1, .bank_rad = 0};
+    compute_grid_spec sp = {.radius_m = source_radius(r, &in),
+                            .az_step_deg = r->az_step,
+                            .el_step_deg = r->el_step,
+                            .el_min_deg = -30,
+                            .el_max_deg = 90,
+                            .want_harmonics = 1,
+                            .bank_rad = 0};
     compute_grid g = {0};
     if (compute_grid_eval(ctx, &in, &sp, &g, res)) {
         api_response_clear(&pres);
@@ -595,15 +608,20 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
             double a = g.amp_pa[(size_t)d * g.nharm + n + 1];
             out->ms[(size_t)d * nt + n] = 0.5 * a * a;
         }
-    out->s = (footprint_source){.naz = g.naz, .nel = g.nel, .ntone = nt, .el0_deg = g.el[0],
-                                .el_step_deg = r->el_step, .freq_hz = out->freq, .ms_pa2 = out->ms,
+    out->s = (footprint_source){.naz = g.naz,
+                                .nel = g.nel,
+                                .ntone = nt,
+                                .el0_deg = g.el[0],
+                                .el_step_deg = r->el_step,
+                                .freq_hz = out->freq,
+                                .ms_pa2 = out->ms,
                                 .r_ref_m = g.radius_m};
     out->alpha_tpp_deg = in.cond.has_alpha_tpp ? in.cond.alpha_tpp_deg : 0;
     out->hemi = -1;
-    out->info = json_pack("{s:O,s:O,s:O*,s:O*,s:f,s:i}", "flight", flight, "condition",
-                          json_object_get(pres.json, "condition"), "estimator",
-                          json_object_get(pres.json, "estimator"), "extrapolated",
-                          json_object_get(pres.json, "extrapolated"), "source_radius_m", g.radius_m, "harmonics", nt);
+    out->info =
+        json_pack("{s:O,s:O,s:O*,s:O*,s:f,s:i}", "flight", flight, "condition", json_object_get(pres.json, "condition"),
+                  "estimator", json_object_get(pres.json, "estimator"), "extrapolated",
+                  json_object_get(pres.json, "extrapolated"), "source_radius_m", g.radius_m, "harmonics", nt);
     json_decref(flight);
     compute_grid_free(&g);
     api_response_clear(&pres);
@@ -613,8 +631,8 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
 
 static int hemi_source(api_ctx *ctx, const fp_req *r, int k, fp_src *out, api_response *res)
 {
-    fmt_grid_spec sp = {.radius_m = 60, .az_step_deg = r->az_step, .el_step_deg = r->el_step, .el_min_deg = 0,
-                        .el_max_deg = 90};
+    fmt_grid_spec sp = {
+        .radius_m = 60, .az_step_deg = r->az_step, .el_step_deg = r->el_step, .el_min_deg = 0, .el_max_deg = 90};
     fmt_band_grid bg = {0};
     if (api_hemisphere_band_grid(ctx, r->hemi[k], &sp, &bg, res)) return res->status;
     int nt = bg.nband, nd = bg.naz * bg.nel;
@@ -629,8 +647,13 @@ static int hemi_source(api_ctx *ctx, const fp_req *r, int k, fp_src *out, api_re
         double l = bg.level_db[q];
         out->ms[q] = isfinite(l) && l > -998 ? UNITS_PREF_PA * UNITS_PREF_PA * pow(10.0, l / 10) : 0;
     }
-    out->s = (footprint_source){.naz = bg.naz, .nel = bg.nel, .ntone = nt, .el0_deg = bg.el[0],
-                                .el_step_deg = r->el_step, .freq_hz = out->freq, .ms_pa2 = out->ms,
+    out->s = (footprint_source){.naz = bg.naz,
+                                .nel = bg.nel,
+                                .ntone = nt,
+                                .el0_deg = bg.el[0],
+                                .el_step_deg = r->el_step,
+                                .freq_hz = out->freq,
+                                .ms_pa2 = out->ms,
                                 .r_ref_m = bg.radius_m};
     out->hemi = k;
     out->info = json_pack("{s:I,s:f}", "hemisphere_id", (json_int_t)r->hemi[k], "radius_m", bg.radius_m);
@@ -727,9 +750,9 @@ typedef struct {
     footprint_source *src;
     int nsrc;
     footprint_options o;
-    int nm;         /* metrics per receiver: M_TA + nthr */
-    double *val;    /* [nrec_total * nm] */
-    double *hist;   /* [nrec * nemit * 2]: t, LA of explicit receivers (history), or NULL */
+    int nm;       /* metrics per receiver: M_TA + nthr */
+    double *val;  /* [nrec_total * nm] */
+    double *hist; /* [nrec * nemit * 2]: t, LA of explicit receivers (history), or NULL */
     footprint_workspace **ws;
     double **scr; /* per slot: EPNL scratch */
     int epnl_m;   /* uniform 0.5 s samples available */
@@ -790,11 +813,12 @@ static int run_receivers(api_ctx *ctx, const fp_req *r, const fp_path *p, fp_src
     propagation_air_init(&t.o.air, r->t_k, r->rh, r->p_pa);
     int maxt = 1;
     t.src = malloc(sizeof *t.src * (size_t)(srcs->n ? srcs->n : 1));
-    for (int k = 0; t.src && k < srcs->n; k++) t.src[k] = srcs->v[k].s, maxt = maxt > t.src[k].ntone ? maxt : t.src[k].ntone;
+    for (int k = 0; t.src && k < srcs->n; k++)
+        t.src[k] = srcs->v[k].s, maxt = maxt > t.src[k].ntone ? maxt : t.src[k].ntone;
     /* reception spans exceed the emission span by the largest travel-time difference */
     double span = p->e[p->n - 1].t_s - p->e[0].t_s, dmax = 0;
     for (int i = 0; i < ntotal; i++)
-        for (int k = 0; k < p->n; k += p->n - 1 > 0 ? p->n - 1 : 1) {
+        for (int k = 0; k<p->n; k += p->n - 1> 0 ? p->n - 1 : 1) {
             double dx = r->rec[i][0] - p->e[k].pos_m[0], dy = r->rec[i][1] - p->e[k].pos_m[1],
                    dz = r->rec[i][2] - p->e[k].pos_m[2];
             dmax = fmax(dmax, sqrt(dx * dx + dy * dy + dz * dz));
@@ -871,7 +895,8 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
         for (int i = 0; i + 1 < ny; i++)
             for (int j = 0; j + 1 < nx; j++) {
                 double v[4] = {g[((size_t)i * nx + j) * nm + metric], g[((size_t)i * nx + j + 1) * nm + metric],
-                               g[((size_t)(i + 1) * nx + j + 1) * nm + metric], g[((size_t)(i + 1) * nx + j) * nm + metric]};
+                               g[((size_t)(i + 1) * nx + j + 1) * nm + metric],
+                               g[((size_t)(i + 1) * nx + j) * nm + metric]};
                 int ok = 1;
                 for (int k = 0; k < 4; k++)
                     if (!isfinite(v[k])) v[k] = -1e9, ok = ok && 1;
@@ -894,16 +919,16 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
                     double c = 0.25 * (v[0] + v[1] + v[2] + v[3]);
                     int above0 = v[0] >= lev[l], pair01 = (c >= lev[l]) != above0;
                     int a = pair01 ? 0 : 1;
-                    json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[a], py[a], px[(a + 1) % 4], py[(a + 1) % 4]));
+                    json_array_append_new(lines,
+                                          json_pack("[[f,f],[f,f]]", px[a], py[a], px[(a + 1) % 4], py[(a + 1) % 4]));
                     json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[(a + 2) % 4], py[(a + 2) % 4],
                                                            px[(a + 3) % 4], py[(a + 3) % 4]));
                 }
             }
         if (areas) areas[l] = area;
-        json_array_append_new(
-            feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s}}", "type", "Feature", "geometry", "type",
-                             "MultiLineString", "coordinates", lines, "properties", "level_db", lev[l], "area_m2", area,
-                             "metric", m_names[metric]));
+        json_array_append_new(feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s}}", "type", "Feature", "geometry",
+                                               "type", "MultiLineString", "coordinates", lines, "properties",
+                                               "level_db", lev[l], "area_m2", area, "metric", m_names[metric]));
     }
     return fc;
 }
@@ -1037,17 +1062,19 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         json_object_set_new(doc, "source_evaluations", json_integer(primary_model ? srcs->n : 0));
         json_object_set_new(doc, "emission_times", json_integer(paths[0].n));
         json_object_set_new(doc, "emission_step_s", json_real(r->step_s));
-        json_object_set_new(
-            doc, "ambient",
-            json_pack("{s:f,s:f,s:f,s:f,s:b}", "temperature_k", r->t_k, "pressure_pa", r->p_pa, "relative_humidity_pct",
-                      r->rh, "sound_speed_m_s", sqrt(UNITS_GAMMA_AIR * UNITS_R_AIR * r->t_k), "absorption", r->absorption));
+        json_object_set_new(doc, "ambient",
+                            json_pack("{s:f,s:f,s:f,s:f,s:b}", "temperature_k", r->t_k, "pressure_pa", r->p_pa,
+                                      "relative_humidity_pct", r->rh, "sound_speed_m_s",
+                                      sqrt(UNITS_GAMMA_AIR * UNITS_R_AIR * r->t_k), "absorption", r->absorption));
         json_object_set_new(doc, "ground",
                             json_pack("{s:s,s:f}", "type",
                                       r->ground == FOOTPRINT_GROUND_SOFT   ? "soft"
                                       : r->ground == FOOTPRINT_GROUND_HARD ? "hard"
                                                                            : "none",
-                                      "flow_resistivity_pa_s_m2", r->ground == FOOTPRINT_GROUND_SOFT ? r->sigma : INFINITY));
-        if (r->ground != FOOTPRINT_GROUND_SOFT) json_object_del(json_object_get(doc, "ground"), "flow_resistivity_pa_s_m2");
+                                      "flow_resistivity_pa_s_m2",
+                                      r->ground == FOOTPRINT_GROUND_SOFT ? r->sigma : INFINITY));
+        if (r->ground != FOOTPRINT_GROUND_SOFT)
+            json_object_del(json_object_get(doc, "ground"), "flow_resistivity_pa_s_m2");
         if (r->nalt) {
             json_t *al = json_array();
             for (int k = 1; k <= r->nalt; k++) {
@@ -1057,7 +1084,8 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
                 if (r->has_grid && r->contour_metric >= 0) {
                     json_t *ca = json_array();
                     for (int l = 0; l < nl2 && l < nlev; l++)
-                        json_array_append_new(ca, json_pack("{s:f,s:f}", "area_m2", aa[l], "delta_area_m2", aa[l] - areas[l]));
+                        json_array_append_new(
+                            ca, json_pack("{s:f,s:f}", "area_m2", aa[l], "delta_area_m2", aa[l] - areas[l]));
                     json_object_set_new(b, "contour_areas", ca);
                 }
                 json_array_append_new(al, b);
@@ -1213,6 +1241,7 @@ api_job_outcome api_footprint_run(api_ctx *ctx, db_conn *c, const db_job_row *jo
     int frc = rs ? db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, 0) : DB_EINVAL;
     free(rs);
     if (frc == DB_ECONFLICT) return API_JOB_LOST;
-    if (frc != DB_OK) return api_job_fail(env, "cannot mark the job succeeded: %s", rs ? db_strerror(frc) : "out of memory");
+    if (frc != DB_OK)
+        return api_job_fail(env, "cannot mark the job succeeded: %s", rs ? db_strerror(frc) : "out of memory");
     return API_JOB_DONE;
 }

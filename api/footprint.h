@@ -10,10 +10,10 @@
 #include "api/api.h"
 #include "api/jobs.h"
 
-#define FOOTPRINT_MAX_POINTS    20000   /* trajectory points */
-#define FOOTPRINT_MAX_EMISSIONS 20000   /* emission times per trajectory */
-#define FOOTPRINT_MAX_RECEIVERS 250000  /* receivers + grid points */
-#define FOOTPRINT_DIRECT_MAX    30000L  /* receivers x emission times answered at once; more becomes a job */
+#define FOOTPRINT_MAX_POINTS     20000  /* trajectory points */
+#define FOOTPRINT_MAX_EMISSIONS  20000  /* emission times per trajectory */
+#define FOOTPRINT_MAX_RECEIVERS  250000 /* receivers + grid points */
+#define FOOTPRINT_DIRECT_MAX     30000L /* receivers x emission times answered at once; more becomes a job */
 #define FOOTPRINT_MAX_CONDITIONS 64     /* distinct source conditions per request */
 
 /* The handler of POST /footprint: 200 with the answer, or 202 with a job. */

@@ -133,8 +133,9 @@ int footprint_receiver(footprint_workspace *w, const footprint_source *src, int 
                     gband[b] = 1;
                 } else {
                     double fc = w->fc[b], k = 2 * M_PI * fc / c0;
-                    double complex qq =
-                        o->ground == FOOTPRINT_GROUND_HARD ? 1.0 : propagation_spherical_reflection(w->z[b], k, r2, psi);
+                    double complex qq = o->ground == FOOTPRINT_GROUND_HARD
+                                            ? 1.0
+                                            : propagation_spherical_reflection(w->z[b], k, r2, psi);
                     gband[b] = propagation_ground_factor(qq, r1, r2, w->lo[b], w->hi[b], c0);
                 }
             }
@@ -167,7 +168,8 @@ int footprint_receiver(footprint_workspace *w, const footprint_source *src, int 
         for (int k = 0; k < nemit; k++) {
             int s = w->order[k];
             w->t[k] = ot[s], w->la[k] = ol[s], w->ms[k] = om[s], w->dt[k] = od[s];
-            if (o->want_bands) memcpy(w->band + (size_t)k * BANDS_N, ob + (size_t)s * BANDS_N, sizeof(double) * BANDS_N);
+            if (o->want_bands)
+                memcpy(w->band + (size_t)k * BANDS_N, ob + (size_t)s * BANDS_N, sizeof(double) * BANDS_N);
         }
     }
     out->n = nemit;

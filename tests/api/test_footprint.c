@@ -57,8 +57,8 @@ static int post_q(const char *body, const char *query, api_response *res)
     json_t *b = json_loads(body, 0, &e);
     if (!b) fprintf(stderr, "bad test JSON: %s\n%s\n", e.text, body);
     assert_non_null(b);
-    api_request req = {.method = "POST", .path = "/footprint", .body = b, .content_type = "application/json",
-                       .query = query};
+    api_request req = {
+        .method = "POST", .path = "/footprint", .body = b, .content_type = "application/json", .query = query};
     int st = api_dispatch(&ctx, &req, res);
     json_decref(b);
     return st ? st : res->status;
@@ -110,15 +110,16 @@ static void test_validation(void **state)
                    422, "trajectory.x_m");
     snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0}]}", tr);
     expect_problem(b, 422, "receivers[0].y_m");
-    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"metrics\":[\"x\"]}",
-             tr);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"metrics\":[\"x\"]}", tr);
     expect_problem(b, 422, "metrics[0]");
     snprintf(b, sizeof b,
              "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":0,\"x_max_m\":-1,\"y_min_m\":0,\"y_max_m\":1,"
              "\"step_m\":1}}",
              tr);
     expect_problem(b, 422, "grid.x_max_m");
-    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"ground\":{\"type\":\"ice\"}}",
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"ground\":{\"type\":\"ice\"}}",
              tr);
     expect_problem(b, 422, "ground.type");
     snprintf(b, sizeof b, "{\"model_id\":999,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}]}", tr);
@@ -195,7 +196,8 @@ static void test_flyover(void **state)
     assert_true(fabs(a0 - 600.0 * 600.0) < 1e-6);
     for (size_t k = 1; k < 4; k++) {
         double ak = json_number_value(json_object_get(json_object_get(json_array_get(f, k), "properties"), "area_m2"));
-        double ap = json_number_value(json_object_get(json_object_get(json_array_get(f, k - 1), "properties"), "area_m2"));
+        double ap =
+            json_number_value(json_object_get(json_object_get(json_array_get(f, k - 1), "properties"), "area_m2"));
         printf("contour %.0f dBA: %.0f m^2\n",
                json_number_value(json_object_get(json_object_get(json_array_get(f, k), "properties"), "level_db")), ak);
         assert_true(ak <= ap);
@@ -238,14 +240,17 @@ static void test_ground(void **state)
 static double la_overhead(int radius)
 {
     char b[2048];
-    snprintf(b, sizeof b,
-             "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,20],\"x_m\":[-310,310],\"y_m\":[0,0],\"z_m\":[150,150],"
-             "\"airspeed_m_s\":31,\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394,\"pitch_deg\":0,"
-             "\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
-             "\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],\"options\":{\"samples\":1024,\"emission_step_s\":0.5,%s}}", radius ? "\"source_radius_m\":150" : "\"history\":true");
+    snprintf(
+        b, sizeof b,
+        "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,20],\"x_m\":[-310,310],\"y_m\":[0,0],\"z_m\":[150,150],"
+        "\"airspeed_m_s\":31,\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394,\"pitch_deg\":0,"
+        "\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
+        "\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],\"options\":{\"samples\":1024,\"emission_step_s\":0.5,%s}}",
+        radius ? "\"source_radius_m\":150" : "\"history\":true");
     json_t *doc = run(b);
     /* emission 20 (tau = 10 s) is overhead: x = 0 */
-    json_t *hl = json_object_get(json_object_get(json_array_get(json_object_get(doc, "receivers"), 0), "history"), "la_dba");
+    json_t *hl =
+        json_object_get(json_object_get(json_array_get(json_object_get(doc, "receivers"), 0), "history"), "la_dba");
     double lamax = json_number_value(json_array_get(hl, 20));
     json_decref(doc);
     return lamax;
@@ -258,10 +263,10 @@ static void test_consistency(void **state)
     api_response res;
     memset(&res, 0, sizeof res);
     /* the flight at the pass's altitude bin (150 m rounds to 200 m: the ISA density the footprint's condition has) */
-    json_t *pb = json_pack("{s:i,s:{s:f,s:f,s:f,s:f,s:f},s:[{s:f,s:f,s:f}],s:i}", "model_id", 1, "flight", "airspeed_m_s",
-                           31.0, "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 200.0,
-                           "observers",
-                           "azimuth_deg", 0.0, "elevation_deg", 90.0, "radius_m", 150.0, "samples", 1024);
+    json_t *pb =
+        json_pack("{s:i,s:{s:f,s:f,s:f,s:f,s:f},s:[{s:f,s:f,s:f}],s:i}", "model_id", 1, "flight", "airspeed_m_s", 31.0,
+                  "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 200.0, "observers",
+                  "azimuth_deg", 0.0, "elevation_deg", 90.0, "radius_m", 150.0, "samples", 1024);
     api_request req = {.method = "POST", .path = "/predict", .body = pb, .content_type = "application/json"};
     assert_int_equal(api_dispatch(&ctx, &req, &res), 200);
     double dba = json_number_value(
@@ -282,10 +287,11 @@ static void test_formats_and_job(void **state)
     (void)state;
     char tr[512], b[2048];
     level_pass(tr, sizeof tr, 150, 300);
-    snprintf(b, sizeof b,
-             "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":-100,\"x_max_m\":100,\"y_min_m\":0,\"y_max_m\":100,"
-             "\"step_m\":100},\"options\":{\"emission_step_s\":2.0}}",
-             tr);
+    snprintf(
+        b, sizeof b,
+        "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":-100,\"x_max_m\":100,\"y_min_m\":0,\"y_max_m\":100,"
+        "\"step_m\":100},\"options\":{\"emission_step_s\":2.0}}",
+        tr);
     api_response res;
     assert_int_equal(post_q(b, "format=csv", &res), 200);
     assert_non_null(res.text);
@@ -307,11 +313,8 @@ static void test_formats_and_job(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_validation),
-        cmocka_unit_test(test_flyover),
-        cmocka_unit_test(test_ground),
-        cmocka_unit_test(test_consistency),
-        cmocka_unit_test(test_formats_and_job),
+        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover),         cmocka_unit_test(test_ground),
+        cmocka_unit_test(test_consistency), cmocka_unit_test(test_formats_and_job),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

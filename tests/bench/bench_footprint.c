@@ -36,8 +36,9 @@ static double cpu(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-static const char *grid = "\"grid\":{\"x_min_m\":-1000,\"x_max_m\":1000,\"y_min_m\":-1000,\"y_max_m\":1000,\"step_m\":50},"
-                          "\"metrics\":[\"sel_dba\",\"lamax_dba\",\"lasmax_dba\"],\"ground\":{\"type\":\"soft\"}";
+static const char *grid =
+    "\"grid\":{\"x_min_m\":-1000,\"x_max_m\":1000,\"y_min_m\":-1000,\"y_max_m\":1000,\"step_m\":50},"
+    "\"metrics\":[\"sel_dba\",\"lamax_dba\",\"lasmax_dba\"],\"ground\":{\"type\":\"soft\"}";
 
 static void run(api_ctx *ctx, const char *name, const char *body, double target)
 {
@@ -63,8 +64,8 @@ static void run(api_ctx *ctx, const char *name, const char *body, double target)
            "%.2f s, propagation %.2f s wall; target <= %.0f s wall) %s\n",
            name, n, (long long)json_integer_value(json_object_get(doc, "emission_times")),
            (long long)json_integer_value(json_object_get(doc, "source_evaluations")), dt, dc,
-           json_number_value(json_object_get(doc, "sources_s")), json_number_value(json_object_get(doc, "propagation_s")),
-           target, dt <= target ? "ok" : "SLOW");
+           json_number_value(json_object_get(doc, "sources_s")),
+           json_number_value(json_object_get(doc, "propagation_s")), target, dt <= target ? "ok" : "SLOW");
     json_decref(doc);
     json_decref(b);
     api_response_clear(&res);

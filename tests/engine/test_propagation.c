@@ -48,8 +48,8 @@ static void absorption_factored(void **state)
         double t_c, rh;
         int band;
         double db_km;
-    } tab[] = {{20, 70, 20, 4.98}, {20, 10, 20, 14.1}, {20, 100, 26, 19.4}, {10, 70, 26, 32.8},
-               {30, 70, 20, 7.41}, {-20, 70, 20, 11.5}, {15, 70, 26, 26.4}, {20, 70, 11, 0.339}};
+    } tab[] = {{20, 70, 20, 4.98}, {20, 10, 20, 14.1},  {20, 100, 26, 19.4}, {10, 70, 26, 32.8},
+               {30, 70, 20, 7.41}, {-20, 70, 20, 11.5}, {15, 70, 26, 26.4},  {20, 70, 11, 0.339}};
     for (size_t i = 0; i < sizeof tab / sizeof *tab; i++) {
         propagation_air a;
         assert_int_equal(propagation_air_init(&a, tab[i].t_c + 273.15, tab[i].rh, 101325), 0);
@@ -234,13 +234,19 @@ static void flyover(void **state)
     double freq[1] = {fr}, *ms = malloc(sizeof(double) * 36 * 19);
     assert_non_null(ms);
     for (int i = 0; i < 36 * 19; i++) ms[i] = ms0;
-    footprint_source s = {.naz = 36, .nel = 19, .ntone = 1, .el0_deg = 0, .el_step_deg = 5, .freq_hz = freq,
-                          .ms_pa2 = ms, .r_ref_m = rref};
+    footprint_source s = {.naz = 36,
+                          .nel = 19,
+                          .ntone = 1,
+                          .el0_deg = 0,
+                          .el_step_deg = 5,
+                          .freq_hz = freq,
+                          .ms_pa2 = ms,
+                          .r_ref_m = rref};
     /* 240 s at 0.5 s: +-1200 m at 10 m/s, 12 h either side; the tails beyond carry 10 lg(1 - 2 atan(1/12)/pi)
      * ... -> the truncated integral is int_{-T}^{T} = (2/(hV)) atan(V T / h); the formula below uses it */
     level_flight(h, v, 0.5, NE, -60);
-    footprint_options o = {.sound_speed_m_s = c, .density_kg_m3 = 1.2, .ground = FOOTPRINT_GROUND_HARD,
-                           .want_bands = 1};
+    footprint_options o = {
+        .sound_speed_m_s = c, .density_kg_m3 = 1.2, .ground = FOOTPRINT_GROUND_HARD, .want_bands = 1};
     footprint_workspace *w = footprint_workspace_alloc(NE, 4);
     assert_non_null(w);
     double rec[3] = {0, 0, 0};
@@ -250,7 +256,8 @@ static void flyover(void **state)
     double e = 0;
     for (int k = 0; k < hist.n; k++)
         for (int b = 0; b < BANDS_N; b++)
-            if (isfinite(hist.band_db[k * BANDS_N + b])) e += p02 * pow(10, hist.band_db[k * BANDS_N + b] / 10) * hist.dt_s[k];
+            if (isfinite(hist.band_db[k * BANDS_N + b]))
+                e += p02 * pow(10, hist.band_db[k * BANDS_N + b] / 10) * hist.dt_s[k];
     double sel = 10 * log10(e / p02);
     double lh = 10 * log10(ms0 * (rref / h) * (rref / h) / p02);
     double T = 60.0;
@@ -289,8 +296,12 @@ static void flyover(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(absorption_factored), cmocka_unit_test(faddeeva), cmocka_unit_test(ground),
-        cmocka_unit_test(doppler),             cmocka_unit_test(single_event), cmocka_unit_test(epnl),
+        cmocka_unit_test(absorption_factored),
+        cmocka_unit_test(faddeeva),
+        cmocka_unit_test(ground),
+        cmocka_unit_test(doppler),
+        cmocka_unit_test(single_event),
+        cmocka_unit_test(epnl),
         cmocka_unit_test(flyover),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
