@@ -30,6 +30,8 @@
 #include <string.h>
 
 #include "api/api.h"
+#include "engine/signal/bands.h"
+#include "engine/signal/metrics.h"
 #include "tests/support/store.h"
 
 static api_ctx ctx;
@@ -282,6 +284,78 @@ static void test_consistency(void **state)
     assert_true(fabs(ldef - dba) < 0.5);
 }
 
+/* Doc 32 / NORAH2: a stored .hem (FREEFIELD 2: levels at POLDIST 60 m with the absorption to it) of an
+ * omnidirectional source, re-propagated along a level flyover over hard ground to a receiver on the ground, against
+ * Doc 32's own formulas computed here: per band L(r) = L(60) + 20 lg(60 / r) - alpha (r - 60), +6.02 dB for the
+ * coherent ground reflection at a receiver on the ground, A-weighting at the band centre, the energy summed over
+ * the pass (dt 0.01 s). */
+static void test_doc32(void **state)
+{
+    (void)state;
+    static char hem[200000];
+    size_t n = 0;
+    double lvl[31];
+    for (int k = 0; k < 31; k++) lvl[k] = k <= 23 ? 80.0 - 0.3 * k : 50.0; /* falling to 2 kHz, low above */
+    n += (size_t)snprintf(hem + n, sizeof hem - n,
+                          "POLDIST 60\nFREEFIELD 2\nTAMB 298.15\nRELHUM 70\nPAMB 101325\nNOVALUE -999\nACSPEED 60\n"
+                          "GAMM 0\nTHETAOBSAC 19\n");
+    for (int i = 0; i < 19; i++) n += (size_t)snprintf(hem + n, sizeof hem - n, "%d%s", 10 * i, i < 18 ? " " : "\n");
+    n += (size_t)snprintf(hem + n, sizeof hem - n, "PHIOBSAC 19\n");
+    for (int i = 0; i < 19; i++)
+        n += (size_t)snprintf(hem + n, sizeof hem - n, "%d%s", -90 + 10 * i, i < 18 ? " " : "\n");
+    n += (size_t)snprintf(hem + n, sizeof hem - n, "NFREQ 31\n");
+    for (int k = 0; k < 31; k++)
+        n += (size_t)snprintf(hem + n, sizeof hem - n, "%g%s", bands_nominal_hz(k), k < 30 ? " " : "\n");
+    for (int p = 0; p < 19; p++) {
+        n += (size_t)snprintf(hem + n, sizeof hem - n, "PHIOBSAC = %d\n", -90 + 10 * p);
+        for (int t = 0; t < 19; t++) {
+            n += (size_t)snprintf(hem + n, sizeof hem - n, "%d", 10 * t);
+            for (int k = 0; k < 31; k++) n += (size_t)snprintf(hem + n, sizeof hem - n, " %.2f", lvl[k]);
+            n += (size_t)snprintf(hem + n, sizeof hem - n, "\n");
+        }
+    }
+    api_response res;
+    memset(&res, 0, sizeof res);
+    api_request req = {.method = "POST",
+                       .path = "/hemispheres",
+                       .raw_body = hem,
+                       .raw_len = n,
+                       .content_type = "text/plain",
+                       .query = "name=omni"};
+    api_dispatch(&ctx, &req, &res);
+    if (res.status != 201) {
+        char *d = json_dumps(res.json, 0);
+        fprintf(stderr, "import: %d %s\n", res.status, d ? d : "");
+        free(d);
+    }
+    assert_int_equal(res.status, 201);
+    long long id = json_integer_value(json_object_get(res.json, "id"));
+    api_response_clear(&res);
+    const double h = 150, v = 20, half = 1200;
+    char b[2048];
+    snprintf(b, sizeof b,
+             "{\"hemispheres\":[%lld],\"trajectory\":{\"time_s\":[0,%g],\"x_m\":[%g,%g],\"y_m\":[0,0],"
+             "\"z_m\":[%g,%g]},\"ambient\":{\"temperature_k\":298.15,\"relative_humidity_pct\":70},"
+             "\"ground\":{\"type\":\"hard\"},\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],"
+             "\"options\":{\"history\":false}}",
+             id, 2 * half / v, -half, half, h, h);
+    json_t *doc = run(b);
+    double sel = metric(json_array_get(json_object_get(doc, "receivers"), 0), "sel_dba");
+    json_decref(doc);
+    double e = 0;
+    for (double tau = -half / v; tau <= half / v; tau += 0.01) {
+        double x = v * tau, r = sqrt(x * x + h * h);
+        for (int k = 0; k < 31; k++) {
+            double f = bands_center_hz(k), a = bands_absorption_db_m(f, 298.15, 70, 101325);
+            double l = lvl[k] + 20 * log10(60 / r) - a * (r - 60) + 20 * log10(2.0) + metrics_a_weighting_db(f);
+            e += pow(10, l / 10) * 0.01;
+        }
+    }
+    double expect = 10 * log10(e);
+    printf("Doc 32 re-propagation of a stored .hem: SEL %.2f dBA, Doc 32's formulas %.2f dBA\n", sel, expect);
+    assert_true(fabs(sel - expect) < 0.2);
+}
+
 static void test_formats_and_job(void **state)
 {
     (void)state;
@@ -313,8 +387,8 @@ static void test_formats_and_job(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover),         cmocka_unit_test(test_ground),
-        cmocka_unit_test(test_consistency), cmocka_unit_test(test_formats_and_job),
+        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover), cmocka_unit_test(test_ground),
+        cmocka_unit_test(test_consistency), cmocka_unit_test(test_doc32),   cmocka_unit_test(test_formats_and_job),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
