@@ -15,7 +15,10 @@
  *    to the grid's area at a level below every value;
  *  - an alternative equal to the base has zero differences; one 150 m higher
  *    is quieter under the track;
- *  - ?format=csv gives the grid as CSV; a large request becomes a job (202).
+ *  - a stored NORAH2 hemisphere re-propagated along a level flyover
+ *    reproduces Doc 32's formulas (computed in the test) within 0.2 dB;
+ *  - ?format=csv gives the grid as CSV; a large request becomes a job (202)
+ *    that runs to a succeeded job holding the grid.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -30,6 +33,7 @@
 #include <string.h>
 
 #include "api/api.h"
+#include "api/jobs.h"
 #include "engine/signal/bands.h"
 #include "engine/signal/metrics.h"
 #include "tests/support/store.h"
@@ -380,8 +384,29 @@ static void test_formats_and_job(void **state)
              "\"y_max_m\":1000,\"step_m\":50}}",
              tr);
     assert_int_equal(post_q(b, NULL, &res), 202);
-    assert_non_null(json_object_get(res.json, "job_id"));
+    long long jid = json_integer_value(json_object_get(res.json, "job_id"));
+    assert_true(jid > 0);
     api_response_clear(&res);
+    /* the job runs to its end with the answer as its result */
+    char err[256];
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    assert_non_null(c);
+    db_job_row row;
+    assert_int_equal(api_job_claim(&ctx, c, "test:1:1", &row), 1);
+    assert_int_equal(row.id, jid);
+    atomic_int stop = 0;
+    api_job_env env = {.owner = "test:1:1", .stop = &stop, .lease_s = 60};
+    assert_int_equal(api_job_run(&ctx, c, &row, &env), API_JOB_DONE);
+    api_job_row_clear(&row);
+    db_job_row done;
+    assert_int_equal(db_job_get(c, jid, &done), DB_OK);
+    assert_string_equal(done.state, "succeeded");
+    json_t *result = json_loads(done.result_json, 0, NULL);
+    json_t *gs = json_object_get(json_object_get(result, "grid"), "sel_dba");
+    assert_int_equal(json_array_size(gs), 41);
+    assert_int_equal(json_array_size(json_array_get(gs, 0)), 41);
+    json_decref(result);
+    db_job_clear(&done);
 }
 
 int main(void)
