@@ -26,7 +26,8 @@
  * model's source is evaluated ONCE on a hub-frame direction grid (azimuth every azimuth_step_deg,
  * elevation -30..90 deg every elevation_step_deg, radius source_radius_m (max(60 m, 10 R): NORAH2's POLDIST), compute_grid_eval as
  * /hemisphere does), its rotor harmonics 1..samples/2-1 as tones (mean square A^2/2). Between grid
- * directions each harmonic's mean square is interpolated bilinearly (engine/propagation/footprint.h).
+ * directions each harmonic's mean square is interpolated bilinearly (engine/propagation/footprint.h): midway
+ * between two elevation rows (77.5 deg, Bell 206B3) it reads /predict's dBA there to 0.01 dB (test_footprint).
  * The tip-path plane: heading, pitch = alpha_TPP + flight path (nose down < 0, as /process derives it
  * from trim) and roll = bank unless given. Measured hemispheres (the RNM / NORAH2 way): their lossless
  * band levels on the same grid (api_hemisphere_band_grid), elevation 0..90 in their own track frame

@@ -243,7 +243,7 @@ static void test_ground(void **state)
 
 /* LA at the closest point of a pass in free field without absorption equals /predict's dBA straight below at that
  * distance (the same flight, the tip-path plane held level so that the direction is exactly the grid's nadir) */
-static double la_overhead(int radius)
+static double la_overhead(int radius, double y)
 {
     char b[2048];
     snprintf(
@@ -251,8 +251,8 @@ static double la_overhead(int radius)
         "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,20],\"x_m\":[-310,310],\"y_m\":[0,0],\"z_m\":[150,150],"
         "\"airspeed_m_s\":31,\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394,\"pitch_deg\":0,"
         "\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
-        "\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],\"options\":{\"samples\":1024,\"emission_step_s\":0.5,%s}}",
-        radius ? "\"source_radius_m\":150" : "\"history\":true");
+        "\"receivers\":[{\"x_m\":0,\"y_m\":%g,\"z_m\":0}],\"options\":{\"samples\":1024,\"emission_step_s\":0.5,%s}}",
+        y, radius ? "\"source_radius_m\":150" : "\"history\":true");
     json_t *doc = run(b);
     /* emission 20 (tau = 10 s) is overhead: x = 0 */
     json_t *hl =
@@ -262,23 +262,29 @@ static double la_overhead(int radius)
     return lamax;
 }
 
-static void test_consistency(void **state)
+/* /predict's dBA at a hub-frame direction and radius, the flight of the passes below */
+static double predict_dba(double az, double el, double r)
 {
-    (void)state;
-    double lamax = la_overhead(1), ldef = la_overhead(0);
     api_response res;
     memset(&res, 0, sizeof res);
     /* the flight at the pass's altitude bin (150 m rounds to 200 m: the ISA density the footprint's condition has) */
     json_t *pb =
         json_pack("{s:i,s:{s:f,s:f,s:f,s:f,s:f},s:[{s:f,s:f,s:f}],s:i}", "model_id", 1, "flight", "airspeed_m_s", 31.0,
                   "flight_path_deg", 0.0, "mass_kg", 1450.0, "rotor_rpm", 394.0, "altitude_m", 200.0, "observers",
-                  "azimuth_deg", 0.0, "elevation_deg", 90.0, "radius_m", 150.0, "samples", 1024);
+                  "azimuth_deg", az, "elevation_deg", el, "radius_m", r, "samples", 1024);
     api_request req = {.method = "POST", .path = "/predict", .body = pb, .content_type = "application/json"};
     assert_int_equal(api_dispatch(&ctx, &req, &res), 200);
     double dba = json_number_value(
         json_object_get(json_object_get(json_array_get(json_object_get(res.json, "observers"), 0), "metrics"), "dba"));
     api_response_clear(&res);
     json_decref(pb);
+    return dba;
+}
+
+static void test_consistency(void **state)
+{
+    (void)state;
+    double lamax = la_overhead(1, 0), ldef = la_overhead(0, 0), dba = predict_dba(0, 90, 150);
     printf("LA at the closest point %.2f dBA (source evaluated at 150 m), %.2f (at the default 60 m, spread to 150 m); "
            "/predict dBA 150 m straight below %.2f\n",
            lamax, ldef, dba);
@@ -286,6 +292,14 @@ static void test_consistency(void **state)
     assert_true(fabs(lamax - dba) < 0.1);
     /* spreading from the source radius: the near field of a 5 m rotor at 60 m is small */
     assert_true(fabs(ldef - dba) < 0.5);
+    /* between grid directions: a receiver 33.25 m to the right of the track (south of an eastbound pass) sees the
+     * hub at 77.5 deg below the plane on the advancing side (azimuth 90), midway between the 75 and 80 deg rows */
+    double yoff = -150 * tan(12.5 * M_PI / 180), lmid = la_overhead(1, yoff);
+    double dmid = predict_dba(90, 77.5, sqrt(150 * 150 + yoff * yoff));
+    printf("between grid rows (77.5 deg): footprint %.2f dBA, /predict %.2f dBA (bilinear-in-energy error %+.2f dB; "
+           "the retreating side's direction would read %.2f)\n",
+           lmid, dmid, lmid - dmid, predict_dba(270, 77.5, sqrt(150 * 150 + yoff * yoff)));
+    assert_true(fabs(lmid - dmid) < 0.5);
 }
 
 /* Doc 32 / NORAH2: a stored .hem (FREEFIELD 2: levels at POLDIST 60 m with the absorption to it) of an
