@@ -372,6 +372,21 @@ static void test_doc32(void **state)
     double expect = 10 * log10(e);
     printf("Doc 32 re-propagation of a stored .hem: SEL %.2f dBA, Doc 32's formulas %.2f dBA\n", sel, expect);
     assert_true(fabs(sel - expect) < 0.2);
+    /* side by side with the model: the measured block and model - measured at each receiver */
+    char tr[512];
+    level_pass(tr, sizeof tr, 150, 600);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"hemispheres\":[%lld],\"trajectory\":%s,\"ground\":{\"type\":\"hard\"},"
+             "\"receivers\":[{\"x_m\":0,\"y_m\":0,\"z_m\":0}],\"options\":{\"history\":false,\"emission_step_s\":1}}",
+             id, tr);
+    doc = run(b);
+    double sm = metric(json_array_get(json_object_get(doc, "receivers"), 0), "sel_dba");
+    json_t *hb = json_object_get(doc, "hemispheres");
+    double sh = metric(json_array_get(json_object_get(hb, "receivers"), 0), "sel_dba");
+    double dd = metric(json_array_get(json_object_get(hb, "delta_model_minus_measured"), 0), "sel_dba");
+    printf("side by side: model %.2f dBA, measured hemisphere %.2f dBA, delta %+.2f\n", sm, sh, dd);
+    assert_true(isfinite(sm) && isfinite(sh) && fabs(dd - (sm - sh)) < 1e-9);
+    json_decref(doc);
 }
 
 static void test_formats_and_job(void **state)
