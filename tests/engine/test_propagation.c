@@ -21,7 +21,8 @@
  *    ground, receiver on the ground, no absorption: unweighted SEL =
  *    L(h) + 6.02 + 10 lg(pi h / (V 1 s)) within 0.1 dB; A-weighted SEL against
  *    an independent fine-step integral of the same physics; LAmax = L(h) +
- *    A(f) + 6.02 at the closest point.
+ *    A(f) + 6.02 at the closest point; absorption alpha h at the closest
+ *    point; over soft ground the fine-step integral of |1 + Q(psi)|^2.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -289,6 +290,29 @@ static void flyover(void **state)
     double alpha = bands_absorption_db_m(fr, 293.15, 70, 101325);
     printf("absorption at the closest point: %.3f dB (alpha h = %.3f dB)\n", ex_max - la0, alpha * h);
     assert_true(fabs(ex_max - la0 - alpha * h) < 1e-6);
+    /* soft ground (grass, 200 kPa s/m^2), receiver on the ground: direct and image paths are equal, so the ground
+     * factor is |1 + Q|^2 with Q at the band centre (2.5 kHz: the Doppler-shifted tone stays in that band at 10 m/s)
+     * and the grazing angle psi = asin(h / r); the SEL against the fine-step integral of exactly that */
+    o.absorption = 0;
+    o.ground = FOOTPRINT_GROUND_SOFT;
+    o.flow_resistivity_pa_s_m2 = 2e5;
+    assert_int_equal(footprint_receiver(w, &s, 1, emi, NE, &o, rec, &hist), 0);
+    double es = 0, fc = bands_center_hz(bands_index(fr));
+    double complex zg = propagation_delany_bazley(fc, 2e5, 1.2);
+    for (double tau = -60; tau <= 60; tau += 0.001) {
+        double x = v * tau, r = sqrt(x * x + h * h), mr = -v * x / (r * c);
+        double complex q = propagation_spherical_reflection(zg, 2 * M_PI * fc / c, r, asin(h / r));
+        es += ms0 * (rref / r) * (rref / r) * pow(cabs(1 + q), 2) * (1 - mr) * 0.001;
+    }
+    double eb = 0;
+    for (int k = 0; k < hist.n; k++)
+        for (int b = 0; b < BANDS_N; b++)
+            if (isfinite(hist.band_db[k * BANDS_N + b]))
+                eb += p02 * pow(10, hist.band_db[k * BANDS_N + b] / 10) * hist.dt_s[k];
+    printf("soft ground, receiver on the ground: SEL %.3f dB, fine-step integral of |1 + Q|^2 %.3f dB (hard: %.3f)\n",
+           10 * log10(eb / p02), 10 * log10(es / p02), sel);
+    assert_true(fabs(10 * log10(eb / p02) - 10 * log10(es / p02)) < 0.05);
+    assert_true(10 * log10(eb / p02) < sel); /* softer than hard ground */
     footprint_workspace_free(w);
     free(ms);
 }
