@@ -35,6 +35,7 @@ typedef struct api_ctx {
     const char *openapi_path;   /* api/openapi.json */
     const char *callback_hosts; /* comma-separated hosts callback_url may name */
     double job_lease_s;         /* job lease; a crashed worker's job is taken up after it */
+    int max_queued;             /* queued jobs past which a submit is refused (503); 0: API_JOB_MAX_QUEUED */
     /* The host's compute pool (server/pool.h), shared by requests and jobs:
      * parallel(pool, n, nslots, fn, arg) runs fn(arg, i, slot) for i < n on
      * at most nslots participants (the caller among them); pool_slots is
@@ -75,6 +76,7 @@ typedef struct {
     char location[160];       /* Location header, when set */
     char allow[64];           /* Allow header (405) */
     int stream_job_events;    /* server streams GET /jobs/{id}/events itself */
+    char retry_after[16];     /* Retry-After header (503: the job queue is full), when set */
 } api_response;
 
 typedef int (*api_handler)(api_ctx *ctx, const api_request *req, api_response *res);
@@ -182,8 +184,10 @@ int api_arg(const api_request *req, const char *key, char *out, size_t n);
 /* A job as GET /jobs/{id} shows it (new reference). */
 json_t *api_job_json(const db_job_row *j);
 
-/* Whether url's host is one of the comma-separated hosts of allow (job
- * callbacks). A URL with user info (user@host) never matches. */
+/* Whether url's host and port are admitted by one of the comma-separated
+ * entries of allow (job callbacks): "host:port", "host:*" (any port), or a
+ * bare "host" (the URL scheme's default port only: 80 http, 443 https);
+ * IPv6 as "[::1]:port". A URL with user info (user@host) never matches. */
 int api_host_allowed(const char *url, const char *allow);
 
 /* Seeds an empty store with the demo models (Bell 206B3, OLS). */

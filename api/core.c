@@ -232,30 +232,65 @@ int api_arg(const api_request *req, const char *key, char *out, size_t n)
     return 1;
 }
 
+/* Whether the allow-list entry t ("host", "host:port", "host:*", "[v6]:port")
+ * admits host (as curl gives it, IPv6 in brackets) on port. A bare host
+ * admits its scheme's default port only (port == defport). */
+static int entry_allows(const char *t, const char *host, long port, long defport)
+{
+    char name[256];
+    const char *colon = NULL;
+    if (t[0] == '[') { /* [v6] or [v6]:port */
+        const char *close = strchr(t, ']');
+        if (!close) return 0;
+        colon = close[1] == ':' ? close + 1 : NULL;
+        if (close[1] && !colon) return 0;
+    } else {
+        colon = strrchr(t, ':');
+        if (colon && strchr(t, ':') != colon) colon = NULL; /* a bare IPv6 address: no port */
+    }
+    size_t hl = colon ? (size_t)(colon - t) : strlen(t);
+    if (hl == 0 || hl >= sizeof name) return 0;
+    memcpy(name, t, hl);
+    name[hl] = 0;
+    size_t hn = strlen(host);
+    int bracketed = hn > 2 && host[0] == '[' && host[hn - 1] == ']'; /* IPv6: [::1] or ::1 in the list */
+    int same = curl_strequal(name, host) || (bracketed && strlen(name) == hn - 2 && curl_strnequal(name, host + 1, hn - 2));
+    if (!same) return 0;
+    if (!colon) return port == defport;
+    if (strcmp(colon + 1, "*") == 0) return 1;
+    char *end;
+    long p = strtol(colon + 1, &end, 10);
+    return *end == 0 && end != colon + 1 && p == port;
+}
+
 int api_host_allowed(const char *url, const char *allow)
 {
     if (!url || !allow || !*allow) return 0;
     /* libcurl's URL parser, the one that delivers the callback: the host
-     * compared is the host curl will connect to */
+     * and port compared are the ones curl will connect to */
     CURLU *u = curl_url();
-    char *host = NULL, *user = NULL, *password = NULL;
+    char *host = NULL, *user = NULL, *password = NULL, *port = NULL, *scheme = NULL;
     int ok = 0;
     if (u && curl_url_set(u, CURLUPART_URL, url, 0) == CURLUE_OK &&
-        curl_url_get(u, CURLUPART_HOST, &host, 0) == CURLUE_OK && host) {
+        curl_url_get(u, CURLUPART_HOST, &host, 0) == CURLUE_OK && host &&
+        curl_url_get(u, CURLUPART_SCHEME, &scheme, 0) == CURLUE_OK && scheme &&
+        curl_url_get(u, CURLUPART_PORT, &port, CURLU_DEFAULT_PORT) == CURLUE_OK && port) {
         /* user@host: refuse rather than trust that every reader takes the same part for the host */
         int userinfo = curl_url_get(u, CURLUPART_USER, &user, 0) == CURLUE_OK ||
                        curl_url_get(u, CURLUPART_PASSWORD, &password, 0) == CURLUE_OK;
-        size_t hn = strlen(host);
-        int bracketed = hn > 2 && host[0] == '[' && host[hn - 1] == ']'; /* IPv6: [::1] or ::1 in the list */
+        long defport = curl_strequal(scheme, "https") ? 443 : curl_strequal(scheme, "http") ? 80 : -1;
+        long pn = strtol(port, NULL, 10);
         char list[1024];
         snprintf(list, sizeof list, "%s", allow);
         for (char *save = NULL, *t = strtok_r(list, ", ", &save); t && !userinfo && !ok;
              t = strtok_r(NULL, ", ", &save))
-            ok = curl_strequal(t, host) || (bracketed && strlen(t) == hn - 2 && curl_strnequal(t, host + 1, hn - 2));
+            ok = entry_allows(t, host, pn, defport);
     }
     curl_free(host);
     curl_free(user);
     curl_free(password);
+    curl_free(port);
+    curl_free(scheme);
     curl_url_cleanup(u);
     return ok;
 }

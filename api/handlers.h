@@ -21,6 +21,7 @@ H(api_jobs_list);
 H(api_jobs_get);
 H(api_jobs_cancel);
 H(api_jobs_events);
+H(api_jobs_quality);
 H(api_models_list);
 H(api_models_get);
 H(api_models_compare);

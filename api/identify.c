@@ -99,8 +99,36 @@ static int check_pareto(const json_t *p, api_response *res)
     return api_integer(p, "points", "pareto", 0, 11, 2, 101, &n, res) ? res->status : 0;
 }
 
+/* An Idempotency-Key is stored with its job and compared on every submit:
+ * at most API_IDEMPOTENCY_KEY_MAX printable ASCII characters (no control
+ * characters, which would also split a log line). */
+static int check_idempotency_key(const char *key, api_response *res)
+{
+    if (!key) return 0;
+    size_t n = strlen(key);
+    if (n > API_IDEMPOTENCY_KEY_MAX)
+        return api_problem(res, API_P_BAD_REQUEST, "Idempotency-Key",
+                           "Idempotency-Key must be at most %d characters (got %zu)", API_IDEMPOTENCY_KEY_MAX, n);
+    for (size_t i = 0; i < n; i++)
+        if ((unsigned char)key[i] < 0x20 || (unsigned char)key[i] > 0x7e)
+            return api_problem(res, API_P_BAD_REQUEST, "Idempotency-Key",
+                               "Idempotency-Key must be printable ASCII (character %zu is not)", i + 1);
+    return 0;
+}
+
 int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char *kind, api_response *res)
 {
+    if (check_idempotency_key(req->idempotency_key, res)) return res->status;
+    /* the queue is bounded: past the cap a new job is refused for now (a
+     * resubmission with a known Idempotency-Key still answers its job) */
+    int cap = ctx->max_queued > 0 ? ctx->max_queued : API_JOB_MAX_QUEUED;
+    if (!(req->idempotency_key && *req->idempotency_key && db_job_has_key(c, req->idempotency_key)) &&
+        db_job_count(c, "queued") >= cap) {
+        api_problem(res, API_P_UNAVAILABLE, NULL, "the job queue is full (%d jobs queued); retry later", cap);
+        snprintf(res->retry_after, sizeof res->retry_after, "%d", API_JOB_QUEUE_RETRY_S);
+        if (res->json) json_object_set_new(res->json, "retry_after_s", json_integer(API_JOB_QUEUE_RETRY_S));
+        return res->status;
+    }
     char *canon = json_dumps(req->body, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
     char hash[17];
     body_hash(canon ? canon : "", hash);
@@ -157,6 +185,15 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
     if (json_object_get(b, "callback_url")) {
         if (!cb || (strncmp(cb, "http://", 7) && strncmp(cb, "https://", 8)))
             return api_problem(res, API_P_VALIDATION, "callback_url", "callback_url must be an http(s) URL");
+        if (json_string_length(json_object_get(b, "callback_url")) > 2048)
+            return api_problem(res, API_P_VALIDATION, "callback_url", "callback_url must be at most 2048 characters");
+        for (const char *q = cb; *q; q++) /* CR/LF would split the log line that names it */
+            if ((unsigned char)*q < 0x21 || *q == 0x7f)
+                return api_problem(res, API_P_VALIDATION, "callback_url",
+                                   "callback_url must not contain spaces or control characters (position %d)",
+                                   (int)(q - cb) + 1);
+        if (json_string_length(json_object_get(b, "callback_url")) != strlen(cb))
+            return api_problem(res, API_P_VALIDATION, "callback_url", "callback_url must not contain NUL");
         if (!api_host_allowed(cb, ctx->callback_hosts))
             return api_problem(res, API_P_VALIDATION, "callback_url",
                                "callback_url's host is not in the server's allow-list (--callback-hosts)");

@@ -34,6 +34,7 @@ const api_route api_routes[] = {
     {"GET", "/jobs/{id}", api_jobs_get, 0, 0, "one job"},
     {"DELETE", "/jobs/{id}", api_jobs_cancel, API_WRITES, 0, "cancel a job"},
     {"GET", "/jobs/{id}/events", api_jobs_events, API_STREAM, 0, "job progress as Server-Sent Events"},
+    {"GET", "/jobs/{id}/result/quality", api_jobs_quality, 0, 0, "a processing job's per-observer quality"},
     {"GET", "/models", api_models_list, 0, 0, "list models"},
     {"POST", "/models/combine", api_models_combine, API_WRITES | API_JSON_BODY, 64 * KiB,
      "combined wind-tunnel and flight-test model (bias factors)"},

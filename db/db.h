@@ -150,6 +150,8 @@ typedef struct {
  * hash differs returns DB_ECONFLICT. The key is UNIQUE in the table, so
  * concurrent creators get one job. NULL or "" key = none; existing may be
  * NULL. */
+/* 1 when a job holds this idempotency key, 0 when none does (or on error). */
+int db_job_has_key(db_conn *c, const char *idempotency_key);
 int64_t db_job_create(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
                       const char *body_hash, int *existing, char *err, size_t n);
 /* Atomically claims the oldest queued job, or a running job whose lease has

@@ -118,6 +118,17 @@ static int64_t job_by_key(db_conn *c, const char *key, const char *body_hash, ch
     return id;
 }
 
+int db_job_has_key(db_conn *c, const char *key)
+{
+    if (!c || !key || !*key) return 0;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_BY_KEY, NULL, 0);
+    if (!st) return 0;
+    db_bind_text(st, 1, key);
+    int found = sqlite3_step(st) == SQLITE_ROW;
+    db_stmt_done(c, DB_STMT_JOB_BY_KEY, st);
+    return found;
+}
+
 /* The INSERT does nothing when the key is taken (ON CONFLICT DO NOTHING on
  * the UNIQUE key), which is what settles two creators racing: whichever
  * commits second finds the first's row. */

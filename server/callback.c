@@ -51,6 +51,11 @@ long callback_deliver(api_ctx *api, int64_t id, atomic_int *stop)
         for (int t = 0; t < CALLBACK_TRIES && body; t++) {
             status = post_once(url, body);
             if (status >= 200 && status < 300) break;
+            if (status >= 300 && status < 400) { /* final: redirects are not followed (the allow-list), nor retried */
+                fprintf(stderr, "frame-server: job %lld: callback %s answered %ld (a redirect): not followed\n",
+                        (long long)id, url, status);
+                break;
+            }
             if (status >= 400 && status < 500 && status != 408 && status != 429) break; /* the receiver refuses */
             for (double w = 0; w < wait_s && !(stop && atomic_load(stop)); w += 0.1) {
                 struct timespec ts = {0, 100000000};
@@ -58,7 +63,7 @@ long callback_deliver(api_ctx *api, int64_t id, atomic_int *stop)
             }
             wait_s *= 2;
         }
-        if (status < 200 || status >= 300)
+        if (status < 200 || status >= 400)
             fprintf(stderr, "frame-server: job %lld: callback %s failed (last status %ld)\n", (long long)id, url,
                     status);
         free(body);

@@ -43,7 +43,9 @@ static const setting table[] = {
     S("--web", web, "web", "directory of the browser UI served at /"),
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
     S("--openapi", openapi, "api/openapi.json", "the OpenAPI document served at /openapi.json"),
-    S("--callback-hosts", callback_hosts, "", "comma-separated hosts a job's callback_url may name (empty: none)"),
+    S("--callback-hosts", callback_hosts, "",
+      "comma-separated host[:port] a job's callback_url may name; a bare host: its scheme's default port only, "
+      "host:* any port (empty: none)"),
     I("--threads", threads, "0", 0, 256,
       "HTTP thread pool size (0 = 4 per core, at least 8: a long hemisphere holds its thread)"),
     I("--compute-threads", compute_threads, "0", 0, 256,
@@ -53,6 +55,7 @@ static const setting table[] = {
     I("--timeout", timeout_s, "60", 1, 86400, "idle connection timeout, seconds"),
     I("--job-lease", job_lease_s, "30", 1, 3600,
       "seconds a crashed worker's job stays leased before another takes it up"),
+    I("--max-queued", max_queued, "1000", 1, 10000000, "queued jobs past which a new job is refused (503)"),
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),
     B("--seed", seed, "1", "seed an empty store with the demo models (0 or 1)"),
     B("--quiet", quiet, "0", "no access log (0 or 1)"),

@@ -20,6 +20,7 @@ typedef struct {
     int per_ip_connections;
     int timeout_s;     /* idle connection timeout */
     int job_lease_s;   /* lease of a claimed job */
+    int max_queued;    /* queued jobs past which POST /identify and /process answer 503 */
     long memory_limit; /* per-connection memory (bytes) */
     int seed;          /* seed an empty store with the demo models */
     int quiet;         /* no access log */

@@ -62,6 +62,7 @@ int main(int argc, char **argv)
     api.openapi_path = cfg.openapi;
     api.callback_hosts = cfg.callback_hosts;
     api.job_lease_s = cfg.job_lease_s;
+    api.max_queued = cfg.max_queued;
     char err[512] = "";
     /* one compute pool for hemisphere requests and identification jobs: its
      * threads and the calling thread make compute_threads participants */

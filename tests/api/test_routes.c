@@ -138,7 +138,7 @@ static void test_query(void **state)
 static void test_callback_hosts(void **state)
 {
     (void)state;
-    const char *allow = "hooks.example.org, 127.0.0.1";
+    const char *allow = "hooks.example.org, 127.0.0.1:9000";
     assert_true(api_host_allowed("https://hooks.example.org/frame/done", allow));
     assert_true(api_host_allowed("http://127.0.0.1:9000/x", allow));
     assert_false(api_host_allowed("http://evil.example/x", allow));
