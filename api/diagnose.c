@@ -8,6 +8,7 @@
 #include "api/handlers.h"
 #include "api/metric.h"
 #include "api/identify_core.h"
+#include "api/rotor_match.h"
 #include "engine/effects.h"
 #include "engine/ident/screen.h"
 #include "engine/signal/signature.h"
@@ -308,7 +309,9 @@ static int problem_load(api_ctx *ctx, const api_request *req, dx_problem *P, api
     P->samples = (int)samples;
     db_conn *c = api_conn(ctx, res);
     if (!c) return res->status;
-    if (load_model(c, P, res) || load_dataset(c, P, res)) return res->status;
+    if (load_model(c, P, res) || api_rotor_check(c, P->model_id, P->dataset_id, "dataset", res) ||
+        load_dataset(c, P, res))
+        return res->status;
     return evaluate_model(P, res);
 }
 

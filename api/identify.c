@@ -4,6 +4,7 @@
 #include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
+#include "api/rotor_match.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 
@@ -220,6 +221,7 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
         int found = db_model_get(c, parent, &m) == DB_OK;
         db_model_clear(&m);
         if (!found) return api_problem(res, API_P_NOT_FOUND, "parent_model_id", "no model %ld", parent);
+        if (api_rotor_check(c, parent, dataset_id, "parent_model_id", res)) return res->status;
     }
     return api_job_submit(ctx, c, req, "identify", res);
 }

@@ -21,6 +21,7 @@
 #include "api/handlers.h"
 #include "api/identify.h"
 #include "api/identify_core.h"
+#include "api/job_meter.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/ident/fit.h"
@@ -65,6 +66,10 @@ typedef struct {
     int pareto_points;
     unsigned char **group; /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
     json_t **front;        /* [nsets]: the front of each identified set */
+    /* progress: called after each Pareto point k of n (the runner's thread) */
+    void (*pareto_step)(void *ud, int k, int n);
+    void *pareto_ud;
+    char dataset_name[128]; /* for the model's default name */
     char err[256];
 } id_problem;
 
@@ -398,6 +403,7 @@ static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
         search_pareto_tell(sp, k, ea, eb);
         json_array_append_new(
             pts, json_pack("{s:f,s:f,s:f,s:o}", "t", t, "error_a", ea, "error_b", eb, "params", api_params_json(full)));
+        if (P->pareto_step) P->pareto_step(P->pareto_ud, k + 1, n);
     }
     /* keep the non-dominated points */
     search_pareto_front(sp, keep);
@@ -464,6 +470,8 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     json_t *ds = json_loads(doc, 0, NULL);
     free(doc);
     if (!ds) return snprintf(err, n, "dataset %lld is unreadable", (long long)*dataset_id), -1;
+    const char *dsn = json_string_value(json_object_get(ds, "name"));
+    snprintf(P->dataset_name, sizeof P->dataset_name, "%s", dsn ? dsn : "");
     *rotor_id = 0;
     api_response res = {0};
     int rc = api_rotor_parse(json_object_get(ds, "rotor"), "rotor", &P->rotor, &res);
@@ -541,7 +549,80 @@ typedef struct {
     const double *done; /* [nsets][np]: the parameter vectors of the sets identified */
     double t0;          /* api_now_s() when this claim started */
     double elapsed0;    /* seconds spent by earlier claims (from the checkpoint) */
+    api_job_meter *meter; /* progress over every phase (api/job_meter.h) */
+    double done_error;    /* the errors of the sets finished in this claim, summed */
+    int ci;               /* the set under way (for the Pareto steps) */
 } id_run;
+
+/* The phases of one set, in order (api/job_meter.h). */
+enum { PH_SWARM, PH_REFINE, PH_PARETO, PH_REPORTS, PH_COUNT };
+static const char *const phase_names[PH_COUNT] = {"swarm", "refinement", "pareto", "reports"};
+
+/* Evaluations a Nelder-Mead search from a good start takes in n dimensions
+ * before its simplex is below tolerance: about 40 (n + 1) (a run to the
+ * iteration limit, about 1.5 evaluations an iteration, is the exception). */
+static double nm_evaluations(int n, int max_iter)
+{
+    double typical = 40.0 * (n + 1), most = 1.5 * max_iter;
+    return typical < most ? typical : most;
+}
+
+/* Phase budgets in evaluations on one thread: the swarm's generations spread
+ * over the job's threads, the refinement's starts likewise, the Pareto
+ * points one after another (and the solve of each one's harmonics), the
+ * reports one evaluation per condition. */
+static void meter_init(api_job_meter *m, const id_problem *P, const id_swarm *sw, int nsets)
+{
+    double th = P->nthreads > 0 ? P->nthreads : 1;
+    double b[PH_COUNT] = {0};
+    if (P->nsearch > 0) {
+        double par = sw->particles < th ? sw->particles : th;
+        b[PH_SWARM] = (double)sw->particles * sw->iterations / (par > 0 ? par : 1);
+        double starts = ID_REFINE_STARTS < th ? 1 : ID_REFINE_STARTS / th;
+        b[PH_REFINE] = sw->refine ? starts * nm_evaluations(P->nsearch, ID_REFINE_ITER) : 0;
+        b[PH_PARETO] = P->group ? P->pareto_points * (nm_evaluations(P->nsearch, ID_REFINE_ITER / 2) + 2) : 0;
+    } else {
+        b[PH_SWARM] = 1; /* one linear solve */
+    }
+    b[PH_REPORTS] = (double)P->ncond / nsets + 1;
+    api_job_meter_init(m, nsets, PH_COUNT, phase_names, b);
+}
+
+/* A progress write at a phase boundary (or a Pareto step) of set ci: the
+ * phase, the fraction over all phases, the error so far (finished sets plus
+ * this set's best), no new checkpoint. step orders the write after the
+ * set's generations (the event ids of /jobs/{id}/events increase). */
+static int phase_write(const id_run *R, int ci, int phase, double frac, int step, double best)
+{
+    const id_problem *P = R->P;
+    api_job_meter_at(R->meter, ci, phase, frac);
+    double now = api_now_s(), elapsed = R->elapsed0 + now - R->t0, eta = api_job_meter_eta(R->meter, now);
+    int nsets = P->shared ? 1 : P->ncond;
+    json_t *pj = json_pack("{s:s,s:i,s:i,s:s,s:f,s:s,s:f,s:i}", "phase", api_job_meter_phase(R->meter),
+                           "condition_index", ci, "conditions", nsets, "condition",
+                           P->shared ? "(all, shared)" : P->conds[ci].label, "best_error", best, "error_unit", "Pa",
+                           "elapsed_s", elapsed, "threads", P->nthreads);
+    if (pj && eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
+    char *txt = pj ? json_dumps(pj, JSON_COMPACT) : NULL;
+    json_decref(pj);
+    int64_t it = (int64_t)ci * 100000 + R->sw->iterations + step;
+    if (it > (int64_t)ci * 100000 + 99999) it = (int64_t)ci * 100000 + 99999;
+    int rc = api_job_progress(R->c, R->job, R->env, api_job_meter_progress(R->meter), it, P->evaluations,
+                              R->done_error + best, txt, NULL, 0);
+    free(txt);
+    return rc;
+}
+
+typedef struct {
+    const id_run *R;
+    double best;
+} pareto_ud;
+
+static void on_pareto_step(void *ud, int k, int n)
+{
+    const pareto_ud *u = ud;
+    phase_write(u->R, u->R->ci, PH_PARETO, n > 0 ? (double)k / n : 1, 2 + k, u->best);
+}
 
 /* Progress and checkpoint after generation gen of set ci (the lease is the
  * monitor's, jobs.c). DB_OK, or the store's refusal (the lease is gone). */
@@ -550,20 +631,20 @@ static int progress_write(const id_run *R, int ci, int gen, double best, double 
     const id_problem *P = R->P;
     const id_swarm *sw = R->sw;
     int nsets = P->shared ? 1 : P->ncond;
-    double frac = ((double)ci + (sw->iterations ? (double)gen / sw->iterations : 1)) / nsets;
-    if (frac > 0.999) frac = 0.999;
-    double eta = frac > 0.01 ? elapsed * (1 - frac) / frac : -1;
-    json_t *pj = json_pack("{s:i,s:i,s:s,s:i,s:i,s:f,s:f,s:i}", "condition_index", ci, "conditions", nsets, "condition",
-                           P->shared ? "(all, shared)" : P->conds[ci].label, "generation", gen, "generations",
-                           sw->iterations, "best_error", best, "elapsed_s", elapsed, "threads", P->nthreads);
+    api_job_meter_at(R->meter, ci, PH_SWARM, sw->iterations ? (double)gen / sw->iterations : 1);
+    double frac = api_job_meter_progress(R->meter), eta = api_job_meter_eta(R->meter, api_now_s());
+    json_t *pj = json_pack("{s:s,s:i,s:i,s:s,s:i,s:i,s:f,s:s,s:f,s:i}", "phase", "swarm", "condition_index", ci,
+                           "conditions", nsets, "condition", P->shared ? "(all, shared)" : P->conds[ci].label,
+                           "generation", gen, "generations", sw->iterations, "best_error", best, "error_unit", "Pa",
+                           "elapsed_s", elapsed, "threads", P->nthreads);
     if (pj && eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
     char *ps_txt = pj ? json_dumps(pj, JSON_COMPACT) : NULL;
     json_decref(pj);
     size_t len = 0;
     void *ck = ckpt_make(P, ci, P->shared ? 0 : ci, R->done, ps, elapsed, &len);
     /* without its checkpoint (out of memory) the write keeps the last one */
-    int rc = api_job_progress(R->c, R->job, R->env, frac, (int64_t)ci * 100000 + gen, P->evaluations, best, ps_txt, ck,
-                              ck ? len : 0);
+    int rc = api_job_progress(R->c, R->job, R->env, frac, (int64_t)ci * 100000 + gen, P->evaluations,
+                              R->done_error + best, ps_txt, ck, ck ? len : 0);
     free(ps_txt);
     free(ck);
     return rc;
@@ -612,6 +693,7 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     const double *bx = pso_best(ps, best_e);
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
     if (sw->refine) {
+        phase_write(R, ci, PH_REFINE, 0, 1, *best_e); /* the refinement may take far more than the swarm */
         refine_multistart(P, ps, c0, c1, best_x, best_e);
         if (id_aborted(P)) return api_job_stop_outcome(R->env);
     }
@@ -696,7 +778,12 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     db_model_row m = {0};
     const char *nm = json_string_value(json_object_get(rq, "name"));
     char name[256];
-    snprintf(name, sizeof name, "%s", nm ? nm : "identified model");
+    if (nm)
+        snprintf(name, sizeof name, "%s", nm);
+    else /* a name that tells models apart: the dataset, the mode, the job and the day */
+        snprintf(name, sizeof name, "%.160s (%s, job %lld, %.10s)",
+                 P->dataset_name[0] ? P->dataset_name : "dataset", P->shared ? "shared" : "per condition",
+                 (long long)job->id, job->created_at ? job->created_at : "");
     m.name = name;
     m.mode = (char *)(P->shared ? "shared" : "per_condition");
     m.dataset_id = dataset_id;
@@ -706,9 +793,17 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     m.effects_json = eff;
     m.report_json = rep;
     m.rotor_id = db_dataset_rotor(c, dataset_id); /* the dataset's rotor row */
-    char *res_s = json_text(json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P->evaluations));
+    char *res_s = json_text(
+        json_pack("{s:f,s:s,s:I}", "error", total, "error_unit", "Pa", "evaluations", (json_int_t)P->evaluations));
     char err[256] = "";
     api_job_outcome out = API_JOB_DONE;
+    /* the row's figures end at the result's: its error and every evaluation of every phase */
+    char *fin = json_text(json_pack("{s:s,s:f,s:s,s:I}", "phase", "done", "best_error", total, "error_unit", "Pa",
+                                    "evaluations", (json_int_t)P->evaluations));
+    if (!oom && isfinite(total))
+        api_job_progress(c, job, env, 0.999, (int64_t)((P->shared ? 1 : P->ncond) - 1) * 100000 + 99999,
+                         P->evaluations, total, fin, NULL, 0);
+    free(fin);
     if (oom || !eff || !rep || !res_s) {
         out = api_job_fail(env, "out of memory for the model");
     } else {
@@ -761,15 +856,25 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
     double elapsed0 = 0;
     pso_workspace *ps = NULL;
     if (out == API_JOB_DONE) ckpt_resume(job, &P, nsets, done, &start, &elapsed0, &ps);
-    id_run R = {&P, &sw, c, job, env, done, api_now_s(), elapsed0};
+    api_job_meter meter;
+    meter_init(&meter, &P, &sw, nsets);
+    api_job_meter_at(&meter, start, PH_SWARM, ps && sw.iterations ? (double)pso_generation(ps) / sw.iterations : 0);
+    api_job_meter_claim(&meter, api_now_s());
+    id_run R = {&P, &sw, c, job, env, done, api_now_s(), elapsed0, &meter, 0, start};
+    pareto_ud pu = {&R, 0};
+    P.pareto_step = on_pareto_step;
+    P.pareto_ud = &pu;
     for (int ci = start; ci < nsets && out == API_JOB_DONE; ci++) {
+        R.ci = ci;
         int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;
         for (int i = 0; i < P.nsearch; i++) x[i] = to_search(&P, i, P.base[P.search[i]]);
         out = identify_set(&R, ci, c0, c1, &ps, x, &errs[ci]);
         if (out == API_JOB_FAILED) api_job_fail(env, "%s", P.err[0] ? P.err : "identification failed");
         if (out != API_JOB_DONE) break;
         errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);
-        if (P.group) {
+        if (P.group && !id_aborted(&P)) {
+            pu.best = errs[ci];
+            phase_write(&R, ci, PH_PARETO, 0, 2, errs[ci]);
             if (!P.front) P.front = calloc((size_t)nsets, sizeof *P.front);
             if (P.front) P.front[ci] = pareto_front(&P, c0, c1, x);
         }
@@ -777,6 +882,8 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
         ps = NULL;
         /* a front cut short would be stored as if whole: stop instead */
         if (id_aborted(&P)) out = api_job_stop_outcome(env);
+        R.done_error += errs[ci];
+        if (out == API_JOB_DONE && ci + 1 == nsets) phase_write(&R, ci, PH_REPORTS, 0, 2 + P.pareto_points + 1, 0);
         /* reports of the finished conditions are rebuilt at the end from the stored vectors */
     }
     pso_free(ps);

@@ -71,7 +71,10 @@ static json_t *job_json(const db_job_row *j, int with_result, const char *includ
                           "evaluations", (json_int_t)j->evaluations, "created_at", j->created_at, "started_at",
                           j->started_at, "finished_at", j->finished_at);
     if (!o) return NULL;
-    if (j->iteration > 0 || j->best_error > 0) json_object_set_new(o, "best_error", json_real(j->best_error));
+    /* an error figure only where the job minimises one (identify; a processing job has none) */
+    int minimises = !j->kind || strcmp(j->kind, "process") != 0;
+    if (minimises && (j->iteration > 0 || j->best_error > 0))
+        json_object_set_new(o, "best_error", json_real(j->best_error));
     if (j->model_id) json_object_set_new(o, "model_id", json_integer(j->model_id));
     if (j->dataset_id) json_object_set_new(o, "dataset_id", json_integer(j->dataset_id));
     if (j->error) json_object_set_new(o, "error", json_string(j->error));

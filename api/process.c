@@ -405,14 +405,26 @@ typedef struct {
     db_conn *c;
     const db_job_row *job;
     api_job_env *env;
+    int run, runs;   /* the run being processed (0: the main one, then the repeats) of runs */
+    int last_pct;    /* the last per cent written */
 } run_state;
 
-/* The engine's progress callback: the fraction into the job's row; nonzero
- * (stop) when api_job_should_stop says so (shutdown, cancel, lost lease). */
+/* The engine's progress callback: the fraction of all runs into the job's
+ * row (iteration: per cent of the runs, no error figure: a processing job
+ * minimises nothing); nonzero (stop) when api_job_should_stop says so
+ * (shutdown, cancel, lost lease). Written when the per cent changes. */
 static int on_progress(void *ud, double frac)
 {
     run_state *s = ud;
-    api_job_progress(s->c, s->job, s->env, 0.95 * frac, (int64_t)(frac * 1000), 0, 0, NULL, NULL, 0);
+    double all = ((double)s->run + (frac < 0 ? 0 : frac > 1 ? 1 : frac)) / (s->runs > 0 ? s->runs : 1);
+    int pct = (int)(100 * all);
+    if (pct != s->last_pct) {
+        char pj[128];
+        snprintf(pj, sizeof pj, "{\"phase\":\"%s\",\"run\":%d,\"runs\":%d}", s->run ? "repeats" : "processing",
+                 s->run + 1, s->runs);
+        api_job_progress(s->c, s->job, s->env, 0.95 * all, pct, 0, 0, pj, NULL, 0);
+        s->last_pct = pct;
+    }
     return api_job_should_stop(s->env);
 }
 
@@ -675,7 +687,7 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
         att = q.condition_j ? "condition alpha_tpp_deg" : "trim";
     }
     track *tr = track_alloc(q.ntrack, q.tt, q.tx, q.ty, q.tz, q.th, q.tp, q.tr, q.clock_offset, err, sizeof err);
-    run_state st = {c, job, env};
+    run_state st = {c, job, env, 0, 1 + q.nrepeats, -1};
     process_result r = {0};
     int rc = tr ? run_chain(&q, tr, &st, &r, err, sizeof err) : -1;
     track_free(tr);
@@ -694,6 +706,7 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
         int nrep = 0, cut = 0;
         for (int k = 0; rep && k < q.nrepeats && !cut; k++) {
             preq *p = &q.repeats[k];
+            st.run = k + 1;
             if (!p->has_attitude && q.has_attitude) p->has_attitude = 1, p->pitch = q.pitch, p->roll = q.roll;
             track *rt = track_alloc(p->ntrack, p->tt, p->tx, p->ty, p->tz, p->th, p->tp, p->tr, p->clock_offset, err,
                                     sizeof err);
