@@ -5,11 +5,14 @@
 #include "api/identify.h"
 #include "api/process.h"
 
+#include <errno.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 static const struct {
     const char *kind;
@@ -140,6 +143,42 @@ int api_job_claim(api_ctx *ctx, db_conn *c, const char *owner, db_job_row *job)
 }
 
 void api_job_row_clear(db_job_row *job) { db_job_clear(job); }
+
+typedef struct {
+    const char *host;
+    int n;
+    int64_t id[64];
+    char owner[64][96];
+} orphans;
+
+/* Collects (no writes inside a listing) the running jobs of dead local owners. */
+static int orphan_cb(const db_job_row *j, void *ud)
+{
+    orphans *o = ud;
+    const char *w = j->lease_owner;
+    size_t hl = strlen(o->host);
+    if (!w || strncmp(w, o->host, hl) || w[hl] != ':' || o->n >= 64) return o->n >= 64;
+    char *end;
+    long pid = strtol(w + hl + 1, &end, 10);
+    if (*end != ':' || pid <= 0 || pid == (long)getpid()) return 0;
+    if (kill((pid_t)pid, 0) == 0 || errno != ESRCH) return 0; /* alive, or not ours to ask */
+    o->id[o->n] = j->id;
+    snprintf(o->owner[o->n], sizeof o->owner[0], "%s", w);
+    o->n++;
+    return 0;
+}
+
+int api_job_reclaim_orphans(api_ctx *ctx, const char *host)
+{
+    char err[128];
+    db_conn *c = ctx && ctx->store && host && *host ? db_conn_get(ctx->store, err, sizeof err) : NULL;
+    if (!c) return 0;
+    orphans o = {.host = host};
+    db_job_list(c, "running", 0, 0, orphan_cb, &o);
+    int n = 0;
+    for (int i = 0; i < o.n; i++) n += db_job_release(c, o.id[i], o.owner[i]) == DB_OK;
+    return n;
+}
 
 int api_job_count(api_ctx *ctx, const char *state)
 {

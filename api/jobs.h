@@ -94,6 +94,12 @@ int api_job_progress(db_conn *c, const db_job_row *job, api_job_env *env, double
 
 /* ---- for the host's queue and observers (server/ reaches db/ only through api/) ---- */
 
+/* At start-up: gives up the leases of running jobs whose owner
+ * ("host:pid:worker") is a process of this host (host) that no longer
+ * exists (killed, crashed), so that they are taken up at once rather than
+ * when their lease runs out; their progress is the last they wrote. A pid
+ * that is alive (or not ours to signal) is left alone. Returns how many. */
+int api_job_reclaim_orphans(api_ctx *ctx, const char *host);
 /* Frees what a claimed job row holds (api_job_claim). */
 void api_job_row_clear(db_job_row *job);
 /* Jobs in a state (NULL: all) in ctx's store, 0 without one. */

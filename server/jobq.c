@@ -70,6 +70,11 @@ jobq *jobq_start(api_ctx *api, int workers, char *err, size_t n)
         return NULL;
     }
     q->api = api;
+    /* jobs of an earlier server of this host that was killed: take them up now, not after their lease */
+    char host[64] = "host";
+    gethostname(host, sizeof host - 1);
+    int orphans = api_job_reclaim_orphans(api, host);
+    if (orphans > 0) fprintf(stderr, "frame-server: %d job(s) of a stopped server taken up again\n", orphans);
     pthread_mutex_init(&q->mu, NULL);
     pthread_cond_init(&q->cv, NULL);
     for (int i = 0; i < workers; i++) {

@@ -16,7 +16,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 #include "api/jobs.h"
 #include "tests/support/store.h"
@@ -322,6 +324,39 @@ static void test_identify_dataset_gone(void **state)
     db_job_clear(&row);
 }
 
+/* A job whose server was killed (kill -9) is taken up at the next start at
+ * once, not after its lease (issue 19): the owner's pid is gone. A job of a
+ * live process, or of this one, is left alone. */
+static void test_orphan_reclaimed(void **state)
+{
+    (void)state;
+    pid_t child = fork();
+    if (child == 0) _exit(0);
+    assert_true(child > 0);
+    waitpid(child, NULL, 0); /* its pid is now free: a dead owner */
+    char host[64] = "host", dead[96], alive[96], self[96], err[256];
+    gethostname(host, sizeof host - 1);
+    snprintf(dead, sizeof dead, "%s:%d:0", host, (int)child);
+    snprintf(alive, sizeof alive, "%s:%d:0", host, (int)getppid());
+    snprintf(self, sizeof self, "%s:%d:3", host, (int)getpid());
+    const char *owners[3] = {dead, alive, self};
+    int64_t ids[3];
+    for (int k = 0; k < 3; k++) {
+        ids[k] = db_job_create(conn(), "identify", "{}", NULL, NULL, NULL, err, sizeof err);
+        db_job_row row = {0};
+        assert_true(db_job_claim(conn(), owners[k], 600, &row) == ids[k]); /* a long lease */
+        db_job_clear(&row);
+    }
+    assert_int_equal(api_job_reclaim_orphans(&ctx, host), 1);
+    db_job_row row = {0};
+    assert_int_equal(api_job_claim(&ctx, conn(), "test:9:0", &row), 1); /* at once */
+    assert_true(row.id == ids[0] && row.attempts == 2);
+    db_job_clear(&row);
+    assert_int_equal(api_job_claim(&ctx, conn(), "test:9:1", &row), 0); /* the others keep their leases */
+    assert_int_equal(db_job_finish(conn(), ids[0], "test:9:0", "cancelled", NULL, "test", 0), DB_OK);
+    for (int k = 1; k < 3; k++) assert_int_equal(db_job_finish(conn(), ids[k], owners[k], "cancelled", NULL, "test", 0), DB_OK);
+}
+
 /* ---- a real identification stopped as at shutdown, then resumed ---- */
 
 static json_t *post(const char *path, const char *body)
@@ -463,6 +498,7 @@ int main(void)
         cmocka_unit_test(test_monitor_lost),
         cmocka_unit_test(test_progress_without_monitor),
         cmocka_unit_test(test_identify_dataset_gone),
+        cmocka_unit_test(test_orphan_reclaimed),
         cmocka_unit_test(test_identify_stop_resume),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -27,13 +27,12 @@
 /* ---- a receiver for job callbacks ---- */
 static pthread_mutex_t hook_mu = PTHREAD_MUTEX_INITIALIZER;
 static char hook_body[65536];
-static int hook_calls;
+static int hook_calls, redirect_calls;
 
 static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *url, const char *method,
                             const char *version, const char *data, size_t *size, void **ptr)
 {
     (void)cls;
-    (void)url;
     (void)version;
     static int marker;
     if (*ptr == NULL) {
@@ -50,6 +49,16 @@ static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *u
         pthread_mutex_unlock(&hook_mu);
         *size = 0;
         return MHD_YES;
+    }
+    if (strcmp(method, "POST") == 0 && strcmp(url, "/redirect") == 0) { /* a receiver that moved */
+        pthread_mutex_lock(&hook_mu);
+        redirect_calls++;
+        pthread_mutex_unlock(&hook_mu);
+        struct MHD_Response *r = MHD_create_response_from_buffer(0, (void *)"", MHD_RESPMEM_PERSISTENT);
+        MHD_add_response_header(r, "Location", "http://127.0.0.1:1/elsewhere");
+        enum MHD_Result ret = MHD_queue_response(con, 302, r);
+        MHD_destroy_response(r);
+        return ret;
     }
     if (strcmp(method, "POST") == 0) {
         pthread_mutex_lock(&hook_mu);
@@ -496,6 +505,34 @@ static void test_callback(void **state)
     json_decref(j);
 }
 
+/* A 3xx answer from the receiver is final: one POST, no retries (they
+ * would come 0.5, 1.5 and 3.5 s after the first), no redirect followed. */
+static void test_callback_redirect(void **state)
+{
+    (void)state;
+    struct MHD_Daemon *d = MHD_start_daemon(MHD_USE_INTERNAL_POLLING_THREAD, 0, NULL, NULL, hook, NULL, MHD_OPTION_END);
+    assert_non_null(d);
+    int port = MHD_get_daemon_info(d, MHD_DAEMON_INFO_BIND_PORT)->port;
+    char extra[256];
+    snprintf(extra, sizeof extra,
+             ",\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],\"seed\":31,"
+             "\"swarm\":{\"particles\":4,\"iterations\":1,\"refine\":false},"
+             "\"callback_url\":\"http://127.0.0.1:%d/redirect\"",
+             port);
+    long st;
+    long id = submit(extra, NULL, &st);
+    assert_int_equal(st, 202);
+    json_decref(wait_job(id, 60, NULL));
+    struct timespec ts = {5, 0};
+    nanosleep(&ts, NULL);
+    pthread_mutex_lock(&hook_mu);
+    int calls = redirect_calls;
+    pthread_mutex_unlock(&hook_mu);
+    MHD_stop_daemon(d);
+    printf("  302 from the receiver: %d POST(s)\n", calls);
+    assert_int_equal(calls, 1);
+}
+
 /* A model without bvi fitted to data with BVI cannot match every observer:
  * the Pareto front between two observer groups trades one group's error for
  * the other's, and a query picks a point of it with pareto_t. */
@@ -561,6 +598,7 @@ int main(void)
         cmocka_unit_test(test_cancel),
         cmocka_unit_test(test_events),
         cmocka_unit_test(test_callback),
+        cmocka_unit_test(test_callback_redirect),
         cmocka_unit_test(test_pareto),
         cmocka_unit_test(test_survives_kill9),
     };
