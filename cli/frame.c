@@ -1,6 +1,8 @@
 /* frame — the FRAME command-line tool.
  *
  *   frame [--db PATH] ENDPOINT [ARGS] < request.json     offline, in-process
+ *       (the store: --db, FRAME_DB, else var/frame.db as frame-server; made
+ *       and seeded as frame-server does when missing, said on stderr)
  *   frame --url URL [--api-key KEY] ENDPOINT [ARGS] ...  the same request to a server
  *   frame --url URL wait JOB_ID                          follow a job to its end
  *   frame backup [SRC] DEST                              online backup of a store
@@ -21,6 +23,8 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+
+#define CLI_DEFAULT_DB "var/frame.db" /* frame-server's --db default (server/config.c) */
 
 typedef struct {
     const char *url, *db, *api_key;
@@ -124,14 +128,45 @@ static int build_request(int argc, char **argv, cli_request *r)
     return 0;
 }
 
+/* Endpoints that compute from the request alone: no store is made for them. */
+static int needs_store(const char *path)
+{
+    static const char *const stateless[] = {"/timehistory", "/hemisphere", "/effects", "/openapi.json", NULL};
+    for (int i = 0; stateless[i]; i++)
+        if (!strcmp(path, stateless[i])) return 0;
+    return 1;
+}
+
+/* The store of an offline request: --db / FRAME_DB, else the server's
+ * default (var/frame.db, the store `make run` serves). A store that is not
+ * there yet is made as frame-server makes it, seeded with the demo models,
+ * and stderr says so: an empty store answering 404 to everything is never
+ * made silently. Returns the path opened (or NULL). */
+static const char *open_store(const cli_opts *o, const char *path, api_ctx *ctx, char *err, size_t n)
+{
+    const char *db = o->db ? o->db : CLI_DEFAULT_DB;
+    struct stat sb;
+    int exists = stat(db, &sb) == 0;
+    if (!exists && !needs_store(path)) return NULL;
+    if (!exists && !o->db) mkdir("var", 0775); /* as frame-server makes the folder of its store */
+    if (api_store_open(ctx, db, err, n)) return NULL;
+    int seeded = exists ? 0 : api_seed_demo(ctx, err, n);
+    if (!exists)
+        fprintf(stderr,
+                "frame: no store at %s: created it%s, as frame-server does (FRAME_DB or --db PATH for another)\n",
+                db, seeded > 0 ? " and seeded it with the demo models" : "");
+    return db;
+}
+
 static int run_offline(const cli_opts *o, cli_request *r)
 {
     api_ctx ctx = {0};
     char err[512] = "";
-    struct stat sb;
-    /* only an existing store, or the default location when its folder exists */
-    const char *db = o->db ? o->db : "var/frame.db";
-    if (o->db || stat("var", &sb) == 0) api_store_open(&ctx, db, err, sizeof err);
+    char path[sizeof r->path];
+    snprintf(path, sizeof path, "%s", r->path);
+    char *qm = strchr(path, '?');
+    if (qm) *qm = 0;
+    const char *db = open_store(o, path, &ctx, err, sizeof err);
     ctx.db_error = ctx.store ? NULL : (err[0] ? err : "no store (use --db PATH)");
     ctx.workers = 0;
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
@@ -157,6 +192,7 @@ static int run_offline(const cli_opts *o, cli_request *r)
     if (out) fwrite(out, 1, len, stdout);
     free(out);
     int status = res.status;
+    if (status == 404 && db) fprintf(stderr, "frame: (answered from the store %s)\n", db);
     api_response_clear(&res);
     api_store_close(&ctx);
     pool_free(compute);
@@ -243,8 +279,25 @@ static int run_wait(const cli_opts *o, const char *job)
         const char *state = json_string_value(json_object_get(j, "state"));
         double p = json_number_value(json_object_get(j, "progress"));
         int w = (int)(p * 40 + 0.5);
-        fprintf(stderr, "\r[%.*s%*s] %3.0f%% %-9s best %.4g", w, "########################################", 40 - w, "",
-                p * 100, state ? state : "?", json_number_value(json_object_get(j, "best_error")));
+        char figs[160] = "";
+        const char *phase = json_string_value(json_object_get(j, "phase"));
+        const char *unit = json_string_value(json_object_get(j, "error_unit"));
+        json_t *best = json_object_get(j, "best_error"), *eta = json_object_get(json_object_get(j, "detail"), "eta_s");
+        size_t k = 0;
+        if (phase) k += (size_t)snprintf(figs + k, sizeof figs - k, " %s", phase);
+        if (best && k < sizeof figs)
+            k += (size_t)snprintf(figs + k, sizeof figs - k, ", best error %.4g %s", json_number_value(best),
+                                  unit ? unit : "Pa");
+        if (k < sizeof figs)
+            k += (size_t)snprintf(figs + k, sizeof figs - k, ", %lld evaluations",
+                                  (long long)json_integer_value(json_object_get(j, "evaluations")));
+        if (eta && state && !strcmp(state, "running") && k < sizeof figs)
+            k += (size_t)snprintf(figs + k, sizeof figs - k, ", ~%.0f s to go", json_number_value(eta));
+        if (json_is_true(json_object_get(j, "stale")) && k < sizeof figs)
+            snprintf(figs + k, sizeof figs - k, " (lease %s: not live)",
+                     json_string_value(json_object_get(j, "lease")));
+        fprintf(stderr, "\r[%.*s%*s] %3.0f%% %-9s%-70s", w, "########################################", 40 - w, "",
+                p * 100, state ? state : "?", figs);
         int done = state && strcmp(state, "queued") && strcmp(state, "running");
         if (done) {
             fputc('\n', stderr);
@@ -263,7 +316,7 @@ static int run_wait(const cli_opts *o, const char *job)
 
 static int run_backup(int argc, char **argv, const cli_opts *o)
 {
-    const char *src = argc > 2 ? argv[1] : (o->db ? o->db : "var/frame.db");
+    const char *src = argc > 2 ? argv[1] : (o->db ? o->db : CLI_DEFAULT_DB);
     const char *dst = argc > 2 ? argv[2] : argc > 1 ? argv[1] : NULL;
     if (!dst) {
         fprintf(stderr, "frame backup: give the destination file\n");
