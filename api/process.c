@@ -732,6 +732,9 @@ api_job_outcome api_process_run(api_ctx *ctx, db_conn *c, const db_job_row *job,
                                     r.nobs, "condition", cond, "attitude", att, "tpp_pitch_deg", pitch, "mean_period_s",
                                     period, "microphones", mic_report(&q, &r), "quality", qual);
             char *rs = json_dumps(res, JSON_COMPACT | JSON_REAL_PRECISION(10));
+            char pj[64];
+            snprintf(pj, sizeof pj, "{\"phase\":\"done\",\"run\":%d,\"runs\":%d}", st.runs, st.runs);
+            api_job_progress(c, job, env, 0.999, 100, 0, 0, pj, NULL, 0);
             int frc = rs ? db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, id) : DB_EINVAL;
             env->dataset_id = id;
             if (frc == DB_ECONFLICT)

@@ -158,6 +158,14 @@ static void test_run_job(void **state)
     db_job_clear(&row);
     assert_int_equal(db_job_get(c, id, &row), 0);
     if (strcmp(row.state, "succeeded")) fail_msg("job %s: %s", row.state, row.error ? row.error : "");
+    /* issue 19: the progress counter is the per cent of the runs processed (was 1000), and a
+     * processing job, which minimises nothing, shows no error figure (was best_error 0) */
+    json_t *view = api_job_json(&row);
+    printf("   job figures: iteration %lld, best_error %s, phase %s\n", (long long)row.iteration,
+           json_object_get(view, "best_error") ? "shown" : "absent", json_string_value(json_object_get(view, "phase")));
+    assert_true(row.iteration >= 0 && row.iteration <= 100);
+    assert_null(json_object_get(view, "best_error"));
+    json_decref(view);
     json_t *res = json_loads(row.result_json, 0, NULL);
     int64_t did = json_integer_value(json_object_get(res, "dataset_id"));
     assert_true(did > 0);
