@@ -254,7 +254,8 @@ static int entry_allows(const char *t, const char *host, long port, long defport
     name[hl] = 0;
     size_t hn = strlen(host);
     int bracketed = hn > 2 && host[0] == '[' && host[hn - 1] == ']'; /* IPv6: [::1] or ::1 in the list */
-    int same = curl_strequal(name, host) || (bracketed && strlen(name) == hn - 2 && curl_strnequal(name, host + 1, hn - 2));
+    int same =
+        curl_strequal(name, host) || (bracketed && strlen(name) == hn - 2 && curl_strnequal(name, host + 1, hn - 2));
     if (!same) return 0;
     if (!colon) return port == defport;
     if (strcmp(colon + 1, "*") == 0) return 1;

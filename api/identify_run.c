@@ -546,9 +546,9 @@ typedef struct {
     db_conn *c;
     const db_job_row *job;
     api_job_env *env;
-    const double *done; /* [nsets][np]: the parameter vectors of the sets identified */
-    double t0;          /* api_now_s() when this claim started */
-    double elapsed0;    /* seconds spent by earlier claims (from the checkpoint) */
+    const double *done;   /* [nsets][np]: the parameter vectors of the sets identified */
+    double t0;            /* api_now_s() when this claim started */
+    double elapsed0;      /* seconds spent by earlier claims (from the checkpoint) */
     api_job_meter *meter; /* progress over every phase (api/job_meter.h) */
     double done_error;    /* the errors of the sets finished in this claim, summed */
     int ci;               /* the set under way (for the Pareto steps) */
@@ -598,10 +598,10 @@ static int phase_write(const id_run *R, int ci, int phase, double frac, int step
     api_job_meter_at(R->meter, ci, phase, frac);
     double now = api_now_s(), elapsed = R->elapsed0 + now - R->t0, eta = api_job_meter_eta(R->meter, now);
     int nsets = P->shared ? 1 : P->ncond;
-    json_t *pj = json_pack("{s:s,s:i,s:i,s:s,s:f,s:s,s:f,s:i}", "phase", api_job_meter_phase(R->meter),
-                           "condition_index", ci, "conditions", nsets, "condition",
-                           P->shared ? "(all, shared)" : P->conds[ci].label, "best_error", best, "error_unit", "Pa",
-                           "elapsed_s", elapsed, "threads", P->nthreads);
+    json_t *pj =
+        json_pack("{s:s,s:i,s:i,s:s,s:f,s:s,s:f,s:i}", "phase", api_job_meter_phase(R->meter), "condition_index", ci,
+                  "conditions", nsets, "condition", P->shared ? "(all, shared)" : P->conds[ci].label, "best_error",
+                  best, "error_unit", "Pa", "elapsed_s", elapsed, "threads", P->nthreads);
     if (pj && eta >= 0) json_object_set_new(pj, "eta_s", json_real(eta));
     char *txt = pj ? json_dumps(pj, JSON_COMPACT) : NULL;
     json_decref(pj);
@@ -781,9 +781,8 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     if (nm)
         snprintf(name, sizeof name, "%s", nm);
     else /* a name that tells models apart: the dataset, the mode, the job and the day */
-        snprintf(name, sizeof name, "%.160s (%s, job %lld, %.10s)",
-                 P->dataset_name[0] ? P->dataset_name : "dataset", P->shared ? "shared" : "per condition",
-                 (long long)job->id, job->created_at ? job->created_at : "");
+        snprintf(name, sizeof name, "%.160s (%s, job %lld, %.10s)", P->dataset_name[0] ? P->dataset_name : "dataset",
+                 P->shared ? "shared" : "per condition", (long long)job->id, job->created_at ? job->created_at : "");
     m.name = name;
     m.mode = (char *)(P->shared ? "shared" : "per_condition");
     m.dataset_id = dataset_id;
@@ -801,8 +800,8 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     char *fin = json_text(json_pack("{s:s,s:f,s:s,s:I}", "phase", "done", "best_error", total, "error_unit", "Pa",
                                     "evaluations", (json_int_t)P->evaluations));
     if (!oom && isfinite(total))
-        api_job_progress(c, job, env, 0.999, (int64_t)((P->shared ? 1 : P->ncond) - 1) * 100000 + 99999,
-                         P->evaluations, total, fin, NULL, 0);
+        api_job_progress(c, job, env, 0.999, (int64_t)((P->shared ? 1 : P->ncond) - 1) * 100000 + 99999, P->evaluations,
+                         total, fin, NULL, 0);
     free(fin);
     if (oom || !eff || !rep || !res_s) {
         out = api_job_fail(env, "out of memory for the model");

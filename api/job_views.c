@@ -87,7 +87,8 @@ static json_t *job_json(const db_job_row *j, int with_result, const char *includ
         if (json_is_string(unit)) json_object_set(o, "error_unit", unit);
         json_object_set_new(o, "detail", detail);
     }
-    if (j->result_json && with_result) json_object_set_new(o, "result", result_json(j, with_result > 1 ? include : NULL));
+    if (j->result_json && with_result)
+        json_object_set_new(o, "result", result_json(j, with_result > 1 ? include : NULL));
     if (j->result_json && !with_result) {
         char href[64];
         snprintf(href, sizeof href, "/jobs/%lld", (long long)j->id);

@@ -21,11 +21,11 @@
 #include <stdatomic.h>
 #include "api/api.h"
 
-#define API_JOB_LEASE_S    30.0
-#define API_JOB_MONITOR_MS 250 /* heartbeat period: a cancel stops a job within a second */
-#define API_JOB_MAX_QUEUED 1000 /* default cap of queued jobs (api_ctx.max_queued, --max-queued) */
-#define API_JOB_QUEUE_RETRY_S 30 /* Retry-After of a submit refused because the queue is full */
-#define API_IDEMPOTENCY_KEY_MAX 255 /* characters of an Idempotency-Key (printable ASCII) */
+#define API_JOB_LEASE_S         30.0
+#define API_JOB_MONITOR_MS      250  /* heartbeat period: a cancel stops a job within a second */
+#define API_JOB_MAX_QUEUED      1000 /* default cap of queued jobs (api_ctx.max_queued, --max-queued) */
+#define API_JOB_QUEUE_RETRY_S   30   /* Retry-After of a submit refused because the queue is full */
+#define API_IDEMPOTENCY_KEY_MAX 255  /* characters of an Idempotency-Key (printable ASCII) */
 
 typedef enum {
     API_JOB_DONE = 0,  /* the runner stored its result; the job is succeeded */

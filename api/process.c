@@ -405,8 +405,8 @@ typedef struct {
     db_conn *c;
     const db_job_row *job;
     api_job_env *env;
-    int run, runs;   /* the run being processed (0: the main one, then the repeats) of runs */
-    int last_pct;    /* the last per cent written */
+    int run, runs; /* the run being processed (0: the main one, then the repeats) of runs */
+    int last_pct;  /* the last per cent written */
 } run_state;
 
 /* The engine's progress callback: the fraction of all runs into the job's

@@ -21,10 +21,9 @@ static int rotor_read(db_conn *c, int64_t rid, rotor_id *r)
     const char *jn = json_string_value(json_object_get(j, "name"));
     snprintf(r->name, sizeof r->name, "%s", jn ? jn : name ? name : "");
     r->blades = (int)json_integer_value(json_object_get(j, "blades"));
-    r->radius_m = json_is_number(json_object_get(j, "radius_m")) ? json_number_value(json_object_get(j, "radius_m"))
-                                                                   : NAN;
-    r->chord_m =
-        json_is_number(json_object_get(j, "chord_m")) ? json_number_value(json_object_get(j, "chord_m")) : NAN;
+    r->radius_m =
+        json_is_number(json_object_get(j, "radius_m")) ? json_number_value(json_object_get(j, "radius_m")) : NAN;
+    r->chord_m = json_is_number(json_object_get(j, "chord_m")) ? json_number_value(json_object_get(j, "chord_m")) : NAN;
     json_decref(j);
     free(name);
     free(doc);
@@ -47,8 +46,8 @@ static json_t *rotor_json(const rotor_id *r)
 
 static void describe(char *out, size_t n, const rotor_id *r)
 {
-    snprintf(out, n, "\"%s\" (%d blades, R %.3g m, c %.3g m)", r->name[0] ? r->name : "unnamed", r->blades,
-             r->radius_m, r->chord_m);
+    snprintf(out, n, "\"%s\" (%d blades, R %.3g m, c %.3g m)", r->name[0] ? r->name : "unnamed", r->blades, r->radius_m,
+             r->chord_m);
 }
 
 int api_rotor_check(db_conn *c, int64_t model_id, int64_t dataset_id, const char *field, api_response *res)

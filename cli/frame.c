@@ -153,8 +153,8 @@ static const char *open_store(const cli_opts *o, const char *path, api_ctx *ctx,
     int seeded = exists ? 0 : api_seed_demo(ctx, err, n);
     if (!exists)
         fprintf(stderr,
-                "frame: no store at %s: created it%s, as frame-server does (FRAME_DB or --db PATH for another)\n",
-                db, seeded > 0 ? " and seeded it with the demo models" : "");
+                "frame: no store at %s: created it%s, as frame-server does (FRAME_DB or --db PATH for another)\n", db,
+                seeded > 0 ? " and seeded it with the demo models" : "");
     return db;
 }
 

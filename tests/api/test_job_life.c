@@ -354,7 +354,8 @@ static void test_orphan_reclaimed(void **state)
     db_job_clear(&row);
     assert_int_equal(api_job_claim(&ctx, conn(), "test:9:1", &row), 0); /* the others keep their leases */
     assert_int_equal(db_job_finish(conn(), ids[0], "test:9:0", "cancelled", NULL, "test", 0), DB_OK);
-    for (int k = 1; k < 3; k++) assert_int_equal(db_job_finish(conn(), ids[k], owners[k], "cancelled", NULL, "test", 0), DB_OK);
+    for (int k = 1; k < 3; k++)
+        assert_int_equal(db_job_finish(conn(), ids[k], owners[k], "cancelled", NULL, "test", 0), DB_OK);
 }
 
 /* ---- a real identification stopped as at shutdown, then resumed ---- */

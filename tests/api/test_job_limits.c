@@ -57,12 +57,11 @@ static int setup(void **state)
     json_t *th = post("/timehistory", req, NULL, &st, NULL, 0);
     if (st != 200) return -1;
     json_t *o = json_array_get(json_object_get(th, "observers"), 0);
-    json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:[{s:s,s:f,s:f,s:f,s:O,s:O}]}]}", "name", "limits",
-                           "source", "synthetic", "rotor", json_loads(rotor, 0, NULL), "conditions", "label", "c",
-                           "condition", json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers",
-                           "label", "a", "azimuth_deg", 180.0, "elevation_deg", 0.0, "radius_m", 3.25,
-                           "sample_rate_hz", json_object_get(th, "sample_rate_hz"), "pressure_pa",
-                           json_object_get(o, "pressure_pa"));
+    json_t *ds = json_pack("{s:s,s:s,s:o,s:[{s:s,s:o,s:s,s:[{s:s,s:f,s:f,s:f,s:O,s:O}]}]}", "name", "limits", "source",
+                           "synthetic", "rotor", json_loads(rotor, 0, NULL), "conditions", "label", "c", "condition",
+                           json_loads(cond, 0, NULL), "phase_reference", "once_per_rev", "observers", "label", "a",
+                           "azimuth_deg", 180.0, "elevation_deg", 0.0, "radius_m", 3.25, "sample_rate_hz",
+                           json_object_get(th, "sample_rate_hz"), "pressure_pa", json_object_get(o, "pressure_pa"));
     char *text = json_dumps(ds, JSON_COMPACT);
     json_decref(ds);
     json_decref(th);
@@ -96,7 +95,8 @@ static void test_callback_url_control_characters(void **state)
     long st;
     const char *bad[] = {",\"callback_url\":\"http://127.0.0.1:9000/a\\r\\nX-Injected: 1\"",
                          ",\"callback_url\":\"http://127.0.0.1:9000/a\\nb\"",
-                         ",\"callback_url\":\"http://127.0.0.1:9000/a\\tb\"", ",\"callback_url\":\"http://127.0.0.1:9000/a b\""};
+                         ",\"callback_url\":\"http://127.0.0.1:9000/a\\tb\"",
+                         ",\"callback_url\":\"http://127.0.0.1:9000/a b\""};
     for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
         identify(bad[i], NULL, &st, NULL, 0);
         assert_int_equal(st, 422);

@@ -249,7 +249,7 @@ static void test_progress_covers_refinement(void **state)
     json_decref(m);
 }
 
-#define PARETO_BODY                                                                                           \
+#define PARETO_BODY                                                                                          \
     "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\"],"                              \
     "\"swarm\":{\"particles\":6,\"iterations\":2,\"stall_generations\":2,\"tolerance\":0,\"refine\":false}," \
     "\"pareto\":{\"group_a\":[\"a\",\"d\"],\"group_b\":[\"b\",\"c\"],\"points\":15}}"
@@ -393,7 +393,8 @@ static void test_lists_are_summaries(void **state)
     for (int i = 0; i < 200; i++) {
         json_t *psd = json_array();
         for (int k = 0; k < 500; k++) json_array_append_new(psd, json_real(1e-4 * k));
-        json_array_append_new(q, json_pack("{s:i,s:{s:f,s:o}}", "index", i, "residual", "df_hz", 2.0, "psd_pa2_hz", psd));
+        json_array_append_new(q,
+                              json_pack("{s:i,s:{s:f,s:o}}", "index", i, "residual", "df_hz", 2.0, "psd_pa2_hz", psd));
     }
     json_t *res = json_pack("{s:i,s:i,s:o}", "dataset_id", 1, "observers", 200, "quality", q);
     char *rs = json_dumps(res, JSON_COMPACT);
@@ -448,10 +449,8 @@ static void test_lists_are_summaries(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_progress_covers_refinement),
-        cmocka_unit_test(test_cancel_in_pareto),
-        cmocka_unit_test(test_stop_in_pareto_resumes),
-        cmocka_unit_test(test_stale_lease),
+        cmocka_unit_test(test_progress_covers_refinement), cmocka_unit_test(test_cancel_in_pareto),
+        cmocka_unit_test(test_stop_in_pareto_resumes),     cmocka_unit_test(test_stale_lease),
         cmocka_unit_test(test_lists_are_summaries),
     };
     return cmocka_run_group_tests(tests, setup, teardown);

@@ -23,7 +23,7 @@ TS_STORE_FIXTURE(1)
 #define OLS_ROTOR                                                                     \
     "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039," \
     "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}"
-#define BELL_ROTOR                                                                      \
+#define BELL_ROTOR                                                                              \
     "{\"name\":\"Bell 206B3 main rotor\",\"blades\":2,\"radius_m\":5.0902,\"chord_m\":0.33528," \
     "\"thickness_ratio\":0.113,\"twist_deg\":-10,\"root_cutout\":0.2}"
 
@@ -91,8 +91,8 @@ static long seeded_model(const char *prefix)
     json_t *l = call("GET", "/models", NULL, &st);
     size_t i;
     json_t *m;
-    json_array_foreach(json_object_get(l, "models"), i, m) if (!strncmp(json_string_value(json_object_get(m, "name")),
-                                                                        prefix, strlen(prefix))) id =
+    json_array_foreach(json_object_get(l, "models"), i,
+                       m) if (!strncmp(json_string_value(json_object_get(m, "name")), prefix, strlen(prefix))) id =
         (long)json_integer_value(json_object_get(m, "id"));
     json_decref(l);
     assert_true(id > 0);
@@ -110,8 +110,8 @@ static void assert_rotor_problem(json_t *p, const char *field)
     /* the two geometries, as published (seed Tables 5.1 and 5.3) */
     assert_float_equal(json_number_value(json_object_get(json_object_get(p, "model_rotor"), "radius_m")), 3.14 * FT,
                        1e-3);
-    assert_float_equal(json_number_value(json_object_get(json_object_get(p, "dataset_rotor"), "radius_m")),
-                       16.7 * FT, 1e-3);
+    assert_float_equal(json_number_value(json_object_get(json_object_get(p, "dataset_rotor"), "radius_m")), 16.7 * FT,
+                       1e-3);
 }
 
 static void test_other_rotor_refused(void **state)

@@ -73,7 +73,8 @@ static enum MHD_Result hook(void *cls, struct MHD_Connection *con, const char *u
 
 static th_server srv;
 static long dataset_id, dataset_bvi_id;
-static const char *const server_args[] = {"--workers", "1", "--job-lease", "2", "--callback-hosts", "127.0.0.1:*", NULL};
+static const char *const server_args[] = {"--workers",        "1",           "--job-lease", "2",
+                                          "--callback-hosts", "127.0.0.1:*", NULL};
 
 static const char *rotor = "{\"name\":\"OLS 1/7 scale\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,"
                            "\"thickness_ratio\":0.0971,\"twist_deg\":-10,\"root_cutout\":0.2}";
