@@ -613,6 +613,23 @@ static int phase_write(const id_run *R, int ci, int phase, double frac, int step
     return rc;
 }
 
+/* The refinement runs on the pool and writes nothing: its live figures are
+ * the monitor's (api_job_live), from the evaluations counter. */
+static void live_begin(const id_run *R, int ci)
+{
+    api_job_live *L = &R->env->live;
+    double p0 = api_job_meter_progress(R->meter);
+    api_job_meter_at(R->meter, ci, PH_REFINE, 1);
+    double p1 = api_job_meter_progress(R->meter);
+    api_job_meter_at(R->meter, ci, PH_REFINE, 0);
+    atomic_store(&L->e0, R->P->evaluations);
+    atomic_store(&L->budget, ID_REFINE_STARTS * nm_evaluations(R->P->nsearch, ID_REFINE_ITER));
+    atomic_store(&L->p0, p0);
+    atomic_store(&L->p1, p1);
+    atomic_store(&L->t0, api_now_s());
+    atomic_store(&L->on, 1);
+}
+
 typedef struct {
     const id_run *R;
     double best;
@@ -694,7 +711,9 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
     if (sw->refine) {
         phase_write(R, ci, PH_REFINE, 0, 1, *best_e); /* the refinement may take far more than the swarm */
+        live_begin(R, ci);
         refine_multistart(P, ps, c0, c1, best_x, best_e);
+        atomic_store(&R->env->live.on, 0);
         if (id_aborted(P)) return api_job_stop_outcome(R->env);
     }
     return API_JOB_DONE;
@@ -863,6 +882,7 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
     pareto_ud pu = {&R, 0};
     P.pareto_step = on_pareto_step;
     P.pareto_ud = &pu;
+    env->live.evaluations = &P.evaluations; /* once, before any live phase (api_job_live) */
     for (int ci = start; ci < nsets && out == API_JOB_DONE; ci++) {
         R.ci = ci;
         int c0 = P.shared ? 0 : ci, c1 = P.shared ? P.ncond : ci + 1;

@@ -33,17 +33,32 @@ typedef struct {
     pthread_cond_t cv;
 } job_monitor;
 
+/* The live figures of a long phase (api_job_live), when the runner publishes them. */
+static void live_write(db_conn *c, const job_monitor *m)
+{
+    api_job_live *L = &m->env->live;
+    if (!atomic_load(&L->on) || !L->evaluations) return;
+    long ev = __atomic_load_n(L->evaluations, __ATOMIC_RELAXED);
+    double budget = atomic_load(&L->budget), p0 = atomic_load(&L->p0), p1 = atomic_load(&L->p1);
+    double f = budget > 0 ? (double)(ev - atomic_load(&L->e0)) / budget : 0;
+    f = f < 0 ? 0 : f > 0.95 ? 0.95 : f;
+    double p = p0 + (p1 - p0) * f, dt = api_now_s() - atomic_load(&L->t0);
+    double eta = p > p0 && dt > 0 ? (1 - p) * dt / (p - p0) : -1;
+    if (atomic_load(&L->on)) db_job_live(c, m->id, m->env->owner, p, ev, eta);
+}
+
 static void *monitor_run(void *arg)
 {
     job_monitor *m = arg;
     char err[128];
     db_conn *c = db_conn_get(m->ctx->store, err, sizeof err); /* this thread's own */
-    while (!atomic_load(&m->done)) {
+    for (unsigned tick = 0; !atomic_load(&m->done); tick++) {
         if (c) {
             int cancel = 0;
             int rc = db_job_heartbeat(c, m->id, m->env->owner, api_job_lease_s(m->ctx), &cancel);
             if (rc == DB_ECONFLICT) atomic_store(&m->env->lost, 1);
             if (cancel) atomic_store(&m->env->cancel, 1);
+            if (tick % 2 == 1) live_write(c, m);
         }
         struct timespec ts;
         clock_gettime(CLOCK_REALTIME, &ts);
@@ -107,6 +122,8 @@ api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job
 {
     atomic_store(&env->cancel, 0);
     atomic_store(&env->lost, 0);
+    atomic_store(&env->live.on, 0); /* no live figures until the runner publishes them */
+    env->live.evaluations = NULL;
     env->message[0] = 0;
     env->dataset_id = 0;
     if (!(env->lease_s > 0)) env->lease_s = api_job_lease_s(ctx);

@@ -35,6 +35,21 @@ typedef enum {
     API_JOB_LOST       /* the lease went to another worker: nothing is written */
 } api_job_outcome;
 
+/* Live figures of a long phase (a refinement on the compute pool, during
+ * which the runner's thread writes nothing): the runner fills the fields,
+ * then sets on; while on, the monitor writes about twice a second progress
+ * p0 + (p1 - p0) * min(0.95, (evaluations - e0) / budget) and the time to
+ * go at the rate of the phase so far. Every field is atomic: the monitor
+ * reads them on its own thread. */
+typedef struct {
+    atomic_int on;
+    const long *evaluations; /* the runner's counter (updated with __atomic builtins) */
+    atomic_long e0;          /* evaluations at the phase's start */
+    _Atomic double budget;   /* evaluations the phase may take */
+    _Atomic double p0, p1;   /* progress at the phase's start and end */
+    _Atomic double t0;       /* api_now_s() at its start */
+} api_job_live;
+
 typedef struct {
     const char *owner; /* lease owner, "host:pid:worker" */
     atomic_int *stop;  /* set by the host at shutdown (may be NULL) */
@@ -48,6 +63,7 @@ typedef struct {
     /* set by api_job_run while its monitor heartbeats the lease; a runner
      * called without it (tests) heartbeats in api_job_progress instead */
     int monitored;
+    api_job_live live; /* set by the runner during a long phase (see above) */
 } api_job_env;
 
 typedef api_job_outcome (*api_job_runner)(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env);

@@ -172,6 +172,10 @@ int64_t db_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *
 int db_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, int *cancel);
 int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, int64_t iteration, int64_t evaluations,
                     double best_error, const char *progress_json, const void *checkpoint, size_t checkpoint_len);
+/* Live figures of a running job between its progress writes (a long
+ * phase): progress and evaluations never go back; eta_s < 0 keeps the
+ * stored progress_json, else sets its eta_s. Same lease rule. */
+int db_job_live(db_conn *c, int64_t id, const char *owner, double progress, int64_t evaluations, double eta_s);
 /* Ends a job: state succeeded/failed/cancelled, with result/error; the
  * owner must hold the lease (DB_ECONFLICT). Clears the lease, sets
  * finished_at; succeeded sets progress 1, the others keep the last one.

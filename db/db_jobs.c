@@ -290,6 +290,24 @@ int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, 
     return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_PROGRESS, st, id), NULL, 0);
 }
 
+int db_job_live(db_conn *c, int64_t id, const char *owner, double progress, int64_t evaluations, double eta_s)
+{
+    if (!c || !owner_ok(owner) || !isfinite(progress)) return DB_EINVAL;
+    int rc = db_tx_begin(c, NULL, 0);
+    if (rc < 0) return rc;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_LIVE, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    sqlite3_bind_int64(st, 1, id);
+    db_bind_text(st, 2, owner);
+    sqlite3_bind_double(st, 3, progress);
+    sqlite3_bind_int64(st, 4, evaluations);
+    if (eta_s >= 0 && isfinite(eta_s))
+        sqlite3_bind_double(st, 5, eta_s);
+    else
+        sqlite3_bind_null(st, 5);
+    return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_LIVE, st, id), NULL, 0);
+}
+
 int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
                       const char *error, int64_t model_id, int64_t dataset_id)
 {

@@ -104,6 +104,11 @@
                     "best_error = ?6, progress_json = coalesce(?7, progress_json), "                       \
                     "checkpoint = coalesce(?8, checkpoint), updated_at = " DB_NOW                          \
                     " WHERE id = ?1 AND state = 'running' AND lease_owner = ?2")                           \
+    /* Live figures between two progress writes (the monitor's, during a long phase): never backwards. */  \
+    X(JOB_LIVE, "UPDATE jobs SET progress = max(progress, ?3), evaluations = max(evaluations, ?4), "       \
+                "progress_json = CASE WHEN ?5 IS NULL THEN progress_json ELSE "                            \
+                "json_set(coalesce(progress_json, '{}'), '$.eta_s', ?5) END, updated_at = " DB_NOW         \
+                " WHERE id = ?1 AND state = 'running' AND lease_owner = ?2")                               \
     X(JOB_FINISH, "UPDATE jobs SET state = ?3, result_json = ?4, error = ?5, "                             \
                   "model_id = coalesce(?6, model_id), dataset_id = coalesce(?7, dataset_id), "             \
                   "progress = CASE WHEN ?3 = 'succeeded' THEN 1.0 ELSE progress END, "                     \

@@ -4,7 +4,8 @@
  *    swarm is reported as a phase of its own ("refinement") with the
  *    fraction done well below 1, the fraction never falls, and the finished
  *    job's best_error and evaluations are exactly the result's error and
- *    evaluations (they were the swarm's), with the unit (Pa);
+ *    evaluations (they were the swarm's), with the unit (Pa); while the
+ *    refinement runs on the pool, progress and evaluations still advance;
  *  - a cancel during the Pareto phase ends the job cancelled (no model, no
  *    truncated front); a stop (shutdown) there leaves it resumable, and the
  *    resumed job's front is the one an uninterrupted run finds;
@@ -182,15 +183,15 @@ static void test_progress_covers_refinement(void **state)
     (void)state;
     char body[512];
     snprintf(body, sizeof body,
-             "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\"],"
+             "{\"dataset_id\":%lld,\"effects\":{\"bvi\":false},\"search\":[\"gamma0\",\"C\",\"rr\"],"
              "\"swarm\":{\"particles\":8,\"iterations\":3,\"stall_generations\":3,\"tolerance\":0,\"refine\":true}}",
              (long long)dataset_id);
     job_thread t;
     pthread_t th;
     int64_t id = start_job(body, &t, &th, "test:1:0");
-    double last = 0, at_refine = -1, eta_refine = -1, t_refine = 0;
-    long swarm_evals = -1;
-    int saw_swarm = 0, falls = 0;
+    double last = 0, at_refine = -1, eta_refine = -1, t_refine = 0, last_refine = -1;
+    long swarm_evals = -1, last_refine_evals = -1;
+    int saw_swarm = 0, falls = 0, refine_moves = 0;
     for (;;) {
         json_t *j = get_job(id);
         const char *state = json_string_value(json_object_get(j, "state"));
@@ -203,6 +204,12 @@ static void test_progress_covers_refinement(void **state)
             swarm_evals = (long)json_integer_value(json_object_get(j, "evaluations"));
             eta_refine = json_number_value(json_object_get(json_object_get(j, "detail"), "eta_s"));
             t_refine = now_s();
+        }
+        if (!strcmp(phase_of(j), "refinement")) { /* live figures while the refinement runs on the pool */
+            long ev = (long)json_integer_value(json_object_get(j, "evaluations"));
+            if (last_refine >= 0 && p > last_refine && ev > last_refine_evals) refine_moves++;
+            last_refine = p;
+            last_refine_evals = ev;
         }
         int running = !strcmp(state, "running") || !strcmp(state, "queued");
         json_decref(j);
@@ -218,6 +225,8 @@ static void test_progress_covers_refinement(void **state)
     long evals = (long)json_integer_value(json_object_get(r, "evaluations"));
     printf("   refinement began at progress %.4f after %ld of %ld evaluations (ETA then %.2f s, took %.2f s)\n",
            at_refine, swarm_evals, evals, eta_refine, now_s() - t_refine);
+    printf("   during the refinement: progress advanced %d times, up to %.4f at %ld evaluations\n", refine_moves,
+           last_refine, last_refine_evals);
     printf("   finished: best_error %.6g %s, %lld evaluations; result %.6g Pa, %ld evaluations\n",
            json_number_value(json_object_get(j, "best_error")), json_string_value(json_object_get(j, "error_unit")),
            (long long)json_integer_value(json_object_get(j, "evaluations")), err, evals);
@@ -227,6 +236,7 @@ static void test_progress_covers_refinement(void **state)
     assert_true(at_refine >= 0);
     assert_true(swarm_evals > 0 && evals > swarm_evals);
     assert_true(at_refine < 0.5);
+    assert_true(refine_moves >= 1); /* not frozen at its start for the whole phase */
     /* the finished job's figures are its result's */
     assert_string_equal(json_string_value(json_object_get(j, "state")), "succeeded");
     assert_float_equal(json_number_value(json_object_get(j, "progress")), 1.0, 1e-12);
