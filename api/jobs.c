@@ -6,11 +6,14 @@
 #include "api/process.h"
 #include "api/footprint.h"
 
+#include <errno.h>
 #include <pthread.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <unistd.h>
 
 static const struct {
     const char *kind;
@@ -32,17 +35,32 @@ typedef struct {
     pthread_cond_t cv;
 } job_monitor;
 
+/* The live figures of a long phase (api_job_live), when the runner publishes them. */
+static void live_write(db_conn *c, const job_monitor *m)
+{
+    api_job_live *L = &m->env->live;
+    if (!atomic_load(&L->on) || !L->evaluations) return;
+    long ev = __atomic_load_n(L->evaluations, __ATOMIC_RELAXED);
+    double budget = atomic_load(&L->budget), p0 = atomic_load(&L->p0), p1 = atomic_load(&L->p1);
+    double f = budget > 0 ? (double)(ev - atomic_load(&L->e0)) / budget : 0;
+    f = f < 0 ? 0 : f > 0.95 ? 0.95 : f;
+    double p = p0 + (p1 - p0) * f, dt = api_now_s() - atomic_load(&L->t0);
+    double eta = p > p0 && dt > 0 ? (1 - p) * dt / (p - p0) : -1;
+    if (atomic_load(&L->on)) db_job_live(c, m->id, m->env->owner, p, ev, eta);
+}
+
 static void *monitor_run(void *arg)
 {
     job_monitor *m = arg;
     char err[128];
     db_conn *c = db_conn_get(m->ctx->store, err, sizeof err); /* this thread's own */
-    while (!atomic_load(&m->done)) {
+    for (unsigned tick = 0; !atomic_load(&m->done); tick++) {
         if (c) {
             int cancel = 0;
             int rc = db_job_heartbeat(c, m->id, m->env->owner, api_job_lease_s(m->ctx), &cancel);
             if (rc == DB_ECONFLICT) atomic_store(&m->env->lost, 1);
             if (cancel) atomic_store(&m->env->cancel, 1);
+            if (tick % 2 == 1) live_write(c, m);
         }
         struct timespec ts;
         clock_gettime(CLOCK_REALTIME, &ts);
@@ -106,6 +124,8 @@ api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job
 {
     atomic_store(&env->cancel, 0);
     atomic_store(&env->lost, 0);
+    atomic_store(&env->live.on, 0); /* no live figures until the runner publishes them */
+    env->live.evaluations = NULL;
     env->message[0] = 0;
     env->dataset_id = 0;
     if (!(env->lease_s > 0)) env->lease_s = api_job_lease_s(ctx);
@@ -142,6 +162,42 @@ int api_job_claim(api_ctx *ctx, db_conn *c, const char *owner, db_job_row *job)
 }
 
 void api_job_row_clear(db_job_row *job) { db_job_clear(job); }
+
+typedef struct {
+    const char *host;
+    int n;
+    int64_t id[64];
+    char owner[64][96];
+} orphans;
+
+/* Collects (no writes inside a listing) the running jobs of dead local owners. */
+static int orphan_cb(const db_job_row *j, void *ud)
+{
+    orphans *o = ud;
+    const char *w = j->lease_owner;
+    size_t hl = strlen(o->host);
+    if (!w || strncmp(w, o->host, hl) || w[hl] != ':' || o->n >= 64) return o->n >= 64;
+    char *end;
+    long pid = strtol(w + hl + 1, &end, 10);
+    if (*end != ':' || pid <= 0 || pid == (long)getpid()) return 0;
+    if (kill((pid_t)pid, 0) == 0 || errno != ESRCH) return 0; /* alive, or not ours to ask */
+    o->id[o->n] = j->id;
+    snprintf(o->owner[o->n], sizeof o->owner[0], "%s", w);
+    o->n++;
+    return 0;
+}
+
+int api_job_reclaim_orphans(api_ctx *ctx, const char *host)
+{
+    char err[128];
+    db_conn *c = ctx && ctx->store && host && *host ? db_conn_get(ctx->store, err, sizeof err) : NULL;
+    if (!c) return 0;
+    orphans o = {.host = host};
+    db_job_list(c, "running", 0, 0, orphan_cb, &o);
+    int n = 0;
+    for (int i = 0; i < o.n; i++) n += db_job_release(c, o.id[i], o.owner[i]) == DB_OK;
+    return n;
+}
 
 int api_job_count(api_ctx *ctx, const char *state)
 {

@@ -21,8 +21,11 @@
 #include <stdatomic.h>
 #include "api/api.h"
 
-#define API_JOB_LEASE_S    30.0
-#define API_JOB_MONITOR_MS 250 /* heartbeat period: a cancel stops a job within a second */
+#define API_JOB_LEASE_S         30.0
+#define API_JOB_MONITOR_MS      250  /* heartbeat period: a cancel stops a job within a second */
+#define API_JOB_MAX_QUEUED      1000 /* default cap of queued jobs (api_ctx.max_queued, --max-queued) */
+#define API_JOB_QUEUE_RETRY_S   30   /* Retry-After of a submit refused because the queue is full */
+#define API_IDEMPOTENCY_KEY_MAX 255  /* characters of an Idempotency-Key (printable ASCII) */
 
 typedef enum {
     API_JOB_DONE = 0,  /* the runner stored its result; the job is succeeded */
@@ -31,6 +34,21 @@ typedef enum {
     API_JOB_CANCELLED, /* a cancel request was seen: the job is marked cancelled */
     API_JOB_LOST       /* the lease went to another worker: nothing is written */
 } api_job_outcome;
+
+/* Live figures of a long phase (a refinement on the compute pool, during
+ * which the runner's thread writes nothing): the runner fills the fields,
+ * then sets on; while on, the monitor writes about twice a second progress
+ * p0 + (p1 - p0) * min(0.95, (evaluations - e0) / budget) and the time to
+ * go at the rate of the phase so far. Every field is atomic: the monitor
+ * reads them on its own thread. */
+typedef struct {
+    atomic_int on;
+    const long *evaluations; /* the runner's counter (updated with __atomic builtins) */
+    atomic_long e0;          /* evaluations at the phase's start */
+    _Atomic double budget;   /* evaluations the phase may take */
+    _Atomic double p0, p1;   /* progress at the phase's start and end */
+    _Atomic double t0;       /* api_now_s() at its start */
+} api_job_live;
 
 typedef struct {
     const char *owner; /* lease owner, "host:pid:worker" */
@@ -45,6 +63,7 @@ typedef struct {
     /* set by api_job_run while its monitor heartbeats the lease; a runner
      * called without it (tests) heartbeats in api_job_progress instead */
     int monitored;
+    api_job_live live; /* set by the runner during a long phase (see above) */
 } api_job_env;
 
 typedef api_job_outcome (*api_job_runner)(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env);
@@ -91,6 +110,12 @@ int api_job_progress(db_conn *c, const db_job_row *job, api_job_env *env, double
 
 /* ---- for the host's queue and observers (server/ reaches db/ only through api/) ---- */
 
+/* At start-up: gives up the leases of running jobs whose owner
+ * ("host:pid:worker") is a process of this host (host) that no longer
+ * exists (killed, crashed), so that they are taken up at once rather than
+ * when their lease runs out; their progress is the last they wrote. A pid
+ * that is alive (or not ours to signal) is left alone. Returns how many. */
+int api_job_reclaim_orphans(api_ctx *ctx, const char *host);
 /* Frees what a claimed job row holds (api_job_claim). */
 void api_job_row_clear(db_job_row *job);
 /* Jobs in a state (NULL: all) in ctx's store, 0 without one. */

@@ -118,6 +118,17 @@ static int64_t job_by_key(db_conn *c, const char *key, const char *body_hash, ch
     return id;
 }
 
+int db_job_has_key(db_conn *c, const char *key)
+{
+    if (!c || !key || !*key) return 0;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_BY_KEY, NULL, 0);
+    if (!st) return 0;
+    db_bind_text(st, 1, key);
+    int found = sqlite3_step(st) == SQLITE_ROW;
+    db_stmt_done(c, DB_STMT_JOB_BY_KEY, st);
+    return found;
+}
+
 /* The INSERT does nothing when the key is taken (ON CONFLICT DO NOTHING on
  * the UNIQUE key), which is what settles two creators racing: whichever
  * commits second finds the first's row. */
@@ -277,6 +288,24 @@ int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, 
     else
         sqlite3_bind_null(st, 8);
     return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_PROGRESS, st, id), NULL, 0);
+}
+
+int db_job_live(db_conn *c, int64_t id, const char *owner, double progress, int64_t evaluations, double eta_s)
+{
+    if (!c || !owner_ok(owner) || !isfinite(progress)) return DB_EINVAL;
+    int rc = db_tx_begin(c, NULL, 0);
+    if (rc < 0) return rc;
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_LIVE, NULL, 0);
+    if (!st) return (int)db_tx_end(c, DB_EIO, NULL, 0);
+    sqlite3_bind_int64(st, 1, id);
+    db_bind_text(st, 2, owner);
+    sqlite3_bind_double(st, 3, progress);
+    sqlite3_bind_int64(st, 4, evaluations);
+    if (eta_s >= 0 && isfinite(eta_s))
+        sqlite3_bind_double(st, 5, eta_s);
+    else
+        sqlite3_bind_null(st, 5);
+    return (int)db_tx_end(c, update_leased(c, DB_STMT_JOB_LIVE, st, id), NULL, 0);
 }
 
 int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,

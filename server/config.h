@@ -23,6 +23,7 @@ typedef struct {
     int shutdown_grace_s; /* SIGTERM: in-flight requests may run this long, then their compute is cancelled */
     long upload_budget;   /* bytes of request bodies held at once, across connections */
     int job_lease_s;      /* lease of a claimed job */
+    int max_queued;       /* queued jobs past which POST /identify and /process answer 503 */
     long memory_limit;    /* per-connection memory (bytes) */
     int seed;             /* seed an empty store with the demo models */
     int quiet;            /* no access log */
