@@ -45,6 +45,7 @@ typedef struct conn_rec {
     int busy;                       /* a request is in progress */
     struct conn_state *dispatching; /* its handler is running: watch for the client leaving */
     int closing;                    /* the monitor shut the socket down */
+    int nul_in_url;                 /* the request line or a query value held %00 (this connection's thread only) */
     struct conn_rec *prev, *next;
 } conn_rec;
 
@@ -313,6 +314,21 @@ static int same_ip_locked(const http_server *s, const conn_rec *rec)
     return n;
 }
 
+/* MHD_OPTION_UNESCAPE_CALLBACK: MHD's own decoding, except that an encoded
+ * NUL is noted: decoded, it would cut the string short, so /models/1%00
+ * would read as /models/1. on_request refuses such a request. */
+static size_t unescape_noting_nul(void *cls, struct MHD_Connection *con, char *s)
+{
+    (void)cls;
+    for (const char *p = s; (p = strchr(p, '%')) != NULL; p++)
+        if (p[1] == '0' && p[2] == '0') {
+            const union MHD_ConnectionInfo *ci = MHD_get_connection_info(con, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+            if (ci && ci->socket_context) ((conn_rec *)ci->socket_context)->nul_in_url = 1;
+            break;
+        }
+    return MHD_http_unescape(s);
+}
+
 static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const char *url, const char *method,
                                   const char *version, const char *upload, size_t *upload_size, void **con_cls)
 {
@@ -362,6 +378,12 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
             enum MHD_Result ret = MHD_queue_response(con, 503, r);
             MHD_destroy_response(r);
             return ret;
+        }
+        if (st->rec && st->rec->nul_in_url) {
+            st->rec->nul_in_url = 0;
+            return send_problem(con, st, API_P_BAD_REQUEST, "url",
+                                "the path or a query value holds an encoded NUL (%00), which no name or id may contain",
+                                NULL);
         }
         size_t longest = 0;
         MHD_get_connection_values(con, MHD_GET_ARGUMENT_KIND, longest_arg, &longest);
@@ -642,12 +664,13 @@ http_server *http_start(const server_config *cfg, api_ctx *api, char *err, size_
     /* until a request head arrives a connection has --header-timeout; then --timeout */
     unsigned first_timeout =
         (unsigned)(cfg->header_timeout_s < cfg->timeout_s ? cfg->header_timeout_s : cfg->timeout_s);
-    s->d = MHD_start_daemon(
-        flags, (uint16_t)cfg->port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
-        MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads, MHD_OPTION_CONNECTION_LIMIT,
-        (unsigned)cfg->max_connections, MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)hard_ip,
-        MHD_OPTION_CONNECTION_TIMEOUT, first_timeout, MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)cfg->memory_limit,
-        MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_NOTIFY_CONNECTION, on_connection, s, MHD_OPTION_END);
+    s->d = MHD_start_daemon(flags, (uint16_t)cfg->port, NULL, NULL, on_request, s, MHD_OPTION_SOCK_ADDR,
+                            (struct sockaddr *)&addr, MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads,
+                            MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->max_connections,
+                            MHD_OPTION_PER_IP_CONNECTION_LIMIT, (unsigned)hard_ip, MHD_OPTION_CONNECTION_TIMEOUT,
+                            first_timeout, MHD_OPTION_CONNECTION_MEMORY_LIMIT, (size_t)cfg->memory_limit,
+                            MHD_OPTION_NOTIFY_COMPLETED, on_completed, s, MHD_OPTION_NOTIFY_CONNECTION, on_connection,
+                            s, MHD_OPTION_UNESCAPE_CALLBACK, unescape_noting_nul, NULL, MHD_OPTION_END);
     if (!s->d) {
         snprintf(err, n, "cannot listen on %s port %d: %s", cfg->host, cfg->port, strerror(errno));
         sse_hub_free(s->sse);

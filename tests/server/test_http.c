@@ -181,6 +181,21 @@ static void test_query_too_long(void **state)
                    NULL, 0, NULL, 400, "limit");
 }
 
+/* An encoded NUL would cut the decoded path short (/models/1%00 read as
+ * /models/1): refused as a whole, in the path and in a query value (issue 19). */
+static void test_encoded_nul(void **state)
+{
+    (void)state;
+    assert_problem("GET", "/models/1%00", NULL, 0, NULL, 400, "url");
+    assert_problem("GET", "/hemispheres?name=a%00b", NULL, 0, NULL, 400, "url");
+    /* an encoded percent sign followed by zeros is no NUL: the strict id parser refuses it */
+    assert_problem("GET", "/models/1%2500", NULL, 0, NULL, 404, NULL);
+    th_response r;
+    assert_int_equal(th_request(&srv, "GET", "/models/1", NULL, 0, NULL, &r), 0);
+    assert_int_equal(r.status, 200);
+    th_response_free(&r);
+}
+
 static void test_static_files(void **state)
 {
     (void)state;
@@ -297,11 +312,17 @@ static void test_cli_modes_agree(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_health),          cmocka_unit_test(test_not_found_and_method),
-        cmocka_unit_test(test_bad_json),        cmocka_unit_test(test_validation_names_field),
-        cmocka_unit_test(test_too_large),       cmocka_unit_test(test_query_too_long),
-        cmocka_unit_test(test_static_files),    cmocka_unit_test(test_metrics_and_openapi),
-        cmocka_unit_test(test_seeded_models),   cmocka_unit_test(test_jobs_and_later_endpoints),
+        cmocka_unit_test(test_health),
+        cmocka_unit_test(test_not_found_and_method),
+        cmocka_unit_test(test_bad_json),
+        cmocka_unit_test(test_validation_names_field),
+        cmocka_unit_test(test_too_large),
+        cmocka_unit_test(test_query_too_long),
+        cmocka_unit_test(test_encoded_nul),
+        cmocka_unit_test(test_static_files),
+        cmocka_unit_test(test_metrics_and_openapi),
+        cmocka_unit_test(test_seeded_models),
+        cmocka_unit_test(test_jobs_and_later_endpoints),
         cmocka_unit_test(test_cli_modes_agree),
     };
     return cmocka_run_group_tests_name("server_http", tests, setup, teardown);
