@@ -206,13 +206,15 @@ static int parse_mic(const json_t *m, const char *f, preq_mic *out, long *total,
         size_t cap = json_string_length(w) * 3 / 4 + 4;
         unsigned char *bytes = malloc(cap);
         if (!bytes) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
-        long nb = fmt_base64_decode(json_string_value(w), json_string_length(w), bytes, cap);
+        char why[160];
+        long nb = fmt_base64_decode_msg(json_string_value(w), json_string_length(w), bytes, cap, why, sizeof why);
         int channels = 0;
         int rc = nb <= 0 ? -1
                          : fmt_wav_read(bytes, (size_t)nb, (int)ch, scale, &out->p, &n, &fs_file, &channels, err,
                                         sizeof err);
         free(bytes);
-        if (nb <= 0) return api_invalid_set(e, API_P_VALIDATION, wf, "%s is not valid base64", wf);
+        if (nb < 0) return api_invalid_set(e, API_P_VALIDATION, wf, "%s is not valid base64: %s", wf, why);
+        if (nb == 0) return api_invalid_set(e, API_P_VALIDATION, wf, "%s is empty", wf);
         if (rc) return api_invalid_set(e, API_P_VALIDATION, wf, "%s: %s", wf, err);
         if (n > PROCESS_MAX_MIC_SAMPLES)
             return api_invalid_set(e, API_P_VALIDATION, wf, "%s holds %ld samples; at most %ld", wf, n,
