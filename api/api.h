@@ -21,10 +21,16 @@
 #include <stdio.h>
 #include "db/db.h"
 
-#define FRAME_VERSION       "0.1.0"
-#define API_MAX_BODY        (64u << 20) /* hard cap on any request body: 64 MiB */
-#define API_JSON_MAX_DEPTH  32          /* deeper JSON documents are refused */
-#define API_QUERY_VALUE_MAX 200         /* longest query value a route takes (bytes); the server answers 414 beyond */
+#define FRAME_VERSION         "0.1.0"
+#define API_MAX_BODY          (64u << 20) /* hard cap on any request body: 64 MiB */
+#define API_JSON_MAX_DEPTH    32          /* deeper JSON documents are refused */
+/* Memory a request body's parsed JSON may take (413 beyond), and jansson's
+ * total across the process past which no new body is parsed (503): the
+ * largest real body (64 MiB of measured samples, ~9 bytes a number) parses
+ * into some 300 MB. */
+#define API_JSON_PARSE_BUDGET (768LL << 20)
+#define API_JSON_LIVE_BUDGET  (1536LL << 20)
+#define API_QUERY_VALUE_MAX   200 /* longest query value a route takes (bytes); the server answers 414 beyond */
 
 /* The service state that handlers read. Filled by the server or the CLI. */
 typedef struct api_ctx {

@@ -5,6 +5,8 @@
 #include "engine/engine.h"
 
 #include <ctype.h>
+#include <malloc.h>
+#include <stdatomic.h>
 #include <pthread.h>
 #include <curl/curl.h>
 #include <stdarg.h>
@@ -47,15 +49,44 @@ int api_parallel_slots(const api_ctx *ctx, int n)
     return n < s ? (n > 1 ? n : 1) : s;
 }
 
-/* jansson's allocations: failures are noted per thread (api_json_oom_take). */
+/* jansson's allocations: failures are noted per thread (api_json_oom_take).
+ * What jansson holds is counted process-wide (malloc_usable_size, so blocks
+ * allocated before the allocator was installed free harmlessly), and while a
+ * request body is parsed (parse_cap != 0) its document may not grow beyond
+ * API_JSON_PARSE_BUDGET, nor jansson's total beyond API_JSON_LIVE_BUDGET: a
+ * 63 MiB body of "0," becomes 32 million integers, 1.3 GB, before any
+ * handler could look at it (issue 19). */
+static atomic_llong json_live;
 static _Thread_local int json_oom;
+static _Thread_local size_t parse_cap, parse_used;
+static _Thread_local int parse_over; /* 1: this request's budget, 2: the process's */
 static void *json_alloc(size_t n)
 {
+    if (parse_cap) {
+        if (parse_used + n > parse_cap) {
+            parse_over = 1;
+            return NULL;
+        }
+        if (atomic_load(&json_live) + (long long)n > API_JSON_LIVE_BUDGET) {
+            parse_over = 2;
+            return NULL;
+        }
+    }
     void *p = malloc(n);
-    if (!p) json_oom = 1;
+    if (!p) {
+        json_oom = 1;
+        return NULL;
+    }
+    size_t u = malloc_usable_size(p);
+    atomic_fetch_add(&json_live, (long long)u);
+    if (parse_cap) parse_used += u;
     return p;
 }
-static void json_release(void *p) { free(p); }
+static void json_release(void *p)
+{
+    if (p) atomic_fetch_sub(&json_live, (long long)malloc_usable_size(p));
+    free(p);
+}
 static void json_install(void) { json_set_alloc_funcs(json_alloc, json_release); }
 static pthread_once_t json_once = PTHREAD_ONCE_INIT;
 
@@ -143,7 +174,22 @@ json_t *api_parse_body(const char *buf, size_t len, api_response *res)
         return NULL;
     }
     json_error_t e;
+    parse_cap = API_JSON_PARSE_BUDGET, parse_used = 0, parse_over = 0;
     json_t *j = json_loadb(buf, len, JSON_REJECT_DUPLICATES, &e);
+    parse_cap = 0;
+    if (!j && parse_over == 1) {
+        api_problem(res, API_P_TOO_LARGE, "body",
+                    "the body's JSON would take more than %d MiB of memory once parsed (about 40 bytes per number: "
+                    "%zu bytes of short numbers are too many); send fewer values per request",
+                    (int)(API_JSON_PARSE_BUDGET >> 20), len);
+        return NULL;
+    }
+    if (!j && parse_over == 2) {
+        api_problem(res, API_P_UNAVAILABLE, "body",
+                    "the server holds %d MiB of parsed requests already and takes no more now; retry",
+                    (int)(API_JSON_LIVE_BUDGET >> 20));
+        return NULL;
+    }
     if (!j) {
         api_problem(res, API_P_INVALID_JSON, "body", "line %d, column %d: %s", e.line, e.column, e.text);
         return NULL;

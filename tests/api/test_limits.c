@@ -413,13 +413,46 @@ static void test_hemisphere_metadata(void **state)
     api_response_clear(&r);
 }
 
+/* Issue 19, "what probing found" 3: a 63 MiB /process body of zeros parsed
+ * into 32 million JSON integers, 1.3 GB, before any handler saw it. The
+ * parse stops at the body budget (413 naming body); a body of real samples
+ * (~9 bytes a number) of the same order parses and reaches validation. */
+static void test_parse_budget(void **state)
+{
+    (void)state;
+    size_t n = (size_t)63 << 20, k = 0;
+    char *body = malloc(n + 64);
+    assert_non_null(body);
+    k += (size_t)sprintf(body, "{\"microphones\":[{\"pressure_pa\":[0");
+    while (k + 8 < n) body[k++] = ',', body[k++] = '0';
+    k += (size_t)sprintf(body + k, "]}]}");
+    long rss0 = peak_rss_kib();
+    api_response r = call("POST", "/process", NULL, body, k, "application/json");
+    printf("  63 MiB of zeros: %d %s; peak RSS grew by %ld MiB\n", r.status, detail_of(&r),
+           (peak_rss_kib() - rss0) >> 10);
+    assert_int_equal(r.status, 413);
+    assert_string_equal(field_of(&r), "body");
+    assert_non_null(strstr(detail_of(&r), "768 MiB"));
+    api_response_clear(&r);
+    /* 16 MiB of measured-looking samples: parsed, then refused by validation (no rotor), not by the budget */
+    n = (size_t)16 << 20, k = 0;
+    k += (size_t)sprintf(body, "{\"microphones\":[{\"pressure_pa\":[0.0123456");
+    while (k + 16 < n) k += (size_t)sprintf(body + k, ",-0.012345");
+    k += (size_t)sprintf(body + k, "]}]}");
+    r = call("POST", "/process", NULL, body, k, "application/json");
+    assert_int_equal(r.status, 422);
+    api_response_clear(&r);
+    free(body);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_budget_refusals),      cmocka_unit_test(test_within_budget),
-        cmocka_unit_test(test_params_bounds),        cmocka_unit_test(test_unknown_fields),
-        cmocka_unit_test(test_strict_ids),           cmocka_unit_test(test_utf8_names),
-        cmocka_unit_test(test_csv_fields_and_lines), cmocka_unit_test(test_hemisphere_metadata),
+        cmocka_unit_test(test_budget_refusals),     cmocka_unit_test(test_parse_budget),
+        cmocka_unit_test(test_within_budget),       cmocka_unit_test(test_params_bounds),
+        cmocka_unit_test(test_unknown_fields),      cmocka_unit_test(test_strict_ids),
+        cmocka_unit_test(test_utf8_names),          cmocka_unit_test(test_csv_fields_and_lines),
+        cmocka_unit_test(test_hemisphere_metadata),
     };
     return cmocka_run_group_tests_name("api_limits", tests, setup, teardown);
 }
