@@ -1,11 +1,12 @@
 // app.js — hash routing between the views (#/models, #/hemisphere, #/timehistory,
-// #/identify, #/diagnose), tab keyboard handling, and the service status line.
+// #/identify, #/diagnose, #/footprint), tab keyboard handling, and the service status line.
 import { get } from './api.js';
 import { mountModels } from './models.js';
 import { mountHemisphere } from './hemisphere.js';
 import { mountTimeHistory } from './timehistory.js';
 import { mountIdentify } from './identify.js';
 import { mountDiagnose } from './diagnose.js';
+import { mountFootprint } from './footprint.js';
 
 const VIEWS = {
   models: mountModels,
@@ -13,6 +14,7 @@ const VIEWS = {
   timehistory: mountTimeHistory,
   identify: mountIdentify,
   diagnose: mountDiagnose,
+  footprint: mountFootprint,
 };
 const mounted = {};
 
