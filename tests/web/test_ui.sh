@@ -1,7 +1,8 @@
 #!/bin/sh
 # Browser tests of the UI (issue 7): starts frame-server on a free port with a fresh
 # database, drives Debian's chromium headless with playwright-core (web/node_modules) through
-# tests/web/ui.test.mjs and then tests/web/ui19.test.mjs (the defects of issue 19), saves
+# tests/web/ui.test.mjs, tests/web/ui19.test.mjs (the defects of issue 19) and then
+# tests/web/ui17.test.mjs (the footprint view of issue 17), saves
 # screenshots in tests/artifacts/, stops the server.
 # Run from the repository root (tests/run.sh does); FRAME_BUILD names the build folder.
 set -u
@@ -53,5 +54,8 @@ rc=$?
 FRAME_CHROMIUM="$CHROMIUM" timeout 300 node tests/web/ui19.test.mjs "$url"
 rc19=$?
 [ $rc = 0 ] && rc=$rc19
+FRAME_CHROMIUM="$CHROMIUM" timeout 300 node tests/web/ui17.test.mjs "$url"
+rc17=$?
+[ $rc = 0 ] && rc=$rc17
 [ $rc = 0 ] || { echo "server stderr:"; tail -20 "$tmp/server.err"; }
 exit $rc

@@ -92,8 +92,13 @@ await step('the Footprint tab computes two procedures: filled contours per level
   assert.deepEqual(bands.map((b) => b.level), feats.map((f) => f.properties.level_db), 'one filled band per non-empty server level');
   assert.ok(bands.every((b) => b.d > 20), 'every band has a drawn outline');
   // the band's drawn area in user units against the server's area in m²: the map's metres per unit
-  const svgArea = await page.evaluate(() => {
-    const svg = document.querySelector('#fp-svg-a'), p = svg.querySelector('.fp-band');
+  const g = doc.grid;
+  const groundArea = (g.x_m.at(-1) - g.x_m[0]) * (g.y_m.at(-1) - g.y_m[0]);
+  // a band that covers part of the grid only (a whole-grid band would check nothing)
+  const part = feats.find((f) => f.properties.area_m2 < 0.8 * groundArea && f.properties.area_m2 > 0.1 * groundArea);
+  assert.ok(part, 'a level covering 10..80 % of the grid');
+  const svgArea = await page.evaluate((lev) => {
+    const svg = document.querySelector('#fp-svg-a'), p = svg.querySelector(`.fp-band[data-level="${lev}"]`);
     const ground = svg.querySelector('.fp-ground');
     // rasterise: count points inside the first band's path on a fine lattice of the ground rect
     const W = +ground.getAttribute('width'), H = +ground.getAttribute('height'), x0 = +ground.getAttribute('x'), y0 = +ground.getAttribute('y');
@@ -101,20 +106,21 @@ await step('the Footprint tab computes two procedures: filled contours per level
     const pt = svg.createSVGPoint();
     for (let y = y0 + 0.5; y < y0 + H; y += 1) for (let x = x0 + 0.5; x < x0 + W; x += 1) { pt.x = x; pt.y = y; n++; if (p.isPointInFill(pt)) inside++; }
     return { frac: inside / n };
-  });
-  const g = doc.grid;
-  const groundArea = (g.x_m.at(-1) - g.x_m[0]) * (g.y_m.at(-1) - g.y_m[0]);
+  }, String(part.properties.level_db));
   const drawnA = svgArea.frac * groundArea;
   // the map spans the grid points' rectangle, as the server's area does; 2 % for the one-unit raster
-  assert.ok(Math.abs(drawnA - feats[0].properties.area_m2) < 0.02 * groundArea,
-    `drawn area of the lowest band ${Math.round(drawnA)} m² vs the server's ${Math.round(feats[0].properties.area_m2)} m²`);
-  console.log(`        lowest band ${feats[0].properties.level_db} dB(A): drawn ${Math.round(drawnA)} m², server ${Math.round(feats[0].properties.area_m2)} m²`);
+  assert.ok(Math.abs(drawnA - part.properties.area_m2) < 0.02 * groundArea,
+    `drawn area of the ${part.properties.level_db} dB(A) band ${Math.round(drawnA)} m² vs the server's ${Math.round(part.properties.area_m2)} m²`);
+  console.log(`        band ${part.properties.level_db} dB(A): drawn ${Math.round(drawnA)} m², server ${Math.round(part.properties.area_m2)} m²`);
   const legend = await page.locator('#fp-legend-a').innerText();
   assert.match(legend, /SEL, dB\(A\)/, 'legend names the metric and the unit');
   for (const f of feats) {
     assert.ok(legend.includes(`≥ ${+f.properties.level_db.toPrecision(4)} dB(A)`), `legend has the level ${f.properties.level_db}`);
     assert.ok(legend.includes(`${km2(f.properties.area_m2)} km²`), `legend has the area ${km2(f.properties.area_m2)} km² of ${f.properties.level_db} dB(A): ${legend}`);
   }
+  const featsB = doc.alternatives[0].contours.features.filter((f) => f.properties.area_m2 > 0);
+  const bandsB = await page.locator('#fp-svg-b .fp-band').evaluateAll((ps) => ps.map((p) => +p.dataset.level));
+  assert.deepEqual(bandsB, featsB.map((f) => f.properties.level_db), 'B\'s map: one band per level B reaches');
   assert.equal(await page.locator('#fp-svg-a .fp-track').count(), 1, 'procedure A\'s ground track');
   assert.equal(await page.locator('#fp-svg-diff .fp-track').count(), 2, 'both tracks on the difference map');
   assert.equal(await page.locator('#fp-svg-a .fp-receiver').count(), body.receivers.length, 'every receiver on the map');
@@ -161,9 +167,12 @@ await step('the difference panel: B − A on the grid, in the receivers table an
     assert.ok(Math.abs(+r[3] - doc.receivers[q].sel_dba) <= 0.05 + 1e-9, `SEL A at ${r[0]}: ${r[3]}`);
   });
   const areas = await page.locator('#fp-area-table tbody tr').evaluateAll((trs) => trs.map((tr) => [...tr.cells].map((c) => c.textContent)));
-  assert.equal(areas.length, doc.contours.features.length);
+  const reached = doc.contours.features.map((f, q) => q).filter((q) => doc.contours.features[q].properties.area_m2 > 0 || alt.contour_areas[q].area_m2 > 0);
+  assert.equal(areas.length, reached.length, 'one row per level reached under A or B');
+  assert.ok(reached.length >= 3, `levels reached: ${reached.length}`);
   areas.forEach((r, q) => {
-    const ca = alt.contour_areas[q];
+    const ca = alt.contour_areas[reached[q]];
+    assert.equal(r[0], `${+doc.contours.features[reached[q]].properties.level_db.toPrecision(4)} dB(A)`);
     assert.ok(Math.abs(+r[2] - ca.area_m2 / 1e6) <= 5e-4 * Math.max(1, ca.area_m2 / 1e6), `B's area at ${r[0]}: ${r[2]} vs ${ca.area_m2}`);
   });
 });

@@ -83,7 +83,7 @@ function drawMap(el, { grid, metric, levels, color, track, receivers, chosen, on
   el.replaceChildren();
   const xs = grid.x_m, ys = grid.y_m, nx = xs.length, ny = ys.length;
   const step = nx > 1 ? xs[1] - xs[0] : 1;
-  const W = 520, pad = { l: 48, r: 10, t: 10, b: 36 };
+  const W = 520, pad = { l: 48, r: 18, t: 10, b: 36 };
   // the map covers the grid points' rectangle: no level is extrapolated beyond the outer points,
   // so a band's drawn area is the server's area_m2 (marching squares inside the grid)
   const spanX = xs[nx - 1] - xs[0] || step, spanY = ys[ny - 1] - ys[0] || step;
@@ -160,6 +160,10 @@ export function mountFootprint(root) {
   const gx = numberField('Grid half-width x (m)', 1000, { id: 'fp-grid-x', min: 50, step: 50 });
   const gy = numberField('Grid half-width y (m)', 500, { id: 'fp-grid-y', min: 50, step: 50 });
   const gs = numberField('Grid step (m)', 100, { id: 'fp-grid-step', min: 10, step: 10 });
+  // contour levels asked of the server (its areas are what the legend shows): lowest, highest, step
+  const lvLo = numberField('Lowest level (dB(A))', 40, { id: 'fp-level-lo', step: 1 });
+  const lvHi = numberField('Highest level (dB(A))', 100, { id: 'fp-level-hi', step: 1 });
+  const lvStep = numberField('Level step (dB)', 5, { id: 'fp-level-step', min: 0.5, step: 0.5 });
   const procA = procedureEditor('a', 'Procedure A', { name: 'level 150 m', x0_m: -1200, x1_m: 1200, y_m: 0, z0_m: 150, z1_m: 150, airspeed_kt: 60, mass_kg: 1450, rotor_rpm: 394 });
   const procB = procedureEditor('b', 'Procedure B', { name: '6° descent', x0_m: -1200, x1_m: 1200, y_m: 0, z0_m: 300, z1_m: 48, airspeed_kt: 60, mass_kg: 1450, rotor_rpm: 394 });
   const recText = h('textarea', { id: 'fp-receivers', rows: '4', cols: '28', spellcheck: 'false' });
@@ -185,7 +189,7 @@ export function mountFootprint(root) {
       'spherical spreading, ISO 9613-1 absorption, ground reflection, A-weighting. Ground frame: x east, y north, heights above ground, metres. ' +
       'Two procedures are flown over the same grid and receivers; the third panel is their difference.'),
     h('div.card',
-      h('div.controls', modelSel.el, metricSel.el, groundSel.el, gx.el, gy.el, gs.el,
+      h('div.controls', modelSel.el, metricSel.el, groundSel.el, gx.el, gy.el, gs.el, lvLo.el, lvHi.el, lvStep.el,
         h('div.field', h('label', { for: 'fp-receivers' }, 'Receivers (label x y, m; one a line)'), recText)),
       h('div.grid2', procA.el, procB.el),
       h('div.controls', go)),
@@ -220,6 +224,10 @@ export function mountFootprint(root) {
     const a = procA.read(), b = procB.read();
     const hx = +gx.input.value, hy = +gy.input.value, st = +gs.input.value;
     const metric = metricSel.select.value;
+    const lo = +lvLo.input.value, hi = +lvHi.input.value, ls = +lvStep.input.value;
+    if (!(ls > 0) || !(hi >= lo) || (hi - lo) / ls > 31) throw new Error('contour levels: give lowest ≤ highest and a step that makes at most 32 levels');
+    const levels_db = [];
+    for (let l = lo; l <= hi + 1e-9; l += ls) levels_db.push(+l.toFixed(3));
     return {
       procs: [a, b],
       body: {
@@ -230,7 +238,7 @@ export function mountFootprint(root) {
         receivers: parseReceivers(recText.value),
         grid: { x_min_m: -hx, x_max_m: hx, y_min_m: -hy, y_max_m: hy, step_m: st, height_m: 1.2 },
         metrics: ['sel_dba', 'lamax_dba'],
-        contours: { metric },
+        contours: { metric, levels_db },
       },
     };
   }
@@ -238,7 +246,7 @@ export function mountFootprint(root) {
   async function compute() {
     errs.replaceChildren();
     let r;
-    try { r = request(); } catch (e) { errs.replaceChildren(problemBox(e, 'Receivers')); return; }
+    try { r = request(); } catch (e) { errs.replaceChildren(problemBox(e, 'The request')); return; }
     if (job) { job.stop(); job = null; }
     const tok = req.next();
     go.disabled = true;
@@ -307,7 +315,15 @@ export function mountFootprint(root) {
       levels = [];
       for (let l = 5 * Math.ceil(lo / 5); l <= hi; l += 5) levels.push(l);
     }
-    const areasB = fc && fc.properties?.metric === metric && alt.contours ? alt.contours.features.map((f) => f.properties.area_m2) : null;
+    let areasB = fc && fc.properties?.metric === metric && alt.contours ? alt.contours.features.map((f) => f.properties.area_m2) : null;
+    if (areasA && areasB) { // the legend lists the levels reached on either map
+      const keep = levels.map((_, k) => areasA[k] > 0 || areasB[k] > 0);
+      if (keep.some(Boolean)) {
+        levels = levels.filter((_, k) => keep[k]);
+        areasA = areasA.filter((_, k) => keep[k]);
+        areasB = areasB.filter((_, k) => keep[k]);
+      }
+    }
     const color = scaleSequential(interpolateYlOrRd).domain([levels[0] - 5, levels[levels.length - 1] + 2]);
     const trA = { ...straightTrajectory(pa), stroke: '#000' }, trB = { ...straightTrajectory(pb), stroke: '#0072b2', dash: '7 4' };
     const recs = doc.receivers;
@@ -334,7 +350,7 @@ export function mountFootprint(root) {
     const dfill = (l) => dcol(Math.min(dmax, l + dstep / 2));
     drawMap(mapD, { grid: { ...alt.grid, [dk]: dg }, metric: dk, levels: dlev, color: dfill, track: [trA, trB], receivers: recs, chosen: last.chosen, onPick: pick, id: 'fp-svg-diff', title: `difference of ${mtxt}, B minus A` });
     legD.replaceChildren(legendBox('fp-legend-diff', `Δ${mtxt} (B − A), dB — red: B louder, blue: B quieter`, dlev, dfill, null,
-      (l) => `${l >= 0 ? '+' : '−'}${fmt(Math.abs(l), 3)} to ${l + dstep >= 0 ? '+' : '−'}${fmt(Math.abs(l + dstep), 3)} dB`));
+      (l) => `${sgn(l)} to ${sgn(l + dstep)} dB`));
     note.textContent = `${recs.length} receivers and a ${doc.grid.x_m.length} × ${doc.grid.y_m.length} grid at ${fmt(doc.grid.height_m)} m; ` +
       `${doc.ground?.type || ''} ground; ${doc.sources?.length ?? '?'} source conditions for A.`;
     // altitude profiles: height against x along each track
@@ -377,11 +393,13 @@ export function mountFootprint(root) {
       { caption: 'levels at the receivers, dB(A)', numeric: [1, 2, 3, 4, 5, 6, 7, 8] }));
     if (fc && alt.contour_areas) {
       areaTable.replaceChildren(table([`${METRIC_TEXT[fc.properties.metric] || fc.properties.metric} level`, 'A (km²)', 'B (km²)', 'B − A (km²)'],
-        fc.features.map((f, q) => [`${fmt(f.properties.level_db, 4)} dB(A)`, f.properties.area_m2 / 1e6, alt.contour_areas[q]?.area_m2 / 1e6,
-          signed(alt.contour_areas[q]?.delta_area_m2 / 1e6)]), { caption: 'contour areas', numeric: [1, 2, 3] }));
+        fc.features.map((f, q) => [f, q]).filter(([f, q]) => f.properties.area_m2 > 0 || alt.contour_areas[q]?.area_m2 > 0)
+          .map(([f, q]) => [`${fmt(f.properties.level_db, 4)} dB(A)`, f.properties.area_m2 / 1e6, alt.contour_areas[q]?.area_m2 / 1e6,
+            signed(alt.contour_areas[q]?.delta_area_m2 / 1e6)]), { caption: 'contour areas', numeric: [1, 2, 3] }));
     } else areaTable.replaceChildren();
   }
 
+  const sgn = (v) => (v === 0 ? '0' : `${v > 0 ? '+' : '−'}${fmt(Math.abs(v), 3)}`);
   // levels to 0.1 dB; areas to 3 significant digits
   const db1 = (v) => (Number.isFinite(v) ? v.toFixed(1) : '—');
   function signed(v, decimals) {
