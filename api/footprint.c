@@ -37,8 +37,9 @@
  *
  * Answer: {"receivers": [{label, x_m, y_m, z_m, <metrics>, "history": {"time_s", "la_dba"}}],
  *  "grid": {"x_m", "y_m", <metric>: [[...]] (grid.<metric>[i][j] at y_m[i], x_m[j])},
- *  "contours": GeoJSON FeatureCollection (per level a MultiLineString of the marching-squares segments
- *   and the area_m2 where the metric is at or above the level), "sources": the conditions used,
+ *  "contours": GeoJSON FeatureCollection (per level a MultiPolygon of the region where the metric is at or
+ *   above the level: marching-squares segments joined into closed rings, engine/propagation/contour.h, and
+ *   area_m2 its area, the shoelace sum over the rings), "sources": the conditions used,
  *  "alternatives": [{name, receivers, grid, contours, delta: {receivers: [...], contour_areas_m2}}],
  *  "hemispheres": {...the same from the measured hemispheres, and delta model - measured}}.
  * ?format=csv: the grid as CSV (y_m, x_m, metrics); ?format=geojson: the contours alone. */
@@ -49,6 +50,7 @@
 #include "api/validate.h"
 #include "engine/atmosphere.h"
 #include "engine/flight/track.h"
+#include "engine/propagation/contour.h"
 #include "engine/propagation/footprint.h"
 #include "engine/propagation/levels.h"
 #include "engine/signal/bands.h"
@@ -847,32 +849,25 @@ static int run_receivers(api_ctx *ctx, const fp_req *r, const fp_path *p, fp_src
     return 0;
 }
 
-/* ---- contours: marching squares on the grid ---- */
+/* ---- contours: marching squares joined into rings (engine/propagation/contour.h) ---- */
 
-static double lerp_t(double a, double b, double lev) { return (lev - a) / (b - a); }
-
-/* Area (m^2) where the bilinear-on-edges field is >= lev in one cell with corners v00 (x0, y0), v10 (x1, y0),
- * v11 (x1, y1), v01 (x0, y1): the polygon of the corners above and the edge crossings, by the shoelace formula. */
-static double cell_area(double v00, double v10, double v11, double v01, double lev, double s)
+/* A ring as GeoJSON positions, closed (the first position repeated, RFC 7946 3.1.6). */
+static json_t *ring_json(const contour_rings *cr, int r)
 {
-    double cx[4] = {0, s, s, 0}, cy[4] = {0, 0, s, s}, v[4] = {v00, v10, v11, v01};
-    double px[8], py[8];
-    int n = 0;
-    for (int k = 0; k < 4; k++) {
-        int k2 = (k + 1) % 4;
-        int a = v[k] >= lev, b = v[k2] >= lev;
-        if (a) px[n] = cx[k], py[n] = cy[k], n++;
-        if (a != b) {
-            double u = lerp_t(v[k], v[k2], lev);
-            px[n] = cx[k] + u * (cx[k2] - cx[k]), py[n] = cy[k] + u * (cy[k2] - cy[k]), n++;
-        }
+    json_t *a = json_array();
+    int p0 = cr->start[r], p1 = cr->start[r + 1];
+    for (int p = p0; p <= p1 && p1 > p0; p++) {
+        int q = p < p1 ? p : p0;
+        json_array_append_new(a, json_pack("[f,f]", cr->xy[2 * q], cr->xy[2 * q + 1]));
     }
-    double A = 0;
-    for (int k = 0; k < n; k++) A += px[k] * py[(k + 1) % n] - px[(k + 1) % n] * py[k];
-    return 0.5 * fabs(A);
+    return a;
 }
 
-static json_t *contours_json(const fp_req *r, const double *val, int nm, int metric, double *areas, int *nlev_out)
+/* Per level a Feature whose geometry is the MultiPolygon of the region metric >= level (outer rings
+ * counter-clockwise, holes clockwise) and area_m2 its area: the shoelace sum over those rings. NULL with
+ * a problem in res when the rings cannot be built. */
+static json_t *contours_json(const fp_req *r, const double *val, int nm, int metric, double *areas, int *nlev_out,
+                             api_response *res)
 {
     const double *g = val + (size_t)r->nrec * nm; /* grid block */
     int nx = r->nx, ny = r->ny, nlev = r->nlev;
@@ -891,45 +886,32 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
                            "ground frame of /process: x east, y north, metres (not WGS 84)", "metric", m_names[metric]);
     json_t *feats = json_object_get(fc, "features");
     for (int l = 0; l < nlev; l++) {
-        json_t *lines = json_array();
-        double area = 0;
-        for (int i = 0; i + 1 < ny; i++)
-            for (int j = 0; j + 1 < nx; j++) {
-                double v[4] = {g[((size_t)i * nx + j) * nm + metric], g[((size_t)i * nx + j + 1) * nm + metric],
-                               g[((size_t)(i + 1) * nx + j + 1) * nm + metric],
-                               g[((size_t)(i + 1) * nx + j) * nm + metric]};
-                int ok = 1;
-                for (int k = 0; k < 4; k++)
-                    if (!isfinite(v[k])) v[k] = -1e9, ok = ok && 1;
-                (void)ok;
-                area += cell_area(v[0], v[1], v[2], v[3], lev[l], r->gstep);
-                /* the segment(s) of the cell: edge crossings in order, paired (saddles pair by the centre value) */
-                double x0 = r->gx0 + j * r->gstep, y0 = r->gy0 + i * r->gstep, s = r->gstep;
-                double cx[4] = {x0, x0 + s, x0 + s, x0}, cy[4] = {y0, y0, y0 + s, y0 + s}, px[4], py[4];
-                int n = 0;
-                for (int k = 0; k < 4; k++) {
-                    int k2 = (k + 1) % 4;
-                    if ((v[k] >= lev[l]) != (v[k2] >= lev[l])) {
-                        double u = lerp_t(v[k], v[k2], lev[l]);
-                        px[n] = cx[k] + u * (cx[k2] - cx[k]), py[n] = cy[k] + u * (cy[k2] - cy[k]), n++;
-                    }
-                }
-                if (n == 2) {
-                    json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[0], py[0], px[1], py[1]));
-                } else if (n == 4) {
-                    double c = 0.25 * (v[0] + v[1] + v[2] + v[3]);
-                    int above0 = v[0] >= lev[l], pair01 = (c >= lev[l]) != above0;
-                    int a = pair01 ? 0 : 1;
-                    json_array_append_new(lines,
-                                          json_pack("[[f,f],[f,f]]", px[a], py[a], px[(a + 1) % 4], py[(a + 1) % 4]));
-                    json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[(a + 2) % 4], py[(a + 2) % 4],
-                                                           px[(a + 3) % 4], py[(a + 3) % 4]));
-                }
-            }
-        if (areas) areas[l] = area;
-        json_array_append_new(feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s}}", "type", "Feature", "geometry",
-                                               "type", "MultiLineString", "coordinates", lines, "properties",
-                                               "level_db", lev[l], "area_m2", area, "metric", m_names[metric]));
+        contour_rings cr = {0};
+        char err[160];
+        int rc = nx < 2 || ny < 2 ? 0 /* a single row or column encloses no area */
+                                  : contour_rings_level(g + metric, (size_t)nm, nx, ny, r->gx0, r->gy0, r->gstep, lev[l], &cr, err,
+                                     sizeof err);
+        if (rc) {
+            contour_rings_free(&cr);
+            json_decref(fc);
+            api_engine_problem(res, rc, "contours", err);
+            return NULL;
+        }
+        json_t *polys = json_array();
+        for (int o = 0; o < cr.nrings; o++) {
+            if (cr.outer[o] != o) continue;
+            json_t *poly = json_array();
+            json_array_append_new(poly, ring_json(&cr, o));
+            for (int q = 0; q < cr.nrings; q++)
+                if (q != o && cr.outer[q] == o) json_array_append_new(poly, ring_json(&cr, q));
+            json_array_append_new(polys, poly);
+        }
+        if (areas) areas[l] = cr.total;
+        json_array_append_new(feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s,s:i}}", "type", "Feature", "geometry",
+                                               "type", "MultiPolygon", "coordinates", polys, "properties", "level_db",
+                                               lev[l], "area_m2", cr.total, "metric", m_names[metric], "rings",
+                                               cr.nrings));
+        contour_rings_free(&cr);
     }
     return fc;
 }
@@ -959,7 +941,8 @@ static void put_metrics(json_t *o, const fp_req *r, const double *v, const doubl
 }
 
 /* receivers, grid, contours of one result; with base, the differences result - base too. */
-static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *base, double *areas, int *nlev)
+static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *base, double *areas, int *nlev,
+                          api_response *res)
 {
     int nm = M_TA + r->nthr;
     json_t *o = json_object(), *rc = json_array();
@@ -1017,8 +1000,13 @@ static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *
             }
         }
         json_object_set_new(o, "grid", g);
-        if (r->contour_metric >= 0)
-            json_object_set_new(o, "contours", contours_json(r, a->val, nm, r->contour_metric, areas, nlev));
+        json_t *c = r->contour_metric >= 0 ? contours_json(r, a->val, nm, r->contour_metric, areas, nlev, res) : NULL;
+        if (r->contour_metric >= 0 && !c) {
+            if (drc) json_decref(drc);
+            json_decref(o);
+            return NULL;
+        }
+        if (c) json_object_set_new(o, "contours", c);
     }
     if (base) json_object_set_new(o, "delta_receivers", drc);
     return o;
@@ -1052,10 +1040,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         rc = build_path(ctx, r, &r->traj, 1, hsrc, &hpath, res);
         if (!rc) rc = run_receivers(ctx, r, &hpath, hsrc, &hres, res);
     }
+    double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
+    int nlev = 0, nl2 = 0, failed = 0;
+    json_t *doc = NULL;
+    if (!rc && !(doc = block_json(r, &results[0], NULL, areas, &nlev, res))) rc = res->status;
     if (!rc) {
-        double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
-        int nlev = 0, nl2 = 0;
-        json_t *doc = block_json(r, &results[0], NULL, areas, &nlev);
         json_t *sj = json_array();
         fp_srcs *used = primary_model ? srcs : hsrc;
         for (int k = 0; k < used->n; k++) json_array_append_new(sj, json_incref(used->v[k].info));
@@ -1079,7 +1068,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         if (r->nalt) {
             json_t *al = json_array();
             for (int k = 1; k <= r->nalt; k++) {
-                json_t *b = block_json(r, &results[k], &results[0], aa, &nl2);
+                json_t *b = block_json(r, &results[k], &results[0], aa, &nl2, res);
+                if (!b) {
+                    failed = 1;
+                    break;
+                }
                 json_object_set_new(b, "name", json_string(r->alt[k - 1].name));
                 json_object_set_new(b, "emission_times", json_integer(paths[k].n));
                 if (r->has_grid && r->contour_metric >= 0) {
@@ -1093,8 +1086,9 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
             }
             json_object_set_new(doc, "alternatives", al);
         }
-        if (primary_model && r->nhemi) {
-            json_t *hb = block_json(r, &hres, NULL, aa, &nl2);
+        json_t *hb = primary_model && r->nhemi && !failed ? block_json(r, &hres, NULL, aa, &nl2, res) : NULL;
+        if (primary_model && r->nhemi && !hb) failed = 1;
+        if (hb) {
             /* model minus measured at the same receivers */
             json_t *d = json_array();
             int nm = M_TA + r->nthr;
@@ -1112,7 +1106,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         json_object_set_new(doc, "compute_s", json_real(api_now_s() - t0));
         json_object_set_new(doc, "sources_s", json_real(t_src));
         json_object_set_new(doc, "propagation_s", json_real(t_prop));
-        *out = doc;
+        if (failed) {
+            json_decref(doc);
+            rc = res->status;
+        } else
+            *out = doc;
     }
     for (int k = 0; k <= r->nalt; k++) free(paths[k].e), free(results[k].val), free(results[k].hist);
     free(hpath.e), free(hres.val), free(hres.hist);

@@ -12,7 +12,10 @@
  *  - LA at the closest point in free field without absorption equals
  *    /predict's dBA straight below at that distance;
  *  - grid arrays are ny x nx; contour areas shrink as the level rises and sum
- *    to the grid's area at a level below every value;
+ *    to the grid's area at a level below every value; each level is a GeoJSON
+ *    MultiPolygon of closed rings (outer counter-clockwise, holes clockwise)
+ *    whose shoelace area is the area_m2 reported, and an interior grid point is
+ *    inside the polygons exactly when its value is at or above the level;
  *  - an alternative equal to the base has zero differences; one 150 m higher
  *    is quieter under the track;
  *  - a stored NORAH2 hemisphere re-propagated along a level flyover
@@ -149,6 +152,71 @@ static json_t *run(const char *body)
     return doc;
 }
 
+/* Shoelace area of a GeoJSON ring (closed: the first position repeated). */
+static double ring_area(const json_t *ring)
+{
+    double a = 0;
+    for (size_t k = 0; k + 1 < json_array_size(ring); k++) {
+        const json_t *p = json_array_get(ring, k), *q = json_array_get(ring, k + 1);
+        a += json_number_value(json_array_get(p, 0)) * json_number_value(json_array_get(q, 1)) -
+             json_number_value(json_array_get(q, 0)) * json_number_value(json_array_get(p, 1));
+    }
+    return 0.5 * a;
+}
+/* Even-odd point in a MultiPolygon (every ring of every polygon). */
+static int in_multipolygon(const json_t *mp, double x, double y)
+{
+    int c = 0;
+    for (size_t p = 0; p < json_array_size(mp); p++)
+        for (size_t r = 0; r < json_array_size(json_array_get(mp, p)); r++) {
+            const json_t *ring = json_array_get(json_array_get(mp, p), r);
+            for (size_t k = 0; k + 1 < json_array_size(ring); k++) {
+                const json_t *a = json_array_get(ring, k), *b = json_array_get(ring, k + 1);
+                double xa = json_number_value(json_array_get(a, 0)), ya = json_number_value(json_array_get(a, 1));
+                double xb = json_number_value(json_array_get(b, 0)), yb = json_number_value(json_array_get(b, 1));
+                if ((ya > y) != (yb > y) && x < (xb - xa) * (y - ya) / (yb - ya) + xa) c = !c;
+            }
+        }
+    return c;
+}
+/* The contour features of a grid: MultiPolygons of closed, oriented rings whose shoelace sum is area_m2;
+ * interior grid points inside exactly where the value is >= the level. Returns the number of rings. */
+static int check_rings(const json_t *features, const json_t *grid, const char *metric)
+{
+    int rings = 0;
+    const json_t *xs = json_object_get(grid, "x_m"), *ys = json_object_get(grid, "y_m"),
+                 *gv = json_object_get(grid, metric);
+    for (size_t f = 0; f < json_array_size(features); f++) {
+        const json_t *ft = json_array_get(features, f), *geo = json_object_get(ft, "geometry");
+        assert_string_equal(json_string_value(json_object_get(geo, "type")), "MultiPolygon");
+        const json_t *mp = json_object_get(geo, "coordinates");
+        double lev = json_number_value(json_object_get(json_object_get(ft, "properties"), "level_db"));
+        double area = json_number_value(json_object_get(json_object_get(ft, "properties"), "area_m2")), sum = 0;
+        for (size_t p = 0; p < json_array_size(mp); p++)
+            for (size_t r = 0; r < json_array_size(json_array_get(mp, p)); r++) {
+                const json_t *ring = json_array_get(json_array_get(mp, p), r);
+                size_t n = json_array_size(ring);
+                assert_true(n >= 4);
+                assert_true(json_equal(json_array_get(ring, 0), json_array_get(ring, n - 1))); /* closed */
+                double a = ring_area(ring);
+                assert_true(r == 0 ? a > 0 : a < 0); /* outer counter-clockwise, holes clockwise */
+                sum += a, rings++;
+            }
+        printf("contour %.0f dBA: %zu polygon(s), shoelace %.1f m^2, area_m2 %.1f\n", lev, json_array_size(mp), sum,
+               area);
+        assert_true(fabs(sum - area) <= 1e-9 * fmax(1, area));
+        for (size_t i = 1; i + 1 < json_array_size(ys); i++)
+            for (size_t j = 1; j + 1 < json_array_size(xs); j++) {
+                double v = json_number_value(json_array_get(json_array_get(gv, i), j));
+                if (fabs(v - lev) < 1e-9) continue;
+                assert_int_equal(in_multipolygon(mp, json_number_value(json_array_get(xs, j)),
+                                                 json_number_value(json_array_get(ys, i))),
+                                 v >= lev);
+            }
+    }
+    return rings;
+}
+
 static void test_flyover(void **state)
 {
     (void)state;
@@ -208,6 +276,7 @@ static void test_flyover(void **state)
                json_number_value(json_object_get(json_object_get(json_array_get(f, k), "properties"), "level_db")), ak);
         assert_true(ak <= ap);
     }
+    assert_true(check_rings(f, g, "sel_dba") >= 4);
     /* alternatives */
     json_t *al = json_object_get(doc, "alternatives");
     assert_int_equal(json_array_size(al), 2);

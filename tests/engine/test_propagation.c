@@ -22,7 +22,14 @@
  *    L(h) + 6.02 + 10 lg(pi h / (V 1 s)) within 0.1 dB; A-weighted SEL against
  *    an independent fine-step integral of the same physics; LAmax = L(h) +
  *    A(f) + 6.02 at the closest point; absorption alpha h at the closest
- *    point; over soft ground the fine-step integral of |1 + Q(psi)|^2.
+ *    point; over soft ground the fine-step integral of |1 + Q(psi)|^2;
+ *  - contour rings: a radially symmetric field R - r gives one counter-clockwise
+ *    ring of area pi R^2 within 3 pi h^2 / 4 (the crossings' interpolation error
+ *    h^2 / (8 R) plus the chords' sagitta h^2 / (4 R), over the perimeter), its
+ *    points at radius R within 3 h^2 / (8 R); an annulus gives an outer ring
+ *    and a clockwise hole assigned to it, the area pi (R2^2 - R1^2); a level
+ *    below every value gives the grid's rectangle exactly; two separate
+ *    peaks give two outer rings.
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -35,6 +42,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "engine/propagation/contour.h"
 #include "engine/propagation/footprint.h"
 #include "engine/propagation/levels.h"
 #include "engine/propagation/propagation.h"
@@ -317,6 +325,75 @@ static void flyover(void **state)
     free(ms);
 }
 
+/* a field on a (2 n + 1)^2 grid at step h centred on the origin, f(x, y) */
+static double *field(int n, double h, double (*f)(double, double))
+{
+    int m = 2 * n + 1;
+    double *v = malloc((size_t)m * m * sizeof *v);
+    assert_non_null(v);
+    for (int i = 0; i < m; i++)
+        for (int j = 0; j < m; j++) v[(size_t)i * m + j] = f((j - n) * h, (i - n) * h);
+    return v;
+}
+static double cone(double x, double y) { return 300.0 - hypot(x, y); }
+static double ring_field(double x, double y) { return 60.0 - fabs(hypot(x, y) - 250.0); }
+static double two_peaks(double x, double y) { return fmax(100.0 - hypot(x - 250, y), 100.0 - hypot(x + 250, y)); }
+
+static void contour(void **state)
+{
+    (void)state;
+    char err[160];
+    const int n = 50;
+    const double h = 10, R = 300, x0 = -n * h;
+    contour_rings r;
+    double *v = field(n, h, cone);
+    assert_int_equal(contour_rings_level(v, 1, 2 * n + 1, 2 * n + 1, x0, x0, h, 0.0, &r, err, sizeof err), 0);
+    double bound = 3 * M_PI * h * h / 4, rbound = 3 * h * h / (8 * R), dr = 0;
+    for (int k = 0; k < r.start[1]; k++) dr = fmax(dr, fabs(hypot(r.xy[2 * k], r.xy[2 * k + 1]) - R));
+    printf("contour: cone R = %g m at h = %g m: %d ring(s), %d points, area %.1f m^2 vs pi R^2 = %.1f "
+           "(bound %.1f); radius off by %.3f m (bound %.3f)\n",
+           R, h, r.nrings, r.start[r.nrings], r.total, M_PI * R * R, bound, dr, rbound);
+    assert_int_equal(r.nrings, 1);
+    assert_true(r.area[0] > 0); /* counter-clockwise */
+    assert_int_equal(r.outer[0], 0);
+    assert_true(fabs(r.total - M_PI * R * R) < bound);
+    assert_true(dr < rbound);
+    contour_rings_free(&r);
+    /* below every value: the rectangle of the grid points */
+    assert_int_equal(contour_rings_level(v, 1, 2 * n + 1, 2 * n + 1, x0, x0, h, -1e6, &r, err, sizeof err), 0);
+    printf("contour: level below the field: %d ring, area %.3f m^2 vs the grid's %.3f\n", r.nrings, r.total,
+           4.0 * n * n * h * h);
+    assert_int_equal(r.nrings, 1);
+    assert_true(fabs(r.total - 4.0 * n * n * h * h) < 1e-6);
+    contour_rings_free(&r);
+    free(v);
+    /* an annulus 190..310 m: an outer ring and a clockwise hole inside it */
+    v = field(n, h, ring_field);
+    assert_int_equal(contour_rings_level(v, 1, 2 * n + 1, 2 * n + 1, x0, x0, h, 0.0, &r, err, sizeof err), 0);
+    double want = M_PI * (310.0 * 310.0 - 190.0 * 190.0), b2 = 3 * M_PI * h * h / 4 * (1 + 310.0 / 190.0);
+    printf("contour: annulus: %d rings (areas %.1f, %.1f), total %.1f vs %.1f (bound %.1f)\n", r.nrings, r.area[0],
+           r.nrings > 1 ? r.area[1] : 0.0, r.total, want, b2);
+    assert_int_equal(r.nrings, 2);
+    int o = r.area[0] > 0 ? 0 : 1, hole = 1 - o;
+    assert_true(r.area[o] > 0 && r.area[hole] < 0);
+    assert_int_equal(r.outer[hole], o);
+    assert_true(fabs(r.area[o] - M_PI * 310.0 * 310.0) < 3 * M_PI * h * h / 4);
+    assert_true(fabs(-r.area[hole] - M_PI * 190.0 * 190.0) < 3 * M_PI * h * h / 4 * 310.0 / 190.0);
+    assert_true(fabs(r.total - want) < b2);
+    contour_rings_free(&r);
+    free(v);
+    /* two separate discs of 100 m */
+    v = field(n, h, two_peaks);
+    assert_int_equal(contour_rings_level(v, 1, 2 * n + 1, 2 * n + 1, x0, x0, h, 0.0, &r, err, sizeof err), 0);
+    printf("contour: two discs: %d rings, total %.1f vs %.1f\n", r.nrings, r.total, 2 * M_PI * 1e4);
+    assert_int_equal(r.nrings, 2);
+    assert_true(r.area[0] > 0 && r.area[1] > 0);
+    assert_true(fabs(r.total - 2 * M_PI * 1e4) < 2 * 3 * M_PI * h * h / 4);
+    contour_rings_free(&r);
+    free(v);
+    assert_int_equal(contour_rings_level(NULL, 1, 1, 1, 0, 0, h, 0, &r, err, sizeof err), -1);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -327,6 +404,7 @@ int main(void)
         cmocka_unit_test(single_event),
         cmocka_unit_test(epnl),
         cmocka_unit_test(flyover),
+        cmocka_unit_test(contour),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
