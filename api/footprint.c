@@ -6,6 +6,7 @@
  *     or constant airspeed_m_s, flight_path_deg, mass_kg, rotor_rpm (required with model_id),
  *     bank_deg (0), heading_deg (track direction), pitch_deg + roll_deg (tip-path plane; from trim
  *     unless given), accel_m_s2 (0), hemisphere_index (0: which of hemispheres[] a point uses);
+ *     or start {x_m, y_m, z_m, time_s} + segments[] {x_m, y_m, z_m (its end), duration_s, quantities} (segments_expand);
  *   ambient: temperature_k (288.15), pressure_pa (101325), relative_humidity_pct (70),
  *     elevation_m (0: the ground's altitude for the ISA atmosphere of the trim), absorption (true);
  *   ground: type "soft" (default) | "hard" | "none", flow_resistivity_pa_s_m2 (200000, grassland),
@@ -170,8 +171,112 @@ static int quantity(const json_t *o, const char *key, const char *path, int n, d
     return num_array(o, key, path, n, lo, hi, a, NULL, e);
 }
 
+#define FP_SEG_DT_S 1.0 /* the longest time between the points a straight segment is expanded to */
+
+/* trajectory.segments[] (with trajectory.start {time_s (0), x_m, y_m, z_m}): each segment a straight line to its end
+ * {x_m, y_m, z_m} in duration_s (default: its length / airspeed_m_s), the quantities of q_names constant along it
+ * (given on a segment, they hold for the following ones until given again). Expanded to the equivalent point path:
+ * points every <= FP_SEG_DT_S along each segment with the segment's quantities, so a quantity that changes between
+ * two segments changes linearly over the last sub-step of the first. *out is the point-form object. */
+static int segments_expand(const json_t *j, const char *path, json_t **out, api_invalid *e)
+{
+    static const char *const known[] = {"start", "segments", NULL};
+    static const char *const sknown[] = {
+        "x_m",       "y_m",      "z_m",         "duration_s", "airspeed_m_s", "flight_path_deg", "mass_kg",
+        "rotor_rpm", "bank_deg", "heading_deg", "pitch_deg",  "roll_deg",     "accel_m_s2",      "hemisphere_index",
+        NULL};
+    static const char *const pknown[] = {"time_s", "x_m", "y_m", "z_m", NULL};
+    char f[200];
+    *out = NULL;
+    if (api_only_keys_v(j, path, known, e)) return e->status;
+    const json_t *st = json_object_get(j, "start"), *sg = json_object_get(j, "segments");
+    api_path(f, sizeof f, "%s.start", path);
+    if (!json_is_object(st))
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s {x_m, y_m, z_m} is required with segments", f);
+    if (api_only_keys_v(st, f, pknown, e)) return e->status;
+    double p0[4] = {0, 0, 0, 0}; /* time, x, y, z */
+    for (int c = 0; c < 4; c++) {
+        const json_t *v = json_object_get(st, pknown[c]);
+        api_path(f, sizeof f, "%s.start.%s", path, pknown[c]);
+        if (!v && c == 0) continue;
+        if (!json_is_number(v) || !isfinite(json_number_value(v)))
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a number", f);
+        p0[c] = json_number_value(v);
+    }
+    api_path(f, sizeof f, "%s.segments", path);
+    int ns = json_is_array(sg) ? (int)json_array_size(sg) : 0;
+    if (ns < 1 || ns > 1000)
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of 1..1000 segments", f);
+    json_t *o = json_object(), *arr[4 + Q_N] = {0};
+    if (!o) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
+    *out = o;
+    int have[Q_N] = {0};
+    double cur[Q_N] = {0}, pos[4];
+    memcpy(pos, p0, sizeof pos);
+    for (int c = 0; c < 4; c++) json_object_set_new(o, pknown[c], arr[c] = json_array());
+    for (int k = 0; k < Q_N; k++)
+        if (json_object_get(json_array_get(sg, 0), q_names[k]))
+            json_object_set_new(o, q_names[k], arr[4 + k] = json_array());
+    for (int s = 0; s < ns; s++) {
+        const json_t *g = json_array_get(sg, (size_t)s);
+        api_path(f, sizeof f, "%s.segments[%d]", path, s);
+        if (!json_is_object(g)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+        if (api_only_keys_v(g, f, sknown, e)) return e->status;
+        double end[3];
+        for (int c = 0; c < 3; c++) {
+            const json_t *v = json_object_get(g, pknown[c + 1]);
+            api_path(f, sizeof f, "%s.segments[%d].%s", path, s, pknown[c + 1]);
+            if (!json_is_number(v) || !isfinite(json_number_value(v)))
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s (the segment's end) must be a number", f);
+            end[c] = json_number_value(v);
+        }
+        for (int k = 0; k < Q_N; k++) {
+            const json_t *v = json_object_get(g, q_names[k]);
+            api_path(f, sizeof f, "%s.segments[%d].%s", path, s, q_names[k]);
+            if (v && !json_is_number(v)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a number", f);
+            if (v && !arr[4 + k])
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s: give %s on the first segment too", f, q_names[k]);
+            if (v) cur[k] = json_number_value(v), have[k] = 1;
+        }
+        double len = sqrt((end[0] - pos[1]) * (end[0] - pos[1]) + (end[1] - pos[2]) * (end[1] - pos[2]) +
+                          (end[2] - pos[3]) * (end[2] - pos[3]));
+        const json_t *dv = json_object_get(g, "duration_s");
+        double dur =
+            dv ? json_number_value(dv) : (have[Q_AIRSPEED] && cur[Q_AIRSPEED] > 0 ? len / cur[Q_AIRSPEED] : NAN);
+        api_path(f, sizeof f, "%s.segments[%d].duration_s", path, s);
+        if ((dv && !json_is_number(dv)) || !isfinite(dur) || !(dur > 1e-3) || dur > 1e6)
+            return api_invalid_set(
+                e, API_P_VALIDATION, f,
+                "%s must be a positive number (or give airspeed_m_s and a segment of non-zero length)", f);
+        int m = (int)ceil(dur / FP_SEG_DT_S - 1e-9);
+        if (m < 1) m = 1;
+        if ((long)json_array_size(arr[0]) + m + 1 > FOOTPRINT_MAX_POINTS)
+            return api_invalid_set(e, API_P_VALIDATION, f, "the segments expand to more than %d points (one each %g s)",
+                                   FOOTPRINT_MAX_POINTS, FP_SEG_DT_S);
+        /* the segment's start and its interior points carry its quantities; its end is the next one's start */
+        for (int q = 0; q < m + (s == ns - 1); q++) {
+            double u = (double)q / m;
+            double pt[4] = {pos[0] + u * dur, pos[1] + u * (end[0] - pos[1]), pos[2] + u * (end[1] - pos[2]),
+                            pos[3] + u * (end[2] - pos[3])};
+            for (int c = 0; c < 4; c++) json_array_append_new(arr[c], json_real(pt[c]));
+            for (int k = 0; k < Q_N; k++)
+                if (arr[4 + k]) json_array_append_new(arr[4 + k], json_real(cur[k]));
+        }
+        pos[0] += dur, pos[1] = end[0], pos[2] = end[1], pos[3] = end[2];
+    }
+    return 0;
+}
+
 static int traj_parse(const json_t *j, const char *path, int need_flight, fp_traj *t, api_invalid *e)
 {
+    if (json_is_object(j) && json_object_get(j, "segments")) {
+        json_t *pts = NULL;
+        int rc = segments_expand(j, path, &pts, e);
+        if (!rc) rc = traj_parse(pts, path, need_flight, t, e);
+        json_decref(pts);
+        return rc;
+    }
+
     static const char *const known[] = {
         "time_s",   "x_m",         "y_m",       "z_m",      "airspeed_m_s", "flight_path_deg",  "mass_kg", "rotor_rpm",
         "bank_deg", "heading_deg", "pitch_deg", "roll_deg", "accel_m_s2",   "hemisphere_index", NULL};
@@ -889,8 +994,8 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
         contour_rings cr = {0};
         char err[160];
         int rc = nx < 2 || ny < 2 ? 0 /* a single row or column encloses no area */
-                                  : contour_rings_level(g + metric, (size_t)nm, nx, ny, r->gx0, r->gy0, r->gstep, lev[l], &cr, err,
-                                     sizeof err);
+                                  : contour_rings_level(g + metric, (size_t)nm, nx, ny, r->gx0, r->gy0, r->gstep,
+                                                        lev[l], &cr, err, sizeof err);
         if (rc) {
             contour_rings_free(&cr);
             json_decref(fc);
@@ -907,10 +1012,10 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
             json_array_append_new(polys, poly);
         }
         if (areas) areas[l] = cr.total;
-        json_array_append_new(feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s,s:i}}", "type", "Feature", "geometry",
-                                               "type", "MultiPolygon", "coordinates", polys, "properties", "level_db",
-                                               lev[l], "area_m2", cr.total, "metric", m_names[metric], "rings",
-                                               cr.nrings));
+        json_array_append_new(feats,
+                              json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s,s:i}}", "type", "Feature", "geometry", "type",
+                                        "MultiPolygon", "coordinates", polys, "properties", "level_db", lev[l],
+                                        "area_m2", cr.total, "metric", m_names[metric], "rings", cr.nrings));
         contour_rings_free(&cr);
     }
     return fc;

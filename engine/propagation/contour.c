@@ -78,7 +78,8 @@ int contour_rings_level(const double *v, size_t stride, int nx, int ny, double x
         for (int J = 0; J + 1 < g.NX; J++) {
             /* corners counter-clockwise c0 (I, J), c1 (I, J+1), c2 (I+1, J+1), c3 (I+1, J); edge k runs ck -> ck+1 */
             double c[4] = {val(&g, I, J), val(&g, I, J + 1), val(&g, I + 1, J + 1), val(&g, I + 1, J)};
-            long ed[4] = {(long)I * g.NX + J, hv + (long)I * g.NX + J + 1, (long)(I + 1) * g.NX + J, hv + (long)I * g.NX + J};
+            long ed[4] = {(long)I * g.NX + J, hv + (long)I * g.NX + J + 1, (long)(I + 1) * g.NX + J,
+                          hv + (long)I * g.NX + J};
             int in[4], ex[2], en[2], nex = 0, nen = 0;
             for (int k = 0; k < 4; k++) in[k] = c[k] >= lev;
             for (int k = 0; k < 4; k++) {

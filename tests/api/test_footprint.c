@@ -20,6 +20,12 @@
  *    is quieter under the track;
  *  - a stored NORAH2 hemisphere re-propagated along a level flyover
  *    reproduces Doc 32's formulas (computed in the test) within 0.2 dB;
+ *  - a trajectory given as straight segments (start + segments[] with their
+ *    quantities, durations from the airspeed) gives the same receivers'
+ *    metrics as the equivalent point path (0.01 dB), in one segment or in two
+ *    whose second inherits the first's quantities; a descent segment without
+ *    flight_path_deg flies the geometric angle as its point path does;
+ *    segments' faults name the segment's field;
  *  - ?format=csv gives the grid as CSV; a large request becomes a job (202)
  *    that runs to a succeeded job holding the grid.
  */
@@ -507,11 +513,104 @@ static void test_formats_and_job(void **state)
     db_job_clear(&done);
 }
 
+/* SEL and LAmax at each receiver of two answers: the largest difference (dB). */
+static double max_diff(const json_t *a, const json_t *b)
+{
+    const json_t *ra = json_object_get(a, "receivers"), *rb = json_object_get(b, "receivers");
+    assert_int_equal(json_array_size(ra), json_array_size(rb));
+    double d = 0;
+    for (size_t i = 0; i < json_array_size(ra); i++)
+        for (int m = 0; m < 2; m++) {
+            const char *k = m ? "lamax_dba" : "sel_dba";
+            double x = metric(json_array_get(ra, i), k), y = metric(json_array_get(rb, i), k);
+            assert_true(isfinite(x) && isfinite(y));
+            d = fmax(d, fabs(x - y));
+        }
+    return d;
+}
+
+static void test_segments(void **state)
+{
+    (void)state;
+    static const char *rec =
+        "\"receivers\":[{\"x_m\":0,\"y_m\":0},{\"x_m\":-400,\"y_m\":200},{\"x_m\":500,\"y_m\":-300}],"
+        "\"options\":{\"emission_step_s\":1.0}";
+    static const char *q = "\"airspeed_m_s\":30.9,\"mass_kg\":1450,\"rotor_rpm\":394";
+    char tr[512], b[4096];
+    level_pass(tr, sizeof tr, 150, 600);
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":%s,%s}", tr, rec);
+    json_t *pts = run(b);
+    /* one segment: the same line, its duration from the airspeed (1200 m / 30.9 m/s) */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":-600,\"y_m\":0,\"z_m\":150},\"segments\":["
+             "{\"x_m\":600,\"y_m\":0,\"z_m\":150,\"flight_path_deg\":0,%s}]},%s}",
+             q, rec);
+    json_t *one = run(b);
+    /* two segments meeting at x = 0; the second inherits every quantity */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":-600,\"y_m\":0,\"z_m\":150},\"segments\":["
+             "{\"x_m\":0,\"y_m\":0,\"z_m\":150,\"flight_path_deg\":0,%s},{\"x_m\":600,\"y_m\":0,\"z_m\":150}]},%s}",
+             q, rec);
+    json_t *two = run(b);
+    double d1 = max_diff(pts, one), d2 = max_diff(pts, two);
+    printf("segments vs points: one segment %.4f dB, two segments %.4f dB (SEL %.2f dBA under the track); "
+           "emission times %lld / %lld / %lld\n",
+           d1, d2, metric(json_array_get(json_object_get(pts, "receivers"), 0), "sel_dba"),
+           (long long)json_integer_value(json_object_get(pts, "emission_times")),
+           (long long)json_integer_value(json_object_get(one, "emission_times")),
+           (long long)json_integer_value(json_object_get(two, "emission_times")));
+    assert_true(d1 < 0.01 && d2 < 0.01);
+    assert_int_equal(json_integer_value(json_object_get(one, "emission_times")),
+                     json_integer_value(json_object_get(pts, "emission_times")));
+    assert_int_equal(json_integer_value(json_object_get(two, "source_evaluations")), 1);
+    json_decref(one), json_decref(two), json_decref(pts);
+    /* a 6 degree descent without flight_path_deg: the angle from the geometry on both forms */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,%.17g],\"x_m\":[-600,600],\"y_m\":[0,0],"
+             "\"z_m\":[276.1,150],%s},%s}",
+             sqrt(1200.0 * 1200.0 + 126.1 * 126.1) / 30.9, q, rec);
+    pts = run(b);
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":-600,\"y_m\":0,\"z_m\":276.1},\"segments\":["
+             "{\"x_m\":600,\"y_m\":0,\"z_m\":150,%s}]},%s}",
+             q, rec);
+    one = run(b);
+    d1 = max_diff(pts, one);
+    printf("descent segment vs points: %.4f dB\n", d1);
+    assert_true(d1 < 0.01);
+    json_decref(one), json_decref(pts);
+    /* faults name the segment's field */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":0,\"y_m\":0,\"z_m\":150},\"segments\":["
+             "{\"x_m\":0,\"y_m\":0,\"z_m\":150,%s}]},%s}",
+             q, rec);
+    expect_problem(b, 422, "trajectory.segments[0].duration_s"); /* zero length: no duration from the airspeed */
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":0,\"y_m\":0,\"z_m\":150},\"segments\":["
+             "{\"x_m\":100,\"y_m\":0,\"z_m\":150,%s},{\"x_m\":200,\"y_m\":0,\"z_m\":150,\"bank_deg\":10}]},%s}",
+             q, rec);
+    expect_problem(b, 422, "trajectory.segments[1].bank_deg");
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":0,\"y_m\":0,\"z_m\":150},\"segments\":["
+             "{\"x_m\":100,\"y_m\":0,%s}]},%s}",
+             q, rec);
+    expect_problem(b, 422, "trajectory.segments[0].z_m");
+    snprintf(b, sizeof b, "{\"model_id\":1,\"trajectory\":{\"segments\":[{\"x_m\":100,\"y_m\":0,\"z_m\":150,%s}]},%s}",
+             q, rec);
+    expect_problem(b, 422, "trajectory.start");
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"start\":{\"x_m\":0,\"y_m\":0,\"z_m\":150},\"time_s\":[0,1],"
+             "\"segments\":[{\"x_m\":100,\"y_m\":0,\"z_m\":150,%s}]},%s}",
+             q, rec);
+    expect_problem(b, 422, "trajectory.time_s");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover), cmocka_unit_test(test_ground),
         cmocka_unit_test(test_consistency), cmocka_unit_test(test_doc32),   cmocka_unit_test(test_formats_and_job),
+        cmocka_unit_test(test_segments),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
