@@ -91,6 +91,7 @@ await step('the Footprint tab computes two procedures: filled contours per level
   const bands = await page.locator('#fp-svg-a .fp-band').evaluateAll((ps) => ps.map((p) => ({ level: +p.dataset.level, d: p.getAttribute('d').length })));
   assert.deepEqual(bands.map((b) => b.level), feats.map((f) => f.properties.level_db), 'one filled band per non-empty server level');
   assert.ok(bands.every((b) => b.d > 20), 'every band has a drawn outline');
+  assert.equal(await page.locator('#fp-svg-a .fp-band[data-source="server"]').count(), bands.length, 'the bands are the server\'s polygons');
   // the band's drawn area in user units against the server's area in m²: the map's metres per unit
   const g = doc.grid;
   const groundArea = (g.x_m.at(-1) - g.x_m[0]) * (g.y_m.at(-1) - g.y_m[0]);

@@ -4,8 +4,9 @@
 // track of each procedure over its filled SEL or LAmax contours with a legend (metric, dB(A), the
 // area inside each level), the receivers (click one: its LA(t) under both procedures), the
 // altitude profiles, and the difference B − A on the grid, at the receivers and in contour areas.
-// The contours are filled from the grid the server answers (d3-contour on grid.<metric>) at the
-// levels of the server's own contour features, so the legend's areas are the server's.
+// The contours drawn are the server's own polygons (its `contours` MultiPolygons, whose area_m2
+// the legend lists); for another metric than the server's contours (LAmax when SEL was asked)
+// and for the difference they are filled here from the grid (d3-contour on grid.<metric>).
 import { contours as d3contours } from 'd3-contour';
 import { geoPath, geoTransform } from 'd3-geo';
 import { scaleLinear, scaleSequential, scaleDiverging } from 'd3-scale';
@@ -79,7 +80,7 @@ function procedureEditor(key, title, def) {
 }
 
 /** The map of one answer block: filled contours of grid[metric], the track, the receivers. */
-function drawMap(el, { grid, metric, levels, color, track, receivers, chosen, onPick, title, id, diverging }) {
+function drawMap(el, { grid, metric, levels, color, track, receivers, chosen, onPick, title, id, features }) {
   el.replaceChildren();
   const xs = grid.x_m, ys = grid.y_m, nx = xs.length, ny = ys.length;
   const step = nx > 1 ? xs[1] - xs[0] : 1;
@@ -103,11 +104,21 @@ function drawMap(el, { grid, metric, levels, color, track, receivers, chosen, on
   svg.appendChild(s('defs', null, s('clipPath', { id: `${id}-clip` }, s('rect', rect))));
   svg.appendChild(s('rect', { ...rect, class: 'fp-ground' }));
   const bands = s('g', { class: 'fp-contours', 'clip-path': `url(#${id}-clip)` });
-  const polys = d3contours().size([nx, ny]).thresholds(levels)(vals);
-  polys.forEach((mp, k) => {
-    if (!mp.coordinates.length) return;
-    bands.appendChild(s('path', { d: path(mp), fill: color(levels[k]), class: 'fp-band', 'data-level': String(levels[k]) }));
-  });
+  if (features) {
+    // the server's own rings (GeoJSON MultiPolygons in metres): what its area_m2 measures
+    const mpath = geoPath(geoTransform({ point(x, y) { this.stream.point(sx(x), sy(y)); } }));
+    for (const f of features) {
+      const lev = f.properties.level_db;
+      if (!levels.includes(lev) || !f.geometry?.coordinates?.length) continue;
+      bands.appendChild(s('path', { d: mpath(f.geometry), fill: color(lev), class: 'fp-band', 'data-level': String(lev), 'data-source': 'server' }));
+    }
+  } else {
+    const polys = d3contours().size([nx, ny]).thresholds(levels)(vals);
+    polys.forEach((mp, k) => {
+      if (!mp.coordinates.length) return;
+      bands.appendChild(s('path', { d: path(mp), fill: color(levels[k]), class: 'fp-band', 'data-level': String(levels[k]) }));
+    });
+  }
   svg.appendChild(bands);
   // axes: x east, y north, metres
   const ax = s('g', { class: 'fp-axis' });
@@ -331,8 +342,10 @@ export function mountFootprint(root) {
     headA.textContent = `A: ${pa.name} — ${mtxt}`;
     headB.textContent = `B: ${pb.name} — ${mtxt}`;
     headD.textContent = `Difference B − A — Δ${mtxt}`;
-    drawMap(mapA, { grid: doc.grid, metric, levels, color, track: [trA], receivers: recs, chosen: last.chosen, onPick: pick, id: 'fp-svg-a', title: `${mtxt} contours of procedure A, ${pa.name}` });
-    drawMap(mapB, { grid: alt.grid, metric, levels, color, track: [trB], receivers: recs, chosen: last.chosen, onPick: pick, id: 'fp-svg-b', title: `${mtxt} contours of procedure B, ${pb.name}` });
+    // the server's contour polygons when they are of this metric, else filled here from the grid
+    const ownA = areasA ? fc.features : null, ownB = areasB && alt.contours ? alt.contours.features : null;
+    drawMap(mapA, { grid: doc.grid, metric, levels, color, track: [trA], receivers: recs, chosen: last.chosen, onPick: pick, id: 'fp-svg-a', title: `${mtxt} contours of procedure A, ${pa.name}`, features: ownA });
+    drawMap(mapB, { grid: alt.grid, metric, levels, color, track: [trB], receivers: recs, chosen: last.chosen, onPick: pick, id: 'fp-svg-b', title: `${mtxt} contours of procedure B, ${pb.name}`, features: ownB });
     const lvText = (l) => `≥ ${fmt(l, 4)} dB(A)`;
     const unitHead = `${mtxt}, dB(A)${metric === 'sel_dba' ? ' re 20 µPa²·s' : ' re 20 µPa'} — area inside`;
     legA.replaceChildren(legendBox('fp-legend-a', unitHead, levels, color, areasA, lvText));
