@@ -6,6 +6,7 @@
  *     or constant airspeed_m_s, flight_path_deg, mass_kg, rotor_rpm (required with model_id),
  *     bank_deg (0), heading_deg (track direction), pitch_deg + roll_deg (tip-path plane; from trim
  *     unless given), accel_m_s2 (0), hemisphere_index (0: which of hemispheres[] a point uses);
+ *     or start {x_m, y_m, z_m, time_s} + segments[] {x_m, y_m, z_m (its end), duration_s, quantities} (segments_expand);
  *   ambient: temperature_k (288.15), pressure_pa (101325), relative_humidity_pct (70),
  *     elevation_m (0: the ground's altitude for the ISA atmosphere of the trim), absorption (true);
  *   ground: type "soft" (default) | "hard" | "none", flow_resistivity_pa_s_m2 (200000, grassland),
@@ -37,8 +38,9 @@
  *
  * Answer: {"receivers": [{label, x_m, y_m, z_m, <metrics>, "history": {"time_s", "la_dba"}}],
  *  "grid": {"x_m", "y_m", <metric>: [[...]] (grid.<metric>[i][j] at y_m[i], x_m[j])},
- *  "contours": GeoJSON FeatureCollection (per level a MultiLineString of the marching-squares segments
- *   and the area_m2 where the metric is at or above the level), "sources": the conditions used,
+ *  "contours": GeoJSON FeatureCollection (per level a MultiPolygon of the region where the metric is at or
+ *   above the level: marching-squares segments joined into closed rings, engine/propagation/contour.h, and
+ *   area_m2 its area, the shoelace sum over the rings), "sources": the conditions used,
  *  "alternatives": [{name, receivers, grid, contours, delta: {receivers: [...], contour_areas_m2}}],
  *  "hemispheres": {...the same from the measured hemispheres, and delta model - measured}}.
  * ?format=csv: the grid as CSV (y_m, x_m, metrics); ?format=geojson: the contours alone. */
@@ -49,6 +51,7 @@
 #include "api/validate.h"
 #include "engine/atmosphere.h"
 #include "engine/flight/track.h"
+#include "engine/propagation/contour.h"
 #include "engine/propagation/footprint.h"
 #include "engine/propagation/levels.h"
 #include "engine/signal/bands.h"
@@ -168,8 +171,112 @@ static int quantity(const json_t *o, const char *key, const char *path, int n, d
     return num_array(o, key, path, n, lo, hi, a, NULL, e);
 }
 
+#define FP_SEG_DT_S 1.0 /* the longest time between the points a straight segment is expanded to */
+
+/* trajectory.segments[] (with trajectory.start {time_s (0), x_m, y_m, z_m}): each segment a straight line to its end
+ * {x_m, y_m, z_m} in duration_s (default: its length / airspeed_m_s), the quantities of q_names constant along it
+ * (given on a segment, they hold for the following ones until given again). Expanded to the equivalent point path:
+ * points every <= FP_SEG_DT_S along each segment with the segment's quantities, so a quantity that changes between
+ * two segments changes linearly over the last sub-step of the first. *out is the point-form object. */
+static int segments_expand(const json_t *j, const char *path, json_t **out, api_invalid *e)
+{
+    static const char *const known[] = {"start", "segments", NULL};
+    static const char *const sknown[] = {
+        "x_m",       "y_m",      "z_m",         "duration_s", "airspeed_m_s", "flight_path_deg", "mass_kg",
+        "rotor_rpm", "bank_deg", "heading_deg", "pitch_deg",  "roll_deg",     "accel_m_s2",      "hemisphere_index",
+        NULL};
+    static const char *const pknown[] = {"time_s", "x_m", "y_m", "z_m", NULL};
+    char f[200];
+    *out = NULL;
+    if (api_only_keys_v(j, path, known, e)) return e->status;
+    const json_t *st = json_object_get(j, "start"), *sg = json_object_get(j, "segments");
+    api_path(f, sizeof f, "%s.start", path);
+    if (!json_is_object(st))
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s {x_m, y_m, z_m} is required with segments", f);
+    if (api_only_keys_v(st, f, pknown, e)) return e->status;
+    double p0[4] = {0, 0, 0, 0}; /* time, x, y, z */
+    for (int c = 0; c < 4; c++) {
+        const json_t *v = json_object_get(st, pknown[c]);
+        api_path(f, sizeof f, "%s.start.%s", path, pknown[c]);
+        if (!v && c == 0) continue;
+        if (!json_is_number(v) || !isfinite(json_number_value(v)))
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a number", f);
+        p0[c] = json_number_value(v);
+    }
+    api_path(f, sizeof f, "%s.segments", path);
+    int ns = json_is_array(sg) ? (int)json_array_size(sg) : 0;
+    if (ns < 1 || ns > 1000)
+        return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an array of 1..1000 segments", f);
+    json_t *o = json_object(), *arr[4 + Q_N] = {0};
+    if (!o) return api_invalid_set(e, API_P_UNAVAILABLE, NULL, "out of memory");
+    *out = o;
+    int have[Q_N] = {0};
+    double cur[Q_N] = {0}, pos[4];
+    memcpy(pos, p0, sizeof pos);
+    for (int c = 0; c < 4; c++) json_object_set_new(o, pknown[c], arr[c] = json_array());
+    for (int k = 0; k < Q_N; k++)
+        if (json_object_get(json_array_get(sg, 0), q_names[k]))
+            json_object_set_new(o, q_names[k], arr[4 + k] = json_array());
+    for (int s = 0; s < ns; s++) {
+        const json_t *g = json_array_get(sg, (size_t)s);
+        api_path(f, sizeof f, "%s.segments[%d]", path, s);
+        if (!json_is_object(g)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
+        if (api_only_keys_v(g, f, sknown, e)) return e->status;
+        double end[3];
+        for (int c = 0; c < 3; c++) {
+            const json_t *v = json_object_get(g, pknown[c + 1]);
+            api_path(f, sizeof f, "%s.segments[%d].%s", path, s, pknown[c + 1]);
+            if (!json_is_number(v) || !isfinite(json_number_value(v)))
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s (the segment's end) must be a number", f);
+            end[c] = json_number_value(v);
+        }
+        for (int k = 0; k < Q_N; k++) {
+            const json_t *v = json_object_get(g, q_names[k]);
+            api_path(f, sizeof f, "%s.segments[%d].%s", path, s, q_names[k]);
+            if (v && !json_is_number(v)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a number", f);
+            if (v && !arr[4 + k])
+                return api_invalid_set(e, API_P_VALIDATION, f, "%s: give %s on the first segment too", f, q_names[k]);
+            if (v) cur[k] = json_number_value(v), have[k] = 1;
+        }
+        double len = sqrt((end[0] - pos[1]) * (end[0] - pos[1]) + (end[1] - pos[2]) * (end[1] - pos[2]) +
+                          (end[2] - pos[3]) * (end[2] - pos[3]));
+        const json_t *dv = json_object_get(g, "duration_s");
+        double dur =
+            dv ? json_number_value(dv) : (have[Q_AIRSPEED] && cur[Q_AIRSPEED] > 0 ? len / cur[Q_AIRSPEED] : NAN);
+        api_path(f, sizeof f, "%s.segments[%d].duration_s", path, s);
+        if ((dv && !json_is_number(dv)) || !isfinite(dur) || !(dur > 1e-3) || dur > 1e6)
+            return api_invalid_set(
+                e, API_P_VALIDATION, f,
+                "%s must be a positive number (or give airspeed_m_s and a segment of non-zero length)", f);
+        int m = (int)ceil(dur / FP_SEG_DT_S - 1e-9);
+        if (m < 1) m = 1;
+        if ((long)json_array_size(arr[0]) + m + 1 > FOOTPRINT_MAX_POINTS)
+            return api_invalid_set(e, API_P_VALIDATION, f, "the segments expand to more than %d points (one each %g s)",
+                                   FOOTPRINT_MAX_POINTS, FP_SEG_DT_S);
+        /* the segment's start and its interior points carry its quantities; its end is the next one's start */
+        for (int q = 0; q < m + (s == ns - 1); q++) {
+            double u = (double)q / m;
+            double pt[4] = {pos[0] + u * dur, pos[1] + u * (end[0] - pos[1]), pos[2] + u * (end[1] - pos[2]),
+                            pos[3] + u * (end[2] - pos[3])};
+            for (int c = 0; c < 4; c++) json_array_append_new(arr[c], json_real(pt[c]));
+            for (int k = 0; k < Q_N; k++)
+                if (arr[4 + k]) json_array_append_new(arr[4 + k], json_real(cur[k]));
+        }
+        pos[0] += dur, pos[1] = end[0], pos[2] = end[1], pos[3] = end[2];
+    }
+    return 0;
+}
+
 static int traj_parse(const json_t *j, const char *path, int need_flight, fp_traj *t, api_invalid *e)
 {
+    if (json_is_object(j) && json_object_get(j, "segments")) {
+        json_t *pts = NULL;
+        int rc = segments_expand(j, path, &pts, e);
+        if (!rc) rc = traj_parse(pts, path, need_flight, t, e);
+        json_decref(pts);
+        return rc;
+    }
+
     static const char *const known[] = {
         "time_s",   "x_m",         "y_m",       "z_m",      "airspeed_m_s", "flight_path_deg",  "mass_kg", "rotor_rpm",
         "bank_deg", "heading_deg", "pitch_deg", "roll_deg", "accel_m_s2",   "hemisphere_index", NULL};
@@ -847,32 +954,25 @@ static int run_receivers(api_ctx *ctx, const fp_req *r, const fp_path *p, fp_src
     return 0;
 }
 
-/* ---- contours: marching squares on the grid ---- */
+/* ---- contours: marching squares joined into rings (engine/propagation/contour.h) ---- */
 
-static double lerp_t(double a, double b, double lev) { return (lev - a) / (b - a); }
-
-/* Area (m^2) where the bilinear-on-edges field is >= lev in one cell with corners v00 (x0, y0), v10 (x1, y0),
- * v11 (x1, y1), v01 (x0, y1): the polygon of the corners above and the edge crossings, by the shoelace formula. */
-static double cell_area(double v00, double v10, double v11, double v01, double lev, double s)
+/* A ring as GeoJSON positions, closed (the first position repeated, RFC 7946 3.1.6). */
+static json_t *ring_json(const contour_rings *cr, int r)
 {
-    double cx[4] = {0, s, s, 0}, cy[4] = {0, 0, s, s}, v[4] = {v00, v10, v11, v01};
-    double px[8], py[8];
-    int n = 0;
-    for (int k = 0; k < 4; k++) {
-        int k2 = (k + 1) % 4;
-        int a = v[k] >= lev, b = v[k2] >= lev;
-        if (a) px[n] = cx[k], py[n] = cy[k], n++;
-        if (a != b) {
-            double u = lerp_t(v[k], v[k2], lev);
-            px[n] = cx[k] + u * (cx[k2] - cx[k]), py[n] = cy[k] + u * (cy[k2] - cy[k]), n++;
-        }
+    json_t *a = json_array();
+    int p0 = cr->start[r], p1 = cr->start[r + 1];
+    for (int p = p0; p <= p1 && p1 > p0; p++) {
+        int q = p < p1 ? p : p0;
+        json_array_append_new(a, json_pack("[f,f]", cr->xy[2 * q], cr->xy[2 * q + 1]));
     }
-    double A = 0;
-    for (int k = 0; k < n; k++) A += px[k] * py[(k + 1) % n] - px[(k + 1) % n] * py[k];
-    return 0.5 * fabs(A);
+    return a;
 }
 
-static json_t *contours_json(const fp_req *r, const double *val, int nm, int metric, double *areas, int *nlev_out)
+/* Per level a Feature whose geometry is the MultiPolygon of the region metric >= level (outer rings
+ * counter-clockwise, holes clockwise) and area_m2 its area: the shoelace sum over those rings. NULL with
+ * a problem in res when the rings cannot be built. */
+static json_t *contours_json(const fp_req *r, const double *val, int nm, int metric, double *areas, int *nlev_out,
+                             api_response *res)
 {
     const double *g = val + (size_t)r->nrec * nm; /* grid block */
     int nx = r->nx, ny = r->ny, nlev = r->nlev;
@@ -891,45 +991,32 @@ static json_t *contours_json(const fp_req *r, const double *val, int nm, int met
                            "ground frame of /process: x east, y north, metres (not WGS 84)", "metric", m_names[metric]);
     json_t *feats = json_object_get(fc, "features");
     for (int l = 0; l < nlev; l++) {
-        json_t *lines = json_array();
-        double area = 0;
-        for (int i = 0; i + 1 < ny; i++)
-            for (int j = 0; j + 1 < nx; j++) {
-                double v[4] = {g[((size_t)i * nx + j) * nm + metric], g[((size_t)i * nx + j + 1) * nm + metric],
-                               g[((size_t)(i + 1) * nx + j + 1) * nm + metric],
-                               g[((size_t)(i + 1) * nx + j) * nm + metric]};
-                int ok = 1;
-                for (int k = 0; k < 4; k++)
-                    if (!isfinite(v[k])) v[k] = -1e9, ok = ok && 1;
-                (void)ok;
-                area += cell_area(v[0], v[1], v[2], v[3], lev[l], r->gstep);
-                /* the segment(s) of the cell: edge crossings in order, paired (saddles pair by the centre value) */
-                double x0 = r->gx0 + j * r->gstep, y0 = r->gy0 + i * r->gstep, s = r->gstep;
-                double cx[4] = {x0, x0 + s, x0 + s, x0}, cy[4] = {y0, y0, y0 + s, y0 + s}, px[4], py[4];
-                int n = 0;
-                for (int k = 0; k < 4; k++) {
-                    int k2 = (k + 1) % 4;
-                    if ((v[k] >= lev[l]) != (v[k2] >= lev[l])) {
-                        double u = lerp_t(v[k], v[k2], lev[l]);
-                        px[n] = cx[k] + u * (cx[k2] - cx[k]), py[n] = cy[k] + u * (cy[k2] - cy[k]), n++;
-                    }
-                }
-                if (n == 2) {
-                    json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[0], py[0], px[1], py[1]));
-                } else if (n == 4) {
-                    double c = 0.25 * (v[0] + v[1] + v[2] + v[3]);
-                    int above0 = v[0] >= lev[l], pair01 = (c >= lev[l]) != above0;
-                    int a = pair01 ? 0 : 1;
-                    json_array_append_new(lines,
-                                          json_pack("[[f,f],[f,f]]", px[a], py[a], px[(a + 1) % 4], py[(a + 1) % 4]));
-                    json_array_append_new(lines, json_pack("[[f,f],[f,f]]", px[(a + 2) % 4], py[(a + 2) % 4],
-                                                           px[(a + 3) % 4], py[(a + 3) % 4]));
-                }
-            }
-        if (areas) areas[l] = area;
-        json_array_append_new(feats, json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s}}", "type", "Feature", "geometry",
-                                               "type", "MultiLineString", "coordinates", lines, "properties",
-                                               "level_db", lev[l], "area_m2", area, "metric", m_names[metric]));
+        contour_rings cr = {0};
+        char err[160];
+        int rc = nx < 2 || ny < 2 ? 0 /* a single row or column encloses no area */
+                                  : contour_rings_level(g + metric, (size_t)nm, nx, ny, r->gx0, r->gy0, r->gstep,
+                                                        lev[l], &cr, err, sizeof err);
+        if (rc) {
+            contour_rings_free(&cr);
+            json_decref(fc);
+            api_engine_problem(res, rc, "contours", err);
+            return NULL;
+        }
+        json_t *polys = json_array();
+        for (int o = 0; o < cr.nrings; o++) {
+            if (cr.outer[o] != o) continue;
+            json_t *poly = json_array();
+            json_array_append_new(poly, ring_json(&cr, o));
+            for (int q = 0; q < cr.nrings; q++)
+                if (q != o && cr.outer[q] == o) json_array_append_new(poly, ring_json(&cr, q));
+            json_array_append_new(polys, poly);
+        }
+        if (areas) areas[l] = cr.total;
+        json_array_append_new(feats,
+                              json_pack("{s:s,s:{s:s,s:o},s:{s:f,s:f,s:s,s:i}}", "type", "Feature", "geometry", "type",
+                                        "MultiPolygon", "coordinates", polys, "properties", "level_db", lev[l],
+                                        "area_m2", cr.total, "metric", m_names[metric], "rings", cr.nrings));
+        contour_rings_free(&cr);
     }
     return fc;
 }
@@ -959,7 +1046,8 @@ static void put_metrics(json_t *o, const fp_req *r, const double *v, const doubl
 }
 
 /* receivers, grid, contours of one result; with base, the differences result - base too. */
-static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *base, double *areas, int *nlev)
+static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *base, double *areas, int *nlev,
+                          api_response *res)
 {
     int nm = M_TA + r->nthr;
     json_t *o = json_object(), *rc = json_array();
@@ -1017,8 +1105,13 @@ static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *
             }
         }
         json_object_set_new(o, "grid", g);
-        if (r->contour_metric >= 0)
-            json_object_set_new(o, "contours", contours_json(r, a->val, nm, r->contour_metric, areas, nlev));
+        json_t *c = r->contour_metric >= 0 ? contours_json(r, a->val, nm, r->contour_metric, areas, nlev, res) : NULL;
+        if (r->contour_metric >= 0 && !c) {
+            if (drc) json_decref(drc);
+            json_decref(o);
+            return NULL;
+        }
+        if (c) json_object_set_new(o, "contours", c);
     }
     if (base) json_object_set_new(o, "delta_receivers", drc);
     return o;
@@ -1052,10 +1145,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         rc = build_path(ctx, r, &r->traj, 1, hsrc, &hpath, res);
         if (!rc) rc = run_receivers(ctx, r, &hpath, hsrc, &hres, res);
     }
+    double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
+    int nlev = 0, nl2 = 0, failed = 0;
+    json_t *doc = NULL;
+    if (!rc && !(doc = block_json(r, &results[0], NULL, areas, &nlev, res))) rc = res->status;
     if (!rc) {
-        double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
-        int nlev = 0, nl2 = 0;
-        json_t *doc = block_json(r, &results[0], NULL, areas, &nlev);
         json_t *sj = json_array();
         fp_srcs *used = primary_model ? srcs : hsrc;
         for (int k = 0; k < used->n; k++) json_array_append_new(sj, json_incref(used->v[k].info));
@@ -1079,7 +1173,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         if (r->nalt) {
             json_t *al = json_array();
             for (int k = 1; k <= r->nalt; k++) {
-                json_t *b = block_json(r, &results[k], &results[0], aa, &nl2);
+                json_t *b = block_json(r, &results[k], &results[0], aa, &nl2, res);
+                if (!b) {
+                    failed = 1;
+                    break;
+                }
                 json_object_set_new(b, "name", json_string(r->alt[k - 1].name));
                 json_object_set_new(b, "emission_times", json_integer(paths[k].n));
                 if (r->has_grid && r->contour_metric >= 0) {
@@ -1093,8 +1191,9 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
             }
             json_object_set_new(doc, "alternatives", al);
         }
-        if (primary_model && r->nhemi) {
-            json_t *hb = block_json(r, &hres, NULL, aa, &nl2);
+        json_t *hb = primary_model && r->nhemi && !failed ? block_json(r, &hres, NULL, aa, &nl2, res) : NULL;
+        if (primary_model && r->nhemi && !hb) failed = 1;
+        if (hb) {
             /* model minus measured at the same receivers */
             json_t *d = json_array();
             int nm = M_TA + r->nthr;
@@ -1112,7 +1211,11 @@ static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response
         json_object_set_new(doc, "compute_s", json_real(api_now_s() - t0));
         json_object_set_new(doc, "sources_s", json_real(t_src));
         json_object_set_new(doc, "propagation_s", json_real(t_prop));
-        *out = doc;
+        if (failed) {
+            json_decref(doc);
+            rc = res->status;
+        } else
+            *out = doc;
     }
     for (int k = 0; k <= r->nalt; k++) free(paths[k].e), free(results[k].val), free(results[k].hist);
     free(hpath.e), free(hres.val), free(hres.hist);
