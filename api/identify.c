@@ -4,6 +4,7 @@
 #include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
+#include "api/identify_measure.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 
@@ -123,7 +124,8 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
 {
     static const char *const known[] = {"dataset_id", "mode",   "effects",         "weights", "p",
                                         "swarm",      "seed",   "parent_model_id", "name",    "callback_url",
-                                        "params",     "search", "pareto",          "samples", NULL};
+                                        "params",     "search", "pareto",          "samples", "kind_weights",
+                                        "harmonics",  NULL};
     const json_t *b = req->body;
     if (api_only_keys(b, "", known, res)) return res->status;
     long dataset_id, parent = 0, seed;
@@ -137,6 +139,11 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
     const char *mode = json_string_value(json_object_get(b, "mode"));
     if (json_object_get(b, "mode") && (!mode || (strcmp(mode, "per_condition") && strcmp(mode, "shared"))))
         return api_problem(res, API_P_VALIDATION, "mode", "mode must be \"per_condition\" or \"shared\"");
+    identify_kind_weights kw;
+    if (identify_kind_weights_parse(json_object_get(b, "kind_weights"), &kw, res)) return res->status;
+    const char *hm = json_string_value(json_object_get(b, "harmonics"));
+    if (json_object_get(b, "harmonics") && (!hm || (strcmp(hm, "search") && strcmp(hm, "hold"))))
+        return api_problem(res, API_P_VALIDATION, "harmonics", "harmonics must be \"search\" or \"hold\"");
     json_t *name = json_object_get(b, "name");
     if (name && (!json_is_string(name) || json_string_length(name) > 200))
         return api_problem(res, API_P_VALIDATION, "name", "name must be a string of at most 200 characters");
@@ -168,14 +175,23 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
         return api_problem(res, API_P_NOT_FOUND, "dataset_id", "no dataset %ld", dataset_id);
     json_t *ds = json_loads(doc, 0, NULL);
     free(doc);
+    /* a condition with levels, section loads or vortices and no time history
+     * is identified on those (api/identify_measure.h); one with nothing is refused */
     size_t i;
     json_t *jc;
     char msg[256];
-    json_array_foreach(json_object_get(ds, "conditions"), i,
-                       jc) if (api_dataset_cond_no_time_history(jc, msg, sizeof msg))
+    json_array_foreach(json_object_get(ds, "conditions"), i, jc)
     {
+        if (!api_dataset_cond_no_time_history(jc, msg, sizeof msg)) continue;
+        size_t k;
+        json_t *o;
+        int any = json_object_get(jc, "section_loads") || json_array_size(json_object_get(jc, "vortices"));
+        json_array_foreach(json_object_get(jc, "observers"), k, o) any |= json_object_get(o, "levels") != NULL;
+        if (any) continue;
+        const char *lab = json_string_value(json_object_get(jc, "label"));
         json_decref(ds);
-        return api_problem(res, API_P_VALIDATION, "dataset_id", "dataset %ld %s", dataset_id, msg);
+        return api_problem(res, API_P_VALIDATION, "dataset_id", "dataset %ld condition %s has no measurement to fit",
+                           dataset_id, lab ? lab : "?");
     }
     json_decref(ds);
     if (parent) {

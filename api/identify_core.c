@@ -51,15 +51,15 @@ static int condition_read(const json_t *j, engine_condition *c, char *field, siz
 static int identify_cond_observers(identify_cond *c, const json_t *obs, const api_rotor *rotor, const json_t *weights,
                                    int samples_req, char *field, size_t fn, char *msg, size_t mn);
 
-int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
-                       int samples_req, char *field, size_t fn, char *msg, size_t mn)
+static int cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights, int samples_req,
+                     int any, char *field, size_t fn, char *msg, size_t mn)
 {
     int rc = condition_read(json_object_get(jc, "condition"), &c->cond, field, fn, msg, mn);
     if (rc) return rc;
     snprintf(c->label, sizeof c->label, "%s", json_string_value(json_object_get(jc, "label")));
     const char *ph = json_string_value(json_object_get(jc, "phase_reference"));
     c->unknown_phase = ph && strcmp(ph, "unknown") == 0;
-    if (api_dataset_cond_no_time_history(jc, msg, mn))
+    if (!any && api_dataset_cond_no_time_history(jc, msg, mn))
         return cond_fail(ENGINE_EINVAL, field, fn, "observers", NULL, 0, "-");
     /* the time histories only: observers with levels alone are skipped (issue 14 uses them) */
     json_t *obs = json_object_get(jc, "observers");
@@ -77,6 +77,18 @@ int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *roto
     return rc;
 }
 
+int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                       int samples_req, char *field, size_t fn, char *msg, size_t mn)
+{
+    return cond_read(c, jc, rotor, weights, samples_req, 0, field, fn, msg, mn);
+}
+
+int identify_cond_read_any(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                           int samples_req, char *field, size_t fn, char *msg, size_t mn)
+{
+    return cond_read(c, jc, rotor, weights, samples_req, 1, field, fn, msg, mn);
+}
+
 /* The observers of identify_cond_read (those with time histories) into c. */
 static int identify_cond_observers(identify_cond *c, const json_t *obs, const api_rotor *rotor, const json_t *weights,
                                    int samples_req, char *field, size_t fn, char *msg, size_t mn)
@@ -91,6 +103,7 @@ static int identify_cond_observers(identify_cond *c, const json_t *obs, const ap
     }
     c->samples = samples_req > 0 ? samples_req : (nmax < IDENTIFY_DEFAULT_SAMPLES ? nmax : IDENTIFY_DEFAULT_SAMPLES);
     if (c->samples % 2) c->samples++;
+    if (c->samples < 2) c->samples = 2; /* no time history (levels, loads, vortices only): nothing is sampled */
     size_t no = (size_t)c->nobs, ns = (size_t)c->samples;
     c->xyz = calloc(no, sizeof *c->xyz);
     c->az = calloc(no * 6 + no * ns, sizeof(double));
@@ -152,11 +165,11 @@ static int identify_cond_observers(identify_cond *c, const json_t *obs, const ap
     return rc;
 }
 
-int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
-                       int samples_req, char *err, size_t n)
+static int cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights, int samples_req,
+                     int any, char *err, size_t n)
 {
     char field[64] = "", msg[256] = "";
-    int rc = identify_cond_read(c, jc, rotor, weights, samples_req, field, sizeof field, msg, sizeof msg);
+    int rc = cond_read(c, jc, rotor, weights, samples_req, any, field, sizeof field, msg, sizeof msg);
     if (rc) {
         if (!strncmp(field, "condition", 9))
             snprintf(err, n, "dataset condition: %s", msg);
@@ -164,6 +177,18 @@ int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *roto
             snprintf(err, n, "%s", msg);
     }
     return rc ? -1 : 0;
+}
+
+int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                       int samples_req, char *err, size_t n)
+{
+    return cond_load(c, jc, rotor, weights, samples_req, 0, err, n);
+}
+
+int identify_cond_load_any(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                           int samples_req, char *err, size_t n)
+{
+    return cond_load(c, jc, rotor, weights, samples_req, 1, err, n);
 }
 
 void identify_cond_free(identify_cond *c)

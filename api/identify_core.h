@@ -48,6 +48,12 @@ int identify_cond_read(identify_cond *c, const json_t *jc, const api_rotor *roto
  * ("dataset condition: ..."). */
 int identify_cond_load(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
                        int samples_req, char *err, size_t n);
+/* The same reading a condition without time histories too (nobs = 0; its
+ * levels, section loads and vortices are api/identify_measure.h's). */
+int identify_cond_read_any(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                           int samples_req, char *field, size_t fn, char *msg, size_t mn);
+int identify_cond_load_any(identify_cond *c, const json_t *jc, const api_rotor *rotor, const json_t *weights,
+                           int samples_req, char *err, size_t n);
 void identify_cond_free(identify_cond *c);
 
 /* The solver is the engine's (engine/ident/solver.h); its fields (rows,

@@ -21,6 +21,7 @@
 #include "api/handlers.h"
 #include "api/identify.h"
 #include "api/identify_core.h"
+#include "api/identify_measure.h"
 #include "api/validate.h"
 #include "engine/effects.h"
 #include "engine/ident/fit.h"
@@ -65,6 +66,11 @@ typedef struct {
     int pareto_points;
     unsigned char **group; /* [ncond][nobs]: 1 group a, 2 group b, 0 neither */
     json_t **front;        /* [nsets]: the front of each identified set */
+    /* measurements beyond time histories (api/identify_measure.h): NULL for a
+     * dataset of time histories only */
+    identify_mproblem *meas;
+    int search_harm; /* a set without time histories searches T0, T1c, T1s, D0 */
+    json_t **ident;  /* [nsets]: identifiability of each identified set */
     char err[256];
 } id_problem;
 
@@ -92,8 +98,10 @@ static int choose_search(id_problem *P, const json_t *search)
             size_t i;
             json_t *v;
             json_array_foreach(search, i, v) if (!strcmp(json_string_value(v), d->name)) take = 1;
+            if (k >= P->harm0 && k < P->harm0 + P->nharm && P->search_harm && identify_mproblem_searched_harmonic(k))
+                take = 1;
         } else if (k >= P->harm0 && k < P->harm0 + P->nharm) {
-            take = 0;
+            take = P->search_harm && identify_mproblem_searched_harmonic(k);
         } else if (effects_param_owner(k) >= 0) {
             take = P->effects[effects_param_owner(k)] && !d->linear;
         } else if (k <= EFFECTS_P_GAMMA1S) {
@@ -128,12 +136,13 @@ static int solvers_alloc(id_problem *P, char *err, size_t n)
         if (!P->params[t]) return snprintf(err, n, "out of memory for the identification workspaces"), -1;
         for (int k = 0; k < P->nsets; k++) {
             int c0 = P->shared ? 0 : k, nc = P->shared ? P->ncond : 1;
+            if (identify_mproblem_set_unsolved(P->conds, c0, c0 + nc)) continue; /* no time history: no solver */
             identify_solver *sv = identify_solver_alloc(&P->rotor, P->conds + c0, nc, P->p, P->effects, err, n);
             if (!sv) return -1;
             P->solv[t * (size_t)P->nsets + (size_t)k] = sv;
         }
     }
-    return 0;
+    return P->meas ? identify_mproblem_threads(P->meas, P->nthreads, err, n) : 0;
 }
 
 /* Thread t's solver for the set that starts at condition c0, and the set of condition c. */
@@ -151,6 +160,7 @@ static void problem_free(id_problem *P)
     }
     free(P->solv);
     free(P->params);
+    identify_mproblem_free(P->meas);
     for (int c = 0; P->group && c < P->ncond; c++) free(P->group[c]);
     free(P->group);
     for (int c = 0; c < P->ncond; c++) identify_cond_free(&P->conds[c]);
@@ -182,11 +192,14 @@ static double to_search(const id_problem *P, int i, double v)
  * Thread t's workspaces only. */
 static double trial_error(id_problem *P, int t, int c0, int c1, const double *x, double *full)
 {
-    (void)c1;
     double *q = P->params[t];
     memcpy(q, P->base, sizeof(double) * (size_t)effects_param_count());
     for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = to_param(P, i, x[i]);
-    double e = identify_solver_error(solver_of(P, t, c0), q, P->effects, 1, 1, full);
+    identify_solver *sv = solver_of(P, t, c0);
+    /* the solved harmonics into q; a set without time histories has no solver (its pressure part is 0) */
+    double e = sv ? identify_solver_error(sv, q, P->effects, 1, 1, q) : 0;
+    if (P->meas && isfinite(e)) e = identify_mproblem_error(P->meas, t, c0, c1, sv, q, P->effects);
+    if (full) memcpy(full, q, sizeof(double) * (size_t)effects_param_count());
     __atomic_add_fetch(&P->evaluations, 1, __ATOMIC_RELAXED);
     return isfinite(e) ? e : 1e300;
 }
@@ -249,8 +262,8 @@ static json_t *point_report(id_problem *P, int c, double err)
     id_cond *C = &P->conds[c];
     const identify_solver *sv = solver_of(P, 0, c);
     int ci = P->shared ? c : 0;
-    const double *model = sv->model + sv->off[ci], *meas = sv->meas + sv->off[ci];
-    const double *shifts = sv->shifts + sv->obs_off[ci];
+    const double *model = sv ? sv->model + sv->off[ci] : NULL, *meas = sv ? sv->meas + sv->off[ci] : NULL;
+    const double *shifts = sv ? sv->shifts + sv->obs_off[ci] : NULL;
     json_t *obs = json_array();
     double floor2 = 0;
     int nfloor = 0;
@@ -286,6 +299,7 @@ static double final_eval(id_problem *P, int c0, int c1, const double *x, double 
  * the set's model, aligned records and norms. 0, or -1 on an engine failure. */
 static int report_eval(id_problem *P, int c, const double *full)
 {
+    if (!solver_of(P, 0, c)) return 0; /* no time history */
     return isfinite(identify_solver_error(solver_of(P, 0, c), full, P->effects, 0, 1, NULL)) ? 0 : -1;
 }
 
@@ -293,6 +307,7 @@ static int report_eval(id_problem *P, int c, const double *full)
 static double cond_error(const id_problem *P, int c)
 {
     const identify_solver *sv = solver_of(P, 0, c);
+    if (!sv || P->conds[c].nobs == 0) return 0;
     return fit_combined(sv->norms + sv->obs_off[P->shared ? c : 0], P->conds[c].w, P->conds[c].nobs);
 }
 
@@ -375,6 +390,7 @@ static json_t *pareto_front(id_problem *P, int c0, int c1, const double *best_x)
         off += (size_t)P->conds[c].nobs;
     }
     const identify_solver *sv = solver_of(P, 0, c0);
+    if (!sv) goto done; /* no time history: no groups */
     int n = search_pareto_points(sp);
     for (int k = 0; k < n && !id_aborted(P); k++) {
         double t = search_pareto_t(sp, k);
@@ -453,6 +469,23 @@ typedef struct {
     unsigned long seed;
 } id_swarm;
 
+/* The measurement kinds of the dataset (api/identify_measure.h), and whether
+ * a set without time histories searches its harmonics. 0 or -1 with err. */
+static int measure_problem(id_problem *P, const json_t *conds, const json_t *rq, char *err, size_t n)
+{
+    P->meas = identify_mproblem_alloc(&P->rotor, conds, P->conds, P->ncond, rq, err, n);
+    if (!P->meas && err[0]) return -1;
+    int nsets = P->shared ? 1 : P->ncond;
+    for (int k = 0; k < nsets; k++) {
+        int c0 = P->shared ? 0 : k, c1 = P->shared ? P->ncond : k + 1;
+        if (!identify_mproblem_set_unsolved(P->conds, c0, c1)) continue;
+        if (!P->meas) /* no time history and no other kind either */
+            return snprintf(err, n, "condition %s has no measurement to fit", P->conds[c0].label), -1;
+        P->search_harm |= P->nharm > 0 && !identify_mproblem_hold(P->meas);
+    }
+    return 0;
+}
+
 static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *P, id_swarm *sw, int64_t *dataset_id,
                         int64_t *rotor_id, char *err, size_t n)
 {
@@ -493,11 +526,15 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     P->conds = calloc((size_t)P->ncond, sizeof *P->conds);
     long samples = json_integer_value(json_object_get(rq, "samples"));
     for (int i = 0; i < P->ncond; i++)
-        if (identify_cond_load(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor,
-                               json_object_get(rq, "weights"), (int)samples, err, n)) {
+        if (identify_cond_load_any(&P->conds[i], json_array_get(conds, (size_t)i), &P->rotor,
+                                   json_object_get(rq, "weights"), (int)samples, err, n)) {
             json_decref(ds);
             return -1;
         }
+    if (measure_problem(P, conds, rq, err, n)) {
+        json_decref(ds);
+        return -1;
+    }
     json_decref(ds);
     if (choose_search(P, json_object_get(rq, "search"))) return snprintf(err, n, "out of memory"), -1;
     if (json_object_get(rq, "pareto") && pareto_groups(P, json_object_get(rq, "pareto")))
@@ -646,6 +683,51 @@ static void ckpt_resume(const db_job_row *job, id_problem *P, int nsets, double 
     }
 }
 
+/* How condition k's set came by its loading harmonics. */
+static json_t *harmonics_json(const id_problem *P, int k)
+{
+    int c0 = P->shared ? 0 : k, c1 = P->shared ? P->ncond : k + 1;
+    if (P->nharm == 0) return json_pack("{s:s}", "mode", "off (the loading effect is off)");
+    if (!identify_mproblem_set_unsolved(P->conds, c0, c1))
+        return json_pack("{s:s,s:s}", "mode", "solved", "reason",
+                         "solved linearly (least squares) from the time histories");
+    json_t *se = json_array(), *held = json_array();
+    for (int j = P->harm0; j < P->harm0 + P->nharm; j++) {
+        int s = 0;
+        for (int i = 0; i < P->nsearch; i++) s |= P->search[i] == j;
+        json_array_append_new(s ? se : held, json_string(effects_param_get(j)->name));
+    }
+    return json_pack("{s:s,s:o,s:o,s:s}", "mode", json_array_size(se) ? "searched" : "held", "searched", se, "held",
+                     held, "reason",
+                     "no time history: levels carry no phase, so the harmonics cannot be solved linearly; the "
+                     "searched ones are in the swarm's vector within their bounds, the held ones keep their defaults");
+}
+
+/* Identifiability of set [c0, c1) at its optimum x (error e0): the
+ * curvature probes (api/identify_measure.h) evaluated as one generation. */
+static json_t *identifiability(id_problem *P, int c0, int c1, const double *x, double e0)
+{
+    int ns = P->nsearch;
+    if (ns == 0) return json_object();
+    double *pts = malloc(sizeof(double) * (size_t)(2 * ns) * (size_t)ns), *f = malloc(sizeof(double) * 2 * ns);
+    const char **names = malloc(sizeof(char *) * (size_t)ns);
+    json_t *o = NULL;
+    if (pts && f && names) {
+        identify_ident_points(ns, x, P->lo, P->hi, pts);
+        generation(P, c0, c1, pts, 2 * ns, f);
+        long N = identify_mproblem_residuals(P->meas, c0, c1);
+        for (int c = c0; c < c1; c++) N += (long)P->conds[c].nobs * P->conds[c].samples;
+        /* a mean of squared normalised residuals rises by J0 / N for one sigma; eq. 3.2's norm by F0 / (2 N) */
+        double crit = N > 0 ? (P->meas ? e0 / (double)N : e0 / (2.0 * (double)N)) : 0;
+        for (int i = 0; i < ns; i++) names[i] = effects_param_get(P->search[i])->name;
+        o = identify_ident_json(ns, x, P->lo, P->hi, f, e0, crit, names, P->logscale);
+    }
+    free(pts);
+    free(f);
+    free(names);
+    return o;
+}
+
 /* The model of the identified sets (done) with the job's end, in one
  * transaction: API_JOB_DONE, API_JOB_LOST, or API_JOB_FAILED. */
 static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_row *job, id_problem *P,
@@ -667,7 +749,12 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
         const double *full = done + (size_t)(P->shared ? 0 : k) * (size_t)np;
         if (!P->shared || k == 0) evaluated = report_eval(P, k, full) == 0; /* shared: one set, once */
         double e = evaluated ? cond_error(P, k) : NAN;
-        json_t *rep = point_report(P, k, e);
+        json_t *rep = point_report(P, k, P->meas && evaluated ? 0 : e); /* measurement problems: J below */
+        if (P->meas && evaluated)
+            e = identify_mproblem_report(P->meas, k, P->shared, solver_of(P, 0, k), full, P->effects, rep);
+        if (rep) json_object_set_new(rep, "harmonics", harmonics_json(P, k));
+        if (rep && P->ident && P->ident[P->shared ? 0 : k])
+            json_object_set(rep, "identifiability", P->ident[P->shared ? 0 : k]);
         if (rep && P->front && P->front[P->shared ? 0 : k])
             json_object_set_new(rep, "pareto",
                                 json_pack("{s:O,s:O,s:O}", "group_a", json_object_get(pareto, "group_a"), "group_b",
@@ -706,7 +793,19 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     m.effects_json = eff;
     m.report_json = rep;
     m.rotor_id = db_dataset_rotor(c, dataset_id); /* the dataset's rotor row */
-    char *res_s = json_text(json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P->evaluations));
+    json_t *resj = json_pack("{s:f,s:I}", "error", total, "evaluations", (json_int_t)P->evaluations);
+    if (P->ident) { /* which parameters the data determine, per identified set */
+        json_t *ia = json_array();
+        for (int k = 0; k < (P->shared ? 1 : P->ncond); k++)
+            json_array_append_new(ia, json_pack("{s:s,s:O?}", "set", P->shared ? "(all, shared)" : P->conds[k].label,
+                                                "identifiability", P->ident[k]));
+        if (report) json_object_set(report, "identifiability", ia);
+        if (resj) json_object_set(resj, "identifiability", ia);
+        json_decref(ia);
+    }
+    if (P->meas && report)
+        json_object_set_new(report, "objective", json_string("measurement kinds (api/identify_measure.h)"));
+    char *res_s = json_text(resj);
     char err[256] = "";
     api_job_outcome out = API_JOB_DONE;
     if (oom || !eff || !rep || !res_s) {
@@ -769,6 +868,8 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
         if (out == API_JOB_FAILED) api_job_fail(env, "%s", P.err[0] ? P.err : "identification failed");
         if (out != API_JOB_DONE) break;
         errs[ci] = final_eval(&P, c0, c1, x, done + (size_t)ci * (size_t)np);
+        if (!P.ident) P.ident = calloc((size_t)nsets, sizeof *P.ident);
+        if (P.ident && !id_aborted(&P)) P.ident[ci] = identifiability(&P, c0, c1, x, errs[ci]);
         if (P.group) {
             if (!P.front) P.front = calloc((size_t)nsets, sizeof *P.front);
             if (P.front) P.front[ci] = pareto_front(&P, c0, c1, x);
@@ -783,6 +884,8 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
     if (out == API_JOB_DONE) out = store_model(env, c, job, &P, &sw, rq, done, dataset_id);
     for (int k = 0; P.front && k < nsets; k++) json_decref(P.front[k]);
     free(P.front);
+    for (int k = 0; P.ident && k < nsets; k++) json_decref(P.ident[k]);
+    free(P.ident);
     free(done);
     free(errs);
     free(x);

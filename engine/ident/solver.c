@@ -52,12 +52,15 @@ ident_solver *ident_solver_alloc(const engine_rotor *rotor, const ident_conditio
     s->nharm = loading >= 0 && effects[loading] ? EFFECTS_NCORE - EFFECTS_P_T0 : 0;
     size_t nobs = 0;
     for (int c = 0; c < ncond; c++) {
-        if (conds[c].nobs < 1 || conds[c].samples < 1 || !conds[c].cond || !conds[c].xyz || !conds[c].meas ||
-            !conds[c].w)
+        /* a condition may have no time-history observer (levels, loads or
+         * vortices only, api/identify_measure.h) when another has: it adds no rows */
+        if (conds[c].nobs < 0 || !conds[c].cond ||
+            (conds[c].nobs > 0 && (conds[c].samples < 1 || !conds[c].xyz || !conds[c].meas || !conds[c].w)))
             return fail(s, status, ENGINE_EINVAL, err, n, "solver: a condition without observers or samples");
         s->rows += (size_t)conds[c].nobs * (size_t)conds[c].samples;
         nobs += (size_t)conds[c].nobs;
     }
+    if (s->rows == 0) return fail(s, status, ENGINE_EINVAL, err, n, "solver: no condition has observers");
     s->conds = malloc(sizeof *s->conds * (size_t)ncond);
     s->ws = calloc((size_t)ncond, sizeof *s->ws);
     s->shift = calloc((size_t)ncond, sizeof *s->shift);
@@ -86,6 +89,7 @@ ident_solver *ident_solver_alloc(const engine_rotor *rotor, const ident_conditio
         s->obs_off[c] = ko;
         ko += conds[c].nobs;
         const ident_condition *C = &conds[c];
+        if (C->nobs == 0) continue;
         engine_options opt = {0};
         opt.samples = C->samples;
         s->ws[c] = engine_workspace_alloc(rotor, C->xyz, C->nobs, &opt, err, n);
@@ -142,6 +146,7 @@ static int evaluate_all(ident_solver *s, const double *q, const unsigned char *e
     for (int c = 0; c < s->ncond; c++) {
         const ident_condition *C = &s->conds[c];
         size_t off = s->off[c], m = (size_t)C->nobs * (size_t)C->samples;
+        if (m == 0) continue;
         engine_result r;
         if (engine_evaluate(s->ws[c], C->cond, q, effects, &r, err, sizeof err)) return -1;
         memcpy((rest_basis ? s->rest : s->model) + off, r.pressure_pa, sizeof(double) * m);
@@ -193,6 +198,7 @@ double ident_solver_error(ident_solver *s, const double *params, const unsigned 
     double e = 0;
     for (int c = 0; c < s->ncond; c++) {
         const ident_condition *C = &s->conds[c];
+        if (C->nobs == 0) continue; /* no time history: adds nothing */
         size_t k = (size_t)s->obs_off[c];
         for (int o = 0; o < C->nobs; o++) {
             size_t i = s->off[c] + (size_t)o * (size_t)C->samples;

@@ -64,7 +64,8 @@ typedef struct {
     long evaluations;      /* engine evaluations (one per ident_solver_error) */
 } ident_solver;
 
-/* A solver for conds[0 .. ncond); the harmonics are solved only when the
+/* A solver for conds[0 .. ncond) (a condition may have nobs = 0 — no time
+ * history — when another has observers); the harmonics are solved only when the
  * loading effect is on in effects (nharm = 0 otherwise). NULL with err
  * filled and *status (may be NULL) set to the engine status on failure. */
 ident_solver *ident_solver_alloc(const engine_rotor *rotor, const ident_condition *conds, int ncond, double p,

@@ -10,8 +10,9 @@
  * - a hemisphere made by the service's own /hemisphere (.hem), one cell
  *   blanked, imported by POST /hemispheres, becomes a levels dataset with
  *   one observer per cell with a value;
- * - /identify, compare and diagnose on the HART dataset answer 422 with the
- *   clear message; a mixed dataset is read for identification with its
+ * - /identify accepts the HART dataset and loads alone (kind_weights and
+ *   harmonics validated, 422 naming the field); diagnose answers 422 with
+ *   the clear message; a mixed dataset is read for identification with its
  *   time-history observers only, and compares.
  */
 #include <setjmp.h>
@@ -503,45 +504,65 @@ static void hemisphere_dataset(void **state)
 
 /* ---- identification, compare, diagnose ---- */
 
-static void refused_without_time_histories(void **state)
+/* Identification takes levels, section loads and vortices without time
+ * histories (issue 14); a job is queued for each. Diagnose still refuses
+ * them with the clear message (the screening works on time histories). */
+static void identify_without_time_histories(void **state)
 {
     (void)state;
-    char detail[256];
-    snprintf(detail, sizeof detail,
-             "dataset %lld condition BL has levels, section loads and vortices but no pressure time histories; "
-             "identification from these arrives with issue 14",
-             hart_id);
     api_response res;
     call("POST", "/identify", NULL, json_pack("{s:I}", "dataset_id", (json_int_t)hart_id), NULL, 0, NULL, &res);
-    assert_int_equal(res.status, 422);
-    assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset_id");
-    assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
+    assert_int_equal(res.status, 202);
     api_response_clear(&res);
+    char detail[256];
     snprintf(detail, sizeof detail,
              "dataset %lld: condition BL has levels, section loads and vortices but no pressure time histories; "
              "identification from these arrives with issue 14",
              hart_id);
     char q[64];
     snprintf(q, sizeof q, "dataset=%lld", hart_id);
-    const char *paths[] = {"/models/1/compare", "/models/1/diagnose"};
-    for (int k = 0; k < 2; k++) {
-        call("GET", paths[k], q, NULL, NULL, 0, NULL, &res);
-        assert_int_equal(res.status, 422);
-        assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset");
-        assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
-        api_response_clear(&res);
-    }
+    call("GET", "/models/1/diagnose", q, NULL, NULL, 0, NULL, &res);
+    assert_int_equal(res.status, 422);
+    assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset");
+    assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
+    api_response_clear(&res);
     /* loads alone */
     json_t *d = hart();
     json_object_del(cond0(d), "observers"), json_object_del(cond0(d), "vortices");
     long long id = post_dataset(d, 201, NULL, NULL);
-    snprintf(detail, sizeof detail,
-             "dataset %lld condition BL has section loads but no pressure time histories; identification from these "
-             "arrives with issue 14",
-             id);
     call("POST", "/identify", NULL, json_pack("{s:I}", "dataset_id", (json_int_t)id), NULL, 0, NULL, &res);
+    assert_int_equal(res.status, 202);
+    api_response_clear(&res);
+    /* kind_weights: known kinds, non-negative numbers; harmonics: search or hold */
+    struct {
+        json_t *kw;
+        const char *field, *detail;
+    } bad[] = {
+        {json_pack("{s:f}", "levels", -1.0), "kind_weights.levels",
+         "kind_weights.levels must be a non-negative number"},
+        {json_pack("{s:s}", "vortices", "x"), "kind_weights.vortices",
+         "kind_weights.vortices must be a non-negative number"},
+        {json_pack("{s:f}", "wakes", 1.0), "kind_weights.wakes", NULL},
+        {json_pack("[f]", 1.0), "kind_weights", NULL},
+    };
+    for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
+        call("POST", "/identify", NULL, json_pack("{s:I,s:o}", "dataset_id", (json_int_t)id, "kind_weights", bad[k].kw),
+             NULL, 0, NULL, &res);
+        assert_int_equal(res.status, 422);
+        assert_string_equal(json_string_value(json_object_get(res.json, "field")), bad[k].field);
+        if (bad[k].detail) assert_string_equal(json_string_value(json_object_get(res.json, "detail")), bad[k].detail);
+        api_response_clear(&res);
+    }
+    call("POST", "/identify", NULL, json_pack("{s:I,s:s}", "dataset_id", (json_int_t)id, "harmonics", "solve"), NULL, 0,
+         NULL, &res);
     assert_int_equal(res.status, 422);
-    assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
+    assert_string_equal(json_string_value(json_object_get(res.json, "field")), "harmonics");
+    api_response_clear(&res);
+    call("POST", "/identify", NULL,
+         json_pack("{s:I,s:{s:f,s:f,s:f,s:f},s:s}", "dataset_id", (json_int_t)id, "kind_weights", "levels", 1.0,
+                   "section_loads", 2.0, "vortices", 0.0, "pressure", 1.0, "harmonics", "hold"),
+         NULL, 0, NULL, &res);
+    assert_int_equal(res.status, 202);
     api_response_clear(&res);
 }
 
@@ -604,7 +625,7 @@ int main(void)
         cmocka_unit_test(vortex_refusals),
         cmocka_unit_test(condition_and_source),
         cmocka_unit_test(hemisphere_dataset),
-        cmocka_unit_test(refused_without_time_histories),
+        cmocka_unit_test(identify_without_time_histories),
         cmocka_unit_test(mixed_uses_time_histories),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
