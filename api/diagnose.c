@@ -4,6 +4,7 @@
  * (api/identify_core.h), the residual located by engine/signal/signature.h,
  * and the catalogued effects the model lacks screened and confirmed by
  * engine/ident/screen.h. */
+#include "api/compare_measure.h"
 #include "api/diagnose.h"
 #include "api/handlers.h"
 #include "api/metric.h"
@@ -666,7 +667,11 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
 {
     int oom = 0;
     dx_problem P = {.oom = &oom};
+    json_t *mx = NULL; /* levels, section loads, vortices (api/compare_measure.h) */
+    int ms = api_compare_measure(ctx, req, res, &mx);
+    if (ms) return ms;
     if (problem_load(ctx, req, &P, res)) {
+        json_decref(mx);
         problem_free(&P);
         return res->status;
     }
@@ -681,6 +686,7 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
         free(resid);
         free(rk);
         free(fl);
+        json_decref(mx);
         problem_free(&P);
         return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
@@ -761,6 +767,8 @@ int api_models_compare(api_ctx *ctx, const api_request *req, api_response *res)
                           (json_int_t)P.dataset_id, "mode", P.mode, "p", num(P.p), "error", num(total), "blades",
                           P.blades, "conditions", conds, "summary", summary, "failures", failures);
     if (noise_floor > 0) json_object_set_new(res->json, "noise_floor", json_real(noise_floor));
+    if (mx) json_object_set_new(res->json, "measurements", mx);
+    mx = NULL;
     json_object_set_new(res->json, "bands_definition",
                         json_string("rotor harmonic n of one averaged revolution; blade-passage harmonic k = n / b: "
                                     "lower_harmonics k = 1..5, bvi k = 6..40, high k > 40, non_blade_passage: n not a "

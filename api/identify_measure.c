@@ -146,6 +146,9 @@ int identify_meas_read(identify_meas *m, const json_t *jc, int blades, double pe
             m->vx[k].y_m = json_number_value(json_object_get(v, "y_m"));
             m->vx[k].z_m = json_number_value(json_object_get(v, "z_m"));
             m->vx[k].core_radius_m = json_number_value(json_object_get(v, "core_radius_m"));
+            /* the right age: no older than a vortex can be and still lie over the disc (measure.h) */
+            m->vx[k].max_age_deg = measure_vortex_age_window_deg(
+                json_number_value(json_object_get(json_object_get(jc, "condition"), "mu")));
             const char *sd = json_string_value(json_object_get(v, "side"));
             const char *lb = json_string_value(json_object_get(v, "label"));
             snprintf(m->vside[k], sizeof m->vside[k], "%s", sd ? sd : "");
@@ -339,7 +342,10 @@ int identify_mproblem_hold(const identify_mproblem *M) { return M && M->hold; }
 
 int identify_mproblem_searched_harmonic(int k)
 {
-    return k == EFFECTS_P_T0 || k == EFFECTS_P_TNC(1) || k == EFFECTS_P_TNS(1) || k == EFFECTS_P_D0;
+    /* T0 is held at 1: it is the mean thrust over the nominal C_T rho A (Omega R)^2 and the condition gives C_T;
+     * searched from levels it trades against the wake's strength and can reach a thrustless rotor that fits a
+     * level map (HART II: T0 0.1) while its airloads are wrong */
+    return k == EFFECTS_P_TNC(1) || k == EFFECTS_P_TNS(1) || k == EFFECTS_P_D0;
 }
 
 /* J_pressure of condition c (index ci in sv) from the solver's last evaluation. */

@@ -20,10 +20,10 @@
  *
  * The loading harmonics stay solved linearly from the time histories where a
  * set has any (identify_run.c's solver), the other kinds then evaluated on
- * the solved vector; a set with none has them searched (T0, T1c, T1s, D0 —
- * the ones a level map, a C_n M^2 curve or a wake position can speak to — in
- * their registry bounds, the rest held at their defaults) or, with
- * `"harmonics": "hold"`, all held at the defaults.
+ * the solved vector; a set with none has T1c, T1s and D0 searched in their
+ * registry bounds (one swarm particle starting at the registry defaults),
+ * T0 held at 1 (the condition's C_T is the mean thrust) and the higher
+ * harmonics at their defaults, or, with `"harmonics": "hold"`, all held.
  *
  * Ownership: an identify_mproblem borrows the job's conditions and rotor
  * (they outlive it) and owns its parsed data and its per-thread engine and
@@ -108,7 +108,7 @@ void identify_mproblem_free(identify_mproblem *M);
 int identify_mproblem_set_unsolved(const identify_cond *conds, int c0, int c1);
 /* "search" (default) or "hold": how unsolved sets treat the harmonics. */
 int identify_mproblem_hold(const identify_mproblem *M);
-/* Whether harmonic parameter k is one a set without time histories searches. */
+/* Whether harmonic parameter k is one a set without time histories searches (T1c, T1s, D0). */
 int identify_mproblem_searched_harmonic(int k);
 
 /* The objective of the set [c0, c1) with thread t's workspaces, the solver

@@ -629,6 +629,10 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         ps =
             pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
         if (!ps) return API_JOB_FAILED;
+        /* measurements beyond time histories: one particle starts at the
+         * registry defaults (best_x on entry), a physical start the sparse
+         * swarm need not find (ignored if outside the bounds) */
+        if (P->meas) pso_place(ps, 0, best_x);
         *psp = ps;
     }
     double *err = malloc(sizeof(double) * (size_t)pso_particles(ps));

@@ -363,7 +363,7 @@ int measure_vortex_residual(measure_workspace *w, engine_workspace *ews, const e
     for (int q = 0; q < nv; q++)
         if (!isfinite(v[q].psi_ref_deg) || !isfinite(v[q].x_m) || !isfinite(v[q].y_m) || !isfinite(v[q].z_m) ||
             !(v[q].core_radius_m >= 0) || !isfinite(v[q].core_radius_m) || !(v[q].sigma_R >= 0) ||
-            !isfinite(v[q].sigma_R))
+            !isfinite(v[q].sigma_R) || !(v[q].max_age_deg >= 0))
             return engine_error(err, n, ENGINE_EINVAL,
                                 "vortices[%d]: psi_ref_deg and x_m, y_m, z_m must be finite, core and sigma >= 0", q);
     double ss = 0, have_psi = NAN;
@@ -376,13 +376,17 @@ int measure_vortex_residual(measure_workspace *w, engine_workspace *ews, const e
         const double px = v[q].x_m, py = v[q].y_m, pz = v[q].z_m;
         double best = INFINITY;
         measure_vortex_miss *mq = &w->miss[q];
+        const double amax = v[q].max_age_deg > 0 ? v[q].max_age_deg : INFINITY;
         for (int k = 0; k < w->blades; k++)
             for (int s = 0; s + 1 < w->nodes; s++) {
                 const size_t a = (size_t)k * w->nodes + s, b = a + 1;
+                if (w->va[a] > amax) continue; /* older than the age window */
+                /* the part of the segment within the window: t in [0, tmax] */
+                const double tmax = w->va[b] > amax ? (amax - w->va[a]) / (w->va[b] - w->va[a]) : 1.0;
                 const double ex = w->vx[b] - w->vx[a], ey = w->vy[b] - w->vy[a], ez = w->vz[b] - w->vz[a];
                 const double l2 = ex * ex + ey * ey + ez * ez;
                 double t = l2 > 0 ? ((px - w->vx[a]) * ex + (py - w->vy[a]) * ey + (pz - w->vz[a]) * ez) / l2 : 0;
-                t = t < 0 ? 0 : (t > 1 ? 1 : t);
+                t = t < 0 ? 0 : (t > tmax ? tmax : t);
                 const double dx = w->vx[a] + t * ex - px, dy = w->vy[a] + t * ey - py, dz = w->vz[a] + t * ez - pz;
                 const double d2 = dx * dx + dy * dy + dz * dz;
                 if (d2 < best) {
@@ -423,4 +427,11 @@ int measure_objective(const measure_kind_weights *kw, const measure_levels_resul
     if (vx && vx->count > 0) s += k->vortices * vx->mean_sq;
     *J = s;
     return ENGINE_OK;
+}
+
+double measure_vortex_age_window_deg(double mu)
+{
+    if (!(mu >= 0.01) || !isfinite(mu)) return 0.0;
+    double a = 2.0 / mu * 180.0 / M_PI;
+    return a > 360.0 ? a : 360.0;
 }

@@ -102,7 +102,16 @@ typedef struct {
     double x_m, y_m, z_m;
     double core_radius_m; /* > 0 if measured, else 0 */
     double sigma_R;       /* position uncertainty in R, > 0, or 0: MEASURE_DEFAULT_SIGMA_R */
+    double max_age_deg;   /* age window: only wake of age in [0, max_age_deg] matches; 0: the whole wake */
 } measure_vortex;
+
+/* The age window of a measured vortex in forward flight (api/ uses it): the
+ * oldest tip vortex that can still lie over the disc is one trailed at the
+ * disc's leading edge and convected by the free stream (mu Omega R in the
+ * tip-path plane) across the diameter, 2 / mu rad; at least one revolution,
+ * and 0 (no window: the wake's length) in hover (mu < 0.01). HART II BL (mu
+ * 0.151): 760 deg. */
+double measure_vortex_age_window_deg(double mu);
 
 /* Sizes the workspace serves (maxima over the data it will see). */
 typedef struct {

@@ -2,6 +2,7 @@
  * pso.c — particle swarm optimiser (seed §3.2.2, eq. 3.3). See pso.h.
  */
 #include "engine/ident/pso.h"
+#include "engine/engine.h"
 #include "engine/rng.h"
 
 #include <gsl/gsl_qrng.h>
@@ -406,4 +407,13 @@ pso_workspace *pso_load(const void *buf, size_t n, char *err, size_t errn)
         return NULL;
     }
     return ws;
+}
+
+int pso_place(pso_workspace *ws, int i, const double *x)
+{
+    if (!ws || !x || i < 0 || i >= ws->np || ws->gen != 0) return ENGINE_EINVAL;
+    for (int d = 0; d < ws->dim; d++)
+        if (!(x[d] >= ws->lo[d] && x[d] <= ws->hi[d])) return ENGINE_EINVAL;
+    memcpy(ws->x + (size_t)i * ws->dim, x, sizeof(double) * (size_t)ws->dim);
+    return ENGINE_OK;
 }

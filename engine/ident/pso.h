@@ -96,6 +96,11 @@ void pso_free(pso_workspace *ws);
 
 /* [particles x dim] row-major: the points to evaluate now. */
 const double *pso_positions(const pso_workspace *ws);
+/* Before the first pso_tell: particle i starts at x (inside the bounds)
+ * instead of its Sobol point — a known good start (the registry defaults)
+ * is then one of the swarm's. ENGINE_OK, or ENGINE_EINVAL (after the first
+ * generation, i out of range, x outside the bounds). */
+int pso_place(pso_workspace *ws, int i, const double *x);
 
 /* errors: [particles], one per row of pso_positions(). One generation;
  * returns the generation count (>= 1) or a negative value on bad arguments. */

@@ -1,6 +1,6 @@
 /* test_identify_levels.c — identification from measurements without time
  * histories (issue 14): an engine-made truth at the OLS baseline (known
- * wake strength gamma0 and roll-up radius rr, mean thrust T0 and drag D0
+ * wake strength gamma0 and roll-up radius rr, 1/rev thrust T1s and drag D0
  * off their defaults) gives BVISPL / LFSPL / OASPL at 8 microphones on a
  * plane 2.3 m below the hub, with deterministic noise of sigma 0.2 dB.
  * - levels only: the fit must reproduce every microphone's true (noise-free)
@@ -90,7 +90,7 @@ static long long make_dataset(int extras)
     effects_defaults(p, eff);
     p[effects_param_index("gamma0")] = 1.3;
     p[effects_param_index("rr")] = 0.9;
-    p[effects_param_index("T0")] = 1.1;
+    p[effects_param_index("T1s")] = -0.05; /* T0 stays 1: the condition gives C_T */
     p[effects_param_index("D0")] = 0.1;
     engine_options opt = {.samples = 256};
     char err[256];
@@ -207,7 +207,7 @@ static json_t *identify(long long ds, int *determined)
     const char *names[] = {"gamma0", "rr", "T0", "T1c", "T1s", "D0"};
     for (int i = 0; i < 6; i++)
         printf(" %s %.3f", names[i], json_number_value(json_object_get(json_object_get(pt, "params"), names[i])));
-    printf(" (truth gamma0 1.3 rr 0.9 T0 1.1 T1c 0 T1s 0 D0 0.1)\n");
+    printf(" (truth gamma0 1.3 rr 0.9 T0 1 T1c 0 T1s -0.05 D0 0.1)\n");
     return pt;
 }
 

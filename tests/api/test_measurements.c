@@ -521,6 +521,35 @@ static void identify_without_time_histories(void **state)
              hart_id);
     char q[64];
     snprintf(q, sizeof q, "dataset=%lld", hart_id);
+    /* compare: every kind side by side (the demo model: only the shape of the answer is held) */
+    call("GET", "/models/1/compare", q, NULL, NULL, 0, NULL, &res);
+    if (res.status != 200) printf("compare: %s\n", json_string_value(json_object_get(res.json, "detail")));
+    assert_int_equal(res.status, 200);
+    json_t *cc = json_array_get(json_object_get(res.json, "conditions"), 0);
+    json_t *lv = json_object_get(cc, "levels"), *pl = json_object_get(lv, "plane");
+    assert_int_equal(json_array_size(json_object_get(lv, "observers")), 221);
+    printf("  HART plane: on_plane %d, %.3f m below the hub, tilt %.2f deg, max deviation %.3f m\n",
+           json_is_true(json_object_get(pl, "on_plane")),
+           json_number_value(json_object_get(pl, "distance_below_hub_m")),
+           json_number_value(json_object_get(pl, "tilt_from_tip_path_plane_deg")),
+           json_number_value(json_object_get(pl, "max_deviation_m")));
+    /* the microphones traverse one plane (the anchor's README: 2.215 m below the hub in the tunnel) */
+    assert_true(json_is_true(json_object_get(pl, "on_plane")));
+    assert_true(fabs(json_number_value(json_object_get(pl, "distance_below_hub_m")) - 2.215) < 0.01);
+    json_t *sl = json_object_get(cc, "section_loads");
+    assert_int_equal(json_array_size(json_object_get(sl, "model_cn_m2")), 2048);
+    json_t *vx = json_object_get(cc, "vortices");
+    assert_int_equal(json_array_size(json_object_get(vx, "centres")), 46);
+    /* the age window of mu = 0.150751: 2 / mu rad */
+    assert_true(fabs(json_number_value(json_object_get(vx, "age_window_deg")) - 2 / 0.150751 * 180 / M_PI) < 1e-6);
+    size_t iv;
+    json_t *cv;
+    json_array_foreach(json_object_get(vx, "centres"), iv, cv)
+    {
+        double age = json_number_value(json_object_get(cv, "age_deg"));
+        assert_true(age >= 0 && age <= json_number_value(json_object_get(vx, "age_window_deg")) + 1e-9);
+    }
+    api_response_clear(&res);
     call("GET", "/models/1/diagnose", q, NULL, NULL, 0, NULL, &res);
     assert_int_equal(res.status, 422);
     assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset");
@@ -613,6 +642,10 @@ static void mixed_uses_time_histories(void **state)
     call("GET", "/models/1/compare", q, NULL, NULL, 0, NULL, &res);
     if (res.status != 200) printf("compare: %s\n", json_string_value(json_object_get(res.json, "detail")));
     assert_int_equal(res.status, 200);
+    /* the level observer and the loads beside the time histories */
+    json_t *mc = json_array_get(json_object_get(res.json, "measurements"), 0);
+    assert_int_equal(json_array_size(json_object_get(json_object_get(mc, "levels"), "observers")), 1);
+    assert_int_equal(json_array_size(json_object_get(json_object_get(mc, "section_loads"), "measured_cn_m2")), 4);
     api_response_clear(&res);
 }
 

@@ -457,7 +457,7 @@ static void vortex_residuals(void **state)
         kb[q] = q % B4;
         mb[q] = 4 + 4 * q; /* within the first half revolution */
         size_t o = (size_t)kb[q] * w0.nodes + mb[q];
-        v[q] = (measure_vortex){0.0, w0.x[o], w0.y[o], w0.z[o], 0.0, 0.0};
+        v[q] = (measure_vortex){0.0, w0.x[o], w0.y[o], w0.z[o], 0.0, 0.0, 0.0};
     }
     measure_vortex_result out;
     assert_int_equal(measure_vortex_residual(w, ews, &base, p, fx, v, NV, &out, err, sizeof err), 0);
@@ -480,7 +480,7 @@ static void vortex_residuals(void **state)
         assert_true(l > 0);
         if (nrm[2] < 0) l = -l; /* upward: the older wake lies below */
         for (int c = 0; c < 3; c++) nrm[c] *= 0.05 * R / l;
-        v[q] = (measure_vortex){0.0, w0.x[o] + nrm[0], w0.y[o] + nrm[1], w0.z[o] + nrm[2], 0.001, 0.025};
+        v[q] = (measure_vortex){0.0, w0.x[o] + nrm[0], w0.y[o] + nrm[1], w0.z[o] + nrm[2], 0.001, 0.025, 0.0};
     }
     assert_int_equal(measure_vortex_residual(w, ews, &base, p, fx, v, NV, &out, err, sizeof err), 0);
     for (int q = 0; q < NV; q++) {
@@ -504,7 +504,7 @@ static void vortex_residuals(void **state)
      * age; the psi = 0 picture rotated by 90 deg does not */
     for (int q = 0; q < NV; q++) {
         size_t o = (size_t)kb[q] * w0.nodes + mb[q];
-        v[q] = (measure_vortex){90.0, w0.x[o], w0.y[o], w0.z[o], 0.0, 0.0};
+        v[q] = (measure_vortex){90.0, w0.x[o], w0.y[o], w0.z[o], 0.0, 0.0, 0.0};
     }
     assert_int_equal(measure_vortex_residual(w, ews, &base, p, fx, v, NV, &out, err, sizeof err), 0);
     for (int q = 0; q < NV; q++) {
@@ -529,7 +529,7 @@ static void vortex_residuals(void **state)
     for (int q = 0; q < NV; q++) {
         size_t o = (size_t)kb[q] * h0.nodes + mb[q];
         v[q] = (measure_vortex){
-            37.0, h0.x[o] * cos(a) - h0.y[o] * sin(a), h0.x[o] * sin(a) + h0.y[o] * cos(a), h0.z[o], 0.0, 0.0};
+            37.0, h0.x[o] * cos(a) - h0.y[o] * sin(a), h0.x[o] * sin(a) + h0.y[o] * cos(a), h0.z[o], 0.0, 0.0, 0.0};
     }
     assert_int_equal(measure_vortex_residual(w, ews, &hover, p, fx, v, NV, &out, err, sizeof err), 0);
     for (int q = 0; q < NV; q++) {
@@ -543,7 +543,7 @@ static void vortex_residuals(void **state)
     for (size_t o = 0; o < (size_t)B4 * hp.nodes; o++) assert_true(fabs(hp.z[o]) < 1e-15);
     for (int q = 0; q < NV; q++) {
         size_t o = (size_t)kb[q] * hp.nodes + mb[q];
-        v[q] = (measure_vortex){0.0, hp.x[o], hp.y[o], hp.z[o] + 0.05 * R, 0.0, 0.0};
+        v[q] = (measure_vortex){0.0, hp.x[o], hp.y[o], hp.z[o] + 0.05 * R, 0.0, 0.0, 0.0};
     }
     assert_int_equal(measure_vortex_residual(w, ews, &hover, p, fx, v, NV, &out, err, sizeof err), 0);
     for (int q = 0; q < NV; q++) {
@@ -594,11 +594,11 @@ static void hart2_smoke(void **state)
     const engine_condition bl = {0.150751, 0.638689, 0.0045737, 0.0040804, 1.2055, 341.7, 1, 4.205};
     enum { NV = 10 };
     static const measure_vortex v[NV] = {
-        {10.0, 1.54731, 0.80881, 0.00916, 0, 0},   {70.0, -1.31813, 0.81201, 0.21096, 0, 0},
-        {20.0, 1.37786, 1.12792, 0.05301, 0, 0},   {20.0, 0.11306, 1.39458, 0.23516, 0, 0},
-        {70.0, -0.72163, 1.40285, 0.20246, 0, 0},  {70.0, -0.82087, 1.70425, 0.12895, 0, 0},
-        {20.0, -1.3233, -0.79645, 0.19043, 0, 0},  {20.0, -1.02433, -1.39954, 0.15635, 0, 0},
-        {20.0, -0.72166, -1.69824, 0.14121, 0, 0}, {20.0, 0.32898, -1.93342, 0.17335, 0, 0}};
+        {10.0, 1.54731, 0.80881, 0.00916, 0, 0, 0},   {70.0, -1.31813, 0.81201, 0.21096, 0, 0, 0},
+        {20.0, 1.37786, 1.12792, 0.05301, 0, 0, 0},   {20.0, 0.11306, 1.39458, 0.23516, 0, 0, 0},
+        {70.0, -0.72163, 1.40285, 0.20246, 0, 0, 0},  {70.0, -0.82087, 1.70425, 0.12895, 0, 0, 0},
+        {20.0, -1.3233, -0.79645, 0.19043, 0, 0, 0},  {20.0, -1.02433, -1.39954, 0.15635, 0, 0, 0},
+        {20.0, -0.72166, -1.69824, 0.14121, 0, 0, 0}, {20.0, 0.32898, -1.93342, 0.17335, 0, 0, 0}};
     engine_observer obs[1] = {{0.699, 1.81, -2.161}};
     engine_options o = {0};
     o.samples = 256;
@@ -680,8 +680,10 @@ static void residuals_allocate_nothing(void **state)
     double az[64], v[64];
     for (int q = 0; q < 64; q++) az[q] = 5.625 * q, v[q] = 0.05;
     measure_section_loads sl = {0.8, 64, az, v, NULL, 0};
-    measure_vortex vt[4] = {
-        {10, 0.5, 0.5, 0, 0, 0}, {10, -0.5, 0.5, -0.1, 0, 0}, {40, 0.7, -0.3, 0, 0, 0}, {40, 0.1, 0.9, 0.05, 0, 0}};
+    measure_vortex vt[4] = {{10, 0.5, 0.5, 0, 0, 0, 0},
+                            {10, -0.5, 0.5, -0.1, 0, 0, 0},
+                            {40, 0.7, -0.3, 0, 0, 0, 0},
+                            {40, 0.1, 0.9, 0.05, 0, 0, 0}};
     measure_levels_result lo;
     measure_loads_result ld;
     measure_vortex_result vo;
