@@ -101,7 +101,7 @@ debug:
 	@$(MAKE) --no-print-directory BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" programs $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
 # The long identification-accuracy run is left out under the sanitizers (its
 # code paths run at small scale in tests/server/test_jobs); SKIP= to include it.
-SKIP ?= test_identify_accuracy
+SKIP ?= test_identify_accuracy test_hart2_identify
 test-asan: debug
 	@ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 FRAME_SKIP="$(SKIP)" FRAME_BUILD=build/debug sh tests/run.sh build/debug "$(T)"
 
