@@ -340,6 +340,11 @@ int identify_mproblem_set_unsolved(const identify_cond *conds, int c0, int c1)
 
 int identify_mproblem_hold(const identify_mproblem *M) { return M && M->hold; }
 
+int identify_mproblem_cond_any(const identify_mproblem *M, int c)
+{
+    return M && c >= 0 && c < M->ncond && identify_meas_any(&M->meas[c]);
+}
+
 int identify_mproblem_searched_harmonic(int k)
 {
     /* T0 is held at 1: it is the mean thrust over the nominal C_T rho A (Omega R)^2 and the condition gives C_T;

@@ -106,6 +106,8 @@ void identify_mproblem_free(identify_mproblem *M);
 /* Whether set [c0, c1) has no time-history observer (its harmonics cannot be
  * solved linearly). */
 int identify_mproblem_set_unsolved(const identify_cond *conds, int c0, int c1);
+/* Whether condition c has levels, section loads or vortices (M may be NULL: no). */
+int identify_mproblem_cond_any(const identify_mproblem *M, int c);
 /* "search" (default) or "hold": how unsolved sets treat the harmonics. */
 int identify_mproblem_hold(const identify_mproblem *M);
 /* Whether harmonic parameter k is one a set without time histories searches (T1c, T1s, D0). */

@@ -69,7 +69,7 @@ typedef struct {
     /* measurements beyond time histories (api/identify_measure.h): NULL for a
      * dataset of time histories only */
     identify_mproblem *meas;
-    int search_harm; /* a set without time histories searches T0, T1c, T1s, D0 */
+    int search_harm; /* a set without time histories searches T1c, T1s, D0 */
     json_t **ident;  /* [nsets]: identifiability of each identified set */
     char err[256];
 } id_problem;
@@ -478,9 +478,10 @@ static int measure_problem(id_problem *P, const json_t *conds, const json_t *rq,
     int nsets = P->shared ? 1 : P->ncond;
     for (int k = 0; k < nsets; k++) {
         int c0 = P->shared ? 0 : k, c1 = P->shared ? P->ncond : k + 1;
+        for (int c = c0; c < c1; c++) /* every condition must bring something to fit */
+            if (P->conds[c].nobs == 0 && !identify_mproblem_cond_any(P->meas, c))
+                return snprintf(err, n, "condition %s has no measurement to fit", P->conds[c].label), -1;
         if (!identify_mproblem_set_unsolved(P->conds, c0, c1)) continue;
-        if (!P->meas) /* no time history and no other kind either */
-            return snprintf(err, n, "condition %s has no measurement to fit", P->conds[c0].label), -1;
         P->search_harm |= P->nharm > 0 && !identify_mproblem_hold(P->meas);
     }
     return 0;

@@ -9,6 +9,8 @@
  * - levels + blade 1's C_n M^2 at 0.87 R + tip-vortex centres of the truth's
  *   wake: the same, and the extra kinds determine at least as many
  *   parameters (printed: which).
+ * - a parameter the model does not use (Cv with core_growth off) is reported
+ *   undetermined, the wake strength gamma0 determined.
  * Small swarm (the test asserts the fit, not the speed). */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -160,15 +162,14 @@ static long long make_dataset(int extras)
     return id;
 }
 
-/* Runs the identification of dataset ds; the model's first point (owned). */
-static json_t *identify(long long ds, int *determined)
+/* Runs the identification of dataset ds (extra: more request members, or
+ * NULL for the test's search and swarm); the model's first point (owned). */
+static json_t *identify_with(long long ds, const char *extra, int *determined)
 {
     char err[256], body[512];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
-    snprintf(body, sizeof body,
-             "{\"dataset_id\":%lld,\"seed\":3,\"search\":[\"gamma0\",\"rr\"],"
-             "\"swarm\":{\"particles\":16,\"iterations\":25}}",
-             ds);
+    snprintf(body, sizeof body, "{\"dataset_id\":%lld,\"seed\":3,%s}", ds,
+             extra ? extra : "\"search\":[\"gamma0\",\"rr\"],\"swarm\":{\"particles\":16,\"iterations\":25}");
     int64_t id = db_job_create(c, "identify", body, NULL, NULL, NULL, err, sizeof err);
     db_job_row row = {0};
     assert_true(db_job_claim(c, "lv:1:0", 600, &row) == id);
@@ -210,6 +211,8 @@ static json_t *identify(long long ds, int *determined)
     printf(" (truth gamma0 1.3 rr 0.9 T0 1 T1c 0 T1s -0.05 D0 0.1)\n");
     return pt;
 }
+
+static json_t *identify(long long ds, int *determined) { return identify_with(ds, NULL, determined); }
 
 static void check_levels(json_t *pt)
 {
@@ -255,11 +258,33 @@ static void levels_loads_vortices(void **state)
     json_decref(pt);
 }
 
+/* A parameter the model does not use is flat in the objective: reported
+ * undetermined (core_growth off: the core radius ignores Cv, eq. 2.36),
+ * while the wake strength the levels depend on is determined. */
+static void unused_parameter_undetermined(void **state)
+{
+    (void)state;
+    long long ds = make_dataset(0);
+    int det = 0;
+    json_t *pt = identify_with(ds,
+                               "\"effects\":{\"core_growth\":false},\"search\":[\"gamma0\",\"Cv\"],"
+                               "\"swarm\":{\"particles\":8,\"iterations\":6,\"refine\":false}",
+                               &det);
+    json_t *idf = json_object_get(json_object_get(pt, "fit"), "identifiability");
+    json_t *cv = json_object_get(idf, "Cv"), *g0 = json_object_get(idf, "gamma0");
+    printf("  Cv: %s\n  gamma0: %s\n", json_string_value(json_object_get(cv, "reason")),
+           json_string_value(json_object_get(g0, "reason")));
+    assert_true(json_is_false(json_object_get(cv, "determined")));
+    assert_true(json_is_true(json_object_get(g0, "determined")));
+    json_decref(pt);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(levels_only),
         cmocka_unit_test(levels_loads_vortices),
+        cmocka_unit_test(unused_parameter_undetermined),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
