@@ -5,6 +5,7 @@
 #include "engine/signal/bands.h"
 
 #include <math.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -260,14 +261,60 @@ struct identify_mproblem {
     identify_kind_weights kw;
     identify_meas *meas;       /* [ncond] */
     identify_meas_eval **eval; /* [nthreads][ncond] (NULL where a condition has none) */
+    /* the swarm's coarse subset: a spread subset of the level observers (the
+     * loads and vortices borrowed from meas), NULL-able per condition */
+    identify_meas *coarse;      /* [ncond], nlev 0 where no subset is used */
+    identify_meas_eval **ceval; /* [nthreads][ncond] */
+    atomic_int use_coarse;
 };
+
+/* The coarse subset of m: every stride-th level observer, stride =
+ * ceil(nlev / IDENTIFY_COARSE_LEVELS); the loads and vortices shared. 0 when
+ * m has few enough observers (cm->nlev stays 0), -1 out of memory. */
+static int coarse_make(identify_meas *cm, const identify_meas *m)
+{
+    memset(cm, 0, sizeof *cm);
+    if (m->nlev <= IDENTIFY_COARSE_LEVELS) return 0;
+    int stride = (m->nlev + IDENTIFY_COARSE_LEVELS - 1) / IDENTIFY_COARSE_LEVELS;
+    int n = (m->nlev + stride - 1) / stride;
+    cm->xyz = calloc((size_t)n, sizeof *cm->xyz);
+    cm->lv = calloc((size_t)n, sizeof *cm->lv);
+    if (!cm->xyz || !cm->lv) return -1;
+    for (int o = 0, k = 0; o < m->nlev; o += stride, k++) {
+        cm->xyz[k] = m->xyz[o];
+        cm->lv[k] = m->lv[o];
+    }
+    cm->nlev = n;
+    cm->has_loads = m->has_loads;
+    cm->sl = m->sl;
+    cm->nvx = m->nvx;
+    cm->vx = m->vx;
+    cm->samples = m->samples;
+    return 0;
+}
+
+static void coarse_free(identify_meas *cm)
+{
+    free(cm->xyz);
+    free(cm->lv);
+}
+
+void identify_mproblem_coarse(identify_mproblem *M, int on)
+{
+    if (M) atomic_store(&M->use_coarse, on);
+}
 
 void identify_mproblem_free(identify_mproblem *M)
 {
     if (!M) return;
     for (int t = 0; M->eval && t < M->nthreads; t++)
         for (int c = 0; c < M->ncond; c++) identify_meas_eval_free(M->eval[(size_t)t * M->ncond + c]);
+    for (int t = 0; M->ceval && t < M->nthreads; t++)
+        for (int c = 0; c < M->ncond; c++) identify_meas_eval_free(M->ceval[(size_t)t * M->ncond + c]);
     free(M->eval);
+    free(M->ceval);
+    for (int c = 0; M->coarse && c < M->ncond; c++) coarse_free(&M->coarse[c]);
+    free(M->coarse);
     for (int c = 0; M->meas && c < M->ncond; c++) identify_meas_free(&M->meas[c]);
     free(M->meas);
     free(M);
@@ -320,13 +367,22 @@ int identify_mproblem_threads(identify_mproblem *M, int nthreads, char *err, siz
 {
     M->nthreads = nthreads;
     M->eval = calloc((size_t)nthreads * (size_t)M->ncond, sizeof *M->eval);
-    if (!M->eval) return snprintf(err, n, "out of memory for the measurement workspaces"), -1;
+    M->ceval = calloc((size_t)nthreads * (size_t)M->ncond, sizeof *M->ceval);
+    M->coarse = calloc((size_t)M->ncond, sizeof *M->coarse);
+    if (!M->eval || !M->ceval || !M->coarse)
+        return snprintf(err, n, "out of memory for the measurement workspaces"), -1;
+    for (int c = 0; c < M->ncond; c++)
+        if (coarse_make(&M->coarse[c], &M->meas[c])) return snprintf(err, n, "out of memory for the coarse subset"), -1;
     for (int t = 0; t < nthreads; t++)
         for (int c = 0; c < M->ncond; c++) {
             if (!identify_meas_any(&M->meas[c])) continue;
             identify_meas_eval *e = identify_meas_eval_alloc(M->rotor, &M->meas[c], err, n);
             if (!e) return -1;
             M->eval[(size_t)t * M->ncond + c] = e;
+            if (M->coarse[c].nlev > 0) {
+                if (!(e = identify_meas_eval_alloc(M->rotor, &M->coarse[c], err, n))) return -1;
+                M->ceval[(size_t)t * M->ncond + c] = e;
+            }
         }
     return 0;
 }
@@ -383,6 +439,7 @@ static double cond_objective(identify_mproblem *M, int t, int c, int ci, const i
     double J = M->kw.pressure * *Jp;
     memset(out, 0, sizeof *out);
     identify_meas_eval *e = M->eval[(size_t)t * M->ncond + c];
+    if (atomic_load(&M->use_coarse) && M->ceval[(size_t)t * M->ncond + c]) e = M->ceval[(size_t)t * M->ncond + c];
     if (e) {
         char err[192];
         if (identify_meas_eval_run(e, &M->conds[c].cond, full, effects, &M->kw, out, err, sizeof err)) { return NAN; }

@@ -106,6 +106,14 @@ void identify_mproblem_free(identify_mproblem *M);
 /* Whether set [c0, c1) has no time-history observer (its harmonics cannot be
  * solved linearly). */
 int identify_mproblem_set_unsolved(const identify_cond *conds, int c0, int c1);
+/* The swarm's coarse objective (speed, issue 14): with on = 1 a condition
+ * with more than IDENTIFY_COARSE_LEVELS level observers is evaluated on a
+ * spread subset of them (every ceil(n / IDENTIFY_COARSE_LEVELS)-th, in the
+ * dataset's order: a traverse map's rows), its loads and vortices whole;
+ * the refinement, the final point, its report and the identifiability use
+ * every observer (on = 0). Set between generations, never during one. */
+#define IDENTIFY_COARSE_LEVELS 64
+void identify_mproblem_coarse(identify_mproblem *M, int on);
 /* Whether condition c has levels, section loads or vortices (M may be NULL: no). */
 int identify_mproblem_cond_any(const identify_mproblem *M, int c);
 /* "search" (default) or "hold": how unsolved sets treat the harmonics. */

@@ -638,6 +638,7 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     }
     double *err = malloc(sizeof(double) * (size_t)pso_particles(ps));
     if (!err) return snprintf(P->err, sizeof P->err, "out of memory for the swarm's errors"), API_JOB_FAILED;
+    identify_mproblem_coarse(P->meas, 1); /* the swarm on a subset of many level observers */
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
         if (id_aborted(P)) break; /* the generation was cut short: the last checkpoint stands */
@@ -650,6 +651,7 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         if (sw->budget_s > 0 && elapsed > sw->budget_s) break;
     }
     free(err);
+    identify_mproblem_coarse(P->meas, 0); /* refinement and the final point on every observer */
     if (api_job_should_stop(R->env)) return api_job_stop_outcome(R->env);
     const double *bx = pso_best(ps, best_e);
     memcpy(best_x, bx, sizeof(double) * (size_t)P->nsearch);
