@@ -28,6 +28,9 @@
 
 #include "api/identify_core.h"
 #include "api/request.h"
+#include "api/validate.h"
+#include "db/db.h"
+#include "engine/effects.h"
 #include "tests/support/store.h"
 
 TS_STORE_FIXTURE(1)
@@ -504,6 +507,45 @@ static void hemisphere_dataset(void **state)
 
 /* ---- identification, compare, diagnose ---- */
 
+/* A model of a dataset's own rotor at the registry defaults, one point at
+ * the given condition: compare and diagnose refuse a model of another rotor
+ * (issue 19's rotor check), and the seeded models are the OLS's and the
+ * Bell's. Stored directly, as api/seed.c stores the demo models. */
+static long long defaults_model(long long dataset_id, const char *label, double mu, double mh, double ct, double lam)
+{
+    char err[256] = "";
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    assert_non_null(c);
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *eff = calloc((size_t)ne, 1);
+    assert_true(p && eff);
+    effects_defaults(p, eff);
+    json_t *pj = api_params_json(p), *ej = api_effects_json(eff);
+    db_point_row pt = {0,
+                       0,
+                       mu,
+                       mh,
+                       ct,
+                       lam,
+                       (char *)label,
+                       json_dumps(pj, JSON_COMPACT | JSON_REAL_PRECISION(17)),
+                       (char *)"{\"source\":\"registry defaults (test)\"}",
+                       0};
+    db_model_row m = {0};
+    m.rotor_id = db_dataset_rotor(c, dataset_id);
+    m.dataset_id = dataset_id;
+    m.name = (char *)"registry defaults (test)";
+    m.mode = (char *)"per_condition";
+    m.effects_json = json_dumps(ej, JSON_COMPACT);
+    m.report_json = (char *)"{}";
+    long long id = db_model_put_points(c, &m, &pt, 1, err, sizeof err);
+    if (id <= 0) fail_msg("model not stored: %s", err);
+    free(pt.params_json), free(m.effects_json), free(p), free(eff);
+    json_decref(pj), json_decref(ej);
+    return id;
+}
+
 /* Identification takes levels, section loads and vortices without time
  * histories (issue 14); a job is queued for each. Diagnose still refuses
  * them with the clear message (the screening works on time histories). */
@@ -519,10 +561,12 @@ static void identify_without_time_histories(void **state)
              "dataset %lld: condition BL has levels, section loads and vortices but no pressure time histories; "
              "identification from these arrives with issue 14",
              hart_id);
-    char q[64];
+    char q[64], mpath[96];
     snprintf(q, sizeof q, "dataset=%lld", hart_id);
-    /* compare: every kind side by side (the demo model: only the shape of the answer is held) */
-    call("GET", "/models/1/compare", q, NULL, NULL, 0, NULL, &res);
+    long long hm = defaults_model(hart_id, "BL", 0.1508, 0.6387, 0.004574, 0.00408);
+    /* compare: every kind side by side (a defaults model: only the shape of the answer is held) */
+    snprintf(mpath, sizeof mpath, "/models/%lld/compare", hm);
+    call("GET", mpath, q, NULL, NULL, 0, NULL, &res);
     if (res.status != 200) printf("compare: %s\n", json_string_value(json_object_get(res.json, "detail")));
     assert_int_equal(res.status, 200);
     json_t *cc = json_array_get(json_object_get(res.json, "conditions"), 0);
@@ -550,7 +594,8 @@ static void identify_without_time_histories(void **state)
         assert_true(age >= 0 && age <= json_number_value(json_object_get(vx, "age_window_deg")) + 1e-9);
     }
     api_response_clear(&res);
-    call("GET", "/models/1/diagnose", q, NULL, NULL, 0, NULL, &res);
+    snprintf(mpath, sizeof mpath, "/models/%lld/diagnose", hm);
+    call("GET", mpath, q, NULL, NULL, 0, NULL, &res);
     assert_int_equal(res.status, 422);
     assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset");
     assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
@@ -639,7 +684,9 @@ static void mixed_uses_time_histories(void **state)
     api_response_clear(&res);
     char q[64];
     snprintf(q, sizeof q, "dataset=%lld", id);
-    call("GET", "/models/1/compare", q, NULL, NULL, 0, NULL, &res);
+    char mpath[96];
+    snprintf(mpath, sizeof mpath, "/models/%lld/compare", defaults_model(id, "c", 0.164, 0.62, 0.0054, 0.0135));
+    call("GET", mpath, q, NULL, NULL, 0, NULL, &res);
     if (res.status != 200) printf("compare: %s\n", json_string_value(json_object_get(res.json, "detail")));
     assert_int_equal(res.status, 200);
     /* the level observer and the loads beside the time histories */
