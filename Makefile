@@ -10,7 +10,7 @@ PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka netcdf sndfile
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(PKG_CFLAGS)
-LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread
+LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread -ldl
 LDFLAGS := $(SAN)
 
 ENGINE_SRC := $(wildcard engine/*.c engine/*/*.c)
@@ -29,7 +29,7 @@ LIBSERVER := $(BUILD)/libserver.a
 LIBS      := $(LIBSERVER) $(LIBAPI) $(LIBDB) $(LIBENGINE)
 TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 
-.PHONY: all deps run test test-asan debug bench fuzz check check-layers check-objects check-cppcheck check-format format lint clean backup programs tests
+.PHONY: install effect all deps run test test-asan debug bench fuzz check check-layers check-objects check-cppcheck check-format format lint clean backup programs tests
 .DEFAULT_GOAL := all
 
 # The public targets install what is missing first, then build in a fresh
@@ -37,7 +37,7 @@ TESTS     := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
 all: deps
 	@$(MAKE) --no-print-directory programs
 programs: $(BUILD)/frame-server $(BUILD)/frame
-tests: programs $(TESTS)
+tests: programs $(TESTS) $(TEST_PLUGINS)
 
 deps:
 	@sh tools/install-deps.sh
@@ -82,6 +82,32 @@ $(BUILD)/tests/db/%: $(BUILD)/obj/tests/db/%.o $(LIBDB)
 $(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+
+# Effect plug-ins (engine/effect_plugin.h): shared objects loaded by
+# --effects-dir. The test suite's own (tests/plugins/*.c) go to
+# BUILD/plugins; the tests that load them wait for them (order-only: not linked).
+PLUGIN_CFLAGS = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror -O2 -fPIC -shared -I.
+TEST_PLUGINS := $(patsubst tests/plugins/%.c,$(BUILD)/plugins/%.so,$(wildcard tests/plugins/*.c))
+$(BUILD)/plugins/%.so: tests/plugins/%.c engine/effect_plugin.h engine/effects.h
+	@mkdir -p $(dir $@)
+	$(CC) $(PLUGIN_CFLAGS) -o $@ $< -lm
+$(BUILD)/plugins/%.so: examples/effects/%.c engine/effect_plugin.h engine/effects.h
+	@mkdir -p $(dir $@)
+	$(CC) $(PLUGIN_CFLAGS) -o $@ $< -lm
+$(BUILD)/tests/server/test_plugins $(BUILD)/tests/api/test_plugins: | $(TEST_PLUGINS)
+# make effect SRC=my_effect.c [OUT=my_effect.so]: one plug-in against this tree.
+effect:
+	@test -n "$(SRC)" || { echo "usage: make effect SRC=my_effect.c [OUT=my_effect.so]"; exit 2; }
+	$(CC) $(PLUGIN_CFLAGS) -o $(or $(OUT),$(basename $(SRC)).so) $(SRC) -lm
+
+# make install [PREFIX=/usr/local] [DESTDIR=]: the programs, the plug-in
+# headers (include/frame/engine/) and pkg-config's frame-effect.pc.
+PREFIX ?= /usr/local
+install: programs
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/frame/engine $(DESTDIR)$(PREFIX)/lib/pkgconfig
+	install -m 755 $(BUILD)/frame-server $(BUILD)/frame $(DESTDIR)$(PREFIX)/bin/
+	install -m 644 engine/effect_plugin.h engine/effects.h $(DESTDIR)$(PREFIX)/include/frame/engine/
+	sed -e 's|@PREFIX@|$(PREFIX)|' tools/frame-effect.pc.in >$(DESTDIR)$(PREFIX)/lib/pkgconfig/frame-effect.pc
 
 # make test-engine, test-db, test-api, ...: one module's tests only.
 test-%: deps

@@ -6,6 +6,7 @@
 #include "api/compute.h"
 #include "api/handlers.h"
 #include "api/metric.h"
+#include "api/plugins.h"
 #include "engine/effects.h"
 #include "engine/signal/units.h"
 
@@ -71,14 +72,16 @@ int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, a
     int rc = db_rotor_get(c, m.rotor_id, &rname, &rjson);
     json_t *rotor = rc == DB_OK ? json_loads(rjson, 0, NULL) : NULL;
     json_t *effects = m.effects_json ? json_loads(m.effects_json, 0, NULL) : NULL;
+    json_t *report = m.report_json ? json_loads(m.report_json, 0, NULL) : NULL; /* the plug-ins it records */
     free(rname);
     free(rjson);
     db_model_clear(&m);
     rc = rotor ? api_rotor_parse_v(rotor, "model.rotor", &in->rotor, e)
                : api_invalid_set(e, API_P_INTERNAL, "model_id", "model %lld has no readable rotor", model_id);
-    if (!rc) rc = api_effects_parse_v(effects, "model.effects", in->effects, e);
+    if (!rc) rc = api_model_effects_parse_v(effects, report, model_id, in->effects, e);
     json_decref(rotor);
     json_decref(effects);
+    json_decref(report);
     return rc ? e->status : 0;
 }
 

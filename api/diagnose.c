@@ -8,6 +8,7 @@
 #include "api/handlers.h"
 #include "api/metric.h"
 #include "api/identify_core.h"
+#include "api/plugins.h"
 #include "engine/effects.h"
 #include "engine/ident/screen.h"
 #include "engine/signal/signature.h"
@@ -177,7 +178,7 @@ static int load_model(db_conn *c, dx_problem *P, api_response *res)
     else {
         effects_defaults(NULL, P->effects);
         rc = api_rotor_parse(rotor, "model.rotor", &P->rotor, res) ||
-             api_effects_parse(eff, "model.effects", P->effects, res);
+             api_model_effects_parse(eff, rep, P->model_id, P->effects, res);
     }
     json_t *pj = json_object_get(rep, "p");
     P->p = json_is_number(pj) && json_number_value(pj) >= 1 ? json_number_value(pj) : 2.0;

@@ -22,6 +22,7 @@
 #include "api/identify.h"
 #include "api/identify_core.h"
 #include "api/validate.h"
+#include "api/plugins.h"
 #include "engine/effects.h"
 #include "engine/ident/fit.h"
 #include "engine/ident/pso.h"
@@ -693,6 +694,8 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     json_t *report =
         json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P->p, "evaluations", (json_int_t)P->evaluations,
                   "searched", searched, "threads", P->nthreads, "conditions", reports, "particles", sw->particles);
+    json_t *used = api_plugins_used_json(P->effects); /* the plug-ins (file, version, sha256) it needs */
+    if (report && used) json_object_set_new(report, "plugins", used);
     db_model_row m = {0};
     const char *nm = json_string_value(json_object_get(rq, "name"));
     char name[256];
@@ -746,6 +749,11 @@ api_job_outcome api_identify_run(api_ctx *ctx, db_conn *c, const db_job_row *job
     if (!rc) {
         P.nthreads = threads_for_job(ctx, c);
         rc = solvers_alloc(&P, err, sizeof err);
+        /* a plug-in hook that fails: the swarm would score every trial as infinitely bad and lose the
+         * message, so the starting point is evaluated once and its hook's message fails the job */
+        if (!rc && api_plugins_count() && api_plugins_hook_error(NULL, 0) >= 0 && report_eval(&P, 0, P.base) &&
+            api_plugins_hook_error(err, sizeof err))
+            rc = -1;
     }
     int np = effects_param_count();
     int nsets = P.shared ? 1 : P.ncond;

@@ -1,6 +1,7 @@
 /* system.c — /health, /ready, /openapi.json, /effects and the
  * small shared helpers of the handlers. */
 #include "api/handlers.h"
+#include "api/plugins.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
 
@@ -147,8 +148,14 @@ static json_t *effect_json(int i)
     snprintf(buf, sizeof buf, "%s", e->components ? e->components : "");
     for (char *save = NULL, *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save))
         json_array_append_new(comps, json_string(t));
-    return json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description, "signature",
-                     e->signature, "components", comps, "default_on", e->default_on, "params", params);
+    json_t *o = json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description, "signature",
+                          e->signature, "components", comps, "default_on", e->default_on, "params", params);
+    json_t *origin = api_plugin_origin_json(i); /* a plug-in's effect: file, version, sha256 */
+    if (o && origin)
+        json_object_set_new(o, "origin", origin);
+    else
+        json_decref(origin);
+    return o;
 }
 
 int api_effects(api_ctx *ctx, const api_request *req, api_response *res)

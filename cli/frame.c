@@ -10,6 +10,7 @@
  * modes print identical JSON for the same request. */
 #include "api/api.h"
 #include "api/host.h"
+#include "api/plugins.h"
 #include "server/pool.h"
 
 #include <gsl/gsl_errno.h>
@@ -23,7 +24,7 @@
 #include <unistd.h>
 
 typedef struct {
-    const char *url, *db, *api_key;
+    const char *url, *db, *api_key, *effects_dir;
 } cli_opts;
 
 typedef struct {
@@ -35,7 +36,7 @@ typedef struct {
 
 static void usage(FILE *f)
 {
-    fputs("usage: frame [--db PATH | --url URL [--api-key KEY]] ENDPOINT [ARGS] [< request.json]\n"
+    fputs("usage: frame [--db PATH | --url URL [--api-key KEY]] [--effects-dir DIR] ENDPOINT [ARGS] [< request.json]\n"
           "endpoints: health ready metrics openapi effects timehistory hemisphere predict\n"
           "           identify process datasets [ID] jobs [ID] cancel JOB models [ID]\n"
           "           compare MODEL DATASET  diagnose MODEL DATASET  history MODEL\n"
@@ -283,7 +284,7 @@ static int run_backup(int argc, char **argv, const cli_opts *o)
 int main(int argc, char **argv)
 {
     gsl_set_error_handler_off(); /* the engine checks GSL's return codes itself */
-    cli_opts o = {getenv("FRAME_URL"), getenv("FRAME_DB"), getenv("FRAME_API_KEY")};
+    cli_opts o = {getenv("FRAME_URL"), getenv("FRAME_DB"), getenv("FRAME_API_KEY"), getenv("FRAME_EFFECTS_DIR")};
     int a = 1;
     for (; a < argc && argv[a][0] == '-' && argv[a][1] == '-'; a++) {
         if (!strcmp(argv[a], "--help")) {
@@ -300,6 +301,8 @@ int main(int argc, char **argv)
             o.db = argv[++a];
         else if (!strcmp(argv[a], "--api-key"))
             o.api_key = argv[++a];
+        else if (!strcmp(argv[a], "--effects-dir"))
+            o.effects_dir = argv[++a];
         else {
             fprintf(stderr, "frame: unknown option %s\n", argv[a]);
             usage(stderr);
@@ -311,6 +314,12 @@ int main(int argc, char **argv)
         return 2;
     }
     if (!strcmp(argv[a], "backup")) return run_backup(argc - a, argv + a, &o);
+    char perr[1024];
+    /* offline, the plug-ins join this process's registry (a server loads its own) */
+    if (!o.url && api_plugins_load(o.effects_dir, perr, sizeof perr)) {
+        fprintf(stderr, "frame: --effects-dir %s: %s\n", o.effects_dir, perr);
+        return 2;
+    }
     api_init();
     curl_global_init(CURL_GLOBAL_DEFAULT);
     int rc;

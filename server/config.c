@@ -43,6 +43,8 @@ static const setting table[] = {
     S("--web", web, "web", "directory of the browser UI served at /"),
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
     S("--openapi", openapi, "api/openapi.json", "the OpenAPI document served at /openapi.json"),
+    S("--effects-dir", effects_dir, "",
+      "folder of effect plug-ins (*.so, engine/effect_plugin.h) loaded at start-up in name order (empty: none)"),
     S("--callback-hosts", callback_hosts, "", "comma-separated hosts a job's callback_url may name (empty: none)"),
     I("--threads", threads, "0", 0, 256,
       "HTTP thread pool size (0 = 4 per core, at least 8: a long hemisphere holds its thread)"),

@@ -14,6 +14,7 @@ typedef struct {
     char api_key[256];
     char openapi[512];
     char callback_hosts[1024]; /* hosts a job's callback_url may name */
+    char effects_dir[512];     /* effect plug-ins (*.so) loaded at start-up, "" none */
     int threads;               /* HTTP thread pool */
     int compute_threads;       /* participants of the one compute pool (server/pool.h) */
     int max_connections;

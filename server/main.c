@@ -5,6 +5,7 @@
  * between iterations), exit 0. */
 #include "api/api.h"
 #include "api/host.h"
+#include "api/plugins.h"
 
 #include <gsl/gsl_errno.h>
 #include "server/config.h"
@@ -48,6 +49,15 @@ int main(int argc, char **argv)
         fprintf(rc > 0 ? stdout : stderr, "%s\n", msg);
         return rc > 0 ? 0 : 2;
     }
+    /* effect plug-ins first: before any engine workspace exists (the demo
+     * seeding evaluates models), and an operator's folder that cannot be
+     * loaded whole stops the start rather than serving without its effects */
+    if (api_plugins_load(cfg.effects_dir, msg, sizeof msg)) {
+        fprintf(stderr, "frame-server: --effects-dir %s: %s\n", cfg.effects_dir, msg);
+        return 2;
+    }
+    if (api_plugins_count())
+        fprintf(stderr, "frame-server: %d effect(s) loaded from plug-ins in %s\n", api_plugins_count(), cfg.effects_dir);
     signal(SIGPIPE, SIG_IGN);
     gsl_set_error_handler_off();           /* the engine checks GSL's return codes itself */
     api_init();                            /* jansson allocator, before any thread */
