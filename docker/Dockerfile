@@ -28,7 +28,10 @@ WORKDIR /src
 COPY . .
 # Start clean whatever the build context held (no .dockerignore is assumed).
 RUN rm -rf build var tools/node_modules web/node_modules \
- && make all
+ && make all \
+ && make install PREFIX=/usr/local
+# (make install also puts the effect plug-in headers and frame-effect.pc under
+# /usr/local: this stage builds plug-ins, `make effect SRC=...`, docker/README.md)
 RUN if [ "$RUN_TESTS" = 1 ]; then make test; fi
 # The web UI as served: its files and its runtime npm packages (web/index.html
 # maps modules to /node_modules/...), without the devDependencies.
@@ -49,7 +52,7 @@ RUN apt-get update \
  && groupadd --system --gid 10001 frame \
  && useradd --system --uid 10001 --gid frame --home-dir /app --no-create-home \
       --shell /usr/sbin/nologin frame \
- && mkdir -p /app/api /data \
+ && mkdir -p /app/api /data /effects \
  && chown frame:frame /data
 WORKDIR /app
 COPY --from=build /src/build/frame-server /src/build/frame /app/
@@ -60,7 +63,10 @@ ENV FRAME_DB=/data/frame.db \
     FRAME_HOST=0.0.0.0 \
     FRAME_PORT=8080 \
     FRAME_WEB=/app/web \
-    FRAME_OPENAPI=/app/api/openapi.json
+    FRAME_OPENAPI=/app/api/openapi.json \
+    FRAME_EFFECTS_DIR=/effects
+# /effects: the operator's effect plug-ins (*.so), loaded at start-up; mount a
+# folder over it (-v ./effects:/effects:ro). Empty: the built-in effects only.
 VOLUME /data
 EXPOSE 8080
 USER frame
