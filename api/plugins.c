@@ -59,8 +59,8 @@ static void sha256_block(sha256_ctx *c, const unsigned char *p)
     }
     memcpy(a, c->h, sizeof a);
     for (int i = 0; i < 64; i++) {
-        uint32_t t1 = a[7] + (ROR(a[4], 6) ^ ROR(a[4], 11) ^ ROR(a[4], 25)) + ((a[4] & a[5]) ^ (~a[4] & a[6])) +
-                      K256[i] + w[i];
+        uint32_t t1 =
+            a[7] + (ROR(a[4], 6) ^ ROR(a[4], 11) ^ ROR(a[4], 25)) + ((a[4] & a[5]) ^ (~a[4] & a[6])) + K256[i] + w[i];
         uint32_t t2 = (ROR(a[0], 2) ^ ROR(a[0], 13) ^ ROR(a[0], 22)) + ((a[0] & a[1]) ^ (a[0] & a[2]) ^ (a[1] & a[2]));
         memmove(a + 1, a, 7 * sizeof a[0]);
         a[4] += t1;
@@ -124,12 +124,12 @@ int api_sha256_file(const char *path, char hex[65])
 /* ---- the plug-in effects ---- */
 
 typedef struct {
-    frame_effect fx;      /* the plug-in's descriptor, zero-extended */
-    effects_effect desc;  /* what joins the registry */
-    effects_hooks hooks;  /* trampolines */
-    char file[128];       /* base name of the .so */
+    frame_effect fx;     /* the plug-in's descriptor, zero-extended */
+    effects_effect desc; /* what joins the registry */
+    effects_hooks hooks; /* trampolines */
+    char file[128];      /* base name of the .so */
     char sha256[65];
-    int index;            /* registry index once registered */
+    int index; /* registry index once registered */
 } slot;
 
 static slot slots[EFFECTS_MAX_REGISTERED];
@@ -170,15 +170,15 @@ static int t_loads(int k, void *state, const effects_context *c, effects_loads *
     return rc ? hook_fail(s, "add_loads", rc, err, n) : 0;
 }
 
-#define TRAMP(k)                                                                                                     \
-    static int alloc_##k(void **s, int b, int ns, const double *r, const double *c, int na, int wr, char *err,      \
-                         size_t n)                                                                                   \
-    {                                                                                                                \
-        return t_alloc(k, s, b, ns, r, c, na, wr, err, n);                                                          \
-    }                                                                                                                \
-    static int loads_##k(void *s, const effects_context *c, effects_loads *l, char *err, size_t n)                  \
-    {                                                                                                                \
-        return t_loads(k, s, c, l, err, n);                                                                          \
+#define TRAMP(k)                                                                                               \
+    static int alloc_##k(void **s, int b, int ns, const double *r, const double *c, int na, int wr, char *err, \
+                         size_t n)                                                                             \
+    {                                                                                                          \
+        return t_alloc(k, s, b, ns, r, c, na, wr, err, n);                                                     \
+    }                                                                                                          \
+    static int loads_##k(void *s, const effects_context *c, effects_loads *l, char *err, size_t n)             \
+    {                                                                                                          \
+        return t_loads(k, s, c, l, err, n);                                                                    \
     }
 TRAMP(0)
 TRAMP(1)
@@ -195,7 +195,7 @@ static const struct {
     int (*alloc)(void **, int, int, const double *, const double *, int, int, char *, size_t);
     int (*add_loads)(void *, const effects_context *, effects_loads *, char *, size_t);
 } tramps[EFFECTS_MAX_REGISTERED] = {{alloc_0, loads_0}, {alloc_1, loads_1}, {alloc_2, loads_2}, {alloc_3, loads_3},
-                                     {alloc_4, loads_4}, {alloc_5, loads_5}, {alloc_6, loads_6}, {alloc_7, loads_7}};
+                                    {alloc_4, loads_4}, {alloc_5, loads_5}, {alloc_6, loads_6}, {alloc_7, loads_7}};
 
 int api_plugins_hook_error(char *err, size_t n)
 {
@@ -279,8 +279,8 @@ static int check_params(pending *p, const frame_effect *fx, int upto)
     for (int j = 0; j < fx->nparams; j++) {
         const effects_param *q = &fx->params[j];
         if (!q->name || strncmp(q->name, fx->name, nl) != 0 || q->name[nl] != '.' || !name_ok(q->name + nl + 1))
-            return refuse(p, "effect %s: parameter %d is named \"%s\"; it must be \"%s.<name>\" ([a-z0-9_])",
-                          fx->name, j, q->name ? q->name : "(null)", fx->name);
+            return refuse(p, "effect %s: parameter %d is named \"%s\"; it must be \"%s.<name>\" ([a-z0-9_])", fx->name,
+                          j, q->name ? q->name : "(null)", fx->name);
         if (!q->unit || !q->description)
             return refuse(p, "effect %s: parameter %s needs a unit (\"\" if none) and a description", fx->name,
                           q->name);
@@ -291,13 +291,14 @@ static int check_params(pending *p, const frame_effect *fx, int upto)
         if (other >= 0) {
             char who[160];
             owner_text(effects_param_owner(other), who, sizeof who);
-            return refuse(p, "parameter %s of effect %s collides with parameter %s of %s", q->name, fx->name,
-                          q->name, who);
+            return refuse(p, "parameter %s of effect %s collides with parameter %s of %s", q->name, fx->name, q->name,
+                          who);
         }
         for (int k = p->first; k < upto; k++)
             for (int i = 0; i < slots[k].fx.nparams; i++)
                 if (strcmp(slots[k].fx.params[i].name, q->name) == 0)
-                    return refuse(p, "parameter %s of effect %s collides with parameter %s of effect %s of the same "
+                    return refuse(p,
+                                  "parameter %s of effect %s collides with parameter %s of effect %s of the same "
                                   "plug-in",
                                   q->name, fx->name, q->name, slots[k].fx.name);
         for (int i = 0; i < j; i++)
@@ -353,22 +354,16 @@ static int commit(pending *p)
     for (int k = p->first; k < p->first + p->count; k++) {
         slot *s = &slots[k];
         const frame_effect *fx = &s->fx;
-        s->hooks = (effects_hooks){fx->alloc ? tramps[k].alloc : NULL, fx->free,
-                                   fx->add_loads ? tramps[k].add_loads : NULL};
+        s->hooks =
+            (effects_hooks){fx->alloc ? tramps[k].alloc : NULL, fx->free, fx->add_loads ? tramps[k].add_loads : NULL};
         int has = fx->alloc || fx->free || fx->add_loads;
-        s->desc = (effects_effect){fx->name,
-                                   fx->description,
-                                   fx->signature,
-                                   fx->components,
-                                   fx->default_on,
-                                   fx->requires ? effects_find(fx->requires) : -1,
-                                   fx->params,
-                                   fx->nparams,
-                                   has ? &s->hooks : NULL};
+        s->desc = (effects_effect){fx->name,       fx->description, fx->signature,
+                                   fx->components, fx->default_on,  fx->requires ? effects_find(fx->requires) : -1,
+                                   fx->params,     fx->nparams,     has ? &s->hooks : NULL};
         int rc = effects_register(&s->desc);
         if (rc < 0)
             return refuse(p, "effects_register(%s) refused it (%s)", fx->name,
-                          rc == ENGINE_ESTATE  ? "an engine workspace exists: plug-ins load at start-up only"
+                          rc == ENGINE_ESTATE   ? "an engine workspace exists: plug-ins load at start-up only"
                           : rc == ENGINE_ELIMIT ? "the registry is full"
                                                 : "an invalid descriptor");
         s->index = rc;
@@ -391,8 +386,7 @@ static int load_one(const char *dir, const char *name, char *err, size_t n)
     memcpy(&entry, &sym, sizeof entry); /* ISO C has no object-to-function pointer conversion */
     if (!sym) {
         dlclose(h);
-        return refuse(&p, "no %s entry point: not a FRAME effect plug-in (engine/effect_plugin.h)",
-                      FRAME_EFFECT_ENTRY);
+        return refuse(&p, "no %s entry point: not a FRAME effect plug-in (engine/effect_plugin.h)", FRAME_EFFECT_ENTRY);
     }
     frame_effect_host host = {FRAME_EFFECT_ABI, sizeof host, name, host_register, &p};
     int rc = entry(&host);

@@ -48,15 +48,15 @@
 
 /* One effect as a plug-in describes it (FRAME_EFFECT_ABI 1). */
 typedef struct frame_effect {
-    unsigned abi; /* FRAME_EFFECT_ABI the plug-in was compiled with */
-    size_t size;  /* sizeof(frame_effect) the plug-in was compiled with */
-    const char *name;        /* unique among all effects: [a-z0-9_]+ */
-    const char *version;     /* the effect's version, e.g. "1.0.0" (kept with every model identified with it) */
-    const char *description; /* what it models */
-    const char *signature;   /* the signature it leaves in data, in words */
-    const char *components;  /* comma-separated engine components it touches ("bvi" for added loads) */
-    int default_on;          /* on in a model that does not say */
-    const char *requires;    /* name of an effect this one needs ("bvi": loads are radiated as bvi), or NULL */
+    unsigned abi;                /* FRAME_EFFECT_ABI the plug-in was compiled with */
+    size_t size;                 /* sizeof(frame_effect) the plug-in was compiled with */
+    const char *name;            /* unique among all effects: [a-z0-9_]+ */
+    const char *version;         /* the effect's version, e.g. "1.0.0" (kept with every model identified with it) */
+    const char *description;     /* what it models */
+    const char *signature;       /* the signature it leaves in data, in words */
+    const char *components;      /* comma-separated engine components it touches ("bvi" for added loads) */
+    int default_on;              /* on in a model that does not say */
+    const char *requires;        /* name of an effect this one needs ("bvi": loads are radiated as bvi), or NULL */
     const effects_param *params; /* its own parameters, named "<name>.<param>" */
     int nparams;
     /* hooks (any may be NULL), as effects_hooks of effects.h */
@@ -72,9 +72,9 @@ typedef struct frame_effect {
 
 /* What the host hands the entry point. */
 typedef struct frame_effect_host {
-    unsigned abi;              /* the host's FRAME_EFFECT_ABI */
-    size_t size;               /* sizeof(frame_effect_host) in the host */
-    const char *file;          /* the plug-in's file name, for messages */
+    unsigned abi;     /* the host's FRAME_EFFECT_ABI */
+    size_t size;      /* sizeof(frame_effect_host) in the host */
+    const char *file; /* the plug-in's file name, for messages */
     /* Queues one effect of this plug-in; 0, or negative with the reason
      * printed by the host (the plug-in should then return non-zero). */
     int (*register_effect)(const struct frame_effect_host *host, const frame_effect *e);

@@ -57,7 +57,8 @@ int main(int argc, char **argv)
         return 2;
     }
     if (api_plugins_count())
-        fprintf(stderr, "frame-server: %d effect(s) loaded from plug-ins in %s\n", api_plugins_count(), cfg.effects_dir);
+        fprintf(stderr, "frame-server: %d effect(s) loaded from plug-ins in %s\n", api_plugins_count(),
+                cfg.effects_dir);
     signal(SIGPIPE, SIG_IGN);
     gsl_set_error_handler_off();           /* the engine checks GSL's return codes itself */
     api_init();                            /* jansson allocator, before any thread */

@@ -140,7 +140,8 @@ static void pressure(double dtheta, double *p, int n)
 {
     char body[2048];
     snprintf(body, sizeof body,
-             TH_REQUEST ",\"effects\":{\"pitch_dissimilarity\":true},\"params\":{\"pitch_dissimilarity.dtheta_deg\":%g}}",
+             TH_REQUEST
+             ",\"effects\":{\"pitch_dissimilarity\":true},\"params\":{\"pitch_dissimilarity.dtheta_deg\":%g}}",
              dtheta);
     long st;
     json_t *rq = json_loads(body, 0, NULL), *r = call("POST", "/timehistory", rq, &st);
@@ -172,10 +173,10 @@ static void test_pitch_dissimilarity_sound(void **state)
     for (int i = 0; i < N; i++) d1[i] = p1[i] - p0[i], d2[i] = p2[i] - p0[i];
     double num = 0, den = 0;
     for (int i = 0; i < N; i++) num += (d2[i] - 2 * d1[i]) * (d2[i] - 2 * d1[i]), den += d2[i] * d2[i];
-    printf("  1/rev: %.3g Pa symmetric, %.3g Pa with 1 deg on blade 1 (2/rev %.3g Pa); nonlinearity %.2g\n", a0, a1,
-           b2, sqrt(num / den));
-    assert_true(a0 < 1e-6 * b2);  /* two alike blades: no 1/rev */
-    assert_true(a1 > 1e-3 * b2);  /* one blade pitched: 1/rev */
+    printf("  1/rev: %.3g Pa symmetric, %.3g Pa with 1 deg on blade 1 (2/rev %.3g Pa); nonlinearity %.2g\n", a0, a1, b2,
+           sqrt(num / den));
+    assert_true(a0 < 1e-6 * b2);         /* two alike blades: no 1/rev */
+    assert_true(a1 > 1e-3 * b2);         /* one blade pitched: 1/rev */
     assert_true(sqrt(num / den) < 1e-6); /* linear in dtheta */
 }
 
@@ -198,8 +199,8 @@ static void test_failing_hook(void **state)
     assert_int_equal(st, 200);
     size_t i;
     json_t *e, *o = NULL;
-    json_array_foreach(json_object_get(r, "effects"), i, e) if (strcmp(json_string_value(json_object_get(e, "name")),
-                                                                       "failing_hook") == 0) o =
+    json_array_foreach(json_object_get(r, "effects"), i,
+                       e) if (strcmp(json_string_value(json_object_get(e, "name")), "failing_hook") == 0) o =
         json_object_get(e, "origin");
     assert_non_null(o);
     assert_string_equal(json_string_value(json_object_get(o, "file")), "failing_hook.so");

@@ -14,13 +14,8 @@ static int add_loads(void *state, const effects_context *ctx, effects_loads *l, 
     return 3; /* a positive code: the host must still take it as a failure */
 }
 
-static const frame_effect effect = {FRAME_EFFECT_INIT,
-                                    .name = "failing_hook",
-                                    .version = "1",
-                                    .description = "a hook that reports an error",
-                                    .signature = "none",
-                                    .components = "bvi",
-                                    .requires = "bvi",
-                                    .add_loads = add_loads};
+static const frame_effect effect = {
+    FRAME_EFFECT_INIT,   .name = "failing_hook", .version = "1",    .description = "a hook that reports an error",
+    .signature = "none", .components = "bvi",    .requires = "bvi", .add_loads = add_loads};
 
 int frame_effect_register(const frame_effect_host *host) { return host->register_effect(host, &effect); }

@@ -7,14 +7,9 @@ static const effects_param params[] = {
     {"pitch_dissimilarity.dtheta_deg", "deg", "the same name again", 0.0, -1.0, 1.0, 0},
 };
 
-static const frame_effect effect = {FRAME_EFFECT_INIT,
-                                    .name = "pitch_dissimilarity",
-                                    .version = "0.1",
-                                    .description = "a copy",
-                                    .signature = "none",
-                                    .components = "bvi",
-                                    .requires = "bvi",
-                                    .params = params,
-                                    .nparams = 1};
+static const frame_effect effect = {
+    FRAME_EFFECT_INIT,   .name = "pitch_dissimilarity", .version = "0.1",  .description = "a copy",
+    .signature = "none", .components = "bvi",           .requires = "bvi", .params = params,
+    .nparams = 1};
 
 int frame_effect_register(const frame_effect_host *host) { return host->register_effect(host, &effect); }

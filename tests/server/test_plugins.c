@@ -66,14 +66,14 @@ static void plugin_dir(char *out, const char *const *names)
     }
 }
 
-#define TH_RQ                                                                                                       \
-    "{\"rotor\":{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"   \
-    "\"twist_deg\":-10,\"root_cutout\":0.2},\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,"         \
-    "\"lambda\":0.0135},\"samples\":256,\"effects\":{\"pitch_dissimilarity\":true},"                                \
-    "\"params\":{\"gamma0\":1.1,\"pitch_dissimilarity.dtheta_deg\":0.5},\"observers\":["                            \
-    "{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25},{\"azimuth_deg\":120,\"elevation_deg\":35,"        \
-    "\"radius_m\":3.25},{\"azimuth_deg\":240,\"elevation_deg\":35,\"radius_m\":3.25},{\"azimuth_deg\":20,"          \
-    "\"elevation_deg\":30,\"radius_m\":3.25},{\"azimuth_deg\":90,\"elevation_deg\":-30,\"radius_m\":3.25},"         \
+#define TH_RQ                                                                                                     \
+    "{\"rotor\":{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971," \
+    "\"twist_deg\":-10,\"root_cutout\":0.2},\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,"       \
+    "\"lambda\":0.0135},\"samples\":256,\"effects\":{\"pitch_dissimilarity\":true},"                              \
+    "\"params\":{\"gamma0\":1.1,\"pitch_dissimilarity.dtheta_deg\":0.5},\"observers\":["                          \
+    "{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25},{\"azimuth_deg\":120,\"elevation_deg\":35,"      \
+    "\"radius_m\":3.25},{\"azimuth_deg\":240,\"elevation_deg\":35,\"radius_m\":3.25},{\"azimuth_deg\":20,"        \
+    "\"elevation_deg\":30,\"radius_m\":3.25},{\"azimuth_deg\":90,\"elevation_deg\":-30,\"radius_m\":3.25},"       \
     "{\"azimuth_deg\":300,\"elevation_deg\":-45,\"radius_m\":3.25}]}"
 
 /* The measurements, made by the offline CLI with the plug-in on, stored. */
@@ -106,10 +106,10 @@ static long make_dataset(void)
                       "sample_rate_hz", json_object_get(th, "sample_rate_hz"), "pressure_pa", p, "noise_pa", 0.05));
     }
     assert_int_equal(json_array_size(obs), 6);
-    json_t *ds = json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:o}]}", "name", "hidden pitch dissimilarity", "source",
-                           "simulation", "rotor", json_object_get(in, "rotor"), "conditions", "label", "baseline",
-                           "condition", json_object_get(in, "condition"), "phase_reference", "once_per_rev",
-                           "observers", obs);
+    json_t *ds =
+        json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:o}]}", "name", "hidden pitch dissimilarity", "source", "simulation",
+                  "rotor", json_object_get(in, "rotor"), "conditions", "label", "baseline", "condition",
+                  json_object_get(in, "condition"), "phase_reference", "once_per_rev", "observers", obs);
     char *s = json_dumps(ds, JSON_COMPACT);
     long st;
     json_t *r = req("POST", "/datasets", s, &st);
@@ -194,8 +194,8 @@ static void test_loop(void **state)
     json_t *dx = req("GET", path, NULL, &st);
     assert_int_equal(st, 200);
     json_t *u = json_object_get(dx, "unexplained");
-    printf("  without the plug-in: unexplained %s (share %.3f)\n",
-           json_string_value(json_object_get(u, "band")), json_number_value(json_object_get(u, "share")));
+    printf("  without the plug-in: unexplained %s (share %.3f)\n", json_string_value(json_object_get(u, "band")),
+           json_number_value(json_object_get(u, "share")));
     assert_true(json_is_true(json_object_get(u, "beyond_noise")));
     assert_string_equal(json_string_value(json_object_get(u, "band")), "non_blade_passage");
     json_t *c = json_object_get(dx, "candidates");
