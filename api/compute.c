@@ -149,6 +149,7 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     free(ud.fit_json);
     in->point_id = ud.id;
     in->point_distance = ud.distance;
+    api_model_params_prune(params); /* an absent plug-in's parameters (its effect was off: compute_inputs_model) */
     int rc = api_params_parse_v(params, "model.points.params", in->params, e);
     json_decref(params);
     if (!rc) {

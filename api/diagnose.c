@@ -106,6 +106,7 @@ static int point_cb(const db_point_row *r, void *u)
     P->npoints++;
     effects_defaults(d->params, NULL);
     json_t *j = r->params_json ? json_loads(r->params_json, 0, NULL) : NULL;
+    api_model_params_prune(j); /* an absent plug-in's parameters (its effect was off: load_model) */
     api_response res = {0};
     api_params_parse(j, "params", d->params, &res);
     api_response_clear(&res);

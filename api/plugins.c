@@ -514,3 +514,20 @@ int api_model_effects_parse(const json_t *effects, const json_t *report, long lo
     api_invalid e;
     return api_model_effects_parse_v(effects, report, model_id, out, &e) ? api_invalid_problem(res, &e) : 0;
 }
+
+void api_model_params_prune(json_t *params)
+{
+    if (!json_is_object(params)) return;
+    const char *key;
+    json_t *v, *tmp;
+    json_object_foreach_safe(params, tmp, key, v)
+    {
+        (void)v;
+        const char *dot = strchr(key, '.');
+        char eff[128];
+        if (effects_param_index(key) >= 0 || !dot || (size_t)(dot - key) >= sizeof eff) continue;
+        memcpy(eff, key, (size_t)(dot - key));
+        eff[dot - key] = 0;
+        if (effects_find(eff) < 0) json_object_del(params, key);
+    }
+}

@@ -43,6 +43,12 @@ int api_model_effects_parse_v(const json_t *effects, const json_t *report, long 
 int api_model_effects_parse(const json_t *effects, const json_t *report, long long model_id, unsigned char *out,
                             api_response *res);
 
+/* Removes from a stored point's params object the parameters of effects this
+ * process does not have ("<effect>.<param>" with <effect> unknown): a model
+ * that had such an effect off needs none of them (api_model_effects_parse_v
+ * refuses the model when it had it on). */
+void api_model_params_prune(json_t *params);
+
 /* 1 when a plug-in hook failed on the calling thread since the last call
  * (its message, as the evaluation reported it, into err[n]), else 0. */
 int api_plugins_hook_error(char *err, size_t n);

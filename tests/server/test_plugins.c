@@ -13,7 +13,8 @@
  *     noise floor; the model records the plug-in (file, version, hash);
  *   - a plug-in whose hook reports an error: the job fails with its message;
  *   - restarted without the plug-in: the model that needs it is a 409 naming
- *     the effect and the plug-in, the one that does not still answers;
+ *     the effect and the plug-in; those that do not (identified without it,
+ *     or with it loaded but off) still answer;
  *   - a folder with a plug-in of another ABI: the server refuses to start,
  *     naming the file. */
 #include <setjmp.h>
@@ -267,6 +268,13 @@ static void test_loop(void **state)
     assert_string_equal(json_string_value(json_object_get(rec, "sha256")), sha);
     json_decref(m);
 
+    /* a model identified with the plug-in loaded but its effect off (it needs nothing of it) */
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"effects\":{\"pitch_dissimilarity\":false},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":2},\"name\":\"effect off\"}",
+             ds);
+    long m3 = identify(body);
+
     /* 3. a hook that reports an error: the job fails with its message */
     snprintf(body, sizeof body,
              "{\"dataset_id\":%ld,\"effects\":{\"failing_hook\":true},\"search\":[\"gamma0\"],"
@@ -299,6 +307,19 @@ static void test_loop(void **state)
     assert_string_equal(json_string_value(json_object_get(p, "field")), "model.effects.pitch_dissimilarity");
     json_decref(p);
     snprintf(path, sizeof path, "/models/%ld/diagnose?dataset=%ld", m1, ds);
+    p = req("GET", path, NULL, &st);
+    assert_int_equal(st, 200);
+    json_decref(p);
+    /* the model that had the effect off: its stored pitch_dissimilarity.dtheta_deg is not needed */
+    snprintf(body, sizeof body,
+             "{\"model_id\":%ld,\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,\"lambda\":0.0135},"
+             "\"samples\":64,\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25}]}",
+             m3);
+    p = req("POST", "/timehistory", body, &st);
+    if (st != 200) printf("  model %ld: %ld %s\n", m3, st, json_string_value(json_object_get(p, "detail")));
+    assert_int_equal(st, 200);
+    json_decref(p);
+    snprintf(path, sizeof path, "/models/%ld/diagnose?dataset=%ld", m3, ds);
     p = req("GET", path, NULL, &st);
     assert_int_equal(st, 200);
     json_decref(p);
