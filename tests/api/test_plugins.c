@@ -2,7 +2,8 @@
  * in process: the SHA-256 a model records (FIPS 180-4 test vectors), the
  * refusals (another ABI, a name taken by a built-in effect or by an earlier
  * plug-in: each message naming the file(s); nothing of a refused plug-in
- * joins the registry), a hook that reports an error (the request is a
+ * joins the registry, also when only its second effect is bad), a plug-in
+ * built by a later header of the same ABI (larger frame_effect) taken, a hook that reports an error (the request is a
  * problem carrying the hook's message, no crash), and what the README's
  * plug-in does to the sound: a two-bladed rotor radiates only multiples of
  * 2/rev until one blade's pitch differs, then 1/rev appears, and the added
@@ -122,11 +123,27 @@ static void test_refusals(void **state)
     assert_int_equal(api_plugins_load("/nonexistent/effects", err, sizeof err), -1);
     assert_non_null(strstr(err, "/nonexistent/effects"));
 
+    /* a plug-in is taken whole or not at all */
+    static const char *const half[] = {"half_bad.so", NULL};
+    plugin_dir(d, sizeof d, half);
+    assert_int_equal(api_plugins_load(d, err, sizeof err), -1);
+    printf("  %s\n", err);
+    assert_non_null(strstr(err, "half_bad.so: effect tail_rotor collides with the built-in effect tail_rotor"));
+    assert_int_equal(effects_find("half_good"), -1);
+    rm_dir(d);
+    /* a later header of the same ABI (a larger frame_effect, fields appended) is taken */
+    static const char *const newer[] = {"newer_size.so", NULL};
+    plugin_dir(d, sizeof d, newer);
+    assert_int_equal(api_plugins_load(d, err, sizeof err), 0);
+    rm_dir(d);
+    assert_true(effects_find("newer_size") >= n0);
+    assert_true(effects_param_index("newer_size.gain") >= p0);
+
     static const char *const failing[] = {"failing_hook.so", NULL};
     plugin_dir(d, sizeof d, failing);
     assert_int_equal(api_plugins_load(d, err, sizeof err), 0);
     rm_dir(d);
-    assert_int_equal(api_plugins_count(), 2);
+    assert_int_equal(api_plugins_count(), 3);
 }
 
 #define TH_REQUEST                                                                                                \
