@@ -9,6 +9,7 @@
 #include "api/handlers.h"
 #include "api/metric.h"
 #include "api/identify_core.h"
+#include "api/plugins.h"
 #include "api/rotor_match.h"
 #include "engine/effects.h"
 #include "engine/ident/screen.h"
@@ -107,6 +108,7 @@ static int point_cb(const db_point_row *r, void *u)
     P->npoints++;
     effects_defaults(d->params, NULL);
     json_t *j = r->params_json ? json_loads(r->params_json, 0, NULL) : NULL;
+    api_model_params_prune(j); /* an absent plug-in's parameters (its effect was off: load_model) */
     api_response res = {0};
     api_params_parse(j, "params", d->params, &res);
     api_response_clear(&res);
@@ -179,7 +181,7 @@ static int load_model(db_conn *c, dx_problem *P, api_response *res)
     else {
         effects_defaults(NULL, P->effects);
         rc = api_rotor_parse(rotor, "model.rotor", &P->rotor, res) ||
-             api_effects_parse(eff, "model.effects", P->effects, res);
+             api_model_effects_parse(eff, rep, P->model_id, P->effects, res);
     }
     json_t *pj = json_object_get(rep, "p");
     P->p = json_is_number(pj) && json_number_value(pj) >= 1 ? json_number_value(pj) : 2.0;
