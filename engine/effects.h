@@ -62,6 +62,10 @@ typedef struct {
     const double *r, *chord;         /* [nsections], in R */
     double *dlift;                   /* [blades][nazimuth][nsections]: lift per unit span
                                         over rho (Omega R)^2 R, positive along +z (thrust) */
+    double *ddrag;                   /* [blades][nazimuth][nsections]: in-plane force per unit span
+                                        opposing the blade's motion, same units (zeroed like dlift) */
+    const double *n0_span, *n0_azi;  /* the lower-harmonic normal load of eq. 2.22 (every blade at
+                                        its own azimuth): n0_span[s] * n0_azi[i], same units */
 } effects_loads;
 
 typedef struct {

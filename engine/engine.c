@@ -139,7 +139,7 @@ struct engine_workspace {
     int vtx_nodes; /* wake nodes per blade */
     double *vtx;   /* [5][blades * vtx_nodes] */
     /* wake-induced loads */
-    double *dlift, *dlt; /* hooks' loads; transposed with derivative */
+    double *dlift, *ddrag, *dlt; /* hooks' loads (normal, in-plane); transposed with derivatives */
     void **hook_state;
     metrics_workspace *mws;
 };
@@ -387,7 +387,8 @@ static int alloc_arrays(engine_workspace *ws)
     ws->metrics = xcalloc((size_t)nobs, sizeof *ws->metrics, &bad);
     for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
-    ws->dlt = xcalloc((size_t)ws->blades * np * ns * 2, sizeof(double), &bad);
+    ws->ddrag = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+    ws->dlt = xcalloc((size_t)ws->blades * np * ns * 4, sizeof(double), &bad);
     ws->cn_m2 = xcalloc((size_t)np * ns, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -579,6 +580,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->basis_cache[1],
                  ws->basis_out,
                  ws->dlift,
+                 ws->ddrag,
                  ws->dlt,
                  ws->geo_idx[0],
                  ws->geo_idx[1],
@@ -609,7 +611,7 @@ typedef struct {
     const double *wn, *wd;           /* [ns] normal / drag force per span scale, or NULL */
     const double *Nf, *Nd, *Df, *Dd; /* [np] azimuth dependence and d/dphi */
     const double *wb;                /* [ns] unit-basis force scale, or NULL */
-    const double *dlift;             /* [blades][ns]{dL[np], dL/dphi[np]} (prepare_dlift), or NULL */
+    const double *dlift;             /* [blades][ns]{dL, dL/dphi, dD, dD/dphi}[np] (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
 } rotor_pass;
 
@@ -693,32 +695,45 @@ static void load_source(const rotor_pass *rp, double wn, double wd, double dr, c
     }
 }
 
-/* Wake-induced loads of blade m, strip s: l = -dL e3 on the fluid. dlt holds
- * [blades][ns][np] pairs (dL, d dL/dphi) prepared once per evaluation. */
-static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *k1n, const double *k2n, double *src)
+/* Wake-induced loads of blade m, strip s: l = -dL e3 + dD e_phi on the fluid
+ * (dD the in-plane force opposing the blade's motion, as load_source's D).
+ * dlt holds [blades][ns]{dL, dL', dD, dD'}[np] prepared once per evaluation;
+ * k = {k1n, k2n, k1p, k2p - rate k1r}. */
+static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *const *k, double *src)
 {
     const int np = rp->np;
-    const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 2 * np, *Ld = L + np;
-    const double a = -dr * rp->f->rate, b = -dr;
-    for (int i = 0; i < np; i++) src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i];
+    const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 4 * np, *Ld = L + np, *D = Ld + np, *Dd = D + np;
+    const double a = -dr * rp->f->rate, b = -dr, c = dr * rp->f->rate;
+    const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
+    for (int i = 0; i < np; i++) src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i] + c * Dd[i] * k1p[i] + dr * D[i] * k2q[i];
 }
 
-/* Transpose the hooks' dlift [blades][np][ns] into [blades][ns]{dL[np], dL'[np]}
- * with a 4th-order periodic central difference in azimuth. */
+/* 4th-order periodic central difference in azimuth of L[np] into Ld. */
+static void periodic_derivative(const double *L, int np, double *Ld)
+{
+    const double k = np / (2.0 * M_PI * 12.0);
+    Ld[0] = k * (8.0 * (L[1] - L[np - 1]) - (L[2] - L[np - 2]));
+    Ld[1] = k * (8.0 * (L[2] - L[0]) - (L[3] - L[np - 1]));
+    for (int i = 2; i < np - 2; i++) Ld[i] = k * (8.0 * (L[i + 1] - L[i - 1]) - (L[i + 2] - L[i - 2]));
+    Ld[np - 2] = k * (8.0 * (L[np - 1] - L[np - 3]) - (L[0] - L[np - 4]));
+    Ld[np - 1] = k * (8.0 * (L[0] - L[np - 2]) - (L[1] - L[np - 3]));
+}
+
+/* Transpose the hooks' dlift and ddrag [blades][np][ns] into
+ * [blades][ns]{dL, dL', dD, dD'}[np]. */
 static void prepare_dlift(engine_workspace *ws)
 {
     const int np = ws->np, ns = ws->main.ns;
-    const double k = np / (2.0 * M_PI * 12.0);
     for (int m = 0; m < ws->blades; m++)
         for (int s = 0; s < ns; s++) {
-            double *L = ws->dlt + ((size_t)m * ns + s) * 2 * np, *Ld = L + np;
-            const double *src = ws->dlift + (size_t)m * np * ns + s;
-            for (int i = 0; i < np; i++) L[i] = src[(size_t)i * ns];
-            Ld[0] = k * (8.0 * (L[1] - L[np - 1]) - (L[2] - L[np - 2]));
-            Ld[1] = k * (8.0 * (L[2] - L[0]) - (L[3] - L[np - 1]));
-            for (int i = 2; i < np - 2; i++) Ld[i] = k * (8.0 * (L[i + 1] - L[i - 1]) - (L[i + 2] - L[i - 2]));
-            Ld[np - 2] = k * (8.0 * (L[np - 1] - L[np - 3]) - (L[0] - L[np - 4]));
-            Ld[np - 1] = k * (8.0 * (L[0] - L[np - 2]) - (L[1] - L[np - 3]));
+            double *L = ws->dlt + ((size_t)m * ns + s) * 4 * np, *D = L + 2 * np;
+            const double *src = ws->dlift + (size_t)m * np * ns + s, *srd = ws->ddrag + (size_t)m * np * ns + s;
+            for (int i = 0; i < np; i++) {
+                L[i] = src[(size_t)i * ns];
+                D[i] = srd[(size_t)i * ns];
+            }
+            periodic_derivative(L, np, L + np);
+            periodic_derivative(D, np, D + np);
         }
 }
 
@@ -776,7 +791,7 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                 }
             if (o->bvi && rp->dlift)
                 for (int m = 0; m < rp->blades; m++) {
-                    bvi_source(rp, m, s, dr, kk[0], kk[1], ws->src);
+                    bvi_source(rp, m, s, dr, kc, ws->src);
                     apply_blade(rp, shift, m, idx, w, ws->src, o->bvi);
                 }
         }
@@ -872,12 +887,16 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
 {
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
     effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
-    effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift};
+    effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift, ws->ddrag,
+                        ws->wb,     ws->Nf};
     int zeroed = 0;
     for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
         const effects_hooks *h = effects_get(e)->hooks;
         if (!h || !h->add_loads || !effects[e]) continue;
-        if (!zeroed) memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+        if (!zeroed) {
+            memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+            memset(ws->ddrag, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+        }
         zeroed = 1;
         ctx.param0 = p0;
         int rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
