@@ -64,8 +64,10 @@ typedef struct {
                                         over rho (Omega R)^2 R, positive along +z (thrust) */
     double *ddrag;                   /* [blades][nazimuth][nsections]: in-plane force per unit span
                                         opposing the blade's motion, same units (zeroed like dlift) */
-    const double *n0_span, *n0_azi;  /* the lower-harmonic normal load of eq. 2.22 (every blade at
-                                        its own azimuth): n0_span[s] * n0_azi[i], same units */
+    const double *n0_span, *n0_azi;  /* the steady normal load (every blade at its own azimuth):
+                                        n0_span[s] * n0_azi[i], same units; the engine gives the
+                                        nominal one (T0 = 1 of eq. 2.22, n0_azi = 1), so that the
+                                        pressure stays linear in the loading harmonics */
 } effects_loads;
 
 typedef struct {

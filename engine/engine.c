@@ -888,7 +888,7 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
     effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
     effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift, ws->ddrag,
-                        ws->wb,     ws->Nf};
+                        ws->wb,     ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
     int zeroed = 0;
     for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
         const effects_hooks *h = effects_get(e)->hooks;

@@ -1,0 +1,284 @@
+/*
+ * test_fidelity.c — the engine-fidelity fixes of issue 16, each against an
+ * expectation that does not come from the implementation.
+ *
+ * - Mean thrust (item 1): with every effect on (bvi and its sub-effects,
+ *   compressibility, tail rotor, ground image) the blades' total normal load,
+ *   integrated over the span (Gauss-Legendre weights of the strips, computed
+ *   here with GSL) and averaged over the revolution, is T0 C_T rho A
+ *   (Omega R)^2 (CONTRACT.md) within 0.5 %, at mu 0.164 and 0.08, for T0 = 1
+ *   and 1.2: the wake-induced loads carry no steady part of their own.
+ * - In-plane force radiation (item 2): a constant in-plane force per span
+ *   handed to the engine by an effect hook (the path of the bvi in-plane
+ *   force) radiates exactly as the same force given as the lower-harmonic
+ *   drag D0 of eq. 2.22 (the loading path that test_gutin / test_anopp2
+ *   validate). In hover a steady in-plane force radiates nothing on the
+ *   rotor axis in the far field (Gutin: J_mb(0) = 0 for every harmonic),
+ *   while it is heard in the plane.
+ * - The bvi in-plane force's sign and size (item 2): an upwash tilts the
+ *   lift forward (propulsive), so the in-plane force opposing the motion is
+ *   anti-correlated with the wake-induced upwash at the tip; its size is of
+ *   the order of the steady lift coefficient over the lift slope, c_l / a
+ *   ~ 6 C_T / (sigma a) ~ 0.07 of the wake-induced lift (issue 16).
+ * Figures printed: the thrust ratios, the radiation mismatch, the in-plane /
+ * axis levels, the correlation and ratio.
+ */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <cmocka.h>
+
+#include <gsl/gsl_integration.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "engine/bvi.h"
+#include "engine/effects.h"
+#include "engine/engine.h"
+#include "tests/support/ols_rotor.h"
+
+static engine_rotor ols(void)
+{
+    engine_rotor r = ols_blade();
+    r.cd0 = 0.008;
+    r.tail = (engine_tail_rotor){1, 2, 0.18, 0.03, 0.12, 0.2, 5.0, 1.15, 0.0, 0.05, {0.0, 1.0, 0.0}};
+    return r;
+}
+
+static engine_observer dir(double r, double az, double el)
+{
+    az *= M_PI / 180;
+    el *= M_PI / 180;
+    return (engine_observer){r * cos(el) * cos(az), r * cos(el) * sin(az), -r * sin(el)};
+}
+
+/* ---- a probe effect: a constant in-plane force per span, d times the
+ * nominal triangular weight (n0_span), on every blade */
+static int probe_index = -1;
+static const effects_param probe_params[] = {
+    {"inplane_probe.d", "", "in-plane force over the nominal thrust weight", 0.0, -1.0, 1.0, 0},
+};
+static int probe_add(void *state, const effects_context *c, effects_loads *l, char *err, size_t n)
+{
+    (void)state;
+    (void)err;
+    (void)n;
+    double d = c->params[c->param0];
+    for (int k = 0; k < l->blades; k++)
+        for (int i = 0; i < l->nazimuth; i++)
+            for (int m = 0; m < l->nsections; m++)
+                l->ddrag[((size_t)k * l->nazimuth + i) * l->nsections + m] += d * l->n0_span[m];
+    return 0;
+}
+static const effects_hooks probe_hooks = {NULL, NULL, probe_add};
+static const effects_effect probe_effect = {
+    "inplane_probe", "test: constant in-plane force", "none", "bvi", 0, EFFECTS_BVI, probe_params, 1, &probe_hooks};
+
+static void mean_thrust(double mu, double t0)
+{
+    engine_rotor r = ols();
+    engine_observer obs[2] = {dir(3.25, 150, 30), dir(3.25, 0, 90)};
+    char err[256];
+    engine_workspace *ws = engine_workspace_alloc(&r, obs, 2, NULL, err, sizeof err);
+    assert_non_null(ws);
+    engine_condition c = {mu, 0.620, 0.0054, 0.0135, 1.225, 340.3, 0, 0.0};
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *e = calloc((size_t)ne, 1);
+    effects_defaults(p, e);
+    for (int k = 0; k < EFFECTS_NBUILTIN; k++) e[k] = 1;
+    p[EFFECTS_P_T0] = t0;
+    engine_result res;
+    assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+    int ns, na;
+    const double *rr, *cn;
+    assert_int_equal(engine_section_loads(ws, &ns, &na, &rr, &cn, err, sizeof err), 0);
+    /* strip widths: Gauss-Legendre weights on [root cut-out, 1] */
+    gsl_integration_glfixed_table *t = gsl_integration_glfixed_table_alloc((size_t)ns);
+    double sum = 0.0, chord = r.chord_m / r.radius_m;
+    for (int s = 0; s < ns; s++) {
+        double xi, wi;
+        gsl_integration_glfixed_point(r.root_cutout, 1.0, (size_t)s, &xi, &wi, t);
+        int q = 0; /* the engine's strips are increasing in r; match by radius */
+        while (q < ns - 1 && fabs(rr[q] - xi) > 1e-9) q++;
+        assert_true(fabs(rr[q] - xi) < 1e-9);
+        double mean = 0.0;
+        for (int j = 0; j < na; j++) mean += cn[(size_t)j * ns + q];
+        mean /= na;
+        /* C_n M^2 = 2 M_H^2 l / c -> l in rho (Omega R)^2 R */
+        sum += wi * mean * chord / (2.0 * 0.620 * 0.620);
+    }
+    gsl_integration_glfixed_table_free(t);
+    double thrust = r.blades * sum, expect = t0 * M_PI * c.ct; /* C_T rho A (Omega R)^2 in rho (Omega R)^2 R^2 */
+    printf("    mu %.3f T0 %.1f: mean thrust / (T0 C_T rho A (Omega R)^2) = %.5f\n", mu, t0, thrust / expect);
+    assert_true(fabs(thrust / expect - 1.0) < 0.005);
+    free(p);
+    free(e);
+    engine_workspace_free(ws);
+}
+
+static void test_mean_thrust(void **state)
+{
+    (void)state;
+    mean_thrust(0.164, 1.0);
+    mean_thrust(0.08, 1.0);
+    mean_thrust(0.164, 1.2);
+}
+
+static double rms(const double *p, int n)
+{
+    double s = 0.0;
+    for (int k = 0; k < n; k++) s += p[k] * p[k];
+    return sqrt(s / n);
+}
+
+/* A constant in-plane force through the hooks = the same force as D0. */
+static void test_inplane_radiation(void **state)
+{
+    (void)state;
+    assert_true(probe_index >= 0);
+    engine_rotor r = ols_blade();
+    enum { NO = 4 };
+    engine_observer obs[NO] = {dir(3.25, 180, 0), dir(3.25, 90, 20), dir(3.25, 0, 60), dir(5.0, 270, 10)};
+    char err[256];
+    engine_options o = {0};
+    o.thickness_model = ENGINE_THICKNESS_COMPACT;
+    engine_workspace *ws = engine_workspace_alloc(&r, obs, NO, &o, err, sizeof err);
+    assert_non_null(ws);
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *e = calloc((size_t)ne, 1);
+    double *ref = calloc((size_t)NO * 1024, sizeof *ref);
+    engine_condition c = {0.164, 0.620, 0.0054, 0.0135, 1.225, 340.3, 0, 0.0};
+    /* reference: D0 = 0.08 through the loading model, no thrust */
+    effects_defaults(p, e);
+    memset(e, 0, (size_t)ne);
+    e[EFFECTS_LOADING] = 1;
+    for (int k = 0; k < 2 * (1 + 2 * EFFECTS_HARMONICS); k++) p[EFFECTS_P_T0 + k] = 0.0;
+    p[EFFECTS_P_D0] = 0.08;
+    engine_result res;
+    assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+    memcpy(ref, res.component_pa[ENGINE_COMP_LOADING], sizeof(double) * NO * res.samples);
+    /* the same force from the probe hook, bvi on with zero vortex strength */
+    p[EFFECTS_P_D0] = 0.0;
+    p[EFFECTS_P_GAMMA0] = p[EFFECTS_P_GAMMA1C] = p[EFFECTS_P_GAMMA1S] = 0.0;
+    e[EFFECTS_LOADING] = 0;
+    e[EFFECTS_BVI] = 1;
+    e[probe_index] = 1;
+    p[effects_param_first(probe_index)] = 0.08;
+    assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+    const double *bv = res.component_pa[ENGINE_COMP_BVI];
+    for (int i = 0; i < NO; i++) {
+        double d = 0.0, m = rms(ref + (size_t)i * res.samples, res.samples);
+        for (int k = 0; k < res.samples; k++) {
+            double x = fabs(bv[(size_t)i * res.samples + k] - ref[(size_t)i * res.samples + k]);
+            d = x > d ? x : d;
+        }
+        printf("    observer %d: in-plane force rms %.4g Pa, hook path - D0 path max %.3g Pa\n", i, m, d);
+        assert_true(m > 0.0);
+        assert_true(d < 1e-6 * m + 1e-12);
+    }
+    free(ref);
+    free(p);
+    free(e);
+    engine_workspace_free(ws);
+}
+
+/* Hover, far field: a steady in-plane force is silent on the axis. */
+static void test_inplane_axis(void **state)
+{
+    (void)state;
+    engine_rotor r = ols_blade();
+    engine_observer obs[2] = {dir(100.0, 0, 90), dir(100.0, 180, 0)};
+    char err[256];
+    engine_options o = {0};
+    o.thickness_model = ENGINE_THICKNESS_COMPACT;
+    engine_workspace *ws = engine_workspace_alloc(&r, obs, 2, &o, err, sizeof err);
+    assert_non_null(ws);
+    int np = effects_param_count(), ne = effects_count();
+    double *p = calloc((size_t)np, sizeof *p);
+    unsigned char *e = calloc((size_t)ne, 1);
+    effects_defaults(p, e);
+    memset(e, 0, (size_t)ne);
+    e[EFFECTS_BVI] = 1;
+    e[probe_index] = 1;
+    p[EFFECTS_P_GAMMA0] = 0.0;
+    p[effects_param_first(probe_index)] = 0.08;
+    engine_condition c = {0.0, 0.620, 0.0054, 0.05, 1.225, 340.3, 0, 0.0};
+    engine_result res;
+    assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+    double ax = rms(res.component_pa[ENGINE_COMP_BVI], res.samples);
+    double ip = rms(res.component_pa[ENGINE_COMP_BVI] + res.samples, res.samples);
+    printf("    hover, 100 m: in-plane force on the axis %.3g Pa rms, in the plane %.3g Pa rms\n", ax, ip);
+    assert_true(ip > 0.0);
+    assert_true(ax < 1e-6 * ip);
+    free(p);
+    free(e);
+    engine_workspace_free(ws);
+}
+
+/* The bvi hooks' in-plane force at the OLS baseline: sign and size. */
+static void test_inplane_sign(void **state)
+{
+    (void)state;
+    enum { B = 2, NS = 20, NA = 1024 };
+    double r[NS], c[NS], n0s[NS], n0a[NA];
+    for (int i = 0; i < NS; i++) {
+        r[i] = 0.2 + 0.8 * (i + 0.5) / NS;
+        c[i] = 0.1039 / 0.957;
+        n0s[i] = M_PI * 0.0054 / B * 2.0 * r[i] / (1.0 - 0.04) * 1.0; /* triangular, sum w dr ~ 1 */
+    }
+    for (int j = 0; j < NA; j++) n0a[j] = 1.0;
+    double *dl = calloc((size_t)B * NA * NS, sizeof *dl), *dd = calloc((size_t)B * NA * NS, sizeof *dd);
+    void *st = NULL;
+    char err[256];
+    extern const effects_hooks effects_bvi_hooks;
+    assert_int_equal(effects_bvi_hooks.alloc(&st, B, NS, r, c, NA, 4, err, sizeof err), 0);
+    double *p = calloc((size_t)effects_param_count(), sizeof *p);
+    unsigned char *e = calloc((size_t)effects_count(), 1);
+    effects_defaults(p, e);
+    effects_context ctx = {0.164, 0.620, 0.0054, 0.0135, 0.0, p, e, 0};
+    ctx.alpha_tpp_rad = -0.0154; /* eq. 2.19 at the baseline, about -0.9 deg */
+    effects_loads l = {B, NA, NS, r, c, dl, dd, n0s, n0a};
+    assert_int_equal(effects_bvi_hooks.add_loads(st, &ctx, &l, err, sizeof err), 0);
+    /* the upwash at the outer strip (bvi_last_velocity, time layout at its
+     * own steps; blade 0 at time j is at azimuth j * NA / nb) */
+    const double *w = bvi_last_velocity(bvi_effect_workspace(st));
+    assert_non_null(w);
+    int nb = NA / 2, s = NS - 2;
+    double sw = 0, sw2 = 0, sd = 0, sd2 = 0, swd = 0, sl2 = 0;
+    for (int j = 0; j < nb; j++) {
+        double wj = w[(size_t)j * NS + s], dj = dd[(size_t)(2 * j) * NS + s], lj = dl[(size_t)(2 * j) * NS + s];
+        sw += wj;
+        sw2 += wj * wj;
+        sd += dj;
+        sd2 += dj * dj;
+        swd += wj * dj;
+        sl2 += lj * lj;
+    }
+    double cov = swd / nb - sw / nb * sd / nb, vw = sw2 / nb - sw * sw / nb / nb, vd = sd2 / nb - sd * sd / nb / nb;
+    double corr = cov / sqrt(vw * vd), ratio = sqrt(sd2 / sl2);
+    printf("    r = %.3f: corr(in-plane force, upwash) = %.3f, rms in-plane / rms wake-induced lift = %.3f\n", r[s],
+           corr, ratio);
+    assert_true(corr < -0.3); /* the dL lambda part correlates positively: not -1 */
+    assert_true(ratio > 0.02 && ratio < 0.25);
+    effects_bvi_hooks.free(st);
+    free(dl);
+    free(dd);
+    free(p);
+    free(e);
+}
+
+int main(void)
+{
+    probe_index = effects_register(&probe_effect);
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_mean_thrust),
+        cmocka_unit_test(test_inplane_radiation),
+        cmocka_unit_test(test_inplane_axis),
+        cmocka_unit_test(test_inplane_sign),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
