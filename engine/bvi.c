@@ -30,6 +30,7 @@ struct bvi_workspace {
     int *ages;         /* [maxnodes] node age in azimuth steps */
     int *amod;         /* [maxnodes] ages mod nazi */
     double near_deg;   /* own-blade near wake left out */
+    int indicial;      /* INDICIAL_WAGNER (default) or INDICIAL_KUSSNER */
     double *r, *chord; /* [nsec] */
     double *px;        /* [npad] section radii, padded */
     double *cs, *sn;   /* [nazi] cos, sin of 2 pi j / nazi */
@@ -175,6 +176,16 @@ int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
     return 0;
 }
 
+int bvi_set_indicial(bvi_workspace *ws, int model, char *err, size_t n)
+{
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (model != INDICIAL_WAGNER && model != INDICIAL_KUSSNER)
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: indicial model must be wagner or kussner (got %g)",
+                            (double)model);
+    ws->indicial = model;
+    return 0;
+}
+
 int bvi_wake_nodes(const bvi_workspace *ws) { return ws->nodes; }
 
 const double *bvi_last_velocity(const bvi_workspace *ws) { return ws && ws->have_w ? ws->w : NULL; }
@@ -285,7 +296,8 @@ static int blade_lift(bvi_workspace *ws, int kb, const bvi_input *in, double *ou
             }
             utp = au;
         }
-        if (in->unsteady_aero && indicial_response(na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
+        if (in->unsteady_aero &&
+            indicial_response_model(ws->indicial, na, ws->alpha, 1, ws->ds, 1.0, 1, ws->alpha) != 0)
             return ENGINE_EINVAL;
         for (int j = 0; j < na; j++) out[(size_t)j * ns + i] *= ws->alpha[j];
     }

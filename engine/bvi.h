@@ -96,6 +96,11 @@ void bvi_free(bvi_workspace *ws);
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n);
 int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n);
 
+/* The indicial response of unsteady_aero: INDICIAL_WAGNER (the seed's
+ * eqs. 2.39-2.41, default) or INDICIAL_KUSSNER (the gust response of a
+ * convecting vortex, indicial.h). Allocation-free. */
+int bvi_set_indicial(bvi_workspace *ws, int model, char *err, size_t n);
+
 /* Coarsening of the older wake (default on): the segment length doubles for
  * ages in the second revolution and is four times the step beyond. */
 int bvi_set_wake_coarsening(bvi_workspace *ws, int on, char *err, size_t n);

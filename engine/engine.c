@@ -56,6 +56,7 @@
 #include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/fwh.h"
+#include "engine/indicial.h"
 #include "engine/loading.h"
 #include "engine/signal/metrics.h"
 #include "engine/tail.h"
@@ -321,6 +322,7 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->thickness_steps == 0 || (o->thickness_steps >= 64 && o->thickness_steps <= MAX_AZIMUTH),
           "options.thickness_steps must be 64..65536");
     CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
+    CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
     if (o->loads) {
@@ -507,6 +509,10 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         return NULL;
     }
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
+    if (bw && bvi_set_indicial(bw, o.gust_response ? INDICIAL_KUSSNER : INDICIAL_WAGNER, err, n)) {
+        engine_workspace_free(ws);
+        return NULL;
+    }
     if (bw) {
         ws->vtx_nodes = bvi_wake_nodes(bw);
         ws->vtx = calloc((size_t)5 * ws->blades * ws->vtx_nodes, sizeof(double));

@@ -11,9 +11,13 @@
  *   Gamma   = Gamma0 (gamma0 + gamma1s sin psi_v + gamma1c cos psi_v)   eq. 2.37
  *   Gamma0  = 2 pi C_T / b                                               eq. 2.38
  *
- * Cv: with rc in R and phi in rad, eq. 2.36 is the Lamb-Oseen growth
- * rc^2 = 4 nu_eff t / R^2 with t = phi / Omega, i.e. Cv = delta nu / (Omega R^2)
- * (nu the kinematic viscosity, delta the turbulent viscosity factor).
+ * Cv: with rc in R and phi in rad, eq. 2.36 is the Lamb-Oseen growth of the
+ * radius of peak swirl velocity, rc^2 = 4 alpha_L nu_eff t / R^2 with
+ * t = phi / Omega and the Lamb-Oseen constant alpha_L = 1.25643 (the peak of
+ * v_theta = Gamma / (2 pi r) (1 - exp(-r^2 / (4 nu t))) lies at
+ * r = 2.2418 sqrt(nu t)), i.e. Cv = 1.25643 delta nu / (Omega R^2) (nu the
+ * kinematic viscosity, delta the turbulent viscosity factor; Bhagwat &
+ * Leishman's r_c = sqrt(r0^2 + 4 alpha_L delta nu t)).
  * Typical values (seed Tables 5.5/5.6): 6e-5 .. 8e-5.
  *
  * Segments: the Biot-Savart law of a straight segment A->B (right-hand rule

@@ -20,6 +20,8 @@
  *   anti-correlated with the wake-induced upwash at the tip; its size is of
  *   the order of the steady lift coefficient over the lift slope, c_l / a
  *   ~ 6 C_T / (sigma a) ~ 0.07 of the wake-induced lift (issue 16).
+ * - Kuessner (item 4): the gust function's known values and the step
+ *   response of the recursion with its constants.
  * Figures printed: the thrust ratios, the radiation mismatch, the in-plane /
  * axis levels, the correlation and ratio.
  */
@@ -37,6 +39,7 @@
 #include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/engine.h"
+#include "engine/indicial.h"
 #include "tests/support/ols_rotor.h"
 
 static engine_rotor ols(void)
@@ -271,6 +274,37 @@ static void test_inplane_sign(void **state)
     free(e);
 }
 
+/* Kuessner option (item 4): psi(0) = 0, psi -> 1, psi(s) = 1 - 0.5 e^-0.13s
+ * - 0.5 e^-s (Leishman's approximation, written out here), and the
+ * recursion's step response follows it (Wagner's starts at 0.5). */
+static void test_kussner(void **state)
+{
+    (void)state;
+    assert_true(fabs(indicial_kussner(0.0)) < 1e-12);
+    assert_true(fabs(indicial_kussner(200.0) - 1.0) < 1e-9);
+    enum { N = 4001 };
+    static double a[N], d[N], e[N], w[N];
+    const double h = 0.01;
+    for (int j = 0; j < N; j++) {
+        a[j] = j == 0 ? 0.0 : 1.0; /* a unit step after sample 0 */
+        d[j] = h;
+    }
+    assert_int_equal(indicial_response_model(INDICIAL_KUSSNER, N, a, 1, d, 1.0, 0, e), 0);
+    assert_int_equal(indicial_response_model(INDICIAL_WAGNER, N, a, 1, d, 1.0, 0, w), 0);
+    double worst = 0.0;
+    for (int j = 1; j < N; j++) {
+        double s = (j - 1) * h, ref = 1.0 - 0.5 * exp(-0.13 * s) - 0.5 * exp(-s);
+        double x = fabs(e[j] - ref);
+        worst = x > worst ? x : worst;
+    }
+    printf("    Kuessner step response: start %.4f (Wagner %.4f), at s = 20 %.4f (formula %.4f), worst |error| %.2g\n",
+           e[1], w[1], e[2001], 1.0 - 0.5 * exp(-0.13 * 20.0) - 0.5 * exp(-20.0), worst);
+    assert_true(e[1] < 0.01);
+    assert_true(fabs(w[1] - 0.5) < 0.01);
+    assert_true(worst < 0.01);
+    assert_true(indicial_response_model(7, N, a, 1, d, 1.0, 0, e) < 0);
+}
+
 int main(void)
 {
     probe_index = effects_register(&probe_effect);
@@ -279,6 +313,7 @@ int main(void)
         cmocka_unit_test(test_inplane_radiation),
         cmocka_unit_test(test_inplane_axis),
         cmocka_unit_test(test_inplane_sign),
+        cmocka_unit_test(test_kussner),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
