@@ -179,11 +179,11 @@ static void remove_low(bvi_state *s, double *x)
 /* The in-plane force of the coarse loads (see the header): blade k at time j
  * is at azimuth psi_j + 2 pi k / b; the steady lift L0 at that azimuth from
  * the engine's grid (nazi steps, a multiple of nb and of b). */
-static void inplane(bvi_state *s, const bvi_input *in, const effects_loads *l)
+static void inplane(bvi_state *s, int nbl, const bvi_input *in, const effects_loads *l)
 {
     const int nb = s->nb, ns = s->nsec, na = s->nazi, f = na / nb;
     const double *w = bvi_last_velocity(s->bvi);
-    for (int k = 0; k < s->blades; k++)
+    for (int k = 0; k < nbl; k++)
         for (int j = 0; j < nb; j++) {
             const int ia = (j * f + k * (na / s->blades)) % na;
             const double psi = 2.0 * M_PI * ia / na, sp = sin(psi);
@@ -198,10 +198,10 @@ static void inplane(bvi_state *s, const bvi_input *in, const effects_loads *l)
         }
 }
 
-static void upsample(bvi_state *s, const double *lo, double *hi)
+static void upsample(bvi_state *s, int nbl, const double *lo, double *hi)
 {
     const int nb = s->nb, na = s->nazi, ns = s->nsec;
-    for (int k = 0; k < s->blades; k++)
+    for (int k = 0; k < nbl; k++)
         for (int i = 0; i < ns; i++) {
             const double *src = lo + (size_t)k * nb * ns + i;
             for (int j = 0; j < nb; j++) s->lo[j] = src[(size_t)j * ns];
@@ -218,23 +218,26 @@ static int bvi_add_loads(void *p, const effects_context *c, effects_loads *l, ch
     bvi_effect_input(c, &in);
     int rc = bvi_section_loads(s->bvi, &in, s->dLc, err, n);
     if (rc) return rc;
-    if (BVI_INPLANE) inplane(s, &in, l);
+    /* Blades alike (bvi.h: nb a multiple of b): blade k at its own azimuth i
+     * sees what blade 0 sees at its azimuth i, so blade 0's loads serve all. */
+    const int nbl = (s->nb % s->blades) == 0 ? 1 : s->blades;
+    if (BVI_INPLANE) inplane(s, nbl, &in, l);
     const int nb = s->nb, ns = s->nsec;
-    for (int k = 0; k < s->blades && !BVI_KEEP_LOW; k++) {
+    for (int k = 0; k < nbl && !BVI_KEEP_LOW; k++) {
         remove_low(s, s->dLc + (size_t)k * nb * ns);
         remove_low(s, s->dDc + (size_t)k * nb * ns);
     }
     if (s->nb < s->nazi) {
         /* band-limited resampling of the loads at nb steps to nazi */
-        upsample(s, s->dLc, s->dL);
-        upsample(s, s->dDc, s->dD);
+        upsample(s, nbl, s->dLc, s->dL);
+        upsample(s, nbl, s->dDc, s->dD);
     }
     const int nz = s->nazi, step = nz / s->blades;
     for (int k = 0; k < s->blades; k++)
         for (int i = 0; i < nz; i++) {
-            int j = i - k * step;
-            j += j < 0 ? nz : 0; /* time step at which blade k is at azimuth i */
-            const size_t so = ((size_t)k * nz + j) * ns, d = ((size_t)k * nz + i) * ns;
+            int kk = nbl == 1 ? 0 : k, j = i - kk * step;
+            j += j < 0 ? nz : 0; /* time step at which blade kk is at azimuth i */
+            const size_t so = ((size_t)kk * nz + j) * ns, d = ((size_t)k * nz + i) * ns;
             for (int m = 0; m < ns; m++) {
                 l->dlift[d + m] += s->dL[so + m];
                 if (l->ddrag) l->ddrag[d + m] += s->dD[so + m];
