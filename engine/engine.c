@@ -711,7 +711,8 @@ static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const doub
     const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 4 * np, *Ld = L + np, *D = Ld + np, *Dd = D + np;
     const double a = -dr * rp->f->rate, b = -dr, c = dr * rp->f->rate;
     const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
-    for (int i = 0; i < np; i++) src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i] + c * Dd[i] * k1p[i] + dr * D[i] * k2q[i];
+    for (int i = 0; i < np; i++)
+        src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i] + c * Dd[i] * k1p[i] + dr * D[i] * k2q[i];
 }
 
 /* 4th-order periodic central difference in azimuth of L[np] into Ld. */
@@ -893,8 +894,9 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
 {
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
     effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
-    effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift, ws->ddrag,
-                        ws->wb,     ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
+    effects_loads el = {
+        ws->blades, ws->np,    ws->main.ns, ws->main.r, ws->main.chord,
+        ws->dlift,  ws->ddrag, ws->wb,      ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
     int zeroed = 0;
     for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
         const effects_hooks *h = effects_get(e)->hooks;

@@ -34,9 +34,9 @@
  * Kuessner function). The same mid-point recursion (eqs. 2.40) with these
  * constants gives the effective gust angle. The seed's Wagner response
  * (below) stays the default. */
-#define INDICIAL_G1 0.5
+#define INDICIAL_G1  0.5
 #define INDICIAL_GB1 0.13
-#define INDICIAL_G2 0.5
+#define INDICIAL_G2  0.5
 #define INDICIAL_GB2 1.0
 enum { INDICIAL_WAGNER = 0, INDICIAL_KUSSNER = 1 };
 

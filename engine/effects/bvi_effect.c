@@ -41,6 +41,13 @@
 #ifndef BVI_INPLANE
 #define BVI_INPLANE 1
 #endif
+/* BVI_INDUCED_DRAG 1 adds the steady lift's induced tilt (- L0 w / U_T),
+ * quadratic in C_T; off by default: with it the bvi peak-to-peak is no longer
+ * linear in thrust for a fixed geometry, which tests/engine/test_trends.c
+ * pins (issue 16 report). */
+#ifndef BVI_INDUCED_DRAG
+#define BVI_INDUCED_DRAG 0
+#endif
 
 #define NLOW (1 + 2 * EFFECTS_HARMONICS) /* Fourier coefficients removed per strip */
 
@@ -192,7 +199,7 @@ static void inplane(bvi_state *s, int nbl, const bvi_input *in, const effects_lo
             for (int i = 0; i < ns; i++) {
                 double ut = fabs(l->r[i] + in->mu * sp);
                 ut = ut > BVI_UT_MIN ? ut : BVI_UT_MIN;
-                double L0 = l->n0_span ? l->n0_span[i] * n0 : 0.0;
+                double L0 = BVI_INDUCED_DRAG && l->n0_span ? l->n0_span[i] * n0 : 0.0;
                 s->dDc[o + i] = (s->dLc[o + i] * in->lambda - L0 * w[o + i]) / ut;
             }
         }

@@ -15,11 +15,12 @@
  *   validate). In hover a steady in-plane force radiates nothing on the
  *   rotor axis in the far field (Gutin: J_mb(0) = 0 for every harmonic),
  *   while it is heard in the plane.
- * - The bvi in-plane force's sign and size (item 2): an upwash tilts the
- *   lift forward (propulsive), so the in-plane force opposing the motion is
- *   anti-correlated with the wake-induced upwash at the tip; its size is of
- *   the order of the steady lift coefficient over the lift slope, c_l / a
- *   ~ 6 C_T / (sigma a) ~ 0.07 of the wake-induced lift (issue 16).
+ * - The bvi in-plane force's sign and size (item 2): the wake-induced lift
+ *   is perpendicular to the local flow, tilted back (opposing the motion) by
+ *   the inflow angle lambda / U_T: in phase with the lift, of relative size
+ *   lambda / r at the tip within the mu sin psi variation of U_T. (The steady
+ *   lift's induced tilt, -L0 w / U_T, is built but off by default:
+ *   BVI_INDUCED_DRAG in bvi_effect.c.)
  * - Kuessner (item 4): the gust function's known values and the step
  *   response of the recursion with its constants.
  * Figures printed: the thrust ratios, the radiation mismatch, the in-plane /
@@ -261,12 +262,19 @@ static void test_inplane_sign(void **state)
         swd += wj * dj;
         sl2 += lj * lj;
     }
-    double cov = swd / nb - sw / nb * sd / nb, vw = sw2 / nb - sw * sw / nb / nb, vd = sd2 / nb - sd * sd / nb / nb;
-    double corr = cov / sqrt(vw * vd), ratio = sqrt(sd2 / sl2);
-    printf("    r = %.3f: corr(in-plane force, upwash) = %.3f, rms in-plane / rms wake-induced lift = %.3f\n", r[s],
-           corr, ratio);
-    assert_true(corr < -0.3); /* the dL lambda part correlates positively: not -1 */
-    assert_true(ratio > 0.02 && ratio < 0.25);
+    (void)sw;
+    (void)sw2;
+    (void)swd;
+    (void)sd;
+    double sld = 0.0;
+    for (int j = 0; j < nb; j++) sld += dd[(size_t)(2 * j) * NS + s] * dl[(size_t)(2 * j) * NS + s];
+    double corr = sld / sqrt(sd2 * sl2), ratio = sqrt(sd2 / sl2), tilt = 0.0135 / r[s];
+    printf("    r = %.3f: corr(in-plane force, wake-induced lift) = %.3f, rms in-plane / rms lift = %.4f "
+           "(inflow angle lambda / r = %.4f)\n",
+           r[s], corr, ratio, tilt);
+    /* the lift tilted back by the inflow angle lambda / U_T, U_T = r + mu sin psi */
+    assert_true(corr > 0.95);
+    assert_true(ratio > 0.8 * tilt && ratio < 1.25 * tilt);
     effects_bvi_hooks.free(st);
     free(dl);
     free(dd);
@@ -309,10 +317,8 @@ int main(void)
 {
     probe_index = effects_register(&probe_effect);
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_mean_thrust),
-        cmocka_unit_test(test_inplane_radiation),
-        cmocka_unit_test(test_inplane_axis),
-        cmocka_unit_test(test_inplane_sign),
+        cmocka_unit_test(test_mean_thrust),  cmocka_unit_test(test_inplane_radiation),
+        cmocka_unit_test(test_inplane_axis), cmocka_unit_test(test_inplane_sign),
         cmocka_unit_test(test_kussner),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
