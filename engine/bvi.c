@@ -44,17 +44,30 @@ struct bvi_workspace {
     double *alpha, *ds; /* [nazi] indicial scratch */
     double *w;          /* [b][nazi][nsec] last velocity */
     int have_w;
+    /* spanwise refinement near the vortices (see bvi.h): strip edges, the
+     * fine points of this evaluation and their strips */
+    double *edge;      /* [nsec + 1] */
+    double *fx;        /* [BVI_MAX_FINE + 8] fine points, padded */
+    int *fs;           /* [BVI_MAX_FINE] strip of each fine point */
+    double *fw;        /* [nsec] 1 / (fine points of the strip) */
+    double *wf;        /* [BVI_MAX_FINE + 8] fine-point velocity scratch */
+    int nf, nfpad;     /* fine points, padded count (0: refinement off) */
+    double refine;     /* spacing divisor (1 default; 0 = off) */
+    double near_dist;  /* segments nearer than this to the blade line use the fine points */
+    unsigned char *nr; /* [maxnodes] segment is near */
 };
 
 void bvi_free(bvi_workspace *ws)
 {
     if (!ws) return;
-    double **arr[] = {&ws->r,    &ws->chord, &ws->px,   &ws->cs,    &ws->sn, &ws->rv, &ws->mxphi, &ws->za,
-                      &ws->zb,   &ws->zc,    &ws->zd,   &ws->rc4,   &ws->nx, &ws->ny, &ws->nz,    &ws->ng,
-                      &ws->g4pi, &ws->w0,    &ws->lscr, &ws->alpha, &ws->ds, &ws->w};
+    double **arr[] = {&ws->r,    &ws->chord, &ws->px,  &ws->cs, &ws->sn,   &ws->rv, &ws->mxphi, &ws->za,   &ws->zb,
+                      &ws->zc,   &ws->zd,    &ws->rc4, &ws->nx, &ws->ny,   &ws->nz, &ws->ng,    &ws->g4pi, &ws->w0,
+                      &ws->lscr, &ws->alpha, &ws->ds,  &ws->w,  &ws->edge, &ws->fx, &ws->fw,    &ws->wf};
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++) free(*arr[k]);
     free(ws->ages);
     free(ws->amod);
+    free(ws->fs);
+    free(ws->nr);
     free(ws);
 }
 
@@ -110,10 +123,18 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     ws->amod = malloc(sizeof(int) * mn);
     ws->coarsen = 1;
     ws->w0 = malloc(sizeof(double) * na * np);
-    ws->lscr = malloc(sizeof(double) * np);
+    ws->lscr = malloc(sizeof(double) * (np > BVI_MAX_FINE + 8 ? np : BVI_MAX_FINE + 8)); /* fine points too */
     ws->alpha = malloc(sizeof(double) * na);
     ws->ds = malloc(sizeof(double) * na);
     ws->w = malloc(sizeof(double) * (size_t)blades * na * (size_t)nsec);
+    ws->edge = malloc(sizeof(double) * (size_t)(nsec + 1));
+    ws->fx = malloc(sizeof(double) * (BVI_MAX_FINE + 8));
+    ws->wf = malloc(sizeof(double) * (BVI_MAX_FINE + 8));
+    ws->fw = malloc(sizeof(double) * (size_t)nsec);
+    ws->fs = malloc(sizeof(int) * BVI_MAX_FINE);
+    ws->nr = malloc(mn);
+    ws->refine = 0.0; /* off here (point values at the radii); the engine turns it on */
+    ok = ok && ws->edge && ws->fx && ws->wf && ws->fw && ws->fs && ws->nr;
     if (!ok || !ws->ages || !ws->amod || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
         bvi_free(ws);
         engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi workspace)");
@@ -122,6 +143,11 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     memcpy(ws->r, r, sizeof(double) * nsec);
     memcpy(ws->chord, chord, sizeof(double) * nsec);
     for (int i = 0; i < ws->npad; i++) ws->px[i] = r[i < nsec ? i : nsec - 1];
+    /* strip edges: midpoints between the radii, the ends half a spacing out */
+    for (int i = 1; i < nsec; i++) ws->edge[i] = 0.5 * (r[i - 1] + r[i]);
+    ws->edge[0] = nsec > 1 ? r[0] - 0.5 * (r[1] - r[0]) : r[0] - 0.5 * chord[0];
+    ws->edge[nsec] = nsec > 1 ? r[nsec - 1] + 0.5 * (r[nsec - 1] - r[nsec - 2]) : r[0] + 0.5 * chord[0];
+    if (ws->edge[0] < 0.0) ws->edge[0] = 0.0;
     for (int j = 0; j < nazi; j++) {
         ws->cs[j] = cos(2.0 * M_PI * j / nazi);
         ws->sn[j] = sin(2.0 * M_PI * j / nazi);
@@ -173,6 +199,15 @@ int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n)
     if (!(near_deg >= 0.0 && near_deg <= 360.0))
         return engine_error(err, n, ENGINE_EINVAL, "bvi: near-wake age must lie in [0, 360] deg (got %g)", near_deg);
     ws->near_deg = near_deg;
+    return 0;
+}
+
+int bvi_set_span_refinement(bvi_workspace *ws, double factor, char *err, size_t n)
+{
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (!(factor >= 0.0 && factor <= 16.0))
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: span refinement must lie in [0, 16] (got %g)", factor);
+    ws->refine = factor;
     return 0;
 }
 
@@ -228,6 +263,92 @@ static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *
     return nodes;
 }
 
+/* The fine spanwise points of this evaluation: spacing BVI_FINE_KAPPA times
+ * the core radius the vortices have when they first reach another blade
+ * (wake age 2 pi / b; floored at BVI_FINE_RC_MIN), divided by the
+ * refinement factor; each strip split into equal parts, midpoints. Segments
+ * nearer than BVI_NEAR_CORES such spacings (at least BVI_NEAR_MIN strip
+ * widths) to the blade line are evaluated there; the strip's velocity is
+ * their mean. Off (nf = 0) when no strip would be split. */
+static void fine_grid(bvi_workspace *ws, const bvi_input *in)
+{
+    ws->nf = ws->nfpad = 0;
+    if (!(ws->refine > 0.0)) return;
+    double rc = vortex_core_radius(in->r0, in->Cv, 2.0 * M_PI / ws->b, in->core_growth);
+    rc = rc > BVI_FINE_RC_MIN ? rc : BVI_FINE_RC_MIN;
+    const double h = BVI_FINE_KAPPA * rc / ws->refine;
+    int tot = 0, split = 0;
+    double wmax = 0.0;
+    for (int i = 0; i < ws->nsec; i++) {
+        double wi = ws->edge[i + 1] - ws->edge[i];
+        wmax = wi > wmax ? wi : wmax;
+        int m = (int)ceil(wi / h);
+        m = m < 1 ? 1 : m;
+        split |= m > 1;
+        tot += m;
+    }
+    double scale = tot > BVI_MAX_FINE ? (double)BVI_MAX_FINE / tot : 1.0; /* cap: coarser everywhere */
+    int k = 0;
+    for (int i = 0; i < ws->nsec; i++) {
+        double a = ws->edge[i], wi = ws->edge[i + 1] - a;
+        int m = (int)floor(ceil(wi / h) * scale);
+        m = m < 1 ? 1 : m;
+        if (k + m > BVI_MAX_FINE) m = BVI_MAX_FINE - k;
+        for (int q = 0; q < m; q++, k++) {
+            ws->fx[k] = a + (q + 0.5) * wi / m;
+            ws->fs[k] = i;
+        }
+        ws->fw[i] = 1.0 / m;
+    }
+    if (!split) return;
+    const int pad = bvi_pad();
+    ws->nf = k;
+    ws->nfpad = (k + pad - 1) / pad * pad;
+    for (int q = k; q < ws->nfpad; q++) ws->fx[q] = ws->fx[k - 1];
+    double d = BVI_NEAR_CORES * h * ws->refine;
+    ws->near_dist = d > BVI_NEAR_MIN * wmax ? d : BVI_NEAR_MIN * wmax;
+}
+
+/* Flags the segments k -> k+1 of the chain (blade frame) that pass within
+ * near_dist of the blade line [edge0, edge_n] x {0} x {0}. */
+static void near_flags(bvi_workspace *ws, int s0, int nodes)
+{
+    const double d = ws->near_dist, d2 = d * d, x0 = ws->edge[0] - d, x1 = ws->edge[ws->nsec] + d;
+    for (int k = s0; k + 1 < nodes; k++) {
+        double ya = ws->ny[k], za = ws->nz[k], yb = ws->ny[k + 1], zb = ws->nz[k + 1];
+        double xa = ws->nx[k], xb = ws->nx[k + 1];
+        int nr = 0;
+        if ((xa > x0 || xb > x0) && (xa < x1 || xb < x1)) {
+            /* distance from the x axis of the segment's projection on the y-z plane */
+            double dy = yb - ya, dz = zb - za, l2 = dy * dy + dz * dz, t = 0.0;
+            if (l2 > 0.0) t = -(ya * dy + za * dz) / l2;
+            t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+            double py = ya + t * dy, pz = za + t * dz;
+            nr = py * py + pz * pz < d2;
+        }
+        ws->nr[k] = (unsigned char)nr;
+    }
+}
+
+/* The chain's segments from s0: far runs at the strip radii into wj, near
+ * runs at the fine points into ws->wf. */
+static void chain_runs(bvi_workspace *ws, int s0, int nodes, double *wj)
+{
+    int k = s0;
+    while (k + 1 < nodes) {
+        int nr = ws->nr[k], e = k;
+        while (e + 1 < nodes && ws->nr[e] == nr) e++; /* segments k..e-1 alike: nodes k..e */
+        int nn = e - k + 1;
+        if (nr)
+            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, ws->rc4 + k, ws->nfpad, ws->fx,
+                                  ws->wf, ws->lscr);
+        else
+            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, ws->rc4 + k, ws->npad, ws->px,
+                                  wj, ws->lscr);
+        k = e;
+    }
+}
+
 /* The chain of blade m's tip vortex at time j, seen from the loaded blade at
  * azimuth psi (cp, sp): nodes rotated by -psi so the loaded blade lies on +x.
  * (cm, sm): rotation of blade m relative to blade 0. */
@@ -263,14 +384,21 @@ static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom, co
     for (int j = 0; j < na; j++) {
         double cp = ws->cs[j] * ck - ws->sn[j] * sk, sp = ws->sn[j] * ck + ws->cs[j] * sk;
         double *wj = ws->w0 + (size_t)j * np;
+        if (ws->nf) memset(ws->wf, 0, sizeof(double) * ws->nfpad);
         for (int m = 0; m < ws->b; m++) {
             double bm = 2.0 * M_PI * m / ws->b;
             chain(ws, nodes, j, cos(bm), sin(bm), cp, sp, gnom, in);
             int s0 = (m == kb) ? k0 : 0;
-            if (nodes - s0 >= 2)
+            if (nodes - s0 < 2) continue;
+            if (ws->nf) {
+                near_flags(ws, s0, nodes);
+                chain_runs(ws, s0, nodes, wj);
+            } else {
                 vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0, ws->g4pi + s0, ws->rc4 + s0,
                                       np, ws->px, wj, ws->lscr);
+            }
         }
+        for (int q = 0; q < ws->nf; q++) wj[ws->fs[q]] += ws->fw[ws->fs[q]] * ws->wf[q];
     }
 }
 
@@ -343,6 +471,7 @@ int bvi_section_loads(bvi_workspace *ws, const bvi_input *in, double *dL, char *
     if (rc) return rc;
     ws->have_w = 0;
     int nodes = age_tables(ws, &wm, in);
+    fine_grid(ws, in);
     double gnom = vortex_nominal_strength(in->ct, ws->b);
     int na = ws->nazi, ns = ws->nsec;
     size_t blade = (size_t)na * ns;

@@ -52,10 +52,15 @@
 #define BVI_MAX_AZIMUTHS      8192
 #define BVI_MAX_WAKE_REVS     16
 #define BVI_DEFAULT_WAKE_REVS 4
-#define BVI_DEFAULT_STEP_DEG  5.0  /* wake segment length in wake age */
-#define BVI_NEAR_WAKE_DEG     30.0 /* own-blade near wake left out */
-#define BVI_UT_MIN            0.02 /* floor of |U_T| in dalpha = w/U_T */
-#define BVI_MACH_CAP          0.95 /* Prandtl-Glauert Mach number cap */
+#define BVI_DEFAULT_STEP_DEG  5.0   /* wake segment length in wake age */
+#define BVI_NEAR_WAKE_DEG     30.0  /* own-blade near wake left out */
+#define BVI_UT_MIN            0.02  /* floor of |U_T| in dalpha = w/U_T */
+#define BVI_MACH_CAP          0.95  /* Prandtl-Glauert Mach number cap */
+#define BVI_MAX_FINE          1024  /* fine spanwise points near the vortices */
+#define BVI_FINE_KAPPA        0.5   /* fine spacing over the interaction core radius */
+#define BVI_FINE_RC_MIN       0.002 /* floor of that core radius, in R */
+#define BVI_NEAR_CORES        4.0   /* near segments: within this many fine spacings (x refine) */
+#define BVI_NEAR_MIN          1.5   /* ... and at least this many widest strips */
 
 typedef struct {
     double mu;                       /* advance ratio */
@@ -95,6 +100,15 @@ void bvi_free(bvi_workspace *ws);
  * (degrees, >= 0). Allocation-free. */
 int bvi_set_wake_step(bvi_workspace *ws, double step_deg, char *err, size_t n);
 int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n);
+
+/* Spanwise refinement (issue 16, item 3): the wake segments that pass near
+ * the blade line are evaluated at fine points (spacing BVI_FINE_KAPPA x the
+ * core radius at wake age 2 pi / b, over factor) and the strip takes their
+ * mean; the others at the strip radii. factor 0 off (the strip radii only:
+ * the default of a bare workspace, whose velocities are point values), 1 the
+ * engine's default, 4 a four times finer reference. Strip edges: midpoints
+ * between the radii, the ends half a spacing out. Allocation-free. */
+int bvi_set_span_refinement(bvi_workspace *ws, double factor, char *err, size_t n);
 
 /* The indicial response of unsteady_aero: INDICIAL_WAGNER (the seed's
  * eqs. 2.39-2.41, default) or INDICIAL_KUSSNER (the gust response of a

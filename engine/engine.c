@@ -322,6 +322,7 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->thickness_steps == 0 || (o->thickness_steps >= 64 && o->thickness_steps <= MAX_AZIMUTH),
           "options.thickness_steps must be 64..65536");
     CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
+    CHECK(o->span_refinement >= -1 && o->span_refinement <= 16, "options.span_refinement must be -1..16");
     CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
@@ -509,7 +510,9 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         return NULL;
     }
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
-    if (bw && bvi_set_indicial(bw, o.gust_response ? INDICIAL_KUSSNER : INDICIAL_WAGNER, err, n)) {
+    double refine = o.span_refinement < 0 ? 0.0 : (o.span_refinement ? o.span_refinement : 1.0);
+    if (bw && (bvi_set_indicial(bw, o.gust_response ? INDICIAL_KUSSNER : INDICIAL_WAGNER, err, n) ||
+               bvi_set_span_refinement(bw, refine, err, n))) {
         engine_workspace_free(ws);
         return NULL;
     }

@@ -131,6 +131,8 @@ typedef struct {
     int azimuth_steps;         /* source-time steps per revolution, 0 = engine default */
     int thickness_steps;       /* chordwise thickness: source steps and observer samples per
                                     revolution, resampled to `samples` by Fourier series (0 = 256) */
+    int span_refinement;       /* wake-induced loads near the vortices (bvi.h): 0 = default (1),
+                                  -1 = off (strip radii only), k = k times finer */
     int gust_response;         /* unsteady_aero's indicial function: 0 = Wagner (the seed's eqs.
                                   2.39-2.41, default), 1 = Kuessner (a convecting vortex as a
                                   travelling gust: the lift starts from zero; indicial.h) */

@@ -21,6 +21,8 @@
  *   lambda / r at the tip within the mu sin psi variation of U_T. (The steady
  *   lift's induced tilt, -L0 w / U_T, is built but off by default:
  *   BVI_INDUCED_DRAG in bvi_effect.c.)
+ * - Spanwise resolution (item 3): at the corners of the r0 / Cv bounds,
+ *   growth on and off, BVISPL within 0.3 dB of a 4x refined reference.
  * - Kuessner (item 4): the gust function's known values and the step
  *   response of the recursion with its constants.
  * Figures printed: the thrust ratios, the radiation mismatch, the in-plane /
@@ -282,6 +284,60 @@ static void test_inplane_sign(void **state)
     free(e);
 }
 
+/* BVISPL of the OLS baseline at four observers with the given core and the
+ * given discretisation. */
+static void bvispl_at(double r0, double cv, int growth, int spanwise, int refine, double *out)
+{
+    engine_rotor r = ols_blade();
+    r.cd0 = 0.008;
+    engine_observer obs[4] = {dir(3.25, 150, 30), dir(3.25, 0, 90), dir(3.25, 120, 45), dir(3.25, 180, 0)};
+    engine_options o = {0};
+    o.spanwise = spanwise;
+    o.span_refinement = refine;
+    char err[256];
+    engine_workspace *ws = engine_workspace_alloc(&r, obs, 4, &o, err, sizeof err);
+    assert_non_null(ws);
+    double *p = calloc((size_t)effects_param_count(), sizeof *p);
+    unsigned char *e = calloc((size_t)effects_count(), 1);
+    effects_defaults(p, e);
+    p[EFFECTS_P_R0] = r0;
+    p[EFFECTS_P_CV] = cv;
+    e[EFFECTS_CORE_GROWTH] = (unsigned char)growth;
+    engine_condition c = {0.164, 0.620, 0.0054, 0.0135, 1.225, 340.3, 0, 0.0};
+    engine_result res;
+    assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+    for (int i = 0; i < 4; i++) out[i] = res.metrics[i].bvispl_db;
+    free(p);
+    free(e);
+    engine_workspace_free(ws);
+}
+
+/* Spanwise resolution (item 3): at every corner of the identification
+ * bounds of r0 and Cv (core growth on and off) the default discretisation
+ * is within 0.3 dB BVISPL of a reference with 4x the strips and 4x the fine
+ * points near the vortices. */
+static void test_span_resolution(void **state)
+{
+    (void)state;
+    const effects_param *pr = effects_param_get(EFFECTS_P_R0), *pc = effects_param_get(EFFECTS_P_CV);
+    const double corners[6][3] = {{pr->lo, pc->lo, 1}, {pr->lo, pc->hi, 1}, {pr->hi, pc->lo, 1},
+                                  {pr->hi, pc->hi, 1}, {pr->lo, pc->lo, 0}, {pr->hi, pc->lo, 0}};
+    double worst = 0.0;
+    for (int k = 0; k < 6; k++) {
+        double a[4], b[4];
+        bvispl_at(corners[k][0], corners[k][1], (int)corners[k][2], 0, 0, a);
+        bvispl_at(corners[k][0], corners[k][1], (int)corners[k][2], 80, 4, b);
+        printf("    r0 %.0e Cv %.0e growth %d: BVISPL - reference", corners[k][0], corners[k][1], (int)corners[k][2]);
+        for (int i = 0; i < 4; i++) {
+            printf(" %+.2f", a[i] - b[i]);
+            worst = fabs(a[i] - b[i]) > worst ? fabs(a[i] - b[i]) : worst;
+        }
+        printf(" dB\n");
+    }
+    printf("    worst %.2f dB\n", worst);
+    assert_true(worst < 0.3);
+}
+
 /* Kuessner option (item 4): psi(0) = 0, psi -> 1, psi(s) = 1 - 0.5 e^-0.13s
  * - 0.5 e^-s (Leishman's approximation, written out here), and the
  * recursion's step response follows it (Wagner's starts at 0.5). */
@@ -319,7 +375,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_mean_thrust),  cmocka_unit_test(test_inplane_radiation),
         cmocka_unit_test(test_inplane_axis), cmocka_unit_test(test_inplane_sign),
-        cmocka_unit_test(test_kussner),
+        cmocka_unit_test(test_kussner),      cmocka_unit_test(test_span_resolution),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
