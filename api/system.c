@@ -131,9 +131,11 @@ static json_t *effect_json(int i)
     for (int k = 0; k < effects_param_count(); k++) {
         if (effects_param_owner(k) != i) continue;
         const effects_param *p = effects_param_get(k);
-        json_array_append_new(params, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit,
-                                                "default", p->def, "min", p->lo, "max", p->hi, "description",
-                                                p->description, "linear", p->linear));
+        json_t *pj = json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit, "default", p->def,
+                               "min", p->lo, "max", p->hi, "description", p->description, "linear", p->linear);
+        const char *why = effects_param_bound_reason(k); /* issue 16: why the bounds are where they are */
+        if (pj && why) json_object_set_new(pj, "bound_reason", json_string(why));
+        json_array_append_new(params, pj);
     }
     json_t *comps = json_array();
     char buf[256];
@@ -154,9 +156,11 @@ int api_effects(api_ctx *ctx, const api_request *req, api_response *res)
     for (int k = 0; k < effects_param_count(); k++) {
         if (effects_param_owner(k) != -1) continue;
         const effects_param *p = effects_param_get(k);
-        json_array_append_new(core, json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit,
-                                              "default", p->def, "min", p->lo, "max", p->hi, "description",
-                                              p->description, "linear", p->linear));
+        json_t *pj = json_pack("{s:s,s:s,s:f,s:f,s:f,s:s,s:b}", "name", p->name, "unit", p->unit, "default", p->def,
+                               "min", p->lo, "max", p->hi, "description", p->description, "linear", p->linear);
+        const char *why = effects_param_bound_reason(k);
+        if (pj && why) json_object_set_new(pj, "bound_reason", json_string(why));
+        json_array_append_new(core, pj);
     }
     res->status = 200;
     res->json = json_pack("{s:o,s:o}", "effects", list, "core_params", core);

@@ -245,3 +245,51 @@ void effects_defaults(double *params, unsigned char *effects)
     if (effects)
         for (int e = 0; e < effects_count(); e++) effects[e] = (unsigned char)effects_get(e)->default_on;
 }
+
+/* Why each built-in parameter's bounds are where they are (GET /effects):
+ * by name, so the table cannot drift from the order above. */
+#define TH_REASON                                                                                         \
+    "the lower-harmonic thrust variation of a trimmed rotor is a fraction of the mean (|T1c| up to ~0.3 " \
+    "at the seed's conditions); +-0.5 keeps the blade loading of one sign"
+#define DH_REASON "in-plane drag harmonics: a fraction of the drag, kept within +-0.2 of the thrust"
+static const struct {
+    const char *name, *why;
+} bound_reasons[] = {
+    {"A", "brackets the Glauert chi/2 .. chi and the van der Wall / Drees variants the seed quotes (eqs. 2.24-2.27) "
+          "with margin; 0 would be no skew"},
+    {"B", "Drees' lateral term (B = -1, eq. 2.27) with margin on both sides; beyond, the wake would cross the disk"},
+    {"C", "momentum theory (1) to van der Wall's root cut-out correction (1.2) with margin; below 0.6 the wake rises "
+          "into the disk"},
+    {"D", "1 = no contraction; Landgrebe's measured far-wake radii are 0.75-0.85 R; below 0.4 the vortices leave the "
+          "blades' span"},
+    {"rr", "the tip vortex rolls up just inboard of the tip: 0.8 R (highly twisted) .. the tip"},
+    {"r0", "up to about half a chord; toward 0 the vortex is inviscid: the miss distance then sets the peak, and the "
+           "spanwise refinement near the vortices (bvi.h) keeps every corner of the r0 / Cv box within 0.3 dB BVISPL "
+           "of a 4x refined reference (test_fidelity)"},
+    {"Cv", "Cv = 1.2564 delta nu / (Omega R^2) (vortex.h): laminar viscosity on a model rotor is ~1e-7, so 1e-6 is a "
+           "turbulent factor delta ~ 10; 5e-4 (delta ~ 5000) doubles the core within a quarter revolution; the seed's "
+           "identified values are 6e-5 .. 8e-5"},
+    {"gamma0", "the tip vortex carries 0.3 .. 2 times the bound circulation of the triangular loading (eq. 2.38)"},
+    {"gamma1c", "|gamma1c| <= 1 keeps the strength of one sign round the azimuth with gamma0 = 1"},
+    {"gamma1s", "|gamma1s| <= 1 keeps the strength of one sign round the azimuth with gamma0 = 1"},
+    {"T0", "the rotor's mean thrust is C_T rho A (Omega R)^2 (T0 = 1; the wake-induced loads carry no mean): 0 .. 2 "
+           "allows for a wrong C_T"},
+    {"D0",
+     "profile and induced drag of the blades are a few to ~30 % of the thrust; negative = propulsive (autorotation)"},
+    {"tail_rotor.thrust_ratio", "anti-torque thrust of a conventional helicopter: a few to ~15 % of the main rotor's; "
+                                "0.5 with margin"},
+    {"tail_rotor.drag_ratio", "mean blade drag over thrust of a lightly loaded rotor, 0 .. 0.4"},
+    {"tail_rotor.phase_deg", "a full turn: the phase is periodic"},
+    {"ground_reflection.height_m", "from a wind-tunnel floor (a few cm) to a flyover at 1000 m"},
+};
+
+const char *effects_param_bound_reason(int i)
+{
+    const effects_param *p = effects_param_get(i);
+    if (!p) return NULL;
+    for (size_t k = 0; k < sizeof bound_reasons / sizeof bound_reasons[0]; k++)
+        if (strcmp(bound_reasons[k].name, p->name) == 0) return bound_reasons[k].why;
+    if (i >= EFFECTS_P_T0 && i < EFFECTS_P_D0) return TH_REASON;
+    if (i > EFFECTS_P_D0 && i < EFFECTS_NCORE) return DH_REASON;
+    return NULL;
+}

@@ -165,6 +165,9 @@ int effects_find(const char *name); /* index or -1 */
 int effects_param_count(void);
 const effects_param *effects_param_get(int i);
 int effects_param_index(const char *name); /* index or -1 */
+/* Why parameter i's identification bounds are where they are (a sentence,
+ * static storage; GET /effects prints it), or NULL (registered effects). */
+const char *effects_param_bound_reason(int i);
 /* The effect that owns parameter i (-1 for the core parameters of eq. 2.42). */
 int effects_param_owner(int i);
 /* Index of effect e's first parameter in the full vector, or -1 (e invalid). */

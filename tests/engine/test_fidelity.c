@@ -369,6 +369,19 @@ static void test_kussner(void **state)
     assert_true(indicial_response_model(7, N, a, 1, d, 1.0, 0, e) < 0);
 }
 
+/* Item 7: every built-in parameter says why its bounds are where they are;
+ * a registered effect's parameter has no reason given. */
+static void test_bound_reasons(void **state)
+{
+    (void)state;
+    for (int i = 0; i < EFFECTS_NBUILTIN_PARAMS; i++) {
+        const char *why = effects_param_bound_reason(i);
+        if (!why || strlen(why) < 20) fail_msg("parameter %s has no bound reason", effects_param_get(i)->name);
+    }
+    assert_null(effects_param_bound_reason(effects_param_first(probe_index)));
+    assert_null(effects_param_bound_reason(-1));
+}
+
 int main(void)
 {
     probe_index = effects_register(&probe_effect);
