@@ -386,9 +386,10 @@ int main(void)
 {
     probe_index = effects_register(&probe_effect);
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_mean_thrust),  cmocka_unit_test(test_inplane_radiation),
-        cmocka_unit_test(test_inplane_axis), cmocka_unit_test(test_inplane_sign),
-        cmocka_unit_test(test_kussner),      cmocka_unit_test(test_span_resolution),
+        cmocka_unit_test(test_mean_thrust),   cmocka_unit_test(test_inplane_radiation),
+        cmocka_unit_test(test_inplane_axis),  cmocka_unit_test(test_inplane_sign),
+        cmocka_unit_test(test_kussner),       cmocka_unit_test(test_span_resolution),
+        cmocka_unit_test(test_bound_reasons),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
