@@ -42,7 +42,9 @@
  * the number of samples), 4-point Lagrange resampling; 20 Gauss-Legendre load
  * strips; chordwise thickness on 10 strips x 3 thickness-weighted Gauss nodes
  * over 256 source steps, resampled by Fourier series; the wake-induced loads
- * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c).
+ * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c),
+ * with the wake segments near the blade line evaluated at fine spanwise
+ * points (options.span_refinement, bvi.h; tests/engine/test_fidelity.c).
  * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
@@ -115,7 +117,8 @@ struct engine_workspace {
     /* caches */
     int key_ok;
     double key[5];
-    double img_h;
+    double img_h, img_alpha;
+    int ground_level; /* options.ground_level */
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
     int key_evals;           /* evaluations at the current key (the basis is built from the 2nd) */
@@ -323,6 +326,7 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
           "options.thickness_steps must be 64..65536");
     CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
     CHECK(o->span_refinement >= -1 && o->span_refinement <= 16, "options.span_refinement must be -1..16");
+    CHECK(o->ground_level == 0 || o->ground_level == 1, "options.ground_level must be 0 or 1");
     CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
@@ -469,6 +473,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->chordwise = o.thickness_model == ENGINE_THICKNESS_CHORDWISE;
     ws->nobs = nobs;
     ws->has_loads = o.loads != NULL;
+    ws->ground_level = o.ground_level;
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
     int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
@@ -1063,14 +1068,19 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
         double h = (*params)[EFFECTS_P_GROUND_HEIGHT] / ws->R;
         if (!(h > 0.0))
             return engine_error(err, n, ENGINE_EINVAL, "params.ground_reflection.height_m must be positive");
-        if (h != ws->img_h) {
+        const double a = ws->ground_level ? x->alpha : 0.0;
+        if (h != ws->img_h || a != ws->img_alpha) {
             ws->img_h = h;
+            ws->img_alpha = a;
+            /* mirror in the plane n . p = -h, n = (-sin a, 0, cos a) the up normal */
+            const double nx = -sin(a), nz = cos(a);
             ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
             ws->bout_ok = 0;
             for (int i = 0; i < ws->nobs; i++) {
-                ws->img[3 * i] = ws->obs[3 * i];
-                ws->img[3 * i + 1] = ws->obs[3 * i + 1];
-                ws->img[3 * i + 2] = -2.0 * h - ws->obs[3 * i + 2];
+                const double *q = ws->obs + 3 * i, d = nx * q[0] + nz * q[2] + h;
+                ws->img[3 * i] = q[0] - 2.0 * d * nx;
+                ws->img[3 * i + 1] = q[1];
+                ws->img[3 * i + 2] = q[2] - 2.0 * d * nz;
             }
         }
     }

@@ -133,6 +133,11 @@ typedef struct {
                                     revolution, resampled to `samples` by Fourier series (0 = 256) */
     int span_refinement;       /* wake-induced loads near the vortices (bvi.h): 0 = default (1),
                                   -1 = off (strip radii only), k = k times finer */
+    int ground_level;          /* ground_reflection's plane: 0 = parallel to the tip-path plane at
+                                  height_m below the hub (default, as before); 1 = level, i.e.
+                                  parallel to the free stream (wind-tunnel floor, level flight):
+                                  normal (-sin a, 0, cos a) in the hub frame, a = alpha_tpp; the
+                                  image is then exact for the uniform flow, which it mirrors */
     int gust_response;         /* unsteady_aero's indicial function: 0 = Wagner (the seed's eqs.
                                   2.39-2.41, default), 1 = Kuessner (a convecting vortex as a
                                   travelling gust: the lift starts from zero; indicial.h) */

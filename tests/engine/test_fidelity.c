@@ -23,6 +23,8 @@
  *   BVI_INDUCED_DRAG in bvi_effect.c.)
  * - Spanwise resolution (item 3): at the corners of the r0 / Cv bounds,
  *   growth on and off, BVISPL within 0.3 dB of a 4x refined reference.
+ * - Level ground plane (item 6, option): an observer on the ground hears
+ *   +6.02 dB with the reflection at alpha_tpp -6 deg.
  * - Kuessner (item 4): the gust function's known values and the step
  *   response of the recursion with its constants.
  * Figures printed: the thrust ratios, the radiation mismatch, the in-plane /
@@ -369,6 +371,50 @@ static void test_kussner(void **state)
     assert_true(indicial_response_model(7, N, a, 1, d, 1.0, 0, e) < 0);
 }
 
+/* Item 6: the level ground plane (options.ground_level = 1): an observer on
+ * the ground (a horizontal plane height h below the hub, the free stream
+ * horizontal: normal (-sin a, 0, cos a) in the hub frame) hears its image
+ * coincide with the direct sound, +20 log10 2 dB, at a tip-path-plane angle
+ * of -6 deg; the tip-path-plane-parallel default does not put it there. */
+static void test_ground_level(void **state)
+{
+    (void)state;
+    engine_rotor r = ols_blade();
+    const double h = 2.1, a = -6.0 * M_PI / 180.0, nx = -sin(a), nz = cos(a);
+    /* points with n . p = -h: (x, y, z) with z = (-h - nx x) / nz */
+    engine_observer o[2] = {{-3.0, 1.2, (-h - nx * -3.0) / nz}, {2.5, -4.0, (-h - nx * 2.5) / nz}};
+    double gain[2][2];
+    for (int lvl = 0; lvl < 2; lvl++) {
+        engine_options opt = {0};
+        opt.ground_level = lvl;
+        char err[256];
+        engine_workspace *ws = engine_workspace_alloc(&r, o, 2, &opt, err, sizeof err);
+        assert_non_null(ws);
+        double *p = calloc((size_t)effects_param_count(), sizeof *p);
+        unsigned char *e = calloc((size_t)effects_count(), 1);
+        effects_defaults(p, e);
+        p[EFFECTS_P_GROUND_HEIGHT] = h; /* m, as the observers */
+        engine_condition c = {0.164, 0.620, 0.0054, 0.0135, 1.225, 340.3, 1, -6.0};
+        engine_result res;
+        double l0[2];
+        assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+        for (int i = 0; i < 2; i++) l0[i] = res.metrics[i].oaspl_db;
+        e[EFFECTS_GROUND_REFLECTION] = 1;
+        assert_int_equal(engine_evaluate(ws, &c, p, e, &res, err, sizeof err), 0);
+        for (int i = 0; i < 2; i++) gain[lvl][i] = res.metrics[i].oaspl_db - l0[i];
+        free(p);
+        free(e);
+        engine_workspace_free(ws);
+    }
+    printf("    observers on the level ground, alpha_tpp -6 deg: reflection gain %.4f %.4f dB (level plane), %.4f %.4f "
+           "dB (tip-path-plane parallel)\n",
+           gain[1][0], gain[1][1], gain[0][0], gain[0][1]);
+    for (int i = 0; i < 2; i++) {
+        assert_true(fabs(gain[1][i] - 20.0 * log10(2.0)) < 1e-6);
+        assert_true(fabs(gain[0][i] - 20.0 * log10(2.0)) > 1e-3);
+    }
+}
+
 /* Item 7: every built-in parameter says why its bounds are where they are;
  * a registered effect's parameter has no reason given. */
 static void test_bound_reasons(void **state)
@@ -389,7 +435,7 @@ int main(void)
         cmocka_unit_test(test_mean_thrust),   cmocka_unit_test(test_inplane_radiation),
         cmocka_unit_test(test_inplane_axis),  cmocka_unit_test(test_inplane_sign),
         cmocka_unit_test(test_kussner),       cmocka_unit_test(test_span_resolution),
-        cmocka_unit_test(test_bound_reasons),
+        cmocka_unit_test(test_bound_reasons), cmocka_unit_test(test_ground_level),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
