@@ -59,8 +59,11 @@
 #define BVI_MAX_FINE          1024  /* fine spanwise points near the vortices */
 #define BVI_FINE_KAPPA        0.5   /* fine spacing over the interaction core radius */
 #define BVI_FINE_RC_MIN       0.002 /* floor of that core radius, in R */
-#define BVI_NEAR_CORES        3.0   /* near segments: within this many fine spacings (x refine) */
-#define BVI_NEAR_MIN          1.0   /* ... and at least this many widest strips */
+#define BVI_NEAR_CORES        4.0   /* near segments: within this many fine spacings (x refine) */
+#define BVI_NEAR_MIN \
+    1.5 /* ... and at least this many widest strips (3 / 1 fail
+                                         test_engine's azimuth resolution: a segment switching
+                                         between the two evaluations must be far enough) */
 
 typedef struct {
     double mu;                       /* advance ratio */
