@@ -108,8 +108,8 @@ int bvi_set_near_wake(bvi_workspace *ws, double near_deg, char *err, size_t n);
  * the blade line are evaluated at fine points (spacing BVI_FINE_KAPPA x the
  * core radius at wake age 2 pi / b, over factor) and the strip takes their
  * mean; the others at the strip radii. factor 0 off (the strip radii only:
- * the default of a bare workspace, whose velocities are point values), 1 the
- * engine's default, 4 a four times finer reference. Strip edges: midpoints
+ * the default of a bare workspace, whose velocities are point values, and of
+ * the engine), 1 the refined model, 4 a four times finer reference. Strip edges: midpoints
  * between the radii, the ends half a spacing out. Allocation-free. */
 int bvi_set_span_refinement(bvi_workspace *ws, double factor, char *err, size_t n);
 

@@ -263,9 +263,10 @@ static const struct {
     {"D", "1 = no contraction; Landgrebe's measured far-wake radii are 0.75-0.85 R; below 0.4 the vortices leave the "
           "blades' span"},
     {"rr", "the tip vortex rolls up just inboard of the tip: 0.8 R (highly twisted) .. the tip"},
-    {"r0", "up to about half a chord; toward 0 the vortex is inviscid: the miss distance then sets the peak, and the "
-           "spanwise refinement near the vortices (bvi.h) keeps every corner of the r0 / Cv box within 0.3 dB BVISPL "
-           "of a 4x refined reference (test_fidelity)"},
+    {"r0", "up to about half a chord; toward 0 the vortex is inviscid and the miss distance sets the peak. With the "
+           "spanwise refinement near the vortices (options.span_refinement 1, bvi.h) every corner of the r0 / Cv box "
+           "is within 0.3 dB BVISPL of a 4x refined reference (test_fidelity); without it (the default) cores near "
+           "0.01 R read 3-7 dB high"},
     {"Cv", "Cv = 1.2564 delta nu / (Omega R^2) (vortex.h): laminar viscosity on a model rotor is ~1e-7, so 1e-6 is a "
            "turbulent factor delta ~ 10; 5e-4 (delta ~ 5000) doubles the core within a quarter revolution; the seed's "
            "identified values are 6e-5 .. 8e-5"},

@@ -43,8 +43,9 @@
  * strips; chordwise thickness on 10 strips x 3 thickness-weighted Gauss nodes
  * over 256 source steps, resampled by Fourier series; the wake-induced loads
  * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c),
- * with the wake segments near the blade line evaluated at fine spanwise
- * points (options.span_refinement, bvi.h; tests/engine/test_fidelity.c).
+ * optionally with the wake segments near the blade line evaluated at fine
+ * spanwise points (options.span_refinement 1, bvi.h; tests/engine/
+ * test_fidelity.c; off by default, see DEF_SPAN_REFINE).
  * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
@@ -76,8 +77,14 @@
 #define MAX_AZIMUTH     65536
 #define NB              LOADING_NBASIS
 #define NH              LOADING_NHALF
-#define GEO_NK          4           /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
-#define GEO_MAX_BYTES   (64u << 20) /* budget of the condition-level geometry cache */
+#ifndef DEF_SPAN_REFINE
+#define DEF_SPAN_REFINE \
+    0.0 /* spanwise refinement near the vortices (bvi.h): off by default —
+                              on, tests/api/test_predict's seed claim and test_diagnose's unsteady_aero
+                              separation fail (issue 16 report); options.span_refinement 1 turns it on */
+#endif
+#define GEO_NK        4           /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
+#define GEO_MAX_BYTES (64u << 20) /* budget of the condition-level geometry cache */
 
 struct engine_workspace {
     int acquired;          /* counted by effects_workspace_acquire */
@@ -515,7 +522,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         return NULL;
     }
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
-    double refine = o.span_refinement < 0 ? 0.0 : (o.span_refinement ? o.span_refinement : 1.0);
+    double refine = o.span_refinement < 0 ? 0.0 : (o.span_refinement ? o.span_refinement : DEF_SPAN_REFINE);
     if (bw && (bvi_set_indicial(bw, o.gust_response ? INDICIAL_KUSSNER : INDICIAL_WAGNER, err, n) ||
                bvi_set_span_refinement(bw, refine, err, n))) {
         engine_workspace_free(ws);

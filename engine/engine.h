@@ -131,8 +131,10 @@ typedef struct {
     int azimuth_steps;         /* source-time steps per revolution, 0 = engine default */
     int thickness_steps;       /* chordwise thickness: source steps and observer samples per
                                     revolution, resampled to `samples` by Fourier series (0 = 256) */
-    int span_refinement;       /* wake-induced loads near the vortices (bvi.h): 0 = default (1),
-                                  -1 = off (strip radii only), k = k times finer */
+    int span_refinement;       /* wake-induced loads near the vortices (bvi.h): 0 = default (off,
+                                  DEF_SPAN_REFINE in engine.c), -1 = off (strip radii only), 1 = on:
+                                  within 0.3 dB BVISPL of 4x refined at the r0 / Cv bound corners,
+                                  k = k times finer */
     int ground_level;          /* ground_reflection's plane: 0 = parallel to the tip-path plane at
                                   height_m below the hub (default, as before); 1 = level, i.e.
                                   parallel to the free stream (wind-tunnel floor, level flight):
