@@ -62,6 +62,12 @@ typedef struct {
     const double *r, *chord;         /* [nsections], in R */
     double *dlift;                   /* [blades][nazimuth][nsections]: lift per unit span
                                         over rho (Omega R)^2 R, positive along +z (thrust) */
+    double *ddrag;                   /* [blades][nazimuth][nsections]: in-plane force per unit span
+                                        opposing the blade's motion, same units (zeroed like dlift) */
+    const double *n0_span, *n0_azi;  /* the steady normal load (every blade at its own azimuth):
+                                        n0_span[s] * n0_azi[i], same units; the engine gives the
+                                        nominal one (T0 = 1 of eq. 2.22, n0_azi = 1), so that the
+                                        pressure stays linear in the loading harmonics */
 } effects_loads;
 
 typedef struct {
@@ -159,6 +165,9 @@ int effects_find(const char *name); /* index or -1 */
 int effects_param_count(void);
 const effects_param *effects_param_get(int i);
 int effects_param_index(const char *name); /* index or -1 */
+/* Why parameter i's identification bounds are where they are (a sentence,
+ * static storage; GET /effects prints it), or NULL (registered effects). */
+const char *effects_param_bound_reason(int i);
 /* The effect that owns parameter i (-1 for the core parameters of eq. 2.42). */
 int effects_param_owner(int i);
 /* Index of effect e's first parameter in the full vector, or -1 (e invalid). */

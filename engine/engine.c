@@ -42,7 +42,10 @@
  * the number of samples), 4-point Lagrange resampling; 20 Gauss-Legendre load
  * strips; chordwise thickness on 10 strips x 3 thickness-weighted Gauss nodes
  * over 256 source steps, resampled by Fourier series; the wake-induced loads
- * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c).
+ * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c),
+ * optionally with the wake segments near the blade line evaluated at fine
+ * spanwise points (options.span_refinement 1, bvi.h; tests/engine/
+ * test_fidelity.c; off by default, see DEF_SPAN_REFINE).
  * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
@@ -56,6 +59,7 @@
 #include "engine/bvi.h"
 #include "engine/effects.h"
 #include "engine/fwh.h"
+#include "engine/indicial.h"
 #include "engine/loading.h"
 #include "engine/signal/metrics.h"
 #include "engine/tail.h"
@@ -73,8 +77,14 @@
 #define MAX_AZIMUTH     65536
 #define NB              LOADING_NBASIS
 #define NH              LOADING_NHALF
-#define GEO_NK          4           /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
-#define GEO_MAX_BYTES   (64u << 20) /* budget of the condition-level geometry cache */
+#ifndef DEF_SPAN_REFINE
+#define DEF_SPAN_REFINE \
+    0.0 /* spanwise refinement near the vortices (bvi.h): off by default —
+                              on, tests/api/test_predict's seed claim and test_diagnose's unsteady_aero
+                              separation fail (issue 16 report); options.span_refinement 1 turns it on */
+#endif
+#define GEO_NK        4           /* cached dipole kernels per strip: k1n, k2n, k1p, k2p - rate k1r */
+#define GEO_MAX_BYTES (64u << 20) /* budget of the condition-level geometry cache */
 
 struct engine_workspace {
     int acquired;          /* counted by effects_workspace_acquire */
@@ -114,7 +124,8 @@ struct engine_workspace {
     /* caches */
     int key_ok;
     double key[5];
-    double img_h;
+    double img_h, img_alpha;
+    int ground_level; /* options.ground_level */
     int th_ok[2], basis_ok[2], has_basis;
     double *th_cache[2], *basis_cache[2], *basis_out;
     int key_evals;           /* evaluations at the current key (the basis is built from the 2nd) */
@@ -139,7 +150,7 @@ struct engine_workspace {
     int vtx_nodes; /* wake nodes per blade */
     double *vtx;   /* [5][blades * vtx_nodes] */
     /* wake-induced loads */
-    double *dlift, *dlt; /* hooks' loads; transposed with derivative */
+    double *dlift, *ddrag, *dlt; /* hooks' loads (normal, in-plane); transposed with derivatives */
     void **hook_state;
     metrics_workspace *mws;
 };
@@ -321,6 +332,9 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->thickness_steps == 0 || (o->thickness_steps >= 64 && o->thickness_steps <= MAX_AZIMUTH),
           "options.thickness_steps must be 64..65536");
     CHECK(o->wake_revolutions >= 0 && o->wake_revolutions <= 32, "options.wake_revolutions must be 0..32");
+    CHECK(o->span_refinement >= -1 && o->span_refinement <= 16, "options.span_refinement must be -1..16");
+    CHECK(o->ground_level == 0 || o->ground_level == 1, "options.ground_level must be 0 or 1");
+    CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
     if (o->loads) {
@@ -387,7 +401,8 @@ static int alloc_arrays(engine_workspace *ws)
     ws->metrics = xcalloc((size_t)nobs, sizeof *ws->metrics, &bad);
     for (int s = 0; s < 2; s++) ws->th_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
-    ws->dlt = xcalloc((size_t)ws->blades * np * ns * 2, sizeof(double), &bad);
+    ws->ddrag = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+    ws->dlt = xcalloc((size_t)ws->blades * np * ns * 4, sizeof(double), &bad);
     ws->cn_m2 = xcalloc((size_t)np * ns, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -465,6 +480,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->chordwise = o.thickness_model == ENGINE_THICKNESS_CHORDWISE;
     ws->nobs = nobs;
     ws->has_loads = o.loads != NULL;
+    ws->ground_level = o.ground_level;
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
     int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
@@ -506,6 +522,12 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         return NULL;
     }
     bvi_workspace *bw = bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]);
+    double refine = o.span_refinement < 0 ? 0.0 : (o.span_refinement ? o.span_refinement : DEF_SPAN_REFINE);
+    if (bw && (bvi_set_indicial(bw, o.gust_response ? INDICIAL_KUSSNER : INDICIAL_WAGNER, err, n) ||
+               bvi_set_span_refinement(bw, refine, err, n))) {
+        engine_workspace_free(ws);
+        return NULL;
+    }
     if (bw) {
         ws->vtx_nodes = bvi_wake_nodes(bw);
         ws->vtx = calloc((size_t)5 * ws->blades * ws->vtx_nodes, sizeof(double));
@@ -579,6 +601,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->basis_cache[1],
                  ws->basis_out,
                  ws->dlift,
+                 ws->ddrag,
                  ws->dlt,
                  ws->geo_idx[0],
                  ws->geo_idx[1],
@@ -609,7 +632,7 @@ typedef struct {
     const double *wn, *wd;           /* [ns] normal / drag force per span scale, or NULL */
     const double *Nf, *Nd, *Df, *Dd; /* [np] azimuth dependence and d/dphi */
     const double *wb;                /* [ns] unit-basis force scale, or NULL */
-    const double *dlift;             /* [blades][ns]{dL[np], dL/dphi[np]} (prepare_dlift), or NULL */
+    const double *dlift;             /* [blades][ns]{dL, dL/dphi, dD, dD/dphi}[np] (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
 } rotor_pass;
 
@@ -693,32 +716,46 @@ static void load_source(const rotor_pass *rp, double wn, double wd, double dr, c
     }
 }
 
-/* Wake-induced loads of blade m, strip s: l = -dL e3 on the fluid. dlt holds
- * [blades][ns][np] pairs (dL, d dL/dphi) prepared once per evaluation. */
-static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *k1n, const double *k2n, double *src)
+/* Wake-induced loads of blade m, strip s: l = -dL e3 + dD e_phi on the fluid
+ * (dD the in-plane force opposing the blade's motion, as load_source's D).
+ * dlt holds [blades][ns]{dL, dL', dD, dD'}[np] prepared once per evaluation;
+ * k = {k1n, k2n, k1p, k2p - rate k1r}. */
+static void bvi_source(const rotor_pass *rp, int m, int s, double dr, const double *const *k, double *src)
 {
     const int np = rp->np;
-    const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 2 * np, *Ld = L + np;
-    const double a = -dr * rp->f->rate, b = -dr;
-    for (int i = 0; i < np; i++) src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i];
+    const double *L = rp->dlift + ((size_t)m * rp->g->ns + s) * 4 * np, *Ld = L + np, *D = Ld + np, *Dd = D + np;
+    const double a = -dr * rp->f->rate, b = -dr, c = dr * rp->f->rate;
+    const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
+    for (int i = 0; i < np; i++)
+        src[i] = a * Ld[i] * k1n[i] + b * L[i] * k2n[i] + c * Dd[i] * k1p[i] + dr * D[i] * k2q[i];
 }
 
-/* Transpose the hooks' dlift [blades][np][ns] into [blades][ns]{dL[np], dL'[np]}
- * with a 4th-order periodic central difference in azimuth. */
+/* 4th-order periodic central difference in azimuth of L[np] into Ld. */
+static void periodic_derivative(const double *L, int np, double *Ld)
+{
+    const double k = np / (2.0 * M_PI * 12.0);
+    Ld[0] = k * (8.0 * (L[1] - L[np - 1]) - (L[2] - L[np - 2]));
+    Ld[1] = k * (8.0 * (L[2] - L[0]) - (L[3] - L[np - 1]));
+    for (int i = 2; i < np - 2; i++) Ld[i] = k * (8.0 * (L[i + 1] - L[i - 1]) - (L[i + 2] - L[i - 2]));
+    Ld[np - 2] = k * (8.0 * (L[np - 1] - L[np - 3]) - (L[0] - L[np - 4]));
+    Ld[np - 1] = k * (8.0 * (L[0] - L[np - 2]) - (L[1] - L[np - 3]));
+}
+
+/* Transpose the hooks' dlift and ddrag [blades][np][ns] into
+ * [blades][ns]{dL, dL', dD, dD'}[np]. */
 static void prepare_dlift(engine_workspace *ws)
 {
     const int np = ws->np, ns = ws->main.ns;
-    const double k = np / (2.0 * M_PI * 12.0);
     for (int m = 0; m < ws->blades; m++)
         for (int s = 0; s < ns; s++) {
-            double *L = ws->dlt + ((size_t)m * ns + s) * 2 * np, *Ld = L + np;
-            const double *src = ws->dlift + (size_t)m * np * ns + s;
-            for (int i = 0; i < np; i++) L[i] = src[(size_t)i * ns];
-            Ld[0] = k * (8.0 * (L[1] - L[np - 1]) - (L[2] - L[np - 2]));
-            Ld[1] = k * (8.0 * (L[2] - L[0]) - (L[3] - L[np - 1]));
-            for (int i = 2; i < np - 2; i++) Ld[i] = k * (8.0 * (L[i + 1] - L[i - 1]) - (L[i + 2] - L[i - 2]));
-            Ld[np - 2] = k * (8.0 * (L[np - 1] - L[np - 3]) - (L[0] - L[np - 4]));
-            Ld[np - 1] = k * (8.0 * (L[0] - L[np - 2]) - (L[1] - L[np - 3]));
+            double *L = ws->dlt + ((size_t)m * ns + s) * 4 * np, *D = L + 2 * np;
+            const double *src = ws->dlift + (size_t)m * np * ns + s, *srd = ws->ddrag + (size_t)m * np * ns + s;
+            for (int i = 0; i < np; i++) {
+                L[i] = src[(size_t)i * ns];
+                D[i] = srd[(size_t)i * ns];
+            }
+            periodic_derivative(L, np, L + np);
+            periodic_derivative(D, np, D + np);
         }
 }
 
@@ -776,7 +813,7 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                 }
             if (o->bvi && rp->dlift)
                 for (int m = 0; m < rp->blades; m++) {
-                    bvi_source(rp, m, s, dr, kk[0], kk[1], ws->src);
+                    bvi_source(rp, m, s, dr, kc, ws->src);
                     apply_blade(rp, shift, m, idx, w, ws->src, o->bvi);
                 }
         }
@@ -872,12 +909,17 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
 {
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
     effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
-    effects_loads el = {ws->blades, ws->np, ws->main.ns, ws->main.r, ws->main.chord, ws->dlift};
+    effects_loads el = {
+        ws->blades, ws->np,    ws->main.ns, ws->main.r, ws->main.chord,
+        ws->dlift,  ws->ddrag, ws->wb,      ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
     int zeroed = 0;
     for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
         const effects_hooks *h = effects_get(e)->hooks;
         if (!h || !h->add_loads || !effects[e]) continue;
-        if (!zeroed) memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+        if (!zeroed) {
+            memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+            memset(ws->ddrag, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+        }
         zeroed = 1;
         ctx.param0 = p0;
         int rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
@@ -1033,14 +1075,19 @@ static int prepare(engine_workspace *ws, const engine_condition *cond, const dou
         double h = (*params)[EFFECTS_P_GROUND_HEIGHT] / ws->R;
         if (!(h > 0.0))
             return engine_error(err, n, ENGINE_EINVAL, "params.ground_reflection.height_m must be positive");
-        if (h != ws->img_h) {
+        const double a = ws->ground_level ? x->alpha : 0.0;
+        if (h != ws->img_h || a != ws->img_alpha) {
             ws->img_h = h;
+            ws->img_alpha = a;
+            /* mirror in the plane n . p = -h, n = (-sin a, 0, cos a) the up normal */
+            const double nx = -sin(a), nz = cos(a);
             ws->th_ok[1] = ws->basis_ok[1] = ws->geo_ok[1] = ws->tail_ok[1] = 0;
             ws->bout_ok = 0;
             for (int i = 0; i < ws->nobs; i++) {
-                ws->img[3 * i] = ws->obs[3 * i];
-                ws->img[3 * i + 1] = ws->obs[3 * i + 1];
-                ws->img[3 * i + 2] = -2.0 * h - ws->obs[3 * i + 2];
+                const double *q = ws->obs + 3 * i, d = nx * q[0] + nz * q[2] + h;
+                ws->img[3 * i] = q[0] - 2.0 * d * nx;
+                ws->img[3 * i + 1] = q[1];
+                ws->img[3 * i + 2] = q[2] - 2.0 * d * nz;
             }
         }
     }

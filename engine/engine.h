@@ -131,6 +131,18 @@ typedef struct {
     int azimuth_steps;         /* source-time steps per revolution, 0 = engine default */
     int thickness_steps;       /* chordwise thickness: source steps and observer samples per
                                     revolution, resampled to `samples` by Fourier series (0 = 256) */
+    int span_refinement;       /* wake-induced loads near the vortices (bvi.h): 0 = default (off,
+                                  DEF_SPAN_REFINE in engine.c), -1 = off (strip radii only), 1 = on:
+                                  within 0.3 dB BVISPL of 4x refined at the r0 / Cv bound corners,
+                                  k = k times finer */
+    int ground_level;          /* ground_reflection's plane: 0 = parallel to the tip-path plane at
+                                  height_m below the hub (default, as before); 1 = level, i.e.
+                                  parallel to the free stream (wind-tunnel floor, level flight):
+                                  normal (-sin a, 0, cos a) in the hub frame, a = alpha_tpp; the
+                                  image is then exact for the uniform flow, which it mirrors */
+    int gust_response;         /* unsteady_aero's indicial function: 0 = Wagner (the seed's eqs.
+                                  2.39-2.41, default), 1 = Kuessner (a convecting vortex as a
+                                  travelling gust: the lift starts from zero; indicial.h) */
 } engine_options;
 
 /* Observer in the hub frame, metres. */
