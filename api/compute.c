@@ -150,7 +150,7 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     in->point_id = ud.id;
     in->point_distance = ud.distance;
     api_model_params_prune(params); /* an absent plug-in's parameters (its effect was off: compute_inputs_model) */
-    int rc = api_params_parse_v(params, "model.points.params", in->params, e);
+    int rc = api_params_parse_stored_v(params, "model.points.params", in->params, e);
     json_decref(params);
     if (!rc) {
         in->source = json_pack("{s:s,s:I,s:f}", "estimator", "nearest", "point_id", (json_int_t)ud.id, "point_distance",

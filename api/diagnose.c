@@ -109,9 +109,8 @@ static int point_cb(const db_point_row *r, void *u)
     effects_defaults(d->params, NULL);
     json_t *j = r->params_json ? json_loads(r->params_json, 0, NULL) : NULL;
     api_model_params_prune(j); /* an absent plug-in's parameters (its effect was off: load_model) */
-    api_response res = {0};
-    api_params_parse(j, "params", d->params, &res);
-    api_response_clear(&res);
+    api_invalid e;             /* stored by the service: known and finite; the swarm's bounds are not the engine's */
+    api_params_parse_stored_v(j, "params", d->params, &e);
     json_decref(j);
     return 0;
 }

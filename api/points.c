@@ -35,7 +35,7 @@ static int point_cb(const db_point_row *p, void *u)
     effects_defaults(y, NULL);
     json_t *pj = p->params_json ? json_loads(p->params_json, 0, NULL) : NULL;
     api_invalid e;
-    if (api_params_parse_v(pj, "params", y, &e)) ud->failed = e.kind == API_P_UNAVAILABLE ? 2 : 1;
+    if (api_params_parse_stored_v(pj, "params", y, &e)) ud->failed = e.kind == API_P_UNAVAILABLE ? 2 : 1;
     json_decref(pj);
     s->id[s->n] = p->id;
     snprintf(s->label[s->n], sizeof s->label[s->n], "%s", p->label ? p->label : "");

@@ -361,7 +361,7 @@ void api_observers_free(api_observers *o)
     memset(o, 0, sizeof *o);
 }
 
-int api_params_parse_v(const json_t *j, const char *path, double *params, api_invalid *e)
+static int params_parse(const json_t *j, const char *path, double *params, int bounded, api_invalid *e)
 {
     if (!j) return 0;
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
@@ -380,13 +380,23 @@ int api_params_parse_v(const json_t *j, const char *path, double *params, api_in
          * overflowed the wake into an empty answer) */
         const effects_param *p = effects_param_get(k);
         double x = json_number_value(v);
-        if (x < p->lo || x > p->hi)
+        if (bounded && (x < p->lo || x > p->hi))
             return api_invalid_set(e, API_P_VALIDATION, f,
                                    "%s is %g; it must lie in [%g, %g] (the bounds of GET /effects)", f, x, p->lo,
                                    p->hi);
         params[k] = x;
     }
     return 0;
+}
+
+int api_params_parse_v(const json_t *j, const char *path, double *params, api_invalid *e)
+{
+    return params_parse(j, path, params, 1, e);
+}
+
+int api_params_parse_stored_v(const json_t *j, const char *path, double *params, api_invalid *e)
+{
+    return params_parse(j, path, params, 0, e);
 }
 
 int api_text_v(const char *s, const char *field, api_invalid *e)

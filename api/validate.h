@@ -58,7 +58,12 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *o
 int api_observers_parse_v(const json_t *j, const char *path, api_observers *out, api_invalid *e);
 int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
                             double *elevation_deg, double *radius_m, api_invalid *e);
+/* A request's params: known names, finite, within the bounds GET /effects publishes. */
 int api_params_parse_v(const json_t *j, const char *path, double *params, api_invalid *e);
+/* Params the service stored itself (a model's points): known and finite, not
+ * bounded — the loading harmonics are solved by least squares and may leave
+ * the swarm's bounds, and a stored model must stay usable. */
+int api_params_parse_stored_v(const json_t *j, const char *path, double *params, api_invalid *e);
 int api_effects_parse_v(const json_t *j, const char *path, unsigned char *effects, api_invalid *e);
 int api_loads_parse_v(const json_t *j, const char *path, api_loads *out, api_invalid *e);
 int api_number_v(const json_t *obj, const char *key, const char *path, int required, double def, double lo, double hi,
