@@ -43,7 +43,7 @@ FROM debian:bookworm-slim
 ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
-      libmicrohttpd12 libjansson4 libsqlite3-0 libcurl4 libgsl27 libfftw3-double3 \
+      libmicrohttpd12 libjansson4 libsqlite3-0 libpq5 libcurl4 libgsl27 libfftw3-double3 \
       libqhull-r8.0 libnetcdf19 libsndfile1 ca-certificates curl \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 frame \
