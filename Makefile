@@ -6,7 +6,7 @@ CC      ?= gcc
 BUILD   ?= build
 OPT     ?= -O2
 SAN     ?=
-PKGS    := libmicrohttpd jansson sqlite3 libcurl gsl fftw3 cmocka netcdf sndfile
+PKGS    := libmicrohttpd jansson sqlite3 libpq libcurl gsl fftw3 cmocka netcdf sndfile
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(PKG_CFLAGS)

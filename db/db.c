@@ -16,6 +16,7 @@
 
 static void conn_close(db_conn *c)
 {
+    if (c->pg) dbpg_conn_close(c);
     for (int i = 0; i < DB_STMT_COUNT; i++) sqlite3_finalize(c->stmt[i]);
     sqlite3_close_v2(c->db);
     free(c);
@@ -44,6 +45,13 @@ static db_conn *conn_open(db_store *s, char *err, size_t n)
     db_conn *c = calloc(1, sizeof *c);
     if (!c) return db_errf(err, n, "out of memory"), NULL;
     c->store = s;
+    if (s->pg) {
+        if (dbpg_conn_open(c, s->path, err, n) < 0) {
+            conn_close(c);
+            return NULL;
+        }
+        return c;
+    }
     int flags = SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX;
     int rc = sqlite3_open_v2(s->path, &c->db, flags, NULL);
     if (rc != SQLITE_OK) {
@@ -90,6 +98,11 @@ db_conn *db_conn_get(db_store *s, char *err, size_t n)
 
 /* ---- the store ---- */
 
+int db_path_is_pg(const char *path)
+{
+    return path && (strncmp(path, "postgresql://", 13) == 0 || strncmp(path, "postgres://", 11) == 0);
+}
+
 db_store *db_store_open(const char *path, char *err, size_t n)
 {
     if (!path || !*path) return db_errf(err, n, "no database path"), NULL;
@@ -104,6 +117,7 @@ db_store *db_store_open(const char *path, char *err, size_t n)
         return db_errf(err, n, "pthread_key_create failed"), NULL;
     }
     pthread_mutex_init(&s->mu, NULL);
+    s->pg = db_path_is_pg(path);
     db_conn *c = db_conn_get(s, err, n);
     if (!c || db_migrate(c, &s->migrated, err, n) < 0) {
         db_store_close(s);
@@ -147,6 +161,7 @@ int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n)
     };
     size_t i = 0, count = sizeof allowed / sizeof *allowed;
     if (!c || !name || !out || n == 0) return DB_EINVAL;
+    DB_PG(c, dbpg_unsupported("db_conn_pragma", NULL, 0));
     while (i < count && strcmp(allowed[i], name) != 0) i++;
     if (i == count) return DB_EINVAL;
     sqlite3_stmt *st = NULL;
@@ -164,6 +179,7 @@ int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n)
 int db_backup(db_conn *c, const char *dest_path, char *err, size_t n)
 {
     if (!c || !dest_path || !*dest_path) return db_errf(err, n, "no backup path"), DB_EINVAL;
+    DB_PG(c, dbpg_unsupported("backup (use pg_dump)", err, n));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_BACKUP, err, n);
     if (!st) return DB_EIO;
     db_bind_text(st, 1, dest_path);

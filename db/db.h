@@ -38,13 +38,14 @@
 #define DB_SCHEMA_VERSION 3
 
 /* The status list: X(name, value, message). */
-#define DB_STATUS(X)                 \
-    X(DB_OK, 0, "ok")                \
-    X(DB_ENOTFOUND, -1, "not found") \
-    X(DB_EBUSY, -2, "database busy") \
-    X(DB_ECONFLICT, -3, "conflict")  \
-    X(DB_EIO, -4, "database error")  \
-    X(DB_EINVAL, -5, "invalid argument")
+#define DB_STATUS(X)                     \
+    X(DB_OK, 0, "ok")                    \
+    X(DB_ENOTFOUND, -1, "not found")     \
+    X(DB_EBUSY, -2, "database busy")     \
+    X(DB_ECONFLICT, -3, "conflict")      \
+    X(DB_EIO, -4, "database error")      \
+    X(DB_EINVAL, -5, "invalid argument") \
+    X(DB_ENOTSUP, -6, "not supported by this store")
 enum {
 #define DB_STATUS_ENUM(name, value, msg) name = value,
     DB_STATUS(DB_STATUS_ENUM)
@@ -56,7 +57,12 @@ typedef struct db_store db_store;
 typedef struct db_conn db_conn;
 
 /* Opens (creating the file, not its directory) and migrates the store; the
- * calling thread's connection is opened on the way. */
+ * calling thread's connection is opened on the way. A path starting with
+ * postgresql:// or postgres:// is a libpq connection URI and selects the
+ * PostgreSQL back-end (db/db_pg.c, db/README.md): the same functions, the
+ * same semantics, one libpq connection per thread; a function it does not
+ * implement returns DB_ENOTSUP (db_conn_pragma, db_backup for now). */
+int db_path_is_pg(const char *path);
 db_store *db_store_open(const char *path, char *err, size_t n);
 void db_store_close(db_store *s);
 const char *db_store_path(const db_store *s);

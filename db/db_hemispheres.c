@@ -26,6 +26,7 @@ int64_t db_hemisphere_put(db_conn *c, const db_hemisphere_row *h, char *err, siz
         return db_errf(err, n, "hemisphere: radius and grid sizes must be positive"), DB_EINVAL;
     if (h->has_condition && !(isfinite(h->mu) && isfinite(h->mach_hover) && isfinite(h->ct) && isfinite(h->lambda)))
         return db_errf(err, n, "hemisphere: governing parameters must be finite"), DB_EINVAL;
+    DB_PG(c, dbpg_hemisphere_put(c, h, err, n));
     int64_t rc = db_tx_begin(c, err, n);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_HEMI_PUT, err, n);
@@ -88,12 +89,14 @@ int db_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out)
 {
     if (out) memset(out, 0, sizeof *out);
     if (!c || !out) return DB_EINVAL;
+    DB_PG(c, dbpg_hemisphere_get(c, id, out));
     return db_get_row(c, DB_STMT_HEMI_GET, id, out, hemi_read_row, hemi_clear_row);
 }
 
 int db_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_hemisphere_list(c, limit, offset, cb, ud));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_HEMI_LIST, NULL, 0);
     if (!st) return DB_EIO;
     db_bind_page(st, 1, limit, offset);

@@ -13,6 +13,7 @@
 #ifndef FRAME_DB_INT_H
 #define FRAME_DB_INT_H
 
+#include <libpq-fe.h>
 #include <pthread.h>
 #include <sqlite3.h>
 
@@ -27,7 +28,8 @@ enum {
 };
 
 struct db_conn {
-    sqlite3 *db;
+    sqlite3 *db; /* the SQLite back-end's connection, or NULL */
+    PGconn *pg;  /* the PostgreSQL back-end's (db_pg.c), or NULL */
     db_store *store;
     sqlite3_stmt *stmt[DB_STMT_COUNT];
     unsigned char busy[DB_STMT_COUNT];
@@ -40,7 +42,15 @@ struct db_store {
     pthread_mutex_t mu;
     db_conn *conns; /* every open connection, closed by db_store_close */
     int migrated;   /* migrations applied by db_store_open */
+    int pg;         /* 1: path is a postgresql:// URI (db_pg.c) */
 };
+
+/* The back-end switch at the top of every public function (after its
+ * argument checks): a PostgreSQL connection goes to db_pg.c. */
+#define DB_PG(c, call)            \
+    do {                          \
+        if ((c)->pg) return call; \
+    } while (0)
 
 /* Busy wait for a lock before giving up with DB_EBUSY, in ms. */
 #define DB_BUSY_TIMEOUT_MS 5000
@@ -92,5 +102,58 @@ double db_now(void);
 /* The migrations (db_schema.c): brings c up to DB_SCHEMA_VERSION, one
  * transaction per version; *applied counts the versions applied. */
 int db_migrate(db_conn *c, int *applied, char *err, size_t n);
+
+/* ---- the PostgreSQL back-end (db_pg.c), one per public function ---- */
+int dbpg_conn_open(db_conn *c, const char *uri, char *err, size_t n);
+void dbpg_conn_close(db_conn *c);
+int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n);
+int dbpg_schema_version(db_conn *c);
+/* DB_ENOTSUP with "<what> is not implemented for the PostgreSQL store". */
+int dbpg_unsupported(const char *what, char *err, size_t n);
+int64_t dbpg_rotor_put(db_conn *c, const char *name, const char *rotor_json, char *err, size_t n);
+int dbpg_rotor_get(db_conn *c, int64_t id, char **name, char **rotor_json);
+int64_t dbpg_dataset_put(db_conn *c, const char *name, const char *source, int64_t rotor_id, const char *dataset_json,
+                         int nconditions, int nobservers, char *err, size_t n);
+int dbpg_dataset_get(db_conn *c, int64_t id, char **dataset_json);
+int64_t dbpg_dataset_rotor(db_conn *c, int64_t id);
+int dbpg_dataset_list(db_conn *c, int limit, int offset, int (*cb)(const db_dataset_row *row, void *ud), void *ud);
+int64_t dbpg_model_put_points(db_conn *c, const db_model_row *m, const db_point_row *pts, size_t npts, char *err,
+                              size_t n);
+int dbpg_model_get(db_conn *c, int64_t id, db_model_row *out);
+int dbpg_model_list(db_conn *c, int limit, int offset, int (*cb)(const db_model_row *row, void *ud), void *ud);
+int dbpg_model_lineage(db_conn *c, int64_t id, int (*cb)(const db_model_row *row, void *ud), void *ud);
+int dbpg_model_version(db_conn *c, int64_t id, int64_t *version, char **created_at);
+int dbpg_fit_get(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+                 char **fit_json);
+int dbpg_fit_put(db_conn *c, int64_t model_id, int64_t version, const char *estimator, const char *extrapolation,
+                 const char *fit_json, char *err, size_t n);
+int dbpg_fit_delete(db_conn *c, int64_t model_id);
+int64_t dbpg_point_put(db_conn *c, const db_point_row *p, char *err, size_t n);
+int dbpg_point_list(db_conn *c, int64_t model_id, int (*cb)(const db_point_row *row, void *ud), void *ud);
+int dbpg_point_range(db_conn *c, int64_t model_id, const double lo[4], const double hi[4],
+                     int (*cb)(const db_point_row *row, void *ud), void *ud);
+int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double s[4], int k,
+                       int (*cb)(const db_point_row *row, void *ud), void *ud);
+int64_t dbpg_hemisphere_put(db_conn *c, const db_hemisphere_row *h, char *err, size_t n);
+int dbpg_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out);
+int dbpg_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_hemisphere_row *row, void *ud),
+                         void *ud);
+int dbpg_job_get(db_conn *c, int64_t id, db_job_row *out);
+int64_t dbpg_job_create(db_conn *c, const char *kind, const char *request_json, const char *key, const char *body_hash,
+                        int *existing, char *err, size_t n);
+int64_t dbpg_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *out);
+int dbpg_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, int *cancel);
+int dbpg_job_progress(db_conn *c, int64_t id, const char *owner, double progress, int64_t iteration,
+                      int64_t evaluations, double best_error, const char *progress_json, const void *checkpoint,
+                      size_t checkpoint_len);
+int dbpg_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *state, const char *result_json,
+                        const char *error, int64_t model_id, int64_t dataset_id);
+int dbpg_job_release(db_conn *c, int64_t id, const char *owner);
+int64_t dbpg_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, const db_model_row *m,
+                                    const db_point_row *pts, size_t npts, const char *result_json, char *err, size_t n);
+int dbpg_job_cancel(db_conn *c, int64_t id);
+int dbpg_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),
+                  void *ud);
+int dbpg_job_count(db_conn *c, const char *state);
 
 #endif

@@ -93,6 +93,7 @@ int db_job_get(db_conn *c, int64_t id, db_job_row *out)
 {
     if (!c || !out) return DB_EINVAL;
     memset(out, 0, sizeof *out);
+    DB_PG(c, dbpg_job_get(c, id, out));
     return db_get_row(c, DB_STMT_JOB_GET, id, out, job_read_row, job_clear_row);
 }
 
@@ -146,6 +147,7 @@ int64_t db_job_create(db_conn *c, const char *kind, const char *request_json, co
     *existing = 0;
     if (!c || !kind || !*kind) return db_errf(err, n, "job: kind is required"), DB_EINVAL;
     const char *key = idempotency_key && *idempotency_key ? idempotency_key : NULL;
+    DB_PG(c, dbpg_job_create(c, kind, request_json, key, body_hash, existing, err, n));
     int64_t id = db_tx_begin(c, err, n);
     if (id < 0) return id;
     id = job_insert(c, kind, request_json, key, body_hash, existing, err, n);
@@ -214,6 +216,7 @@ int64_t db_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row *
 {
     if (out) memset(out, 0, sizeof *out);
     if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0) return DB_EINVAL;
+    DB_PG(c, dbpg_job_claim(c, owner, lease_s, out));
     double now = db_now();
     int64_t id = db_tx_begin(c, NULL, 0);
     if (id < 0) return id;
@@ -232,6 +235,7 @@ int db_job_heartbeat(db_conn *c, int64_t id, const char *owner, double lease_s, 
 {
     if (cancel) *cancel = 0;
     if (!c || !owner_ok(owner) || !isfinite(lease_s) || lease_s <= 0) return DB_EINVAL;
+    DB_PG(c, dbpg_job_heartbeat(c, id, owner, lease_s, cancel));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_HEARTBEAT, NULL, 0);
@@ -261,6 +265,8 @@ int db_job_progress(db_conn *c, int64_t id, const char *owner, double progress, 
                     double best_error, const char *progress_json, const void *checkpoint, size_t checkpoint_len)
 {
     if (!c || !owner_ok(owner) || (checkpoint_len && !checkpoint) || checkpoint_len > INT32_MAX) return DB_EINVAL;
+    DB_PG(c, dbpg_job_progress(c, id, owner, progress, iteration, evaluations, best_error, progress_json, checkpoint,
+                               checkpoint_len));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_PROGRESS, NULL, 0);
@@ -283,6 +289,7 @@ int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *sta
                       const char *error, int64_t model_id, int64_t dataset_id)
 {
     if (!c || !owner_ok(owner) || !state_ok(state, 1)) return DB_EINVAL;
+    DB_PG(c, dbpg_job_finish_ids(c, id, owner, state, result_json, error, model_id, dataset_id));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_FINISH, NULL, 0);
@@ -300,6 +307,7 @@ int db_job_finish_ids(db_conn *c, int64_t id, const char *owner, const char *sta
 int db_job_release(db_conn *c, int64_t id, const char *owner)
 {
     if (!c || !owner_ok(owner)) return DB_EINVAL;
+    DB_PG(c, dbpg_job_release(c, id, owner));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_RELEASE, NULL, 0);
@@ -313,6 +321,7 @@ int64_t db_job_succeed_with_model(db_conn *c, int64_t id, const char *owner, con
                                   const db_point_row *pts, size_t npts, const char *result_json, char *err, size_t n)
 {
     if (!c || !owner_ok(owner) || !m || (npts && !pts)) return DB_EINVAL;
+    DB_PG(c, dbpg_job_succeed_with_model(c, id, owner, m, pts, npts, result_json, err, n));
     int64_t mid = db_tx_begin(c, err, n);
     if (mid < 0) return mid;
     mid = db_model_insert(c, m, err, n);
@@ -366,6 +375,7 @@ static int job_cancel_in_tx(db_conn *c, int64_t id)
 int db_job_cancel(db_conn *c, int64_t id)
 {
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_job_cancel(c, id));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     return (int)db_tx_end(c, job_cancel_in_tx(c, id), NULL, 0);
@@ -375,6 +385,7 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(
                 void *ud)
 {
     if (!c || !cb || (state && !state_ok(state, 0))) return DB_EINVAL;
+    DB_PG(c, dbpg_job_list(c, state, limit, offset, cb, ud));
     int which = state ? DB_STMT_JOB_LIST_STATE : DB_STMT_JOB_LIST_ALL;
     sqlite3_stmt *st = db_stmt(c, which, NULL, 0);
     if (!st) return DB_EIO;
@@ -394,6 +405,7 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(
 int db_job_count(db_conn *c, const char *state)
 {
     if (!c || (state && !state_ok(state, 0))) return DB_EINVAL;
+    DB_PG(c, dbpg_job_count(c, state));
     int which = state ? DB_STMT_JOB_COUNT_STATE : DB_STMT_JOB_COUNT_ALL;
     sqlite3_stmt *st = db_stmt(c, which, NULL, 0);
     if (!st) return DB_EIO;

@@ -12,6 +12,7 @@
 int64_t db_rotor_put(db_conn *c, const char *name, const char *rotor_json, char *err, size_t n)
 {
     if (!c || !name || !rotor_json) return db_errf(err, n, "rotor: name and rotor_json are required"), DB_EINVAL;
+    DB_PG(c, dbpg_rotor_put(c, name, rotor_json, err, n));
     int64_t rc = db_tx_begin(c, err, n);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_ROTOR_PUT, err, n);
@@ -26,6 +27,7 @@ int db_rotor_get(db_conn *c, int64_t id, char **name, char **rotor_json)
     if (name) *name = NULL;
     if (rotor_json) *rotor_json = NULL;
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_rotor_get(c, id, name, rotor_json));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_ROTOR_GET, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
@@ -51,6 +53,7 @@ int64_t db_dataset_put(db_conn *c, const char *name, const char *source, int64_t
 {
     if (!c || !name || !dataset_json || rotor_id <= 0)
         return db_errf(err, n, "dataset: name, rotor_id and dataset_json are required"), DB_EINVAL;
+    DB_PG(c, dbpg_dataset_put(c, name, source, rotor_id, dataset_json, nconditions, nobservers, err, n));
     int64_t rc = db_tx_begin(c, err, n);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_DATASET_PUT, err, n);
@@ -68,6 +71,7 @@ int db_dataset_get(db_conn *c, int64_t id, char **dataset_json)
 {
     if (dataset_json) *dataset_json = NULL;
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_dataset_get(c, id, dataset_json));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_DATASET_GET, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
@@ -81,6 +85,7 @@ int db_dataset_get(db_conn *c, int64_t id, char **dataset_json)
 int db_dataset_list(db_conn *c, int limit, int offset, int (*cb)(const db_dataset_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_dataset_list(c, limit, offset, cb, ud));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_DATASET_LIST, NULL, 0);
     if (!st) return DB_EIO;
     db_bind_page(st, 1, limit, offset);
@@ -155,6 +160,7 @@ int64_t db_model_put_points(db_conn *c, const db_model_row *m, const db_point_ro
                             size_t n)
 {
     if (!c || !m || (npts && !pts)) return db_errf(err, n, "model: no model"), DB_EINVAL;
+    DB_PG(c, dbpg_model_put_points(c, m, pts, npts, err, n));
     int64_t id = db_tx_begin(c, err, n);
     if (id < 0) return id;
     id = db_model_insert(c, m, err, n);
@@ -172,6 +178,7 @@ int db_model_get(db_conn *c, int64_t id, db_model_row *out)
 {
     if (!c || !out) return DB_EINVAL;
     memset(out, 0, sizeof *out);
+    DB_PG(c, dbpg_model_get(c, id, out));
     return db_get_row(c, DB_STMT_MODEL_GET, id, out, model_read_row, model_clear_row);
 }
 
@@ -194,6 +201,7 @@ static int model_each(db_conn *c, int id, sqlite3_stmt *st, int *rows, int (*cb)
 int db_model_list(db_conn *c, int limit, int offset, int (*cb)(const db_model_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_model_list(c, limit, offset, cb, ud));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_LIST, NULL, 0);
     if (!st) return DB_EIO;
     db_bind_page(st, 1, limit, offset);
@@ -204,6 +212,7 @@ int db_model_list(db_conn *c, int limit, int offset, int (*cb)(const db_model_ro
 int db_model_lineage(db_conn *c, int64_t id, int (*cb)(const db_model_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_model_lineage(c, id, cb, ud));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_LINEAGE, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
@@ -215,6 +224,7 @@ int db_model_lineage(db_conn *c, int64_t id, int (*cb)(const db_model_row *row, 
 int64_t db_dataset_rotor(db_conn *c, int64_t id)
 {
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_dataset_rotor(c, id));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_DATASET_ROTOR, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
@@ -231,6 +241,7 @@ int db_model_version(db_conn *c, int64_t id, int64_t *version, char **created_at
     if (version) *version = 0;
     if (created_at) *created_at = NULL;
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_model_version(c, id, version, created_at));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_MODEL_VERSION, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, id);
@@ -251,6 +262,7 @@ int db_fit_get(db_conn *c, int64_t model_id, int64_t version, const char *estima
 {
     if (fit_json) *fit_json = NULL;
     if (!c || !estimator || !extrapolation) return DB_EINVAL;
+    DB_PG(c, dbpg_fit_get(c, model_id, version, estimator, extrapolation, fit_json));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_GET, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);
@@ -269,6 +281,7 @@ int db_fit_put(db_conn *c, int64_t model_id, int64_t version, const char *estima
 {
     if (!c || !estimator || !extrapolation || !fit_json)
         return db_errf(err, n, "fit: estimator, extrapolation and fit_json are required"), DB_EINVAL;
+    DB_PG(c, dbpg_fit_put(c, model_id, version, estimator, extrapolation, fit_json, err, n));
     int64_t rc = db_tx_begin(c, err, n);
     if (rc < 0) return (int)rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_PUT, err, n);
@@ -290,6 +303,7 @@ int db_fit_put(db_conn *c, int64_t model_id, int64_t version, const char *estima
 int db_fit_delete(db_conn *c, int64_t model_id)
 {
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_fit_delete(c, model_id));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_FIT_DELETE, NULL, 0);
     if (!st) return DB_EIO;
     sqlite3_bind_int64(st, 1, model_id);

@@ -79,6 +79,7 @@ int64_t db_point_insert(db_conn *c, int64_t model_id, const db_point_row *p, cha
 int64_t db_point_put(db_conn *c, const db_point_row *p, char *err, size_t n)
 {
     if (!c || !p) return db_errf(err, n, "point: no point"), DB_EINVAL;
+    DB_PG(c, dbpg_point_put(c, p, err, n));
     int64_t id = db_tx_begin(c, err, n);
     if (id < 0) return id;
     return db_tx_end(c, db_point_insert(c, p->model_id, p, err, n), err, n);
@@ -112,6 +113,7 @@ static int point_each(db_conn *c, int id, sqlite3_stmt *st, int (*cb)(const db_p
 int db_point_list(db_conn *c, int64_t model_id, int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
     if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_point_list(c, model_id, cb, ud));
     int rc = model_exists(c, model_id);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_LIST, NULL, 0);
@@ -135,6 +137,7 @@ int db_point_range(db_conn *c, int64_t model_id, const double lo[4], const doubl
     if (!c || !lo || !hi || !cb) return DB_EINVAL;
     for (int i = 0; i < 4; i++)
         if (isnan(lo[i]) || isnan(hi[i])) return DB_EINVAL;
+    DB_PG(c, dbpg_point_range(c, model_id, lo, hi, cb, ud));
     int rc = model_exists(c, model_id);
     if (rc < 0) return rc;
     sqlite3_stmt *st = db_stmt(c, DB_STMT_POINT_RANGE, NULL, 0);
@@ -297,6 +300,7 @@ int db_point_nearest(db_conn *c, int64_t model_id, const double g[4], const doub
     static const double ones[4] = {1, 1, 1, 1};
     const double *s = scale ? scale : ones;
     if (!c || !cb || !nearest_args_ok(g, s, k)) return DB_EINVAL;
+    DB_PG(c, dbpg_point_nearest(c, model_id, g, s, k, cb, ud));
     int rc = model_exists(c, model_id);
     if (rc < 0) return rc;
     double ext[8];

@@ -166,6 +166,7 @@ static int apply(db_conn *c, int version, int *applied, char *err, size_t n)
 int db_migrate(db_conn *c, int *applied, char *err, size_t n)
 {
     *applied = 0;
+    DB_PG(c, dbpg_migrate(c, applied, err, n));
     int v = db_schema_version(c);
     if (v < 0) return db_errf(err, n, "cannot read the schema version"), v;
     if (v > DB_SCHEMA_VERSION)
@@ -180,6 +181,7 @@ int db_migrate(db_conn *c, int *applied, char *err, size_t n)
 int db_schema_version(db_conn *c)
 {
     if (!c) return DB_EINVAL;
+    DB_PG(c, dbpg_schema_version(c));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_USER_VERSION, NULL, 0);
     if (!st) return DB_EIO;
     int rc = sqlite3_step(st);

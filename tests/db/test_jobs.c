@@ -18,9 +18,10 @@
 #include <unistd.h>
 
 #include "db/db.h"
+#include "tests/db/pg_fixture.h"
 
 typedef struct {
-    char dir[64], path[128];
+    char dir[64], path[256];
     db_store *s;
     db_conn *c;
 } fixture;
@@ -29,7 +30,7 @@ static int teardown(void **state)
 {
     fixture *f = *state;
     static const char *const suffix[] = {"", "-wal", "-shm"};
-    char p[160];
+    char p[300];
     db_store_close(f->s);
     for (size_t i = 0; i < sizeof suffix / sizeof *suffix; i++) {
         snprintf(p, sizeof p, "%s%s", f->path, suffix[i]);
@@ -50,6 +51,14 @@ static int setup(void **state)
         return -1;
     }
     snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
+    if (test_pg_uri()) {
+        snprintf(f->path, sizeof f->path, "%s", test_pg_uri());
+        if (test_pg_reset() < 0) {
+            rmdir(f->dir);
+            free(f);
+            return -1;
+        }
+    }
     f->s = db_store_open(f->path, err, sizeof err);
     f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
     *state = f;

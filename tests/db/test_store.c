@@ -20,9 +20,10 @@
 #include <unistd.h>
 
 #include "db/db.h"
+#include "tests/db/pg_fixture.h"
 
 typedef struct {
-    char dir[64], path[128];
+    char dir[64], path[256];
     db_store *s;
     db_conn *c;
 } fixture;
@@ -30,7 +31,7 @@ typedef struct {
 static void remove_db_files(const char *path)
 {
     static const char *const suffix[] = {"", "-wal", "-shm", "-journal"};
-    char p[160];
+    char p[300];
     for (size_t i = 0; i < sizeof suffix / sizeof *suffix; i++) {
         snprintf(p, sizeof p, "%s%s", path, suffix[i]);
         unlink(p);
@@ -40,7 +41,7 @@ static void remove_db_files(const char *path)
 static int teardown(void **state)
 {
     fixture *f = *state;
-    char p[160];
+    char p[300];
     db_store_close(f->s);
     remove_db_files(f->path);
     snprintf(p, sizeof p, "%s/backup.db", f->dir);
@@ -60,6 +61,14 @@ static int setup(void **state)
         return -1;
     }
     snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
+    if (test_pg_uri()) {
+        snprintf(f->path, sizeof f->path, "%s", test_pg_uri());
+        if (test_pg_reset() < 0) {
+            rmdir(f->dir);
+            free(f);
+            return -1;
+        }
+    }
     f->s = db_store_open(f->path, err, sizeof err);
     f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
     *state = f;
@@ -122,14 +131,25 @@ static void test_open_refuses_newer_schema_and_bad_path(void **state)
 {
     fixture *f = *state;
     char err[256] = "", path[160];
-    snprintf(path, sizeof path, "%s/future.db", f->dir);
-    sqlite3 *db = NULL;
-    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
-    assert_int_equal(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
-    sqlite3_close(db);
-    assert_null(db_store_open(path, err, sizeof err));
-    assert_non_null(strstr(err, "newer"));
-    remove_db_files(path);
+    if (test_pg_uri()) {
+        /* the version table of the PostgreSQL schema says 99 */
+        db_store_close(f->s);
+        f->s = NULL;
+        assert_int_equal(test_pg_exec("UPDATE frame_schema SET version = 99", NULL), 0);
+        assert_null(db_store_open(test_pg_uri(), err, sizeof err));
+        assert_non_null(strstr(err, "newer"));
+        assert_null(db_store_open("postgresql:///nonexistent-frame-db?host=/nonexistent-dir", err, sizeof err));
+        assert_true(strlen(err) > 0);
+    } else {
+        snprintf(path, sizeof path, "%s/future.db", f->dir);
+        sqlite3 *db = NULL;
+        assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+        assert_int_equal(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
+        sqlite3_close(db);
+        assert_null(db_store_open(path, err, sizeof err));
+        assert_non_null(strstr(err, "newer"));
+        remove_db_files(path);
+    }
 
     assert_null(db_store_open(NULL, err, sizeof err));
     assert_null(db_store_open("/nonexistent-dir-frame/x.db", err, sizeof err));
@@ -163,6 +183,11 @@ static void test_pragmas_in_force(void **state)
 {
     fixture *f = *state;
     char v[64];
+    if (test_pg_uri()) { /* SQLite pragmas: refused with DB_ENOTSUP, never run */
+        assert_int_equal(db_conn_pragma(f->c, "journal_mode", v, sizeof v), DB_ENOTSUP);
+        assert_string_equal(db_strerror(DB_ENOTSUP), "not supported by this store");
+        return;
+    }
     check_pragmas(f->c);
     pthread_t t;
     assert_int_equal(pthread_create(&t, NULL, pragma_thread, f->s), 0);
@@ -702,6 +727,12 @@ static void test_backup_has_the_same_rows(void **state)
         assert_true(db_point_put(f->c, &p, NULL, 0) > 0);
     }
     snprintf(dest, sizeof dest, "%s/backup.db", f->dir);
+    if (test_pg_uri()) { /* not implemented for PostgreSQL yet (pg_dump): refused, nothing written */
+        assert_int_equal(db_backup(f->c, dest, err, sizeof err), DB_ENOTSUP);
+        assert_non_null(strstr(err, "pg_dump"));
+        assert_int_equal(access(dest, F_OK), -1);
+        return;
+    }
     assert_int_equal(db_backup(f->c, dest, err, sizeof err), DB_OK);
     assert_int_not_equal(db_backup(f->c, dest, err, sizeof err), DB_OK); /* never overwrites */
     assert_int_equal(db_backup(f->c, NULL, err, sizeof err), DB_EINVAL);
@@ -765,14 +796,20 @@ static void test_fits_follow_the_version_of_the_points(void **state)
     assert_int_equal(db_model_version(f->c, model, &v2, NULL), DB_OK);
     assert_true(v2 > v1);
     assert_int_equal(db_fit_get(f->c, model, v1, "rbf", "hold", &got), DB_ENOTFOUND);
-    sqlite3 *db = NULL;
-    assert_int_equal(sqlite3_open(f->path, &db), SQLITE_OK);
-    sqlite3_stmt *st = NULL;
-    assert_int_equal(sqlite3_prepare_v2(db, "SELECT count(*) FROM model_fits", -1, &st, NULL), SQLITE_OK);
-    assert_int_equal(sqlite3_step(st), SQLITE_ROW);
-    assert_int_equal(sqlite3_column_int(st, 0), 0);
-    sqlite3_finalize(st);
-    sqlite3_close(db);
+    if (test_pg_uri()) {
+        long fits = -1;
+        assert_int_equal(test_pg_exec("SELECT count(*) FROM model_fits", &fits), 0);
+        assert_int_equal(fits, 0);
+    } else {
+        sqlite3 *db = NULL;
+        assert_int_equal(sqlite3_open(f->path, &db), SQLITE_OK);
+        sqlite3_stmt *st = NULL;
+        assert_int_equal(sqlite3_prepare_v2(db, "SELECT count(*) FROM model_fits", -1, &st, NULL), SQLITE_OK);
+        assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+        assert_int_equal(sqlite3_column_int(st, 0), 0);
+        sqlite3_finalize(st);
+        sqlite3_close(db);
+    }
     /* another model's points leave this one's version alone */
     int64_t other = put_model(f->c, rotor, 0, 0, "other"), v3 = 0;
     p = random_point(other, 2, label, sizeof label);
