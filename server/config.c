@@ -63,6 +63,8 @@ static const setting table[] = {
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),
     B("--seed", seed, "1", "seed an empty store with the demo models (0 or 1)"),
     B("--quiet", quiet, "0", "no access log (0 or 1)"),
+    S("--role", role, "all",
+      "all | api (serve HTTP, run no job workers) | worker (run job workers, serve only /health and /ready)"),
 };
 #define NSET ((int)(sizeof table / sizeof table[0]))
 
@@ -142,6 +144,10 @@ int config_load(server_config *c, int argc, char **argv, char *msg, size_t n)
             return -1;
         }
         if (set(c, &table[hit], val, msg, n)) return -1;
+    }
+    if (strcmp(c->role, "all") != 0 && strcmp(c->role, "api") != 0 && strcmp(c->role, "worker") != 0) {
+        snprintf(msg, n, "--role: expected all, api or worker, got \"%s\"", c->role);
+        return -1;
     }
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     if (cores < 1) cores = 1;

@@ -26,6 +26,7 @@ typedef struct {
     long memory_limit;    /* per-connection memory (bytes) */
     int seed;             /* seed an empty store with the demo models */
     int quiet;            /* no access log */
+    char role[16];        /* "all", "api" (HTTP, no job workers) or "worker" (workers; HTTP only /health, /ready) */
 } server_config;
 
 /* Defaults, then environment, then argv. Returns 0, 1 for --help (usage

@@ -370,6 +370,9 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *con, const c
         }
         int known;
         char allow[64];
+        if (strcmp(s->cfg->role, "worker") == 0 && strcmp(url, "/health") != 0 && strcmp(url, "/ready") != 0)
+            return send_problem(con, st, API_P_NOT_FOUND, NULL,
+                                "this replica runs --role worker: it serves only /health and /ready", NULL);
         st->route = api_route_match(method, url, st->id, sizeof st->id, &known, allow, sizeof allow);
         if (!st->route) {
             int is_get = strcmp(method, "GET") == 0 || strcmp(method, "HEAD") == 0;

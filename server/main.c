@@ -75,7 +75,7 @@ int main(int argc, char **argv)
     api.parallel = pool_parallel;
     api.pool = compute;
     api.pool_slots = cfg.compute_threads;
-    if (mkdir_parent(cfg.db) != 0)
+    if (!strstr(cfg.db, "://") && mkdir_parent(cfg.db) != 0) /* a URI names a server, not a file */
         fprintf(stderr, "frame-server: cannot create the folder of %s: %s\n", cfg.db, strerror(errno));
     if (api_store_open(&api, cfg.db, err, sizeof err)) {
         fprintf(stderr, "frame-server: database %s: %s (serving without it; /ready says 503)\n", cfg.db, err);
@@ -84,8 +84,10 @@ int main(int argc, char **argv)
         if (cfg.seed && api_seed_demo(&api, err, sizeof err) < 0)
             fprintf(stderr, "frame-server: seeding the demo models failed: %s\n", err);
     }
-    jobq *q = api.store ? jobq_start(&api, cfg.workers, err, sizeof err) : NULL;
-    if (api.store && !q) fprintf(stderr, "frame-server: job workers: %s\n", err);
+    /* --role api runs no workers: the jobs it accepts wait in the store for a worker replica */
+    int run_workers = strcmp(cfg.role, "api") != 0;
+    jobq *q = api.store && run_workers ? jobq_start(&api, cfg.workers, err, sizeof err) : NULL;
+    if (api.store && run_workers && !q) fprintf(stderr, "frame-server: job workers: %s\n", err);
     http_server *http = http_start(&cfg, &api, err, sizeof err);
     if (!http) {
         fprintf(stderr, "frame-server: %s\n", err);
