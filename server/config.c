@@ -38,7 +38,7 @@ typedef struct {
 static const setting table[] = {
     S("--host", host, "127.0.0.1", "address to listen on: IPv4, or IPv6 (:: takes IPv6 and IPv4 clients)"),
     I("--port", port, "8080", 0, 65535, "TCP port (0 = pick a free one and print it)"),
-    S("--db", db, "var/frame.db", "SQLite store"),
+    S("--db", db, "var/frame.db", "the store: a SQLite file, or a postgresql:// URI (libpq)"),
     I("--workers", workers, "0", 0, 256, "identification worker threads (0 = number of cores)"),
     S("--web", web, "web", "directory of the browser UI served at /"),
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),

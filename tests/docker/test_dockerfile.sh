@@ -58,7 +58,7 @@ has "$build" '^COPY --from=node:(2[0-9])[.-][^ ]* /usr/local/bin/node ' && pass 
 [ -z "$missing" ] && pass "installs every package of tools/install-deps.sh ($(echo $deb | wc -w))" || bad "build stage lacks:$missing"
 
 echo "check: runtime stage"
-for p in libmicrohttpd12 libjansson4 libsqlite3-0 libcurl4 libgsl27 libfftw3-double3 libqhull-r8.0 ca-certificates curl; do
+for p in libmicrohttpd12 libjansson4 libsqlite3-0 libpq5 libcurl4 libgsl27 libfftw3-double3 libqhull-r8.0 ca-certificates curl; do
   has "$final" "[[:space:]]$p([[:space:]]|\$)" || bad "runtime lacks $p"
 done
 has "$final" 'apt-get install -y --no-install-recommends' && pass "runtime libraries, --no-install-recommends" || bad "runtime apt-get install without --no-install-recommends"
@@ -90,10 +90,12 @@ const [file, dockerfile] = process.argv.slice(2);
 let doc, bad = 0;
 const ok = (m) => console.log('  ok: ' + m);
 const no = (m) => { console.log('  FAIL: ' + m); bad++; };
-try { doc = YAML.parse(fs.readFileSync(file, 'utf8'), { strict: true, uniqueKeys: true }); ok('parses as YAML'); }
+try { doc = YAML.parse(fs.readFileSync(file, 'utf8'), { strict: true, uniqueKeys: true, merge: true }); ok('parses as YAML'); }
 catch (e) { no('does not parse: ' + e.message); process.exit(1); }
-const services = Object.entries((doc && doc.services) || {});
-if (services.length !== 1) no(`expected one service, found ${services.length}`);
+// the default `docker compose up` starts one service; the profiles' services
+// (replicas on PostgreSQL) are checked by tests/docker/test_k8s.sh
+const services = Object.entries((doc && doc.services) || {}).filter(([, s]) => !s.profiles);
+if (services.length !== 1) no(`expected one service outside profiles, found ${services.length}`);
 for (const [name, s] of services) {
   const b = s.build || {};
   const ctx = path.resolve(path.dirname(file), typeof b === 'string' ? b : b.context || '.');
