@@ -189,6 +189,37 @@ static char *g_str(const PGresult *r, int row, int col, int copy, int *oom)
     return d;
 }
 
+/* The *_clear of db.h, here again: db_pg.c is called by the table files and
+ * must not call back into them (the file layering has no cycles). */
+static void free_all(char **s, size_t n)
+{
+    for (size_t i = 0; i < n; i++) free(s[i]);
+}
+
+static void model_clear(db_model_row *m)
+{
+    char *s[] = {m->name, m->mode, m->effects_json, m->report_json, m->created_at};
+    free_all(s, sizeof s / sizeof *s);
+    memset(m, 0, sizeof *m);
+}
+
+static void hemi_clear(db_hemisphere_row *h)
+{
+    char *s[] = {h->name, h->format, h->condition_json, h->meta_json, h->levels_json, h->created_at};
+    free_all(s, sizeof s / sizeof *s);
+    memset(h, 0, sizeof *h);
+}
+
+static void job_clear(db_job_row *j)
+{
+    char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
+                 j->result_json, j->error,       j->idempotency_key, j->created_at,
+                 j->started_at,  j->finished_at, j->lease_owner};
+    free_all(s, sizeof s / sizeof *s);
+    free(j->checkpoint);
+    memset(j, 0, sizeof *j);
+}
+
 /* ---- connections and migrations ---- */
 
 static void pg_quiet(void *arg, const char *message) { (void)arg, (void)message; }
@@ -613,7 +644,7 @@ int dbpg_model_get(db_conn *c, int64_t id, db_model_row *out)
     if (PQntuples(r) == 0) status = DB_ENOTFOUND;
     if (status == DB_OK) model_read(r, 0, out, 1, &oom);
     PQclear(r);
-    if (oom) db_model_clear(out), status = DB_EIO;
+    if (oom) model_clear(out), status = DB_EIO;
     return status;
 }
 
@@ -900,7 +931,7 @@ int dbpg_hemisphere_get(db_conn *c, int64_t id, db_hemisphere_row *out)
     if (PQntuples(r) == 0) status = DB_ENOTFOUND;
     if (status == DB_OK) hemi_read(r, 0, out, 1, &oom);
     PQclear(r);
-    if (oom) db_hemisphere_clear(out), status = DB_EIO;
+    if (oom) hemi_clear(out), status = DB_EIO;
     return status;
 }
 
@@ -980,7 +1011,7 @@ int dbpg_job_get(db_conn *c, int64_t id, db_job_row *out)
     if (PQntuples(r) == 0) status = DB_ENOTFOUND;
     if (status == DB_OK) job_read(r, 0, out, 1, &oom);
     PQclear(r);
-    if (oom) db_job_clear(out), status = DB_EIO;
+    if (oom) job_clear(out), status = DB_EIO;
     return status;
 }
 
@@ -1069,7 +1100,7 @@ int64_t dbpg_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row
         if (rc < 0) id = rc;
     }
     id = pg_end(c, id, NULL, 0);
-    if (id <= 0 && out) db_job_clear(out);
+    if (id <= 0 && out) job_clear(out);
     return id;
 }
 
