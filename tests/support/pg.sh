@@ -34,7 +34,10 @@ stop() {
   rc=$?
   trap - EXIT INT TERM HUP
   if [ -f "$dir/data/postmaster.pid" ]; then
+    pid=$(head -1 "$dir/data/postmaster.pid")
     as "$bindir/pg_ctl" -D "$dir/data" -m immediate -w stop >/dev/null 2>&1 || true
+    # whatever interrupted pg_ctl, the postmaster (and so its children) must not outlive the run
+    [ -n "$pid" ] && kill -0 "$pid" 2>/dev/null && kill -9 "$pid" 2>/dev/null
   fi
   rm -rf "$dir"
   exit $rc
