@@ -179,7 +179,7 @@ int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n)
 int db_backup(db_conn *c, const char *dest_path, char *err, size_t n)
 {
     if (!c || !dest_path || !*dest_path) return db_errf(err, n, "no backup path"), DB_EINVAL;
-    DB_PG(c, dbpg_unsupported("backup (use pg_dump)", err, n));
+    DB_PG(c, dbpg_backup(c, dest_path, err, n));
     sqlite3_stmt *st = db_stmt(c, DB_STMT_BACKUP, err, n);
     if (!st) return DB_EIO;
     db_bind_text(st, 1, dest_path);

@@ -61,7 +61,7 @@ typedef struct db_conn db_conn;
  * postgresql:// or postgres:// is a libpq connection URI and selects the
  * PostgreSQL back-end (db/db_pg.c, db/README.md): the same functions, the
  * same semantics, one libpq connection per thread; a function it does not
- * implement returns DB_ENOTSUP (db_conn_pragma, db_backup for now). */
+ * implement returns DB_ENOTSUP (db_conn_pragma). */
 int db_path_is_pg(const char *path);
 db_store *db_store_open(const char *path, char *err, size_t n);
 void db_store_close(db_store *s);
@@ -74,7 +74,8 @@ int db_schema_version(db_conn *c);
  * fixed list is accepted (journal_mode, synchronous, foreign_keys,
  * busy_timeout, user_version, integrity_check, ...); others: DB_EINVAL. */
 int db_conn_pragma(db_conn *c, const char *name, char *out, size_t n);
-/* Online backup of the whole store into a new file (VACUUM INTO); the file
+/* Online backup of the whole store into a new file (SQLite: VACUUM INTO;
+ * PostgreSQL: pg_dump --format=custom, restored with pg_restore); the file
  * must not exist yet (DB_EIO otherwise). */
 int db_backup(db_conn *c, const char *dest_path, char *err, size_t n);
 

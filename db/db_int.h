@@ -110,6 +110,7 @@ int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n);
 int dbpg_schema_version(db_conn *c);
 /* DB_ENOTSUP with "<what> is not implemented for the PostgreSQL store". */
 int dbpg_unsupported(const char *what, char *err, size_t n);
+int dbpg_backup(db_conn *c, const char *dest, char *err, size_t n);
 int64_t dbpg_rotor_put(db_conn *c, const char *name, const char *rotor_json, char *err, size_t n);
 int dbpg_rotor_get(db_conn *c, int64_t id, char **name, char **rotor_json);
 int64_t dbpg_dataset_put(db_conn *c, const char *name, const char *source, int64_t rotor_id, const char *dataset_json,

@@ -17,15 +17,20 @@
  * is settled by the UNIQUE index (INSERT ... ON CONFLICT DO NOTHING waits for
  * the racing insert to commit, then the key's row is visible).
  *
- * Not implemented for PostgreSQL (they return DB_ENOTSUP with a message):
- * db_conn_pragma (SQLite pragmas) and db_backup (pg_dump is the way; not
- * wired yet).
+ * db_backup runs pg_dump (custom format, restore with pg_restore) on the
+ * store's URI; PG_DUMP in the environment names another pg_dump. Not
+ * implemented for PostgreSQL: db_conn_pragma (SQLite pragmas; DB_ENOTSUP).
  */
 #include <ctype.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <math.h>
+#include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include "db/db_int.h"
 
@@ -436,6 +441,41 @@ int dbpg_unsupported(const char *what, char *err, size_t n)
 {
     db_errf(err, n, "%s is not implemented for the PostgreSQL store", what);
     return DB_ENOTSUP;
+}
+
+extern char **environ;
+
+int dbpg_backup(db_conn *c, const char *dest, char *err, size_t n)
+{
+    /* the file must not exist yet, as with VACUUM INTO: never overwrite a backup */
+    int fd = open(dest, O_WRONLY | O_CREAT | O_EXCL, 0600);
+    if (fd < 0) return db_errf(err, n, "%s: cannot create (it must not exist yet)", dest), DB_EIO;
+    close(fd);
+    const char *dump = getenv("PG_DUMP");
+    char *const argv[] = {(char *)(dump && *dump ? dump : "pg_dump"),
+                          "--format=custom",
+                          "--no-password",
+                          "--file",
+                          (char *)dest,
+                          "--dbname",
+                          c->store->path,
+                          NULL};
+    pid_t pid;
+    int rc = posix_spawnp(&pid, argv[0], NULL, NULL, argv, environ), status = 0;
+    if (rc == 0) {
+        while (waitpid(pid, &status, 0) < 0)
+            if (errno != EINTR) {
+                status = -1;
+                break;
+            }
+    }
+    if (rc != 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        unlink(dest);
+        if (rc != 0) return db_errf(err, n, "%s: %s", argv[0], strerror(rc)), DB_EIO;
+        return db_errf(err, n, "%s failed (exit status %d)", argv[0], WIFEXITED(status) ? WEXITSTATUS(status) : -1),
+               DB_EIO;
+    }
+    return DB_OK;
 }
 
 /* ---- rotors and datasets ---- */

@@ -727,17 +727,23 @@ static void test_backup_has_the_same_rows(void **state)
         assert_true(db_point_put(f->c, &p, NULL, 0) > 0);
     }
     snprintf(dest, sizeof dest, "%s/backup.db", f->dir);
-    if (test_pg_uri()) { /* not implemented for PostgreSQL yet (pg_dump): refused, nothing written */
-        assert_int_equal(db_backup(f->c, dest, err, sizeof err), DB_ENOTSUP);
-        assert_non_null(strstr(err, "pg_dump"));
-        assert_int_equal(access(dest, F_OK), -1);
-        return;
-    }
+    char restored[320];
+    snprintf(restored, sizeof restored, "%s", dest);
     assert_int_equal(db_backup(f->c, dest, err, sizeof err), DB_OK);
     assert_int_not_equal(db_backup(f->c, dest, err, sizeof err), DB_OK); /* never overwrites */
     assert_int_equal(db_backup(f->c, NULL, err, sizeof err), DB_EINVAL);
+    if (test_pg_uri()) { /* a pg_dump archive: restore it into a new database and open that */
+        const char *u = test_pg_uri(), *q = strstr(u, "///frame?");
+        assert_non_null(q); /* tests/support/pg.sh's URI form */
+        snprintf(restored, sizeof restored, "%.*s///frame_restored?%s", (int)(q - u), u, q + 9);
+        test_pg_exec("DROP DATABASE IF EXISTS frame_restored", NULL);
+        assert_int_equal(test_pg_exec("CREATE DATABASE frame_restored", NULL), 0);
+        char cmd[1024];
+        snprintf(cmd, sizeof cmd, "pg_restore --no-owner -d '%s' '%s'", restored, dest);
+        assert_int_equal(system(cmd), 0);
+    }
 
-    db_store *b = db_store_open(dest, err, sizeof err);
+    db_store *b = db_store_open(restored, err, sizeof err);
     assert_non_null(b);
     db_conn *bc = db_conn_get(b, err, sizeof err);
     assert_int_equal(db_store_migrated(b), 0);
@@ -758,6 +764,7 @@ static void test_backup_has_the_same_rows(void **state)
     free(orig);
     free(copy);
     db_store_close(b);
+    if (test_pg_uri()) test_pg_exec("DROP DATABASE frame_restored", NULL);
 }
 
 /* The fits of /predict (migration 3): a model's version counts the changes of
