@@ -93,6 +93,20 @@ static int64_t make_model(db_conn *c)
     return id;
 }
 
+static int count_model(const db_model_row *row, void *ud)
+{
+    (void)row;
+    ++*(int *)ud;
+    return 0;
+}
+
+static int count_point(const db_point_row *row, void *ud)
+{
+    (void)row;
+    ++*(int *)ud;
+    return 0;
+}
+
 static void test_lifecycle(void **state)
 {
     fixture *f = *state;
@@ -484,6 +498,50 @@ static void test_bad_arguments(void **state)
     assert_int_equal(db_job_finish_ids(f->c, id, "w", "succeeded", "{}", NULL, 0, 0), DB_OK);
 }
 
+/* Release hands the job on at once, with its checkpoint (binary, zeros
+ * included); the end of an identification stores model, points and the
+ * job's state in one transaction, and a worker that lost the lease writes
+ * nothing at all. */
+static void test_release_and_succeed_with_model(void **state)
+{
+    fixture *f = *state;
+    static const unsigned char ckpt[] = {0x00, 0xff, 0x00, 0x5c, 0x78, 0x27, 0x00, 0x01};
+    db_job_row j = {0};
+    int64_t id = create(f->c, NULL, NULL, NULL);
+    assert_true(id > 0);
+    assert_int_equal(db_job_claim(f->c, "w1", 30, NULL), id);
+    assert_int_equal(db_job_progress(f->c, id, "w1", 0.25, 3, 40, 0.5, "{}", ckpt, sizeof ckpt), DB_OK);
+    assert_int_equal(db_job_release(f->c, id, "w2"), DB_ECONFLICT); /* not its lease */
+    assert_int_equal(db_job_release(f->c, id, "w1"), DB_OK);
+    assert_int_equal(db_job_claim(f->c, "w2", 30, &j), id); /* no wait for the 30 s lease */
+    assert_int_equal(j.attempts, 2);
+    assert_int_equal(j.iteration, 3);
+    assert_int_equal(j.checkpoint_len, sizeof ckpt);
+    assert_memory_equal(j.checkpoint, ckpt, sizeof ckpt);
+    db_job_clear(&j);
+
+    int64_t rotor = db_rotor_put(f->c, "UH-60A", "{\"radius_m\":8.18}", NULL, 0);
+    db_model_row m = {.name = "fit", .rotor_id = rotor, .mode = "bvi"};
+    db_point_row pts[2] = {{.mu = 0.15, .mach_hover = 0.626, .ct = 0.0033, .lambda = 0.011, .label = "a"},
+                           {.mu = 0.2, .mach_hover = 0.6, .ct = 0.005, .lambda = -0.01, .label = "b"}};
+    char err[256] = "";
+    assert_int_equal(db_job_succeed_with_model(f->c, id, "w1", &m, pts, 2, "{}", err, sizeof err), DB_ECONFLICT);
+    int before = 0;
+    assert_int_equal(db_model_list(f->c, 0, 0, count_model, &before), DB_OK);
+    assert_int_equal(before, 0); /* the refused end left no model behind */
+    int64_t mid = db_job_succeed_with_model(f->c, id, "w2", &m, pts, 2, "{\"ok\":true}", err, sizeof err);
+    assert_true(mid > 0);
+    assert_int_equal(db_job_get(f->c, id, &j), DB_OK);
+    assert_string_equal(j.state, "succeeded");
+    assert_int_equal(j.model_id, mid);
+    assert_true(j.progress == 1.0);
+    assert_null(j.lease_owner);
+    db_job_clear(&j);
+    int npts = 0;
+    assert_int_equal(db_point_list(f->c, mid, count_point, &npts), DB_OK);
+    assert_int_equal(npts, 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -500,6 +558,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_concurrent_claimers_never_share_a_job, setup, teardown),
         cmocka_unit_test_setup_teardown(test_list_and_count, setup, teardown),
         cmocka_unit_test_setup_teardown(test_bad_arguments, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_release_and_succeed_with_model, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

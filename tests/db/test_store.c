@@ -825,6 +825,87 @@ static void test_fits_follow_the_version_of_the_points(void **state)
     assert_true(v3 == v2);
 }
 
+static int collect_hemi(const db_hemisphere_row *h, void *ud)
+{
+    int64_t *ids = ud;
+    ids[ids[0] + 1] = h->id;
+    ids[0]++;
+    assert_null(h->levels_json); /* lists come without the levels */
+    return 0;
+}
+
+/* Measured hemispheres: values back exactly, the condition all or nothing
+ * (NaN when unknown), lists newest first, the format CHECKed, the dataset's
+ * rotor and the deletion of a model's fits. */
+static void test_hemispheres_and_small_lookups(void **state)
+{
+    fixture *f = *state;
+    char err[256] = "";
+    db_hemisphere_row h = {.name = "AAM sphere",
+                           .format = "aam-netcdf",
+                           .meta_json = "{\"source\":\"aam\"}",
+                           .levels_json = "{\"bands\":[1,2]}",
+                           .condition_json = "{\"mu\":0.15}",
+                           .has_condition = 1,
+                           .mu = 0.15,
+                           .mach_hover = 0.626,
+                           .ct = 0.0033,
+                           .lambda = -0.1 / 3.0,
+                           .radius_m = 30.5,
+                           .nphi = 37,
+                           .ntheta = 19,
+                           .nfreq = 27};
+    int64_t a = db_hemisphere_put(f->c, &h, err, sizeof err);
+    assert_true(a > 0);
+    db_hemisphere_row g = h;
+    g.name = "NORAH2 hem";
+    g.format = "norah2-hem";
+    g.has_condition = 0;
+    g.condition_json = NULL;
+    int64_t b = db_hemisphere_put(f->c, &g, err, sizeof err);
+    assert_true(b > a);
+    g.format = "wav";
+    assert_int_equal(db_hemisphere_put(f->c, &g, err, sizeof err), DB_EINVAL);
+    g.format = "norah2-hem";
+    g.levels_json = "{\"bands\":";
+    assert_int_equal(db_hemisphere_put(f->c, &g, err, sizeof err), DB_EINVAL);
+
+    db_hemisphere_row o;
+    assert_int_equal(db_hemisphere_get(f->c, a, &o), DB_OK);
+    assert_string_equal(o.name, "AAM sphere");
+    assert_string_equal(o.levels_json, h.levels_json);
+    assert_string_equal(o.condition_json, h.condition_json);
+    assert_int_equal(o.has_condition, 1);
+    assert_true(o.lambda == -0.1 / 3.0 && o.mu == 0.15 && o.ct == 0.0033 && o.radius_m == 30.5);
+    assert_int_equal(o.nphi * 10000 + o.ntheta * 100 + o.nfreq, 371927);
+    db_hemisphere_clear(&o);
+    assert_int_equal(db_hemisphere_get(f->c, b, &o), DB_OK);
+    assert_int_equal(o.has_condition, 0);
+    assert_true(isnan(o.mu) && isnan(o.lambda));
+    assert_null(o.condition_json);
+    db_hemisphere_clear(&o);
+    assert_int_equal(db_hemisphere_get(f->c, b + 100, &o), DB_ENOTFOUND);
+    int64_t ids[4] = {0};
+    assert_int_equal(db_hemisphere_list(f->c, 10, 0, collect_hemi, ids), DB_OK);
+    assert_int_equal(ids[0], 2);
+    assert_true(ids[1] == b && ids[2] == a);
+
+    int64_t rotor = put_rotor(f->c);
+    int64_t ds = db_dataset_put(f->c, "d", NULL, rotor, "{}", 1, 1, err, sizeof err);
+    assert_true(ds > 0);
+    assert_int_equal(db_dataset_rotor(f->c, ds), rotor);
+    assert_int_equal(db_dataset_rotor(f->c, ds + 100), DB_ENOTFOUND);
+    int64_t model = put_model(f->c, rotor, ds, 0, "m"), v = 0;
+    char *fit = NULL;
+    assert_int_equal(db_model_version(f->c, model, &v, NULL), DB_OK);
+    assert_int_equal(db_fit_put(f->c, model, v, "rbf", "hold", "{\"w\":[1]}", err, sizeof err), DB_OK);
+    assert_int_equal(db_fit_get(f->c, model, v, "rbf", "hold", &fit), DB_OK);
+    assert_string_equal(fit, "{\"w\":[1]}");
+    free(fit);
+    assert_int_equal(db_fit_delete(f->c, model), DB_OK);
+    assert_int_equal(db_fit_get(f->c, model, v, "rbf", "hold", &fit), DB_ENOTFOUND);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -844,6 +925,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_range_against_brute_force, setup, teardown),
         cmocka_unit_test_setup_teardown(test_backup_has_the_same_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fits_follow_the_version_of_the_points, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_hemispheres_and_small_lookups, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
