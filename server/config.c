@@ -38,7 +38,7 @@ typedef struct {
 static const setting table[] = {
     S("--host", host, "127.0.0.1", "address to listen on: IPv4, or IPv6 (:: takes IPv6 and IPv4 clients)"),
     I("--port", port, "8080", 0, 65535, "TCP port (0 = pick a free one and print it)"),
-    S("--db", db, "var/frame.db", "SQLite store"),
+    S("--db", db, "var/frame.db", "the store: a SQLite file, or a postgresql:// URI (libpq)"),
     I("--workers", workers, "0", 0, 256, "identification worker threads (0 = number of cores)"),
     S("--web", web, "web", "directory of the browser UI served at /"),
     S("--api-key", api_key, "", "when set, writing routes need Authorization: Bearer KEY"),
@@ -68,6 +68,8 @@ static const setting table[] = {
     L("--memory-limit", memory_limit, "262144", 16384, 67108864, "per-connection memory for headers, bytes"),
     B("--seed", seed, "1", "seed an empty store with the demo models (0 or 1)"),
     B("--quiet", quiet, "0", "no access log (0 or 1)"),
+    S("--role", role, "all",
+      "all | api (serve HTTP, run no job workers) | worker (run job workers, serve only /health and /ready)"),
 };
 #define NSET ((int)(sizeof table / sizeof table[0]))
 
@@ -147,6 +149,10 @@ int config_load(server_config *c, int argc, char **argv, char *msg, size_t n)
             return -1;
         }
         if (set(c, &table[hit], val, msg, n)) return -1;
+    }
+    if (strcmp(c->role, "all") != 0 && strcmp(c->role, "api") != 0 && strcmp(c->role, "worker") != 0) {
+        snprintf(msg, n, "--role: expected all, api or worker, got \"%s\"", c->role);
+        return -1;
     }
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     if (cores < 1) cores = 1;

@@ -20,9 +20,10 @@
 #include <unistd.h>
 
 #include "db/db.h"
+#include "tests/db/pg_fixture.h"
 
 typedef struct {
-    char dir[64], path[128];
+    char dir[64], path[256];
     db_store *s;
     db_conn *c;
 } fixture;
@@ -30,7 +31,7 @@ typedef struct {
 static void remove_db_files(const char *path)
 {
     static const char *const suffix[] = {"", "-wal", "-shm", "-journal"};
-    char p[160];
+    char p[300];
     for (size_t i = 0; i < sizeof suffix / sizeof *suffix; i++) {
         snprintf(p, sizeof p, "%s%s", path, suffix[i]);
         unlink(p);
@@ -40,7 +41,7 @@ static void remove_db_files(const char *path)
 static int teardown(void **state)
 {
     fixture *f = *state;
-    char p[160];
+    char p[300];
     db_store_close(f->s);
     remove_db_files(f->path);
     snprintf(p, sizeof p, "%s/backup.db", f->dir);
@@ -60,6 +61,14 @@ static int setup(void **state)
         return -1;
     }
     snprintf(f->path, sizeof f->path, "%s/frame.db", f->dir);
+    if (test_pg_uri()) {
+        snprintf(f->path, sizeof f->path, "%s", test_pg_uri());
+        if (test_pg_reset() < 0) {
+            rmdir(f->dir);
+            free(f);
+            return -1;
+        }
+    }
     f->s = db_store_open(f->path, err, sizeof err);
     f->c = f->s ? db_conn_get(f->s, err, sizeof err) : NULL;
     *state = f;
@@ -122,14 +131,25 @@ static void test_open_refuses_newer_schema_and_bad_path(void **state)
 {
     fixture *f = *state;
     char err[256] = "", path[160];
-    snprintf(path, sizeof path, "%s/future.db", f->dir);
-    sqlite3 *db = NULL;
-    assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
-    assert_int_equal(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
-    sqlite3_close(db);
-    assert_null(db_store_open(path, err, sizeof err));
-    assert_non_null(strstr(err, "newer"));
-    remove_db_files(path);
+    if (test_pg_uri()) {
+        /* the version table of the PostgreSQL schema says 99 */
+        db_store_close(f->s);
+        f->s = NULL;
+        assert_int_equal(test_pg_exec("UPDATE frame_schema SET version = 99", NULL), 0);
+        assert_null(db_store_open(test_pg_uri(), err, sizeof err));
+        assert_non_null(strstr(err, "newer"));
+        assert_null(db_store_open("postgresql:///nonexistent-frame-db?host=/nonexistent-dir", err, sizeof err));
+        assert_true(strlen(err) > 0);
+    } else {
+        snprintf(path, sizeof path, "%s/future.db", f->dir);
+        sqlite3 *db = NULL;
+        assert_int_equal(sqlite3_open(path, &db), SQLITE_OK);
+        assert_int_equal(sqlite3_exec(db, "PRAGMA user_version = 99", NULL, NULL, NULL), SQLITE_OK);
+        sqlite3_close(db);
+        assert_null(db_store_open(path, err, sizeof err));
+        assert_non_null(strstr(err, "newer"));
+        remove_db_files(path);
+    }
 
     assert_null(db_store_open(NULL, err, sizeof err));
     assert_null(db_store_open("/nonexistent-dir-frame/x.db", err, sizeof err));
@@ -163,6 +183,11 @@ static void test_pragmas_in_force(void **state)
 {
     fixture *f = *state;
     char v[64];
+    if (test_pg_uri()) { /* SQLite pragmas: refused with DB_ENOTSUP, never run */
+        assert_int_equal(db_conn_pragma(f->c, "journal_mode", v, sizeof v), DB_ENOTSUP);
+        assert_string_equal(db_strerror(DB_ENOTSUP), "not supported by this store");
+        return;
+    }
     check_pragmas(f->c);
     pthread_t t;
     assert_int_equal(pthread_create(&t, NULL, pragma_thread, f->s), 0);
@@ -702,11 +727,23 @@ static void test_backup_has_the_same_rows(void **state)
         assert_true(db_point_put(f->c, &p, NULL, 0) > 0);
     }
     snprintf(dest, sizeof dest, "%s/backup.db", f->dir);
+    char restored[320];
+    snprintf(restored, sizeof restored, "%s", dest);
     assert_int_equal(db_backup(f->c, dest, err, sizeof err), DB_OK);
     assert_int_not_equal(db_backup(f->c, dest, err, sizeof err), DB_OK); /* never overwrites */
     assert_int_equal(db_backup(f->c, NULL, err, sizeof err), DB_EINVAL);
+    if (test_pg_uri()) { /* a pg_dump archive: restore it into a new database and open that */
+        const char *u = test_pg_uri(), *q = strstr(u, "///frame?");
+        assert_non_null(q); /* tests/support/pg.sh's URI form */
+        snprintf(restored, sizeof restored, "%.*s///frame_restored?%s", (int)(q - u), u, q + 9);
+        test_pg_exec("DROP DATABASE IF EXISTS frame_restored", NULL);
+        assert_int_equal(test_pg_exec("CREATE DATABASE frame_restored", NULL), 0);
+        char cmd[1024];
+        snprintf(cmd, sizeof cmd, "pg_restore --no-owner -d '%s' '%s'", restored, dest);
+        assert_int_equal(system(cmd), 0);
+    }
 
-    db_store *b = db_store_open(dest, err, sizeof err);
+    db_store *b = db_store_open(restored, err, sizeof err);
     assert_non_null(b);
     db_conn *bc = db_conn_get(b, err, sizeof err);
     assert_int_equal(db_store_migrated(b), 0);
@@ -727,6 +764,7 @@ static void test_backup_has_the_same_rows(void **state)
     free(orig);
     free(copy);
     db_store_close(b);
+    if (test_pg_uri()) test_pg_exec("DROP DATABASE frame_restored", NULL);
 }
 
 /* The fits of /predict (migration 3): a model's version counts the changes of
@@ -765,20 +803,107 @@ static void test_fits_follow_the_version_of_the_points(void **state)
     assert_int_equal(db_model_version(f->c, model, &v2, NULL), DB_OK);
     assert_true(v2 > v1);
     assert_int_equal(db_fit_get(f->c, model, v1, "rbf", "hold", &got), DB_ENOTFOUND);
-    sqlite3 *db = NULL;
-    assert_int_equal(sqlite3_open(f->path, &db), SQLITE_OK);
-    sqlite3_stmt *st = NULL;
-    assert_int_equal(sqlite3_prepare_v2(db, "SELECT count(*) FROM model_fits", -1, &st, NULL), SQLITE_OK);
-    assert_int_equal(sqlite3_step(st), SQLITE_ROW);
-    assert_int_equal(sqlite3_column_int(st, 0), 0);
-    sqlite3_finalize(st);
-    sqlite3_close(db);
+    if (test_pg_uri()) {
+        long fits = -1;
+        assert_int_equal(test_pg_exec("SELECT count(*) FROM model_fits", &fits), 0);
+        assert_int_equal(fits, 0);
+    } else {
+        sqlite3 *db = NULL;
+        assert_int_equal(sqlite3_open(f->path, &db), SQLITE_OK);
+        sqlite3_stmt *st = NULL;
+        assert_int_equal(sqlite3_prepare_v2(db, "SELECT count(*) FROM model_fits", -1, &st, NULL), SQLITE_OK);
+        assert_int_equal(sqlite3_step(st), SQLITE_ROW);
+        assert_int_equal(sqlite3_column_int(st, 0), 0);
+        sqlite3_finalize(st);
+        sqlite3_close(db);
+    }
     /* another model's points leave this one's version alone */
     int64_t other = put_model(f->c, rotor, 0, 0, "other"), v3 = 0;
     p = random_point(other, 2, label, sizeof label);
     assert_true(db_point_put(f->c, &p, err, sizeof err) > 0);
     assert_int_equal(db_model_version(f->c, model, &v3, NULL), DB_OK);
     assert_true(v3 == v2);
+}
+
+static int collect_hemi(const db_hemisphere_row *h, void *ud)
+{
+    int64_t *ids = ud;
+    ids[ids[0] + 1] = h->id;
+    ids[0]++;
+    assert_null(h->levels_json); /* lists come without the levels */
+    return 0;
+}
+
+/* Measured hemispheres: values back exactly, the condition all or nothing
+ * (NaN when unknown), lists newest first, the format CHECKed, the dataset's
+ * rotor and the deletion of a model's fits. */
+static void test_hemispheres_and_small_lookups(void **state)
+{
+    fixture *f = *state;
+    char err[256] = "";
+    db_hemisphere_row h = {.name = "AAM sphere",
+                           .format = "aam-netcdf",
+                           .meta_json = "{\"source\":\"aam\"}",
+                           .levels_json = "{\"bands\":[1,2]}",
+                           .condition_json = "{\"mu\":0.15}",
+                           .has_condition = 1,
+                           .mu = 0.15,
+                           .mach_hover = 0.626,
+                           .ct = 0.0033,
+                           .lambda = -0.1 / 3.0,
+                           .radius_m = 30.5,
+                           .nphi = 37,
+                           .ntheta = 19,
+                           .nfreq = 27};
+    int64_t a = db_hemisphere_put(f->c, &h, err, sizeof err);
+    assert_true(a > 0);
+    db_hemisphere_row g = h;
+    g.name = "NORAH2 hem";
+    g.format = "norah2-hem";
+    g.has_condition = 0;
+    g.condition_json = NULL;
+    int64_t b = db_hemisphere_put(f->c, &g, err, sizeof err);
+    assert_true(b > a);
+    g.format = "wav";
+    assert_int_equal(db_hemisphere_put(f->c, &g, err, sizeof err), DB_EINVAL);
+    g.format = "norah2-hem";
+    g.levels_json = "{\"bands\":";
+    assert_int_equal(db_hemisphere_put(f->c, &g, err, sizeof err), DB_EINVAL);
+
+    db_hemisphere_row o;
+    assert_int_equal(db_hemisphere_get(f->c, a, &o), DB_OK);
+    assert_string_equal(o.name, "AAM sphere");
+    assert_string_equal(o.levels_json, h.levels_json);
+    assert_string_equal(o.condition_json, h.condition_json);
+    assert_int_equal(o.has_condition, 1);
+    assert_true(o.lambda == -0.1 / 3.0 && o.mu == 0.15 && o.ct == 0.0033 && o.radius_m == 30.5);
+    assert_int_equal(o.nphi * 10000 + o.ntheta * 100 + o.nfreq, 371927);
+    db_hemisphere_clear(&o);
+    assert_int_equal(db_hemisphere_get(f->c, b, &o), DB_OK);
+    assert_int_equal(o.has_condition, 0);
+    assert_true(isnan(o.mu) && isnan(o.lambda));
+    assert_null(o.condition_json);
+    db_hemisphere_clear(&o);
+    assert_int_equal(db_hemisphere_get(f->c, b + 100, &o), DB_ENOTFOUND);
+    int64_t ids[4] = {0};
+    assert_int_equal(db_hemisphere_list(f->c, 10, 0, collect_hemi, ids), DB_OK);
+    assert_int_equal(ids[0], 2);
+    assert_true(ids[1] == b && ids[2] == a);
+
+    int64_t rotor = put_rotor(f->c);
+    int64_t ds = db_dataset_put(f->c, "d", NULL, rotor, "{}", 1, 1, err, sizeof err);
+    assert_true(ds > 0);
+    assert_int_equal(db_dataset_rotor(f->c, ds), rotor);
+    assert_int_equal(db_dataset_rotor(f->c, ds + 100), DB_ENOTFOUND);
+    int64_t model = put_model(f->c, rotor, ds, 0, "m"), v = 0;
+    char *fit = NULL;
+    assert_int_equal(db_model_version(f->c, model, &v, NULL), DB_OK);
+    assert_int_equal(db_fit_put(f->c, model, v, "rbf", "hold", "{\"w\":[1]}", err, sizeof err), DB_OK);
+    assert_int_equal(db_fit_get(f->c, model, v, "rbf", "hold", &fit), DB_OK);
+    assert_string_equal(fit, "{\"w\":[1]}");
+    free(fit);
+    assert_int_equal(db_fit_delete(f->c, model), DB_OK);
+    assert_int_equal(db_fit_get(f->c, model, v, "rbf", "hold", &fit), DB_ENOTFOUND);
 }
 
 int main(void)
@@ -800,6 +925,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_range_against_brute_force, setup, teardown),
         cmocka_unit_test_setup_teardown(test_backup_has_the_same_rows, setup, teardown),
         cmocka_unit_test_setup_teardown(test_fits_follow_the_version_of_the_points, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_hemispheres_and_small_lookups, setup, teardown),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
