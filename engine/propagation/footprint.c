@@ -1,6 +1,7 @@
 /* footprint.c — one receiver along a flight path (see footprint.h). */
 #include "engine/propagation/footprint.h"
 #include "engine/flight/dedoppler.h"
+#include "engine/signal/metrics.h"
 #include "engine/signal/units.h"
 
 #include <math.h>
@@ -47,15 +48,6 @@ void footprint_workspace_free(footprint_workspace *w)
     free(w->order);
     free(w->tone_ms);
     free(w);
-}
-
-double footprint_a_gain(double f)
-{
-    /* IEC 61672-1 eq. (E.6) with the +2.00 dB normalisation at 1 kHz: 10^(2.00/10) = 1.584893 */
-    double f2 = f * f;
-    double ra = 12194.0 * 12194.0 * f2 * f2 /
-                ((f2 + 20.6 * 20.6) * sqrt((f2 + 107.7 * 107.7) * (f2 + 737.9 * 737.9)) * (f2 + 12194.0 * 12194.0));
-    return ra * ra * 1.5848931924611136;
 }
 
 /* Bilinear weights of direction (az, el) on the source grid: corners c[4] (cell indices), weights g[4]. */
@@ -142,7 +134,7 @@ int footprint_receiver(footprint_workspace *w, const footprint_source *src, int 
             double att = o->absorption ? exp(-propagation_alpha_db_m(&o->air, f) * r * ln10_10) : 1.0;
             double v = m * spread * att * gband[b];
             bms[b] += v;
-            msa += v * footprint_a_gain(f);
+            msa += v * metrics_a_weighting_gain(f);
         }
         w->ms[k] = msa;
         w->la[k] = msa > 0 ? 10 * log10(msa / p02) : -INFINITY;

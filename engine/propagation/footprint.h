@@ -97,7 +97,4 @@ typedef struct {
 int footprint_receiver(footprint_workspace *w, const footprint_source *src, int nsrc, const footprint_emission *em,
                        int nemit, const footprint_options *o, const double rec_m[3], footprint_history *out);
 
-/* IEC 61672-1 A-weighting as a mean-square gain. */
-double footprint_a_gain(double f_hz);
-
 #endif

@@ -53,13 +53,16 @@ void metrics_free(metrics_workspace *w)
     free(w);
 }
 
-double metrics_a_weighting_db(double f)
+double metrics_a_weighting_gain(double f)
 {
+    /* IEC 61672-1 eq. (E.6) with the +2.00 dB normalisation at 1 kHz: 10^(2.00/10) = 1.584893 */
     double f2 = f * f;
     double ra = 12194.0 * 12194.0 * f2 * f2 /
                 ((f2 + 20.6 * 20.6) * sqrt((f2 + 107.7 * 107.7) * (f2 + 737.9 * 737.9)) * (f2 + 12194.0 * 12194.0));
-    return 20.0 * log10(ra) + 2.00;
+    return ra * ra * 1.5848931924611136;
 }
+
+double metrics_a_weighting_db(double f) { return 10.0 * log10(metrics_a_weighting_gain(f)); }
 
 static double level_db(double ms) { return 10.0 * log10(ms / (UNITS_PREF_PA * UNITS_PREF_PA) + 1e-300); }
 

@@ -34,8 +34,10 @@ void metrics_free(metrics_workspace *w);
 int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades, engine_metrics *m, double *amp,
                     double *phase);
 
-/* IEC 61672-1 A-weighting in dB at f_hz. */
+/* IEC 61672-1 A-weighting in dB at f_hz, and as a mean-square gain
+ * 10^(A/10) (no log or pow: the footprint weights every received tone). */
 double metrics_a_weighting_db(double f_hz);
+double metrics_a_weighting_gain(double f_hz);
 
 /* Band-limited (Fourier) resampling of one period from nlo to nhi >= nlo
  * samples; plans made under the same lock. hi may not alias lo. */

@@ -279,7 +279,7 @@ static void flyover(void **state)
     double ea = 0;
     for (double tau = -60; tau <= 60; tau += 0.001) {
         double x = v * tau, r = sqrt(x * x + h * h), mr = -v * x / (r * c);
-        double g = footprint_a_gain(fr / (1 - mr));
+        double g = metrics_a_weighting_gain(fr / (1 - mr));
         ea += ms0 * (rref / r) * (rref / r) * 4 * g * (1 - mr) * 0.001;
     }
     double sela = levels_sel_db(hist.ms_a, hist.dt_s, hist.n);
