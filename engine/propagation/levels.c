@@ -188,6 +188,23 @@ double levels_tone_correction(const double spl_in[24])
     return cmax;
 }
 
+double levels_band_sharing_db(const double *spl, int n, int km)
+{
+    if (km < 0 || km >= n) return 0;
+    double pnl = levels_pnl(spl + (size_t)km * 24);
+    if (!isfinite(pnl)) return 0;
+    /* Annex 16 Vol. I App. 2 4.4.2: PNLTA = PNL(kM) + the arithmetic mean of the tone corrections of the PNLTM record
+     * and the records either side of it; a tone shared by two bands at kM lowers C(kM) but not its neighbours' */
+    double c = 0;
+    int m = 0;
+    for (int k = km - 1; k <= km + 1; k++) {
+        if (k < 0 || k >= n) continue;
+        c += levels_tone_correction(spl + (size_t)k * 24), m++;
+    }
+    double db = pnl + c / m - (pnl + levels_tone_correction(spl + (size_t)km * 24));
+    return db > 0 ? db : 0;
+}
+
 int levels_epnl(const double *spl, int n, double dt, double *epnl, double *pnltm_out, double *dur_out)
 {
     double pnltm = -INFINITY;
@@ -215,7 +232,7 @@ int levels_epnl(const double *spl, int n, double dt, double *epnl, double *pnltm
         if (isfinite(v)) e += pow(10.0, (v + levels_tone_correction(spl + (size_t)k * 24)) / 10.0);
     }
     double d = 10.0 * log10(e * dt / 10.0) - pnltm;
-    *epnl = pnltm + d;
+    *epnl = pnltm + d + levels_band_sharing_db(spl, n, km);
     if (pnltm_out) *pnltm_out = pnltm;
     if (dur_out) *dur_out = d;
     return 0;

@@ -22,8 +22,10 @@
  *   PNL + C_max (Table A36-2; 500 Hz in the middle range), PNLTM the
  *   largest PNLT, the duration correction D = 10 lg( sum_{k1..k2} 10^{PNLT/10}
  *   dt / 10 s ) - PNLTM over the contiguous interval between the first and
- *   the last sample within 10 dB of PNLTM, EPNL = PNLTM + D. The band-sharing
- *   adjustment of A36.4.4.2 is not applied.
+ *   the last sample within 10 dB of PNLTM, EPNL = PNLTM + D + Delta_B with the
+ *   band-sharing adjustment of Annex 16 Vol. I App. 2 4.4.2: Delta_B = PNLTA -
+ *   PNLTM, PNLTA = PNL(kM) + the mean of C over the PNLTM record kM and the
+ *   records either side (those that exist), applied only when positive.
  *   Bands: the 24 one-third-octave bands 50 Hz .. 10 kHz (band index 7..30 of
  *   engine/signal/bands.h).
  *
@@ -55,8 +57,10 @@ double levels_noy(int band, double spl_db);
 double levels_pnl(const double spl_db[LEVELS_PNL_BANDS]);
 /* Tone correction C_max (dB) of 24 band levels. */
 double levels_tone_correction(const double spl_db[LEVELS_PNL_BANDS]);
-/* EPNL of n spectra spl_db[k * 24 + i] at dt_s (0.5 s in the standard). 0, or -1 without a noisy sample.
- * pnltm, duration_db (may be NULL) receive PNLTM and D. */
+/* The band-sharing adjustment Delta_B (dB, >= 0) of n spectra whose PNLTM record is km. */
+double levels_band_sharing_db(const double *spl_db, int n, int km);
+/* EPNL of n spectra spl_db[k * 24 + i] at dt_s (0.5 s in the standard), band-sharing adjustment included.
+ * 0, or -1 without a noisy sample. pnltm, duration_db (may be NULL) receive PNLTM (unadjusted) and D. */
 int levels_epnl(const double *spl_db, int n, double dt_s, double *epnl_db, double *pnltm_db, double *duration_db);
 
 #endif

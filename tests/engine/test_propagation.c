@@ -205,6 +205,28 @@ static void epnl(void **state)
     assert_int_equal(levels_epnl(hist, 40, 0.5, &e, &pm, &d), 0); /* 20 s: D = 10 lg 2 */
     assert_true(fabs(d - 10 * log10(2.0)) < 1e-9);
     printf("EPNL: 1 kHz at 80 dB for 20 s: PNLTM %.2f, D %.2f, EPNL %.2f EPNdB\n", pm, d, e);
+    /* band sharing (Annex 16 App. 2 4.4.2): the PNLTM record (k = 1) is a flat 90 dB spectrum (C = 0, its PNLT the
+     * largest), its neighbours a lone 1 kHz tone at 80 dB (PNL 80, C = 20/3 by hand above): PNLTA = PNL(1) + (20/3 +
+     * 0 + 20/3) / 3, so Delta_B = 40/9 dB is added to PNLTM + D */
+    double bs[3 * 24];
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 24; i++) bs[k * 24 + i] = k == 1 ? 90 : i == 13 ? 80 : -INFINITY;
+    assert_true(levels_tone_correction(bs + 24) == 0 && levels_pnl(bs + 24) > 80 + 20.0 / 3);
+    assert_int_equal(levels_epnl(bs, 3, 0.5, &e, &pm, &d), 0);
+    printf("band sharing: PNLTM %.2f, D %.2f, EPNL %.2f EPNdB (Delta_B %.3f, expected 40/9 = %.3f)\n", pm, d, e,
+           e - pm - d, 40.0 / 9);
+    assert_true(fabs(pm - levels_pnl(bs + 24)) < 1e-9);
+    assert_true(fabs(e - (pm + d + 40.0 / 9)) < 1e-9);
+    assert_true(fabs(levels_band_sharing_db(bs, 3, 1) - 40.0 / 9) < 1e-9);
+    /* the reverse (a tone at the PNLTM record only, flat 60 dB neighbours): the mean is below C(kM), nothing added */
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 24; i++) bs[k * 24 + i] = k == 1 ? (i == 13 ? 80 : -INFINITY) : 60;
+    assert_int_equal(levels_epnl(bs, 3, 0.5, &e, &pm, &d), 0);
+    assert_true(fabs(pm - (80 + 20.0 / 3)) < 1e-3 && fabs(e - (pm + d)) < 1e-9);
+    /* at the first record only the record after it is a neighbour: (20/3 + 0) / 2 over a flat record 0 */
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < 24; i++) bs[k * 24 + i] = k == 0 ? 90 : i == 13 ? 80 : -INFINITY;
+    assert_true(fabs(levels_band_sharing_db(bs, 2, 0) - 10.0 / 3) < 1e-9);
     /* the table's SPL(a): where the M(b) and M(c) lines cross (bands 1-9, 23, 24 have one) */
     static const int finite_a[] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 22, 23};
     static const double spl_a[] = {91.0, 85.9, 87.3, 79.9, 79.8, 76.0, 74.0, 74.9, 94.6, 44.3, 50.7};
