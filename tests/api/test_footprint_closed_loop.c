@@ -181,7 +181,8 @@ static int64_t run_job(db_conn *c, const char *kind, const char *body)
 #define WEL 19
 typedef struct {
     int ns;
-    double *p; /* [(el * WAZ + az) * ns + k] */
+    double r_m; /* the radius the waveforms are computed at */
+    double *p;  /* [(el * WAZ + az) * ns + k] */
 } source_table;
 
 static double table_at(const source_table *w, double psi, double az, double el)
@@ -211,7 +212,7 @@ static void record_engine(const sim_params *s, const source_table *w, const doub
         double d[3] = {mic[0] - x[0], mic[1] - x[1], mic[2] - x[2]};
         double r = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
         sim_direction(s, d, &az, &el);
-        p[i] = table_at(w, sim_psi(s, tau), az, el) * s->rref / r + s->noise_pa * sim_gauss(&st);
+        p[i] = table_at(w, sim_psi(s, tau), az, el) * w->r_m / r + s->noise_pa * sim_gauss(&st);
     }
 }
 
@@ -221,8 +222,8 @@ static void model_table(const sim_params *s, int64_t mid, source_table *w)
     json_t *obs = json_array();
     for (int i = 0; i < WEL; i++)
         for (int j = 0; j < WAZ; j++)
-            json_array_append_new(obs, json_pack("{s:f,s:f,s:f}", "azimuth_deg", 10.0 * j, "elevation_deg", 5.0 * i,
-                                                 "radius_m", s->rref));
+            json_array_append_new(
+                obs, json_pack("{s:f,s:f,s:f}", "azimuth_deg", 10.0 * j, "elevation_deg", 5.0 * i, "radius_m", w->r_m));
     json_t *body = json_pack("{s:I,s:{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:o,s:i}", "model_id", (json_int_t)mid, "flight",
                              "airspeed_m_s", s->speed, "flight_path_deg", 0.0, "mass_kg", 1300.0, "rotor_rpm",
                              s->f_main * 60, "bank_deg", 0.0, "accel_m_s2", 0.0, "altitude_m", s->altitude,
@@ -245,8 +246,8 @@ static void model_table(const sim_params *s, int64_t mid, source_table *w)
         for (int k = 0; k < w->ns; k++)
             w->p[q * (size_t)w->ns + (size_t)k] = json_number_value(json_array_get(pa, (size_t)k));
     }
-    /* the model's own side-to-side difference (30 deg below the disk, starboard 90 / port 270 deg), printed because
-     * /footprint gives the same SEL at y = +-100 m (see the README) */
+    /* the model's own side-to-side difference (30 deg below the disk, starboard 90 / port 270 deg) at the table's
+     * radius: /footprint, whose source is taken at 60 m, gives the same SEL at y = +-100 m (see the README) */
     printf("   the model's source 30 deg below the disk: %.2f dBA at azimuth 90 deg, %.2f dBA at 270 deg (/predict)\n",
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 9), "metrics"), "dba")),
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 27), "metrics"), "dba")));
@@ -369,7 +370,9 @@ static void closed_loop(void **state)
      * compared with the recordings */
     s.wander = 0;      /* the table is one revolution at the flight's rotor speed */
     s.noise_pa = 1e-4; /* the simulator's 0.05 Pa (about 66 dBA) would bury the model's 43 dBA LAmax */
-    source_table w = {0};
+    /* at the dataset's hemisphere radius R_ref (the simulator's and /process's convention); the figures depend on it:
+     * see the README */
+    source_table w = {.r_m = s.rref};
     model_table(&s, m1, &w);
     loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, fp_b);
     free(w.p);
