@@ -247,7 +247,7 @@ static void model_table(const sim_params *s, int64_t mid, source_table *w)
             w->p[q * (size_t)w->ns + (size_t)k] = json_number_value(json_array_get(pa, (size_t)k));
     }
     /* the model's own side-to-side difference (30 deg below the disk, starboard 90 / port 270 deg) at the table's
-     * radius: /footprint, whose source is taken at 60 m, gives the same SEL at y = +-100 m (see the README) */
+     * radius (/footprint takes its source at 60 m): the side microphone is where the loop is least certain */
     printf("   the model's source 30 deg below the disk: %.2f dBA at azimuth 90 deg, %.2f dBA at 270 deg (/predict)\n",
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 9), "metrics"), "dba")),
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 27), "metrics"), "dba")));
