@@ -21,8 +21,8 @@
  *    30 dB quieter in dB(A) than the recordings. Printed, not asserted.
  * B: the engine as the source: the model identified in A, at the pass's
  *    flight, radiates its own /predict waveforms (one revolution, 1024
- *    samples, on a 10 x 5 deg hub-frame grid, interpolated linearly in
- *    direction and phase) through the simulator's exact retarded time and 1/r
+ *    samples, on a 10 x 5 deg hub-frame grid at R_ref, interpolated linearly
+ *    in direction at the rotor phase each grid azimuth sees, and in phase) through the simulator's exact retarded time and 1/r
  *    (rotor speed steady, 0.1 mPa of noise: the simulator's 0.05 Pa is about
  *    66 dBA, above this model's 43 dBA LAmax); those recordings go round the
  *    loop again. Asserted: the footprint of the model identified from them is
@@ -182,24 +182,49 @@ static int64_t run_job(db_conn *c, const char *kind, const char *body)
 typedef struct {
     int ns;
     double r_m; /* the radius the waveforms are computed at */
+    int rot;    /* +-1: see table_at */
     double *p;  /* [(el * WAZ + az) * ns + k] */
 } source_table;
 
+/* Between grid azimuths the waveforms are interpolated at the rotor phase each corner's azimuth sees: a blade passes
+ * azimuth az at psi + rot * az / 360 revolutions later (rot = +-1, the sense of rotation, found from the table), so
+ * the blade-passage harmonics, whose phase turns by m B 10 deg per grid step, are not cancelled by the interpolation */
 static double table_at(const source_table *w, double psi, double az, double el)
 {
     el = el < 0 ? 0 : el > 90 ? 90 : el;
-    double fa = az / 10.0, fe = el / 5.0, fk = (psi - floor(psi)) * w->ns;
-    int ia = (int)floor(fa), ie = (int)floor(fe), ik = (int)floor(fk);
+    double fa = az / 10.0, fe = el / 5.0;
+    int ia = (int)floor(fa), ie = (int)floor(fe);
     if (ie >= WEL - 1) ie = WEL - 2;
-    double ua = fa - ia, ue = fe - ie, uk = fk - ik, v = 0;
-    for (int a = 0; a < 2; a++)
+    double ua = fa - ia, ue = fe - ie, v = 0;
+    for (int a = 0; a < 2; a++) {
+        double q = psi + w->rot * (10.0 * (ia + a) - az) / 360.0, fk = (q - floor(q)) * w->ns;
+        int ik = (int)floor(fk);
+        double uk = fk - ik;
         for (int e = 0; e < 2; e++)
             for (int k = 0; k < 2; k++) {
                 double wgt = (a ? ua : 1 - ua) * (e ? ue : 1 - ue) * (k ? uk : 1 - uk);
                 v += wgt * w->p[((size_t)(ie + e) * WAZ + (size_t)((ia + a) % WAZ)) * (size_t)w->ns +
                                 (size_t)((ik + k) % w->ns)];
             }
+    }
     return v;
+}
+
+/* the sense of rotation: the lag (+-10 deg of rotor phase) that best aligns neighbouring azimuths' waveforms */
+static void table_rotation(source_table *w)
+{
+    double c[2] = {0, 0};
+    int lag = (int)lround(w->ns / 36.0);
+    for (int j = 0; j < WAZ; j++) {
+        const double *a = w->p + ((size_t)6 * WAZ + (size_t)j) * (size_t)w->ns,
+                     *b = w->p + ((size_t)6 * WAZ + (size_t)((j + 1) % WAZ)) * (size_t)w->ns;
+        for (int k = 0; k < w->ns; k++) {
+            c[0] += a[k] * b[(k + lag) % w->ns];
+            c[1] += a[k] * b[(k - lag + w->ns) % w->ns];
+        }
+    }
+    w->rot = c[0] >= c[1] ? 1 : -1;
+    printf("   source table: rotation sense %+d (correlations %.3g, %.3g)\n", w->rot, c[0], c[1]);
 }
 
 static void record_engine(const sim_params *s, const source_table *w, const double mic[3], double t0, int n,
@@ -374,6 +399,7 @@ static void closed_loop(void **state)
      * see the README */
     source_table w = {.r_m = s.rref};
     model_table(&s, m1, &w);
+    table_rotation(&w);
     loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, fp_b);
     free(w.p);
     for (int m = 0; m < NMIC; m++)
