@@ -398,13 +398,22 @@ static void test_per_ip_limit_answers_503(void **state)
     const char *extra[] = {"--per-ip-connections", "4", NULL};
     assert_int_equal(th_server_start(&s, extra), 0);
     int fds[5];
-    for (int i = 0; i < 5; i++) {
+    const char *get = "GET /health HTTP/1.1\r\nHost: t\r\n\r\n";
+    char buf[4096];
+    /* the first four are served once and stay open (keep-alive), so the
+     * server has accepted all four before the fifth asks: connections
+     * merely waiting in the kernel's accept queue are not yet the server's
+     * (under ASan the fifth was accepted first and got 200) */
+    for (int i = 0; i < 4; i++) {
         fds[i] = tcp_connect("127.0.0.10", s.port);
         assert_true(fds[i] >= 0);
+        assert_int_equal(send_all(fds[i], get, strlen(get)), 0);
+        read_reply(fds[i], buf, sizeof buf, 3.0, 1);
+        assert_int_equal(strncmp(buf, "HTTP/1.1 200", 12), 0);
     }
-    const char *get = "GET /health HTTP/1.1\r\nHost: t\r\n\r\n";
+    fds[4] = tcp_connect("127.0.0.10", s.port);
+    assert_true(fds[4] >= 0);
     assert_int_equal(send_all(fds[4], get, strlen(get)), 0);
-    char buf[4096];
     read_reply(fds[4], buf, sizeof buf, 3.0, 0);
     printf("    the 5th connection of an address with a limit of 4 got: %.40s\n", buf);
     assert_int_equal(strncmp(buf, "HTTP/1.1 503", 12), 0);
