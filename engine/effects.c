@@ -125,6 +125,8 @@ _Static_assert(EFFECTS_NBUILTIN_PARAMS <= EFFECTS_MAX_PARAMS, "EFFECTS_MAX_PARAM
  * consistent prefix. live counts the engine workspaces (under reg_lock):
  * registration is refused while any exists, so a workspace's view of the
  * registry (its hook states, the parameter count it reads) never changes. */
+_Static_assert(ENGINE_MAX_INPUTS == EFFECTS_MAX_INPUTS, "engine_condition carries the full input vector");
+
 static const effects_effect *registered[EFFECTS_MAX_REGISTERED];
 static atomic_int nregistered;
 static pthread_mutex_t reg_lock = PTHREAD_MUTEX_INITIALIZER;
@@ -151,13 +153,18 @@ int effects_register(const effects_effect *e)
     if (!e || !e->name || !e->name[0] || e->nparams < 0 || (e->nparams > 0 && !e->params)) return ENGINE_EINVAL;
     for (int i = 0; i < e->nparams; i++)
         if (!e->params[i].name) return ENGINE_EINVAL;
+    if (e->ninputs < 0 || (e->ninputs > 0 && !e->inputs)) return ENGINE_EINVAL;
+    for (int i = 0; i < e->ninputs; i++)
+        if (!e->inputs[i].name || !(e->inputs[i].lo <= e->inputs[i].def && e->inputs[i].def <= e->inputs[i].hi))
+            return ENGINE_EINVAL;
     pthread_mutex_lock(&reg_lock);
     int rc, k = nreg();
     if (live > 0)
         rc = ENGINE_ESTATE;
     else if (effects_find(e->name) >= 0 || e->requires >= NP(registry) + k || e->requires < -1)
         rc = ENGINE_EINVAL;
-    else if (k >= EFFECTS_MAX_REGISTERED || effects_param_count() + e->nparams > EFFECTS_MAX_PARAMS)
+    else if (k >= EFFECTS_MAX_REGISTERED || effects_param_count() + e->nparams > EFFECTS_MAX_PARAMS ||
+             effects_input_count() + e->ninputs > EFFECTS_MAX_INPUTS)
         rc = ENGINE_ELIMIT;
     else {
         registered[k] = e;
@@ -234,6 +241,58 @@ int effects_param_owner(int i)
 {
     int owner = -1;
     return locate(i, &owner) ? owner : -1;
+}
+
+int effects_input_count(void)
+{
+    int n = 0;
+    for (int i = 0; i < effects_count(); i++) n += effects_get(i)->ninputs;
+    return n;
+}
+
+static const effects_input *locate_input(int i, int *owner)
+{
+    if (i < 0) return NULL;
+    for (int e = 0; e < effects_count(); e++) {
+        const effects_effect *d = effects_get(e);
+        if (i < d->ninputs) {
+            if (owner) *owner = e;
+            return &d->inputs[i];
+        }
+        i -= d->ninputs;
+    }
+    return NULL;
+}
+
+const effects_input *effects_input_get(int i) { return locate_input(i, NULL); }
+
+int effects_input_index(const char *name)
+{
+    if (!name) return -1;
+    int n = effects_input_count();
+    for (int i = 0; i < n; i++)
+        if (strcmp(locate_input(i, NULL)->name, name) == 0) return i;
+    return -1;
+}
+
+int effects_input_owner(int i)
+{
+    int owner = -1;
+    return locate_input(i, &owner) ? owner : -1;
+}
+
+int effects_input_first(int e)
+{
+    if (e < 0 || e >= effects_count()) return -1;
+    int k = 0;
+    for (int i = 0; i < e; i++) k += effects_get(i)->ninputs;
+    return k;
+}
+
+void effects_inputs_resolve(const double *value, const unsigned char *given, double *inputs)
+{
+    int n = effects_input_count();
+    for (int i = 0; i < n; i++) inputs[i] = (value && given && given[i]) ? value[i] : locate_input(i, NULL)->def;
 }
 
 void effects_defaults(double *params, unsigned char *effects)

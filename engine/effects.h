@@ -37,6 +37,22 @@ typedef struct {
     int linear;         /* 1: enters the pressure linearly (loading harmonics) */
 } effects_param;
 
+/* A known per-condition quantity an effect declares (issue 15, "inputs"):
+ * given with the measurement like the governing parameters, never
+ * identified (a higher-harmonic pitch input's amplitude and phase, a flap
+ * schedule, a second rotor's speed). Named "effect.input" like parameters;
+ * it travels in condition.inputs through datasets, /identify, /predict,
+ * /timehistory, the estimator and the store. A condition that does not give
+ * it takes def. */
+typedef struct {
+    const char *name; /* "control_inputs.theta2_deg" */
+    const char *unit; /* "" for non-dimensional, else SI unit or "deg" */
+    const char *description;
+    double def, lo, hi; /* default when not given; the range a request may give */
+} effects_input;
+/* Size limit of the full input vector (built-in and registered effects). */
+#define EFFECTS_MAX_INPUTS 32
+
 /* Number of loading harmonics n = 1..EFFECTS_HARMONICS in the core vector
  * (T0 T1c T1s .. T5c T5s, D0 D1c D1s .. D5c D5s: 22 linear parameters). */
 #define EFFECTS_HARMONICS 5
@@ -53,6 +69,9 @@ typedef struct {
     const unsigned char *effects; /* [effects_count()] switches */
     int param0;                   /* index of the hook's effect's first parameter in params
                                         (effects_param_first), set per hook */
+    const double *inputs;         /* [effects_input_count()]: the condition's inputs, defaults
+                                        filled in where the condition gives none */
+    int input0;                   /* index of the hook's effect's first input (effects_input_first) */
 } effects_context;
 
 /* Section loads a hook adds to the blades (engine-owned buffer, zeroed
@@ -90,7 +109,9 @@ typedef struct {
     int requires;                /* index of an effect this one needs, or -1 */
     const effects_param *params; /* this effect's own parameters ("effect.param") */
     int nparams;
-    const effects_hooks *hooks; /* NULL: handled inside the engine or a switch only */
+    const effects_hooks *hooks;  /* NULL: handled inside the engine or a switch only */
+    const effects_input *inputs; /* known per-condition inputs it reads (may be NULL) */
+    int ninputs;
 } effects_effect;
 
 /* Built-in effects, in registry order (further effects follow them). */
@@ -172,6 +193,17 @@ const char *effects_param_bound_reason(int i);
 int effects_param_owner(int i);
 /* Index of effect e's first parameter in the full vector, or -1 (e invalid). */
 int effects_param_first(int e);
+
+/* The inputs (effects_input) of every effect, in registry order: the full
+ * input vector a condition carries (engine_condition.inputs). */
+int effects_input_count(void);
+const effects_input *effects_input_get(int i);
+int effects_input_index(const char *name); /* index or -1 */
+int effects_input_owner(int i);            /* owning effect, or -1 (i invalid) */
+int effects_input_first(int e);            /* index of effect e's first input, or -1 (e invalid) */
+/* Fill inputs[effects_input_count()] from a condition's (given[i] != 0:
+ * value[i], else the input's default); value/given may be NULL. */
+void effects_inputs_resolve(const double *value, const unsigned char *given, double *inputs);
 
 /* Fill params[effects_param_count()] with defaults, effects[effects_count()]
  * with the default switches. */

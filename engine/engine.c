@@ -248,6 +248,14 @@ int engine_condition_validate(const engine_condition *c, char *err, size_t n)
     CHECK(c->mu * c->mach_hover < 1.0, "condition.mu * mach_hover (free-stream Mach number) must be below 1");
     CHECK(c->mach_hover * (1.0 + c->mu) < 1.0,
           "condition: advancing tip Mach number mach_hover (1 + mu) must be below 1");
+    for (int i = 0, ni = effects_input_count(); i < ENGINE_MAX_INPUTS; i++) {
+        if (!c->input_given[i]) continue;
+        if (i >= ni) return engine_error(err, n, ENGINE_EINVAL, "condition.inputs: no effect declares input %d", i);
+        const effects_input *d = effects_input_get(i);
+        if (!(isfinite(c->inputs[i]) && c->inputs[i] >= d->lo && c->inputs[i] <= d->hi))
+            return engine_error(err, n, ENGINE_EINVAL, "condition.inputs.%s must be in [%g, %g] %s", d->name, d->lo,
+                                d->hi, d->unit);
+    }
     return 0;
 }
 
@@ -908,7 +916,9 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
                      char *err, size_t n)
 {
     if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
-    effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0};
+    double inputs[ENGINE_MAX_INPUTS];
+    effects_inputs_resolve(c->inputs, c->input_given, inputs);
+    effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0, inputs, 0};
     effects_loads el = {
         ws->blades, ws->np,    ws->main.ns, ws->main.r, ws->main.chord,
         ws->dlift,  ws->ddrag, ws->wb,      ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
@@ -922,6 +932,7 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
         }
         zeroed = 1;
         ctx.param0 = p0;
+        ctx.input0 = effects_input_first(e);
         int rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
         if (rc) return rc;
     }
@@ -1320,9 +1331,11 @@ int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, con
     for (int i = 0; i < ws->nparams; i++)
         if (!isfinite(params[i]))
             return engine_error(err, n, ENGINE_EINVAL, "params.%s must be finite", effects_param_get(i)->name);
+    double inputs[ENGINE_MAX_INPUTS];
+    effects_inputs_resolve(cond->inputs, cond->input_given, inputs);
     effects_context ctx = {
         cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
-        params,   effects,          0};
+        params,   effects,          0,        inputs,       0};
     bvi_input in;
     bvi_effect_input(&ctx, &in);
     double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;

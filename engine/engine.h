@@ -104,12 +104,20 @@ typedef struct {
     engine_tail_rotor tail;
 } engine_rotor;
 
+/* Size of engine_condition's input vector: EFFECTS_MAX_INPUTS (effects.h). */
+#define ENGINE_MAX_INPUTS 32
+
 /* Operating condition: the four governing parameters plus ambient. */
 typedef struct {
     double mu, mach_hover, ct, lambda;
     double density_kg_m3, sound_speed_m_s;
     int has_alpha_tpp;
     double alpha_tpp_deg; /* if has_alpha_tpp; else from eq. 2.19 */
+    /* Known per-condition inputs of the effects (effects.h, effects_input),
+     * by index in the full input vector: input_given[i] != 0 gives inputs[i],
+     * otherwise the input's default applies (a zeroed condition gives none). */
+    double inputs[ENGINE_MAX_INPUTS];
+    unsigned char input_given[ENGINE_MAX_INPUTS];
 } engine_condition;
 
 /* Prescribed steady section loads (force per unit span on the blade):
