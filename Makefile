@@ -8,7 +8,10 @@ OPT     ?= -O2
 SAN     ?=
 PKGS    := libmicrohttpd jansson sqlite3 libpq libcurl gsl fftw3 cmocka netcdf sndfile
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
-CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
+# -Wno-missing-field-initializers: a struct grows by appending fields (engine_condition.inputs,
+# effects_effect.inputs, effects_context.inputs); C zeroes the fields an initialiser leaves out, which is
+# the documented "not given" of each, so positional initialisers written before stay right.
+CFLAGS   = -std=c11 -D_GNU_SOURCE -Wall -Wextra -Wno-missing-field-initializers -Werror $(OPT) -g -pthread -MMD -MP $(SAN) \
            -I. $(PKG_CFLAGS)
 LDLIBS  := $(shell pkg-config --libs $(PKGS) 2>/dev/null) -lqhull_r -lm -pthread -ldl
 LDFLAGS := $(SAN)
