@@ -6,6 +6,8 @@ CC      ?= gcc
 BUILD   ?= build
 OPT     ?= -O2
 SAN     ?=
+# the sub-makes that compile the suite use every core (the top level stays serial: deps installs first)
+NPROC   := $(shell nproc 2>/dev/null || echo 1)
 PKGS    := libmicrohttpd jansson sqlite3 libpq libcurl gsl fftw3 cmocka netcdf sndfile
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 # -Wno-missing-field-initializers: a struct grows by appending fields (engine_condition.inputs,
@@ -120,14 +122,14 @@ test-%: deps
 # make test [T=name]: every test binary (or those whose name contains T),
 # then one summary line "N passed, N failed"; non-zero exit on any failure.
 test: deps
-	@$(MAKE) --no-print-directory tests
+	@$(MAKE) --no-print-directory -j$(NPROC) tests
 	@$(MAKE) --no-print-directory check
 	@FRAME_BUILD=$(BUILD) sh tests/run.sh $(BUILD) "$(T)"
 
 # The same suite under AddressSanitizer and UndefinedBehaviorSanitizer.
 debug:
 	@sh tools/install-deps.sh
-	@$(MAKE) --no-print-directory BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" programs $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
+	@$(MAKE) --no-print-directory -j$(NPROC) BUILD=build/debug OPT=-O1 SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" programs $(patsubst $(BUILD)/%,build/debug/%,$(TESTS))
 # The long identification-accuracy run is left out under the sanitizers (its
 # code paths run at small scale in tests/server/test_jobs); SKIP= to include it.
 SKIP ?= test_identify_accuracy test_hart2_identify
