@@ -886,6 +886,8 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
                                 rep ? json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL,
                                 0};
         oom |= !rep || !pts[k].params_json || !pts[k].fit_json;
+        if (api_inputs_given(&C->cond)) /* the point remembers its condition's known inputs (issue 15) */
+            oom |= !(pts[k].inputs_json = json_text(api_inputs_json(&C->cond)));
         json_array_append_new(reports, rep);
     }
     json_t *searched = json_array();
@@ -954,6 +956,7 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     for (int k = 0; k < P->ncond; k++) {
         free(pts[k].params_json);
         free(pts[k].fit_json);
+        free(pts[k].inputs_json);
     }
     free(pts);
     return out;

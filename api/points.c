@@ -12,6 +12,13 @@ typedef struct {
     int failed;
 } load_ud;
 
+/* Input k's value v as a feature: by its declared range (a zero range only centres). */
+static double input_feature(int k, double v)
+{
+    const effects_input *d = effects_input_get(k);
+    return d->hi > d->lo ? (v - d->lo) / (d->hi - d->lo) : v - d->lo;
+}
+
 static int point_cb(const db_point_row *p, void *u)
 {
     load_ud *ud = u;
@@ -27,7 +34,11 @@ static int point_cb(const db_point_row *p, void *u)
         if (id) s->id = id;
         char(*l)[64] = realloc(s->label, sizeof *s->label * (size_t)cap);
         if (l) s->label = l;
-        if (!x || !y || !id || !l) return ud->failed = 2; /* out of memory */
+        double(*in)[ENGINE_MAX_INPUTS] = realloc(s->in, sizeof *s->in * (size_t)cap);
+        if (in) s->in = in;
+        unsigned char(*g)[ENGINE_MAX_INPUTS] = realloc(s->given, sizeof *s->given * (size_t)cap);
+        if (g) s->given = g;
+        if (!x || !y || !id || !l || !in || !g) return ud->failed = 2; /* out of memory */
         s->cap = cap;
     }
     double *x = s->x + 4 * (size_t)s->n, *y = s->y + (size_t)s->np * (size_t)s->n;
@@ -37,6 +48,14 @@ static int point_cb(const db_point_row *p, void *u)
     api_invalid e;
     if (api_params_parse_stored_v(pj, "params", y, &e)) ud->failed = e.kind == API_P_UNAVAILABLE ? 2 : 1;
     json_decref(pj);
+    /* the inputs its condition gave (a stored name no effect declares now fails the set: the effect is missing) */
+    engine_condition ic;
+    memset(&ic, 0, sizeof ic);
+    json_t *ij = p->inputs_json ? json_loads(p->inputs_json, 0, NULL) : NULL;
+    if ((p->inputs_json && !ij) || api_inputs_parse_v(ij, "inputs", &ic, &e)) ud->failed = 1;
+    json_decref(ij);
+    effects_inputs_resolve(ic.inputs, ic.input_given, s->in[s->n]);
+    memcpy(s->given[s->n], ic.input_given, sizeof s->given[s->n]);
     s->id[s->n] = p->id;
     snprintf(s->label[s->n], sizeof s->label[s->n], "%s", p->label ? p->label : "");
     s->n++;
@@ -52,11 +71,36 @@ int api_point_set_load(db_conn *c, long long model_id, api_point_set *s)
         api_point_set_free(s);
         return ud.failed == 2 ? -2 : -1;
     }
+    /* an input is a feature where the points disagree on it */
+    for (int k = 0, ni = effects_input_count(); k < ni && s->n > 0; k++) {
+        int varies = 0;
+        for (int i = 1; i < s->n; i++) varies |= s->in[i][k] != s->in[0][k];
+        if (varies) s->vary[s->nvary++] = k;
+    }
+    s->dim = 4 + s->nvary;
+    s->xf = malloc(sizeof(double) * (size_t)s->dim * (size_t)(s->n > 0 ? s->n : 1));
+    if (!s->xf) {
+        api_point_set_free(s);
+        return -2;
+    }
+    for (int i = 0; i < s->n; i++) {
+        double *g = s->xf + (size_t)s->dim * (size_t)i;
+        memcpy(g, s->x + 4 * (size_t)i, 4 * sizeof(double));
+        for (int v = 0; v < s->nvary; v++) g[4 + v] = input_feature(s->vary[v], s->in[i][s->vary[v]]);
+    }
     return 0;
+}
+
+void api_point_features(const engine_condition *c, const int *vary, int nvary, double *g)
+{
+    double in[ENGINE_MAX_INPUTS];
+    effects_inputs_resolve(c->inputs, c->input_given, in);
+    g[0] = c->mu, g[1] = c->mach_hover, g[2] = c->ct, g[3] = c->lambda;
+    for (int v = 0; v < nvary; v++) g[4 + v] = input_feature(vary[v], in[vary[v]]);
 }
 
 void api_point_set_free(api_point_set *s)
 {
-    free(s->x), free(s->y), free(s->id), free(s->label);
+    free(s->x), free(s->y), free(s->id), free(s->label), free(s->in), free(s->given), free(s->xf);
     memset(s, 0, sizeof *s);
 }

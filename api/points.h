@@ -2,13 +2,15 @@
  * (POST /predict) and the bias-factor fit (POST /models/combine): the
  * governing parameters x [n][4] (mu, mach_hover, ct, lambda) and the full
  * parameter vectors y [n][np] (registry defaults where a point's params_json
- * leaves a parameter out), with each point's id and label.
+ * leaves a parameter out), with each point's id and label, and the known
+ * inputs of its condition (inputs_json) as further features where they vary.
  *
  * Ownership: the set owns its arrays (api_point_set_free). */
 #ifndef FRAME_API_POINTS_H
 #define FRAME_API_POINTS_H
 
 #include "api/api.h"
+#include "engine/engine.h"
 
 #define API_POINTS_MAX 2000 /* ESTIMATE_MAX_POINTS */
 
@@ -17,7 +19,25 @@ typedef struct {
     double *x, *y;
     long long *id;
     char (*label)[64];
+    /* The known inputs of each point's condition (issue 15, effects_input):
+     * in[i] the full input vector (defaults where the point gives none),
+     * given[i] which ones its condition gave. */
+    double (*in)[ENGINE_MAX_INPUTS];
+    unsigned char (*given)[ENGINE_MAX_INPUTS];
+    /* The estimators' features (api_point_set_load fills them): the four
+     * governing parameters, then every input that varies across the points,
+     * each as (value - lo) / (hi - lo) of its declared range; xf [n][dim],
+     * dim = 4 + nvary. nvary may exceed what the estimators take
+     * (ESTIMATE_MAX_DIM - 4): the caller refuses such a model. */
+    int dim, nvary;
+    int vary[ENGINE_MAX_INPUTS];
+    double *xf;
 } api_point_set;
+
+/* The feature vector g[dim] of condition c for the features vary[nvary]
+ * (api_point_set's): its governing parameters and inputs (defaults where c
+ * gives none). */
+void api_point_features(const engine_condition *c, const int *vary, int nvary, double *g);
 
 /* Model model_id's points into s (zeroed first), at most API_POINTS_MAX:
  * 0, -2 (ENGINE_ENOMEM) when memory runs out, or -1 when the store cannot

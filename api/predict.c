@@ -151,6 +151,8 @@ static json_t *loo_db_json(const estimate_model *em, const api_point_set *ps, co
         engine_condition c = in->cond;
         c.mu = ps->x[4 * i], c.mach_hover = ps->x[4 * i + 1], c.ct = ps->x[4 * i + 2], c.lambda = ps->x[4 * i + 3];
         c.has_alpha_tpp = 0;
+        memcpy(c.inputs, ps->in[i], sizeof c.inputs); /* the point's own known inputs */
+        memcpy(c.input_given, ps->given[i], sizeof c.input_given);
         engine_result rr;
         const double *y = ps->y + (size_t)i * np;
         if (engine_evaluate(ws, &c, y, in->effects, &rr, err, sizeof err)) continue;
@@ -237,7 +239,8 @@ typedef struct {
     const db_store *store;
     char *store_path, *created_at;
     long long model_id, version;
-    int estimator, extrap, np; /* estimator as asked (-1 auto) */
+    int estimator, extrap, np;          /* estimator as asked (-1 auto) */
+    int nvary, vary[ENGINE_MAX_INPUTS]; /* the inputs that are features (api_point_set) */
     /* the fit */
     int method;
     estimate_model *em;
@@ -399,9 +402,19 @@ static json_t *fit_report(api_ctx *ctx, const predict_fit *f, const api_point_se
         json_t *o = json_pack("{s:I,s:f,s:f,s:f,s:f}", "point_id", (json_int_t)ps->id[i], "mu", ps->x[4 * i],
                               "mach_hover", ps->x[4 * i + 1], "ct", ps->x[4 * i + 2], "lambda", ps->x[4 * i + 3]);
         if (o && ps->label[i][0]) json_object_set_new(o, "label", json_string(ps->label[i]));
+        engine_condition pc = {0};
+        memcpy(pc.inputs, ps->in[i], sizeof pc.inputs);
+        memcpy(pc.input_given, ps->given[i], sizeof pc.input_given);
+        if (o && api_inputs_given(&pc)) json_object_set_new(o, "inputs", api_inputs_json(&pc));
         json_array_append_new(pts, o);
     }
     json_object_set_new(r, "points", pts);
+    if (ps->nvary) { /* the inputs the estimator interpolates in, beyond the governing parameters */
+        json_t *fi = json_array();
+        for (int v = 0; v < ps->nvary; v++)
+            json_array_append_new(fi, json_string(effects_input_get(ps->vary[v])->name));
+        json_object_set_new(r, "input_features", fi);
+    }
     json_object_set_new(r, "subspace_dim", json_integer(estimate_subspace_dim(f->em)));
     if (f->method == ESTIMATE_RBF) json_object_set_new(r, "rbf_shape_factor", json_real(estimate_rbf_shape(f->em)));
     json_object_set_new(r, "extrapolation", extrap_json(f->em, f->extrap, spread, np));
@@ -473,7 +486,7 @@ static int fit_from_store(predict_fit *f, const char *text, const api_point_set 
     opt.extrap = f->extrap;
     opt.rbf_eps = json_number_value(json_object_get(j, "rbf_eps"));
     opt.hold = h;
-    f->em = estimate_fit((estimate_method)method, ps->x, ps->y, ps->n, 4, f->np, &opt, err, errn);
+    f->em = estimate_fit((estimate_method)method, ps->xf, ps->y, ps->n, ps->dim, f->np, &opt, err, errn);
     free(h);
     if (f->em) {
         f->method = method;
@@ -526,6 +539,18 @@ static predict_fit *fit_get(api_ctx *ctx, const compute_inputs *in, int estimato
         return api_problem(res, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id),
                NULL;
     }
+    if (ps.dim > ESTIMATE_MAX_DIM) {
+        int nv = ps.nvary;
+        api_point_set_free(&ps);
+        fit_free(k);
+        return api_problem(res, API_P_VALIDATION, "model_id",
+                           "model %lld's points vary in %d known inputs; the estimators take at most %d besides the "
+                           "four governing parameters",
+                           in->model_id, nv, ESTIMATE_MAX_DIM - 4),
+               NULL;
+    }
+    k->nvary = ps.nvary; /* the query's features (kept with the cached fit) */
+    memcpy(k->vary, ps.vary, sizeof k->vary);
     char err[256] = "";
     /* the store's fit of this version, if there is one */
     char *stored = NULL;
@@ -546,7 +571,7 @@ static predict_fit *fit_get(api_ctx *ctx, const compute_inputs *in, int estimato
         }
     }
     /* computed: distinct points decide "auto" */
-    estimate_model *probe = estimate_fit(ESTIMATE_NEAREST, ps.x, ps.y, ps.n, 4, k->np, NULL, NULL, 0);
+    estimate_model *probe = estimate_fit(ESTIMATE_NEAREST, ps.xf, ps.y, ps.n, ps.dim, k->np, NULL, NULL, 0);
     int distinct = probe ? estimate_npoints(probe) : ps.n;
     estimate_free(probe);
     int method = estimator;
@@ -556,7 +581,7 @@ static predict_fit *fit_get(api_ctx *ctx, const compute_inputs *in, int estimato
     opt.loo = 1;
     opt.extrap = extrap;
     k->method = method;
-    k->em = estimate_fit((estimate_method)method, ps.x, ps.y, ps.n, 4, k->np, &opt, err, sizeof err);
+    k->em = estimate_fit((estimate_method)method, ps.xf, ps.y, ps.n, ps.dim, k->np, &opt, err, sizeof err);
     if (!k->em) {
         api_point_set_free(&ps);
         fit_free(k);
@@ -597,7 +622,8 @@ static int estimate_params(api_ctx *ctx, compute_inputs *in, int estimator, int 
     if (!f) return res->status;
     int np = f->np;
     char err[256] = "";
-    double g[4] = {in->cond.mu, in->cond.mach_hover, in->cond.ct, in->cond.lambda};
+    double g[ESTIMATE_MAX_DIM];
+    api_point_features(&in->cond, f->vary, f->nvary, g);
     int extrapolated = 0;
     if (estimate_eval(f->em, g, in->params, &extrapolated, err, sizeof err)) {
         fit_release(f);

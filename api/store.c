@@ -95,6 +95,7 @@ static json_t *point_json(const db_point_row *p)
 {
     json_t *cond =
         json_pack("{s:f,s:f,s:f,s:f}", "mu", p->mu, "mach_hover", p->mach_hover, "ct", p->ct, "lambda", p->lambda);
+    if (cond && p->inputs_json) json_object_set_new(cond, "inputs", parse_text(p->inputs_json)); /* issue 15 */
     json_t *j = json_pack("{s:I,s:s?,s:o,s:o}", "id", (json_int_t)p->id, "label", p->label, "condition", cond, "params",
                           parse_text(p->params_json));
     if (p->fit_json) json_object_set_new(j, "fit", parse_text(p->fit_json));

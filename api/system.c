@@ -152,6 +152,20 @@ static json_t *effect_json(int i)
         json_array_append_new(comps, json_string(t));
     json_t *o = json_pack("{s:s,s:s,s:s,s:o,s:b,s:o}", "name", e->name, "description", e->description, "signature",
                           e->signature, "components", comps, "default_on", e->default_on, "params", params);
+    /* the known per-condition inputs it reads (issue 15): given in condition.inputs, never identified */
+    json_t *inputs = json_array();
+    for (int k = 0; k < effects_input_count(); k++) {
+        if (effects_input_owner(k) != i) continue;
+        const effects_input *d = effects_input_get(k);
+        json_array_append_new(inputs,
+                              json_pack("{s:s,s:s,s:s,s:f,s:f,s:f}", "name", d->name, "unit", d->unit ? d->unit : "",
+                                        "description", d->description ? d->description : "", "default", d->def, "min",
+                                        d->lo, "max", d->hi));
+    }
+    if (o && inputs)
+        json_object_set_new(o, "inputs", inputs);
+    else
+        json_decref(inputs);
     json_t *origin = api_plugin_origin_json(i); /* a plug-in's effect: file, version, sha256 */
     if (o && origin)
         json_object_set_new(o, "origin", origin);

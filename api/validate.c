@@ -253,10 +253,66 @@ void api_rotor_free(api_rotor *r)
     r->sec = NULL;
 }
 
+/* The known inputs' names, comma-separated, into out[n] ("none" when no effect declares any). */
+static const char *inputs_known(char *out, size_t n)
+{
+    size_t k = 0;
+    int ni = effects_input_count();
+    out[0] = 0;
+    for (int i = 0; i < ni && k < n; i++) {
+        int w = snprintf(out + k, n - k, "%s%s", i ? ", " : "", effects_input_get(i)->name);
+        k += w > 0 ? (size_t)w : 0;
+    }
+    if (ni == 0) snprintf(out, n, "none");
+    return out;
+}
+
+int api_inputs_parse_v(const json_t *j, const char *path, engine_condition *c, api_invalid *e)
+{
+    if (!j) return 0;
+    if (!json_is_object(j))
+        return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object {\"effect.input\": number}", path);
+    const char *key;
+    json_t *v;
+    json_object_foreach((json_t *)j, key, v)
+    {
+        char f[160], names[512];
+        join(f, sizeof f, path, key);
+        int k = effects_input_index(key);
+        if (k < 0)
+            return api_invalid_set(e, API_P_VALIDATION, f,
+                                   "%s is not an input of any effect; the known inputs are: %s (GET /effects)", f,
+                                   inputs_known(names, sizeof names));
+        if (!json_is_number(v) || !isfinite(json_number_value(v)))
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a finite number", f);
+        c->inputs[k] = json_number_value(v);
+        c->input_given[k] = 1;
+    }
+    return 0;
+}
+
+int api_inputs_given(const engine_condition *c)
+{
+    for (int i = 0; i < ENGINE_MAX_INPUTS; i++)
+        if (c->input_given[i]) return 1;
+    return 0;
+}
+
+json_t *api_inputs_json(const engine_condition *c)
+{
+    json_t *j = json_object();
+    for (int i = 0, ni = effects_input_count(); j && i < ni && i < ENGINE_MAX_INPUTS; i++)
+        if (c->input_given[i] && json_object_set_new(j, effects_input_get(i)->name, json_real(c->inputs[i]))) {
+            json_decref(j);
+            return NULL;
+        }
+    return j;
+}
+
 int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c, api_invalid *e)
 {
     static const char *const known[] = {
-        "mu", "mach_hover", "ct", "lambda", "density_kg_m3", "sound_speed_m_s", "alpha_tpp_deg", NULL};
+        "mu", "mach_hover", "ct", "lambda", "density_kg_m3", "sound_speed_m_s", "alpha_tpp_deg", "inputs", NULL};
     memset(c, 0, sizeof *c);
     if (need_object(j, path, e) || api_only_keys_v(j, path, known, e)) return e->status;
     if (api_number_v(j, "mu", path, 1, 0, 0, 0.999, &c->mu, e) ||
@@ -270,8 +326,26 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c
         if (api_number_v(j, "alpha_tpp_deg", path, 1, 0, -90, 90, &c->alpha_tpp_deg, e)) return e->status;
         c->has_alpha_tpp = 1;
     }
+    char sub[160];
+    join(sub, sizeof sub, path, "inputs");
+    if (api_inputs_parse_v(json_object_get(j, "inputs"), sub, c, e)) return e->status;
     char err[256];
-    if (engine_condition_validate(c, err, sizeof err)) return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
+    if (engine_condition_validate(c, err, sizeof err)) {
+        /* a range refusal names its input: the field is the input's path under this condition */
+        const char *in = strncmp(err, "condition.inputs.", 17) == 0 ? err + 17 : NULL;
+        if (in) {
+            char name[128], f[200];
+            size_t k = strcspn(in, " ");
+            snprintf(name, sizeof name, "%.*s", (int)(k < sizeof name ? k : sizeof name - 1), in);
+            api_path(f, sizeof f, "%s.%s", sub, name);
+            size_t m = strlen(in + k); /* the engine's message ends in the unit, "" for a pure number */
+            while (m > 0 && in[k + m - 1] == ' ') m--;
+            int ix = effects_input_index(name);
+            return api_invalid_set(e, API_P_VALIDATION, f, "%s%.*s (given %g)", f, (int)m, in + k,
+                                   ix >= 0 ? c->inputs[ix] : NAN);
+        }
+        return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
+    }
     return 0;
 }
 
@@ -519,5 +593,13 @@ json_t *api_condition_json(const engine_condition *c)
     json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f}", "mu", c->mu, "mach_hover", c->mach_hover, "ct", c->ct, "lambda",
                           c->lambda, "density_kg_m3", c->density_kg_m3, "sound_speed_m_s", c->sound_speed_m_s);
     if (j && c->has_alpha_tpp) json_object_set_new(j, "alpha_tpp_deg", json_real(c->alpha_tpp_deg));
+    if (j &&
+        api_inputs_given(c)) { /* only the inputs the condition gave: a condition without any keeps its old shape */
+        json_t *in = api_inputs_json(c);
+        if (!in || json_object_set_new(j, "inputs", in)) {
+            json_decref(j);
+            return NULL;
+        }
+    }
     return j;
 }

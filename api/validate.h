@@ -54,7 +54,16 @@ int api_invalid_set(api_invalid *e, api_problem_kind kind, const char *field, co
 int api_invalid_problem(api_response *res, const api_invalid *e);
 
 int api_rotor_parse_v(const json_t *j, const char *path, api_rotor *out, api_invalid *e);
+/* A condition; its optional "inputs" object {"effect.input": number} (issue 15, effects_input) fills
+ * out->inputs / input_given: an unknown name is refused naming path.inputs.NAME and listing the known
+ * inputs, a value outside the input's range with the engine's message under the same field. */
 int api_condition_parse_v(const json_t *j, const char *path, engine_condition *out, api_invalid *e);
+/* Only the inputs object at path (path = "condition.inputs"), into c (not zeroed first); j NULL: none. */
+int api_inputs_parse_v(const json_t *j, const char *path, engine_condition *c, api_invalid *e);
+/* The inputs c gives, {"effect.input": value} ({} for none); NULL out of memory. */
+json_t *api_inputs_json(const engine_condition *c);
+/* 1 when c gives any input. */
+int api_inputs_given(const engine_condition *c);
 int api_observers_parse_v(const json_t *j, const char *path, api_observers *out, api_invalid *e);
 int api_observer_position_v(const json_t *o, const char *f, engine_observer *xyz, double *azimuth_deg,
                             double *elevation_deg, double *radius_m, api_invalid *e);

@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define DB_SCHEMA_VERSION 3
+#define DB_SCHEMA_VERSION 5
 
 /* The status list: X(name, value, message). */
 #define DB_STATUS(X)                     \
@@ -102,7 +102,8 @@ typedef struct {
     int64_t id, model_id;
     double mu, mach_hover, ct, lambda; /* governing parameters (finite) */
     char *label, *params_json, *fit_json;
-    double distance; /* filled by db_point_nearest */
+    double distance;   /* filled by db_point_nearest */
+    char *inputs_json; /* the condition's given inputs {"effect.input": value} (effects_input), or NULL */
 } db_point_row;
 typedef struct {
     int64_t id, rotor_id, dataset_id, parent_id; /* 0 = none */

@@ -368,6 +368,12 @@ static const char *const pg_migrations[] = {
     " END $$;"
     "CREATE TRIGGER model_points_version AFTER INSERT OR UPDATE OR DELETE ON model_points"
     "  FOR EACH ROW EXECUTE FUNCTION model_points_version();",
+    /* 4: reserved for the jobs migration of another branch (issue 15's merge puts it here). */
+    "DO $$ BEGIN END $$;",
+    /* 5: the known inputs of a point's condition (issue 15, effects_input): a JSON object
+     * {"effect.input": value} of the inputs the condition gave, NULL for none. */
+    "ALTER TABLE model_points ADD COLUMN inputs_json text"
+    "  CHECK (inputs_json IS NULL OR frame_json_valid(inputs_json));",
 };
 
 _Static_assert(sizeof pg_migrations / sizeof *pg_migrations == DB_SCHEMA_VERSION,
@@ -631,9 +637,10 @@ static int64_t point_insert(db_conn *c, int64_t model_id, const db_point_row *p,
     a_dbl(&a, p->lambda);
     a_text(&a, p->params_json);
     a_text(&a, p->fit_json);
+    a_text(&a, p->inputs_json);
     return pg_one(c,
-                  "INSERT INTO model_points(model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json) "
-                  "VALUES ($1, $2, $3, $4, $5, $6, $7, $8) RETURNING id",
+                  "INSERT INTO model_points(model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json, "
+                  "inputs_json) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9) RETURNING id",
                   &a, err, n);
 }
 
@@ -780,7 +787,7 @@ int dbpg_fit_delete(db_conn *c, int64_t model_id)
 
 /* ---- points ---- */
 
-#define PG_POINT_COLS "id, model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json"
+#define PG_POINT_COLS "id, model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json, inputs_json"
 
 static void point_read(const PGresult *r, int i, db_point_row *p, int copy, int *oom)
 {
@@ -793,6 +800,7 @@ static void point_read(const PGresult *r, int i, db_point_row *p, int copy, int 
     p->lambda = g_dbl(r, i, 6);
     p->params_json = g_str(r, i, 7, copy, oom);
     p->fit_json = g_str(r, i, 8, copy, oom);
+    p->inputs_json = g_str(r, i, 9, copy, oom);
     p->distance = 0;
 }
 

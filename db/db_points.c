@@ -46,6 +46,7 @@ static void point_read(sqlite3_stmt *st, db_point_row *p, int copy, int *oom)
     p->lambda = sqlite3_column_double(st, 6);
     p->params_json = db_col(st, 7, copy, oom);
     p->fit_json = db_col(st, 8, copy, oom);
+    p->inputs_json = db_col(st, 9, copy, oom);
     p->distance = 0;
 }
 
@@ -55,6 +56,7 @@ void db_point_clear(db_point_row *p)
     free(p->label);
     free(p->params_json);
     free(p->fit_json);
+    free(p->inputs_json);
     memset(p, 0, sizeof *p);
 }
 
@@ -73,6 +75,7 @@ int64_t db_point_insert(db_conn *c, int64_t model_id, const db_point_row *p, cha
     sqlite3_bind_double(st, 6, p->lambda);
     db_bind_text(st, 7, p->params_json);
     db_bind_text(st, 8, p->fit_json);
+    db_bind_text(st, 9, p->inputs_json);
     return db_insert_done(c, DB_STMT_POINT_PUT, st, err, n);
 }
 

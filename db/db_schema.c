@@ -142,6 +142,12 @@ static const char *const migrations[] = {
     "  DELETE FROM model_fits WHERE model_id IN (old.model_id, new.model_id);"
     " END;"
     "PRAGMA user_version = 3;",
+    /* 4: reserved for the jobs migration of another branch (issue 15's merge puts it here). */
+    "PRAGMA user_version = 4;",
+    /* 5: the known inputs of a point's condition (issue 15, effects_input): a JSON object
+     * {"effect.input": value} of the inputs the condition gave, NULL for none. */
+    "ALTER TABLE model_points ADD COLUMN inputs_json TEXT CHECK (inputs_json IS NULL OR json_valid(inputs_json));"
+    "PRAGMA user_version = 5;",
 };
 
 _Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION, "one migration per schema version");

@@ -13,11 +13,12 @@
 #define DB_MODEL_COLS_M                                                             \
     "m.id, m.name, m.rotor_id, m.dataset_id, m.parent_id, m.mode, m.effects_json, " \
     "m.report_json, m.created_at"
-#define DB_POINT_COLS   "id, model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json"
-#define DB_POINT_COLS_P "p.id, p.model_id, p.label, p.mu, p.mach_hover, p.ct, p.lambda, p.params_json, p.fit_json"
+#define DB_POINT_COLS "id, model_id, label, mu, mach_hover, ct, lambda, params_json, fit_json, inputs_json"
+#define DB_POINT_COLS_P \
+    "p.id, p.model_id, p.label, p.mu, p.mach_hover, p.ct, p.lambda, p.params_json, p.fit_json, p.inputs_json"
 /* The job columns read into a db_job_row, in db_jobs.c's job_read() order;
  * the list variant leaves the checkpoint out (NULL in its place). */
-#define DB_JOB_COLS_A   "id, kind, state, request_json, progress, iteration, evaluations, best_error, progress_json, "
+#define DB_JOB_COLS_A "id, kind, state, request_json, progress, iteration, evaluations, best_error, progress_json, "
 #define DB_JOB_COLS_B                                                                           \
     ", result_json, error, model_id, dataset_id, idempotency_key, lease_owner, lease_expires, " \
     "attempts, cancel_requested, created_at, started_at, finished_at"
@@ -62,7 +63,7 @@
                      "SELECT " DB_MODEL_COLS_M " FROM lin JOIN models m ON m.id = lin.id "                 \
                      "ORDER BY lin.depth")                                                                 \
     X(POINT_PUT, "INSERT INTO model_points(model_id, label, mu, mach_hover, ct, lambda, "                  \
-                 "params_json, fit_json) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)")                         \
+                 "params_json, fit_json, inputs_json) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)")        \
     X(POINT_GET, "SELECT " DB_POINT_COLS " FROM model_points WHERE id = ?1")                               \
     X(POINT_LIST, "SELECT " DB_POINT_COLS " FROM model_points WHERE model_id = ?1 ORDER BY id")            \
     X(POINT_STATS, "SELECT count(*), min(mu), max(mu), min(mach_hover), max(mach_hover), "                 \

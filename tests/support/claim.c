@@ -15,6 +15,7 @@ static int copy_cb(const db_point_row *r, void *u)
         s->p[s->n].label = r->label ? strdup(r->label) : NULL;
         s->p[s->n].params_json = r->params_json ? strdup(r->params_json) : NULL;
         s->p[s->n].fit_json = r->fit_json ? strdup(r->fit_json) : NULL;
+        s->p[s->n].inputs_json = r->inputs_json ? strdup(r->inputs_json) : NULL;
         s->n++;
     }
     return 0;
