@@ -66,7 +66,12 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     char err[256] = "";
     if (!rc) {
         /* normalise each governing parameter's scale: the estimator does; nearest uses raw distances */
-        em = estimate_fit((estimate_method)method, B.x, B.y, B.n, 4, B.np, NULL, err, sizeof err);
+        /* the base's known inputs that vary are features too (api_point_set, issue 15) */
+        em = B.dim <= ESTIMATE_MAX_DIM
+                 ? estimate_fit((estimate_method)method, B.xf, B.y, B.n, B.dim, B.np, NULL, err, sizeof err)
+                 : NULL;
+        if (!em && B.dim > ESTIMATE_MAX_DIM)
+            snprintf(err, sizeof err, "its points vary in %d known inputs (at most %d)", B.nvary, ESTIMATE_MAX_DIM - 4);
         if (!em && engine_error_is_enomem(err))
             rc = api_engine_problem(res, ENGINE_ENOMEM, "estimator", err);
         else if (!em)
@@ -81,7 +86,13 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
     int extrapolated_any = 0;
     for (int k = 0; !rc && k < T.n; k++) {
         int ex = 0;
-        if (estimate_eval(em, T.x + 4 * (size_t)k, be + (size_t)B.np * (size_t)k, &ex, err, sizeof err))
+        engine_condition tc = {0}; /* the target's point: governing parameters and known inputs */
+        tc.mu = T.x[4 * k], tc.mach_hover = T.x[4 * k + 1], tc.ct = T.x[4 * k + 2], tc.lambda = T.x[4 * k + 3];
+        memcpy(tc.inputs, T.in[k], sizeof tc.inputs);
+        memcpy(tc.input_given, T.given[k], sizeof tc.input_given);
+        double g[ESTIMATE_MAX_DIM];
+        api_point_features(&tc, B.vary, B.nvary, g);
+        if (estimate_eval(em, g, be + (size_t)B.np * (size_t)k, &ex, err, sizeof err))
             rc =
                 api_problem(res, API_P_VALIDATION, "estimator", "cannot estimate at the target's point %d: %s", k, err);
         extrapolated_any |= ex;
@@ -138,6 +149,15 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
                                     json_dumps(fit, JSON_COMPACT),
                                     0};
             oom |= !pts[k].params_json || !pts[k].fit_json;
+            engine_condition bc = {0}; /* the base point's known inputs stay with it */
+            memcpy(bc.inputs, B.in[k], sizeof bc.inputs);
+            memcpy(bc.input_given, B.given[k], sizeof bc.input_given);
+            if (api_inputs_given(&bc)) {
+                json_t *ij = api_inputs_json(&bc);
+                pts[k].inputs_json = ij ? json_dumps(ij, JSON_COMPACT | JSON_REAL_PRECISION(17)) : NULL;
+                oom |= !pts[k].inputs_json;
+                json_decref(ij);
+            }
             json_decref(pj);
             json_decref(fit);
         }
@@ -163,6 +183,7 @@ int api_models_combine(api_ctx *ctx, const api_request *req, api_response *res)
         for (int k = 0; pts && k < B.n; k++) {
             free(pts[k].params_json);
             free(pts[k].fit_json);
+            free(pts[k].inputs_json);
         }
         free(pts);
         free(rep);

@@ -886,8 +886,11 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
                                 rep ? json_dumps(rep, JSON_COMPACT | JSON_REAL_PRECISION(10)) : NULL,
                                 0};
         oom |= !rep || !pts[k].params_json || !pts[k].fit_json;
-        if (api_inputs_given(&C->cond)) /* the point remembers its condition's known inputs (issue 15) */
-            oom |= !(pts[k].inputs_json = json_text(api_inputs_json(&C->cond)));
+        if (api_inputs_given(&C->cond)) { /* the point remembers its condition's known inputs, exactly (issue 15) */
+            json_t *ij = api_inputs_json(&C->cond);
+            oom |= !(pts[k].inputs_json = ij ? json_dumps(ij, JSON_COMPACT | JSON_REAL_PRECISION(17)) : NULL);
+            json_decref(ij);
+        }
         json_array_append_new(reports, rep);
     }
     json_t *searched = json_array();

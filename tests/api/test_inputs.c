@@ -448,6 +448,31 @@ static void test_predict_interpolates_in_the_input(void **state)
     assert_true(fabs(g - (0.75 * ya[0] + 0.25 * yb[0])) <= 1e-12 * fabs(g));
 }
 
+/* /models/combine of the two-point model with itself: the base's estimator sees the input, so it is exact
+ * at the target's points (a fit in the governing parameters alone would merge the two coincident points
+ * and leave a residual of half their difference); the combined points keep their inputs. */
+static void test_combine_keeps_the_input(void **state)
+{
+    (void)state;
+    double ya[2], yb[2];
+    long m = two_point_model(ya, yb);
+    char b[256];
+    snprintf(b, sizeof b,
+             "{\"base_model_id\":%ld,\"target_model_id\":%ld,\"params\":[\"gamma0\"],\"estimator\":\"linear\"}", m, m);
+    long st;
+    json_t *r = post("/models/combine", b, &st);
+    if (st != 201) fail_msg("/models/combine %ld %s", st, r ? json_dumps(r, 0) : "");
+    json_t *fit = json_array_get(json_object_get(r, "fits"), 0);
+    double res = json_number_value(json_object_get(fit, "relative_rms_residual"));
+    printf("  combine with itself: gamma0 factor %.15g, relative rms residual %.3g\n",
+           json_number_value(json_object_get(fit, "factor")), res);
+    assert_true(res <= 1e-12);
+    json_t *cm = get("/models/%ld", (long)json_integer_value(json_object_get(r, "model_id")));
+    assert_true(isnan(point_gain(cm, 0)) && point_gain(cm, 1) == 3.0); /* a gave none: it still gives none */
+    json_decref(cm);
+    json_decref(r);
+}
+
 int main(void)
 {
     /* before any workspace exists (effects.h) */
@@ -458,7 +483,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_effects_lists_the_input),           cmocka_unit_test(test_validation_names_the_field),
         cmocka_unit_test(test_timehistory_follows_the_input),     cmocka_unit_test(test_dataset_identify_store),
-        cmocka_unit_test(test_predict_interpolates_in_the_input),
+        cmocka_unit_test(test_predict_interpolates_in_the_input), cmocka_unit_test(test_combine_keeps_the_input),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
