@@ -475,6 +475,38 @@ static void test_point_round_trip(void **state)
     assert_int_equal(db_point_put(f->c, NULL, err, sizeof err), DB_EINVAL);
 }
 
+/* A point's known inputs (issue 15, model_points.inputs_json, schema version 5) come back as stored;
+ * a point without any has NULL; text that is no JSON is refused like fit_json. */
+static int copy_inputs(const db_point_row *p, void *ud)
+{
+    char(*got)[64] = ud;
+    snprintf(got[p->label[0] == 'b'], 64, "%s", p->inputs_json ? p->inputs_json : "(null)");
+    return 0;
+}
+
+static void test_point_inputs_round_trip(void **state)
+{
+    fixture *f = *state;
+    char err[256] = "", got[2][64] = {"", ""};
+    int64_t rotor = put_rotor(f->c);
+    db_model_row m = {.name = "inputs", .rotor_id = rotor, .mode = "per_condition"};
+    db_point_row pts[2] = {{.label = "a", .mu = 0.1, .mach_hover = 0.6, .ct = 0.005, .lambda = 0.01},
+                           {.label = "b",
+                            .mu = 0.1,
+                            .mach_hover = 0.6,
+                            .ct = 0.005,
+                            .lambda = 0.01,
+                            .inputs_json = "{\"probe.gain\":2.5}"}};
+    int64_t id = db_model_put_points(f->c, &m, pts, 2, err, sizeof err);
+    assert_true(id > 0);
+    assert_int_equal(db_point_list(f->c, id, copy_inputs, got), DB_OK);
+    assert_string_equal(got[0], "(null)");
+    assert_string_equal(got[1], "{\"probe.gain\":2.5}");
+    pts[1].model_id = id;
+    pts[1].inputs_json = "not json";
+    assert_int_equal(db_point_put(f->c, &pts[1], err, sizeof err), DB_EINVAL);
+}
+
 static int count_model(const db_model_row *m, void *ud)
 {
     (void)m;
@@ -918,6 +950,7 @@ int main(void)
         cmocka_unit_test_setup_teardown(test_model_round_trip, setup, teardown),
         cmocka_unit_test_setup_teardown(test_model_list_and_lineage, setup, teardown),
         cmocka_unit_test_setup_teardown(test_point_round_trip, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_point_inputs_round_trip, setup, teardown),
         cmocka_unit_test_setup_teardown(test_model_put_points_is_atomic, setup, teardown),
         cmocka_unit_test_setup_teardown(test_callbacks_may_read_reentrantly, setup, teardown),
         cmocka_unit_test_setup_teardown(test_nearest_against_brute_force, setup, teardown),
