@@ -593,8 +593,8 @@ json_t *api_condition_json(const engine_condition *c)
     json_t *j = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f}", "mu", c->mu, "mach_hover", c->mach_hover, "ct", c->ct, "lambda",
                           c->lambda, "density_kg_m3", c->density_kg_m3, "sound_speed_m_s", c->sound_speed_m_s);
     if (j && c->has_alpha_tpp) json_object_set_new(j, "alpha_tpp_deg", json_real(c->alpha_tpp_deg));
-    if (j &&
-        api_inputs_given(c)) { /* only the inputs the condition gave: a condition without any keeps its old shape */
+    /* only the inputs the condition gave: a condition without any keeps its old shape */
+    if (j && api_inputs_given(c)) {
         json_t *in = api_inputs_json(c);
         if (!in || json_object_set_new(j, "inputs", in)) {
             json_decref(j);
