@@ -243,6 +243,47 @@ static void test_timehistory_follows_the_input(void **state)
     json_decref(off), json_decref(g0), json_decref(g1), json_decref(g2), json_decref(gd);
 }
 
+/* /hemisphere passes the input too: OASPL at gain 0 is the effect-off hemisphere's, and doubling the
+ * probe's added lift changes the levels (how much depends on the direction: where thickness noise
+ * dominates, in the plane, little). */
+static json_t *hemisphere(int probe_on, const char *inputs)
+{
+    char body[2048];
+    snprintf(body, sizeof body,
+             "{\"rotor\":" ROTOR ",\"condition\":{" COND_BASE "%s%s},\"effects\":{\"probe\":%s},"
+             "\"radius_m\":10,\"azimuth_step_deg\":45,\"elevation_step_deg\":30,\"metric\":\"oaspl\","
+             "\"samples\":128}",
+             inputs ? ",\"inputs\":" : "", inputs ? inputs : "", probe_on ? "true" : "false");
+    long st;
+    json_t *r = post("/hemisphere", body, &st);
+    if (st != 200) fail_msg("/hemisphere %ld: %s", st, r ? json_dumps(r, 0) : "");
+    return r;
+}
+
+static void test_hemisphere_follows_the_input(void **state)
+{
+    (void)state;
+    json_t *off = hemisphere(0, NULL), *g0 = hemisphere(1, "{\"probe.gain\":0}");
+    json_t *g1 = hemisphere(1, "{\"probe.gain\":1}"), *g2 = hemisphere(1, "{\"probe.gain\":2}");
+    json_t *lo = json_object_get(off, "levels_db"), *l0 = json_object_get(g0, "levels_db");
+    json_t *l1 = json_object_get(g1, "levels_db"), *l2 = json_object_get(g2, "levels_db");
+    size_t nel = json_array_size(lo), n = 0;
+    assert_true(nel > 0);
+    double d0 = 0, rise = 0;
+    for (size_t i = 0; i < nel; i++)
+        for (size_t j = 0; j < json_array_size(json_array_get(lo, i)); j++, n++) {
+#define LV(a) json_number_value(json_array_get(json_array_get(a, i), j))
+            d0 = fmax(d0, fabs(LV(l0) - LV(lo)));
+            rise = fmax(rise, fabs(LV(l2) - LV(l1)));
+#undef LV
+        }
+    printf("  /hemisphere, %zu directions: max |L(gain 0) - L(off)| = %.3g dB; max |L(gain 2) - L(gain 1)| = %.3g dB\n",
+           n, d0, rise);
+    assert_true(d0 <= 1e-9);
+    assert_true(rise > 0.5);
+    json_decref(off), json_decref(g0), json_decref(g1), json_decref(g2);
+}
+
 static long dataset_id, model_pc, model_shared;
 static const double GAINS[2] = {0.5, 2.5};
 
@@ -481,9 +522,11 @@ int main(void)
         return 1;
     }
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_effects_lists_the_input),           cmocka_unit_test(test_validation_names_the_field),
-        cmocka_unit_test(test_timehistory_follows_the_input),     cmocka_unit_test(test_dataset_identify_store),
-        cmocka_unit_test(test_predict_interpolates_in_the_input), cmocka_unit_test(test_combine_keeps_the_input),
+        cmocka_unit_test(test_effects_lists_the_input),       cmocka_unit_test(test_validation_names_the_field),
+        cmocka_unit_test(test_timehistory_follows_the_input), cmocka_unit_test(test_hemisphere_follows_the_input),
+        cmocka_unit_test(test_dataset_identify_store),        cmocka_unit_test(test_predict_interpolates_in_the_input),
+        cmocka_unit_test(test_combine_keeps_the_input),
+        /* one per line (clang-format) */
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
