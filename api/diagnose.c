@@ -6,6 +6,7 @@
  * engine/ident/screen.h. */
 #include "api/compare_measure.h"
 #include "api/diagnose.h"
+#include "api/diagnose_measure.h"
 #include "api/handlers.h"
 #include "api/metric.h"
 #include "api/identify_core.h"
@@ -1064,7 +1065,11 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
         return res->status;
     opt.confirm = (int)nconfirm;
     opt.confirm_iterations = (int)iters;
+    json_t *mx = NULL; /* levels, section loads, vortices (api/diagnose_measure.h) */
+    int ms = api_diagnose_measure(ctx, req, res, &mx);
+    if (ms) return ms;
     if (problem_load(ctx, req, &P, res)) {
+        json_decref(mx);
         problem_free(&P);
         return res->status;
     }
@@ -1079,6 +1084,7 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
     free(sets);
     free(lay);
     if (rc) {
+        json_decref(mx);
         screen_result_free(&R);
         problem_free(&P);
         if (rc == ENGINE_ENOMEM) return api_engine_problem(res, rc, NULL, "out of memory");
@@ -1110,6 +1116,7 @@ int api_models_diagnose(api_ctx *ctx, const api_request *req, api_response *res)
                                     "model's searched parameters are projected out; score = explained energy / "
                                     "noise variance (chi-squared with dof directions if the effect is absent); "
                                     "confirmation: a short warm-started Nelder-Mead re-fit with the effect on"));
+    api_diagnose_measure_merge(res->json, mx);
     free(u);
     screen_result_free(&R);
     problem_free(&P);
