@@ -710,10 +710,12 @@ static json_t *levels_evidence(const dm_problem *D, int c, const double *v, int 
                                             m->label[hm[k]], "measured_db", lm[k], "model_observer", m->label[hd[k]],
                                             "model_db", ld[k], "level_difference_db", dl, "dx_m", dx, "dy_m", dy));
         if (len < nw && (fabs(dl) >= 0.5 || hypot(dx, dy) > 0.05))
-            len += (size_t)snprintf(w + len, nw - len, "; %s%s-side hot spot %.1f dB %s and %.2f m %s%s",
-                                    is_resid ? "" : "with it the ", side[k], fabs(dl), dl < 0 ? "low" : "high",
-                                    fabs(dx), dx < 0 ? "upstream" : "downstream",
-                                    fabs(dy) > 0.05 ? (dy * (k ? -1 : 1) > 0 ? ", further out" : ", further in") : "");
+            len += (size_t)snprintf(w + len, nw - len, "; %s%s-side hot spot %.1f dB %s",
+                                    is_resid ? "" : "with it the ", side[k], fabs(dl), dl < 0 ? "low" : "high");
+        if (len < nw && hypot(dx, dy) > 0.05)
+            len += (size_t)snprintf(w + len, nw - len, " and %.2f m %s", hypot(dx, dy),
+                                    fabs(dx) >= fabs(dy) ? (dx < 0 ? "upstream" : "downstream")
+                                                         : (dy * (k ? -1 : 1) > 0 ? "further out" : "further in"));
     }
     return json_pack("{s:s,s:f,s:f,s:o,s:s,s:f,s:o}", "metric", slot_name(q), "mean_db", s / n, "rms_db", sqrt(s2 / n),
                      "largest_db", num(big), "largest_at", at >= 0 ? m->label[at] : "", "observers", (double)n,

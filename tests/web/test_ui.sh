@@ -2,7 +2,8 @@
 # Browser tests of the UI (issue 7): starts frame-server on a free port with a fresh
 # database, drives Debian's chromium headless with playwright-core (web/node_modules) through
 # tests/web/ui.test.mjs, tests/web/ui19.test.mjs (the defects of issue 19) and then
-# tests/web/ui17.test.mjs (the footprint view of issue 17), saves
+# tests/web/ui17.test.mjs (the footprint view of issue 17) and tests/web/ui14.test.mjs (levels, loads
+# and vortices of issue 14), saves
 # screenshots in tests/artifacts/, stops the server.
 # Run from the repository root (tests/run.sh does); FRAME_BUILD names the build folder.
 set -u
@@ -57,5 +58,8 @@ rc19=$?
 FRAME_CHROMIUM="$CHROMIUM" timeout 300 node tests/web/ui17.test.mjs "$url"
 rc17=$?
 [ $rc = 0 ] && rc=$rc17
+FRAME_CHROMIUM="$CHROMIUM" timeout 400 node tests/web/ui14.test.mjs "$url"
+rc14=$?
+[ $rc = 0 ] && rc=$rc14
 [ $rc = 0 ] || { echo "server stderr:"; tail -20 "$tmp/server.err"; }
 exit $rc

@@ -12,6 +12,7 @@ import { state, set, cached, loadModels, loadDatasets, loadEffects, uncache, mod
 import { lineChart } from './charts.js';
 import { jobPanel, numOrStr } from './identify.js';
 import { effectTags } from './models.js';
+import { measurementViews, measurementConditions } from './measureviews.js';
 
 const METRIC_KEYS = [['bvispl_db', 'BVISPL'], ['oaspl_db', 'OASPL'], ['lfspl_db', 'LFSPL'], ['dba', 'dBA'], ['peak_to_peak_pa', 'peak-to-peak']];
 
@@ -159,6 +160,9 @@ export function mountDiagnose(root) {
         k.extrapolated ? 'yes' : 'no', (k.observers || []).length]), { numeric: [1, 2, 3, 5], caption: 'errors by condition' }),
       (c.failures || []).length ? h('div', h('h3', 'Failures, worst first'), h('ol#dx-failures', (c.failures || []).slice(0, 12).map((f) =>
         h('li', `${f.condition} / ${f.observer}: ${f.what || f.summary || f.metric || ''}`)))) : h('p.note', 'No failures beyond the noise reported per observer and metric.')].filter(Boolean));
+    // levels, section loads, vortex centres (issue 14), side by side
+    const mv = measurementViews(measurementConditions(c));
+    if (mv) compareBox.appendChild(mv);
     // trends: a metric measured against modelled across the conditions, for one observer
     const labels = [...new Set(conds.flatMap((k) => (k.observers || []).map((o) => o.label)))];
     if (!labels.length) return;
@@ -201,6 +205,8 @@ export function mountDiagnose(root) {
         h('strong', c.effect), ' — explains ', h('span.bar', { style: `width:${(share * 8).toFixed(2)}rem`, 'aria-hidden': 'true' }), ` ${Math.round(share * 100)} % of the residual; `,
         `expected error reduction ${Math.round((c.expected_error_reduction || 0) * 100)} %`,
         c.confirmed_error !== undefined ? `; confirmed error ${fmt(c.confirmed_error)} Pa` : '',
+        c.confirmed_reduced_chi2 !== undefined ? `; re-fitted with it: χ² ${fmt(c.confirmed_chi2)} (${fmt(c.confirmed_reduced_chi2, 3)} per residual, 1 = the noise)` : '',
+        c.measurements ? h('div.note', `levels / loads / vortices: score ${fmt(c.measurements.score)}; ${c.measurements.evidence?.summary || ''}`) : null,
         ev.summary ? h('div.note', ev.summary) : null,
         ev.observers && ev.observers.length ? h('div.note', `observers: ${ev.observers.join(', ')}`) : null,
         ev.harmonics && ev.harmonics.length ? h('div.note', `harmonics: ${ev.harmonics.join(', ')}`) : null,
@@ -210,7 +216,9 @@ export function mountDiagnose(root) {
           h('button', { type: 'button', class: 'add-effect', text: `Add ${c.effect} and re-identify`, on: { click: () => fix(mid, c) } })));
     }
     const u = d.unexplained || {};
-    candBox.replaceChildren(cands.length ? list : h('p.note', 'No missing effect explains the residual.'),
+    const mres = d.residual_text || d.measurements?.residual_text;
+    candBox.replaceChildren(mres ? h('p#dx-measure-residual', `Measurements: the model's residual reads — ${mres}`) : '',
+      cands.length ? list : h('p.note', 'No missing effect explains the residual.'),
       h('p.note', `Unexplained: ${u.share !== undefined ? Math.round(u.share * 100) + ' %' : '—'}` +
         (u.noise_share !== undefined ? ` (measurement noise ${Math.round(u.noise_share * 100)} %)` : '') + (u.summary ? ` — ${u.summary}` : '')));
   }
