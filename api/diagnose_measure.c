@@ -859,6 +859,7 @@ static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt
     json_t *j = json_pack("{s:s,s:b}", "effect", d->name, "applicable", k->applicable);
     if (!k->applicable) {
         json_object_set_new(j, "explained_share", json_real(0));
+        json_object_set_new(j, "expected_error_reduction", json_real(0));
         json_object_set_new(j, "score", json_real(0));
         json_object_set_new(j, "evidence", json_pack("{s:s}", "summary", k->why));
         return j;

@@ -263,6 +263,8 @@ static void no_hidden_effect(void **state)
     json_t *d = diagnose(model, ds, &st);
     json_t *cands = json_object_get(d, "candidates"), *u = json_object_get(d, "unexplained");
     print_cands(cands, 3);
+    printf("  model chi2 %.1f over %.0f residuals (noise alone: %.0f +- %.0f)\n", getn(d, "error"), getn(d, "residuals"),
+           getn(d, "residuals"), sqrt(2 * getn(d, "residuals")));
     printf("  residual chi2 %.1f over %.0f dof, threshold %.1f: %s\n", getn(u, "chi2"), getn(u, "degrees_of_freedom"),
            getn(u, "threshold_chi2"), json_string_value(json_object_get(u, "summary")));
     for (size_t i = 0; i < json_array_size(cands); i++)

@@ -139,6 +139,15 @@ export function mountDiagnose(root) {
     const bands = Object.entries(sm.bands || {});
     const pm = perMicrophone(c);
     const p = Number.isFinite(c.p) ? c.p : 2;
+    if (!conds.some((k) => (k.observers || []).length)) {
+      // levels, section loads, vortex centres only (issue 14): no pressure figures to show
+      compareBox.replaceChildren(h('p#dx-error', `Objective per condition (the mean squared misses over their uncertainties, 1 = at the noise): ` +
+        conds.map((k) => `${k.label || ''} ${fmt(k.objective)}${k.extrapolated ? ' (model point extrapolated)' : ''}`).join('; ') + '.'),
+      c.differences ? h('p.note', `differences: ${c.differences}`) : null);
+      const mv0 = measurementViews(measurementConditions(c));
+      if (mv0) compareBox.appendChild(mv0);
+      return;
+    }
     compareBox.replaceChildren(...[
       pm ? h('p.headline#dx-rms', h('strong', `Residual per microphone: RMS ${fmt(pm.rms)} Pa`),
         ` — each record's RMS over the revolution, then the RMS over the ${pm.n} microphone record${pm.n === 1 ? '' : 's'} ` +

@@ -23,11 +23,11 @@ function colour(scale, t) {
 
 /** One map panel: points at (u, v) coloured by value in [lo, hi], with a legend bar. */
 function mapPanel({ id, title, pts, lo, hi, scale, legend, uLabel, vLabel }) {
-  const W = 330, H = 260, pad = 34, lw = 14;
+  const W = 340, H = 270, pad = 40, lw = 14;
   const us = pts.map((p) => p.u), vs = pts.map((p) => p.v);
   const u0 = Math.min(...us), u1 = Math.max(...us), v0 = Math.min(...vs), v1 = Math.max(...vs);
   const sx = (W - 2 * pad - 40) / ((u1 - u0) || 1), sy = (H - 2 * pad) / ((v1 - v0) || 1), k = Math.min(sx, sy);
-  const X = (u) => pad + (u - u0) * k, Y = (v) => H - pad - (v - v0) * k;
+  const X = (u) => pad + 8 + (u - u0) * k, Y = (v) => H - pad - (v - v0) * k;
   const svg = s('svg', { viewBox: `0 0 ${W} ${H}`, width: W, height: H, role: 'img', class: 'lv-map', id,
     'aria-label': `${title}: ${pts.length} observers, ${legend}` });
   svg.appendChild(s('text', { x: W / 2 - 20, y: 14, 'text-anchor': 'middle', 'font-size': 12, 'font-weight': 'bold', text: title }));
@@ -38,6 +38,10 @@ function mapPanel({ id, title, pts, lo, hi, scale, legend, uLabel, vLabel }) {
     s('title', { text: `${p.label}: ${fmt(p.val, 3)} dB` })));
   }
   svg.appendChild(dots);
+  // the extent of each axis at its ends
+  const yb = Y(v0) + 12, xl = X(u0) - 3;
+  svg.append(s('text', { x: X(u0), y: yb, 'font-size': 9, 'text-anchor': 'middle', text: fmt(u0, 3) }), s('text', { x: X(u1), y: yb, 'font-size': 9, 'text-anchor': 'middle', text: fmt(u1, 3) }),
+    s('text', { x: xl, y: Y(v0) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(v0, 3) }), s('text', { x: xl, y: Y(v1) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(v1, 3) }));
   // axes labels (the hub frame: +x aft, +y advancing side)
   svg.appendChild(s('text', { x: pad + (u1 - u0) * k / 2, y: H - 8, 'text-anchor': 'middle', 'font-size': 11, text: uLabel }));
   svg.appendChild(s('text', { x: 10, y: H / 2, 'font-size': 11, transform: `rotate(-90 10 ${H / 2})`, 'text-anchor': 'middle', text: vLabel }));
@@ -119,6 +123,8 @@ function vortexChart(vx, label) {
   lg.append(s('circle', { cx: W - 110, cy: 40, r: 4, fill: PALETTE[1] }), s('text', { x: W - 100, y: 44, 'font-size': 11, text: 'measured' }),
     s('rect', { x: W - 113.5, y: 56.5, width: 7, height: 7, fill: 'none', stroke: PALETTE[2], 'stroke-width': 2 }), s('text', { x: W - 100, y: 64, 'font-size': 11, text: 'model (nearest)' }));
   svg.appendChild(lg);
+  svg.append(s('text', { x: X(x0), y: H - pad + 14, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x0, 3) }), s('text', { x: X(x1), y: H - pad + 14, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x1, 3) }),
+    s('text', { x: pad - 4, y: Z(z0) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(z0, 3) }), s('text', { x: pad - 4, y: Z(z1) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(z1, 3) }));
   svg.appendChild(s('text', { x: (W - 120) / 2, y: H - 8, 'text-anchor': 'middle', 'font-size': 11, text: 'x (m, + aft)' }));
   svg.appendChild(s('text', { x: 12, y: H / 2, 'font-size': 11, transform: `rotate(-90 12 ${H / 2})`, 'text-anchor': 'middle', text: 'z (m, + up)' }));
   return h('div.mx-vortices', h('h4', `${label}: tip-vortex centres against the wake`),
