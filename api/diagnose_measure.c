@@ -334,7 +334,7 @@ static int load(api_ctx *ctx, const api_request *req, dm_problem *D, json_t *ds,
 /* ---- the screening ---- */
 
 typedef struct {
-    int effect, applicable, nidx, idx[DM_MAX_P], dof, significant;
+    int effect, applicable, nidx, idx[DM_MAX_P], dof, significant, confirmed; /* confirmed: -1 not tried, 0 no, 1 yes */
     char why[160];
     double lo[DM_MAX_P], hi[DM_MAX_P], best[DM_MAX_P], direct[DM_MAX_P]; /* best by projection, by chi2 on */
     double explained, score, share, amplitude, direct_chi2;
@@ -810,7 +810,9 @@ static json_t *vortices_evidence(const dm_problem *D, int c, const double *v, in
             else
                 len = (size_t)snprintf(w, nw, "vortex positions %.2f R too far %s at psi = %.0f deg", fabs(s[0]),
                                        (s[0] > 0) == (is_resid != 0) ? "downstream" : "upstream", m->vx[k].psi_ref_deg);
-            if (!is_resid && len < nw) /* for a candidate's change the sense is "moves them" */
+            if (!is_resid && big < 0.005)
+                snprintf(w, nw, "leaves the vortex centres where they are");
+            else if (!is_resid && len < nw) /* for a candidate's change the sense is "moves them" */
                 snprintf(w, nw, "moves vortex centres %.2f R %s at psi = %.0f deg", big,
                          fabs(s[2]) >= fabs(s[0]) ? (s[2] < 0 ? "up" : "down") : (s[0] < 0 ? "aft" : "forward"),
                          m->vx[k].psi_ref_deg);
@@ -853,7 +855,7 @@ static void kind_energy(const dm_problem *D, const double *v, double *e, int *cn
     for (size_t i = 0; i < D->N; i++) e[D->kind[i]] += v[i] * v[i], cnt[D->kind[i]]++;
 }
 
-static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt, double et)
+static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt, double et /* the model's chi2 */)
 {
     const effects_effect *d = effects_get(k->effect);
     json_t *j = json_pack("{s:s,s:b}", "effect", d->name, "applicable", k->applicable);
@@ -871,6 +873,7 @@ static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt
     json_object_set_new(j, "significant", json_boolean(k->significant));
     json_object_set_new(j, "amplitude", num(k->amplitude));
     json_object_set_new(j, "switched_on_chi2", num(k->direct_chi2));
+    if (k->confirmed >= 0) json_object_set_new(j, "confirmed", json_boolean(k->confirmed));
     if (isfinite(k->confirmed_chi2)) {
         json_object_set_new(j, "confirmed_chi2", json_real(k->confirmed_chi2));
         json_object_set_new(j, "confirmed_reduced_chi2",
@@ -892,7 +895,7 @@ static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt
                                     json_pack("{s:o,s:o}", "explained_share", num(er[q] > 0 ? ek[q] / er[q] : 0),
                                               "residuals", json_integer(cnt[q])));
     }
-    char where[2400] = "", text[3200];
+    char where[2400] = "", text[3800];
     json_t *ev = k->proj && k->explained > 0
                      ? json_pack("{s:o}", "conditions", evidence(D, k->proj, 0, where, sizeof where))
                      : json_object();
@@ -902,11 +905,25 @@ static json_t *cand_json(const dm_problem *D, const dm_cand *k, const double *rt
         snprintf(text, sizeof text,
                  "explains %.0f %% of the normalised residual (score %.3g for %d directions%s); switched on it %s. "
                  "Signature: %s",
-                 100 * k->share, k->score, k->dof, k->significant ? ", beyond the noise floor" : ", within the noise",
+                 100 * k->share, k->score, k->dof,
+                 k->significant ? ", beyond the noise floor"
+                 : k->score > k->dof + SCREEN_SIGNIFICANCE * sqrt(2.0 * k->dof)
+                     ? ", beyond the noise but too small a share"
+                     : ", within the noise",
                  where, d->signature);
     else
         snprintf(text, sizeof text, "its signature (%s) does not appear in the residual", d->signature);
-    (void)et;
+    if (k->confirmed == 0) {
+        size_t len = strlen(text);
+        snprintf(text + len, sizeof text - len,
+                 ". NOT CONFIRMED: re-fitted with it (and the searched parameters) the chi-squared is %.4g against "
+                 "the model's %.4g: the effect cannot follow the direction the screening credits it with",
+                 k->confirmed_chi2, et);
+    } else if (k->confirmed == 1) {
+        size_t len = strlen(text);
+        snprintf(text + len, sizeof text - len,
+                 ". Confirmed: re-fitted with it the chi-squared falls from %.4g to %.4g", et, k->confirmed_chi2);
+    }
     json_object_set_new(ev, "summary", json_string(text));
     json_object_set_new(j, "evidence", ev);
     return j;
@@ -977,12 +994,17 @@ static json_t *diagnose(dm_problem *D, int nconfirm, int budget, int *fail)
     for (int i = 0; i < nk && i < nconfirm && !rc; i++)
         if (K[i].applicable && K[i].explained > 0 && K[i].share >= SCREEN_CONFIRM_SHARE)
             K[i].confirmed_chi2 = confirm_cand(D, &K[i], budget, par);
+    /* confirmed when the re-fit with the effect lowers the chi-squared by at least half of what the
+       screening credits it with (the linearised score can credit a direction the effect cannot
+       follow at its own amplitude) */
+    for (int i = 0; i < nk; i++)
+        K[i].confirmed = !isfinite(K[i].confirmed_chi2) ? -1 : E - K[i].confirmed_chi2 >= 0.5 * K[i].score;
     json_t *out = NULL;
     if (!rc) {
         char text[3200], rtext[2400];
         json_t *cands = json_array();
-        for (int i = 0; i < nk; i++) json_array_append_new(cands, cand_json(D, &K[i], rt, Et));
-        int any = nk > 0 && K[0].significant;
+        for (int i = 0; i < nk; i++) json_array_append_new(cands, cand_json(D, &K[i], rt, E));
+        int any = nk > 0 && K[0].significant && K[0].confirmed != 0;
         /* what is left after the leading significant candidate */
         memcpy(rt + N, rt, sizeof(double) * N);
         if (any)

@@ -109,6 +109,7 @@ static json_t *call(const char *method, const char *path, json_t *body, long *st
  * mixed; its id. */
 static long long make_dataset(double ground, int mixed, uint64_t seed)
 {
+    seed = seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull; /* a small seed would start xorshift on outliers */
     engine_observer obs[NOBS + NTH];
     for (int i = 0; i < NOBS; i++) obs[i] = (engine_observer){-2.0 + (i % NG), -2.0 + (i / NG), MIC_Z};
     obs[NOBS] = (engine_observer){-1.5, 1.5, -1.2}, obs[NOBS + 1] = (engine_observer){-1.5, -1.5, -1.2};
@@ -244,6 +245,7 @@ static void hidden_ground(void **state)
     assert_true(getn(c0, "score") > 2 * getn(c1, "score"));
     assert_true(getn(d, "error") / n > 4); /* the model without the floor is far from the noise */
     assert_true(getn(c0, "confirmed_reduced_chi2") < 1.5);
+    assert_true(json_is_true(json_object_get(c0, "confirmed")));
     double hgt =
         getn(json_object_get(json_object_get(c0, "evidence"), "suggested_params"), "ground_reflection.height_m");
     assert_true(fabs(hgt - 3.5) < 0.35); /* the floor's depth is what the re-fit finds */
@@ -263,8 +265,8 @@ static void no_hidden_effect(void **state)
     json_t *d = diagnose(model, ds, &st);
     json_t *cands = json_object_get(d, "candidates"), *u = json_object_get(d, "unexplained");
     print_cands(cands, 3);
-    printf("  model chi2 %.1f over %.0f residuals (noise alone: %.0f +- %.0f)\n", getn(d, "error"), getn(d, "residuals"),
-           getn(d, "residuals"), sqrt(2 * getn(d, "residuals")));
+    printf("  model chi2 %.1f over %.0f residuals (noise alone: %.0f +- %.0f)\n", getn(d, "error"),
+           getn(d, "residuals"), getn(d, "residuals"), sqrt(2 * getn(d, "residuals")));
     printf("  residual chi2 %.1f over %.0f dof, threshold %.1f: %s\n", getn(u, "chi2"), getn(u, "degrees_of_freedom"),
            getn(u, "threshold_chi2"), json_string_value(json_object_get(u, "summary")));
     for (size_t i = 0; i < json_array_size(cands); i++)

@@ -228,6 +228,8 @@ export function mountDiagnose(root) {
     const mres = d.residual_text || d.measurements?.residual_text;
     candBox.replaceChildren(mres ? h('p#dx-measure-residual', `Measurements: the model's residual reads — ${mres}`) : '',
       cands.length ? list : h('p.note', 'No missing effect explains the residual.'),
+      Number.isFinite(u.reduced_chi2) ? h('p.note#dx-unexplained', `Unexplained: χ² ${fmt(u.chi2)} over ${fmt(u.degrees_of_freedom)} degrees of freedom ` +
+        `(${fmt(u.reduced_chi2, 3)} per residual; 1 = the noise, beyond it above ${fmt(u.threshold_chi2)}) — ${u.summary || ''}`) :
       h('p.note', `Unexplained: ${u.share !== undefined ? Math.round(u.share * 100) + ' %' : '—'}` +
         (u.noise_share !== undefined ? ` (measurement noise ${Math.round(u.noise_share * 100)} %)` : '') + (u.summary ? ` — ${u.summary}` : '')));
   }

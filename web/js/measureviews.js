@@ -123,7 +123,7 @@ function vortexChart(vx, label) {
   lg.append(s('circle', { cx: W - 110, cy: 40, r: 4, fill: PALETTE[1] }), s('text', { x: W - 100, y: 44, 'font-size': 11, text: 'measured' }),
     s('rect', { x: W - 113.5, y: 56.5, width: 7, height: 7, fill: 'none', stroke: PALETTE[2], 'stroke-width': 2 }), s('text', { x: W - 100, y: 64, 'font-size': 11, text: 'model (nearest)' }));
   svg.appendChild(lg);
-  svg.append(s('text', { x: X(x0), y: H - pad + 14, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x0, 3) }), s('text', { x: X(x1), y: H - pad + 14, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x1, 3) }),
+  svg.append(s('text', { x: X(x0), y: H - pad + 20, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x0, 3) }), s('text', { x: X(x1), y: H - pad + 20, 'font-size': 9, 'text-anchor': 'middle', text: fmt(x1, 3) }),
     s('text', { x: pad - 4, y: Z(z0) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(z0, 3) }), s('text', { x: pad - 4, y: Z(z1) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(z1, 3) }));
   svg.appendChild(s('text', { x: (W - 120) / 2, y: H - 8, 'text-anchor': 'middle', 'font-size': 11, text: 'x (m, + aft)' }));
   svg.appendChild(s('text', { x: 12, y: H / 2, 'font-size': 11, transform: `rotate(-90 12 ${H / 2})`, 'text-anchor': 'middle', text: 'z (m, + up)' }));
