@@ -7,7 +7,9 @@
 // one map point per microphone in each of the three maps, a legend naming the metric and its unit,
 // the section-load chart with two curves (measured and model), the vortex chart with one measured
 // and one model point per centre. The diagnose request is sent with confirm=0 (the ranking is
-// drawn; the re-fit is test_diagnose_levels's). Screenshots: tests/artifacts/ui14-*.png.
+// drawn; the re-fit is test_diagnose_levels's). A third check moves the microphones onto a sphere in
+// the compare answer (a route answering for the server): the map is then drawn on azimuth and
+// elevation. Screenshots: tests/artifacts/ui14-*.png.
 import { chromium } from '../../web/node_modules/playwright-core/index.mjs';
 import assert from 'node:assert/strict';
 import { mkdtempSync, rmSync, mkdirSync, readFileSync } from 'node:fs';
@@ -107,6 +109,35 @@ await step('issue 14: compare draws the level maps, the section-load curves and 
   assert.match(await page.locator('#dx-measure-residual').textContent(), /BVISPL|bvispl/);
   await page.locator('#dx-candidates').screenshot({ path: join(ART, 'ui14-diagnose.png') });
   assert.deepEqual(errors, [], 'no page errors');
+  await page.close();
+});
+
+await step('issue 14: levels off any plane (a sphere of microphones) are drawn on azimuth and elevation', async () => {
+  assert.ok(modelId && dsId, 'needs the model and the dataset');
+  const real = await api('GET', `/models/${modelId}/compare?dataset=${dsId}`);
+  assert.equal(real.status, 200);
+  // the same answer with the microphones moved onto a sphere of 3 m about the hub, as a measured hemisphere's cells
+  const c = structuredClone(real.data);
+  const lv = c.conditions[0].levels;
+  lv.plane = { on_plane: false };
+  lv.observers.forEach((o, i) => {
+    const az = (i % 17) * 2 * Math.PI / 17, el = (10 + 5 * Math.floor(i / 17)) * Math.PI / 180;
+    Object.assign(o, { x_m: -3 * Math.cos(el) * Math.cos(az), y_m: 3 * Math.cos(el) * Math.sin(az), z_m: -3 * Math.sin(el) });
+  });
+  const page = await context.newPage();
+  await page.route(/\/models\/\d+\/compare\?/, (r) => r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(c) }));
+  await page.route(/\/models\/\d+\/diagnose\?/, (r) => r.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify({ candidates: [], unexplained: {} }) }));
+  await page.goto(`${BASE}/#/diagnose`);
+  await page.waitForSelector(`#dx-model option[value="${modelId}"]`, { state: 'attached' });
+  await page.selectOption('#dx-model', String(modelId));
+  await page.waitForSelector(`#dx-dataset option[value="${dsId}"]`, { state: 'attached' });
+  await page.selectOption('#dx-dataset', String(dsId));
+  await page.click('#dx-run');
+  await page.waitForSelector('#mx-map-measured');
+  assert.match(await page.locator('#dx-measurements h4').first().textContent(), /azimuth and elevation/);
+  assert.equal(await page.locator('#mx-map-measured circle.lv-pt').count(), NMIC);
+  assert.match(await page.locator('#mx-map-measured').textContent(), /azimuth/);
+  await page.locator('#dx-measurements .mx-levels').screenshot({ path: join(ART, 'ui14-sphere.png') });
   await page.close();
 });
 

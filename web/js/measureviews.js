@@ -22,12 +22,14 @@ function colour(scale, t) {
 }
 
 /** One map panel: points at (u, v) coloured by value in [lo, hi], with a legend bar. */
-function mapPanel({ id, title, pts, lo, hi, scale, legend, uLabel, vLabel }) {
+function mapPanel({ id, title, pts, lo, hi, scale, legend, uLabel, vLabel, equal = true }) {
   const W = 340, H = 270, pad = 40, lw = 14;
   const us = pts.map((p) => p.u), vs = pts.map((p) => p.v);
   const u0 = Math.min(...us), u1 = Math.max(...us), v0 = Math.min(...vs), v1 = Math.max(...vs);
-  const sx = (W - 2 * pad - 40) / ((u1 - u0) || 1), sy = (H - 2 * pad) / ((v1 - v0) || 1), k = Math.min(sx, sy);
-  const X = (u) => pad + 8 + (u - u0) * k, Y = (v) => H - pad - (v - v0) * k;
+  // a plane keeps its aspect (metres both ways); azimuth against elevation fills the panel
+  const sx0 = (W - 2 * pad - 40) / ((u1 - u0) || 1), sy0 = (H - 2 * pad) / ((v1 - v0) || 1);
+  const sx = equal ? Math.min(sx0, sy0) : sx0, sy = equal ? Math.min(sx0, sy0) : sy0, k = sx;
+  const X = (u) => pad + 8 + (u - u0) * sx, Y = (v) => H - pad - (v - v0) * sy;
   const svg = s('svg', { viewBox: `0 0 ${W} ${H}`, width: W, height: H, role: 'img', class: 'lv-map', id,
     'aria-label': `${title}: ${pts.length} observers, ${legend}` });
   svg.appendChild(s('text', { x: W / 2 - 20, y: 14, 'text-anchor': 'middle', 'font-size': 12, 'font-weight': 'bold', text: title }));
@@ -43,7 +45,7 @@ function mapPanel({ id, title, pts, lo, hi, scale, legend, uLabel, vLabel }) {
   svg.append(s('text', { x: X(u0), y: yb, 'font-size': 9, 'text-anchor': 'middle', text: fmt(u0, 3) }), s('text', { x: X(u1), y: yb, 'font-size': 9, 'text-anchor': 'middle', text: fmt(u1, 3) }),
     s('text', { x: xl, y: Y(v0) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(v0, 3) }), s('text', { x: xl, y: Y(v1) + 3, 'font-size': 9, 'text-anchor': 'end', text: fmt(v1, 3) }));
   // axes labels (the hub frame: +x aft, +y advancing side)
-  svg.appendChild(s('text', { x: pad + (u1 - u0) * k / 2, y: H - 8, 'text-anchor': 'middle', 'font-size': 11, text: uLabel }));
+  svg.appendChild(s('text', { x: pad + 8 + (u1 - u0) * k / 2, y: H - 8, 'text-anchor': 'middle', 'font-size': 11, text: uLabel }));
   svg.appendChild(s('text', { x: 10, y: H / 2, 'font-size': 11, transform: `rotate(-90 10 ${H / 2})`, 'text-anchor': 'middle', text: vLabel }));
   // legend: a vertical colour bar with its ends and the metric and unit
   const lx = W - 62, ly = pad, lh = H - 2 * pad, g = s('g', { class: 'lv-legend' });
@@ -72,9 +74,9 @@ function levelMaps(lv, label) {
     const hot = new Set((lv.bvispl?.hot_spots || []).map((x) => x.measured_observer));
     const labels = onPlane ? ['x (m, + aft)', 'y (m, + advancing)'] : ['azimuth (deg)', 'elevation below the disc (deg)'];
     box.replaceChildren(
-      mapPanel({ id: 'mx-map-measured', title: `measured ${name}`, pts: base.map((p) => ({ ...p, val: p.meas, mark: key === 'bvispl_db' && hot.has(p.label) })), lo, hi, scale: VIRIDIS, legend: `${name} (dB)`, uLabel: labels[0], vLabel: labels[1] }),
-      mapPanel({ id: 'mx-map-model', title: `model ${name}`, pts: base.map((p) => ({ ...p, val: p.mod })), lo, hi, scale: VIRIDIS, legend: `${name} (dB)`, uLabel: labels[0], vLabel: labels[1] }),
-      mapPanel({ id: 'mx-map-difference', title: 'model − measured', pts: base.map((p) => ({ ...p, val: p.diff })), lo: -dm, hi: dm, scale: DIVERGING, legend: `Δ${name} (dB)`, uLabel: labels[0], vLabel: labels[1] }));
+      mapPanel({ id: 'mx-map-measured', title: `measured ${name}`, pts: base.map((p) => ({ ...p, val: p.meas, mark: key === 'bvispl_db' && hot.has(p.label) })), lo, hi, scale: VIRIDIS, legend: `${name} (dB)`, uLabel: labels[0], vLabel: labels[1], equal: onPlane }),
+      mapPanel({ id: 'mx-map-model', title: `model ${name}`, pts: base.map((p) => ({ ...p, val: p.mod })), lo, hi, scale: VIRIDIS, legend: `${name} (dB)`, uLabel: labels[0], vLabel: labels[1], equal: onPlane }),
+      mapPanel({ id: 'mx-map-difference', title: 'model − measured', pts: base.map((p) => ({ ...p, val: p.diff })), lo: -dm, hi: dm, scale: DIVERGING, legend: `Δ${name} (dB)`, uLabel: labels[0], vLabel: labels[1], equal: onPlane }));
   };
   sel.select.addEventListener('change', draw);
   const b = lv.bvispl;
