@@ -50,6 +50,7 @@
 #include "api/hemispheres.h"
 #include "api/validate.h"
 #include "engine/atmosphere.h"
+#include "engine/flight/dedoppler.h"
 #include "engine/flight/track.h"
 #include "engine/propagation/contour.h"
 #include "engine/propagation/footprint.h"
@@ -63,10 +64,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FP_MAX_HEMI  16
-#define FP_MAX_THR   8
-#define FP_MAX_LEVEL 32
-#define FP_MAX_ALT   8
+#define FP_MAX_HEMI   16
+#define FP_MAX_THR    8
+#define FP_MAX_LEVEL  32
+#define FP_MAX_ALT    8
+#define FP_EL_MIN_DEG (-30.0) /* the lowest elevation of a model source grid (below the tip-path plane > 0) */
 
 enum { Q_AIRSPEED, Q_FPA, Q_MASS, Q_RPM, Q_BANK, Q_HEADING, Q_PITCH, Q_ROLL, Q_ACCEL, Q_HEMI, Q_N };
 static const char *const q_names[Q_N] = {"airspeed_m_s", "flight_path_deg", "mass_kg",   "rotor_rpm",
@@ -596,8 +598,9 @@ typedef struct {
     int hemi; /* -1: the model */
     footprint_source s;
     double *freq, *ms;
-    json_t *info;
+    json_t *info, *params; /* params: the model's, estimated at the condition */
     double alpha_tpp_deg;
+    double el_need_deg; /* model: the lowest elevation (deg) a receiver sees it at */
 } fp_src;
 
 typedef struct {
@@ -611,6 +614,7 @@ static void srcs_free(fp_srcs *s)
         free(s->v[k].freq);
         free(s->v[k].ms);
         json_decref(s->v[k].info);
+        json_decref(s->v[k].params);
     }
     s->n = 0;
 }
@@ -637,7 +641,8 @@ static double interp(const double *tt, const double *q, int n, double t)
     return q[lo] + u * (q[hi] - q[lo]);
 }
 
-/* The model's source at the flight of key: /predict for the condition and params, then the direction grid. */
+/* The model's condition at the flight of key: /predict (in-process) for the condition and the estimated params; the
+ * direction grid is evaluated later (model_grid), once the elevations the receivers see from this source are known. */
 static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_src *out, api_response *res)
 {
     json_t *flight = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", key[0], "flight_path_deg", key[1],
@@ -674,40 +679,60 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
         json_decref(flight);
         return res->status;
     }
+    engine_condition c;
+    memset(&c, 0, sizeof c);
+    api_invalid e = {0};
+    if (api_condition_parse_v(json_object_get(pres.json, "condition"), "condition", &c, &e)) {
+        api_response_clear(&pres);
+        json_decref(flight);
+        return api_invalid_problem(res, &e);
+    }
+    out->alpha_tpp_deg = c.has_alpha_tpp ? c.alpha_tpp_deg : 0;
+    out->hemi = -1;
+    out->el_need_deg = INFINITY;
+    out->info = json_pack("{s:O,s:O,s:O*,s:O*}", "flight", flight, "condition", json_object_get(pres.json, "condition"),
+                          "estimator", json_object_get(pres.json, "estimator"), "extrapolated",
+                          json_object_get(pres.json, "extrapolated"));
+    out->params = json_incref(json_object_get(pres.json, "params"));
+    json_decref(flight);
+    api_response_clear(&pres);
+    return out->info && out->params ? 0 : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+}
+
+/* The model's source on the hub-frame direction grid (compute_grid_eval, as /hemisphere does) from elevation el0_deg
+ * (on the lattice -30 + k el_step: the rows the receivers need, so the bilinear weights are those of the full grid)
+ * to 90 deg, at the condition and params model_source found. */
+static int model_grid(api_ctx *ctx, const fp_req *r, fp_src *out, double el0_deg, api_response *res)
+{
     compute_inputs in;
     api_invalid e = {0};
     int rc = compute_inputs_init(&in, &e) || compute_inputs_model(ctx, r->model_id, &in, &e) ||
-             api_condition_parse_v(json_object_get(pres.json, "condition"), "condition", &in.cond, &e) ||
-             api_params_parse_v(json_object_get(pres.json, "params"), "params", in.params, &e);
+             api_condition_parse_v(json_object_get(out->info, "condition"), "condition", &in.cond, &e) ||
+             api_params_parse_v(out->params, "params", in.params, &e);
     if (rc) {
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return api_invalid_problem(res, &e);
     }
     in.opt.samples = r->samples;
     compute_grid_spec sp = {.radius_m = source_radius(r, &in),
                             .az_step_deg = r->az_step,
                             .el_step_deg = r->el_step,
-                            .el_min_deg = -30,
+                            .el_min_deg = el0_deg,
                             .el_max_deg = 90,
                             .want_harmonics = 1,
                             .bank_rad = 0};
     compute_grid g = {0};
     if (compute_grid_eval(ctx, &in, &sp, &g, res)) {
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return res->status;
     }
     int nt = g.nharm - 2, nd = g.naz * g.nel; /* harmonics 1 .. nharm-2: no mean, no Nyquist bin */
-    out->freq = malloc(sizeof(double) * (size_t)nt);
-    out->ms = malloc(sizeof(double) * (size_t)nt * (size_t)nd);
+    free(out->freq), free(out->ms);
+    out->freq = malloc(sizeof(double) * (size_t)(nt > 0 ? nt : 1));
+    out->ms = malloc(sizeof(double) * (size_t)(nt > 0 ? nt : 1) * (size_t)nd);
     if (!out->freq || !out->ms || nt < 1) {
         compute_grid_free(&g);
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     for (int n = 0; n < nt; n++) out->freq[n] = (n + 1) / g.period_s;
@@ -724,15 +749,11 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
                                 .freq_hz = out->freq,
                                 .ms_pa2 = out->ms,
                                 .r_ref_m = g.radius_m};
-    out->alpha_tpp_deg = in.cond.has_alpha_tpp ? in.cond.alpha_tpp_deg : 0;
-    out->hemi = -1;
-    out->info =
-        json_pack("{s:O,s:O,s:O*,s:O*,s:f,s:i}", "flight", flight, "condition", json_object_get(pres.json, "condition"),
-                  "estimator", json_object_get(pres.json, "estimator"), "extrapolated",
-                  json_object_get(pres.json, "extrapolated"), "source_radius_m", g.radius_m, "harmonics", nt);
-    json_decref(flight);
+    json_object_set_new(out->info, "source_radius_m", json_real(g.radius_m));
+    json_object_set_new(out->info, "harmonics", json_integer(nt));
+    json_object_set_new(out->info, "elevation_min_deg", json_real(g.el[0]));
+    json_object_set_new(out->info, "directions", json_integer(nd));
     compute_grid_free(&g);
-    api_response_clear(&pres);
     compute_inputs_free(&in);
     return 0;
 }
@@ -836,7 +857,8 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
             memset(s, 0, sizeof *s);
             memcpy(s->key, key, sizeof key);
             if (model_source(ctx, r, key, s, res)) {
-                free(s->freq), free(s->ms);
+                json_decref(s->info), json_decref(s->params);
+                memset(s, 0, sizeof *s);
                 track_free(tr);
                 return res->status;
             }
@@ -847,6 +869,33 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
         e->roll_deg = t->q[Q_ROLL] ? interp(t->t, t->q[Q_ROLL], t->n, tau) : bank;
     }
     track_free(tr);
+    if (hemi_mode) return 0;
+    /* The lowest elevation below the tip-path plane each model source is seen at from the receivers (the same
+     * dedoppler_direction footprint_receiver takes): its grid need not start lower. Ground receivers are seen from
+     * the disk mostly well below it, so this saves the rows from -30 deg up to there (a quarter of the grid on a 2 km
+     * grid at 150 m) and changes no level: the rows kept are those of the full grid, the bilinear weights the same. */
+    int ntotal = r->nrec + r->nx * r->ny;
+    for (int k = 0; k < p->n; k++) {
+        footprint_emission *e = &p->e[k];
+        fp_src *s = &srcs->v[e->source];
+        for (int i = 0; i < ntotal; i++) {
+            double d[3] = {r->rec[i][0] - e->pos_m[0], r->rec[i][1] - e->pos_m[1], r->rec[i][2] - e->pos_m[2]}, az, el;
+            dedoppler_direction(d, e->heading_deg, e->pitch_deg, e->roll_deg, &az, &el);
+            if (el < s->el_need_deg) s->el_need_deg = el;
+        }
+    }
+    for (int q = 0; q < srcs->n; q++) {
+        fp_src *s = &srcs->v[q];
+        if (s->hemi >= 0) continue;
+        double need = isfinite(s->el_need_deg) ? s->el_need_deg : 90;
+        int row = (int)floor((need - FP_EL_MIN_DEG) / r->el_step - 1e-6);
+        if (row < 0) row = 0;
+        double el0 = FP_EL_MIN_DEG + row * r->el_step;
+        if (el0 > 90 - r->el_step)
+            el0 = FP_EL_MIN_DEG + floor((90 - r->el_step - FP_EL_MIN_DEG) / r->el_step) * r->el_step;
+        if (s->ms && s->s.el0_deg <= el0 + 1e-9) continue; /* evaluated for an earlier path, low enough */
+        if (model_grid(ctx, r, s, el0, res)) return res->status;
+    }
     return 0;
 }
 
