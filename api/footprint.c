@@ -17,7 +17,10 @@
  *   contours {metric (sel_dba), levels_db[]} (grid only; default every 5 dB inside the grid's range);
  *   alternatives[] {name, trajectory}: other paths on the same receivers;
  *   options {emission_step_s 0.5, azimuth_step_deg 10, elevation_step_deg 5, samples 256, estimator,
- *     history (true: LA(t) per receiver), source_radius_m}.
+ *     history (true: LA(t) per receiver), source_radius_m, source_plane ("trim": the source's condition from
+ *     trim, pitch_deg / roll_deg orient its radiation only; "given": the condition at the given pitch_deg, alpha_TPP =
+ *     pitch - flight path, mu = V cos(alpha) / V_tip and lambda from eq. 2.19, as /process makes a dataset's condition
+ *     from a given attitude: the source a model identified from that dataset was fitted at)}.
  *
  * Physics per trajectory: emission times every emission_step_s on the track spline (engine/flight/track,
  * as /process); the flight quantities linearly interpolated there; each point's flight rounded to the
@@ -57,6 +60,7 @@
 #include "engine/propagation/levels.h"
 #include "engine/signal/bands.h"
 #include "engine/signal/units.h"
+#include "engine/trim.h"
 
 #include <math.h>
 #include <stdatomic.h>
@@ -108,6 +112,7 @@ typedef struct {
     double lev[FP_MAX_LEVEL];
     double step_s, az_step, el_step, src_r;
     int samples, history;
+    int plane_given; /* options.source_plane "given": the source's condition at the given pitch_deg (not the trim's) */
     const json_t *estimator;
 } fp_req;
 
@@ -523,8 +528,9 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     if (r->contour_metric == M_TA || !r->want[r->contour_metric]) r->contour_metric = -1;
     /* options */
     const json_t *op = json_object_get(b, "options");
-    static const char *const oknown[] = {"emission_step_s", "azimuth_step_deg", "elevation_step_deg", "samples",
-                                         "estimator",       "history",          "source_radius_m",    NULL};
+    static const char *const oknown[] = {"emission_step_s", "azimuth_step_deg", "elevation_step_deg",
+                                         "samples",         "estimator",        "history",
+                                         "source_radius_m", "source_plane",     NULL};
     if (op && (!json_is_object(op) || api_only_keys_v(op, "options", oknown, e)))
         return e->status ? e->status : api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
     long samples;
@@ -545,6 +551,12 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     r->estimator = json_object_get(op, "estimator");
     if (r->estimator && !json_is_string(r->estimator))
         return api_invalid_set(e, API_P_VALIDATION, "options.estimator", "options.estimator must be a string");
+    const json_t *pl = json_object_get(op, "source_plane");
+    const char *pls = json_string_value(pl);
+    if (pl && (!pls || (strcmp(pls, "trim") && strcmp(pls, "given"))))
+        return api_invalid_set(e, API_P_VALIDATION, "options.source_plane",
+                               "options.source_plane must be \"trim\" or \"given\"");
+    r->plane_given = pls && !strcmp(pls, "given");
     /* alternatives */
     const json_t *al = json_object_get(b, "alternatives");
     if (al) {
@@ -594,7 +606,7 @@ static long emission_count(const fp_traj *t, double step)
 /* ---- sources ---- */
 
 typedef struct {
-    double key[7];
+    double key[8];
     int hemi; /* -1: the model */
     footprint_source s;
     double *freq, *ms;
@@ -643,7 +655,7 @@ static double interp(const double *tt, const double *q, int n, double t)
 
 /* The model's condition at the flight of key: /predict (in-process) for the condition and the estimated params; the
  * direction grid is evaluated later (model_grid), once the elevations the receivers see from this source are known. */
-static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_src *out, api_response *res)
+static int model_source(api_ctx *ctx, const fp_req *r, const double key[8], fp_src *out, api_response *res)
 {
     json_t *flight = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", key[0], "flight_path_deg", key[1],
                                "mass_kg", key[2], "rotor_rpm", key[3], "bank_deg", key[4], "accel_m_s2", key[5],
@@ -686,6 +698,42 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
         api_response_clear(&pres);
         json_decref(flight);
         return api_invalid_problem(res, &e);
+    }
+    if (isfinite(key[7]) && c.has_alpha_tpp) {
+        /* options.source_plane "given" with pitch_deg: the source is the rotor at that plane's angle, not the trim's,
+         * as /process makes a dataset's condition from a given attitude: mu = V cos(alpha) / V_tip, lambda from eq. 2.19
+         * at alpha; the params estimated there (a second /predict, at the condition). The trim's angle would put the
+         * source at another inflow than the one its radiation frame (pitch_deg) and the identification assumed. */
+        double a0 = c.alpha_tpp_deg * M_PI / 180, a1 = key[7] * M_PI / 180, lam;
+        char err[160] = "";
+        c.mu = c.mu * cos(a1) / cos(a0);
+        if (trim_inflow_ratio(c.mu, c.ct, a1, c.lambda, &lam, err, sizeof err)) {
+            api_response_clear(&pres);
+            json_decref(flight);
+            return api_problem(res, API_P_VALIDATION, "trajectory.pitch_deg",
+                               "no inflow at the given tip-path plane (%g deg): %s", key[7], err);
+        }
+        c.lambda = lam, c.alpha_tpp_deg = key[7];
+        json_t *b2 = json_pack("{s:I,s:o,s:[{s:f,s:f,s:f}],s:i}", "model_id", (json_int_t)r->model_id, "condition",
+                               api_condition_json(&c), "observers", "azimuth_deg", 0.0, "elevation_deg", 30.0,
+                               "radius_m", 30.0, "samples", 32);
+        api_response_clear(&pres);
+        if (!b2) {
+            json_decref(flight);
+            return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        }
+        if (r->estimator) json_object_set(b2, "estimator", (json_t *)r->estimator);
+        preq.body = b2;
+        api_predict(ctx, &preq, &pres);
+        json_decref(b2);
+        if (pres.status != 200) {
+            const char *d = json_string_value(json_object_get(pres.json, "detail"));
+            api_problem(res, pres.status == 503 ? API_P_UNAVAILABLE : API_P_VALIDATION, "trajectory.pitch_deg",
+                        "the condition at the given tip-path plane (%g deg): %s", key[7], d ? d : "refused");
+            api_response_clear(&pres);
+            json_decref(flight);
+            return res->status;
+        }
     }
     out->alpha_tpp_deg = c.has_alpha_tpp ? c.alpha_tpp_deg : 0;
     out->hemi = -1;
@@ -836,14 +884,16 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
             e->roll_deg = t->q[Q_ROLL] ? interp(t->t, t->q[Q_ROLL], t->n, tau) : bank;
             continue;
         }
-        double key[7] = {0.5 * round(2 * interp(t->t, t->q[Q_AIRSPEED], t->n, tau)),
-                         0.25 * round(4 * fpa),
-                         5 * round(interp(t->t, t->q[Q_MASS], t->n, tau) / 5),
-                         0.5 * round(2 * interp(t->t, t->q[Q_RPM], t->n, tau)),
-                         round(bank),
-                         t->q[Q_ACCEL] ? 0.1 * round(10 * interp(t->t, t->q[Q_ACCEL], t->n, tau)) : 0,
-                         100 * round((r->elev_m + e->pos_m[2]) / 100)};
-        for (int q = 0; q < 7; q++) key[q] += 0.0; /* -0.0 -> +0.0: keys compare bytewise */
+        double key[8] = {
+            0.5 * round(2 * interp(t->t, t->q[Q_AIRSPEED], t->n, tau)),
+            0.25 * round(4 * fpa),
+            5 * round(interp(t->t, t->q[Q_MASS], t->n, tau) / 5),
+            0.5 * round(2 * interp(t->t, t->q[Q_RPM], t->n, tau)),
+            round(bank),
+            t->q[Q_ACCEL] ? 0.1 * round(10 * interp(t->t, t->q[Q_ACCEL], t->n, tau)) : 0,
+            100 * round((r->elev_m + e->pos_m[2]) / 100),
+            r->plane_given && t->q[Q_PITCH] ? 0.25 * round(4 * (interp(t->t, t->q[Q_PITCH], t->n, tau) - fpa)) : NAN};
+        for (int q = 0; q < 8; q++) key[q] += 0.0; /* -0.0 -> +0.0: keys compare bytewise */
         int si = -1;
         for (int q = 0; q < srcs->n && si < 0; q++)
             if (srcs->v[q].hemi < 0 && !memcmp(srcs->v[q].key, key, sizeof key)) si = q;

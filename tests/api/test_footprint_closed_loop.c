@@ -15,20 +15,34 @@
  * free field, without absorption (the simulator has neither), at the same
  * microphones.
  *
- * A: the simulator's own synthetic source (blade-passage harmonics and BVI
- *    pulses of chosen shapes, a tail-rotor tone). The physics model cannot
- *    take that shape: the model identified from it (6 x 3 swarm) is about
- *    30 dB quieter in dB(A) than the recordings. Printed, not asserted.
- * B: the engine as the source: the model identified in A, at the pass's
- *    flight, radiates its own /predict waveforms (one revolution, 1024
- *    samples, on a 10 x 5 deg hub-frame grid at R_ref, interpolated linearly
- *    in direction at the rotor phase each grid azimuth sees, and in phase) through the simulator's exact retarded time and 1/r
- *    (rotor speed steady, 0.1 mPa of noise: the simulator's 0.05 Pa is about
- *    66 dBA, above this model's 43 dBA LAmax); those recordings go round the
- *    loop again. Asserted: the footprint of the model identified from them is
- *    within 1.5 dB SEL of the recordings at each microphone (the issue's
- *    figure). Printed too: LAmax, and the source model's own footprint against
- *    the recordings it made.
+ * The chain is computed step by step at the dataset's observers (R_ref = 30 m): the dataset against the
+ * simulator's own main-rotor waveform W (the /process link) and the identified model's /predict at the dataset's
+ * condition (the /identify link).
+ *
+ * A: the simulator's own synthetic source (blade-passage harmonics 1-5 and BVI pulses of chosen shapes, a
+ *    tail-rotor tone). Asserted: /process's dataset is within 1 dB (unweighted) of W at every observer (0.35 dB;
+ *    +0.7 / +1.0 dBA on average: the tail rotor and noise the revolution average leaves). The footprint is some
+ *    27-30 dB below the recordings and that gap is the identified model's, not the propagation's: at the same
+ *    observers, radius and condition the model is 5-10 dB low unweighted and 23-27 dB low in dB(A) (a 16 x 10
+ *    swarm: the same). W's A-weighted level is carried by its BVI pulses (width 0.012 blade passage, 12 Pa at
+ *    30 m: 85-87 dBA), which the physics model in level flight at mu = 0.19 does not produce (its waveform fit in
+ *    Pa follows the harmonics 1-5); the tail rotor (about 85 dBA at 30 m) and the 0.05 Pa of noise (65 dBA over
+ *    the whole recording) are in the recordings and in no model. Printed, not asserted: the issue's 1.5 dB is not
+ *    met with this source.
+ * B: the engine as the source: the model identified in A radiates its own /predict waveforms (one revolution,
+ *    1024 samples, on a 10 x 5 deg hub-frame grid at R_ref, interpolated in direction at the rotor phase each grid
+ *    azimuth sees, and in phase) at the condition the chain gave this flight (dataset A's: the tip-path plane at
+ *    the simulator's -4 deg), through the simulator's exact retarded time and 1/r (rotor speed steady, 0.1 mPa of
+ *    noise); those recordings go round the loop again. Asserted: the footprint of the model identified from them
+ *    is within 1.5 dB SEL of the recordings at each microphone (+0.65 / +1.01; LAmax +0.31 / +0.08). The margin is
+ *    the identification's: the model identified from B is +1.3 / +1.6 dBA above dataset B at its observers (fit in
+ *    Pa, it matches the unweighted level to 0.2 dB). Two things had made the side microphone a near miss (-1.48 dB,
+ *    passing by the cancellation of two errors of 2-3 dB): /footprint took the source at the trim's tip-path
+ *    plane (-9.6 deg, lambda 0.040) while the trajectory gave pitch_deg -4 (the dataset's lambda 0.021: fixed in
+ *    api/footprint.c, the source at the given plane), and the table was made at that trim condition too; and the
+ *    footprint's default source radius (60 m) is not where the model was identified: the model is not 1/r between
+ *    30 and 60 m on the starboard side (+0.5 dB there). The footprint here takes the source at R_ref (the radius
+ *    the identified model reproduces the dataset at, /process having referred the recordings there by 1/r).
  */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -242,17 +256,15 @@ static void record_engine(const sim_params *s, const source_table *w, const doub
 }
 
 /* the source table of model mid at the pass's flight (the /predict request /footprint makes for it) */
-static void model_table(const sim_params *s, int64_t mid, source_table *w)
+static void model_table(int64_t mid, const json_t *cond, source_table *w)
 {
     json_t *obs = json_array();
     for (int i = 0; i < WEL; i++)
         for (int j = 0; j < WAZ; j++)
             json_array_append_new(
                 obs, json_pack("{s:f,s:f,s:f}", "azimuth_deg", 10.0 * j, "elevation_deg", 5.0 * i, "radius_m", w->r_m));
-    json_t *body = json_pack("{s:I,s:{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:o,s:i}", "model_id", (json_int_t)mid, "flight",
-                             "airspeed_m_s", s->speed, "flight_path_deg", 0.0, "mass_kg", 1300.0, "rotor_rpm",
-                             s->f_main * 60, "bank_deg", 0.0, "accel_m_s2", 0.0, "altitude_m", s->altitude,
-                             "isa_offset_k", 0.0, "observers", obs, "samples", 1024);
+    json_t *body = json_pack("{s:I,s:O,s:o,s:i}", "model_id", (json_int_t)mid, "condition", cond, "observers", obs,
+                             "samples", 1024);
     assert_non_null(body);
     api_request req = {.method = "POST", .path = "/predict", .body = body, .content_type = "application/json"};
     api_response res = {0};
@@ -272,11 +284,108 @@ static void model_table(const sim_params *s, int64_t mid, source_table *w)
             w->p[q * (size_t)w->ns + (size_t)k] = json_number_value(json_array_get(pa, (size_t)k));
     }
     /* the model's own side-to-side difference (30 deg below the disk, starboard 90 / port 270 deg) at the table's
-     * radius (/footprint takes its source at 60 m): the side microphone is where the loop is least certain */
+     * radius: printed, as the side microphone is where the loop has been least certain */
     printf("   the model's source 30 deg below the disk: %.2f dBA at azimuth 90 deg, %.2f dBA at 270 deg (/predict)\n",
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 9), "metrics"), "dba")),
            json_number_value(json_object_get(json_object_get(json_array_get(o, 6 * WAZ + 27), "metrics"), "dba")));
     api_response_clear(&res);
+}
+
+/* the unweighted and A-weighted levels (dB re 20 uPa) of one revolution of n samples at fs: GSL's mixed-radix FFT */
+static double wave_levels(const double *p, int n, double fs, double *db)
+{
+    double *x = malloc(sizeof(double) * (size_t)n), e = 0, ea = 0;
+    gsl_fft_real_wavetable *wt = gsl_fft_real_wavetable_alloc((size_t)n);
+    gsl_fft_real_workspace *wk = gsl_fft_real_workspace_alloc((size_t)n);
+    assert_true(x && wt && wk);
+    memcpy(x, p, sizeof(double) * (size_t)n);
+    assert_int_equal(gsl_fft_real_transform(x, 1, (size_t)n, wt, wk), 0);
+    for (int k = 1; k < (n + 1) / 2; k++) {
+        double a2 = (x[2 * k - 1] * x[2 * k - 1] + x[2 * k] * x[2 * k]) * 2 / ((double)n * n);
+        e += a2;
+        ea += a2 * metrics_a_weighting_gain(k * fs / n);
+    }
+    gsl_fft_real_wavetable_free(wt);
+    gsl_fft_real_workspace_free(wk);
+    free(x);
+    *db = 10 * log10(e / (UNITS_PREF_PA * UNITS_PREF_PA));
+    return 10 * log10(ea / (UNITS_PREF_PA * UNITS_PREF_PA));
+}
+
+static json_t *dataset_get(int64_t did)
+{
+    char path[64], idb[32];
+    snprintf(path, sizeof path, "/datasets/%lld", (long long)did);
+    snprintf(idb, sizeof idb, "%lld", (long long)did);
+    api_request req = {.method = "GET", .path = path, .id = idb};
+    api_response res = {0};
+    api_dispatch(&ctx, &req, &res);
+    assert_int_equal(res.status, 200);
+    json_t *j = json_incref(res.json);
+    api_response_clear(&res);
+    return j;
+}
+
+/* The chain between the recordings and /footprint, step by step at the dataset's observers (its radius R_ref):
+ * the processed dataset against the simulator's own main-rotor waveform W there (sim: the independent source; the
+ * first link, /process) and the identified model's /predict there (the second link, /identify). Prints the means
+ * and ranges per microphone; *ds_w_db receives the largest |dataset - W| in unweighted dB (sim only). */
+static void chain(int64_t did, int64_t mid, const sim_params *s, int sim, double *ds_w_db)
+{
+    json_t *ds = dataset_get(did), *c0 = json_array_get(json_object_get(ds, "conditions"), 0);
+    json_t *obs = json_object_get(c0, "observers"), *pobs = json_array();
+    size_t no = json_array_size(obs);
+    assert_true(no > 0);
+    for (size_t i = 0; i < no; i++) {
+        json_t *o = json_array_get(obs, i);
+        json_array_append_new(pobs, json_pack("{s:O,s:O,s:O}", "azimuth_deg", json_object_get(o, "azimuth_deg"),
+                                              "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m",
+                                              json_object_get(o, "radius_m")));
+    }
+    /* the model at the dataset's own condition (the one it was identified at) */
+    json_t *body = json_pack("{s:I,s:O,s:o,s:i}", "model_id", (json_int_t)mid, "condition",
+                             json_object_get(c0, "condition"), "observers", pobs, "samples", 1024);
+    api_request preq = {.method = "POST", .path = "/predict", .body = body, .content_type = "application/json"};
+    api_response pres = {0};
+    api_dispatch(&ctx, &preq, &pres);
+    assert_int_equal(pres.status, 200);
+    json_t *po = json_object_get(pres.json, "observers");
+    *ds_w_db = 0;
+    for (int m = 0; m < NMIC; m++) {
+        double dw[2] = {0, 0}, md[2] = {0, 0}, mdlo = INFINITY, mdhi = -INFINITY, dsa = 0;
+        int cnt = 0;
+        for (size_t i = 0; i < no; i++) {
+            json_t *o = json_array_get(obs, i), *pa = json_object_get(o, "pressure_pa");
+            if (strncmp(json_string_value(json_object_get(o, "label")), m ? "m2_" : "m1_", 3)) continue;
+            int n = (int)json_array_size(pa);
+            double *p = malloc(sizeof(double) * (size_t)(n > 1024 ? n : 1024)), db, dba, wdb, wdba;
+            assert_non_null(p);
+            for (int k = 0; k < n; k++) p[k] = json_number_value(json_array_get(pa, (size_t)k));
+            dba = wave_levels(p, n, json_number_value(json_object_get(o, "sample_rate_hz")), &db);
+            double az = json_number_value(json_object_get(o, "azimuth_deg")),
+                   el = json_number_value(json_object_get(o, "elevation_deg"));
+            for (int k = 0; k < 1024; k++) p[k] = sim_main_waveform(s, k / 1024.0, az, el);
+            wdba = wave_levels(p, 1024, 1024 * s->f_main, &wdb);
+            free(p);
+            json_t *pm = json_object_get(json_array_get(po, i), "metrics");
+            double mdb = json_number_value(json_object_get(pm, "oaspl_db")),
+                   mdba = json_number_value(json_object_get(pm, "dba"));
+            if (sim && fabs(db - wdb) > *ds_w_db) *ds_w_db = fabs(db - wdb);
+            dw[0] += db - wdb, dw[1] += dba - wdba, md[0] += mdb - db, md[1] += mdba - dba, dsa += dba, cnt++;
+            mdlo = fmin(mdlo, mdba - dba), mdhi = fmax(mdhi, mdba - dba);
+        }
+        assert_true(cnt > 0);
+        if (sim)
+            printf(
+                "   chain, microphone %d (%d observers at R_ref): dataset %.1f dBA; dataset - simulator's W %+.2f dB, "
+                "%+.2f dBA (mean)\n",
+                m + 1, cnt, dsa / cnt, dw[0] / cnt, dw[1] / cnt);
+        printf("   chain, microphone %d: identified model - dataset %+.2f dB, %+.2f dBA (mean; dBA %+.1f .. %+.1f)\n",
+               m + 1, md[0] / cnt, md[1] / cnt, mdlo, mdhi);
+    }
+    json_decref(body);
+    json_decref(ds);
+    api_response_clear(&pres);
 }
 
 static double seconds(const struct timespec *a, const struct timespec *b)
@@ -287,7 +396,7 @@ static double seconds(const struct timespec *a, const struct timespec *b)
 /* one pass of the loop: recordings (from the simulator's source, or from w) -> levels, /process -> /identify ->
  * /footprint; d_sel receives footprint - recording per microphone; returns the identified model */
 static int64_t loop_once(const char *what, const sim_params *s, const source_table *w, double rec[NMIC],
-                         double fps[NMIC])
+                         double fps[NMIC], double lmax_d[NMIC], int64_t *did_out)
 {
     const double T = (s->x_end - s->x_start) / s->speed;
     double sel_rec[NMIC], lmax_rec[NMIC];
@@ -345,6 +454,7 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
              (long long)did);
     int64_t mid = run_job(c, "identify", idreq);
     assert_true(mid > 0);
+    if (did_out) *did_out = did;
     clock_gettime(CLOCK_MONOTONIC, &c2);
     /* the footprint of the identified model along the same pass, at the same microphones */
     char fp[2048];
@@ -354,9 +464,11 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
              "\"pitch_deg\":%.6f,\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
              "\"receivers\":[{\"label\":\"m1\",\"x_m\":%g,\"y_m\":%g,\"z_m\":%g},{\"label\":\"m2\",\"x_m\":%g,"
              "\"y_m\":%g,\"z_m\":%g}],\"metrics\":[\"sel_dba\",\"lamax_dba\"],"
-             "\"options\":{\"emission_step_s\":0.25,\"samples\":1024,\"history\":false}}",
+             "\"options\":{\"source_plane\":\"%s\",\"source_radius_m\":%.6f,\"emission_step_s\":0.25,"
+             "\"samples\":1024,\"history\":false}}",
              (long long)mid, T, s->x_start, s->x_end, s->altitude, s->altitude, s->speed, s->f_main * 60, s->pitch_deg,
-             mics[0][0], mics[0][1], mics[0][2], mics[1][0], mics[1][1], mics[1][2]);
+             mics[0][0], mics[0][1], mics[0][2], mics[1][0], mics[1][1], mics[1][2],
+             getenv("FRAME_LOOP_PLANE") ? getenv("FRAME_LOOP_PLANE") : "given", s->rref);
     json_t *fb = json_loads(fp, 0, NULL), *doc = NULL;
     assert_non_null(fb);
     api_response res = {0};
@@ -376,7 +488,7 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
                "LAmax recording %.2f dBA, footprint %.2f (%+.2f)\n",
                mics[m][0], mics[m][1], mics[m][2], sel_rec[m], sel, sel - sel_rec[m], lmax_rec[m], lmax,
                lmax - lmax_rec[m]);
-        rec[m] = sel_rec[m], fps[m] = sel;
+        rec[m] = sel_rec[m], fps[m] = sel, lmax_d[m] = lmax - lmax_rec[m];
     }
     json_decref(doc);
     return mid;
@@ -386,27 +498,30 @@ static void closed_loop(void **state)
 {
     (void)state;
     sim_params s = pass();
-    /* A: the simulator's synthetic source (harmonics and BVI pulses of chosen shapes): reported, not asserted (the
-     * physics model cannot take that shape; see the README) */
-    double rec_a[NMIC], fp_a[NMIC], rec_b[NMIC], fp_b[NMIC];
-    int64_t m1 = loop_once("the simulator's synthetic source", &s, NULL, rec_a, fp_a);
-    /* B: the engine as the source: the model identified in A, at the pass's flight, radiates (its hub-frame waveform
-     * tabulated from /predict), the recordings go round the loop again and the model identified from them is
-     * compared with the recordings */
+    double rec_a[NMIC], fp_a[NMIC], la_a[NMIC], rec_b[NMIC], fp_b[NMIC], la_b[NMIC], dsw, dummy;
+    int64_t d1, d2;
+    /* A: the simulator's synthetic source (harmonics and BVI pulses of chosen shapes) */
+    int64_t m1 = loop_once("the simulator's synthetic source", &s, NULL, rec_a, fp_a, la_a, &d1);
+    chain(d1, m1, &s, 1, &dsw);
+    /* B: the engine as the source: the model identified in A radiates its /predict waveforms at the condition the
+     * measurement chain gave this flight (dataset A's: the tip-path plane at the simulator's -4 deg), the
+     * recordings go round the loop again and the model identified from them is compared with the recordings */
     s.wander = 0;      /* the table is one revolution at the flight's rotor speed */
     s.noise_pa = 1e-4; /* the simulator's 0.05 Pa (about 66 dBA) would bury the model's 43 dBA LAmax */
-    /* at the dataset's hemisphere radius R_ref (the simulator's and /process's convention); the figures depend on it:
-     * see the README */
-    source_table w = {.r_m = s.rref};
-    model_table(&s, m1, &w);
+    json_t *ds = dataset_get(d1);
+    source_table w = {.r_m = s.rref}; /* at the dataset's hemisphere radius R_ref (/process's convention) */
+    model_table(m1, json_object_get(json_array_get(json_object_get(ds, "conditions"), 0), "condition"), &w);
+    json_decref(ds);
     table_rotation(&w);
-    loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, fp_b);
+    int64_t m2 = loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, fp_b, la_b, &d2);
     free(w.p);
+    chain(d2, m2, &s, 0, &dummy);
     for (int m = 0; m < NMIC; m++)
         printf("   microphone %d: the source model's own /footprint %.2f dBA SEL against the recordings it made %.2f "
                "(%+.2f)\n",
                m + 1, fp_a[m], rec_b[m], fp_a[m] - rec_b[m]);
-    (void)rec_a;
+    printf("   /process: the dataset within %.2f dB of the simulator's own source at every observer\n", dsw);
+    assert_true(dsw < 1.0);
     for (int m = 0; m < NMIC; m++) assert_true(fabs(fp_b[m] - rec_b[m]) < 1.5);
 }
 
