@@ -129,6 +129,11 @@ static void test_validation(void **state)
              "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"metrics\":[\"x\"]}", tr);
     expect_problem(b, 422, "metrics[0]");
     snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":%s,\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"options\":"
+             "{\"source_plane\":\"level\"}}",
+             tr);
+    expect_problem(b, 422, "options.source_plane");
+    snprintf(b, sizeof b,
              "{\"model_id\":1,\"trajectory\":%s,\"grid\":{\"x_min_m\":0,\"x_max_m\":-1,\"y_min_m\":0,\"y_max_m\":1,"
              "\"step_m\":1}}",
              tr);
@@ -605,12 +610,53 @@ static void test_segments(void **state)
     expect_problem(b, 422, "trajectory.time_s");
 }
 
+/* options.source_plane "given": the source's condition at the trajectory's tip-path plane, as /process makes a
+ * dataset's from a given attitude: alpha_TPP = pitch - flight path (here 0), mu = V cos(alpha) / V_tip (the trim's mu
+ * scaled by cos(alpha) / cos(alpha_trim)), C_T and M_tip kept, and lambda satisfying eq. 2.19,
+ * tan(alpha) = (C_T / (2 sqrt(lambda^2 + mu^2)) - lambda) / mu; "trim" (the default) keeps the trim's plane */
+static json_t *plane_condition(const char *plane)
+{
+    char b[1024];
+    snprintf(b, sizeof b,
+             "{\"model_id\":1,\"trajectory\":{\"time_s\":[0,20],\"x_m\":[-310,310],\"y_m\":[0,0],\"z_m\":[150,150],"
+             "\"airspeed_m_s\":31,\"flight_path_deg\":0,\"mass_kg\":1450,\"rotor_rpm\":394,\"pitch_deg\":-1.5,"
+             "\"roll_deg\":0},\"receivers\":[{\"x_m\":0,\"y_m\":0}],\"options\":{\"source_plane\":\"%s\","
+             "\"emission_step_s\":2,\"history\":false}}",
+             plane);
+    json_t *doc = run(b);
+    assert_int_equal(json_array_size(json_object_get(doc, "sources")), 1);
+    json_t *c = json_incref(json_object_get(json_array_get(json_object_get(doc, "sources"), 0), "condition"));
+    json_decref(doc);
+    return c;
+}
+
+static void test_source_plane(void **state)
+{
+    (void)state;
+    json_t *ct = plane_condition("trim"), *cg = plane_condition("given");
+    double at = json_number_value(json_object_get(ct, "alpha_tpp_deg")),
+           ag = json_number_value(json_object_get(cg, "alpha_tpp_deg"));
+    double mu = json_number_value(json_object_get(cg, "mu")), lam = json_number_value(json_object_get(cg, "lambda")),
+           c_t = json_number_value(json_object_get(cg, "ct")), a = ag * M_PI / 180;
+    printf("source plane: trim %.3f deg (lambda %.5f), given %.3f deg (lambda %.5f)\n", at,
+           json_number_value(json_object_get(ct, "lambda")), ag, lam);
+    assert_true(fabs(at + 1.5) > 0.5); /* the trim's plane is another one: the check below means something */
+    assert_true(fabs(ag + 1.5) < 1e-9);
+    assert_true(fabs(mu / json_number_value(json_object_get(ct, "mu")) - cos(a) / cos(at * M_PI / 180)) < 1e-9);
+    assert_true(fabs(c_t - json_number_value(json_object_get(ct, "ct"))) < 1e-12);
+    assert_true(fabs(json_number_value(json_object_get(cg, "mach_hover")) -
+                     json_number_value(json_object_get(ct, "mach_hover"))) < 1e-12);
+    assert_true(fabs(tan(a) - (c_t / (2 * sqrt(lam * lam + mu * mu)) - lam) / mu) < 1e-6);
+    json_decref(ct);
+    json_decref(cg);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover), cmocka_unit_test(test_ground),
-        cmocka_unit_test(test_consistency), cmocka_unit_test(test_doc32),   cmocka_unit_test(test_formats_and_job),
-        cmocka_unit_test(test_segments),
+        cmocka_unit_test(test_validation),  cmocka_unit_test(test_flyover),      cmocka_unit_test(test_ground),
+        cmocka_unit_test(test_consistency), cmocka_unit_test(test_doc32),        cmocka_unit_test(test_formats_and_job),
+        cmocka_unit_test(test_segments),    cmocka_unit_test(test_source_plane),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
