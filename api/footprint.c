@@ -17,7 +17,10 @@
  *   contours {metric (sel_dba), levels_db[]} (grid only; default every 5 dB inside the grid's range);
  *   alternatives[] {name, trajectory}: other paths on the same receivers;
  *   options {emission_step_s 0.5, azimuth_step_deg 10, elevation_step_deg 5, samples 256, estimator,
- *     history (true: LA(t) per receiver), source_radius_m}.
+ *     history (true: LA(t) per receiver), source_radius_m, source_plane ("trim": the source's condition from
+ *     trim, pitch_deg / roll_deg orient its radiation only; "given": the condition at the given pitch_deg, alpha_TPP =
+ *     pitch - flight path, mu = V cos(alpha) / V_tip and lambda from eq. 2.19, as /process makes a dataset's condition
+ *     from a given attitude: the source a model identified from that dataset was fitted at)}.
  *
  * Physics per trajectory: emission times every emission_step_s on the track spline (engine/flight/track,
  * as /process); the flight quantities linearly interpolated there; each point's flight rounded to the
@@ -50,12 +53,14 @@
 #include "api/hemispheres.h"
 #include "api/validate.h"
 #include "engine/atmosphere.h"
+#include "engine/flight/dedoppler.h"
 #include "engine/flight/track.h"
 #include "engine/propagation/contour.h"
 #include "engine/propagation/footprint.h"
 #include "engine/propagation/levels.h"
 #include "engine/signal/bands.h"
 #include "engine/signal/units.h"
+#include "engine/trim.h"
 
 #include <math.h>
 #include <stdatomic.h>
@@ -63,10 +68,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FP_MAX_HEMI  16
-#define FP_MAX_THR   8
-#define FP_MAX_LEVEL 32
-#define FP_MAX_ALT   8
+#define FP_MAX_HEMI   16
+#define FP_MAX_THR    8
+#define FP_MAX_LEVEL  32
+#define FP_MAX_ALT    8
+#define FP_EL_MIN_DEG (-30.0) /* the lowest elevation of a model source grid (below the tip-path plane > 0) */
 
 enum { Q_AIRSPEED, Q_FPA, Q_MASS, Q_RPM, Q_BANK, Q_HEADING, Q_PITCH, Q_ROLL, Q_ACCEL, Q_HEMI, Q_N };
 static const char *const q_names[Q_N] = {"airspeed_m_s", "flight_path_deg", "mass_kg",   "rotor_rpm",
@@ -106,6 +112,7 @@ typedef struct {
     double lev[FP_MAX_LEVEL];
     double step_s, az_step, el_step, src_r;
     int samples, history;
+    int plane_given; /* options.source_plane "given": the source's condition at the given pitch_deg (not the trim's) */
     const json_t *estimator;
 } fp_req;
 
@@ -521,8 +528,9 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     if (r->contour_metric == M_TA || !r->want[r->contour_metric]) r->contour_metric = -1;
     /* options */
     const json_t *op = json_object_get(b, "options");
-    static const char *const oknown[] = {"emission_step_s", "azimuth_step_deg", "elevation_step_deg", "samples",
-                                         "estimator",       "history",          "source_radius_m",    NULL};
+    static const char *const oknown[] = {"emission_step_s", "azimuth_step_deg", "elevation_step_deg",
+                                         "samples",         "estimator",        "history",
+                                         "source_radius_m", "source_plane",     NULL};
     if (op && (!json_is_object(op) || api_only_keys_v(op, "options", oknown, e)))
         return e->status ? e->status : api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
     long samples;
@@ -543,6 +551,12 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
     r->estimator = json_object_get(op, "estimator");
     if (r->estimator && !json_is_string(r->estimator))
         return api_invalid_set(e, API_P_VALIDATION, "options.estimator", "options.estimator must be a string");
+    const json_t *pl = json_object_get(op, "source_plane");
+    const char *pls = json_string_value(pl);
+    if (pl && (!pls || (strcmp(pls, "trim") && strcmp(pls, "given"))))
+        return api_invalid_set(e, API_P_VALIDATION, "options.source_plane",
+                               "options.source_plane must be \"trim\" or \"given\"");
+    r->plane_given = pls && !strcmp(pls, "given");
     /* alternatives */
     const json_t *al = json_object_get(b, "alternatives");
     if (al) {
@@ -592,12 +606,13 @@ static long emission_count(const fp_traj *t, double step)
 /* ---- sources ---- */
 
 typedef struct {
-    double key[7];
+    double key[8];
     int hemi; /* -1: the model */
     footprint_source s;
     double *freq, *ms;
-    json_t *info;
+    json_t *info, *params; /* params: the model's, estimated at the condition */
     double alpha_tpp_deg;
+    double el_need_deg; /* model: the lowest elevation (deg) a receiver sees it at */
 } fp_src;
 
 typedef struct {
@@ -611,6 +626,7 @@ static void srcs_free(fp_srcs *s)
         free(s->v[k].freq);
         free(s->v[k].ms);
         json_decref(s->v[k].info);
+        json_decref(s->v[k].params);
     }
     s->n = 0;
 }
@@ -637,8 +653,9 @@ static double interp(const double *tt, const double *q, int n, double t)
     return q[lo] + u * (q[hi] - q[lo]);
 }
 
-/* The model's source at the flight of key: /predict for the condition and params, then the direction grid. */
-static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_src *out, api_response *res)
+/* The model's condition at the flight of key: /predict (in-process) for the condition and the estimated params; the
+ * direction grid is evaluated later (model_grid), once the elevations the receivers see from this source are known. */
+static int model_source(api_ctx *ctx, const fp_req *r, const double key[8], fp_src *out, api_response *res)
 {
     json_t *flight = json_pack("{s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:f}", "airspeed_m_s", key[0], "flight_path_deg", key[1],
                                "mass_kg", key[2], "rotor_rpm", key[3], "bank_deg", key[4], "accel_m_s2", key[5],
@@ -674,40 +691,96 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
         json_decref(flight);
         return res->status;
     }
+    engine_condition c;
+    memset(&c, 0, sizeof c);
+    api_invalid e = {0};
+    if (api_condition_parse_v(json_object_get(pres.json, "condition"), "condition", &c, &e)) {
+        api_response_clear(&pres);
+        json_decref(flight);
+        return api_invalid_problem(res, &e);
+    }
+    if (isfinite(key[7]) && c.has_alpha_tpp) {
+        /* options.source_plane "given" with pitch_deg: the source is the rotor at that plane's angle, not the trim's,
+         * as /process makes a dataset's condition from a given attitude: mu = V cos(alpha) / V_tip, lambda from eq. 2.19
+         * at alpha; the params estimated there (a second /predict, at the condition). The trim's angle would put the
+         * source at another inflow than the one its radiation frame (pitch_deg) and the identification assumed. */
+        double a0 = c.alpha_tpp_deg * M_PI / 180, a1 = key[7] * M_PI / 180, lam;
+        char err[160] = "";
+        c.mu = c.mu * cos(a1) / cos(a0);
+        if (trim_inflow_ratio(c.mu, c.ct, a1, c.lambda, &lam, err, sizeof err)) {
+            api_response_clear(&pres);
+            json_decref(flight);
+            return api_problem(res, API_P_VALIDATION, "trajectory.pitch_deg",
+                               "no inflow at the given tip-path plane (%g deg): %s", key[7], err);
+        }
+        c.lambda = lam, c.alpha_tpp_deg = key[7];
+        json_t *b2 = json_pack("{s:I,s:o,s:[{s:f,s:f,s:f}],s:i}", "model_id", (json_int_t)r->model_id, "condition",
+                               api_condition_json(&c), "observers", "azimuth_deg", 0.0, "elevation_deg", 30.0,
+                               "radius_m", 30.0, "samples", 32);
+        api_response_clear(&pres);
+        if (!b2) {
+            json_decref(flight);
+            return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        }
+        if (r->estimator) json_object_set(b2, "estimator", (json_t *)r->estimator);
+        preq.body = b2;
+        api_predict(ctx, &preq, &pres);
+        json_decref(b2);
+        if (pres.status != 200) {
+            const char *d = json_string_value(json_object_get(pres.json, "detail"));
+            api_problem(res, pres.status == 503 ? API_P_UNAVAILABLE : API_P_VALIDATION, "trajectory.pitch_deg",
+                        "the condition at the given tip-path plane (%g deg): %s", key[7], d ? d : "refused");
+            api_response_clear(&pres);
+            json_decref(flight);
+            return res->status;
+        }
+    }
+    out->alpha_tpp_deg = c.has_alpha_tpp ? c.alpha_tpp_deg : 0;
+    out->hemi = -1;
+    out->el_need_deg = INFINITY;
+    out->info = json_pack("{s:O,s:O,s:O*,s:O*}", "flight", flight, "condition", json_object_get(pres.json, "condition"),
+                          "estimator", json_object_get(pres.json, "estimator"), "extrapolated",
+                          json_object_get(pres.json, "extrapolated"));
+    out->params = json_incref(json_object_get(pres.json, "params"));
+    json_decref(flight);
+    api_response_clear(&pres);
+    return out->info && out->params ? 0 : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+}
+
+/* The model's source on the hub-frame direction grid (compute_grid_eval, as /hemisphere does) from elevation el0_deg
+ * (on the lattice -30 + k el_step: the rows the receivers need, so the bilinear weights are those of the full grid)
+ * to 90 deg, at the condition and params model_source found. */
+static int model_grid(api_ctx *ctx, const fp_req *r, fp_src *out, double el0_deg, api_response *res)
+{
     compute_inputs in;
     api_invalid e = {0};
     int rc = compute_inputs_init(&in, &e) || compute_inputs_model(ctx, r->model_id, &in, &e) ||
-             api_condition_parse_v(json_object_get(pres.json, "condition"), "condition", &in.cond, &e) ||
-             api_params_parse_v(json_object_get(pres.json, "params"), "params", in.params, &e);
+             api_condition_parse_v(json_object_get(out->info, "condition"), "condition", &in.cond, &e) ||
+             api_params_parse_v(out->params, "params", in.params, &e);
     if (rc) {
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return api_invalid_problem(res, &e);
     }
     in.opt.samples = r->samples;
     compute_grid_spec sp = {.radius_m = source_radius(r, &in),
                             .az_step_deg = r->az_step,
                             .el_step_deg = r->el_step,
-                            .el_min_deg = -30,
+                            .el_min_deg = el0_deg,
                             .el_max_deg = 90,
                             .want_harmonics = 1,
                             .bank_rad = 0};
     compute_grid g = {0};
     if (compute_grid_eval(ctx, &in, &sp, &g, res)) {
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return res->status;
     }
     int nt = g.nharm - 2, nd = g.naz * g.nel; /* harmonics 1 .. nharm-2: no mean, no Nyquist bin */
-    out->freq = malloc(sizeof(double) * (size_t)nt);
-    out->ms = malloc(sizeof(double) * (size_t)nt * (size_t)nd);
+    free(out->freq), free(out->ms);
+    out->freq = malloc(sizeof(double) * (size_t)(nt > 0 ? nt : 1));
+    out->ms = malloc(sizeof(double) * (size_t)(nt > 0 ? nt : 1) * (size_t)nd);
     if (!out->freq || !out->ms || nt < 1) {
         compute_grid_free(&g);
-        api_response_clear(&pres);
         compute_inputs_free(&in);
-        json_decref(flight);
         return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
     for (int n = 0; n < nt; n++) out->freq[n] = (n + 1) / g.period_s;
@@ -724,15 +797,11 @@ static int model_source(api_ctx *ctx, const fp_req *r, const double key[7], fp_s
                                 .freq_hz = out->freq,
                                 .ms_pa2 = out->ms,
                                 .r_ref_m = g.radius_m};
-    out->alpha_tpp_deg = in.cond.has_alpha_tpp ? in.cond.alpha_tpp_deg : 0;
-    out->hemi = -1;
-    out->info =
-        json_pack("{s:O,s:O,s:O*,s:O*,s:f,s:i}", "flight", flight, "condition", json_object_get(pres.json, "condition"),
-                  "estimator", json_object_get(pres.json, "estimator"), "extrapolated",
-                  json_object_get(pres.json, "extrapolated"), "source_radius_m", g.radius_m, "harmonics", nt);
-    json_decref(flight);
+    json_object_set_new(out->info, "source_radius_m", json_real(g.radius_m));
+    json_object_set_new(out->info, "harmonics", json_integer(nt));
+    json_object_set_new(out->info, "elevation_min_deg", json_real(g.el[0]));
+    json_object_set_new(out->info, "directions", json_integer(nd));
     compute_grid_free(&g);
-    api_response_clear(&pres);
     compute_inputs_free(&in);
     return 0;
 }
@@ -815,14 +884,16 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
             e->roll_deg = t->q[Q_ROLL] ? interp(t->t, t->q[Q_ROLL], t->n, tau) : bank;
             continue;
         }
-        double key[7] = {0.5 * round(2 * interp(t->t, t->q[Q_AIRSPEED], t->n, tau)),
-                         0.25 * round(4 * fpa),
-                         5 * round(interp(t->t, t->q[Q_MASS], t->n, tau) / 5),
-                         0.5 * round(2 * interp(t->t, t->q[Q_RPM], t->n, tau)),
-                         round(bank),
-                         t->q[Q_ACCEL] ? 0.1 * round(10 * interp(t->t, t->q[Q_ACCEL], t->n, tau)) : 0,
-                         100 * round((r->elev_m + e->pos_m[2]) / 100)};
-        for (int q = 0; q < 7; q++) key[q] += 0.0; /* -0.0 -> +0.0: keys compare bytewise */
+        double key[8] = {
+            0.5 * round(2 * interp(t->t, t->q[Q_AIRSPEED], t->n, tau)),
+            0.25 * round(4 * fpa),
+            5 * round(interp(t->t, t->q[Q_MASS], t->n, tau) / 5),
+            0.5 * round(2 * interp(t->t, t->q[Q_RPM], t->n, tau)),
+            round(bank),
+            t->q[Q_ACCEL] ? 0.1 * round(10 * interp(t->t, t->q[Q_ACCEL], t->n, tau)) : 0,
+            100 * round((r->elev_m + e->pos_m[2]) / 100),
+            r->plane_given && t->q[Q_PITCH] ? 0.25 * round(4 * (interp(t->t, t->q[Q_PITCH], t->n, tau) - fpa)) : NAN};
+        for (int q = 0; q < 8; q++) key[q] += 0.0; /* -0.0 -> +0.0: keys compare bytewise */
         int si = -1;
         for (int q = 0; q < srcs->n && si < 0; q++)
             if (srcs->v[q].hemi < 0 && !memcmp(srcs->v[q].key, key, sizeof key)) si = q;
@@ -836,7 +907,8 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
             memset(s, 0, sizeof *s);
             memcpy(s->key, key, sizeof key);
             if (model_source(ctx, r, key, s, res)) {
-                free(s->freq), free(s->ms);
+                json_decref(s->info), json_decref(s->params);
+                memset(s, 0, sizeof *s);
                 track_free(tr);
                 return res->status;
             }
@@ -847,6 +919,33 @@ static int build_path(api_ctx *ctx, const fp_req *r, const fp_traj *t, int hemi_
         e->roll_deg = t->q[Q_ROLL] ? interp(t->t, t->q[Q_ROLL], t->n, tau) : bank;
     }
     track_free(tr);
+    if (hemi_mode) return 0;
+    /* The lowest elevation below the tip-path plane each model source is seen at from the receivers (the same
+     * dedoppler_direction footprint_receiver takes): its grid need not start lower. Ground receivers are seen from
+     * the disk mostly well below it, so this saves the rows from -30 deg up to there (a quarter of the grid on a 2 km
+     * grid at 150 m) and changes no level: the rows kept are those of the full grid, the bilinear weights the same. */
+    int ntotal = r->nrec + r->nx * r->ny;
+    for (int k = 0; k < p->n; k++) {
+        footprint_emission *e = &p->e[k];
+        fp_src *s = &srcs->v[e->source];
+        for (int i = 0; i < ntotal; i++) {
+            double d[3] = {r->rec[i][0] - e->pos_m[0], r->rec[i][1] - e->pos_m[1], r->rec[i][2] - e->pos_m[2]}, az, el;
+            dedoppler_direction(d, e->heading_deg, e->pitch_deg, e->roll_deg, &az, &el);
+            if (el < s->el_need_deg) s->el_need_deg = el;
+        }
+    }
+    for (int q = 0; q < srcs->n; q++) {
+        fp_src *s = &srcs->v[q];
+        if (s->hemi >= 0) continue;
+        double need = isfinite(s->el_need_deg) ? s->el_need_deg : 90;
+        int row = (int)floor((need - FP_EL_MIN_DEG) / r->el_step - 1e-6);
+        if (row < 0) row = 0;
+        double el0 = FP_EL_MIN_DEG + row * r->el_step;
+        if (el0 > 90 - r->el_step)
+            el0 = FP_EL_MIN_DEG + floor((90 - r->el_step - FP_EL_MIN_DEG) / r->el_step) * r->el_step;
+        if (s->ms && s->s.el0_deg <= el0 + 1e-9) continue; /* evaluated for an earlier path, low enough */
+        if (model_grid(ctx, r, s, el0, res)) return res->status;
+    }
     return 0;
 }
 
