@@ -4,6 +4,7 @@
 #include "api/datasets.h"
 #include "api/handlers.h"
 #include "api/identify.h"
+#include "api/campaign.h"
 #include "api/identify_measure.h"
 #include "api/rotor_match.h"
 #include "api/validate.h"
@@ -136,13 +137,21 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
     body_hash(canon ? canon : "", hash);
     int existing = 0;
     char err[256] = "";
-    int64_t id = canon ? db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err) : DB_EIO;
+    /* a campaign (api/campaign.h): one parent job and its children */
+    int nkids = 0, oom = 0;
+    char **kids = canon && !strcmp(kind, "identify") ? api_campaign_children(c, req->body, &nkids, &oom) : NULL;
+    int64_t id = !canon || oom ? DB_EIO
+                 : kids        ? db_job_create_campaign(c, kind, canon, req->idempotency_key, hash,
+                                                        (const char *const *)kids, nkids, &existing, err, sizeof err)
+                               : db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err);
+    api_campaign_children_free(kids, nkids);
+    int wake = kids ? nkids : 1; /* every child may go to a worker of its own */
     free(canon);
     if (id == DB_ECONFLICT)
         return api_problem(res, API_P_VALIDATION, "Idempotency-Key",
                            "this Idempotency-Key was used with a different request body");
     if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the job: %s", err);
-    if (!existing && ctx->job_submitted) ctx->job_submitted(ctx->host);
+    for (int w = 0; w < wake && !existing && id > 0 && ctx->job_submitted; w++) ctx->job_submitted(ctx->host);
     res->status = 202;
     snprintf(res->location, sizeof res->location, "/jobs/%lld", (long long)id);
     res->json = json_pack("{s:I,s:s,s:b}", "job_id", (json_int_t)id, "location", res->location, "existing", existing);
@@ -154,7 +163,7 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
     static const char *const known[] = {"dataset_id", "mode",   "effects",         "weights", "p",
                                         "swarm",      "seed",   "parent_model_id", "name",    "callback_url",
                                         "params",     "search", "pareto",          "samples", "kind_weights",
-                                        "harmonics",  NULL};
+                                        "harmonics",  "campaign", NULL};
     const json_t *b = req->body;
     if (api_only_keys(b, "", known, res)) return res->status;
     long dataset_id, parent = 0, seed;
@@ -184,7 +193,8 @@ int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
         rc = api_effects_parse(json_object_get(b, "effects"), "effects", eff, res) ||
              api_params_parse(json_object_get(b, "params"), "params", params, res) ||
              check_swarm(json_object_get(b, "swarm"), res) || check_weights(json_object_get(b, "weights"), res) ||
-             check_search(json_object_get(b, "search"), res) || check_pareto(json_object_get(b, "pareto"), res);
+             check_search(json_object_get(b, "search"), res) || check_pareto(json_object_get(b, "pareto"), res) ||
+             api_campaign_check(b, res);
     }
     free(params);
     free(eff);

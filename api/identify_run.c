@@ -537,6 +537,27 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     int loading = effects_find("loading");
     if (loading >= 0 && !P->effects[loading]) P->nharm = 0;
     json_t *conds = json_object_get(ds, "conditions");
+    /* a campaign's child identifies only its conditions (api/campaign.h) */
+    const json_t *pick = json_object_get(json_object_get(rq, "campaign_child"), "conditions");
+    if (pick) {
+        json_t *sub = json_array();
+        size_t i;
+        json_t *v;
+        json_array_foreach(pick, i, v)
+        {
+            json_t *cj = json_array_get(conds, (size_t)json_integer_value(v));
+            if (!cj) {
+                json_decref(sub);
+                json_decref(ds);
+                return snprintf(err, n, "the campaign's condition %lld is not in the dataset",
+                                (long long)json_integer_value(v)),
+                       -1;
+            }
+            json_array_append(sub, cj);
+        }
+        json_object_set_new(ds, "conditions", sub);
+        conds = sub;
+    }
     P->ncond = (int)json_array_size(conds);
     P->conds = calloc((size_t)P->ncond, sizeof *P->conds);
     long samples = json_integer_value(json_object_get(rq, "samples"));
@@ -842,6 +863,36 @@ static json_t *identifiability(id_problem *P, int c0, int c1, const double *x, d
     return o;
 }
 
+/* A campaign child's end: its points, reports and figures into its result
+ * (the parent's model is written from them when the last child succeeds). */
+static api_job_outcome child_finish(api_job_env *env, db_conn *c, const db_job_row *job, const id_problem *P,
+                                    const db_point_row *pts, const json_t *report, const char *res_s,
+                                    const char *eff, int64_t dataset_id)
+{
+    json_t *cp = json_array(), *r = json_loads(res_s, 0, NULL);
+    for (int k = 0; cp && k < P->ncond; k++)
+        json_array_append_new(cp, json_pack("{s:s,s:f,s:f,s:f,s:f,s:o?,s:o?}", "label", pts[k].label, "mu", pts[k].mu,
+                                            "mach_hover", pts[k].mach_hover, "ct", pts[k].ct, "lambda",
+                                            pts[k].lambda, "params", json_loads(pts[k].params_json, 0, NULL),
+                                            "fit", json_loads(pts[k].fit_json, 0, NULL)));
+    if (r && cp) {
+        json_object_set_new(r, "campaign_points", cp);
+        cp = NULL;
+        json_object_set_new(r, "effects", json_loads(eff, 0, NULL));
+        static const char *const keep[] = {"searched", "threads", "particles", "p", "plugins", NULL};
+        for (int i = 0; keep[i]; i++)
+            if (json_object_get(report, keep[i])) json_object_set(r, keep[i], json_object_get(report, keep[i]));
+    }
+    json_decref(cp);
+    char *s = r ? json_dumps(r, JSON_COMPACT | JSON_REAL_PRECISION(17)) : NULL;
+    json_decref(r);
+    if (!s) return api_job_fail(env, "out of memory for the campaign child's result");
+    int rc = db_job_finish_ids(c, job->id, env->owner, "succeeded", s, NULL, 0, dataset_id);
+    free(s);
+    if (rc == DB_ECONFLICT) return API_JOB_LOST;
+    return rc < 0 ? api_job_fail(env, "cannot store the campaign child's result: %s", db_strerror(rc)) : API_JOB_DONE;
+}
+
 /* The model of the identified sets (done) with the job's end, in one
  * transaction: API_JOB_DONE, API_JOB_LOST, or API_JOB_FAILED. */
 static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_row *job, id_problem *P,
@@ -938,6 +989,8 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     free(fin);
     if (oom || !eff || !rep || !res_s) {
         out = api_job_fail(env, "out of memory for the model");
+    } else if (job->parent_id) { /* a campaign's child: its points go to the parent's model (api/campaign.c) */
+        out = child_finish(env, c, job, P, pts, report, res_s, eff, dataset_id);
     } else {
         int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, job->id, env->owner, &m, pts, (size_t)P->ncond,
                                                                  res_s, err, sizeof err)

@@ -9,6 +9,7 @@
  * worker wrote, not a live figure. */
 #include "api/handlers.h"
 #include "api/jobs.h"
+#include "api/campaign.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -156,6 +157,7 @@ int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
     db_job_row j;
     if (load_job(ctx, req, res, &j)) return res->status;
     res->json = job_json(&j, include[0] ? 2 : 1, include);
+    api_campaign_view(ctx, api_conn(ctx, res), &j, res->json, NULL); /* a campaign's parent (api/campaign.h) */
     db_job_clear(&j);
     res->status = 200;
     return 200;

@@ -2,6 +2,7 @@
  * the lease and notices a cancel, the dispatch by kind, the outcome written
  * once; and the views of a job the host's queue and observers need. */
 #include "api/jobs.h"
+#include "api/campaign.h"
 #include "api/identify.h"
 #include "api/process.h"
 #include "api/footprint.h"
@@ -142,6 +143,8 @@ api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job
     pthread_mutex_destroy(&m.mu);
     pthread_cond_destroy(&m.cv);
     api_job_finish(c, job, env, o);
+    /* a campaign's child: the parent ends with its last child (api/campaign.h) */
+    if (job->parent_id && api_job_outcome_final(o)) api_campaign_settle(ctx, c, job->parent_id);
     return o;
 }
 
@@ -218,6 +221,7 @@ int api_job_view_get(api_ctx *ctx, int64_t id, api_job_view *v)
     v->iteration = j.iteration;
     v->final = strcmp(v->state, "queued") && strcmp(v->state, "running");
     v->json = api_job_json(&j);
+    api_campaign_view(ctx, c, &j, v->json, &v->iteration); /* a campaign's parent: its children's figures */
     json_t *rq = j.request_json ? json_loads(j.request_json, 0, NULL) : NULL;
     const char *url = json_string_value(json_object_get(rq, "callback_url"));
     v->callback_url = url ? strdup(url) : NULL;

@@ -35,7 +35,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define DB_SCHEMA_VERSION 3
+#define DB_SCHEMA_VERSION 4
 
 /* The status list: X(name, value, message). */
 #define DB_STATUS(X)                     \
@@ -163,6 +163,8 @@ typedef struct {
     char *state; /* queued | running | succeeded | failed | cancelled */
     char *request_json, *progress_json, *result_json, *error, *idempotency_key;
     char *created_at, *started_at, *finished_at, *lease_owner;
+    char *claimed_by;  /* the last claimant (kept after the job ends) */
+    int64_t parent_id; /* a campaign's child: its parent job, else 0 */
     double progress, best_error, lease_expires; /* lease as unix seconds */
     int64_t iteration, evaluations, model_id, dataset_id, attempts;
     void *checkpoint;
@@ -228,6 +230,25 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(
                 void *ud);
 int db_job_count(db_conn *c, const char *state); /* count by state (NULL = all) */
 void db_job_clear(db_job_row *j);
+
+/* ---- campaigns: one parent job, one child job per group of conditions ----
+ * The parent runs under DB_CAMPAIGN_OWNER with a lease that never lapses, so
+ * no worker claims it; the children are queued jobs any worker claims. The
+ * parent ends through db_job_finish / db_job_succeed_with_model with that
+ * owner (once: the guarded update lets one finisher through). db_job_cancel
+ * of a parent cancels its queued children, asks the running ones to stop and
+ * ends the parent cancelled; of a finished parent it still cancels the
+ * children left (and returns DB_ECONFLICT). */
+#define DB_CAMPAIGN_OWNER "campaign"
+#define DB_CAMPAIGN_LEASE 1e15
+/* Creates the parent (running) and its nchildren children (queued) in one
+ * transaction; idempotency as db_job_create (an existing key returns the
+ * parent without creating anything). Returns the parent's id. */
+int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
+                               const char *body_hash, const char *const *child_requests, int nchildren,
+                               int *existing, char *err, size_t n);
+/* The children of a parent in creation order (rows without the checkpoint). */
+int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
 
 /* ---- measured hemispheres (imported AAM netCDF spheres, NORAH2 .hem) ----
  * format is "aam-netcdf" or "norah2-hem"; meta_json and levels_json are

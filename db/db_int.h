@@ -109,6 +109,10 @@ void dbpg_conn_close(db_conn *c);
 int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n);
 int dbpg_schema_version(db_conn *c);
 /* DB_ENOTSUP with "<what> is not implemented for the PostgreSQL store". */
+int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *key,
+                                 const char *body_hash, const char *const *child_requests, int nchildren,
+                                 int *existing, char *err, size_t n);
+int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
 int dbpg_unsupported(const char *what, char *err, size_t n);
 int dbpg_backup(db_conn *c, const char *dest, char *err, size_t n);
 int64_t dbpg_rotor_put(db_conn *c, const char *name, const char *rotor_json, char *err, size_t n);

@@ -73,6 +73,8 @@ static void job_read(sqlite3_stmt *st, db_job_row *j, int copy, int *oom)
     j->created_at = db_col(st, 19, copy, oom);
     j->started_at = db_col(st, 20, copy, oom);
     j->finished_at = db_col(st, 21, copy, oom);
+    j->parent_id = sqlite3_column_int64(st, 22);
+    j->claimed_by = db_col(st, 23, copy, oom);
 }
 
 void db_job_clear(db_job_row *j)
@@ -80,7 +82,7 @@ void db_job_clear(db_job_row *j)
     if (!j) return;
     char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
                  j->result_json, j->error,       j->idempotency_key, j->created_at,
-                 j->started_at,  j->finished_at, j->lease_owner};
+                 j->started_at,  j->finished_at, j->lease_owner, j->claimed_by};
     for (size_t i = 0; i < sizeof s / sizeof *s; i++) free(s[i]);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
@@ -401,13 +403,97 @@ static int job_cancel_in_tx(db_conn *c, int64_t id)
     return update_done(c, which, st);
 }
 
+/* A campaign's children (queued: cancelled; running: asked to stop) and the
+ * parent itself (running under DB_CAMPAIGN_OWNER: cancelled); no-ops for
+ * a job without children. */
+static int cancel_children_in_tx(db_conn *c, int64_t id)
+{
+    static const int which[] = {DB_STMT_JOB_CANCEL_CHILDREN_QUEUED, DB_STMT_JOB_CANCEL_CHILDREN_RUNNING,
+                                DB_STMT_JOB_CANCEL_PARENT};
+    for (size_t i = 0; i < sizeof which / sizeof *which; i++) {
+        sqlite3_stmt *st = db_stmt(c, which[i], NULL, 0);
+        if (!st) return DB_EIO;
+        sqlite3_bind_int64(st, 1, id);
+        if (which[i] == DB_STMT_JOB_CANCEL_PARENT) db_bind_text(st, 2, DB_CAMPAIGN_OWNER);
+        int rc = update_done(c, which[i], st);
+        if (rc < 0) return rc;
+    }
+    return DB_OK;
+}
+
 int db_job_cancel(db_conn *c, int64_t id)
 {
     if (!c) return DB_EINVAL;
     DB_PG(c, dbpg_job_cancel(c, id));
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
-    return (int)db_tx_end(c, job_cancel_in_tx(c, id), NULL, 0);
+    rc = job_cancel_in_tx(c, id);
+    if (rc == DB_OK || rc == DB_ECONFLICT) {
+        int rc2 = cancel_children_in_tx(c, id);
+        if (rc2 < 0) rc = rc2;
+    }
+    return (int)db_tx_end(c, rc, NULL, 0);
+}
+
+/* ---- campaigns ---- */
+
+int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
+                               const char *body_hash, const char *const *child_requests, int nchildren,
+                               int *existing, char *err, size_t n)
+{
+    int dummy;
+    if (!existing) existing = &dummy;
+    *existing = 0;
+    if (!c || !kind || !*kind || nchildren < 1 || !child_requests)
+        return db_errf(err, n, "campaign: kind and children are required"), DB_EINVAL;
+    const char *key = idempotency_key && *idempotency_key ? idempotency_key : NULL;
+    DB_PG(c, dbpg_job_create_campaign(c, kind, request_json, key, body_hash, child_requests, nchildren, existing, err,
+                                      n));
+    int64_t id = db_tx_begin(c, err, n);
+    if (id < 0) return id;
+    id = job_insert(c, kind, request_json, key, body_hash, existing, err, n);
+    if (id > 0 && !*existing) {
+        sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_PARENT_START, err, n);
+        int rc = st ? DB_OK : DB_EIO;
+        if (st) {
+            sqlite3_bind_int64(st, 1, id);
+            db_bind_text(st, 2, DB_CAMPAIGN_OWNER);
+            sqlite3_bind_double(st, 3, DB_CAMPAIGN_LEASE);
+            rc = update_done(c, DB_STMT_JOB_PARENT_START, st);
+        }
+        for (int i = 0; i < nchildren && rc == DB_OK; i++) {
+            if (!(st = db_stmt(c, DB_STMT_JOB_INSERT_CHILD, err, n))) {
+                rc = DB_EIO;
+                break;
+            }
+            db_bind_text(st, 1, kind);
+            db_bind_text(st, 2, child_requests[i]);
+            sqlite3_bind_int64(st, 3, id);
+            int64_t cid = db_insert_done(c, DB_STMT_JOB_INSERT_CHILD, st, err, n);
+            if (cid < 0) rc = (int)cid;
+        }
+        if (rc < 0) id = rc;
+    }
+    if (id < 0) *existing = 0;
+    return db_tx_end(c, id, err, n);
+}
+
+int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud)
+{
+    if (!c || !cb) return DB_EINVAL;
+    DB_PG(c, dbpg_job_children(c, parent_id, cb, ud));
+    sqlite3_stmt *st = db_stmt(c, DB_STMT_JOB_CHILDREN, NULL, 0);
+    if (!st) return DB_EIO;
+    sqlite3_bind_int64(st, 1, parent_id);
+    int rc, oom = 0;
+    while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
+        db_job_row j;
+        job_read(st, &j, 0, &oom);
+        if (cb(&j, ud)) break;
+    }
+    int status = rc == SQLITE_ROW || rc == SQLITE_DONE ? DB_OK : db_fail(c, rc, NULL, 0);
+    db_stmt_done(c, DB_STMT_JOB_CHILDREN, st);
+    return status;
 }
 
 int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),

@@ -219,7 +219,7 @@ static void job_clear(db_job_row *j)
 {
     char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
                  j->result_json, j->error,       j->idempotency_key, j->created_at,
-                 j->started_at,  j->finished_at, j->lease_owner};
+                 j->started_at,  j->finished_at, j->lease_owner, j->claimed_by};
     free_all(s, sizeof s / sizeof *s);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
@@ -368,6 +368,10 @@ static const char *const pg_migrations[] = {
     " END $$;"
     "CREATE TRIGGER model_points_version AFTER INSERT OR UPDATE OR DELETE ON model_points"
     "  FOR EACH ROW EXECUTE FUNCTION model_points_version();",
+    /* 4: campaigns (SQLite's 4): the parent of a child job, the last claimant. */
+    "ALTER TABLE jobs ADD COLUMN parent_id bigint REFERENCES jobs(id);"
+    "ALTER TABLE jobs ADD COLUMN claimed_by text;"
+    "CREATE INDEX jobs_parent ON jobs(parent_id, id);",
 };
 
 _Static_assert(sizeof pg_migrations / sizeof *pg_migrations == DB_SCHEMA_VERSION,
@@ -997,7 +1001,7 @@ int dbpg_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_h
 #define PG_JOB_COLS_A "id, kind, state, request_json, progress, iteration, evaluations, best_error, progress_json, "
 #define PG_JOB_COLS_B                                                                           \
     ", result_json, error, model_id, dataset_id, idempotency_key, lease_owner, lease_expires, " \
-    "attempts, cancel_requested, created_at, started_at, finished_at"
+    "attempts, cancel_requested, created_at, started_at, finished_at, parent_id, claimed_by"
 
 static void job_read(const PGresult *r, int i, db_job_row *j, int copy, int *oom)
 {
@@ -1038,6 +1042,8 @@ static void job_read(const PGresult *r, int i, db_job_row *j, int copy, int *oom
     j->created_at = g_str(r, i, 19, copy, oom);
     j->started_at = g_str(r, i, 20, copy, oom);
     j->finished_at = g_str(r, i, 21, copy, oom);
+    j->parent_id = g_i64(r, i, 22);
+    j->claimed_by = g_str(r, i, 23, copy, oom);
 }
 
 int dbpg_job_get(db_conn *c, int64_t id, db_job_row *out)
@@ -1128,7 +1134,7 @@ int64_t dbpg_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row
         a_text(&t, owner);
         a_dbl(&t, now + lease_s);
         id = pg_one(c,
-                    "UPDATE jobs SET state = 'running', lease_owner = $2, lease_expires = $3::float8, "
+                    "UPDATE jobs SET state = 'running', lease_owner = $2, claimed_by = $2, lease_expires = $3::float8, "
                     "attempts = attempts + 1, started_at = coalesce(started_at, " PG_NOW "), updated_at = " PG_NOW
                     " WHERE id = (SELECT id FROM jobs WHERE state = 'queued' OR (state = 'running' AND "
                     "lease_expires < $1::float8) ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) RETURNING id",
@@ -1266,7 +1272,90 @@ int dbpg_job_cancel(db_conn *c, int64_t id)
     }
     PQclear(r);
     if (sql) status = pg_do(c, sql, &a, NULL, NULL, 0);
+    /* a campaign's children and the parent itself (no-ops for other jobs) */
+    if (status == DB_OK || status == DB_ECONFLICT) {
+        static const char *const kids[] = {
+            "UPDATE jobs SET state = 'cancelled', finished_at = " PG_NOW ", updated_at = " PG_NOW
+            " WHERE parent_id = $1 AND state = 'queued'",
+            "UPDATE jobs SET cancel_requested = 1, updated_at = " PG_NOW " WHERE parent_id = $1 AND state = 'running'",
+            "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', finished_at = " PG_NOW
+            ", lease_owner = NULL, lease_expires = NULL, updated_at = " PG_NOW
+            " WHERE id = $1 AND state = 'running' AND lease_owner = '" DB_CAMPAIGN_OWNER "'"};
+        for (size_t i = 0; i < sizeof kids / sizeof *kids; i++) {
+            int rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
+            if (rc2 < 0) {
+                status = rc2;
+                break;
+            }
+        }
+    }
     return (int)pg_end(c, status, NULL, 0);
+}
+
+int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *key,
+                                 const char *body_hash, const char *const *child_requests, int nchildren,
+                                 int *existing, char *err, size_t n)
+{
+    int64_t id = pg_begin(c, err, n);
+    if (id < 0) return id;
+    pgargs a = {.n = 0};
+    a_text(&a, kind);
+    a_text(&a, request_json);
+    a_text(&a, key);
+    a_text(&a, body_hash);
+    a_text(&a, DB_CAMPAIGN_OWNER);
+    a_dbl(&a, DB_CAMPAIGN_LEASE);
+    /* the parent starts running under the campaign's owner: no worker claims it */
+    id = pg_one(c,
+                "INSERT INTO jobs(kind, state, request_json, idempotency_key, body_hash, lease_owner, lease_expires, "
+                "started_at) VALUES ($1, 'running', $2, $3, $4, $5, $6::float8, " PG_NOW
+                ") ON CONFLICT (idempotency_key) DO NOTHING RETURNING id",
+                &a, err, n);
+    if (id == DB_ENOTFOUND) { /* the key is taken: the racing creator's campaign (committed) */
+        pg_end(c, DB_OK, NULL, 0);
+        *existing = 1;
+        pgargs k = {.n = 0};
+        a_text(&k, key);
+        int status;
+        PGresult *r = pg_run(c, "SELECT id, body_hash FROM jobs WHERE idempotency_key = $1", &k, &status, err, n);
+        if (!r) return *existing = 0, status;
+        if (PQntuples(r) == 0)
+            id = DB_EIO;
+        else if (same_hash(body_hash, PQgetisnull(r, 0, 1) ? NULL : PQgetvalue(r, 0, 1)))
+            id = g_i64(r, 0, 0);
+        else
+            id = DB_ECONFLICT, db_errf(err, n, "idempotency key reused with a different request");
+        PQclear(r);
+        if (id < 0) *existing = 0;
+        return id;
+    }
+    for (int i = 0; i < nchildren && id > 0; i++) {
+        pgargs b = {.n = 0};
+        a_text(&b, kind);
+        a_text(&b, child_requests[i]);
+        a_i64(&b, id);
+        int rc = pg_do(c, "INSERT INTO jobs(kind, state, request_json, parent_id) VALUES ($1, 'queued', $2, $3)", &b,
+                       NULL, err, n);
+        if (rc < 0) id = rc;
+    }
+    return pg_end(c, id, err, n);
+}
+
+int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud)
+{
+    pgargs a = {.n = 0};
+    a_i64(&a, parent_id);
+    int status, oom = 0;
+    PGresult *r = pg_run(c, "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B " FROM jobs WHERE parent_id = $1 ORDER BY id",
+                         &a, &status, NULL, 0);
+    if (!r) return status;
+    for (int i = 0; i < PQntuples(r); i++) {
+        db_job_row j;
+        job_read(r, i, &j, 0, &oom);
+        if (cb(&j, ud)) break;
+    }
+    PQclear(r);
+    return DB_OK;
 }
 
 int dbpg_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),

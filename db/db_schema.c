@@ -142,6 +142,12 @@ static const char *const migrations[] = {
     "  DELETE FROM model_fits WHERE model_id IN (old.model_id, new.model_id);"
     " END;"
     "PRAGMA user_version = 3;",
+    /* 4: campaigns (issue 18): a child job names its parent; claimed_by keeps
+     * the last claimant after the lease is cleared (who ran what). */
+    "ALTER TABLE jobs ADD COLUMN parent_id INTEGER REFERENCES jobs(id);"
+    "ALTER TABLE jobs ADD COLUMN claimed_by TEXT;"
+    "CREATE INDEX jobs_parent ON jobs(parent_id, id);"
+    "PRAGMA user_version = 4;",
 };
 
 _Static_assert(sizeof migrations / sizeof *migrations == DB_SCHEMA_VERSION, "one migration per schema version");
