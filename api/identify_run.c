@@ -72,6 +72,7 @@ typedef struct {
     void (*pareto_step)(void *ud, int k, int n);
     void *pareto_ud;
     char dataset_name[128]; /* for the model's default name */
+    int cond0;              /* a campaign child's first condition in the dataset (seeds its swarms as the whole job) */
     /* measurements beyond time histories (api/identify_measure.h): NULL for a
      * dataset of time histories only */
     identify_mproblem *meas;
@@ -554,6 +555,7 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
                        -1;
             }
             json_array_append(sub, cj);
+            if (i == 0) P->cond0 = (int)json_integer_value(v);
         }
         json_object_set_new(ds, "conditions", sub);
         conds = sub;
@@ -753,7 +755,7 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         o.stall_generations = sw->stall;
         o.ftol = sw->tolerance;
         ps =
-            pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)c0, &o, P->err, sizeof P->err);
+            pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)(P->cond0 + c0), &o, P->err, sizeof P->err);
         if (!ps) return API_JOB_FAILED;
         /* measurements beyond time histories: one particle starts at the
          * registry defaults (best_x on entry), a physical start the sparse

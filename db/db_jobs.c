@@ -428,11 +428,10 @@ int db_job_cancel(db_conn *c, int64_t id)
     int rc = db_tx_begin(c, NULL, 0);
     if (rc < 0) return rc;
     rc = job_cancel_in_tx(c, id);
-    if (rc == DB_OK || rc == DB_ECONFLICT) {
-        int rc2 = cancel_children_in_tx(c, id);
-        if (rc2 < 0) rc = rc2;
-    }
-    return (int)db_tx_end(c, rc, NULL, 0);
+    if (rc != DB_OK && rc != DB_ECONFLICT) return (int)db_tx_end(c, rc, NULL, 0);
+    /* committed also for a finished job (DB_ECONFLICT): a failed campaign's children left */
+    int rc2 = (int)db_tx_end(c, cancel_children_in_tx(c, id), NULL, 0);
+    return rc2 < 0 ? rc2 : rc;
 }
 
 /* ---- campaigns ---- */

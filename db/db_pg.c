@@ -1281,13 +1281,11 @@ int dbpg_job_cancel(db_conn *c, int64_t id)
             "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', finished_at = " PG_NOW
             ", lease_owner = NULL, lease_expires = NULL, updated_at = " PG_NOW
             " WHERE id = $1 AND state = 'running' AND lease_owner = '" DB_CAMPAIGN_OWNER "'"};
-        for (size_t i = 0; i < sizeof kids / sizeof *kids; i++) {
-            int rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
-            if (rc2 < 0) {
-                status = rc2;
-                break;
-            }
-        }
+        int rc2 = DB_OK;
+        for (size_t i = 0; i < sizeof kids / sizeof *kids && rc2 == DB_OK; i++) rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
+        /* committed also for a finished job (DB_ECONFLICT): a failed campaign's children left */
+        rc2 = (int)pg_end(c, rc2, NULL, 0);
+        return rc2 < 0 ? rc2 : status;
     }
     return (int)pg_end(c, status, NULL, 0);
 }
