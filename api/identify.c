@@ -5,6 +5,7 @@
 #include "api/handlers.h"
 #include "api/identify.h"
 #include "api/campaign.h"
+#include "api/db_problem.h"
 #include "api/identify_measure.h"
 #include "api/rotor_match.h"
 #include "api/validate.h"
@@ -150,7 +151,7 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
     if (id == DB_ECONFLICT)
         return api_problem(res, API_P_VALIDATION, "Idempotency-Key",
                            "this Idempotency-Key was used with a different request body");
-    if (id <= 0) return api_problem(res, API_P_INTERNAL, NULL, "cannot store the job: %s", err);
+    if (id <= 0) return api_db_problem(res, id < 0 ? (int)id : DB_EIO, NULL, "cannot store the job", err);
     for (int w = 0; w < wake && !existing && id > 0 && ctx->job_submitted; w++) ctx->job_submitted(ctx->host);
     res->status = 202;
     snprintf(res->location, sizeof res->location, "/jobs/%lld", (long long)id);

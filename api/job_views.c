@@ -10,6 +10,7 @@
 #include "api/handlers.h"
 #include "api/jobs.h"
 #include "api/campaign.h"
+#include "api/db_problem.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -189,7 +190,7 @@ int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
     int rc = db_job_cancel(c, id);
     if (rc == DB_ENOTFOUND) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
     if (rc == DB_ECONFLICT) return api_problem(res, API_P_CONFLICT, "id", "job %lld has already finished", id);
-    if (rc != DB_OK) return api_problem(res, API_P_INTERNAL, NULL, "cannot cancel job %lld", id);
+    if (rc != DB_OK) return api_db_problem(res, rc, NULL, "cannot cancel the job", NULL);
     return api_jobs_get(ctx, req, res) == 200 ? (res->status = 202) : res->status;
 }
 

@@ -76,9 +76,12 @@ static json_t *db_status(api_ctx *ctx, int *ok)
 {
     json_t *d = json_object();
     *ok = 0;
-    if (ctx->store) { /* the file name only: /health is public, the server's folders are not */
-        const char *path = db_store_path(ctx->store), *slash = path ? strrchr(path, '/') : NULL;
-        json_object_set_new(d, "path", json_string(slash ? slash + 1 : path ? path : ""));
+    if (ctx->store) { /* /health is public: no folder, user or password (db_store_describe) */
+        const char *backend;
+        char where[256];
+        db_store_describe(ctx->store, &backend, where, sizeof where);
+        json_object_set_new(d, "backend", json_string(backend));
+        json_object_set_new(d, "path", json_string(where));
     }
     if (ctx->store && ctx->db_ready) {
         char err[256];

@@ -145,6 +145,19 @@ void db_store_close(db_store *s)
 
 const char *db_store_path(const db_store *s) { return s ? s->path : NULL; }
 
+void db_store_describe(const db_store *s, const char **backend, char *where, size_t n)
+{
+    *backend = s && s->pg ? "postgresql" : "sqlite";
+    if (n) where[0] = 0;
+    if (!s || !s->path || !n) return;
+    if (s->pg) {
+        dbpg_describe(s->path, where, n);
+    } else { /* the file name only: the server's folders are not public */
+        const char *slash = strrchr(s->path, '/');
+        snprintf(where, n, "%s", slash ? slash + 1 : s->path);
+    }
+}
+
 int db_store_migrated(const db_store *s) { return s ? s->migrated : 0; }
 
 /* Pragmas cannot take bound values, so only these fixed texts are run. */

@@ -66,6 +66,11 @@ int db_path_is_pg(const char *path);
 db_store *db_store_open(const char *path, char *err, size_t n);
 void db_store_close(db_store *s);
 const char *db_store_path(const db_store *s);
+/* What /health may show of the store, no secret in it: *backend "sqlite" or
+ * "postgresql"; where[n] the file's name (SQLite) or "host/dbname" from the
+ * URI (PostgreSQL; "local/dbname" for a unix socket; never the user, the
+ * password or the socket's folder). */
+void db_store_describe(const db_store *s, const char **backend, char *where, size_t n);
 /* How many migrations db_store_open applied (0 when the file was current). */
 int db_store_migrated(const db_store *s);
 db_conn *db_conn_get(db_store *s, char *err, size_t n);

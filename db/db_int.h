@@ -113,6 +113,7 @@ int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *reque
                                  const char *body_hash, const char *const *child_requests, int nchildren,
                                  int *existing, char *err, size_t n);
 int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
+void dbpg_describe(const char *uri, char *where, size_t n);
 int dbpg_unsupported(const char *what, char *err, size_t n);
 int dbpg_backup(db_conn *c, const char *dest, char *err, size_t n);
 int64_t dbpg_rotor_put(db_conn *c, const char *name, const char *rotor_json, char *err, size_t n);

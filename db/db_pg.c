@@ -441,6 +441,20 @@ int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n)
     return DB_OK;
 }
 
+void dbpg_describe(const char *uri, char *where, size_t n)
+{
+    const char *host = NULL, *dbname = NULL;
+    PQconninfoOption *o = PQconninfoParse(uri, NULL);
+    for (PQconninfoOption *p = o; p && p->keyword; p++) {
+        if (!strcmp(p->keyword, "host") && p->val && *p->val) host = p->val;
+        if (!strcmp(p->keyword, "dbname") && p->val && *p->val) dbname = p->val;
+    }
+    /* a socket folder (or several hosts, one of them a folder) is the server's business */
+    int local = !host || strchr(host, '/');
+    snprintf(where, n, "%s/%s", local ? "local" : host, dbname ? dbname : "");
+    PQconninfoFree(o);
+}
+
 int dbpg_unsupported(const char *what, char *err, size_t n)
 {
     db_errf(err, n, "%s is not implemented for the PostgreSQL store", what);

@@ -40,8 +40,8 @@ trap cleanup EXIT
 sql() { psql "$FRAME_TEST_DB" -qAt -c "$1"; }
 now() { date +%s.%N; }
 
-start() { # name [role]: a replica on a free port; sets NAME_PID, NAME_URL
-  "$SERVER" --port 0 --db "$FRAME_TEST_DB" --seed 0 --web "" --quiet 1 --job-lease 3 --workers 1 \
+start() { # name [role] [uri]: a replica on a free port; sets NAME_PID, NAME_URL
+  "$SERVER" --port 0 --db "${3:-$FRAME_TEST_DB}" --seed 0 --web "" --quiet 1 --job-lease 3 --workers 1 \
     --compute-threads 1 --role "${2:-all}" >"$W/$1.out" 2>"$W/$1.log" &
   eval "$1_PID=$!"
   port= i=0
@@ -94,7 +94,14 @@ by=$(sql "SELECT count(DISTINCT claimed_by) FROM jobs WHERE parent_id = $p1")
 [ "$by" = 1 ] && pass "every child claimed by R1's worker" || bad "$by claimants on one replica"
 
 start R2
-start R3 api
+start R3 api "$FRAME_TEST_DB&password=s3cret-pw" # trust authentication: the password is only carried
+echo "check: /health shows the back-end and host/dbname, not the user or the password"
+h=$(curl -s "$R3_URL/health" | jq -c .database)
+case $h in
+  *s3cret*|*user=*|*frame-pg-*) bad "/health database: $h" ;;
+  *'"backend":"postgresql"'*'"path":"local/frame"'*) pass "/health database: $h" ;;
+  *) bad "/health database: $h" ;;
+esac
 echo "  replicas: R1 $R1_URL (pid $R1_PID), R2 $R2_URL (pid $R2_PID), R3 (api only) $R3_URL"
 echo "check: the same campaign on two replicas, SSE from the api-only replica"
 t0=$(now)
