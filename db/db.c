@@ -145,6 +145,22 @@ void db_store_close(db_store *s)
 
 const char *db_store_path(const db_store *s) { return s ? s->path : NULL; }
 
+db_listener *db_listen(db_store *s, char *err, size_t n)
+{
+    if (!s || !s->pg) {
+        db_errf(err, n, "%s", db_strerror(DB_ENOTSUP));
+        return NULL;
+    }
+    return dbpg_listen(s->path, err, n);
+}
+
+int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max)
+{
+    return l && ids && max > 0 ? dbpg_listen_wait(l, timeout_ms, ids, max) : DB_EINVAL;
+}
+
+void db_listen_close(db_listener *l) { dbpg_listen_close(l); }
+
 void db_store_describe(const db_store *s, const char **backend, char *where, size_t n)
 {
     *backend = s && s->pg ? "postgresql" : "sqlite";

@@ -255,6 +255,21 @@ int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request
 /* The children of a parent in creation order (rows without the checkpoint). */
 int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
 
+/* ---- job change notifications (PostgreSQL LISTEN/NOTIFY) ----
+ * On PostgreSQL every change of a job's iteration or state (and of a child's,
+ * for its parent) sends NOTIFY frame_jobs with the job's id (a trigger of
+ * migration 4), so a replica's event streams learn of progress made on any
+ * replica without polling. db_listen opens a connection of its own (not a
+ * thread's) and LISTENs; db_listen_wait waits up to timeout_ms and returns
+ * how many job ids it put into ids[max] (0 on timeout), reconnecting when
+ * the connection was lost (DB_EIO while it cannot). One thread uses one
+ * listener. SQLite has none: db_listen returns NULL with DB_ENOTSUP's
+ * message (one process: its streams poll the file). */
+typedef struct db_listener db_listener;
+db_listener *db_listen(db_store *s, char *err, size_t n);
+int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max);
+void db_listen_close(db_listener *l);
+
 /* ---- measured hemispheres (imported AAM netCDF spheres, NORAH2 .hem) ----
  * format is "aam-netcdf" or "norah2-hem"; meta_json and levels_json are
  * required JSON text (levels: the ART grid and its band levels, as

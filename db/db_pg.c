@@ -25,6 +25,7 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
+#include <poll.h>
 #include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -371,7 +372,17 @@ static const char *const pg_migrations[] = {
     /* 4: campaigns (SQLite's 4): the parent of a child job, the last claimant. */
     "ALTER TABLE jobs ADD COLUMN parent_id bigint REFERENCES jobs(id);"
     "ALTER TABLE jobs ADD COLUMN claimed_by text;"
-    "CREATE INDEX jobs_parent ON jobs(parent_id, id);",
+    "CREATE INDEX jobs_parent ON jobs(parent_id, id);"
+    /* progress fan-out to every replica's event streams (db_listen) */
+    "CREATE FUNCTION frame_jobs_notify() RETURNS trigger LANGUAGE plpgsql AS $$"
+    "BEGIN"
+    "  PERFORM pg_notify('frame_jobs', NEW.id::text);"
+    "  IF NEW.parent_id IS NOT NULL THEN PERFORM pg_notify('frame_jobs', NEW.parent_id::text); END IF;"
+    "  RETURN NULL;"
+    "END $$;"
+    "CREATE TRIGGER jobs_notify AFTER UPDATE ON jobs FOR EACH ROW"
+    "  WHEN (OLD.iteration IS DISTINCT FROM NEW.iteration OR OLD.state IS DISTINCT FROM NEW.state)"
+    "  EXECUTE FUNCTION frame_jobs_notify();",
 };
 
 _Static_assert(sizeof pg_migrations / sizeof *pg_migrations == DB_SCHEMA_VERSION,
@@ -453,6 +464,76 @@ void dbpg_describe(const char *uri, char *where, size_t n)
     int local = !host || strchr(host, '/');
     snprintf(where, n, "%s/%s", local ? "local" : host, dbname ? dbname : "");
     PQconninfoFree(o);
+}
+
+/* ---- LISTEN/NOTIFY (db_listen) ---- */
+
+struct db_listener {
+    char *uri;
+    PGconn *pg;
+};
+
+static int listener_connect(db_listener *l)
+{
+    if (l->pg && PQstatus(l->pg) == CONNECTION_OK) return 0;
+    PQfinish(l->pg);
+    l->pg = PQconnectdb(l->uri);
+    if (PQstatus(l->pg) != CONNECTION_OK) return -1;
+    PQsetNoticeProcessor(l->pg, pg_quiet, NULL);
+    PGresult *r = PQexec(l->pg, "LISTEN frame_jobs");
+    int ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+    PQclear(r);
+    return ok ? 0 : -1;
+}
+
+db_listener *dbpg_listen(const char *uri, char *err, size_t n)
+{
+    db_listener *l = calloc(1, sizeof *l);
+    if (!l || !(l->uri = strdup(uri))) {
+        free(l);
+        db_errf(err, n, "out of memory");
+        return NULL;
+    }
+    if (listener_connect(l)) {
+        db_errf(err, n, "LISTEN: %s", l->pg ? PQerrorMessage(l->pg) : "no connection");
+        dbpg_listen_close(l);
+        return NULL;
+    }
+    return l;
+}
+
+int dbpg_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max)
+{
+    if (listener_connect(l)) { /* the server went away: try again at the next wait */
+        struct pollfd none = {.fd = -1};
+        poll(&none, 0, timeout_ms);
+        return DB_EIO;
+    }
+    int got = 0;
+    PGnotify *nt;
+    PQconsumeInput(l->pg);
+    if (!(nt = PQnotifies(l->pg))) {
+        struct pollfd p = {.fd = PQsocket(l->pg), .events = POLLIN};
+        if (poll(&p, 1, timeout_ms) <= 0) return 0;
+        if (!PQconsumeInput(l->pg)) return DB_EIO;
+        nt = PQnotifies(l->pg);
+    }
+    for (; nt; nt = PQnotifies(l->pg)) {
+        int64_t id = strtoll(nt->extra, NULL, 10);
+        int dup = 0;
+        for (int i = 0; i < got; i++) dup |= ids[i] == id;
+        if (id > 0 && !dup && got < max) ids[got++] = id;
+        PQfreemem(nt);
+    }
+    return got;
+}
+
+void dbpg_listen_close(db_listener *l)
+{
+    if (!l) return;
+    PQfinish(l->pg);
+    free(l->uri);
+    free(l);
 }
 
 int dbpg_unsupported(const char *what, char *err, size_t n)

@@ -1,16 +1,19 @@
 /* sse.c — see sse.h. The content reader runs in the connection's MHD
  * thread and never waits: it sends what changed, a keep-alive comment after
- * SSE_KEEPALIVE_POLLS quiet polls, or suspends the connection until the
+ * SSE_KEEPALIVE_S without an event, or suspends the connection until the
  * hub's next tick resumes it. */
 #include "server/sse.h"
+#include "api/job_notify.h"
 #include "api/jobs.h"
 
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SSE_KEEPALIVE_POLLS 100 /* 15 s of 150 ms polls */
+#define SSE_KEEPALIVE_S 15.0 /* a comment after this long without an event */
+#define SSE_RECENT      64   /* notifications remembered for streams about to suspend */
 
 typedef struct sse_state {
     sse_hub *hub;
@@ -20,6 +23,7 @@ typedef struct sse_state {
     long long last_iteration; /* last event id sent */
     char last_state[16];
     int sent_any, done, idle;
+    double polled_at; /* when next_event last read the job */
     char *pending; /* bytes not yet handed to MHD */
     size_t pending_len, pending_off;
     /* under the hub's mutex: */
@@ -32,12 +36,24 @@ struct sse_hub {
     pthread_mutex_t mu;
     sse_state *head; /* suspended streams */
     int streams, shutdown;
+    double poll_s; /* SSE_POLL_S, or SSE_POLL_NOTIFIED_S while a listener runs */
+    /* the store's notifications (api/job_notify.h): started with the first stream */
+    int listen_tried, listening;
+    atomic_int listen_stop;
+    pthread_t listener;
+    api_job_listener *lst;
+    struct {
+        long long id;
+        double t;
+    } recent[SSE_RECENT]; /* a ring, under mu */
+    int recent_next;
 };
 
 sse_hub *sse_hub_create(void)
 {
     sse_hub *h = calloc(1, sizeof *h);
     if (h) pthread_mutex_init(&h->mu, NULL);
+    if (h) h->poll_s = SSE_POLL_S;
     return h;
 }
 
@@ -49,6 +65,55 @@ static void unlink_locked(sse_hub *h, sse_state *s)
         h->head = s->next;
     if (s->next) s->next->prev = s->prev;
     s->prev = s->next = NULL;
+}
+
+/* The listener: each notified job's suspended streams are made due now and resumed. */
+static void resume_due(sse_hub *h, double now);
+
+static void *listen_main(void *arg)
+{
+    sse_hub *h = arg;
+    int64_t ids[64];
+    while (!atomic_load(&h->listen_stop)) {
+        int n = api_job_listen_wait(h->lst, 200, ids, 64);
+        if (n <= 0) continue;
+        double now = api_now_s();
+        pthread_mutex_lock(&h->mu);
+        for (int i = 0; i < n; i++) {
+            h->recent[h->recent_next].id = (long long)ids[i];
+            h->recent[h->recent_next].t = now;
+            h->recent_next = (h->recent_next + 1) % SSE_RECENT;
+            for (sse_state *s = h->head; s; s = s->next)
+                if (s->id == (long long)ids[i]) s->due = 0;
+        }
+        pthread_mutex_unlock(&h->mu);
+        resume_due(h, now);
+    }
+    return NULL;
+}
+
+/* Starts the listener once, on the first stream (the store is the api's). */
+static void listen_start_locked(sse_hub *h, api_ctx *api)
+{
+    if (h->listen_tried) return;
+    h->listen_tried = 1;
+    if (!(h->lst = api_job_listen(api))) return; /* SQLite: the streams poll */
+    atomic_init(&h->listen_stop, 0);
+    if (pthread_create(&h->listener, NULL, listen_main, h) != 0) {
+        api_job_listen_close(h->lst);
+        h->lst = NULL;
+        return;
+    }
+    h->listening = 1;
+    h->poll_s = SSE_POLL_NOTIFIED_S;
+}
+
+/* Whether job id was notified at or after t (a stream about to suspend missed it). */
+static int notified_since_locked(const sse_hub *h, long long id, double t)
+{
+    for (int i = 0; i < SSE_RECENT; i++)
+        if (h->recent[i].id == id && h->recent[i].t >= t) return 1;
+    return 0;
 }
 
 /* Resumes every suspended stream due by now (all of them when now < 0). */
@@ -75,7 +140,15 @@ void sse_hub_shutdown(sse_hub *h)
     if (!h) return;
     pthread_mutex_lock(&h->mu);
     h->shutdown = 1;
+    int listening = h->listening;
+    h->listening = 0;
     pthread_mutex_unlock(&h->mu);
+    if (listening) { /* within one wait (200 ms) */
+        atomic_store(&h->listen_stop, 1);
+        pthread_join(h->listener, NULL);
+        api_job_listen_close(h->lst);
+        h->lst = NULL;
+    }
     resume_due(h, -1);
 }
 
@@ -107,6 +180,7 @@ static void set_pending(sse_state *s, char *text)
 static char *next_event(sse_state *s)
 {
     api_job_view j;
+    s->polled_at = api_now_s();
     if (api_job_view_get(s->api, s->id, &j)) {
         s->done = 1;
         return strdup("event: error\ndata: {\"detail\":\"the job is gone\"}\n\n");
@@ -141,7 +215,7 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
         if (ev) {
             set_pending(s, ev);
             s->idle = 0;
-        } else if (++s->idle >= SSE_KEEPALIVE_POLLS) {
+        } else if (++s->idle * s->hub->poll_s >= SSE_KEEPALIVE_S) {
             s->idle = 0;
             set_pending(s, strdup(": keep-alive\n\n"));
         }
@@ -152,7 +226,8 @@ static ssize_t sse_read(void *cls, uint64_t pos, char *buf, size_t max)
                 pthread_mutex_unlock(&h->mu);
                 return MHD_CONTENT_READER_END_OF_STREAM;
             }
-            s->due = api_now_s() + SSE_POLL_S;
+            /* with a listener the poll is only the fallback; a change heard since this poll: at once */
+            s->due = notified_since_locked(h, s->id, s->polled_at) ? 0 : api_now_s() + h->poll_s;
             s->suspended = 1;
             s->prev = NULL;
             s->next = h->head;
@@ -203,6 +278,7 @@ struct MHD_Response *sse_job_response(sse_hub *h, api_ctx *api, struct MHD_Conne
     }
     pthread_mutex_lock(&h->mu);
     h->streams++;
+    listen_start_locked(h, api);
     pthread_mutex_unlock(&h->mu);
     struct MHD_Response *r = MHD_create_response_from_callback(MHD_SIZE_UNKNOWN, 4096, sse_read, s, sse_free);
     if (!r) {

@@ -10,7 +10,11 @@
 #      both R1 and R2 ran children (jobs.claimed_by), one model of 6 points
 #      in the dataset's condition order; wall time T2; SSE of the parent from
 #      R3 (which runs nothing) streams progress events to event end;
-#   3. kill -9 of the replica running a child (with a checkpoint) mid-campaign:
+#   3. LISTEN/NOTIFY: a job whose progress the test writes into the store
+#      (20 steps in 2 s): R3's event stream sends >= 15 progress events and
+#      the end within 0.6 s (its fallback poll is 1 s: polling alone gives
+#      at most about 3);
+#   4. kill -9 of the replica running a child (with a checkpoint) mid-campaign:
 #      after the lease (--job-lease 3) the other replica takes that child up
 #      (attempts 2) and the campaign ends succeeded; every child succeeded
 #      exactly once, one model of 6 points. Prints T1, T2, T1/T2 and the
@@ -83,7 +87,7 @@ ds=$(curl -s "$R1_URL/datasets" -H 'Content-Type: application/json' --data-binar
 echo "check: a campaign of 6 conditions on one replica"
 models0=$(sql "SELECT count(*) FROM models")
 t0=$(now)
-p1=$(campaign "$R1_URL" 3 8)
+p1=$(campaign "$R1_URL" 3 6)
 [ "$p1" -gt 0 ] 2>/dev/null || { echo "FAIL: no campaign job"; exit 1; }
 st=$(wait_end "$p1")
 T1=$(echo "$(now) - $t0" | bc)
@@ -105,7 +109,7 @@ esac
 echo "  replicas: R1 $R1_URL (pid $R1_PID), R2 $R2_URL (pid $R2_PID), R3 (api only) $R3_URL"
 echo "check: the same campaign on two replicas, SSE from the api-only replica"
 t0=$(now)
-p2=$(campaign "$R3_URL" 4 8)
+p2=$(campaign "$R3_URL" 4 6)
 [ "$p2" -gt 0 ] 2>/dev/null || { echo "FAIL: no campaign job on R3"; exit 1; }
 curl -sN --max-time 60 "$R3_URL/jobs/$p2/events" >"$W/sse" 2>/dev/null &
 SSE_PID=$!
@@ -125,8 +129,26 @@ grep -q '^event: end' "$W/sse" && [ "$nprog" -ge 2 ] &&
   pass "SSE from R3 (no workers): $nprog progress events, then end ($(grep '^data:' "$W/sse" | tail -1 | cut -c7- | jq -r .state))" ||
   bad "SSE stream: $nprog progress events, end: $(grep -c '^event: end' "$W/sse")"
 
+echo "check: LISTEN/NOTIFY: SSE on R3 follows changes written to the store, faster than its 1 s fallback poll"
+# a job nobody runs (its lease never lapses): the test writes its progress itself, 20 steps 0.1 s apart
+nj=$(sql "INSERT INTO jobs(kind, state, request_json, lease_owner, lease_expires, started_at) VALUES ('process', 'running', '{}', 'test:0:0', 1e15, 'now') RETURNING id")
+curl -sN --max-time 30 "$R3_URL/jobs/$nj/events" 2>/dev/null | while IFS= read -r line; do echo "$(now) $line"; done >"$W/sse-n" &
+SSEN_PID=$!
+sleep 0.5
+k=1
+while [ $k -le 20 ]; do sql "UPDATE jobs SET iteration = $k, progress = $k / 21.0 WHERE id = $nj"; sleep 0.1; k=$((k + 1)); done
+tend=$(now)
+sql "UPDATE jobs SET state = 'succeeded', progress = 1, lease_owner = NULL, lease_expires = NULL, finished_at = 'now' WHERE id = $nj"
+wait $SSEN_PID 2>/dev/null
+nn=$(grep -c ' event: progress' "$W/sse-n")
+te=$(grep ' event: end' "$W/sse-n" | head -1 | cut -d' ' -f1)
+lat=$(echo "${te:-0} - $tend" | bc)
+[ "$nn" -ge 15 ] && [ -n "$te" ] && [ "$(echo "$lat < 0.6" | bc)" = 1 ] &&
+  pass "$nn progress events for 20 writes in 2 s; the end event $(printf '%.3f' "$lat") s after the last write" ||
+  bad "$nn progress events for 20 writes, end after ${lat} s (polling alone: at most ~3, end within 1 s)"
+
 echo "check: kill -9 of a replica mid-campaign"
-p3=$(campaign "$R1_URL" 5 24)
+p3=$(campaign "$R1_URL" 5 16)
 owner= i=0
 while [ $i -lt 300 ]; do # a child running with a checkpoint, and at least one child still queued
   owner=$(sql "SELECT lease_owner || ' ' || id FROM jobs WHERE parent_id = $p3 AND state = 'running' AND checkpoint IS NOT NULL AND iteration >= 2 ORDER BY id LIMIT 1")
