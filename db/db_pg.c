@@ -24,6 +24,7 @@
 #include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <float.h>
 #include <math.h>
 #include <poll.h>
 #include <spawn.h>
@@ -973,6 +974,66 @@ static int cand_cmp(const void *x, const void *y)
 
 /* Exact k nearest by a scan of the model's points, distances computed here in
  * the same arithmetic as the SQLite back-end (db_points.c). */
+/* Candidates of a point query (PG_POINT_COLS rows) sorted by scaled distance. */
+static int pg_cands(db_conn *c, const char *sql, const pgargs *a, const double g[4], const double s[4], PGresult **out,
+                    pg_cand **v, int *rows)
+{
+    int status;
+    PQclear(*out);
+    free(*v);
+    *v = NULL;
+    *rows = 0;
+    PGresult *r = *out = pg_run(c, sql, a, &status, NULL, 0);
+    if (!r) return status;
+    int n = PQntuples(r);
+    if (n && !(*v = malloc((size_t)n * sizeof **v))) return DB_EIO;
+    for (int i = 0; i < n; i++) {
+        double d2 = 0;
+        for (int j = 0; j < 4; j++) {
+            double t = (g[j] - g_dbl(r, i, 3 + j)) / s[j];
+            d2 += t * t;
+        }
+        (*v)[i] = (pg_cand){i, g_i64(r, i, 0), d2};
+    }
+    if (n > 1) qsort(*v, (size_t)n, sizeof **v, cand_cmp);
+    *rows = n;
+    return DB_OK;
+}
+
+/* The model's points in the box of half-width r (scaled) around g, through
+ * the GiST index on cube(model_id, mu, M_H, C_T, lambda). */
+#define PG_POINT_BOX                                                                                       \
+    "SELECT " PG_POINT_COLS " FROM model_points WHERE "                                                   \
+    "cube(ARRAY[model_id::float8, mu, mach_hover, ct, lambda]) <@ "                                       \
+    "cube(ARRAY[$1::float8, $2::float8, $4::float8, $6::float8, $8::float8], "                            \
+    "ARRAY[$1::float8, $3::float8, $5::float8, $7::float8, $9::float8]) AND model_id = $1::bigint"
+
+static int pg_box(db_conn *c, int64_t model_id, const double g[4], const double s[4], double r, PGresult **out,
+                  pg_cand **v, int *rows)
+{
+    pgargs a = {.n = 0};
+    a_i64(&a, model_id);
+    for (int i = 0; i < 4; i++) {
+        a_dbl(&a, g[i] - r * s[i]);
+        a_dbl(&a, g[i] + r * s[i]);
+    }
+    return pg_cands(c, PG_POINT_BOX, &a, g, s, out, v, rows);
+}
+
+/* The first box: as db_points.c's, the distance from g to the model's
+ * bounding box plus the half-extent a uniform cloud of k points would need. */
+static double pg_first_radius(const double g[4], const double s[4], const double ext[8], int k, int64_t count)
+{
+    double out = 0, half = 0;
+    for (int i = 0; i < 4; i++) {
+        double below = (ext[i] - g[i]) / s[i], above = (g[i] - ext[4 + i]) / s[i];
+        out = fmax(out, fmax(below, above));
+        half = fmax(half, (ext[4 + i] - ext[i]) / s[i] / 2);
+    }
+    double r = out + half * pow((double)k / (double)count, 0.25);
+    return r > 0 ? r : half > 0 ? half * 1e-6 : 1.0;
+}
+
 int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double s[4], int k,
                        int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
@@ -980,25 +1041,29 @@ int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const do
     if (rc < 0) return rc;
     pgargs a = {.n = 0};
     a_i64(&a, model_id);
-    int status, oom = 0;
-    PGresult *r = pg_run(c, "SELECT " PG_POINT_COLS " FROM model_points WHERE model_id = $1", &a, &status, NULL, 0);
-    if (!r) return status;
-    int rows = PQntuples(r);
-    pg_cand *v = rows ? malloc((size_t)rows * sizeof *v) : NULL;
-    if (rows && !v) {
-        PQclear(r);
-        return DB_EIO;
+    int status;
+    PGresult *st = pg_run(c,
+                          "SELECT count(*), min(mu), min(mach_hover), min(ct), min(lambda), max(mu), "
+                          "max(mach_hover), max(ct), max(lambda) FROM model_points WHERE model_id = $1",
+                          &a, &status, NULL, 0);
+    if (!st) return status;
+    int64_t count = g_i64(st, 0, 0);
+    double ext[8];
+    for (int i = 0; i < 8; i++) ext[i] = g_dbl(st, 0, 1 + i);
+    PQclear(st);
+    PGresult *r = NULL;
+    pg_cand *v = NULL;
+    int rows = 0, oom = 0;
+    if (count <= DB_NEAREST_SCAN || count <= k) { /* small: a scan is exact and cheapest */
+        rc = pg_cands(c, "SELECT " PG_POINT_COLS " FROM model_points WHERE model_id = $1", &a, g, s, &r, &v, &rows);
+    } else { /* grow the box until it holds k points; then the ball of the k-th distance, exact */
+        double rad = pg_first_radius(g, s, ext, k, count);
+        for (int step = 0; step < 200; step++, rad *= 2)
+            if ((rc = pg_box(c, model_id, g, s, rad, &r, &v, &rows)) < 0 || rows >= k) break;
+        if (rc == DB_OK && rows >= k && sqrt(v[k - 1].d2) > rad)
+            rc = pg_box(c, model_id, g, s, sqrt(v[k - 1].d2) * (1 + 1e-9) + DBL_MIN, &r, &v, &rows);
     }
-    for (int i = 0; i < rows; i++) {
-        double d2 = 0;
-        for (int j = 0; j < 4; j++) {
-            double t = (g[j] - g_dbl(r, i, 3 + j)) / s[j];
-            d2 += t * t;
-        }
-        v[i] = (pg_cand){i, g_i64(r, i, 0), d2};
-    }
-    if (rows > 1) qsort(v, (size_t)rows, sizeof *v, cand_cmp);
-    for (int i = 0; i < rows && i < k; i++) {
+    for (int i = 0; rc == DB_OK && i < rows && i < k; i++) {
         db_point_row p;
         point_read(r, v[i].row, &p, 0, &oom);
         p.distance = sqrt(v[i].d2);
@@ -1006,7 +1071,7 @@ int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const do
     }
     free(v);
     PQclear(r);
-    return DB_OK;
+    return rc;
 }
 
 /* ---- hemispheres ---- */
