@@ -11,8 +11,9 @@
 
 typedef struct api_job_listener api_job_listener;
 
-/* NULL when the store sends no notifications (SQLite) or cannot listen. */
-api_job_listener *api_job_listen(api_ctx *ctx);
+/* NULL when the store sends no notifications (SQLite) or cannot listen.
+ * queued 0: changes of jobs (event streams); 1: jobs newly claimable (workers). */
+api_job_listener *api_job_listen(api_ctx *ctx, int queued);
 /* Waits up to timeout_ms: how many job ids changed (into ids[max]), 0 on
  * timeout, negative while the store cannot be reached. */
 int api_job_listen_wait(api_job_listener *l, int timeout_ms, int64_t *ids, int max);

@@ -145,13 +145,13 @@ void db_store_close(db_store *s)
 
 const char *db_store_path(const db_store *s) { return s ? s->path : NULL; }
 
-db_listener *db_listen(db_store *s, char *err, size_t n)
+db_listener *db_listen(db_store *s, int which, char *err, size_t n)
 {
     if (!s || !s->pg) {
         db_errf(err, n, "%s", db_strerror(DB_ENOTSUP));
         return NULL;
     }
-    return dbpg_listen(s->path, err, n);
+    return dbpg_listen(s->path, which == DB_LISTEN_QUEUED ? "frame_jobs_queued" : "frame_jobs", err, n);
 }
 
 int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max)

@@ -266,7 +266,10 @@ int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *r
  * listener. SQLite has none: db_listen returns NULL with DB_ENOTSUP's
  * message (one process: its streams poll the file). */
 typedef struct db_listener db_listener;
-db_listener *db_listen(db_store *s, char *err, size_t n);
+enum { DB_LISTEN_CHANGES, DB_LISTEN_QUEUED };
+/* which: DB_LISTEN_CHANGES (the above) or DB_LISTEN_QUEUED (a job was
+ * created queued: idle workers of every replica may claim it at once). */
+db_listener *db_listen(db_store *s, int which, char *err, size_t n);
 int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max);
 void db_listen_close(db_listener *l);
 

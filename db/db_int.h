@@ -113,7 +113,7 @@ int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *reque
                                  const char *body_hash, const char *const *child_requests, int nchildren,
                                  int *existing, char *err, size_t n);
 int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
-db_listener *dbpg_listen(const char *uri, char *err, size_t n);
+db_listener *dbpg_listen(const char *uri, const char *channel, char *err, size_t n);
 int dbpg_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max);
 void dbpg_listen_close(db_listener *l);
 void dbpg_describe(const char *uri, char *where, size_t n);

@@ -383,7 +383,13 @@ static const char *const pg_migrations[] = {
     "END $$;"
     "CREATE TRIGGER jobs_notify AFTER UPDATE ON jobs FOR EACH ROW"
     "  WHEN (OLD.iteration IS DISTINCT FROM NEW.iteration OR OLD.state IS DISTINCT FROM NEW.state)"
-    "  EXECUTE FUNCTION frame_jobs_notify();",
+    "  EXECUTE FUNCTION frame_jobs_notify();"
+    /* a queued job (a submit, a campaign's children, a released lease): wake every replica's idle workers */
+    "CREATE FUNCTION frame_jobs_queued() RETURNS trigger LANGUAGE plpgsql AS $$"
+    "BEGIN PERFORM pg_notify('frame_jobs_queued', NEW.id::text); RETURN NULL; END $$;"
+    "CREATE TRIGGER jobs_queued AFTER INSERT OR UPDATE OF lease_expires ON jobs FOR EACH ROW"
+    "  WHEN (NEW.state = 'queued' OR (NEW.state = 'running' AND NEW.lease_expires = 0))"
+    "  EXECUTE FUNCTION frame_jobs_queued();",
 };
 
 _Static_assert(sizeof pg_migrations / sizeof *pg_migrations == DB_SCHEMA_VERSION,
@@ -471,6 +477,7 @@ void dbpg_describe(const char *uri, char *where, size_t n)
 
 struct db_listener {
     char *uri;
+    char listen[64]; /* "LISTEN <channel>" */
     PGconn *pg;
 };
 
@@ -481,13 +488,13 @@ static int listener_connect(db_listener *l)
     l->pg = PQconnectdb(l->uri);
     if (PQstatus(l->pg) != CONNECTION_OK) return -1;
     PQsetNoticeProcessor(l->pg, pg_quiet, NULL);
-    PGresult *r = PQexec(l->pg, "LISTEN frame_jobs");
+    PGresult *r = PQexec(l->pg, l->listen);
     int ok = PQresultStatus(r) == PGRES_COMMAND_OK;
     PQclear(r);
     return ok ? 0 : -1;
 }
 
-db_listener *dbpg_listen(const char *uri, char *err, size_t n)
+db_listener *dbpg_listen(const char *uri, const char *channel, char *err, size_t n)
 {
     db_listener *l = calloc(1, sizeof *l);
     if (!l || !(l->uri = strdup(uri))) {
@@ -495,6 +502,7 @@ db_listener *dbpg_listen(const char *uri, char *err, size_t n)
         db_errf(err, n, "out of memory");
         return NULL;
     }
+    snprintf(l->listen, sizeof l->listen, "LISTEN %s", channel);
     if (listener_connect(l)) {
         db_errf(err, n, "LISTEN: %s", l->pg ? PQerrorMessage(l->pg) : "no connection");
         dbpg_listen_close(l);

@@ -3,6 +3,7 @@
  * monitor, runner, outcome) and delivers the callback of a job that ended. */
 #include "server/jobq.h"
 #include "api/host.h"
+#include "api/job_notify.h"
 #include "api/jobs.h"
 #include "server/callback.h"
 
@@ -22,7 +23,26 @@ struct jobq {
     pthread_cond_t cv;
     atomic_int stop; /* read by the running jobs (api_job_env.stop) */
     int pending;
+    /* PostgreSQL: jobs queued on any replica wake the idle workers here (api/job_notify.h) */
+    api_job_listener *lst;
+    pthread_t listener;
+    int listening;
 };
+
+static void *listen_main(void *p)
+{
+    jobq *q = p;
+    int64_t ids[64];
+    while (!atomic_load(&q->stop)) {
+        int n = api_job_listen_wait(q->lst, 200, ids, 64);
+        if (n <= 0) continue;
+        pthread_mutex_lock(&q->mu);
+        q->pending += n;
+        pthread_cond_broadcast(&q->cv);
+        pthread_mutex_unlock(&q->mu);
+    }
+    return NULL;
+}
 
 typedef struct {
     jobq *q;
@@ -87,6 +107,10 @@ jobq *jobq_start(api_ctx *api, int workers, char *err, size_t n)
         }
         q->n++;
     }
+    if (q->n > 0 && (q->lst = api_job_listen(api, 1))) {
+        q->listening = pthread_create(&q->listener, NULL, listen_main, q) == 0;
+        if (!q->listening) api_job_listen_close(q->lst), q->lst = NULL;
+    }
     if (q->n == 0) {
         snprintf(err, n, "cannot start worker threads");
         free(q->threads);
@@ -122,6 +146,8 @@ void jobq_stop(jobq *q)
     pthread_cond_broadcast(&q->cv);
     pthread_mutex_unlock(&q->mu);
     for (int i = 0; i < q->n; i++) pthread_join(q->threads[i], NULL);
+    if (q->listening) pthread_join(q->listener, NULL); /* within one wait (200 ms) */
+    api_job_listen_close(q->lst);
     q->api->queue_length = NULL;
     q->api->host = NULL;
     free(q->threads);

@@ -97,7 +97,7 @@ static void listen_start_locked(sse_hub *h, api_ctx *api)
 {
     if (h->listen_tried) return;
     h->listen_tried = 1;
-    if (!(h->lst = api_job_listen(api))) return; /* SQLite: the streams poll */
+    if (!(h->lst = api_job_listen(api, 0))) return; /* SQLite: the streams poll */
     atomic_init(&h->listen_stop, 0);
     if (pthread_create(&h->listener, NULL, listen_main, h) != 0) {
         api_job_listen_close(h->lst);
