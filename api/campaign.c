@@ -62,7 +62,8 @@ char **api_campaign_children(db_conn *c, const json_t *body, int *n, int *oom)
     json_object_del(base, "callback_url");
     for (int k = 0; k < nk && !*oom; k++) {
         json_t *idx = json_array();
-        for (json_int_t i = k * group; i < (k + 1) * group && i < ncond; i++) json_array_append_new(idx, json_integer(i));
+        for (json_int_t i = k * group; i < (k + 1) * group && i < ncond; i++)
+            json_array_append_new(idx, json_integer(i));
         json_object_set_new(base, "campaign_child", json_pack("{s:o}", "conditions", idx));
         kids[k] = json_dumps(base, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
         *oom |= !kids[k];
@@ -86,7 +87,7 @@ typedef struct {
     struct kid {
         int64_t id;
         char *state, *result_json, *error, *label;
-    } *kid;
+    } * kid;
 } kids_t;
 
 static const char *const states[5] = {"queued", "running", "succeeded", "failed", "cancelled"};
@@ -173,7 +174,8 @@ static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
             threads = json_integer_value(json_object_get(r, "threads"));
         particles = json_integer_value(json_object_get(r, "particles"));
         p = json_number_value(json_object_get(r, "p"));
-        if (json_is_string(json_object_get(r, "error_unit"))) unit = json_string_value(json_object_get(r, "error_unit"));
+        if (json_is_string(json_object_get(r, "error_unit")))
+            unit = json_string_value(json_object_get(r, "error_unit"));
         if (!searched) searched = json_object_get(r, "searched");
         if (!effects) effects = json_object_get(r, "effects");
         if (!plugins) plugins = json_object_get(r, "plugins");
@@ -205,11 +207,11 @@ static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
         }
     }
     char *eff = bad ? NULL : dump(effects);
-    json_t *report = bad ? NULL
-                         : json_pack("{s:f,s:f,s:I,s:O?,s:I,s:O,s:I,s:{s:i,s:O}}", "error", total, "p", p,
-                                     "evaluations", evals, "searched", searched, "threads", threads, "conditions",
-                                     reports, "particles", particles, "campaign", "children", k->n, "claimed_by",
-                                     k->claimants);
+    json_t *report =
+        bad ? NULL
+            : json_pack("{s:f,s:f,s:I,s:O?,s:I,s:O,s:I,s:{s:i,s:O}}", "error", total, "p", p, "evaluations", evals,
+                        "searched", searched, "threads", threads, "conditions", reports, "particles", particles,
+                        "campaign", "children", k->n, "claimed_by", k->claimants);
     if (report && plugins) json_object_set(report, "plugins", plugins);
     if (report && json_array_size(ident)) json_object_set(report, "identifiability", ident);
     char *rep = dump(report);
@@ -245,8 +247,8 @@ static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
         db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
                       "the campaign's children's results could not be combined (out of memory or unreadable)", 0);
     } else {
-        int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, parent->id, DB_CAMPAIGN_OWNER, &m, pts, npts,
-                                                                 res_s, err, sizeof err)
+        int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, parent->id, DB_CAMPAIGN_OWNER, &m, pts, npts, res_s,
+                                                                 err, sizeof err)
                                      : DB_ENOTFOUND;
         /* DB_ECONFLICT: another replica's settle wrote it first (or the parent was cancelled) */
         if (mid < 0 && mid != DB_ECONFLICT)
@@ -280,7 +282,10 @@ static void settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
         if (!failed && !cancelled) continue;
         char msg[600];
         snprintf(msg, sizeof msg, "child job %lld (%d of %d) %s: %s", (long long)d->id, i + 1, k->n,
-                 failed ? "failed" : "was cancelled", d->error ? d->error : failed ? "no message" : "cancelled");
+                 failed ? "failed" : "was cancelled",
+                 d->error ? d->error
+                 : failed ? "no message"
+                          : "cancelled");
         db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, failed ? "failed" : "cancelled", NULL, msg, 0);
         db_job_cancel(c, parent->id); /* the children left (the parent has ended: DB_ECONFLICT) */
         return;

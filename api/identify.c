@@ -142,9 +142,9 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
     int nkids = 0, oom = 0;
     char **kids = canon && !strcmp(kind, "identify") ? api_campaign_children(c, req->body, &nkids, &oom) : NULL;
     int64_t id = !canon || oom ? DB_EIO
-                 : kids        ? db_job_create_campaign(c, kind, canon, req->idempotency_key, hash,
-                                                        (const char *const *)kids, nkids, &existing, err, sizeof err)
-                               : db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err);
+                 : kids ? db_job_create_campaign(c, kind, canon, req->idempotency_key, hash, (const char *const *)kids,
+                                                 nkids, &existing, err, sizeof err)
+                        : db_job_create(c, kind, canon, req->idempotency_key, hash, &existing, err, sizeof err);
     api_campaign_children_free(kids, nkids);
     int wake = kids ? nkids : 1; /* every child may go to a worker of its own */
     free(canon);
@@ -161,10 +161,10 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
 
 int api_identify(api_ctx *ctx, const api_request *req, api_response *res)
 {
-    static const char *const known[] = {"dataset_id", "mode",   "effects",         "weights", "p",
-                                        "swarm",      "seed",   "parent_model_id", "name",    "callback_url",
-                                        "params",     "search", "pareto",          "samples", "kind_weights",
-                                        "harmonics",  "campaign", NULL};
+    static const char *const known[] = {
+        "dataset_id",      "mode",      "effects",      "weights", "p",      "swarm",  "seed",
+        "parent_model_id", "name",      "callback_url", "params",  "search", "pareto", "samples",
+        "kind_weights",    "harmonics", "campaign",     NULL};
     const json_t *b = req->body;
     if (api_only_keys(b, "", known, res)) return res->status;
     long dataset_id, parent = 0, seed;

@@ -754,8 +754,8 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         o.max_generations = sw->iterations;
         o.stall_generations = sw->stall;
         o.ftol = sw->tolerance;
-        ps =
-            pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)(P->cond0 + c0), &o, P->err, sizeof P->err);
+        ps = pso_alloc(P->nsearch, sw->particles, P->lo, P->hi, sw->seed + (unsigned long)(P->cond0 + c0), &o, P->err,
+                       sizeof P->err);
         if (!ps) return API_JOB_FAILED;
         /* measurements beyond time histories: one particle starts at the
          * registry defaults (best_x on entry), a physical start the sparse
@@ -868,15 +868,15 @@ static json_t *identifiability(id_problem *P, int c0, int c1, const double *x, d
 /* A campaign child's end: its points, reports and figures into its result
  * (the parent's model is written from them when the last child succeeds). */
 static api_job_outcome child_finish(api_job_env *env, db_conn *c, const db_job_row *job, const id_problem *P,
-                                    const db_point_row *pts, const json_t *report, const char *res_s,
-                                    const char *eff, int64_t dataset_id)
+                                    const db_point_row *pts, const json_t *report, const char *res_s, const char *eff,
+                                    int64_t dataset_id)
 {
     json_t *cp = json_array(), *r = json_loads(res_s, 0, NULL);
     for (int k = 0; cp && k < P->ncond; k++)
         json_array_append_new(cp, json_pack("{s:s,s:f,s:f,s:f,s:f,s:o?,s:o?}", "label", pts[k].label, "mu", pts[k].mu,
-                                            "mach_hover", pts[k].mach_hover, "ct", pts[k].ct, "lambda",
-                                            pts[k].lambda, "params", json_loads(pts[k].params_json, 0, NULL),
-                                            "fit", json_loads(pts[k].fit_json, 0, NULL)));
+                                            "mach_hover", pts[k].mach_hover, "ct", pts[k].ct, "lambda", pts[k].lambda,
+                                            "params", json_loads(pts[k].params_json, 0, NULL), "fit",
+                                            json_loads(pts[k].fit_json, 0, NULL)));
     if (r && cp) {
         json_object_set_new(r, "campaign_points", cp);
         cp = NULL;

@@ -8,8 +8,9 @@ struct api_job_listener {
 api_job_listener *api_job_listen(api_ctx *ctx, int queued)
 {
     char err[256];
-    db_listener *d =
-        ctx && ctx->store ? db_listen(ctx->store, queued ? DB_LISTEN_QUEUED : DB_LISTEN_CHANGES, err, sizeof err) : NULL;
+    db_listener *d = ctx && ctx->store
+                         ? db_listen(ctx->store, queued ? DB_LISTEN_QUEUED : DB_LISTEN_CHANGES, err, sizeof err)
+                         : NULL;
     if (!d) return NULL;
     api_job_listener *l = malloc(sizeof *l);
     if (!l) {

@@ -168,8 +168,8 @@ typedef struct {
     char *state; /* queued | running | succeeded | failed | cancelled */
     char *request_json, *progress_json, *result_json, *error, *idempotency_key;
     char *created_at, *started_at, *finished_at, *lease_owner;
-    char *claimed_by;  /* the last claimant (kept after the job ends) */
-    int64_t parent_id; /* a campaign's child: its parent job, else 0 */
+    char *claimed_by;                           /* the last claimant (kept after the job ends) */
+    int64_t parent_id;                          /* a campaign's child: its parent job, else 0 */
     double progress, best_error, lease_expires; /* lease as unix seconds */
     int64_t iteration, evaluations, model_id, dataset_id, attempts;
     void *checkpoint;
@@ -250,8 +250,8 @@ void db_job_clear(db_job_row *j);
  * transaction; idempotency as db_job_create (an existing key returns the
  * parent without creating anything). Returns the parent's id. */
 int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
-                               const char *body_hash, const char *const *child_requests, int nchildren,
-                               int *existing, char *err, size_t n);
+                               const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                               char *err, size_t n);
 /* The children of a parent in creation order (rows without the checkpoint). */
 int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
 

@@ -110,8 +110,8 @@ int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n);
 int dbpg_schema_version(db_conn *c);
 /* DB_ENOTSUP with "<what> is not implemented for the PostgreSQL store". */
 int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *key,
-                                 const char *body_hash, const char *const *child_requests, int nchildren,
-                                 int *existing, char *err, size_t n);
+                                 const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                                 char *err, size_t n);
 int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
 db_listener *dbpg_listen(const char *uri, const char *channel, char *err, size_t n);
 int dbpg_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max);

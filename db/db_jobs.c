@@ -82,7 +82,7 @@ void db_job_clear(db_job_row *j)
     if (!j) return;
     char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
                  j->result_json, j->error,       j->idempotency_key, j->created_at,
-                 j->started_at,  j->finished_at, j->lease_owner, j->claimed_by};
+                 j->started_at,  j->finished_at, j->lease_owner,     j->claimed_by};
     for (size_t i = 0; i < sizeof s / sizeof *s; i++) free(s[i]);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
@@ -437,8 +437,8 @@ int db_job_cancel(db_conn *c, int64_t id)
 /* ---- campaigns ---- */
 
 int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
-                               const char *body_hash, const char *const *child_requests, int nchildren,
-                               int *existing, char *err, size_t n)
+                               const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                               char *err, size_t n)
 {
     int dummy;
     if (!existing) existing = &dummy;
@@ -446,8 +446,8 @@ int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request
     if (!c || !kind || !*kind || nchildren < 1 || !child_requests)
         return db_errf(err, n, "campaign: kind and children are required"), DB_EINVAL;
     const char *key = idempotency_key && *idempotency_key ? idempotency_key : NULL;
-    DB_PG(c, dbpg_job_create_campaign(c, kind, request_json, key, body_hash, child_requests, nchildren, existing, err,
-                                      n));
+    DB_PG(c,
+          dbpg_job_create_campaign(c, kind, request_json, key, body_hash, child_requests, nchildren, existing, err, n));
     int64_t id = db_tx_begin(c, err, n);
     if (id < 0) return id;
     id = job_insert(c, kind, request_json, key, body_hash, existing, err, n);

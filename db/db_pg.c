@@ -221,7 +221,7 @@ static void job_clear(db_job_row *j)
 {
     char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
                  j->result_json, j->error,       j->idempotency_key, j->created_at,
-                 j->started_at,  j->finished_at, j->lease_owner, j->claimed_by};
+                 j->started_at,  j->finished_at, j->lease_owner,     j->claimed_by};
     free_all(s, sizeof s / sizeof *s);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
@@ -1010,10 +1010,10 @@ static int pg_cands(db_conn *c, const char *sql, const pgargs *a, const double g
 
 /* The model's points in the box of half-width r (scaled) around g, through
  * the GiST index on cube(model_id, mu, M_H, C_T, lambda). */
-#define PG_POINT_BOX                                                                                       \
-    "SELECT " PG_POINT_COLS " FROM model_points WHERE "                                                   \
-    "cube(ARRAY[model_id::float8, mu, mach_hover, ct, lambda]) <@ "                                       \
-    "cube(ARRAY[$1::float8, $2::float8, $4::float8, $6::float8, $8::float8], "                            \
+#define PG_POINT_BOX                                                           \
+    "SELECT " PG_POINT_COLS " FROM model_points WHERE "                        \
+    "cube(ARRAY[model_id::float8, mu, mach_hover, ct, lambda]) <@ "            \
+    "cube(ARRAY[$1::float8, $2::float8, $4::float8, $6::float8, $8::float8], " \
     "ARRAY[$1::float8, $3::float8, $5::float8, $7::float8, $9::float8]) AND model_id = $1::bigint"
 
 static int pg_box(db_conn *c, int64_t model_id, const double g[4], const double s[4], double r, PGresult **out,
@@ -1450,7 +1450,8 @@ int dbpg_job_cancel(db_conn *c, int64_t id)
             ", lease_owner = NULL, lease_expires = NULL, updated_at = " PG_NOW
             " WHERE id = $1 AND state = 'running' AND lease_owner = '" DB_CAMPAIGN_OWNER "'"};
         int rc2 = DB_OK;
-        for (size_t i = 0; i < sizeof kids / sizeof *kids && rc2 == DB_OK; i++) rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
+        for (size_t i = 0; i < sizeof kids / sizeof *kids && rc2 == DB_OK; i++)
+            rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
         /* committed also for a finished job (DB_ECONFLICT): a failed campaign's children left */
         rc2 = (int)pg_end(c, rc2, NULL, 0);
         return rc2 < 0 ? rc2 : status;
@@ -1459,8 +1460,8 @@ int dbpg_job_cancel(db_conn *c, int64_t id)
 }
 
 int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *key,
-                                 const char *body_hash, const char *const *child_requests, int nchildren,
-                                 int *existing, char *err, size_t n)
+                                 const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                                 char *err, size_t n)
 {
     int64_t id = pg_begin(c, err, n);
     if (id < 0) return id;

@@ -102,7 +102,8 @@
                           " WHERE state = 'running' AND lease_expires < ?1 AND attempts >= ?2")            \
     X(JOB_NEXT, "SELECT id FROM jobs WHERE state = 'queued' OR (state = 'running' AND "                    \
                 "lease_expires < ?1) ORDER BY id LIMIT 1")                                                 \
-    X(JOB_TAKE, "UPDATE jobs SET state = 'running', lease_owner = ?2, claimed_by = ?2, lease_expires = ?3, "                \
+    X(JOB_TAKE, "UPDATE jobs SET state = 'running', lease_owner = ?2, lease_expires = ?3, "                \
+                "claimed_by = ?2, "                                                                        \
                 "attempts = attempts + 1, started_at = coalesce(started_at, " DB_NOW "), "                 \
                 "updated_at = " DB_NOW " WHERE id = ?1")                                                   \
     X(JOB_HEARTBEAT, "UPDATE jobs SET lease_expires = ?3, updated_at = " DB_NOW                            \
@@ -135,20 +136,20 @@
     X(JOB_LIST_ALL, "SELECT " DB_JOB_COLS_LIST " FROM jobs ORDER BY id DESC LIMIT ?1 OFFSET ?2")           \
     X(JOB_LIST_STATE, "SELECT " DB_JOB_COLS_LIST " FROM jobs WHERE state = ?3 "                            \
                       "ORDER BY id DESC LIMIT ?1 OFFSET ?2")                                               \
-    /* Campaigns: the parent runs under DB_CAMPAIGN_OWNER with a lease that
-     * never lapses (no worker claims it); its children are ordinary jobs. */ \
+    /* Campaigns: the parent runs under DB_CAMPAIGN_OWNER with a lease that never lapses. */               \
     X(JOB_INSERT_CHILD, "INSERT INTO jobs(kind, state, request_json, parent_id) "                          \
                         "VALUES (?1, 'queued', ?2, ?3) RETURNING id")                                      \
-    X(JOB_PARENT_START, "UPDATE jobs SET state = 'running', lease_owner = ?2, lease_expires = ?3, "       \
+    X(JOB_PARENT_START, "UPDATE jobs SET state = 'running', lease_owner = ?2, lease_expires = ?3, "        \
                         "started_at = " DB_NOW ", updated_at = " DB_NOW " WHERE id = ?1")                  \
-    X(JOB_CHILDREN, "SELECT " DB_JOB_COLS_LIST " FROM jobs WHERE parent_id = ?1 ORDER BY id")            \
-    X(JOB_CANCEL_CHILDREN_QUEUED, "UPDATE jobs SET state = 'cancelled', finished_at = " DB_NOW ", "       \
+    X(JOB_CHILDREN, "SELECT " DB_JOB_COLS_LIST " FROM jobs WHERE parent_id = ?1 ORDER BY id")              \
+    X(JOB_CANCEL_CHILDREN_QUEUED, "UPDATE jobs SET state = 'cancelled', finished_at = " DB_NOW ", "        \
                                   "updated_at = " DB_NOW " WHERE parent_id = ?1 AND state = 'queued'")     \
-    X(JOB_CANCEL_CHILDREN_RUNNING, "UPDATE jobs SET cancel_requested = 1, updated_at = " DB_NOW           \
-                                   " WHERE parent_id = ?1 AND state = 'running'")                          \
-    X(JOB_CANCEL_PARENT, "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', "          \
+    X(JOB_CANCEL_CHILDREN_RUNNING, "UPDATE jobs SET cancel_requested = 1, "                                \
+                                   "updated_at = " DB_NOW " WHERE parent_id = ?1 AND state = 'running'")   \
+    X(JOB_CANCEL_PARENT, "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', "           \
                          "finished_at = " DB_NOW ", lease_owner = NULL, lease_expires = NULL, "            \
-                         "updated_at = " DB_NOW " WHERE id = ?1 AND state = 'running' AND lease_owner = ?2") \
+                         "updated_at = " DB_NOW " WHERE id = ?1 AND state = 'running' "                    \
+                         "AND lease_owner = ?2")                                                           \
     X(JOB_COUNT_ALL, "SELECT count(*) FROM jobs")                                                          \
     X(JOB_COUNT_STATE, "SELECT count(*) FROM jobs WHERE state = ?1")                                       \
     X(HEMI_PUT, "INSERT INTO hemispheres(name, format, mu, mach_hover, ct, lambda, radius_m, "             \

@@ -24,7 +24,7 @@ typedef struct sse_state {
     char last_state[16];
     int sent_any, done, idle;
     double polled_at; /* when next_event last read the job */
-    char *pending; /* bytes not yet handed to MHD */
+    char *pending;    /* bytes not yet handed to MHD */
     size_t pending_len, pending_off;
     /* under the hub's mutex: */
     int suspended;

@@ -17,7 +17,7 @@
 #include <microhttpd.h>
 #include "api/api.h"
 
-#define SSE_POLL_S 0.15 /* a suspended stream looks at its job again after this */
+#define SSE_POLL_S          0.15 /* a suspended stream looks at its job again after this */
 /* On a store that notifies job changes (PostgreSQL LISTEN/NOTIFY: progress
  * made on any replica) a stream is resumed when its job changes, and polls
  * only this often as a fallback. */

@@ -43,7 +43,10 @@ static db_conn *conn(void)
 
 static json_t *call(const char *method, const char *path, const char *body, int *status)
 {
-    api_request rq = {.method = method, .path = path, .raw_body = body, .raw_len = body ? strlen(body) : 0,
+    api_request rq = {.method = method,
+                      .path = path,
+                      .raw_body = body,
+                      .raw_len = body ? strlen(body) : 0,
                       .content_type = body ? "application/json" : NULL};
     api_response res = {0};
     api_dispatch(&ctx, &rq, &res);

@@ -19,7 +19,7 @@ static void test_status(void **state)
     (void)state;
     static const struct {
         int rc, status;
-    } cases[] = {{DB_ENOTSUP, 501}, {DB_EBUSY, 503}, {DB_ENOTFOUND, 404},
+    } cases[] = {{DB_ENOTSUP, 501},   {DB_EBUSY, 503},  {DB_ENOTFOUND, 404},
                  {DB_ECONFLICT, 409}, {DB_EINVAL, 422}, {DB_EIO, 500}};
     for (size_t i = 0; i < sizeof cases / sizeof *cases; i++) {
         api_response res = {0};

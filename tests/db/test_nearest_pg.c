@@ -47,8 +47,13 @@ static int64_t fill(db_conn *c)
     if (!p || !lab) return -1;
     for (int i = 0; i < NPTS; i++) {
         snprintf(lab[i], sizeof lab[i], "p%d", i);
-        p[i] = (db_point_row){.mu = pts[i][0], .mach_hover = pts[i][1], .ct = pts[i][2], .lambda = pts[i][3],
-                              .label = lab[i], .params_json = "{}", .fit_json = "{}"};
+        p[i] = (db_point_row){.mu = pts[i][0],
+                              .mach_hover = pts[i][1],
+                              .ct = pts[i][2],
+                              .lambda = pts[i][3],
+                              .label = lab[i],
+                              .params_json = "{}",
+                              .fit_json = "{}"};
     }
     int64_t id = db_model_put_points(c, &m, p, NPTS, err, sizeof err);
     if (id <= 0) fprintf(stderr, "fill: %s\n", err);
