@@ -158,6 +158,8 @@ bench: all
 	@$(MAKE) --no-print-directory $(BUILD)/tests/api/test_identify_accuracy
 	@echo "== baseline identification (issue 4), $$(nproc) cores: $$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 	@sh tests/bench/bench_identify.sh $(BUILD)
+	@echo "== campaign across PostgreSQL replicas (issue 18)"
+	@sh tests/bench/bench_campaign_pg.sh $(BUILD)
 
 $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)
