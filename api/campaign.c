@@ -150,8 +150,9 @@ static int kids_load(db_conn *c, int64_t parent, kids_t *k)
 static char *dump(const json_t *j) { return j ? json_dumps(j, JSON_COMPACT | JSON_REAL_PRECISION(12)) : NULL; }
 
 /* The model of every child's points, written with the parent's end. */
-static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
+static int complete(db_conn *c, const db_job_row *parent, kids_t *k)
 {
+    int ended = 0;
     json_t *rq = json_loads(parent->request_json ? parent->request_json : "", 0, NULL);
     json_t *reports = json_array(), *searched = NULL, *effects = NULL, *plugins = NULL, *ident = json_array();
     double total = 0, p = 2;
@@ -244,16 +245,18 @@ static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
     m.rotor_id = db_dataset_rotor(c, dataset_id);
     char err[256] = "";
     if (bad || !eff || !rep || !res_s) {
-        db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
-                      "the campaign's children's results could not be combined (out of memory or unreadable)", 0);
+        ended = db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
+                              "the campaign's children's results could not be combined (out of memory or unreadable)",
+                              0) == DB_OK;
     } else {
         int64_t mid = m.rotor_id > 0 ? db_job_succeed_with_model(c, parent->id, DB_CAMPAIGN_OWNER, &m, pts, npts, res_s,
                                                                  err, sizeof err)
                                      : DB_ENOTFOUND;
         /* DB_ECONFLICT: another replica's settle wrote it first (or the parent was cancelled) */
+        ended = mid > 0;
         if (mid < 0 && mid != DB_ECONFLICT)
-            db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
-                          err[0] ? err : "cannot store the campaign's model", 0);
+            ended = db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
+                                  err[0] ? err : "cannot store the campaign's model", 0) == DB_OK;
     }
     for (size_t i = 0; i < npts; i++) {
         free(pts[i].params_json);
@@ -270,12 +273,13 @@ static void complete(db_conn *c, const db_job_row *parent, kids_t *k)
     for (int i = 0; res && i < k->n; i++) json_decref(res[i]);
     free(res);
     json_decref(rq);
+    return ended;
 }
 
 /* A parent can end when every child has ended (or one failed or was cancelled). */
-static void settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
+static int settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
 {
-    if (!parent->state || strcmp(parent->state, "running") || k->n == 0) return;
+    if (!parent->state || strcmp(parent->state, "running") || k->n == 0) return 0;
     for (int i = 0; i < k->n; i++) {
         const struct kid *d = &k->kid[i];
         int failed = !strcmp(d->state, "failed"), cancelled = !strcmp(d->state, "cancelled");
@@ -286,22 +290,24 @@ static void settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
                  d->error ? d->error
                  : failed ? "no message"
                           : "cancelled");
-        db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, failed ? "failed" : "cancelled", NULL, msg, 0);
+        int ended =
+            db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, failed ? "failed" : "cancelled", NULL, msg, 0) == DB_OK;
         db_job_cancel(c, parent->id); /* the children left (the parent has ended: DB_ECONFLICT) */
-        return;
+        return ended;
     }
-    if (k->by_state[2] == k->n) complete(c, parent, k);
+    return k->by_state[2] == k->n ? complete(c, parent, k) : 0;
 }
 
-void api_campaign_settle(api_ctx *ctx, db_conn *c, int64_t parent_id)
+int api_campaign_settle(api_ctx *ctx, db_conn *c, int64_t parent_id)
 {
     (void)ctx;
     db_job_row p = {0};
-    if (db_job_get(c, parent_id, &p) != DB_OK) return;
+    if (db_job_get(c, parent_id, &p) != DB_OK) return 0;
     kids_t k;
-    if (kids_load(c, parent_id, &k) == 0) settle_loaded(c, &p, &k);
+    int ended = kids_load(c, parent_id, &k) == 0 ? settle_loaded(c, &p, &k) : 0;
     kids_free(&k);
     db_job_clear(&p);
+    return ended;
 }
 
 void api_campaign_view(api_ctx *ctx, db_conn *c, const db_job_row *j, json_t *o, int64_t *iteration)

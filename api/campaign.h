@@ -6,7 +6,8 @@
  * child, default 1) in mode per_condition over more than one condition (more
  * than g) is split; anything else runs as one job, as before. Each child is
  * the parent's request with "campaign_child": {"conditions": [indices]} (no
- * "campaign", no "callback_url"); it identifies its conditions as any
+ * "campaign", no "callback_url": the parent's callback is sent once, by the
+ * worker whose child's end ended the parent); it identifies its conditions as any
  * per_condition job would (checkpoints, leases, takeover) and stores its
  * points in its own result, not as a model. When the last child has
  * succeeded, the model (every condition, in the dataset's order) and the
@@ -39,7 +40,8 @@ void api_campaign_children_free(char **kids, int n);
  * children succeeded: the model; one failed or was cancelled: the parent
  * too, the others cancelled). Safe to call from any replica, any number of
  * times. */
-void api_campaign_settle(api_ctx *ctx, db_conn *c, int64_t parent_id);
+/* Returns 1 when this call ended the parent (its callback is then due, once). */
+int api_campaign_settle(api_ctx *ctx, db_conn *c, int64_t parent_id);
 /* For a parent job: adds "campaign" (children counts by state, claimants,
  * child ids) to o and sets o's progress, evaluations and iteration from
  * the children; *iteration (may be NULL) gets the aggregated iteration. A

@@ -144,7 +144,9 @@ api_job_outcome api_job_run_with(api_ctx *ctx, db_conn *c, const db_job_row *job
     pthread_cond_destroy(&m.cv);
     api_job_finish(c, job, env, o);
     /* a campaign's child: the parent ends with its last child (api/campaign.h) */
-    if (job->parent_id && api_job_outcome_final(o)) api_campaign_settle(ctx, c, job->parent_id);
+    env->ended_parent = 0;
+    if (job->parent_id && api_job_outcome_final(o) && api_campaign_settle(ctx, c, job->parent_id))
+        env->ended_parent = job->parent_id;
     return o;
 }
 

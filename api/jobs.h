@@ -64,6 +64,8 @@ typedef struct {
      * called without it (tests) heartbeats in api_job_progress instead */
     int monitored;
     api_job_live live; /* set by the runner during a long phase (see above) */
+    /* set by api_job_run: a campaign's parent this child's end ended (its callback is due), or 0 */
+    int64_t ended_parent;
 } api_job_env;
 
 typedef api_job_outcome (*api_job_runner)(api_ctx *ctx, db_conn *c, const db_job_row *job, api_job_env *env);

@@ -63,6 +63,8 @@ static void *worker(void *p)
         if (api_job_claim(q->api, c, owner, &job) > 0) {
             api_job_env env = {.owner = owner, .stop = &q->stop, .lease_s = api_job_lease_s(q->api)};
             if (api_job_outcome_final(api_job_run(q->api, c, &job, &env))) callback_deliver(q->api, job.id, &q->stop);
+            /* the campaign this child ended: the parent's callback (once: one settle ends it) */
+            if (env.ended_parent) callback_deliver(q->api, env.ended_parent, &q->stop);
             api_job_row_clear(&job);
             continue;
         }

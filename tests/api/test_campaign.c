@@ -6,7 +6,8 @@
  *     per_condition job finds (each condition's swarm has the same seed
  *     either way), one child per condition or per group of conditions;
  *   - GET /jobs/{id} of the parent counts its children by state; the model
- *     is written once, with the parent's end, and no child writes one;
+ *     is written once, with the parent's end, and no child writes one; one
+ *     child's run ends the parent (env.ended_parent: its callback is due once);
  *   - DELETE of the parent cancels the queued children and asks the running
  *     one to stop; a failed child fails the parent with its message and
  *     cancels the others (no model);
@@ -125,6 +126,8 @@ static int64_t submit(int64_t ds, const char *extra)
     return id;
 }
 
+static int ended[1024]; /* how many child runs reported ending each parent (its callback due) */
+
 /* The worker's loop until nothing is left: claim, run (which settles a parent). */
 static int drain(void)
 {
@@ -134,6 +137,7 @@ static int drain(void)
         atomic_int stop = 0;
         api_job_env env = {.owner = OWNER, .stop = &stop, .lease_s = 60};
         api_job_run(&ctx, conn(), &job, &env);
+        if (env.ended_parent > 0 && env.ended_parent < 1024) ended[env.ended_parent]++;
         db_job_clear(&job);
         n++;
     }
@@ -232,6 +236,10 @@ static void test_campaign_equals_single_job(void **state)
         assert_true(fabs(a.g[k] - b.g[k]) <= 1e-9 * fabs(a.g[k]));
         assert_true(fabs(a.g[k] - g.g[k]) <= 1e-9 * fabs(a.g[k]));
     }
+    /* the parent's end (and so its callback) came from exactly one child's run */
+    assert_int_equal(ended[camp], 1);
+    assert_int_equal(ended[grouped], 1);
+    assert_int_equal(ended[single], 0);
     v = get_job(camp);
     json_t *cs = json_object_get(v, "campaign");
     assert_int_equal(json_integer_value(json_object_get(cs, "children")), NCOND);
