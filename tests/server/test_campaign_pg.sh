@@ -87,7 +87,7 @@ ds=$(curl -s "$R1_URL/datasets" -H 'Content-Type: application/json' --data-binar
 echo "check: a campaign of 6 conditions on one replica"
 models0=$(sql "SELECT count(*) FROM models")
 t0=$(now)
-p1=$(campaign "$R1_URL" 3 6)
+p1=$(campaign "$R1_URL" 3 20)
 [ "$p1" -gt 0 ] 2>/dev/null || { echo "FAIL: no campaign job"; exit 1; }
 st=$(wait_end "$p1")
 T1=$(echo "$(now) - $t0" | bc)
@@ -109,7 +109,7 @@ esac
 echo "  replicas: R1 $R1_URL (pid $R1_PID), R2 $R2_URL (pid $R2_PID), R3 (api only) $R3_URL"
 echo "check: the same campaign on two replicas, SSE from the api-only replica"
 t0=$(now)
-p2=$(campaign "$R3_URL" 4 6)
+p2=$(campaign "$R3_URL" 4 20)
 [ "$p2" -gt 0 ] 2>/dev/null || { echo "FAIL: no campaign job on R3"; exit 1; }
 curl -sN --max-time 60 "$R3_URL/jobs/$p2/events" >"$W/sse" 2>/dev/null &
 SSE_PID=$!
