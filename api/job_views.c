@@ -9,6 +9,8 @@
  * worker wrote, not a live figure. */
 #include "api/handlers.h"
 #include "api/jobs.h"
+#include "api/campaign.h"
+#include "api/db_problem.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -156,6 +158,7 @@ int api_jobs_get(api_ctx *ctx, const api_request *req, api_response *res)
     db_job_row j;
     if (load_job(ctx, req, res, &j)) return res->status;
     res->json = job_json(&j, include[0] ? 2 : 1, include);
+    api_campaign_view(ctx, api_conn(ctx, res), &j, res->json, NULL); /* a campaign's parent (api/campaign.h) */
     db_job_clear(&j);
     res->status = 200;
     return 200;
@@ -187,7 +190,7 @@ int api_jobs_cancel(api_ctx *ctx, const api_request *req, api_response *res)
     int rc = db_job_cancel(c, id);
     if (rc == DB_ENOTFOUND) return api_problem(res, API_P_NOT_FOUND, "id", "no job %lld", id);
     if (rc == DB_ECONFLICT) return api_problem(res, API_P_CONFLICT, "id", "job %lld has already finished", id);
-    if (rc != DB_OK) return api_problem(res, API_P_INTERNAL, NULL, "cannot cancel job %lld", id);
+    if (rc != DB_OK) return api_db_problem(res, rc, NULL, "cannot cancel the job", NULL);
     return api_jobs_get(ctx, req, res) == 200 ? (res->status = 202) : res->status;
 }
 

@@ -145,6 +145,35 @@ void db_store_close(db_store *s)
 
 const char *db_store_path(const db_store *s) { return s ? s->path : NULL; }
 
+db_listener *db_listen(db_store *s, int which, char *err, size_t n)
+{
+    if (!s || !s->pg) {
+        db_errf(err, n, "%s", db_strerror(DB_ENOTSUP));
+        return NULL;
+    }
+    return dbpg_listen(s->path, which == DB_LISTEN_QUEUED ? "frame_jobs_queued" : "frame_jobs", err, n);
+}
+
+int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max)
+{
+    return l && ids && max > 0 ? dbpg_listen_wait(l, timeout_ms, ids, max) : DB_EINVAL;
+}
+
+void db_listen_close(db_listener *l) { dbpg_listen_close(l); }
+
+void db_store_describe(const db_store *s, const char **backend, char *where, size_t n)
+{
+    *backend = s && s->pg ? "postgresql" : "sqlite";
+    if (n) where[0] = 0;
+    if (!s || !s->path || !n) return;
+    if (s->pg) {
+        dbpg_describe(s->path, where, n);
+    } else { /* the file name only: the server's folders are not public */
+        const char *slash = strrchr(s->path, '/');
+        snprintf(where, n, "%s", slash ? slash + 1 : s->path);
+    }
+}
+
 int db_store_migrated(const db_store *s) { return s ? s->migrated : 0; }
 
 /* Pragmas cannot take bound values, so only these fixed texts are run. */

@@ -66,6 +66,11 @@ int db_path_is_pg(const char *path);
 db_store *db_store_open(const char *path, char *err, size_t n);
 void db_store_close(db_store *s);
 const char *db_store_path(const db_store *s);
+/* What /health may show of the store, no secret in it: *backend "sqlite" or
+ * "postgresql"; where[n] the file's name (SQLite) or "host/dbname" from the
+ * URI (PostgreSQL; "local/dbname" for a unix socket; never the user, the
+ * password or the socket's folder). */
+void db_store_describe(const db_store *s, const char **backend, char *where, size_t n);
 /* How many migrations db_store_open applied (0 when the file was current). */
 int db_store_migrated(const db_store *s);
 db_conn *db_conn_get(db_store *s, char *err, size_t n);
@@ -164,6 +169,8 @@ typedef struct {
     char *state; /* queued | running | succeeded | failed | cancelled */
     char *request_json, *progress_json, *result_json, *error, *idempotency_key;
     char *created_at, *started_at, *finished_at, *lease_owner;
+    char *claimed_by;                           /* the last claimant (kept after the job ends) */
+    int64_t parent_id;                          /* a campaign's child: its parent job, else 0 */
     double progress, best_error, lease_expires; /* lease as unix seconds */
     int64_t iteration, evaluations, model_id, dataset_id, attempts;
     void *checkpoint;
@@ -229,6 +236,43 @@ int db_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(
                 void *ud);
 int db_job_count(db_conn *c, const char *state); /* count by state (NULL = all) */
 void db_job_clear(db_job_row *j);
+
+/* ---- campaigns: one parent job, one child job per group of conditions ----
+ * The parent runs under DB_CAMPAIGN_OWNER with a lease that never lapses, so
+ * no worker claims it; the children are queued jobs any worker claims. The
+ * parent ends through db_job_finish / db_job_succeed_with_model with that
+ * owner (once: the guarded update lets one finisher through). db_job_cancel
+ * of a parent cancels its queued children, asks the running ones to stop and
+ * ends the parent cancelled; of a finished parent it still cancels the
+ * children left (and returns DB_ECONFLICT). */
+#define DB_CAMPAIGN_OWNER "campaign"
+#define DB_CAMPAIGN_LEASE 1e15
+/* Creates the parent (running) and its nchildren children (queued) in one
+ * transaction; idempotency as db_job_create (an existing key returns the
+ * parent without creating anything). Returns the parent's id. */
+int64_t db_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *idempotency_key,
+                               const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                               char *err, size_t n);
+/* The children of a parent in creation order (rows without the checkpoint). */
+int db_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud);
+
+/* ---- job change notifications (PostgreSQL LISTEN/NOTIFY) ----
+ * On PostgreSQL every change of a job's iteration or state (and of a child's,
+ * for its parent) sends NOTIFY frame_jobs with the job's id (a trigger of
+ * migration 4), so a replica's event streams learn of progress made on any
+ * replica without polling. db_listen opens a connection of its own (not a
+ * thread's) and LISTENs; db_listen_wait waits up to timeout_ms and returns
+ * how many job ids it put into ids[max] (0 on timeout), reconnecting when
+ * the connection was lost (DB_EIO while it cannot). One thread uses one
+ * listener. SQLite has none: db_listen returns NULL with DB_ENOTSUP's
+ * message (one process: its streams poll the file). */
+typedef struct db_listener db_listener;
+enum { DB_LISTEN_CHANGES, DB_LISTEN_QUEUED };
+/* which: DB_LISTEN_CHANGES (the above) or DB_LISTEN_QUEUED (a job was
+ * created queued: idle workers of every replica may claim it at once). */
+db_listener *db_listen(db_store *s, int which, char *err, size_t n);
+int db_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max);
+void db_listen_close(db_listener *l);
 
 /* ---- measured hemispheres (imported AAM netCDF spheres, NORAH2 .hem) ----
  * format is "aam-netcdf" or "norah2-hem"; meta_json and levels_json are

@@ -24,7 +24,9 @@
 #include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <float.h>
 #include <math.h>
+#include <poll.h>
 #include <spawn.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -219,7 +221,7 @@ static void job_clear(db_job_row *j)
 {
     char *s[] = {j->kind,        j->state,       j->request_json,    j->progress_json,
                  j->result_json, j->error,       j->idempotency_key, j->created_at,
-                 j->started_at,  j->finished_at, j->lease_owner};
+                 j->started_at,  j->finished_at, j->lease_owner,     j->claimed_by};
     free_all(s, sizeof s / sizeof *s);
     free(j->checkpoint);
     memset(j, 0, sizeof *j);
@@ -368,8 +370,26 @@ static const char *const pg_migrations[] = {
     " END $$;"
     "CREATE TRIGGER model_points_version AFTER INSERT OR UPDATE OR DELETE ON model_points"
     "  FOR EACH ROW EXECUTE FUNCTION model_points_version();",
-    /* 4: reserved for the jobs migration of another branch (issue 15's merge puts it here). */
-    "DO $$ BEGIN END $$;",
+    /* 4: campaigns (SQLite's 4): the parent of a child job, the last claimant. */
+    "ALTER TABLE jobs ADD COLUMN parent_id bigint REFERENCES jobs(id);"
+    "ALTER TABLE jobs ADD COLUMN claimed_by text;"
+    "CREATE INDEX jobs_parent ON jobs(parent_id, id);"
+    /* progress fan-out to every replica's event streams (db_listen) */
+    "CREATE FUNCTION frame_jobs_notify() RETURNS trigger LANGUAGE plpgsql AS $$"
+    "BEGIN"
+    "  PERFORM pg_notify('frame_jobs', NEW.id::text);"
+    "  IF NEW.parent_id IS NOT NULL THEN PERFORM pg_notify('frame_jobs', NEW.parent_id::text); END IF;"
+    "  RETURN NULL;"
+    "END $$;"
+    "CREATE TRIGGER jobs_notify AFTER UPDATE ON jobs FOR EACH ROW"
+    "  WHEN (OLD.iteration IS DISTINCT FROM NEW.iteration OR OLD.state IS DISTINCT FROM NEW.state)"
+    "  EXECUTE FUNCTION frame_jobs_notify();"
+    /* a queued job (a submit, a campaign's children, a released lease): wake every replica's idle workers */
+    "CREATE FUNCTION frame_jobs_queued() RETURNS trigger LANGUAGE plpgsql AS $$"
+    "BEGIN PERFORM pg_notify('frame_jobs_queued', NEW.id::text); RETURN NULL; END $$;"
+    "CREATE TRIGGER jobs_queued AFTER INSERT OR UPDATE OF lease_expires ON jobs FOR EACH ROW"
+    "  WHEN (NEW.state = 'queued' OR (NEW.state = 'running' AND NEW.lease_expires = 0))"
+    "  EXECUTE FUNCTION frame_jobs_queued();",
     /* 5: the known inputs of a point's condition (issue 15, effects_input): a JSON object
      * {"effect.input": value} of the inputs the condition gave, NULL for none. */
     "ALTER TABLE model_points ADD COLUMN inputs_json text"
@@ -441,6 +461,92 @@ int dbpg_migrate(db_conn *c, int *applied, char *err, size_t n)
     for (int next = v + 1; next <= DB_SCHEMA_VERSION; next++)
         if ((rc = pg_apply(c, next, applied, err, n)) < 0) return rc;
     return DB_OK;
+}
+
+void dbpg_describe(const char *uri, char *where, size_t n)
+{
+    const char *host = NULL, *dbname = NULL;
+    PQconninfoOption *o = PQconninfoParse(uri, NULL);
+    for (PQconninfoOption *p = o; p && p->keyword; p++) {
+        if (!strcmp(p->keyword, "host") && p->val && *p->val) host = p->val;
+        if (!strcmp(p->keyword, "dbname") && p->val && *p->val) dbname = p->val;
+    }
+    /* a socket folder (or several hosts, one of them a folder) is the server's business */
+    int local = !host || strchr(host, '/');
+    snprintf(where, n, "%s/%s", local ? "local" : host, dbname ? dbname : "");
+    PQconninfoFree(o);
+}
+
+/* ---- LISTEN/NOTIFY (db_listen) ---- */
+
+struct db_listener {
+    char *uri;
+    char listen[64]; /* "LISTEN <channel>" */
+    PGconn *pg;
+};
+
+static int listener_connect(db_listener *l)
+{
+    if (l->pg && PQstatus(l->pg) == CONNECTION_OK) return 0;
+    PQfinish(l->pg);
+    l->pg = PQconnectdb(l->uri);
+    if (PQstatus(l->pg) != CONNECTION_OK) return -1;
+    PQsetNoticeProcessor(l->pg, pg_quiet, NULL);
+    PGresult *r = PQexec(l->pg, l->listen);
+    int ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+    PQclear(r);
+    return ok ? 0 : -1;
+}
+
+db_listener *dbpg_listen(const char *uri, const char *channel, char *err, size_t n)
+{
+    db_listener *l = calloc(1, sizeof *l);
+    if (!l || !(l->uri = strdup(uri))) {
+        free(l);
+        db_errf(err, n, "out of memory");
+        return NULL;
+    }
+    snprintf(l->listen, sizeof l->listen, "LISTEN %s", channel);
+    if (listener_connect(l)) {
+        db_errf(err, n, "LISTEN: %s", l->pg ? PQerrorMessage(l->pg) : "no connection");
+        dbpg_listen_close(l);
+        return NULL;
+    }
+    return l;
+}
+
+int dbpg_listen_wait(db_listener *l, int timeout_ms, int64_t *ids, int max)
+{
+    if (listener_connect(l)) { /* the server went away: try again at the next wait */
+        struct pollfd none = {.fd = -1};
+        poll(&none, 0, timeout_ms);
+        return DB_EIO;
+    }
+    int got = 0;
+    PGnotify *nt;
+    PQconsumeInput(l->pg);
+    if (!(nt = PQnotifies(l->pg))) {
+        struct pollfd p = {.fd = PQsocket(l->pg), .events = POLLIN};
+        if (poll(&p, 1, timeout_ms) <= 0) return 0;
+        if (!PQconsumeInput(l->pg)) return DB_EIO;
+        nt = PQnotifies(l->pg);
+    }
+    for (; nt; nt = PQnotifies(l->pg)) {
+        int64_t id = strtoll(nt->extra, NULL, 10);
+        int dup = 0;
+        for (int i = 0; i < got; i++) dup |= ids[i] == id;
+        if (id > 0 && !dup && got < max) ids[got++] = id;
+        PQfreemem(nt);
+    }
+    return got;
+}
+
+void dbpg_listen_close(db_listener *l)
+{
+    if (!l) return;
+    PQfinish(l->pg);
+    free(l->uri);
+    free(l);
 }
 
 int dbpg_unsupported(const char *what, char *err, size_t n)
@@ -882,6 +988,66 @@ static int cand_cmp(const void *x, const void *y)
 
 /* Exact k nearest by a scan of the model's points, distances computed here in
  * the same arithmetic as the SQLite back-end (db_points.c). */
+/* Candidates of a point query (PG_POINT_COLS rows) sorted by scaled distance. */
+static int pg_cands(db_conn *c, const char *sql, const pgargs *a, const double g[4], const double s[4], PGresult **out,
+                    pg_cand **v, int *rows)
+{
+    int status;
+    PQclear(*out);
+    free(*v);
+    *v = NULL;
+    *rows = 0;
+    PGresult *r = *out = pg_run(c, sql, a, &status, NULL, 0);
+    if (!r) return status;
+    int n = PQntuples(r);
+    if (n && !(*v = malloc((size_t)n * sizeof **v))) return DB_EIO;
+    for (int i = 0; i < n; i++) {
+        double d2 = 0;
+        for (int j = 0; j < 4; j++) {
+            double t = (g[j] - g_dbl(r, i, 3 + j)) / s[j];
+            d2 += t * t;
+        }
+        (*v)[i] = (pg_cand){i, g_i64(r, i, 0), d2};
+    }
+    if (n > 1) qsort(*v, (size_t)n, sizeof **v, cand_cmp);
+    *rows = n;
+    return DB_OK;
+}
+
+/* The model's points in the box of half-width r (scaled) around g, through
+ * the GiST index on cube(model_id, mu, M_H, C_T, lambda). */
+#define PG_POINT_BOX                                                           \
+    "SELECT " PG_POINT_COLS " FROM model_points WHERE "                        \
+    "cube(ARRAY[model_id::float8, mu, mach_hover, ct, lambda]) <@ "            \
+    "cube(ARRAY[$1::float8, $2::float8, $4::float8, $6::float8, $8::float8], " \
+    "ARRAY[$1::float8, $3::float8, $5::float8, $7::float8, $9::float8]) AND model_id = $1::bigint"
+
+static int pg_box(db_conn *c, int64_t model_id, const double g[4], const double s[4], double r, PGresult **out,
+                  pg_cand **v, int *rows)
+{
+    pgargs a = {.n = 0};
+    a_i64(&a, model_id);
+    for (int i = 0; i < 4; i++) {
+        a_dbl(&a, g[i] - r * s[i]);
+        a_dbl(&a, g[i] + r * s[i]);
+    }
+    return pg_cands(c, PG_POINT_BOX, &a, g, s, out, v, rows);
+}
+
+/* The first box: as db_points.c's, the distance from g to the model's
+ * bounding box plus the half-extent a uniform cloud of k points would need. */
+static double pg_first_radius(const double g[4], const double s[4], const double ext[8], int k, int64_t count)
+{
+    double out = 0, half = 0;
+    for (int i = 0; i < 4; i++) {
+        double below = (ext[i] - g[i]) / s[i], above = (g[i] - ext[4 + i]) / s[i];
+        out = fmax(out, fmax(below, above));
+        half = fmax(half, (ext[4 + i] - ext[i]) / s[i] / 2);
+    }
+    double r = out + half * pow((double)k / (double)count, 0.25);
+    return r > 0 ? r : half > 0 ? half * 1e-6 : 1.0;
+}
+
 int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const double s[4], int k,
                        int (*cb)(const db_point_row *row, void *ud), void *ud)
 {
@@ -889,25 +1055,29 @@ int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const do
     if (rc < 0) return rc;
     pgargs a = {.n = 0};
     a_i64(&a, model_id);
-    int status, oom = 0;
-    PGresult *r = pg_run(c, "SELECT " PG_POINT_COLS " FROM model_points WHERE model_id = $1", &a, &status, NULL, 0);
-    if (!r) return status;
-    int rows = PQntuples(r);
-    pg_cand *v = rows ? malloc((size_t)rows * sizeof *v) : NULL;
-    if (rows && !v) {
-        PQclear(r);
-        return DB_EIO;
+    int status;
+    PGresult *st = pg_run(c,
+                          "SELECT count(*), min(mu), min(mach_hover), min(ct), min(lambda), max(mu), "
+                          "max(mach_hover), max(ct), max(lambda) FROM model_points WHERE model_id = $1",
+                          &a, &status, NULL, 0);
+    if (!st) return status;
+    int64_t count = g_i64(st, 0, 0);
+    double ext[8];
+    for (int i = 0; i < 8; i++) ext[i] = g_dbl(st, 0, 1 + i);
+    PQclear(st);
+    PGresult *r = NULL;
+    pg_cand *v = NULL;
+    int rows = 0, oom = 0;
+    if (count <= DB_NEAREST_SCAN || count <= k) { /* small: a scan is exact and cheapest */
+        rc = pg_cands(c, "SELECT " PG_POINT_COLS " FROM model_points WHERE model_id = $1", &a, g, s, &r, &v, &rows);
+    } else { /* grow the box until it holds k points; then the ball of the k-th distance, exact */
+        double rad = pg_first_radius(g, s, ext, k, count);
+        for (int step = 0; step < 200; step++, rad *= 2)
+            if ((rc = pg_box(c, model_id, g, s, rad, &r, &v, &rows)) < 0 || rows >= k) break;
+        if (rc == DB_OK && rows >= k && sqrt(v[k - 1].d2) > rad)
+            rc = pg_box(c, model_id, g, s, sqrt(v[k - 1].d2) * (1 + 1e-9) + DBL_MIN, &r, &v, &rows);
     }
-    for (int i = 0; i < rows; i++) {
-        double d2 = 0;
-        for (int j = 0; j < 4; j++) {
-            double t = (g[j] - g_dbl(r, i, 3 + j)) / s[j];
-            d2 += t * t;
-        }
-        v[i] = (pg_cand){i, g_i64(r, i, 0), d2};
-    }
-    if (rows > 1) qsort(v, (size_t)rows, sizeof *v, cand_cmp);
-    for (int i = 0; i < rows && i < k; i++) {
+    for (int i = 0; rc == DB_OK && i < rows && i < k; i++) {
         db_point_row p;
         point_read(r, v[i].row, &p, 0, &oom);
         p.distance = sqrt(v[i].d2);
@@ -915,7 +1085,7 @@ int dbpg_point_nearest(db_conn *c, int64_t model_id, const double g[4], const do
     }
     free(v);
     PQclear(r);
-    return DB_OK;
+    return rc;
 }
 
 /* ---- hemispheres ---- */
@@ -1005,7 +1175,7 @@ int dbpg_hemisphere_list(db_conn *c, int limit, int offset, int (*cb)(const db_h
 #define PG_JOB_COLS_A "id, kind, state, request_json, progress, iteration, evaluations, best_error, progress_json, "
 #define PG_JOB_COLS_B                                                                           \
     ", result_json, error, model_id, dataset_id, idempotency_key, lease_owner, lease_expires, " \
-    "attempts, cancel_requested, created_at, started_at, finished_at"
+    "attempts, cancel_requested, created_at, started_at, finished_at, parent_id, claimed_by"
 
 static void job_read(const PGresult *r, int i, db_job_row *j, int copy, int *oom)
 {
@@ -1046,6 +1216,8 @@ static void job_read(const PGresult *r, int i, db_job_row *j, int copy, int *oom
     j->created_at = g_str(r, i, 19, copy, oom);
     j->started_at = g_str(r, i, 20, copy, oom);
     j->finished_at = g_str(r, i, 21, copy, oom);
+    j->parent_id = g_i64(r, i, 22);
+    j->claimed_by = g_str(r, i, 23, copy, oom);
 }
 
 int dbpg_job_get(db_conn *c, int64_t id, db_job_row *out)
@@ -1136,7 +1308,7 @@ int64_t dbpg_job_claim(db_conn *c, const char *owner, double lease_s, db_job_row
         a_text(&t, owner);
         a_dbl(&t, now + lease_s);
         id = pg_one(c,
-                    "UPDATE jobs SET state = 'running', lease_owner = $2, lease_expires = $3::float8, "
+                    "UPDATE jobs SET state = 'running', lease_owner = $2, claimed_by = $2, lease_expires = $3::float8, "
                     "attempts = attempts + 1, started_at = coalesce(started_at, " PG_NOW "), updated_at = " PG_NOW
                     " WHERE id = (SELECT id FROM jobs WHERE state = 'queued' OR (state = 'running' AND "
                     "lease_expires < $1::float8) ORDER BY id LIMIT 1 FOR UPDATE SKIP LOCKED) RETURNING id",
@@ -1274,7 +1446,89 @@ int dbpg_job_cancel(db_conn *c, int64_t id)
     }
     PQclear(r);
     if (sql) status = pg_do(c, sql, &a, NULL, NULL, 0);
+    /* a campaign's children and the parent itself (no-ops for other jobs) */
+    if (status == DB_OK || status == DB_ECONFLICT) {
+        static const char *const kids[] = {
+            "UPDATE jobs SET state = 'cancelled', finished_at = " PG_NOW ", updated_at = " PG_NOW
+            " WHERE parent_id = $1 AND state = 'queued'",
+            "UPDATE jobs SET cancel_requested = 1, updated_at = " PG_NOW " WHERE parent_id = $1 AND state = 'running'",
+            "UPDATE jobs SET state = 'cancelled', error = 'cancelled by request', finished_at = " PG_NOW
+            ", lease_owner = NULL, lease_expires = NULL, updated_at = " PG_NOW
+            " WHERE id = $1 AND state = 'running' AND lease_owner = '" DB_CAMPAIGN_OWNER "'"};
+        int rc2 = DB_OK;
+        for (size_t i = 0; i < sizeof kids / sizeof *kids && rc2 == DB_OK; i++)
+            rc2 = pg_do(c, kids[i], &a, NULL, NULL, 0);
+        /* committed also for a finished job (DB_ECONFLICT): a failed campaign's children left */
+        rc2 = (int)pg_end(c, rc2, NULL, 0);
+        return rc2 < 0 ? rc2 : status;
+    }
     return (int)pg_end(c, status, NULL, 0);
+}
+
+int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *request_json, const char *key,
+                                 const char *body_hash, const char *const *child_requests, int nchildren, int *existing,
+                                 char *err, size_t n)
+{
+    int64_t id = pg_begin(c, err, n);
+    if (id < 0) return id;
+    pgargs a = {.n = 0};
+    a_text(&a, kind);
+    a_text(&a, request_json);
+    a_text(&a, key);
+    a_text(&a, body_hash);
+    a_text(&a, DB_CAMPAIGN_OWNER);
+    a_dbl(&a, DB_CAMPAIGN_LEASE);
+    /* the parent starts running under the campaign's owner: no worker claims it */
+    id = pg_one(c,
+                "INSERT INTO jobs(kind, state, request_json, idempotency_key, body_hash, lease_owner, lease_expires, "
+                "started_at) VALUES ($1, 'running', $2, $3, $4, $5, $6::float8, " PG_NOW
+                ") ON CONFLICT (idempotency_key) DO NOTHING RETURNING id",
+                &a, err, n);
+    if (id == DB_ENOTFOUND) { /* the key is taken: the racing creator's campaign (committed) */
+        pg_end(c, DB_OK, NULL, 0);
+        *existing = 1;
+        pgargs k = {.n = 0};
+        a_text(&k, key);
+        int status;
+        PGresult *r = pg_run(c, "SELECT id, body_hash FROM jobs WHERE idempotency_key = $1", &k, &status, err, n);
+        if (!r) return *existing = 0, status;
+        if (PQntuples(r) == 0)
+            id = DB_EIO;
+        else if (same_hash(body_hash, PQgetisnull(r, 0, 1) ? NULL : PQgetvalue(r, 0, 1)))
+            id = g_i64(r, 0, 0);
+        else
+            id = DB_ECONFLICT, db_errf(err, n, "idempotency key reused with a different request");
+        PQclear(r);
+        if (id < 0) *existing = 0;
+        return id;
+    }
+    for (int i = 0; i < nchildren && id > 0; i++) {
+        pgargs b = {.n = 0};
+        a_text(&b, kind);
+        a_text(&b, child_requests[i]);
+        a_i64(&b, id);
+        int rc = pg_do(c, "INSERT INTO jobs(kind, state, request_json, parent_id) VALUES ($1, 'queued', $2, $3)", &b,
+                       NULL, err, n);
+        if (rc < 0) id = rc;
+    }
+    return pg_end(c, id, err, n);
+}
+
+int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud)
+{
+    pgargs a = {.n = 0};
+    a_i64(&a, parent_id);
+    int status, oom = 0;
+    PGresult *r = pg_run(c, "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B " FROM jobs WHERE parent_id = $1 ORDER BY id",
+                         &a, &status, NULL, 0);
+    if (!r) return status;
+    for (int i = 0; i < PQntuples(r); i++) {
+        db_job_row j;
+        job_read(r, i, &j, 0, &oom);
+        if (cb(&j, ud)) break;
+    }
+    PQclear(r);
+    return DB_OK;
 }
 
 int dbpg_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),

@@ -142,7 +142,11 @@ static const char *const migrations[] = {
     "  DELETE FROM model_fits WHERE model_id IN (old.model_id, new.model_id);"
     " END;"
     "PRAGMA user_version = 3;",
-    /* 4: reserved for the jobs migration of another branch (issue 15's merge puts it here). */
+    /* 4: campaigns (issue 18): a child job names its parent; claimed_by keeps
+     * the last claimant after the lease is cleared (who ran what). */
+    "ALTER TABLE jobs ADD COLUMN parent_id INTEGER REFERENCES jobs(id);"
+    "ALTER TABLE jobs ADD COLUMN claimed_by TEXT;"
+    "CREATE INDEX jobs_parent ON jobs(parent_id, id);"
     "PRAGMA user_version = 4;",
     /* 5: the known inputs of a point's condition (issue 15, effects_input): a JSON object
      * {"effect.input": value} of the inputs the condition gave, NULL for none. */
