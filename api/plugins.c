@@ -170,7 +170,33 @@ static int t_loads(int k, void *state, const effects_context *c, effects_loads *
     return rc ? hook_fail(s, "add_loads", rc, err, n) : 0;
 }
 
+/* The stage hooks (ABI 2): one trampoline body per stage. */
+#define STAGE_T(kind, T)                                                                         \
+    static int t_##kind(int k, void *state, const effects_context *c, T *a, char *err, size_t n) \
+    {                                                                                            \
+        const slot *s = &slots[k];                                                               \
+        if (err && n) err[0] = 0;                                                                \
+        int rc = s->fx.kind(state, c, a, err, n);                                                \
+        return rc ? hook_fail(s, #kind, rc, err, n) : 0;                                         \
+    }
+STAGE_T(blade, effects_blade)
+STAGE_T(circulation, effects_circulation)
+STAGE_T(wake, effects_wake)
+STAGE_T(core, effects_core)
+STAGE_T(source, effects_source)
+#undef STAGE_T
+
+#define STAGE_K(kind, T, k)                                                             \
+    static int kind##_##k(void *s, const effects_context *c, T *a, char *err, size_t n) \
+    {                                                                                   \
+        return t_##kind(k, s, c, a, err, n);                                            \
+    }
 #define TRAMP(k)                                                                                               \
+    STAGE_K(blade, effects_blade, k)                                                                           \
+    STAGE_K(circulation, effects_circulation, k)                                                               \
+    STAGE_K(wake, effects_wake, k)                                                                             \
+    STAGE_K(core, effects_core, k)                                                                             \
+    STAGE_K(source, effects_source, k)                                                                         \
     static int alloc_##k(void **s, int b, int ns, const double *r, const double *c, int na, int wr, char *err, \
                          size_t n)                                                                             \
     {                                                                                                          \
@@ -189,13 +215,26 @@ TRAMP(5)
 TRAMP(6)
 TRAMP(7)
 #undef TRAMP
-_Static_assert(EFFECTS_MAX_REGISTERED == 8, "one trampoline pair per registry slot");
+#undef STAGE_K
+_Static_assert(EFFECTS_MAX_REGISTERED == 8, "one trampoline set per registry slot");
 
 static const struct {
     int (*alloc)(void **, int, int, const double *, const double *, int, int, char *, size_t);
     int (*add_loads)(void *, const effects_context *, effects_loads *, char *, size_t);
-} tramps[EFFECTS_MAX_REGISTERED] = {{alloc_0, loads_0}, {alloc_1, loads_1}, {alloc_2, loads_2}, {alloc_3, loads_3},
-                                    {alloc_4, loads_4}, {alloc_5, loads_5}, {alloc_6, loads_6}, {alloc_7, loads_7}};
+    int (*blade)(void *, const effects_context *, effects_blade *, char *, size_t);
+    int (*circulation)(void *, const effects_context *, effects_circulation *, char *, size_t);
+    int (*wake)(void *, const effects_context *, effects_wake *, char *, size_t);
+    int (*core)(void *, const effects_context *, effects_core *, char *, size_t);
+    int (*source)(void *, const effects_context *, effects_source *, char *, size_t);
+} tramps[EFFECTS_MAX_REGISTERED] = {
+#define TR(k)                                                                            \
+    {                                                                                    \
+        alloc_##k, loads_##k, blade_##k, circulation_##k, wake_##k, core_##k, source_##k \
+    }
+    TR(0), TR(1), TR(2), TR(3), TR(4),
+    TR(5), TR(6), TR(7)
+#undef TR
+};
 
 int api_plugins_hook_error(char *err, size_t n)
 {
@@ -308,19 +347,51 @@ static int check_params(pending *p, const frame_effect *fx, int upto)
     return 0;
 }
 
+/* The effect's known inputs (ABI 2): named "<effect>.<input>", bounds around
+ * the default, no collision, within EFFECTS_MAX_INPUTS. */
+static int check_inputs(pending *p, const frame_effect *fx, int upto)
+{
+    size_t nl = strlen(fx->name);
+    int total = effects_input_count();
+    for (int k = p->first; k < upto; k++) total += slots[k].fx.ninputs;
+    if (fx->ninputs < 0 || (fx->ninputs > 0 && !fx->inputs))
+        return refuse(p, "effect %s: ninputs %d without an input table", fx->name, fx->ninputs);
+    if (total + fx->ninputs > EFFECTS_MAX_INPUTS)
+        return refuse(p, "effect %s: the input vector would exceed %d inputs", fx->name, EFFECTS_MAX_INPUTS);
+    for (int j = 0; j < fx->ninputs; j++) {
+        const effects_input *q = &fx->inputs[j];
+        if (!q->name || strncmp(q->name, fx->name, nl) != 0 || q->name[nl] != '.' || !name_ok(q->name + nl + 1))
+            return refuse(p, "effect %s: input %d is named \"%s\"; it must be \"%s.<name>\" ([a-z0-9_])", fx->name, j,
+                          q->name ? q->name : "(null)", fx->name);
+        if (!q->unit || !q->description)
+            return refuse(p, "effect %s: input %s needs a unit (\"\" if none) and a description", fx->name, q->name);
+        if (!(isfinite(q->lo) && isfinite(q->hi) && q->lo <= q->def && q->def <= q->hi && q->lo < q->hi))
+            return refuse(p, "effect %s: input %s needs finite bounds lo < hi with lo <= default <= hi", fx->name,
+                          q->name);
+        if (effects_input_index(q->name) >= 0 || effects_param_index(q->name) >= 0)
+            return refuse(p, "input %s of effect %s collides with an existing parameter or input", q->name, fx->name);
+        for (int i = 0; i < j; i++)
+            if (strcmp(fx->inputs[i].name, q->name) == 0)
+                return refuse(p, "effect %s lists input %s twice", fx->name, q->name);
+    }
+    return 0;
+}
+
 static int host_register(const frame_effect_host *host, const frame_effect *e)
 {
     pending *p = host->opaque;
     if (!e) return refuse(p, "register_effect(NULL)");
-    if (e->abi != FRAME_EFFECT_ABI)
+    if (e->abi < FRAME_EFFECT_ABI_MIN || e->abi > FRAME_EFFECT_ABI)
         return refuse(p,
-                      "built against effect plug-in ABI %u, this frame speaks ABI %d: rebuild it against this "
+                      "built against effect plug-in ABI %u, this frame speaks ABI %d..%d: rebuild it against this "
                       "frame's engine/effect_plugin.h (make effect SRC=..., or pkg-config frame-effect)",
-                      e->abi, FRAME_EFFECT_ABI);
-    size_t need = offsetof(frame_effect, add_loads) + sizeof e->add_loads;
+                      e->abi, FRAME_EFFECT_ABI_MIN, FRAME_EFFECT_ABI);
+    /* what each ABI's frame_effect holds at least: ABI 1 up to add_loads, ABI 2 up to ninputs */
+    size_t need = e->abi == 1 ? offsetof(frame_effect, add_loads) + sizeof e->add_loads
+                              : offsetof(frame_effect, ninputs) + sizeof e->ninputs;
     if (e->size < need)
-        return refuse(p, "its frame_effect is %zu bytes, ABI %d needs at least %zu: built against a broken header",
-                      e->size, FRAME_EFFECT_ABI, need);
+        return refuse(p, "its frame_effect is %zu bytes, ABI %u needs at least %zu: built against a broken header",
+                      e->size, e->abi, need);
     int k = p->first + p->count;
     if (effects_count() + p->count >= EFFECTS_NBUILTIN + EFFECTS_MAX_REGISTERED || k >= EFFECTS_MAX_REGISTERED)
         return refuse(p, "the registry is full (at most %d registered effects)", EFFECTS_MAX_REGISTERED);
@@ -343,6 +414,7 @@ static int host_register(const frame_effect_host *host, const frame_effect *e)
     if (fx->requires && effects_find(fx->requires) < 0 && !queued(p, fx->requires, k))
         return refuse(p, "effect %s requires effect %s, which is not registered", fx->name, fx->requires);
     if (check_params(p, fx, k)) return -1;
+    if (check_inputs(p, fx, k)) return -1;
     snprintf(s->file, sizeof s->file, "%s", p->file);
     p->count++;
     return 0;
@@ -354,12 +426,27 @@ static int commit(pending *p)
     for (int k = p->first; k < p->first + p->count; k++) {
         slot *s = &slots[k];
         const frame_effect *fx = &s->fx;
-        s->hooks =
-            (effects_hooks){fx->alloc ? tramps[k].alloc : NULL, fx->free, fx->add_loads ? tramps[k].add_loads : NULL};
-        int has = fx->alloc || fx->free || fx->add_loads;
-        s->desc = (effects_effect){fx->name,       fx->description, fx->signature,
-                                   fx->components, fx->default_on,  fx->requires ? effects_find(fx->requires) : -1,
-                                   fx->params,     fx->nparams,     has ? &s->hooks : NULL};
+        s->hooks = (effects_hooks){fx->alloc ? tramps[k].alloc : NULL,
+                                   fx->free,
+                                   fx->add_loads ? tramps[k].add_loads : NULL,
+                                   fx->blade ? tramps[k].blade : NULL,
+                                   fx->circulation ? tramps[k].circulation : NULL,
+                                   fx->wake ? tramps[k].wake : NULL,
+                                   fx->core ? tramps[k].core : NULL,
+                                   fx->source ? tramps[k].source : NULL};
+        int has = fx->alloc || fx->free || fx->add_loads || fx->blade || fx->circulation || fx->wake || fx->core ||
+                  fx->source;
+        s->desc = (effects_effect){fx->name,
+                                   fx->description,
+                                   fx->signature,
+                                   fx->components,
+                                   fx->default_on,
+                                   fx->requires ? effects_find(fx->requires) : -1,
+                                   fx->params,
+                                   fx->nparams,
+                                   has ? &s->hooks : NULL,
+                                   fx->ninputs > 0 ? fx->inputs : NULL,
+                                   fx->ninputs};
         int rc = effects_register(&s->desc);
         if (rc < 0)
             return refuse(p, "effects_register(%s) refused it (%s)", fx->name,

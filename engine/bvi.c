@@ -55,6 +55,12 @@ struct bvi_workspace {
     double refine;     /* spacing divisor (1 default; 0 = off) */
     double near_dist;  /* segments nearer than this to the blade line use the fine points */
     unsigned char *nr; /* [maxnodes] segment is near */
+    /* hook tables (bvi_set_tables): has_tab 0 = the model alone */
+    int has_tab;
+    bvi_tables tab;
+    effects_vortex extra[EFFECTS_MAX_EXTRA_VORTICES];
+    double *xrv[EFFECTS_MAX_EXTRA_VORTICES], *xza[EFFECTS_MAX_EXTRA_VORTICES]; /* [maxnodes] per extra vortex */
+    double *xzd[EFFECTS_MAX_EXTRA_VORTICES], *xrc4[EFFECTS_MAX_EXTRA_VORTICES];
 };
 
 void bvi_free(bvi_workspace *ws)
@@ -64,6 +70,12 @@ void bvi_free(bvi_workspace *ws)
                       &ws->zc,   &ws->zd,    &ws->rc4, &ws->nx, &ws->ny,   &ws->nz, &ws->ng,    &ws->g4pi, &ws->w0,
                       &ws->lscr, &ws->alpha, &ws->ds,  &ws->w,  &ws->edge, &ws->fx, &ws->fw,    &ws->wf};
     for (size_t k = 0; k < sizeof arr / sizeof arr[0]; k++) free(*arr[k]);
+    for (int e = 0; e < EFFECTS_MAX_EXTRA_VORTICES; e++) {
+        free(ws->xrv[e]);
+        free(ws->xza[e]);
+        free(ws->xzd[e]);
+        free(ws->xrc4[e]);
+    }
     free(ws->ages);
     free(ws->amod);
     free(ws->fs);
@@ -135,6 +147,12 @@ bvi_workspace *bvi_alloc(int blades, int nsec, const double *r, const double *ch
     ws->nr = malloc(mn);
     ws->refine = 0.0; /* off here (point values at the radii); the engine turns it on */
     ok = ok && ws->edge && ws->fx && ws->wf && ws->fw && ws->fs && ws->nr;
+    for (int e = 0; e < EFFECTS_MAX_EXTRA_VORTICES; e++) {
+        ok = (ws->xrv[e] = malloc(sizeof(double) * mn)) && ok;
+        ok = (ws->xza[e] = malloc(sizeof(double) * mn)) && ok;
+        ok = (ws->xzd[e] = malloc(sizeof(double) * mn)) && ok;
+        ok = (ws->xrc4[e] = malloc(sizeof(double) * mn)) && ok;
+    }
     if (!ok || !ws->ages || !ws->amod || !ws->w0 || !ws->lscr || !ws->alpha || !ws->ds || !ws->w) {
         bvi_free(ws);
         engine_error(err, n, ENGINE_ENOMEM, "out of memory (bvi workspace)");
@@ -257,10 +275,65 @@ static int age_tables(bvi_workspace *ws, const wake_model *wm, const bvi_input *
         if (k + 1 < nodes) {
             double mid = 0.5 * (ws->ages[k] + ws->ages[k + 1]) * dpsi;
             double rc = vortex_core_radius(in->r0, in->Cv, mid, in->core_growth);
+            if (ws->has_tab && ws->tab.rc) rc = ws->tab.rc[k] > VORTEX_RC_MIN ? ws->tab.rc[k] : VORTEX_RC_MIN;
             ws->rc4[k] = rc * rc * rc * rc;
         }
     }
+    /* extra trailed vortices: the tip vortex's wake at radius rv release_r / rr */
+    for (int e = 0; ws->has_tab && e < ws->tab.nextra; e++) {
+        const effects_vortex *v = &ws->extra[e];
+        const double f = v->release_r / in->rr, rc4 = v->core_r * v->core_r * v->core_r * v->core_r;
+        for (int k = 0; k < nodes; k++) {
+            double phi = ws->ages[k] * dpsi, rv = ws->rv[k] * f;
+            ws->xrv[e][k] = rv;
+            ws->xza[e][k] = (wm->muz - li * (ac * wm->mux * phi / (2.0 * rv) + in->C)) * phi;
+            ws->xzd[e][k] = li * ac * rv * rv * rv * phi;
+            ws->xrc4[e][k] = rc4;
+        }
+    }
     return nodes;
+}
+
+int bvi_set_tables(bvi_workspace *ws, const bvi_tables *t, char *err, size_t n)
+{
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "bvi: no workspace (got %g)", 0.0);
+    if (!t) {
+        ws->has_tab = 0;
+        return 0;
+    }
+    if (ws->nazi % ws->b)
+        return engine_error(err, n, ENGINE_EINVAL,
+                            "bvi: hook tables need azimuth steps a multiple of the blades (got %g)", (double)ws->nazi);
+    if (t->nextra < 0 || t->nextra > EFFECTS_MAX_EXTRA_VORTICES || (t->nextra > 0 && !t->extra))
+        return engine_error(err, n, ENGINE_EINVAL, "bvi: extra vortices must number 0..%d (got %g)",
+                            EFFECTS_MAX_EXTRA_VORTICES, (double)t->nextra);
+    for (int e = 0; e < t->nextra; e++) {
+        const effects_vortex *v = &t->extra[e];
+        if (!(isfinite(v->ratio) && v->release_r > 0.0 && v->release_r <= 1.5 && v->core_r > 0.0 && v->core_r < 0.5))
+            return engine_error(err, n, ENGINE_EINVAL,
+                                "bvi: extra vortex %d needs a finite ratio, release_r in (0, 1.5] R and core_r in "
+                                "(0, 0.5) R (got release_r %g)",
+                                e, v->release_r);
+        ws->extra[e] = *v;
+    }
+    ws->tab = *t;
+    ws->has_tab = 1;
+    return 0;
+}
+
+int bvi_azimuths(const bvi_workspace *ws) { return ws->nazi; }
+
+double bvi_node_age(const bvi_workspace *ws, int k) { return ws->ages[k] * 2.0 * M_PI / ws->nazi; }
+
+double bvi_segment_age(const bvi_workspace *ws, int k)
+{
+    return 0.5 * (ws->ages[k] + ws->ages[k + 1]) * 2.0 * M_PI / ws->nazi;
+}
+
+void bvi_model_cores(const bvi_workspace *ws, const bvi_input *in, double *rc)
+{
+    for (int k = 0; k + 1 < ws->nodes; k++)
+        rc[k] = vortex_core_radius(in->r0, in->Cv, bvi_segment_age(ws, k), in->core_growth);
 }
 
 /* The fine spanwise points of this evaluation: spacing BVI_FINE_KAPPA times
@@ -332,7 +405,7 @@ static void near_flags(bvi_workspace *ws, int s0, int nodes)
 
 /* The chain's segments from s0: far runs at the strip radii into wj, near
  * runs at the fine points into ws->wf. */
-static void chain_runs(bvi_workspace *ws, int s0, int nodes, double *wj)
+static void chain_runs(bvi_workspace *ws, int s0, int nodes, const double *rc4, double *wj)
 {
     int k = s0;
     while (k + 1 < nodes) {
@@ -340,11 +413,11 @@ static void chain_runs(bvi_workspace *ws, int s0, int nodes, double *wj)
         while (e + 1 < nodes && ws->nr[e] == nr) e++; /* segments k..e-1 alike: nodes k..e */
         int nn = e - k + 1;
         if (nr)
-            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, ws->rc4 + k, ws->nfpad, ws->fx,
+            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, rc4 + k, ws->nfpad, ws->fx,
                                   ws->wf, ws->lscr);
         else
-            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, ws->rc4 + k, ws->npad, ws->px,
-                                  wj, ws->lscr);
+            vortex_chain_wz_xaxis(nn, ws->nx + k, ws->ny + k, ws->nz + k, ws->g4pi + k, rc4 + k, ws->npad, ws->px, wj,
+                                  ws->lscr);
         k = e;
     }
 }
@@ -372,6 +445,43 @@ static void chain(bvi_workspace *ws, int nodes, int j, double cm, double sm, dou
     for (int k = 0; k + 1 < nodes; k++) ws->g4pi[k] = 0.25 / M_PI * 0.5 * (ws->ng[k] + ws->ng[k + 1]);
 }
 
+/* chain() with the hook tables: vortex e (-1 the tip vortex, else extra
+ * vortex e) of blade m (release index offset moff = m nazi / b), seen from
+ * the loaded blade at index jb (azimuth (cp, sp)) on the line z = za + zb x. */
+static void chain_tab(bvi_workspace *ws, int nodes, int j, int moff, int jb, double cm, double sm, double cp, double sp,
+                      double gnom, const bvi_input *in, int e)
+{
+    const int na = ws->nazi;
+    const bvi_tables *t = &ws->tab;
+    const double *rv = e < 0 ? ws->rv : ws->xrv[e], *za = e < 0 ? ws->za : ws->xza[e];
+    const double *zd = e < 0 ? ws->zd : ws->xzd[e], ratio = e < 0 ? 1.0 : ws->extra[e].ratio;
+    const double la = t->za ? t->za[jb] : 0.0, lb = t->zb ? t->zb[jb] : 0.0;
+    for (int k = 0; k < nodes; k++) {
+        int idx = j - ws->amod[k];
+        idx += idx < 0 ? na : 0;
+        int iv = idx + moff;
+        iv -= iv >= na ? na : 0; /* release azimuth index of this node */
+        double c0 = ws->cs[idx], s0 = ws->sn[idx];
+        double c = c0 * cm - s0 * sm, s = s0 * cm + c0 * sm;
+        double as = fabs(s);
+        double x = rv[k] * c + ws->mxphi[k], y = rv[k] * s;
+        double z = za[k] + ws->zb[k] * c + ws->zc[k] * s + zd[k] * as * as * as;
+        const size_t o = (size_t)k * na + iv;
+        if (t->wdx) x += t->wdx[o];
+        if (t->wdy) y += t->wdy[o];
+        if (t->wdz) z += t->wdz[o];
+        if (t->ztip) z += t->ztip[iv];
+        double g = gnom * (in->gamma0 + in->gamma1s * s + in->gamma1c * c);
+        if (t->gmul) g *= t->gmul[iv];
+        if (t->gadd) g += t->gadd[iv];
+        ws->nx[k] = x * cp + y * sp;
+        ws->ny[k] = -x * sp + y * cp;
+        ws->nz[k] = z - la - lb * ws->nx[k]; /* the loaded blade's line onto the x axis (first order) */
+        ws->ng[k] = ratio * g;
+    }
+    for (int k = 0; k + 1 < nodes; k++) ws->g4pi[k] = 0.25 / M_PI * 0.5 * (ws->ng[k] + ws->ng[k + 1]);
+}
+
 /* w0[j][i]: z velocity at blade kb's sections over its revolution. */
 static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom, const bvi_input *in)
 {
@@ -385,17 +495,24 @@ static void blade_velocity(bvi_workspace *ws, int nodes, int kb, double gnom, co
         double cp = ws->cs[j] * ck - ws->sn[j] * sk, sp = ws->sn[j] * ck + ws->cs[j] * sk;
         double *wj = ws->w0 + (size_t)j * np;
         if (ws->nf) memset(ws->wf, 0, sizeof(double) * ws->nfpad);
+        const int jb = ws->has_tab ? (j + kb * (na / ws->b)) % na : 0;
         for (int m = 0; m < ws->b; m++) {
             double bm = 2.0 * M_PI * m / ws->b;
-            chain(ws, nodes, j, cos(bm), sin(bm), cp, sp, gnom, in);
             int s0 = (m == kb) ? k0 : 0;
-            if (nodes - s0 < 2) continue;
-            if (ws->nf) {
-                near_flags(ws, s0, nodes);
-                chain_runs(ws, s0, nodes, wj);
-            } else {
-                vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0, ws->g4pi + s0, ws->rc4 + s0,
-                                      np, ws->px, wj, ws->lscr);
+            for (int e = -1; e < (ws->has_tab ? ws->tab.nextra : 0); e++) {
+                if (ws->has_tab)
+                    chain_tab(ws, nodes, j, m * (na / ws->b), jb, cos(bm), sin(bm), cp, sp, gnom, in, e);
+                else
+                    chain(ws, nodes, j, cos(bm), sin(bm), cp, sp, gnom, in);
+                if (nodes - s0 < 2) continue;
+                const double *rc4 = e < 0 ? ws->rc4 : ws->xrc4[e];
+                if (ws->nf) {
+                    near_flags(ws, s0, nodes);
+                    chain_runs(ws, s0, nodes, rc4, wj);
+                } else {
+                    vortex_chain_wz_xaxis(nodes - s0, ws->nx + s0, ws->ny + s0, ws->nz + s0, ws->g4pi + s0, rc4 + s0,
+                                          np, ws->px, wj, ws->lscr);
+                }
             }
         }
         for (int q = 0; q < ws->nf; q++) wj[ws->fs[q]] += ws->fw[ws->fs[q]] * ws->wf[q];
@@ -511,8 +628,25 @@ int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, do
         for (int m = 0; m < nodes; m++) {
             double phi = ws->ages[m] * dpsi;
             size_t o = (size_t)k * nodes + m;
-            wake_position(&wm, psi1 + 2.0 * M_PI * k / ws->b - phi, phi, x + o, y + o, z + o);
+            const double psiv = psi1 + 2.0 * M_PI * k / ws->b - phi;
+            wake_position(&wm, psiv, phi, x + o, y + o, z + o);
             rc[o] = vortex_core_radius(in->r0, in->Cv, phi, in->core_growth);
+            if (ws->has_tab) {
+                /* the hooks' tables at the release azimuth, linear between grid azimuths */
+                const bvi_tables *t = &ws->tab;
+                double u = psiv / (2.0 * M_PI) * ws->nazi;
+                u -= floor(u / ws->nazi) * ws->nazi;
+                int j0 = (int)floor(u), j1;
+                j0 = j0 >= ws->nazi ? 0 : j0;
+                j1 = j0 + 1 == ws->nazi ? 0 : j0 + 1;
+                const double f = u - j0;
+                const size_t a = (size_t)m * ws->nazi + j0, b = (size_t)m * ws->nazi + j1;
+                if (t->wdx) x[o] += (1 - f) * t->wdx[a] + f * t->wdx[b];
+                if (t->wdy) y[o] += (1 - f) * t->wdy[a] + f * t->wdy[b];
+                if (t->wdz) z[o] += (1 - f) * t->wdz[a] + f * t->wdz[b];
+                if (t->ztip) z[o] += (1 - f) * t->ztip[j0] + f * t->ztip[j1];
+                if (t->rc) rc[o] = t->rc[m + 1 < nodes ? m : m - 1];
+            }
             if (age) age[o] = phi;
         }
     }

@@ -140,6 +140,40 @@ int bvi_wake_nodes(const bvi_workspace *ws);
 int bvi_tip_vortex(const bvi_workspace *ws, const bvi_input *in, double psi1, double *x, double *y, double *z,
                    double *rc, double *age, char *err, size_t n);
 
+/* Tables of the effect hooks (effects.h: blade, circulation, wake, core
+ * stages) on this workspace's grid: release / loaded-blade azimuth
+ * psi_j = 2 pi j / nazi, wake node k (age bvi_node_age), segment k (k to
+ * k + 1). Borrowed (the caller keeps them alive and unchanged while set);
+ * any pointer NULL = the model's own value; NULL tables = none at all (the
+ * default, and the speed of the model without hooks).
+ *   gmul, gadd [nazi]: Gamma(psi_v) = Gamma_model(psi_v) gmul + gadd
+ *   wdx, wdy, wdz [nodes][nazi]: node displacement, hub frame, in R
+ *   rc [nodes - 1]: segment core radius, in R (replaces eq. 2.36)
+ *   ztip [nazi]: z of the release point of the vortex released at psi_j
+ *   za, zb [nazi]: the loaded blade's sections at z = za + zb r at psi_j
+ *   extra [nextra]: further trailed vortices (effects_vortex) */
+typedef struct {
+    const double *gmul, *gadd;
+    const double *wdx, *wdy, *wdz;
+    const double *rc;
+    const double *ztip;
+    const double *za, *zb;
+    int nextra;
+    const effects_vortex *extra;
+} bvi_tables;
+/* Sets (t != NULL, copied; its arrays borrowed) or clears (NULL) the tables:
+ * ENGINE_EINVAL for nextra out of 0..EFFECTS_MAX_EXTRA_VORTICES or a bad
+ * extra vortex. Allocation-free. */
+int bvi_set_tables(bvi_workspace *ws, const bvi_tables *t, char *err, size_t n);
+/* The workspace's azimuth steps, and the age (rad) of wake node k / the mid
+ * age of segment k (k < bvi_wake_nodes, < bvi_wake_nodes - 1). */
+int bvi_azimuths(const bvi_workspace *ws);
+double bvi_node_age(const bvi_workspace *ws, int k);
+double bvi_segment_age(const bvi_workspace *ws, int k);
+/* The segment cores the model gives (r0 or eq. 2.36) for an input, into
+ * rc[bvi_wake_nodes - 1]. */
+void bvi_model_cores(const bvi_workspace *ws, const bvi_input *in, double *rc);
+
 /* The bvi effect's hooks (engine/effects/bvi_effect.c): its per-workspace
  * state's BVI workspace, and the bvi_input of an evaluation context
  * (effects.h; wake parameters from the core vector, sub-effect switches from

@@ -19,15 +19,15 @@
  * descriptor first (ABI, names, bounds, that no effect or parameter name is
  * already taken) and only then registers them.
  *
- * Versioning (why the structs carry abi and size): FRAME_EFFECT_ABI changes
- * only when something here or in the hook arguments (effects_context,
- * effects_loads of effects.h) changes incompatibly; the host refuses a
- * descriptor built against another ABI, naming the file. Compatible growth
- * appends fields at the END of frame_effect (the next hooks: blade,
- * circulation, wake, core, source, inputs) and of frame_effect_host; `size`
- * tells the other side how much of the struct the peer knows, so an older
- * plug-in (smaller size) simply has none of the newer hooks, and a newer
- * plug-in checks host->size before it uses a newer host field.
+ * Versioning (why the structs carry abi and size): fields are only ever
+ * appended at the END of frame_effect and of frame_effect_host, and of the
+ * hook arguments of effects.h; `size` tells the other side how much of the
+ * struct the peer knows, so an older plug-in (smaller size) simply has none
+ * of the newer hooks, and a newer plug-in checks host->size before it uses a
+ * newer host field. ABI 1 had add_loads only; ABI 2 appended the blade,
+ * circulation, wake, core and source stages and the inputs. The host loads
+ * descriptors of FRAME_EFFECT_ABI_MIN .. FRAME_EFFECT_ABI and refuses any
+ * other, naming the file (a plug-in from a newer frame, or a broken header).
  *
  * Hooks: the same contract as effects_hooks (effects.h): units, frames and
  * ownership are documented there. A hook that fails returns a negative
@@ -44,9 +44,12 @@
 
 #include "engine/effects.h"
 
-#define FRAME_EFFECT_ABI 1
+#define FRAME_EFFECT_ABI     2
+/* The oldest ABI this host still loads: an ABI 1 plug-in (frame_effect up
+ * to add_loads, size telling so) has no stage hooks and no inputs. */
+#define FRAME_EFFECT_ABI_MIN 1
 
-/* One effect as a plug-in describes it (FRAME_EFFECT_ABI 1). */
+/* One effect as a plug-in describes it (FRAME_EFFECT_ABI 2). */
 typedef struct frame_effect {
     unsigned abi;                /* FRAME_EFFECT_ABI the plug-in was compiled with */
     size_t size;                 /* sizeof(frame_effect) the plug-in was compiled with */
@@ -64,7 +67,19 @@ typedef struct frame_effect {
                  int wake_revolutions, char *err, size_t n);
     void (*free)(void *state);
     int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads, char *err, size_t n);
-    /* ABI 1 ends here; later versions append fields */
+    /* ABI 1 ends here */
+    /* ABI 2 (issue 15): the geometry and source stages of effects.h (units,
+     * frames, ownership there; any may be NULL, all allocation-free) and the
+     * known per-condition inputs the effect reads (effects_input, named
+     * "<name>.<input>"; ctx->inputs[ctx->input0 + k]) */
+    int (*blade)(void *state, const effects_context *ctx, effects_blade *b, char *err, size_t n);
+    int (*circulation)(void *state, const effects_context *ctx, effects_circulation *c, char *err, size_t n);
+    int (*wake)(void *state, const effects_context *ctx, effects_wake *w, char *err, size_t n);
+    int (*core)(void *state, const effects_context *ctx, effects_core *c, char *err, size_t n);
+    int (*source)(void *state, const effects_context *ctx, effects_source *s, char *err, size_t n);
+    const effects_input *inputs;
+    int ninputs;
+    /* ABI 2 ends here; later versions append fields */
 } frame_effect;
 
 /* Initialiser of the two version fields: FRAME_EFFECT_INIT, .name = ... */

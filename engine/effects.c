@@ -75,6 +75,11 @@ static const effects_param ground_params[] = {
 /* The registry: one line per effect. */
 extern const effects_hooks effects_bvi_hooks; /* engine/effects/bvi_effect.c */
 #define BVI_HOOKS (&effects_bvi_hooks)
+extern const effects_hooks effects_blade_motion_hooks; /* engine/effects/blade_motion.c */
+extern const effects_param effects_blade_motion_params[EFFECTS_BLADE_MOTION_NPARAMS];
+extern const effects_hooks effects_control_inputs_hooks; /* engine/effects/control_inputs.c */
+extern const effects_param effects_control_inputs_params[EFFECTS_CONTROL_INPUTS_NPARAMS];
+extern const effects_input effects_control_inputs_inputs[EFFECTS_CONTROL_INPUTS_NINPUTS];
 
 static const effects_effect registry[] = {
     {"thickness", "Thickness noise: displacement of the medium by the moving blades (FW-H monopole, Farassat 1A)",
@@ -107,15 +112,28 @@ static const effects_effect registry[] = {
     {"ground_reflection", "Reflection of every source in a rigid plane below the hub (image source)",
      "a delayed copy of each pulse; comb-filter interference in the spectrum; +6 dB for an observer on the plane",
      "ground_reflection", 0, -1, ground_params, NP(ground_params), NULL},
+    {"blade_motion", "Rigid blade flapping about an offset hinge with precone: coning and 1-5/rev flap harmonics",
+     "moves the blades and the tip-vortex release points out of the tip-path plane: shifts and splits BVI pulses "
+     "(miss distances change), small changes of thickness and loading arrival times",
+     "thickness,loading,bvi", 0, -1, effects_blade_motion_params, EFFECTS_BLADE_MOTION_NPARAMS,
+     &effects_blade_motion_hooks},
+    {"control_inputs",
+     "Higher-harmonic blade pitch inputs theta_n cos(n psi - phi_n), n = 2..6 (HHC / IBC), given per condition",
+     "loads at the input harmonics and a changed tip-vortex strength round the azimuth: BVI levels move with the "
+     "input's phase",
+     "bvi", 0, EFFECTS_BVI, effects_control_inputs_params, EFFECTS_CONTROL_INPUTS_NPARAMS,
+     &effects_control_inputs_hooks, effects_control_inputs_inputs, EFFECTS_CONTROL_INPUTS_NINPUTS},
 };
 
 _Static_assert(NP(registry) == EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");
 /* The EFFECTS_P_* constants of the built-in effects' parameters (effects.h):
  * tail_rotor's then ground_reflection's follow the core, nothing between. */
-_Static_assert(EFFECTS_TAIL_ROTOR + 1 == EFFECTS_GROUND_REFLECTION && EFFECTS_GROUND_REFLECTION + 1 == EFFECTS_NBUILTIN,
-               "tail_rotor and ground_reflection are the last built-in effects");
+_Static_assert(EFFECTS_TAIL_ROTOR + 1 == EFFECTS_GROUND_REFLECTION &&
+                   EFFECTS_GROUND_REFLECTION + 1 == EFFECTS_BLADE_MOTION &&
+                   EFFECTS_BLADE_MOTION + 1 == EFFECTS_CONTROL_INPUTS && EFFECTS_CONTROL_INPUTS + 1 == EFFECTS_NBUILTIN,
+               "tail_rotor, ground_reflection, blade_motion, control_inputs are the last built-in effects");
 _Static_assert(NP(tail_params) == 3 && EFFECTS_P_TAIL_THRUST + 3 == EFFECTS_P_GROUND_HEIGHT && NP(ground_params) == 1 &&
-                   EFFECTS_P_GROUND_HEIGHT + 1 == EFFECTS_NBUILTIN_PARAMS,
+                   EFFECTS_P_GROUND_HEIGHT + 1 == EFFECTS_P_BLADE_MOTION,
                "EFFECTS_P_TAIL_* / EFFECTS_P_GROUND_HEIGHT must match the parameter tables");
 _Static_assert(EFFECTS_NBUILTIN_PARAMS <= EFFECTS_MAX_PARAMS, "EFFECTS_MAX_PARAMS");
 
@@ -349,6 +367,19 @@ const char *effects_param_bound_reason(int i)
     if (!p) return NULL;
     for (size_t k = 0; k < sizeof bound_reasons / sizeof bound_reasons[0]; k++)
         if (strcmp(bound_reasons[k].name, p->name) == 0) return bound_reasons[k].why;
+    if (strcmp(p->name, "blade_motion.hinge_offset") == 0)
+        return "articulated rotors have flap hinges at 2-6 % of the radius; 0.2 with margin (0 = hinged at the hub)";
+    if (strcmp(p->name, "blade_motion.precone_deg") == 0)
+        return "hingeless rotors are pre-coned by 2-4 deg; -5 .. 10 brackets the built values with margin";
+    if (strcmp(p->name, "blade_motion.beta0_deg") == 0)
+        return "coning of a lifting rotor is a few degrees (Lock number and thrust); -5 .. 15 with margin";
+    if (strncmp(p->name, "blade_motion.beta1", 18) == 0)
+        return "1/rev flapping relative to the frame's tip-path plane: within +-5 deg (a tilted tip path)";
+    if (strncmp(p->name, "blade_motion.beta", 17) == 0)
+        return "higher flap harmonics of a rigid blade are a fraction of a degree; +-2 deg with margin";
+    if (strncmp(p->name, "control_inputs.gain", 19) == 0)
+        return "the blade pitch's response to a commanded harmonic: 1 = followed exactly, 0 = filtered out, up to 3 "
+               "for a torsional resonance";
     if (i >= EFFECTS_P_T0 && i < EFFECTS_P_D0) return TH_REASON;
     if (i > EFFECTS_P_D0 && i < EFFECTS_NCORE) return DH_REASON;
     return NULL;

@@ -89,6 +89,119 @@ typedef struct {
                                         pressure stays linear in the loading harmonics */
 } effects_loads;
 
+/* ---- The geometry and source hooks (issue 15). Every buffer below is
+ * engine-owned, sized at engine_workspace_alloc and reused: a hook writes
+ * into it in place and allocates nothing. Hooks of one stage run in registry
+ * order, each seeing what the earlier ones left (so they compose: a
+ * multiplier multiplies, an increment adds). The stages run in the order
+ * blade, circulation, wake, core, loads (add_loads), source, once per
+ * evaluation, for every effect that is switched on. A hook that fails
+ * returns a negative engine_status with err[n] filled: engine_evaluate then
+ * fails with that status and message. */
+
+/* Blade stage: what each section of the blade does, against the blade's own
+ * azimuth psi_i = 2 pi i / nazimuth (blade k at its psi_i; hub / tip-path-
+ * plane frame of engine.h).
+ *  - dpitch: section pitch increment, rad, + nose up (leading edge up). The
+ *    engine turns it into the lift of thin-aerofoil theory (lift-curve slope
+ *    2 pi) at the section's in-plane speed U = r + mu sin psi (Omega R):
+ *        dlift = pi c U |U| dpitch        (rho (Omega R)^2 R)
+ *    added to the wake-induced loads (radiated as the bvi component, so it
+ *    needs bvi on, like add_loads), and into the released tip-vortex strength
+ *    as the bound-circulation increment (Kutta-Joukowski, dlift = U dGamma)
+ *    of blade 1 at the section of peak nominal bound circulation, by release
+ *    azimuth (Omega R^2), added before the circulation stage.
+ *  - dz, slope: displacement of the section's reference axis along +z (in
+ *    R, + up) and its radial slope dz/dr, the same for every blade at its own
+ *    azimuth (the rotor stays b-periodic). The FW-H sources (thickness and
+ *    every load) move with dz: position, velocity, acceleration and jerk from
+ *    dz(psi) (periodic differences in azimuth); the load's normal tilts by
+ *    the slope (n = e3 - slope e_r, to first order). The BVI model sees the
+ *    loaded blade on the straight line z = a + b r fitted to dz(r) at each
+ *    azimuth (least squares: exact for a rigid blade hinged at the hub) and
+ *    the tip vortex released at z = dz at the roll-up radius rr
+ *    (extrapolated with the outer slope): every wake node moves with the
+ *    release point of its vortex. First order in the displacement: the
+ *    radial shortening r (1 - cos beta) is neglected.
+ * Zeroed before the first blade hook of an evaluation. */
+typedef struct {
+    int blades, nazimuth, nsections;
+    const double *r, *chord; /* [nsections], in R */
+    double mu;               /* advance ratio (for U = r + mu sin psi) */
+    double *dpitch;          /* [blades][nazimuth][nsections], rad */
+    double *dz;              /* [nazimuth][nsections], in R, + up */
+    double *slope;           /* [nazimuth][nsections], dz/dr */
+} effects_blade;
+
+/* Circulation stage: the strength of the tip vortex released at azimuth
+ * psi_v = 2 pi j / nazimuth (each blade's own, every blade alike) is
+ *     Gamma(psi_v) = Gamma0 (gamma0 + gamma1c cos psi_v + gamma1s sin psi_v) mul[j] + add[j]
+ * (eq. 2.37, Gamma0 = 2 pi C_T / b, all in Omega R^2). mul starts at 1, add
+ * at 0 (plus the blade stage's bound-circulation increment). Extra trailed
+ * vortices (a second, counter-rotating tip vortex under negative tip loading,
+ * a root vortex): up to EFFECTS_MAX_EXTRA_VORTICES, each following the
+ * prescribed wake of the tip vortex at release radius release_r (its radius
+ * scaled by release_r / rr with the contraction), with strength
+ * ratio x Gamma(psi_v) (the sign of ratio is the vortex's sense: -1 counter-
+ * rotating) and a constant core radius core_r (in R, > 0). nextra starts at 0. */
+#define EFFECTS_MAX_EXTRA_VORTICES 4
+typedef struct {
+    double ratio;     /* strength over the tip vortex's Gamma(psi_v), signed */
+    double release_r; /* release radius, in R (0 < r <= 1.5) */
+    double core_r;    /* core radius, in R (> 0) */
+} effects_vortex;
+typedef struct {
+    int blades, nazimuth;
+    double gamma_nominal; /* Gamma0 = 2 pi C_T / b, Omega R^2 */
+    double *mul, *add;    /* [nazimuth] */
+    int nextra;
+    effects_vortex extra[EFFECTS_MAX_EXTRA_VORTICES];
+} effects_circulation;
+
+/* Wake stage: displacement (hub frame, in R) added to the prescribed-wake
+ * position (eqs. 2.29-2.30) of the node of age age[k] (rad) of the vortex
+ * released at psi_v = 2 pi j / nazimuth, element [k * nazimuth + j]; every
+ * blade's vortex alike; extra vortices move with it. Zeroed first. */
+typedef struct {
+    int blades, nazimuth, nages;
+    const double *age;    /* [nages], rad, increasing from 0 */
+    double *dx, *dy, *dz; /* [nages][nazimuth] */
+} effects_wake;
+
+/* Core stage: the core radius (in R) of the wake segment k between nodes k
+ * and k + 1, at its mid age age[k] (rad): filled with the model's value
+ * (r0, or eq. 2.36 with core_growth) before the first core hook, which may
+ * overwrite it (values <= 0 are floored at VORTEX_RC_MIN). */
+typedef struct {
+    int nsegments;
+    const double *age; /* [nsegments], rad */
+    double *rc;        /* [nsegments], in R */
+} effects_core;
+
+/* Source stage: one extra compact FW-H source rotor (a second rotor), in the
+ * main rotor's units: lengths in R, rate over Omega, loads per unit span in
+ * rho (Omega R)^2 R (normal along the source's own axis e3 = e1 x e2, +
+ * thrust; in-plane opposing the blade's motion). Blade k of the source is at
+ * phase + 2 pi k / blades + rate t (t in 1/Omega, blade 1 of the main rotor
+ * at psi = t). Radiated compactly (thickness from area, steady loads) into
+ * the tail_rotor component (its component_pa is then non-NULL). The hook
+ * sets active = 1 to add it (a zeroed struct: no source). */
+#define EFFECTS_SOURCE_MAX_SECTIONS 64
+typedef struct {
+    int active;
+    int blades;    /* 1..12 */
+    int nsections; /* 1..EFFECTS_SOURCE_MAX_SECTIONS */
+    double r[EFFECTS_SOURCE_MAX_SECTIONS], dr[EFFECTS_SOURCE_MAX_SECTIONS];
+    double area[EFFECTS_SOURCE_MAX_SECTIONS];    /* cross-section area, R^2 */
+    double normal[EFFECTS_SOURCE_MAX_SECTIONS];  /* steady normal load per span */
+    double inplane[EFFECTS_SOURCE_MAX_SECTIONS]; /* steady in-plane load per span */
+    double hub[3], e1[3], e2[3];                 /* hub (R) and in-plane unit axes, hub frame */
+    double rate, phase;                          /* Omega_source / Omega (> 0), rad */
+    /* the main rotor's load strips, for a source that copies them (read-only) */
+    int main_blades, main_nsections;
+    const double *main_r, *main_dr, *main_area;
+} effects_source;
+
 typedef struct {
     /* Per-workspace state, allocated by engine_workspace_alloc into *state:
      * an engine_status; on failure err[n] filled (an allocation failure's
@@ -98,6 +211,12 @@ typedef struct {
     void (*free)(void *state);
     /* Add this effect's loads; 0 on success, negative with err[n] filled. Allocation-free. */
     int (*add_loads)(void *state, const effects_context *ctx, effects_loads *loads, char *err, size_t n);
+    /* The geometry and source stages (above); any may be NULL. Allocation-free. */
+    int (*blade)(void *state, const effects_context *ctx, effects_blade *b, char *err, size_t n);
+    int (*circulation)(void *state, const effects_context *ctx, effects_circulation *c, char *err, size_t n);
+    int (*wake)(void *state, const effects_context *ctx, effects_wake *w, char *err, size_t n);
+    int (*core)(void *state, const effects_context *ctx, effects_core *c, char *err, size_t n);
+    int (*source)(void *state, const effects_context *ctx, effects_source *s, char *err, size_t n);
 } effects_hooks;
 
 typedef struct {
@@ -125,6 +244,8 @@ enum {
     EFFECTS_COMPRESSIBILITY,
     EFFECTS_TAIL_ROTOR,
     EFFECTS_GROUND_REFLECTION,
+    EFFECTS_BLADE_MOTION,   /* engine/effects/blade_motion.c (blade hook) */
+    EFFECTS_CONTROL_INPUTS, /* engine/effects/control_inputs.c (blade hook, inputs) */
     EFFECTS_NBUILTIN
 };
 
@@ -145,15 +266,20 @@ enum {
     EFFECTS_NCORE = EFFECTS_P_D0 + 1 + 2 * EFFECTS_HARMONICS
 };
 /* Indices of the built-in effects' own parameters: they follow the core
- * parameters (tail_rotor and ground_reflection are the only built-in effects
- * with parameters, the last two of the table). Registered effects' parameters
- * follow from EFFECTS_NBUILTIN_PARAMS. */
+ * parameters (tail_rotor, ground_reflection, blade_motion and control_inputs
+ * are the built-in effects with parameters, the last four of the table).
+ * Registered effects' parameters follow from EFFECTS_NBUILTIN_PARAMS. */
+#define EFFECTS_BLADE_MOTION_NPARAMS   13 /* hinge_offset precone_deg beta0_deg beta1c_deg .. beta5s_deg */
+#define EFFECTS_CONTROL_INPUTS_NPARAMS 5  /* gain2 .. gain6 */
+#define EFFECTS_CONTROL_INPUTS_NINPUTS 10 /* theta2_deg phi2_deg .. theta6_deg phi6_deg */
 enum {
     EFFECTS_P_TAIL_THRUST = EFFECTS_NCORE, /* tail_rotor.thrust_ratio */
     EFFECTS_P_TAIL_DRAG,                   /* tail_rotor.drag_ratio */
     EFFECTS_P_TAIL_PHASE,                  /* tail_rotor.phase_deg */
     EFFECTS_P_GROUND_HEIGHT,               /* ground_reflection.height_m */
-    EFFECTS_NBUILTIN_PARAMS
+    EFFECTS_P_BLADE_MOTION,                /* blade_motion.hinge_offset, then the others */
+    EFFECTS_P_CONTROL_GAIN = EFFECTS_P_BLADE_MOTION + EFFECTS_BLADE_MOTION_NPARAMS, /* control_inputs.gain2 .. */
+    EFFECTS_NBUILTIN_PARAMS = EFFECTS_P_CONTROL_GAIN + EFFECTS_CONTROL_INPUTS_NPARAMS
 };
 /* Size limit of the full parameter vector (built-in and registered). */
 #define EFFECTS_MAX_PARAMS 256

@@ -63,6 +63,7 @@
 #include "engine/loading.h"
 #include "engine/signal/metrics.h"
 #include "engine/tail.h"
+#include "engine/vortex.h"
 
 #define DEF_SAMPLES     1024
 #define DEF_AZIMUTH     1024
@@ -152,6 +153,24 @@ struct engine_workspace {
     /* wake-induced loads */
     double *dlift, *ddrag, *dlt; /* hooks' loads (normal, in-plane); transposed with derivatives */
     void **hook_state;
+    /* the geometry and source stages of the hooks (effects.h, issue 15): which
+     * stages any registered effect has (fixed while the workspace lives), the
+     * stages' engine-owned buffers, and what this evaluation made of them */
+    int has_stage[5];             /* blade, circulation, wake, core, source */
+    double *bl_pitch;             /* [blades][np][ns] */
+    double *bl_dz, *bl_slope;     /* [np][ns] each */
+    double *bl_prev;              /* [2][np][ns]: dz, slope of the geometry in the caches */
+    int moved, cache_moved;       /* this evaluation's blades move; the caches hold moved blades */
+    double *mv;                   /* [ns][6][np]: z, z', z'', z''', slope, slope' per strip */
+    double *thmv;                 /* [ns_th][6][npth] the same at the chordwise-thickness strips */
+    int s_peak;                   /* strip of peak nominal bound circulation (pitch -> Gamma) */
+    int bnaz, bnodes;             /* the bvi workspace's azimuths and wake nodes */
+    double *g_mul, *g_add;        /* [bnaz] */
+    double *w_dx, *w_dy, *w_dz;   /* [bnodes][bnaz] */
+    double *w_age, *c_age, *c_rc; /* [bnodes], [bnodes - 1], [bnodes - 1] */
+    double *t_ztip, *t_za, *t_zb; /* [bnaz] */
+    effects_circulation circ;
+    effects_source xsrc; /* the source stage's rotor (src.active) */
     metrics_workspace *mws;
 };
 
@@ -383,6 +402,7 @@ static int alloc_arrays(engine_workspace *ws)
     double **k[] = {&ws->kt, &ws->kq, &ws->k1n, &ws->k2n, &ws->k1p, &ws->k2p, &ws->k1r, &ws->src, &ws->ld};
     for (size_t i = 0; i < sizeof k / sizeof k[0]; i++) *k[i] = xcalloc(nk3, sizeof(double), &bad);
     int bmax = ws->blades > ws->tail_blades ? ws->blades : ws->tail_blades;
+    if (ws->has_stage[4]) bmax = ENGINE_MAX_BLADES; /* a source stage's rotor: up to 12 blades */
     ws->idx = xcalloc((size_t)bmax * N, sizeof *ws->idx, &bad);
     ws->w = xcalloc((size_t)bmax * 4 * N, sizeof *ws->w, &bad);
     ws->s1_th = xcalloc((size_t)N, sizeof(double), &bad);
@@ -464,6 +484,42 @@ static void fill_grids(engine_workspace *ws)
         loading_basis(j, ws->np, ws->hc, ws->hs, ws->bf + (size_t)j * ws->np, ws->bd + (size_t)j * ws->np);
 }
 
+/* The buffers of the hook stages any registered effect has (none without
+ * such effects: a workspace of the built-in model alone carries nothing). */
+static int alloc_stages(engine_workspace *ws, bvi_workspace *bw)
+{
+    int bad = 0;
+    const size_t np = (size_t)ws->np, ns = (size_t)ws->main.ns;
+    if (ws->has_stage[0]) {
+        ws->bl_pitch = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
+        ws->bl_dz = xcalloc(np * ns, sizeof(double), &bad);
+        ws->bl_slope = xcalloc(np * ns, sizeof(double), &bad);
+        ws->bl_prev = xcalloc(2 * np * ns, sizeof(double), &bad);
+        ws->mv = xcalloc(ns * 6 * np, sizeof(double), &bad);
+        if (ws->chordwise) ws->thmv = xcalloc((size_t)ws->thg.ns * 6 * ws->npth, sizeof(double), &bad);
+        /* peak of the nominal (hover) bound circulation load_w / r */
+        for (int s = 1; s < ws->main.ns; s++)
+            if (ws->main.load_w[s] / ws->main.r[s] > ws->main.load_w[ws->s_peak] / ws->main.r[ws->s_peak])
+                ws->s_peak = s;
+    }
+    if (bw && (ws->has_stage[0] || ws->has_stage[1] || ws->has_stage[2] || ws->has_stage[3])) {
+        ws->bnaz = bvi_azimuths(bw);
+        ws->bnodes = bvi_wake_nodes(bw);
+        const size_t na = (size_t)ws->bnaz, nn = (size_t)ws->bnodes;
+        double **a[] = {&ws->g_mul, &ws->g_add, &ws->t_ztip, &ws->t_za, &ws->t_zb};
+        for (size_t k = 0; k < sizeof a / sizeof a[0]; k++) *a[k] = xcalloc(na, sizeof(double), &bad);
+        ws->w_dx = xcalloc(nn * na, sizeof(double), &bad);
+        ws->w_dy = xcalloc(nn * na, sizeof(double), &bad);
+        ws->w_dz = xcalloc(nn * na, sizeof(double), &bad);
+        ws->w_age = xcalloc(nn, sizeof(double), &bad);
+        ws->c_age = xcalloc(nn, sizeof(double), &bad);
+        ws->c_rc = xcalloc(nn, sizeof(double), &bad);
+        for (int k = 0; !bad && k < ws->bnodes; k++) ws->w_age[k] = bvi_node_age(bw, k);
+        for (int k = 0; !bad && k + 1 < ws->bnodes; k++) ws->c_age[k] = bvi_segment_age(bw, k);
+    }
+    return bad ? ENGINE_ENOMEM : 0;
+}
+
 engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine_observer *obs, int nobs,
                                          const engine_options *opt, char *err, size_t n)
 {
@@ -480,6 +536,15 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->acquired = 1;
     ws->neffects = effects_count();
     ws->nparams = effects_param_count();
+    for (int e = 0; e < ws->neffects; e++) {
+        const effects_hooks *h = effects_get(e)->hooks;
+        if (!h) continue;
+        ws->has_stage[0] |= h->blade != NULL;
+        ws->has_stage[1] |= h->circulation != NULL;
+        ws->has_stage[2] |= h->wake != NULL;
+        ws->has_stage[3] |= h->core != NULL;
+        ws->has_stage[4] |= h->source != NULL;
+    }
     ws->blades = rotor->blades;
     ws->R = rotor->radius_m;
     ws->N = o.samples ? o.samples : DEF_SAMPLES;
@@ -544,6 +609,11 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
             engine_error(err, n, ENGINE_ENOMEM, "out of memory (tip vortex)");
             return NULL;
         }
+    }
+    if (alloc_stages(ws, bw)) {
+        engine_workspace_free(ws);
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (effect hook buffers)");
+        return NULL;
     }
     return ws;
 }
@@ -620,7 +690,24 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->tail_cache[0],
                  ws->tail_cache[1],
                  ws->cn_m2,
-                 ws->vtx};
+                 ws->vtx,
+                 ws->bl_pitch,
+                 ws->bl_dz,
+                 ws->bl_slope,
+                 ws->bl_prev,
+                 ws->mv,
+                 ws->thmv,
+                 ws->g_mul,
+                 ws->g_add,
+                 ws->w_dx,
+                 ws->w_dy,
+                 ws->w_dz,
+                 ws->w_age,
+                 ws->c_age,
+                 ws->c_rc,
+                 ws->t_ztip,
+                 ws->t_za,
+                 ws->t_zb};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
     for (int c = 0; c < ENGINE_NCOMP; c++) free(ws->comp[c]);
     for (int k = 0; k < 4; k++) free(ws->sc[k]);
@@ -642,7 +729,23 @@ typedef struct {
     const double *wb;                /* [ns] unit-basis force scale, or NULL */
     const double *dlift;             /* [blades][ns]{dL, dL/dphi, dD, dD/dphi}[np] (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
+    const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
 } rotor_pass;
+
+/* The kernels of strip s (motion of the blade hooks when rp->mv). */
+static void strip_kernel(const rotor_pass *rp, const fwh_medium *med, const double x[3], int s, double xi, double zeta,
+                         const fwh_kernel_out *out)
+{
+    const blade_geometry *g = rp->g;
+    if (!rp->mv) {
+        fwh_kernel(rp->f, med, x, g->r[s], xi, zeta, rp->cs, rp->sn, rp->np, 0.0, out);
+        return;
+    }
+    const double *m = rp->mv + (size_t)s * 6 * rp->np;
+    const size_t k = (size_t)rp->np;
+    const fwh_motion mo = {m, m + k, m + 2 * k, m + 3 * k, m + 4 * k, m + 5 * k};
+    fwh_kernel_moving(rp->f, med, x, g->r[s], xi, zeta, rp->cs, rp->sn, rp->np, 0.0, &mo, out);
+}
 
 /* The condition-level geometry of one observer's load strips (see
  * struct engine_workspace: geo_*): NULL = compute the kernels here. */
@@ -793,12 +896,12 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
             }
             if (!use_geo || !o->geo.ready) {
                 fwh_kernel_out full = {ws->kt, compact_th ? ws->kq : NULL, kk[0], kk[1], kk[2], kk[3], ws->k1r};
-                fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &full);
+                strip_kernel(rp, med, x, s, 0.0, 0.0, &full);
                 const double rate = rp->f->rate;
                 for (int i = 0; i < np; i++) kk[3][i] -= rate * ws->k1r[i];
                 element_stencils(rp, shift, ws->kt, (int *)idx, (double *)w);
             } else if (compact_th) {
-                fwh_kernel(rp->f, med, x, g->r[s], 0.0, 0.0, rp->cs, rp->sn, np, 0.0, &thin);
+                strip_kernel(rp, med, x, s, 0.0, 0.0, &thin);
             }
             const double *const *kc = (const double *const *)kk;
             if (compact_th) {
@@ -828,7 +931,7 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
         if (o->th && rp->chordwise)
             for (int c = 0; c < g->nc; c++) {
                 const int e = s * g->nc + c;
-                fwh_kernel(rp->f, med, x, g->r[s], g->cell_xi[e], g->cell_zeta[e], rp->cs, rp->sn, np, 0.0, &thin);
+                strip_kernel(rp, med, x, s, g->cell_xi[e], g->cell_zeta[e], &thin);
                 element_stencils(rp, shift, ws->kt, ws->idx, ws->w);
                 const double v = g->cell_vol[e];
                 for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
@@ -850,6 +953,7 @@ typedef struct {
     int on[EFFECTS_NBUILTIN];
     const double *params;
     int bvi_loads;
+    int src_on; /* the source stage added a rotor (effects.h) */
 } eval_ctx;
 
 static void setup_ctx(engine_workspace *ws, const engine_condition *c, const double *params,
@@ -873,6 +977,7 @@ static void setup_ctx(engine_workspace *ws, const engine_condition *c, const dou
     for (int e = 0; e < EFFECTS_NBUILTIN; e++) x->on[e] = effects[e] != 0;
     x->params = params;
     x->bvi_loads = 0;
+    x->src_on = 0;
 }
 
 static void check_key(engine_workspace *ws, const eval_ctx *x, const engine_condition *c)
@@ -912,41 +1017,391 @@ static void setup_loads(engine_workspace *ws, const eval_ctx *x)
     loading_series(x->params + EFFECTS_P_D0, ws->np, ws->hc, ws->hs, ws->Df, ws->Dd);
 }
 
+/* ---- the hook stages (effects.h, issue 15) ---- */
+
+enum { ST_BLADE, ST_CIRC, ST_WAKE, ST_CORE, ST_SOURCE };
+
+static int any_nonzero(const double *a, size_t n)
+{
+    for (size_t k = 0; k < n; k++)
+        if (a[k] != 0.0) return 1;
+    return 0;
+}
+
+/* Calls stage st's hook of every effect that is on, in registry order: the
+ * number of hooks run (>= 0) or the first failure's status. */
+static int stage(engine_workspace *ws, int st, effects_context *ctx, const unsigned char *effects, void *arg, char *err,
+                 size_t n)
+{
+    if (!ws->has_stage[st]) return 0;
+    int ran = 0;
+    for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
+        const effects_hooks *h = effects_get(e)->hooks;
+        if (!h || !effects[e]) continue;
+        void *state = ws->hook_state[e];
+        ctx->param0 = p0;
+        ctx->input0 = effects_input_first(e);
+        int rc = 0;
+        switch (st) {
+        case ST_BLADE:
+            if (!h->blade) continue;
+            rc = h->blade(state, ctx, arg, err, n);
+            break;
+        case ST_CIRC:
+            if (!h->circulation) continue;
+            rc = h->circulation(state, ctx, arg, err, n);
+            break;
+        case ST_WAKE:
+            if (!h->wake) continue;
+            rc = h->wake(state, ctx, arg, err, n);
+            break;
+        case ST_CORE:
+            if (!h->core) continue;
+            rc = h->core(state, ctx, arg, err, n);
+            break;
+        default:
+            if (!h->source) continue;
+            rc = h->source(state, ctx, arg, err, n);
+            break;
+        }
+        if (rc) {
+            if (!(err && n && err[0]))
+                engine_error(err, n, ENGINE_EINVAL, "effect %s: a hook failed", effects_get(e)->name);
+            return rc < 0 ? rc : ENGINE_EINVAL;
+        }
+        ran++;
+    }
+    return ran;
+}
+
+/* Section speed U = r + mu sin psi at engine azimuth i, strip s. */
+static double section_speed(const engine_workspace *ws, double mu, int i, int s)
+{
+    return ws->main.r[s] + mu * ws->sn[i];
+}
+
+/* The blade, circulation, wake and core stages, and the bvi tables they give
+ * (bw: the bvi workspace when the wake model runs, else NULL). *pitch: the
+ * blade stage gave pitch increments. */
+static int geometry_stages(engine_workspace *ws, effects_context *ctx, const unsigned char *effects, bvi_workspace *bw,
+                           int *pitch, char *err, size_t n)
+{
+    const size_t np = (size_t)ws->np, ns = (size_t)ws->main.ns;
+    *pitch = 0;
+    ws->moved = 0;
+    if (ws->has_stage[ST_BLADE]) {
+        memset(ws->bl_pitch, 0, sizeof(double) * ws->blades * np * ns);
+        memset(ws->bl_dz, 0, sizeof(double) * np * ns);
+        memset(ws->bl_slope, 0, sizeof(double) * np * ns);
+        effects_blade b = {ws->blades, ws->np,       ws->main.ns, ws->main.r,  ws->main.chord,
+                           ctx->mu,    ws->bl_pitch, ws->bl_dz,   ws->bl_slope};
+        int rc = stage(ws, ST_BLADE, ctx, effects, &b, err, n);
+        if (rc < 0) return rc;
+        if (rc > 0) {
+            *pitch = any_nonzero(ws->bl_pitch, ws->blades * np * ns);
+            ws->moved = any_nonzero(ws->bl_dz, np * ns) || any_nonzero(ws->bl_slope, np * ns);
+            for (size_t k = 0; k < np * ns; k++)
+                if (!isfinite(ws->bl_dz[k]) || !isfinite(ws->bl_slope[k]) || fabs(ws->bl_dz[k]) > 0.5)
+                    return engine_error(err, n, ENGINE_EINVAL,
+                                        "blade hook: dz must be finite and within 0.5 R, slope finite");
+            for (size_t k = 0; *pitch && k < ws->blades * np * ns; k++)
+                if (!isfinite(ws->bl_pitch[k]))
+                    return engine_error(err, n, ENGINE_EINVAL, "blade hook: dpitch must be finite");
+        }
+    }
+    if (!bw || !ws->g_mul) return 0;
+    const int na = ws->bnaz, f = ws->np / na;
+    int has_c = 0, has_w = 0, has_r = 0;
+    bvi_tables t = {0};
+    /* circulation: the model's multiplier 1, plus blade 1's bound-circulation increment */
+    ws->circ = (effects_circulation){
+        ws->blades, na, vortex_nominal_strength(ctx->ct, ws->blades), ws->g_mul, ws->g_add, 0, {{0}}};
+    if (*pitch || ws->has_stage[ST_CIRC]) {
+        for (int j = 0; j < na; j++) {
+            ws->g_mul[j] = 1.0;
+            ws->g_add[j] = 0.0;
+        }
+        if (*pitch) {
+            const int sp = ws->s_peak;
+            for (int j = 0; j < na; j++) {
+                const int i = j * f;
+                ws->g_add[j] = M_PI * ws->main.chord[sp] * fabs(section_speed(ws, ctx->mu, i, sp)) *
+                               ws->bl_pitch[(size_t)i * ns + sp]; /* dlift / U, Kutta-Joukowski */
+            }
+        }
+        int rc = stage(ws, ST_CIRC, ctx, effects, &ws->circ, err, n);
+        if (rc < 0) return rc;
+        has_c = *pitch || rc > 0;
+        if (ws->circ.nextra < 0 || ws->circ.nextra > EFFECTS_MAX_EXTRA_VORTICES)
+            return engine_error(err, n, ENGINE_EINVAL, "circulation hook: nextra must be 0..%d",
+                                EFFECTS_MAX_EXTRA_VORTICES);
+    }
+    if (ws->has_stage[ST_WAKE]) {
+        const size_t m = (size_t)ws->bnodes * na;
+        memset(ws->w_dx, 0, sizeof(double) * m);
+        memset(ws->w_dy, 0, sizeof(double) * m);
+        memset(ws->w_dz, 0, sizeof(double) * m);
+        effects_wake w = {ws->blades, na, ws->bnodes, ws->w_age, ws->w_dx, ws->w_dy, ws->w_dz};
+        int rc = stage(ws, ST_WAKE, ctx, effects, &w, err, n);
+        if (rc < 0) return rc;
+        has_w = rc > 0;
+    }
+    if (ws->has_stage[ST_CORE]) {
+        bvi_input in;
+        bvi_effect_input(ctx, &in);
+        bvi_model_cores(bw, &in, ws->c_rc);
+        effects_core c = {ws->bnodes - 1, ws->c_age, ws->c_rc};
+        int rc = stage(ws, ST_CORE, ctx, effects, &c, err, n);
+        if (rc < 0) return rc;
+        has_r = rc > 0;
+    }
+    if (has_c) {
+        t.gmul = ws->g_mul;
+        t.gadd = ws->g_add;
+        t.nextra = ws->circ.nextra;
+        t.extra = ws->circ.extra;
+    }
+    if (has_w) {
+        t.wdx = ws->w_dx;
+        t.wdy = ws->w_dy;
+        t.wdz = ws->w_dz;
+    }
+    if (has_r) t.rc = ws->c_rc;
+    if (ws->moved) {
+        /* release point at rr (extrapolated with the outer slope) and the loaded blade's fitted line */
+        const int last = ws->main.ns - 1;
+        const double rr = ctx->params[EFFECTS_P_RR];
+        double mr = 0.0, mrr = 0.0;
+        for (int s = 0; s <= last; s++) {
+            mr += ws->main.r[s];
+            mrr += ws->main.r[s] * ws->main.r[s];
+        }
+        mr /= ns;
+        mrr /= ns;
+        for (int j = 0; j < na; j++) {
+            const double *z = ws->bl_dz + (size_t)j * f * ns, *sl = ws->bl_slope + (size_t)j * f * ns;
+            ws->t_ztip[j] = z[last] + sl[last] * (rr - ws->main.r[last]);
+            double mz = 0.0, mrz = 0.0;
+            for (int s = 0; s <= last; s++) {
+                mz += z[s];
+                mrz += ws->main.r[s] * z[s];
+            }
+            mz /= ns;
+            mrz /= ns;
+            const double var = mrr - mr * mr, b = var > 0.0 ? (mrz - mr * mz) / var : 0.0;
+            ws->t_zb[j] = b;
+            ws->t_za[j] = mz - b * mr;
+        }
+        t.ztip = ws->t_ztip;
+        t.za = ws->t_za;
+        t.zb = ws->t_zb;
+    }
+    return bvi_set_tables(bw, (has_c || has_w || has_r || ws->moved) ? &t : NULL, err, n);
+}
+
+/* Periodic 4th-order derivatives of the section motion (d/dtau = rate d/dpsi). */
+static void motion_series(const double *z, const double *sl, int np, double rate, double *m)
+{
+    memcpy(m, z, sizeof(double) * np);
+    for (int d = 1; d < 4; d++) {
+        periodic_derivative(m + (size_t)(d - 1) * np, np, m + (size_t)d * np);
+        for (int i = 0; i < np; i++) m[(size_t)d * np + i] *= rate;
+    }
+    memcpy(m + 4 * (size_t)np, sl, sizeof(double) * np);
+    periodic_derivative(m + 4 * (size_t)np, np, m + 5 * (size_t)np);
+    for (int i = 0; i < np; i++) m[5 * (size_t)np + i] *= rate;
+}
+
+/* The FW-H motion of the strips (and of the chordwise-thickness strips) from
+ * the blade stage; the geometry caches are dropped when it changed. */
+static void blade_motion_tables(engine_workspace *ws)
+{
+    const int np = ws->np, ns = ws->main.ns;
+    const size_t sz = (size_t)np * ns;
+    int same = ws->cache_moved == ws->moved;
+    if (same && ws->moved)
+        same = memcmp(ws->bl_prev, ws->bl_dz, sizeof(double) * sz) == 0 &&
+               memcmp(ws->bl_prev + sz, ws->bl_slope, sizeof(double) * sz) == 0;
+    if (same) return;
+    ws->th_ok[0] = ws->th_ok[1] = 0;
+    ws->basis_ok[0] = ws->basis_ok[1] = 0;
+    ws->geo_ok[0] = ws->geo_ok[1] = 0;
+    ws->bout_ok = 0;
+    ws->cache_moved = ws->moved;
+    if (!ws->moved) return;
+    memcpy(ws->bl_prev, ws->bl_dz, sizeof(double) * sz);
+    memcpy(ws->bl_prev + sz, ws->bl_slope, sizeof(double) * sz);
+    for (int s = 0; s < ns; s++) {
+        double *z = ws->kt, *sl = ws->kq; /* [nk + 3] >= np */
+        for (int i = 0; i < np; i++) {
+            z[i] = ws->bl_dz[(size_t)i * ns + s];
+            sl[i] = ws->bl_slope[(size_t)i * ns + s];
+        }
+        motion_series(z, sl, np, 1.0, ws->mv + (size_t)s * 6 * np);
+    }
+    if (!ws->thmv) return;
+    const blade_geometry *g = &ws->thg;
+    const int nt = ws->npth;
+    for (int q = 0; q < g->ns; q++) {
+        /* nearest load strip, then along its slope to the thickness strip's radius */
+        int s0 = 0;
+        for (int s = 1; s < ns; s++)
+            if (fabs(ws->main.r[s] - g->r[q]) < fabs(ws->main.r[s0] - g->r[q])) s0 = s;
+        double *z = ws->kt, *sl = ws->kq;
+        for (int i = 0; i < nt; i++) {
+            double u = (double)i * np / nt;
+            int i0 = (int)u, i1 = (i0 + 1) % np;
+            double fr = u - i0;
+            const size_t a = (size_t)i0 * ns + s0, b = (size_t)i1 * ns + s0;
+            double zz = (1 - fr) * ws->bl_dz[a] + fr * ws->bl_dz[b],
+                   ss = (1 - fr) * ws->bl_slope[a] + fr * ws->bl_slope[b];
+            z[i] = zz + ss * (g->r[q] - ws->main.r[s0]);
+            sl[i] = ss;
+        }
+        motion_series(z, sl, nt, 1.0, ws->thmv + (size_t)q * 6 * nt);
+    }
+}
+
+/* The source stage: the rotor it describes, checked and orthonormalised. */
+static int source_stage(engine_workspace *ws, effects_context *ctx, const unsigned char *effects, char *err, size_t n)
+{
+    effects_source *q = &ws->xsrc;
+    memset(q, 0, sizeof *q);
+    q->main_blades = ws->blades;
+    q->main_nsections = ws->main.ns;
+    q->main_r = ws->main.r;
+    q->main_dr = ws->main.dr;
+    q->main_area = ws->main.area;
+    int rc = stage(ws, ST_SOURCE, ctx, effects, q, err, n);
+    if (rc < 0) return rc;
+    if (!q->active) return 0;
+    CHECK(q->blades >= 1 && q->blades <= ENGINE_MAX_BLADES, "source hook: blades must be 1..12");
+    CHECK(q->nsections >= 1 && q->nsections <= EFFECTS_SOURCE_MAX_SECTIONS, "source hook: nsections must be 1..64");
+    CHECK(isfinite(q->rate) && q->rate > 0.0 && q->rate < 50.0 && isfinite(q->phase),
+          "source hook: rate must be in (0, 50), phase finite");
+    for (int s = 0; s < q->nsections; s++)
+        CHECK(finite_pos(q->r[s]) && finite_pos(q->dr[s]) && isfinite(q->area[s]) && q->area[s] >= 0.0 &&
+                  isfinite(q->normal[s]) && isfinite(q->inplane[s]),
+              "source hook: r, dr must be positive, area non-negative, loads finite");
+    double *e1 = q->e1, *e2 = q->e2;
+    double l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
+    CHECK(isfinite(l1) && l1 > 1e-9 && isfinite(q->hub[0] + q->hub[1] + q->hub[2]),
+          "source hook: e1 must be a direction, hub finite");
+    for (int k = 0; k < 3; k++) e1[k] /= l1;
+    double d = e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2];
+    for (int k = 0; k < 3; k++) e2[k] -= d * e1[k];
+    double l2 = sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2]);
+    CHECK(isfinite(l2) && l2 > 1e-9, "source hook: e2 must be a direction other than e1");
+    for (int k = 0; k < 3; k++) e2[k] /= l2;
+    return 0;
+}
+
+/* The source stage's rotor at observer i of set, into out (accumulated). */
+static void source_observer(engine_workspace *ws, const eval_ctx *x, int set, int i, double *out)
+{
+    const effects_source *q = &ws->xsrc;
+    const double *pos = (set ? ws->img : ws->obs) + 3 * i;
+    fwh_frame f;
+    const double c = cos(q->phase), sp = sin(q->phase);
+    for (int k = 0; k < 3; k++) {
+        f.h[k] = q->hub[k];
+        f.e1[k] = c * q->e1[k] + sp * q->e2[k];
+        f.e2[k] = -sp * q->e1[k] + c * q->e2[k];
+    }
+    f.e3[0] = q->e1[1] * q->e2[2] - q->e1[2] * q->e2[1];
+    f.e3[1] = q->e1[2] * q->e2[0] - q->e1[0] * q->e2[2];
+    f.e3[2] = q->e1[0] * q->e2[1] - q->e1[1] * q->e2[0];
+    f.rate = q->rate;
+    blade_geometry g = {0};
+    g.ns = q->nsections;
+    g.nc = 1;
+    g.r = (double *)q->r;
+    g.dr = (double *)q->dr;
+    g.area = (double *)q->area;
+    rotor_pass rp = {&g,         q->blades, ws->np,    &f,       ws->cs,    ws->sn, 0,    q->normal,
+                     q->inplane, ws->ones,  ws->zeros, ws->ones, ws->zeros, NULL,   NULL, ws->N};
+    pass_out o = {out, out, NULL, NULL, {NULL, NULL, NULL, 0}};
+    rotor_observer(ws, &rp, &x->med, pos, &o);
+}
+
 static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const unsigned char *effects,
                      char *err, size_t n)
 {
-    if (!x->on[EFFECTS_BVI] || ws->has_loads) return 0;
+    x->src_on = 0;
+    const int bvi_on = x->on[EFFECTS_BVI] && !ws->has_loads;
+    if (!bvi_on && !ws->has_stage[ST_BLADE] && !ws->has_stage[ST_SOURCE]) return 0;
     double inputs[ENGINE_MAX_INPUTS];
     effects_inputs_resolve(c->inputs, c->input_given, inputs);
     effects_context ctx = {c->mu, c->mach_hover, c->ct, c->lambda, x->alpha, x->params, effects, 0, inputs, 0};
-    effects_loads el = {
-        ws->blades, ws->np,    ws->main.ns, ws->main.r, ws->main.chord,
-        ws->dlift,  ws->ddrag, ws->wb,      ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
+    int pitch = 0;
+    bvi_workspace *bw = bvi_on ? bvi_effect_workspace(ws->hook_state[EFFECTS_BVI]) : NULL;
+    int rc = geometry_stages(ws, &ctx, effects, bw, &pitch, err, n);
+    if (rc) return rc;
+    if (ws->has_stage[ST_BLADE]) blade_motion_tables(ws);
     int zeroed = 0;
-    for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
-        const effects_hooks *h = effects_get(e)->hooks;
-        if (!h || !h->add_loads || !effects[e]) continue;
-        if (!zeroed) {
-            memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
-            memset(ws->ddrag, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+    if (bvi_on) {
+        effects_loads el = {
+            ws->blades, ws->np,    ws->main.ns, ws->main.r, ws->main.chord,
+            ws->dlift,  ws->ddrag, ws->wb,      ws->ones}; /* nominal steady lift: linear in T (engine_loading_basis) */
+        for (int e = 0, p0 = EFFECTS_NCORE; e < ws->neffects; p0 += effects_get(e)->nparams, e++) {
+            const effects_hooks *h = effects_get(e)->hooks;
+            if (!h || !h->add_loads || !effects[e]) continue;
+            if (!zeroed) {
+                memset(ws->dlift, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+                memset(ws->ddrag, 0, sizeof(double) * ws->blades * ws->np * ws->main.ns);
+            }
+            zeroed = 1;
+            ctx.param0 = p0;
+            ctx.input0 = effects_input_first(e);
+            rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
+            if (rc) return rc;
         }
-        zeroed = 1;
-        ctx.param0 = p0;
-        ctx.input0 = effects_input_first(e);
-        int rc = h->add_loads(ws->hook_state[e], &ctx, &el, err, n);
-        if (rc) return rc;
+        if (pitch) {
+            /* the blade stage's pitch: thin-aerofoil lift pi c U |U| dtheta (effects.h) */
+            const int np = ws->np, ns = ws->main.ns;
+            if (!zeroed) {
+                memset(ws->dlift, 0, sizeof(double) * ws->blades * np * ns);
+                memset(ws->ddrag, 0, sizeof(double) * ws->blades * np * ns);
+            }
+            zeroed = 1;
+            for (int b = 0; b < ws->blades; b++)
+                for (int i = 0; i < np; i++)
+                    for (int s = 0; s < ns; s++) {
+                        const size_t o = ((size_t)b * np + i) * ns + s;
+                        const double u = section_speed(ws, x->mu, i, s);
+                        ws->dlift[o] += M_PI * ws->main.chord[s] * u * fabs(u) * ws->bl_pitch[o];
+                    }
+        }
     }
     x->bvi_loads = zeroed;
     if (zeroed) prepare_dlift(ws);
+    if (ws->has_stage[ST_SOURCE]) {
+        rc = source_stage(ws, &ctx, effects, err, n);
+        if (rc) return rc;
+        x->src_on = ws->xsrc.active;
+    }
     return 0;
 }
 
 static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
 {
-    rotor_pass rp = {&ws->main, ws->blades, ws->np, &x->frame, ws->cs,
-                     ws->sn,    0,          ws->wn, ws->wd,    ws->Nf,
-                     ws->Nd,    ws->Df,     ws->Dd, ws->wb,    x->bvi_loads ? ws->dlt : NULL,
-                     ws->N};
+    rotor_pass rp = {&ws->main,
+                     ws->blades,
+                     ws->np,
+                     &x->frame,
+                     ws->cs,
+                     ws->sn,
+                     0,
+                     ws->wn,
+                     ws->wd,
+                     ws->Nf,
+                     ws->Nd,
+                     ws->Df,
+                     ws->Dd,
+                     ws->wb,
+                     x->bvi_loads ? ws->dlt : NULL,
+                     ws->N,
+                     ws->moved ? ws->mv : NULL};
     return rp;
 }
 
@@ -955,8 +1410,23 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
  * inside Nth / 2 harmonics: test_thickness.c). */
 static void thickness_chordwise(engine_workspace *ws, const eval_ctx *x, const double *pos, double *out)
 {
-    rotor_pass rp = {&ws->thg, ws->blades, ws->npth, &x->frame, ws->csth, ws->snth, 1,    NULL,
-                     NULL,     NULL,       NULL,     NULL,      NULL,     NULL,     NULL, ws->Nth};
+    rotor_pass rp = {&ws->thg,
+                     ws->blades,
+                     ws->npth,
+                     &x->frame,
+                     ws->csth,
+                     ws->snth,
+                     1,
+                     NULL,
+                     NULL,
+                     NULL,
+                     NULL,
+                     NULL,
+                     NULL,
+                     NULL,
+                     NULL,
+                     ws->Nth,
+                     ws->moved ? ws->thmv : NULL};
     pass_out o = {ws->up ? ws->thc : out, NULL, NULL, NULL, {NULL, NULL, NULL, 0}};
     if (ws->up) memset(ws->thc, 0, sizeof(double) * ws->Nth);
     rotor_observer(ws, &rp, &x->med, pos, &o);
@@ -1122,6 +1592,7 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
                                 x->on[EFFECTS_BVI] ? bv : NULL, use_basis);
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
     if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return ENGINE_EINVAL;
+    if (x->src_on) source_observer(ws, x, set, i, tl);
     if (set) {
         double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
         for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
@@ -1203,6 +1674,7 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     static const int eff_of[ENGINE_NCOMP] = {EFFECTS_THICKNESS, EFFECTS_LOADING, EFFECTS_BVI, EFFECTS_TAIL_ROTOR,
                                              EFFECTS_GROUND_REFLECTION};
     for (int c = 0; c < ENGINE_NCOMP; c++) out->component_pa[c] = x.on[eff_of[c]] ? ws->comp[c] : NULL;
+    if (x.src_on) out->component_pa[ENGINE_COMP_TAIL_ROTOR] = ws->comp[ENGINE_COMP_TAIL_ROTOR];
     return 0;
 }
 
@@ -1336,10 +1808,13 @@ int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, con
     effects_context ctx = {
         cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
         params,   effects,          0,        inputs,       0};
+    int pitch = 0;
+    int rc = geometry_stages(ws, &ctx, effects, bw, &pitch, err, n); /* the hooks' wake, as the evaluation sees it */
+    if (rc) return rc;
     bvi_input in;
     bvi_effect_input(&ctx, &in);
     double *vx = ws->vtx, *vy = vx + tot, *vz = vy + tot, *vr = vz + tot, *va = vr + tot;
-    int rc = bvi_tip_vortex(bw, &in, psi_ref_deg * M_PI / 180.0, vx, vy, vz, vr, va, err, n);
+    rc = bvi_tip_vortex(bw, &in, psi_ref_deg * M_PI / 180.0, vx, vy, vz, vr, va, err, n);
     if (rc) return rc;
     const int m = max_points < nodes ? max_points : nodes;
     const double R = ws->R;

@@ -50,13 +50,12 @@ double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
 #define FWH_CLONES
 #endif
 
-static inline __attribute__((always_inline)) void kernel_body(const fwh_frame *f, const fwh_medium *m,
-                                                              const double x[3], double rho, double xi, double zeta,
-                                                              const double *restrict cs, const double *restrict sn,
-                                                              int n, double tau0, double *restrict ot,
-                                                              double *restrict oq, double *restrict o1n,
-                                                              double *restrict o2n, double *restrict o1p,
-                                                              double *restrict o2p, double *restrict o1r, const int dip)
+static inline __attribute__((always_inline)) void kernel_body(
+    const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+    const double *restrict cs, const double *restrict sn, int n, double tau0, double *restrict ot, double *restrict oq,
+    double *restrict o1n, double *restrict o2n, double *restrict o1p, double *restrict o2p, double *restrict o1r,
+    const int dip, const double *restrict mz, const double *restrict mzd, const double *restrict mzdd,
+    const double *restrict mzddd, const double *restrict msl, const double *restrict msld, const int mov)
 {
     const double c = m->c, ic = 1.0 / c, s = f->rate, s2 = s * s;
     const double ux = m->u[0], uy = m->u[1], uz = m->u[2];
@@ -76,10 +75,18 @@ static inline __attribute__((always_inline)) void kernel_body(const fwh_frame *f
         const double Y0 = p1 * e10 + p2 * e20, Y1 = p1 * e11 + p2 * e21, Y2 = p1 * e12 + p2 * e22;
         const double v0 = s * (-p2 * e10 + p1 * e20), v1 = s * (-p2 * e11 + p1 * e21),
                      v2 = s * (-p2 * e12 + p1 * e22); /* e3 x P times rate */
-        const double A0 = -s2 * Y0, A1 = -s2 * Y1, A2 = -s2 * Y2;
-        const double J0 = -s2 * v0, J1 = -s2 * v1, J2 = -s2 * v2;
-        const double V0 = v0 - ux, V1 = v1 - uy, V2 = v2 - uz; /* velocity relative to the medium */
+        double A0 = -s2 * Y0, A1 = -s2 * Y1, A2 = -s2 * Y2;
+        double J0 = -s2 * v0, J1 = -s2 * v1, J2 = -s2 * v2;
+        double V0 = v0 - ux, V1 = v1 - uy, V2 = v2 - uz; /* velocity relative to the medium */
         double d0 = xr0 - Y0, d1 = xr1 - Y1, d2 = xr2 - Y2;
+        if (mov) {
+            /* the section displaced along e3 by z(tau) (fwh_kernel_moving) */
+            const double z = mz[i], zd = mzd[i], zdd = mzdd[i], zddd = mzddd[i];
+            d0 -= e30 * z, d1 -= e31 * z, d2 -= e32 * z;
+            V0 += e30 * zd, V1 += e31 * zd, V2 += e32 * zd;
+            A0 += e30 * zdd, A1 += e31 * zdd, A2 += e32 * zdd;
+            J0 += e30 * zddd, J1 += e31 * zddd, J2 += e32 * zddd;
+        }
         double du = d0 * ux + d1 * uy + d2 * uz, dd = d0 * d0 + d1 * d1 + d2 * d2;
         double g = (sqrt(du * du + a2 * dd) - du) * ia2;
         double R0 = d0 - ux * g, R1 = d1 - uy * g, R2 = d2 - uz * g;
@@ -112,8 +119,17 @@ static inline __attribute__((always_inline)) void kernel_body(const fwh_frame *f
             double er0 = co * e10 + si * e20, er1 = co * e11 + si * e21, er2 = co * e12 + si * e22;
             double hp = h0 * ep0 + h1 * ep1 + h2 * ep2, hr = h0 * er0 + h1 * er1 + h2 * er2;
             double Mp = (V0 * ep0 + V1 * ep1 + V2 * ep2) * ic;
+            double hnd = 0.0; /* r^ . dn/dtau */
+            if (mov) {
+                /* the load normal tilted by the slope: n = e3 - sl e_r, dn/dtau = -sl' e_r - sl rate e_phi */
+                const double sl = msl[i], sld = msld[i];
+                const double Mr3 = (V0 * er0 + V1 * er1 + V2 * er2) * ic;
+                hn -= sl * hr;
+                Mn -= sl * Mr3;
+                hnd = -sld * hr - sl * s * hp;
+            }
             o1n[i] = c1 * hn;
-            o2n[i] = c2 * (hn - Mn) + c3 * hn;
+            o2n[i] = c2 * (hn - Mn) + c3 * hn + c1 * hnd;
             o1p[i] = c1 * hp;
             o2p[i] = c2 * (hp - Mp) + c3 * hp;
             o1r[i] = c1 * hr;
@@ -125,7 +141,8 @@ FWH_CLONES
 static void kernel_thin(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
                         const double *cs, const double *sn, int n, double tau0, double *ot, double *oq)
 {
-    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, oq, NULL, NULL, NULL, NULL, NULL, 0);
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, oq, NULL, NULL, NULL, NULL, NULL, 0, NULL, NULL, NULL,
+                NULL, NULL, NULL, 0);
 }
 
 FWH_CLONES
@@ -133,12 +150,56 @@ static void kernel_dipole(const fwh_frame *f, const fwh_medium *m, const double 
                           double zeta, const double *cs, const double *sn, int n, double tau0, double *ot, double *o1n,
                           double *o2n, double *o1p, double *o2p, double *o1r)
 {
-    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, NULL, o1n, o2n, o1p, o2p, o1r, 1);
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, NULL, o1n, o2n, o1p, o2p, o1r, 1, NULL, NULL, NULL, NULL,
+                NULL, NULL, 0);
 }
 
 /* Chunks of at most FWH_CHUNK samples when the caller does not want some
  * outputs (written to a stack scratch instead). */
 #define FWH_CHUNK 256
+
+/* The same with the section moving along e3 (fwh_kernel_moving): not
+ * vectorised clones, used only when a blade hook moves the blades. */
+static void kernel_thin_mov(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
+                            double zeta, const double *cs, const double *sn, int n, double tau0, double *ot, double *oq,
+                            const fwh_motion *mv)
+{
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, oq, NULL, NULL, NULL, NULL, NULL, 0, mv->z, mv->zd,
+                mv->zdd, mv->zddd, mv->sl, mv->sld, 1);
+}
+
+static void kernel_dipole_mov(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi,
+                              double zeta, const double *cs, const double *sn, int n, double tau0, double *ot,
+                              double *o1n, double *o2n, double *o1p, double *o2p, double *o1r, const fwh_motion *mv)
+{
+    kernel_body(f, m, x, rho, xi, zeta, cs, sn, n, tau0, ot, NULL, o1n, o2n, o1p, o2p, o1r, 1, mv->z, mv->zd, mv->zdd,
+                mv->zddd, mv->sl, mv->sld, 1);
+}
+
+void fwh_kernel_moving(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+                       const double *cs, const double *sn, int n, double tau0, const fwh_motion *mv,
+                       const fwh_kernel_out *out)
+{
+    if (!mv) {
+        fwh_kernel(f, m, x, rho, xi, zeta, cs, sn, n, tau0, out);
+        return;
+    }
+    const double dphi = 2.0 * M_PI / n / f->rate;
+    double sc[7][FWH_CHUNK];
+    for (int i0 = 0; i0 < n; i0 += FWH_CHUNK) {
+        const int nc = n - i0 < FWH_CHUNK ? n - i0 : FWH_CHUNK;
+        double *o[7] = {out->t, out->q, out->k1n, out->k2n, out->k1p, out->k2p, out->k1r};
+        double *p[7];
+        for (int k = 0; k < 7; k++) p[k] = o[k] ? o[k] + i0 : &sc[k][0];
+        const fwh_motion mc = {mv->z + i0, mv->zd + i0, mv->zdd + i0, mv->zddd + i0, mv->sl + i0, mv->sld + i0};
+        if (out->q || !out->k1n) kernel_thin_mov(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[1], &mc);
+        if (out->k1n)
+            kernel_dipole_mov(f, m, x, rho, xi, zeta, cs + i0, sn + i0, nc, 0.0, p[0], p[2], p[3], p[4], p[5], p[6],
+                              &mc);
+        const double dchunk = 2.0 * M_PI / nc / f->rate;
+        for (int i = 0; i < nc; i++) p[0][i] += tau0 + i0 * dphi + i * (dphi - dchunk);
+    }
+}
 
 void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
                 const double *cs, const double *sn, int n, double tau0, const fwh_kernel_out *out)

@@ -64,6 +64,19 @@ double fwh_emission_time_linear(double t, const double x0[3], const double w[3],
 void fwh_kernel(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
                 const double *cs, const double *sn, int n, double tau0, const fwh_kernel_out *out);
 
+/* A section that moves along e3 by z(tau) over the n source samples of
+ * fwh_kernel (in the caller's units: z, and its derivatives in source time
+ * tau), its load normal tilted toward -e_r by the slope sl (n = e3 - sl e_r,
+ * first order) with rate sld = d sl / dtau. The blade hooks of effects.h. */
+typedef struct {
+    const double *z, *zd, *zdd, *zddd, *sl, *sld; /* [n] each */
+} fwh_motion;
+
+/* fwh_kernel for a moving section (mv NULL: fwh_kernel itself). */
+void fwh_kernel_moving(const fwh_frame *f, const fwh_medium *m, const double x[3], double rho, double xi, double zeta,
+                       const double *cs, const double *sn, int n, double tau0, const fwh_motion *mv,
+                       const fwh_kernel_out *out);
+
 /* Resampling stencil. t[0..n-1] increasing reception times of a signal
  * periodic in source time with t[i + n] = t[i] + period. For the queries
  * q_k = q0 + k dq (k < nq), idx[k] in [0, n) and w[4k..4k+3] such that
