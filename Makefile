@@ -149,8 +149,10 @@ run: all
 	./$(BUILD)/frame-server $(ARGS)
 
 bench: all
-	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_engine $(BUILD)/tests/bench/bench_predict
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_engine $(BUILD)/tests/bench/bench_predict \
+		$(BUILD)/tests/bench/bench_hooks
 	@sh tests/bench/run.sh $(BUILD)
+	@$(BUILD)/tests/bench/bench_hooks
 	@echo "== the seed's estimation claim (section 5.2) at 5x5 deg, 512 samples"
 	@$(BUILD)/tests/bench/bench_predict
 	@echo "== /footprint (issue 17) on 2 cores"

@@ -9,7 +9,10 @@
  * err, turns a positive return into ENGINE_EINVAL, prefixes the message with
  * the effect and the file, and keeps it for api_plugins_hook_error (the
  * identification swarm scores a failed evaluation as infinitely bad and would
- * otherwise lose the message). Cost: one extra indirect call per hook call. */
+ * otherwise lose the message). Cost: one extra indirect call per hook call.
+ * The stage hooks of ABI 2 (blade, circulation, wake, core, source) have
+ * trampolines of their own; an ABI 1 plug-in's descriptor (smaller size) is
+ * zero-extended, so it has none of them and no inputs. */
 #include "api/plugins.h"
 
 #include <dirent.h>
@@ -383,9 +386,10 @@ static int host_register(const frame_effect_host *host, const frame_effect *e)
     if (!e) return refuse(p, "register_effect(NULL)");
     if (e->abi < FRAME_EFFECT_ABI_MIN || e->abi > FRAME_EFFECT_ABI)
         return refuse(p,
-                      "built against effect plug-in ABI %u, this frame speaks ABI %d..%d: rebuild it against this "
-                      "frame's engine/effect_plugin.h (make effect SRC=..., or pkg-config frame-effect)",
-                      e->abi, FRAME_EFFECT_ABI_MIN, FRAME_EFFECT_ABI);
+                      "built against effect plug-in ABI %u, this frame speaks ABI %d (and loads ABI %d to %d): "
+                      "rebuild it against this frame's engine/effect_plugin.h (make effect SRC=..., or pkg-config "
+                      "frame-effect)",
+                      e->abi, FRAME_EFFECT_ABI, FRAME_EFFECT_ABI_MIN, FRAME_EFFECT_ABI);
     /* what each ABI's frame_effect holds at least: ABI 1 up to add_loads, ABI 2 up to ninputs */
     size_t need = e->abi == 1 ? offsetof(frame_effect, add_loads) + sizeof e->add_loads
                               : offsetof(frame_effect, ninputs) + sizeof e->ninputs;

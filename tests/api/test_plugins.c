@@ -225,6 +225,59 @@ static void test_failing_hook(void **state)
     json_decref(r);
 }
 
+/* ABI 1 and ABI 2 plug-ins side by side: the ABI 1 descriptor (smaller size)
+ * is taken with none of the stage hooks; the ABI 2 one's circulation hook runs
+ * through the host's trampoline (gain 2 doubles the bvi pressure: linear in
+ * Gamma at fixed geometry) and its input joins the input vector. */
+static void test_abi_versions(void **state)
+{
+    (void)state;
+    int n0 = effects_count(), i0 = effects_input_count();
+    char d[64], err[1024];
+    static const char *const two[] = {"abi1_effect.so", "stage_hooks.so", NULL};
+    plugin_dir(d, sizeof d, two);
+    if (api_plugins_load(d, err, sizeof err)) fail_msg("%s", err);
+    rm_dir(d);
+    int a = effects_find("abi1_effect"), b = effects_find("stage_hooks");
+    assert_true(a >= n0 && b >= n0);
+    const effects_hooks *ha = effects_get(a)->hooks, *hb = effects_get(b)->hooks;
+    assert_non_null(ha->add_loads);
+    assert_true(!ha->blade && !ha->circulation && !ha->wake && !ha->core && !ha->source);
+    assert_int_equal(effects_get(a)->ninputs, 0);
+    assert_non_null(hb->circulation);
+    assert_true(!hb->add_loads && !hb->blade);
+    assert_int_equal(effects_input_count(), i0 + 1);
+    assert_int_equal(effects_input_owner(effects_input_index("stage_hooks.offset_deg")), b);
+    enum { N = 256 };
+    double p[3][N];
+    for (int k = 0; k < 3; k++) {
+        char body[2048];
+        snprintf(body, sizeof body,
+                 TH_REQUEST ",\"effects\":{\"thickness\":false,\"loading\":false,\"stage_hooks\":%s},"
+                            "\"params\":{\"stage_hooks.gain\":%g}}",
+                 k ? "true" : "false", k == 2 ? 2.0 : 1.0);
+        long st;
+        json_t *rq = json_loads(body, 0, NULL), *r = call("POST", "/timehistory", rq, &st);
+        if (st != 200) fail_msg("%ld: %s", st, json_string_value(json_object_get(r, "detail")));
+        json_t *pa = json_object_get(json_array_get(json_object_get(r, "observers"), 0), "pressure_pa");
+        assert_int_equal(json_array_size(pa), N);
+        for (int i = 0; i < N; i++) p[k][i] = json_number_value(json_array_get(pa, i));
+        json_decref(r);
+        json_decref(rq);
+    }
+    double m = 0, d1 = 0, d2 = 0;
+    for (int i = 0; i < N; i++) {
+        m = fmax(m, fabs(p[0][i]));
+        d1 = fmax(d1, fabs(p[1][i] - p[0][i]));
+        d2 = fmax(d2, fabs(p[2][i] - 2 * p[0][i]));
+    }
+    printf(
+        "  stage_hooks (ABI 2) circulation x2: bvi peak %.4g Pa, |p(gain 1) - p(off)| %.2g, |p(gain 2) - 2 p| %.2g\n",
+        m, d1, d2);
+    assert_true(m > 0.1);
+    assert_true(d1 < 1e-9 * m && d2 < 1e-6 * m);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -232,6 +285,7 @@ int main(void)
         cmocka_unit_test(test_refusals),
         cmocka_unit_test(test_pitch_dissimilarity_sound),
         cmocka_unit_test(test_failing_hook),
+        cmocka_unit_test(test_abi_versions),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }

@@ -43,7 +43,9 @@ static void registry(void **state)
         assert_true(e->description && *e->description && e->signature && *e->signature && e->components);
     }
     assert_int_equal(effects_find("nonsense"), -1);
-    assert_int_equal(effects_param_count(), EFFECTS_NCORE + 4);
+    /* tail_rotor 3 + ground_reflection 1, then the issue-15 catalogue effects blade_motion and control_inputs */
+    assert_int_equal(effects_param_count(),
+                     EFFECTS_NCORE + 4 + EFFECTS_BLADE_MOTION_NPARAMS + EFFECTS_CONTROL_INPUTS_NPARAMS);
     const char *core[] = {"A", "B", "C", "D", "rr", "r0", "Cv", "gamma0", "gamma1c", "gamma1s", "T0", "T1c", "T1s"};
     for (int i = 0; i < 13; i++) {
         assert_int_equal(effects_param_index(core[i]), i);

@@ -172,7 +172,7 @@ static void test_refused_start(void **state)
     int rc = th_run(cmd, NULL, &out);
     printf("  exit %d: %s", rc, out);
     assert_int_equal(rc, 2);
-    assert_non_null(strstr(out, "wrong_abi.so: built against effect plug-in ABI 2, this frame speaks ABI 1"));
+    assert_non_null(strstr(out, "wrong_abi.so: built against effect plug-in ABI 3, this frame speaks ABI 2"));
     free(out);
 }
 
