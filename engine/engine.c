@@ -1074,6 +1074,21 @@ static int stage(engine_workspace *ws, int st, effects_context *ctx, const unsig
     return ran;
 }
 
+/* 1 when an effect that is on has stage st's hook (the stage's buffers are
+ * then zeroed and its hooks run; otherwise the stage costs nothing). */
+static int stage_on(const engine_workspace *ws, int st, const unsigned char *effects)
+{
+    if (!ws->has_stage[st]) return 0;
+    for (int e = 0; e < ws->neffects; e++) {
+        const effects_hooks *h = effects_get(e)->hooks;
+        if (!h || !effects[e]) continue;
+        if ((st == ST_BLADE && h->blade) || (st == ST_CIRC && h->circulation) || (st == ST_WAKE && h->wake) ||
+            (st == ST_CORE && h->core) || (st == ST_SOURCE && h->source))
+            return 1;
+    }
+    return 0;
+}
+
 /* Section speed U = r + mu sin psi at engine azimuth i, strip s. */
 static double section_speed(const engine_workspace *ws, double mu, int i, int s)
 {
@@ -1089,7 +1104,7 @@ static int geometry_stages(engine_workspace *ws, effects_context *ctx, const uns
     const size_t np = (size_t)ws->np, ns = (size_t)ws->main.ns;
     *pitch = 0;
     ws->moved = 0;
-    if (ws->has_stage[ST_BLADE]) {
+    if (stage_on(ws, ST_BLADE, effects)) {
         memset(ws->bl_pitch, 0, sizeof(double) * ws->blades * np * ns);
         memset(ws->bl_dz, 0, sizeof(double) * np * ns);
         memset(ws->bl_slope, 0, sizeof(double) * np * ns);
@@ -1116,7 +1131,7 @@ static int geometry_stages(engine_workspace *ws, effects_context *ctx, const uns
     /* circulation: the model's multiplier 1, plus blade 1's bound-circulation increment */
     ws->circ = (effects_circulation){
         ws->blades, na, vortex_nominal_strength(ctx->ct, ws->blades), ws->g_mul, ws->g_add, 0, {{0}}};
-    if (*pitch || ws->has_stage[ST_CIRC]) {
+    if (*pitch || stage_on(ws, ST_CIRC, effects)) {
         for (int j = 0; j < na; j++) {
             ws->g_mul[j] = 1.0;
             ws->g_add[j] = 0.0;
@@ -1136,7 +1151,7 @@ static int geometry_stages(engine_workspace *ws, effects_context *ctx, const uns
             return engine_error(err, n, ENGINE_EINVAL, "circulation hook: nextra must be 0..%d",
                                 EFFECTS_MAX_EXTRA_VORTICES);
     }
-    if (ws->has_stage[ST_WAKE]) {
+    if (stage_on(ws, ST_WAKE, effects)) {
         const size_t m = (size_t)ws->bnodes * na;
         memset(ws->w_dx, 0, sizeof(double) * m);
         memset(ws->w_dy, 0, sizeof(double) * m);
@@ -1146,7 +1161,7 @@ static int geometry_stages(engine_workspace *ws, effects_context *ctx, const uns
         if (rc < 0) return rc;
         has_w = rc > 0;
     }
-    if (ws->has_stage[ST_CORE]) {
+    if (stage_on(ws, ST_CORE, effects)) {
         bvi_input in;
         bvi_effect_input(ctx, &in);
         bvi_model_cores(bw, &in, ws->c_rc);
@@ -1375,7 +1390,7 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
     }
     x->bvi_loads = zeroed;
     if (zeroed) prepare_dlift(ws);
-    if (ws->has_stage[ST_SOURCE]) {
+    if (stage_on(ws, ST_SOURCE, effects)) {
         rc = source_stage(ws, &ctx, effects, err, n);
         if (rc) return rc;
         x->src_on = ws->xsrc.active;
