@@ -163,7 +163,7 @@ typedef enum {
     ENGINE_COMP_THICKNESS = 0,
     ENGINE_COMP_LOADING, /* lower-harmonic (and prescribed) loading */
     ENGINE_COMP_BVI,     /* loading noise of the wake-induced loads */
-    ENGINE_COMP_TAIL_ROTOR,
+    ENGINE_COMP_TAIL_ROTOR, /* also the source hook's extra rotor (effects.h), when one is added */
     ENGINE_COMP_REFLECTION, /* image-source contribution */
     ENGINE_NCOMP
 } engine_component;
@@ -241,7 +241,9 @@ int engine_section_loads(engine_workspace *ws, int *nsec, int *nazi, const doubl
                          const double **cn_m2 /* [nazi][nsec] blade 1, total normal load incl. BVI as C_n M^2 */,
                          char *err, size_t n);
 
-/* Tip-vortex geometry of the prescribed wake (bvi.h, wake.h) for a
+/* Tip-vortex geometry of the prescribed wake (bvi.h, wake.h; with the
+ * blade-stage release points, the wake hooks' displacements and the core
+ * hooks' segment cores of the effects that are on, effects.h) for a
  * condition and parameters, at the instant blade 1 is at psi = 0: the vortex
  * trailed by blade `blade` (0-based: 0 = blade 1) from its tip (wake age 0,
  * at radius rr R) to the wake's full age, in the hub frame, metres: x_m,
