@@ -161,8 +161,8 @@ typedef struct {
 /* Output components (one time history each, per observer). */
 typedef enum {
     ENGINE_COMP_THICKNESS = 0,
-    ENGINE_COMP_LOADING, /* lower-harmonic (and prescribed) loading */
-    ENGINE_COMP_BVI,     /* loading noise of the wake-induced loads */
+    ENGINE_COMP_LOADING,    /* lower-harmonic (and prescribed) loading */
+    ENGINE_COMP_BVI,        /* loading noise of the wake-induced loads */
     ENGINE_COMP_TAIL_ROTOR, /* also the source hook's extra rotor (effects.h), when one is added */
     ENGINE_COMP_REFLECTION, /* image-source contribution */
     ENGINE_NCOMP
