@@ -116,15 +116,13 @@ static const effects_effect registry[] = {
      "moves the blades and the tip-vortex release points out of the tip-path plane: shifts and splits BVI pulses "
      "(miss distances change), small changes of thickness and loading arrival times",
      "thickness,loading,bvi", 0, -1, effects_blade_motion_params, EFFECTS_BLADE_MOTION_NPARAMS,
-     &effects_blade_motion_hooks},
+     &effects_blade_motion_hooks, NULL, 0, 1},
     {"control_inputs",
      "Higher-harmonic blade pitch inputs theta_n cos(n psi - phi_n), n = 2..6 (HHC / IBC), given per condition",
      "loads at the input harmonics and a changed tip-vortex strength round the azimuth: BVI levels move with the "
      "input's phase",
-     "bvi", 0, -1,
-     /* its pitch loads are radiated with bvi on (effects.h, blade stage) */ effects_control_inputs_params,
-     EFFECTS_CONTROL_INPUTS_NPARAMS, &effects_control_inputs_hooks, effects_control_inputs_inputs,
-     EFFECTS_CONTROL_INPUTS_NINPUTS},
+     "bvi", 0, EFFECTS_BVI, effects_control_inputs_params, EFFECTS_CONTROL_INPUTS_NPARAMS,
+     &effects_control_inputs_hooks, effects_control_inputs_inputs, EFFECTS_CONTROL_INPUTS_NINPUTS, 1},
 };
 
 _Static_assert(NP(registry) == EFFECTS_NBUILTIN, "registry order must match the EFFECTS_* enum");

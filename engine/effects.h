@@ -231,6 +231,9 @@ typedef struct {
     const effects_hooks *hooks;  /* NULL: handled inside the engine or a switch only */
     const effects_input *inputs; /* known per-condition inputs it reads (may be NULL) */
     int ninputs;
+    int no_screen; /* 1: diagnose (engine/ident/screen.h) does not screen it as a candidate: an effect with
+                      many free parameters (blade_motion) would absorb the residual of the others; it is
+                      switched on by name. 0 (a zeroed descriptor): screened */
 } effects_effect;
 
 /* Built-in effects, in registry order (further effects follow them). */

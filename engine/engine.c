@@ -1707,6 +1707,17 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
         return engine_error(err, n, ENGINE_ELIMIT, "loading basis: too many observers x samples for the basis cache");
     int rc = prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n);
     if (rc) return rc;
+    if (ws->has_stage[ST_BLADE]) {
+        /* the blades where these parameters put them (the blade stage alone: no wake) */
+        double inputs[ENGINE_MAX_INPUTS];
+        effects_inputs_resolve(cond->inputs, cond->input_given, inputs);
+        effects_context ctx = {cond->mu, cond->mach_hover, cond->ct, cond->lambda, x.alpha,
+                               x.params, effects,          0,        inputs,       0};
+        int pitch = 0;
+        rc = geometry_stages(ws, &ctx, effects, NULL, &pitch, err, n);
+        if (rc) return rc;
+        blade_motion_tables(ws);
+    }
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     if (ws->bout_ok && ws->bout_nsets == nsets && ws->bout_scale == x.scale_p) {
         *basis = ws->basis_out; /* unchanged since the last call (same condition and image) */

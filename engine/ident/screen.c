@@ -608,7 +608,7 @@ int screen_run(const screen_problem *P, const screen_options *opt, screen_result
     out->resid = rc ? NULL : malloc(sizeof(double) * rows);
     if (!rc && (!out->cand || !out->resid)) rc = engine_error(err, n, ENGINE_ENOMEM, "out of memory");
     for (int e = 0; e < ne && !rc; e++) {
-        if (P->effects[e]) continue;
+        if (P->effects[e] || effects_get(e)->no_screen) continue; /* on already, or not a screening candidate */
         screen_candidate *k = &out->cand[nk++];
         out->ncand = nk;
         cand_init(P, k, e);
