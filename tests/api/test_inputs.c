@@ -170,10 +170,17 @@ static void test_effects_lists_the_input(void **state)
     size_t i;
     json_array_foreach(list, i, e)
     {
-        if (!strcmp(json_string_value(json_object_get(e, "name")), "probe"))
-            probe = e;
-        else
-            assert_int_equal(json_array_size(json_object_get(e, "inputs")), 0); /* the built-ins declare none */
+        const char *name = json_string_value(json_object_get(e, "name"));
+        if (!strcmp(name, "probe")) probe = e;
+        /* every effect lists exactly the inputs it declares (control_inputs: theta_n, phi_n, n = 2..6) */
+        const effects_effect *d = effects_get(effects_find(name));
+        assert_non_null(d);
+        json_t *listed = json_object_get(e, "inputs");
+        assert_int_equal(json_array_size(listed), d->ninputs);
+        if (!strcmp(name, "control_inputs")) assert_int_equal(d->ninputs, 10); /* amplitude and phase, n = 2..6 */
+        for (int k = 0; k < d->ninputs; k++)
+            assert_string_equal(json_string_value(json_object_get(json_array_get(listed, k), "name")),
+                                d->inputs[k].name);
     }
     assert_non_null(probe);
     json_t *in = json_object_get(probe, "inputs");
