@@ -1,7 +1,8 @@
-/* campaign.c — identification campaigns: the split of a request into
- * children, the parent's end (the model in one transaction) and the
- * parent's view (api/campaign.h). */
+/* campaign.c — identification and footprint campaigns: the split of a
+ * request into children, the parent's end (the model in one transaction, or
+ * the footprint's answer) and the parent's view (api/campaign.h). */
 #include "api/campaign.h"
+#include "api/footprint.h"
 #include "api/handlers.h"
 
 #include <math.h>
@@ -32,24 +33,11 @@ void api_campaign_children_free(char **kids, int n)
     free(kids);
 }
 
-char **api_campaign_children(db_conn *c, const json_t *body, int *n, int *oom)
+/* The children's requests: body without "campaign" and "callback_url" (a child's callback would reach the
+ * client once per child: the parent is the job it asked for), with "campaign_child" set to member(k). */
+static char **split(const json_t *body, int nk, json_t *(*member)(int k, const void *ud), const void *ud, int *n,
+                    int *oom)
 {
-    *n = 0;
-    *oom = 0;
-    const json_t *cp = json_object_get(body, "campaign");
-    if (!cp || json_is_false(cp)) return NULL;
-    const char *mode = json_string_value(json_object_get(body, "mode"));
-    if (mode && strcmp(mode, "per_condition")) return NULL; /* shared: one set, nothing to split */
-    json_int_t group = json_object_get(cp, "group") ? json_integer_value(json_object_get(cp, "group")) : 1;
-    char *doc = NULL;
-    if (db_dataset_get(c, json_integer_value(json_object_get(body, "dataset_id")), &doc) != DB_OK) return NULL;
-    json_t *ds = json_loads(doc, 0, NULL);
-    free(doc);
-    json_int_t ncond = (json_int_t)json_array_size(json_object_get(ds, "conditions"));
-    json_decref(ds);
-    if (group < 1 || ncond <= group) return NULL; /* one child would be the whole job */
-    int nk = (int)((ncond + group - 1) / group);
-    if (nk > API_CAMPAIGN_MAX_CHILDREN) return NULL;
     char **kids = calloc((size_t)nk, sizeof *kids);
     json_t *base = json_deep_copy(body);
     if (!kids || !base) {
@@ -57,15 +45,12 @@ char **api_campaign_children(db_conn *c, const json_t *body, int *n, int *oom)
         json_decref(base);
         return *oom = 1, NULL;
     }
-    /* a child's callback would reach the client once per condition: the parent is the job it asked for */
     json_object_del(base, "campaign");
     json_object_del(base, "callback_url");
     for (int k = 0; k < nk && !*oom; k++) {
-        json_t *idx = json_array();
-        for (json_int_t i = k * group; i < (k + 1) * group && i < ncond; i++)
-            json_array_append_new(idx, json_integer(i));
-        json_object_set_new(base, "campaign_child", json_pack("{s:o}", "conditions", idx));
-        kids[k] = json_dumps(base, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
+        json_t *m = member(k, ud);
+        *oom |= !m || json_object_set_new(base, "campaign_child", m);
+        kids[k] = *oom ? NULL : json_dumps(base, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
         *oom |= !kids[k];
     }
     json_decref(base);
@@ -75,6 +60,53 @@ char **api_campaign_children(db_conn *c, const json_t *body, int *n, int *oom)
     }
     *n = nk;
     return kids;
+}
+
+typedef struct {
+    json_int_t group, ncond;
+} cond_split;
+
+/* an identification's child: its group of conditions */
+static json_t *conditions_member(int k, const void *ud)
+{
+    const cond_split *s = ud;
+    json_t *idx = json_array();
+    for (json_int_t i = k * s->group; idx && i < (k + 1) * s->group && i < s->ncond; i++)
+        json_array_append_new(idx, json_integer(i));
+    return idx ? json_pack("{s:o}", "conditions", idx) : NULL;
+}
+
+/* a footprint's child: one trajectory (0 the main one, k the alternative k) */
+static json_t *trajectory_member(int k, const void *ud)
+{
+    (void)ud;
+    return json_pack("{s:i}", "trajectory", k);
+}
+
+char **api_campaign_children(db_conn *c, const char *kind, const json_t *body, int *n, int *oom)
+{
+    *n = 0;
+    *oom = 0;
+    const json_t *cp = json_object_get(body, "campaign");
+    if (!cp || json_is_false(cp) || !kind) return NULL;
+    if (!strcmp(kind, "footprint")) { /* the main trajectory and each alternative */
+        int nk = 1 + (int)json_array_size(json_object_get(body, "alternatives"));
+        return json_is_true(cp) && nk > 1 ? split(body, nk, trajectory_member, NULL, n, oom) : NULL;
+    }
+    if (strcmp(kind, "identify")) return NULL;
+    const char *mode = json_string_value(json_object_get(body, "mode"));
+    if (mode && strcmp(mode, "per_condition")) return NULL; /* shared: one set, nothing to split */
+    cond_split s = {json_object_get(cp, "group") ? json_integer_value(json_object_get(cp, "group")) : 1, 0};
+    char *doc = NULL;
+    if (db_dataset_get(c, json_integer_value(json_object_get(body, "dataset_id")), &doc) != DB_OK) return NULL;
+    json_t *ds = json_loads(doc, 0, NULL);
+    free(doc);
+    s.ncond = (json_int_t)json_array_size(json_object_get(ds, "conditions"));
+    json_decref(ds);
+    if (s.group < 1 || s.ncond <= s.group) return NULL; /* one child would be the whole job */
+    int nk = (int)((s.ncond + s.group - 1) / s.group);
+    if (nk > API_CAMPAIGN_MAX_CHILDREN) return NULL;
+    return split(body, nk, conditions_member, &s, n, oom);
 }
 
 /* ---- the children as the parent sees them ---- */
@@ -276,6 +308,26 @@ static int complete(db_conn *c, const db_job_row *parent, kids_t *k)
     return ended;
 }
 
+/* A footprint campaign's end: the answer of every child's trajectory, as the single job gives it. */
+static int complete_footprint(db_conn *c, const db_job_row *parent, kids_t *k)
+{
+    const char **results = calloc((size_t)k->n, sizeof *results);
+    json_t *doc = NULL;
+    char err[512] = "out of memory";
+    for (int i = 0; results && i < k->n; i++) results[i] = k->kid[i].result_json;
+    int rc = results ? api_footprint_campaign_result(parent->request_json, results, k->n, &doc, err, sizeof err) : -1;
+    free(results);
+    json_t *cs = rc ? NULL : json_pack("{s:i,s:O}", "children", k->n, "claimed_by", k->claimants);
+    char *text = cs && !json_object_set_new(doc, "campaign", cs) ? api_footprint_result_text(doc) : NULL;
+    json_decref(doc);
+    /* DB_ECONFLICT: another replica's settle wrote it first (or the parent was cancelled) */
+    int ended = text ? db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "succeeded", text, NULL, 0) == DB_OK
+                     : db_job_finish(c, parent->id, DB_CAMPAIGN_OWNER, "failed", NULL,
+                                     rc ? err : "out of memory for the campaign's answer", 0) == DB_OK;
+    free(text);
+    return ended;
+}
+
 /* A parent can end when every child has ended (or one failed or was cancelled). */
 static int settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
 {
@@ -295,7 +347,9 @@ static int settle_loaded(db_conn *c, const db_job_row *parent, kids_t *k)
         db_job_cancel(c, parent->id); /* the children left (the parent has ended: DB_ECONFLICT) */
         return ended;
     }
-    return k->by_state[2] == k->n ? complete(c, parent, k) : 0;
+    if (k->by_state[2] != k->n) return 0;
+    return parent->kind && !strcmp(parent->kind, "footprint") ? complete_footprint(c, parent, k)
+                                                              : complete(c, parent, k);
 }
 
 int api_campaign_settle(api_ctx *ctx, db_conn *c, int64_t parent_id)

@@ -17,7 +17,14 @@
  * DELETE of the parent cancels the children (db_job_cancel). GET
  * /jobs/{id} of a parent shows the children's counts, states and claimants,
  * and the overall progress (api_campaign_view). Works the same on SQLite
- * (one process) and PostgreSQL (replicas). */
+ * (one process) and PostgreSQL (replicas).
+ *
+ * Footprints (kind "footprint"): "campaign": true with alternatives is one
+ * child per trajectory (the main one, then each alternative) with
+ * "campaign_child": {"trajectory": k}; each child stores its trajectory's
+ * values exactly, and the last child's success writes the parent's answer,
+ * the document the single job gives (api_footprint_campaign_result): same
+ * receivers, grid, contours, alternatives and their deltas. */
 #ifndef FRAME_API_CAMPAIGN_H
 #define FRAME_API_CAMPAIGN_H
 
@@ -31,10 +38,11 @@
 
 /* Validates body's "campaign" member (absent is fine): 0, or the problem in res. */
 int api_campaign_check(const json_t *body, api_response *res);
-/* The children's requests when body asks for a campaign that splits (see the
- * rule above): a malloc'd array of *n malloc'd strings, or NULL (*n = 0) for
- * a single job. *oom set when memory ran out. */
-char **api_campaign_children(db_conn *c, const json_t *body, int *n, int *oom);
+/* The children's requests when body (of a job of kind "identify" or
+ * "footprint") asks for a campaign that splits (see the rules above): a
+ * malloc'd array of *n malloc'd strings, or NULL (*n = 0) for a single job.
+ * *oom set when memory ran out. */
+char **api_campaign_children(db_conn *c, const char *kind, const json_t *body, int *n, int *oom);
 void api_campaign_children_free(char **kids, int n);
 /* After a child ended (any final outcome): ends the parent when it can (all
  * children succeeded: the model; one failed or was cancelled: the parent

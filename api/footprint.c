@@ -113,6 +113,7 @@ typedef struct {
     double step_s, az_step, el_step, src_r;
     int samples, history;
     int plane_given; /* options.source_plane "given": the source's condition at the given pitch_deg (not the trim's) */
+    int campaign;    /* "campaign": true: one child job per trajectory (api/campaign.h) */
     const json_t *estimator;
 } fp_req;
 
@@ -369,9 +370,9 @@ static int parse_receivers(const json_t *a, fp_req *r, int extra, api_invalid *e
 
 static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
 {
-    static const char *const known[] = {"model_id",     "hemispheres", "trajectory", "ambient",        "ground",
-                                        "receivers",    "grid",        "metrics",    "thresholds_dba", "contours",
-                                        "alternatives", "options",     NULL};
+    static const char *const known[] = {
+        "model_id", "hemispheres",    "trajectory", "ambient",      "ground",  "receivers", "grid",
+        "metrics",  "thresholds_dba", "contours",   "alternatives", "options", "campaign",  NULL};
     memset(r, 0, sizeof *r);
     if (!json_is_object(b)) return api_invalid_set(e, API_P_VALIDATION, NULL, "the request body must be a JSON object");
     if (api_only_keys_v(b, "", known, e)) return e->status;
@@ -580,6 +581,14 @@ static int req_parse(const json_t *b, fp_req *r, api_invalid *e)
             if (!json_is_string(nm)) snprintf(r->alt[k].name, sizeof r->alt[k].name, "alternative %zu", k + 1);
         }
     }
+    /* a campaign fans the trajectories out to child jobs: without alternatives there is nothing to fan out */
+    const json_t *cp = json_object_get(b, "campaign");
+    if (cp && !json_is_boolean(cp))
+        return api_invalid_set(e, API_P_VALIDATION, "campaign", "campaign must be true or false");
+    r->campaign = json_is_true(cp);
+    if (r->campaign && !r->nalt)
+        return api_invalid_set(e, API_P_VALIDATION, "campaign",
+                               "campaign: true needs alternatives (one child job per trajectory)");
     /* emission times */
     fp_traj *all[1 + FP_MAX_ALT] = {&r->traj};
     for (int k = 0; k < r->nalt; k++) all[k + 1] = &r->alt[k];
@@ -1216,112 +1225,286 @@ static json_t *block_json(const fp_req *r, const fp_result *a, const fp_result *
     return o;
 }
 
-static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response *res)
+/* What the trajectories computed: the receivers' values per trajectory (and along the main one from the measured
+ * hemispheres beside a model), the sources used, the clocks. One job computes every trajectory; a campaign's child
+ * one (api/campaign.h), and the parent puts its children's together (api_footprint_campaign_result). */
+typedef struct {
+    fp_result res[1 + FP_MAX_ALT], hres;
+    json_t *sources;  /* the conditions (or hemispheres) used, in the order of first use */
+    json_t *hsources; /* the hemispheres beside a model (the main trajectory's child), or NULL */
+    int nsrc_eval;    /* model source evaluations */
+    double t_compute, t_src, t_prop;
+} fp_out;
+
+static void out_free(fp_out *o)
 {
+    for (int k = 0; k <= FP_MAX_ALT; k++) free(o->res[k].val), free(o->res[k].hist);
+    free(o->hres.val), free(o->hres.hist);
+    json_decref(o->sources);
+    json_decref(o->hsources);
+    memset(o, 0, sizeof *o);
+}
+
+static json_t *infos_json(const fp_srcs *s)
+{
+    json_t *a = json_array();
+    for (int k = 0; a && k < s->n; k++) json_array_append_new(a, json_incref(s->v[k].info));
+    return a;
+}
+
+/* The trajectories into o: every one (only < 0), or trajectory only (0 the main one, with the measured hemispheres
+ * beside a model; k the alternative k). */
+static int compute_paths(api_ctx *ctx, const fp_req *r, int only, fp_out *o, api_response *res)
+{
+    memset(o, 0, sizeof *o);
     fp_srcs *srcs = calloc(1, sizeof *srcs), *hsrc = calloc(1, sizeof *hsrc);
     fp_path paths[1 + FP_MAX_ALT] = {{0}};
-    fp_result results[1 + FP_MAX_ALT] = {{0}}, hres = {0};
     fp_path hpath = {0};
     const fp_traj *tj[1 + FP_MAX_ALT] = {&r->traj};
     for (int k = 0; k < r->nalt; k++) tj[k + 1] = &r->alt[k];
     int rc = (!srcs || !hsrc) ? api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory") : 0;
     double t0 = api_now_s();
-    int primary_model = r->model_id != 0;
-    for (int k = 0; !rc && k < r->nhemi; k++) {
+    int primary_model = r->model_id != 0, k0 = only < 0 ? 0 : only, k1 = only < 0 ? r->nalt : only;
+    int beside = primary_model && r->nhemi && k0 == 0; /* model minus measured along the main trajectory */
+    for (int k = 0; !rc && (!primary_model || beside) && k < r->nhemi; k++) {
         if (hsrc->n >= (int)(sizeof hsrc->v / sizeof hsrc->v[0])) break;
         rc = hemi_source(ctx, r, k, &hsrc->v[hsrc->n], res);
         if (!rc) hsrc->n++;
     }
-    double t_src = 0, t_prop = 0;
-    for (int k = 0; !rc && k <= r->nalt; k++) {
+    for (int k = k0; !rc && k <= k1; k++) {
         double ta = api_now_s();
         rc = build_path(ctx, r, tj[k], !primary_model, primary_model ? srcs : hsrc, &paths[k], res);
         double tb = api_now_s();
-        if (!rc) rc = run_receivers(ctx, r, &paths[k], primary_model ? srcs : hsrc, &results[k], res);
-        t_src += tb - ta, t_prop += api_now_s() - tb;
+        if (!rc) rc = run_receivers(ctx, r, &paths[k], primary_model ? srcs : hsrc, &o->res[k], res);
+        o->t_src += tb - ta, o->t_prop += api_now_s() - tb;
     }
-    if (!rc && primary_model && r->nhemi) {
+    if (!rc && beside) {
         rc = build_path(ctx, r, &r->traj, 1, hsrc, &hpath, res);
-        if (!rc) rc = run_receivers(ctx, r, &hpath, hsrc, &hres, res);
+        if (!rc) rc = run_receivers(ctx, r, &hpath, hsrc, &o->hres, res);
     }
-    double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
-    int nlev = 0, nl2 = 0, failed = 0;
-    json_t *doc = NULL;
-    if (!rc && !(doc = block_json(r, &results[0], NULL, areas, &nlev, res))) rc = res->status;
     if (!rc) {
-        json_t *sj = json_array();
-        fp_srcs *used = primary_model ? srcs : hsrc;
-        for (int k = 0; k < used->n; k++) json_array_append_new(sj, json_incref(used->v[k].info));
-        json_object_set_new(doc, "sources", sj);
-        json_object_set_new(doc, "source_evaluations", json_integer(primary_model ? srcs->n : 0));
-        json_object_set_new(doc, "emission_times", json_integer(paths[0].n));
-        json_object_set_new(doc, "emission_step_s", json_real(r->step_s));
-        json_object_set_new(doc, "ambient",
-                            json_pack("{s:f,s:f,s:f,s:f,s:b}", "temperature_k", r->t_k, "pressure_pa", r->p_pa,
-                                      "relative_humidity_pct", r->rh, "sound_speed_m_s",
-                                      sqrt(UNITS_GAMMA_AIR * UNITS_R_AIR * r->t_k), "absorption", r->absorption));
-        json_object_set_new(doc, "ground",
-                            json_pack("{s:s,s:f}", "type",
-                                      r->ground == FOOTPRINT_GROUND_SOFT   ? "soft"
-                                      : r->ground == FOOTPRINT_GROUND_HARD ? "hard"
-                                                                           : "none",
-                                      "flow_resistivity_pa_s_m2",
-                                      r->ground == FOOTPRINT_GROUND_SOFT ? r->sigma : INFINITY));
-        if (r->ground != FOOTPRINT_GROUND_SOFT)
-            json_object_del(json_object_get(doc, "ground"), "flow_resistivity_pa_s_m2");
-        if (r->nalt) {
-            json_t *al = json_array();
-            for (int k = 1; k <= r->nalt; k++) {
-                json_t *b = block_json(r, &results[k], &results[0], aa, &nl2, res);
-                if (!b) {
-                    failed = 1;
-                    break;
-                }
-                json_object_set_new(b, "name", json_string(r->alt[k - 1].name));
-                json_object_set_new(b, "emission_times", json_integer(paths[k].n));
-                if (r->has_grid && r->contour_metric >= 0) {
-                    json_t *ca = json_array();
-                    for (int l = 0; l < nl2 && l < nlev; l++)
-                        json_array_append_new(
-                            ca, json_pack("{s:f,s:f}", "area_m2", aa[l], "delta_area_m2", aa[l] - areas[l]));
-                    json_object_set_new(b, "contour_areas", ca);
-                }
-                json_array_append_new(al, b);
-            }
-            json_object_set_new(doc, "alternatives", al);
-        }
-        json_t *hb = primary_model && r->nhemi && !failed ? block_json(r, &hres, NULL, aa, &nl2, res) : NULL;
-        if (primary_model && r->nhemi && !hb) failed = 1;
-        if (hb) {
-            /* model minus measured at the same receivers */
-            json_t *d = json_array();
-            int nm = M_TA + r->nthr;
-            for (int i = 0; i < r->nrec; i++) {
-                json_t *x = json_pack("{s:s}", "label", r->label[i]);
-                put_metrics(x, r, results[0].val + (size_t)i * nm, hres.val + (size_t)i * nm, "");
-                json_array_append_new(d, x);
-            }
-            json_object_set_new(hb, "delta_model_minus_measured", d);
-            json_t *hs = json_array();
-            for (int k = 0; k < hsrc->n; k++) json_array_append_new(hs, json_incref(hsrc->v[k].info));
-            json_object_set_new(hb, "sources", hs);
-            json_object_set_new(doc, "hemispheres", hb);
-        }
-        json_object_set_new(doc, "compute_s", json_real(api_now_s() - t0));
-        json_object_set_new(doc, "sources_s", json_real(t_src));
-        json_object_set_new(doc, "propagation_s", json_real(t_prop));
-        if (failed) {
-            json_decref(doc);
-            rc = res->status;
-        } else
-            *out = doc;
+        o->sources = infos_json(primary_model ? srcs : hsrc);
+        o->hsources = beside ? infos_json(hsrc) : NULL;
+        o->nsrc_eval = primary_model ? srcs->n : 0;
+        if (!o->sources || (beside && !o->hsources)) rc = api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     }
-    for (int k = 0; k <= r->nalt; k++) free(paths[k].e), free(results[k].val), free(results[k].hist);
-    free(hpath.e), free(hres.val), free(hres.hist);
+    o->t_compute = api_now_s() - t0;
+    for (int k = 0; k <= r->nalt; k++) free(paths[k].e);
+    free(hpath.e);
     if (srcs) srcs_free(srcs);
     if (hsrc) srcs_free(hsrc);
     free(srcs), free(hsrc);
     return rc;
+}
+
+/* The answer from every trajectory's values in o. */
+static int assemble(const fp_req *r, const fp_out *o, json_t **out, api_response *res)
+{
+    int primary_model = r->model_id != 0;
+    double areas[FP_MAX_LEVEL] = {0}, aa[FP_MAX_LEVEL];
+    int nlev = 0, nl2 = 0, failed = 0;
+    json_t *doc = block_json(r, &o->res[0], NULL, areas, &nlev, res);
+    if (!doc) return res->status;
+    json_object_set(doc, "sources", o->sources);
+    json_object_set_new(doc, "source_evaluations", json_integer(o->nsrc_eval));
+    json_object_set_new(doc, "emission_times", json_integer(o->res[0].nemit));
+    json_object_set_new(doc, "emission_step_s", json_real(r->step_s));
+    json_object_set_new(doc, "ambient",
+                        json_pack("{s:f,s:f,s:f,s:f,s:b}", "temperature_k", r->t_k, "pressure_pa", r->p_pa,
+                                  "relative_humidity_pct", r->rh, "sound_speed_m_s",
+                                  sqrt(UNITS_GAMMA_AIR * UNITS_R_AIR * r->t_k), "absorption", r->absorption));
+    json_object_set_new(doc, "ground",
+                        json_pack("{s:s,s:f}", "type",
+                                  r->ground == FOOTPRINT_GROUND_SOFT   ? "soft"
+                                  : r->ground == FOOTPRINT_GROUND_HARD ? "hard"
+                                                                       : "none",
+                                  "flow_resistivity_pa_s_m2",
+                                  r->ground == FOOTPRINT_GROUND_SOFT ? r->sigma : INFINITY));
+    if (r->ground != FOOTPRINT_GROUND_SOFT) json_object_del(json_object_get(doc, "ground"), "flow_resistivity_pa_s_m2");
+    if (r->nalt) {
+        json_t *al = json_array();
+        for (int k = 1; k <= r->nalt; k++) {
+            json_t *b = block_json(r, &o->res[k], &o->res[0], aa, &nl2, res);
+            if (!b) {
+                failed = 1;
+                break;
+            }
+            json_object_set_new(b, "name", json_string(r->alt[k - 1].name));
+            json_object_set_new(b, "emission_times", json_integer(o->res[k].nemit));
+            if (r->has_grid && r->contour_metric >= 0) {
+                json_t *ca = json_array();
+                for (int l = 0; l < nl2 && l < nlev; l++)
+                    json_array_append_new(ca,
+                                          json_pack("{s:f,s:f}", "area_m2", aa[l], "delta_area_m2", aa[l] - areas[l]));
+                json_object_set_new(b, "contour_areas", ca);
+            }
+            json_array_append_new(al, b);
+        }
+        json_object_set_new(doc, "alternatives", al);
+    }
+    json_t *hb = primary_model && r->nhemi && !failed ? block_json(r, &o->hres, NULL, aa, &nl2, res) : NULL;
+    if (primary_model && r->nhemi && !hb) failed = 1;
+    if (hb) {
+        /* model minus measured at the same receivers */
+        json_t *d = json_array();
+        int nm = M_TA + r->nthr;
+        for (int i = 0; i < r->nrec; i++) {
+            json_t *x = json_pack("{s:s}", "label", r->label[i]);
+            put_metrics(x, r, o->res[0].val + (size_t)i * nm, o->hres.val + (size_t)i * nm, "");
+            json_array_append_new(d, x);
+        }
+        json_object_set_new(hb, "delta_model_minus_measured", d);
+        json_object_set(hb, "sources", o->hsources);
+        json_object_set_new(doc, "hemispheres", hb);
+    }
+    json_object_set_new(doc, "compute_s", json_real(o->t_compute));
+    json_object_set_new(doc, "sources_s", json_real(o->t_src));
+    json_object_set_new(doc, "propagation_s", json_real(o->t_prop));
+    if (failed) {
+        json_decref(doc);
+        return res->status;
+    }
+    *out = doc;
+    return 0;
+}
+
+static int compute_all(api_ctx *ctx, const fp_req *r, json_t **out, api_response *res)
+{
+    fp_out o;
+    int rc = compute_paths(ctx, r, -1, &o, res);
+    if (!rc) rc = assemble(r, &o, out, res);
+    out_free(&o);
+    return rc;
+}
+
+/* ---- campaigns: one child job per trajectory (api/campaign.h) ----
+ * A child's result is {"campaign_part": {...}}: its trajectory's values exactly (17 digits, non-finite ones as
+ * "nan" / "inf" / "-inf"), so the parent's answer is the very one a single job computes. */
+
+static json_t *vals_json(const double *v, size_t n)
+{
+    json_t *a = json_array();
+    for (size_t i = 0; a && i < n; i++)
+        json_array_append_new(a, isfinite(v[i]) ? json_real(v[i])
+                                 : isnan(v[i])  ? json_string("nan")
+                                                : json_string(v[i] > 0 ? "inf" : "-inf"));
+    return a;
+}
+
+static int vals_parse(const json_t *a, size_t n, double **out)
+{
+    *out = NULL;
+    if (!json_is_array(a) || json_array_size(a) != n || !(*out = malloc(sizeof(double) * (n ? n : 1)))) return -1;
+    for (size_t i = 0; i < n; i++) {
+        const json_t *x = json_array_get(a, i);
+        const char *s = json_string_value(x);
+        if (json_is_number(x))
+            (*out)[i] = json_number_value(x);
+        else if (s && (!strcmp(s, "nan") || !strcmp(s, "inf") || !strcmp(s, "-inf")))
+            (*out)[i] = !strcmp(s, "nan") ? NAN : !strcmp(s, "inf") ? INFINITY : -INFINITY;
+        else
+            return -1;
+    }
+    return 0;
+}
+
+static size_t nvals(const fp_req *r) { return ((size_t)r->nrec + (size_t)r->nx * r->ny) * (size_t)(M_TA + r->nthr); }
+
+static json_t *result_part(const fp_req *r, const fp_result *a)
+{
+    json_t *p = json_pack("{s:o,s:i}", "values", vals_json(a->val, nvals(r)), "emission_times", a->nemit);
+    if (p && a->hist) json_object_set_new(p, "history", vals_json(a->hist, (size_t)r->nrec * a->nemit * 2));
+    return p;
+}
+
+static int result_parse(const fp_req *r, const json_t *p, fp_result *a)
+{
+    a->nemit = (int)json_integer_value(json_object_get(p, "emission_times"));
+    if (a->nemit < 1 || vals_parse(json_object_get(p, "values"), nvals(r), &a->val)) return -1;
+    int want_hist = r->history && r->nrec;
+    return want_hist ? vals_parse(json_object_get(p, "history"), (size_t)r->nrec * a->nemit * 2, &a->hist) : 0;
+}
+
+/* A campaign child's part: trajectory k computed as a single job would. */
+static json_t *campaign_part(api_ctx *ctx, const fp_req *r, int k, api_response *res)
+{
+    fp_out o;
+    json_t *p = NULL;
+    if (!compute_paths(ctx, r, k, &o, res)) {
+        p = json_pack("{s:i,s:o,s:O,s:i,s:f,s:f,s:f}", "trajectory", k, "result", result_part(r, &o.res[k]), "sources",
+                      o.sources, "source_evaluations", o.nsrc_eval, "compute_s", o.t_compute, "sources_s", o.t_src,
+                      "propagation_s", o.t_prop);
+        if (p && o.hsources)
+            json_object_set_new(p, "hemispheres",
+                                json_pack("{s:o,s:O}", "result", result_part(r, &o.hres), "sources", o.hsources));
+        if (!p) api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+    }
+    out_free(&o);
+    return p;
+}
+
+int api_footprint_campaign_result(const char *request_json, const char *const *child_results, int n, json_t **doc,
+                                  char *err, size_t errn)
+{
+    *doc = NULL;
+    fp_req r;
+    api_invalid e = {0};
+    json_t *body = request_json ? json_loads(request_json, 0, NULL) : NULL;
+    memset(&r, 0, sizeof r);
+    int rc = !body || req_parse(body, &r, &e);
+    json_decref(body);
+    if (rc) {
+        snprintf(err, errn, "the campaign's request: %s", e.detail[0] ? e.detail : "not JSON");
+        req_free(&r);
+        return -1;
+    }
+    fp_out o;
+    memset(&o, 0, sizeof o);
+    o.sources = json_array();
+    rc = n != 1 + r.nalt || !o.sources;
+    for (int k = 0; !rc && k < n; k++) {
+        json_t *cr = child_results[k] ? json_loads(child_results[k], 0, NULL) : NULL;
+        const json_t *p = json_object_get(cr, "campaign_part"), *h = json_object_get(p, "hemispheres");
+        rc = json_integer_value(json_object_get(p, "trajectory")) != k ||
+             result_parse(&r, json_object_get(p, "result"), &o.res[k]) || !json_is_array(json_object_get(p, "sources"));
+        /* the sources in the order of first use, trajectory by trajectory, as one job finds them */
+        size_t i, q;
+        json_t *s, *t;
+        json_array_foreach(rc ? NULL : json_object_get(p, "sources"), i, s)
+        {
+            int seen = 0;
+            json_array_foreach(o.sources, q, t) seen |= json_equal(s, t);
+            if (!seen) json_array_append(o.sources, s);
+        }
+        o.nsrc_eval = r.model_id ? (int)json_array_size(o.sources) : 0;
+        if (!rc && k == 0 && r.model_id && r.nhemi) {
+            rc = !h || result_parse(&r, json_object_get(h, "result"), &o.hres) ||
+                 !json_is_array(json_object_get(h, "sources"));
+            if (!rc) o.hsources = json_incref(json_object_get(h, "sources"));
+        }
+        o.t_compute += json_number_value(json_object_get(p, "compute_s"));
+        o.t_src += json_number_value(json_object_get(p, "sources_s"));
+        o.t_prop += json_number_value(json_object_get(p, "propagation_s"));
+        if (rc) snprintf(err, errn, "child %d of %d: no readable trajectory %d in its result", k + 1, n, k);
+        json_decref(cr);
+    }
+    if (!rc) {
+        api_response res = {0};
+        if (assemble(&r, &o, doc, &res)) {
+            const char *d = json_string_value(json_object_get(res.json, "detail"));
+            snprintf(err, errn, "%s", d ? d : "the footprint could not be assembled");
+            rc = -1;
+        }
+        api_response_clear(&res);
+    }
+    out_free(&o);
+    req_free(&r);
+    return rc ? -1 : 0;
+}
+
+char *api_footprint_result_text(const json_t *doc)
+{
+    return doc ? json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(8)) : NULL;
 }
 
 int api_footprint_compute(api_ctx *ctx, const json_t *body, json_t **out, api_response *res)
@@ -1394,7 +1577,8 @@ int api_footprint(api_ctx *ctx, const api_request *req, api_response *res)
         return api_problem(res, API_P_VALIDATION, "format", "format must be json, csv or geojson");
     long size = request_size(req->body, res);
     if (size < 0) return res->status;
-    if (size > FOOTPRINT_DIRECT_MAX) {
+    /* a campaign is a job whatever its size: its children are the jobs other workers take */
+    if (size > FOOTPRINT_DIRECT_MAX || json_is_true(json_object_get(req->body, "campaign"))) {
         db_conn *c = api_conn(ctx, res);
         return c ? api_job_submit(ctx, c, req, "footprint", res) : res->status;
     }
@@ -1427,7 +1611,28 @@ api_job_outcome api_footprint_run(api_ctx *ctx, db_conn *c, const db_job_row *jo
     api_job_progress(c, job, env, 0.01, 0, 0, NAN, NULL, NULL, 0);
     api_response res = {0};
     json_t *doc = NULL;
-    int rc = api_footprint_compute(ctx, body, &doc, &res);
+    /* a campaign's child (api/campaign.h): its one trajectory, for the parent to put together */
+    json_t *cc = json_incref(json_object_get(body, "campaign_child"));
+    int child = cc != NULL;
+    json_object_del(body, "campaign_child");
+    int rc;
+    if (cc) {
+        fp_req r;
+        api_invalid e = {0};
+        json_int_t k = json_integer_value(json_object_get(cc, "trajectory"));
+        rc = req_parse(body, &r, &e) ? api_invalid_problem(&res, &e)
+             : k < 0 || k > r.nalt
+                 ? api_problem(&res, API_P_VALIDATION, "campaign_child", "no trajectory %lld", (long long)k)
+                 : 0;
+        json_t *part = rc ? NULL : campaign_part(ctx, &r, (int)k, &res);
+        if (!rc && !part) rc = res.status ? res.status : 500;
+        if (part) doc = json_pack("{s:o}", "campaign_part", part);
+        if (part && !doc) rc = api_problem(&res, API_P_UNAVAILABLE, NULL, "out of memory");
+        req_free(&r);
+    } else {
+        rc = api_footprint_compute(ctx, body, &doc, &res);
+    }
+    json_decref(cc);
     json_decref(body);
     if (rc) {
         const char *d = json_string_value(json_object_get(res.json, "detail"));
@@ -1439,7 +1644,8 @@ api_job_outcome api_footprint_run(api_ctx *ctx, db_conn *c, const db_job_row *jo
         json_decref(doc);
         return api_job_stop_outcome(env);
     }
-    char *rs = json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(8));
+    /* a child's part is exact (the parent's answer is then the single job's); the answer as stored always was */
+    char *rs = child ? json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17)) : api_footprint_result_text(doc);
     json_decref(doc);
     int frc = rs ? db_job_finish_ids(c, job->id, env->owner, "succeeded", rs, NULL, 0, 0) : DB_EINVAL;
     free(rs);

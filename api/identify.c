@@ -140,7 +140,7 @@ int api_job_submit(api_ctx *ctx, db_conn *c, const api_request *req, const char 
     char err[256] = "";
     /* a campaign (api/campaign.h): one parent job and its children */
     int nkids = 0, oom = 0;
-    char **kids = canon && !strcmp(kind, "identify") ? api_campaign_children(c, req->body, &nkids, &oom) : NULL;
+    char **kids = canon ? api_campaign_children(c, kind, req->body, &nkids, &oom) : NULL;
     int64_t id = !canon || oom ? DB_EIO
                  : kids ? db_job_create_campaign(c, kind, canon, req->idempotency_key, hash, (const char *const *)kids,
                                                  nkids, &existing, err, sizeof err)
