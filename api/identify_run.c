@@ -594,11 +594,20 @@ static int load_problem(api_ctx *ctx, db_conn *c, const json_t *rq, id_problem *
     return 0;
 }
 
+/* A running job that computes: not a campaign's parent, which waits for its
+ * children (DB_CAMPAIGN_OWNER holds its lease) and takes no thread. */
+static int computing_cb(const db_job_row *j, void *ud)
+{
+    *(int *)ud += !j->lease_owner || strcmp(j->lease_owner, DB_CAMPAIGN_OWNER);
+    return 0;
+}
+
 static int threads_for_job(api_ctx *ctx, db_conn *c)
 {
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
     int budget = ctx->compute_threads > 0 ? ctx->compute_threads : (int)(cores > 0 ? cores : 1);
-    int running = db_job_count(c, "running");
+    int running = 0;
+    if (db_job_list(c, "running", 0, 0, computing_cb, &running) != DB_OK) running = db_job_count(c, "running");
     int t = budget / (running > 0 ? running : 1);
     t = t < 1 ? 1 : t > ID_MAX_THREADS ? ID_MAX_THREADS : t;
     return api_parallel_slots(ctx, t); /* no more participants than the compute pool gives a batch */

@@ -12,7 +12,9 @@
  *     one to stop; a failed child fails the parent with its message and
  *     cancels the others (no model);
  *   - the rule: mode shared, or one condition, stays one job; a bad
- *     "campaign" member is a 422. */
+ *     "campaign" member is a 422;
+ *   - a running parent takes no compute threads: its child, the only job
+ *     that computes, gets the whole budget (compute_threads 2). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -334,13 +336,47 @@ static void test_rule_and_validation(void **state)
     json_decref(e);
 }
 
+/* A pool of two slots that runs its batches on the caller (api_parallel then runs them serially). */
+static int serial_pool(void *pool, int n, int nslots, void (*fn)(void *arg, int i, int slot), void *arg)
+{
+    (void)pool, (void)n, (void)nslots, (void)fn, (void)arg;
+    return -1;
+}
+
+/* A campaign's parent computes nothing: a child running beside it gets the whole thread budget, as the only job. */
+static void test_parent_takes_no_threads(void **state)
+{
+    (void)state;
+    int64_t camp = submit(ds4, ",\"campaign\":true");
+    db_job_row job = {0};
+    assert_int_equal(api_job_claim(&ctx, conn(), OWNER, &job), 1);
+    assert_true(job.parent_id == camp);
+    ctx.parallel = serial_pool;
+    ctx.pool_slots = 2;
+    ctx.compute_threads = 2;
+    atomic_int stop = 0;
+    api_job_env env = {.owner = OWNER, .stop = &stop, .lease_s = 60};
+    api_job_outcome o = api_job_run(&ctx, conn(), &job, &env);
+    ctx.parallel = NULL, ctx.pool_slots = 0, ctx.compute_threads = 0;
+    assert_int_equal(o, API_JOB_DONE);
+    db_job_row k = {0};
+    assert_int_equal(db_job_get(conn(), job.id, &k), DB_OK);
+    json_t *r = json_loads(k.result_json, 0, NULL);
+    printf("   a child beside its parent: %lld threads of 2\n",
+           (long long)json_integer_value(json_object_get(r, "threads")));
+    assert_int_equal(json_integer_value(json_object_get(r, "threads")), 2);
+    json_decref(r);
+    assert_int_equal(db_job_cancel(conn(), camp), DB_OK);
+    db_job_clear(&k);
+    db_job_clear(&job);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_campaign_equals_single_job),
-        cmocka_unit_test(test_cancel_parent),
-        cmocka_unit_test(test_failed_child_fails_parent),
-        cmocka_unit_test(test_rule_and_validation),
+        cmocka_unit_test(test_campaign_equals_single_job), cmocka_unit_test(test_cancel_parent),
+        cmocka_unit_test(test_failed_child_fails_parent),  cmocka_unit_test(test_rule_and_validation),
+        cmocka_unit_test(test_parent_takes_no_threads),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
