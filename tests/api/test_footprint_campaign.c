@@ -6,6 +6,8 @@
  *    metrics and histories, grid arrays, contours (their areas), sources, and alternatives with their deltas
  *    against the main trajectory (json_equal on each); an alternative equal to the main trajectory, computed by
  *    another child, has zero differences, one 150 m higher is quieter under the track;
+ *  - the same with measured hemispheres beside the model (their block and model minus measured) and with
+ *    hemispheres alone;
  *  - GET /jobs/{id} of the parent shows its three children (queued, then succeeded, with their claimant);
  *  - a failing child fails the parent with its message and cancels the other children (no answer);
  *  - "campaign" must be a boolean; true without alternatives is a 422 naming "campaign"; a client's
@@ -94,21 +96,24 @@ static void level_pass(char *buf, size_t n, double h)
              600 / 30.9, h, h);
 }
 
-/* The request: a small grid, few emission times, the main pass, the same pass again and one 150 m higher. */
-static void request(char *b, size_t n, const char *extra)
+/* The request from src (the sources: model_id and / or hemispheres): a small grid, few emission times, the main
+ * pass, the same pass again and one 150 m higher. */
+static void request_from(char *b, size_t n, const char *src, const char *extra)
 {
     char tr[512], hi[512];
     level_pass(tr, sizeof tr, 150);
     level_pass(hi, sizeof hi, 300);
     snprintf(b, n,
-             "{\"model_id\":1,\"trajectory\":%s,\"ground\":{\"type\":\"hard\"},"
+             "{%s,\"trajectory\":%s,\"ground\":{\"type\":\"hard\"},"
              "\"receivers\":[{\"label\":\"under\",\"x_m\":0,\"y_m\":0},{\"label\":\"side\",\"x_m\":0,\"y_m\":300}],"
              "\"grid\":{\"x_min_m\":-200,\"x_max_m\":200,\"y_min_m\":-200,\"y_max_m\":200,\"step_m\":100},"
              "\"metrics\":[\"sel_dba\",\"lamax_dba\"],\"thresholds_dba\":[70],"
              "\"alternatives\":[{\"name\":\"same\",\"trajectory\":%s},{\"name\":\"higher\",\"trajectory\":%s}],"
              "\"options\":{\"emission_step_s\":2.0,\"azimuth_step_deg\":15,\"elevation_step_deg\":10}%s}",
-             tr, tr, hi, extra);
+             src, tr, tr, hi, extra);
 }
+
+static void request(char *b, size_t n, const char *extra) { request_from(b, n, "\"model_id\":1", extra); }
 
 /* A worker's loop until nothing is left: claim, run (a child's end settles its parent). */
 static int drain(void)
@@ -138,14 +143,32 @@ static json_t *get_job(int64_t id)
     return j;
 }
 
-static int64_t submit_campaign(void)
+static int64_t submit_campaign_from(const char *src)
 {
     char b[4096];
-    request(b, sizeof b, ",\"campaign\":true");
+    request_from(b, sizeof b, src, ",\"campaign\":true");
     api_response res;
     assert_int_equal(post(b, &res), 202);
     int64_t id = json_integer_value(json_object_get(res.json, "job_id"));
     api_response_clear(&res);
+    assert_true(id > 0);
+    return id;
+}
+
+static int64_t submit_campaign(void) { return submit_campaign_from("\"model_id\":1"); }
+
+/* The single job of src's request, as a large request makes it today (no campaign member). */
+static int64_t submit_single(const char *src)
+{
+    char b[4096];
+    request_from(b, sizeof b, src, "");
+    json_t *body = json_loads(b, 0, NULL);
+    api_request rq = {.method = "POST", .path = "/footprint", .body = body, .content_type = "application/json"};
+    api_response res = {0};
+    assert_int_equal(api_job_submit(&ctx, conn(), &rq, "footprint", &res), 202);
+    int64_t id = json_integer_value(json_object_get(res.json, "job_id"));
+    api_response_clear(&res);
+    json_decref(body);
     assert_true(id > 0);
     return id;
 }
@@ -175,16 +198,7 @@ static double rec_metric(const json_t *rc, int i, const char *m)
 static void test_campaign_equals_single_job(void **state)
 {
     (void)state;
-    char b[4096];
-    /* the single job, as a large request makes it today (no campaign member) */
-    request(b, sizeof b, "");
-    json_t *body = json_loads(b, 0, NULL);
-    api_request rq = {.method = "POST", .path = "/footprint", .body = body, .content_type = "application/json"};
-    api_response res = {0};
-    assert_int_equal(api_job_submit(&ctx, conn(), &rq, "footprint", &res), 202);
-    int64_t single = json_integer_value(json_object_get(res.json, "job_id"));
-    api_response_clear(&res);
-    json_decref(body);
+    int64_t single = submit_single("\"model_id\":1");
     int64_t camp = submit_campaign();
     json_t *v = get_job(camp); /* before any worker: running, three children queued */
     json_t *cs = json_object_get(v, "campaign");
@@ -238,6 +252,76 @@ static void test_campaign_equals_single_job(void **state)
     json_decref(c);
     /* a late settle (another replica's) writes nothing more */
     assert_int_equal(api_campaign_settle(&ctx, conn(), camp), 0);
+}
+
+/* A stored NORAH2 .hem (FREEFIELD 2, POLDIST 60 m) of a source louder ahead than behind; its id. */
+static long long store_hemisphere(void)
+{
+    static char hem[100000];
+    size_t n = 0;
+    n += (size_t)snprintf(hem + n, sizeof hem - n,
+                          "POLDIST 60\nFREEFIELD 2\nTAMB 288.15\nRELHUM 70\nPAMB 101325\nNOVALUE -999\nACSPEED 30\n"
+                          "GAMM 0\nTHETAOBSAC 10\n");
+    for (int i = 0; i < 10; i++) n += (size_t)snprintf(hem + n, sizeof hem - n, "%d%s", 20 * i, i < 9 ? " " : "\n");
+    n += (size_t)snprintf(hem + n, sizeof hem - n, "PHIOBSAC 10\n");
+    for (int i = 0; i < 10; i++)
+        n += (size_t)snprintf(hem + n, sizeof hem - n, "%d%s", -90 + 20 * i, i < 9 ? " " : "\n");
+    n += (size_t)snprintf(hem + n, sizeof hem - n, "NFREQ 8\n");
+    for (int k = 0; k < 8; k++) n += (size_t)snprintf(hem + n, sizeof hem - n, "%d%s", 63 << k, k < 7 ? " " : "\n");
+    for (int p = 0; p < 10; p++) {
+        n += (size_t)snprintf(hem + n, sizeof hem - n, "PHIOBSAC = %d\n", -90 + 20 * p);
+        for (int t = 0; t < 10; t++) {
+            n += (size_t)snprintf(hem + n, sizeof hem - n, "%d", 20 * t);
+            for (int k = 0; k < 8; k++)
+                n += (size_t)snprintf(hem + n, sizeof hem - n, " %.2f", 85.0 - 0.05 * t * 20 - k);
+            n += (size_t)snprintf(hem + n, sizeof hem - n, "\n");
+        }
+    }
+    api_request req = {.method = "POST",
+                       .path = "/hemispheres",
+                       .raw_body = hem,
+                       .raw_len = n,
+                       .content_type = "text/plain",
+                       .query = "name=ahead"};
+    api_response res = {0};
+    api_dispatch(&ctx, &req, &res);
+    if (res.status != 201) fail_msg("import: %d %s", res.status, json_dumps(res.json, 0));
+    long long id = json_integer_value(json_object_get(res.json, "id"));
+    api_response_clear(&res);
+    return id;
+}
+
+/* With measured hemispheres beside the model (the main trajectory's child computes them too), and with
+ * hemispheres alone: the campaign's answer is the single job's, the hemispheres' block included. */
+static void test_hemispheres(void **state)
+{
+    (void)state;
+    long long hid = store_hemisphere();
+    char src[2][96];
+    snprintf(src[0], sizeof src[0], "\"model_id\":1,\"hemispheres\":[%lld]", hid);
+    snprintf(src[1], sizeof src[1], "\"hemispheres\":[%lld]", hid);
+    for (int k = 0; k < 2; k++) {
+        int64_t single = submit_single(src[k]), camp = submit_campaign_from(src[k]);
+        assert_int_equal(drain(), 1 + 3);
+        json_t *s = stored_result(single), *c = stored_result(camp);
+        static const char *const same[] = {"receivers", "grid", "contours", "alternatives", "sources", NULL};
+        for (int m = 0; same[m]; m++) same_member(s, c, same[m]);
+        if (k == 0) {
+            same_member(s, c, "hemispheres");
+            const json_t *d = json_object_get(json_object_get(c, "hemispheres"), "delta_model_minus_measured");
+            printf("model minus measured under the track: SEL %+.2f dB\n", rec_metric(d, 0, "sel_dba"));
+            assert_true(isfinite(rec_metric(d, 0, "sel_dba")));
+        } else {
+            assert_null(json_object_get(c, "hemispheres"));
+            assert_int_equal(json_integer_value(json_object_get(c, "source_evaluations")), 0);
+        }
+        const json_t *d1 = json_object_get(json_array_get(json_object_get(c, "alternatives"), 1), "delta_receivers");
+        printf("%s: 150 m higher SEL %+.2f dB under the track\n", k ? "hemisphere alone" : "model + hemisphere",
+               rec_metric(d1, 0, "sel_dba"));
+        assert_true(rec_metric(d1, 0, "sel_dba") < 0);
+        json_decref(s);
+        json_decref(c);
+    }
 }
 
 static api_job_outcome run_failed(api_ctx *x, db_conn *c, const db_job_row *job, api_job_env *env)
@@ -318,6 +402,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_campaign_equals_single_job),
+        cmocka_unit_test(test_hemispheres),
         cmocka_unit_test(test_failed_child_fails_parent),
         cmocka_unit_test(test_validation_and_default),
     };
