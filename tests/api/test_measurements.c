@@ -547,8 +547,8 @@ static long long defaults_model(long long dataset_id, const char *label, double 
 }
 
 /* Identification takes levels, section loads and vortices without time
- * histories (issue 14); a job is queued for each. Diagnose still refuses
- * them with the clear message (the screening works on time histories). */
+ * histories (issue 14); a job is queued for each. Compare and diagnose
+ * work on the same kinds. */
 static void identify_without_time_histories(void **state)
 {
     (void)state;
@@ -556,11 +556,6 @@ static void identify_without_time_histories(void **state)
     call("POST", "/identify", NULL, json_pack("{s:I}", "dataset_id", (json_int_t)hart_id), NULL, 0, NULL, &res);
     assert_int_equal(res.status, 202);
     api_response_clear(&res);
-    char detail[256];
-    snprintf(detail, sizeof detail,
-             "dataset %lld: condition BL has levels, section loads and vortices but no pressure time histories; "
-             "identification from these arrives with issue 14",
-             hart_id);
     char q[64], mpath[96];
     snprintf(q, sizeof q, "dataset=%lld", hart_id);
     long long hm = defaults_model(hart_id, "BL", 0.1508, 0.6387, 0.004574, 0.00408);
@@ -594,11 +589,23 @@ static void identify_without_time_histories(void **state)
         assert_true(age >= 0 && age <= json_number_value(json_object_get(vx, "age_window_deg")) + 1e-9);
     }
     api_response_clear(&res);
+    /* diagnose screens the same residuals (api/diagnose_measure.c): one per level, per C_n M^2
+     * sample and per vortex-centre coordinate; the ranking only (confirm=0) keeps this cheap */
     snprintf(mpath, sizeof mpath, "/models/%lld/diagnose", hm);
-    call("GET", mpath, q, NULL, NULL, 0, NULL, &res);
-    assert_int_equal(res.status, 422);
-    assert_string_equal(json_string_value(json_object_get(res.json, "field")), "dataset");
-    assert_string_equal(json_string_value(json_object_get(res.json, "detail")), detail);
+    char qd[96];
+    snprintf(qd, sizeof qd, "%s&confirm=0", q);
+    call("GET", mpath, qd, NULL, NULL, 0, NULL, &res);
+    if (res.status != 200) printf("diagnose: %s\n", json_string_value(json_object_get(res.json, "detail")));
+    assert_int_equal(res.status, 200);
+    json_t *kinds = json_object_get(res.json, "kinds"); /* a dataset of these kinds only: the answer is theirs */
+    /* the anchor's 221 microphones each give BVISPL, LFSPL and OASPL; 1024 x 2 C_n M^2 samples; 46 centres */
+    printf("  diagnose residuals: %lld levels, %lld loads, %lld vortex coordinates\n",
+           json_integer_value(json_object_get(json_object_get(kinds, "levels"), "residuals")),
+           json_integer_value(json_object_get(json_object_get(kinds, "section_loads"), "residuals")),
+           json_integer_value(json_object_get(json_object_get(kinds, "vortices"), "residuals")));
+    assert_int_equal(json_integer_value(json_object_get(json_object_get(kinds, "levels"), "residuals")), 3 * 221);
+    assert_int_equal(json_integer_value(json_object_get(json_object_get(kinds, "section_loads"), "residuals")), 2048);
+    assert_int_equal(json_integer_value(json_object_get(json_object_get(kinds, "vortices"), "residuals")), 3 * 46);
     api_response_clear(&res);
     /* loads alone */
     json_t *d = hart();
