@@ -1237,6 +1237,28 @@ int dbpg_job_get(db_conn *c, int64_t id, db_job_row *out)
 
 static int same_hash(const char *a, const char *b) { return (!a && !b) || (a && b && strcmp(a, b) == 0); }
 
+/* The job an idempotency key already names (*existing = 1), or DB_ECONFLICT
+ * when that job was created from another request body. */
+static int64_t job_by_key(db_conn *c, const char *key, const char *body_hash, int *existing, char *err, size_t n)
+{
+    *existing = 1;
+    pgargs k = {.n = 0};
+    a_text(&k, key);
+    int status;
+    int64_t id;
+    PGresult *r = pg_run(c, "SELECT id, body_hash FROM jobs WHERE idempotency_key = $1", &k, &status, err, n);
+    if (!r) return *existing = 0, status;
+    if (PQntuples(r) == 0)
+        id = DB_EIO;
+    else if (same_hash(body_hash, PQgetisnull(r, 0, 1) ? NULL : PQgetvalue(r, 0, 1)))
+        id = g_i64(r, 0, 0);
+    else
+        id = DB_ECONFLICT, db_errf(err, n, "idempotency key reused with a different request");
+    PQclear(r);
+    if (id < 0) *existing = 0;
+    return id;
+}
+
 int64_t dbpg_job_create(db_conn *c, const char *kind, const char *request_json, const char *key, const char *body_hash,
                         int *existing, char *err, size_t n)
 {
@@ -1252,21 +1274,7 @@ int64_t dbpg_job_create(db_conn *c, const char *kind, const char *request_json, 
                         "VALUES ($1, 'queued', $2, $3, $4) ON CONFLICT (idempotency_key) DO NOTHING RETURNING id",
                         &a, err, n);
     if (id != DB_ENOTFOUND) return id;
-    *existing = 1;
-    pgargs k = {.n = 0};
-    a_text(&k, key);
-    int status;
-    PGresult *r = pg_run(c, "SELECT id, body_hash FROM jobs WHERE idempotency_key = $1", &k, &status, err, n);
-    if (!r) return *existing = 0, status;
-    if (PQntuples(r) == 0)
-        id = DB_EIO;
-    else if (same_hash(body_hash, PQgetisnull(r, 0, 1) ? NULL : PQgetvalue(r, 0, 1)))
-        id = g_i64(r, 0, 0);
-    else
-        id = DB_ECONFLICT, db_errf(err, n, "idempotency key reused with a different request");
-    PQclear(r);
-    if (id < 0) *existing = 0;
-    return id;
+    return job_by_key(c, key, body_hash, existing, err, n);
 }
 
 /* A guarded UPDATE changed nothing: DB_ECONFLICT if the job exists, else DB_ENOTFOUND. */
@@ -1486,21 +1494,7 @@ int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *reque
                 &a, err, n);
     if (id == DB_ENOTFOUND) { /* the key is taken: the racing creator's campaign (committed) */
         pg_end(c, DB_OK, NULL, 0);
-        *existing = 1;
-        pgargs k = {.n = 0};
-        a_text(&k, key);
-        int status;
-        PGresult *r = pg_run(c, "SELECT id, body_hash FROM jobs WHERE idempotency_key = $1", &k, &status, err, n);
-        if (!r) return *existing = 0, status;
-        if (PQntuples(r) == 0)
-            id = DB_EIO;
-        else if (same_hash(body_hash, PQgetisnull(r, 0, 1) ? NULL : PQgetvalue(r, 0, 1)))
-            id = g_i64(r, 0, 0);
-        else
-            id = DB_ECONFLICT, db_errf(err, n, "idempotency key reused with a different request");
-        PQclear(r);
-        if (id < 0) *existing = 0;
-        return id;
+        return job_by_key(c, key, body_hash, existing, err, n);
     }
     for (int i = 0; i < nchildren && id > 0; i++) {
         pgargs b = {.n = 0};
