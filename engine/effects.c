@@ -77,6 +77,7 @@ extern const effects_hooks effects_bvi_hooks; /* engine/effects/bvi_effect.c */
 #define BVI_HOOKS (&effects_bvi_hooks)
 extern const effects_hooks effects_blade_motion_hooks; /* engine/effects/blade_motion.c */
 extern const effects_param effects_blade_motion_params[EFFECTS_BLADE_MOTION_NPARAMS];
+extern const effects_input effects_blade_motion_inputs[EFFECTS_BLADE_MOTION_NINPUTS];
 extern const effects_hooks effects_control_inputs_hooks; /* engine/effects/control_inputs.c */
 extern const effects_param effects_control_inputs_params[EFFECTS_CONTROL_INPUTS_NPARAMS];
 extern const effects_input effects_control_inputs_inputs[EFFECTS_CONTROL_INPUTS_NINPUTS];
@@ -116,7 +117,7 @@ static const effects_effect registry[] = {
      "moves the blades and the tip-vortex release points out of the tip-path plane: shifts and splits BVI pulses "
      "(miss distances change), small changes of thickness and loading arrival times",
      "thickness,loading,bvi", 0, -1, effects_blade_motion_params, EFFECTS_BLADE_MOTION_NPARAMS,
-     &effects_blade_motion_hooks, NULL, 0, 1},
+     &effects_blade_motion_hooks, effects_blade_motion_inputs, EFFECTS_BLADE_MOTION_NINPUTS, 1},
     {"control_inputs",
      "Higher-harmonic blade pitch inputs theta_n cos(n psi - phi_n), n = 2..6 (HHC / IBC), given per condition",
      "loads at the input harmonics and a changed tip-vortex strength round the azimuth: BVI levels move with the "

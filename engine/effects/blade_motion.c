@@ -18,26 +18,58 @@
  * is not the x-y plane of the frame (a tilt the condition's alpha_tpp does
  * not include). Every parameter defaults to 0 (no motion): the effect is off
  * by default and changes nothing until identified.
+ *
+ * Measured motion (inputs, issue 15): when the blade motion was measured
+ * (HART II's tip flap, tests/data/hart2/bl-blade-motion.json), the condition
+ * gives blade_motion.measured = 1 and the tip's flap displacement relative
+ * to the precone line in the anchor's own terms, % of R, + up,
+ *     w(psi) = z0 + sum_{n=1..5} (z_nc cos n psi + z_ns sin n psi)   [% R],
+ * which then replaces the identified coning and flap harmonics (beta0 ..
+ * beta5s are not read; hinge_offset e and precone_deg beta_p still are).
+ * Conversion to the hinge model above: the rigid blade outboard of the hinge
+ * turns so that the TIP (r = 1) lies w above the precone line r sin beta_p,
+ *     sin(beta_p + beta) = sin beta_p + w / (1 - e),
+ *     dz = e sin beta_p + (r - e) (sin beta_p + w / (1 - e)),  slope = sin beta_p + w / (1 - e)
+ * (r > e), i.e. the hinge angle beta = asin(sin beta_p + w/(1-e)) - beta_p
+ * ~ w / ((1 - e) cos beta_p): the tip displacement is reproduced exactly
+ * (linear in w, so w's harmonics are the tip's), whatever e; e only sets
+ * how it spreads along the span (HART's equivalent flap hinge is at
+ * 0.425 m = 0.2125 R, bl-blade-motion.json; the parameter's range stops at
+ * 0.2 R). HART measures w along the precone line's normal; taking it along
+ * +z neglects 1 - cos 2.5 deg = 0.1 % of it.
  */
 #include <math.h>
+#include <stdio.h>
 
 #include "engine/effects.h"
+#include "engine/engine.h"
 
 #define D2R (M_PI / 180.0)
 
 static int blade_motion_blade(void *state, const effects_context *c, effects_blade *b, char *err, size_t n)
 {
     (void)state;
-    (void)err;
-    (void)n;
     const double *q = c->params + c->param0; /* hinge, precone, beta0, beta1c, beta1s, ... beta5s */
+    const double *w = c->inputs + c->input0; /* measured, z0, z1c, z1s, ... z5s (% R) */
     const double e = q[0], bp = q[1] * D2R;
     const double sp = sin(bp);
+    const int measured = w[0] != 0.0;
+    if (measured && !(e < 1.0)) {
+        snprintf(err, n, "blade_motion.measured: a hinge offset %g R leaves no blade to carry the tip motion", e);
+        return ENGINE_EINVAL;
+    }
     for (int i = 0; i < b->nazimuth; i++) {
         const double psi = 2.0 * M_PI * i / b->nazimuth;
-        double beta = q[2] * D2R;
-        for (int h = 1; h <= 5; h++) beta += (q[1 + 2 * h] * cos(h * psi) + q[2 + 2 * h] * sin(h * psi)) * D2R;
-        const double so = sin(bp + beta);
+        double so;
+        if (measured) {
+            double wt = w[1];
+            for (int h = 1; h <= 5; h++) wt += w[2 * h] * cos(h * psi) + w[1 + 2 * h] * sin(h * psi);
+            so = sp + 0.01 * wt / (1.0 - e);
+        } else {
+            double beta = q[2] * D2R;
+            for (int h = 1; h <= 5; h++) beta += (q[1 + 2 * h] * cos(h * psi) + q[2 + 2 * h] * sin(h * psi)) * D2R;
+            so = sin(bp + beta);
+        }
         double *dz = b->dz + (size_t)i * b->nsections, *sl = b->slope + (size_t)i * b->nsections;
         for (int s = 0; s < b->nsections; s++) {
             const double r = b->r[s];
@@ -82,3 +114,30 @@ const effects_param effects_blade_motion_params[EFFECTS_BLADE_MOTION_NPARAMS] = 
 _Static_assert(sizeof effects_blade_motion_params / sizeof effects_blade_motion_params[0] ==
                    EFFECTS_BLADE_MOTION_NPARAMS,
                "EFFECTS_BLADE_MOTION_NPARAMS (effects.h)");
+
+/* The measured tip motion (see the header comment): % R, + up, relative to the precone line. HART II's BL
+ * point has |w| < 1.5 % R; the ranges leave room for other rotors and stay first order (slope < 0.2). */
+#define ZH(k, lim)                                                                                       \
+    {"blade_motion.z" #k "c_pct_R", "%R", "measured tip flap displacement, cos " #k " psi term", 0.0,    \
+     -(lim), (lim)},                                                                                     \
+    {                                                                                                    \
+        "blade_motion.z" #k "s_pct_R", "%R", "measured tip flap displacement, sin " #k " psi term", 0.0, \
+            -(lim), (lim)                                                                                \
+    }
+const effects_input effects_blade_motion_inputs[EFFECTS_BLADE_MOTION_NINPUTS] = {
+    {"blade_motion.measured", "",
+     "1: the blade motion was measured: the z inputs (tip flap displacement relative to the precone line) replace "
+     "the identified coning and flap harmonics; 0: identified",
+     0.0, 0.0, 1.0},
+    {"blade_motion.z0_pct_R", "%R", "measured tip flap displacement relative to the precone line, mean", 0.0, -10.0,
+     10.0},
+    ZH(1, 10.0),
+    ZH(2, 5.0),
+    ZH(3, 5.0),
+    ZH(4, 5.0),
+    ZH(5, 5.0),
+};
+#undef ZH
+_Static_assert(sizeof effects_blade_motion_inputs / sizeof effects_blade_motion_inputs[0] ==
+                   EFFECTS_BLADE_MOTION_NINPUTS,
+               "EFFECTS_BLADE_MOTION_NINPUTS");
