@@ -273,7 +273,7 @@ enum {
  * are the built-in effects with parameters, the last four of the table).
  * Registered effects' parameters follow from EFFECTS_NBUILTIN_PARAMS. */
 #define EFFECTS_BLADE_MOTION_NPARAMS   13 /* hinge_offset precone_deg beta0_deg beta1c_deg .. beta5s_deg */
-#define EFFECTS_BLADE_MOTION_NINPUTS   12 /* measured z0_pct_R z1c_pct_R .. z5s_pct_R */
+#define EFFECTS_BLADE_MOTION_NINPUTS   12 /* measured z0 z1c .. z5s (tip flap, % R) */
 #define EFFECTS_CONTROL_INPUTS_NPARAMS 5  /* gain2 .. gain6 */
 #define EFFECTS_CONTROL_INPUTS_NINPUTS 10 /* theta2_deg phi2_deg .. theta6_deg phi6_deg */
 enum {

@@ -50,10 +50,11 @@ static int blade_motion_blade(void *state, const effects_context *c, effects_bla
 {
     (void)state;
     const double *q = c->params + c->param0; /* hinge, precone, beta0, beta1c, beta1s, ... beta5s */
-    const double *w = c->inputs + c->input0; /* measured, z0, z1c, z1s, ... z5s (% R) */
+    /* measured, z0, z1c, z1s, ... z5s (% R); the engine always fills them, a bare context may not */
+    const double *w = c->inputs ? c->inputs + c->input0 : NULL;
     const double e = q[0], bp = q[1] * D2R;
     const double sp = sin(bp);
-    const int measured = w[0] != 0.0;
+    const int measured = w && w[0] != 0.0;
     if (measured && !(e < 1.0)) {
         snprintf(err, n, "blade_motion.measured: a hinge offset %g R leaves no blade to carry the tip motion", e);
         return ENGINE_EINVAL;
@@ -118,10 +119,10 @@ _Static_assert(sizeof effects_blade_motion_params / sizeof effects_blade_motion_
 /* The measured tip motion (see the header comment): % R, + up, relative to the precone line. HART II's BL
  * point has |w| < 1.5 % R; the ranges leave room for other rotors and stay first order (slope < 0.2). */
 #define ZH(k, lim)                                                                                       \
-    {"blade_motion.z" #k "c_pct_R", "%R", "measured tip flap displacement, cos " #k " psi term", 0.0,    \
+    {"blade_motion.z" #k "c", "%R", "measured tip flap displacement, cos " #k " psi term", 0.0,    \
      -(lim), (lim)},                                                                                     \
     {                                                                                                    \
-        "blade_motion.z" #k "s_pct_R", "%R", "measured tip flap displacement, sin " #k " psi term", 0.0, \
+        "blade_motion.z" #k "s", "%R", "measured tip flap displacement, sin " #k " psi term", 0.0, \
             -(lim), (lim)                                                                                \
     }
 const effects_input effects_blade_motion_inputs[EFFECTS_BLADE_MOTION_NINPUTS] = {
@@ -129,7 +130,7 @@ const effects_input effects_blade_motion_inputs[EFFECTS_BLADE_MOTION_NINPUTS] = 
      "1: the blade motion was measured: the z inputs (tip flap displacement relative to the precone line) replace "
      "the identified coning and flap harmonics; 0: identified",
      0.0, 0.0, 1.0},
-    {"blade_motion.z0_pct_R", "%R", "measured tip flap displacement relative to the precone line, mean", 0.0, -10.0,
+    {"blade_motion.z0", "%R", "measured tip flap displacement relative to the precone line, mean", 0.0, -10.0,
      10.0},
     ZH(1, 10.0),
     ZH(2, 5.0),

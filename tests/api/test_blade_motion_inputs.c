@@ -2,7 +2,7 @@
  * (issue 15): the HART II baseline's tip flap (tests/data/hart2/
  * bl-blade-motion.json, % R relative to the 2.5 deg precone line, 23
  * azimuths) given as condition inputs blade_motion.measured = 1 and
- * blade_motion.z0_pct_R .. z5s_pct_R.
+ * blade_motion.z0 .. z5s (% R).
  *
  * - The inputs are the test's own least-squares fit of harmonics 0..5 to the
  *   23 measured points (GSL). The blade hook's tip displacement above the
@@ -128,7 +128,7 @@ static void inputs_json(char *buf, size_t n, int m, double scale)
                                         "z3s", "z4c", "z4s", "z5c", "z5s"};
     size_t k = (size_t)snprintf(buf, n, "{\"blade_motion.measured\":%d", m);
     for (int i = 0; i < NC && k < n; i++)
-        k += (size_t)snprintf(buf + k, n - k, ",\"blade_motion.%s_pct_R\":%.6f", nm_[i], scale * zc[i]);
+        k += (size_t)snprintf(buf + k, n - k, ",\"blade_motion.%s\":%.6f", nm_[i], scale * zc[i]);
     if (k < n) snprintf(buf + k, n - k, "}");
 }
 
@@ -137,7 +137,7 @@ static void set_inputs(double *in, int measured, double scale)
     const int i0 = effects_input_first(EFFECTS_BLADE_MOTION);
     assert_true(i0 >= 0);
     assert_int_equal(effects_input_index("blade_motion.measured"), i0);
-    assert_int_equal(effects_input_index("blade_motion.z5s_pct_R"), i0 + NC);
+    assert_int_equal(effects_input_index("blade_motion.z5s"), i0 + NC);
     in[i0] = measured;
     for (int k = 0; k < NC; k++) in[i0 + 1 + k] = scale * zc[k];
 }
