@@ -118,20 +118,17 @@ _Static_assert(sizeof effects_blade_motion_params / sizeof effects_blade_motion_
 
 /* The measured tip motion (see the header comment): % R, + up, relative to the precone line. HART II's BL
  * point has |w| < 1.5 % R; the ranges leave room for other rotors and stay first order (slope < 0.2). */
-#define ZH(k, lim)                                                                                       \
-    {"blade_motion.z" #k "c", "%R", "measured tip flap displacement, cos " #k " psi term", 0.0,    \
-     -(lim), (lim)},                                                                                     \
-    {                                                                                                    \
-        "blade_motion.z" #k "s", "%R", "measured tip flap displacement, sin " #k " psi term", 0.0, \
-            -(lim), (lim)                                                                                \
+#define ZH(k, lim)                                                                                               \
+    {"blade_motion.z" #k "c", "%R", "measured tip flap displacement, cos " #k " psi term", 0.0, -(lim), (lim)},  \
+    {                                                                                                            \
+        "blade_motion.z" #k "s", "%R", "measured tip flap displacement, sin " #k " psi term", 0.0, -(lim), (lim) \
     }
 const effects_input effects_blade_motion_inputs[EFFECTS_BLADE_MOTION_NINPUTS] = {
     {"blade_motion.measured", "",
      "1: the blade motion was measured: the z inputs (tip flap displacement relative to the precone line) replace "
      "the identified coning and flap harmonics; 0: identified",
      0.0, 0.0, 1.0},
-    {"blade_motion.z0", "%R", "measured tip flap displacement relative to the precone line, mean", 0.0, -10.0,
-     10.0},
+    {"blade_motion.z0", "%R", "measured tip flap displacement relative to the precone line, mean", 0.0, -10.0, 10.0},
     ZH(1, 10.0),
     ZH(2, 5.0),
     ZH(3, 5.0),

@@ -51,10 +51,10 @@
 #include "tests/support/store.h"
 
 #define D2R (M_PI / 180.0)
-#define NH  5              /* harmonics 1..5 */
-#define NC  (1 + 2 * NH)   /* z0, z1c, z1s, ... z5s */
-#define E   0.2            /* hinge offset (R): HART's equivalent flap hinge 0.2125 R, at the parameter's bound */
-#define BP  2.5            /* HART precone, deg */
+#define NH  5            /* harmonics 1..5 */
+#define NC  (1 + 2 * NH) /* z0, z1c, z1s, ... z5s */
+#define E   0.2          /* hinge offset (R): HART's equivalent flap hinge 0.2125 R, at the parameter's bound */
+#define BP  2.5          /* HART precone, deg */
 
 static api_ctx ctx;
 static char dir[64];
@@ -124,8 +124,7 @@ static int teardown(void **state)
 /* the inputs object of the fitted motion ("measured": m) */
 static void inputs_json(char *buf, size_t n, int m, double scale)
 {
-    static const char *const nm_[NC] = {"z0",  "z1c", "z1s", "z2c", "z2s", "z3c",
-                                        "z3s", "z4c", "z4s", "z5c", "z5s"};
+    static const char *const nm_[NC] = {"z0", "z1c", "z1s", "z2c", "z2s", "z3c", "z3s", "z4c", "z4s", "z5c", "z5s"};
     size_t k = (size_t)snprintf(buf, n, "{\"blade_motion.measured\":%d", m);
     for (int i = 0; i < NC && k < n; i++)
         k += (size_t)snprintf(buf + k, n - k, ",\"blade_motion.%s\":%.6f", nm_[i], scale * zc[i]);
@@ -158,8 +157,8 @@ static void test_hook_reproduces_measured_tip(void **state)
     P[p0 + 3] = 1.5;
     P[p0 + 6] = -0.7;
     set_inputs(in, 1, 1.0);
-    effects_context c = {0.1508, 0.6387, 0.004574, 0.00408, 4.205 * D2R, P, F, p0, in,
-                         effects_input_first(EFFECTS_BLADE_MOTION)};
+    effects_context c = {0.1508, 0.6387, 0.004574, 0.00408, 4.205 * D2R,
+                         P,      F,      p0,       in,      effects_input_first(EFFECTS_BLADE_MOTION)};
     enum { NA = 3600, NS = 4 };
     double r[NS] = {0.1, 0.6, 0.87, 1.0}, ch[NS] = {0.06, 0.06, 0.06, 0.06};
     static double dp[4 * NA * NS], dz[NA * NS], sl[NA * NS];
@@ -281,8 +280,8 @@ static void test_wake_moves_with_measured_release(void **state)
         worst = fmax(worst, fabs(z1[k] - z0[k] - want));
         big = fmax(big, fabs(want));
     }
-    printf("  wake nodes (%d): moved by (rr - e)/(1 - e) w(psi_v) R (up to %.2f mm) within %.3g mm\n", np1,
-           1e3 * big, 1e3 * worst);
+    printf("  wake nodes (%d): moved by (rr - e)/(1 - e) w(psi_v) R (up to %.2f mm) within %.3g mm\n", np1, 1e3 * big,
+           1e3 * worst);
     /* the nodes' release azimuths -age are on the engine's azimuth grid, where the hook gave w exactly */
     assert_true(big > 0.01);
     assert_true(worst < 1e-9 * big);
@@ -291,8 +290,8 @@ static void test_wake_moves_with_measured_release(void **state)
      * the vortex by (rr - e)/(1 - e) w(psi_v) */
     const double psi = 50.0, psiv = 50.0 - 90.0 - 30.0; /* a 30 deg old vortex of the previous blade */
     double dh = ((0.87 - E) * series(psi * D2R) - (rr - E) * series(psiv * D2R)) / (1.0 - E) / 100.0 * R;
-    printf("  advancing-side BVI (psi %.0f, vortex from psi_v %.0f): miss distance changes by %+.2f mm\n", psi,
-           psiv, 1e3 * dh);
+    printf("  advancing-side BVI (psi %.0f, vortex from psi_v %.0f): miss distance changes by %+.2f mm\n", psi, psiv,
+           1e3 * dh);
     engine_workspace_free(ws);
 }
 

@@ -16,7 +16,11 @@
  *     the effect and the plug-in; those that do not (identified without it,
  *     or with it loaded but off) still answer;
  *   - a folder with a plug-in of another ABI: the server refuses to start,
- *     naming the file. */
+ *     naming the file;
+ *   - a plug-in whose blade hook refuses a value of its input
+ *     (tests/plugins/refusing_input.c): /timehistory answers a 422 problem
+ *     with the hook's message, /identify's job fails with it, and the server
+ *     keeps answering (the same request with the input at 0 is a 200). */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -325,6 +329,79 @@ static void test_loop(void **state)
     json_decref(p);
 }
 
+/* A hook refusing its input's value, through HTTP: a problem, a failed job with the message, no crash. */
+static void test_refusing_hook(void **state)
+{
+    (void)state;
+    static char dir_ref[64];
+    static const char *const ref[] = {"refusing_input.so", NULL};
+    plugin_dir(dir_ref, ref);
+    const char *args_ref[] = {"--workers", "1", "--effects-dir", dir_ref, NULL};
+    assert_int_equal(th_server_kill9_restart(&srv, args_ref), 0);
+#define REF_RQ(fail)                                                                                                   \
+    "{\"rotor\":{\"name\":\"OLS\",\"blades\":2,\"radius_m\":0.957,\"chord_m\":0.1039,\"thickness_ratio\":0.0971,"      \
+    "\"twist_deg\":-10,\"root_cutout\":0.2},\"condition\":{\"mu\":0.164,\"mach_hover\":0.62,\"ct\":0.0054,"            \
+    "\"lambda\":0.0135,\"inputs\":{\"refusing_input.fail\":" fail "}},\"samples\":64,\"effects\":{\"refusing_input\":" \
+    "true},\"observers\":[{\"azimuth_deg\":180,\"elevation_deg\":0,\"radius_m\":3.25}]}"
+    long st = 0;
+    th_response raw;
+    const char *h[] = {"Content-Type: application/json", NULL};
+    const char *bad = REF_RQ("1");
+    assert_int_equal(th_request(&srv, "POST", "/timehistory", bad, strlen(bad), h, &raw), 0);
+    printf("  /timehistory, hook refusing: %ld %s\n", raw.status, raw.body ? raw.body : "(empty)");
+    assert_int_equal(raw.status, 422);
+    json_t *p = json_loads(raw.body, 0, NULL);
+    th_response_free(&raw);
+    assert_non_null(p);
+    const char *detail = json_string_value(json_object_get(p, "detail"));
+    assert_non_null(detail);
+    assert_non_null(strstr(detail, "refusing_input.fail = 1: this condition is refused by the test hook"));
+    json_decref(p);
+    /* the server is alive and the same effect answers when its input does not ask for the refusal */
+    json_t *ok = req("POST", "/timehistory", REF_RQ("0"), &st);
+    assert_int_equal(st, 200);
+    /* a dataset measured at the refused condition: its identification fails with the hook's message */
+    json_t *o = json_array_get(json_object_get(ok, "observers"), 0);
+    json_t *in = json_loads(REF_RQ("1"), 0, NULL);
+    json_t *ds = json_pack("{s:s,s:s,s:O,s:[{s:s,s:O,s:s,s:[{s:s,s:f,s:f,s:f,s:O,s:O,s:f}]}]}", "name", "refused",
+                           "source", "simulation", "rotor", json_object_get(in, "rotor"), "conditions", "label", "c1",
+                           "condition", json_object_get(in, "condition"), "phase_reference", "once_per_rev",
+                           "observers", "label", "m1", "azimuth_deg", 180.0, "elevation_deg", 0.0, "radius_m", 3.25,
+                           "sample_rate_hz", json_object_get(ok, "sample_rate_hz"), "pressure_pa",
+                           json_object_get(o, "pressure_pa"), "noise_pa", 0.05);
+    assert_non_null(ds);
+    char *s = json_dumps(ds, JSON_COMPACT);
+    json_t *r = req("POST", "/datasets", s, &st);
+    if (st != 201) printf("  /datasets %ld: %s\n", st, r ? json_dumps(r, 0) : "");
+    assert_int_equal(st, 201);
+    long id = (long)json_integer_value(json_object_get(r, "id"));
+    free(s);
+    json_decref(r);
+    json_decref(ds);
+    json_decref(in);
+    json_decref(ok);
+    char body[512];
+    snprintf(body, sizeof body,
+             "{\"dataset_id\":%ld,\"effects\":{\"refusing_input\":true},\"search\":[\"gamma0\"],"
+             "\"swarm\":{\"particles\":4,\"iterations\":2}}",
+             id);
+    json_t *job = run_job(body);
+    const char *jerr = json_string_value(json_object_get(job, "error"));
+    printf("  identify, hook refusing: %s: %s\n", json_string_value(json_object_get(job, "state")),
+           jerr ? jerr : "(none)");
+    assert_string_equal(json_string_value(json_object_get(job, "state")), "failed");
+    assert_non_null(jerr);
+    assert_non_null(strstr(jerr, "refusing_input.fail = 1: this condition is refused by the test hook"));
+    json_decref(job);
+    json_t *hl = req("GET", "/health", NULL, &st);
+    assert_int_equal(st, 200);
+    json_decref(hl);
+#undef REF_RQ
+    char cmd[128];
+    snprintf(cmd, sizeof cmd, "rm -rf %s", dir_ref);
+    assert_int_equal(system(cmd), 0);
+}
+
 static int setup(void **state)
 {
     (void)state;
@@ -349,6 +426,7 @@ static int teardown(void **state)
 
 int main(void)
 {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_refused_start), cmocka_unit_test(test_loop)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_refused_start), cmocka_unit_test(test_loop),
+                                       cmocka_unit_test(test_refusing_hook)};
     return cmocka_run_group_tests(tests, setup, teardown);
 }
