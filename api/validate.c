@@ -253,17 +253,40 @@ void api_rotor_free(api_rotor *r)
     r->sec = NULL;
 }
 
-/* The known inputs' names, comma-separated, into out[n] ("none" when no effect declares any). */
-static const char *inputs_known(char *out, size_t n)
+/* The known inputs' names, comma-separated, into out[n] ("none" when no
+ * effect declares any). When they do not all fit, the effects that declare
+ * inputs with their counts instead ("control_inputs (10), ..."), and for an
+ * effect named by the key's prefix, its own inputs in full. */
+static const char *inputs_known(const char *key, char *out, size_t n)
 {
     size_t k = 0;
-    int ni = effects_input_count();
+    int ni = effects_input_count(), fits = 1;
     out[0] = 0;
-    for (int i = 0; i < ni && k < n; i++) {
+    for (int i = 0; i < ni && fits; i++) {
         int w = snprintf(out + k, n - k, "%s%s", i ? ", " : "", effects_input_get(i)->name);
-        k += w > 0 ? (size_t)w : 0;
+        if (w < 0 || (size_t)w >= n - k)
+            fits = 0;
+        else
+            k += (size_t)w;
     }
     if (ni == 0) snprintf(out, n, "none");
+    if (fits) return out;
+    const char *dot = strchr(key, '.');
+    k = 0;
+    out[0] = 0;
+    for (int e = 0; e < effects_count(); e++) {
+        const effects_effect *d = effects_get(e);
+        if (d->ninputs == 0 || k >= n) continue;
+        int own = dot && (size_t)(dot - key) == strlen(d->name) && strncmp(key, d->name, (size_t)(dot - key)) == 0;
+        int w = snprintf(out + k, n - k, "%s%s (", k ? ", " : "", d->name);
+        k += w > 0 ? (size_t)w : 0;
+        for (int i = 0; i < d->ninputs && k < n; i++) {
+            w = own ? snprintf(out + k, n - k, "%s%s", i ? ", " : "", d->inputs[i].name)
+                    : (i == 0 ? snprintf(out + k, n - k, "%d", d->ninputs) : 0);
+            k += w > 0 ? (size_t)w : 0;
+        }
+        if (k < n) k += (size_t)snprintf(out + k, n - k, ")");
+    }
     return out;
 }
 
@@ -276,13 +299,13 @@ int api_inputs_parse_v(const json_t *j, const char *path, engine_condition *c, a
     json_t *v;
     json_object_foreach((json_t *)j, key, v)
     {
-        char f[160], names[512];
+        char f[160], names[640];
         join(f, sizeof f, path, key);
         int k = effects_input_index(key);
         if (k < 0)
             return api_invalid_set(e, API_P_VALIDATION, f,
                                    "%s is not an input of any effect; the known inputs are: %s (GET /effects)", f,
-                                   inputs_known(names, sizeof names));
+                                   inputs_known(key, names, sizeof names));
         if (!json_is_number(v) || !isfinite(json_number_value(v)))
             return api_invalid_set(e, API_P_VALIDATION, f, "%s must be a finite number", f);
         c->inputs[k] = json_number_value(v);
