@@ -145,6 +145,9 @@ struct engine_workspace {
     int tail_ok[2];
     double tail_key[2][3];
     double *tail_cache[2]; /* [nobs][N] */
+    int tail_place;        /* speed ratio x tail blades not an integer: see tail_observer */
+    double *tail_rec;      /* [N] one tail revolution */
+    metrics_placer *tplace;
     /* accessors: section loads of the last evaluation, tip-vortex scratch */
     int loads_ok;
     double *cn_m2; /* [np][ns] blade 1, C_n M^2 */
@@ -443,6 +446,7 @@ static int alloc_arrays(engine_workspace *ws)
     }
     if (ws->has_tail)
         for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    if (ws->tail_place) ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
     size_t geo =
         (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
     if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
@@ -567,6 +571,8 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         ws->tail = *t;
         ws->tail_blades = t->blades;
         ws->npt = TAIL_AZIMUTH;
+        const double bpf = t->speed_ratio * t->blades; /* tail blade passages per main revolution */
+        ws->tail_place = fabs(bpf - nearbyint(bpf)) > 1e-9 * bpf;
         bad = blade_build_uniform(&ws->tailg, TAIL_SPANWISE, 1, t->root_cutout, t->chord_m / t->radius_m,
                                   t->thickness_ratio, 0.0) != 0;
         if (!bad) blade_scale(&ws->tailg, t->radius_m / ws->R);
@@ -584,6 +590,11 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     }
     if (ws->has_loads) map_loads(ws, o.loads, ws->R);
     ws->mws = metrics_alloc(ws->N);
+    if (ws->tail_place && !(ws->tplace = metrics_placer_alloc(ws->N))) {
+        engine_workspace_free(ws);
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (tail rotor record)");
+        return NULL;
+    }
     if (ws->chordwise && ws->Nth < ws->N) ws->up = metrics_upsampler_alloc(ws->Nth, ws->N);
     if (!ws->mws || (ws->chordwise && ws->Nth < ws->N && !ws->up)) {
         engine_workspace_free(ws);
@@ -629,6 +640,7 @@ void engine_workspace_free(engine_workspace *ws)
         free(ws->hook_state);
     }
     metrics_free(ws->mws);
+    metrics_placer_free(ws->tplace);
     metrics_upsampler_free(ws->up);
     blade_free(&ws->main);
     blade_free(&ws->thg);
@@ -637,6 +649,7 @@ void engine_workspace_free(engine_workspace *ws)
     free(ws->thc);
     blade_free(&ws->tailg);
     void *p[] = {ws->cst,
+                 ws->tail_rec,
                  ws->snt,
                  ws->obs,
                  ws->img,
@@ -730,6 +743,7 @@ typedef struct {
     const double *dlift;             /* [blades][ns]{dL, dL/dphi, dD, dD/dphi}[np] (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
     const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
+    double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
 } rotor_pass;
 
 /* The kernels of strip s (motion of the blade hooks when rp->mv). */
@@ -771,9 +785,9 @@ static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
 static void element_stencils(const rotor_pass *rp, int shift, const double *t, int *idx, double *w)
 {
     const int N = rp->nq, nb = shift ? 1 : rp->blades;
-    const double period = 2.0 * M_PI / rp->f->rate;
+    const double period = 2.0 * M_PI / rp->f->rate, span = rp->span > 0.0 ? rp->span : 2.0 * M_PI;
     for (int m = 0; m < nb; m++)
-        fwh_stencil(t, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, idx + (size_t)m * N,
+        fwh_stencil(t, rp->np, period, period * m / rp->blades, span / N, N, idx + (size_t)m * N,
                     w + (size_t)m * 4 * N);
 }
 
@@ -1528,8 +1542,23 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     }
     rotor_pass rp = {g,  ws->tail_blades, ws->npt,   &f,       ws->cst,   ws->snt, 0,    wn,
                      wd, ws->ones,        ws->zeros, ws->ones, ws->zeros, NULL,    NULL, ws->N};
-    pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
-    rotor_observer(ws, &rp, &x->med, pos, &o);
+    if (!ws->tail_place) {
+        pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+    } else {
+        /* Not a whole number of tail blade passages per main revolution: one
+         * main revolution of the true signal is not periodic and its DFT
+         * leaks into every line and metric. The tail is evaluated over its
+         * own revolution (periodic) and each of its harmonics is placed at
+         * the nearest main-rotor harmonic with its amplitude and phase, so
+         * the record is periodic and the tail's levels are those of its own
+         * spectrum (metrics.h: metrics_place). */
+        memset(ws->tail_rec, 0, sizeof(double) * ws->N);
+        rp.span = 2.0 * M_PI / ws->tail.speed_ratio;
+        pass_out o = {ws->tail_rec, ws->tail_rec, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+        metrics_place(ws->tplace, ws->tail_rec, ws->tail.speed_ratio, tc);
+    }
     for (int k = 0; k < ws->N; k++) out[k] += tc[k];
     return 0;
 }

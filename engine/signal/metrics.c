@@ -161,3 +161,71 @@ void metrics_upsample(metrics_upsampler *u, const double *lo, double *hi)
     fftw_execute(u->inv);
     for (int k = 0; k < nh; k++) hi[k] = u->out[k] / nl;
 }
+
+struct metrics_placer {
+    int n;
+    double *buf;
+    fftw_complex *X, *Y;
+    fftw_plan fwd, inv;
+};
+
+metrics_placer *metrics_placer_alloc(int n)
+{
+    if (n < 2) return NULL;
+    metrics_placer *p = calloc(1, sizeof *p);
+    if (!p) return NULL;
+    p->n = n;
+    p->buf = fftw_alloc_real((size_t)n);
+    p->X = fftw_alloc_complex((size_t)n / 2 + 1);
+    p->Y = fftw_alloc_complex((size_t)n / 2 + 1);
+    if (p->buf && p->X && p->Y) {
+        engine_fftw_lock();
+        p->fwd = fftw_plan_dft_r2c_1d(n, p->buf, p->X, FFTW_ESTIMATE);
+        p->inv = fftw_plan_dft_c2r_1d(n, p->Y, p->buf, FFTW_ESTIMATE);
+        engine_fftw_unlock();
+    }
+    if (!p->fwd || !p->inv) {
+        metrics_placer_free(p);
+        return NULL;
+    }
+    return p;
+}
+
+void metrics_placer_free(metrics_placer *p)
+{
+    if (!p) return;
+    engine_fftw_lock();
+    if (p->fwd) fftw_destroy_plan(p->fwd);
+    if (p->inv) fftw_destroy_plan(p->inv);
+    engine_fftw_unlock();
+    fftw_free(p->buf);
+    fftw_free(p->X);
+    fftw_free(p->Y);
+    free(p);
+}
+
+void metrics_place(metrics_placer *p, const double *in, double ratio, double *out)
+{
+    const int n = p->n, nh = n / 2;
+    memcpy(p->buf, in, sizeof(double) * n);
+    fftw_execute(p->fwd);
+    memset(p->Y, 0, sizeof(fftw_complex) * ((size_t)nh + 1));
+    p->Y[0][0] = p->X[0][0];
+    for (int h = 1; h <= nh; h++) {
+        /* the nearest line, aliased as sampling n times per period aliases it */
+        long m = lround(h * ratio) % n;
+        double sg = 1.0; /* a line folded about the Nyquist: conjugate phase */
+        if (m > nh) {
+            m = n - m;
+            sg = -1.0;
+        }
+        /* a Nyquist bin of in stands for half the amplitude of an ordinary
+         * line; a line on the mean or the Nyquist of out keeps its real part */
+        double k = (2 * h == n) ? 0.5 : 1.0;
+        if (m == 0 || 2 * m == n) k *= 2.0;
+        p->Y[m][0] += k * p->X[h][0];
+        if (m != 0 && 2 * m != n) p->Y[m][1] += sg * k * p->X[h][1];
+    }
+    fftw_execute(p->inv);
+    for (int k = 0; k < n; k++) out[k] = p->buf[k] / n;
+}

@@ -46,4 +46,17 @@ metrics_upsampler *metrics_upsampler_alloc(int nlo, int nhi);
 void metrics_upsampler_free(metrics_upsampler *u);
 void metrics_upsample(metrics_upsampler *u, const double *lo, double *hi);
 
+/* A signal periodic over T / ratio (n samples of that shorter period, e.g.
+ * the tail rotor over its own revolution) placed on one period T (n samples)
+ * so that the record is exactly periodic: harmonic h (frequency h ratio / T)
+ * goes with its amplitude and phase at t = 0 to rotor harmonic
+ * round(h ratio), the nearest line a record of length T resolves (error <=
+ * 1 / (2 T)), aliased as sampling n times per T aliases it (so the mean
+ * square and the value at t = 0 are kept: Parseval). With an integer ratio
+ * this is the exact resampling. out may not alias in. */
+typedef struct metrics_placer metrics_placer;
+metrics_placer *metrics_placer_alloc(int n);
+void metrics_placer_free(metrics_placer *p);
+void metrics_place(metrics_placer *p, const double *in, double ratio, double *out);
+
 #endif
