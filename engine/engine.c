@@ -146,7 +146,7 @@ struct engine_workspace {
     double tail_key[2][3];
     double *tail_cache[2]; /* [nobs][N] */
     int tail_place;        /* speed ratio x tail blades not an integer: see tail_observer */
-    double *tail_rec;      /* [N] one tail revolution */
+    double *tail_rec;      /* [N] one tail (or source-stage rotor) revolution */
     metrics_placer *tplace;
     /* accessors: section loads of the last evaluation, tip-vortex scratch */
     int loads_ok;
@@ -446,7 +446,7 @@ static int alloc_arrays(engine_workspace *ws)
     }
     if (ws->has_tail)
         for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
-    if (ws->tail_place) ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
+    if (ws->tail_place || ws->has_stage[4]) ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
     size_t geo =
         (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
     if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
@@ -590,7 +590,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     }
     if (ws->has_loads) map_loads(ws, o.loads, ws->R);
     ws->mws = metrics_alloc(ws->N);
-    if (ws->tail_place && !(ws->tplace = metrics_placer_alloc(ws->N))) {
+    if ((ws->tail_place || ws->has_stage[4]) && !(ws->tplace = metrics_placer_alloc(ws->N))) {
         engine_workspace_free(ws);
         engine_error(err, n, ENGINE_ENOMEM, "out of memory (tail rotor record)");
         return NULL;
@@ -1349,8 +1349,18 @@ static void source_observer(engine_workspace *ws, const eval_ctx *x, int set, in
     g.area = (double *)q->area;
     rotor_pass rp = {&g,         q->blades, ws->np,    &f,       ws->cs,    ws->sn, 0,    q->normal,
                      q->inplane, ws->ones,  ws->zeros, ws->ones, ws->zeros, NULL,   NULL, ws->N};
-    pass_out o = {out, out, NULL, NULL, {NULL, NULL, NULL, 0}};
+    const double bpf = q->rate * q->blades;
+    if (fabs(bpf - nearbyint(bpf)) <= 1e-9 * bpf) {
+        pass_out o = {out, out, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+        return;
+    }
+    /* not periodic over the main revolution: as the tail rotor (tail_observer) */
+    memset(ws->tail_rec, 0, sizeof(double) * ws->N);
+    rp.span = 2.0 * M_PI / q->rate;
+    pass_out o = {ws->tail_rec, ws->tail_rec, NULL, NULL, {NULL, NULL, NULL, 0}};
     rotor_observer(ws, &rp, &x->med, pos, &o);
+    metrics_place(ws->tplace, ws->tail_rec, q->rate, out);
 }
 
 static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const unsigned char *effects,

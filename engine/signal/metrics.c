@@ -227,5 +227,5 @@ void metrics_place(metrics_placer *p, const double *in, double ratio, double *ou
         if (m != 0 && 2 * m != n) p->Y[m][1] += sg * k * p->X[h][1];
     }
     fftw_execute(p->inv);
-    for (int k = 0; k < n; k++) out[k] = p->buf[k] / n;
+    for (int k = 0; k < n; k++) out[k] += p->buf[k] / n;
 }

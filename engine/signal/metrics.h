@@ -54,6 +54,7 @@ void metrics_upsample(metrics_upsampler *u, const double *lo, double *hi);
  * 1 / (2 T)), aliased as sampling n times per T aliases it (so the mean
  * square and the value at t = 0 are kept: Parseval). With an integer ratio
  * this is the exact resampling. out may not alias in. */
+/* The placed record is added into out. */
 typedef struct metrics_placer metrics_placer;
 metrics_placer *metrics_placer_alloc(int n);
 void metrics_placer_free(metrics_placer *p);

@@ -145,12 +145,70 @@ static void integer_ratio(void **state)
     engine_workspace_free(wn);
 }
 
+/* (4) the source stage's rotor (radiated into the same component) is
+ * treated as the tail: a small 2-bladed rotor at 2.185 times the main speed
+ * (4.37 blade passages per main revolution) with a steady thrust. */
+static int g_src_rate_on;
+static int h_src(void *s, const effects_context *c, effects_source *q, char *err, size_t n)
+{
+    (void)s, (void)c, (void)err, (void)n;
+    if (!g_src_rate_on) return 0;
+    q->active = 1;
+    q->blades = 2;
+    q->nsections = q->main_nsections;
+    for (int k = 0; k < q->nsections; k++) {
+        q->r[k] = 0.3 * q->main_r[k];
+        q->dr[k] = 0.3 * q->main_dr[k];
+        q->area[k] = 0.09 * q->main_area[k];
+        q->normal[k] = 1e-4;
+    }
+    q->hub[0] = -1.2;
+    q->e1[0] = 1.0;
+    q->e2[1] = 1.0;
+    q->rate = 2.185;
+    return 0;
+}
+static const effects_hooks hk_src = {.source = h_src};
+static const effects_effect fx_src = {"t_src", "test", "test", "tail_rotor", 0, -1, NULL, 0, &hk_src, NULL, 0};
+static int e_src = -1;
+
+static void source_rotor(void **state)
+{
+    (void)state;
+    engine_workspace *ws = tail_ws(5.0);
+    double p[EFFECTS_MAX_PARAMS];
+    unsigned char fx[EFFECTS_MAX_PARAMS];
+    effects_defaults(p, fx);
+    memset(fx, 0, sizeof fx);
+    fx[e_src] = 1;
+    g_src_rate_on = 1;
+    engine_result res;
+    char err[256];
+    if (engine_evaluate(ws, &base, p, fx, &res, err, sizeof err)) fail_msg("%s", err);
+    g_src_rate_on = 0;
+    const double *c = res.component_pa[ENGINE_COMP_TAIL_ROTOR];
+    assert_non_null(c);
+    double share = off_line_share(c, 4.37);
+    printf("   source-stage rotor, 4.37 blade passages / rev: %.3g of the energy between its blade-passage "
+           "harmonics (rms %.3g Pa)\n",
+           share, sqrt(mean_square(c, NS)));
+    assert_true(mean_square(c, NS) > 1e-6);
+    assert_true(share < 1e-6);
+    engine_workspace_free(ws);
+}
+
 int main(void)
 {
+    e_src = effects_register(&fx_src);
+    if (e_src < 0) {
+        fprintf(stderr, "effects_register failed\n");
+        return 1;
+    }
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(no_leakage),
         cmocka_unit_test(level_of_long_record),
         cmocka_unit_test(integer_ratio),
+        cmocka_unit_test(source_rotor),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
