@@ -147,6 +147,8 @@ struct engine_workspace {
     double *tail_cache[2]; /* [nobs][N] */
     int tail_place;        /* speed ratio x tail blades not an integer: see tail_observer */
     double *tail_rec;      /* [N] one tail (or source-stage rotor) revolution */
+    double *tsum, *trest;  /* [nobs][N] the placed rotors, direct + image; [N] the rest of the total */
+    unsigned char *tcoh;   /* [N/2 + 1] harmonics where a placed line is truly (metrics_compute_split) */
     metrics_placer *tplace;
     /* accessors: section loads of the last evaluation, tip-vortex scratch */
     int loads_ok;
@@ -446,7 +448,12 @@ static int alloc_arrays(engine_workspace *ws)
     }
     if (ws->has_tail)
         for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
-    if (ws->tail_place || ws->has_stage[4]) ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
+    if (ws->tail_place || ws->has_stage[4]) {
+        ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
+        ws->tsum = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+        ws->trest = xcalloc((size_t)N, sizeof(double), &bad);
+        ws->tcoh = xcalloc((size_t)N / 2 + 1, 1, &bad);
+    }
     size_t geo =
         (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
     if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
@@ -650,6 +657,9 @@ void engine_workspace_free(engine_workspace *ws)
     blade_free(&ws->tailg);
     void *p[] = {ws->cst,
                  ws->tail_rec,
+                 ws->tsum,
+                 ws->trest,
+                 ws->tcoh,
                  ws->snt,
                  ws->obs,
                  ws->img,
@@ -1573,6 +1583,35 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     return 0;
 }
 
+/* Mark in tcoh the rotor harmonics where a line of a rotor at this rate
+ * (harmonics h rate of its revolution, folded as metrics_place) truly is. */
+static void mark_true_lines(engine_workspace *ws, double rate)
+{
+    const int n = ws->N, nh = n / 2;
+    for (int h = 1; h <= nh; h++) {
+        const double f = h * rate;
+        if (fabs(f - nearbyint(f)) > 1e-9 * f) continue;
+        long m = lround(f) % n;
+        if (m > nh) m = n - m;
+        ws->tcoh[m] = 1;
+    }
+}
+
+/* 1 if a rotor of the tail_rotor component was placed (metrics_place) this
+ * evaluation, with tcoh marked for every rotor in the component. */
+static int placed_lines(engine_workspace *ws, const eval_ctx *x)
+{
+    if (!ws->tsum) return 0;
+    const int tail = x->on[EFFECTS_TAIL_ROTOR];
+    const double sb = x->src_on ? ws->xsrc.rate * ws->xsrc.blades : 0.0;
+    const int src_placed = x->src_on && fabs(sb - nearbyint(sb)) > 1e-9 * sb;
+    if (!(tail && ws->tail_place) && !src_placed) return 0;
+    memset(ws->tcoh, 0, (size_t)ws->N / 2 + 1);
+    if (tail) mark_true_lines(ws, ws->tail.speed_ratio);
+    if (x->src_on) mark_true_lines(ws, ws->xsrc.rate);
+    return 1;
+}
+
 static int tail_key_same(const engine_workspace *ws, const eval_ctx *x, int set)
 {
     _Static_assert(sizeof ws->tail_key[set] == 3 * sizeof(double) && EFFECTS_P_TAIL_DRAG == EFFECTS_P_TAIL_THRUST + 1 &&
@@ -1647,6 +1686,8 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
     if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return ENGINE_EINVAL;
     if (x->src_on) source_observer(ws, x, set, i, tl);
+    if (ws->tsum)
+        for (int k = 0; k < N; k++) ws->tsum[o + k] += tl[k];
     if (set) {
         double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
         for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
@@ -1684,6 +1725,7 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     if (rc) return rc;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
+    if (ws->tsum) memset(ws->tsum, 0, sizeof(double) * nobs * N);
     for (int set = 0; set < nsets; set++) {
         /* Loading through the unit-harmonic basis once it is cached, or from
          * the second evaluation at a condition on (a single evaluation, e.g.
@@ -1716,8 +1758,19 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
             for (int k = 0; k < N; k++) ws->total[(size_t)i * N + k] += p[k];
         }
     double period = 2.0 * M_PI * ws->R / (x.mh * x.a0);
-    for (int i = 0; i < nobs; i++)
-        metrics_compute(ws->mws, ws->total + (size_t)i * N, period, ws->blades, &ws->metrics[i], NULL, NULL);
+    const int split = placed_lines(ws, &x);
+    for (int i = 0; i < nobs; i++) {
+        const double *p = ws->total + (size_t)i * N;
+        if (!split) {
+            metrics_compute(ws->mws, p, period, ws->blades, &ws->metrics[i], NULL, NULL);
+            continue;
+        }
+        /* the placed rotors' lines do not interfere with the main rotor's but where they are truly at its lines */
+        double *t = ws->tsum + (size_t)i * N;
+        remove_mean(t, N, x.scale_p);
+        for (int k = 0; k < N; k++) ws->trest[k] = p[k] - t[k];
+        metrics_compute_split(ws->mws, ws->trest, t, ws->tcoh, period, ws->blades, &ws->metrics[i]);
+    }
     out->nobs = nobs;
     out->samples = N;
     out->period_s = period;

@@ -15,8 +15,8 @@
 
 struct metrics_workspace {
     int n;
-    double *in;
-    fftw_complex *out;
+    double *in, *in2;
+    fftw_complex *out, *out2;
     fftw_plan plan;
 };
 
@@ -28,7 +28,9 @@ metrics_workspace *metrics_alloc(int samples)
     w->n = samples;
     w->in = fftw_alloc_real((size_t)samples);
     w->out = fftw_alloc_complex((size_t)samples / 2 + 1);
-    if (w->in && w->out) {
+    w->in2 = fftw_alloc_real((size_t)samples);
+    w->out2 = fftw_alloc_complex((size_t)samples / 2 + 1);
+    if (w->in && w->out && w->in2 && w->out2) {
         engine_fftw_lock();
         w->plan = fftw_plan_dft_r2c_1d(samples, w->in, w->out, FFTW_ESTIMATE);
         engine_fftw_unlock();
@@ -50,6 +52,8 @@ void metrics_free(metrics_workspace *w)
     }
     fftw_free(w->in);
     fftw_free(w->out);
+    fftw_free(w->in2);
+    fftw_free(w->out2);
     free(w);
 }
 
@@ -96,6 +100,53 @@ int metrics_compute(metrics_workspace *w, const double *p, double period_s, int 
             if (bp >= 1 && bp <= METRICS_LF_HI) lf += ms;
         }
         dba += ms * pow(10.0, metrics_a_weighting_db(h / period_s) / 10.0);
+    }
+    m->oaspl_db = level_db(all);
+    m->bvispl_db = level_db(bvi);
+    m->lfspl_db = level_db(lf);
+    m->dba = level_db(dba);
+    m->peak_to_peak_pa = hi - lo;
+    return 0;
+}
+
+int metrics_compute_split(metrics_workspace *w, const double *p, const double *q, const unsigned char *coherent,
+                          double period_s, int blades, engine_metrics *m)
+{
+    const int n = w->n, nh = n / 2;
+    if (!(period_s > 0.0) || blades < 1) return -1;
+    double mp = 0.0, mq = 0.0, lo = p[0] + q[0], hi = lo;
+    for (int k = 0; k < n; k++) {
+        mp += p[k];
+        mq += q[k];
+        const double v = p[k] + q[k];
+        lo = v < lo ? v : lo;
+        hi = v > hi ? v : hi;
+    }
+    mp /= n;
+    mq /= n;
+    for (int k = 0; k < n; k++) {
+        w->in[k] = p[k] - mp;
+        w->in2[k] = q[k] - mq;
+    }
+    fftw_execute_dft_r2c(w->plan, w->in, w->out);
+    fftw_execute_dft_r2c(w->plan, w->in2, w->out2);
+    double all = 0.0, bvi = 0.0, lf = 0.0, dba = 0.0;
+    for (int h = 1; h <= nh; h++) {
+        const double *x = w->out[h], *y = w->out2[h];
+        /* mean square of a line: 2 |X|^2 / N^2, the Nyquist bin |X|^2 / N^2 */
+        const double k = (2 * h == n ? 1.0 : 2.0) / ((double)n * n);
+        double ms;
+        if (coherent[h])
+            ms = k * ((x[0] + y[0]) * (x[0] + y[0]) + (x[1] + y[1]) * (x[1] + y[1]));
+        else
+            ms = k * (x[0] * x[0] + x[1] * x[1] + y[0] * y[0] + y[1] * y[1]);
+        all += ms;
+        if (h % blades == 0) {
+            int bp = h / blades;
+            if (bp >= METRICS_BVI_LO && bp <= METRICS_BVI_HI) bvi += ms;
+            if (bp >= 1 && bp <= METRICS_LF_HI) lf += ms;
+        }
+        dba += ms * metrics_a_weighting_gain(h / period_s);
     }
     m->oaspl_db = level_db(all);
     m->bvispl_db = level_db(bvi);

@@ -34,6 +34,14 @@ void metrics_free(metrics_workspace *w);
 int metrics_compute(metrics_workspace *w, const double *p, double period_s, int blades, engine_metrics *m, double *amp,
                     double *phase);
 
+/* Metrics of p + q (one revolution each) when q holds lines placed at the
+ * nearest rotor harmonic from other frequencies (metrics_place): over a long
+ * time such a line and p's line at that harmonic do not interfere, so their
+ * mean squares add, except at harmonics h with coherent[h] (q's line is
+ * truly at h). Peak-to-peak of p + q. */
+int metrics_compute_split(metrics_workspace *w, const double *p, const double *q, const unsigned char *coherent,
+                          double period_s, int blades, engine_metrics *m);
+
 /* IEC 61672-1 A-weighting in dB at f_hz, and as a mean-square gain
  * 10^(A/10) (no log or pow: the footprint weights every received tone). */
 double metrics_a_weighting_db(double f_hz);

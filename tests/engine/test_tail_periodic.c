@@ -145,6 +145,36 @@ static void integer_ratio(void **state)
     engine_workspace_free(wn);
 }
 
+/* (5) tones at different frequencies do not interfere over a long time: with
+ * every default effect and the tail at 4.37 (no tail line truly on a main
+ * rotor line below harmonic 437), the total's OASPL and dBA are the power sums
+ * of the main rotor's (tail off) and the tail component's own. */
+static void total_is_power_sum(void **state)
+{
+    (void)state;
+    engine_workspace *ws = tail_ws(4.37);
+    double p[EFFECTS_MAX_PARAMS];
+    unsigned char fx[EFFECTS_MAX_PARAMS];
+    effects_defaults(p, fx);
+    fx[EFFECTS_TAIL_ROTOR] = 0;
+    engine_result res;
+    char err[256];
+    if (engine_evaluate(ws, &base, p, fx, &res, err, sizeof err)) fail_msg("%s", err);
+    const engine_metrics m0 = res.metrics[0];
+    fx[EFFECTS_TAIL_ROTOR] = 1;
+    if (engine_evaluate(ws, &base, p, fx, &res, err, sizeof err)) fail_msg("%s", err);
+    engine_metrics mt;
+    assert_int_equal(engine_metrics_compute_blades(res.component_pa[ENGINE_COMP_TAIL_ROTOR], NS, res.period_s, 2, &mt),
+                     0);
+    double oa = 10.0 * log10(pow(10.0, m0.oaspl_db / 10) + pow(10.0, mt.oaspl_db / 10));
+    double da = 10.0 * log10(pow(10.0, m0.dba / 10) + pow(10.0, mt.dba / 10));
+    printf("   OASPL main %.3f + tail %.3f: power sum %.3f, engine %.3f; dBA %.3f + %.3f: %.3f, engine %.3f\n",
+           m0.oaspl_db, mt.oaspl_db, oa, res.metrics[0].oaspl_db, m0.dba, mt.dba, da, res.metrics[0].dba);
+    assert_true(fabs(res.metrics[0].oaspl_db - oa) < 0.005);
+    assert_true(fabs(res.metrics[0].dba - da) < 0.005);
+    engine_workspace_free(ws);
+}
+
 /* (4) the source stage's rotor (radiated into the same component) is
  * treated as the tail: a small 2-bladed rotor at 2.185 times the main speed
  * (4.37 blade passages per main revolution) with a steady thrust. */
@@ -205,10 +235,8 @@ int main(void)
         return 1;
     }
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(no_leakage),
-        cmocka_unit_test(level_of_long_record),
-        cmocka_unit_test(integer_ratio),
-        cmocka_unit_test(source_rotor),
+        cmocka_unit_test(no_leakage),   cmocka_unit_test(level_of_long_record), cmocka_unit_test(integer_ratio),
+        cmocka_unit_test(source_rotor), cmocka_unit_test(total_is_power_sum),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
