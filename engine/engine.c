@@ -145,6 +145,11 @@ struct engine_workspace {
     int tail_ok[2];
     double tail_key[2][3];
     double *tail_cache[2]; /* [nobs][N] */
+    int tail_place;        /* speed ratio x tail blades not an integer: see tail_observer */
+    double *tail_rec;      /* [N] one tail (or source-stage rotor) revolution */
+    double *tsum, *trest;  /* [nobs][N] the placed rotors, direct + image; [N] the rest of the total */
+    unsigned char *tcoh;   /* [N/2 + 1] harmonics where a placed line is truly (metrics_compute_split) */
+    metrics_placer *tplace;
     /* accessors: section loads of the last evaluation, tip-vortex scratch */
     int loads_ok;
     double *cn_m2; /* [np][ns] blade 1, C_n M^2 */
@@ -443,6 +448,12 @@ static int alloc_arrays(engine_workspace *ws)
     }
     if (ws->has_tail)
         for (int s = 0; s < 2; s++) ws->tail_cache[s] = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+    if (ws->tail_place || ws->has_stage[4]) {
+        ws->tail_rec = xcalloc((size_t)N, sizeof(double), &bad);
+        ws->tsum = xcalloc((size_t)nobs * N, sizeof(double), &bad);
+        ws->trest = xcalloc((size_t)N, sizeof(double), &bad);
+        ws->tcoh = xcalloc((size_t)N / 2 + 1, 1, &bad);
+    }
     size_t geo =
         (size_t)2 * nobs * ns * ((size_t)N * (sizeof(int) + 4 * sizeof(double)) + (size_t)GEO_NK * np * sizeof(double));
     if (N % ws->blades == 0 && geo <= GEO_MAX_BYTES) {
@@ -567,6 +578,8 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
         ws->tail = *t;
         ws->tail_blades = t->blades;
         ws->npt = TAIL_AZIMUTH;
+        const double bpf = t->speed_ratio * t->blades; /* tail blade passages per main revolution */
+        ws->tail_place = fabs(bpf - nearbyint(bpf)) > 1e-9 * bpf;
         bad = blade_build_uniform(&ws->tailg, TAIL_SPANWISE, 1, t->root_cutout, t->chord_m / t->radius_m,
                                   t->thickness_ratio, 0.0) != 0;
         if (!bad) blade_scale(&ws->tailg, t->radius_m / ws->R);
@@ -584,6 +597,11 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     }
     if (ws->has_loads) map_loads(ws, o.loads, ws->R);
     ws->mws = metrics_alloc(ws->N);
+    if ((ws->tail_place || ws->has_stage[4]) && !(ws->tplace = metrics_placer_alloc(ws->N))) {
+        engine_workspace_free(ws);
+        engine_error(err, n, ENGINE_ENOMEM, "out of memory (tail rotor record)");
+        return NULL;
+    }
     if (ws->chordwise && ws->Nth < ws->N) ws->up = metrics_upsampler_alloc(ws->Nth, ws->N);
     if (!ws->mws || (ws->chordwise && ws->Nth < ws->N && !ws->up)) {
         engine_workspace_free(ws);
@@ -629,6 +647,7 @@ void engine_workspace_free(engine_workspace *ws)
         free(ws->hook_state);
     }
     metrics_free(ws->mws);
+    metrics_placer_free(ws->tplace);
     metrics_upsampler_free(ws->up);
     blade_free(&ws->main);
     blade_free(&ws->thg);
@@ -637,6 +656,10 @@ void engine_workspace_free(engine_workspace *ws)
     free(ws->thc);
     blade_free(&ws->tailg);
     void *p[] = {ws->cst,
+                 ws->tail_rec,
+                 ws->tsum,
+                 ws->trest,
+                 ws->tcoh,
                  ws->snt,
                  ws->obs,
                  ws->img,
@@ -730,6 +753,7 @@ typedef struct {
     const double *dlift;             /* [blades][ns]{dL, dL/dphi, dD, dD/dphi}[np] (prepare_dlift), or NULL */
     int nq;                          /* observer samples per revolution of the output */
     const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
+    double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
 } rotor_pass;
 
 /* The kernels of strip s (motion of the blade hooks when rp->mv). */
@@ -771,9 +795,9 @@ static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
 static void element_stencils(const rotor_pass *rp, int shift, const double *t, int *idx, double *w)
 {
     const int N = rp->nq, nb = shift ? 1 : rp->blades;
-    const double period = 2.0 * M_PI / rp->f->rate;
+    const double period = 2.0 * M_PI / rp->f->rate, span = rp->span > 0.0 ? rp->span : 2.0 * M_PI;
     for (int m = 0; m < nb; m++)
-        fwh_stencil(t, rp->np, period, period * m / rp->blades, 2.0 * M_PI / N, N, idx + (size_t)m * N,
+        fwh_stencil(t, rp->np, period, period * m / rp->blades, span / N, N, idx + (size_t)m * N,
                     w + (size_t)m * 4 * N);
 }
 
@@ -1335,8 +1359,18 @@ static void source_observer(engine_workspace *ws, const eval_ctx *x, int set, in
     g.area = (double *)q->area;
     rotor_pass rp = {&g,         q->blades, ws->np,    &f,       ws->cs,    ws->sn, 0,    q->normal,
                      q->inplane, ws->ones,  ws->zeros, ws->ones, ws->zeros, NULL,   NULL, ws->N};
-    pass_out o = {out, out, NULL, NULL, {NULL, NULL, NULL, 0}};
+    const double bpf = q->rate * q->blades;
+    if (fabs(bpf - nearbyint(bpf)) <= 1e-9 * bpf) {
+        pass_out o = {out, out, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+        return;
+    }
+    /* not periodic over the main revolution: as the tail rotor (tail_observer) */
+    memset(ws->tail_rec, 0, sizeof(double) * ws->N);
+    rp.span = 2.0 * M_PI / q->rate;
+    pass_out o = {ws->tail_rec, ws->tail_rec, NULL, NULL, {NULL, NULL, NULL, 0}};
     rotor_observer(ws, &rp, &x->med, pos, &o);
+    metrics_place(ws->tplace, ws->tail_rec, q->rate, out);
 }
 
 static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const unsigned char *effects,
@@ -1528,10 +1562,54 @@ static int tail_observer(engine_workspace *ws, const eval_ctx *x, int set, int i
     }
     rotor_pass rp = {g,  ws->tail_blades, ws->npt,   &f,       ws->cst,   ws->snt, 0,    wn,
                      wd, ws->ones,        ws->zeros, ws->ones, ws->zeros, NULL,    NULL, ws->N};
-    pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
-    rotor_observer(ws, &rp, &x->med, pos, &o);
+    if (!ws->tail_place) {
+        pass_out o = {tc, tc, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+    } else {
+        /* Not a whole number of tail blade passages per main revolution: one
+         * main revolution of the true signal is not periodic and its DFT
+         * leaks into every line and metric. The tail is evaluated over its
+         * own revolution (periodic) and each of its harmonics is placed at
+         * the nearest main-rotor harmonic with its amplitude and phase, so
+         * the record is periodic and the tail's levels are those of its own
+         * spectrum (metrics.h: metrics_place). */
+        memset(ws->tail_rec, 0, sizeof(double) * ws->N);
+        rp.span = 2.0 * M_PI / ws->tail.speed_ratio;
+        pass_out o = {ws->tail_rec, ws->tail_rec, NULL, NULL, {NULL, NULL, NULL, 0}};
+        rotor_observer(ws, &rp, &x->med, pos, &o);
+        metrics_place(ws->tplace, ws->tail_rec, ws->tail.speed_ratio, tc);
+    }
     for (int k = 0; k < ws->N; k++) out[k] += tc[k];
     return 0;
+}
+
+/* Mark in tcoh the rotor harmonics where a line of a rotor at this rate
+ * (harmonics h rate of its revolution, folded as metrics_place) truly is. */
+static void mark_true_lines(engine_workspace *ws, double rate)
+{
+    const int n = ws->N, nh = n / 2;
+    for (int h = 1; h <= nh; h++) {
+        const double f = h * rate;
+        if (fabs(f - nearbyint(f)) > 1e-9 * f) continue;
+        long m = lround(f) % n;
+        if (m > nh) m = n - m;
+        ws->tcoh[m] = 1;
+    }
+}
+
+/* 1 if a rotor of the tail_rotor component was placed (metrics_place) this
+ * evaluation, with tcoh marked for every rotor in the component. */
+static int placed_lines(engine_workspace *ws, const eval_ctx *x)
+{
+    if (!ws->tsum) return 0;
+    const int tail = x->on[EFFECTS_TAIL_ROTOR];
+    const double sb = x->src_on ? ws->xsrc.rate * ws->xsrc.blades : 0.0;
+    const int src_placed = x->src_on && fabs(sb - nearbyint(sb)) > 1e-9 * sb;
+    if (!(tail && ws->tail_place) && !src_placed) return 0;
+    memset(ws->tcoh, 0, (size_t)ws->N / 2 + 1);
+    if (tail) mark_true_lines(ws, ws->tail.speed_ratio);
+    if (x->src_on) mark_true_lines(ws, ws->xsrc.rate);
+    return 1;
 }
 
 static int tail_key_same(const engine_workspace *ws, const eval_ctx *x, int set)
@@ -1608,6 +1686,8 @@ static int observer_components(engine_workspace *ws, const eval_ctx *x, int set,
     if (x->on[EFFECTS_LOADING] && use_basis) combine_basis(ws, x, set, i, ld);
     if (x->on[EFFECTS_TAIL_ROTOR] && tail_observer(ws, x, set, i, tl)) return ENGINE_EINVAL;
     if (x->src_on) source_observer(ws, x, set, i, tl);
+    if (ws->tsum)
+        for (int k = 0; k < N; k++) ws->tsum[o + k] += tl[k];
     if (set) {
         double *r = ws->comp[ENGINE_COMP_REFLECTION] + o;
         for (int k = 0; k < N; k++) r[k] += th[k] + ld[k] + bv[k] + tl[k];
@@ -1645,6 +1725,7 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     if (rc) return rc;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
+    if (ws->tsum) memset(ws->tsum, 0, sizeof(double) * nobs * N);
     for (int set = 0; set < nsets; set++) {
         /* Loading through the unit-harmonic basis once it is cached, or from
          * the second evaluation at a condition on (a single evaluation, e.g.
@@ -1677,8 +1758,19 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
             for (int k = 0; k < N; k++) ws->total[(size_t)i * N + k] += p[k];
         }
     double period = 2.0 * M_PI * ws->R / (x.mh * x.a0);
-    for (int i = 0; i < nobs; i++)
-        metrics_compute(ws->mws, ws->total + (size_t)i * N, period, ws->blades, &ws->metrics[i], NULL, NULL);
+    const int split = placed_lines(ws, &x);
+    for (int i = 0; i < nobs; i++) {
+        const double *p = ws->total + (size_t)i * N;
+        if (!split) {
+            metrics_compute(ws->mws, p, period, ws->blades, &ws->metrics[i], NULL, NULL);
+            continue;
+        }
+        /* the placed rotors' lines do not interfere with the main rotor's but where they are truly at its lines */
+        double *t = ws->tsum + (size_t)i * N;
+        remove_mean(t, N, x.scale_p);
+        for (int k = 0; k < N; k++) ws->trest[k] = p[k] - t[k];
+        metrics_compute_split(ws->mws, ws->trest, t, ws->tcoh, period, ws->blades, &ws->metrics[i]);
+    }
     out->nobs = nobs;
     out->samples = N;
     out->period_s = period;
