@@ -230,7 +230,7 @@ static void test_campaign_equals_single_job(void **state)
     assert_int_equal(b.n, NCOND);
     assert_int_equal(g.n, NCOND);
     for (int k = 0; k < NCOND; k++) {
-        char want[8];
+        char want[16];
         snprintf(want, sizeof want, "c%d", k);
         assert_string_equal(b.label[k], want);
         assert_string_equal(g.label[k], want);

@@ -315,7 +315,7 @@ static long make_dataset(void)
                                      json_object_get(o, "pressure_pa"), "noise_pa", json_object_get(o, "noise_pa"));
             json_array_set_new(obs, i, keep);
         }
-        char label[8];
+        char label[16];
         snprintf(label, sizeof label, "g%d", c);
         json_t *cond = json_pack("{s:f,s:f,s:f,s:f,s:{s:f}}", "mu", 0.164, "mach_hover", 0.62, "ct", 0.0054, "lambda",
                                  0.0135, "inputs", "probe.gain", GAINS[c]);
