@@ -279,11 +279,13 @@ static void test_cancel_parent(void **state)
     assert_int_equal(db_job_get(conn(), job.id, &k), DB_OK);
     assert_string_equal(k.state, "running");
     assert_int_equal(k.cancel_requested, 1);
-    assert_int_equal(api_job_claim(&ctx, conn(), "test:1:1", &k), 0); /* nothing left to claim */
+    db_job_row none = {0}; /* a row of its own: a claim overwrites the row it is given */
+    assert_int_equal(api_job_claim(&ctx, conn(), "test:1:1", &none), 0); /* nothing left to claim */
     assert_int_equal(db_job_finish(conn(), job.id, OWNER, "cancelled", NULL, "test", 0), DB_OK);
     db_job_clear(&job);
     db_job_clear(&p);
     db_job_clear(&k);
+    db_job_clear(&none);
 }
 
 static api_job_outcome run_failed(api_ctx *x, db_conn *c, const db_job_row *job, api_job_env *env)
