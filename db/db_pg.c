@@ -1508,13 +1508,11 @@ int64_t dbpg_job_create_campaign(db_conn *c, const char *kind, const char *reque
     return pg_end(c, id, err, n);
 }
 
-int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud)
+/* Each job row of a query (without its result) to cb until it returns non-zero. */
+static int jobs_each(db_conn *c, const char *sql, pgargs *a, int (*cb)(const db_job_row *row, void *ud), void *ud)
 {
-    pgargs a = {.n = 0};
-    a_i64(&a, parent_id);
     int status, oom = 0;
-    PGresult *r = pg_run(c, "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B " FROM jobs WHERE parent_id = $1 ORDER BY id",
-                         &a, &status, NULL, 0);
+    PGresult *r = pg_run(c, sql, a, &status, NULL, 0);
     if (!r) return status;
     for (int i = 0; i < PQntuples(r); i++) {
         db_job_row j;
@@ -1525,27 +1523,26 @@ int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row 
     return DB_OK;
 }
 
+int dbpg_job_children(db_conn *c, int64_t parent_id, int (*cb)(const db_job_row *row, void *ud), void *ud)
+{
+    pgargs a = {.n = 0};
+    a_i64(&a, parent_id);
+    return jobs_each(c, "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B " FROM jobs WHERE parent_id = $1 ORDER BY id", &a,
+                     cb, ud);
+}
+
 int dbpg_job_list(db_conn *c, const char *state, int limit, int offset, int (*cb)(const db_job_row *row, void *ud),
                   void *ud)
 {
     pgargs a = {.n = 0};
     a_page(&a, limit, offset);
     if (state) a_text(&a, state);
-    int status, oom = 0;
-    PGresult *r =
-        pg_run(c,
-               state ? "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B
-                       " FROM jobs WHERE state = $3 ORDER BY id DESC LIMIT $1 OFFSET $2"
-                     : "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B " FROM jobs ORDER BY id DESC LIMIT $1 OFFSET $2",
-               &a, &status, NULL, 0);
-    if (!r) return status;
-    for (int i = 0; i < PQntuples(r); i++) {
-        db_job_row j;
-        job_read(r, i, &j, 0, &oom);
-        if (cb(&j, ud)) break;
-    }
-    PQclear(r);
-    return DB_OK;
+    return jobs_each(c,
+                     state ? "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B
+                             " FROM jobs WHERE state = $3 ORDER BY id DESC LIMIT $1 OFFSET $2"
+                           : "SELECT " PG_JOB_COLS_A "NULL" PG_JOB_COLS_B
+                             " FROM jobs ORDER BY id DESC LIMIT $1 OFFSET $2",
+                     &a, cb, ud);
 }
 
 int dbpg_job_count(db_conn *c, const char *state)
