@@ -242,7 +242,7 @@ static int flight_parse(const json_t *j, const char *path, const engine_rotor *r
 {
     static const char *const known[] = {
         "airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",  "rotor_rpm",
-        "altitude_m",   "isa_offset_k",           "accel_m_s2",      "bank_deg", NULL};
+        "altitude_m",   "isa_offset_k",           "accel_m_s2",      "bank_deg", "inputs", NULL};
     memset(f, 0, sizeof *f);
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
     if (api_only_keys_v(j, path, known, e)) return e->status;
@@ -284,13 +284,17 @@ static int flight_parse(const json_t *j, const char *path, const engine_rotor *r
     if (trim_from_flight(&tf, &f->trim, err, sizeof err))
         return api_invalid_set(e, API_P_VALIDATION, path, "%s: no trim: %s", path, err);
     memset(c, 0, sizeof *c);
+    /* the known inputs (issue 15) travel with a flight state as with a condition: same parser, same 422s */
+    char fin[96];
+    snprintf(fin, sizeof fin, "%s.inputs", path);
+    if (api_inputs_parse_v(json_object_get(j, "inputs"), fin, c, e)) return e->status;
     c->mu = f->trim.mu, c->mach_hover = f->trim.mach_hover, c->ct = f->trim.ct, c->lambda = f->trim.lambda;
     c->density_kg_m3 = f->atm.density_kg_m3, c->sound_speed_m_s = f->atm.sound_speed_m_s;
     c->has_alpha_tpp = 1;
     c->alpha_tpp_deg = f->trim.alpha_tpp * 180 / M_PI;
-    if (engine_condition_validate(c, err, sizeof err))
-        return api_invalid_set(e, API_P_VALIDATION, path, "%s gives a condition out of range: %s", path, err);
-    return 0;
+    char what[128];
+    snprintf(what, sizeof what, "%s gives a condition out of range: ", path);
+    return api_condition_check_v(c, path, what, e);
 }
 
 /* condition or flight member of obj (prefix "" at the top, "reference" inside). */

@@ -352,7 +352,13 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c
     char sub[160];
     join(sub, sizeof sub, path, "inputs");
     if (api_inputs_parse_v(json_object_get(j, "inputs"), sub, c, e)) return e->status;
-    char err[256];
+    return api_condition_check_v(c, path, "", e);
+}
+
+int api_condition_check_v(const engine_condition *c, const char *path, const char *what, api_invalid *e)
+{
+    char err[256], sub[160];
+    join(sub, sizeof sub, path, "inputs");
     if (engine_condition_validate(c, err, sizeof err)) {
         /* a range refusal names its input: the field is the input's path under this condition */
         const char *in = strncmp(err, "condition.inputs.", 17) == 0 ? err + 17 : NULL;
@@ -367,7 +373,7 @@ int api_condition_parse_v(const json_t *j, const char *path, engine_condition *c
             return api_invalid_set(e, API_P_VALIDATION, f, "%s%.*s (given %g)", f, (int)m, in + k,
                                    ix >= 0 ? c->inputs[ix] : NAN);
         }
-        return api_invalid_set(e, API_P_VALIDATION, path, "%s", err);
+        return api_invalid_set(e, API_P_VALIDATION, path, "%s%s", what, err);
     }
     return 0;
 }

@@ -58,6 +58,9 @@ int api_rotor_parse_v(const json_t *j, const char *path, api_rotor *out, api_inv
  * out->inputs / input_given: an unknown name is refused naming path.inputs.NAME and listing the known
  * inputs, a value outside the input's range with the engine's message under the same field. */
 int api_condition_parse_v(const json_t *j, const char *path, engine_condition *out, api_invalid *e);
+/* engine_condition_validate on c with api_condition_parse_v's fields: an input out of range names
+ * path.inputs.NAME, anything else path with what (a prefix of the engine's message, "" for none). */
+int api_condition_check_v(const engine_condition *c, const char *path, const char *what, api_invalid *e);
 /* Only the inputs object at path (path = "condition.inputs"), into c (not zeroed first); j NULL: none. */
 int api_inputs_parse_v(const json_t *j, const char *path, engine_condition *c, api_invalid *e);
 /* The inputs c gives, {"effect.input": value} ({} for none); NULL out of memory. */

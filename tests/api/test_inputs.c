@@ -496,6 +496,105 @@ static void test_predict_interpolates_in_the_input(void **state)
     assert_true(fabs(g - (0.75 * ya[0] + 0.25 * yb[0])) <= 1e-12 * fabs(g));
 }
 
+/* /predict's flight form carries known inputs like the condition form (flight.inputs): to the
+ * estimator (probe.gain is a feature of the two-point model's points) and to the engine (a 3/rev pitch input of
+ * control_inputs). The flight request with inputs must answer exactly as the condition request at the
+ * condition the flight trims to (the response's own condition, alpha_TPP and ambient included) with the
+ * same inputs, and differently from the flight request without them. Refusals name flight.inputs.NAME. */
+#define FLIGHT_BASE "\"airspeed_m_s\":34.6,\"mass_kg\":86,\"rotor_rpm\":2105"
+#define CI_INPUTS   "{\"control_inputs.theta3_deg\":2,\"control_inputs.phi3_deg\":30,\"probe.gain\":2.5}"
+
+static json_t *predict_body(long model, const char *form, const char *rest)
+{
+    char b[4096];
+    snprintf(b, sizeof b,
+             "{\"model_id\":%ld,\"estimator\":\"linear\",%s,\"effects\":{\"control_inputs\":true},"
+             "\"observers\":" OBSERVERS ",\"samples\":128%s}",
+             model, form, rest ? rest : "");
+    long st;
+    json_t *r = post("/predict", b, &st);
+    if (st != 200) fail_msg("/predict %ld %s", st, r ? json_dumps(r, 0) : "");
+    return r;
+}
+
+static double max_abs_diff(const json_t *a, const json_t *b, double *amax)
+{
+    double d = 0, m = 0;
+    size_t n = nsamples(a);
+    assert_int_equal(n, nsamples(b));
+    for (int o = 0; o < 2; o++)
+        for (size_t i = 0; i < n; i++) {
+            d = fmax(d, fabs(sample(a, o, i) - sample(b, o, i)));
+            m = fmax(m, fabs(sample(a, o, i)));
+        }
+    *amax = m;
+    return d;
+}
+
+static void test_predict_flight_carries_the_inputs(void **state)
+{
+    (void)state;
+    double ya[2], yb[2];
+    long m = two_point_model(ya, yb); /* probe.gain 1 (default) and 3 */
+    json_t *fl = predict_body(m, "\"flight\":{" FLIGHT_BASE ",\"inputs\":" CI_INPUTS "}", NULL);
+    json_t *fl0 = predict_body(m, "\"flight\":{" FLIGHT_BASE "}", NULL);
+    json_t *cond = json_deep_copy(json_object_get(fl, "condition"));
+    assert_non_null(cond);
+    json_t *in = json_object_get(cond, "inputs"); /* the response says which inputs it used */
+    assert_non_null(in);
+    assert_true(json_number_value(json_object_get(in, "control_inputs.theta3_deg")) == 2.0);
+    assert_true(json_number_value(json_object_get(in, "probe.gain")) == 2.5);
+    char *cs = json_dumps(cond, JSON_COMPACT | JSON_REAL_PRECISION(17)), form[2048];
+    snprintf(form, sizeof form, "\"condition\":%s", cs);
+    free(cs);
+    json_decref(cond);
+    json_t *co = predict_body(m, form, NULL);
+    double amax, same = max_abs_diff(fl, co, &amax), amax0, off = max_abs_diff(fl, fl0, &amax0);
+    double g = json_number_value(json_object_get(json_object_get(fl, "params"), "gamma0"));
+    double gc = json_number_value(json_object_get(json_object_get(co, "params"), "gamma0"));
+    double g0 = json_number_value(json_object_get(json_object_get(fl0, "params"), "gamma0"));
+    printf("  flight+inputs vs condition+inputs: max |dp| %.3g Pa of %.4g Pa; gamma0 %.12g vs %.12g\n", same, amax, g,
+           gc);
+    printf("  flight+inputs vs flight without:   max |dp| %.3g Pa; gamma0 %.12g vs %.12g\n", off, g, g0);
+    assert_true(same <= 1e-12 * amax);
+    assert_true(fabs(g - gc) <= 1e-12 * fabs(g));
+    /* the linear estimator at probe.gain 2.5, three quarters of the way from point a (1) to b (3); without
+     * the inputs the default 1, point a's own gamma0 (and no 3/rev pitch) */
+    assert_true(fabs(g - (0.25 * ya[0] + 0.75 * yb[0])) <= 1e-12 * fabs(g));
+    assert_true(fabs(g0 - ya[0]) <= 1e-12 * fabs(ya[0]));
+    assert_true(off > 1e-3 * amax);
+    /* only the control input (the estimate unchanged: the engine sees the input too) */
+    json_t *flc = predict_body(m, "\"flight\":{" FLIGHT_BASE
+                               ",\"inputs\":{\"control_inputs.theta3_deg\":2,\"control_inputs.phi3_deg\":30}}",
+                               NULL);
+    double a1, dci = max_abs_diff(flc, fl0, &a1);
+    printf("  flight with only the 3/rev input vs without: max |dp| %.3g Pa\n", dci);
+    assert_true(fabs(json_number_value(json_object_get(json_object_get(flc, "params"), "gamma0")) - g0) <=
+                1e-12 * fabs(g0));
+    assert_true(dci > 1e-3 * a1);
+    json_decref(flc);
+    json_decref(fl), json_decref(fl0), json_decref(co);
+    char b[2048];
+    snprintf(b, sizeof b,
+             "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE ",\"inputs\":{\"nope.x\":1}},\"observers\":" OBSERVERS "}",
+             m);
+    expect_problem("/predict", b, "flight.inputs.nope.x", "probe.gain");
+    snprintf(b, sizeof b,
+             "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE
+             ",\"inputs\":{\"control_inputs.theta3_deg\":9}},\"observers\":" OBSERVERS "}",
+             m);
+    expect_problem("/predict", b, "flight.inputs.control_inputs.theta3_deg", "(given 9)");
+    snprintf(b, sizeof b,
+             "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE ",\"inputs\":[1]},\"observers\":" OBSERVERS "}", m);
+    expect_problem("/predict", b, "flight.inputs", "object");
+    /* isolate's reference flight too */
+    snprintf(b, sizeof b,
+             "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE "},\"isolate\":\"mu\",\"reference\":{\"flight\":{" FLIGHT_BASE
+             ",\"inputs\":{\"nope.y\":1}}},\"observers\":" OBSERVERS "}",
+             m);
+    expect_problem("/predict", b, "reference.flight.inputs.nope.y", NULL);
+}
+
 /* /models/combine of the two-point model with itself: the base's estimator sees the input, so it is exact
  * at the target's points (a fit in the governing parameters alone would merge the two coincident points
  * and leave a residual of half their difference); the combined points keep their inputs. */
@@ -532,7 +631,7 @@ int main(void)
         cmocka_unit_test(test_effects_lists_the_input),       cmocka_unit_test(test_validation_names_the_field),
         cmocka_unit_test(test_timehistory_follows_the_input), cmocka_unit_test(test_hemisphere_follows_the_input),
         cmocka_unit_test(test_dataset_identify_store),        cmocka_unit_test(test_predict_interpolates_in_the_input),
-        cmocka_unit_test(test_combine_keeps_the_input),
+        cmocka_unit_test(test_combine_keeps_the_input),       cmocka_unit_test(test_predict_flight_carries_the_inputs),
         /* one per line (clang-format) */
     };
     return cmocka_run_group_tests(tests, setup, teardown);
