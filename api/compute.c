@@ -6,6 +6,7 @@
 #include "api/compute.h"
 #include "api/handlers.h"
 #include "api/metric.h"
+#include "api/points.h"
 #include "api/plugins.h"
 #include "engine/effects.h"
 #include "engine/signal/units.h"
@@ -35,26 +36,6 @@ int compute_inputs_init(compute_inputs *in, api_invalid *e)
     effects_defaults(in->params, in->effects);
     in->opt.samples = 1024;
     return 0;
-}
-
-typedef struct {
-    int found, oom;
-    long long id;
-    double distance;
-    char *params_json, *fit_json;
-} nearest_ud;
-
-static int nearest_cb(const db_point_row *p, void *u)
-{
-    nearest_ud *ud = u;
-    if (ud->found) return 1;
-    ud->found = 1;
-    ud->id = p->id;
-    ud->distance = p->distance;
-    ud->params_json = p->params_json ? strdup(p->params_json) : NULL;
-    ud->fit_json = p->fit_json ? strdup(p->fit_json) : NULL;
-    ud->oom = (p->params_json && !ud->params_json) || (p->fit_json && !ud->fit_json);
-    return 1;
 }
 
 int compute_inputs_model(api_ctx *ctx, long long model_id, compute_inputs *in, api_invalid *e)
@@ -113,11 +94,12 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
 {
     db_conn *c = api_conn_v(ctx, e);
     if (!c) return e->status;
-    const double g[4] = {in->cond.mu, in->cond.mach_hover, in->cond.ct, in->cond.lambda};
     const double scale[4] = {0.1, 0.1, 0.002, 0.01};
-    nearest_ud ud = {0};
-    if (db_point_nearest(c, in->model_id, g, scale, 1, nearest_cb, &ud) != DB_OK || !ud.found)
+    api_point_near ud; /* nearest in the governing parameters and the known inputs (points.h) */
+    if (api_point_nearest(c, in->model_id, &in->cond, scale, &ud) != DB_OK || !ud.found) {
+        api_point_near_free(&ud);
         return api_invalid_set(e, API_P_VALIDATION, "model_id", "model %lld has no identified points", in->model_id);
+    }
     if (ud.oom) {
         free(ud.params_json);
         free(ud.fit_json);

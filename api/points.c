@@ -3,6 +3,7 @@
 #include "api/validate.h"
 #include "engine/effects.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -103,4 +104,81 @@ void api_point_set_free(api_point_set *s)
 {
     free(s->x), free(s->y), free(s->id), free(s->label), free(s->in), free(s->given), free(s->xf);
     memset(s, 0, sizeof *s);
+}
+
+/* ---- the nearest point, inputs included ---- */
+
+typedef struct {
+    const double *g, *scale, *fq; /* query: governing parameters, scales, input features */
+    int ni, first;                /* input count; 1 while the first (governing-nearest) row is read */
+    api_point_near *out;
+    double best_d2;
+} near_ud;
+
+/* The point's full squared distance to the query. */
+static double near_d2(const near_ud *u, const db_point_row *p)
+{
+    const double pg[4] = {p->mu, p->mach_hover, p->ct, p->lambda};
+    double d2 = 0;
+    for (int i = 0; i < 4; i++) d2 += ((u->g[i] - pg[i]) / u->scale[i]) * ((u->g[i] - pg[i]) / u->scale[i]);
+    double val[ENGINE_MAX_INPUTS] = {0}, in[ENGINE_MAX_INPUTS];
+    unsigned char given[ENGINE_MAX_INPUTS] = {0};
+    json_t *ij = p->inputs_json ? json_loads(p->inputs_json, 0, NULL) : NULL;
+    const char *key;
+    json_t *v;
+    json_object_foreach(ij, key, v)
+    {
+        int k = effects_input_index(key);
+        if (k >= 0 && k < ENGINE_MAX_INPUTS && json_is_number(v)) val[k] = json_number_value(v), given[k] = 1;
+    }
+    json_decref(ij);
+    effects_inputs_resolve(val, given, in);
+    for (int k = 0; k < u->ni; k++) {
+        double d = u->fq[k] - input_feature(k, in[k]);
+        d2 += d * d;
+    }
+    return d2;
+}
+
+static int near_cb(const db_point_row *p, void *ud)
+{
+    near_ud *u = ud;
+    double d2 = near_d2(u, p);
+    if (!u->first && !(d2 < u->best_d2)) return 0; /* a tie keeps the earlier point */
+    api_point_near *o = u->out;
+    free(o->params_json), free(o->fit_json);
+    o->found = 1;
+    o->id = p->id;
+    o->distance = sqrt(d2);
+    o->params_json = p->params_json ? strdup(p->params_json) : NULL;
+    o->fit_json = p->fit_json ? strdup(p->fit_json) : NULL;
+    o->oom = (p->params_json && !o->params_json) || (p->fit_json && !o->fit_json);
+    u->best_d2 = d2;
+    u->first = 0;
+    return o->oom;
+}
+
+int api_point_nearest(db_conn *c, long long model_id, const engine_condition *cond, const double scale[4],
+                      api_point_near *out)
+{
+    memset(out, 0, sizeof *out);
+    const double g[4] = {cond->mu, cond->mach_hover, cond->ct, cond->lambda};
+    const int ni = effects_input_count() < ENGINE_MAX_INPUTS ? effects_input_count() : ENGINE_MAX_INPUTS;
+    double in[ENGINE_MAX_INPUTS], fq[ENGINE_MAX_INPUTS];
+    effects_inputs_resolve(cond->inputs, cond->input_given, in);
+    for (int k = 0; k < ni; k++) fq[k] = input_feature(k, in[k]);
+    near_ud u = {g, scale, fq, ni, 1, out, 0};
+    int rc = db_point_nearest(c, model_id, g, scale, 1, near_cb, &u);
+    if (rc != DB_OK || !out->found || out->oom || u.best_d2 == 0) return rc;
+    /* a nearer point in the full metric lies within D of g in the governing parameters alone */
+    const double r = sqrt(u.best_d2) * (1 + 1e-9);
+    double lo[4], hi[4];
+    for (int i = 0; i < 4; i++) lo[i] = g[i] - r * scale[i], hi[i] = g[i] + r * scale[i];
+    return db_point_range(c, model_id, lo, hi, near_cb, &u);
+}
+
+void api_point_near_free(api_point_near *p)
+{
+    free(p->params_json), free(p->fit_json);
+    memset(p, 0, sizeof *p);
 }

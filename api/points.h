@@ -45,4 +45,23 @@ void api_point_features(const engine_condition *c, const int *vary, int nvary, d
 int api_point_set_load(db_conn *c, long long model_id, api_point_set *s);
 void api_point_set_free(api_point_set *s);
 
+/* The identified point of model_id nearest condition c (issue 15: /timehistory with model_id), in
+ *     d^2 = sum_i ((g_i - p_i) / scale_i)^2 + sum_k (f_k(c) - f_k(p))^2
+ * over the four governing parameters g and every known input k, f_k its feature (value - lo) / (hi - lo)
+ * as the estimators take it (api_point_set), defaults where a condition gives none (an input name the
+ * registry no longer has counts as not given). Without inputs this is db_point_nearest's metric and
+ * answer (a tie keeps db_point_nearest's point). Exact on the R*Tree: the governing-nearest point's full
+ * distance D bounds the answer's, so only the points within D of g in the governing parameters
+ * (db_point_range) are looked at. */
+typedef struct {
+    int found, oom;
+    long long id;
+    double distance;              /* d above */
+    char *params_json, *fit_json; /* malloc'd copies (or NULL) */
+} api_point_near;
+/* DB_OK with out filled (out->found 0: the model has no points; out->oom: a copy failed), or a DB status. */
+int api_point_nearest(db_conn *c, long long model_id, const engine_condition *cond, const double scale[4],
+                      api_point_near *out);
+void api_point_near_free(api_point_near *p);
+
 #endif

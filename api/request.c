@@ -240,9 +240,17 @@ static double rotor_solidity(const engine_rotor *r)
 static int flight_parse(const json_t *j, const char *path, const engine_rotor *rotor, api_flight *f,
                         engine_condition *c, api_invalid *e)
 {
-    static const char *const known[] = {
-        "airspeed_m_s", "indicated_airspeed_m_s", "flight_path_deg", "mass_kg",  "rotor_rpm",
-        "altitude_m",   "isa_offset_k",           "accel_m_s2",      "bank_deg", "inputs", NULL};
+    static const char *const known[] = {"airspeed_m_s",
+                                        "indicated_airspeed_m_s",
+                                        "flight_path_deg",
+                                        "mass_kg",
+                                        "rotor_rpm",
+                                        "altitude_m",
+                                        "isa_offset_k",
+                                        "accel_m_s2",
+                                        "bank_deg",
+                                        "inputs",
+                                        NULL};
     memset(f, 0, sizeof *f);
     if (!json_is_object(j)) return api_invalid_set(e, API_P_VALIDATION, path, "%s must be an object", path);
     if (api_only_keys_v(j, path, known, e)) return e->status;

@@ -1,7 +1,8 @@
 /* timehistory.c — POST /timehistory: pressure time histories at observers.
  * Inputs come either explicitly (rotor, condition, params, effects) or from a
  * stored model (model_id: its rotor and effects, and the identified point
- * nearest the condition). */
+ * nearest the condition, in its governing parameters and its known inputs:
+ * api_point_nearest, points.h). */
 #include "api/request.h"
 #include "api/handlers.h"
 

@@ -564,9 +564,9 @@ static void test_predict_flight_carries_the_inputs(void **state)
     assert_true(fabs(g0 - ya[0]) <= 1e-12 * fabs(ya[0]));
     assert_true(off > 1e-3 * amax);
     /* only the control input (the estimate unchanged: the engine sees the input too) */
-    json_t *flc = predict_body(m, "\"flight\":{" FLIGHT_BASE
-                               ",\"inputs\":{\"control_inputs.theta3_deg\":2,\"control_inputs.phi3_deg\":30}}",
-                               NULL);
+    json_t *flc = predict_body(
+        m, "\"flight\":{" FLIGHT_BASE ",\"inputs\":{\"control_inputs.theta3_deg\":2,\"control_inputs.phi3_deg\":30}}",
+        NULL);
     double a1, dci = max_abs_diff(flc, fl0, &a1);
     printf("  flight with only the 3/rev input vs without: max |dp| %.3g Pa\n", dci);
     assert_true(fabs(json_number_value(json_object_get(json_object_get(flc, "params"), "gamma0")) - g0) <=
@@ -584,8 +584,8 @@ static void test_predict_flight_carries_the_inputs(void **state)
              ",\"inputs\":{\"control_inputs.theta3_deg\":9}},\"observers\":" OBSERVERS "}",
              m);
     expect_problem("/predict", b, "flight.inputs.control_inputs.theta3_deg", "(given 9)");
-    snprintf(b, sizeof b,
-             "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE ",\"inputs\":[1]},\"observers\":" OBSERVERS "}", m);
+    snprintf(b, sizeof b, "{\"model_id\":%ld,\"flight\":{" FLIGHT_BASE ",\"inputs\":[1]},\"observers\":" OBSERVERS "}",
+             m);
     expect_problem("/predict", b, "flight.inputs", "object");
     /* isolate's reference flight too */
     snprintf(b, sizeof b,
@@ -593,6 +593,44 @@ static void test_predict_flight_carries_the_inputs(void **state)
              ",\"inputs\":{\"nope.y\":1}}},\"observers\":" OBSERVERS "}",
              m);
     expect_problem("/predict", b, "reference.flight.inputs.nope.y", NULL);
+}
+
+/* /timehistory with model_id takes the identified point nearest the condition in its known inputs too
+ * (api_point_nearest): the two-point model's points share their governing parameters and differ only in
+ * probe.gain (a: the default 1, b: 3), so the input alone decides, at the nearer point in its range. */
+static void test_timehistory_nearest_point_sees_the_input(void **state)
+{
+    (void)state;
+    double ya[2], yb[2];
+    long m = two_point_model(ya, yb);
+    const struct {
+        const char *inputs;
+        int want_b;
+    } cases[] = {{NULL, 0},
+                 {"{\"probe.gain\":1}", 0},
+                 {"{\"probe.gain\":1.9}", 0},
+                 {"{\"probe.gain\":2.1}", 1},
+                 {"{\"probe.gain\":3}", 1},
+                 {"{\"probe.gain\":4}", 1}};
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char b[2048];
+        snprintf(b, sizeof b,
+                 "{\"model_id\":%ld,\"condition\":{" COND_BASE "%s%s},\"observers\":" OBSERVERS ",\"samples\":64}", m,
+                 cases[i].inputs ? ",\"inputs\":" : "", cases[i].inputs ? cases[i].inputs : "");
+        long st;
+        json_t *r = post("/timehistory", b, &st);
+        if (st != 200) fail_msg("/timehistory %ld %s", st, r ? json_dumps(r, 0) : "");
+        double g = json_number_value(json_object_get(json_object_get(r, "params"), "gamma0"));
+        double d = json_number_value(json_object_get(r, "point_distance"));
+        /* the distance is the input's, in its range [0, 4]: |gain - point's gain| / 4 */
+        double gain = cases[i].inputs ? atof(strchr(cases[i].inputs, ':') + 1) : 1.0;
+        double want_d = fabs(gain - (cases[i].want_b ? 3.0 : 1.0)) / 4.0;
+        printf("  gain %s -> gamma0 %.6g (a %.6g, b %.6g), point_distance %.6g (expected %.6g)\n",
+               cases[i].inputs ? cases[i].inputs : "(none)", g, ya[0], yb[0], d, want_d);
+        assert_true(g == (cases[i].want_b ? yb[0] : ya[0]));
+        assert_true(fabs(d - want_d) <= 1e-12);
+        json_decref(r);
+    }
 }
 
 /* /models/combine of the two-point model with itself: the base's estimator sees the input, so it is exact
@@ -628,10 +666,15 @@ int main(void)
         return 1;
     }
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_effects_lists_the_input),       cmocka_unit_test(test_validation_names_the_field),
-        cmocka_unit_test(test_timehistory_follows_the_input), cmocka_unit_test(test_hemisphere_follows_the_input),
-        cmocka_unit_test(test_dataset_identify_store),        cmocka_unit_test(test_predict_interpolates_in_the_input),
-        cmocka_unit_test(test_combine_keeps_the_input),       cmocka_unit_test(test_predict_flight_carries_the_inputs),
+        cmocka_unit_test(test_effects_lists_the_input),
+        cmocka_unit_test(test_validation_names_the_field),
+        cmocka_unit_test(test_timehistory_follows_the_input),
+        cmocka_unit_test(test_hemisphere_follows_the_input),
+        cmocka_unit_test(test_dataset_identify_store),
+        cmocka_unit_test(test_predict_interpolates_in_the_input),
+        cmocka_unit_test(test_combine_keeps_the_input),
+        cmocka_unit_test(test_predict_flight_carries_the_inputs),
+        cmocka_unit_test(test_timehistory_nearest_point_sees_the_input),
         /* one per line (clang-format) */
     };
     return cmocka_run_group_tests(tests, setup, teardown);
