@@ -82,6 +82,27 @@ extern const effects_hooks effects_control_inputs_hooks; /* engine/effects/contr
 extern const effects_param effects_control_inputs_params[EFFECTS_CONTROL_INPUTS_NPARAMS];
 extern const effects_input effects_control_inputs_inputs[EFFECTS_CONTROL_INPUTS_NINPUTS];
 
+/* Which built-ins are hooks (issue 15: "the engine's own models move onto the same hooks where that makes
+ * them simpler"). bvi, blade_motion and control_inputs are written on the hooks, as a user writes an effect.
+ * The others stay switches read inside the models, because on the hooks they would be more code, not less,
+ * or would change outputs:
+ *  - core_growth (eq. 2.36): on the wake-induced loads it is exactly a core hook (tests/engine/test_hooks.c,
+ *    core_growth_as_a_hook: a user-written eq. 2.36 with the switch off gives the switch's bvi pressure bit
+ *    for bit). But the wake model also evaluates eq. 2.36 where the core stage does not reach: at the node
+ *    ages of the reported tip vortex (engine_tip_vortex, bvi.c) and at age 2 pi / b for the spacing of the
+ *    span refinement (fine_grid, bvi.c); the core stage holds segment mid-age values only (effects_core,
+ *    part of the plug-in ABI). As a hook the switch would still be needed there (eq. 2.36 twice), or those
+ *    outputs would change.
+ *  - wake_contraction (eq. 2.31a): r_v(age) is not a displacement added to the prescribed wake: it enters
+ *    eq. 2.29's z (mu_x phi / (2 r_v), |r_v sin psi_v|^3) and scales the extra trailed vortices' radii by
+ *    release_r / rr. A wake hook would have to re-solve the wake model (lambda_i0 of eq. 2.25, chi) to
+ *    give the same positions, and the extra vortices, which move with the tip vortex's displacement
+ *    (effects_wake), would then no longer contract with it.
+ *  - tail_rotor: the source stage has one extra rotor (effects_source), which a user's second rotor needs,
+ *    and its hook sees no rotor.tail_rotor geometry (effects_context, effects_hooks.alloc: the main
+ *    rotor's strips only); passing it would change the plug-in ABI.
+ *  - ground_reflection: an image of every source (thickness, loading, bvi, tail), not an extra source.
+ *  - unsteady_aero, compressibility: inside the section-lift response of bvi.c (no stage holds it). */
 static const effects_effect registry[] = {
     {"thickness", "Thickness noise: displacement of the medium by the moving blades (FW-H monopole, Farassat 1A)",
      "a negative pulse once per blade passage, strongest in and near the tip-path plane and ahead of the rotor, "

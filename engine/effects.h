@@ -59,7 +59,8 @@ typedef struct {
 
 /* ---- Hooks: how an effect written as one file under engine/effects/ plugs
  * into the engine. An effect that only switches something inside another
- * effect's model (wake_contraction, core_growth, ...) has no hooks. */
+ * effect's model (wake_contraction, core_growth, ...) has no hooks (why
+ * each built-in is or is not written on them: the registry, effects.c). */
 
 /* What a hook sees at each evaluation: the condition, non-dimensional. */
 typedef struct {

@@ -26,7 +26,7 @@
 /* ---- test effects: what each hook does is set here before an evaluation */
 static double g_mul = 1.0, g_extra = 0.0, g_extra_r = 0.0, g_extra_core = 0.0, g_wdz = 0.0, g_rc = 0.0, g_bdz = 0.0;
 static int g_src, g_fail_stage = -1, g_calls[5];
-static int e_circ, e_wake, e_core, e_blade, e_src, e_fail;
+static int e_circ, e_wake, e_core, e_blade, e_src, e_fail, e_growth;
 
 static int h_circ(void *s, const effects_context *c, effects_circulation *q, char *err, size_t n)
 {
@@ -109,6 +109,16 @@ static int f_src(void *s, const effects_context *c, effects_source *q, char *err
     return fail_if(4, err, n);
 }
 
+/* core_growth written as a user writes it: eq. 2.36, r_c = sqrt(r0^2 + 4 Cv age), on the core stage */
+static int h_growth(void *s, const effects_context *c, effects_core *q, char *err, size_t n)
+{
+    (void)s, (void)err, (void)n;
+    const double r0 = c->params[EFFECTS_P_R0], cv = c->params[EFFECTS_P_CV];
+    for (int k = 0; k < q->nsegments; k++) q->rc[k] = sqrt(r0 * r0 + 4.0 * cv * (q->age[k] > 0.0 ? q->age[k] : 0.0));
+    return 0;
+}
+static const effects_hooks hk_growth = {.core = h_growth};
+
 static const effects_hooks hk_circ = {.circulation = h_circ}, hk_wake = {.wake = h_wake}, hk_core = {.core = h_core},
                            hk_blade = {.blade = h_blade}, hk_src = {.source = h_src},
                            hk_fail = {.blade = f_blade,
@@ -122,7 +132,8 @@ static const effects_hooks hk_circ = {.circulation = h_circ}, hk_wake = {.wake =
     }
 static const effects_effect fx_circ = FX("t_circ", hk_circ), fx_wake = FX("t_wake", hk_wake),
                             fx_core = FX("t_core", hk_core), fx_blade = FX("t_blade", hk_blade),
-                            fx_src = FX("t_src", hk_src), fx_fail = FX("t_fail", hk_fail);
+                            fx_src = FX("t_src", hk_src), fx_fail = FX("t_fail", hk_fail),
+                            fx_growth = FX("t_growth", hk_growth);
 
 /* ---- setup */
 
@@ -298,6 +309,31 @@ static void core_hook(void **state)
     F[e_core] = 0;
     eval_comp(ws, &base, ENGINE_COMP_BVI, b2);
     assert_true(maxdiff(b2, b1, 1.0, N) > 1e-3 * m0);
+    engine_workspace_free(ws);
+}
+
+/* The built-in core_growth is a switch inside the wake model (engine/effects.c says why it is not a hook);
+ * its physics on the wake-induced loads is exactly a core hook: eq. 2.36 written as a user would, with the
+ * switch off, gives the bvi pressure of the switch on (the segment cores at their mid ages are the same
+ * numbers), and differs from the switch off alone. */
+static void core_growth_as_a_hook(void **state)
+{
+    (void)state;
+    engine_observer o[NOBS] = {dir(3.25, 150, 30), dir(3.25, 120, 45), dir(4.0, 200, 10)};
+    engine_workspace *ws = ws_bvi(o, NOBS);
+    bvi_only();
+    P[EFFECTS_P_CV] = 4.0 * P[EFFECTS_P_CV]; /* a growth that shows */
+    F[EFFECTS_CORE_GROWTH] = 1;
+    int N = eval_comp(ws, &base, ENGINE_COMP_BVI, b0) * NOBS;
+    F[EFFECTS_CORE_GROWTH] = 0;
+    eval_comp(ws, &base, ENGINE_COMP_BVI, b2);
+    F[e_growth] = 1;
+    eval_comp(ws, &base, ENGINE_COMP_BVI, b1);
+    double m0 = maxabs(b0, N), d = maxdiff(b1, b0, 1.0, N), off = maxdiff(b2, b0, 1.0, N);
+    printf("core_growth as a user core hook vs the built-in switch: |dp| %.3g Pa of %.4g Pa (switch off: %.3g Pa)\n", d,
+           m0, off);
+    assert_true(d <= 1e-12 * m0);
+    assert_true(off > 1e-2 * m0);
     engine_workspace_free(ws);
 }
 
@@ -522,14 +558,21 @@ int main(void)
     e_blade = effects_register(&fx_blade);
     e_src = effects_register(&fx_src);
     e_fail = effects_register(&fx_fail);
-    if (e_circ < 0 || e_wake < 0 || e_core < 0 || e_blade < 0 || e_src < 0 || e_fail < 0) {
+    e_growth = effects_register(&fx_growth);
+    if (e_circ < 0 || e_wake < 0 || e_core < 0 || e_blade < 0 || e_src < 0 || e_fail < 0 || e_growth < 0) {
         fprintf(stderr, "effects_register failed\n");
         return 1;
     }
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(circulation_hook),        cmocka_unit_test(wake_hook),           cmocka_unit_test(core_hook),
-        cmocka_unit_test(blade_hook_moves_source), cmocka_unit_test(source_hook),         cmocka_unit_test(hook_errors),
-        cmocka_unit_test(blade_motion_coning),     cmocka_unit_test(control_inputs_2rev),
+        cmocka_unit_test(circulation_hook),
+        cmocka_unit_test(wake_hook),
+        cmocka_unit_test(core_hook),
+        cmocka_unit_test(blade_hook_moves_source),
+        cmocka_unit_test(source_hook),
+        cmocka_unit_test(hook_errors),
+        cmocka_unit_test(blade_motion_coning),
+        cmocka_unit_test(control_inputs_2rev),
+        cmocka_unit_test(core_growth_as_a_hook),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
