@@ -14,6 +14,13 @@
  * V = V_e sqrt(rho0 / rho)), flight path, accel_m_s2 (Q-SAM) and bank_deg
  * (load factor 1 / cos(bank)).
  *
+ * Known inputs (issue 15, effects_input): condition.inputs or flight.inputs,
+ * parsed alike (api_inputs_parse_v, the range refusals by
+ * api_condition_check_v: 422 naming the field); they travel in the
+ * condition used to the estimator (a feature where the model's points vary
+ * in them) and to the engine. With isolate the condition used is the
+ * reference's, so are its inputs.
+ *
  * Banked flight: observer directions (and the hemisphere grid) are in the
  * flight frame — the hub frame of CONTRACT.md before the roll, x aft along
  * the flight path, z up — and the rotor is rolled by bank_deg about the

@@ -573,6 +573,15 @@ static void test_predict_flight_carries_the_inputs(void **state)
                 1e-12 * fabs(g0));
     assert_true(dci > 1e-3 * a1);
     json_decref(flc);
+    /* isolate: the condition used is the reference's, inputs included (the target's are not used) */
+    json_t *iso = predict_body(m, "\"flight\":{" FLIGHT_BASE "},\"isolate\":\"mu\"",
+                               ",\"reference\":{\"flight\":{" FLIGHT_BASE ",\"inputs\":" CI_INPUTS "}}");
+    double ai, di = max_abs_diff(iso, fl, &ai);
+    printf("  isolate mu, reference flight with the inputs, vs that flight: max |dp| %.3g Pa\n", di);
+    assert_true(di <= 1e-12 * ai); /* same mu: the isolated condition is the reference's */
+    assert_true(json_number_value(json_object_get(json_object_get(json_object_get(iso, "condition"), "inputs"),
+                                                  "control_inputs.theta3_deg")) == 2.0);
+    json_decref(iso);
     json_decref(fl), json_decref(fl0), json_decref(co);
     char b[2048];
     snprintf(b, sizeof b,
