@@ -11,6 +11,7 @@
  * "# observer: LABEL azimuth_deg=150 elevation_deg=45 radius_m=3.25 [noise_pa=1.5] [weight=1]";
  * then a header row naming the observer columns, then one row per sample. */
 #include "api/datasets.h"
+#include "api/dataset_derive.h"
 #include "api/handlers.h"
 #include "api/hemispheres.h"
 #include "api/validate.h"
@@ -135,7 +136,7 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
 {
     static const char *const known[] = {"label", "azimuth_deg",    "elevation_deg", "radius_m", "x_m",    "y_m",
                                         "z_m",   "sample_rate_hz", "pressure_pa",   "noise_pa", "weight", "levels",
-                                        NULL};
+                                        "tail_rotor", NULL};
     if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys_v(o, f, known, e)) return e->status;
     const char *label;
@@ -150,6 +151,20 @@ static int observer_check(const json_t *o, const char *f, double period_s, datas
         api_number_v(o, "noise_pa", f, 0, 0, 0, 1e5, &noise, e) || api_number_v(o, "weight", f, 0, 1, 0, 1e6, &w, e))
         return e->status;
     if (th && pressure_check(o, f, fs_hz, period_s, sum, e)) return e->status;
+    /* the tail rotor's revolution beside the main rotor's (/process separates it): one tail revolution */
+    const json_t *tr = json_object_get(o, "tail_rotor");
+    if (tr) {
+        static const char *const tk[] = {"pressure_pa", "sample_rate_hz", NULL};
+        char tf[200];
+        api_path(tf, sizeof tf, "%s.tail_rotor", f);
+        double tfs;
+        if (!json_is_object(tr) || !th)
+            return api_invalid_set(e, API_P_VALIDATION, tf, "%s must be an object beside a pressure_pa", tf);
+        if (api_only_keys_v(tr, tf, tk, e) || api_number_v(tr, "sample_rate_hz", tf, 1, 0, 100, 1e7, &tfs, e))
+            return e->status;
+        if (pressure_check(tr, tf, tfs, json_array_size(json_object_get(tr, "pressure_pa")) / tfs, sum, e))
+            return e->status;
+    }
     if (lv) {
         char lf[200];
         api_path(lf, sizeof lf, "%s.levels", f);
@@ -546,6 +561,9 @@ int api_datasets_create(api_ctx *ctx, const api_request *req, api_response *res)
         if (!doc) return res->status ? res->status : api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
     } else if (json_object_get(req->body, "hemisphere_id")) {
         if (!(doc = api_dataset_from_hemisphere(ctx, req->body, res))) return res->status;
+    } else if (json_object_get(req->body, "from_dataset")) {
+        /* a levels dataset of a stored one's time histories (api/dataset_derive.c) */
+        if (!(doc = api_dataset_derive_levels(ctx, req->body, res))) return res->status;
     } else if (req->body) {
         doc = json_incref(req->body);
     } else {

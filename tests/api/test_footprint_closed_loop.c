@@ -393,14 +393,59 @@ static double seconds(const struct timespec *a, const struct timespec *b)
     return (double)(b->tv_sec - a->tv_sec) + 1e-9 * (double)(b->tv_nsec - a->tv_nsec);
 }
 
-/* one pass of the loop: recordings (from the simulator's source, or from w) -> levels, /process -> /identify ->
- * /footprint; d_sel receives footprint - recording per microphone; returns the identified model */
-static int64_t loop_once(const char *what, const sim_params *s, const source_table *w, double rec[NMIC],
-                         double fps[NMIC], double lmax_d[NMIC], int64_t *did_out)
+/* /footprint of model mid along the pass at the microphones: SEL and LAmax into sel[], lmax[] */
+static void footprint_at(int64_t mid, const sim_params *s, double sel[NMIC], double lmax[NMIC])
 {
     const double T = (s->x_end - s->x_start) / s->speed;
-    double sel_rec[NMIC], lmax_rec[NMIC];
-    /* the /process request of tests/api/test_process.c, with the whole recordings */
+    char fp[2048];
+    snprintf(fp, sizeof fp,
+             "{\"model_id\":%lld,\"trajectory\":{\"time_s\":[0,%.6f],\"x_m\":[%.6f,%.6f],\"y_m\":[0,0],"
+             "\"z_m\":[%.6f,%.6f],\"airspeed_m_s\":%.6f,\"flight_path_deg\":0,\"mass_kg\":1300,\"rotor_rpm\":%.6f,"
+             "\"pitch_deg\":%.6f,\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
+             "\"receivers\":[{\"label\":\"m1\",\"x_m\":%g,\"y_m\":%g,\"z_m\":%g},{\"label\":\"m2\",\"x_m\":%g,"
+             "\"y_m\":%g,\"z_m\":%g}],\"metrics\":[\"sel_dba\",\"lamax_dba\"],"
+             "\"options\":{\"source_plane\":\"%s\",\"source_radius_m\":%.6f,\"emission_step_s\":0.25,"
+             "\"samples\":1024,\"history\":false}}",
+             (long long)mid, T, s->x_start, s->x_end, s->altitude, s->altitude, s->speed, s->f_main * 60, s->pitch_deg,
+             mics[0][0], mics[0][1], mics[0][2], mics[1][0], mics[1][1], mics[1][2],
+             getenv("FRAME_LOOP_PLANE") ? getenv("FRAME_LOOP_PLANE") : "given", s->rref);
+    json_t *fb = json_loads(fp, 0, NULL), *doc = NULL;
+    assert_non_null(fb);
+    api_response res = {0};
+    int st = api_footprint_compute(&ctx, fb, &doc, &res);
+    if (st) fail_msg("footprint %d: %s", st, json_string_value(json_object_get(res.json, "detail")));
+    json_decref(fb);
+    json_t *rc = json_object_get(doc, "receivers");
+    assert_int_equal(json_array_size(rc), NMIC);
+    for (int m = 0; m < NMIC; m++) {
+        json_t *r = json_array_get(rc, (size_t)m);
+        sel[m] = json_number_value(json_object_get(r, "sel_dba"));
+        lmax[m] = json_number_value(json_object_get(r, "lamax_dba"));
+    }
+    json_decref(doc);
+}
+
+static void footprint_print(const double sel_rec[NMIC], const double lmax_rec[NMIC], const double sel[NMIC],
+                            const double lmax[NMIC])
+{
+    for (int m = 0; m < NMIC; m++)
+        printf("   microphone (%g, %g, %g) m: SEL recording %.2f dBA, footprint %.2f (%+.2f); "
+               "LAmax recording %.2f dBA, footprint %.2f (%+.2f)\n",
+               mics[m][0], mics[m][1], mics[m][2], sel_rec[m], sel[m], sel[m] - sel_rec[m], lmax_rec[m], lmax[m],
+               lmax[m] - lmax_rec[m]);
+}
+
+/* one pass of the loop: recordings (from the simulator's source, or from w) -> levels sel_rec, lmax_rec; /process ->
+ * /identify -> /footprint sel, lmax at the microphones; returns the identified model, the dataset in *did_out */
+static int64_t loop_once(const char *what, const sim_params *s, const source_table *w, double sel_rec[NMIC],
+                         double lmax_rec[NMIC], double sel[NMIC], double lmax[NMIC], int64_t *did_out)
+{
+    const double T = (s->x_end - s->x_start) / s->speed;
+    /* the /process request of tests/api/test_process.c, with the whole recordings; the rotor with the geometry of a
+     * 206B-like tail rotor (geared as the simulator's) for the tail_rotor effect */
+    json_t *tail = json_pack("{s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:s}", "blades", s->tail_blades, "radius_m", 0.79,
+                             "chord_m", 0.12, "thickness_ratio", 0.12, "speed_ratio", s->tail_ratio, "x_m", 6.0, "z_m",
+                             0.5, "axis", "+y");
     int nt = (int)(T * 4) + 1;
     double *tr = malloc(sizeof(double) * (size_t)nt * 4), *x = tr + nt, *y = x + nt, *z = y + nt;
     assert_non_null(tr);
@@ -411,10 +456,11 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
         x[i] = q[0], y[i] = q[1], z[i] = q[2];
     }
     json_t *req = json_pack(
-        "{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
+        "{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:o},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
         "s:{s:o,s:o,s:o,s:o},s:{s:f,s:f},s:{s:f},s:[]}",
         "name", what, "rotor", "name", "206B", "blades", 2, "radius_m", 5.08, "chord_m", 0.33, "thickness_ratio", 0.12,
-        "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008, "blades", 2, "ambient",
+        "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008, "tail_rotor", tail, "blades", 2,
+        "ambient",
         "sound_speed_m_s", s->a0, "density_kg_m3", 1.225, "main_rotor_hz", s->f_main, "tail_rotor_hz",
         s->f_main * s->tail_ratio, "hemisphere_radius_m", s->rref, "bin_deg", 5, "tracking", "time_s", array_of(tr, nt),
         "x_m", array_of(x, nt), "y_m", array_of(y, nt), "z_m", array_of(z, nt), "attitude", "tpp_pitch_deg",
@@ -456,41 +502,89 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
     assert_true(mid > 0);
     if (did_out) *did_out = did;
     clock_gettime(CLOCK_MONOTONIC, &c2);
-    /* the footprint of the identified model along the same pass, at the same microphones */
-    char fp[2048];
-    snprintf(fp, sizeof fp,
-             "{\"model_id\":%lld,\"trajectory\":{\"time_s\":[0,%.6f],\"x_m\":[%.6f,%.6f],\"y_m\":[0,0],"
-             "\"z_m\":[%.6f,%.6f],\"airspeed_m_s\":%.6f,\"flight_path_deg\":0,\"mass_kg\":1300,\"rotor_rpm\":%.6f,"
-             "\"pitch_deg\":%.6f,\"roll_deg\":0},\"ground\":{\"type\":\"none\"},\"ambient\":{\"absorption\":false},"
-             "\"receivers\":[{\"label\":\"m1\",\"x_m\":%g,\"y_m\":%g,\"z_m\":%g},{\"label\":\"m2\",\"x_m\":%g,"
-             "\"y_m\":%g,\"z_m\":%g}],\"metrics\":[\"sel_dba\",\"lamax_dba\"],"
-             "\"options\":{\"source_plane\":\"%s\",\"source_radius_m\":%.6f,\"emission_step_s\":0.25,"
-             "\"samples\":1024,\"history\":false}}",
-             (long long)mid, T, s->x_start, s->x_end, s->altitude, s->altitude, s->speed, s->f_main * 60, s->pitch_deg,
-             mics[0][0], mics[0][1], mics[0][2], mics[1][0], mics[1][1], mics[1][2],
-             getenv("FRAME_LOOP_PLANE") ? getenv("FRAME_LOOP_PLANE") : "given", s->rref);
-    json_t *fb = json_loads(fp, 0, NULL), *doc = NULL;
-    assert_non_null(fb);
-    api_response res = {0};
-    int st = api_footprint_compute(&ctx, fb, &doc, &res);
-    if (st) fail_msg("footprint %d: %s", st, json_string_value(json_object_get(res.json, "detail")));
-    json_decref(fb);
+    footprint_at(mid, s, sel, lmax);
     clock_gettime(CLOCK_MONOTONIC, &c3);
     printf("%s:\n   /process %.1f s, /identify (6 x 3 swarm) %.1f s, /footprint %.1f s; dataset %lld, model %lld\n",
            what, seconds(&c0, &c1), seconds(&c1, &c2), seconds(&c2, &c3), (long long)did, (long long)mid);
-    json_t *rc = json_object_get(doc, "receivers");
-    assert_int_equal(json_array_size(rc), NMIC);
-    for (int m = 0; m < NMIC; m++) {
-        json_t *r = json_array_get(rc, (size_t)m);
-        double sel = json_number_value(json_object_get(r, "sel_dba")),
-               lmax = json_number_value(json_object_get(r, "lamax_dba"));
-        printf("   microphone (%g, %g, %g) m: SEL recording %.2f dBA, footprint %.2f (%+.2f); "
-               "LAmax recording %.2f dBA, footprint %.2f (%+.2f)\n",
-               mics[m][0], mics[m][1], mics[m][2], sel_rec[m], sel, sel - sel_rec[m], lmax_rec[m], lmax,
-               lmax - lmax_rec[m]);
-        rec[m] = sel_rec[m], fps[m] = sel, lmax_d[m] = lmax - lmax_rec[m];
+    footprint_print(sel_rec, lmax_rec, sel, lmax);
+    return mid;
+}
+
+/* POST with a JSON body through the dispatcher; the answer's json (a reference) */
+static json_t *post(const char *path, json_t *body, int want)
+{
+    api_request req = {.method = "POST", .path = path, .body = body, .content_type = "application/json"};
+    api_response res = {0};
+    int st = api_dispatch(&ctx, &req, &res);
+    if ((st ? st : res.status) != want)
+        fail_msg("%s %d: %s", path, res.status, json_string_value(json_object_get(res.json, "detail")));
+    json_t *j = json_incref(res.json);
+    api_response_clear(&res);
+    json_decref(body);
+    return j;
+}
+
+/* A on its levels: the processed dataset did as a levels dataset (dBA and bands, main and tail rotor), identified
+ * with the tail rotor; the model against the dataset's levels at its observers (*worst_dba: the largest |mean model -
+ * dataset| dBA of a microphone), then its footprint sel, lmax; returns the model */
+static int64_t levels_route(int64_t did, const sim_params *s, double sel[NMIC], double lmax[NMIC], double *worst_dba)
+{
+    struct timespec c0, c1, c2;
+    clock_gettime(CLOCK_MONOTONIC, &c0);
+    json_t *a = post("/datasets", json_pack("{s:I,s:[s,s]}", "from_dataset", (json_int_t)did, "as_levels", "dba",
+                                            "bands_db"), 201);
+    int64_t lid = json_integer_value(json_object_get(a, "id"));
+    json_decref(a);
+    char err[256], idreq[512];
+    db_conn *c = db_conn_get(ctx.store, err, sizeof err);
+    assert_non_null(c);
+    snprintf(idreq, sizeof idreq,
+             "{\"dataset_id\":%lld,\"seed\":3,\"effects\":{\"tail_rotor\":true},"
+             "\"swarm\":{\"particles\":%d,\"iterations\":%d,\"refine\":%s}}",
+             (long long)lid, getenv("FRAME_LOOP_P") ? atoi(getenv("FRAME_LOOP_P")) : 8,
+             getenv("FRAME_LOOP_I") ? atoi(getenv("FRAME_LOOP_I")) : 4, getenv("FRAME_LOOP_REFINE") ? "true" : "false");
+    int64_t mid = run_job(c, "identify", idreq);
+    clock_gettime(CLOCK_MONOTONIC, &c1);
+    /* the model at the dataset's observers and condition */
+    json_t *ds = dataset_get(lid), *c0j = json_array_get(json_object_get(ds, "conditions"), 0);
+    json_t *obs = json_object_get(c0j, "observers"), *pobs = json_array();
+    size_t no = json_array_size(obs);
+    for (size_t i = 0; i < no; i++) {
+        json_t *o = json_array_get(obs, i);
+        json_array_append_new(pobs, json_pack("{s:O,s:O,s:O}", "azimuth_deg", json_object_get(o, "azimuth_deg"),
+                                              "elevation_deg", json_object_get(o, "elevation_deg"), "radius_m",
+                                              json_object_get(o, "radius_m")));
     }
-    json_decref(doc);
+    json_t *pr = post("/predict",
+                      json_pack("{s:I,s:O,s:o,s:i}", "model_id", (json_int_t)mid, "condition",
+                                json_object_get(c0j, "condition"), "observers", pobs, "samples", 1024),
+                      200);
+    json_t *po = json_object_get(pr, "observers");
+    *worst_dba = 0;
+    for (int m = 0; m < NMIC; m++) {
+        double sd = 0, e_ds = 0, e_md = 0, lo = INFINITY, hi = -INFINITY;
+        int cnt = 0;
+        for (size_t i = 0; i < no; i++) {
+            json_t *o = json_array_get(obs, i);
+            if (strncmp(json_string_value(json_object_get(o, "label")), m ? "m2_" : "m1_", 3)) continue;
+            double dd = json_number_value(json_object_get(json_object_get(o, "levels"), "dba")),
+                   md = json_number_value(json_object_get(json_object_get(json_array_get(po, i), "metrics"), "dba"));
+            sd += md - dd, cnt++, lo = fmin(lo, md - dd), hi = fmax(hi, md - dd);
+            e_ds += pow(10, dd / 10), e_md += pow(10, md / 10);
+        }
+        assert_true(cnt > 0);
+        double d_energy = 10 * log10(e_md / e_ds);
+        printf("   levels, microphone %d (%d observers): identified model - dataset %+.2f dBA (mean; %+.1f .. %+.1f; "
+               "energy mean %+.2f)\n",
+               m + 1, cnt, sd / cnt, lo, hi, d_energy);
+        *worst_dba = fmax(*worst_dba, fabs(sd / cnt));
+    }
+    json_decref(pr);
+    json_decref(ds);
+    footprint_at(mid, s, sel, lmax);
+    clock_gettime(CLOCK_MONOTONIC, &c2);
+    printf("   levels dataset %lld; /identify on levels %.1f s, /footprint %.1f s; model %lld\n", (long long)lid,
+           seconds(&c0, &c1), seconds(&c1, &c2), (long long)mid);
     return mid;
 }
 
@@ -501,8 +595,13 @@ static void closed_loop(void **state)
     double rec_a[NMIC], fp_a[NMIC], la_a[NMIC], rec_b[NMIC], fp_b[NMIC], la_b[NMIC], dsw, dummy;
     int64_t d1, d2;
     /* A: the simulator's synthetic source (harmonics and BVI pulses of chosen shapes) */
-    int64_t m1 = loop_once("the simulator's synthetic source", &s, NULL, rec_a, fp_a, la_a, &d1);
+    double lrec_a[NMIC], fl_sel[NMIC], fl_lmax[NMIC], lrec_b[NMIC], worst;
+    int64_t m1 = loop_once("the simulator's synthetic source", &s, NULL, rec_a, lrec_a, fp_a, la_a, &d1);
     chain(d1, m1, &s, 1, &dsw);
+    /* A on its levels: the energy per direction and band the footprint sums */
+    printf("the simulator's synthetic source, identified on its levels (dBA, bands; tail rotor on):\n");
+    levels_route(d1, &s, fl_sel, fl_lmax, &worst);
+    footprint_print(rec_a, lrec_a, fl_sel, fl_lmax);
     /* B: the engine as the source: the model identified in A radiates its /predict waveforms at the condition the
      * measurement chain gave this flight (dataset A's: the tip-path plane at the simulator's -4 deg), the
      * recordings go round the loop again and the model identified from them is compared with the recordings */
@@ -513,7 +612,7 @@ static void closed_loop(void **state)
     model_table(m1, json_object_get(json_array_get(json_object_get(ds, "conditions"), 0), "condition"), &w);
     json_decref(ds);
     table_rotation(&w);
-    int64_t m2 = loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, fp_b, la_b, &d2);
+    int64_t m2 = loop_once("the engine as the source (model identified in A)", &s, &w, rec_b, lrec_b, fp_b, la_b, &d2);
     free(w.p);
     chain(d2, m2, &s, 0, &dummy);
     for (int m = 0; m < NMIC; m++)
