@@ -531,18 +531,20 @@ static int64_t levels_route(int64_t did, const sim_params *s, double sel[NMIC], 
 {
     struct timespec c0, c1, c2;
     clock_gettime(CLOCK_MONOTONIC, &c0);
-    json_t *a = post("/datasets", json_pack("{s:I,s:[s,s]}", "from_dataset", (json_int_t)did, "as_levels", "dba",
-                                            "bands_db"), 201);
+    json_t *kinds = json_pack("[s]", "dba");
+    if (getenv("FRAME_LOOP_BANDS")) json_array_append_new(kinds, json_string("bands_db"));
+    if (getenv("FRAME_LOOP_OASPL")) json_array_append_new(kinds, json_string("oaspl_db"));
+    json_t *a = post("/datasets", json_pack("{s:I,s:o}", "from_dataset", (json_int_t)did, "as_levels", kinds), 201);
     int64_t lid = json_integer_value(json_object_get(a, "id"));
     json_decref(a);
     char err[256], idreq[512];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
     assert_non_null(c);
     snprintf(idreq, sizeof idreq,
-             "{\"dataset_id\":%lld,\"seed\":3,\"effects\":{\"tail_rotor\":true},"
+             "{\"dataset_id\":%lld,\"seed\":%d,\"effects\":{\"tail_rotor\":true},"
              "\"swarm\":{\"particles\":%d,\"iterations\":%d,\"refine\":%s}}",
-             (long long)lid, getenv("FRAME_LOOP_P") ? atoi(getenv("FRAME_LOOP_P")) : 8,
-             getenv("FRAME_LOOP_I") ? atoi(getenv("FRAME_LOOP_I")) : 4, getenv("FRAME_LOOP_REFINE") ? "true" : "false");
+             (long long)lid, getenv("FRAME_LOOP_SEED") ? atoi(getenv("FRAME_LOOP_SEED")) : 3, getenv("FRAME_LOOP_P") ? atoi(getenv("FRAME_LOOP_P")) : 16,
+             getenv("FRAME_LOOP_I") ? atoi(getenv("FRAME_LOOP_I")) : 8, getenv("FRAME_LOOP_REFINE") ? "true" : "false");
     int64_t mid = run_job(c, "identify", idreq);
     clock_gettime(CLOCK_MONOTONIC, &c1);
     /* the model at the dataset's observers and condition */
@@ -569,6 +571,11 @@ static int64_t levels_route(int64_t did, const sim_params *s, double sel[NMIC], 
             if (strncmp(json_string_value(json_object_get(o, "label")), m ? "m2_" : "m1_", 3)) continue;
             double dd = json_number_value(json_object_get(json_object_get(o, "levels"), "dba")),
                    md = json_number_value(json_object_get(json_object_get(json_array_get(po, i), "metrics"), "dba"));
+            if (getenv("FRAME_LOOP_VERBOSE"))
+                printf("      %s az %6.1f el %5.1f: dataset %.1f dBA, model %+.1f\n",
+                       json_string_value(json_object_get(o, "label")),
+                       json_number_value(json_object_get(o, "azimuth_deg")),
+                       json_number_value(json_object_get(o, "elevation_deg")), dd, md - dd);
             sd += md - dd, cnt++, lo = fmin(lo, md - dd), hi = fmax(hi, md - dd);
             e_ds += pow(10, dd / 10), e_md += pow(10, md / 10);
         }
