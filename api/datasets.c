@@ -134,9 +134,9 @@ static int pressure_check(const json_t *o, const char *f, double fs_hz, double p
  * the time history only. */
 static int observer_check(const json_t *o, const char *f, double period_s, dataset_summary *sum, api_invalid *e)
 {
-    static const char *const known[] = {"label", "azimuth_deg",    "elevation_deg", "radius_m", "x_m",    "y_m",
-                                        "z_m",   "sample_rate_hz", "pressure_pa",   "noise_pa", "weight", "levels",
-                                        "tail_rotor", NULL};
+    static const char *const known[] = {"label",  "azimuth_deg", "elevation_deg",  "radius_m",    "x_m",
+                                        "y_m",    "z_m",         "sample_rate_hz", "pressure_pa", "noise_pa",
+                                        "weight", "levels",      "tail_rotor",     NULL};
     if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, f, "%s must be an object", f);
     if (api_only_keys_v(o, f, known, e)) return e->status;
     const char *label;

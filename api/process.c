@@ -515,10 +515,10 @@ static void make_observers(const preq *q, const process_result *r, double period
         const preq_mic *m = &q->mics[r->obs[i].mic];
         char label[80];
         snprintf(label, sizeof label, "%s_b%02d", m->label, i - r->mics[r->obs[i].mic].first_bin);
-        json_t *ob = json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:f}", "label", label, "azimuth_deg", b->azimuth_deg,
-                               "elevation_deg", b->elevation_deg, "radius_m", q->radius, "sample_rate_hz",
-                               b->samples / period, "pressure_pa", double_array(b->main_pa, b->samples), "noise_pa",
-                               b->noise_pa);
+        json_t *ob =
+            json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:f}", "label", label, "azimuth_deg", b->azimuth_deg, "elevation_deg",
+                      b->elevation_deg, "radius_m", q->radius, "sample_rate_hz", b->samples / period, "pressure_pa",
+                      double_array(b->main_pa, b->samples), "noise_pa", b->noise_pa);
         /* the tail rotor's revolution: its energy for a levels dataset (api/dataset_derive.c, issue 17) */
         if (ob && b->tail_pa && b->tail_period_s > 0)
             json_object_set_new(ob, "tail_rotor",

@@ -67,9 +67,9 @@ static int64_t store_source(void)
     json_t *o1 = json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:{s:o,s:f}}", "label", "a", "azimuth_deg", 30.0, "elevation_deg",
                            40.0, "radius_m", 3.0, "sample_rate_hz", NS / T, "pressure_pa", tone(NS, 28, 2.0),
                            "tail_rotor", "pressure_pa", tone(NT, 6, 1.0), "sample_rate_hz", NT / (T / TAIL_RATIO));
-    json_t *o2 = json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:f}", "label", "b", "azimuth_deg", 90.0, "elevation_deg", 20.0,
-                           "radius_m", 3.0, "sample_rate_hz", NS / T, "pressure_pa", tone(NS, 28, 2.0), "noise_pa",
-                           0.01);
+    json_t *o2 =
+        json_pack("{s:s,s:f,s:f,s:f,s:f,s:o,s:f}", "label", "b", "azimuth_deg", 90.0, "elevation_deg", 20.0, "radius_m",
+                  3.0, "sample_rate_hz", NS / T, "pressure_pa", tone(NS, 28, 2.0), "noise_pa", 0.01);
     json_t *d = json_pack("{s:s,s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:[{s:s,s:{s:f,s:f,s:f,s:f,s:f},s:[o,o]}]}", "name",
                           "two tones", "source", "synthetic", "rotor", "name", "OLS", "blades", 2, "radius_m", R,
                           "chord_m", 0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout", 0.2,
@@ -90,7 +90,8 @@ static json_t *derive(int64_t from, json_t *kinds, int keep, int want, const cha
     json_t *b = json_pack("{s:I,s:o}", "from_dataset", (json_int_t)from, "as_levels", kinds);
     if (keep) json_object_set_new(b, "keep_pressure", json_true());
     int st = call("POST", "/datasets", b, &res);
-    if (st != want) fail_msg("derive %d (want %d): %s", st, want, json_string_value(json_object_get(res.json, "detail")));
+    if (st != want)
+        fail_msg("derive %d (want %d): %s", st, want, json_string_value(json_object_get(res.json, "detail")));
     if (field) assert_string_equal(json_string_value(json_object_get(res.json, "field")), field);
     json_t *j = json_incref(res.json);
     api_response_clear(&res);
@@ -117,7 +118,8 @@ static void levels_of_two_tones(void **state)
     int64_t lid = json_integer_value(json_object_get(a, "id"));
     assert_int_equal(json_integer_value(json_object_get(a, "level_observers")), 2);
     json_decref(a);
-    json_t *d = get_dataset(lid), *obs = json_object_get(json_array_get(json_object_get(d, "conditions"), 0), "observers");
+    json_t *d = get_dataset(lid),
+           *obs = json_object_get(json_array_get(json_object_get(d, "conditions"), 0), "observers");
     json_t *o1 = json_array_get(obs, 0), *o2 = json_array_get(obs, 1);
     /* the records are gone, the levels there */
     assert_null(json_object_get(o1, "pressure_pa"));
@@ -125,10 +127,12 @@ static void levels_of_two_tones(void **state)
     json_t *L1 = json_object_get(o1, "levels"), *L2 = json_object_get(o2, "levels");
     double l1 = tone_db(2.0), l2 = tone_db(1.0), both = 10 * log10(pow(10, l1 / 10) + pow(10, l2 / 10));
     double both_a = 10 * log10(pow(10, (l1 + a_weight_db(f1)) / 10) + pow(10, (l2 + a_weight_db(f2)) / 10));
-    double oaspl = json_number_value(json_object_get(L1, "oaspl_db")), dba = json_number_value(json_object_get(L1, "dba"));
-    printf("  main %.1f Hz + tail %.1f Hz: OASPL %.3f dB (expected %.3f), dBA %.3f (expected %.3f); main only: %.3f dBA "
-           "(expected %.3f)\n",
-           f1, f2, oaspl, both, dba, both_a, json_number_value(json_object_get(L2, "dba")), l1 + a_weight_db(f1));
+    double oaspl = json_number_value(json_object_get(L1, "oaspl_db")),
+           dba = json_number_value(json_object_get(L1, "dba"));
+    printf(
+        "  main %.1f Hz + tail %.1f Hz: OASPL %.3f dB (expected %.3f), dBA %.3f (expected %.3f); main only: %.3f dBA "
+        "(expected %.3f)\n",
+        f1, f2, oaspl, both, dba, both_a, json_number_value(json_object_get(L2, "dba")), l1 + a_weight_db(f1));
     assert_true(fabs(oaspl - both) < 0.01);
     assert_true(fabs(dba - both_a) < 0.02);
     assert_true(fabs(json_number_value(json_object_get(L2, "oaspl_db")) - l1) < 0.01);

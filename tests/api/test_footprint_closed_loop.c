@@ -21,14 +21,28 @@
  *
  * A: the simulator's own synthetic source (blade-passage harmonics 1-5 and BVI pulses of chosen shapes, a
  *    tail-rotor tone). Asserted: /process's dataset is within 1 dB (unweighted) of W at every observer (0.35 dB;
- *    +0.7 / +1.0 dBA on average: the tail rotor and noise the revolution average leaves). The footprint is some
- *    27-30 dB below the recordings and that gap is the identified model's, not the propagation's: at the same
- *    observers, radius and condition the model is 5-10 dB low unweighted and 23-27 dB low in dB(A) (a 16 x 10
- *    swarm: the same). W's A-weighted level is carried by its BVI pulses (width 0.012 blade passage, 12 Pa at
- *    30 m: 85-87 dBA), which the physics model in level flight at mu = 0.19 does not produce (its waveform fit in
- *    Pa follows the harmonics 1-5); the tail rotor (about 85 dBA at 30 m) and the 0.05 Pa of noise (65 dBA over
- *    the whole recording) are in the recordings and in no model. Printed, not asserted: the issue's 1.5 dB is not
- *    met with this source.
+ *    +0.7 / +1.0 dBA on average: the tail rotor and noise the revolution average leaves).
+ *    Identified from the waveforms in Pa (a 6 x 3 swarm), the footprint is some 27-30 dB below the recordings,
+ *    printed, not asserted: the waveform fit follows the harmonics 1-5 that carry the pressure, while W's A-weighted
+ *    level is carried by its BVI pulses (width 0.012 blade passage, 12 Pa at 30 m: 85-87 dBA), whose amplitude a
+ *    least-squares fit with mis-phased pulses drives to zero; and that model has no tail rotor (about 84 dBA at 30 m,
+ *    as much A-weighted energy as the main rotor's).
+ *    The footprint is an energy metric, so the model it needs must match the data's energy per direction, not its
+ *    waveform: the processed dataset becomes a levels dataset (POST /datasets {"from_dataset", "as_levels": ["dba"]},
+ *    api/dataset_derive.c: the engine's own metrics of each observer's revolution, plus the energy of the tail
+ *    rotor's revolution /process separates and stores beside it), identified with the tail_rotor effect on (the
+ *    rotor carries a 206B-like tail-rotor geometry geared as the simulator's; its thrust, drag and phase identified)
+ *    and the BVI wake parameters free (a 16 x 8 swarm, seed 3, no refinement: about 10-25 s). Asserted: its footprint
+ *    is within 1.5 dB SEL of the recordings at each microphone (+0.64 / -0.01; LAmax +1.28 / +2.50, printed; seeds 1-5
+ *    gave SEL +0.18 .. +1.01 under the track, -1.49 .. +0.13 at the side). Not met, printed: the model reproduces the
+ *    dataset's dBA at its observers on average per microphone (+1.3 / -0.2 dB; energy means +1.9 / +1.6 dB), not at
+ *    every observer: at the side microphone it is 4-5 dB high 40-50 deg below the disk on the advancing side and
+ *    5-7 dB low toward the rear (azimuth 20-40 deg), the simulator's directivity (an omnidirectional tail tone, BVI
+ *    lobes of chosen shapes) being one the rotor model's (a real tail rotor's thickness and loading, the Beddoes wake's
+ *    interactions) does not follow; along the pass these misses partly cancel in the SEL. An 8 x 4 swarm gave SEL
+ *    -1.5 .. +1.75 over seeds 1-3 (not enough); a 12 x 6 swarm with the local refinement took 500 s and was no better
+ *    (+5.6 / +4.1 with one seed). Fitting the one-third-octave bands as well (as_levels dba + bands_db) was not better
+ *    for SEL with the small swarm.
  * B: the engine as the source: the model identified in A radiates its own /predict waveforms (one revolution,
  *    1024 samples, on a 10 x 5 deg hub-frame grid at R_ref, interpolated in direction at the rotor phase each grid
  *    azimuth sees, and in phase) at the condition the chain gave this flight (dataset A's: the tip-path plane at
@@ -443,9 +457,9 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
     const double T = (s->x_end - s->x_start) / s->speed;
     /* the /process request of tests/api/test_process.c, with the whole recordings; the rotor with the geometry of a
      * 206B-like tail rotor (geared as the simulator's) for the tail_rotor effect */
-    json_t *tail = json_pack("{s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:s}", "blades", s->tail_blades, "radius_m", 0.79,
-                             "chord_m", 0.12, "thickness_ratio", 0.12, "speed_ratio", s->tail_ratio, "x_m", 6.0, "z_m",
-                             0.5, "axis", "+y");
+    json_t *tail =
+        json_pack("{s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:s}", "blades", s->tail_blades, "radius_m", 0.79, "chord_m", 0.12,
+                  "thickness_ratio", 0.12, "speed_ratio", s->tail_ratio, "x_m", 6.0, "z_m", 0.5, "axis", "+y");
     int nt = (int)(T * 4) + 1;
     double *tr = malloc(sizeof(double) * (size_t)nt * 4), *x = tr + nt, *y = x + nt, *z = y + nt;
     assert_non_null(tr);
@@ -459,9 +473,8 @@ static int64_t loop_once(const char *what, const sim_params *s, const source_tab
         "{s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f,s:f,s:f,s:o},s:i,s:{s:f,s:f},s:f,s:f,s:f,s:i,"
         "s:{s:o,s:o,s:o,s:o},s:{s:f,s:f},s:{s:f},s:[]}",
         "name", what, "rotor", "name", "206B", "blades", 2, "radius_m", 5.08, "chord_m", 0.33, "thickness_ratio", 0.12,
-        "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008, "tail_rotor", tail, "blades", 2,
-        "ambient",
-        "sound_speed_m_s", s->a0, "density_kg_m3", 1.225, "main_rotor_hz", s->f_main, "tail_rotor_hz",
+        "twist_deg", -10.0, "root_cutout", 0.2, "flat_plate_area_m2", 1.1, "cd0", 0.008, "tail_rotor", tail, "blades",
+        2, "ambient", "sound_speed_m_s", s->a0, "density_kg_m3", 1.225, "main_rotor_hz", s->f_main, "tail_rotor_hz",
         s->f_main * s->tail_ratio, "hemisphere_radius_m", s->rref, "bin_deg", 5, "tracking", "time_s", array_of(tr, nt),
         "x_m", array_of(x, nt), "y_m", array_of(y, nt), "z_m", array_of(z, nt), "attitude", "tpp_pitch_deg",
         s->pitch_deg, "tpp_roll_deg", 0.0, "flight", "mass_kg", 1300.0, "microphones");
@@ -540,10 +553,12 @@ static int64_t levels_route(int64_t did, const sim_params *s, double sel[NMIC], 
     char err[256], idreq[512];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
     assert_non_null(c);
+    /* FRAME_LOOP_SEED, _P, _I, _REFINE, _BANDS: the explorations the header reports (the defaults are asserted) */
     snprintf(idreq, sizeof idreq,
              "{\"dataset_id\":%lld,\"seed\":%d,\"effects\":{\"tail_rotor\":true},"
              "\"swarm\":{\"particles\":%d,\"iterations\":%d,\"refine\":%s}}",
-             (long long)lid, getenv("FRAME_LOOP_SEED") ? atoi(getenv("FRAME_LOOP_SEED")) : 3, getenv("FRAME_LOOP_P") ? atoi(getenv("FRAME_LOOP_P")) : 16,
+             (long long)lid, getenv("FRAME_LOOP_SEED") ? atoi(getenv("FRAME_LOOP_SEED")) : 3,
+             getenv("FRAME_LOOP_P") ? atoi(getenv("FRAME_LOOP_P")) : 16,
              getenv("FRAME_LOOP_I") ? atoi(getenv("FRAME_LOOP_I")) : 8, getenv("FRAME_LOOP_REFINE") ? "true" : "false");
     int64_t mid = run_job(c, "identify", idreq);
     clock_gettime(CLOCK_MONOTONIC, &c1);
@@ -606,9 +621,10 @@ static void closed_loop(void **state)
     int64_t m1 = loop_once("the simulator's synthetic source", &s, NULL, rec_a, lrec_a, fp_a, la_a, &d1);
     chain(d1, m1, &s, 1, &dsw);
     /* A on its levels: the energy per direction and band the footprint sums */
-    printf("the simulator's synthetic source, identified on its levels (dBA, bands; tail rotor on):\n");
+    printf("the simulator's synthetic source, identified on its levels (dBA; tail rotor on; 16 x 8 swarm):\n");
     levels_route(d1, &s, fl_sel, fl_lmax, &worst);
     footprint_print(rec_a, lrec_a, fl_sel, fl_lmax);
+    printf("   the largest mean |model - dataset| of a microphone: %.2f dBA (printed, not asserted)\n", worst);
     /* B: the engine as the source: the model identified in A radiates its /predict waveforms at the condition the
      * measurement chain gave this flight (dataset A's: the tip-path plane at the simulator's -4 deg), the
      * recordings go round the loop again and the model identified from them is compared with the recordings */
@@ -629,6 +645,8 @@ static void closed_loop(void **state)
     printf("   /process: the dataset within %.2f dB of the simulator's own source at every observer\n", dsw);
     assert_true(dsw < 1.0);
     for (int m = 0; m < NMIC; m++) assert_true(fabs(fp_b[m] - rec_b[m]) < 1.5);
+    /* the 1.5 dB SEL with the independent source, the model identified on the dataset's levels */
+    for (int m = 0; m < NMIC; m++) assert_true(fabs(fl_sel[m] - rec_a[m]) < 1.5);
 }
 
 int main(void)
