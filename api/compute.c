@@ -409,12 +409,17 @@ typedef struct {
     compute_grid *g;
     int n;                /* directions */
     double *amp;          /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
+    engine_workspace **ws; /* [nslots] one workspace per participant, reused over its chunks (NULL until its first) */
     atomic_int failed;    /* the first failing chunk + 1, or 0 */
     char err[256];        /* its message */
     engine_status status; /* and its engine status */
 } hemi_task;
 
-/* Evaluates chunk k of the directions on a workspace of its own (a task of the compute pool). */
+/* Evaluates chunk k of the directions on its participant's workspace (a
+ * task of the compute pool): allocated at the slot's first chunk, its
+ * observers swapped in for the next (engine_workspace_observers), so the
+ * condition's trim, wake and wake-induced loads are computed once per
+ * participant and no chunk pays a fresh workspace's allocation. */
 static void hemi_chunk(void *arg, int k, int slot)
 {
     hemi_task *t = arg;
@@ -424,10 +429,13 @@ static void hemi_chunk(void *arg, int k, int slot)
     int samples = t->in->opt.samples;
     double *amp = t->amp ? t->amp + (size_t)slot * (size_t)(samples / 2 + 1) : NULL;
     char err[256] = "";
-    engine_workspace *ws = engine_workspace_alloc(&t->in->rotor.r, t->obs + first, n, &t->in->opt, err, sizeof err);
+    engine_workspace *ws = t->ws[slot];
+    if (!ws) /* room for a full chunk whatever this one's size */
+        ws = t->ws[slot] = engine_workspace_alloc(&t->in->rotor.r, t->obs, t->n < HEMI_CHUNK ? t->n : HEMI_CHUNK,
+                                                  &t->in->opt, err, sizeof err);
     engine_result r;
-    int rc = ws ? engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err)
-                : engine_null_status(err);
+    int rc = ws ? engine_workspace_observers(ws, t->obs + first, n, err, sizeof err) : engine_null_status(err);
+    if (!rc) rc = engine_evaluate(ws, &t->in->cond, t->in->params, t->in->effects, &r, err, sizeof err);
     if (!ws && !err[0]) snprintf(err, sizeof err, "out of memory");
     engine_status status = (engine_status)rc;
     for (int i = 0; !rc && i < n; i++) {
@@ -453,7 +461,6 @@ static void hemi_chunk(void *arg, int k, int slot)
         g->period_s = r.period_s;
         api_metrics_evaluations(1);
     }
-    engine_workspace_free(ws);
 }
 
 /* ---- the budget of one request ---- */
@@ -598,7 +605,15 @@ int compute_grid_eval(api_ctx *ctx, const compute_inputs *in, const compute_grid
         compute_grid_free(g);
         return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory for the hemisphere");
     }
+    if (!(t.ws = calloc((size_t)nslots, sizeof *t.ws))) {
+        free(t.amp);
+        free(obs);
+        compute_grid_free(g);
+        return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory for the hemisphere");
+    }
     api_parallel(ctx, nchunks, nslots, hemi_chunk, &t);
+    for (int k = 0; k < nslots; k++) engine_workspace_free(t.ws[k]);
+    free(t.ws);
     free(t.amp);
     free(obs);
     if (atomic_load(&t.failed)) {

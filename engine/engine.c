@@ -177,6 +177,17 @@ struct engine_workspace {
     effects_circulation circ;
     effects_source xsrc; /* the source stage's rotor (src.active) */
     metrics_workspace *mws;
+    /* observers the workspace was allocated for (engine_workspace_observers swaps up to this many in) */
+    int nobs_cap;
+    /* The hooks' outputs (wake-induced loads, blade motion, source rotor) are
+     * a function of the condition, the parameters and the effect set only:
+     * an evaluation with all three equal to the last one's reuses them (a
+     * hemisphere evaluates one condition over many observer chunks on one
+     * workspace: the trim, wake and wake-induced loads once, not per chunk). */
+    int hk_ok, hk_bvi_loads, hk_src_on;
+    engine_condition hk_cond;
+    double hk_params[EFFECTS_MAX_PARAMS];
+    unsigned char hk_effects[EFFECTS_MAX_PARAMS];
 };
 
 const char *engine_component_name(int comp)
@@ -562,7 +573,7 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->np = o.azimuth_steps ? o.azimuth_steps : (ws->N > DEF_AZIMUTH ? ws->N : DEF_AZIMUTH);
     ws->np = (ws->np + ws->blades - 1) / ws->blades * ws->blades; /* a multiple of b (bvi.h) */
     ws->chordwise = o.thickness_model == ENGINE_THICKNESS_CHORDWISE;
-    ws->nobs = nobs;
+    ws->nobs = ws->nobs_cap = nobs;
     ws->has_loads = o.loads != NULL;
     ws->ground_level = o.ground_level;
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
@@ -1713,6 +1724,65 @@ static void section_loads(engine_workspace *ws, const eval_ctx *x)
     ws->loads_ok = 1;
 }
 
+static int same_condition(const engine_condition *a, const engine_condition *b)
+{
+    return a->mu == b->mu && a->mach_hover == b->mach_hover && a->ct == b->ct && a->lambda == b->lambda &&
+           a->density_kg_m3 == b->density_kg_m3 && a->sound_speed_m_s == b->sound_speed_m_s &&
+           a->has_alpha_tpp == b->has_alpha_tpp && a->alpha_tpp_deg == b->alpha_tpp_deg &&
+           !memcmp(a->inputs, b->inputs, sizeof a->inputs) && !memcmp(a->input_given, b->input_given, sizeof a->input_given);
+}
+
+/* run_hooks, or the last evaluation's hook outputs when its condition,
+ * parameters and effect set are this one's (bit for bit: the outputs are
+ * then the same; see struct engine_workspace: hk_*). */
+static int hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const double *params,
+                 const unsigned char *effects, char *err, size_t n)
+{
+    if (ws->hk_ok && same_condition(c, &ws->hk_cond) &&
+        !memcmp(params, ws->hk_params, sizeof(double) * (size_t)ws->nparams) &&
+        !memcmp(effects, ws->hk_effects, (size_t)ws->neffects)) {
+        x->bvi_loads = ws->hk_bvi_loads;
+        x->src_on = ws->hk_src_on;
+        return 0;
+    }
+    ws->hk_ok = 0;
+    int rc = run_hooks(ws, c, x, effects, err, n);
+    if (rc) return rc;
+    ws->hk_cond = *c;
+    memcpy(ws->hk_params, params, sizeof(double) * (size_t)ws->nparams);
+    memcpy(ws->hk_effects, effects, (size_t)ws->neffects);
+    ws->hk_bvi_loads = x->bvi_loads;
+    ws->hk_src_on = x->src_on;
+    ws->hk_ok = 1;
+    return 0;
+}
+
+int engine_workspace_observers(engine_workspace *ws, const engine_observer *obs, int nobs, char *err, size_t n)
+{
+    if (!ws) return engine_error(err, n, ENGINE_EINVAL, "workspace is required");
+    if (nobs < 1 || nobs > ws->nobs_cap)
+        return engine_error(err, n, ENGINE_EINVAL, "observers must number 1..%d (the workspace's allocation)",
+                            ws->nobs_cap);
+    if (validate_options(NULL, obs, nobs, err, n)) return ENGINE_EINVAL;
+    ws->nobs = nobs;
+    for (int i = 0; i < nobs; i++) {
+        ws->obs[3 * i] = obs[i].x_m / ws->R;
+        ws->obs[3 * i + 1] = obs[i].y_m / ws->R;
+        ws->obs[3 * i + 2] = obs[i].z_m / ws->R;
+    }
+    /* every per-observer cache goes; the condition's (key, hooks) stay. The
+     * evaluation count restarts so that one evaluation per observer set
+     * radiates its loads directly instead of building the loading basis. */
+    ws->th_ok[0] = ws->th_ok[1] = 0;
+    ws->basis_ok[0] = ws->basis_ok[1] = 0;
+    ws->geo_ok[0] = ws->geo_ok[1] = 0;
+    ws->tail_ok[0] = ws->tail_ok[1] = 0;
+    ws->bout_ok = 0;
+    ws->key_evals = 0;
+    ws->img_h = NAN; /* the ground images are recomputed */
+    return 0;
+}
+
 int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const double *params,
                     const unsigned char *effects, engine_result *out, char *err, size_t n)
 {
@@ -1721,7 +1791,7 @@ int engine_evaluate(engine_workspace *ws, const engine_condition *cond, const do
     eval_ctx x;
     if (!ws || !out) return engine_error(err, n, ENGINE_EINVAL, "workspace and result are required");
     int rc = prepare(ws, cond, &params, &effects, pbuf, ebuf, &x, err, n);
-    if (!rc) rc = run_hooks(ws, cond, &x, effects, err, n);
+    if (!rc) rc = hooks(ws, cond, &x, params, effects, err, n);
     if (rc) return rc;
     const int N = ws->N, nobs = ws->nobs, nsets = x.on[EFFECTS_GROUND_REFLECTION] ? 2 : 1;
     for (int c = 0; c < ENGINE_NCOMP; c++) memset(ws->comp[c], 0, sizeof(double) * nobs * N);
@@ -1806,6 +1876,7 @@ int engine_loading_basis(engine_workspace *ws, const engine_condition *cond, con
         effects_context ctx = {cond->mu, cond->mach_hover, cond->ct, cond->lambda, x.alpha,
                                x.params, effects,          0,        inputs,       0};
         int pitch = 0;
+        ws->hk_ok = 0; /* the geometry stages' buffers are rewritten */
         rc = geometry_stages(ws, &ctx, effects, NULL, &pitch, err, n);
         if (rc) return rc;
         blade_motion_tables(ws);
@@ -1927,6 +1998,7 @@ int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, con
         cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
         params,   effects,          0,        inputs,       0};
     int pitch = 0;
+    ws->hk_ok = 0; /* the geometry stages' buffers are rewritten */
     int rc = geometry_stages(ws, &ctx, effects, bw, &pitch, err, n); /* the hooks' wake, as the evaluation sees it */
     if (rc) return rc;
     bvi_input in;

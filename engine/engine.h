@@ -192,6 +192,14 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
                                          const engine_options *opt, char *err, size_t n);
 void engine_workspace_free(engine_workspace *ws);
 
+/* Replace the workspace's observers by obs[0..nobs-1], nobs at most the
+ * count it was allocated with. The per-observer caches go; what belongs to
+ * the condition stays, so a run of evaluations at one condition over many
+ * observer sets (a hemisphere in chunks) computes the trim, the wake and the
+ * wake-induced loads once. Allocates nothing. ENGINE_EINVAL for a bad count
+ * or a non-finite observer. */
+int engine_workspace_observers(engine_workspace *ws, const engine_observer *obs, int nobs, char *err, size_t n);
+
 /* params: the full parameter vector of the registry (effects.h), indexed by
  * the EFFECTS_P_* constants or effects_param_index(); effects: one flag per
  * registry effect (effects.h), nonzero = on; either NULL = defaults. Allocates

@@ -17,8 +17,8 @@
  * then the cached basis), each stage alone, the wake-induced loads alone
  * (bvi_section_loads), and the wall time of a 5 x 5 deg BVISPL hemisphere
  * down to 90 deg below the plane (1368 directions) as api/compute.c runs it
- * (each thread a contiguous slice, one workspace and one evaluation per
- * chunk of 64 directions), on all cores and on one.
+
+
  * Timings are reported only, never asserted.
  */
 #include <math.h>
@@ -136,10 +136,13 @@ typedef struct {
     double *levels;
     const double *p;
     const unsigned char *fx;
-    double cpu[HEMI_MAX_SLOTS]; /* per participant */
+    engine_workspace *ws[HEMI_MAX_SLOTS]; /* per participant, reused over its chunks */
+    double cpu[HEMI_MAX_SLOTS];           /* per participant */
 } hemi_job;
 
-/* As api/compute.c hemi_chunk: one workspace and one evaluation per chunk of 64 (a task of the pool). */
+/* As api/compute.c hemi_chunk: a workspace per participant (allocated at its
+ * first chunk, the chunk's observers swapped in after), one evaluation per
+ * chunk of 64 (a task of the pool). */
 static void hemi_chunk(void *arg, int k, int slot)
 {
     hemi_job *j = arg;
@@ -147,12 +150,14 @@ static void hemi_chunk(void *arg, int k, int slot)
     char err[256];
     double c0 = cpu_now();
     int first = k * HEMI_CHUNK, n = j->n - first < HEMI_CHUNK ? j->n - first : HEMI_CHUNK;
-    engine_workspace *ws = engine_workspace_alloc(&r, j->obs + first, n, NULL, err, sizeof err);
-    if (!ws) die("alloc", err);
+    if (!j->ws[slot] &&
+        !(j->ws[slot] = engine_workspace_alloc(&r, j->obs, j->n < HEMI_CHUNK ? j->n : HEMI_CHUNK, NULL, err, sizeof err)))
+        die("alloc", err);
+    engine_workspace *ws = j->ws[slot];
+    if (engine_workspace_observers(ws, j->obs + first, n, err, sizeof err)) die("observers", err);
     engine_result res;
     if (engine_evaluate(ws, &cond0, j->p, j->fx, &res, err, sizeof err)) die("evaluate", err);
     for (int i = 0; i < n; i++) j->levels[first + i] = res.metrics[i].bvispl_db;
-    engine_workspace_free(ws);
     j->cpu[slot] += cpu_now() - c0;
 }
 
@@ -172,6 +177,7 @@ static double hemisphere(int threads, const double *p, const unsigned char *fx, 
     job = (hemi_job){.obs = obs, .n = NOBS, .levels = lev, .p = p, .fx = fx};
     double t0 = now();
     pool_run(pl, (NOBS + HEMI_CHUNK - 1) / HEMI_CHUNK, threads, hemi_chunk, &job);
+    for (int k = 0; k < threads; k++) engine_workspace_free(job.ws[k]);
     double t = now() - t0;
     pool_free(pl);
     *cpu = 0.0;
