@@ -179,12 +179,14 @@ struct engine_workspace {
     metrics_workspace *mws;
     /* observers the workspace was allocated for (engine_workspace_observers swaps up to this many in) */
     int nobs_cap;
-    /* The hooks' outputs (wake-induced loads, blade motion, source rotor) are
-     * a function of the condition, the parameters and the effect set only:
-     * an evaluation with all three equal to the last one's reuses them (a
+    /* The hooks' outputs (wake-induced loads, blade motion, source rotor) of
+     * the last evaluation: the first evaluation after engine_workspace_observers
+     * with the same condition, parameters and effect set reuses them (a
      * hemisphere evaluates one condition over many observer chunks on one
-     * workspace: the trim, wake and wake-induced loads once, not per chunk). */
-    int hk_ok, hk_bvi_loads, hk_src_on;
+     * workspace: the trim, wake and wake-induced loads once, not per chunk).
+     * Only then: a hook may hold state of its own (a plugin, a test's knob),
+     * so an evaluation that is not the same one over new observers runs them. */
+    int hk_ok, hk_reuse, hk_bvi_loads, hk_src_on;
     engine_condition hk_cond;
     double hk_params[EFFECTS_MAX_PARAMS];
     unsigned char hk_effects[EFFECTS_MAX_PARAMS];
@@ -796,10 +798,15 @@ typedef struct {
     geo_view geo;                  /* main rotor only; geo.idx NULL = none */
 } pass_out;
 
+/* Blade m's signal is blade 1's shifted by m nq / blades samples when the
+ * nq samples span exactly one revolution of the rotor (the main rotor over
+ * its revolution, or a placed tail rotor over its own: tail_observer). */
 static int shift_mode(const engine_workspace *ws, const rotor_pass *rp)
 {
     (void)ws;
-    return rp->f->rate == 1.0 && rp->nq % rp->blades == 0;
+    if (rp->nq % rp->blades) return 0;
+    if (rp->span > 0.0) return fabs(rp->span * rp->f->rate - 2.0 * M_PI) <= 1e-12 * 2.0 * M_PI;
+    return rp->f->rate == 1.0;
 }
 
 /* Stencils of one element (times t): blade 1 only (shift mode) or every blade. */
@@ -939,14 +946,18 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                 strip_kernel(rp, med, x, s, 0.0, 0.0, &thin);
             }
             const double *const *kc = (const double *const *)kk;
+            /* thickness and loading into one output (the tail rotor): one source, one resampling */
+            const int merge = compact_th && o->th == o->ld && rp->wn;
             if (compact_th) {
                 const double v = g->area[s] * dr;
                 for (int i = 0; i < np; i++) ws->src[i] = v * ws->kq[i];
-                apply_sym(rp, shift, idx, w, ws->src, ws->s1_th);
+                if (!merge) apply_sym(rp, shift, idx, w, ws->src, ws->s1_th);
             }
             if (o->ld && rp->wn) {
-                load_source(rp, rp->wn[s], rp->wd[s], dr, rp->Nf, rp->Nd, rp->Df, rp->Dd, kc, ws->src);
-                apply_sym(rp, shift, idx, w, ws->src, ws->s1_ld);
+                load_source(rp, rp->wn[s], rp->wd[s], dr, rp->Nf, rp->Nd, rp->Df, rp->Dd, kc, ws->ld);
+                if (merge)
+                    for (int i = 0; i < np; i++) ws->ld[i] += ws->src[i];
+                apply_sym(rp, shift, idx, w, ws->ld, ws->s1_ld);
             }
             if (o->basis)
                 for (int j = 0; j < NB; j++) {
@@ -1732,13 +1743,15 @@ static int same_condition(const engine_condition *a, const engine_condition *b)
            !memcmp(a->inputs, b->inputs, sizeof a->inputs) && !memcmp(a->input_given, b->input_given, sizeof a->input_given);
 }
 
-/* run_hooks, or the last evaluation's hook outputs when its condition,
- * parameters and effect set are this one's (bit for bit: the outputs are
- * then the same; see struct engine_workspace: hk_*). */
+/* run_hooks, or, on the first evaluation after an observer swap, the last
+ * evaluation's hook outputs when its condition, parameters and effect set
+ * are this one's (see struct engine_workspace: hk_*). */
 static int hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *x, const double *params,
                  const unsigned char *effects, char *err, size_t n)
 {
-    if (ws->hk_ok && same_condition(c, &ws->hk_cond) &&
+    const int reuse = ws->hk_reuse;
+    ws->hk_reuse = 0;
+    if (reuse && ws->hk_ok && same_condition(c, &ws->hk_cond) &&
         !memcmp(params, ws->hk_params, sizeof(double) * (size_t)ws->nparams) &&
         !memcmp(effects, ws->hk_effects, (size_t)ws->neffects)) {
         x->bvi_loads = ws->hk_bvi_loads;
@@ -1780,6 +1793,7 @@ int engine_workspace_observers(engine_workspace *ws, const engine_observer *obs,
     ws->bout_ok = 0;
     ws->key_evals = 0;
     ws->img_h = NAN; /* the ground images are recomputed */
+    ws->hk_reuse = 1;
     return 0;
 }
 

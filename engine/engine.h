@@ -196,8 +196,10 @@ void engine_workspace_free(engine_workspace *ws);
  * count it was allocated with. The per-observer caches go; what belongs to
  * the condition stays, so a run of evaluations at one condition over many
  * observer sets (a hemisphere in chunks) computes the trim, the wake and the
- * wake-induced loads once. Allocates nothing. ENGINE_EINVAL for a bad count
- * or a non-finite observer. */
+ * wake-induced loads once: the next evaluation, if its condition, parameters
+ * and effects equal the last one's, reuses the effect hooks' outputs instead
+ * of running them again (the same evaluation over other observers).
+ * Allocates nothing. ENGINE_EINVAL for a bad count or a non-finite observer. */
 int engine_workspace_observers(engine_workspace *ws, const engine_observer *obs, int nobs, char *err, size_t n);
 
 /* params: the full parameter vector of the registry (effects.h), indexed by

@@ -265,44 +265,51 @@ FWH_CLONES __attribute__((optimize("vect-cost-model=unlimited"))) static void st
 
 #define FWH_SBLOCK 256
 
+/* Pass 1 as a count instead of a per-query search: the node copies t[j] + m
+ * period are walked once in increasing order, each adding one at the first
+ * query at or after it; a prefix sum over the block then gives every query
+ * its interval F = m n + j (no data-dependent branch per query, which the
+ * scalar merge paid in mispredictions: node spacing against the query step
+ * varies with the Doppler factor). */
 FWH_CLONES
 void fwh_stencil(const double *t, int n, double period, double q0, double dq, int nq, int *idx, double *w)
 {
-    const double tend = t[0] + period, t0 = t[0];
-    int j = -1;
-    double prev = 0.0;
+    const double t0 = t[0], idq = 1.0 / dq;
     double qb[FWH_SBLOCK];
-    int jb[FWH_SBLOCK];
-    /* the queries increase: their period count m is found once and stepped */
-    double m = floor((q0 - t0) / period);
+    int jb[FWH_SBLOCK], cnt[FWH_SBLOCK + 1];
+    /* the interval of the first query: period count m, node j (t[j] <= q0 - m period < t[j + 1]) */
+    double m = floor((q0 - t0) / period), qr = q0 - period * m;
+    if (qr >= t0 + period) m += 1.0, qr -= period;
+    if (qr < t0) m -= 1.0, qr += period;
+    int lo = 0, hi = n; /* t[n] = t0 + period */
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (t[mid] <= qr)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    int j = lo;         /* the current query's interval */
+    int cj = j + 1;     /* the next node copy to count: node cj (mod n) of period cm */
+    double cm = m;
+    if (cj == n) cj = 0, cm += 1.0;
     for (int k0 = 0; k0 < nq; k0 += FWH_SBLOCK) {
         const int nb = nq - k0 < FWH_SBLOCK ? nq - k0 : FWH_SBLOCK;
+        const double qs = q0 + k0 * dq, qlast = q0 + (k0 + nb - 1) * dq;
+        for (int kb = 0; kb <= nb; kb++) cnt[kb] = 0;
+        for (;;) {
+            const double T = t[cj] + period * cm;
+            if (T > qlast) break;
+            double e = ceil((T - qs) * idq);
+            int kt = e < 0.0 ? 0 : (e > nb - 1 ? nb - 1 : (int)e);
+            cnt[kt]++;
+            if (++cj == n) cj = 0, cm += 1.0;
+        }
         for (int kb = 0; kb < nb; kb++) {
-            const double u = q0 + (k0 + kb) * dq - t0;
-            double q = u - period * m;
-            while (q >= period) { /* into [t0, t0 + period) */
-                m += 1.0;
-                q = u - period * m;
-            }
-            q += t0;
-            if (q >= tend) q -= period;
-            if (j < 0 || q < prev) {
-                /* binary search for the interval t[j] <= q < t[j+1] */
-                int lo = 0, hi = n; /* t[n] = tend */
-                while (hi - lo > 1) {
-                    int mid = (lo + hi) / 2;
-                    if (t[mid] <= q)
-                        lo = mid;
-                    else
-                        hi = mid;
-                }
-                j = lo;
-            } else {
-                while (j + 1 < n && t[j + 1] <= q) j++;
-            }
-            prev = q;
+            j += cnt[kb];
+            while (j >= n) j -= n, m += 1.0;
             jb[kb] = j;
-            qb[kb] = q;
+            qb[kb] = q0 + (k0 + kb) * dq - period * m;
         }
         stencil_weights(t, n, period, nb, jb, qb, idx + k0, w + 4 * (size_t)k0);
     }
