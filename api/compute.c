@@ -407,12 +407,12 @@ typedef struct {
     const compute_inputs *in;
     const engine_observer *obs;
     compute_grid *g;
-    int n;                /* directions */
-    double *amp;          /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
+    int n;                 /* directions */
+    double *amp;           /* [nslots][samples / 2 + 1] harmonic scratch, or NULL */
     engine_workspace **ws; /* [nslots] one workspace per participant, reused over its chunks (NULL until its first) */
-    atomic_int failed;    /* the first failing chunk + 1, or 0 */
-    char err[256];        /* its message */
-    engine_status status; /* and its engine status */
+    atomic_int failed;     /* the first failing chunk + 1, or 0 */
+    char err[256];         /* its message */
+    engine_status status;  /* and its engine status */
 } hemi_task;
 
 /* Evaluates chunk k of the directions on its participant's workspace (a

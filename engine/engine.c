@@ -1740,7 +1740,8 @@ static int same_condition(const engine_condition *a, const engine_condition *b)
     return a->mu == b->mu && a->mach_hover == b->mach_hover && a->ct == b->ct && a->lambda == b->lambda &&
            a->density_kg_m3 == b->density_kg_m3 && a->sound_speed_m_s == b->sound_speed_m_s &&
            a->has_alpha_tpp == b->has_alpha_tpp && a->alpha_tpp_deg == b->alpha_tpp_deg &&
-           !memcmp(a->inputs, b->inputs, sizeof a->inputs) && !memcmp(a->input_given, b->input_given, sizeof a->input_given);
+           !memcmp(a->inputs, b->inputs, sizeof a->inputs) &&
+           !memcmp(a->input_given, b->input_given, sizeof a->input_given);
 }
 
 /* run_hooks, or, on the first evaluation after an observer swap, the last
@@ -2012,7 +2013,7 @@ int engine_tip_vortex_at(engine_workspace *ws, const engine_condition *cond, con
         cond->mu, cond->mach_hover, cond->ct, cond->lambda, engine_alpha_tpp_deg(cond) * M_PI / 180.0,
         params,   effects,          0,        inputs,       0};
     int pitch = 0;
-    ws->hk_ok = 0; /* the geometry stages' buffers are rewritten */
+    ws->hk_ok = 0;                                                   /* the geometry stages' buffers are rewritten */
     int rc = geometry_stages(ws, &ctx, effects, bw, &pitch, err, n); /* the hooks' wake, as the evaluation sees it */
     if (rc) return rc;
     bvi_input in;

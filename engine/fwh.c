@@ -289,8 +289,8 @@ void fwh_stencil(const double *t, int n, double period, double q0, double dq, in
         else
             hi = mid;
     }
-    int j = lo;         /* the current query's interval */
-    int cj = j + 1;     /* the next node copy to count: node cj (mod n) of period cm */
+    int j = lo;     /* the current query's interval */
+    int cj = j + 1; /* the next node copy to count: node cj (mod n) of period cm */
     double cm = m;
     if (cj == n) cj = 0, cm += 1.0;
     for (int k0 = 0; k0 < nq; k0 += FWH_SBLOCK) {

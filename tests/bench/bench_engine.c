@@ -150,8 +150,8 @@ static void hemi_chunk(void *arg, int k, int slot)
     char err[256];
     double c0 = cpu_now();
     int first = k * HEMI_CHUNK, n = j->n - first < HEMI_CHUNK ? j->n - first : HEMI_CHUNK;
-    if (!j->ws[slot] &&
-        !(j->ws[slot] = engine_workspace_alloc(&r, j->obs, j->n < HEMI_CHUNK ? j->n : HEMI_CHUNK, NULL, err, sizeof err)))
+    if (!j->ws[slot] && !(j->ws[slot] = engine_workspace_alloc(&r, j->obs, j->n < HEMI_CHUNK ? j->n : HEMI_CHUNK, NULL,
+                                                               err, sizeof err)))
         die("alloc", err);
     engine_workspace *ws = j->ws[slot];
     if (engine_workspace_observers(ws, j->obs + first, n, err, sizeof err)) die("observers", err);

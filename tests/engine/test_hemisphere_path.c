@@ -76,8 +76,8 @@ static void hemisphere_matches_per_observer(void **state)
     assert_int_equal(engine_workspace_observers(ws, obs, CHUNK + 1, err, sizeof err), ENGINE_EINVAL);
     engine_workspace_free(ws);
     /* the per-observer path at a spread of directions: (azimuth, elevation below) in deg */
-    static const double pick[][2] = {{0, 0},    {90, 0},   {180, 0},  {270, 0},  {150, 0},   {0, 90},
-                                     {135, 30}, {210, 45}, {60, 15},  {300, 60}, {165, 75},  {120, 30},
+    static const double pick[][2] = {{0, 0},    {90, 0},   {180, 0},  {270, 0},  {150, 0},  {0, 90},
+                                     {135, 30}, {210, 45}, {60, 15},  {300, 60}, {165, 75}, {120, 30},
                                      {180, 45}, {345, 15}, {240, 75}, {30, 60},  {195, 15}};
     double worst[3] = {0, 0, 0};
     for (size_t k = 0; k < sizeof pick / sizeof pick[0]; k++) {
@@ -89,8 +89,7 @@ static void hemisphere_matches_per_observer(void **state)
         const engine_metrics *m = &res.metrics[0], *h = &hemi[d];
         double dv[3] = {h->bvispl_db - m->bvispl_db, h->oaspl_db - m->oaspl_db, h->lfspl_db - m->lfspl_db};
         printf("az %5.1f el %4.1f below: BVISPL %.3f dB (per observer %.3f), OASPL %.3f (%.3f), LFSPL %.3f (%.3f)\n",
-               pick[k][0], pick[k][1], h->bvispl_db, m->bvispl_db, h->oaspl_db, m->oaspl_db, h->lfspl_db,
-               m->lfspl_db);
+               pick[k][0], pick[k][1], h->bvispl_db, m->bvispl_db, h->oaspl_db, m->oaspl_db, h->lfspl_db, m->lfspl_db);
         for (int i = 0; i < 3; i++) {
             assert_true(isfinite(dv[i]));
             worst[i] = fmax(worst[i], fabs(dv[i]));
