@@ -57,6 +57,7 @@
 
 #include "engine/blade.h"
 #include "engine/bvi.h"
+#include "engine/bvi_chord.h"
 #include "engine/effects.h"
 #include "engine/fwh.h"
 #include "engine/indicial.h"
@@ -177,6 +178,8 @@ struct engine_workspace {
     effects_circulation circ;
     effects_source xsrc; /* the source stage's rotor (src.active) */
     metrics_workspace *mws;
+    int bvi_nc;                                         /* options.bvi_chordwise: 0 compact */
+    double bvi_cx[BVI_CHORD_MAX], bvi_cw[BVI_CHORD_MAX]; /* its chordwise rule (bvi_chord.h) */
 };
 
 const char *engine_component_name(int comp)
@@ -367,6 +370,7 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->span_refinement >= -1 && o->span_refinement <= 16, "options.span_refinement must be -1..16");
     CHECK(o->ground_level == 0 || o->ground_level == 1, "options.ground_level must be 0 or 1");
     CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
+    CHECK(o->bvi_chordwise >= 0 && o->bvi_chordwise <= BVI_CHORD_MAX, "options.bvi_chordwise must be 0..16");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
     if (o->loads) {
@@ -565,6 +569,8 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->nobs = nobs;
     ws->has_loads = o.loads != NULL;
     ws->ground_level = o.ground_level;
+    ws->bvi_nc = o.bvi_chordwise;
+    if (ws->bvi_nc) bvi_chord_rule(ws->bvi_nc, ws->bvi_cx, ws->bvi_cw);
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
     int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
@@ -754,6 +760,8 @@ typedef struct {
     int nq;                          /* observer samples per revolution of the output */
     const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
     double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
+    int bnc;                         /* chordwise points of the bvi dipole (0: compact; bvi_chord.h) */
+    const double *bcx, *bcw;         /* [bnc] its rule */
 } rotor_pass;
 
 /* The kernels of strip s (motion of the blade hooks when rp->mv). */
@@ -894,6 +902,35 @@ static void prepare_dlift(engine_workspace *ws)
         }
 }
 
+/* The wake-induced dipole of strip s distributed over the chord (bvi_chord.h):
+ * each node's kernels and stencils at its own chord offset, into acc. Runs
+ * after the strip's other sources (it reuses the kernel scratch). */
+static void bvi_chord_strip(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3], int s,
+                            int shift, double *acc)
+{
+    const int np = rp->np, ns = rp->g->ns;
+    double *kk[GEO_NK] = {ws->k1n, ws->k2n, ws->k1p, ws->k2p};
+    const fwh_kernel_out full = {ws->kt, NULL, kk[0], kk[1], kk[2], kk[3], ws->k1r};
+    const double rate = rp->f->rate;
+    /* the air's speed past the section, leading to trailing edge: r rate - u . e_phi, e_phi = -sin e1 + cos e2
+     * (u . e2 = 0 for the main rotor, whose blades alone carry wake-induced loads) */
+    const double ue1 = med->u[0] * rp->f->e1[0] + med->u[1] * rp->f->e1[1] + med->u[2] * rp->f->e1[2];
+    bvi_chord_node nd = {0.0, rp->g->r[s], rate, ue1, BVI_UT_MIN, 0.0, rp->g->dr[s]};
+    for (int c = 0; c < rp->bnc; c++) {
+        nd.xi = bvi_chord_xi(rp->bcx[c], rp->g->chord[s]);
+        nd.wk = rp->bcw[c];
+        strip_kernel(rp, med, x, s, nd.xi, 0.0, &full);
+        for (int i = 0; i < np; i++) kk[3][i] -= rate * ws->k1r[i];
+        element_stencils(rp, shift, ws->kt, ws->idx, ws->w);
+        for (int m = 0; m < rp->blades; m++) {
+            const double *L = rp->dlift + ((size_t)m * ns + s) * 4 * np;
+            bvi_chord_source(&nd, np, rp->cs, rp->sn, L, L + np, L + 2 * np, L + 3 * np, (const double *const *)kk,
+                             ws->src);
+            apply_blade(rp, shift, m, ws->idx, ws->w, ws->src, acc);
+        }
+    }
+}
+
 /* All of one rotor's contributions at observer x (accumulated into o). */
 static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3],
                            const pass_out *o)
@@ -946,7 +983,9 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                         load_source(rp, 0.0, rp->wb[s], dr, ws->zeros, ws->zeros, f, fd, kc, ws->src);
                     apply_sym(rp, shift, idx, w, ws->src, ws->s1_basis + (size_t)j * N);
                 }
-            if (o->bvi && rp->dlift)
+            if (o->bvi && rp->dlift && rp->bnc)
+                bvi_chord_strip(ws, rp, med, x, s, shift, o->bvi);
+            else if (o->bvi && rp->dlift)
                 for (int m = 0; m < rp->blades; m++) {
                     bvi_source(rp, m, s, dr, kc, ws->src);
                     apply_blade(rp, shift, m, idx, w, ws->src, o->bvi);
@@ -1451,6 +1490,9 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
                      x->bvi_loads ? ws->dlt : NULL,
                      ws->N,
                      ws->moved ? ws->mv : NULL};
+    rp.bnc = ws->bvi_nc;
+    rp.bcx = ws->bvi_cx;
+    rp.bcw = ws->bvi_cw;
     return rp;
 }
 

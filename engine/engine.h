@@ -151,6 +151,11 @@ typedef struct {
     int gust_response;         /* unsteady_aero's indicial function: 0 = Wagner (the seed's eqs.
                                   2.39-2.41, default), 1 = Kuessner (a convecting vortex as a
                                   travelling gust: the lift starts from zero; indicial.h) */
+    int bvi_chordwise;         /* chordwise points of the wake-induced (bvi) dipole per strip
+                                  (bvi_chord.h, issue 16 item 5): 0 = compact at the quarter chord
+                                  (default, as before); n = 1..16 the flat-plate load shape
+                                  sqrt((1-x)/(1+x)) at n Gauss nodes, each radiating from its own
+                                  chord position with the velocity of the frozen vortex field there */
 } engine_options;
 
 /* Observer in the hub frame, metres. */
