@@ -7,6 +7,7 @@
 #include "api/handlers.h"
 #include "api/metric.h"
 #include "api/plugins.h"
+#include "engine/bvi_chord.h"
 #include "engine/effects.h"
 #include "engine/signal/units.h"
 
@@ -177,7 +178,8 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
     in->opt.samples = (int)samples;
     json_t *o = json_object_get(body, "options");
     if (o) {
-        static const char *const known[] = {"thickness_model", "spanwise", "chordwise", "wake_revolutions", NULL};
+        static const char *const known[] = {"thickness_model", "spanwise", "chordwise", "wake_revolutions",
+                                            "bvi_chordwise",   NULL};
         if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
         if (api_only_keys_v(o, "options", known, e)) return e->status;
         const char *tm = json_string_value(json_object_get(o, "thickness_model"));
@@ -197,6 +199,8 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
         in->opt.chordwise = (int)v;
         if (api_integer_v(o, "wake_revolutions", "options", 0, 0, 0, 16, &v, e)) return e->status;
         in->opt.wake_revolutions = (int)v;
+        if (api_integer_v(o, "bvi_chordwise", "options", 0, 0, 0, BVI_CHORD_MAX, &v, e)) return e->status;
+        in->opt.bvi_chordwise = (int)v;
     }
     if (json_object_get(body, "loads")) {
         if (api_loads_parse_v(json_object_get(body, "loads"), "loads", &in->loads, e)) return e->status;
