@@ -178,8 +178,8 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
     in->opt.samples = (int)samples;
     json_t *o = json_object_get(body, "options");
     if (o) {
-        static const char *const known[] = {"thickness_model", "spanwise", "chordwise", "wake_revolutions",
-                                            "bvi_chordwise",   NULL};
+        static const char *const known[] = {"thickness_model",  "spanwise",      "chordwise",
+                                            "wake_revolutions", "bvi_chordwise", NULL};
         if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
         if (api_only_keys_v(o, "options", known, e)) return e->status;
         const char *tm = json_string_value(json_object_get(o, "thickness_model"));

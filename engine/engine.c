@@ -45,7 +45,10 @@
  * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c),
  * optionally with the wake segments near the blade line evaluated at fine
  * spanwise points (options.span_refinement 1, bvi.h; tests/engine/
- * test_fidelity.c; off by default, see DEF_SPAN_REFINE).
+ * test_fidelity.c; off by default, see DEF_SPAN_REFINE). The wake-induced
+ * dipole is compact at the quarter chord unless options.bvi_chordwise spreads
+ * it over the chord (bvi_chord.h, bvi_chord_strip; tests/engine/
+ * test_chordwise.c).
  * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
@@ -178,7 +181,7 @@ struct engine_workspace {
     effects_circulation circ;
     effects_source xsrc; /* the source stage's rotor (src.active) */
     metrics_workspace *mws;
-    int bvi_nc;                                         /* options.bvi_chordwise: 0 compact */
+    int bvi_nc;                                          /* options.bvi_chordwise: 0 compact */
     double bvi_cx[BVI_CHORD_MAX], bvi_cw[BVI_CHORD_MAX]; /* its chordwise rule (bvi_chord.h) */
 };
 

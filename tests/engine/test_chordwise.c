@@ -111,7 +111,7 @@ static void test_rule(void **state)
             s += wk[k];
             sx += wk[k] * x[k];
         }
-        assert_true(fabs(s * M_PI - tot) < 1e-9);       /* the strip's lift */
+        assert_true(fabs(s * M_PI - tot) < 1e-9);     /* the strip's lift */
         assert_true(fabs(sx / s - mom / tot) < 1e-9); /* at the quarter chord */
     }
     /* one point is the quarter chord: the compact model */
@@ -390,7 +390,7 @@ int main(void)
 {
     probe_index = effects_register(&probe_effect);
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_rule), cmocka_unit_test(test_frozen_gust), cmocka_unit_test(test_radiation_positions),
+        cmocka_unit_test(test_rule), cmocka_unit_test(test_frozen_gust),   cmocka_unit_test(test_radiation_positions),
         cmocka_unit_test(test_ols),  cmocka_unit_test(test_compact_limit), cmocka_unit_test(test_validation),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
