@@ -31,20 +31,20 @@ double bvi_chord_interp(const double *f, int np, double u)
     return wm * f[im] + w0 * f[i0] + w1 * f[i1] + w2 * f[i2];
 }
 
-void bvi_chord_source(const bvi_chord_node *nd, int np, const double *cs, const double *sn, const double *L,
-                      const double *Ld, const double *D, const double *Dd, const double *const *k, double *src)
+void bvi_chord_loads(const bvi_chord_node *nd, int np, const double *cs, const double *sn, const double *in,
+                     double *out)
 {
-    const double *k1n = k[0], *k2n = k[1], *k1p = k[2], *k2q = k[3];
-    const double a = -nd->dr * nd->rate * nd->wk, b = -nd->dr * nd->wk, c = nd->dr * nd->rate * nd->wk;
-    const double d = nd->dr * nd->wk, toidx = np / (2.0 * M_PI);
+    const double *L = in, *Ld = in + np, *D = in + 2 * np, *Dd = in + 3 * np;
+    const double toidx = np / (2.0 * M_PI), wk = nd->wk;
     for (int i = 0; i < np; i++) {
         double ut = nd->r * nd->rate + nd->ut_mu * sn[i];
         if (fabs(ut) < nd->ut_min) ut = ut < 0.0 ? -nd->ut_min : nd->ut_min;
         /* azimuth shift s = rate xi / U_T and its derivative (the node's load is L(psi + s(psi))) */
         const double s = nd->rate * nd->xi / ut, sd = -s * nd->ut_mu * cs[i] / ut;
-        const double u = i + s * toidx;
-        const double Li = bvi_chord_interp(L, np, u), Di = bvi_chord_interp(D, np, u);
-        const double Ldi = bvi_chord_interp(Ld, np, u) * (1.0 + sd), Ddi = bvi_chord_interp(Dd, np, u) * (1.0 + sd);
-        src[i] = a * Ldi * k1n[i] + b * Li * k2n[i] + c * Ddi * k1p[i] + d * Di * k2q[i];
+        const double u = i + s * toidx, dd = wk * (1.0 + sd);
+        out[i] = wk * bvi_chord_interp(L, np, u);
+        out[np + i] = dd * bvi_chord_interp(Ld, np, u);
+        out[2 * np + i] = wk * bvi_chord_interp(D, np, u);
+        out[3 * np + i] = dd * bvi_chord_interp(Dd, np, u);
     }
 }

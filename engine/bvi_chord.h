@@ -43,18 +43,18 @@ double bvi_chord_xi(double x, double chord);
  * periodic signal f[np], 4-point Lagrange interpolation. */
 double bvi_chord_interp(const double *f, int np, double u);
 
-/* One chordwise node's dipole source of a strip over np source azimuths
- * psi_i = 2 pi i / np (cs, sn: their cos, sin): the loads L, L' (normal, on
- * the blade, + along e3, and its psi derivative) and D, D' (in-plane,
- * opposing the motion) of the strip at the quarter chord, taken at the
- * shifted time psi_i + xi / U_T(psi_i) (U_T = r rate + ut_mu sin psi_i,
- * magnitude floored at ut_min, sign kept), times the node weight wk and the
- * strip width dr, into the F1A kernels k = {k1n, k2n, k1p, k2p - rate k1r}
- * at the node's position: src[np] (as the engine's compact bvi source). */
+/* One chordwise node's loads of a strip over np source azimuths
+ * psi_i = 2 pi i / np (cs, sn: their cos, sin): from the strip's loads at
+ * the quarter chord in[4][np] = {L, L', D, D'} (normal, on the blade, + along
+ * e3; in-plane, opposing the motion; ' = d / dpsi), the node's
+ * out[4][np]: wk times the loads at the shifted azimuth psi_i + s(psi_i),
+ * s = rate xi / U_T (U_T = r rate + ut_mu sin psi_i, magnitude floored at
+ * ut_min, sign kept), the derivatives times 1 + s'. Radiated from the node's
+ * position as the compact source is from the quarter chord. */
 typedef struct {
-    double xi, r, rate, ut_mu, ut_min, wk, dr;
+    double xi, r, rate, ut_mu, ut_min, wk;
 } bvi_chord_node;
-void bvi_chord_source(const bvi_chord_node *nd, int np, const double *cs, const double *sn, const double *L,
-                      const double *Ld, const double *D, const double *Dd, const double *const *k, double *src);
+void bvi_chord_loads(const bvi_chord_node *nd, int np, const double *cs, const double *sn, const double *in,
+                     double *out);
 
 #endif

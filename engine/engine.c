@@ -183,6 +183,7 @@ struct engine_workspace {
     metrics_workspace *mws;
     int bvi_nc;                                          /* options.bvi_chordwise: 0 compact */
     double bvi_cx[BVI_CHORD_MAX], bvi_cw[BVI_CHORD_MAX]; /* its chordwise rule (bvi_chord.h) */
+    double *bvi_cl; /* [nc][blades][ns]{dL, dL', dD, dD'}[np]: the nodes' loads (as dlt) */
 };
 
 const char *engine_component_name(int comp)
@@ -443,6 +444,7 @@ static int alloc_arrays(engine_workspace *ws)
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
     ws->ddrag = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
     ws->dlt = xcalloc((size_t)ws->blades * np * ns * 4, sizeof(double), &bad);
+    if (ws->bvi_nc) ws->bvi_cl = xcalloc((size_t)ws->bvi_nc * ws->blades * np * ns * 4, sizeof(double), &bad);
     ws->cn_m2 = xcalloc((size_t)np * ns, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -713,6 +715,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->dlift,
                  ws->ddrag,
                  ws->dlt,
+                 ws->bvi_cl,
                  ws->geo_idx[0],
                  ws->geo_idx[1],
                  ws->geo_w[0],
@@ -765,6 +768,7 @@ typedef struct {
     double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
     int bnc;                         /* chordwise points of the bvi dipole (0: compact; bvi_chord.h) */
     const double *bcx, *bcw;         /* [bnc] its rule */
+    const double *bcl;               /* [bnc][blades][ns]{dL, dL', dD, dD'}[np] the nodes' loads */
 } rotor_pass;
 
 /* The kernels of strip s (motion of the blade hooks when rp->mv). */
@@ -905,30 +909,43 @@ static void prepare_dlift(engine_workspace *ws)
         }
 }
 
-/* The wake-induced dipole of strip s distributed over the chord (bvi_chord.h):
- * each node's kernels and stencils at its own chord offset, into acc. Runs
- * after the strip's other sources (it reuses the kernel scratch). */
+/* The chordwise nodes' loads (bvi_chord.h) from dlt, once per evaluation:
+ * bvi_cl. ue1: the free stream along e1 (mu cos alpha); the air passes the
+ * section at r - u . e_phi = r + ue1 sin psi (e_phi = -sin e1 + cos e2). */
+static void prepare_chord(engine_workspace *ws, double ue1)
+{
+    const int np = ws->np, ns = ws->main.ns;
+    const size_t blk = (size_t)4 * np;
+    for (int c = 0; c < ws->bvi_nc; c++)
+        for (int m = 0; m < ws->blades; m++)
+            for (int s = 0; s < ns; s++) {
+                const bvi_chord_node nd = {
+                    bvi_chord_xi(ws->bvi_cx[c], ws->main.chord[s]), ws->main.r[s], 1.0, ue1, BVI_UT_MIN, ws->bvi_cw[c]};
+                const size_t o = (size_t)m * ns + s;
+                bvi_chord_loads(&nd, np, ws->cs, ws->sn, ws->dlt + o * blk,
+                                ws->bvi_cl + ((size_t)c * ws->blades * ns + o) * blk);
+            }
+}
+
+/* The wake-induced dipole of strip s distributed over the chord: each node's
+ * loads (prepare_chord) through its kernels and stencils at its own chord
+ * offset, into acc. Runs after the strip's other sources (it reuses the
+ * kernel scratch). */
 static void bvi_chord_strip(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3], int s,
                             int shift, double *acc)
 {
-    const int np = rp->np, ns = rp->g->ns;
+    const int np = rp->np;
     double *kk[GEO_NK] = {ws->k1n, ws->k2n, ws->k1p, ws->k2p};
     const fwh_kernel_out full = {ws->kt, NULL, kk[0], kk[1], kk[2], kk[3], ws->k1r};
     const double rate = rp->f->rate;
-    /* the air's speed past the section, leading to trailing edge: r rate - u . e_phi, e_phi = -sin e1 + cos e2
-     * (u . e2 = 0 for the main rotor, whose blades alone carry wake-induced loads) */
-    const double ue1 = med->u[0] * rp->f->e1[0] + med->u[1] * rp->f->e1[1] + med->u[2] * rp->f->e1[2];
-    bvi_chord_node nd = {0.0, rp->g->r[s], rate, ue1, BVI_UT_MIN, 0.0, rp->g->dr[s]};
+    rotor_pass rn = *rp;
     for (int c = 0; c < rp->bnc; c++) {
-        nd.xi = bvi_chord_xi(rp->bcx[c], rp->g->chord[s]);
-        nd.wk = rp->bcw[c];
-        strip_kernel(rp, med, x, s, nd.xi, 0.0, &full);
+        strip_kernel(rp, med, x, s, bvi_chord_xi(rp->bcx[c], rp->g->chord[s]), 0.0, &full);
         for (int i = 0; i < np; i++) kk[3][i] -= rate * ws->k1r[i];
         element_stencils(rp, shift, ws->kt, ws->idx, ws->w);
+        rn.dlift = rp->bcl + (size_t)c * rp->blades * rp->g->ns * 4 * np;
         for (int m = 0; m < rp->blades; m++) {
-            const double *L = rp->dlift + ((size_t)m * ns + s) * 4 * np;
-            bvi_chord_source(&nd, np, rp->cs, rp->sn, L, L + np, L + 2 * np, L + 3 * np, (const double *const *)kk,
-                             ws->src);
+            bvi_source(&rn, m, s, rp->g->dr[s], (const double *const *)kk, ws->src);
             apply_blade(rp, shift, m, ws->idx, ws->w, ws->src, acc);
         }
     }
@@ -1466,6 +1483,7 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
     }
     x->bvi_loads = zeroed;
     if (zeroed) prepare_dlift(ws);
+    if (zeroed && ws->bvi_nc) prepare_chord(ws, x->med.u[0]);
     if (stage_on(ws, ST_SOURCE, effects)) {
         rc = source_stage(ws, &ctx, effects, err, n);
         if (rc) return rc;
@@ -1496,6 +1514,7 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
     rp.bnc = ws->bvi_nc;
     rp.bcx = ws->bvi_cx;
     rp.bcw = ws->bvi_cw;
+    rp.bcl = ws->bvi_cl;
     return rp;
 }
 
