@@ -767,7 +767,7 @@ typedef struct {
     const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
     double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
     int bnc;                         /* chordwise points of the bvi dipole (0: compact; bvi_chord.h) */
-    const double *bcx, *bcw;         /* [bnc] its rule */
+    const double *bcx;               /* [bnc] its nodes (the weights are in bcl) */
     const double *bcl;               /* [bnc][blades][ns]{dL, dL', dD, dD'}[np] the nodes' loads */
 } rotor_pass;
 
@@ -1513,7 +1513,6 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
                      ws->moved ? ws->mv : NULL};
     rp.bnc = ws->bvi_nc;
     rp.bcx = ws->bvi_cx;
-    rp.bcw = ws->bvi_cw;
     rp.bcl = ws->bvi_cl;
     return rp;
 }
