@@ -45,7 +45,10 @@
  * at half the azimuth steps, Fourier-resampled (engine/effects/bvi_effect.c),
  * optionally with the wake segments near the blade line evaluated at fine
  * spanwise points (options.span_refinement 1, bvi.h; tests/engine/
- * test_fidelity.c; off by default, see DEF_SPAN_REFINE).
+ * test_fidelity.c; off by default, see DEF_SPAN_REFINE). The wake-induced
+ * dipole is compact at the quarter chord unless options.bvi_chordwise spreads
+ * it over the chord (bvi_chord.h, bvi_chord_strip; tests/engine/
+ * test_chordwise.c).
  * See those tests for the observed convergence.
  */
 #include "engine/engine.h"
@@ -57,6 +60,7 @@
 
 #include "engine/blade.h"
 #include "engine/bvi.h"
+#include "engine/bvi_chord.h"
 #include "engine/effects.h"
 #include "engine/fwh.h"
 #include "engine/indicial.h"
@@ -190,6 +194,9 @@ struct engine_workspace {
     engine_condition hk_cond;
     double hk_params[EFFECTS_MAX_PARAMS];
     unsigned char hk_effects[EFFECTS_MAX_PARAMS];
+    int bvi_nc;                                          /* options.bvi_chordwise: 0 compact */
+    double bvi_cx[BVI_CHORD_MAX], bvi_cw[BVI_CHORD_MAX]; /* its chordwise rule (bvi_chord.h) */
+    double *bvi_cl; /* [nc][blades][ns]{dL, dL', dD, dD'}[np]: the nodes' loads (as dlt) */
 };
 
 const char *engine_component_name(int comp)
@@ -380,6 +387,7 @@ static int validate_options(const engine_options *o, const engine_observer *obs,
     CHECK(o->span_refinement >= -1 && o->span_refinement <= 16, "options.span_refinement must be -1..16");
     CHECK(o->ground_level == 0 || o->ground_level == 1, "options.ground_level must be 0 or 1");
     CHECK(o->gust_response == 0 || o->gust_response == 1, "options.gust_response must be 0 (wagner) or 1 (kussner)");
+    CHECK(o->bvi_chordwise >= 0 && o->bvi_chordwise <= BVI_CHORD_MAX, "options.bvi_chordwise must be 0..16");
     CHECK(o->thickness_model == ENGINE_THICKNESS_CHORDWISE || o->thickness_model == ENGINE_THICKNESS_COMPACT,
           "options.thickness_model must be compact or chordwise");
     if (o->loads) {
@@ -449,6 +457,7 @@ static int alloc_arrays(engine_workspace *ws)
     ws->dlift = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
     ws->ddrag = xcalloc((size_t)ws->blades * np * ns, sizeof(double), &bad);
     ws->dlt = xcalloc((size_t)ws->blades * np * ns * 4, sizeof(double), &bad);
+    if (ws->bvi_nc) ws->bvi_cl = xcalloc((size_t)ws->bvi_nc * ws->blades * np * ns * 4, sizeof(double), &bad);
     ws->cn_m2 = xcalloc((size_t)np * ns, sizeof(double), &bad);
     if (ws->chordwise) {
         ws->csth = xcalloc((size_t)ws->npth, sizeof(double), &bad);
@@ -578,6 +587,8 @@ engine_workspace *engine_workspace_alloc(const engine_rotor *rotor, const engine
     ws->nobs = ws->nobs_cap = nobs;
     ws->has_loads = o.loads != NULL;
     ws->ground_level = o.ground_level;
+    ws->bvi_nc = o.bvi_chordwise;
+    if (ws->bvi_nc) bvi_chord_rule(ws->bvi_nc, ws->bvi_cx, ws->bvi_cw);
     int ns = o.spanwise ? o.spanwise : DEF_SPANWISE, nc = o.chordwise ? o.chordwise : DEF_CHORDWISE;
     if (!ws->chordwise) nc = 1;
     int bad = build_blade(&ws->main, rotor, ns, 1) != 0;
@@ -717,6 +728,7 @@ void engine_workspace_free(engine_workspace *ws)
                  ws->dlift,
                  ws->ddrag,
                  ws->dlt,
+                 ws->bvi_cl,
                  ws->geo_idx[0],
                  ws->geo_idx[1],
                  ws->geo_w[0],
@@ -767,6 +779,9 @@ typedef struct {
     int nq;                          /* observer samples per revolution of the output */
     const double *mv;                /* [ns][6][np] section motion (blade hooks), or NULL: fixed blades */
     double span;                     /* observer time the nq samples cover; 0: one revolution (2 pi) */
+    int bnc;                         /* chordwise points of the bvi dipole (0: compact; bvi_chord.h) */
+    const double *bcx;               /* [bnc] its nodes (the weights are in bcl) */
+    const double *bcl;               /* [bnc][blades][ns]{dL, dL', dD, dD'}[np] the nodes' loads */
 } rotor_pass;
 
 /* The kernels of strip s (motion of the blade hooks when rp->mv). */
@@ -912,6 +927,48 @@ static void prepare_dlift(engine_workspace *ws)
         }
 }
 
+/* The chordwise nodes' loads (bvi_chord.h) from dlt, once per evaluation:
+ * bvi_cl. ue1: the free stream along e1 (mu cos alpha); the air passes the
+ * section at r - u . e_phi = r + ue1 sin psi (e_phi = -sin e1 + cos e2). */
+static void prepare_chord(engine_workspace *ws, double ue1)
+{
+    const int np = ws->np, ns = ws->main.ns;
+    const size_t blk = (size_t)4 * np;
+    for (int c = 0; c < ws->bvi_nc; c++)
+        for (int m = 0; m < ws->blades; m++)
+            for (int s = 0; s < ns; s++) {
+                const bvi_chord_node nd = {
+                    bvi_chord_xi(ws->bvi_cx[c], ws->main.chord[s]), ws->main.r[s], 1.0, ue1, BVI_UT_MIN, ws->bvi_cw[c]};
+                const size_t o = (size_t)m * ns + s;
+                bvi_chord_loads(&nd, np, ws->cs, ws->sn, ws->dlt + o * blk,
+                                ws->bvi_cl + ((size_t)c * ws->blades * ns + o) * blk);
+            }
+}
+
+/* The wake-induced dipole of strip s distributed over the chord: each node's
+ * loads (prepare_chord) through its kernels and stencils at its own chord
+ * offset, into acc. Runs after the strip's other sources (it reuses the
+ * kernel scratch). */
+static void bvi_chord_strip(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3], int s,
+                            int shift, double *acc)
+{
+    const int np = rp->np;
+    double *kk[GEO_NK] = {ws->k1n, ws->k2n, ws->k1p, ws->k2p};
+    const fwh_kernel_out full = {ws->kt, NULL, kk[0], kk[1], kk[2], kk[3], ws->k1r};
+    const double rate = rp->f->rate;
+    rotor_pass rn = *rp;
+    for (int c = 0; c < rp->bnc; c++) {
+        strip_kernel(rp, med, x, s, bvi_chord_xi(rp->bcx[c], rp->g->chord[s]), 0.0, &full);
+        for (int i = 0; i < np; i++) kk[3][i] -= rate * ws->k1r[i];
+        element_stencils(rp, shift, ws->kt, ws->idx, ws->w);
+        rn.dlift = rp->bcl + (size_t)c * rp->blades * rp->g->ns * 4 * np;
+        for (int m = 0; m < rp->blades; m++) {
+            bvi_source(&rn, m, s, rp->g->dr[s], (const double *const *)kk, ws->src);
+            apply_blade(rp, shift, m, ws->idx, ws->w, ws->src, acc);
+        }
+    }
+}
+
 /* All of one rotor's contributions at observer x (accumulated into o). */
 static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh_medium *med, const double x[3],
                            const pass_out *o)
@@ -968,7 +1025,9 @@ static void rotor_observer(engine_workspace *ws, const rotor_pass *rp, const fwh
                         load_source(rp, 0.0, rp->wb[s], dr, ws->zeros, ws->zeros, f, fd, kc, ws->src);
                     apply_sym(rp, shift, idx, w, ws->src, ws->s1_basis + (size_t)j * N);
                 }
-            if (o->bvi && rp->dlift)
+            if (o->bvi && rp->dlift && rp->bnc)
+                bvi_chord_strip(ws, rp, med, x, s, shift, o->bvi);
+            else if (o->bvi && rp->dlift)
                 for (int m = 0; m < rp->blades; m++) {
                     bvi_source(rp, m, s, dr, kc, ws->src);
                     apply_blade(rp, shift, m, idx, w, ws->src, o->bvi);
@@ -1446,6 +1505,7 @@ static int run_hooks(engine_workspace *ws, const engine_condition *c, eval_ctx *
     }
     x->bvi_loads = zeroed;
     if (zeroed) prepare_dlift(ws);
+    if (zeroed && ws->bvi_nc) prepare_chord(ws, x->med.u[0]);
     if (stage_on(ws, ST_SOURCE, effects)) {
         rc = source_stage(ws, &ctx, effects, err, n);
         if (rc) return rc;
@@ -1473,6 +1533,9 @@ static rotor_pass main_pass(engine_workspace *ws, const eval_ctx *x)
                      x->bvi_loads ? ws->dlt : NULL,
                      ws->N,
                      ws->moved ? ws->mv : NULL};
+    rp.bnc = ws->bvi_nc;
+    rp.bcx = ws->bvi_cx;
+    rp.bcl = ws->bvi_cl;
     return rp;
 }
 
