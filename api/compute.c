@@ -148,6 +148,22 @@ static int nearest_point(api_ctx *ctx, const json_t *body, compute_inputs *in, a
     return rc ? e->status : 0;
 }
 
+/* options.NAME as one of the strings of names[] (NULL-terminated): its index, -1 when absent, -2 with e set. */
+static int option_choice(const json_t *o, const char *name, const char *const *names, api_invalid *e)
+{
+    const json_t *v = json_object_get(o, name);
+    if (!v) return -1;
+    const char *s = json_string_value(v);
+    for (int i = 0; s && names[i]; i++)
+        if (strcmp(s, names[i]) == 0) return i;
+    char field[64], list[128] = "";
+    snprintf(field, sizeof field, "options.%s", name);
+    for (int i = 0; names[i]; i++)
+        snprintf(list + strlen(list), sizeof list - strlen(list), "%s\"%s\"", i ? " or " : "", names[i]);
+    api_invalid_set(e, API_P_VALIDATION, field, "%s must be %s", field, list);
+    return -2;
+}
+
 int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid *e)
 {
     if (api_params_parse_v(json_object_get(body, "params"), "params", in->params, e) ||
@@ -161,7 +177,8 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
     json_t *o = json_object_get(body, "options");
     if (o) {
         static const char *const known[] = {"thickness_model",  "spanwise",      "chordwise",
-                                            "wake_revolutions", "bvi_chordwise", NULL};
+                                            "wake_revolutions", "bvi_chordwise", "span_refinement",
+                                            "gust_response",    "ground_plane",  NULL};
         if (!json_is_object(o)) return api_invalid_set(e, API_P_VALIDATION, "options", "options must be an object");
         if (api_only_keys_v(o, "options", known, e)) return e->status;
         const char *tm = json_string_value(json_object_get(o, "thickness_model"));
@@ -183,6 +200,16 @@ int compute_inputs_overrides(const json_t *body, compute_inputs *in, api_invalid
         in->opt.wake_revolutions = (int)v;
         if (api_integer_v(o, "bvi_chordwise", "options", 0, 0, 0, BVI_CHORD_MAX, &v, e)) return e->status;
         in->opt.bvi_chordwise = (int)v;
+        /* issue 16's switches (engine/engine.h options): the engine had them, a request could not reach them */
+        if (api_integer_v(o, "span_refinement", "options", 0, 0, -1, 16, &v, e)) return e->status;
+        in->opt.span_refinement = (int)v;
+        static const char *const gust[] = {"wagner", "kussner", NULL}, *const plane[] = {"tip_path_plane", "level",
+                                                                                         NULL};
+        int k;
+        if ((k = option_choice(o, "gust_response", gust, e)) < -1) return e->status;
+        if (k >= 0) in->opt.gust_response = k;
+        if ((k = option_choice(o, "ground_plane", plane, e)) < -1) return e->status;
+        if (k >= 0) in->opt.ground_level = k;
     }
     if (json_object_get(body, "loads")) {
         if (api_loads_parse_v(json_object_get(body, "loads"), "loads", &in->loads, e)) return e->status;

@@ -304,6 +304,40 @@ static void timehistory_parse(void **state)
     api_timehistory_request_free(&rq);
     json_decref(b);
 
+    /* issue 16's physics switches reach the engine's options; a wrong value is refused naming its field */
+    b = jparse("{" ROTOR "," COND ",\"options\":{\"span_refinement\":2,\"gust_response\":\"kussner\","
+               "\"ground_plane\":\"level\",\"bvi_chordwise\":4},\"observers\":[{\"azimuth_deg\":0,"
+               "\"elevation_deg\":-30,\"radius_m\":3}]}");
+    assert_int_equal(api_timehistory_parse(&ctx, b, &rq, &e), 0);
+    assert_int_equal(rq.in.opt.span_refinement, 2);
+    assert_int_equal(rq.in.opt.gust_response, 1);
+    assert_int_equal(rq.in.opt.ground_level, 1);
+    assert_int_equal(rq.in.opt.bvi_chordwise, 4);
+    api_timehistory_request_free(&rq);
+    json_decref(b);
+    static const struct {
+        const char *options, *field;
+    } bad[] = {
+        {"{\"gust_response\":\"sears\"}", "options.gust_response"},
+        {"{\"gust_response\":1}", "options.gust_response"},
+        {"{\"ground_plane\":\"ground\"}", "options.ground_plane"},
+        {"{\"span_refinement\":17}", "options.span_refinement"},
+        {"{\"span_refinement\":-2}", "options.span_refinement"},
+    };
+    for (size_t i = 0; i < sizeof bad / sizeof *bad; i++) {
+        char body[512];
+        snprintf(body, sizeof body,
+                 "{" ROTOR "," COND ",\"options\":%s,\"observers\":[{\"azimuth_deg\":0,\"elevation_deg\":-30,"
+                 "\"radius_m\":3}]}",
+                 bad[i].options);
+        b = jparse(body);
+        assert_int_equal(api_timehistory_parse(&ctx, b, &rq, &e), 422);
+        if (strcmp(e.field, bad[i].field) != 0)
+            fail_msg("%s: field %s, expected %s", bad[i].options, e.field, bad[i].field);
+        api_timehistory_request_free(&rq);
+        json_decref(b);
+    }
+
     /* no field: none in the document */
     api_invalid_set(&e, API_P_UNAVAILABLE, NULL, "out of memory");
     assert_int_equal(e.status, 503);
