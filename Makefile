@@ -168,6 +168,17 @@ bench: all
 $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+# issue 16 study (tests/bench/study_fidelity.c): the build-time switches of engine/effects/bvi_effect.c in a
+# variant object linked ahead of libengine.a (whose own bvi_effect.o is then not pulled in).
+STUDY_BVI_keep_low := -DBVI_KEEP_LOW=1
+STUDY_BVI_no_inplane := -DBVI_INPLANE=0
+$(BUILD)/obj/study/bvi_effect_%.o: engine/effects/bvi_effect.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(ENGINE_OPT) $(STUDY_BVI_$*) -c $< -o $@
+$(BUILD)/tests/bench/study_fidelity_%: $(BUILD)/obj/tests/bench/study_fidelity.o $(BUILD)/obj/study/bvi_effect_%.o \
+		$(call obj,$(TEST_LIB)) $(LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 backup: all
 	./$(BUILD)/frame backup $(or $(DB),var/frame.db) $(or $(TO),var/frame-backup.db)
