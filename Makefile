@@ -179,6 +179,10 @@ $(BUILD)/tests/bench/study_fidelity_%: $(BUILD)/obj/tests/bench/study_fidelity.o
 		$(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)
 	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
+$(BUILD)/tests/bench/study_generalisation_%: $(BUILD)/obj/tests/bench/study_generalisation.o \
+		$(BUILD)/obj/study/bvi_effect_%.o $(call obj,$(TEST_LIB)) $(LIBS)
+	@mkdir -p $(dir $@)
+	$(CC) $(LDFLAGS) -o $@ $^ $(LDLIBS)
 
 backup: all
 	./$(BUILD)/frame backup $(or $(DB),var/frame.db) $(or $(TO),var/frame-backup.db)
