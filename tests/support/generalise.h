@@ -1,7 +1,7 @@
 /* generalise.h — issue 16's "Generalisation is what the physics is for", on
  * data the engine did not generate with the model's own settings. A truth
  * engine with other resolutions and physics options than the service's
- * models (GEN_TRUTH_OPTIONS: span refinement on, Kuessner's gust response,
+ * models (gen_truth_options: span refinement on, Kuessner's gust response,
  * 40 load strips instead of 20, 6 wake revolutions instead of 4, 2048
  * azimuth steps instead of 1024) and parameters off the registry defaults
  * simulates BVISPL / LFSPL / OASPL at microphones on a plane below the OLS
@@ -15,7 +15,8 @@
  * hemisphere there: error at the truth's hot spot and over the region within
  * 10 dB of it (tests/support/claim.h). Shared by tests/bench/
  * study_generalisation.c (reported) and tests/api/test_generalisation.c
- * (asserted). Header-only (static functions): include it from one file. */
+ * (asserted). FRAME_GEN_SAME=1: the control, a truth of the model's own
+ * options (only its parameters differ). Header-only (static functions): include it from one file. */
 #ifndef FRAME_TEST_GENERALISE_H
 #define FRAME_TEST_GENERALISE_H
 
@@ -41,12 +42,6 @@
 #define GEN_STEP    15
 #define GEN_SAMPLES 256
 #define GEN_RADIUS  30.0
-#define GEN_TRUTH_OPTIONS                                                                                           \
-    {                                                                                                               \
-        .samples = GEN_SAMPLES, .spanwise = 40, .wake_revolutions = 6, .azimuth_steps = 2048, .span_refinement = 1, \
-        .gust_response = 1                                                                                          \
-    }
-
 typedef struct {
     double lam[GEN_NCOND], lam_target; /* the sweep and the step beyond it */
     int particles, iterations;         /* the identification's swarm */
@@ -81,6 +76,19 @@ static double gen_gauss(uint64_t *s)
         u[k] = ((double)(*s >> 11) + 0.5) / 9007199254740992.0;
     }
     return sqrt(-2 * log(u[0])) * cos(2 * M_PI * u[1]);
+}
+
+/* The truth engine's options; FRAME_GEN_SAME=1 (the control) gives the model's own (the defaults). */
+static engine_options gen_truth_options(void)
+{
+    const char *same = getenv("FRAME_GEN_SAME");
+    if (same && atoi(same)) return (engine_options){.samples = GEN_SAMPLES};
+    return (engine_options){.samples = GEN_SAMPLES,
+                            .spanwise = 40,
+                            .wake_revolutions = 6,
+                            .azimuth_steps = 2048,
+                            .span_refinement = 1,
+                            .gust_response = 1};
 }
 
 static engine_condition gen_cond(double lam)
@@ -123,7 +131,7 @@ static int gen_truth_hemi(double lam, double sigma, uint64_t *seed, claim_hemi *
                                                     -GEN_RADIUS * sin(el)};
         }
     engine_rotor rot = ols_blade();
-    engine_options o = GEN_TRUTH_OPTIONS;
+    engine_options o = gen_truth_options();
     char err[256];
     double p[256];
     unsigned char eff[64];
@@ -144,7 +152,7 @@ static long long gen_dataset(api_ctx *ctx, const gen_setup *S, uint64_t *seed)
     engine_rotor rot = ols_blade();
     engine_observer obs[GEN_NMIC];
     for (int i = 0; i < GEN_NMIC; i++) gen_mic(i, &obs[i]);
-    engine_options o = GEN_TRUTH_OPTIONS;
+    engine_options o = gen_truth_options();
     char err[256];
     double p[256];
     unsigned char eff[64];
