@@ -6,7 +6,7 @@
  * extrapolation, at the hot spot and over the region within 10 dB of it.
  * Two sweeps: steeper descent (lambda falling) and shallower (rising).
  * FRAME_GEN_PARTICLES / FRAME_GEN_ITERATIONS size the swarm (default 16 x 20).
- * FRAME_GEN_SAME=1: the control (truth of the model's own options). Variants study_generalisation_keep_low /
+ * FRAME_GEN_TRUTH=same|gust|resolution: the controls (generalise.h). Variants study_generalisation_keep_low /
  * _no_inplane (Makefile) run the whole study on an engine without issue 16 items 1 / 2.
  * Build: make build/tests/bench/study_generalisation; run from the tree's root. */
 #include <stdio.h>

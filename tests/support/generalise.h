@@ -15,8 +15,7 @@
  * hemisphere there: error at the truth's hot spot and over the region within
  * 10 dB of it (tests/support/claim.h). Shared by tests/bench/
  * study_generalisation.c (reported) and tests/api/test_generalisation.c
- * (asserted). FRAME_GEN_SAME=1: the control, a truth of the model's own
- * options (only its parameters differ). Header-only (static functions): include it from one file. */
+ * (reported). FRAME_GEN_TRUTH selects controls (gen_truth_options). Header-only (static functions): include it from one file. */
 #ifndef FRAME_TEST_GENERALISE_H
 #define FRAME_TEST_GENERALISE_H
 
@@ -78,17 +77,17 @@ static double gen_gauss(uint64_t *s)
     return sqrt(-2 * log(u[0])) * cos(2 * M_PI * u[1]);
 }
 
-/* The truth engine's options; FRAME_GEN_SAME=1 (the control) gives the model's own (the defaults). */
+/* The truth engine's options. FRAME_GEN_TRUTH (controls, to say which difference matters): "same" the model's
+ * own options (only the parameters differ), "gust" Kuessner alone, "resolution" the resolution and the span
+ * refinement alone (Wagner); unset: all of them. */
 static engine_options gen_truth_options(void)
 {
-    const char *same = getenv("FRAME_GEN_SAME");
-    if (same && atoi(same)) return (engine_options){.samples = GEN_SAMPLES};
-    return (engine_options){.samples = GEN_SAMPLES,
-                            .spanwise = 40,
-                            .wake_revolutions = 6,
-                            .azimuth_steps = 2048,
-                            .span_refinement = 1,
-                            .gust_response = 1};
+    const char *t = getenv("FRAME_GEN_TRUTH");
+    engine_options o = {.samples = GEN_SAMPLES};
+    int gust = !t || !strcmp(t, "gust"), res = !t || !strcmp(t, "resolution");
+    if (gust) o.gust_response = 1;
+    if (res) o.spanwise = 40, o.wake_revolutions = 6, o.azimuth_steps = 2048, o.span_refinement = 1;
+    return o;
 }
 
 static engine_condition gen_cond(double lam)
