@@ -13,9 +13,11 @@
  * (engine/estim/conventional.c) extrapolates the truth's hemispheres at the
  * sweep (noisy as measured) to the same condition. Both against the truth's
  * hemisphere there: error at the truth's hot spot and over the region within
- * 10 dB of it (tests/support/claim.h). Shared by tests/bench/
- * study_generalisation.c (reported) and tests/api/test_generalisation.c
- * (reported). FRAME_GEN_TRUTH selects controls (gen_truth_options). Header-only (static functions): include it from one file. */
+ * 10 dB of it (tests/support/claim.h). Used by tests/bench/
+ * study_generalisation.c (reported; not a test: a sweep takes minutes on 2
+ * cores, and the physics does not beat the energy extrapolation at the hot
+ * spot on every sweep). FRAME_GEN_TRUTH selects controls
+ * (gen_truth_options). Header-only (static functions): include it once. */
 #ifndef FRAME_TEST_GENERALISE_H
 #define FRAME_TEST_GENERALISE_H
 
