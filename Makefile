@@ -164,6 +164,9 @@ bench: all
 	@sh tests/bench/bench_identify.sh $(BUILD)
 	@echo "== campaign across PostgreSQL replicas (issue 18)"
 	@sh tests/bench/bench_campaign_pg.sh $(BUILD)
+	@echo "== engine fidelity switches on the OLS and HART II baselines (issue 16)"
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/study_fidelity $(BUILD)/tests/bench/study_fidelity_keep_low \
+		$(BUILD)/tests/bench/study_fidelity_no_inplane && $(BUILD)/tests/bench/study_fidelity
 
 $(BUILD)/tests/bench/%: $(BUILD)/obj/tests/bench/%.o $(call obj,$(TEST_LIB)) $(LIBS)
 	@mkdir -p $(dir $@)

@@ -12,8 +12,8 @@
  * radiates the normal force alone; the Makefile links the variants
  * study_fidelity_keep_low and study_fidelity_no_inplane (the same source over
  * a bvi_effect.o built with the switch), which this program runs with --raw
- * and reads back. Not switchable, not here: item 5 (chordwise compactness:
- * not built), item 6's tail-rotor record (the OLS and HART baselines have no
+ * and reads back. Item 5 (bvi_chordwise, engine/bvi_chord.c) is the run-time
+ * option 0 -> 4 chordwise nodes. Not here: item 6's tail-rotor record (the OLS and HART baselines have no
  * tail rotor), item 7 (bounds: no effect at default parameters).
  *
  * Build and run: make build/tests/bench/study_fidelity build/tests/bench/study_fidelity_keep_low
@@ -161,6 +161,9 @@ int main(int argc, char **argv)
     a = (engine_options){.gust_response = 0}, b = (engine_options){.gust_response = 1};
     if (figures(&a, 0, &A) || figures(&b, 0, &B)) return 1;
     table("item 4, gust_response", "0 (Wagner, the seed's)", "1 (Kuessner)", &A, &B);
+    a = (engine_options){.bvi_chordwise = 0}, b = (engine_options){.bvi_chordwise = 4};
+    if (figures(&a, 0, &A) || figures(&b, 0, &B)) return 1;
+    table("item 5, bvi_chordwise", "0 (compact, quarter chord)", "4 (flat-plate loading at 4 chordwise nodes)", &A, &B);
     a = (engine_options){.ground_level = 0}, b = (engine_options){.ground_level = 1};
     if (figures(&a, 1, &A) || figures(&b, 1, &B)) return 1;
     table("item 6, ground_level (ground_reflection on, height 10 m)", "0 (plane parallel to the TPP)",
