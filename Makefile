@@ -162,6 +162,8 @@ bench: all
 	@$(MAKE) --no-print-directory $(BUILD)/tests/api/test_identify_accuracy
 	@echo "== baseline identification (issue 4), $$(nproc) cores: $$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2)"
 	@sh tests/bench/bench_identify.sh $(BUILD)
+	@echo "== identification of a flight-test-sized dataset (issue 14): 3 conditions x 41 observers x 1024 samples"
+	@$(MAKE) --no-print-directory $(BUILD)/tests/bench/bench_identify_large && $(BUILD)/tests/bench/bench_identify_large
 	@echo "== campaign across PostgreSQL replicas (issue 18)"
 	@sh tests/bench/bench_campaign_pg.sh $(BUILD)
 

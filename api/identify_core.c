@@ -5,6 +5,7 @@
 #include "api/datasets.h"
 #include "api/validate.h"
 #include "engine/effects.h"
+#include "engine/signal/metrics.h"
 #include "engine/signal/resample.h"
 
 #include <math.h>
@@ -189,6 +190,109 @@ int identify_cond_load_any(identify_cond *c, const json_t *jc, const api_rotor *
                            int samples_req, char *err, size_t n)
 {
     return cond_load(c, jc, rotor, weights, samples_req, 1, err, n);
+}
+
+int identify_coarse_samples(int blades, int floor)
+{
+    /* rotor harmonic METRICS_BVI_HI * blades below Nyquist, rounded up to 64 */
+    int need = 2 * METRICS_BVI_HI * (blades > 0 ? blades : 1) + 2;
+    need = (need + 63) / 64 * 64;
+    return need > floor ? need : floor;
+}
+
+int identify_cond_coarse(const identify_cond *c, int max_obs, int samples, identify_cond *out)
+{
+    int live = 0;
+    for (int o = 0; o < c->nobs; o++) live += c->w[o] > 0;
+    if (samples % 2) samples++;
+    if (samples > c->samples) samples = c->samples;
+    if (max_obs < 1 || (live <= max_obs && samples >= c->samples) || live == 0) return 0;
+    int k = live < max_obs ? live : max_obs;
+    int *pick = malloc(sizeof(int) * (size_t)k);
+    double *dmin = malloc(sizeof(double) * (size_t)c->nobs), (*u)[3] = malloc(sizeof *u * (size_t)c->nobs);
+    memset(out, 0, sizeof *out);
+    int rc = ENGINE_ENOMEM;
+    if (!pick || !dmin || !u) goto done;
+    /* the first: the loudest record (weighted); then the farthest in direction from those taken */
+    int first = -1;
+    double best = -1;
+    for (int o = 0; o < c->nobs; o++) {
+        const engine_observer *x = &c->xyz[o];
+        double r = sqrt(x->x_m * x->x_m + x->y_m * x->y_m + x->z_m * x->z_m);
+        u[o][0] = r > 0 ? x->x_m / r : 0, u[o][1] = r > 0 ? x->y_m / r : 0, u[o][2] = r > 0 ? x->z_m / r : 0;
+        double e = 0;
+        for (int i = 0; i < c->samples; i++)
+            e += c->meas[(size_t)o * (size_t)c->samples + (size_t)i] *
+                 c->meas[(size_t)o * (size_t)c->samples + (size_t)i];
+        e *= c->w[o];
+        dmin[o] = c->w[o] > 0 ? 1e300 : -1;
+        if (c->w[o] > 0 && e > best) best = e, first = o;
+    }
+    for (int j = 0; j < k; j++) {
+        int o = first;
+        if (j > 0) {
+            double far = -1;
+            for (int q = 0; q < c->nobs; q++)
+                if (dmin[q] > far) far = dmin[q], o = q;
+        }
+        pick[j] = o;
+        for (int q = 0; q < c->nobs; q++) {
+            if (dmin[q] < 0) continue;
+            double d = 1 - (u[q][0] * u[o][0] + u[q][1] * u[o][1] + u[q][2] * u[o][2]);
+            if (d < dmin[q]) dmin[q] = d;
+        }
+        dmin[o] = -1;
+    }
+    /* keep the dataset's order of the observers taken */
+    for (int i = 1; i < k; i++)
+        for (int j = i; j > 0 && pick[j] < pick[j - 1]; j--) {
+            int t = pick[j];
+            pick[j] = pick[j - 1];
+            pick[j - 1] = t;
+        }
+    *out = *c;
+    out->nobs = k;
+    out->samples = samples;
+    size_t no = (size_t)k, ns = (size_t)samples;
+    out->xyz = calloc(no, sizeof *out->xyz);
+    out->az = calloc(no * 6 + no * ns, sizeof(double));
+    out->olabel = calloc(no, sizeof *out->olabel);
+    if (!out->xyz || !out->az || !out->olabel) goto done;
+    out->el = out->az + no;
+    out->r = out->el + no;
+    out->w = out->r + no;
+    out->noise = out->w + no;
+    out->meas = out->noise + 2 * no;
+    resample_workspace *rs = NULL;
+    char err[128];
+    int st = ENGINE_OK;
+    if (samples != c->samples && !(rs = resample_alloc(c->samples, samples, &st, err, sizeof err))) {
+        rc = st < 0 ? st : ENGINE_ENOMEM;
+        goto done;
+    }
+    for (int j = 0; j < k; j++) {
+        int o = pick[j];
+        out->xyz[j] = c->xyz[o];
+        out->az[j] = c->az[o], out->el[j] = c->el[o], out->r[j] = c->r[o];
+        out->w[j] = c->w[o], out->noise[j] = c->noise[o];
+        memcpy(out->olabel[j], c->olabel[o], sizeof out->olabel[j]);
+        const double *x = c->meas + (size_t)o * (size_t)c->samples;
+        double *y = out->meas + (size_t)j * ns;
+        if (rs)
+            resample_run(rs, x, y);
+        else
+            memcpy(y, x, sizeof(double) * ns);
+        remove_mean(y, samples);
+    }
+    resample_free(rs);
+    rc = 1;
+done:
+    if (rc != 1 && out->xyz != c->xyz) identify_cond_free(out);
+    if (rc != 1) memset(out, 0, sizeof *out);
+    free(pick);
+    free(dmin);
+    free(u);
+    return rc;
 }
 
 void identify_cond_free(identify_cond *c)

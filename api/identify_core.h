@@ -56,6 +56,19 @@ int identify_cond_load_any(identify_cond *c, const json_t *jc, const api_rotor *
                            int samples_req, char *err, size_t n);
 void identify_cond_free(identify_cond *c);
 
+/* The coarse copy of c the identification's swarm runs on when c is large
+ * (issue 14: the cost of a trial grows with observers x samples): at most
+ * max_obs observers spread over the directions (farthest-point on the unit
+ * sphere from the loudest record, zero-weight observers skipped) and the
+ * records resampled band-limited to samples (chosen by the caller to keep the
+ * BVI band). Returns 1 when out was made, 0 when c is already that small
+ * (out untouched), an engine status (< 0) on failure. out owns its arrays
+ * (identify_cond_free). */
+int identify_cond_coarse(const identify_cond *c, int max_obs, int samples, identify_cond *out);
+/* The samples per revolution that keep every blade-passage harmonic of the
+ * BVI band (engine/signal/metrics.h) with a margin, never below floor. */
+int identify_coarse_samples(int blades, int floor);
+
 /* The solver is the engine's (engine/ident/solver.h); its fields (rows,
  * model, meas, basis, norms, shifts, off, obs_off, nharm) describe the last
  * evaluation. */

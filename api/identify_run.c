@@ -78,6 +78,14 @@ typedef struct {
     identify_mproblem *meas;
     int search_harm; /* a set without time histories searches T1c, T1s, D0 */
     json_t **ident;  /* [nsets]: identifiability of each identified set */
+    /* the coarse problem the swarm runs on (issue 14): a spread subset of at
+     * most ID_COARSE_OBS observers and the BVI band's samples per condition;
+     * csolv NULL (no coarse problem) when the data are that small already or
+     * measurements of other kinds are fitted; coarse: trials use it now */
+    id_cond *cconds;         /* [ncond]: shallow copies where ccown[c] is 0 */
+    unsigned char *ccown;    /* [ncond] */
+    identify_solver **csolv; /* [nthreads * nsets], NULL where a set has no coarse problem */
+    int coarse;
     char err[256];
 } id_problem;
 
@@ -136,6 +144,39 @@ static int choose_search(id_problem *P, const json_t *search)
     return 0;
 }
 
+/* The coarse problem (id_problem.cconds, csolv): for time histories only,
+ * where a condition has more than ID_COARSE_OBS observers or more samples than
+ * the BVI band needs. 0, or -1 with err (out of memory, an engine failure). */
+#define ID_COARSE_OBS     9
+#define ID_COARSE_SAMPLES 256
+static int coarse_alloc(id_problem *P, char *err, size_t n)
+{
+    P->cconds = calloc((size_t)P->ncond, sizeof *P->cconds);
+    P->ccown = calloc((size_t)P->ncond, 1);
+    if (!P->cconds || !P->ccown) return snprintf(err, n, "out of memory"), -1;
+    int ns = identify_coarse_samples(P->blades, ID_COARSE_SAMPLES), any = 0;
+    for (int c = 0; c < P->ncond; c++) {
+        int rc = identify_cond_coarse(&P->conds[c], ID_COARSE_OBS, ns, &P->cconds[c]);
+        if (rc < 0) return snprintf(err, n, "out of memory for the coarse problem"), -1;
+        if (rc == 0) P->cconds[c] = P->conds[c]; /* borrowed: small already */
+        P->ccown[c] = (unsigned char)rc;
+        any |= rc;
+    }
+    if (!any) return 0;
+    P->csolv = calloc((size_t)P->nthreads * (size_t)P->nsets, sizeof *P->csolv);
+    if (!P->csolv) return snprintf(err, n, "out of memory"), -1;
+    for (int t = 0; t < P->nthreads; t++)
+        for (int k = 0; k < P->nsets; k++) {
+            int c0 = P->shared ? 0 : k, nc = P->shared ? P->ncond : 1, own = 0;
+            for (int c = c0; c < c0 + nc; c++) own |= P->ccown[c];
+            if (!own || identify_mproblem_set_unsolved(P->conds, c0, c0 + nc)) continue;
+            identify_solver *sv = identify_solver_alloc(&P->rotor, P->cconds + c0, nc, P->p, P->effects, err, n);
+            if (!sv) return -1;
+            P->csolv[(size_t)t * (size_t)P->nsets + (size_t)k] = sv;
+        }
+    return 0;
+}
+
 static int solvers_alloc(id_problem *P, char *err, size_t n)
 {
     size_t nt = (size_t)P->nthreads;
@@ -154,13 +195,20 @@ static int solvers_alloc(id_problem *P, char *err, size_t n)
             P->solv[t * (size_t)P->nsets + (size_t)k] = sv;
         }
     }
-    return P->meas ? identify_mproblem_threads(P->meas, P->nthreads, err, n) : 0;
+    if (P->meas) return identify_mproblem_threads(P->meas, P->nthreads, err, n);
+    return coarse_alloc(P, err, n);
 }
 
 /* Thread t's solver for the set that starts at condition c0, and the set of condition c. */
 static identify_solver *solver_of(const id_problem *P, int t, int c0)
 {
     return P->solv[(size_t)t * (size_t)P->nsets + (size_t)(P->shared ? 0 : c0)];
+}
+
+/* Thread t's coarse solver for that set, NULL if it has none. */
+static identify_solver *coarse_of(const id_problem *P, int t, int c0)
+{
+    return P->csolv ? P->csolv[(size_t)t * (size_t)P->nsets + (size_t)(P->shared ? 0 : c0)] : NULL;
 }
 
 static void problem_free(id_problem *P)
@@ -172,6 +220,12 @@ static void problem_free(id_problem *P)
     }
     free(P->solv);
     free(P->params);
+    for (size_t k = 0; P->csolv && k < nt * (size_t)P->nsets; k++) identify_solver_free(P->csolv[k]);
+    free(P->csolv);
+    for (int c = 0; P->cconds && c < P->ncond; c++)
+        if (P->ccown[c]) identify_cond_free(&P->cconds[c]);
+    free(P->cconds);
+    free(P->ccown);
     identify_mproblem_free(P->meas);
     for (int c = 0; P->group && c < P->ncond; c++) free(P->group[c]);
     free(P->group);
@@ -207,7 +261,7 @@ static double trial_error(id_problem *P, int t, int c0, int c1, const double *x,
     double *q = P->params[t];
     memcpy(q, P->base, sizeof(double) * (size_t)effects_param_count());
     for (int i = 0; i < P->nsearch; i++) q[P->search[i]] = to_param(P, i, x[i]);
-    identify_solver *sv = solver_of(P, t, c0);
+    identify_solver *sv = P->coarse && coarse_of(P, t, c0) ? coarse_of(P, t, c0) : solver_of(P, t, c0);
     /* the solved harmonics into q; a set without time histories has no solver (its pressure part is 0) */
     double e = sv ? identify_solver_error(sv, q, P->effects, 1, 1, q) : 0;
     if (P->meas && isfinite(e)) e = identify_mproblem_error(P->meas, t, c0, c1, sv, q, P->effects);
@@ -347,7 +401,7 @@ static double nm_f(const double *x, void *ud)
 typedef struct {
     id_problem *P;
     search_multistart *ms;
-    int c0, c1;
+    int c0, c1, max_iter;
 } refine_task;
 
 static void refine_one(void *arg, int i, int slot)
@@ -355,7 +409,32 @@ static void refine_one(void *arg, int i, int slot)
     const refine_task *r = arg;
     if (id_aborted(r->P)) return; /* the start keeps 1e300 */
     nm_ud u = {r->P, r->c0, r->c1, slot};
-    search_multistart_run(r->ms, i, nm_f, &u, ID_REFINE_ITER, 1e-6);
+    search_multistart_run(r->ms, i, nm_f, &u, r->max_iter, 1e-6);
+}
+
+/* After a refinement on the coarse problem (P->coarse): the refinement on
+ * every observer and sample, from the best coarse result and the next best
+ * distinct ones, as many as the job has threads (one round on the pool).
+ * best_x / best_e in: the coarse best; out: the full problem's best. */
+static void refine_full(id_problem *P, const search_multistart *coarse, int c0, int c1, double *best_x, double *best_e)
+{
+    P->coarse = 0;
+    int ns = search_multistart_starts(coarse), nt = P->nthreads < ns ? P->nthreads : ns;
+    char err[128];
+    search_multistart *ms =
+        search_multistart_alloc(P->nsearch, P->lo, P->hi, ns, nt > 0 ? nt : 1, ID_REFINE_SEP, err, sizeof err);
+    *best_e = 1e300;
+    if (!ms) { /* out of memory: the coarse best, scored on everything */
+        *best_e = trial_error(P, 0, c0, c1, best_x, NULL);
+        return;
+    }
+    for (int i = 0; i < ns; i++)
+        search_multistart_offer(ms, search_multistart_start(coarse, i), search_multistart_value(coarse, i));
+    int n = search_multistart_set(ms, best_x);
+    refine_task r = {P, ms, c0, c1, ID_REFINE_ITER};
+    api_parallel(P->ctx, n, P->nthreads, refine_one, &r);
+    search_multistart_best(ms, best_x, best_e);
+    search_multistart_free(ms);
 }
 
 static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, int c1, double *best_x, double *best_e)
@@ -371,9 +450,10 @@ static void refine_multistart(id_problem *P, const pso_workspace *ps, int c0, in
         search_multistart_offer(ms, x, e);
     }
     int ns = search_multistart_set(ms, best_x);
-    refine_task r = {P, ms, c0, c1};
+    refine_task r = {P, ms, c0, c1, ID_REFINE_ITER};
     api_parallel(P->ctx, ns, P->nthreads, refine_one, &r);
     search_multistart_best(ms, best_x, best_e);
+    if (P->coarse && !id_aborted(P)) refine_full(P, ms, c0, c1, best_x, best_e);
     search_multistart_free(ms);
 }
 
@@ -774,7 +854,8 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     }
     double *err = malloc(sizeof(double) * (size_t)pso_particles(ps));
     if (!err) return snprintf(P->err, sizeof P->err, "out of memory for the swarm's errors"), API_JOB_FAILED;
-    identify_mproblem_coarse(P->meas, 1); /* the swarm on a subset of many level observers */
+    identify_mproblem_coarse(P->meas, 1);    /* the swarm on a subset of many level observers */
+    P->coarse = coarse_of(P, 0, c0) != NULL; /* and on a subset of many long time histories */
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
         if (id_aborted(P)) break; /* the generation was cut short: the last checkpoint stands */
@@ -794,10 +875,11 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     if (sw->refine) {
         phase_write(R, ci, PH_REFINE, 0, 1, *best_e); /* the refinement may take far more than the swarm */
         live_begin(R, ci);
-        refine_multistart(P, ps, c0, c1, best_x, best_e);
+        refine_multistart(P, ps, c0, c1, best_x, best_e); /* coarse first, then on everything */
         atomic_store(&R->env->live.on, 0);
         if (id_aborted(P)) return api_job_stop_outcome(R->env);
     }
+    P->coarse = 0; /* no refinement: the coarse best is scored on everything by final_eval */
     return API_JOB_DONE;
 }
 static char *json_text(json_t *j)
