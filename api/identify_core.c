@@ -200,6 +200,9 @@ int identify_coarse_samples(int blades, int floor)
     return need > floor ? need : floor;
 }
 
+/* a coarse problem is made only when the full one (observers x samples) is at least this many times larger */
+#define COARSE_GAIN 2
+
 int identify_cond_coarse(const identify_cond *c, int max_obs, int samples, identify_cond *out)
 {
     int live = 0;
@@ -208,6 +211,9 @@ int identify_cond_coarse(const identify_cond *c, int max_obs, int samples, ident
     if (samples > c->samples) samples = c->samples;
     if (max_obs < 1 || (live <= max_obs && samples >= c->samples) || live == 0) return 0;
     int k = live < max_obs ? live : max_obs;
+    /* only where it pays: a coarse problem of more than half the full one saves less than the refinement on
+     * everything costs again, and loses the information of what it drops */
+    if ((double)k * samples * COARSE_GAIN > (double)live * c->samples) return 0;
     int *pick = malloc(sizeof(int) * (size_t)k);
     double *dmin = malloc(sizeof(double) * (size_t)c->nobs), (*u)[3] = malloc(sizeof *u * (size_t)c->nobs);
     memset(out, 0, sizeof *out);

@@ -854,8 +854,14 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
     }
     double *err = malloc(sizeof(double) * (size_t)pso_particles(ps));
     if (!err) return snprintf(P->err, sizeof P->err, "out of memory for the swarm's errors"), API_JOB_FAILED;
-    identify_mproblem_coarse(P->meas, 1);    /* the swarm on a subset of many level observers */
-    P->coarse = coarse_of(P, 0, c0) != NULL; /* and on a subset of many long time histories */
+    identify_mproblem_coarse(P->meas, 1); /* the swarm on a subset of many level observers */
+    /* and on a subset of many long time histories, but only when a refinement on everything follows: the
+     * coarse objective ranks the particles differently from the full one (a 9-observer subset sees little of
+     * an arc of directions under a flight path), and without the refinement the coarse best is the answer,
+     * never corrected on the data it was not chosen on (test_footprint_closed_loop's /process datasets of
+     * 52 observers x 512 samples identified by a 6 x 3 swarm without refinement: +1.8 / +3.8 dB SEL coarse,
+     * +0.65 / +1.01 dB on everything). A swarm that small gains nothing from the coarse problem anyway. */
+    P->coarse = sw->refine && coarse_of(P, 0, c0) != NULL;
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
         if (id_aborted(P)) break; /* the generation was cut short: the last checkpoint stands */
@@ -879,7 +885,7 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
         atomic_store(&R->env->live.on, 0);
         if (id_aborted(P)) return api_job_stop_outcome(R->env);
     }
-    P->coarse = 0; /* no refinement: the coarse best is scored on everything by final_eval */
+    P->coarse = 0; /* the final point is scored on everything by final_eval */
     return API_JOB_DONE;
 }
 static char *json_text(json_t *j)
