@@ -64,7 +64,14 @@ typedef struct {
     double *meas, *sg; /* [N] measured value (levels dB, C_n M^2; 0 for vortices) and sigma in the kind's unit */
     unsigned char *kind;
     int *cond, *item, *slot;
-    double *Q; /* [DM_MAX_Z][N] orthonormal nuisance basis */
+    /* the kinds' weights (the request's kind_weights, else the model's identification's, else 1 each:
+     * identify_kind_weights_parse, the identification's own reading) and ks[kind] = sqrt(weight), the factor of
+     * the kind's normalised residuals, so that the weight multiplies their squares as in the identification's
+     * J; a kind of weight 0 has no residual here */
+    identify_kind_weights kw;
+    double ks[DM_KINDS];
+    int th, none; /* th: the dataset has time histories; none: no residual left here (the pressure's alone) */
+    double *Q;    /* [DM_MAX_Z][N] orthonormal nuisance basis */
     int q;
     const api_ctx *ctx;
 } dm_problem;
@@ -152,7 +159,7 @@ static int eval_cond(dm_problem *D, int c, int s, const double *p, const unsigne
     size_t i = 0;
     const identify_meas *m = &C->mm;
     double R = D->rot.r.radius_m;
-    if (mo.levels)
+    if (mo.levels && D->ks[K_LEV] > 0)
         for (int o = 0; o < m->nlev; o++)
             for (int q = 0; q < MEASURE_NSLOTS; q++) {
                 if (!m->lv[o].has[q]) continue;
@@ -161,25 +168,26 @@ static int eval_cond(dm_problem *D, int c, int s, const double *p, const unsigne
                     size_t g = C->off + i;
                     double sd = m->lv[o].sigma_db > 0 ? m->lv[o].sigma_db : MEASURE_DEFAULT_SIGMA_DB;
                     D->kind[g] = K_LEV, D->cond[g] = c, D->item[g] = o, D->slot[g] = q;
-                    D->meas[g] = m->lv[o].db[q], D->sg[g] = sd;
+                    D->meas[g] = m->lv[o].db[q], D->sg[g] = sd / D->ks[K_LEV]; /* entry x sg: dB */
                 }
-                if (i < C->n) f[i] = isfinite(v) ? v : 0; /* an observer of weight 0: no residual */
+                if (i < C->n) f[i] = isfinite(v) ? v * D->ks[K_LEV] : 0; /* an observer of weight 0: no residual */
                 i++;
             }
-    if (mo.loads)
+    if (mo.loads && D->ks[K_LOAD] > 0)
         for (int k = 0; k < mo.loads->n; k++) {
             if (fill) {
                 size_t g = C->off + i;
                 D->kind[g] = K_LOAD, D->cond[g] = c, D->item[g] = k, D->slot[g] = 0;
-                D->meas[g] = m->sl.cn_m2[k], D->sg[g] = m->sl.sigma > 0 ? m->sl.sigma : MEASURE_DEFAULT_SIGMA_CN;
+                D->meas[g] = m->sl.cn_m2[k];
+                D->sg[g] = (m->sl.sigma > 0 ? m->sl.sigma : MEASURE_DEFAULT_SIGMA_CN) / D->ks[K_LOAD];
             }
-            if (i < C->n) f[i] = mo.loads->norm[k];
+            if (i < C->n) f[i] = mo.loads->norm[k] * D->ks[K_LOAD];
             i++;
         }
-    if (mo.vortices)
+    if (mo.vortices && D->ks[K_VX] > 0)
         for (int k = 0; k < mo.vortices->n; k++) {
             const measure_vortex_miss *q = &mo.vortices->miss[k];
-            double sr = (m->vx[k].sigma_R > 0 ? m->vx[k].sigma_R : MEASURE_DEFAULT_SIGMA_R) * R;
+            double sr = (m->vx[k].sigma_R > 0 ? m->vx[k].sigma_R : MEASURE_DEFAULT_SIGMA_R) * R / D->ks[K_VX];
             const double d3[3] = {q->dx_m, q->dy_m, q->dz_m};
             for (int a = 0; a < 3; a++) {
                 if (fill) {
@@ -197,14 +205,47 @@ static int eval_cond(dm_problem *D, int c, int s, const double *p, const unsigne
     return i == C->n ? 0 : -1;
 }
 
-/* The count of condition c's entries (levels measured, load samples, 3 per centre). */
-static size_t cond_count(const identify_meas *m)
+/* The count of condition c's entries (levels measured, load samples, 3 per centre), kinds of weight 0 left out. */
+static size_t cond_count(const dm_problem *D, const identify_meas *m)
 {
     size_t n = 0;
-    for (int o = 0; o < m->nlev; o++)
+    for (int o = 0; D->ks[K_LEV] > 0 && o < m->nlev; o++)
         for (int q = 0; q < MEASURE_NSLOTS; q++) n += m->lv[o].has[q];
-    if (m->has_loads) n += (size_t)m->sl.n;
-    return n + 3 * (size_t)m->nvx;
+    if (m->has_loads && D->ks[K_LOAD] > 0) n += (size_t)m->sl.n;
+    return n + (D->ks[K_VX] > 0 ? 3 * (size_t)m->nvx : 0);
+}
+
+/* The kind weights: the query's kind_weights ("levels:0,section_loads:2": kind:weight pairs, the kinds not named
+ * 1, as in an /identify request), else those the model was identified with (its report's kind_weights), else 1
+ * each; read by identify_kind_weights_parse, the identification's own reading. 0 or a problem in res. */
+static int kind_weights_of(const api_request *req, const json_t *rep, dm_problem *D, api_response *res)
+{
+    char buf[256];
+    json_t *j = NULL;
+    if (api_arg(req, "kind_weights", buf, sizeof buf)) {
+        j = json_object();
+        if (!j) return api_problem(res, API_P_UNAVAILABLE, NULL, "out of memory");
+        char *save = NULL;
+        for (char *t = strtok_r(buf, ",", &save); t; t = strtok_r(NULL, ",", &save)) {
+            char *colon = strchr(t, ':'), *end = NULL;
+            if (!colon || colon == t) {
+                json_decref(j);
+                return api_problem(res, API_P_BAD_REQUEST, "kind_weights",
+                                   "kind_weights must be kind:weight pairs separated by commas, e.g. levels:1,"
+                                   "section_loads:0 (kinds: pressure, levels, section_loads, vortices)");
+            }
+            *colon = 0;
+            double v = strtod(colon + 1, &end);
+            /* not a number: a string, which the shared reading refuses naming the field */
+            json_object_set_new(j, t, end != colon + 1 && !*end ? json_real(v) : json_string(colon + 1));
+        }
+    } else if (json_is_object(json_object_get(rep, "kind_weights")))
+        j = json_incref(json_object_get(rep, "kind_weights"));
+    int rc = identify_kind_weights_parse(j, &D->kw, res);
+    json_decref(j);
+    if (rc) return rc;
+    D->ks[K_LEV] = sqrt(D->kw.levels), D->ks[K_LOAD] = sqrt(D->kw.section_loads), D->ks[K_VX] = sqrt(D->kw.vortices);
+    return 0;
 }
 
 /* Every condition at its vector par[nc][np] (slot s), f[N]. */
@@ -272,6 +313,7 @@ static int load(api_ctx *ctx, const api_request *req, dm_problem *D, json_t *ds,
         rc = rc || api_model_effects_parse(eff, rep, D->model_id, D->effects, res);
     }
     if (!rc) ns = searched_list(D, rep, sk, DM_MAX_Z);
+    if (!rc) rc = kind_weights_of(req, rep, D, res);
     json_decref(rotor);
     json_decref(eff);
     json_decref(rep);
@@ -307,11 +349,14 @@ static int load(api_ctx *ctx, const api_request *req, dm_problem *D, json_t *ds,
         match(D, C);
         memcpy(D->par + (size_t)(D->nc - 1) * (size_t)D->np, D->pt[C->point].params, sizeof(double) * (size_t)D->np);
         C->off = D->N;
-        C->n = cond_count(&C->mm);
+        C->n = cond_count(D, &C->mm);
         D->N += C->n;
     }
-    (void)req;
-    if (!D->N) return api_problem(res, API_P_VALIDATION, "dataset", "dataset %lld has no measurements", D->dataset_id);
+    if (!D->N && D->th) return D->none = 1, 0; /* every kind here weighted 0: the time histories' diagnosis alone */
+    if (!D->N)
+        return api_problem(res, API_P_VALIDATION, "dataset",
+                           "dataset %lld has no measurements (beyond time histories) of a kind weighted above 0",
+                           D->dataset_id);
     D->r0 = malloc(sizeof(double) * D->N * 3);
     D->kind = malloc(D->N);
     D->cond = malloc(sizeof(int) * D->N * 3);
@@ -1097,10 +1142,14 @@ int api_diagnose_measure(api_ctx *ctx, const api_request *req, api_response *res
         json_decref(ds);
         return api_problem(res, API_P_BAD_REQUEST, "confirm", "confirm must be 0..5 and confirm_iterations 0..2000");
     }
-    dm_problem D = {.model_id = model_id, .dataset_id = dataset_id, .ctx = ctx};
+    dm_problem D = {.model_id = model_id, .dataset_id = dataset_id, .ctx = ctx, .th = th};
     int rc = load(ctx, req, &D, ds, res);
     json_decref(ds);
     json_t *out = NULL;
+    if (!rc && D.none) {
+        dm_free(&D);
+        return 0;
+    }
     if (!rc) {
         int fail = 0;
         out = diagnose(&D, (int)confirm, (int)budget, &fail);
@@ -1112,8 +1161,12 @@ int api_diagnose_measure(api_ctx *ctx, const api_request *req, api_response *res
     if (!rc) {
         json_object_set_new(out, "method", json_string(METHOD));
         json_object_set_new(out, "errors",
-                            json_string("chi2: sum of squared normalised residuals; noise_floor: its "
-                                        "expectation (the residual count) if the model were right"));
+                            json_string("chi2: sum of squared normalised residuals, each kind's weighted by its "
+                                        "kind_weights entry; noise_floor: its expectation (the residual count) if "
+                                        "the model were right"));
+        json_object_set_new(out, "kind_weights",
+                            json_pack("{s:f,s:f,s:f,s:f}", "pressure", D.kw.pressure, "levels", D.kw.levels,
+                                      "section_loads", D.kw.section_loads, "vortices", D.kw.vortices));
     }
     const char *mode = D.mode[0] ? D.mode : "per_condition";
     char modebuf[32];
@@ -1139,11 +1192,14 @@ void api_diagnose_measure_merge(json_t *answer, json_t *mx)
         return;
     }
     json_t *pc = json_object_get(answer, "candidates"), *mc = json_object_get(mx, "candidates"), *c, *m;
+    json_t *wp = json_object_get(json_object_get(mx, "kind_weights"), "pressure");
+    double w_pressure = wp ? json_number_value(wp) : 1; /* the time histories' weight in the summed score */
     size_t i, j;
     json_array_foreach(pc, i, c)
     {
         const char *e = json_string_value(json_object_get(c, "effect"));
-        double s = json_number_value(json_object_get(c, "score")), dof = json_number_value(json_object_get(c, "dof"));
+        double s = w_pressure * json_number_value(json_object_get(c, "score")),
+               dof = w_pressure > 0 ? json_number_value(json_object_get(c, "dof")) : 0;
         json_array_foreach(mc, j, m)
         {
             if (!e || strcmp(e, json_string_value(json_object_get(m, "effect"))

@@ -124,12 +124,10 @@ int identify_meas_read(identify_meas *m, const json_t *jc, int blades, double pe
             m->sl_buf[ns + k] = json_number_value(json_array_get(cn, (size_t)k));
             m->sl_buf[2 * ns + k] = cm ? json_number_value(json_array_get(cm, (size_t)k)) : NAN;
         }
-        m->sl = (measure_section_loads){json_number_value(json_object_get(sl, "r_over_R")),
-                                        ns,
-                                        m->sl_buf,
-                                        m->sl_buf + ns,
-                                        cm ? m->sl_buf + 2 * ns : NULL,
-                                        json_number_value(json_object_get(sl, "sigma"))};
+        m->sl = (measure_section_loads){json_number_value(json_object_get(sl, "r_over_R")), ns, m->sl_buf,
+                                        m->sl_buf + ns, cm ? m->sl_buf + 2 * ns : NULL,
+                                        /* the dataset's field (api/datasets.c): "sigma" was never stored */
+                                        json_number_value(json_object_get(sl, "sigma_cn_m2"))};
         m->has_loads = ns > 0;
     }
     const json_t *vx = json_object_get(jc, "vortices");

@@ -1049,6 +1049,13 @@ static api_job_outcome store_model(api_job_env *env, db_conn *c, const db_job_ro
     json_t *report =
         json_pack("{s:f,s:f,s:I,s:o,s:i,s:o,s:i}", "error", total, "p", P->p, "evaluations", (json_int_t)P->evaluations,
                   "searched", searched, "threads", P->nthreads, "conditions", reports, "particles", sw->particles);
+    identify_kind_weights kw; /* the weights of the kinds it was fitted with: diagnose's default */
+    api_response kres = {0};
+    if (report && P->meas && !identify_kind_weights_parse(json_object_get(rq, "kind_weights"), &kw, &kres))
+        json_object_set_new(report, "kind_weights",
+                            json_pack("{s:f,s:f,s:f,s:f}", "pressure", kw.pressure, "levels", kw.levels,
+                                      "section_loads", kw.section_loads, "vortices", kw.vortices));
+    api_response_clear(&kres);
     json_t *used = api_plugins_used_json(P->effects); /* the plug-ins (file, version, sha256) it needs */
     if (report && used) json_object_set_new(report, "plugins", used);
     db_model_row m = {0};

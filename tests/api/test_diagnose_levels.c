@@ -14,7 +14,15 @@
  *   6 sqrt(2 nu): for unit-variance noise a false alarm rarer than 1e-8);
  * - mixed: two pressure time histories beside the levels, hidden ground:
  *   the answer carries the measurement block and ground_reflection leads the
- *   combined ranking. */
+ *   combined ranking.
+ * - kind_weights: levels and blade section loads (C_n M^2 at 0.87 R, some
+ *   72 azimuths, noise 0.002 declared as sigma_cn_m2), hidden ground. A floor changes
+ *   what the microphones hear, never the blade's loading, so the floor is
+ *   visible in the levels only: weighted 1 each, ground_reflection leads and
+ *   is significant; with kind_weights levels:0 (the query's, as in an
+ *   /identify request) the levels leave the residual: the residuals are the
+ *   loads alone (those of weight 1 less the 3 x 25 levels), the model's chi2 sits at their noise floor and no
+ *   candidate, ground_reflection above all, is significant. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -38,11 +46,12 @@ static api_ctx ctx;
 static pool *compute;
 static char dir[64];
 
-#define NG    5
-#define NOBS  (NG * NG)
-#define MIC_Z (-2.3)
-#define SIGMA 0.3
-#define NTH   2 /* time-history observers of the mixed dataset */
+#define NG         5
+#define NOBS       (NG * NG)
+#define MIC_Z      (-2.3)
+#define SIGMA      0.3
+#define NTH        2     /* time-history observers of the mixed dataset */
+#define LOAD_SIGMA 0.002 /* C_n M^2 */
 
 static int setup(void **state)
 {
@@ -107,7 +116,7 @@ static json_t *call(const char *method, const char *path, json_t *body, long *st
 
 /* The dataset of the truth (ground: a floor at that height below the hub, 0: none), with NTH time histories when
  * mixed; its id. */
-static long long make_dataset(double ground, int mixed, uint64_t seed)
+static long long make_dataset_l(double ground, int mixed, int loads, uint64_t seed)
 {
     seed = seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull; /* a small seed would start xorshift on outliers */
     engine_observer obs[NOBS + NTH];
@@ -150,10 +159,28 @@ static long long make_dataset(double ground, int mixed, uint64_t seed)
                                             256 / period, "pressure_pa", pa, "noise_pa", noise));
         }
     }
-    engine_workspace_free(ws);
     json_t *cj = json_pack("{s:s,s:{s:f,s:f,s:f,s:f},s:s,s:o}", "label", "baseline", "condition", "mu", COND.mu,
                            "mach_hover", COND.mach_hover, "ct", COND.ct, "lambda", COND.lambda, "phase_reference",
                            "once_per_rev", "observers", ob);
+    if (loads) { /* C_n M^2 of blade 1 at 0.87 R (interpolated between the engine's stations), 72 azimuths */
+        int nsec, nazi;
+        const double *rr, *cn;
+        assert_int_equal(engine_section_loads(ws, &nsec, &nazi, &rr, &cn, err, sizeof err), 0);
+        int i = 0;
+        while (i + 2 < nsec && rr[i + 1] < 0.87) i++;
+        double t = (0.87 - rr[i]) / (rr[i + 1] - rr[i]);
+        json_t *az = json_array(), *c = json_array();
+        int step = nazi / 72 > 0 ? nazi / 72 : 1;
+        for (int j = 0; j < nazi; j += step) {
+            json_array_append_new(az, json_real(360.0 * j / nazi));
+            double v = (1 - t) * cn[(size_t)j * nsec + i] + t * cn[(size_t)j * nsec + i + 1];
+            json_array_append_new(c, json_real(v + LOAD_SIGMA * gauss(&seed)));
+        }
+        json_object_set_new(
+            cj, "section_loads",
+            json_pack("{s:f,s:o,s:o,s:f}", "r_over_R", 0.87, "azimuth_deg", az, "cn_m2", c, "sigma_cn_m2", LOAD_SIGMA));
+    }
+    engine_workspace_free(ws);
     json_t *ds = json_pack("{s:s,s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:[o]}", "name", "OLS levels, hidden effect",
                            "source", "synthetic", "rotor", "name", "OLS 1/7", "blades", 2, "radius_m", 0.957, "chord_m",
                            0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout", 0.2, "conditions", cj);
@@ -164,6 +191,11 @@ static long long make_dataset(double ground, int mixed, uint64_t seed)
     long long id = json_integer_value(json_object_get(res, "id"));
     json_decref(res);
     return id;
+}
+
+static long long make_dataset(double ground, int mixed, uint64_t seed)
+{
+    return make_dataset_l(ground, mixed, 0, seed);
 }
 
 /* A model of the truth's parameters without any hidden effect, searched gamma0 and rr. */
@@ -200,16 +232,19 @@ static long long make_model_g(long long ds, double ground)
 
 static long long make_model(long long ds) { return make_model_g(ds, 0); }
 
-static json_t *diagnose(long long model, long long ds, long *st)
+static json_t *diagnose_q(long long model, long long ds, const char *extra, long *st)
 {
-    char path[160];
-    snprintf(path, sizeof path, "/models/%lld/diagnose?dataset=%lld&confirm=1&confirm_iterations=40", model, ds);
+    char path[256];
+    snprintf(path, sizeof path, "/models/%lld/diagnose?dataset=%lld&confirm=1&confirm_iterations=40%s", model, ds,
+             extra);
     double t0 = api_now_s();
     json_t *d = call("GET", path, NULL, st);
     printf("  diagnose took %.1f s\n", api_now_s() - t0);
     if (*st != 200) fail_msg("diagnose %ld: %s", *st, json_dumps(d, 0));
     return d;
 }
+
+static json_t *diagnose(long long model, long long ds, long *st) { return diagnose_q(model, ds, "", st); }
 
 static double getn(json_t *j, const char *k) { return json_number_value(json_object_get(j, k)); }
 
@@ -297,12 +332,63 @@ static void mixed_dataset(void **state)
     json_decref(d);
 }
 
+static json_t *cand_of(json_t *cands, const char *effect)
+{
+    for (size_t i = 0; i < json_array_size(cands); i++)
+        if (!strcmp(json_string_value(json_object_get(json_array_get(cands, i), "effect")), effect))
+            return json_array_get(cands, i);
+    return NULL;
+}
+
+static void kind_weights(void **state)
+{
+    (void)state;
+    long long ds = make_dataset_l(3.5, 0, 1, 0x4242u), model = make_model(ds);
+    long st;
+    json_t *d = diagnose(model, ds, &st);
+    json_t *cands = json_object_get(d, "candidates"), *c0 = json_array_get(cands, 0);
+    double n_all = getn(d, "residuals");
+    printf("  weights 1 each: chi2 %.1f over %.0f residuals\n", getn(d, "error"), n_all);
+    print_cands(cands, 3);
+    assert_string_equal(json_string_value(json_object_get(c0, "effect")), "ground_reflection");
+    assert_true(json_is_true(json_object_get(c0, "significant")));
+    json_decref(d);
+    /* a weight that is not a number, and a kind that does not exist, are refused naming the field */
+    char path[160];
+    snprintf(path, sizeof path, "/models/%lld/diagnose?dataset=%lld&kind_weights=levels:x", model, ds);
+    json_t *e = call("GET", path, NULL, &st);
+    assert_int_equal(st, 422);
+    assert_string_equal(json_string_value(json_object_get(e, "field")), "kind_weights.levels");
+    json_decref(e);
+    snprintf(path, sizeof path, "/models/%lld/diagnose?dataset=%lld&kind_weights=noise:1", model, ds);
+    e = call("GET", path, NULL, &st);
+    assert_true(st == 400 || st == 422);
+    json_decref(e);
+    d = diagnose_q(model, ds, "&kind_weights=levels:0", &st);
+    cands = json_object_get(d, "candidates");
+    json_t *g = cand_of(cands, "ground_reflection");
+    double n = getn(d, "residuals");
+    printf("  kind_weights levels:0: chi2 %.1f over %.0f residuals (noise alone %.0f +- %.0f)\n", getn(d, "error"), n,
+           n, sqrt(2 * n));
+    print_cands(cands, 3);
+    assert_int_equal((int)n, (int)n_all - 3 * NOBS); /* the loads alone: the 25 observers' 3 levels each gone */
+    assert_true(fabs(getn(d, "error") - n) < 6 * sqrt(2 * n)); /* the model's loads are the truth's */
+    for (size_t i = 0; i < json_array_size(cands); i++)
+        assert_false(json_is_true(json_object_get(json_array_get(cands, i), "significant")));
+    assert_non_null(g);
+    printf("  ground_reflection: score %.3g on the loads\n", getn(g, "score"));
+    assert_true(getn(g, "score") < getn(g, "dof") + 6 * sqrt(2 * getn(g, "dof")) + 1);
+    assert_true(getn(json_object_get(d, "kind_weights"), "levels") == 0);
+    json_decref(d);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(hidden_ground),
         cmocka_unit_test(no_hidden_effect),
         cmocka_unit_test(mixed_dataset),
+        cmocka_unit_test(kind_weights),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
