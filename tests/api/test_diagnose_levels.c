@@ -199,7 +199,7 @@ static long long make_dataset(double ground, int mixed, uint64_t seed)
 }
 
 /* A model of the truth's parameters without any hidden effect, searched gamma0 and rr. */
-static long long make_model_g(long long ds, double ground)
+static long long make_model_r(long long ds, double ground, const char *report)
 {
     char err[256];
     db_conn *c = db_conn_get(ctx.store, err, sizeof err);
@@ -223,11 +223,16 @@ static long long make_model_g(long long ds, double ground)
                       .name = "truth without the hidden effect",
                       .mode = "per_condition",
                       .effects_json = ground > 0 ? "{\"ground_reflection\":true}" : "{}",
-                      .report_json = "{\"searched\":[\"gamma0\",\"rr\"],\"p\":2}"};
+                      .report_json = (char *)report};
     int64_t id = db_model_put_points(c, &m, &pt, 1, err, sizeof err);
     free(ptext);
     if (id <= 0) fail_msg("model: %s", err);
     return id;
+}
+
+static long long make_model_g(long long ds, double ground)
+{
+    return make_model_r(ds, ground, "{\"searched\":[\"gamma0\",\"rr\"],\"p\":2}");
 }
 
 static long long make_model(long long ds) { return make_model_g(ds, 0); }
@@ -379,6 +384,16 @@ static void kind_weights(void **state)
     printf("  ground_reflection: score %.3g on the loads\n", getn(g, "score"));
     assert_true(getn(g, "score") < getn(g, "dof") + 6 * sqrt(2 * getn(g, "dof")) + 1);
     assert_true(getn(json_object_get(d, "kind_weights"), "levels") == 0);
+    json_decref(d);
+    /* no kind_weights in the query: those the model was identified with (its report's) */
+    long long m0 = make_model_r(
+        ds, 0, "{\"searched\":[\"gamma0\",\"rr\"],\"p\":2,\"kind_weights\":{\"levels\":0,\"section_loads\":1}}");
+    d = diagnose(m0, ds, &st);
+    printf("  a model identified with levels weighted 0: %.0f residuals, first %s\n", getn(d, "residuals"),
+           json_string_value(json_object_get(json_array_get(json_object_get(d, "candidates"), 0), "effect")));
+    assert_int_equal((int)getn(d, "residuals"), (int)n_all - 3 * NOBS);
+    assert_false(
+        json_is_true(json_object_get(cand_of(json_object_get(d, "candidates"), "ground_reflection"), "significant")));
     json_decref(d);
 }
 
