@@ -190,6 +190,10 @@ static json_t *identify_with(long long ds, const char *extra, int *determined)
     api_response res = {0};
     api_dispatch(&ctx, &req, &res);
     json_t *pt = json_deep_copy(json_array_get(json_object_get(res.json, "points"), 0));
+    /* the kind weights it was fitted with are the model's (diagnose weighs its residuals by them): 1 each here */
+    json_t *kw = json_object_get(json_object_get(res.json, "report"), "kind_weights");
+    assert_non_null(kw);
+    assert_true(json_number_value(json_object_get(kw, "levels")) == 1);
     api_response_clear(&res);
     json_t *idf = json_object_get(json_object_get(pt, "fit"), "identifiability");
     assert_non_null(idf);
