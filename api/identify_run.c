@@ -859,8 +859,10 @@ static api_job_outcome identify_set(const id_run *R, int ci, int c0, int c1, pso
      * coarse objective ranks the particles differently from the full one (a 9-observer subset sees little of
      * an arc of directions under a flight path), and without the refinement the coarse best is the answer,
      * never corrected on the data it was not chosen on (test_footprint_closed_loop's /process datasets of
-     * 52 observers x 512 samples identified by a 6 x 3 swarm without refinement: +1.8 / +3.8 dB SEL coarse,
-     * +0.65 / +1.01 dB on everything). A swarm that small gains nothing from the coarse problem anyway. */
+     * 52 observers x 512 samples identified by a 6 x 3 swarm without refinement: the coarse swarm of route A
+     * kept another particle, a source 15 dBA louder, which route B then radiates: +1.8 / +3.8 dB SEL against
+     * +0.65 / +1.01 on everything; route B's own fit was the same either way). A swarm that small gains
+     * nothing from the coarse problem anyway. */
     P->coarse = sw->refine && coarse_of(P, 0, c0) != NULL;
     while (!pso_converged(ps)) {
         generation(P, c0, c1, pso_positions(ps), pso_particles(ps), err);
