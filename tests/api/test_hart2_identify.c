@@ -157,18 +157,8 @@ static json_t *hart(void)
 
 static long long post(json_t *d)
 {
-    char *body = json_dumps(d, JSON_COMPACT | JSON_REAL_PRECISION(17));
-    api_request req = {.method = "POST",
-                       .path = "/datasets",
-                       .raw_body = body,
-                       .raw_len = strlen(body),
-                       .content_type = "application/json"};
-    api_response res = {0};
-    api_dispatch(&ctx, &req, &res);
-    free(body);
-    assert_int_equal(res.status, 201);
-    long long id = json_integer_value(json_object_get(res.json, "id"));
-    api_response_clear(&res);
+    long long id = ts_post_dataset(&ctx, d);
+    assert_true(id > 0);
     return id;
 }
 

@@ -147,19 +147,9 @@ static long long make_dataset(int unknown_phase, double *truth_p)
                   "radius_m", 0.957, "chord_m", 0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout",
                   0.2, "conditions", "label", "baseline", "condition", "mu", 0.164, "mach_hover", 0.620, "ct", 0.0054,
                   "lambda", 0.0135, "phase_reference", unknown_phase ? "unknown" : "once_per_rev", "observers", jobs);
-    char *body = json_dumps(ds, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    long long id = ts_post_dataset(&ctx, ds);
     json_decref(ds);
-    api_request req = {.method = "POST",
-                       .path = "/datasets",
-                       .raw_body = body,
-                       .raw_len = strlen(body),
-                       .content_type = "application/json"};
-    api_response res = {0};
-    api_dispatch(&ctx, &req, &res);
-    free(body);
-    assert_int_equal(res.status, 201);
-    long long id = json_integer_value(json_object_get(res.json, "id"));
-    api_response_clear(&res);
+    assert_true(id > 0);
     return id;
 }
 

@@ -145,20 +145,9 @@ static long long make_dataset(int extras)
     json_t *ds = json_pack("{s:s,s:s,s:{s:s,s:i,s:f,s:f,s:f,s:f,s:f},s:[o]}", "name", "OLS levels, synthetic truth",
                            "source", "synthetic", "rotor", "name", "OLS 1/7", "blades", 2, "radius_m", 0.957, "chord_m",
                            0.1039, "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout", 0.2, "conditions", cj);
-    char *body = json_dumps(ds, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    long long id = ts_post_dataset(&ctx, ds);
     json_decref(ds);
-    api_request req = {.method = "POST",
-                       .path = "/datasets",
-                       .raw_body = body,
-                       .raw_len = strlen(body),
-                       .content_type = "application/json"};
-    api_response res = {0};
-    api_dispatch(&ctx, &req, &res);
-    free(body);
-    if (res.status != 201) printf("POST /datasets: %s\n", json_string_value(json_object_get(res.json, "detail")));
-    assert_int_equal(res.status, 201);
-    long long id = json_integer_value(json_object_get(res.json, "id"));
-    api_response_clear(&res);
+    assert_true(id > 0);
     return id;
 }
 

@@ -35,6 +35,7 @@
 #include "engine/estim/conventional.h"
 #include "tests/support/claim.h"
 #include "tests/support/ols_rotor.h"
+#include "tests/support/store.h"
 
 #define GEN_NCOND   3
 #define GEN_NMIC    25
@@ -193,20 +194,8 @@ static long long gen_dataset(api_ctx *ctx, const gen_setup *S, uint64_t *seed)
                            "OLS descent sweep, truth engine of other resolution and physics", "source", "synthetic",
                            "rotor", "name", "OLS 1/7", "blades", 2, "radius_m", 0.957, "chord_m", 0.1039,
                            "thickness_ratio", 0.0971, "twist_deg", -10.0, "root_cutout", 0.2, "conditions", conds);
-    char *body = json_dumps(ds, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    long long id = ts_post_dataset(ctx, ds);
     json_decref(ds);
-    api_request req = {.method = "POST",
-                       .path = "/datasets",
-                       .raw_body = body,
-                       .raw_len = strlen(body),
-                       .content_type = "application/json"};
-    api_response res = {0};
-    api_dispatch(ctx, &req, &res);
-    free(body);
-    long long id = res.status == 201 ? json_integer_value(json_object_get(res.json, "id")) : -1;
-    if (id < 0)
-        fprintf(stderr, "POST /datasets: %d %s\n", res.status, json_string_value(json_object_get(res.json, "detail")));
-    api_response_clear(&res);
     return id;
 }
 

@@ -34,3 +34,25 @@ int ts_store_close(api_ctx *ctx, const char *dir)
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
     return system(cmd) == 0 ? 0 : -1;
 }
+
+long long ts_post_dataset(api_ctx *ctx, const json_t *d)
+{
+    char *body = json_dumps(d, JSON_COMPACT | JSON_REAL_PRECISION(17));
+    if (!body) return -1;
+    api_request req = {.method = "POST",
+                       .path = "/datasets",
+                       .raw_body = body,
+                       .raw_len = strlen(body),
+                       .content_type = "application/json"};
+    api_response res = {0};
+    api_dispatch(ctx, &req, &res);
+    free(body);
+    long long id = res.status == 201 ? json_integer_value(json_object_get(res.json, "id")) : -1;
+    if (id < 0)
+        fprintf(stderr, "POST /datasets: %d %s\n", res.status,
+                json_string_value(json_object_get(res.json, "detail"))
+                    ? json_string_value(json_object_get(res.json, "detail"))
+                    : "");
+    api_response_clear(&res);
+    return id;
+}

@@ -11,6 +11,10 @@ int ts_store_open(api_ctx *ctx, char *dir, int seed_demo);
 /* Closes the store and removes the folder; 0 on success. */
 int ts_store_close(api_ctx *ctx, const char *dir);
 
+/* POST /datasets with body d (not stolen): the new dataset's id, or -1 with the status and problem's detail on
+ * stderr. */
+long long ts_post_dataset(api_ctx *ctx, const json_t *d);
+
 /* The group fixture of a test file with one store: static ctx and dir, and
  * setup / teardown for cmocka_run_group_tests (seeded with the demo models
  * when seed_demo). */
