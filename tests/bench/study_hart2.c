@@ -19,6 +19,7 @@
  *                        identified if named in FRAME_HART_SEARCH
  *   FRAME_HART_SEARCH    comma-separated parameter names to search (default:
  *                        the service's own choice)
+ *   FRAME_HART_P         the error's p-norm (the request's "p", eq. 3.2; 2)
  *   FRAME_HART_ALL       0: skip the fit from levels + loads + vortices (1)
  *
  * It prints, for the registry defaults (with the same inputs and effects) and
@@ -279,6 +280,8 @@ static void identify(long long ds, const unsigned char *effx, double *p)
         json_object_set_new(pr, "blade_motion.precone_deg", json_real(2.5));
     }
     if (effx[effects_find("control_inputs")]) json_object_set_new(ef, "control_inputs", json_true());
+    const char *pn = getenv("FRAME_HART_P");
+    if (pn && *pn) json_object_set_new(rq, "p", json_real(atof(pn)));
     json_object_set_new(rq, "effects", ef);
     json_object_set_new(rq, "params", pr);
     const char *se = getenv("FRAME_HART_SEARCH");
@@ -334,13 +337,15 @@ static void identify(long long ds, const unsigned char *effx, double *p)
 
 static void summary(const char *what, const hart_figures *F, double cpu)
 {
-    printf("SUMMARY %s | motion %d torsion %d seed %d swarm %dx%d refine %d | rms %.2f mean %+.2f corr %.3f | adv %.1f "
+    printf("SUMMARY %s | p %s motion %d torsion %d seed %d swarm %dx%d refine %d | rms %.2f mean %+.2f corr %.3f | adv "
+           "%.1f "
            "(%+.1f) at %s %.2f m | ret %.1f (%+.1f) at %s %.2f m | CnM2 %.4f | vx %.3f R | cpu %.0f s\n",
-           what, env_int("FRAME_HART_MOTION", 0), env_int("FRAME_HART_TORSION", 0), env_int("FRAME_HART_SEED", 5),
-           env_int("FRAME_HART_PARTICLES", 12), env_int("FRAME_HART_ITERATIONS", 8), env_int("FRAME_HART_REFINE", 0),
-           F->rms, F->mean, F->corr, F->hot_model_at_meas[0], F->hot_model_at_meas[0] - F->hot_meas[0],
-           F->hot_model_mic[0], F->hot_dist_m[0], F->hot_model_at_meas[1], F->hot_model_at_meas[1] - F->hot_meas[1],
-           F->hot_model_mic[1], F->hot_dist_m[1], F->cn_rms, F->vx_rms_R, cpu);
+           what, getenv("FRAME_HART_P") ? getenv("FRAME_HART_P") : "2", env_int("FRAME_HART_MOTION", 0),
+           env_int("FRAME_HART_TORSION", 0), env_int("FRAME_HART_SEED", 5), env_int("FRAME_HART_PARTICLES", 12),
+           env_int("FRAME_HART_ITERATIONS", 8), env_int("FRAME_HART_REFINE", 0), F->rms, F->mean, F->corr,
+           F->hot_model_at_meas[0], F->hot_model_at_meas[0] - F->hot_meas[0], F->hot_model_mic[0], F->hot_dist_m[0],
+           F->hot_model_at_meas[1], F->hot_model_at_meas[1] - F->hot_meas[1], F->hot_model_mic[1], F->hot_dist_m[1],
+           F->cn_rms, F->vx_rms_R, cpu);
 }
 
 static void hart2(void **state)
