@@ -20,6 +20,7 @@
  *   FRAME_HART_SEARCH    comma-separated parameter names to search (default:
  *                        the service's own choice)
  *   FRAME_HART_P         the error's p-norm (the request's "p", eq. 3.2; 2)
+ *   FRAME_HART_MAP       1: print the measured map and the residual map
  *   FRAME_HART_ALL       0: skip the fit from levels + loads + vortices (1)
  *
  * It prints, for the registry defaults (with the same inputs and effects) and
@@ -73,6 +74,8 @@ static int teardown(void **state)
     return ts_store_close(&ctx, dir);
 }
 
+static int env_int(const char *name, int def);
+
 static double now_s(void)
 {
     struct timespec t;
@@ -121,6 +124,24 @@ static void figures(const json_t *ds, const double *params, const unsigned char 
         int side = m.xyz[o].y_m > 0 ? 0 : 1; /* +y: advancing */
         if (me > F->hot_meas[side]) F->hot_meas[side] = me, hm[side] = o;
         if (mo > F->hot_model[side]) F->hot_model[side] = mo, hd[side] = o;
+    }
+    if (env_int("FRAME_HART_MAP", 0)) { /* measured and model - measured, one row per y (13 x 17 microphones) */
+        printf("  map (rows y from +2.70 to -2.69 m, columns x from -4 to +4 m): measured dB | model - measured\n");
+        for (int row = 12; row >= 0; row--) {
+            printf("  ");
+            for (int col = 0; col < 17; col++) {
+                int o = row * 17 + col;
+                printf("%4.0f", o < m.nlev ? m.lv[o].db[MEASURE_BVISPL] : 0.0);
+            }
+            printf(" |");
+            for (int col = 0; col < 17; col++) {
+                int o = row * 17 + col;
+                printf("%+4.0f", o < m.nlev ? out.levels->model_db[(size_t)o * MEASURE_NSLOTS + MEASURE_BVISPL] -
+                                                  m.lv[o].db[MEASURE_BVISPL]
+                                            : 0.0);
+            }
+            printf("  (%s)\n", m.label[row * 17]);
+        }
     }
     F->rms = sqrt(s2 / n);
     F->mean = s / n;
