@@ -22,6 +22,8 @@
  *   FRAME_HART_P         the error's p-norm (the request's "p", eq. 3.2; 2)
  *   FRAME_HART_NOJET     1: the condition without the open-jet correction (alpha_tpp
  *                        5.205 deg, lambda 0.00144; the anchor's README)
+ *   FRAME_HART_HARMONICS "hold": the loading harmonics (T0, T1c, ...) held at their
+ *                        defaults in a set without time histories ("search")
  *   FRAME_HART_MAP       1: print the measured map and the residual map
  *   FRAME_HART_ALL       0: skip the fit from levels + loads + vortices (1)
  *
@@ -307,6 +309,8 @@ static void identify(long long ds, const unsigned char *effx, double *p)
         json_object_set_new(pr, "blade_motion.precone_deg", json_real(2.5));
     }
     if (effx[effects_find("control_inputs")]) json_object_set_new(ef, "control_inputs", json_true());
+    const char *hm = getenv("FRAME_HART_HARMONICS");
+    if (hm && *hm) json_object_set_new(rq, "harmonics", json_string(hm));
     const char *pn = getenv("FRAME_HART_P");
     if (pn && *pn) json_object_set_new(rq, "p", json_real(atof(pn)));
     json_object_set_new(rq, "effects", ef);
@@ -364,11 +368,13 @@ static void identify(long long ds, const unsigned char *effx, double *p)
 
 static void summary(const char *what, const hart_figures *F, double cpu)
 {
-    printf("SUMMARY %s | nojet %d p %s motion %d torsion %d seed %d swarm %dx%d refine %d | rms %.2f mean %+.2f corr "
+    printf("SUMMARY %s | harm %s nojet %d p %s motion %d torsion %d seed %d swarm %dx%d refine %d | rms %.2f mean "
+           "%+.2f corr "
            "%.3f | adv "
            "%.1f "
            "(%+.1f) at %s %.2f m | ret %.1f (%+.1f) at %s %.2f m | CnM2 %.4f | vx %.3f R | cpu %.0f s\n",
-           what, env_int("FRAME_HART_NOJET", 0), getenv("FRAME_HART_P") ? getenv("FRAME_HART_P") : "2",
+           what, getenv("FRAME_HART_HARMONICS") ? getenv("FRAME_HART_HARMONICS") : "search",
+           env_int("FRAME_HART_NOJET", 0), getenv("FRAME_HART_P") ? getenv("FRAME_HART_P") : "2",
            env_int("FRAME_HART_MOTION", 0), env_int("FRAME_HART_TORSION", 0), env_int("FRAME_HART_SEED", 5),
            env_int("FRAME_HART_PARTICLES", 12), env_int("FRAME_HART_ITERATIONS", 8), env_int("FRAME_HART_REFINE", 0),
            F->rms, F->mean, F->corr, F->hot_model_at_meas[0], F->hot_model_at_meas[0] - F->hot_meas[0],
