@@ -24,6 +24,7 @@
  *                        5.205 deg, lambda 0.00144; the anchor's README)
  *   FRAME_HART_HARMONICS "hold": the loading harmonics (T0, T1c, ...) held at their
  *                        defaults in a set without time histories ("search")
+ *   FRAME_HART_BVI_ONLY  1: the dataset's BVISPL alone (its LFSPL and OASPL removed)
  *   FRAME_HART_MAP       1: print the measured map and the residual map
  *   FRAME_HART_ALL       0: skip the fit from levels + loads + vortices (1)
  *
@@ -251,6 +252,15 @@ static void configure(json_t *ds, unsigned char *eff)
 {
     json_t *cond = json_object_get(json_array_get(json_object_get(ds, "conditions"), 0), "condition");
     json_t *in = json_object();
+    if (env_int("FRAME_HART_BVI_ONLY", 0)) { /* fit the BVISPL map alone: LFSPL and OASPL left out */
+        size_t i;
+        json_t *o;
+        json_array_foreach(json_object_get(json_array_get(json_object_get(ds, "conditions"), 0), "observers"), i, o)
+        {
+            json_object_del(json_object_get(o, "levels"), "lfspl_db");
+            json_object_del(json_object_get(o, "levels"), "oaspl_db");
+        }
+    }
     if (env_int("FRAME_HART_NOJET", 0)) { /* the anchor's README: without the open-jet correction */
         json_object_set_new(cond, "alpha_tpp_deg", json_real(5.205));
         json_object_set_new(cond, "lambda", json_real(0.00144));
@@ -368,18 +378,20 @@ static void identify(long long ds, const unsigned char *effx, double *p)
 
 static void summary(const char *what, const hart_figures *F, double cpu)
 {
-    printf("SUMMARY %s | harm %s nojet %d p %s motion %d torsion %d seed %d swarm %dx%d refine %d | rms %.2f mean "
+    printf("SUMMARY %s | bvionly %d harm %s nojet %d p %s motion %d torsion %d seed %d swarm %dx%d refine %d | rms "
+           "%.2f mean "
            "%+.2f corr "
            "%.3f | adv "
            "%.1f "
            "(%+.1f) at %s %.2f m | ret %.1f (%+.1f) at %s %.2f m | CnM2 %.4f | vx %.3f R | cpu %.0f s\n",
-           what, getenv("FRAME_HART_HARMONICS") ? getenv("FRAME_HART_HARMONICS") : "search",
-           env_int("FRAME_HART_NOJET", 0), getenv("FRAME_HART_P") ? getenv("FRAME_HART_P") : "2",
-           env_int("FRAME_HART_MOTION", 0), env_int("FRAME_HART_TORSION", 0), env_int("FRAME_HART_SEED", 5),
-           env_int("FRAME_HART_PARTICLES", 12), env_int("FRAME_HART_ITERATIONS", 8), env_int("FRAME_HART_REFINE", 0),
-           F->rms, F->mean, F->corr, F->hot_model_at_meas[0], F->hot_model_at_meas[0] - F->hot_meas[0],
-           F->hot_model_mic[0], F->hot_dist_m[0], F->hot_model_at_meas[1], F->hot_model_at_meas[1] - F->hot_meas[1],
-           F->hot_model_mic[1], F->hot_dist_m[1], F->cn_rms, F->vx_rms_R, cpu);
+           what, env_int("FRAME_HART_BVI_ONLY", 0),
+           getenv("FRAME_HART_HARMONICS") ? getenv("FRAME_HART_HARMONICS") : "search", env_int("FRAME_HART_NOJET", 0),
+           getenv("FRAME_HART_P") ? getenv("FRAME_HART_P") : "2", env_int("FRAME_HART_MOTION", 0),
+           env_int("FRAME_HART_TORSION", 0), env_int("FRAME_HART_SEED", 5), env_int("FRAME_HART_PARTICLES", 12),
+           env_int("FRAME_HART_ITERATIONS", 8), env_int("FRAME_HART_REFINE", 0), F->rms, F->mean, F->corr,
+           F->hot_model_at_meas[0], F->hot_model_at_meas[0] - F->hot_meas[0], F->hot_model_mic[0], F->hot_dist_m[0],
+           F->hot_model_at_meas[1], F->hot_model_at_meas[1] - F->hot_meas[1], F->hot_model_mic[1], F->hot_dist_m[1],
+           F->cn_rms, F->vx_rms_R, cpu);
 }
 
 static void hart2(void **state)
