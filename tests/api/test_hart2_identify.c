@@ -23,10 +23,11 @@
  * keeps C_n M^2 within 25 % of the defaults' error, and — the issue's physical
  * check — the model identified from the levels alone predicts C_n M^2 better
  * than the registry defaults (0.0160 against 0.0180 here; the measured inputs
- * alone give 0.0167). The issue's other targets (rms <= 2 dB: 2.20 here; hot
- * spots within 1.5 dB at the measured microphone or its neighbour: met with
- * seed 5, not with seed 1) are printed, not asserted: they depend on the swarm's
- * seed (the study's spread). */
+ * alone give 0.0167; seeds 1, 2, 3: 0.0163, 0.0162, 0.0154). The issue's other
+ * targets are printed, not asserted: rms <= 2 dB is not met (2.20 here; seeds
+ * 1, 2, 3: 2.50, 2.16, 2.52), and the hot spots within 1.5 dB at the measured
+ * microphone or its neighbour are met with seeds 5 and 2, not with 1 and 3.
+ * ~2 min on 2 loaded cores. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>

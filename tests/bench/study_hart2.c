@@ -31,7 +31,28 @@
  * It prints, for the registry defaults (with the same inputs and effects) and
  * after each fit, the BVISPL error over the plane (rms, mean, correlation),
  * both hot spots (level and microphone), the C_n M^2 and vortex errors, the
- * CPU time; and a one-line summary per fit for the study's table. */
+ * CPU time; and a one-line summary per fit for the study's table.
+ *
+ * Findings (levels-only fits, swarm 24 x 20, seed 5 unless said; S = the search
+ * A,B,C,D,rr,r0,Cv,gamma0,gamma1c,gamma1s[,control_inputs.gain2]):
+ *   configuration                         BVISPL rms  C_n M^2
+ *   registry defaults                        4.87     0.0180
+ *   defaults + measured flap + torsion       4.40     0.0167
+ *   default search (session 4)               2.64     0.0198
+ *   flap, S                                  3.17     0.0178
+ *   flap + torsion, S                        2.62     0.0191  (seed 1: 2.40, 0.0305)
+ *   flap + torsion, S, 48 x 30               2.45     0.0167
+ *   flap + torsion, S, no open-jet corr.     2.85     0.0242
+ *   harmonics hold, S, no inputs             2.39     0.0176
+ *   harmonics hold, flap, S                  2.79     0.0181
+ *   harmonics hold, flap + torsion, S        2.20     0.0160  (seeds 1/2/3: 2.50/2.16/2.52, 0.0163/0.0162/0.0154)
+ *   the same, 48 x 30                        2.30     0.0165
+ *   the same, BVISPL alone in the data       2.30     0.0148  (seed 1: 2.52, 0.0367)
+ * p (FRAME_HART_P) does not reach the measurement kinds (a fit with p = 4 is
+ * identical to p = 2). The best fit's residual map keeps signed regions
+ * (upstream retreating quadrant +2..+6 dB, upstream of the advancing hot spot
+ * -3..-5 dB, the downstream edge +3..+7 dB): a directivity error that no
+ * parameter of the search removes. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
