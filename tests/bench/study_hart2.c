@@ -47,7 +47,11 @@
  *   harmonics hold, flap, S                  2.79     0.0181
  *   harmonics hold, flap + torsion, S        2.20     0.0160  (seeds 1/2/3: 2.50/2.16/2.52, 0.0163/0.0162/0.0154)
  *   the same, 48 x 30                        2.30     0.0165
+ *   the same, 96 x 40 (3863 evaluations)     2.47     0.0175
  *   the same, BVISPL alone in the data       2.30     0.0148  (seed 1: 2.52, 0.0367)
+ * A larger swarm lowers the fit's error (BVISPL, LFSPL and OASPL together, each
+ * normalised) but not the BVISPL rms: 2.20 at 24 x 20 is partly the seed's luck.
+ * With refinement (FRAME_HART_REFINE=1) a run did not finish in 7 to 15 min.
  * p (FRAME_HART_P) does not reach the measurement kinds (a fit with p = 4 is
  * identical to p = 2). The best fit's residual map keeps signed regions
  * (upstream retreating quadrant +2..+6 dB, upstream of the advancing hot spot
