@@ -264,7 +264,7 @@ static void configure(json_t *ds, unsigned char *eff)
         json_t *ff = json_object_get(json_object_get(bm, "tip_elastic_torsion"), "fourier_fit_deg");
         /* a_nc cos n psi + a_ns sin n psi = theta_n cos(n psi - phi_n) */
         for (int h = 2; h <= 3; h++) {
-            char kc[8], ks[8], kt[64], kp[64];
+            char kc[16], ks[16], kt[64], kp[64];
             snprintf(kc, sizeof kc, "a%dc", h), snprintf(ks, sizeof ks, "a%ds", h);
             double ac = json_number_value(json_object_get(ff, kc)), as = json_number_value(json_object_get(ff, ks));
             snprintf(kt, sizeof kt, "control_inputs.theta%d_deg", h);
