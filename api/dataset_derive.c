@@ -21,6 +21,7 @@
  * noise (noise_pa, white over the record: its share of the band's width). */
 #include "api/dataset_derive.h"
 #include "api/datasets.h"
+#include "api/db_problem.h"
 #include "api/handlers.h"
 #include "engine/signal/bands.h"
 #include "engine/signal/metrics.h"
@@ -79,7 +80,9 @@ static json_t *observer_levels(const json_t *o, const char *f, int blades, const
     double *p = samples_of(json_object_get(o, "pressure_pa"), &n), *pt = NULL;
     if (!p || !(fs > 0)) {
         free(p);
-        return fail(res, API_P_UNAVAILABLE, f, "out of memory for an observer's levels");
+        /* stored datasets were validated (at least 2 samples, a positive rate): only memory can fail here */
+        return n >= 2 && fs > 0 ? fail(res, API_P_UNAVAILABLE, f, "out of memory for an observer's levels")
+                                : fail(res, API_P_VALIDATION, f, "the observer's record is too short or has no rate");
     }
     const double period = n / fs;
     engine_metrics m;
@@ -152,8 +155,13 @@ json_t *api_dataset_derive_levels(api_ctx *ctx, const json_t *body, api_response
     db_conn *c = api_conn(ctx, res);
     if (!c) return NULL;
     char *text = NULL;
-    if (db_dataset_get(c, id, &text) != DB_OK) {
+    int got = db_dataset_get(c, id, &text);
+    if (got == DB_ENOTFOUND) {
         api_problem(res, API_P_NOT_FOUND, "from_dataset", "no dataset %ld", id);
+        return NULL;
+    }
+    if (got != DB_OK) { /* a busy or failing store is not a missing dataset */
+        api_db_problem(res, got, "from_dataset", "cannot read the dataset", NULL);
         return NULL;
     }
     json_t *src = json_loads(text, 0, NULL);

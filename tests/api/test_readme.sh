@@ -19,9 +19,14 @@
 # Commands that follow a job (events, wait) are bounded (curl --max-time 20,
 # timeout 150 s); the walk-through's identification is the README's quick one
 # (8 generations, no refinement), so the whole takes one to two minutes.
+# Under the sanitizers (make test-asan: FRAME_BUILD build/debug) every
+# computation runs some 6 times slower, so the bounds, which stop a runaway
+# and measure nothing, are 4 times longer there: the HART II diagnose with
+# confirmation, 18 s in the release build, took more than 120 s under ASan.
 # The make commands of the first block are not run (make test is what runs
 # this). Needs curl and jq.
 set -u
+case "${FRAME_BUILD:-build}" in *debug*) slow=4 ;; *) slow=1 ;; esac
 . "$(dirname "$0")/../support/server.sh"
 fs_need curl jq awk
 fs_start
@@ -157,9 +162,9 @@ for f in $(ls "$W/cmd" | grep '^[0-9]*$'); do
       esac
       continue ;;
     curl\ *)
-      mt=120
+      mt=$((120 * slow))
       case "$cmd" in *"/events"*) mt=20 ;; esac
-      timeout 150 sh -c "curl -w '\n@@%{http_code}' --max-time $mt ${cmd#curl }" >"$out" 2>"$out.err"
+      timeout $((150 * slow)) sh -c "curl -w '\n@@%{http_code}' --max-time $mt ${cmd#curl }" >"$out" 2>"$out.err"
       rc=$?
       code=$(tail -1 "$out" | sed -n 's/^@@//p')
       sed -i '$d' "$out"
@@ -172,7 +177,7 @@ for f in $(ls "$W/cmd" | grep '^[0-9]*$'); do
         case "$code" in 2??) ;; *) bad "$label" "status $code: $(head -c 300 "$out")"; continue ;; esac
       fi ;;
     *)
-      timeout 150 sh -c "$cmd" >"$out" 2>"$out.err" </dev/null
+      timeout $((150 * slow)) sh -c "$cmd" >"$out" 2>"$out.err" </dev/null
       rc=$?
       [ $rc = 0 ] || { bad "$label" "exit $rc: $(tail -c 300 "$out.err") $(head -c 200 "$out")"; continue; }
       case "$cmd" in *"timehistory < examples/timehistory.json"*) cp "$out" "$W/th.$(printf '%s' "$cmd" | grep -c -- --url)" ;; esac ;;
