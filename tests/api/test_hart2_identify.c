@@ -6,8 +6,7 @@
  * hot spots (level and microphone against the measured 113.5 dB advancing,
  * 111.5 dB retreating), the C_n M^2 error and the vortex-position error.
  *
- * The configuration is the best of the study tests/bench/study_hart2.c (its
- * header; the table in the issue-14 report), through the service's own
+ * The configuration is the best of the study below, through the service's own
  * identify job: the measured blade motion given as inputs, not identified —
  * the tip flap as blade_motion.measured with z0..z5s (the harmonics 0..5 fitted
  * to bl-blade-motion.json, as test_blade_motion_inputs does) and the tip
@@ -27,7 +26,42 @@
  * targets are printed, not asserted: rms <= 2 dB is not met (2.20 here; seeds
  * 1, 2, 3: 2.50, 2.16, 2.52), and the hot spots within 1.5 dB at the measured
  * microphone or its neighbour are met with seeds 5 and 2, not with 1 and 3.
- * ~2 min on 2 loaded cores. */
+ * ~2 min on 2 loaded cores.
+ *
+ * The same program is the study (its assertions then test that configuration):
+ *   FRAME_HART_PARTICLES, FRAME_HART_ITERATIONS  swarm size (24 x 20)
+ *   FRAME_HART_SEED      the swarm's seed (5)
+ *   FRAME_HART_REFINE    1: Nelder-Mead refinement after the swarm (0)
+ *   FRAME_HART_MOTION    0: without the measured tip flap as inputs (1)
+ *   FRAME_HART_TORSION   0: without the measured torsion as control_inputs (1)
+ *   FRAME_HART_HARMONICS "search": the loading harmonics searched ("hold")
+ *   FRAME_HART_SEARCH    the searched parameters, comma-separated (SEARCH below;
+ *                        empty: the service's own choice)
+ *   FRAME_HART_MAP       1: print the measured map and the residual map
+ * Findings (levels-only fits, swarm 24 x 20, seed 5 unless said; S = the search
+ * A,B,C,D,rr,r0,Cv,gamma0,gamma1c,gamma1s[,control_inputs.gain2]):
+ *   configuration                         BVISPL rms  C_n M^2
+ *   registry defaults                        4.87     0.0180
+ *   defaults + measured flap + torsion       4.40     0.0167
+ *   default search (session 4)               2.64     0.0198
+ *   flap, S                                  3.17     0.0178
+ *   flap + torsion, S                        2.62     0.0191  (seed 1: 2.40, 0.0305)
+ *   flap + torsion, S, 48 x 30               2.45     0.0167
+ *   flap + torsion, S, no open-jet corr.     2.85     0.0242
+ *   harmonics hold, S, no inputs             2.39     0.0176
+ *   harmonics hold, flap, S                  2.79     0.0181
+ *   harmonics hold, flap + torsion, S        2.20     0.0160  (seeds 1/2/3: 2.50/2.16/2.52, 0.0163/0.0162/0.0154)
+ *   the same, 48 x 30                        2.30     0.0165
+ *   the same, 96 x 40 (3863 evaluations)     2.47     0.0175
+ *   the same, BVISPL alone in the data       2.30     0.0148  (seed 1: 2.52, 0.0367)
+ * A larger swarm lowers the fit's error (BVISPL, LFSPL and OASPL together, each
+ * normalised) but not the BVISPL rms: 2.20 at 24 x 20 is partly the seed's luck.
+ * With refinement (FRAME_HART_REFINE=1) a run did not finish in 7 to 15 min.
+ * p (FRAME_HART_P) does not reach the measurement kinds (a fit with p = 4 is
+ * identical to p = 2). The best fit's residual map keeps signed regions
+ * (upstream retreating quadrant +2..+6 dB, upstream of the advancing hot spot
+ * -3..-5 dB, the downstream edge +3..+7 dB): a directivity error that no
+ * parameter of the search removes. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -242,7 +276,7 @@ static void configure(json_t *ds, unsigned char *eff)
 {
     json_t *cond = json_object_get(json_array_get(json_object_get(ds, "conditions"), 0), "condition");
     json_t *in = json_object();
-    if (1) {
+    if (env_int("FRAME_HART_MOTION", 1)) {
         static const char *const nm[NC] = {"z0", "z1c", "z1s", "z2c", "z2s", "z3c", "z3s", "z4c", "z4s", "z5c", "z5s"};
         json_error_t je;
         json_t *bm = json_load_file("tests/data/hart2/bl-blade-motion.json", 0, &je);
@@ -257,7 +291,7 @@ static void configure(json_t *ds, unsigned char *eff)
         }
         eff[effects_find("blade_motion")] = 1;
     }
-    if (1) {
+    if (env_int("FRAME_HART_TORSION", 1)) {
         json_error_t je;
         json_t *bm = json_load_file("tests/data/hart2/bl-blade-motion.json", 0, &je);
         assert_non_null(bm);
@@ -296,11 +330,11 @@ static void identify(long long ds, const unsigned char *effx, double *p)
         json_object_set_new(pr, "blade_motion.precone_deg", json_real(2.5));
     }
     if (effx[effects_find("control_inputs")]) json_object_set_new(ef, "control_inputs", json_true());
-    const char *hm = "hold";
+    const char *hm = getenv("FRAME_HART_HARMONICS") ? getenv("FRAME_HART_HARMONICS") : "hold";
     if (hm && *hm) json_object_set_new(rq, "harmonics", json_string(hm));
     json_object_set_new(rq, "effects", ef);
     json_object_set_new(rq, "params", pr);
-    const char *se = SEARCH;
+    const char *se = getenv("FRAME_HART_SEARCH") ? getenv("FRAME_HART_SEARCH") : SEARCH;
     if (se && *se) {
         json_t *a = json_array();
         char buf[1024];
